@@ -1,0 +1,1 @@
+//! Drawing sinks: DXF, PDF, SVG and a recording sink.

@@ -1,0 +1,1 @@
+//! Fabrication: flat parts, labels, sheet nesting.

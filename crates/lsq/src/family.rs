@@ -1,0 +1,34 @@
+/// A family of residual blocks of identical shape: `rows()` residual rows depending on
+/// `arity()` variables each. Blocks are evaluated in parallel, so evaluation takes `&self`.
+pub trait ResidualFamily: Send + Sync {
+    /// Name used in summaries and error messages.
+    fn name(&self) -> &str;
+    /// Number of blocks.
+    fn len(&self) -> usize;
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Residual rows per block.
+    fn rows(&self) -> usize;
+    /// Variables per block.
+    fn arity(&self) -> usize;
+    /// Write the global indices of the variables block `b` touches into `vars`
+    /// (length `arity()`). Must not depend on `x` (the sparsity pattern is fixed).
+    fn variables(&self, b: usize, vars: &mut [usize]);
+    /// Evaluate block `b` at `x` (the full variable vector): residuals into `r`
+    /// (length `rows()`), and if `jac` is given the Jacobian, row-major
+    /// `rows() × arity()`, columns in the order of `variables`.
+    fn evaluate(&self, b: usize, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>);
+    /// Called by the engine whenever it is about to evaluate at a new point `x` (trial or
+    /// accepted), before any `evaluate`. Families that linearise around a moving
+    /// reference (closest-point projections, tangent planes) update that reference here.
+    fn prepare(&mut self, x: &[f64]) {
+        let _ = x;
+    }
+}
+
+/// A guard on trial points: a step the guard refuses is treated like a step that did
+/// not reduce the cost (damping goes up, the step is shortened).
+pub trait StepCheck: Send + Sync {
+    fn admissible(&self, x_old: &[f64], x_new: &[f64]) -> bool;
+}

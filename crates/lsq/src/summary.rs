@@ -1,0 +1,63 @@
+use serde::Serialize;
+
+/// Seconds spent in each phase.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct PhaseTimes {
+    /// Residual and Jacobian evaluation, including `prepare` (projections).
+    pub evaluate: f64,
+    /// Building JᵀJ and Jᵀr.
+    pub assemble: f64,
+    /// Ordering and symbolic factorization (once per pattern).
+    pub symbolic: f64,
+    /// Numeric Cholesky factorizations.
+    pub numeric: f64,
+    /// Triangular solves and PCG iterations.
+    pub solve: f64,
+    /// Everything.
+    pub total: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct IterationRecord {
+    pub iteration: usize,
+    /// Cost ½Σ w r² at the start of the iteration.
+    pub cost: f64,
+    /// Largest |weighted residual| at the start of the iteration.
+    pub max_residual: f64,
+    pub step_norm: f64,
+    pub damping: f64,
+    pub accepted: bool,
+    /// Whether the step came from a fresh factorization (false: PCG with an old factor).
+    pub refactorized: bool,
+    pub seconds: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    ResidualTolerance,
+    StepTolerance,
+    CostTolerance,
+    MaxIterations,
+    /// Damping grew without bound: no admissible descent step could be found.
+    NoProgress,
+}
+
+/// What a solve did. Returned instead of an error whether or not it converged.
+#[derive(Debug, Clone, Serialize)]
+pub struct SolveSummary {
+    pub converged: bool,
+    pub stop_reason: StopReason,
+    pub iterations: usize,
+    pub initial_cost: f64,
+    pub final_cost: f64,
+    /// Final cost per family: (name, ½ w Σ r²).
+    pub family_costs: Vec<(String, f64)>,
+    pub history: Vec<IterationRecord>,
+    pub times: PhaseTimes,
+    pub n_variables: usize,
+    pub n_residuals: usize,
+    pub factorizations: usize,
+    /// Nonzeros in the Cholesky factor (0 if none was made).
+    pub factor_nnz: usize,
+}

@@ -1,0 +1,1 @@
+//! Polygon and triangle meshes: half-edge connectivity, validation, OBJ/OFF/PLY/STL IO.

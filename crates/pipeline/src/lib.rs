@@ -1,0 +1,1 @@
+//! Pipeline engine: TOML configs, stage registry, typed artifacts, manifest.

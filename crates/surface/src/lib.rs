@@ -1,0 +1,1 @@
+//! Reference surfaces: closest-point projection with normals, boundary projection with tangents.
