@@ -1,1 +1,76 @@
-//! Reference surfaces: closest-point projection with normals, boundary projection with tangents.
+//! cpmesh-surface: reference surfaces Φ given by closest-point projection.
+//!
+//! A [`ReferenceSurface`] answers two queries: the closest point on Φ with the unit
+//! normal there ([`SurfaceProjection`]), and the closest point on the boundary ∂Φ with
+//! the unit tangent there ([`BoundaryProjection`]). The CP solver only ever sees these
+//! two projections (paper §2.1), so analytic surfaces ([`analytic`]) and triangle meshes
+//! ([`MeshSurface`]) are interchangeable.
+//!
+//! ```
+//! use cpmesh_surface::{analytic::{HeightField, Domain, Height}, ReferenceSurface};
+//! use glam::DVec3;
+//! let bump = HeightField::new(Height::Bump { amplitude: 5.0, width: 10.0 }, Domain::Disk { radius: 20.0 });
+//! let p = bump.project(DVec3::new(1.0, 2.0, 30.0));
+//! assert!((p.point.z - bump.height(1.0, 2.0)).abs() < 1e-9 || p.point.z > 0.0);
+//! let b = bump.project_boundary(DVec3::new(30.0, 0.0, 0.0)).expect("disk domain has a boundary");
+//! assert!((b.point.x - 20.0).abs() < 1e-9);
+//! ```
+
+pub mod analytic;
+pub mod demo;
+pub mod mesh_surface;
+
+pub use mesh_surface::MeshSurface;
+
+use glam::DVec3;
+
+/// Closest point on Φ and the unit normal of Φ there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceProjection {
+    pub point: DVec3,
+    pub normal: DVec3,
+}
+
+/// Closest point on ∂Φ and the unit tangent of ∂Φ there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundaryProjection {
+    pub point: DVec3,
+    pub tangent: DVec3,
+}
+
+/// A reference surface known through its closest-point projections.
+pub trait ReferenceSurface: Send + Sync {
+    /// Closest point on Φ to `p`, with the unit normal there.
+    fn project(&self, p: DVec3) -> SurfaceProjection;
+    /// Closest point on ∂Φ to `p`, with the unit tangent there; `None` if Φ is closed.
+    fn project_boundary(&self, p: DVec3) -> Option<BoundaryProjection>;
+    /// Points of ∂Φ where the tangent turns by more than `min_turn` radians (corners).
+    fn boundary_corners(&self, min_turn: f64) -> Vec<DVec3> {
+        let _ = min_turn;
+        Vec::new()
+    }
+    /// Short description for reports.
+    fn describe(&self) -> String;
+}
+
+/// Project many points in parallel (order preserved).
+pub fn project_all(surface: &dyn ReferenceSurface, points: &[DVec3]) -> Vec<SurfaceProjection> {
+    use rayon::prelude::*;
+    points.par_iter().map(|&p| surface.project(p)).collect()
+}
+
+/// Distance from `p` to the line through `q` with unit direction `t`.
+pub fn distance_to_line(p: DVec3, q: DVec3, t: DVec3) -> f64 {
+    let d = p - q;
+    (d - t * d.dot(t)).length()
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SurfaceError {
+    #[error("reference mesh is empty")]
+    Empty,
+    #[error("reference mesh: {0}")]
+    Build(String),
+    #[error("non-finite coordinate at reference-mesh vertex {0}")]
+    NonFinite(usize),
+}

@@ -1,0 +1,122 @@
+//! A triangle mesh as reference surface: closest points through parry's BVH.
+
+use crate::{BoundaryProjection, ReferenceSurface, SurfaceError, SurfaceProjection};
+use glam::DVec3;
+use parry3d_f64::query::PointQueryWithLocation;
+use parry3d_f64::shape::{Polyline, TriMesh};
+use std::collections::HashMap;
+
+/// Φ given as a triangle mesh, ∂Φ as its boundary edges (paper Fig. 9c: by default the
+/// input mesh is its own reference). Queries are logarithmic (parry's BVH).
+pub struct MeshSurface {
+    trimesh: TriMesh,
+    face_normals: Vec<DVec3>,
+    boundary: Option<Polyline>,
+    boundary_segments: Vec<[u32; 2]>,
+    boundary_points: Vec<DVec3>,
+    corners: Vec<(DVec3, f64)>,
+}
+
+impl std::fmt::Debug for MeshSurface {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "MeshSurface({} triangles, {} boundary edges)", self.face_normals.len(), self.boundary_segments.len())
+    }
+}
+
+impl MeshSurface {
+    pub fn new(positions: &[DVec3], triangles: &[[u32; 3]]) -> Result<Self, SurfaceError> {
+        if triangles.is_empty() {
+            return Err(SurfaceError::Empty);
+        }
+        if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
+            return Err(SurfaceError::NonFinite(i));
+        }
+        let face_normals = triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| positions[i as usize]);
+                (b - a).cross(c - a).normalize_or_zero()
+            })
+            .collect();
+        let trimesh = TriMesh::new(positions.to_vec(), triangles.to_vec()).map_err(|e| SurfaceError::Build(format!("{e:?}")))?;
+
+        // Boundary edges: directed edges whose reverse does not occur.
+        let mut directed: HashMap<(u32, u32), u32> = HashMap::with_capacity(triangles.len() * 3);
+        for t in triangles {
+            for k in 0..3 {
+                *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+            }
+        }
+        let mut boundary_segments: Vec<[u32; 2]> = directed
+            .keys()
+            .filter(|&&(a, b)| !directed.contains_key(&(b, a)))
+            .map(|&(a, b)| [a, b])
+            .collect();
+        boundary_segments.sort_unstable();
+        let boundary_points = positions.to_vec();
+        let boundary = (!boundary_segments.is_empty())
+            .then(|| Polyline::new(boundary_points.clone(), Some(boundary_segments.clone())));
+
+        // Corners: turning angle between consecutive boundary edges.
+        let mut next: HashMap<u32, u32> = HashMap::new();
+        let mut prev: HashMap<u32, u32> = HashMap::new();
+        for &[a, b] in &boundary_segments {
+            next.insert(a, b);
+            prev.insert(b, a);
+        }
+        let mut corners: Vec<(DVec3, f64)> = next
+            .keys()
+            .filter_map(|&v| {
+                let (p, n) = (prev.get(&v)?, next.get(&v)?);
+                let pv = positions[v as usize];
+                let d0 = (pv - positions[*p as usize]).normalize_or_zero();
+                let d1 = (positions[*n as usize] - pv).normalize_or_zero();
+                Some((pv, d0.dot(d1).clamp(-1.0, 1.0).acos()))
+            })
+            .collect();
+        corners.sort_by(|a, b| a.0.to_array().partial_cmp(&b.0.to_array()).unwrap_or(std::cmp::Ordering::Equal));
+        Ok(Self { trimesh, face_normals, boundary, boundary_segments, boundary_points, corners })
+    }
+}
+
+impl ReferenceSurface for MeshSurface {
+    fn project(&self, p: DVec3) -> SurfaceProjection {
+        let (proj, (tri, _loc)) = self.trimesh.project_local_point_and_get_location(p, false);
+        SurfaceProjection { point: proj.point, normal: self.face_normals[tri as usize] }
+    }
+
+    fn project_boundary(&self, p: DVec3) -> Option<BoundaryProjection> {
+        let poly = self.boundary.as_ref()?;
+        let (proj, (seg, _loc)) = poly.project_local_point_and_get_location(p, false);
+        let [a, b] = self.boundary_segments[seg as usize];
+        let tangent = (self.boundary_points[b as usize] - self.boundary_points[a as usize]).normalize();
+        Some(BoundaryProjection { point: proj.point, tangent })
+    }
+
+    fn boundary_corners(&self, min_turn: f64) -> Vec<DVec3> {
+        self.corners.iter().filter(|c| c.1 > min_turn).map(|c| c.0).collect()
+    }
+
+    fn describe(&self) -> String {
+        format!("triangle mesh ({} faces, {} boundary edges)", self.face_normals.len(), self.boundary_segments.len())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn projects_onto_a_square() {
+        let pos = vec![DVec3::new(0., 0., 0.), DVec3::new(1., 0., 0.), DVec3::new(1., 1., 0.), DVec3::new(0., 1., 0.)];
+        let tris = vec![[0, 1, 2], [0, 2, 3]];
+        let s = MeshSurface::new(&pos, &tris).unwrap();
+        let pr = s.project(DVec3::new(0.3, 0.6, 2.0));
+        assert!((pr.point - DVec3::new(0.3, 0.6, 0.0)).length() < 1e-14);
+        assert!((pr.normal - DVec3::Z).length() < 1e-14);
+        let b = s.project_boundary(DVec3::new(0.4, 0.1, 0.0)).unwrap();
+        assert!((b.point - DVec3::new(0.4, 0.0, 0.0)).length() < 1e-14);
+        assert!(b.tangent.x.abs() > 0.999);
+        assert_eq!(s.boundary_corners(1.0).len(), 4);
+    }
+}
