@@ -1,0 +1,337 @@
+//! What a stage sees while it runs: options, inputs, outputs, metrics, files, progress.
+
+use std::any::Any;
+use std::collections::HashMap;
+use std::fs::File;
+use std::io::{self, BufWriter, Write};
+use std::path::{Component, Path, PathBuf};
+use std::sync::Arc;
+
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use sha2::{Digest, Sha256};
+
+use crate::parse::ProjectConfig;
+use crate::resolve::{ResolvedStage, StageId};
+use crate::run::ProgressSink;
+use crate::spec::ArtifactKind;
+
+/// Why a stage failed. The run names the stage; this says what went wrong in it.
+#[derive(Debug, thiserror::Error)]
+pub enum StageError {
+    /// The options did not deserialize into the stage's options struct.
+    #[error("options: {0}")]
+    Options(String),
+    #[error("input `{slot}`: {message}")]
+    Input { slot: String, message: String },
+    #[error("output `{slot}`: {message}")]
+    Output { slot: String, message: String },
+    #[error("file `{path}`: {message}")]
+    File { path: String, message: String },
+    #[error("writing `{path}`: {source}")]
+    Write {
+        path: String,
+        #[source]
+        source: io::Error,
+    },
+    #[error("{0}")]
+    Message(String),
+    /// Any error from the stage's own code (solver, exporter, ...).
+    #[error(transparent)]
+    Other(Box<dyn std::error::Error + Send + Sync>),
+}
+
+impl StageError {
+    pub fn msg(message: impl Into<String>) -> Self {
+        StageError::Message(message.into())
+    }
+    pub fn other(e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {
+        StageError::Other(e.into())
+    }
+}
+
+/// A value passed between stages, with the kind resolve checked and the Rust type
+/// that `input::<T>` checks.
+#[derive(Clone)]
+pub(crate) struct Artifact {
+    pub kind: ArtifactKind,
+    pub type_name: &'static str,
+    pub value: Arc<dyn Any + Send + Sync>,
+}
+
+/// A file written by a stage, as recorded in the manifest.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct FileRecord {
+    /// Relative to the output folder, `/`-separated.
+    pub path: String,
+    /// Hex SHA-256 of the content.
+    pub sha256: String,
+    pub bytes: u64,
+}
+
+/// The stage's view of the running pipeline. Everything a stage produces goes
+/// through here so the engine can record it, hash it and clean it up on failure.
+pub struct StageContext<'a> {
+    pub(crate) stage: &'a ResolvedStage,
+    pub(crate) project: &'a ProjectConfig,
+    pub(crate) artifacts: &'a HashMap<(usize, &'static str), Artifact>,
+    pub(crate) out_dir: &'a Path,
+    /// Files written by earlier stages of this run (a name may be written once).
+    pub(crate) earlier_files: &'a HashMap<String, StageId>,
+    pub(crate) progress: &'a dyn ProgressSink,
+    pub(crate) threads: usize,
+    pub(crate) outputs: Vec<(&'static str, Artifact)>,
+    pub(crate) metrics: Vec<(String, serde_json::Value)>,
+    pub(crate) files: Vec<FileRecord>,
+}
+
+impl StageContext<'_> {
+    /// This stage's id in the pipeline (`cp`).
+    pub fn id(&self) -> &StageId {
+        &self.stage.id
+    }
+
+    /// Project length units (`mm`, ...), for column names and file headers.
+    pub fn units(&self) -> &str {
+        &self.project.units
+    }
+
+    pub fn project_name(&self) -> &str {
+        &self.project.name
+    }
+
+    /// Threads the run was asked to use (the caller sets up the thread pool).
+    /// Results must not depend on it.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// The options, type-checked with defaults filled in, deserialized into the
+    /// stage's own struct (use `#[serde(deny_unknown_fields)]` so the struct and the
+    /// [`OptionSpec`](crate::OptionSpec) list cannot drift apart unnoticed). Path
+    /// options arrive resolved against the config file's folder.
+    pub fn options<T: DeserializeOwned>(&self) -> Result<T, StageError> {
+        toml::Value::Table(self.stage.run_options.clone())
+            .try_into()
+            .map_err(|e: toml::de::Error| StageError::Options(e.message().to_string()))
+    }
+
+    /// One option's value (after defaults; `None` only for unset optional options).
+    pub fn option(&self, name: &str) -> Option<&toml::Value> {
+        self.stage.run_options.get(name)
+    }
+
+    /// The artifact wired to input `slot`, which must hold a `T`.
+    pub fn input<T: Any + Send + Sync>(&self, slot: &str) -> Result<Arc<T>, StageError> {
+        self.input_opt(slot)?.ok_or_else(|| StageError::Input {
+            slot: slot.into(),
+            message: "not connected (no earlier stage produced it)".into(),
+        })
+    }
+
+    /// Like [`input`](Self::input) for optional slots: `Ok(None)` when not wired.
+    pub fn input_opt<T: Any + Send + Sync>(
+        &self,
+        slot: &str,
+    ) -> Result<Option<Arc<T>>, StageError> {
+        let err = |message: String| StageError::Input {
+            slot: slot.into(),
+            message,
+        };
+        let Some((_, wire)) = self.stage.inputs.iter().find(|(s, _)| *s == slot) else {
+            return Err(err(format!(
+                "`{}` declares no such input",
+                self.stage.stage.name()
+            )));
+        };
+        let Some(wire) = wire else { return Ok(None) };
+        let Some(art) = self.artifacts.get(&(wire.stage, wire.output)) else {
+            return Err(err(format!("`{wire}` was not produced")));
+        };
+        match Arc::clone(&art.value).downcast::<T>() {
+            Ok(v) => Ok(Some(v)),
+            Err(_) => Err(err(format!(
+                "`{wire}` ({}) holds a `{}`, not the requested `{}`",
+                art.kind,
+                art.type_name,
+                std::any::type_name::<T>()
+            ))),
+        }
+    }
+
+    /// Set output `slot` (declared in [`Stage::outputs`](crate::Stage::outputs)).
+    pub fn output<T: Any + Send + Sync>(&mut self, slot: &str, value: T) -> Result<(), StageError> {
+        self.output_arc(slot, Arc::new(value))
+    }
+
+    /// Set an output from a shared value (e.g. pass an input through unchanged).
+    pub fn output_arc<T: Any + Send + Sync>(
+        &mut self,
+        slot: &str,
+        value: Arc<T>,
+    ) -> Result<(), StageError> {
+        let Some(spec) = self.stage.stage.outputs().iter().find(|s| s.name == slot) else {
+            return Err(StageError::Output {
+                slot: slot.into(),
+                message: format!("`{}` declares no such output", self.stage.stage.name()),
+            });
+        };
+        let art = Artifact {
+            kind: spec.kind,
+            type_name: std::any::type_name::<T>(),
+            value: value as Arc<dyn Any + Send + Sync>,
+        };
+        match self.outputs.iter_mut().find(|(s, _)| *s == spec.name) {
+            Some(existing) => existing.1 = art,
+            None => self.outputs.push((spec.name, art)),
+        }
+        Ok(())
+    }
+
+    /// Record a metric for the manifest (a number, string, array, or any
+    /// serializable value). Setting a name again replaces the value in place.
+    pub fn metric(&mut self, name: &str, value: impl Serialize) {
+        let v = serde_json::to_value(value)
+            .unwrap_or_else(|e| serde_json::Value::String(format!("<unserializable: {e}>")));
+        match self.metrics.iter_mut().find(|(k, _)| k == name) {
+            Some(m) => m.1 = v,
+            None => self.metrics.push((name.to_string(), v)),
+        }
+    }
+
+    /// Report progress within the stage (shown on a terminal, throttled otherwise).
+    pub fn progress(&self, done: u64, total: u64, message: &str) {
+        self.progress
+            .stage_progress(self.stage.index, done, total, message);
+    }
+
+    /// Write `rel` (a relative path, `/`-separated, inside the output folder, or
+    /// inside the stage's `dir` when the config sets one) whole or not at all: `write` fills a temporary file that is renamed into place
+    /// only when it returns `Ok`. The content is hashed for the manifest.
+    pub fn write_file(
+        &mut self,
+        rel: &str,
+        write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+    ) -> Result<(), StageError> {
+        let rel = match &self.stage.dir {
+            Some(d) => format!("{d}/{rel}"),
+            None => rel.to_string(),
+        };
+        let target = self.check_file_name(&rel)?;
+        let rec = write_atomic(&target, &rel, write)?;
+        self.files.push(rec);
+        Ok(())
+    }
+
+    /// [`write_file`](Self::write_file) for content already in memory.
+    pub fn write_bytes(&mut self, rel: &str, bytes: &[u8]) -> Result<(), StageError> {
+        self.write_file(rel, |w| w.write_all(bytes))
+    }
+
+    fn check_file_name(&self, rel: &str) -> Result<PathBuf, StageError> {
+        let bad = |message: &str| StageError::File {
+            path: rel.into(),
+            message: message.into(),
+        };
+        let p = Path::new(rel);
+        if rel.is_empty()
+            || rel.contains('\\')
+            || !p.components().all(|c| matches!(c, Component::Normal(_)))
+        {
+            return Err(bad(
+                "must be a relative path inside the output folder (no `..`, no root, `/` separators)",
+            ));
+        }
+        if rel == crate::run::MANIFEST {
+            return Err(bad("is reserved for the run's manifest"));
+        }
+        if let Some(by) = self.earlier_files.get(rel) {
+            return Err(bad(&format!(
+                "was already written by stage `{by}`; set `dir = \"...\"` on one of the two stages"
+            )));
+        }
+        if self.files.iter().any(|f| f.path == rel) {
+            return Err(bad("was already written by this stage"));
+        }
+        Ok(self.out_dir.join(p))
+    }
+}
+
+/// Removes the temporary file unless the write completed (covers errors and panics).
+struct TempGuard(Option<PathBuf>);
+
+impl Drop for TempGuard {
+    fn drop(&mut self) {
+        if let Some(p) = self.0.take() {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
+struct HashingWriter<W> {
+    inner: W,
+    hasher: Sha256,
+    bytes: u64,
+}
+
+impl<W: Write> Write for HashingWriter<W> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hasher.update(&buf[..n]);
+        self.bytes += n as u64;
+        Ok(n)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+pub(crate) fn hex(bytes: &[u8]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::with_capacity(bytes.len() * 2);
+    for b in bytes {
+        let _ = write!(s, "{b:02x}");
+    }
+    s
+}
+
+pub(crate) fn write_atomic(
+    target: &Path,
+    rel: &str,
+    write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+) -> Result<FileRecord, StageError> {
+    let werr = |source: io::Error| StageError::Write {
+        path: rel.into(),
+        source,
+    };
+    let dir = target.parent().unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(werr)?;
+    let file_name = target
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{file_name}.{}.tmp", std::process::id()));
+    let mut guard = TempGuard(Some(tmp.clone()));
+    let file = File::create(&tmp).map_err(werr)?;
+    let mut w = HashingWriter {
+        inner: BufWriter::new(file),
+        hasher: Sha256::new(),
+        bytes: 0,
+    };
+    write(&mut w).map_err(werr)?;
+    w.flush().map_err(werr)?;
+    let HashingWriter {
+        inner,
+        hasher,
+        bytes,
+    } = w;
+    let file = inner.into_inner().map_err(|e| werr(e.into_error()))?;
+    drop(file);
+    std::fs::rename(&tmp, target).map_err(werr)?;
+    guard.0 = None;
+    Ok(FileRecord {
+        path: rel.to_string(),
+        sha256: hex(&hasher.finalize()),
+        bytes,
+    })
+}

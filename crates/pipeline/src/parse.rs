@@ -1,0 +1,468 @@
+//! Phase 1: TOML syntax and the pipeline file's own structure (no registry needed).
+
+use std::path::{Path, PathBuf};
+
+use toml::de::DeTable;
+
+use crate::diag::{Diagnostic, Diagnostics, did_you_mean, list};
+use crate::value::{SKey, STable, SValue, Span, Val, convert_table};
+
+/// Units a project may declare. Lengths in every output are in these units.
+pub const UNITS: &[&str] = &["mm", "cm", "m", "in", "ft", "unitless"];
+
+const TOP_KEYS: &[&str] = &["project", "stage"];
+const PROJECT_KEYS: &[&str] = &["name", "units", "output", "description"];
+const STAGE_KEYS: &[&str] = &["run", "id", "inputs", "options", "dir"];
+
+/// Entry point for reading pipeline files.
+#[derive(Debug)]
+pub struct Pipeline;
+
+/// A string from the file together with where it was written.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Located<T> {
+    pub value: T,
+    pub span: Span,
+}
+
+/// The `[project]` table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProjectConfig {
+    /// Defaults to the config file's stem.
+    pub name: String,
+    /// One of [`UNITS`]; defaults to `mm`.
+    pub units: String,
+    /// Output folder relative to the config file's folder; defaults to `out/<name>`.
+    pub output: String,
+    pub description: Option<String>,
+}
+
+#[derive(Clone, Debug)]
+pub(crate) struct ParsedStage {
+    /// The whole `[[stage]]` table, for problems that are about the stage as a whole.
+    pub span: Span,
+    pub run: Located<String>,
+    pub id: Option<Located<String>>,
+    /// `slot = "id"` or `slot = "id.output"`, in source order.
+    pub inputs: Vec<(SKey, Located<String>)>,
+    pub options: STable,
+    /// Subfolder of the output folder for this stage's files.
+    pub dir: Option<String>,
+}
+
+/// A syntactically valid pipeline file; call [`ParsedPipeline::resolve`] next.
+#[derive(Clone, Debug)]
+pub struct ParsedPipeline {
+    pub(crate) file: String,
+    pub(crate) source: String,
+    pub(crate) base_dir: PathBuf,
+    pub(crate) project: ProjectConfig,
+    pub(crate) stages: Vec<ParsedStage>,
+}
+
+impl ParsedPipeline {
+    /// The file name used in diagnostics.
+    pub fn file(&self) -> &str {
+        &self.file
+    }
+    pub fn source(&self) -> &str {
+        &self.source
+    }
+    /// Folder that relative paths (inputs, output folder) are resolved against.
+    pub fn base_dir(&self) -> &Path {
+        &self.base_dir
+    }
+    pub fn project(&self) -> &ProjectConfig {
+        &self.project
+    }
+    pub fn stage_count(&self) -> usize {
+        self.stages.len()
+    }
+    /// Resolve relative paths against `dir` instead of the file's folder (for a
+    /// compiled-in config that should behave as if it lived in the working directory).
+    pub fn with_base_dir(mut self, dir: impl Into<PathBuf>) -> Self {
+        self.base_dir = dir.into();
+        self
+    }
+}
+
+impl Pipeline {
+    /// Read and parse a pipeline file; relative paths are resolved against its folder.
+    pub fn parse_file(path: impl AsRef<Path>) -> Result<ParsedPipeline, Diagnostics> {
+        let path = path.as_ref();
+        let name = path.display().to_string();
+        match std::fs::read_to_string(path) {
+            Ok(src) => Self::parse(&src, &name),
+            Err(e) => {
+                let mut d = Diagnostics::new();
+                d.push(Diagnostic::global(
+                    &name,
+                    format!("cannot read pipeline file: {e}"),
+                ));
+                d.finish(unreachable_ok())
+            }
+        }
+    }
+
+    /// Parse pipeline text. `file_name` is used in diagnostics, and its folder (or `.`)
+    /// is the base for relative paths.
+    pub fn parse(source: &str, file_name: &str) -> Result<ParsedPipeline, Diagnostics> {
+        let mut diags = Diagnostics::new();
+        let at = |span: Span, msg: String| Diagnostic::at(file_name, source, span, msg);
+
+        let (doc, syntax) = DeTable::parse_recoverable(source);
+        if !syntax.is_empty() {
+            for e in syntax {
+                let span = e.span().unwrap_or(0..0);
+                diags.push(at(span, format!("TOML syntax: {}", e.message().trim_end())));
+            }
+            return diags.finish(unreachable_ok());
+        }
+        let mut conv = Vec::new();
+        let top = convert_table(doc.get_ref(), &mut conv);
+        for e in conv {
+            diags.push(at(e.span, e.message));
+        }
+
+        let path = Path::new(file_name);
+        let base_dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "pipeline".into());
+
+        for (k, _) in &top.entries {
+            if !TOP_KEYS.contains(&k.name.as_str()) {
+                diags.push(
+                    at(
+                        k.span.clone(),
+                        format!(
+                            "unknown top-level key `{}`{}",
+                            k.name,
+                            did_you_mean(&k.name, TOP_KEYS.iter().copied())
+                        ),
+                    )
+                    .with_help(format!("expected {}", list(TOP_KEYS.iter().copied()))),
+                );
+            }
+        }
+
+        let project = parse_project(top.get("project"), &stem, &mut diags, &at);
+
+        let mut stages = Vec::new();
+        match top.get("stage") {
+            None => diags.push(Diagnostic::global(
+                file_name,
+                "the pipeline has no stages; add one with [[stage]] and run = \"<stage name>\"",
+            )),
+            Some(SValue {
+                val: Val::Array(items),
+                ..
+            }) => {
+                for item in items {
+                    match &item.val {
+                        Val::Table(t) => {
+                            if let Some(s) = parse_stage(item.span.clone(), t, &mut diags, &at) {
+                                stages.push(s);
+                            }
+                        }
+                        other => diags.push(at(
+                            item.span.clone(),
+                            format!(
+                                "expected a table for each stage, found {}",
+                                other.type_name()
+                            ),
+                        )),
+                    }
+                }
+            }
+            Some(v) => diags.push(
+                at(
+                    v.span.clone(),
+                    format!(
+                        "`stage` must be an array of tables, found {}",
+                        v.val.type_name()
+                    ),
+                )
+                .with_help("write each stage as a [[stage]] table"),
+            ),
+        }
+
+        diags.finish(ParsedPipeline {
+            file: file_name.to_string(),
+            source: source.to_string(),
+            base_dir,
+            project,
+            stages,
+        })
+    }
+}
+
+/// `Diagnostics::finish` needs a value for the success case it will not take when
+/// errors are present; this documents that intent at call sites.
+fn unreachable_ok() -> ParsedPipeline {
+    ParsedPipeline {
+        file: String::new(),
+        source: String::new(),
+        base_dir: PathBuf::new(),
+        project: ProjectConfig {
+            name: String::new(),
+            units: String::new(),
+            output: String::new(),
+            description: None,
+        },
+        stages: Vec::new(),
+    }
+}
+
+fn expect_str<'a>(
+    v: &'a SValue,
+    what: &str,
+    diags: &mut Diagnostics,
+    at: &impl Fn(Span, String) -> Diagnostic,
+) -> Option<&'a str> {
+    match &v.val {
+        Val::Str(s) => Some(s),
+        other => {
+            diags.push(at(
+                v.span.clone(),
+                format!("{what}: expected a string, found {}", other.type_name()),
+            ));
+            None
+        }
+    }
+}
+
+fn parse_project(
+    v: Option<&SValue>,
+    stem: &str,
+    diags: &mut Diagnostics,
+    at: &impl Fn(Span, String) -> Diagnostic,
+) -> ProjectConfig {
+    let mut p = ProjectConfig {
+        name: stem.to_string(),
+        units: "mm".into(),
+        output: String::new(),
+        description: None,
+    };
+    let mut output = None;
+    match v {
+        None => {}
+        Some(SValue {
+            val: Val::Table(t), ..
+        }) => {
+            for (k, v) in &t.entries {
+                match k.name.as_str() {
+                    "name" => {
+                        if let Some(s) = expect_str(v, "project.name", diags, at) {
+                            let ok =
+                                !s.is_empty() && s != "." && s != ".." && !s.contains(['/', '\\']);
+                            if ok {
+                                p.name = s.to_string();
+                            } else {
+                                diags.push(at(
+                                    v.span.clone(),
+                                    format!(
+                                        "project.name `{s}` must be a non-empty name without path separators"
+                                    ),
+                                ));
+                            }
+                        }
+                    }
+                    "units" => {
+                        if let Some(s) = expect_str(v, "project.units", diags, at) {
+                            if UNITS.contains(&s) {
+                                p.units = s.to_string();
+                            } else {
+                                diags.push(
+                                    at(
+                                        v.span.clone(),
+                                        format!(
+                                            "unknown units `{s}`{}",
+                                            did_you_mean(s, UNITS.iter().copied())
+                                        ),
+                                    )
+                                    .with_help(format!(
+                                        "expected one of {}",
+                                        list(UNITS.iter().copied())
+                                    )),
+                                );
+                            }
+                        }
+                    }
+                    "output" => {
+                        if let Some(s) = expect_str(v, "project.output", diags, at) {
+                            if s.is_empty() {
+                                diags.push(at(
+                                    v.span.clone(),
+                                    "project.output must not be empty".into(),
+                                ));
+                            } else {
+                                output = Some(s.to_string());
+                            }
+                        }
+                    }
+                    "description" => {
+                        if let Some(s) = expect_str(v, "project.description", diags, at) {
+                            p.description = Some(s.to_string());
+                        }
+                    }
+                    other => diags.push(
+                        at(
+                            k.span.clone(),
+                            format!(
+                                "unknown key `{other}` in [project]{}",
+                                did_you_mean(other, PROJECT_KEYS.iter().copied())
+                            ),
+                        )
+                        .with_help(format!("expected {}", list(PROJECT_KEYS.iter().copied()))),
+                    ),
+                }
+            }
+        }
+        Some(v) => diags.push(at(
+            v.span.clone(),
+            format!("[project] must be a table, found {}", v.val.type_name()),
+        )),
+    }
+    p.output = output.unwrap_or_else(|| format!("out/{}", p.name));
+    p
+}
+
+fn parse_stage(
+    span: Span,
+    t: &STable,
+    diags: &mut Diagnostics,
+    at: &impl Fn(Span, String) -> Diagnostic,
+) -> Option<ParsedStage> {
+    let mut run = None;
+    let mut id = None;
+    let mut inputs = Vec::new();
+    let mut options = STable::default();
+    let mut dir = None;
+    for (k, v) in &t.entries {
+        match k.name.as_str() {
+            "dir" => {
+                if let Some(s) = expect_str(v, "stage `dir`", diags, at) {
+                    let ok = !s.is_empty()
+                        && !s.contains('\\')
+                        && Path::new(s)
+                            .components()
+                            .all(|c| matches!(c, std::path::Component::Normal(_)));
+                    if ok {
+                        dir = Some(s.trim_end_matches('/').to_string());
+                    } else {
+                        diags.push(at(
+                            v.span.clone(),
+                            format!("stage dir `{s}` must be a relative folder inside the output folder (no `..`)"),
+                        ));
+                    }
+                }
+            }
+            "run" => {
+                if let Some(s) = expect_str(v, "stage `run`", diags, at) {
+                    run = Some(Located {
+                        value: s.to_string(),
+                        span: v.span.clone(),
+                    });
+                }
+            }
+            "id" => {
+                if let Some(s) = expect_str(v, "stage `id`", diags, at) {
+                    let ok = !s.is_empty()
+                        && s.chars()
+                            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+                    if ok {
+                        id = Some(Located {
+                            value: s.to_string(),
+                            span: v.span.clone(),
+                        });
+                    } else {
+                        diags.push(at(
+                            v.span.clone(),
+                            format!("stage id `{s}` must be non-empty letters, digits, `_` or `-`"),
+                        ));
+                    }
+                }
+            }
+            "inputs" => match &v.val {
+                Val::Table(it) => {
+                    for (slot, target) in &it.entries {
+                        if let Some(s) =
+                            expect_str(target, &format!("input `{}`", slot.name), diags, at)
+                        {
+                            inputs.push((
+                                slot.clone(),
+                                Located {
+                                    value: s.to_string(),
+                                    span: target.span.clone(),
+                                },
+                            ));
+                        }
+                    }
+                }
+                other => diags.push(
+                    at(
+                        v.span.clone(),
+                        format!(
+                            "stage `inputs` must be a table, found {}",
+                            other.type_name()
+                        ),
+                    )
+                    .with_help("write inputs = { mesh = \"<stage id>\" }"),
+                ),
+            },
+            "options" => match &v.val {
+                Val::Table(ot) => options = ot.clone(),
+                other => diags.push(
+                    at(
+                        v.span.clone(),
+                        format!(
+                            "stage `options` must be a table, found {}",
+                            other.type_name()
+                        ),
+                    )
+                    .with_help("write the options under [stage.options]"),
+                ),
+            },
+            other => diags.push(
+                at(
+                    k.span.clone(),
+                    format!(
+                        "unknown key `{other}` in [[stage]]{}",
+                        did_you_mean(other, STAGE_KEYS.iter().copied())
+                    ),
+                )
+                .with_help(format!(
+                    "expected {}; a stage's own options go under [stage.options]",
+                    list(STAGE_KEYS.iter().copied())
+                )),
+            ),
+        }
+    }
+    match run {
+        Some(run) => Some(ParsedStage {
+            span,
+            run,
+            id,
+            inputs,
+            options,
+            dir,
+        }),
+        None => {
+            if t.get("run").is_none() {
+                diags.push(
+                    at(
+                        span,
+                        "stage has no `run` key naming the stage to run".into(),
+                    )
+                    .with_help("add run = \"<stage name>\"; `cpmesh stages` lists them"),
+                );
+            }
+            None
+        }
+    }
+}

@@ -1,0 +1,721 @@
+//! Phase 2: stage names, option names and types, wiring by artifact kind, input files.
+
+use std::collections::HashMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use crate::diag::{Diagnostic, Diagnostics, did_you_mean, list};
+use crate::parse::{ParsedPipeline, ParsedStage, ProjectConfig};
+use crate::registry::Registry;
+use crate::spec::{ArtifactKind, OptionDefault, OptionSpec, OptionType, Stage};
+use crate::value::{Span, Val, parse_value_text};
+
+/// A stage's id within one pipeline (`cp`, `patch`, ...): what wiring refers to.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct StageId(pub String);
+
+impl fmt::Display for StageId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// The output `output` of the stage at position `stage` in the pipeline.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct OutputRef {
+    pub stage: usize,
+    pub stage_id: StageId,
+    pub output: &'static str,
+}
+
+impl fmt::Display for OutputRef {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}.{}", self.stage_id, self.output)
+    }
+}
+
+/// One input file named by a stage option; hashed into the manifest at run time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InputFile {
+    /// As written in the config (relative to the config's folder), for the manifest.
+    pub name: String,
+    /// Where it is read from.
+    pub path: PathBuf,
+}
+
+/// A stage with everything checked: options complete (defaults filled in), inputs wired.
+#[derive(Clone)]
+pub struct ResolvedStage {
+    pub(crate) index: usize,
+    pub(crate) id: StageId,
+    pub(crate) stage: Arc<dyn Stage>,
+    /// In the stage's option order, as written (paths as in the config): the manifest's view.
+    pub(crate) options: Vec<(&'static str, toml::Value)>,
+    /// What the stage sees: the same with paths resolved against the config folder.
+    pub(crate) run_options: toml::Table,
+    pub(crate) inputs: Vec<(&'static str, Option<OutputRef>)>,
+    /// Subfolder (inside the output folder) the stage's files go to.
+    pub(crate) dir: Option<String>,
+}
+
+impl fmt::Debug for ResolvedStage {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ResolvedStage")
+            .field("id", &self.id)
+            .field("name", &self.stage.name())
+            .field("options", &self.options)
+            .field("inputs", &self.inputs)
+            .finish()
+    }
+}
+
+impl ResolvedStage {
+    pub fn id(&self) -> &StageId {
+        &self.id
+    }
+    /// The registered stage name (`cp.optimize`).
+    pub fn name(&self) -> &'static str {
+        self.stage.name()
+    }
+    pub fn index(&self) -> usize {
+        self.index
+    }
+    /// Every option with defaults filled in, in the stage's declared order.
+    pub fn options(&self) -> &[(&'static str, toml::Value)] {
+        &self.options
+    }
+    /// Subfolder of the output folder for this stage's files (`dir = ...`).
+    pub fn dir(&self) -> Option<&str> {
+        self.dir.as_deref()
+    }
+    /// Each input slot and the output wired to it (`None`: optional and unwired).
+    pub fn inputs(&self) -> &[(&'static str, Option<OutputRef>)] {
+        &self.inputs
+    }
+}
+
+/// A pipeline ready to run: nothing left that can fail because of the config text.
+#[derive(Clone, Debug)]
+pub struct ResolvedPipeline {
+    pub(crate) file: String,
+    pub(crate) source: String,
+    pub(crate) base_dir: PathBuf,
+    pub(crate) project: ProjectConfig,
+    pub(crate) stages: Vec<ResolvedStage>,
+    pub(crate) input_files: Vec<InputFile>,
+}
+
+impl ResolvedPipeline {
+    pub fn file(&self) -> &str {
+        &self.file
+    }
+    pub fn project(&self) -> &ProjectConfig {
+        &self.project
+    }
+    pub fn stages(&self) -> &[ResolvedStage] {
+        &self.stages
+    }
+    pub fn input_files(&self) -> &[InputFile] {
+        &self.input_files
+    }
+    /// The output folder the config asks for (relative paths against the config folder).
+    pub fn default_out_dir(&self) -> PathBuf {
+        self.base_dir.join(&self.project.output)
+    }
+    pub fn base_dir(&self) -> &Path {
+        &self.base_dir
+    }
+}
+
+/// Check one value against an option's type; returns it normalized (integers
+/// widened to floats where a float is expected). The error says expected vs found.
+pub(crate) fn check_option_value(spec: &OptionSpec, v: &Val) -> Result<Val, String> {
+    let found = |v: &Val| match v {
+        Val::Str(s) => format!("string \"{s}\""),
+        Val::Int(i) => format!("integer {i}"),
+        Val::Float(x) => format!("float {x}"),
+        Val::Bool(b) => format!("boolean {b}"),
+        other => other.type_name().to_string(),
+    };
+    let mismatch = |v: &Val| Err(format!("expected {}, found {}", spec.ty, found(v)));
+    let range = |x: f64| -> Result<(), String> {
+        if let Some(m) = spec.min
+            && x < m
+        {
+            return Err(format!("value {x} is below the minimum {m}"));
+        }
+        if let Some(m) = spec.max
+            && x > m
+        {
+            return Err(format!("value {x} is above the maximum {m}"));
+        }
+        Ok(())
+    };
+    let number = |v: &Val, float: bool| -> Result<Val, String> {
+        match (v, float) {
+            (Val::Int(i), false) => range(*i as f64).map(|_| Val::Int(*i)),
+            (Val::Int(i), true) => range(*i as f64).map(|_| Val::Float(*i as f64)),
+            (Val::Float(x), true) => range(*x).map(|_| Val::Float(*x)),
+            _ => Err(String::new()),
+        }
+    };
+    let array = |v: &Val, f: &dyn Fn(&Val) -> Result<Val, String>| -> Result<Val, String> {
+        let Val::Array(items) = v else {
+            return mismatch(v);
+        };
+        let mut out = Vec::with_capacity(items.len());
+        for (i, it) in items.iter().enumerate() {
+            match f(&it.val) {
+                Ok(x) => out.push(crate::value::SValue {
+                    span: it.span.clone(),
+                    val: x,
+                }),
+                Err(e) if e.is_empty() => {
+                    return Err(format!(
+                        "expected {}, found {} at element {i}",
+                        spec.ty,
+                        found(&it.val)
+                    ));
+                }
+                Err(e) => return Err(format!("element {i}: {e}")),
+            }
+        }
+        Ok(Val::Array(out))
+    };
+    let scalar = |r: Result<Val, String>| match r {
+        Err(e) if e.is_empty() => mismatch(v),
+        other => other,
+    };
+    match spec.ty {
+        OptionType::Bool => match v {
+            Val::Bool(_) => Ok(v.clone()),
+            _ => mismatch(v),
+        },
+        OptionType::Int => scalar(number(v, false)),
+        OptionType::Float => scalar(number(v, true)),
+        OptionType::String => match v {
+            Val::Str(_) => Ok(v.clone()),
+            _ => mismatch(v),
+        },
+        OptionType::Path => match v {
+            Val::Str(s) if s.is_empty() => Err("expected a path, found an empty string".into()),
+            Val::Str(_) => Ok(v.clone()),
+            _ => mismatch(v),
+        },
+        OptionType::Enum(values) => match v {
+            Val::Str(s) if values.contains(&s.as_str()) => Ok(v.clone()),
+            Val::Str(s) => Err(format!(
+                "expected one of {}, found \"{s}\"{}",
+                list(values.iter().copied()),
+                did_you_mean(s, values.iter().copied())
+            )),
+            _ => mismatch(v),
+        },
+        OptionType::FloatArray => array(v, &|x| number(x, true)),
+        OptionType::IntArray => array(v, &|x| number(x, false)),
+        OptionType::StringArray => array(v, &|x| match x {
+            Val::Str(_) => Ok(x.clone()),
+            _ => Err(String::new()),
+        }),
+        OptionType::Table => match v {
+            Val::Table(_) => Ok(v.clone()),
+            _ => mismatch(v),
+        },
+    }
+}
+
+fn default_id(name: &str) -> &str {
+    name.rsplit('.').next().unwrap_or(name)
+}
+
+impl ParsedPipeline {
+    /// Check the pipeline against the registry. Every problem is reported, each at
+    /// its place in the file; nothing is created or run.
+    pub fn resolve(&self, registry: &Registry) -> Result<ResolvedPipeline, Diagnostics> {
+        let mut diags = Diagnostics::new();
+        let at = |span: Span, msg: String| Diagnostic::at(&self.file, &self.source, span, msg);
+
+        // Stage definitions; `None` for unknown names (reported once, then skipped).
+        let defs: Vec<Option<Arc<dyn Stage>>> = self
+            .stages
+            .iter()
+            .map(|s| {
+                let found = registry.get_arc(&s.run.value).cloned();
+                if found.is_none() {
+                    diags.push(
+                        at(
+                            s.run.span.clone(),
+                            format!(
+                                "unknown stage `{}`{}",
+                                s.run.value,
+                                did_you_mean(&s.run.value, registry.names())
+                            ),
+                        )
+                        .with_help(format!(
+                            "`cpmesh stages` lists the {} registered stages",
+                            registry.len()
+                        )),
+                    );
+                }
+                found
+            })
+            .collect();
+
+        let ids = self.assign_ids(&mut diags, &at);
+        let index_of: HashMap<&str, usize> = ids
+            .iter()
+            .enumerate()
+            .map(|(i, id)| (id.0.as_str(), i))
+            .collect();
+
+        let mut stages = Vec::new();
+        let mut input_files: Vec<InputFile> = Vec::new();
+        for (i, (ps, def)) in self.stages.iter().zip(&defs).enumerate() {
+            let Some(def) = def else { continue };
+            let (options, run_options) =
+                self.resolve_options(ps, def.as_ref(), &mut diags, &mut input_files, &at);
+            let inputs = self.resolve_inputs(
+                i,
+                ps,
+                def.as_ref(),
+                &defs,
+                &ids,
+                registry,
+                &index_of,
+                &mut diags,
+                &at,
+            );
+            stages.push(ResolvedStage {
+                index: i,
+                id: ids[i].clone(),
+                stage: def.clone(),
+                options,
+                run_options,
+                inputs,
+                dir: ps.dir.clone(),
+            });
+        }
+
+        diags.finish(ResolvedPipeline {
+            file: self.file.clone(),
+            source: self.source.clone(),
+            base_dir: self.base_dir.clone(),
+            project: self.project.clone(),
+            stages,
+            input_files,
+        })
+    }
+
+    /// Explicit ids first, then each unnamed stage gets its name's last segment,
+    /// suffixed `_2`, `_3`, ... until unique (so adding an explicit id elsewhere never
+    /// renames a stage silently).
+    fn assign_ids(
+        &self,
+        diags: &mut Diagnostics,
+        at: &impl Fn(Span, String) -> Diagnostic,
+    ) -> Vec<StageId> {
+        let mut taken: HashMap<String, usize> = HashMap::new();
+        for (i, s) in self.stages.iter().enumerate() {
+            if let Some(id) = &s.id {
+                if let Some(&first) = taken.get(&id.value) {
+                    diags.push(at(
+                        id.span.clone(),
+                        format!(
+                            "duplicate stage id `{}` (also used by stage {})",
+                            id.value,
+                            first + 1
+                        ),
+                    ));
+                } else {
+                    taken.insert(id.value.clone(), i);
+                }
+            }
+        }
+        self.stages
+            .iter()
+            .enumerate()
+            .map(|(i, s)| match &s.id {
+                Some(id) => StageId(id.value.clone()),
+                None => {
+                    let base = default_id(&s.run.value).to_string();
+                    let mut cand = base.clone();
+                    let mut n = 2;
+                    while taken.contains_key(&cand) {
+                        cand = format!("{base}_{n}");
+                        n += 1;
+                    }
+                    taken.insert(cand.clone(), i);
+                    StageId(cand)
+                }
+            })
+            .collect()
+    }
+
+    fn resolve_options(
+        &self,
+        ps: &ParsedStage,
+        def: &dyn Stage,
+        diags: &mut Diagnostics,
+        input_files: &mut Vec<InputFile>,
+        at: &impl Fn(Span, String) -> Diagnostic,
+    ) -> (Vec<(&'static str, toml::Value)>, toml::Table) {
+        let specs = def.options();
+        let before = diags.len();
+        for (k, _) in &ps.options.entries {
+            if !specs.iter().any(|o| o.name == k.name) {
+                diags.push(
+                    at(
+                        k.span.clone(),
+                        format!(
+                            "unknown option `{}` for stage `{}`{}",
+                            k.name,
+                            def.name(),
+                            did_you_mean(&k.name, specs.iter().map(|o| o.name))
+                        ),
+                    )
+                    .with_help(format!(
+                        "options of `{}`: {}",
+                        def.name(),
+                        list(specs.iter().map(|o| o.name))
+                    )),
+                );
+            }
+        }
+        let mut options = Vec::new();
+        let mut run_options = toml::Table::new();
+        let mut spans: HashMap<&str, Span> = HashMap::new();
+        for spec in specs {
+            let val = match ps.options.get(spec.name) {
+                Some(sv) => match check_option_value(spec, &sv.val) {
+                    Ok(v) => {
+                        spans.insert(spec.name, sv.span.clone());
+                        if spec.input_file
+                            && let Val::Str(p) = &v
+                        {
+                            let path = self.base_dir.join(p);
+                            if path.is_file() {
+                                if !input_files.iter().any(|f| f.path == path) {
+                                    input_files.push(InputFile {
+                                        name: p.clone(),
+                                        path: path.clone(),
+                                    });
+                                }
+                            } else {
+                                diags.push(
+                                    at(
+                                        sv.span.clone(),
+                                        format!(
+                                            "input file `{p}` for option `{}` not found (looked for {})",
+                                            spec.name,
+                                            path.display()
+                                        ),
+                                    )
+                                    .with_help("paths are relative to the config file's folder"),
+                                );
+                            }
+                        }
+                        Some(v)
+                    }
+                    Err(e) => {
+                        diags.push(at(
+                            sv.span.clone(),
+                            format!("option `{}` of stage `{}`: {e}", spec.name, def.name()),
+                        ));
+                        None
+                    }
+                },
+                None => match spec.default {
+                    OptionDefault::Value(text) => {
+                        match parse_value_text(text).and_then(|v| check_option_value(spec, &v)) {
+                            Ok(v) => Some(v),
+                            // The registry checked every default; keep going rather than panic.
+                            Err(e) => {
+                                diags.push(at(
+                                    ps.run.span.clone(),
+                                    format!("bad default for `{}`: {e}", spec.name),
+                                ));
+                                None
+                            }
+                        }
+                    }
+                    OptionDefault::Optional => None,
+                    OptionDefault::Required => {
+                        diags.push(
+                            at(
+                                ps.span.clone(),
+                                format!(
+                                    "missing required option `{}` ({}) for stage `{}`",
+                                    spec.name,
+                                    spec.ty,
+                                    def.name()
+                                ),
+                            )
+                            .with_help(format!(
+                                "add `{} = ...` under [stage.options]: {}",
+                                spec.name, spec.doc
+                            )),
+                        );
+                        None
+                    }
+                },
+            };
+            if let Some(v) = val {
+                let tv = v.to_toml();
+                let run_v = match (&spec.ty, &tv) {
+                    (OptionType::Path, toml::Value::String(p)) => {
+                        toml::Value::String(self.base_dir.join(p).to_string_lossy().into_owned())
+                    }
+                    _ => tv.clone(),
+                };
+                run_options.insert(spec.name.to_string(), run_v);
+                options.push((spec.name, tv));
+            }
+        }
+        // Cross-option checks only make sense when every option has its type.
+        if diags.len() == before {
+            let table: toml::Table = options
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.clone()))
+                .collect();
+            for issue in def.validate(&table) {
+                let span = issue
+                    .option
+                    .as_deref()
+                    .and_then(|o| spans.get(o).cloned())
+                    .unwrap_or_else(|| ps.run.span.clone());
+                let msg = match &issue.option {
+                    Some(o) => format!("option `{o}` of stage `{}`: {}", def.name(), issue.message),
+                    None => format!("stage `{}`: {}", def.name(), issue.message),
+                };
+                diags.push(at(span, msg));
+            }
+        }
+        (options, run_options)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn resolve_inputs(
+        &self,
+        i: usize,
+        ps: &ParsedStage,
+        def: &dyn Stage,
+        defs: &[Option<Arc<dyn Stage>>],
+        ids: &[StageId],
+        registry: &Registry,
+        index_of: &HashMap<&str, usize>,
+        diags: &mut Diagnostics,
+        at: &impl Fn(Span, String) -> Diagnostic,
+    ) -> Vec<(&'static str, Option<OutputRef>)> {
+        let slots = def.inputs();
+        let mut wired: HashMap<&'static str, Option<OutputRef>> = HashMap::new();
+        for (key, target) in &ps.inputs {
+            let Some(slot) = slots.iter().find(|s| s.name == key.name) else {
+                diags.push(
+                    at(
+                        key.span.clone(),
+                        format!(
+                            "unknown input `{}` for stage `{}`{}",
+                            key.name,
+                            def.name(),
+                            did_you_mean(&key.name, slots.iter().map(|s| s.name))
+                        ),
+                    )
+                    .with_help(format!(
+                        "inputs of `{}`: {}",
+                        def.name(),
+                        list(slots.iter().map(|s| s.name))
+                    )),
+                );
+                continue;
+            };
+            let (tid, tout) = match target.value.split_once('.') {
+                Some((a, b)) => (a, Some(b)),
+                None => (target.value.as_str(), None),
+            };
+            let Some(&j) = index_of.get(tid) else {
+                diags.push(
+                    at(
+                        target.span.clone(),
+                        format!(
+                            "input `{}` is wired to unknown stage id `{tid}`{}",
+                            slot.name,
+                            did_you_mean(tid, ids[..i].iter().map(|s| s.0.as_str()))
+                        ),
+                    )
+                    .with_help(format!(
+                        "earlier stages: {}",
+                        list(ids[..i].iter().map(|s| s.0.as_str()))
+                    )),
+                );
+                continue;
+            };
+            if j >= i {
+                diags.push(at(
+                    target.span.clone(),
+                    format!(
+                        "input `{}` is wired to stage `{tid}`, which {}; inputs can only come from earlier stages",
+                        slot.name,
+                        if j == i { "is this stage" } else { "comes later" }
+                    ),
+                ));
+                continue;
+            }
+            // Unknown stage at j was reported already; its outputs are unknown.
+            let Some(src) = &defs[j] else { continue };
+            let outs = src.outputs();
+            let chosen = match tout {
+                Some(o) => match outs.iter().find(|s| s.name == o) {
+                    None => {
+                        diags.push(
+                            at(
+                                target.span.clone(),
+                                format!(
+                                    "stage `{tid}` (`{}`) has no output `{o}`{}",
+                                    src.name(),
+                                    did_you_mean(o, outs.iter().map(|s| s.name))
+                                ),
+                            )
+                            .with_help(format!("its outputs: {}", describe_outputs(src.as_ref()))),
+                        );
+                        continue;
+                    }
+                    Some(out) if out.kind != slot.kind => {
+                        diags.push(at(
+                            target.span.clone(),
+                            format!(
+                                "input `{}` of stage `{}` expects {}, but `{tid}.{o}` is {}",
+                                slot.name,
+                                def.name(),
+                                slot.kind,
+                                out.kind
+                            ),
+                        ));
+                        continue;
+                    }
+                    Some(out) => out,
+                },
+                None => {
+                    let matching: Vec<_> = outs.iter().filter(|s| s.kind == slot.kind).collect();
+                    match matching.as_slice() {
+                        [one] => *one,
+                        [] => {
+                            diags.push(
+                                at(
+                                    target.span.clone(),
+                                    format!(
+                                        "input `{}` of stage `{}` expects {}, but stage `{tid}` (`{}`) produces no {}",
+                                        slot.name,
+                                        def.name(),
+                                        slot.kind,
+                                        src.name(),
+                                        slot.kind
+                                    ),
+                                )
+                                .with_help(format!("its outputs: {}", describe_outputs(src.as_ref()))),
+                            );
+                            continue;
+                        }
+                        many => {
+                            diags.push(at(
+                                target.span.clone(),
+                                format!(
+                                    "stage `{tid}` has several {} outputs ({}); write `{tid}.<output>`",
+                                    slot.kind,
+                                    list(many.iter().map(|s| s.name))
+                                ),
+                            ));
+                            continue;
+                        }
+                    }
+                }
+            };
+            wired.insert(
+                slot.name,
+                Some(OutputRef {
+                    stage: j,
+                    stage_id: ids[j].clone(),
+                    output: chosen.name,
+                }),
+            );
+        }
+
+        let mut result = Vec::new();
+        for slot in slots {
+            if let Some(w) = wired.remove(slot.name) {
+                result.push((slot.name, w));
+                continue;
+            }
+            if ps.inputs.iter().any(|(k, _)| k.name == slot.name) {
+                // Wired but wrong: already reported.
+                result.push((slot.name, None));
+                continue;
+            }
+            // Default: the most recent earlier output of the slot's kind.
+            let found = (0..i).rev().find_map(|j| {
+                let src = defs[j].as_ref()?;
+                let out = src.outputs().iter().find(|o| o.kind == slot.kind)?;
+                Some(OutputRef {
+                    stage: j,
+                    stage_id: ids[j].clone(),
+                    output: out.name,
+                })
+            });
+            if found.is_none() && slot.required {
+                let unknown_before = defs[..i].iter().any(|d| d.is_none());
+                if !unknown_before {
+                    diags.push(
+                        at(
+                            ps.span.clone(),
+                            format!(
+                                "stage `{}` needs input `{}` ({}), but no earlier stage produces {}",
+                                def.name(),
+                                slot.name,
+                                slot.kind,
+                                slot.kind
+                            ),
+                        )
+                        .with_help(format!(
+                            "add a stage producing {} before it{}",
+                            slot.kind,
+                            producers_hint(registry, slot.kind)
+                        )),
+                    );
+                }
+            }
+            result.push((slot.name, found));
+        }
+        result
+    }
+}
+
+fn describe_outputs(s: &dyn Stage) -> String {
+    let v: Vec<String> = s
+        .outputs()
+        .iter()
+        .map(|o| format!("`{}` ({})", o.name, o.kind))
+        .collect();
+    if v.is_empty() {
+        "(none)".into()
+    } else {
+        v.join(", ")
+    }
+}
+
+/// `, e.g. `a`, `b`` naming registered stages that produce `kind`.
+fn producers_hint(registry: &Registry, kind: ArtifactKind) -> String {
+    let names: Vec<&str> = registry
+        .names()
+        .filter(|n| {
+            registry
+                .get(n)
+                .is_some_and(|s| s.outputs().iter().any(|o| o.kind == kind))
+        })
+        .take(4)
+        .collect();
+    if names.is_empty() {
+        String::new()
+    } else {
+        format!(", e.g. {}", list(names))
+    }
+}

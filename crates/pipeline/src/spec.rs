@@ -1,0 +1,264 @@
+//! Stage definitions: the extension point every generator plugin implements.
+
+use std::fmt;
+
+use crate::context::{StageContext, StageError};
+
+/// What kind of artifact flows between stages. Resolve checks kinds of the wiring;
+/// the Rust type behind an artifact is checked when a stage reads it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ArtifactKind {
+    /// A triangle (or polygon) mesh before optimization.
+    Mesh,
+    /// A circle-packing mesh: positions, radii, incircles, contact points.
+    CpMesh,
+    /// Beam layouts with node axes.
+    Beams,
+    /// Planar panels.
+    Panels,
+    /// Curves (arc splines, circle patterns).
+    Curves,
+    /// Sphere packings.
+    Spheres,
+    /// Tables (node types, histograms, ...).
+    Tables,
+    /// Plots and figures.
+    Figures,
+    /// Laid-out cut sheets.
+    Sheets,
+    /// Flat fabrication parts with ids.
+    Parts,
+    /// A kind a plugin defines for itself; equal names are the same kind, so two
+    /// plugins can agree on one without touching this crate. Use lowercase
+    /// `snake_case` names (e.g. `Custom("quad_mesh")`).
+    Custom(&'static str),
+}
+
+impl ArtifactKind {
+    /// The kind's name as written in diagnostics, docs and the manifest.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ArtifactKind::Mesh => "mesh",
+            ArtifactKind::CpMesh => "cp_mesh",
+            ArtifactKind::Beams => "beams",
+            ArtifactKind::Panels => "panels",
+            ArtifactKind::Curves => "curves",
+            ArtifactKind::Spheres => "spheres",
+            ArtifactKind::Tables => "tables",
+            ArtifactKind::Figures => "figures",
+            ArtifactKind::Sheets => "sheets",
+            ArtifactKind::Parts => "parts",
+            ArtifactKind::Custom(s) => s,
+        }
+    }
+}
+
+impl fmt::Display for ArtifactKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The type of an option, as checked by resolve and printed by `cpmesh stages`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum OptionType {
+    Bool,
+    /// A 64-bit integer.
+    Int,
+    /// A float; integer literals are accepted (`height = 2` means 2.0).
+    Float,
+    String,
+    /// A file path, relative to the config file's folder. With
+    /// [`OptionSpec::input_file`] the file must exist at resolve time and is hashed
+    /// into the manifest.
+    Path,
+    /// One of the listed strings.
+    Enum(&'static [&'static str]),
+    /// An array of floats (integer literals accepted).
+    FloatArray,
+    IntArray,
+    StringArray,
+    /// Any TOML table, passed through unchecked (validate it in [`Stage::validate`]).
+    Table,
+}
+
+impl fmt::Display for OptionType {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            OptionType::Bool => f.write_str("bool"),
+            OptionType::Int => f.write_str("int"),
+            OptionType::Float => f.write_str("float"),
+            OptionType::String => f.write_str("string"),
+            OptionType::Path => f.write_str("path"),
+            OptionType::Enum(values) => write!(f, "enum[{}]", values.join(", ")),
+            OptionType::FloatArray => f.write_str("float-array"),
+            OptionType::IntArray => f.write_str("int-array"),
+            OptionType::StringArray => f.write_str("string-array"),
+            OptionType::Table => f.write_str("table"),
+        }
+    }
+}
+
+/// What happens when an option is not written in the config.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum OptionDefault {
+    /// The config must set it.
+    Required,
+    /// Left out of the options table (deserialize it as `Option<T>`).
+    Optional,
+    /// This value, written as TOML text (`"1e-12"`, `"\"bp\""`, `"[0.0, 1.0]"`); checked
+    /// against the type when the stage is registered.
+    Value(&'static str),
+}
+
+/// One option of a stage: the single definition used for validation, defaults and docs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OptionSpec {
+    pub name: &'static str,
+    pub ty: OptionType,
+    pub default: OptionDefault,
+    /// One line of documentation.
+    pub doc: &'static str,
+    /// The option names an input file (type [`OptionType::Path`]) that must exist.
+    pub input_file: bool,
+    /// Inclusive bounds for `Int`, `Float` and their arrays.
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+}
+
+impl OptionSpec {
+    /// A required option of type `ty`; chain `.default(..)` or `.optional()`.
+    pub const fn new(name: &'static str, ty: OptionType, doc: &'static str) -> Self {
+        OptionSpec {
+            name,
+            ty,
+            default: OptionDefault::Required,
+            doc,
+            input_file: false,
+            min: None,
+            max: None,
+        }
+    }
+    pub const fn bool(name: &'static str, doc: &'static str) -> Self {
+        Self::new(name, OptionType::Bool, doc)
+    }
+    pub const fn int(name: &'static str, doc: &'static str) -> Self {
+        Self::new(name, OptionType::Int, doc)
+    }
+    pub const fn float(name: &'static str, doc: &'static str) -> Self {
+        Self::new(name, OptionType::Float, doc)
+    }
+    pub const fn string(name: &'static str, doc: &'static str) -> Self {
+        Self::new(name, OptionType::String, doc)
+    }
+    pub const fn path(name: &'static str, doc: &'static str) -> Self {
+        Self::new(name, OptionType::Path, doc)
+    }
+    /// A path to an input file that must exist; hashed into the manifest.
+    pub const fn input_file(name: &'static str, doc: &'static str) -> Self {
+        let mut s = Self::new(name, OptionType::Path, doc);
+        s.input_file = true;
+        s
+    }
+    pub const fn one_of(
+        name: &'static str,
+        values: &'static [&'static str],
+        doc: &'static str,
+    ) -> Self {
+        Self::new(name, OptionType::Enum(values), doc)
+    }
+    pub const fn float_array(name: &'static str, doc: &'static str) -> Self {
+        Self::new(name, OptionType::FloatArray, doc)
+    }
+    /// Default value as TOML text, e.g. `"1e-12"` or `"\"bp\""`.
+    pub const fn default(mut self, toml: &'static str) -> Self {
+        self.default = OptionDefault::Value(toml);
+        self
+    }
+    /// Not required and no default: absent from the options table when not set.
+    pub const fn optional(mut self) -> Self {
+        self.default = OptionDefault::Optional;
+        self
+    }
+    /// Inclusive lower bound (numbers and number arrays).
+    pub const fn min(mut self, min: f64) -> Self {
+        self.min = Some(min);
+        self
+    }
+    /// Inclusive upper bound (numbers and number arrays).
+    pub const fn max(mut self, max: f64) -> Self {
+        self.max = Some(max);
+        self
+    }
+}
+
+/// An input or output slot of a stage.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SlotSpec {
+    pub name: &'static str,
+    pub kind: ArtifactKind,
+    /// Inputs: the pipeline must wire it. Outputs: the stage must set it.
+    pub required: bool,
+    pub doc: &'static str,
+}
+
+impl SlotSpec {
+    pub const fn required(name: &'static str, kind: ArtifactKind, doc: &'static str) -> Self {
+        SlotSpec {
+            name,
+            kind,
+            required: true,
+            doc,
+        }
+    }
+    pub const fn optional(name: &'static str, kind: ArtifactKind, doc: &'static str) -> Self {
+        SlotSpec {
+            name,
+            kind,
+            required: false,
+            doc,
+        }
+    }
+}
+
+/// A problem with a stage's options found by [`Stage::validate`] at resolve time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OptionIssue {
+    /// The option it is about (its value is underlined); `None` points at the stage.
+    pub option: Option<String>,
+    pub message: String,
+}
+
+impl OptionIssue {
+    pub fn new(option: impl Into<String>, message: impl Into<String>) -> Self {
+        OptionIssue {
+            option: Some(option.into()),
+            message: message.into(),
+        }
+    }
+}
+
+/// A named unit of a pipeline. Implement this in a plugin crate and add it to the
+/// registry from the plugin's `pub fn register(r: &mut Registry)`.
+///
+/// Everything except `run` is a static description: resolve validates configs
+/// against it and `cpmesh stages` prints it, so docs and checks never disagree.
+pub trait Stage: Send + Sync {
+    /// Registered name, `group.verb` style: `"cp.optimize"`.
+    fn name(&self) -> &'static str;
+    /// One-line documentation.
+    fn summary(&self) -> &'static str;
+    /// The options, in the order they are documented and written to the manifest.
+    fn options(&self) -> &'static [OptionSpec];
+    fn inputs(&self) -> &'static [SlotSpec];
+    fn outputs(&self) -> &'static [SlotSpec];
+    /// Cross-option checks at resolve time (e.g. `min < max`), run after every option
+    /// has been type-checked and defaults are filled in. Report every problem found.
+    fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
+        let _ = options;
+        Vec::new()
+    }
+    /// Do the work: read options and inputs from `ctx`, set every required output,
+    /// write files through `ctx.write_file`.
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError>;
+}
