@@ -1,0 +1,136 @@
+//! The crate's error type.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong while building, validating, reading or writing a mesh.
+///
+/// Element errors name the element (face id, vertex id, edge as its two vertex ids; all
+/// 0-based). Errors that come from a file are wrapped in [`MeshError::File`], whose
+/// `Display` starts with `path:line:` so editors and terminals can jump to the spot.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum MeshError {
+    /// An error tied to a file; `line` is 1-based and absent for binary data.
+    #[error("{}{}: {source}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    File {
+        path: PathBuf,
+        line: Option<usize>,
+        #[source]
+        source: Box<MeshError>,
+    },
+    /// The OS refused a read or write.
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+    /// A file's contents are not what its format requires.
+    #[error("expected {expected}, found {found}")]
+    Parse { expected: String, found: String },
+    /// The file name does not tell which format to use.
+    #[error(
+        "cannot tell the mesh format from the file name {name:?}: expected an extension \
+         .obj, .off, .ply or .stl (each optionally followed by .gz)"
+    )]
+    UnknownFormat { name: String },
+    /// A face refers to a vertex that does not exist.
+    #[error("face {face} refers to vertex {vertex} but there are {n_vertices} vertices")]
+    IndexOutOfRange {
+        face: usize,
+        vertex: i64,
+        n_vertices: usize,
+    },
+    /// A vertex coordinate is NaN or infinite.
+    #[error("vertex {vertex} has a non-finite coordinate ({x}, {y}, {z}); expected finite numbers")]
+    NonFinite {
+        vertex: usize,
+        x: f64,
+        y: f64,
+        z: f64,
+    },
+    /// A face has fewer than 3 vertices.
+    #[error("face {face} has {n} vertices; expected at least 3")]
+    TooFewVertices { face: usize, n: usize },
+    /// A face lists the same vertex twice, so it has a zero-length edge.
+    #[error("face {face} uses vertex {vertex} more than once; expected distinct vertices")]
+    RepeatedVertex { face: usize, vertex: u32 },
+    /// A face has (numerically) zero area.
+    #[error(
+        "face {face} is degenerate: area {area:e} <= 1e-14 * (longest edge {longest_edge:e})^2; \
+         expected a face with non-zero area"
+    )]
+    DegenerateFace {
+        face: usize,
+        area: f64,
+        longest_edge: f64,
+    },
+    /// More than two faces share an edge.
+    #[error(
+        "non-manifold edge ({}, {}): shared by {} faces ({}); expected at most 2",
+        v[0], v[1], faces.len(), join(faces)
+    )]
+    NonManifoldEdge { v: [u32; 2], faces: Vec<u32> },
+    /// The faces around a vertex form more than one fan (e.g. two cones touching at a tip).
+    #[error(
+        "non-manifold vertex {vertex}: its {n_faces} faces form {fans} separate fans; expected one"
+    )]
+    NonManifoldVertex {
+        vertex: u32,
+        n_faces: usize,
+        fans: usize,
+    },
+    /// Two faces traverse their shared edge in the same direction.
+    #[error(
+        "inconsistent orientation: faces {} and {} both traverse edge {} -> {}; expected \
+         opposite directions (flip one of the faces)",
+        faces[0], faces[1], v[0], v[1]
+    )]
+    InconsistentOrientation { v: [u32; 2], faces: [u32; 2] },
+    /// A triangle mesh was required but a face is a polygon with more sides.
+    #[error(
+        "face {face} has {n} vertices; expected a triangle (use PolyMesh::triangulate_fan to \
+         split polygons)"
+    )]
+    NotTriangle { face: usize, n: usize },
+    /// A mesh with more vertices than a `u32` index can address.
+    #[error("mesh has {n} vertices; at most {} are supported", u32::MAX)]
+    TooManyVertices { n: usize },
+}
+
+fn join(ids: &[u32]) -> String {
+    ids.iter()
+        .map(|i| i.to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+impl MeshError {
+    pub(crate) fn parse(expected: impl Into<String>, found: impl Into<String>) -> MeshError {
+        MeshError::Parse {
+            expected: expected.into(),
+            found: found.into(),
+        }
+    }
+
+    /// Wraps `self` with a file path and optional line.
+    pub(crate) fn in_file(self, path: impl Into<PathBuf>, line: Option<usize>) -> MeshError {
+        MeshError::File {
+            path: path.into(),
+            line,
+            source: Box::new(self),
+        }
+    }
+
+    /// The innermost error, looking through [`MeshError::File`] wrappers.
+    pub fn kind(&self) -> &MeshError {
+        match self {
+            MeshError::File { source, .. } => source.kind(),
+            e => e,
+        }
+    }
+
+    /// The 1-based line in the file, if the error came from a text file.
+    pub fn line(&self) -> Option<usize> {
+        match self {
+            MeshError::File { line, .. } => *line,
+            _ => None,
+        }
+    }
+}

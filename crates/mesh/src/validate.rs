@@ -1,0 +1,189 @@
+//! Mesh validation: the checks every mesh entering the pipeline must pass.
+
+use crate::topology::{Faces, Loc, build_core};
+use crate::{MeshError, PolyMesh};
+use glam::DVec3;
+
+/// A face whose area is at most this times its longest edge squared counts as degenerate.
+///
+/// Relative, so the test is independent of units and scale. `2 * area / longest` is the
+/// face's smallest height, so this bound says "height below ~2e-14 of the size": that is
+/// within a few hundred ulps (f64 epsilon is 2.2e-16) of rounding noise of the
+/// coordinates themselves, where the face normal (and any circle packing quantity built on
+/// it) is numerically undefined. Thin but genuine slivers (height 1e-10 of the size) pass.
+pub const DEGENERATE_AREA_TOLERANCE: f64 = 1e-14;
+
+/// Vector area (half the Newell normal) of a planar or non-planar polygon.
+pub(crate) fn vector_area(positions: &[DVec3], face: &[u32]) -> DVec3 {
+    // Newell's formula around the first vertex: exact for triangles and stable for
+    // polygons because it works with differences, not absolute coordinates.
+    let p0 = positions[face[0] as usize];
+    let mut n = DVec3::ZERO;
+    for k in 1..face.len() - 1 {
+        let a = positions[face[k] as usize] - p0;
+        let b = positions[face[k + 1] as usize] - p0;
+        n += a.cross(b);
+    }
+    0.5 * n
+}
+
+/// Checks a polygon mesh and returns warnings for things that are not fatal.
+///
+/// Errors, in this order: vertex count beyond `u32`, non-finite coordinate, face with
+/// fewer than 3 vertices, index out of range, repeated vertex within a face, degenerate
+/// (zero-area) face, non-manifold edge, inconsistent orientation, non-manifold vertex.
+/// Warnings: unreferenced vertices (which [`drop_unreferenced`] removes, and
+/// [`crate::read_mesh`] removes automatically).
+pub fn validate(mesh: &PolyMesh) -> Result<Vec<String>, MeshError> {
+    validate_located(mesh).map_err(|(e, _)| e)
+}
+
+pub(crate) fn validate_located(mesh: &PolyMesh) -> Result<Vec<String>, (MeshError, Loc)> {
+    let n = mesh.positions.len();
+    if n > u32::MAX as usize {
+        return Err((MeshError::TooManyVertices { n }, Loc::Vertex(0)));
+    }
+    for (v, p) in mesh.positions.iter().enumerate() {
+        if !p.is_finite() {
+            return Err((
+                MeshError::NonFinite {
+                    vertex: v,
+                    x: p.x,
+                    y: p.y,
+                    z: p.z,
+                },
+                Loc::Vertex(v),
+            ));
+        }
+    }
+    let mut offsets = Vec::with_capacity(mesh.faces.len() + 1);
+    let mut corners = Vec::new();
+    offsets.push(0);
+    for f in &mesh.faces {
+        corners.extend_from_slice(f);
+        offsets.push(corners.len());
+    }
+    // Index, size and repetition checks come from the connectivity pass; geometry needs
+    // valid indices, so run the cheap per-face part of it first.
+    for (fi, face) in mesh.faces.iter().enumerate() {
+        if face.len() < 3 {
+            return Err((
+                MeshError::TooFewVertices {
+                    face: fi,
+                    n: face.len(),
+                },
+                Loc::Face(fi),
+            ));
+        }
+        for (k, &v) in face.iter().enumerate() {
+            if v as usize >= n {
+                return Err((
+                    MeshError::IndexOutOfRange {
+                        face: fi,
+                        vertex: v as i64,
+                        n_vertices: n,
+                    },
+                    Loc::Face(fi),
+                ));
+            }
+            if face[..k].contains(&v) {
+                return Err((
+                    MeshError::RepeatedVertex {
+                        face: fi,
+                        vertex: v,
+                    },
+                    Loc::Face(fi),
+                ));
+            }
+        }
+        let area = vector_area(&mesh.positions, face).length();
+        let longest = (0..face.len())
+            .map(|k| {
+                let a = mesh.positions[face[k] as usize];
+                let b = mesh.positions[face[(k + 1) % face.len()] as usize];
+                a.distance(b)
+            })
+            .fold(0.0, f64::max);
+        if area <= DEGENERATE_AREA_TOLERANCE * longest * longest {
+            return Err((
+                MeshError::DegenerateFace {
+                    face: fi,
+                    area,
+                    longest_edge: longest,
+                },
+                Loc::Face(fi),
+            ));
+        }
+    }
+    build_core(
+        n,
+        Faces {
+            corners: &corners,
+            offsets: Some(&offsets),
+        },
+    )?;
+
+    let mut warnings = Vec::new();
+    let unref = unreferenced(mesh);
+    if !unref.is_empty() {
+        warnings.push(unreferenced_warning(&unref, false));
+    }
+    Ok(warnings)
+}
+
+fn unreferenced(mesh: &PolyMesh) -> Vec<u32> {
+    let mut used = vec![false; mesh.positions.len()];
+    for f in &mesh.faces {
+        for &v in f {
+            if let Some(u) = used.get_mut(v as usize) {
+                *u = true;
+            }
+        }
+    }
+    (0..mesh.positions.len() as u32)
+        .filter(|&v| !used[v as usize])
+        .collect()
+}
+
+pub(crate) fn unreferenced_warning(ids: &[u32], dropped: bool) -> String {
+    const SHOWN: usize = 8;
+    let first: Vec<String> = ids.iter().take(SHOWN).map(|v| v.to_string()).collect();
+    format!(
+        "{} unreferenced vertices (used by no face){}: {}{}",
+        ids.len(),
+        if dropped {
+            " dropped"
+        } else {
+            ", to be dropped"
+        },
+        first.join(", "),
+        if ids.len() > SHOWN { ", ..." } else { "" }
+    )
+}
+
+/// Removes vertices used by no face, renumbering faces; returns the original indices of
+/// the removed vertices (ascending).
+pub fn drop_unreferenced(mesh: &mut PolyMesh) -> Vec<u32> {
+    let dropped = unreferenced(mesh);
+    if dropped.is_empty() {
+        return dropped;
+    }
+    let mut new_id = vec![u32::MAX; mesh.positions.len()];
+    let mut kept = Vec::with_capacity(mesh.positions.len() - dropped.len());
+    let mut d = dropped.iter().peekable();
+    for (v, p) in mesh.positions.iter().enumerate() {
+        if d.peek() == Some(&&(v as u32)) {
+            d.next();
+        } else {
+            new_id[v] = kept.len() as u32;
+            kept.push(*p);
+        }
+    }
+    mesh.positions = kept;
+    for f in &mut mesh.faces {
+        for v in f.iter_mut() {
+            *v = new_id[*v as usize];
+        }
+    }
+    dropped
+}
