@@ -159,20 +159,32 @@ impl IntoIterator for Diagnostics {
     }
 }
 
-/// Levenshtein distance over characters.
+/// Edit distance over characters counting an adjacent swap as one edit
+/// (optimal string alignment): `scael` is one typo away from `scale`.
 pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.chars().collect();
     let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    let mut cur = vec![0; b.len() + 1];
-    for (i, ca) in a.chars().enumerate() {
-        cur[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
-            let sub = prev[j] + usize::from(ca != cb);
-            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
-        }
-        std::mem::swap(&mut prev, &mut cur);
+    let w = b.len() + 1;
+    let mut d = vec![0usize; (a.len() + 1) * w];
+    for i in 0..=a.len() {
+        d[i * w] = i;
     }
-    prev[b.len()]
+    for j in 0..=b.len() {
+        d[j] = j;
+    }
+    for i in 1..=a.len() {
+        for j in 1..=b.len() {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            let mut v = (d[(i - 1) * w + j] + 1)
+                .min(d[i * w + j - 1] + 1)
+                .min(d[(i - 1) * w + j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                v = v.min(d[(i - 2) * w + j - 2] + 1);
+            }
+            d[i * w + j] = v;
+        }
+    }
+    d[a.len() * w + b.len()]
 }
 
 /// The closest candidate, if it is close enough to be a plausible typo.
@@ -217,5 +229,34 @@ pub(crate) fn list<'a>(items: impl IntoIterator<Item = &'a str>) -> String {
         "(none)".into()
     } else {
         v.join(", ")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn distances() {
+        assert_eq!(edit_distance("scael", "scale"), 1);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(edit_distance("", "abc"), 3);
+        assert_eq!(
+            suggest("tolerence", ["tolerance", "height"]),
+            Some("tolerance")
+        );
+        assert_eq!(suggest("xyz", ["tolerance", "height"]), None);
+        assert_eq!(suggest("MM", ["mm", "cm"]), Some("mm"));
+    }
+
+    #[test]
+    fn line_and_column_count_characters() {
+        let src = "a = 1\nµ = \"x\"\n";
+        let d = Diagnostic::at("f", src, 11..14, "m");
+        assert_eq!((d.line, d.column), (2, 5));
+        assert!(
+            d.to_string().contains("2 | µ = \"x\"\n  |     ^^^\n"),
+            "{d}"
+        );
     }
 }

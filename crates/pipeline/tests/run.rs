@@ -54,7 +54,7 @@ fn two_stage_pipeline_writes_manifest_with_metrics_and_hashes() {
     );
 
     let csv = std::fs::read_to_string(out.join("double.csv")).unwrap();
-    assert_eq!(csv, "i,value_mm\n0,0\n1,1\n2,2\n3,3\n");
+    assert_eq!(csv, "i,value_cm\n0,0\n1,1\n2,2\n3,3\n");
 
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();

@@ -143,9 +143,10 @@ impl Stage for Double {
         S
     }
     fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
-        match options.get("factor").and_then(|v| v.as_float()) {
-            Some(f) if f == 0.0 => vec![OptionIssue::new("factor", "must not be zero")],
-            _ => Vec::new(),
+        if options.get("factor").and_then(|v| v.as_float()) == Some(0.0) {
+            vec![OptionIssue::new("factor", "must not be zero")]
+        } else {
+            Vec::new()
         }
     }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
@@ -164,8 +165,9 @@ impl Stage for Double {
         for i in 0..total {
             ctx.progress(i + 1, total, "numbers");
         }
+        let units = ctx.units().to_string();
         ctx.write_file("double.csv", |w| {
-            writeln!(w, "i,value_{}", "mm")?;
+            writeln!(w, "i,value_{units}")?;
             for (i, x) in v.iter().enumerate() {
                 writeln!(w, "{i},{x}")?;
             }
