@@ -46,12 +46,6 @@ impl Faces<'_> {
             None => 3 * f..3 * f + 3,
         }
     }
-    fn face_of(&self, c: usize) -> usize {
-        match self.offsets {
-            Some(o) => o.partition_point(|&x| x <= c) - 1,
-            None => c / 3,
-        }
-    }
 }
 
 /// The connectivity shared by [`Topology`] and polygon validation.
@@ -110,34 +104,57 @@ pub(crate) fn build_core(n_vertices: usize, faces: Faces<'_>) -> Result<Core, (M
         }
     }
 
-    let next = |c: usize| -> usize {
-        let r = faces.range(faces.face_of(c));
-        if c + 1 < r.end { c + 1 } else { r.start }
-    };
-    let prev = |c: usize| -> usize {
-        let r = faces.range(faces.face_of(c));
-        if c > r.start { c - 1 } else { r.end - 1 }
-    };
     let corners = faces.corners;
     let nc = corners.len();
+    // Per-corner face, next and previous corner, computed once (polygons would otherwise
+    // need a binary search over the offsets for every lookup).
+    let mut corner_face = vec![0u32; nc];
+    let mut next_c = vec![0u32; nc];
+    let mut prev_c = vec![0u32; nc];
+    for f in 0..nf {
+        let r = faces.range(f);
+        for c in r.clone() {
+            corner_face[c] = f as u32;
+            next_c[c] = if c + 1 < r.end { c + 1 } else { r.start } as u32;
+            prev_c[c] = if c > r.start { c - 1 } else { r.end - 1 } as u32;
+        }
+    }
+    let next = |c: usize| next_c[c] as usize;
+    let face_of = |c: usize| corner_face[c] as usize;
 
-    // Half-edge c: corners[c] -> corners[next(c)], keyed by its undirected vertex pair.
-    let mut keys: Vec<(u64, u32)> = (0..nc)
-        .map(|c| {
-            let a = corners[c];
-            let b = corners[next(c)];
-            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-            (((lo as u64) << 32) | hi as u64, c as u32)
-        })
-        .collect();
-    keys.sort_unstable();
+    // Half-edge c: corners[c] -> corners[next(c)], keyed by its undirected vertex pair
+    // (lo, hi). Bucketed by lo with a counting sort, then each small bucket sorted by
+    // (hi, c): linear time overall, and edge ids come out in (lo, hi) order.
+    let mut bucket_off = vec![0usize; n_vertices + 1];
+    for c in 0..nc {
+        let (a, b) = (corners[c], corners[next(c)]);
+        bucket_off[a.min(b) as usize + 1] += 1;
+    }
+    for v in 0..n_vertices {
+        bucket_off[v + 1] += bucket_off[v];
+    }
+    let mut fill = bucket_off.clone();
+    let mut keys: Vec<(u32, u32)> = vec![(0, 0); nc]; // (hi, c), grouped by lo
+    let mut key_lo: Vec<u32> = vec![0; nc];
+    for c in 0..nc {
+        let (a, b) = (corners[c], corners[next(c)]);
+        let lo = a.min(b) as usize;
+        keys[fill[lo]] = (a.max(b), c as u32);
+        fill[lo] += 1;
+    }
+    for v in 0..n_vertices {
+        let bucket = &mut keys[bucket_off[v]..bucket_off[v + 1]];
+        bucket.sort_unstable();
+        key_lo[bucket_off[v]..bucket_off[v + 1]].fill(v as u32);
+    }
+    drop(fill);
 
     let mut edges = Vec::with_capacity(nc / 2 + 1);
     let mut corner_edge = vec![0u32; nc];
     let mut i = 0;
     while i < keys.len() {
         let mut j = i + 1;
-        while j < keys.len() && keys[j].0 == keys[i].0 {
+        while j < keys.len() && keys[j].0 == keys[i].0 && key_lo[j] == key_lo[i] {
             j += 1;
         }
         let group = &keys[i..j];
@@ -145,7 +162,7 @@ pub(crate) fn build_core(n_vertices: usize, faces: Faces<'_>) -> Result<Core, (M
         let c0 = group[0].1 as usize;
         match group.len() {
             1 => {
-                let f0 = faces.face_of(c0) as u32;
+                let f0 = face_of(c0) as u32;
                 edges.push(Edge {
                     v: [corners[c0], corners[next(c0)]],
                     faces: [Some(f0), None],
@@ -154,7 +171,7 @@ pub(crate) fn build_core(n_vertices: usize, faces: Faces<'_>) -> Result<Core, (M
             }
             2 => {
                 let c1 = group[1].1 as usize;
-                let (f0, f1) = (faces.face_of(c0) as u32, faces.face_of(c1) as u32);
+                let (f0, f1) = (face_of(c0) as u32, face_of(c1) as u32);
                 if corners[c0] == corners[c1] {
                     let v = [corners[c0], corners[next(c0)]];
                     return Err((
@@ -163,26 +180,24 @@ pub(crate) fn build_core(n_vertices: usize, faces: Faces<'_>) -> Result<Core, (M
                     ));
                 }
                 // Interior edges run from the lower vertex id; faces[0] holds that half-edge.
-                let (ca, cb, fa, fb) = if corners[c0] < corners[c1] {
-                    (c0, c1, f0, f1)
+                let (ca, fa, fb) = if corners[c0] < corners[c1] {
+                    (c0, f0, f1)
                 } else {
-                    (c1, c0, f1, f0)
+                    (c1, f1, f0)
                 };
                 edges.push(Edge {
                     v: [corners[ca], corners[next(ca)]],
                     faces: [Some(fa), Some(fb)],
                     opposite: [None, None],
                 });
-                let _ = cb;
             }
             _ => {
                 let mut fs: Vec<u32> = group
                     .iter()
-                    .map(|&(_, c)| faces.face_of(c as usize) as u32)
+                    .map(|&(_, c)| face_of(c as usize) as u32)
                     .collect();
                 fs.sort_unstable();
-                let lo = (keys[i].0 >> 32) as u32;
-                let hi = keys[i].0 as u32;
+                let (lo, hi) = (key_lo[i], keys[i].0);
                 return Err((
                     MeshError::NonManifoldEdge {
                         v: [lo, hi],
@@ -222,75 +237,100 @@ pub(crate) fn build_core(n_vertices: usize, faces: Faces<'_>) -> Result<Core, (M
     face_off.push(0);
     // Per corner at v: rotating counter-clockwise, the face (v, x, ..., y) sweeps from
     // neighbour x = next to neighbour y = prev; the next face around v starts at y.
+    // x values are unique at v (a repeated x would be two half-edges v->x, which the edge
+    // pass rejected), so "the pair starting at y" is well defined: `succ`.
+    const NONE: u32 = u32::MAX;
     let mut pairs: Vec<(u32, u32, u32)> = Vec::new(); // (x, y, face)
-    let mut by_x: Vec<(u32, usize)> = Vec::new();
+    let mut succ: Vec<u32> = Vec::new();
+    let mut has_pred: Vec<bool> = Vec::new();
     let mut visited: Vec<bool> = Vec::new();
+    let mut by_x: Vec<(u32, u32)> = Vec::new();
     for v in 0..n_vertices {
         pairs.clear();
         for &c in &vc[vc_off[v]..vc_off[v + 1]] {
             let c = c as usize;
-            pairs.push((corners[next(c)], corners[prev(c)], faces.face_of(c) as u32));
+            pairs.push((
+                corners[next(c)],
+                corners[prev_c[c] as usize],
+                face_of(c) as u32,
+            ));
         }
-        by_x.clear();
-        by_x.extend(pairs.iter().enumerate().map(|(i, p)| (p.0, i)));
-        by_x.sort_unstable();
-        let find_x = |x: u32| -> Option<usize> {
-            by_x.binary_search_by_key(&x, |e| e.0)
-                .ok()
-                .map(|k| by_x[k].1)
-        };
-        // x values are unique here: a repeated x would be two half-edges v->x, which the
-        // edge pass above already rejected.
-        let has_pred: Vec<bool> = {
-            let mut hp = vec![false; pairs.len()];
-            for p in &pairs {
-                if let Some(j) = find_x(p.1) {
-                    hp[j] = true;
+        let k = pairs.len();
+        if k > 0 {
+            succ.clear();
+            if k <= 32 {
+                // Typical valences: a quadratic scan beats sorting.
+                succ.extend(pairs.iter().map(|p| {
+                    pairs
+                        .iter()
+                        .position(|q| q.0 == p.1)
+                        .map_or(NONE, |j| j as u32)
+                }));
+            } else {
+                by_x.clear();
+                by_x.extend(pairs.iter().enumerate().map(|(i, p)| (p.0, i as u32)));
+                by_x.sort_unstable();
+                succ.extend(pairs.iter().map(|p| {
+                    by_x.binary_search_by_key(&p.1, |e| e.0)
+                        .map_or(NONE, |j| by_x[j].1)
+                }));
+            }
+            has_pred.clear();
+            has_pred.resize(k, false);
+            for &s in &succ {
+                if s != NONE {
+                    has_pred[s as usize] = true;
                 }
             }
-            hp
-        };
-        visited.clear();
-        visited.resize(pairs.len(), false);
-        let walk =
-            |start: usize, visited: &mut Vec<bool>, out: Option<(&mut Vec<u32>, &mut Vec<u32>)>| {
-                let mut out = out;
+            visited.clear();
+            visited.resize(k, false);
+            // Walks one fan; returns whether it is open (ends at a boundary edge).
+            let walk = |start: usize,
+                        record: bool,
+                        visited: &mut [bool],
+                        ring_v: &mut Vec<u32>,
+                        ring_f: &mut Vec<u32>| {
                 let mut cur = start;
                 loop {
                     visited[cur] = true;
-                    if let Some((rv, rf)) = out.as_mut() {
-                        rv.push(pairs[cur].0);
-                        rf.push(pairs[cur].2);
+                    if record {
+                        ring_v.push(pairs[cur].0);
+                        ring_f.push(pairs[cur].2);
                     }
-                    match find_x(pairs[cur].1) {
-                        Some(j) if j == start => return false,
-                        Some(j) => cur = j,
-                        None => {
-                            if let Some((rv, _)) = out.as_mut() {
-                                rv.push(pairs[cur].1);
-                            }
-                            return true;
+                    let s = succ[cur];
+                    if s == NONE {
+                        if record {
+                            ring_v.push(pairs[cur].1);
                         }
+                        return true;
                     }
+                    if s as usize == start {
+                        return false;
+                    }
+                    cur = s as usize;
                 }
             };
-        if !pairs.is_empty() {
             let start = has_pred.iter().position(|&h| !h).unwrap_or(0);
-            boundary[v] = walk(start, &mut visited, Some((&mut ring_v, &mut ring_f)));
+            boundary[v] = walk(start, true, &mut visited, &mut ring_v, &mut ring_f);
             let mut fans = 1;
-            while let Some(s) = (0..pairs.len())
-                .filter(|&k| !visited[k])
-                .find(|&k| !has_pred[k])
-                .or_else(|| visited.iter().position(|&b| !b))
-            {
-                walk(s, &mut visited, None);
+            let mut scan = 0;
+            while scan < k {
+                if visited[scan] {
+                    scan += 1;
+                    continue;
+                }
+                // Open fans first from their start so each counts once; cycles from anywhere.
+                let s = (scan..k)
+                    .find(|&i| !visited[i] && !has_pred[i])
+                    .unwrap_or(scan);
+                walk(s, false, &mut visited, &mut ring_v, &mut ring_f);
                 fans += 1;
             }
             if fans > 1 {
                 return Err((
                     MeshError::NonManifoldVertex {
                         vertex: v as u32,
-                        n_faces: pairs.len(),
+                        n_faces: k,
                         fans,
                     },
                     Loc::Vertex(v),

@@ -211,7 +211,9 @@ pub fn write_mesh_with(
     write_mesh_with_encoding(path, mesh, format, encoding)
 }
 
-/// [`write_mesh`] with an explicit format and encoding; gzip if the name ends in `.gz`.
+/// [`write_mesh`] with an explicit format and encoding; gzip if the name ends in `.gz`
+/// (fastest compression level: meshes are written often and level 6 is ~5x slower for
+/// files only ~25% smaller).
 pub fn write_mesh_with_encoding(
     path: &Path,
     mesh: &PolyMesh,
@@ -224,8 +226,14 @@ pub fn write_mesh_with_encoding(
         .is_some_and(|n| n.to_string_lossy().to_lowercase().ends_with(".gz"));
     crate::atomic::write_atomic(path, |w| {
         if gz {
-            let mut enc = flate2::write::GzEncoder::new(w, flate2::Compression::default());
-            write_body(&mut enc, mesh, format, encoding)?;
+            let mut enc = flate2::write::GzEncoder::new(w, flate2::Compression::fast());
+            {
+                // The writers emit line-sized pieces; the encoder re-initialises a 32 KiB
+                // buffer per call, so feed it in large blocks.
+                let mut buf = std::io::BufWriter::with_capacity(1 << 16, &mut enc);
+                write_body(&mut buf, mesh, format, encoding)?;
+                buf.flush()?;
+            }
             enc.finish()?;
             Ok(())
         } else {
