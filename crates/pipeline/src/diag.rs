@@ -127,15 +127,20 @@ impl Diagnostics {
         self.items.is_empty()
     }
 
-    pub(crate) fn finish<T>(mut self, ok: T) -> Result<T, Diagnostics> {
+    /// `Ok(ok)` when nothing was found, else every diagnostic in source order.
+    pub(crate) fn finish<T>(self, ok: T) -> Result<T, Diagnostics> {
         if self.items.is_empty() {
             Ok(ok)
         } else {
-            // Stable sort: diagnostics at the same place keep the order they were found in.
-            self.items
-                .sort_by_key(|d| d.span.as_ref().map_or(0, |s| s.start));
-            Err(self)
+            self.into_err()
         }
+    }
+
+    pub(crate) fn into_err<T>(mut self) -> Result<T, Diagnostics> {
+        // Stable sort: diagnostics at the same place keep the order they were found in.
+        self.items
+            .sort_by_key(|d| d.span.as_ref().map_or(0, |s| s.start));
+        Err(self)
     }
 }
 

@@ -58,6 +58,9 @@ pub struct ParsedPipeline {
     pub(crate) base_dir: PathBuf,
     pub(crate) project: ProjectConfig,
     pub(crate) stages: Vec<ParsedStage>,
+    /// Structural problems found while parsing; reported by `resolve` together with
+    /// its own, so one check shows every mistake in the file.
+    pub(crate) pending: Diagnostics,
 }
 
 impl ParsedPipeline {
@@ -99,13 +102,19 @@ impl Pipeline {
                     &name,
                     format!("cannot read pipeline file: {e}"),
                 ));
-                d.finish(unreachable_ok())
+                d.into_err()
             }
         }
     }
 
     /// Parse pipeline text. `file_name` is used in diagnostics, and its folder (or `.`)
     /// is the base for relative paths.
+    ///
+    /// Fails on TOML syntax errors (all of them, with locations). Mistakes in the
+    /// file's structure (unknown keys in `[project]` or `[[stage]]`, wrong types of
+    /// `run`/`id`/`inputs`) are collected too but reported by
+    /// [`resolve`](ParsedPipeline::resolve), merged in source order with its own
+    /// findings, so that a single `cpmesh check` lists every problem.
     pub fn parse(source: &str, file_name: &str) -> Result<ParsedPipeline, Diagnostics> {
         let mut diags = Diagnostics::new();
         let at = |span: Span, msg: String| Diagnostic::at(file_name, source, span, msg);
@@ -116,7 +125,7 @@ impl Pipeline {
                 let span = e.span().unwrap_or(0..0);
                 diags.push(at(span, format!("TOML syntax: {}", e.message().trim_end())));
             }
-            return diags.finish(unreachable_ok());
+            return diags.into_err();
         }
         let mut conv = Vec::new();
         let top = convert_table(doc.get_ref(), &mut conv);
@@ -191,30 +200,14 @@ impl Pipeline {
             ),
         }
 
-        diags.finish(ParsedPipeline {
+        Ok(ParsedPipeline {
             file: file_name.to_string(),
             source: source.to_string(),
             base_dir,
             project,
             stages,
+            pending: diags,
         })
-    }
-}
-
-/// `Diagnostics::finish` needs a value for the success case it will not take when
-/// errors are present; this documents that intent at call sites.
-fn unreachable_ok() -> ParsedPipeline {
-    ParsedPipeline {
-        file: String::new(),
-        source: String::new(),
-        base_dir: PathBuf::new(),
-        project: ProjectConfig {
-            name: String::new(),
-            units: String::new(),
-            output: String::new(),
-            description: None,
-        },
-        stages: Vec::new(),
     }
 }
 

@@ -145,14 +145,17 @@ impl Registry {
                 let w_name = s.options().iter().map(|o| o.name.len()).max().unwrap_or(0);
                 let types: Vec<String> = s.options().iter().map(type_text).collect();
                 let w_ty = types.iter().map(|t| t.len()).max().unwrap_or(0);
-                for (o, ty) in s.options().iter().zip(&types) {
+                let defaults: Vec<String> = s.options().iter().map(default_text).collect();
+                let w_def = defaults
+                    .iter()
+                    .map(|t| t.chars().count())
+                    .max()
+                    .unwrap_or(0);
+                for ((o, ty), def) in s.options().iter().zip(&types).zip(&defaults) {
                     let _ = writeln!(
                         out,
-                        "    {:w_name$}  {:w_ty$}  {}  {}",
-                        o.name,
-                        ty,
-                        default_text(o),
-                        o.doc
+                        "    {:w_name$}  {:w_ty$}  {def:w_def$}  {}",
+                        o.name, ty, o.doc
                     );
                 }
             }

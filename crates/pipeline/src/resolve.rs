@@ -233,7 +233,7 @@ impl ParsedPipeline {
     /// Check the pipeline against the registry. Every problem is reported, each at
     /// its place in the file; nothing is created or run.
     pub fn resolve(&self, registry: &Registry) -> Result<ResolvedPipeline, Diagnostics> {
-        let mut diags = Diagnostics::new();
+        let mut diags = self.pending.clone();
         let at = |span: Span, msg: String| Diagnostic::at(&self.file, &self.source, span, msg);
 
         // Stage definitions; `None` for unknown names (reported once, then skipped).

@@ -310,6 +310,7 @@ fn structural_mistakes() {
 fn all_resolve_errors_are_collected_in_source_order() {
     let src = r#"[project]
 name = "many"
+unit = "mm"
 
 [[stage]]
 run = "test.sourse"
@@ -325,9 +326,11 @@ run = "test.picky"
 "#;
     let d = diagnose(src);
     let got: Vec<(usize, usize)> = d.iter().map(loc).collect();
-    // unknown stage, unknown option, wrong type, missing required option. The
-    // unknown first stage hides "no mesh producer" errors (its outputs are unknown).
-    assert_eq!(got, [(5, 7), (10, 1), (11, 8), (13, 1)], "{d:#?}");
+    // A structural mistake (found while parsing) merged in order with resolve's:
+    // unknown project key, unknown stage, unknown option, wrong type, missing
+    // required option. The unknown first stage hides "no mesh producer" errors
+    // (its outputs are unknown).
+    assert_eq!(got, [(3, 1), (6, 7), (11, 1), (12, 8), (14, 1)], "{d:#?}");
 }
 
 #[test]
