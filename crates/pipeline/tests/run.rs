@@ -510,3 +510,58 @@ fn stage_cannot_write_outside_the_output_folder_or_twice() {
     assert!(!tmp.path().join("x.txt").exists());
     assert!(snapshot(&tmp.path().join("o")).is_empty());
 }
+
+#[test]
+fn progress_sink_sees_every_stage_and_the_failure() {
+    use cpmesh_pipeline::ProgressSink;
+    use std::sync::{Arc, Mutex};
+    #[derive(Default)]
+    struct Log(Mutex<Vec<String>>);
+    impl ProgressSink for Log {
+        fn stage_start(&self, index: usize, total: usize, id: &str, name: &str) {
+            self.0
+                .lock()
+                .unwrap()
+                .push(format!("start {}/{total} {id} {name}", index + 1));
+        }
+        fn stage_progress(&self, index: usize, done: u64, total: u64, message: &str) {
+            self.0
+                .lock()
+                .unwrap()
+                .push(format!("progress {} {done}/{total} {message}", index + 1));
+        }
+        fn stage_end(&self, index: usize, _total: usize, id: &str, _seconds: f64, ok: bool) {
+            self.0
+                .lock()
+                .unwrap()
+                .push(format!("end {} {id} {ok}", index + 1));
+        }
+    }
+    let log = Arc::new(Log::default());
+    let tmp = tempfile::tempdir().unwrap();
+    let src = "[[stage]]\nrun = \"test.source\"\noptions = { count = 2 }\n[[stage]]\nrun = \"test.double\"\n[[stage]]\nrun = \"test.fail\"\n";
+    let r = Pipeline::parse(src, "p.toml")
+        .unwrap()
+        .resolve(&registry())
+        .unwrap();
+    let opts = RunOptions {
+        out_dir: Some(tmp.path().join("o")),
+        progress: Some(log.clone()),
+        ..RunOptions::default()
+    };
+    assert!(r.run(&opts).is_err());
+    let got = log.0.lock().unwrap().clone();
+    assert_eq!(
+        got,
+        [
+            "start 1/3 source test.source",
+            "end 1 source true",
+            "start 2/3 double test.double",
+            "progress 2 1/2 numbers",
+            "progress 2 2/2 numbers",
+            "end 2 double true",
+            "start 3/3 fail test.fail",
+            "end 3 fail false",
+        ]
+    );
+}
