@@ -7,10 +7,49 @@
 //! damping) with JᵀJ assembled in parallel and factorized by faer's sparse Cholesky,
 //! the symbolic analysis done once per sparsity pattern.
 //!
-//! (A runnable example is added by the implementation; see `examples/`.)
+//! Residual rows and Jacobian rows are scaled by sqrt(weight); fixed variables are
+//! dropped from the linear system. Evaluation and JᵀJ assembly run on the rayon pool
+//! and are deterministic: the same input gives the same bits for any thread count.
+//!
+//! Fit a line `y = a t + b` to three points (one block per point, variables `[a, b]`):
+//!
+//! ```
+//! use cpmesh_lsq::{Problem, ResidualFamily, SolverOptions, check_jacobian, solve};
+//!
+//! struct Line { pts: Vec<(f64, f64)> }
+//! impl ResidualFamily for Line {
+//!     fn name(&self) -> &str { "line" }
+//!     fn len(&self) -> usize { self.pts.len() }
+//!     fn rows(&self) -> usize { 1 }
+//!     fn arity(&self) -> usize { 2 }
+//!     fn variables(&self, _b: usize, vars: &mut [usize]) { vars.copy_from_slice(&[0, 1]); }
+//!     fn evaluate(&self, b: usize, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
+//!         let (t, y) = self.pts[b];
+//!         r[0] = x[0] * t + x[1] - y;
+//!         if let Some(j) = jac { j[0] = t; j[1] = 1.0; }
+//!     }
+//! }
+//!
+//! let mut line = Line { pts: vec![(0.0, 1.0), (1.0, 3.0), (2.0, 5.0)] };
+//! let mut x = vec![0.0, 0.0];
+//! assert!(check_jacobian(&mut line, &x, 1e-6) < 1e-8);
+//! let mut problem = Problem {
+//!     n_variables: 2,
+//!     families: vec![(Box::new(line), 1.0)],
+//!     fixed: vec![],
+//!     step_check: None,
+//! };
+//! let summary = solve(&mut problem, &mut x, &SolverOptions::default()).unwrap();
+//! assert!(summary.converged);
+//! assert!((x[0] - 2.0).abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-12);
+//! ```
 
+mod engine;
 pub mod family;
+mod kernels;
+mod linear;
 pub mod options;
+mod structure;
 pub mod summary;
 
 pub use family::{ResidualFamily, StepCheck};
@@ -20,14 +59,25 @@ pub use summary::{IterationRecord, PhaseTimes, SolveSummary, StopReason};
 /// Errors are reserved for bad input (the solver itself reports through the summary).
 #[derive(Debug, thiserror::Error)]
 pub enum LsqError {
-    #[error("variable index {index} out of range (problem has {n} variables) in residual family '{family}', block {block}")]
-    VariableOutOfRange { family: String, block: usize, index: usize, n: usize },
+    #[error(
+        "variable index {index} out of range (problem has {n} variables) in residual family '{family}', block {block}"
+    )]
+    VariableOutOfRange {
+        family: String,
+        block: usize,
+        index: usize,
+        n: usize,
+    },
     #[error("non-finite initial value at variable {index}")]
     NonFiniteStart { index: usize },
     #[error("non-finite weight {weight} for residual family '{family}'")]
     BadWeight { family: String, weight: f64 },
     #[error("fixed-variable mask has length {got}, expected {expected}")]
     BadFixedMask { got: usize, expected: usize },
+    #[error("start vector has length {got}, expected {expected} (n_variables)")]
+    BadStartLength { got: usize, expected: usize },
+    #[error("problem too large: {count} {what}")]
+    TooLarge { what: &'static str, count: usize },
 }
 
 /// A nonlinear least-squares problem: minimise Σ_families weight · Σ_blocks |r_block(x)|².
@@ -36,21 +86,94 @@ pub struct Problem<'a> {
     /// (family, weight). The weight multiplies the squared residual (so residual rows are
     /// scaled by sqrt(weight)).
     pub families: Vec<(Box<dyn ResidualFamily + 'a>, f64)>,
-    /// Variables held at their initial value.
+    /// Variables held at their initial value: empty (none fixed) or one flag per variable.
     pub fixed: Vec<bool>,
     /// Optional guard on trial points (no triangle flips, surface not left behind...).
     pub step_check: Option<Box<dyn StepCheck + 'a>>,
 }
 
 /// Solve the problem in place, starting from and overwriting `x`.
-pub fn solve(problem: &mut Problem<'_>, x: &mut [f64], options: &SolverOptions) -> Result<SolveSummary, LsqError> {
-    let _ = (problem, x, options);
-    todo!("implemented by the lsq engine")
+///
+/// Errors only for bad input (lengths, indices, non-finite start, negative or
+/// non-finite weights); whether the solve converged is in the summary.
+pub fn solve(
+    problem: &mut Problem<'_>,
+    x: &mut [f64],
+    options: &SolverOptions,
+) -> Result<SolveSummary, LsqError> {
+    engine::run(problem, x, options)
 }
 
 /// Check every block's analytic Jacobian of `family` against central finite differences at
 /// `x`. Returns the largest error max |J_analytic - J_fd| / max(1, |J_fd|) over all entries.
+///
+/// `family.prepare(x)` is called once; the differences are taken with that reference
+/// frozen, which is what the engine's Jacobian means. Each variable gets its own step
+/// `step * max(1, |x_v|)`; a non-positive or non-finite `step` means 1e-6. A non-finite
+/// value anywhere gives `f64::INFINITY`.
 pub fn check_jacobian(family: &mut dyn ResidualFamily, x: &[f64], step: f64) -> f64 {
-    let _ = (family, x, step);
-    todo!("implemented by the lsq engine")
+    use rayon::prelude::*;
+    let step = if step > 0.0 && step.is_finite() {
+        step
+    } else {
+        1e-6
+    };
+    family.prepare(x);
+    let family: &dyn ResidualFamily = family;
+    let (len, rows, arity) = (family.len(), family.rows(), family.arity());
+    if len == 0 || rows == 0 || arity == 0 {
+        return 0.0;
+    }
+    // Each task perturbs its own copy of x, so only a few tasks are made.
+    let tasks = (4 * rayon::current_num_threads())
+        .min(len.div_ceil(64))
+        .max(1);
+    let per = len.div_ceil(tasks);
+    (0..tasks)
+        .into_par_iter()
+        .map(|t| {
+            let mut xp = x.to_vec();
+            let mut vars = vec![0usize; arity];
+            let mut r = vec![0.0; rows];
+            let mut jac = vec![0.0; rows * arity];
+            let (mut rp, mut rm) = (vec![0.0; rows], vec![0.0; rows]);
+            let mut worst = 0.0f64;
+            for b in t * per..((t + 1) * per).min(len) {
+                family.variables(b, &mut vars);
+                if vars.iter().any(|&v| v >= x.len()) {
+                    return f64::INFINITY;
+                }
+                family.evaluate(b, x, &mut r, Some(&mut jac));
+                for (k, &v) in vars.iter().enumerate() {
+                    if vars[..k].contains(&v) {
+                        continue;
+                    }
+                    let h = step * x[v].abs().max(1.0);
+                    xp[v] = x[v] + h;
+                    family.evaluate(b, &xp, &mut rp, None);
+                    xp[v] = x[v] - h;
+                    family.evaluate(b, &xp, &mut rm, None);
+                    xp[v] = x[v];
+                    // The step actually taken (x ± h is rounded).
+                    let hh = (x[v] + h) - (x[v] - h);
+                    for i in 0..rows {
+                        let fd = (rp[i] - rm[i]) / hh;
+                        // A variable named twice in one block: its derivative is the
+                        // sum of its slots' columns.
+                        let an: f64 = (0..arity)
+                            .filter(|&l| vars[l] == v)
+                            .map(|l| jac[i * arity + l])
+                            .sum();
+                        let err = (an - fd).abs() / fd.abs().max(1.0);
+                        worst = if err.is_nan() {
+                            f64::INFINITY
+                        } else {
+                            worst.max(err)
+                        };
+                    }
+                }
+            }
+            worst
+        })
+        .reduce(|| 0.0, f64::max)
 }

@@ -23,13 +23,30 @@ pub struct SolverOptions {
     pub residual_tolerance: f64,
     /// Stop when the relative cost decrease of an accepted step is below this. Default 1e-20.
     pub cost_tolerance: f64,
-    /// Initial Levenberg-Marquardt damping, relative to the mean diagonal of JᵀJ. Default 1e-8.
+    /// Initial Levenberg-Marquardt damping μ. The damped system is (JᵀJ + μD) dx = -Jᵀr
+    /// with D = diag(JᵀJ), each entry floored at 1e-12 × its mean, so μ is relative.
+    /// Default 1e-8.
     pub initial_damping: f64,
     /// Fill-reducing ordering. Default nested dissection.
     pub ordering: Ordering,
     /// Reuse the previous numeric factor as a preconditioner (PCG) when the Jacobian has
     /// barely changed, instead of refactorizing. Default true.
     pub reuse_factorization: bool,
+    /// PCG (factor reuse): relative residual at which the linear solve counts as exact.
+    /// Default 1e-10.
+    pub pcg_tolerance: f64,
+    /// PCG (factor reuse): iteration cap; PCG gives up earlier when its observed rate
+    /// says the cap will not be reached, and the system is refactorized. Default 25.
+    pub max_pcg_iterations: usize,
+    /// PCG (factor reuse) is only tried when diag(JᵀJ) moved by at most this much
+    /// (relative 2-norm) since the factor was made. Default 0.1.
+    pub reuse_threshold: f64,
+    /// Lower bound on the relative damping μ. Positive so that a singular JᵀJ still
+    /// has positive pivots; small enough not to slow quadratic convergence. Default 1e-12.
+    pub min_damping: f64,
+    /// Let faer use the rayon pool inside the numeric factorization. Default false
+    /// (measured no faster on 2 cores; sequential is bit-for-bit reproducible).
+    pub parallel_factorization: bool,
     /// Print nothing; per-iteration progress goes through the callback only.
     #[serde(skip)]
     pub progress: Option<fn(&IterationRecordRef)>,
@@ -48,6 +65,11 @@ impl Default for SolverOptions {
             initial_damping: 1e-8,
             ordering: Ordering::NestedDissection,
             reuse_factorization: true,
+            pcg_tolerance: 1e-10,
+            max_pcg_iterations: 25,
+            reuse_threshold: 0.1,
+            min_damping: 1e-12,
+            parallel_factorization: false,
             progress: None,
         }
     }

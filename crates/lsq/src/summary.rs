@@ -60,4 +60,12 @@ pub struct SolveSummary {
     pub factorizations: usize,
     /// Nonzeros in the Cholesky factor (0 if none was made).
     pub factor_nnz: usize,
+    /// Free (not fixed) variables: the size of the linear system.
+    pub n_free: usize,
+    /// Stored entries of the lower triangle of JᵀJ.
+    pub jtj_nnz: usize,
+    /// Points at which the Jacobian was evaluated (start plus accepted steps).
+    pub linearizations: usize,
+    /// Total PCG iterations spent reusing old factors.
+    pub pcg_iterations: usize,
 }

@@ -1,0 +1,547 @@
+//! The damped Gauss-Newton (Levenberg-Marquardt) loop.
+
+use crate::kernels::{assemble, evaluate, jtv, jv};
+use crate::linear::{Factor, amd_order, nested_dissection_order};
+use crate::structure::{LowerPattern, NONE, Structure, det_max, det_sum};
+use crate::{
+    IterationRecord, LsqError, Ordering, PhaseTimes, Problem, SolveSummary, SolverOptions,
+    StopReason,
+};
+use std::time::Instant;
+
+/// Damping above this (relative to diag JᵀJ) means the steps are pure, vanishing
+/// gradient steps: the engine gives up with NoProgress.
+const MAX_DAMPING: f64 = 1e16;
+/// A small step only counts as convergence when the damping is not what made it small.
+const STEP_STOP_MAX_DAMPING: f64 = 1.0;
+/// A rejected step shorter than this many step tolerances means round-off, not a bad model.
+const NOISE_STEP_FACTOR: f64 = 100.0;
+
+fn secs(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64()
+}
+
+fn norm(v: &[f64]) -> f64 {
+    det_sum(v.len(), |i| v[i] * v[i]).sqrt()
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    det_sum(a.len(), |i| a[i] * b[i])
+}
+
+fn half_sq(r: &[f64]) -> f64 {
+    0.5 * det_sum(r.len(), |i| r[i] * r[i])
+}
+
+fn max_abs(r: &[f64]) -> f64 {
+    // NaN must not hide: report it as infinite.
+    det_max(r.len(), |i| {
+        if r[i].is_nan() {
+            f64::INFINITY
+        } else {
+            r[i].abs()
+        }
+    })
+}
+
+/// Validated input: the variables of every block.
+fn validate(problem: &Problem<'_>, x: &[f64]) -> Result<Vec<Vec<u32>>, LsqError> {
+    let n = problem.n_variables;
+    if x.len() != n {
+        return Err(LsqError::BadStartLength {
+            got: x.len(),
+            expected: n,
+        });
+    }
+    if !problem.fixed.is_empty() && problem.fixed.len() != n {
+        return Err(LsqError::BadFixedMask {
+            got: problem.fixed.len(),
+            expected: n,
+        });
+    }
+    if n >= u32::MAX as usize {
+        return Err(LsqError::TooLarge {
+            what: "variables",
+            count: n,
+        });
+    }
+    if let Some(index) = x.iter().position(|v| !v.is_finite()) {
+        return Err(LsqError::NonFiniteStart { index });
+    }
+    let mut out = Vec::with_capacity(problem.families.len());
+    for (family, weight) in &problem.families {
+        if !weight.is_finite() || *weight < 0.0 {
+            return Err(LsqError::BadWeight {
+                family: family.name().to_string(),
+                weight: *weight,
+            });
+        }
+        let (len, arity) = (family.len(), family.arity());
+        if len >= u32::MAX as usize {
+            return Err(LsqError::TooLarge {
+                what: "blocks in one family",
+                count: len,
+            });
+        }
+        let mut vars = vec![0u32; len * arity];
+        let mut buf = vec![0usize; arity];
+        for b in 0..len {
+            family.variables(b, &mut buf);
+            for (k, &v) in buf.iter().enumerate() {
+                if v >= n {
+                    return Err(LsqError::VariableOutOfRange {
+                        family: family.name().to_string(),
+                        block: b,
+                        index: v,
+                        n,
+                    });
+                }
+                vars[b * arity + k] = v as u32;
+            }
+        }
+        out.push(vars);
+    }
+    Ok(out)
+}
+
+struct Pcg {
+    r: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+    q: Vec<f64>,
+}
+
+pub(crate) fn run(
+    problem: &mut Problem<'_>,
+    x_out: &mut [f64],
+    opt: &SolverOptions,
+) -> Result<SolveSummary, LsqError> {
+    let t_total = Instant::now();
+    let mut times = PhaseTimes::default();
+    let block_vars = validate(problem, x_out)?;
+    let dims: Vec<(usize, usize, usize, f64)> = problem
+        .families
+        .iter()
+        .map(|(f, w)| (f.rows(), f.arity(), f.len(), *w))
+        .collect();
+
+    // --- structure, ordering, symbolic factorization (once) ---
+    let t = Instant::now();
+    let mut s = Structure::new(problem.n_variables, &problem.fixed, &dims, block_vars);
+    if s.n_residuals >= u32::MAX as usize {
+        return Err(LsqError::TooLarge {
+            what: "residual rows",
+            count: s.n_residuals,
+        });
+    }
+    let n = s.n_free;
+    let pattern = if n > 0 {
+        let p0 = s.lower_pattern();
+        let order = match opt.ordering {
+            Ordering::Amd => amd_order(&p0),
+            Ordering::NestedDissection => nested_dissection_order(&p0),
+        };
+        drop(p0);
+        let mut new_of_old = vec![0u32; n];
+        for (new, &old) in order.iter().enumerate() {
+            new_of_old[old as usize] = new as u32;
+        }
+        s.relabel(&new_of_old);
+        s.lower_pattern()
+    } else {
+        LowerPattern {
+            col_ptr: vec![0],
+            row_idx: Vec::new(),
+        }
+    };
+    let par = if opt.parallel_factorization {
+        faer::Par::rayon(0)
+    } else {
+        faer::Par::Seq
+    };
+    let mut factor = if n > 0 {
+        Some(Factor::new(&pattern, par).map_err(|e| LsqError::TooLarge {
+            what: match e {
+                faer::sparse::FaerError::OutOfMemory => "Cholesky factor (out of memory)",
+                _ => "Cholesky factor entries (index overflow)",
+            },
+            count: n,
+        })?)
+    } else {
+        None
+    };
+    times.symbolic = secs(t);
+
+    let families = &mut problem.families;
+    let step_check = problem.step_check.as_deref();
+    let mut x = x_out.to_vec();
+    let mut x_trial = x.clone();
+    let mut r = vec![0.0; s.n_residuals];
+    let mut r_trial = vec![0.0; s.n_residuals];
+    let mut jac = vec![0.0; s.n_jac];
+    let mut jac_trial = vec![0.0; s.n_jac];
+    let mut h = vec![0.0; pattern.nnz()];
+    let mut g = vec![0.0; n];
+    let mut hdiag = vec![0.0; n];
+    let mut dscale = vec![0.0; n];
+    let mut fac_diag = vec![0.0; n];
+    let mut dx = vec![0.0; n];
+    let mut t_rows = vec![0.0; s.n_residuals];
+    let mut pcg = Pcg {
+        r: vec![0.0; n],
+        z: vec![0.0; n],
+        p: vec![0.0; n],
+        q: vec![0.0; n],
+    };
+
+    // --- initial evaluation ---
+    let t = Instant::now();
+    for (f, _) in families.iter_mut() {
+        f.prepare(&x);
+    }
+    evaluate(families, &s, &x, &mut r, Some(&mut jac));
+    times.evaluate += secs(t);
+    let mut prepared_at_x = true;
+    let mut cost = half_sq(&r);
+    let mut max_res = max_abs(&r);
+    let initial_cost = cost;
+
+    let mut history: Vec<IterationRecord> = Vec::new();
+    let mut factorizations = 0usize;
+    let mut linearizations = 1usize;
+    let mut pcg_iterations = 0usize;
+    // Levenberg-Marquardt parameter λ (trust part, Nielsen's update). The damping in the
+    // system is μ = max(λ · |r|/|r0|, min_damping): proportional to the residual norm
+    // (Fan & Yuan), so on zero-residual problems the damping vanishes with the residual
+    // and Gauss-Newton keeps its quadratic rate even along nearly singular directions.
+    let mut lambda = opt.initial_damping.max(opt.min_damping);
+    let mut nu = 2.0;
+    let res_scale = |cost: f64| {
+        if initial_cost > 0.0 {
+            (cost / initial_cost).sqrt().min(1.0)
+        } else {
+            1.0
+        }
+    };
+    // Whether h/g/diag describe the linearization at x.
+    let mut assembled = false;
+    // Whether the current factor was made for the current linearization.
+    let mut factor_current = false;
+    // After a rejected step the system is refactorized with the new damping, never
+    // re-solved with the old factor (the spec's retry rule).
+    let mut rejected_here = false;
+
+    let stop_reason;
+    'outer: loop {
+        if max_res <= opt.residual_tolerance {
+            stop_reason = StopReason::ResidualTolerance;
+            break;
+        }
+        if n == 0 {
+            stop_reason = StopReason::StepTolerance;
+            break;
+        }
+        if history.len() >= opt.max_iterations {
+            stop_reason = StopReason::MaxIterations;
+            break;
+        }
+        let t_iter = Instant::now();
+        if !assembled {
+            let t = Instant::now();
+            assemble(&s, &pattern, &jac, &r, &mut h, &mut g);
+            for j in 0..n {
+                hdiag[j] = h[pattern.col_ptr[j] as usize];
+            }
+            let mean = det_sum(n, |j| hdiag[j]) / n as f64;
+            let floor = if mean > 0.0 && mean.is_finite() {
+                1e-12 * mean
+            } else {
+                1.0
+            };
+            for j in 0..n {
+                dscale[j] = hdiag[j].max(floor);
+            }
+            assembled = true;
+            factor_current = false;
+            rejected_here = false;
+            times.assemble += secs(t);
+        }
+        let factor_ref = factor.as_mut().expect("n > 0 has a factor");
+        let scale = res_scale(cost);
+        let mu = (lambda * scale).max(opt.min_damping);
+
+        // --- the damped step: PCG with the old factor, or a fresh factorization ---
+        let mut refactorized = true;
+        let mut step_ok = false;
+        if opt.reuse_factorization && factor_ref.valid && !factor_current && !rejected_here {
+            let change = {
+                let num = det_sum(n, |j| (hdiag[j] - fac_diag[j]).powi(2)).sqrt();
+                let den = det_sum(n, |j| fac_diag[j].powi(2)).sqrt();
+                if den > 0.0 { num / den } else { f64::INFINITY }
+            };
+            if change <= opt.reuse_threshold {
+                let t = Instant::now();
+                let (ok, its) = pcg_solve(
+                    &s,
+                    &jac,
+                    &g,
+                    &dscale,
+                    mu,
+                    factor_ref,
+                    &mut pcg,
+                    &mut t_rows,
+                    &mut dx,
+                    opt.pcg_tolerance,
+                    opt.max_pcg_iterations,
+                );
+                pcg_iterations += its;
+                times.solve += secs(t);
+                if ok {
+                    step_ok = true;
+                    refactorized = false;
+                }
+            }
+        }
+        if !step_ok {
+            let t = Instant::now();
+            for j in 0..n {
+                h[pattern.col_ptr[j] as usize] = hdiag[j] + mu * dscale[j];
+            }
+            let res = factor_ref.factorize(&pattern, &h);
+            factorizations += 1;
+            times.numeric += secs(t);
+            if res.is_err() {
+                // Not positive definite at this damping (singular JᵀJ and round-off):
+                // more damping, same linearization, no iteration spent.
+                lambda = (lambda * nu).max(1e-10 / scale.max(1e-300));
+                nu *= 2.0;
+                factor_current = false;
+                if lambda > MAX_DAMPING {
+                    stop_reason = StopReason::NoProgress;
+                    break 'outer;
+                }
+                continue;
+            }
+            factor_current = true;
+            fac_diag.copy_from_slice(&hdiag);
+            let t = Instant::now();
+            for j in 0..n {
+                dx[j] = -g[j];
+            }
+            factor_ref.solve_in_place(&mut dx);
+            times.solve += secs(t);
+        }
+
+        // --- trial point ---
+        let step_norm = norm(&dx);
+        let x_norm = det_sum(n, |c| x[s.var_of_col[c] as usize].powi(2)).sqrt();
+        let small = step_norm <= opt.step_tolerance * (x_norm + opt.step_tolerance)
+            && mu <= STEP_STOP_MAX_DAMPING;
+        x_trial.copy_from_slice(&x);
+        for (v, &c) in s.col_of_var.iter().enumerate() {
+            if c != NONE {
+                x_trial[v] = x[v] + dx[c as usize];
+            }
+        }
+        let admissible = step_check.is_none_or(|sc| sc.admissible(&x, &x_trial));
+        let mut accepted = false;
+        let mut new_cost = f64::INFINITY;
+        let mut rho = 0.0;
+        if admissible {
+            let t = Instant::now();
+            for (f, _) in families.iter_mut() {
+                f.prepare(&x_trial);
+            }
+            prepared_at_x = false;
+            evaluate(families, &s, &x_trial, &mut r_trial, Some(&mut jac_trial));
+            times.evaluate += secs(t);
+            new_cost = half_sq(&r_trial);
+            if new_cost.is_finite() {
+                // Gain ratio against the undamped Gauss-Newton model.
+                let t = Instant::now();
+                jv(&s, &jac, &dx, &mut t_rows);
+                let pred = -dot(&g, &dx) - half_sq(&t_rows);
+                times.solve += secs(t);
+                rho = if pred > 0.0 {
+                    (cost - new_cost) / pred
+                } else {
+                    0.0
+                };
+                accepted = new_cost < cost || (small && new_cost <= cost);
+            }
+        }
+        let record = IterationRecord {
+            iteration: history.len(),
+            cost,
+            max_residual: max_res,
+            step_norm,
+            damping: mu,
+            accepted,
+            refactorized,
+            seconds: secs(t_iter),
+        };
+        if let Some(cb) = opt.progress {
+            cb(&record);
+        }
+        history.push(record);
+
+        if accepted {
+            let rel_decrease = if cost > 0.0 {
+                (cost - new_cost) / cost
+            } else {
+                0.0
+            };
+            std::mem::swap(&mut x, &mut x_trial);
+            std::mem::swap(&mut r, &mut r_trial);
+            std::mem::swap(&mut jac, &mut jac_trial);
+            prepared_at_x = true;
+            linearizations += 1;
+            cost = new_cost;
+            max_res = max_abs(&r);
+            assembled = false;
+            let factor_mul = (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+            lambda = (lambda * factor_mul).max(opt.min_damping);
+            nu = 2.0;
+            if max_res <= opt.residual_tolerance {
+                stop_reason = StopReason::ResidualTolerance;
+                break;
+            }
+            if small {
+                stop_reason = StopReason::StepTolerance;
+                break;
+            }
+            if rel_decrease < opt.cost_tolerance {
+                stop_reason = StopReason::CostTolerance;
+                break;
+            }
+        } else {
+            // A rejected step this short (default: 1e-12 relative, a few thousand ulps)
+            // cannot fail for nonlinearity (that is second order, ~1e-24 relative): the
+            // cost is at its round-off floor. Stop instead of refactorizing in vain.
+            let tiny =
+                step_norm <= NOISE_STEP_FACTOR * opt.step_tolerance * (x_norm + opt.step_tolerance);
+            if small || (tiny && mu <= STEP_STOP_MAX_DAMPING) {
+                stop_reason = StopReason::StepTolerance;
+                break;
+            }
+            rejected_here = true;
+            lambda *= nu;
+            nu *= 2.0;
+            if lambda > MAX_DAMPING {
+                stop_reason = StopReason::NoProgress;
+                break;
+            }
+        }
+    }
+
+    let t = Instant::now();
+    if !prepared_at_x {
+        // Leave the families linearised at the returned point.
+        for (f, _) in families.iter_mut() {
+            f.prepare(&x);
+        }
+    }
+    times.evaluate += secs(t);
+    let family_costs = families
+        .iter()
+        .zip(&s.families)
+        .map(|((f, _), lay)| {
+            let rf = &r[lay.res_offset..lay.res_offset + lay.rows * lay.len];
+            (f.name().to_string(), half_sq(rf))
+        })
+        .collect();
+    x_out.copy_from_slice(&x);
+    times.total = secs(t_total);
+    let converged = matches!(
+        stop_reason,
+        StopReason::ResidualTolerance | StopReason::StepTolerance | StopReason::CostTolerance
+    );
+    Ok(SolveSummary {
+        converged,
+        stop_reason,
+        iterations: history.len(),
+        initial_cost,
+        final_cost: cost,
+        family_costs,
+        history,
+        times,
+        n_variables: problem.n_variables,
+        n_residuals: s.n_residuals,
+        factorizations,
+        factor_nnz: factor.as_ref().map_or(0, |f| f.nnz()),
+        n_free: n,
+        jtj_nnz: pattern.nnz(),
+        linearizations,
+        pcg_iterations,
+    })
+}
+
+/// Preconditioned CG on (JᵀJ + μD) dx = -g with the stored factor as preconditioner.
+/// Returns (converged, iterations). Gives up early when the observed convergence rate
+/// says the iteration cap will not be enough: a refactorization is then cheaper.
+fn pcg_solve(
+    s: &Structure,
+    jac: &[f64],
+    g: &[f64],
+    dscale: &[f64],
+    mu: f64,
+    factor: &mut Factor,
+    w: &mut Pcg,
+    t_rows: &mut [f64],
+    dx: &mut [f64],
+    tol: f64,
+    max_it: usize,
+) -> (bool, usize) {
+    let n = g.len();
+    let bnorm = norm(g);
+    if bnorm == 0.0 {
+        dx.fill(0.0);
+        return (true, 0);
+    }
+    for j in 0..n {
+        dx[j] = 0.0;
+        w.r[j] = -g[j];
+    }
+    w.z.copy_from_slice(&w.r);
+    factor.solve_in_place(&mut w.z);
+    w.p.copy_from_slice(&w.z);
+    let mut rz = dot(&w.r, &w.z);
+    for it in 1..=max_it {
+        jv(s, jac, &w.p, t_rows);
+        jtv(s, jac, t_rows, &mut w.q);
+        for j in 0..n {
+            w.q[j] += mu * dscale[j] * w.p[j];
+        }
+        let pq = dot(&w.p, &w.q);
+        if pq.is_nan() || pq <= 0.0 || !rz.is_finite() {
+            return (false, it);
+        }
+        let alpha = rz / pq;
+        for j in 0..n {
+            dx[j] += alpha * w.p[j];
+            w.r[j] -= alpha * w.q[j];
+        }
+        let rel = norm(&w.r) / bnorm;
+        if rel <= tol {
+            return (true, it);
+        }
+        if it >= 2 {
+            // Geometric rate so far; iterations still needed at that rate.
+            let rate = rel.powf(1.0 / it as f64);
+            if rate >= 1.0
+                || (it as f64 + tol.ln() / rate.ln() - rel.ln() / rate.ln()) > max_it as f64
+            {
+                return (false, it);
+            }
+        }
+        w.z.copy_from_slice(&w.r);
+        factor.solve_in_place(&mut w.z);
+        let rz_new = dot(&w.r, &w.z);
+        let beta = rz_new / rz;
+        rz = rz_new;
+        for j in 0..n {
+            w.p[j] = w.z[j] + beta * w.p[j];
+        }
+    }
+    (false, max_it)
+}

@@ -1,0 +1,289 @@
+//! Fill-reducing orderings and the sparse Cholesky factor (faer).
+//!
+//! The columns are relabelled by the ordering *before* JᵀJ is ever assembled, so the
+//! matrix handed to faer is already in elimination order: faer gets
+//! `SymmetricOrdering::Identity` and never makes its own permuted copy of the matrix
+//! (at a million unknowns that copy alone would cost a few hundred MB per factorization).
+
+use crate::structure::LowerPattern;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
+    factorize_symbolic_cholesky,
+};
+use faer::sparse::linalg::{SupernodalThreshold, amd};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+
+/// Approximate minimum degree on the pattern (faer). Returns new→old.
+pub(crate) fn amd_order(p: &LowerPattern) -> Vec<u32> {
+    let n = p.col_ptr.len() - 1;
+    let mut fwd = vec![0u32; n];
+    let mut inv = vec![0u32; n];
+    if n == 0 {
+        return fwd;
+    }
+    let a = SymbolicSparseColMatRef::new_checked(n, n, &p.col_ptr, None, &p.row_idx);
+    let req = amd::order_maybe_unsorted_scratch::<u32>(n, p.nnz());
+    let mut mem = MemBuffer::new(req);
+    match amd::order_maybe_unsorted(
+        &mut fwd,
+        &mut inv,
+        a,
+        amd::Control::default(),
+        MemStack::new(&mut mem),
+    ) {
+        Ok(_) => fwd,
+        // AMD only fails on index overflow; the identity is a valid (if poor) ordering.
+        Err(_) => (0..n as u32).collect(),
+    }
+}
+
+/// Nested dissection (METIS_NodeND) on the compressed variable graph. Variables whose
+/// JᵀJ column patterns are identical (all unknowns of one mesh vertex) are merged into
+/// one graph node; the returned order (new→old) keeps each such group consecutive, so
+/// faer's supernodes follow the vertex blocks. Falls back to AMD if METIS fails.
+pub(crate) fn nested_dissection_order(p: &LowerPattern) -> Vec<u32> {
+    let n = p.col_ptr.len() - 1;
+    if n <= 1 {
+        return (0..n as u32).collect();
+    }
+    // Order-independent hash of each column's full (symmetric) pattern, self included.
+    fn mix(mut z: u64) -> u64 {
+        z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    let mut h1 = vec![0u64; n];
+    let mut h2 = vec![0u64; n];
+    let mut deg = vec![0u32; n];
+    for j in 0..n {
+        for &i in &p.row_idx[p.col_ptr[j] as usize..p.col_ptr[j + 1] as usize] {
+            let i = i as usize;
+            let (a, b) = (mix(i as u64), mix(j as u64));
+            h1[j] = h1[j].wrapping_add(a);
+            h2[j] ^= a.rotate_left(17);
+            deg[j] += 1;
+            if i != j {
+                h1[i] = h1[i].wrapping_add(b);
+                h2[i] ^= b.rotate_left(17);
+                deg[i] += 1;
+            }
+        }
+    }
+    let mut by_key: Vec<u32> = (0..n as u32).collect();
+    by_key.sort_unstable_by_key(|&v| (deg[v as usize], h1[v as usize], h2[v as usize], v));
+    drop(deg);
+    // group[v]: supernode id; groups numbered by their smallest member for determinism.
+    let mut rep_of = vec![0u32; n];
+    let mut k = 0;
+    while k < by_key.len() {
+        let v0 = by_key[k] as usize;
+        let mut e = k + 1;
+        while e < by_key.len() && {
+            let v = by_key[e] as usize;
+            h1[v] == h1[v0] && h2[v] == h2[v0]
+        } {
+            e += 1;
+        }
+        // by_key is sorted by index inside equal keys, so by_key[k] is the smallest member.
+        for &v in &by_key[k..e] {
+            rep_of[v as usize] = v0 as u32;
+        }
+        k = e;
+    }
+    drop((h1, h2, by_key));
+    let mut group_of_rep = vec![u32::MAX; n];
+    let mut members: Vec<Vec<u32>> = Vec::new();
+    for v in 0..n {
+        let r = rep_of[v] as usize;
+        if group_of_rep[r] == u32::MAX {
+            group_of_rep[r] = members.len() as u32;
+            members.push(Vec::new());
+        }
+        members[group_of_rep[r] as usize].push(v as u32);
+    }
+    let ng = members.len();
+    // Compressed graph: an edge between two groups appears exactly once as a lower entry
+    // (i, j) between their representatives.
+    let is_rep = |v: usize| rep_of[v] as usize == v;
+    let mut gdeg = vec![0 as metis_sys::idx_t; ng + 1];
+    for j in 0..n {
+        if !is_rep(j) {
+            continue;
+        }
+        for &i in &p.row_idx[p.col_ptr[j] as usize + 1..p.col_ptr[j + 1] as usize] {
+            if is_rep(i as usize) {
+                gdeg[group_of_rep[j] as usize + 1] += 1;
+                gdeg[group_of_rep[i as usize] as usize + 1] += 1;
+            }
+        }
+    }
+    for g in 0..ng {
+        gdeg[g + 1] += gdeg[g];
+    }
+    let mut xadj = gdeg.clone();
+    let mut adjncy = vec![0 as metis_sys::idx_t; gdeg[ng] as usize];
+    for j in 0..n {
+        if !is_rep(j) {
+            continue;
+        }
+        for &i in &p.row_idx[p.col_ptr[j] as usize + 1..p.col_ptr[j + 1] as usize] {
+            if is_rep(i as usize) {
+                let (gj, gi) = (group_of_rep[j] as usize, group_of_rep[i as usize] as usize);
+                adjncy[gdeg[gj] as usize] = gi as metis_sys::idx_t;
+                gdeg[gj] += 1;
+                adjncy[gdeg[gi] as usize] = gj as metis_sys::idx_t;
+                gdeg[gi] += 1;
+            }
+        }
+    }
+    drop((rep_of, group_of_rep, gdeg));
+    let mut vwgt: Vec<metis_sys::idx_t> = members
+        .iter()
+        .map(|m| m.len() as metis_sys::idx_t)
+        .collect();
+    let mut nvtxs = ng as metis_sys::idx_t;
+    let mut options = [0 as metis_sys::idx_t; metis_sys::METIS_NOPTIONS as usize];
+    let mut perm = vec![0 as metis_sys::idx_t; ng];
+    let mut iperm = vec![0 as metis_sys::idx_t; ng];
+    // SAFETY: all arrays have the sizes METIS_NodeND documents (xadj: nvtxs+1, adjncy:
+    // xadj[nvtxs], vwgt/perm/iperm: nvtxs, options: METIS_NOPTIONS) and outlive the call;
+    // the graph is symmetric without self loops, 0-based (METIS_OPTION_NUMBERING = 0).
+    // GKlib keeps its random state in a process-wide static: concurrent METIS calls would
+    // interleave it and make orderings (and so the solution bits) run dependent.
+    static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = METIS_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let status = unsafe {
+        metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
+        options[metis_sys::moptions_et_METIS_OPTION_NUMBERING as usize] = 0;
+        metis_sys::METIS_NodeND(
+            &mut nvtxs,
+            xadj.as_mut_ptr(),
+            adjncy.as_mut_ptr(),
+            vwgt.as_mut_ptr(),
+            options.as_mut_ptr(),
+            perm.as_mut_ptr(),
+            iperm.as_mut_ptr(),
+        )
+    };
+    if status != metis_sys::rstatus_et_METIS_OK as std::os::raw::c_int {
+        return amd_order(p);
+    }
+    // METIS: row i of the permuted matrix is row perm[i] of the original (new→old).
+    let mut order = Vec::with_capacity(n);
+    for &g in &perm {
+        order.extend_from_slice(&members[g as usize]);
+    }
+    order
+}
+
+/// Upper triangle (= transpose of the lower one), which faer's symbolic analysis reads
+/// when no permutation is requested.
+fn upper_of(p: &LowerPattern) -> (Vec<u32>, Vec<u32>) {
+    let n = p.col_ptr.len() - 1;
+    let mut ptr = vec![0u32; n + 1];
+    for &i in &p.row_idx {
+        ptr[i as usize + 1] += 1;
+    }
+    for c in 0..n {
+        ptr[c + 1] += ptr[c];
+    }
+    let mut fill = ptr.clone();
+    let mut idx = vec![0u32; p.nnz()];
+    for j in 0..n {
+        for &i in &p.row_idx[p.col_ptr[j] as usize..p.col_ptr[j + 1] as usize] {
+            idx[fill[i as usize] as usize] = j as u32;
+            fill[i as usize] += 1;
+        }
+    }
+    (ptr, idx)
+}
+
+/// A Cholesky factor of a matrix with the structure of `LowerPattern`: the symbolic part
+/// is made once; numeric factorizations overwrite `values`.
+pub(crate) struct Factor {
+    symbolic: SymbolicCholesky<u32>,
+    values: Vec<f64>,
+    mem: MemBuffer,
+    par: Par,
+    /// Whether `values` holds a successful factorization.
+    pub valid: bool,
+}
+
+/// The factorization needs positive pivots; carries no detail because the caller's only
+/// reaction is to raise the damping.
+#[derive(Debug)]
+pub(crate) struct NotPositiveDefinite;
+
+impl Factor {
+    pub fn new(p: &LowerPattern, par: Par) -> Result<Self, faer::sparse::FaerError> {
+        let n = p.col_ptr.len() - 1;
+        let (uptr, uidx) = upper_of(p);
+        let upper = SymbolicSparseColMatRef::new_checked(n, n, &uptr, None, &uidx);
+        let params = CholeskySymbolicParams {
+            // Mesh-like problems are always worth the dense kernels once they are
+            // more than tiny; faer's automatic choice is kept for small systems.
+            supernodal_flop_ratio_threshold: SupernodalThreshold::AUTO,
+            ..Default::default()
+        };
+        let symbolic =
+            factorize_symbolic_cholesky(upper, Side::Upper, SymmetricOrdering::Identity, params)?;
+        drop((uptr, uidx));
+        let req = StackReq::any_of(&[
+            symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, par),
+        ]);
+        let mem = MemBuffer::try_new(req).map_err(|_| faer::sparse::FaerError::OutOfMemory)?;
+        let values = vec![0.0; symbolic.len_val()];
+        Ok(Factor {
+            symbolic,
+            values,
+            mem,
+            par,
+            valid: false,
+        })
+    }
+
+    /// Stored entries of the factor.
+    pub fn nnz(&self) -> usize {
+        self.symbolic.len_val()
+    }
+
+    /// Factorize the matrix with pattern `p` and lower-triangle values `vals`.
+    pub fn factorize(&mut self, p: &LowerPattern, vals: &[f64]) -> Result<(), NotPositiveDefinite> {
+        let n = p.col_ptr.len() - 1;
+        // SAFETY-free: the pattern was validated (sorted, in range) when the symbolic
+        // factorization was built from it.
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &p.col_ptr, None, &p.row_idx);
+        let a = SparseColMatRef::new(sym, vals);
+        self.valid = false;
+        let r = self.symbolic.factorize_numeric_llt::<f64>(
+            &mut self.values,
+            a,
+            Side::Lower,
+            LltRegularization::default(),
+            self.par,
+            MemStack::new(&mut self.mem),
+            Default::default(),
+        );
+        match r {
+            Ok(_) => {
+                self.valid = true;
+                Ok(())
+            }
+            Err(_) => Err(NotPositiveDefinite),
+        }
+    }
+
+    /// Overwrite `rhs` with A⁻¹ rhs for the last factorized A.
+    pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
+        debug_assert!(self.valid);
+        let n = rhs.len();
+        let llt = LltRef::new(&self.symbolic, &self.values);
+        let m = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        llt.solve_in_place_with_conj(Conj::No, m, self.par, MemStack::new(&mut self.mem));
+    }
+}

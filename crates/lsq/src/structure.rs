@@ -1,0 +1,265 @@
+//! The fixed structure of a problem: which free variable (column) each block slot touches,
+//! the column structure of J (which blocks touch a column) and the pattern of the lower
+//! triangle of JᵀJ. Built once per solve; every per-iteration kernel (evaluation,
+//! assembly, J·v, Jᵀ·v) reads it and none of them allocates per entry.
+//!
+//! Determinism: every floating-point sum is taken in an order fixed by this structure
+//! (never by how rayon splits the work), so results are bit-for-bit identical for any
+//! number of threads.
+
+use rayon::prelude::*;
+
+/// Marker for a slot whose variable is fixed (no column in the linear system).
+pub(crate) const NONE: u32 = u32::MAX;
+
+/// Columns per parallel work item; fixed so that chunked reductions do not depend on
+/// the thread count.
+pub(crate) const CHUNK: usize = 4096;
+
+/// One family's place in the global residual and Jacobian buffers.
+pub(crate) struct FamilyLayout {
+    pub rows: usize,
+    pub arity: usize,
+    pub len: usize,
+    pub sqrt_weight: f64,
+    /// Column (compact free-variable index) of each slot, `len * arity`, or [`NONE`].
+    pub cols: Vec<u32>,
+    /// Offset of the family's first residual row in the global residual vector.
+    pub res_offset: usize,
+    /// Offset of the family's first Jacobian entry in the global Jacobian buffer.
+    pub jac_offset: usize,
+}
+
+/// One occurrence of a column in a block: (family, slot, block).
+#[derive(Clone, Copy)]
+pub(crate) struct Occ {
+    pub fam: u32,
+    pub slot: u32,
+    pub block: u32,
+}
+
+pub(crate) struct Structure {
+    pub n_free: usize,
+    pub n_residuals: usize,
+    pub n_jac: usize,
+    pub families: Vec<FamilyLayout>,
+    /// Column of each variable or NONE if fixed.
+    pub col_of_var: Vec<u32>,
+    /// Variable of each column.
+    pub var_of_col: Vec<u32>,
+    /// Column structure of J: occurrences of column c are `occ[occ_ptr[c]..occ_ptr[c+1]]`,
+    /// in (family, block, slot) order.
+    pub occ_ptr: Vec<usize>,
+    pub occ: Vec<Occ>,
+}
+
+/// Lower triangle of JᵀJ in compressed-column form with sorted row indices; the first
+/// entry of every column is its diagonal.
+pub(crate) struct LowerPattern {
+    pub col_ptr: Vec<u32>,
+    pub row_idx: Vec<u32>,
+}
+
+impl LowerPattern {
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+}
+
+impl Structure {
+    /// `block_vars[f]` holds the global variable indices of family `f`, `len * arity`.
+    pub fn new(
+        n_variables: usize,
+        fixed: &[bool],
+        dims: &[(usize, usize, usize, f64)],
+        block_vars: Vec<Vec<u32>>,
+    ) -> Self {
+        let mut col_of_var = vec![NONE; n_variables];
+        let mut var_of_col = Vec::new();
+        for v in 0..n_variables {
+            if !fixed.get(v).copied().unwrap_or(false) {
+                col_of_var[v] = var_of_col.len() as u32;
+                var_of_col.push(v as u32);
+            }
+        }
+        let mut families = Vec::with_capacity(dims.len());
+        let mut res_offset = 0;
+        let mut jac_offset = 0;
+        for (&(rows, arity, len, weight), vars) in dims.iter().zip(block_vars) {
+            let mut cols = vars;
+            for c in cols.iter_mut() {
+                *c = col_of_var[*c as usize];
+            }
+            families.push(FamilyLayout {
+                rows,
+                arity,
+                len,
+                sqrt_weight: weight.sqrt(),
+                cols,
+                res_offset,
+                jac_offset,
+            });
+            res_offset += rows * len;
+            jac_offset += rows * arity * len;
+        }
+        let mut s = Structure {
+            n_free: var_of_col.len(),
+            n_residuals: res_offset,
+            n_jac: jac_offset,
+            families,
+            col_of_var,
+            var_of_col,
+            occ_ptr: Vec::new(),
+            occ: Vec::new(),
+        };
+        s.build_occurrences();
+        s
+    }
+
+    fn build_occurrences(&mut self) {
+        let n = self.n_free;
+        let mut count = vec![0usize; n + 1];
+        for fam in &self.families {
+            if fam.rows == 0 {
+                continue;
+            }
+            for &c in &fam.cols {
+                if c != NONE {
+                    count[c as usize + 1] += 1;
+                }
+            }
+        }
+        for c in 0..n {
+            count[c + 1] += count[c];
+        }
+        let total = count[n];
+        let mut fill = count.clone();
+        let mut occ = vec![
+            Occ {
+                fam: 0,
+                slot: 0,
+                block: 0
+            };
+            total
+        ];
+        for (f, fam) in self.families.iter().enumerate() {
+            if fam.rows == 0 {
+                continue;
+            }
+            for (e, &c) in fam.cols.iter().enumerate() {
+                if c != NONE {
+                    let p = &mut fill[c as usize];
+                    occ[*p] = Occ {
+                        fam: f as u32,
+                        slot: (e % fam.arity) as u32,
+                        block: (e / fam.arity) as u32,
+                    };
+                    *p += 1;
+                }
+            }
+        }
+        self.occ_ptr = count;
+        self.occ = occ;
+    }
+
+    /// Rename columns: column `c` becomes `new_of_old[c]`. Rebuilds the column structure.
+    pub fn relabel(&mut self, new_of_old: &[u32]) {
+        for fam in &mut self.families {
+            for c in fam.cols.iter_mut() {
+                if *c != NONE {
+                    *c = new_of_old[*c as usize];
+                }
+            }
+        }
+        for c in self.col_of_var.iter_mut() {
+            if *c != NONE {
+                *c = new_of_old[*c as usize];
+            }
+        }
+        let mut var_of_col = vec![0u32; self.n_free];
+        for (v, &c) in self.col_of_var.iter().enumerate() {
+            if c != NONE {
+                var_of_col[c as usize] = v as u32;
+            }
+        }
+        self.var_of_col = var_of_col;
+        self.occ = Vec::new();
+        self.build_occurrences();
+    }
+
+    /// Pattern of the lower triangle of JᵀJ (plus every diagonal entry).
+    pub fn lower_pattern(&self) -> LowerPattern {
+        let n = self.n_free;
+        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|ch| {
+                let c0 = ch * CHUNK;
+                let c1 = (c0 + CHUNK).min(n);
+                let mut counts = Vec::with_capacity(c1 - c0);
+                let mut rows = Vec::new();
+                let mut col = Vec::new();
+                for j in c0..c1 {
+                    col.clear();
+                    col.push(j as u32);
+                    for o in &self.occ[self.occ_ptr[j]..self.occ_ptr[j + 1]] {
+                        let fam = &self.families[o.fam as usize];
+                        let b = o.block as usize;
+                        for &c in &fam.cols[b * fam.arity..(b + 1) * fam.arity] {
+                            if c != NONE && c as usize > j {
+                                col.push(c);
+                            }
+                        }
+                    }
+                    col[1..].sort_unstable();
+                    col.dedup();
+                    counts.push(col.len() as u32);
+                    rows.extend_from_slice(&col);
+                }
+                (counts, rows)
+            })
+            .collect();
+        let total: usize = chunks.iter().map(|c| c.1.len()).sum();
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::with_capacity(total);
+        col_ptr.push(0u32);
+        let mut acc = 0u32;
+        for (counts, rows) in chunks {
+            for k in counts {
+                acc += k;
+                col_ptr.push(acc);
+            }
+            row_idx.extend_from_slice(&rows);
+        }
+        LowerPattern { col_ptr, row_idx }
+    }
+}
+
+/// Deterministic parallel sum of `f(i)` over `0..n`: fixed chunks, partial sums added in
+/// chunk order.
+pub(crate) fn det_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+    let parts: Vec<f64> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|ch| {
+            let mut s = 0.0;
+            for i in ch * CHUNK..((ch + 1) * CHUNK).min(n) {
+                s += f(i);
+            }
+            s
+        })
+        .collect();
+    parts.iter().sum()
+}
+
+/// Deterministic parallel max of `f(i)` (max is order independent, but keep the shape).
+pub(crate) fn det_max(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+    (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|ch| {
+            let mut s = 0.0f64;
+            for i in ch * CHUNK..((ch + 1) * CHUNK).min(n) {
+                s = s.max(f(i));
+            }
+            s
+        })
+        .reduce(|| 0.0, f64::max)
+}
