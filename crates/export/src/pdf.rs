@@ -711,12 +711,13 @@ fn table_pages(pw: f64, ph: f64, t: &str, header: &[String], rows: &[Vec<String>
             };
             let mut y = title(&mut c, pw, ph, &head);
             row(&mut c, y, header, BuiltinFont::HelveticaBold);
+            // Rule below the header's descenders, well above the first row.
             c.stroke([0; 3], 0.2);
             c.polyline(
-                &[(MARGIN, y - lead * 0.4), (MARGIN + total_w, y - lead * 0.4)],
+                &[(MARGIN, y - 0.5 * h), (MARGIN + total_w, y - 0.5 * h)],
                 false,
             );
-            y -= lead;
+            y -= lead * 1.2;
             for r in *chunk {
                 row(&mut c, y, r, BuiltinFont::Helvetica);
                 y -= lead;
@@ -740,6 +741,22 @@ fn figure_page(pw: f64, ph: f64, t: &str, fig: &RecordedSheet) -> Canvas {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sheet_scale_accounts_for_units() {
+        use crate::DrawingSink;
+        // 2.5 m x 1.25 m = 2500 x 1250 mm: 1:10 on A3, as in millimetres.
+        let mut w = PdfWriter::new(PdfOptions {
+            units: Units::Metres,
+            ..PdfOptions::default()
+        });
+        w.begin_sheet("s", 2.5, 1.25);
+        w.end_sheet();
+        assert_eq!(
+            w.sheet_scale(0).map(|s| s.to_string()).as_deref(),
+            Some("1:10")
+        );
+    }
 
     #[test]
     fn scales_are_standard_and_fit() {

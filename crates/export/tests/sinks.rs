@@ -548,6 +548,28 @@ fn svg_is_well_formed_with_layer_groups_and_y_up() {
             );
         }
     }
+    // A real renderer must accept every document.
+    if require(
+        "rsvg-convert (librsvg2-bin)",
+        Command::new("rsvg-convert").arg("--version"),
+    ) {
+        for path in paths.iter().chain([&figure]) {
+            let png = path.with_extension("png");
+            let out = Command::new("rsvg-convert")
+                .arg("-o")
+                .arg(&png)
+                .arg(path)
+                .output()
+                .unwrap();
+            assert!(
+                out.status.success(),
+                "{}: {}",
+                path.display(),
+                String::from_utf8_lossy(&out.stderr)
+            );
+            assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+        }
+    }
     // Several sheets cannot go to one SVG file.
     draw_sample(&mut w, "sheet 2", 1);
     assert!(matches!(
