@@ -5,7 +5,7 @@ use std::path::PathBuf;
 /// Everything that can go wrong while building, validating, reading or writing a mesh.
 ///
 /// Element errors name the element (face id, vertex id, edge as its two vertex ids; all
-/// 0-based). Errors that come from a file are wrapped in [`MeshError::File`], whose
+/// 0-based, in file order, also for OBJ whose indices in the file count from 1). Errors that come from a file are wrapped in [`MeshError::File`], whose
 /// `Display` starts with `path:line:` so editors and terminals can jump to the spot.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]

@@ -493,6 +493,24 @@ impl Topology {
         self.ring(v).to_vec()
     }
 
+    /// Id of the edge between `a` and `b`, if there is one (a scan of `a`'s one-ring).
+    pub fn find_edge(&self, a: u32, b: u32) -> Option<u32> {
+        let ring = self.ring(a as usize);
+        let k = ring.iter().position(|&w| w == b)?;
+        let faces = &self.ring_f[self.face_off[a as usize]..self.face_off[a as usize + 1]];
+        // Face k lies between ring[k] and ring[k+1], so it contains edge a-ring[k]; the
+        // last neighbour of a boundary vertex only borders face k-1.
+        let f = if k < faces.len() {
+            faces[k]
+        } else {
+            faces[k - 1]
+        };
+        let t = self.triangles[f as usize];
+        // The edge opposite the corner that is neither a nor b.
+        let i = t.iter().position(|&x| x != a && x != b)?;
+        Some(self.face_edges[f as usize][i])
+    }
+
     /// Borrowing form of [`Topology::one_ring`].
     pub fn ring(&self, v: usize) -> &[u32] {
         &self.ring_v[self.ring_off[v]..self.ring_off[v + 1]]

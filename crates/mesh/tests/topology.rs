@@ -83,6 +83,11 @@ fn check_invariants(topo: &Topology, tris: &[[u32; 3]]) {
             );
         }
     }
+    for (e, edge) in topo.edges().iter().enumerate() {
+        let [a, b] = edge.v;
+        assert_eq!(topo.find_edge(a, b), Some(e as u32));
+        assert_eq!(topo.find_edge(b, a), Some(e as u32));
+    }
     let (off, adj) = topo.vertex_adjacency();
     assert_eq!(off.len(), topo.n_vertices() + 1);
     assert_eq!(adj.len(), 2 * topo.edges().len());
@@ -295,6 +300,8 @@ fn components_and_isolated_vertices() {
     assert_eq!(comps[1], (n..2 * n).collect::<Vec<_>>());
     assert_eq!(comps[2], vec![2 * n]);
     assert_eq!(topo.valence(2 * n as usize), 0);
+    assert_eq!(topo.find_edge(0, n), None);
+    assert_eq!(topo.find_edge(2 * n, 0), None);
     assert!(topo.one_ring(2 * n as usize).is_empty());
     assert_eq!(topo.euler_characteristic(), 3);
     assert_eq!(topo.genus(), None);

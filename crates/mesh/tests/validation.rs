@@ -343,3 +343,46 @@ fn trimesh_conversion_names_first_polygon() {
     let back = PolyMesh::from(TriMesh::new(m.positions.clone(), vec![[0, 1, 2]]));
     assert_eq!(back.faces, vec![vec![0, 1, 2]]);
 }
+
+#[test]
+fn writing_refuses_meshes_it_could_not_read_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("out.obj");
+    let bad_index = PolyMesh::new(vec![DVec3::ZERO, DVec3::X, DVec3::Y], vec![vec![0, 1, 3]]);
+    let msg = cpmesh_mesh::write_mesh(&path, &bad_index)
+        .unwrap_err()
+        .to_string();
+    assert!(msg.starts_with(&path.display().to_string()), "{msg}");
+    assert!(
+        msg.ends_with("face 0 refers to vertex 3 but there are 3 vertices"),
+        "{msg}"
+    );
+    let nan = PolyMesh::new(
+        vec![DVec3::ZERO, DVec3::X, DVec3::new(0.0, f64::NAN, 0.0)],
+        vec![vec![0, 1, 2]],
+    );
+    let msg = cpmesh_mesh::write_mesh(&path, &nan)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("vertex 2 has a non-finite coordinate"),
+        "{msg}"
+    );
+    // Nothing was created, not even a temporary file.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+#[test]
+fn ply_element_without_properties_and_huge_count_is_skipped_fast() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("odd.ply");
+    std::fs::write(
+        &path,
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty double y\nproperty double z\n\
+         element face 1\nproperty list uchar int vertex_indices\nelement nothing 18446744073709551615\n\
+         end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+    )
+    .unwrap();
+    let loaded = read_mesh(&path).unwrap();
+    assert_eq!(loaded.mesh.faces.len(), 1);
+}

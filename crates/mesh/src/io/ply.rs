@@ -372,6 +372,10 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
                 el.name, el.count
             ));
         }
+        if el.props.is_empty() {
+            // Nothing to read per item; do not loop over a (possibly huge) count.
+            continue;
+        }
         for item in 0..el.count {
             let line = body.line();
             let mut p = [0.0; 3];

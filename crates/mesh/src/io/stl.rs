@@ -10,8 +10,36 @@ use glam::DVec3;
 use std::collections::HashMap;
 use std::io::Write;
 
+/// FxHash-style multiplicative hasher with a final mix: welding hashes one key per STL corner, and SipHash
+/// (the std default, built against hash flooding, which does not matter here) made it the
+/// slowest part of reading.
+#[derive(Default)]
+struct FastHasher(u64);
+
+impl std::hash::Hasher for FastHasher {
+    fn finish(&self) -> u64 {
+        // Coordinates of simple values (0.5, 0.125) have all-zero low bits, which the
+        // multiply never moves down; fold the high bits in before the table uses the low.
+        let z = self.0;
+        (z ^ (z >> 29)).wrapping_mul(0xBF58_476D_1CE4_E5B9) ^ (z >> 32)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517C_C1B7_2722_0A95);
+    }
+    fn write_usize(&mut self, x: usize) {
+        self.write_u64(x as u64);
+    }
+}
+
+type FastMap<K, V> = HashMap<K, V, std::hash::BuildHasherDefault<FastHasher>>;
+
 struct Welder {
-    map: HashMap<[u64; 3], u32>,
+    map: FastMap<[u64; 3], u32>,
     positions: Vec<DVec3>,
     lines: Vec<usize>,
 }
@@ -19,7 +47,7 @@ struct Welder {
 impl Welder {
     fn new() -> Welder {
         Welder {
-            map: HashMap::new(),
+            map: FastMap::default(),
             positions: Vec::new(),
             lines: Vec::new(),
         }
