@@ -103,6 +103,11 @@ fn degenerate_face_names_face_and_line() {
         err.kind(),
         MeshError::DegenerateFace { face: 2, .. }
     ));
+    // In ascii STL the line is that of the facet's "facet normal".
+    let stl = b"solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\n\
+                facet normal 0 0 1\nouter loop\nvertex 1 0 0\nvertex 2 0 0\nvertex 3 0 0\nendloop\nendfacet\nendsolid s\n";
+    let (msg, _) = read_err("flat.stl", stl);
+    contains_all(&msg, &[":9:", "face 1 is degenerate"]);
     // A genuine thin sliver (height 1e-9 of its length) is not degenerate: the bound is
     // relative, near rounding level, and far below any real mesh's thinnest triangle.
     let m = PolyMesh::new(
