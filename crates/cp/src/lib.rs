@@ -1,1 +1,91 @@
-//! The circle-packing mesh solver (f_cp, f_bp, proximity terms) and CP geometry.
+//! cpmesh-cp: the circle-packing mesh solver of the paper's §2.
+//!
+//! [`optimize`] moves the vertices of a triangle mesh so that its incircles form a
+//! packing (paper eq. 3–5), keeps it on a reference surface Φ and its boundary on ∂Φ,
+//! and returns the mesh with its CP geometry (radii, incircles, contact points) and a
+//! [`CpSummary`] with the quality measures of Fig. 7.
+//!
+//! ```
+//! use cpmesh_cp::{optimize, CpOptions};
+//! use cpmesh_surface::demo::{demo_surface, disk_patch, Connectivity};
+//! use std::sync::Arc;
+//! let surface = demo_surface();
+//! let (positions, triangles) = disk_patch(&surface, 6, Connectivity::Regular, 0.02, 1);
+//! let result = optimize(&positions, &triangles, Arc::new(surface), &CpOptions::default(), None).unwrap();
+//! assert!(result.summary.converged, "{:?}", result.summary.notes);
+//! assert!(result.summary.quality.delta_bp < 1e-12);
+//! ```
+
+pub mod geometry;
+pub mod options;
+pub mod residuals;
+mod solver;
+
+pub use geometry::{CpGeometry, CpQuality, Incircle};
+pub use options::{CornerMode, CpOptions, Energy};
+pub use solver::{CpResult, CpSummary, RoundSummary};
+
+use cpmesh_lsq::IterationRecord;
+use cpmesh_mesh::Topology;
+use cpmesh_surface::ReferenceSurface;
+use glam::DVec3;
+use std::sync::Arc;
+
+#[derive(Debug, thiserror::Error)]
+pub enum CpError {
+    #[error("mesh: {0}")]
+    Mesh(#[from] cpmesh_mesh::MeshError),
+    #[error("solver input: {0}")]
+    Lsq(#[from] cpmesh_lsq::LsqError),
+    #[error("option {what}: vertex {vertex} does not exist (the mesh has {n} vertices)")]
+    BadVertex { what: &'static str, vertex: u32, n: usize },
+    #[error("{0}")]
+    Option(String),
+    #[error("the mesh has no faces")]
+    Empty,
+}
+
+/// Optimize a triangle mesh towards a CP mesh on `surface`. Only bad input is an error;
+/// whether an exact CP mesh was reached is reported in the summary.
+pub fn optimize(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    surface: Arc<dyn ReferenceSurface>,
+    options: &CpOptions,
+    progress: Option<fn(&IterationRecord)>,
+) -> Result<CpResult, CpError> {
+    if triangles.is_empty() {
+        return Err(CpError::Empty);
+    }
+    let topology = Topology::new(positions.len(), triangles)?;
+    for (name, w) in [("weight_cp", options.weight_cp), ("weight_prox", options.weight_prox), ("weight_boundary", options.weight_boundary)] {
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(CpError::Option(format!("{name} must be a finite number ≥ 0, got {w}")));
+        }
+    }
+    solver::Solver { positions, triangles: Arc::new(triangles.to_vec()), topology: &topology, surface, options, progress }.run()
+}
+
+/// A CP mesh as handed between pipeline stages: the mesh, its sphere radii and CP
+/// geometry, and how exactly it is CP.
+#[derive(Debug, Clone)]
+pub struct CpMesh {
+    pub positions: Vec<DVec3>,
+    pub triangles: Vec<[u32; 3]>,
+    pub radii: Vec<f64>,
+    pub geometry: CpGeometry,
+    pub quality: CpQuality,
+}
+
+impl CpMesh {
+    /// Wrap an optimization result.
+    pub fn from_result(result: &CpResult, triangles: &[[u32; 3]]) -> Self {
+        Self {
+            positions: result.positions.clone(),
+            triangles: triangles.to_vec(),
+            radii: result.radii.clone(),
+            geometry: result.geometry.clone(),
+            quality: result.summary.quality.clone(),
+        }
+    }
+}

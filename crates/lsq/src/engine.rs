@@ -343,10 +343,31 @@ pub(crate) fn run(
                 x_trial[v] = x[v] + dx[c as usize];
             }
         }
+        if let Some(sc) = step_check {
+            let alpha = sc.max_step_scale(&x, &x_trial);
+            if alpha < 1.0 && alpha > 0.0 {
+                for v in dx.iter_mut() {
+                    *v *= alpha;
+                }
+                for (v, &c) in s.col_of_var.iter().enumerate() {
+                    if c != NONE {
+                        x_trial[v] = x[v] + dx[c as usize];
+                    }
+                }
+            }
+        }
         let admissible = step_check.is_none_or(|sc| sc.admissible(&x, &x_trial));
         let mut accepted = false;
         let mut new_cost = f64::INFINITY;
         let mut rho = 0.0;
+        // Decrease predicted by the undamped Gauss-Newton model.
+        let pred = {
+            let t = Instant::now();
+            jv(&s, &jac, &dx, &mut t_rows);
+            let pred = -dot(&g, &dx) - half_sq(&t_rows);
+            times.solve += secs(t);
+            pred
+        };
         if admissible {
             let t = Instant::now();
             for (f, _) in families.iter_mut() {
@@ -357,11 +378,6 @@ pub(crate) fn run(
             times.evaluate += secs(t);
             new_cost = half_sq(&r_trial);
             if new_cost.is_finite() {
-                // Gain ratio against the undamped Gauss-Newton model.
-                let t = Instant::now();
-                jv(&s, &jac, &dx, &mut t_rows);
-                let pred = -dot(&g, &dx) - half_sq(&t_rows);
-                times.solve += secs(t);
                 rho = if pred > 0.0 {
                     (cost - new_cost) / pred
                 } else {
@@ -422,6 +438,12 @@ pub(crate) fn run(
                 step_norm <= NOISE_STEP_FACTOR * opt.step_tolerance * (x_norm + opt.step_tolerance);
             if small || (tiny && mu <= STEP_STOP_MAX_DAMPING) {
                 stop_reason = StopReason::StepTolerance;
+                break;
+            }
+            // Likewise when the model's predicted decrease is below the round-off of the
+            // cost itself (a nonzero-residual minimum): no step can be verified any more.
+            if admissible && mu <= STEP_STOP_MAX_DAMPING && pred <= 16.0 * f64::EPSILON * cost {
+                stop_reason = StopReason::CostTolerance;
                 break;
             }
             rejected_here = true;

@@ -31,4 +31,12 @@ pub trait ResidualFamily: Send + Sync {
 /// not reduce the cost (damping goes up, the step is shortened).
 pub trait StepCheck: Send + Sync {
     fn admissible(&self, x_old: &[f64], x_new: &[f64]) -> bool;
+    /// The largest factor α ∈ (0, 1] by which the proposed step x_new − x_old may be
+    /// taken (a trust region in the problem's own terms, such as "no vertex moves more
+    /// than half its shortest edge"). The engine shortens the step to α before testing
+    /// `admissible`; the default takes the whole step.
+    fn max_step_scale(&self, x_old: &[f64], x_new: &[f64]) -> f64 {
+        let _ = (x_old, x_new);
+        1.0
+    }
 }

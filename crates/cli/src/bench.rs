@@ -1,0 +1,126 @@
+//! `cpmesh bench`: the Fig. 7 table on generated inputs, one child process per case so
+//! that each case's peak memory is its own.
+
+use anyhow::{bail, Context, Result};
+use cpmesh_cp::{CpOptions, Energy};
+use cpmesh_surface::demo;
+use std::process::{Command, ExitCode};
+use std::sync::Arc;
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// Numbers of variables to generate inputs for (comma separated).
+    #[arg(long, default_value = "5600,16000,100000,1000000")]
+    pub sizes: String,
+    /// Energies (comma separated: cp, bp).
+    #[arg(long, default_value = "cp,bp")]
+    pub energies: String,
+    /// Connectivity of the generated patches: regular or irregular.
+    #[arg(long, default_value = "regular")]
+    pub connectivity: String,
+    /// Print the rows as JSON lines as well.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub struct BenchOneArgs {
+    #[arg(long)]
+    pub variables: usize,
+    #[arg(long)]
+    pub energy: String,
+    #[arg(long, default_value = "regular")]
+    pub connectivity: String,
+}
+
+fn peak_rss_bytes() -> u64 {
+    // VmHWM is the high-water mark of resident memory of this process.
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok()))
+        .map_or(0, |kb| kb * 1024)
+}
+
+fn parse_energy(s: &str) -> Result<Energy> {
+    match s {
+        "cp" => Ok(Energy::Cp),
+        "bp" => Ok(Energy::Bp),
+        _ => bail!("unknown energy {s:?}: expected cp or bp"),
+    }
+}
+
+fn parse_connectivity(s: &str) -> Result<demo::Connectivity> {
+    match s {
+        "regular" => Ok(demo::Connectivity::Regular),
+        "irregular" => Ok(demo::Connectivity::Irregular),
+        _ => bail!("unknown connectivity {s:?}: expected regular or irregular"),
+    }
+}
+
+pub fn run_one(a: BenchOneArgs) -> Result<ExitCode> {
+    let energy = parse_energy(&a.energy)?;
+    let connectivity = parse_connectivity(&a.connectivity)?;
+    let per_vertex = if energy == Energy::Cp { 3 } else { 4 };
+    let surface = demo::demo_surface();
+    let rings = demo::rings_for_variables(a.variables, per_vertex);
+    let t = std::time::Instant::now();
+    let (positions, triangles) = demo::disk_patch(&surface, rings, connectivity, 0.05, 11);
+    let generate = t.elapsed().as_secs_f64();
+    let options = CpOptions { energy, ..CpOptions::default() };
+    let r = cpmesh_cp::optimize(&positions, &triangles, Arc::new(surface), &options, None)?;
+    let mut j = crate::optimize::summary_json(&r, std::path::Path::new("-"));
+    j["generate_seconds"] = generate.into();
+    j["peak_rss_bytes"] = peak_rss_bytes().into();
+    println!("{}", serde_json::to_string(&j)?);
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn run(a: BenchArgs) -> Result<ExitCode> {
+    let sizes: Vec<usize> = a.sizes.split(',').map(|s| s.trim().parse().with_context(|| format!("--sizes: {s:?} is not a count"))).collect::<Result<_>>()?;
+    let energies: Vec<String> = a.energies.split(',').map(|s| s.trim().to_string()).collect();
+    for e in &energies {
+        parse_energy(e)?;
+    }
+    parse_connectivity(&a.connectivity)?;
+    let exe = std::env::current_exe().context("locating the cpmesh executable")?;
+    println!(
+        "{:<6} {:>9} {:>5} {:>8} {:>9} {:>9} {:>9} | {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} | {:>4} {:>8}",
+        "energy", "n", "iter", "sec", "δ_bp", "δ_prox", "δ_prox∂", "eval", "assem", "symb", "numer", "solve", "meas", "fact", "peak"
+    );
+    for &n in &sizes {
+        for e in &energies {
+            let out = Command::new(&exe)
+                .args(["bench-one", "--variables", &n.to_string(), "--energy", e, "--connectivity", &a.connectivity])
+                .output()
+                .context("running a benchmark case")?;
+            if !out.status.success() {
+                bail!("benchmark case n={n} energy={e} failed: {}", String::from_utf8_lossy(&out.stderr));
+            }
+            let j: serde_json::Value = serde_json::from_slice(&out.stdout).context("parsing a benchmark case's output")?;
+            let f = |k: &str| j[k].as_f64().unwrap_or(f64::NAN);
+            let t = |k: &str| j["time_split"][k].as_f64().unwrap_or(f64::NAN);
+            println!(
+                "{:<6} {:>9} {:>5} {:>8.3} {:>9.1e} {:>9.1e} {:>9.1e} | {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} | {:>4} {:>6.2}GB",
+                e,
+                j["n_variables"],
+                j["iterations"],
+                f("seconds"),
+                f("delta_bp"),
+                f("delta_prox"),
+                f("delta_prox_boundary"),
+                t("evaluate"),
+                t("assemble"),
+                t("symbolic"),
+                t("numeric"),
+                t("solve"),
+                t("measure"),
+                j["factorizations"],
+                f("peak_rss_bytes") / 1e9
+            );
+            if a.json {
+                println!("{j}");
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

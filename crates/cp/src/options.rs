@@ -1,0 +1,93 @@
+//! Options of the CP solver; they double as the `[stage.options]` of `cp.optimize`.
+
+use cpmesh_lsq::Ordering;
+use serde::{Deserialize, Serialize};
+
+/// Which circle-packing functional to minimise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Energy {
+    /// f_cp (eq. 4): vertex positions only, one residual per interior edge.
+    Cp,
+    /// f_bp (eq. 5): positions and one radius per vertex, one residual per edge; sparser
+    /// normal equations and prescribed radii.
+    #[default]
+    Bp,
+}
+
+/// How boundary corners of ∂Φ are treated. A disk with marked corners has a conformal
+/// modulus, so a CP mesh whose boundary follows ∂Φ exactly through fixed corners
+/// generally does not exist.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CornerMode {
+    /// The mesh boundary vertex nearest each corner is pinned to the corner; the boundary
+    /// term is relaxed by continuation if an exact CP mesh needs it.
+    #[default]
+    Pinned,
+    /// Boundary vertices slide freely along ∂Φ, past corners.
+    Slide,
+}
+
+/// Options of [`crate::optimize`]. Defaults follow the paper (λ1 = λ2 = λ3 = 1).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CpOptions {
+    /// Functional: "bp" (default) or "cp".
+    pub energy: Energy,
+    /// λ1, weight of f_cp / f_bp. Default 1.
+    pub weight_cp: f64,
+    /// λ2, weight of f_prox. Default 1.
+    pub weight_prox: f64,
+    /// λ3, weight of f_prox∂. Default 1; lower it for cylinders and other meshes whose
+    /// boundary cannot follow ∂Φ exactly.
+    pub weight_boundary: f64,
+    /// Gauss-Newton iterations over all rounds. Default 100.
+    pub max_iterations: usize,
+    /// Target for δ_bp; below it the mesh counts as an exact CP mesh. Default 1e-12.
+    pub cp_tolerance: f64,
+    /// Corner treatment. Default "pinned".
+    pub corners: CornerMode,
+    /// A boundary point of ∂Φ is a corner when its tangent turns by more than this many
+    /// degrees. Default 30.
+    pub corner_angle_deg: f64,
+    /// Relax the boundary term (λ3 → λ3/100 → … → 0) when the first solve stalls, so an
+    /// exact CP mesh is reached with the boundary as close to ∂Φ as possible. Default true.
+    pub relax_boundary: bool,
+    /// Initial weight of the fading fairness term used when the start is far from CP
+    /// (δ_bp above `fairness_threshold`); 0 disables it. Default 1.
+    pub fairness_weight: f64,
+    /// δ_bp of the start above which the fairness continuation is used. Default 0.02.
+    pub fairness_threshold: f64,
+    /// Largest vertex move per step, relative to its shortest edge: the trust region that
+    /// keeps steps safe. Default 0.5.
+    pub max_step_fraction: f64,
+    /// Vertex indices whose positions stay fixed.
+    pub fixed_vertices: Vec<u32>,
+    /// (vertex, radius) pairs with prescribed sphere radii (energy "bp" only).
+    pub prescribed_radii: Vec<(u32, f64)>,
+    /// Fill-reducing ordering for the sparse Cholesky factorization. Default nested dissection.
+    pub ordering: Ordering,
+}
+
+impl Default for CpOptions {
+    fn default() -> Self {
+        Self {
+            energy: Energy::Bp,
+            weight_cp: 1.0,
+            weight_prox: 1.0,
+            weight_boundary: 1.0,
+            max_iterations: 100,
+            cp_tolerance: 1e-12,
+            corners: CornerMode::Pinned,
+            corner_angle_deg: 30.0,
+            relax_boundary: true,
+            fairness_weight: 1.0,
+            fairness_threshold: 0.02,
+            max_step_fraction: 0.5,
+            fixed_vertices: Vec::new(),
+            prescribed_radii: Vec::new(),
+            ordering: Ordering::NestedDissection,
+        }
+    }
+}

@@ -1,0 +1,394 @@
+//! The CP-mesh solver: rounds of damped Gauss-Newton on F = λ1 f_cp|bp + λ2 f_prox +
+//! λ3 f_prox∂, with a fading fairness term for far-off starts and a continuation on λ3
+//! when the boundary is the obstruction.
+
+use crate::geometry::{quality, CpGeometry, CpQuality};
+use crate::options::{CornerMode, CpOptions, Energy};
+use crate::residuals::{vertex, BoundaryTerm, BpEdgeTerm, CpEdgeTerm, DisplacementSmoothness, ProximityTerm};
+use crate::CpError;
+use cpmesh_lsq::{IterationRecord, PhaseTimes, Problem, ResidualFamily, SolveSummary, SolverOptions, StepCheck, StopReason};
+use cpmesh_mesh::Topology;
+use cpmesh_surface::{distance_to_line, ReferenceSurface};
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// What one round of the schedule did.
+#[derive(Debug, Clone, Serialize)]
+pub struct RoundSummary {
+    pub label: String,
+    pub weight_boundary: f64,
+    pub fairness_weight: f64,
+    pub iterations: usize,
+    pub stop_reason: StopReason,
+    pub delta_bp: f64,
+}
+
+/// The solver's report: returned whether or not an exact CP mesh was reached.
+#[derive(Debug, Clone, Serialize)]
+pub struct CpSummary {
+    pub energy: Energy,
+    pub n_variables: usize,
+    pub n_vertices: usize,
+    pub n_faces: usize,
+    /// Gauss-Newton iterations over all rounds.
+    pub iterations: usize,
+    /// δ_bp ≤ cp_tolerance at the end.
+    pub converged: bool,
+    pub seconds: f64,
+    pub times: PhaseTimes,
+    /// Time in measuring quality between rounds (projections, geometry).
+    pub measure_seconds: f64,
+    pub factorizations: usize,
+    pub factor_nnz: usize,
+    pub initial_delta_bp: f64,
+    pub quality: CpQuality,
+    pub rounds: Vec<RoundSummary>,
+    pub history: Vec<IterationRecord>,
+    /// Final cost per residual family.
+    pub family_costs: Vec<(String, f64)>,
+    pub euler_characteristic: i64,
+    pub genus: Option<i64>,
+    pub boundary_loops: usize,
+    pub pinned_corners: usize,
+    /// Plain-language findings: topology warnings, which term is left and why.
+    pub notes: Vec<String>,
+}
+
+/// The optimized mesh and everything derived from it.
+#[derive(Debug, Clone)]
+pub struct CpResult {
+    pub positions: Vec<DVec3>,
+    /// Sphere radii: the radius unknowns for f_bp, mean tangent lengths for f_cp.
+    pub radii: Vec<f64>,
+    pub geometry: CpGeometry,
+    pub summary: CpSummary,
+}
+
+/// Refuses steps that flip a triangle or move a vertex further than a fraction of its
+/// shortest edge: the trust region that keeps far-off starts from taking the huge
+/// tangential steps a plain Gauss-Newton proposes.
+struct StepGuard {
+    triangles: Arc<Vec<[u32; 3]>>,
+    stride: usize,
+    max_move_sq: Vec<f64>,
+}
+
+impl StepCheck for StepGuard {
+    fn max_step_scale(&self, x_old: &[f64], x_new: &[f64]) -> f64 {
+        let s = self.stride;
+        let ratio_sq = self
+            .max_move_sq
+            .par_iter()
+            .enumerate()
+            .map(|(i, &m)| m / (vertex(x_new, s, i) - vertex(x_old, s, i)).length_squared())
+            .reduce(|| f64::INFINITY, f64::min);
+        ratio_sq.sqrt().min(1.0)
+    }
+
+    fn admissible(&self, x_old: &[f64], x_new: &[f64]) -> bool {
+        let s = self.stride;
+        // The engine already shortened the step to the trust region; allow rounding.
+        let moves_ok = self
+            .max_move_sq
+            .par_iter()
+            .enumerate()
+            .all(|(i, &m)| (vertex(x_new, s, i) - vertex(x_old, s, i)).length_squared() <= m * (1.0 + 1e-9));
+        moves_ok
+            && self.triangles.par_iter().all(|t| {
+                let n = |x: &[f64]| {
+                    let [a, b, c] = t.map(|v| vertex(x, s, v as usize));
+                    (b - a).cross(c - a)
+                };
+                n(x_old).dot(n(x_new)) > 0.0
+            })
+    }
+}
+
+pub(crate) struct Solver<'a> {
+    pub positions: &'a [DVec3],
+    pub triangles: Arc<Vec<[u32; 3]>>,
+    pub topology: &'a Topology,
+    pub surface: Arc<dyn ReferenceSurface>,
+    pub options: &'a CpOptions,
+    pub progress: Option<fn(&IterationRecord)>,
+}
+
+impl Solver<'_> {
+    fn stride(&self) -> usize {
+        match self.options.energy {
+            Energy::Cp => 3,
+            Energy::Bp => 4,
+        }
+    }
+
+    pub fn run(&self) -> Result<CpResult, CpError> {
+        let start = Instant::now();
+        let o = self.options;
+        let n = self.positions.len();
+        let stride = self.stride();
+        let topo = self.topology;
+        let boundary_vertices: Vec<u32> = (0..n as u32).filter(|&v| topo.is_boundary_vertex(v as usize)).collect();
+        let has_boundary = !boundary_vertices.is_empty() && self.surface.project_boundary(self.positions[0]).is_some();
+
+        // Variables and the fixed mask.
+        let mut x = vec![0.0; stride * n];
+        let mut fixed = vec![false; stride * n];
+        let initial_geometry = CpGeometry::new(self.positions, &self.triangles);
+        for (i, p) in self.positions.iter().enumerate() {
+            x[stride * i..stride * i + 3].copy_from_slice(&p.to_array());
+            if stride == 4 {
+                x[4 * i + 3] = initial_geometry.vertex_radii[i].max(1e-9);
+            }
+        }
+        for &v in &o.fixed_vertices {
+            if v as usize >= n {
+                return Err(CpError::BadVertex { what: "fixed_vertices", vertex: v, n });
+            }
+            fixed[stride * v as usize..stride * v as usize + 3].fill(true);
+        }
+        if !o.prescribed_radii.is_empty() && o.energy != Energy::Bp {
+            return Err(CpError::Option("prescribed_radii needs energy = \"bp\" (radii are unknowns only in f_bp)".into()));
+        }
+        for &(v, r) in &o.prescribed_radii {
+            if v as usize >= n {
+                return Err(CpError::BadVertex { what: "prescribed_radii", vertex: v, n });
+            }
+            if !(r.is_finite() && r > 0.0) {
+                return Err(CpError::Option(format!("prescribed radius {r} of vertex {v} must be a positive number")));
+            }
+            x[4 * v as usize + 3] = r;
+            fixed[4 * v as usize + 3] = true;
+        }
+        let mut notes = Vec::new();
+        let mut pinned_corners = 0;
+        if has_boundary && o.corners == CornerMode::Pinned {
+            let corners = self.surface.boundary_corners(o.corner_angle_deg.to_radians());
+            let mut used = std::collections::BTreeSet::new();
+            for c in corners {
+                let Some(&v) = boundary_vertices
+                    .iter()
+                    .min_by(|&&a, &&b| (self.positions[a as usize] - c).length_squared().total_cmp(&(self.positions[b as usize] - c).length_squared()))
+                else {
+                    continue;
+                };
+                if !used.insert(v) {
+                    notes.push(format!("two corners of the boundary share mesh vertex {v}; the mesh is too coarse to resolve them"));
+                    continue;
+                }
+                x[stride * v as usize..stride * v as usize + 3].copy_from_slice(&c.to_array());
+                fixed[stride * v as usize..stride * v as usize + 3].fill(true);
+                pinned_corners += 1;
+            }
+        }
+
+        let genus = topo.genus();
+        let loops = topo.boundary_loops().len();
+        let chi = topo.euler_characteristic();
+        let disk_or_sphere = topo.components().len() == 1 && ((loops == 1 && chi == 1) || (loops == 0 && chi == 2));
+        if !disk_or_sphere {
+            notes.push(format!(
+                "the mesh is not a topological disk or sphere (χ = {chi}, genus {}, {loops} boundary loops): an exact CP mesh may not exist for this connectivity (paper §2.2); consider lowering weight_boundary for cylinders",
+                genus.map_or("?".into(), |g| g.to_string())
+            ));
+        }
+
+        // Families that do not change between rounds.
+        let interior: Vec<[u32; 4]> = topo
+            .edges()
+            .iter()
+            .filter_map(|e| Some([e.v[0], e.v[1], e.opposite[0]?, e.opposite[1]?]))
+            .collect();
+        let all_edges: Vec<[u32; 2]> = topo.edges().iter().map(|e| e.v).collect();
+
+        let mut summary = CpSummary {
+            energy: o.energy,
+            n_variables: fixed.iter().filter(|f| !**f).count(),
+            n_vertices: n,
+            n_faces: self.triangles.len(),
+            iterations: 0,
+            converged: false,
+            seconds: 0.0,
+            times: PhaseTimes::default(),
+            measure_seconds: 0.0,
+            factorizations: 0,
+            factor_nnz: 0,
+            initial_delta_bp: 0.0,
+            quality: CpQuality::default(),
+            rounds: Vec::new(),
+            history: Vec::new(),
+            family_costs: Vec::new(),
+            euler_characteristic: chi,
+            genus,
+            boundary_loops: loops,
+            pinned_corners,
+            notes,
+        };
+        summary.initial_delta_bp = self.delta_bp(&x, &mut summary.measure_seconds);
+
+        let mut remaining = o.max_iterations;
+        let run_round = |label: String, x: &mut Vec<f64>, wb: f64, fairness: f64, max_iter: usize, summary: &mut CpSummary| -> Result<(), CpError> {
+            let positions: Vec<DVec3> = (0..n).map(|i| vertex(x, stride, i)).collect();
+            let mut families: Vec<(Box<dyn ResidualFamily>, f64)> = Vec::new();
+            match o.energy {
+                Energy::Cp => families.push((Box::new(CpEdgeTerm { quads: interior.clone() }), o.weight_cp)),
+                Energy::Bp => families.push((Box::new(BpEdgeTerm { edges: all_edges.clone() }), o.weight_cp)),
+            }
+            families.push((Box::new(ProximityTerm::new((0..n as u32).collect(), stride, self.surface.clone())), o.weight_prox));
+            if has_boundary && wb > 0.0 {
+                families.push((Box::new(BoundaryTerm::new(boundary_vertices.clone(), stride, self.surface.clone())), wb));
+            }
+            if fairness > 0.0 {
+                families.push((Box::new(DisplacementSmoothness { edges: all_edges.clone(), stride, anchors: positions.clone() }), fairness));
+            }
+            let mut shortest = vec![f64::INFINITY; n];
+            for &[a, b] in &all_edges {
+                let l = (positions[a as usize] - positions[b as usize]).length();
+                shortest[a as usize] = shortest[a as usize].min(l);
+                shortest[b as usize] = shortest[b as usize].min(l);
+            }
+            let guard = StepGuard {
+                triangles: self.triangles.clone(),
+                stride,
+                max_move_sq: shortest.iter().map(|l| (o.max_step_fraction * l).powi(2)).collect(),
+            };
+            let mut problem = Problem { n_variables: x.len(), families, fixed: fixed.clone(), step_check: Some(Box::new(guard)) };
+            let diameter = bbox_diameter(&positions);
+            let solver_options = SolverOptions {
+                max_iterations: max_iter,
+                // Residuals are lengths: machine precision of coordinates of size ~diameter
+                // is ~1e-16·diameter, and a sum of four lengths carries a few ulps of it.
+                residual_tolerance: 1e-15 * diameter,
+                step_tolerance: 1e-15,
+                ordering: o.ordering,
+                progress: self.progress,
+                ..SolverOptions::default()
+            };
+            let s: SolveSummary = cpmesh_lsq::solve(&mut problem, x, &solver_options)?;
+            let delta_bp = self.delta_bp(x, &mut summary.measure_seconds);
+            summary.rounds.push(RoundSummary { label, weight_boundary: wb, fairness_weight: fairness, iterations: s.iterations, stop_reason: s.stop_reason, delta_bp });
+            summary.iterations += s.iterations;
+            add_times(&mut summary.times, &s.times);
+            summary.factorizations += s.factorizations;
+            summary.factor_nnz = summary.factor_nnz.max(s.factor_nnz);
+            summary.history.extend(s.history);
+            summary.family_costs = s.family_costs;
+            Ok(())
+        };
+
+        // 1. Far-off starts: fading fairness continuation.
+        if o.fairness_weight > 0.0 && summary.initial_delta_bp > o.fairness_threshold {
+            let mut w = o.fairness_weight;
+            for k in 0..6 {
+                let it = remaining.min(6);
+                if it == 0 {
+                    break;
+                }
+                run_round(format!("fairness {k}"), &mut x, o.weight_boundary, w, it, &mut summary)?;
+                remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
+                w *= 0.1;
+                if summary.rounds.last().is_some_and(|r| r.delta_bp < 0.1 * o.fairness_threshold) {
+                    break;
+                }
+            }
+        }
+        // 2. The functional as given.
+        if remaining > 0 {
+            run_round("main".into(), &mut x, o.weight_boundary, 0.0, remaining, &mut summary)?;
+            remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
+        }
+        // 3. The boundary as the obstruction: relax λ3 step by step down to 0.
+        let mut relaxed_to = o.weight_boundary;
+        if o.relax_boundary && has_boundary && o.weight_boundary > 0.0 {
+            for factor in [1e-2, 1e-4, 0.0] {
+                if summary.rounds.last().is_some_and(|r| r.delta_bp <= o.cp_tolerance) || remaining == 0 {
+                    break;
+                }
+                relaxed_to = o.weight_boundary * factor;
+                run_round(format!("boundary weight {relaxed_to:e}"), &mut x, relaxed_to, 0.0, remaining.min(30), &mut summary)?;
+                remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
+            }
+        }
+
+        let positions: Vec<DVec3> = (0..n).map(|i| vertex(&x, stride, i)).collect();
+        let t = Instant::now();
+        let geometry = CpGeometry::new(&positions, &self.triangles);
+        let surface_d: Vec<f64> = positions.par_iter().map(|&p| (p - self.surface.project(p).point).length()).collect();
+        let boundary_d: Vec<f64> = boundary_vertices
+            .par_iter()
+            .map(|&v| {
+                let p = positions[v as usize];
+                self.surface.project_boundary(p).map_or(0.0, |b| distance_to_line(p, b.point, b.tangent).max(0.0).min((p - b.point).length()))
+            })
+            .collect();
+        summary.quality = quality(&positions, &self.triangles, topo, &geometry, &surface_d, &boundary_d);
+        summary.measure_seconds += t.elapsed().as_secs_f64();
+        summary.converged = summary.quality.delta_bp <= o.cp_tolerance;
+        let diameter = bbox_diameter(&positions);
+        if summary.converged && relaxed_to < o.weight_boundary {
+            summary.notes.push(format!(
+                "exact CP mesh reached with the boundary term relaxed to λ3 = {relaxed_to:e}: the boundary was the obstruction; it stays within δ_prox∂ = {:.3e} ({:.2} % of the diagonal) of ∂Φ",
+                summary.quality.delta_prox_boundary,
+                100.0 * summary.quality.delta_prox_boundary / diameter
+            ));
+        }
+        if !summary.converged {
+            let q = &summary.quality;
+            let mut why = Vec::new();
+            if q.min_angle_deg < 15.0 {
+                why.push(format!("slivers (smallest angle {:.1}°)", q.min_angle_deg));
+            }
+            if !disk_or_sphere {
+                why.push("the topology".into());
+            }
+            if why.is_empty() {
+                why.push("the reference surface (creases) or the iteration budget".into());
+            }
+            summary.notes.push(format!(
+                "no exact CP mesh reached: δ_bp = {:.3e} is left in the CP term (λ3 relaxed to {relaxed_to:e}); likely cause: {}",
+                q.delta_bp,
+                why.join(", ")
+            ));
+        }
+        let radii = match o.energy {
+            Energy::Bp => (0..n).map(|i| x[4 * i + 3]).collect(),
+            Energy::Cp => geometry.vertex_radii.clone(),
+        };
+        summary.seconds = start.elapsed().as_secs_f64();
+        Ok(CpResult { positions, radii, geometry, summary })
+    }
+
+    fn delta_bp(&self, x: &[f64], seconds: &mut f64) -> f64 {
+        let t = Instant::now();
+        let stride = self.stride();
+        let positions: Vec<DVec3> = (0..self.positions.len()).map(|i| vertex(x, stride, i)).collect();
+        let g = CpGeometry::new(&positions, &self.triangles);
+        let d = self
+            .topology
+            .edges()
+            .par_iter()
+            .map(|e| {
+                let [i, j] = e.v.map(|v| v as usize);
+                (1.0 - (g.vertex_radii[i] + g.vertex_radii[j]) / (positions[i] - positions[j]).length()).abs()
+            })
+            .reduce(|| 0.0, f64::max);
+        *seconds += t.elapsed().as_secs_f64();
+        d
+    }
+}
+
+fn add_times(total: &mut PhaseTimes, t: &PhaseTimes) {
+    total.evaluate += t.evaluate;
+    total.assemble += t.assemble;
+    total.symbolic += t.symbolic;
+    total.numeric += t.numeric;
+    total.solve += t.solve;
+    total.total += t.total;
+}
+
+pub(crate) fn bbox_diameter(p: &[DVec3]) -> f64 {
+    let (lo, hi) = p.iter().fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(lo, hi), &q| (lo.min(q), hi.max(q)));
+    (hi - lo).length()
+}
