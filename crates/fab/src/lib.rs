@@ -6,3 +6,5 @@
 
 pub mod part;
 pub use part::{FlatPart, PartSet};
+pub mod report;
+pub use report::{Report, ReportFigure, ReportTable};
