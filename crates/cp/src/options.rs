@@ -54,11 +54,9 @@ pub struct CpOptions {
     /// Relax the boundary term (λ3 → λ3/100 → … → 0) when the first solve stalls, so an
     /// exact CP mesh is reached with the boundary as close to ∂Φ as possible. Default true.
     pub relax_boundary: bool,
-    /// Initial weight of the fading fairness term used when the start is far from CP
-    /// (δ_bp above `fairness_threshold`); 0 disables it. Default 1.
+    /// Initial weight of the fading fairness term of the continuation that restarts a
+    /// stalled solve from the input mesh; 0 disables it. Default 1.
     pub fairness_weight: f64,
-    /// δ_bp of the start above which the fairness continuation is used. Default 0.02.
-    pub fairness_threshold: f64,
     /// Largest vertex move per step, relative to its shortest edge: the trust region that
     /// keeps steps safe. Default 0.5.
     pub max_step_fraction: f64,
@@ -83,7 +81,6 @@ impl Default for CpOptions {
             corner_angle_deg: 30.0,
             relax_boundary: true,
             fairness_weight: 1.0,
-            fairness_threshold: 0.02,
             max_step_fraction: 0.5,
             fixed_vertices: Vec::new(),
             prescribed_radii: Vec::new(),

@@ -278,26 +278,45 @@ impl Solver<'_> {
             Ok(())
         };
 
-        // 1. Far-off starts: fading fairness continuation.
-        if o.fairness_weight > 0.0 && summary.initial_delta_bp > o.fairness_threshold {
+        // 1. The functional as given, with the step guard as trust region.
+        let x_start = x.clone();
+        let main_budget = remaining.min(o.max_iterations.max(1));
+        run_round("main".into(), &mut x, o.weight_boundary, 0.0, main_budget, &mut summary)?;
+        remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
+        // 2. A stalled far-off start: restart from the input with a fading fairness term
+        //    (the displacement field kept smooth, weight ×0.1 per round), then the
+        //    functional as given; keep whichever end point is closer to CP.
+        let stalled = summary.rounds.last().is_some_and(|r| r.delta_bp > o.cp_tolerance);
+        if stalled && o.fairness_weight > 0.0 && remaining > 0 {
+            let mut y = x_start.clone();
             let mut w = o.fairness_weight;
             for k in 0..6 {
                 let it = remaining.min(6);
                 if it == 0 {
                     break;
                 }
-                run_round(format!("fairness {k}"), &mut x, o.weight_boundary, w, it, &mut summary)?;
+                run_round(format!("fairness {k}"), &mut y, o.weight_boundary, w, it, &mut summary)?;
                 remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
                 w *= 0.1;
-                if summary.rounds.last().is_some_and(|r| r.delta_bp < 0.1 * o.fairness_threshold) {
+                if summary.rounds.last().is_some_and(|r| r.delta_bp < 1e-3) {
                     break;
                 }
             }
-        }
-        // 2. The functional as given.
-        if remaining > 0 {
-            run_round("main".into(), &mut x, o.weight_boundary, 0.0, remaining, &mut summary)?;
-            remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
+            if remaining > 0 {
+                run_round("main after fairness".into(), &mut y, o.weight_boundary, 0.0, remaining, &mut summary)?;
+                remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
+            }
+            let d_direct = summary.rounds.iter().find(|r| r.label == "main").map_or(f64::INFINITY, |r| r.delta_bp);
+            let d_fair = summary.rounds.last().map_or(f64::INFINITY, |r| r.delta_bp);
+            if d_fair <= d_direct {
+                x = y;
+            } else {
+                summary.notes.push("the fairness continuation did not improve on the direct solve; kept the direct result".into());
+                let direct = summary.rounds.iter().find(|r| r.label == "main").cloned();
+                if let Some(r) = direct {
+                    summary.rounds.push(RoundSummary { label: "kept main".into(), iterations: 0, ..r });
+                }
+            }
         }
         // 3. The boundary as the obstruction: relax λ3 step by step down to 0.
         let mut relaxed_to = o.weight_boundary;
