@@ -280,7 +280,8 @@ impl Solver<'_> {
 
         // 1. The functional as given, with the step guard as trust region.
         let x_start = x.clone();
-        let main_budget = remaining.min(o.max_iterations.max(1));
+        // Half the budget: a stalled direct solve must leave room for the continuations.
+        let main_budget = remaining.min((o.max_iterations / 2).max(10));
         run_round("main".into(), &mut x, o.weight_boundary, 0.0, main_budget, &mut summary)?;
         remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
         // 2. A stalled far-off start: restart from the input with a fading fairness term

@@ -96,14 +96,26 @@ fn mobius_inversion_keeps_the_packing() {
     assert!(delta_bp(&naive, &triangles) > 1e-6);
 }
 
+/// A CP mesh of a disk with its boundary on ∂Φ comes in a 3-parameter family (the
+/// Möbius automorphisms of the disk), so prescribing one radius and fixing one vertex
+/// (two tangential degrees of freedom) still leaves an exact solution.
 #[test]
 fn prescribed_radii_and_fixed_vertices_are_honoured() {
     let surface = demo_surface();
     let (positions, triangles) = disk_patch(&surface, 8, Connectivity::Regular, 0.02, 5);
-    let centre_r = 0.9 * cpmesh_cp::CpGeometry::new(&positions, &triangles).vertex_radii[0];
-    let options = CpOptions { prescribed_radii: vec![(0, centre_r)], fixed_vertices: vec![10], ..CpOptions::default() };
-    let r = optimize(&positions, &triangles, Arc::new(surface), &options, None).unwrap();
-    assert_eq!(r.radii[0], centre_r);
-    assert_eq!(r.positions[10], positions[10]);
-    assert!(r.summary.quality.delta_bp <= 1e-12, "{:?}", r.summary);
+    let free = optimize(&positions, &triangles, Arc::new(surface.clone()), &CpOptions::default(), None).unwrap();
+    assert!(free.summary.converged);
+    let (centre, fixed) = (0u32, 40u32);
+    let target = 0.97 * free.radii[centre as usize];
+    let mut start = positions.clone();
+    start[fixed as usize] = free.positions[fixed as usize];
+    let options = CpOptions { prescribed_radii: vec![(centre, target)], fixed_vertices: vec![fixed], ..CpOptions::default() };
+    let r = optimize(&start, &triangles, Arc::new(surface), &options, None).unwrap();
+    assert_eq!(r.radii[centre as usize], target);
+    assert_eq!(r.positions[fixed as usize], free.positions[fixed as usize]);
+    let s = &r.summary;
+    assert!(s.quality.delta_bp <= 1e-12, "δ_bp {:.2e} {:?} {:?}", s.quality.delta_bp, s.rounds, s.notes);
+    assert!(s.quality.delta_prox <= 1e-10, "δ_prox {:.2e}", s.quality.delta_prox);
+    // The prescription changed the solution: it is a different member of the family.
+    assert!((r.geometry.vertex_radii[centre as usize] - free.geometry.vertex_radii[centre as usize]).abs() > 1e-3 * target);
 }
