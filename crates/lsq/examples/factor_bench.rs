@@ -12,7 +12,7 @@
 mod mesh;
 
 use cpmesh_lsq::{Ordering, Problem, ResidualFamily, SolverOptions, solve};
-use mesh::{EdgeBp, EdgeLength, Lattice, QuadCp, VertexPlane};
+use mesh::{BoundaryLine, EdgeBp, EdgeLength, Lattice, QuadCp, VertexPlane};
 
 fn peak_mib() -> f64 {
     std::fs::read_to_string("/proc/self/status")
@@ -58,6 +58,7 @@ fn main() {
                 1.0,
             ),
             (Box::new(VertexPlane { n: nv, stride: 3 }), 1.0),
+            (Box::new(BoundaryLine::new(&l, 3)), 1.0),
         ]
     } else {
         vec![
@@ -68,18 +69,15 @@ fn main() {
                 1.0,
             ),
             (Box::new(VertexPlane { n: nv, stride: 4 }), 1.0),
+            (Box::new(BoundaryLine::new(&l, 4)), 1.0),
         ]
     };
     let n = unknowns * nv;
-    // Pin the rigid motions in the plane (x, y of vertex 0, y of vertex 1).
-    let mut fixed = vec![false; n];
-    for v in [0, 1, unknowns + 1] {
-        fixed[v] = true;
-    }
+    // The boundary term pins the rigid motions; nothing is fixed.
     let mut problem = Problem {
         n_variables: n,
         families,
-        fixed,
+        fixed: vec![],
         step_check: None,
     };
     let mut x = l.start(unknowns, 0.02, 1);
@@ -103,9 +101,11 @@ fn main() {
         s.pcg_iterations
     );
     println!(
-        "  jtj_nnz={} factor_nnz={} | total {:.2}s: evaluate {:.2} assemble {:.2} symbolic {:.2} numeric {:.2} ({:.2}/factorization) solve {:.2} | build {:.2}s peak {:.0} MiB",
+        "  jtj_nnz={} factor_nnz={} flops={:.2e} ({:.1} GFLOP/s) | total {:.2}s: evaluate {:.2} assemble {:.2} symbolic {:.2} numeric {:.2} ({:.2}/factorization) solve {:.2} | build {:.2}s peak {:.0} MiB",
         s.jtj_nnz,
         s.factor_nnz,
+        s.factor_flops,
+        s.factor_flops * s.factorizations as f64 / tm.numeric / 1e9,
         tm.total,
         tm.evaluate,
         tm.assemble,

@@ -230,6 +230,11 @@ pub(crate) fn run(
     // After a rejected step the system is refactorized with the new damping, never
     // re-solved with the old factor (the spec's retry rule).
     let mut rejected_here = false;
+    // Damping of the stored factor.
+    let mut fac_mu = 0.0;
+    // Norm of the last accepted step, and its value when PCG last failed.
+    let mut last_step = f64::INFINITY;
+    let mut pcg_failed_at_step: Option<f64> = None;
 
     let stop_reason;
     'outer: loop {
@@ -268,7 +273,8 @@ pub(crate) fn run(
         }
         let factor_ref = factor.as_mut().expect("n > 0 has a factor");
         let scale = res_scale(cost);
-        let mu = (lambda * scale).max(opt.min_damping);
+        let mut mu = (lambda * scale).max(opt.min_damping);
+        let mu_lm = mu;
 
         // --- the damped step: PCG with the old factor, or a fresh factorization ---
         let mut refactorized = true;
@@ -279,7 +285,13 @@ pub(crate) fn run(
                 let den = det_sum(n, |j| fac_diag[j].powi(2)).sqrt();
                 if den > 0.0 { num / den } else { f64::INFINITY }
             };
-            if change <= opt.reuse_threshold {
+            // After a failed attempt, wait until the steps have shrunk by 1e3 more.
+            let promising = pcg_failed_at_step.is_none_or(|f| last_step <= 1e-3 * f);
+            if change <= opt.reuse_threshold && promising {
+                // Solve with at least the factor's damping: in nearly singular directions
+                // the preconditioned spectrum is μ_new/μ_fac, so a smaller μ would cost
+                // many CG iterations, while a slightly larger one is just a valid LM step.
+                mu = mu.max(fac_mu);
                 let t = Instant::now();
                 let (ok, its) = pcg_solve(
                     &s,
@@ -296,9 +308,13 @@ pub(crate) fn run(
                 );
                 pcg_iterations += its;
                 times.solve += secs(t);
+
                 if ok {
                     step_ok = true;
                     refactorized = false;
+                } else {
+                    mu = mu_lm;
+                    pcg_failed_at_step = Some(last_step);
                 }
             }
         }
@@ -324,6 +340,7 @@ pub(crate) fn run(
             }
             factor_current = true;
             fac_diag.copy_from_slice(&hdiag);
+            fac_mu = mu;
             let t = Instant::now();
             for j in 0..n {
                 dx[j] = -g[j];
@@ -407,6 +424,7 @@ pub(crate) fn run(
             } else {
                 0.0
             };
+            last_step = step_norm;
             std::mem::swap(&mut x, &mut x_trial);
             std::mem::swap(&mut r, &mut r_trial);
             std::mem::swap(&mut jac, &mut jac_trial);
@@ -491,6 +509,7 @@ pub(crate) fn run(
         n_residuals: s.n_residuals,
         factorizations,
         factor_nnz: factor.as_ref().map_or(0, |f| f.nnz()),
+        factor_flops: factor.as_ref().map_or(0.0, |f| f.flops()),
         n_free: n,
         jtj_nnz: pattern.nnz(),
         linearizations,
@@ -546,6 +565,12 @@ fn pcg_solve(
         let rel = norm(&w.r) / bnorm;
         if rel <= tol {
             return (true, it);
+        }
+        // JᵀJ of mesh problems is Laplacian-squared-like (condition ~N⁴), so an old
+        // factor is a good preconditioner only once steps are tiny; a bad one shows at
+        // once (residual barely moves), and is dropped after one iteration.
+        if it == 1 && rel > 0.5 {
+            return (false, it);
         }
         if it >= 2 {
             // Geometric rate so far; iterations still needed at that rate.

@@ -73,6 +73,11 @@ fn split_by_columns<'v>(p: &LowerPattern, mut vals: &'v mut [f64]) -> Vec<&'v mu
     out
 }
 
+thread_local! {
+    /// Row → position-in-column map, one per worker thread, sized to the problem.
+    static POS: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// Lower triangle of JᵀJ into `h` (pattern `p`) and Jᵀr into `g`. Each column is summed
 /// in the fixed order of its occurrence list.
 pub(crate) fn assemble(
@@ -90,45 +95,53 @@ pub(crate) fn assemble(
         .zip(g.par_chunks_mut(CHUNK))
         .enumerate()
         .for_each(|(ch, (hv, gv))| {
-            let c0 = ch * CHUNK;
-            let c1 = (c0 + CHUNK).min(n);
-            let base = p.col_ptr[c0] as usize;
-            let mut pos: Vec<usize> = Vec::new();
-            for j in c0..c1 {
-                let (lo, hi) = (p.col_ptr[j] as usize, p.col_ptr[j + 1] as usize);
-                let rows_j = &p.row_idx[lo..hi];
-                let col = &mut hv[lo - base..hi - base];
-                col.fill(0.0);
-                let mut gj = 0.0;
-                for o in &s.occ[s.occ_ptr[j]..s.occ_ptr[j + 1]] {
-                    let fam = &s.families[o.fam as usize];
-                    let (rows, arity, b, k) =
-                        (fam.rows, fam.arity, o.block as usize, o.slot as usize);
-                    let cols = &fam.cols[b * arity..(b + 1) * arity];
-                    pos.clear();
-                    for &c in cols {
-                        pos.push(if c != NONE && c as usize >= j {
-                            // rows_j is sorted and holds every such column.
-                            rows_j.binary_search(&c).unwrap_or(usize::MAX)
-                        } else {
-                            usize::MAX
-                        });
+            POS.with_borrow_mut(|map| {
+                if map.len() < n {
+                    map.resize(n, 0);
+                }
+                let c0 = ch * CHUNK;
+                let c1 = (c0 + CHUNK).min(n);
+                let base = p.col_ptr[c0] as usize;
+                let mut pos: Vec<u32> = Vec::new();
+                for j in c0..c1 {
+                    let (lo, hi) = (p.col_ptr[j] as usize, p.col_ptr[j + 1] as usize);
+                    // Only entries of column j's own pattern are read back below, so
+                    // stale values from earlier columns never matter.
+                    for (q, &i) in p.row_idx[lo..hi].iter().enumerate() {
+                        map[i as usize] = q as u32;
                     }
-                    let jb = fam.jac_offset + b * rows * arity;
-                    let rb = fam.res_offset + b * rows;
-                    for row in 0..rows {
-                        let jr = &jac[jb + row * arity..jb + (row + 1) * arity];
-                        let a = jr[k];
-                        gj += a * r[rb + row];
-                        for (l, &q) in pos.iter().enumerate() {
-                            if q != usize::MAX {
-                                col[q] += a * jr[l];
+                    let col = &mut hv[lo - base..hi - base];
+                    col.fill(0.0);
+                    let mut gj = 0.0;
+                    for o in &s.occ[s.occ_ptr[j]..s.occ_ptr[j + 1]] {
+                        let fam = &s.families[o.fam as usize];
+                        let (rows, arity, b, k) =
+                            (fam.rows, fam.arity, o.block as usize, o.slot as usize);
+                        let cols = &fam.cols[b * arity..(b + 1) * arity];
+                        pos.clear();
+                        pos.extend(cols.iter().map(|&c| {
+                            if c != NONE && c as usize >= j {
+                                map[c as usize]
+                            } else {
+                                NONE
+                            }
+                        }));
+                        let jb = fam.jac_offset + b * rows * arity;
+                        let rb = fam.res_offset + b * rows;
+                        for row in 0..rows {
+                            let jr = &jac[jb + row * arity..jb + (row + 1) * arity];
+                            let a = jr[k];
+                            gj += a * r[rb + row];
+                            for (l, &q) in pos.iter().enumerate() {
+                                if q != NONE {
+                                    col[q as usize] += a * jr[l];
+                                }
                             }
                         }
                     }
+                    gv[j - c0] = gj;
                 }
-                gv[j - c0] = gj;
-            }
+            })
         });
 }
 

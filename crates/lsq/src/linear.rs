@@ -9,7 +9,7 @@ use crate::structure::LowerPattern;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
+    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
     factorize_symbolic_cholesky,
 };
 use faer::sparse::linalg::{SupernodalThreshold, amd};
@@ -250,6 +250,33 @@ impl Factor {
     /// Stored entries of the factor.
     pub fn nnz(&self) -> usize {
         self.symbolic.len_val()
+    }
+
+    /// Floating-point operations of one numeric factorization, Σ_j |L_{:,j}|² (the usual
+    /// count; multiply-adds counted once each as in CHOLMOD's "flop" estimate / 2).
+    pub fn flops(&self) -> f64 {
+        match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(sn) => {
+                let (begin, end) = (sn.supernode_begin(), sn.supernode_end());
+                let mut f = 0.0;
+                for s in 0..sn.n_supernodes() {
+                    let c = (end[s] - begin[s]) as f64;
+                    let p = sn.nnz_per_super()[s] as f64;
+                    // Column k of the supernode has c - k + p entries.
+                    for k in 0..c as usize {
+                        let cnt = c - k as f64 + p;
+                        f += cnt * cnt;
+                    }
+                }
+                f
+            }
+            SymbolicCholeskyRaw::Simplicial(sp) => {
+                let cp = sp.col_ptr();
+                (0..sp.nrows())
+                    .map(|j| ((cp[j + 1] - cp[j]) as f64).powi(2))
+                    .sum()
+            }
+        }
     }
 
     /// Factorize the matrix with pattern `p` and lower-triangle values `vals`.

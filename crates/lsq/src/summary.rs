@@ -68,4 +68,6 @@ pub struct SolveSummary {
     pub linearizations: usize,
     /// Total PCG iterations spent reusing old factors.
     pub pcg_iterations: usize,
+    /// Operation count Σ_j |L_j|² of one numeric factorization (0 if none).
+    pub factor_flops: f64,
 }

@@ -276,3 +276,64 @@ impl ResidualFamily for QuadCp {
         }
     }
 }
+
+/// Boundary vertices kept on the lattice's rectangular outline: n·(x, y) - c per boundary
+/// vertex (n the outward axis of its side), like a boundary-curve proximity term.
+pub struct BoundaryLine {
+    pub verts: Vec<usize>,
+    pub normal: Vec<[f64; 2]>,
+    pub target: Vec<f64>,
+    pub stride: usize,
+}
+impl BoundaryLine {
+    pub fn new(l: &Lattice, stride: usize) -> Self {
+        let (mut verts, mut normal, mut target) = (Vec::new(), Vec::new(), Vec::new());
+        for j in 0..l.ny {
+            for i in 0..l.nx {
+                let n = if j == 0 || j == l.ny - 1 {
+                    [0.0, 1.0]
+                } else if i == 0 || i == l.nx - 1 {
+                    [1.0, 0.0]
+                } else {
+                    continue;
+                };
+                let v = j * l.nx + i;
+                verts.push(v);
+                target.push(n[0] * l.pos[v][0] + n[1] * l.pos[v][1]);
+                normal.push(n);
+            }
+        }
+        BoundaryLine {
+            verts,
+            normal,
+            target,
+            stride,
+        }
+    }
+}
+impl ResidualFamily for BoundaryLine {
+    fn name(&self) -> &str {
+        "boundary_line"
+    }
+    fn len(&self) -> usize {
+        self.verts.len()
+    }
+    fn rows(&self) -> usize {
+        1
+    }
+    fn arity(&self) -> usize {
+        2
+    }
+    fn variables(&self, b: usize, vars: &mut [usize]) {
+        vars[0] = self.stride * self.verts[b];
+        vars[1] = self.stride * self.verts[b] + 1;
+    }
+    fn evaluate(&self, b: usize, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
+        let v = self.stride * self.verts[b];
+        let n = self.normal[b];
+        r[0] = n[0] * x[v] + n[1] * x[v + 1] - self.target[b];
+        if let Some(jac) = jac {
+            jac.copy_from_slice(&n);
+        }
+    }
+}
