@@ -58,7 +58,9 @@ pub struct CpOptions {
     /// stalled solve from the input mesh; 0 disables it. Default 1.
     pub fairness_weight: f64,
     /// Largest vertex move per step, relative to its shortest edge: the trust region that
-    /// keeps steps safe. Default 0.5.
+    /// keeps steps safe (with the no-flip check). Default 3: a Gauss-Newton step on a
+    /// structured, distorted start moves vertices by more than an edge length, and
+    /// truncating it at one half made a 44k-variable solve take 14 instead of 5 steps.
     pub max_step_fraction: f64,
     /// Vertex indices whose positions stay fixed.
     pub fixed_vertices: Vec<u32>,
@@ -81,7 +83,7 @@ impl Default for CpOptions {
             corner_angle_deg: 30.0,
             relax_boundary: true,
             fairness_weight: 1.0,
-            max_step_fraction: 0.5,
+            max_step_fraction: 3.0,
             fixed_vertices: Vec::new(),
             prescribed_radii: Vec::new(),
             ordering: Ordering::NestedDissection,
