@@ -1,1 +1,550 @@
 //! Mesh input and initialization stages.
+//!
+//! * `mesh.load` reads a triangle mesh file (`.obj .off .ply .stl`, optionally `.gz`)
+//!   and, optionally, a separate reference surface Φ; without one, the mesh itself is
+//!   the reference (a [`MeshSurface`]).
+//! * `mesh.patch` triangulates a patch of an analytic height field (bump, saddle,
+//!   waves, flat) over a disk or a rectangle, with regular (valence 6), irregular
+//!   (valences 4–8) or `quad_split` (quads split by alternating diagonals: valence 4/8,
+//!   whose CP meshes have quad-octagon duals, paper Fig. 10) connectivity. The analytic
+//!   surface travels with the mesh as its reference.
+//!
+//! Both produce a [`MeshInput`] (artifact kind `mesh`): the mesh, the reference surface
+//! the CP solver keeps it on, and where it came from.
+//!
+//! ```
+//! use cpmesh_pipeline::{Pipeline, Registry, RunOptions, run};
+//! let mut registry = Registry::new();
+//! cpmesh_plugin_init::register(&mut registry);
+//! let dir = tempfile::tempdir().unwrap();
+//! let config = dir.path().join("p.toml");
+//! std::fs::write(&config, "[[stage]]\nrun = \"mesh.patch\"\noptions = { resolution = 3 }\n").unwrap();
+//! let resolved = Pipeline::parse_file(&config).unwrap().resolve(&registry).unwrap();
+//! let report = run(&resolved, &RunOptions { quiet: true, ..Default::default() }).unwrap();
+//! // A hex disk with 3 rings has 6·3² faces.
+//! assert_eq!(report.metric("patch", "faces"), Some(&serde_json::json!(54)));
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use cpmesh_mesh::generate::{GridPattern, grid, irregular_grid};
+use cpmesh_mesh::{TriMesh, read_mesh};
+use cpmesh_pipeline::{
+    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+};
+use cpmesh_surface::analytic::{Domain, Height, HeightField};
+use cpmesh_surface::demo::{hex_disk, perturb, random_flips};
+use cpmesh_surface::{MeshSurface, ReferenceSurface};
+use glam::{DVec2, DVec3};
+use serde::Deserialize;
+
+/// The `mesh` artifact: a triangle mesh with the reference surface Φ it belongs to.
+#[derive(Clone)]
+pub struct MeshInput {
+    pub mesh: TriMesh,
+    /// Φ: the CP solver keeps the mesh close to it and its boundary on ∂Φ.
+    pub surface: Arc<dyn ReferenceSurface>,
+    /// Human-readable origin (file name or analytic description), for reports.
+    pub source: String,
+}
+
+impl std::fmt::Debug for MeshInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MeshInput")
+            .field("vertices", &self.mesh.n_vertices())
+            .field("faces", &self.mesh.n_faces())
+            .field("surface", &self.surface.describe())
+            .field("source", &self.source)
+            .finish()
+    }
+}
+
+/// The reference surface alone, as an artifact (kind `surface`), for stages after
+/// `cp.optimize` that need Φ (e.g. to project new points onto it).
+#[derive(Clone)]
+pub struct SurfaceRef(pub Arc<dyn ReferenceSurface>);
+
+impl std::fmt::Debug for SurfaceRef {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_tuple("SurfaceRef")
+            .field(&self.0.describe())
+            .finish()
+    }
+}
+
+/// Artifact kind of [`SurfaceRef`].
+pub const SURFACE_KIND: ArtifactKind = ArtifactKind::Custom("surface");
+
+/// Why an init stage could not produce its mesh.
+#[derive(Debug, thiserror::Error)]
+pub enum InitError {
+    #[error("{file}: {source}")]
+    Read {
+        file: String,
+        #[source]
+        source: cpmesh_mesh::MeshError,
+    },
+    #[error(
+        "{file}: has {polygons} non-triangle faces; the CP solver needs triangles (set `triangulate = true` to fan-split them)"
+    )]
+    NotTriangles { file: String, polygons: usize },
+    #[error("{file}: cannot build a reference surface: {source}")]
+    Surface {
+        file: String,
+        #[source]
+        source: cpmesh_surface::SurfaceError,
+    },
+}
+
+/// Registers `mesh.load` and `mesh.patch`.
+pub fn register(r: &mut Registry) {
+    r.add(Box::new(MeshLoad));
+    r.add(Box::new(MeshPatch));
+}
+
+const MESH_OUT: &[SlotSpec] = &[SlotSpec::required(
+    "mesh",
+    ArtifactKind::Mesh,
+    "the triangle mesh with its reference surface",
+)];
+
+/// File name only: resolved paths are absolute and differ between machines, and
+/// everything in the manifest must be reproducible.
+fn file_label(p: &Path) -> String {
+    p.file_name().map_or_else(
+        || p.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
+}
+
+/// `mesh.load`: a triangle mesh from a file.
+#[derive(Debug)]
+pub struct MeshLoad;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LoadOptions {
+    path: PathBuf,
+    reference: Option<PathBuf>,
+    triangulate: bool,
+}
+
+fn load_tri(path: &Path, triangulate: bool) -> Result<(TriMesh, Vec<String>), InitError> {
+    let file = file_label(path);
+    let loaded = read_mesh(path).map_err(|source| InitError::Read {
+        file: file.clone(),
+        source,
+    })?;
+    let full = path.display().to_string();
+    let warnings: Vec<String> = loaded
+        .warnings
+        .iter()
+        .map(|w| w.replace(&full, &file))
+        .collect();
+    let polygons = loaded.mesh.faces.iter().filter(|f| f.len() != 3).count();
+    if polygons > 0 && !triangulate {
+        return Err(InitError::NotTriangles { file, polygons });
+    }
+    let mesh = loaded.mesh.triangulate_fan();
+    Ok((mesh, warnings))
+}
+
+impl Stage for MeshLoad {
+    fn name(&self) -> &'static str {
+        "mesh.load"
+    }
+    fn summary(&self) -> &'static str {
+        "Load a triangle mesh file (obj/off/ply/stl, .gz); the reference surface defaults to the mesh itself"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] = &[
+            OptionSpec::input_file("path", "Mesh file (.obj .off .ply .stl, optionally .gz)"),
+            OptionSpec::input_file(
+                "reference",
+                "Reference surface Φ as a triangle mesh file (default: the mesh itself)",
+            )
+            .optional(),
+            OptionSpec::bool(
+                "triangulate",
+                "Fan-split polygon faces into triangles instead of refusing them",
+            )
+            .default("false"),
+        ];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        &[]
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        MESH_OUT
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let o: LoadOptions = ctx.options()?;
+        let (mesh, mut warnings) = load_tri(&o.path, o.triangulate).map_err(StageError::other)?;
+        let surface: Arc<dyn ReferenceSurface> = match &o.reference {
+            None => Arc::new(MeshSurface::new(&mesh.positions, &mesh.triangles).map_err(
+                |source| {
+                    StageError::other(InitError::Surface {
+                        file: file_label(&o.path),
+                        source,
+                    })
+                },
+            )?),
+            Some(r) => {
+                let (rm, w) = load_tri(r, o.triangulate).map_err(StageError::other)?;
+                warnings.extend(w);
+                Arc::new(
+                    MeshSurface::new(&rm.positions, &rm.triangles).map_err(|source| {
+                        StageError::other(InitError::Surface {
+                            file: file_label(r),
+                            source,
+                        })
+                    })?,
+                )
+            }
+        };
+        ctx.metric("vertices", mesh.n_vertices());
+        ctx.metric("faces", mesh.n_faces());
+        ctx.metric("warnings", &warnings);
+        let source = match &o.reference {
+            None => file_label(&o.path),
+            Some(r) => format!("{} (reference {})", file_label(&o.path), file_label(r)),
+        };
+        ctx.output(
+            "mesh",
+            MeshInput {
+                mesh,
+                surface,
+                source,
+            },
+        )
+    }
+}
+
+/// `mesh.patch`: a triangulated patch of an analytic height field.
+#[derive(Debug)]
+pub struct MeshPatch;
+
+/// Options of `mesh.patch` (see [`MeshPatch`]'s option list for docs and defaults).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PatchOptions {
+    pub surface: String,
+    pub amplitude: f64,
+    pub width: f64,
+    pub curvature: f64,
+    pub wavelength: f64,
+    pub domain: String,
+    pub size: f64,
+    pub aspect: f64,
+    pub connectivity: String,
+    pub resolution: u32,
+    pub perturbation: f64,
+    pub seed: u64,
+}
+
+impl PatchOptions {
+    fn height(&self) -> Height {
+        match self.surface.as_str() {
+            "saddle" => Height::Saddle {
+                curvature: self.curvature,
+            },
+            "waves" => Height::Waves {
+                amplitude: self.amplitude,
+                wavelength: self.wavelength,
+            },
+            "flat" => Height::Flat,
+            _ => Height::Bump {
+                amplitude: self.amplitude,
+                width: self.width,
+            },
+        }
+    }
+    fn domain(&self) -> Domain {
+        match self.domain.as_str() {
+            "rectangle" => Domain::Rectangle {
+                half_x: self.size,
+                half_y: self.size * self.aspect,
+            },
+            _ => Domain::Disk { radius: self.size },
+        }
+    }
+}
+
+/// Laplacian smoothing of interior vertices (boundary fixed), undone if a triangle
+/// flips. Same as `cpmesh_surface::demo::smooth_interior`, except that neighbours are
+/// summed in face order: that one sums in hash-set order, so its result differs in the
+/// last bits from run to run, and pipeline outputs must be byte-identical.
+fn smooth_interior(params: &mut [DVec2], tris: &[[u32; 3]], iterations: usize) {
+    let n = params.len();
+    let directed: std::collections::HashSet<(u32, u32)> = tris
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3])))
+        .collect();
+    let mut boundary = vec![false; n];
+    let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for t in tris {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if !directed.contains(&(b, a)) {
+                boundary[a as usize] = true;
+                boundary[b as usize] = true;
+            }
+            nbrs[a as usize].push(b);
+        }
+    }
+    let ccw = |a: DVec2, b: DVec2, c: DVec2| (b - a).perp_dot(c - a);
+    for _ in 0..iterations {
+        let old = params.to_vec();
+        for v in 0..n {
+            if boundary[v] || nbrs[v].is_empty() {
+                continue;
+            }
+            let mean =
+                nbrs[v].iter().map(|&u| old[u as usize]).sum::<DVec2>() / nbrs[v].len() as f64;
+            params[v] = old[v].lerp(mean, 0.5);
+        }
+        if tris.iter().any(|t| {
+            ccw(
+                params[t[0] as usize],
+                params[t[1] as usize],
+                params[t[2] as usize],
+            ) <= 0.0
+        }) {
+            params.copy_from_slice(&old);
+            return;
+        }
+    }
+}
+
+/// The parameter-plane triangulation of a patch: points in model coordinates (x, y)
+/// inside the domain, triangles counter-clockwise from +z.
+pub fn patch_params(o: &PatchOptions) -> (Vec<DVec2>, Vec<[u32; 3]>) {
+    let n = o.resolution.max(1) as usize;
+    let h = o.size / n as f64;
+    match (o.domain(), o.connectivity.as_str()) {
+        (Domain::Disk { radius }, "regular" | "irregular") => {
+            let (mut params, mut tris) = hex_disk(n, radius);
+            if o.connectivity == "irregular" {
+                // Same recipe as the solver's demo patches: flips keeping 25° angles,
+                // then smoothing so the valence change does not leave slivers.
+                let attempts = 3 * tris.len();
+                random_flips(&mut params, &mut tris, attempts, 25.0, o.seed ^ 0xF11F);
+                smooth_interior(&mut params, &tris, 5);
+            }
+            (params, tris)
+        }
+        (Domain::Disk { radius }, _) => {
+            // quad_split on a disk: the square grid mapped onto the disk by the
+            // elliptical grid mapping (keeps connectivity, boundary exactly on the circle).
+            let (params, tris) = grid(2 * n, 2 * n, GridPattern::AlternatingDiagonals);
+            let params = params
+                .into_iter()
+                .map(|p| {
+                    let (x, y) = (2.0 * p.x - 1.0, 2.0 * p.y - 1.0);
+                    DVec2::new(
+                        x * (1.0 - 0.5 * y * y).sqrt(),
+                        y * (1.0 - 0.5 * x * x).sqrt(),
+                    ) * radius
+                })
+                .collect();
+            (params, tris)
+        }
+        (Domain::Rectangle { half_x, half_y }, c) => {
+            let nu = 2 * n;
+            let nv = ((2.0 * half_y / h).round() as usize).max(1);
+            let (params, tris) = match c {
+                "irregular" => irregular_grid(nu, nv, o.seed),
+                "quad_split" => grid(nu, nv, GridPattern::AlternatingDiagonals),
+                _ => grid(nu, nv, GridPattern::Regular),
+            };
+            let params = params
+                .into_iter()
+                .map(|p| DVec2::new((2.0 * p.x - 1.0) * half_x, (2.0 * p.y - 1.0) * half_y))
+                .collect();
+            (params, tris)
+        }
+    }
+}
+
+/// Build the patch: the mesh lifted onto the height field, perturbed, with the field
+/// as its reference surface.
+pub fn make_patch(o: &PatchOptions) -> (TriMesh, HeightField) {
+    let field = HeightField::new(o.height(), o.domain());
+    let (params, tris) = patch_params(o);
+    let mut points: Vec<DVec3> = params.iter().map(|&u| field.point(u)).collect();
+    let h = o.size / o.resolution.max(1) as f64;
+    perturb(&mut points, o.perturbation * h, o.seed);
+    (TriMesh::new(points, tris), field)
+}
+
+const SURFACES: &[&str] = &["bump", "saddle", "waves", "flat"];
+const DOMAINS: &[&str] = &["disk", "rectangle"];
+const CONNECTIVITIES: &[&str] = &["regular", "irregular", "quad_split"];
+
+impl Stage for MeshPatch {
+    fn name(&self) -> &'static str {
+        "mesh.patch"
+    }
+    fn summary(&self) -> &'static str {
+        "Triangulated patch of an analytic surface (bump/saddle/waves/flat over a disk or rectangle)"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] = &[
+            OptionSpec::one_of("surface", SURFACES, "Height field z = h(x, y)").default("\"bump\""),
+            OptionSpec::float("amplitude", "Height of the bump / waves (model units)").default("9.0"),
+            OptionSpec::float("width", "Bump width: z = amplitude·exp(−(x²+y²)/width²)")
+                .default("16.0")
+                .min(1e-9),
+            OptionSpec::float("curvature", "Saddle: z = curvature/2·(x² − y²)").default("0.02"),
+            OptionSpec::float("wavelength", "Waves: z = amplitude·sin(x/λ)·cos(y/λ)")
+                .default("8.0")
+                .min(1e-9),
+            OptionSpec::one_of("domain", DOMAINS, "Parameter domain; its boundary lifted is ∂Φ")
+                .default("\"disk\""),
+            OptionSpec::float("size", "Disk radius, or rectangle half-width in x (model units)")
+                .default("24.0")
+                .min(1e-9),
+            OptionSpec::float("aspect", "Rectangle half-height / half-width").default("1.0").min(1e-3),
+            OptionSpec::one_of(
+                "connectivity",
+                CONNECTIVITIES,
+                "regular: valence 6 (hex disk); irregular: random flips, valence 4–8; quad_split: quads split by alternating diagonals, valence 4/8 (Fig. 10)",
+            )
+            .default("\"regular\""),
+            OptionSpec::int(
+                "resolution",
+                "Edges per `size`: hex-disk rings, or grid cells per half-width",
+            )
+            .default("8")
+            .min(1.0)
+            .max(2000.0),
+            OptionSpec::float(
+                "perturbation",
+                "Random vertex displacement, as a fraction of the edge length",
+            )
+            .default("0.0")
+            .min(0.0)
+            .max(1.0),
+            OptionSpec::int("seed", "Seed for flips and perturbation (deterministic)")
+                .default("1")
+                .min(0.0),
+        ];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        &[]
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        MESH_OUT
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let o: PatchOptions = ctx.options()?;
+        let (mesh, field) = make_patch(&o);
+        ctx.metric("vertices", mesh.n_vertices());
+        ctx.metric("faces", mesh.n_faces());
+        let topo = mesh.topology().map_err(StageError::other)?;
+        let interior: Vec<usize> = (0..mesh.n_vertices())
+            .filter(|&v| !topo.is_boundary_vertex(v))
+            .map(|v| topo.valence(v))
+            .collect();
+        ctx.metric(
+            "interior_valence_min",
+            interior.iter().copied().min().unwrap_or(0),
+        );
+        ctx.metric(
+            "interior_valence_max",
+            interior.iter().copied().max().unwrap_or(0),
+        );
+        ctx.metric("warnings", Vec::<String>::new());
+        let source = format!(
+            "{} over a {} of size {}, {} connectivity, resolution {}",
+            o.surface, o.domain, o.size, o.connectivity, o.resolution
+        );
+        ctx.output(
+            "mesh",
+            MeshInput {
+                mesh,
+                surface: Arc::new(field),
+                source,
+            },
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn opts(domain: &str, connectivity: &str) -> PatchOptions {
+        PatchOptions {
+            surface: "bump".into(),
+            amplitude: 9.0,
+            width: 16.0,
+            curvature: 0.02,
+            wavelength: 8.0,
+            domain: domain.into(),
+            size: 24.0,
+            aspect: 1.0,
+            connectivity: connectivity.into(),
+            resolution: 4,
+            perturbation: 0.0,
+            seed: 1,
+        }
+    }
+
+    fn valences(m: &TriMesh) -> Vec<usize> {
+        let t = m.topology().unwrap();
+        (0..m.n_vertices())
+            .filter(|&v| !t.is_boundary_vertex(v))
+            .map(|v| t.valence(v))
+            .collect()
+    }
+
+    #[test]
+    fn regular_disk_is_valence_six_on_the_surface() {
+        let (m, f) = make_patch(&opts("disk", "regular"));
+        assert_eq!(m.n_faces(), 6 * 16);
+        assert!(valences(&m).iter().all(|&v| v == 6));
+        // Unperturbed points lie on the graph exactly (z computed from x, y).
+        for p in &m.positions {
+            assert!((p.z - f.height(p.x, p.y)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn quad_split_has_valences_four_and_eight() {
+        for domain in ["disk", "rectangle"] {
+            let (m, _) = make_patch(&opts(domain, "quad_split"));
+            let v = valences(&m);
+            assert!(v.iter().all(|&x| x == 4 || x == 8), "{domain}: {v:?}");
+            assert!(v.contains(&4) && v.contains(&8));
+            // Boundary vertices lie on ∂Φ: the disk mapping keeps |p| = radius.
+            let t = m.topology().unwrap();
+            for l in t.boundary_loops() {
+                for &b in l {
+                    let p = m.positions[b as usize];
+                    let on = if domain == "disk" {
+                        ((p.x * p.x + p.y * p.y).sqrt() - 24.0).abs() < 1e-9
+                    } else {
+                        (p.x.abs() - 24.0).abs() < 1e-9 || (p.y.abs() - 24.0).abs() < 1e-9
+                    };
+                    assert!(
+                        on,
+                        "{domain}: boundary vertex {p} is off the domain boundary"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn irregular_varies_valence_and_is_deterministic() {
+        let (a, _) = make_patch(&opts("disk", "irregular"));
+        let (b, _) = make_patch(&opts("disk", "irregular"));
+        assert_eq!(a, b);
+        let v = valences(&a);
+        assert!(v.iter().any(|&x| x != 6));
+    }
+}

@@ -1,0 +1,331 @@
+//! The `cp.optimize` stage: [`cpmesh_cp::optimize`] in a pipeline.
+//!
+//! Its options are the fields of [`CpOptions`] with the same names, types and
+//! defaults (a test checks that the declared defaults deserialize to
+//! `CpOptions::default()`). One deviation: `prescribed_radii` is written as a table
+//! `{ <vertex> = <radius>, ... }` because pipeline options have no array-of-pairs type.
+//!
+//! Input: a `mesh` ([`MeshInput`], the mesh and its reference surface). Outputs: `cp`
+//! (a [`cpmesh_cp::CpMesh`]) and `surface` (the reference surface, a [`SurfaceRef`]),
+//! plus the file `cp_mesh.obj` (optimized positions, input vertex order and faces).
+//! Metrics: the solver's exactness numbers (DESIGN.md §3), iterations, convergence,
+//! notes, and the time split under `timing`.
+//!
+//! ```
+//! use cpmesh_pipeline::{Pipeline, Registry, RunOptions, run};
+//! let mut registry = Registry::new();
+//! cpmesh_plugin_init::register(&mut registry);
+//! cpmesh_plugin_cp::register(&mut registry);
+//! let dir = tempfile::tempdir().unwrap();
+//! let config = dir.path().join("p.toml");
+//! std::fs::write(&config, "[[stage]]\nrun = \"mesh.patch\"\noptions = { resolution = 4, perturbation = 0.05 }\n\n[[stage]]\nrun = \"cp.optimize\"\n").unwrap();
+//! let resolved = Pipeline::parse_file(&config).unwrap().resolve(&registry).unwrap();
+//! let report = run(&resolved, &RunOptions { quiet: true, ..Default::default() }).unwrap();
+//! assert_eq!(report.metric("optimize", "converged"), Some(&serde_json::json!(true)));
+//! assert!(dir.path().join("out/p/cp_mesh.obj").is_file());
+//! ```
+
+use std::io;
+
+use cpmesh_cp::{CpMesh, CpOptions, optimize};
+use cpmesh_mesh::{Encoding, MeshFormat, PolyMesh, TriMesh, write_mesh_to};
+use cpmesh_pipeline::toml;
+use cpmesh_pipeline::{
+    ArtifactKind, OptionIssue, OptionSpec, OptionType, Registry, SlotSpec, Stage, StageContext,
+    StageError,
+};
+use cpmesh_plugin_init::{MeshInput, SURFACE_KIND, SurfaceRef};
+
+/// Registers `cp.optimize`.
+pub fn register(r: &mut Registry) {
+    r.add(Box::new(CpOptimize));
+}
+
+/// `cp.optimize`: optimize the input mesh into a circle-packing mesh.
+#[derive(Debug)]
+pub struct CpOptimize;
+
+const OPTIONS: &[OptionSpec] = &[
+    OptionSpec::one_of(
+        "energy",
+        &["bp", "cp"],
+        "Functional: bp (radii as unknowns, eq. 5) or cp (eq. 4)",
+    )
+    .default("\"bp\""),
+    OptionSpec::float("weight_cp", "λ1, weight of f_cp / f_bp")
+        .default("1.0")
+        .min(0.0),
+    OptionSpec::float("weight_prox", "λ2, weight of f_prox (closeness to Φ)")
+        .default("1.0")
+        .min(0.0),
+    OptionSpec::float(
+        "weight_boundary",
+        "λ3, weight of f_prox∂ (boundary on ∂Φ); lower it when the boundary cannot follow ∂Φ",
+    )
+    .default("1.0")
+    .min(0.0),
+    OptionSpec::int("max_iterations", "Gauss-Newton iterations over all rounds")
+        .default("100")
+        .min(1.0),
+    OptionSpec::float(
+        "cp_tolerance",
+        "Target δ_bp; below it the mesh counts as an exact CP mesh",
+    )
+    .default("1e-12")
+    .min(0.0),
+    OptionSpec::one_of(
+        "corners",
+        &["pinned", "slide"],
+        "Boundary corners of ∂Φ: pin the nearest vertex, or let vertices slide past",
+    )
+    .default("\"pinned\""),
+    OptionSpec::float(
+        "corner_angle_deg",
+        "A boundary point is a corner when its tangent turns by more than this (degrees)",
+    )
+    .default("30.0")
+    .min(0.0)
+    .max(180.0),
+    OptionSpec::bool(
+        "relax_boundary",
+        "Relax λ3 by continuation when the first solve stalls",
+    )
+    .default("true"),
+    OptionSpec::float(
+        "fairness_weight",
+        "Initial weight of the fading fairness term for far-off starts; 0 disables it",
+    )
+    .default("1.0")
+    .min(0.0),
+    OptionSpec::float(
+        "max_step_fraction",
+        "Largest vertex move per step, relative to its shortest edge (trust region)",
+    )
+    .default("0.5")
+    .min(1e-6),
+    OptionSpec::new(
+        "fixed_vertices",
+        OptionType::IntArray,
+        "Vertex indices whose positions stay fixed",
+    )
+    .default("[]")
+    .min(0.0),
+    OptionSpec::new(
+        "prescribed_radii",
+        OptionType::Table,
+        "Prescribed sphere radii as { <vertex> = <radius> } (energy bp only)",
+    )
+    .default("{}"),
+    OptionSpec::one_of(
+        "ordering",
+        &["nested_dissection", "amd"],
+        "Fill-reducing ordering of the sparse Cholesky factorization",
+    )
+    .default("\"nested_dissection\""),
+];
+
+/// Turns the `{ "<vertex>" = radius }` table into the solver's (vertex, radius) pairs,
+/// sorted by vertex so the order in the file does not matter.
+fn prescribed(table: &toml::Table) -> Result<Vec<(u32, f64)>, Vec<String>> {
+    let mut out = Vec::new();
+    let mut errors = Vec::new();
+    for (k, v) in table {
+        let Ok(vertex) = k.parse::<u32>() else {
+            errors.push(format!(
+                "key `{k}` is not a vertex index (a non-negative integer)"
+            ));
+            continue;
+        };
+        let r = match v {
+            toml::Value::Float(x) => *x,
+            toml::Value::Integer(i) => *i as f64,
+            other => {
+                errors.push(format!(
+                    "vertex {vertex}: expected a radius (number), found {}",
+                    other.type_str()
+                ));
+                continue;
+            }
+        };
+        if !(r.is_finite() && r > 0.0) {
+            errors.push(format!("vertex {vertex}: radius must be positive, got {r}"));
+            continue;
+        }
+        out.push((vertex, r));
+    }
+    out.sort_by_key(|p| p.0);
+    if errors.is_empty() {
+        Ok(out)
+    } else {
+        Err(errors)
+    }
+}
+
+/// The solver options from the stage's (type-checked, defaulted) option table.
+pub fn cp_options(options: &toml::Table) -> Result<CpOptions, String> {
+    let mut t = options.clone();
+    let radii = match t.remove("prescribed_radii") {
+        Some(toml::Value::Table(tab)) => prescribed(&tab).map_err(|e| e.join("; "))?,
+        Some(other) => {
+            return Err(format!(
+                "prescribed_radii: expected a table, found {}",
+                other.type_str()
+            ));
+        }
+        None => Vec::new(),
+    };
+    let mut o: CpOptions = toml::Value::Table(t)
+        .try_into()
+        .map_err(|e: toml::de::Error| e.message().to_string())?;
+    o.prescribed_radii = radii;
+    Ok(o)
+}
+
+impl Stage for CpOptimize {
+    fn name(&self) -> &'static str {
+        "cp.optimize"
+    }
+    fn summary(&self) -> &'static str {
+        "Optimize the mesh into a circle-packing mesh on its reference surface (paper §2)"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        OPTIONS
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "mesh",
+            ArtifactKind::Mesh,
+            "triangle mesh with its reference surface",
+        )];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[
+            SlotSpec::required(
+                "cp",
+                ArtifactKind::CpMesh,
+                "the CP mesh: positions, sphere radii, incircles, contact points, quality",
+            ),
+            SlotSpec::optional("surface", SURFACE_KIND, "the reference surface Φ"),
+        ];
+        S
+    }
+    fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
+        let mut issues = Vec::new();
+        if let Some(toml::Value::Table(t)) = options.get("prescribed_radii") {
+            if let Err(errors) = prescribed(t) {
+                for e in errors {
+                    issues.push(OptionIssue::new("prescribed_radii", e));
+                }
+            } else if !t.is_empty() && options.get("energy").and_then(|v| v.as_str()) == Some("cp")
+            {
+                issues.push(OptionIssue::new(
+                    "prescribed_radii",
+                    "prescribed radii need energy = \"bp\" (f_cp has no radius unknowns)",
+                ));
+            }
+        }
+        issues
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let table: toml::Table = ctx.options()?;
+        let options = cp_options(&table).map_err(StageError::Options)?;
+        let input = ctx.input::<MeshInput>("mesh")?;
+        let mesh = &input.mesh;
+        let result = optimize(
+            &mesh.positions,
+            &mesh.triangles,
+            input.surface.clone(),
+            &options,
+            None,
+        )
+        .map_err(StageError::other)?;
+        let s = &result.summary;
+        let q = &s.quality;
+        ctx.metric("n_vertices", s.n_vertices);
+        ctx.metric("n_faces", s.n_faces);
+        ctx.metric("n_variables", s.n_variables);
+        ctx.metric("iterations", s.iterations);
+        ctx.metric("converged", s.converged);
+        ctx.metric("initial_delta_bp", s.initial_delta_bp);
+        ctx.metric("delta_bp", q.delta_bp);
+        ctx.metric("delta_prox", q.delta_prox);
+        ctx.metric("delta_prox_boundary", q.delta_prox_boundary);
+        ctx.metric("contact_mismatch", q.contact_mismatch);
+        ctx.metric("sphere_orthogonality", q.sphere_orthogonality);
+        ctx.metric("min_angle_deg", q.min_angle_deg);
+        ctx.metric("factorizations", s.factorizations);
+        ctx.metric("pinned_corners", s.pinned_corners);
+        ctx.metric("boundary_loops", s.boundary_loops);
+        ctx.metric("notes", &s.notes);
+        let t = &s.times;
+        // Run-dependent: under `timing`, which the determinism checks leave out.
+        ctx.metric(
+            "timing",
+            serde_json::json!({
+                "evaluate_seconds": t.evaluate,
+                "assemble_seconds": t.assemble,
+                "symbolic_seconds": t.symbolic,
+                "numeric_seconds": t.numeric,
+                "solve_seconds": t.solve,
+                "measure_seconds": s.measure_seconds,
+                "solver_total_seconds": s.seconds,
+            }),
+        );
+        let cp = CpMesh::from_result(&result, &mesh.triangles);
+        let poly = PolyMesh::from(TriMesh::new(cp.positions.clone(), cp.triangles.clone()));
+        ctx.write_file("cp_mesh.obj", |w| {
+            write_mesh_to(w, &poly, MeshFormat::Obj, Encoding::Ascii).map_err(io::Error::other)
+        })?;
+        ctx.output("cp", cp)?;
+        ctx.output("surface", SurfaceRef(input.surface.clone()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The declared defaults, as resolve fills them in, must be exactly the solver's
+    /// defaults: otherwise `cpmesh stages` would document values the stage does not use.
+    #[test]
+    fn declared_defaults_are_the_solver_defaults() {
+        let mut t = toml::Table::new();
+        for o in OPTIONS {
+            let cpmesh_pipeline::OptionDefault::Value(v) = o.default else {
+                panic!("{} has no default", o.name)
+            };
+            let parsed: toml::Table = toml::from_str(&format!("x = {v}")).unwrap();
+            t.insert(o.name.to_string(), parsed["x"].clone());
+        }
+        let o = cp_options(&t).unwrap();
+        let a = serde_json::to_value(&o).unwrap();
+        let b = serde_json::to_value(CpOptions::default()).unwrap();
+        assert_eq!(a, b);
+    }
+
+    /// Every field of CpOptions has an option, and no option is unknown to CpOptions.
+    #[test]
+    fn options_cover_every_solver_field() {
+        let fields = serde_json::to_value(CpOptions::default()).unwrap();
+        let mut names: Vec<&str> = fields
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(|k| k.as_str())
+            .collect();
+        let mut declared: Vec<&str> = OPTIONS.iter().map(|o| o.name).collect();
+        names.sort();
+        declared.sort();
+        assert_eq!(names, declared);
+    }
+
+    #[test]
+    fn prescribed_radii_table_is_parsed_and_checked() {
+        let t: toml::Table = toml::from_str("7 = 2.5\n3 = 1").unwrap();
+        assert_eq!(prescribed(&t).unwrap(), vec![(3, 1.0), (7, 2.5)]);
+        let bad: toml::Table = toml::from_str("x = 2.5\n4 = -1.0").unwrap();
+        let e = prescribed(&bad).unwrap_err();
+        assert_eq!(e.len(), 2, "{e:?}");
+    }
+}

@@ -1,0 +1,574 @@
+//! The `spheres.export` stage: the sphere packing and incircle packing of a CP mesh as
+//! 3D geometry (DESIGN.md §3, "Spheres").
+//!
+//! Sphere S_i has centre v_i and radius r_i (the CP mesh's sphere radii); on a CP mesh
+//! neighbouring spheres touch at the contact points t_ij and every sphere is
+//! orthogonal to the incircles of its faces. Files:
+//!
+//! * `spheres.obj`: one group `S<id>` per sphere (vertex id), either a low-poly UV
+//!   sphere (`sphere_style = "uv"`, `segments` around, `segments/2` bands, pole on the
+//!   z axis) or a single point (`"point"`, for large meshes; the radius is then only in
+//!   `spheres.csv`).
+//! * `spheres.csv`: `id, x, y, z, radius` (units in the column names).
+//! * `incircles.obj`: one group `F<id>` per face, the incircle as a closed polyline
+//!   (`l`) of `circle_segments` points starting at the contact point on edge v0v1.
+//! * `contacts.csv`: one row per edge: vertices, faces, the contact point of the first
+//!   face and the mismatch |t^f − t^g| / l_ij of the two faces' contact points.
+//! * `packing_3d.dxf`: true 3D CIRCLEs (centre, extrusion = plane normal, radius):
+//!   incircles on layer INCIRCLES (axis = face normal), each sphere as its great circle
+//!   in the tangent plane (normal = area-weighted vertex normal) on layer SPHERES, and
+//!   the contact points as POINTs on layer CONTACTS.
+//!
+//! Metrics: `sphere_touching` = max over edges |r_i + r_j − l_ij| / l_ij,
+//! `sphere_incircle_orthogonality` = max over faces f and their vertices i of
+//! | |c_f − v_i|² − r_i² − ρ_f² | / (r_i² + ρ_f²), `contact_mismatch` = max over
+//! interior edges |t^f − t^g| / l_ij.
+//!
+//! ```
+//! use cpmesh_plugin_spheres::{measure, SpherePacking};
+//! use cpmesh_cp::{CpGeometry, CpMesh, CpQuality};
+//! use glam::DVec3;
+//! // An equilateral triangle of side 2 is a CP mesh with radii 1 (tangent lengths).
+//! let positions = vec![DVec3::ZERO, DVec3::new(2.0, 0.0, 0.0), DVec3::new(1.0, 3f64.sqrt(), 0.0)];
+//! let triangles = vec![[0, 1, 2]];
+//! let geometry = CpGeometry::new(&positions, &triangles);
+//! let cp = CpMesh { positions, triangles, radii: vec![1.0; 3], geometry, quality: CpQuality::default() };
+//! let m = measure(&cp).unwrap();
+//! assert!(m.sphere_touching < 1e-15);
+//! assert!(m.sphere_incircle_orthogonality < 1e-15);
+//! let packing = SpherePacking::new(&cp);
+//! assert_eq!(packing.radii, vec![1.0; 3]);
+//! ```
+
+use std::io::{self, Write};
+
+use cpmesh_cp::CpMesh;
+use cpmesh_export::{Dxf3dWriter, Units};
+use cpmesh_mesh::Topology;
+use cpmesh_pipeline::{
+    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+};
+use glam::DVec3;
+use serde::Deserialize;
+
+/// Registers `spheres.export`.
+pub fn register(r: &mut Registry) {
+    r.add(Box::new(SpheresExport));
+}
+
+/// The `spheres` artifact: one sphere per mesh vertex.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpherePacking {
+    pub centres: Vec<DVec3>,
+    pub radii: Vec<f64>,
+    /// Unit area-weighted vertex normals: the planes of the spheres' great circles.
+    pub normals: Vec<DVec3>,
+}
+
+impl SpherePacking {
+    pub fn new(cp: &CpMesh) -> Self {
+        let mut normals = vec![DVec3::ZERO; cp.positions.len()];
+        for t in &cp.triangles {
+            let [a, b, c] = t.map(|i| cp.positions[i as usize]);
+            // Unnormalized cross product: weights each face by its area.
+            let n = (b - a).cross(c - a);
+            for &i in t {
+                normals[i as usize] += n;
+            }
+        }
+        SpherePacking {
+            centres: cp.positions.clone(),
+            radii: cp.radii.clone(),
+            normals: normals
+                .into_iter()
+                .map(|n| n.normalize_or(DVec3::Z))
+                .collect(),
+        }
+    }
+}
+
+/// Exactness of the packing (DESIGN.md §3), all relative.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PackingQuality {
+    /// max over edges |r_i + r_j − l_ij| / l_ij.
+    pub sphere_touching: f64,
+    /// max over faces f, vertices i of f: | |c_f − v_i|² − r_i² − ρ_f² | / (r_i² + ρ_f²).
+    pub sphere_incircle_orthogonality: f64,
+    /// max over interior edges |t^f − t^g| / l_ij.
+    pub contact_mismatch: f64,
+}
+
+/// Why the packing cannot be exported.
+#[derive(Debug, thiserror::Error)]
+pub enum SpheresError {
+    #[error("CP mesh connectivity: {0}")]
+    Topology(#[from] cpmesh_mesh::MeshError),
+    #[error("CP mesh has {radii} radii for {vertices} vertices")]
+    RadiiCount { radii: usize, vertices: usize },
+    #[error("3D DXF: {0}")]
+    Dxf(#[from] cpmesh_export::ExportError),
+}
+
+/// Local index k of the edge {a, b} in triangle t (edge t[k] → t[k+1]).
+fn local_edge(t: &[u32; 3], a: u32, b: u32) -> Option<usize> {
+    (0..3).find(|&k| {
+        let (p, q) = (t[k], t[(k + 1) % 3]);
+        (p == a && q == b) || (p == b && q == a)
+    })
+}
+
+/// One row of `contacts.csv`.
+struct Contact {
+    a: u32,
+    b: u32,
+    faces: [Option<u32>; 2],
+    point: DVec3,
+    mismatch: Option<f64>,
+}
+
+fn contacts(cp: &CpMesh, topo: &Topology) -> Vec<Contact> {
+    topo.edges()
+        .iter()
+        .map(|e| {
+            let [a, b] = e.v;
+            let l = (cp.positions[a as usize] - cp.positions[b as usize]).length();
+            let at = |f: u32| {
+                let f = f as usize;
+                local_edge(&cp.triangles[f], a, b).map(|k| cp.geometry.contact_points[f][k])
+            };
+            let p0 = e.faces[0].and_then(at);
+            let p1 = e.faces[1].and_then(at);
+            Contact {
+                a,
+                b,
+                faces: e.faces,
+                point: p0.unwrap_or(DVec3::ZERO),
+                mismatch: match (p0, p1) {
+                    (Some(x), Some(y)) => Some((x - y).length() / l),
+                    _ => None,
+                },
+            }
+        })
+        .collect()
+}
+
+/// Measure how exactly the spheres and incircles of `cp` form a packing.
+pub fn measure(cp: &CpMesh) -> Result<PackingQuality, SpheresError> {
+    let topo = Topology::new(cp.positions.len(), &cp.triangles)?;
+    measure_with(cp, &topo)
+}
+
+fn measure_with(cp: &CpMesh, topo: &Topology) -> Result<PackingQuality, SpheresError> {
+    if cp.radii.len() != cp.positions.len() {
+        return Err(SpheresError::RadiiCount {
+            radii: cp.radii.len(),
+            vertices: cp.positions.len(),
+        });
+    }
+    let p = |i: u32| cp.positions[i as usize];
+    let r = |i: u32| cp.radii[i as usize];
+    let mut touching = 0.0f64;
+    for e in topo.edges() {
+        let [a, b] = e.v;
+        let l = (p(a) - p(b)).length();
+        touching = touching.max((r(a) + r(b) - l).abs() / l);
+    }
+    let mut ortho = 0.0f64;
+    for (t, c) in cp.triangles.iter().zip(&cp.geometry.incircles) {
+        for &i in t {
+            let lhs = (c.centre - p(i)).length_squared();
+            let rhs = r(i) * r(i) + c.radius * c.radius;
+            ortho = ortho.max((lhs - rhs).abs() / rhs);
+        }
+    }
+    let mismatch = contacts(cp, topo)
+        .iter()
+        .filter_map(|c| c.mismatch)
+        .fold(0.0, f64::max);
+    Ok(PackingQuality {
+        sphere_touching: touching,
+        sphere_incircle_orthogonality: ortho,
+        contact_mismatch: mismatch,
+    })
+}
+
+/// `spheres.export`.
+#[derive(Debug)]
+pub struct SpheresExport;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Options {
+    sphere_style: String,
+    segments: u32,
+    circle_segments: u32,
+}
+
+/// Fixed decimals: 1e-6 model units is far below any fabrication tolerance, and a
+/// fixed format keeps files byte-identical between runs.
+fn num(x: f64) -> String {
+    let s = format!("{x:.6}");
+    // "-0.000000" and "0.000000" are the same number; print it one way.
+    if s.trim_start_matches('-')
+        .bytes()
+        .all(|c| c == b'0' || c == b'.')
+    {
+        "0.000000".to_string()
+    } else {
+        s
+    }
+}
+
+fn v3(w: &mut dyn Write, p: DVec3) -> io::Result<()> {
+    writeln!(w, "v {} {} {}", num(p.x), num(p.y), num(p.z))
+}
+
+fn write_spheres_obj(
+    w: &mut dyn Write,
+    s: &SpherePacking,
+    uv: bool,
+    segments: u32,
+) -> io::Result<()> {
+    writeln!(
+        w,
+        "# cpmesh spheres.export: one group S<vertex id> per sphere"
+    )?;
+    let seg = segments as usize;
+    let bands = (seg / 2).max(2);
+    let mut base = 1usize; // OBJ indices are 1-based
+    for (i, (&c, &r)) in s.centres.iter().zip(&s.radii).enumerate() {
+        writeln!(w, "g S{i}")?;
+        if !uv {
+            v3(w, c)?;
+            writeln!(w, "p {base}")?;
+            base += 1;
+            continue;
+        }
+        // North pole, (bands − 1) rings of `seg` vertices, south pole.
+        v3(w, c + DVec3::Z * r)?;
+        for b in 1..bands {
+            let phi = std::f64::consts::PI * b as f64 / bands as f64;
+            for k in 0..seg {
+                let th = std::f64::consts::TAU * k as f64 / seg as f64;
+                let d = DVec3::new(phi.sin() * th.cos(), phi.sin() * th.sin(), phi.cos());
+                v3(w, c + d * r)?;
+            }
+        }
+        v3(w, c - DVec3::Z * r)?;
+        let ring = |b: usize, k: usize| base + 1 + (b - 1) * seg + k % seg;
+        let south = base + 1 + (bands - 1) * seg;
+        for k in 0..seg {
+            writeln!(w, "f {} {} {}", base, ring(1, k), ring(1, k + 1))?;
+        }
+        for b in 1..bands - 1 {
+            for k in 0..seg {
+                writeln!(
+                    w,
+                    "f {} {} {} {}",
+                    ring(b, k),
+                    ring(b + 1, k),
+                    ring(b + 1, k + 1),
+                    ring(b, k + 1)
+                )?;
+            }
+        }
+        for k in 0..seg {
+            writeln!(
+                w,
+                "f {} {} {}",
+                ring(bands - 1, k + 1),
+                ring(bands - 1, k),
+                south
+            )?;
+        }
+        base = south + 1;
+    }
+    Ok(())
+}
+
+/// Points of the incircle of face f, starting at its contact point on edge v0v1.
+fn circle_points(cp: &CpMesh, f: usize, n: usize) -> Vec<DVec3> {
+    let c = cp.geometry.incircles[f];
+    let e1 = (cp.geometry.contact_points[f][0] - c.centre).normalize_or(DVec3::X);
+    let e2 = c.axis.cross(e1);
+    (0..n)
+        .map(|k| {
+            let th = std::f64::consts::TAU * k as f64 / n as f64;
+            c.centre + (e1 * th.cos() + e2 * th.sin()) * c.radius
+        })
+        .collect()
+}
+
+fn write_incircles_obj(w: &mut dyn Write, cp: &CpMesh, n: usize) -> io::Result<()> {
+    writeln!(
+        w,
+        "# cpmesh spheres.export: one group F<face id> per incircle"
+    )?;
+    let mut base = 1usize;
+    for f in 0..cp.triangles.len() {
+        writeln!(w, "g F{f}")?;
+        for p in circle_points(cp, f, n) {
+            v3(w, p)?;
+        }
+        write!(w, "l")?;
+        for k in 0..=n {
+            write!(w, " {}", base + k % n)?;
+        }
+        writeln!(w)?;
+        base += n;
+    }
+    Ok(())
+}
+
+fn opt_id(x: Option<u32>) -> String {
+    x.map(|v| v.to_string()).unwrap_or_default()
+}
+
+fn write_contacts_csv(w: &mut dyn Write, rows: &[Contact], units: &str) -> io::Result<()> {
+    writeln!(
+        w,
+        "id,vertex_a,vertex_b,face_a,face_b,x_{units},y_{units},z_{units},mismatch_rel"
+    )?;
+    for (id, c) in rows.iter().enumerate() {
+        writeln!(
+            w,
+            "{id},{},{},{},{},{},{},{},{}",
+            c.a,
+            c.b,
+            opt_id(c.faces[0]),
+            opt_id(c.faces[1]),
+            num(c.point.x),
+            num(c.point.y),
+            num(c.point.z),
+            c.mismatch.map(|m| format!("{m:.3e}")).unwrap_or_default()
+        )?;
+    }
+    Ok(())
+}
+
+fn write_spheres_csv(w: &mut dyn Write, s: &SpherePacking, units: &str) -> io::Result<()> {
+    writeln!(w, "id,x_{units},y_{units},z_{units},radius_{units}")?;
+    for (i, (c, r)) in s.centres.iter().zip(&s.radii).enumerate() {
+        writeln!(w, "{i},{},{},{},{}", num(c.x), num(c.y), num(c.z), num(*r))?;
+    }
+    Ok(())
+}
+
+/// The DXF header can declare mm, m and in; other project units are written as mm
+/// numbers unchanged, which the stage reports in its notes.
+fn dxf_units(units: &str) -> (Units, Option<String>) {
+    match units {
+        "mm" => (Units::Millimetres, None),
+        "m" => (Units::Metres, None),
+        "in" => (Units::Inches, None),
+        other => (
+            Units::Millimetres,
+            Some(format!(
+                "packing_3d.dxf declares millimetres: the DXF writer cannot declare `{other}`; coordinates are in {other}"
+            )),
+        ),
+    }
+}
+
+fn dxf_bytes(
+    cp: &CpMesh,
+    s: &SpherePacking,
+    rows: &[Contact],
+    units: Units,
+) -> Result<Vec<u8>, SpheresError> {
+    let a = |p: DVec3| [p.x, p.y, p.z];
+    let mut d = Dxf3dWriter::new(units);
+    d.set_layer_colour("INCIRCLES", 1);
+    d.set_layer_colour("SPHERES", 5);
+    d.set_layer_colour("CONTACTS", 3);
+    for c in &cp.geometry.incircles {
+        d.circle3d("INCIRCLES", a(c.centre), a(c.axis), c.radius);
+    }
+    for ((&c, &r), &n) in s.centres.iter().zip(&s.radii).zip(&s.normals) {
+        d.circle3d("SPHERES", a(c), a(n), r);
+    }
+    for c in rows.iter().filter(|c| c.faces[0].is_some()) {
+        d.point3d("CONTACTS", a(c.point));
+    }
+    Ok(d.to_bytes()?)
+}
+
+impl Stage for SpheresExport {
+    fn name(&self) -> &'static str {
+        "spheres.export"
+    }
+    fn summary(&self) -> &'static str {
+        "Sphere packing, incircles and contact points as OBJ, CSV and 3D DXF (true circles)"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] = &[
+            OptionSpec::one_of(
+                "sphere_style",
+                &["uv", "point"],
+                "spheres.obj: a low-poly UV sphere per vertex, or only its centre point",
+            )
+            .default("\"uv\""),
+            OptionSpec::int(
+                "segments",
+                "UV sphere: segments around (bands = segments/2)",
+            )
+            .default("12")
+            .min(4.0)
+            .max(256.0),
+            OptionSpec::int(
+                "circle_segments",
+                "Points per incircle polyline in incircles.obj",
+            )
+            .default("24")
+            .min(3.0)
+            .max(1024.0),
+        ];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "cp",
+            ArtifactKind::CpMesh,
+            "the CP mesh",
+        )];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "spheres",
+            ArtifactKind::Spheres,
+            "one sphere per vertex (centre, radius, great-circle normal)",
+        )];
+        S
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let o: Options = ctx.options()?;
+        let cp = ctx.input::<CpMesh>("cp")?;
+        let topo = Topology::new(cp.positions.len(), &cp.triangles).map_err(StageError::other)?;
+        let q = measure_with(&cp, &topo).map_err(StageError::other)?;
+        let packing = SpherePacking::new(&cp);
+        let rows = contacts(&cp, &topo);
+        let units = ctx.units().to_string();
+        let (dxf_u, note) = dxf_units(&units);
+
+        ctx.write_file("spheres.obj", |w| {
+            write_spheres_obj(w, &packing, o.sphere_style == "uv", o.segments)
+        })?;
+        ctx.write_file("spheres.csv", |w| write_spheres_csv(w, &packing, &units))?;
+        ctx.write_file("incircles.obj", |w| {
+            write_incircles_obj(w, &cp, o.circle_segments as usize)
+        })?;
+        ctx.write_file("contacts.csv", |w| write_contacts_csv(w, &rows, &units))?;
+        let dxf = dxf_bytes(&cp, &packing, &rows, dxf_u).map_err(StageError::other)?;
+        ctx.write_bytes("packing_3d.dxf", &dxf)?;
+
+        ctx.metric("spheres", packing.radii.len());
+        ctx.metric("incircles", cp.triangles.len());
+        ctx.metric("contacts", rows.len());
+        ctx.metric("sphere_touching", q.sphere_touching);
+        ctx.metric(
+            "sphere_incircle_orthogonality",
+            q.sphere_incircle_orthogonality,
+        );
+        ctx.metric("contact_mismatch", q.contact_mismatch);
+        let (lo, hi) = packing
+            .radii
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| {
+                (lo.min(r), hi.max(r))
+            });
+        ctx.metric("radius_min", lo);
+        ctx.metric("radius_max", hi);
+        ctx.metric("notes", note.into_iter().collect::<Vec<_>>());
+        ctx.output("spheres", packing)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cpmesh_cp::{CpGeometry, CpQuality};
+
+    fn tri_cp(radii: Vec<f64>) -> CpMesh {
+        let positions = vec![
+            DVec3::ZERO,
+            DVec3::new(2.0, 0.0, 0.0),
+            DVec3::new(1.0, 3f64.sqrt(), 0.0),
+            DVec3::new(1.0, -(3f64.sqrt()), 0.0),
+        ];
+        let triangles = vec![[0, 1, 2], [1, 0, 3]];
+        let geometry = CpGeometry::new(&positions, &triangles);
+        CpMesh {
+            positions,
+            triangles,
+            radii,
+            geometry,
+            quality: CpQuality::default(),
+        }
+    }
+
+    #[test]
+    fn wrong_radii_show_in_the_metrics() {
+        // Two equilateral triangles: exact with all radii 1 (round-off only).
+        let exact = measure(&tri_cp(vec![1.0; 4])).unwrap();
+        assert!(exact.sphere_touching < 1e-15);
+        assert!(exact.contact_mismatch < 1e-15);
+        // Radius 1.1 at vertex 0: edges 0-1 etc. are off by 0.1 / 2 = 0.05 relative.
+        let off = measure(&tri_cp(vec![1.1, 1.0, 1.0, 1.0])).unwrap();
+        assert!((off.sphere_touching - 0.05).abs() < 1e-12, "{off:?}");
+        // |c − v0|² = 4/3, r² + ρ² = 1.21 + 1/3: relative error 0.21 / (1.21 + 1/3).
+        let want = 0.21 / (1.21 + 1.0 / 3.0);
+        assert!((off.sphere_incircle_orthogonality - want).abs() < 1e-12);
+    }
+
+    #[test]
+    fn uv_spheres_are_closed_and_on_the_sphere() {
+        let cp = tri_cp(vec![1.0; 4]);
+        let s = SpherePacking::new(&cp);
+        let mut buf = Vec::new();
+        write_spheres_obj(&mut buf, &s, true, 8).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let verts: Vec<DVec3> = text
+            .lines()
+            .filter_map(|l| l.strip_prefix("v "))
+            .map(|l| {
+                let x: Vec<f64> = l.split(' ').map(|t| t.parse().unwrap()).collect();
+                DVec3::new(x[0], x[1], x[2])
+            })
+            .collect();
+        // 2 poles + 3 rings of 8 per sphere.
+        assert_eq!(verts.len(), 4 * 26);
+        for (k, v) in verts.iter().enumerate() {
+            let c = s.centres[k / 26];
+            // 6 printed decimals: distance to the centre is 1 within 1e-6.
+            assert!(((*v - c).length() - 1.0).abs() < 2e-6);
+        }
+        // A closed surface: every edge is used by exactly two faces.
+        let mut count = std::collections::HashMap::new();
+        for l in text.lines().filter_map(|l| l.strip_prefix("f ")) {
+            let ids: Vec<usize> = l.split(' ').map(|t| t.parse().unwrap()).collect();
+            for k in 0..ids.len() {
+                let (a, b) = (ids[k], ids[(k + 1) % ids.len()]);
+                *count.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+            }
+        }
+        assert!(count.values().all(|&c| c == 2));
+        assert_eq!(
+            text.matches("\ng S").count() + text.starts_with("g S") as usize,
+            4
+        );
+    }
+
+    #[test]
+    fn incircle_polylines_touch_the_edges() {
+        let cp = tri_cp(vec![1.0; 4]);
+        let pts = circle_points(&cp, 0, 24);
+        // The first point is the contact point, every point is at ρ from the centre.
+        assert!((pts[0] - cp.geometry.contact_points[0][0]).length() < 1e-12);
+        let c = cp.geometry.incircles[0];
+        for p in pts {
+            assert!(((p - c.centre).length() - c.radius).abs() < 1e-12);
+            assert!((p - c.centre).dot(c.axis).abs() < 1e-12);
+        }
+    }
+}
