@@ -3,8 +3,71 @@
 //! Generators describe what is to be cut as [`FlatPart`]s (2D outlines with engraving
 //! and drill marks, each with a unique id); this crate lays them out on sheets and
 //! draws the sheets into a `cpmesh_export::DrawingSink`.
+//!
+//! * [`flatten_triangle`] / [`panels_from_cp`]: the panels of a CP mesh, flattened by
+//!   an exact isometry, incircle engraved, node axis (incircle centre) as drill mark;
+//!   [`panels_obj`] is the 3D model with one OBJ group per part id.
+//! * [`nest`]: a deterministic row packer tailored to near-congruent triangles (see
+//!   [`nest`](mod@nest) for the method and why no nesting crate is used), with
+//!   [`Layout::stats`] for sheet count and material use.
+//! * [`draw_sheets`]: every sheet with layers CUT, ENGRAVE, DRILL, LABEL, REFERENCE.
+//!
+//! All lengths are model units (the pipeline's project units).
+//!
+//! ```
+//! use cpmesh_fab::{FlatPart, SheetSpec, draw_sheets, nest};
+//! use cpmesh_export::RecordingSink;
+//!
+//! let tri = |id: &str| FlatPart {
+//!     id: id.into(),
+//!     kind: "panel".into(),
+//!     outline: vec![[0.0, 0.0], [2.0, 0.0], [1.0, 1.7]],
+//!     engrave_circles: vec![([1.0, 0.577], 0.577)],
+//!     engrave_lines: vec![],
+//!     drill_marks: vec![[1.0, 0.577]],
+//!     flatness_error: 0.0,
+//! };
+//! let parts: Vec<FlatPart> = (1..=40).map(|i| tri(&format!("P{i:04}"))).collect();
+//! let spec = SheetSpec { width: 12.0, height: 6.0, margin: 0.1, spacing: 0.05, allow_rotation: true };
+//! let layout = nest(&parts, &spec)?;
+//! let stats = layout.stats(&parts);
+//! assert_eq!(stats.sheets, 1);
+//! assert!(stats.material_use > 0.75, "{stats:?}");
+//!
+//! let mut rec = RecordingSink::new();
+//! draw_sheets(&layout, &parts, &mut rec);
+//! assert_eq!(rec.sheets.len(), 1);
+//! assert_eq!(rec.sheets[0].notes, vec![("parts".to_string(), "40".to_string())]);
+//! # Ok::<(), cpmesh_fab::FabError>(())
+//! ```
 
+pub mod draw;
+pub mod flatten;
+pub mod geom;
+pub mod nest;
 pub mod part;
-pub use part::{FlatPart, PartSet};
 pub mod report;
+
+pub use draw::{DrawOptions, draw_sheets, draw_sheets_with, sheet_name};
+pub use flatten::{
+    PanelOptions, flatten_triangle, flattening_error, panel_id, panels_csv, panels_from_cp,
+    panels_obj,
+};
+pub use nest::{Layout, LayoutStats, Placement, RowDirection, SheetSpec, nest};
+pub use part::{FlatPart, PartSet};
 pub use report::{Report, ReportFigure, ReportTable};
+
+/// Errors of flattening and nesting.
+#[derive(Debug, thiserror::Error)]
+pub enum FabError {
+    #[error("invalid option: {0}")]
+    InvalidOption(String),
+    #[error("invalid input: {0}")]
+    InvalidInput(String),
+    #[error(
+        "part {id} ({width:.4} x {height:.4} in its best orientation) does not fit inside the sheet margins"
+    )]
+    PartTooLarge { id: String, width: f64, height: f64 },
+    #[error(transparent)]
+    Export(#[from] cpmesh_export::ExportError),
+}

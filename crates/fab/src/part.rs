@@ -24,3 +24,28 @@ pub struct FlatPart {
 pub struct PartSet {
     pub parts: Vec<FlatPart>,
 }
+
+impl FlatPart {
+    /// Area enclosed by the outline (model units²).
+    pub fn area(&self) -> f64 {
+        crate::geom::signed_area(&self.outline).abs()
+    }
+
+    /// Length of the closed outline.
+    pub fn perimeter(&self) -> f64 {
+        let n = self.outline.len();
+        (0..n)
+            .map(|i| {
+                let (a, b) = (self.outline[i], self.outline[(i + 1) % n]);
+                ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt()
+            })
+            .sum()
+    }
+}
+
+impl PartSet {
+    /// Total outline area of all parts.
+    pub fn area(&self) -> f64 {
+        self.parts.iter().map(FlatPart::area).sum()
+    }
+}
