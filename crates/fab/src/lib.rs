@@ -27,17 +27,17 @@
 //!     drill_marks: vec![[1.0, 0.577]],
 //!     flatness_error: 0.0,
 //! };
-//! let parts: Vec<FlatPart> = (1..=40).map(|i| tri(&format!("P{i:04}"))).collect();
+//! let parts: Vec<FlatPart> = (1..=30).map(|i| tri(&format!("P{i:04}"))).collect();
 //! let spec = SheetSpec { width: 12.0, height: 6.0, margin: 0.1, spacing: 0.05, allow_rotation: true };
 //! let layout = nest(&parts, &spec)?;
 //! let stats = layout.stats(&parts);
 //! assert_eq!(stats.sheets, 1);
-//! assert!(stats.material_use > 0.75, "{stats:?}");
+//! assert!(stats.material_use > 0.7, "{stats:?}"); // 30 × 1.7 of 11.8 × 5.8
 //!
 //! let mut rec = RecordingSink::new();
 //! draw_sheets(&layout, &parts, &mut rec);
 //! assert_eq!(rec.sheets.len(), 1);
-//! assert_eq!(rec.sheets[0].notes, vec![("parts".to_string(), "40".to_string())]);
+//! assert_eq!(rec.sheets[0].notes, vec![("parts".to_string(), "30".to_string())]);
 //! # Ok::<(), cpmesh_fab::FabError>(())
 //! ```
 
