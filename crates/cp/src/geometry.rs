@@ -75,9 +75,11 @@ impl CpGeometry {
 pub struct CpQuality {
     /// max over edges |1 − (r_i + r_j)/l_ij|, r_i the mean tangent lengths.
     pub delta_bp: f64,
-    /// max over vertices of the distance to Φ (model units).
+    /// max over vertices of the distance to the tangent plane of Φ at the closest point
+    /// (model units, paper Fig. 7).
     pub delta_prox: f64,
-    /// max over boundary vertices of the distance to ∂Φ (model units); 0 without boundary.
+    /// max over boundary vertices of the distance to the tangent line of ∂Φ at the
+    /// closest boundary point (model units); 0 without boundary.
     pub delta_prox_boundary: f64,
     /// max over interior edges |t^f − t^g| / l_ij: the two incircles touch at one point.
     pub contact_mismatch: f64,

@@ -72,6 +72,10 @@ pub struct CpResult {
 /// tangential steps a plain Gauss-Newton proposes.
 struct StepGuard {
     triangles: Arc<Vec<[u32; 3]>>,
+    /// Face normals of the input mesh: a face never turns by 90° or more from its
+    /// input orientation, over all steps together (a per-step test lets faces roll over
+    /// gradually).
+    input_normals: Arc<Vec<DVec3>>,
     stride: usize,
     max_move_sq: Vec<f64>,
 }
@@ -97,12 +101,9 @@ impl StepCheck for StepGuard {
             .enumerate()
             .all(|(i, &m)| (vertex(x_new, s, i) - vertex(x_old, s, i)).length_squared() <= m * (1.0 + 1e-9));
         moves_ok
-            && self.triangles.par_iter().all(|t| {
-                let n = |x: &[f64]| {
-                    let [a, b, c] = t.map(|v| vertex(x, s, v as usize));
-                    (b - a).cross(c - a)
-                };
-                n(x_old).dot(n(x_new)) > 0.0
+            && self.triangles.par_iter().zip(self.input_normals.par_iter()).all(|(t, n0)| {
+                let [a, b, c] = t.map(|v| vertex(x_new, s, v as usize));
+                (b - a).cross(c - a).dot(*n0) > 0.0
             })
     }
 }
@@ -228,6 +229,15 @@ impl Solver<'_> {
         };
         summary.initial_delta_bp = self.delta_bp(&x, &mut summary.measure_seconds);
 
+        let input_normals: Arc<Vec<DVec3>> = Arc::new(
+            self.triangles
+                .iter()
+                .map(|t| {
+                    let [a, b, c] = t.map(|v| self.positions[v as usize]);
+                    (b - a).cross(c - a)
+                })
+                .collect(),
+        );
         let mut remaining = o.max_iterations;
         let run_round = |label: String, x: &mut Vec<f64>, wb: f64, fairness: f64, max_iter: usize, summary: &mut CpSummary| -> Result<(), CpError> {
             let positions: Vec<DVec3> = (0..n).map(|i| vertex(x, stride, i)).collect();
@@ -251,6 +261,7 @@ impl Solver<'_> {
             }
             let guard = StepGuard {
                 triangles: self.triangles.clone(),
+                input_normals: input_normals.clone(),
                 stride,
                 max_move_sq: shortest.iter().map(|l| (o.max_step_fraction * l).powi(2)).collect(),
             };
@@ -280,15 +291,36 @@ impl Solver<'_> {
 
         // 1. The functional as given, with the step guard as trust region.
         let x_start = x.clone();
-        // Half the budget: a stalled direct solve must leave room for the continuations.
-        let main_budget = remaining.min((o.max_iterations / 2).max(10));
+        let stalled = |summary: &CpSummary| summary.rounds.last().is_some_and(|r| r.delta_bp > o.cp_tolerance);
+        // A third of the budget: a stalled direct solve must leave room for the continuations.
+        let main_budget = remaining.min((o.max_iterations / 3).max(10));
         run_round("main".into(), &mut x, o.weight_boundary, 0.0, main_budget, &mut summary)?;
         remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
-        // 2. A stalled far-off start: restart from the input with a fading fairness term
-        //    (the displacement field kept smooth, weight ×0.1 per round), then the
-        //    functional as given; keep whichever end point is closer to CP.
-        let stalled = summary.rounds.last().is_some_and(|r| r.delta_bp > o.cp_tolerance);
-        if stalled && o.fairness_weight > 0.0 && remaining > 0 {
+        // 2. The boundary as the obstruction (a disk with corners has a conformal modulus):
+        //    relax λ3 step by step down to 0, each round starting where the last ended,
+        //    so the boundary stays as close to ∂Φ as an exact CP mesh allows.
+        let mut relaxed_to = o.weight_boundary;
+        if o.relax_boundary && has_boundary && o.weight_boundary > 0.0 {
+            // The stalled direct round may have drifted far (the Python reference saw
+            // boundaries drag the interior off Φ), so the relaxation starts from the input.
+            if stalled(&summary) {
+                x = x_start.clone();
+            }
+            for factor in [1e-2, 1e-4, 0.0] {
+                if !stalled(&summary) || remaining == 0 {
+                    break;
+                }
+                relaxed_to = o.weight_boundary * factor;
+                let budget = remaining.min((o.max_iterations / 6).max(8));
+                run_round(format!("boundary weight {relaxed_to:e}"), &mut x, relaxed_to, 0.0, budget, &mut summary)?;
+                remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
+            }
+        }
+        // 3. Still stalled: a far-off start. Restart from the input with a fading fairness
+        //    term (the displacement field kept smooth, weight ×0.1 per round), then the
+        //    functional with the boundary weight reached so far; keep the better end point.
+        if stalled(&summary) && o.fairness_weight > 0.0 && remaining > 0 {
+            let best_so_far = summary.rounds.last().map_or(f64::INFINITY, |r| r.delta_bp);
             let mut y = x_start.clone();
             let mut w = o.fairness_weight;
             for k in 0..6 {
@@ -296,7 +328,7 @@ impl Solver<'_> {
                 if it == 0 {
                     break;
                 }
-                run_round(format!("fairness {k}"), &mut y, o.weight_boundary, w, it, &mut summary)?;
+                run_round(format!("fairness {k}"), &mut y, relaxed_to, w, it, &mut summary)?;
                 remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
                 w *= 0.1;
                 if summary.rounds.last().is_some_and(|r| r.delta_bp < 1e-3) {
@@ -304,43 +336,34 @@ impl Solver<'_> {
                 }
             }
             if remaining > 0 {
-                run_round("main after fairness".into(), &mut y, o.weight_boundary, 0.0, remaining, &mut summary)?;
+                run_round("main after fairness".into(), &mut y, relaxed_to, 0.0, remaining, &mut summary)?;
                 remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
             }
-            let d_direct = summary.rounds.iter().find(|r| r.label == "main").map_or(f64::INFINITY, |r| r.delta_bp);
-            let d_fair = summary.rounds.last().map_or(f64::INFINITY, |r| r.delta_bp);
-            if d_fair <= d_direct {
+            if summary.rounds.last().map_or(f64::INFINITY, |r| r.delta_bp) <= best_so_far {
                 x = y;
             } else {
                 summary.notes.push("the fairness continuation did not improve on the direct solve; kept the direct result".into());
-                let direct = summary.rounds.iter().find(|r| r.label == "main").cloned();
-                if let Some(r) = direct {
-                    summary.rounds.push(RoundSummary { label: "kept main".into(), iterations: 0, ..r });
-                }
             }
         }
-        // 3. The boundary as the obstruction: relax λ3 step by step down to 0.
-        let mut relaxed_to = o.weight_boundary;
-        if o.relax_boundary && has_boundary && o.weight_boundary > 0.0 {
-            for factor in [1e-2, 1e-4, 0.0] {
-                if summary.rounds.last().is_some_and(|r| r.delta_bp <= o.cp_tolerance) || remaining == 0 {
-                    break;
-                }
-                relaxed_to = o.weight_boundary * factor;
-                run_round(format!("boundary weight {relaxed_to:e}"), &mut x, relaxed_to, 0.0, remaining.min(30), &mut summary)?;
-                remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
-            }
-        }
+        let _ = remaining;
 
         let positions: Vec<DVec3> = (0..n).map(|i| vertex(&x, stride, i)).collect();
         let t = Instant::now();
         let geometry = CpGeometry::new(&positions, &self.triangles);
-        let surface_d: Vec<f64> = positions.par_iter().map(|&p| (p - self.surface.project(p).point).length()).collect();
+        // δ_prox and δ_prox∂ as the paper defines them (Fig. 7): distances to the tangent
+        // plane τ at π(v) and to the boundary tangent line T at π̃(v).
+        let surface_d: Vec<f64> = positions
+            .par_iter()
+            .map(|&p| {
+                let pr = self.surface.project(p);
+                pr.normal.dot(p - pr.point).abs()
+            })
+            .collect();
         let boundary_d: Vec<f64> = boundary_vertices
             .par_iter()
             .map(|&v| {
                 let p = positions[v as usize];
-                self.surface.project_boundary(p).map_or(0.0, |b| distance_to_line(p, b.point, b.tangent).max(0.0).min((p - b.point).length()))
+                self.surface.project_boundary(p).map_or(0.0, |b| distance_to_line(p, b.point, b.tangent))
             })
             .collect();
         summary.quality = quality(&positions, &self.triangles, topo, &geometry, &surface_d, &boundary_d);

@@ -1,0 +1,141 @@
+//! Meshes made by other tools: anisotropic structured grids, corners on the boundary,
+//! slivers, other topologies. The solver must keep its steps safe, converge where an
+//! exact CP mesh exists, and otherwise say which term is left and why.
+
+use cpmesh_cp::{optimize, CornerMode, CpOptions, CpResult, Energy};
+use cpmesh_mesh::generate::{grid, torus_grid, GridPattern};
+use cpmesh_surface::analytic::{Domain, Height, HeightField};
+use cpmesh_surface::{MeshSurface, ReferenceSurface};
+use glam::DVec3;
+use std::sync::Arc;
+
+/// A developable arch (half cylinder, radius 12, length 40) triangulated by rows of
+/// isosceles 38°/71°/71° triangles: a structured, anisotropic grid far from CP.
+fn arch(nu: usize, nv: usize) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let base = 40.0 / nu as f64;
+    let leg = base / (2.0 * 19f64.to_radians().sin());
+    let height = leg * 19f64.to_radians().cos();
+    let radius = 12.0;
+    let mut p = Vec::new();
+    for j in 0..=nv {
+        for i in 0..=nu {
+            let shift = if j % 2 == 1 { 0.5 * base } else { 0.0 };
+            let u = (i as f64 * base + shift - 20.0).clamp(-20.0, 20.0 + 0.5 * base);
+            let v = j as f64 * height - 0.5 * nv as f64 * height;
+            let a = v / radius;
+            p.push(DVec3::new(u, radius * a.sin(), radius * a.cos()));
+        }
+    }
+    let id = |i: usize, j: usize| (j * (nu + 1) + i) as u32;
+    let mut t = Vec::new();
+    for j in 0..nv {
+        for i in 0..nu {
+            if j % 2 == 0 {
+                t.push([id(i, j), id(i + 1, j), id(i, j + 1)]);
+                t.push([id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)]);
+            } else {
+                t.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+                t.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            }
+        }
+    }
+    (p, t)
+}
+
+fn report(name: &str, r: &CpResult) {
+    let s = &r.summary;
+    eprintln!(
+        "{name}: start δ_bp {:.2e} → δ_bp {:.2e}, δ_prox {:.2e}, δ_prox∂ {:.2e}, {} iterations, rounds {:?}, notes {:?}",
+        s.initial_delta_bp,
+        s.quality.delta_bp,
+        s.quality.delta_prox,
+        s.quality.delta_prox_boundary,
+        s.iterations,
+        s.rounds.iter().map(|r| (r.label.as_str(), r.iterations, r.delta_bp)).collect::<Vec<_>>(),
+        s.notes
+    );
+}
+
+fn no_flips(before: &[DVec3], after: &[DVec3], tris: &[[u32; 3]]) -> bool {
+    tris.iter().all(|t| {
+        let n = |p: &[DVec3]| (p[t[1] as usize] - p[t[0] as usize]).cross(p[t[2] as usize] - p[t[0] as usize]);
+        n(before).dot(n(after)) > 0.0
+    })
+}
+
+/// The arch with its own mesh as reference (paper Fig. 9c). Its structured boundary
+/// zigzags, so with pinned corners 22 boundary vertices are pinned and no exact CP mesh
+/// was reached yet (a known limitation: slivers form near the pinned zigzag); the solver
+/// must still keep every triangle unflipped, end closer to CP than it started, and say
+/// which term is left. Sliding corners are tried too and reported.
+#[test]
+fn anisotropic_arch_is_safe_and_explained() {
+    let (p, t) = arch(16, 10);
+    let surface: Arc<dyn ReferenceSurface> = Arc::new(MeshSurface::new(&p, &t).unwrap());
+    for corners in [CornerMode::Pinned, CornerMode::Slide] {
+        let o = CpOptions { energy: Energy::Bp, corners, ..CpOptions::default() };
+        let r = optimize(&p, &t, surface.clone(), &o, None).unwrap();
+        report(&format!("arch {corners:?}"), &r);
+        let s = &r.summary;
+        assert!(s.initial_delta_bp > 0.1, "the arch must start far from CP");
+        assert!(no_flips(&p, &r.positions, &t), "a triangle flipped");
+        assert!(s.quality.delta_bp < s.initial_delta_bp);
+        if s.converged {
+            assert!(s.quality.delta_bp <= 1e-12 && s.quality.delta_prox <= 1e-9);
+        } else {
+            assert!(s.notes.iter().any(|n| n.contains("no exact CP mesh reached") && n.contains("likely cause")), "{:?}", s.notes);
+        }
+    }
+}
+
+/// A rectangle with four corners on a saddle, corners free to slide: also exact.
+#[test]
+fn rectangle_with_sliding_corners() {
+    let hf = HeightField::new(Height::Saddle { curvature: 0.02 }, Domain::Rectangle { half_x: 20.0, half_y: 12.0 });
+    let (params, t) = grid(20, 12, GridPattern::Regular);
+    let p: Vec<DVec3> = params.iter().map(|u| hf.point(glam::DVec2::new(40.0 * u.x - 20.0, 24.0 * u.y - 12.0))).collect();
+    let o = CpOptions { corners: CornerMode::Slide, ..CpOptions::default() };
+    let r = optimize(&p, &t, Arc::new(hf), &o, None).unwrap();
+    report("rectangle slide", &r);
+    assert_eq!(r.summary.pinned_corners, 0);
+    assert!(r.summary.converged, "{:?}", r.summary.notes);
+    assert!(r.summary.quality.delta_prox <= 1e-10);
+    assert!(no_flips(&p, &r.positions, &t));
+}
+
+/// A torus admits no exact CP mesh for most connectivities (paper §2.2): the solver
+/// still runs, and the summary says so plainly.
+#[test]
+fn torus_runs_and_explains() {
+    let m = torus_grid(24, 12, 20.0, 7.0);
+    let s = cpmesh_surface::MeshSurface::new(&m.positions, &m.triangles).unwrap();
+    let r = optimize(&m.positions, &m.triangles, Arc::new(s), &CpOptions { max_iterations: 30, ..CpOptions::default() }, None).unwrap();
+    report("torus", &r);
+    assert_eq!(r.summary.genus, Some(1));
+    assert!(r.summary.notes.iter().any(|n| n.contains("may not exist")), "{:?}", r.summary.notes);
+    assert!(r.summary.quality.delta_bp.is_finite());
+}
+
+/// A disk with slivers (smallest angle ≈ 2°) is not a crash: either it converges, or the
+/// summary names the slivers as the likely cause.
+#[test]
+fn slivers_are_reported() {
+    let (params, mut t) = grid(8, 8, GridPattern::Regular);
+    let mut p: Vec<DVec3> = params.iter().map(|u| DVec3::new(30.0 * u.x, 30.0 * u.y, 0.0)).collect();
+    // Squash one row of cells to make slivers.
+    for (k, q) in p.iter_mut().enumerate() {
+        if k / 9 >= 4 {
+            q.y -= 3.75 * 0.96;
+        }
+    }
+    t.retain(|_| true);
+    let hf = HeightField::new(Height::Flat, Domain::Rectangle { half_x: 1e3, half_y: 1e3 });
+    let surface: Arc<dyn ReferenceSurface> = Arc::new(MeshSurface::new(&p, &t).unwrap());
+    let _ = hf;
+    let r = optimize(&p, &t, surface, &CpOptions { max_iterations: 40, ..CpOptions::default() }, None).unwrap();
+    report("slivers", &r);
+    assert!(no_flips(&p, &r.positions, &t));
+    if !r.summary.converged {
+        assert!(r.summary.notes.iter().any(|n| n.contains("no exact CP mesh reached")), "{:?}", r.summary.notes);
+    }
+}
