@@ -1,0 +1,3 @@
+//! Reports: angle histogram and node types (in progress).
+
+pub fn register(_r: &mut cpmesh_pipeline::Registry) {}

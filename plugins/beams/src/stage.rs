@@ -1,0 +1,327 @@
+//! The `beams.hexdual` stage and its files.
+
+use std::io::{self, Write};
+
+use cpmesh_cp::CpMesh;
+use cpmesh_fab::{Report, ReportTable};
+use cpmesh_pipeline::{
+    ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError,
+};
+
+use crate::structure::{Beams, HexDualOptions, Node, flat_plates, hex_dual};
+
+/// Column-name suffix for lengths: `_mm`, ... (none for unitless projects).
+pub fn unit_suffix(units: &str) -> String {
+    if units.is_empty() || units == "unitless" {
+        String::new()
+    } else {
+        format!("_{units}")
+    }
+}
+
+/// Header of `nodes.csv` / `vertex_nodes.csv`.
+pub fn nodes_header(units: &str) -> String {
+    let u = unit_suffix(units);
+    format!("id,x{u},y{u},z{u},axis_x,axis_y,axis_z,members,node_type,valence")
+}
+
+/// Header of `beams.csv`. `end_cut_*_deg`: angle in the plate between the beam
+/// direction (into the beam) and the node axis at that end (90 = square cut).
+pub fn beams_header(units: &str) -> String {
+    let u = unit_suffix(units);
+    format!(
+        "id,node_a,node_b,length{u},end_cut_a_deg,end_cut_b_deg,torsion_deg,part_id,edge,plate_nonplanarity"
+    )
+}
+
+/// Write nodes as CSV (members `;`-separated, counter-clockwise around the axis).
+pub fn write_nodes_csv(w: &mut dyn Write, nodes: &[Node], units: &str) -> io::Result<()> {
+    writeln!(w, "{}", nodes_header(units))?;
+    for n in nodes {
+        let members: Vec<String> = n.members.iter().map(u32::to_string).collect();
+        writeln!(
+            w,
+            "{},{},{},{},{},{},{},{},{},{}",
+            n.id,
+            n.position.x,
+            n.position.y,
+            n.position.z,
+            n.axis.x,
+            n.axis.y,
+            n.axis.z,
+            members.join(";"),
+            n.node_type,
+            n.members.len()
+        )?;
+    }
+    Ok(())
+}
+
+/// Write beams as CSV.
+pub fn write_beams_csv(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()> {
+    writeln!(w, "{}", beams_header(units))?;
+    for b in &beams.beams {
+        writeln!(
+            w,
+            "{},{},{},{},{},{},{:e},{},{},{:e}",
+            b.id,
+            b.nodes[0],
+            b.nodes[1],
+            b.length,
+            b.end_cut_deg[0],
+            b.end_cut_deg[1],
+            b.torsion_deg,
+            b.part_id(),
+            b.edge,
+            b.plate_nonplanarity
+        )?;
+    }
+    Ok(())
+}
+
+/// Write the plates as an OBJ model, one group per part id (`g B0000`).
+pub fn write_obj(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()> {
+    writeln!(w, "# cpmesh hex-dual beam plates; units: {units}")?;
+    writeln!(w, "# one group per plate, named by its part id")?;
+    for (k, b) in beams.beams.iter().enumerate() {
+        writeln!(w, "g {}", b.part_id())?;
+        for p in &b.plate {
+            writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
+        }
+        let base = 4 * k + 1;
+        writeln!(w, "f {} {} {} {}", base, base + 1, base + 2, base + 3)?;
+    }
+    Ok(())
+}
+
+/// Node-type table for the report: the most frequent types first, at most `limit` rows.
+fn type_table(title: &str, nodes: &[Node], limit: usize) -> ReportTable {
+    let mut types: Vec<(u32, usize, &Node)> = Vec::new();
+    for n in nodes {
+        match types.iter_mut().find(|t| t.0 == n.node_type) {
+            Some(t) => t.1 += 1,
+            None => types.push((n.node_type, 1, n)),
+        }
+    }
+    types.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    let fmt = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:.2}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let mut rows: Vec<Vec<String>> = types
+        .iter()
+        .take(limit)
+        .map(|(t, count, rep)| {
+            vec![
+                t.to_string(),
+                rep.members.len().to_string(),
+                count.to_string(),
+                rep.id.to_string(),
+                fmt(&rep.geometry.gaps_deg),
+                fmt(&rep.geometry.inclinations_deg),
+            ]
+        })
+        .collect();
+    if types.len() > limit {
+        let rest: usize = types[limit..].iter().map(|t| t.1).sum();
+        rows.push(vec![
+            format!("+{} more", types.len() - limit),
+            String::new(),
+            rest.to_string(),
+            String::new(),
+            String::new(),
+            String::new(),
+        ]);
+    }
+    ReportTable {
+        title: title.into(),
+        header: [
+            "type",
+            "valence",
+            "nodes",
+            "representative",
+            "gaps (deg)",
+            "inclinations (deg)",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    }
+}
+
+/// `beams.hexdual`: hex-dual beams with node axes from a CP mesh.
+pub struct HexDualStage;
+
+impl Stage for HexDualStage {
+    fn name(&self) -> &'static str {
+        "beams.hexdual"
+    }
+    fn summary(&self) -> &'static str {
+        "Torsion-free hex-dual beams: a node per face on its incircle axis, a planar plate per interior edge"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] = &[
+            OptionSpec::float(
+                "height",
+                "Plate height in model units (default: height_fraction x mean beam length)",
+            )
+            .optional()
+            .min(0.0),
+            OptionSpec::float(
+                "height_fraction",
+                "Plate height relative to the mean beam length, used when height is not set",
+            )
+            .default("0.2")
+            .min(0.0),
+            OptionSpec::float(
+                "setback",
+                "Distance from the node axis along the beam to the plate end, model units",
+            )
+            .default("0.0")
+            .min(0.0),
+            OptionSpec::float(
+                "node_type_tolerance_deg",
+                "Node standardization tolerance on member angles and inclinations, degrees",
+            )
+            .default("0.5")
+            .min(0.0),
+        ];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "mesh",
+            ArtifactKind::CpMesh,
+            "the CP mesh",
+        )];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[
+            SlotSpec::required(
+                "beams",
+                ArtifactKind::Beams,
+                "nodes, beams, vertex nodes (cpmesh_plugin_beams::Beams)",
+            ),
+            SlotSpec::required(
+                "plates",
+                ArtifactKind::Parts,
+                "flat beam plates (cpmesh_fab::PartSet)",
+            ),
+            SlotSpec::required(
+                "report",
+                ArtifactKind::Tables,
+                "summary and node-type tables (cpmesh_fab::Report)",
+            ),
+        ];
+        S
+    }
+    fn validate(&self, options: &cpmesh_pipeline::toml::Table) -> Vec<OptionIssue> {
+        let mut issues = Vec::new();
+        for name in ["height", "height_fraction"] {
+            if let Some(v) = options
+                .get(name)
+                .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
+                && v <= 0.0
+            {
+                issues.push(OptionIssue::new(name, format!("`{name}` must be > 0")));
+            }
+        }
+        issues
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let opts: HexDualOptions = ctx.options()?;
+        let mesh = ctx.input::<CpMesh>("mesh")?;
+        let beams = hex_dual(&mesh, &opts).map_err(StageError::other)?;
+        let plates = flat_plates(&beams);
+        let units = ctx.units().to_string();
+
+        ctx.write_file("nodes.csv", |w| write_nodes_csv(w, &beams.nodes, &units))?;
+        ctx.write_file("vertex_nodes.csv", |w| {
+            write_nodes_csv(w, &beams.vertex_nodes, &units)
+        })?;
+        ctx.write_file("beams.csv", |w| write_beams_csv(w, &beams, &units))?;
+        ctx.write_file("hexdual.obj", |w| write_obj(w, &beams, &units))?;
+
+        let max_torsion = beams.max_torsion_deg();
+        let max_np = beams.max_plate_nonplanarity();
+        ctx.metric("max_torsion_angle_deg", max_torsion);
+        ctx.metric("max_plate_nonplanarity", max_np);
+        ctx.metric("beams", beams.beams.len());
+        ctx.metric("nodes", beams.nodes.len());
+        ctx.metric("node_types", beams.node_type_count);
+        ctx.metric(
+            "node_type_max_deviation_deg",
+            beams.node_type_max_deviation_deg,
+        );
+        ctx.metric("vertex_nodes", beams.vertex_nodes.len());
+        ctx.metric("vertex_node_types", beams.vertex_node_type_count);
+        ctx.metric(
+            "vertex_node_type_max_deviation_deg",
+            beams.vertex_node_type_max_deviation_deg,
+        );
+        ctx.metric("node_type_tolerance_deg", beams.node_type_tolerance_deg);
+        ctx.metric("plate_height", beams.height);
+        ctx.metric("setback", beams.setback);
+
+        let tol = beams.node_type_tolerance_deg;
+        let summary = ReportTable {
+            title: "Hex-dual beams".into(),
+            header: vec!["quantity".into(), "value".into()],
+            rows: [
+                ("nodes", beams.nodes.len().to_string()),
+                ("beams", beams.beams.len().to_string()),
+                (
+                    &format!("plate height ({units})") as &str,
+                    format!("{:.4}", beams.height),
+                ),
+                (
+                    &format!("set-back ({units})"),
+                    format!("{:.4}", beams.setback),
+                ),
+                ("max torsion angle (deg)", format!("{max_torsion:.3e}")),
+                ("max plate non-planarity", format!("{max_np:.3e}")),
+                (
+                    &format!("node types at {tol} deg"),
+                    beams.node_type_count.to_string(),
+                ),
+                (
+                    &format!("vertex node types at {tol} deg"),
+                    beams.vertex_node_type_count.to_string(),
+                ),
+            ]
+            .into_iter()
+            .map(|(k, v)| vec![k.to_string(), v])
+            .collect(),
+        };
+        let report = Report {
+            tables: vec![
+                summary,
+                type_table(
+                    &format!("Hex-dual node types (tolerance {tol} deg)"),
+                    &beams.nodes,
+                    30,
+                ),
+                type_table(
+                    &format!("Vertex node types (tolerance {tol} deg)"),
+                    &beams.vertex_nodes,
+                    30,
+                ),
+            ],
+            figures: Vec::new(),
+            lines: vec![
+                format!("max beam torsion angle: {max_torsion:.3e} deg"),
+                format!("max beam plate non-planarity: {max_np:.3e} (relative to plate size)"),
+                format!(
+                    "{} node types, {} vertex node types at tolerance {tol} deg",
+                    beams.node_type_count, beams.vertex_node_type_count
+                ),
+            ],
+        };
+        ctx.output("plates", plates)?;
+        ctx.output("report", report)?;
+        ctx.output("beams", beams)
+    }
+}
