@@ -1,3 +1,441 @@
-//! Reports: angle histogram and node types (in progress).
+//! Report stages of paper Fig. 19: the histogram of triangle interior angles of a CP
+//! mesh, and the number of node types of a beam structure against the tolerance.
+//!
+//! * `report.angles` — input `mesh` (CpMesh); outputs `report` (Tables:
+//!   [`cpmesh_fab::Report`], with the histogram table and figure) and `figure`
+//!   (Figures: `Vec<cpmesh_fab::ReportFigure>`, the same figure); files `angles.csv`
+//!   and `angle_histogram.svg`; metrics `angle_mean_deg`, `angle_std_deg`,
+//!   `angle_min_deg`, `angle_max_deg`, `angles`, `bins`.
+//! * `report.node_types` — input `beams` (Beams: [`cpmesh_plugin_beams::Beams`]);
+//!   for each tolerance the number of node types of the hex-dual nodes and of the
+//!   vertex nodes ([`cpmesh_plugin_beams::standardize`]); outputs `report` and `figure`
+//!   as above; files `node_types.csv` and `node_types.svg`.
+//!
+//! Figures are drawn once into a `RecordingSink`; the SVG is written from that
+//! [`cpmesh_export::RecordedSheet`] and the same sheet goes into the report so the
+//! PDF stage can place it.
+//!
+//! ```
+//! use cpmesh_plugin_angles::{angle_histogram, interior_angles_deg};
+//! use glam::DVec3;
+//! let positions = [DVec3::ZERO, DVec3::X, DVec3::new(0.0, 1.0, 0.0)];
+//! let angles = interior_angles_deg(&positions, &[[0, 1, 2]]);
+//! assert!((angles.iter().sum::<f64>() - 180.0).abs() < 1e-12);
+//! let h = angle_histogram(&angles, 1.0).unwrap();
+//! assert_eq!(h.counts.iter().sum::<usize>(), 3);
+//! assert!((h.mean_deg - 60.0).abs() < 1e-12);
+//! ```
 
-pub fn register(_r: &mut cpmesh_pipeline::Registry) {}
+mod plot;
+
+use cpmesh_cp::CpMesh;
+use cpmesh_export::{RecordedSheet, SvgOptions, Units, format_number, sheet_to_svg};
+use cpmesh_fab::{Report, ReportFigure, ReportTable};
+use cpmesh_pipeline::{
+    ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+};
+use cpmesh_plugin_beams::{Beams, Node, NodeGeometry, standardize};
+use glam::DVec3;
+
+pub use plot::{category_chart, histogram, nice_step};
+
+#[derive(Debug, thiserror::Error)]
+pub enum AnglesError {
+    #[error("drawing: {0}")]
+    Drawing(#[from] cpmesh_export::ExportError),
+    #[error("bin width must be a finite number > 0, got {0}")]
+    BinWidth(f64),
+    #[error("no angles to bin (the mesh has no faces, or a face is degenerate)")]
+    NoAngles,
+}
+
+/// The three interior angles of every triangle, in degrees, face by face.
+pub fn interior_angles_deg(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(3 * triangles.len());
+    for t in triangles {
+        let p = t.map(|i| positions[i as usize]);
+        for k in 0..3 {
+            let (u, v) = (p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]);
+            out.push(u.cross(v).length().atan2(u.dot(v)).to_degrees());
+        }
+    }
+    out
+}
+
+/// A histogram of angles with bins of equal width aligned to multiples of the width.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AngleHistogram {
+    /// Start of the first bin (degrees); bin k is [start + k·w, start + (k+1)·w), the
+    /// last one closed.
+    pub start_deg: f64,
+    pub bin_width_deg: f64,
+    pub counts: Vec<usize>,
+    pub mean_deg: f64,
+    /// Population standard deviation.
+    pub std_deg: f64,
+    pub min_deg: f64,
+    pub max_deg: f64,
+}
+
+impl AngleHistogram {
+    /// (bin start, bin end, count) per bin.
+    pub fn bins(&self) -> Vec<(f64, f64, usize)> {
+        let w = self.bin_width_deg;
+        self.counts
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| {
+                (
+                    self.start_deg + k as f64 * w,
+                    self.start_deg + (k + 1) as f64 * w,
+                    c,
+                )
+            })
+            .collect()
+    }
+}
+
+/// Bin `angles` (degrees) into bins of `bin_width_deg` covering [min, max].
+pub fn angle_histogram(angles: &[f64], bin_width_deg: f64) -> Result<AngleHistogram, AnglesError> {
+    let w = bin_width_deg;
+    if !(w.is_finite() && w > 0.0) {
+        return Err(AnglesError::BinWidth(w));
+    }
+    if angles.is_empty() || angles.iter().any(|a| !a.is_finite()) {
+        return Err(AnglesError::NoAngles);
+    }
+    let (min, max) = angles
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
+            (lo.min(a), hi.max(a))
+        });
+    let start = (min / w).floor() * w;
+    let n = (((max - start) / w).ceil() as usize).max(1);
+    let mut counts = vec![0usize; n];
+    for &a in angles {
+        let k = (((a - start) / w).floor().max(0.0) as usize).min(n - 1);
+        counts[k] += 1;
+    }
+    let m = angles.len() as f64;
+    let mean = angles.iter().sum::<f64>() / m;
+    let var = angles.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / m;
+    Ok(AngleHistogram {
+        start_deg: start,
+        bin_width_deg: w,
+        counts,
+        mean_deg: mean,
+        std_deg: var.sqrt(),
+        min_deg: min,
+        max_deg: max,
+    })
+}
+
+fn svg_of(sheet: &RecordedSheet) -> String {
+    // Figures are laid out in millimetres whatever the model units.
+    sheet_to_svg(
+        sheet,
+        &SvgOptions {
+            units: Units::Millimetres,
+            stroke_width: Some(0.25),
+        },
+    )
+}
+
+fn f64_of(v: &cpmesh_pipeline::toml::Value) -> Option<f64> {
+    v.as_float().or(v.as_integer().map(|i| i as f64))
+}
+
+/// `report.angles`.
+pub struct AnglesStage;
+
+impl Stage for AnglesStage {
+    fn name(&self) -> &'static str {
+        "report.angles"
+    }
+    fn summary(&self) -> &'static str {
+        "Histogram of triangle interior angles (mean, standard deviation, SVG plot)"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] =
+            &[
+                OptionSpec::float("bin_width_deg", "Histogram bin width, degrees")
+                    .default("1.0")
+                    .min(0.0),
+            ];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "mesh",
+            ArtifactKind::CpMesh,
+            "the CP mesh",
+        )];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[
+            SlotSpec::required(
+                "report",
+                ArtifactKind::Tables,
+                "histogram table and figure (cpmesh_fab::Report)",
+            ),
+            SlotSpec::required(
+                "figure",
+                ArtifactKind::Figures,
+                "the histogram (Vec<cpmesh_fab::ReportFigure>)",
+            ),
+        ];
+        S
+    }
+    fn validate(&self, options: &cpmesh_pipeline::toml::Table) -> Vec<OptionIssue> {
+        match options.get("bin_width_deg").and_then(f64_of) {
+            Some(w) if w <= 0.0 => vec![OptionIssue::new(
+                "bin_width_deg",
+                "`bin_width_deg` must be > 0",
+            )],
+            _ => Vec::new(),
+        }
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        #[derive(serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Opts {
+            bin_width_deg: f64,
+        }
+        let o: Opts = ctx.options()?;
+        let mesh = ctx.input::<CpMesh>("mesh")?;
+        let angles = interior_angles_deg(&mesh.positions, &mesh.triangles);
+        let h = angle_histogram(&angles, o.bin_width_deg).map_err(StageError::other)?;
+        let bins = h.bins();
+        let label = format!("mean {:.2}, sd {:.2} deg", h.mean_deg, h.std_deg);
+        let title = "Triangle interior angles";
+        let sheet = histogram(
+            title,
+            "interior angle (deg)",
+            &bins,
+            Some((h.mean_deg, &label)),
+        )
+        .map_err(StageError::other)?;
+
+        ctx.write_file("angles.csv", |w| {
+            writeln!(w, "bin_start_deg,bin_end_deg,count")?;
+            for (a, b, c) in &bins {
+                writeln!(w, "{},{},{c}", format_number(*a, 9), format_number(*b, 9))?;
+            }
+            Ok(())
+        })?;
+        let svg = svg_of(&sheet);
+        ctx.write_bytes("angle_histogram.svg", svg.as_bytes())?;
+
+        ctx.metric("angle_mean_deg", h.mean_deg);
+        ctx.metric("angle_std_deg", h.std_deg);
+        ctx.metric("angle_min_deg", h.min_deg);
+        ctx.metric("angle_max_deg", h.max_deg);
+        ctx.metric("angles", angles.len());
+        ctx.metric("bins", bins.len());
+
+        let figure = ReportFigure {
+            title: title.into(),
+            drawing: sheet,
+        };
+        let report = Report {
+            tables: vec![ReportTable {
+                title: format!("{title}: histogram"),
+                header: vec!["from (deg)".into(), "to (deg)".into(), "count".into()],
+                rows: bins
+                    .iter()
+                    .filter(|b| b.2 > 0)
+                    .map(|(a, b, c)| {
+                        vec![format_number(*a, 6), format_number(*b, 6), c.to_string()]
+                    })
+                    .collect(),
+            }],
+            figures: vec![figure.clone()],
+            lines: vec![format!(
+                "triangle interior angles: {} angles, mean {:.4} deg, standard deviation {:.4} deg, range {:.2}..{:.2} deg",
+                angles.len(),
+                h.mean_deg,
+                h.std_deg,
+                h.min_deg,
+                h.max_deg
+            )],
+        };
+        ctx.output("figure", vec![figure])?;
+        ctx.output("report", report)
+    }
+}
+
+/// Node-type counts per tolerance: (tolerance, types, max deviation) for a node list.
+pub fn type_counts(nodes: &[Node], tolerances_deg: &[f64]) -> Vec<(f64, usize, f64)> {
+    let geoms: Vec<NodeGeometry> = nodes.iter().map(|n| n.geometry.clone()).collect();
+    tolerances_deg
+        .iter()
+        .map(|&t| {
+            let types = standardize(&geoms, t);
+            (t, types.len(), types.max_deviation_deg)
+        })
+        .collect()
+}
+
+/// `report.node_types`.
+pub struct NodeTypesStage;
+
+impl Stage for NodeTypesStage {
+    fn name(&self) -> &'static str {
+        "report.node_types"
+    }
+    fn summary(&self) -> &'static str {
+        "Number of node types against the standardization tolerance (table and SVG plot)"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] =
+            &[
+                OptionSpec::float_array("tolerances_deg", "Tolerances to evaluate, degrees")
+                    .default("[0.1, 0.25, 0.5, 1.0, 2.0, 5.0]")
+                    .min(0.0),
+            ];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "beams",
+            ArtifactKind::Beams,
+            "a beam structure with nodes",
+        )];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[
+            SlotSpec::required(
+                "report",
+                ArtifactKind::Tables,
+                "node-type table and figure (cpmesh_fab::Report)",
+            ),
+            SlotSpec::required(
+                "figure",
+                ArtifactKind::Figures,
+                "the plot (Vec<cpmesh_fab::ReportFigure>)",
+            ),
+        ];
+        S
+    }
+    fn validate(&self, options: &cpmesh_pipeline::toml::Table) -> Vec<OptionIssue> {
+        match options.get("tolerances_deg").and_then(|v| v.as_array()) {
+            Some(a) if a.is_empty() => vec![OptionIssue::new(
+                "tolerances_deg",
+                "give at least one tolerance",
+            )],
+            _ => Vec::new(),
+        }
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        #[derive(serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Opts {
+            tolerances_deg: Vec<f64>,
+        }
+        let o: Opts = ctx.options()?;
+        let beams = ctx.input::<Beams>("beams")?;
+        let mut tols = o.tolerances_deg.clone();
+        tols.sort_by(f64::total_cmp);
+        tols.dedup();
+        let face = type_counts(&beams.nodes, &tols);
+        let vertex = type_counts(&beams.vertex_nodes, &tols);
+
+        let header = [
+            "tolerance_deg",
+            "node_types",
+            "vertex_node_types",
+            "max_deviation_deg",
+            "vertex_max_deviation_deg",
+        ];
+        let rows: Vec<Vec<String>> = face
+            .iter()
+            .zip(&vertex)
+            .map(|(f, v)| {
+                vec![
+                    format_number(f.0, 9),
+                    f.1.to_string(),
+                    v.1.to_string(),
+                    format!("{:e}", f.2),
+                    format!("{:e}", v.2),
+                ]
+            })
+            .collect();
+        ctx.write_file("node_types.csv", |w| {
+            writeln!(w, "{}", header.join(","))?;
+            for r in &rows {
+                writeln!(w, "{}", r.join(","))?;
+            }
+            Ok(())
+        })?;
+        let title = "Node types against tolerance";
+        let labels: Vec<String> = tols.iter().map(|t| format_number(*t, 3)).collect();
+        let sheet = category_chart(
+            title,
+            "tolerance (deg)",
+            "node types",
+            &labels,
+            &[
+                (
+                    &format!("hex-dual nodes ({})", beams.nodes.len()) as &str,
+                    face.iter().map(|f| f.1 as f64).collect(),
+                ),
+                (
+                    &format!("vertex nodes ({})", beams.vertex_nodes.len()),
+                    vertex.iter().map(|v| v.1 as f64).collect(),
+                ),
+            ],
+        )
+        .map_err(StageError::other)?;
+        ctx.write_bytes("node_types.svg", svg_of(&sheet).as_bytes())?;
+
+        ctx.metric("tolerances_deg", &tols);
+        ctx.metric("node_types", face.iter().map(|f| f.1).collect::<Vec<_>>());
+        ctx.metric(
+            "vertex_node_types",
+            vertex.iter().map(|v| v.1).collect::<Vec<_>>(),
+        );
+        ctx.metric("nodes", beams.nodes.len());
+        ctx.metric("vertex_nodes", beams.vertex_nodes.len());
+
+        let figure = ReportFigure {
+            title: title.into(),
+            drawing: sheet,
+        };
+        let report = Report {
+            tables: vec![ReportTable {
+                title: format!(
+                    "Node types ({} hex-dual nodes, {} vertex nodes)",
+                    beams.nodes.len(),
+                    beams.vertex_nodes.len()
+                ),
+                header: vec![
+                    "tolerance (deg)".into(),
+                    "hex-dual node types".into(),
+                    "vertex node types".into(),
+                ],
+                rows: rows.iter().map(|r| r[..3].to_vec()).collect(),
+            }],
+            figures: vec![figure.clone()],
+            lines: face
+                .iter()
+                .zip(&vertex)
+                .map(|(f, v)| {
+                    format!(
+                        "tolerance {} deg: {} node types, {} vertex node types",
+                        f.0, f.1, v.1
+                    )
+                })
+                .collect(),
+        };
+        ctx.output("figure", vec![figure])?;
+        ctx.output("report", report)
+    }
+}
+
+/// Register this plugin's stages (`report.angles`, `report.node_types`).
+pub fn register(r: &mut Registry) {
+    r.add(Box::new(AnglesStage));
+    r.add(Box::new(NodeTypesStage));
+}

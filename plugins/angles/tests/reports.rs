@@ -1,0 +1,245 @@
+//! The angle and node-type report stages on converged CP meshes, through a pipeline.
+
+use std::sync::{Arc, OnceLock};
+
+use cpmesh_cp::{CpMesh, CpOptions, optimize};
+use cpmesh_fab::{Report, ReportFigure};
+use cpmesh_pipeline::{
+    ArtifactKind, OptionSpec, Pipeline, Registry, RunOptions, SlotSpec, Stage, StageContext,
+    StageError, run,
+};
+use cpmesh_plugin_angles::{angle_histogram, interior_angles_deg, type_counts};
+use cpmesh_plugin_beams::{HexDualOptions, hex_dual};
+use cpmesh_surface::demo::{Connectivity, demo_surface, disk_patch};
+
+fn mesh(connectivity: Connectivity) -> CpMesh {
+    let s = demo_surface();
+    let (p, t) = disk_patch(&s, 6, connectivity, 0.02, 5);
+    let r = optimize(&p, &t, Arc::new(s), &CpOptions::default(), None).unwrap();
+    let m = CpMesh::from_result(&r, &t);
+    assert!(
+        m.quality.delta_bp <= 1e-12,
+        "test mesh must be CP: {:e}",
+        m.quality.delta_bp
+    );
+    m
+}
+
+fn regular() -> &'static CpMesh {
+    static M: OnceLock<CpMesh> = OnceLock::new();
+    M.get_or_init(|| mesh(Connectivity::Regular))
+}
+
+fn irregular() -> &'static CpMesh {
+    static M: OnceLock<CpMesh> = OnceLock::new();
+    M.get_or_init(|| mesh(Connectivity::Irregular))
+}
+
+#[test]
+fn histogram_counts_every_angle_and_mean_is_60() {
+    for m in [regular(), irregular()] {
+        let a = interior_angles_deg(&m.positions, &m.triangles);
+        for w in [0.25, 1.0, 7.0] {
+            let h = angle_histogram(&a, w).unwrap();
+            assert_eq!(h.counts.iter().sum::<usize>(), 3 * m.triangles.len());
+            // Each triangle's angles sum to 180° up to round-off (~1e-13°).
+            assert!((h.mean_deg - 60.0).abs() < 1e-10, "{}", h.mean_deg);
+            assert!(
+                h.start_deg <= h.min_deg && h.max_deg <= h.start_deg + w * h.counts.len() as f64
+            );
+        }
+        let h = angle_histogram(&a, 1.0).unwrap();
+        eprintln!(
+            "{} faces: mean {:.6} deg, sd {:.3} deg, range {:.2}..{:.2}",
+            m.triangles.len(),
+            h.mean_deg,
+            h.std_deg,
+            h.min_deg,
+            h.max_deg
+        );
+        assert!(h.std_deg > 0.0 && h.std_deg < 30.0);
+    }
+    assert!(angle_histogram(&[60.0], 0.0).is_err());
+    assert!(angle_histogram(&[], 1.0).is_err());
+}
+
+#[test]
+fn node_type_count_never_rises_with_tolerance() {
+    let tols = [0.0, 0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0];
+    for m in [regular(), irregular()] {
+        let b = hex_dual(m, &HexDualOptions::default()).unwrap();
+        for nodes in [&b.nodes, &b.vertex_nodes] {
+            let c = type_counts(nodes, &tols);
+            eprintln!("{:?}", c.iter().map(|x| x.1).collect::<Vec<_>>());
+            for w in c.windows(2) {
+                assert!(w[1].1 <= w[0].1, "types rose from {:?} to {:?}", w[0], w[1]);
+            }
+            for (t, _, dev) in &c {
+                assert!(dev <= t);
+            }
+            // At a wide tolerance, few types; at zero, more than one (the mesh is curved).
+            assert!(c.last().unwrap().1 < nodes.len() / 4);
+            assert!(c[0].1 > 1);
+        }
+    }
+}
+
+struct Source(Arc<CpMesh>);
+impl Stage for Source {
+    fn name(&self) -> &'static str {
+        "test.cpmesh"
+    }
+    fn summary(&self) -> &'static str {
+        "A fixed CP mesh"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        &[]
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        &[]
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required("mesh", ArtifactKind::CpMesh, "mesh")];
+        S
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        ctx.output_arc("mesh", Arc::clone(&self.0))
+    }
+}
+
+/// Checks what the report stages hand on.
+struct Sink;
+impl Stage for Sink {
+    fn name(&self) -> &'static str {
+        "test.sink"
+    }
+    fn summary(&self) -> &'static str {
+        "Check report artifacts"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        &[]
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[
+            SlotSpec::required("report", ArtifactKind::Tables, ""),
+            SlotSpec::required("figure", ArtifactKind::Figures, ""),
+        ];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        &[]
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let report = ctx.input::<Report>("report")?;
+        let figure = ctx.input::<Vec<ReportFigure>>("figure")?;
+        assert_eq!(report.figures.len(), 1);
+        assert_eq!(report.figures[0].drawing, figure[0].drawing);
+        assert!(!report.figures[0].drawing.shapes.is_empty());
+        assert!(!report.tables.is_empty() && !report.lines.is_empty());
+        ctx.metric("checked", true);
+        Ok(())
+    }
+}
+
+#[test]
+fn stages_write_tables_and_svg() {
+    let m = Arc::new(regular().clone());
+    let mut reg = Registry::new();
+    cpmesh_plugin_beams::register(&mut reg);
+    cpmesh_plugin_angles::register(&mut reg);
+    reg.add(Box::new(Source(Arc::clone(&m))));
+    reg.add(Box::new(Sink));
+    let dir = tempfile::tempdir().unwrap();
+    let src = r#"[project]
+name = "r"
+
+[[stage]]
+run = "test.cpmesh"
+
+[[stage]]
+run = "report.angles"
+options = { bin_width_deg = 0.5 }
+
+[[stage]]
+run = "test.sink"
+id = "check_angles"
+inputs = { report = "angles.report", figure = "angles.figure" }
+
+[[stage]]
+run = "beams.hexdual"
+
+[[stage]]
+run = "report.node_types"
+
+[[stage]]
+run = "test.sink"
+id = "check_types"
+inputs = { report = "node_types.report", figure = "node_types.figure" }
+"#;
+    let cfg = dir.path().join("r.toml");
+    std::fs::write(&cfg, src).unwrap();
+    let resolved = Pipeline::parse_file(&cfg).unwrap().resolve(&reg).unwrap();
+    let report = run(
+        &resolved,
+        &RunOptions {
+            quiet: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let out = dir.path().join("out/r");
+    for s in ["check_angles", "check_types"] {
+        assert_eq!(
+            report.metric(s, "checked"),
+            Some(&serde_json::json!(true)),
+            "{s}"
+        );
+    }
+    let mean = report
+        .metric("angles", "angle_mean_deg")
+        .unwrap()
+        .as_f64()
+        .unwrap();
+    assert!((mean - 60.0).abs() < 1e-10);
+
+    let csv = std::fs::read_to_string(out.join("angles.csv")).unwrap();
+    assert_eq!(csv.lines().next(), Some("bin_start_deg,bin_end_deg,count"));
+    let total: usize = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().parse::<usize>().unwrap())
+        .sum();
+    assert_eq!(total, 3 * m.triangles.len());
+
+    let types = std::fs::read_to_string(out.join("node_types.csv")).unwrap();
+    assert!(types.starts_with("tolerance_deg,node_types,vertex_node_types,"));
+    assert_eq!(
+        types.lines().count(),
+        7,
+        "header and the 6 default tolerances"
+    );
+    let counts: Vec<usize> = types
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert!(counts.windows(2).all(|w| w[1] <= w[0]), "{counts:?}");
+
+    for f in ["angle_histogram.svg", "node_types.svg"] {
+        // Set CPMESH_KEEP_DIR to look at the plots.
+        if let Some(keep) = std::env::var_os("CPMESH_KEEP_DIR") {
+            std::fs::copy(out.join(f), std::path::Path::new(&keep).join(f)).unwrap();
+        }
+        let svg = std::fs::read_to_string(out.join(f)).unwrap();
+        assert!(
+            svg.starts_with("<?xml") && svg.contains("<svg") && svg.trim_end().ends_with("</svg>"),
+            "{f}"
+        );
+        assert!(
+            svg.contains("<path")
+                || svg.contains("<polyline")
+                || svg.contains("<polygon")
+                || svg.contains("<line")
+        );
+    }
+}
