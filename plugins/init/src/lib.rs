@@ -242,6 +242,7 @@ pub struct PatchOptions {
     pub resolution: u32,
     pub perturbation: f64,
     pub seed: u64,
+    pub write_obj: bool,
 }
 
 impl PatchOptions {
@@ -430,6 +431,8 @@ impl Stage for MeshPatch {
             OptionSpec::int("seed", "Seed for flips and perturbation (deterministic)")
                 .default("1")
                 .min(0.0),
+            OptionSpec::bool("write_obj", "Also write the starting mesh as `patch.obj`")
+                .default("false"),
         ];
         O
     }
@@ -458,6 +461,18 @@ impl Stage for MeshPatch {
             interior.iter().copied().max().unwrap_or(0),
         );
         ctx.metric("warnings", Vec::<String>::new());
+        if o.write_obj {
+            let poly = cpmesh_mesh::PolyMesh::from(mesh.clone());
+            ctx.write_file("patch.obj", |w| {
+                cpmesh_mesh::write_mesh_to(
+                    w,
+                    &poly,
+                    cpmesh_mesh::MeshFormat::Obj,
+                    cpmesh_mesh::Encoding::Ascii,
+                )
+                .map_err(std::io::Error::other)
+            })?;
+        }
         let source = format!(
             "{} over a {} of size {}, {} connectivity, resolution {}",
             o.surface, o.domain, o.size, o.connectivity, o.resolution
@@ -491,6 +506,7 @@ mod tests {
             resolution: 4,
             perturbation: 0.0,
             seed: 1,
+            write_obj: false,
         }
     }
 

@@ -1,0 +1,227 @@
+//! `cpmesh run`, `cpmesh check` and `cpmesh stages`: pipelines from TOML files.
+//!
+//! Exit codes: 0 success, 1 a stage (or reading an input, writing the output) failed,
+//! 2 the config has mistakes (printed as `file:line:col: error: ...` on stderr) or
+//! the command line is wrong.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::{Arc, Mutex};
+
+use cpmesh_pipeline::{
+    Diagnostics, ParsedPipeline, Pipeline, ProgressSink, ResolvedPipeline, RunOptions,
+    StderrProgress,
+};
+
+use crate::registry::registry;
+
+/// The embedded default pipeline (`configs/default.toml`), run by `cpmesh run`
+/// without a config: an analytic patch → CP mesh → every generator, no input files.
+pub const DEFAULT_CONFIG: &str = include_str!("../../../configs/default.toml");
+
+/// The name the embedded default is reported under (diagnostics, manifest).
+pub const DEFAULT_CONFIG_NAME: &str = "default.toml";
+
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// Pipeline file; without it, the embedded default pipeline (output `out/default`
+    /// in the current folder).
+    pub config: Option<PathBuf>,
+    /// Output folder (default: the config's `[project] output`, relative to its folder).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// No progress output on stderr.
+    #[arg(short, long)]
+    pub quiet: bool,
+    /// Print one JSON summary object on stdout (metrics, files, timing).
+    #[arg(long)]
+    pub json: bool,
+    /// Worker threads (default: all cores). Outputs do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct CheckArgs {
+    /// Pipeline file; without it, the embedded default pipeline.
+    pub config: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct StagesArgs {
+    /// Markdown instead of plain text (for the docs).
+    #[arg(long)]
+    pub markdown: bool,
+}
+
+/// Parse a pipeline file, or the embedded default (relative paths against `.`).
+pub fn parse(config: Option<&Path>) -> Result<ParsedPipeline, Diagnostics> {
+    match config {
+        Some(p) => Pipeline::parse_file(p),
+        None => Pipeline::parse(DEFAULT_CONFIG, DEFAULT_CONFIG_NAME).map(|p| p.with_base_dir(".")),
+    }
+}
+
+/// Parse and resolve against [`registry`]: every mistake, before anything runs.
+pub fn resolve(config: Option<&Path>) -> Result<ResolvedPipeline, Diagnostics> {
+    parse(config)?.resolve(&registry())
+}
+
+fn config_error(d: &Diagnostics, json: bool) -> ExitCode {
+    // Display ends with the count ("2 errors").
+    eprintln!("{d}; nothing was run");
+    if json {
+        let items: Vec<serde_json::Value> = d
+            .items()
+            .iter()
+            .map(|x| {
+                serde_json::json!({"file": x.file, "line": x.line, "column": x.column,
+                "message": x.message, "help": x.help})
+            })
+            .collect();
+        println!(
+            "{}",
+            serde_json::json!({"ok": false, "kind": "config", "errors": items})
+        );
+    }
+    ExitCode::from(2)
+}
+
+/// `cpmesh stages`.
+pub fn stages(a: StagesArgs) -> ExitCode {
+    let r = registry();
+    if a.markdown {
+        print!("{}", r.describe_markdown());
+    } else {
+        print!("{}", r.describe());
+    }
+    ExitCode::SUCCESS
+}
+
+/// `cpmesh check`.
+pub fn check(a: CheckArgs) -> ExitCode {
+    match resolve(a.config.as_deref()) {
+        Ok(p) => {
+            let stages: Vec<String> = p
+                .stages()
+                .iter()
+                .map(|s| format!("{} ({})", s.id(), s.name()))
+                .collect();
+            println!(
+                "{}: ok, {} stages: {}; output {}",
+                p.file(),
+                stages.len(),
+                stages.join(" → "),
+                p.default_out_dir().display()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(d) => config_error(&d, false),
+    }
+}
+
+/// A progress bar per stage on a terminal (indicatif); plain lines otherwise.
+struct BarProgress {
+    bar: Mutex<Option<indicatif::ProgressBar>>,
+}
+
+impl ProgressSink for BarProgress {
+    fn stage_start(&self, index: usize, total: usize, id: &str, name: &str) {
+        let bar = indicatif::ProgressBar::new(0);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{prefix} {wide_bar} {pos}/{len} {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar.set_prefix(format!("[{}/{total}] {name} ({id})", index + 1));
+        if let Ok(mut b) = self.bar.lock() {
+            *b = Some(bar);
+        }
+    }
+    fn stage_progress(&self, _index: usize, done: u64, total: u64, message: &str) {
+        if let Ok(b) = self.bar.lock()
+            && let Some(b) = b.as_ref()
+        {
+            b.set_length(total);
+            b.set_position(done);
+            b.set_message(message.to_string());
+        }
+    }
+    fn stage_end(&self, index: usize, total: usize, id: &str, seconds: f64, ok: bool) {
+        if let Ok(mut b) = self.bar.lock()
+            && let Some(b) = b.take()
+        {
+            b.finish_and_clear();
+        }
+        let what = if ok { "done" } else { "FAILED" };
+        eprintln!("[{}/{total}] {id} {what} in {seconds:.3} s", index + 1);
+    }
+}
+
+/// `cpmesh run`.
+pub fn run(a: RunArgs) -> ExitCode {
+    let resolved = match resolve(a.config.as_deref()) {
+        Ok(p) => p,
+        Err(d) => return config_error(&d, a.json),
+    };
+    let threads = a
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
+    // The global pool can be built once per process; a second `run` in the same
+    // process (tests) keeps the first pool, which the manifest then reports.
+    let threads = match rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build_global()
+    {
+        Ok(()) => threads,
+        Err(_) => rayon::current_num_threads(),
+    };
+    let progress: Option<Arc<dyn ProgressSink>> = if a.quiet {
+        None
+    } else if std::io::stderr().is_terminal() {
+        Some(Arc::new(BarProgress {
+            bar: Mutex::new(None),
+        }))
+    } else {
+        Some(Arc::new(StderrProgress::new()))
+    };
+    let opts = RunOptions {
+        out_dir: a.out.clone(),
+        quiet: a.quiet,
+        json: a.json,
+        threads: Some(threads),
+        program_version: env!("CARGO_PKG_VERSION").to_string(),
+        progress,
+    };
+    match cpmesh_pipeline::run(&resolved, &opts) {
+        Ok(report) => {
+            if !a.quiet {
+                eprintln!(
+                    "wrote {} files and {} in {:.2} s",
+                    report.stages.iter().map(|s| s.files.len()).sum::<usize>(),
+                    report.manifest.display(),
+                    report.seconds
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            let mut msg = format!("error: {e}");
+            // The message already contains its direct cause; list the deeper ones.
+            let mut src = std::error::Error::source(&e).and_then(|s| s.source());
+            while let Some(s) = src {
+                msg.push_str(&format!("\n  caused by: {s}"));
+                src = s.source();
+            }
+            eprintln!("{msg}");
+            if a.json {
+                println!(
+                    "{}",
+                    serde_json::json!({"ok": false, "kind": "run", "error": e.to_string()})
+                );
+            }
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,16 @@
+//! The one explicit list of every stage the `cpmesh` binary knows.
+//!
+//! Adding a generator is one new crate under `plugins/` and one line here (plus its
+//! dependency in this crate's Cargo.toml).
+
+use cpmesh_pipeline::Registry;
+
+/// Every registered stage, in the order `cpmesh stages` lists them.
+pub fn registry() -> Registry {
+    let mut r = Registry::new();
+    cpmesh_plugin_init::register(&mut r);
+    cpmesh_plugin_cp::register(&mut r);
+    cpmesh_plugin_spheres::register(&mut r);
+    // later: beams, angles, sheets
+    r
+}

@@ -1,0 +1,159 @@
+//! One test per kind of config mistake: the message, its `file:line:col`, exit code 2,
+//! and nothing new in the output folder — through the real command line. Plus a run
+//! failure (exit 1) that leaves no partial file and no manifest behind.
+
+use std::path::Path;
+use std::process::Command;
+
+use cpmesh_e2e::{cpmesh_bin, read_tree};
+
+/// Files already in the output folder; a failed run must leave exactly these.
+const KEEP: &str = "out/keep.txt";
+
+/// Write `bad.toml` (+ extra files), run `cpmesh run bad.toml` and `cpmesh check bad.toml`,
+/// and check both fail with exit code 2 and `expected` (location and message) on stderr.
+fn assert_config_error(src: &str, extra: &[(&str, &str)], expected: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let src = format!("[project]\nname = \"bad\"\noutput = \"out\"\n\n{src}");
+    std::fs::write(d.join("bad.toml"), &src).unwrap();
+    for (name, text) in extra {
+        std::fs::write(d.join(name), text).unwrap();
+    }
+    std::fs::create_dir_all(d.join("out")).unwrap();
+    std::fs::write(d.join(KEEP), "from an earlier run").unwrap();
+    let before = read_tree(&d.join("out"));
+    for cmd in ["run", "check"] {
+        let out = Command::new(cpmesh_bin!())
+            .args([cmd, "bad.toml"])
+            .current_dir(d)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{cmd}: exit code; stderr:\n{stderr}\nconfig:\n{src}"
+        );
+        assert!(
+            stderr.contains(expected),
+            "{cmd}: stderr lacks {expected:?}:\n{stderr}"
+        );
+        assert_eq!(
+            read_tree(&d.join("out")),
+            before,
+            "{cmd}: output folder changed"
+        );
+    }
+}
+
+// The config gets a 4-line [project] header, so the first stage line is line 5.
+
+#[test]
+fn syntax_error() {
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.patch\n",
+        &[],
+        "bad.toml:6:18: error: TOML syntax: invalid basic string",
+    );
+}
+
+#[test]
+fn unknown_stage() {
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.pach\"\n",
+        &[],
+        "bad.toml:6:7: error: unknown stage `mesh.pach`; did you mean `mesh.patch`?",
+    );
+}
+
+#[test]
+fn unknown_option() {
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.patch\"\n[stage.options]\nresolutoin = 4\n",
+        &[],
+        "bad.toml:8:1: error: unknown option `resolutoin` for stage `mesh.patch`; did you mean `resolution`?",
+    );
+}
+
+#[test]
+fn wrong_type() {
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.patch\"\n[stage.options]\nresolution = \"four\"\n",
+        &[],
+        "bad.toml:8:14: error: option `resolution` of stage `mesh.patch`: expected int, found string \"four\"",
+    );
+}
+
+#[test]
+fn wrong_type_in_cp_options() {
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.patch\"\n\n[[stage]]\nrun = \"cp.optimize\"\noptions = { energy = \"bq\" }\n",
+        &[],
+        "bad.toml:10:22: error: option `energy` of stage `cp.optimize`: expected one of",
+    );
+}
+
+#[test]
+fn missing_input_file() {
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.load\"\noptions = { path = \"nothere.obj\" }\n",
+        &[],
+        "bad.toml:7:20: error: input file `nothere.obj` for option `path` not found",
+    );
+}
+
+#[test]
+fn artifact_of_the_wrong_type() {
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.patch\"\nid = \"patch\"\n\n[[stage]]\nrun = \"spheres.export\"\ninputs = { cp = \"patch\" }\n",
+        &[],
+        "bad.toml:11:17: error: input `cp` of stage `spheres.export` expects cp_mesh, but stage `patch` (`mesh.patch`) produces no cp_mesh",
+    );
+}
+
+#[test]
+fn missing_upstream_artifact() {
+    // cp.optimize with no mesh before it: nothing to wire by default.
+    assert_config_error(
+        "[[stage]]\nrun = \"cp.optimize\"\n",
+        &[],
+        "bad.toml:5:1: error: stage `cp.optimize` needs input `mesh` (mesh), but no earlier stage produces mesh",
+    );
+}
+
+/// A stage that fails while running: exit code 1, the message names the stage and
+/// the file, no manifest, no temporary or half-written file.
+#[test]
+fn run_failure_leaves_no_partial_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let d: &Path = dir.path();
+    std::fs::write(
+        d.join("fail.toml"),
+        "[project]\noutput = \"out\"\n\n[[stage]]\nrun = \"mesh.load\"\noptions = { path = \"broken.obj\" }\n",
+    )
+    .unwrap();
+    // Face 2 refers to vertex 9 of 3.
+    std::fs::write(
+        d.join("broken.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n",
+    )
+    .unwrap();
+    let out = Command::new(cpmesh_bin!())
+        .args(["run", "fail.toml"])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("stage 1/1 `load` (mesh.load) failed"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("broken.obj:5"),
+        "names the file and line: {stderr}"
+    );
+    let left = read_tree(&d.join("out"));
+    assert!(left.is_empty(), "left behind: {:?}", left.keys());
+}

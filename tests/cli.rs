@@ -1,0 +1,78 @@
+//! The command line as a process: `stages`, `check`, `run --json`.
+
+use std::process::Command;
+
+use cpmesh_e2e::{config_files, cpmesh_bin};
+
+#[test]
+fn stages_lists_every_registered_stage() {
+    let out = Command::new(cpmesh_bin!()).arg("stages").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let registry = cpmesh::registry();
+    assert!(registry.len() >= 4);
+    for name in registry.names() {
+        assert!(
+            text.lines().any(|l| l.starts_with(&format!("{name}  "))),
+            "`cpmesh stages` does not list {name}:\n{text}"
+        );
+    }
+    // Options come with type and default, from the same specs the parser uses.
+    assert!(text.contains("connectivity"), "{text}");
+    assert!(text.contains("cp_tolerance"), "{text}");
+}
+
+#[test]
+fn check_accepts_every_config_and_the_embedded_default() {
+    let mut args: Vec<Option<String>> = config_files()
+        .into_iter()
+        .map(|p| Some(p.display().to_string()))
+        .collect();
+    args.push(None);
+    for a in args {
+        let mut cmd = Command::new(cpmesh_bin!());
+        cmd.arg("check");
+        if let Some(a) = &a {
+            cmd.arg(a);
+        }
+        let out = cmd.output().unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "check {a:?} failed:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(stdout.contains(": ok, "), "{stdout}");
+    }
+}
+
+#[test]
+fn run_json_prints_one_summary_object() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(cpmesh_bin!())
+        .args(["run", "--json", "--quiet", "--out", "o"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // --quiet: nothing on stderr at all.
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["ok"], true);
+    let ids: Vec<&str> = v["stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(&ids[..3], ["patch", "cp", "spheres"]);
+    assert!(dir.path().join("o/manifest.json").is_file());
+}

@@ -1,0 +1,119 @@
+//! Every pipeline in `configs/` runs end to end and reports the numbers it promises.
+
+use cpmesh_e2e::{config_files, run_config};
+use serde_json::Value;
+
+/// The bar for a converged CP mesh: spheres touch and are orthogonal to the
+/// incircles to 1e-12 relative; δ_bp reaches the configs' cp_tolerance (1e-12).
+const EXACT: f64 = 1e-12;
+
+fn num(m: &Value, key: &str, ctx: &str) -> f64 {
+    m[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{ctx}: metric `{key}` missing or not a number in {m}"))
+}
+
+#[test]
+fn every_config_runs_and_reports_its_metrics() {
+    let configs = config_files();
+    assert!(
+        configs.len() >= 3,
+        "expected at least default, quad-octagon, from-file: {configs:?}"
+    );
+    for config in configs {
+        let name = config.file_name().unwrap().to_string_lossy().into_owned();
+        let dir = tempfile::tempdir().unwrap();
+        let report = run_config(Some(&config), dir.path());
+        let manifest: Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join("manifest.json")).unwrap())
+                .unwrap();
+        let stages = manifest["stages"].as_array().unwrap();
+        assert_eq!(stages.len(), report.stages.len());
+        for s in stages {
+            let run = s["run"].as_str().unwrap();
+            let ctx = format!("{name} stage {} ({run})", s["id"]);
+            let m = &s["metrics"];
+            match run {
+                "mesh.patch" | "mesh.load" => {
+                    assert!(num(m, "faces", &ctx) > 0.0, "{ctx}");
+                    assert!(num(m, "vertices", &ctx) > 0.0, "{ctx}");
+                    assert!(m["warnings"].is_array(), "{ctx}");
+                }
+                "cp.optimize" => {
+                    assert_eq!(m["converged"], true, "{ctx}: not converged: {}", m["notes"]);
+                    for k in ["delta_bp", "contact_mismatch", "sphere_orthogonality"] {
+                        assert!(num(m, k, &ctx) <= EXACT, "{ctx}: {k} = {}", m[k]);
+                    }
+                    for k in [
+                        "delta_prox",
+                        "delta_prox_boundary",
+                        "n_variables",
+                        "iterations",
+                    ] {
+                        assert!(num(m, k, &ctx).is_finite(), "{ctx}: {k}");
+                    }
+                    assert!(m["notes"].is_array(), "{ctx}");
+                    assert!(m["timing"]["solver_total_seconds"].is_number(), "{ctx}");
+                }
+                "spheres.export" => {
+                    for k in [
+                        "sphere_touching",
+                        "sphere_incircle_orthogonality",
+                        "contact_mismatch",
+                    ] {
+                        assert!(num(m, k, &ctx) <= EXACT, "{ctx}: {k} = {}", m[k]);
+                    }
+                    assert!(num(m, "spheres", &ctx) > 0.0);
+                }
+                // Stages of other plugins check their own numbers; here they must at
+                // least have run and reported something.
+                _ => assert!(m.is_object(), "{ctx}: no metrics"),
+            }
+            // Every file the stage claims is there, with the recorded size.
+            for f in s["files"].as_array().unwrap() {
+                let p = dir.path().join(f["path"].as_str().unwrap());
+                let len = std::fs::metadata(&p)
+                    .unwrap_or_else(|e| panic!("{ctx}: {}: {e}", p.display()))
+                    .len();
+                assert_eq!(Some(len), f["bytes"].as_u64(), "{ctx}: {}", p.display());
+            }
+        }
+    }
+}
+
+/// The spheres stage writes what it documents, and the 3D DXF has true circles.
+#[test]
+fn default_pipeline_writes_the_packing_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = run_config(None, dir.path());
+    let faces = report
+        .metric("patch", "faces")
+        .and_then(Value::as_u64)
+        .unwrap();
+    // The default must stay small enough to run in about a second.
+    assert!((400..=1000).contains(&faces), "default has {faces} faces");
+    let sp = dir.path().join("spheres");
+    let dxf = std::fs::read_to_string(sp.join("packing_3d.dxf")).unwrap();
+    let vertices = report
+        .metric("spheres", "spheres")
+        .and_then(Value::as_u64)
+        .unwrap();
+    // One CIRCLE per incircle and one per sphere; the layers are named.
+    assert_eq!(dxf.matches("\nCIRCLE\n").count() as u64, faces + vertices);
+    for layer in ["INCIRCLES", "SPHERES", "CONTACTS"] {
+        assert!(dxf.contains(&format!("\n{layer}\n")), "no layer {layer}");
+    }
+    let obj = std::fs::read_to_string(sp.join("spheres.obj")).unwrap();
+    assert_eq!(
+        obj.lines().filter(|l| l.starts_with("g S")).count() as u64,
+        vertices
+    );
+    let inc = std::fs::read_to_string(sp.join("incircles.obj")).unwrap();
+    assert_eq!(
+        inc.lines().filter(|l| l.starts_with("g F")).count() as u64,
+        faces
+    );
+    let csv = std::fs::read_to_string(sp.join("contacts.csv")).unwrap();
+    assert!(csv.starts_with("id,vertex_a,vertex_b,face_a,face_b,x_mm,y_mm,z_mm,mismatch_rel\n"));
+    assert!(dir.path().join("cp_mesh.obj").is_file());
+}
