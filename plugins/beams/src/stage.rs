@@ -96,13 +96,19 @@ pub fn write_obj(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()
 
 /// Node-type table for the report: the most frequent types first, at most `limit` rows.
 fn type_table(title: &str, nodes: &[Node], limit: usize) -> ReportTable {
-    let mut types: Vec<(u32, usize, &Node)> = Vec::new();
+    // Type ids are dense (0..types), the first node of a type is its representative.
+    let mut by_id: Vec<Option<(u32, usize, &Node)>> = Vec::new();
     for n in nodes {
-        match types.iter_mut().find(|t| t.0 == n.node_type) {
-            Some(t) => t.1 += 1,
-            None => types.push((n.node_type, 1, n)),
+        let t = n.node_type as usize;
+        if by_id.len() <= t {
+            by_id.resize(t + 1, None);
+        }
+        match &mut by_id[t] {
+            Some(e) => e.1 += 1,
+            slot => *slot = Some((n.node_type, 1, n)),
         }
     }
+    let mut types: Vec<(u32, usize, &Node)> = by_id.into_iter().flatten().collect();
     types.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
     let fmt = |v: &[f64]| {
         v.iter()

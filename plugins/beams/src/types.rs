@@ -1,7 +1,7 @@
 //! Node standardization (paper Fig. 19): group nodes whose geometry agrees within a
 //! tolerance so that one physical node design serves every node of a type.
 
-use std::collections::BTreeMap;
+use std::collections::HashMap;
 
 use glam::DVec3;
 use serde::Serialize;
@@ -84,14 +84,22 @@ impl NodeGeometry {
         Some(best)
     }
 
-    /// Mean inclination: invariant under the cyclic matching, and two nodes within `t`
-    /// of each other have mean inclinations within `t`, so it serves as a search key.
-    fn key(&self) -> f64 {
-        if self.inclinations_deg.is_empty() {
-            0.0
-        } else {
-            self.inclinations_deg.iter().sum::<f64>() / self.inclinations_deg.len() as f64
+    /// Search keys (largest and smallest gap, largest and smallest inclination): all are
+    /// invariant under the cyclic matching, and two nodes within `t` of each other have
+    /// every key within `t`.
+    fn key(&self) -> [f64; 4] {
+        let range = |v: &[f64]| {
+            v.iter()
+                .fold((f64::NEG_INFINITY, f64::INFINITY), |(hi, lo), &x| {
+                    (hi.max(x), lo.min(x))
+                })
+        };
+        if self.gaps_deg.is_empty() {
+            return [0.0; 4];
         }
+        let (g_hi, g_lo) = range(&self.gaps_deg);
+        let (i_hi, i_lo) = range(&self.inclinations_deg);
+        [g_hi, g_lo, i_hi, i_lo]
     }
 }
 
@@ -130,23 +138,32 @@ pub fn standardize(nodes: &[NodeGeometry], tolerance_deg: f64) -> NodeTypes {
     } else {
         0.0
     };
-    // Bucket width ≥ tol, so matching representatives are in the node's bucket or
-    // the two next to it.
-    let width = tol.max(1e-9);
-    let mut index: BTreeMap<(usize, i64), Vec<u32>> = BTreeMap::new();
+    // Cell width ≥ tol on every key, so matching representatives are in the node's
+    // cell or one of its 3^4 - 1 neighbours.
+    // (The small margin keeps rounding in k / width from splitting a pair at a cell border.)
+    let width = tol * (1.0 + 1e-9) + 1e-9;
+    let mut index: HashMap<(usize, [i64; 4]), Vec<u32>> = HashMap::new();
     let mut out = NodeTypes {
         type_of: Vec::with_capacity(nodes.len()),
         representatives: Vec::new(),
         counts: Vec::new(),
         max_deviation_deg: 0.0,
     };
+    let mut candidates: Vec<u32> = Vec::new();
     for (i, g) in nodes.iter().enumerate() {
-        let bucket = (g.key() / width).floor() as i64;
-        let mut candidates: Vec<u32> = (bucket - 1..=bucket + 1)
-            .filter_map(|b| index.get(&(g.valence(), b)))
-            .flatten()
-            .copied()
-            .collect();
+        let cell = g.key().map(|k| (k / width).floor() as i64);
+        candidates.clear();
+        for n in 0..81 {
+            let mut c = cell;
+            let mut r = n;
+            for x in &mut c {
+                *x += r % 3 - 1;
+                r /= 3;
+            }
+            if let Some(ts) = index.get(&(g.valence(), c)) {
+                candidates.extend_from_slice(ts);
+            }
+        }
         candidates.sort_unstable();
         let found = candidates.iter().find_map(|&t| {
             let d = nodes[out.representatives[t as usize]].distance(g)?;
@@ -162,7 +179,7 @@ pub fn standardize(nodes: &[NodeGeometry], tolerance_deg: f64) -> NodeTypes {
                 let t = out.representatives.len() as u32;
                 out.representatives.push(i);
                 out.counts.push(1);
-                index.entry((g.valence(), bucket)).or_default().push(t);
+                index.entry((g.valence(), cell)).or_default().push(t);
                 t
             }
         };
@@ -232,5 +249,49 @@ mod tests {
         // Spacing 0.1°: tolerance 0 keeps all 50 apart, 10° merges them into one.
         assert_eq!(standardize(&nodes, 0.0).len(), 50);
         assert_eq!(standardize(&nodes, 10.0).len(), 1);
+    }
+
+    /// The index only prunes: the result equals plain first-fit over all types.
+    #[test]
+    fn indexed_search_matches_plain_first_fit() {
+        let mut seed = 0x1234_5678_u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let nodes: Vec<NodeGeometry> = (0..1500)
+            .map(|_| {
+                let m = 3 + (rnd() * 2.0) as usize;
+                let mut gaps: Vec<f64> = (0..m)
+                    .map(|_| 360.0 / m as f64 + 4.0 * (rnd() - 0.5))
+                    .collect();
+                let sum: f64 = gaps.iter().sum();
+                gaps.iter_mut().for_each(|g| *g *= 360.0 / sum);
+                let inc: Vec<f64> = (0..m).map(|_| 90.0 + 4.0 * (rnd() - 0.5)).collect();
+                geo(&gaps, &inc)
+            })
+            .collect();
+        for tol in [0.5, 1.0, 2.5] {
+            let fast = standardize(&nodes, tol);
+            let mut reps: Vec<usize> = Vec::new();
+            let plain: Vec<u32> = (0..nodes.len())
+                .map(|i| {
+                    match reps
+                        .iter()
+                        .position(|&r| nodes[r].distance(&nodes[i]).is_some_and(|d| d <= tol))
+                    {
+                        Some(t) => t as u32,
+                        None => {
+                            reps.push(i);
+                            (reps.len() - 1) as u32
+                        }
+                    }
+                })
+                .collect();
+            assert_eq!(fast.type_of, plain, "tolerance {tol}");
+            assert!(fast.len() > 1 && fast.len() < nodes.len());
+        }
     }
 }
