@@ -1,0 +1,423 @@
+//! Fabrication stages: the CP mesh's flat panels and the nested cut sheets.
+//!
+//! * `fab.panels` — input `mesh` (cp_mesh, a [`cpmesh_cp::CpMesh`]); output `panels`
+//!   (parts, a [`cpmesh_fab::PartSet`]): one exactly flattened panel per triangle,
+//!   ids `P0001`, ... in face order, incircle engraved, drill mark at the node axis.
+//!   Files `panels.obj` (one group per part id) and `panels.csv`.
+//! * `fab.sheets` — inputs `parts` (required) and `more_parts` (optional, e.g. beam
+//!   plates), both [`cpmesh_fab::PartSet`], and `report_1` .. `report_3` (optional
+//!   tables, [`cpmesh_fab::Report`]); output `sheets` ([`CutSheets`]). Files
+//!   `sheets/sheet_01.dxf`, ..., `cut_sheets.pdf` (a page per sheet, then the report
+//!   pages) and `parts.csv`.
+//!
+//! Optional slots are wired by default to the most recent earlier output of their
+//! kind, so two slots can end up holding the same artifact: `fab.sheets` uses each
+//! distinct artifact once. Wire `parts`, `more_parts` and the reports explicitly when
+//! several stages make parts or tables.
+//!
+//! ```
+//! use cpmesh_pipeline::Registry;
+//! let mut registry = Registry::new();
+//! cpmesh_plugin_sheets::register(&mut registry);
+//! let text = registry.describe();
+//! assert!(text.contains("fab.panels") && text.contains("fab.sheets"));
+//! assert!(text.contains("sheet_width"));
+//! ```
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use cpmesh_cp::CpMesh;
+use cpmesh_export::{DxfSheetWriter, Paper, PdfOptions, PdfWriter, Units};
+use cpmesh_fab::{
+    DrawOptions, FlatPart, Layout, LayoutStats, PanelOptions, PartSet, Report, SheetSpec,
+    draw_sheets_with, nest, panels_csv, panels_from_cp, panels_obj,
+};
+use cpmesh_pipeline::{
+    ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+    toml,
+};
+
+/// Registers `fab.panels` and `fab.sheets`.
+pub fn register(r: &mut Registry) {
+    r.add(Box::new(Panels));
+    r.add(Box::new(Sheets));
+}
+
+/// The `sheets` output of `fab.sheets`: the layout and the parts in layout order.
+#[derive(Debug, Clone)]
+pub struct CutSheets {
+    pub layout: Layout,
+    pub parts: Vec<FlatPart>,
+    pub stats: LayoutStats,
+}
+
+/// `fab.panels`: flat panels of a CP mesh.
+#[derive(Debug)]
+pub struct Panels;
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PanelOpts {
+    gap: f64,
+    id_prefix: String,
+}
+
+impl Stage for Panels {
+    fn name(&self) -> &'static str {
+        "fab.panels"
+    }
+    fn summary(&self) -> &'static str {
+        "Flat triangular panels of the CP mesh: exact flattening, incircle engraved, node-axis drill mark, part ids"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] = &[
+            OptionSpec::float(
+                "gap",
+                "Inward offset of every panel outline (model units); the engraved incircle shrinks with it",
+            )
+            .default("0.0")
+            .min(0.0),
+            OptionSpec::string("id_prefix", "Part id prefix: P gives P0001, P0002, ...")
+                .default("\"P\""),
+        ];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "mesh",
+            ArtifactKind::CpMesh,
+            "the CP mesh (cpmesh_cp::CpMesh)",
+        )];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "panels",
+            ArtifactKind::Parts,
+            "one flat panel per triangle (cpmesh_fab::PartSet)",
+        )];
+        S
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let o: PanelOpts = ctx.options()?;
+        let cp: Arc<CpMesh> = ctx.input("mesh")?;
+        let set = panels_from_cp(
+            &cp,
+            &PanelOptions {
+                gap: o.gap,
+                id_prefix: o.id_prefix,
+            },
+        )
+        .map_err(StageError::other)?;
+        let obj = panels_obj(&cp, &set).map_err(StageError::other)?;
+        ctx.write_bytes("panels.obj", obj.as_bytes())?;
+        let csv = panels_csv(&set, ctx.units());
+        ctx.write_bytes("panels.csv", csv.as_bytes())?;
+        let max_err = set
+            .parts
+            .iter()
+            .map(|p| p.flatness_error)
+            .fold(0.0, f64::max);
+        ctx.metric("parts", set.parts.len());
+        ctx.metric("max_flattening_error", max_err);
+        ctx.metric("area", set.area());
+        ctx.output("panels", set)
+    }
+}
+
+/// `fab.sheets`: nest parts on sheets, write DXF per sheet, the PDF and `parts.csv`.
+#[derive(Debug)]
+pub struct Sheets;
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SheetOpts {
+    sheet_width: f64,
+    sheet_height: f64,
+    margin: f64,
+    spacing: f64,
+    allow_rotation: bool,
+    label_height: f64,
+    drill_radius: Option<f64>,
+    paper: String,
+}
+
+const SHEET_OPTIONS: &[OptionSpec] = &[
+    OptionSpec::float(
+        "sheet_width",
+        "Sheet width, model units (default: 2500 mm at 1:100, for the default model)",
+    )
+    .default("25.0")
+    .min(0.0),
+    OptionSpec::float("sheet_height", "Sheet height, model units")
+        .default("12.5")
+        .min(0.0),
+    OptionSpec::float("margin", "Free border on every sheet side, model units")
+        .default("0.1")
+        .min(0.0),
+    OptionSpec::float(
+        "spacing",
+        "Minimum distance between parts (kerf), model units",
+    )
+    .default("0.03")
+    .min(0.0),
+    OptionSpec::bool(
+        "allow_rotation",
+        "Parts may be turned in the plane (never mirrored)",
+    )
+    .default("true"),
+    OptionSpec::float(
+        "label_height",
+        "Largest part-label height, model units; labels shrink to fit their part",
+    )
+    .default("0.25")
+    .min(0.0),
+    OptionSpec::float(
+        "drill_radius",
+        "Drill mark radius, model units (default: 5 % of each part's inradius)",
+    )
+    .optional()
+    .min(0.0),
+    OptionSpec::one_of("paper", &["a3", "a4"], "PDF paper, landscape").default("\"a3\""),
+];
+
+/// The drawing units for project units, and the factor from model to drawing units
+/// (DXF and PDF know mm, m and in; cm and ft are drawn in mm and in).
+fn drawing_units(project: &str) -> (Units, f64) {
+    match project {
+        "m" => (Units::Metres, 1.0),
+        "in" => (Units::Inches, 1.0),
+        "ft" => (Units::Inches, 12.0),
+        "cm" => (Units::Millimetres, 10.0),
+        _ => (Units::Millimetres, 1.0),
+    }
+}
+
+impl Stage for Sheets {
+    fn name(&self) -> &'static str {
+        "fab.sheets"
+    }
+    fn summary(&self) -> &'static str {
+        "Nest parts on sheets; DXF per sheet, PDF cut sheets with report pages, parts.csv"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        SHEET_OPTIONS
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[
+            SlotSpec::required(
+                "parts",
+                ArtifactKind::Parts,
+                "parts to cut (cpmesh_fab::PartSet)",
+            ),
+            SlotSpec::optional(
+                "more_parts",
+                ArtifactKind::Parts,
+                "more parts, e.g. beam plates (cpmesh_fab::PartSet)",
+            ),
+            SlotSpec::optional(
+                "report_1",
+                ArtifactKind::Tables,
+                "report for the PDF (cpmesh_fab::Report)",
+            ),
+            SlotSpec::optional(
+                "report_2",
+                ArtifactKind::Tables,
+                "report for the PDF (cpmesh_fab::Report)",
+            ),
+            SlotSpec::optional(
+                "report_3",
+                ArtifactKind::Tables,
+                "report for the PDF (cpmesh_fab::Report)",
+            ),
+        ];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "sheets",
+            ArtifactKind::Sheets,
+            "the layout (cpmesh_plugin_sheets::CutSheets)",
+        )];
+        S
+    }
+    fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
+        let f = |k: &str| {
+            options
+                .get(k)
+                .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
+        };
+        let mut issues = Vec::new();
+        if let (Some(w), Some(h), Some(m)) = (f("sheet_width"), f("sheet_height"), f("margin")) {
+            if 2.0 * m >= w.min(h) {
+                issues.push(OptionIssue::new(
+                    "margin",
+                    format!("margin {m} leaves no usable area on a {w} x {h} sheet"),
+                ));
+            }
+        }
+        issues
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let o: SheetOpts = ctx.options()?;
+        let start = Instant::now();
+        let first: Arc<PartSet> = ctx.input("parts")?;
+        let mut sets = vec![first];
+        if let Some(more) = ctx.input_opt::<PartSet>("more_parts")? {
+            if !sets.iter().any(|s| Arc::ptr_eq(s, &more)) {
+                sets.push(more);
+            }
+        }
+        let mut reports: Vec<Arc<Report>> = Vec::new();
+        for slot in ["report_1", "report_2", "report_3"] {
+            if let Some(r) = ctx.input_opt::<Report>(slot)? {
+                if !reports.iter().any(|x| Arc::ptr_eq(x, &r)) {
+                    reports.push(r);
+                }
+            }
+        }
+        let parts: Vec<FlatPart> = sets.iter().flat_map(|s| s.parts.iter().cloned()).collect();
+        let mut seen = std::collections::HashSet::new();
+        for p in &parts {
+            if !seen.insert(p.id.as_str()) {
+                return Err(StageError::msg(format!(
+                    "part id {} occurs twice; part ids must be unique across all inputs",
+                    p.id
+                )));
+            }
+        }
+        let spec = SheetSpec {
+            width: o.sheet_width,
+            height: o.sheet_height,
+            margin: o.margin,
+            spacing: o.spacing,
+            allow_rotation: o.allow_rotation,
+        };
+        let t_nest = Instant::now();
+        let layout = nest(&parts, &spec).map_err(StageError::other)?;
+        let nest_seconds = t_nest.elapsed().as_secs_f64();
+        let stats = layout.stats(&parts);
+
+        let units = ctx.units().to_owned();
+        let (draw_units, scale) = drawing_units(&units);
+        let draw = DrawOptions {
+            label_height: o.label_height,
+            drill_radius: o.drill_radius,
+            scale,
+            sheet_prefix: String::new(),
+        };
+        let mut dxf = DxfSheetWriter::new(draw_units);
+        draw_sheets_with(&layout, &parts, &mut dxf, &draw);
+        for (name, bytes) in dxf.sheet_files().map_err(StageError::other)? {
+            ctx.write_bytes(&format!("sheets/sheet_{name}.dxf"), &bytes)?;
+        }
+
+        let paper = match o.paper.as_str() {
+            "a4" => Paper::A4Landscape,
+            _ => Paper::A3Landscape,
+        };
+        let mut pdf = PdfWriter::new(PdfOptions {
+            project: ctx.project_name().to_owned(),
+            units: draw_units,
+            paper,
+        });
+        draw_sheets_with(&layout, &parts, &mut pdf, &draw);
+        let pct = |v: f64| format!("{:.1} %", 100.0 * v);
+        let mut lines = vec![
+            format!("Project: {} (model units: {units})", ctx.project_name()),
+            format!(
+                "Sheets: {} of {} x {} {units}, margin {}, spacing {}, rotation {}",
+                stats.sheets,
+                spec.width,
+                spec.height,
+                spec.margin,
+                spec.spacing,
+                if spec.allow_rotation {
+                    "allowed"
+                } else {
+                    "not allowed"
+                }
+            ),
+            format!(
+                "Parts: {} (area {:.4} {units}2)",
+                stats.parts, stats.part_area
+            ),
+            format!(
+                "Material use: {} of the bought sheets' usable area; {} of the used area",
+                pct(stats.material_use),
+                pct(stats.used_area_material_use)
+            ),
+        ];
+        if scale != 1.0 {
+            lines.push(format!(
+                "Drawings in {} ({} per model unit {units})",
+                draw_units.abbrev(),
+                scale
+            ));
+        }
+        for r in &reports {
+            lines.extend(r.lines.iter().cloned());
+        }
+        pdf.add_text_page("Summary", &lines);
+        for r in &reports {
+            for f in &r.figures {
+                pdf.add_figure_page(&f.title, &f.drawing);
+            }
+        }
+        for r in &reports {
+            for t in &r.tables {
+                let header: Vec<&str> = t.header.iter().map(String::as_str).collect();
+                pdf.add_table_page(&t.title, &header, &t.rows);
+            }
+        }
+        let pdf_bytes = pdf.to_bytes().map_err(StageError::other)?;
+        ctx.write_bytes("cut_sheets.pdf", &pdf_bytes)?;
+
+        let placements = layout.placements.clone();
+        let ids: Vec<(String, String)> = parts
+            .iter()
+            .map(|p| (p.id.clone(), p.kind.clone()))
+            .collect();
+        ctx.write_file("parts.csv", |w| {
+            writeln!(w, "id,kind,sheet,x_{units},y_{units},rotation_deg")?;
+            for ((id, kind), pl) in ids.iter().zip(&placements) {
+                writeln!(
+                    w,
+                    "{id},{kind},{},{},{},{}",
+                    pl.sheet + 1,
+                    pl.x,
+                    pl.y,
+                    pl.rotation_deg()
+                )?;
+            }
+            Ok(())
+        })?;
+
+        ctx.metric("sheets", stats.sheets);
+        ctx.metric("parts", stats.parts);
+        ctx.metric("material_use", stats.material_use);
+        ctx.metric("used_area_material_use", stats.used_area_material_use);
+        ctx.metric("part_area", stats.part_area);
+        ctx.metric("usable_sheet_area", stats.usable_sheet_area);
+        ctx.metric("rows", format!("{:?}", layout.rows));
+        ctx.metric("reports", reports.len());
+        ctx.metric(
+            "seconds",
+            serde_json_like(nest_seconds, start.elapsed().as_secs_f64()),
+        );
+        ctx.output(
+            "sheets",
+            CutSheets {
+                layout,
+                parts,
+                stats,
+            },
+        )
+    }
+}
+
+/// `{ "nest": s, "total": s }` without pulling serde_json into the library.
+fn serde_json_like(nest: f64, total: f64) -> std::collections::BTreeMap<&'static str, f64> {
+    [("nest", nest), ("total", total)].into_iter().collect()
+}

@@ -1,0 +1,300 @@
+//! `fab.panels` and `fab.sheets` in a real pipeline run, on a converged CP mesh.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Arc;
+
+use cpmesh_cp::{CpMesh, CpOptions, optimize};
+use cpmesh_export::RecordingSink;
+use cpmesh_fab::{FlatPart, PartSet, Report, ReportFigure, ReportTable};
+use cpmesh_pipeline::{
+    ArtifactKind, OptionSpec, Pipeline, Registry, RunOptions, SlotSpec, Stage, StageContext,
+    StageError, run,
+};
+use cpmesh_surface::demo::{Connectivity, demo_surface, disk_patch};
+
+/// Stands in for `mesh.patch` + `cp.optimize`: the demo CP mesh (10 rings, 600 faces).
+struct DemoCp;
+impl Stage for DemoCp {
+    fn name(&self) -> &'static str {
+        "test.cp"
+    }
+    fn summary(&self) -> &'static str {
+        "demo CP mesh"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        &[]
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        &[]
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required("cp", ArtifactKind::CpMesh, "cp")];
+        S
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let s = demo_surface();
+        let (p, t) = disk_patch(&s, 10, Connectivity::Regular, 0.02, 1);
+        let r = optimize(&p, &t, Arc::new(s), &CpOptions::default(), None)
+            .map_err(StageError::other)?;
+        ctx.output("cp", CpMesh::from_result(&r, &t))
+    }
+}
+
+/// Stands in for the beams stage: a few plates and a report.
+struct Plates;
+impl Stage for Plates {
+    fn name(&self) -> &'static str {
+        "test.plates"
+    }
+    fn summary(&self) -> &'static str {
+        "plates and a report"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        &[]
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        &[]
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[
+            SlotSpec::required("plates", ArtifactKind::Parts, "plates"),
+            SlotSpec::required("report", ArtifactKind::Tables, "report"),
+        ];
+        S
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let parts = (0..12)
+            .map(|i| FlatPart {
+                id: format!("B{:04}", i + 1),
+                kind: "plate".into(),
+                outline: vec![[0.0, 0.0], [2.0, 0.0], [1.9, 0.3], [0.1, 0.3]],
+                engrave_circles: vec![],
+                engrave_lines: vec![[[0.2, 0.15], [1.8, 0.15]]],
+                drill_marks: vec![[0.3, 0.15], [1.7, 0.15]],
+                flatness_error: 0.0,
+            })
+            .collect();
+        let mut fig = RecordingSink::new();
+        {
+            use cpmesh_export::{DrawingSink, Layer, Point2};
+            fig.begin_sheet("hist", 100.0, 50.0);
+            fig.line(
+                Layer::Reference,
+                Point2::new(0.0, 0.0),
+                Point2::new(100.0, 0.0),
+            );
+            fig.polyline(
+                Layer::Custom("BARS"),
+                &[
+                    Point2::new(10.0, 0.0),
+                    Point2::new(10.0, 40.0),
+                    Point2::new(20.0, 40.0),
+                    Point2::new(20.0, 0.0),
+                ],
+                true,
+            );
+            fig.end_sheet();
+        }
+        let report = Report {
+            tables: vec![ReportTable {
+                title: "Node types".into(),
+                header: vec!["type".into(), "count".into()],
+                rows: vec![
+                    vec!["T1".into(), "300".into()],
+                    vec!["T2".into(), "31".into()],
+                ],
+            }],
+            figures: vec![ReportFigure {
+                title: "Angle histogram".into(),
+                drawing: fig.finish().map_err(StageError::other)?.remove(0),
+            }],
+            lines: vec!["max torsion angle: 1e-13 deg".into()],
+        };
+        ctx.output("plates", PartSet { parts })?;
+        ctx.output("report", report)
+    }
+}
+
+fn registry() -> Registry {
+    let mut r = Registry::new();
+    r.add(Box::new(DemoCp));
+    r.add(Box::new(Plates));
+    cpmesh_plugin_sheets::register(&mut r);
+    r
+}
+
+fn require(tool: &str, probe: &mut Command) -> bool {
+    let ok = probe.output().map(|o| o.status.success()).unwrap_or(false);
+    if !ok {
+        if std::env::var_os("CI").is_some() {
+            panic!("{tool} is required under CI but not available");
+        }
+        eprintln!("SKIPPED: {tool} not available (set CI=1 to make this a failure)");
+    }
+    ok
+}
+
+fn check_dxf_script() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../crates/export/tests/check_dxf.py")
+}
+
+const CONFIG: &str = r#"
+[project]
+name = "sheets-test"
+units = "mm"
+
+[[stage]]
+run = "test.cp"
+
+[[stage]]
+run = "fab.panels"
+
+[[stage]]
+run = "test.plates"
+
+[[stage]]
+run = "fab.sheets"
+inputs = { parts = "panels", more_parts = "plates", report_1 = "plates.report" }
+"#;
+
+#[test]
+fn panels_and_sheets_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("p.toml");
+    std::fs::write(&cfg, CONFIG).unwrap();
+    let resolved = Pipeline::parse_file(&cfg)
+        .unwrap()
+        .resolve(&registry())
+        .unwrap();
+    let opts = RunOptions {
+        quiet: true,
+        program_version: "0".into(),
+        ..Default::default()
+    };
+    let report = run(&resolved, &opts).unwrap();
+    let out = dir.path().join("out/sheets-test");
+
+    assert_eq!(
+        report.metric("panels", "parts"),
+        Some(&serde_json::json!(600))
+    );
+    let err = report
+        .metric("panels", "max_flattening_error")
+        .unwrap()
+        .as_f64()
+        .unwrap();
+    assert!(err <= 1e-12, "flattening error {err}");
+    let obj = std::fs::read_to_string(out.join("panels.obj")).unwrap();
+    assert_eq!(obj.matches("\ng P").count(), 600);
+    let csv = std::fs::read_to_string(out.join("panels.csv")).unwrap();
+    assert!(csv.starts_with("id,face,area_mm2,incircle_radius_mm,perimeter_mm\nP0001,0,"));
+    assert_eq!(csv.lines().count(), 601);
+
+    let m = |k: &str| report.metric("sheets", k).cloned().unwrap();
+    let sheets = m("sheets").as_u64().unwrap() as usize;
+    assert_eq!(m("parts"), serde_json::json!(612));
+    let use_ = m("material_use").as_f64().unwrap();
+    eprintln!(
+        "panels + 12 plates: {sheets} sheets, material use {use_:.4}, used-area {:.4}, {:?}",
+        m("used_area_material_use"),
+        m("seconds")
+    );
+    // 600 CP panels alone reach 0.787 (crates/fab tests); 12 plates barely change it.
+    assert!(use_ >= 0.75, "material use {use_}");
+
+    let parts_csv = std::fs::read_to_string(out.join("parts.csv")).unwrap();
+    let lines: Vec<&str> = parts_csv.lines().collect();
+    assert_eq!(lines[0], "id,kind,sheet,x_mm,y_mm,rotation_deg");
+    assert_eq!(lines.len(), 613);
+    assert!(lines[1].starts_with("P0001,panel,"));
+    assert!(lines[612].starts_with("B0012,plate,"));
+
+    for s in 1..=sheets {
+        assert!(out.join(format!("sheets/sheet_{s:02}.dxf")).is_file());
+    }
+    assert!(
+        !out.join(format!("sheets/sheet_{:02}.dxf", sheets + 1))
+            .exists()
+    );
+    if require(
+        "python3 with ezdxf",
+        Command::new("python3").args(["-c", "import ezdxf"]),
+    ) {
+        let f = out.join("sheets/sheet_01.dxf");
+        let o = Command::new("python3")
+            .arg(check_dxf_script())
+            .arg(&f)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success(),
+            "{text}{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            text.contains("insunits 4\n") && text.contains("errors 0\nfixes 0\n"),
+            "{text}"
+        );
+    }
+    let pdf = out.join("cut_sheets.pdf");
+    if require("qpdf", Command::new("qpdf").arg("--version")) {
+        let o = Command::new("qpdf")
+            .arg("--check")
+            .arg(&pdf)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+        let n = Command::new("qpdf")
+            .args(["--show-npages"])
+            .arg(&pdf)
+            .output()
+            .unwrap();
+        let pages: usize = String::from_utf8_lossy(&n.stdout).trim().parse().unwrap();
+        // A page per sheet, then summary, histogram figure and node-type table.
+        assert_eq!(pages, sheets + 3);
+    }
+}
+
+#[test]
+fn same_artifact_in_two_slots_is_used_once() {
+    // Without explicit wiring `more_parts` defaults to the latest parts output too.
+    let cfg = "[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\n";
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("q.toml");
+    std::fs::write(&p, cfg).unwrap();
+    let resolved = Pipeline::parse_file(&p)
+        .unwrap()
+        .resolve(&registry())
+        .unwrap();
+    let report = run(
+        &resolved,
+        &RunOptions {
+            quiet: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        report.metric("sheets", "parts"),
+        Some(&serde_json::json!(12))
+    );
+    assert_eq!(
+        report.metric("sheets", "reports"),
+        Some(&serde_json::json!(1))
+    );
+}
+
+#[test]
+fn margin_too_large_is_reported_at_resolve_time() {
+    let cfg = "[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\noptions = { sheet_width = 1.0, margin = 0.6 }\n";
+    let err = Pipeline::parse(cfg, "bad.toml")
+        .unwrap()
+        .resolve(&registry())
+        .unwrap_err();
+    assert!(
+        err.to_string().contains("margin 0.6 leaves no usable area"),
+        "{err}"
+    );
+}
