@@ -249,13 +249,13 @@ impl Stage for Sheets {
                 .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
         };
         let mut issues = Vec::new();
-        if let (Some(w), Some(h), Some(m)) = (f("sheet_width"), f("sheet_height"), f("margin")) {
-            if 2.0 * m >= w.min(h) {
-                issues.push(OptionIssue::new(
-                    "margin",
-                    format!("margin {m} leaves no usable area on a {w} x {h} sheet"),
-                ));
-            }
+        if let (Some(w), Some(h), Some(m)) = (f("sheet_width"), f("sheet_height"), f("margin"))
+            && 2.0 * m >= w.min(h)
+        {
+            issues.push(OptionIssue::new(
+                "margin",
+                format!("margin {m} leaves no usable area on a {w} x {h} sheet"),
+            ));
         }
         issues
     }
@@ -264,17 +264,17 @@ impl Stage for Sheets {
         let start = Instant::now();
         let first: Arc<PartSet> = ctx.input("parts")?;
         let mut sets = vec![first];
-        if let Some(more) = ctx.input_opt::<PartSet>("more_parts")? {
-            if !sets.iter().any(|s| Arc::ptr_eq(s, &more)) {
-                sets.push(more);
-            }
+        if let Some(more) = ctx.input_opt::<PartSet>("more_parts")?
+            && !sets.iter().any(|s| Arc::ptr_eq(s, &more))
+        {
+            sets.push(more);
         }
         let mut reports: Vec<Arc<Report>> = Vec::new();
         for slot in ["report_1", "report_2", "report_3"] {
-            if let Some(r) = ctx.input_opt::<Report>(slot)? {
-                if !reports.iter().any(|x| Arc::ptr_eq(x, &r)) {
-                    reports.push(r);
-                }
+            if let Some(r) = ctx.input_opt::<Report>(slot)?
+                && !reports.iter().any(|x| Arc::ptr_eq(x, &r))
+            {
+                reports.push(r);
             }
         }
         let parts: Vec<FlatPart> = sets.iter().flat_map(|s| s.parts.iter().cloned()).collect();

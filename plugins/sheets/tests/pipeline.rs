@@ -238,6 +238,29 @@ fn panels_and_sheets_end_to_end() {
             "{text}"
         );
     }
+    if require(
+        "librecad",
+        Command::new("sh").args(["-c", "command -v librecad"]),
+    ) {
+        // LibreCAD ignores `-o` for one input; `-t` names the PDF after the DXF.
+        let pdf_dir = dir.path().join("librecad");
+        std::fs::create_dir(&pdf_dir).unwrap();
+        let o = Command::new("librecad")
+            .env("QT_QPA_PLATFORM", "offscreen")
+            .args(["dxf2pdf", "-a", "-t"])
+            .arg(&pdf_dir)
+            .arg(out.join("sheets/sheet_01.dxf"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let bytes = std::fs::read(pdf_dir.join("sheet_01.pdf")).expect("librecad wrote no PDF");
+        // An empty page is about 1 kB; 75 drawn panels make it far larger.
+        assert!(
+            bytes.starts_with(b"%PDF") && bytes.len() > 10_000,
+            "{} bytes",
+            bytes.len()
+        );
+    }
     let pdf = out.join("cut_sheets.pdf");
     if require("qpdf", Command::new("qpdf").arg("--version")) {
         let o = Command::new("qpdf")
