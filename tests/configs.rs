@@ -65,6 +65,23 @@ fn every_config_runs_and_reports_its_metrics() {
                     }
                     assert!(num(m, "spheres", &ctx) > 0.0);
                 }
+                // The bars on a converged CP mesh: torsion ≤ 1e-6 degrees and
+                // plate non-planarity ≤ 1e-9 relative to the plate size.
+                "beams.hexdual" => {
+                    assert!(num(m, "max_torsion_angle_deg", &ctx) <= 1e-6, "{ctx}");
+                    assert!(num(m, "max_plate_nonplanarity", &ctx) <= 1e-9, "{ctx}");
+                    assert!(num(m, "beams", &ctx) > 0.0, "{ctx}");
+                }
+                "report.node_types" => {
+                    // More tolerance never needs more types.
+                    let t: Vec<u64> = m["node_types"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|v| v.as_u64().unwrap())
+                        .collect();
+                    assert!(t.windows(2).all(|w| w[0] >= w[1]), "{ctx}: {t:?}");
+                }
                 // Stages of other plugins check their own numbers; here they must at
                 // least have run and reported something.
                 _ => assert!(m.is_object(), "{ctx}: no metrics"),

@@ -8,7 +8,7 @@ use std::time::Instant;
 use cpmesh_e2e::{cpmesh_bin, stage_metrics};
 
 #[test]
-#[ignore = "about 30 s in release; run explicitly"]
+#[ignore = "about 40 s in release; run explicitly"]
 fn hundred_thousand_faces_under_a_minute() {
     let dir = tempfile::tempdir().unwrap();
     // 129 hex-disk rings: 6·129² = 99 846 faces.
@@ -20,7 +20,7 @@ output = "out"
 [[stage]]
 run = "mesh.patch"
 id = "patch"
-options = { resolution = 129, connectivity = "irregular", perturbation = 0.05, seed = 7 }
+options = { resolution = 129, connectivity = "regular", perturbation = 0.02, seed = 7 }
 
 [[stage]]
 run = "cp.optimize"

@@ -11,6 +11,8 @@ pub fn registry() -> Registry {
     cpmesh_plugin_init::register(&mut r);
     cpmesh_plugin_cp::register(&mut r);
     cpmesh_plugin_spheres::register(&mut r);
-    // later: beams, angles, sheets
+    cpmesh_plugin_beams::register(&mut r);
+    cpmesh_plugin_angles::register(&mut r);
+    // later: sheets
     r
 }
