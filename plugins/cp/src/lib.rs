@@ -93,15 +93,15 @@ const OPTIONS: &[OptionSpec] = &[
     .default("true"),
     OptionSpec::float(
         "fairness_weight",
-        "Initial weight of the fading fairness term for far-off starts; 0 disables it",
+        "Initial weight of the fading fairness term of the restart for stalled solves; 0 disables it",
     )
     .default("1.0")
     .min(0.0),
     OptionSpec::float(
         "max_step_fraction",
-        "Largest vertex move per step, relative to its shortest edge (trust region)",
+        "Largest vertex move per step, relative to its shortest edge (trust region, with the no-flip check)",
     )
-    .default("0.5")
+    .default("3.0")
     .min(1e-6),
     OptionSpec::new(
         "fixed_vertices",
