@@ -82,6 +82,11 @@ fn every_config_runs_and_reports_its_metrics() {
                         .collect();
                     assert!(t.windows(2).all(|w| w[0] >= w[1]), "{ctx}: {t:?}");
                 }
+                "fab.sheets" => {
+                    let mu = num(m, "material_use", &ctx);
+                    assert!(mu > 0.0 && mu <= 1.0, "{ctx}: material use {mu}");
+                    assert!(num(m, "sheets", &ctx) >= 1.0, "{ctx}");
+                }
                 // Stages of other plugins check their own numbers; here they must at
                 // least have run and reported something.
                 _ => assert!(m.is_object(), "{ctx}: no metrics"),
@@ -133,4 +138,11 @@ fn default_pipeline_writes_the_packing_files() {
     let csv = std::fs::read_to_string(sp.join("contacts.csv")).unwrap();
     assert!(csv.starts_with("id,vertex_a,vertex_b,face_a,face_b,x_mm,y_mm,z_mm,mismatch_rel\n"));
     assert!(dir.path().join("cp_mesh.obj").is_file());
+    // The bar: the default's triangular panels use ≥ 75 % of the sheets.
+    let mu = report
+        .metric("sheets", "material_use")
+        .and_then(Value::as_f64)
+        .unwrap();
+    assert!(mu >= 0.75, "panel material use {mu}");
+    assert!(dir.path().join("fab/panels/cut_sheets.pdf").is_file());
 }

@@ -13,6 +13,6 @@ pub fn registry() -> Registry {
     cpmesh_plugin_spheres::register(&mut r);
     cpmesh_plugin_beams::register(&mut r);
     cpmesh_plugin_angles::register(&mut r);
-    // later: sheets
+    cpmesh_plugin_sheets::register(&mut r);
     r
 }
