@@ -1,7 +1,7 @@
 //! `cpmesh bench`: the Fig. 7 table on generated inputs, one child process per case so
 //! that each case's peak memory is its own.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result, bail};
 use cpmesh_cp::{CpOptions, Energy};
 use cpmesh_surface::demo;
 use std::process::{Command, ExitCode};
@@ -37,7 +37,11 @@ fn peak_rss_bytes() -> u64 {
     // VmHWM is the high-water mark of resident memory of this process.
     std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+        })
         .map_or(0, |kb| kb * 1024)
 }
 
@@ -66,7 +70,10 @@ pub fn run_one(a: BenchOneArgs) -> Result<ExitCode> {
     let t = std::time::Instant::now();
     let (positions, triangles) = demo::disk_patch(&surface, rings, connectivity, 0.05, 11);
     let generate = t.elapsed().as_secs_f64();
-    let options = CpOptions { energy, ..CpOptions::default() };
+    let options = CpOptions {
+        energy,
+        ..CpOptions::default()
+    };
     let r = cpmesh_cp::optimize(&positions, &triangles, Arc::new(surface), &options, None)?;
     let mut j = crate::optimize::summary_json(&r, std::path::Path::new("-"));
     j["generate_seconds"] = generate.into();
@@ -76,8 +83,20 @@ pub fn run_one(a: BenchOneArgs) -> Result<ExitCode> {
 }
 
 pub fn run(a: BenchArgs) -> Result<ExitCode> {
-    let sizes: Vec<usize> = a.sizes.split(',').map(|s| s.trim().parse().with_context(|| format!("--sizes: {s:?} is not a count"))).collect::<Result<_>>()?;
-    let energies: Vec<String> = a.energies.split(',').map(|s| s.trim().to_string()).collect();
+    let sizes: Vec<usize> = a
+        .sizes
+        .split(',')
+        .map(|s| {
+            s.trim()
+                .parse()
+                .with_context(|| format!("--sizes: {s:?} is not a count"))
+        })
+        .collect::<Result<_>>()?;
+    let energies: Vec<String> = a
+        .energies
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .collect();
     for e in &energies {
         parse_energy(e)?;
     }
@@ -85,18 +104,44 @@ pub fn run(a: BenchArgs) -> Result<ExitCode> {
     let exe = std::env::current_exe().context("locating the cpmesh executable")?;
     println!(
         "{:<6} {:>9} {:>5} {:>8} {:>9} {:>9} {:>9} | {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} | {:>4} {:>8}",
-        "energy", "n", "iter", "sec", "δ_bp", "δ_prox", "δ_prox∂", "eval", "assem", "symb", "numer", "solve", "meas", "fact", "peak"
+        "energy",
+        "n",
+        "iter",
+        "sec",
+        "δ_bp",
+        "δ_prox",
+        "δ_prox∂",
+        "eval",
+        "assem",
+        "symb",
+        "numer",
+        "solve",
+        "meas",
+        "fact",
+        "peak"
     );
     for &n in &sizes {
         for e in &energies {
             let out = Command::new(&exe)
-                .args(["bench-one", "--variables", &n.to_string(), "--energy", e, "--connectivity", &a.connectivity])
+                .args([
+                    "bench-one",
+                    "--variables",
+                    &n.to_string(),
+                    "--energy",
+                    e,
+                    "--connectivity",
+                    &a.connectivity,
+                ])
                 .output()
                 .context("running a benchmark case")?;
             if !out.status.success() {
-                bail!("benchmark case n={n} energy={e} failed: {}", String::from_utf8_lossy(&out.stderr));
+                bail!(
+                    "benchmark case n={n} energy={e} failed: {}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
             }
-            let j: serde_json::Value = serde_json::from_slice(&out.stdout).context("parsing a benchmark case's output")?;
+            let j: serde_json::Value =
+                serde_json::from_slice(&out.stdout).context("parsing a benchmark case's output")?;
             let f = |k: &str| j[k].as_f64().unwrap_or(f64::NAN);
             let t = |k: &str| j["time_split"][k].as_f64().unwrap_or(f64::NAN);
             println!(

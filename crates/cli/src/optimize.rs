@@ -1,10 +1,10 @@
 //! `cpmesh optimize`.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result, bail};
 use cpmesh_cp::{CornerMode, CpOptions, CpResult, Energy};
 use cpmesh_lsq::IterationRecord;
-use cpmesh_mesh::{read_mesh, write_mesh, PolyMesh, TriMesh};
-use cpmesh_surface::{demo, MeshSurface, ReferenceSurface};
+use cpmesh_mesh::{PolyMesh, TriMesh, read_mesh, write_mesh};
+use cpmesh_surface::{MeshSurface, ReferenceSurface, demo};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -61,7 +61,9 @@ fn parse_weights(s: &str) -> Result<[f64; 3]> {
     }
     let mut w = [0.0; 3];
     for (k, p) in parts.iter().enumerate() {
-        let v: f64 = p.parse().with_context(|| format!("--weights: {p:?} is not a number"))?;
+        let v: f64 = p
+            .parse()
+            .with_context(|| format!("--weights: {p:?} is not a number"))?;
         if !(v.is_finite() && v >= 0.0) {
             bail!("--weights: λ{} = {p} must be a finite number ≥ 0", k + 1);
         }
@@ -92,23 +94,44 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
     let (mesh, surface, output): (TriMesh, Arc<dyn ReferenceSurface>, PathBuf) = match &a.input {
         None => {
             let s = demo::demo_surface();
-            let (positions, triangles) = demo::disk_patch(&s, 16, demo::Connectivity::Irregular, 0.05, 7);
-            let out = a.output.clone().unwrap_or_else(|| PathBuf::from("cp-demo.obj"));
-            (TriMesh { positions, triangles }, Arc::new(s), out)
+            let (positions, triangles) =
+                demo::disk_patch(&s, 16, demo::Connectivity::Irregular, 0.05, 7);
+            let out = a
+                .output
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("cp-demo.obj"));
+            (
+                TriMesh {
+                    positions,
+                    triangles,
+                },
+                Arc::new(s),
+                out,
+            )
         }
         Some(path) => {
-            let Some(out) = a.output.clone() else { bail!("-o OUTPUT.obj is required with an input mesh") };
+            let Some(out) = a.output.clone() else {
+                bail!("-o OUTPUT.obj is required with an input mesh")
+            };
             let loaded = read_mesh(path).with_context(|| format!("reading {}", path.display()))?;
             for w in &loaded.warnings {
                 eprintln!("warning: {}: {w}", path.display());
             }
-            let mesh = TriMesh::try_from(loaded.mesh).with_context(|| format!("{}: the CP solver needs a triangle mesh", path.display()))?;
+            let mesh = TriMesh::try_from(loaded.mesh).with_context(|| {
+                format!("{}: the CP solver needs a triangle mesh", path.display())
+            })?;
             let surface: Arc<dyn ReferenceSurface> = match &a.reference {
                 None => Arc::new(MeshSurface::new(&mesh.positions, &mesh.triangles)?),
                 Some(r) => {
-                    let loaded = read_mesh(r).with_context(|| format!("reading reference {}", r.display()))?;
-                    let m = TriMesh::try_from(loaded.mesh).with_context(|| format!("{}: the reference must be a triangle mesh", r.display()))?;
-                    Arc::new(MeshSurface::new(&m.positions, &m.triangles).with_context(|| format!("reference {}", r.display()))?)
+                    let loaded = read_mesh(r)
+                        .with_context(|| format!("reading reference {}", r.display()))?;
+                    let m = TriMesh::try_from(loaded.mesh).with_context(|| {
+                        format!("{}: the reference must be a triangle mesh", r.display())
+                    })?;
+                    Arc::new(
+                        MeshSurface::new(&m.positions, &m.triangles)
+                            .with_context(|| format!("reference {}", r.display()))?,
+                    )
                 }
             };
             (mesh, surface, out)
@@ -139,14 +162,33 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
             mesh.positions.len(),
             mesh.triangles.len(),
             options.energy,
-            if std::io::stderr().is_terminal() { "" } else { "" }
+            if std::io::stderr().is_terminal() {
+                ""
+            } else {
+                ""
+            }
         );
     }
-    let result = cpmesh_cp::optimize(&mesh.positions, &mesh.triangles, surface, &options, show_progress.then_some(print_progress as fn(&IterationRecord)))?;
-    write_mesh(&output, &PolyMesh::from(TriMesh { positions: result.positions.clone(), triangles: mesh.triangles.clone() }))
-        .with_context(|| format!("writing {}", output.display()))?;
+    let result = cpmesh_cp::optimize(
+        &mesh.positions,
+        &mesh.triangles,
+        surface,
+        &options,
+        show_progress.then_some(print_progress as fn(&IterationRecord)),
+    )?;
+    write_mesh(
+        &output,
+        &PolyMesh::from(TriMesh {
+            positions: result.positions.clone(),
+            triangles: mesh.triangles.clone(),
+        }),
+    )
+    .with_context(|| format!("writing {}", output.display()))?;
     if a.json {
-        println!("{}", serde_json::to_string(&summary_json(&result, &output))?);
+        println!(
+            "{}",
+            serde_json::to_string(&summary_json(&result, &output))?
+        );
     } else {
         print_table(&result, &output);
     }
@@ -193,7 +235,10 @@ pub fn summary_json(r: &CpResult, output: &std::path::Path) -> serde_json::Value
 
 fn print_table(r: &CpResult, output: &std::path::Path) {
     let s = &r.summary;
-    println!("{:<8} {:>9} {:>6} {:>8} {:>10} {:>10} {:>10}", "energy", "n", "iter", "sec", "δ_bp", "δ_prox", "δ_prox∂");
+    println!(
+        "{:<8} {:>9} {:>6} {:>8} {:>10} {:>10} {:>10}",
+        "energy", "n", "iter", "sec", "δ_bp", "δ_prox", "δ_prox∂"
+    );
     println!(
         "{:<8} {:>9} {:>6} {:>8.3} {:>10.2e} {:>10.2e} {:>10.2e}",
         format!("{:?}", s.energy).to_lowercase(),
@@ -209,7 +254,11 @@ fn print_table(r: &CpResult, output: &std::path::Path) {
         "time: evaluate {:.3}s  assemble {:.3}s  symbolic {:.3}s  numeric {:.3}s  solve {:.3}s  measure {:.3}s  ({} factorizations)",
         t.evaluate, t.assemble, t.symbolic, t.numeric, t.solve, s.measure_seconds, s.factorizations
     );
-    println!("{} CP mesh: {}", if s.converged { "exact" } else { "no exact" }, output.display());
+    println!(
+        "{} CP mesh: {}",
+        if s.converged { "exact" } else { "no exact" },
+        output.display()
+    );
     for n in &s.notes {
         println!("note: {n}");
     }

@@ -5,7 +5,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn cpmesh(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_cpmesh")).args(args).current_dir(dir).output().expect("cpmesh runs")
+    Command::new(env!("CARGO_BIN_EXE_cpmesh"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("cpmesh runs")
 }
 
 /// Run `cpmesh optimize IN -o out.obj` on `contents`; assert failure, no output file, and
@@ -15,11 +19,18 @@ fn assert_rejected(name: &str, contents: &str, fragments: &[&str]) {
     std::fs::write(dir.path().join(name), contents).unwrap();
     let out = cpmesh(&["optimize", name, "-o", "out.obj", "--quiet"], dir.path());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "{name}: expected failure, stderr: {stderr}");
+    assert!(
+        !out.status.success(),
+        "{name}: expected failure, stderr: {stderr}"
+    );
     for f in fragments {
         assert!(stderr.contains(f), "{name}: stderr lacks {f:?}:\n{stderr}");
     }
-    let left: Vec<PathBuf> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().path()).filter(|p| !p.ends_with(name)).collect();
+    let left: Vec<PathBuf> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| !p.ends_with(name))
+        .collect();
     assert!(left.is_empty(), "{name}: files left behind: {left:?}");
 }
 
@@ -27,64 +38,121 @@ const SQUARE_VERTS: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n";
 
 #[test]
 fn index_out_of_range() {
-    assert_rejected("bad.obj", &format!("{SQUARE_VERTS}f 1 2 3\nf 1 3 9\n"), &["bad.obj:6", "refers to vertex 8", "4 vertices"]);
+    assert_rejected(
+        "bad.obj",
+        &format!("{SQUARE_VERTS}f 1 2 3\nf 1 3 9\n"),
+        &["bad.obj:6", "refers to vertex 8", "4 vertices"],
+    );
 }
 
 #[test]
 fn non_finite_coordinate() {
-    assert_rejected("nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", &["nan.obj:2", "vertex 1", "non-finite", "expected finite"]);
+    assert_rejected(
+        "nan.obj",
+        "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n",
+        &["nan.obj:2", "vertex 1", "non-finite", "expected finite"],
+    );
 }
 
 #[test]
 fn degenerate_face() {
-    assert_rejected("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n", &["flat.obj:5", "face 0 is degenerate"]);
+    assert_rejected(
+        "flat.obj",
+        "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n",
+        &["flat.obj:5", "face 0 is degenerate"],
+    );
 }
 
 #[test]
 fn non_manifold_edge() {
     let s = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n";
-    assert_rejected("fin.obj", s, &["fin.obj", "non-manifold edge (0, 1)", "expected at most 2"]);
+    assert_rejected(
+        "fin.obj",
+        s,
+        &["fin.obj", "non-manifold edge (0, 1)", "expected at most 2"],
+    );
 }
 
 #[test]
 fn non_manifold_vertex() {
     // Two triangles touching at vertex 0 only: two fans.
     let s = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv -1 0 0\nv -1 -1 0\nf 1 2 3\nf 1 4 5\n";
-    assert_rejected("bowtie.obj", s, &["bowtie.obj", "non-manifold vertex 0", "expected one"]);
+    assert_rejected(
+        "bowtie.obj",
+        s,
+        &["bowtie.obj", "non-manifold vertex 0", "expected one"],
+    );
 }
 
 #[test]
 fn inconsistent_orientation() {
-    assert_rejected("flip.obj", &format!("{SQUARE_VERTS}f 1 2 3\nf 1 4 3\n"), &["flip.obj", "inconsistent orientation", "faces 0 and 1"]);
+    assert_rejected(
+        "flip.obj",
+        &format!("{SQUARE_VERTS}f 1 2 3\nf 1 4 3\n"),
+        &["flip.obj", "inconsistent orientation", "faces 0 and 1"],
+    );
 }
 
 #[test]
 fn parse_error() {
-    assert_rejected("junk.obj", "v 0 0 0\nv 1 zero 0\n", &["junk.obj:2", "expected"]);
+    assert_rejected(
+        "junk.obj",
+        "v 0 0 0\nv 1 zero 0\n",
+        &["junk.obj:2", "expected"],
+    );
 }
 
 #[test]
 fn non_triangle_face() {
-    assert_rejected("quad.obj", &format!("{SQUARE_VERTS}f 1 2 3 4\n"), &["quad.obj", "face 0 has 4 vertices", "triangle"]);
+    assert_rejected(
+        "quad.obj",
+        &format!("{SQUARE_VERTS}f 1 2 3 4\n"),
+        &["quad.obj", "face 0 has 4 vertices", "triangle"],
+    );
 }
 
 #[test]
 fn bad_options_are_rejected_before_anything_is_written() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("ok.obj"), format!("{SQUARE_VERTS}f 1 2 3\nf 1 3 4\n")).unwrap();
+    std::fs::write(
+        dir.path().join("ok.obj"),
+        format!("{SQUARE_VERTS}f 1 2 3\nf 1 3 4\n"),
+    )
+    .unwrap();
     for (args, fragment) in [
-        (vec!["optimize", "ok.obj", "-o", "out.obj", "--weights", "1,x,1"], "\"x\" is not a number"),
-        (vec!["optimize", "ok.obj", "-o", "out.obj", "--weights", "1,1"], "three numbers"),
-        (vec!["optimize", "ok.obj", "-o", "out.obj", "--weights", "1,-1,1"], "λ2"),
-        (vec!["optimize", "ok.obj", "-o", "out.obj", "--energy", "xx"], "invalid value 'xx'"),
+        (
+            vec!["optimize", "ok.obj", "-o", "out.obj", "--weights", "1,x,1"],
+            "\"x\" is not a number",
+        ),
+        (
+            vec!["optimize", "ok.obj", "-o", "out.obj", "--weights", "1,1"],
+            "three numbers",
+        ),
+        (
+            vec!["optimize", "ok.obj", "-o", "out.obj", "--weights", "1,-1,1"],
+            "λ2",
+        ),
+        (
+            vec!["optimize", "ok.obj", "-o", "out.obj", "--energy", "xx"],
+            "invalid value 'xx'",
+        ),
         (vec!["optimize", "ok.obj"], "-o OUTPUT.obj is required"),
-        (vec!["optimize", "ok.obj", "-o", "out.stl"], "must be an .obj file"),
-        (vec!["optimize", "missing.obj", "-o", "out.obj"], "missing.obj"),
+        (
+            vec!["optimize", "ok.obj", "-o", "out.stl"],
+            "must be an .obj file",
+        ),
+        (
+            vec!["optimize", "missing.obj", "-o", "out.obj"],
+            "missing.obj",
+        ),
     ] {
         let out = cpmesh(&args, dir.path());
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{args:?} should fail");
-        assert!(stderr.contains(fragment), "{args:?}: stderr lacks {fragment:?}: {stderr}");
+        assert!(
+            stderr.contains(fragment),
+            "{args:?}: stderr lacks {fragment:?}: {stderr}"
+        );
         assert!(!dir.path().join("out.obj").exists() && !dir.path().join("out.stl").exists());
     }
 }
@@ -105,17 +173,34 @@ fn unreferenced_vertices_are_dropped_with_a_warning_and_order_is_kept() {
         s += &format!("f 1 {} {}\n", 2 + k, 2 + (k + 1) % 6);
     }
     std::fs::write(dir.path().join("fan.obj"), &s).unwrap();
-    let out = cpmesh(&["optimize", "fan.obj", "-o", "out.obj", "--json"], dir.path());
+    let out = cpmesh(
+        &["optimize", "fan.obj", "-o", "out.obj", "--json"],
+        dir.path(),
+    );
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
-    assert!(stderr.contains("warning") && stderr.contains("unreferenced"), "{stderr}");
+    assert!(
+        stderr.contains("warning") && stderr.contains("unreferenced"),
+        "{stderr}"
+    );
     let written = std::fs::read_to_string(dir.path().join("out.obj")).unwrap();
     let faces: Vec<&str> = written.lines().filter(|l| l.starts_with("f ")).collect();
-    let expected: Vec<String> = (0..6).map(|k| format!("f 1 {} {}", 2 + k, 2 + (k + 1) % 6)).collect();
+    let expected: Vec<String> = (0..6)
+        .map(|k| format!("f 1 {} {}", 2 + k, 2 + (k + 1) % 6))
+        .collect();
     assert_eq!(faces, expected);
     assert_eq!(written.lines().filter(|l| l.starts_with("v ")).count(), 7);
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    for key in ["n_variables", "iterations", "converged", "seconds", "delta_bp", "delta_prox", "delta_prox_boundary", "time_split"] {
+    for key in [
+        "n_variables",
+        "iterations",
+        "converged",
+        "seconds",
+        "delta_bp",
+        "delta_prox",
+        "delta_prox_boundary",
+        "time_split",
+    ] {
         assert!(j.get(key).is_some(), "json lacks {key}");
     }
 }
@@ -125,7 +210,11 @@ fn unreferenced_vertices_are_dropped_with_a_warning_and_order_is_kept() {
 fn demo_converges_and_reports_json() {
     let dir = tempfile::tempdir().unwrap();
     let out = cpmesh(&["optimize", "--json"], dir.path());
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(j["converged"], true, "{j}");
     assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12);

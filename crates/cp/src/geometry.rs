@@ -16,7 +16,11 @@ pub struct Incircle {
 /// Tangent lengths r_i^f = (l_ij + l_ik − l_jk)/2 of the three corners of a triangle.
 pub fn tangent_lengths(a: DVec3, b: DVec3, c: DVec3) -> [f64; 3] {
     let (lab, lbc, lca) = ((b - a).length(), (c - b).length(), (a - c).length());
-    [0.5 * (lab + lca - lbc), 0.5 * (lab + lbc - lca), 0.5 * (lbc + lca - lab)]
+    [
+        0.5 * (lab + lca - lbc),
+        0.5 * (lab + lbc - lca),
+        0.5 * (lbc + lca - lab),
+    ]
 }
 
 /// The incircle of triangle (a, b, c).
@@ -62,10 +66,22 @@ impl CpGeometry {
                 count[t[k] as usize] += 1;
             }
             incircles.push(incircle(a, b, c));
-            contact_points.push([contact_point(a, b, r[0]), contact_point(b, c, r[1]), contact_point(c, a, r[2])]);
+            contact_points.push([
+                contact_point(a, b, r[0]),
+                contact_point(b, c, r[1]),
+                contact_point(c, a, r[2]),
+            ]);
         }
-        let vertex_radii = sum.iter().zip(&count).map(|(s, &c)| if c > 0 { s / c as f64 } else { 0.0 }).collect();
-        Self { vertex_radii, incircles, contact_points }
+        let vertex_radii = sum
+            .iter()
+            .zip(&count)
+            .map(|(s, &c)| if c > 0 { s / c as f64 } else { 0.0 })
+            .collect();
+        Self {
+            vertex_radii,
+            incircles,
+            contact_points,
+        }
     }
 }
 
@@ -101,7 +117,10 @@ pub fn quality(
     boundary_distances: &[f64],
 ) -> CpQuality {
     let r = &geometry.vertex_radii;
-    let mut q = CpQuality { min_angle_deg: 180.0, ..Default::default() };
+    let mut q = CpQuality {
+        min_angle_deg: 180.0,
+        ..Default::default()
+    };
     for e in topology.edges() {
         let [i, j] = e.v.map(|v| v as usize);
         let l = (positions[i] - positions[j]).length();
@@ -119,7 +138,11 @@ pub fn quality(
             let lhs = (c.centre - positions[v]).length_squared();
             let rhs = r[v] * r[v] + c.radius * c.radius;
             q.sphere_orthogonality = q.sphere_orthogonality.max((lhs - rhs).abs() / rhs);
-            let (a, b, cc) = (positions[v], positions[t[(k + 1) % 3] as usize], positions[t[(k + 2) % 3] as usize]);
+            let (a, b, cc) = (
+                positions[v],
+                positions[t[(k + 1) % 3] as usize],
+                positions[t[(k + 2) % 3] as usize],
+            );
             let ang = (b - a).angle_between(cc - a).to_degrees();
             q.min_angle_deg = q.min_angle_deg.min(ang);
         }
@@ -147,7 +170,11 @@ mod tests {
 
     #[test]
     fn equilateral_incircle() {
-        let (a, b, c) = (DVec3::ZERO, DVec3::X, DVec3::new(0.5, 3f64.sqrt() / 2.0, 0.0));
+        let (a, b, c) = (
+            DVec3::ZERO,
+            DVec3::X,
+            DVec3::new(0.5, 3f64.sqrt() / 2.0, 0.0),
+        );
         let ic = incircle(a, b, c);
         // ρ = side/(2√3) for an equilateral triangle.
         assert!((ic.radius - 1.0 / (2.0 * 3f64.sqrt())).abs() < 1e-15);

@@ -38,7 +38,11 @@ pub enum CpError {
     #[error("solver input: {0}")]
     Lsq(#[from] cpmesh_lsq::LsqError),
     #[error("option {what}: vertex {vertex} does not exist (the mesh has {n} vertices)")]
-    BadVertex { what: &'static str, vertex: u32, n: usize },
+    BadVertex {
+        what: &'static str,
+        vertex: u32,
+        n: usize,
+    },
     #[error("{0}")]
     Option(String),
     #[error("the mesh has no faces")]
@@ -58,12 +62,26 @@ pub fn optimize(
         return Err(CpError::Empty);
     }
     let topology = Topology::new(positions.len(), triangles)?;
-    for (name, w) in [("weight_cp", options.weight_cp), ("weight_prox", options.weight_prox), ("weight_boundary", options.weight_boundary)] {
+    for (name, w) in [
+        ("weight_cp", options.weight_cp),
+        ("weight_prox", options.weight_prox),
+        ("weight_boundary", options.weight_boundary),
+    ] {
         if !(w.is_finite() && w >= 0.0) {
-            return Err(CpError::Option(format!("{name} must be a finite number ≥ 0, got {w}")));
+            return Err(CpError::Option(format!(
+                "{name} must be a finite number ≥ 0, got {w}"
+            )));
         }
     }
-    solver::Solver { positions, triangles: Arc::new(triangles.to_vec()), topology: &topology, surface, options, progress }.run()
+    solver::Solver {
+        positions,
+        triangles: Arc::new(triangles.to_vec()),
+        topology: &topology,
+        surface,
+        options,
+        progress,
+    }
+    .run()
 }
 
 /// A CP mesh as handed between pipeline stages: the mesh, its sphere radii and CP

@@ -121,7 +121,12 @@ pub struct ProximityTerm {
 impl ProximityTerm {
     pub fn new(vertices: Vec<u32>, stride: usize, surface: Arc<dyn ReferenceSurface>) -> Self {
         let planes = vec![(DVec3::ZERO, DVec3::Z); vertices.len()];
-        Self { vertices, stride, surface, planes }
+        Self {
+            vertices,
+            stride,
+            surface,
+            planes,
+        }
     }
 }
 
@@ -174,7 +179,12 @@ pub struct BoundaryTerm {
 impl BoundaryTerm {
     pub fn new(vertices: Vec<u32>, stride: usize, surface: Arc<dyn ReferenceSurface>) -> Self {
         let lines = vec![(DVec3::ZERO, DVec3::X, DVec3::Y); vertices.len()];
-        Self { vertices, stride, surface, lines }
+        Self {
+            vertices,
+            stride,
+            surface,
+            lines,
+        }
     }
 }
 
@@ -254,7 +264,8 @@ impl ResidualFamily for DisplacementSmoothness {
     }
     fn evaluate(&self, b: usize, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
         let [i, j] = self.edges[b].map(|v| v as usize);
-        let d = (vertex(x, self.stride, i) - self.anchors[i]) - (vertex(x, self.stride, j) - self.anchors[j]);
+        let d = (vertex(x, self.stride, i) - self.anchors[i])
+            - (vertex(x, self.stride, j) - self.anchors[j]);
         r.copy_from_slice(&d.to_array());
         if let Some(jac) = jac {
             jac.fill(0.0);
@@ -284,20 +295,29 @@ mod tests {
 
     #[test]
     fn cp_edge_jacobian() {
-        let mut t = CpEdgeTerm { quads: vec![[0, 1, 2, 3], [1, 4, 3, 0]] };
+        let mut t = CpEdgeTerm {
+            quads: vec![[0, 1, 2, 3], [1, 4, 3, 0]],
+        };
         assert!(check_jacobian(&mut t, &random_x(15, 1), 1e-6) < FD_BOUND);
     }
 
     #[test]
     fn bp_edge_jacobian() {
-        let mut t = BpEdgeTerm { edges: vec![[0, 1], [1, 2], [2, 0]] };
+        let mut t = BpEdgeTerm {
+            edges: vec![[0, 1], [1, 2], [2, 0]],
+        };
         assert!(check_jacobian(&mut t, &random_x(12, 2), 1e-6) < FD_BOUND);
     }
 
     #[test]
     fn proximity_and_boundary_jacobians() {
-        let s: Arc<dyn ReferenceSurface> =
-            Arc::new(HeightField::new(Height::Bump { amplitude: 2.0, width: 3.0 }, Domain::Disk { radius: 2.0 }));
+        let s: Arc<dyn ReferenceSurface> = Arc::new(HeightField::new(
+            Height::Bump {
+                amplitude: 2.0,
+                width: 3.0,
+            },
+            Domain::Disk { radius: 2.0 },
+        ));
         let x = random_x(12, 3);
         let mut p = ProximityTerm::new(vec![0, 1, 2, 3], 3, s.clone());
         p.prepare(&x);
@@ -305,7 +325,11 @@ mod tests {
         let mut b = BoundaryTerm::new(vec![1, 3], 3, s);
         b.prepare(&x);
         assert!(check_jacobian(&mut b, &x, 1e-6) < FD_BOUND);
-        let mut f = DisplacementSmoothness { edges: vec![[0, 1], [2, 3]], stride: 3, anchors: vec![DVec3::ONE; 4] };
+        let mut f = DisplacementSmoothness {
+            edges: vec![[0, 1], [2, 3]],
+            stride: 3,
+            anchors: vec![DVec3::ONE; 4],
+        };
         assert!(check_jacobian(&mut f, &x, 1e-6) < FD_BOUND);
     }
 }

@@ -2,13 +2,18 @@
 //! λ3 f_prox∂, with a fading fairness term for far-off starts and a continuation on λ3
 //! when the boundary is the obstruction.
 
-use crate::geometry::{quality, CpGeometry, CpQuality};
-use crate::options::{CornerMode, CpOptions, Energy};
-use crate::residuals::{vertex, BoundaryTerm, BpEdgeTerm, CpEdgeTerm, DisplacementSmoothness, ProximityTerm};
 use crate::CpError;
-use cpmesh_lsq::{IterationRecord, PhaseTimes, Problem, ResidualFamily, SolveSummary, SolverOptions, StepCheck, StopReason};
+use crate::geometry::{CpGeometry, CpQuality, quality};
+use crate::options::{CornerMode, CpOptions, Energy};
+use crate::residuals::{
+    BoundaryTerm, BpEdgeTerm, CpEdgeTerm, DisplacementSmoothness, ProximityTerm, vertex,
+};
+use cpmesh_lsq::{
+    IterationRecord, PhaseTimes, Problem, ResidualFamily, SolveSummary, SolverOptions, StepCheck,
+    StopReason,
+};
 use cpmesh_mesh::Topology;
-use cpmesh_surface::{distance_to_line, ReferenceSurface};
+use cpmesh_surface::{ReferenceSurface, distance_to_line};
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -95,16 +100,18 @@ impl StepCheck for StepGuard {
     fn admissible(&self, x_old: &[f64], x_new: &[f64]) -> bool {
         let s = self.stride;
         // The engine already shortened the step to the trust region; allow rounding.
-        let moves_ok = self
-            .max_move_sq
-            .par_iter()
-            .enumerate()
-            .all(|(i, &m)| (vertex(x_new, s, i) - vertex(x_old, s, i)).length_squared() <= m * (1.0 + 1e-9));
+        let moves_ok = self.max_move_sq.par_iter().enumerate().all(|(i, &m)| {
+            (vertex(x_new, s, i) - vertex(x_old, s, i)).length_squared() <= m * (1.0 + 1e-9)
+        });
         moves_ok
-            && self.triangles.par_iter().zip(self.input_normals.par_iter()).all(|(t, n0)| {
-                let [a, b, c] = t.map(|v| vertex(x_new, s, v as usize));
-                (b - a).cross(c - a).dot(*n0) > 0.0
-            })
+            && self
+                .triangles
+                .par_iter()
+                .zip(self.input_normals.par_iter())
+                .all(|(t, n0)| {
+                    let [a, b, c] = t.map(|v| vertex(x_new, s, v as usize));
+                    (b - a).cross(c - a).dot(*n0) > 0.0
+                })
     }
 }
 
@@ -131,8 +138,11 @@ impl Solver<'_> {
         let n = self.positions.len();
         let stride = self.stride();
         let topo = self.topology;
-        let boundary_vertices: Vec<u32> = (0..n as u32).filter(|&v| topo.is_boundary_vertex(v as usize)).collect();
-        let has_boundary = !boundary_vertices.is_empty() && self.surface.project_boundary(self.positions[0]).is_some();
+        let boundary_vertices: Vec<u32> = (0..n as u32)
+            .filter(|&v| topo.is_boundary_vertex(v as usize))
+            .collect();
+        let has_boundary = !boundary_vertices.is_empty()
+            && self.surface.project_boundary(self.positions[0]).is_some();
 
         // Variables and the fixed mask.
         let mut x = vec![0.0; stride * n];
@@ -146,19 +156,31 @@ impl Solver<'_> {
         }
         for &v in &o.fixed_vertices {
             if v as usize >= n {
-                return Err(CpError::BadVertex { what: "fixed_vertices", vertex: v, n });
+                return Err(CpError::BadVertex {
+                    what: "fixed_vertices",
+                    vertex: v,
+                    n,
+                });
             }
             fixed[stride * v as usize..stride * v as usize + 3].fill(true);
         }
         if !o.prescribed_radii.is_empty() && o.energy != Energy::Bp {
-            return Err(CpError::Option("prescribed_radii needs energy = \"bp\" (radii are unknowns only in f_bp)".into()));
+            return Err(CpError::Option(
+                "prescribed_radii needs energy = \"bp\" (radii are unknowns only in f_bp)".into(),
+            ));
         }
         for &(v, r) in &o.prescribed_radii {
             if v as usize >= n {
-                return Err(CpError::BadVertex { what: "prescribed_radii", vertex: v, n });
+                return Err(CpError::BadVertex {
+                    what: "prescribed_radii",
+                    vertex: v,
+                    n,
+                });
             }
             if !(r.is_finite() && r > 0.0) {
-                return Err(CpError::Option(format!("prescribed radius {r} of vertex {v} must be a positive number")));
+                return Err(CpError::Option(format!(
+                    "prescribed radius {r} of vertex {v} must be a positive number"
+                )));
             }
             x[4 * v as usize + 3] = r;
             fixed[4 * v as usize + 3] = true;
@@ -166,13 +188,16 @@ impl Solver<'_> {
         let mut notes = Vec::new();
         let mut pinned_corners = 0;
         if has_boundary && o.corners == CornerMode::Pinned {
-            let corners = self.surface.boundary_corners(o.corner_angle_deg.to_radians());
+            let corners = self
+                .surface
+                .boundary_corners(o.corner_angle_deg.to_radians());
             let mut used = std::collections::BTreeSet::new();
             for c in corners {
-                let Some(&v) = boundary_vertices
-                    .iter()
-                    .min_by(|&&a, &&b| (self.positions[a as usize] - c).length_squared().total_cmp(&(self.positions[b as usize] - c).length_squared()))
-                else {
+                let Some(&v) = boundary_vertices.iter().min_by(|&&a, &&b| {
+                    (self.positions[a as usize] - c)
+                        .length_squared()
+                        .total_cmp(&(self.positions[b as usize] - c).length_squared())
+                }) else {
                     continue;
                 };
                 if !used.insert(v) {
@@ -188,7 +213,8 @@ impl Solver<'_> {
         let genus = topo.genus();
         let loops = topo.boundary_loops().len();
         let chi = topo.euler_characteristic();
-        let disk_or_sphere = topo.components().len() == 1 && ((loops == 1 && chi == 1) || (loops == 0 && chi == 2));
+        let disk_or_sphere =
+            topo.components().len() == 1 && ((loops == 1 && chi == 1) || (loops == 0 && chi == 2));
         if !disk_or_sphere {
             notes.push(format!(
                 "the mesh is not a topological disk or sphere (χ = {chi}, genus {}, {loops} boundary loops): an exact CP mesh may not exist for this connectivity (paper §2.2); consider lowering weight_boundary for cylinders",
@@ -239,19 +265,56 @@ impl Solver<'_> {
                 .collect(),
         );
         let mut remaining = o.max_iterations;
-        let run_round = |label: String, x: &mut Vec<f64>, wb: f64, fairness: f64, max_iter: usize, summary: &mut CpSummary| -> Result<(), CpError> {
+        let run_round = |label: String,
+                         x: &mut Vec<f64>,
+                         wb: f64,
+                         fairness: f64,
+                         max_iter: usize,
+                         summary: &mut CpSummary|
+         -> Result<(), CpError> {
             let positions: Vec<DVec3> = (0..n).map(|i| vertex(x, stride, i)).collect();
             let mut families: Vec<(Box<dyn ResidualFamily>, f64)> = Vec::new();
             match o.energy {
-                Energy::Cp => families.push((Box::new(CpEdgeTerm { quads: interior.clone() }), o.weight_cp)),
-                Energy::Bp => families.push((Box::new(BpEdgeTerm { edges: all_edges.clone() }), o.weight_cp)),
+                Energy::Cp => families.push((
+                    Box::new(CpEdgeTerm {
+                        quads: interior.clone(),
+                    }),
+                    o.weight_cp,
+                )),
+                Energy::Bp => families.push((
+                    Box::new(BpEdgeTerm {
+                        edges: all_edges.clone(),
+                    }),
+                    o.weight_cp,
+                )),
             }
-            families.push((Box::new(ProximityTerm::new((0..n as u32).collect(), stride, self.surface.clone())), o.weight_prox));
+            families.push((
+                Box::new(ProximityTerm::new(
+                    (0..n as u32).collect(),
+                    stride,
+                    self.surface.clone(),
+                )),
+                o.weight_prox,
+            ));
             if has_boundary && wb > 0.0 {
-                families.push((Box::new(BoundaryTerm::new(boundary_vertices.clone(), stride, self.surface.clone())), wb));
+                families.push((
+                    Box::new(BoundaryTerm::new(
+                        boundary_vertices.clone(),
+                        stride,
+                        self.surface.clone(),
+                    )),
+                    wb,
+                ));
             }
             if fairness > 0.0 {
-                families.push((Box::new(DisplacementSmoothness { edges: all_edges.clone(), stride, anchors: positions.clone() }), fairness));
+                families.push((
+                    Box::new(DisplacementSmoothness {
+                        edges: all_edges.clone(),
+                        stride,
+                        anchors: positions.clone(),
+                    }),
+                    fairness,
+                ));
             }
             let mut shortest = vec![f64::INFINITY; n];
             for &[a, b] in &all_edges {
@@ -263,9 +326,17 @@ impl Solver<'_> {
                 triangles: self.triangles.clone(),
                 input_normals: input_normals.clone(),
                 stride,
-                max_move_sq: shortest.iter().map(|l| (o.max_step_fraction * l).powi(2)).collect(),
+                max_move_sq: shortest
+                    .iter()
+                    .map(|l| (o.max_step_fraction * l).powi(2))
+                    .collect(),
             };
-            let mut problem = Problem { n_variables: x.len(), families, fixed: fixed.clone(), step_check: Some(Box::new(guard)) };
+            let mut problem = Problem {
+                n_variables: x.len(),
+                families,
+                fixed: fixed.clone(),
+                step_check: Some(Box::new(guard)),
+            };
             let diameter = bbox_diameter(&positions);
             let solver_options = SolverOptions {
                 max_iterations: max_iter,
@@ -279,7 +350,14 @@ impl Solver<'_> {
             };
             let s: SolveSummary = cpmesh_lsq::solve(&mut problem, x, &solver_options)?;
             let delta_bp = self.delta_bp(x, &mut summary.measure_seconds);
-            summary.rounds.push(RoundSummary { label, weight_boundary: wb, fairness_weight: fairness, iterations: s.iterations, stop_reason: s.stop_reason, delta_bp });
+            summary.rounds.push(RoundSummary {
+                label,
+                weight_boundary: wb,
+                fairness_weight: fairness,
+                iterations: s.iterations,
+                stop_reason: s.stop_reason,
+                delta_bp,
+            });
             summary.iterations += s.iterations;
             add_times(&mut summary.times, &s.times);
             summary.factorizations += s.factorizations;
@@ -291,10 +369,22 @@ impl Solver<'_> {
 
         // 1. The functional as given, with the step guard as trust region.
         let x_start = x.clone();
-        let stalled = |summary: &CpSummary| summary.rounds.last().is_some_and(|r| r.delta_bp > o.cp_tolerance);
+        let stalled = |summary: &CpSummary| {
+            summary
+                .rounds
+                .last()
+                .is_some_and(|r| r.delta_bp > o.cp_tolerance)
+        };
         // A third of the budget: a stalled direct solve must leave room for the continuations.
         let main_budget = remaining.min((o.max_iterations / 3).max(10));
-        run_round("main".into(), &mut x, o.weight_boundary, 0.0, main_budget, &mut summary)?;
+        run_round(
+            "main".into(),
+            &mut x,
+            o.weight_boundary,
+            0.0,
+            main_budget,
+            &mut summary,
+        )?;
         remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
         // 2. The boundary as the obstruction (a disk with corners has a conformal modulus):
         //    relax λ3 step by step down to 0, each round starting where the last ended,
@@ -312,8 +402,16 @@ impl Solver<'_> {
                 }
                 relaxed_to = o.weight_boundary * factor;
                 let budget = remaining.min((o.max_iterations / 6).max(8));
-                run_round(format!("boundary weight {relaxed_to:e}"), &mut x, relaxed_to, 0.0, budget, &mut summary)?;
-                remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
+                run_round(
+                    format!("boundary weight {relaxed_to:e}"),
+                    &mut x,
+                    relaxed_to,
+                    0.0,
+                    budget,
+                    &mut summary,
+                )?;
+                remaining =
+                    remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
             }
         }
         // 3. Still stalled: a far-off start. Restart from the input with a fading fairness
@@ -328,16 +426,32 @@ impl Solver<'_> {
                 if it == 0 {
                     break;
                 }
-                run_round(format!("fairness {k}"), &mut y, relaxed_to, w, it, &mut summary)?;
-                remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
+                run_round(
+                    format!("fairness {k}"),
+                    &mut y,
+                    relaxed_to,
+                    w,
+                    it,
+                    &mut summary,
+                )?;
+                remaining =
+                    remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
                 w *= 0.1;
                 if summary.rounds.last().is_some_and(|r| r.delta_bp < 1e-3) {
                     break;
                 }
             }
             if remaining > 0 {
-                run_round("main after fairness".into(), &mut y, relaxed_to, 0.0, remaining, &mut summary)?;
-                remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
+                run_round(
+                    "main after fairness".into(),
+                    &mut y,
+                    relaxed_to,
+                    0.0,
+                    remaining,
+                    &mut summary,
+                )?;
+                remaining =
+                    remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
             }
             if summary.rounds.last().map_or(f64::INFINITY, |r| r.delta_bp) <= best_so_far {
                 x = y;
@@ -363,10 +477,19 @@ impl Solver<'_> {
             .par_iter()
             .map(|&v| {
                 let p = positions[v as usize];
-                self.surface.project_boundary(p).map_or(0.0, |b| distance_to_line(p, b.point, b.tangent))
+                self.surface
+                    .project_boundary(p)
+                    .map_or(0.0, |b| distance_to_line(p, b.point, b.tangent))
             })
             .collect();
-        summary.quality = quality(&positions, &self.triangles, topo, &geometry, &surface_d, &boundary_d);
+        summary.quality = quality(
+            &positions,
+            &self.triangles,
+            topo,
+            &geometry,
+            &surface_d,
+            &boundary_d,
+        );
         summary.measure_seconds += t.elapsed().as_secs_f64();
         summary.converged = summary.quality.delta_bp <= o.cp_tolerance;
         let diameter = bbox_diameter(&positions);
@@ -400,13 +523,20 @@ impl Solver<'_> {
             Energy::Cp => geometry.vertex_radii.clone(),
         };
         summary.seconds = start.elapsed().as_secs_f64();
-        Ok(CpResult { positions, radii, geometry, summary })
+        Ok(CpResult {
+            positions,
+            radii,
+            geometry,
+            summary,
+        })
     }
 
     fn delta_bp(&self, x: &[f64], seconds: &mut f64) -> f64 {
         let t = Instant::now();
         let stride = self.stride();
-        let positions: Vec<DVec3> = (0..self.positions.len()).map(|i| vertex(x, stride, i)).collect();
+        let positions: Vec<DVec3> = (0..self.positions.len())
+            .map(|i| vertex(x, stride, i))
+            .collect();
         let g = CpGeometry::new(&positions, &self.triangles);
         let d = self
             .topology
@@ -414,7 +544,9 @@ impl Solver<'_> {
             .par_iter()
             .map(|e| {
                 let [i, j] = e.v.map(|v| v as usize);
-                (1.0 - (g.vertex_radii[i] + g.vertex_radii[j]) / (positions[i] - positions[j]).length()).abs()
+                (1.0 - (g.vertex_radii[i] + g.vertex_radii[j])
+                    / (positions[i] - positions[j]).length())
+                .abs()
             })
             .reduce(|| 0.0, f64::max);
         *seconds += t.elapsed().as_secs_f64();
@@ -432,6 +564,9 @@ fn add_times(total: &mut PhaseTimes, t: &PhaseTimes) {
 }
 
 pub(crate) fn bbox_diameter(p: &[DVec3]) -> f64 {
-    let (lo, hi) = p.iter().fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(lo, hi), &q| (lo.min(q), hi.max(q)));
+    let (lo, hi) = p.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &q| (lo.min(q), hi.max(q)),
+    );
     (hi - lo).length()
 }

@@ -2,8 +2,8 @@
 //! slivers, other topologies. The solver must keep its steps safe, converge where an
 //! exact CP mesh exists, and otherwise say which term is left and why.
 
-use cpmesh_cp::{optimize, CornerMode, CpOptions, CpResult, Energy};
-use cpmesh_mesh::generate::{grid, torus_grid, GridPattern};
+use cpmesh_cp::{CornerMode, CpOptions, CpResult, Energy, optimize};
+use cpmesh_mesh::generate::{GridPattern, grid, torus_grid};
 use cpmesh_surface::analytic::{Domain, Height, HeightField};
 use cpmesh_surface::{MeshSurface, ReferenceSurface};
 use glam::DVec3;
@@ -51,14 +51,19 @@ fn report(name: &str, r: &CpResult) {
         s.quality.delta_prox,
         s.quality.delta_prox_boundary,
         s.iterations,
-        s.rounds.iter().map(|r| (r.label.as_str(), r.iterations, r.delta_bp)).collect::<Vec<_>>(),
+        s.rounds
+            .iter()
+            .map(|r| (r.label.as_str(), r.iterations, r.delta_bp))
+            .collect::<Vec<_>>(),
         s.notes
     );
 }
 
 fn no_flips(before: &[DVec3], after: &[DVec3], tris: &[[u32; 3]]) -> bool {
     tris.iter().all(|t| {
-        let n = |p: &[DVec3]| (p[t[1] as usize] - p[t[0] as usize]).cross(p[t[2] as usize] - p[t[0] as usize]);
+        let n = |p: &[DVec3]| {
+            (p[t[1] as usize] - p[t[0] as usize]).cross(p[t[2] as usize] - p[t[0] as usize])
+        };
         n(before).dot(n(after)) > 0.0
     })
 }
@@ -73,7 +78,11 @@ fn anisotropic_arch_is_safe_and_explained() {
     let (p, t) = arch(16, 10);
     let surface: Arc<dyn ReferenceSurface> = Arc::new(MeshSurface::new(&p, &t).unwrap());
     for corners in [CornerMode::Pinned, CornerMode::Slide] {
-        let o = CpOptions { energy: Energy::Bp, corners, ..CpOptions::default() };
+        let o = CpOptions {
+            energy: Energy::Bp,
+            corners,
+            ..CpOptions::default()
+        };
         let r = optimize(&p, &t, surface.clone(), &o, None).unwrap();
         report(&format!("arch {corners:?}"), &r);
         let s = &r.summary;
@@ -83,7 +92,13 @@ fn anisotropic_arch_is_safe_and_explained() {
         if s.converged {
             assert!(s.quality.delta_bp <= 1e-12 && s.quality.delta_prox <= 1e-9);
         } else {
-            assert!(s.notes.iter().any(|n| n.contains("no exact CP mesh reached") && n.contains("likely cause")), "{:?}", s.notes);
+            assert!(
+                s.notes
+                    .iter()
+                    .any(|n| n.contains("no exact CP mesh reached") && n.contains("likely cause")),
+                "{:?}",
+                s.notes
+            );
         }
     }
 }
@@ -91,10 +106,22 @@ fn anisotropic_arch_is_safe_and_explained() {
 /// A rectangle with four corners on a saddle, corners free to slide: also exact.
 #[test]
 fn rectangle_with_sliding_corners() {
-    let hf = HeightField::new(Height::Saddle { curvature: 0.02 }, Domain::Rectangle { half_x: 20.0, half_y: 12.0 });
+    let hf = HeightField::new(
+        Height::Saddle { curvature: 0.02 },
+        Domain::Rectangle {
+            half_x: 20.0,
+            half_y: 12.0,
+        },
+    );
     let (params, t) = grid(20, 12, GridPattern::Regular);
-    let p: Vec<DVec3> = params.iter().map(|u| hf.point(glam::DVec2::new(40.0 * u.x - 20.0, 24.0 * u.y - 12.0))).collect();
-    let o = CpOptions { corners: CornerMode::Slide, ..CpOptions::default() };
+    let p: Vec<DVec3> = params
+        .iter()
+        .map(|u| hf.point(glam::DVec2::new(40.0 * u.x - 20.0, 24.0 * u.y - 12.0)))
+        .collect();
+    let o = CpOptions {
+        corners: CornerMode::Slide,
+        ..CpOptions::default()
+    };
     let r = optimize(&p, &t, Arc::new(hf), &o, None).unwrap();
     report("rectangle slide", &r);
     assert_eq!(r.summary.pinned_corners, 0);
@@ -109,10 +136,24 @@ fn rectangle_with_sliding_corners() {
 fn torus_runs_and_explains() {
     let m = torus_grid(24, 12, 20.0, 7.0);
     let s = cpmesh_surface::MeshSurface::new(&m.positions, &m.triangles).unwrap();
-    let r = optimize(&m.positions, &m.triangles, Arc::new(s), &CpOptions { max_iterations: 30, ..CpOptions::default() }, None).unwrap();
+    let r = optimize(
+        &m.positions,
+        &m.triangles,
+        Arc::new(s),
+        &CpOptions {
+            max_iterations: 30,
+            ..CpOptions::default()
+        },
+        None,
+    )
+    .unwrap();
     report("torus", &r);
     assert_eq!(r.summary.genus, Some(1));
-    assert!(r.summary.notes.iter().any(|n| n.contains("may not exist")), "{:?}", r.summary.notes);
+    assert!(
+        r.summary.notes.iter().any(|n| n.contains("may not exist")),
+        "{:?}",
+        r.summary.notes
+    );
     assert!(r.summary.quality.delta_bp.is_finite());
 }
 
@@ -121,7 +162,10 @@ fn torus_runs_and_explains() {
 #[test]
 fn slivers_are_reported() {
     let (params, mut t) = grid(8, 8, GridPattern::Regular);
-    let mut p: Vec<DVec3> = params.iter().map(|u| DVec3::new(30.0 * u.x, 30.0 * u.y, 0.0)).collect();
+    let mut p: Vec<DVec3> = params
+        .iter()
+        .map(|u| DVec3::new(30.0 * u.x, 30.0 * u.y, 0.0))
+        .collect();
     // Squash one row of cells to make slivers.
     for (k, q) in p.iter_mut().enumerate() {
         if k / 9 >= 4 {
@@ -129,13 +173,36 @@ fn slivers_are_reported() {
         }
     }
     t.retain(|_| true);
-    let hf = HeightField::new(Height::Flat, Domain::Rectangle { half_x: 1e3, half_y: 1e3 });
+    let hf = HeightField::new(
+        Height::Flat,
+        Domain::Rectangle {
+            half_x: 1e3,
+            half_y: 1e3,
+        },
+    );
     let surface: Arc<dyn ReferenceSurface> = Arc::new(MeshSurface::new(&p, &t).unwrap());
     let _ = hf;
-    let r = optimize(&p, &t, surface, &CpOptions { max_iterations: 40, ..CpOptions::default() }, None).unwrap();
+    let r = optimize(
+        &p,
+        &t,
+        surface,
+        &CpOptions {
+            max_iterations: 40,
+            ..CpOptions::default()
+        },
+        None,
+    )
+    .unwrap();
     report("slivers", &r);
     assert!(no_flips(&p, &r.positions, &t));
     if !r.summary.converged {
-        assert!(r.summary.notes.iter().any(|n| n.contains("no exact CP mesh reached")), "{:?}", r.summary.notes);
+        assert!(
+            r.summary
+                .notes
+                .iter()
+                .any(|n| n.contains("no exact CP mesh reached")),
+            "{:?}",
+            r.summary.notes
+        );
     }
 }

@@ -1,16 +1,19 @@
 //! Convergence of the CP solver on perturbed disks approximating a smooth surface
 //! (bounding-box diameter ≈ 70, as in the paper's Fig. 7).
 
-use cpmesh_cp::{optimize, CpOptions, CpResult, Energy};
+use cpmesh_cp::{CpOptions, CpResult, Energy, optimize};
 use cpmesh_mesh::Topology;
-use cpmesh_surface::demo::{demo_surface, disk_patch, Connectivity};
+use cpmesh_surface::demo::{Connectivity, demo_surface, disk_patch};
 use glam::DVec3;
 use std::sync::Arc;
 
 fn solve(energy: Energy, connectivity: Connectivity, rings: usize, perturbation: f64) -> CpResult {
     let surface = demo_surface();
     let (positions, triangles) = disk_patch(&surface, rings, connectivity, perturbation, 3);
-    let options = CpOptions { energy, ..CpOptions::default() };
+    let options = CpOptions {
+        energy,
+        ..CpOptions::default()
+    };
     optimize(&positions, &triangles, Arc::new(surface), &options, None).expect("valid input")
 }
 
@@ -24,14 +27,33 @@ fn perturbed_disks_converge_fast() {
             let s = &r.summary;
             eprintln!(
                 "{energy:?} {connectivity:?}: n={} iter={} δ_bp={:.2e} δ_prox={:.2e} δ_prox∂={:.2e} start δ_bp={:.2e} rounds={:?}",
-                s.n_variables, s.iterations, s.quality.delta_bp, s.quality.delta_prox, s.quality.delta_prox_boundary, s.initial_delta_bp,
-                s.rounds.iter().map(|r| (r.label.clone(), r.iterations, r.delta_bp)).collect::<Vec<_>>()
+                s.n_variables,
+                s.iterations,
+                s.quality.delta_bp,
+                s.quality.delta_prox,
+                s.quality.delta_prox_boundary,
+                s.initial_delta_bp,
+                s.rounds
+                    .iter()
+                    .map(|r| (r.label.clone(), r.iterations, r.delta_bp))
+                    .collect::<Vec<_>>()
             );
-            assert!(s.initial_delta_bp > 1e-3, "the start must not already be CP");
+            assert!(
+                s.initial_delta_bp > 1e-3,
+                "the start must not already be CP"
+            );
             assert!(s.converged, "{:?}", s.notes);
             assert!(s.quality.delta_bp <= 1e-12, "δ_bp {}", s.quality.delta_bp);
-            assert!(s.quality.delta_prox <= 1e-10, "δ_prox {}", s.quality.delta_prox);
-            assert!(s.quality.delta_prox_boundary <= 1e-10, "δ_prox∂ {}", s.quality.delta_prox_boundary);
+            assert!(
+                s.quality.delta_prox <= 1e-10,
+                "δ_prox {}",
+                s.quality.delta_prox
+            );
+            assert!(
+                s.quality.delta_prox_boundary <= 1e-10,
+                "δ_prox∂ {}",
+                s.quality.delta_prox_boundary
+            );
             assert!(s.iterations <= 10, "{} iterations", s.iterations);
         }
     }
@@ -44,11 +66,27 @@ fn perturbed_disks_converge_fast() {
 fn converged_incircles_touch_and_spheres_are_orthogonal() {
     let r = solve(Energy::Bp, Connectivity::Irregular, 10, 0.05);
     let q = &r.summary.quality;
-    assert!(q.contact_mismatch <= 1e-12, "contact mismatch {}", q.contact_mismatch);
-    assert!(q.sphere_orthogonality <= 1e-12, "orthogonality {}", q.sphere_orthogonality);
+    assert!(
+        q.contact_mismatch <= 1e-12,
+        "contact mismatch {}",
+        q.contact_mismatch
+    );
+    assert!(
+        q.sphere_orthogonality <= 1e-12,
+        "orthogonality {}",
+        q.sphere_orthogonality
+    );
     // bp radius unknowns agree with the geometric tangent lengths.
-    let max_diff = r.radii.iter().zip(&r.geometry.vertex_radii).map(|(a, b)| (a - b).abs() / b).fold(0.0, f64::max);
-    assert!(max_diff <= 1e-11, "radius unknowns vs tangent lengths {max_diff}");
+    let max_diff = r
+        .radii
+        .iter()
+        .zip(&r.geometry.vertex_radii)
+        .map(|(a, b)| (a - b).abs() / b)
+        .fold(0.0, f64::max);
+    assert!(
+        max_diff <= 1e-11,
+        "radius unknowns vs tangent lengths {max_diff}"
+    );
 }
 
 fn delta_bp(positions: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
@@ -58,7 +96,8 @@ fn delta_bp(positions: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
         .iter()
         .map(|e| {
             let [i, j] = e.v.map(|v| v as usize);
-            (1.0 - (g.vertex_radii[i] + g.vertex_radii[j]) / (positions[i] - positions[j]).length()).abs()
+            (1.0 - (g.vertex_radii[i] + g.vertex_radii[j]) / (positions[i] - positions[j]).length())
+                .abs()
         })
         .fold(0.0, f64::max)
 }
@@ -78,7 +117,10 @@ fn mobius_inversion_keeps_the_packing() {
     let mut images = Vec::new();
     for (p, &rho) in r.positions.iter().zip(&r.radii) {
         let d2 = (*p - c).length_squared();
-        assert!(d2.sqrt() > big_r + rho, "the inversion sphere must not meet the spheres");
+        assert!(
+            d2.sqrt() > big_r + rho,
+            "the inversion sphere must not meet the spheres"
+        );
         // Image of the sphere (centre p, radius ρ) under x ↦ c + R²(x − c)/|x − c|².
         let k = big_r * big_r / (d2 - rho * rho);
         images.push((c + (*p - c) * k, rho * k));
@@ -89,10 +131,18 @@ fn mobius_inversion_keeps_the_packing() {
     assert!(after <= 1e-11, "δ_bp after inversion {after}");
     // The image radii are the new mesh's sphere radii (tangent lengths).
     let g = cpmesh_cp::CpGeometry::new(&inverted, &triangles);
-    let worst = images.iter().zip(&g.vertex_radii).map(|(s, r)| (s.1 - r).abs() / r).fold(0.0, f64::max);
+    let worst = images
+        .iter()
+        .zip(&g.vertex_radii)
+        .map(|(s, r)| (s.1 - r).abs() / r)
+        .fold(0.0, f64::max);
     assert!(worst <= 1e-10, "image radii vs tangent lengths {worst}");
     // And it is not trivially so: mapping only the vertices (not the spheres) breaks it.
-    let naive: Vec<DVec3> = r.positions.iter().map(|&p| c + (p - c) * (big_r * big_r / (p - c).length_squared())).collect();
+    let naive: Vec<DVec3> = r
+        .positions
+        .iter()
+        .map(|&p| c + (p - c) * (big_r * big_r / (p - c).length_squared()))
+        .collect();
     assert!(delta_bp(&naive, &triangles) > 1e-6);
 }
 
@@ -103,19 +153,44 @@ fn mobius_inversion_keeps_the_packing() {
 fn prescribed_radii_and_fixed_vertices_are_honoured() {
     let surface = demo_surface();
     let (positions, triangles) = disk_patch(&surface, 8, Connectivity::Regular, 0.02, 5);
-    let free = optimize(&positions, &triangles, Arc::new(surface.clone()), &CpOptions::default(), None).unwrap();
+    let free = optimize(
+        &positions,
+        &triangles,
+        Arc::new(surface.clone()),
+        &CpOptions::default(),
+        None,
+    )
+    .unwrap();
     assert!(free.summary.converged);
     let (centre, fixed) = (0u32, 40u32);
     let target = 0.97 * free.radii[centre as usize];
     let mut start = positions.clone();
     start[fixed as usize] = free.positions[fixed as usize];
-    let options = CpOptions { prescribed_radii: vec![(centre, target)], fixed_vertices: vec![fixed], ..CpOptions::default() };
+    let options = CpOptions {
+        prescribed_radii: vec![(centre, target)],
+        fixed_vertices: vec![fixed],
+        ..CpOptions::default()
+    };
     let r = optimize(&start, &triangles, Arc::new(surface), &options, None).unwrap();
     assert_eq!(r.radii[centre as usize], target);
     assert_eq!(r.positions[fixed as usize], free.positions[fixed as usize]);
     let s = &r.summary;
-    assert!(s.quality.delta_bp <= 1e-12, "δ_bp {:.2e} {:?} {:?}", s.quality.delta_bp, s.rounds, s.notes);
-    assert!(s.quality.delta_prox <= 1e-10, "δ_prox {:.2e}", s.quality.delta_prox);
+    assert!(
+        s.quality.delta_bp <= 1e-12,
+        "δ_bp {:.2e} {:?} {:?}",
+        s.quality.delta_bp,
+        s.rounds,
+        s.notes
+    );
+    assert!(
+        s.quality.delta_prox <= 1e-10,
+        "δ_prox {:.2e}",
+        s.quality.delta_prox
+    );
     // The prescription changed the solution: it is a different member of the family.
-    assert!((r.geometry.vertex_radii[centre as usize] - free.geometry.vertex_radii[centre as usize]).abs() > 1e-3 * target);
+    assert!(
+        (r.geometry.vertex_radii[centre as usize] - free.geometry.vertex_radii[centre as usize])
+            .abs()
+            > 1e-3 * target
+    );
 }

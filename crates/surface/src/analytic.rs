@@ -32,11 +32,19 @@ pub enum Domain {
 pub enum Height {
     Flat,
     /// z = a (x² − y²) / s²·... here `z = curvature/2 · (x² − y²)`.
-    Saddle { curvature: f64 },
+    Saddle {
+        curvature: f64,
+    },
     /// z = amplitude · exp(−(x² + y²)/width²).
-    Bump { amplitude: f64, width: f64 },
+    Bump {
+        amplitude: f64,
+        width: f64,
+    },
     /// z = amplitude · sin(x/wavelength)·cos(y/wavelength).
-    Waves { amplitude: f64, wavelength: f64 },
+    Waves {
+        amplitude: f64,
+        wavelength: f64,
+    },
 }
 
 impl Height {
@@ -49,7 +57,10 @@ impl Height {
                 DVec2::new(c * x, -c * y),
                 [c, 0.0, -c],
             ),
-            Height::Bump { amplitude: a, width: w } => {
+            Height::Bump {
+                amplitude: a,
+                width: w,
+            } => {
                 let w2 = w * w;
                 let e = a * (-(x * x + y * y) / w2).exp();
                 let gx = -2.0 * x / w2 * e;
@@ -59,7 +70,10 @@ impl Height {
                 let fxy = 4.0 * x * y / (w2 * w2) * e;
                 (e, DVec2::new(gx, gy), [fxx, fxy, fyy])
             }
-            Height::Waves { amplitude: a, wavelength: l } => {
+            Height::Waves {
+                amplitude: a,
+                wavelength: l,
+            } => {
                 let (sx, cx) = (x / l).sin_cos();
                 let (sy, cy) = (y / l).sin_cos();
                 let l2 = l * l;
@@ -130,7 +144,9 @@ impl HeightField {
 
     fn boundary_curve(&self, t: f64) -> (DVec3, DVec3, DVec3) {
         // Returns (C, C', C'') for the disk boundary at angle t.
-        let Domain::Disk { radius: r } = self.domain else { unreachable!() };
+        let Domain::Disk { radius: r } = self.domain else {
+            unreachable!()
+        };
         let (s, c) = t.sin_cos();
         let (x, y) = (r * c, r * s);
         let (dx, dy) = (-r * s, r * c);
@@ -138,18 +154,37 @@ impl HeightField {
         let (h, g, [hxx, hxy, hyy]) = self.height.eval(x, y);
         let dz = g.x * dx + g.y * dy;
         let ddz = hxx * dx * dx + 2.0 * hxy * dx * dy + hyy * dy * dy + g.x * ddx + g.y * ddy;
-        (DVec3::new(x, y, h), DVec3::new(dx, dy, dz), DVec3::new(ddx, ddy, ddz))
+        (
+            DVec3::new(x, y, h),
+            DVec3::new(dx, dy, dz),
+            DVec3::new(ddx, ddy, ddz),
+        )
     }
 
     /// Closest point on a straight side x = const (axis 0) or y = const (axis 1) lifted to
     /// the graph, parameter clamped to the side.
-    fn project_side(&self, p: DVec3, fixed_axis: usize, fixed: f64, lo: f64, hi: f64) -> (DVec3, DVec3) {
+    fn project_side(
+        &self,
+        p: DVec3,
+        fixed_axis: usize,
+        fixed: f64,
+        lo: f64,
+        hi: f64,
+    ) -> (DVec3, DVec3) {
         let at = |s: f64| -> (DVec3, DVec3, DVec3) {
-            let (x, y, dx, dy) = if fixed_axis == 0 { (fixed, s, 0.0, 1.0) } else { (s, fixed, 1.0, 0.0) };
+            let (x, y, dx, dy) = if fixed_axis == 0 {
+                (fixed, s, 0.0, 1.0)
+            } else {
+                (s, fixed, 1.0, 0.0)
+            };
             let (h, g, [hxx, hxy, hyy]) = self.height.eval(x, y);
             let dz = g.x * dx + g.y * dy;
             let ddz = hxx * dx * dx + 2.0 * hxy * dx * dy + hyy * dy * dy;
-            (DVec3::new(x, y, h), DVec3::new(dx, dy, dz), DVec3::new(0.0, 0.0, ddz))
+            (
+                DVec3::new(x, y, h),
+                DVec3::new(dx, dy, dz),
+                DVec3::new(0.0, 0.0, ddz),
+            )
         };
         let mut s = if fixed_axis == 0 { p.y } else { p.x }.clamp(lo, hi);
         for _ in 0..50 {
@@ -172,7 +207,10 @@ impl HeightField {
 impl ReferenceSurface for HeightField {
     fn project(&self, p: DVec3) -> SurfaceProjection {
         let u = self.project_param(p);
-        SurfaceProjection { point: self.point(u), normal: self.normal(u) }
+        SurfaceProjection {
+            point: self.point(u),
+            normal: self.normal(u),
+        }
     }
 
     fn project_boundary(&self, p: DVec3) -> Option<BoundaryProjection> {
@@ -190,7 +228,10 @@ impl ReferenceSurface for HeightField {
                     }
                 }
                 let (c, d1, _) = self.boundary_curve(t);
-                Some(BoundaryProjection { point: c, tangent: d1.normalize() })
+                Some(BoundaryProjection {
+                    point: c,
+                    tangent: d1.normalize(),
+                })
             }
             Domain::Rectangle { half_x, half_y } => {
                 let sides = [
@@ -199,9 +240,11 @@ impl ReferenceSurface for HeightField {
                     self.project_side(p, 1, -half_y, -half_x, half_x),
                     self.project_side(p, 1, half_y, -half_x, half_x),
                 ];
-                let (point, tangent) = sides
-                    .into_iter()
-                    .min_by(|a, b| (a.0 - p).length_squared().total_cmp(&(b.0 - p).length_squared()))?;
+                let (point, tangent) = sides.into_iter().min_by(|a, b| {
+                    (a.0 - p)
+                        .length_squared()
+                        .total_cmp(&(b.0 - p).length_squared())
+                })?;
                 Some(BoundaryProjection { point, tangent })
             }
         }
@@ -210,10 +253,12 @@ impl ReferenceSurface for HeightField {
     fn boundary_corners(&self, _min_turn: f64) -> Vec<DVec3> {
         match self.domain {
             Domain::Disk { .. } => Vec::new(),
-            Domain::Rectangle { half_x, half_y } => [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-                .iter()
-                .map(|&(sx, sy)| self.point(DVec2::new(sx * half_x, sy * half_y)))
-                .collect(),
+            Domain::Rectangle { half_x, half_y } => {
+                [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                    .iter()
+                    .map(|&(sx, sy)| self.point(DVec2::new(sx * half_x, sy * half_y)))
+                    .collect()
+            }
         }
     }
 
@@ -224,7 +269,10 @@ impl ReferenceSurface for HeightField {
 
 impl ReferenceSurface for Plane {
     fn project(&self, p: DVec3) -> SurfaceProjection {
-        SurfaceProjection { point: DVec3::new(p.x, p.y, 0.0), normal: DVec3::Z }
+        SurfaceProjection {
+            point: DVec3::new(p.x, p.y, 0.0),
+            normal: DVec3::Z,
+        }
     }
     fn project_boundary(&self, p: DVec3) -> Option<BoundaryProjection> {
         let hf = HeightField::new(Height::Flat, self.domain?);
@@ -245,14 +293,25 @@ impl ReferenceSurface for Sphere {
     fn project(&self, p: DVec3) -> SurfaceProjection {
         let d = p - self.centre;
         // The centre itself has no unique foot point; any direction is a closest point.
-        let n = if d.length_squared() > 0.0 { d.normalize() } else { DVec3::Z };
-        SurfaceProjection { point: self.centre + n * self.radius, normal: n }
+        let n = if d.length_squared() > 0.0 {
+            d.normalize()
+        } else {
+            DVec3::Z
+        };
+        SurfaceProjection {
+            point: self.centre + n * self.radius,
+            normal: n,
+        }
     }
     fn project_boundary(&self, _p: DVec3) -> Option<BoundaryProjection> {
         None
     }
     fn describe(&self) -> String {
-        format!("sphere centre {:?} radius {}", self.centre.to_array(), self.radius)
+        format!(
+            "sphere centre {:?} radius {}",
+            self.centre.to_array(),
+            self.radius
+        )
     }
 }
 
@@ -266,17 +325,30 @@ mod tests {
     fn height_field_projection_is_orthogonal() {
         for height in [
             Height::Saddle { curvature: 0.05 },
-            Height::Bump { amplitude: 8.0, width: 15.0 },
-            Height::Waves { amplitude: 3.0, wavelength: 7.0 },
+            Height::Bump {
+                amplitude: 8.0,
+                width: 15.0,
+            },
+            Height::Waves {
+                amplitude: 3.0,
+                wavelength: 7.0,
+            },
         ] {
             let hf = HeightField::new(height, Domain::Disk { radius: 25.0 });
             for i in 0..50 {
                 let t = i as f64 * 0.37;
-                let p = DVec3::new(20.0 * t.sin(), 18.0 * (1.3 * t).cos(), 2.0 * (0.7 * t).sin());
+                let p = DVec3::new(
+                    20.0 * t.sin(),
+                    18.0 * (1.3 * t).cos(),
+                    2.0 * (0.7 * t).sin(),
+                );
                 let pr = hf.project(p);
                 let d = p - pr.point;
                 let tangential = (d - pr.normal * d.dot(pr.normal)).length();
-                assert!(tangential < 1e-10, "{height:?}: tangential residual {tangential}");
+                assert!(
+                    tangential < 1e-10,
+                    "{height:?}: tangential residual {tangential}"
+                );
                 assert!((pr.point.z - hf.height(pr.point.x, pr.point.y)).abs() < 1e-12);
             }
         }
@@ -284,7 +356,13 @@ mod tests {
 
     #[test]
     fn boundary_projection_is_orthogonal_to_tangent() {
-        let hf = HeightField::new(Height::Bump { amplitude: 8.0, width: 15.0 }, Domain::Disk { radius: 25.0 });
+        let hf = HeightField::new(
+            Height::Bump {
+                amplitude: 8.0,
+                width: 15.0,
+            },
+            Domain::Disk { radius: 25.0 },
+        );
         for i in 0..40 {
             let t = i as f64 * 0.5;
             let p = DVec3::new(27.0 * t.cos(), 23.0 * t.sin(), 1.0);
@@ -292,7 +370,13 @@ mod tests {
             assert!(((b.point.x.powi(2) + b.point.y.powi(2)).sqrt() - 25.0).abs() < 1e-12);
             assert!((p - b.point).dot(b.tangent).abs() < 1e-10);
         }
-        let rect = HeightField::new(Height::Saddle { curvature: 0.02 }, Domain::Rectangle { half_x: 20.0, half_y: 10.0 });
+        let rect = HeightField::new(
+            Height::Saddle { curvature: 0.02 },
+            Domain::Rectangle {
+                half_x: 20.0,
+                half_y: 10.0,
+            },
+        );
         let b = rect.project_boundary(DVec3::new(5.0, 12.0, 0.0)).unwrap();
         assert!((b.point.y - 10.0).abs() < 1e-12);
         assert!((DVec3::new(5.0, 12.0, 0.0) - b.point).dot(b.tangent).abs() < 1e-10);
@@ -301,7 +385,10 @@ mod tests {
 
     #[test]
     fn sphere_projection() {
-        let s = Sphere { centre: DVec3::new(1.0, 2.0, 3.0), radius: 10.0 };
+        let s = Sphere {
+            centre: DVec3::new(1.0, 2.0, 3.0),
+            radius: 10.0,
+        };
         let pr = s.project(DVec3::new(1.0, 2.0, 20.0));
         assert!((pr.point - DVec3::new(1.0, 2.0, 13.0)).length() < 1e-12);
         assert!(s.project_boundary(DVec3::ZERO).is_none());

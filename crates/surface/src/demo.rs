@@ -48,7 +48,11 @@ pub fn hex_disk(rings: usize, radius: f64) -> (Vec<DVec2>, Vec<[u32; 3]>) {
         }
     }
     let ring = |k: usize, j: usize| -> u32 {
-        if k == 0 { 0 } else { (ring_start[k] + j % (6 * k)) as u32 }
+        if k == 0 {
+            0
+        } else {
+            (ring_start[k] + j % (6 * k)) as u32
+        }
     };
     let mut tris = Vec::with_capacity(6 * rings * rings);
     for k in 1..=rings {
@@ -77,7 +81,13 @@ fn ccw(a: DVec2, b: DVec2, c: DVec2) -> f64 {
 /// Irregular connectivity: random edge flips where the quad is convex and both new
 /// triangles keep a minimum angle above `min_angle_deg`, then a few rounds of Laplacian
 /// smoothing of the interior. Deterministic for a seed.
-pub fn random_flips(params: &mut [DVec2], tris: &mut [[u32; 3]], attempts: usize, min_angle_deg: f64, seed: u64) {
+pub fn random_flips(
+    params: &mut [DVec2],
+    tris: &mut [[u32; 3]],
+    attempts: usize,
+    min_angle_deg: f64,
+    seed: u64,
+) {
     let mut rng = SplitMix(seed);
     let min_ang = min_angle_deg.to_radians();
     let mut edge_face: HashMap<(u32, u32), usize> = HashMap::new();
@@ -91,10 +101,16 @@ pub fn random_flips(params: &mut [DVec2], tris: &mut [[u32; 3]], attempts: usize
         let k = (rng.next_u64() % 3) as usize;
         let t = tris[f];
         let (a, b) = (t[k], t[(k + 1) % 3]);
-        let Some(&g) = edge_face.get(&(b, a)) else { continue };
+        let Some(&g) = edge_face.get(&(b, a)) else {
+            continue;
+        };
         let c = t[(k + 2) % 3];
         let tg = tris[g];
-        let d = tg.iter().copied().find(|&v| v != a && v != b).expect("triangle has a third vertex");
+        let d = tg
+            .iter()
+            .copied()
+            .find(|&v| v != a && v != b)
+            .expect("triangle has a third vertex");
         if edge_face.contains_key(&(c, d)) || edge_face.contains_key(&(d, c)) {
             continue; // the flipped edge already exists: would make a non-manifold edge
         }
@@ -146,10 +162,17 @@ pub fn smooth_interior(params: &mut [DVec2], tris: &[[u32; 3]], iterations: usiz
             if boundary[v] || nbrs[v].is_empty() {
                 continue;
             }
-            let mean = nbrs[v].iter().map(|&u| old[u as usize]).sum::<DVec2>() / nbrs[v].len() as f64;
+            let mean =
+                nbrs[v].iter().map(|&u| old[u as usize]).sum::<DVec2>() / nbrs[v].len() as f64;
             params[v] = old[v].lerp(mean, 0.5);
         }
-        if tris.iter().any(|t| ccw(params[t[0] as usize], params[t[1] as usize], params[t[2] as usize]) <= 0.0) {
+        if tris.iter().any(|t| {
+            ccw(
+                params[t[0] as usize],
+                params[t[1] as usize],
+                params[t[2] as usize],
+            ) <= 0.0
+        }) {
             params.copy_from_slice(&old);
             return;
         }
@@ -160,7 +183,8 @@ pub fn smooth_interior(params: &mut [DVec2], tris: &[[u32; 3]], iterations: usiz
 pub fn perturb(points: &mut [DVec3], amplitude: f64, seed: u64) {
     let mut rng = SplitMix(seed);
     for p in points {
-        *p += DVec3::new(rng.symmetric(), rng.symmetric(), rng.symmetric()) * (amplitude / 3f64.sqrt());
+        *p += DVec3::new(rng.symmetric(), rng.symmetric(), rng.symmetric())
+            * (amplitude / 3f64.sqrt());
     }
 }
 
@@ -176,7 +200,13 @@ pub enum Connectivity {
 
 /// The demo surface: a bump over a disk of radius 24 (bounding-box diameter ≈ 70).
 pub fn demo_surface() -> HeightField {
-    HeightField::new(Height::Bump { amplitude: 9.0, width: 16.0 }, Domain::Disk { radius: 24.0 })
+    HeightField::new(
+        Height::Bump {
+            amplitude: 9.0,
+            width: 16.0,
+        },
+        Domain::Disk { radius: 24.0 },
+    )
 }
 
 /// A triangulated patch of `surface` (disk domain) with `rings` rings, lifted onto the

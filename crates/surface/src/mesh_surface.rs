@@ -19,7 +19,12 @@ pub struct MeshSurface {
 
 impl std::fmt::Debug for MeshSurface {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "MeshSurface({} triangles, {} boundary edges)", self.face_normals.len(), self.boundary_segments.len())
+        write!(
+            f,
+            "MeshSurface({} triangles, {} boundary edges)",
+            self.face_normals.len(),
+            self.boundary_segments.len()
+        )
     }
 }
 
@@ -38,7 +43,8 @@ impl MeshSurface {
                 (b - a).cross(c - a).normalize_or_zero()
             })
             .collect();
-        let trimesh = TriMesh::new(positions.to_vec(), triangles.to_vec()).map_err(|e| SurfaceError::Build(format!("{e:?}")))?;
+        let trimesh = TriMesh::new(positions.to_vec(), triangles.to_vec())
+            .map_err(|e| SurfaceError::Build(format!("{e:?}")))?;
 
         // Boundary edges: directed edges whose reverse does not occur.
         let mut directed: HashMap<(u32, u32), u32> = HashMap::with_capacity(triangles.len() * 3);
@@ -74,31 +80,57 @@ impl MeshSurface {
                 Some((pv, d0.dot(d1).clamp(-1.0, 1.0).acos()))
             })
             .collect();
-        corners.sort_by(|a, b| a.0.to_array().partial_cmp(&b.0.to_array()).unwrap_or(std::cmp::Ordering::Equal));
-        Ok(Self { trimesh, face_normals, boundary, boundary_segments, boundary_points, corners })
+        corners.sort_by(|a, b| {
+            a.0.to_array()
+                .partial_cmp(&b.0.to_array())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        Ok(Self {
+            trimesh,
+            face_normals,
+            boundary,
+            boundary_segments,
+            boundary_points,
+            corners,
+        })
     }
 }
 
 impl ReferenceSurface for MeshSurface {
     fn project(&self, p: DVec3) -> SurfaceProjection {
         let (proj, (tri, _loc)) = self.trimesh.project_local_point_and_get_location(p, false);
-        SurfaceProjection { point: proj.point, normal: self.face_normals[tri as usize] }
+        SurfaceProjection {
+            point: proj.point,
+            normal: self.face_normals[tri as usize],
+        }
     }
 
     fn project_boundary(&self, p: DVec3) -> Option<BoundaryProjection> {
         let poly = self.boundary.as_ref()?;
         let (proj, (seg, _loc)) = poly.project_local_point_and_get_location(p, false);
         let [a, b] = self.boundary_segments[seg as usize];
-        let tangent = (self.boundary_points[b as usize] - self.boundary_points[a as usize]).normalize();
-        Some(BoundaryProjection { point: proj.point, tangent })
+        let tangent =
+            (self.boundary_points[b as usize] - self.boundary_points[a as usize]).normalize();
+        Some(BoundaryProjection {
+            point: proj.point,
+            tangent,
+        })
     }
 
     fn boundary_corners(&self, min_turn: f64) -> Vec<DVec3> {
-        self.corners.iter().filter(|c| c.1 > min_turn).map(|c| c.0).collect()
+        self.corners
+            .iter()
+            .filter(|c| c.1 > min_turn)
+            .map(|c| c.0)
+            .collect()
     }
 
     fn describe(&self) -> String {
-        format!("triangle mesh ({} faces, {} boundary edges)", self.face_normals.len(), self.boundary_segments.len())
+        format!(
+            "triangle mesh ({} faces, {} boundary edges)",
+            self.face_normals.len(),
+            self.boundary_segments.len()
+        )
     }
 }
 
@@ -108,7 +140,12 @@ mod tests {
 
     #[test]
     fn projects_onto_a_square() {
-        let pos = vec![DVec3::new(0., 0., 0.), DVec3::new(1., 0., 0.), DVec3::new(1., 1., 0.), DVec3::new(0., 1., 0.)];
+        let pos = vec![
+            DVec3::new(0., 0., 0.),
+            DVec3::new(1., 0., 0.),
+            DVec3::new(1., 1., 0.),
+            DVec3::new(0., 1., 0.),
+        ];
         let tris = vec![[0, 1, 2], [0, 2, 3]];
         let s = MeshSurface::new(&pos, &tris).unwrap();
         let pr = s.project(DVec3::new(0.3, 0.6, 2.0));
