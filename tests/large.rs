@@ -1,4 +1,5 @@
-//! A pipeline on a ~100 000-face mesh in under 60 s (release build, this machine).
+//! The default pipeline's stages on a ~100 000-face mesh in under 60 s (release build,
+//! this machine; about 35 s measured with 2 busy cores).
 //! Ignored by default (tens of seconds); run it with
 //! `cargo test --release -p cpmesh-e2e --test large -- --ignored --nocapture`.
 
@@ -8,7 +9,7 @@ use std::time::Instant;
 use cpmesh_e2e::{cpmesh_bin, stage_metrics};
 
 #[test]
-#[ignore = "about 40 s in release; run explicitly"]
+#[ignore = "about 35 s in release; run explicitly"]
 fn hundred_thousand_faces_under_a_minute() {
     let dir = tempfile::tempdir().unwrap();
     // 129 hex-disk rings: 6·129² = 99 846 faces.
@@ -30,6 +31,28 @@ id = "cp"
 run = "spheres.export"
 id = "spheres"
 options = { sphere_style = "point", circle_segments = 12 }
+
+[[stage]]
+run = "beams.hexdual"
+id = "beams"
+
+[[stage]]
+run = "report.angles"
+id = "angles"
+
+[[stage]]
+run = "report.node_types"
+id = "node_types"
+
+[[stage]]
+run = "fab.panels"
+id = "panels"
+
+[[stage]]
+run = "fab.sheets"
+id = "sheets"
+dir = "sheets"
+inputs = { parts = "panels" }
 "#;
     std::fs::write(dir.path().join("large.toml"), config).unwrap();
     let t = Instant::now();

@@ -563,4 +563,54 @@ mod tests {
         let v = valences(&a);
         assert!(v.iter().any(|&x| x != 6));
     }
+
+    fn run_load(dir: &Path, options: &str) -> Result<cpmesh_pipeline::RunReport, String> {
+        let mut r = Registry::new();
+        register(&mut r);
+        let cfg = dir.join("p.toml");
+        std::fs::write(
+            &cfg,
+            format!("[project]\noutput = \"out\"\n[[stage]]\nrun = \"mesh.load\"\nid = \"load\"\noptions = {{ {options} }}\n"),
+        )
+        .unwrap();
+        let resolved = cpmesh_pipeline::Pipeline::parse_file(&cfg)
+            .map_err(|d| d.to_string())?
+            .resolve(&r)
+            .map_err(|d| d.to_string())?;
+        let opts = cpmesh_pipeline::RunOptions {
+            quiet: true,
+            ..Default::default()
+        };
+        cpmesh_pipeline::run(&resolved, &opts).map_err(|e| e.to_string())
+    }
+
+    const QUAD: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n";
+
+    #[test]
+    fn load_counts_and_refuses_polygons_unless_asked() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("tri.obj"),
+            format!("{QUAD}f 1 2 3\nf 1 3 4\n"),
+        )
+        .unwrap();
+        std::fs::write(dir.path().join("quad.obj"), format!("{QUAD}f 1 2 3 4\n")).unwrap();
+        let rep = run_load(dir.path(), "path = \"tri.obj\"").unwrap();
+        assert_eq!(rep.metric("load", "faces"), Some(&serde_json::json!(2)));
+        assert_eq!(rep.metric("load", "vertices"), Some(&serde_json::json!(4)));
+
+        let err = run_load(dir.path(), "path = \"quad.obj\"").unwrap_err();
+        assert!(err.contains("quad.obj: has 1 non-triangle faces"), "{err}");
+        // No absolute path in the message: it ends up in logs compared across machines.
+        assert!(!err.contains(&dir.path().display().to_string()), "{err}");
+        let rep = run_load(dir.path(), "path = \"quad.obj\", triangulate = true").unwrap();
+        assert_eq!(rep.metric("load", "faces"), Some(&serde_json::json!(2)));
+
+        let rep = run_load(
+            dir.path(),
+            "path = \"quad.obj\", triangulate = true, reference = \"tri.obj\"",
+        )
+        .unwrap();
+        assert_eq!(rep.metric("load", "faces"), Some(&serde_json::json!(2)));
+    }
 }
