@@ -49,7 +49,8 @@ pub struct CpOptions {
     /// Corner treatment. Default "pinned".
     pub corners: CornerMode,
     /// A boundary point of ∂Φ is a corner when its tangent turns by more than this many
-    /// degrees. Default 30.
+    /// degrees. Default 60: the zigzag of a structured grid's boundary (turns of ~40°)
+    /// is not a corner, a rectangle's corner (90°) is.
     pub corner_angle_deg: f64,
     /// Relax the boundary term (λ3 → λ3/100 → … → 0) when the first solve stalls, so an
     /// exact CP mesh is reached with the boundary as close to ∂Φ as possible. Default true.
@@ -57,10 +58,11 @@ pub struct CpOptions {
     /// Initial weight of the fading fairness term of the continuation that restarts a
     /// stalled solve from the input mesh; 0 disables it. Default 1.
     pub fairness_weight: f64,
-    /// Largest vertex move per step, relative to its shortest edge: the trust region that
-    /// keeps steps safe (with the no-flip check). Default 3: a Gauss-Newton step on a
-    /// structured, distorted start moves vertices by more than an edge length, and
-    /// truncating it at one half made a 44k-variable solve take 14 instead of 5 steps.
+    /// Largest vertex move per step, relative to its shortest edge. Default 10. Steps are
+    /// also shortened to half the way to the first face reaching zero area, and a face
+    /// may never turn 90° from its input orientation; those guards, not this bound, keep
+    /// steps safe, since a Gauss-Newton step on a large structured start moves vertices
+    /// by many edge lengths (a bound of ½ edge took 14 instead of 5 steps at 44k unknowns).
     pub max_step_fraction: f64,
     /// Vertex indices whose positions stay fixed.
     pub fixed_vertices: Vec<u32>,
@@ -80,10 +82,10 @@ impl Default for CpOptions {
             max_iterations: 100,
             cp_tolerance: 1e-12,
             corners: CornerMode::Pinned,
-            corner_angle_deg: 30.0,
+            corner_angle_deg: 60.0,
             relax_boundary: true,
             fairness_weight: 1.0,
-            max_step_fraction: 3.0,
+            max_step_fraction: 10.0,
             fixed_vertices: Vec::new(),
             prescribed_radii: Vec::new(),
             ordering: Ordering::NestedDissection,

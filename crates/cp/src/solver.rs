@@ -94,7 +94,25 @@ impl StepCheck for StepGuard {
             .enumerate()
             .map(|(i, &m)| m / (vertex(x_new, s, i) - vertex(x_old, s, i)).length_squared())
             .reduce(|| f64::INFINITY, f64::min);
-        ratio_sq.sqrt().min(1.0)
+        // No face may reach zero area along the step: its normal's component along the
+        // input normal is a quadratic q(α) in the step length; stop halfway to its first
+        // positive root, so every face keeps at least part of its area.
+        let flip = self
+            .triangles
+            .par_iter()
+            .zip(self.input_normals.par_iter())
+            .map(|(t, m)| {
+                let [a, b, c] = t.map(|v| vertex(x_old, s, v as usize));
+                let [da, db, dc] =
+                    t.map(|v| vertex(x_new, s, v as usize) - vertex(x_old, s, v as usize));
+                let (e1, e2, d1, d2) = (b - a, c - a, db - da, dc - da);
+                let q0 = e1.cross(e2).dot(*m);
+                let q1 = (e1.cross(d2) + d1.cross(e2)).dot(*m);
+                let q2 = d1.cross(d2).dot(*m);
+                0.5 * first_positive_root(q0, q1, q2)
+            })
+            .reduce(|| f64::INFINITY, f64::min);
+        ratio_sq.sqrt().min(flip).min(1.0)
     }
 
     fn admissible(&self, x_old: &[f64], x_new: &[f64]) -> bool {
@@ -552,6 +570,29 @@ impl Solver<'_> {
         *seconds += t.elapsed().as_secs_f64();
         d
     }
+}
+
+/// Smallest α > 0 with q0 + q1 α + q2 α² = 0 (q0 > 0), or ∞.
+fn first_positive_root(q0: f64, q1: f64, q2: f64) -> f64 {
+    if q0 <= 0.0 {
+        return 0.0;
+    }
+    let scale = q0.abs().max(q1.abs()).max(q2.abs());
+    if q2.abs() <= 1e-14 * scale {
+        return if q1 < 0.0 { -q0 / q1 } else { f64::INFINITY };
+    }
+    let disc = q1 * q1 - 4.0 * q2 * q0;
+    if disc < 0.0 {
+        return f64::INFINITY;
+    }
+    // Numerically stable pair of roots.
+    let sq = disc.sqrt();
+    let t = -0.5 * (q1 + q1.signum() * sq);
+    let (r1, r2) = (t / q2, if t != 0.0 { q0 / t } else { f64::INFINITY });
+    [r1, r2]
+        .into_iter()
+        .filter(|r| *r > 0.0)
+        .fold(f64::INFINITY, f64::min)
 }
 
 fn add_times(total: &mut PhaseTimes, t: &PhaseTimes) {

@@ -68,38 +68,57 @@ fn no_flips(before: &[DVec3], after: &[DVec3], tris: &[[u32; 3]]) -> bool {
     })
 }
 
-/// The arch with its own mesh as reference (paper Fig. 9c). Its structured boundary
-/// zigzags, so with pinned corners 22 boundary vertices are pinned and no exact CP mesh
-/// was reached yet (a known limitation: slivers form near the pinned zigzag); the solver
-/// must still keep every triangle unflipped, end closer to CP than it started, and say
-/// which term is left. Sliding corners are tried too and reported.
+/// The arch with its own mesh as reference (paper Fig. 9c): its boundary has four
+/// corners (and a zigzag of ~40° turns from the shifted rows, which is not a corner).
+/// Pinned or sliding, it must end as an exact CP mesh with the boundary within 5 % of
+/// the diagonal (≈ 45) of ∂Φ, no face flipped, and say how close the boundary is.
 #[test]
-fn anisotropic_arch_is_safe_and_explained() {
+fn anisotropic_arch_reaches_an_exact_cp_mesh() {
     let (p, t) = arch(16, 10);
     let surface: Arc<dyn ReferenceSurface> = Arc::new(MeshSurface::new(&p, &t).unwrap());
-    for corners in [CornerMode::Pinned, CornerMode::Slide] {
+    for (corners, energy) in [
+        (CornerMode::Pinned, Energy::Bp),
+        (CornerMode::Pinned, Energy::Cp),
+        (CornerMode::Slide, Energy::Bp),
+    ] {
         let o = CpOptions {
-            energy: Energy::Bp,
+            energy,
             corners,
             ..CpOptions::default()
         };
         let r = optimize(&p, &t, surface.clone(), &o, None).unwrap();
-        report(&format!("arch {corners:?}"), &r);
+        report(&format!("arch {corners:?} {energy:?}"), &r);
         let s = &r.summary;
         assert!(s.initial_delta_bp > 0.1, "the arch must start far from CP");
-        assert!(no_flips(&p, &r.positions, &t), "a triangle flipped");
-        assert!(s.quality.delta_bp < s.initial_delta_bp);
-        if s.converged {
-            assert!(s.quality.delta_bp <= 1e-12 && s.quality.delta_prox <= 1e-9);
-        } else {
+        assert_eq!(
+            s.pinned_corners,
+            if corners == CornerMode::Pinned { 4 } else { 0 }
+        );
+        assert!(s.converged, "{:?}", s.notes);
+        assert!(s.quality.delta_bp <= 1e-12);
+        assert!(
+            s.quality.delta_prox <= 1e-10,
+            "δ_prox {}",
+            s.quality.delta_prox
+        );
+        assert!(
+            s.quality.delta_prox_boundary <= 0.05 * 45.0,
+            "δ_prox∂ {}",
+            s.quality.delta_prox_boundary
+        );
+        if s.rounds
+            .iter()
+            .any(|r| r.label.starts_with("boundary weight"))
+        {
             assert!(
                 s.notes
                     .iter()
-                    .any(|n| n.contains("no exact CP mesh reached") && n.contains("likely cause")),
+                    .any(|n| n.contains("boundary was the obstruction")),
                 "{:?}",
                 s.notes
             );
         }
+        assert!(no_flips(&p, &r.positions, &t), "a triangle flipped");
     }
 }
 

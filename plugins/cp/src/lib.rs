@@ -83,7 +83,7 @@ const OPTIONS: &[OptionSpec] = &[
         "corner_angle_deg",
         "A boundary point is a corner when its tangent turns by more than this (degrees)",
     )
-    .default("30.0")
+    .default("60.0")
     .min(0.0)
     .max(180.0),
     OptionSpec::bool(
@@ -101,7 +101,7 @@ const OPTIONS: &[OptionSpec] = &[
         "max_step_fraction",
         "Largest vertex move per step, relative to its shortest edge (trust region, with the no-flip check)",
     )
-    .default("3.0")
+    .default("10.0")
     .min(1e-6),
     OptionSpec::new(
         "fixed_vertices",
