@@ -138,23 +138,26 @@ pub fn random_flips(
     }
 }
 
-/// Laplacian smoothing of interior vertices (boundary vertices stay), keeping faces CCW.
+/// Laplacian smoothing of interior vertices (boundary vertices stay), undone if a face
+/// would turn clockwise. Neighbours are summed in face order, never in hash order, so
+/// the result is the same bit for bit on every run (pipeline outputs must be).
 pub fn smooth_interior(params: &mut [DVec2], tris: &[[u32; 3]], iterations: usize) {
     let n = params.len();
-    let mut directed = std::collections::HashSet::new();
-    for t in tris {
-        for k in 0..3 {
-            directed.insert((t[k], t[(k + 1) % 3]));
-        }
-    }
+    let directed: std::collections::HashSet<(u32, u32)> = tris
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3])))
+        .collect();
     let mut boundary = vec![false; n];
     let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for &(a, b) in &directed {
-        if !directed.contains(&(b, a)) {
-            boundary[a as usize] = true;
-            boundary[b as usize] = true;
+    for t in tris {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if !directed.contains(&(b, a)) {
+                boundary[a as usize] = true;
+                boundary[b as usize] = true;
+            }
+            nbrs[a as usize].push(b);
         }
-        nbrs[a as usize].push(b);
     }
     for _ in 0..iterations {
         let old = params.to_vec();

@@ -34,7 +34,7 @@ use cpmesh_pipeline::{
     ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
 };
 use cpmesh_surface::analytic::{Domain, Height, HeightField};
-use cpmesh_surface::demo::{hex_disk, perturb, random_flips};
+use cpmesh_surface::demo::{hex_disk, perturb, random_flips, smooth_interior};
 use cpmesh_surface::{MeshSurface, ReferenceSurface};
 use glam::{DVec2, DVec3};
 use serde::Deserialize;
@@ -269,52 +269,6 @@ impl PatchOptions {
                 half_y: self.size * self.aspect,
             },
             _ => Domain::Disk { radius: self.size },
-        }
-    }
-}
-
-/// Laplacian smoothing of interior vertices (boundary fixed), undone if a triangle
-/// flips. Same as `cpmesh_surface::demo::smooth_interior`, except that neighbours are
-/// summed in face order: that one sums in hash-set order, so its result differs in the
-/// last bits from run to run, and pipeline outputs must be byte-identical.
-fn smooth_interior(params: &mut [DVec2], tris: &[[u32; 3]], iterations: usize) {
-    let n = params.len();
-    let directed: std::collections::HashSet<(u32, u32)> = tris
-        .iter()
-        .flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3])))
-        .collect();
-    let mut boundary = vec![false; n];
-    let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for t in tris {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            if !directed.contains(&(b, a)) {
-                boundary[a as usize] = true;
-                boundary[b as usize] = true;
-            }
-            nbrs[a as usize].push(b);
-        }
-    }
-    let ccw = |a: DVec2, b: DVec2, c: DVec2| (b - a).perp_dot(c - a);
-    for _ in 0..iterations {
-        let old = params.to_vec();
-        for v in 0..n {
-            if boundary[v] || nbrs[v].is_empty() {
-                continue;
-            }
-            let mean =
-                nbrs[v].iter().map(|&u| old[u as usize]).sum::<DVec2>() / nbrs[v].len() as f64;
-            params[v] = old[v].lerp(mean, 0.5);
-        }
-        if tris.iter().any(|t| {
-            ccw(
-                params[t[0] as usize],
-                params[t[1] as usize],
-                params[t[2] as usize],
-            ) <= 0.0
-        }) {
-            params.copy_from_slice(&old);
-            return;
         }
     }
 }
