@@ -174,7 +174,7 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
         &mesh.triangles,
         surface,
         &options,
-        show_progress.then_some(print_progress as fn(&IterationRecord)),
+        show_progress.then_some(&print_progress as &(dyn Fn(&IterationRecord) + Sync)),
     )?;
     write_mesh(
         &output,

@@ -56,7 +56,7 @@ pub fn optimize(
     triangles: &[[u32; 3]],
     surface: Arc<dyn ReferenceSurface>,
     options: &CpOptions,
-    progress: Option<fn(&IterationRecord)>,
+    progress: Option<&(dyn Fn(&IterationRecord) + Sync)>,
 ) -> Result<CpResult, CpError> {
     if triangles.is_empty() {
         return Err(CpError::Empty);

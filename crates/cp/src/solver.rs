@@ -139,7 +139,7 @@ pub(crate) struct Solver<'a> {
     pub topology: &'a Topology,
     pub surface: Arc<dyn ReferenceSurface>,
     pub options: &'a CpOptions,
-    pub progress: Option<fn(&IterationRecord)>,
+    pub progress: Option<&'a (dyn Fn(&IterationRecord) + Sync)>,
 }
 
 impl Solver<'_> {
@@ -363,10 +363,12 @@ impl Solver<'_> {
                 residual_tolerance: 1e-15 * diameter,
                 step_tolerance: 1e-15,
                 ordering: o.ordering,
-                progress: self.progress,
                 ..SolverOptions::default()
             };
-            let s: SolveSummary = cpmesh_lsq::solve(&mut problem, x, &solver_options)?;
+            let s: SolveSummary = match self.progress {
+                Some(p) => cpmesh_lsq::solve_with_progress(&mut problem, x, &solver_options, p)?,
+                None => cpmesh_lsq::solve(&mut problem, x, &solver_options)?,
+            };
             let delta_bp = self.delta_bp(x, &mut summary.measure_seconds);
             summary.rounds.push(RoundSummary {
                 label,

@@ -115,6 +115,7 @@ pub(crate) fn run(
     problem: &mut Problem<'_>,
     x_out: &mut [f64],
     opt: &SolverOptions,
+    progress: Option<&(dyn Fn(&IterationRecord) + Sync)>,
 ) -> Result<SolveSummary, LsqError> {
     let t_total = Instant::now();
     let mut times = PhaseTimes::default();
@@ -414,6 +415,9 @@ pub(crate) fn run(
             seconds: secs(t_iter),
         };
         if let Some(cb) = opt.progress {
+            cb(&record);
+        }
+        if let Some(cb) = progress {
             cb(&record);
         }
         history.push(record);

@@ -101,7 +101,18 @@ pub fn solve(
     x: &mut [f64],
     options: &SolverOptions,
 ) -> Result<SolveSummary, LsqError> {
-    engine::run(problem, x, options)
+    engine::run(problem, x, options, None)
+}
+
+/// [`solve`] with a progress callback that may borrow its environment (a pipeline
+/// stage's context, a progress bar): called once per iteration with its record.
+pub fn solve_with_progress(
+    problem: &mut Problem<'_>,
+    x: &mut [f64],
+    options: &SolverOptions,
+    progress: &(dyn Fn(&IterationRecord) + Sync),
+) -> Result<SolveSummary, LsqError> {
+    engine::run(problem, x, options, Some(progress))
 }
 
 /// Check every block's analytic Jacobian of `family` against central finite differences at

@@ -28,6 +28,7 @@
 use std::io;
 
 use cpmesh_cp::{CpMesh, CpOptions, optimize};
+use cpmesh_lsq::IterationRecord;
 use cpmesh_mesh::{Encoding, MeshFormat, PolyMesh, TriMesh, write_mesh_to};
 use cpmesh_pipeline::toml;
 use cpmesh_pipeline::{
@@ -232,12 +233,20 @@ impl Stage for CpOptimize {
         let options = cp_options(&table).map_err(StageError::Options)?;
         let input = ctx.input::<MeshInput>("mesh")?;
         let mesh = &input.mesh;
+        let budget = options.max_iterations as u64;
+        let report = |r: &IterationRecord| {
+            let msg = format!(
+                "iteration {} cost {:.3e} max|r| {:.2e}",
+                r.iteration, r.cost, r.max_residual
+            );
+            ctx.progress((r.iteration as u64 + 1).min(budget), budget, &msg);
+        };
         let result = optimize(
             &mesh.positions,
             &mesh.triangles,
             input.surface.clone(),
             &options,
-            None,
+            Some(&report),
         )
         .map_err(StageError::other)?;
         let s = &result.summary;
