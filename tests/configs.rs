@@ -146,3 +146,58 @@ fn default_pipeline_writes_the_packing_files() {
     assert!(mu >= 0.75, "panel material use {mu}");
     assert!(dir.path().join("fab/panels/cut_sheets.pdf").is_file());
 }
+
+/// Every DXF the default pipeline writes (3D packing, cut sheets) opens in ezdxf's strict
+/// reader with an audit that reports no error and applies no fix.
+#[test]
+fn every_dxf_of_the_default_pipeline_passes_ezdxf() {
+    let have_ezdxf = std::process::Command::new("python3")
+        .args(["-c", "import ezdxf"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !have_ezdxf {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "ezdxf is required under CI"
+        );
+        eprintln!("skipping: python3 with ezdxf not installed");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    run_config(None, dir.path());
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../crates/export/tests/check_dxf.py");
+    let mut stack = vec![dir.path().to_path_buf()];
+    let mut checked = 0;
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "dxf") {
+                let out = std::process::Command::new("python3")
+                    .arg(&script)
+                    .arg(&p)
+                    .output()
+                    .unwrap();
+                assert!(
+                    out.status.success(),
+                    "{}: {}",
+                    p.display(),
+                    String::from_utf8_lossy(&out.stdout)
+                );
+                let text = String::from_utf8_lossy(&out.stdout);
+                assert!(
+                    text.contains("errors 0") && text.contains("fixes 0"),
+                    "{}: {text}",
+                    p.display()
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(
+        checked >= 2,
+        "expected the 3D packing and at least one cut sheet, checked {checked}"
+    );
+}

@@ -180,24 +180,44 @@ pub enum TextAnchor {
 pub enum Units {
     #[default]
     Millimetres,
+    Centimetres,
     Metres,
     Inches,
+    Feet,
+    /// No physical unit ($INSUNITS 0); drawn at 1 unit = 1 mm on paper.
+    Unitless,
 }
 
 impl Units {
-    /// DXF `$INSUNITS` code (mm 4, m 6, in 1).
+    /// DXF `$INSUNITS` code (mm 4, cm 5, m 6, in 1, ft 2, unitless 0).
     pub fn insunits(self) -> i32 {
         match self {
             Units::Millimetres => 4,
+            Units::Centimetres => 5,
             Units::Metres => 6,
             Units::Inches => 1,
+            Units::Feet => 2,
+            Units::Unitless => 0,
         }
+    }
+
+    /// The unit of a project's `units` setting ("mm", "cm", "m", "in", "ft", "unitless").
+    pub fn from_name(name: &str) -> Option<Units> {
+        Some(match name {
+            "mm" => Units::Millimetres,
+            "cm" => Units::Centimetres,
+            "m" => Units::Metres,
+            "in" => Units::Inches,
+            "ft" => Units::Feet,
+            "unitless" => Units::Unitless,
+            _ => return None,
+        })
     }
 
     /// DXF `$MEASUREMENT`: 1 metric, 0 imperial.
     pub fn measurement(self) -> i32 {
         match self {
-            Units::Inches => 0,
+            Units::Inches | Units::Feet => 0,
             _ => 1,
         }
     }
@@ -205,9 +225,11 @@ impl Units {
     /// Millimetres per model unit.
     pub fn mm_per_unit(self) -> f64 {
         match self {
-            Units::Millimetres => 1.0,
+            Units::Millimetres | Units::Unitless => 1.0,
+            Units::Centimetres => 10.0,
             Units::Metres => 1000.0,
             Units::Inches => 25.4,
+            Units::Feet => 304.8,
         }
     }
 
@@ -215,8 +237,11 @@ impl Units {
     pub fn abbrev(self) -> &'static str {
         match self {
             Units::Millimetres => "mm",
+            Units::Centimetres => "cm",
             Units::Metres => "m",
             Units::Inches => "in",
+            Units::Feet => "ft",
+            Units::Unitless => "units",
         }
     }
 }

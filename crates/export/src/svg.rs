@@ -116,9 +116,9 @@ pub fn sheet_to_svg(s: &RecordedSheet, opts: &SvgOptions) -> String {
     // Model (y up) to SVG user space (y down).
     let p = |q: Point2| format!("{} {}", n(q.x), n(h - q.y));
     let (size_unit, per_unit) = match opts.units {
-        Units::Millimetres => ("mm", 1.0),
-        Units::Metres => ("mm", 1000.0),
         Units::Inches => ("in", 1.0),
+        Units::Feet => ("in", 12.0),
+        u => ("mm", u.mm_per_unit()),
     };
     let stroke = opts.stroke_width.unwrap_or(0.001 * s.width.max(s.height));
     let mut o = String::new();

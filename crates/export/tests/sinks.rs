@@ -287,8 +287,11 @@ fn dxf_sheets_pass_ezdxf_strict_read_and_clean_audit_with_drawn_counts() {
 fn dxf_declares_units() {
     for (units, code) in [
         (Units::Millimetres, 4),
+        (Units::Centimetres, 5),
         (Units::Metres, 6),
         (Units::Inches, 1),
+        (Units::Feet, 2),
+        (Units::Unitless, 0),
     ] {
         let mut w = DxfSheetWriter::new(units);
         draw_sample(&mut w, "s", 1);

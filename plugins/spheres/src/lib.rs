@@ -354,17 +354,15 @@ fn write_spheres_csv(w: &mut dyn Write, s: &SpherePacking, units: &str) -> io::R
     Ok(())
 }
 
-/// The DXF header can declare mm, m and in; other project units are written as mm
-/// numbers unchanged, which the stage reports in its notes.
+/// The DXF header declares the project's unit; an unknown name (the pipeline only
+/// accepts known units) falls back to mm with a note.
 fn dxf_units(units: &str) -> (Units, Option<String>) {
-    match units {
-        "mm" => (Units::Millimetres, None),
-        "m" => (Units::Metres, None),
-        "in" => (Units::Inches, None),
-        other => (
+    match Units::from_name(units) {
+        Some(u) => (u, None),
+        None => (
             Units::Millimetres,
             Some(format!(
-                "packing_3d.dxf declares millimetres: the DXF writer cannot declare `{other}`; coordinates are in {other}"
+                "packing_3d.dxf declares millimetres: unknown unit `{units}`"
             )),
         ),
     }
