@@ -16,6 +16,7 @@
 //! assert!(result.summary.quality.delta_bp < 1e-12);
 //! ```
 
+mod chart;
 pub mod geometry;
 pub mod options;
 pub mod residuals;

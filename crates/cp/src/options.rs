@@ -68,6 +68,11 @@ pub struct CpOptions {
     pub fixed_vertices: Vec<u32>,
     /// (vertex, radius) pairs with prescribed sphere radii (energy "bp" only).
     pub prescribed_radii: Vec<(u32, f64)>,
+    /// Solve the first round on Φ: vertices move in their tangent planes and are
+    /// projected back onto Φ (boundary vertices onto ∂Φ) after every step, so the
+    /// proximity terms hold exactly and the normal equations are a third (f_bp: a
+    /// quarter) smaller. Continuation rounds always use full coordinates. Default true.
+    pub on_surface: bool,
     /// Fill-reducing ordering for the sparse Cholesky factorization. Default nested dissection.
     pub ordering: Ordering,
 }
@@ -88,6 +93,7 @@ impl Default for CpOptions {
             max_step_fraction: 10.0,
             fixed_vertices: Vec::new(),
             prescribed_radii: Vec::new(),
+            on_surface: true,
             ordering: Ordering::NestedDissection,
         }
     }

@@ -3,6 +3,7 @@
 //! when the boundary is the obstruction.
 
 use crate::CpError;
+use crate::chart::{Chart, Freedom, OnChart};
 use crate::geometry::{CpGeometry, CpQuality, quality};
 use crate::options::{CornerMode, CpOptions, Energy};
 use crate::residuals::{
@@ -72,27 +73,45 @@ pub struct CpResult {
     pub summary: CpSummary,
 }
 
-/// Refuses steps that flip a triangle or move a vertex further than a fraction of its
-/// shortest edge: the trust region that keeps far-off starts from taking the huge
-/// tangential steps a plain Gauss-Newton proposes.
+/// Where the guard finds vertex positions: full coordinates, or chart coordinates.
+enum Layout {
+    Stride(usize),
+    Chart(Arc<Chart>),
+}
+
+/// Refuses steps that turn a face over and shortens steps that would move a vertex too
+/// far: the trust region that keeps far-off starts from taking the huge tangential
+/// steps a plain Gauss-Newton proposes. On a chart it also moves the chart after each
+/// accepted step (the retraction onto Φ).
 struct StepGuard {
     triangles: Arc<Vec<[u32; 3]>>,
     /// Face normals of the input mesh: a face never turns by 90° or more from its
     /// input orientation, over all steps together (a per-step test lets faces roll over
     /// gradually).
     input_normals: Arc<Vec<DVec3>>,
-    stride: usize,
+    layout: Layout,
     max_move_sq: Vec<f64>,
+}
+
+impl StepGuard {
+    fn positions(&self, x: &[f64]) -> Vec<DVec3> {
+        match &self.layout {
+            Layout::Stride(s) => (0..self.max_move_sq.len())
+                .map(|i| vertex(x, *s, i))
+                .collect(),
+            Layout::Chart(c) => c.linear_positions(&c.snapshot(), x),
+        }
+    }
 }
 
 impl StepCheck for StepGuard {
     fn max_step_scale(&self, x_old: &[f64], x_new: &[f64]) -> f64 {
-        let s = self.stride;
+        let (p0, p1) = (self.positions(x_old), self.positions(x_new));
         let ratio_sq = self
             .max_move_sq
             .par_iter()
             .enumerate()
-            .map(|(i, &m)| m / (vertex(x_new, s, i) - vertex(x_old, s, i)).length_squared())
+            .map(|(i, &m)| m / (p1[i] - p0[i]).length_squared())
             .reduce(|| f64::INFINITY, f64::min);
         // No face may reach zero area along the step: its normal's component along the
         // input normal is a quadratic q(α) in the step length; stop halfway to its first
@@ -102,9 +121,8 @@ impl StepCheck for StepGuard {
             .par_iter()
             .zip(self.input_normals.par_iter())
             .map(|(t, m)| {
-                let [a, b, c] = t.map(|v| vertex(x_old, s, v as usize));
-                let [da, db, dc] =
-                    t.map(|v| vertex(x_new, s, v as usize) - vertex(x_old, s, v as usize));
+                let [a, b, c] = t.map(|v| p0[v as usize]);
+                let [da, db, dc] = t.map(|v| p1[v as usize] - p0[v as usize]);
                 let (e1, e2, d1, d2) = (b - a, c - a, db - da, dc - da);
                 let q0 = e1.cross(e2).dot(*m);
                 let q1 = (e1.cross(d2) + d1.cross(e2)).dot(*m);
@@ -116,20 +134,41 @@ impl StepCheck for StepGuard {
     }
 
     fn admissible(&self, x_old: &[f64], x_new: &[f64]) -> bool {
-        let s = self.stride;
+        let (p0, p1) = (self.positions(x_old), self.positions(x_new));
         // The engine already shortened the step to the trust region; allow rounding.
-        let moves_ok = self.max_move_sq.par_iter().enumerate().all(|(i, &m)| {
-            (vertex(x_new, s, i) - vertex(x_old, s, i)).length_squared() <= m * (1.0 + 1e-9)
-        });
+        let moves_ok = self
+            .max_move_sq
+            .par_iter()
+            .enumerate()
+            .all(|(i, &m)| (p1[i] - p0[i]).length_squared() <= m * (1.0 + 1e-9));
         moves_ok
             && self
                 .triangles
                 .par_iter()
                 .zip(self.input_normals.par_iter())
                 .all(|(t, n0)| {
-                    let [a, b, c] = t.map(|v| vertex(x_new, s, v as usize));
+                    let [a, b, c] = t.map(|v| p1[v as usize]);
                     (b - a).cross(c - a).dot(*n0) > 0.0
                 })
+    }
+
+    fn retract(&self, x: &mut [f64]) -> bool {
+        let Layout::Chart(c) = &self.layout else {
+            return false;
+        };
+        c.rebase(x);
+        for i in 0..self.max_move_sq.len() {
+            x[c.rs * i] = 0.0;
+            x[c.rs * i + 1] = 0.0;
+        }
+        true
+    }
+
+    fn norm_hint(&self) -> Option<f64> {
+        match &self.layout {
+            Layout::Chart(c) => Some(*c.norm.lock().expect("norm lock")),
+            Layout::Stride(_) => None,
+        }
     }
 }
 
@@ -288,9 +327,131 @@ impl Solver<'_> {
                          wb: f64,
                          fairness: f64,
                          max_iter: usize,
-                         summary: &mut CpSummary|
+                         summary: &mut CpSummary,
+                         on_surface: bool|
          -> Result<(), CpError> {
             let positions: Vec<DVec3> = (0..n).map(|i| vertex(x, stride, i)).collect();
+            let mut shortest = vec![f64::INFINITY; n];
+            for &[a, b] in &all_edges {
+                let l = (positions[a as usize] - positions[b as usize]).length();
+                shortest[a as usize] = shortest[a as usize].min(l);
+                shortest[b as usize] = shortest[b as usize].min(l);
+            }
+            let max_move_sq: Vec<f64> = shortest
+                .iter()
+                .map(|l| (o.max_step_fraction * l).powi(2))
+                .collect();
+            let diameter = bbox_diameter(&positions);
+            let solver_options = SolverOptions {
+                max_iterations: max_iter,
+                // Residuals are lengths: machine precision of coordinates of size ~diameter
+                // is ~1e-16·diameter, and a sum of four lengths carries a few ulps of it.
+                residual_tolerance: 1e-15 * diameter,
+                step_tolerance: 1e-15,
+                ordering: o.ordering,
+                ..SolverOptions::default()
+            };
+            let record = |s: SolveSummary, x: &[f64], summary: &mut CpSummary| {
+                let delta_bp = self.delta_bp(x, &mut summary.measure_seconds);
+                summary.rounds.push(RoundSummary {
+                    label: label.clone(),
+                    weight_boundary: wb,
+                    fairness_weight: fairness,
+                    iterations: s.iterations,
+                    stop_reason: s.stop_reason,
+                    delta_bp,
+                });
+                summary.iterations += s.iterations;
+                add_times(&mut summary.times, &s.times);
+                summary.factorizations += s.factorizations;
+                summary.factor_nnz = summary.factor_nnz.max(s.factor_nnz);
+                summary.history.extend(s.history);
+                summary.family_costs = s.family_costs;
+            };
+            if on_surface {
+                // Vertices on Φ (boundary on ∂Φ), moving in the tangent planes.
+                let rs = stride - 1;
+                let freedom: Vec<Freedom> = (0..n)
+                    .map(|i| {
+                        if fixed[stride * i] {
+                            Freedom::Fixed
+                        } else if has_boundary && topo.is_boundary_vertex(i) {
+                            Freedom::Boundary
+                        } else {
+                            Freedom::Surface
+                        }
+                    })
+                    .collect();
+                let chart = Arc::new(Chart::new(
+                    &positions,
+                    freedom.clone(),
+                    self.surface.clone(),
+                    rs,
+                ));
+                let mut xr = vec![0.0; rs * n];
+                let mut fixed_r = vec![false; rs * n];
+                for i in 0..n {
+                    match freedom[i] {
+                        Freedom::Fixed => fixed_r[rs * i..rs * i + 2].fill(true),
+                        Freedom::Boundary => fixed_r[rs * i + 1] = true,
+                        Freedom::Surface => {}
+                    }
+                    if stride == 4 {
+                        xr[rs * i + 2] = x[4 * i + 3];
+                        fixed_r[rs * i + 2] = fixed[4 * i + 3];
+                    }
+                }
+                let mut families: Vec<(Box<dyn ResidualFamily>, f64)> = Vec::new();
+                match o.energy {
+                    Energy::Cp => families.push((
+                        Box::new(OnChart::new(
+                            CpEdgeTerm {
+                                quads: interior.clone(),
+                            },
+                            3,
+                            chart.clone(),
+                        )),
+                        o.weight_cp,
+                    )),
+                    Energy::Bp => families.push((
+                        Box::new(OnChart::new(
+                            BpEdgeTerm {
+                                edges: all_edges.clone(),
+                            },
+                            4,
+                            chart.clone(),
+                        )),
+                        o.weight_cp,
+                    )),
+                }
+                let guard = StepGuard {
+                    triangles: self.triangles.clone(),
+                    input_normals: input_normals.clone(),
+                    layout: Layout::Chart(chart.clone()),
+                    max_move_sq,
+                };
+                let mut problem = Problem {
+                    n_variables: xr.len(),
+                    families,
+                    fixed: fixed_r,
+                    step_check: Some(Box::new(guard)),
+                };
+                let s: SolveSummary = match self.progress {
+                    Some(p) => {
+                        cpmesh_lsq::solve_with_progress(&mut problem, &mut xr, &solver_options, p)?
+                    }
+                    None => cpmesh_lsq::solve(&mut problem, &mut xr, &solver_options)?,
+                };
+                let end = chart.positions(&chart.snapshot(), &xr);
+                for i in 0..n {
+                    x[stride * i..stride * i + 3].copy_from_slice(&end[i].to_array());
+                    if stride == 4 {
+                        x[4 * i + 3] = xr[rs * i + 2];
+                    }
+                }
+                record(s, x, summary);
+                return Ok(());
+            }
             let mut families: Vec<(Box<dyn ResidualFamily>, f64)> = Vec::new();
             match o.energy {
                 Energy::Cp => families.push((
@@ -334,20 +495,11 @@ impl Solver<'_> {
                     fairness,
                 ));
             }
-            let mut shortest = vec![f64::INFINITY; n];
-            for &[a, b] in &all_edges {
-                let l = (positions[a as usize] - positions[b as usize]).length();
-                shortest[a as usize] = shortest[a as usize].min(l);
-                shortest[b as usize] = shortest[b as usize].min(l);
-            }
             let guard = StepGuard {
                 triangles: self.triangles.clone(),
                 input_normals: input_normals.clone(),
-                stride,
-                max_move_sq: shortest
-                    .iter()
-                    .map(|l| (o.max_step_fraction * l).powi(2))
-                    .collect(),
+                layout: Layout::Stride(stride),
+                max_move_sq,
             };
             let mut problem = Problem {
                 n_variables: x.len(),
@@ -355,35 +507,11 @@ impl Solver<'_> {
                 fixed: fixed.clone(),
                 step_check: Some(Box::new(guard)),
             };
-            let diameter = bbox_diameter(&positions);
-            let solver_options = SolverOptions {
-                max_iterations: max_iter,
-                // Residuals are lengths: machine precision of coordinates of size ~diameter
-                // is ~1e-16·diameter, and a sum of four lengths carries a few ulps of it.
-                residual_tolerance: 1e-15 * diameter,
-                step_tolerance: 1e-15,
-                ordering: o.ordering,
-                ..SolverOptions::default()
-            };
             let s: SolveSummary = match self.progress {
                 Some(p) => cpmesh_lsq::solve_with_progress(&mut problem, x, &solver_options, p)?,
                 None => cpmesh_lsq::solve(&mut problem, x, &solver_options)?,
             };
-            let delta_bp = self.delta_bp(x, &mut summary.measure_seconds);
-            summary.rounds.push(RoundSummary {
-                label,
-                weight_boundary: wb,
-                fairness_weight: fairness,
-                iterations: s.iterations,
-                stop_reason: s.stop_reason,
-                delta_bp,
-            });
-            summary.iterations += s.iterations;
-            add_times(&mut summary.times, &s.times);
-            summary.factorizations += s.factorizations;
-            summary.factor_nnz = summary.factor_nnz.max(s.factor_nnz);
-            summary.history.extend(s.history);
-            summary.family_costs = s.family_costs;
+            record(s, x, summary);
             Ok(())
         };
 
@@ -404,6 +532,7 @@ impl Solver<'_> {
             0.0,
             main_budget,
             &mut summary,
+            o.on_surface,
         )?;
         remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
         // 2. The boundary as the obstruction (a disk with corners has a conformal modulus):
@@ -429,6 +558,7 @@ impl Solver<'_> {
                     0.0,
                     budget,
                     &mut summary,
+                    false,
                 )?;
                 remaining =
                     remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
@@ -453,6 +583,7 @@ impl Solver<'_> {
                     w,
                     it,
                     &mut summary,
+                    false,
                 )?;
                 remaining =
                     remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
@@ -469,6 +600,7 @@ impl Solver<'_> {
                     0.0,
                     remaining,
                     &mut summary,
+                    false,
                 )?;
                 remaining =
                     remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));

@@ -8,10 +8,21 @@ use glam::DVec3;
 use std::sync::Arc;
 
 fn solve(energy: Energy, connectivity: Connectivity, rings: usize, perturbation: f64) -> CpResult {
+    solve_with(energy, connectivity, rings, perturbation, true)
+}
+
+fn solve_with(
+    energy: Energy,
+    connectivity: Connectivity,
+    rings: usize,
+    perturbation: f64,
+    on_surface: bool,
+) -> CpResult {
     let surface = demo_surface();
     let (positions, triangles) = disk_patch(&surface, rings, connectivity, perturbation, 3);
     let options = CpOptions {
         energy,
+        on_surface,
         ..CpOptions::default()
     };
     optimize(&positions, &triangles, Arc::new(surface), &options, None).expect("valid input")
@@ -21,12 +32,20 @@ fn solve(energy: Energy, connectivity: Connectivity, rings: usize, perturbation:
 /// for both functionals and both connectivities.
 #[test]
 fn perturbed_disks_converge_fast() {
-    for energy in [Energy::Bp, Energy::Cp] {
+    // Both on Φ (the default: tangent-plane steps projected back, δ_prox = 0 by
+    // construction) and in full coordinates with the proximity terms (the paper's
+    // formulation, where δ_prox is earned).
+    for (energy, on_surface) in [
+        (Energy::Bp, true),
+        (Energy::Cp, true),
+        (Energy::Bp, false),
+        (Energy::Cp, false),
+    ] {
         for connectivity in [Connectivity::Regular, Connectivity::Irregular] {
-            let r = solve(energy, connectivity, 12, 0.05);
+            let r = solve_with(energy, connectivity, 12, 0.05, on_surface);
             let s = &r.summary;
             eprintln!(
-                "{energy:?} {connectivity:?}: n={} iter={} δ_bp={:.2e} δ_prox={:.2e} δ_prox∂={:.2e} start δ_bp={:.2e} rounds={:?}",
+                "{energy:?} on_surface={on_surface} {connectivity:?}: n={} iter={} δ_bp={:.2e} δ_prox={:.2e} δ_prox∂={:.2e} start δ_bp={:.2e} rounds={:?}",
                 s.n_variables,
                 s.iterations,
                 s.quality.delta_bp,

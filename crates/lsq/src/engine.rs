@@ -352,7 +352,9 @@ pub(crate) fn run(
 
         // --- trial point ---
         let step_norm = norm(&dx);
-        let x_norm = det_sum(n, |c| x[s.var_of_col[c] as usize].powi(2)).sqrt();
+        let x_norm = step_check
+            .and_then(|sc| sc.norm_hint())
+            .unwrap_or_else(|| det_sum(n, |c| x[s.var_of_col[c] as usize].powi(2)).sqrt());
         let small = step_norm <= opt.step_tolerance * (x_norm + opt.step_tolerance)
             && mu <= STEP_STOP_MAX_DAMPING;
         x_trial.copy_from_slice(&x);
@@ -435,6 +437,15 @@ pub(crate) fn run(
             prepared_at_x = true;
             linearizations += 1;
             cost = new_cost;
+            if step_check.is_some_and(|sc| sc.retract(&mut x)) {
+                let t = Instant::now();
+                for (f, _) in families.iter_mut() {
+                    f.prepare(&x);
+                }
+                evaluate(families, &s, &x, &mut r, Some(&mut jac));
+                times.evaluate += secs(t);
+                cost = half_sq(&r);
+            }
             max_res = max_abs(&r);
             assembled = false;
             let factor_mul = (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);

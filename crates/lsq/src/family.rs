@@ -39,4 +39,18 @@ pub trait StepCheck: Send + Sync {
         let _ = (x_old, x_new);
         1.0
     }
+    /// Called after every accepted step: a problem whose variables are coordinates in a
+    /// moving chart (tangent-plane offsets of points kept on a surface) moves the chart to
+    /// the new point and rewrites `x` in it (typically to zeros), returning true; the
+    /// engine then re-evaluates residuals and Jacobian there. The chart lives behind
+    /// interior mutability shared with the residual families. Default: no chart.
+    fn retract(&self, x: &mut [f64]) -> bool {
+        let _ = x;
+        false
+    }
+    /// Size of the current point for the relative step test, when `x` are chart
+    /// coordinates (near zero) rather than the point itself. Default: |x|.
+    fn norm_hint(&self) -> Option<f64> {
+        None
+    }
 }

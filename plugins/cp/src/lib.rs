@@ -92,6 +92,11 @@ const OPTIONS: &[OptionSpec] = &[
         "Relax λ3 by continuation when the first solve stalls",
     )
     .default("true"),
+    OptionSpec::bool(
+        "on_surface",
+        "Solve the first round on Φ: tangent-plane steps projected back onto Φ and ∂Φ (smaller normal equations, proximity exact)",
+    )
+    .default("true"),
     OptionSpec::float(
         "fairness_weight",
         "Initial weight of the fading fairness term of the restart for stalled solves; 0 disables it",
