@@ -108,3 +108,23 @@ impl CpMesh {
         }
     }
 }
+
+/// A converged CP mesh of the demo surface (a perturbed hexagonal disk patch with
+/// `rings` rings), for tests and examples of the stages that consume CP meshes.
+pub fn demo_cp_mesh(
+    rings: usize,
+    connectivity: cpmesh_surface::demo::Connectivity,
+    seed: u64,
+) -> Result<CpMesh, CpError> {
+    let surface = cpmesh_surface::demo::demo_surface();
+    let (positions, triangles) =
+        cpmesh_surface::demo::disk_patch(&surface, rings, connectivity, 0.02, seed);
+    let result = optimize(
+        &positions,
+        &triangles,
+        Arc::new(surface),
+        &CpOptions::default(),
+        None,
+    )?;
+    Ok(CpMesh::from_result(&result, &triangles))
+}

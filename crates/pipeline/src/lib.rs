@@ -99,6 +99,7 @@ mod parse;
 mod registry;
 mod resolve;
 mod run;
+mod source;
 mod spec;
 mod value;
 
@@ -111,5 +112,6 @@ pub use run::{
     MANIFEST, NoProgress, ProgressSink, RunError, RunOptions, RunReport, StageReport,
     StderrProgress, run,
 };
+pub use source::Source;
 pub use spec::{ArtifactKind, OptionDefault, OptionIssue, OptionSpec, OptionType, SlotSpec, Stage};
 pub use toml;

@@ -2,21 +2,18 @@
 
 use std::sync::{Arc, OnceLock};
 
-use cpmesh_cp::{CpMesh, CpOptions, optimize};
+use cpmesh_cp::CpMesh;
 use cpmesh_fab::{Report, ReportFigure};
 use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Pipeline, Registry, RunOptions, SlotSpec, Stage, StageContext,
-    StageError, run,
+    ArtifactKind, OptionSpec, Pipeline, Registry, RunOptions, SlotSpec, Source, Stage,
+    StageContext, StageError, run,
 };
 use cpmesh_plugin_angles::{angle_histogram, interior_angles_deg, type_counts};
 use cpmesh_plugin_beams::{HexDualOptions, hex_dual};
-use cpmesh_surface::demo::{Connectivity, demo_surface, disk_patch};
+use cpmesh_surface::demo::Connectivity;
 
 fn mesh(connectivity: Connectivity) -> CpMesh {
-    let s = demo_surface();
-    let (p, t) = disk_patch(&s, 6, connectivity, 0.02, 5);
-    let r = optimize(&p, &t, Arc::new(s), &CpOptions::default(), None).unwrap();
-    let m = CpMesh::from_result(&r, &t);
+    let m = cpmesh_cp::demo_cp_mesh(6, connectivity, 5).expect("demo CP mesh");
     assert!(
         m.quality.delta_bp <= 1e-12,
         "test mesh must be CP: {:e}",
@@ -84,28 +81,7 @@ fn node_type_count_never_rises_with_tolerance() {
     }
 }
 
-struct Source(Arc<CpMesh>);
-impl Stage for Source {
-    fn name(&self) -> &'static str {
-        "test.cpmesh"
-    }
-    fn summary(&self) -> &'static str {
-        "A fixed CP mesh"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        &[]
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        &[]
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required("mesh", ArtifactKind::CpMesh, "mesh")];
-        S
-    }
-    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
-        ctx.output_arc("mesh", Arc::clone(&self.0))
-    }
-}
+const CP_MESH_SLOT: &[SlotSpec] = &[SlotSpec::required("mesh", ArtifactKind::CpMesh, "mesh")];
 
 /// Checks what the report stages hand on.
 struct Sink;
@@ -147,7 +123,11 @@ fn stages_write_tables_and_svg() {
     let mut reg = Registry::new();
     cpmesh_plugin_beams::register(&mut reg);
     cpmesh_plugin_angles::register(&mut reg);
-    reg.add(Box::new(Source(Arc::clone(&m))));
+    reg.add(Box::new(Source::new(
+        "test.cpmesh",
+        CP_MESH_SLOT,
+        Arc::clone(&m),
+    )));
     reg.add(Box::new(Sink));
     let dir = tempfile::tempdir().unwrap();
     let src = r#"[project]

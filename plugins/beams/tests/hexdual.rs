@@ -8,8 +8,8 @@ use cpmesh_cp::{CornerMode, CpGeometry, CpMesh, CpOptions, optimize};
 use cpmesh_fab::{PartSet, Report};
 use cpmesh_mesh::generate::{GridPattern, grid};
 use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Pipeline, Registry, RunOptions, SlotSpec, Stage, StageContext,
-    StageError, run,
+    ArtifactKind, OptionSpec, Pipeline, Registry, RunOptions, SlotSpec, Source, Stage,
+    StageContext, StageError, run,
 };
 use cpmesh_plugin_beams::{Beams, HexDualOptions, flat_plates, hex_dual, standardize};
 use cpmesh_surface::analytic::{Domain, Height, HeightField};
@@ -298,29 +298,7 @@ fn bad_options_are_errors() {
     );
 }
 
-/// Feeds a fixed CP mesh into a pipeline.
-struct Source(Arc<CpMesh>);
-impl Stage for Source {
-    fn name(&self) -> &'static str {
-        "test.cpmesh"
-    }
-    fn summary(&self) -> &'static str {
-        "A fixed CP mesh"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        &[]
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        &[]
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required("mesh", ArtifactKind::CpMesh, "mesh")];
-        S
-    }
-    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
-        ctx.output_arc("mesh", Arc::clone(&self.0))
-    }
-}
+const CP_MESH_SLOT: &[SlotSpec] = &[SlotSpec::required("mesh", ArtifactKind::CpMesh, "mesh")];
 
 /// Consumes the outputs so the test can look at the artifacts.
 struct Sink;
@@ -361,7 +339,11 @@ fn stage_writes_tables_and_model() {
     let mesh = Arc::new(valence48().clone());
     let mut reg = Registry::new();
     cpmesh_plugin_beams::register(&mut reg);
-    reg.add(Box::new(Source(Arc::clone(&mesh))));
+    reg.add(Box::new(Source::new(
+        "test.cpmesh",
+        CP_MESH_SLOT,
+        Arc::clone(&mesh),
+    )));
     reg.add(Box::new(Sink));
     let dir = tempfile::tempdir().unwrap();
     let src = "[project]\nname = \"b\"\nunits = \"cm\"\n\n[[stage]]\nrun = \"test.cpmesh\"\n\n\

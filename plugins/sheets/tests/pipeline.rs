@@ -4,42 +4,13 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Arc;
 
-use cpmesh_cp::{CpMesh, CpOptions, optimize};
 use cpmesh_export::RecordingSink;
 use cpmesh_fab::{FlatPart, PartSet, Report, ReportFigure, ReportTable};
 use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Pipeline, Registry, RunOptions, SlotSpec, Stage, StageContext,
-    StageError, run,
+    ArtifactKind, OptionSpec, Pipeline, Registry, RunOptions, SlotSpec, Source, Stage,
+    StageContext, StageError, run,
 };
-use cpmesh_surface::demo::{Connectivity, demo_surface, disk_patch};
-
-/// Stands in for `mesh.patch` + `cp.optimize`: the demo CP mesh (10 rings, 600 faces).
-struct DemoCp;
-impl Stage for DemoCp {
-    fn name(&self) -> &'static str {
-        "test.cp"
-    }
-    fn summary(&self) -> &'static str {
-        "demo CP mesh"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        &[]
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        &[]
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required("cp", ArtifactKind::CpMesh, "cp")];
-        S
-    }
-    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
-        let s = demo_surface();
-        let (p, t) = disk_patch(&s, 10, Connectivity::Regular, 0.02, 1);
-        let r = optimize(&p, &t, Arc::new(s), &CpOptions::default(), None)
-            .map_err(StageError::other)?;
-        ctx.output("cp", CpMesh::from_result(&r, &t))
-    }
-}
+use cpmesh_surface::demo::Connectivity;
 
 /// Stands in for the beams stage: a few plates and a report.
 struct Plates;
@@ -118,7 +89,10 @@ impl Stage for Plates {
 
 fn registry() -> Registry {
     let mut r = Registry::new();
-    r.add(Box::new(DemoCp));
+    // Stands in for `mesh.patch` + `cp.optimize`: the demo CP mesh (10 rings, 600 faces).
+    const CP_SLOT: &[SlotSpec] = &[SlotSpec::required("cp", ArtifactKind::CpMesh, "cp")];
+    let cp = cpmesh_cp::demo_cp_mesh(10, Connectivity::Regular, 1).expect("demo CP mesh");
+    r.add(Box::new(Source::new("test.cp", CP_SLOT, Arc::new(cp))));
     r.add(Box::new(Plates));
     cpmesh_plugin_sheets::register(&mut r);
     r
