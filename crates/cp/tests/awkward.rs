@@ -225,3 +225,38 @@ fn slivers_are_reported() {
         );
     }
 }
+
+/// A graded mesh (edge lengths growing 4× from the centre to the boundary, as a mesher
+/// refining towards a point makes them) still converges to an exact CP mesh.
+#[test]
+fn graded_mesh_converges() {
+    let hf = cpmesh_surface::demo::demo_surface();
+    let (mut params, t) = cpmesh_surface::demo::hex_disk(14, 24.0);
+    for p in params.iter_mut() {
+        // r ↦ R (r/R)^1.6: small cells in the middle, large ones outside.
+        let r = p.length();
+        if r > 0.0 {
+            *p *= 24.0 * (r / 24.0).powf(1.6) / r;
+        }
+    }
+    let p: Vec<DVec3> = params.iter().map(|&u| hf.point(u)).collect();
+    for energy in [Energy::Bp, Energy::Cp] {
+        let r = optimize(
+            &p,
+            &t,
+            Arc::new(hf.clone()),
+            &CpOptions {
+                energy,
+                ..CpOptions::default()
+            },
+            None,
+        )
+        .unwrap();
+        report(&format!("graded {energy:?}"), &r);
+        let s = &r.summary;
+        assert!(s.initial_delta_bp > 0.05, "a graded start is not CP");
+        assert!(s.converged, "{:?}", s.notes);
+        assert!(s.quality.delta_prox <= 1e-10 && s.quality.delta_prox_boundary <= 1e-10);
+        assert!(no_flips(&p, &r.positions, &t));
+    }
+}
