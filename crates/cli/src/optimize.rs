@@ -158,24 +158,46 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
     let show_progress = !a.quiet && !a.json;
     if show_progress {
         eprintln!(
-            "cpmesh optimize: {} vertices, {} faces, energy {:?}{}",
+            "cpmesh optimize: {} vertices, {} faces, energy {:?}",
             mesh.positions.len(),
             mesh.triangles.len(),
-            options.energy,
-            if std::io::stderr().is_terminal() {
-                ""
-            } else {
-                ""
-            }
+            options.energy
         );
     }
+    // A bar on a terminal, one plain line per iteration otherwise (logs, CI).
+    let bar = (show_progress && std::io::stderr().is_terminal()).then(|| {
+        let bar = indicatif::ProgressBar::new(options.max_iterations as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} iteration {pos}/{len} {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+        );
+        bar
+    });
+    let on_bar = |r: &IterationRecord| {
+        if let Some(bar) = &bar {
+            bar.set_position(r.iteration as u64 + 1);
+            bar.set_message(format!(
+                "cost {:.3e}  max|r| {:.2e}",
+                r.cost, r.max_residual
+            ));
+        }
+    };
+    let progress: Option<&(dyn Fn(&IterationRecord) + Sync)> = match (&bar, show_progress) {
+        (Some(_), _) => Some(&on_bar),
+        (None, true) => Some(&print_progress),
+        (None, false) => None,
+    };
     let result = cpmesh_cp::optimize(
         &mesh.positions,
         &mesh.triangles,
         surface,
         &options,
-        show_progress.then_some(&print_progress as &(dyn Fn(&IterationRecord) + Sync)),
-    )?;
+        progress,
+    );
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    let result = result?;
     write_mesh(
         &output,
         &PolyMesh::from(TriMesh {
