@@ -76,3 +76,16 @@ fn run_json_prints_one_summary_object() {
     assert_eq!(&ids[..3], ["patch", "cp", "spheres"]);
     assert!(dir.path().join("o/manifest.json").is_file());
 }
+
+/// `crates/cli/STAGES.md` is generated from the same stage definitions the parser uses
+/// (`cpmesh stages --markdown > crates/cli/STAGES.md`); this keeps it from drifting.
+#[test]
+fn stage_reference_is_up_to_date() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../crates/cli/STAGES.md");
+    let committed = std::fs::read_to_string(&path).expect("crates/cli/STAGES.md exists");
+    let generated = cpmesh::registry().describe_markdown();
+    assert!(
+        committed.trim_end() == generated.trim_end(),
+        "crates/cli/STAGES.md is stale: run `cargo run --release -p cpmesh -- stages --markdown > crates/cli/STAGES.md`"
+    );
+}
