@@ -31,6 +31,9 @@ pub struct BenchOneArgs {
     pub energy: String,
     #[arg(long, default_value = "regular")]
     pub connectivity: String,
+    /// Print one line per Gauss-Newton iteration on stderr.
+    #[arg(long)]
+    pub verbose: bool,
 }
 
 fn peak_rss_bytes() -> u64 {
@@ -74,7 +77,18 @@ pub fn run_one(a: BenchOneArgs) -> Result<ExitCode> {
         energy,
         ..CpOptions::default()
     };
-    let r = cpmesh_cp::optimize(&positions, &triangles, Arc::new(surface), &options, None)?;
+    let progress: Option<&(dyn Fn(&cpmesh_lsq::IterationRecord) + Sync)> = if a.verbose {
+        Some(&crate::optimize::print_progress)
+    } else {
+        None
+    };
+    let r = cpmesh_cp::optimize(
+        &positions,
+        &triangles,
+        Arc::new(surface),
+        &options,
+        progress,
+    )?;
     let mut j = crate::optimize::summary_json(&r, std::path::Path::new("-"));
     j["generate_seconds"] = generate.into();
     j["peak_rss_bytes"] = peak_rss_bytes().into();

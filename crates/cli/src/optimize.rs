@@ -72,9 +72,9 @@ fn parse_weights(s: &str) -> Result<[f64; 3]> {
     Ok(w)
 }
 
-fn print_progress(r: &IterationRecord) {
+pub(crate) fn print_progress(r: &IterationRecord) {
     eprintln!(
-        "  iter {:3}  cost {:10.3e}  max|r| {:10.3e}  |dx| {:9.2e}  μ {:8.1e}  {}{}  {:.3}s",
+        "  iter {:3}  cost {:10.3e}  max|r| {:10.3e}  |dx| {:9.2e}  μ {:8.1e}  {}{}{}  {:.3}s",
         r.iteration,
         r.cost,
         r.max_residual,
@@ -82,6 +82,11 @@ fn print_progress(r: &IterationRecord) {
         r.damping,
         if r.accepted { "accepted" } else { "rejected" },
         if r.refactorized { "" } else { " (pcg)" },
+        if r.pcg_iterations > 0 {
+            format!(" [{} pcg its]", r.pcg_iterations)
+        } else {
+            String::new()
+        },
         r.seconds
     );
 }
@@ -245,6 +250,8 @@ pub fn summary_json(r: &CpResult, output: &std::path::Path) -> serde_json::Value
         },
         "factorizations": s.factorizations,
         "factor_nnz": s.factor_nnz,
+        "factor_flops": s.factor_flops,
+        "pcg_iterations": s.pcg_iterations,
         "rounds": s.rounds,
         "family_costs": s.family_costs,
         "euler_characteristic": s.euler_characteristic,

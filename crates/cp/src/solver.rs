@@ -49,6 +49,10 @@ pub struct CpSummary {
     pub measure_seconds: f64,
     pub factorizations: usize,
     pub factor_nnz: usize,
+    /// Operation count of one numeric factorization (largest over the rounds).
+    pub factor_flops: f64,
+    /// Total PCG iterations (factor reuse) over all rounds.
+    pub pcg_iterations: usize,
     pub initial_delta_bp: f64,
     pub quality: CpQuality,
     pub rounds: Vec<RoundSummary>,
@@ -299,6 +303,8 @@ impl Solver<'_> {
             measure_seconds: 0.0,
             factorizations: 0,
             factor_nnz: 0,
+            factor_flops: 0.0,
+            pcg_iterations: 0,
             initial_delta_bp: 0.0,
             quality: CpQuality::default(),
             rounds: Vec::new(),
@@ -365,6 +371,8 @@ impl Solver<'_> {
                 add_times(&mut summary.times, &s.times);
                 summary.factorizations += s.factorizations;
                 summary.factor_nnz = summary.factor_nnz.max(s.factor_nnz);
+                summary.factor_flops = summary.factor_flops.max(s.factor_flops);
+                summary.pcg_iterations += s.pcg_iterations;
                 summary.history.extend(s.history);
                 summary.family_costs = s.family_costs;
             };

@@ -12,6 +12,8 @@ use std::time::Instant;
 /// Damping above this (relative to diag JᵀJ) means the steps are pure, vanishing
 /// gradient steps: the engine gives up with NoProgress.
 const MAX_DAMPING: f64 = 1e16;
+/// Prior for the PCG rate per unit change of diag(JᵀJ) (see the reuse decision).
+const INITIAL_PCG_GAIN: f64 = 2e3;
 /// A small step only counts as convergence when the damping is not what made it small.
 const STEP_STOP_MAX_DAMPING: f64 = 1.0;
 /// A rejected step shorter than this many step tolerances means round-off, not a bad model.
@@ -155,19 +157,16 @@ pub(crate) fn run(
             row_idx: Vec::new(),
         }
     };
-    let par = if opt.parallel_factorization {
-        faer::Par::rayon(0)
-    } else {
-        faer::Par::Seq
-    };
     let mut factor = if n > 0 {
-        Some(Factor::new(&pattern, par).map_err(|e| LsqError::TooLarge {
-            what: match e {
-                faer::sparse::FaerError::OutOfMemory => "Cholesky factor (out of memory)",
-                _ => "Cholesky factor entries (index overflow)",
-            },
-            count: n,
-        })?)
+        Some(
+            Factor::new(&pattern, opt.parallel_factorization).map_err(|e| LsqError::TooLarge {
+                what: match e {
+                    faer::sparse::FaerError::OutOfMemory => "Cholesky factor (out of memory)",
+                    _ => "Cholesky factor entries (index overflow)",
+                },
+                count: n,
+            })?,
+        )
     } else {
         None
     };
@@ -233,9 +232,9 @@ pub(crate) fn run(
     let mut rejected_here = false;
     // Damping of the stored factor.
     let mut fac_mu = 0.0;
-    // Norm of the last accepted step, and its value when PCG last failed.
-    let mut last_step = f64::INFINITY;
-    let mut pcg_failed_at_step: Option<f64> = None;
+    // PCG rate per unit of relative change of diag(JᵀJ) since the factor: measured on
+    // perturbed mesh problems at 1e3–2e3 (cp, bp; 16k–1M unknowns), learned per solve.
+    let mut pcg_gain = INITIAL_PCG_GAIN;
 
     let stop_reason;
     'outer: loop {
@@ -280,21 +279,33 @@ pub(crate) fn run(
         // --- the damped step: PCG with the old factor, or a fresh factorization ---
         let mut refactorized = true;
         let mut step_ok = false;
+        let mut iteration_pcg = 0usize;
         if opt.reuse_factorization && factor_ref.valid && !factor_current && !rejected_here {
             let change = {
                 let num = det_sum(n, |j| (hdiag[j] - fac_diag[j]).powi(2)).sqrt();
                 let den = det_sum(n, |j| fac_diag[j].powi(2)).sqrt();
                 if den > 0.0 { num / den } else { f64::INFINITY }
             };
-            // After a failed attempt, wait until the steps have shrunk by 1e3 more.
-            let promising = pcg_failed_at_step.is_none_or(|f| last_step <= 1e-3 * f);
-            if change <= opt.reuse_threshold && promising {
+            // Predicted PCG rate: the preconditioned operator is I + E with ‖E‖ roughly
+            // proportional to how far JᵀJ moved since the factor was made; the constant
+            // (ill-conditioning amplifies the change) is learned from the last PCG
+            // solve. PCG is used only when the predicted iterations cost less than a
+            // refactorization (a deterministic flop/byte model, no clocks).
+            let rate = pcg_gain * change;
+            let budget = factor_ref.refactor_cost_in_pcg_iterations();
+            let predicted = if rate < 0.5 {
+                (opt.pcg_tolerance.ln() / rate.ln()).ceil()
+            } else {
+                f64::INFINITY
+            };
+            if change <= opt.reuse_threshold && predicted <= budget {
                 // Solve with at least the factor's damping: in nearly singular directions
                 // the preconditioned spectrum is μ_new/μ_fac, so a smaller μ would cost
                 // many CG iterations, while a slightly larger one is just a valid LM step.
                 mu = mu.max(fac_mu);
                 let t = Instant::now();
-                let (ok, its) = pcg_solve(
+                let max_it = opt.max_pcg_iterations.min(budget.ceil().max(1.0) as usize);
+                let (ok, its, rel) = pcg_solve(
                     &s,
                     &jac,
                     &g,
@@ -305,17 +316,20 @@ pub(crate) fn run(
                     &mut t_rows,
                     &mut dx,
                     opt.pcg_tolerance,
-                    opt.max_pcg_iterations,
+                    max_it,
                 );
                 pcg_iterations += its;
+                iteration_pcg = its;
                 times.solve += secs(t);
-
+                if its > 0 && change > 0.0 && rel > 0.0 {
+                    // Observed rate per iteration, as a multiple of the change.
+                    pcg_gain = rel.powf(1.0 / its as f64) / change;
+                }
                 if ok {
                     step_ok = true;
                     refactorized = false;
                 } else {
                     mu = mu_lm;
-                    pcg_failed_at_step = Some(last_step);
                 }
             }
         }
@@ -414,6 +428,7 @@ pub(crate) fn run(
             damping: mu,
             accepted,
             refactorized,
+            pcg_iterations: iteration_pcg,
             seconds: secs(t_iter),
         };
         if let Some(cb) = opt.progress {
@@ -430,7 +445,6 @@ pub(crate) fn run(
             } else {
                 0.0
             };
-            last_step = step_norm;
             std::mem::swap(&mut x, &mut x_trial);
             std::mem::swap(&mut r, &mut r_trial);
             std::mem::swap(&mut jac, &mut jac_trial);
@@ -547,12 +561,12 @@ fn pcg_solve(
     dx: &mut [f64],
     tol: f64,
     max_it: usize,
-) -> (bool, usize) {
+) -> (bool, usize, f64) {
     let n = g.len();
     let bnorm = norm(g);
     if bnorm == 0.0 {
         dx.fill(0.0);
-        return (true, 0);
+        return (true, 0, 0.0);
     }
     for j in 0..n {
         dx[j] = 0.0;
@@ -570,7 +584,7 @@ fn pcg_solve(
         }
         let pq = dot(&w.p, &w.q);
         if pq.is_nan() || pq <= 0.0 || !rz.is_finite() {
-            return (false, it);
+            return (false, it, 1.0);
         }
         let alpha = rz / pq;
         for j in 0..n {
@@ -579,13 +593,13 @@ fn pcg_solve(
         }
         let rel = norm(&w.r) / bnorm;
         if rel <= tol {
-            return (true, it);
+            return (true, it, rel);
         }
         // JᵀJ of mesh problems is Laplacian-squared-like (condition ~N⁴), so an old
         // factor is a good preconditioner only once steps are tiny; a bad one shows at
         // once (residual barely moves), and is dropped after one iteration.
         if it == 1 && rel > 0.5 {
-            return (false, it);
+            return (false, it, rel);
         }
         if it >= 2 {
             // Geometric rate so far; iterations still needed at that rate.
@@ -593,7 +607,7 @@ fn pcg_solve(
             if rate >= 1.0
                 || (it as f64 + tol.ln() / rate.ln() - rel.ln() / rate.ln()) > max_it as f64
             {
-                return (false, it);
+                return (false, it, rel);
             }
         }
         w.z.copy_from_slice(&w.r);
@@ -605,5 +619,5 @@ fn pcg_solve(
             w.p[j] = w.z[j] + beta * w.p[j];
         }
     }
-    (false, max_it)
+    (false, max_it, 1.0)
 }

@@ -51,6 +51,7 @@ mod linear;
 pub mod options;
 mod structure;
 pub mod summary;
+mod supernodal;
 
 pub use family::{ResidualFamily, StepCheck};
 pub use options::{Ordering, SolverOptions};

@@ -6,6 +6,7 @@
 //! (at a million unknowns that copy alone would cost a few hundred MB per factorization).
 
 use crate::structure::LowerPattern;
+use crate::supernodal::{LowerRef, SupernodalPlan};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -206,6 +207,8 @@ fn upper_of(p: &LowerPattern) -> (Vec<u32>, Vec<u32>) {
 /// is made once; numeric factorizations overwrite `values`.
 pub(crate) struct Factor {
     symbolic: SymbolicCholesky<u32>,
+    /// The parallel tree schedule, when the factor is supernodal and it was asked for.
+    plan: Option<SupernodalPlan>,
     values: Vec<f64>,
     mem: MemBuffer,
     par: Par,
@@ -219,7 +222,8 @@ pub(crate) struct Factor {
 pub(crate) struct NotPositiveDefinite;
 
 impl Factor {
-    pub fn new(p: &LowerPattern, par: Par) -> Result<Self, faer::sparse::FaerError> {
+    pub fn new(p: &LowerPattern, tree_parallel: bool) -> Result<Self, faer::sparse::FaerError> {
+        let par = Par::Seq;
         let n = p.col_ptr.len() - 1;
         let (uptr, uidx) = upper_of(p);
         let upper = SymbolicSparseColMatRef::new_checked(n, n, &uptr, None, &uidx);
@@ -238,13 +242,50 @@ impl Factor {
         ]);
         let mem = MemBuffer::try_new(req).map_err(|_| faer::sparse::FaerError::OutOfMemory)?;
         let values = vec![0.0; symbolic.len_val()];
+        let plan = match symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(sn) if tree_parallel => Some(SupernodalPlan::new(sn)),
+            _ => None,
+        };
         Ok(Factor {
             symbolic,
+            plan,
             values,
             mem,
             par,
             valid: false,
         })
+    }
+
+    /// What a numeric factorization costs in PCG iterations (two triangular solves
+    /// and a JᵀJ product each): factorization time ∝ flops, solve time ∝ stored
+    /// entries. Constants measured on this kind of machine with the tree-parallel
+    /// kernel: ~17e9 multiply-adds/s factorizing, ~2.7 ns per factor entry per PCG
+    /// iteration. A model rather than a clock keeps the decision reproducible.
+    pub fn refactor_cost_in_pcg_iterations(&self) -> f64 {
+        const SECONDS_PER_FLOP: f64 = 1.0 / 17e9;
+        const SECONDS_PER_ENTRY: f64 = 2.7e-9;
+        let nnz = self.nnz().max(1) as f64;
+        self.flops() * SECONDS_PER_FLOP / (nnz * SECONDS_PER_ENTRY)
+    }
+
+    /// The factor's values in faer's supernodal layout, with the (unused) strict upper
+    /// triangle of every diagonal block zeroed (tests compare kernels).
+    #[cfg(test)]
+    pub fn values(&self) -> Vec<f64> {
+        let mut v = self.values.clone();
+        if let SymbolicCholeskyRaw::Supernodal(sn) = self.symbolic.raw() {
+            for s in 0..sn.n_supernodes() {
+                let nc = (sn.supernode_end()[s] - sn.supernode_begin()[s]) as usize;
+                let nr = nc + sn.nnz_per_super()[s] as usize;
+                let base = sn.col_ptr_for_val()[s] as usize;
+                for j in 0..nc {
+                    for i in 0..j {
+                        v[base + j * nr + i] = 0.0;
+                    }
+                }
+            }
+        }
+        v
     }
 
     /// Stored entries of the factor.
@@ -285,8 +326,22 @@ impl Factor {
         // SAFETY-free: the pattern was validated (sorted, in range) when the symbolic
         // factorization was built from it.
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &p.col_ptr, None, &p.row_idx);
-        let a = SparseColMatRef::new(sym, vals);
         self.valid = false;
+        if let Some(plan) = &self.plan {
+            let a = LowerRef {
+                col_ptr: &p.col_ptr,
+                row_idx: &p.row_idx,
+                values: vals,
+            };
+            return match plan.factorize(&a, &mut self.values) {
+                Ok(()) => {
+                    self.valid = true;
+                    Ok(())
+                }
+                Err(_) => Err(NotPositiveDefinite),
+            };
+        }
+        let a = SparseColMatRef::new(sym, vals);
         let r = self.symbolic.factorize_numeric_llt::<f64>(
             &mut self.values,
             a,
@@ -308,6 +363,10 @@ impl Factor {
     /// Overwrite `rhs` with A⁻¹ rhs for the last factorized A.
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
         debug_assert!(self.valid);
+        if let Some(plan) = &self.plan {
+            plan.solve_in_place(&self.values, rhs);
+            return;
+        }
         let n = rhs.len();
         let llt = LltRef::new(&self.symbolic, &self.values);
         let m = MatMut::from_column_major_slice_mut(rhs, n, 1);

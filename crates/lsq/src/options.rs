@@ -30,7 +30,9 @@ pub struct SolverOptions {
     /// Fill-reducing ordering. Default nested dissection.
     pub ordering: Ordering,
     /// Reuse the previous numeric factor as a preconditioner (PCG) when the Jacobian has
-    /// barely changed, instead of refactorizing. Default true.
+    /// barely changed, instead of refactorizing: only when the PCG iterations predicted
+    /// from the change of diag(JᵀJ) cost less than a factorization (a flop/byte model
+    /// of both, so the choice never depends on timings). Default true.
     pub reuse_factorization: bool,
     /// PCG (factor reuse): relative residual at which the linear solve counts as exact.
     /// Default 1e-10.
@@ -44,8 +46,10 @@ pub struct SolverOptions {
     /// Lower bound on the relative damping μ. Positive so that a singular JᵀJ still
     /// has positive pivots; small enough not to slow quadratic convergence. Default 1e-12.
     pub min_damping: f64,
-    /// Let faer use the rayon pool inside the numeric factorization. Default false
-    /// (measured no faster on 2 cores; sequential is bit-for-bit reproducible).
+    /// Numeric factorization over the elimination tree in parallel (cpmesh's own
+    /// supernodal kernel on faer's symbolic structure and dense kernels). false: faer's
+    /// sequential supernodal factorization. Both are bit-for-bit reproducible whatever
+    /// the number of threads. Default true.
     pub parallel_factorization: bool,
     /// Print nothing; per-iteration progress goes through the callback only.
     #[serde(skip)]
@@ -69,7 +73,7 @@ impl Default for SolverOptions {
             max_pcg_iterations: 25,
             reuse_threshold: 0.1,
             min_damping: 1e-12,
-            parallel_factorization: false,
+            parallel_factorization: true,
             progress: None,
         }
     }

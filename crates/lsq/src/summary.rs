@@ -29,6 +29,8 @@ pub struct IterationRecord {
     pub accepted: bool,
     /// Whether the step came from a fresh factorization (false: PCG with an old factor).
     pub refactorized: bool,
+    /// PCG iterations spent in this iteration (including a failed reuse attempt).
+    pub pcg_iterations: usize,
     pub seconds: f64,
 }
 
