@@ -234,6 +234,7 @@ pub fn summary_json(r: &CpResult, output: &std::path::Path) -> serde_json::Value
         "converged": s.converged,
         "seconds": s.seconds,
         "delta_bp": s.quality.delta_bp,
+        "delta_bp_floor": s.quality.delta_bp_floor,
         "delta_prox": s.quality.delta_prox,
         "delta_prox_boundary": s.quality.delta_prox_boundary,
         "initial_delta_bp": s.initial_delta_bp,

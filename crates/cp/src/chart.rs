@@ -122,9 +122,8 @@ impl Chart {
             .collect();
         let norm = frames
             .iter()
-            .map(|f| f.0.length_squared())
-            .sum::<f64>()
-            .sqrt();
+            .map(|f| f.0.abs().max_element())
+            .fold(0.0, f64::max);
         *self.norm.lock().expect("norm lock") = norm;
         let new = ChartData {
             base: frames.iter().map(|f| f.0).collect(),

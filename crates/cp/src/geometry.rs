@@ -91,6 +91,10 @@ impl CpGeometry {
 pub struct CpQuality {
     /// max over edges |1 − (r_i + r_j)/l_ij|, r_i the mean tangent lengths.
     pub delta_bp: f64,
+    /// The double-precision floor of δ_bp on this mesh: max over edges of
+    /// [`delta_bp_roundoff`]. A δ_bp below it cannot be verified, so the solver counts a
+    /// mesh as exact when δ_bp ≤ max(cp_tolerance, this).
+    pub delta_bp_floor: f64,
     /// max over vertices of the distance to the tangent plane of Φ at the closest point
     /// (model units, paper Fig. 7).
     pub delta_prox: f64,
@@ -104,6 +108,16 @@ pub struct CpQuality {
     pub sphere_orthogonality: f64,
     /// Smallest triangle interior angle (degrees): slivers make exact CP meshes unreachable.
     pub min_angle_deg: f64,
+}
+
+/// Round-off of |1 − (r_i + r_j)/l_ij| for coordinates stored as f64: r_i + r_j − l_ij
+/// sums about four rounded lengths (tangent lengths are half-sums of three), each off by
+/// up to ~ε·|p| where |p| is the size of the coordinates, so the floor is 4ε·|p|/l_ij.
+/// Short edges far from the origin are where a 1e-12 target meets it: at a million
+/// variables on a disk of radius 24 the squeezed boundary edges at the hexagon's corners
+/// are 0.0066 long, one ulp of a coordinate is 8e-13 of them and the floor 3e-12.
+pub fn delta_bp_roundoff(pi: DVec3, pj: DVec3, l: f64) -> f64 {
+    4.0 * f64::EPSILON * pi.abs().max(pj.abs()).max_element() / l
 }
 
 /// Measure a mesh. `surface_distance(i)` / `boundary_distance(i)` give the distance of
@@ -125,6 +139,9 @@ pub fn quality(
         let [i, j] = e.v.map(|v| v as usize);
         let l = (positions[i] - positions[j]).length();
         q.delta_bp = q.delta_bp.max((1.0 - (r[i] + r[j]) / l).abs());
+        q.delta_bp_floor = q
+            .delta_bp_floor
+            .max(delta_bp_roundoff(positions[i], positions[j], l));
         if let (Some(f), Some(g)) = (e.faces[0], e.faces[1]) {
             let tf = edge_contact(triangles, geometry, f as usize, e.v[0], e.v[1]);
             let tg = edge_contact(triangles, geometry, g as usize, e.v[0], e.v[1]);

@@ -22,7 +22,7 @@ pub mod options;
 pub mod residuals;
 mod solver;
 
-pub use geometry::{CpGeometry, CpQuality, Incircle};
+pub use geometry::{CpGeometry, CpQuality, Incircle, delta_bp_roundoff};
 pub use options::{CornerMode, CpOptions, Energy};
 pub use solver::{CpResult, CpSummary, RoundSummary};
 

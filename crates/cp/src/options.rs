@@ -44,7 +44,10 @@ pub struct CpOptions {
     pub weight_boundary: f64,
     /// Gauss-Newton iterations over all rounds. Default 100.
     pub max_iterations: usize,
-    /// Target for δ_bp; below it the mesh counts as an exact CP mesh. Default 1e-12.
+    /// Target for δ_bp; below it the mesh counts as an exact CP mesh. Where the mesh's
+    /// double-precision floor of δ_bp is higher (very short edges far from the origin,
+    /// see `delta_bp_roundoff`), the floor is the target and the summary says so.
+    /// Default 1e-12.
     pub cp_tolerance: f64,
     /// Corner treatment. Default "pinned".
     pub corners: CornerMode,

@@ -4,7 +4,7 @@
 
 use crate::CpError;
 use crate::chart::{Chart, Freedom, OnChart};
-use crate::geometry::{CpGeometry, CpQuality, quality};
+use crate::geometry::{CpGeometry, CpQuality, delta_bp_roundoff, quality};
 use crate::options::{CornerMode, CpOptions, Energy};
 use crate::residuals::{
     BoundaryTerm, BpEdgeTerm, CpEdgeTerm, DisplacementSmoothness, ProximityTerm, vertex,
@@ -30,6 +30,8 @@ pub struct RoundSummary {
     pub iterations: usize,
     pub stop_reason: StopReason,
     pub delta_bp: f64,
+    /// The round-off floor of δ_bp at the round's end point ([`crate::delta_bp_roundoff`]).
+    pub delta_bp_floor: f64,
 }
 
 /// The solver's report: returned whether or not an exact CP mesh was reached.
@@ -316,7 +318,7 @@ impl Solver<'_> {
             pinned_corners,
             notes,
         };
-        summary.initial_delta_bp = self.delta_bp(&x, &mut summary.measure_seconds);
+        summary.initial_delta_bp = self.delta_bp(&x, &mut summary.measure_seconds).0;
 
         let input_normals: Arc<Vec<DVec3>> = Arc::new(
             self.triangles
@@ -358,8 +360,9 @@ impl Solver<'_> {
                 ..SolverOptions::default()
             };
             let record = |s: SolveSummary, x: &[f64], summary: &mut CpSummary| {
-                let delta_bp = self.delta_bp(x, &mut summary.measure_seconds);
+                let (delta_bp, delta_bp_floor) = self.delta_bp(x, &mut summary.measure_seconds);
                 summary.rounds.push(RoundSummary {
+                    delta_bp_floor,
                     label: label.clone(),
                     weight_boundary: wb,
                     fairness_weight: fairness,
@@ -529,7 +532,7 @@ impl Solver<'_> {
             summary
                 .rounds
                 .last()
-                .is_some_and(|r| r.delta_bp > o.cp_tolerance)
+                .is_some_and(|r| r.delta_bp > o.cp_tolerance.max(r.delta_bp_floor))
         };
         // A third of the budget: a stalled direct solve must leave room for the continuations.
         let main_budget = remaining.min((o.max_iterations / 3).max(10));
@@ -651,7 +654,14 @@ impl Solver<'_> {
             &boundary_d,
         );
         summary.measure_seconds += t.elapsed().as_secs_f64();
-        summary.converged = summary.quality.delta_bp <= o.cp_tolerance;
+        let q = summary.quality.clone();
+        summary.converged = q.delta_bp <= o.cp_tolerance.max(q.delta_bp_floor);
+        if summary.converged && q.delta_bp > o.cp_tolerance {
+            summary.notes.push(format!(
+                "δ_bp = {:.3e} is above cp_tolerance = {:e} but within the double-precision floor {:.3e} of this mesh (short edges far from the origin: 4ε·|p|/l); counted as exact",
+                q.delta_bp, o.cp_tolerance, q.delta_bp_floor
+            ));
+        }
         let diameter = bbox_diameter(&positions);
         if summary.converged && relaxed_to < o.weight_boundary {
             summary.notes.push(format!(
@@ -691,7 +701,8 @@ impl Solver<'_> {
         })
     }
 
-    fn delta_bp(&self, x: &[f64], seconds: &mut f64) -> f64 {
+    /// δ_bp at `x` and its round-off floor.
+    fn delta_bp(&self, x: &[f64], seconds: &mut f64) -> (f64, f64) {
         let t = Instant::now();
         let stride = self.stride();
         let positions: Vec<DVec3> = (0..self.positions.len())
@@ -704,11 +715,13 @@ impl Solver<'_> {
             .par_iter()
             .map(|e| {
                 let [i, j] = e.v.map(|v| v as usize);
-                (1.0 - (g.vertex_radii[i] + g.vertex_radii[j])
-                    / (positions[i] - positions[j]).length())
-                .abs()
+                let l = (positions[i] - positions[j]).length();
+                (
+                    (1.0 - (g.vertex_radii[i] + g.vertex_radii[j]) / l).abs(),
+                    delta_bp_roundoff(positions[i], positions[j], l),
+                )
             })
-            .reduce(|| 0.0, f64::max);
+            .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
         *seconds += t.elapsed().as_secs_f64();
         d
     }

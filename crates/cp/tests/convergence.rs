@@ -213,3 +213,33 @@ fn prescribed_radii_and_fixed_vertices_are_honoured() {
             > 1e-3 * target
     );
 }
+
+/// The round-off floor of δ_bp (`delta_bp_roundoff`) bounds what rounding alone does:
+/// translating a converged mesh far from the origin only rounds its coordinates, yet
+/// δ_bp grows with the coordinate size; it must stay below the floor the quality report
+/// computes for the translated mesh, and the floor must not be so loose it says nothing
+/// (within 1000× of the δ_bp rounding produced).
+#[test]
+fn delta_bp_floor_bounds_coordinate_rounding() {
+    let r = solve(Energy::Cp, Connectivity::Regular, 10, 0.05);
+    let triangles = disk_patch(&demo_surface(), 10, Connectivity::Regular, 0.05, 3).1;
+    let topo = Topology::new(r.positions.len(), &triangles).unwrap();
+    for offset in [1e3, 1e4, 1e5] {
+        let moved: Vec<DVec3> = r
+            .positions
+            .iter()
+            .map(|&p| p + DVec3::new(offset, -0.7 * offset, 0.3 * offset))
+            .collect();
+        let after = delta_bp(&moved, &triangles);
+        let mut floor: f64 = 0.0;
+        for e in topo.edges() {
+            let [i, j] = e.v.map(|v| v as usize);
+            let l = (moved[i] - moved[j]).length();
+            floor = floor.max(cpmesh_cp::delta_bp_roundoff(moved[i], moved[j], l));
+        }
+        eprintln!("offset {offset:e}: δ_bp {after:.2e}, floor {floor:.2e}");
+        assert!(after > r.summary.quality.delta_bp, "rounding must show");
+        assert!(after <= floor, "δ_bp {after} above the floor {floor}");
+        assert!(floor <= 1000.0 * after, "floor {floor} vs δ_bp {after}");
+    }
+}

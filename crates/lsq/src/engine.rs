@@ -366,10 +366,14 @@ pub(crate) fn run(
 
         // --- trial point ---
         let step_norm = norm(&dx);
-        let x_norm = step_check
+        // Max norms, not 2-norms: a step concentrated on a few vertices still matters
+        // when |dx|₂/|x|₂ is below ε, because |x|₂ grows with √n (at a million variables
+        // a 2-norm test stops while single vertices still move by 30 ulps).
+        let step_max = max_abs(&dx);
+        let x_max = step_check
             .and_then(|sc| sc.norm_hint())
-            .unwrap_or_else(|| det_sum(n, |c| x[s.var_of_col[c] as usize].powi(2)).sqrt());
-        let small = step_norm <= opt.step_tolerance * (x_norm + opt.step_tolerance)
+            .unwrap_or_else(|| det_max(n, |c| x[s.var_of_col[c] as usize].abs()));
+        let small = step_max <= opt.step_tolerance * (x_max + opt.step_tolerance)
             && mu <= STEP_STOP_MAX_DAMPING;
         x_trial.copy_from_slice(&x);
         for (v, &c) in s.col_of_var.iter().enumerate() {
@@ -482,7 +486,7 @@ pub(crate) fn run(
             // cannot fail for nonlinearity (that is second order, ~1e-24 relative): the
             // cost is at its round-off floor. Stop instead of refactorizing in vain.
             let tiny =
-                step_norm <= NOISE_STEP_FACTOR * opt.step_tolerance * (x_norm + opt.step_tolerance);
+                step_max <= NOISE_STEP_FACTOR * opt.step_tolerance * (x_max + opt.step_tolerance);
             if small || (tiny && mu <= STEP_STOP_MAX_DAMPING) {
                 stop_reason = StopReason::StepTolerance;
                 break;

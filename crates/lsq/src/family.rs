@@ -48,8 +48,9 @@ pub trait StepCheck: Send + Sync {
         let _ = x;
         false
     }
-    /// Size of the current point for the relative step test, when `x` are chart
-    /// coordinates (near zero) rather than the point itself. Default: |x|.
+    /// Size of the current point (its largest component) for the relative step test,
+    /// when `x` are chart coordinates (near zero) rather than the point itself.
+    /// Default: max|x_j|.
     fn norm_hint(&self) -> Option<f64> {
         None
     }

@@ -17,7 +17,8 @@ pub enum Ordering {
 pub struct SolverOptions {
     /// Maximum number of Gauss-Newton iterations (accepted or rejected steps). Default 50.
     pub max_iterations: usize,
-    /// Stop when the step norm |dx| <= step_tolerance * (|x| + step_tolerance). Default 1e-14.
+    /// Stop when the largest step component max|dx_j| <= step_tolerance * (max|x_j| +
+    /// step_tolerance): no variable moves by more than a few ulps. Default 1e-14.
     pub step_tolerance: f64,
     /// Stop when max |r_i| (weighted) <= residual_tolerance. Default 1e-15.
     pub residual_tolerance: f64,
