@@ -259,10 +259,10 @@ impl Factor {
     /// What a numeric factorization costs in PCG iterations (two triangular solves
     /// and a JᵀJ product each): factorization time ∝ flops, solve time ∝ stored
     /// entries. Constants measured on this kind of machine with the tree-parallel
-    /// kernel: ~17e9 multiply-adds/s factorizing, ~2.7 ns per factor entry per PCG
-    /// iteration. A model rather than a clock keeps the decision reproducible.
+    /// kernel: 22e9 (100k bp) to 37e9 (1M bp) multiply-adds/s factorizing, ~2.7 ns
+    /// per factor entry per PCG iteration (two solves, at 1M also 2.3–2.7 ns). A model rather than a clock keeps the decision reproducible.
     pub fn refactor_cost_in_pcg_iterations(&self) -> f64 {
-        const SECONDS_PER_FLOP: f64 = 1.0 / 17e9;
+        const SECONDS_PER_FLOP: f64 = 1.0 / 28e9;
         const SECONDS_PER_ENTRY: f64 = 2.7e-9;
         let nnz = self.nnz().max(1) as f64;
         self.flops() * SECONDS_PER_FLOP / (nnz * SECONDS_PER_ENTRY)

@@ -35,8 +35,10 @@ pub struct SolverOptions {
     /// from the change of diag(JᵀJ) cost less than a factorization (a flop/byte model
     /// of both, so the choice never depends on timings). Default true.
     pub reuse_factorization: bool,
-    /// PCG (factor reuse): relative residual at which the linear solve counts as exact.
-    /// Default 1e-10.
+    /// PCG (factor reuse): the tightest relative residual a linear solve is asked for.
+    /// Each solve asks only for what the next Gauss-Newton step can use (a tenth of
+    /// the predicted next residual relative to the current one, at most 1e-3), and
+    /// never less accurate than this. Default 1e-10.
     pub pcg_tolerance: f64,
     /// PCG (factor reuse): iteration cap; PCG gives up earlier when its observed rate
     /// says the cap will not be reached, and the system is refactorized. Default 25.
