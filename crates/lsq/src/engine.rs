@@ -295,7 +295,10 @@ pub(crate) fn run(
             // refactorization (a deterministic flop/byte model, no clocks).
             let rate = pcg_gain * change;
             let budget = factor_ref.refactor_cost_in_pcg_iterations();
-            let tol = pcg_forcing(max_res, prev_max_res, opt);
+            let (tol, last_step) = pcg_forcing(max_res, prev_max_res, opt);
+            // A fresh factor also serves the steps after this one, so short of the last
+            // step PCG must cost at most half a refactorization.
+            let budget = if last_step { budget } else { 0.5 * budget };
             let predicted = if rate < 0.5 {
                 (tol.ln() / rate.ln()).ceil()
             } else {
@@ -558,19 +561,22 @@ pub(crate) fn run(
 /// Returns (converged, iterations). Gives up early when the observed convergence rate
 /// says the iteration cap will not be enough: a refactorization is then cheaper.
 /// Relative accuracy the PCG solve needs (an inexact Gauss-Newton step, after
-/// Eisenstat and Walker): near a zero-residual solution the next max|r| is about
-/// C·max|r|² with C = max|r| / prev², measured on the last step, and an error of η in
-/// the step adds about η·max|r|. So ask for a tenth of the predicted residual (never
-/// below the stopping tolerance), relative to max|r|; between `pcg_tolerance` and 1e-3.
-/// At a million unknowns this turns the last two solves from 10 PCG iterations each
-/// into 2–4: the final step only has to take 1e-12 to 1e-14.
-fn pcg_forcing(max_res: f64, prev_max_res: f64, opt: &SolverOptions) -> f64 {
+/// Eisenstat and Walker), and whether this is expected to be the last step. Near a
+/// zero-residual solution the next max|r| is about C·max|r|² with C = max|r| / prev²,
+/// measured on the last step, and an error of η in the step adds about η·max|r|. So ask
+/// for a tenth of the predicted residual (never below the stopping tolerance), relative
+/// to max|r|; between `pcg_tolerance` and 1e-3. At a million unknowns this turns the
+/// last two solves from 10 PCG iterations each into 2–4.
+fn pcg_forcing(max_res: f64, prev_max_res: f64, opt: &SolverOptions) -> (f64, bool) {
     if !(prev_max_res > 0.0 && max_res > 0.0) {
-        return opt.pcg_tolerance;
+        return (opt.pcg_tolerance, false);
     }
     let predicted_next = max_res / (prev_max_res * prev_max_res) * max_res * max_res;
     let target = predicted_next.max(opt.residual_tolerance);
-    (0.1 * target / max_res).clamp(opt.pcg_tolerance, 1e-3)
+    (
+        (0.1 * target / max_res).clamp(opt.pcg_tolerance, 1e-3),
+        predicted_next <= opt.residual_tolerance,
+    )
 }
 
 fn pcg_solve(
@@ -657,16 +663,19 @@ mod tests {
             ..SolverOptions::default()
         };
         // No history yet: the tight default.
-        assert_eq!(pcg_forcing(1e-3, f64::NAN, &opt), opt.pcg_tolerance);
+        assert_eq!(
+            pcg_forcing(1e-3, f64::NAN, &opt),
+            (opt.pcg_tolerance, false)
+        );
         // 1e-2 → 1e-4 (C = 1): next ≈ 1e-8, so η = 0.1·1e-8/1e-4 = 1e-5.
-        let eta = pcg_forcing(1e-4, 1e-2, &opt);
-        assert!((eta / 1e-5 - 1.0).abs() < 1e-12, "{eta}");
+        let (eta, last) = pcg_forcing(1e-4, 1e-2, &opt);
+        assert!((eta / 1e-5 - 1.0).abs() < 1e-12 && !last, "{eta}");
         // The last step: predicted 1e-16 is below the stopping tolerance, which rules.
-        let eta = pcg_forcing(1e-8, 1e-4, &opt);
-        assert!((eta / 1e-7 - 1.0).abs() < 1e-12, "{eta}");
+        let (eta, last) = pcg_forcing(1e-8, 1e-4, &opt);
+        assert!((eta / 1e-7 - 1.0).abs() < 1e-12 && last, "{eta}");
         // Linear convergence far out: capped at 1e-3; never looser than that.
-        assert_eq!(pcg_forcing(0.5, 0.6, &opt), 1e-3);
+        assert_eq!(pcg_forcing(0.5, 0.6, &opt).0, 1e-3);
         // Never tighter than pcg_tolerance.
-        assert_eq!(pcg_forcing(1e-3, 1e3, &opt), opt.pcg_tolerance);
+        assert_eq!(pcg_forcing(1e-3, 1e3, &opt).0, opt.pcg_tolerance);
     }
 }
