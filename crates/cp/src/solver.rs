@@ -136,6 +136,9 @@ impl StepCheck for StepGuard {
                 0.5 * first_positive_root(q0, q1, q2)
             })
             .reduce(|| f64::INFINITY, f64::min);
+        if std::env::var("CPMESH_DEBUG_ALPHA").is_ok() {
+            eprintln!("DBG move {:.4} flip {:.4}", ratio_sq.sqrt(), flip);
+        }
         ratio_sq.sqrt().min(flip).min(1.0)
     }
 
