@@ -56,6 +56,13 @@ pub(crate) struct SupernodalPlan {
     task_parent: Vec<u32>,
     /// Number of tasks each task waits for.
     task_deps: Vec<u32>,
+    /// The task of each column (through its supernode), for the forward solve's test
+    /// whether a row is the task's own.
+    task_of_col: Vec<u32>,
+    /// Offsets of each task's contribution buffer in the forward solve: one entry per
+    /// pattern row of the task's top supernode (every row outside the task that any of
+    /// its supernodes touches is one of them).
+    out_ptr: Vec<usize>,
     /// Tasks that depend on each task (for the backward solve, which runs top-down).
     task_children_ptr: Vec<usize>,
     task_children: Vec<u32>,
@@ -87,6 +94,11 @@ impl Shared {
     unsafe fn get(&self, i: usize) -> f64 {
         debug_assert!(i < self.len);
         unsafe { self.ptr.add(i).read() }
+    }
+    /// SAFETY: entry i must belong to the calling task alone.
+    unsafe fn sub(&self, i: usize, v: f64) {
+        debug_assert!(i < self.len);
+        unsafe { *self.ptr.add(i) -= v }
     }
     /// SAFETY: the range must belong to the calling task alone.
     #[allow(clippy::mut_from_ref)]
@@ -160,7 +172,6 @@ impl SupernodalPlan {
                 desc_count[fill[s as usize] - 1] += 1;
             }
         }
-        drop(super_of);
 
         // Work per supernode (multiply-adds of its columns) and per subtree.
         let mut work = vec![0.0f64; ns];
@@ -261,7 +272,16 @@ impl SupernodalPlan {
                 tfill[pt] += 1;
             }
         }
+        let task_of_col: Vec<u32> = super_of.iter().map(|&s| task_of[s as usize]).collect();
+        drop(super_of);
+        let mut out_ptr = vec![0usize; nt + 1];
+        for t in 0..nt {
+            let top = task_nodes[task_ptr[t + 1] - 1] as usize;
+            out_ptr[t + 1] = out_ptr[t] + (pat_ptr[top + 1] - pat_ptr[top]);
+        }
         SupernodalPlan {
+            task_of_col,
+            out_ptr,
             task_children_ptr,
             task_children,
             n,
@@ -317,9 +337,10 @@ impl SupernodalPlan {
 
 impl SupernodalPlan {
     /// Overwrite `x` with A⁻¹x for the factor in `values`: the forward solve runs
-    /// bottom-up over the task tree (each supernode gathers from its descendants), the
-    /// backward solve top-down (each reads its ancestors); independent subtrees run on
-    /// different threads, and every entry is computed in one fixed order.
+    /// bottom-up over the task tree (right-looking: each supernode, once solved, streams
+    /// its columns once and scatters the product), the backward solve top-down (each
+    /// reads its ancestors); independent subtrees run on different threads, and every
+    /// entry is computed in one fixed order.
     pub fn solve_in_place(&self, values: &[f64], x: &mut [f64]) {
         assert_eq!(x.len(), self.n);
         let xs = Shared {
@@ -329,14 +350,20 @@ impl SupernodalPlan {
         let nt = self.task_single.len();
         // Forward: L y = b.
         let pending: Vec<AtomicU32> = self.task_deps.iter().map(|&d| AtomicU32::new(d)).collect();
+        let mut out = vec![0.0f64; self.out_ptr[nt]];
+        let outs = Shared {
+            ptr: out.as_mut_ptr(),
+            len: out.len(),
+        };
         rayon::scope(|sc| {
             for t in 0..nt {
                 if self.task_deps[t] == 0 {
-                    let (xs, pending) = (&xs, &pending);
-                    sc.spawn(move |sc| self.forward_task(t, values, xs, pending, sc));
+                    let (xs, outs, pending) = (&xs, &outs, &pending);
+                    sc.spawn(move |sc| self.forward_task(t, values, xs, outs, pending, sc));
                 }
             }
         });
+        drop(out);
         // Backward: Lᵀ x = y.
         rayon::scope(|sc| {
             for t in 0..nt {
@@ -348,39 +375,59 @@ impl SupernodalPlan {
         });
     }
 
+    /// Forward solve of task t. Rows of the task's own supernodes are updated in place;
+    /// updates of rows outside the task go to its contribution buffer (indexed like the
+    /// top supernode's pattern), which the parent task folds in, in child order, before
+    /// its own supernodes: so no two threads ever write one entry, and each entry sums
+    /// its terms in the same order whatever the schedule.
     fn forward_task<'s>(
         &'s self,
         t: usize,
         values: &'s [f64],
         xs: &'s Shared,
+        outs: &'s Shared,
         pending: &'s [AtomicU32],
         sc: &rayon::Scope<'s>,
     ) {
+        let top = self.task_nodes[self.task_ptr[t + 1] - 1] as usize;
+        let out_pat = &self.row_idx[self.pat_ptr[top]..self.pat_ptr[top + 1]];
+        // SAFETY: task t's buffer is written by task t only; its children's buffers are
+        // complete (they finished before t was spawned) and read here only.
+        let out = unsafe { outs.block_mut(self.out_ptr[t], self.out_ptr[t + 1]) };
+        out.fill(0.0);
+        let own = |r: u32| self.task_of_col[r as usize] as usize == t;
+        // Adds the updates `vals` of the ascending rows `rows`: own rows into x, the
+        // others into the buffer (a subset of out_pat, found by a merge-like search).
+        let scatter = |rows: &[u32], vals: &[f64], out: &mut [f64]| {
+            let mut from = 0usize;
+            for (&r, &v) in rows.iter().zip(vals) {
+                if own(r) {
+                    // SAFETY: row r belongs to a supernode of this task.
+                    unsafe { xs.sub(r as usize, v) };
+                } else {
+                    from += out_pat[from..].partition_point(|&x| x < r);
+                    out[from] += v;
+                }
+            }
+        };
+        for &c in &self.task_children[self.task_children_ptr[t]..self.task_children_ptr[t + 1]] {
+            let c = c as usize;
+            let ctop = self.task_nodes[self.task_ptr[c + 1] - 1] as usize;
+            let cpat = &self.row_idx[self.pat_ptr[ctop]..self.pat_ptr[ctop + 1]];
+            // SAFETY: see above.
+            let cbuf = unsafe { outs.block(self.out_ptr[c], self.out_ptr[c + 1]) };
+            scatter(cpat, cbuf, out);
+        }
+        let mut prod: Vec<f64> = Vec::new();
         for &s in &self.task_nodes[self.task_ptr[t]..self.task_ptr[t + 1]] {
             let s = s as usize;
             let (s0, s1) = (self.begin[s], self.begin[s + 1]);
             let nc = s1 - s0;
-            // SAFETY: x[s0..s1] belongs to supernode s; descendants' entries are final.
-            let xs_s = unsafe { xs.block_mut(s0, s1) };
-            for k in self.desc_ptr[s]..self.desc_ptr[s + 1] {
-                let d = self.desc[k] as usize;
-                let (d0, d1) = (self.begin[d], self.begin[d + 1]);
-                let dnc = d1 - d0;
-                let dpat = &self.row_idx[self.pat_ptr[d]..self.pat_ptr[d + 1]];
-                let dnr = dnc + dpat.len();
-                let (first, c) = (self.desc_first[k] as usize, self.desc_count[k] as usize);
-                let ld = &values[self.val_ptr[d]..self.val_ptr[d + 1]];
-                // SAFETY: d is a descendant of s: its entries are final and not written.
-                let xd = unsafe { xs.block(d0, d1) };
-                for (k, &xk) in xd.iter().enumerate() {
-                    let col = &ld[k * dnr + dnc + first..k * dnr + dnc + first + c];
-                    for (&r, &l) in dpat[first..first + c].iter().zip(col) {
-                        xs_s[r as usize - s0] -= l * xk;
-                    }
-                }
-            }
-            let nr = nc + (self.pat_ptr[s + 1] - self.pat_ptr[s]);
+            let pat = &self.row_idx[self.pat_ptr[s]..self.pat_ptr[s + 1]];
+            let nr = nc + pat.len();
             let ls = &values[self.val_ptr[s]..self.val_ptr[s + 1]];
+            // SAFETY: x[s0..s1] belongs to supernode s, all its updates are in.
+            let xs_s = unsafe { xs.block_mut(s0, s1) };
             for j in 0..nc {
                 let v = xs_s[j] / ls[j * nr + j];
                 xs_s[j] = v;
@@ -388,10 +435,19 @@ impl SupernodalPlan {
                     xs_s[i] -= ls[j * nr + i] * v;
                 }
             }
+            prod.clear();
+            prod.resize(pat.len(), 0.0);
+            for (j, &xj) in xs_s.iter().enumerate() {
+                let col = &ls[j * nr + nc..(j + 1) * nr];
+                for (p, &l) in prod.iter_mut().zip(col) {
+                    *p += l * xj;
+                }
+            }
+            scatter(pat, &prod, out);
         }
         let up = self.task_parent[t];
         if up != NONE && pending[up as usize].fetch_sub(1, AtomicOrdering::AcqRel) == 1 {
-            sc.spawn(move |sc| self.forward_task(up as usize, values, xs, pending, sc));
+            sc.spawn(move |sc| self.forward_task(up as usize, values, xs, outs, pending, sc));
         }
     }
 
