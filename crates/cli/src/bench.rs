@@ -18,6 +18,10 @@ pub struct BenchArgs {
     /// Connectivity of the generated patches: regular or irregular.
     #[arg(long, default_value = "regular")]
     pub connectivity: String,
+    /// Runs per case; the row shows the run with the median time and the range of
+    /// all of them (on a shared 2-core machine single runs vary by ±10 %).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
     /// Print the rows as JSON lines as well.
     #[arg(long)]
     pub json: bool,
@@ -117,11 +121,12 @@ pub fn run(a: BenchArgs) -> Result<ExitCode> {
     parse_connectivity(&a.connectivity)?;
     let exe = std::env::current_exe().context("locating the cpmesh executable")?;
     println!(
-        "{:<6} {:>9} {:>5} {:>8} {:>9} {:>9} {:>9} | {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} | {:>4} {:>8}",
+        "{:<6} {:>9} {:>5} {:>8} {:>15} {:>9} {:>9} {:>9} | {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} | {:>4} {:>8}",
         "energy",
         "n",
         "iter",
         "sec",
+        "range",
         "δ_bp",
         "δ_prox",
         "δ_prox∂",
@@ -134,36 +139,48 @@ pub fn run(a: BenchArgs) -> Result<ExitCode> {
         "fact",
         "peak"
     );
+    if a.repeat == 0 {
+        bail!("--repeat must be at least 1");
+    }
     for &n in &sizes {
         for e in &energies {
-            let out = Command::new(&exe)
-                .args([
-                    "bench-one",
-                    "--variables",
-                    &n.to_string(),
-                    "--energy",
-                    e,
-                    "--connectivity",
-                    &a.connectivity,
-                ])
-                .output()
-                .context("running a benchmark case")?;
-            if !out.status.success() {
-                bail!(
-                    "benchmark case n={n} energy={e} failed: {}",
-                    String::from_utf8_lossy(&out.stderr)
-                );
+            let mut runs = Vec::with_capacity(a.repeat);
+            for _ in 0..a.repeat {
+                let out = Command::new(&exe)
+                    .args([
+                        "bench-one",
+                        "--variables",
+                        &n.to_string(),
+                        "--energy",
+                        e,
+                        "--connectivity",
+                        &a.connectivity,
+                    ])
+                    .output()
+                    .context("running a benchmark case")?;
+                if !out.status.success() {
+                    bail!(
+                        "benchmark case n={n} energy={e} failed: {}",
+                        String::from_utf8_lossy(&out.stderr)
+                    );
+                }
+                let j: serde_json::Value = serde_json::from_slice(&out.stdout)
+                    .context("parsing a benchmark case's output")?;
+                runs.push(j);
             }
-            let j: serde_json::Value =
-                serde_json::from_slice(&out.stdout).context("parsing a benchmark case's output")?;
+            let secs = |j: &serde_json::Value| j["seconds"].as_f64().unwrap_or(f64::NAN);
+            runs.sort_by(|a, b| secs(a).total_cmp(&secs(b)));
+            let (lo, hi) = (secs(&runs[0]), secs(&runs[runs.len() - 1]));
+            let j = &runs[runs.len() / 2];
             let f = |k: &str| j[k].as_f64().unwrap_or(f64::NAN);
             let t = |k: &str| j["time_split"][k].as_f64().unwrap_or(f64::NAN);
             println!(
-                "{:<6} {:>9} {:>5} {:>8.3} {:>9.1e} {:>9.1e} {:>9.1e} | {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} | {:>4} {:>6.2}GB",
+                "{:<6} {:>9} {:>5} {:>8.3} {:>15} {:>9.1e} {:>9.1e} {:>9.1e} | {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} | {:>4} {:>6.2}GB",
                 e,
                 j["n_variables"],
                 j["iterations"],
                 f("seconds"),
+                format!("{lo:.3}–{hi:.3}"),
                 f("delta_bp"),
                 f("delta_prox"),
                 f("delta_prox_boundary"),

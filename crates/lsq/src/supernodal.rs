@@ -758,7 +758,7 @@ fn factor_small(block: &mut [f64], nr: usize, nc: usize) -> bool {
         let (done, rest) = block.split_at_mut((j + 1) * nr);
         let col = &mut done[j * nr..];
         let d = col[j];
-        if !(d > 0.0) || !d.is_finite() {
+        if d.is_nan() || d <= 0.0 || d.is_infinite() {
             return false;
         }
         let d = d.sqrt();
