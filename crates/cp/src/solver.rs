@@ -97,9 +97,45 @@ struct StepGuard {
     input_normals: Arc<Vec<DVec3>>,
     layout: Layout,
     max_move_sq: Vec<f64>,
+    /// Whether a step of this round has been found inadmissible (see `flip_fraction`).
+    cautious: std::sync::atomic::AtomicBool,
 }
 
 impl StepGuard {
+    fn new(
+        triangles: Arc<Vec<[u32; 3]>>,
+        input_normals: Arc<Vec<DVec3>>,
+        layout: Layout,
+        max_move_sq: Vec<f64>,
+    ) -> Self {
+        // The full-coordinate rounds are the fallbacks for inputs the on-surface round
+        // could not finish: cautious from the start.
+        let cautious = matches!(layout, Layout::Stride(_));
+        Self {
+            triangles,
+            input_normals,
+            layout,
+            max_move_sq,
+            cautious: cautious.into(),
+        }
+    }
+
+    /// How far towards a face's first zero-area point a step may go: on Φ, 85 % until
+    /// a step of the round turns out inadmissible, then half-way for the rest of the
+    /// round; in full coordinates always half-way.
+    /// Optimistic first because on smooth inputs the flip bound is what truncates the
+    /// early steps (at a million f_bp unknowns, half-way cost one Gauss-Newton
+    /// iteration: 0.38, 0.59, 0.70 of the step against 0.38, 0.59, 1); cautious after a
+    /// failure because on hard inputs (slivers, anisotropic arches) the guard's
+    /// linear model of the faces is what keeps the steps acceptable.
+    fn flip_fraction(&self) -> f64 {
+        if self.cautious.load(std::sync::atomic::Ordering::Relaxed) {
+            0.5
+        } else {
+            0.85
+        }
+    }
+
     fn positions(&self, x: &[f64]) -> Vec<DVec3> {
         match &self.layout {
             Layout::Stride(s) => (0..self.max_move_sq.len())
@@ -120,8 +156,9 @@ impl StepCheck for StepGuard {
             .map(|(i, &m)| m / (p1[i] - p0[i]).length_squared())
             .reduce(|| f64::INFINITY, f64::min);
         // No face may reach zero area along the step: its normal's component along the
-        // input normal is a quadratic q(α) in the step length; stop halfway to its first
-        // positive root, so every face keeps at least part of its area.
+        // input normal is a quadratic q(α) in the step length; stop short of its first
+        // positive root, so every face keeps part of its area.
+        let fraction = self.flip_fraction();
         let flip = self
             .triangles
             .par_iter()
@@ -133,12 +170,9 @@ impl StepCheck for StepGuard {
                 let q0 = e1.cross(e2).dot(*m);
                 let q1 = (e1.cross(d2) + d1.cross(e2)).dot(*m);
                 let q2 = d1.cross(d2).dot(*m);
-                0.5 * first_positive_root(q0, q1, q2)
+                fraction * first_positive_root(q0, q1, q2)
             })
             .reduce(|| f64::INFINITY, f64::min);
-        if std::env::var("CPMESH_DEBUG_ALPHA").is_ok() {
-            eprintln!("DBG move {:.4} flip {:.4}", ratio_sq.sqrt(), flip);
-        }
         ratio_sq.sqrt().min(flip).min(1.0)
     }
 
@@ -150,7 +184,7 @@ impl StepCheck for StepGuard {
             .par_iter()
             .enumerate()
             .all(|(i, &m)| (p1[i] - p0[i]).length_squared() <= m * (1.0 + 1e-9));
-        moves_ok
+        let ok = moves_ok
             && self
                 .triangles
                 .par_iter()
@@ -158,7 +192,12 @@ impl StepCheck for StepGuard {
                 .all(|(t, n0)| {
                     let [a, b, c] = t.map(|v| p1[v as usize]);
                     (b - a).cross(c - a).dot(*n0) > 0.0
-                })
+                });
+        if !ok {
+            self.cautious
+                .store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        ok
     }
 
     fn retract(&self, x: &mut [f64]) -> bool {
@@ -438,12 +477,12 @@ impl Solver<'_> {
                         o.weight_cp,
                     )),
                 }
-                let guard = StepGuard {
-                    triangles: self.triangles.clone(),
-                    input_normals: input_normals.clone(),
-                    layout: Layout::Chart(chart.clone()),
+                let guard = StepGuard::new(
+                    self.triangles.clone(),
+                    input_normals.clone(),
+                    Layout::Chart(chart.clone()),
                     max_move_sq,
-                };
+                );
                 let mut problem = Problem {
                     n_variables: xr.len(),
                     families,
@@ -509,12 +548,12 @@ impl Solver<'_> {
                     fairness,
                 ));
             }
-            let guard = StepGuard {
-                triangles: self.triangles.clone(),
-                input_normals: input_normals.clone(),
-                layout: Layout::Stride(stride),
+            let guard = StepGuard::new(
+                self.triangles.clone(),
+                input_normals.clone(),
+                Layout::Stride(stride),
                 max_move_sq,
-            };
+            );
             let mut problem = Problem {
                 n_variables: x.len(),
                 families,

@@ -389,9 +389,6 @@ pub(crate) fn run(
         }
         if let Some(sc) = step_check {
             let alpha = sc.max_step_scale(&x, &x_trial);
-            if std::env::var("CPMESH_DEBUG_ALPHA").is_ok() {
-                eprintln!("DBG alpha {alpha:.4}");
-            }
             if alpha < 1.0 && alpha > 0.0 {
                 for v in dx.iter_mut() {
                     *v *= alpha;
