@@ -61,11 +61,13 @@ pub struct CpOptions {
     /// Initial weight of the fading fairness term of the continuation that restarts a
     /// stalled solve from the input mesh; 0 disables it. Default 1.
     pub fairness_weight: f64,
-    /// Largest vertex move per step, relative to its shortest edge. Default 10. Steps are
-    /// also shortened to half the way to the first face reaching zero area, and a face
-    /// may never turn 90° from its input orientation; those guards, not this bound, keep
-    /// steps safe, since a Gauss-Newton step on a large structured start moves vertices
-    /// by many edge lengths (a bound of ½ edge took 14 instead of 5 steps at 44k unknowns).
+    /// Largest vertex move per step, relative to its shortest edge. Default 20. Steps are
+    /// also shortened short of the first face reaching zero area, and a face may never
+    /// turn 90° from its input orientation; those guards, not this bound, keep steps
+    /// safe, since a Gauss-Newton step on a large structured start moves vertices by many
+    /// edge lengths (a bound of ½ edge took 14 instead of 5 steps at 44k unknowns; at a
+    /// million unknowns the boundary vertices slide ~30 edges, and a bound of 10 took 7
+    /// instead of 5 steps).
     pub max_step_fraction: f64,
     /// Vertex indices whose positions stay fixed.
     pub fixed_vertices: Vec<u32>,
@@ -93,7 +95,7 @@ impl Default for CpOptions {
             corner_angle_deg: 60.0,
             relax_boundary: true,
             fairness_weight: 1.0,
-            max_step_fraction: 10.0,
+            max_step_fraction: 20.0,
             fixed_vertices: Vec::new(),
             prescribed_radii: Vec::new(),
             on_surface: true,

@@ -107,7 +107,7 @@ const OPTIONS: &[OptionSpec] = &[
         "max_step_fraction",
         "Largest vertex move per step, relative to its shortest edge (trust region, with the no-flip check)",
     )
-    .default("10.0")
+    .default("20.0")
     .min(1e-6),
     OptionSpec::new(
         "fixed_vertices",
