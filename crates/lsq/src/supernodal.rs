@@ -643,6 +643,46 @@ impl<'a> Ctx<'a> {
     /// Columns [lo, hi) of supernode s (their storage `cols`, column-major with `nr`
     /// rows): A's entries, then every descendant's update, in ascending order.
     fn panel(&self, s: usize, lo: usize, hi: usize, cols: &mut [f64], nr: usize, loc: &Locate<'_>) {
+        if let Locate::Search = loc {
+            // A panel of a large supernode: a thread-local row map costs one pass over
+            // the pattern, and saves a binary search per row of every update (13 % of
+            // the numeric time at 16k unknowns). Panels never nest, so the map is free
+            // unless this thread is inside a group task's map (then search instead).
+            let p = self.plan;
+            let nc = p.begin[s + 1] - p.begin[s];
+            let pat = &p.row_idx[p.pat_ptr[s]..p.pat_ptr[s + 1]];
+            let mapped = ROW_MAP.with(|m| {
+                let Ok(mut m) = m.try_borrow_mut() else {
+                    return false;
+                };
+                if m.len() < p.n {
+                    m.resize(p.n, NONE);
+                }
+                for (i, &r) in pat.iter().enumerate() {
+                    m[r as usize] = (nc + i) as u32;
+                }
+                self.panel_located(s, lo, hi, cols, nr, &Locate::Map(&m));
+                for &r in pat {
+                    m[r as usize] = NONE;
+                }
+                true
+            });
+            if mapped {
+                return;
+            }
+        }
+        self.panel_located(s, lo, hi, cols, nr, loc);
+    }
+
+    fn panel_located(
+        &self,
+        s: usize,
+        lo: usize,
+        hi: usize,
+        cols: &mut [f64],
+        nr: usize,
+        loc: &Locate<'_>,
+    ) {
         let p = self.plan;
         let (s0, s1) = (p.begin[s], p.begin[s + 1]);
         let nc = s1 - s0;
@@ -671,6 +711,7 @@ impl<'a> Ctx<'a> {
         }
         let (c_lo, c_hi) = ((s0 + lo) as u32, (s0 + hi) as u32);
         let mut rloc: Vec<u32> = Vec::new();
+        let mut runs: Vec<(usize, usize)> = Vec::new();
         let mut tmp: Vec<f64> = Vec::new();
         let whole = lo == 0 && hi == nc;
         for k in p.desc_ptr[s]..p.desc_ptr[s + 1] {
@@ -711,6 +752,29 @@ impl<'a> Ctx<'a> {
                 }
             }
             let r0 = dnc + first;
+            // Runs of consecutive target rows (vertex blocks give runs of 3 or more):
+            // the scatters below subtract whole slices, without a lookup per entry.
+            runs.clear();
+            let mut a = 0;
+            while a < m {
+                let mut b = a + 1;
+                while b < m && rloc[b] == rloc[b - 1] + 1 {
+                    b += 1;
+                }
+                runs.push((a, b));
+                a = b;
+            }
+            let scatter = |cols: &mut [f64], j: usize, src: &[f64]| {
+                // Rows j.. of column j; src[i] is row i's update.
+                let dst = (rloc[j] as usize - lo) * nr;
+                for &(a, b) in runs.iter().filter(|r| r.1 > j) {
+                    let a = a.max(j);
+                    let t = dst + rloc[a] as usize;
+                    for (x, &y) in cols[t..t + (b - a)].iter_mut().zip(&src[a..b]) {
+                        *x -= y;
+                    }
+                }
+            };
             if m * c * dnc <= SMALL_UPDATE {
                 // Column j of the update: Σ_k L[rows, k] · L[row_j, k], rows ≥ row_j.
                 tmp.clear();
@@ -725,10 +789,8 @@ impl<'a> Ctx<'a> {
                             *x += y * b;
                         }
                     }
-                    let dst = (rloc[j] as usize - lo) * nr;
-                    for (i, &v) in acc.iter().enumerate() {
-                        cols[dst + rloc[j + i] as usize] -= v;
-                    }
+                    // tmp[i] (i ≥ j) is row i's update.
+                    scatter(cols, j, &tmp);
                 }
             } else {
                 tmp.clear();
@@ -739,11 +801,7 @@ impl<'a> Ctx<'a> {
                 let mut t = MatMut::from_column_major_slice_mut(&mut tmp, m, c);
                 faer::linalg::matmul::matmul(t.rb_mut(), Accum::Replace, lhs, rhs, 1.0, Par::Seq);
                 for j in 0..c {
-                    let dst = (rloc[j] as usize - lo) * nr;
-                    let src = &tmp[j * m..(j + 1) * m];
-                    for i in j..m {
-                        cols[dst + rloc[i] as usize] -= src[i];
-                    }
+                    scatter(cols, j, &tmp[j * m..(j + 1) * m]);
                 }
             }
         }
