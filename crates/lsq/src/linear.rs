@@ -285,15 +285,20 @@ impl Factor {
     }
 
     /// What a numeric factorization costs in PCG iterations (two triangular solves
-    /// and a JᵀJ product each): factorization time ∝ flops, solve time ∝ stored
-    /// entries. Constants measured on this kind of machine with the tree-parallel
-    /// kernel: 22e9 (100k bp) to 37e9 (1M bp) multiply-adds/s factorizing, ~2.7 ns
-    /// per factor entry per PCG iteration (two solves, at 1M also 2.3–2.7 ns). A model rather than a clock keeps the decision reproducible.
+    /// and a JᵀJ product each). Factorization time is a flop term plus a per-entry term
+    /// (the many small supernodes of mesh problems run far below the dense kernels'
+    /// rate), PCG time is per entry. Fitted with the tree-parallel kernel on 2 cores to
+    /// f_bp factors of 1.0M, 8.7M and 117M entries (9 ms, 75 ms, 1.5 s per
+    /// factorization; ~2.7 ns per entry per PCG iteration): about 3 iterations at 16k
+    /// unknowns, 5 at a million. A model rather than a clock keeps the decision (and so
+    /// the result's bits) reproducible.
     pub fn refactor_cost_in_pcg_iterations(&self) -> f64 {
-        const SECONDS_PER_FLOP: f64 = 1.0 / 28e9;
-        const SECONDS_PER_ENTRY: f64 = 2.7e-9;
+        const SECONDS_PER_FLOP: f64 = 9.8e-12;
+        const FACTOR_SECONDS_PER_ENTRY: f64 = 7e-9;
+        const PCG_SECONDS_PER_ENTRY: f64 = 2.7e-9;
         let nnz = self.nnz().max(1) as f64;
-        self.flops() * SECONDS_PER_FLOP / (nnz * SECONDS_PER_ENTRY)
+        (self.flops() * SECONDS_PER_FLOP + nnz * FACTOR_SECONDS_PER_ENTRY)
+            / (nnz * PCG_SECONDS_PER_ENTRY)
     }
 
     /// The factor's values in faer's supernodal layout, with the (unused) strict upper
