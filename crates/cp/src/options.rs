@@ -78,7 +78,8 @@ pub struct CpOptions {
     /// proximity terms hold exactly and the normal equations are a third (f_bp: a
     /// quarter) smaller. Continuation rounds always use full coordinates. Default true.
     pub on_surface: bool,
-    /// Fill-reducing ordering for the sparse Cholesky factorization. Default nested dissection.
+    /// Fill-reducing ordering for the sparse Cholesky factorization. Default auto
+    /// (minimum degree below 30 000 unknowns, nested dissection above).
     pub ordering: Ordering,
 }
 
@@ -99,7 +100,7 @@ impl Default for CpOptions {
             fixed_vertices: Vec::new(),
             prescribed_radii: Vec::new(),
             on_surface: true,
-            ordering: Ordering::NestedDissection,
+            ordering: Ordering::Auto,
         }
     }
 }

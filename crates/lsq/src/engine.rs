@@ -142,7 +142,8 @@ pub(crate) fn run(
         let p0 = s.lower_pattern();
         let order = match opt.ordering {
             Ordering::Amd => amd_order(&p0),
-            Ordering::NestedDissection => nested_dissection_order(&p0),
+            Ordering::Auto if n < Ordering::AUTO_NESTED_DISSECTION_FROM => amd_order(&p0),
+            Ordering::Auto | Ordering::NestedDissection => nested_dissection_order(&p0),
         };
         drop(p0);
         let mut new_of_old = vec![0u32; n];

@@ -4,11 +4,23 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Ordering {
+    /// Minimum degree below [`Ordering::AUTO_NESTED_DISSECTION_FROM`] unknowns, nested
+    /// dissection from there on. Below it METIS's own run costs more than its smaller
+    /// fill saves, and minimum degree's larger supernodes factor faster per flop
+    /// (measured, 2 cores: f_bp at 16k unknowns 0.087 s with AMD against 0.099 s with
+    /// ND, f_cp 0.130 against 0.153 s; at 100k ND wins, 0.68 against 0.75 s and 1.13
+    /// against 1.49 s; even around 35k free unknowns).
+    #[default]
+    Auto,
     /// faer's approximate minimum degree.
     Amd,
     /// METIS nested dissection on the variable-block graph, expanded to the variables.
-    #[default]
     NestedDissection,
+}
+
+impl Ordering {
+    /// Free unknowns from which `Auto` uses nested dissection.
+    pub const AUTO_NESTED_DISSECTION_FROM: usize = 30_000;
 }
 
 /// Options of the damped Gauss-Newton engine. Every field has a documented default.
@@ -28,7 +40,8 @@ pub struct SolverOptions {
     /// with D = diag(JᵀJ), each entry floored at 1e-12 × its mean, so μ is relative.
     /// Default 1e-8.
     pub initial_damping: f64,
-    /// Fill-reducing ordering. Default nested dissection.
+    /// Fill-reducing ordering. Default auto (minimum degree for small systems, nested
+    /// dissection for large ones).
     pub ordering: Ordering,
     /// Reuse the previous numeric factor as a preconditioner (PCG) when the Jacobian has
     /// barely changed, instead of refactorizing: only when the PCG iterations predicted
@@ -70,7 +83,7 @@ impl Default for SolverOptions {
             residual_tolerance: 1e-15,
             cost_tolerance: 1e-20,
             initial_damping: 1e-8,
-            ordering: Ordering::NestedDissection,
+            ordering: Ordering::Auto,
             reuse_factorization: true,
             pcg_tolerance: 1e-10,
             max_pcg_iterations: 25,

@@ -124,10 +124,10 @@ const OPTIONS: &[OptionSpec] = &[
     .default("{}"),
     OptionSpec::one_of(
         "ordering",
-        &["nested_dissection", "amd"],
-        "Fill-reducing ordering of the sparse Cholesky factorization",
+        &["auto", "nested_dissection", "amd"],
+        "Fill-reducing ordering of the sparse Cholesky factorization (auto: minimum degree below 30 000 unknowns, METIS nested dissection above)",
     )
-    .default("\"nested_dissection\""),
+    .default("\"auto\""),
 ];
 
 /// Turns the `{ "<vertex>" = radius }` table into the solver's (vertex, radius) pairs,
