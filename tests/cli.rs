@@ -89,3 +89,61 @@ fn stage_reference_is_up_to_date() {
         "crates/cli/STAGES.md is stale: run `cargo run --release -p cpmesh -- stages --markdown > crates/cli/STAGES.md`"
     );
 }
+
+/// `cpmesh bench` runs each case `--repeat` times in its own process and prints the
+/// median run with the range; the JSON lines carry the solver summary of that run.
+#[test]
+fn bench_prints_the_median_run_and_rejects_zero_repeats() {
+    let out = Command::new(cpmesh_bin!())
+        .args([
+            "bench",
+            "--sizes",
+            "600",
+            "--energies",
+            "bp,cp",
+            "--repeat",
+            "3",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for energy in ["bp", "cp"] {
+        let row = text
+            .lines()
+            .find(|l| l.starts_with(&format!("{energy} ")))
+            .unwrap_or_else(|| panic!("no {energy} row:\n{text}"));
+        // The range column is "lo–hi" with lo ≤ median ≤ hi.
+        let cols: Vec<&str> = row.split_whitespace().collect();
+        let median: f64 = cols[3].parse().unwrap();
+        let (lo, hi) = cols[4].split_once('–').expect("range column");
+        let (lo, hi): (f64, f64) = (lo.parse().unwrap(), hi.parse().unwrap());
+        assert!(lo <= median && median <= hi, "{row}");
+    }
+    let json: Vec<serde_json::Value> = text
+        .lines()
+        .filter(|l| l.starts_with('{'))
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(json.len(), 2);
+    for j in &json {
+        assert_eq!(j["converged"], serde_json::json!(true), "{j}");
+        assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
+    }
+
+    let out = Command::new(cpmesh_bin!())
+        .args(["bench", "--sizes", "600", "--repeat", "0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--repeat must be at least 1"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
