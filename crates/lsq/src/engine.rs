@@ -311,7 +311,7 @@ pub(crate) fn run(
                 // many CG iterations, while a slightly larger one is just a valid LM step.
                 mu = mu.max(fac_mu);
                 let t = Instant::now();
-                let max_it = opt.max_pcg_iterations.min(budget.ceil().max(1.0) as usize);
+                let budget_its = budget.ceil().max(1.0) as usize;
                 let (ok, its, rel) = pcg_solve(
                     &s,
                     &jac,
@@ -323,7 +323,8 @@ pub(crate) fn run(
                     &mut t_rows,
                     &mut dx,
                     tol,
-                    max_it,
+                    budget_its,
+                    opt.max_pcg_iterations,
                 );
                 pcg_iterations += its;
                 iteration_pcg = its;
@@ -591,6 +592,7 @@ fn pcg_solve(
     t_rows: &mut [f64],
     dx: &mut [f64],
     tol: f64,
+    budget: usize,
     max_it: usize,
 ) -> (bool, usize, f64) {
     let n = g.len();
@@ -633,11 +635,11 @@ fn pcg_solve(
             return (false, it, rel);
         }
         if it >= 2 {
-            // Geometric rate so far; iterations still needed at that rate.
+            // Geometric rate so far; iterations still needed at that rate. The ones done
+            // are spent either way, so go on while the rest costs no more than the
+            // refactorization it would save (`budget` iterations).
             let rate = rel.powf(1.0 / it as f64);
-            if rate >= 1.0
-                || (it as f64 + tol.ln() / rate.ln() - rel.ln() / rate.ln()) > max_it as f64
-            {
+            if rate >= 1.0 || (tol.ln() - rel.ln()) / rate.ln() > budget as f64 {
                 return (false, it, rel);
             }
         }
