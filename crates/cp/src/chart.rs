@@ -175,7 +175,7 @@ impl<F: ResidualFamily> OnChart<F> {
     fn slots(full: &[usize], fs: usize, rs: usize, out: &mut [usize; MAX_ARITY]) -> usize {
         let mut n = 0;
         for &fi in full {
-            let (v, c) = (fi / fs, fi % fs);
+            let (v, c) = vertex_and_component(fi, fs);
             if c < 3 {
                 if !out[..n].contains(&(rs * v)) {
                     out[n] = rs * v;
@@ -233,7 +233,7 @@ impl<F: ResidualFamily> ResidualFamily for OnChart<F> {
         jac[..rows * n].fill(0.0);
         let d = &self.snapshot;
         for (j, &fi) in full[..k].iter().enumerate() {
-            let (v, c) = (fi / fs, fi % fs);
+            let (v, c) = vertex_and_component(fi, fs);
             if c < 3 {
                 let slot = out[..n]
                     .iter()
@@ -268,6 +268,19 @@ impl<F: ResidualFamily> ResidualFamily for OnChart<F> {
         }
         self.full_x = full;
         self.inner.prepare(&self.full_x);
+    }
+}
+
+/// (vertex, component) of full variable `fi` with `fs` variables per vertex. The
+/// strides are 3 or 4: dividing by a constant is a multiply, by a runtime value a
+/// hardware division, and these run for every Jacobian entry of every evaluation
+/// (they were half of an f_cp evaluation at 16k unknowns).
+#[inline]
+fn vertex_and_component(fi: usize, fs: usize) -> (usize, usize) {
+    match fs {
+        3 => (fi / 3, fi % 3),
+        4 => (fi / 4, fi % 4),
+        _ => (fi / fs, fi % fs),
     }
 }
 
