@@ -200,6 +200,10 @@ impl StepCheck for StepGuard {
         ok
     }
 
+    fn retracts(&self) -> bool {
+        matches!(self.layout, Layout::Chart(_))
+    }
+
     fn retract(&self, x: &mut [f64]) -> bool {
         let Layout::Chart(c) = &self.layout else {
             return false;

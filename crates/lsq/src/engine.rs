@@ -175,6 +175,7 @@ pub(crate) fn run(
 
     let families = &mut problem.families;
     let step_check = problem.step_check.as_deref();
+    let retracts = step_check.is_some_and(|sc| sc.retracts());
     let mut x = x_out.to_vec();
     let mut x_trial = x.clone();
     let mut r = vec![0.0; s.n_residuals];
@@ -420,7 +421,14 @@ pub(crate) fn run(
                 f.prepare(&x_trial);
             }
             prepared_at_x = false;
-            evaluate(families, &s, &x_trial, &mut r_trial, Some(&mut jac_trial));
+            // With a retraction the Jacobian at the trial point is never used: the
+            // accepted point is re-evaluated after it moves (one Jacobian per step).
+            let trial_jac = if retracts {
+                None
+            } else {
+                Some(&mut jac_trial[..])
+            };
+            evaluate(families, &s, &x_trial, &mut r_trial, trial_jac);
             times.evaluate += secs(t);
             new_cost = half_sq(&r_trial);
             if new_cost.is_finite() {
@@ -459,11 +467,13 @@ pub(crate) fn run(
             };
             std::mem::swap(&mut x, &mut x_trial);
             std::mem::swap(&mut r, &mut r_trial);
-            std::mem::swap(&mut jac, &mut jac_trial);
+            if !retracts {
+                std::mem::swap(&mut jac, &mut jac_trial);
+            }
             prepared_at_x = true;
             linearizations += 1;
             cost = new_cost;
-            if step_check.is_some_and(|sc| sc.retract(&mut x)) {
+            if step_check.is_some_and(|sc| sc.retract(&mut x)) || retracts {
                 let t = Instant::now();
                 for (f, _) in families.iter_mut() {
                     f.prepare(&x);

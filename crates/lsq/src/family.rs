@@ -48,6 +48,12 @@ pub trait StepCheck: Send + Sync {
         let _ = x;
         false
     }
+    /// Whether `retract` moves accepted points (then the engine evaluates only the
+    /// residuals at trial points, and the Jacobian once, after the retraction).
+    /// Default: false.
+    fn retracts(&self) -> bool {
+        false
+    }
     /// Size of the current point (its largest component) for the relative step test,
     /// when `x` are chart coordinates (near zero) rather than the point itself.
     /// Default: max|x_j|.
