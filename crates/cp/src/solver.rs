@@ -97,7 +97,8 @@ struct StepGuard {
     input_normals: Arc<Vec<DVec3>>,
     layout: Layout,
     max_move_sq: Vec<f64>,
-    /// Whether a step of this round has been found inadmissible (see `flip_fraction`).
+    /// Whether the half-way flip bound is in force (see `flip_fraction`): from the
+    /// start in full coordinates, on Φ after the round's first inadmissible step.
     cautious: std::sync::atomic::AtomicBool,
 }
 

@@ -569,9 +569,6 @@ pub(crate) fn run(
     })
 }
 
-/// Preconditioned CG on (JᵀJ + μD) dx = -g with the stored factor as preconditioner.
-/// Returns (converged, iterations). Gives up early when the observed convergence rate
-/// says the iteration cap will not be enough: a refactorization is then cheaper.
 /// Relative accuracy the PCG solve needs (an inexact Gauss-Newton step, after
 /// Eisenstat and Walker), and whether this is expected to be the last step. Near a
 /// zero-residual solution the next max|r| is about C·max|r|² with C = max|r| / prev²,
@@ -591,6 +588,10 @@ fn pcg_forcing(max_res: f64, prev_max_res: f64, opt: &SolverOptions) -> (f64, bo
     )
 }
 
+/// Preconditioned CG on (JᵀJ + μD) dx = -g with the stored factor as preconditioner,
+/// to relative residual `tol`. Returns (converged, iterations, relative residual). Gives
+/// up early when the observed rate says the iterations still needed cost more than the
+/// refactorization they would save (`budget` iterations), or at `max_it`.
 fn pcg_solve(
     s: &Structure,
     jac: &[f64],
