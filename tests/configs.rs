@@ -52,6 +52,13 @@ fn every_config_runs_and_reports_its_metrics() {
                     ] {
                         assert!(num(m, k, &ctx).is_finite(), "{ctx}: {k}");
                     }
+                    // The round-off floor of δ_bp: positive, and on these small meshes
+                    // well below the tolerance (it only matters at ~1M unknowns).
+                    let floor = num(m, "delta_bp_floor", &ctx);
+                    assert!(
+                        floor > 0.0 && floor < 1e-12,
+                        "{ctx}: delta_bp_floor = {floor}"
+                    );
                     assert!(m["notes"].is_array(), "{ctx}");
                     assert!(m["timing"]["solver_total_seconds"].is_number(), "{ctx}");
                 }

@@ -263,6 +263,7 @@ impl Stage for CpOptimize {
         ctx.metric("converged", s.converged);
         ctx.metric("initial_delta_bp", s.initial_delta_bp);
         ctx.metric("delta_bp", q.delta_bp);
+        ctx.metric("delta_bp_floor", q.delta_bp_floor);
         ctx.metric("delta_prox", q.delta_prox);
         ctx.metric("delta_prox_boundary", q.delta_prox_boundary);
         ctx.metric("contact_mismatch", q.contact_mismatch);
