@@ -555,17 +555,23 @@ impl<'a> Ctx<'a> {
     }
 
     fn supernode_mapped(&self, s: usize, map: &mut [u32]) -> bool {
+        self.with_row_map(s, map, |loc| self.supernode_with(s, false, loc))
+    }
+
+    /// Runs `f` with `map` holding the local row of every pattern row of supernode s
+    /// (reset to NONE afterwards, so the map can serve the next supernode).
+    fn with_row_map<R>(&self, s: usize, map: &mut [u32], f: impl FnOnce(&Locate<'_>) -> R) -> R {
         let p = self.plan;
         let nc = p.begin[s + 1] - p.begin[s];
         let pat = &p.row_idx[p.pat_ptr[s]..p.pat_ptr[s + 1]];
         for (i, &r) in pat.iter().enumerate() {
             map[r as usize] = (nc + i) as u32;
         }
-        let ok = self.supernode_with(s, false, &Locate::Map(map));
+        let out = f(&Locate::Map(map));
         for &r in pat {
             map[r as usize] = NONE;
         }
-        ok
+        out
     }
 
     fn supernode(&self, s: usize, parallel: bool) -> bool {
@@ -648,23 +654,17 @@ impl<'a> Ctx<'a> {
             // the pattern, and saves a binary search per row of every update (13 % of
             // the numeric time at 16k unknowns). Panels never nest, so the map is free
             // unless this thread is inside a group task's map (then search instead).
-            let p = self.plan;
-            let nc = p.begin[s + 1] - p.begin[s];
-            let pat = &p.row_idx[p.pat_ptr[s]..p.pat_ptr[s + 1]];
+            let n = self.plan.n;
             let mapped = ROW_MAP.with(|m| {
                 let Ok(mut m) = m.try_borrow_mut() else {
                     return false;
                 };
-                if m.len() < p.n {
-                    m.resize(p.n, NONE);
+                if m.len() < n {
+                    m.resize(n, NONE);
                 }
-                for (i, &r) in pat.iter().enumerate() {
-                    m[r as usize] = (nc + i) as u32;
-                }
-                self.panel_located(s, lo, hi, cols, nr, &Locate::Map(&m));
-                for &r in pat {
-                    m[r as usize] = NONE;
-                }
+                self.with_row_map(s, &mut m, |loc| {
+                    self.panel_located(s, lo, hi, cols, nr, loc)
+                });
                 true
             });
             if mapped {
