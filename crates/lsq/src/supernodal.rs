@@ -68,6 +68,30 @@ pub(crate) struct SupernodalPlan {
     task_children: Vec<u32>,
 }
 
+/// The children of every node of a forest given by parent links (NONE for roots), in
+/// compressed form: node v's children, ascending, are `children[ptr[v]..ptr[v + 1]]`.
+fn children_of(parent: &[u32]) -> (Vec<usize>, Vec<u32>) {
+    let n = parent.len();
+    let mut ptr = vec![0usize; n + 1];
+    for &p in parent {
+        if p != NONE {
+            ptr[p as usize + 1] += 1;
+        }
+    }
+    for v in 0..n {
+        ptr[v + 1] += ptr[v];
+    }
+    let mut children = vec![0u32; ptr[n]];
+    let mut fill = ptr.clone();
+    for (v, &p) in parent.iter().enumerate() {
+        if p != NONE {
+            children[fill[p as usize]] = v as u32;
+            fill[p as usize] += 1;
+        }
+    }
+    (ptr, children)
+}
+
 /// A non-positive pivot: the matrix is not (numerically) positive definite.
 #[derive(Debug)]
 pub(crate) struct NotPositive;
@@ -191,24 +215,7 @@ impl SupernodalPlan {
         // Subtrees below this much work are one sequential task; enough of them that
         // two (or a few) threads stay busy until the top of the tree.
         let grain = (total / 256.0).max(1e5);
-        let mut children_ptr = vec![0usize; ns + 1];
-        for s in 0..ns {
-            if parent[s] != NONE {
-                children_ptr[parent[s] as usize + 1] += 1;
-            }
-        }
-        for s in 0..ns {
-            children_ptr[s + 1] += children_ptr[s];
-        }
-        let mut children = vec![0u32; children_ptr[ns]];
-        let mut cfill = children_ptr.clone();
-        for s in 0..ns {
-            if parent[s] != NONE {
-                let p = parent[s] as usize;
-                children[cfill[p]] = s as u32;
-                cfill[p] += 1;
-            }
-        }
+        let (children_ptr, children) = children_of(&parent);
         // A supernode heads a group when its subtree is small and its parent's is not
         // (or it is a root); supernodes above the groups are single tasks.
         let small = |s: usize| subtree[s] <= grain;
@@ -254,24 +261,7 @@ impl SupernodalPlan {
                 task_deps[pt as usize] += 1;
             }
         }
-        let mut task_children_ptr = vec![0usize; nt + 1];
-        for t in 0..nt {
-            if task_parent[t] != NONE {
-                task_children_ptr[task_parent[t] as usize + 1] += 1;
-            }
-        }
-        for t in 0..nt {
-            task_children_ptr[t + 1] += task_children_ptr[t];
-        }
-        let mut task_children = vec![0u32; task_children_ptr[nt]];
-        let mut tfill = task_children_ptr.clone();
-        for t in 0..nt {
-            if task_parent[t] != NONE {
-                let pt = task_parent[t] as usize;
-                task_children[tfill[pt]] = t as u32;
-                tfill[pt] += 1;
-            }
-        }
+        let (task_children_ptr, task_children) = children_of(&task_parent);
         let task_of_col: Vec<u32> = super_of.iter().map(|&s| task_of[s as usize]).collect();
         drop(super_of);
         let mut out_ptr = vec![0usize; nt + 1];
