@@ -21,6 +21,8 @@ use faer::{Accum, MatMut, MatRef, Par, Spec};
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering as AtomicOrdering};
 
 const NONE: u32 = u32::MAX;
+/// Flag of a forward-solve destination that is a row of x (else a buffer position).
+const OWN: u32 = 1 << 31;
 /// Columns per panel of a large supernode: updates and the assembly of A are done
 /// per panel, in parallel; a panel's temporary product is at most rows × PANEL.
 const PANEL: usize = 64;
@@ -56,9 +58,14 @@ pub(crate) struct SupernodalPlan {
     task_parent: Vec<u32>,
     /// Number of tasks each task waits for.
     task_deps: Vec<u32>,
-    /// The task of each column (through its supernode), for the forward solve's test
-    /// whether a row is the task's own.
-    task_of_col: Vec<u32>,
+    /// Where the forward solve sends each pattern entry's update (parallel to
+    /// `row_idx`): `OWN | row` for a row of the entry's own task (subtracted from x in
+    /// place), else the position in the task's contribution buffer. Precomputed so the
+    /// solve does no search per entry.
+    scatter_to: Vec<u32>,
+    /// The same for each contribution-buffer entry, folded into the parent task
+    /// (parallel to the buffers, `out_ptr`).
+    fold_to: Vec<u32>,
     /// Offsets of each task's contribution buffer in the forward solve: one entry per
     /// pattern row of the task's top supernode (every row outside the task that any of
     /// its supernodes touches is one of them).
@@ -269,8 +276,42 @@ impl SupernodalPlan {
             let top = task_nodes[task_ptr[t + 1] - 1] as usize;
             out_ptr[t + 1] = out_ptr[t] + (pat_ptr[top + 1] - pat_ptr[top]);
         }
+        assert!(n < OWN as usize, "more than 2^31 unknowns");
+        // Every row a task's supernodes touch outside the task is in its top supernode's
+        // pattern (the task is a subtree): `destinations` finds it there.
+        let destinations = |t: usize, rows: &[u32], to: &mut Vec<u32>| {
+            let top = task_nodes[task_ptr[t + 1] - 1] as usize;
+            let out_pat = &row_idx[pat_ptr[top]..pat_ptr[top + 1]];
+            let mut from = 0usize;
+            for &r in rows {
+                if task_of_col[r as usize] as usize == t {
+                    to.push(OWN | r);
+                } else {
+                    from += out_pat[from..].partition_point(|&x| x < r);
+                    debug_assert_eq!(out_pat.get(from), Some(&r));
+                    to.push(from as u32);
+                }
+            }
+        };
+        let mut scatter_to = Vec::with_capacity(row_idx.len());
+        for s in 0..ns {
+            let rows = &row_idx[pat_ptr[s]..pat_ptr[s + 1]];
+            destinations(task_of[s] as usize, rows, &mut scatter_to);
+        }
+        let mut fold_to = Vec::with_capacity(out_ptr[nt]);
+        for t in 0..nt {
+            let top = task_nodes[task_ptr[t + 1] - 1] as usize;
+            let rows = &row_idx[pat_ptr[top]..pat_ptr[top + 1]];
+            match task_parent[t] {
+                // A root's top supernode has an empty pattern: nothing leaves it.
+                NONE => debug_assert!(rows.is_empty()),
+                up => destinations(up as usize, rows, &mut fold_to),
+            }
+        }
+        drop(task_of_col);
         SupernodalPlan {
-            task_of_col,
+            scatter_to,
+            fold_to,
             out_ptr,
             task_children_ptr,
             task_children,
@@ -379,34 +420,28 @@ impl SupernodalPlan {
         pending: &'s [AtomicU32],
         sc: &rayon::Scope<'s>,
     ) {
-        let top = self.task_nodes[self.task_ptr[t + 1] - 1] as usize;
-        let out_pat = &self.row_idx[self.pat_ptr[top]..self.pat_ptr[top + 1]];
         // SAFETY: task t's buffer is written by task t only; its children's buffers are
         // complete (they finished before t was spawned) and read here only.
         let out = unsafe { outs.block_mut(self.out_ptr[t], self.out_ptr[t + 1]) };
         out.fill(0.0);
-        let own = |r: u32| self.task_of_col[r as usize] as usize == t;
-        // Adds the updates `vals` of the ascending rows `rows`: own rows into x, the
-        // others into the buffer (a subset of out_pat, found by a merge-like search).
-        let scatter = |rows: &[u32], vals: &[f64], out: &mut [f64]| {
-            let mut from = 0usize;
-            for (&r, &v) in rows.iter().zip(vals) {
-                if own(r) {
-                    // SAFETY: row r belongs to a supernode of this task.
-                    unsafe { xs.sub(r as usize, v) };
+        // Subtracts the updates `vals` at their precomputed destinations: own rows in x,
+        // the others in the buffer.
+        let scatter = |to: &[u32], vals: &[f64], out: &mut [f64]| {
+            for (&d, &v) in to.iter().zip(vals) {
+                if d & OWN != 0 {
+                    // SAFETY: row d & !OWN belongs to a supernode of this task.
+                    unsafe { xs.sub((d & !OWN) as usize, v) };
                 } else {
-                    from += out_pat[from..].partition_point(|&x| x < r);
-                    out[from] += v;
+                    out[d as usize] += v;
                 }
             }
         };
         for &c in &self.task_children[self.task_children_ptr[t]..self.task_children_ptr[t + 1]] {
             let c = c as usize;
-            let ctop = self.task_nodes[self.task_ptr[c + 1] - 1] as usize;
-            let cpat = &self.row_idx[self.pat_ptr[ctop]..self.pat_ptr[ctop + 1]];
+            let (b0, b1) = (self.out_ptr[c], self.out_ptr[c + 1]);
             // SAFETY: see above.
-            let cbuf = unsafe { outs.block(self.out_ptr[c], self.out_ptr[c + 1]) };
-            scatter(cpat, cbuf, out);
+            let cbuf = unsafe { outs.block(b0, b1) };
+            scatter(&self.fold_to[b0..b1], cbuf, out);
         }
         let mut prod: Vec<f64> = Vec::new();
         for &s in &self.task_nodes[self.task_ptr[t]..self.task_ptr[t + 1]] {
@@ -427,13 +462,12 @@ impl SupernodalPlan {
             }
             prod.clear();
             prod.resize(pat.len(), 0.0);
-            for (j, &xj) in xs_s.iter().enumerate() {
-                let col = &ls[j * nr + nc..(j + 1) * nr];
-                for (p, &l) in prod.iter_mut().zip(col) {
-                    *p += l * xj;
-                }
-            }
-            scatter(pat, &prod, out);
+            below_diagonal_product(ls, nc, nr, xs_s, &mut prod);
+            scatter(
+                &self.scatter_to[self.pat_ptr[s]..self.pat_ptr[s + 1]],
+                &prod,
+                out,
+            );
         }
         let up = self.task_parent[t];
         if up != NONE && pending[up as usize].fetch_sub(1, AtomicOrdering::AcqRel) == 1 {
@@ -448,6 +482,7 @@ impl SupernodalPlan {
         xs: &'s Shared,
         sc: &rayon::Scope<'s>,
     ) {
+        let (mut gathered, mut tmp) = (Vec::new(), Vec::new());
         for &s in self.task_nodes[self.task_ptr[t]..self.task_ptr[t + 1]]
             .iter()
             .rev()
@@ -462,32 +497,21 @@ impl SupernodalPlan {
             // final; x[s0..s1] belongs to s. Other entries may be written concurrently,
             // so single entries are read, never a slice over all of x.
             let get = |i: usize| unsafe { xs.get(i) };
-            let mut acc = [0.0f64; 64];
-            let mut own: Vec<f64>;
-            let tmp: &mut [f64] = if nc <= 64 {
-                &mut acc[..nc]
-            } else {
-                own = vec![0.0; nc];
-                &mut own
-            };
-            for j in 0..nc {
-                let col = &ls[j * nr + nc..(j + 1) * nr];
-                let mut sum = 0.0;
-                for (&r, &l) in pat.iter().zip(col) {
-                    sum += l * get(r as usize);
-                }
-                tmp[j] = get(s0 + j) - sum;
-            }
+            // The ancestors' entries, gathered once: every column's dot product then
+            // reads two contiguous slices.
+            gathered.clear();
+            gathered.extend(pat.iter().map(|&r| get(r as usize)));
+            tmp.clear();
+            tmp.extend(
+                (0..nc).map(|j| get(s0 + j) - dot(&ls[j * nr + nc..(j + 1) * nr], &gathered)),
+            );
             for j in (0..nc).rev() {
-                let mut v = tmp[j];
-                for i in j + 1..nc {
-                    v -= ls[j * nr + i] * tmp[i];
-                }
+                let v = tmp[j] - dot(&ls[j * nr + j + 1..j * nr + nc], &tmp[j + 1..]);
                 tmp[j] = v / ls[j * nr + j];
             }
             // SAFETY: x[s0..s1] belongs to supernode s.
             let xs_s = unsafe { xs.block_mut(s0, s1) };
-            xs_s.copy_from_slice(tmp);
+            xs_s.copy_from_slice(&tmp);
         }
         for &c in &self.task_children[self.task_children_ptr[t]..self.task_children_ptr[t + 1]] {
             sc.spawn(move |sc| self.backward_task(c as usize, values, xs, sc));
@@ -801,6 +825,53 @@ impl<'a> Ctx<'a> {
 /// Cholesky of a narrow supernode in place: the column-major block `nr × nc` holds the
 /// diagonal block on top and the pattern rows below; both are finished in one sweep
 /// (right-looking by columns, each column update a contiguous axpy).
+/// Σ aᵢbᵢ over the common length with four independent partial sums: a single running
+/// sum waits one add latency per entry, which made the backward solve latency-bound.
+/// The summation order is fixed by the lengths alone (deterministic).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let (ac, bc) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ar, br) = (ac.remainder(), bc.remainder());
+    for (x, y) in ac.zip(bc) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut tail = 0.0;
+    for (x, y) in ar.iter().zip(br) {
+        tail += x * y;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// prod += L₂₁ x for a supernode block (nr rows, nc columns, column-major, the first nc
+/// rows the diagonal block): four columns per pass, so `prod` is loaded and stored a
+/// quarter as often.
+fn below_diagonal_product(ls: &[f64], nc: usize, nr: usize, x: &[f64], prod: &mut [f64]) {
+    let np = nr - nc;
+    let prod = &mut prod[..np];
+    let col = |j: usize| &ls[j * nr + nc..j * nr + nc + np];
+    let mut j = 0;
+    while j + 4 <= nc {
+        let (c0, c1, c2, c3) = (col(j), col(j + 1), col(j + 2), col(j + 3));
+        let (x0, x1, x2, x3) = (x[j], x[j + 1], x[j + 2], x[j + 3]);
+        for i in 0..np {
+            prod[i] += (c0[i] * x0 + c1[i] * x1) + (c2[i] * x2 + c3[i] * x3);
+        }
+        j += 4;
+    }
+    while j < nc {
+        let (c, xj) = (col(j), x[j]);
+        for i in 0..np {
+            prod[i] += c[i] * xj;
+        }
+        j += 1;
+    }
+}
+
 fn factor_small(block: &mut [f64], nr: usize, nc: usize) -> bool {
     for j in 0..nc {
         let (done, rest) = block.split_at_mut((j + 1) * nr);
