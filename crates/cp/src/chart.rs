@@ -42,6 +42,8 @@ pub(crate) struct Chart {
     /// Reduced stride: 2 (f_cp) or 3 (f_bp, radius last).
     pub rs: usize,
     pub norm: Mutex<f64>,
+    /// The chart and norm before the last `rebase`, for `undo_rebase`.
+    previous: Mutex<Option<(Arc<ChartData>, f64)>>,
 }
 
 impl Chart {
@@ -62,6 +64,7 @@ impl Chart {
             surface,
             rs,
             norm: Mutex::new(0.0),
+            previous: Mutex::new(None),
         };
         let zero = vec![0.0; rs * positions.len()];
         chart.rebase(&zero);
@@ -77,7 +80,13 @@ impl Chart {
         (0..d.base.len())
             .into_par_iter()
             .map(|i| {
-                let y = d.base[i] + d.a[i] * x[self.rs * i] + d.b[i] * x[self.rs * i + 1];
+                let (u, w) = (x[self.rs * i], x[self.rs * i + 1]);
+                // The chart point itself is on Φ (∂Φ): projecting it again would only
+                // cost a closest-point query and add round-off.
+                if u == 0.0 && w == 0.0 {
+                    return d.base[i];
+                }
+                let y = d.base[i] + d.a[i] * u + d.b[i] * w;
                 match self.freedom[i] {
                     Freedom::Fixed => d.base[i],
                     Freedom::Surface => self.surface.project(y).point,
@@ -124,13 +133,22 @@ impl Chart {
             .iter()
             .map(|f| f.0.abs().max_element())
             .fold(0.0, f64::max);
-        *self.norm.lock().expect("norm lock") = norm;
+        let old_norm = std::mem::replace(&mut *self.norm.lock().expect("norm lock"), norm);
         let new = ChartData {
             base: frames.iter().map(|f| f.0).collect(),
             a: frames.iter().map(|f| f.1).collect(),
             b: frames.iter().map(|f| f.2).collect(),
         };
-        *self.data.write().expect("chart lock") = Arc::new(new);
+        let old = std::mem::replace(&mut *self.data.write().expect("chart lock"), Arc::new(new));
+        *self.previous.lock().expect("chart lock") = Some((old, old_norm));
+    }
+
+    /// Return to the chart before the last `rebase` (whose point was rejected).
+    pub fn undo_rebase(&self) {
+        if let Some((data, norm)) = self.previous.lock().expect("chart lock").take() {
+            *self.data.write().expect("chart lock") = data;
+            *self.norm.lock().expect("norm lock") = norm;
+        }
     }
 }
 
@@ -144,6 +162,10 @@ pub(crate) struct OnChart<F: ResidualFamily> {
     snapshot: Arc<ChartData>,
     full_x: Vec<f64>,
     arity: usize,
+    /// Per block, the reduced slot of each full variable (its vertex's u slot, or its
+    /// radius slot): fixed by the connectivity, so found once here rather than by a
+    /// search in every evaluation.
+    slot_of: Vec<u8>,
 }
 
 const MAX_ARITY: usize = 16;
@@ -160,6 +182,26 @@ impl<F: ResidualFamily> OnChart<F> {
             Self::slots(&full[..k], fs, chart.rs, &mut [0usize; MAX_ARITY])
         };
         let snapshot = chart.snapshot();
+        let k = inner.arity();
+        let mut slot_of = vec![0u8; k * inner.len()];
+        let rs = chart.rs;
+        slot_of
+            .par_chunks_exact_mut(k.max(1))
+            .enumerate()
+            .for_each(|(b, so)| {
+                let mut full = [0usize; MAX_ARITY];
+                inner.variables(b, &mut full[..k]);
+                let mut out = [0usize; MAX_ARITY];
+                let n = Self::slots(&full[..k], fs, rs, &mut out);
+                for (j, &fi) in full[..k].iter().enumerate() {
+                    let (v, c) = vertex_and_component(fi, fs);
+                    let want = if c < 3 { rs * v } else { rs * v + 2 };
+                    so[j] = out[..n]
+                        .iter()
+                        .position(|&s| s == want)
+                        .expect("every full variable has a slot") as u8;
+                }
+            });
         Self {
             inner,
             fs,
@@ -167,6 +209,7 @@ impl<F: ResidualFamily> OnChart<F> {
             snapshot,
             full_x: Vec::new(),
             arity,
+            slot_of,
         }
     }
 
@@ -213,12 +256,7 @@ impl<F: ResidualFamily> ResidualFamily for OnChart<F> {
         vars.copy_from_slice(&out[..n]);
     }
     fn evaluate(&self, b: usize, _x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
-        let (k, rows, rs, fs) = (
-            self.inner.arity(),
-            self.inner.rows(),
-            self.chart.rs,
-            self.fs,
-        );
+        let (k, rows, fs) = (self.inner.arity(), self.inner.rows(), self.fs);
         let Some(jac) = jac else {
             self.inner.evaluate(b, &self.full_x, r, None);
             return;
@@ -228,27 +266,20 @@ impl<F: ResidualFamily> ResidualFamily for OnChart<F> {
         let mut jf = [0.0; MAX_ARITY * MAX_ROWS];
         self.inner
             .evaluate(b, &self.full_x, r, Some(&mut jf[..rows * k]));
-        let mut out = [0usize; MAX_ARITY];
-        let n = Self::slots(&full[..k], fs, rs, &mut out);
+        let n = self.arity;
+        let slot_of = &self.slot_of[b * k..(b + 1) * k];
         jac[..rows * n].fill(0.0);
         let d = &self.snapshot;
         for (j, &fi) in full[..k].iter().enumerate() {
             let (v, c) = vertex_and_component(fi, fs);
+            let slot = slot_of[j] as usize;
             if c < 3 {
-                let slot = out[..n]
-                    .iter()
-                    .position(|&s| s == rs * v)
-                    .expect("vertex slot");
                 let (a, bb) = (d.a[v].to_array()[c], d.b[v].to_array()[c]);
                 for row in 0..rows {
                     jac[row * n + slot] += jf[row * k + j] * a;
                     jac[row * n + slot + 1] += jf[row * k + j] * bb;
                 }
             } else {
-                let slot = out[..n]
-                    .iter()
-                    .position(|&s| s == rs * v + 2)
-                    .expect("radius slot");
                 for row in 0..rows {
                     jac[row * n + slot] += jf[row * k + j];
                 }
@@ -393,5 +424,26 @@ mod tests {
         assert!((on.point - d.base[0]).length() < 1e-12);
         assert!(d.a[0].dot(on.normal).abs() < 1e-12 && d.b[0].dot(on.normal).abs() < 1e-12);
         assert!(((d.base[1].x.powi(2) + d.base[1].y.powi(2)).sqrt() - 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn undo_rebase_returns_to_the_previous_chart_and_zero_is_the_chart_point() {
+        let s: Arc<dyn ReferenceSurface> = Arc::new(HeightField::new(
+            Height::Saddle { curvature: 0.1 },
+            Domain::Disk { radius: 3.0 },
+        ));
+        let pts = vec![DVec3::new(0.5, 0.5, 1.0), DVec3::new(3.2, 0.0, 0.0)];
+        let chart = Chart::new(&pts, vec![Freedom::Surface, Freedom::Boundary], s, 2);
+        let before = chart.snapshot();
+        let norm_before = *chart.norm.lock().unwrap();
+        chart.rebase(&[0.3, -0.2, 0.4, 0.0]);
+        assert_ne!(chart.snapshot().base, before.base);
+        chart.undo_rebase();
+        let after = chart.snapshot();
+        // The very same data, not a recomputation: a rejected trial leaves no trace.
+        assert!(Arc::ptr_eq(&before, &after));
+        assert_eq!(*chart.norm.lock().unwrap(), norm_before);
+        // At zero chart coordinates the evaluated points are the chart points exactly.
+        assert_eq!(chart.positions(&after, &[0.0; 4]), after.base);
     }
 }

@@ -205,16 +205,21 @@ impl StepCheck for StepGuard {
         matches!(self.layout, Layout::Chart(_))
     }
 
-    fn retract(&self, x: &mut [f64]) -> bool {
+    fn retract(&self, x: &mut [f64]) {
         let Layout::Chart(c) = &self.layout else {
-            return false;
+            return;
         };
         c.rebase(x);
         for i in 0..self.max_move_sq.len() {
             x[c.rs * i] = 0.0;
             x[c.rs * i + 1] = 0.0;
         }
-        true
+    }
+
+    fn undo_retract(&self) {
+        if let Layout::Chart(c) = &self.layout {
+            c.undo_rebase();
+        }
     }
 
     fn norm_hint(&self) -> Option<f64> {

@@ -415,20 +415,20 @@ pub(crate) fn run(
             times.solve += secs(t);
             pred
         };
+        let mut retracted = false;
         if admissible {
             let t = Instant::now();
+            if let Some(sc) = step_check.filter(|_| retracts) {
+                // Judged where the solver would go, with the Jacobian there: an accepted
+                // step needs no second evaluation (one projection per step in all).
+                sc.retract(&mut x_trial);
+                retracted = true;
+            }
             for (f, _) in families.iter_mut() {
                 f.prepare(&x_trial);
             }
             prepared_at_x = false;
-            // With a retraction the Jacobian at the trial point is never used: the
-            // accepted point is re-evaluated after it moves (one Jacobian per step).
-            let trial_jac = if retracts {
-                None
-            } else {
-                Some(&mut jac_trial[..])
-            };
-            evaluate(families, &s, &x_trial, &mut r_trial, trial_jac);
+            evaluate(families, &s, &x_trial, &mut r_trial, Some(&mut jac_trial));
             times.evaluate += secs(t);
             new_cost = half_sq(&r_trial);
             if new_cost.is_finite() {
@@ -467,21 +467,10 @@ pub(crate) fn run(
             };
             std::mem::swap(&mut x, &mut x_trial);
             std::mem::swap(&mut r, &mut r_trial);
-            if !retracts {
-                std::mem::swap(&mut jac, &mut jac_trial);
-            }
+            std::mem::swap(&mut jac, &mut jac_trial);
             prepared_at_x = true;
             linearizations += 1;
             cost = new_cost;
-            if step_check.is_some_and(|sc| sc.retract(&mut x)) || retracts {
-                let t = Instant::now();
-                for (f, _) in families.iter_mut() {
-                    f.prepare(&x);
-                }
-                evaluate(families, &s, &x, &mut r, Some(&mut jac));
-                times.evaluate += secs(t);
-                cost = half_sq(&r);
-            }
             prev_max_res = max_res;
             max_res = max_abs(&r);
             assembled = false;
@@ -501,6 +490,9 @@ pub(crate) fn run(
                 break;
             }
         } else {
+            if let Some(sc) = step_check.filter(|_| retracted) {
+                sc.undo_retract();
+            }
             // A rejected step this short (default: 1e-12 relative, a few thousand ulps)
             // cannot fail for nonlinearity (that is second order, ~1e-24 relative): the
             // cost is at its round-off floor. Stop instead of refactorizing in vain.

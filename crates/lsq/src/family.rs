@@ -39,21 +39,23 @@ pub trait StepCheck: Send + Sync {
         let _ = (x_old, x_new);
         1.0
     }
-    /// Called after every accepted step: a problem whose variables are coordinates in a
-    /// moving chart (tangent-plane offsets of points kept on a surface) moves the chart to
-    /// the new point and rewrites `x` in it (typically to zeros), returning true; the
-    /// engine then re-evaluates residuals and Jacobian there. The chart lives behind
-    /// interior mutability shared with the residual families. Default: no chart.
-    fn retract(&self, x: &mut [f64]) -> bool {
-        let _ = x;
-        false
-    }
-    /// Whether `retract` moves accepted points (then the engine evaluates only the
-    /// residuals at trial points, and the Jacobian once, after the retraction).
-    /// Default: false.
+    /// Whether the variables are coordinates in a moving chart (tangent-plane offsets
+    /// of points kept on a surface): then the engine calls `retract` on every admissible
+    /// trial point before evaluating it, judges the step by the residuals at the
+    /// retracted point (where the solver would go) and evaluates the Jacobian there
+    /// once; a rejected step is followed by `undo_retract`. Default: false.
     fn retracts(&self) -> bool {
         false
     }
+    /// Move the chart to the point `x` and rewrite `x` in it (typically to zeros). The
+    /// chart lives behind interior mutability shared with the residual families.
+    /// Called only when `retracts()`; default: nothing.
+    fn retract(&self, x: &mut [f64]) {
+        let _ = x;
+    }
+    /// Return the chart to where it was before the last `retract` (its trial point was
+    /// rejected). Default: nothing.
+    fn undo_retract(&self) {}
     /// Size of the current point (its largest component) for the relative step test,
     /// when `x` are chart coordinates (near zero) rather than the point itself.
     /// Default: max|x_j|.
