@@ -3,6 +3,7 @@
 
 use cpmesh_mesh::Topology;
 use glam::DVec3;
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// Incircle of a face: centre c_f, radius ρ_f = 2·area/perimeter, axis = unit normal.
@@ -54,35 +55,61 @@ pub struct CpGeometry {
 
 impl CpGeometry {
     pub fn new(positions: &[DVec3], triangles: &[[u32; 3]]) -> Self {
-        let mut sum = vec![0.0; positions.len()];
-        let mut count = vec![0u32; positions.len()];
-        let mut incircles = Vec::with_capacity(triangles.len());
-        let mut contact_points = Vec::with_capacity(triangles.len());
-        for t in triangles {
-            let [a, b, c] = t.map(|i| positions[i as usize]);
-            let r = tangent_lengths(a, b, c);
-            for k in 0..3 {
-                sum[t[k] as usize] += r[k];
-                count[t[k] as usize] += 1;
-            }
-            incircles.push(incircle(a, b, c));
-            contact_points.push([
-                contact_point(a, b, r[0]),
-                contact_point(b, c, r[1]),
-                contact_point(c, a, r[2]),
-            ]);
-        }
-        let vertex_radii = sum
-            .iter()
-            .zip(&count)
-            .map(|(s, &c)| if c > 0 { s / c as f64 } else { 0.0 })
+        let per_face: Vec<([f64; 3], Incircle, [DVec3; 3])> = triangles
+            .par_iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| positions[i as usize]);
+                let r = tangent_lengths(a, b, c);
+                let contacts = [
+                    contact_point(a, b, r[0]),
+                    contact_point(b, c, r[1]),
+                    contact_point(c, a, r[2]),
+                ];
+                (r, incircle(a, b, c), contacts)
+            })
             .collect();
+        let vertex_radii =
+            mean_per_vertex(positions.len(), triangles, per_face.iter().map(|f| f.0));
         Self {
             vertex_radii,
-            incircles,
-            contact_points,
+            incircles: per_face.iter().map(|f| f.1).collect(),
+            contact_points: per_face.iter().map(|f| f.2).collect(),
         }
     }
+
+    /// Only the vertex radii r_i (what δ_bp needs): the same numbers as
+    /// `new(..).vertex_radii`, without the incircles and contact points.
+    pub fn vertex_radii(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<f64> {
+        let lengths: Vec<[f64; 3]> = triangles
+            .par_iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| positions[i as usize]);
+                tangent_lengths(a, b, c)
+            })
+            .collect();
+        mean_per_vertex(positions.len(), triangles, lengths.into_iter())
+    }
+}
+
+/// Mean over the faces at each vertex of the face's tangent length there, summed in face
+/// order (so the bits do not depend on the thread count).
+fn mean_per_vertex(
+    n: usize,
+    triangles: &[[u32; 3]],
+    lengths: impl Iterator<Item = [f64; 3]>,
+) -> Vec<f64> {
+    let mut sum = vec![0.0; n];
+    let mut count = vec![0u32; n];
+    for (t, r) in triangles.iter().zip(lengths) {
+        for k in 0..3 {
+            sum[t[k] as usize] += r[k];
+            count[t[k] as usize] += 1;
+        }
+    }
+    sum.iter()
+        .zip(&count)
+        .map(|(s, &c)| if c > 0 { s / c as f64 } else { 0.0 })
+        .collect()
 }
 
 /// Exactness numbers of a CP mesh (DESIGN.md §3), all relative and dimensionless
@@ -131,42 +158,59 @@ pub fn quality(
     boundary_distances: &[f64],
 ) -> CpQuality {
     let r = &geometry.vertex_radii;
-    let mut q = CpQuality {
-        min_angle_deg: 180.0,
-        ..Default::default()
-    };
-    for e in topology.edges() {
-        let [i, j] = e.v.map(|v| v as usize);
-        let l = (positions[i] - positions[j]).length();
-        q.delta_bp = q.delta_bp.max((1.0 - (r[i] + r[j]) / l).abs());
-        q.delta_bp_floor = q
-            .delta_bp_floor
-            .max(delta_bp_roundoff(positions[i], positions[j], l));
-        if let (Some(f), Some(g)) = (e.faces[0], e.faces[1]) {
-            let tf = edge_contact(triangles, geometry, f as usize, e.v[0], e.v[1]);
-            let tg = edge_contact(triangles, geometry, g as usize, e.v[0], e.v[1]);
-            q.contact_mismatch = q.contact_mismatch.max((tf - tg).length() / l);
-        }
+    // Maxima and minima only: the parallel reductions give the same numbers in any order.
+    let max3 = |a: (f64, f64, f64), b: (f64, f64, f64)| (a.0.max(b.0), a.1.max(b.1), a.2.max(b.2));
+    let (delta_bp, delta_bp_floor, contact_mismatch) = topology
+        .edges()
+        .par_iter()
+        .map(|e| {
+            let [i, j] = e.v.map(|v| v as usize);
+            let l = (positions[i] - positions[j]).length();
+            let mismatch = match (e.faces[0], e.faces[1]) {
+                (Some(f), Some(g)) => {
+                    let tf = edge_contact(triangles, geometry, f as usize, e.v[0], e.v[1]);
+                    let tg = edge_contact(triangles, geometry, g as usize, e.v[0], e.v[1]);
+                    (tf - tg).length() / l
+                }
+                _ => 0.0,
+            };
+            (
+                (1.0 - (r[i] + r[j]) / l).abs(),
+                delta_bp_roundoff(positions[i], positions[j], l),
+                mismatch,
+            )
+        })
+        .reduce(|| (0.0, 0.0, 0.0), max3);
+    let (sphere_orthogonality, min_angle_deg) = triangles
+        .par_iter()
+        .enumerate()
+        .map(|(f, t)| {
+            let c = &geometry.incircles[f];
+            let (mut ortho, mut min_angle) = (0.0f64, 180.0f64);
+            for k in 0..3 {
+                let v = t[k] as usize;
+                let lhs = (c.centre - positions[v]).length_squared();
+                let rhs = r[v] * r[v] + c.radius * c.radius;
+                ortho = ortho.max((lhs - rhs).abs() / rhs);
+                let (a, b, cc) = (
+                    positions[v],
+                    positions[t[(k + 1) % 3] as usize],
+                    positions[t[(k + 2) % 3] as usize],
+                );
+                min_angle = min_angle.min((b - a).angle_between(cc - a).to_degrees());
+            }
+            (ortho, min_angle)
+        })
+        .reduce(|| (0.0, 180.0), |a, b| (a.0.max(b.0), a.1.min(b.1)));
+    CpQuality {
+        delta_bp,
+        delta_bp_floor,
+        contact_mismatch,
+        sphere_orthogonality,
+        min_angle_deg,
+        delta_prox: surface_distances.iter().copied().fold(0.0, f64::max),
+        delta_prox_boundary: boundary_distances.iter().copied().fold(0.0, f64::max),
     }
-    for (f, t) in triangles.iter().enumerate() {
-        let c = &geometry.incircles[f];
-        for k in 0..3 {
-            let v = t[k] as usize;
-            let lhs = (c.centre - positions[v]).length_squared();
-            let rhs = r[v] * r[v] + c.radius * c.radius;
-            q.sphere_orthogonality = q.sphere_orthogonality.max((lhs - rhs).abs() / rhs);
-            let (a, b, cc) = (
-                positions[v],
-                positions[t[(k + 1) % 3] as usize],
-                positions[t[(k + 2) % 3] as usize],
-            );
-            let ang = (b - a).angle_between(cc - a).to_degrees();
-            q.min_angle_deg = q.min_angle_deg.min(ang);
-        }
-    }
-    q.delta_prox = surface_distances.iter().copied().fold(0.0, f64::max);
-    q.delta_prox_boundary = boundary_distances.iter().copied().fold(0.0, f64::max);
-    q
 }
 
 /// The contact point of face `f` on the edge {a, b}.

@@ -262,13 +262,18 @@ impl Solver<'_> {
         // Variables and the fixed mask.
         let mut x = vec![0.0; stride * n];
         let mut fixed = vec![false; stride * n];
-        let initial_geometry = CpGeometry::new(self.positions, &self.triangles);
+        let initial_radii = if stride == 4 {
+            CpGeometry::vertex_radii(self.positions, &self.triangles)
+        } else {
+            Vec::new()
+        };
         for (i, p) in self.positions.iter().enumerate() {
             x[stride * i..stride * i + 3].copy_from_slice(&p.to_array());
             if stride == 4 {
-                x[4 * i + 3] = initial_geometry.vertex_radii[i].max(1e-9);
+                x[4 * i + 3] = initial_radii[i].max(1e-9);
             }
         }
+        drop(initial_radii);
         for &v in &o.fixed_vertices {
             if v as usize >= n {
                 return Err(CpError::BadVertex {
@@ -760,7 +765,7 @@ impl Solver<'_> {
         let positions: Vec<DVec3> = (0..self.positions.len())
             .map(|i| vertex(x, stride, i))
             .collect();
-        let g = CpGeometry::new(&positions, &self.triangles);
+        let radii = CpGeometry::vertex_radii(&positions, &self.triangles);
         let d = self
             .topology
             .edges()
@@ -769,7 +774,7 @@ impl Solver<'_> {
                 let [i, j] = e.v.map(|v| v as usize);
                 let l = (positions[i] - positions[j]).length();
                 (
-                    (1.0 - (g.vertex_radii[i] + g.vertex_radii[j]) / l).abs(),
+                    (1.0 - (radii[i] + radii[j]) / l).abs(),
                     delta_bp_roundoff(positions[i], positions[j], l),
                 )
             })

@@ -540,7 +540,7 @@ pub(crate) fn run(
         stop_reason,
         StopReason::ResidualTolerance | StopReason::StepTolerance | StopReason::CostTolerance
     );
-    Ok(SolveSummary {
+    let summary = SolveSummary {
         converged,
         stop_reason,
         iterations: history.len(),
@@ -558,7 +558,13 @@ pub(crate) fn run(
         jtj_nnz: pattern.nnz(),
         linearizations,
         pcg_iterations,
-    })
+    };
+    // Returning the factor's and the Jacobian's pages to the kernel takes a while (0.23 s
+    // at a million f_cp unknowns, 4 ms at 16k): a pool thread does it while the caller
+    // goes on with its results.
+    let scratch = (factor, s, pattern, h, jac, jac_trial, r, r_trial, t_rows);
+    rayon::spawn(move || drop(scratch));
+    Ok(summary)
 }
 
 /// Relative accuracy the PCG solve needs (an inexact Gauss-Newton step, after
