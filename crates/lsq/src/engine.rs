@@ -79,6 +79,12 @@ fn validate(problem: &Problem<'_>, x: &[f64]) -> Result<Vec<Vec<u32>>, LsqError>
             });
         }
         let (len, arity) = (family.len(), family.arity());
+        if arity > u16::MAX as usize {
+            return Err(LsqError::TooLarge {
+                what: "variables in one residual block",
+                count: arity,
+            });
+        }
         if len >= u32::MAX as usize {
             return Err(LsqError::TooLarge {
                 what: "blocks in one family",

@@ -102,7 +102,7 @@ pub(crate) fn assemble(
                 let c0 = ch * CHUNK;
                 let c1 = (c0 + CHUNK).min(n);
                 let base = p.col_ptr[c0] as usize;
-                let mut pos: Vec<u32> = Vec::new();
+                let mut pos: Vec<(u32, u32)> = Vec::new();
                 for j in c0..c1 {
                     let (lo, hi) = (p.col_ptr[j] as usize, p.col_ptr[j + 1] as usize);
                     // Only entries of column j's own pattern are read back below, so
@@ -118,24 +118,25 @@ pub(crate) fn assemble(
                         let (rows, arity, b, k) =
                             (fam.rows, fam.arity, o.block as usize, o.slot as usize);
                         let cols = &fam.cols[b * arity..(b + 1) * arity];
+                        // The block's slots with columns ≥ j, ascending (fixed ones,
+                        // NONE, sort last): one run, no test per slot on the pattern.
+                        let order = &fam.sorted_slots[b * arity..(b + 1) * arity];
                         pos.clear();
-                        pos.extend(cols.iter().map(|&c| {
-                            if c != NONE && c as usize >= j {
-                                map[c as usize]
-                            } else {
-                                NONE
+                        for &l in &order[o.rank as usize..] {
+                            let c = cols[l as usize];
+                            if c == NONE {
+                                break;
                             }
-                        }));
+                            pos.push((l as u32, map[c as usize]));
+                        }
                         let jb = fam.jac_offset + b * rows * arity;
                         let rb = fam.res_offset + b * rows;
                         for row in 0..rows {
                             let jr = &jac[jb + row * arity..jb + (row + 1) * arity];
                             let a = jr[k];
                             gj += a * r[rb + row];
-                            for (l, &q) in pos.iter().enumerate() {
-                                if q != NONE {
-                                    col[q as usize] += a * jr[l];
-                                }
+                            for &(l, q) in &pos {
+                                col[q as usize] += a * jr[l as usize];
                             }
                         }
                     }

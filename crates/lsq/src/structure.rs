@@ -24,17 +24,22 @@ pub(crate) struct FamilyLayout {
     pub sqrt_weight: f64,
     /// Column (compact free-variable index) of each slot, `len * arity`, or [`NONE`].
     pub cols: Vec<u32>,
+    /// Per block, its slots in ascending column order (fixed slots last), `len * arity`:
+    /// the slots a column's assembly needs (columns ≥ its own) are then one run.
+    pub sorted_slots: Vec<u16>,
     /// Offset of the family's first residual row in the global residual vector.
     pub res_offset: usize,
     /// Offset of the family's first Jacobian entry in the global Jacobian buffer.
     pub jac_offset: usize,
 }
 
-/// One occurrence of a column in a block: (family, slot, block).
+/// One occurrence of a column in a block: (family, slot, block), and where the block's
+/// slots with columns ≥ this one start in its `sorted_slots`.
 #[derive(Clone, Copy)]
 pub(crate) struct Occ {
     pub fam: u32,
-    pub slot: u32,
+    pub slot: u16,
+    pub rank: u16,
     pub block: u32,
 }
 
@@ -96,6 +101,7 @@ impl Structure {
                 len,
                 sqrt_weight: weight.sqrt(),
                 cols,
+                sorted_slots: Vec::new(),
                 res_offset,
                 jac_offset,
             });
@@ -138,21 +144,45 @@ impl Structure {
             Occ {
                 fam: 0,
                 slot: 0,
+                rank: 0,
                 block: 0
             };
             total
         ];
+        for fam in &mut self.families {
+            let arity = fam.arity;
+            let mut sorted = vec![0u16; fam.cols.len()];
+            if arity > 0 {
+                sorted
+                    .par_chunks_mut(arity)
+                    .zip(fam.cols.par_chunks(arity))
+                    .for_each(|(order, cols)| {
+                        for (k, o) in order.iter_mut().enumerate() {
+                            *o = k as u16;
+                        }
+                        // NONE is u32::MAX, so fixed slots sort last.
+                        order.sort_unstable_by_key(|&k| (cols[k as usize], k));
+                    });
+            }
+            fam.sorted_slots = sorted;
+        }
         for (f, fam) in self.families.iter().enumerate() {
             if fam.rows == 0 {
                 continue;
             }
             for (e, &c) in fam.cols.iter().enumerate() {
                 if c != NONE {
+                    let (b, arity) = (e / fam.arity, fam.arity);
+                    let cols = &fam.cols[b * arity..(b + 1) * arity];
+                    let order = &fam.sorted_slots[b * arity..(b + 1) * arity];
+                    // The first slot whose column is ≥ c (c itself or an equal one).
+                    let rank = order.partition_point(|&k| cols[k as usize] < c);
                     let p = &mut fill[c as usize];
                     occ[*p] = Occ {
                         fam: f as u32,
-                        slot: (e % fam.arity) as u32,
-                        block: (e / fam.arity) as u32,
+                        slot: (e % arity) as u16,
+                        rank: rank as u16,
+                        block: b as u32,
                     };
                     *p += 1;
                 }
