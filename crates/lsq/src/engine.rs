@@ -164,20 +164,7 @@ pub(crate) fn run(
             row_idx: Vec::new(),
         }
     };
-    let mut factor = if n > 0 {
-        Some(
-            Factor::new(&pattern, opt.parallel_factorization).map_err(|e| LsqError::TooLarge {
-                what: match e {
-                    faer::sparse::FaerError::OutOfMemory => "Cholesky factor (out of memory)",
-                    _ => "Cholesky factor entries (index overflow)",
-                },
-                count: n,
-            })?,
-        )
-    } else {
-        None
-    };
-    times.symbolic = secs(t);
+    let symbolic_before_factor = secs(t);
 
     let families = &mut problem.families;
     let step_check = problem.step_check.as_deref();
@@ -202,13 +189,54 @@ pub(crate) fn run(
         q: vec![0.0; n],
     };
 
-    // --- initial evaluation ---
-    let t = Instant::now();
-    for (f, _) in families.iter_mut() {
-        f.prepare(&x);
-    }
-    evaluate(families, &s, &x, &mut r, Some(&mut jac));
-    times.evaluate += secs(t);
+    // --- the symbolic factorization (one core: faer's analysis and the task plan are
+    // sequential) beside the first evaluation and assembly (the other core) ---
+    let (factor, first) = rayon::join(
+        || {
+            let t = Instant::now();
+            let f = (n > 0).then(|| Factor::new(&pattern, opt.parallel_factorization));
+            (f, secs(t))
+        },
+        || {
+            let t = Instant::now();
+            for (f, _) in families.iter_mut() {
+                f.prepare(&x);
+            }
+            evaluate(families, &s, &x, &mut r, Some(&mut jac));
+            let evaluate_secs = secs(t);
+            let t = Instant::now();
+            if n > 0 {
+                assemble_system(
+                    &s,
+                    &pattern,
+                    &jac,
+                    &r,
+                    &mut h,
+                    &mut g,
+                    &mut hdiag,
+                    &mut dscale,
+                );
+            }
+            (evaluate_secs, secs(t))
+        },
+    );
+    let (factor, factor_secs) = factor;
+    times.symbolic = symbolic_before_factor + factor_secs;
+    times.evaluate += first.0;
+    times.assemble += first.1;
+    let mut factor = match factor {
+        Some(Ok(f)) => Some(f),
+        Some(Err(e)) => {
+            return Err(LsqError::TooLarge {
+                what: match e {
+                    faer::sparse::FaerError::OutOfMemory => "Cholesky factor (out of memory)",
+                    _ => "Cholesky factor entries (index overflow)",
+                },
+                count: n,
+            });
+        }
+        None => None,
+    };
     let mut prepared_at_x = true;
     let mut cost = half_sq(&r);
     let mut max_res = max_abs(&r);
@@ -233,8 +261,9 @@ pub(crate) fn run(
             1.0
         }
     };
-    // Whether h/g/diag describe the linearization at x.
-    let mut assembled = false;
+    // Whether h/g/diag describe the linearization at x (the first one was assembled
+    // beside the symbolic factorization).
+    let mut assembled = n > 0;
     // Whether the current factor was made for the current linearization.
     let mut factor_current = false;
     // After a rejected step the system is refactorized with the new damping, never
@@ -263,19 +292,16 @@ pub(crate) fn run(
         let t_iter = Instant::now();
         if !assembled {
             let t = Instant::now();
-            assemble(&s, &pattern, &jac, &r, &mut h, &mut g);
-            for j in 0..n {
-                hdiag[j] = h[pattern.col_ptr[j] as usize];
-            }
-            let mean = det_sum(n, |j| hdiag[j]) / n as f64;
-            let floor = if mean > 0.0 && mean.is_finite() {
-                1e-12 * mean
-            } else {
-                1.0
-            };
-            for j in 0..n {
-                dscale[j] = hdiag[j].max(floor);
-            }
+            assemble_system(
+                &s,
+                &pattern,
+                &jac,
+                &r,
+                &mut h,
+                &mut g,
+                &mut hdiag,
+                &mut dscale,
+            );
             assembled = true;
             factor_current = false;
             rejected_here = false;
@@ -571,6 +597,35 @@ pub(crate) fn run(
     let scratch = (factor, s, pattern, h, jac, jac_trial, r, r_trial, t_rows);
     rayon::spawn(move || drop(scratch));
     Ok(summary)
+}
+
+/// JᵀJ (lower triangle) into `h` and Jᵀr into `g` at the current linearization, with
+/// the diagonal `hdiag` and the damping scale `dscale` (the diagonal, floored at 1e-12
+/// of its mean so that columns without entries still get damped).
+fn assemble_system(
+    s: &Structure,
+    pattern: &LowerPattern,
+    jac: &[f64],
+    r: &[f64],
+    h: &mut [f64],
+    g: &mut [f64],
+    hdiag: &mut [f64],
+    dscale: &mut [f64],
+) {
+    let n = s.n_free;
+    assemble(s, pattern, jac, r, h, g);
+    for j in 0..n {
+        hdiag[j] = h[pattern.col_ptr[j] as usize];
+    }
+    let mean = det_sum(n, |j| hdiag[j]) / n as f64;
+    let floor = if mean > 0.0 && mean.is_finite() {
+        1e-12 * mean
+    } else {
+        1.0
+    };
+    for j in 0..n {
+        dscale[j] = hdiag[j].max(floor);
+    }
 }
 
 /// Relative accuracy the PCG solve needs (an inexact Gauss-Newton step, after

@@ -1,6 +1,8 @@
 use serde::Serialize;
 
-/// Seconds spent in each phase.
+/// Seconds spent in each phase. The first evaluation and assembly run beside the
+/// symbolic factorization (on the other core), so the phases can add up to a little
+/// more than `total`.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct PhaseTimes {
     /// Residual and Jacobian evaluation, including `prepare` (projections).
