@@ -34,7 +34,8 @@ pub(crate) struct FamilyLayout {
 }
 
 /// One occurrence of a column in a block: (family, slot, block), and where the block's
-/// slots with columns ≥ this one start in its `sorted_slots`.
+/// slots with columns ≥ this one start in its `sorted_slots` (set by
+/// [`Structure::relabel`], which the engine always calls before assembling).
 #[derive(Clone, Copy)]
 pub(crate) struct Occ {
     pub fam: u32,
@@ -149,7 +150,40 @@ impl Structure {
             };
             total
         ];
+        for (f, fam) in self.families.iter().enumerate() {
+            if fam.rows == 0 {
+                continue;
+            }
+            for (e, &c) in fam.cols.iter().enumerate() {
+                if c != NONE {
+                    let p = &mut fill[c as usize];
+                    occ[*p] = Occ {
+                        fam: f as u32,
+                        slot: (e % fam.arity) as u16,
+                        // Set by `relabel`, which fixes the final columns.
+                        rank: 0,
+                        block: (e / fam.arity) as u32,
+                    };
+                    *p += 1;
+                }
+            }
+        }
+        self.occ_ptr = count;
+        self.occ = occ;
+    }
+
+    /// Rename columns: column `c` becomes `new_of_old[c]` (a permutation). Each column's
+    /// occurrence list moves with it, in the same (family, block, slot) order; the
+    /// blocks' sorted slots and the occurrences' ranks are set for the new columns.
+    pub fn relabel(&mut self, new_of_old: &[u32]) {
+        let n = self.n_free;
+        let remap = |c: &mut u32| {
+            if *c != NONE {
+                *c = new_of_old[*c as usize];
+            }
+        };
         for fam in &mut self.families {
+            fam.cols.par_iter_mut().for_each(remap);
             let arity = fam.arity;
             let mut sorted = vec![0u16; fam.cols.len()];
             if arity > 0 {
@@ -166,55 +200,61 @@ impl Structure {
             }
             fam.sorted_slots = sorted;
         }
-        for (f, fam) in self.families.iter().enumerate() {
-            if fam.rows == 0 {
-                continue;
-            }
-            for (e, &c) in fam.cols.iter().enumerate() {
-                if c != NONE {
-                    let (b, arity) = (e / fam.arity, fam.arity);
-                    let cols = &fam.cols[b * arity..(b + 1) * arity];
-                    let order = &fam.sorted_slots[b * arity..(b + 1) * arity];
-                    // The first slot whose column is ≥ c (c itself or an equal one).
-                    let rank = order.partition_point(|&k| cols[k as usize] < c);
-                    let p = &mut fill[c as usize];
-                    occ[*p] = Occ {
-                        fam: f as u32,
-                        slot: (e % arity) as u16,
-                        rank: rank as u16,
-                        block: b as u32,
-                    };
-                    *p += 1;
-                }
-            }
-        }
-        self.occ_ptr = count;
-        self.occ = occ;
-    }
-
-    /// Rename columns: column `c` becomes `new_of_old[c]`. Rebuilds the column structure.
-    pub fn relabel(&mut self, new_of_old: &[u32]) {
-        for fam in &mut self.families {
-            for c in fam.cols.iter_mut() {
-                if *c != NONE {
-                    *c = new_of_old[*c as usize];
-                }
-            }
-        }
-        for c in self.col_of_var.iter_mut() {
-            if *c != NONE {
-                *c = new_of_old[*c as usize];
-            }
-        }
-        let mut var_of_col = vec![0u32; self.n_free];
+        self.col_of_var.par_iter_mut().for_each(remap);
+        let mut var_of_col = vec![0u32; n];
         for (v, &c) in self.col_of_var.iter().enumerate() {
             if c != NONE {
                 var_of_col[c as usize] = v as u32;
             }
         }
         self.var_of_col = var_of_col;
-        self.occ = Vec::new();
-        self.build_occurrences();
+        let mut old_of_new = vec![0u32; n];
+        for (old, &new) in new_of_old.iter().enumerate() {
+            old_of_new[new as usize] = old as u32;
+        }
+        let (old_ptr, old_occ) = (&self.occ_ptr, &self.occ);
+        let mut ptr = vec![0usize; n + 1];
+        for c in 0..n {
+            let o = old_of_new[c] as usize;
+            ptr[c + 1] = ptr[c] + (old_ptr[o + 1] - old_ptr[o]);
+        }
+        let mut occ = vec![
+            Occ {
+                fam: 0,
+                slot: 0,
+                rank: 0,
+                block: 0
+            };
+            old_occ.len()
+        ];
+        // Chunks of CHUNK new columns, each filled by one task.
+        let mut pieces = Vec::with_capacity(n.div_ceil(CHUNK));
+        let mut rest = &mut occ[..];
+        for c0 in (0..n).step_by(CHUNK) {
+            let c1 = (c0 + CHUNK).min(n);
+            let (head, tail) = rest.split_at_mut(ptr[c1] - ptr[c0]);
+            pieces.push((c0, c1, head));
+            rest = tail;
+        }
+        let families = &self.families;
+        pieces.into_par_iter().for_each(|(c0, c1, piece)| {
+            let base = ptr[c0];
+            for c in c0..c1 {
+                let o = old_of_new[c] as usize;
+                let dst = &mut piece[ptr[c] - base..ptr[c + 1] - base];
+                dst.copy_from_slice(&old_occ[old_ptr[o]..old_ptr[o + 1]]);
+                for e in dst.iter_mut() {
+                    let fam = &families[e.fam as usize];
+                    let (b, arity) = (e.block as usize, fam.arity);
+                    let cols = &fam.cols[b * arity..(b + 1) * arity];
+                    let order = &fam.sorted_slots[b * arity..(b + 1) * arity];
+                    // The first slot whose column is ≥ c (c itself or an equal one).
+                    e.rank = order.partition_point(|&k| cols[k as usize] < c as u32) as u16;
+                }
+            }
+        });
+        self.occ_ptr = ptr;
+        self.occ = occ;
     }
 
     /// Pattern of the lower triangle of JᵀJ (plus every diagonal entry).
