@@ -20,6 +20,35 @@ use faer::sparse::linalg::cholesky::supernodal::SymbolicSupernodalCholesky;
 use faer::{Accum, MatMut, MatRef, Par, Spec};
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering as AtomicOrdering};
 
+/// Defines a kernel twice, for the baseline target and for AVX2 + FMA, and calls the
+/// latter when the CPU has them (checked per call: one cached flag). The portable build
+/// targets SSE2, which leaves these loops at two lanes; the dense kernels (gemm) already
+/// choose their instructions at run time. Rust never fuses a multiply and an add on its
+/// own, so both versions do the same operations in the same order: the same bits.
+macro_rules! with_avx2 {
+    ($(#[$m:meta])* fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
+        $(#[$m])*
+        fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[inline(always)]
+            fn portable($($arg: $ty),*) $(-> $ret)? $body
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2,fma")]
+                unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
+                    portable($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+                {
+                    // SAFETY: the CPU has the features `avx2` was compiled for.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            portable($($arg),*)
+        }
+    };
+}
+
 const NONE: u32 = u32::MAX;
 /// Flag of a forward-solve destination that is a row of x (else a buffer position).
 const OWN: u32 = 1 << 31;
@@ -780,29 +809,14 @@ impl<'a> Ctx<'a> {
             }
             let scatter = |cols: &mut [f64], j: usize, src: &[f64]| {
                 // Rows j.. of column j; src[i] is row i's update.
-                let dst = (rloc[j] as usize - lo) * nr;
-                for &(a, b) in runs.iter().filter(|r| r.1 > j) {
-                    let a = a.max(j);
-                    let t = dst + rloc[a] as usize;
-                    for (x, &y) in cols[t..t + (b - a)].iter_mut().zip(&src[a..b]) {
-                        *x -= y;
-                    }
-                }
+                subtract_runs(cols, (rloc[j] as usize - lo) * nr, &runs, &rloc, j, src);
             };
             if m * c * dnc <= SMALL_UPDATE {
                 // Column j of the update: Σ_k L[rows, k] · L[row_j, k], rows ≥ row_j.
                 tmp.clear();
                 tmp.resize(m, 0.0);
                 for j in 0..c {
-                    let acc = &mut tmp[j..m];
-                    acc.fill(0.0);
-                    for k in 0..dnc {
-                        let colk = &ld[k * dnr + r0 + j..k * dnr + r0 + m];
-                        let b = colk[0];
-                        for (x, &y) in acc.iter_mut().zip(colk) {
-                            *x += y * b;
-                        }
-                    }
+                    small_update_column(&mut tmp[j..m], ld, dnr, dnc, r0 + j);
                     // tmp[i] (i ≥ j) is row i's update.
                     scatter(cols, j, &tmp);
                 }
@@ -822,13 +836,10 @@ impl<'a> Ctx<'a> {
     }
 }
 
-/// Cholesky of a narrow supernode in place: the column-major block `nr × nc` holds the
-/// diagonal block on top and the pattern rows below; both are finished in one sweep
-/// (right-looking by columns, each column update a contiguous axpy).
+with_avx2! {
 /// Σ aᵢbᵢ over the common length with four independent partial sums: a single running
 /// sum waits one add latency per entry, which made the backward solve latency-bound.
 /// The summation order is fixed by the lengths alone (deterministic).
-#[inline]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
@@ -846,7 +857,9 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
+}
 
+with_avx2! {
 /// prod += L₂₁ x for a supernode block (nr rows, nc columns, column-major, the first nc
 /// rows the diagonal block): four columns per pass, so `prod` is loaded and stored a
 /// quarter as often.
@@ -871,7 +884,12 @@ fn below_diagonal_product(ls: &[f64], nc: usize, nr: usize, x: &[f64], prod: &mu
         j += 1;
     }
 }
+}
 
+with_avx2! {
+/// Cholesky of a narrow supernode in place: the column-major block `nr × nc` holds the
+/// diagonal block on top and the pattern rows below; both are finished in one sweep
+/// (right-looking by columns, each column update a contiguous axpy).
 fn factor_small(block: &mut [f64], nr: usize, nc: usize) -> bool {
     for j in 0..nc {
         let (done, rest) = block.split_at_mut((j + 1) * nr);
@@ -896,6 +914,44 @@ fn factor_small(block: &mut [f64], nr: usize, nc: usize) -> bool {
         }
     }
     true
+}
+}
+
+with_avx2! {
+    /// acc = Σ_k L[r.., k] · L[r, k] over the dnc columns of a descendant block (column
+    /// r's part of a small update), rows r.. of each column contiguous.
+    fn small_update_column(acc: &mut [f64], ld: &[f64], dnr: usize, dnc: usize, r: usize) {
+        let m = acc.len();
+        acc.fill(0.0);
+        for k in 0..dnc {
+            let colk = &ld[k * dnr + r..k * dnr + r + m];
+            let b = colk[0];
+            for (x, &y) in acc.iter_mut().zip(colk) {
+                *x += y * b;
+            }
+        }
+    }
+}
+
+with_avx2! {
+    /// cols[dst + rloc[i]] −= src[i] for the rows i ≥ j, by runs of consecutive target
+    /// rows (`runs`: half-open ranges of i).
+    fn subtract_runs(
+        cols: &mut [f64],
+        dst: usize,
+        runs: &[(usize, usize)],
+        rloc: &[u32],
+        j: usize,
+        src: &[f64],
+    ) {
+        for &(a, b) in runs.iter().filter(|r| r.1 > j) {
+            let a = a.max(j);
+            let t = dst + rloc[a] as usize;
+            for (x, &y) in cols[t..t + (b - a)].iter_mut().zip(&src[a..b]) {
+                *x -= y;
+            }
+        }
+    }
 }
 
 #[cfg(test)]
