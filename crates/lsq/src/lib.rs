@@ -11,6 +11,11 @@
 //! dropped from the linear system. Evaluation and JᵀJ assembly run on the rayon pool
 //! and are deterministic: the same input gives the same bits for any thread count.
 //!
+//! Linking this crate replaces the C library's `rand`/`srand` for the whole process by a
+//! generator with one state per thread: METIS draws its random numbers from `rand()`,
+//! and nested dissection runs METIS calls on several threads at once, which with one
+//! process-wide state would make orderings depend on timing (see `linear::c_rand`).
+//!
 //! Fit a line `y = a t + b` to three points (one block per point, variables `[a, b]`):
 //!
 //! ```
