@@ -4,7 +4,12 @@
 //! Residual rows and Jacobian rows are stored already scaled by sqrt(weight).
 
 use crate::family::ResidualFamily;
-use crate::structure::{CHUNK, LowerPattern, NONE, Structure};
+use crate::structure::{LowerPattern, NONE, Structure};
+
+/// Columns per task of the column-wise kernels (assembly, Jᵀ·t). Each column is summed
+/// on its own, so the bits do not depend on it; small enough that a 10k-column problem
+/// still splits evenly over the threads (4096 left 3 tasks for 2 threads at 16k).
+const COLUMNS_PER_TASK: usize = 512;
 use rayon::prelude::*;
 
 /// Blocks per rayon task at least: blocks are tiny, the scheduling overhead is not.
@@ -57,13 +62,13 @@ pub(crate) fn evaluate(
     }
 }
 
-/// Split `vals` into the pieces belonging to each CHUNK of columns.
+/// Split `vals` into the pieces belonging to each COLUMNS_PER_TASK columns.
 fn split_by_columns<'v>(p: &LowerPattern, mut vals: &'v mut [f64]) -> Vec<&'v mut [f64]> {
     let n = p.col_ptr.len() - 1;
-    let mut out = Vec::with_capacity(n.div_ceil(CHUNK));
+    let mut out = Vec::with_capacity(n.div_ceil(COLUMNS_PER_TASK));
     let mut c0 = 0;
     while c0 < n {
-        let c1 = (c0 + CHUNK).min(n);
+        let c1 = (c0 + COLUMNS_PER_TASK).min(n);
         let len = (p.col_ptr[c1] - p.col_ptr[c0]) as usize;
         let (head, tail) = vals.split_at_mut(len);
         out.push(head);
@@ -92,15 +97,15 @@ pub(crate) fn assemble(
     let pieces = split_by_columns(p, h);
     pieces
         .into_par_iter()
-        .zip(g.par_chunks_mut(CHUNK))
+        .zip(g.par_chunks_mut(COLUMNS_PER_TASK))
         .enumerate()
         .for_each(|(ch, (hv, gv))| {
             POS.with_borrow_mut(|map| {
                 if map.len() < n {
                     map.resize(n, 0);
                 }
-                let c0 = ch * CHUNK;
-                let c1 = (c0 + CHUNK).min(n);
+                let c0 = ch * COLUMNS_PER_TASK;
+                let c1 = (c0 + COLUMNS_PER_TASK).min(n);
                 let base = p.col_ptr[c0] as usize;
                 let mut pos: Vec<(u32, u32)> = Vec::new();
                 for j in c0..c1 {
@@ -176,20 +181,23 @@ pub(crate) fn jv(s: &Structure, jac: &[f64], v: &[f64], t: &mut [f64]) {
 
 /// y = Jᵀ t.
 pub(crate) fn jtv(s: &Structure, jac: &[f64], t: &[f64], y: &mut [f64]) {
-    y.par_chunks_mut(CHUNK).enumerate().for_each(|(ch, yv)| {
-        for (jj, out) in yv.iter_mut().enumerate() {
-            let j = ch * CHUNK + jj;
-            let mut acc = 0.0;
-            for o in &s.occ[s.occ_ptr[j]..s.occ_ptr[j + 1]] {
-                let fam = &s.families[o.fam as usize];
-                let (rows, arity, b, k) = (fam.rows, fam.arity, o.block as usize, o.slot as usize);
-                let jb = fam.jac_offset + b * rows * arity;
-                let rb = fam.res_offset + b * rows;
-                for row in 0..rows {
-                    acc += jac[jb + row * arity + k] * t[rb + row];
+    y.par_chunks_mut(COLUMNS_PER_TASK)
+        .enumerate()
+        .for_each(|(ch, yv)| {
+            for (jj, out) in yv.iter_mut().enumerate() {
+                let j = ch * COLUMNS_PER_TASK + jj;
+                let mut acc = 0.0;
+                for o in &s.occ[s.occ_ptr[j]..s.occ_ptr[j + 1]] {
+                    let fam = &s.families[o.fam as usize];
+                    let (rows, arity, b, k) =
+                        (fam.rows, fam.arity, o.block as usize, o.slot as usize);
+                    let jb = fam.jac_offset + b * rows * arity;
+                    let rb = fam.res_offset + b * rows;
+                    for row in 0..rows {
+                        acc += jac[jb + row * arity + k] * t[rb + row];
+                    }
                 }
+                *out = acc;
             }
-            *out = acc;
-        }
-    });
+        });
 }
