@@ -37,7 +37,8 @@ macro_rules! with_avx2 {
                 unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
                     portable($($arg),*)
                 }
-                if std::arch::is_x86_feature_detected!("avx2")
+                if !portable_only()
+                    && std::arch::is_x86_feature_detected!("avx2")
                     && std::arch::is_x86_feature_detected!("fma")
                 {
                     // SAFETY: the CPU has the features `avx2` was compiled for.
@@ -47,6 +48,18 @@ macro_rules! with_avx2 {
             portable($($arg),*)
         }
     };
+}
+
+/// Tests set this to run the portable kernels on an AVX2 machine (and compare bits).
+#[cfg(test)]
+static PORTABLE_ONLY: AtomicBool = AtomicBool::new(false);
+
+#[inline]
+fn portable_only() -> bool {
+    #[cfg(test)]
+    return PORTABLE_ONLY.load(AtomicOrdering::Relaxed);
+    #[cfg(not(test))]
+    false
 }
 
 const NONE: u32 = u32::MAX;
@@ -1077,6 +1090,25 @@ mod tests {
                 .fold(0.0f64, |m, (a, b)| m.max((a - b).abs() / (1.0 + b.abs())));
             assert!(vd <= 1e-12, "k={k} b={b}: factor values differ by {vd:e}");
         }
+    }
+
+    /// The AVX2 and the portable kernels do the same operations in the same order.
+    #[test]
+    fn avx2_and_portable_kernels_give_the_same_bits() {
+        let (p, vals) = grid_matrix(40, 3, 5);
+        let n = p.col_ptr.len() - 1;
+        let run = |portable: bool| {
+            super::PORTABLE_ONLY.store(portable, super::AtomicOrdering::Relaxed);
+            let mut f = Factor::new(&p, true).unwrap();
+            f.factorize(&p, &vals).unwrap();
+            let x = solve(&mut f, n);
+            super::PORTABLE_ONLY.store(false, super::AtomicOrdering::Relaxed);
+            (f.values(), x)
+        };
+        let (va, xa) = run(false);
+        let (vb, xb) = run(true);
+        assert!(va.iter().zip(&vb).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(xa.iter().zip(&xb).all(|(a, b)| a.to_bits() == b.to_bits()));
     }
 
     /// Bit-for-bit the same factor on 1 and on 2 threads.
