@@ -36,7 +36,7 @@ pub(crate) struct FamilyLayout {
 /// One occurrence of a column in a block: (family, slot, block), and where the block's
 /// slots with columns ≥ this one start in its `sorted_slots` (set by
 /// [`Structure::relabel`], which the engine always calls before assembling).
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Default)]
 pub(crate) struct Occ {
     pub fam: u32,
     pub slot: u16,
@@ -141,15 +141,7 @@ impl Structure {
         }
         let total = count[n];
         let mut fill = count.clone();
-        let mut occ = vec![
-            Occ {
-                fam: 0,
-                slot: 0,
-                rank: 0,
-                block: 0
-            };
-            total
-        ];
+        let mut occ = vec![Occ::default(); total];
         for (f, fam) in self.families.iter().enumerate() {
             if fam.rows == 0 {
                 continue;
@@ -218,15 +210,7 @@ impl Structure {
             let o = old_of_new[c] as usize;
             ptr[c + 1] = ptr[c] + (old_ptr[o + 1] - old_ptr[o]);
         }
-        let mut occ = vec![
-            Occ {
-                fam: 0,
-                slot: 0,
-                rank: 0,
-                block: 0
-            };
-            old_occ.len()
-        ];
+        let mut occ = vec![Occ::default(); old_occ.len()];
         // Chunks of CHUNK new columns, each filled by one task.
         let mut pieces = Vec::with_capacity(n.div_ceil(CHUNK));
         let mut rest = &mut occ[..];

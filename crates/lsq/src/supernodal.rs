@@ -488,11 +488,8 @@ impl SupernodalPlan {
         let mut prod: Vec<f64> = Vec::new();
         for &s in &self.task_nodes[self.task_ptr[t]..self.task_ptr[t + 1]] {
             let s = s as usize;
-            let (s0, s1) = (self.begin[s], self.begin[s + 1]);
-            let nc = s1 - s0;
-            let pat = &self.row_idx[self.pat_ptr[s]..self.pat_ptr[s + 1]];
-            let nr = nc + pat.len();
-            let ls = &values[self.val_ptr[s]..self.val_ptr[s + 1]];
+            let (s0, s1, pat, ls) = self.supernode_view(s, values);
+            let (nc, nr) = (s1 - s0, s1 - s0 + pat.len());
             // SAFETY: x[s0..s1] belongs to supernode s, all its updates are in.
             let xs_s = unsafe { xs.block_mut(s0, s1) };
             for j in 0..nc {
@@ -517,6 +514,21 @@ impl SupernodalPlan {
         }
     }
 
+    /// Supernode s's columns [s0, s1), its pattern rows and its block of the factor
+    /// (column-major, s1 − s0 + pattern rows tall).
+    fn supernode_view<'v>(
+        &'v self,
+        s: usize,
+        values: &'v [f64],
+    ) -> (usize, usize, &'v [u32], &'v [f64]) {
+        (
+            self.begin[s],
+            self.begin[s + 1],
+            &self.row_idx[self.pat_ptr[s]..self.pat_ptr[s + 1]],
+            &values[self.val_ptr[s]..self.val_ptr[s + 1]],
+        )
+    }
+
     fn backward_task<'s>(
         &'s self,
         t: usize,
@@ -530,11 +542,8 @@ impl SupernodalPlan {
             .rev()
         {
             let s = s as usize;
-            let (s0, s1) = (self.begin[s], self.begin[s + 1]);
-            let nc = s1 - s0;
-            let pat = &self.row_idx[self.pat_ptr[s]..self.pat_ptr[s + 1]];
-            let nr = nc + pat.len();
-            let ls = &values[self.val_ptr[s]..self.val_ptr[s + 1]];
+            let (s0, s1, pat, ls) = self.supernode_view(s, values);
+            let (nc, nr) = (s1 - s0, s1 - s0 + pat.len());
             // SAFETY (reads below): the pattern rows belong to ancestors, which are
             // final; x[s0..s1] belongs to s. Other entries may be written concurrently,
             // so single entries are read, never a slice over all of x.
