@@ -195,14 +195,16 @@ fn dissect(xadj: Vec<Idx>, adjncy: Vec<Idx>, vwgt: Vec<Idx>, levels: u32) -> Opt
     Some(perm)
 }
 
-/// How many levels of separators to split in parallel: enough for every thread, and
-/// none when concurrent METIS calls would not be reproducible.
+/// How many levels of separators to split in parallel: one more than the threads need
+/// (two sides are rarely equal work; four pieces on two threads even out better:
+/// measured at 1M f_cp unknowns, −0.2 s of 2.8 s, same flops), and none when concurrent
+/// METIS calls would not be reproducible.
 fn parallel_split_levels() -> u32 {
     let threads = rayon::current_num_threads();
     if threads < 2 || !c_rand::serves_metis() {
         return 0;
     }
-    threads.next_power_of_two().trailing_zeros()
+    threads.next_power_of_two().trailing_zeros() + 1
 }
 
 /// METIS_NodeND: new→old.
