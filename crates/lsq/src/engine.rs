@@ -7,6 +7,7 @@ use crate::{
     IterationRecord, LsqError, Ordering, PhaseTimes, Problem, SolveSummary, SolverOptions,
     StopReason,
 };
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Damping above this (relative to diag JᵀJ) means the steps are pure, vanishing
@@ -92,19 +93,35 @@ fn validate(problem: &Problem<'_>, x: &[f64]) -> Result<Vec<Vec<u32>>, LsqError>
             });
         }
         let mut vars = vec![0u32; len * arity];
-        let mut buf = vec![0usize; arity];
-        for b in 0..len {
-            family.variables(b, &mut buf);
-            for (k, &v) in buf.iter().enumerate() {
-                if v >= n {
-                    return Err(LsqError::VariableOutOfRange {
-                        family: family.name().to_string(),
-                        block: b,
-                        index: v,
-                        n,
-                    });
-                }
-                vars[b * arity + k] = v as u32;
+        if arity > 0 {
+            // In parallel (a million blocks take ~0.1 s); the first bad block in block
+            // order is the one reported, whatever the schedule.
+            let bad = vars
+                .par_chunks_mut(arity)
+                .enumerate()
+                .with_min_len(4096)
+                .map_init(
+                    || vec![0usize; arity],
+                    |buf, (b, out)| {
+                        family.variables(b, buf);
+                        for (k, &v) in buf.iter().enumerate() {
+                            if v >= n {
+                                return Some((b, v));
+                            }
+                            out[k] = v as u32;
+                        }
+                        None
+                    },
+                )
+                .find_first(|bad| bad.is_some())
+                .flatten();
+            if let Some((block, index)) = bad {
+                return Err(LsqError::VariableOutOfRange {
+                    family: family.name().to_string(),
+                    block,
+                    index,
+                    n,
+                });
             }
         }
         out.push(vars);

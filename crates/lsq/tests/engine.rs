@@ -621,10 +621,24 @@ fn bad_input_is_reported() {
 
     let mut p = lattice_bp_problem(&l);
     p.n_variables -= 1;
-    assert!(matches!(
-        solve(&mut p, &mut x[..35].to_vec(), &opt),
-        Err(LsqError::VariableOutOfRange { .. })
-    ));
+    // The first block (in block order, whatever the thread schedule) that touches the
+    // variable that no longer exists.
+    let first_bad = {
+        let (f, _) = &p.families[0];
+        let mut vars = vec![0usize; f.arity()];
+        (0..f.len())
+            .find(|&b| {
+                f.variables(b, &mut vars);
+                vars.contains(&35)
+            })
+            .unwrap()
+    };
+    match solve(&mut p, &mut x[..35].to_vec(), &opt) {
+        Err(LsqError::VariableOutOfRange {
+            block, index, n, ..
+        }) => assert_eq!((block, index, n), (first_bad, 35, 35)),
+        other => panic!("expected VariableOutOfRange, got {:?}", other.map(|_| ())),
+    }
 
     let mut p = lattice_bp_problem(&l);
     let e = solve(&mut p, &mut x[..10].to_vec(), &opt).unwrap_err();
