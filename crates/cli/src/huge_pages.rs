@@ -1,0 +1,64 @@
+//! The system allocator, with large blocks backed by transparent huge pages where the
+//! kernel offers them on request (Linux `madvise` mode).
+//!
+//! Every page a solve touches is fresh from the kernel, which zeroes and maps it on the
+//! first write; with 4 KiB pages a million-unknown f_cp solve took 328 000 page faults
+//! (Jacobians, JᵀJ, occurrence lists, orderings' graphs, per-step point arrays), with
+//! 2 MiB pages 39 000: about 3 % of its time (glibc's own `glibc.malloc.hugetlb=1`
+//! tunable measured the same, but it can only be set before the process starts). The
+//! advice changes how memory is backed, never what it holds.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+
+/// Blocks from this size on get the advice: below it a huge page would be mostly unused.
+const FROM_BYTES: usize = 8 << 20;
+
+pub struct HugePageHint;
+
+impl HugePageHint {
+    #[inline]
+    fn advise(ptr: *mut u8, size: usize) {
+        #[cfg(target_os = "linux")]
+        if size >= FROM_BYTES && !ptr.is_null() {
+            const HUGE: usize = 2 << 20;
+            let start = ptr as usize;
+            let (lo, hi) = (start.next_multiple_of(HUGE), (start + size) / HUGE * HUGE);
+            if hi > lo {
+                // SAFETY: [lo, hi) lies inside the block just allocated; MADV_HUGEPAGE
+                // only changes how the kernel backs the pages. A failure (no THP
+                // support) is harmless and ignored.
+                unsafe {
+                    libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
+                }
+            }
+        }
+        #[cfg(not(target_os = "linux"))]
+        let _ = (ptr, size);
+    }
+}
+
+// SAFETY: every call is forwarded to `System` unchanged; `advise` only gives the kernel
+// a hint about memory inside the returned block.
+unsafe impl GlobalAlloc for HugePageHint {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let p = unsafe { System.alloc(layout) };
+        Self::advise(p, layout.size());
+        p
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        let p = unsafe { System.alloc_zeroed(layout) };
+        Self::advise(p, layout.size());
+        p
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let p = unsafe { System.realloc(ptr, layout, new_size) };
+        Self::advise(p, new_size);
+        p
+    }
+}
