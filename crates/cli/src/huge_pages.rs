@@ -4,14 +4,15 @@
 //! Every page a solve touches is fresh from the kernel, which zeroes and maps it on the
 //! first write; with 4 KiB pages a million-unknown f_cp solve took 328 000 page faults
 //! (Jacobians, JᵀJ, occurrence lists, orderings' graphs, per-step point arrays), with
-//! 2 MiB pages 39 000: about 3 % of its time (glibc's own `glibc.malloc.hugetlb=1`
-//! tunable measured the same, but it can only be set before the process starts). The
-//! advice changes how memory is backed, never what it holds.
+//! this advice 93 000, and ran 5–10 % faster (glibc's `glibc.malloc.hugetlb=1` tunable
+//! does the like, but it can only be set before the process starts). The advice
+//! changes how memory is backed, never what it holds.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 
-/// Blocks from this size on get the advice: below it a huge page would be mostly unused.
-const FROM_BYTES: usize = 8 << 20;
+/// Blocks from this size on get the advice (only the whole 2 MiB pages inside a block
+/// are advised, so nothing outside it is ever backed; smaller blocks rarely hold one).
+const FROM_BYTES: usize = 4 << 20;
 
 pub struct HugePageHint;
 
