@@ -19,22 +19,10 @@ pub struct HugePageHint;
 impl HugePageHint {
     #[inline]
     fn advise(ptr: *mut u8, size: usize) {
-        #[cfg(target_os = "linux")]
         if size >= FROM_BYTES && !ptr.is_null() {
-            const HUGE: usize = 2 << 20;
-            let start = ptr as usize;
-            let (lo, hi) = (start.next_multiple_of(HUGE), (start + size) / HUGE * HUGE);
-            if hi > lo {
-                // SAFETY: [lo, hi) lies inside the block just allocated; MADV_HUGEPAGE
-                // only changes how the kernel backs the pages. A failure (no THP
-                // support) is harmless and ignored.
-                unsafe {
-                    libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
-                }
-            }
+            // SAFETY: [ptr, ptr + size) is the block just allocated.
+            unsafe { cpmesh_lsq::memory::advise_huge_pages(ptr, size) };
         }
-        #[cfg(not(target_os = "linux"))]
-        let _ = (ptr, size);
     }
 }
 

@@ -53,6 +53,7 @@ mod engine;
 pub mod family;
 mod kernels;
 mod linear;
+pub mod memory;
 pub mod options;
 mod structure;
 pub mod summary;

@@ -370,31 +370,13 @@ mod c_rand {
     }
 }
 
-/// A zeroed vector for the factor's values, backed by transparent huge pages where the
-/// kernel offers them on request (Linux `madvise` mode). calloc maps fresh zero pages
-/// without touching them, so the advice applies when the first factorization writes:
-/// at a million unknowns the factor is ~1 GB, and faulting it in as 4 KiB pages cost
-/// ~0.5 s of kernel time (measured: 230k faults, 6 % of a 1M f_bp run).
+/// A zeroed vector for the factor's values, advised to transparent huge pages (see
+/// [`crate::memory`]). calloc maps fresh zero pages without touching them, so the advice
+/// applies when the first factorization writes.
 fn zeroed_huge(len: usize) -> Vec<f64> {
     let v = vec![0.0f64; len];
-    #[cfg(target_os = "linux")]
-    {
-        const HUGE: usize = 2 << 20;
-        let bytes = len * std::mem::size_of::<f64>();
-        if bytes >= 4 * HUGE {
-            let start = v.as_ptr() as usize;
-            let lo = start.next_multiple_of(HUGE);
-            let hi = (start + bytes) / HUGE * HUGE;
-            if hi > lo {
-                // SAFETY: [lo, hi) lies inside v's allocation; MADV_HUGEPAGE only
-                // changes how the kernel backs the pages, never their contents. A
-                // failure (no THP support) is harmless and ignored.
-                unsafe {
-                    libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
-                }
-            }
-        }
-    }
+    // SAFETY: the range is v's own allocation.
+    unsafe { crate::memory::advise_huge_pages(v.as_ptr().cast(), std::mem::size_of_val(&v[..])) };
     v
 }
 
