@@ -207,6 +207,15 @@ fn parallel_split_levels() -> u32 {
     threads.next_power_of_two().trailing_zeros() + 1
 }
 
+/// METIS's default options, 0-based numbering.
+fn metis_options() -> [Idx; metis_sys::METIS_NOPTIONS as usize] {
+    let mut options = [0 as Idx; metis_sys::METIS_NOPTIONS as usize];
+    // SAFETY: options has the METIS_NOPTIONS entries the call fills.
+    unsafe { metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr()) };
+    options[metis_sys::moptions_et_METIS_OPTION_NUMBERING as usize] = 0;
+    options
+}
+
 /// METIS_NodeND: new→old.
 fn metis_node_nd(mut xadj: Vec<Idx>, mut adjncy: Vec<Idx>, mut vwgt: Vec<Idx>) -> Option<Vec<Idx>> {
     let ng = vwgt.len();
@@ -214,15 +223,13 @@ fn metis_node_nd(mut xadj: Vec<Idx>, mut adjncy: Vec<Idx>, mut vwgt: Vec<Idx>) -
         return Some(Vec::new());
     }
     let mut nvtxs = ng as Idx;
-    let mut options = [0 as Idx; metis_sys::METIS_NOPTIONS as usize];
+    let mut options = metis_options();
     let mut perm = vec![0 as Idx; ng];
     let mut iperm = vec![0 as Idx; ng];
     // SAFETY: all arrays have the sizes METIS_NodeND documents (xadj: nvtxs+1, adjncy:
     // xadj[nvtxs], vwgt/perm/iperm: nvtxs, options: METIS_NOPTIONS) and outlive the call;
     // the graph is symmetric without self loops, 0-based (METIS_OPTION_NUMBERING = 0).
     let status = unsafe {
-        metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
-        options[metis_sys::moptions_et_METIS_OPTION_NUMBERING as usize] = 0;
         metis_sys::METIS_NodeND(
             &mut nvtxs,
             xadj.as_mut_ptr(),
@@ -242,13 +249,11 @@ fn metis_vertex_separator(xadj: &[Idx], adjncy: &[Idx], vwgt: &[Idx]) -> Option<
     // METIS may reorder adjacency lists in place; the caller's graph stays as it was.
     let (mut xadj, mut adjncy, mut vwgt) = (xadj.to_vec(), adjncy.to_vec(), vwgt.to_vec());
     let mut nvtxs = ng as Idx;
-    let mut options = [0 as Idx; metis_sys::METIS_NOPTIONS as usize];
+    let mut options = metis_options();
     let mut sepsize: Idx = 0;
     let mut part = vec![0 as Idx; ng];
     // SAFETY: as in `metis_node_nd`; part has nvtxs entries.
     let status = unsafe {
-        metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
-        options[metis_sys::moptions_et_METIS_OPTION_NUMBERING as usize] = 0;
         metis_sys::METIS_ComputeVertexSeparator(
             &mut nvtxs,
             xadj.as_mut_ptr(),

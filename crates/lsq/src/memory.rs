@@ -39,7 +39,9 @@ mod tests {
     fn advice_keeps_the_contents() {
         // Odd offsets and lengths, so that the advised range starts and ends inside
         // the buffer and pages on both sides keep 4 KiB backing.
-        let mut v: Vec<u64> = (0..3_000_001u64).map(|i| i.wrapping_mul(0x9e37_79b9)).collect();
+        let mut v: Vec<u64> = (0..3_000_001u64)
+            .map(|i| i.wrapping_mul(0x9e37_79b9))
+            .collect();
         let before = v.clone();
         // SAFETY: ranges inside v.
         unsafe {
@@ -50,6 +52,11 @@ mod tests {
         for x in v.iter_mut().step_by(4096) {
             *x ^= 1;
         }
-        assert!(v.iter().zip(&before).step_by(4096).all(|(a, b)| *a == b ^ 1));
+        assert!(
+            v.iter()
+                .zip(&before)
+                .step_by(4096)
+                .all(|(a, b)| *a == b ^ 1)
+        );
     }
 }
