@@ -405,8 +405,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn rebase_keeps_points_on_the_surface() {
+    /// A saddle over a disk of radius 3 and a chart of two points near it: one inside
+    /// (free on Φ), one outside the rim (on ∂Φ), two tangent unknowns each.
+    fn saddle_chart() -> (Arc<dyn ReferenceSurface>, Chart) {
         let s: Arc<dyn ReferenceSurface> = Arc::new(HeightField::new(
             Height::Saddle { curvature: 0.1 },
             Domain::Disk { radius: 3.0 },
@@ -418,6 +419,12 @@ mod tests {
             s.clone(),
             2,
         );
+        (s, chart)
+    }
+
+    #[test]
+    fn rebase_keeps_points_on_the_surface() {
+        let (s, chart) = saddle_chart();
         chart.rebase(&[0.3, -0.2, 0.4, 0.0]);
         let d = chart.snapshot();
         let on = s.project(d.base[0]);
@@ -428,12 +435,7 @@ mod tests {
 
     #[test]
     fn undo_rebase_returns_to_the_previous_chart_and_zero_is_the_chart_point() {
-        let s: Arc<dyn ReferenceSurface> = Arc::new(HeightField::new(
-            Height::Saddle { curvature: 0.1 },
-            Domain::Disk { radius: 3.0 },
-        ));
-        let pts = vec![DVec3::new(0.5, 0.5, 1.0), DVec3::new(3.2, 0.0, 0.0)];
-        let chart = Chart::new(&pts, vec![Freedom::Surface, Freedom::Boundary], s, 2);
+        let (_, chart) = saddle_chart();
         let before = chart.snapshot();
         let norm_before = *chart.norm.lock().unwrap();
         chart.rebase(&[0.3, -0.2, 0.4, 0.0]);
