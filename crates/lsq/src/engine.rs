@@ -168,13 +168,13 @@ pub(crate) fn run(
             Ordering::Auto if n < Ordering::AUTO_NESTED_DISSECTION_FROM => amd_order(&p0),
             Ordering::Auto | Ordering::NestedDissection => nested_dissection_order(&p0),
         };
-        drop(p0);
         let mut new_of_old = vec![0u32; n];
         for (new, &old) in order.iter().enumerate() {
             new_of_old[old as usize] = new as u32;
         }
-        s.relabel(&new_of_old);
-        s.lower_pattern()
+        // The structure and the pattern are renamed independently, at the same time.
+        let ((), pattern) = rayon::join(|| s.relabel(&new_of_old), || p0.permuted(&new_of_old));
+        pattern
     } else {
         LowerPattern {
             col_ptr: vec![0],

@@ -70,6 +70,51 @@ impl LowerPattern {
     pub fn nnz(&self) -> usize {
         self.row_idx.len()
     }
+
+    /// The same symmetric pattern with rows and columns renamed (`new_of_old`, a
+    /// permutation): entry (i, j) goes to column min, row max, rows sorted, so the
+    /// diagonal stays first. Equal to rebuilding the pattern from the relabelled
+    /// structure, without its per-column merge of block columns.
+    pub fn permuted(&self, new_of_old: &[u32]) -> LowerPattern {
+        let n = self.col_ptr.len() - 1;
+        let mut col_ptr = vec![0u32; n + 1];
+        for j in 0..n {
+            let nj = new_of_old[j];
+            for &i in &self.row_idx[self.col_ptr[j] as usize..self.col_ptr[j + 1] as usize] {
+                col_ptr[new_of_old[i as usize].min(nj) as usize + 1] += 1;
+            }
+        }
+        for c in 0..n {
+            col_ptr[c + 1] += col_ptr[c];
+        }
+        let mut fill = col_ptr.clone();
+        let mut row_idx = vec![0u32; self.nnz()];
+        for j in 0..n {
+            let nj = new_of_old[j];
+            for &i in &self.row_idx[self.col_ptr[j] as usize..self.col_ptr[j + 1] as usize] {
+                let ni = new_of_old[i as usize];
+                let slot = &mut fill[ni.min(nj) as usize];
+                row_idx[*slot as usize] = ni.max(nj);
+                *slot += 1;
+            }
+        }
+        // Sort each column's rows, in parallel over runs of columns.
+        let mut pieces = Vec::with_capacity(n.div_ceil(CHUNK));
+        let mut rest = &mut row_idx[..];
+        for c0 in (0..n).step_by(CHUNK) {
+            let c1 = (c0 + CHUNK).min(n);
+            let (head, tail) = rest.split_at_mut((col_ptr[c1] - col_ptr[c0]) as usize);
+            pieces.push((c0, c1, head));
+            rest = tail;
+        }
+        pieces.into_par_iter().for_each(|(c0, c1, piece)| {
+            let base = col_ptr[c0] as usize;
+            for c in c0..c1 {
+                piece[col_ptr[c] as usize - base..col_ptr[c + 1] as usize - base].sort_unstable();
+            }
+        });
+        LowerPattern { col_ptr, row_idx }
+    }
 }
 
 impl Structure {
@@ -316,4 +361,69 @@ pub(crate) fn det_max(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
             s
         })
         .reduce(|| 0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Blocks on a k × k grid of 2-unknown nodes: one per grid edge (4 slots) and one
+    /// per cell (8 slots), a few nodes fixed; more columns than one CHUNK.
+    fn grid_structure(k: usize) -> Structure {
+        let node = |i: usize, j: usize| (i * k + j) as u32;
+        let vars = |nodes: &[u32]| -> Vec<u32> {
+            nodes.iter().flat_map(|&v| [2 * v, 2 * v + 1]).collect()
+        };
+        let (mut edges, mut cells) = (Vec::new(), Vec::new());
+        for i in 0..k {
+            for j in 0..k {
+                if j + 1 < k {
+                    edges.extend(vars(&[node(i, j), node(i, j + 1)]));
+                }
+                if i + 1 < k {
+                    edges.extend(vars(&[node(i, j), node(i + 1, j)]));
+                }
+                if i + 1 < k && j + 1 < k {
+                    let c = [
+                        node(i, j),
+                        node(i, j + 1),
+                        node(i + 1, j),
+                        node(i + 1, j + 1),
+                    ];
+                    cells.extend(vars(&c));
+                }
+            }
+        }
+        let n_var = 2 * k * k;
+        let fixed: Vec<bool> = (0..n_var).map(|v| v % 97 == 5).collect();
+        let dims = [(1, 4, edges.len() / 4, 1.0), (2, 8, cells.len() / 8, 0.5)];
+        Structure::new(n_var, &fixed, &dims, vec![edges, cells])
+    }
+
+    #[test]
+    fn permuted_pattern_equals_the_pattern_of_the_relabelled_structure() {
+        let mut s = grid_structure(70);
+        let n = s.n_free;
+        assert!(n > CHUNK);
+        let p0 = s.lower_pattern();
+        // A scrambled permutation (multiplicative, n and the step coprime).
+        let step = (1..)
+            .map(|k| 7919 * k + 1)
+            .find(|&m| gcd(m, n) == 1)
+            .unwrap();
+        let new_of_old: Vec<u32> = (0..n).map(|c| ((c * step) % n) as u32).collect();
+        let permuted = p0.permuted(&new_of_old);
+        s.relabel(&new_of_old);
+        let rebuilt = s.lower_pattern();
+        assert_eq!(permuted.col_ptr, rebuilt.col_ptr);
+        assert_eq!(permuted.row_idx, rebuilt.row_idx);
+        // Diagonal first in every column (faer and the assembly rely on it).
+        for c in 0..n {
+            assert_eq!(permuted.row_idx[permuted.col_ptr[c] as usize], c as u32);
+        }
+    }
+
+    fn gcd(a: usize, b: usize) -> usize {
+        if b == 0 { a } else { gcd(b, a % b) }
+    }
 }
