@@ -35,9 +35,10 @@ pub fn draw_sheets(layout: &Layout, parts: &[FlatPart], sink: &mut dyn DrawingSi
     draw_sheets_with(layout, parts, sink, &DrawOptions::default());
 }
 
-/// A sheet's name as drawn: prefix + two-digit 1-based number.
-pub fn sheet_name(prefix: &str, sheet: usize) -> String {
-    format!("{prefix}{:02}", sheet + 1)
+/// A sheet's name as drawn: prefix + 1-based number padded to the digits of the
+/// sheet count (the [`crate::id`] convention, so `sheet_100` sorts after `sheet_099`).
+pub fn sheet_name(prefix: &str, sheet: usize, sheets: usize) -> String {
+    format!("{prefix}{}", crate::id::IdFormat::number(sheet, sheets))
 }
 
 /// Per sheet: the border on REFERENCE, each outline as a closed polyline on CUT,
@@ -55,7 +56,11 @@ pub fn draw_sheets_with(
     let (w, h) = (layout.spec.width, layout.spec.height);
     for sheet in 0..layout.sheets {
         let on: Vec<usize> = layout.parts_on_sheet(sheet).collect();
-        sink.begin_sheet(&sheet_name(&opts.sheet_prefix, sheet), w * k, h * k);
+        sink.begin_sheet(
+            &sheet_name(&opts.sheet_prefix, sheet, layout.sheets),
+            w * k,
+            h * k,
+        );
         sink.sheet_note("parts", &on.len().to_string());
         sink.polyline(
             Layer::Reference,

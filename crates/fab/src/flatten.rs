@@ -53,11 +53,10 @@ impl Default for PanelOptions {
     }
 }
 
-/// The id of face `face` (0-based): prefix and 1-based number, zero-padded to at
-/// least four digits (more when there are more faces, so ids sort as they number).
+/// The id of face `face` (0-based) of `faces`: the [`crate::id`] convention with
+/// the given prefix (1-based, padded to the digits of `faces`).
 pub fn panel_id(prefix: &str, face: usize, faces: usize) -> String {
-    let width = faces.to_string().len().max(4);
-    format!("{prefix}{:0width$}", face + 1)
+    crate::id::IdFormat::with_prefix(prefix, faces).id(face)
 }
 
 /// Relative edge-length error of a flattened triangle against its 3D original.
@@ -183,8 +182,8 @@ mod tests {
 
     #[test]
     fn ids_are_zero_padded_and_grow_with_the_count() {
-        assert_eq!(panel_id("P", 0, 600), "P0001");
-        assert_eq!(panel_id("P", 599, 600), "P0600");
+        assert_eq!(panel_id("P", 0, 600), "P001");
+        assert_eq!(panel_id("P", 599, 600), "P600");
         assert_eq!(panel_id("P", 0, 123_456), "P000001");
     }
 }

@@ -12,6 +12,8 @@
 //!   [`Layout::stats`] for sheet count and material use.
 //! * [`draw_sheets`]: every sheet with layers CUT, ENGRAVE, DRILL, LABEL, REFERENCE.
 //!
+//! * [`id`]: the one id convention of every user-visible file (`P001`, `B0042`, ...).
+//!
 //! All lengths are model units (the pipeline's project units).
 //!
 //! ```
@@ -44,6 +46,7 @@
 pub mod draw;
 pub mod flatten;
 pub mod geom;
+pub mod id;
 pub mod nest;
 pub mod part;
 pub mod report;
@@ -53,6 +56,7 @@ pub use flatten::{
     PanelOptions, flatten_triangle, flattening_error, panel_id, panels_csv, panels_from_cp,
     panels_obj,
 };
+pub use id::{IdFormat, IdKind};
 pub use nest::{Layout, LayoutStats, Placement, RowDirection, SheetSpec, nest};
 pub use part::{FlatPart, PartSet};
 pub use report::{Report, ReportFigure, ReportTable};
