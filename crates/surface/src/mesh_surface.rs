@@ -96,6 +96,15 @@ impl MeshSurface {
     }
 }
 
+impl MeshSurface {
+    /// Closest point on Φ as the triangle it lies in and its barycentric coordinates
+    /// there (for interpolating per-vertex data of the mesh at any point).
+    pub fn locate(&self, p: DVec3) -> (u32, [f64; 3]) {
+        let (_, (tri, loc)) = self.trimesh.project_local_point_and_get_location(p, false);
+        (tri, loc.barycentric_coordinates().unwrap_or([1.0 / 3.0; 3]))
+    }
+}
+
 impl ReferenceSurface for MeshSurface {
     fn project(&self, p: DVec3) -> SurfaceProjection {
         let (proj, (tri, _loc)) = self.trimesh.project_local_point_and_get_location(p, false);

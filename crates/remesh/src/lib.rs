@@ -1,0 +1,159 @@
+//! cpmesh-remesh: isotropic remeshing of a triangle mesh on the surface Φ it describes.
+//!
+//! The CP solver reaches an exact circle-packing mesh from "a triangle mesh that already
+//! approximates Φ reasonably well": all disks and spheres are conformally equivalent,
+//! but slivers, graded density and pinned corners stall it. [`remesh`] turns a user's
+//! mesh into such a start:
+//!
+//! * **Botsch–Kobbelt** iterations: split edges longer than 4/3 of the target length,
+//!   collapse edges shorter than 4/5 of it, flip edges towards valence 6 (4 on the
+//!   boundary), and relax tangentially; every new or moved vertex is projected back
+//!   onto Φ (the input mesh, through `cpmesh_surface::MeshSurface`), and boundary and
+//!   feature vertices onto their own curve of ∂Φ or crease.
+//! * **Lloyd relaxation**: the tangential step moves a vertex to the centroid of its
+//!   barycentric dual cell (area-weighted centroid of its one-ring, weighted by the
+//!   density 1/L² of the size field), so repeating it converges towards a centroidal
+//!   Voronoi tessellation restricted to Φ; genus ≥ 1 inputs get extra Lloyd
+//!   iterations by default, the isotropic start the CP solver needs there.
+//! * **Angle improvement**: flips that raise the smallest angle of the two faces, a
+//!   relaxation step and the collapse of the short edge of needles, repeated until every
+//!   face has a smallest angle ≥ 15° or nothing changes.
+//! * **Boundary loops** are resampled at the target spacing and stay on ∂Φ; corners of
+//!   ∂Φ (turns above `corner_angle_deg`) and, with `feature_angle_deg`, crease edges of
+//!   Φ are kept.
+//! * **Size control**: a uniform target (edge length or face count, default the input's
+//!   face count) or a graded one between a smallest and a largest edge length, by
+//!   curvature, by distance to the boundary, or from a per-vertex field. A CP mesh's
+//!   incircles have diameter ≈ L/√3 on an equilateral triangle of edge L, so a range of
+//!   circle diameters asked for is a range of edge lengths ([`edge_for_diameter`]); the
+//!   report gives the incircle diameters reached.
+//! * **Topology** (Euler characteristic, boundary loops) is checked after remeshing;
+//!   a change is an error, never a silent result.
+//!
+//! Everything is deterministic: passes run in a fixed order and the parallel relaxation
+//! is a Jacobi step (each vertex's new position from the old ones).
+//!
+//! ```
+//! use cpmesh_remesh::{remesh, RemeshOptions, Target};
+//! let sphere = cpmesh_mesh::generate::icosphere(2); // 320 faces
+//! let options = RemeshOptions { target: Target::Faces(500), ..RemeshOptions::default() };
+//! let out = remesh(&sphere, &options).unwrap();
+//! let r = &out.report;
+//! assert_eq!(r.output.euler_characteristic, 2);
+//! assert!(r.quality.min_angle_deg >= 15.0);
+//! assert!((r.output.faces as f64 / 500.0 - 1.0).abs() < 0.2);
+//! ```
+
+mod curves;
+mod halfedge;
+mod quality;
+mod remesher;
+mod sizing;
+
+pub use quality::{Distances, MeshQuality, TopologySummary, distances, mesh_quality};
+pub use remesher::{PhaseSeconds, RemeshReport, Remeshed, remesh};
+pub use sizing::edge_for_diameter;
+
+/// The target size of the output's edges.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Target {
+    /// About the input's face count (the default).
+    InputFaces,
+    /// About this many faces.
+    Faces(usize),
+    /// This edge length everywhere (model units).
+    EdgeLength(f64),
+    /// Edge lengths between `min` and `max`, graded as `by` says.
+    Graded { min: f64, max: f64, by: Grading },
+}
+
+/// How a graded target varies over Φ.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Grading {
+    /// Short edges where Φ bends: L = clamp(angle / κ, min, max), κ the largest normal
+    /// curvature estimated at the input's vertices, so that an edge turns the normal
+    /// by about `angle` radians.
+    Curvature { angle: f64 },
+    /// Short edges at ∂Φ, growing with the distance d to it: L = clamp(min + rate·d, min, max).
+    BoundaryDistance { rate: f64 },
+    /// One target edge length per input vertex (interpolated over Φ), clamped to [min, max].
+    PerVertex(Vec<f64>),
+}
+
+/// Options of [`remesh`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RemeshOptions {
+    pub target: Target,
+    /// Botsch–Kobbelt iterations (split, collapse, flip, relax). Default 10.
+    pub iterations: usize,
+    /// Extra Lloyd relaxation steps after them; `None`: 0 for genus 0, 20 otherwise.
+    pub lloyd_iterations: Option<usize>,
+    /// Interior edges whose faces meet at more than this dihedral angle (degrees) are
+    /// creases kept as curves; `None` (default): no creases.
+    pub feature_angle_deg: Option<f64>,
+    /// Curve vertices turning by more than this (degrees, at the scale of half an edge)
+    /// stay fixed as corners. Default 60: a rectangle's corner (90°) is one.
+    pub corner_angle_deg: f64,
+    /// Rounds of the final angle improvement. Default 8.
+    pub quality_rounds: usize,
+}
+
+impl Default for RemeshOptions {
+    fn default() -> Self {
+        RemeshOptions {
+            target: Target::InputFaces,
+            iterations: 10,
+            lloyd_iterations: None,
+            feature_angle_deg: None,
+            corner_angle_deg: 60.0,
+            quality_rounds: 8,
+        }
+    }
+}
+
+/// Why a mesh cannot be remeshed. Nothing is produced in every case.
+#[derive(Debug, thiserror::Error)]
+pub enum RemeshError {
+    #[error("the mesh has no faces")]
+    Empty,
+    #[error(
+        "face {face} has {n} vertices; remeshing needs a triangle mesh (triangulate polygons \
+         first: `cpmesh remesh --triangulate` fan-splits each polygon from its first vertex, \
+         exact for convex polygons; `PolyMesh::triangulate_fan` in the library)"
+    )]
+    NotTriangles { face: usize, n: usize },
+    #[error("the mesh is not a manifold triangle mesh: {0}")]
+    NonManifold(#[from] cpmesh_mesh::MeshError),
+    #[error("{what} must be a finite number > 0, got {value}")]
+    BadLength { what: &'static str, value: f64 },
+    #[error("target face count must be at least 1, got 0")]
+    ZeroFaces,
+    #[error("{0}")]
+    BadOption(String),
+    #[error("cannot build the reference surface: {0}")]
+    Surface(#[from] cpmesh_surface::SurfaceError),
+    #[error(
+        "remeshing changed the topology: input χ = {input_chi} with {input_loops} boundary \
+         loops and {input_components} components, output χ = {output_chi} with {output_loops} \
+         loops and {output_components} components (the target edge length {target:.4} is \
+         probably too long for a thin part or a small hole; ask for more faces)"
+    )]
+    TopologyChanged {
+        input_chi: i64,
+        input_loops: usize,
+        input_components: usize,
+        output_chi: i64,
+        output_loops: usize,
+        output_components: usize,
+        target: f64,
+    },
+}
+
+/// The triangles of a polygon mesh, or [`RemeshError::NotTriangles`] naming the first
+/// polygon.
+pub fn triangles_of(mesh: &cpmesh_mesh::PolyMesh) -> Result<cpmesh_mesh::TriMesh, RemeshError> {
+    if let Some((face, f)) = mesh.faces.iter().enumerate().find(|(_, f)| f.len() != 3) {
+        return Err(RemeshError::NotTriangles { face, n: f.len() });
+    }
+    Ok(mesh.triangulate_fan())
+}

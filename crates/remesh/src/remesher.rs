@@ -1,0 +1,665 @@
+//! The remeshing passes and their driver.
+
+use crate::curves::{self, Curves};
+use crate::halfedge::{HalfEdgeMesh, NONE, angles, min_angle, next, prev};
+use crate::quality::{MeshQuality, TopologySummary, mesh_quality};
+use crate::sizing::{self, SizeField};
+use crate::{RemeshError, RemeshOptions, Target};
+use cpmesh_mesh::{Topology, TriMesh};
+use cpmesh_surface::{MeshSurface, ReferenceSurface};
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Seconds per phase.
+#[derive(Debug, Clone, Default, Serialize, PartialEq)]
+pub struct PhaseSeconds {
+    /// Validation, reference surface (BVH), curves and size field.
+    pub setup: f64,
+    pub split: f64,
+    pub collapse: f64,
+    pub flip: f64,
+    /// Tangential (Lloyd) relaxation with projection onto Φ.
+    pub relax: f64,
+    /// Final angle improvement (flips, relaxation, needle collapses).
+    pub improve: f64,
+    /// Compaction, topology check and quality measures.
+    pub finish: f64,
+    pub total: f64,
+}
+
+/// What [`remesh`] did and how well its promises hold.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RemeshReport {
+    pub input: TopologySummary,
+    pub output: TopologySummary,
+    /// Target edge length range used (equal ends for a uniform target).
+    pub target_edge_length: [f64; 2],
+    /// The incircle diameters those lengths give on equilateral triangles (L/√3).
+    pub target_circle_diameter: [f64; 2],
+    pub quality: MeshQuality,
+    /// Curves (boundary pieces and creases) and corners kept.
+    pub curves: usize,
+    pub corners: usize,
+    pub iterations: usize,
+    pub lloyd_iterations: usize,
+    pub seconds: PhaseSeconds,
+}
+
+/// The remeshed mesh and its report.
+#[derive(Debug, Clone)]
+pub struct Remeshed {
+    pub mesh: TriMesh,
+    pub report: RemeshReport,
+}
+
+struct Context<'a> {
+    surface: &'a MeshSurface,
+    curves: &'a Curves,
+    field: SizeField,
+}
+
+impl Context<'_> {
+    /// Where a vertex of the kind (`curve`, `corner`) at `p` belongs.
+    fn project(&self, curve: u32, p: DVec3) -> DVec3 {
+        if curve != NONE {
+            self.curves.project(curve, p)
+        } else {
+            self.surface.project(p).point
+        }
+    }
+}
+
+/// Remeshes `mesh` isotropically on the surface it describes; see the crate docs.
+pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, RemeshError> {
+    let t0 = Instant::now();
+    let mut secs = PhaseSeconds::default();
+    if mesh.triangles.is_empty() {
+        return Err(RemeshError::Empty);
+    }
+    sizing::validate(&options.target, mesh.positions.len())?;
+    for (what, v) in [("corner angle", options.corner_angle_deg)]
+        .into_iter()
+        .chain(options.feature_angle_deg.map(|a| ("feature angle", a)))
+    {
+        if !(v.is_finite() && v > 0.0 && v < 180.0) {
+            return Err(RemeshError::BadOption(format!(
+                "{what} must be between 0 and 180 degrees, got {v}"
+            )));
+        }
+    }
+    // Unused vertices are not part of Φ.
+    let mut used = vec![false; mesh.positions.len()];
+    for t in &mesh.triangles {
+        for &v in t {
+            if v as usize >= used.len() {
+                return Err(RemeshError::NonManifold(
+                    cpmesh_mesh::MeshError::IndexOutOfRange {
+                        face: 0,
+                        vertex: i64::from(v),
+                        n_vertices: used.len(),
+                    },
+                ));
+            }
+            used[v as usize] = true;
+        }
+    }
+    let mut remap = vec![NONE; mesh.positions.len()];
+    let mut phi = TriMesh::default();
+    for (v, &u) in used.iter().enumerate() {
+        if u {
+            remap[v] = phi.positions.len() as u32;
+            phi.positions.push(mesh.positions[v]);
+        }
+    }
+    phi.triangles = mesh
+        .triangles
+        .iter()
+        .map(|t| t.map(|v| remap[v as usize]))
+        .collect();
+    let input_topo = Topology::new(phi.positions.len(), &phi.triangles)?;
+    let input = TopologySummary::of(&input_topo);
+    let surface = MeshSurface::new(&phi.positions, &phi.triangles)?;
+    let area: f64 = (0..phi.triangles.len()).map(|f| phi.face_area(f)).sum();
+    let target = match &options.target {
+        Target::Graded {
+            min,
+            max,
+            by: crate::Grading::PerVertex(v),
+        } => Target::Graded {
+            min: *min,
+            max: *max,
+            by: crate::Grading::PerVertex(
+                (0..mesh.positions.len())
+                    .filter(|&i| used[i])
+                    .map(|i| v[i])
+                    .collect(),
+            ),
+        },
+        t => t.clone(),
+    };
+    let field = SizeField::new(&target, &phi, area);
+    let (lo, hi) = match &target {
+        Target::Graded { min, max, .. } => (*min, *max),
+        _ => {
+            let l = field.at(DVec3::ZERO, &surface);
+            (l, l)
+        }
+    };
+    let mut m = HalfEdgeMesh::new(phi.positions.clone(), phi.triangles.clone());
+    let curves = curves::build(
+        &mut m,
+        options.feature_angle_deg.map(f64::to_radians),
+        options.corner_angle_deg.to_radians(),
+        lo,
+    );
+    let mut ctx = Context {
+        surface: &surface,
+        curves: &curves,
+        field,
+    };
+    resample_sizes(&mut m, &ctx);
+    secs.setup = t0.elapsed().as_secs_f64();
+
+    let mut scratch = Scratch::default();
+    let face_goal = match options.target {
+        Target::InputFaces => Some(phi.triangles.len()),
+        Target::Faces(f) => Some(f),
+        _ => None,
+    };
+    for it in 0..options.iterations {
+        let t = Instant::now();
+        split_long(&mut m, &ctx);
+        secs.split += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        collapse_short(&mut m, &ctx, &mut scratch);
+        m = m.compact();
+        secs.collapse += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        flip_valence(&mut m, &mut scratch);
+        secs.flip += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        relax(&mut m, &ctx);
+        secs.relax += t.elapsed().as_secs_f64();
+        // A uniform target from a face count: the passes leave the count within some
+        // 10 % of the estimate; rescale the length twice to meet it.
+        if let (Some(goal), true) = (face_goal, it == 2 || it == 5)
+            && ctx.field.is_uniform()
+        {
+            let nf = m.live_triangles().count() as f64;
+            ctx.field.scale((nf / goal as f64).sqrt());
+            resample_sizes(&mut m, &ctx);
+        }
+    }
+    let lloyd = options.lloyd_iterations.unwrap_or(match input.genus {
+        Some(0) => 0,
+        _ => 20,
+    });
+    let t = Instant::now();
+    for _ in 0..lloyd {
+        relax(&mut m, &ctx);
+        flip_valence(&mut m, &mut scratch);
+    }
+    secs.relax += t.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    for _ in 0..options.quality_rounds {
+        let changed = improve_angles(&mut m, &ctx, &mut scratch);
+        m = m.compact();
+        if !changed && worst_angle(&m) >= 15f64.to_radians() {
+            break;
+        }
+    }
+    secs.improve = t.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    let m = m.compact();
+    let out = TriMesh::new(m.pos.clone(), m.tri.clone());
+    let topo = Topology::new(out.positions.len(), &out.triangles)?;
+    let output = TopologySummary::of(&topo);
+    if output.euler_characteristic != input.euler_characteristic
+        || output.boundary_loops != input.boundary_loops
+        || output.components != input.components
+    {
+        return Err(RemeshError::TopologyChanged {
+            input_chi: input.euler_characteristic,
+            input_loops: input.boundary_loops,
+            input_components: input.components,
+            output_chi: output.euler_characteristic,
+            output_loops: output.boundary_loops,
+            output_components: output.components,
+            target: lo,
+        });
+    }
+    let quality = mesh_quality(&out, &topo);
+    secs.finish = t.elapsed().as_secs_f64();
+    secs.total = t0.elapsed().as_secs_f64();
+    let (lo, hi) = if ctx.field.is_uniform() {
+        let l = ctx.field.at(DVec3::ZERO, &surface);
+        (l, l)
+    } else {
+        (lo, hi)
+    };
+    Ok(Remeshed {
+        mesh: out,
+        report: RemeshReport {
+            input,
+            output,
+            target_edge_length: [lo, hi],
+            target_circle_diameter: [lo / 3f64.sqrt(), hi / 3f64.sqrt()],
+            quality,
+            curves: curves.polylines.len(),
+            corners: curves.corners.len(),
+            iterations: options.iterations,
+            lloyd_iterations: lloyd,
+            seconds: secs,
+        },
+    })
+}
+
+#[derive(Default)]
+struct Scratch {
+    a: Vec<u32>,
+    b: Vec<u32>,
+    ring: Vec<u32>,
+}
+
+fn resample_sizes(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
+    let sizes: Vec<f64> = m
+        .pos
+        .par_iter()
+        .map(|&p| ctx.field.at(p, ctx.surface))
+        .collect();
+    m.size = sizes;
+}
+
+fn edge_target(m: &HalfEdgeMesh, a: u32, b: u32) -> f64 {
+    0.5 * (m.size[a as usize] + m.size[b as usize])
+}
+
+fn edge_len2(m: &HalfEdgeMesh, h: u32) -> f64 {
+    (m.pos[m.from(h) as usize] - m.pos[m.to(h) as usize]).length_squared()
+}
+
+/// Splits every edge longer than 4/3 of its target, sweeping until none is left.
+fn split_long(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
+    for _sweep in 0..8 {
+        let mut any = false;
+        let n = m.n_halfedges();
+        for h in 0..n {
+            if m.face_dead[(h / 3) as usize] {
+                continue;
+            }
+            let o = m.opp[h as usize];
+            if o != NONE && o < h {
+                continue;
+            }
+            let (a, b) = (m.from(h), m.to(h));
+            let l = edge_target(m, a, b) * 4.0 / 3.0;
+            if edge_len2(m, h) <= l * l {
+                continue;
+            }
+            let mid = 0.5 * (m.pos[a as usize] + m.pos[b as usize]);
+            let curve = m.curve[h as usize];
+            let p = ctx.project(curve, mid);
+            let size = ctx.field.at(p, ctx.surface);
+            let v = m.split(h, p, size);
+            m.vcurve[v as usize] = curve;
+            any = true;
+        }
+        if !any {
+            break;
+        }
+    }
+}
+
+/// Which end of the edge of `h` may disappear (the first returned is removed, the second
+/// kept with its position): a corner never, a curve vertex only along its own curve.
+fn removable(m: &HalfEdgeMesh, h: u32, r: u32) -> bool {
+    if m.corner[r as usize] {
+        return false;
+    }
+    let c = m.vcurve[r as usize];
+    if c == NONE {
+        return !m.is_boundary_vertex(r);
+    }
+    m.curve[h as usize] == c
+}
+
+/// Whether moving vertex `v` (with its neighbours unchanged, faces `skip` dropped) to
+/// `p` keeps its faces from turning over or degenerating and its edges at most `max_len`.
+fn move_ok(m: &HalfEdgeMesh, v: u32, also: u32, p: DVec3, skip: [u32; 2], max_len: f64, ring: &mut Vec<u32>, min_angle_floor: f64) -> bool {
+    m.outgoing(v, ring);
+    for &h in ring.iter() {
+        let f = h / 3;
+        if skip.contains(&f) {
+            continue;
+        }
+        let t = m.tri[f as usize];
+        let q = t.map(|x| if x == v || x == also { p } else { m.pos[x as usize] });
+        let old = m.face_normal(f as usize);
+        let new = (q[1] - q[0]).cross(q[2] - q[0]);
+        if new.dot(old) <= 0.2 * new.length() * old.length() || new.length_squared() == 0.0 {
+            return false;
+        }
+        if min_angle(q[0], q[1], q[2]) < min_angle_floor {
+            return false;
+        }
+        let w = m.to(h);
+        if w != also && (m.pos[w as usize] - p).length_squared() > max_len * max_len {
+            return false;
+        }
+    }
+    true
+}
+
+/// Tries to collapse the edge of `h`, keeping the better end (or the midpoint for two
+/// free vertices). `max_factor` bounds the new edges relative to their target.
+fn try_collapse(m: &mut HalfEdgeMesh, ctx: &Context<'_>, h: u32, max_factor: f64, min_angle_floor: f64, s: &mut Scratch) -> bool {
+    let o = m.opp[h as usize];
+    let (a, b) = (m.from(h), m.to(h));
+    let rem_a = removable(m, h, a);
+    let rem_b = removable(m, if o != NONE { o } else { h }, b)
+        && (o != NONE || m.curve[h as usize] == m.vcurve[b as usize]);
+    if !rem_a && !rem_b {
+        return false;
+    }
+    let mut pair = (Vec::new(), Vec::new());
+    std::mem::swap(&mut pair.0, &mut s.a);
+    std::mem::swap(&mut pair.1, &mut s.b);
+    let ok = m.collapse_ok(h, &mut pair);
+    std::mem::swap(&mut pair.0, &mut s.a);
+    std::mem::swap(&mut pair.1, &mut s.b);
+    if !ok {
+        return false;
+    }
+    let free = |v: u32| m.vcurve[v as usize] == NONE && !m.corner[v as usize] && !m.is_boundary_vertex(v);
+    let max_len = max_factor * edge_target(m, a, b);
+    let skip = [h / 3, if o != NONE { o / 3 } else { NONE }];
+    // Candidates: (position, attributes taken from).
+    let mut cands: Vec<(DVec3, u32)> = Vec::with_capacity(3);
+    if rem_a && rem_b && free(a) && free(b) {
+        let mid = ctx.project(NONE, 0.5 * (m.pos[a as usize] + m.pos[b as usize]));
+        cands.push((mid, b));
+    }
+    if rem_a {
+        cands.push((m.pos[b as usize], b));
+    }
+    if rem_b {
+        cands.push((m.pos[a as usize], a));
+    }
+    for (p, keep) in cands {
+        if move_ok(m, a, b, p, skip, max_len, &mut s.ring, min_angle_floor) && move_ok(m, b, a, p, skip, max_len, &mut s.ring, min_angle_floor) {
+            let (vc, cor) = (m.vcurve[keep as usize], m.corner[keep as usize]);
+            m.collapse(h, &mut s.ring);
+            m.pos[b as usize] = p;
+            m.vcurve[b as usize] = vc;
+            m.corner[b as usize] = cor;
+            m.size[b as usize] = ctx.field.at(p, ctx.surface);
+            return true;
+        }
+    }
+    false
+}
+
+/// Collapses edges shorter than 4/5 of their target where no new edge gets longer than 4/3.
+fn collapse_short(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) {
+    for _sweep in 0..4 {
+        let mut any = false;
+        for h in 0..m.n_halfedges() {
+            if m.face_dead[(h / 3) as usize] {
+                continue;
+            }
+            let o = m.opp[h as usize];
+            if o != NONE && o < h {
+                continue;
+            }
+            let (a, b) = (m.from(h), m.to(h));
+            let l = edge_target(m, a, b) * 0.8;
+            if edge_len2(m, h) >= l * l {
+                continue;
+            }
+            if try_collapse(m, ctx, h, 4.0 / 3.0, 0.0, s) {
+                any = true;
+            }
+        }
+        if !any {
+            break;
+        }
+    }
+}
+
+fn valence_target(m: &HalfEdgeMesh, v: u32) -> i64 {
+    if m.is_boundary_vertex(v) { 4 } else { 6 }
+}
+
+/// Whether the flip of `h` keeps both new faces facing the way the old ones did and does
+/// not cross a sharp bend.
+fn flip_geometry_ok(m: &HalfEdgeMesh, h: u32) -> Option<(f64, f64)> {
+    let o = m.opp[h as usize];
+    let (a, b) = (m.from(h), m.to(h));
+    let c = m.to(next(h));
+    let d = m.to(next(o));
+    let [pa, pb, pc, pd] = [a, b, c, d].map(|v| m.pos[v as usize]);
+    let n0 = (pb - pa).cross(pc - pa);
+    let n1 = (pa - pb).cross(pd - pb);
+    if n0.normalize_or_zero().dot(n1.normalize_or_zero()) < 0.5 {
+        return None;
+    }
+    let nsum = n0.normalize_or_zero() + n1.normalize_or_zero();
+    let m0 = (pa - pc).cross(pd - pc);
+    let m1 = (pb - pd).cross(pc - pd);
+    if m0.dot(nsum) <= 0.0 || m1.dot(nsum) <= 0.0 {
+        return None;
+    }
+    let before = min_angle(pa, pb, pc).min(min_angle(pb, pa, pd));
+    let after = min_angle(pc, pa, pd).min(min_angle(pd, pb, pc));
+    Some((before, after))
+}
+
+/// Flips edges that bring the four vertices' valences closer to 6 (4 on the boundary).
+fn flip_valence(m: &mut HalfEdgeMesh, s: &mut Scratch) {
+    for _sweep in 0..3 {
+        let mut any = false;
+        for h in 0..m.n_halfedges() {
+            if m.face_dead[(h / 3) as usize] {
+                continue;
+            }
+            let o = m.opp[h as usize];
+            if o == NONE || o < h || !m.flip_ok(h, &mut s.a) {
+                continue;
+            }
+            let (a, b) = (m.from(h), m.to(h));
+            let c = m.to(next(h));
+            let d = m.to(next(o));
+            let dev = |v: u32, delta: i64| {
+                let x = m.valence(v) as i64 + delta - valence_target(m, v);
+                x * x
+            };
+            let before = dev(a, 0) + dev(b, 0) + dev(c, 0) + dev(d, 0);
+            let after = dev(a, -1) + dev(b, -1) + dev(c, 1) + dev(d, 1);
+            if after >= before {
+                continue;
+            }
+            match flip_geometry_ok(m, h) {
+                // Never make the pair's smallest angle tiny for a valence gain.
+                Some((bef, aft)) if aft >= bef.min(20f64.to_radians()) => {
+                    m.flip(h);
+                    any = true;
+                }
+                _ => {}
+            }
+        }
+        if !any {
+            break;
+        }
+    }
+}
+
+/// One Jacobi step of tangential Lloyd relaxation, then projection onto Φ (curve
+/// vertices along their curve; corners stay). Moves that would turn a face over are
+/// undone vertex by vertex.
+fn relax(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
+    let nv = m.pos.len();
+    let mm = &*m;
+    let proposals: Vec<DVec3> = (0..nv as u32)
+        .into_par_iter()
+        .map_init(Vec::new, |ring, v| {
+            let p = mm.pos[v as usize];
+            if mm.vert_dead[v as usize] || mm.corner[v as usize] {
+                return p;
+            }
+            let curve = mm.vcurve[v as usize];
+            mm.outgoing(v, ring);
+            if curve != NONE || mm.is_boundary_vertex(v) {
+                // The two neighbours along the curve, weighted so that a graded size
+                // field puts the vertex where both edges match their targets.
+                let mut nb = [NONE; 2];
+                let mut k = 0;
+                for &h in ring.iter() {
+                    if mm.is_constrained(h) && k < 2 {
+                        nb[k] = mm.to(h);
+                        k += 1;
+                    }
+                    let ph = prev(h);
+                    if mm.opp[ph as usize] == NONE && k < 2 {
+                        nb[k] = mm.from(ph);
+                        k += 1;
+                    }
+                }
+                if k != 2 || curve == NONE {
+                    return p;
+                }
+                let (u, w) = (nb[0] as usize, nb[1] as usize);
+                let (su, sw) = (mm.size[u], mm.size[w]);
+                let q = (mm.pos[u] * sw + mm.pos[w] * su) / (su + sw);
+                return ctx.project(curve, q);
+            }
+            let mut num = DVec3::ZERO;
+            let mut den = 0.0;
+            let mut normal = DVec3::ZERO;
+            for &h in ring.iter() {
+                let t = mm.tri[(h / 3) as usize];
+                let [a, b, c] = t.map(|x| mm.pos[x as usize]);
+                let n = (b - a).cross(c - a);
+                let area = 0.5 * n.length();
+                let s = (mm.size[t[0] as usize] + mm.size[t[1] as usize] + mm.size[t[2] as usize]) / 3.0;
+                let w = area / (s * s);
+                num += w * (a + b + c) / 3.0;
+                den += w;
+                normal += n;
+            }
+            if den <= 0.0 {
+                return p;
+            }
+            let q = num / den;
+            let n = normal.normalize_or_zero();
+            let d = q - p;
+            let target = p + d - n * n.dot(d);
+            ctx.project(NONE, target)
+        })
+        .collect();
+    let old = std::mem::replace(&mut m.pos, proposals);
+    // Undo moves around faces that turned over (or nearly), until none does.
+    for _ in 0..8 {
+        let mut bad = Vec::new();
+        for f in m.live_triangles() {
+            let t = m.tri[f];
+            let (o0, o1, o2) = (old[t[0] as usize], old[t[1] as usize], old[t[2] as usize]);
+            let before = (o1 - o0).cross(o2 - o0);
+            let after = m.face_normal(f);
+            if after.dot(before) <= 0.1 * after.length() * before.length() || after.length_squared() == 0.0 {
+                bad.extend_from_slice(&t);
+            }
+        }
+        if bad.is_empty() {
+            break;
+        }
+        for v in bad {
+            m.pos[v as usize] = old[v as usize];
+        }
+    }
+    resample_sizes(m, ctx);
+}
+
+fn worst_angle(m: &HalfEdgeMesh) -> f64 {
+    m.live_triangles()
+        .map(|f| {
+            let [a, b, c] = m.tri[f].map(|v| m.pos[v as usize]);
+            min_angle(a, b, c)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// One round of angle improvement: flips that raise the smallest angle, a relaxation
+/// step, then needles (a short edge against a small angle) collapsed and caps (an angle
+/// near 180°) split on their long edge. Returns whether anything changed.
+fn improve_angles(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) -> bool {
+    let mut changed = false;
+    for _sweep in 0..4 {
+        let mut any = false;
+        for h in 0..m.n_halfedges() {
+            if m.face_dead[(h / 3) as usize] {
+                continue;
+            }
+            let o = m.opp[h as usize];
+            if o == NONE || o < h || !m.flip_ok(h, &mut s.a) {
+                continue;
+            }
+            if let Some((before, after)) = flip_geometry_ok(m, h)
+                && after > before + 1e-3
+            {
+                // Keep interior valences ≥ 4 (a valence-3 vertex has a 120° fan at best).
+                let (a, b) = (m.from(h), m.to(h));
+                let low = |v: u32| !m.is_boundary_vertex(v) && m.valence(v) <= 4;
+                if low(a) || low(b) {
+                    continue;
+                }
+                m.flip(h);
+                any = true;
+            }
+        }
+        changed |= any;
+        if !any {
+            break;
+        }
+    }
+    relax(m, ctx);
+    let limit = 25f64.to_radians();
+    let nf = m.tri.len();
+    for f in 0..nf {
+        if m.face_dead[f] {
+            continue;
+        }
+        let t = m.tri[f];
+        let [pa, pb, pc] = t.map(|v| m.pos[v as usize]);
+        let ang = angles(pa, pb, pc);
+        let k_min = (0..3).min_by(|&i, &j| ang[i].total_cmp(&ang[j])).unwrap_or(0);
+        if ang[k_min] >= limit {
+            continue;
+        }
+        // The edge opposite the smallest angle is the shortest: collapse it (a needle).
+        let h = (3 * f + (k_min + 1) % 3) as u32;
+        if try_collapse(m, ctx, h, 1.6, ang[k_min].min(limit * 0.5), s) {
+            changed = true;
+            continue;
+        }
+        // A cap: split the edge opposite the largest angle at the apex's foot.
+        let k_max = (0..3).max_by(|&i, &j| ang[i].total_cmp(&ang[j])).unwrap_or(0);
+        if ang[k_max] > 120f64.to_radians() {
+            let h = (3 * f + (k_max + 1) % 3) as u32;
+            let (a, b) = (m.from(h), m.to(h));
+            let (qa, qb) = (m.pos[a as usize], m.pos[b as usize]);
+            let apex = m.pos[t[k_max] as usize];
+            let u = ((apex - qa).dot(qb - qa) / (qb - qa).length_squared()).clamp(0.3, 0.7);
+            let curve = m.curve[h as usize];
+            let p = ctx.project(curve, qa + (qb - qa) * u);
+            let size = ctx.field.at(p, ctx.surface);
+            let v = m.split(h, p, size);
+            m.vcurve[v as usize] = curve;
+            changed = true;
+        }
+    }
+    changed
+}
