@@ -13,6 +13,7 @@ mod bench;
 mod optimize;
 pub mod pipeline_cmd;
 pub mod registry;
+mod remesh;
 
 pub use registry::registry;
 
@@ -40,6 +41,11 @@ enum Command {
     Stages(pipeline_cmd::StagesArgs),
     /// Optimize a triangle mesh into a CP mesh (without INPUT: the built-in demo patch).
     Optimize(optimize::OptimizeArgs),
+    /// Remesh a triangle mesh isotropically on the surface it describes (Φ), the start
+    /// the CP solver needs for users' meshes.
+    Remesh(remesh::RemeshArgs),
+    /// Optimize every mesh of a folder as given and after --remesh: the README's table.
+    RemeshTable(remesh::TableArgs),
     /// Print the Fig. 7-style benchmark table on generated inputs.
     Bench(bench::BenchArgs),
     /// One benchmark case in this process (used by `bench` to measure peak memory per case).
@@ -56,6 +62,8 @@ pub fn main() -> ExitCode {
         Command::Check(a) => Ok(pipeline_cmd::check(a)),
         Command::Stages(a) => Ok(pipeline_cmd::stages(a)),
         Command::Optimize(a) => optimize::run(a),
+        Command::Remesh(a) => remesh::run(a),
+        Command::RemeshTable(a) => remesh::table(a),
         Command::Bench(a) => bench::run(a),
         Command::BenchOne(a) => bench::run_one(a),
     };

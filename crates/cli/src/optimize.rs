@@ -34,6 +34,13 @@ pub struct OptimizeArgs {
     /// Boundary corners of ∂Φ: pinned (default) or slide.
     #[arg(long, value_enum, default_value = "pinned")]
     pub corners: CornersArg,
+    /// Remesh the input isotropically first (see `cpmesh remesh`) and optimize that,
+    /// with the input as Φ.
+    #[arg(long)]
+    pub remesh: bool,
+    /// With --remesh: target face count (default: the input's).
+    #[arg(long, requires = "remesh")]
+    pub remesh_faces: Option<usize>,
     /// Print one JSON object on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -141,6 +148,15 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
             };
             (mesh, surface, out)
         }
+    };
+    let mesh = if a.remesh {
+        let choices = crate::remesh::RemeshChoices {
+            faces: a.remesh_faces,
+            ..Default::default()
+        };
+        crate::remesh::remesh_for_optimize(&mesh, &choices, !a.quiet && !a.json)?
+    } else {
+        mesh
     };
     if output.extension().and_then(|e| e.to_str()) != Some("obj") {
         bail!("output {} must be an .obj file", output.display());

@@ -9,6 +9,7 @@ use cpmesh_pipeline::Registry;
 pub fn registry() -> Registry {
     let mut r = Registry::new();
     cpmesh_plugin_init::register(&mut r);
+    cpmesh_plugin_remesh::register(&mut r);
     cpmesh_plugin_cp::register(&mut r);
     cpmesh_plugin_spheres::register(&mut r);
     cpmesh_plugin_beams::register(&mut r);

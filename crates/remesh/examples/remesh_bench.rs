@@ -56,6 +56,10 @@ fn main() {
     for (name, mesh) in cases {
         match remesh(&mesh, &RemeshOptions::default()) {
             Ok(out) => {
+                if let Ok(dir) = std::env::var("REMESH_OUT") {
+                    let path = std::path::Path::new(&dir).join(format!("{name}.obj"));
+                    cpmesh_mesh::write_mesh(&path, &out.mesh.clone().into()).expect("writable");
+                }
                 let r = &out.report;
                 let s = &r.seconds;
                 let q = &r.quality;

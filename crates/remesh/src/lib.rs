@@ -157,3 +157,45 @@ pub fn triangles_of(mesh: &cpmesh_mesh::PolyMesh) -> Result<cpmesh_mesh::TriMesh
     }
     Ok(mesh.triangulate_fan())
 }
+
+impl Target {
+    /// The target from the choices a command line or a pipeline offers: at most one of a
+    /// face count, an edge length, or a range of circle diameters (graded by
+    /// `grading`: `"curvature"` or `"boundary"`); none of them: the input's face count.
+    pub fn from_choices(
+        faces: Option<usize>,
+        edge_length: Option<f64>,
+        circle_diameters: Option<[f64; 2]>,
+        grading: &str,
+    ) -> Result<Target, RemeshError> {
+        let given = [faces.is_some(), edge_length.is_some(), circle_diameters.is_some()]
+            .iter()
+            .filter(|x| **x)
+            .count();
+        if given > 1 {
+            return Err(RemeshError::BadOption(
+                "give at most one of a face count, an edge length and a circle-diameter range"
+                    .into(),
+            ));
+        }
+        Ok(match (faces, edge_length, circle_diameters) {
+            (Some(0), _, _) => return Err(RemeshError::ZeroFaces),
+            (Some(f), _, _) => Target::Faces(f),
+            (_, Some(l), _) => Target::EdgeLength(l),
+            (_, _, Some([lo, hi])) => Target::Graded {
+                min: edge_for_diameter(lo),
+                max: edge_for_diameter(hi),
+                by: match grading {
+                    "curvature" => Grading::Curvature { angle: 0.25 },
+                    "boundary" => Grading::BoundaryDistance { rate: 0.25 },
+                    other => {
+                        return Err(RemeshError::BadOption(format!(
+                            "grading {other:?}: expected \"curvature\" or \"boundary\""
+                        )));
+                    }
+                },
+            },
+            _ => Target::InputFaces,
+        })
+    }
+}

@@ -180,8 +180,10 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
         flip_valence(&mut m, &mut scratch);
         secs.flip += t.elapsed().as_secs_f64();
         let t = Instant::now();
+        if std::env::var("REMESH_DEBUG").is_ok() { eprintln!("it {it} before relax worst {:.2}", worst_angle(&m).to_degrees()); }
         relax(&mut m, &ctx);
         secs.relax += t.elapsed().as_secs_f64();
+        if std::env::var("REMESH_DEBUG").is_ok() { eprintln!("it {it} after relax worst {:.2}", worst_angle(&m).to_degrees()); }
         // A uniform target from a face count: the passes leave the count within some
         // 10 % of the estimate; rescale the length twice to meet it.
         if let (Some(goal), true) = (face_goal, it == 2 || it == 5)
@@ -303,6 +305,11 @@ fn split_long(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
             let mid = 0.5 * (m.pos[a as usize] + m.pos[b as usize]);
             let curve = m.curve[h as usize];
             let p = ctx.project(curve, mid);
+            // A midpoint far off Φ means the edge spans a gap or a fold of Φ: splitting
+            // it would put the new vertex on another sheet.
+            if (p - mid).length_squared() > 0.1 * edge_len2(m, h) {
+                continue;
+            }
             let size = ctx.field.at(p, ctx.surface);
             let v = m.split(h, p, size);
             m.vcurve[v as usize] = curve;
@@ -340,7 +347,8 @@ fn move_ok(m: &HalfEdgeMesh, v: u32, also: u32, p: DVec3, skip: [u32; 2], max_le
         let q = t.map(|x| if x == v || x == also { p } else { m.pos[x as usize] });
         let old = m.face_normal(f as usize);
         let new = (q[1] - q[0]).cross(q[2] - q[0]);
-        if new.dot(old) <= 0.2 * new.length() * old.length() || new.length_squared() == 0.0 {
+        let turned = old.length_squared() > 0.0 && new.dot(old) <= 0.2 * new.length() * old.length();
+        if turned || new.length_squared() == 0.0 {
             return false;
         }
         if min_angle(q[0], q[1], q[2]) < min_angle_floor {
@@ -380,8 +388,11 @@ fn try_collapse(m: &mut HalfEdgeMesh, ctx: &Context<'_>, h: u32, max_factor: f64
     // Candidates: (position, attributes taken from).
     let mut cands: Vec<(DVec3, u32)> = Vec::with_capacity(3);
     if rem_a && rem_b && free(a) && free(b) {
-        let mid = ctx.project(NONE, 0.5 * (m.pos[a as usize] + m.pos[b as usize]));
-        cands.push((mid, b));
+        let half = 0.5 * (m.pos[a as usize] + m.pos[b as usize]);
+        let mid = ctx.project(NONE, half);
+        if (mid - half).length_squared() <= 0.1 * edge_len2(m, h) {
+            cands.push((mid, b));
+        }
     }
     if rem_a {
         cands.push((m.pos[b as usize], b));
@@ -444,7 +455,10 @@ fn flip_geometry_ok(m: &HalfEdgeMesh, h: u32) -> Option<(f64, f64)> {
     let [pa, pb, pc, pd] = [a, b, c, d].map(|v| m.pos[v as usize]);
     let n0 = (pb - pa).cross(pc - pa);
     let n1 = (pa - pb).cross(pd - pb);
-    if n0.normalize_or_zero().dot(n1.normalize_or_zero()) < 0.5 {
+    let before = min_angle(pa, pb, pc).min(min_angle(pb, pa, pd));
+    // The bend test needs two faces with a direction; a sliver's normal is noise.
+    let sliver = before < 5f64.to_radians();
+    if !sliver && n0.normalize_or_zero().dot(n1.normalize_or_zero()) < 0.5 {
         return None;
     }
     let nsum = n0.normalize_or_zero() + n1.normalize_or_zero();
@@ -453,7 +467,6 @@ fn flip_geometry_ok(m: &HalfEdgeMesh, h: u32) -> Option<(f64, f64)> {
     if m0.dot(nsum) <= 0.0 || m1.dot(nsum) <= 0.0 {
         return None;
     }
-    let before = min_angle(pa, pb, pc).min(min_angle(pb, pa, pd));
     let after = min_angle(pc, pa, pd).min(min_angle(pd, pb, pc));
     Some((before, after))
 }
@@ -557,7 +570,13 @@ fn relax(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
             let n = normal.normalize_or_zero();
             let d = q - p;
             let target = p + d - n * n.dot(d);
-            ctx.project(NONE, target)
+            let projected = ctx.project(NONE, target);
+            // Far from the tangential target: Φ bends away (a spike or a thin part)
+            // within the cell; stay.
+            if (projected - target).length_squared() > 0.25 * d.length_squared().max(1e-300) + 1e-3 * mm.size[v as usize].powi(2) {
+                return p;
+            }
+            projected
         })
         .collect();
     let old = std::mem::replace(&mut m.pos, proposals);
@@ -569,7 +588,13 @@ fn relax(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
             let (o0, o1, o2) = (old[t[0] as usize], old[t[1] as usize], old[t[2] as usize]);
             let before = (o1 - o0).cross(o2 - o0);
             let after = m.face_normal(f);
-            if after.dot(before) <= 0.1 * after.length() * before.length() || after.length_squared() == 0.0 {
+            let [n0, n1, n2] = t.map(|v| m.pos[v as usize]);
+            let (ab, aa) = (min_angle(o0, o1, o2), min_angle(n0, n1, n2));
+            // Turned over (a degenerate face may turn any way), or squeezed much flatter.
+            let turned = before.length_squared() > 0.0
+                && after.dot(before) <= 0.1 * after.length() * before.length();
+            let squeezed = aa < 0.5 * ab && aa < 10f64.to_radians();
+            if turned || squeezed || after.length_squared() == 0.0 {
                 bad.extend_from_slice(&t);
             }
         }
@@ -647,9 +672,10 @@ fn improve_angles(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) -> b
         }
         // A cap: split the edge opposite the largest angle at the apex's foot.
         let k_max = (0..3).max_by(|&i, &j| ang[i].total_cmp(&ang[j])).unwrap_or(0);
-        if ang[k_max] > 120f64.to_radians() {
-            let h = (3 * f + (k_max + 1) % 3) as u32;
-            let (a, b) = (m.from(h), m.to(h));
+        let h = (3 * f + (k_max + 1) % 3) as u32;
+        let (a, b) = (m.from(h), m.to(h));
+        // Only a long edge: splitting a short one would only make smaller slivers.
+        if ang[k_max] > 120f64.to_radians() && edge_len2(m, h) > edge_target(m, a, b).powi(2) {
             let (qa, qb) = (m.pos[a as usize], m.pos[b as usize]);
             let apex = m.pos[t[k_max] as usize];
             let u = ((apex - qa).dot(qb - qa) / (qb - qa).length_squared()).clamp(0.3, 0.7);

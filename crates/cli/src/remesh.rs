@@ -1,0 +1,354 @@
+//! `cpmesh remesh` and `cpmesh remesh-table`, and the remesh step of `cpmesh optimize --remesh`.
+
+use anyhow::{Context, Result, bail};
+use cpmesh_mesh::{PolyMesh, TriMesh, read_mesh, write_mesh};
+use cpmesh_remesh::{RemeshOptions, RemeshReport, Target, distances, remesh, triangles_of};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// The sizing and curve choices shared by `remesh` and `optimize --remesh`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct RemeshChoices {
+    /// Target face count (default: the input's face count).
+    #[arg(long)]
+    pub faces: Option<usize>,
+    /// Target edge length everywhere (model units).
+    #[arg(long)]
+    pub edge_length: Option<f64>,
+    /// Circle diameters asked for, MIN,MAX: edge lengths √3·d graded by --grading.
+    #[arg(long)]
+    pub circle_diameters: Option<String>,
+    /// How a circle-diameter range is graded: curvature (short edges where Φ bends) or
+    /// boundary (short edges at ∂Φ).
+    #[arg(long, default_value = "curvature")]
+    pub grading: String,
+    /// Keep crease edges whose faces meet at more than this dihedral angle (degrees).
+    #[arg(long)]
+    pub feature_angle: Option<f64>,
+    /// Boundary (and crease) points turning by more than this (degrees) stay fixed.
+    #[arg(long, default_value_t = 60.0)]
+    pub corner_angle: f64,
+    /// Extra Lloyd relaxation steps (default: 0 for genus 0, 20 for genus ≥ 1).
+    #[arg(long)]
+    pub lloyd_iterations: Option<usize>,
+}
+
+impl Default for RemeshChoices {
+    /// The command line's defaults.
+    fn default() -> Self {
+        RemeshChoices {
+            faces: None,
+            edge_length: None,
+            circle_diameters: None,
+            grading: "curvature".into(),
+            feature_angle: None,
+            corner_angle: RemeshOptions::default().corner_angle_deg,
+            lloyd_iterations: None,
+        }
+    }
+}
+
+impl RemeshChoices {
+    pub fn options(&self) -> Result<RemeshOptions> {
+        let diameters = match &self.circle_diameters {
+            None => None,
+            Some(s) => {
+                let v: Vec<f64> = s
+                    .split(',')
+                    .map(|x| x.trim().parse::<f64>())
+                    .collect::<Result<_, _>>()
+                    .with_context(|| format!("--circle-diameters {s:?}: expected MIN,MAX"))?;
+                let [lo, hi] = v[..] else {
+                    bail!("--circle-diameters {s:?}: expected two numbers MIN,MAX");
+                };
+                Some([lo, hi])
+            }
+        };
+        let target =
+            Target::from_choices(self.faces, self.edge_length, diameters, &self.grading)?;
+        Ok(RemeshOptions {
+            target,
+            feature_angle_deg: self.feature_angle,
+            corner_angle_deg: self.corner_angle,
+            lloyd_iterations: self.lloyd_iterations,
+            ..RemeshOptions::default()
+        })
+    }
+}
+
+#[derive(clap::Args)]
+pub struct RemeshArgs {
+    /// Input mesh (.obj .off .ply .stl, optionally .gz); it is also Φ, the surface the
+    /// output stays on.
+    pub input: PathBuf,
+    /// Output mesh (format from the extension).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub choices: RemeshChoices,
+    /// Fan-split polygon faces into triangles first (from each polygon's first vertex;
+    /// exact for convex polygons) instead of refusing them.
+    #[arg(long)]
+    pub triangulate: bool,
+    /// Print one JSON object (the report and the distances) instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Reads a mesh for remeshing: triangles, or polygons with `triangulate`.
+fn read_triangles(path: &Path, triangulate: bool) -> Result<TriMesh> {
+    let loaded = read_mesh(path).with_context(|| format!("reading {}", path.display()))?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    if triangulate {
+        return Ok(loaded.mesh.triangulate_fan());
+    }
+    triangles_of(&loaded.mesh).with_context(|| format!("{}", path.display()))
+}
+
+pub fn run(a: RemeshArgs) -> Result<ExitCode> {
+    let options = a.choices.options()?;
+    // Refuse an output format we cannot write before doing the work.
+    cpmesh_mesh::MeshFormat::from_path(&a.output)?;
+    let input = read_triangles(&a.input, a.triangulate)?;
+    let out = remesh(&input, &options).with_context(|| format!("remeshing {}", a.input.display()))?;
+    let d = distances(&out.mesh, &input)?;
+    write_mesh(&a.output, &PolyMesh::from(out.mesh.clone()))
+        .with_context(|| format!("writing {}", a.output.display()))?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({ "output": a.output.display().to_string(), "report": out.report, "distances": d })
+        );
+    } else {
+        print_report(&out.report, &d);
+        println!("written: {}", a.output.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_report(r: &RemeshReport, d: &cpmesh_remesh::Distances) {
+    let q = &r.quality;
+    println!(
+        "remeshed: {} → {} vertices, {} → {} faces; χ {} → {}, boundary loops {} → {}",
+        r.input.vertices,
+        r.output.vertices,
+        r.input.faces,
+        r.output.faces,
+        r.input.euler_characteristic,
+        r.output.euler_characteristic,
+        r.input.boundary_loops,
+        r.output.boundary_loops
+    );
+    println!(
+        "angles: smallest {:.1}°, {:.2} % of faces ≥ 30°, {} below 15°; valence 6: {:.0} % of interior vertices ({}–{})",
+        q.min_angle_deg,
+        100.0 * q.share_min_angle_30,
+        q.faces_below_15,
+        100.0 * q.share_valence_6,
+        q.valence_range[0],
+        q.valence_range[1]
+    );
+    println!(
+        "circle diameters: asked {:.4}–{:.4}, reached {:.4} (5 % {:.4}, median {:.4}, 95 % {:.4}) – {:.4}",
+        r.target_circle_diameter[0],
+        r.target_circle_diameter[1],
+        q.incircle_diameter[0],
+        q.incircle_diameter[1],
+        q.incircle_diameter[2],
+        q.incircle_diameter[3],
+        q.incircle_diameter[4]
+    );
+    println!(
+        "distance (/ diagonal {:.4}): output → Φ {:.2e}, Φ → output {:.2e}, boundary → ∂Φ {:.2e}",
+        d.diagonal, d.mesh_to_phi, d.phi_to_mesh, d.boundary_drift
+    );
+    let s = &r.seconds;
+    println!(
+        "time: setup {:.3}s split {:.3}s collapse {:.3}s flip {:.3}s relax {:.3}s improve {:.3}s finish {:.3}s total {:.3}s",
+        s.setup, s.split, s.collapse, s.flip, s.relax, s.improve, s.finish, s.total
+    );
+}
+
+/// The remesh step of `cpmesh optimize --remesh`: the mesh to optimize (Φ stays the input).
+pub fn remesh_for_optimize(mesh: &TriMesh, choices: &RemeshChoices, verbose: bool) -> Result<TriMesh> {
+    let out = remesh(mesh, &choices.options()?).context("remeshing the input")?;
+    if verbose {
+        let q = &out.report.quality;
+        eprintln!(
+            "remeshed: {} → {} faces, smallest angle {:.1}°, {:.2} % ≥ 30°, valence 6 {:.0} %, {:.2}s",
+            out.report.input.faces,
+            out.report.output.faces,
+            q.min_angle_deg,
+            100.0 * q.share_min_angle_30,
+            100.0 * q.share_valence_6,
+            out.report.seconds.total
+        );
+    }
+    Ok(out.mesh)
+}
+
+#[derive(clap::Args)]
+pub struct TableArgs {
+    /// Folder of meshes (every .obj .off .ply .stl, optionally .gz, in name order).
+    pub dir: PathBuf,
+    /// Extra options passed to both `cpmesh optimize` runs (e.g. "--corners slide").
+    #[arg(long, default_value = "", allow_hyphen_values = true)]
+    pub optimize_options: String,
+}
+
+struct Run {
+    delta_bp: Option<f64>,
+    iterations: Option<u64>,
+    seconds: f64,
+    d: Option<cpmesh_remesh::Distances>,
+    exact: bool,
+    notes: Vec<String>,
+}
+
+fn class_of(t: &cpmesh_remesh::TopologySummary) -> String {
+    match (t.genus, t.boundary_loops) {
+        (Some(0), 0) => "sphere".into(),
+        (Some(0), 1) => "disk".into(),
+        (Some(0), 2) => "cylinder".into(),
+        (Some(0), k) => format!("{k} boundaries"),
+        (Some(g), 0) => format!("genus {g}"),
+        (Some(g), k) => format!("genus {g}, {k} boundaries"),
+        (None, _) => format!("{} components", t.components),
+    }
+}
+
+/// One `cpmesh optimize` run in its own process, as a user runs it.
+fn optimize_once(input: &Path, phi: &TriMesh, remeshed: bool, extra: &str, dir: &Path) -> Result<Run> {
+    let out = dir.join(format!(
+        "{}{}.obj",
+        input.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        if remeshed { "-remeshed" } else { "" }
+    ));
+    let mut cmd = std::process::Command::new(std::env::current_exe()?);
+    cmd.arg("optimize").arg(input).arg("-o").arg(&out).arg("--json").arg("--quiet");
+    if remeshed {
+        cmd.arg("--remesh");
+    }
+    cmd.args(extra.split_whitespace());
+    let t = std::time::Instant::now();
+    let output = cmd.output()?;
+    let seconds = t.elapsed().as_secs_f64();
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let json: Option<serde_json::Value> = stdout.lines().rev().find_map(|l| serde_json::from_str(l).ok());
+    let Some(j) = json else {
+        let err = String::from_utf8_lossy(&output.stderr);
+        return Ok(Run {
+            delta_bp: None,
+            iterations: None,
+            seconds,
+            d: None,
+            exact: false,
+            notes: vec![err.lines().last().unwrap_or("no output").to_string()],
+        });
+    };
+    let d = read_mesh(&out)
+        .ok()
+        .and_then(|l| TriMesh::try_from(l.mesh).ok())
+        .and_then(|m| distances(&m, phi).ok());
+    Ok(Run {
+        delta_bp: j["delta_bp"].as_f64(),
+        iterations: j["iterations"].as_u64(),
+        seconds: j["seconds"].as_f64().unwrap_or(seconds),
+        d,
+        exact: j["converged"].as_bool().unwrap_or(false),
+        notes: j["notes"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|n| n.as_str().map(String::from)).collect())
+            .unwrap_or_default(),
+    })
+}
+
+fn cell(r: &Run) -> String {
+    let d = |x: Option<f64>| x.map_or("–".into(), |v| format!("{v:.1e}"));
+    let (dout, din, drift) = match &r.d {
+        Some(d) => (
+            format!("{:.2} %", 100.0 * d.mesh_to_phi),
+            format!("{:.2} %", 100.0 * d.phi_to_mesh),
+            format!("{:.1e}", d.boundary_drift),
+        ),
+        None => ("–".into(), "–".into(), "–".into()),
+    };
+    format!(
+        "{}{} | {} | {:.2} | {dout} | {din} | {drift}",
+        d(r.delta_bp),
+        if r.exact { " ✓" } else { "" },
+        r.iterations.map_or("–".into(), |i| i.to_string()),
+        r.seconds
+    )
+}
+
+/// `cpmesh remesh-table DIR`: the README's table of as-given vs remeshed optimization.
+pub fn table(a: TableArgs) -> Result<ExitCode> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&a.dir)
+        .with_context(|| format!("reading {}", a.dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| cpmesh_mesh::MeshFormat::from_path(p).is_ok())
+        .collect();
+    files.sort();
+    let tmp = std::env::temp_dir().join(format!("cpmesh-remesh-table-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp)?;
+    println!(
+        "| mesh | class | V | F | as given: δ_bp | it | s | out→Φ | Φ→out | drift | remeshed: δ_bp | it | s | out→Φ | Φ→out | drift | remeshed F, min angle, ≥30° |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut notes = Vec::new();
+    for f in &files {
+        let name = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let phi = match read_triangles(f, true) {
+            Ok(m) => m,
+            Err(e) => {
+                println!("| {name} | unreadable: {e:#} |");
+                continue;
+            }
+        };
+        let (class, rm) = match phi.topology() {
+            Ok(t) => (
+                class_of(&cpmesh_remesh::TopologySummary::of(&t)),
+                remesh(&phi, &RemeshOptions::default()).ok(),
+            ),
+            Err(e) => (format!("invalid: {e}"), None),
+        };
+        // `optimize` takes triangles only: polygon meshes go in fan-split.
+        let input = if read_mesh(f).is_ok_and(|l| !l.mesh.is_triangle_mesh()) {
+            let p = tmp.join(format!("{name}.triangulated.obj"));
+            write_mesh(&p, &PolyMesh::from(phi.clone()))?;
+            p
+        } else {
+            f.clone()
+        };
+        let given = optimize_once(&input, &phi, false, &a.optimize_options, &tmp)?;
+        let remeshed = optimize_once(&input, &phi, true, &a.optimize_options, &tmp)?;
+        let rq = rm.map_or("remesh failed".into(), |r| {
+            format!(
+                "{}, {:.1}°, {:.1} %",
+                r.report.output.faces,
+                r.report.quality.min_angle_deg,
+                100.0 * r.report.quality.share_min_angle_30
+            )
+        });
+        println!(
+            "| {name} | {class} | {} | {} | {} | {} | {rq} |",
+            phi.positions.len(),
+            phi.triangles.len(),
+            cell(&given),
+            cell(&remeshed)
+        );
+        if !remeshed.exact {
+            for n in &remeshed.notes {
+                notes.push(format!("{name} (remeshed): {n}"));
+            }
+        }
+    }
+    for n in notes {
+        println!("\n- {n}");
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    Ok(ExitCode::SUCCESS)
+}

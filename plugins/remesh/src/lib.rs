@@ -1,0 +1,166 @@
+//! The `mesh.remesh` stage: an isotropic remesh of the incoming mesh on the surface it
+//! describes (see `cpmesh_remesh`), as the start the CP solver needs for a user's own
+//! mesh. The reference surface Φ of the incoming `mesh` artifact travels on unchanged, so
+//! `cp.optimize` after it keeps the new mesh on the original surface.
+//!
+//! Metrics state the remesher's promises as numbers: smallest angle, share of faces with
+//! a smallest angle ≥ 30°, faces below 15°, share of valence 6, Euler characteristic
+//! and boundary loops in and out, the incircle diameters reached against the range
+//! asked for, and the largest distances output → Φ and Φ's vertices → output relative
+//! to Φ's bounding-box diagonal.
+//!
+//! ```
+//! use cpmesh_pipeline::{Pipeline, Registry, RunOptions, run};
+//! let mut registry = Registry::new();
+//! cpmesh_plugin_init::register(&mut registry);
+//! cpmesh_plugin_remesh::register(&mut registry);
+//! let dir = tempfile::tempdir().unwrap();
+//! let config = dir.path().join("p.toml");
+//! std::fs::write(&config, "[[stage]]\nrun = \"mesh.patch\"\noptions = { resolution = 6 }\n\
+//!     [[stage]]\nrun = \"mesh.remesh\"\noptions = { faces = 300 }\n").unwrap();
+//! let resolved = Pipeline::parse_file(&config).unwrap().resolve(&registry).unwrap();
+//! let report = run(&resolved, &RunOptions { quiet: true, ..Default::default() }).unwrap();
+//! let faces = report.metric("remesh", "faces").unwrap().as_u64().unwrap();
+//! assert!((250..350).contains(&faces));
+//! ```
+
+use cpmesh_pipeline::{ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError};
+use cpmesh_plugin_init::MeshInput;
+use cpmesh_remesh::{RemeshOptions, Target, distances, remesh};
+use serde::Deserialize;
+
+/// Registers `mesh.remesh`.
+pub fn register(r: &mut Registry) {
+    r.add(Box::new(MeshRemesh));
+}
+
+/// `mesh.remesh`.
+#[derive(Debug)]
+pub struct MeshRemesh;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Options {
+    faces: Option<usize>,
+    edge_length: Option<f64>,
+    circle_diameters: Option<Vec<f64>>,
+    grading: String,
+    feature_angle_deg: Option<f64>,
+    corner_angle_deg: f64,
+    iterations: usize,
+    lloyd_iterations: Option<usize>,
+}
+
+const MESH_SLOT: &[SlotSpec] = &[SlotSpec::required(
+    "mesh",
+    ArtifactKind::Mesh,
+    "the triangle mesh with its reference surface",
+)];
+
+impl Stage for MeshRemesh {
+    fn name(&self) -> &'static str {
+        "mesh.remesh"
+    }
+    fn summary(&self) -> &'static str {
+        "Isotropic remesh on Φ (split/collapse/flip/Lloyd relaxation, boundary kept on ∂Φ): the start the CP solver needs for users' meshes"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] = &[
+            OptionSpec::int("faces", "Target face count (default: the input's face count)")
+                .optional()
+                .min(1.0),
+            OptionSpec::float("edge_length", "Target edge length everywhere (model units)")
+                .optional(),
+            OptionSpec::float_array(
+                "circle_diameters",
+                "[smallest, largest] incircle diameter asked for: edge lengths √3·d, graded by `grading`",
+            )
+            .optional(),
+            OptionSpec::one_of(
+                "grading",
+                &["curvature", "boundary"],
+                "How a circle-diameter range is graded: short edges where Φ bends, or at ∂Φ",
+            )
+            .default("\"curvature\""),
+            OptionSpec::float(
+                "feature_angle_deg",
+                "Keep crease edges whose faces meet at more than this dihedral angle (degrees)",
+            )
+            .optional()
+            .min(0.0)
+            .max(180.0),
+            OptionSpec::float(
+                "corner_angle_deg",
+                "A curve point turning by more than this (degrees) is a fixed corner",
+            )
+            .default("60.0")
+            .min(0.0)
+            .max(180.0),
+            OptionSpec::int("iterations", "Botsch–Kobbelt iterations (split, collapse, flip, relax)")
+                .default("10")
+                .min(0.0),
+            OptionSpec::int(
+                "lloyd_iterations",
+                "Extra Lloyd relaxation steps (default: 0 for genus 0, 20 for genus ≥ 1)",
+            )
+            .optional()
+            .min(0.0),
+        ];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        MESH_SLOT
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        MESH_SLOT
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let o: Options = ctx.options()?;
+        let input: std::sync::Arc<MeshInput> = ctx.input("mesh")?;
+        let diameters = match o.circle_diameters.as_deref() {
+            None => None,
+            Some(&[lo, hi]) => Some([lo, hi]),
+            Some(other) => {
+                return Err(StageError::msg(format!(
+                    "circle_diameters: expected [smallest, largest], got {} numbers",
+                    other.len()
+                )));
+            }
+        };
+        let target = Target::from_choices(o.faces, o.edge_length, diameters, &o.grading)
+            .map_err(StageError::other)?;
+        let options = RemeshOptions {
+            target,
+            iterations: o.iterations,
+            lloyd_iterations: o.lloyd_iterations,
+            feature_angle_deg: o.feature_angle_deg,
+            corner_angle_deg: o.corner_angle_deg,
+            ..RemeshOptions::default()
+        };
+        let out = remesh(&input.mesh, &options).map_err(StageError::other)?;
+        let d = distances(&out.mesh, &input.mesh).map_err(StageError::other)?;
+        let r = &out.report;
+        ctx.metric("vertices", r.output.vertices);
+        ctx.metric("faces", r.output.faces);
+        ctx.metric("input_faces", r.input.faces);
+        ctx.metric("euler_characteristic", [r.input.euler_characteristic, r.output.euler_characteristic]);
+        ctx.metric("boundary_loops", [r.input.boundary_loops, r.output.boundary_loops]);
+        ctx.metric("min_angle_deg", r.quality.min_angle_deg);
+        ctx.metric("share_min_angle_30", r.quality.share_min_angle_30);
+        ctx.metric("faces_below_15", r.quality.faces_below_15);
+        ctx.metric("share_valence_6", r.quality.share_valence_6);
+        ctx.metric("target_circle_diameter", r.target_circle_diameter);
+        ctx.metric("incircle_diameter_min_p5_median_p95_max", r.quality.incircle_diameter);
+        ctx.metric("distance_to_phi_rel", d.mesh_to_phi);
+        ctx.metric("phi_to_mesh_rel", d.phi_to_mesh);
+        ctx.metric("boundary_drift_rel", d.boundary_drift);
+        ctx.output(
+            "mesh",
+            MeshInput {
+                mesh: out.mesh,
+                surface: input.surface.clone(),
+                source: format!("{} (remeshed)", input.source),
+            },
+        )
+    }
+}
