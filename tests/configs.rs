@@ -89,6 +89,17 @@ fn every_config_runs_and_reports_its_metrics() {
                         .collect();
                     assert!(t.windows(2).all(|w| w[0] >= w[1]), "{ctx}: {t:?}");
                 }
+                // The Fig. 5 quads are circular on an exact CP mesh (issue 11: ≤ 1e-12).
+                "pattern.contacts" => {
+                    for k in [
+                        "quad_concyclicity_max",
+                        "quad_nonplanarity_max",
+                        "part_flatness_max",
+                    ] {
+                        assert!(num(m, k, &ctx) <= EXACT, "{ctx}: {k} = {}", m[k]);
+                    }
+                    assert!(num(m, "edge_quads", &ctx) > 0.0, "{ctx}");
+                }
                 "fab.sheets" => {
                     let mu = num(m, "material_use", &ctx);
                     assert!(mu > 0.0 && mu <= 1.0, "{ctx}: material use {mu}");

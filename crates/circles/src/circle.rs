@@ -51,7 +51,10 @@ impl Circle3 {
 /// diagonals, possible only for a degenerate quad, count as planar).
 pub fn quad_nonplanarity(q: [DVec3; 4]) -> f64 {
     let n = (q[2] - q[0]).cross(q[3] - q[1]);
-    let mean_edge = (0..4).map(|k| (q[(k + 1) % 4] - q[k]).length()).sum::<f64>() / 4.0;
+    let mean_edge = (0..4)
+        .map(|k| (q[(k + 1) % 4] - q[k]).length())
+        .sum::<f64>()
+        / 4.0;
     let nl = n.length();
     if nl == 0.0 || mean_edge == 0.0 {
         return 0.0;

@@ -27,3 +27,6 @@ pub mod gate;
 pub mod pattern;
 
 pub use circle::Circle3;
+pub mod arcs;
+pub mod gaps;
+pub mod small_lsq;

@@ -209,7 +209,10 @@ pub fn contact_pattern(
     for v in 0..topo.n_vertices() as u32 {
         let ring = topo.ring(v as usize);
         let (kind, ids): (PatternFaceKind, Vec<u32>) = if is_hub(v) {
-            let ids = ring.iter().map(|&w| point(edge(v, w), &mut points)).collect();
+            let ids = ring
+                .iter()
+                .map(|&w| point(edge(v, w), &mut points))
+                .collect();
             (PatternFaceKind::Hub, ids)
         } else {
             let ids = ring

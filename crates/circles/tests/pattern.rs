@@ -8,7 +8,11 @@ use cpmesh_mesh::Topology;
 fn edge_quads_are_circular_on_exact_cp_meshes() {
     for surface in [TestSurface::Bump, TestSurface::Saddle] {
         let cp = cp_mesh(surface, 8, 3).unwrap();
-        assert!(cp.quality.delta_bp <= 1e-12, "{surface:?}: {:?}", cp.quality);
+        assert!(
+            cp.quality.delta_bp <= 1e-12,
+            "{surface:?}: {:?}",
+            cp.quality
+        );
         let topo = Topology::new(cp.positions.len(), &cp.triangles).unwrap();
         let colours = three_colouring(&topo).unwrap();
         for t in &cp.triangles {
@@ -71,7 +75,10 @@ fn the_pattern_tiles_the_interior() {
     };
     for (&(a, b), &n) in &uses {
         if a >= u32::MAX / 2 {
-            assert_eq!(n, 1, "directed edge used twice: faces disagree in orientation");
+            assert_eq!(
+                n, 1,
+                "directed edge used twice: faces disagree in orientation"
+            );
         } else if interior_point(a) && interior_point(b) {
             assert_eq!(n, 2, "pattern edge {a}-{b} used by {n} faces");
         }
@@ -83,5 +90,8 @@ fn odd_valence_has_no_pattern_and_says_where() {
     let cp = cpmesh_cp::demo_cp_mesh(6, cpmesh_surface::demo::Connectivity::Irregular, 5).unwrap();
     let topo = Topology::new(cp.positions.len(), &cp.triangles).unwrap();
     let e = contact_pattern(&cp, &topo, 0).unwrap_err().to_string();
-    assert!(e.contains("interior vertex") && e.contains("valence"), "{e}");
+    assert!(
+        e.contains("interior vertex") && e.contains("valence"),
+        "{e}"
+    );
 }

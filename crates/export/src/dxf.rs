@@ -879,6 +879,14 @@ enum Entity3d {
     },
     Polyline(Vec<[f64; 3]>, bool),
     Face([[f64; 3]; 4]),
+    /// Angles in degrees, counter-clockwise about `normal` from the OCS x axis.
+    Arc {
+        centre: [f64; 3],
+        normal: [f64; 3],
+        radius: f64,
+        start_deg: f64,
+        end_deg: f64,
+    },
 }
 
 /// The 3D model as DXF (AC1015): true 3D circles (CIRCLE with extrusion
@@ -992,6 +1000,48 @@ impl Dxf3dWriter {
         }
     }
 
+    /// A circular arc in its own plane, written as one ARC entity: centre, plane normal
+    /// (any length but zero), radius, and the start and end points, which must lie on
+    /// the circle. The arc runs counter-clockwise about `normal` from `start` to `end`
+    /// (pass the normal negated for a clockwise arc).
+    pub fn arc3d(
+        &mut self,
+        layer: &str,
+        centre: [f64; 3],
+        normal: [f64; 3],
+        radius: f64,
+        start: [f64; 3],
+        end: [f64; 3],
+    ) {
+        let n = norm3(normal);
+        if !(n.is_finite() && n > 1e-300) {
+            self.fail(format!("arc normal must be non-zero, got {normal:?}"));
+            return;
+        }
+        if !(radius.is_finite() && radius > 0.0) {
+            self.fail(format!("arc radius must be positive, got {radius}"));
+            return;
+        }
+        let [ax, ay, az] = ocs_axes(normal);
+        // The angles of the end points in the OCS, about the centre.
+        let angle = |p: [f64; 3]| {
+            let d = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];
+            dot(d, ay).atan2(dot(d, ax)).to_degrees().rem_euclid(360.0)
+        };
+        let (start_deg, end_deg) = (angle(start), angle(end));
+        self.add(
+            layer,
+            Entity3d::Arc {
+                centre,
+                normal: az,
+                radius,
+                start_deg,
+                end_deg,
+            },
+            &[centre, start, end, [start_deg, end_deg, radius]],
+        );
+    }
+
     /// A 3D polyline (POLYLINE with VERTEX entities); at least 2 points.
     pub fn polyline3d(&mut self, layer: &str, points: &[[f64; 3]], closed: bool) {
         let mut pts = points.to_vec();
@@ -1060,6 +1110,7 @@ impl Dxf3dWriter {
                     grow(*b, 0.0)
                 }
                 Entity3d::Circle { centre, radius, .. } => grow(*centre, *radius),
+                Entity3d::Arc { centre, radius, .. } => grow(*centre, *radius),
                 Entity3d::Polyline(ps, _) => ps.iter().for_each(|p| grow(*p, 0.0)),
                 Entity3d::Face(ps) => ps.iter().for_each(|p| grow(*p, 0.0)),
             }
@@ -1101,6 +1152,23 @@ impl Dxf3dWriter {
                         o.xyz(10, [dot(*centre, ax), dot(*centre, ay), dot(*centre, az)]);
                         o.f(40, *radius);
                         o.xyz(210, az);
+                    }
+                    Entity3d::Arc {
+                        centre,
+                        normal,
+                        radius,
+                        start_deg,
+                        end_deg,
+                    } => {
+                        let [ax, ay, az] = ocs_axes(*normal);
+                        o.entity("ARC", h.next(), owner, layer);
+                        o.g(100, "AcDbCircle");
+                        o.xyz(10, [dot(*centre, ax), dot(*centre, ay), dot(*centre, az)]);
+                        o.f(40, *radius);
+                        o.xyz(210, az);
+                        o.g(100, "AcDbArc");
+                        o.f(50, *start_deg);
+                        o.f(51, *end_deg);
                     }
                     Entity3d::Polyline(ps, closed) => {
                         let ph = h.next();

@@ -1,0 +1,62 @@
+//! Arc splines on converged CP meshes of a bump and a saddle meet the bars, and
+//! miss them on an inexact mesh (so the measures can fail).
+
+use cpmesh_circles::arcs::{gap_splines, mean_edge_length, spline_quality};
+use cpmesh_circles::fixtures::{TestSurface, cp_mesh};
+use cpmesh_cp::CpGeometry;
+use cpmesh_mesh::Topology;
+use glam::DVec3;
+
+#[test]
+fn arc_splines_close_with_common_tangents_on_exact_cp_meshes() {
+    for surface in [TestSurface::Bump, TestSurface::Saddle] {
+        let cp = cp_mesh(surface, 8, 6).unwrap();
+        let topo = Topology::new(cp.positions.len(), &cp.triangles).unwrap();
+        let splines = gap_splines(&cp, &topo);
+        let interior = (0..topo.n_vertices())
+            .filter(|&v| !topo.is_boundary_vertex(v))
+            .count();
+        assert_eq!(splines.len(), interior);
+        assert!(
+            splines
+                .iter()
+                .all(|s| s.arcs.len() == topo.valence(s.vertex as usize))
+        );
+        let q = spline_quality(&cp, &splines, mean_edge_length(&cp, &topo));
+        eprintln!("{surface:?}: {q:?}");
+        // The bars: tangent angle at a junction ≤ 1e-9°, end-point gap ≤ 1e-12 of
+        // the mean edge, every arc tangent to the incircle it meets (same bar).
+        assert!(q.junction_angle_deg <= 1e-9, "{surface:?} {q:?}");
+        assert!(q.junction_gap_rel <= 1e-12, "{surface:?} {q:?}");
+        assert!(q.incircle_tangent_angle_deg <= 1e-9, "{surface:?} {q:?}");
+        assert!(q.incircle_distance_rel <= 1e-12, "{surface:?} {q:?}");
+        // Every arc stays inside its vertex's sphere (the gap lies inside S_a).
+        for s in &splines {
+            let a = cp.positions[s.vertex as usize];
+            let r = cp.radii[s.vertex as usize];
+            for arc in &s.arcs {
+                for i in 0..=8 {
+                    assert!((arc.at(i as f64 / 8.0) - a).length() <= r * (1.0 + 1e-12));
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn an_inexact_mesh_shows_in_the_measures() {
+    let mut cp = cp_mesh(TestSurface::Bump, 6, 1).unwrap();
+    let topo = Topology::new(cp.positions.len(), &cp.triangles).unwrap();
+    // Move one interior vertex by 1 % of an edge: its incircles no longer touch.
+    let v = (0..topo.n_vertices())
+        .find(|&v| !topo.is_boundary_vertex(v) && v > 20)
+        .unwrap();
+    let h = mean_edge_length(&cp, &topo);
+    cp.positions[v] += DVec3::new(0.01 * h, 0.0, 0.0);
+    cp.geometry = CpGeometry::new(&cp.positions, &cp.triangles);
+    let q = spline_quality(&cp, &gap_splines(&cp, &topo), h);
+    assert!(
+        q.junction_gap_rel > 1e-5 && q.junction_angle_deg > 1e-3,
+        "{q:?}"
+    );
+}

@@ -1,0 +1,497 @@
+//! The `circles.gaps` stage: approximate circle packings from a CP mesh (paper Fig. 13a,
+//! b), one circle per vertex gap, built by [`cpmesh_circles::gaps`] with the method
+//! chosen by option `method`:
+//!
+//! * `"tangent"` (Fig. 13a): per interior vertex the circle fitted tangent to the
+//!   incircles around it (6-unknown least squares per circle);
+//! * `"contacts"` (Fig. 13b): per vertex the least-squares circle through the contact
+//!   points of its sphere with its neighbours (an approximate Schramm pattern with the
+//!   incircles);
+//! * `"sphere_plane"`: the fast variant, the sphere cut by the regression plane of its
+//!   contact points.
+//!
+//! Files: `gap_circles.csv` (one row per circle: vertex, centre, normal, radius, error,
+//! largest gap and overlap, largest angle deviation), `gap_circles_3d.dxf` (true 3D
+//! CIRCLEs: gap circles on GAP_CIRCLES, incircles on INCIRCLES), `gaps_histogram.csv`
+//! (signed gap / radius: `> 0` gap, `< 0` overlap), `error_map.svg` (top view, each gap
+//! circle coloured by its error from blue = 0 to red = the largest error).
+//!
+//! Output `report` (Tables, [`cpmesh_fab::Report`]): a summary table, the histogram and
+//! the error map (three colour bins: ENGRAVE blue ≤ median error, DRILL magenta ≤ 90th
+//! percentile, CUT red above) for a PDF page of `fab.sheets`.
+//!
+//! Metrics: `circles`, `error_max`, `error_mean` (relative to each circle's radius),
+//! `gap_mean` (mean |signed gap| / R), `gap_max`, `overlap_max`, `gaps_histogram`
+//! (bins), and for `contacts` / `sphere_plane` `angle_deviation_max_deg` and
+//! `angle_deviation_mean_deg` (|90° − circle/incircle intersection angle|).
+//!
+//! Input: an exact CP mesh (refused otherwise unless `allow_inexact = true`).
+//!
+//! ```
+//! use cpmesh_pipeline::Registry;
+//! let mut r = Registry::new();
+//! cpmesh_plugin_gaps::register(&mut r);
+//! assert!(r.get("circles.gaps").is_some());
+//! ```
+
+use std::fmt::Write as _;
+use std::io::{self, Write};
+
+use cpmesh_circles::circle::plane_frame;
+use cpmesh_circles::gaps::{GapCircle, GapMethod, gap_circles};
+use cpmesh_circles::gate::check_exact;
+use cpmesh_cp::CpMesh;
+use cpmesh_export::{DrawingSink, Dxf3dWriter, Layer, Point2, RecordingSink, Units, format_number};
+use cpmesh_fab::{Report, ReportFigure, ReportTable};
+use cpmesh_mesh::Topology;
+use cpmesh_pipeline::{
+    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+};
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Registers `circles.gaps`.
+pub fn register(r: &mut Registry) {
+    r.add(Box::new(CirclesGaps));
+}
+
+/// `circles.gaps`.
+#[derive(Debug)]
+pub struct CirclesGaps;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Options {
+    method: String,
+    histogram_bins: u32,
+    allow_inexact: bool,
+}
+
+/// Summary numbers of a set of gap circles (all relative to each circle's radius
+/// except the angles).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GapStats {
+    pub circles: usize,
+    pub error_max: f64,
+    pub error_mean: f64,
+    pub gap_mean: f64,
+    pub gap_max: f64,
+    pub overlap_max: f64,
+    pub angle_deviation_max_deg: Option<f64>,
+    pub angle_deviation_mean_deg: Option<f64>,
+    pub gaps_histogram: Vec<HistogramBin>,
+}
+
+/// One bin of the signed-gap histogram: [lo, hi) (the last bin includes hi).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HistogramBin {
+    pub lo: f64,
+    pub hi: f64,
+    pub count: usize,
+}
+
+/// The statistics of `circles`, with `bins` equal histogram bins over the signed gaps.
+pub fn stats(circles: &[GapCircle], bins: usize) -> GapStats {
+    let gaps: Vec<f64> = circles
+        .iter()
+        .flat_map(|c| c.gaps.iter().copied())
+        .collect();
+    let angles: Vec<f64> = circles
+        .iter()
+        .flat_map(|c| c.angle_deviation_deg.iter().copied())
+        .collect();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let (lo, hi) = gaps
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &g| {
+            (a.min(g), b.max(g))
+        });
+    let mut hist = Vec::new();
+    if !gaps.is_empty() {
+        let bins = bins.max(1);
+        let width = if hi > lo {
+            (hi - lo) / bins as f64
+        } else {
+            1.0
+        };
+        let mut counts = vec![0usize; bins];
+        for &g in &gaps {
+            let k = (((g - lo) / width) as usize).min(bins - 1);
+            counts[k] += 1;
+        }
+        hist = counts
+            .into_iter()
+            .enumerate()
+            .map(|(k, count)| HistogramBin {
+                lo: lo + k as f64 * width,
+                hi: lo + (k + 1) as f64 * width,
+                count,
+            })
+            .collect();
+    }
+    let errors: Vec<f64> = circles.iter().map(|c| c.error).collect();
+    GapStats {
+        circles: circles.len(),
+        error_max: errors.iter().copied().fold(0.0, f64::max),
+        error_mean: mean(&errors),
+        gap_mean: gaps.iter().map(|g| g.abs()).sum::<f64>() / gaps.len().max(1) as f64,
+        gap_max: gaps.iter().copied().fold(0.0, f64::max),
+        overlap_max: gaps.iter().map(|g| -g).fold(0.0, f64::max),
+        angle_deviation_max_deg: (!angles.is_empty())
+            .then(|| angles.iter().copied().fold(0.0, f64::max)),
+        angle_deviation_mean_deg: (!angles.is_empty()).then(|| mean(&angles)),
+        gaps_histogram: hist,
+    }
+}
+
+fn num(x: f64) -> String {
+    format_number(x, 6)
+}
+
+fn write_csv(w: &mut dyn Write, circles: &[GapCircle], units: &str) -> io::Result<()> {
+    writeln!(
+        w,
+        "vertex,cx_{units},cy_{units},cz_{units},nx,ny,nz,radius_{units},error_rel,gap_max_rel,overlap_max_rel,angle_deviation_max_deg"
+    )?;
+    for c in circles {
+        let k = &c.circle;
+        let gap = c.gaps.iter().copied().fold(0.0, f64::max);
+        let overlap = c.gaps.iter().map(|g| -g).fold(0.0, f64::max);
+        let angle = c
+            .angle_deviation_deg
+            .iter()
+            .copied()
+            .fold(f64::NAN, f64::max);
+        writeln!(
+            w,
+            "{},{},{},{},{},{},{},{},{:.3e},{:.3e},{:.3e},{}",
+            c.vertex,
+            num(k.centre.x),
+            num(k.centre.y),
+            num(k.centre.z),
+            num(k.normal.x),
+            num(k.normal.y),
+            num(k.normal.z),
+            num(k.radius),
+            c.error,
+            gap,
+            overlap,
+            if angle.is_nan() {
+                String::new()
+            } else {
+                format!("{angle:.4}")
+            }
+        )?;
+    }
+    Ok(())
+}
+
+fn write_histogram(w: &mut dyn Write, s: &GapStats) -> io::Result<()> {
+    writeln!(w, "gap_rel_lo,gap_rel_hi,count")?;
+    for b in &s.gaps_histogram {
+        writeln!(w, "{:.6e},{:.6e},{}", b.lo, b.hi, b.count)?;
+    }
+    Ok(())
+}
+
+fn dxf_bytes(
+    cp: &CpMesh,
+    circles: &[GapCircle],
+    units: Units,
+) -> Result<Vec<u8>, cpmesh_export::ExportError> {
+    let a = |p: DVec3| [p.x, p.y, p.z];
+    let mut d = Dxf3dWriter::new(units);
+    d.set_layer_colour("INCIRCLES", 1);
+    d.set_layer_colour("GAP_CIRCLES", 5);
+    for c in &cp.geometry.incircles {
+        d.circle3d("INCIRCLES", a(c.centre), a(c.axis), c.radius);
+    }
+    for c in circles {
+        d.circle3d(
+            "GAP_CIRCLES",
+            a(c.circle.centre),
+            a(c.circle.normal),
+            c.circle.radius,
+        );
+    }
+    d.to_bytes()
+}
+
+/// Points of a 3D circle seen from above (x, y).
+fn top_view(centre: DVec3, normal: DVec3, radius: f64, n: usize) -> Vec<[f64; 2]> {
+    let (e1, e2) = plane_frame(normal, DVec3::X);
+    (0..n)
+        .map(|k| {
+            let t = std::f64::consts::TAU * k as f64 / n as f64;
+            let p = centre + (e1 * t.cos() + e2 * t.sin()) * radius;
+            [p.x, p.y]
+        })
+        .collect()
+}
+
+struct View {
+    lo: [f64; 2],
+    width: f64,
+    height: f64,
+}
+
+fn view(cp: &CpMesh) -> View {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in &cp.positions {
+        lo = [lo[0].min(p.x), lo[1].min(p.y)];
+        hi = [hi[0].max(p.x), hi[1].max(p.y)];
+    }
+    let m = 0.03 * (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    View {
+        lo: [lo[0] - m, lo[1] - m],
+        width: hi[0] - lo[0] + 2.0 * m,
+        height: hi[1] - lo[1] + 2.0 * m,
+    }
+}
+
+/// The error map as SVG: incircles grey, gap circles coloured blue → red by
+/// error / largest error.
+pub fn error_map_svg(cp: &CpMesh, circles: &[GapCircle]) -> String {
+    let v = view(cp);
+    let max = circles.iter().map(|c| c.error).fold(0.0, f64::max);
+    let stroke = 0.002 * v.width.max(v.height);
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 {} {}\" width=\"{}mm\" height=\"{}mm\">",
+        num(v.width),
+        num(v.height),
+        num(v.width),
+        num(v.height)
+    );
+    let _ = writeln!(
+        s,
+        "<title>gap circles coloured by error (blue 0, red {max:.3e} relative)</title>"
+    );
+    let pts = |p: &[[f64; 2]]| {
+        p.iter()
+            .map(|q| {
+                format!(
+                    "{},{}",
+                    num(q[0] - v.lo[0]),
+                    num(v.height - (q[1] - v.lo[1]))
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let _ = writeln!(
+        s,
+        "<g id=\"INCIRCLES\" fill=\"none\" stroke=\"#999999\" stroke-width=\"{}\">",
+        num(stroke)
+    );
+    for c in &cp.geometry.incircles {
+        let _ = writeln!(
+            s,
+            "<polygon points=\"{}\"/>",
+            pts(&top_view(c.centre, c.axis, c.radius, 32))
+        );
+    }
+    let _ = writeln!(
+        s,
+        "</g>\n<g id=\"GAP_CIRCLES\" fill=\"none\" stroke-width=\"{}\">",
+        num(2.0 * stroke)
+    );
+    for c in circles {
+        let t = if max > 0.0 { c.error / max } else { 0.0 };
+        let (r, b) = ((255.0 * t).round() as u8, (255.0 * (1.0 - t)).round() as u8);
+        let _ = writeln!(
+            s,
+            "<polygon stroke=\"#{r:02x}00{b:02x}\" points=\"{}\"/>",
+            pts(&top_view(
+                c.circle.centre,
+                c.circle.normal,
+                c.circle.radius,
+                32
+            ))
+        );
+    }
+    s.push_str("</g>\n</svg>\n");
+    s
+}
+
+/// The report for the PDF: summary table, histogram table, error map.
+fn report(
+    cp: &CpMesh,
+    circles: &[GapCircle],
+    s: &GapStats,
+    method: GapMethod,
+) -> Result<Report, cpmesh_export::ExportError> {
+    let v = view(cp);
+    let mut errors: Vec<f64> = circles.iter().map(|c| c.error).collect();
+    errors.sort_by(f64::total_cmp);
+    let pct = |q: f64| {
+        errors
+            .get(((errors.len() as f64 - 1.0) * q).round() as usize)
+            .copied()
+            .unwrap_or(0.0)
+    };
+    let (median, p90) = (pct(0.5), pct(0.9));
+    let mut fig = RecordingSink::new();
+    fig.begin_sheet("gap_error_map", v.width, v.height);
+    let to = |p: [f64; 2]| Point2::new(p[0] - v.lo[0], p[1] - v.lo[1]);
+    for c in &cp.geometry.incircles {
+        let p: Vec<Point2> = top_view(c.centre, c.axis, c.radius, 32)
+            .into_iter()
+            .map(to)
+            .collect();
+        fig.polyline(Layer::Reference, &p, true);
+    }
+    for c in circles {
+        let layer = if c.error <= median {
+            Layer::Engrave
+        } else if c.error <= p90 {
+            Layer::Drill
+        } else {
+            Layer::Cut
+        };
+        let p: Vec<Point2> = top_view(c.circle.centre, c.circle.normal, c.circle.radius, 32)
+            .into_iter()
+            .map(to)
+            .collect();
+        fig.polyline(layer, &p, true);
+    }
+    fig.end_sheet();
+    let mut rows = vec![
+        vec!["method".into(), method.name().into()],
+        vec!["circles".into(), s.circles.to_string()],
+        vec![
+            "error max / mean (rel. radius)".into(),
+            format!("{:.3e} / {:.3e}", s.error_max, s.error_mean),
+        ],
+        vec!["mean |gap| (rel.)".into(), format!("{:.3e}", s.gap_mean)],
+        vec![
+            "largest gap / overlap (rel.)".into(),
+            format!("{:.3e} / {:.3e}", s.gap_max, s.overlap_max),
+        ],
+    ];
+    if let (Some(a), Some(m)) = (s.angle_deviation_max_deg, s.angle_deviation_mean_deg) {
+        rows.push(vec![
+            "|90° − angle| max / mean (deg)".into(),
+            format!("{a:.3} / {m:.3}"),
+        ]);
+    }
+    let hist_rows = s
+        .gaps_histogram
+        .iter()
+        .map(|b| {
+            vec![
+                format!("{:.2e}", b.lo),
+                format!("{:.2e}", b.hi),
+                b.count.to_string(),
+            ]
+        })
+        .collect();
+    Ok(Report {
+        tables: vec![
+            ReportTable {
+                title: "Gap circles".into(),
+                header: vec!["quantity".into(), "value".into()],
+                rows,
+            },
+            ReportTable {
+                title: "Signed gap / radius (> 0 gap, < 0 overlap)".into(),
+                header: vec!["from".into(), "to".into(), "count".into()],
+                rows: hist_rows,
+            },
+        ],
+        figures: vec![ReportFigure {
+            title: format!(
+                "Gap circles by error (blue ≤ median {median:.1e}, magenta ≤ 90th pct {p90:.1e}, red above)"
+            ),
+            drawing: fig.finish()?.remove(0),
+        }],
+        lines: vec![format!(
+            "gap circles ({}): largest error {:.3e} of the radius",
+            method.name(),
+            s.error_max
+        )],
+    })
+}
+
+const METHODS: &[&str] = &["tangent", "contacts", "sphere_plane"];
+
+impl Stage for CirclesGaps {
+    fn name(&self) -> &'static str {
+        "circles.gaps"
+    }
+    fn summary(&self) -> &'static str {
+        "Approximate circle packing: one circle per vertex gap (tangent fit, contact-point fit, sphere ∩ plane) with error map"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] = &[
+            OptionSpec::one_of(
+                "method",
+                METHODS,
+                "tangent: fit tangent to the incircles around each interior vertex (Fig. 13a); contacts: least-squares circle through the sphere's contact points (Fig. 13b); sphere_plane: sphere ∩ regression plane of its contact points (fast)",
+            )
+            .default("\"tangent\""),
+            OptionSpec::int("histogram_bins", "Bins of the signed-gap histogram").default("20").min(1.0).max(1000.0),
+            OptionSpec::bool(
+                "allow_inexact",
+                "Build from a CP mesh with δ_bp > 1e-12 instead of refusing it",
+            )
+            .default("false"),
+        ];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "cp",
+            ArtifactKind::CpMesh,
+            "the CP mesh (exact)",
+        )];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "report",
+            ArtifactKind::Tables,
+            "summary, histogram and error map for a PDF page (cpmesh_fab::Report)",
+        )];
+        S
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let o: Options = ctx.options()?;
+        let method = GapMethod::from_name(&o.method)
+            .ok_or_else(|| StageError::msg(format!("unknown method `{}`", o.method)))?;
+        let cp = ctx.input::<CpMesh>("cp")?;
+        let note = check_exact(&cp, o.allow_inexact).map_err(StageError::other)?;
+        let topo = Topology::new(cp.positions.len(), &cp.triangles).map_err(StageError::other)?;
+        let circles = gap_circles(&cp, &topo, method).map_err(StageError::other)?;
+        let s = stats(&circles, o.histogram_bins as usize);
+        let units = ctx.units().to_string();
+        let dxf = dxf_bytes(
+            &cp,
+            &circles,
+            Units::from_name(&units).unwrap_or(Units::Millimetres),
+        )
+        .map_err(StageError::other)?;
+        let svg = error_map_svg(&cp, &circles);
+        let rep = report(&cp, &circles, &s, method).map_err(StageError::other)?;
+        // Everything is computed before the first file is written.
+        ctx.write_file("gap_circles.csv", |w| write_csv(w, &circles, &units))?;
+        ctx.write_bytes("gap_circles_3d.dxf", &dxf)?;
+        ctx.write_file("gaps_histogram.csv", |w| write_histogram(w, &s))?;
+        ctx.write_bytes("error_map.svg", svg.as_bytes())?;
+        ctx.metric("method", method.name());
+        ctx.metric("circles", s.circles);
+        ctx.metric("error_max", s.error_max);
+        ctx.metric("error_mean", s.error_mean);
+        ctx.metric("gap_mean", s.gap_mean);
+        ctx.metric("gap_max", s.gap_max);
+        ctx.metric("overlap_max", s.overlap_max);
+        if let (Some(a), Some(m)) = (s.angle_deviation_max_deg, s.angle_deviation_mean_deg) {
+            ctx.metric("angle_deviation_max_deg", a);
+            ctx.metric("angle_deviation_mean_deg", m);
+        }
+        ctx.metric("gaps_histogram", &s.gaps_histogram);
+        ctx.metric("notes", note.into_iter().collect::<Vec<_>>());
+        ctx.output("report", rep)
+    }
+}

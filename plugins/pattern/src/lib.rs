@@ -1,0 +1,304 @@
+//! The `pattern.contacts` stage: the Fig. 5 pattern of a CP mesh, built by
+//! [`cpmesh_circles::pattern`] (read its doc for the construction and why the quads are
+//! circular).
+//!
+//! Files (in the stage's folder):
+//!
+//! * `pattern.obj`: the pattern as a polygon mesh, groups `hub` (hexagons at valence
+//!   6), `vertex` (triangles) and `edge_quad` (circular quads);
+//! * `pattern_3d.dxf`: every face as a closed 3D POLYLINE on layer PATTERN_HUB,
+//!   PATTERN_VERTEX or PATTERN_QUAD, and each quad's circle as a true CIRCLE on layer
+//!   PATTERN_CIRCLES;
+//! * `pattern_faces.csv`: `id, kind, around, corners, nonplanarity_rel,
+//!   concyclicity_rel, part_id`.
+//!
+//! Output `parts` (Parts, [`cpmesh_fab::PartSet`]): the faces that are planar by
+//! construction (the circular quads, ids `Q0001`…, and the triangles, ids `T0001`…),
+//! flattened isometrically, for `fab.sheets`. The hexagons are not planar and are not
+//! parts.
+//!
+//! Metrics: face counts by kind; `quad_concyclicity_max` and `quad_nonplanarity_max`
+//! (≤ 1e-12 on an exact CP mesh), `hub_nonplanarity_max` / `_mean` (how far the
+//! hexagons are from planar), `part_flatness_max`.
+//!
+//! Input: an exact CP mesh (δ_bp ≤ 1e-12, see [`cpmesh_circles::gate`]); an inexact one
+//! is refused unless `allow_inexact = true`. Meshes with an odd-valence interior vertex
+//! have no such pattern and are refused naming the vertex.
+//!
+//! ```
+//! use cpmesh_pipeline::Registry;
+//! let mut r = Registry::new();
+//! cpmesh_plugin_pattern::register(&mut r);
+//! assert!(r.get("pattern.contacts").is_some());
+//! ```
+
+use std::io::{self, Write};
+
+use cpmesh_circles::Circle3;
+use cpmesh_circles::circle::{newell_plane, plane_frame};
+use cpmesh_circles::gate::check_exact;
+use cpmesh_circles::pattern::{ContactPattern, PatternFaceKind, contact_pattern};
+use cpmesh_cp::CpMesh;
+use cpmesh_export::{Dxf3dWriter, Units, format_number};
+use cpmesh_fab::{FlatPart, PartSet, panel_id};
+use cpmesh_mesh::Topology;
+use cpmesh_pipeline::{
+    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+};
+use glam::DVec3;
+use serde::Deserialize;
+
+/// Registers `pattern.contacts`.
+pub fn register(r: &mut Registry) {
+    r.add(Box::new(PatternContacts));
+}
+
+/// `pattern.contacts`.
+#[derive(Debug)]
+pub struct PatternContacts;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Options {
+    hub_class: u8,
+    allow_inexact: bool,
+}
+
+/// The planar faces as flat parts, and for every face its part id (if any).
+pub fn flat_parts(p: &ContactPattern) -> (PartSet, Vec<Option<String>>) {
+    let is_part = |f: &cpmesh_circles::pattern::PatternFace| {
+        f.kind == PatternFaceKind::EdgeQuad || f.points.len() == 3
+    };
+    let n_quads = p
+        .faces
+        .iter()
+        .filter(|f| is_part(f) && f.points.len() == 4)
+        .count();
+    let n_tris = p
+        .faces
+        .iter()
+        .filter(|f| is_part(f) && f.points.len() == 3)
+        .count();
+    let (mut q, mut t) = (0, 0);
+    let mut ids = Vec::with_capacity(p.faces.len());
+    let mut parts = Vec::new();
+    for (i, f) in p.faces.iter().enumerate() {
+        if !is_part(f) {
+            ids.push(None);
+            continue;
+        }
+        let (id, kind) = if f.points.len() == 4 {
+            q += 1;
+            (panel_id("Q", q - 1, n_quads), "pattern_quad")
+        } else {
+            t += 1;
+            (panel_id("T", t - 1, n_tris), "pattern_triangle")
+        };
+        let c = p.corners(i);
+        // The Newell normal follows the face's winding, so (e1, e2 = n × e1) keeps the
+        // outline counter-clockwise.
+        let (_, n) = newell_plane(&c);
+        let (e1, e2) = plane_frame(n, c[1] - c[0]);
+        let outline = c
+            .iter()
+            .map(|&x| {
+                let d = x - c[0];
+                [d.dot(e1), d.dot(e2)]
+            })
+            .collect();
+        parts.push(FlatPart {
+            id: id.clone(),
+            kind: kind.into(),
+            outline,
+            engrave_circles: Vec::new(),
+            engrave_lines: Vec::new(),
+            drill_marks: Vec::new(),
+            flatness_error: f.nonplanarity,
+        });
+        ids.push(Some(id));
+    }
+    (PartSet { parts }, ids)
+}
+
+fn num(x: f64) -> String {
+    format_number(x, 6)
+}
+
+fn write_obj(w: &mut dyn Write, p: &ContactPattern) -> io::Result<()> {
+    writeln!(
+        w,
+        "# cpmesh pattern.contacts: the Fig. 5 contact-point pattern"
+    )?;
+    for x in &p.points {
+        writeln!(w, "v {} {} {}", num(x.x), num(x.y), num(x.z))?;
+    }
+    for kind in [
+        PatternFaceKind::Hub,
+        PatternFaceKind::Vertex,
+        PatternFaceKind::EdgeQuad,
+    ] {
+        writeln!(w, "g {}", kind.name())?;
+        for f in p.faces.iter().filter(|f| f.kind == kind) {
+            write!(w, "f")?;
+            for &i in &f.points {
+                write!(w, " {}", i + 1)?;
+            }
+            writeln!(w)?;
+        }
+    }
+    Ok(())
+}
+
+fn write_csv(w: &mut dyn Write, p: &ContactPattern, ids: &[Option<String>]) -> io::Result<()> {
+    writeln!(
+        w,
+        "id,kind,around,corners,nonplanarity_rel,concyclicity_rel,part_id"
+    )?;
+    for (i, (f, id)) in p.faces.iter().zip(ids).enumerate() {
+        writeln!(
+            w,
+            "{i},{},{},{},{:.3e},{:.3e},{}",
+            f.kind.name(),
+            f.around,
+            f.points.len(),
+            f.nonplanarity,
+            f.concyclicity,
+            id.as_deref().unwrap_or("")
+        )?;
+    }
+    Ok(())
+}
+
+fn layer(kind: PatternFaceKind) -> &'static str {
+    match kind {
+        PatternFaceKind::Hub => "PATTERN_HUB",
+        PatternFaceKind::Vertex => "PATTERN_VERTEX",
+        PatternFaceKind::EdgeQuad => "PATTERN_QUAD",
+    }
+}
+
+fn dxf_bytes(p: &ContactPattern, units: Units) -> Result<Vec<u8>, cpmesh_export::ExportError> {
+    let a = |x: DVec3| [x.x, x.y, x.z];
+    let mut d = Dxf3dWriter::new(units);
+    d.set_layer_colour("PATTERN_HUB", 4);
+    d.set_layer_colour("PATTERN_VERTEX", 3);
+    d.set_layer_colour("PATTERN_QUAD", 1);
+    d.set_layer_colour("PATTERN_CIRCLES", 5);
+    for (i, f) in p.faces.iter().enumerate() {
+        let c = p.corners(i);
+        let pts: Vec<[f64; 3]> = c.iter().map(|&x| a(x)).collect();
+        d.polyline3d(layer(f.kind), &pts, true);
+        if f.kind == PatternFaceKind::EdgeQuad {
+            if let Some(k) = Circle3::through(c[0], c[1], c[2]) {
+                d.circle3d("PATTERN_CIRCLES", a(k.centre), a(k.normal), k.radius);
+            }
+        }
+    }
+    d.to_bytes()
+}
+
+fn max_by(
+    p: &ContactPattern,
+    keep: impl Fn(&cpmesh_circles::pattern::PatternFace) -> bool,
+    v: impl Fn(&cpmesh_circles::pattern::PatternFace) -> f64,
+) -> f64 {
+    p.faces
+        .iter()
+        .filter(|f| keep(f))
+        .map(v)
+        .fold(0.0, f64::max)
+}
+
+impl Stage for PatternContacts {
+    fn name(&self) -> &'static str {
+        "pattern.contacts"
+    }
+    fn summary(&self) -> &'static str {
+        "Fig. 5 pattern of incircle contact points: triangles, circular quads, non-planar hexagons (OBJ, 3D DXF, CSV, flat parts)"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] = &[
+            OptionSpec::int(
+                "hub_class",
+                "Vertex colour class (0: the class of vertex 0, 1, 2) whose vertices get the hexagons",
+            )
+            .default("0")
+            .min(0.0)
+            .max(2.0),
+            OptionSpec::bool(
+                "allow_inexact",
+                "Build from a CP mesh with δ_bp > 1e-12 instead of refusing it (the quads are then only nearly circular)",
+            )
+            .default("false"),
+        ];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "cp",
+            ArtifactKind::CpMesh,
+            "the CP mesh (exact, even interior valences)",
+        )];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "parts",
+            ArtifactKind::Parts,
+            "the planar pattern faces (circular quads Q…, triangles T…) flattened (cpmesh_fab::PartSet)",
+        )];
+        S
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let o: Options = ctx.options()?;
+        let cp = ctx.input::<CpMesh>("cp")?;
+        let note = check_exact(&cp, o.allow_inexact).map_err(StageError::other)?;
+        let topo = Topology::new(cp.positions.len(), &cp.triangles).map_err(StageError::other)?;
+        let p = contact_pattern(&cp, &topo, o.hub_class).map_err(StageError::other)?;
+        let (parts, ids) = flat_parts(&p);
+        let units = Units::from_name(ctx.units()).unwrap_or(Units::Millimetres);
+        let dxf = dxf_bytes(&p, units).map_err(StageError::other)?;
+        // Everything is computed before the first file is written.
+        ctx.write_file("pattern.obj", |w| write_obj(w, &p))?;
+        ctx.write_bytes("pattern_3d.dxf", &dxf)?;
+        ctx.write_file("pattern_faces.csv", |w| write_csv(w, &p, &ids))?;
+
+        let count = |k: PatternFaceKind| p.faces.iter().filter(|f| f.kind == k).count();
+        ctx.metric("points", p.points.len());
+        ctx.metric("hub_faces", count(PatternFaceKind::Hub));
+        ctx.metric("vertex_faces", count(PatternFaceKind::Vertex));
+        ctx.metric("edge_quads", count(PatternFaceKind::EdgeQuad));
+        let quad = |f: &cpmesh_circles::pattern::PatternFace| f.kind == PatternFaceKind::EdgeQuad;
+        let hub = |f: &cpmesh_circles::pattern::PatternFace| f.kind == PatternFaceKind::Hub;
+        ctx.metric(
+            "quad_concyclicity_max",
+            max_by(&p, quad, |f| f.concyclicity),
+        );
+        ctx.metric(
+            "quad_nonplanarity_max",
+            max_by(&p, quad, |f| f.nonplanarity),
+        );
+        ctx.metric("hub_nonplanarity_max", max_by(&p, hub, |f| f.nonplanarity));
+        let hubs: Vec<f64> = p
+            .faces
+            .iter()
+            .filter(|f| hub(f))
+            .map(|f| f.nonplanarity)
+            .collect();
+        ctx.metric(
+            "hub_nonplanarity_mean",
+            hubs.iter().sum::<f64>() / hubs.len().max(1) as f64,
+        );
+        ctx.metric("parts", parts.parts.len());
+        ctx.metric(
+            "part_flatness_max",
+            parts
+                .parts
+                .iter()
+                .map(|q| q.flatness_error)
+                .fold(0.0, f64::max),
+        );
+        ctx.metric("notes", note.into_iter().collect::<Vec<_>>());
+        ctx.output("parts", parts)
+    }
+}
