@@ -76,6 +76,12 @@ impl Arc3 {
     }
 }
 
+/// The angle between two vectors, accurate near 0 and π too (atan2 of |a × b| and
+/// a·b; `acos` of the dot product loses half the digits near 0, a floor of ~1e-6°).
+pub fn angle(a: DVec3, b: DVec3) -> f64 {
+    a.cross(b).length().atan2(a.dot(b))
+}
+
 /// Inversion in the sphere (centre, radius).
 pub fn invert(x: DVec3, centre: DVec3, radius: f64) -> DVec3 {
     let d = x - centre;
@@ -87,7 +93,7 @@ pub fn invert(x: DVec3, centre: DVec3, radius: f64) -> DVec3 {
 /// middle and end points.
 fn corner_arc(b: DVec3, u: DVec3, w: DVec3, r: f64) -> [DVec3; 3] {
     let bis = (u + w).normalize();
-    let half = 0.5 * u.angle_between(w);
+    let half = 0.5 * angle(u, w);
     // Centre on the bisector at r / cos(θ/2) from b; radius r·tan(θ/2); the middle of
     // the arc is the point of the circle nearest b.
     let centre = b + bis * (r / half.cos());
@@ -183,7 +189,7 @@ pub fn mean_edge_length(cp: &CpMesh, topo: &Topology) -> f64 {
 
 /// Measures the splines against their defining properties.
 pub fn spline_quality(cp: &CpMesh, splines: &[GapSpline], mean_edge: f64) -> SplineQuality {
-    let deg = |a: DVec3, b: DVec3| a.angle_between(b).to_degrees();
+    let deg = |a: DVec3, b: DVec3| angle(a, b).to_degrees();
     splines
         .par_iter()
         .map(|s| {

@@ -59,10 +59,14 @@ impl GapMethod {
 pub struct GapCircle {
     pub vertex: u32,
     pub circle: Circle3,
-    /// Tangent: max over the incircles around of the tangency residual
-    /// √(r₁² + r₂² + r₃²) / R. Contacts, SpherePlane: max over the contact points of
-    /// their distance from the circle / R.
+    /// Tangent: max over the incircles around of the distance of the touching point q_f
+    /// from the circle, √(r₁² + r₂²) / R. Contacts, SpherePlane: max over the contact
+    /// points of their distance from the circle / R.
     pub error: f64,
+    /// Tangent: max over the incircles of the angle between the incircle's tangent at
+    /// q_f and the circle's plane (degrees; 0 for coplanar touching circles, about the
+    /// dihedral angle of the mesh on a curved surface). 0 for the other methods.
+    pub tangent_angle_deg: f64,
     /// Signed gaps / R, one per incircle (Tangent: |q_f − c| − R, > 0 a gap, < 0 an
     /// overlap) or per contact point (others: in-plane distance of t_ij from c minus R,
     /// > 0 the circle falls short of the point where the incircles meet).
@@ -202,6 +206,7 @@ fn contact_measures(vertex: u32, k: Circle3, ts: &[(DVec3, DVec3)]) -> GapCircle
         vertex,
         circle: k,
         error,
+        tangent_angle_deg: 0.0,
         gaps,
         angle_deviation_deg: angles,
     }
@@ -250,17 +255,20 @@ pub fn gap_circles(
                     });
                     let k = circle_of(&fit.x, n0, e1, e2);
                     let mut error = 0.0f64;
+                    let mut tangent_angle = 0.0f64;
                     let mut gaps = Vec::with_capacity(inc.len());
                     for f in &inc {
                         let (_, res) = tangency(&k, f);
-                        let norm = (res[0] * res[0] + res[1] * res[1] + res[2] * res[2]).sqrt();
-                        error = error.max(norm / k.radius);
+                        error = error.max(res[0].hypot(res[1]) / k.radius);
+                        let sin = (res[2] / k.radius).abs().min(1.0);
+                        tangent_angle = tangent_angle.max(sin.asin().to_degrees());
                         gaps.push(res[0] / k.radius);
                     }
                     Ok(GapCircle {
                         vertex: v,
                         circle: k,
                         error,
+                        tangent_angle_deg: tangent_angle,
                         gaps,
                         angle_deviation_deg: Vec::new(),
                     })

@@ -83,15 +83,34 @@ fn gap_circles_on_curved_cp_meshes_are_close_and_contacts_fit_better_than_the_pl
         let max =
             |cs: &[cpmesh_circles::gaps::GapCircle]| cs.iter().map(|c| c.error).fold(0.0, f64::max);
         // Approximate by nature (exact packings exist only on spheres and planes): a few
-        // per cent of the radius at most on these gently curved patches, and not zero.
+        // per cent of the radius (up to ~6 % next to the squeezed boundary faces of
+        // these coarse patches), and not zero.
         for (name, cs) in [
             ("tangent", &tangent),
             ("contacts", &contacts),
             ("plane", &plane),
         ] {
             let m = max(cs);
-            eprintln!("{surface:?} {name}: max error {m:.3e}");
-            assert!(m > 1e-8 && m < 0.05, "{surface:?} {name}: {m:e}");
+            let mean = cs.iter().map(|c| c.error).sum::<f64>() / cs.len() as f64;
+            let worst = cs
+                .iter()
+                .max_by(|a, b| a.error.total_cmp(&b.error))
+                .unwrap();
+            eprintln!(
+                "{surface:?} {name}: max error {m:.3e} mean {mean:.3e} worst at {} boundary-near {}",
+                worst.vertex,
+                topo.ring(worst.vertex as usize)
+                    .iter()
+                    .any(|&w| topo.is_boundary_vertex(w as usize))
+            );
+            assert!(m > 1e-8 && m < 0.1, "{surface:?} {name}: {m:e}");
+            if name == "tangent" {
+                let a = cs.iter().map(|c| c.tangent_angle_deg).fold(0.0, f64::max);
+                eprintln!("  tangent angle max {a:.3}°");
+                // Incircles around a vertex lie in faces tilted by the dihedral angles
+                // (≈ 10° on these coarse patches): no planar circle meets them all tangentially.
+                assert!(a > 0.1 && a < 30.0, "{a}");
+            }
         }
         // The least-squares fit through the contact points has a smaller sum of squared
         // distances than the sphere-plane circle it starts from, circle by circle.

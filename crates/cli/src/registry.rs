@@ -15,5 +15,6 @@ pub fn registry() -> Registry {
     cpmesh_plugin_angles::register(&mut r);
     cpmesh_plugin_sheets::register(&mut r);
     cpmesh_plugin_pattern::register(&mut r);
+    cpmesh_plugin_gaps::register(&mut r);
     r
 }

@@ -20,7 +20,10 @@
 //! the error map (three colour bins: ENGRAVE blue ≤ median error, DRILL magenta ≤ 90th
 //! percentile, CUT red above) for a PDF page of `fab.sheets`.
 //!
-//! Metrics: `circles`, `error_max`, `error_mean` (relative to each circle's radius),
+//! Metrics: `circles`, `error_max`, `error_mean` (relative to each circle's radius;
+//! for `tangent` the distance of the touching points from the circle, with
+//! `tangent_angle_max_deg` the largest angle between an incircle's tangent there and
+//! the circle's plane: nonzero wherever the faces around a vertex are not coplanar),
 //! `gap_mean` (mean |signed gap| / R), `gap_max`, `overlap_max`, `gaps_histogram`
 //! (bins), and for `contacts` / `sphere_plane` `angle_deviation_max_deg` and
 //! `angle_deviation_mean_deg` (|90° − circle/incircle intersection angle|).
@@ -486,6 +489,13 @@ impl Stage for CirclesGaps {
         ctx.metric("gap_mean", s.gap_mean);
         ctx.metric("gap_max", s.gap_max);
         ctx.metric("overlap_max", s.overlap_max);
+        if method == GapMethod::Tangent {
+            let a = circles
+                .iter()
+                .map(|c| c.tangent_angle_deg)
+                .fold(0.0, f64::max);
+            ctx.metric("tangent_angle_max_deg", a);
+        }
         if let (Some(a), Some(m)) = (s.angle_deviation_max_deg, s.angle_deviation_mean_deg) {
             ctx.metric("angle_deviation_max_deg", a);
             ctx.metric("angle_deviation_mean_deg", m);

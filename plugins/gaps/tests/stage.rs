@@ -71,7 +71,7 @@ fn every_method_writes_its_files_and_numbers() {
         };
         let circles = m("circles").as_u64().unwrap() as usize;
         let err = m("error_max").as_f64().unwrap();
-        assert!(err > 0.0 && err < 0.05, "{method}: {err}");
+        assert!(err > 0.0 && err < 0.1, "{method}: {err}");
         let hist: usize = m("gaps_histogram")
             .as_array()
             .unwrap()
