@@ -264,3 +264,222 @@ mod tests {
         assert!((invert(q, c, 2.0) - p).length() < 1e-14);
     }
 }
+
+/// A circular arc in a panel's flat frame: counter-clockwise from `start` to `end`
+/// (radians), as DXF and the drawing sinks take it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlatArc {
+    pub centre: [f64; 2],
+    pub radius: f64,
+    pub start: f64,
+    pub end: f64,
+}
+
+impl FlatArc {
+    fn point(&self, angle: f64) -> DVec3 {
+        DVec3::new(
+            self.centre[0] + self.radius * angle.cos(),
+            self.centre[1] + self.radius * angle.sin(),
+            0.0,
+        )
+    }
+}
+
+/// The flat frame of a triangle panel (the frame of `cpmesh_fab::flatten_triangle`:
+/// first corner at the origin, second on +x, third above): 3D point → 2D.
+pub struct PanelFrame {
+    origin: DVec3,
+    e1: DVec3,
+    e2: DVec3,
+}
+
+impl PanelFrame {
+    pub fn new(t: [DVec3; 3]) -> Self {
+        let e1 = (t[1] - t[0]).normalize();
+        let n = (t[1] - t[0]).cross(t[2] - t[0]);
+        Self {
+            origin: t[0],
+            e1,
+            e2: n.cross(e1).normalize(),
+        }
+    }
+    pub fn flat(&self, p: DVec3) -> DVec3 {
+        let d = p - self.origin;
+        DVec3::new(d.dot(self.e1), d.dot(self.e2), 0.0)
+    }
+    pub fn lift(&self, p: DVec3) -> DVec3 {
+        self.origin + self.e1 * p.x + self.e2 * p.y
+    }
+}
+
+/// The point on the far side of the line (a, b) at distances |o − a|, |o − b| from a and
+/// b (unfolding a neighbouring face's corner into this plane), in 2D (z = 0).
+fn unfold(a: DVec3, b: DVec3, la: f64, lb: f64, side: f64) -> DVec3 {
+    let ab = b - a;
+    let l = ab.length();
+    let x = (la * la - lb * lb + l * l) / (2.0 * l);
+    let y = (la * la - x * x).max(0.0).sqrt();
+    let e1 = ab / l;
+    let e2 = DVec3::new(-e1.y, e1.x, 0.0);
+    a + e1 * x - e2 * (y * side)
+}
+
+/// The part of the arc `arc` on the side of the line (a, b) where `inside` lies, as a
+/// counter-clockwise [`FlatArc`] (the arc crosses the line once; found by bisection on
+/// its parameter, to the last bit).
+fn clip_to_side(arc: &Arc3, a: DVec3, b: DVec3, inside: DVec3) -> FlatArc {
+    let side = |p: DVec3| (b - a).perp_dot_xy(p - a);
+    let want = side(inside).signum();
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    let start_in = side(arc.at(0.0)).signum() == want;
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        let inside_mid = side(arc.at(mid)).signum() == want;
+        if inside_mid == start_in {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let cross = 0.5 * (lo + hi);
+    let (s0, s1) = if start_in { (0.0, cross) } else { (cross, 1.0) };
+    let ang = |s: f64| arc.start + s * arc.sweep;
+    // Angles about +z: the arc's own frame may be upside down.
+    let e1 = arc.e1;
+    let base = e1.y.atan2(e1.x);
+    let up = arc.normal.z >= 0.0;
+    let to_z = |t: f64| if up { base + t } else { base - t };
+    let (t0, t1) = (to_z(ang(s0)), to_z(ang(s1)));
+    // Travel is counter-clockwise about +z when the sweep and the normal agree.
+    let ccw = (arc.sweep >= 0.0) == up;
+    let (start, end) = if ccw { (t0, t1) } else { (t1, t0) };
+    FlatArc {
+        centre: [arc.centre.x, arc.centre.y],
+        radius: arc.radius,
+        start: start.rem_euclid(std::f64::consts::TAU),
+        end: end.rem_euclid(std::f64::consts::TAU),
+    }
+}
+
+trait PerpDot {
+    fn perp_dot_xy(self, o: DVec3) -> f64;
+}
+impl PerpDot for DVec3 {
+    fn perp_dot_xy(self, o: DVec3) -> f64 {
+        self.x * o.y - self.y * o.x
+    }
+}
+
+/// The ornament pieces on triangle panel `f` in its [`PanelFrame`]: for every interior
+/// corner a of f, the parts of a's two spline arcs that lie on f. Each arc is built in
+/// the plane of f with the neighbouring face unfolded across the shared edge (an
+/// isometry of the face pair), so the piece is an exact circle arc of the flat panel,
+/// tangent to the panel's incircle, and meets its continuation on the neighbouring
+/// panel on the shared edge.
+pub fn panel_pieces(cp: &CpMesh, topo: &Topology, f: usize) -> Vec<FlatArc> {
+    let t = cp.triangles[f];
+    let corners = t.map(|i| cp.positions[i as usize]);
+    let frame = PanelFrame::new(corners);
+    let flat = corners.map(|p| frame.flat(p));
+    let mut out = Vec::new();
+    for k in 0..3 {
+        let a = t[k];
+        if topo.is_boundary_vertex(a as usize) {
+            continue;
+        }
+        let ra = cp.radii[a as usize];
+        // The two edges of f at a: to the corner after a and to the corner before it.
+        for (bk, ck) in [((k + 1) % 3, (k + 2) % 3), ((k + 2) % 3, (k + 1) % 3)] {
+            let (b, c) = (t[bk], t[ck]);
+            let e = topo.find_edge(a, b).expect("edge of f") as usize;
+            let ed = &topo.edges()[e];
+            let Some(side) = (0..2).find(|&s| ed.faces[s].is_some_and(|g| g as usize != f)) else {
+                continue;
+            };
+            let (h, o) = (ed.faces[side].unwrap() as usize, ed.opposite[side].unwrap());
+            let po = cp.positions[o as usize];
+            let (a2, b2, c2) = (flat[k], flat[bk], flat[ck]);
+            let o2 = unfold(
+                a2,
+                b2,
+                (po - corners[k]).length(),
+                (po - corners[bk]).length(),
+                (b2 - a2).perp_dot_xy(c2 - a2).signum(),
+            );
+            // Corner arc at b between the lines b→o and b→c, at the mean tangent length.
+            let pb = corners[bk];
+            let r = 0.5
+                * ((face_contact(cp, f, b, c) - pb).length()
+                    + (face_contact(cp, h, b, o) - pb).length());
+            let u = (o2 - b2).normalize();
+            let w = (c2 - b2).normalize();
+            let pts = corner_arc(b2, u, w, r).map(|x| invert(x, a2, ra));
+            let Some(arc) = Arc3::through(pts[0], pts[1], pts[2]) else {
+                continue;
+            };
+            out.push(clip_to_side(&arc, a2, b2, c2));
+        }
+    }
+    out
+}
+
+/// Where panel pieces of neighbouring panels meet on their shared edge: the largest
+/// distance (in 3D, over the mean edge length) between the end of a piece on one panel
+/// and the matching end on the other. 0 for an exact CP mesh up to round-off.
+pub fn panel_seam_gap(
+    cp: &CpMesh,
+    topo: &Topology,
+    pieces: &[Vec<FlatArc>],
+    mean_edge: f64,
+) -> f64 {
+    // Every piece end that lies on an interior edge (not on the incircle) is a seam end;
+    // collect them in 3D and match each with the nearest one from another face.
+    let mut ends: Vec<(usize, DVec3)> = Vec::new();
+    for (f, ps) in pieces.iter().enumerate() {
+        let t = cp.triangles[f];
+        let frame = PanelFrame::new(t.map(|i| cp.positions[i as usize]));
+        let inc = cp.geometry.incircles[f];
+        for p in ps {
+            for ang in [p.start, p.end] {
+                let x = frame.lift(p.point(ang));
+                if ((x - inc.centre).length() - inc.radius).abs() > 1e-6 * inc.radius {
+                    ends.push((f, x));
+                }
+            }
+        }
+    }
+    let _ = topo;
+    let mut grid: std::collections::HashMap<[i64; 3], Vec<usize>> =
+        std::collections::HashMap::new();
+    let cell = 0.25 * mean_edge;
+    let key = |x: DVec3| {
+        [
+            (x.x / cell).floor() as i64,
+            (x.y / cell).floor() as i64,
+            (x.z / cell).floor() as i64,
+        ]
+    };
+    for (i, &(_, x)) in ends.iter().enumerate() {
+        grid.entry(key(x)).or_default().push(i);
+    }
+    let mut worst = 0.0f64;
+    for &(f, x) in &ends {
+        let k = key(x);
+        let mut best = f64::INFINITY;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(v) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
+                        for &j in v {
+                            if ends[j].0 != f {
+                                best = best.min((ends[j].1 - x).length());
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        worst = worst.max(best / mean_edge);
+    }
+    worst
+}

@@ -60,3 +60,56 @@ fn an_inexact_mesh_shows_in_the_measures() {
         "{q:?}"
     );
 }
+
+#[test]
+fn panel_pieces_are_flat_arcs_tangent_to_the_incircle_that_meet_across_edges() {
+    use cpmesh_circles::arcs::{PanelFrame, panel_pieces, panel_seam_gap};
+    for surface in [TestSurface::Bump, TestSurface::Saddle] {
+        let cp = cp_mesh(surface, 6, 2).unwrap();
+        let topo = Topology::new(cp.positions.len(), &cp.triangles).unwrap();
+        let h = mean_edge_length(&cp, &topo);
+        let pieces: Vec<_> = (0..cp.triangles.len())
+            .map(|f| panel_pieces(&cp, &topo, f))
+            .collect();
+        let mut n = 0;
+        for (f, ps) in pieces.iter().enumerate() {
+            let t = cp.triangles[f];
+            let interior = t
+                .iter()
+                .filter(|&&v| !topo.is_boundary_vertex(v as usize))
+                .count();
+            assert_eq!(ps.len(), 2 * interior, "face {f}");
+            let frame = PanelFrame::new(t.map(|i| cp.positions[i as usize]));
+            let inc = cp.geometry.incircles[f];
+            let c = frame.flat(inc.centre);
+            for p in ps {
+                n += 1;
+                // One end on the incircle, with the arc's tangent there orthogonal to the
+                // incircle's radius (common tangent): |centre distance| = ρ ± R.
+                let d = ((p.centre[0] - c.x).powi(2) + (p.centre[1] - c.y).powi(2)).sqrt();
+                let touch = (d - (inc.radius + p.radius))
+                    .abs()
+                    .min((d - (inc.radius - p.radius).abs()).abs());
+                assert!(touch <= 1e-12 * h, "{surface:?} face {f}: {touch:e}");
+                // The piece lies on the panel: its middle point is inside the triangle.
+                let sweep = (p.end - p.start).rem_euclid(std::f64::consts::TAU);
+                let m = p.start + 0.5 * sweep;
+                let x = DVec3::new(
+                    p.centre[0] + p.radius * m.cos(),
+                    p.centre[1] + p.radius * m.sin(),
+                    0.0,
+                );
+                let q = t.map(|i| frame.flat(cp.positions[i as usize]));
+                for k in 0..3 {
+                    let (a, b) = (q[k], q[(k + 1) % 3]);
+                    let s = (b - a).x * (x - a).y - (b - a).y * (x - a).x;
+                    assert!(s >= 0.0, "{surface:?} face {f}: piece outside its panel");
+                }
+            }
+        }
+        assert!(n > 100);
+        let seam = panel_seam_gap(&cp, &topo, &pieces, h);
+        eprintln!("{surface:?}: {n} pieces, seam gap {seam:.2e}");
+        assert!(seam <= 1e-12, "{surface:?}: seam gap {seam:e}");
+    }
+}
