@@ -11,6 +11,7 @@
 
 mod bench;
 mod optimize;
+mod option_flags;
 pub mod pipeline_cmd;
 pub mod registry;
 

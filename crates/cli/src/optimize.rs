@@ -1,7 +1,7 @@
 //! `cpmesh optimize`.
 
 use anyhow::{Context, Result, bail};
-use cpmesh_cp::{CornerMode, CpOptions, CpResult, Energy};
+use cpmesh_cp::{CpOptions, CpResult};
 use cpmesh_lsq::IterationRecord;
 use cpmesh_mesh::{PolyMesh, TriMesh, read_mesh, write_mesh};
 use cpmesh_surface::{MeshSurface, ReferenceSurface, demo};
@@ -9,6 +9,11 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
+
+use cpmesh_pipeline::{Stage, StageOptions, defaults_table, toml};
+use cpmesh_plugin_cp::{CpOptimize, cp_options};
+
+use crate::option_flags;
 
 #[derive(clap::Args)]
 pub struct OptimizeArgs {
@@ -19,21 +24,16 @@ pub struct OptimizeArgs {
     /// the demo, required with an input.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Functional: bp (radii as unknowns, default) or cp (eq. 4).
-    #[arg(long, value_enum, default_value = "bp")]
-    pub energy: EnergyArg,
     /// Reference surface Φ as a triangle mesh; default: the input mesh itself.
     #[arg(long)]
     pub reference: Option<PathBuf>,
-    /// Weights λ1,λ2,λ3 of the CP, proximity and boundary terms.
-    #[arg(long, default_value = "1,1,1")]
-    pub weights: String,
-    /// Gauss-Newton iterations over all rounds.
-    #[arg(long, default_value_t = 100)]
-    pub max_iterations: usize,
-    /// Boundary corners of ∂Φ: pinned (default) or slide.
-    #[arg(long, value_enum, default_value = "pinned")]
-    pub corners: CornersArg,
+    /// Weights λ1,λ2,λ3 of the CP, proximity and boundary terms, in one flag (the same
+    /// as --weight-cp, --weight-prox, --weight-boundary). [default: 1,1,1]
+    #[arg(long)]
+    pub weights: Option<String>,
+    /// The solver options: one flag per `cp.optimize` option.
+    #[command(flatten)]
+    pub solver: SolverFlags,
     /// Print one JSON object on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -42,16 +42,67 @@ pub struct OptimizeArgs {
     pub quiet: bool,
 }
 
-#[derive(Clone, Copy, clap::ValueEnum)]
-pub enum EnergyArg {
-    Bp,
-    Cp,
+/// The flags made from [`CpOptions`]' option list (the `cp.optimize` options):
+/// `--energy`, `--max-iterations`, `--corners`, `--cp-tolerance`, ... with the
+/// config's names, checks and defaults. Holds what the user set.
+pub struct SolverFlags {
+    pub set: toml::Table,
 }
 
-#[derive(Clone, Copy, clap::ValueEnum)]
-pub enum CornersArg {
-    Pinned,
-    Slide,
+/// Written as a TOML table, it would need quoting on a command line; the config has it.
+const NOT_FLAGS: &[&str] = &["prescribed_radii"];
+
+impl clap::FromArgMatches for SolverFlags {
+    fn from_arg_matches(m: &clap::ArgMatches) -> Result<Self, clap::Error> {
+        Ok(SolverFlags {
+            set: option_flags::collect(m, CpOptions::SPECS, NOT_FLAGS),
+        })
+    }
+    fn update_from_arg_matches(&mut self, m: &clap::ArgMatches) -> Result<(), clap::Error> {
+        self.set
+            .extend(option_flags::collect(m, CpOptions::SPECS, NOT_FLAGS));
+        Ok(())
+    }
+}
+
+impl clap::Args for SolverFlags {
+    fn augment_args(cmd: clap::Command) -> clap::Command {
+        option_flags::augment(cmd, CpOptions::SPECS, NOT_FLAGS)
+    }
+    fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+        Self::augment_args(cmd)
+    }
+}
+
+/// The solver options: the `cp.optimize` defaults, then the flags, checked by the
+/// stage's own cross-option validation.
+fn solver_options(a: &OptimizeArgs) -> Result<CpOptions> {
+    let mut table = defaults_table(CpOptions::SPECS).map_err(anyhow::Error::msg)?;
+    if let Some(text) = &a.weights {
+        let names = ["weight_cp", "weight_prox", "weight_boundary"];
+        if let Some(n) = names.iter().find(|n| a.solver.set.contains_key(**n)) {
+            bail!(
+                "--weights and --{} both set a weight; use one",
+                option_flags::flag_name(n)
+            );
+        }
+        for (n, w) in names.iter().zip(parse_weights(text)?) {
+            table.insert(n.to_string(), toml::Value::Float(w));
+        }
+    }
+    table.extend(a.solver.set.clone());
+    let issues = CpOptimize.validate(&table);
+    if !issues.is_empty() {
+        let lines: Vec<String> = issues
+            .iter()
+            .map(|i| match &i.option {
+                Some(o) => format!("--{}: {}", option_flags::flag_name(o), i.message),
+                None => i.message.clone(),
+            })
+            .collect();
+        bail!("{}", lines.join("\n"));
+    }
+    cp_options(&table).map_err(anyhow::Error::msg)
 }
 
 fn parse_weights(s: &str) -> Result<[f64; 3]> {
@@ -92,10 +143,7 @@ pub(crate) fn print_progress(r: &IterationRecord) {
 }
 
 pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
-    let weights = parse_weights(&a.weights)?;
-    if a.max_iterations == 0 {
-        bail!("--max-iterations must be at least 1");
-    }
+    let options = solver_options(&a)?;
     let (mesh, surface, output): (TriMesh, Arc<dyn ReferenceSurface>, PathBuf) = match &a.input {
         None => {
             let s = demo::demo_surface();
@@ -145,21 +193,6 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
     if output.extension().and_then(|e| e.to_str()) != Some("obj") {
         bail!("output {} must be an .obj file", output.display());
     }
-    let options = CpOptions {
-        energy: match a.energy {
-            EnergyArg::Bp => Energy::Bp,
-            EnergyArg::Cp => Energy::Cp,
-        },
-        weight_cp: weights[0],
-        weight_prox: weights[1],
-        weight_boundary: weights[2],
-        max_iterations: a.max_iterations,
-        corners: match a.corners {
-            CornersArg::Pinned => CornerMode::Pinned,
-            CornersArg::Slide => CornerMode::Slide,
-        },
-        ..CpOptions::default()
-    };
     let show_progress = !a.quiet && !a.json;
     if show_progress {
         eprintln!(

@@ -136,6 +136,42 @@ fn bad_options_are_rejected_before_anything_is_written() {
             vec!["optimize", "ok.obj", "-o", "out.obj", "--energy", "xx"],
             "invalid value 'xx'",
         ),
+        // Flags made from the `cp.optimize` option list are checked like config values.
+        (
+            vec![
+                "optimize",
+                "ok.obj",
+                "-o",
+                "out.obj",
+                "--max-iterations",
+                "0",
+            ],
+            "value 0 is below the minimum 1",
+        ),
+        (
+            vec![
+                "optimize",
+                "ok.obj",
+                "-o",
+                "out.obj",
+                "--ordering",
+                "nested",
+            ],
+            "expected one of `auto`, `nested_dissection`, `amd`",
+        ),
+        (
+            vec![
+                "optimize",
+                "ok.obj",
+                "-o",
+                "out.obj",
+                "--weights",
+                "1,1,1",
+                "--weight-cp",
+                "2",
+            ],
+            "--weights and --weight-cp both set a weight",
+        ),
         (vec!["optimize", "ok.obj"], "-o OUTPUT.obj is required"),
         (
             vec!["optimize", "ok.obj", "-o", "out.stl"],

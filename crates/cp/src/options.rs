@@ -1,24 +1,28 @@
-//! Options of the CP solver; they double as the `[stage.options]` of `cp.optimize`.
+//! Options of the CP solver; they double as the `[stage.options]` of `cp.optimize`
+//! and the flags of `cpmesh optimize`: the [`StageOptions`] derive makes the option
+//! list (names, types, defaults, bounds, one-line docs: each field's first doc
+//! paragraph) from this struct, so the three cannot disagree.
 
 use cpmesh_lsq::Ordering;
+use cpmesh_pipeline::{OptionEnum, StageOptions};
 use serde::{Deserialize, Serialize};
 
 /// Which circle-packing functional to minimise.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, OptionEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum Energy {
-    /// f_cp (eq. 4): vertex positions only, one residual per interior edge.
-    Cp,
     /// f_bp (eq. 5): positions and one radius per vertex, one residual per edge; sparser
     /// normal equations and prescribed radii.
     #[default]
     Bp,
+    /// f_cp (eq. 4): vertex positions only, one residual per interior edge.
+    Cp,
 }
 
 /// How boundary corners of ∂Φ are treated. A disk with marked corners has a conformal
 /// modulus, so a CP mesh whose boundary follows ∂Φ exactly through fixed corners
 /// generally does not exist.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, OptionEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum CornerMode {
     /// The mesh boundary vertex nearest each corner is pinned to the corner; the boundary
@@ -29,57 +33,84 @@ pub enum CornerMode {
     Slide,
 }
 
-/// Options of [`crate::optimize`]. Defaults follow the paper (λ1 = λ2 = λ3 = 1).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// Options of [`crate::optimize`]. Defaults follow the paper (λ1 = λ2 = λ3 = 1). The
+/// `#[option]` defaults are the ones `Default` gives (a test in plugins/cp checks it).
+#[derive(Debug, Clone, Serialize, Deserialize, StageOptions)]
 #[serde(deny_unknown_fields, default)]
 pub struct CpOptions {
-    /// Functional: "bp" (default) or "cp".
+    /// Functional: bp (radii as unknowns, eq. 5) or cp (eq. 4)
+    #[option(default = "bp")]
     pub energy: Energy,
-    /// λ1, weight of f_cp / f_bp. Default 1.
+    /// λ1, weight of f_cp / f_bp
+    #[option(default = 1.0, min = 0.0)]
     pub weight_cp: f64,
-    /// λ2, weight of f_prox. Default 1.
+    /// λ2, weight of f_prox (closeness to Φ)
+    #[option(default = 1.0, min = 0.0)]
     pub weight_prox: f64,
-    /// λ3, weight of f_prox∂. Default 1; lower it for cylinders and other meshes whose
-    /// boundary cannot follow ∂Φ exactly.
+    /// λ3, weight of f_prox∂ (boundary on ∂Φ); lower it when the boundary cannot follow ∂Φ
+    ///
+    /// Lower it for cylinders and other meshes whose boundary cannot follow ∂Φ exactly.
+    #[option(default = 1.0, min = 0.0)]
     pub weight_boundary: f64,
-    /// Gauss-Newton iterations over all rounds. Default 100.
+    /// Gauss-Newton iterations over all rounds
+    #[option(default = 100, min = 1)]
     pub max_iterations: usize,
-    /// Target for δ_bp; below it the mesh counts as an exact CP mesh. Where the mesh's
-    /// double-precision floor of δ_bp is higher (very short edges far from the origin,
-    /// see `delta_bp_roundoff`), the floor is the target and the summary says so.
-    /// Default 1e-12.
+    /// Target δ_bp; below it the mesh counts as an exact CP mesh
+    ///
+    /// Where the mesh's double-precision floor of δ_bp is higher (very short edges far
+    /// from the origin, see `delta_bp_roundoff`), the floor is the target and the
+    /// summary says so.
+    #[option(default = 1e-12, min = 0.0)]
     pub cp_tolerance: f64,
-    /// Corner treatment. Default "pinned".
+    /// Boundary corners of ∂Φ: pin the nearest vertex, or let vertices slide past
+    #[option(default = "pinned")]
     pub corners: CornerMode,
-    /// A boundary point of ∂Φ is a corner when its tangent turns by more than this many
-    /// degrees. Default 60: the zigzag of a structured grid's boundary (turns of ~40°)
-    /// is not a corner, a rectangle's corner (90°) is.
+    /// A boundary point is a corner when its tangent turns by more than this (degrees)
+    ///
+    /// Default 60: the zigzag of a structured grid's boundary (turns of ~40°) is not a
+    /// corner, a rectangle's corner (90°) is.
+    #[option(default = 60.0, min = 0.0, max = 180.0)]
     pub corner_angle_deg: f64,
-    /// Relax the boundary term (λ3 → λ3/100 → … → 0) when the first solve stalls, so an
-    /// exact CP mesh is reached with the boundary as close to ∂Φ as possible. Default true.
+    /// Relax λ3 by continuation when the first solve stalls
+    ///
+    /// λ3 → λ3/100 → … → 0, so an exact CP mesh is reached with the boundary as close
+    /// to ∂Φ as possible.
+    #[option(default = true)]
     pub relax_boundary: bool,
-    /// Initial weight of the fading fairness term of the continuation that restarts a
-    /// stalled solve from the input mesh; 0 disables it. Default 1.
-    pub fairness_weight: f64,
-    /// Largest vertex move per step, relative to its shortest edge. Default 20. Steps are
-    /// also shortened short of the first face reaching zero area, and a face may never
-    /// turn 90° from its input orientation; those guards, not this bound, keep steps
-    /// safe, since a Gauss-Newton step on a large structured start moves vertices by many
-    /// edge lengths (a bound of ½ edge took 14 instead of 5 steps at 44k unknowns; at a
-    /// million unknowns the boundary vertices slide ~30 edges, and a bound of 10 took 7
-    /// instead of 5 steps).
-    pub max_step_fraction: f64,
-    /// Vertex indices whose positions stay fixed.
-    pub fixed_vertices: Vec<u32>,
-    /// (vertex, radius) pairs with prescribed sphere radii (energy "bp" only).
-    pub prescribed_radii: Vec<(u32, f64)>,
-    /// Solve the first round on Φ: vertices move in their tangent planes and are
-    /// projected back onto Φ (boundary vertices onto ∂Φ) after every step, so the
-    /// proximity terms hold exactly and the normal equations are a third (f_bp: a
-    /// quarter) smaller. Continuation rounds always use full coordinates. Default true.
+    /// Solve the first round on Φ: tangent-plane steps projected back onto Φ and ∂Φ (smaller normal equations, proximity exact)
+    ///
+    /// Vertices move in their tangent planes and are projected back onto Φ (boundary
+    /// vertices onto ∂Φ) after every step, so the proximity terms hold exactly and the
+    /// normal equations are a third (f_bp: a quarter) smaller. Continuation rounds
+    /// always use full coordinates.
+    #[option(default = true)]
     pub on_surface: bool,
-    /// Fill-reducing ordering for the sparse Cholesky factorization. Default auto
-    /// (minimum degree below 30 000 unknowns, nested dissection above).
+    /// Initial weight of the fading fairness term of the restart for stalled solves; 0 disables it
+    ///
+    /// The continuation restarts a stalled solve from the input mesh.
+    #[option(default = 1.0, min = 0.0)]
+    pub fairness_weight: f64,
+    /// Largest vertex move per step, relative to its shortest edge (trust region, with the no-flip check)
+    ///
+    /// Steps are also shortened short of the first face reaching zero area, and a face
+    /// may never turn 90° from its input orientation; those guards, not this bound, keep
+    /// steps safe, since a Gauss-Newton step on a large structured start moves vertices
+    /// by many edge lengths (a bound of ½ edge took 14 instead of 5 steps at 44k
+    /// unknowns; at a million unknowns the boundary vertices slide ~30 edges, and a
+    /// bound of 10 took 7 instead of 5 steps).
+    #[option(default = 20.0, min = 1e-6)]
+    pub max_step_fraction: f64,
+    /// Vertex indices whose positions stay fixed
+    #[option(default = [])]
+    pub fixed_vertices: Vec<u32>,
+    /// Prescribed sphere radii as { <vertex> = <radius> } (energy bp only)
+    ///
+    /// In Rust, (vertex, radius) pairs; the stage reads the table form (pipeline
+    /// options have no array-of-pairs type).
+    #[option(ty = "table", default_toml = "{}")]
+    pub prescribed_radii: Vec<(u32, f64)>,
+    /// Fill-reducing ordering of the sparse Cholesky factorization (auto: minimum degree below 30 000 unknowns, METIS nested dissection above)
+    #[option(values = ["auto", "nested_dissection", "amd"], default = "auto")]
     pub ordering: Ordering,
 }
 

@@ -30,30 +30,35 @@
 //! program version, per-stage metrics, files with SHA-256; everything
 //! run-dependent under `seconds`/`timing` keys).
 //!
-//! A plugin implements [`Stage`] and exposes `pub fn register(r: &mut Registry)`:
+//! A plugin implements [`Stage`] and exposes `pub fn register(r: &mut Registry)`. Its
+//! options are one struct deriving [`StageOptions`] (module [`options`] has the
+//! attributes): the option list resolve checks and `cpmesh stages` prints, and the
+//! struct the stage deserializes, come from the same definition.
 //!
 //! ```
 //! use cpmesh_pipeline::*;
 //! use std::io::Write as _;
+//!
+//! #[derive(serde::Deserialize, StageOptions)]
+//! #[serde(deny_unknown_fields)]
+//! struct Opts {
+//!     /// How many lines
+//!     #[option(default = 3)]
+//!     count: u32,
+//! }
 //!
 //! /// Writes `count` lines; stands in for a real generator.
 //! struct Lines;
 //! impl Stage for Lines {
 //!     fn name(&self) -> &'static str { "demo.lines" }
 //!     fn summary(&self) -> &'static str { "Write numbered lines" }
-//!     fn options(&self) -> &'static [OptionSpec] {
-//!         const O: &[OptionSpec] = &[OptionSpec::int("count", "How many lines").default("3").min(0.0)];
-//!         O
-//!     }
+//!     fn options(&self) -> &'static [OptionSpec] { Opts::SPECS }
 //!     fn inputs(&self) -> &'static [SlotSpec] { &[] }
 //!     fn outputs(&self) -> &'static [SlotSpec] {
 //!         const S: &[SlotSpec] = &[SlotSpec::required("table", ArtifactKind::Tables, "line numbers")];
 //!         S
 //!     }
 //!     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
-//!         #[derive(serde::Deserialize)]
-//!         #[serde(deny_unknown_fields)]
-//!         struct Opts { count: u32 }
 //!         let o: Opts = ctx.options()?;
 //!         ctx.write_file("lines.txt", |w| {
 //!             for i in 0..o.count { writeln!(w, "{i}")?; }
@@ -93,8 +98,12 @@
 //!     "bad.toml:3:13: error: unknown option `cuont` for stage `demo.lines`; did you mean `count`?"));
 //! ```
 
+// The derives name `::cpmesh_pipeline`; this makes that path work inside this crate too.
+extern crate self as cpmesh_pipeline;
+
 mod context;
 mod diag;
+pub mod options;
 mod parse;
 mod registry;
 mod resolve;
@@ -104,7 +113,9 @@ mod spec;
 mod value;
 
 pub use context::{FileRecord, StageContext, StageError};
+pub use cpmesh_pipeline_derive::{OptionEnum, StageOptions};
 pub use diag::{Diagnostic, Diagnostics};
+pub use options::{OptionEnum, StageOptions, check_stage_options, defaults_table};
 pub use parse::{ParsedPipeline, Pipeline, ProjectConfig, UNITS};
 pub use registry::{Registry, RegistryError};
 pub use resolve::{InputFile, OutputRef, ResolvedPipeline, ResolvedStage, StageId};

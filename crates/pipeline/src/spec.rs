@@ -175,6 +175,12 @@ impl OptionSpec {
         self.default = OptionDefault::Value(toml);
         self
     }
+    /// The path (type [`OptionType::Path`]) names an input file that must exist at
+    /// resolve time; it is hashed into the manifest.
+    pub const fn must_exist(mut self) -> Self {
+        self.input_file = true;
+        self
+    }
     /// Not required and no default: absent from the options table when not set.
     pub const fn optional(mut self) -> Self {
         self.default = OptionDefault::Optional;

@@ -33,6 +33,7 @@ use cpmesh_export::{RecordedSheet, SvgOptions, Units, format_number, sheet_to_sv
 use cpmesh_fab::{Report, ReportFigure, ReportTable};
 use cpmesh_pipeline::{
     ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+    StageOptions,
 };
 use cpmesh_plugin_beams::{Beams, Node, NodeGeometry, standardize};
 use glam::DVec3;
@@ -148,6 +149,15 @@ fn f64_of(v: &cpmesh_pipeline::toml::Value) -> Option<f64> {
 /// `report.angles`.
 pub struct AnglesStage;
 
+/// Options of `report.angles`.
+#[derive(serde::Deserialize, StageOptions)]
+#[serde(deny_unknown_fields)]
+struct AngleOpts {
+    /// Histogram bin width, degrees
+    #[option(default = 1.0, min = 0.0)]
+    bin_width_deg: f64,
+}
+
 impl Stage for AnglesStage {
     fn name(&self) -> &'static str {
         "report.angles"
@@ -156,13 +166,7 @@ impl Stage for AnglesStage {
         "Histogram of triangle interior angles (mean, standard deviation, SVG plot)"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] =
-            &[
-                OptionSpec::float("bin_width_deg", "Histogram bin width, degrees")
-                    .default("1.0")
-                    .min(0.0),
-            ];
-        O
+        AngleOpts::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[SlotSpec::required(
@@ -197,12 +201,7 @@ impl Stage for AnglesStage {
         }
     }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
-        #[derive(serde::Deserialize)]
-        #[serde(deny_unknown_fields)]
-        struct Opts {
-            bin_width_deg: f64,
-        }
-        let o: Opts = ctx.options()?;
+        let o: AngleOpts = ctx.options()?;
         let mesh = ctx.input::<CpMesh>("mesh")?;
         let angles = interior_angles_deg(&mesh.positions, &mesh.triangles);
         let h = angle_histogram(&angles, o.bin_width_deg).map_err(StageError::other)?;
@@ -280,6 +279,15 @@ pub fn type_counts(nodes: &[Node], tolerances_deg: &[f64]) -> Vec<(f64, usize, f
 /// `report.node_types`.
 pub struct NodeTypesStage;
 
+/// Options of `report.node_types`.
+#[derive(serde::Deserialize, StageOptions)]
+#[serde(deny_unknown_fields)]
+struct NodeTypeOpts {
+    /// Tolerances to evaluate, degrees
+    #[option(default = [0.1, 0.25, 0.5, 1.0, 2.0, 5.0], min = 0.0)]
+    tolerances_deg: Vec<f64>,
+}
+
 impl Stage for NodeTypesStage {
     fn name(&self) -> &'static str {
         "report.node_types"
@@ -288,13 +296,7 @@ impl Stage for NodeTypesStage {
         "Number of node types against the standardization tolerance (table and SVG plot)"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] =
-            &[
-                OptionSpec::float_array("tolerances_deg", "Tolerances to evaluate, degrees")
-                    .default("[0.1, 0.25, 0.5, 1.0, 2.0, 5.0]")
-                    .min(0.0),
-            ];
-        O
+        NodeTypeOpts::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[SlotSpec::required(
@@ -329,12 +331,7 @@ impl Stage for NodeTypesStage {
         }
     }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
-        #[derive(serde::Deserialize)]
-        #[serde(deny_unknown_fields)]
-        struct Opts {
-            tolerances_deg: Vec<f64>,
-        }
-        let o: Opts = ctx.options()?;
+        let o: NodeTypeOpts = ctx.options()?;
         let beams = ctx.input::<Beams>("beams")?;
         let mut tols = o.tolerances_deg.clone();
         tols.sort_by(f64::total_cmp);
@@ -438,4 +435,34 @@ impl Stage for NodeTypesStage {
 pub fn register(r: &mut Registry) {
     r.add(Box::new(AnglesStage));
     r.add(Box::new(NodeTypesStage));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // The option lists as they were written by hand before the `StageOptions` derive.
+    const HAND_WRITTEN_ANGLES: &[OptionSpec] =
+        &[
+            OptionSpec::float("bin_width_deg", "Histogram bin width, degrees")
+                .default("1.0")
+                .min(0.0),
+        ];
+    const HAND_WRITTEN_NODE_TYPES: &[OptionSpec] =
+        &[
+            OptionSpec::float_array("tolerances_deg", "Tolerances to evaluate, degrees")
+                .default("[0.1, 0.25, 0.5, 1.0, 2.0, 5.0]")
+                .min(0.0),
+        ];
+
+    /// The derive reproduces the hand-written option lists exactly (names, types,
+    /// defaults, bounds, input files, docs), so configs and STAGES.md are unchanged;
+    /// the defaults and every enum value deserialize into the options struct.
+    #[test]
+    fn derived_options_equal_the_hand_written_ones() {
+        assert_eq!(AngleOpts::SPECS, HAND_WRITTEN_ANGLES);
+        cpmesh_pipeline::check_stage_options::<AngleOpts>().unwrap();
+        assert_eq!(NodeTypeOpts::SPECS, HAND_WRITTEN_NODE_TYPES);
+        cpmesh_pipeline::check_stage_options::<NodeTypeOpts>().unwrap();
+    }
 }

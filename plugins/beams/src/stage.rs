@@ -5,7 +5,7 @@ use std::io::{self, Write};
 use cpmesh_cp::CpMesh;
 use cpmesh_fab::{Report, ReportTable};
 use cpmesh_pipeline::{
-    ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError,
+    ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError, StageOptions,
 };
 
 use crate::structure::{Beams, HexDualOptions, Node, flat_plates, hex_dual};
@@ -168,33 +168,7 @@ impl Stage for HexDualStage {
         "Torsion-free hex-dual beams: a node per face on its incircle axis, a planar plate per interior edge"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] = &[
-            OptionSpec::float(
-                "height",
-                "Plate height in model units (default: height_fraction x mean beam length)",
-            )
-            .optional()
-            .min(0.0),
-            OptionSpec::float(
-                "height_fraction",
-                "Plate height relative to the mean beam length, used when height is not set",
-            )
-            .default("0.2")
-            .min(0.0),
-            OptionSpec::float(
-                "setback",
-                "Distance from the node axis along the beam to the plate end, model units",
-            )
-            .default("0.0")
-            .min(0.0),
-            OptionSpec::float(
-                "node_type_tolerance_deg",
-                "Node standardization tolerance on member angles and inclinations, degrees",
-            )
-            .default("0.5")
-            .min(0.0),
-        ];
-        O
+        HexDualOptions::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[SlotSpec::required(
@@ -329,5 +303,51 @@ impl Stage for HexDualStage {
         ctx.output("plates", plates)?;
         ctx.output("report", report)?;
         ctx.output("beams", beams)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // The option lists as they were written by hand before the `StageOptions` derive.
+    const HAND_WRITTEN: &[OptionSpec] = &[
+        OptionSpec::float(
+            "height",
+            "Plate height in model units (default: height_fraction x mean beam length)",
+        )
+        .optional()
+        .min(0.0),
+        OptionSpec::float(
+            "height_fraction",
+            "Plate height relative to the mean beam length, used when height is not set",
+        )
+        .default("0.2")
+        .min(0.0),
+        OptionSpec::float(
+            "setback",
+            "Distance from the node axis along the beam to the plate end, model units",
+        )
+        .default("0.0")
+        .min(0.0),
+        OptionSpec::float(
+            "node_type_tolerance_deg",
+            "Node standardization tolerance on member angles and inclinations, degrees",
+        )
+        .default("0.5")
+        .min(0.0),
+    ];
+
+    /// The derive reproduces the hand-written option lists exactly (names, types,
+    /// defaults, bounds, input files, docs), so configs and STAGES.md are unchanged;
+    /// the defaults and every enum value deserialize into the options struct.
+    #[test]
+    fn derived_options_equal_the_hand_written_ones() {
+        assert_eq!(HexDualOptions::SPECS, HAND_WRITTEN);
+        cpmesh_pipeline::check_stage_options::<HexDualOptions>().unwrap();
+        assert_eq!(
+            HexDualOptions::from_defaults().unwrap(),
+            HexDualOptions::default()
+        );
     }
 }

@@ -3,6 +3,7 @@
 use cpmesh_cp::CpMesh;
 use cpmesh_fab::{FlatPart, PartSet};
 use cpmesh_mesh::Topology;
+use cpmesh_pipeline::StageOptions;
 use glam::{DVec2, DVec3};
 use serde::Serialize;
 
@@ -29,19 +30,28 @@ pub enum BeamsError {
     },
 }
 
-/// Options of [`hex_dual`]; the same as the `beams.hexdual` stage options.
-#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+/// Options of [`hex_dual`]; they are the `beams.hexdual` stage options (the
+/// `StageOptions` derive makes the option list from this struct; a test checks that
+/// the declared defaults are `Default`'s).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 pub struct HexDualOptions {
-    /// Plate height in model units; `None`: `height_fraction` × mean beam length.
+    /// Plate height in model units (default: height_fraction x mean beam length)
     #[serde(default)]
+    #[option(min = 0.0)]
     pub height: Option<f64>,
-    /// Plate height relative to the mean beam length when `height` is not set.
+    /// Plate height relative to the mean beam length, used when height is not set
+    #[option(default = 0.2, min = 0.0)]
     pub height_fraction: f64,
-    /// Distance in model units from the node point along the beam to the plate's end
-    /// edge (room for a node hub); 0 puts the end edges on the node axes.
+    /// Distance from the node axis along the beam to the plate end, model units
+    ///
+    /// Room for a node hub; 0 puts the plates' end edges on the node axes.
+    #[option(default = 0.0, min = 0.0)]
     pub setback: f64,
-    /// Node standardization tolerance (degrees), see [`crate::standardize`].
+    /// Node standardization tolerance on member angles and inclinations, degrees
+    ///
+    /// See [`crate::standardize`].
+    #[option(default = 0.5, min = 0.0)]
     pub node_type_tolerance_deg: f64,
 }
 

@@ -32,8 +32,8 @@ use cpmesh_lsq::IterationRecord;
 use cpmesh_mesh::{Encoding, MeshFormat, PolyMesh, TriMesh, write_mesh_to};
 use cpmesh_pipeline::toml;
 use cpmesh_pipeline::{
-    ArtifactKind, OptionIssue, OptionSpec, OptionType, Registry, SlotSpec, Stage, StageContext,
-    StageError,
+    ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+    StageOptions,
 };
 use cpmesh_plugin_init::{MeshInput, SURFACE_KIND, SurfaceRef};
 
@@ -45,90 +45,6 @@ pub fn register(r: &mut Registry) {
 /// `cp.optimize`: optimize the input mesh into a circle-packing mesh.
 #[derive(Debug)]
 pub struct CpOptimize;
-
-const OPTIONS: &[OptionSpec] = &[
-    OptionSpec::one_of(
-        "energy",
-        &["bp", "cp"],
-        "Functional: bp (radii as unknowns, eq. 5) or cp (eq. 4)",
-    )
-    .default("\"bp\""),
-    OptionSpec::float("weight_cp", "λ1, weight of f_cp / f_bp")
-        .default("1.0")
-        .min(0.0),
-    OptionSpec::float("weight_prox", "λ2, weight of f_prox (closeness to Φ)")
-        .default("1.0")
-        .min(0.0),
-    OptionSpec::float(
-        "weight_boundary",
-        "λ3, weight of f_prox∂ (boundary on ∂Φ); lower it when the boundary cannot follow ∂Φ",
-    )
-    .default("1.0")
-    .min(0.0),
-    OptionSpec::int("max_iterations", "Gauss-Newton iterations over all rounds")
-        .default("100")
-        .min(1.0),
-    OptionSpec::float(
-        "cp_tolerance",
-        "Target δ_bp; below it the mesh counts as an exact CP mesh",
-    )
-    .default("1e-12")
-    .min(0.0),
-    OptionSpec::one_of(
-        "corners",
-        &["pinned", "slide"],
-        "Boundary corners of ∂Φ: pin the nearest vertex, or let vertices slide past",
-    )
-    .default("\"pinned\""),
-    OptionSpec::float(
-        "corner_angle_deg",
-        "A boundary point is a corner when its tangent turns by more than this (degrees)",
-    )
-    .default("60.0")
-    .min(0.0)
-    .max(180.0),
-    OptionSpec::bool(
-        "relax_boundary",
-        "Relax λ3 by continuation when the first solve stalls",
-    )
-    .default("true"),
-    OptionSpec::bool(
-        "on_surface",
-        "Solve the first round on Φ: tangent-plane steps projected back onto Φ and ∂Φ (smaller normal equations, proximity exact)",
-    )
-    .default("true"),
-    OptionSpec::float(
-        "fairness_weight",
-        "Initial weight of the fading fairness term of the restart for stalled solves; 0 disables it",
-    )
-    .default("1.0")
-    .min(0.0),
-    OptionSpec::float(
-        "max_step_fraction",
-        "Largest vertex move per step, relative to its shortest edge (trust region, with the no-flip check)",
-    )
-    .default("20.0")
-    .min(1e-6),
-    OptionSpec::new(
-        "fixed_vertices",
-        OptionType::IntArray,
-        "Vertex indices whose positions stay fixed",
-    )
-    .default("[]")
-    .min(0.0),
-    OptionSpec::new(
-        "prescribed_radii",
-        OptionType::Table,
-        "Prescribed sphere radii as { <vertex> = <radius> } (energy bp only)",
-    )
-    .default("{}"),
-    OptionSpec::one_of(
-        "ordering",
-        &["auto", "nested_dissection", "amd"],
-        "Fill-reducing ordering of the sparse Cholesky factorization (auto: minimum degree below 30 000 unknowns, METIS nested dissection above)",
-    )
-    .default("\"auto\""),
-];
 
 /// Turns the `{ "<vertex>" = radius }` table into the solver's (vertex, radius) pairs,
 /// sorted by vertex so the order in the file does not matter.
@@ -195,7 +111,7 @@ impl Stage for CpOptimize {
         "Optimize the mesh into a circle-packing mesh on its reference surface (paper §2)"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        OPTIONS
+        CpOptions::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[SlotSpec::required(
@@ -300,13 +216,106 @@ impl Stage for CpOptimize {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cpmesh_pipeline::OptionType;
+
+    /// The option list as it was written by hand before the `StageOptions` derive.
+    const HAND_WRITTEN: &[OptionSpec] = &[
+        OptionSpec::one_of(
+            "energy",
+            &["bp", "cp"],
+            "Functional: bp (radii as unknowns, eq. 5) or cp (eq. 4)",
+        )
+        .default("\"bp\""),
+        OptionSpec::float("weight_cp", "λ1, weight of f_cp / f_bp")
+            .default("1.0")
+            .min(0.0),
+        OptionSpec::float("weight_prox", "λ2, weight of f_prox (closeness to Φ)")
+            .default("1.0")
+            .min(0.0),
+        OptionSpec::float(
+            "weight_boundary",
+            "λ3, weight of f_prox∂ (boundary on ∂Φ); lower it when the boundary cannot follow ∂Φ",
+        )
+        .default("1.0")
+        .min(0.0),
+        OptionSpec::int("max_iterations", "Gauss-Newton iterations over all rounds")
+            .default("100")
+            .min(1.0),
+        OptionSpec::float(
+            "cp_tolerance",
+            "Target δ_bp; below it the mesh counts as an exact CP mesh",
+        )
+        .default("1e-12")
+        .min(0.0),
+        OptionSpec::one_of(
+            "corners",
+            &["pinned", "slide"],
+            "Boundary corners of ∂Φ: pin the nearest vertex, or let vertices slide past",
+        )
+        .default("\"pinned\""),
+        OptionSpec::float(
+            "corner_angle_deg",
+            "A boundary point is a corner when its tangent turns by more than this (degrees)",
+        )
+        .default("60.0")
+        .min(0.0)
+        .max(180.0),
+        OptionSpec::bool(
+            "relax_boundary",
+            "Relax λ3 by continuation when the first solve stalls",
+        )
+        .default("true"),
+        OptionSpec::bool(
+            "on_surface",
+            "Solve the first round on Φ: tangent-plane steps projected back onto Φ and ∂Φ (smaller normal equations, proximity exact)",
+        )
+        .default("true"),
+        OptionSpec::float(
+            "fairness_weight",
+            "Initial weight of the fading fairness term of the restart for stalled solves; 0 disables it",
+        )
+        .default("1.0")
+        .min(0.0),
+        OptionSpec::float(
+            "max_step_fraction",
+            "Largest vertex move per step, relative to its shortest edge (trust region, with the no-flip check)",
+        )
+        .default("20.0")
+        .min(1e-6),
+        OptionSpec::new(
+            "fixed_vertices",
+            OptionType::IntArray,
+            "Vertex indices whose positions stay fixed",
+        )
+        .default("[]")
+        .min(0.0),
+        OptionSpec::new(
+            "prescribed_radii",
+            OptionType::Table,
+            "Prescribed sphere radii as { <vertex> = <radius> } (energy bp only)",
+        )
+        .default("{}"),
+        OptionSpec::one_of(
+            "ordering",
+            &["auto", "nested_dissection", "amd"],
+            "Fill-reducing ordering of the sparse Cholesky factorization (auto: minimum degree below 30 000 unknowns, METIS nested dissection above)",
+        )
+        .default("\"auto\""),
+    ];
+
+    /// The derive on `CpOptions` reproduces the hand-written list exactly (names,
+    /// types, defaults, bounds, docs, order), so configs and STAGES.md are unchanged.
+    #[test]
+    fn derived_options_equal_the_hand_written_ones() {
+        assert_eq!(CpOptions::SPECS, HAND_WRITTEN);
+    }
 
     /// The declared defaults, as resolve fills them in, must be exactly the solver's
     /// defaults: otherwise `cpmesh stages` would document values the stage does not use.
     #[test]
     fn declared_defaults_are_the_solver_defaults() {
         let mut t = toml::Table::new();
-        for o in OPTIONS {
+        for o in CpOptions::SPECS {
             let cpmesh_pipeline::OptionDefault::Value(v) = o.default else {
                 panic!("{} has no default", o.name)
             };
@@ -329,7 +338,7 @@ mod tests {
             .keys()
             .map(|k| k.as_str())
             .collect();
-        let mut declared: Vec<&str> = OPTIONS.iter().map(|o| o.name).collect();
+        let mut declared: Vec<&str> = CpOptions::SPECS.iter().map(|o| o.name).collect();
         names.sort();
         declared.sort();
         assert_eq!(names, declared);

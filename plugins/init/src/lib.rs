@@ -31,7 +31,7 @@ use std::sync::Arc;
 use cpmesh_mesh::generate::{GridPattern, grid, irregular_grid};
 use cpmesh_mesh::{TriMesh, read_mesh};
 use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
 };
 use cpmesh_surface::analytic::{Domain, Height, HeightField};
 use cpmesh_surface::demo::{hex_disk, perturb, random_flips, smooth_interior};
@@ -122,11 +122,17 @@ fn file_label(p: &Path) -> String {
 #[derive(Debug)]
 pub struct MeshLoad;
 
-#[derive(Deserialize)]
+#[derive(Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 struct LoadOptions {
+    /// Mesh file (.obj .off .ply .stl, optionally .gz)
+    #[option(input_file)]
     path: PathBuf,
+    /// Reference surface Φ as a triangle mesh file (default: the mesh itself)
+    #[option(input_file)]
     reference: Option<PathBuf>,
+    /// Fan-split polygon faces into triangles instead of refusing them
+    #[option(default = false)]
     triangulate: bool,
 }
 
@@ -158,20 +164,7 @@ impl Stage for MeshLoad {
         "Load a triangle mesh file (obj/off/ply/stl, .gz); the reference surface defaults to the mesh itself"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] = &[
-            OptionSpec::input_file("path", "Mesh file (.obj .off .ply .stl, optionally .gz)"),
-            OptionSpec::input_file(
-                "reference",
-                "Reference surface Φ as a triangle mesh file (default: the mesh itself)",
-            )
-            .optional(),
-            OptionSpec::bool(
-                "triangulate",
-                "Fan-split polygon faces into triangles instead of refusing them",
-            )
-            .default("false"),
-        ];
-        O
+        LoadOptions::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         &[]
@@ -226,22 +219,49 @@ impl Stage for MeshLoad {
 #[derive(Debug)]
 pub struct MeshPatch;
 
-/// Options of `mesh.patch` (see [`MeshPatch`]'s option list for docs and defaults).
-#[derive(Debug, Clone, Deserialize)]
+/// Options of `mesh.patch`.
+#[derive(Debug, Clone, Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 pub struct PatchOptions {
+    /// Height field z = h(x, y)
+    #[option(values = ["bump", "saddle", "waves", "flat"], default = "bump")]
     pub surface: String,
+    /// Height of the bump / waves (model units)
+    #[option(default = 9.0)]
     pub amplitude: f64,
+    /// Bump width: z = amplitude·exp(−(x²+y²)/width²)
+    #[option(default = 16.0, min = 1e-9)]
     pub width: f64,
+    /// Saddle: z = curvature/2·(x² − y²)
+    #[option(default = 0.02)]
     pub curvature: f64,
+    /// Waves: z = amplitude·sin(x/λ)·cos(y/λ)
+    #[option(default = 8.0, min = 1e-9)]
     pub wavelength: f64,
+    /// Parameter domain; its boundary lifted is ∂Φ
+    #[option(values = ["disk", "rectangle"], default = "disk")]
     pub domain: String,
+    /// Disk radius, or rectangle half-width in x (model units)
+    #[option(default = 24.0, min = 1e-9)]
     pub size: f64,
+    /// Rectangle half-height / half-width
+    #[option(default = 1.0, min = 1e-3)]
     pub aspect: f64,
+    /// regular: valence 6 (hex disk); irregular: random flips, valence 4–8; quad_split:
+    /// quads split by alternating diagonals, valence 4/8 (Fig. 10)
+    #[option(values = ["regular", "irregular", "quad_split"], default = "regular")]
     pub connectivity: String,
+    /// Edges per `size`: hex-disk rings, or grid cells per half-width
+    #[option(default = 8, min = 1, max = 2000)]
     pub resolution: u32,
+    /// Random vertex displacement, as a fraction of the edge length
+    #[option(default = 0.0, min = 0.0, max = 1.0)]
     pub perturbation: f64,
+    /// Seed for flips and perturbation (deterministic)
+    #[option(default = 1, min = 0)]
     pub seed: u64,
+    /// Also write the starting mesh as `patch.obj`
+    #[option(default = false)]
     pub write_obj: bool,
 }
 
@@ -334,10 +354,6 @@ pub fn make_patch(o: &PatchOptions) -> (TriMesh, HeightField) {
     (TriMesh::new(points, tris), field)
 }
 
-const SURFACES: &[&str] = &["bump", "saddle", "waves", "flat"];
-const DOMAINS: &[&str] = &["disk", "rectangle"];
-const CONNECTIVITIES: &[&str] = &["regular", "irregular", "quad_split"];
-
 impl Stage for MeshPatch {
     fn name(&self) -> &'static str {
         "mesh.patch"
@@ -346,49 +362,7 @@ impl Stage for MeshPatch {
         "Triangulated patch of an analytic surface (bump/saddle/waves/flat over a disk or rectangle)"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] = &[
-            OptionSpec::one_of("surface", SURFACES, "Height field z = h(x, y)").default("\"bump\""),
-            OptionSpec::float("amplitude", "Height of the bump / waves (model units)").default("9.0"),
-            OptionSpec::float("width", "Bump width: z = amplitude·exp(−(x²+y²)/width²)")
-                .default("16.0")
-                .min(1e-9),
-            OptionSpec::float("curvature", "Saddle: z = curvature/2·(x² − y²)").default("0.02"),
-            OptionSpec::float("wavelength", "Waves: z = amplitude·sin(x/λ)·cos(y/λ)")
-                .default("8.0")
-                .min(1e-9),
-            OptionSpec::one_of("domain", DOMAINS, "Parameter domain; its boundary lifted is ∂Φ")
-                .default("\"disk\""),
-            OptionSpec::float("size", "Disk radius, or rectangle half-width in x (model units)")
-                .default("24.0")
-                .min(1e-9),
-            OptionSpec::float("aspect", "Rectangle half-height / half-width").default("1.0").min(1e-3),
-            OptionSpec::one_of(
-                "connectivity",
-                CONNECTIVITIES,
-                "regular: valence 6 (hex disk); irregular: random flips, valence 4–8; quad_split: quads split by alternating diagonals, valence 4/8 (Fig. 10)",
-            )
-            .default("\"regular\""),
-            OptionSpec::int(
-                "resolution",
-                "Edges per `size`: hex-disk rings, or grid cells per half-width",
-            )
-            .default("8")
-            .min(1.0)
-            .max(2000.0),
-            OptionSpec::float(
-                "perturbation",
-                "Random vertex displacement, as a fraction of the edge length",
-            )
-            .default("0.0")
-            .min(0.0)
-            .max(1.0),
-            OptionSpec::int("seed", "Seed for flips and perturbation (deterministic)")
-                .default("1")
-                .min(0.0),
-            OptionSpec::bool("write_obj", "Also write the starting mesh as `patch.obj`")
-                .default("false"),
-        ];
-        O
+        PatchOptions::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         &[]
@@ -445,6 +419,77 @@ impl Stage for MeshPatch {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // The option lists as they were written by hand before the `StageOptions` derive.
+    const HAND_WRITTEN_LOAD: &[OptionSpec] = &[
+        OptionSpec::input_file("path", "Mesh file (.obj .off .ply .stl, optionally .gz)"),
+        OptionSpec::input_file(
+            "reference",
+            "Reference surface Φ as a triangle mesh file (default: the mesh itself)",
+        )
+        .optional(),
+        OptionSpec::bool(
+            "triangulate",
+            "Fan-split polygon faces into triangles instead of refusing them",
+        )
+        .default("false"),
+    ];
+    const SURFACES: &[&str] = &["bump", "saddle", "waves", "flat"];
+    const DOMAINS: &[&str] = &["disk", "rectangle"];
+    const CONNECTIVITIES: &[&str] = &["regular", "irregular", "quad_split"];
+
+    const HAND_WRITTEN_PATCH: &[OptionSpec] = &[
+        OptionSpec::one_of("surface", SURFACES, "Height field z = h(x, y)").default("\"bump\""),
+        OptionSpec::float("amplitude", "Height of the bump / waves (model units)").default("9.0"),
+        OptionSpec::float("width", "Bump width: z = amplitude·exp(−(x²+y²)/width²)")
+            .default("16.0")
+            .min(1e-9),
+        OptionSpec::float("curvature", "Saddle: z = curvature/2·(x² − y²)").default("0.02"),
+        OptionSpec::float("wavelength", "Waves: z = amplitude·sin(x/λ)·cos(y/λ)")
+            .default("8.0")
+            .min(1e-9),
+        OptionSpec::one_of("domain", DOMAINS, "Parameter domain; its boundary lifted is ∂Φ")
+            .default("\"disk\""),
+        OptionSpec::float("size", "Disk radius, or rectangle half-width in x (model units)")
+            .default("24.0")
+            .min(1e-9),
+        OptionSpec::float("aspect", "Rectangle half-height / half-width").default("1.0").min(1e-3),
+        OptionSpec::one_of(
+            "connectivity",
+            CONNECTIVITIES,
+            "regular: valence 6 (hex disk); irregular: random flips, valence 4–8; quad_split: quads split by alternating diagonals, valence 4/8 (Fig. 10)",
+        )
+        .default("\"regular\""),
+        OptionSpec::int(
+            "resolution",
+            "Edges per `size`: hex-disk rings, or grid cells per half-width",
+        )
+        .default("8")
+        .min(1.0)
+        .max(2000.0),
+        OptionSpec::float(
+            "perturbation",
+            "Random vertex displacement, as a fraction of the edge length",
+        )
+        .default("0.0")
+        .min(0.0)
+        .max(1.0),
+        OptionSpec::int("seed", "Seed for flips and perturbation (deterministic)")
+            .default("1")
+            .min(0.0),
+        OptionSpec::bool("write_obj", "Also write the starting mesh as `patch.obj`")
+            .default("false"),
+    ];
+
+    /// The derive reproduces the hand-written option lists exactly (names, types,
+    /// defaults, bounds, input files, docs), so configs and STAGES.md are unchanged.
+    #[test]
+    fn derived_options_equal_the_hand_written_ones() {
+        assert_eq!(LoadOptions::SPECS, HAND_WRITTEN_LOAD);
+        assert_eq!(PatchOptions::SPECS, HAND_WRITTEN_PATCH);
+        cpmesh_pipeline::check_stage_options::<LoadOptions>().unwrap();
+        cpmesh_pipeline::check_stage_options::<PatchOptions>().unwrap();
+    }
 
     fn opts(domain: &str, connectivity: &str) -> PatchOptions {
         PatchOptions {

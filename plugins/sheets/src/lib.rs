@@ -35,7 +35,7 @@ use cpmesh_fab::{
 };
 use cpmesh_pipeline::{
     ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
-    toml,
+    StageOptions, toml,
 };
 
 /// Registers `fab.panels` and `fab.sheets`.
@@ -56,10 +56,14 @@ pub struct CutSheets {
 #[derive(Debug)]
 pub struct Panels;
 
-#[derive(serde::Deserialize)]
+#[derive(serde::Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 struct PanelOpts {
+    /// Inward offset of every panel outline (model units); the engraved incircle shrinks with it
+    #[option(default = 0.0, min = 0.0)]
     gap: f64,
+    /// Part id prefix: P gives P0001, P0002, ...
+    #[option(default = "P")]
     id_prefix: String,
 }
 
@@ -71,17 +75,7 @@ impl Stage for Panels {
         "Flat triangular panels of the CP mesh: exact flattening, incircle engraved, node-axis drill mark, part ids"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] = &[
-            OptionSpec::float(
-                "gap",
-                "Inward offset of every panel outline (model units); the engraved incircle shrinks with it",
-            )
-            .default("0.0")
-            .min(0.0),
-            OptionSpec::string("id_prefix", "Part id prefix: P gives P0001, P0002, ...")
-                .default("\"P\""),
-        ];
-        O
+        PanelOpts::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[SlotSpec::required(
@@ -130,57 +124,34 @@ impl Stage for Panels {
 #[derive(Debug)]
 pub struct Sheets;
 
-#[derive(serde::Deserialize)]
+#[derive(serde::Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 struct SheetOpts {
+    /// Sheet width, model units (default: 2500 mm at 1:100, for the default model)
+    #[option(default = 25.0, min = 0.0)]
     sheet_width: f64,
+    /// Sheet height, model units
+    #[option(default = 12.5, min = 0.0)]
     sheet_height: f64,
+    /// Free border on every sheet side, model units
+    #[option(default = 0.1, min = 0.0)]
     margin: f64,
+    /// Minimum distance between parts (kerf), model units
+    #[option(default = 0.03, min = 0.0)]
     spacing: f64,
+    /// Parts may be turned in the plane (never mirrored)
+    #[option(default = true)]
     allow_rotation: bool,
+    /// Largest part-label height, model units; labels shrink to fit their part
+    #[option(default = 0.25, min = 0.0)]
     label_height: f64,
+    /// Drill mark radius, model units (default: 5 % of each part's inradius)
+    #[option(min = 0.0)]
     drill_radius: Option<f64>,
+    /// PDF paper, landscape
+    #[option(values = ["a3", "a4"], default = "a3")]
     paper: String,
 }
-
-const SHEET_OPTIONS: &[OptionSpec] = &[
-    OptionSpec::float(
-        "sheet_width",
-        "Sheet width, model units (default: 2500 mm at 1:100, for the default model)",
-    )
-    .default("25.0")
-    .min(0.0),
-    OptionSpec::float("sheet_height", "Sheet height, model units")
-        .default("12.5")
-        .min(0.0),
-    OptionSpec::float("margin", "Free border on every sheet side, model units")
-        .default("0.1")
-        .min(0.0),
-    OptionSpec::float(
-        "spacing",
-        "Minimum distance between parts (kerf), model units",
-    )
-    .default("0.03")
-    .min(0.0),
-    OptionSpec::bool(
-        "allow_rotation",
-        "Parts may be turned in the plane (never mirrored)",
-    )
-    .default("true"),
-    OptionSpec::float(
-        "label_height",
-        "Largest part-label height, model units; labels shrink to fit their part",
-    )
-    .default("0.25")
-    .min(0.0),
-    OptionSpec::float(
-        "drill_radius",
-        "Drill mark radius, model units (default: 5 % of each part's inradius)",
-    )
-    .optional()
-    .min(0.0),
-    OptionSpec::one_of("paper", &["a3", "a4"], "PDF paper, landscape").default("\"a3\""),
-];
 
 /// The drawing units for project units, and the factor from model to drawing units
 /// (DXF and PDF know mm, m and in; cm and ft are drawn in mm and in).
@@ -202,7 +173,7 @@ impl Stage for Sheets {
         "Nest parts on sheets; DXF per sheet, PDF cut sheets with report pages, parts.csv"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        SHEET_OPTIONS
+        SheetOpts::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[
@@ -420,4 +391,70 @@ impl Stage for Sheets {
 /// `{ "nest": s, "total": s }` without pulling serde_json into the library.
 fn serde_json_like(nest: f64, total: f64) -> std::collections::BTreeMap<&'static str, f64> {
     [("nest", nest), ("total", total)].into_iter().collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // The option lists as they were written by hand before the `StageOptions` derive.
+    const HAND_WRITTEN_PANELS: &[OptionSpec] = &[
+        OptionSpec::float(
+            "gap",
+            "Inward offset of every panel outline (model units); the engraved incircle shrinks with it",
+        )
+        .default("0.0")
+        .min(0.0),
+        OptionSpec::string("id_prefix", "Part id prefix: P gives P0001, P0002, ...")
+            .default("\"P\""),
+    ];
+    const HAND_WRITTEN_SHEETS: &[OptionSpec] = &[
+        OptionSpec::float(
+            "sheet_width",
+            "Sheet width, model units (default: 2500 mm at 1:100, for the default model)",
+        )
+        .default("25.0")
+        .min(0.0),
+        OptionSpec::float("sheet_height", "Sheet height, model units")
+            .default("12.5")
+            .min(0.0),
+        OptionSpec::float("margin", "Free border on every sheet side, model units")
+            .default("0.1")
+            .min(0.0),
+        OptionSpec::float(
+            "spacing",
+            "Minimum distance between parts (kerf), model units",
+        )
+        .default("0.03")
+        .min(0.0),
+        OptionSpec::bool(
+            "allow_rotation",
+            "Parts may be turned in the plane (never mirrored)",
+        )
+        .default("true"),
+        OptionSpec::float(
+            "label_height",
+            "Largest part-label height, model units; labels shrink to fit their part",
+        )
+        .default("0.25")
+        .min(0.0),
+        OptionSpec::float(
+            "drill_radius",
+            "Drill mark radius, model units (default: 5 % of each part's inradius)",
+        )
+        .optional()
+        .min(0.0),
+        OptionSpec::one_of("paper", &["a3", "a4"], "PDF paper, landscape").default("\"a3\""),
+    ];
+
+    /// The derive reproduces the hand-written option lists exactly (names, types,
+    /// defaults, bounds, input files, docs), so configs and STAGES.md are unchanged;
+    /// the defaults and every enum value deserialize into the options struct.
+    #[test]
+    fn derived_options_equal_the_hand_written_ones() {
+        assert_eq!(PanelOpts::SPECS, HAND_WRITTEN_PANELS);
+        cpmesh_pipeline::check_stage_options::<PanelOpts>().unwrap();
+        assert_eq!(SheetOpts::SPECS, HAND_WRITTEN_SHEETS);
+        cpmesh_pipeline::check_stage_options::<SheetOpts>().unwrap();
+    }
 }

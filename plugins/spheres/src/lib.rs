@@ -46,7 +46,7 @@ use cpmesh_cp::CpMesh;
 use cpmesh_export::{Dxf3dWriter, Units};
 use cpmesh_mesh::Topology;
 use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
 };
 use glam::DVec3;
 use serde::Deserialize;
@@ -196,11 +196,17 @@ fn measure_with(cp: &CpMesh, topo: &Topology) -> Result<PackingQuality, SpheresE
 #[derive(Debug)]
 pub struct SpheresExport;
 
-#[derive(Deserialize)]
+#[derive(Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 struct Options {
+    /// spheres.obj: a low-poly UV sphere per vertex, or only its centre point
+    #[option(values = ["uv", "point"], default = "uv")]
     sphere_style: String,
+    /// UV sphere: segments around (bands = segments/2)
+    #[option(default = 12, min = 4, max = 256)]
     segments: u32,
+    /// Points per incircle polyline in incircles.obj
+    #[option(default = 24, min = 3, max = 1024)]
     circle_segments: u32,
 }
 
@@ -399,29 +405,7 @@ impl Stage for SpheresExport {
         "Sphere packing, incircles and contact points as OBJ, CSV and 3D DXF (true circles)"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] = &[
-            OptionSpec::one_of(
-                "sphere_style",
-                &["uv", "point"],
-                "spheres.obj: a low-poly UV sphere per vertex, or only its centre point",
-            )
-            .default("\"uv\""),
-            OptionSpec::int(
-                "segments",
-                "UV sphere: segments around (bands = segments/2)",
-            )
-            .default("12")
-            .min(4.0)
-            .max(256.0),
-            OptionSpec::int(
-                "circle_segments",
-                "Points per incircle polyline in incircles.obj",
-            )
-            .default("24")
-            .min(3.0)
-            .max(1024.0),
-        ];
-        O
+        Options::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[SlotSpec::required(
@@ -485,6 +469,39 @@ impl Stage for SpheresExport {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // The option lists as they were written by hand before the `StageOptions` derive.
+    const HAND_WRITTEN: &[OptionSpec] = &[
+        OptionSpec::one_of(
+            "sphere_style",
+            &["uv", "point"],
+            "spheres.obj: a low-poly UV sphere per vertex, or only its centre point",
+        )
+        .default("\"uv\""),
+        OptionSpec::int(
+            "segments",
+            "UV sphere: segments around (bands = segments/2)",
+        )
+        .default("12")
+        .min(4.0)
+        .max(256.0),
+        OptionSpec::int(
+            "circle_segments",
+            "Points per incircle polyline in incircles.obj",
+        )
+        .default("24")
+        .min(3.0)
+        .max(1024.0),
+    ];
+
+    /// The derive reproduces the hand-written option lists exactly (names, types,
+    /// defaults, bounds, input files, docs), so configs and STAGES.md are unchanged;
+    /// the defaults and every enum value deserialize into the options struct.
+    #[test]
+    fn derived_options_equal_the_hand_written_ones() {
+        assert_eq!(Options::SPECS, HAND_WRITTEN);
+        cpmesh_pipeline::check_stage_options::<Options>().unwrap();
+    }
     use cpmesh_cp::{CpGeometry, CpQuality};
 
     fn tri_cp(radii: Vec<f64>) -> CpMesh {

@@ -1,0 +1,232 @@
+//! A stage's options as one Rust struct: the [`StageOptions`] derive.
+//!
+//! The struct is the single definition of the options: the derive turns its fields
+//! into the [`OptionSpec`] list that resolve validates configs against, fills
+//! defaults from, and `cpmesh stages` / STAGES.md print (and that CLI flags can be
+//! generated from); serde deserializes the same struct in
+//! [`StageContext::options`](crate::StageContext::options).
+//!
+//! ```
+//! use cpmesh_pipeline::{OptionDefault, OptionEnum, OptionType, StageOptions};
+//!
+//! #[derive(Debug, PartialEq, serde::Deserialize, OptionEnum)]
+//! #[serde(rename_all = "snake_case")]
+//! enum Shape { Disk, Rectangle }
+//!
+//! #[derive(Debug, serde::Deserialize, StageOptions)]
+//! #[serde(deny_unknown_fields)]
+//! struct Opts {
+//!     /// How many lines
+//!     ///
+//!     /// (Later paragraphs are for rustdoc only.)
+//!     #[option(default = 3, min = 1)]
+//!     count: u32,
+//!     /// Domain of the patch
+//!     #[option(default = "disk")]
+//!     shape: Shape,
+//!     /// Edge lengths to try, model units
+//!     #[option(default = [1.0, 2.5], min = 0.0)]
+//!     lengths: Vec<f64>,
+//!     /// Label on every sheet (unset: none)
+//!     label: Option<String>,
+//! }
+//!
+//! let s = Opts::SPECS;
+//! assert_eq!((s[0].name, s[0].ty, s[0].default), ("count", OptionType::Int, OptionDefault::Value("3")));
+//! assert_eq!((s[0].doc, s[0].min), ("How many lines", Some(1.0)));
+//! assert_eq!(s[1].ty, OptionType::Enum(&["disk", "rectangle"]));
+//! assert_eq!(s[1].default, OptionDefault::Value("\"disk\""));
+//! assert_eq!((s[2].ty, s[2].default), (OptionType::FloatArray, OptionDefault::Value("[1.0, 2.5]")));
+//! assert_eq!(s[3].default, OptionDefault::Optional);
+//!
+//! let o = Opts::from_defaults().unwrap();
+//! assert_eq!((o.count, o.shape, o.lengths, o.label), (3, Shape::Disk, vec![1.0, 2.5], None));
+//! cpmesh_pipeline::check_stage_options::<Opts>().unwrap();
+//! ```
+//!
+//! A stage then returns the list from [`Stage::options`](crate::Stage::options):
+//! `fn options(&self) -> &'static [OptionSpec] { Opts::SPECS }`.
+//!
+//! What the derive reads (see also the `cpmesh-pipeline-derive` crate doc):
+//! - the option name: the field name (or `#[serde(rename = "...")]`);
+//! - the doc: the first paragraph of the field's doc comment (required);
+//! - the type, from the Rust type: `bool`, integers (unsigned ones get `min = 0`),
+//!   `f64`, `String`, `PathBuf`, `Vec`/arrays of numbers or strings, `toml::Table`,
+//!   any other type is an enum whose values come from its [`OptionEnum`] derive
+//!   (or `#[option(values = ["a", "b"])]`); `Option<T>` is an optional option;
+//! - `#[option(default = <literal>, min = .., max = .., input_file)]`, and
+//!   `default_toml = "<TOML>"`, `ty = "table"` for what Rust literals cannot say.
+
+use serde::de::DeserializeOwned;
+
+use crate::resolve::check_option_value;
+use crate::spec::{OptionDefault, OptionSpec, OptionType};
+use crate::value::{Val, parse_value_text};
+
+/// A struct whose fields are a stage's options; derive it with
+/// `#[derive(serde::Deserialize, cpmesh_pipeline::StageOptions)]`.
+pub trait StageOptions: DeserializeOwned {
+    /// The options, in field order.
+    const SPECS: &'static [OptionSpec];
+
+    /// The struct as a config that sets nothing gets it: every default filled in.
+    /// Fails when an option is required (it has no default).
+    fn from_defaults() -> Result<Self, String> {
+        let table = defaults_table(Self::SPECS)?;
+        toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| e.message().to_string())
+    }
+}
+
+/// A unit enum used as an option value; derive it with
+/// `#[derive(serde::Deserialize, cpmesh_pipeline::OptionEnum)]` (the values follow
+/// serde's `rename_all` / `rename`, so they are the strings serde accepts).
+pub trait OptionEnum {
+    const VALUES: &'static [&'static str];
+}
+
+/// Every option with a default, as resolve fills it in (type-checked, integers
+/// widened to floats where a float is expected). Required options are an error.
+pub fn defaults_table(specs: &[OptionSpec]) -> Result<toml::Table, String> {
+    let mut t = toml::Table::new();
+    for s in specs {
+        match s.default {
+            OptionDefault::Value(text) => {
+                let v = parse_value_text(text)
+                    .and_then(|v| check_option_value(s, &v))
+                    .map_err(|e| format!("default of `{}`: {e}", s.name))?;
+                t.insert(s.name.to_string(), v.to_toml());
+            }
+            OptionDefault::Optional => {}
+            OptionDefault::Required => {
+                return Err(format!("option `{}` is required (no default)", s.name));
+            }
+        }
+    }
+    Ok(t)
+}
+
+/// Checks that the spec list and the struct agree, for a plugin's tests: the
+/// defaults (with a sample value for each required option) deserialize, and so does
+/// every value of every enum option. Returns every disagreement found.
+pub fn check_stage_options<T: StageOptions>() -> Result<(), String> {
+    let mut base = toml::Table::new();
+    let mut errors = Vec::new();
+    for s in T::SPECS {
+        let v = match s.default {
+            OptionDefault::Value(text) => {
+                match parse_value_text(text).and_then(|v| check_option_value(s, &v)) {
+                    Ok(v) => v.to_toml(),
+                    Err(e) => {
+                        errors.push(format!("default of `{}`: {e}", s.name));
+                        continue;
+                    }
+                }
+            }
+            OptionDefault::Optional => continue,
+            OptionDefault::Required => sample(s),
+        };
+        base.insert(s.name.to_string(), v);
+    }
+    let de = |t: &toml::Table| -> Result<T, String> {
+        toml::Value::Table(t.clone())
+            .try_into()
+            .map_err(|e: toml::de::Error| e.message().to_string())
+    };
+    if let Err(e) = de(&base) {
+        errors.push(format!("the defaults do not deserialize: {e}"));
+    }
+    for s in T::SPECS {
+        if let OptionType::Enum(values) = s.ty {
+            for v in values {
+                let mut t = base.clone();
+                t.insert(s.name.to_string(), toml::Value::String(v.to_string()));
+                if let Err(e) = de(&t) {
+                    errors.push(format!("`{} = \"{v}\"` does not deserialize: {e}", s.name));
+                }
+            }
+        }
+    }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(errors.join("\n"))
+    }
+}
+
+/// A value of the option's type within its bounds (for required options in checks).
+fn sample(s: &OptionSpec) -> toml::Value {
+    let x = s.min.or(s.max).unwrap_or(0.0);
+    match s.ty {
+        OptionType::Bool => toml::Value::Boolean(false),
+        OptionType::Int => toml::Value::Integer(x.ceil() as i64),
+        OptionType::Float => toml::Value::Float(x),
+        OptionType::String | OptionType::Path => toml::Value::String("sample".into()),
+        OptionType::Enum(v) => toml::Value::String(v.first().copied().unwrap_or("").into()),
+        OptionType::FloatArray | OptionType::IntArray | OptionType::StringArray => {
+            toml::Value::Array(Vec::new())
+        }
+        OptionType::Table => toml::Value::Table(toml::Table::new()),
+    }
+}
+
+impl OptionSpec {
+    /// The value of this option written as a command-line argument (`1e-9`, `bp`,
+    /// `1,2,3` for arrays, a TOML inline table for tables), checked against its type
+    /// and bounds like a config value. Used to generate CLI flags from the same
+    /// definition as the config option.
+    pub fn parse_text(&self, text: &str) -> Result<toml::Value, String> {
+        let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
+        let toml_text = match self.ty {
+            OptionType::String | OptionType::Path | OptionType::Enum(_) => quoted(text),
+            OptionType::StringArray => {
+                let items: Vec<String> = split_list(text).iter().map(|s| quoted(s)).collect();
+                format!("[{}]", items.join(", "))
+            }
+            OptionType::FloatArray | OptionType::IntArray => {
+                format!("[{}]", split_list(text).join(", "))
+            }
+            OptionType::Bool | OptionType::Int | OptionType::Float | OptionType::Table => {
+                text.trim().to_string()
+            }
+        };
+        let v: Val = parse_value_text(&toml_text)
+            .map_err(|_| format!("expected {}, found `{text}`", self.ty))?;
+        check_option_value(self, &v).map(|v| v.to_toml())
+    }
+}
+
+fn split_list(text: &str) -> Vec<&str> {
+    if text.trim().is_empty() {
+        return Vec::new();
+    }
+    text.split(',').map(str::trim).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cli_text_is_checked_like_a_config_value() {
+        let f = OptionSpec::float("x", "x").min(0.0);
+        assert_eq!(f.parse_text("2").unwrap(), toml::Value::Float(2.0));
+        assert!(
+            f.parse_text("-1")
+                .unwrap_err()
+                .contains("below the minimum")
+        );
+        assert!(f.parse_text("abc").unwrap_err().contains("expected float"));
+        let e = OptionSpec::one_of("e", &["bp", "cp"], "e");
+        assert_eq!(
+            e.parse_text("cp").unwrap(),
+            toml::Value::String("cp".into())
+        );
+        assert!(e.parse_text("bq").unwrap_err().contains("did you mean"));
+        let a = OptionSpec::new("a", OptionType::IntArray, "a");
+        let v = a.parse_text("1, 2,3").unwrap();
+        assert_eq!(v, toml::Value::Array(vec![1.into(), 2.into(), 3.into()]));
+        assert_eq!(a.parse_text("").unwrap(), toml::Value::Array(Vec::new()));
+    }
+}
