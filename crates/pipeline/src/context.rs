@@ -59,6 +59,9 @@ pub(crate) struct Artifact {
     pub value: Arc<dyn Any + Send + Sync>,
 }
 
+/// The metric holding a stage's warnings (a list of strings; see [`StageContext::warn`]).
+pub const WARNINGS: &str = "warnings";
+
 /// A file written by a stage, as recorded in the manifest.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
 pub struct FileRecord {
@@ -196,6 +199,19 @@ impl StageContext<'_> {
         match self.metrics.iter_mut().find(|(k, _)| k == name) {
             Some(m) => m.1 = v,
             None => self.metrics.push((name.to_string(), v)),
+        }
+    }
+
+    /// Record a warning: appended to the stage's `warnings` metric (a list of
+    /// strings), which the console summary after a run prints in full.
+    pub fn warn(&mut self, message: impl Into<String>) {
+        let w = serde_json::Value::String(message.into());
+        match self.metrics.iter_mut().find(|(k, _)| k == WARNINGS) {
+            Some((_, serde_json::Value::Array(list))) => list.push(w),
+            Some(m) => m.1 = serde_json::Value::Array(vec![w]),
+            None => self
+                .metrics
+                .push((WARNINGS.to_string(), serde_json::Value::Array(vec![w]))),
         }
     }
 

@@ -6,7 +6,9 @@
 //! [project]
 //! name = "canopy"          # default: the file's stem
 //! units = "mm"             # mm | cm | m | in | ft | unitless (default mm)
-//! output = "out/canopy"    # default out/<name>, relative to this file's folder
+//! output = "out/canopy"    # default out/<name>; `cpmesh run` takes it against the
+//!                          # current folder (library: the config's folder by default,
+//!                          # see ParsedPipeline::with_output_base)
 //!
 //! [[stage]]
 //! run = "init.patch"       # registered stage name
@@ -14,8 +16,9 @@
 //! [[stage]]
 //! run = "cp.optimize"
 //! id = "cp"                # default: last segment of `run`, made unique (_2, _3, ...)
-//! inputs = { mesh = "patch" }   # optional: slot -> "id" or "id.output"; by default a
-//!                               # slot takes the most recent earlier output of its kind
+//! inputs = { mesh = "patch" }   # slot -> "id" or "id.output" ("" leaves it empty). A
+//!                               # required slot not named takes the most recent earlier
+//!                               # output of its kind; an optional one stays empty
 //! dir = "cp"               # optional: subfolder for this stage's files
 //! [stage.options]
 //! energy = "bp"
@@ -26,9 +29,12 @@
 //! [`ParsedPipeline::resolve`] (stage names, option names/types/ranges, wiring by
 //! [`ArtifactKind`], input files exist). [`run`] then executes the stages in order;
 //! stages write files only through [`StageContext::write_file`] (temp file + rename,
-//! hashed), and the run ends with `manifest.json` (resolved config, input hashes,
-//! program version, per-stage metrics, files with SHA-256; everything
-//! run-dependent under `seconds`/`timing` keys).
+//! hashed) into a staging folder beside the output folder, and the run ends with
+//! `manifest.json` (resolved config, input hashes, program version, per-stage
+//! metrics, files with SHA-256; everything run-dependent under `seconds`/`timing`
+//! keys) and the staging folder replacing the output folder (see [`OutputError`]:
+//! locked, foreign folders refused, a failed run changes nothing).
+//! [`config_reference_markdown`] documents the file format from these definitions.
 //!
 //! A plugin implements [`Stage`] and exposes `pub fn register(r: &mut Registry)`:
 //!
@@ -95,7 +101,9 @@
 
 mod context;
 mod diag;
+mod output;
 mod parse;
+mod reference;
 mod registry;
 mod resolve;
 mod run;
@@ -103,14 +111,16 @@ mod source;
 mod spec;
 mod value;
 
-pub use context::{FileRecord, StageContext, StageError};
+pub use context::{FileRecord, StageContext, StageError, WARNINGS};
 pub use diag::{Diagnostic, Diagnostics};
-pub use parse::{ParsedPipeline, Pipeline, ProjectConfig, UNITS};
+pub use output::OutputError;
+pub use parse::{KeyDoc, PROJECT_KEYS, ParsedPipeline, Pipeline, ProjectConfig, STAGE_KEYS, UNITS};
+pub use reference::config_reference_markdown;
 pub use registry::{Registry, RegistryError};
 pub use resolve::{InputFile, OutputRef, ResolvedPipeline, ResolvedStage, StageId};
 pub use run::{
-    MANIFEST, NoProgress, ProgressSink, RunError, RunOptions, RunReport, StageReport,
-    StderrProgress, run,
+    MANIFEST, NoProgress, ProgressSink, RunError, RunOptions, RunReport, SUMMARY_METRICS,
+    StageReport, StderrProgress, SummaryFormat, SummaryMetric, run,
 };
 pub use source::Source;
 pub use spec::{ArtifactKind, OptionDefault, OptionIssue, OptionSpec, OptionType, SlotSpec, Stage};

@@ -11,8 +11,92 @@ use crate::value::{SKey, STable, SValue, Span, Val, convert_table};
 pub const UNITS: &[&str] = &["mm", "cm", "m", "in", "ft", "unitless"];
 
 const TOP_KEYS: &[&str] = &["project", "stage"];
-const PROJECT_KEYS: &[&str] = &["name", "units", "output", "description"];
-const STAGE_KEYS: &[&str] = &["run", "id", "inputs", "options", "dir"];
+
+/// A key of the pipeline file's own tables, documented (CONFIG.md is made from these).
+#[derive(Clone, Copy, Debug)]
+pub struct KeyDoc {
+    pub name: &'static str,
+    /// Type and default, as shown in the docs.
+    pub value: &'static str,
+    pub doc: &'static str,
+    /// A valid value in TOML, for the docs' example and the test that every key parses.
+    pub example: &'static str,
+}
+
+/// The keys of `[project]`; any other key is an error.
+pub const PROJECT_KEYS: &[KeyDoc] = &[
+    KeyDoc {
+        name: "name",
+        value: "string, default: the config file's stem",
+        doc: "Project name: PDF titles, the default output folder `out/<name>`.",
+        example: "\"canopy\"",
+    },
+    KeyDoc {
+        name: "units",
+        value: "one of the units below, default `mm`",
+        doc: "Model unit: every length of the geometry, every bare length in stage options and every length column is in this unit.",
+        example: "\"m\"",
+    },
+    KeyDoc {
+        name: "output",
+        value: "path, default `out/<name>`",
+        doc: "Output folder. `cpmesh run` takes a relative path against the current folder (not the config's folder), so a config kept in a source tree never writes into it; `--out DIR` overrides it.",
+        example: "\"out/canopy\"",
+    },
+    KeyDoc {
+        name: "description",
+        value: "string, optional",
+        doc: "Free text, copied into the manifest.",
+        example: "\"Roof canopy, panels on 3000 x 1500 sheets\"",
+    },
+];
+
+/// The keys of a `[[stage]]` table; any other key is an error.
+pub const STAGE_KEYS: &[KeyDoc] = &[
+    KeyDoc {
+        name: "run",
+        value: "string, required",
+        doc: "The registered stage to run (`cpmesh stages` lists them).",
+        example: "\"cp.optimize\"",
+    },
+    KeyDoc {
+        name: "id",
+        value: "letters, digits, `_`, `-`; default: the last segment of `run`, made unique (`_2`, `_3`, ...)",
+        doc: "The stage's name in this pipeline: what `inputs` of later stages refer to.",
+        example: "\"cp\"",
+    },
+    KeyDoc {
+        name: "inputs",
+        value: "table slot = \"id\" or \"id.output\" or \"\"",
+        doc: "Wiring of the stage's input slots (rules below).",
+        example: "{ mesh = \"patch\" }",
+    },
+    KeyDoc {
+        name: "options",
+        value: "table, usually written as [stage.options]",
+        doc: "The stage's own options (`cpmesh stages` lists each stage's options, types and defaults); paths are relative to the config file's folder.",
+        example: "{ energy = \"bp\" }",
+    },
+    KeyDoc {
+        name: "dir",
+        value: "relative path, optional",
+        doc: "Subfolder of the output folder for this stage's files (needed when two stages write files of the same name).",
+        example: "\"cp\"",
+    },
+];
+
+fn names(keys: &[KeyDoc]) -> impl Iterator<Item = &'static str> + '_ {
+    keys.iter().map(|k| k.name)
+}
+
+/// `name` if `keys` documents it, else `""` (which no handler matches).
+fn documented<'a>(keys: &[KeyDoc], name: &'a str) -> &'a str {
+    if keys.iter().any(|k| k.name == name) {
+        name
+    } else {
+        ""
+    }
+}
 
 /// Entry point for reading pipeline files.
 #[derive(Debug)]
@@ -32,7 +116,9 @@ pub struct ProjectConfig {
     pub name: String,
     /// One of [`UNITS`]; defaults to `mm`.
     pub units: String,
-    /// Output folder relative to the config file's folder; defaults to `out/<name>`.
+    /// Output folder as written; defaults to `out/<name>`. A relative path is taken
+    /// against the current folder by `cpmesh run` (see
+    /// [`ParsedPipeline::with_output_base`]), against the config's folder otherwise.
     pub output: String,
     pub description: Option<String>,
 }
@@ -56,6 +142,10 @@ pub struct ParsedPipeline {
     pub(crate) file: String,
     pub(crate) source: String,
     pub(crate) base_dir: PathBuf,
+    /// Folder a relative `[project] output` is resolved against (`None`: `base_dir`).
+    pub(crate) out_base: Option<PathBuf>,
+    /// Where `[project] output` was written, if it was.
+    pub(crate) output_span: Option<Span>,
     pub(crate) project: ProjectConfig,
     pub(crate) stages: Vec<ParsedStage>,
     /// Structural problems found while parsing; reported by `resolve` together with
@@ -85,6 +175,13 @@ impl ParsedPipeline {
     /// compiled-in config that should behave as if it lived in the working directory).
     pub fn with_base_dir(mut self, dir: impl Into<PathBuf>) -> Self {
         self.base_dir = dir.into();
+        self
+    }
+    /// Resolve a relative `[project] output` against `dir` instead of the config's
+    /// folder. `cpmesh run` passes the current folder, so that a config in a source
+    /// tree never writes into it.
+    pub fn with_output_base(mut self, dir: impl Into<PathBuf>) -> Self {
+        self.out_base = Some(dir.into());
         self
     }
 }
@@ -159,7 +256,7 @@ impl Pipeline {
             }
         }
 
-        let project = parse_project(top.get("project"), &stem, &mut diags, &at);
+        let (project, output_span) = parse_project(top.get("project"), &stem, &mut diags, &at);
 
         let mut stages = Vec::new();
         match top.get("stage") {
@@ -204,6 +301,8 @@ impl Pipeline {
             file: file_name.to_string(),
             source: source.to_string(),
             base_dir,
+            out_base: None,
+            output_span,
             project,
             stages,
             pending: diags,
@@ -234,7 +333,7 @@ fn parse_project(
     stem: &str,
     diags: &mut Diagnostics,
     at: &impl Fn(Span, String) -> Diagnostic,
-) -> ProjectConfig {
+) -> (ProjectConfig, Option<Span>) {
     let mut p = ProjectConfig {
         name: stem.to_string(),
         units: "mm".into(),
@@ -242,13 +341,15 @@ fn parse_project(
         description: None,
     };
     let mut output = None;
+    let mut output_span = None;
     match v {
         None => {}
         Some(SValue {
             val: Val::Table(t), ..
         }) => {
             for (k, v) in &t.entries {
-                match k.name.as_str() {
+                // Only documented keys reach their handler (CONFIG.md lists every key).
+                match documented(PROJECT_KEYS, &k.name) {
                     "name" => {
                         if let Some(s) = expect_str(v, "project.name", diags, at) {
                             let ok =
@@ -295,6 +396,7 @@ fn parse_project(
                                 ));
                             } else {
                                 output = Some(s.to_string());
+                                output_span = Some(v.span.clone());
                             }
                         }
                     }
@@ -303,15 +405,16 @@ fn parse_project(
                             p.description = Some(s.to_string());
                         }
                     }
-                    other => diags.push(
+                    _ => diags.push(
                         at(
                             k.span.clone(),
                             format!(
-                                "unknown key `{other}` in [project]{}",
-                                did_you_mean(other, PROJECT_KEYS.iter().copied())
+                                "unknown key `{}` in [project]{}",
+                                k.name,
+                                did_you_mean(&k.name, names(PROJECT_KEYS))
                             ),
                         )
-                        .with_help(format!("expected {}", list(PROJECT_KEYS.iter().copied()))),
+                        .with_help(format!("expected {}", list(names(PROJECT_KEYS)))),
                     ),
                 }
             }
@@ -322,7 +425,7 @@ fn parse_project(
         )),
     }
     p.output = output.unwrap_or_else(|| format!("out/{}", p.name));
-    p
+    (p, output_span)
 }
 
 fn parse_stage(
@@ -337,7 +440,7 @@ fn parse_stage(
     let mut options = STable::default();
     let mut dir = None;
     for (k, v) in &t.entries {
-        match k.name.as_str() {
+        match documented(STAGE_KEYS, &k.name) {
             "dir" => {
                 if let Some(s) = expect_str(v, "stage `dir`", diags, at) {
                     let ok = !s.is_empty()
@@ -421,17 +524,18 @@ fn parse_stage(
                     .with_help("write the options under [stage.options]"),
                 ),
             },
-            other => diags.push(
+            _ => diags.push(
                 at(
                     k.span.clone(),
                     format!(
-                        "unknown key `{other}` in [[stage]]{}",
-                        did_you_mean(other, STAGE_KEYS.iter().copied())
+                        "unknown key `{}` in [[stage]]{}",
+                        k.name,
+                        did_you_mean(&k.name, names(STAGE_KEYS))
                     ),
                 )
                 .with_help(format!(
                     "expected {}; a stage's own options go under [stage.options]",
-                    list(STAGE_KEYS.iter().copied())
+                    list(names(STAGE_KEYS))
                 )),
             ),
         }

@@ -1,4 +1,5 @@
-//! Phase 2: stage names, option names and types, wiring by artifact kind, input files.
+//! Phase 2: stage names, option names and types, wiring (named inputs; required
+//! inputs otherwise by artifact kind), input files.
 
 use std::collections::HashMap;
 use std::fmt;
@@ -101,6 +102,8 @@ pub struct ResolvedPipeline {
     pub(crate) file: String,
     pub(crate) source: String,
     pub(crate) base_dir: PathBuf,
+    pub(crate) out_base: Option<PathBuf>,
+    pub(crate) output_span: Option<Span>,
     pub(crate) project: ProjectConfig,
     pub(crate) stages: Vec<ResolvedStage>,
     pub(crate) input_files: Vec<InputFile>,
@@ -119,9 +122,22 @@ impl ResolvedPipeline {
     pub fn input_files(&self) -> &[InputFile] {
         &self.input_files
     }
-    /// The output folder the config asks for (relative paths against the config folder).
+    /// The output folder the config asks for: `[project] output` against the output
+    /// base (see [`crate::ParsedPipeline::with_output_base`]; default the config folder).
     pub fn default_out_dir(&self) -> PathBuf {
-        self.base_dir.join(&self.project.output)
+        self.out_base
+            .as_deref()
+            .unwrap_or(&self.base_dir)
+            .join(&self.project.output)
+    }
+
+    /// Where the output folder was named: `file:line:col` of `[project] output`, or
+    /// the file name when the folder is the default `out/<name>`.
+    pub fn output_origin(&self) -> String {
+        match &self.output_span {
+            Some(span) => Diagnostic::at(&self.file, &self.source, span.clone(), "").location(),
+            None => self.file.clone(),
+        }
     }
     pub fn base_dir(&self) -> &Path {
         &self.base_dir
@@ -301,6 +317,8 @@ impl ParsedPipeline {
             file: self.file.clone(),
             source: self.source.clone(),
             base_dir: self.base_dir.clone(),
+            out_base: self.out_base.clone(),
+            output_span: self.output_span.clone(),
             project: self.project.clone(),
             stages,
             input_files,
@@ -529,6 +547,28 @@ impl ParsedPipeline {
                 );
                 continue;
             };
+            if target.value.is_empty() {
+                // An empty value leaves the slot unwired (documented in CONFIG.md).
+                if slot.required {
+                    diags.push(
+                        at(
+                            target.span.clone(),
+                            format!(
+                                "input `{}` of stage `{}` is required and cannot be unset",
+                                slot.name,
+                                def.name()
+                            ),
+                        )
+                        .with_help(format!(
+                            "name a stage that produces {}, or remove the key to wire it by kind",
+                            slot.kind
+                        )),
+                    );
+                } else {
+                    wired.insert(slot.name, None);
+                }
+                continue;
+            }
             let (tid, tout) = match target.value.split_once('.') {
                 Some((a, b)) => (a, Some(b)),
                 None => (target.value.as_str(), None),
@@ -651,7 +691,13 @@ impl ParsedPipeline {
                 result.push((slot.name, None));
                 continue;
             }
-            // Default: the most recent earlier output of the slot's kind.
+            // Only a required slot is wired by kind (to the most recent earlier output
+            // of its kind); an optional one stays empty unless the config names it, so
+            // that no artifact reaches a stage the config did not send it to.
+            if !slot.required {
+                result.push((slot.name, None));
+                continue;
+            }
             let found = (0..i).rev().find_map(|j| {
                 let src = defs[j].as_ref()?;
                 let out = src.outputs().iter().find(|o| o.kind == slot.kind)?;
@@ -661,7 +707,7 @@ impl ParsedPipeline {
                     output: out.name,
                 })
             });
-            if found.is_none() && slot.required {
+            if found.is_none() {
                 let unknown_before = defs[..i].iter().any(|d| d.is_none());
                 if !unknown_before {
                     diags.push(

@@ -11,11 +11,18 @@ use serde::Serialize;
 use serde::ser::SerializeMap;
 use sha2::{Digest, Sha256};
 
-use crate::context::{Artifact, FileRecord, StageContext, StageError, hex, write_atomic};
-use crate::resolve::{ResolvedPipeline, StageId};
+use crate::context::{
+    Artifact, FileRecord, StageContext, StageError, WARNINGS, hex, write_atomic,
+};
+use crate::output::{OutputError, OutputFolder};
+use crate::resolve::{ResolvedPipeline, ResolvedStage, StageId};
 
 /// The manifest's file name inside the output folder.
 pub const MANIFEST: &str = "manifest.json";
+
+/// The manifest's `format` value; it starts with [`MANIFEST_FORMAT_PREFIX`], which
+/// marks a folder as made by cpmesh (checked in the output folder tests).
+const MANIFEST_FORMAT: &str = "cpmesh-manifest/1";
 
 /// Receives progress events; the CLI can plug in a progress bar here.
 pub trait ProgressSink: Send + Sync {
@@ -124,13 +131,10 @@ pub enum RunError {
         #[source]
         source: io::Error,
     },
-    #[error("output folder `{}`: {source}", path.display())]
-    OutDir {
-        path: PathBuf,
-        #[source]
-        source: io::Error,
-    },
-    /// A stage failed; its files were removed.
+    /// The output folder cannot be used (foreign, busy, unwritable) or swapped in.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// A stage failed; nothing of the run was kept.
     #[error("stage {number}/{total} `{id}` ({name}) failed: {source}")]
     Stage {
         /// 1-based position in the pipeline.
@@ -144,6 +148,7 @@ pub enum RunError {
     #[error("writing the manifest: {0}")]
     Manifest(#[source] StageError),
 }
+
 
 /// What one stage did.
 #[derive(Clone, Debug)]
@@ -189,12 +194,127 @@ impl RunReport {
         })
     }
 
+    /// The console summary after a run: for every stage the [`SUMMARY_METRICS`] it
+    /// reports, then every warning of every stage (its `warnings` metric).
+    pub fn summary_text(&self) -> String {
+        use std::fmt::Write as _;
+        let mut out = String::from("summary:\n");
+        for s in &self.stages {
+            let items: Vec<String> = SUMMARY_METRICS
+                .iter()
+                .filter_map(|m| {
+                    let v = s.metrics.iter().find(|(k, _)| k == m.key)?;
+                    Some(format!("{} {}", m.label, m.format.show(&v.1)))
+                })
+                .collect();
+            if !items.is_empty() {
+                let _ = writeln!(out, "  {} ({}): {}", s.id, s.name, items.join(", "));
+            }
+        }
+        let warnings = self.warnings();
+        if warnings.is_empty() {
+            out.push_str("  no warnings\n");
+        }
+        for (id, w) in warnings {
+            let _ = writeln!(out, "  warning: {id}: {w}");
+        }
+        out
+    }
+
+    /// Every warning of the run: (stage id, message), in stage order.
+    pub fn warnings(&self) -> Vec<(&StageId, String)> {
+        self.stages
+            .iter()
+            .flat_map(|s| {
+                s.metrics
+                    .iter()
+                    .filter(|(k, _)| k == WARNINGS)
+                    .flat_map(move |(_, v)| match v {
+                        serde_json::Value::Array(list) => list
+                            .iter()
+                            .map(|w| (&s.id, w.as_str().map_or_else(|| w.to_string(), str::to_string)))
+                            .collect::<Vec<_>>(),
+                        other => vec![(&s.id, other.to_string())],
+                    })
+            })
+            .collect()
+    }
+
     /// Every metric of a stage by id and name (tests, scripts).
     pub fn metric(&self, stage_id: &str, name: &str) -> Option<&serde_json::Value> {
         let s = self.stages.iter().find(|s| s.id.0 == stage_id)?;
         s.metrics.iter().find(|(k, _)| k == name).map(|(_, v)| v)
     }
 }
+
+/// A metric the console summary shows when a stage reports it (by name, whatever
+/// the stage: a new stage gets into the summary by using one of these names).
+#[derive(Clone, Copy, Debug)]
+pub struct SummaryMetric {
+    pub key: &'static str,
+    pub label: &'static str,
+    pub format: SummaryFormat,
+}
+
+/// How a summary value is printed.
+#[derive(Clone, Copy, Debug)]
+pub enum SummaryFormat {
+    /// As in the manifest.
+    Plain,
+    /// A small error measure: `1.2e-15`.
+    Scientific,
+    /// A fraction as a percentage: `78.7 %`.
+    Percent,
+}
+
+impl SummaryFormat {
+    fn show(self, v: &serde_json::Value) -> String {
+        match (self, v.as_f64()) {
+            (SummaryFormat::Scientific, Some(x)) => format!("{x:.1e}"),
+            (SummaryFormat::Percent, Some(x)) => format!("{:.1} %", 100.0 * x),
+            _ => v.to_string(),
+        }
+    }
+}
+
+/// The metrics of the console summary, in the order shown.
+pub const SUMMARY_METRICS: &[SummaryMetric] = &[
+    SummaryMetric {
+        key: "converged",
+        label: "converged",
+        format: SummaryFormat::Plain,
+    },
+    SummaryMetric {
+        key: "delta_bp",
+        label: "δ_bp",
+        format: SummaryFormat::Scientific,
+    },
+    SummaryMetric {
+        key: "node_types",
+        label: "node types",
+        format: SummaryFormat::Plain,
+    },
+    SummaryMetric {
+        key: "vertex_node_types",
+        label: "vertex node types",
+        format: SummaryFormat::Plain,
+    },
+    SummaryMetric {
+        key: "parts",
+        label: "parts",
+        format: SummaryFormat::Plain,
+    },
+    SummaryMetric {
+        key: "sheets",
+        label: "sheets",
+        format: SummaryFormat::Plain,
+    },
+    SummaryMetric {
+        key: "material_use",
+        label: "material use",
+        format: SummaryFormat::Percent,
+    },
+];
 
 /// Serializes pairs as a JSON object in their order (independent of serde_json's
 /// `preserve_order` feature, which another crate may switch on).
@@ -311,57 +431,93 @@ impl ResolvedPipeline {
 }
 
 /// Run a resolved pipeline into its output folder (or `opts.out_dir`) and write
-/// `manifest.json`. On a stage failure the run stops, that stage's files are
-/// removed, and no manifest is written (a manifest from an earlier run is removed
-/// at the start, so a folder never holds a manifest that does not describe it).
+/// `manifest.json`.
+///
+/// The stages write into a staging folder beside the output folder, which replaces
+/// the output folder only when every stage and the manifest succeeded (see
+/// [`OutputError`] for the lock and the folders that are refused). On any failure
+/// the output folder is left exactly as it was.
 pub fn run(p: &ResolvedPipeline, opts: &RunOptions) -> Result<RunReport, RunError> {
     let t0 = Instant::now();
-    let progress: Arc<dyn ProgressSink> = match (&opts.progress, opts.quiet) {
-        (_, true) => Arc::new(NoProgress),
-        (Some(p), false) => Arc::clone(p),
-        (None, false) => Arc::new(StderrProgress::new()),
-    };
+    let progress = progress_sink(opts);
     let threads = opts
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-
-    // Inputs are hashed before the output folder exists, so an unreadable input
-    // leaves nothing behind.
-    let mut inputs = Vec::new();
-    for f in &p.input_files {
-        let (sha256, bytes) = hash_file(&f.path).map_err(|source| RunError::Input {
-            name: f.name.clone(),
-            source,
-        })?;
-        inputs.push(FileRecord {
-            path: f.name.clone(),
-            sha256,
-            bytes,
-        });
-    }
-
+    // Inputs are hashed before anything is created, so an unreadable input leaves
+    // nothing behind.
+    let inputs = hash_inputs(p)?;
     let out_dir = opts.out_dir.clone().unwrap_or_else(|| p.default_out_dir());
-    let out_err = |source| RunError::OutDir {
-        path: out_dir.clone(),
-        source,
+    let origin = match &opts.out_dir {
+        Some(_) => "--out".to_string(),
+        None => p.output_origin(),
     };
-    std::fs::create_dir_all(&out_dir).map_err(out_err)?;
-    match std::fs::remove_file(out_dir.join(MANIFEST)) {
-        Err(e) if e.kind() != io::ErrorKind::NotFound => return Err(out_err(e)),
-        _ => {}
-    }
+    let folder = OutputFolder::open(&out_dir, &origin)?;
+    let reports = run_stages(p, folder.staging(), &*progress, threads)?;
+    let seconds = t0.elapsed().as_secs_f64();
+    write_manifest(p, opts, inputs, &reports, threads, seconds, folder.staging())?;
+    folder.commit()?;
 
-    // Keep each artifact only until its last consumer has run.
-    let mut last_use: HashMap<(usize, &'static str), usize> = HashMap::new();
+    let report = RunReport {
+        manifest: out_dir.join(MANIFEST),
+        out_dir,
+        stages: reports,
+        seconds,
+    };
+    if opts.json {
+        let mut out = io::stdout().lock();
+        let _ = writeln!(out, "{}", report.summary_json());
+    }
+    Ok(report)
+}
+
+/// The progress display `opts` asks for.
+fn progress_sink(opts: &RunOptions) -> Arc<dyn ProgressSink> {
+    match (&opts.progress, opts.quiet) {
+        (_, true) => Arc::new(NoProgress),
+        (Some(p), false) => Arc::clone(p),
+        (None, false) => Arc::new(StderrProgress::new()),
+    }
+}
+
+/// Hash every input file named by an option, for the manifest.
+fn hash_inputs(p: &ResolvedPipeline) -> Result<Vec<FileRecord>, RunError> {
+    p.input_files
+        .iter()
+        .map(|f| {
+            let (sha256, bytes) = hash_file(&f.path).map_err(|source| RunError::Input {
+                name: f.name.clone(),
+                source,
+            })?;
+            Ok(FileRecord {
+                path: f.name.clone(),
+                sha256,
+                bytes,
+            })
+        })
+        .collect()
+}
+
+/// For each artifact (stage index, output name), the last stage that reads it, so
+/// that it is dropped as soon as no later stage needs it.
+fn last_uses(p: &ResolvedPipeline) -> HashMap<(usize, &'static str), usize> {
+    let mut last_use = HashMap::new();
     for s in &p.stages {
-        for (_, w) in &s.inputs {
-            if let Some(w) = w {
-                let e = last_use.entry((w.stage, w.output)).or_insert(s.index);
-                *e = (*e).max(s.index);
-            }
+        for w in s.inputs.iter().filter_map(|(_, w)| w.as_ref()) {
+            let e = last_use.entry((w.stage, w.output)).or_insert(s.index);
+            *e = (*e).max(s.index);
         }
     }
+    last_use
+}
 
+/// Run the stages in order, writing into `dir`; stops at the first failure.
+fn run_stages(
+    p: &ResolvedPipeline,
+    dir: &Path,
+    progress: &dyn ProgressSink,
+    threads: usize,
+) -> Result<Vec<StageReport>, RunError> {
+    let last_use = last_uses(p);
     let total = p.stages.len();
     let mut artifacts: HashMap<(usize, &'static str), Artifact> = HashMap::new();
     let mut written: HashMap<String, StageId> = HashMap::new();
@@ -373,32 +529,15 @@ pub fn run(p: &ResolvedPipeline, opts: &RunOptions) -> Result<RunReport, RunErro
             stage: s,
             project: &p.project,
             artifacts: &artifacts,
-            out_dir: &out_dir,
+            out_dir: dir,
             earlier_files: &written,
-            progress: &*progress,
+            progress,
             threads,
             outputs: Vec::new(),
             metrics: Vec::new(),
             files: Vec::new(),
         };
-        let result = match catch_unwind(AssertUnwindSafe(|| s.stage.run(&mut ctx))) {
-            Ok(r) => r,
-            Err(payload) => Err(StageError::msg(format!(
-                "panicked: {}",
-                panic_message(&*payload)
-            ))),
-        };
-        let result = result.and_then(|()| {
-            for spec in s.stage.outputs() {
-                if spec.required && !ctx.outputs.iter().any(|(n, _)| *n == spec.name) {
-                    return Err(StageError::Output {
-                        slot: spec.name.into(),
-                        message: "was not set by the stage".into(),
-                    });
-                }
-            }
-            Ok(())
-        });
+        let result = run_one_stage(s, &mut ctx);
         let StageContext {
             outputs,
             metrics,
@@ -407,18 +546,13 @@ pub fn run(p: &ResolvedPipeline, opts: &RunOptions) -> Result<RunReport, RunErro
         } = ctx;
         let seconds = ts.elapsed().as_secs_f64();
         progress.stage_end(pos, total, &s.id.0, seconds, result.is_ok());
-        if let Err(source) = result {
-            for f in &files {
-                let _ = std::fs::remove_file(out_dir.join(&f.path));
-            }
-            return Err(RunError::Stage {
-                number: pos + 1,
-                total,
-                id: s.id.clone(),
-                name: s.name(),
-                source,
-            });
-        }
+        result.map_err(|source| RunError::Stage {
+            number: pos + 1,
+            total,
+            id: s.id.clone(),
+            name: s.name(),
+            source,
+        })?;
         for (name, art) in outputs {
             if last_use.contains_key(&(s.index, name)) {
                 artifacts.insert((s.index, name), art);
@@ -434,8 +568,42 @@ pub fn run(p: &ResolvedPipeline, opts: &RunOptions) -> Result<RunReport, RunErro
             seconds,
         });
     }
-    drop(artifacts);
+    Ok(reports)
+}
 
+/// One stage's `run`, a panic turned into an error, and its required outputs checked.
+fn run_one_stage(s: &ResolvedStage, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+    match catch_unwind(AssertUnwindSafe(|| s.stage.run(ctx))) {
+        Ok(r) => r?,
+        Err(payload) => {
+            return Err(StageError::msg(format!(
+                "panicked: {}",
+                panic_message(&*payload)
+            )));
+        }
+    }
+    for spec in s.stage.outputs() {
+        if spec.required && !ctx.outputs.iter().any(|(n, _)| *n == spec.name) {
+            return Err(StageError::Output {
+                slot: spec.name.into(),
+                message: "was not set by the stage".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Write `manifest.json` into `dir`: the resolved config, inputs, every stage's
+/// metrics and files.
+fn write_manifest(
+    p: &ResolvedPipeline,
+    opts: &RunOptions,
+    inputs: Vec<FileRecord>,
+    reports: &[StageReport],
+    threads: usize,
+    seconds: f64,
+    dir: &Path,
+) -> Result<(), RunError> {
     let inputs_wired: Vec<Vec<(String, Option<String>)>> = p
         .stages
         .iter()
@@ -446,9 +614,8 @@ pub fn run(p: &ResolvedPipeline, opts: &RunOptions) -> Result<RunReport, RunErro
                 .collect()
         })
         .collect();
-    let seconds = t0.elapsed().as_secs_f64();
     let manifest = Manifest {
-        format: "cpmesh-manifest/1",
+        format: MANIFEST_FORMAT,
         program: ProgramInfo {
             name: "cpmesh",
             version: &opts.program_version,
@@ -487,22 +654,10 @@ pub fn run(p: &ResolvedPipeline, opts: &RunOptions) -> Result<RunReport, RunErro
         files: reports.iter().flat_map(|r| r.files.iter()).collect(),
         timing: Timing { threads, seconds },
     };
-    let manifest_path = out_dir.join(MANIFEST);
-    write_atomic(&manifest_path, MANIFEST, |w| {
+    write_atomic(&dir.join(MANIFEST), MANIFEST, |w| {
         serde_json::to_writer_pretty(&mut *w, &manifest).map_err(io::Error::other)?;
         w.write_all(b"\n")
     })
-    .map_err(RunError::Manifest)?;
-
-    let report = RunReport {
-        out_dir,
-        manifest: manifest_path,
-        stages: reports,
-        seconds,
-    };
-    if opts.json {
-        let mut out = io::stdout().lock();
-        let _ = writeln!(out, "{}", report.summary_json());
-    }
-    Ok(report)
+    .map(|_| ())
+    .map_err(RunError::Manifest)
 }

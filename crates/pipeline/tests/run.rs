@@ -176,9 +176,10 @@ run = "test.beams"
     assert_eq!(wire(2, "mesh").as_deref(), Some("source.mesh"));
     assert_eq!(wire(3, "mesh").as_deref(), Some("a.mesh"));
     assert_eq!(wire(4, "mesh").as_deref(), Some("a.mesh"));
-    // beams takes the latest cp_mesh, and its optional mesh input the latest mesh.
+    // beams takes the latest cp_mesh; its optional mesh input stays empty, as the
+    // config does not name it (an optional input is never wired by kind).
     assert_eq!(wire(5, "cp").as_deref(), Some("double_3.cp"));
-    assert_eq!(wire(5, "extra").as_deref(), Some("source.mesh"));
+    assert_eq!(wire(5, "extra"), None);
 
     let tmp = tempfile::tempdir().unwrap();
     let opts = RunOptions {
@@ -283,16 +284,23 @@ fn runs_are_byte_identical_across_runs_and_thread_counts() {
 }
 
 #[test]
-fn failing_stage_is_named_and_leaves_no_partial_files() {
+fn failing_stage_is_named_and_leaves_the_output_folder_as_it_was() {
     for panic in [false, true] {
         let tmp = tempfile::tempdir().unwrap();
         let out = tmp.path().join("out");
-        // An earlier successful run leaves a manifest that would otherwise describe
-        // files this run is about to replace.
-        std::fs::create_dir_all(&out).unwrap();
-        std::fs::write(out.join("manifest.json"), "{}").unwrap();
+        // An earlier successful run into the same folder.
+        let ok = Pipeline::parse("[[stage]]\nrun = \"test.source\"\n", "ok.toml")
+            .unwrap()
+            .resolve(&registry())
+            .unwrap();
+        ok.run(&RunOptions {
+            out_dir: Some(out.clone()),
+            ..quiet()
+        })
+        .unwrap();
+        let before = snapshot(&out);
         let src = format!(
-            "[[stage]]\nrun = \"test.source\"\n[[stage]]\nrun = \"test.fail\"\nid = \"breaker\"\noptions = {{ panic = {panic} }}\n[[stage]]\nrun = \"test.double\"\n"
+            "[[stage]]\nrun = \"test.source\"\noptions = {{ count = 5 }}\n[[stage]]\nrun = \"test.fail\"\nid = \"breaker\"\noptions = {{ panic = {panic} }}\n[[stage]]\nrun = \"test.double\"\n"
         );
         let r = Pipeline::parse(&src, "f.toml")
             .unwrap()
@@ -319,10 +327,16 @@ fn failing_stage_is_named_and_leaves_no_partial_files() {
             );
             assert!(msg.contains("disk on fire"), "{msg}");
         }
-        // The earlier stage's complete file stays; nothing of the failed stage, no
-        // temp file, no stale manifest, and the later stage never ran.
-        let names: Vec<String> = snapshot(&out).into_iter().map(|(n, _)| n).collect();
-        assert_eq!(names, ["source.txt"], "panic={panic}");
+        // The folder holds the earlier run's files, byte for byte: nothing of the
+        // failed run (not even the first stage's new source.txt), and nothing left
+        // beside it but the lock file.
+        assert_eq!(snapshot(&out), before, "panic={panic}");
+        let beside: Vec<String> = std::fs::read_dir(tmp.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n != "out")
+            .collect();
+        assert_eq!(beside, [".out.cpmesh-lock"], "panic={panic}");
     }
 }
 
