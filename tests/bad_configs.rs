@@ -122,6 +122,24 @@ fn missing_upstream_artifact() {
     );
 }
 
+#[test]
+fn input_wired_to_a_stage_that_does_not_exist() {
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.patch\"\nid = \"patch\"\n\n[[stage]]\nrun = \"cp.optimize\"\ninputs = { mesh = \"pach\" }\n",
+        &[],
+        "bad.toml:11:19: error: input `mesh` is wired to unknown stage id `pach`; did you mean `patch`?",
+    );
+}
+
+#[test]
+fn a_required_input_cannot_be_unset() {
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.patch\"\n\n[[stage]]\nrun = \"cp.optimize\"\ninputs = { mesh = \"\" }\n",
+        &[],
+        "bad.toml:10:19: error: input `mesh` of stage `cp.optimize` is required and cannot be unset",
+    );
+}
+
 /// A stage that fails while running: exit code 1, the message names the stage and
 /// the file, no manifest, no temporary or half-written file.
 #[test]
@@ -151,8 +169,8 @@ fn run_failure_leaves_no_partial_files() {
         "{stderr}"
     );
     assert!(
-        stderr.contains("broken.obj:5"),
-        "names the file and line: {stderr}"
+        stderr.contains("broken.obj:5: face 2 refers to vertex 9 but there are 3 vertices"),
+        "names the file, line and elements as the file counts them: {stderr}"
     );
     let left = read_tree(&d.join("out"));
     assert!(left.is_empty(), "left behind: {:?}", left.keys());

@@ -90,6 +90,19 @@ fn stage_reference_is_up_to_date() {
     );
 }
 
+/// `crates/cli/CONFIG.md` (the pipeline file format: keys, units, wiring, output
+/// folder, ids) is `cpmesh config`, made from the definitions the parser uses.
+#[test]
+fn config_reference_is_up_to_date() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../crates/cli/CONFIG.md");
+    let committed = std::fs::read_to_string(&path).expect("crates/cli/CONFIG.md exists");
+    let generated = cpmesh::pipeline_cmd::config_reference();
+    assert!(
+        committed.trim_end() == generated.trim_end(),
+        "crates/cli/CONFIG.md is stale: run `cargo run --release -p cpmesh -- config > crates/cli/CONFIG.md`"
+    );
+}
+
 /// `cpmesh bench` runs each case `--repeat` times in its own process and prints the
 /// median run with the range; the JSON lines carry the solver summary of that run.
 #[test]
@@ -146,4 +159,151 @@ fn bench_prints_the_median_run_and_rejects_zero_repeats() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+/// `cpmesh check` prints every stage's wiring: the default's plate sheets get only the
+/// plates (the optional `more_parts` and reports stay empty, so no panel is cut twice).
+#[test]
+fn check_prints_the_resolved_wiring() {
+    let out = Command::new(cpmesh_bin!()).arg("check").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let plate_sheets = text
+        .split_once("plate_sheets (fab.sheets)")
+        .unwrap_or_else(|| panic!("{text}"))
+        .1;
+    assert!(
+        plate_sheets.contains("       parts <- beams.plates\n"),
+        "{text}"
+    );
+    assert!(plate_sheets.contains("       more_parts <- -\n"), "{text}");
+    assert!(plate_sheets.contains("       report_1 <- -\n"), "{text}");
+    assert!(
+        text.contains("       report_3 <- node_types.report\n"),
+        "{text}"
+    );
+    assert!(text.contains("       mesh <- patch.mesh\n"), "{text}");
+}
+
+/// Shipped configs name their output relative to the folder cpmesh runs in, never
+/// beside themselves in the source tree.
+#[test]
+fn shipped_configs_write_into_the_current_folder() {
+    for config in config_files() {
+        let p = cpmesh::pipeline_cmd::resolve(Some(&config)).unwrap();
+        let out = p.default_out_dir();
+        let rel = std::path::Path::new(&p.project().output);
+        assert!(
+            rel.is_relative()
+                && rel
+                    .components()
+                    .all(|c| matches!(c, std::path::Component::Normal(_))),
+            "{}: output {rel:?}",
+            config.display()
+        );
+        assert_eq!(
+            out,
+            std::path::Path::new(".").join(rel),
+            "{}",
+            config.display()
+        );
+    }
+}
+
+/// A foreign non-empty output folder: exit 1, the config line that chose it, the
+/// statement that nothing was written, and the folder untouched.
+#[test]
+fn run_refuses_a_foreign_output_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("job.toml");
+    std::fs::write(
+        &cfg,
+        "[project]\noutput = \"thesis\"\n\n[[stage]]\nrun = \"mesh.patch\"\n",
+    )
+    .unwrap();
+    std::fs::create_dir(dir.path().join("thesis")).unwrap();
+    std::fs::write(dir.path().join("thesis/chapter1.tex"), "x").unwrap();
+    let out = Command::new(cpmesh_bin!())
+        .args(["run", "job.toml"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("error: job.toml:2:10: output folder"), "{err}");
+    assert!(err.contains("was not made by cpmesh"), "{err}");
+    assert!(err.contains("nothing was written"), "{err}");
+    let left: Vec<_> = std::fs::read_dir(dir.path().join("thesis"))
+        .unwrap()
+        .collect();
+    assert_eq!(left.len(), 1);
+}
+
+/// After a run the console shows δ_bp, node types, sheets, material use and the
+/// warnings; `help --help` works like every other command's `--help`.
+#[test]
+fn run_prints_a_summary_and_help_has_help() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(cpmesh_bin!())
+        .args(["run", "--out", "o"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let summary = err
+        .split_once("summary:\n")
+        .unwrap_or_else(|| panic!("{err}"))
+        .1;
+    for want in [
+        "cp (cp.optimize): converged true, δ_bp ",
+        "node types ",
+        "sheets (fab.sheets): parts ",
+        "material use ",
+        " %",
+    ] {
+        assert!(summary.contains(want), "no `{want}` in\n{summary}");
+    }
+    assert!(
+        summary.contains("no warnings") || summary.contains("warning: "),
+        "{summary}"
+    );
+
+    for args in [
+        &["help", "--help"][..],
+        &["help"],
+        &["help", "run"],
+        &["run", "--help"],
+    ] {
+        let o = Command::new(cpmesh_bin!()).args(args).output().unwrap();
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(text.contains("Usage: cpmesh"), "{args:?}: {text}");
+    }
+    let o = Command::new(cpmesh_bin!())
+        .args(["help", "runn"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    // Help describes the tool, not the machine some number was measured on.
+    for cmd in [
+        "run", "check", "stages", "config", "optimize", "bench", "help",
+    ] {
+        let o = Command::new(cpmesh_bin!())
+            .args([cmd, "--help"])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&o.stdout).to_lowercase();
+        assert!(o.status.success(), "{cmd}");
+        for word in ["machine", "2-core", "measured", "this host"] {
+            assert!(
+                !text.contains(word),
+                "`{cmd} --help` mentions `{word}`:\n{text}"
+            );
+        }
+    }
 }

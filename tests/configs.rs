@@ -1,5 +1,7 @@
 //! Every pipeline in `configs/` runs end to end and reports the numbers it promises.
 
+use std::collections::BTreeMap;
+
 use cpmesh_e2e::{config_files, run_config};
 use serde_json::Value;
 
@@ -139,7 +141,7 @@ fn default_pipeline_writes_the_packing_files() {
     );
     let inc = std::fs::read_to_string(sp.join("incircles.obj")).unwrap();
     assert_eq!(
-        inc.lines().filter(|l| l.starts_with("g F")).count() as u64,
+        inc.lines().filter(|l| l.starts_with("g P")).count() as u64,
         faces
     );
     let csv = std::fs::read_to_string(sp.join("contacts.csv")).unwrap();
@@ -207,4 +209,98 @@ fn every_dxf_of_the_default_pipeline_passes_ezdxf() {
         checked >= 2,
         "expected the 3D packing and at least one cut sheet, checked {checked}"
     );
+}
+
+/// Every part of every shipped config (and the embedded default) is cut exactly once
+/// over the whole run: its id is in exactly one row of all the runs' `parts.csv`
+/// files and labelled on exactly one sheet DXF, the sheet that row names. In the
+/// default every triangle panel and every beam plate is among them.
+#[test]
+fn every_part_is_on_exactly_one_sheet_of_the_run() {
+    let mut configs: Vec<Option<std::path::PathBuf>> =
+        config_files().into_iter().map(Some).collect();
+    configs.push(None);
+    for config in configs {
+        let name = format!("{config:?}");
+        let dir = tempfile::tempdir().unwrap();
+        let report = run_config(config.as_deref(), dir.path());
+        // (id → sheet file) for every part row; the DXF texts of every sheet file.
+        let mut rows: Vec<(String, String)> = Vec::new();
+        let mut sheet_texts: Vec<(String, String)> = Vec::new();
+        for s in report.stages.iter().filter(|s| s.name == "fab.sheets") {
+            let csv = s.files.iter().find(|f| f.path.ends_with("parts.csv"));
+            let csv = csv.unwrap_or_else(|| panic!("{name}: {} wrote no parts.csv", s.id));
+            let folder = csv.path.trim_end_matches("parts.csv").to_string();
+            let text = std::fs::read_to_string(dir.path().join(&csv.path)).unwrap();
+            let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+            let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+            let col = |c: &str| header.iter().position(|h| *h == c).unwrap();
+            let (id_col, sheet_col) = (col("id"), col("sheet"));
+            let sheet_files: Vec<&str> = s
+                .files
+                .iter()
+                .map(|f| f.path.as_str())
+                .filter(|p| p.ends_with(".dxf"))
+                .collect();
+            for l in lines {
+                let cells: Vec<&str> = l.split(',').collect();
+                let sheet: usize = cells[sheet_col].parse().unwrap();
+                // Sheet files are numbered as parts.csv numbers sheets, padded to the count.
+                let file = format!(
+                    "{folder}sheets/sheet_{}.dxf",
+                    cpmesh_fab::IdFormat::number(sheet - 1, sheet_files.len())
+                );
+                assert!(sheet_files.contains(&file.as_str()), "{name}: no {file}");
+                rows.push((cells[id_col].to_string(), file));
+            }
+            for f in sheet_files {
+                sheet_texts.push((
+                    f.to_string(),
+                    std::fs::read_to_string(dir.path().join(f)).unwrap(),
+                ));
+            }
+        }
+        let mut count: BTreeMap<&str, usize> = BTreeMap::new();
+        for (id, _) in &rows {
+            *count.entry(id).or_default() += 1;
+        }
+        let twice: Vec<_> = count.iter().filter(|(_, n)| **n > 1).collect();
+        assert!(
+            twice.is_empty(),
+            "{name}: parts cut more than once: {twice:?}"
+        );
+        for (id, file) in &rows {
+            let on: Vec<&str> = sheet_texts
+                .iter()
+                .filter(|(_, t)| t.contains(&format!("\n{id}\n")))
+                .map(|(f, _)| f.as_str())
+                .collect();
+            assert_eq!(on, [file.as_str()], "{name}: label {id}");
+        }
+        if config.is_none() {
+            let metric =
+                |stage: &str, k: &str| report.metric(stage, k).and_then(Value::as_u64).unwrap();
+            let made = metric("panels", "parts") + metric("beams", "beams");
+            assert_eq!(
+                rows.len() as u64,
+                made,
+                "{name}: every panel and plate once"
+            );
+            // The same ids name the parts in the 3D models (one OBJ group per part).
+            let mut groups: Vec<String> = ["fab/panels.obj", "beams/hexdual.obj"]
+                .iter()
+                .flat_map(|f| {
+                    std::fs::read_to_string(dir.path().join(f))
+                        .unwrap()
+                        .lines()
+                        .filter_map(|l| l.strip_prefix("g ").map(str::to_string))
+                        .collect::<Vec<_>>()
+                })
+                .collect();
+            groups.sort();
+            let mut ids: Vec<String> = rows.iter().map(|(id, _)| id.clone()).collect();
+            ids.sort();
+            assert_eq!(groups, ids, "{name}: OBJ groups and sheet parts");
+        }
+    }
 }

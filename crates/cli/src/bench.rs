@@ -19,7 +19,7 @@ pub struct BenchArgs {
     #[arg(long, default_value = "regular")]
     pub connectivity: String,
     /// Runs per case; the row shows the run with the median time and the range of
-    /// all of them (on a shared 2-core machine single runs vary by ±10 %).
+    /// all of them (single runs vary with whatever else the computer is doing).
     #[arg(long, default_value_t = 3)]
     pub repeat: usize,
     /// Print the rows as JSON lines as well.

@@ -23,7 +23,9 @@ use std::process::ExitCode;
 #[command(
     name = "cpmesh",
     version,
-    about = "Circle-packing meshes and the structures derived from them"
+    about = "Circle-packing meshes and the structures derived from them",
+    // Our own `help` subcommand, so that `cpmesh help --help` works like every other.
+    disable_help_subcommand = true
 )]
 struct Cli {
     #[command(subcommand)]
@@ -38,13 +40,53 @@ enum Command {
     Check(pipeline_cmd::CheckArgs),
     /// List every registered stage with its inputs, outputs, options, types and defaults.
     Stages(pipeline_cmd::StagesArgs),
+    /// Describe the pipeline file format: [project] keys, units, wiring, output folder, ids.
+    Config,
     /// Optimize a triangle mesh into a CP mesh (without INPUT: the built-in demo patch).
     Optimize(optimize::OptimizeArgs),
     /// Print the Fig. 7-style benchmark table on generated inputs.
     Bench(bench::BenchArgs),
+    /// Print the help of cpmesh or of one of its commands (`cpmesh help run`).
+    Help(HelpArgs),
     /// One benchmark case in this process (used by `bench` to measure peak memory per case).
     #[command(hide = true)]
     BenchOne(bench::BenchOneArgs),
+}
+
+#[derive(clap::Args)]
+struct HelpArgs {
+    /// The command to describe; without it, cpmesh itself.
+    command: Option<String>,
+}
+
+/// `cpmesh help [COMMAND]`: the same text as `--help`.
+fn help(a: HelpArgs) -> ExitCode {
+    use clap::CommandFactory;
+    let mut cmd = Cli::command();
+    // Sets each subcommand's usage name to `cpmesh <command>`.
+    cmd.build();
+    let target = match &a.command {
+        None => &mut cmd,
+        Some(name) => match cmd.find_subcommand_mut(name) {
+            Some(c) => c,
+            None => {
+                let names: Vec<String> = Cli::command()
+                    .get_subcommands()
+                    .filter(|c| !c.is_hide_set())
+                    .map(|c| c.get_name().to_string())
+                    .collect();
+                eprintln!(
+                    "error: unknown command `{name}`; commands: {}",
+                    names.join(", ")
+                );
+                return ExitCode::from(2);
+            }
+        },
+    };
+    match target.print_long_help() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(_) => ExitCode::from(1),
+    }
 }
 
 /// The whole program: parse `std::env::args`, run the subcommand, return the exit code
@@ -55,9 +97,11 @@ pub fn main() -> ExitCode {
         Command::Run(a) => Ok(pipeline_cmd::run(a)),
         Command::Check(a) => Ok(pipeline_cmd::check(a)),
         Command::Stages(a) => Ok(pipeline_cmd::stages(a)),
+        Command::Config => Ok(pipeline_cmd::config()),
         Command::Optimize(a) => optimize::run(a),
         Command::Bench(a) => bench::run(a),
         Command::BenchOne(a) => bench::run_one(a),
+        Command::Help(a) => Ok(help(a)),
     };
     match result {
         Ok(code) => code,

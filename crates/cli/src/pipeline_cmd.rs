@@ -28,7 +28,9 @@ pub struct RunArgs {
     /// Pipeline file; without it, the embedded default pipeline (output `out/default`
     /// in the current folder).
     pub config: Option<PathBuf>,
-    /// Output folder (default: the config's `[project] output`, relative to its folder).
+    /// Output folder (default: the config's `[project] output`, relative to the
+    /// current folder). It is replaced as a whole when the run succeeds, and only
+    /// if it is empty or a cpmesh output folder (see CONFIG.md).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// No progress output on stderr.
@@ -55,12 +57,15 @@ pub struct StagesArgs {
     pub markdown: bool,
 }
 
-/// Parse a pipeline file, or the embedded default (relative paths against `.`).
+/// Parse a pipeline file, or the embedded default (its input paths against `.`).
+/// The output folder is relative to the current folder in both cases, so that a
+/// config kept in a source tree never writes into it.
 pub fn parse(config: Option<&Path>) -> Result<ParsedPipeline, Diagnostics> {
-    match config {
-        Some(p) => Pipeline::parse_file(p),
-        None => Pipeline::parse(DEFAULT_CONFIG, DEFAULT_CONFIG_NAME).map(|p| p.with_base_dir(".")),
-    }
+    let parsed = match config {
+        Some(p) => Pipeline::parse_file(p)?,
+        None => Pipeline::parse(DEFAULT_CONFIG, DEFAULT_CONFIG_NAME)?.with_base_dir("."),
+    };
+    Ok(parsed.with_output_base("."))
 }
 
 /// Parse and resolve against [`registry`]: every mistake, before anything runs.
@@ -88,6 +93,33 @@ fn config_error(d: &Diagnostics, json: bool) -> ExitCode {
     ExitCode::from(2)
 }
 
+/// The pipeline file format (`cpmesh config`, `crates/cli/CONFIG.md`): the
+/// pipeline engine's reference and the id convention of every output file.
+pub fn config_reference() -> String {
+    use cpmesh_fab::id::{IdFormat, IdKind};
+    let mut ids = String::from(
+        "## Ids in output files\n\n\
+         Every file a user sees (sheet labels, CSV tables, OBJ groups, DXF 3D models) names \
+         an element by the same id: a prefix for its kind and a 1-based number, zero-padded \
+         to the width of the largest number of that kind in the run (600 panels: \
+         `P001` … `P600`). Sheet files are numbered the same way without a prefix \
+         (`sheet_001.dxf` of 120). Messages about an input file count as that file does \
+         (OBJ vertices from 1).\n\n\
+         | prefix | kind | e.g. (of 600) |\n| --- | --- | --- |\n",
+    );
+    for k in IdKind::ALL {
+        let f = IdFormat::new(k, 600);
+        ids += &format!("| `{}` | {} | `{}` |\n", k.prefix(), k.describe(), f.id(41));
+    }
+    cpmesh_pipeline::config_reference_markdown(&ids)
+}
+
+/// `cpmesh config`.
+pub fn config() -> ExitCode {
+    print!("{}", config_reference());
+    ExitCode::SUCCESS
+}
+
 /// `cpmesh stages`.
 pub fn stages(a: StagesArgs) -> ExitCode {
     let r = registry();
@@ -103,22 +135,37 @@ pub fn stages(a: StagesArgs) -> ExitCode {
 pub fn check(a: CheckArgs) -> ExitCode {
     match resolve(a.config.as_deref()) {
         Ok(p) => {
-            let stages: Vec<String> = p
-                .stages()
-                .iter()
-                .map(|s| format!("{} ({})", s.id(), s.name()))
-                .collect();
-            println!(
-                "{}: ok, {} stages: {}; output {}",
-                p.file(),
-                stages.len(),
-                stages.join(" → "),
-                p.default_out_dir().display()
-            );
+            print!("{}", describe_wiring(&p));
             ExitCode::SUCCESS
         }
         Err(d) => config_error(&d, false),
     }
+}
+
+/// What `cpmesh check` prints: the stages in order, each input slot with what it is
+/// wired to (`-` for an optional slot left empty), and the output folder.
+pub fn describe_wiring(p: &ResolvedPipeline) -> String {
+    use std::fmt::Write as _;
+    let mut out = format!(
+        "{}: ok, {} stages; output {}\n",
+        p.file(),
+        p.stages().len(),
+        p.default_out_dir().display()
+    );
+    for (i, s) in p.stages().iter().enumerate() {
+        let _ = write!(out, "{:>3}. {} ({})", i + 1, s.id(), s.name());
+        if let Some(d) = s.dir() {
+            let _ = write!(out, "  dir {d}/");
+        }
+        out.push('\n');
+        for (slot, w) in s.inputs() {
+            let from = w
+                .as_ref()
+                .map_or_else(|| "-".to_string(), |w| w.to_string());
+            let _ = writeln!(out, "       {slot} <- {from}");
+        }
+    }
+    out
 }
 
 /// A progress bar per stage on a terminal (indicatif); plain lines otherwise.
@@ -197,6 +244,7 @@ pub fn run(a: RunArgs) -> ExitCode {
     match cpmesh_pipeline::run(&resolved, &opts) {
         Ok(report) => {
             if !a.quiet {
+                eprint!("{}", report.summary_text());
                 eprintln!(
                     "wrote {} files and {} in {:.2} s",
                     report.stages.iter().map(|s| s.files.len()).sum::<usize>(),
@@ -214,6 +262,11 @@ pub fn run(a: RunArgs) -> ExitCode {
                 msg.push_str(&format!("\n  caused by: {s}"));
                 src = s.source();
             }
+            let out = a.out.clone().unwrap_or_else(|| resolved.default_out_dir());
+            msg.push_str(&format!(
+                "\nnothing was written: the output folder `{}` is as it was before the run",
+                out.display()
+            ));
             eprintln!("{msg}");
             if a.json {
                 println!(

@@ -1,5 +1,6 @@
 //! `cpmesh optimize` through the real binary: bad input gets a clear error naming the
-//! file, line or element and what was expected, a non-zero exit, and no output file.
+//! file, line or element (numbered as the file numbers it: OBJ from 1) and what was
+//! expected, a non-zero exit, and no output file.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -41,7 +42,7 @@ fn index_out_of_range() {
     assert_rejected(
         "bad.obj",
         &format!("{SQUARE_VERTS}f 1 2 3\nf 1 3 9\n"),
-        &["bad.obj:6", "refers to vertex 8", "4 vertices"],
+        &["bad.obj:6", "refers to vertex 9", "4 vertices"],
     );
 }
 
@@ -50,7 +51,7 @@ fn non_finite_coordinate() {
     assert_rejected(
         "nan.obj",
         "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n",
-        &["nan.obj:2", "vertex 1", "non-finite", "expected finite"],
+        &["nan.obj:2", "vertex 2", "non-finite", "expected finite"],
     );
 }
 
@@ -59,7 +60,7 @@ fn degenerate_face() {
     assert_rejected(
         "flat.obj",
         "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n",
-        &["flat.obj:5", "face 0 is degenerate"],
+        &["flat.obj:5", "face 1 is degenerate"],
     );
 }
 
@@ -69,7 +70,7 @@ fn non_manifold_edge() {
     assert_rejected(
         "fin.obj",
         s,
-        &["fin.obj", "non-manifold edge (0, 1)", "expected at most 2"],
+        &["fin.obj", "non-manifold edge (1, 2)", "expected at most 2"],
     );
 }
 
@@ -80,7 +81,7 @@ fn non_manifold_vertex() {
     assert_rejected(
         "bowtie.obj",
         s,
-        &["bowtie.obj", "non-manifold vertex 0", "expected one"],
+        &["bowtie.obj", "non-manifold vertex 1", "expected one"],
     );
 }
 
@@ -89,7 +90,7 @@ fn inconsistent_orientation() {
     assert_rejected(
         "flip.obj",
         &format!("{SQUARE_VERTS}f 1 2 3\nf 1 4 3\n"),
-        &["flip.obj", "inconsistent orientation", "faces 0 and 1"],
+        &["flip.obj", "inconsistent orientation", "faces 1 and 2"],
     );
 }
 

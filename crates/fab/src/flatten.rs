@@ -40,7 +40,7 @@ pub struct PanelOptions {
     /// joint width. The engraved circle shrinks with it (same centre), so it keeps
     /// touching the cut edges. Must be smaller than every incircle radius.
     pub gap: f64,
-    /// Prefix of the part ids (`P` gives `P0001`, ...).
+    /// Prefix of the part ids (`P` gives `P001` … `P600` for 600 faces; see [`crate::id`]).
     pub id_prefix: String,
 }
 
@@ -72,7 +72,7 @@ pub fn flattening_error(tri3: [DVec3; 3], tri2: &[[f64; 2]]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// One flat panel per CP triangle, in face order, ids `P0001`, ...: the flattened
+/// One flat panel per CP triangle, in face order, ids `P001`, ...: the flattened
 /// triangle (offset inward by `gap`), the flattened incircle engraved, and a drill
 /// mark at the node axis point (the incircle centre).
 pub fn panels_from_cp(cp: &CpMesh, options: &PanelOptions) -> Result<PartSet, FabError> {

@@ -4,8 +4,10 @@ use std::path::PathBuf;
 
 /// Everything that can go wrong while building, validating, reading or writing a mesh.
 ///
-/// Element errors name the element (face id, vertex id, edge as its two vertex ids; all
-/// 0-based, in file order, also for OBJ whose indices in the file count from 1). Errors that come from a file are wrapped in [`MeshError::File`], whose
+/// Element errors name the element (face id, vertex id, edge as its two vertex ids), in
+/// element order: 0-based for a mesh in memory; an error about a file counts as the
+/// file does ([`MeshError::numbered_from`]: OBJ from 1, OFF and PLY from 0). Errors that
+/// come from a file are wrapped in [`MeshError::File`], whose
 /// `Display` starts with `path:line:` so editors and terminals can jump to the spot.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -102,6 +104,70 @@ fn join(ids: &[u32]) -> String {
 }
 
 impl MeshError {
+    /// The same error with every vertex and face number shifted to count from `first`
+    /// (1 for OBJ, whose files count from 1), so that a message about a file names the
+    /// elements as the file does.
+    pub fn numbered_from(self, first: u32) -> MeshError {
+        let (f, u) = (first as usize, first);
+        match self {
+            MeshError::File { path, line, source } => MeshError::File {
+                path,
+                line,
+                source: Box::new(source.numbered_from(first)),
+            },
+            MeshError::IndexOutOfRange {
+                face,
+                vertex,
+                n_vertices,
+            } => MeshError::IndexOutOfRange {
+                face: face + f,
+                vertex: vertex + i64::from(u),
+                n_vertices,
+            },
+            MeshError::NonFinite { vertex, x, y, z } => MeshError::NonFinite {
+                vertex: vertex + f,
+                x,
+                y,
+                z,
+            },
+            MeshError::TooFewVertices { face, n } => {
+                MeshError::TooFewVertices { face: face + f, n }
+            }
+            MeshError::RepeatedVertex { face, vertex } => MeshError::RepeatedVertex {
+                face: face + f,
+                vertex: vertex + u,
+            },
+            MeshError::DegenerateFace {
+                face,
+                area,
+                longest_edge,
+            } => MeshError::DegenerateFace {
+                face: face + f,
+                area,
+                longest_edge,
+            },
+            MeshError::NonManifoldEdge { v, faces } => MeshError::NonManifoldEdge {
+                v: v.map(|x| x + u),
+                faces: faces.into_iter().map(|x| x + u).collect(),
+            },
+            MeshError::NonManifoldVertex {
+                vertex,
+                n_faces,
+                fans,
+            } => MeshError::NonManifoldVertex {
+                vertex: vertex + u,
+                n_faces,
+                fans,
+            },
+            MeshError::InconsistentOrientation { v, faces } => MeshError::InconsistentOrientation {
+                v: v.map(|x| x + u),
+                faces: faces.map(|x| x + u),
+            },
+            MeshError::NotTriangle { face, n } => MeshError::NotTriangle { face: face + f, n },
+            other => other,
+        }
+    }
+
     pub(crate) fn parse(expected: impl Into<String>, found: impl Into<String>) -> MeshError {
         MeshError::Parse {
             expected: expected.into(),

@@ -34,13 +34,14 @@ fn index_out_of_range_names_face_vertex_count_and_line() {
     );
     assert_eq!(
         msg,
-        ":6: face 1 refers to vertex 8 but there are 3 vertices"
+        // As the OBJ file counts: its second face names vertex 9.
+        ":6: face 2 refers to vertex 9 but there are 3 vertices"
     );
     assert!(matches!(
         err.kind(),
         MeshError::IndexOutOfRange {
-            face: 1,
-            vertex: 8,
+            face: 2,
+            vertex: 9,
             n_vertices: 3
         }
     ));
@@ -78,7 +79,8 @@ fn non_finite_coordinate_names_vertex_and_line() {
     let (msg, _) = read_err("nan.obj", b"v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n");
     assert_eq!(
         msg,
-        ":2: vertex 1 has a non-finite coordinate (1, NaN, 0); expected finite numbers"
+        // The second v line: vertex 2 as the OBJ file counts; OFF counts from 0.
+        ":2: vertex 2 has a non-finite coordinate (1, NaN, 0); expected finite numbers"
     );
     let (msg, _) = read_err("inf.off", b"OFF\n3 1 0\n0 0 0\n1 0 inf\n0 1 0\n3 0 1 2\n");
     contains_all(&msg, &[":4:", "vertex 1", "inf"]);
@@ -95,13 +97,13 @@ fn degenerate_face_names_face_and_line() {
         &msg,
         &[
             ":7:",
-            "face 2 is degenerate",
+            "face 3 is degenerate", // the third f line: OBJ counts from 1
             "expected a face with non-zero area",
         ],
     );
     assert!(matches!(
         err.kind(),
-        MeshError::DegenerateFace { face: 2, .. }
+        MeshError::DegenerateFace { face: 3, .. }
     ));
     // In ascii STL the line is that of the facet's "facet normal".
     let stl = b"solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\n\
@@ -128,10 +130,10 @@ fn repeated_vertex_and_short_face() {
     let (msg, _) = read_err("rep.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 2\n");
     assert_eq!(
         msg,
-        ":4: face 0 uses vertex 1 more than once; expected distinct vertices"
+        ":4: face 1 uses vertex 2 more than once; expected distinct vertices"
     );
     let (msg, _) = read_err("two.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2\n");
-    assert_eq!(msg, ":5: face 1 has 2 vertices; expected at least 3");
+    assert_eq!(msg, ":5: face 2 has 2 vertices; expected at least 3");
 }
 
 #[test]
@@ -141,11 +143,11 @@ fn non_manifold_edge_names_both_vertices_and_all_faces() {
     let (msg, err) = read_err("book.obj", text);
     assert_eq!(
         msg,
-        ":8: non-manifold edge (0, 1): shared by 3 faces (0, 1, 2); expected at most 2"
+        ":8: non-manifold edge (1, 2): shared by 3 faces (1, 2, 3); expected at most 2"
     );
     assert!(matches!(
         err.kind(),
-        MeshError::NonManifoldEdge { v: [0, 1], .. }
+        MeshError::NonManifoldEdge { v: [1, 2], .. }
     ));
 }
 
@@ -156,12 +158,12 @@ fn non_manifold_vertex_names_the_vertex() {
     let (msg, err) = read_err("bowtie.obj", text);
     assert_eq!(
         msg,
-        ":1: non-manifold vertex 0: its 2 faces form 2 separate fans; expected one"
+        ":1: non-manifold vertex 1: its 2 faces form 2 separate fans; expected one"
     );
     assert!(matches!(
         err.kind(),
         MeshError::NonManifoldVertex {
-            vertex: 0,
+            vertex: 1,
             fans: 2,
             ..
         }
@@ -176,14 +178,14 @@ fn inconsistent_orientation_names_edge_and_faces() {
     let (msg, err) = read_err("flip.obj", text);
     assert_eq!(
         msg,
-        ":7: inconsistent orientation: faces 0 and 2 both traverse edge 0 -> 1; expected \
+        ":7: inconsistent orientation: faces 1 and 3 both traverse edge 1 -> 2; expected \
          opposite directions (flip one of the faces)"
     );
     assert!(matches!(
         err.kind(),
         MeshError::InconsistentOrientation {
-            v: [0, 1],
-            faces: [0, 2]
+            v: [1, 2],
+            faces: [1, 3]
         }
     ));
 }
@@ -204,7 +206,8 @@ fn unreferenced_vertices_warn_and_are_dropped_with_renumbering() {
     assert_eq!(loaded.warnings.len(), 1);
     let w = &loaded.warnings[0];
     assert!(w.starts_with(&path.display().to_string()), "{w}");
-    contains_all(w, &["3 unreferenced vertices", "dropped", "0, 2, 5"]);
+    // The warning counts as the file does (lines 1, 3, 6); the API stays 0-based.
+    contains_all(w, &["3 unreferenced vertices", "dropped", "1, 3, 6"]);
     // validate() only warns.
     let m = PolyMesh::new(
         vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z],
@@ -220,17 +223,17 @@ fn parse_errors_say_line_and_what_was_expected() {
     let (msg, _) = read_err("short.obj", b"v 0 0 0\nv 1 0\n");
     assert_eq!(
         msg,
-        ":2: expected 3 numbers after 'v' (coordinate z of vertex 1), found end of line"
+        ":2: expected 3 numbers after 'v' (coordinate z of vertex 2), found end of line"
     );
     let (msg, _) = read_err("word.obj", b"v 0 zero 0\n");
     assert_eq!(
         msg,
-        ":1: expected 3 numbers after 'v' (coordinate y of vertex 0), found 'zero'"
+        ":1: expected 3 numbers after 'v' (coordinate y of vertex 1), found 'zero'"
     );
     let (msg, _) = read_err("face.obj", b"v 0 0 0\nf 1 x 2\n");
     contains_all(
         &msg,
-        &[":2:", "expected a vertex index", "in face 0", "found 'x'"],
+        &[":2:", "expected a vertex index", "in face 1", "found 'x'"],
     );
 
     let (msg, _) = read_err("trunc.off", b"OFF\n3 1 0\n0 0 0\n1 0 0\n");

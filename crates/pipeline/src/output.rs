@@ -193,7 +193,8 @@ pub(crate) fn is_cpmesh_manifest(path: &Path) -> bool {
     // The format key is written first; the head of the file is enough.
     let mut head = vec![0u8; 256];
     let n = f.read(&mut head).unwrap_or(0);
-    String::from_utf8_lossy(&head[..n]).contains(&format!("\"format\": \"{}", MANIFEST_FORMAT_PREFIX))
+    String::from_utf8_lossy(&head[..n])
+        .contains(&format!("\"format\": \"{}", MANIFEST_FORMAT_PREFIX))
 }
 
 /// The manifest's `format` starts with this.

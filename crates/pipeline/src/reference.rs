@@ -127,9 +127,17 @@ mod tests {
 
     #[test]
     fn an_undocumented_key_is_rejected() {
-        let p = Pipeline::parse("[project]\nnmae = \"x\"\n[[stage]]\nrun = \"a\"\n", "k.toml")
-            .unwrap();
+        let p = Pipeline::parse(
+            "[project]\nnmae = \"x\"\n[[stage]]\nrun = \"a\"\n",
+            "k.toml",
+        )
+        .unwrap();
         let msg = p.pending.to_string();
-        assert!(msg.contains("k.toml:2:1: error: unknown key `nmae` in [project]; did you mean `name`?"), "{msg}");
+        assert!(
+            msg.contains(
+                "k.toml:2:1: error: unknown key `nmae` in [project]; did you mean `name`?"
+            ),
+            "{msg}"
+        );
     }
 }

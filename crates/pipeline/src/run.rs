@@ -11,9 +11,7 @@ use serde::Serialize;
 use serde::ser::SerializeMap;
 use sha2::{Digest, Sha256};
 
-use crate::context::{
-    Artifact, FileRecord, StageContext, StageError, WARNINGS, hex, write_atomic,
-};
+use crate::context::{Artifact, FileRecord, StageContext, StageError, WARNINGS, hex, write_atomic};
 use crate::output::{OutputError, OutputFolder};
 use crate::resolve::{ResolvedPipeline, ResolvedStage, StageId};
 
@@ -149,7 +147,6 @@ pub enum RunError {
     Manifest(#[source] StageError),
 }
 
-
 /// What one stage did.
 #[derive(Clone, Debug)]
 pub struct StageReport {
@@ -232,7 +229,12 @@ impl RunReport {
                     .flat_map(move |(_, v)| match v {
                         serde_json::Value::Array(list) => list
                             .iter()
-                            .map(|w| (&s.id, w.as_str().map_or_else(|| w.to_string(), str::to_string)))
+                            .map(|w| {
+                                (
+                                    &s.id,
+                                    w.as_str().map_or_else(|| w.to_string(), str::to_string),
+                                )
+                            })
                             .collect::<Vec<_>>(),
                         other => vec![(&s.id, other.to_string())],
                     })
@@ -454,7 +456,15 @@ pub fn run(p: &ResolvedPipeline, opts: &RunOptions) -> Result<RunReport, RunErro
     let folder = OutputFolder::open(&out_dir, &origin)?;
     let reports = run_stages(p, folder.staging(), &*progress, threads)?;
     let seconds = t0.elapsed().as_secs_f64();
-    write_manifest(p, opts, inputs, &reports, threads, seconds, folder.staging())?;
+    write_manifest(
+        p,
+        opts,
+        inputs,
+        &reports,
+        threads,
+        seconds,
+        folder.staging(),
+    )?;
     folder.commit()?;
 
     let report = RunReport {

@@ -76,11 +76,11 @@ fn a_foreign_folder_is_refused_with_the_config_line_and_left_alone() {
     // file:line:col of the `output` value that chose the folder.
     let loc = format!("{}:3:10: ", cfg.display());
     assert!(msg.starts_with(&loc), "{msg}");
-    assert!(msg.contains("not empty and was not made by cpmesh"), "{msg}");
-    assert!(matches!(
-        err,
-        RunError::Output(OutputError::Foreign { .. })
-    ));
+    assert!(
+        msg.contains("not empty and was not made by cpmesh"),
+        "{msg}"
+    );
+    assert!(matches!(err, RunError::Output(OutputError::Foreign { .. })));
     assert_eq!(names(&photos), ["holiday.jpg", "manifest.json"]);
     // Nothing was staged beside it either (only the lock).
     let beside: Vec<String> = std::fs::read_dir(tmp.path())
@@ -121,8 +121,14 @@ fn a_second_run_into_a_busy_folder_is_refused_and_does_not_mix() {
         "d.toml",
     );
     let err = other.run(&into(&out)).unwrap_err();
-    assert!(matches!(err, RunError::Output(OutputError::Busy { .. })), "{err}");
-    assert!(err.to_string().contains("in use by another cpmesh run"), "{err}");
+    assert!(
+        matches!(err, RunError::Output(OutputError::Busy { .. })),
+        "{err}"
+    );
+    assert!(
+        err.to_string().contains("in use by another cpmesh run"),
+        "{err}"
+    );
     assert_eq!(snapshot(&out), before);
     // Released (the first run ended): the next run goes ahead.
     drop(lock);
@@ -154,7 +160,10 @@ fn concurrent_runs_each_leave_one_complete_output() {
     let ok = results.iter().filter(|r| r.is_ok()).count();
     assert!(ok >= 1);
     for e in results.iter().filter_map(|r| r.as_ref().err()) {
-        assert!(matches!(e, RunError::Output(OutputError::Busy { .. })), "{e}");
+        assert!(
+            matches!(e, RunError::Output(OutputError::Busy { .. })),
+            "{e}"
+        );
     }
     assert_eq!(names(&out), ["manifest.json", "source.txt"]);
     let m: serde_json::Value =

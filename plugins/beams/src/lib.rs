@@ -46,7 +46,9 @@
 //! assert!(beams.max_torsion_deg() < 1e-6);
 //! assert!(beams.max_plate_nonplanarity() < 1e-9);
 //! let plates = flat_plates(&beams);
-//! assert_eq!(plates.parts[0].id, "B0000");
+//! // Ids follow cpmesh_fab::id: B, 1-based, padded to the beam count.
+//! assert_eq!(plates.parts[0].id, beams.beam_ids().id(0));
+//! assert!(plates.parts[0].id.starts_with("B0") && plates.parts[0].id.ends_with('1'));
 //! ```
 
 mod stage;
@@ -54,8 +56,8 @@ mod structure;
 mod types;
 
 pub use stage::{
-    HexDualStage, beams_header, nodes_header, unit_suffix, write_beams_csv, write_nodes_csv,
-    write_obj,
+    HexDualStage, NodeIds, beams_header, nodes_header, unit_suffix, write_beams_csv,
+    write_nodes_csv, write_obj,
 };
 pub use structure::{
     Beam, Beams, BeamsError, HexDualOptions, Node, flat_plates, hex_dual, quad_nonplanarity,

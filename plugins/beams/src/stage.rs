@@ -3,6 +3,7 @@
 use std::io::{self, Write};
 
 use cpmesh_cp::CpMesh;
+use cpmesh_fab::id::IdFormat;
 use cpmesh_fab::{Report, ReportTable};
 use cpmesh_pipeline::{
     ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError,
@@ -34,15 +35,57 @@ pub fn beams_header(units: &str) -> String {
     )
 }
 
+/// The ids a node table is written with (see `cpmesh_fab::id`).
+#[derive(Clone, Debug)]
+pub struct NodeIds {
+    /// The nodes' own ids (`N…` or `V…`).
+    pub node: IdFormat,
+    /// Member ids (`B…` for hex-dual nodes); `None`: members are mesh edge numbers.
+    pub member: Option<IdFormat>,
+    /// Node type ids (`T…`).
+    pub node_type: IdFormat,
+}
+
+impl NodeIds {
+    /// Hex-dual nodes: `N…`, members are beams `B…`.
+    pub fn hex_dual(beams: &Beams) -> Self {
+        NodeIds {
+            node: beams.node_ids(),
+            member: Some(beams.beam_ids()),
+            node_type: beams.node_type_ids(),
+        }
+    }
+    /// Vertex nodes: `V…`, members are the mesh edges along which their beams run.
+    pub fn vertex(beams: &Beams) -> Self {
+        NodeIds {
+            node: beams.vertex_node_ids(),
+            member: None,
+            node_type: beams.vertex_node_type_ids(),
+        }
+    }
+}
+
 /// Write nodes as CSV (members `;`-separated, counter-clockwise around the axis).
-pub fn write_nodes_csv(w: &mut dyn Write, nodes: &[Node], units: &str) -> io::Result<()> {
+pub fn write_nodes_csv(
+    w: &mut dyn Write,
+    nodes: &[Node],
+    ids: &NodeIds,
+    units: &str,
+) -> io::Result<()> {
     writeln!(w, "{}", nodes_header(units))?;
     for n in nodes {
-        let members: Vec<String> = n.members.iter().map(u32::to_string).collect();
+        let members: Vec<String> = n
+            .members
+            .iter()
+            .map(|&m| match &ids.member {
+                Some(f) => f.id(m as usize),
+                None => m.to_string(),
+            })
+            .collect();
         writeln!(
             w,
             "{},{},{},{},{},{},{},{},{},{}",
-            n.id,
+            ids.node.id(n.id as usize),
             n.position.x,
             n.position.y,
             n.position.z,
@@ -50,28 +93,29 @@ pub fn write_nodes_csv(w: &mut dyn Write, nodes: &[Node], units: &str) -> io::Re
             n.axis.y,
             n.axis.z,
             members.join(";"),
-            n.node_type,
+            ids.node_type.id(n.node_type as usize),
             n.members.len()
         )?;
     }
     Ok(())
 }
 
-/// Write beams as CSV.
+/// Write beams as CSV: beam and plate id `B…`, its end nodes `N…`.
 pub fn write_beams_csv(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()> {
+    let (bid, nid) = (beams.beam_ids(), beams.node_ids());
     writeln!(w, "{}", beams_header(units))?;
     for b in &beams.beams {
         writeln!(
             w,
             "{},{},{},{},{},{},{:e},{},{},{:e}",
-            b.id,
-            b.nodes[0],
-            b.nodes[1],
+            bid.id(b.id as usize),
+            nid.id(b.nodes[0] as usize),
+            nid.id(b.nodes[1] as usize),
             b.length,
             b.end_cut_deg[0],
             b.end_cut_deg[1],
             b.torsion_deg,
-            b.part_id(),
+            bid.id(b.id as usize),
             b.edge,
             b.plate_nonplanarity
         )?;
@@ -79,12 +123,13 @@ pub fn write_beams_csv(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Res
     Ok(())
 }
 
-/// Write the plates as an OBJ model, one group per part id (`g B0000`).
+/// Write the plates as an OBJ model, one group per part id (`g B0001`).
 pub fn write_obj(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()> {
+    let bid = beams.beam_ids();
     writeln!(w, "# cpmesh hex-dual beam plates; units: {units}")?;
     writeln!(w, "# one group per plate, named by its part id")?;
     for (k, b) in beams.beams.iter().enumerate() {
-        writeln!(w, "g {}", b.part_id())?;
+        writeln!(w, "g {}", bid.id(b.id as usize))?;
         for p in &b.plate {
             writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
         }
@@ -95,7 +140,7 @@ pub fn write_obj(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()
 }
 
 /// Node-type table for the report: the most frequent types first, at most `limit` rows.
-fn type_table(title: &str, nodes: &[Node], limit: usize) -> ReportTable {
+fn type_table(title: &str, nodes: &[Node], ids: &NodeIds, limit: usize) -> ReportTable {
     // Type ids are dense (0..types), the first node of a type is its representative.
     let mut by_id: Vec<Option<(u32, usize, &Node)>> = Vec::new();
     for n in nodes {
@@ -121,10 +166,10 @@ fn type_table(title: &str, nodes: &[Node], limit: usize) -> ReportTable {
         .take(limit)
         .map(|(t, count, rep)| {
             vec![
-                t.to_string(),
+                ids.node_type.id(*t as usize),
                 rep.members.len().to_string(),
                 count.to_string(),
-                rep.id.to_string(),
+                ids.node.id(rep.id as usize),
                 fmt(&rep.geometry.gaps_deg),
                 fmt(&rep.geometry.inclinations_deg),
             ]
@@ -244,9 +289,12 @@ impl Stage for HexDualStage {
         let plates = flat_plates(&beams);
         let units = ctx.units().to_string();
 
-        ctx.write_file("nodes.csv", |w| write_nodes_csv(w, &beams.nodes, &units))?;
+        let (node_ids, vertex_ids) = (NodeIds::hex_dual(&beams), NodeIds::vertex(&beams));
+        ctx.write_file("nodes.csv", |w| {
+            write_nodes_csv(w, &beams.nodes, &node_ids, &units)
+        })?;
         ctx.write_file("vertex_nodes.csv", |w| {
-            write_nodes_csv(w, &beams.vertex_nodes, &units)
+            write_nodes_csv(w, &beams.vertex_nodes, &vertex_ids, &units)
         })?;
         ctx.write_file("beams.csv", |w| write_beams_csv(w, &beams, &units))?;
         ctx.write_file("hexdual.obj", |w| write_obj(w, &beams, &units))?;
@@ -308,11 +356,13 @@ impl Stage for HexDualStage {
                 type_table(
                     &format!("Hex-dual node types (tolerance {tol} deg)"),
                     &beams.nodes,
+                    &node_ids,
                     30,
                 ),
                 type_table(
                     &format!("Vertex node types (tolerance {tol} deg)"),
                     &beams.vertex_nodes,
+                    &vertex_ids,
                     30,
                 ),
             ],

@@ -1,6 +1,7 @@
 //! The hex-dual beam structure of a CP mesh (DESIGN.md §3, paper §3, Fig. 3, 10, 18).
 
 use cpmesh_cp::CpMesh;
+use cpmesh_fab::id::{IdFormat, IdKind};
 use cpmesh_fab::{FlatPart, PartSet};
 use cpmesh_mesh::Topology;
 use glam::{DVec2, DVec3};
@@ -76,7 +77,7 @@ pub struct Node {
 /// A beam between two hex-dual nodes, made as a planar plate.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Beam {
-    /// Index in [`Beams::beams`]; the flat part and OBJ group are [`Beam::part_id`].
+    /// Index in [`Beams::beams`]; the flat part and OBJ group are [`Beams::beam_ids`].
     pub id: u32,
     /// The interior mesh edge the beam crosses.
     pub edge: u32,
@@ -97,10 +98,27 @@ pub struct Beam {
     pub plate_nonplanarity: f64,
 }
 
-impl Beam {
-    /// Part id of the beam's plate ("B0042"), also its group name in `hexdual.obj`.
-    pub fn part_id(&self) -> String {
-        format!("B{:04}", self.id)
+impl Beams {
+    /// Ids of the beams and their plates (`B…`, 1-based: beam index 0 is `B0001` of
+    /// 1 200): sheet label, `beams.csv`, OBJ group.
+    pub fn beam_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::Beam, self.beams.len())
+    }
+    /// Ids of the hex-dual nodes (`N…`, one per face, in face order).
+    pub fn node_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::Node, self.nodes.len())
+    }
+    /// Ids of the vertex nodes (`V…`, one per mesh vertex).
+    pub fn vertex_node_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::VertexNode, self.vertex_nodes.len())
+    }
+    /// Ids of the node types of the hex-dual nodes (`T…`).
+    pub fn node_type_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::NodeType, self.node_type_count)
+    }
+    /// Ids of the node types of the vertex nodes (`T…`, numbered on their own).
+    pub fn vertex_node_type_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::NodeType, self.vertex_node_type_count)
     }
 }
 
@@ -342,12 +360,13 @@ fn vertex_nodes(mesh: &CpMesh, topo: &Topology) -> Vec<Node> {
         .collect()
 }
 
-/// Flat beam plates, one [`FlatPart`] per beam (id [`Beam::part_id`], kind "plate"),
+/// Flat beam plates, one [`FlatPart`] per beam (id from [`Beams::beam_ids`], kind "plate"),
 /// each mapped isometrically into its own 2D frame: x along the beam from end a, y in
 /// the plate plane; outline counter-clockwise; drill marks at the midpoints of the two
 /// end edges (the node-axis points when the set-back is 0); flatness error = the
 /// plate's non-planarity.
 pub fn flat_plates(beams: &Beams) -> PartSet {
+    let ids = beams.beam_ids();
     let parts = beams
         .beams
         .iter()
@@ -375,7 +394,7 @@ pub fn flat_plates(beams: &Beams) -> PartSet {
                 outline.reverse();
             }
             FlatPart {
-                id: b.part_id(),
+                id: ids.id(b.id as usize),
                 kind: "plate".into(),
                 outline,
                 engrave_circles: Vec::new(),

@@ -234,7 +234,7 @@ fn flattening_is_isometric() {
         assert_eq!(parts.parts.len(), b.beams.len());
         let mut worst = 0.0f64;
         for (beam, part) in b.beams.iter().zip(&parts.parts) {
-            assert_eq!(part.id, beam.part_id());
+            assert_eq!(part.id, b.beam_ids().id(beam.id as usize));
             assert_eq!(part.outline.len(), 4);
             let o: Vec<DVec2> = part.outline.iter().map(|&p| DVec2::from(p)).collect();
             let area2: f64 = (0..4).map(|k| o[k].perp_dot(o[(k + 1) % 4])).sum();
@@ -395,20 +395,22 @@ fn stage_writes_tables_and_model() {
         ),
         "{header}"
     );
-    // Every member listed at a node is a beam that ends at that node.
-    let ends: Vec<(u32, u32)> = beams
+    // Every member listed at a node is a beam that ends at that node (the same ids,
+    // N… and B…, in both files).
+    let ends: std::collections::BTreeMap<String, (String, String)> = beams
         .lines()
         .skip(1)
         .map(|l| {
             let c: Vec<&str> = l.split(',').collect();
-            (c[1].parse().unwrap(), c[2].parse().unwrap())
+            (c[0].to_string(), (c[1].to_string(), c[2].to_string()))
         })
         .collect();
     for l in nodes.lines().skip(1) {
         let c: Vec<&str> = l.split(',').collect();
-        let id: u32 = c[0].parse().unwrap();
+        let id = c[0];
+        assert!(id.starts_with('N'), "{id}");
         for m in c[7].split(';').filter(|s| !s.is_empty()) {
-            let (a, b) = ends[m.parse::<usize>().unwrap()];
+            let (a, b) = &ends[m];
             assert!(a == id || b == id, "node {id} lists beam {m} ({a}, {b})");
         }
     }

@@ -2,18 +2,16 @@
 //!
 //! * `fab.panels` — input `mesh` (cp_mesh, a [`cpmesh_cp::CpMesh`]); output `panels`
 //!   (parts, a [`cpmesh_fab::PartSet`]): one exactly flattened panel per triangle,
-//!   ids `P0001`, ... in face order, incircle engraved, drill mark at the node axis.
+//!   ids `P001`, ... in face order (padded to the face count), incircle engraved, drill mark at the node axis.
 //!   Files `panels.obj` (one group per part id) and `panels.csv`.
 //! * `fab.sheets` — inputs `parts` (required) and `more_parts` (optional, e.g. beam
 //!   plates), both [`cpmesh_fab::PartSet`], and `report_1` .. `report_3` (optional
 //!   tables, [`cpmesh_fab::Report`]); output `sheets` ([`CutSheets`]). Files
-//!   `sheets/sheet_01.dxf`, ..., `cut_sheets.pdf` (a page per sheet, then the report
+//!   `sheets/sheet_1.dxf`, ... (numbers padded to the sheet count), `cut_sheets.pdf` (a page per sheet, then the report
 //!   pages) and `parts.csv`.
 //!
-//! Optional slots are wired by default to the most recent earlier output of their
-//! kind, so two slots can end up holding the same artifact: `fab.sheets` uses each
-//! distinct artifact once. Wire `parts`, `more_parts` and the reports explicitly when
-//! several stages make parts or tables.
+//! Optional slots are filled only when the config names them (`inputs = { more_parts
+//! = "beams.plates" }`); if two slots name the same artifact, `fab.sheets` uses it once.
 //!
 //! ```
 //! use cpmesh_pipeline::Registry;
@@ -78,7 +76,7 @@ impl Stage for Panels {
             )
             .default("0.0")
             .min(0.0),
-            OptionSpec::string("id_prefix", "Part id prefix: P gives P0001, P0002, ...")
+            OptionSpec::string("id_prefix", "Part id prefix: P gives P001 … P600 for 600 faces")
                 .default("\"P\""),
         ];
         O

@@ -162,7 +162,7 @@ fn panels_and_sheets_end_to_end() {
     let obj = std::fs::read_to_string(out.join("panels.obj")).unwrap();
     assert_eq!(obj.matches("\ng P").count(), 600);
     let csv = std::fs::read_to_string(out.join("panels.csv")).unwrap();
-    assert!(csv.starts_with("id,face,area_mm2,incircle_radius_mm,perimeter_mm\nP0001,0,"));
+    assert!(csv.starts_with("id,face,area_mm2,incircle_radius_mm,perimeter_mm\nP001,0,"));
     assert_eq!(csv.lines().count(), 601);
 
     let m = |k: &str| report.metric("sheets", k).cloned().unwrap();
@@ -181,21 +181,29 @@ fn panels_and_sheets_end_to_end() {
     let lines: Vec<&str> = parts_csv.lines().collect();
     assert_eq!(lines[0], "id,kind,sheet,x_mm,y_mm,rotation_deg");
     assert_eq!(lines.len(), 613);
-    assert!(lines[1].starts_with("P0001,panel,"));
+    assert!(lines[1].starts_with("P001,panel,"));
     assert!(lines[612].starts_with("B0012,plate,"));
 
+    let first_sheet = format!(
+        "sheets/sheet_{}.dxf",
+        cpmesh_fab::IdFormat::number(0, sheets)
+    );
     for s in 1..=sheets {
-        assert!(out.join(format!("sheets/sheet_{s:02}.dxf")).is_file());
+        let n = cpmesh_fab::IdFormat::number(s - 1, sheets);
+        assert!(out.join(format!("sheets/sheet_{n}.dxf")).is_file());
     }
     assert!(
-        !out.join(format!("sheets/sheet_{:02}.dxf", sheets + 1))
-            .exists()
+        !out.join(format!(
+            "sheets/sheet_{}.dxf",
+            cpmesh_fab::IdFormat::number(sheets, sheets)
+        ))
+        .exists()
     );
     if require(
         "python3 with ezdxf",
         Command::new("python3").args(["-c", "import ezdxf"]),
     ) {
-        let f = out.join("sheets/sheet_01.dxf");
+        let f = out.join(&first_sheet);
         let o = Command::new("python3")
             .arg(check_dxf_script())
             .arg(&f)
@@ -223,11 +231,18 @@ fn panels_and_sheets_end_to_end() {
             .env("QT_QPA_PLATFORM", "offscreen")
             .args(["dxf2pdf", "-a", "-t"])
             .arg(&pdf_dir)
-            .arg(out.join("sheets/sheet_01.dxf"))
+            .arg(out.join(&first_sheet))
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let bytes = std::fs::read(pdf_dir.join("sheet_01.pdf")).expect("librecad wrote no PDF");
+        let bytes = std::fs::read(
+            pdf_dir.join(
+                first_sheet
+                    .trim_start_matches("sheets/")
+                    .replace(".dxf", ".pdf"),
+            ),
+        )
+        .expect("librecad wrote no PDF");
         // An empty page is about 1 kB; 75 drawn panels make it far larger.
         assert!(
             bytes.starts_with(b"%PDF") && bytes.len() > 10_000,
@@ -255,8 +270,9 @@ fn panels_and_sheets_end_to_end() {
 }
 
 #[test]
-fn same_artifact_in_two_slots_is_used_once() {
-    // Without explicit wiring `more_parts` defaults to the latest parts output too.
+fn optional_slots_stay_empty_unless_named() {
+    // Only the required `parts` is wired by kind; `more_parts` and the reports are
+    // not filled with the same plates and report behind the config's back.
     let cfg = "[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\n";
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("q.toml");
@@ -279,7 +295,7 @@ fn same_artifact_in_two_slots_is_used_once() {
     );
     assert_eq!(
         report.metric("sheets", "reports"),
-        Some(&serde_json::json!(1))
+        Some(&serde_json::json!(0))
     );
 }
 

@@ -5,14 +5,17 @@
 //! neighbouring spheres touch at the contact points t_ij and every sphere is
 //! orthogonal to the incircles of its faces. Files:
 //!
-//! * `spheres.obj`: one group `S<id>` per sphere (vertex id), either a low-poly UV
+//! Ids follow `cpmesh_fab::id`: sphere `S…` (per vertex), incircle = its panel `P…`
+//! (per face), contact `C…`, 1-based and padded to the largest of the run.
+//!
+//! * `spheres.obj`: one group `S…` per sphere, either a low-poly UV
 //!   sphere (`sphere_style = "uv"`, `segments` around, `segments/2` bands, pole on the
 //!   z axis) or a single point (`"point"`, for large meshes; the radius is then only in
 //!   `spheres.csv`).
 //! * `spheres.csv`: `id, x, y, z, radius` (units in the column names).
-//! * `incircles.obj`: one group `F<id>` per face, the incircle as a closed polyline
+//! * `incircles.obj`: one group `P…` per face (the panel's id), the incircle as a closed polyline
 //!   (`l`) of `circle_segments` points starting at the contact point on edge v0v1.
-//! * `contacts.csv`: one row per edge: vertices, faces, the contact point of the first
+//! * `contacts.csv`: one row per edge: spheres (S ids), panels (P ids), the contact point of the first
 //!   face and the mismatch |t^f − t^g| / l_ij of the two faces' contact points.
 //! * `packing_3d.dxf`: true 3D CIRCLEs (centre, extrusion = plane normal, radius):
 //!   incircles on layer INCIRCLES (axis = face normal), each sphere as its great circle
@@ -44,6 +47,7 @@ use std::io::{self, Write};
 
 use cpmesh_cp::CpMesh;
 use cpmesh_export::{Dxf3dWriter, Units};
+use cpmesh_fab::id::{IdFormat, IdKind};
 use cpmesh_mesh::Topology;
 use cpmesh_pipeline::{
     ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
@@ -231,13 +235,14 @@ fn write_spheres_obj(
 ) -> io::Result<()> {
     writeln!(
         w,
-        "# cpmesh spheres.export: one group S<vertex id> per sphere"
+        "# cpmesh spheres.export: one group per sphere, named by its id (S<vertex number>)"
     )?;
+    let ids = IdFormat::new(IdKind::Sphere, s.centres.len());
     let seg = segments as usize;
     let bands = (seg / 2).max(2);
     let mut base = 1usize; // OBJ indices are 1-based
     for (i, (&c, &r)) in s.centres.iter().zip(&s.radii).enumerate() {
-        writeln!(w, "g S{i}")?;
+        writeln!(w, "g {}", ids.id(i))?;
         if !uv {
             v3(w, c)?;
             writeln!(w, "p {base}")?;
@@ -302,11 +307,12 @@ fn circle_points(cp: &CpMesh, f: usize, n: usize) -> Vec<DVec3> {
 fn write_incircles_obj(w: &mut dyn Write, cp: &CpMesh, n: usize) -> io::Result<()> {
     writeln!(
         w,
-        "# cpmesh spheres.export: one group F<face id> per incircle"
+        "# cpmesh spheres.export: one group per incircle, named by its panel id (P<face number>)"
     )?;
+    let ids = IdFormat::new(IdKind::Panel, cp.triangles.len());
     let mut base = 1usize;
     for f in 0..cp.triangles.len() {
-        writeln!(w, "g F{f}")?;
+        writeln!(w, "g {}", ids.id(f))?;
         for p in circle_points(cp, f, n) {
             v3(w, p)?;
         }
@@ -320,23 +326,33 @@ fn write_incircles_obj(w: &mut dyn Write, cp: &CpMesh, n: usize) -> io::Result<(
     Ok(())
 }
 
-fn opt_id(x: Option<u32>) -> String {
-    x.map(|v| v.to_string()).unwrap_or_default()
-}
-
-fn write_contacts_csv(w: &mut dyn Write, rows: &[Contact], units: &str) -> io::Result<()> {
+/// `vertex_a`, `vertex_b`: the spheres (S ids) that touch there; `face_a`, `face_b`:
+/// the panels (P ids) whose incircles touch there (`face_b` empty on the boundary).
+fn write_contacts_csv(
+    w: &mut dyn Write,
+    rows: &[Contact],
+    spheres: usize,
+    faces: usize,
+    units: &str,
+) -> io::Result<()> {
+    let (cid, sid, pid) = (
+        IdFormat::new(IdKind::Contact, rows.len()),
+        IdFormat::new(IdKind::Sphere, spheres),
+        IdFormat::new(IdKind::Panel, faces),
+    );
     writeln!(
         w,
         "id,vertex_a,vertex_b,face_a,face_b,x_{units},y_{units},z_{units},mismatch_rel"
     )?;
-    for (id, c) in rows.iter().enumerate() {
+    for (i, c) in rows.iter().enumerate() {
         writeln!(
             w,
-            "{id},{},{},{},{},{},{},{},{}",
-            c.a,
-            c.b,
-            opt_id(c.faces[0]),
-            opt_id(c.faces[1]),
+            "{},{},{},{},{},{},{},{},{}",
+            cid.id(i),
+            sid.id(c.a as usize),
+            sid.id(c.b as usize),
+            pid.opt_id(c.faces[0].map(|f| f as usize)),
+            pid.opt_id(c.faces[1].map(|f| f as usize)),
             num(c.point.x),
             num(c.point.y),
             num(c.point.z),
@@ -347,9 +363,18 @@ fn write_contacts_csv(w: &mut dyn Write, rows: &[Contact], units: &str) -> io::R
 }
 
 fn write_spheres_csv(w: &mut dyn Write, s: &SpherePacking, units: &str) -> io::Result<()> {
+    let ids = IdFormat::new(IdKind::Sphere, s.centres.len());
     writeln!(w, "id,x_{units},y_{units},z_{units},radius_{units}")?;
     for (i, (c, r)) in s.centres.iter().zip(&s.radii).enumerate() {
-        writeln!(w, "{i},{},{},{},{}", num(c.x), num(c.y), num(c.z), num(*r))?;
+        writeln!(
+            w,
+            "{},{},{},{},{}",
+            ids.id(i),
+            num(c.x),
+            num(c.y),
+            num(c.z),
+            num(*r)
+        )?;
     }
     Ok(())
 }
@@ -456,7 +481,9 @@ impl Stage for SpheresExport {
         ctx.write_file("incircles.obj", |w| {
             write_incircles_obj(w, &cp, o.circle_segments as usize)
         })?;
-        ctx.write_file("contacts.csv", |w| write_contacts_csv(w, &rows, &units))?;
+        ctx.write_file("contacts.csv", |w| {
+            write_contacts_csv(w, &rows, cp.positions.len(), cp.triangles.len(), &units)
+        })?;
         let dxf = dxf_bytes(&cp, &packing, &rows, dxf_u).map_err(StageError::other)?;
         ctx.write_bytes("packing_3d.dxf", &dxf)?;
 

@@ -26,6 +26,17 @@ pub enum MeshFormat {
     Stl,
 }
 
+impl MeshFormat {
+    /// The number a file of this format gives its first vertex and face (OBJ counts
+    /// from 1, OFF and PLY from 0; STL has no indices).
+    pub fn first_index(self) -> u32 {
+        match self {
+            MeshFormat::Obj => 1,
+            MeshFormat::Off | MeshFormat::Ply | MeshFormat::Stl => 0,
+        }
+    }
+}
+
 /// How the data of a format that has several encodings is stored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Encoding {
@@ -132,7 +143,7 @@ pub fn read_mesh(path: &Path) -> Result<LoadedMesh, MeshError> {
     } else {
         raw
     };
-    read_parsed(parse(&bytes, format), path)
+    read_parsed(parse(&bytes, format), format, path)
 }
 
 /// Like [`read_mesh`] for data already in memory (not compressed); `name` stands in for
@@ -142,7 +153,7 @@ pub fn read_mesh_bytes(
     format: MeshFormat,
     name: &str,
 ) -> Result<LoadedMesh, MeshError> {
-    read_parsed(parse(bytes, format), Path::new(name))
+    read_parsed(parse(bytes, format), format, Path::new(name))
 }
 
 fn parse(bytes: &[u8], format: MeshFormat) -> Result<Parsed, ParseError> {
@@ -154,8 +165,15 @@ fn parse(bytes: &[u8], format: MeshFormat) -> Result<Parsed, ParseError> {
     }
 }
 
-fn read_parsed(parsed: Result<Parsed, ParseError>, path: &Path) -> Result<LoadedMesh, MeshError> {
-    let mut p = parsed.map_err(|(e, line)| e.in_file(path, line))?;
+fn read_parsed(
+    parsed: Result<Parsed, ParseError>,
+    format: MeshFormat,
+    path: &Path,
+) -> Result<LoadedMesh, MeshError> {
+    // Messages about the file count its elements as the file does (the parsers'
+    // own messages already do).
+    let first = format.first_index();
+    let mut p = parsed.map_err(|(e, line)| e.numbered_from(first).in_file(path, line))?;
     match validate_located(&p.mesh) {
         Ok(_) => {}
         Err((e, loc)) => {
@@ -163,10 +181,11 @@ fn read_parsed(parsed: Result<Parsed, ParseError>, path: &Path) -> Result<Loaded
                 Loc::Vertex(v) => p.vertex_lines.get(v).copied(),
                 Loc::Face(f) => p.face_lines.get(f).copied(),
             };
-            return Err(e.in_file(path, line));
+            return Err(e.numbered_from(first).in_file(path, line));
         }
     }
     let dropped = drop_unreferenced(&mut p.mesh);
+    let shown: Vec<u32> = dropped.iter().map(|v| v + first).collect();
     let mut warnings: Vec<String> = p
         .warnings
         .into_iter()
@@ -176,7 +195,7 @@ fn read_parsed(parsed: Result<Parsed, ParseError>, path: &Path) -> Result<Loaded
         warnings.push(format!(
             "{}: {}",
             path.display(),
-            unreferenced_warning(&dropped, true)
+            unreferenced_warning(&shown, true)
         ));
     }
     Ok(LoadedMesh {

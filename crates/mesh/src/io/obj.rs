@@ -32,7 +32,7 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
                         format!(
                             "3 numbers after 'v' (coordinate {} of vertex {})",
                             ["x", "y", "z"][k],
-                            positions.len()
+                            positions.len() + 1
                         )
                     };
                     match toks.next() {
@@ -55,7 +55,7 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
                             MeshError::parse(
                                 format!(
                                     "a vertex index (v, v/vt, v//vn or v/vt/vn) in face {}",
-                                    faces.len()
+                                    faces.len() + 1
                                 ),
                                 quote(t),
                             ),
@@ -73,7 +73,7 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
                                     format!(
                                         "a relative index within the {} vertices defined so far in face {}",
                                         positions.len(),
-                                        faces.len()
+                                        faces.len() + 1
                                     ),
                                     quote(t),
                                 ),
@@ -86,7 +86,7 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
                             MeshError::parse(
                                 format!(
                                     "a non-zero vertex index in face {} (OBJ counts from 1)",
-                                    faces.len()
+                                    faces.len() + 1
                                 ),
                                 "0",
                             ),
