@@ -38,11 +38,16 @@ pub enum IdKind {
     NodeType,
     /// `C`: a contact point of two incircles (one per interior edge).
     Contact,
+    /// `Q`: a circular quad of the contact pattern (`pattern.contacts`).
+    PatternQuad,
+    /// `R`: a triangle of the contact pattern (`pattern.contacts`; not `T`, which
+    /// names node types).
+    PatternTriangle,
 }
 
 impl IdKind {
     /// Every kind, for documentation tables.
-    pub const ALL: [IdKind; 7] = [
+    pub const ALL: [IdKind; 9] = [
         IdKind::Panel,
         IdKind::Beam,
         IdKind::Node,
@@ -50,6 +55,8 @@ impl IdKind {
         IdKind::Sphere,
         IdKind::NodeType,
         IdKind::Contact,
+        IdKind::PatternQuad,
+        IdKind::PatternTriangle,
     ];
 
     /// The prefix letter.
@@ -62,6 +69,8 @@ impl IdKind {
             IdKind::Sphere => "S",
             IdKind::NodeType => "T",
             IdKind::Contact => "C",
+            IdKind::PatternQuad => "Q",
+            IdKind::PatternTriangle => "R",
         }
     }
 
@@ -75,6 +84,8 @@ impl IdKind {
             IdKind::Sphere => "sphere of the packing (mesh vertex)",
             IdKind::NodeType => "node type of the node catalogue",
             IdKind::Contact => "contact point of two incircles (interior edge)",
+            IdKind::PatternQuad => "circular quad of the contact pattern",
+            IdKind::PatternTriangle => "triangle of the contact pattern",
         }
     }
 }

@@ -13,7 +13,7 @@
 //!   concyclicity_rel, part_id`.
 //!
 //! Output `parts` (Parts, [`cpmesh_fab::PartSet`]): the faces that are planar by
-//! construction (the circular quads, ids `Q0001`…, and the triangles, ids `T0001`…),
+//! construction (the circular quads, ids `Q001`…, and the triangles, ids `R001`…, see `cpmesh_fab::id`),
 //! flattened isometrically, for `fab.sheets`. The hexagons are not planar and are not
 //! parts.
 //!
@@ -40,7 +40,8 @@ use cpmesh_circles::gate::check_exact;
 use cpmesh_circles::pattern::{ContactPattern, PatternFaceKind, contact_pattern};
 use cpmesh_cp::CpMesh;
 use cpmesh_export::{Dxf3dWriter, Units, format_number};
-use cpmesh_fab::{FlatPart, PartSet, panel_id};
+use cpmesh_fab::id::{IdFormat, IdKind};
+use cpmesh_fab::{FlatPart, PartSet};
 use cpmesh_mesh::Topology;
 use cpmesh_pipeline::{
     ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
@@ -89,10 +90,16 @@ pub fn flat_parts(p: &ContactPattern) -> (PartSet, Vec<Option<String>>) {
         }
         let (id, kind) = if f.points.len() == 4 {
             q += 1;
-            (panel_id("Q", q - 1, n_quads), "pattern_quad")
+            (
+                IdFormat::new(IdKind::PatternQuad, n_quads).id(q - 1),
+                "pattern_quad",
+            )
         } else {
             t += 1;
-            (panel_id("T", t - 1, n_tris), "pattern_triangle")
+            (
+                IdFormat::new(IdKind::PatternTriangle, n_tris).id(t - 1),
+                "pattern_triangle",
+            )
         };
         let c = p.corners(i);
         // The Newell normal follows the face's winding, so (e1, e2 = n × e1) keeps the
