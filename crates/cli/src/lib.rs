@@ -14,6 +14,7 @@ mod optimize;
 pub mod pipeline_cmd;
 pub mod registry;
 
+pub use optimize::INEXACT_EXIT_CODE;
 pub use registry::registry;
 
 use clap::{Parser, Subcommand};
@@ -48,7 +49,8 @@ enum Command {
 }
 
 /// The whole program: parse `std::env::args`, run the subcommand, return the exit code
-/// (0 ok, 1 run failure, 2 usage or config error).
+/// (0 ok, 1 run failure, 2 usage, config or input error, [`INEXACT_EXIT_CODE`] `optimize`
+/// wrote its best mesh but it is not an exact CP mesh).
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {

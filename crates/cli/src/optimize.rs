@@ -1,7 +1,7 @@
 //! `cpmesh optimize`.
 
 use anyhow::{Context, Result, bail};
-use cpmesh_cp::{CornerMode, CpOptions, CpResult, Energy};
+use cpmesh_cp::{BoundaryLoops, CornerMode, CpOptions, CpResult, Energy};
 use cpmesh_lsq::IterationRecord;
 use cpmesh_mesh::{PolyMesh, TriMesh, read_mesh, write_mesh};
 use cpmesh_surface::{MeshSurface, ReferenceSurface, demo};
@@ -31,9 +31,18 @@ pub struct OptimizeArgs {
     /// Gauss-Newton iterations over all rounds.
     #[arg(long, default_value_t = 100)]
     pub max_iterations: usize,
-    /// Boundary corners of ∂Φ: pinned (default) or slide.
-    #[arg(long, value_enum, default_value = "pinned")]
+    /// Boundary corners of ∂Φ: slide (default; vertices slide along ∂Φ past corners) or
+    /// pinned (the nearest vertex is fixed at each corner).
+    #[arg(long, value_enum, default_value = "slide")]
     pub corners: CornersArg,
+    /// Boundary loops kept on ∂Φ: outer (default; the longest, the inner ones move
+    /// freely on Φ) or all.
+    #[arg(long, value_enum, default_value = "outer")]
+    pub boundary_loops: BoundaryLoopsArg,
+    /// Exit 0 even when the result is not an exact CP mesh (by default the best mesh and
+    /// its summary are written and the exit code is 3).
+    #[arg(long)]
+    pub allow_inexact: bool,
     /// Print one JSON object on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -53,6 +62,17 @@ pub enum CornersArg {
     Pinned,
     Slide,
 }
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum BoundaryLoopsArg {
+    Outer,
+    All,
+}
+
+/// Exit code of `cpmesh optimize` when the result is not an exact CP mesh (δ_bp above
+/// the tolerance, or degenerate): the best mesh and its summary are written all the same.
+/// `--allow-inexact` turns it into 0.
+pub const INEXACT_EXIT_CODE: u8 = 3;
 
 fn parse_weights(s: &str) -> Result<[f64; 3]> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
@@ -158,6 +178,10 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
             CornersArg::Pinned => CornerMode::Pinned,
             CornersArg::Slide => CornerMode::Slide,
         },
+        boundary_loops: match a.boundary_loops {
+            BoundaryLoopsArg::Outer => BoundaryLoops::Outer,
+            BoundaryLoopsArg::All => BoundaryLoops::All,
+        },
         ..CpOptions::default()
     };
     let show_progress = !a.quiet && !a.json;
@@ -219,7 +243,19 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
     } else {
         print_table(&result, &output);
     }
-    Ok(ExitCode::SUCCESS)
+    if result.summary.converged {
+        Ok(ExitCode::SUCCESS)
+    } else if a.allow_inexact {
+        eprintln!("warning: not an exact CP mesh (--allow-inexact: exit 0)");
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "error: not an exact CP mesh (δ_bp = {:.3e}); the best mesh is in {}; exit code {INEXACT_EXIT_CODE} (--allow-inexact to accept it)",
+            result.summary.quality.delta_bp,
+            output.display()
+        );
+        Ok(ExitCode::from(INEXACT_EXIT_CODE))
+    }
 }
 
 pub fn summary_json(r: &CpResult, output: &std::path::Path) -> serde_json::Value {
@@ -232,6 +268,16 @@ pub fn summary_json(r: &CpResult, output: &std::path::Path) -> serde_json::Value
         "n_faces": s.n_faces,
         "iterations": s.iterations,
         "converged": s.converged,
+        "exact": s.converged,
+        "degenerate": s.degenerate,
+        "obstructions": s.obstructions,
+        "result_round": s.result_round,
+        "surface_drift": s.quality.surface_drift,
+        "boundary_drift": s.quality.boundary_drift,
+        "boundary_loop_drift": s.boundary_loop_drift,
+        "boundary_loops_kept": s.boundary_loops_kept,
+        "shortest_edge_ratio": s.quality.shortest_edge_ratio,
+        "sliver_faces": s.quality.sliver_faces,
         "seconds": s.seconds,
         "delta_bp": s.quality.delta_bp,
         "delta_bp_floor": s.quality.delta_bp_floor,
@@ -284,9 +330,24 @@ fn print_table(r: &CpResult, output: &std::path::Path) {
         "time: evaluate {:.3}s  assemble {:.3}s  symbolic {:.3}s  numeric {:.3}s  solve {:.3}s  measure {:.3}s  ({} factorizations)",
         t.evaluate, t.assemble, t.symbolic, t.numeric, t.solve, s.measure_seconds, s.factorizations
     );
+    let q = &s.quality;
     println!(
-        "{} CP mesh: {}",
-        if s.converged { "exact" } else { "no exact" },
+        "smallest angle {:.2}°  shortest edge {:.2e} of the mean  drift from Φ {:.3e}  boundary drift from ∂Φ {:.3e} (model units)",
+        q.min_angle_deg, q.shortest_edge_ratio, q.surface_drift, q.boundary_drift
+    );
+    for d in &s.degenerate {
+        println!("DEGENERATE: {d}");
+    }
+    for o in &s.obstructions {
+        println!("obstruction {}: {} → {}", o.kind, o.detail, o.remedy);
+    }
+    println!(
+        "{}: {}",
+        if s.converged {
+            "exact CP mesh"
+        } else {
+            "NOT an exact CP mesh (best mesh written)"
+        },
         output.display()
     );
     for n in &s.notes {

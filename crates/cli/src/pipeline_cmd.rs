@@ -144,6 +144,10 @@ impl ProgressSink for BarProgress {
         {
             b.set_length(total);
             b.set_position(done);
+            if message.starts_with("warning:") {
+                // Above the bar, so it stays on screen when the bar is cleared.
+                b.println(message);
+            }
             b.set_message(message.to_string());
         }
     }

@@ -222,3 +222,81 @@ fn demo_converges_and_reports_json() {
     assert!(j["time_split"]["numeric"].as_f64().is_some());
     assert!(dir.path().join("cp-demo.obj").exists());
 }
+
+/// A result that is not an exact CP mesh (the demo stopped after one iteration) exits
+/// with the documented code 3, still writing the best mesh and its summary; with
+/// `--allow-inexact` it exits 0.
+#[test]
+fn an_inexact_result_exits_3_and_still_writes_the_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = cpmesh(&["optimize", "--json", "--max-iterations", "1"], dir.path());
+    assert_eq!(
+        out.status.code(),
+        Some(i32::from(cpmesh::INEXACT_EXIT_CODE)),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(cpmesh::INEXACT_EXIT_CODE, 3, "the README documents 3");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("not an exact CP mesh"), "{stderr}");
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["converged"], false, "{j}");
+    assert_eq!(j["exact"], false, "{j}");
+    assert!(
+        j["obstructions"].as_array().is_some_and(|o| !o.is_empty()),
+        "an inexact result names its obstruction: {j}"
+    );
+    assert!(j["boundary_drift"].as_f64().is_some());
+    assert!(dir.path().join("cp-demo.obj").exists());
+    let out = cpmesh(
+        &["optimize", "--quiet", "--max-iterations", "1", "--allow-inexact"],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("NOT an exact CP mesh") && stdout.contains("boundary drift"),
+        "{stdout}"
+    );
+}
+
+/// A mesh optimized against the reference surface of another object: a clear error
+/// before solving (it used to report converged after 0 iterations, δ_bp 0, smallest angle
+/// 180°), non-zero exit, nothing written.
+#[test]
+fn a_reference_of_another_object_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("square.obj"),
+        format!("{SQUARE_VERTS}f 1 2 3\nf 1 3 4\n"),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("far.obj"),
+        "v 100 0 0\nv 101 0 0\nv 101 1 0\nv 100 1 0\nf 1 2 3\nf 1 3 4\n",
+    )
+    .unwrap();
+    let out = cpmesh(
+        &[
+            "optimize",
+            "square.obj",
+            "--reference",
+            "far.obj",
+            "-o",
+            "out.obj",
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("far from its reference surface") && stderr.contains("vertex"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("out.obj").exists());
+}

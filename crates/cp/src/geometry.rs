@@ -135,6 +135,74 @@ pub struct CpQuality {
     pub sphere_orthogonality: f64,
     /// Smallest triangle interior angle (degrees): slivers make exact CP meshes unreachable.
     pub min_angle_deg: f64,
+    /// Faces with an angle below [`SLIVER_ANGLE_DEG`].
+    pub sliver_faces: usize,
+    /// Shortest edge over mean edge length: a collapsing edge drives it to 0.
+    pub shortest_edge_ratio: f64,
+    /// Edges of length ≤ [`COLLAPSE_RATIO`] × the mean edge length (or not finite).
+    pub zero_length_edges: usize,
+    /// Faces with twice their area ≤ [`COLLAPSE_RATIO`]² × (longest edge)² (or not finite).
+    pub zero_area_faces: usize,
+    /// max over vertices of the distance to the closest point of Φ (model units).
+    pub surface_drift: f64,
+    /// max over the boundary vertices kept on ∂Φ of the distance to the closest point of
+    /// ∂Φ (model units); 0 without boundary.
+    pub boundary_drift: f64,
+}
+
+/// An angle below this (degrees) makes a face a sliver for the reports: at 15° the
+/// incircle is a fifth of the face's size, and the remeshing target is none below it.
+pub const SLIVER_ANGLE_DEG: f64 = 15.0;
+
+/// Relative size below which an edge counts as collapsed (and a face as flat).
+pub const COLLAPSE_RATIO: f64 = 1e-9;
+
+/// A result with its smallest angle below this (degrees) is degenerate whatever δ_bp
+/// says: its incircle is under 1 % of the face and its spheres and beams are not
+/// buildable.
+pub const DEGENERATE_ANGLE_DEG: f64 = 1.0;
+
+/// A result with its shortest edge below this fraction of the mean edge length is
+/// degenerate whatever δ_bp says (edges collapsing: an exact CP mesh needs none).
+pub const DEGENERATE_EDGE_RATIO: f64 = 1e-3;
+
+impl CpQuality {
+    /// Why the mesh is degenerate as a CP mesh, if it is: collapsed edges, flat faces,
+    /// non-finite measures, a smallest angle or shortest edge below the bounds above.
+    /// Such a mesh is never counted as exact, even when δ_bp is tiny.
+    pub fn degeneracies(&self) -> Vec<String> {
+        let mut why = Vec::new();
+        if !self.delta_bp.is_finite() {
+            why.push(format!("δ_bp is not finite ({})", self.delta_bp));
+        }
+        if self.zero_length_edges > 0 {
+            why.push(format!(
+                "{} edges collapsed to zero length",
+                self.zero_length_edges
+            ));
+        }
+        if self.zero_area_faces > 0 {
+            why.push(format!("{} faces have zero area", self.zero_area_faces));
+        }
+        if !(self.min_angle_deg >= DEGENERATE_ANGLE_DEG) {
+            why.push(format!(
+                "smallest angle {:.3}° is below {DEGENERATE_ANGLE_DEG}°",
+                self.min_angle_deg
+            ));
+        }
+        if !(self.shortest_edge_ratio >= DEGENERATE_EDGE_RATIO) {
+            why.push(format!(
+                "shortest edge is {:.2e} of the mean edge length (bound {DEGENERATE_EDGE_RATIO:e})",
+                self.shortest_edge_ratio
+            ));
+        }
+        why
+    }
+}
+
+/// A measure that is not a number counts as infinitely bad (`f64::max` would drop it).
+pub(crate) fn nan_is_inf(x: f64) -> f64 {
+    if x.is_nan() { f64::INFINITY } else { x }
 }
 
 /// Round-off of |1 − (r_i + r_j)/l_ij| for coordinates stored as f64: r_i + r_j − l_ij
@@ -160,6 +228,17 @@ pub fn quality(
     let r = &geometry.vertex_radii;
     // Maxima and minima only: the parallel reductions give the same numbers in any order.
     let max3 = |a: (f64, f64, f64), b: (f64, f64, f64)| (a.0.max(b.0), a.1.max(b.1), a.2.max(b.2));
+    let lengths: Vec<f64> = topology
+        .edges()
+        .par_iter()
+        .map(|e| (positions[e.v[0] as usize] - positions[e.v[1] as usize]).length())
+        .collect();
+    let mean_edge = lengths.iter().sum::<f64>() / lengths.len().max(1) as f64;
+    let shortest_edge = lengths.iter().copied().map(nan_is_inf).fold(f64::INFINITY, f64::min);
+    let zero_length_edges = lengths
+        .iter()
+        .filter(|&&l| !(l > COLLAPSE_RATIO * mean_edge))
+        .count();
     let (delta_bp, delta_bp_floor, contact_mismatch) = topology
         .edges()
         .par_iter()
@@ -175,18 +254,25 @@ pub fn quality(
                 _ => 0.0,
             };
             (
-                (1.0 - (r[i] + r[j]) / l).abs(),
-                delta_bp_roundoff(positions[i], positions[j], l),
-                mismatch,
+                nan_is_inf((1.0 - (r[i] + r[j]) / l).abs()),
+                nan_is_inf(delta_bp_roundoff(positions[i], positions[j], l)),
+                nan_is_inf(mismatch),
             )
         })
         .reduce(|| (0.0, 0.0, 0.0), max3);
-    let (sphere_orthogonality, min_angle_deg) = triangles
+    let (sphere_orthogonality, min_angle_deg, sliver_faces, zero_area_faces) = triangles
         .par_iter()
         .enumerate()
         .map(|(f, t)| {
             let c = &geometry.incircles[f];
             let (mut ortho, mut min_angle) = (0.0f64, 180.0f64);
+            let [a, b, cc] = t.map(|v| positions[v as usize]);
+            let longest = (b - a)
+                .length_squared()
+                .max((cc - b).length_squared())
+                .max((a - cc).length_squared());
+            let twice_area = (b - a).cross(cc - a).length();
+            let flat = !(twice_area > COLLAPSE_RATIO * COLLAPSE_RATIO * longest);
             for k in 0..3 {
                 let v = t[k] as usize;
                 let lhs = (c.centre - positions[v]).length_squared();
@@ -199,15 +285,39 @@ pub fn quality(
                 );
                 min_angle = min_angle.min((b - a).angle_between(cc - a).to_degrees());
             }
-            (ortho, min_angle)
+            // A flat face has an angle of 0 whatever the rounding of angle_between says
+            // (three collapsed points give 180° at every corner).
+            if flat {
+                min_angle = 0.0;
+            }
+            let min_angle = if min_angle.is_nan() { 0.0 } else { min_angle };
+            (
+                nan_is_inf(ortho),
+                min_angle,
+                usize::from(min_angle < SLIVER_ANGLE_DEG),
+                usize::from(flat),
+            )
         })
-        .reduce(|| (0.0, 180.0), |a, b| (a.0.max(b.0), a.1.min(b.1)));
+        .reduce(
+            || (0.0, 180.0, 0, 0),
+            |a, b| (a.0.max(b.0), a.1.min(b.1), a.2 + b.2, a.3 + b.3),
+        );
     CpQuality {
         delta_bp,
         delta_bp_floor,
         contact_mismatch,
         sphere_orthogonality,
         min_angle_deg,
+        sliver_faces,
+        shortest_edge_ratio: if mean_edge > 0.0 {
+            shortest_edge / mean_edge
+        } else {
+            0.0
+        },
+        zero_length_edges,
+        zero_area_faces,
+        surface_drift: 0.0,
+        boundary_drift: 0.0,
         delta_prox: surface_distances.iter().copied().fold(0.0, f64::max),
         delta_prox_boundary: boundary_distances.iter().copied().fold(0.0, f64::max),
     }

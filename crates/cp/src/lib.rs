@@ -22,9 +22,12 @@ pub mod options;
 pub mod residuals;
 mod solver;
 
-pub use geometry::{CpGeometry, CpQuality, Incircle, delta_bp_roundoff};
-pub use options::{CornerMode, CpOptions, Energy};
-pub use solver::{CpResult, CpSummary, RoundSummary};
+pub use geometry::{
+    COLLAPSE_RATIO, CpGeometry, CpQuality, DEGENERATE_ANGLE_DEG, DEGENERATE_EDGE_RATIO, Incircle,
+    SLIVER_ANGLE_DEG, delta_bp_roundoff,
+};
+pub use options::{BoundaryLoops, CornerMode, CpOptions, Energy};
+pub use solver::{CpResult, CpSummary, Obstruction, RoundSummary};
 
 use cpmesh_lsq::IterationRecord;
 use cpmesh_mesh::Topology;
@@ -48,6 +51,18 @@ pub enum CpError {
     Option(String),
     #[error("the mesh has no faces")]
     Empty,
+    #[error(
+        "the mesh is far from its reference surface: vertex {vertex} is {distance:.4e} from Φ ({:.1} % of the mesh's bounding-box diagonal, limit {:.1} %; Φ: {surface}); is the reference a surface of this object, in the same units? (option max_reference_distance)",
+        100.0 * relative,
+        100.0 * limit
+    )]
+    FarFromReference {
+        vertex: usize,
+        distance: f64,
+        relative: f64,
+        limit: f64,
+        surface: String,
+    },
 }
 
 /// Optimize a triangle mesh towards a CP mesh on `surface`. Only bad input is an error;
@@ -63,6 +78,12 @@ pub fn optimize(
         return Err(CpError::Empty);
     }
     let topology = Topology::new(positions.len(), triangles)?;
+    if !(options.max_reference_distance.is_finite() && options.max_reference_distance > 0.0) {
+        return Err(CpError::Option(format!(
+            "max_reference_distance must be a finite number > 0, got {}",
+            options.max_reference_distance
+        )));
+    }
     for (name, w) in [
         ("weight_cp", options.weight_cp),
         ("weight_prox", options.weight_prox),

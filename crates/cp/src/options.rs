@@ -17,16 +17,31 @@ pub enum Energy {
 
 /// How boundary corners of ∂Φ are treated. A disk with marked corners has a conformal
 /// modulus, so a CP mesh whose boundary follows ∂Φ exactly through fixed corners
-/// generally does not exist.
+/// generally does not exist; without marked points every disk is conformally equivalent
+/// to every other, so sliding corners is the default.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum CornerMode {
     /// The mesh boundary vertex nearest each corner is pinned to the corner; the boundary
     /// term is relaxed by continuation if an exact CP mesh needs it.
-    #[default]
     Pinned,
     /// Boundary vertices slide freely along ∂Φ, past corners.
+    #[default]
     Slide,
+}
+
+/// Which boundary loops of the mesh are kept on ∂Φ. A planar domain with b boundaries
+/// has 3b − 6 conformal moduli (b ≥ 3; one for a cylinder): a mesh whose every loop
+/// follows ∂Φ exists only if its connectivity happens to match them. Leaving the inner
+/// loops free on Φ (the paper's Great Court roof, Fig. 9c) lets the mesh choose them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundaryLoops {
+    /// Only the outer loop (the longest) is kept on ∂Φ; the others move freely on Φ.
+    #[default]
+    Outer,
+    /// Every loop is kept on ∂Φ.
+    All,
 }
 
 /// Options of [`crate::optimize`]. Defaults follow the paper (λ1 = λ2 = λ3 = 1).
@@ -49,8 +64,14 @@ pub struct CpOptions {
     /// see `delta_bp_roundoff`), the floor is the target and the summary says so.
     /// Default 1e-12.
     pub cp_tolerance: f64,
-    /// Corner treatment. Default "pinned".
+    /// Corner treatment. Default "slide".
     pub corners: CornerMode,
+    /// Which boundary loops are kept on ∂Φ. Default "outer".
+    pub boundary_loops: BoundaryLoops,
+    /// The input must lie near Φ: the largest distance of an input vertex to Φ, relative
+    /// to the input's bounding-box diagonal, above which the input is refused before
+    /// solving (a mesh of another object, or in other units). Default 0.05.
+    pub max_reference_distance: f64,
     /// A boundary point of ∂Φ is a corner when its tangent turns by more than this many
     /// degrees. Default 60: the zigzag of a structured grid's boundary (turns of ~40°)
     /// is not a corner, a rectangle's corner (90°) is.
@@ -92,7 +113,9 @@ impl Default for CpOptions {
             weight_boundary: 1.0,
             max_iterations: 100,
             cp_tolerance: 1e-12,
-            corners: CornerMode::Pinned,
+            corners: CornerMode::Slide,
+            boundary_loops: BoundaryLoops::Outer,
+            max_reference_distance: 0.05,
             corner_angle_deg: 60.0,
             relax_boundary: true,
             fairness_weight: 1.0,

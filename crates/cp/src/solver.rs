@@ -4,8 +4,11 @@
 
 use crate::CpError;
 use crate::chart::{Chart, Freedom, OnChart};
-use crate::geometry::{CpGeometry, CpQuality, delta_bp_roundoff, quality};
-use crate::options::{CornerMode, CpOptions, Energy};
+use crate::geometry::{
+    COLLAPSE_RATIO, CpGeometry, CpQuality, DEGENERATE_EDGE_RATIO, SLIVER_ANGLE_DEG,
+    delta_bp_roundoff, nan_is_inf, quality,
+};
+use crate::options::{BoundaryLoops, CornerMode, CpOptions, Energy};
 use crate::residuals::{
     BoundaryTerm, BpEdgeTerm, CpEdgeTerm, DisplacementSmoothness, ProximityTerm, vertex,
 };
@@ -32,6 +35,8 @@ pub struct RoundSummary {
     pub delta_bp: f64,
     /// The round-off floor of δ_bp at the round's end point ([`crate::delta_bp_roundoff`]).
     pub delta_bp_floor: f64,
+    /// An edge collapsed or a face went flat at the round's end: never exact, never kept.
+    pub collapsed: bool,
 }
 
 /// The solver's report: returned whether or not an exact CP mesh was reached.
@@ -43,7 +48,8 @@ pub struct CpSummary {
     pub n_faces: usize,
     /// Gauss-Newton iterations over all rounds.
     pub iterations: usize,
-    /// δ_bp ≤ cp_tolerance at the end.
+    /// An exact CP mesh: δ_bp finite and ≤ max(cp_tolerance, its floor), and nothing
+    /// degenerate (see `degenerate`). False is a failure, whatever else the summary says.
     pub converged: bool,
     pub seconds: f64,
     pub times: PhaseTimes,
@@ -64,7 +70,19 @@ pub struct CpSummary {
     pub euler_characteristic: i64,
     pub genus: Option<i64>,
     pub boundary_loops: usize,
+    /// Loops kept on ∂Φ (the others move freely on Φ; see `boundary_loops` option).
+    pub boundary_loops_kept: usize,
+    /// Per boundary loop of the mesh, the largest distance of its vertices to ∂Φ (model
+    /// units; free loops drift by design).
+    pub boundary_loop_drift: Vec<f64>,
     pub pinned_corners: usize,
+    /// Why the result is degenerate (collapsed edges, flat faces, non-finite measures,
+    /// smallest angle or shortest edge below the bounds of [`CpQuality::degeneracies`]).
+    pub degenerate: Vec<String>,
+    /// What keeps a non-exact result from being exact, each with a number and a remedy.
+    pub obstructions: Vec<Obstruction>,
+    /// The round whose end point is the result (the best of all rounds).
+    pub result_round: String,
     /// Plain-language findings: topology warnings, which term is left and why.
     pub notes: Vec<String>,
 }
@@ -216,6 +234,29 @@ impl StepCheck for StepGuard {
         }
     }
 
+    fn retracted_admissible(&self) -> bool {
+        let Layout::Chart(c) = &self.layout else {
+            return true;
+        };
+        // Projecting onto ∂Φ can merge boundary vertices at a corner of ∂Φ (and onto Φ
+        // fold faces over a crease), which the check of the unprojected step cannot see.
+        let data = c.snapshot();
+        let p = &data.base;
+        let ok = self
+            .triangles
+            .par_iter()
+            .zip(self.input_normals.par_iter())
+            .all(|(t, n0)| {
+                let [a, b, c] = t.map(|v| p[v as usize]);
+                (b - a).cross(c - a).dot(*n0) > 0.0
+            });
+        if !ok {
+            self.cautious
+                .store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        ok
+    }
+
     fn undo_retract(&self) {
         if let Layout::Chart(c) = &self.layout {
             c.undo_rebase();
@@ -239,6 +280,91 @@ pub(crate) struct Solver<'a> {
     pub progress: Option<&'a (dyn Fn(&IterationRecord) + Sync)>,
 }
 
+/// A floor of δ_bp above this is not round-off but edges collapsing (a millionth of the
+/// coordinates' size): such a floor is never accepted as the target.
+const MAX_TRUSTED_FLOOR: f64 = 1e-9;
+
+/// A boundary of ∂Φ turning more than this between adjacent faces of the input (degrees)
+/// is reported as a crease.
+const CREASE_ANGLE_DEG: f64 = 60.0;
+
+/// Which boundary vertices are kept on ∂Φ, and which loops are left free on Φ.
+struct BoundaryPlan {
+    /// Vertices kept on ∂Φ: the boundary term's vertices, and `Freedom::Boundary` on Φ.
+    on_boundary: Vec<u32>,
+    is_on_boundary: Vec<bool>,
+    /// Indices into `Topology::boundary_loops` of the loops kept on ∂Φ and of the free ones.
+    kept_loops: Vec<usize>,
+    free_loops: Vec<usize>,
+}
+
+impl BoundaryPlan {
+    fn active(&self) -> bool {
+        !self.on_boundary.is_empty()
+    }
+}
+
+/// What every round shares.
+struct Shared {
+    n: usize,
+    stride: usize,
+    fixed: Vec<bool>,
+    boundary: BoundaryPlan,
+    interior: Vec<[u32; 4]>,
+    all_edges: Vec<[u32; 2]>,
+    input_normals: Arc<Vec<DVec3>>,
+}
+
+/// One round of the schedule: a damped Gauss-Newton solve with these weights.
+struct Round {
+    label: String,
+    weight_boundary: f64,
+    fairness: f64,
+    max_iterations: usize,
+    on_surface: bool,
+}
+
+/// δ_bp at a round's end point, its floor, and whether the mesh collapsed there.
+struct RoundMeasure {
+    delta_bp: f64,
+    floor: f64,
+    collapsed: bool,
+}
+
+/// The best end point of all rounds: an exact one beats an inexact one, then the lower
+/// δ_bp; a collapsed one never wins. This is the mesh returned when nothing is exact.
+#[derive(Default)]
+struct Best {
+    x: Option<Vec<f64>>,
+    key: (bool, f64),
+    label: String,
+}
+
+impl Best {
+    fn offer(&mut self, x: &[f64], round: &RoundSummary, exact: bool) {
+        if round.collapsed {
+            return;
+        }
+        let key = (exact, round.delta_bp);
+        let better = match &self.x {
+            None => true,
+            Some(_) => (key.0 && !self.key.0) || (key.0 == self.key.0 && key.1 < self.key.1),
+        };
+        if better {
+            self.x = Some(x.to_vec());
+            self.key = key;
+            self.label = round.label.clone();
+        }
+    }
+}
+
+/// What stays of the schedule for the summary's verdict.
+struct Schedule {
+    x: Vec<f64>,
+    /// λ3 of the round that produced `x`.
+    relaxed_to: f64,
+}
+
 impl Solver<'_> {
     fn stride(&self) -> usize {
         match self.options.energy {
@@ -247,19 +373,53 @@ impl Solver<'_> {
         }
     }
 
+    /// The solve in named steps: check the input against Φ, set up the unknowns, decide
+    /// per boundary loop and corner what stays on ∂Φ, run the schedule of rounds, and
+    /// measure the result honestly.
     pub fn run(&self) -> Result<CpResult, CpError> {
         let start = Instant::now();
+        self.check_near_reference()?;
+        let (mut x, mut fixed) = self.initial_variables()?;
+        let mut notes = Vec::new();
+        let boundary = self.plan_boundary(&mut notes);
+        let pinned_corners = self.pin_corners(&boundary, &mut x, &mut fixed, &mut notes);
+        self.note_topology(&mut notes);
+        let shared = self.shared(fixed, boundary);
+        let mut summary = self.new_summary(&shared, pinned_corners, notes);
+        summary.initial_delta_bp = self.measure_round(&x, &mut summary.measure_seconds).delta_bp;
+        let schedule = self.schedule(&shared, x, &mut summary)?;
+        Ok(self.finish(&shared, schedule, summary, start))
+    }
+
+    /// A mesh far from Φ (another object, other units) would be projected onto Φ in
+    /// one step and collapse: refuse it before solving, naming the farthest vertex.
+    fn check_near_reference(&self) -> Result<(), CpError> {
+        let diagonal = bbox_diameter(self.positions);
+        let (vertex, distance) = self
+            .positions
+            .par_iter()
+            .enumerate()
+            .map(|(i, &p)| (i, nan_is_inf((self.surface.project(p).point - p).length())))
+            .reduce(|| (0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+        let limit = self.options.max_reference_distance;
+        if !(distance <= limit * diagonal) {
+            return Err(CpError::FarFromReference {
+                vertex,
+                distance,
+                relative: distance / diagonal,
+                limit,
+                surface: self.surface.describe(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The unknowns (positions, and radii for f_bp) at the input and the fixed mask from
+    /// `fixed_vertices` and `prescribed_radii`.
+    fn initial_variables(&self) -> Result<(Vec<f64>, Vec<bool>), CpError> {
         let o = self.options;
         let n = self.positions.len();
         let stride = self.stride();
-        let topo = self.topology;
-        let boundary_vertices: Vec<u32> = (0..n as u32)
-            .filter(|&v| topo.is_boundary_vertex(v as usize))
-            .collect();
-        let has_boundary = !boundary_vertices.is_empty()
-            && self.surface.project_boundary(self.positions[0]).is_some();
-
-        // Variables and the fixed mask.
         let mut x = vec![0.0; stride * n];
         let mut fixed = vec![false; stride * n];
         let initial_radii = if stride == 4 {
@@ -273,7 +433,6 @@ impl Solver<'_> {
                 x[4 * i + 3] = initial_radii[i].max(1e-9);
             }
         }
-        drop(initial_radii);
         for &v in &o.fixed_vertices {
             if v as usize >= n {
                 return Err(CpError::BadVertex {
@@ -305,55 +464,153 @@ impl Solver<'_> {
             x[4 * v as usize + 3] = r;
             fixed[4 * v as usize + 3] = true;
         }
-        let mut notes = Vec::new();
-        let mut pinned_corners = 0;
-        if has_boundary && o.corners == CornerMode::Pinned {
-            let corners = self
-                .surface
-                .boundary_corners(o.corner_angle_deg.to_radians());
-            let mut used = std::collections::BTreeSet::new();
-            for c in corners {
-                let Some(&v) = boundary_vertices.iter().min_by(|&&a, &&b| {
-                    (self.positions[a as usize] - c)
-                        .length_squared()
-                        .total_cmp(&(self.positions[b as usize] - c).length_squared())
-                }) else {
-                    continue;
-                };
-                if !used.insert(v) {
-                    notes.push(format!("two corners of the boundary share mesh vertex {v}; the mesh is too coarse to resolve them"));
-                    continue;
+        Ok((x, fixed))
+    }
+
+    /// Per boundary loop: kept on ∂Φ, or free on Φ (`boundary_loops`). The outer loop is
+    /// the longest; with one loop (a disk) it is kept whatever the option says.
+    fn plan_boundary(&self, notes: &mut Vec<String>) -> BoundaryPlan {
+        let n = self.positions.len();
+        let loops = self.topology.boundary_loops();
+        let phi_has_boundary = !loops.is_empty()
+            && self.surface.project_boundary(self.positions[0]).is_some();
+        let mut plan = BoundaryPlan {
+            on_boundary: Vec::new(),
+            is_on_boundary: vec![false; n],
+            kept_loops: Vec::new(),
+            free_loops: Vec::new(),
+        };
+        if !phi_has_boundary {
+            if !loops.is_empty() {
+                notes.push(format!(
+                    "the reference surface is closed: the mesh's {} boundary loops move freely on Φ",
+                    loops.len()
+                ));
+            }
+            plan.free_loops = (0..loops.len()).collect();
+            return plan;
+        }
+        let length = |l: &[u32]| -> f64 {
+            (0..l.len())
+                .map(|k| {
+                    (self.positions[l[k] as usize] - self.positions[l[(k + 1) % l.len()] as usize])
+                        .length()
+                })
+                .sum()
+        };
+        let outer = (0..loops.len())
+            .max_by(|&a, &b| length(&loops[a]).total_cmp(&length(&loops[b])))
+            .unwrap_or(0);
+        for (k, l) in loops.iter().enumerate() {
+            let kept = k == outer || self.options.boundary_loops == BoundaryLoops::All;
+            if kept {
+                plan.kept_loops.push(k);
+                for &v in l {
+                    plan.is_on_boundary[v as usize] = true;
                 }
-                x[stride * v as usize..stride * v as usize + 3].copy_from_slice(&c.to_array());
-                fixed[stride * v as usize..stride * v as usize + 3].fill(true);
-                pinned_corners += 1;
+            } else {
+                plan.free_loops.push(k);
             }
         }
-
-        let genus = topo.genus();
-        let loops = topo.boundary_loops().len();
-        let chi = topo.euler_characteristic();
-        let disk_or_sphere =
-            topo.components().len() == 1 && ((loops == 1 && chi == 1) || (loops == 0 && chi == 2));
-        if !disk_or_sphere {
+        plan.on_boundary = (0..n as u32)
+            .filter(|&v| plan.is_on_boundary[v as usize])
+            .collect();
+        if !plan.free_loops.is_empty() {
             notes.push(format!(
-                "the mesh is not a topological disk or sphere (χ = {chi}, genus {}, {loops} boundary loops): an exact CP mesh may not exist for this connectivity (paper §2.2); consider lowering weight_boundary for cylinders",
-                genus.map_or("?".into(), |g| g.to_string())
+                "{} inner boundary loops move freely on Φ and only the outer loop ({} vertices) is kept on ∂Φ (boundary_loops = \"outer\"): a planar domain with several boundaries has conformal moduli the connectivity rarely matches",
+                plan.free_loops.len(),
+                loops[outer].len()
             ));
         }
+        plan
+    }
 
-        // Families that do not change between rounds.
-        let interior: Vec<[u32; 4]> = topo
-            .edges()
-            .iter()
-            .filter_map(|e| Some([e.v[0], e.v[1], e.opposite[0]?, e.opposite[1]?]))
-            .collect();
-        let all_edges: Vec<[u32; 2]> = topo.edges().iter().map(|e| e.v).collect();
+    /// With `corners = "pinned"`: the kept boundary vertex nearest each corner of ∂Φ is
+    /// fixed at the corner. Returns how many were pinned.
+    fn pin_corners(
+        &self,
+        boundary: &BoundaryPlan,
+        x: &mut [f64],
+        fixed: &mut [bool],
+        notes: &mut Vec<String>,
+    ) -> usize {
+        let o = self.options;
+        if !boundary.active() || o.corners != CornerMode::Pinned {
+            return 0;
+        }
+        let stride = self.stride();
+        let mut used = std::collections::BTreeSet::new();
+        for c in self
+            .surface
+            .boundary_corners(o.corner_angle_deg.to_radians())
+        {
+            let Some(&v) = boundary.on_boundary.iter().min_by(|&&a, &&b| {
+                (self.positions[a as usize] - c)
+                    .length_squared()
+                    .total_cmp(&(self.positions[b as usize] - c).length_squared())
+            }) else {
+                continue;
+            };
+            if !used.insert(v) {
+                notes.push(format!("two corners of the boundary share mesh vertex {v}; the mesh is too coarse to resolve them"));
+                continue;
+            }
+            x[stride * v as usize..stride * v as usize + 3].copy_from_slice(&c.to_array());
+            fixed[stride * v as usize..stride * v as usize + 3].fill(true);
+        }
+        used.len()
+    }
 
-        let mut summary = CpSummary {
-            energy: o.energy,
-            n_variables: fixed.iter().filter(|f| !**f).count(),
-            n_vertices: n,
+    fn is_disk_or_sphere(&self) -> bool {
+        let topo = self.topology;
+        let (loops, chi) = (topo.boundary_loops().len(), topo.euler_characteristic());
+        topo.components().len() == 1 && ((loops == 1 && chi == 1) || (loops == 0 && chi == 2))
+    }
+
+    fn note_topology(&self, notes: &mut Vec<String>) {
+        let topo = self.topology;
+        if !self.is_disk_or_sphere() {
+            notes.push(format!(
+                "the mesh is not a topological disk or sphere (χ = {}, genus {}, {} boundary loops): an exact CP mesh may not exist for this connectivity (paper §2.2)",
+                topo.euler_characteristic(),
+                topo.genus().map_or("?".into(), |g| g.to_string()),
+                topo.boundary_loops().len()
+            ));
+        }
+    }
+
+    /// The residual families' index lists and the guard's reference normals.
+    fn shared(&self, fixed: Vec<bool>, boundary: BoundaryPlan) -> Shared {
+        let topo = self.topology;
+        Shared {
+            n: self.positions.len(),
+            stride: self.stride(),
+            fixed,
+            boundary,
+            interior: topo
+                .edges()
+                .iter()
+                .filter_map(|e| Some([e.v[0], e.v[1], e.opposite[0]?, e.opposite[1]?]))
+                .collect(),
+            all_edges: topo.edges().iter().map(|e| e.v).collect(),
+            input_normals: Arc::new(
+                self.triangles
+                    .iter()
+                    .map(|t| {
+                        let [a, b, c] = t.map(|v| self.positions[v as usize]);
+                        (b - a).cross(c - a)
+                    })
+                    .collect(),
+            ),
+        }
+    }
+
+    fn new_summary(&self, sh: &Shared, pinned_corners: usize, notes: Vec<String>) -> CpSummary {
+        let topo = self.topology;
+        CpSummary {
+            energy: self.options.energy,
+            n_variables: sh.fixed.iter().filter(|f| !**f).count(),
+            n_vertices: sh.n,
             n_faces: self.triangles.len(),
             iterations: 0,
             converged: false,
@@ -369,380 +626,488 @@ impl Solver<'_> {
             rounds: Vec::new(),
             history: Vec::new(),
             family_costs: Vec::new(),
-            euler_characteristic: chi,
-            genus,
-            boundary_loops: loops,
+            euler_characteristic: topo.euler_characteristic(),
+            genus: topo.genus(),
+            boundary_loops: topo.boundary_loops().len(),
+            boundary_loops_kept: sh.boundary.kept_loops.len(),
+            boundary_loop_drift: Vec::new(),
             pinned_corners,
+            degenerate: Vec::new(),
+            obstructions: Vec::new(),
+            result_round: String::new(),
             notes,
-        };
-        summary.initial_delta_bp = self.delta_bp(&x, &mut summary.measure_seconds).0;
+        }
+    }
 
-        let input_normals: Arc<Vec<DVec3>> = Arc::new(
-            self.triangles
-                .iter()
-                .map(|t| {
-                    let [a, b, c] = t.map(|v| self.positions[v as usize]);
-                    (b - a).cross(c - a)
-                })
-                .collect(),
-        );
+    /// The target δ_bp for a mesh with this round-off floor.
+    fn target(&self, floor: f64) -> f64 {
+        let floor = if floor.is_finite() && floor <= MAX_TRUSTED_FLOOR {
+            floor
+        } else {
+            0.0
+        };
+        self.options.cp_tolerance.max(floor)
+    }
+
+    /// Exact at a round's end: a finite δ_bp within the target, nothing collapsed. An
+    /// infinite or NaN δ_bp is never within any tolerance.
+    fn round_is_exact(&self, r: &RoundSummary) -> bool {
+        !r.collapsed && r.delta_bp.is_finite() && r.delta_bp <= self.target(r.delta_bp_floor)
+    }
+
+    /// The continuation, each stage only if the previous one left the mesh inexact:
+    /// 1. the functional as given, on Φ (vertices in tangent planes, kept boundary on ∂Φ);
+    /// 2. the boundary as the obstruction (a disk with pinned corners has a conformal
+    ///    modulus): λ3 relaxed step by step to 0 from the input, in full coordinates;
+    /// 3. a far-off start: a restart from the input with a fading fairness term.
+    /// The returned point is the best end point of all rounds.
+    fn schedule(
+        &self,
+        sh: &Shared,
+        x_start: Vec<f64>,
+        summary: &mut CpSummary,
+    ) -> Result<Schedule, CpError> {
+        let o = self.options;
+        let mut best = Best::default();
         let mut remaining = o.max_iterations;
-        let run_round = |label: String,
-                         x: &mut Vec<f64>,
-                         wb: f64,
-                         fairness: f64,
-                         max_iter: usize,
-                         summary: &mut CpSummary,
-                         on_surface: bool|
-         -> Result<(), CpError> {
-            let positions: Vec<DVec3> = (0..n).map(|i| vertex(x, stride, i)).collect();
-            let mut shortest = vec![f64::INFINITY; n];
-            for &[a, b] in &all_edges {
-                let l = (positions[a as usize] - positions[b as usize]).length();
-                shortest[a as usize] = shortest[a as usize].min(l);
-                shortest[b as usize] = shortest[b as usize].min(l);
-            }
-            let max_move_sq: Vec<f64> = shortest
-                .iter()
-                .map(|l| (o.max_step_fraction * l).powi(2))
-                .collect();
-            let diameter = bbox_diameter(&positions);
-            let solver_options = SolverOptions {
-                max_iterations: max_iter,
-                // Residuals are lengths: machine precision of coordinates of size ~diameter
-                // is ~1e-16·diameter, and a sum of four lengths carries a few ulps of it.
-                residual_tolerance: 1e-15 * diameter,
-                step_tolerance: 1e-15,
-                ordering: o.ordering,
-                ..SolverOptions::default()
-            };
-            let record = |s: SolveSummary, x: &[f64], summary: &mut CpSummary| {
-                let (delta_bp, delta_bp_floor) = self.delta_bp(x, &mut summary.measure_seconds);
-                summary.rounds.push(RoundSummary {
-                    delta_bp_floor,
-                    label: label.clone(),
-                    weight_boundary: wb,
-                    fairness_weight: fairness,
-                    iterations: s.iterations,
-                    stop_reason: s.stop_reason,
-                    delta_bp,
-                });
-                summary.iterations += s.iterations;
-                add_times(&mut summary.times, &s.times);
-                summary.factorizations += s.factorizations;
-                summary.factor_nnz = summary.factor_nnz.max(s.factor_nnz);
-                summary.factor_flops = summary.factor_flops.max(s.factor_flops);
-                summary.pcg_iterations += s.pcg_iterations;
-                summary.history.extend(s.history);
-                summary.family_costs = s.family_costs;
-            };
-            if on_surface {
-                // Vertices on Φ (boundary on ∂Φ), moving in the tangent planes.
-                let rs = stride - 1;
-                let freedom: Vec<Freedom> = (0..n)
-                    .map(|i| {
-                        if fixed[stride * i] {
-                            Freedom::Fixed
-                        } else if has_boundary && topo.is_boundary_vertex(i) {
-                            Freedom::Boundary
-                        } else {
-                            Freedom::Surface
-                        }
-                    })
-                    .collect();
-                let chart = Arc::new(Chart::new(
-                    &positions,
-                    freedom.clone(),
-                    self.surface.clone(),
-                    rs,
-                ));
-                let mut xr = vec![0.0; rs * n];
-                let mut fixed_r = vec![false; rs * n];
-                for i in 0..n {
-                    match freedom[i] {
-                        Freedom::Fixed => fixed_r[rs * i..rs * i + 2].fill(true),
-                        Freedom::Boundary => fixed_r[rs * i + 1] = true,
-                        Freedom::Surface => {}
-                    }
-                    if stride == 4 {
-                        xr[rs * i + 2] = x[4 * i + 3];
-                        fixed_r[rs * i + 2] = fixed[4 * i + 3];
-                    }
-                }
-                let mut families: Vec<(Box<dyn ResidualFamily>, f64)> = Vec::new();
-                match o.energy {
-                    Energy::Cp => families.push((
-                        Box::new(OnChart::new(
-                            CpEdgeTerm {
-                                quads: interior.clone(),
-                            },
-                            3,
-                            chart.clone(),
-                        )),
-                        o.weight_cp,
-                    )),
-                    Energy::Bp => families.push((
-                        Box::new(OnChart::new(
-                            BpEdgeTerm {
-                                edges: all_edges.clone(),
-                            },
-                            4,
-                            chart.clone(),
-                        )),
-                        o.weight_cp,
-                    )),
-                }
-                let guard = StepGuard::new(
-                    self.triangles.clone(),
-                    input_normals.clone(),
-                    Layout::Chart(chart.clone()),
-                    max_move_sq,
-                );
-                let mut problem = Problem {
-                    n_variables: xr.len(),
-                    families,
-                    fixed: fixed_r,
-                    step_check: Some(Box::new(guard)),
-                };
-                let s: SolveSummary = match self.progress {
-                    Some(p) => {
-                        cpmesh_lsq::solve_with_progress(&mut problem, &mut xr, &solver_options, p)?
-                    }
-                    None => cpmesh_lsq::solve(&mut problem, &mut xr, &solver_options)?,
-                };
-                let end = chart.positions(&chart.snapshot(), &xr);
-                for i in 0..n {
-                    x[stride * i..stride * i + 3].copy_from_slice(&end[i].to_array());
-                    if stride == 4 {
-                        x[4 * i + 3] = xr[rs * i + 2];
-                    }
-                }
-                record(s, x, summary);
-                return Ok(());
-            }
-            let mut families: Vec<(Box<dyn ResidualFamily>, f64)> = Vec::new();
-            match o.energy {
-                Energy::Cp => families.push((
-                    Box::new(CpEdgeTerm {
-                        quads: interior.clone(),
-                    }),
-                    o.weight_cp,
-                )),
-                Energy::Bp => families.push((
-                    Box::new(BpEdgeTerm {
-                        edges: all_edges.clone(),
-                    }),
-                    o.weight_cp,
-                )),
-            }
-            families.push((
-                Box::new(ProximityTerm::new(
-                    (0..n as u32).collect(),
-                    stride,
-                    self.surface.clone(),
-                )),
-                o.weight_prox,
-            ));
-            if has_boundary && wb > 0.0 {
-                families.push((
-                    Box::new(BoundaryTerm::new(
-                        boundary_vertices.clone(),
-                        stride,
-                        self.surface.clone(),
-                    )),
-                    wb,
-                ));
-            }
-            if fairness > 0.0 {
-                families.push((
-                    Box::new(DisplacementSmoothness {
-                        edges: all_edges.clone(),
-                        stride,
-                        anchors: positions.clone(),
-                    }),
-                    fairness,
-                ));
-            }
-            let guard = StepGuard::new(
-                self.triangles.clone(),
-                input_normals.clone(),
-                Layout::Stride(stride),
-                max_move_sq,
-            );
-            let mut problem = Problem {
-                n_variables: x.len(),
-                families,
-                fixed: fixed.clone(),
-                step_check: Some(Box::new(guard)),
-            };
-            let s: SolveSummary = match self.progress {
-                Some(p) => cpmesh_lsq::solve_with_progress(&mut problem, x, &solver_options, p)?,
-                None => cpmesh_lsq::solve(&mut problem, x, &solver_options)?,
-            };
-            record(s, x, summary);
-            Ok(())
+        let mut x = x_start.clone();
+        let run = |round: Round,
+                       x: &mut Vec<f64>,
+                       summary: &mut CpSummary,
+                       remaining: &mut usize,
+                       best: &mut Best|
+         -> Result<bool, CpError> {
+            let r = self.round(sh, &round, x, summary)?;
+            *remaining = remaining.saturating_sub(r.iterations);
+            let exact = self.round_is_exact(&r);
+            best.offer(x, &r, exact);
+            summary.rounds.push(r);
+            Ok(exact)
         };
-
-        // 1. The functional as given, with the step guard as trust region.
-        let x_start = x.clone();
-        let stalled = |summary: &CpSummary| {
-            summary
-                .rounds
-                .last()
-                .is_some_and(|r| r.delta_bp > o.cp_tolerance.max(r.delta_bp_floor))
+        // 1. Direct. A third of the budget: a stalled direct solve must leave room for
+        //    the continuations.
+        let budget = remaining.min((o.max_iterations / 3).max(10));
+        let direct = Round {
+            label: "main".into(),
+            weight_boundary: o.weight_boundary,
+            fairness: 0.0,
+            max_iterations: budget,
+            on_surface: o.on_surface,
         };
-        // A third of the budget: a stalled direct solve must leave room for the continuations.
-        let main_budget = remaining.min((o.max_iterations / 3).max(10));
-        run_round(
-            "main".into(),
-            &mut x,
-            o.weight_boundary,
-            0.0,
-            main_budget,
-            &mut summary,
-            o.on_surface,
-        )?;
-        remaining = remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
-        // 2. The boundary as the obstruction (a disk with corners has a conformal modulus):
-        //    relax λ3 step by step down to 0, each round starting where the last ended,
-        //    so the boundary stays as close to ∂Φ as an exact CP mesh allows.
+        let mut exact = run(direct, &mut x, summary, &mut remaining, &mut best)?;
         let mut relaxed_to = o.weight_boundary;
-        if o.relax_boundary && has_boundary && o.weight_boundary > 0.0 {
-            // The stalled direct round may have drifted far (the Python reference saw
-            // boundaries drag the interior off Φ), so the relaxation starts from the input.
-            if stalled(&summary) {
-                x = x_start.clone();
-            }
+        // 2. Relax λ3 (only where it acts: kept loops in full coordinates). The stalled
+        //    direct round may have drifted far (boundaries drag the interior off Φ), so
+        //    the relaxation starts from the input.
+        if !exact && o.relax_boundary && sh.boundary.active() && o.weight_boundary > 0.0 {
+            x = x_start.clone();
             for factor in [1e-2, 1e-4, 0.0] {
-                if !stalled(&summary) || remaining == 0 {
+                if exact || remaining == 0 {
                     break;
                 }
                 relaxed_to = o.weight_boundary * factor;
-                let budget = remaining.min((o.max_iterations / 6).max(8));
-                run_round(
-                    format!("boundary weight {relaxed_to:e}"),
-                    &mut x,
-                    relaxed_to,
-                    0.0,
-                    budget,
-                    &mut summary,
-                    false,
-                )?;
-                remaining =
-                    remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
+                let round = Round {
+                    label: format!("boundary weight {relaxed_to:e}"),
+                    weight_boundary: relaxed_to,
+                    fairness: 0.0,
+                    max_iterations: remaining.min((o.max_iterations / 6).max(8)),
+                    on_surface: false,
+                };
+                exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
         }
-        // 3. Still stalled: a far-off start. Restart from the input with a fading fairness
-        //    term (the displacement field kept smooth, weight ×0.1 per round), then the
-        //    functional with the boundary weight reached so far; keep the better end point.
-        if stalled(&summary) && o.fairness_weight > 0.0 && remaining > 0 {
-            let best_so_far = summary.rounds.last().map_or(f64::INFINITY, |r| r.delta_bp);
+        // 3. A far-off start: fairness weight ×0.1 per round, then the plain functional.
+        if !exact && o.fairness_weight > 0.0 && remaining > 0 {
             let mut y = x_start.clone();
             let mut w = o.fairness_weight;
             for k in 0..6 {
-                let it = remaining.min(6);
-                if it == 0 {
+                if remaining == 0 {
                     break;
                 }
-                run_round(
-                    format!("fairness {k}"),
-                    &mut y,
-                    relaxed_to,
-                    w,
-                    it,
-                    &mut summary,
-                    false,
-                )?;
-                remaining =
-                    remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
+                let round = Round {
+                    label: format!("fairness {k}"),
+                    weight_boundary: relaxed_to,
+                    fairness: w,
+                    max_iterations: remaining.min(6),
+                    on_surface: false,
+                };
+                run(round, &mut y, summary, &mut remaining, &mut best)?;
                 w *= 0.1;
-                if summary.rounds.last().is_some_and(|r| r.delta_bp < 1e-3) {
+                if summary
+                    .rounds
+                    .last()
+                    .is_some_and(|r| !r.collapsed && r.delta_bp < 1e-3)
+                {
                     break;
                 }
             }
             if remaining > 0 {
-                run_round(
-                    "main after fairness".into(),
-                    &mut y,
-                    relaxed_to,
-                    0.0,
-                    remaining,
-                    &mut summary,
-                    false,
-                )?;
-                remaining =
-                    remaining.saturating_sub(summary.rounds.last().map_or(0, |r| r.iterations));
-            }
-            if summary.rounds.last().map_or(f64::INFINITY, |r| r.delta_bp) <= best_so_far {
-                x = y;
-            } else {
-                summary.notes.push("the fairness continuation did not improve on the direct solve; kept the direct result".into());
+                let round = Round {
+                    label: "main after fairness".into(),
+                    weight_boundary: relaxed_to,
+                    fairness: 0.0,
+                    max_iterations: remaining,
+                    on_surface: false,
+                };
+                run(round, &mut y, summary, &mut remaining, &mut best)?;
             }
         }
-        let _ = remaining;
+        let last = summary.rounds.last().map(|r| r.label.clone());
+        let x = match best.x {
+            Some(bx) => {
+                if last.as_deref() != Some(best.label.as_str()) {
+                    summary.notes.push(format!(
+                        "the result is the end point of round \"{}\", the best of all rounds",
+                        best.label
+                    ));
+                }
+                summary.result_round = best.label.clone();
+                relaxed_to = summary
+                    .rounds
+                    .iter()
+                    .find(|r| r.label == best.label)
+                    .map_or(relaxed_to, |r| r.weight_boundary);
+                bx
+            }
+            None => {
+                summary.notes.push(
+                    "every round collapsed the mesh; the result is the end point of the last round"
+                        .into(),
+                );
+                summary.result_round = last.unwrap_or_default();
+                x
+            }
+        };
+        Ok(Schedule { x, relaxed_to })
+    }
 
+    /// One damped Gauss-Newton solve, on Φ or in full coordinates; `x` is left at its end
+    /// point (full coordinates either way).
+    fn round(
+        &self,
+        sh: &Shared,
+        round: &Round,
+        x: &mut [f64],
+        summary: &mut CpSummary,
+    ) -> Result<RoundSummary, CpError> {
+        let o = self.options;
+        let (n, stride) = (sh.n, sh.stride);
+        let positions: Vec<DVec3> = (0..n).map(|i| vertex(x, stride, i)).collect();
+        let mut shortest = vec![f64::INFINITY; n];
+        for &[a, b] in &sh.all_edges {
+            let l = (positions[a as usize] - positions[b as usize]).length();
+            shortest[a as usize] = shortest[a as usize].min(l);
+            shortest[b as usize] = shortest[b as usize].min(l);
+        }
+        let max_move_sq: Vec<f64> = shortest
+            .iter()
+            .map(|l| (o.max_step_fraction * l).powi(2))
+            .collect();
+        let diameter = bbox_diameter(&positions);
+        let solver_options = SolverOptions {
+            max_iterations: round.max_iterations,
+            // Residuals are lengths: machine precision of coordinates of size ~diameter
+            // is ~1e-16·diameter, and a sum of four lengths carries a few ulps of it.
+            residual_tolerance: 1e-15 * diameter,
+            step_tolerance: 1e-15,
+            ordering: o.ordering,
+            ..SolverOptions::default()
+        };
+        let s = if round.on_surface {
+            self.solve_on_surface(sh, &positions, max_move_sq, &solver_options, x)?
+        } else {
+            self.solve_full(sh, round, &positions, max_move_sq, &solver_options, x)?
+        };
+        let m = self.measure_round(x, &mut summary.measure_seconds);
+        summary.iterations += s.iterations;
+        add_times(&mut summary.times, &s.times);
+        summary.factorizations += s.factorizations;
+        summary.factor_nnz = summary.factor_nnz.max(s.factor_nnz);
+        summary.factor_flops = summary.factor_flops.max(s.factor_flops);
+        summary.pcg_iterations += s.pcg_iterations;
+        summary.history.extend(s.history);
+        summary.family_costs = s.family_costs;
+        Ok(RoundSummary {
+            label: round.label.clone(),
+            weight_boundary: round.weight_boundary,
+            fairness_weight: round.fairness,
+            iterations: s.iterations,
+            stop_reason: s.stop_reason,
+            delta_bp: m.delta_bp,
+            delta_bp_floor: m.floor,
+            collapsed: m.collapsed,
+        })
+    }
+
+    fn solve(
+        &self,
+        problem: &mut Problem<'_>,
+        x: &mut [f64],
+        options: &SolverOptions,
+    ) -> Result<SolveSummary, CpError> {
+        Ok(match self.progress {
+            Some(p) => cpmesh_lsq::solve_with_progress(problem, x, options, p)?,
+            None => cpmesh_lsq::solve(problem, x, options)?,
+        })
+    }
+
+    /// The CP term alone on Φ: vertices move in their tangent planes and are projected
+    /// back onto Φ (kept boundary vertices onto ∂Φ) after every step, so the proximity
+    /// terms hold exactly.
+    fn solve_on_surface(
+        &self,
+        sh: &Shared,
+        positions: &[DVec3],
+        max_move_sq: Vec<f64>,
+        solver_options: &SolverOptions,
+        x: &mut [f64],
+    ) -> Result<SolveSummary, CpError> {
+        let (n, stride) = (sh.n, sh.stride);
+        let rs = stride - 1;
+        let freedom: Vec<Freedom> = (0..n)
+            .map(|i| {
+                if sh.fixed[stride * i] {
+                    Freedom::Fixed
+                } else if sh.boundary.is_on_boundary[i] {
+                    Freedom::Boundary
+                } else {
+                    Freedom::Surface
+                }
+            })
+            .collect();
+        let chart = Arc::new(Chart::new(
+            positions,
+            freedom.clone(),
+            self.surface.clone(),
+            rs,
+        ));
+        let mut xr = vec![0.0; rs * n];
+        let mut fixed_r = vec![false; rs * n];
+        for i in 0..n {
+            match freedom[i] {
+                Freedom::Fixed => fixed_r[rs * i..rs * i + 2].fill(true),
+                Freedom::Boundary => fixed_r[rs * i + 1] = true,
+                Freedom::Surface => {}
+            }
+            if stride == 4 {
+                xr[rs * i + 2] = x[4 * i + 3];
+                fixed_r[rs * i + 2] = sh.fixed[4 * i + 3];
+            }
+        }
+        let family: Box<dyn ResidualFamily> = match self.options.energy {
+            Energy::Cp => Box::new(OnChart::new(
+                CpEdgeTerm {
+                    quads: sh.interior.clone(),
+                },
+                3,
+                chart.clone(),
+            )),
+            Energy::Bp => Box::new(OnChart::new(
+                BpEdgeTerm {
+                    edges: sh.all_edges.clone(),
+                },
+                4,
+                chart.clone(),
+            )),
+        };
+        let guard = StepGuard::new(
+            self.triangles.clone(),
+            sh.input_normals.clone(),
+            Layout::Chart(chart.clone()),
+            max_move_sq,
+        );
+        let mut problem = Problem {
+            n_variables: xr.len(),
+            families: vec![(family, self.options.weight_cp)],
+            fixed: fixed_r,
+            step_check: Some(Box::new(guard)),
+        };
+        let s = self.solve(&mut problem, &mut xr, solver_options)?;
+        let end = chart.positions(&chart.snapshot(), &xr);
+        for i in 0..n {
+            x[stride * i..stride * i + 3].copy_from_slice(&end[i].to_array());
+            if stride == 4 {
+                x[4 * i + 3] = xr[rs * i + 2];
+            }
+        }
+        Ok(s)
+    }
+
+    /// F = λ1 f_cp|bp + λ2 f_prox + λ3 f_prox∂ (+ fairness) in full coordinates.
+    fn solve_full(
+        &self,
+        sh: &Shared,
+        round: &Round,
+        positions: &[DVec3],
+        max_move_sq: Vec<f64>,
+        solver_options: &SolverOptions,
+        x: &mut [f64],
+    ) -> Result<SolveSummary, CpError> {
+        let o = self.options;
+        let (n, stride) = (sh.n, sh.stride);
+        let mut families: Vec<(Box<dyn ResidualFamily>, f64)> = Vec::new();
+        match o.energy {
+            Energy::Cp => families.push((
+                Box::new(CpEdgeTerm {
+                    quads: sh.interior.clone(),
+                }),
+                o.weight_cp,
+            )),
+            Energy::Bp => families.push((
+                Box::new(BpEdgeTerm {
+                    edges: sh.all_edges.clone(),
+                }),
+                o.weight_cp,
+            )),
+        }
+        families.push((
+            Box::new(ProximityTerm::new(
+                (0..n as u32).collect(),
+                stride,
+                self.surface.clone(),
+            )),
+            o.weight_prox,
+        ));
+        if sh.boundary.active() && round.weight_boundary > 0.0 {
+            families.push((
+                Box::new(BoundaryTerm::new(
+                    sh.boundary.on_boundary.clone(),
+                    stride,
+                    self.surface.clone(),
+                )),
+                round.weight_boundary,
+            ));
+        }
+        if round.fairness > 0.0 {
+            families.push((
+                Box::new(DisplacementSmoothness {
+                    edges: sh.all_edges.clone(),
+                    stride,
+                    anchors: positions.to_vec(),
+                }),
+                round.fairness,
+            ));
+        }
+        let guard = StepGuard::new(
+            self.triangles.clone(),
+            sh.input_normals.clone(),
+            Layout::Stride(stride),
+            max_move_sq,
+        );
+        let mut problem = Problem {
+            n_variables: x.len(),
+            families,
+            fixed: sh.fixed.clone(),
+            step_check: Some(Box::new(guard)),
+        };
+        self.solve(&mut problem, x, solver_options)
+    }
+
+    /// Measure the result: CP geometry, exactness and degeneracy, drift from Φ and ∂Φ
+    /// in model units, the verdict, and the obstruction left if it is not exact.
+    fn finish(
+        &self,
+        sh: &Shared,
+        schedule: Schedule,
+        mut summary: CpSummary,
+        start: Instant,
+    ) -> CpResult {
+        let o = self.options;
+        let (n, stride) = (sh.n, sh.stride);
+        let x = schedule.x;
         let positions: Vec<DVec3> = (0..n).map(|i| vertex(&x, stride, i)).collect();
         let t = Instant::now();
         let geometry = CpGeometry::new(&positions, &self.triangles);
         // δ_prox and δ_prox∂ as the paper defines them (Fig. 7): distances to the tangent
-        // plane τ at π(v) and to the boundary tangent line T at π̃(v).
-        let surface_d: Vec<f64> = positions
+        // plane τ at π(v) and to the boundary tangent line T at π̃(v); the drifts are the
+        // distances to π(v) and π̃(v) themselves.
+        let (surface_d, surface_drift): (Vec<f64>, Vec<f64>) = positions
             .par_iter()
             .map(|&p| {
                 let pr = self.surface.project(p);
-                pr.normal.dot(p - pr.point).abs()
+                (
+                    pr.normal.dot(p - pr.point).abs(),
+                    nan_is_inf((p - pr.point).length()),
+                )
             })
-            .collect();
-        let boundary_d: Vec<f64> = boundary_vertices
+            .unzip();
+        let boundary_proj = |v: u32| {
+            let p = positions[v as usize];
+            self.surface.project_boundary(p).map(|b| (p, b))
+        };
+        let (boundary_d, boundary_drift): (Vec<f64>, Vec<f64>) = sh
+            .boundary
+            .on_boundary
             .par_iter()
             .map(|&v| {
-                let p = positions[v as usize];
-                self.surface
-                    .project_boundary(p)
-                    .map_or(0.0, |b| distance_to_line(p, b.point, b.tangent))
+                boundary_proj(v).map_or((0.0, 0.0), |(p, b)| {
+                    (
+                        distance_to_line(p, b.point, b.tangent),
+                        nan_is_inf((p - b.point).length()),
+                    )
+                })
+            })
+            .unzip();
+        let loops = self.topology.boundary_loops();
+        summary.boundary_loop_drift = loops
+            .iter()
+            .map(|l| {
+                l.par_iter()
+                    .map(|&v| boundary_proj(v).map_or(0.0, |(p, b)| nan_is_inf((p - b.point).length())))
+                    .reduce(|| 0.0, f64::max)
             })
             .collect();
-        summary.quality = quality(
+        let mut q = quality(
             &positions,
             &self.triangles,
-            topo,
+            self.topology,
             &geometry,
             &surface_d,
             &boundary_d,
         );
+        q.surface_drift = surface_drift.iter().copied().fold(0.0, f64::max);
+        q.boundary_drift = boundary_drift.iter().copied().fold(0.0, f64::max);
         summary.measure_seconds += t.elapsed().as_secs_f64();
-        let q = summary.quality.clone();
-        summary.converged = q.delta_bp <= o.cp_tolerance.max(q.delta_bp_floor);
+        summary.degenerate = q.degeneracies();
+        let target = self.target(q.delta_bp_floor);
+        summary.converged =
+            summary.degenerate.is_empty() && q.delta_bp.is_finite() && q.delta_bp <= target;
+        summary.quality = q;
+        let q = &summary.quality;
         if summary.converged && q.delta_bp > o.cp_tolerance {
             summary.notes.push(format!(
                 "δ_bp = {:.3e} is above cp_tolerance = {:e} but within the double-precision floor {:.3e} of this mesh (short edges far from the origin: 4ε·|p|/l); counted as exact",
                 q.delta_bp, o.cp_tolerance, q.delta_bp_floor
             ));
         }
-        let diameter = bbox_diameter(&positions);
-        if summary.converged && relaxed_to < o.weight_boundary {
+        if !summary.degenerate.is_empty() {
             summary.notes.push(format!(
-                "exact CP mesh reached with the boundary term relaxed to λ3 = {relaxed_to:e}: the boundary was the obstruction; it stays within δ_prox∂ = {:.3e} ({:.2} % of the diagonal) of ∂Φ",
-                summary.quality.delta_prox_boundary,
-                100.0 * summary.quality.delta_prox_boundary / diameter
+                "degenerate result, not an exact CP mesh whatever δ_bp (= {:.3e}) says: {}",
+                q.delta_bp,
+                summary.degenerate.join("; ")
+            ));
+        }
+        let diameter = bbox_diameter(&positions);
+        if summary.converged && schedule.relaxed_to < o.weight_boundary {
+            summary.notes.push(format!(
+                "exact CP mesh reached with the boundary term relaxed to λ3 = {:e}: the boundary was the obstruction; it stays within {:.3e} ({:.2} % of the diagonal) of ∂Φ",
+                schedule.relaxed_to,
+                q.boundary_drift,
+                100.0 * q.boundary_drift / diameter
             ));
         }
         if !summary.converged {
-            let q = &summary.quality;
-            let mut why = Vec::new();
-            if q.min_angle_deg < 15.0 {
-                why.push(format!("slivers (smallest angle {:.1}°)", q.min_angle_deg));
-            }
-            if !disk_or_sphere {
-                why.push("the topology".into());
-            }
-            if why.is_empty() {
-                why.push("the reference surface (creases) or the iteration budget".into());
-            }
+            summary.obstructions = self.obstructions(&summary, diameter);
+            let list: Vec<String> = summary
+                .obstructions
+                .iter()
+                .map(|ob| format!("{}: {} ({})", ob.kind, ob.detail, ob.remedy))
+                .collect();
             summary.notes.push(format!(
-                "no exact CP mesh reached: δ_bp = {:.3e} is left in the CP term (λ3 relaxed to {relaxed_to:e}); likely cause: {}",
-                q.delta_bp,
-                why.join(", ")
+                "no exact CP mesh reached: δ_bp = {:.3e} is left in the CP term (λ3 relaxed to {:e}); obstructions: {}",
+                summary.quality.delta_bp,
+                schedule.relaxed_to,
+                list.join("; ")
             ));
         }
         let radii = match o.energy {
@@ -750,39 +1115,204 @@ impl Solver<'_> {
             Energy::Cp => geometry.vertex_radii.clone(),
         };
         summary.seconds = start.elapsed().as_secs_f64();
-        Ok(CpResult {
+        CpResult {
             positions,
             radii,
             geometry,
             summary,
-        })
+        }
     }
 
-    /// δ_bp at `x` and its round-off floor.
-    fn delta_bp(&self, x: &[f64], seconds: &mut f64) -> (f64, f64) {
+    /// What keeps the mesh from being exact, each with its number and the option that
+    /// would lift it, most likely first.
+    fn obstructions(&self, s: &CpSummary, diameter: f64) -> Vec<Obstruction> {
+        let o = self.options;
+        let q = &s.quality;
+        let mut out = Vec::new();
+        let input_min_angle = min_angle_deg(self.positions, &self.triangles);
+        if q.sliver_faces > 0 || input_min_angle < SLIVER_ANGLE_DEG {
+            out.push(Obstruction {
+                kind: "slivers".into(),
+                value: q.min_angle_deg.min(input_min_angle),
+                detail: format!(
+                    "{} faces have an angle below {SLIVER_ANGLE_DEG}° (smallest {:.1}° at the end, {:.1}° in the input)",
+                    q.sliver_faces, q.min_angle_deg, input_min_angle
+                ),
+                remedy: "remesh the input isotropically: `cpmesh optimize --remesh`, or the stage mesh.remesh before cp.optimize".into(),
+            });
+        }
+        if s.pinned_corners > 0 {
+            out.push(Obstruction {
+                kind: "corners".into(),
+                value: s.pinned_corners as f64,
+                detail: format!(
+                    "{} corners of ∂Φ are pinned: marked points fix a conformal modulus the connectivity rarely matches",
+                    s.pinned_corners
+                ),
+                remedy: "corners = \"slide\" (`--corners slide`)".into(),
+            });
+        }
+        let genus = s.genus.unwrap_or(0);
+        if genus >= 1 {
+            out.push(Obstruction {
+                kind: "conformal class".into(),
+                value: genus as f64,
+                detail: format!(
+                    "genus {genus}: the surface has conformal moduli an arbitrary connectivity does not share"
+                ),
+                remedy: "start from an isotropic centroidal-Voronoi mesh of Φ: `cpmesh optimize --remesh`".into(),
+            });
+        } else if s.boundary_loops >= 2 {
+            let kept_all = s.boundary_loops_kept == s.boundary_loops;
+            out.push(Obstruction {
+                kind: "conformal class".into(),
+                value: s.boundary_loops as f64,
+                detail: format!(
+                    "{} boundary loops ({} kept on ∂Φ, boundary drift {:.3e}, {:.2} % of the diagonal): their conformal moduli must match the connectivity's",
+                    s.boundary_loops,
+                    s.boundary_loops_kept,
+                    q.boundary_drift,
+                    100.0 * q.boundary_drift / diameter
+                ),
+                remedy: if kept_all {
+                    "boundary_loops = \"outer\" (only the outer loop on ∂Φ)".into()
+                } else {
+                    "lower weight_boundary, or remesh (`--remesh`)".into()
+                },
+            });
+        }
+        let (creases, sharpest) = creases(self.positions, self.topology);
+        if creases > 0 {
+            out.push(Obstruction {
+                kind: "creases".into(),
+                value: creases as f64,
+                detail: format!(
+                    "{creases} edges of the input bend by more than {CREASE_ANGLE_DEG}° (sharpest {sharpest:.0}°): on Φ the mesh cannot round them"
+                ),
+                remedy: "on_surface = false with a lower weight_prox (e.g. 0.1) lets the mesh leave Φ at the creases; or split Φ there".into(),
+            });
+        }
+        let stopped_by_budget = s
+            .rounds
+            .last()
+            .is_some_and(|r| r.stop_reason == StopReason::MaxIterations);
+        if stopped_by_budget && s.iterations >= o.max_iterations {
+            out.push(Obstruction {
+                kind: "iterations".into(),
+                value: s.iterations as f64,
+                detail: format!("the budget of {} iterations ran out", o.max_iterations),
+                remedy: "raise max_iterations (`--max-iterations`)".into(),
+            });
+        }
+        if out.is_empty() {
+            out.push(Obstruction {
+                kind: "unknown".into(),
+                value: q.delta_bp,
+                detail: "no sliver, corner, topology or crease found".into(),
+                remedy: "try energy = \"cp\", or remesh (`--remesh`)".into(),
+            });
+        }
+        out
+    }
+
+    /// δ_bp at `x`, its round-off floor, and whether an edge or face collapsed.
+    fn measure_round(&self, x: &[f64], seconds: &mut f64) -> RoundMeasure {
         let t = Instant::now();
         let stride = self.stride();
         let positions: Vec<DVec3> = (0..self.positions.len())
             .map(|i| vertex(x, stride, i))
             .collect();
         let radii = CpGeometry::vertex_radii(&positions, &self.triangles);
-        let d = self
-            .topology
-            .edges()
+        let edges = self.topology.edges();
+        let mean = edges
+            .par_iter()
+            .map(|e| (positions[e.v[0] as usize] - positions[e.v[1] as usize]).length())
+            .sum::<f64>()
+            / edges.len().max(1) as f64;
+        let (delta_bp, floor, shortest) = edges
             .par_iter()
             .map(|e| {
                 let [i, j] = e.v.map(|v| v as usize);
                 let l = (positions[i] - positions[j]).length();
                 (
-                    (1.0 - (radii[i] + radii[j]) / l).abs(),
-                    delta_bp_roundoff(positions[i], positions[j], l),
+                    nan_is_inf((1.0 - (radii[i] + radii[j]) / l).abs()),
+                    nan_is_inf(delta_bp_roundoff(positions[i], positions[j], l)),
+                    nan_is_inf(l),
                 )
             })
-            .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+            .reduce(
+                || (0.0, 0.0, f64::INFINITY),
+                |a, b| (a.0.max(b.0), a.1.max(b.1), a.2.min(b.2)),
+            );
+        let flat = self
+            .triangles
+            .par_iter()
+            .any(|t| {
+                let [a, b, c] = t.map(|v| positions[v as usize]);
+                let area2 = (b - a).cross(c - a).length();
+                let longest = (b - a)
+                    .length_squared()
+                    .max((c - b).length_squared())
+                    .max((a - c).length_squared());
+                !(area2 > COLLAPSE_RATIO * COLLAPSE_RATIO * longest)
+            });
         *seconds += t.elapsed().as_secs_f64();
-        d
+        RoundMeasure {
+            delta_bp,
+            floor,
+            collapsed: flat || !(shortest >= DEGENERATE_EDGE_RATIO * mean),
+        }
     }
 }
+
+/// A reason left for a mesh not being exact, with its number and the option to try.
+#[derive(Debug, Clone, Serialize)]
+pub struct Obstruction {
+    /// "slivers", "corners", "conformal class", "creases", "iterations" or "unknown".
+    pub kind: String,
+    /// The number behind it: the smallest angle (degrees), the pinned corners, the genus
+    /// or boundary loops, the crease edges, the iterations.
+    pub value: f64,
+    pub detail: String,
+    /// The option or command that would lift it.
+    pub remedy: String,
+}
+
+/// Smallest interior angle of a triangle mesh (degrees).
+fn min_angle_deg(positions: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
+    triangles
+        .par_iter()
+        .map(|t| {
+            (0..3)
+                .map(|k| {
+                    let [a, b, c] = [0, 1, 2].map(|d| positions[t[(k + d) % 3] as usize]);
+                    (b - a).angle_between(c - a).to_degrees()
+                })
+                .fold(180.0, f64::min)
+        })
+        .reduce(|| 180.0, f64::min)
+}
+
+/// Interior edges of the mesh whose faces meet at more than [`CREASE_ANGLE_DEG`] from
+/// flat, and the largest such bend (degrees).
+fn creases(positions: &[DVec3], topology: &Topology) -> (usize, f64) {
+    let tris = topology.triangles();
+    let normal = |f: u32| {
+        let [a, b, c] = tris[f as usize].map(|v| positions[v as usize]);
+        (b - a).cross(c - a).normalize_or_zero()
+    };
+    topology
+        .edges()
+        .par_iter()
+        .filter_map(|e| {
+            let (f, g) = (e.faces[0]?, e.faces[1]?);
+            let bend = normal(f).angle_between(normal(g)).to_degrees();
+            (bend > CREASE_ANGLE_DEG).then_some(bend)
+        })
+        .fold(|| (0, 0.0f64), |a, b| (a.0 + 1, a.1.max(b)))
+        .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1.max(b.1)))
+}
+
 
 /// Smallest α > 0 with q0 + q1 α + q2 α² = 0 (q0 > 0), or ∞.
 fn first_positive_root(q0: f64, q1: f64, q2: f64) -> f64 {

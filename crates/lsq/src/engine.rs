@@ -452,7 +452,7 @@ pub(crate) fn run(
                 }
             }
         }
-        let admissible = step_check.is_none_or(|sc| sc.admissible(&x, &x_trial));
+        let mut admissible = step_check.is_none_or(|sc| sc.admissible(&x, &x_trial));
         let mut accepted = false;
         let mut new_cost = f64::INFINITY;
         let mut rho = 0.0;
@@ -472,7 +472,12 @@ pub(crate) fn run(
                 // step needs no second evaluation (one projection per step in all).
                 sc.retract(&mut x_trial);
                 retracted = true;
+                admissible = sc.retracted_admissible();
             }
+            times.evaluate += secs(t);
+        }
+        if admissible {
+            let t = Instant::now();
             for (f, _) in families.iter_mut() {
                 f.prepare(&x_trial);
             }

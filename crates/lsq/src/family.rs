@@ -53,6 +53,14 @@ pub trait StepCheck: Send + Sync {
     fn retract(&self, x: &mut [f64]) {
         let _ = x;
     }
+    /// Whether the point the last `retract` moved to is still admissible: the retraction
+    /// (a projection) can undo what `admissible` checked on the unprojected point, for
+    /// instance by merging two points projected onto the same corner of a boundary.
+    /// A `false` rejects the step like an inadmissible one (`undo_retract` follows).
+    /// Default: true.
+    fn retracted_admissible(&self) -> bool {
+        true
+    }
     /// Return the chart to where it was before the last `retract` (its trial point was
     /// rejected). Default: nothing.
     fn undo_retract(&self) {}

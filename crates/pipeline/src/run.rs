@@ -73,7 +73,9 @@ impl ProgressSink for StderrProgress {
     fn stage_progress(&self, index: usize, done: u64, total: u64, message: &str) {
         let Ok(mut s) = self.state.lock() else { return };
         let now = Instant::now();
-        if s.2.is_some_and(|t| now.duration_since(t) < self.interval) {
+        // Warnings are never throttled away.
+        let warning = message.starts_with("warning:");
+        if !warning && s.2.is_some_and(|t| now.duration_since(t) < self.interval) {
             return;
         }
         s.2 = Some(now);

@@ -77,9 +77,21 @@ const OPTIONS: &[OptionSpec] = &[
     OptionSpec::one_of(
         "corners",
         &["pinned", "slide"],
-        "Boundary corners of ∂Φ: pin the nearest vertex, or let vertices slide past",
+        "Boundary corners of ∂Φ: let vertices slide past (every disk is then conformally reachable), or pin the nearest vertex",
     )
-    .default("\"pinned\""),
+    .default("\"slide\""),
+    OptionSpec::one_of(
+        "boundary_loops",
+        &["outer", "all"],
+        "Boundary loops kept on ∂Φ: the outer (longest) only, the inner ones free on Φ (paper Fig. 9c), or all",
+    )
+    .default("\"outer\""),
+    OptionSpec::float(
+        "max_reference_distance",
+        "Refuse an input farther from Φ than this fraction of its bounding-box diagonal (another object, other units)",
+    )
+    .default("0.05")
+    .min(1e-12),
     OptionSpec::float(
         "corner_angle_deg",
         "A boundary point is a corner when its tangent turns by more than this (degrees)",
@@ -122,6 +134,11 @@ const OPTIONS: &[OptionSpec] = &[
         "Prescribed sphere radii as { <vertex> = <radius> } (energy bp only)",
     )
     .default("{}"),
+    OptionSpec::bool(
+        ALLOW_INEXACT,
+        "Go on when the result is not an exact CP mesh (the manifest and console flag it as inexact); otherwise the run stops",
+    )
+    .default("false"),
     OptionSpec::one_of(
         "ordering",
         &["auto", "nested_dissection", "amd"],
@@ -129,6 +146,10 @@ const OPTIONS: &[OptionSpec] = &[
     )
     .default("\"auto\""),
 ];
+
+/// The one option of the stage that is not a solver option: whether an inexact result
+/// may flow on to the derived stages.
+const ALLOW_INEXACT: &str = "allow_inexact";
 
 /// Turns the `{ "<vertex>" = radius }` table into the solver's (vertex, radius) pairs,
 /// sorted by vertex so the order in the file does not matter.
@@ -170,6 +191,7 @@ fn prescribed(table: &toml::Table) -> Result<Vec<(u32, f64)>, Vec<String>> {
 /// The solver options from the stage's (type-checked, defaulted) option table.
 pub fn cp_options(options: &toml::Table) -> Result<CpOptions, String> {
     let mut t = options.clone();
+    t.remove(ALLOW_INEXACT);
     let radii = match t.remove("prescribed_radii") {
         Some(toml::Value::Table(tab)) => prescribed(&tab).map_err(|e| e.join("; "))?,
         Some(other) => {
@@ -236,6 +258,10 @@ impl Stage for CpOptimize {
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let table: toml::Table = ctx.options()?;
         let options = cp_options(&table).map_err(StageError::Options)?;
+        let allow_inexact = table
+            .get(ALLOW_INEXACT)
+            .and_then(|v| v.as_bool())
+            .unwrap_or(false);
         let input = ctx.input::<MeshInput>("mesh")?;
         let mesh = &input.mesh;
         let budget = options.max_iterations as u64;
@@ -261,6 +287,16 @@ impl Stage for CpOptimize {
         ctx.metric("n_variables", s.n_variables);
         ctx.metric("iterations", s.iterations);
         ctx.metric("converged", s.converged);
+        ctx.metric("exact", s.converged);
+        ctx.metric("degenerate", &s.degenerate);
+        ctx.metric("obstructions", &s.obstructions);
+        ctx.metric("surface_drift", q.surface_drift);
+        ctx.metric("boundary_drift", q.boundary_drift);
+        ctx.metric("boundary_loop_drift", &s.boundary_loop_drift);
+        ctx.metric("boundary_loops_kept", s.boundary_loops_kept);
+        ctx.metric("shortest_edge_ratio", q.shortest_edge_ratio);
+        ctx.metric("sliver_faces", q.sliver_faces);
+        ctx.metric("result_round", &s.result_round);
         ctx.metric("initial_delta_bp", s.initial_delta_bp);
         ctx.metric("delta_bp", q.delta_bp);
         ctx.metric("delta_bp_floor", q.delta_bp_floor);
@@ -287,6 +323,15 @@ impl Stage for CpOptimize {
                 "solver_total_seconds": s.seconds,
             }),
         );
+        if !s.converged {
+            let why = inexact_message(s);
+            if !allow_inexact {
+                return Err(StageError::msg(format!(
+                    "{why}; the run stops here so that no derived stage builds on it (set allow_inexact = true in this stage's options to go on with the best mesh, flagged as inexact)"
+                )));
+            }
+            ctx.progress(budget, budget, &format!("warning: INEXACT CP mesh, going on (allow_inexact): {why}"));
+        }
         let cp = CpMesh::from_result(&result, &mesh.triangles);
         let poly = PolyMesh::from(TriMesh::new(cp.positions.clone(), cp.triangles.clone()));
         ctx.write_file("cp_mesh.obj", |w| {
@@ -295,6 +340,22 @@ impl Stage for CpOptimize {
         ctx.output("cp", cp)?;
         ctx.output("surface", SurfaceRef(input.surface.clone()))
     }
+}
+
+/// One line for a result that is not an exact CP mesh: δ_bp, what is degenerate, and
+/// the obstructions with their remedies.
+fn inexact_message(s: &cpmesh_cp::CpSummary) -> String {
+    let mut m = format!(
+        "no exact CP mesh: δ_bp = {:.3e} after {} iterations (smallest angle {:.2}°, boundary drift {:.3e} model units)",
+        s.quality.delta_bp, s.iterations, s.quality.min_angle_deg, s.quality.boundary_drift
+    );
+    if !s.degenerate.is_empty() {
+        m += &format!("; degenerate: {}", s.degenerate.join(", "));
+    }
+    for o in &s.obstructions {
+        m += &format!("; {}: {} → {}", o.kind, o.detail, o.remedy);
+    }
+    m
 }
 
 #[cfg(test)]
@@ -329,7 +390,11 @@ mod tests {
             .keys()
             .map(|k| k.as_str())
             .collect();
-        let mut declared: Vec<&str> = OPTIONS.iter().map(|o| o.name).collect();
+        let mut declared: Vec<&str> = OPTIONS
+            .iter()
+            .map(|o| o.name)
+            .filter(|&n| n != ALLOW_INEXACT)
+            .collect();
         names.sort();
         declared.sort();
         assert_eq!(names, declared);
