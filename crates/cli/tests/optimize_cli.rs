@@ -249,7 +249,13 @@ fn an_inexact_result_exits_3_and_still_writes_the_mesh() {
     assert!(j["boundary_drift"].as_f64().is_some());
     assert!(dir.path().join("cp-demo.obj").exists());
     let out = cpmesh(
-        &["optimize", "--quiet", "--max-iterations", "1", "--allow-inexact"],
+        &[
+            "optimize",
+            "--quiet",
+            "--max-iterations",
+            "1",
+            "--allow-inexact",
+        ],
         dir.path(),
     );
     assert!(

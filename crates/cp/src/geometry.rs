@@ -234,7 +234,11 @@ pub fn quality(
         .map(|e| (positions[e.v[0] as usize] - positions[e.v[1] as usize]).length())
         .collect();
     let mean_edge = lengths.iter().sum::<f64>() / lengths.len().max(1) as f64;
-    let shortest_edge = lengths.iter().copied().map(nan_is_inf).fold(f64::INFINITY, f64::min);
+    let shortest_edge = lengths
+        .iter()
+        .copied()
+        .map(nan_is_inf)
+        .fold(f64::INFINITY, f64::min);
     let zero_length_edges = lengths
         .iter()
         .filter(|&&l| !(l > COLLAPSE_RATIO * mean_edge))

@@ -386,7 +386,9 @@ impl Solver<'_> {
         self.note_topology(&mut notes);
         let shared = self.shared(fixed, boundary);
         let mut summary = self.new_summary(&shared, pinned_corners, notes);
-        summary.initial_delta_bp = self.measure_round(&x, &mut summary.measure_seconds).delta_bp;
+        summary.initial_delta_bp = self
+            .measure_round(&x, &mut summary.measure_seconds)
+            .delta_bp;
         let schedule = self.schedule(&shared, x, &mut summary)?;
         Ok(self.finish(&shared, schedule, summary, start))
     }
@@ -472,8 +474,8 @@ impl Solver<'_> {
     fn plan_boundary(&self, notes: &mut Vec<String>) -> BoundaryPlan {
         let n = self.positions.len();
         let loops = self.topology.boundary_loops();
-        let phi_has_boundary = !loops.is_empty()
-            && self.surface.project_boundary(self.positions[0]).is_some();
+        let phi_has_boundary =
+            !loops.is_empty() && self.surface.project_boundary(self.positions[0]).is_some();
         let mut plan = BoundaryPlan {
             on_boundary: Vec::new(),
             is_on_boundary: vec![false; n],
@@ -657,8 +659,8 @@ impl Solver<'_> {
 
     /// The continuation, each stage only if the previous one left the mesh inexact:
     /// 1. the functional as given, on Φ (vertices in tangent planes, kept boundary on ∂Φ);
-    /// 2. the boundary as the obstruction (a disk with pinned corners has a conformal
-    ///    modulus): λ3 relaxed step by step to 0 from the input, in full coordinates;
+    /// 2. the boundary as the obstruction: λ3 relaxed step by step to 0 from the input,
+    ///    in full coordinates;
     /// 3. a far-off start: a restart from the input with a fading fairness term.
     /// The returned point is the best end point of all rounds.
     fn schedule(
@@ -672,10 +674,10 @@ impl Solver<'_> {
         let mut remaining = o.max_iterations;
         let mut x = x_start.clone();
         let run = |round: Round,
-                       x: &mut Vec<f64>,
-                       summary: &mut CpSummary,
-                       remaining: &mut usize,
-                       best: &mut Best|
+                   x: &mut Vec<f64>,
+                   summary: &mut CpSummary,
+                   remaining: &mut usize,
+                   best: &mut Best|
          -> Result<bool, CpError> {
             let r = self.round(sh, &round, x, summary)?;
             *remaining = remaining.saturating_sub(r.iterations);
@@ -684,9 +686,11 @@ impl Solver<'_> {
             summary.rounds.push(r);
             Ok(exact)
         };
-        // 1. Direct. A third of the budget: a stalled direct solve must leave room for
-        //    the continuations.
-        let budget = remaining.min((o.max_iterations / 3).max(10));
+        // 1. Direct, on Φ. A fifth of the budget: on inputs that stall here (patches
+        //    with corners, slivers) the round runs out its budget at δ_bp ≈ 0.1, while
+        //    the continuations below finish them (measured on CAD patches: 33 iterations
+        //    here left too few for the fairness rounds that end at δ_bp ≈ 1e-11).
+        let budget = remaining.min((o.max_iterations / 5).max(10));
         let direct = Round {
             label: "main".into(),
             weight_boundary: o.weight_boundary,
@@ -696,9 +700,11 @@ impl Solver<'_> {
         };
         let mut exact = run(direct, &mut x, summary, &mut remaining, &mut best)?;
         let mut relaxed_to = o.weight_boundary;
-        // 2. Relax λ3 (only where it acts: kept loops in full coordinates). The stalled
-        //    direct round may have drifted far (boundaries drag the interior off Φ), so
-        //    the relaxation starts from the input.
+        // 2. The boundary as the obstruction (pinned corners fix a conformal modulus;
+        //    several kept loops have moduli of their own): λ3 relaxed step by step to 0
+        //    in full coordinates, each round starting where the last ended, so the
+        //    boundary stays as close to ∂Φ as an exact CP mesh allows. The stalled direct
+        //    round may have drifted far, so the relaxation starts from the input.
         if !exact && o.relax_boundary && sh.boundary.active() && o.weight_boundary > 0.0 {
             x = x_start.clone();
             for factor in [1e-2, 1e-4, 0.0] {
@@ -716,7 +722,9 @@ impl Solver<'_> {
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
         }
-        // 3. A far-off start: fairness weight ×0.1 per round, then the plain functional.
+        // 3. A far-off start: a restart from the input with a fading fairness term (the
+        //    displacement field kept smooth, weight ×0.1 per round) and the boundary
+        //    weight reached so far, then the plain functional from where it ended.
         if !exact && o.fairness_weight > 0.0 && remaining > 0 {
             let mut y = x_start.clone();
             let mut w = o.fairness_weight;
@@ -814,7 +822,8 @@ impl Solver<'_> {
             ..SolverOptions::default()
         };
         let s = if round.on_surface {
-            self.solve_on_surface(sh, &positions, max_move_sq, &solver_options, x)?
+            let wb = round.weight_boundary;
+            self.solve_on_surface(sh, wb, &positions, max_move_sq, &solver_options, x)?
         } else {
             self.solve_full(sh, round, &positions, max_move_sq, &solver_options, x)?
         };
@@ -857,6 +866,7 @@ impl Solver<'_> {
     fn solve_on_surface(
         &self,
         sh: &Shared,
+        weight_boundary: f64,
         positions: &[DVec3],
         max_move_sq: Vec<f64>,
         solver_options: &SolverOptions,
@@ -868,7 +878,8 @@ impl Solver<'_> {
             .map(|i| {
                 if sh.fixed[stride * i] {
                     Freedom::Fixed
-                } else if sh.boundary.is_on_boundary[i] {
+                } else if sh.boundary.is_on_boundary[i] && weight_boundary > 0.0 {
+                    // λ3 = 0 asks for no boundary term: the boundary is free on Φ.
                     Freedom::Boundary
                 } else {
                     Freedom::Surface
@@ -1053,7 +1064,9 @@ impl Solver<'_> {
             .iter()
             .map(|l| {
                 l.par_iter()
-                    .map(|&v| boundary_proj(v).map_or(0.0, |(p, b)| nan_is_inf((p - b.point).length())))
+                    .map(|&v| {
+                        boundary_proj(v).map_or(0.0, |(p, b)| nan_is_inf((p - b.point).length()))
+                    })
                     .reduce(|| 0.0, f64::max)
             })
             .collect();
@@ -1244,18 +1257,15 @@ impl Solver<'_> {
                 || (0.0, 0.0, f64::INFINITY),
                 |a, b| (a.0.max(b.0), a.1.max(b.1), a.2.min(b.2)),
             );
-        let flat = self
-            .triangles
-            .par_iter()
-            .any(|t| {
-                let [a, b, c] = t.map(|v| positions[v as usize]);
-                let area2 = (b - a).cross(c - a).length();
-                let longest = (b - a)
-                    .length_squared()
-                    .max((c - b).length_squared())
-                    .max((a - c).length_squared());
-                !(area2 > COLLAPSE_RATIO * COLLAPSE_RATIO * longest)
-            });
+        let flat = self.triangles.par_iter().any(|t| {
+            let [a, b, c] = t.map(|v| positions[v as usize]);
+            let area2 = (b - a).cross(c - a).length();
+            let longest = (b - a)
+                .length_squared()
+                .max((c - b).length_squared())
+                .max((a - c).length_squared());
+            !(area2 > COLLAPSE_RATIO * COLLAPSE_RATIO * longest)
+        });
         *seconds += t.elapsed().as_secs_f64();
         RoundMeasure {
             delta_bp,
@@ -1312,7 +1322,6 @@ fn creases(positions: &[DVec3], topology: &Topology) -> (usize, f64) {
         .fold(|| (0, 0.0f64), |a, b| (a.0 + 1, a.1.max(b)))
         .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1.max(b.1)))
 }
-
 
 /// Smallest α > 0 with q0 + q1 α + q2 α² = 0 (q0 > 0), or ∞.
 fn first_positive_root(q0: f64, q1: f64, q2: f64) -> f64 {

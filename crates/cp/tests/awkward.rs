@@ -70,8 +70,11 @@ fn no_flips(before: &[DVec3], after: &[DVec3], tris: &[[u32; 3]]) -> bool {
 
 /// The arch with its own mesh as reference (paper Fig. 9c): its boundary has four
 /// corners (and a zigzag of ~40° turns from the shifted rows, which is not a corner).
-/// Pinned or sliding, it must end as an exact CP mesh with the boundary within 5 % of
-/// the diagonal (≈ 45) of ∂Φ, no face flipped, and say how close the boundary is.
+/// Sliding (the default), it must end as an exact CP mesh with the boundary within 5 %
+/// of the diagonal (≈ 45) of ∂Φ, no face flipped, and say how close the boundary is.
+/// Pinned, δ_bp reaches round-off too, but the faces at the pinned corners are squeezed
+/// below the 1° bound of a buildable mesh: then the result must not count as exact and
+/// must name the pinned corners as the obstruction, with `corners = "slide"` as remedy.
 #[test]
 fn anisotropic_arch_reaches_an_exact_cp_mesh() {
     let (p, t) = arch(16, 10);
@@ -94,8 +97,20 @@ fn anisotropic_arch_reaches_an_exact_cp_mesh() {
             s.pinned_corners,
             if corners == CornerMode::Pinned { 4 } else { 0 }
         );
+        assert!(s.quality.delta_bp <= 1e-12, "{:?}", s.notes);
+        if corners == CornerMode::Pinned && !s.converged {
+            assert!(s.quality.min_angle_deg < cpmesh_cp::DEGENERATE_ANGLE_DEG);
+            assert!(!s.degenerate.is_empty());
+            assert!(
+                s.obstructions
+                    .iter()
+                    .any(|o| o.kind == "corners" && o.remedy.contains("slide")),
+                "{:?}",
+                s.obstructions
+            );
+            continue;
+        }
         assert!(s.converged, "{:?}", s.notes);
-        assert!(s.quality.delta_bp <= 1e-12);
         assert!(
             s.quality.delta_prox <= 1e-10,
             "δ_prox {}",

@@ -11,7 +11,7 @@ use glam::{DVec2, DVec3};
 use std::path::PathBuf;
 use std::sync::Arc;
 
-/// A flat 4 × 4 grid of a 30 × 30 square.
+/// A flat n × n grid of a 30 × 30 square.
 fn square(n: usize) -> (Vec<DVec3>, Vec<[u32; 3]>) {
     let (params, t) = grid(n, n, GridPattern::Regular);
     (
@@ -137,7 +137,10 @@ fn sliding_corners_never_report_a_collapse_as_converged() {
             assert_eq!(q.zero_length_edges, 0);
             assert_eq!(q.zero_area_faces, 0);
         } else {
-            assert!(!s.obstructions.is_empty(), "an inexact result names its obstruction");
+            assert!(
+                !s.obstructions.is_empty(),
+                "an inexact result names its obstruction"
+            );
         }
         // Whatever the verdict, no round's collapse is handed back as the result.
         assert_eq!(q.zero_length_edges, 0, "{q:?}");
@@ -150,7 +153,11 @@ fn sliding_corners_never_report_a_collapse_as_converged() {
 /// folder is not next to the repository.
 #[test]
 fn across_river_repro_is_not_a_false_success() {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/meshes");
+    // CPMESH_MESHES overrides the folder (for worktrees that are not beside it).
+    let root = std::env::var_os("CPMESH_MESHES").map_or_else(
+        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/meshes"),
+        PathBuf::from,
+    );
     let (input, reference) = (
         root.join("repro/AcrossRiver-isotropic-2pct.obj.gz"),
         root.join("AcrossRiver.stl.gz"),
@@ -180,7 +187,10 @@ fn across_river_repro_is_not_a_false_success() {
         "AcrossRiver repro: converged {} δ_bp {:.3e} iterations {} min angle {:.2}° boundary drift {:.3e} notes {:?}",
         s.converged, q.delta_bp, s.iterations, q.min_angle_deg, q.boundary_drift, s.notes
     );
-    assert!(q.delta_bp.is_finite(), "the returned mesh is the best non-collapsed one");
+    assert!(
+        q.delta_bp.is_finite(),
+        "the returned mesh is the best non-collapsed one"
+    );
     assert_eq!(q.zero_length_edges, 0);
     if s.converged {
         assert!(q.delta_bp <= 1e-12 && s.degenerate.is_empty(), "{q:?}");

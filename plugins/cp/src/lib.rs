@@ -8,8 +8,14 @@
 //! Input: a `mesh` ([`MeshInput`], the mesh and its reference surface). Outputs: `cp`
 //! (a [`cpmesh_cp::CpMesh`]) and `surface` (the reference surface, a [`SurfaceRef`]),
 //! plus the file `cp_mesh.obj` (optimized positions, input vertex order and faces).
-//! Metrics: the solver's exactness numbers (DESIGN.md §3), iterations, convergence,
-//! notes, and the time split under `timing`.
+//! Metrics: the solver's exactness numbers, iterations, `exact` (= `converged`), what is
+//! degenerate, the obstructions left (each with a number and a remedy), the drift from Φ
+//! and ∂Φ in model units, notes, and the time split under `timing`.
+//!
+//! A result that is not an exact CP mesh stops the run with a message naming δ_bp and the
+//! obstructions, so no derived stage builds beams or sheets on it; with the stage option
+//! `allow_inexact = true` the run goes on, the metrics say `exact = false` and the
+//! console shows a warning line.
 //!
 //! ```
 //! use cpmesh_pipeline::{Pipeline, Registry, RunOptions, run};
@@ -330,7 +336,11 @@ impl Stage for CpOptimize {
                     "{why}; the run stops here so that no derived stage builds on it (set allow_inexact = true in this stage's options to go on with the best mesh, flagged as inexact)"
                 )));
             }
-            ctx.progress(budget, budget, &format!("warning: INEXACT CP mesh, going on (allow_inexact): {why}"));
+            ctx.progress(
+                budget,
+                budget,
+                &format!("warning: INEXACT CP mesh, going on (allow_inexact): {why}"),
+            );
         }
         let cp = CpMesh::from_result(&result, &mesh.triangles);
         let poly = PolyMesh::from(TriMesh::new(cp.positions.clone(), cp.triangles.clone()));

@@ -41,7 +41,9 @@ fn run_with(options: &str) -> Result<cpmesh_pipeline::RunReport, String> {
 #[test]
 fn an_inexact_cp_mesh_stops_the_run() {
     // One iteration cannot reach δ_bp ≤ 1e-12 from a 5 % perturbation.
-    let e = run_with("max_iterations = 1").err().expect("the run must stop");
+    let e = run_with("max_iterations = 1")
+        .err()
+        .expect("the run must stop");
     assert!(
         e.contains("no exact CP mesh") && e.contains("allow_inexact"),
         "{e}"
@@ -57,6 +59,8 @@ fn allow_inexact_goes_on_and_the_manifest_says_inexact() {
         report.metric(id, "converged"),
         Some(&serde_json::json!(false))
     );
-    let ob = report.metric(id, "obstructions").expect("obstructions metric");
+    let ob = report
+        .metric(id, "obstructions")
+        .expect("obstructions metric");
     assert!(ob.as_array().is_some_and(|a| !a.is_empty()), "{ob}");
 }
