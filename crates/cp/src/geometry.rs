@@ -184,13 +184,13 @@ impl CpQuality {
         if self.zero_area_faces > 0 {
             why.push(format!("{} faces have zero area", self.zero_area_faces));
         }
-        if !(self.min_angle_deg >= DEGENERATE_ANGLE_DEG) {
+        if self.min_angle_deg.is_nan() || self.min_angle_deg < DEGENERATE_ANGLE_DEG {
             why.push(format!(
                 "smallest angle {:.3}° is below {DEGENERATE_ANGLE_DEG}°",
                 self.min_angle_deg
             ));
         }
-        if !(self.shortest_edge_ratio >= DEGENERATE_EDGE_RATIO) {
+        if self.shortest_edge_ratio.is_nan() || self.shortest_edge_ratio < DEGENERATE_EDGE_RATIO {
             why.push(format!(
                 "shortest edge is {:.2e} of the mean edge length (bound {DEGENERATE_EDGE_RATIO:e})",
                 self.shortest_edge_ratio
@@ -198,6 +198,17 @@ impl CpQuality {
         }
         why
     }
+}
+
+/// A face is flat when twice its area is at most [`COLLAPSE_RATIO`]² × its longest edge
+/// squared, or not a number.
+pub(crate) fn is_flat([a, b, c]: [DVec3; 3]) -> bool {
+    let longest = (b - a)
+        .length_squared()
+        .max((c - b).length_squared())
+        .max((a - c).length_squared());
+    let twice_area = (b - a).cross(c - a).length();
+    twice_area.is_nan() || twice_area <= COLLAPSE_RATIO * COLLAPSE_RATIO * longest
 }
 
 /// A measure that is not a number counts as infinitely bad (`f64::max` would drop it).
@@ -241,7 +252,7 @@ pub fn quality(
         .fold(f64::INFINITY, f64::min);
     let zero_length_edges = lengths
         .iter()
-        .filter(|&&l| !(l > COLLAPSE_RATIO * mean_edge))
+        .filter(|&&l| l.is_nan() || l <= COLLAPSE_RATIO * mean_edge)
         .count();
     let (delta_bp, delta_bp_floor, contact_mismatch) = topology
         .edges()
@@ -270,13 +281,7 @@ pub fn quality(
         .map(|(f, t)| {
             let c = &geometry.incircles[f];
             let (mut ortho, mut min_angle) = (0.0f64, 180.0f64);
-            let [a, b, cc] = t.map(|v| positions[v as usize]);
-            let longest = (b - a)
-                .length_squared()
-                .max((cc - b).length_squared())
-                .max((a - cc).length_squared());
-            let twice_area = (b - a).cross(cc - a).length();
-            let flat = !(twice_area > COLLAPSE_RATIO * COLLAPSE_RATIO * longest);
+            let flat = is_flat(t.map(|v| positions[v as usize]));
             for k in 0..3 {
                 let v = t[k] as usize;
                 let lhs = (c.centre - positions[v]).length_squared();

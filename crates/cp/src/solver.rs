@@ -5,8 +5,8 @@
 use crate::CpError;
 use crate::chart::{Chart, Freedom, OnChart};
 use crate::geometry::{
-    COLLAPSE_RATIO, CpGeometry, CpQuality, DEGENERATE_EDGE_RATIO, SLIVER_ANGLE_DEG,
-    delta_bp_roundoff, nan_is_inf, quality,
+    CpGeometry, CpQuality, DEGENERATE_EDGE_RATIO, SLIVER_ANGLE_DEG, delta_bp_roundoff, is_flat,
+    nan_is_inf, quality,
 };
 use crate::options::{BoundaryLoops, CornerMode, CpOptions, Energy};
 use crate::residuals::{
@@ -404,7 +404,7 @@ impl Solver<'_> {
             .map(|(i, &p)| (i, nan_is_inf((self.surface.project(p).point - p).length())))
             .reduce(|| (0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
         let limit = self.options.max_reference_distance;
-        if !(distance <= limit * diagonal) {
+        if distance.is_nan() || distance > limit * diagonal {
             return Err(CpError::FarFromReference {
                 vertex,
                 distance,
@@ -662,6 +662,7 @@ impl Solver<'_> {
     /// 2. the boundary as the obstruction: λ3 relaxed step by step to 0 from the input,
     ///    in full coordinates;
     /// 3. a far-off start: a restart from the input with a fading fairness term.
+    ///
     /// The returned point is the best end point of all rounds.
     fn schedule(
         &self,
@@ -1257,20 +1258,15 @@ impl Solver<'_> {
                 || (0.0, 0.0, f64::INFINITY),
                 |a, b| (a.0.max(b.0), a.1.max(b.1), a.2.min(b.2)),
             );
-        let flat = self.triangles.par_iter().any(|t| {
-            let [a, b, c] = t.map(|v| positions[v as usize]);
-            let area2 = (b - a).cross(c - a).length();
-            let longest = (b - a)
-                .length_squared()
-                .max((c - b).length_squared())
-                .max((a - c).length_squared());
-            !(area2 > COLLAPSE_RATIO * COLLAPSE_RATIO * longest)
-        });
+        let flat = self
+            .triangles
+            .par_iter()
+            .any(|t| is_flat(t.map(|v| positions[v as usize])));
         *seconds += t.elapsed().as_secs_f64();
         RoundMeasure {
             delta_bp,
             floor,
-            collapsed: flat || !(shortest >= DEGENERATE_EDGE_RATIO * mean),
+            collapsed: flat || shortest.is_nan() || shortest < DEGENERATE_EDGE_RATIO * mean,
         }
     }
 }
