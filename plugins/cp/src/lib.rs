@@ -13,7 +13,7 @@
 //! and ∂Φ in model units, notes, and the time split under `timing`.
 //!
 //! A result that is not an exact CP mesh stops the run with a message naming δ_bp and the
-//! obstructions, so no derived stage builds beams or sheets on it; with the stage option
+//! obstructions, so no derived stage builds beams or sheets on it; with the option
 //! `allow_inexact = true` the run goes on, the metrics say `exact = false` and the
 //! console shows a warning line.
 //!
@@ -38,8 +38,8 @@ use cpmesh_lsq::IterationRecord;
 use cpmesh_mesh::{Encoding, MeshFormat, PolyMesh, TriMesh, write_mesh_to};
 use cpmesh_pipeline::toml;
 use cpmesh_pipeline::{
-    ArtifactKind, OptionIssue, OptionSpec, OptionType, Registry, SlotSpec, Stage, StageContext,
-    StageError,
+    ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+    StageOptions,
 };
 use cpmesh_plugin_init::{MeshInput, SURFACE_KIND, SurfaceRef};
 
@@ -51,111 +51,6 @@ pub fn register(r: &mut Registry) {
 /// `cp.optimize`: optimize the input mesh into a circle-packing mesh.
 #[derive(Debug)]
 pub struct CpOptimize;
-
-const OPTIONS: &[OptionSpec] = &[
-    OptionSpec::one_of(
-        "energy",
-        &["bp", "cp"],
-        "Functional: bp (radii as unknowns, eq. 5) or cp (eq. 4)",
-    )
-    .default("\"bp\""),
-    OptionSpec::float("weight_cp", "λ1, weight of f_cp / f_bp")
-        .default("1.0")
-        .min(0.0),
-    OptionSpec::float("weight_prox", "λ2, weight of f_prox (closeness to Φ)")
-        .default("1.0")
-        .min(0.0),
-    OptionSpec::float(
-        "weight_boundary",
-        "λ3, weight of f_prox∂ (boundary on ∂Φ); lower it when the boundary cannot follow ∂Φ",
-    )
-    .default("1.0")
-    .min(0.0),
-    OptionSpec::int("max_iterations", "Gauss-Newton iterations over all rounds")
-        .default("100")
-        .min(1.0),
-    OptionSpec::float(
-        "cp_tolerance",
-        "Target δ_bp; below it the mesh counts as an exact CP mesh",
-    )
-    .default("1e-12")
-    .min(0.0),
-    OptionSpec::one_of(
-        "corners",
-        &["pinned", "slide"],
-        "Boundary corners of ∂Φ: let vertices slide past (every disk is then conformally reachable), or pin the nearest vertex",
-    )
-    .default("\"slide\""),
-    OptionSpec::one_of(
-        "boundary_loops",
-        &["outer", "all"],
-        "Boundary loops kept on ∂Φ: the outer (longest) only, the inner ones free on Φ (paper Fig. 9c), or all",
-    )
-    .default("\"outer\""),
-    OptionSpec::float(
-        "max_reference_distance",
-        "Refuse an input farther from Φ than this fraction of its bounding-box diagonal (another object, other units)",
-    )
-    .default("0.05")
-    .min(1e-12),
-    OptionSpec::float(
-        "corner_angle_deg",
-        "A boundary point is a corner when its tangent turns by more than this (degrees)",
-    )
-    .default("60.0")
-    .min(0.0)
-    .max(180.0),
-    OptionSpec::bool(
-        "relax_boundary",
-        "Relax λ3 by continuation when the first solve stalls",
-    )
-    .default("true"),
-    OptionSpec::bool(
-        "on_surface",
-        "Solve the first round on Φ: tangent-plane steps projected back onto Φ and ∂Φ (smaller normal equations, proximity exact)",
-    )
-    .default("true"),
-    OptionSpec::float(
-        "fairness_weight",
-        "Initial weight of the fading fairness term of the restart for stalled solves; 0 disables it",
-    )
-    .default("1.0")
-    .min(0.0),
-    OptionSpec::float(
-        "max_step_fraction",
-        "Largest vertex move per step, relative to its shortest edge (trust region, with the no-flip check)",
-    )
-    .default("20.0")
-    .min(1e-6),
-    OptionSpec::new(
-        "fixed_vertices",
-        OptionType::IntArray,
-        "Vertex indices whose positions stay fixed",
-    )
-    .default("[]")
-    .min(0.0),
-    OptionSpec::new(
-        "prescribed_radii",
-        OptionType::Table,
-        "Prescribed sphere radii as { <vertex> = <radius> } (energy bp only)",
-    )
-    .default("{}"),
-    OptionSpec::bool(
-        ALLOW_INEXACT,
-        "Go on when the result is not an exact CP mesh (the manifest and console flag it as inexact); otherwise the run stops",
-    )
-    .default("false"),
-    OptionSpec::one_of(
-        "ordering",
-        &["auto", "nested_dissection", "amd"],
-        "Fill-reducing ordering of the sparse Cholesky factorization (auto: minimum degree below 30 000 unknowns, METIS nested dissection above)",
-    )
-    .default("\"auto\""),
-];
-
-/// The one option of the stage that is not a solver option: whether an inexact result
-/// may flow on to the derived stages.
-const ALLOW_INEXACT: &str = "allow_inexact";
 
 /// Turns the `{ "<vertex>" = radius }` table into the solver's (vertex, radius) pairs,
 /// sorted by vertex so the order in the file does not matter.
@@ -197,7 +92,6 @@ fn prescribed(table: &toml::Table) -> Result<Vec<(u32, f64)>, Vec<String>> {
 /// The solver options from the stage's (type-checked, defaulted) option table.
 pub fn cp_options(options: &toml::Table) -> Result<CpOptions, String> {
     let mut t = options.clone();
-    t.remove(ALLOW_INEXACT);
     let radii = match t.remove("prescribed_radii") {
         Some(toml::Value::Table(tab)) => prescribed(&tab).map_err(|e| e.join("; "))?,
         Some(other) => {
@@ -223,7 +117,7 @@ impl Stage for CpOptimize {
         "Optimize the mesh into a circle-packing mesh on its reference surface (paper §2)"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        OPTIONS
+        CpOptions::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[SlotSpec::required(
@@ -264,10 +158,6 @@ impl Stage for CpOptimize {
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let table: toml::Table = ctx.options()?;
         let options = cp_options(&table).map_err(StageError::Options)?;
-        let allow_inexact = table
-            .get(ALLOW_INEXACT)
-            .and_then(|v| v.as_bool())
-            .unwrap_or(false);
         let input = ctx.input::<MeshInput>("mesh")?;
         let mesh = &input.mesh;
         let budget = options.max_iterations as u64;
@@ -331,7 +221,7 @@ impl Stage for CpOptimize {
         );
         if !s.converged {
             let why = inexact_message(s);
-            if !allow_inexact {
+            if !options.allow_inexact {
                 return Err(StageError::msg(format!(
                     "{why}; the run stops here so that no derived stage builds on it (set allow_inexact = true in this stage's options to go on with the best mesh, flagged as inexact)"
                 )));
@@ -377,7 +267,7 @@ mod tests {
     #[test]
     fn declared_defaults_are_the_solver_defaults() {
         let mut t = toml::Table::new();
-        for o in OPTIONS {
+        for o in CpOptions::SPECS {
             let cpmesh_pipeline::OptionDefault::Value(v) = o.default else {
                 panic!("{} has no default", o.name)
             };
@@ -400,11 +290,7 @@ mod tests {
             .keys()
             .map(|k| k.as_str())
             .collect();
-        let mut declared: Vec<&str> = OPTIONS
-            .iter()
-            .map(|o| o.name)
-            .filter(|&n| n != ALLOW_INEXACT)
-            .collect();
+        let mut declared: Vec<&str> = CpOptions::SPECS.iter().map(|o| o.name).collect();
         names.sort();
         declared.sort();
         assert_eq!(names, declared);
