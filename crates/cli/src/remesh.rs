@@ -28,7 +28,7 @@ pub struct RemeshChoices {
     /// Boundary (and crease) points turning by more than this (degrees) stay fixed.
     #[arg(long, default_value_t = 60.0)]
     pub corner_angle: f64,
-    /// Extra Lloyd relaxation steps (default: 0 for genus 0, 20 for genus ≥ 1).
+    /// Extra Lloyd relaxation steps (default: 0 for genus 0, 10 for genus ≥ 1).
     #[arg(long)]
     pub lloyd_iterations: Option<usize>,
 }

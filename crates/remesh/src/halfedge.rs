@@ -369,20 +369,48 @@ impl HalfEdgeMesh {
         }
     }
 
-    /// Whether the edge of `h` may be flipped combinatorially.
-    pub fn flip_ok(&self, h: u32, scratch: &mut Vec<u32>) -> bool {
+    /// Whether the edge of `h` may be flipped combinatorially (`valence`: current
+    /// valences, kept by the caller).
+    pub fn flip_ok(&self, h: u32, valence: &[u32], scratch: &mut Vec<u32>) -> bool {
+        let (a, b) = (self.from(h), self.to(h));
+        self.flip_ok_with(h, valence[a as usize] as usize, valence[b as usize] as usize, scratch)
+    }
+
+    /// [`HalfEdgeMesh::flip_ok`] counting the two valences now.
+    pub fn flip_ok_now(&self, h: u32, scratch: &mut Vec<u32>) -> bool {
+        if self.is_constrained(h) {
+            return false;
+        }
+        let (a, b) = (self.from(h), self.to(h));
+        self.flip_ok_with(h, self.valence(a), self.valence(b), scratch)
+    }
+
+    fn flip_ok_with(&self, h: u32, va: usize, vb: usize, scratch: &mut Vec<u32>) -> bool {
         if self.is_constrained(h) {
             return false;
         }
         let o = self.opp[h as usize];
-        let (a, b) = (self.from(h), self.to(h));
         let c = self.to(next(h));
         let d = self.to(next(o));
-        if c == d || self.valence(a) <= 3 || self.valence(b) <= 3 {
+        if c == d || va <= 3 || vb <= 3 {
             return false;
         }
         self.neighbours(c, scratch);
         !scratch.contains(&d)
+    }
+
+    /// Valence of every vertex (0 for deleted ones).
+    pub fn valences(&self) -> Vec<u32> {
+        let mut n = vec![0u32; self.pos.len()];
+        for h in 0..self.n_halfedges() {
+            if !self.face_dead[(h / 3) as usize] {
+                n[self.from(h) as usize] += 1;
+                if self.opp[h as usize] == NONE {
+                    n[self.to(h) as usize] += 1;
+                }
+            }
+        }
+        n
     }
 
     /// Flips the edge of `h` (a → b in (a, b, c), twin in (b, a, d)) to c–d.
@@ -475,10 +503,20 @@ pub fn angles(a: DVec3, b: DVec3, c: DVec3) -> [f64; 3] {
     [ang(a, b, c), ang(b, c, a), ang(c, a, b)]
 }
 
-/// Smallest interior angle of a triangle, in radians.
+/// Smallest interior angle of a triangle, in radians: the one opposite the shortest
+/// edge (one `atan2` instead of three; this runs for every candidate operation).
 pub fn min_angle(a: DVec3, b: DVec3, c: DVec3) -> f64 {
-    let [x, y, z] = angles(a, b, c);
-    x.min(y).min(z)
+    let (ab, bc, ca) = (b - a, c - b, a - c);
+    let (lab, lbc, lca) = (ab.length_squared(), bc.length_squared(), ca.length_squared());
+    // Angle at the vertex opposite the shortest edge, between its two edges.
+    let (u, v) = if lbc <= lab && lbc <= lca {
+        (ab, -ca)
+    } else if lca <= lab {
+        (bc, -ab)
+    } else {
+        (ca, -bc)
+    };
+    u.cross(v).length().atan2(u.dot(v))
 }
 
 #[cfg(test)]
@@ -525,7 +563,8 @@ mod tests {
         }
         let mut s = Vec::new();
         for h in 0..m.n_halfedges() {
-            if !m.face_dead[(h / 3) as usize] && m.flip_ok(h, &mut s) && h % 5 == 0 {
+            let val = m.valences();
+            if !m.face_dead[(h / 3) as usize] && m.flip_ok(h, &val, &mut s) && h % 5 == 0 {
                 m.flip(h);
                 check(&m);
             }

@@ -86,7 +86,7 @@ pub struct RemeshOptions {
     pub target: Target,
     /// Botsch–Kobbelt iterations (split, collapse, flip, relax). Default 10.
     pub iterations: usize,
-    /// Extra Lloyd relaxation steps after them; `None`: 0 for genus 0, 20 otherwise.
+    /// Extra Lloyd relaxation steps after them; `None`: 0 for genus 0, 10 otherwise.
     pub lloyd_iterations: Option<usize>,
     /// Interior edges whose faces meet at more than this dihedral angle (degrees) are
     /// creases kept as curves; `None` (default): no creases.

@@ -168,22 +168,32 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
         Target::Faces(f) => Some(f),
         _ => None,
     };
+    let dbg = |m: &HalfEdgeMesh, what: &str| {
+        if std::env::var("REMESH_DEBUG").is_ok() {
+            let mut mn = f64::INFINITY;
+            for h in 0..m.n_halfedges() { if !m.face_dead[(h/3) as usize] { mn = mn.min(edge_len2(m, h).sqrt()); } }
+            eprintln!("{what}: shortest edge {mn:.3e}");
+        }
+    };
     for it in 0..options.iterations {
         let t = Instant::now();
+        dbg(&m, "start");
         split_long(&mut m, &ctx);
+        dbg(&m, "split");
         secs.split += t.elapsed().as_secs_f64();
         let t = Instant::now();
         collapse_short(&mut m, &ctx, &mut scratch);
         m = m.compact();
+        dbg(&m, "collapse");
         secs.collapse += t.elapsed().as_secs_f64();
         let t = Instant::now();
         flip_valence(&mut m, &mut scratch);
+        dbg(&m, "flip");
         secs.flip += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        if std::env::var("REMESH_DEBUG").is_ok() { eprintln!("it {it} before relax worst {:.2}", worst_angle(&m).to_degrees()); }
         relax(&mut m, &ctx);
+        dbg(&m, "relax");
         secs.relax += t.elapsed().as_secs_f64();
-        if std::env::var("REMESH_DEBUG").is_ok() { eprintln!("it {it} after relax worst {:.2}", worst_angle(&m).to_degrees()); }
         // A uniform target from a face count: the passes leave the count within some
         // 10 % of the estimate; rescale the length twice to meet it.
         if let (Some(goal), true) = (face_goal, it == 2 || it == 5)
@@ -196,7 +206,7 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
     }
     let lloyd = options.lloyd_iterations.unwrap_or(match input.genus {
         Some(0) => 0,
-        _ => 20,
+        _ => 10,
     });
     let t = Instant::now();
     for _ in 0..lloyd {
@@ -207,9 +217,12 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
 
     let t = Instant::now();
     for _ in 0..options.quality_rounds {
+        if worst_angle(&m) >= NEEDLE_ANGLE.to_radians() {
+            break;
+        }
         let changed = improve_angles(&mut m, &ctx, &mut scratch);
         m = m.compact();
-        if !changed && worst_angle(&m) >= 15f64.to_radians() {
+        if !changed {
             break;
         }
     }
@@ -310,6 +323,20 @@ fn split_long(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
             if (p - mid).length_squared() > 0.1 * edge_len2(m, h) {
                 continue;
             }
+            // The long edge of a cap: the new vertex would sit next to the apex, with a
+            // tiny edge to it. Flip the edge instead where that is allowed.
+            let near_apex = |x: u32| (m.pos[x as usize] - p).length_squared() < 0.04 * edge_len2(m, h);
+            let o = m.opp[h as usize];
+            if near_apex(m.to(next(h))) || (o != NONE && near_apex(m.to(next(o)))) {
+                if o != NONE {
+                    let mut scratch = Vec::new();
+                    if m.flip_ok_now(h, &mut scratch) && flip_geometry_ok(m, h).is_some() {
+                        m.flip(h);
+                        any = true;
+                    }
+                }
+                continue;
+            }
             let size = ctx.field.at(p, ctx.surface);
             let v = m.split(h, p, size);
             m.vcurve[v as usize] = curve;
@@ -343,6 +370,14 @@ fn move_ok(m: &HalfEdgeMesh, v: u32, also: u32, p: DVec3, skip: [u32; 2], max_le
         if skip.contains(&f) {
             continue;
         }
+        let w = m.to(h);
+        // An edge may not get longer than max_len, unless it is about as long already
+        // (removing a tiny edge must always be possible).
+        let pw = m.pos[w as usize];
+        let allowed = max_len.max(1.05 * (pw - m.pos[v as usize]).length());
+        if w != also && (pw - p).length_squared() > allowed * allowed {
+            return false;
+        }
         let t = m.tri[f as usize];
         let q = t.map(|x| if x == v || x == also { p } else { m.pos[x as usize] });
         let old = m.face_normal(f as usize);
@@ -351,11 +386,7 @@ fn move_ok(m: &HalfEdgeMesh, v: u32, also: u32, p: DVec3, skip: [u32; 2], max_le
         if turned || new.length_squared() == 0.0 {
             return false;
         }
-        if min_angle(q[0], q[1], q[2]) < min_angle_floor {
-            return false;
-        }
-        let w = m.to(h);
-        if w != also && (m.pos[w as usize] - p).length_squared() > max_len * max_len {
+        if min_angle_floor > 0.0 && min_angle(q[0], q[1], q[2]) < min_angle_floor {
             return false;
         }
     }
@@ -387,12 +418,11 @@ fn try_collapse(m: &mut HalfEdgeMesh, ctx: &Context<'_>, h: u32, max_factor: f64
     let skip = [h / 3, if o != NONE { o / 3 } else { NONE }];
     // Candidates: (position, attributes taken from).
     let mut cands: Vec<(DVec3, u32)> = Vec::with_capacity(3);
-    if rem_a && rem_b && free(a) && free(b) {
-        let half = 0.5 * (m.pos[a as usize] + m.pos[b as usize]);
-        let mid = ctx.project(NONE, half);
-        if (mid - half).length_squared() <= 0.1 * edge_len2(m, h) {
-            cands.push((mid, b));
-        }
+    // Two free ends: the one with the larger valence stays (the removed vertex's fan
+    // is spread over it); relaxation then centres it. No midpoint: its projection onto
+    // Φ would cost a closest-point query per attempt, most attempts fail.
+    if rem_a && rem_b && free(a) && free(b) && m.valence(a) > m.valence(b) {
+        cands.push((m.pos[a as usize], a));
     }
     if rem_a {
         cands.push((m.pos[b as usize], b));
@@ -417,7 +447,7 @@ fn try_collapse(m: &mut HalfEdgeMesh, ctx: &Context<'_>, h: u32, max_factor: f64
 /// Collapses edges shorter than 4/5 of their target where no new edge gets longer than 4/3.
 fn collapse_short(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) {
     for _sweep in 0..4 {
-        let mut any = false;
+        let mut collapsed = 0usize;
         for h in 0..m.n_halfedges() {
             if m.face_dead[(h / 3) as usize] {
                 continue;
@@ -432,10 +462,11 @@ fn collapse_short(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) {
                 continue;
             }
             if try_collapse(m, ctx, h, 4.0 / 3.0, 0.0, s) {
-                any = true;
+                collapsed += 1;
             }
         }
-        if !any {
+        // Later sweeps mostly retry the refused ones; stop once little is left to gain.
+        if collapsed * 200 < m.tri.len() {
             break;
         }
     }
@@ -471,8 +502,21 @@ fn flip_geometry_ok(m: &HalfEdgeMesh, h: u32) -> Option<(f64, f64)> {
     Some((before, after))
 }
 
+/// Flips `h` and keeps the valence table current.
+fn flip_counted(m: &mut HalfEdgeMesh, h: u32, val: &mut [u32]) {
+    let o = m.opp[h as usize];
+    let (a, b) = (m.from(h), m.to(h));
+    let (c, d) = (m.to(next(h)), m.to(next(o)));
+    m.flip(h);
+    val[a as usize] -= 1;
+    val[b as usize] -= 1;
+    val[c as usize] += 1;
+    val[d as usize] += 1;
+}
+
 /// Flips edges that bring the four vertices' valences closer to 6 (4 on the boundary).
 fn flip_valence(m: &mut HalfEdgeMesh, s: &mut Scratch) {
+    let mut val = m.valences();
     for _sweep in 0..3 {
         let mut any = false;
         for h in 0..m.n_halfedges() {
@@ -480,25 +524,25 @@ fn flip_valence(m: &mut HalfEdgeMesh, s: &mut Scratch) {
                 continue;
             }
             let o = m.opp[h as usize];
-            if o == NONE || o < h || !m.flip_ok(h, &mut s.a) {
+            if o == NONE || o < h {
                 continue;
             }
             let (a, b) = (m.from(h), m.to(h));
             let c = m.to(next(h));
             let d = m.to(next(o));
             let dev = |v: u32, delta: i64| {
-                let x = m.valence(v) as i64 + delta - valence_target(m, v);
+                let x = i64::from(val[v as usize]) + delta - valence_target(m, v);
                 x * x
             };
             let before = dev(a, 0) + dev(b, 0) + dev(c, 0) + dev(d, 0);
             let after = dev(a, -1) + dev(b, -1) + dev(c, 1) + dev(d, 1);
-            if after >= before {
+            if after >= before || !m.flip_ok(h, &val, &mut s.a) {
                 continue;
             }
             match flip_geometry_ok(m, h) {
                 // Never make the pair's smallest angle tiny for a valence gain.
                 Some((bef, aft)) if aft >= bef.min(20f64.to_radians()) => {
-                    m.flip(h);
+                    flip_counted(m, h, &mut val);
                     any = true;
                 }
                 _ => {}
@@ -608,6 +652,11 @@ fn relax(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
     resample_sizes(m, ctx);
 }
 
+/// Faces with a smallest angle below this (degrees) are treated by the angle improvement;
+/// above it a mesh is left as it is (the solver's bound is 30° on 99 % of the faces and
+/// 15° on all).
+const NEEDLE_ANGLE: f64 = 25.0;
+
 fn worst_angle(m: &HalfEdgeMesh) -> f64 {
     m.live_triangles()
         .map(|f| {
@@ -622,6 +671,7 @@ fn worst_angle(m: &HalfEdgeMesh) -> f64 {
 /// near 180°) split on their long edge. Returns whether anything changed.
 fn improve_angles(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) -> bool {
     let mut changed = false;
+    let mut val = m.valences();
     for _sweep in 0..4 {
         let mut any = false;
         for h in 0..m.n_halfedges() {
@@ -629,7 +679,7 @@ fn improve_angles(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) -> b
                 continue;
             }
             let o = m.opp[h as usize];
-            if o == NONE || o < h || !m.flip_ok(h, &mut s.a) {
+            if o == NONE || o < h || !m.flip_ok(h, &val, &mut s.a) {
                 continue;
             }
             if let Some((before, after)) = flip_geometry_ok(m, h)
@@ -637,11 +687,11 @@ fn improve_angles(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) -> b
             {
                 // Keep interior valences ≥ 4 (a valence-3 vertex has a 120° fan at best).
                 let (a, b) = (m.from(h), m.to(h));
-                let low = |v: u32| !m.is_boundary_vertex(v) && m.valence(v) <= 4;
+                let low = |v: u32| !m.is_boundary_vertex(v) && val[v as usize] <= 4;
                 if low(a) || low(b) {
                     continue;
                 }
-                m.flip(h);
+                flip_counted(m, h, &mut val);
                 any = true;
             }
         }
@@ -651,7 +701,7 @@ fn improve_angles(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) -> b
         }
     }
     relax(m, ctx);
-    let limit = 25f64.to_radians();
+    let limit = NEEDLE_ANGLE.to_radians();
     let nf = m.tri.len();
     for f in 0..nf {
         if m.face_dead[f] {

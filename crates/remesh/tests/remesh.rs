@@ -1,0 +1,191 @@
+//! The remesher's promises: quality bounds the CP solver needs, topology kept, boundary
+//! on ∂Φ, sizes as asked, bad input refused, deterministic output.
+
+use cpmesh_mesh::{PolyMesh, TriMesh, generate};
+use cpmesh_remesh::{
+    Grading, RemeshError, RemeshOptions, Target, distances, remesh, triangles_of,
+};
+use glam::DVec3;
+use std::path::PathBuf;
+
+/// The solver's quality bar (issue: smallest angle ≥ 30° on ≥ 99 % of faces, none below
+/// 15°, valence 6 dominant).
+fn assert_quality(name: &str, r: &cpmesh_remesh::RemeshReport) {
+    let q = &r.quality;
+    assert!(q.min_angle_deg >= 15.0, "{name}: smallest angle {q:?}");
+    assert!(q.share_min_angle_30 >= 0.99, "{name}: {q:?}");
+    assert!(q.share_valence_6 >= 0.5, "{name}: {q:?}");
+    assert_eq!(r.input.euler_characteristic, r.output.euler_characteristic, "{name}");
+    assert_eq!(r.input.boundary_loops, r.output.boundary_loops, "{name}");
+}
+
+/// A sphere with a bad start: icosphere vertices pushed around on the sphere, so the
+/// input has slivers and uneven sizes.
+fn lumpy_sphere() -> TriMesh {
+    let mut m = generate::icosphere(3);
+    for (i, p) in m.positions.iter_mut().enumerate() {
+        let t = i as f64 * 0.7;
+        *p = (*p + 0.08 * DVec3::new(t.sin(), (1.3 * t).cos(), (0.7 * t).sin())).normalize();
+    }
+    m
+}
+
+/// A 2 × 1 rectangle with graded, stretched triangles (cells 10× longer than wide at one
+/// end): four corners, one boundary loop.
+fn stretched_rectangle() -> TriMesh {
+    let (uv, tri) = generate::grid(30, 6, generate::GridPattern::Regular);
+    let positions = uv
+        .iter()
+        .map(|p| DVec3::new(2.0 * p.x * p.x, p.y, 0.1 * (3.0 * p.x).sin()))
+        .collect();
+    TriMesh::new(positions, tri)
+}
+
+#[test]
+fn sphere_meets_the_quality_bar_and_face_count() {
+    let m = lumpy_sphere();
+    let out = remesh(&m, &RemeshOptions::default()).unwrap();
+    assert_quality("sphere", &out.report);
+    assert_eq!(out.report.output.euler_characteristic, 2);
+    // Default target: about the input's face count; the length is rescaled twice, the
+    // passes then land within a few percent.
+    let ratio = out.report.output.faces as f64 / m.triangles.len() as f64;
+    assert!((0.9..1.1).contains(&ratio), "faces {ratio}");
+    // On the sphere (Φ is its inscribed mesh) every output vertex is on Φ.
+    let d = distances(&out.mesh, &m).unwrap();
+    assert!(d.mesh_to_phi < 1e-9, "{d:?}");
+    assert!(d.phi_to_mesh < 0.03, "{d:?}");
+}
+
+#[test]
+fn rectangle_keeps_its_boundary_and_corners() {
+    let m = stretched_rectangle();
+    let out = remesh(&m, &RemeshOptions::default()).unwrap();
+    assert_quality("rectangle", &out.report);
+    assert_eq!(out.report.corners, 4);
+    let d = distances(&out.mesh, &m).unwrap();
+    // Boundary vertices are projections onto ∂Φ: drift is round-off.
+    assert!(d.boundary_drift < 1e-12, "{d:?}");
+    for c in [m.positions[0], m.positions[30], m.positions[6 * 31], m.positions[7 * 31 - 1]] {
+        assert!(
+            out.mesh.positions.iter().any(|p| (*p - c).length() < 1e-12),
+            "corner {c} kept"
+        );
+    }
+}
+
+#[test]
+fn torus_gets_the_lloyd_start_and_keeps_its_genus() {
+    let m = generate::torus_grid(36, 9, 3.0, 1.0);
+    let out = remesh(&m, &RemeshOptions::default()).unwrap();
+    assert_quality("torus", &out.report);
+    assert_eq!(out.report.output.genus, Some(1));
+    assert_eq!(out.report.lloyd_iterations, 10);
+}
+
+#[test]
+fn graded_sizes_reach_the_range_asked_for() {
+    let m = stretched_rectangle();
+    let (lo, hi) = (0.03, 0.09);
+    let options = RemeshOptions {
+        target: Target::Graded {
+            min: cpmesh_remesh::edge_for_diameter(lo),
+            max: cpmesh_remesh::edge_for_diameter(hi),
+            by: Grading::BoundaryDistance { rate: 0.5 },
+        },
+        ..RemeshOptions::default()
+    };
+    let out = remesh(&m, &options).unwrap();
+    let r = &out.report;
+    assert_quality("graded", r);
+    assert!((r.target_circle_diameter[0] - lo).abs() < 1e-12);
+    // Split at 4/3 and collapse at 4/5 of the target leave edges within about that
+    // band; incircles of near-equilateral triangles are L/√3.
+    let d = r.quality.incircle_diameter;
+    assert!(d[1] >= 0.6 * lo && d[3] <= 1.4 * hi, "{d:?}");
+    assert!(d[3] > 1.5 * d[1], "graded: {d:?}");
+}
+
+#[test]
+fn same_input_same_bits() {
+    let m = lumpy_sphere();
+    let a = remesh(&m, &RemeshOptions::default()).unwrap();
+    let b = remesh(&m, &RemeshOptions::default()).unwrap();
+    assert_eq!(a.mesh, b.mesh);
+}
+
+#[test]
+fn bad_input_is_refused() {
+    let m = lumpy_sphere();
+    for (target, what) in [
+        (Target::EdgeLength(0.0), "target edge length"),
+        (Target::EdgeLength(-1.0), "target edge length"),
+        (Target::EdgeLength(f64::NAN), "target edge length"),
+    ] {
+        let o = RemeshOptions {
+            target,
+            ..RemeshOptions::default()
+        };
+        match remesh(&m, &o) {
+            Err(RemeshError::BadLength { what: w, .. }) => assert_eq!(w, what),
+            other => panic!("expected BadLength, got {other:?}"),
+        }
+    }
+    let o = RemeshOptions {
+        target: Target::Faces(0),
+        ..RemeshOptions::default()
+    };
+    assert!(matches!(remesh(&m, &o), Err(RemeshError::ZeroFaces)));
+    assert!(matches!(
+        remesh(&TriMesh::default(), &RemeshOptions::default()),
+        Err(RemeshError::Empty)
+    ));
+    // Three triangles on one edge.
+    let p = vec![
+        DVec3::ZERO,
+        DVec3::X,
+        DVec3::Y,
+        DVec3::Z,
+        DVec3::new(0.0, -1.0, 0.0),
+    ];
+    let fin = TriMesh::new(p.clone(), vec![[0, 1, 2], [1, 0, 3], [0, 1, 4]]);
+    let e = remesh(&fin, &RemeshOptions::default()).unwrap_err();
+    assert!(matches!(e, RemeshError::NonManifold(_)), "{e}");
+    let quad = PolyMesh::new(p, vec![vec![0, 1, 2, 3]]);
+    let e = triangles_of(&quad).unwrap_err();
+    assert!(matches!(e, RemeshError::NotTriangles { face: 0, n: 4 }), "{e}");
+    assert!(e.to_string().contains("triangulate"), "says how: {e}");
+}
+
+/// Small third-party meshes (scanned, CAD, a thin torus of slivers). Skipped, with a
+/// message, where the shared mesh folder is not next to the repository
+/// (`CPMESH_MESHES` overrides its place).
+#[test]
+fn shared_meshes_meet_the_quality_bar() {
+    let root = std::env::var_os("CPMESH_MESHES").map_or_else(
+        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/meshes"),
+        PathBuf::from,
+    );
+    if !root.join("ellipsoid.off").is_file() {
+        eprintln!("SKIPPED: no shared meshes at {}", root.display());
+        return;
+    }
+    for name in [
+        "nefertiti.off",
+        "patch-13.off",
+        "patch-20.off",
+        "ellipsoid.off",
+        "sphere966.off",
+        "pipe.off",
+        "double-torus-example.off",
+    ] {
+        let loaded = cpmesh_mesh::read_mesh(&root.join(name)).unwrap();
+        let m = loaded.mesh.triangulate_fan();
+        let out = remesh(&m, &RemeshOptions::default()).unwrap();
+        assert_quality(name, &out.report);
+        let d = distances(&out.mesh, &m).unwrap();
+        // The measured targets: output within 0.5 %, input within 3 % of the diagonal.
+        assert!(d.mesh_to_phi <= 0.005 && d.phi_to_mesh <= 0.03, "{name}: {d:?}");
+        eprintln!("{name}: {:?} {d:?}", out.report.quality);
+    }
+}
