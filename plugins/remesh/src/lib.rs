@@ -101,7 +101,7 @@ impl Stage for MeshRemesh {
                 .min(0.0),
             OptionSpec::int(
                 "lloyd_iterations",
-                "Extra Lloyd relaxation steps (default: 0 for genus 0, 20 for genus ≥ 1)",
+                "Extra Lloyd relaxation steps (default: 0 for genus 0, 10 for genus ≥ 1)",
             )
             .optional()
             .min(0.0),
