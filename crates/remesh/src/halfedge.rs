@@ -284,17 +284,17 @@ impl HalfEdgeMesh {
         }
         let (a, b) = (self.from(h), self.to(h));
         let c = self.to(next(h));
-        let d = if o != NONE { Some(self.to(next(o))) } else { None };
+        let d = if o != NONE {
+            Some(self.to(next(o)))
+        } else {
+            None
+        };
         if Some(c) == d {
             return false;
         }
         self.neighbours(a, &mut scratch.0);
         self.neighbours(b, &mut scratch.1);
-        let common = scratch
-            .0
-            .iter()
-            .filter(|x| scratch.1.contains(x))
-            .count();
+        let common = scratch.0.iter().filter(|x| scratch.1.contains(x)).count();
         if common != if d.is_some() { 2 } else { 1 } {
             return false;
         }
@@ -373,7 +373,12 @@ impl HalfEdgeMesh {
     /// valences, kept by the caller).
     pub fn flip_ok(&self, h: u32, valence: &[u32], scratch: &mut Vec<u32>) -> bool {
         let (a, b) = (self.from(h), self.to(h));
-        self.flip_ok_with(h, valence[a as usize] as usize, valence[b as usize] as usize, scratch)
+        self.flip_ok_with(
+            h,
+            valence[a as usize] as usize,
+            valence[b as usize] as usize,
+            scratch,
+        )
     }
 
     /// [`HalfEdgeMesh::flip_ok`] counting the two valences now.
@@ -507,7 +512,11 @@ pub fn angles(a: DVec3, b: DVec3, c: DVec3) -> [f64; 3] {
 /// edge (one `atan2` instead of three; this runs for every candidate operation).
 pub fn min_angle(a: DVec3, b: DVec3, c: DVec3) -> f64 {
     let (ab, bc, ca) = (b - a, c - b, a - c);
-    let (lab, lbc, lca) = (ab.length_squared(), bc.length_squared(), ca.length_squared());
+    let (lab, lbc, lca) = (
+        ab.length_squared(),
+        bc.length_squared(),
+        ca.length_squared(),
+    );
     // Angle at the vertex opposite the shortest edge, between its two edges.
     let (u, v) = if lbc <= lab && lbc <= lca {
         (ab, -ca)
@@ -547,7 +556,11 @@ mod tests {
     }
 
     fn grid() -> HalfEdgeMesh {
-        let (uv, tri) = cpmesh_mesh::generate::grid(4, 4, cpmesh_mesh::generate::GridPattern::AlternatingDiagonals);
+        let (uv, tri) = cpmesh_mesh::generate::grid(
+            4,
+            4,
+            cpmesh_mesh::generate::GridPattern::AlternatingDiagonals,
+        );
         HalfEdgeMesh::new(uv.iter().map(|p| DVec3::new(p.x, p.y, 0.0)).collect(), tri)
     }
 

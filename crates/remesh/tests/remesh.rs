@@ -2,9 +2,7 @@
 //! on ∂Φ, sizes as asked, bad input refused, deterministic output.
 
 use cpmesh_mesh::{PolyMesh, TriMesh, generate};
-use cpmesh_remesh::{
-    Grading, RemeshError, RemeshOptions, Target, distances, remesh, triangles_of,
-};
+use cpmesh_remesh::{Grading, RemeshError, RemeshOptions, Target, distances, remesh, triangles_of};
 use glam::DVec3;
 use std::path::PathBuf;
 
@@ -15,7 +13,10 @@ fn assert_quality(name: &str, r: &cpmesh_remesh::RemeshReport) {
     assert!(q.min_angle_deg >= 15.0, "{name}: smallest angle {q:?}");
     assert!(q.share_min_angle_30 >= 0.99, "{name}: {q:?}");
     assert!(q.share_valence_6 >= 0.5, "{name}: {q:?}");
-    assert_eq!(r.input.euler_characteristic, r.output.euler_characteristic, "{name}");
+    assert_eq!(
+        r.input.euler_characteristic, r.output.euler_characteristic,
+        "{name}"
+    );
     assert_eq!(r.input.boundary_loops, r.output.boundary_loops, "{name}");
 }
 
@@ -66,7 +67,12 @@ fn rectangle_keeps_its_boundary_and_corners() {
     let d = distances(&out.mesh, &m).unwrap();
     // Boundary vertices are projections onto ∂Φ: drift is round-off.
     assert!(d.boundary_drift < 1e-12, "{d:?}");
-    for c in [m.positions[0], m.positions[30], m.positions[6 * 31], m.positions[7 * 31 - 1]] {
+    for c in [
+        m.positions[0],
+        m.positions[30],
+        m.positions[6 * 31],
+        m.positions[7 * 31 - 1],
+    ] {
         assert!(
             out.mesh.positions.iter().any(|p| (*p - c).length() < 1e-12),
             "corner {c} kept"
@@ -91,7 +97,7 @@ fn graded_sizes_reach_the_range_asked_for() {
         target: Target::Graded {
             min: cpmesh_remesh::edge_for_diameter(lo),
             max: cpmesh_remesh::edge_for_diameter(hi),
-            by: Grading::BoundaryDistance { rate: 0.5 },
+            by: Grading::BoundaryDistance { rate: 0.25 },
         },
         ..RemeshOptions::default()
     };
@@ -153,7 +159,10 @@ fn bad_input_is_refused() {
     assert!(matches!(e, RemeshError::NonManifold(_)), "{e}");
     let quad = PolyMesh::new(p, vec![vec![0, 1, 2, 3]]);
     let e = triangles_of(&quad).unwrap_err();
-    assert!(matches!(e, RemeshError::NotTriangles { face: 0, n: 4 }), "{e}");
+    assert!(
+        matches!(e, RemeshError::NotTriangles { face: 0, n: 4 }),
+        "{e}"
+    );
     assert!(e.to_string().contains("triangulate"), "says how: {e}");
 }
 
@@ -185,7 +194,10 @@ fn shared_meshes_meet_the_quality_bar() {
         assert_quality(name, &out.report);
         let d = distances(&out.mesh, &m).unwrap();
         // The measured targets: output within 0.5 %, input within 3 % of the diagonal.
-        assert!(d.mesh_to_phi <= 0.005 && d.phi_to_mesh <= 0.03, "{name}: {d:?}");
+        assert!(
+            d.mesh_to_phi <= 0.005 && d.phi_to_mesh <= 0.03,
+            "{name}: {d:?}"
+        );
         eprintln!("{name}: {:?} {d:?}", out.report.quality);
     }
 }

@@ -1,0 +1,186 @@
+//! `cpmesh remesh` and `cpmesh optimize --remesh` through the real binary: a good input
+//! is remeshed and written; bad input (polygons, a non-manifold mesh, a target length
+//! ≤ 0 or NaN, a face count of 0) gets a clear error, a non-zero exit and no output file.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn cpmesh(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_cpmesh"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("cpmesh runs")
+}
+
+/// A 4 × 4 grid of the unit square as OBJ (32 triangles).
+fn grid_obj() -> String {
+    let mut s = String::new();
+    for j in 0..5 {
+        for i in 0..5 {
+            s += &format!(
+                "v {} {} {}\n",
+                i as f64 / 4.0,
+                j as f64 / 4.0,
+                0.05 * (i * j) as f64 / 16.0
+            );
+        }
+    }
+    for j in 0..4 {
+        for i in 0..4 {
+            let v = |a: usize, b: usize| 1 + a + 5 * b;
+            s += &format!(
+                "f {} {} {}\nf {} {} {}\n",
+                v(i, j),
+                v(i + 1, j),
+                v(i + 1, j + 1),
+                v(i, j),
+                v(i + 1, j + 1),
+                v(i, j + 1)
+            );
+        }
+    }
+    s
+}
+
+fn assert_rejected(name: &str, contents: &str, extra: &[&str], fragments: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join(name), contents).unwrap();
+    let mut args = vec!["remesh", name, "-o", "out.obj"];
+    args.extend_from_slice(extra);
+    let out = cpmesh(&args, dir.path());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success(),
+        "{name} {extra:?}: expected failure, stderr: {stderr}"
+    );
+    for f in fragments {
+        assert!(
+            stderr.contains(f),
+            "{name} {extra:?}: stderr lacks {f:?}:\n{stderr}"
+        );
+    }
+    assert!(
+        !dir.path().join("out.obj").exists(),
+        "{name} {extra:?}: output written"
+    );
+}
+
+#[test]
+fn remesh_writes_a_mesh_and_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("grid.obj"), grid_obj()).unwrap();
+    let out = cpmesh(
+        &[
+            "remesh", "grid.obj", "-o", "out.obj", "--faces", "60", "--json",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["report"]["output"]["boundary_loops"], 1);
+    assert!(
+        j["report"]["quality"]["min_angle_deg"].as_f64().unwrap() >= 15.0,
+        "{j}"
+    );
+    assert!(dir.path().join("out.obj").is_file());
+}
+
+#[test]
+fn polygons_are_refused_unless_triangulated() {
+    let quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+    assert_rejected(
+        "quad.obj",
+        quad,
+        &[],
+        &["face 0 has 4 vertices", "--triangulate"],
+    );
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("quad.obj"), quad).unwrap();
+    let out = cpmesh(
+        &[
+            "remesh",
+            "quad.obj",
+            "-o",
+            "out.obj",
+            "--triangulate",
+            "--faces",
+            "8",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn non_manifold_is_refused() {
+    // Three triangles on the edge 1–2.
+    let fin = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 0 -1 0\nf 1 2 3\nf 2 1 4\nf 1 2 5\n";
+    assert_rejected("fin.obj", fin, &[], &["edge"]);
+}
+
+#[test]
+fn bad_targets_are_refused() {
+    let g = grid_obj();
+    assert_rejected(
+        "g.obj",
+        &g,
+        &["--edge-length=0"],
+        &["target edge length must be a finite number > 0"],
+    );
+    assert_rejected(
+        "g.obj",
+        &g,
+        &["--edge-length=-1"],
+        &["must be a finite number > 0"],
+    );
+    assert_rejected(
+        "g.obj",
+        &g,
+        &["--edge-length=NaN"],
+        &["must be a finite number > 0"],
+    );
+    assert_rejected(
+        "g.obj",
+        &g,
+        &["--faces", "0"],
+        &["face count must be at least 1"],
+    );
+    assert_rejected("g.obj", &g, &["--circle-diameters", "0.1"], &["MIN,MAX"]);
+}
+
+#[test]
+fn optimize_remesh_reaches_an_exact_cp_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("grid.obj"), grid_obj()).unwrap();
+    let out = cpmesh(
+        &[
+            "optimize",
+            "grid.obj",
+            "-o",
+            "cp.obj",
+            "--remesh",
+            "--remesh-faces",
+            "80",
+            "--json",
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let j: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or("{}")).unwrap();
+    assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
