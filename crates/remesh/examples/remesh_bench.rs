@@ -2,7 +2,8 @@
 //!
 //! `cargo run --release -p cpmesh-remesh --example remesh_bench` remeshes generated
 //! tori (a perturbed irregular grid of the given face counts, default 10 000 and 100 000)
-//! to their own face count; with file arguments it remeshes those meshes instead
+//! to their own face count (numbers as arguments choose other face counts); with file
+//! arguments it remeshes those meshes instead
 //! (`.obj .off .ply .stl`, optionally `.gz`; polygons are fan-split).
 
 use cpmesh_remesh::{RemeshOptions, remesh};
@@ -29,8 +30,14 @@ fn torus(faces: usize) -> cpmesh_mesh::TriMesh {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let cases: Vec<(String, cpmesh_mesh::TriMesh)> = if args.is_empty() {
-        [10_000usize, 100_000]
+    let sizes: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
+    let cases: Vec<(String, cpmesh_mesh::TriMesh)> = if args.is_empty() || !sizes.is_empty() {
+        let sizes = if sizes.is_empty() {
+            vec![10_000, 100_000]
+        } else {
+            sizes
+        };
+        sizes
             .iter()
             .map(|&f| {
                 let m = torus(f);

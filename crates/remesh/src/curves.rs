@@ -118,7 +118,8 @@ pub fn build(
             turn[v] = d0.dot(d1).clamp(-1.0, 1.0).acos();
         }
     }
-    // Corners: turns above the angle that are the largest within the same window.
+    // Corners: turns above the angle that are the largest within one edge length
+    // (two corners closer than that would leave a tiny edge between them).
     for v in 0..nv {
         if adj[v].len() != 2 || base_corner[v] || turn[v] <= corner_angle {
             continue;
@@ -127,9 +128,7 @@ pub fn build(
         for &(first, _) in &adj[v] {
             let (mut prev, mut cur) = (v as u32, first);
             for _ in 0..64 {
-                if (m.pos[cur as usize] - m.pos[v]).length() >= 0.5 * scale
-                    || base_corner[cur as usize]
-                {
+                if (m.pos[cur as usize] - m.pos[v]).length() >= scale || base_corner[cur as usize] {
                     break;
                 }
                 // Ties go to the smaller index, so exactly one vertex of a plateau wins.

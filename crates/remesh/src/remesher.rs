@@ -763,7 +763,12 @@ fn improve_angles(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) -> b
         let h = (3 * f + (k_max + 1) % 3) as u32;
         let (a, b) = (m.from(h), m.to(h));
         // Only a long edge: splitting a short one would only make smaller slivers.
-        if ang[k_max] > 120f64.to_radians() && edge_len2(m, h) > edge_target(m, a, b).powi(2) {
+        // Not on a curve: the apex would stay a hair's breadth from the new boundary
+        // vertex.
+        if ang[k_max] > 120f64.to_radians()
+            && !m.is_constrained(h)
+            && edge_len2(m, h) > edge_target(m, a, b).powi(2)
+        {
             let (qa, qb) = (m.pos[a as usize], m.pos[b as usize]);
             let apex = m.pos[t[k_max] as usize];
             let u = ((apex - qa).dot(qb - qa) / (qb - qa).length_squared()).clamp(0.3, 0.7);
