@@ -17,6 +17,7 @@
 //! ```
 
 mod chart;
+mod exactness;
 pub mod geometry;
 pub mod options;
 pub mod residuals;

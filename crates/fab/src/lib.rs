@@ -10,6 +10,8 @@
 //! * [`nest`]: a deterministic row packer tailored to near-congruent triangles (see
 //!   [`nest`](mod@nest) for the method and why no nesting crate is used), with
 //!   [`Layout::stats`] for sheet count and material use.
+//! * [`planar`]: polygon panels (quads, hexagons) — non-planarity, the coplanarity
+//!   residual, exact flattening and the 3D OBJ with one group per part id.
 //! * [`draw_sheets`]: every sheet with layers CUT, ENGRAVE, DRILL, LABEL, REFERENCE.
 //!
 //! All lengths are model units (the pipeline's project units).
@@ -46,6 +48,7 @@ pub mod flatten;
 pub mod geom;
 pub mod nest;
 pub mod part;
+pub mod planar;
 pub mod report;
 
 pub use draw::{DrawOptions, draw_sheets, draw_sheets_with, sheet_name};
@@ -55,6 +58,10 @@ pub use flatten::{
 };
 pub use nest::{Layout, LayoutStats, Placement, RowDirection, SheetSpec, nest};
 pub use part::{FlatPart, PartSet};
+pub use planar::{
+    coplanarity, flatten_polygon, flattening_error_polygon, polygon_nonplanarity, polygon_part,
+    polygons_obj,
+};
 pub use report::{Report, ReportFigure, ReportTable};
 
 /// Errors of flattening and nesting.

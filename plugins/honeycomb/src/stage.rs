@@ -1,0 +1,235 @@
+//! The `panels.honeycomb` stage and its files.
+
+use std::sync::Arc;
+
+use cpmesh_cp::CpMesh;
+use cpmesh_fab::{Report, ReportTable, polygons_obj};
+use cpmesh_pipeline::{
+    ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError, toml,
+};
+
+use crate::structure::{Honeycomb, HoneycombOptions, flat_panels, honeycomb};
+
+/// `panels.honeycomb`: planar quad panels filling the hex-dual faces of a CP mesh.
+pub struct HoneycombStage;
+
+/// Options whose values must be > 0 (checked at resolve time as well as at run time).
+const POSITIVE: &[&str] = &["fairness_weight", "planarity_target", "cp_tolerance"];
+
+/// Report a non-positive value of any of `names` (weights, tolerances) at resolve time.
+pub fn positive_issues(options: &toml::Table, names: &[&str]) -> Vec<OptionIssue> {
+    names
+        .iter()
+        .filter_map(|&name| {
+            let v = options
+                .get(name)
+                .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))?;
+            (v <= 0.0).then(|| OptionIssue::new(name, format!("`{name}` must be > 0, got {v}")))
+        })
+        .collect()
+}
+
+fn write_csvs(ctx: &mut StageContext<'_>, h: &Honeycomb, prefix: &str) -> Result<(), StageError> {
+    let units = ctx.units().to_string();
+    ctx.write_file("honeycomb_panels.csv", |w| {
+        writeln!(w, "id,dual_face_vertex,corners,nonplanarity")?;
+        for (i, p) in h.panels.iter().enumerate() {
+            writeln!(
+                w,
+                "{},{},{},{:e}",
+                h.part_id(prefix, i),
+                h.dual_faces[p.dual_face as usize].vertex,
+                p.corners.len(),
+                p.nonplanarity
+            )?;
+        }
+        Ok(())
+    })?;
+    ctx.write_file("honeycomb_nodes.csv", |w| {
+        writeln!(
+            w,
+            "face,x_{units},y_{units},z_{units},axis_distance_rel,slide_rel"
+        )?;
+        for f in 0..h.faces {
+            let p = h.points[f];
+            writeln!(
+                w,
+                "{f},{},{},{},{:e},{:e}",
+                p.x, p.y, p.z, h.axis_distance[f], h.slide[f]
+            )?;
+        }
+        Ok(())
+    })?;
+    ctx.write_file("honeycomb_beams.csv", |w| {
+        writeln!(w, "id,node_a,node_b,torsion_deg")?;
+        for (i, b) in h.beams.iter().enumerate() {
+            writeln!(w, "{i},{},{},{:e}", b.0, b.1, b.2)?;
+        }
+        Ok(())
+    })
+}
+
+impl Stage for HoneycombStage {
+    fn name(&self) -> &'static str {
+        "panels.honeycomb"
+    }
+    fn summary(&self) -> &'static str {
+        "Honeycomb (Fig. 11): each hex-dual face split into planar quads around an apex; nodes on their incircle axes"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] = &[
+            OptionSpec::float(
+                "apex_depth",
+                "Apex target above its dual face's centroid along the vertex normal, relative to the mean dual edge length",
+            )
+            .default("0.1"),
+            OptionSpec::float(
+                "fairness_weight",
+                "First-round weight of apex fairness and node slide (quad planarity has weight 1), > 0",
+            )
+            .default("1e-2"),
+            OptionSpec::float("fade", "Fairness weight factor per continuation round, in (0, 1)")
+                .default("1e-2")
+                .min(0.0)
+                .max(1.0),
+            OptionSpec::float(
+                "planarity_target",
+                "Stop the continuation when every quad's non-planarity is at most this, > 0",
+            )
+            .default("1e-10"),
+            OptionSpec::int("max_rounds", "Continuation rounds before failing")
+                .default("8")
+                .min(1.0),
+            OptionSpec::int("max_valence", "Largest interior CP vertex valence accepted")
+                .default("12")
+                .min(3.0),
+            OptionSpec::float(
+                "cp_tolerance",
+                "delta_bp the CP mesh must reach (or its round-off floor), > 0",
+            )
+            .default("1e-10"),
+            OptionSpec::bool(
+                "allow_inexact",
+                "Accept a CP mesh that misses cp_tolerance (its beams then have torsion)",
+            )
+            .default("false"),
+            OptionSpec::string("id_prefix", "Part id prefix: Q gives Q0001, Q0002, ...")
+                .default("\"Q\""),
+        ];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "mesh",
+            ArtifactKind::CpMesh,
+            "the CP mesh (cpmesh_cp::CpMesh)",
+        )];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[
+            SlotSpec::required(
+                "panels",
+                ArtifactKind::Parts,
+                "flat honeycomb panels (cpmesh_fab::PartSet)",
+            ),
+            SlotSpec::required(
+                "report",
+                ArtifactKind::Tables,
+                "summary and continuation tables (cpmesh_fab::Report)",
+            ),
+        ];
+        S
+    }
+    fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
+        let mut issues = positive_issues(options, POSITIVE);
+        if let Some(f) = options
+            .get("fade")
+            .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
+            && !(f > 0.0 && f < 1.0)
+        {
+            issues.push(OptionIssue::new("fade", format!("`fade` must lie in (0, 1), got {f}")));
+        }
+        issues
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let opts: HoneycombOptions = ctx.options()?;
+        let mesh: Arc<CpMesh> = ctx.input("mesh")?;
+        let h = honeycomb(&mesh, &opts).map_err(StageError::other)?;
+        let parts = flat_panels(&h, &opts.id_prefix).map_err(StageError::other)?;
+        let max_flat = parts.parts.iter().map(|p| p.flatness_error).fold(0.0, f64::max);
+
+        let obj_panels: Vec<(String, Vec<u32>)> = (0..h.panels.len())
+            .map(|i| (h.part_id(&opts.id_prefix, i), h.panels[i].corners.clone()))
+            .collect();
+        let obj = polygons_obj(
+            &format!("cpmesh honeycomb panels; units: {}", ctx.units()),
+            &h.points,
+            &obj_panels,
+        );
+        ctx.write_bytes("honeycomb.obj", obj.as_bytes())?;
+        write_csvs(ctx, &h, &opts.id_prefix)?;
+
+        let (np, axis, torsion) = (h.max_nonplanarity(), h.max_axis_distance(), h.max_torsion_deg());
+        ctx.metric("panels", h.panels.len());
+        ctx.metric("quads", h.quads());
+        ctx.metric("triangles", h.triangles());
+        ctx.metric("dual_faces", h.dual_faces.len());
+        ctx.metric("boundary_vertices_without_panels", h.boundary_vertices);
+        ctx.metric("max_quad_nonplanarity", np);
+        ctx.metric("max_node_axis_distance_rel", axis);
+        ctx.metric("max_node_slide_rel", h.max_slide());
+        ctx.metric("max_beam_torsion_deg", torsion);
+        ctx.metric("max_flattening_error", max_flat);
+        ctx.metric("mean_dual_edge_length", h.scale);
+        ctx.metric("continuation_rounds", h.rounds.len());
+        ctx.metric("timing", &h.times);
+
+        let rounds = ReportTable {
+            title: "Honeycomb continuation".into(),
+            header: ["round", "fairness weight", "max quad non-planarity", "iterations"]
+                .map(String::from)
+                .to_vec(),
+            rows: h
+                .rounds
+                .iter()
+                .enumerate()
+                .map(|(i, r)| {
+                    vec![
+                        (i + 1).to_string(),
+                        format!("{:.1e}", r.fairness_weight),
+                        format!("{:.3e}", r.max_nonplanarity),
+                        r.iterations.to_string(),
+                    ]
+                })
+                .collect(),
+        };
+        let summary = ReportTable {
+            title: "Honeycomb panels".into(),
+            header: vec!["quantity".into(), "value".into()],
+            rows: [
+                ("panels (quads + triangles)", format!("{} ({} + {})", h.panels.len(), h.quads(), h.triangles())),
+                ("max quad non-planarity", format!("{np:.3e}")),
+                ("max node distance from its axis / L", format!("{axis:.3e}")),
+                ("max node slide along its axis / L", format!("{:.3e}", h.max_slide())),
+                ("max hex-dual beam torsion (deg)", format!("{torsion:.3e}")),
+                ("max flattening error", format!("{max_flat:.3e}")),
+            ]
+            .into_iter()
+            .map(|(k, v)| vec![k.to_string(), v])
+            .collect(),
+        };
+        let report = Report {
+            tables: vec![summary, rounds],
+            figures: Vec::new(),
+            lines: vec![
+                format!(
+                    "honeycomb: {} panels, max quad non-planarity {np:.3e}, max node axis distance {axis:.3e} L, max beam torsion {torsion:.3e} deg, max flattening error {max_flat:.3e}",
+                    h.panels.len()
+                ),
+            ],
+        };
+        ctx.output("panels", parts)?;
+        ctx.output("report", report)
+    }
+}

@@ -1,0 +1,72 @@
+//! Tri-hex meshes of CP meshes (paper §3 "Tri-hex meshes", Fig. 12 and 16).
+//!
+//! **Layout.** The vertices are the incircle contact points, one per CP edge (on a CP
+//! mesh both incircles of an edge touch it at the same point). The faces are one polygon
+//! per CP vertex — the contact points of its edges in ring order, a hexagon at valence
+//! 6, at a boundary vertex the open fan closed by the chord between its two boundary
+//! contact points — and one triangle per CP face (its three contact points, planar by
+//! construction). A boundary vertex of valence 2 has two contact points and no polygon;
+//! valences above `max_valence` (default 12, at most 32) are refused with an error
+//! naming the vertex. Every tri-hex edge is a side of exactly one face triangle.
+//!
+//! **Optimization** (Gauss-Newton on `cpmesh_lsq`, residuals with exact Jacobians in
+//! [`residuals`], all divided by the mean tri-hex edge length L):
+//!
+//! * (i) non-planarity, weight 1: per four consecutive vertices of every polygon with
+//!   four or more vertices, det[b − a, c − a, d − a] / L³;
+//! * (ii) irregularity, weight w_r: per vertex of every interior polygon,
+//!   (|x_i − c| − ρ̄) / L, c the vertex centroid and ρ̄ the mean distance: the
+//!   circumscribed sphere is centred at the centre of mass, so (ii)'s second condition
+//!   holds by construction and the residual measures the first;
+//! * (iii) closeness, weight w_c: (x_e − t_e) / L, t_e the original contact point.
+//!
+//! Weights multiply squared residuals. The continuation starts at w_c =
+//! `closeness_weight` (0.1) and w_r = `regularity_weight` (0.01) and multiplies both by
+//! `fade` (0.1) after every round; it ends at the first round whose polygons all reach
+//! `planarity_target` (1e-11, relative non-planarity: largest distance between crossing
+//! diagonals / mean edge length), and is an error after `max_rounds` (12). Each round is
+//! a row of the trade-off table (planarity against shift, [`Round`]), plotted as an SVG.
+//!
+//! **Beams.** A beam along every tri-hex edge; a node at every vertex with the axis the
+//! bisector of the unit normals of the (exactly planar) face triangles meeting there:
+//! the symmetry axis of the joint between the two triangle panels, which at the original
+//! contact points lies in the plane through t_e orthogonal to the CP edge, the plane that
+//! holds both incircle axes. The torsion of every beam (angle between the planes spanned
+//! by the beam and each end's axis, [`cpmesh_plugin_beams::torsion_angle_deg`]) is
+//! reported; these beams are not torsion-free in general.
+//!
+//! The stage `panels.trihex` ([`register`]): input `mesh` (CpMesh), outputs `panels`
+//! (Parts) and `report` (Tables with the trade-off table and figure); files
+//! `trihex.obj` (one group per part id), `trihex_polygons.csv`, `trihex_nodes.csv`,
+//! `trihex_beams.csv`, `trihex_tradeoff.csv`, `trihex_tradeoff.svg`.
+//!
+//! ```
+//! use cpmesh_cp::demo_cp_mesh;
+//! use cpmesh_plugin_trihex::{TriHexOptions, flat_panels, trihex};
+//! use cpmesh_surface::demo::Connectivity;
+//!
+//! let mesh = demo_cp_mesh(3, Connectivity::Regular, 1).unwrap();
+//! let opts = TriHexOptions::default();
+//! let t = trihex(&mesh, &opts).unwrap();
+//! assert!(t.max_hexagon_nonplanarity() <= 1e-10);
+//! assert!(t.max_shift() < 0.1);
+//! let parts = flat_panels(&t, &opts).unwrap();
+//! assert_eq!(parts.parts.len(), t.polygons.len() + t.triangles.len());
+//! ```
+
+mod plot;
+pub mod residuals;
+mod stage;
+mod structure;
+
+pub use plot::tradeoff_figure;
+pub use stage::{TriHexStage, tradeoff_table};
+pub use structure::{
+    Round, TriHex, TriHexBeam, TriHexError, TriHexOptions, TriHexTimes, VertexPolygon,
+    flat_panels, trihex,
+};
+
+/// Register this plugin's stage (`panels.trihex`).
+pub fn register(r: &mut cpmesh_pipeline::Registry) {
+    r.add(Box::new(TriHexStage));
+}

@@ -1,0 +1,307 @@
+//! The `panels.trihex` stage and its files.
+
+use std::sync::Arc;
+
+use cpmesh_cp::CpMesh;
+use cpmesh_export::{SvgOptions, Units, sheet_to_svg};
+use cpmesh_fab::{Report, ReportFigure, ReportTable, polygons_obj};
+use cpmesh_pipeline::{
+    ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError, toml,
+};
+use cpmesh_plugin_honeycomb::positive_issues;
+
+use crate::plot::tradeoff_figure;
+use crate::structure::{TriHex, TriHexOptions, flat_panels, trihex};
+
+/// `panels.trihex`: planar tri-hex panels from the contact points of a CP mesh.
+pub struct TriHexStage;
+
+const POSITIVE: &[&str] = &[
+    "closeness_weight",
+    "regularity_weight",
+    "planarity_target",
+    "cp_tolerance",
+];
+
+/// The trade-off table: one row per continuation round.
+pub fn tradeoff_table(t: &TriHex) -> ReportTable {
+    ReportTable {
+        title: "Tri-hex trade-off (continuation rounds)".into(),
+        header: [
+            "closeness weight",
+            "regularity weight",
+            "max hexagon non-planarity",
+            "max polygon non-planarity",
+            "largest shift (% L)",
+            "mean shift (% L)",
+            "max irregularity (% L)",
+            "iterations",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: t
+            .rounds
+            .iter()
+            .map(|r| {
+                vec![
+                    format!("{:.0e}", r.closeness_weight),
+                    format!("{:.0e}", r.regularity_weight),
+                    format!("{:.2e}", r.max_hexagon_nonplanarity),
+                    format!("{:.2e}", r.max_nonplanarity),
+                    format!("{:.3}", 100.0 * r.max_shift),
+                    format!("{:.3}", 100.0 * r.mean_shift),
+                    format!("{:.3}", 100.0 * r.max_irregularity),
+                    r.iterations.to_string(),
+                ]
+            })
+            .collect(),
+    }
+}
+
+fn write_files(ctx: &mut StageContext<'_>, t: &TriHex, opts: &TriHexOptions) -> Result<(), StageError> {
+    let units = ctx.units().to_string();
+    let mut panels: Vec<(String, Vec<u32>)> = t
+        .polygons
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (t.polygon_id(&opts.polygon_prefix, i), p.corners.clone()))
+        .collect();
+    panels.extend(
+        t.triangles
+            .iter()
+            .enumerate()
+            .map(|(f, tri)| (t.triangle_id(&opts.triangle_prefix, f), tri.to_vec())),
+    );
+    let obj = polygons_obj(&format!("cpmesh tri-hex panels; units: {units}"), &t.points, &panels);
+    ctx.write_bytes("trihex.obj", obj.as_bytes())?;
+    ctx.write_file("trihex_polygons.csv", |w| {
+        writeln!(w, "id,cp_vertex,corners,boundary,nonplanarity,irregularity_rel")?;
+        for (i, p) in t.polygons.iter().enumerate() {
+            writeln!(
+                w,
+                "{},{},{},{},{:e},{:e}",
+                t.polygon_id(&opts.polygon_prefix, i),
+                p.vertex,
+                p.corners.len(),
+                p.boundary,
+                p.nonplanarity,
+                p.irregularity
+            )?;
+        }
+        Ok(())
+    })?;
+    let shifts = t.shifts();
+    ctx.write_file("trihex_nodes.csv", |w| {
+        writeln!(
+            w,
+            "id,cp_edge,x_{units},y_{units},z_{units},axis_x,axis_y,axis_z,shift_rel"
+        )?;
+        for (e, p) in t.points.iter().enumerate() {
+            let a = t.axes[e];
+            writeln!(
+                w,
+                "{e},{e},{},{},{},{},{},{},{:e}",
+                p.x, p.y, p.z, a.x, a.y, a.z, shifts[e]
+            )?;
+        }
+        Ok(())
+    })?;
+    ctx.write_file("trihex_beams.csv", |w| {
+        writeln!(w, "id,node_a,node_b,cp_face,length_{units},torsion_deg")?;
+        for (i, b) in t.beams.iter().enumerate() {
+            writeln!(
+                w,
+                "{i},{},{},{},{},{:e}",
+                b.ends[0], b.ends[1], b.face, b.length, b.torsion_deg
+            )?;
+        }
+        Ok(())
+    })?;
+    ctx.write_file("trihex_tradeoff.csv", |w| {
+        writeln!(
+            w,
+            "round,closeness_weight,regularity_weight,max_hexagon_nonplanarity,max_nonplanarity,max_shift_rel,mean_shift_rel,max_irregularity_rel,iterations"
+        )?;
+        for (i, r) in t.rounds.iter().enumerate() {
+            writeln!(
+                w,
+                "{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{}",
+                i + 1,
+                r.closeness_weight,
+                r.regularity_weight,
+                r.max_hexagon_nonplanarity,
+                r.max_nonplanarity,
+                r.max_shift,
+                r.mean_shift,
+                r.max_irregularity,
+                r.iterations
+            )?;
+        }
+        Ok(())
+    })
+}
+
+impl Stage for TriHexStage {
+    fn name(&self) -> &'static str {
+        "panels.trihex"
+    }
+    fn summary(&self) -> &'static str {
+        "Tri-hex mesh (Fig. 12): contact points as vertices, planar vertex polygons and face triangles, beams with node axes"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] = &[
+            OptionSpec::float(
+                "closeness_weight",
+                "First-round weight of the deviation from the contact points (planarity has weight 1), > 0",
+            )
+            .default("0.1"),
+            OptionSpec::float(
+                "regularity_weight",
+                "First-round weight of the irregularity (sphere about the centroid), > 0",
+            )
+            .default("0.01"),
+            OptionSpec::float("fade", "Factor of both weights per continuation round, in (0, 1)")
+                .default("0.1")
+                .min(0.0)
+                .max(1.0),
+            OptionSpec::float(
+                "planarity_target",
+                "End the continuation when every polygon's non-planarity is at most this, > 0",
+            )
+            .default("1e-11"),
+            OptionSpec::int("max_rounds", "Continuation rounds before failing")
+                .default("12")
+                .min(1.0),
+            OptionSpec::int("max_valence", "Largest CP vertex valence accepted (polygon size)")
+                .default("12")
+                .min(3.0)
+                .max(32.0),
+            OptionSpec::float(
+                "cp_tolerance",
+                "delta_bp the CP mesh must reach (or its round-off floor), > 0",
+            )
+            .default("1e-10"),
+            OptionSpec::bool(
+                "allow_inexact",
+                "Accept a CP mesh that misses cp_tolerance (contact points then averaged)",
+            )
+            .default("false"),
+            OptionSpec::string("polygon_prefix", "Part id prefix of the vertex polygons")
+                .default("\"V\""),
+            OptionSpec::string("triangle_prefix", "Part id prefix of the face triangles")
+                .default("\"T\""),
+        ];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "mesh",
+            ArtifactKind::CpMesh,
+            "the CP mesh (cpmesh_cp::CpMesh)",
+        )];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[
+            SlotSpec::required(
+                "panels",
+                ArtifactKind::Parts,
+                "flat polygons and triangles (cpmesh_fab::PartSet)",
+            ),
+            SlotSpec::required(
+                "report",
+                ArtifactKind::Tables,
+                "summary, trade-off table and figure (cpmesh_fab::Report)",
+            ),
+        ];
+        S
+    }
+    fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
+        let mut issues = positive_issues(options, POSITIVE);
+        if let Some(f) = options
+            .get("fade")
+            .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
+            && !(f > 0.0 && f < 1.0)
+        {
+            issues.push(OptionIssue::new("fade", format!("`fade` must lie in (0, 1), got {f}")));
+        }
+        issues
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let opts: TriHexOptions = ctx.options()?;
+        let mesh: Arc<CpMesh> = ctx.input("mesh")?;
+        let t = trihex(&mesh, &opts).map_err(StageError::other)?;
+        let parts = flat_panels(&t, &opts).map_err(StageError::other)?;
+        let figure = tradeoff_figure("Tri-hex: planarity against largest shift", &t.rounds)
+            .map_err(StageError::other)?;
+        let svg = sheet_to_svg(
+            &figure,
+            &SvgOptions {
+                units: Units::Millimetres,
+                stroke_width: Some(0.25),
+            },
+        );
+        write_files(ctx, &t, &opts)?;
+        ctx.write_bytes("trihex_tradeoff.svg", svg.as_bytes())?;
+
+        let max_flat = parts.parts.iter().map(|p| p.flatness_error).fold(0.0, f64::max);
+        let (hex, all, shift) = (t.max_hexagon_nonplanarity(), t.max_nonplanarity(), t.max_shift());
+        let (torsion, mean_torsion) = (t.max_torsion_deg(), t.mean_torsion_deg());
+        ctx.metric("polygons", t.polygons.len());
+        ctx.metric(
+            "hexagons",
+            t.polygons.iter().filter(|p| p.corners.len() == 6).count(),
+        );
+        ctx.metric("triangles", t.triangles.len());
+        ctx.metric("vertices", t.points.len());
+        ctx.metric("skipped_vertices", t.skipped_vertices);
+        ctx.metric("max_hexagon_nonplanarity", hex);
+        ctx.metric("max_polygon_nonplanarity", all);
+        ctx.metric("max_shift_rel", shift);
+        ctx.metric("max_irregularity_rel", t.max_irregularity());
+        ctx.metric("max_flattening_error", max_flat);
+        ctx.metric("beams", t.beams.len());
+        ctx.metric("max_beam_torsion_deg", torsion);
+        ctx.metric("mean_beam_torsion_deg", mean_torsion);
+        ctx.metric("mean_edge_length", t.scale);
+        ctx.metric("continuation_rounds", t.rounds.len());
+        ctx.metric("tradeoff", &t.rounds);
+        ctx.metric("timing", &t.times);
+
+        let summary = ReportTable {
+            title: "Tri-hex panels".into(),
+            header: vec!["quantity".into(), "value".into()],
+            rows: [
+                ("vertex polygons (hexagons)", format!(
+                    "{} ({})",
+                    t.polygons.len(),
+                    t.polygons.iter().filter(|p| p.corners.len() == 6).count()
+                )),
+                ("face triangles", t.triangles.len().to_string()),
+                ("max hexagon non-planarity", format!("{hex:.3e}")),
+                ("max polygon non-planarity", format!("{all:.3e}")),
+                ("largest vertex shift (% of L)", format!("{:.3}", 100.0 * shift)),
+                ("max irregularity (% of L)", format!("{:.3}", 100.0 * t.max_irregularity())),
+                ("max flattening error", format!("{max_flat:.3e}")),
+                ("beams; max / mean torsion (deg)", format!("{}; {torsion:.3} / {mean_torsion:.3}", t.beams.len())),
+            ]
+            .into_iter()
+            .map(|(k, v)| vec![k.to_string(), v])
+            .collect(),
+        };
+        let report = Report {
+            tables: vec![summary, tradeoff_table(&t)],
+            figures: vec![ReportFigure {
+                title: "Tri-hex trade-off: planarity against largest shift".into(),
+                drawing: figure,
+            }],
+            lines: vec![format!(
+                "tri-hex: {} polygons, max hexagon non-planarity {hex:.3e}, largest shift {:.2} % of L, max beam torsion {torsion:.3} deg, max flattening error {max_flat:.3e}",
+                t.polygons.len(),
+                100.0 * shift
+            )],
+        };
+        ctx.output("panels", parts)?;
+        ctx.output("report", report)
+    }
+}
