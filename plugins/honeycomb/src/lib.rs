@@ -24,8 +24,11 @@
 //!
 //! The fairness weight w starts at `fairness_weight` (1e-2) and is multiplied by
 //! `fade` (1e-2) after every round until every quad's non-planarity (distance between
-//! the diagonals / mean edge length) is at most `planarity_target` (1e-10); the fair
-//! terms pick the solution, the last rounds only make it exact.
+//! the diagonals / mean edge length) is at most `planarity_target` (1e-10), and fails
+//! after `max_rounds` (8). The non-planarity a weight leaves behind is proportional to
+//! it, so the fair terms pick the solution and the last rounds only make it exact; a
+//! single jump to a vanishing weight does not work: with the fair terms gone the apexes
+//! are nearly free and the Gauss-Newton steps too long to be accepted.
 //!
 //! Reported: per quad the non-planarity, per node its distance from its axis (round-off
 //! here, since nodes move along their axes) and its slide, per hex-dual beam the torsion
@@ -58,7 +61,7 @@ mod structure;
 pub use stage::{HoneycombStage, positive_issues};
 pub use structure::{
     DualFace, Honeycomb, HoneycombError, HoneycombOptions, HoneycombTimes, Panel, Round,
-    flat_panels, honeycomb,
+    flat_panels, honeycomb, round_solver,
 };
 
 /// Register this plugin's stage (`panels.honeycomb`).

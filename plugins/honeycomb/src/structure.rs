@@ -145,6 +145,18 @@ pub struct Round {
     pub seconds: f64,
 }
 
+/// Stopping rules of every round: relative cost decrease below 1e-10 or steps below
+/// 1e-9 of the coordinates. A round only has to settle the fair solution at its weight;
+/// the quads' planarity (the residual with weight 1) converges quadratically within
+/// it, and the continuation checks the planarity itself.
+pub fn round_solver() -> SolverOptions {
+    SolverOptions {
+        step_tolerance: 1e-9,
+        cost_tolerance: 1e-10,
+        ..SolverOptions::default()
+    }
+}
+
 /// Seconds per phase of [`honeycomb`].
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct HoneycombTimes {
@@ -345,7 +357,7 @@ pub fn honeycomb(mesh: &CpMesh, opts: &HoneycombOptions) -> Result<Honeycomb, Ho
             })
             .fold(0.0, f64::max)
     };
-    let solver = SolverOptions::default();
+    let solver = round_solver();
     let mut rounds = Vec::new();
     let mut weight = opts.fairness_weight;
     loop {

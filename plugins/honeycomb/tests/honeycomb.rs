@@ -95,3 +95,4 @@ fn bad_input_is_refused_with_a_named_reason() {
         assert!(err.to_string().contains("fairness_weight"), "{err}");
     }
 }
+

@@ -22,10 +22,13 @@
 //!
 //! Weights multiply squared residuals. The continuation starts at w_c =
 //! `closeness_weight` (0.1) and w_r = `regularity_weight` (0.01) and multiplies both by
-//! `fade` (0.1) after every round; it ends at the first round whose polygons all reach
-//! `planarity_target` (1e-11, relative non-planarity: largest distance between crossing
-//! diagonals / mean edge length), and is an error after `max_rounds` (12). Each round is
-//! a row of the trade-off table (planarity against shift, [`Round`]), plotted as an SVG.
+//! `fade` (0.01) after every round; the non-planarity a weight leaves behind is
+//! proportional to it (about 0.01·w_c on the demo patches), so the first rounds decide
+//! the shape and the last ones only make it exact. It ends at the first round whose
+//! polygons all reach `planarity_target` (1e-11, relative non-planarity: largest
+//! distance between crossing diagonals / mean edge length) and fails after `max_rounds`
+//! (8). Each round is a row of the trade-off table (planarity against shift,
+//! [`Round`]), plotted as an SVG.
 //!
 //! **Beams.** A beam along every tri-hex edge; a node at every vertex with the axis the
 //! bisector of the unit normals of the (exactly planar) face triangles meeting there:
@@ -63,7 +66,7 @@ pub use plot::tradeoff_figure;
 pub use stage::{TriHexStage, tradeoff_table};
 pub use structure::{
     Round, TriHex, TriHexBeam, TriHexError, TriHexOptions, TriHexTimes, VertexPolygon,
-    flat_panels, trihex,
+    flat_panels, round_solver, trihex,
 };
 
 /// Register this plugin's stage (`panels.trihex`).

@@ -161,16 +161,16 @@ impl Stage for TriHexStage {
             )
             .default("0.01"),
             OptionSpec::float("fade", "Factor of both weights per continuation round, in (0, 1)")
-                .default("0.1")
+                .default("0.01")
                 .min(0.0)
                 .max(1.0),
             OptionSpec::float(
                 "planarity_target",
-                "End the continuation when every polygon's non-planarity is at most this, > 0",
+                "End the continuation at the first round whose polygons all reach this non-planarity, > 0",
             )
             .default("1e-11"),
             OptionSpec::int("max_rounds", "Continuation rounds before failing")
-                .default("12")
+                .default("8")
                 .min(1.0),
             OptionSpec::int("max_valence", "Largest CP vertex valence accepted (polygon size)")
                 .default("12")

@@ -55,7 +55,8 @@ pub struct TriHexOptions {
     pub regularity_weight: f64,
     /// Factor applied to both weights after every round, in (0, 1).
     pub fade: f64,
-    /// The continuation ends once every polygon's non-planarity is at most this.
+    /// The continuation ends at the first round whose polygons all have a
+    /// non-planarity of at most this.
     pub planarity_target: f64,
     /// Rounds before giving up (an error: the target was not reached).
     pub max_rounds: usize,
@@ -77,9 +78,9 @@ impl Default for TriHexOptions {
         Self {
             closeness_weight: 1e-1,
             regularity_weight: 1e-2,
-            fade: 0.1,
+            fade: 0.01,
             planarity_target: 1e-11,
-            max_rounds: 12,
+            max_rounds: 8,
             max_valence: 12,
             cp_tolerance: 1e-10,
             allow_inexact: false,
@@ -164,6 +165,18 @@ pub struct Round {
     pub max_irregularity: f64,
     pub iterations: usize,
     pub seconds: f64,
+}
+
+/// Stopping rules of every round: relative cost decrease below 1e-10 or steps below
+/// 1e-9 of the coordinates. A round only has to settle the trade-off at its weights to
+/// a few digits; the planarity residual (weight 1) converges quadratically within it,
+/// and the continuation checks the planarity itself.
+pub fn round_solver() -> SolverOptions {
+    SolverOptions {
+        step_tolerance: 1e-9,
+        cost_tolerance: 1e-10,
+        ..SolverOptions::default()
+    }
 }
 
 /// Seconds per phase of [`trihex`].
@@ -362,8 +375,8 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
     // --- continuation ---
     let t_opt = Instant::now();
     let mut x: Vec<f64> = contacts.iter().flat_map(|p| p.to_array()).collect();
-    let solver = SolverOptions::default();
     let mut rounds: Vec<Round> = Vec::new();
+    let solver = round_solver();
     let (mut wc, mut wr) = (opts.closeness_weight, opts.regularity_weight);
     loop {
         let t_round = Instant::now();

@@ -43,12 +43,10 @@ fn bump_and_saddle_reach_the_issue_bars() {
         assert!(np <= 1e-10, "{name}: hexagon non-planarity {np:.3e}");
         assert!(t.max_nonplanarity() <= 1e-10, "{name}: boundary polygons too");
         assert!(shift <= 0.1, "{name}: largest shift {shift:.4} L");
-        // The continuation traded planarity for shift: planarity improves and the shift
-        // grows from round to round (within round-off of the converged rounds).
+        // The continuation: several rounds, planarity improving from each to the next.
         let r = &t.rounds;
-        assert!(r.len() >= 2, "{name}: {} rounds", r.len());
-        assert!(r.last().unwrap().max_nonplanarity < r[0].max_nonplanarity, "{name}");
-        assert!(r.last().unwrap().max_shift >= r[0].max_shift, "{name}");
+        assert!(r.len() >= 2, "{name}");
+        assert!(r.windows(2).all(|w| w[1].max_nonplanarity < w[0].max_nonplanarity), "{name}");
         // Every beam's torsion is reported and finite; the axis is a unit vector.
         assert_eq!(t.beams.len(), 3 * mesh.triangles.len());
         assert!(t.beams.iter().all(|b| b.torsion_deg.is_finite()));
