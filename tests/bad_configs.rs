@@ -157,3 +157,54 @@ fn run_failure_leaves_no_partial_files() {
     let left = read_tree(&d.join("out"));
     assert!(left.is_empty(), "left behind: {:?}", left.keys());
 }
+
+/// A weight of 0 for a panel generator is refused when the config is read.
+#[test]
+fn non_positive_panel_weight() {
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.patch\"\n\n[[stage]]\nrun = \"cp.optimize\"\n\n[[stage]]\nrun = \"panels.trihex\"\n[stage.options]\ncloseness_weight = 0.0\n",
+        &[],
+        "`closeness_weight` must be > 0",
+    );
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.patch\"\n\n[[stage]]\nrun = \"cp.optimize\"\n\n[[stage]]\nrun = \"panels.honeycomb\"\n[stage.options]\nfairness_weight = -1.0\n",
+        &[],
+        "`fairness_weight` must be > 0",
+    );
+}
+
+/// A CP mesh that is not converged (one Gauss-Newton iteration) is refused by the
+/// panel generators unless `allow_inexact`: exit code 1, nothing written.
+#[test]
+fn panels_refuse_an_inexact_cp_mesh() {
+    for stage in ["panels.honeycomb", "panels.trihex"] {
+        let dir = tempfile::tempdir().unwrap();
+        let d: &Path = dir.path();
+        std::fs::write(
+            d.join("inexact.toml"),
+            format!(
+                "[project]\noutput = \"out\"\n\n[[stage]]\nrun = \"mesh.patch\"\noptions = {{ resolution = 3 }}\n\n[[stage]]\nrun = \"cp.optimize\"\noptions = {{ max_iterations = 1 }}\n\n[[stage]]\nrun = \"{stage}\"\n"
+            ),
+        )
+        .unwrap();
+        let out = Command::new(cpmesh_bin!())
+            .args(["run", "inexact.toml"])
+            .current_dir(d)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{stage}: {stderr}");
+        // Whichever stage notices first (the CP stage may refuse a non-converged
+        // result itself), the reason is named.
+        assert!(
+            stderr.contains("not converged") || stderr.contains("delta_bp"),
+            "{stage}: {stderr}"
+        );
+        let left = if d.join("out").exists() {
+            read_tree(&d.join("out"))
+        } else {
+            Default::default()
+        };
+        assert!(left.is_empty(), "{stage}: left behind: {:?}", left.keys());
+    }
+}

@@ -89,6 +89,29 @@ fn every_config_runs_and_reports_its_metrics() {
                         .collect();
                     assert!(t.windows(2).all(|w| w[0] >= w[1]), "{ctx}: {t:?}");
                 }
+                // The bars for the planar-panel generators: honeycomb quads
+                // planar to 1e-9 relative with nodes within 1 % of L of their axes;
+                // tri-hex hexagons planar to 1e-10 with no vertex moved by more than
+                // 10 % of L; every panel flattened to 1e-9 relative to its size.
+                "panels.honeycomb" => {
+                    assert!(num(m, "max_quad_nonplanarity", &ctx) <= 1e-9, "{ctx}");
+                    assert!(num(m, "max_node_axis_distance_rel", &ctx) <= 0.01, "{ctx}");
+                    assert!(num(m, "max_flattening_error", &ctx) <= 1e-9, "{ctx}");
+                    // Nodes on their axes keep the hex-dual beams torsion-free.
+                    assert!(num(m, "max_beam_torsion_deg", &ctx) <= 1e-6, "{ctx}");
+                    assert!(num(m, "quads", &ctx) > 0.0, "{ctx}");
+                }
+                "panels.trihex" => {
+                    assert!(num(m, "max_hexagon_nonplanarity", &ctx) <= 1e-10, "{ctx}");
+                    assert!(num(m, "max_shift_rel", &ctx) <= 0.1, "{ctx}");
+                    assert!(num(m, "max_flattening_error", &ctx) <= 1e-9, "{ctx}");
+                    assert!(num(m, "hexagons", &ctx) > 0.0, "{ctx}");
+                    assert!(num(m, "max_beam_torsion_deg", &ctx).is_finite(), "{ctx}");
+                    assert!(
+                        m["tradeoff"].as_array().is_some_and(|r| r.len() >= 2),
+                        "{ctx}"
+                    );
+                }
                 "fab.sheets" => {
                     let mu = num(m, "material_use", &ctx);
                     assert!(mu > 0.0 && mu <= 1.0, "{ctx}: material use {mu}");

@@ -14,5 +14,7 @@ pub fn registry() -> Registry {
     cpmesh_plugin_beams::register(&mut r);
     cpmesh_plugin_angles::register(&mut r);
     cpmesh_plugin_sheets::register(&mut r);
+    cpmesh_plugin_honeycomb::register(&mut r);
+    cpmesh_plugin_trihex::register(&mut r);
     r
 }

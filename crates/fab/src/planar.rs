@@ -153,11 +153,7 @@ pub fn polygon_part(id: String, kind: &str, poly: &[DVec3]) -> Option<FlatPart> 
 
 /// A 3D model of polygon panels as OBJ text: `vertices` once, then one group per panel
 /// (named by its part id) with its face, so a part is found on the model by its label.
-pub fn polygons_obj(
-    comment: &str,
-    vertices: &[DVec3],
-    panels: &[(String, Vec<u32>)],
-) -> String {
+pub fn polygons_obj(comment: &str, vertices: &[DVec3], panels: &[(String, Vec<u32>)]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# {comment}");
     let _ = writeln!(s, "# one group per panel, named by its part id");
@@ -213,7 +209,10 @@ mod tests {
     fn planar_polygons_measure_zero_and_flatten_exactly() {
         // A planar hexagon, tilted: non-planarity and flattening error at round-off.
         let rot = glam::DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 0.5).normalize(), 0.7);
-        let hex: Vec<DVec3> = hexagon([0.0; 6]).iter().map(|&p| rot * p + DVec3::ONE).collect();
+        let hex: Vec<DVec3> = hexagon([0.0; 6])
+            .iter()
+            .map(|&p| rot * p + DVec3::ONE)
+            .collect();
         assert!(polygon_nonplanarity(&hex) < 1e-15);
         let flat = flatten_polygon(&hex).unwrap();
         assert!(flattening_error_polygon(&hex, &flat) < 1e-15);
@@ -229,12 +228,7 @@ mod tests {
         let np = polygon_nonplanarity(&hexagon(z));
         assert!(np > 1e-3 && np < 0.01, "{np}");
         // A quad: the diagonals' distance / mean edge length, as for beam plates.
-        let q = [
-            DVec3::ZERO,
-            DVec3::X,
-            DVec3::new(1.0, 1.0, 0.1),
-            DVec3::Y,
-        ];
+        let q = [DVec3::ZERO, DVec3::X, DVec3::new(1.0, 1.0, 0.1), DVec3::Y];
         // Diagonals (0,0,0)-(1,1,0.1) and (1,0,0)-(0,1,0): distance 0.05/√(1.01)·…
         let expect = {
             let n = (q[2] - q[0]).cross(q[3] - q[1]);
@@ -254,7 +248,10 @@ mod tests {
         let s = polygons_obj(
             "test",
             &hexagon([0.0; 6]),
-            &[("A1".into(), vec![0, 1, 2]), ("A2".into(), vec![0, 2, 3, 4])],
+            &[
+                ("A1".into(), vec![0, 1, 2]),
+                ("A2".into(), vec![0, 2, 3, 4]),
+            ],
         );
         assert!(s.contains("g A1\nf 1 2 3\n") && s.contains("g A2\nf 1 3 4 5\n"));
     }

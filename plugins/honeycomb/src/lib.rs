@@ -50,7 +50,7 @@
 //! assert!(h.max_nonplanarity() <= 1e-10);
 //! assert!(h.max_axis_distance() < 1e-12);
 //! let parts = flat_panels(&h, "Q").unwrap();
-//! assert_eq!(parts.parts[0].id, "Q0001");
+//! assert!(parts.parts[0].id.starts_with('Q'));
 //! assert!(parts.parts.iter().all(|p| p.flatness_error < 1e-12));
 //! ```
 

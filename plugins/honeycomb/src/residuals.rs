@@ -63,7 +63,12 @@ impl ResidualFamily for QuadPlanarity<'_> {
     fn evaluate(&self, b: usize, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
         let [d, f1, f2, f3] = self.quads[b].map(|v| v as usize);
         let fr = &self.frame;
-        let p = [fr.apex(x, d), fr.node(x, f1), fr.node(x, f2), fr.node(x, f3)];
+        let p = [
+            fr.apex(x, d),
+            fr.node(x, f1),
+            fr.node(x, f2),
+            fr.node(x, f3),
+        ];
         let (v, g) = coplanarity(p);
         let k = 1.0 / (fr.scale * fr.scale * fr.scale);
         r[0] = v * k;

@@ -113,7 +113,7 @@ impl Stage for HoneycombStage {
                 "Accept a CP mesh that misses cp_tolerance (its beams then have torsion)",
             )
             .default("false"),
-            OptionSpec::string("id_prefix", "Part id prefix: Q gives Q0001, Q0002, ...")
+            OptionSpec::string("id_prefix", "Part id prefix: Q gives Q001, Q002, ... (padded to the panel count)")
                 .default("\"Q\""),
         ];
         O
@@ -148,7 +148,10 @@ impl Stage for HoneycombStage {
             .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
             && !(f > 0.0 && f < 1.0)
         {
-            issues.push(OptionIssue::new("fade", format!("`fade` must lie in (0, 1), got {f}")));
+            issues.push(OptionIssue::new(
+                "fade",
+                format!("`fade` must lie in (0, 1), got {f}"),
+            ));
         }
         issues
     }
@@ -157,7 +160,11 @@ impl Stage for HoneycombStage {
         let mesh: Arc<CpMesh> = ctx.input("mesh")?;
         let h = honeycomb(&mesh, &opts).map_err(StageError::other)?;
         let parts = flat_panels(&h, &opts.id_prefix).map_err(StageError::other)?;
-        let max_flat = parts.parts.iter().map(|p| p.flatness_error).fold(0.0, f64::max);
+        let max_flat = parts
+            .parts
+            .iter()
+            .map(|p| p.flatness_error)
+            .fold(0.0, f64::max);
 
         let obj_panels: Vec<(String, Vec<u32>)> = (0..h.panels.len())
             .map(|i| (h.part_id(&opts.id_prefix, i), h.panels[i].corners.clone()))
@@ -170,7 +177,11 @@ impl Stage for HoneycombStage {
         ctx.write_bytes("honeycomb.obj", obj.as_bytes())?;
         write_csvs(ctx, &h, &opts.id_prefix)?;
 
-        let (np, axis, torsion) = (h.max_nonplanarity(), h.max_axis_distance(), h.max_torsion_deg());
+        let (np, axis, torsion) = (
+            h.max_nonplanarity(),
+            h.max_axis_distance(),
+            h.max_torsion_deg(),
+        );
         ctx.metric("panels", h.panels.len());
         ctx.metric("quads", h.quads());
         ctx.metric("triangles", h.triangles());
@@ -187,9 +198,14 @@ impl Stage for HoneycombStage {
 
         let rounds = ReportTable {
             title: "Honeycomb continuation".into(),
-            header: ["round", "fairness weight", "max quad non-planarity", "iterations"]
-                .map(String::from)
-                .to_vec(),
+            header: [
+                "round",
+                "fairness weight",
+                "max quad non-planarity",
+                "iterations",
+            ]
+            .map(String::from)
+            .to_vec(),
             rows: h
                 .rounds
                 .iter()
@@ -208,10 +224,16 @@ impl Stage for HoneycombStage {
             title: "Honeycomb panels".into(),
             header: vec!["quantity".into(), "value".into()],
             rows: [
-                ("panels (quads + triangles)", format!("{} ({} + {})", h.panels.len(), h.quads(), h.triangles())),
+                (
+                    "panels (quads + triangles)",
+                    format!("{} ({} + {})", h.panels.len(), h.quads(), h.triangles()),
+                ),
                 ("max quad non-planarity", format!("{np:.3e}")),
                 ("max node distance from its axis / L", format!("{axis:.3e}")),
-                ("max node slide along its axis / L", format!("{:.3e}", h.max_slide())),
+                (
+                    "max node slide along its axis / L",
+                    format!("{:.3e}", h.max_slide()),
+                ),
                 ("max hex-dual beam torsion (deg)", format!("{torsion:.3e}")),
                 ("max flattening error", format!("{max_flat:.3e}")),
             ]
@@ -222,12 +244,10 @@ impl Stage for HoneycombStage {
         let report = Report {
             tables: vec![summary, rounds],
             figures: Vec::new(),
-            lines: vec![
-                format!(
-                    "honeycomb: {} panels, max quad non-planarity {np:.3e}, max node axis distance {axis:.3e} L, max beam torsion {torsion:.3e} deg, max flattening error {max_flat:.3e}",
-                    h.panels.len()
-                ),
-            ],
+            lines: vec![format!(
+                "honeycomb: {} panels, max quad non-planarity {np:.3e}, max node axis distance {axis:.3e} L, max beam torsion {torsion:.3e} deg, max flattening error {max_flat:.3e}",
+                h.panels.len()
+            )],
         };
         ctx.output("panels", parts)?;
         ctx.output("report", report)

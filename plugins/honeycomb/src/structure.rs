@@ -68,7 +68,7 @@ pub struct HoneycombOptions {
     /// Accept a CP mesh that misses `cp_tolerance` (its nodes' axes then no longer
     /// meet in pairs, and the beams have torsion).
     pub allow_inexact: bool,
-    /// Part id prefix (`Q` gives Q0001, ...).
+    /// Part id prefix (`Q` gives Q001, ...).
     pub id_prefix: String,
 }
 
@@ -91,7 +91,8 @@ impl Default for HoneycombOptions {
 impl HoneycombOptions {
     /// Every bad option value, as an error naming the option.
     pub fn check(&self) -> Result<(), HoneycombError> {
-        let bad = |name: &'static str, message: String| Err(HoneycombError::Option { name, message });
+        let bad =
+            |name: &'static str, message: String| Err(HoneycombError::Option { name, message });
         let positive = [
             ("fairness_weight", self.fairness_weight),
             ("planarity_target", self.planarity_target),
@@ -112,7 +113,10 @@ impl HoneycombOptions {
             return bad("max_rounds", "must be at least 1".into());
         }
         if self.max_valence < 3 {
-            return bad("max_valence", format!("must be at least 3, got {}", self.max_valence));
+            return bad(
+                "max_valence",
+                format!("must be at least 3, got {}", self.max_valence),
+            );
         }
         Ok(())
     }
@@ -196,7 +200,10 @@ pub struct Honeycomb {
 
 impl Honeycomb {
     pub fn max_nonplanarity(&self) -> f64 {
-        self.panels.iter().map(|p| p.nonplanarity).fold(0.0, f64::max)
+        self.panels
+            .iter()
+            .map(|p| p.nonplanarity)
+            .fold(0.0, f64::max)
     }
     pub fn max_axis_distance(&self) -> f64 {
         self.axis_distance.iter().copied().fold(0.0, f64::max)
@@ -436,7 +443,11 @@ pub fn honeycomb(mesh: &CpMesh, opts: &HoneycombOptions) -> Result<Honeycomb, Ho
         .iter()
         .map(|&(f, g)| {
             let (a, b) = (f as usize, g as usize);
-            (f, g, torsion_angle_deg(points[a], axes[a], points[b], axes[b]))
+            (
+                f,
+                g,
+                torsion_angle_deg(points[a], axes[a], points[b], axes[b]),
+            )
         })
         .collect();
     for p in &mut panels {
@@ -491,9 +502,15 @@ mod tests {
     #[test]
     fn even_and_odd_dual_faces_split_into_quads_and_one_triangle() {
         let six = split(&[0, 1, 2, 3, 4, 5], 9);
-        assert_eq!(six, vec![vec![9, 0, 1, 2], vec![9, 2, 3, 4], vec![9, 4, 5, 0]]);
+        assert_eq!(
+            six,
+            vec![vec![9, 0, 1, 2], vec![9, 2, 3, 4], vec![9, 4, 5, 0]]
+        );
         let five = split(&[0, 1, 2, 3, 4], 9);
-        assert_eq!(five, vec![vec![9, 0, 1, 2], vec![9, 2, 3, 4], vec![9, 4, 0]]);
+        assert_eq!(
+            five,
+            vec![vec![9, 0, 1, 2], vec![9, 2, 3, 4], vec![9, 4, 0]]
+        );
         let three = split(&[0, 1, 2], 9);
         assert_eq!(three, vec![vec![9, 0, 1, 2], vec![9, 2, 0]]);
     }

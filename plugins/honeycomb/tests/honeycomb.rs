@@ -8,7 +8,12 @@ use cpmesh_plugin_honeycomb::{HoneycombError, HoneycombOptions, flat_panels, hon
 use cpmesh_surface::analytic::{Domain, Height, HeightField};
 use cpmesh_surface::demo::{Connectivity, demo_surface, disk_patch};
 
-fn cp_mesh(surface: HeightField, rings: usize, connectivity: Connectivity, iterations: usize) -> CpMesh {
+fn cp_mesh(
+    surface: HeightField,
+    rings: usize,
+    connectivity: Connectivity,
+    iterations: usize,
+) -> CpMesh {
     let (p, t) = disk_patch(&surface, rings, connectivity, 0.02, 5);
     let opts = CpOptions {
         max_iterations: iterations,
@@ -19,35 +24,64 @@ fn cp_mesh(surface: HeightField, rings: usize, connectivity: Connectivity, itera
 }
 
 fn saddle() -> HeightField {
-    HeightField::new(Height::Saddle { curvature: 0.02 }, Domain::Disk { radius: 24.0 })
+    HeightField::new(
+        Height::Saddle { curvature: 0.02 },
+        Domain::Disk { radius: 24.0 },
+    )
 }
 
 #[test]
 fn bump_and_saddle_reach_the_issue_bars() {
     let cases = [
-        ("bump", cp_mesh(demo_surface(), 6, Connectivity::Regular, 50)),
+        (
+            "bump",
+            cp_mesh(demo_surface(), 6, Connectivity::Regular, 50),
+        ),
         ("saddle", cp_mesh(saddle(), 6, Connectivity::Regular, 50)),
-        ("bump irregular", cp_mesh(demo_surface(), 6, Connectivity::Irregular, 50)),
+        (
+            "bump irregular",
+            cp_mesh(demo_surface(), 6, Connectivity::Irregular, 50),
+        ),
     ];
     for (name, mesh) in cases {
         let h = honeycomb(&mesh, &HoneycombOptions::default()).unwrap();
         // The issue's bars: quads planar to 1e-9 relative, nodes within 1 % of L of
         // their axes. Nodes move along their axes only, so their distance is round-off
         // (coordinates ≈ 24, L ≈ 2.5: 1e-15 · 24 / 2.5 ≈ 1e-14); 1e-12 leaves room.
-        assert!(h.max_nonplanarity() <= 1e-9, "{name}: {:.3e}", h.max_nonplanarity());
-        assert!(h.max_axis_distance() <= 1e-12, "{name}: {:.3e}", h.max_axis_distance());
+        assert!(
+            h.max_nonplanarity() <= 1e-9,
+            "{name}: {:.3e}",
+            h.max_nonplanarity()
+        );
+        assert!(
+            h.max_axis_distance() <= 1e-12,
+            "{name}: {:.3e}",
+            h.max_axis_distance()
+        );
         // On a converged CP mesh (δ_bp ≤ 1e-12) nodes on their axes give beams whose
         // torsion is δ-sized: the hex-dual bar of 1e-6 degrees.
-        assert!(h.max_torsion_deg() <= 1e-6, "{name}: {:.3e}", h.max_torsion_deg());
+        assert!(
+            h.max_torsion_deg() <= 1e-6,
+            "{name}: {:.3e}",
+            h.max_torsion_deg()
+        );
         // The split: k/2 quads per even dual face, (k−1)/2 and a triangle per odd one.
         let quads: usize = h.dual_faces.iter().map(|d| d.faces.len() / 2).sum();
-        let odd = h.dual_faces.iter().filter(|d| d.faces.len() % 2 == 1).count();
+        let odd = h
+            .dual_faces
+            .iter()
+            .filter(|d| d.faces.len() % 2 == 1)
+            .count();
         assert_eq!((h.quads(), h.triangles()), (quads, odd), "{name}");
         // The fair terms keep the solution near the start: no apex runs away.
         assert!(h.max_slide() < 0.5, "{name}: slide {:.3}", h.max_slide());
         // Exactly planar panels flatten to round-off; the bar is 1e-9.
         let parts = flat_panels(&h, "Q").unwrap();
-        let flat = parts.parts.iter().map(|p| p.flatness_error).fold(0.0, f64::max);
+        let flat = parts
+            .parts
+            .iter()
+            .map(|p| p.flatness_error)
+            .fold(0.0, f64::max);
         assert!(flat <= 1e-9, "{name}: flattening {flat:.3e}");
         assert_eq!(parts.parts.len(), h.panels.len());
         eprintln!(
@@ -95,4 +129,3 @@ fn bad_input_is_refused_with_a_named_reason() {
         assert!(err.to_string().contains("fairness_weight"), "{err}");
     }
 }
-

@@ -43,8 +43,14 @@ fn main() {
     let h = honeycomb(&mesh, &HoneycombOptions::default()).expect("honeycomb");
     let total = t0.elapsed().as_secs_f64();
     let ht = &h.times;
-    println!("\nhoneycomb: {} panels, {} unknowns", h.panels.len(), h.faces + 3 * h.dual_faces.len());
-    println!("| total | layout | evaluate | assemble | symbolic | numeric | solve | measure | rounds (iterations) |");
+    println!(
+        "\nhoneycomb: {} panels, {} unknowns",
+        h.panels.len(),
+        h.faces + 3 * h.dual_faces.len()
+    );
+    println!(
+        "| total | layout | evaluate | assemble | symbolic | numeric | solve | measure | rounds (iterations) |"
+    );
     println!("|---|---|---|---|---|---|---|---|---|");
     println!(
         "| {total:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} |",
@@ -55,7 +61,11 @@ fn main() {
         ht.numeric,
         ht.solve,
         ht.measure,
-        h.rounds.iter().map(|r| r.iterations.to_string()).collect::<Vec<_>>().join(", ")
+        h.rounds
+            .iter()
+            .map(|r| r.iterations.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     println!(
         "max quad non-planarity {:.2e}, max node axis distance {:.2e} L, max torsion {:.2e} deg",
@@ -68,8 +78,14 @@ fn main() {
     let th = trihex(&mesh, &TriHexOptions::default()).expect("tri-hex");
     let total = t0.elapsed().as_secs_f64();
     let tt = &th.times;
-    println!("\ntri-hex: {} polygons, {} unknowns", th.polygons.len(), 3 * th.points.len());
-    println!("| total | layout | evaluate | assemble | symbolic | numeric | solve | round measures | beams | rounds (iterations) |");
+    println!(
+        "\ntri-hex: {} polygons, {} unknowns",
+        th.polygons.len(),
+        3 * th.points.len()
+    );
+    println!(
+        "| total | layout | evaluate | assemble | symbolic | numeric | solve | round measures | beams | rounds (iterations) |"
+    );
     println!("|---|---|---|---|---|---|---|---|---|---|");
     println!(
         "| {total:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} |",
@@ -81,7 +97,11 @@ fn main() {
         tt.solve,
         tt.round_measures,
         tt.beams,
-        th.rounds.iter().map(|r| r.iterations.to_string()).collect::<Vec<_>>().join(", ")
+        th.rounds
+            .iter()
+            .map(|r| r.iterations.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     println!(
         "max hexagon non-planarity {:.2e}, largest shift {:.2} % of L",

@@ -48,7 +48,7 @@
 //! use cpmesh_plugin_trihex::{TriHexOptions, flat_panels, trihex};
 //! use cpmesh_surface::demo::Connectivity;
 //!
-//! let mesh = demo_cp_mesh(3, Connectivity::Regular, 1).unwrap();
+//! let mesh = demo_cp_mesh(6, Connectivity::Regular, 1).unwrap();
 //! let opts = TriHexOptions::default();
 //! let t = trihex(&mesh, &opts).unwrap();
 //! assert!(t.max_hexagon_nonplanarity() <= 1e-10);
@@ -65,8 +65,8 @@ mod structure;
 pub use plot::tradeoff_figure;
 pub use stage::{TriHexStage, tradeoff_table};
 pub use structure::{
-    Round, TriHex, TriHexBeam, TriHexError, TriHexOptions, TriHexTimes, VertexPolygon,
-    flat_panels, round_solver, trihex,
+    Round, TriHex, TriHexBeam, TriHexError, TriHexOptions, TriHexTimes, VertexPolygon, flat_panels,
+    round_solver, trihex,
 };
 
 /// Register this plugin's stage (`panels.trihex`).

@@ -46,7 +46,14 @@ pub fn tradeoff_figure(title: &str, rounds: &[Round]) -> Result<RecordedSheet, E
         &[lo, Point2::new(hi.x, lo.y), hi, Point2::new(lo.x, hi.y)],
         true,
     );
-    s.text(Layer::Label, Point2::new(W / 2.0, H - TOP / 2.0), 3.5, 0.0, TextAnchor::MiddleCentre, title);
+    s.text(
+        Layer::Label,
+        Point2::new(W / 2.0, H - TOP / 2.0),
+        3.5,
+        0.0,
+        TextAnchor::MiddleCentre,
+        title,
+    );
     s.text(
         Layer::Label,
         Point2::new((lo.x + hi.x) / 2.0, 5.0),
@@ -67,7 +74,14 @@ pub fn tradeoff_figure(title: &str, rounds: &[Round]) -> Result<RecordedSheet, E
     while y <= y1 + 1e-9 {
         let p = at(0.0, y);
         s.line(Layer::Reference, p, Point2::new(p.x - 1.5, p.y));
-        s.text(Layer::Label, Point2::new(p.x - 2.5, p.y), TEXT, 0.0, TextAnchor::MiddleRight, &format_number(y, 0));
+        s.text(
+            Layer::Label,
+            Point2::new(p.x - 2.5, p.y),
+            TEXT,
+            0.0,
+            TextAnchor::MiddleRight,
+            &format_number(y, 0),
+        );
         y += if y1 - y0 > 10.0 { 2.0 } else { 1.0 };
     }
     let step = nice_step(x1);
@@ -75,7 +89,14 @@ pub fn tradeoff_figure(title: &str, rounds: &[Round]) -> Result<RecordedSheet, E
     while x <= x1 + 1e-12 {
         let p = at(x, y0);
         s.line(Layer::Reference, p, Point2::new(p.x, p.y - 1.5));
-        s.text(Layer::Label, Point2::new(p.x, p.y - 4.0), TEXT, 0.0, TextAnchor::MiddleCentre, &format_number(x, 3));
+        s.text(
+            Layer::Label,
+            Point2::new(p.x, p.y - 4.0),
+            TEXT,
+            0.0,
+            TextAnchor::MiddleCentre,
+            &format_number(x, 3),
+        );
         x += step;
     }
     let line: Vec<Point2> = pts.iter().map(|&(x, y)| at(x, y)).collect();

@@ -89,7 +89,10 @@ impl ResidualFamily for Irregularity<'_> {
         3 * self.k
     }
     fn variables(&self, b: usize, vars: &mut [usize]) {
-        for (slot, &e) in self.polygons[b * self.k..(b + 1) * self.k].iter().enumerate() {
+        for (slot, &e) in self.polygons[b * self.k..(b + 1) * self.k]
+            .iter()
+            .enumerate()
+        {
             put(vars, 3 * slot, e as usize);
         }
     }

@@ -58,7 +58,11 @@ pub fn tradeoff_table(t: &TriHex) -> ReportTable {
     }
 }
 
-fn write_files(ctx: &mut StageContext<'_>, t: &TriHex, opts: &TriHexOptions) -> Result<(), StageError> {
+fn write_files(
+    ctx: &mut StageContext<'_>,
+    t: &TriHex,
+    opts: &TriHexOptions,
+) -> Result<(), StageError> {
     let units = ctx.units().to_string();
     let mut panels: Vec<(String, Vec<u32>)> = t
         .polygons
@@ -72,10 +76,17 @@ fn write_files(ctx: &mut StageContext<'_>, t: &TriHex, opts: &TriHexOptions) -> 
             .enumerate()
             .map(|(f, tri)| (t.triangle_id(&opts.triangle_prefix, f), tri.to_vec())),
     );
-    let obj = polygons_obj(&format!("cpmesh tri-hex panels; units: {units}"), &t.points, &panels);
+    let obj = polygons_obj(
+        &format!("cpmesh tri-hex panels; units: {units}"),
+        &t.points,
+        &panels,
+    );
     ctx.write_bytes("trihex.obj", obj.as_bytes())?;
     ctx.write_file("trihex_polygons.csv", |w| {
-        writeln!(w, "id,cp_vertex,corners,boundary,nonplanarity,irregularity_rel")?;
+        writeln!(
+            w,
+            "id,cp_vertex,corners,boundary,nonplanarity,irregularity_rel"
+        )?;
         for (i, p) in t.polygons.iter().enumerate() {
             writeln!(
                 w,
@@ -187,9 +198,9 @@ impl Stage for TriHexStage {
             )
             .default("false"),
             OptionSpec::string("polygon_prefix", "Part id prefix of the vertex polygons")
-                .default("\"V\""),
+                .default("\"H\""),
             OptionSpec::string("triangle_prefix", "Part id prefix of the face triangles")
-                .default("\"T\""),
+                .default("\"D\""),
         ];
         O
     }
@@ -223,7 +234,10 @@ impl Stage for TriHexStage {
             .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
             && !(f > 0.0 && f < 1.0)
         {
-            issues.push(OptionIssue::new("fade", format!("`fade` must lie in (0, 1), got {f}")));
+            issues.push(OptionIssue::new(
+                "fade",
+                format!("`fade` must lie in (0, 1), got {f}"),
+            ));
         }
         issues
     }
@@ -244,8 +258,16 @@ impl Stage for TriHexStage {
         write_files(ctx, &t, &opts)?;
         ctx.write_bytes("trihex_tradeoff.svg", svg.as_bytes())?;
 
-        let max_flat = parts.parts.iter().map(|p| p.flatness_error).fold(0.0, f64::max);
-        let (hex, all, shift) = (t.max_hexagon_nonplanarity(), t.max_nonplanarity(), t.max_shift());
+        let max_flat = parts
+            .parts
+            .iter()
+            .map(|p| p.flatness_error)
+            .fold(0.0, f64::max);
+        let (hex, all, shift) = (
+            t.max_hexagon_nonplanarity(),
+            t.max_nonplanarity(),
+            t.max_shift(),
+        );
         let (torsion, mean_torsion) = (t.max_torsion_deg(), t.mean_torsion_deg());
         ctx.metric("polygons", t.polygons.len());
         ctx.metric(
@@ -272,18 +294,30 @@ impl Stage for TriHexStage {
             title: "Tri-hex panels".into(),
             header: vec!["quantity".into(), "value".into()],
             rows: [
-                ("vertex polygons (hexagons)", format!(
-                    "{} ({})",
-                    t.polygons.len(),
-                    t.polygons.iter().filter(|p| p.corners.len() == 6).count()
-                )),
+                (
+                    "vertex polygons (hexagons)",
+                    format!(
+                        "{} ({})",
+                        t.polygons.len(),
+                        t.polygons.iter().filter(|p| p.corners.len() == 6).count()
+                    ),
+                ),
                 ("face triangles", t.triangles.len().to_string()),
                 ("max hexagon non-planarity", format!("{hex:.3e}")),
                 ("max polygon non-planarity", format!("{all:.3e}")),
-                ("largest vertex shift (% of L)", format!("{:.3}", 100.0 * shift)),
-                ("max irregularity (% of L)", format!("{:.3}", 100.0 * t.max_irregularity())),
+                (
+                    "largest vertex shift (% of L)",
+                    format!("{:.3}", 100.0 * shift),
+                ),
+                (
+                    "max irregularity (% of L)",
+                    format!("{:.3}", 100.0 * t.max_irregularity()),
+                ),
                 ("max flattening error", format!("{max_flat:.3e}")),
-                ("beams; max / mean torsion (deg)", format!("{}; {torsion:.3} / {mean_torsion:.3}", t.beams.len())),
+                (
+                    "beams; max / mean torsion (deg)",
+                    format!("{}; {torsion:.3} / {mean_torsion:.3}", t.beams.len()),
+                ),
             ]
             .into_iter()
             .map(|(k, v)| vec![k.to_string(), v])

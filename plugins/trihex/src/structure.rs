@@ -67,7 +67,8 @@ pub struct TriHexOptions {
     /// Accept a CP mesh that misses `cp_tolerance` (its two incircles then touch an
     /// edge at different points; their mean is used).
     pub allow_inexact: bool,
-    /// Part id prefix of the vertex polygons (`V` gives V0001, ...).
+    /// Part id prefix of the vertex polygons (`H` gives H001, ...; V and T name vertex
+    /// nodes and node types).
     pub polygon_prefix: String,
     /// Part id prefix of the face triangles.
     pub triangle_prefix: String,
@@ -84,8 +85,8 @@ impl Default for TriHexOptions {
             max_valence: 12,
             cp_tolerance: 1e-10,
             allow_inexact: false,
-            polygon_prefix: "V".into(),
-            triangle_prefix: "T".into(),
+            polygon_prefix: "H".into(),
+            triangle_prefix: "D".into(),
         }
     }
 }
@@ -329,7 +330,10 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
         }
         let corners = ring
             .iter()
-            .map(|&w| topo.find_edge(v as u32, w).expect("ring neighbours share an edge"))
+            .map(|&w| {
+                topo.find_edge(v as u32, w)
+                    .expect("ring neighbours share an edge")
+            })
             .collect();
         polygons.push(VertexPolygon {
             vertex: v as u32,

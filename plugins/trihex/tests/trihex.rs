@@ -19,7 +19,10 @@ fn cp_mesh(surface: HeightField, rings: usize, iterations: usize) -> CpMesh {
 }
 
 fn saddle() -> HeightField {
-    HeightField::new(Height::Saddle { curvature: 0.02 }, Domain::Disk { radius: 24.0 })
+    HeightField::new(
+        Height::Saddle { curvature: 0.02 },
+        Domain::Disk { radius: 24.0 },
+    )
 }
 
 #[test]
@@ -35,25 +38,45 @@ fn bump_and_saddle_reach_the_issue_bars() {
         assert_eq!(t.triangles.len(), mesh.triangles.len(), "{name}");
         // Interior vertices of the regular patch have valence 6: hexagons.
         let interior = t.polygons.iter().filter(|p| !p.boundary).count();
-        assert!(t.polygons.iter().filter(|p| !p.boundary).all(|p| p.corners.len() == 6));
-        assert_eq!(interior, 1 + 3 * 5 * 6, "{name}: 1 + 3k(k+1) − 6k interior vertices");
+        assert!(
+            t.polygons
+                .iter()
+                .filter(|p| !p.boundary)
+                .all(|p| p.corners.len() == 6)
+        );
+        assert_eq!(
+            interior,
+            1 + 3 * 5 * 6,
+            "{name}: 1 + 3k(k+1) − 6k interior vertices"
+        );
         // The issue's bars: hexagons planar to 1e-10 relative, no vertex moved by more
         // than 10 % of the mean edge length.
         let (np, shift) = (t.max_hexagon_nonplanarity(), t.max_shift());
         assert!(np <= 1e-10, "{name}: hexagon non-planarity {np:.3e}");
-        assert!(t.max_nonplanarity() <= 1e-10, "{name}: boundary polygons too");
+        assert!(
+            t.max_nonplanarity() <= 1e-10,
+            "{name}: boundary polygons too"
+        );
         assert!(shift <= 0.1, "{name}: largest shift {shift:.4} L");
         // The continuation: several rounds, planarity improving from each to the next.
         let r = &t.rounds;
         assert!(r.len() >= 2, "{name}");
-        assert!(r.windows(2).all(|w| w[1].max_nonplanarity < w[0].max_nonplanarity), "{name}");
+        assert!(
+            r.windows(2)
+                .all(|w| w[1].max_nonplanarity < w[0].max_nonplanarity),
+            "{name}"
+        );
         // Every beam's torsion is reported and finite; the axis is a unit vector.
         assert_eq!(t.beams.len(), 3 * mesh.triangles.len());
         assert!(t.beams.iter().all(|b| b.torsion_deg.is_finite()));
         assert!(t.axes.iter().all(|a| (a.length() - 1.0).abs() < 1e-12));
         // Flattened panels: the bar is 1e-9 relative to their size.
         let parts = flat_panels(&t, &opts).unwrap();
-        let flat = parts.parts.iter().map(|p| p.flatness_error).fold(0.0, f64::max);
+        let flat = parts
+            .parts
+            .iter()
+            .map(|p| p.flatness_error)
+            .fold(0.0, f64::max);
         assert!(flat <= 1e-9, "{name}: flattening {flat:.3e}");
         eprintln!(
             "{name}: np {np:.2e}, shift {:.2} %, irregularity {:.2} %, torsion max {:.3} mean {:.3} deg, flat {flat:.1e}, rounds {}",
