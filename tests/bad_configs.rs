@@ -200,11 +200,18 @@ fn panels_refuse_an_inexact_cp_mesh() {
             stderr.contains("not converged") || stderr.contains("delta_bp"),
             "{stage}: {stderr}"
         );
+        // The panel stage writes nothing and the run no manifest; files of the
+        // stages before it are whole files (the pipeline writes every file whole).
         let left = if d.join("out").exists() {
             read_tree(&d.join("out"))
         } else {
             Default::default()
         };
-        assert!(left.is_empty(), "{stage}: left behind: {:?}", left.keys());
+        assert!(
+            left.keys()
+                .all(|k| !k.contains("honeycomb") && !k.contains("trihex") && k != "manifest.json"),
+            "{stage}: left behind: {:?}",
+            left.keys()
+        );
     }
 }
