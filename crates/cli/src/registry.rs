@@ -16,5 +16,6 @@ pub fn registry() -> Registry {
     cpmesh_plugin_sheets::register(&mut r);
     cpmesh_plugin_pattern::register(&mut r);
     cpmesh_plugin_gaps::register(&mut r);
+    cpmesh_plugin_ornaments::register(&mut r);
     r
 }

@@ -1,0 +1,337 @@
+//! The `ornaments.arcs` stage: arc-spline ornaments of a CP mesh (paper Fig. 13c, 14),
+//! built by [`cpmesh_circles::arcs`] (its doc has the construction: per interior vertex
+//! a closed G1 curve of circular arcs, the images under inversion in the vertex sphere
+//! of the corner arcs at its neighbours, touching every incircle around the gap).
+//!
+//! Files:
+//!
+//! * `ornaments_3d.dxf`: every spline arc as a true 3D ARC in its own plane (extrusion
+//!   = the arc's normal, centre and angles in its object coordinate system) on layer
+//!   ORNAMENT_ARCS, the incircles as CIRCLEs on INCIRCLES;
+//! * `ornaments.obj`: each arc as a polyline (`l`) of `obj_segments` segments, one
+//!   group `A<vertex>` per spline, for viewing;
+//! * `ornament_panels.dxf`: every triangle panel flattened (the frame of `fab.panels`,
+//!   same ids `P0001`…), laid out in a grid: outline on CUT, label on LABEL, and the
+//!   ornament (incircle and the spline pieces on the panel, true ARCs) on ENGRAVE or,
+//!   with `panel_layer = "cut"`, on CUT.
+//!
+//! Output `report` (Tables, [`cpmesh_fab::Report`]): the exactness numbers for a PDF
+//! page of `fab.sheets`.
+//!
+//! Metrics: `splines`, `arcs`, `junction_angle_max_deg` (tangent angle at a junction,
+//! ≤ 1e-9° on an exact CP mesh), `junction_gap_max_rel` (end-point gap / mean edge
+//! length, ≤ 1e-12), `incircle_tangent_angle_max_deg` and `incircle_distance_max_rel`
+//! (each arc's end lies on, and is tangent to, the incircle it meets), `panel_pieces`,
+//! `panel_seam_gap_max_rel` (the pieces of one arc on two panels meet on the shared
+//! edge: largest 3D distance / mean edge length).
+//!
+//! Input: an exact CP mesh (refused otherwise unless `allow_inexact = true`).
+//!
+//! ```
+//! use cpmesh_pipeline::Registry;
+//! let mut r = Registry::new();
+//! cpmesh_plugin_ornaments::register(&mut r);
+//! assert!(r.get("ornaments.arcs").is_some());
+//! ```
+
+use std::io::{self, Write};
+
+use cpmesh_circles::arcs::{
+    FlatArc, GapSpline, PanelFrame, SplineQuality, gap_splines, mean_edge_length, panel_pieces,
+    panel_seam_gap, spline_quality,
+};
+use cpmesh_circles::gate::check_exact;
+use cpmesh_cp::CpMesh;
+use cpmesh_export::{
+    DrawingSink, Dxf3dWriter, DxfSheetWriter, Layer, Point2, TextAnchor, Units, format_number,
+};
+use cpmesh_fab::{Report, ReportTable, panel_id};
+use cpmesh_mesh::Topology;
+use cpmesh_pipeline::{
+    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+};
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::Deserialize;
+
+/// Registers `ornaments.arcs`.
+pub fn register(r: &mut Registry) {
+    r.add(Box::new(OrnamentsArcs));
+}
+
+/// `ornaments.arcs`.
+#[derive(Debug)]
+pub struct OrnamentsArcs;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Options {
+    panel_layer: String,
+    obj_segments: u32,
+    allow_inexact: bool,
+}
+
+/// The `ornaments` artifact: one closed spline per interior vertex.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ornaments {
+    pub splines: Vec<GapSpline>,
+}
+
+fn a3(p: DVec3) -> [f64; 3] {
+    [p.x, p.y, p.z]
+}
+
+fn dxf3d(
+    cp: &CpMesh,
+    splines: &[GapSpline],
+    units: Units,
+) -> Result<Vec<u8>, cpmesh_export::ExportError> {
+    let mut d = Dxf3dWriter::new(units);
+    d.set_layer_colour("INCIRCLES", 1);
+    d.set_layer_colour("ORNAMENT_ARCS", 5);
+    for c in &cp.geometry.incircles {
+        d.circle3d("INCIRCLES", a3(c.centre), a3(c.axis), c.radius);
+    }
+    for s in splines {
+        for arc in &s.arcs {
+            // DXF arcs run counter-clockwise about their extrusion: flip the normal of
+            // a clockwise arc.
+            let n = if arc.sweep >= 0.0 {
+                arc.normal
+            } else {
+                -arc.normal
+            };
+            d.arc3d(
+                "ORNAMENT_ARCS",
+                a3(arc.centre),
+                a3(n),
+                arc.radius,
+                a3(arc.at(0.0)),
+                a3(arc.at(1.0)),
+            );
+        }
+    }
+    d.to_bytes()
+}
+
+fn num(x: f64) -> String {
+    format_number(x, 6)
+}
+
+fn write_obj(w: &mut dyn Write, splines: &[GapSpline], segments: usize) -> io::Result<()> {
+    writeln!(
+        w,
+        "# cpmesh ornaments.arcs: one group A<vertex> per arc spline, each arc a polyline"
+    )?;
+    let mut base = 1usize;
+    for s in splines {
+        writeln!(w, "g A{}", s.vertex)?;
+        for arc in &s.arcs {
+            for i in 0..=segments {
+                let p = arc.at(i as f64 / segments as f64);
+                writeln!(w, "v {} {} {}", num(p.x), num(p.y), num(p.z))?;
+            }
+            write!(w, "l")?;
+            for i in 0..=segments {
+                write!(w, " {}", base + i)?;
+            }
+            writeln!(w)?;
+            base += segments + 1;
+        }
+    }
+    Ok(())
+}
+
+/// The flat panels in a grid, each with outline, label, incircle and ornament pieces.
+fn panel_sheet(
+    cp: &CpMesh,
+    pieces: &[Vec<FlatArc>],
+    ornament: Layer,
+    units: Units,
+) -> Result<Vec<u8>, cpmesh_export::ExportError> {
+    let n = cp.triangles.len();
+    let flat: Vec<[DVec3; 3]> = cp
+        .triangles
+        .iter()
+        .map(|t| {
+            let c = t.map(|i| cp.positions[i as usize]);
+            let fr = PanelFrame::new(c);
+            c.map(|p| fr.flat(p))
+        })
+        .collect();
+    let cell = flat
+        .iter()
+        .map(|q| {
+            let (w, h) = (
+                q.iter().map(|p| p.x).fold(f64::MIN, f64::max)
+                    - q.iter().map(|p| p.x).fold(f64::MAX, f64::min),
+                q.iter().map(|p| p.y).fold(f64::MIN, f64::max),
+            );
+            w.max(h)
+        })
+        .fold(0.0, f64::max)
+        * 1.15;
+    let cols = (n as f64).sqrt().ceil().max(1.0) as usize;
+    let rows = n.div_ceil(cols);
+    let mut d = DxfSheetWriter::new(units);
+    d.begin_sheet("ornament_panels", cols as f64 * cell, rows as f64 * cell);
+    for (f, q) in flat.iter().enumerate() {
+        let xmin = q.iter().map(|p| p.x).fold(f64::MAX, f64::min);
+        let off = DVec3::new(
+            (f % cols) as f64 * cell - xmin + 0.075 * cell,
+            (f / cols) as f64 * cell + 0.075 * cell,
+            0.0,
+        );
+        let p2 = |p: DVec3| Point2::new(p.x + off.x, p.y + off.y);
+        d.polyline(Layer::Cut, &q.map(p2), true);
+        let fr = PanelFrame::new(cp.triangles[f].map(|i| cp.positions[i as usize]));
+        let inc = cp.geometry.incircles[f];
+        let c = fr.flat(inc.centre);
+        d.circle(ornament, p2(c), inc.radius);
+        for a in &pieces[f] {
+            d.arc(
+                ornament,
+                Point2::new(a.centre[0] + off.x, a.centre[1] + off.y),
+                a.radius,
+                a.start,
+                a.end,
+            );
+        }
+        d.text(
+            Layer::Label,
+            p2(c),
+            0.25 * inc.radius,
+            0.0,
+            TextAnchor::MiddleCentre,
+            &panel_id("P", f, n),
+        );
+    }
+    d.end_sheet();
+    d.combined_bytes(0.0)
+}
+
+fn report(q: &SplineQuality, seam: f64, splines: usize) -> Report {
+    let row = |k: &str, v: String| vec![k.to_string(), v];
+    Report {
+        tables: vec![ReportTable {
+            title: "Arc-spline ornaments".into(),
+            header: vec!["quantity".into(), "value".into()],
+            rows: vec![
+                row("splines (interior vertices)", splines.to_string()),
+                row(
+                    "tangent angle at junctions, max (deg)",
+                    format!("{:.2e}", q.junction_angle_deg),
+                ),
+                row(
+                    "junction end-point gap / mean edge, max",
+                    format!("{:.2e}", q.junction_gap_rel),
+                ),
+                row(
+                    "arc vs incircle tangent angle, max (deg)",
+                    format!("{:.2e}", q.incircle_tangent_angle_deg),
+                ),
+                row(
+                    "junction distance from incircle / radius, max",
+                    format!("{:.2e}", q.incircle_distance_rel),
+                ),
+                row("panel seam gap / mean edge, max", format!("{seam:.2e}")),
+            ],
+        }],
+        figures: Vec::new(),
+        lines: vec![format!("arc splines: G1 to {:.1e}°", q.junction_angle_deg)],
+    }
+}
+
+impl Stage for OrnamentsArcs {
+    fn name(&self) -> &'static str {
+        "ornaments.arcs"
+    }
+    fn summary(&self) -> &'static str {
+        "Arc-spline ornaments in the vertex gaps (Fig. 13c, 14): 3D DXF with true ARCs, OBJ, flat panels with the ornament as arcs"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] = &[
+            OptionSpec::one_of(
+                "panel_layer",
+                &["engrave", "cut"],
+                "ornament_panels.dxf: layer of the incircle and ornament arcs on each panel",
+            )
+            .default("\"engrave\""),
+            OptionSpec::int("obj_segments", "Polyline segments per arc in ornaments.obj")
+                .default("16")
+                .min(1.0)
+                .max(1024.0),
+            OptionSpec::bool(
+                "allow_inexact",
+                "Build from a CP mesh with δ_bp > 1e-12 instead of refusing it (the splines then do not close exactly)",
+            )
+            .default("false"),
+        ];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "cp",
+            ArtifactKind::CpMesh,
+            "the CP mesh (exact)",
+        )];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[
+            SlotSpec::required(
+                "ornaments",
+                ArtifactKind::Curves,
+                "one closed arc spline per interior vertex (cpmesh_plugin_ornaments::Ornaments)",
+            ),
+            SlotSpec::required(
+                "report",
+                ArtifactKind::Tables,
+                "exactness numbers for a PDF page (cpmesh_fab::Report)",
+            ),
+        ];
+        S
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let o: Options = ctx.options()?;
+        let layer = if o.panel_layer == "cut" {
+            Layer::Cut
+        } else {
+            Layer::Engrave
+        };
+        let cp = ctx.input::<CpMesh>("cp")?;
+        let note = check_exact(&cp, o.allow_inexact).map_err(StageError::other)?;
+        let topo = Topology::new(cp.positions.len(), &cp.triangles).map_err(StageError::other)?;
+        let splines = gap_splines(&cp, &topo);
+        let h = mean_edge_length(&cp, &topo);
+        let q = spline_quality(&cp, &splines, h);
+        let pieces: Vec<Vec<FlatArc>> = (0..cp.triangles.len())
+            .into_par_iter()
+            .map(|f| panel_pieces(&cp, &topo, f))
+            .collect();
+        let seam = panel_seam_gap(&cp, &topo, &pieces, h);
+        let units = Units::from_name(ctx.units()).unwrap_or(Units::Millimetres);
+        let d3 = dxf3d(&cp, &splines, units).map_err(StageError::other)?;
+        let d2 = panel_sheet(&cp, &pieces, layer, units).map_err(StageError::other)?;
+        // Everything is computed before the first file is written.
+        ctx.write_bytes("ornaments_3d.dxf", &d3)?;
+        ctx.write_file("ornaments.obj", |w| {
+            write_obj(w, &splines, o.obj_segments as usize)
+        })?;
+        ctx.write_bytes("ornament_panels.dxf", &d2)?;
+        ctx.metric("splines", splines.len());
+        ctx.metric("arcs", splines.iter().map(|s| s.arcs.len()).sum::<usize>());
+        ctx.metric("junction_angle_max_deg", q.junction_angle_deg);
+        ctx.metric("junction_gap_max_rel", q.junction_gap_rel);
+        ctx.metric(
+            "incircle_tangent_angle_max_deg",
+            q.incircle_tangent_angle_deg,
+        );
+        ctx.metric("incircle_distance_max_rel", q.incircle_distance_rel);
+        ctx.metric("panel_pieces", pieces.iter().map(Vec::len).sum::<usize>());
+        ctx.metric("panel_seam_gap_max_rel", seam);
+        ctx.metric("notes", note.into_iter().collect::<Vec<_>>());
+        ctx.output("report", report(&q, seam, splines.len()))?;
+        ctx.output("ornaments", Ornaments { splines })
+    }
+}

@@ -1,0 +1,140 @@
+//! `ornaments.arcs` in a pipeline: the issue's exactness bars on exact bump and saddle
+//! CP meshes, true ARC entities that ezdxf reads without fixes, the panel layer option,
+//! and the refusal of an inexact mesh.
+
+use std::path::Path;
+use std::process::Command;
+use std::sync::Arc;
+
+use cpmesh_circles::fixtures::{TestSurface, cp_mesh};
+use cpmesh_pipeline::{ArtifactKind, Pipeline, Registry, RunOptions, SlotSpec, Source, run};
+
+const CP_SLOT: &[SlotSpec] = &[SlotSpec::required("cp", ArtifactKind::CpMesh, "cp")];
+
+fn registry() -> Registry {
+    let mut r = Registry::new();
+    let bump = cp_mesh(TestSurface::Bump, 8, 2).unwrap();
+    let saddle = cp_mesh(TestSurface::Saddle, 8, 3).unwrap();
+    let mut bad = bump.clone();
+    bad.quality.delta_bp = 3e-5;
+    r.add(Box::new(Source::new("test.bump", CP_SLOT, Arc::new(bump))));
+    r.add(Box::new(Source::new(
+        "test.saddle",
+        CP_SLOT,
+        Arc::new(saddle),
+    )));
+    r.add(Box::new(Source::new(
+        "test.inexact",
+        CP_SLOT,
+        Arc::new(bad),
+    )));
+    cpmesh_plugin_ornaments::register(&mut r);
+    r
+}
+
+fn run_in(
+    dir: &Path,
+    r: &Registry,
+    source: &str,
+    options: &str,
+) -> Result<cpmesh_pipeline::RunReport, String> {
+    let text = format!(
+        "[project]\nname = \"o\"\nunits = \"mm\"\n\n[[stage]]\nrun = \"{source}\"\n\n\
+         [[stage]]\nrun = \"ornaments.arcs\"\nid = \"orn\"\ndir = \"orn\"\n[stage.options]\n{options}\n"
+    );
+    let cfg = dir.join("o.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let resolved = Pipeline::parse_file(&cfg).unwrap().resolve(r).unwrap();
+    let opts = RunOptions {
+        quiet: true,
+        program_version: "0".into(),
+        ..Default::default()
+    };
+    run(&resolved, &opts).map_err(|e| e.to_string())
+}
+
+/// ezdxf's strict read + audit of `file`: its fact lines, or None without ezdxf.
+fn ezdxf(file: &Path) -> Option<String> {
+    if !Command::new("python3")
+        .args(["-c", "import ezdxf"])
+        .status()
+        .is_ok_and(|s| s.success())
+    {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "ezdxf is required under CI"
+        );
+        return None;
+    }
+    let script =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../crates/export/tests/check_dxf.py");
+    let o = Command::new("python3")
+        .arg(script)
+        .arg(file)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        o.status.success() && text.contains("errors 0") && text.contains("fixes 0"),
+        "{}: {text}",
+        file.display()
+    );
+    Some(text)
+}
+
+#[test]
+fn exact_meshes_meet_the_bars_and_the_files_hold_true_arcs() {
+    let r = registry();
+    for (source, layer) in [("test.bump", "engrave"), ("test.saddle", "cut")] {
+        let dir = tempfile::tempdir().unwrap();
+        let report = run_in(
+            dir.path(),
+            &r,
+            source,
+            &format!("panel_layer = \"{layer}\""),
+        )
+        .unwrap();
+        let m = |k: &str| report.metric("orn", k).and_then(|v| v.as_f64()).unwrap();
+        // The issue's bars (the construction is exact on an exact CP mesh; what is left
+        // is round-off of a few operations on coordinates of size ~30).
+        assert!(
+            m("junction_angle_max_deg") <= 1e-9,
+            "{source}: {}",
+            m("junction_angle_max_deg")
+        );
+        assert!(m("junction_gap_max_rel") <= 1e-12, "{source}");
+        assert!(m("incircle_tangent_angle_max_deg") <= 1e-9, "{source}");
+        assert!(m("incircle_distance_max_rel") <= 1e-12, "{source}");
+        assert!(m("panel_seam_gap_max_rel") <= 1e-12, "{source}");
+        let arcs = m("arcs") as usize;
+        let out = dir.path().join("out/o/orn");
+        let d3 = std::fs::read_to_string(out.join("ornaments_3d.dxf")).unwrap();
+        assert_eq!(d3.matches("\nARC\n").count(), arcs);
+        assert_eq!(d3.matches("\nCIRCLE\n").count(), 384);
+        let obj = std::fs::read_to_string(out.join("ornaments.obj")).unwrap();
+        assert_eq!(obj.lines().filter(|l| l.starts_with("l ")).count(), arcs);
+        assert_eq!(
+            obj.lines().filter(|l| l.starts_with("g A")).count() as f64,
+            m("splines")
+        );
+        let pieces = m("panel_pieces") as usize;
+        if ezdxf(&out.join("ornaments_3d.dxf")).is_some() {
+            let t = ezdxf(&out.join("ornament_panels.dxf")).unwrap();
+            let upper = layer.to_uppercase();
+            assert!(t.contains(&format!("count {upper} ARC {pieces}")), "{t}");
+            assert!(t.contains(&format!("count {upper} CIRCLE 384")), "{t}");
+        }
+    }
+}
+
+#[test]
+fn an_inexact_mesh_is_refused_and_nothing_is_written() {
+    let r = registry();
+    let dir = tempfile::tempdir().unwrap();
+    let e = run_in(dir.path(), &r, "test.inexact", "").unwrap_err();
+    assert!(
+        e.contains("not exact") && e.contains("allow_inexact"),
+        "{e}"
+    );
+    assert!(!dir.path().join("out/o/orn/ornaments_3d.dxf").exists());
+}
