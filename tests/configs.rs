@@ -100,6 +100,25 @@ fn every_config_runs_and_reports_its_metrics() {
                     }
                     assert!(num(m, "edge_quads", &ctx) > 0.0, "{ctx}");
                 }
+                // Approximate by nature: the bar only catches a broken fit.
+                "circles.gaps" => {
+                    assert!(num(m, "circles", &ctx) > 0.0, "{ctx}");
+                    let e = num(m, "error_max", &ctx);
+                    assert!(e > 0.0 && e < 0.1, "{ctx}: error_max = {e}");
+                }
+                // Issue 11: G1 to 1e-9°, closed to 1e-12 of the mean edge, on the incircles.
+                "ornaments.arcs" => {
+                    for k in ["junction_angle_max_deg", "incircle_tangent_angle_max_deg"] {
+                        assert!(num(m, k, &ctx) <= 1e-9, "{ctx}: {k} = {}", m[k]);
+                    }
+                    for k in [
+                        "junction_gap_max_rel",
+                        "incircle_distance_max_rel",
+                        "panel_seam_gap_max_rel",
+                    ] {
+                        assert!(num(m, k, &ctx) <= EXACT, "{ctx}: {k} = {}", m[k]);
+                    }
+                }
                 "fab.sheets" => {
                     let mu = num(m, "material_use", &ctx);
                     assert!(mu > 0.0 && mu <= 1.0, "{ctx}: material use {mu}");

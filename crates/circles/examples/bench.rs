@@ -5,10 +5,14 @@
 
 use std::time::Instant;
 
+use cpmesh_circles::arcs::{
+    gap_splines, mean_edge_length, panel_pieces, panel_seam_gap, spline_quality,
+};
 use cpmesh_circles::fixtures::{TestSurface, cp_mesh};
 use cpmesh_circles::gaps::{GapMethod, gap_circles};
 use cpmesh_circles::pattern::contact_pattern;
 use cpmesh_mesh::Topology;
+use rayon::prelude::*;
 
 fn main() {
     let rings: usize = std::env::args()
@@ -57,4 +61,36 @@ fn main() {
             cs.len()
         );
     }
+    let t = Instant::now();
+    let splines = gap_splines(&cp, &topo);
+    let t_build = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let h = mean_edge_length(&cp, &topo);
+    let q = spline_quality(&cp, &splines, h);
+    let t_measure = t.elapsed().as_secs_f64();
+    let arcs: usize = splines.iter().map(|s| s.arcs.len()).sum();
+    println!(
+        "| ornaments.arcs 3D splines | {t_build:.3} | {arcs} arcs | junction {:.1e}° |",
+        q.junction_angle_deg
+    );
+    println!(
+        "| ornaments.arcs measures | {t_measure:.3} | | gap {:.1e} |",
+        q.junction_gap_rel
+    );
+    let t = Instant::now();
+    let pieces: Vec<_> = (0..cp.triangles.len())
+        .into_par_iter()
+        .map(|f| panel_pieces(&cp, &topo, f))
+        .collect();
+    let t_pieces = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let seam = panel_seam_gap(&cp, &topo, &pieces, h);
+    println!(
+        "| ornaments.arcs panel pieces | {t_pieces:.3} | {} pieces | |",
+        pieces.iter().map(Vec::len).sum::<usize>()
+    );
+    println!(
+        "| ornaments.arcs seam check | {:.3} | | seam {seam:.1e} |",
+        t.elapsed().as_secs_f64()
+    );
 }

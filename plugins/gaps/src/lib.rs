@@ -28,6 +28,11 @@
 //! (bins), and for `contacts` / `sphere_plane` `angle_deviation_max_deg` and
 //! `angle_deviation_mean_deg` (|90° − circle/incircle intersection angle|).
 //!
+//! A `sphere_plane` circle lies on its vertex sphere, which is orthogonal to the
+//! incircles, so it crosses them at 90° wherever it meets them (its angle deviation is
+//! round-off); its error is in missing the contact points. `contacts` circles miss them
+//! less in the plane but leave the sphere, hence small angle deviations.
+//!
 //! Input: an exact CP mesh (refused otherwise unless `allow_inexact = true`).
 //!
 //! ```

@@ -82,6 +82,30 @@ fn ezdxf(file: &Path) -> Option<String> {
     Some(text)
 }
 
+/// Prints the largest distance between ezdxf's start, middle and end point of each ARC
+/// and the first, middle and last vertex of the matching OBJ polyline.
+const ARC_VS_OBJ: &str = r#"
+import sys, math, ezdxf
+doc = ezdxf.readfile(sys.argv[1])
+arcs = [e for e in doc.modelspace() if e.dxftype() == "ARC"]
+vs, ls = [], []
+for line in open(sys.argv[2]):
+    if line.startswith("v "):
+        vs.append(tuple(map(float, line.split()[1:])))
+    if line.startswith("l "):
+        ids = list(map(int, line.split()[1:]))
+        ls.append((vs[ids[0] - 1], vs[ids[len(ids) // 2] - 1], vs[ids[-1] - 1]))
+assert len(arcs) == len(ls)
+worst = 0.0
+for a, (s, m, e) in zip(arcs, ls):
+    sweep = (a.dxf.end_angle - a.dxf.start_angle) % 360
+    t = math.radians(a.dxf.start_angle + sweep / 2)
+    c, r = a.dxf.center, a.dxf.radius
+    mid = a.ocs().to_wcs((c[0] + r * math.cos(t), c[1] + r * math.sin(t), c[2]))
+    worst = max(worst, math.dist(a.start_point, s), math.dist(mid, m), math.dist(a.end_point, e))
+print(worst)
+"#;
+
 #[test]
 fn exact_meshes_meet_the_bars_and_the_files_hold_true_arcs() {
     let r = registry();
@@ -119,6 +143,24 @@ fn exact_meshes_meet_the_bars_and_the_files_hold_true_arcs() {
         );
         let pieces = m("panel_pieces") as usize;
         if ezdxf(&out.join("ornaments_3d.dxf")).is_some() {
+            // ezdxf's reading of every ARC (OCS → WCS) runs where the OBJ polyline of the
+            // same arc runs: start, middle and end agree to the OBJ's 6 decimals.
+            let o = Command::new("python3")
+                .arg("-c")
+                .arg(ARC_VS_OBJ)
+                .arg(out.join("ornaments_3d.dxf"))
+                .arg(out.join("ornaments.obj"))
+                .output()
+                .unwrap();
+            let text = String::from_utf8_lossy(&o.stdout);
+            let worst: f64 = text
+                .trim()
+                .parse()
+                .unwrap_or_else(|_| panic!("{text} {}", String::from_utf8_lossy(&o.stderr)));
+            assert!(
+                worst < 2e-6,
+                "{source}: DXF arcs {worst} away from the OBJ polylines"
+            );
             let t = ezdxf(&out.join("ornament_panels.dxf")).unwrap();
             let upper = layer.to_uppercase();
             assert!(t.contains(&format!("count {upper} ARC {pieces}")), "{t}");
