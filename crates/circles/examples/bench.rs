@@ -87,7 +87,7 @@ fn main() {
     let seam = panel_seam_gap(&cp, &topo, &pieces, h);
     println!(
         "| ornaments.arcs panel pieces | {t_pieces:.3} | {} pieces | |",
-        pieces.iter().map(Vec::len).sum::<usize>()
+        pieces.iter().map(|p| p.len()).sum::<usize>()
     );
     println!(
         "| ornaments.arcs seam check | {:.3} | | seam {seam:.1e} |",

@@ -324,41 +324,59 @@ fn unfold(a: DVec3, b: DVec3, la: f64, lb: f64, side: f64) -> DVec3 {
     a + e1 * x - e2 * (y * side)
 }
 
-/// The part of the arc `arc` on the side of the line (a, b) where `inside` lies, as a
-/// counter-clockwise [`FlatArc`] (the arc crosses the line once; found by bisection on
-/// its parameter, to the last bit).
-fn clip_to_side(arc: &Arc3, a: DVec3, b: DVec3, inside: DVec3) -> FlatArc {
+/// The part of the arc `arc` (in the plane z = 0) on the side of the line (a, b) where
+/// `inside` lies, as a counter-clockwise [`FlatArc`], and the point where the arc
+/// crosses the line (the arc crosses it once: the intersection of circle and line whose
+/// arc parameter lies in [0, 1]).
+fn clip_to_side(arc: &Arc3, a: DVec3, b: DVec3, inside: DVec3) -> (FlatArc, DVec3) {
     let side = |p: DVec3| (b - a).perp_dot_xy(p - a);
-    let want = side(inside).signum();
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    let start_in = side(arc.at(0.0)).signum() == want;
-    for _ in 0..80 {
-        let mid = 0.5 * (lo + hi);
-        let inside_mid = side(arc.at(mid)).signum() == want;
-        if inside_mid == start_in {
-            lo = mid;
+    let dir = (b - a).normalize();
+    let foot = a + dir * (arc.centre - a).dot(dir);
+    let half = (arc.radius * arc.radius - (arc.centre - foot).length_squared())
+        .max(0.0)
+        .sqrt();
+    let e2 = arc.normal.cross(arc.e1);
+    let tau = std::f64::consts::TAU;
+    let param = |x: DVec3| {
+        let d = x - arc.centre;
+        let t = d.dot(e2).atan2(d.dot(arc.e1));
+        ((t - arc.start) * arc.sweep.signum()).rem_euclid(tau) / arc.sweep.abs()
+    };
+    // Distance of a parameter from [0, 1] (0 inside).
+    let outside = |s: f64| {
+        if s <= 1.0 {
+            0.0
         } else {
-            hi = mid;
+            (s - 1.0).min((tau / arc.sweep.abs()) - s)
         }
-    }
-    let cross = 0.5 * (lo + hi);
+    };
+    let (x1, x2) = (foot + dir * half, foot - dir * half);
+    let (s1, s2) = (param(x1), param(x2));
+    let (cross_point, cross) = if outside(s1) <= outside(s2) {
+        (x1, s1.min(1.0))
+    } else {
+        (x2, s2.min(1.0))
+    };
+    let start_in = side(arc.at(0.0)).signum() == side(inside).signum();
     let (s0, s1) = if start_in { (0.0, cross) } else { (cross, 1.0) };
     let ang = |s: f64| arc.start + s * arc.sweep;
     // Angles about +z: the arc's own frame may be upside down.
-    let e1 = arc.e1;
-    let base = e1.y.atan2(e1.x);
+    let base = arc.e1.y.atan2(arc.e1.x);
     let up = arc.normal.z >= 0.0;
     let to_z = |t: f64| if up { base + t } else { base - t };
     let (t0, t1) = (to_z(ang(s0)), to_z(ang(s1)));
     // Travel is counter-clockwise about +z when the sweep and the normal agree.
     let ccw = (arc.sweep >= 0.0) == up;
     let (start, end) = if ccw { (t0, t1) } else { (t1, t0) };
-    FlatArc {
-        centre: [arc.centre.x, arc.centre.y],
-        radius: arc.radius,
-        start: start.rem_euclid(std::f64::consts::TAU),
-        end: end.rem_euclid(std::f64::consts::TAU),
-    }
+    (
+        FlatArc {
+            centre: [arc.centre.x, arc.centre.y],
+            radius: arc.radius,
+            start: start.rem_euclid(tau),
+            end: end.rem_euclid(tau),
+        },
+        cross_point,
+    )
 }
 
 trait PerpDot {
@@ -376,12 +394,15 @@ impl PerpDot for DVec3 {
 /// isometry of the face pair), so the piece is an exact circle arc of the flat panel,
 /// tangent to the panel's incircle, and meets its continuation on the neighbouring
 /// panel on the shared edge.
-pub fn panel_pieces(cp: &CpMesh, topo: &Topology, f: usize) -> Vec<FlatArc> {
+///
+/// Slot 2k + j holds the piece at corner k on the edge to corner k + 1 + j (mod 3),
+/// `None` at boundary corners.
+pub fn panel_pieces(cp: &CpMesh, topo: &Topology, f: usize) -> PanelOrnament {
     let t = cp.triangles[f];
     let corners = t.map(|i| cp.positions[i as usize]);
     let frame = PanelFrame::new(corners);
     let flat = corners.map(|p| frame.flat(p));
-    let mut out = Vec::new();
+    let mut out = PanelOrnament::default();
     for k in 0..3 {
         let a = t[k];
         if topo.is_boundary_vertex(a as usize) {
@@ -389,7 +410,10 @@ pub fn panel_pieces(cp: &CpMesh, topo: &Topology, f: usize) -> Vec<FlatArc> {
         }
         let ra = cp.radii[a as usize];
         // The two edges of f at a: to the corner after a and to the corner before it.
-        for (bk, ck) in [((k + 1) % 3, (k + 2) % 3), ((k + 2) % 3, (k + 1) % 3)] {
+        for (j, (bk, ck)) in [((k + 1) % 3, (k + 2) % 3), ((k + 2) % 3, (k + 1) % 3)]
+            .into_iter()
+            .enumerate()
+        {
             let (b, c) = (t[bk], t[ck]);
             let e = topo.find_edge(a, b).expect("edge of f") as usize;
             let ed = &topo.edges()[e];
@@ -417,69 +441,76 @@ pub fn panel_pieces(cp: &CpMesh, topo: &Topology, f: usize) -> Vec<FlatArc> {
             let Some(arc) = Arc3::through(pts[0], pts[1], pts[2]) else {
                 continue;
             };
-            out.push(clip_to_side(&arc, a2, b2, c2));
+            let (piece, x) = clip_to_side(&arc, a2, b2, c2);
+            out.slots[2 * k + j] = Some(PanelPiece {
+                arc: piece,
+                seam: frame.lift(x),
+            });
         }
     }
     out
 }
 
+/// One ornament piece on a panel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PanelPiece {
+    pub arc: FlatArc,
+    /// Where the piece meets the panel's edge, in 3D.
+    pub seam: DVec3,
+}
+
+/// The ornament pieces of one panel, by corner and edge (see [`panel_pieces`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PanelOrnament {
+    pub slots: [Option<PanelPiece>; 6],
+}
+
+impl PanelOrnament {
+    pub fn arcs(&self) -> impl Iterator<Item = &FlatArc> {
+        self.slots.iter().flatten().map(|p| &p.arc)
+    }
+    pub fn len(&self) -> usize {
+        self.slots.iter().flatten().count()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
 /// Where panel pieces of neighbouring panels meet on their shared edge: the largest
-/// distance (in 3D, over the mean edge length) between the end of a piece on one panel
-/// and the matching end on the other. 0 for an exact CP mesh up to round-off.
+/// distance (in 3D, over the mean edge length) between the seam end of a piece and the
+/// seam end of the same spline arc on the panel across that edge. 0 for an exact CP
+/// mesh up to round-off.
 pub fn panel_seam_gap(
     cp: &CpMesh,
     topo: &Topology,
-    pieces: &[Vec<FlatArc>],
+    pieces: &[PanelOrnament],
     mean_edge: f64,
 ) -> f64 {
-    // Every piece end that lies on an interior edge (not on the incircle) is a seam end;
-    // collect them in 3D and match each with the nearest one from another face.
-    let mut ends: Vec<(usize, DVec3)> = Vec::new();
-    for (f, ps) in pieces.iter().enumerate() {
-        let t = cp.triangles[f];
-        let frame = PanelFrame::new(t.map(|i| cp.positions[i as usize]));
-        let inc = cp.geometry.incircles[f];
-        for p in ps {
-            for ang in [p.start, p.end] {
-                let x = frame.lift(p.point(ang));
-                if ((x - inc.centre).length() - inc.radius).abs() > 1e-6 * inc.radius {
-                    ends.push((f, x));
+    (0..pieces.len())
+        .into_par_iter()
+        .map(|f| {
+            let t = cp.triangles[f];
+            let mut worst = 0.0f64;
+            for k in 0..3 {
+                for j in 0..2 {
+                    let Some(p) = pieces[f].slots[2 * k + j] else {
+                        continue;
+                    };
+                    let (a, b) = (t[k], t[(k + 1 + j) % 3]);
+                    let e = &topo.edges()[topo.find_edge(a, b).expect("edge") as usize];
+                    let Some(h) = e.faces.iter().flatten().copied().find(|&g| g as usize != f)
+                    else {
+                        continue;
+                    };
+                    let th = cp.triangles[h as usize];
+                    let ka = th.iter().position(|&v| v == a).expect("corner");
+                    let jb = if th[(ka + 1) % 3] == b { 0 } else { 1 };
+                    let q = pieces[h as usize].slots[2 * ka + jb].expect("the piece across");
+                    worst = worst.max((q.seam - p.seam).length() / mean_edge);
                 }
             }
-        }
-    }
-    let _ = topo;
-    let mut grid: std::collections::HashMap<[i64; 3], Vec<usize>> =
-        std::collections::HashMap::new();
-    let cell = 0.25 * mean_edge;
-    let key = |x: DVec3| {
-        [
-            (x.x / cell).floor() as i64,
-            (x.y / cell).floor() as i64,
-            (x.z / cell).floor() as i64,
-        ]
-    };
-    for (i, &(_, x)) in ends.iter().enumerate() {
-        grid.entry(key(x)).or_default().push(i);
-    }
-    let mut worst = 0.0f64;
-    for &(f, x) in &ends {
-        let k = key(x);
-        let mut best = f64::INFINITY;
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
-                    if let Some(v) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
-                        for &j in v {
-                            if ends[j].0 != f {
-                                best = best.min((ends[j].1 - x).length());
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        worst = worst.max(best / mean_edge);
-    }
-    worst
+            worst
+        })
+        .reduce(|| 0.0, f64::max)
 }

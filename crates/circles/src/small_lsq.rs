@@ -83,7 +83,9 @@ pub fn minimize<const N: usize>(
                 let rel = (cost - cn) / cost.max(f64::MIN_POSITIVE);
                 cost = cn;
                 mu = (mu / 3.0).max(1e-12);
-                improved = !small && rel > 1e-15;
+                // Below 1e-12 relative the circle moves by ~1e-6 of its radius: far below
+                // the fits' own error, not worth more iterations.
+                improved = !small && rel > 1e-12;
                 break;
             }
             mu *= 10.0;

@@ -82,7 +82,7 @@ fn panel_pieces_are_flat_arcs_tangent_to_the_incircle_that_meet_across_edges() {
             let frame = PanelFrame::new(t.map(|i| cp.positions[i as usize]));
             let inc = cp.geometry.incircles[f];
             let c = frame.flat(inc.centre);
-            for p in ps {
+            for p in ps.arcs() {
                 n += 1;
                 // One end on the incircle, with the arc's tangent there orthogonal to the
                 // incircle's radius (common tangent): |centre distance| = ρ ± R.

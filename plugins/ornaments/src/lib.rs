@@ -37,8 +37,8 @@
 use std::io::{self, Write};
 
 use cpmesh_circles::arcs::{
-    FlatArc, GapSpline, PanelFrame, SplineQuality, gap_splines, mean_edge_length, panel_pieces,
-    panel_seam_gap, spline_quality,
+    GapSpline, PanelFrame, PanelOrnament, SplineQuality, gap_splines, mean_edge_length,
+    panel_pieces, panel_seam_gap, spline_quality,
 };
 use cpmesh_circles::gate::check_exact;
 use cpmesh_cp::CpMesh;
@@ -145,7 +145,7 @@ fn write_obj(w: &mut dyn Write, splines: &[GapSpline], segments: usize) -> io::R
 /// The flat panels in a grid, each with outline, label, incircle and ornament pieces.
 fn panel_sheet(
     cp: &CpMesh,
-    pieces: &[Vec<FlatArc>],
+    pieces: &[PanelOrnament],
     ornament: Layer,
     units: Units,
 ) -> Result<Vec<u8>, cpmesh_export::ExportError> {
@@ -188,7 +188,7 @@ fn panel_sheet(
         let inc = cp.geometry.incircles[f];
         let c = fr.flat(inc.centre);
         d.circle(ornament, p2(c), inc.radius);
-        for a in &pieces[f] {
+        for a in pieces[f].arcs() {
             d.arc(
                 ornament,
                 Point2::new(a.centre[0] + off.x, a.centre[1] + off.y),
@@ -305,7 +305,7 @@ impl Stage for OrnamentsArcs {
         let splines = gap_splines(&cp, &topo);
         let h = mean_edge_length(&cp, &topo);
         let q = spline_quality(&cp, &splines, h);
-        let pieces: Vec<Vec<FlatArc>> = (0..cp.triangles.len())
+        let pieces: Vec<PanelOrnament> = (0..cp.triangles.len())
             .into_par_iter()
             .map(|f| panel_pieces(&cp, &topo, f))
             .collect();
@@ -328,7 +328,10 @@ impl Stage for OrnamentsArcs {
             q.incircle_tangent_angle_deg,
         );
         ctx.metric("incircle_distance_max_rel", q.incircle_distance_rel);
-        ctx.metric("panel_pieces", pieces.iter().map(Vec::len).sum::<usize>());
+        ctx.metric(
+            "panel_pieces",
+            pieces.iter().map(PanelOrnament::len).sum::<usize>(),
+        );
         ctx.metric("panel_seam_gap_max_rel", seam);
         ctx.metric("notes", note.into_iter().collect::<Vec<_>>());
         ctx.output("report", report(&q, seam, splines.len()))?;
