@@ -275,16 +275,6 @@ pub struct FlatArc {
     pub end: f64,
 }
 
-impl FlatArc {
-    fn point(&self, angle: f64) -> DVec3 {
-        DVec3::new(
-            self.centre[0] + self.radius * angle.cos(),
-            self.centre[1] + self.radius * angle.sin(),
-            0.0,
-        )
-    }
-}
-
 /// The flat frame of a triangle panel (the frame of `cpmesh_fab::flatten_triangle`:
 /// first corner at the origin, second on +x, third above): 3D point → 2D.
 pub struct PanelFrame {

@@ -9,9 +9,9 @@
 //!   = the arc's normal, centre and angles in its object coordinate system) on layer
 //!   ORNAMENT_ARCS, the incircles as CIRCLEs on INCIRCLES;
 //! * `ornaments.obj`: each arc as a polyline (`l`) of `obj_segments` segments, one
-//!   group `A<vertex>` per spline, for viewing;
+//!   group per spline named by the sphere id (`S…`, `cpmesh_fab::id`) of its vertex;
 //! * `ornament_panels.dxf`: every triangle panel flattened (the frame of `fab.panels`,
-//!   same ids `P0001`…), laid out in a grid: outline on CUT, label on LABEL, and the
+//!   same ids `P…`), laid out in a grid: outline on CUT, label on LABEL, and the
 //!   ornament (incircle and the spline pieces on the panel, true ARCs) on ENGRAVE or,
 //!   with `panel_layer = "cut"`, on CUT.
 //!
@@ -45,6 +45,7 @@ use cpmesh_cp::CpMesh;
 use cpmesh_export::{
     DrawingSink, Dxf3dWriter, DxfSheetWriter, Layer, Point2, TextAnchor, Units, format_number,
 };
+use cpmesh_fab::id::{IdFormat, IdKind};
 use cpmesh_fab::{Report, ReportTable, panel_id};
 use cpmesh_mesh::Topology;
 use cpmesh_pipeline::{
@@ -118,14 +119,20 @@ fn num(x: f64) -> String {
     format_number(x, 6)
 }
 
-fn write_obj(w: &mut dyn Write, splines: &[GapSpline], segments: usize) -> io::Result<()> {
+fn write_obj(
+    w: &mut dyn Write,
+    splines: &[GapSpline],
+    vertices: usize,
+    segments: usize,
+) -> io::Result<()> {
     writeln!(
         w,
-        "# cpmesh ornaments.arcs: one group A<vertex> per arc spline, each arc a polyline"
+        "# cpmesh ornaments.arcs: one group per arc spline, named by the sphere (vertex) whose gap it fills; each arc a polyline"
     )?;
+    let ids = IdFormat::new(IdKind::Sphere, vertices);
     let mut base = 1usize;
     for s in splines {
-        writeln!(w, "g A{}", s.vertex)?;
+        writeln!(w, "g {}", ids.id(s.vertex as usize))?;
         for arc in &s.arcs {
             for i in 0..=segments {
                 let p = arc.at(i as f64 / segments as f64);
@@ -316,7 +323,7 @@ impl Stage for OrnamentsArcs {
         // Everything is computed before the first file is written.
         ctx.write_bytes("ornaments_3d.dxf", &d3)?;
         ctx.write_file("ornaments.obj", |w| {
-            write_obj(w, &splines, o.obj_segments as usize)
+            write_obj(w, &splines, cp.positions.len(), o.obj_segments as usize)
         })?;
         ctx.write_bytes("ornament_panels.dxf", &d2)?;
         ctx.metric("splines", splines.len());

@@ -138,7 +138,7 @@ fn exact_meshes_meet_the_bars_and_the_files_hold_true_arcs() {
         let obj = std::fs::read_to_string(out.join("ornaments.obj")).unwrap();
         assert_eq!(obj.lines().filter(|l| l.starts_with("l ")).count(), arcs);
         assert_eq!(
-            obj.lines().filter(|l| l.starts_with("g A")).count() as f64,
+            obj.lines().filter(|l| l.starts_with("g S")).count() as f64,
             m("splines")
         );
         let pieces = m("panel_pieces") as usize;
