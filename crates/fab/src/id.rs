@@ -38,10 +38,9 @@ pub enum IdKind {
     NodeType,
     /// `C`: a contact point of two incircles (one per interior edge).
     Contact,
-    /// `Q`: a circular quad of the contact pattern (`pattern.contacts`).
+    /// `Q`: a circular quad of the Fig. 5 contact pattern (`pattern.contacts`).
     PatternQuad,
-    /// `R`: a triangle of the contact pattern (`pattern.contacts`; not `T`, which
-    /// names node types).
+    /// `D`: a triangle of the Fig. 5 contact pattern (`pattern.contacts`).
     PatternTriangle,
 }
 
@@ -70,7 +69,7 @@ impl IdKind {
             IdKind::NodeType => "T",
             IdKind::Contact => "C",
             IdKind::PatternQuad => "Q",
-            IdKind::PatternTriangle => "R",
+            IdKind::PatternTriangle => "D",
         }
     }
 
@@ -84,8 +83,8 @@ impl IdKind {
             IdKind::Sphere => "sphere of the packing (mesh vertex)",
             IdKind::NodeType => "node type of the node catalogue",
             IdKind::Contact => "contact point of two incircles (interior edge)",
-            IdKind::PatternQuad => "circular quad of the contact pattern",
-            IdKind::PatternTriangle => "triangle of the contact pattern",
+            IdKind::PatternQuad => "circular quad of the Fig. 5 contact pattern",
+            IdKind::PatternTriangle => "triangle of the Fig. 5 contact pattern",
         }
     }
 }
