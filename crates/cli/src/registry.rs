@@ -17,5 +17,8 @@ pub fn registry() -> Registry {
     cpmesh_plugin_sheets::register(&mut r);
     cpmesh_plugin_pattern::register(&mut r);
     cpmesh_plugin_gaps::register(&mut r);
+    cpmesh_plugin_honeycomb::register(&mut r);
+    cpmesh_plugin_trihex::register(&mut r);
+    cpmesh_plugin_ornaments::register(&mut r);
     r
 }

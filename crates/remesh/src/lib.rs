@@ -86,7 +86,7 @@ pub struct RemeshOptions {
     pub target: Target,
     /// Botsch–Kobbelt iterations (split, collapse, flip, relax). Default 10.
     pub iterations: usize,
-    /// Extra Lloyd relaxation steps after them; `None`: 0 for genus 0, 20 otherwise.
+    /// Extra Lloyd relaxation steps after them; `None`: 0 for genus 0, 10 otherwise.
     pub lloyd_iterations: Option<usize>,
     /// Interior edges whose faces meet at more than this dihedral angle (degrees) are
     /// creases kept as curves; `None` (default): no creases.
@@ -168,10 +168,14 @@ impl Target {
         circle_diameters: Option<[f64; 2]>,
         grading: &str,
     ) -> Result<Target, RemeshError> {
-        let given = [faces.is_some(), edge_length.is_some(), circle_diameters.is_some()]
-            .iter()
-            .filter(|x| **x)
-            .count();
+        let given = [
+            faces.is_some(),
+            edge_length.is_some(),
+            circle_diameters.is_some(),
+        ]
+        .iter()
+        .filter(|x| **x)
+        .count();
         if given > 1 {
             return Err(RemeshError::BadOption(
                 "give at most one of a face count, an edge length and a circle-diameter range"

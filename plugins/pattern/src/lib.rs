@@ -13,7 +13,7 @@
 //!   concyclicity_rel, part_id`.
 //!
 //! Output `parts` (Parts, [`cpmesh_fab::PartSet`]): the faces that are planar by
-//! construction (the circular quads, ids `Q001`…, and the triangles, ids `R001`…, see `cpmesh_fab::id`),
+//! construction (the circular quads, ids `Q…`, and the triangles, ids `D…`; 1-based, padded as `cpmesh_fab::id` says),
 //! flattened isometrically, for `fab.sheets`. The hexagons are not planar and are not
 //! parts.
 //!
@@ -252,7 +252,7 @@ impl Stage for PatternContacts {
         const S: &[SlotSpec] = &[SlotSpec::required(
             "parts",
             ArtifactKind::Parts,
-            "the planar pattern faces (circular quads Q…, triangles T…) flattened (cpmesh_fab::PartSet)",
+            "the planar pattern faces (circular quads Q…, triangles D…) flattened (cpmesh_fab::PartSet)",
         )];
         S
     }
