@@ -215,7 +215,9 @@ fn panels_refuse_an_inexact_cp_mesh() {
         // Whichever stage notices first (the CP stage may refuse a non-converged
         // result itself), the reason is named.
         assert!(
-            stderr.contains("not converged") || stderr.contains("delta_bp"),
+            stderr.contains("not converged")
+                || stderr.contains("delta_bp")
+                || stderr.contains("no exact CP mesh"),
             "{stage}: {stderr}"
         );
         // The panel stage writes nothing and the run no manifest; files of the
