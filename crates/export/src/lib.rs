@@ -64,7 +64,7 @@ mod svg;
 mod util;
 
 pub use dxf::{Dxf3dWriter, DxfSheetWriter};
-pub use pdf::{Paper, PdfOptions, PdfWriter, Scale, choose_scale};
+pub use pdf::{Paper, PdfOptions, PdfWriter, Scale, choose_scale, figure_area_mm};
 pub use recording::{RecordedSheet, RecordingSink, Shape};
 pub use svg::{SvgOptions, SvgWriter, sheet_to_svg};
 pub use util::{format_number, text_width, write_file_atomic};

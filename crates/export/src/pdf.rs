@@ -616,7 +616,7 @@ fn title(c: &mut Canvas, pw: f64, ph: f64, t: &str) -> f64 {
         ],
         false,
     );
-    ph - MARGIN - 15.0
+    title_bottom(ph)
 }
 
 fn text_pages(pw: f64, ph: f64, t: &str, lines: &[String]) -> Vec<Canvas> {
@@ -725,6 +725,19 @@ fn table_pages(pw: f64, ph: f64, t: &str, header: &[String], rows: &[Vec<String>
             c
         })
         .collect()
+}
+
+/// The area (width, height in mm) a figure page of `paper` gives its figure: a
+/// figure of exactly this size is drawn at 1:1, so a generator that sizes its figure
+/// to it controls the printed size of every text and line.
+pub fn figure_area_mm(paper: Paper) -> (f64, f64) {
+    let (pw, ph) = paper.size_mm();
+    (pw - 2.0 * MARGIN, title_bottom(ph) - (MARGIN + 5.0))
+}
+
+/// Where the body of a page with a [`title`] starts (mm from the bottom).
+fn title_bottom(ph: f64) -> f64 {
+    ph - MARGIN - 15.0
 }
 
 fn figure_page(pw: f64, ph: f64, t: &str, fig: &RecordedSheet) -> Canvas {

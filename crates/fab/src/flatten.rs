@@ -167,16 +167,6 @@ fn fmt17(v: f64) -> String {
     if v == 0.0 { "0".into() } else { format!("{v}") }
 }
 
-/// `panels.csv`: id, face, area, incircle radius, perimeter (units in the names).
-pub fn panels_csv(parts: &PartSet, units: &str) -> String {
-    let mut s = format!("id,face,area_{units}2,incircle_radius_{units},perimeter_{units}\n");
-    for (f, p) in parts.parts.iter().enumerate() {
-        let r = p.engrave_circles.first().map(|c| c.1).unwrap_or(0.0);
-        let _ = writeln!(s, "{},{},{},{},{}", p.id, f, p.area(), r, p.perimeter());
-    }
-    s
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -45,17 +45,18 @@ pub mod draw;
 pub mod flatten;
 pub mod geom;
 pub mod nest;
+pub mod panel_table;
 pub mod part;
 pub mod report;
 
 pub use draw::{DrawOptions, draw_sheets, draw_sheets_with, sheet_name};
 pub use flatten::{
-    PanelOptions, flatten_triangle, flattening_error, panel_id, panels_csv, panels_from_cp,
-    panels_obj,
+    PanelOptions, flatten_triangle, flattening_error, panel_id, panels_from_cp, panels_obj,
 };
+pub use panel_table::{PanelEdge, panel_edges, panels_csv};
 pub use nest::{Layout, LayoutStats, Placement, RowDirection, SheetSpec, nest};
 pub use part::{FlatPart, PartSet};
-pub use report::{Report, ReportFigure, ReportTable};
+pub use report::{CsvColumn, Report, ReportFigure, ReportTable, csv_header};
 
 /// Errors of flattening and nesting.
 #[derive(Debug, thiserror::Error)]

@@ -8,8 +8,13 @@
 //!   `angle_min_deg`, `angle_max_deg`, `angles`, `bins`.
 //! * `report.node_types` — input `beams` (Beams: [`cpmesh_plugin_beams::Beams`]);
 //!   for each tolerance the number of node types of the hex-dual nodes and of the
-//!   vertex nodes ([`cpmesh_plugin_beams::standardize`]); outputs `report` and `figure`
+//!   vertex nodes ([`cpmesh_plugin_beams::standardize_sweep`]) with the lower bound,
+//!   first-fit and greedy set cover beside it; outputs `report` and `figure`
 //!   as above; files `node_types.csv` and `node_types.svg`.
+//!
+//! * `report.key_plan` — inputs `mesh` (CpMesh), optional `panels` (Parts, for the
+//!   panel ids) and `beams` (Beams); output `report` (Tables: [`cpmesh_fab::Report`]
+//!   whose figures are the key plan pages, see [`key_plan`]).
 //!
 //! Figures are drawn once into a `RecordingSink`; the SVG is written from that
 //! [`cpmesh_export::RecordedSheet`] and the same sheet goes into the report so the
@@ -26,15 +31,18 @@
 //! assert!((h.mean_deg - 60.0).abs() < 1e-12);
 //! ```
 
+pub mod key_plan;
 mod plot;
 
 use cpmesh_cp::CpMesh;
 use cpmesh_export::{RecordedSheet, SvgOptions, Units, format_number, sheet_to_svg};
-use cpmesh_fab::{Report, ReportFigure, ReportTable};
+use cpmesh_fab::{CsvColumn, Report, ReportFigure, ReportTable, csv_header};
 use cpmesh_pipeline::{
     ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
 };
-use cpmesh_plugin_beams::{Beams, Node, NodeGeometry, standardize};
+use cpmesh_plugin_beams::{
+    Beams, Node, NodeGeometry, NodeTypes, standardize_sweep, type_guarantee,
+};
 use glam::DVec3;
 
 pub use plot::{category_chart, histogram, nice_step};
@@ -218,7 +226,19 @@ impl Stage for AnglesStage {
         .map_err(StageError::other)?;
 
         ctx.write_file("angles.csv", |w| {
-            writeln!(w, "bin_start_deg,bin_end_deg,count")?;
+            let columns = [
+                ("bin_start_deg", "start of the bin (included)"),
+                ("bin_end_deg", "end of the bin (excluded; the last bin includes it)"),
+                ("count", "number of triangle interior angles in the bin"),
+            ]
+            .map(|(n, d)| CsvColumn::new(n, d));
+            let preamble = [format!(
+                "cpmesh triangle interior angles: {} angles, mean {} deg, standard deviation {} deg",
+                angles.len(),
+                h.mean_deg,
+                h.std_deg
+            )];
+            w.write_all(csv_header(&preamble, &columns).as_bytes())?;
             for (a, b, c) in &bins {
                 writeln!(w, "{},{},{c}", format_number(*a, 9), format_number(*b, 9))?;
             }
@@ -265,16 +285,11 @@ impl Stage for AnglesStage {
     }
 }
 
-/// Node-type counts per tolerance: (tolerance, types, max deviation) for a node list.
-pub fn type_counts(nodes: &[Node], tolerances_deg: &[f64]) -> Vec<(f64, usize, f64)> {
+/// Node types per tolerance ([`standardize_sweep`]: counts never rise with the
+/// tolerance), in the order of `tolerances_deg`.
+pub fn type_counts(nodes: &[Node], tolerances_deg: &[f64]) -> Vec<NodeTypes> {
     let geoms: Vec<NodeGeometry> = nodes.iter().map(|n| n.geometry.clone()).collect();
-    tolerances_deg
-        .iter()
-        .map(|&t| {
-            let types = standardize(&geoms, t);
-            (t, types.len(), types.max_deviation_deg)
-        })
-        .collect()
+    standardize_sweep(&geoms, tolerances_deg)
 }
 
 /// `report.node_types`.
@@ -342,28 +357,56 @@ impl Stage for NodeTypesStage {
         let face = type_counts(&beams.nodes, &tols);
         let vertex = type_counts(&beams.vertex_nodes, &tols);
 
-        let header = [
-            "tolerance_deg",
-            "node_types",
-            "vertex_node_types",
-            "max_deviation_deg",
-            "vertex_max_deviation_deg",
-        ];
+        let columns: Vec<CsvColumn> = [
+            ("tolerance_deg", "standardization tolerance, degrees"),
+            ("node_types", "hex-dual node types (never more than first-fit or set cover)"),
+            ("node_types_lower_bound", "no grouping of the hex-dual nodes has fewer types"),
+            ("node_types_first_fit", "hex-dual node types of first-fit in node order"),
+            ("node_types_set_cover", "hex-dual node types of greedy set cover (empty: not run)"),
+            ("max_deviation_deg", "largest angle difference of a hex-dual node to its representative"),
+            ("vertex_node_types", "vertex node types"),
+            ("vertex_node_types_lower_bound", "no grouping of the vertex nodes has fewer types"),
+            ("vertex_node_types_first_fit", "vertex node types of first-fit"),
+            ("vertex_node_types_set_cover", "vertex node types of greedy set cover (empty: not run)"),
+            ("vertex_max_deviation_deg", "largest angle difference of a vertex node to its representative"),
+        ]
+        .into_iter()
+        .map(|(n, d)| CsvColumn::new(n, d))
+        .collect();
+        let cells = |t: &NodeTypes| {
+            vec![
+                t.len().to_string(),
+                t.lower_bound.to_string(),
+                t.first_fit.to_string(),
+                t.set_cover.map_or_else(String::new, |c| c.to_string()),
+                format!("{:e}", t.max_deviation_deg),
+            ]
+        };
         let rows: Vec<Vec<String>> = face
             .iter()
             .zip(&vertex)
             .map(|(f, v)| {
-                vec![
-                    format_number(f.0, 9),
-                    f.1.to_string(),
-                    v.1.to_string(),
-                    format!("{:e}", f.2),
-                    format!("{:e}", v.2),
-                ]
+                let mut r = vec![format_number(f.tolerance_deg, 9)];
+                r.extend(cells(f));
+                r.extend(cells(v));
+                r
             })
             .collect();
         ctx.write_file("node_types.csv", |w| {
-            writeln!(w, "{}", header.join(","))?;
+            w.write_all(
+                csv_header(
+                    &[
+                        format!(
+                            "cpmesh node types against tolerance: {} hex-dual nodes, {} vertex nodes",
+                            beams.nodes.len(),
+                            beams.vertex_nodes.len()
+                        ),
+                        type_guarantee("the tolerance"),
+                    ],
+                    &columns,
+                )
+                .as_bytes(),
+            )?;
             for r in &rows {
                 writeln!(w, "{}", r.join(","))?;
             }
@@ -379,11 +422,11 @@ impl Stage for NodeTypesStage {
             &[
                 (
                     &format!("hex-dual nodes ({})", beams.nodes.len()) as &str,
-                    face.iter().map(|f| f.1 as f64).collect(),
+                    face.iter().map(|f| f.len() as f64).collect(),
                 ),
                 (
                     &format!("vertex nodes ({})", beams.vertex_nodes.len()),
-                    vertex.iter().map(|v| v.1 as f64).collect(),
+                    vertex.iter().map(|v| v.len() as f64).collect(),
                 ),
             ],
         )
@@ -391,11 +434,21 @@ impl Stage for NodeTypesStage {
         ctx.write_bytes("node_types.svg", svg_of(&sheet).as_bytes())?;
 
         ctx.metric("tolerances_deg", &tols);
-        ctx.metric("node_types", face.iter().map(|f| f.1).collect::<Vec<_>>());
-        ctx.metric(
-            "vertex_node_types",
-            vertex.iter().map(|v| v.1).collect::<Vec<_>>(),
-        );
+        for (key, list) in [("node_types", &face), ("vertex_node_types", &vertex)] {
+            ctx.metric(key, list.iter().map(NodeTypes::len).collect::<Vec<_>>());
+            ctx.metric(
+                &format!("{key}_lower_bound"),
+                list.iter().map(|t| t.lower_bound).collect::<Vec<_>>(),
+            );
+            ctx.metric(
+                &format!("{key}_first_fit"),
+                list.iter().map(|t| t.first_fit).collect::<Vec<_>>(),
+            );
+            ctx.metric(
+                &format!("{key}_set_cover"),
+                list.iter().map(|t| t.set_cover).collect::<Vec<_>>(),
+            );
+        }
         ctx.metric("nodes", beams.nodes.len());
         ctx.metric("vertex_nodes", beams.vertex_nodes.len());
 
@@ -410,12 +463,28 @@ impl Stage for NodeTypesStage {
                     beams.nodes.len(),
                     beams.vertex_nodes.len()
                 ),
-                header: vec![
-                    "tolerance (deg)".into(),
-                    "hex-dual node types".into(),
-                    "vertex node types".into(),
-                ],
-                rows: rows.iter().map(|r| r[..3].to_vec()).collect(),
+                header: [
+                    "tolerance (deg)",
+                    "hex-dual node types",
+                    "lower bound",
+                    "first-fit",
+                    "set cover",
+                    "vertex node types",
+                    "lower bound",
+                    "first-fit",
+                    "set cover",
+                ]
+                .map(String::from)
+                .to_vec(),
+                rows: rows
+                    .iter()
+                    .map(|r| {
+                        [0, 1, 2, 3, 4, 6, 7, 8, 9]
+                            .iter()
+                            .map(|&k| r[k].clone())
+                            .collect()
+                    })
+                    .collect(),
             }],
             figures: vec![figure.clone()],
             lines: face
@@ -423,8 +492,12 @@ impl Stage for NodeTypesStage {
                 .zip(&vertex)
                 .map(|(f, v)| {
                     format!(
-                        "tolerance {} deg: {} node types, {} vertex node types",
-                        f.0, f.1, v.1
+                        "tolerance {} deg: {} node types (lower bound {}), {} vertex node types (lower bound {})",
+                        f.tolerance_deg,
+                        f.len(),
+                        f.lower_bound,
+                        v.len(),
+                        v.lower_bound
                     )
                 })
                 .collect(),
@@ -434,8 +507,117 @@ impl Stage for NodeTypesStage {
     }
 }
 
-/// Register this plugin's stages (`report.angles`, `report.node_types`).
+/// `report.key_plan`.
+pub struct KeyPlanStage;
+
+impl Stage for KeyPlanStage {
+    fn name(&self) -> &'static str {
+        "report.key_plan"
+    }
+    fn summary(&self) -> &'static str {
+        "Key plan for the PDF: plan and axonometric views with every panel, plate and node id at its place"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        const O: &[OptionSpec] = &[OptionSpec::one_of(
+            "paper",
+            &["a3", "a4"],
+            "Paper the pages are laid out for (landscape; use the cut sheets' paper)",
+        )
+        .default("\"a3\"")];
+        O
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[
+            SlotSpec::required("mesh", ArtifactKind::CpMesh, "the CP mesh (the panels' 3D places)"),
+            SlotSpec::optional(
+                "panels",
+                ArtifactKind::Parts,
+                "the panels of fab.panels, for their ids (face order); default ids P0001, ...",
+            ),
+            SlotSpec::optional(
+                "beams",
+                ArtifactKind::Beams,
+                "the beam structure: plate and node ids at their places",
+            ),
+        ];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "report",
+            ArtifactKind::Tables,
+            "the key plan pages as figures (cpmesh_fab::Report)",
+        )];
+        S
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        #[derive(serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Opts {
+            paper: String,
+        }
+        let o: Opts = ctx.options()?;
+        let mesh = ctx.input::<CpMesh>("mesh")?;
+        let panels = ctx.input_opt::<cpmesh_fab::PartSet>("panels")?;
+        let beams = ctx.input_opt::<Beams>("beams")?;
+        let panel_ids = match &panels {
+            Some(p) if p.parts.len() == mesh.triangles.len() => {
+                Some(p.parts.iter().map(|x| x.id.clone()).collect())
+            }
+            Some(p) => {
+                return Err(StageError::msg(format!(
+                    "report.key_plan: `panels` has {} parts for {} mesh faces; wire the panels of fab.panels (one per face)",
+                    p.parts.len(),
+                    mesh.triangles.len()
+                )));
+            }
+            None => None,
+        };
+        let input = key_plan::KeyPlanInput {
+            mesh: &mesh,
+            panel_ids,
+            beams: beams.as_deref(),
+            units: Units::from_name(ctx.units()).unwrap_or(Units::Unitless),
+            paper: if o.paper == "a4" {
+                cpmesh_export::Paper::A4Landscape
+            } else {
+                cpmesh_export::Paper::A3Landscape
+            },
+        };
+        let (figures, stats) = key_plan::key_plan(&input);
+        ctx.metric("pages", figures.len());
+        let mut lines = Vec::new();
+        for (title, view, scale, tiles, labels, full) in &stats.pages {
+            let key = format!("{}_{}", title.replace(' ', "_"), view.name().replace(' ', "_"));
+            ctx.metric(&format!("{key}_scale"), scale.to_string());
+            ctx.metric(&format!("{key}_tiles"), *tiles);
+            ctx.metric(&format!("{key}_labels"), *labels);
+            // The legibility rule: the share of ids drawn at the full label height.
+            ctx.metric(
+                &format!("{key}_full_size_share"),
+                if *labels == 0 { 1.0 } else { *full as f64 / *labels as f64 },
+            );
+            lines.push(format!(
+                "key plan, {title}, {}: scale {scale}, {tiles} page(s), {labels} ids, {full} at full size ({} mm)",
+                view.name(),
+                key_plan::LABEL_MM
+            ));
+        }
+        ctx.output(
+            "report",
+            Report {
+                tables: Vec::new(),
+                figures,
+                lines,
+            },
+        )
+    }
+}
+
+/// Register this plugin's stages (`report.angles`, `report.node_types`,
+/// `report.key_plan`).
 pub fn register(r: &mut Registry) {
     r.add(Box::new(AnglesStage));
     r.add(Box::new(NodeTypesStage));
+    r.add(Box::new(KeyPlanStage));
 }

@@ -1,5 +1,6 @@
 //! The angle and node-type report stages on converged CP meshes, through a pipeline.
 
+use std::collections::BTreeSet;
 use std::sync::{Arc, OnceLock};
 
 use cpmesh_cp::CpMesh;
@@ -67,16 +68,22 @@ fn node_type_count_never_rises_with_tolerance() {
         let b = hex_dual(m, &HexDualOptions::default()).unwrap();
         for nodes in [&b.nodes, &b.vertex_nodes] {
             let c = type_counts(nodes, &tols);
-            eprintln!("{:?}", c.iter().map(|x| x.1).collect::<Vec<_>>());
+            eprintln!(
+                "types {:?}, lower bounds {:?}, first-fit {:?}",
+                c.iter().map(|x| x.len()).collect::<Vec<_>>(),
+                c.iter().map(|x| x.lower_bound).collect::<Vec<_>>(),
+                c.iter().map(|x| x.first_fit).collect::<Vec<_>>()
+            );
             for w in c.windows(2) {
-                assert!(w[1].1 <= w[0].1, "types rose from {:?} to {:?}", w[0], w[1]);
+                assert!(w[1].len() <= w[0].len(), "types rose from {} to {}", w[0].len(), w[1].len());
             }
-            for (t, _, dev) in &c {
-                assert!(dev <= t);
+            for t in &c {
+                assert!(t.max_deviation_deg <= t.tolerance_deg);
+                assert!(t.lower_bound <= t.len() && t.len() <= t.first_fit);
             }
             // At a wide tolerance, few types; at zero, more than one (the mesh is curved).
-            assert!(c.last().unwrap().1 < nodes.len() / 4);
-            assert!(c[0].1 > 1);
+            assert!(c.last().unwrap().len() < nodes.len() / 4);
+            assert!(c[0].len() > 1);
         }
     }
 }
@@ -183,27 +190,43 @@ inputs = { report = "node_types.report", figure = "node_types.figure" }
     assert!((mean - 60.0).abs() < 1e-10);
 
     let csv = std::fs::read_to_string(out.join("angles.csv")).unwrap();
-    assert_eq!(csv.lines().next(), Some("bin_start_deg,bin_end_deg,count"));
-    let total: usize = csv
-        .lines()
+    let data: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(data[0], "bin_start_deg,bin_end_deg,count");
+    let total: usize = data
+        .iter()
         .skip(1)
         .map(|l| l.rsplit(',').next().unwrap().parse::<usize>().unwrap())
         .sum();
     assert_eq!(total, 3 * m.triangles.len());
 
     let types = std::fs::read_to_string(out.join("node_types.csv")).unwrap();
-    assert!(types.starts_with("tolerance_deg,node_types,vertex_node_types,"));
-    assert_eq!(
-        types.lines().count(),
-        7,
-        "header and the 6 default tolerances"
-    );
-    let counts: Vec<usize> = types
+    let rows: Vec<Vec<&str>> = types
         .lines()
-        .skip(1)
-        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| l.split(',').collect())
         .collect();
+    assert_eq!(
+        rows[0][..5],
+        [
+            "tolerance_deg",
+            "node_types",
+            "node_types_lower_bound",
+            "node_types_first_fit",
+            "node_types_set_cover"
+        ]
+    );
+    assert_eq!(rows.len(), 7, "header and the 6 default tolerances");
+    let num = |r: &[&str], k: usize| r[k].parse::<usize>().unwrap();
+    let counts: Vec<usize> = rows[1..].iter().map(|r| num(r, 1)).collect();
     assert!(counts.windows(2).all(|w| w[1] <= w[0]), "{counts:?}");
+    for r in &rows[1..] {
+        // lower bound ≤ count ≤ first-fit and ≤ set cover, for both node kinds.
+        for base in [1, 6] {
+            assert!(num(r, base + 1) <= num(r, base), "{r:?}");
+            assert!(num(r, base) <= num(r, base + 2), "{r:?}");
+            assert!(num(r, base) <= num(r, base + 3), "{r:?}");
+        }
+    }
 
     for f in ["angle_histogram.svg", "node_types.svg"] {
         // Set CPMESH_KEEP_DIR to look at the plots.
@@ -221,5 +244,75 @@ inputs = { report = "node_types.report", figure = "node_types.figure" }
                 || svg.contains("<polygon")
                 || svg.contains("<line")
         );
+    }
+}
+
+/// The key plan: every panel, plate and node id appears exactly once per view, every
+/// drawn id is at least the minimum label height, and on the plan view the panel ids
+/// drawn at full size do not overlap (each sits inside its panel's incircle).
+#[test]
+fn key_plan_places_every_id_once_per_view() {
+    use cpmesh_export::{Paper, Shape, Units, text_width};
+    use cpmesh_plugin_angles::key_plan::{KeyPlanInput, LABEL_MM, MIN_LABEL_MM, key_plan};
+    let m = regular();
+    let b = hex_dual(m, &HexDualOptions::default()).unwrap();
+    let (figures, stats) = key_plan(&KeyPlanInput {
+        mesh: m,
+        panel_ids: None,
+        beams: Some(&b),
+        units: Units::Millimetres,
+        paper: Paper::A3Landscape,
+    });
+    eprintln!("{} pages: {:?}", figures.len(), stats.pages);
+    let (fw, fh) = cpmesh_export::figure_area_mm(Paper::A3Landscape);
+    for view in ["plan view", "axonometric view"] {
+        for (layer, prefixes, expected) in [
+            ("panels", vec!['P'], m.triangles.len()),
+            ("plates and nodes", vec!['B', 'N'], b.beams.len() + b.nodes.len()),
+        ] {
+            let pages: Vec<_> = figures
+                .iter()
+                .filter(|f| {
+                    f.title.starts_with(&format!("Key plan: {layer}, {view}"))
+                        && !f.title.contains("tiles on the following pages")
+                })
+                .collect();
+            assert!(!pages.is_empty(), "{layer}, {view}");
+            let mut ids = Vec::new();
+            let mut boxes = Vec::new();
+            for p in &pages {
+                // Figures are sized to the A3 figure area, so they print at 1:1.
+                assert_eq!((p.drawing.width, p.drawing.height), (fw, fh));
+                for s in &p.drawing.shapes {
+                    if let Shape::Text {
+                        text, height, at, rotation, ..
+                    } = s
+                        && text.starts_with(&prefixes[..])
+                    {
+                        assert!(*height >= MIN_LABEL_MM - 1e-12, "{text}: {height} mm");
+                        ids.push(text.clone());
+                        if *height >= LABEL_MM && *rotation == 0.0 {
+                            let w = text_width(text, *height);
+                            boxes.push((p.title.clone(), at.x - w / 2.0, at.x + w / 2.0, at.y - height / 2.0, at.y + height / 2.0));
+                        }
+                    }
+                }
+            }
+            let unique: BTreeSet<&String> = ids.iter().collect();
+            assert_eq!(ids.len(), expected, "{layer}, {view}: every id once");
+            assert_eq!(unique.len(), expected, "{layer}, {view}: no id twice");
+            if layer == "panels" && view == "plan view" {
+                let mut overlaps = 0;
+                for (i, a) in boxes.iter().enumerate() {
+                    for c in &boxes[i + 1..] {
+                        if a.0 == c.0 && a.1 < c.2 && c.1 < a.2 && a.3 < c.4 && c.3 < a.4 {
+                            overlaps += 1;
+                        }
+                    }
+                }
+                assert_eq!(overlaps, 0, "panel ids overlap on the plan view");
+                assert!(boxes.len() as f64 >= 0.95 * expected as f64, "{} of {expected} at full size", boxes.len());
+            }
+        }
     }
 }

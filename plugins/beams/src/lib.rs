@@ -49,19 +49,22 @@
 //! assert_eq!(plates.parts[0].id, "B0000");
 //! ```
 
+pub mod grouping;
 mod stage;
 mod structure;
 mod types;
 
+pub use grouping::{Method, NodeTypes, first_fit, standardize, standardize_sweep};
 pub use stage::{
-    HexDualStage, beams_header, nodes_header, unit_suffix, write_beams_csv, write_nodes_csv,
-    write_obj,
+    HexDualStage, NodeKind, axis_segment, beams_header, dxf_3d, file_id, nodes_header,
+    type_guarantee, types_summary, unit_suffix, write_beams_csv, write_catalogue_csv,
+    write_nodes_csv, write_obj,
 };
 pub use structure::{
     Beam, Beams, BeamsError, HexDualOptions, Node, flat_plates, hex_dual, quad_nonplanarity,
     torsion_angle_deg,
 };
-pub use types::{NodeGeometry, NodeTypes, standardize};
+pub use types::NodeGeometry;
 
 /// Register this plugin's stages (`beams.hexdual`).
 pub fn register(r: &mut cpmesh_pipeline::Registry) {

@@ -8,6 +8,10 @@ use cpmesh_pipeline::{
     ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError,
 };
 
+use cpmesh_export::{Dxf3dWriter, Units};
+use cpmesh_fab::{CsvColumn, csv_header};
+
+use crate::grouping::NodeTypes;
 use crate::structure::{Beams, HexDualOptions, Node, flat_plates, hex_dual};
 
 /// Column-name suffix for lengths: `_mm`, ... (none for unitless projects).
@@ -19,70 +23,340 @@ pub fn unit_suffix(units: &str) -> String {
     }
 }
 
-/// Header of `nodes.csv` / `vertex_nodes.csv`.
-pub fn nodes_header(units: &str) -> String {
-    let u = unit_suffix(units);
-    format!("id,x{u},y{u},z{u},axis_x,axis_y,axis_z,members,node_type,valence")
+/// Which node list a file is about: hex-dual nodes (ids `N…`, members are beams
+/// `B…`) or vertex nodes (ids `V…`, members are the neighbouring vertex nodes, one
+/// per mesh edge).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NodeKind {
+    HexDual,
+    Vertex,
 }
 
-/// Header of `beams.csv`. `end_cut_*_deg`: angle in the plate between the beam
-/// direction (into the beam) and the node axis at that end (90 = square cut).
-pub fn beams_header(units: &str) -> String {
-    let u = unit_suffix(units);
+impl NodeKind {
+    fn prefix(self) -> &'static str {
+        match self {
+            NodeKind::HexDual => "N",
+            NodeKind::Vertex => "V",
+        }
+    }
+    fn member_prefix(self) -> &'static str {
+        match self {
+            NodeKind::HexDual => "B",
+            NodeKind::Vertex => "V",
+        }
+    }
+    fn noun(self) -> &'static str {
+        match self {
+            NodeKind::HexDual => "hex-dual node",
+            NodeKind::Vertex => "vertex node",
+        }
+    }
+    fn what(self) -> &'static str {
+        match self {
+            NodeKind::HexDual => "hex-dual node (one per mesh face, at its incircle centre)",
+            NodeKind::Vertex => "vertex node (one per mesh vertex)",
+        }
+    }
+}
+
+/// A documented CSV column (short name: the column lists read like tables).
+fn c(name: impl Into<String>, doc: impl Into<String>) -> CsvColumn {
+    CsvColumn::new(name, doc)
+}
+
+/// The file id of item `index` (0-based) of `count`: prefix, 1-based number,
+/// zero-padded ([`cpmesh_fab::panel_id`], the one id convention of the run).
+pub fn file_id(prefix: &str, index: usize, count: usize) -> String {
+    cpmesh_fab::panel_id(prefix, index, count)
+}
+
+/// The guarantee of the node types, as stated in the CSV files and the report;
+/// `tolerance` is e.g. "0.5 deg" or "the tolerance".
+pub fn type_guarantee(tolerance: &str) -> String {
     format!(
-        "id,node_a,node_b,length{u},end_cut_a_deg,end_cut_b_deg,torsion_deg,part_id,edge,plate_nonplanarity"
+        "A node's geometry is the cyclic sequence, counter-clockwise around its axis, of \
+         (inclination of each member to the axis, angle around the axis to the next member). \
+         A node is of a type when some cyclic shift brings every one of these angles within \
+         {tolerance} of the type's representative node (not pairwise: two nodes of a \
+         type may differ by up to twice that). Mirror images are different types."
     )
 }
 
-/// Write nodes as CSV (members `;`-separated, counter-clockwise around the axis).
-pub fn write_nodes_csv(w: &mut dyn Write, nodes: &[Node], units: &str) -> io::Result<()> {
-    writeln!(w, "{}", nodes_header(units))?;
-    for n in nodes {
-        let members: Vec<String> = n.members.iter().map(u32::to_string).collect();
+/// "89 types, lower bound 80" for table titles.
+fn types_line(t: &NodeTypes) -> String {
+    format!("{} types, lower bound {}", t.len(), t.lower_bound)
+}
+
+/// The summary line of a grouping: count, lower bound, first-fit and set cover.
+pub fn types_summary(t: &NodeTypes) -> String {
+    format!(
+        "{} types (lower bound {}{}; first-fit {}, greedy set cover {}; method {}), largest deviation from a representative {:.4} deg",
+        t.len(),
+        t.lower_bound,
+        if t.optimal { ", optimal" } else { "" },
+        t.first_fit,
+        t.set_cover
+            .map_or_else(|| "not run (graph too large)".to_string(), |c| c.to_string()),
+        t.method.name(),
+        t.max_deviation_deg
+    )
+}
+
+fn node_columns(kind: NodeKind, units: &str) -> Vec<CsvColumn> {
+    let u = unit_suffix(units);
+    vec![
+        c("id", format!("{} id", kind.what())),
+        c(format!("x{u}"), "node point x"),
+        c(format!("y{u}"), "node point y"),
+        c(format!("z{u}"), "node point z"),
+        c("axis_x", "unit node axis x"),
+        c("axis_y", "unit node axis y"),
+        c("axis_z", "unit node axis z"),
+        c(
+            "members",
+            match kind {
+                NodeKind::HexDual => "beam ids meeting at the node, ';'-separated, counter-clockwise around the axis",
+                NodeKind::Vertex => "neighbouring vertex node ids (a member along each mesh edge), ';'-separated, counter-clockwise around the axis",
+            },
+        ),
+        c("valence", "number of members"),
+        c("type", "node type id (see node_catalogue.csv / vertex_node_catalogue.csv)"),
+        c(
+            "type_first_member",
+            "the member of this node that takes the place of member 1 of its type's representative (the cyclic shift)",
+        ),
+        c(
+            "type_deviation_deg",
+            "largest angle difference to the type's representative under that shift (<= the tolerance)",
+        ),
+    ]
+}
+
+/// Header of `nodes.csv` / `vertex_nodes.csv` (comment lines, then the header row).
+pub fn nodes_header(kind: NodeKind, units: &str, tolerance_deg: f64) -> String {
+    csv_header(
+        &[
+            format!("cpmesh {}s: one {}; lengths in {units}", kind.noun(), kind.what()),
+            type_guarantee(&format!("{tolerance_deg} deg")),
+        ],
+        &node_columns(kind, units),
+    )
+}
+
+/// Write nodes as CSV.
+pub fn write_nodes_csv(
+    w: &mut dyn Write,
+    nodes: &[Node],
+    types: &NodeTypes,
+    kind: NodeKind,
+    units: &str,
+) -> io::Result<()> {
+    w.write_all(nodes_header(kind, units, types.tolerance_deg).as_bytes())?;
+    let n = nodes.len();
+    let member_count = match kind {
+        NodeKind::HexDual => nodes.iter().flat_map(|x| x.members.iter()).max().map_or(0, |&m| m as usize + 1),
+        NodeKind::Vertex => n,
+    };
+    let ntypes = types.len();
+    for (i, node) in nodes.iter().enumerate() {
+        let member = |k: usize| file_id(kind.member_prefix(), node.members[k] as usize, member_count);
+        let members: Vec<String> = (0..node.members.len()).map(member).collect();
+        let first = if node.members.is_empty() {
+            String::new()
+        } else {
+            member(types.shift[i] % node.members.len())
+        };
         writeln!(
             w,
-            "{},{},{},{},{},{},{},{},{},{}",
-            n.id,
-            n.position.x,
-            n.position.y,
-            n.position.z,
-            n.axis.x,
-            n.axis.y,
-            n.axis.z,
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
+            file_id(kind.prefix(), i, n),
+            node.position.x,
+            node.position.y,
+            node.position.z,
+            node.axis.x,
+            node.axis.y,
+            node.axis.z,
             members.join(";"),
-            n.node_type,
-            n.members.len()
+            node.members.len(),
+            file_id("T", types.type_of[i] as usize, ntypes),
+            first,
+            types.deviation_deg[i]
         )?;
     }
     Ok(())
+}
+
+/// Columns of a node catalogue for nodes of at most `max_valence` members.
+fn catalogue_columns(kind: NodeKind, max_valence: usize) -> Vec<CsvColumn> {
+    let mut cols = vec![
+        c("type", "node type id, most frequent first"),
+        c("count", "number of nodes of this type"),
+        c("valence", "number of members"),
+        c(
+            "representative",
+            format!("id of the {} whose geometry defines the type", kind.noun()),
+        ),
+        c(
+            "max_deviation_deg",
+            "largest angle difference of a node of the type to the representative (<= the tolerance)",
+        ),
+    ];
+    for k in 1..=max_valence {
+        cols.push(c(
+            format!("inclination_{k}_deg"),
+            format!("member {k}: angle between the member and the node axis (0 along the axis, 90 orthogonal to it); empty beyond the valence"),
+        ));
+    }
+    for k in 1..=max_valence {
+        cols.push(c(
+            format!("angle_{k}_deg"),
+            format!("angle around the axis from member {k} to the next member counter-clockwise (the last to member 1); empty beyond the valence"),
+        ));
+    }
+    cols
+}
+
+/// Write the node catalogue: one row per type with the representative's geometry,
+/// members numbered from 1 in the representative's counter-clockwise order.
+pub fn write_catalogue_csv(
+    w: &mut dyn Write,
+    nodes: &[Node],
+    types: &NodeTypes,
+    kind: NodeKind,
+) -> io::Result<()> {
+    let max_valence = nodes.iter().map(|n| n.members.len()).max().unwrap_or(0);
+    let head = csv_header(
+        &[
+            format!(
+                "cpmesh node catalogue: {} types of {} {}s at tolerance {} deg",
+                types.len(),
+                nodes.len(),
+                kind.noun(),
+                types.tolerance_deg
+            ),
+            types_summary(types),
+            type_guarantee(&format!("{} deg", types.tolerance_deg)),
+        ],
+        &catalogue_columns(kind, max_valence),
+    );
+    w.write_all(head.as_bytes())?;
+    let mut dev = vec![0.0f64; types.len()];
+    for (i, &t) in types.type_of.iter().enumerate() {
+        dev[t as usize] = dev[t as usize].max(types.deviation_deg[i]);
+    }
+    for (t, &r) in types.representatives.iter().enumerate() {
+        let g = &nodes[r].geometry;
+        let m = g.valence();
+        let mut cells = vec![
+            file_id("T", t, types.len()),
+            types.counts[t].to_string(),
+            m.to_string(),
+            file_id(kind.prefix(), r, nodes.len()),
+            format!("{:e}", dev[t]),
+        ];
+        for list in [&g.inclinations_deg, &g.gaps_deg] {
+            for k in 0..max_valence {
+                cells.push(list.get(k).map_or_else(String::new, |x| x.to_string()));
+            }
+        }
+        writeln!(w, "{}", cells.join(","))?;
+    }
+    Ok(())
+}
+
+fn beam_columns(units: &str) -> Vec<CsvColumn> {
+    let u = unit_suffix(units);
+    let mut cols = vec![
+        c("id", "beam id, also the part id of its plate on the cut sheets and its group in hexdual.obj"),
+        c("node_a", "hex-dual node id at end a"),
+        c("node_b", "hex-dual node id at end b"),
+        c(format!("length{u}"), "distance between the two node points |c_b - c_a|"),
+        c(
+            "end_cut_a_deg",
+            "angle in the plate between the beam direction (into the beam) and the node axis at end a: acos(d.n_a); 90 = square cut, the mitre is 90 minus it",
+        ),
+        c("end_cut_b_deg", "the same at end b: acos(-d.n_b)"),
+        c(
+            "torsion_deg",
+            "angle between the planes (d x n_a) and (d x n_b); 0 on a CP mesh",
+        ),
+        c("edge", "index (0-based) of the interior mesh edge the beam crosses"),
+        c(
+            "plate_nonplanarity",
+            "distance between the plate's diagonals / its mean edge length",
+        ),
+        c("normal_x", "unit plate normal (d x n_a normalized) x"),
+        c("normal_y", "unit plate normal y"),
+        c("normal_z", "unit plate normal z"),
+    ];
+    for end in ["a", "b"] {
+        for x in ["x", "y", "z"] {
+            cols.push(c(
+                format!("end_{end}_{x}{u}"),
+                format!("end {end} of the beam centre line after the set-back (midpoint of the plate's end edge), {x}"),
+            ));
+        }
+    }
+    cols.push(c(
+        format!("height{u}"),
+        "plate height, measured along the node axes (the plate spans -height/2..+height/2 about the centre line)",
+    ));
+    cols.push(c(
+        format!("thickness{u}"),
+        "plate thickness (option `thickness`; empty when not given); the plate's mid-plane is the plane of its two node axes",
+    ));
+    cols
+}
+
+/// Header of `beams.csv` (comment lines, then the header row).
+pub fn beams_header(units: &str) -> String {
+    csv_header(
+        &[format!("cpmesh hex-dual beams; lengths in {units}; d = c_b - c_a, n_a, n_b the node axes")],
+        &beam_columns(units),
+    )
 }
 
 /// Write beams as CSV.
 pub fn write_beams_csv(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()> {
-    writeln!(w, "{}", beams_header(units))?;
+    w.write_all(beams_header(units).as_bytes())?;
+    let nn = beams.nodes.len();
+    let thickness = beams.thickness.map_or_else(String::new, |t| t.to_string());
     for b in &beams.beams {
+        let [ea, eb] = b.ends;
         writeln!(
             w,
-            "{},{},{},{},{},{},{:e},{},{},{:e}",
-            b.id,
-            b.nodes[0],
-            b.nodes[1],
+            "{},{},{},{},{},{},{:e},{},{:e},{},{},{},{},{},{},{},{},{},{},{}",
+            b.part_id(),
+            file_id("N", b.nodes[0] as usize, nn),
+            file_id("N", b.nodes[1] as usize, nn),
             b.length,
             b.end_cut_deg[0],
             b.end_cut_deg[1],
             b.torsion_deg,
-            b.part_id(),
             b.edge,
-            b.plate_nonplanarity
+            b.plate_nonplanarity,
+            b.normal.x,
+            b.normal.y,
+            b.normal.z,
+            ea.x,
+            ea.y,
+            ea.z,
+            eb.x,
+            eb.y,
+            eb.z,
+            beams.height,
+            thickness
         )?;
     }
     Ok(())
 }
 
-/// Write the plates as an OBJ model, one group per part id (`g B0000`).
+/// Write the plates as an OBJ model, one group per part id (`g B0001`), then the
+/// node axes as line elements, one group per node id (`g N0001`): each axis from
+/// c − h/2·n to c + h/2·n (h the plate height), the span of the plates' end edges.
 pub fn write_obj(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()> {
     writeln!(w, "# cpmesh hex-dual beam plates; units: {units}")?;
-    writeln!(w, "# one group per plate, named by its part id")?;
+    writeln!(w, "# one group per plate, named by its part id; then one group per node axis (a line), named by its node id")?;
     for (k, b) in beams.beams.iter().enumerate() {
         writeln!(w, "g {}", b.part_id())?;
         for p in &b.plate {
@@ -91,56 +365,76 @@ pub fn write_obj(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()
         let base = 4 * k + 1;
         writeln!(w, "f {} {} {} {}", base, base + 1, base + 2, base + 3)?;
     }
+    let base = 4 * beams.beams.len() + 1;
+    let nn = beams.nodes.len();
+    for (i, n) in beams.nodes.iter().enumerate() {
+        let [p, q] = axis_segment(n, beams.height);
+        writeln!(w, "g {}", file_id("N", i, nn))?;
+        writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
+        writeln!(w, "v {} {} {}", q.x, q.y, q.z)?;
+        writeln!(w, "l {} {}", base + 2 * i, base + 2 * i + 1)?;
+    }
     Ok(())
 }
 
-/// Node-type table for the report: the most frequent types first, at most `limit` rows.
-fn type_table(title: &str, nodes: &[Node], limit: usize) -> ReportTable {
-    // Type ids are dense (0..types), the first node of a type is its representative.
-    let mut by_id: Vec<Option<(u32, usize, &Node)>> = Vec::new();
-    for n in nodes {
-        let t = n.node_type as usize;
-        if by_id.len() <= t {
-            by_id.resize(t + 1, None);
-        }
-        match &mut by_id[t] {
-            Some(e) => e.1 += 1,
-            slot => *slot = Some((n.node_type, 1, n)),
-        }
+/// The drawn segment of a node axis: c ± h/2·n.
+pub fn axis_segment(n: &Node, height: f64) -> [glam::DVec3; 2] {
+    [
+        n.position - 0.5 * height * n.axis,
+        n.position + 0.5 * height * n.axis,
+    ]
+}
+
+/// The 3D model as DXF: plates as 3DFACEs on layer PLATES, beam centre lines (after
+/// set-back) on BEAMS, node axes (c ± h/2·n) on NODE_AXES and vertex node axes
+/// (same length) on VERTEX_AXES.
+pub fn dxf_3d(beams: &Beams, units: Units) -> Result<Vec<u8>, cpmesh_export::ExportError> {
+    let a = |p: glam::DVec3| [p.x, p.y, p.z];
+    let mut d = Dxf3dWriter::new(units);
+    d.set_layer_colour("PLATES", 1);
+    d.set_layer_colour("BEAMS", 3);
+    d.set_layer_colour("NODE_AXES", 5);
+    d.set_layer_colour("VERTEX_AXES", 6);
+    for b in &beams.beams {
+        d.face3d("PLATES", &b.plate.map(a));
+        d.line3d("BEAMS", a(b.ends[0]), a(b.ends[1]));
     }
-    let mut types: Vec<(u32, usize, &Node)> = by_id.into_iter().flatten().collect();
-    types.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    for n in &beams.nodes {
+        let [p, q] = axis_segment(n, beams.height);
+        d.line3d("NODE_AXES", a(p), a(q));
+    }
+    for n in &beams.vertex_nodes {
+        let [p, q] = axis_segment(n, beams.height);
+        d.line3d("VERTEX_AXES", a(p), a(q));
+    }
+    d.to_bytes()
+}
+
+/// Node-type table for the report: every type, most frequent first (the PDF
+/// continues it on as many pages as it needs).
+fn type_table(title: &str, nodes: &[Node], types: &NodeTypes, kind: NodeKind) -> ReportTable {
     let fmt = |v: &[f64]| {
         v.iter()
             .map(|x| format!("{x:.2}"))
             .collect::<Vec<_>>()
             .join(" ")
     };
-    let mut rows: Vec<Vec<String>> = types
+    let rows: Vec<Vec<String>> = types
+        .representatives
         .iter()
-        .take(limit)
-        .map(|(t, count, rep)| {
+        .enumerate()
+        .map(|(t, &r)| {
+            let rep = &nodes[r];
             vec![
-                t.to_string(),
+                file_id("T", t, types.len()),
                 rep.members.len().to_string(),
-                count.to_string(),
-                rep.id.to_string(),
-                fmt(&rep.geometry.gaps_deg),
+                types.counts[t].to_string(),
+                file_id(kind.prefix(), r, nodes.len()),
                 fmt(&rep.geometry.inclinations_deg),
+                fmt(&rep.geometry.gaps_deg),
             ]
         })
         .collect();
-    if types.len() > limit {
-        let rest: usize = types[limit..].iter().map(|t| t.1).sum();
-        rows.push(vec![
-            format!("+{} more", types.len() - limit),
-            String::new(),
-            rest.to_string(),
-            String::new(),
-            String::new(),
-            String::new(),
-        ]);
-    }
     ReportTable {
         title: title.into(),
         header: [
@@ -148,8 +442,8 @@ fn type_table(title: &str, nodes: &[Node], limit: usize) -> ReportTable {
             "valence",
             "nodes",
             "representative",
-            "gaps (deg)",
-            "inclinations (deg)",
+            "inclinations to the axis (deg)",
+            "angles to the next member (deg)",
         ]
         .map(String::from)
         .to_vec(),
@@ -186,6 +480,12 @@ impl Stage for HexDualStage {
                 "Distance from the node axis along the beam to the plate end, model units",
             )
             .default("0.0")
+            .min(0.0),
+            OptionSpec::float(
+                "thickness",
+                "Plate thickness in model units, reported in beams.csv (default: not given)",
+            )
+            .optional()
             .min(0.0),
             OptionSpec::float(
                 "node_type_tolerance_deg",
@@ -226,7 +526,7 @@ impl Stage for HexDualStage {
     }
     fn validate(&self, options: &cpmesh_pipeline::toml::Table) -> Vec<OptionIssue> {
         let mut issues = Vec::new();
-        for name in ["height", "height_fraction"] {
+        for name in ["height", "height_fraction", "thickness"] {
             if let Some(v) = options
                 .get(name)
                 .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
@@ -244,12 +544,24 @@ impl Stage for HexDualStage {
         let plates = flat_plates(&beams);
         let units = ctx.units().to_string();
 
-        ctx.write_file("nodes.csv", |w| write_nodes_csv(w, &beams.nodes, &units))?;
+        let (nt, vt) = (&beams.node_types, &beams.vertex_node_types);
+        ctx.write_file("nodes.csv", |w| {
+            write_nodes_csv(w, &beams.nodes, nt, NodeKind::HexDual, &units)
+        })?;
         ctx.write_file("vertex_nodes.csv", |w| {
-            write_nodes_csv(w, &beams.vertex_nodes, &units)
+            write_nodes_csv(w, &beams.vertex_nodes, vt, NodeKind::Vertex, &units)
+        })?;
+        ctx.write_file("node_catalogue.csv", |w| {
+            write_catalogue_csv(w, &beams.nodes, nt, NodeKind::HexDual)
+        })?;
+        ctx.write_file("vertex_node_catalogue.csv", |w| {
+            write_catalogue_csv(w, &beams.vertex_nodes, vt, NodeKind::Vertex)
         })?;
         ctx.write_file("beams.csv", |w| write_beams_csv(w, &beams, &units))?;
         ctx.write_file("hexdual.obj", |w| write_obj(w, &beams, &units))?;
+        let dxf_units = Units::from_name(&units).unwrap_or(Units::Unitless);
+        let dxf = dxf_3d(&beams, dxf_units).map_err(StageError::other)?;
+        ctx.write_bytes("hexdual_3d.dxf", &dxf)?;
 
         let max_torsion = beams.max_torsion_deg();
         let max_np = beams.max_plate_nonplanarity();
@@ -257,19 +569,20 @@ impl Stage for HexDualStage {
         ctx.metric("max_plate_nonplanarity", max_np);
         ctx.metric("beams", beams.beams.len());
         ctx.metric("nodes", beams.nodes.len());
-        ctx.metric("node_types", beams.node_type_count);
-        ctx.metric(
-            "node_type_max_deviation_deg",
-            beams.node_type_max_deviation_deg,
-        );
         ctx.metric("vertex_nodes", beams.vertex_nodes.len());
-        ctx.metric("vertex_node_types", beams.vertex_node_type_count);
-        ctx.metric(
-            "vertex_node_type_max_deviation_deg",
-            beams.vertex_node_type_max_deviation_deg,
-        );
+        for (key, t) in [("node", nt), ("vertex_node", vt)] {
+            ctx.metric(&format!("{key}_types"), t.len());
+            ctx.metric(&format!("{key}_types_lower_bound"), t.lower_bound);
+            ctx.metric(&format!("{key}_types_optimal"), t.optimal);
+            ctx.metric(&format!("{key}_types_first_fit"), t.first_fit);
+            ctx.metric(&format!("{key}_types_set_cover"), t.set_cover);
+            // The defining property of a type: every node within the tolerance of its
+            // representative; this is how well it holds.
+            ctx.metric(&format!("{key}_type_max_deviation_deg"), t.max_deviation_deg);
+        }
         ctx.metric("node_type_tolerance_deg", beams.node_type_tolerance_deg);
         ctx.metric("plate_height", beams.height);
+        ctx.metric("plate_thickness", beams.thickness);
         ctx.metric("setback", beams.setback);
 
         let tol = beams.node_type_tolerance_deg;
@@ -284,18 +597,22 @@ impl Stage for HexDualStage {
                     format!("{:.4}", beams.height),
                 ),
                 (
+                    &format!("plate thickness ({units})"),
+                    beams.thickness.map_or_else(|| "not given".into(), |t| format!("{t:.4}")),
+                ),
+                (
                     &format!("set-back ({units})"),
                     format!("{:.4}", beams.setback),
                 ),
                 ("max torsion angle (deg)", format!("{max_torsion:.3e}")),
                 ("max plate non-planarity", format!("{max_np:.3e}")),
                 (
-                    &format!("node types at {tol} deg"),
-                    beams.node_type_count.to_string(),
+                    &format!("node types at {tol} deg (lower bound)"),
+                    format!("{} ({})", nt.len(), nt.lower_bound),
                 ),
                 (
-                    &format!("vertex node types at {tol} deg"),
-                    beams.vertex_node_type_count.to_string(),
+                    &format!("vertex node types at {tol} deg (lower bound)"),
+                    format!("{} ({})", vt.len(), vt.lower_bound),
                 ),
             ]
             .into_iter()
@@ -306,24 +623,25 @@ impl Stage for HexDualStage {
             tables: vec![
                 summary,
                 type_table(
-                    &format!("Hex-dual node types (tolerance {tol} deg)"),
+                    &format!("Hex-dual node types (tolerance {tol} deg): {}", types_line(nt)),
                     &beams.nodes,
-                    30,
+                    nt,
+                    NodeKind::HexDual,
                 ),
                 type_table(
-                    &format!("Vertex node types (tolerance {tol} deg)"),
+                    &format!("Vertex node types (tolerance {tol} deg): {}", types_line(vt)),
                     &beams.vertex_nodes,
-                    30,
+                    vt,
+                    NodeKind::Vertex,
                 ),
             ],
             figures: Vec::new(),
             lines: vec![
                 format!("max beam torsion angle: {max_torsion:.3e} deg"),
                 format!("max beam plate non-planarity: {max_np:.3e} (relative to plate size)"),
-                format!(
-                    "{} node types, {} vertex node types at tolerance {tol} deg",
-                    beams.node_type_count, beams.vertex_node_type_count
-                ),
+                format!("hex-dual nodes at tolerance {tol} deg: {}", types_summary(nt)),
+                format!("vertex nodes at tolerance {tol} deg: {}", types_summary(vt)),
+                type_guarantee(&format!("{tol} deg")),
             ],
         };
         ctx.output("plates", plates)?;

@@ -6,7 +6,8 @@ use cpmesh_mesh::Topology;
 use glam::{DVec2, DVec3};
 use serde::Serialize;
 
-use crate::types::{NodeGeometry, standardize};
+use crate::grouping::{NodeTypes, standardize};
+use crate::types::NodeGeometry;
 
 /// Why a beam structure could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -43,6 +44,10 @@ pub struct HexDualOptions {
     pub setback: f64,
     /// Node standardization tolerance (degrees), see [`crate::standardize`].
     pub node_type_tolerance_deg: f64,
+    /// Plate thickness in model units, for the tables (the plate's mid-plane is the
+    /// plane of its two node axes); `None`: not given.
+    #[serde(default)]
+    pub thickness: Option<f64>,
 }
 
 impl Default for HexDualOptions {
@@ -52,6 +57,7 @@ impl Default for HexDualOptions {
             height_fraction: 0.2,
             setback: 0.0,
             node_type_tolerance_deg: 0.5,
+            thickness: None,
         }
     }
 }
@@ -64,12 +70,13 @@ pub struct Node {
     pub position: DVec3,
     /// Unit node axis.
     pub axis: DVec3,
-    /// Member ids, counter-clockwise around the axis: beam ids for hex-dual nodes, mesh
-    /// edge ids for vertex nodes.
+    /// Member ids, counter-clockwise around the axis: beam ids for hex-dual nodes; for
+    /// vertex nodes the neighbouring vertex (the member is the mesh edge to it).
     pub members: Vec<u32>,
     /// Geometry in the order of `members`.
     pub geometry: NodeGeometry,
-    /// Type id from [`crate::standardize`] at the structure's tolerance.
+    /// Type index (0-based; the file id is `T` and index + 1) from
+    /// [`crate::standardize`] at the structure's tolerance.
     pub node_type: u32,
 }
 
@@ -95,6 +102,13 @@ pub struct Beam {
     pub plate: [DVec3; 4],
     /// Distance between the plate's diagonals / its mean edge length.
     pub plate_nonplanarity: f64,
+    /// Unit normal of the plate's plane: (c_b − c_a) × n_a normalized, i.e. the
+    /// plane of the beam and the node axis at end a (on a CP mesh also of the axis
+    /// at end b).
+    pub normal: DVec3,
+    /// The two ends of the beam's centre line after the set-back s:
+    /// c_a + s·d̂ and c_b − s·d̂ (the midpoints of the plate's end edges).
+    pub ends: [DVec3; 2],
 }
 
 impl Beam {
@@ -118,12 +132,11 @@ pub struct Beams {
     pub height: f64,
     pub setback: f64,
     pub node_type_tolerance_deg: f64,
-    /// Number of node types of `nodes` / `vertex_nodes` at that tolerance.
-    pub node_type_count: usize,
-    pub vertex_node_type_count: usize,
-    /// Largest distance of a node to its type's representative.
-    pub node_type_max_deviation_deg: f64,
-    pub vertex_node_type_max_deviation_deg: f64,
+    /// Plate thickness (model units) if given; reported in `beams.csv`.
+    pub thickness: Option<f64>,
+    /// Types of `nodes` / `vertex_nodes` at that tolerance ([`crate::standardize`]).
+    pub node_types: NodeTypes,
+    pub vertex_node_types: NodeTypes,
 }
 
 impl Beams {
@@ -197,6 +210,11 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
     {
         return Err(BeamsError::Option(format!("height must be > 0, got {h}")));
     }
+    if let Some(t) = opts.thickness
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(BeamsError::Option(format!("thickness must be > 0, got {t}")));
+    }
     if !(opts.setback.is_finite() && opts.setback >= 0.0) {
         return Err(BeamsError::Option(format!(
             "setback must be ≥ 0, got {}",
@@ -257,6 +275,8 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
             end_cut_deg: [angle(d, a.axis), angle(-d, b.axis)],
             plate_nonplanarity: quad_nonplanarity(&plate),
             plate,
+            normal: d.cross(a.axis).normalize_or_zero(),
+            ends: [pa, pb],
         });
         members[f as usize].push((id, b.centre));
         members[g as usize].push((id, a.centre));
@@ -291,20 +311,19 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
         height,
         setback: s,
         node_type_tolerance_deg: tol,
-        node_type_count: types.0,
-        vertex_node_type_count: vtypes.0,
-        node_type_max_deviation_deg: types.1,
-        vertex_node_type_max_deviation_deg: vtypes.1,
+        thickness: opts.thickness,
+        node_types: types,
+        vertex_node_types: vtypes,
     })
 }
 
-fn assign_types(nodes: &mut [Node], tol: f64) -> (usize, f64) {
+fn assign_types(nodes: &mut [Node], tol: f64) -> NodeTypes {
     let geoms: Vec<NodeGeometry> = nodes.iter().map(|n| n.geometry.clone()).collect();
     let t = standardize(&geoms, tol);
     for (n, &ty) in nodes.iter_mut().zip(&t.type_of) {
         n.node_type = ty;
     }
-    (t.len(), t.max_deviation_deg)
+    t
 }
 
 /// Vertex nodes: a beam along every mesh edge, axis the angle-weighted vertex normal
@@ -327,7 +346,7 @@ fn vertex_nodes(mesh: &CpMesh, topo: &Topology) -> Vec<Node> {
             let m: Vec<(u32, DVec3)> = topo
                 .ring(v)
                 .iter()
-                .filter_map(|&w| Some((topo.find_edge(v as u32, w)?, p[w as usize])))
+                .map(|&w| (w, p[w as usize]))
                 .collect();
             let (members, geometry) = NodeGeometry::measure(p[v], axis, &m);
             Node {

@@ -11,7 +11,9 @@ use cpmesh_pipeline::{
     ArtifactKind, OptionSpec, Pipeline, Registry, RunOptions, SlotSpec, Source, Stage,
     StageContext, StageError, run,
 };
-use cpmesh_plugin_beams::{Beams, HexDualOptions, flat_plates, hex_dual, standardize};
+use cpmesh_plugin_beams::{
+    Beams, HexDualOptions, NodeGeometry, first_fit, flat_plates, hex_dual, standardize,
+};
 use cpmesh_surface::analytic::{Domain, Height, HeightField};
 use cpmesh_surface::demo::{Connectivity, demo_surface, disk_patch};
 use glam::{DVec2, DVec3};
@@ -163,6 +165,23 @@ fn quad_octagon_structure_from_valence_4_8() {
     assert!(b.nodes.iter().all(|n| n.members.len() <= 3));
 }
 
+/// The guarantee, checked without the library's matching code: for every node some
+/// cyclic shift brings every inclination and every angle to the next member within
+/// the tolerance of its type's representative.
+fn within_under_some_shift(rep: &NodeGeometry, g: &NodeGeometry, tol: f64) -> bool {
+    let m = rep.gaps_deg.len();
+    if g.gaps_deg.len() != m {
+        return false;
+    }
+    (0..m.max(1)).any(|s| {
+        (0..m).all(|k| {
+            let j = (k + s) % m;
+            (rep.gaps_deg[k] - g.gaps_deg[j]).abs() <= tol
+                && (rep.inclinations_deg[k] - g.inclinations_deg[j]).abs() <= tol
+        })
+    })
+}
+
 #[test]
 fn every_node_is_within_tolerance_of_its_type() {
     for (name, mesh) in all_converged() {
@@ -175,26 +194,56 @@ fn every_node_is_within_tolerance_of_its_type() {
                 },
             )
             .unwrap();
-            for nodes in [&b.nodes, &b.vertex_nodes] {
+            for (nodes, types) in [
+                (&b.nodes, &b.node_types),
+                (&b.vertex_nodes, &b.vertex_node_types),
+            ] {
                 let geoms: Vec<_> = nodes.iter().map(|n| n.geometry.clone()).collect();
-                let types = standardize(&geoms, tol);
-                for (n, &t) in nodes.iter().zip(&types.type_of) {
-                    assert_eq!(n.node_type, t);
-                    let rep = &nodes[types.representatives[t as usize]];
-                    let d = rep.geometry.distance(&n.geometry).expect("same valence");
-                    assert!(d <= tol, "{name}: node {} is {d}° from its type", n.id);
+                assert_eq!(&standardize(&geoms, tol), types, "deterministic");
+                for (i, n) in nodes.iter().enumerate() {
+                    let t = types.type_of[i] as usize;
+                    assert_eq!(n.node_type as usize, t);
+                    let rep = &nodes[types.representatives[t]];
+                    assert!(
+                        within_under_some_shift(&rep.geometry, &n.geometry, tol),
+                        "{name}: node {i} is not within {tol} deg of its type"
+                    );
+                    // The stored shift is one that works.
+                    let s = types.shift[i];
+                    let m = n.geometry.valence();
+                    for k in 0..m {
+                        let j = (k + s) % m;
+                        assert!((rep.geometry.gaps_deg[k] - n.geometry.gaps_deg[j]).abs() <= tol);
+                        assert!(
+                            (rep.geometry.inclinations_deg[k] - n.geometry.inclinations_deg[j])
+                                .abs()
+                                <= tol
+                        );
+                    }
                 }
+                // Counts add up, most frequent type first, and the numbers beside
+                // the count are in order.
+                assert_eq!(types.counts.iter().sum::<usize>(), nodes.len());
+                assert!(types.counts.windows(2).all(|w| w[0] >= w[1]));
+                assert!(types.lower_bound <= types.len());
+                assert!(types.len() <= types.first_fit);
+                assert!(types.len() <= types.set_cover.unwrap());
+                assert!(types.max_deviation_deg <= tol);
+                let ff = first_fit(&geoms, tol);
+                assert_eq!(ff.len(), types.first_fit);
             }
-            assert!(b.node_type_max_deviation_deg <= tol);
-            assert!(b.vertex_node_type_max_deviation_deg <= tol);
         }
         let b = hex_dual(mesh, &HexDualOptions::default()).unwrap();
         eprintln!(
-            "{name}: {} nodes -> {} types, {} vertex nodes -> {} types at 0.5 deg",
+            "{name}: {} nodes -> {} types (bound {}, first-fit {}), {} vertex nodes -> {} types (bound {}, first-fit {}) at 0.5 deg",
             b.nodes.len(),
-            b.node_type_count,
+            b.node_types.len(),
+            b.node_types.lower_bound,
+            b.node_types.first_fit,
             b.vertex_nodes.len(),
-            b.vertex_node_type_count
+            b.vertex_node_types.len(),
+            b.vertex_node_types.lower_bound,
+            b.vertex_node_types.first_fit,
         );
     }
     // On the regular lattice far fewer types than nodes; a coarse tolerance merges more.
@@ -215,8 +264,8 @@ fn every_node_is_within_tolerance_of_its_type() {
         },
     )
     .unwrap();
-    assert!(coarse.node_type_count < fine.node_type_count);
-    assert!(coarse.node_type_count < coarse.nodes.len() / 4);
+    assert!(coarse.node_types.len() < fine.node_types.len());
+    assert!(coarse.node_types.len() < coarse.nodes.len() / 4);
 }
 
 #[test]
@@ -347,7 +396,7 @@ fn stage_writes_tables_and_model() {
     reg.add(Box::new(Sink));
     let dir = tempfile::tempdir().unwrap();
     let src = "[project]\nname = \"b\"\nunits = \"cm\"\n\n[[stage]]\nrun = \"test.cpmesh\"\n\n\
-               [[stage]]\nrun = \"beams.hexdual\"\noptions = { setback = 0.1 }\n\n[[stage]]\nrun = \"test.sink\"\n";
+               [[stage]]\nrun = \"beams.hexdual\"\noptions = { setback = 0.1, thickness = 0.6 }\n\n[[stage]]\nrun = \"test.sink\"\n";
     let cfg = dir.path().join("b.toml");
     std::fs::write(&cfg, src).unwrap();
     let resolved = Pipeline::parse_file(&cfg).unwrap().resolve(&reg).unwrap();
@@ -376,55 +425,134 @@ fn stage_writes_tables_and_model() {
         Some(&serde_json::json!(true))
     );
 
-    let nodes = std::fs::read_to_string(out.join("nodes.csv")).unwrap();
-    let header = nodes.lines().next().unwrap();
-    assert!(
-        header.starts_with("id,x_cm,y_cm,z_cm,axis_x,axis_y,axis_z,members,node_type"),
-        "{header}"
+    let (nh, nodes) = table(&out.join("nodes.csv"));
+    assert_eq!(
+        nh.join(","),
+        "id,x_cm,y_cm,z_cm,axis_x,axis_y,axis_z,members,valence,type,type_first_member,type_deviation_deg"
     );
-    assert_eq!(nodes.lines().count(), mesh.triangles.len() + 1);
-    let vnodes = std::fs::read_to_string(out.join("vertex_nodes.csv")).unwrap();
-    assert!(vnodes.starts_with("id,x_cm,y_cm,z_cm,axis_x,axis_y,axis_z,members,node_type"));
-    assert_eq!(vnodes.lines().count(), mesh.positions.len() + 1);
+    assert_eq!(nodes.len(), mesh.triangles.len());
+    let (vh, vnodes) = table(&out.join("vertex_nodes.csv"));
+    assert_eq!(vh, nh);
+    assert_eq!(vnodes.len(), mesh.positions.len());
 
-    let beams = std::fs::read_to_string(out.join("beams.csv")).unwrap();
-    let header = beams.lines().next().unwrap();
-    assert!(
-        header.starts_with(
-            "id,node_a,node_b,length_cm,end_cut_a_deg,end_cut_b_deg,torsion_deg,part_id"
-        ),
-        "{header}"
-    );
+    let (bh, beams) = table(&out.join("beams.csv"));
+    let col = |h: &[String], name: &str| {
+        h.iter()
+            .position(|c| c == name)
+            .unwrap_or_else(|| panic!("no column {name} in {h:?}"))
+    };
+    let f = |row: &[String], h: &[String], name: &str| -> f64 {
+        row[col(h, name)].parse().unwrap_or_else(|_| panic!("{name}: {:?}", row[col(h, name)]))
+    };
+    let v3 = |row: &[String], h: &[String], names: [&str; 3]| {
+        DVec3::new(f(row, h, names[0]), f(row, h, names[1]), f(row, h, names[2]))
+    };
+    let node_index: std::collections::HashMap<&str, usize> =
+        nodes.iter().enumerate().map(|(i, r)| (r[0].as_str(), i)).collect();
+    let node_point = |i: usize| v3(&nodes[i], &nh, ["x_cm", "y_cm", "z_cm"]);
+    let node_axis = |i: usize| v3(&nodes[i], &nh, ["axis_x", "axis_y", "axis_z"]);
+    let height = metric("plate_height").as_f64().unwrap();
+    let setback = 0.1;
+    let mut beam_ends: std::collections::HashMap<&str, (usize, usize)> = Default::default();
+    // beams.csv is consistent with the node geometry in nodes.csv: length, plate
+    // normal orthogonal to the beam and to both node axes (CP mesh), end points
+    // after the set-back, plate height. Tolerance: the CSV prints shortest
+    // round-trip decimals, so values agree to round-off (1e-9 leaves margin).
+    for row in &beams {
+        let (a, b) = (node_index[row[1].as_str()], node_index[row[2].as_str()]);
+        beam_ends.insert(row[0].as_str(), (a, b));
+        let d = node_point(b) - node_point(a);
+        assert!((f(row, &bh, "length_cm") - d.length()).abs() <= 1e-9);
+        let n = v3(row, &bh, ["normal_x", "normal_y", "normal_z"]);
+        assert!((n.length() - 1.0).abs() <= 1e-9);
+        assert!(n.dot(d.normalize()).abs() <= 1e-9);
+        assert!(n.dot(node_axis(a)).abs() <= 1e-9, "axis a off the plate plane");
+        assert!(n.dot(node_axis(b)).abs() <= 1e-6, "axis b off the plate plane");
+        let ea = v3(row, &bh, ["end_a_x_cm", "end_a_y_cm", "end_a_z_cm"]);
+        let eb = v3(row, &bh, ["end_b_x_cm", "end_b_y_cm", "end_b_z_cm"]);
+        assert!((ea - (node_point(a) + setback * d.normalize())).length() <= 1e-9);
+        assert!((eb - (node_point(b) - setback * d.normalize())).length() <= 1e-9);
+        assert_eq!(f(row, &bh, "height_cm"), height);
+        assert_eq!(row[col(&bh, "thickness_cm")], "0.6");
+    }
     // Every member listed at a node is a beam that ends at that node.
-    let ends: Vec<(u32, u32)> = beams
-        .lines()
-        .skip(1)
-        .map(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            (c[1].parse().unwrap(), c[2].parse().unwrap())
-        })
-        .collect();
-    for l in nodes.lines().skip(1) {
-        let c: Vec<&str> = l.split(',').collect();
-        let id: u32 = c[0].parse().unwrap();
-        for m in c[7].split(';').filter(|s| !s.is_empty()) {
-            let (a, b) = ends[m.parse::<usize>().unwrap()];
-            assert!(a == id || b == id, "node {id} lists beam {m} ({a}, {b})");
+    for (i, row) in nodes.iter().enumerate() {
+        for m in row[7].split(';').filter(|s| !s.is_empty()) {
+            let (a, b) = beam_ends[m];
+            assert!(a == i || b == i, "node {} lists beam {m}", row[0]);
         }
+    }
+
+    // The catalogue: one row per type, counts add up, and every node (geometry
+    // measured again from the files) is within the tolerance of its type's row under
+    // some cyclic shift.
+    let (ch, cat) = table(&out.join("node_catalogue.csv"));
+    let text = std::fs::read_to_string(out.join("node_catalogue.csv")).unwrap();
+    assert!(text.contains("some cyclic shift brings every one of these angles within"));
+    assert_eq!(cat.len() as u64, metric("node_types").as_u64().unwrap());
+    assert_eq!(
+        cat.iter().map(|r| r[1].parse::<usize>().unwrap()).sum::<usize>(),
+        nodes.len()
+    );
+    assert!(
+        metric("node_types_lower_bound").as_u64().unwrap() <= cat.len() as u64,
+        "lower bound above the count"
+    );
+    let by_type: std::collections::HashMap<&str, &Vec<String>> =
+        cat.iter().map(|r| (r[0].as_str(), r)).collect();
+    let tol = 0.5;
+    for (i, row) in nodes.iter().enumerate() {
+        let members: Vec<(u32, DVec3)> = row[7]
+            .split(';')
+            .filter(|s| !s.is_empty())
+            .enumerate()
+            .map(|(k, m)| {
+                let (a, b) = beam_ends[m];
+                (k as u32, node_point(if a == i { b } else { a }))
+            })
+            .collect();
+        let (_, g) = NodeGeometry::measure(node_point(i), node_axis(i), &members);
+        let t = by_type[row[col(&nh, "type")].as_str()];
+        let m: usize = t[col(&ch, "valence")].parse().unwrap();
+        let rep = NodeGeometry {
+            inclinations_deg: (1..=m)
+                .map(|k| f(t, &ch, &format!("inclination_{k}_deg")))
+                .collect(),
+            gaps_deg: (1..=m).map(|k| f(t, &ch, &format!("angle_{k}_deg"))).collect(),
+        };
+        // 1e-9 deg: the CSV round trip of positions moves the angles by round-off.
+        assert!(
+            within_under_some_shift(&rep, &g, tol + 1e-9),
+            "node {} not within {tol} deg of type {}",
+            row[0],
+            t[0]
+        );
     }
 
     let obj = std::fs::read_to_string(out.join("hexdual.obj")).unwrap();
     let groups: Vec<&str> = obj.lines().filter_map(|l| l.strip_prefix("g ")).collect();
-    let part_ids: Vec<String> = beams
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').nth(7).unwrap().to_string())
-        .collect();
-    assert_eq!(groups, part_ids);
+    let mut ids: Vec<String> = beams.iter().map(|r| r[0].clone()).collect();
+    ids.extend(nodes.iter().map(|r| r[0].clone()));
+    assert_eq!(groups, ids);
     let unique: BTreeSet<&str> = groups.iter().copied().collect();
-    assert_eq!(unique.len(), groups.len(), "part ids must be unique");
-    assert_eq!(
-        obj.lines().filter(|l| l.starts_with("f ")).count(),
-        groups.len()
-    );
+    assert_eq!(unique.len(), groups.len(), "ids must be unique");
+    assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), beams.len());
+    // One axis line per node.
+    assert_eq!(obj.lines().filter(|l| l.starts_with("l ")).count(), nodes.len());
+    let dxf = std::fs::read_to_string(out.join("hexdual_3d.dxf")).unwrap();
+    assert_eq!(dxf.matches("\nLINE\n").count(), beams.len() + nodes.len() + vnodes.len());
+    assert_eq!(dxf.matches("\n3DFACE\n").count(), beams.len());
+}
+
+/// A CSV file without its `#` comment lines: header and rows.
+fn table(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let split = |l: &str| l.split(',').map(String::from).collect::<Vec<_>>();
+    let header = split(lines.next().expect("header row"));
+    let rows: Vec<Vec<String>> = lines.map(split).collect();
+    for r in &rows {
+        assert_eq!(r.len(), header.len(), "{}: {r:?}", path.display());
+    }
+    (header, rows)
 }

@@ -5,7 +5,7 @@
 //!   ids `P0001`, ... in face order, incircle engraved, drill mark at the node axis.
 //!   Files `panels.obj` (one group per part id) and `panels.csv`.
 //! * `fab.sheets` — inputs `parts` (required) and `more_parts` (optional, e.g. beam
-//!   plates), both [`cpmesh_fab::PartSet`], and `report_1` .. `report_3` (optional
+//!   plates), both [`cpmesh_fab::PartSet`], and `report_1` .. `report_4` (optional
 //!   tables, [`cpmesh_fab::Report`]); output `sheets` ([`CutSheets`]). Files
 //!   `sheets/sheet_01.dxf`, ..., `cut_sheets.pdf` (a page per sheet, then the report
 //!   pages) and `parts.csv`.
@@ -112,7 +112,7 @@ impl Stage for Panels {
         .map_err(StageError::other)?;
         let obj = panels_obj(&cp, &set).map_err(StageError::other)?;
         ctx.write_bytes("panels.obj", obj.as_bytes())?;
-        let csv = panels_csv(&set, ctx.units());
+        let csv = panels_csv(&cp, &set, ctx.units()).map_err(StageError::other)?;
         ctx.write_bytes("panels.csv", csv.as_bytes())?;
         let max_err = set
             .parts
@@ -231,6 +231,11 @@ impl Stage for Sheets {
                 ArtifactKind::Tables,
                 "report for the PDF (cpmesh_fab::Report)",
             ),
+            SlotSpec::optional(
+                "report_4",
+                ArtifactKind::Tables,
+                "report for the PDF, e.g. the key plan (cpmesh_fab::Report)",
+            ),
         ];
         S
     }
@@ -270,7 +275,7 @@ impl Stage for Sheets {
             sets.push(more);
         }
         let mut reports: Vec<Arc<Report>> = Vec::new();
-        for slot in ["report_1", "report_2", "report_3"] {
+        for slot in ["report_1", "report_2", "report_3", "report_4"] {
             if let Some(r) = ctx.input_opt::<Report>(slot)?
                 && !reports.iter().any(|x| Arc::ptr_eq(x, &r))
             {

@@ -161,9 +161,7 @@ fn panels_and_sheets_end_to_end() {
     assert!(err <= 1e-12, "flattening error {err}");
     let obj = std::fs::read_to_string(out.join("panels.obj")).unwrap();
     assert_eq!(obj.matches("\ng P").count(), 600);
-    let csv = std::fs::read_to_string(out.join("panels.csv")).unwrap();
-    assert!(csv.starts_with("id,face,area_mm2,incircle_radius_mm,perimeter_mm\nP0001,0,"));
-    assert_eq!(csv.lines().count(), 601);
+    check_panels_csv(&out.join("panels.csv"));
 
     let m = |k: &str| report.metric("sheets", k).cloned().unwrap();
     let sheets = m("sheets").as_u64().unwrap() as usize;
@@ -294,4 +292,69 @@ fn margin_too_large_is_reported_at_resolve_time() {
         err.to_string().contains("margin 0.6 leaves no usable area"),
         "{err}"
     );
+}
+
+/// panels.csv against the mesh: neighbours are the faces across each edge (edge k
+/// from corner k to k+1), and the dihedral angles, recomputed here from the opposite
+/// vertices projected onto the plane orthogonal to the edge (a different formula from
+/// the writer's normals), agree to round-off.
+fn check_panels_csv(path: &Path) {
+    let cp = cpmesh_cp::demo_cp_mesh(10, Connectivity::Regular, 1).expect("demo CP mesh");
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(text.starts_with("# "), "documented columns");
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        header[..5],
+        ["id", "face", "area_mm2", "incircle_radius_mm", "perimeter_mm"]
+    );
+    for name in &header {
+        assert!(text.contains(&format!("#   {name}: ")), "column {name} undocumented");
+    }
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 600);
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let id_of = |f: usize| rows[f][0];
+    let p = &cp.positions;
+    let mut interior = 0;
+    for (f, (row, t)) in rows.iter().zip(&cp.triangles).enumerate() {
+        assert_eq!(row.len(), header.len());
+        assert_eq!(row[1], f.to_string());
+        for k in 0..3 {
+            let (i, j) = (t[k], t[(k + 1) % 3]);
+            let other = cp.triangles.iter().position(|u| {
+                u != t && u.contains(&i) && u.contains(&j)
+            });
+            let nb = row[col(&format!("edge_{}_neighbour", k + 1))];
+            let dihedral = row[col(&format!("edge_{}_dihedral_deg", k + 1))];
+            let bevel = row[col(&format!("edge_{}_bevel_deg", k + 1))];
+            let Some(g) = other else {
+                assert!(nb.is_empty() && dihedral.is_empty() && bevel.is_empty());
+                continue;
+            };
+            interior += 1;
+            assert_eq!(nb, id_of(g));
+            let (a, b) = (p[i as usize], p[j as usize]);
+            let e = (b - a).normalize();
+            let third = |u: &[u32; 3]| *u.iter().find(|&&v| v != i && v != j).unwrap();
+            let perp = |v: u32| {
+                let d = p[v as usize] - a;
+                d - d.dot(e) * e
+            };
+            let (x, y) = (perp(third(t)), perp(third(&cp.triangles[g])));
+            // Angle between the two half-planes: the dihedral on one side or the other.
+            let angle = x.cross(y).length().atan2(x.dot(y)).to_degrees();
+            let d: f64 = dihedral.parse().unwrap();
+            let n = (b - a).cross(p[third(t) as usize] - a);
+            // The back side is the side opposite the normal: the dihedral is < 180
+            // where the neighbour bends away from the normal side.
+            let away = (p[third(&cp.triangles[g]) as usize] - a).dot(n) < 0.0;
+            let expected = if away { angle } else { 360.0 - angle };
+            // 1e-9 deg: both formulas are accurate to round-off in degrees.
+            assert!((d - expected).abs() <= 1e-9, "{} edge {}: {d} vs {expected}", row[0], k + 1);
+            let bv: f64 = bevel.parse().unwrap();
+            assert!((bv - (180.0 - d) / 2.0).abs() <= 1e-12);
+        }
+    }
+    assert!(interior > 1000, "{interior} interior panel edges");
 }
