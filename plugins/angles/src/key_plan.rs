@@ -16,8 +16,8 @@ use cpmesh_export::{
     DrawingSink, Layer, Paper, Point2, RecordedSheet, RecordingSink, Scale, TextAnchor, Units,
     figure_area_mm, text_width,
 };
-use cpmesh_fab::ReportFigure;
-use cpmesh_plugin_beams::{Beams, file_id};
+use cpmesh_fab::{IdFormat, IdKind, ReportFigure};
+use cpmesh_plugin_beams::Beams;
 use glam::{DVec2, DVec3};
 
 /// Capital height of the ids on paper (mm).
@@ -133,7 +133,7 @@ fn panel_content(input: &KeyPlanInput<'_>, view: View) -> Content {
             .panel_ids
             .as_ref()
             .and_then(|ids| ids.get(f).cloned())
-            .unwrap_or_else(|| file_id("P", f, n));
+            .unwrap_or_else(|| IdFormat::new(IdKind::Panel, n).id(f));
         // The text box (w × h) fits the incircle when its half-diagonal ≤ r.
         let wph = width_per_height(&text);
         let fit = 2.0 * r / (wph * wph + 1.0).sqrt();
@@ -162,7 +162,7 @@ fn structure_content(input: &KeyPlanInput<'_>, beams: &Beams, view: View) -> Con
         .iter()
         .map(|x| view.project(x.position))
         .collect();
-    let node_ids: Vec<String> = (0..nn).map(|i| file_id("N", i, nn)).collect();
+    let node_ids: Vec<String> = (0..nn).map(|i| IdFormat::new(IdKind::Node, nn).id(i)).collect();
     let mut lines = Vec::new();
     let mut labels = Vec::new();
     // Panel outlines, faint, for orientation.
@@ -203,7 +203,7 @@ fn structure_content(input: &KeyPlanInput<'_>, beams: &Beams, view: View) -> Con
         } else if rotation <= -std::f64::consts::FRAC_PI_2 {
             rotation += std::f64::consts::PI;
         }
-        let text = b.part_id();
+        let text = b.part_id.clone();
         // Along the beam: half the label + half a node label + a gap of half a
         // height, from the midpoint to each node, must fit half the beam.
         let need = 0.5 * width_per_height(&text) + node_half(a).max(node_half(c)) + 0.5;

@@ -46,7 +46,7 @@
 //! assert!(beams.max_torsion_deg() < 1e-6);
 //! assert!(beams.max_plate_nonplanarity() < 1e-9);
 //! let plates = flat_plates(&beams);
-//! assert_eq!(plates.parts[0].id, "B0000");
+//! assert_eq!(plates.parts[0].id, beams.beams[0].part_id);
 //! ```
 
 pub mod grouping;
@@ -56,7 +56,7 @@ mod types;
 
 pub use grouping::{Method, NodeTypes, first_fit, standardize, standardize_sweep};
 pub use stage::{
-    HexDualStage, NodeKind, axis_segment, beams_header, dxf_3d, file_id, nodes_header,
+    HexDualStage, NodeKind, axis_segment, beams_header, dxf_3d, nodes_header,
     type_guarantee, types_summary, unit_suffix, write_beams_csv, write_catalogue_csv,
     write_nodes_csv, write_obj,
 };

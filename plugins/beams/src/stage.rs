@@ -9,7 +9,7 @@ use cpmesh_pipeline::{
 };
 
 use cpmesh_export::{Dxf3dWriter, Units};
-use cpmesh_fab::{CsvColumn, csv_header};
+use cpmesh_fab::{CsvColumn, IdFormat, IdKind, csv_header};
 
 use crate::grouping::NodeTypes;
 use crate::structure::{Beams, HexDualOptions, Node, flat_plates, hex_dual};
@@ -33,16 +33,16 @@ pub enum NodeKind {
 }
 
 impl NodeKind {
-    fn prefix(self) -> &'static str {
+    fn id_kind(self) -> IdKind {
         match self {
-            NodeKind::HexDual => "N",
-            NodeKind::Vertex => "V",
+            NodeKind::HexDual => IdKind::Node,
+            NodeKind::Vertex => IdKind::VertexNode,
         }
     }
-    fn member_prefix(self) -> &'static str {
+    fn member_kind(self) -> IdKind {
         match self {
-            NodeKind::HexDual => "B",
-            NodeKind::Vertex => "V",
+            NodeKind::HexDual => IdKind::Beam,
+            NodeKind::Vertex => IdKind::VertexNode,
         }
     }
     fn noun(self) -> &'static str {
@@ -62,12 +62,6 @@ impl NodeKind {
 /// A documented CSV column (short name: the column lists read like tables).
 fn c(name: impl Into<String>, doc: impl Into<String>) -> CsvColumn {
     CsvColumn::new(name, doc)
-}
-
-/// The file id of item `index` (0-based) of `count`: prefix, 1-based number,
-/// zero-padded ([`cpmesh_fab::panel_id`], the one id convention of the run).
-pub fn file_id(prefix: &str, index: usize, count: usize) -> String {
-    cpmesh_fab::panel_id(prefix, index, count)
 }
 
 /// The guarantee of the node types, as stated in the CSV files and the report;
@@ -159,7 +153,7 @@ pub fn write_nodes_csv(
     };
     let ntypes = types.len();
     for (i, node) in nodes.iter().enumerate() {
-        let member = |k: usize| file_id(kind.member_prefix(), node.members[k] as usize, member_count);
+        let member = |k: usize| IdFormat::new(kind.member_kind(), member_count).id(node.members[k] as usize);
         let members: Vec<String> = (0..node.members.len()).map(member).collect();
         let first = if node.members.is_empty() {
             String::new()
@@ -169,7 +163,7 @@ pub fn write_nodes_csv(
         writeln!(
             w,
             "{},{},{},{},{},{},{},{},{},{},{},{}",
-            file_id(kind.prefix(), i, n),
+            IdFormat::new(kind.id_kind(), n).id(i),
             node.position.x,
             node.position.y,
             node.position.z,
@@ -178,7 +172,7 @@ pub fn write_nodes_csv(
             node.axis.z,
             members.join(";"),
             node.members.len(),
-            file_id("T", types.type_of[i] as usize, ntypes),
+            IdFormat::new(IdKind::NodeType, ntypes).id(types.type_of[i] as usize),
             first,
             types.deviation_deg[i]
         )?;
@@ -248,10 +242,10 @@ pub fn write_catalogue_csv(
         let g = &nodes[r].geometry;
         let m = g.valence();
         let mut cells = vec![
-            file_id("T", t, types.len()),
+            IdFormat::new(IdKind::NodeType, types.len()).id(t),
             types.counts[t].to_string(),
             m.to_string(),
-            file_id(kind.prefix(), r, nodes.len()),
+            IdFormat::new(kind.id_kind(), nodes.len()).id(r),
             format!("{:e}", dev[t]),
         ];
         for list in [&g.inclinations_deg, &g.gaps_deg] {
@@ -326,9 +320,9 @@ pub fn write_beams_csv(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Res
         writeln!(
             w,
             "{},{},{},{},{},{},{:e},{},{:e},{},{},{},{},{},{},{},{},{},{},{}",
-            b.part_id(),
-            file_id("N", b.nodes[0] as usize, nn),
-            file_id("N", b.nodes[1] as usize, nn),
+            b.part_id.clone(),
+            IdFormat::new(IdKind::Node, nn).id(b.nodes[0] as usize),
+            IdFormat::new(IdKind::Node, nn).id(b.nodes[1] as usize),
             b.length,
             b.end_cut_deg[0],
             b.end_cut_deg[1],
@@ -358,7 +352,7 @@ pub fn write_obj(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()
     writeln!(w, "# cpmesh hex-dual beam plates; units: {units}")?;
     writeln!(w, "# one group per plate, named by its part id; then one group per node axis (a line), named by its node id")?;
     for (k, b) in beams.beams.iter().enumerate() {
-        writeln!(w, "g {}", b.part_id())?;
+        writeln!(w, "g {}", b.part_id.clone())?;
         for p in &b.plate {
             writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
         }
@@ -369,7 +363,7 @@ pub fn write_obj(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()
     let nn = beams.nodes.len();
     for (i, n) in beams.nodes.iter().enumerate() {
         let [p, q] = axis_segment(n, beams.height);
-        writeln!(w, "g {}", file_id("N", i, nn))?;
+        writeln!(w, "g {}", IdFormat::new(IdKind::Node, nn).id(i))?;
         writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
         writeln!(w, "v {} {} {}", q.x, q.y, q.z)?;
         writeln!(w, "l {} {}", base + 2 * i, base + 2 * i + 1)?;
@@ -426,10 +420,10 @@ fn type_table(title: &str, nodes: &[Node], types: &NodeTypes, kind: NodeKind) ->
         .map(|(t, &r)| {
             let rep = &nodes[r];
             vec![
-                file_id("T", t, types.len()),
+                IdFormat::new(IdKind::NodeType, types.len()).id(t),
                 rep.members.len().to_string(),
                 types.counts[t].to_string(),
-                file_id(kind.prefix(), r, nodes.len()),
+                IdFormat::new(kind.id_kind(), nodes.len()).id(r),
                 fmt(&rep.geometry.inclinations_deg),
                 fmt(&rep.geometry.gaps_deg),
             ]

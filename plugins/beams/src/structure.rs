@@ -1,7 +1,7 @@
 //! The hex-dual beam structure of a CP mesh (DESIGN.md §3, paper §3, Fig. 3, 10, 18).
 
 use cpmesh_cp::CpMesh;
-use cpmesh_fab::{FlatPart, PartSet};
+use cpmesh_fab::{FlatPart, IdFormat, IdKind, PartSet};
 use cpmesh_mesh::Topology;
 use glam::{DVec2, DVec3};
 use serde::Serialize;
@@ -83,8 +83,11 @@ pub struct Node {
 /// A beam between two hex-dual nodes, made as a planar plate.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Beam {
-    /// Index in [`Beams::beams`]; the flat part and OBJ group are [`Beam::part_id`].
+    /// Index in [`Beams::beams`].
     pub id: u32,
+    /// The beam's id in every file ([`cpmesh_fab::IdKind::Beam`]: "B042" of 870), also
+    /// the part id of its plate and its group name in `hexdual.obj`.
+    pub part_id: String,
     /// The interior mesh edge the beam crosses.
     pub edge: u32,
     /// Node ids (= face indices) at end a and end b; `edge`'s faces in order.
@@ -111,12 +114,6 @@ pub struct Beam {
     pub ends: [DVec3; 2],
 }
 
-impl Beam {
-    /// Part id of the beam's plate ("B0042"), also its group name in `hexdual.obj`.
-    pub fn part_id(&self) -> String {
-        format!("B{:04}", self.id)
-    }
-}
 
 /// A hex-dual beam structure with node axes, and the vertex nodes of the triangle mesh.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -244,6 +241,7 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
     let s = opts.setback;
 
     let mut beams = Vec::with_capacity(pairs.len());
+    let ids = IdFormat::new(IdKind::Beam, pairs.len());
     let mut members: Vec<Vec<(u32, DVec3)>> = vec![Vec::new(); faces];
     for (id, &(edge, f, g)) in pairs.iter().enumerate() {
         let id = id as u32;
@@ -268,6 +266,7 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
         let angle = |x: DVec3, y: DVec3| x.cross(y).length().atan2(x.dot(y)).to_degrees();
         beams.push(Beam {
             id,
+            part_id: ids.id(id as usize),
             edge,
             nodes: [f, g],
             length,
@@ -394,7 +393,7 @@ pub fn flat_plates(beams: &Beams) -> PartSet {
                 outline.reverse();
             }
             FlatPart {
-                id: b.part_id(),
+                id: b.part_id.clone(),
                 kind: "plate".into(),
                 outline,
                 engrave_circles: Vec::new(),
