@@ -68,7 +68,9 @@ fn old_default_reproduces_the_issue_and_improves_on_it() {
         list(&m("node_types_first_fit")),
         list(&m("node_types_set_cover")),
     );
-    eprintln!("tolerance 0.5 / 1 deg: types {types:?}, lower bound {lower:?}, first-fit {ff:?}, set cover {sc:?}");
+    eprintln!(
+        "tolerance 0.5 / 1 deg: types {types:?}, lower bound {lower:?}, first-fit {ff:?}, set cover {sc:?}"
+    );
     // The issue's measurements on this instance (the same mesh and node geometry).
     assert_eq!(ff, [89, 51], "first-fit as measured in the issue");
     assert_eq!(sc, [89, 44], "greedy set cover as measured in the issue");

@@ -57,8 +57,8 @@ pub use flatten::{
     PanelOptions, flatten_triangle, flattening_error, panel_id, panels_from_cp, panels_obj,
 };
 pub use id::{IdFormat, IdKind};
-pub use panel_table::{PanelEdge, panel_edges, panels_csv};
 pub use nest::{Layout, LayoutStats, Placement, RowDirection, SheetSpec, nest};
+pub use panel_table::{PanelEdge, panel_edges, panels_csv};
 pub use part::{FlatPart, PartSet};
 pub use report::{CsvColumn, Report, ReportFigure, ReportTable, csv_header};
 

@@ -68,7 +68,12 @@ pub fn panel_edges(cp: &CpMesh) -> Result<Vec<[PanelEdge; 3]>, FabError> {
                 let (i, j) = (t[k], t[(k + 1) % 3]);
                 // face_edges[m] is opposite corner m: edge (k, k+1) is opposite k+2.
                 let edge = &topo.edges()[fe[(k + 2) % 3] as usize];
-                let neighbour = edge.faces.iter().flatten().copied().find(|&g| g as usize != f);
+                let neighbour = edge
+                    .faces
+                    .iter()
+                    .flatten()
+                    .copied()
+                    .find(|&g| g as usize != f);
                 let e = p[j as usize] - p[i as usize];
                 let fold_deg = neighbour.map_or(0.0, |g| {
                     let m = unit_normal(p, cp.triangles[g as usize]);
@@ -89,10 +94,16 @@ fn columns(units: &str) -> Vec<CsvColumn> {
         CsvColumn::new(name, doc)
     }
     let mut cols = vec![
-        c("id", "panel id, also its part id on the cut sheets and its group in panels.obj"),
+        c(
+            "id",
+            "panel id, also its part id on the cut sheets and its group in panels.obj",
+        ),
         c("face", "index (0-based) of the mesh triangle"),
         c(format!("area_{units}2"), "area of the cut outline"),
-        c(format!("incircle_radius_{units}"), "radius of the engraved incircle"),
+        c(
+            format!("incircle_radius_{units}"),
+            "radius of the engraved incircle",
+        ),
         c(format!("perimeter_{units}"), "length of the cut outline"),
     ];
     for k in 1..=3 {

@@ -13,8 +13,8 @@
 
 use cpmesh_cp::CpMesh;
 use cpmesh_export::{
-    DrawingSink, Layer, Paper, Point2, RecordedSheet, RecordingSink, Scale, TextAnchor, Units,
-    figure_area_mm, text_width,
+    DrawingSink, ExportError, Layer, Paper, Point2, RecordedSheet, RecordingSink, Scale,
+    TextAnchor, Units, figure_area_mm, text_width,
 };
 use cpmesh_fab::{IdFormat, IdKind, ReportFigure};
 use cpmesh_plugin_beams::Beams;
@@ -91,11 +91,13 @@ pub struct KeyPlanInput<'a> {
     pub paper: Paper,
 }
 
+/// (layer title, view, scale, tiles, labels, labels drawn at full size).
+pub type PageStats = (String, View, Scale, usize, usize, usize);
+
 /// Numbers a test or the manifest can check.
 #[derive(Debug, Clone, PartialEq)]
 pub struct KeyPlanStats {
-    /// (layer title, view, scale, tiles, labels, labels drawn at full size).
-    pub pages: Vec<(String, View, Scale, usize, usize, usize)>,
+    pub pages: Vec<PageStats>,
 }
 
 fn incentre_2d(a: DVec2, b: DVec2, c: DVec2) -> (DVec2, f64) {
@@ -162,7 +164,9 @@ fn structure_content(input: &KeyPlanInput<'_>, beams: &Beams, view: View) -> Con
         .iter()
         .map(|x| view.project(x.position))
         .collect();
-    let node_ids: Vec<String> = (0..nn).map(|i| IdFormat::new(IdKind::Node, nn).id(i)).collect();
+    let node_ids: Vec<String> = (0..nn)
+        .map(|i| IdFormat::new(IdKind::Node, nn).id(i))
+        .collect();
     let mut lines = Vec::new();
     let mut labels = Vec::new();
     // Panel outlines, faint, for orientation.
@@ -260,7 +264,10 @@ fn standard_scale_at_least(f: f64) -> Scale {
     standard_scales()
         .take_while(|s| s.factor() >= f)
         .last()
-        .unwrap_or(Scale { paper: 10, model: 1 })
+        .unwrap_or(Scale {
+            paper: 10,
+            model: 1,
+        })
 }
 
 /// Draws one layer of one view on tiles; returns the figures and the stats row.
@@ -269,7 +276,7 @@ fn tiles(
     view: View,
     units: Units,
     paper: Paper,
-) -> (Vec<ReportFigure>, (String, View, Scale, usize, usize, usize)) {
+) -> Result<(Vec<ReportFigure>, PageStats), ExportError> {
     let (fw, fh) = figure_area_mm(paper);
     let mm = units.mm_per_unit();
     // Bounds of the drawing (view units).
@@ -322,7 +329,11 @@ fn tiles(
     let mut full_size = 0usize;
     let label_height = |l: &Label| {
         let h = (l.fit_height * k).min(LABEL_MM);
-        if h >= LABEL_MM { LABEL_MM } else { h.max(MIN_LABEL_MM) }
+        if h >= LABEL_MM {
+            LABEL_MM
+        } else {
+            h.max(MIN_LABEL_MM)
+        }
     };
     for l in &content.labels {
         if label_height(l) >= LABEL_MM {
@@ -331,17 +342,22 @@ fn tiles(
     }
     let scale_text = format!("scale {scale} on {}", paper_name(paper));
     if total > 1 {
-        figures.push(overview(content, view, lo, size, nx, ny, origin, k, cw, ch, paper));
+        figures.push(overview(content, view, nx, ny, origin, k, cw, ch, paper)?);
     }
     for ty in (0..ny).rev() {
         for tx in 0..nx {
             // Tile core in paper mm (drawing coordinates × k − origin).
             let core_lo = DVec2::new(tx as f64 * cw, ty as f64 * ch);
             let core_hi = core_lo + DVec2::new(cw, ch);
-            let to_sheet =
-                |v: DVec2| v * k - origin - core_lo + DVec2::splat(OVERLAP_MM);
+            let to_sheet = |v: DVec2| v * k - origin - core_lo + DVec2::splat(OVERLAP_MM);
             let mut rec = RecordingSink::new();
-            let name = format!("key plan {} {} {}/{}", content.title, view.name(), tile_number(tx, ty, nx, ny), total);
+            let name = format!(
+                "key plan {} {} {}/{}",
+                content.title,
+                view.name(),
+                tile_number(tx, ty, nx, ny),
+                total
+            );
             rec.begin_sheet(&name, fw, fh);
             let window = (DVec2::ZERO, DVec2::new(fw, fh));
             for (layer, a, b) in &content.lines {
@@ -376,7 +392,7 @@ fn tiles(
             }
             rec.sheet_note("scale", &scale_text);
             rec.end_sheet();
-            let drawing = take_sheet(rec);
+            let drawing = take_sheet(rec)?;
             figures.push(ReportFigure {
                 title: format!(
                     "Key plan: {}, {} ({scale_text}){}",
@@ -392,7 +408,7 @@ fn tiles(
             });
         }
     }
-    (
+    Ok((
         figures,
         (
             content.title.to_string(),
@@ -402,14 +418,17 @@ fn tiles(
             content.labels.len(),
             full_size,
         ),
-    )
+    ))
 }
 
 fn paper_name(p: Paper) -> String {
     match p {
         Paper::A3Landscape => "A3".into(),
         Paper::A4Landscape => "A4".into(),
-        Paper::Custom { width_mm, height_mm } => format!("{width_mm} x {height_mm} mm"),
+        Paper::Custom {
+            width_mm,
+            height_mm,
+        } => format!("{width_mm} x {height_mm} mm"),
     }
 }
 
@@ -418,26 +437,20 @@ fn tile_number(tx: usize, ty: usize, nx: usize, ny: usize) -> usize {
     (ny - 1 - ty) * nx + tx + 1
 }
 
-fn take_sheet(rec: RecordingSink) -> RecordedSheet {
-    // Every coordinate above is clipped to the sheet and finite for finite input.
-    rec.finish()
-        .ok()
-        .and_then(|mut s| s.pop())
-        .unwrap_or_else(|| RecordedSheet {
-            name: String::new(),
-            width: 1.0,
-            height: 1.0,
-            shapes: Vec::new(),
-            notes: Vec::new(),
-        })
+/// The one sheet drawn into `rec`; an invalid drawing call (a non-finite coordinate
+/// from a degenerate mesh) is an error, not a silently empty page.
+fn take_sheet(rec: RecordingSink) -> Result<RecordedSheet, ExportError> {
+    let mut sheets = rec.finish()?;
+    match sheets.len() {
+        1 => Ok(sheets.remove(0)),
+        n => Err(ExportError::SheetCount(n)),
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
 fn overview(
     content: &Content,
     view: View,
-    lo: DVec2,
-    size: DVec2,
     nx: usize,
     ny: usize,
     origin: DVec2,
@@ -445,9 +458,8 @@ fn overview(
     cw: f64,
     ch: f64,
     paper: Paper,
-) -> ReportFigure {
+) -> Result<ReportFigure, ExportError> {
     let (fw, fh) = figure_area_mm(paper);
-    let _ = (lo, size);
     let (gw, gh) = (nx as f64 * cw, ny as f64 * ch);
     let s = ((fw - 2.0) / gw).min((fh - 2.0) / gh);
     let off = DVec2::new((fw - gw * s) / 2.0, (fh - gh * s) / 2.0);
@@ -468,7 +480,12 @@ fn overview(
             let b = a + DVec2::new(cw, ch) * s;
             rec.polyline(
                 Layer::Cut,
-                &[pt(a), pt(DVec2::new(b.x, a.y)), pt(b), pt(DVec2::new(a.x, b.y))],
+                &[
+                    pt(a),
+                    pt(DVec2::new(b.x, a.y)),
+                    pt(b),
+                    pt(DVec2::new(a.x, b.y)),
+                ],
                 true,
             );
             let h = (0.25 * (b - a).min_element()).clamp(2.0, 8.0);
@@ -483,15 +500,15 @@ fn overview(
         }
     }
     rec.end_sheet();
-    ReportFigure {
+    Ok(ReportFigure {
         title: format!(
             "Key plan: {}, {}: the {} tiles on the following pages",
             content.title,
             view.name(),
             nx * ny
         ),
-        drawing: take_sheet(rec),
-    }
+        drawing: take_sheet(rec)?,
+    })
 }
 
 fn pt(v: DVec2) -> Point2 {
@@ -530,7 +547,9 @@ fn clip(a: DVec2, b: DVec2, w: (DVec2, DVec2)) -> Option<(DVec2, DVec2)> {
 
 /// The key plan figures: for each view (plan, axonometric) the panels layer and, with
 /// beams, the plates-and-nodes layer, each as an overview (when tiled) and its tiles.
-pub fn key_plan(input: &KeyPlanInput<'_>) -> (Vec<ReportFigure>, KeyPlanStats) {
+pub fn key_plan(
+    input: &KeyPlanInput<'_>,
+) -> Result<(Vec<ReportFigure>, KeyPlanStats), ExportError> {
     let mut figures = Vec::new();
     let mut stats = KeyPlanStats { pages: Vec::new() };
     for view in [View::Plan, View::Axonometric] {
@@ -539,12 +558,12 @@ pub fn key_plan(input: &KeyPlanInput<'_>) -> (Vec<ReportFigure>, KeyPlanStats) {
             contents.push(structure_content(input, b, view));
         }
         for c in &contents {
-            let (f, s) = tiles(c, view, input.units, input.paper);
+            let (f, s) = tiles(c, view, input.units, input.paper)?;
             figures.extend(f);
             stats.pages.push(s);
         }
     }
-    (figures, stats)
+    Ok((figures, stats))
 }
 
 #[cfg(test)]

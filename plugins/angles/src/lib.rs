@@ -359,16 +359,43 @@ impl Stage for NodeTypesStage {
 
         let columns: Vec<CsvColumn> = [
             ("tolerance_deg", "standardization tolerance, degrees"),
-            ("node_types", "hex-dual node types (never more than first-fit or set cover)"),
-            ("node_types_lower_bound", "no grouping of the hex-dual nodes has fewer types"),
-            ("node_types_first_fit", "hex-dual node types of first-fit in node order"),
-            ("node_types_set_cover", "hex-dual node types of greedy set cover (empty: not run)"),
-            ("max_deviation_deg", "largest angle difference of a hex-dual node to its representative"),
+            (
+                "node_types",
+                "hex-dual node types (never more than first-fit or set cover)",
+            ),
+            (
+                "node_types_lower_bound",
+                "no grouping of the hex-dual nodes has fewer types",
+            ),
+            (
+                "node_types_first_fit",
+                "hex-dual node types of first-fit in node order",
+            ),
+            (
+                "node_types_set_cover",
+                "hex-dual node types of greedy set cover (empty: not run)",
+            ),
+            (
+                "max_deviation_deg",
+                "largest angle difference of a hex-dual node to its representative",
+            ),
             ("vertex_node_types", "vertex node types"),
-            ("vertex_node_types_lower_bound", "no grouping of the vertex nodes has fewer types"),
-            ("vertex_node_types_first_fit", "vertex node types of first-fit"),
-            ("vertex_node_types_set_cover", "vertex node types of greedy set cover (empty: not run)"),
-            ("vertex_max_deviation_deg", "largest angle difference of a vertex node to its representative"),
+            (
+                "vertex_node_types_lower_bound",
+                "no grouping of the vertex nodes has fewer types",
+            ),
+            (
+                "vertex_node_types_first_fit",
+                "vertex node types of first-fit",
+            ),
+            (
+                "vertex_node_types_set_cover",
+                "vertex node types of greedy set cover (empty: not run)",
+            ),
+            (
+                "vertex_max_deviation_deg",
+                "largest angle difference of a vertex node to its representative",
+            ),
         ]
         .into_iter()
         .map(|(n, d)| CsvColumn::new(n, d))
@@ -528,7 +555,11 @@ impl Stage for KeyPlanStage {
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[
-            SlotSpec::required("mesh", ArtifactKind::CpMesh, "the CP mesh (the panels' 3D places)"),
+            SlotSpec::required(
+                "mesh",
+                ArtifactKind::CpMesh,
+                "the CP mesh (the panels' 3D places)",
+            ),
             SlotSpec::optional(
                 "panels",
                 ArtifactKind::Parts,
@@ -584,18 +615,26 @@ impl Stage for KeyPlanStage {
                 cpmesh_export::Paper::A3Landscape
             },
         };
-        let (figures, stats) = key_plan::key_plan(&input);
+        let (figures, stats) = key_plan::key_plan(&input).map_err(StageError::other)?;
         ctx.metric("pages", figures.len());
         let mut lines = Vec::new();
         for (title, view, scale, tiles, labels, full) in &stats.pages {
-            let key = format!("{}_{}", title.replace(' ', "_"), view.name().replace(' ', "_"));
+            let key = format!(
+                "{}_{}",
+                title.replace(' ', "_"),
+                view.name().replace(' ', "_")
+            );
             ctx.metric(&format!("{key}_scale"), scale.to_string());
             ctx.metric(&format!("{key}_tiles"), *tiles);
             ctx.metric(&format!("{key}_labels"), *labels);
             // The legibility rule: the share of ids drawn at the full label height.
             ctx.metric(
                 &format!("{key}_full_size_share"),
-                if *labels == 0 { 1.0 } else { *full as f64 / *labels as f64 },
+                if *labels == 0 {
+                    1.0
+                } else {
+                    *full as f64 / *labels as f64
+                },
             );
             lines.push(format!(
                 "key plan, {title}, {}: scale {scale}, {tiles} page(s), {labels} ids, {full} at full size ({} mm)",

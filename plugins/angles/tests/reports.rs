@@ -75,7 +75,12 @@ fn node_type_count_never_rises_with_tolerance() {
                 c.iter().map(|x| x.first_fit).collect::<Vec<_>>()
             );
             for w in c.windows(2) {
-                assert!(w[1].len() <= w[0].len(), "types rose from {} to {}", w[0].len(), w[1].len());
+                assert!(
+                    w[1].len() <= w[0].len(),
+                    "types rose from {} to {}",
+                    w[0].len(),
+                    w[1].len()
+                );
             }
             for t in &c {
                 assert!(t.max_deviation_deg <= t.tolerance_deg);
@@ -262,13 +267,18 @@ fn key_plan_places_every_id_once_per_view() {
         beams: Some(&b),
         units: Units::Millimetres,
         paper: Paper::A3Landscape,
-    });
+    })
+    .unwrap();
     eprintln!("{} pages: {:?}", figures.len(), stats.pages);
     let (fw, fh) = cpmesh_export::figure_area_mm(Paper::A3Landscape);
     for view in ["plan view", "axonometric view"] {
         for (layer, prefixes, expected) in [
             ("panels", vec!['P'], m.triangles.len()),
-            ("plates and nodes", vec!['B', 'N'], b.beams.len() + b.nodes.len()),
+            (
+                "plates and nodes",
+                vec!['B', 'N'],
+                b.beams.len() + b.nodes.len(),
+            ),
         ] {
             let pages: Vec<_> = figures
                 .iter()
@@ -285,7 +295,11 @@ fn key_plan_places_every_id_once_per_view() {
                 assert_eq!((p.drawing.width, p.drawing.height), (fw, fh));
                 for s in &p.drawing.shapes {
                     if let Shape::Text {
-                        text, height, at, rotation, ..
+                        text,
+                        height,
+                        at,
+                        rotation,
+                        ..
                     } = s
                         && text.starts_with(&prefixes[..])
                     {
@@ -293,7 +307,13 @@ fn key_plan_places_every_id_once_per_view() {
                         ids.push(text.clone());
                         if *height >= LABEL_MM && *rotation == 0.0 {
                             let w = text_width(text, *height);
-                            boxes.push((p.title.clone(), at.x - w / 2.0, at.x + w / 2.0, at.y - height / 2.0, at.y + height / 2.0));
+                            boxes.push((
+                                p.title.clone(),
+                                at.x - w / 2.0,
+                                at.x + w / 2.0,
+                                at.y - height / 2.0,
+                                at.y + height / 2.0,
+                            ));
                         }
                     }
                 }
@@ -311,7 +331,11 @@ fn key_plan_places_every_id_once_per_view() {
                     }
                 }
                 assert_eq!(overlaps, 0, "panel ids overlap on the plan view");
-                assert!(boxes.len() as f64 >= 0.95 * expected as f64, "{} of {expected} at full size", boxes.len());
+                assert!(
+                    boxes.len() as f64 >= 0.95 * expected as f64,
+                    "{} of {expected} at full size",
+                    boxes.len()
+                );
             }
         }
     }

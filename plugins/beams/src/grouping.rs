@@ -18,7 +18,9 @@
 //!    the dual of the set-cover LP);
 //! 3. where greedy is above the bound and the component has at most
 //!    [`EXACT_MAX_NODES`] nodes, an exact branch and bound (limited to
-//!    [`EXACT_MAX_STEPS`] search steps; the best cover found is kept either way).
+//!    [`EXACT_MAX_STEPS`] search steps per component and [`EXACT_MAX_TOTAL_STEPS`]
+//!    in all; the best cover found is kept either way, and the result says whether
+//!    it is proven optimal).
 //!
 //! First-fit (the previous method: nodes in index order join the first type whose
 //! representative is within the tolerance) is computed too, and the result is the
@@ -36,8 +38,10 @@ use crate::types::NodeGeometry;
 
 /// Components above this size are not searched exactly (greedy and the bound only).
 pub const EXACT_MAX_NODES: usize = 512;
-/// Search steps per component of the exact branch and bound.
+/// Search steps of the exact branch and bound per component, and in all components of
+/// one grouping together (so a wide tolerance on a large mesh stays fast).
 pub const EXACT_MAX_STEPS: usize = 50_000;
+pub const EXACT_MAX_TOTAL_STEPS: usize = 150_000;
 /// The compatibility graph is not built beyond this many edges (all nodes alike at a
 /// wide tolerance on a large mesh); first-fit alone is used then.
 pub const MAX_EDGES: usize = 20_000_000;
@@ -155,9 +159,11 @@ pub fn first_fit(nodes: &[NodeGeometry], tolerance_deg: f64) -> Vec<usize> {
     let mut near = Vec::new();
     for (i, g) in nodes.iter().enumerate() {
         index.near(g, &mut near);
-        let found = near
-            .iter()
-            .any(|&t| nodes[reps[t as usize]].distance(g).is_some_and(|d| d <= tol));
+        let found = near.iter().any(|&t| {
+            nodes[reps[t as usize]]
+                .distance(g)
+                .is_some_and(|d| d <= tol)
+        });
         if !found {
             index.insert(g, reps.len() as u32);
             reps.push(i);
@@ -235,8 +241,11 @@ fn greedy_cover(sets: &[Vec<u32>], n: usize) -> Vec<usize> {
             covering[j as usize].push(r as u32);
         }
     }
-    let mut heap: BinaryHeap<(usize, Reverse<usize>)> =
-        gain.iter().enumerate().map(|(r, &g)| (g, Reverse(r))).collect();
+    let mut heap: BinaryHeap<(usize, Reverse<usize>)> = gain
+        .iter()
+        .enumerate()
+        .map(|(r, &g)| (g, Reverse(r)))
+        .collect();
     let mut covered = vec![false; n];
     let mut left = n;
     let mut chosen = Vec::new();
@@ -305,7 +314,10 @@ fn cover_lower_bound(sets: &[Vec<u32>], n: usize) -> usize {
     order.sort_by_key(|&j| {
         (
             covering[j].len(),
-            covering[j].iter().map(|&r| sets[r as usize].len()).sum::<usize>(),
+            covering[j]
+                .iter()
+                .map(|&r| sets[r as usize].len())
+                .sum::<usize>(),
             j,
         )
     });
@@ -335,7 +347,13 @@ fn cover_lower_bound(sets: &[Vec<u32>], n: usize) -> usize {
 
 /// Exact minimum set cover of 0..n by branch and bound, starting from the cover
 /// `best` (kept if nothing better is found). Returns (cover, proven optimal).
-fn exact_cover(sets: &[Vec<u32>], n: usize, best: Vec<usize>, lower: usize) -> (Vec<usize>, bool) {
+fn exact_cover(
+    sets: &[Vec<u32>],
+    n: usize,
+    best: Vec<usize>,
+    lower: usize,
+    budget: &mut usize,
+) -> (Vec<usize>, bool) {
     let words = n.div_ceil(64);
     let bits: Vec<Vec<u64>> = sets
         .iter()
@@ -363,6 +381,7 @@ fn exact_cover(sets: &[Vec<u32>], n: usize, best: Vec<usize>, lower: usize) -> (
         best: Vec<usize>,
         lower: usize,
         steps: usize,
+        max_steps: usize,
         complete: bool,
     }
     fn gain(a: &[u64], b: &[u64]) -> u32 {
@@ -374,7 +393,7 @@ fn exact_cover(sets: &[Vec<u32>], n: usize, best: Vec<usize>, lower: usize) -> (
                 return; // proven optimal already
             }
             self.steps += 1;
-            if self.steps > EXACT_MAX_STEPS {
+            if self.steps > self.max_steps {
                 self.complete = false;
                 return;
             }
@@ -436,9 +455,11 @@ fn exact_cover(sets: &[Vec<u32>], n: usize, best: Vec<usize>, lower: usize) -> (
         best,
         lower,
         steps: 0,
+        max_steps: EXACT_MAX_STEPS.min(*budget),
         complete: true,
     };
     s.run(&mut uncovered, &mut Vec::new());
+    *budget = budget.saturating_sub(s.steps);
     let optimal = s.complete || s.best.len() <= lower;
     let mut best = s.best;
     best.sort_unstable();
@@ -451,6 +472,7 @@ fn set_cover_representatives(adj: &[Vec<u32>]) -> (Vec<usize>, usize, usize, boo
     let mut greedy_total = 0usize;
     let mut lower = 0usize;
     let mut optimal = true;
+    let mut budget = EXACT_MAX_TOTAL_STEPS;
     for comp in components(adj) {
         // Local numbering of the component.
         let local: HashMap<u32, u32> = comp
@@ -469,7 +491,7 @@ fn set_cover_representatives(adj: &[Vec<u32>]) -> (Vec<usize>, usize, usize, boo
         let (cover, proven) = if greedy.len() <= lb {
             (greedy, true)
         } else if n <= EXACT_MAX_NODES {
-            exact_cover(&sets, n, greedy, lb)
+            exact_cover(&sets, n, greedy, lb, &mut budget)
         } else {
             (greedy, false)
         };
@@ -507,7 +529,16 @@ pub fn standardize(nodes: &[NodeGeometry], tolerance_deg: f64) -> NodeTypes {
             (ff.clone(), None, valences.len(), false, Method::FirstFit)
         }
     };
-    assign(nodes, tol, reps, ff.len(), set_cover, lower_bound, optimal, method)
+    assign(
+        nodes,
+        tol,
+        reps,
+        ff.len(),
+        set_cover,
+        lower_bound,
+        optimal,
+        method,
+    )
 }
 
 /// [`standardize`] at every tolerance of `tolerances_deg` (in the given order), with
@@ -541,7 +572,9 @@ pub fn standardize_sweep(nodes: &[NodeGeometry], tolerances_deg: &[f64]) -> Vec<
         best = Some(t.clone());
         out[k] = Some(t);
     }
-    out.into_iter().map(|t| t.expect("every tolerance")).collect()
+    out.into_iter()
+        .map(|t| t.expect("every tolerance"))
+        .collect()
 }
 
 #[allow(clippy::too_many_arguments)]

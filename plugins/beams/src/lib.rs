@@ -14,11 +14,21 @@
 //!   vertex nodes of the triangle mesh (beams along its edges).
 //! * [`standardize`] groups nodes into types within a tolerance ([`NodeGeometry`]:
 //!   angles between members around the axis and member inclinations to the axis).
+//!   The guarantee: a node is of a type when some cyclic shift brings every one of
+//!   its angles within the tolerance of the type's representative node. The grouping
+//!   is set cover with an exact branch and bound on small components, never more
+//!   types than first-fit or greedy set cover, with a lower bound beside the count
+//!   (see [`grouping`]).
 //! * [`flat_plates`] flattens the plates exactly into [`cpmesh_fab::FlatPart`]s.
 //! * [`register`] adds the `beams.hexdual` stage: input `mesh` (CpMesh), outputs
 //!   `beams` (Beams: [`Beams`]), `plates` (Parts: [`cpmesh_fab::PartSet`]) and `report`
-//!   (Tables: [`cpmesh_fab::Report`]); files `nodes.csv`, `vertex_nodes.csv`,
-//!   `beams.csv`, `hexdual.obj`.
+//!   (Tables: [`cpmesh_fab::Report`], with every node type); files `nodes.csv`,
+//!   `vertex_nodes.csv` (each node's type), `node_catalogue.csv`,
+//!   `vertex_node_catalogue.csv` (one row per type: count, representative, its
+//!   geometry), `beams.csv` (plate normal, ends after set-back, height, thickness),
+//!   `hexdual.obj` (plates and node axes) and `hexdual_3d.dxf` (plates, beam lines,
+//!   node and vertex node axes). Every CSV file starts with `#` comment lines that
+//!   document its columns.
 //!
 //! Definitions used in the files and metrics:
 //!
@@ -56,9 +66,8 @@ mod types;
 
 pub use grouping::{Method, NodeTypes, first_fit, standardize, standardize_sweep};
 pub use stage::{
-    HexDualStage, NodeKind, axis_segment, beams_header, dxf_3d, nodes_header,
-    type_guarantee, types_summary, unit_suffix, write_beams_csv, write_catalogue_csv,
-    write_nodes_csv, write_obj,
+    HexDualStage, NodeKind, axis_segment, beams_header, dxf_3d, nodes_header, type_guarantee,
+    types_summary, unit_suffix, write_beams_csv, write_catalogue_csv, write_nodes_csv, write_obj,
 };
 pub use structure::{
     Beam, Beams, BeamsError, HexDualOptions, Node, flat_plates, hex_dual, quad_nonplanarity,

@@ -89,8 +89,10 @@ pub fn types_summary(t: &NodeTypes) -> String {
         t.lower_bound,
         if t.optimal { ", optimal" } else { "" },
         t.first_fit,
-        t.set_cover
-            .map_or_else(|| "not run (graph too large)".to_string(), |c| c.to_string()),
+        t.set_cover.map_or_else(
+            || "not run (graph too large)".to_string(),
+            |c| c.to_string()
+        ),
         t.method.name(),
         t.max_deviation_deg
     )
@@ -109,12 +111,19 @@ fn node_columns(kind: NodeKind, units: &str) -> Vec<CsvColumn> {
         c(
             "members",
             match kind {
-                NodeKind::HexDual => "beam ids meeting at the node, ';'-separated, counter-clockwise around the axis",
-                NodeKind::Vertex => "neighbouring vertex node ids (a member along each mesh edge), ';'-separated, counter-clockwise around the axis",
+                NodeKind::HexDual => {
+                    "beam ids meeting at the node, ';'-separated, counter-clockwise around the axis"
+                }
+                NodeKind::Vertex => {
+                    "neighbouring vertex node ids (a member along each mesh edge), ';'-separated, counter-clockwise around the axis"
+                }
             },
         ),
         c("valence", "number of members"),
-        c("type", "node type id (see node_catalogue.csv / vertex_node_catalogue.csv)"),
+        c(
+            "type",
+            "node type id (see node_catalogue.csv / vertex_node_catalogue.csv)",
+        ),
         c(
             "type_first_member",
             "the member of this node that takes the place of member 1 of its type's representative (the cyclic shift)",
@@ -130,7 +139,11 @@ fn node_columns(kind: NodeKind, units: &str) -> Vec<CsvColumn> {
 pub fn nodes_header(kind: NodeKind, units: &str, tolerance_deg: f64) -> String {
     csv_header(
         &[
-            format!("cpmesh {}s: one {}; lengths in {units}", kind.noun(), kind.what()),
+            format!(
+                "cpmesh {}s: one {}; lengths in {units}",
+                kind.noun(),
+                kind.what()
+            ),
             type_guarantee(&format!("{tolerance_deg} deg")),
         ],
         &node_columns(kind, units),
@@ -148,12 +161,17 @@ pub fn write_nodes_csv(
     w.write_all(nodes_header(kind, units, types.tolerance_deg).as_bytes())?;
     let n = nodes.len();
     let member_count = match kind {
-        NodeKind::HexDual => nodes.iter().flat_map(|x| x.members.iter()).max().map_or(0, |&m| m as usize + 1),
+        NodeKind::HexDual => nodes
+            .iter()
+            .flat_map(|x| x.members.iter())
+            .max()
+            .map_or(0, |&m| m as usize + 1),
         NodeKind::Vertex => n,
     };
     let ntypes = types.len();
     for (i, node) in nodes.iter().enumerate() {
-        let member = |k: usize| IdFormat::new(kind.member_kind(), member_count).id(node.members[k] as usize);
+        let member =
+            |k: usize| IdFormat::new(kind.member_kind(), member_count).id(node.members[k] as usize);
         let members: Vec<String> = (0..node.members.len()).map(member).collect();
         let first = if node.members.is_empty() {
             String::new()
@@ -261,10 +279,16 @@ pub fn write_catalogue_csv(
 fn beam_columns(units: &str) -> Vec<CsvColumn> {
     let u = unit_suffix(units);
     let mut cols = vec![
-        c("id", "beam id, also the part id of its plate on the cut sheets and its group in hexdual.obj"),
+        c(
+            "id",
+            "beam id, also the part id of its plate on the cut sheets and its group in hexdual.obj",
+        ),
         c("node_a", "hex-dual node id at end a"),
         c("node_b", "hex-dual node id at end b"),
-        c(format!("length{u}"), "distance between the two node points |c_b - c_a|"),
+        c(
+            format!("length{u}"),
+            "distance between the two node points |c_b - c_a|",
+        ),
         c(
             "end_cut_a_deg",
             "angle in the plate between the beam direction (into the beam) and the node axis at end a: acos(d.n_a); 90 = square cut, the mitre is 90 minus it",
@@ -274,7 +298,10 @@ fn beam_columns(units: &str) -> Vec<CsvColumn> {
             "torsion_deg",
             "angle between the planes (d x n_a) and (d x n_b); 0 on a CP mesh",
         ),
-        c("edge", "index (0-based) of the interior mesh edge the beam crosses"),
+        c(
+            "edge",
+            "index (0-based) of the interior mesh edge the beam crosses",
+        ),
         c(
             "plate_nonplanarity",
             "distance between the plate's diagonals / its mean edge length",
@@ -305,7 +332,9 @@ fn beam_columns(units: &str) -> Vec<CsvColumn> {
 /// Header of `beams.csv` (comment lines, then the header row).
 pub fn beams_header(units: &str) -> String {
     csv_header(
-        &[format!("cpmesh hex-dual beams; lengths in {units}; d = c_b - c_a, n_a, n_b the node axes")],
+        &[format!(
+            "cpmesh hex-dual beams; lengths in {units}; d = c_b - c_a, n_a, n_b the node axes"
+        )],
         &beam_columns(units),
     )
 }
@@ -350,7 +379,10 @@ pub fn write_beams_csv(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Res
 /// c − h/2·n to c + h/2·n (h the plate height), the span of the plates' end edges.
 pub fn write_obj(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()> {
     writeln!(w, "# cpmesh hex-dual beam plates; units: {units}")?;
-    writeln!(w, "# one group per plate, named by its part id; then one group per node axis (a line), named by its node id")?;
+    writeln!(
+        w,
+        "# one group per plate, named by its part id; then one group per node axis (a line), named by its node id"
+    )?;
     for (k, b) in beams.beams.iter().enumerate() {
         writeln!(w, "g {}", b.part_id.clone())?;
         for p in &b.plate {
@@ -572,7 +604,10 @@ impl Stage for HexDualStage {
             ctx.metric(&format!("{key}_types_set_cover"), t.set_cover);
             // The defining property of a type: every node within the tolerance of its
             // representative; this is how well it holds.
-            ctx.metric(&format!("{key}_type_max_deviation_deg"), t.max_deviation_deg);
+            ctx.metric(
+                &format!("{key}_type_max_deviation_deg"),
+                t.max_deviation_deg,
+            );
         }
         ctx.metric("node_type_tolerance_deg", beams.node_type_tolerance_deg);
         ctx.metric("plate_height", beams.height);
@@ -592,7 +627,9 @@ impl Stage for HexDualStage {
                 ),
                 (
                     &format!("plate thickness ({units})"),
-                    beams.thickness.map_or_else(|| "not given".into(), |t| format!("{t:.4}")),
+                    beams
+                        .thickness
+                        .map_or_else(|| "not given".into(), |t| format!("{t:.4}")),
                 ),
                 (
                     &format!("set-back ({units})"),
@@ -617,13 +654,19 @@ impl Stage for HexDualStage {
             tables: vec![
                 summary,
                 type_table(
-                    &format!("Hex-dual node types (tolerance {tol} deg): {}", types_line(nt)),
+                    &format!(
+                        "Hex-dual node types (tolerance {tol} deg): {}",
+                        types_line(nt)
+                    ),
                     &beams.nodes,
                     nt,
                     NodeKind::HexDual,
                 ),
                 type_table(
-                    &format!("Vertex node types (tolerance {tol} deg): {}", types_line(vt)),
+                    &format!(
+                        "Vertex node types (tolerance {tol} deg): {}",
+                        types_line(vt)
+                    ),
                     &beams.vertex_nodes,
                     vt,
                     NodeKind::Vertex,
@@ -633,7 +676,10 @@ impl Stage for HexDualStage {
             lines: vec![
                 format!("max beam torsion angle: {max_torsion:.3e} deg"),
                 format!("max beam plate non-planarity: {max_np:.3e} (relative to plate size)"),
-                format!("hex-dual nodes at tolerance {tol} deg: {}", types_summary(nt)),
+                format!(
+                    "hex-dual nodes at tolerance {tol} deg: {}",
+                    types_summary(nt)
+                ),
                 format!("vertex nodes at tolerance {tol} deg: {}", types_summary(vt)),
                 type_guarantee(&format!("{tol} deg")),
             ],

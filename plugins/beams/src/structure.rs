@@ -114,7 +114,6 @@ pub struct Beam {
     pub ends: [DVec3; 2],
 }
 
-
 /// A hex-dual beam structure with node axes, and the vertex nodes of the triangle mesh.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Beams {
@@ -210,7 +209,9 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
     if let Some(t) = opts.thickness
         && !(t.is_finite() && t > 0.0)
     {
-        return Err(BeamsError::Option(format!("thickness must be > 0, got {t}")));
+        return Err(BeamsError::Option(format!(
+            "thickness must be > 0, got {t}"
+        )));
     }
     if !(opts.setback.is_finite() && opts.setback >= 0.0) {
         return Err(BeamsError::Option(format!(
@@ -342,11 +343,7 @@ fn vertex_nodes(mesh: &CpMesh, topo: &Topology) -> Vec<Node> {
     (0..p.len())
         .map(|v| {
             let axis = normal[v].normalize_or_zero();
-            let m: Vec<(u32, DVec3)> = topo
-                .ring(v)
-                .iter()
-                .map(|&w| (w, p[w as usize]))
-                .collect();
+            let m: Vec<(u32, DVec3)> = topo.ring(v).iter().map(|&w| (w, p[w as usize])).collect();
             let (members, geometry) = NodeGeometry::measure(p[v], axis, &m);
             Node {
                 id: v as u32,

@@ -442,13 +442,22 @@ fn stage_writes_tables_and_model() {
             .unwrap_or_else(|| panic!("no column {name} in {h:?}"))
     };
     let f = |row: &[String], h: &[String], name: &str| -> f64 {
-        row[col(h, name)].parse().unwrap_or_else(|_| panic!("{name}: {:?}", row[col(h, name)]))
+        row[col(h, name)]
+            .parse()
+            .unwrap_or_else(|_| panic!("{name}: {:?}", row[col(h, name)]))
     };
     let v3 = |row: &[String], h: &[String], names: [&str; 3]| {
-        DVec3::new(f(row, h, names[0]), f(row, h, names[1]), f(row, h, names[2]))
+        DVec3::new(
+            f(row, h, names[0]),
+            f(row, h, names[1]),
+            f(row, h, names[2]),
+        )
     };
-    let node_index: std::collections::HashMap<&str, usize> =
-        nodes.iter().enumerate().map(|(i, r)| (r[0].as_str(), i)).collect();
+    let node_index: std::collections::HashMap<&str, usize> = nodes
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (r[0].as_str(), i))
+        .collect();
     let node_point = |i: usize| v3(&nodes[i], &nh, ["x_cm", "y_cm", "z_cm"]);
     let node_axis = |i: usize| v3(&nodes[i], &nh, ["axis_x", "axis_y", "axis_z"]);
     let height = metric("plate_height").as_f64().unwrap();
@@ -466,8 +475,14 @@ fn stage_writes_tables_and_model() {
         let n = v3(row, &bh, ["normal_x", "normal_y", "normal_z"]);
         assert!((n.length() - 1.0).abs() <= 1e-9);
         assert!(n.dot(d.normalize()).abs() <= 1e-9);
-        assert!(n.dot(node_axis(a)).abs() <= 1e-9, "axis a off the plate plane");
-        assert!(n.dot(node_axis(b)).abs() <= 1e-6, "axis b off the plate plane");
+        assert!(
+            n.dot(node_axis(a)).abs() <= 1e-9,
+            "axis a off the plate plane"
+        );
+        assert!(
+            n.dot(node_axis(b)).abs() <= 1e-6,
+            "axis b off the plate plane"
+        );
         let ea = v3(row, &bh, ["end_a_x_cm", "end_a_y_cm", "end_a_z_cm"]);
         let eb = v3(row, &bh, ["end_b_x_cm", "end_b_y_cm", "end_b_z_cm"]);
         assert!((ea - (node_point(a) + setback * d.normalize())).length() <= 1e-9);
@@ -491,7 +506,9 @@ fn stage_writes_tables_and_model() {
     assert!(text.contains("some cyclic shift brings every one of these angles within"));
     assert_eq!(cat.len() as u64, metric("node_types").as_u64().unwrap());
     assert_eq!(
-        cat.iter().map(|r| r[1].parse::<usize>().unwrap()).sum::<usize>(),
+        cat.iter()
+            .map(|r| r[1].parse::<usize>().unwrap())
+            .sum::<usize>(),
         nodes.len()
     );
     assert!(
@@ -518,7 +535,9 @@ fn stage_writes_tables_and_model() {
             inclinations_deg: (1..=m)
                 .map(|k| f(t, &ch, &format!("inclination_{k}_deg")))
                 .collect(),
-            gaps_deg: (1..=m).map(|k| f(t, &ch, &format!("angle_{k}_deg"))).collect(),
+            gaps_deg: (1..=m)
+                .map(|k| f(t, &ch, &format!("angle_{k}_deg")))
+                .collect(),
         };
         // 1e-9 deg: the CSV round trip of positions moves the angles by round-off.
         assert!(
@@ -536,11 +555,20 @@ fn stage_writes_tables_and_model() {
     assert_eq!(groups, ids);
     let unique: BTreeSet<&str> = groups.iter().copied().collect();
     assert_eq!(unique.len(), groups.len(), "ids must be unique");
-    assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), beams.len());
+    assert_eq!(
+        obj.lines().filter(|l| l.starts_with("f ")).count(),
+        beams.len()
+    );
     // One axis line per node.
-    assert_eq!(obj.lines().filter(|l| l.starts_with("l ")).count(), nodes.len());
+    assert_eq!(
+        obj.lines().filter(|l| l.starts_with("l ")).count(),
+        nodes.len()
+    );
     let dxf = std::fs::read_to_string(out.join("hexdual_3d.dxf")).unwrap();
-    assert_eq!(dxf.matches("\nLINE\n").count(), beams.len() + nodes.len() + vnodes.len());
+    assert_eq!(
+        dxf.matches("\nLINE\n").count(),
+        beams.len() + nodes.len() + vnodes.len()
+    );
     assert_eq!(dxf.matches("\n3DFACE\n").count(), beams.len());
 }
 

@@ -306,10 +306,19 @@ fn check_panels_csv(path: &Path) {
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(
         header[..5],
-        ["id", "face", "area_mm2", "incircle_radius_mm", "perimeter_mm"]
+        [
+            "id",
+            "face",
+            "area_mm2",
+            "incircle_radius_mm",
+            "perimeter_mm"
+        ]
     );
     for name in &header {
-        assert!(text.contains(&format!("#   {name}: ")), "column {name} undocumented");
+        assert!(
+            text.contains(&format!("#   {name}: ")),
+            "column {name} undocumented"
+        );
     }
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 600);
@@ -322,9 +331,10 @@ fn check_panels_csv(path: &Path) {
         assert_eq!(row[1], f.to_string());
         for k in 0..3 {
             let (i, j) = (t[k], t[(k + 1) % 3]);
-            let other = cp.triangles.iter().position(|u| {
-                u != t && u.contains(&i) && u.contains(&j)
-            });
+            let other = cp
+                .triangles
+                .iter()
+                .position(|u| u != t && u.contains(&i) && u.contains(&j));
             let nb = row[col(&format!("edge_{}_neighbour", k + 1))];
             let dihedral = row[col(&format!("edge_{}_dihedral_deg", k + 1))];
             let bevel = row[col(&format!("edge_{}_bevel_deg", k + 1))];
@@ -351,7 +361,12 @@ fn check_panels_csv(path: &Path) {
             let away = (p[third(&cp.triangles[g]) as usize] - a).dot(n) < 0.0;
             let expected = if away { angle } else { 360.0 - angle };
             // 1e-9 deg: both formulas are accurate to round-off in degrees.
-            assert!((d - expected).abs() <= 1e-9, "{} edge {}: {d} vs {expected}", row[0], k + 1);
+            assert!(
+                (d - expected).abs() <= 1e-9,
+                "{} edge {}: {d} vs {expected}",
+                row[0],
+                k + 1
+            );
             let bv: f64 = bevel.parse().unwrap();
             assert!((bv - (180.0 - d) / 2.0).abs() <= 1e-12);
         }
