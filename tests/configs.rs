@@ -89,6 +89,13 @@ fn every_config_runs_and_reports_its_metrics() {
                         .collect();
                     assert!(t.windows(2).all(|w| w[0] >= w[1]), "{ctx}: {t:?}");
                 }
+                // Every layer of every view of the key plan has its ids and most are
+                // drawn at full size (the default's panels fit at the chosen scale).
+                "report.key_plan" => {
+                    assert!(num(m, "pages", &ctx) >= 4.0, "{ctx}");
+                    let share = num(m, "panels_plan_view_full_size_share", &ctx);
+                    assert!(share >= 0.9, "{ctx}: panel ids at full size {share}");
+                }
                 "fab.sheets" => {
                     let mu = num(m, "material_use", &ctx);
                     assert!(mu > 0.0 && mu <= 1.0, "{ctx}: material use {mu}");

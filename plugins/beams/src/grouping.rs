@@ -40,8 +40,8 @@ use crate::types::NodeGeometry;
 pub const EXACT_MAX_NODES: usize = 512;
 /// Search steps of the exact branch and bound per component, and in all components of
 /// one grouping together (so a wide tolerance on a large mesh stays fast).
-pub const EXACT_MAX_STEPS: usize = 50_000;
-pub const EXACT_MAX_TOTAL_STEPS: usize = 150_000;
+pub const EXACT_MAX_STEPS: usize = 20_000;
+pub const EXACT_MAX_TOTAL_STEPS: usize = 40_000;
 /// The compatibility graph is not built beyond this many edges (all nodes alike at a
 /// wide tolerance on a large mesh); first-fit alone is used then.
 pub const MAX_EDGES: usize = 20_000_000;
