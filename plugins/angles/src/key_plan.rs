@@ -195,6 +195,7 @@ fn structure_content(input: &KeyPlanInput<'_>, beams: &Beams, view: View) -> Con
         shortest[a] = shortest[a].min(l);
         shortest[c] = shortest[c].min(l);
     }
+    let beam_ids = beams.beam_ids();
     for b in &beams.beams {
         let (a, c) = (b.nodes[0] as usize, b.nodes[1] as usize);
         let (pa, pc) = (view.project(b.ends[0]), view.project(b.ends[1]));
@@ -207,7 +208,7 @@ fn structure_content(input: &KeyPlanInput<'_>, beams: &Beams, view: View) -> Con
         } else if rotation <= -std::f64::consts::FRAC_PI_2 {
             rotation += std::f64::consts::PI;
         }
-        let text = b.part_id.clone();
+        let text = beam_ids.id(b.id as usize);
         // Along the beam: half the label + half a node label + a gap of half a
         // height, from the midpoint to each node, must fit half the beam.
         let need = 0.5 * width_per_height(&text) + node_half(a).max(node_half(c)) + 0.5;

@@ -56,7 +56,8 @@
 //! assert!(beams.max_torsion_deg() < 1e-6);
 //! assert!(beams.max_plate_nonplanarity() < 1e-9);
 //! let plates = flat_plates(&beams);
-//! assert_eq!(plates.parts[0].id, beams.beams[0].part_id);
+//! // Ids follow cpmesh_fab::id: B, 1-based, padded to the beam count.
+//! assert_eq!(plates.parts[0].id, beams.beam_ids().id(0));
 //! ```
 
 pub mod grouping;

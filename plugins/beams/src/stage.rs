@@ -344,12 +344,13 @@ pub fn write_beams_csv(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Res
     w.write_all(beams_header(units).as_bytes())?;
     let nn = beams.nodes.len();
     let thickness = beams.thickness.map_or_else(String::new, |t| t.to_string());
+    let bid = beams.beam_ids();
     for b in &beams.beams {
         let [ea, eb] = b.ends;
         writeln!(
             w,
             "{},{},{},{},{},{},{:e},{},{:e},{},{},{},{},{},{},{},{},{},{},{}",
-            b.part_id.clone(),
+            bid.id(b.id as usize),
             IdFormat::new(IdKind::Node, nn).id(b.nodes[0] as usize),
             IdFormat::new(IdKind::Node, nn).id(b.nodes[1] as usize),
             b.length,
@@ -383,8 +384,9 @@ pub fn write_obj(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()
         w,
         "# one group per plate, named by its part id; then one group per node axis (a line), named by its node id"
     )?;
+    let bid = beams.beam_ids();
     for (k, b) in beams.beams.iter().enumerate() {
-        writeln!(w, "g {}", b.part_id.clone())?;
+        writeln!(w, "g {}", bid.id(b.id as usize))?;
         for p in &b.plate {
             writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
         }

@@ -83,11 +83,8 @@ pub struct Node {
 /// A beam between two hex-dual nodes, made as a planar plate.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Beam {
-    /// Index in [`Beams::beams`].
+    /// Index in [`Beams::beams`]; the flat part and OBJ group are [`Beams::beam_ids`].
     pub id: u32,
-    /// The beam's id in every file ([`cpmesh_fab::IdKind::Beam`]: "B042" of 870), also
-    /// the part id of its plate and its group name in `hexdual.obj`.
-    pub part_id: String,
     /// The interior mesh edge the beam crosses.
     pub edge: u32,
     /// Node ids (= face indices) at end a and end b; `edge`'s faces in order.
@@ -136,6 +133,27 @@ pub struct Beams {
 }
 
 impl Beams {
+    /// Ids of the beams and their plates (`B…`, 1-based: beam index 0 is `B0001` of
+    /// 1 200): sheet label, `beams.csv`, OBJ group.
+    pub fn beam_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::Beam, self.beams.len())
+    }
+    /// Ids of the hex-dual nodes (`N…`, one per face, in face order).
+    pub fn node_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::Node, self.nodes.len())
+    }
+    /// Ids of the vertex nodes (`V…`, one per mesh vertex).
+    pub fn vertex_node_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::VertexNode, self.vertex_nodes.len())
+    }
+    /// Ids of the node types of the hex-dual nodes (`T…`).
+    pub fn node_type_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::NodeType, self.node_types.len())
+    }
+    /// Ids of the node types of the vertex nodes (`T…`, numbered on their own).
+    pub fn vertex_node_type_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::NodeType, self.vertex_node_types.len())
+    }
     pub fn max_torsion_deg(&self) -> f64 {
         self.beams.iter().map(|b| b.torsion_deg).fold(0.0, f64::max)
     }
@@ -242,7 +260,6 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
     let s = opts.setback;
 
     let mut beams = Vec::with_capacity(pairs.len());
-    let ids = IdFormat::new(IdKind::Beam, pairs.len());
     let mut members: Vec<Vec<(u32, DVec3)>> = vec![Vec::new(); faces];
     for (id, &(edge, f, g)) in pairs.iter().enumerate() {
         let id = id as u32;
@@ -267,7 +284,6 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
         let angle = |x: DVec3, y: DVec3| x.cross(y).length().atan2(x.dot(y)).to_degrees();
         beams.push(Beam {
             id,
-            part_id: ids.id(id as usize),
             edge,
             nodes: [f, g],
             length,
@@ -357,12 +373,13 @@ fn vertex_nodes(mesh: &CpMesh, topo: &Topology) -> Vec<Node> {
         .collect()
 }
 
-/// Flat beam plates, one [`FlatPart`] per beam (id [`Beam::part_id`], kind "plate"),
+/// Flat beam plates, one [`FlatPart`] per beam (id from [`Beams::beam_ids`], kind "plate"),
 /// each mapped isometrically into its own 2D frame: x along the beam from end a, y in
 /// the plate plane; outline counter-clockwise; drill marks at the midpoints of the two
 /// end edges (the node-axis points when the set-back is 0); flatness error = the
 /// plate's non-planarity.
 pub fn flat_plates(beams: &Beams) -> PartSet {
+    let ids = beams.beam_ids();
     let parts = beams
         .beams
         .iter()
@@ -390,7 +407,7 @@ pub fn flat_plates(beams: &Beams) -> PartSet {
                 outline.reverse();
             }
             FlatPart {
-                id: b.part_id.clone(),
+                id: ids.id(b.id as usize),
                 kind: "plate".into(),
                 outline,
                 engrave_circles: Vec::new(),

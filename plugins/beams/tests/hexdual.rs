@@ -283,7 +283,7 @@ fn flattening_is_isometric() {
         assert_eq!(parts.parts.len(), b.beams.len());
         let mut worst = 0.0f64;
         for (beam, part) in b.beams.iter().zip(&parts.parts) {
-            assert_eq!(part.id, beam.part_id);
+            assert_eq!(part.id, b.beam_ids().id(beam.id as usize));
             assert_eq!(part.outline.len(), 4);
             let o: Vec<DVec2> = part.outline.iter().map(|&p| DVec2::from(p)).collect();
             let area2: f64 = (0..4).map(|k| o[k].perp_dot(o[(k + 1) % 4])).sum();
