@@ -229,8 +229,9 @@ fn components(adj: &[Vec<u32>]) -> Vec<Vec<u32>> {
     out
 }
 
-/// Greedy set cover on the sets `sets[r]` over elements 0..n, then redundant sets
-/// dropped (largest-index... smallest set first). Returns chosen set indices, sorted.
+/// Greedy set cover on the sets `sets[r]` over elements 0..n (the set covering most
+/// uncovered elements, lowest index on ties), then redundant sets dropped
+/// ([`drop_redundant`]). Returns the chosen set indices, sorted.
 fn greedy_cover(sets: &[Vec<u32>], n: usize) -> Vec<usize> {
     let mut gain: Vec<usize> = sets.iter().map(Vec::len).collect();
     // Who can cover element j: the sets containing it (for N[·] that is N[j] itself,
@@ -425,8 +426,7 @@ fn exact_cover(
                 .iter()
                 .map(|&r| (gain(&self.bits[r as usize], uncovered), r as usize))
                 .collect();
-            for (r, b) in self.bits.iter().enumerate() {
-                let _ = r;
+            for b in self.bits {
                 max_gain = max_gain.max(gain(b, uncovered));
             }
             let need = left.div_ceil(max_gain.max(1)) as usize;
