@@ -122,6 +122,24 @@ fn missing_upstream_artifact() {
     );
 }
 
+#[test]
+fn input_wired_to_a_stage_that_does_not_exist() {
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.patch\"\nid = \"patch\"\n\n[[stage]]\nrun = \"cp.optimize\"\ninputs = { mesh = \"pach\" }\n",
+        &[],
+        "bad.toml:11:19: error: input `mesh` is wired to unknown stage id `pach`; did you mean `patch`?",
+    );
+}
+
+#[test]
+fn a_required_input_cannot_be_unset() {
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.patch\"\n\n[[stage]]\nrun = \"cp.optimize\"\ninputs = { mesh = \"\" }\n",
+        &[],
+        "bad.toml:10:19: error: input `mesh` of stage `cp.optimize` is required and cannot be unset",
+    );
+}
+
 /// A stage that fails while running: exit code 1, the message names the stage and
 /// the file, no manifest, no temporary or half-written file.
 #[test]
@@ -151,9 +169,67 @@ fn run_failure_leaves_no_partial_files() {
         "{stderr}"
     );
     assert!(
-        stderr.contains("broken.obj:5"),
-        "names the file and line: {stderr}"
+        stderr.contains("broken.obj:5: face 2 refers to vertex 9 but there are 3 vertices"),
+        "names the file, line and elements as the file counts them: {stderr}"
     );
     let left = read_tree(&d.join("out"));
     assert!(left.is_empty(), "left behind: {:?}", left.keys());
+}
+
+/// A weight of 0 for a panel generator is refused when the config is read.
+#[test]
+fn non_positive_panel_weight() {
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.patch\"\n\n[[stage]]\nrun = \"cp.optimize\"\n\n[[stage]]\nrun = \"panels.trihex\"\n[stage.options]\ncloseness_weight = 0.0\n",
+        &[],
+        "`closeness_weight` must be > 0",
+    );
+    assert_config_error(
+        "[[stage]]\nrun = \"mesh.patch\"\n\n[[stage]]\nrun = \"cp.optimize\"\n\n[[stage]]\nrun = \"panels.honeycomb\"\n[stage.options]\nfairness_weight = -1.0\n",
+        &[],
+        "`fairness_weight` must be > 0",
+    );
+}
+
+/// A CP mesh that is not converged (one Gauss-Newton iteration) is refused by the
+/// panel generators unless `allow_inexact`: exit code 1, nothing written.
+#[test]
+fn panels_refuse_an_inexact_cp_mesh() {
+    for stage in ["panels.honeycomb", "panels.trihex"] {
+        let dir = tempfile::tempdir().unwrap();
+        let d: &Path = dir.path();
+        std::fs::write(
+            d.join("inexact.toml"),
+            format!(
+                "[project]\noutput = \"out\"\n\n[[stage]]\nrun = \"mesh.patch\"\noptions = {{ resolution = 3 }}\n\n[[stage]]\nrun = \"cp.optimize\"\noptions = {{ max_iterations = 1 }}\n\n[[stage]]\nrun = \"{stage}\"\n"
+            ),
+        )
+        .unwrap();
+        let out = Command::new(cpmesh_bin!())
+            .args(["run", "inexact.toml"])
+            .current_dir(d)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{stage}: {stderr}");
+        // Whichever stage notices first (the CP stage may refuse a non-converged
+        // result itself), the reason is named.
+        assert!(
+            stderr.contains("not converged") || stderr.contains("delta_bp"),
+            "{stage}: {stderr}"
+        );
+        // The panel stage writes nothing and the run no manifest; files of the
+        // stages before it are whole files (the pipeline writes every file whole).
+        let left = if d.join("out").exists() {
+            read_tree(&d.join("out"))
+        } else {
+            Default::default()
+        };
+        assert!(
+            left.keys()
+                .all(|k| !k.contains("honeycomb") && !k.contains("trihex") && k != "manifest.json"),
+            "{stage}: left behind: {:?}",
+            left.keys()
+        );
+    }
 }

@@ -268,8 +268,25 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
     } else {
         print_table(&result, &output);
     }
-    Ok(ExitCode::SUCCESS)
+    if result.summary.converged {
+        Ok(ExitCode::SUCCESS)
+    } else if options.allow_inexact {
+        eprintln!("warning: not an exact CP mesh (--allow-inexact: exit 0)");
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "error: not an exact CP mesh (δ_bp = {:.3e}); the best mesh is in {}; exit code {INEXACT_EXIT_CODE} (--allow-inexact to accept it)",
+            result.summary.quality.delta_bp,
+            output.display()
+        );
+        Ok(ExitCode::from(INEXACT_EXIT_CODE))
+    }
 }
+
+/// Exit code of `cpmesh optimize` when the result is not an exact CP mesh (δ_bp above
+/// the tolerance, or degenerate): the best mesh and its summary are written all the same.
+/// `--allow-inexact` turns it into 0.
+pub const INEXACT_EXIT_CODE: u8 = 3;
 
 pub fn summary_json(r: &CpResult, output: &std::path::Path) -> serde_json::Value {
     let s = &r.summary;
@@ -281,6 +298,16 @@ pub fn summary_json(r: &CpResult, output: &std::path::Path) -> serde_json::Value
         "n_faces": s.n_faces,
         "iterations": s.iterations,
         "converged": s.converged,
+        "exact": s.converged,
+        "degenerate": s.degenerate,
+        "obstructions": s.obstructions,
+        "result_round": s.result_round,
+        "surface_drift": s.quality.surface_drift,
+        "boundary_drift": s.quality.boundary_drift,
+        "boundary_loop_drift": s.boundary_loop_drift,
+        "boundary_loops_kept": s.boundary_loops_kept,
+        "shortest_edge_ratio": s.quality.shortest_edge_ratio,
+        "sliver_faces": s.quality.sliver_faces,
         "seconds": s.seconds,
         "delta_bp": s.quality.delta_bp,
         "delta_bp_floor": s.quality.delta_bp_floor,
@@ -333,9 +360,24 @@ fn print_table(r: &CpResult, output: &std::path::Path) {
         "time: evaluate {:.3}s  assemble {:.3}s  symbolic {:.3}s  numeric {:.3}s  solve {:.3}s  measure {:.3}s  ({} factorizations)",
         t.evaluate, t.assemble, t.symbolic, t.numeric, t.solve, s.measure_seconds, s.factorizations
     );
+    let q = &s.quality;
     println!(
-        "{} CP mesh: {}",
-        if s.converged { "exact" } else { "no exact" },
+        "smallest angle {:.2}°  shortest edge {:.2e} of the mean  drift from Φ {:.3e}  boundary drift from ∂Φ {:.3e} (model units)",
+        q.min_angle_deg, q.shortest_edge_ratio, q.surface_drift, q.boundary_drift
+    );
+    for d in &s.degenerate {
+        println!("DEGENERATE: {d}");
+    }
+    for o in &s.obstructions {
+        println!("obstruction {}: {} → {}", o.kind, o.detail, o.remedy);
+    }
+    println!(
+        "{}: {}",
+        if s.converged {
+            "exact CP mesh"
+        } else {
+            "NOT an exact CP mesh (best mesh written)"
+        },
         output.display()
     );
     for n in &s.notes {
