@@ -177,7 +177,12 @@ fn check_prints_the_resolved_wiring() {
         "{text}"
     );
     assert!(plate_sheets.contains("       more_parts <- -\n"), "{text}");
-    assert!(plate_sheets.contains("       report_1 <- -\n"), "{text}");
+    // The key plan helps find the plates; it is the only report there.
+    assert!(
+        plate_sheets.contains("       report_1 <- key_plan.report\n"),
+        "{text}"
+    );
+    assert!(plate_sheets.contains("       report_2 <- -\n"), "{text}");
     assert!(
         text.contains("       report_3 <- node_types.report\n"),
         "{text}"
