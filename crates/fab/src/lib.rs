@@ -50,23 +50,24 @@ pub mod flatten;
 pub mod geom;
 pub mod id;
 pub mod nest;
+pub mod panel_table;
 pub mod part;
 pub mod planar;
 pub mod report;
 
 pub use draw::{DrawOptions, draw_sheets, draw_sheets_with, sheet_name};
 pub use flatten::{
-    PanelOptions, flatten_triangle, flattening_error, panel_id, panels_csv, panels_from_cp,
-    panels_obj,
+    PanelOptions, flatten_triangle, flattening_error, panel_id, panels_from_cp, panels_obj,
 };
 pub use id::{IdFormat, IdKind};
 pub use nest::{Layout, LayoutStats, Placement, RowDirection, SheetSpec, nest};
+pub use panel_table::{PanelEdge, panel_edges, panels_csv};
 pub use part::{FlatPart, PartSet};
 pub use planar::{
     coplanarity, flatten_polygon, flattening_error_polygon, polygon_nonplanarity, polygon_part,
     polygons_obj,
 };
-pub use report::{Report, ReportFigure, ReportTable};
+pub use report::{CsvColumn, Report, ReportFigure, ReportTable, csv_header};
 
 /// Errors of flattening and nesting.
 #[derive(Debug, thiserror::Error)]

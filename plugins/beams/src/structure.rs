@@ -1,14 +1,14 @@
 //! The hex-dual beam structure of a CP mesh (DESIGN.md §3, paper §3, Fig. 3, 10, 18).
 
 use cpmesh_cp::CpMesh;
-use cpmesh_fab::id::{IdFormat, IdKind};
-use cpmesh_fab::{FlatPart, PartSet};
+use cpmesh_fab::{FlatPart, IdFormat, IdKind, PartSet};
 use cpmesh_mesh::Topology;
 use cpmesh_pipeline::StageOptions;
 use glam::{DVec2, DVec3};
 use serde::Serialize;
 
-use crate::types::{NodeGeometry, standardize};
+use crate::grouping::{NodeTypes, standardize};
+use crate::types::NodeGeometry;
 
 /// Why a beam structure could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -49,6 +49,12 @@ pub struct HexDualOptions {
     /// Room for a node hub; 0 puts the plates' end edges on the node axes.
     #[option(default = 0.0, min = 0.0)]
     pub setback: f64,
+    /// Plate thickness in model units, reported in beams.csv (default: not given)
+    ///
+    /// For the tables only: the plate's mid-plane is the plane of its two node axes.
+    #[serde(default)]
+    #[option(min = 0.0)]
+    pub thickness: Option<f64>,
     /// Node standardization tolerance on member angles and inclinations, degrees
     ///
     /// See [`crate::standardize`].
@@ -63,6 +69,7 @@ impl Default for HexDualOptions {
             height_fraction: 0.2,
             setback: 0.0,
             node_type_tolerance_deg: 0.5,
+            thickness: None,
         }
     }
 }
@@ -75,12 +82,13 @@ pub struct Node {
     pub position: DVec3,
     /// Unit node axis.
     pub axis: DVec3,
-    /// Member ids, counter-clockwise around the axis: beam ids for hex-dual nodes, mesh
-    /// edge ids for vertex nodes.
+    /// Member ids, counter-clockwise around the axis: beam ids for hex-dual nodes; for
+    /// vertex nodes the neighbouring vertex (the member is the mesh edge to it).
     pub members: Vec<u32>,
     /// Geometry in the order of `members`.
     pub geometry: NodeGeometry,
-    /// Type id from [`crate::standardize`] at the structure's tolerance.
+    /// Type index (0-based; the file id is `T` and index + 1) from
+    /// [`crate::standardize`] at the structure's tolerance.
     pub node_type: u32,
 }
 
@@ -106,6 +114,34 @@ pub struct Beam {
     pub plate: [DVec3; 4],
     /// Distance between the plate's diagonals / its mean edge length.
     pub plate_nonplanarity: f64,
+    /// Unit normal of the plate's plane: (c_b − c_a) × n_a normalized, i.e. the
+    /// plane of the beam and the node axis at end a (on a CP mesh also of the axis
+    /// at end b).
+    pub normal: DVec3,
+    /// The two ends of the beam's centre line after the set-back s:
+    /// c_a + s·d̂ and c_b − s·d̂ (the midpoints of the plate's end edges).
+    pub ends: [DVec3; 2],
+}
+
+/// A hex-dual beam structure with node axes, and the vertex nodes of the triangle mesh.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Beams {
+    /// One per face, indexed by face.
+    pub nodes: Vec<Node>,
+    /// One per interior edge, in edge order.
+    pub beams: Vec<Beam>,
+    /// One per vertex of the triangle mesh, members along its edges, axis the
+    /// angle-weighted vertex normal (so a beam along each mesh edge, Fig. 19).
+    pub vertex_nodes: Vec<Node>,
+    /// Plate height and set-back used (model units).
+    pub height: f64,
+    pub setback: f64,
+    pub node_type_tolerance_deg: f64,
+    /// Plate thickness (model units) if given; reported in `beams.csv`.
+    pub thickness: Option<f64>,
+    /// Types of `nodes` / `vertex_nodes` at that tolerance ([`crate::standardize`]).
+    pub node_types: NodeTypes,
+    pub vertex_node_types: NodeTypes,
 }
 
 impl Beams {
@@ -124,37 +160,12 @@ impl Beams {
     }
     /// Ids of the node types of the hex-dual nodes (`T…`).
     pub fn node_type_ids(&self) -> IdFormat {
-        IdFormat::new(IdKind::NodeType, self.node_type_count)
+        IdFormat::new(IdKind::NodeType, self.node_types.len())
     }
     /// Ids of the node types of the vertex nodes (`T…`, numbered on their own).
     pub fn vertex_node_type_ids(&self) -> IdFormat {
-        IdFormat::new(IdKind::NodeType, self.vertex_node_type_count)
+        IdFormat::new(IdKind::NodeType, self.vertex_node_types.len())
     }
-}
-
-/// A hex-dual beam structure with node axes, and the vertex nodes of the triangle mesh.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Beams {
-    /// One per face, indexed by face.
-    pub nodes: Vec<Node>,
-    /// One per interior edge, in edge order.
-    pub beams: Vec<Beam>,
-    /// One per vertex of the triangle mesh, members along its edges, axis the
-    /// angle-weighted vertex normal (so a beam along each mesh edge, Fig. 19).
-    pub vertex_nodes: Vec<Node>,
-    /// Plate height and set-back used (model units).
-    pub height: f64,
-    pub setback: f64,
-    pub node_type_tolerance_deg: f64,
-    /// Number of node types of `nodes` / `vertex_nodes` at that tolerance.
-    pub node_type_count: usize,
-    pub vertex_node_type_count: usize,
-    /// Largest distance of a node to its type's representative.
-    pub node_type_max_deviation_deg: f64,
-    pub vertex_node_type_max_deviation_deg: f64,
-}
-
-impl Beams {
     pub fn max_torsion_deg(&self) -> f64 {
         self.beams.iter().map(|b| b.torsion_deg).fold(0.0, f64::max)
     }
@@ -225,6 +236,13 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
     {
         return Err(BeamsError::Option(format!("height must be > 0, got {h}")));
     }
+    if let Some(t) = opts.thickness
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(BeamsError::Option(format!(
+            "thickness must be > 0, got {t}"
+        )));
+    }
     if !(opts.setback.is_finite() && opts.setback >= 0.0) {
         return Err(BeamsError::Option(format!(
             "setback must be ≥ 0, got {}",
@@ -285,6 +303,8 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
             end_cut_deg: [angle(d, a.axis), angle(-d, b.axis)],
             plate_nonplanarity: quad_nonplanarity(&plate),
             plate,
+            normal: d.cross(a.axis).normalize_or_zero(),
+            ends: [pa, pb],
         });
         members[f as usize].push((id, b.centre));
         members[g as usize].push((id, a.centre));
@@ -319,20 +339,19 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
         height,
         setback: s,
         node_type_tolerance_deg: tol,
-        node_type_count: types.0,
-        vertex_node_type_count: vtypes.0,
-        node_type_max_deviation_deg: types.1,
-        vertex_node_type_max_deviation_deg: vtypes.1,
+        thickness: opts.thickness,
+        node_types: types,
+        vertex_node_types: vtypes,
     })
 }
 
-fn assign_types(nodes: &mut [Node], tol: f64) -> (usize, f64) {
+fn assign_types(nodes: &mut [Node], tol: f64) -> NodeTypes {
     let geoms: Vec<NodeGeometry> = nodes.iter().map(|n| n.geometry.clone()).collect();
     let t = standardize(&geoms, tol);
     for (n, &ty) in nodes.iter_mut().zip(&t.type_of) {
         n.node_type = ty;
     }
-    (t.len(), t.max_deviation_deg)
+    t
 }
 
 /// Vertex nodes: a beam along every mesh edge, axis the angle-weighted vertex normal
@@ -352,11 +371,7 @@ fn vertex_nodes(mesh: &CpMesh, topo: &Topology) -> Vec<Node> {
     (0..p.len())
         .map(|v| {
             let axis = normal[v].normalize_or_zero();
-            let m: Vec<(u32, DVec3)> = topo
-                .ring(v)
-                .iter()
-                .filter_map(|&w| Some((topo.find_edge(v as u32, w)?, p[w as usize])))
-                .collect();
+            let m: Vec<(u32, DVec3)> = topo.ring(v).iter().map(|&w| (w, p[w as usize])).collect();
             let (members, geometry) = NodeGeometry::measure(p[v], axis, &m);
             Node {
                 id: v as u32,
