@@ -53,7 +53,7 @@ use cpmesh_export::{DrawingSink, Dxf3dWriter, Layer, Point2, RecordingSink, Unit
 use cpmesh_fab::{Report, ReportFigure, ReportTable};
 use cpmesh_mesh::Topology;
 use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
 };
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -67,11 +67,17 @@ pub fn register(r: &mut Registry) {
 #[derive(Debug)]
 pub struct CirclesGaps;
 
-#[derive(Deserialize)]
+#[derive(Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 struct Options {
+    /// tangent: fit tangent to the incircles around each interior vertex (Fig. 13a); contacts: least-squares circle through the sphere's contact points (Fig. 13b); sphere_plane: sphere ∩ regression plane of its contact points (fast)
+    #[option(values = ["tangent", "contacts", "sphere_plane"], default = "tangent")]
     method: String,
+    /// Bins of the signed-gap histogram
+    #[option(default = 20, min = 1, max = 1000)]
     histogram_bins: u32,
+    /// Build from a CP mesh with δ_bp > 1e-12 instead of refusing it
+    #[option(default = false)]
     allow_inexact: bool,
 }
 
@@ -422,8 +428,6 @@ fn report(
     })
 }
 
-const METHODS: &[&str] = &["tangent", "contacts", "sphere_plane"];
-
 impl Stage for CirclesGaps {
     fn name(&self) -> &'static str {
         "circles.gaps"
@@ -432,21 +436,7 @@ impl Stage for CirclesGaps {
         "Approximate circle packing: one circle per vertex gap (tangent fit, contact-point fit, sphere ∩ plane) with error map"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] = &[
-            OptionSpec::one_of(
-                "method",
-                METHODS,
-                "tangent: fit tangent to the incircles around each interior vertex (Fig. 13a); contacts: least-squares circle through the sphere's contact points (Fig. 13b); sphere_plane: sphere ∩ regression plane of its contact points (fast)",
-            )
-            .default("\"tangent\""),
-            OptionSpec::int("histogram_bins", "Bins of the signed-gap histogram").default("20").min(1.0).max(1000.0),
-            OptionSpec::bool(
-                "allow_inexact",
-                "Build from a CP mesh with δ_bp > 1e-12 instead of refusing it",
-            )
-            .default("false"),
-        ];
-        O
+        Options::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[SlotSpec::required(
@@ -508,5 +498,15 @@ impl Stage for CirclesGaps {
         ctx.metric("gaps_histogram", &s.gaps_histogram);
         ctx.metric("notes", note.into_iter().collect::<Vec<_>>());
         ctx.output("report", rep)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_defaults_and_values_deserialize() {
+        cpmesh_pipeline::check_stage_options::<Options>().unwrap();
     }
 }

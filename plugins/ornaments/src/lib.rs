@@ -49,7 +49,7 @@ use cpmesh_fab::id::{IdFormat, IdKind};
 use cpmesh_fab::{Report, ReportTable, panel_id};
 use cpmesh_mesh::Topology;
 use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
 };
 use glam::DVec3;
 use rayon::prelude::*;
@@ -64,11 +64,17 @@ pub fn register(r: &mut Registry) {
 #[derive(Debug)]
 pub struct OrnamentsArcs;
 
-#[derive(Deserialize)]
+#[derive(Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 struct Options {
+    /// ornament_panels.dxf: layer of the incircle and ornament arcs on each panel
+    #[option(values = ["engrave", "cut"], default = "engrave")]
     panel_layer: String,
+    /// Polyline segments per arc in ornaments.obj
+    #[option(default = 16, min = 1, max = 1024)]
     obj_segments: u32,
+    /// Build from a CP mesh with δ_bp > 1e-12 instead of refusing it (the splines then do not close exactly)
+    #[option(default = false)]
     allow_inexact: bool,
 }
 
@@ -257,24 +263,7 @@ impl Stage for OrnamentsArcs {
         "Arc-spline ornaments in the vertex gaps (Fig. 13c, 14): 3D DXF with true ARCs, OBJ, flat panels with the ornament as arcs"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] = &[
-            OptionSpec::one_of(
-                "panel_layer",
-                &["engrave", "cut"],
-                "ornament_panels.dxf: layer of the incircle and ornament arcs on each panel",
-            )
-            .default("\"engrave\""),
-            OptionSpec::int("obj_segments", "Polyline segments per arc in ornaments.obj")
-                .default("16")
-                .min(1.0)
-                .max(1024.0),
-            OptionSpec::bool(
-                "allow_inexact",
-                "Build from a CP mesh with δ_bp > 1e-12 instead of refusing it (the splines then do not close exactly)",
-            )
-            .default("false"),
-        ];
-        O
+        Options::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[SlotSpec::required(
@@ -343,5 +332,15 @@ impl Stage for OrnamentsArcs {
         ctx.metric("notes", note.into_iter().collect::<Vec<_>>());
         ctx.output("report", report(&q, seam, splines.len()))?;
         ctx.output("ornaments", Ornaments { splines })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_defaults_and_values_deserialize() {
+        cpmesh_pipeline::check_stage_options::<Options>().unwrap();
     }
 }

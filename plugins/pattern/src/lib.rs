@@ -44,7 +44,7 @@ use cpmesh_fab::id::{IdFormat, IdKind};
 use cpmesh_fab::{FlatPart, PartSet};
 use cpmesh_mesh::Topology;
 use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
 };
 use glam::DVec3;
 use serde::Deserialize;
@@ -58,10 +58,14 @@ pub fn register(r: &mut Registry) {
 #[derive(Debug)]
 pub struct PatternContacts;
 
-#[derive(Deserialize)]
+#[derive(Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 struct Options {
+    /// Vertex colour class (0: the class of vertex 0, 1, 2) whose vertices get the hexagons
+    #[option(default = 0, max = 2)]
     hub_class: u8,
+    /// Build from a CP mesh with δ_bp > 1e-12 instead of refusing it (the quads are then only nearly circular)
+    #[option(default = false)]
     allow_inexact: bool,
 }
 
@@ -224,21 +228,7 @@ impl Stage for PatternContacts {
         "Fig. 5 pattern of incircle contact points: triangles, circular quads, non-planar hexagons (OBJ, 3D DXF, CSV, flat parts)"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] = &[
-            OptionSpec::int(
-                "hub_class",
-                "Vertex colour class (0: the class of vertex 0, 1, 2) whose vertices get the hexagons",
-            )
-            .default("0")
-            .min(0.0)
-            .max(2.0),
-            OptionSpec::bool(
-                "allow_inexact",
-                "Build from a CP mesh with δ_bp > 1e-12 instead of refusing it (the quads are then only nearly circular)",
-            )
-            .default("false"),
-        ];
-        O
+        Options::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[SlotSpec::required(
@@ -307,5 +297,15 @@ impl Stage for PatternContacts {
         );
         ctx.metric("notes", note.into_iter().collect::<Vec<_>>());
         ctx.output("parts", parts)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_defaults_and_values_deserialize() {
+        cpmesh_pipeline::check_stage_options::<Options>().unwrap();
     }
 }
