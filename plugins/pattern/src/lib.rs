@@ -62,7 +62,7 @@ pub struct PatternContacts;
 #[serde(deny_unknown_fields)]
 struct Options {
     /// Vertex colour class (0: the class of vertex 0, 1, 2) whose vertices get the hexagons
-    #[option(default = 0, max = 2)]
+    #[option(default = 0, min = 0, max = 2)]
     hub_class: u8,
     /// Build from a CP mesh with δ_bp > 1e-12 instead of refusing it (the quads are then only nearly circular)
     #[option(default = false)]
@@ -199,10 +199,10 @@ fn dxf_bytes(p: &ContactPattern, units: Units) -> Result<Vec<u8>, cpmesh_export:
         let c = p.corners(i);
         let pts: Vec<[f64; 3]> = c.iter().map(|&x| a(x)).collect();
         d.polyline3d(layer(f.kind), &pts, true);
-        if f.kind == PatternFaceKind::EdgeQuad {
-            if let Some(k) = Circle3::through(c[0], c[1], c[2]) {
-                d.circle3d("PATTERN_CIRCLES", a(k.centre), a(k.normal), k.radius);
-            }
+        if f.kind == PatternFaceKind::EdgeQuad
+            && let Some(k) = Circle3::through(c[0], c[1], c[2])
+        {
+            d.circle3d("PATTERN_CIRCLES", a(k.centre), a(k.normal), k.radius);
         }
     }
     d.to_bytes()
