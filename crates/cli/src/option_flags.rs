@@ -28,13 +28,16 @@ pub fn augment(mut cmd: Command, specs: &'static [OptionSpec], skip: &[&str]) ->
             (None, Some(b)) => format!(" [<= {b}]"),
             (None, None) => String::new(),
         };
-        cmd = cmd.arg(
-            Arg::new(spec.name)
-                .long(flag_name(spec.name))
-                .value_name(value_name(spec.ty))
-                .help(format!("{}{bounds}{default}", spec.doc))
-                .value_parser(move |text: &str| spec.parse_text(text)),
-        );
+        let mut arg = Arg::new(spec.name)
+            .long(flag_name(spec.name))
+            .value_name(value_name(spec.ty))
+            .help(format!("{}{bounds}{default}", spec.doc))
+            .value_parser(move |text: &str| spec.parse_text(text));
+        if matches!(spec.ty, OptionType::Bool) {
+            // A bare switch means true (`--allow-inexact`); `--on-surface false` still works.
+            arg = arg.num_args(0..=1).default_missing_value("true");
+        }
+        cmd = cmd.arg(arg);
     }
     cmd
 }

@@ -21,16 +21,31 @@ pub enum Energy {
 
 /// How boundary corners of ∂Φ are treated. A disk with marked corners has a conformal
 /// modulus, so a CP mesh whose boundary follows ∂Φ exactly through fixed corners
-/// generally does not exist.
+/// generally does not exist; without marked points every disk is conformally equivalent
+/// to every other, so sliding corners is the default.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, OptionEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum CornerMode {
     /// The mesh boundary vertex nearest each corner is pinned to the corner; the boundary
     /// term is relaxed by continuation if an exact CP mesh needs it.
-    #[default]
     Pinned,
     /// Boundary vertices slide freely along ∂Φ, past corners.
+    #[default]
     Slide,
+}
+
+/// Which boundary loops of the mesh are kept on ∂Φ. A planar domain with b boundaries
+/// has 3b − 6 conformal moduli (b ≥ 3; one for a cylinder): a mesh whose every loop
+/// follows ∂Φ exists only if its connectivity happens to match them. Leaving the inner
+/// loops free on Φ (the paper's Great Court roof, Fig. 9c) lets the mesh choose them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, OptionEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundaryLoops {
+    /// Only the outer loop (the longest) is kept on ∂Φ; the others move freely on Φ.
+    #[default]
+    Outer,
+    /// Every loop is kept on ∂Φ.
+    All,
 }
 
 /// Options of [`crate::optimize`]. Defaults follow the paper (λ1 = λ2 = λ3 = 1). The
@@ -62,9 +77,24 @@ pub struct CpOptions {
     /// summary says so.
     #[option(default = 1e-12, min = 0.0)]
     pub cp_tolerance: f64,
-    /// Boundary corners of ∂Φ: pin the nearest vertex, or let vertices slide past
-    #[option(default = "pinned")]
+    /// Boundary corners of ∂Φ: let vertices slide past (every disk is then conformally reachable), or pin the nearest vertex
+    #[option(default = "slide")]
     pub corners: CornerMode,
+    /// Boundary loops kept on ∂Φ: the outer (longest) only, the inner ones free on Φ (paper Fig. 9c), or all
+    #[option(default = "outer")]
+    pub boundary_loops: BoundaryLoops,
+    /// Refuse an input farther from Φ than this fraction of its bounding-box diagonal (another object, other units)
+    ///
+    /// The largest distance of an input vertex to Φ is measured before solving: a mesh
+    /// far from Φ would be projected onto it in one step and collapse.
+    #[option(default = 0.05, min = 1e-12)]
+    pub max_reference_distance: f64,
+    /// Go on when the result is not an exact CP mesh (flagged as inexact); otherwise a pipeline stops and `cpmesh optimize` exits 3
+    ///
+    /// The solver itself ignores it: it tells the caller (the `cp.optimize` stage, the
+    /// `cpmesh optimize` command) what to do with a result that is not exact.
+    #[option(default = false)]
+    pub allow_inexact: bool,
     /// A boundary point is a corner when its tangent turns by more than this (degrees)
     ///
     /// Default 60: the zigzag of a structured grid's boundary (turns of ~40°) is not a
@@ -123,7 +153,10 @@ impl Default for CpOptions {
             weight_boundary: 1.0,
             max_iterations: 100,
             cp_tolerance: 1e-12,
-            corners: CornerMode::Pinned,
+            corners: CornerMode::Slide,
+            boundary_loops: BoundaryLoops::Outer,
+            max_reference_distance: 0.05,
+            allow_inexact: false,
             corner_angle_deg: 60.0,
             relax_boundary: true,
             fairness_weight: 1.0,

@@ -8,8 +8,14 @@
 //! Input: a `mesh` ([`MeshInput`], the mesh and its reference surface). Outputs: `cp`
 //! (a [`cpmesh_cp::CpMesh`]) and `surface` (the reference surface, a [`SurfaceRef`]),
 //! plus the file `cp_mesh.obj` (optimized positions, input vertex order and faces).
-//! Metrics: the solver's exactness numbers (DESIGN.md §3), iterations, convergence,
-//! notes, and the time split under `timing`.
+//! Metrics: the solver's exactness numbers, iterations, `exact` (= `converged`), what is
+//! degenerate, the obstructions left (each with a number and a remedy), the drift from Φ
+//! and ∂Φ in model units, notes, and the time split under `timing`.
+//!
+//! A result that is not an exact CP mesh stops the run with a message naming δ_bp and the
+//! obstructions, so no derived stage builds beams or sheets on it; with the option
+//! `allow_inexact = true` the run goes on, the metrics say `exact = false` and the
+//! console shows a warning line.
 //!
 //! ```
 //! use cpmesh_pipeline::{Pipeline, Registry, RunOptions, run};
@@ -177,6 +183,16 @@ impl Stage for CpOptimize {
         ctx.metric("n_variables", s.n_variables);
         ctx.metric("iterations", s.iterations);
         ctx.metric("converged", s.converged);
+        ctx.metric("exact", s.converged);
+        ctx.metric("degenerate", &s.degenerate);
+        ctx.metric("obstructions", &s.obstructions);
+        ctx.metric("surface_drift", q.surface_drift);
+        ctx.metric("boundary_drift", q.boundary_drift);
+        ctx.metric("boundary_loop_drift", &s.boundary_loop_drift);
+        ctx.metric("boundary_loops_kept", s.boundary_loops_kept);
+        ctx.metric("shortest_edge_ratio", q.shortest_edge_ratio);
+        ctx.metric("sliver_faces", q.sliver_faces);
+        ctx.metric("result_round", &s.result_round);
         ctx.metric("initial_delta_bp", s.initial_delta_bp);
         ctx.metric("delta_bp", q.delta_bp);
         ctx.metric("delta_bp_floor", q.delta_bp_floor);
@@ -203,6 +219,19 @@ impl Stage for CpOptimize {
                 "solver_total_seconds": s.seconds,
             }),
         );
+        if !s.converged {
+            let why = inexact_message(s);
+            if !options.allow_inexact {
+                return Err(StageError::msg(format!(
+                    "{why}; the run stops here so that no derived stage builds on it (set allow_inexact = true in this stage's options to go on with the best mesh, flagged as inexact)"
+                )));
+            }
+            ctx.progress(
+                budget,
+                budget,
+                &format!("warning: INEXACT CP mesh, going on (allow_inexact): {why}"),
+            );
+        }
         let cp = CpMesh::from_result(&result, &mesh.triangles);
         let poly = PolyMesh::from(TriMesh::new(cp.positions.clone(), cp.triangles.clone()));
         ctx.write_file("cp_mesh.obj", |w| {
@@ -213,102 +242,25 @@ impl Stage for CpOptimize {
     }
 }
 
+/// One line for a result that is not an exact CP mesh: δ_bp, what is degenerate, and
+/// the obstructions with their remedies.
+fn inexact_message(s: &cpmesh_cp::CpSummary) -> String {
+    let mut m = format!(
+        "no exact CP mesh: δ_bp = {:.3e} after {} iterations (smallest angle {:.2}°, boundary drift {:.3e} model units)",
+        s.quality.delta_bp, s.iterations, s.quality.min_angle_deg, s.quality.boundary_drift
+    );
+    if !s.degenerate.is_empty() {
+        m += &format!("; degenerate: {}", s.degenerate.join(", "));
+    }
+    for o in &s.obstructions {
+        m += &format!("; {}: {} → {}", o.kind, o.detail, o.remedy);
+    }
+    m
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cpmesh_pipeline::OptionType;
-
-    /// The option list as it was written by hand before the `StageOptions` derive.
-    const HAND_WRITTEN: &[OptionSpec] = &[
-        OptionSpec::one_of(
-            "energy",
-            &["bp", "cp"],
-            "Functional: bp (radii as unknowns, eq. 5) or cp (eq. 4)",
-        )
-        .default("\"bp\""),
-        OptionSpec::float("weight_cp", "λ1, weight of f_cp / f_bp")
-            .default("1.0")
-            .min(0.0),
-        OptionSpec::float("weight_prox", "λ2, weight of f_prox (closeness to Φ)")
-            .default("1.0")
-            .min(0.0),
-        OptionSpec::float(
-            "weight_boundary",
-            "λ3, weight of f_prox∂ (boundary on ∂Φ); lower it when the boundary cannot follow ∂Φ",
-        )
-        .default("1.0")
-        .min(0.0),
-        OptionSpec::int("max_iterations", "Gauss-Newton iterations over all rounds")
-            .default("100")
-            .min(1.0),
-        OptionSpec::float(
-            "cp_tolerance",
-            "Target δ_bp; below it the mesh counts as an exact CP mesh",
-        )
-        .default("1e-12")
-        .min(0.0),
-        OptionSpec::one_of(
-            "corners",
-            &["pinned", "slide"],
-            "Boundary corners of ∂Φ: pin the nearest vertex, or let vertices slide past",
-        )
-        .default("\"pinned\""),
-        OptionSpec::float(
-            "corner_angle_deg",
-            "A boundary point is a corner when its tangent turns by more than this (degrees)",
-        )
-        .default("60.0")
-        .min(0.0)
-        .max(180.0),
-        OptionSpec::bool(
-            "relax_boundary",
-            "Relax λ3 by continuation when the first solve stalls",
-        )
-        .default("true"),
-        OptionSpec::bool(
-            "on_surface",
-            "Solve the first round on Φ: tangent-plane steps projected back onto Φ and ∂Φ (smaller normal equations, proximity exact)",
-        )
-        .default("true"),
-        OptionSpec::float(
-            "fairness_weight",
-            "Initial weight of the fading fairness term of the restart for stalled solves; 0 disables it",
-        )
-        .default("1.0")
-        .min(0.0),
-        OptionSpec::float(
-            "max_step_fraction",
-            "Largest vertex move per step, relative to its shortest edge (trust region, with the no-flip check)",
-        )
-        .default("20.0")
-        .min(1e-6),
-        OptionSpec::new(
-            "fixed_vertices",
-            OptionType::IntArray,
-            "Vertex indices whose positions stay fixed",
-        )
-        .default("[]")
-        .min(0.0),
-        OptionSpec::new(
-            "prescribed_radii",
-            OptionType::Table,
-            "Prescribed sphere radii as { <vertex> = <radius> } (energy bp only)",
-        )
-        .default("{}"),
-        OptionSpec::one_of(
-            "ordering",
-            &["auto", "nested_dissection", "amd"],
-            "Fill-reducing ordering of the sparse Cholesky factorization (auto: minimum degree below 30 000 unknowns, METIS nested dissection above)",
-        )
-        .default("\"auto\""),
-    ];
-
-    /// The derive on `CpOptions` reproduces the hand-written list exactly (names,
-    /// types, defaults, bounds, docs, order), so configs and STAGES.md are unchanged.
-    #[test]
-    fn derived_options_equal_the_hand_written_ones() {
-        assert_eq!(CpOptions::SPECS, HAND_WRITTEN);
-    }
 
     /// The declared defaults, as resolve fills them in, must be exactly the solver's
     /// defaults: otherwise `cpmesh stages` would document values the stage does not use.
