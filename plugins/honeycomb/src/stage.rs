@@ -5,7 +5,8 @@ use std::sync::Arc;
 use cpmesh_cp::CpMesh;
 use cpmesh_fab::{Report, ReportTable, polygons_obj};
 use cpmesh_pipeline::{
-    ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError, toml,
+    ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError, StageOptions,
+    toml,
 };
 
 use crate::structure::{Honeycomb, HoneycombOptions, flat_panels, honeycomb};
@@ -77,46 +78,7 @@ impl Stage for HoneycombStage {
         "Honeycomb (Fig. 11): each hex-dual face split into planar quads around an apex; nodes on their incircle axes"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] = &[
-            OptionSpec::float(
-                "apex_depth",
-                "Apex target above its dual face's centroid along the vertex normal, relative to the mean dual edge length",
-            )
-            .default("0.1"),
-            OptionSpec::float(
-                "fairness_weight",
-                "First-round weight of apex fairness and node slide (quad planarity has weight 1), > 0",
-            )
-            .default("1e-2"),
-            OptionSpec::float("fade", "Fairness weight factor per continuation round, in (0, 1)")
-                .default("1e-2")
-                .min(0.0)
-                .max(1.0),
-            OptionSpec::float(
-                "planarity_target",
-                "Stop the continuation when every quad's non-planarity is at most this, > 0",
-            )
-            .default("1e-10"),
-            OptionSpec::int("max_rounds", "Continuation rounds before failing")
-                .default("8")
-                .min(1.0),
-            OptionSpec::int("max_valence", "Largest interior CP vertex valence accepted")
-                .default("12")
-                .min(3.0),
-            OptionSpec::float(
-                "cp_tolerance",
-                "delta_bp the CP mesh must reach (or its round-off floor), > 0",
-            )
-            .default("1e-10"),
-            OptionSpec::bool(
-                "allow_inexact",
-                "Accept a CP mesh that misses cp_tolerance (its beams then have torsion)",
-            )
-            .default("false"),
-            OptionSpec::string("id_prefix", "Part id prefix: Q gives Q001, Q002, ... (padded to the panel count)")
-                .default("\"Q\""),
-        ];
-        O
+        HoneycombOptions::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[SlotSpec::required(
@@ -251,5 +213,19 @@ impl Stage for HoneycombStage {
         };
         ctx.output("panels", parts)?;
         ctx.output("report", report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn declared_defaults_are_the_struct_defaults() {
+        assert_eq!(
+            HoneycombOptions::from_defaults().unwrap(),
+            HoneycombOptions::default()
+        );
+        assert_eq!(HoneycombStage.options().len(), 9);
     }
 }

@@ -6,7 +6,8 @@ use cpmesh_cp::CpMesh;
 use cpmesh_export::{SvgOptions, Units, sheet_to_svg};
 use cpmesh_fab::{Report, ReportFigure, ReportTable, polygons_obj};
 use cpmesh_pipeline::{
-    ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError, toml,
+    ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError, StageOptions,
+    toml,
 };
 use cpmesh_plugin_honeycomb::positive_issues;
 
@@ -160,49 +161,7 @@ impl Stage for TriHexStage {
         "Tri-hex mesh (Fig. 12): contact points as vertices, planar vertex polygons and face triangles, beams with node axes"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] = &[
-            OptionSpec::float(
-                "closeness_weight",
-                "First-round weight of the deviation from the contact points (planarity has weight 1), > 0",
-            )
-            .default("0.1"),
-            OptionSpec::float(
-                "regularity_weight",
-                "First-round weight of the irregularity (sphere about the centroid), > 0",
-            )
-            .default("0.01"),
-            OptionSpec::float("fade", "Factor of both weights per continuation round, in (0, 1)")
-                .default("0.01")
-                .min(0.0)
-                .max(1.0),
-            OptionSpec::float(
-                "planarity_target",
-                "End the continuation at the first round whose polygons all reach this non-planarity, > 0",
-            )
-            .default("1e-11"),
-            OptionSpec::int("max_rounds", "Continuation rounds before failing")
-                .default("8")
-                .min(1.0),
-            OptionSpec::int("max_valence", "Largest CP vertex valence accepted (polygon size)")
-                .default("12")
-                .min(3.0)
-                .max(32.0),
-            OptionSpec::float(
-                "cp_tolerance",
-                "delta_bp the CP mesh must reach (or its round-off floor), > 0",
-            )
-            .default("1e-10"),
-            OptionSpec::bool(
-                "allow_inexact",
-                "Accept a CP mesh that misses cp_tolerance (contact points then averaged)",
-            )
-            .default("false"),
-            OptionSpec::string("polygon_prefix", "Part id prefix of the vertex polygons")
-                .default("\"H\""),
-            OptionSpec::string("triangle_prefix", "Part id prefix of the face triangles")
-                .default("\"D\""),
-        ];
-        O
+        TriHexOptions::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[SlotSpec::required(
@@ -337,5 +296,19 @@ impl Stage for TriHexStage {
         };
         ctx.output("panels", parts)?;
         ctx.output("report", report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn declared_defaults_are_the_struct_defaults() {
+        assert_eq!(
+            TriHexOptions::from_defaults().unwrap(),
+            TriHexOptions::default()
+        );
+        assert_eq!(TriHexStage.options().len(), 10);
     }
 }

@@ -6,6 +6,7 @@ use cpmesh_cp::CpMesh;
 use cpmesh_fab::{PartSet, panel_id, polygon_nonplanarity, polygon_part};
 use cpmesh_lsq::{Problem, ResidualFamily, SolverOptions, solve};
 use cpmesh_mesh::Topology;
+use cpmesh_pipeline::StageOptions;
 use cpmesh_plugin_beams::torsion_angle_deg;
 use glam::DVec3;
 use serde::Serialize;
@@ -44,33 +45,47 @@ pub enum TriHexError {
     DegeneratePanel { id: String },
 }
 
-/// Options of [`trihex`]; the same as the `panels.trihex` stage options.
-#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+/// Options of [`trihex`]; they are the `panels.trihex` stage options (the
+/// `StageOptions` derive makes the option list from this struct; a test checks that
+/// the declared defaults are `Default`'s).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 pub struct TriHexOptions {
-    /// Weight of (iii), deviation from the contact points, in the first round (the
-    /// planarity weight is 1; weights multiply squared residuals).
+    /// First-round weight of the deviation from the contact points (planarity has weight 1), > 0
+    ///
+    /// Term (iii); weights multiply squared residuals.
+    #[option(default = 0.1)]
     pub closeness_weight: f64,
-    /// Weight of (ii), irregularity, in the first round.
+    /// First-round weight of the irregularity (sphere about the centroid), > 0
+    ///
+    /// Term (ii).
+    #[option(default = 0.01)]
     pub regularity_weight: f64,
-    /// Factor applied to both weights after every round, in (0, 1).
+    /// Factor of both weights per continuation round, in (0, 1)
+    #[option(default = 0.01, min = 0.0, max = 1.0)]
     pub fade: f64,
-    /// The continuation ends at the first round whose polygons all have a
-    /// non-planarity of at most this.
+    /// End the continuation at the first round whose polygons all reach this non-planarity, > 0
+    #[option(default = 1e-11)]
     pub planarity_target: f64,
-    /// Rounds before giving up (an error: the target was not reached).
+    /// Continuation rounds before failing
+    #[option(default = 8, min = 1)]
     pub max_rounds: usize,
-    /// Largest CP vertex valence accepted (polygon size), at most 32.
+    /// Largest CP vertex valence accepted (polygon size)
+    #[option(default = 12, min = 3, max = 32)]
     pub max_valence: usize,
-    /// δ_bp the input CP mesh must reach (or its round-off floor).
+    /// delta_bp the CP mesh must reach (or its round-off floor), > 0
+    #[option(default = 1e-10)]
     pub cp_tolerance: f64,
-    /// Accept a CP mesh that misses `cp_tolerance` (its two incircles then touch an
-    /// edge at different points; their mean is used).
+    /// Accept a CP mesh that misses cp_tolerance (contact points then averaged)
+    #[option(default = false)]
     pub allow_inexact: bool,
-    /// Part id prefix of the vertex polygons (`H` gives H001, ...; V and T name vertex
-    /// nodes and node types).
+    /// Part id prefix of the vertex polygons
+    ///
+    /// `H` gives H001, ...; V and T name vertex nodes and node types.
+    #[option(default = "H")]
     pub polygon_prefix: String,
-    /// Part id prefix of the face triangles.
+    /// Part id prefix of the face triangles
+    #[option(default = "D")]
     pub triangle_prefix: String,
 }
 
