@@ -6,6 +6,7 @@ use cpmesh_cp::CpMesh;
 use cpmesh_fab::{PartSet, panel_id, polygon_nonplanarity, polygon_part};
 use cpmesh_lsq::{Problem, ResidualFamily, SolverOptions, solve};
 use cpmesh_mesh::Topology;
+use cpmesh_pipeline::StageOptions;
 use cpmesh_plugin_beams::torsion_angle_deg;
 use glam::DVec3;
 use serde::Serialize;
@@ -45,30 +46,40 @@ pub enum HoneycombError {
     },
 }
 
-/// Options of [`honeycomb`]; the same as the `panels.honeycomb` stage options.
-#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+/// Options of [`honeycomb`]; they are the `panels.honeycomb` stage options (the
+/// `StageOptions` derive makes the option list from this struct; a test checks that
+/// the declared defaults are `Default`'s).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 pub struct HoneycombOptions {
-    /// Apex target height above the centroid of its dual face's incircle centres, along
-    /// the vertex normal, relative to the mean hex-dual edge length L.
+    /// Apex target above its dual face's centroid along the vertex normal, relative to the mean dual edge length
+    #[option(default = 0.1)]
     pub apex_depth: f64,
-    /// Weight of the apex-fairness and node-slide terms in the first continuation round
-    /// (the quad-planarity weight is 1; weights multiply squared residuals).
+    /// First-round weight of apex fairness and node slide (quad planarity has weight 1), > 0
+    ///
+    /// Weights multiply squared residuals.
+    #[option(default = 1e-2)]
     pub fairness_weight: f64,
-    /// Factor applied to the fairness weight after every round, in (0, 1).
+    /// Fairness weight factor per continuation round, in (0, 1)
+    #[option(default = 1e-2, min = 0.0, max = 1.0)]
     pub fade: f64,
-    /// The continuation stops once every quad's non-planarity is at most this.
+    /// Stop the continuation when every quad's non-planarity is at most this, > 0
+    #[option(default = 1e-10)]
     pub planarity_target: f64,
-    /// Rounds before giving up (an error: the target was not reached).
+    /// Continuation rounds before failing
+    #[option(default = 8, min = 1)]
     pub max_rounds: usize,
-    /// Largest interior valence accepted.
+    /// Largest interior CP vertex valence accepted
+    #[option(default = 12, min = 3)]
     pub max_valence: usize,
-    /// δ_bp the input CP mesh must reach (or its round-off floor).
+    /// delta_bp the CP mesh must reach (or its round-off floor), > 0
+    #[option(default = 1e-10)]
     pub cp_tolerance: f64,
-    /// Accept a CP mesh that misses `cp_tolerance` (its nodes' axes then no longer
-    /// meet in pairs, and the beams have torsion).
+    /// Accept a CP mesh that misses cp_tolerance (its beams then have torsion)
+    #[option(default = false)]
     pub allow_inexact: bool,
-    /// Part id prefix (`Q` gives Q001, ...).
+    /// Part id prefix: Q gives Q001, Q002, ... (padded to the panel count)
+    #[option(default = "Q")]
     pub id_prefix: String,
 }
 
