@@ -68,8 +68,8 @@ impl CpDerived {
         triangles: &[[u32; 3]],
         geometry: &CpGeometry,
     ) -> Result<Self, ConnectivityError> {
-        let topology =
-            Topology::new(positions.len(), triangles).map_err(|e| ConnectivityError(Arc::new(e)))?;
+        let topology = Topology::new(positions.len(), triangles)
+            .map_err(|e| ConnectivityError(Arc::new(e)))?;
         let mut edge_contacts = Vec::with_capacity(topology.n_edges());
         let mut edge_contact_mismatch = Vec::with_capacity(topology.n_edges());
         let mut dual_edges = Vec::new();
@@ -129,4 +129,58 @@ pub fn area_weighted_normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec
         .into_iter()
         .map(|n| n.normalize_or(DVec3::Z))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use cpmesh_surface::demo::Connectivity;
+
+    /// The defining properties hold on a converged CP mesh to round-off of its δ_bp
+    /// (≤ 1e-12), with margin for the contact points' own arithmetic: 1e-9.
+    #[test]
+    fn derived_structure_of_a_converged_mesh() {
+        let cp = crate::demo_cp_mesh(4, Connectivity::Irregular, 2).unwrap();
+        let d = cp.derived().unwrap();
+        let n_edges = d.topology.n_edges();
+        assert_eq!(d.edge_contacts.len(), n_edges);
+        let worst = d.edge_contact_mismatch.iter().fold(0.0f64, |m, &x| m.max(x));
+        assert!(worst < 1e-9, "contact mismatch {worst:e}");
+        // Contact point of edge ij at distance r_i from v_i (on the edge).
+        for (e, t) in d.topology.edges().iter().zip(&d.edge_contacts) {
+            let [a, b] = e.v.map(|i| cp.positions[i as usize]);
+            let r = cp.radii[e.v[0] as usize];
+            assert!(((*t - a).length() - r).abs() < 1e-9 * (b - a).length());
+        }
+        // Neighbouring node axes are coplanar with their beam (torsion-free).
+        let circles = &cp.geometry.incircles;
+        for de in &d.dual_edges {
+            let [f, g] = de.nodes.map(|k| circles[k as usize]);
+            let beam = g.centre - f.centre;
+            let twist = beam.dot(f.axis.cross(g.axis)) / beam.length();
+            assert!(twist.abs() < 1e-9, "edge {}: {twist:e}", de.edge);
+        }
+        // A closed dual face per interior vertex, one node per face around it.
+        for v in 0..cp.positions.len() {
+            if !d.topology.is_boundary_vertex(v) {
+                assert_eq!(d.dual_face(v).len(), d.topology.valence(v));
+            }
+        }
+        assert!(d.sphere_normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-12));
+    }
+
+    /// Not a CP mesh: the mismatch measures it (the property can fail).
+    #[test]
+    fn mismatch_shows_on_a_mesh_that_is_not_cp() {
+        let s = cpmesh_surface::demo::demo_surface();
+        let (p, t) = cpmesh_surface::demo::disk_patch(&s, 4, Connectivity::Regular, 0.1, 3);
+        let g = crate::CpGeometry::new(&p, &t);
+        let cp = crate::CpMesh::new(p, t, g.vertex_radii.clone(), g, Default::default());
+        let worst = cp
+            .derived()
+            .unwrap()
+            .edge_contact_mismatch
+            .iter()
+            .fold(0.0f64, |m, &x| m.max(x));
+        assert!(worst > 1e-3, "{worst:e}");
+    }
 }

@@ -17,11 +17,13 @@
 //! ```
 
 mod chart;
+pub mod derived;
 pub mod geometry;
 pub mod options;
 pub mod residuals;
 mod solver;
 
+pub use derived::{ConnectivityError, CpDerived, DualEdge};
 pub use geometry::{CpGeometry, CpQuality, Incircle, delta_bp_roundoff};
 pub use options::{CornerMode, CpOptions, Energy};
 pub use solver::{CpResult, CpSummary, RoundSummary};
@@ -30,7 +32,7 @@ use cpmesh_lsq::IterationRecord;
 use cpmesh_mesh::Topology;
 use cpmesh_surface::ReferenceSurface;
 use glam::DVec3;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 #[derive(Debug, thiserror::Error)]
 pub enum CpError {
@@ -86,7 +88,19 @@ pub fn optimize(
 }
 
 /// A CP mesh as handed between pipeline stages: the mesh, its sphere radii and CP
-/// geometry, and how exactly it is CP.
+/// geometry (incircles, contact points), how exactly it is CP, and — computed on first
+/// use, once for every stage that reads it — its connectivity, per-edge contact
+/// points, sphere planes and hex dual ([`CpMesh::derived`]).
+///
+/// ```
+/// let cp = cpmesh_cp::demo_cp_mesh(3, cpmesh_surface::demo::Connectivity::Regular, 1).unwrap();
+/// let d = cp.derived().unwrap();
+/// // A beam per interior edge, between the nodes (incircle centres) of its two faces.
+/// let interior = d.topology.edges().iter().filter(|e| e.faces[1].is_some()).count();
+/// assert_eq!(d.dual_edges.len(), interior);
+/// // The second call returns the same structure: it is built once.
+/// assert!(std::ptr::eq(d, cp.derived().unwrap()));
+/// ```
 #[derive(Debug, Clone)]
 pub struct CpMesh {
     pub positions: Vec<DVec3>,
@@ -94,18 +108,52 @@ pub struct CpMesh {
     pub radii: Vec<f64>,
     pub geometry: CpGeometry,
     pub quality: CpQuality,
+    derived: OnceLock<Result<CpDerived, ConnectivityError>>,
 }
 
 impl CpMesh {
+    /// A CP mesh from its parts (the derived structure is built on first use).
+    pub fn new(
+        positions: Vec<DVec3>,
+        triangles: Vec<[u32; 3]>,
+        radii: Vec<f64>,
+        geometry: CpGeometry,
+        quality: CpQuality,
+    ) -> Self {
+        Self {
+            positions,
+            triangles,
+            radii,
+            geometry,
+            quality,
+            derived: OnceLock::new(),
+        }
+    }
+
     /// Wrap an optimization result.
     pub fn from_result(result: &CpResult, triangles: &[[u32; 3]]) -> Self {
-        Self {
-            positions: result.positions.clone(),
-            triangles: triangles.to_vec(),
-            radii: result.radii.clone(),
-            geometry: result.geometry.clone(),
-            quality: result.summary.quality.clone(),
-        }
+        Self::new(
+            result.positions.clone(),
+            triangles.to_vec(),
+            result.radii.clone(),
+            result.geometry.clone(),
+            result.summary.quality.clone(),
+        )
+    }
+
+    /// Connectivity and derived geometry, built on the first call and shared after.
+    /// Changing `positions` or `triangles` after the first call leaves it stale: make
+    /// a new `CpMesh` instead.
+    pub fn derived(&self) -> Result<&CpDerived, ConnectivityError> {
+        self.derived
+            .get_or_init(|| CpDerived::new(&self.positions, &self.triangles, &self.geometry))
+            .as_ref()
+            .map_err(Clone::clone)
+    }
+
+    /// The half-edge/edge connectivity ([`CpMesh::derived`]'s).
+    pub fn topology(&self) -> Result<&Topology, ConnectivityError> {
+        self.derived().map(|d| &d.topology)
     }
 }
 

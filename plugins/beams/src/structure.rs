@@ -14,6 +14,8 @@ use crate::types::{NodeGeometry, standardize};
 pub enum BeamsError {
     #[error("mesh: {0}")]
     Mesh(#[from] cpmesh_mesh::MeshError),
+    #[error(transparent)]
+    Connectivity(#[from] cpmesh_cp::ConnectivityError),
     #[error("the CP mesh has {incircles} incircles for {faces} faces")]
     Inconsistent { faces: usize, incircles: usize },
     #[error("face {0} is degenerate (zero area or non-finite): it has no incircle axis")]
@@ -213,17 +215,14 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
             opts.setback
         )));
     }
-    let topo = Topology::new(mesh.positions.len(), &mesh.triangles)?;
+    let derived = mesh.derived()?;
+    let topo = &derived.topology;
 
-    // Beams along interior edges, ends in the edge's face order.
-    let pairs: Vec<(u32, u32, u32)> = topo
-        .edges()
+    // Beams along interior edges (the hex dual's edges), ends in the edge's face order.
+    let pairs: Vec<(u32, u32, u32)> = derived
+        .dual_edges
         .iter()
-        .enumerate()
-        .filter_map(|(e, edge)| match edge.faces {
-            [Some(f), Some(g)] => Some((e as u32, f, g)),
-            _ => None,
-        })
+        .map(|d| (d.edge, d.nodes[0], d.nodes[1]))
         .collect();
     let mean_length = mean_or_zero(
         pairs
@@ -289,7 +288,7 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
         })
         .collect();
 
-    let mut vertex_nodes = vertex_nodes(mesh, &topo);
+    let mut vertex_nodes = vertex_nodes(mesh, topo);
 
     let tol = opts.node_type_tolerance_deg;
     let types = assign_types(&mut nodes, tol);

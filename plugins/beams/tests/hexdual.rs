@@ -83,13 +83,13 @@ fn not_cp() -> CpMesh {
     let s = demo_surface();
     let (p, t) = disk_patch(&s, 6, Connectivity::Regular, 0.05, 3);
     let geometry = CpGeometry::new(&p, &t);
-    CpMesh {
-        radii: geometry.vertex_radii.clone(),
-        positions: p,
-        triangles: t,
+    CpMesh::new(
+        p,
+        t,
+        geometry.vertex_radii.clone(),
         geometry,
-        quality: Default::default(),
-    }
+        Default::default(),
+    )
 }
 
 fn all_converged() -> [(&'static str, &'static CpMesh); 3] {

@@ -12,8 +12,9 @@
 //! * `spheres.csv`: `id, x, y, z, radius` (units in the column names).
 //! * `incircles.obj`: one group `F<id>` per face, the incircle as a closed polyline
 //!   (`l`) of `circle_segments` points starting at the contact point on edge v0v1.
-//! * `contacts.csv`: one row per edge: vertices, faces, the contact point of the first
-//!   face and the mismatch |t^f − t^g| / l_ij of the two faces' contact points.
+//! * `contacts.csv`: one row per edge: vertices, faces, the contact point (the mean of
+//!   both faces' points, [`cpmesh_cp::CpDerived::edge_contacts`]) and the mismatch
+//!   |t^f − t^g| / l_ij of the two faces' contact points.
 //! * `packing_3d.dxf`: true 3D CIRCLEs (centre, extrusion = plane normal, radius):
 //!   incircles on layer INCIRCLES (axis = face normal), each sphere as its great circle
 //!   in the tangent plane (normal = area-weighted vertex normal) on layer SPHERES, and
@@ -32,19 +33,18 @@
 //! let positions = vec![DVec3::ZERO, DVec3::new(2.0, 0.0, 0.0), DVec3::new(1.0, 3f64.sqrt(), 0.0)];
 //! let triangles = vec![[0, 1, 2]];
 //! let geometry = CpGeometry::new(&positions, &triangles);
-//! let cp = CpMesh { positions, triangles, radii: vec![1.0; 3], geometry, quality: CpQuality::default() };
+//! let cp = CpMesh::new(positions, triangles, vec![1.0; 3], geometry, CpQuality::default());
 //! let m = measure(&cp).unwrap();
 //! assert!(m.sphere_touching < 1e-15);
 //! assert!(m.sphere_incircle_orthogonality < 1e-15);
-//! let packing = SpherePacking::new(&cp);
+//! let packing = SpherePacking::new(&cp).unwrap();
 //! assert_eq!(packing.radii, vec![1.0; 3]);
 //! ```
 
 use std::io::{self, Write};
 
-use cpmesh_cp::CpMesh;
+use cpmesh_cp::{CpDerived, CpMesh};
 use cpmesh_export::{Dxf3dWriter, Units};
-use cpmesh_mesh::Topology;
 use cpmesh_pipeline::{
     ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
 };
@@ -66,24 +66,12 @@ pub struct SpherePacking {
 }
 
 impl SpherePacking {
-    pub fn new(cp: &CpMesh) -> Self {
-        let mut normals = vec![DVec3::ZERO; cp.positions.len()];
-        for t in &cp.triangles {
-            let [a, b, c] = t.map(|i| cp.positions[i as usize]);
-            // Unnormalized cross product: weights each face by its area.
-            let n = (b - a).cross(c - a);
-            for &i in t {
-                normals[i as usize] += n;
-            }
-        }
-        SpherePacking {
+    pub fn new(cp: &CpMesh) -> Result<Self, SpheresError> {
+        Ok(SpherePacking {
             centres: cp.positions.clone(),
             radii: cp.radii.clone(),
-            normals: normals
-                .into_iter()
-                .map(|n| n.normalize_or(DVec3::Z))
-                .collect(),
-        }
+            normals: cp.derived()?.sphere_normals.clone(),
+        })
     }
 }
 
@@ -101,20 +89,12 @@ pub struct PackingQuality {
 /// Why the packing cannot be exported.
 #[derive(Debug, thiserror::Error)]
 pub enum SpheresError {
-    #[error("CP mesh connectivity: {0}")]
-    Topology(#[from] cpmesh_mesh::MeshError),
+    #[error(transparent)]
+    Topology(#[from] cpmesh_cp::ConnectivityError),
     #[error("CP mesh has {radii} radii for {vertices} vertices")]
     RadiiCount { radii: usize, vertices: usize },
     #[error("3D DXF: {0}")]
     Dxf(#[from] cpmesh_export::ExportError),
-}
-
-/// Local index k of the edge {a, b} in triangle t (edge t[k] → t[k+1]).
-fn local_edge(t: &[u32; 3], a: u32, b: u32) -> Option<usize> {
-    (0..3).find(|&k| {
-        let (p, q) = (t[k], t[(k + 1) % 3]);
-        (p == a && q == b) || (p == b && q == a)
-    })
 }
 
 /// One row of `contacts.csv`.
@@ -126,39 +106,27 @@ struct Contact {
     mismatch: Option<f64>,
 }
 
-fn contacts(cp: &CpMesh, topo: &Topology) -> Vec<Contact> {
-    topo.edges()
+fn contacts(d: &CpDerived) -> Vec<Contact> {
+    d.topology
+        .edges()
         .iter()
-        .map(|e| {
-            let [a, b] = e.v;
-            let l = (cp.positions[a as usize] - cp.positions[b as usize]).length();
-            let at = |f: u32| {
-                let f = f as usize;
-                local_edge(&cp.triangles[f], a, b).map(|k| cp.geometry.contact_points[f][k])
-            };
-            let p0 = e.faces[0].and_then(at);
-            let p1 = e.faces[1].and_then(at);
-            Contact {
-                a,
-                b,
-                faces: e.faces,
-                point: p0.unwrap_or(DVec3::ZERO),
-                mismatch: match (p0, p1) {
-                    (Some(x), Some(y)) => Some((x - y).length() / l),
-                    _ => None,
-                },
-            }
+        .zip(d.edge_contacts.iter().zip(&d.edge_contact_mismatch))
+        .map(|(e, (&point, &mismatch))| Contact {
+            a: e.v[0],
+            b: e.v[1],
+            faces: e.faces,
+            point,
+            mismatch: e.faces[1].map(|_| mismatch),
         })
         .collect()
 }
 
 /// Measure how exactly the spheres and incircles of `cp` form a packing.
 pub fn measure(cp: &CpMesh) -> Result<PackingQuality, SpheresError> {
-    let topo = Topology::new(cp.positions.len(), &cp.triangles)?;
-    measure_with(cp, &topo)
+    measure_with(cp, cp.derived()?)
 }
 
-fn measure_with(cp: &CpMesh, topo: &Topology) -> Result<PackingQuality, SpheresError> {
+fn measure_with(cp: &CpMesh, d: &CpDerived) -> Result<PackingQuality, SpheresError> {
     if cp.radii.len() != cp.positions.len() {
         return Err(SpheresError::RadiiCount {
             radii: cp.radii.len(),
@@ -168,7 +136,7 @@ fn measure_with(cp: &CpMesh, topo: &Topology) -> Result<PackingQuality, SpheresE
     let p = |i: u32| cp.positions[i as usize];
     let r = |i: u32| cp.radii[i as usize];
     let mut touching = 0.0f64;
-    for e in topo.edges() {
+    for e in d.topology.edges() {
         let [a, b] = e.v;
         let l = (p(a) - p(b)).length();
         touching = touching.max((r(a) + r(b) - l).abs() / l);
@@ -181,7 +149,7 @@ fn measure_with(cp: &CpMesh, topo: &Topology) -> Result<PackingQuality, SpheresE
             ortho = ortho.max((lhs - rhs).abs() / rhs);
         }
     }
-    let mismatch = contacts(cp, topo)
+    let mismatch = contacts(d)
         .iter()
         .filter_map(|c| c.mismatch)
         .fold(0.0, f64::max);
@@ -426,10 +394,10 @@ impl Stage for SpheresExport {
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
         let cp = ctx.input::<CpMesh>("cp")?;
-        let topo = Topology::new(cp.positions.len(), &cp.triangles).map_err(StageError::other)?;
-        let q = measure_with(&cp, &topo).map_err(StageError::other)?;
-        let packing = SpherePacking::new(&cp);
-        let rows = contacts(&cp, &topo);
+        let d = cp.derived().map_err(StageError::other)?;
+        let q = measure_with(&cp, d).map_err(StageError::other)?;
+        let packing = SpherePacking::new(&cp).map_err(StageError::other)?;
+        let rows = contacts(d);
         let units = ctx.units().to_string();
         let (dxf_u, note) = dxf_units(&units);
 
@@ -513,13 +481,7 @@ mod tests {
         ];
         let triangles = vec![[0, 1, 2], [1, 0, 3]];
         let geometry = CpGeometry::new(&positions, &triangles);
-        CpMesh {
-            positions,
-            triangles,
-            radii,
-            geometry,
-            quality: CpQuality::default(),
-        }
+        CpMesh::new(positions, triangles, radii, geometry, CpQuality::default())
     }
 
     #[test]
@@ -539,7 +501,7 @@ mod tests {
     #[test]
     fn uv_spheres_are_closed_and_on_the_sphere() {
         let cp = tri_cp(vec![1.0; 4]);
-        let s = SpherePacking::new(&cp);
+        let s = SpherePacking::new(&cp).unwrap();
         let mut buf = Vec::new();
         write_spheres_obj(&mut buf, &s, true, 8).unwrap();
         let text = String::from_utf8(buf).unwrap();
