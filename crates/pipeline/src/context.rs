@@ -12,7 +12,7 @@ use serde::de::DeserializeOwned;
 use sha2::{Digest, Sha256};
 
 use crate::parse::ProjectConfig;
-use crate::resolve::{ResolvedStage, StageId};
+use crate::resolve::{OutputRef, ResolvedStage, StageId};
 use crate::run::ProgressSink;
 use crate::spec::ArtifactKind;
 
@@ -129,6 +129,47 @@ impl StageContext<'_> {
         })
     }
 
+    /// Every artifact wired to list slot `slot` ([`SlotSpec::many`](crate::SlotSpec)),
+    /// in config order; each must hold a `T`. Empty when nothing is wired.
+    pub fn inputs<T: Any + Send + Sync>(&self, slot: &str) -> Result<Vec<Arc<T>>, StageError> {
+        let wires: Vec<&OutputRef> = self
+            .stage
+            .inputs
+            .iter()
+            .filter(|(s, _)| *s == slot)
+            .filter_map(|(_, w)| w.as_ref())
+            .collect();
+        if !self.stage.inputs.iter().any(|(s, _)| *s == slot) {
+            return Err(StageError::Input {
+                slot: slot.into(),
+                message: format!("`{}` declares no such input", self.stage.stage.name()),
+            });
+        }
+        wires.into_iter().map(|w| self.artifact(slot, w)).collect()
+    }
+
+    fn artifact<T: Any + Send + Sync>(
+        &self,
+        slot: &str,
+        wire: &OutputRef,
+    ) -> Result<Arc<T>, StageError> {
+        let err = |message: String| StageError::Input {
+            slot: slot.into(),
+            message,
+        };
+        let Some(art) = self.artifacts.get(&(wire.stage, wire.output)) else {
+            return Err(err(format!("`{wire}` was not produced")));
+        };
+        Arc::clone(&art.value).downcast::<T>().map_err(|_| {
+            err(format!(
+                "`{wire}` ({}) holds a `{}`, not the requested `{}`",
+                art.kind,
+                art.type_name,
+                std::any::type_name::<T>()
+            ))
+        })
+    }
+
     /// Like [`input`](Self::input) for optional slots: `Ok(None)` when not wired.
     pub fn input_opt<T: Any + Send + Sync>(
         &self,
@@ -145,18 +186,7 @@ impl StageContext<'_> {
             )));
         };
         let Some(wire) = wire else { return Ok(None) };
-        let Some(art) = self.artifacts.get(&(wire.stage, wire.output)) else {
-            return Err(err(format!("`{wire}` was not produced")));
-        };
-        match Arc::clone(&art.value).downcast::<T>() {
-            Ok(v) => Ok(Some(v)),
-            Err(_) => Err(err(format!(
-                "`{wire}` ({}) holds a `{}`, not the requested `{}`",
-                art.kind,
-                art.type_name,
-                std::any::type_name::<T>()
-            ))),
-        }
+        self.artifact(slot, wire).map(Some)
     }
 
     /// Set output `slot` (declared in [`Stage::outputs`](crate::Stage::outputs)).

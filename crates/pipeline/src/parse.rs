@@ -43,7 +43,8 @@ pub(crate) struct ParsedStage {
     pub span: Span,
     pub run: Located<String>,
     pub id: Option<Located<String>>,
-    /// `slot = "id"` or `slot = "id.output"`, in source order.
+    /// `slot = "id"` or `slot = "id.output"`, in source order; a list
+    /// (`slot = ["a", "b"]`) gives one entry per element.
     pub inputs: Vec<(SKey, Located<String>)>,
     pub options: STable,
     /// Subfolder of the output folder for this stage's files.
@@ -384,16 +385,24 @@ fn parse_stage(
             "inputs" => match &v.val {
                 Val::Table(it) => {
                     for (slot, target) in &it.entries {
-                        if let Some(s) =
-                            expect_str(target, &format!("input `{}`", slot.name), diags, at)
-                        {
-                            inputs.push((
-                                slot.clone(),
-                                Located {
-                                    value: s.to_string(),
-                                    span: target.span.clone(),
-                                },
-                            ));
+                        // A list slot takes several outputs: `parts = ["a", "b.plates"]`,
+                        // one entry each (resolve refuses several for a single slot).
+                        let targets = match &target.val {
+                            Val::Array(items) => items.iter().collect(),
+                            _ => vec![target],
+                        };
+                        for t in targets {
+                            if let Some(s) =
+                                expect_str(t, &format!("input `{}`", slot.name), diags, at)
+                            {
+                                inputs.push((
+                                    slot.clone(),
+                                    Located {
+                                        value: s.to_string(),
+                                        span: t.span.clone(),
+                                    },
+                                ));
+                            }
                         }
                     }
                 }

@@ -95,6 +95,9 @@ impl Registry {
                 if !seen.insert(s.name) {
                     return Err(bad(format!("{what} `{}` is declared twice", s.name)));
                 }
+                if what == "output" && s.many {
+                    return Err(bad(format!("output `{}` cannot be a list", s.name)));
+                }
                 if s.name.is_empty() || s.name.contains('.') {
                     return Err(bad(format!(
                         "{what} name `{}` must be non-empty without dots",
@@ -175,7 +178,8 @@ impl Registry {
                 let _ = writeln!(out, "{title}:\n");
                 for sl in slots {
                     let req = if sl.required { "" } else { ", optional" };
-                    let _ = writeln!(out, "- `{}` ({}{req}): {}", sl.name, sl.kind, sl.doc);
+                    let list = if sl.many { " list" } else { "" };
+                    let _ = writeln!(out, "- `{}` ({}{list}{req}): {}", sl.name, sl.kind, sl.doc);
                 }
                 out.push('\n');
             }
@@ -216,7 +220,8 @@ fn describe_slots(out: &mut String, title: &str, slots: &[SlotSpec], inputs: boo
             } else {
                 ", may be absent"
             };
-            format!("{} ({}{opt})", s.name, s.kind)
+            let list = if s.many { " list" } else { "" };
+            format!("{} ({}{list}{opt})", s.name, s.kind)
         })
         .collect();
     let _ = writeln!(out, "  {title}: {}", parts.join(", "));

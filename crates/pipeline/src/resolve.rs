@@ -89,9 +89,37 @@ impl ResolvedStage {
     pub fn dir(&self) -> Option<&str> {
         self.dir.as_deref()
     }
-    /// Each input slot and the output wired to it (`None`: optional and unwired).
+    /// Each input slot and the output wired to it (`None`: optional and unwired); a
+    /// list slot has one entry per output, in config order.
     pub fn inputs(&self) -> &[(&'static str, Option<OutputRef>)] {
         &self.inputs
+    }
+
+    /// The wiring as the manifest records it: slot → `"id.output"` (or null), a
+    /// list slot → an array of them.
+    pub fn wiring_json(&self) -> Vec<(String, serde_json::Value)> {
+        let many = |slot: &str| self.stage.inputs().iter().any(|s| s.name == slot && s.many);
+        let mut out: Vec<(String, serde_json::Value)> = Vec::new();
+        for (slot, w) in &self.inputs {
+            let v = w
+                .as_ref()
+                .map_or(serde_json::Value::Null, |w| w.to_string().into());
+            if !many(slot) {
+                out.push((slot.to_string(), v));
+                continue;
+            }
+            let entry = match out.iter_mut().find(|(k, _)| k == slot) {
+                Some(e) => e,
+                None => {
+                    out.push((slot.to_string(), serde_json::Value::Array(Vec::new())));
+                    out.last_mut().expect("just pushed")
+                }
+            };
+            if let (serde_json::Value::Array(a), false) = (&mut entry.1, v.is_null()) {
+                a.push(v);
+            }
+        }
+        out
     }
 }
 
@@ -508,7 +536,8 @@ impl ParsedPipeline {
         at: &impl Fn(Span, String) -> Diagnostic,
     ) -> Vec<(&'static str, Option<OutputRef>)> {
         let slots = def.inputs();
-        let mut wired: HashMap<&'static str, Option<OutputRef>> = HashMap::new();
+        // Several entries only for list slots (`slot = ["a", "b"]`), in config order.
+        let mut wired: HashMap<&'static str, Vec<OutputRef>> = HashMap::new();
         for (key, target) in &ps.inputs {
             let Some(slot) = slots.iter().find(|s| s.name == key.name) else {
                 diags.push(
@@ -529,6 +558,17 @@ impl ParsedPipeline {
                 );
                 continue;
             };
+            if !slot.many && wired.contains_key(slot.name) {
+                diags.push(at(
+                    target.span.clone(),
+                    format!(
+                        "input `{}` of stage `{}` takes one output, not a list",
+                        slot.name,
+                        def.name()
+                    ),
+                ));
+                continue;
+            }
             let (tid, tout) = match target.value.split_once('.') {
                 Some((a, b)) => (a, Some(b)),
                 None => (target.value.as_str(), None),
@@ -630,24 +670,26 @@ impl ParsedPipeline {
                     }
                 }
             };
-            wired.insert(
-                slot.name,
-                Some(OutputRef {
-                    stage: j,
-                    stage_id: ids[j].clone(),
-                    output: chosen.name,
-                }),
-            );
+            wired.entry(slot.name).or_default().push(OutputRef {
+                stage: j,
+                stage_id: ids[j].clone(),
+                output: chosen.name,
+            });
         }
 
         let mut result = Vec::new();
         for slot in slots {
-            if let Some(w) = wired.remove(slot.name) {
-                result.push((slot.name, w));
+            if let Some(ws) = wired.remove(slot.name) {
+                result.extend(ws.into_iter().map(|w| (slot.name, Some(w))));
                 continue;
             }
             if ps.inputs.iter().any(|(k, _)| k.name == slot.name) {
                 // Wired but wrong: already reported.
+                result.push((slot.name, None));
+                continue;
+            }
+            if slot.many && !slot.required {
+                // An optional list holds what the config names, nothing by default.
                 result.push((slot.name, None));
                 continue;
             }

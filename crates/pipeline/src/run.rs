@@ -242,7 +242,7 @@ struct ConfigStage<'a> {
     run: &'static str,
     #[serde(skip_serializing_if = "Option::is_none")]
     dir: Option<&'a str>,
-    inputs: Ordered<'a, Option<String>>,
+    inputs: Ordered<'a, serde_json::Value>,
     options: OrderedStatic<'a>,
 }
 
@@ -436,16 +436,8 @@ pub fn run(p: &ResolvedPipeline, opts: &RunOptions) -> Result<RunReport, RunErro
     }
     drop(artifacts);
 
-    let inputs_wired: Vec<Vec<(String, Option<String>)>> = p
-        .stages
-        .iter()
-        .map(|s| {
-            s.inputs
-                .iter()
-                .map(|(slot, w)| (slot.to_string(), w.as_ref().map(|w| w.to_string())))
-                .collect()
-        })
-        .collect();
+    let inputs_wired: Vec<Vec<(String, serde_json::Value)>> =
+        p.stages.iter().map(|s| s.wiring_json()).collect();
     let seconds = t0.elapsed().as_secs_f64();
     let manifest = Manifest {
         format: "cpmesh-manifest/1",

@@ -205,6 +205,12 @@ pub struct SlotSpec {
     pub kind: ArtifactKind,
     /// Inputs: the pipeline must wire it. Outputs: the stage must set it.
     pub required: bool,
+    /// Inputs only: a list slot, wired to any number of outputs of its kind
+    /// (`inputs = { parts = ["panels", "beams.plates"] }`); the stage reads them with
+    /// [`StageContext::inputs`](crate::StageContext::inputs). Unnamed in the config, a
+    /// required list takes the most recent earlier output of its kind, an optional
+    /// list stays empty.
+    pub many: bool,
     pub doc: &'static str,
 }
 
@@ -214,6 +220,7 @@ impl SlotSpec {
             name,
             kind,
             required: true,
+            many: false,
             doc,
         }
     }
@@ -222,8 +229,14 @@ impl SlotSpec {
             name,
             kind,
             required: false,
+            many: false,
             doc,
         }
+    }
+    /// Make an input a list slot (see [`SlotSpec::many`](SlotSpec#structfield.many)).
+    pub const fn many(mut self) -> Self {
+        self.many = true;
+        self
     }
 }
 

@@ -344,3 +344,25 @@ fn diagnostic_renders_source_line_and_caret() {
     let expected = "cfg/pipe.toml:2:7: error: unknown stage `test.sorce`; did you mean `test.source`?\n  |\n2 | run = \"test.sorce\"\n  |       ^^^^^^^^^^^^\n  = help: `cpmesh stages` lists the 7 registered stages\n1 error";
     assert_eq!(text, expected);
 }
+
+/// A list where one output is expected, and a list element of the wrong kind, are
+/// errors at the element's place.
+#[test]
+fn list_input_errors_point_at_the_element() {
+    let text = "[[stage]]\nrun = \"test.source\"\n\n[[stage]]\nrun = \"test.double\"\ninputs = { mesh = [\"source\", \"source\"] }\n\n[[stage]]\nrun = \"test.concat\"\ninputs = { lists = [\"source\", \"double\"] }\n";
+    let err = Pipeline::parse(text, "l.toml")
+        .unwrap()
+        .resolve(&common::registry_with_lists())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains(
+            "l.toml:6:30: error: input `mesh` of stage `test.double` takes one output, not a list"
+        ),
+        "{err}"
+    );
+    assert!(
+        err.contains("l.toml:10:31: error: input `lists` of stage `test.concat` expects mesh, but stage `double` (`test.double`) produces no mesh"),
+        "{err}"
+    );
+}

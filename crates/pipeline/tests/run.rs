@@ -565,3 +565,38 @@ fn progress_sink_sees_every_stage_and_the_failure() {
         ]
     );
 }
+
+/// A list input takes every output it names, in config order; unnamed, a required
+/// list takes the most recent output of its kind and an optional one stays empty.
+/// The manifest records a list slot as an array.
+#[test]
+fn list_inputs_take_every_named_output_in_order() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = "[[stage]]\nrun = \"test.source\"\nid = \"a\"\noptions = { count = 2 }\n\n\
+                [[stage]]\nrun = \"test.source\"\nid = \"b\"\noptions = { count = 3, scale = 10.0 }\n\n\
+                [[stage]]\nrun = \"test.concat\"\nid = \"both\"\ninputs = { lists = [\"b\", \"a.mesh\"] }\n\n\
+                [[stage]]\nrun = \"test.concat\"\nid = \"latest\"\n";
+    let cfg = write_config(tmp.path(), "list.toml", text);
+    let resolved = Pipeline::parse_file(&cfg)
+        .unwrap()
+        .resolve(&common::registry_with_lists())
+        .unwrap();
+    let report = resolved.run(&quiet()).unwrap();
+    assert_eq!(
+        report.metric("both", "joined"),
+        Some(&serde_json::json!([0.0, 10.0, 20.0, 0.0, 1.0]))
+    );
+    assert_eq!(
+        report.metric("latest", "joined"),
+        Some(&serde_json::json!([0.0, 10.0, 20.0]))
+    );
+    let m: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(tmp.path().join("out/list/manifest.json")).unwrap(),
+    )
+    .unwrap();
+    let both = &m["config"]["stages"][2]["inputs"];
+    assert_eq!(
+        both,
+        &serde_json::json!({ "lists": ["b.mesh", "a.mesh"], "extra": [] })
+    );
+}

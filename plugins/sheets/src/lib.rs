@@ -4,16 +4,22 @@
 //!   (parts, a [`cpmesh_fab::PartSet`]): one exactly flattened panel per triangle,
 //!   ids `P0001`, ... in face order, incircle engraved, drill mark at the node axis.
 //!   Files `panels.obj` (one group per part id) and `panels.csv`.
-//! * `fab.sheets` — inputs `parts` (required) and `more_parts` (optional, e.g. beam
-//!   plates), both [`cpmesh_fab::PartSet`], and `report_1` .. `report_3` (optional
-//!   tables, [`cpmesh_fab::Report`]); output `sheets` ([`CutSheets`]). Files
-//!   `sheets/sheet_01.dxf`, ..., `cut_sheets.pdf` (a page per sheet, then the report
-//!   pages) and `parts.csv`.
+//! * `fab.sheets` — input `parts`, a list of any number of part sets
+//!   ([`cpmesh_fab::PartSet`]) nested together, and `reports`, a list of tables
+//!   ([`cpmesh_fab::Report`]) printed as PDF pages; output `sheets` ([`CutSheets`]).
+//!   Files `sheets/sheet_01.dxf`, ..., `cut_sheets.pdf` (a page per sheet, then the
+//!   report pages) and `parts.csv`. In the config:
 //!
-//! Optional slots are wired by default to the most recent earlier output of their
-//! kind, so two slots can end up holding the same artifact: `fab.sheets` uses each
-//! distinct artifact once. Wire `parts`, `more_parts` and the reports explicitly when
-//! several stages make parts or tables.
+//!   ```toml
+//!   inputs = { parts = ["panels", "beams.plates"], reports = ["beams.report", "angles.report"] }
+//!   ```
+//!
+//!   Unnamed, `parts` takes the most recent earlier part set and `reports` is empty.
+//!   The older single slots `more_parts` and `report_1` .. `report_3` still work
+//!   (each adds one more set or report).
+//!
+//! Two slots can end up holding the same artifact: `fab.sheets` uses each distinct
+//! artifact once.
 //!
 //! ```
 //! use cpmesh_pipeline::Registry;
@@ -180,27 +186,34 @@ impl Stage for Sheets {
             SlotSpec::required(
                 "parts",
                 ArtifactKind::Parts,
-                "parts to cut (cpmesh_fab::PartSet)",
-            ),
+                "part sets to nest together, e.g. [\"panels\", \"beams.plates\"] (cpmesh_fab::PartSet each)",
+            )
+            .many(),
+            SlotSpec::optional(
+                "reports",
+                ArtifactKind::Tables,
+                "reports printed as PDF pages, in this order (cpmesh_fab::Report each)",
+            )
+            .many(),
             SlotSpec::optional(
                 "more_parts",
                 ArtifactKind::Parts,
-                "more parts, e.g. beam plates (cpmesh_fab::PartSet)",
+                "one more part set (older form of a second `parts` entry)",
             ),
             SlotSpec::optional(
                 "report_1",
                 ArtifactKind::Tables,
-                "report for the PDF (cpmesh_fab::Report)",
+                "one more report (older form of a `reports` entry)",
             ),
             SlotSpec::optional(
                 "report_2",
                 ArtifactKind::Tables,
-                "report for the PDF (cpmesh_fab::Report)",
+                "one more report (older form of a `reports` entry)",
             ),
             SlotSpec::optional(
                 "report_3",
                 ArtifactKind::Tables,
-                "report for the PDF (cpmesh_fab::Report)",
+                "one more report (older form of a `reports` entry)",
             ),
         ];
         S
@@ -233,18 +246,20 @@ impl Stage for Sheets {
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: SheetOpts = ctx.options()?;
         let start = Instant::now();
-        let first: Arc<PartSet> = ctx.input("parts")?;
-        let mut sets = vec![first];
-        if let Some(more) = ctx.input_opt::<PartSet>("more_parts")?
-            && !sets.iter().any(|s| Arc::ptr_eq(s, &more))
-        {
-            sets.push(more);
+        let mut sets: Vec<Arc<PartSet>> = Vec::new();
+        let more = ctx.input_opt::<PartSet>("more_parts")?;
+        for s in ctx.inputs::<PartSet>("parts")?.into_iter().chain(more) {
+            if !sets.iter().any(|x| Arc::ptr_eq(x, &s)) {
+                sets.push(s);
+            }
         }
         let mut reports: Vec<Arc<Report>> = Vec::new();
+        let mut listed = ctx.inputs::<Report>("reports")?;
         for slot in ["report_1", "report_2", "report_3"] {
-            if let Some(r) = ctx.input_opt::<Report>(slot)?
-                && !reports.iter().any(|x| Arc::ptr_eq(x, &r))
-            {
+            listed.extend(ctx.input_opt::<Report>(slot)?);
+        }
+        for r in listed {
+            if !reports.iter().any(|x| Arc::ptr_eq(x, &r)) {
                 reports.push(r);
             }
         }

@@ -129,7 +129,7 @@ run = "test.plates"
 
 [[stage]]
 run = "fab.sheets"
-inputs = { parts = "panels", more_parts = "plates", report_1 = "plates.report" }
+inputs = { parts = ["panels", "plates"], reports = ["plates.report"] }
 "#;
 
 #[test]
@@ -281,6 +281,37 @@ fn same_artifact_in_two_slots_is_used_once() {
         report.metric("sheets", "reports"),
         Some(&serde_json::json!(1))
     );
+}
+
+/// Configs written before `parts` and `reports` were lists still resolve, with the
+/// same wiring.
+#[test]
+fn older_single_slots_still_resolve() {
+    let stages = "[[stage]]\nrun = \"test.cp\"\n\n[[stage]]\nrun = \"fab.panels\"\n\n[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\n";
+    let wiring = |inputs: &str| {
+        let cfg = format!("{stages}inputs = {inputs}\n");
+        let resolved = Pipeline::parse(&cfg, "old.toml")
+            .unwrap()
+            .resolve(&registry())
+            .unwrap();
+        let s = &resolved.stages()[3];
+        let mut w: Vec<String> = s
+            .inputs()
+            .iter()
+            .filter_map(|(_, w)| w.as_ref().map(|w| w.to_string()))
+            .collect();
+        w.sort();
+        w
+    };
+    let old =
+        wiring("{ parts = \"panels\", more_parts = \"plates\", report_1 = \"plates.report\" }");
+    let new = wiring("{ parts = [\"panels\", \"plates\"], reports = [\"plates.report\"] }");
+    assert!(old.contains(&"panels.panels".to_string()), "{old:?}");
+    assert!(old.contains(&"plates.plates".to_string()), "{old:?}");
+    // The old form leaves report_2/3 to the default wiring; both name the same sets.
+    for w in &new {
+        assert!(old.contains(w), "{w} missing from {old:?}");
+    }
 }
 
 #[test]

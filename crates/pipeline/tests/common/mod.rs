@@ -302,6 +302,45 @@ impl Stage for Lazy {
     }
 }
 
+/// Joins any number of number lists (a list input).
+pub struct Concat;
+impl Stage for Concat {
+    fn name(&self) -> &'static str {
+        "test.concat"
+    }
+    fn summary(&self) -> &'static str {
+        "Join number lists"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        &[]
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[
+            SlotSpec::required("lists", ArtifactKind::Mesh, "lists to join").many(),
+            SlotSpec::optional("extra", ArtifactKind::Mesh, "one more list").many(),
+        ];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "joined",
+            ArtifactKind::Tables,
+            "all numbers",
+        )];
+        S
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let mut all = Vec::new();
+        for slot in ["lists", "extra"] {
+            for l in ctx.inputs::<Numbers>(slot)? {
+                all.extend_from_slice(&l.0);
+            }
+        }
+        ctx.metric("joined", &all);
+        ctx.output("joined", Numbers(all))
+    }
+}
+
 pub fn register(r: &mut Registry) {
     r.add(Box::new(Source));
     r.add(Box::new(Load));
@@ -315,6 +354,13 @@ pub fn register(r: &mut Registry) {
 pub fn registry() -> Registry {
     let mut r = Registry::new();
     register(&mut r);
+    r
+}
+
+/// [`registry`] plus the list-input stage [`Concat`].
+pub fn registry_with_lists() -> Registry {
+    let mut r = registry();
+    r.add(Box::new(Concat));
     r
 }
 
