@@ -143,7 +143,10 @@ mod tests {
         let d = cp.derived().unwrap();
         let n_edges = d.topology.n_edges();
         assert_eq!(d.edge_contacts.len(), n_edges);
-        let worst = d.edge_contact_mismatch.iter().fold(0.0f64, |m, &x| m.max(x));
+        let worst = d
+            .edge_contact_mismatch
+            .iter()
+            .fold(0.0f64, |m, &x| m.max(x));
         assert!(worst < 1e-9, "contact mismatch {worst:e}");
         // Contact point of edge ij at distance r_i from v_i (on the edge).
         for (e, t) in d.topology.edges().iter().zip(&d.edge_contacts) {
@@ -165,7 +168,11 @@ mod tests {
                 assert_eq!(d.dual_face(v).len(), d.topology.valence(v));
             }
         }
-        assert!(d.sphere_normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-12));
+        assert!(
+            d.sphere_normals
+                .iter()
+                .all(|n| (n.length() - 1.0).abs() < 1e-12)
+        );
     }
 
     /// Not a CP mesh: the mismatch measures it (the property can fail).

@@ -1,4 +1,4 @@
-//! CP geometry of a triangle mesh (DESIGN.md §3): tangent lengths, incircles, contact
+//! CP geometry of a triangle mesh (definitions: docs/geometry.md): tangent lengths, incircles, contact
 //! points, vertex radii, spheres, and the quality measures of Fig. 7.
 
 use cpmesh_mesh::Topology;
@@ -112,7 +112,7 @@ fn mean_per_vertex(
         .collect()
 }
 
-/// Exactness numbers of a CP mesh (DESIGN.md §3), all relative and dimensionless
+/// Exactness numbers of a CP mesh (docs/geometry.md, "Quality measures"), all relative and dimensionless
 /// except where noted.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct CpQuality {

@@ -2,7 +2,7 @@
 //!
 //! Why not the `dxf` crate: its R12 output carries subclass markers that ezdxf's
 //! strict reader refuses, and its R2000/R2013 output lacks table-head handles,
-//! so ezdxf's audit applies fixes (FIELD-NOTES.md). The structure here follows
+//! so ezdxf's audit applies fixes (7 on R2000, 14 on R2013 output of dxf 0.6). The structure here follows
 //! a minimal complete R2000 drawing: every table, block, layout and dictionary
 //! has a handle and the right owner, handles are assigned in a fixed order and
 //! `$HANDSEED` is the next free one, so equal input gives equal bytes.

@@ -6,7 +6,7 @@
 //!
 //! * [`DxfSheetWriter`] — 2D cut sheets as AutoCAD R2000 (AC1015) DXF, written by
 //!   hand (the `dxf` crate's output fails ezdxf's strict reader or audit, see
-//!   FIELD-NOTES.md), one file per sheet or all sheets side by side; 1:1 scale,
+//!   the top of `src/dxf.rs`), one file per sheet or all sheets side by side; 1:1 scale,
 //!   `$INSUNITS` set.
 //! * [`Dxf3dWriter`] — the 3D model: true 3D circles (with extrusion direction),
 //!   lines, points, 3D polylines and 3D faces on free-form layers.

@@ -11,10 +11,13 @@
 //! dropped from the linear system. Evaluation and JᵀJ assembly run on the rayon pool
 //! and are deterministic: the same input gives the same bits for any thread count.
 //!
-//! Linking this crate replaces the C library's `rand`/`srand` for the whole process by a
-//! generator with one state per thread: METIS draws its random numbers from `rand()`,
-//! and nested dissection runs METIS calls on several threads at once, which with one
-//! process-wide state would make orderings depend on timing (see `linear::c_rand`).
+//! With the default feature `per-thread-c-rand`, linking this crate replaces the C
+//! library's `rand`/`srand` for the whole process by a generator with one state per
+//! thread: METIS draws its random numbers from `rand()`, and nested dissection runs
+//! METIS calls on several threads at once, which with one process-wide state would make
+//! orderings depend on timing (see `linear::c_rand`, which also says why exporting the
+//! symbols is sound). Without the feature nothing is replaced and METIS calls take
+//! turns.
 //!
 //! Fit a line `y = a t + b` to three points (one block per point, variables `[a, b]`):
 //!

@@ -51,12 +51,7 @@ pub(crate) fn nested_dissection_order(p: &LowerPattern) -> Vec<u32> {
         return (0..n as u32).collect();
     }
     // Order-independent hash of each column's full (symmetric) pattern, self included.
-    fn mix(mut z: u64) -> u64 {
-        z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
+    let mix = cpmesh_rng::SplitMix64::mix;
     let mut h1 = vec![0u64; n];
     let mut h2 = vec![0u64; n];
     let mut deg = vec![0u32; n];
@@ -313,38 +308,65 @@ fn subgraph(
 /// Linking decides whether METIS calls these definitions or the C library's; nested
 /// dissection runs METIS calls in parallel only after checking at run time that it
 /// does ([`c_rand::serves_metis`]).
+///
+/// Reach: the replacement exists only with the crate feature `per-thread-c-rand` (on
+/// by default). A program that links other C code depending on the C library's own
+/// `rand` sequence builds cpmesh-lsq with `default-features = false`; METIS calls then
+/// take turns behind a lock (same orderings, no parallel dissection).
 mod c_rand {
+    #[cfg(feature = "per-thread-c-rand")]
     use std::cell::Cell;
+    #[cfg(feature = "per-thread-c-rand")]
     use std::os::raw::{c_int, c_uint};
     use std::sync::atomic::{AtomicBool, Ordering};
 
+    #[cfg(feature = "per-thread-c-rand")]
     thread_local! {
         static STATE: Cell<u64> = const { Cell::new(1) };
     }
     static CALLED: AtomicBool = AtomicBool::new(false);
 
     /// Seeds this thread's generator.
+    // SAFETY (of exporting the unmangled symbol): `srand` has exactly the C signature
+    // `void srand(unsigned)`, so every C caller's ABI matches. The linker resolves the
+    // program's calls to this definition instead of the C library's (executable objects
+    // come first; a second Rust definition would be a link error, not a silent pick).
+    // It touches only this thread's state and cannot unwind: `try_with` does not
+    // panic, even while the thread's locals are being destroyed.
+    #[cfg(feature = "per-thread-c-rand")]
     #[unsafe(no_mangle)]
     pub extern "C" fn srand(seed: c_uint) {
-        STATE.with(|s| s.set(seed as u64));
+        let _ = STATE.try_with(|s| s.set(seed as u64));
     }
 
-    /// The next number of this thread's generator (splitmix64, top 31 bits).
+    /// The next number of this thread's generator: splitmix64's top 31 bits, so in
+    /// `0..=RAND_MAX` (2³¹ − 1) as C requires.
+    // SAFETY (of exporting the unmangled symbol): C signature `int rand(void)`; the same
+    // linking argument as `srand`; no unwinding (`try_with`; a thread whose locals are
+    // gone gets the first number of seed 1, a valid value).
+    #[cfg(feature = "per-thread-c-rand")]
     #[unsafe(no_mangle)]
     pub extern "C" fn rand() -> c_int {
         CALLED.store(true, Ordering::Relaxed);
-        STATE.with(|s| {
-            let z = s.get().wrapping_add(0x9e37_79b9_7f4a_7c15);
-            s.set(z);
-            let mut z = z;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            ((z ^ (z >> 31)) >> 33) as c_int
-        })
+        let next = |state: u64| {
+            let mut g = cpmesh_rng::SplitMix64(state);
+            let z = g.next_u64();
+            (g.0, (z >> 33) as c_int)
+        };
+        STATE
+            .try_with(|s| {
+                let (state, value) = next(s.get());
+                s.set(state);
+                value
+            })
+            .unwrap_or_else(|_| next(1).1)
     }
 
     /// Whether METIS draws from these definitions: one small METIS call, once.
     pub fn serves_metis() -> bool {
+        if cfg!(not(feature = "per-thread-c-rand")) {
+            return false;
+        }
         static ANSWER: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
         *ANSWER.get_or_init(|| {
             CALLED.store(false, Ordering::Relaxed);
@@ -608,6 +630,7 @@ mod tests {
         (xadj, adjncy, vec![1; k * k])
     }
 
+    #[cfg(feature = "per-thread-c-rand")]
     #[test]
     fn metis_draws_from_the_per_thread_generator() {
         // If linking ever resolved METIS's rand() to the C library's, nested dissection

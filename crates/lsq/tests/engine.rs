@@ -51,18 +51,18 @@ fn random_linear(n: usize, m: usize, arity: usize, seed: u64) -> LinearRows {
         // Row b always touches variable b % n so every variable is determined.
         let mut vs = vec![b % n];
         while vs.len() < arity {
-            let v = (rng.next() % n as u64) as usize;
+            let v = (rng.next_u64() % n as u64) as usize;
             if !vs.contains(&v) {
                 vs.push(v);
             }
         }
         coef.push(
             (0..arity)
-                .map(|k| if k == 0 { 2.0 } else { 0.5 * rng.sym() })
+                .map(|k| if k == 0 { 2.0 } else { 0.5 * rng.symmetric() })
                 .collect(),
         );
         vars.push(vs);
-        rhs.push(rng.sym());
+        rhs.push(rng.symmetric());
     }
     LinearRows { vars, coef, rhs }
 }
@@ -208,7 +208,7 @@ fn curve_fit_reaches_a_stationary_point() {
     let t: Vec<f64> = (0..200).map(|i| i as f64 / 50.0).collect();
     let y: Vec<f64> = t
         .iter()
-        .map(|&t| 2.5 * (-1.3 * t).exp() + 0.7 + 0.01 * rng.sym())
+        .map(|&t| 2.5 * (-1.3 * t).exp() + 0.7 + 0.01 * rng.symmetric())
         .collect();
     let fit = ExpFit {
         t: t.clone(),

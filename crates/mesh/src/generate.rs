@@ -56,22 +56,8 @@ pub fn grid(nu: usize, nv: usize, pattern: GridPattern) -> (Vec<DVec2>, Vec<[u32
     (params, tris)
 }
 
-/// splitmix64: tiny, well-mixed and stable across platforms and versions, so a seed
-/// always gives the same mesh.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-}
+// splitmix64: stable across platforms and versions, so a seed always gives the same mesh.
+use cpmesh_rng::SplitMix64;
 
 /// Smallest angle allowed in a triangle made by a flip (radians; 15 degrees). The flips
 /// of right isosceles grid triangles produce triangles down to about 18.4 degrees (the

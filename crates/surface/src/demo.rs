@@ -7,23 +7,9 @@ use crate::analytic::{Domain, Height, HeightField};
 use glam::{DVec2, DVec3};
 use std::collections::HashMap;
 
-/// A small deterministic generator (splitmix64), so test inputs never depend on a crate
-/// version's stream.
-#[derive(Debug, Clone)]
-pub struct SplitMix(pub u64);
-impl SplitMix {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [-1, 1).
-    pub fn symmetric(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-}
+/// The small deterministic generator (splitmix64) of the demo inputs, so they never
+/// depend on a crate version's stream (the workspace's one definition, re-exported).
+pub use cpmesh_rng::SplitMix64 as SplitMix;
 
 /// Hexagonal-lattice disk with `rings` rings (1 + 3·rings·(rings+1) vertices, 6·rings²
 /// faces, interior valence 6), blended from the hexagon to a circle of `radius` towards

@@ -1,4 +1,4 @@
-//! The hex-dual beam structure of a CP mesh (DESIGN.md §3, paper §3, Fig. 3, 10, 18).
+//! The hex-dual beam structure of a CP mesh (docs/geometry.md; paper §3, Fig. 3, 10, 18).
 
 use cpmesh_cp::CpMesh;
 use cpmesh_fab::{FlatPart, PartSet};
@@ -151,7 +151,7 @@ impl Beams {
 }
 
 /// Torsion of a beam from node (c_f, n_f) to (c_g, n_g), degrees in [0, 90]: the angle
-/// between the planes with normals d × n_f and d × n_g, d = c_g − c_f (DESIGN.md §3).
+/// between the planes with normals d × n_f and d × n_g, d = c_g − c_f (docs/geometry.md).
 /// Zero when both axes lie in one plane with the beam.
 pub fn torsion_angle_deg(c_f: DVec3, n_f: DVec3, c_g: DVec3, n_g: DVec3) -> f64 {
     let d = c_g - c_f;

@@ -8,7 +8,7 @@
 //! Input: a `mesh` ([`MeshInput`], the mesh and its reference surface). Outputs: `cp`
 //! (a [`cpmesh_cp::CpMesh`]) and `surface` (the reference surface, a [`SurfaceRef`]),
 //! plus the file `cp_mesh.obj` (optimized positions, input vertex order and faces).
-//! Metrics: the solver's exactness numbers (DESIGN.md §3), iterations, convergence,
+//! Metrics: the solver's exactness numbers (docs/geometry.md), iterations, convergence,
 //! notes, and the time split under `timing`.
 //!
 //! ```

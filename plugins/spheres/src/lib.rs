@@ -1,5 +1,5 @@
 //! The `spheres.export` stage: the sphere packing and incircle packing of a CP mesh as
-//! 3D geometry (DESIGN.md §3, "Spheres").
+//! 3D geometry (docs/geometry.md, "Spheres").
 //!
 //! Sphere S_i has centre v_i and radius r_i (the CP mesh's sphere radii); on a CP mesh
 //! neighbouring spheres touch at the contact points t_ij and every sphere is
@@ -75,7 +75,7 @@ impl SpherePacking {
     }
 }
 
-/// Exactness of the packing (DESIGN.md §3), all relative.
+/// Exactness of the packing (docs/geometry.md, "Spheres"), all relative.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PackingQuality {
     /// max over edges |r_i + r_j − l_ij| / l_ij.

@@ -84,30 +84,17 @@ impl Lattice {
         let mut x = Vec::with_capacity(self.n_vertices() * unknowns);
         for p in &self.pos {
             for c in p {
-                x.push(c + amp * rng.sym());
+                x.push(c + amp * rng.symmetric());
             }
             if unknowns == 4 {
-                x.push(0.5 * self.spacing + amp * rng.sym());
+                x.push(0.5 * self.spacing + amp * rng.symmetric());
             }
         }
         x
     }
 }
 
-pub struct Rng(pub u64);
-impl Rng {
-    pub fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [-1, 1).
-    pub fn sym(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-}
+pub use cpmesh_rng::SplitMix64 as Rng;
 
 fn sub(a: &[f64], b: &[f64]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
