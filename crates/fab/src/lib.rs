@@ -10,7 +10,11 @@
 //! * [`nest`]: a deterministic row packer tailored to near-congruent triangles (see
 //!   [`nest`](mod@nest) for the method and why no nesting crate is used), with
 //!   [`Layout::stats`] for sheet count and material use.
+//! * [`planar`]: polygon panels (quads, hexagons) — non-planarity, the coplanarity
+//!   residual, exact flattening and the 3D OBJ with one group per part id.
 //! * [`draw_sheets`]: every sheet with layers CUT, ENGRAVE, DRILL, LABEL, REFERENCE.
+//!
+//! * [`id`]: the one id convention of every user-visible file (`P001`, `B0042`, ...).
 //!
 //! All lengths are model units (the pipeline's project units).
 //!
@@ -44,8 +48,10 @@
 pub mod draw;
 pub mod flatten;
 pub mod geom;
+pub mod id;
 pub mod nest;
 pub mod part;
+pub mod planar;
 pub mod report;
 
 pub use draw::{DrawOptions, draw_sheets, draw_sheets_with, sheet_name};
@@ -53,8 +59,13 @@ pub use flatten::{
     PanelOptions, flatten_triangle, flattening_error, panel_id, panels_csv, panels_from_cp,
     panels_obj,
 };
+pub use id::{IdFormat, IdKind};
 pub use nest::{Layout, LayoutStats, Placement, RowDirection, SheetSpec, nest};
 pub use part::{FlatPart, PartSet};
+pub use planar::{
+    coplanarity, flatten_polygon, flattening_error_polygon, polygon_nonplanarity, polygon_part,
+    polygons_obj,
+};
 pub use report::{Report, ReportFigure, ReportTable};
 
 /// Errors of flattening and nesting.

@@ -155,6 +155,13 @@ pub fn check_stage_options<T: StageOptions>() -> Result<(), String> {
     }
 }
 
+/// The specs with their docs blanked: what a config can write and gets (names, types,
+/// defaults, bounds, input files), for tests comparing two definitions of one option
+/// list while the docs evolve.
+pub fn without_docs(specs: &[OptionSpec]) -> Vec<OptionSpec> {
+    specs.iter().map(|s| OptionSpec { doc: "", ..*s }).collect()
+}
+
 /// A value of the option's type within its bounds (for required options in checks).
 fn sample(s: &OptionSpec) -> toml::Value {
     let x = s.min.or(s.max).unwrap_or(0.0);
