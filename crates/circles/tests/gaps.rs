@@ -27,13 +27,8 @@ fn flat_lattice(n: usize) -> CpMesh {
         }
     }
     let geometry = CpGeometry::new(&positions, &triangles);
-    CpMesh {
-        radii: geometry.vertex_radii.clone(),
-        positions,
-        triangles,
-        geometry,
-        quality: CpQuality::default(),
-    }
+    let radii = geometry.vertex_radii.clone();
+    CpMesh::new(positions, triangles, radii, geometry, CpQuality::default())
 }
 
 #[test]

@@ -123,7 +123,7 @@ mod value;
 pub use context::{FileRecord, StageContext, StageError, WARNINGS};
 pub use cpmesh_pipeline_derive::{OptionEnum, StageOptions};
 pub use diag::{Diagnostic, Diagnostics};
-pub use options::{OptionEnum, StageOptions, check_stage_options, defaults_table};
+pub use options::{OptionEnum, StageOptions, check_stage_options, defaults_table, without_docs};
 pub use output::OutputError;
 pub use parse::{KeyDoc, PROJECT_KEYS, ParsedPipeline, Pipeline, ProjectConfig, STAGE_KEYS, UNITS};
 pub use reference::config_reference_markdown;

@@ -366,7 +366,7 @@ struct ConfigStage<'a> {
     run: &'static str,
     #[serde(skip_serializing_if = "Option::is_none")]
     dir: Option<&'a str>,
-    inputs: Ordered<'a, Option<String>>,
+    inputs: Ordered<'a, serde_json::Value>,
     options: OrderedStatic<'a>,
 }
 
@@ -616,16 +616,8 @@ fn write_manifest(
     seconds: f64,
     dir: &Path,
 ) -> Result<(), RunError> {
-    let inputs_wired: Vec<Vec<(String, Option<String>)>> = p
-        .stages
-        .iter()
-        .map(|s| {
-            s.inputs
-                .iter()
-                .map(|(slot, w)| (slot.to_string(), w.as_ref().map(|w| w.to_string())))
-                .collect()
-        })
-        .collect();
+    let inputs_wired: Vec<Vec<(String, serde_json::Value)>> =
+        p.stages.iter().map(|s| s.wiring_json()).collect();
     let manifest = Manifest {
         format: MANIFEST_FORMAT,
         program: ProgramInfo {

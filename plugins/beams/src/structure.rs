@@ -1,4 +1,4 @@
-//! The hex-dual beam structure of a CP mesh (DESIGN.md §3, paper §3, Fig. 3, 10, 18).
+//! The hex-dual beam structure of a CP mesh (docs/geometry.md; paper §3, Fig. 3, 10, 18).
 
 use cpmesh_cp::CpMesh;
 use cpmesh_fab::{FlatPart, IdFormat, IdKind, PartSet};
@@ -15,6 +15,8 @@ use crate::types::NodeGeometry;
 pub enum BeamsError {
     #[error("mesh: {0}")]
     Mesh(#[from] cpmesh_mesh::MeshError),
+    #[error(transparent)]
+    Connectivity(#[from] cpmesh_cp::ConnectivityError),
     #[error("the CP mesh has {incircles} incircles for {faces} faces")]
     Inconsistent { faces: usize, incircles: usize },
     #[error("face {0} is degenerate (zero area or non-finite): it has no incircle axis")]
@@ -178,7 +180,7 @@ impl Beams {
 }
 
 /// Torsion of a beam from node (c_f, n_f) to (c_g, n_g), degrees in [0, 90]: the angle
-/// between the planes with normals d × n_f and d × n_g, d = c_g − c_f (DESIGN.md §3).
+/// between the planes with normals d × n_f and d × n_g, d = c_g − c_f (docs/geometry.md).
 /// Zero when both axes lie in one plane with the beam.
 pub fn torsion_angle_deg(c_f: DVec3, n_f: DVec3, c_g: DVec3, n_g: DVec3) -> f64 {
     let d = c_g - c_f;
@@ -249,17 +251,14 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
             opts.setback
         )));
     }
-    let topo = Topology::new(mesh.positions.len(), &mesh.triangles)?;
+    let derived = mesh.derived()?;
+    let topo = &derived.topology;
 
-    // Beams along interior edges, ends in the edge's face order.
-    let pairs: Vec<(u32, u32, u32)> = topo
-        .edges()
+    // Beams along interior edges (the hex dual's edges), ends in the edge's face order.
+    let pairs: Vec<(u32, u32, u32)> = derived
+        .dual_edges
         .iter()
-        .enumerate()
-        .filter_map(|(e, edge)| match edge.faces {
-            [Some(f), Some(g)] => Some((e as u32, f, g)),
-            _ => None,
-        })
+        .map(|d| (d.edge, d.nodes[0], d.nodes[1]))
         .collect();
     let mean_length = mean_or_zero(
         pairs
@@ -327,7 +326,7 @@ pub fn hex_dual(mesh: &CpMesh, opts: &HexDualOptions) -> Result<Beams, BeamsErro
         })
         .collect();
 
-    let mut vertex_nodes = vertex_nodes(mesh, &topo);
+    let mut vertex_nodes = vertex_nodes(mesh, topo);
 
     let tol = opts.node_type_tolerance_deg;
     let types = assign_types(&mut nodes, tol);
