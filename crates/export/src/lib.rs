@@ -68,6 +68,9 @@ pub use pdf::{Paper, PdfOptions, PdfWriter, Scale, choose_scale};
 pub use recording::{RecordedSheet, RecordingSink, Shape};
 pub use svg::{SvgOptions, SvgWriter, sheet_to_svg};
 pub use util::{format_number, text_width, write_file_atomic};
+/// Length unit of the drawing coordinates, declared in every output (the one unit
+/// list of cpmesh, from `cpmesh-units`).
+pub use cpmesh_units::Units;
 
 /// A point in model units, y up.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -173,77 +176,6 @@ pub enum TextAnchor {
     MiddleLeft,
     MiddleCentre,
     MiddleRight,
-}
-
-/// Length unit of the model coordinates, declared in every output.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub enum Units {
-    #[default]
-    Millimetres,
-    Centimetres,
-    Metres,
-    Inches,
-    Feet,
-    /// No physical unit ($INSUNITS 0); drawn at 1 unit = 1 mm on paper.
-    Unitless,
-}
-
-impl Units {
-    /// DXF `$INSUNITS` code (mm 4, cm 5, m 6, in 1, ft 2, unitless 0).
-    pub fn insunits(self) -> i32 {
-        match self {
-            Units::Millimetres => 4,
-            Units::Centimetres => 5,
-            Units::Metres => 6,
-            Units::Inches => 1,
-            Units::Feet => 2,
-            Units::Unitless => 0,
-        }
-    }
-
-    /// The unit of a project's `units` setting ("mm", "cm", "m", "in", "ft", "unitless").
-    pub fn from_name(name: &str) -> Option<Units> {
-        Some(match name {
-            "mm" => Units::Millimetres,
-            "cm" => Units::Centimetres,
-            "m" => Units::Metres,
-            "in" => Units::Inches,
-            "ft" => Units::Feet,
-            "unitless" => Units::Unitless,
-            _ => return None,
-        })
-    }
-
-    /// DXF `$MEASUREMENT`: 1 metric, 0 imperial.
-    pub fn measurement(self) -> i32 {
-        match self {
-            Units::Inches | Units::Feet => 0,
-            _ => 1,
-        }
-    }
-
-    /// Millimetres per model unit.
-    pub fn mm_per_unit(self) -> f64 {
-        match self {
-            Units::Millimetres | Units::Unitless => 1.0,
-            Units::Centimetres => 10.0,
-            Units::Metres => 1000.0,
-            Units::Inches => 25.4,
-            Units::Feet => 304.8,
-        }
-    }
-
-    /// Short name for title blocks: "mm", "m", "in".
-    pub fn abbrev(self) -> &'static str {
-        match self {
-            Units::Millimetres => "mm",
-            Units::Centimetres => "cm",
-            Units::Metres => "m",
-            Units::Inches => "in",
-            Units::Feet => "ft",
-            Units::Unitless => "units",
-        }
-    }
 }
 
 /// The drawing interface every writer implements.

@@ -96,6 +96,27 @@ impl StageContext<'_> {
         &self.project.units
     }
 
+    /// The model unit.
+    pub fn unit(&self) -> cpmesh_units::Units {
+        self.project.unit()
+    }
+
+    /// The unit DXF and PDF drawings are written in (`[project] export_units`,
+    /// default mm); draw at `unit().factor_to(export_unit())` drawing units per model unit.
+    pub fn export_unit(&self) -> cpmesh_units::Units {
+        self.project.export_unit()
+    }
+
+    /// Where option `name` was written in the config (`file:line:col`), or where the
+    /// stage is when the option took its default: for run-time errors about a value.
+    pub fn option_location(&self, name: &str) -> String {
+        self.stage
+            .option_locations
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map_or_else(|| self.stage.location.clone(), |(_, l)| l.clone())
+    }
+
     pub fn project_name(&self) -> &str {
         &self.project.name
     }

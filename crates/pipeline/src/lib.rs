@@ -115,3 +115,5 @@ pub use run::{
 pub use source::Source;
 pub use spec::{ArtifactKind, OptionDefault, OptionIssue, OptionSpec, OptionType, SlotSpec, Stage};
 pub use toml;
+/// The unit list and length values (`cpmesh_units`), for stages.
+pub use cpmesh_units as units;

@@ -8,10 +8,10 @@ use crate::diag::{Diagnostic, Diagnostics, did_you_mean, list};
 use crate::value::{SKey, STable, SValue, Span, Val, convert_table};
 
 /// Units a project may declare. Lengths in every output are in these units.
-pub const UNITS: &[&str] = &["mm", "cm", "m", "in", "ft", "unitless"];
+pub const UNITS: &[&str] = cpmesh_units::NAMES;
 
 const TOP_KEYS: &[&str] = &["project", "stage"];
-const PROJECT_KEYS: &[&str] = &["name", "units", "output", "description"];
+const PROJECT_KEYS: &[&str] = &["name", "units", "export_units", "output", "description"];
 const STAGE_KEYS: &[&str] = &["run", "id", "inputs", "options", "dir"];
 
 /// Entry point for reading pipeline files.
@@ -30,11 +30,29 @@ pub struct Located<T> {
 pub struct ProjectConfig {
     /// Defaults to the config file's stem.
     pub name: String,
-    /// One of [`UNITS`]; defaults to `mm`.
+    /// The model unit, one of [`UNITS`]; defaults to `mm`.
     pub units: String,
+    /// The unit DXF and PDF drawings are written in (lengths converted on export,
+    /// `$INSUNITS` declares it), one of [`UNITS`]; defaults to `mm` (what laser,
+    /// waterjet and CNC software expect). A `unitless` model is drawn unitless.
+    pub export_units: String,
     /// Output folder relative to the config file's folder; defaults to `out/<name>`.
     pub output: String,
     pub description: Option<String>,
+}
+
+impl ProjectConfig {
+    /// The model unit (parse accepted only known names).
+    pub fn unit(&self) -> cpmesh_units::Units {
+        cpmesh_units::Units::from_name(&self.units).unwrap_or_default()
+    }
+    /// The drawing unit: [`ProjectConfig::export_units`], unitless for a unitless model.
+    pub fn export_unit(&self) -> cpmesh_units::Units {
+        match self.unit() {
+            cpmesh_units::Units::Unitless => cpmesh_units::Units::Unitless,
+            _ => cpmesh_units::Units::from_name(&self.export_units).unwrap_or_default(),
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -238,6 +256,7 @@ fn parse_project(
     let mut p = ProjectConfig {
         name: stem.to_string(),
         units: "mm".into(),
+        export_units: "mm".into(),
         output: String::new(),
         description: None,
     };
@@ -265,16 +284,21 @@ fn parse_project(
                             }
                         }
                     }
-                    "units" => {
-                        if let Some(s) = expect_str(v, "project.units", diags, at) {
+                    key @ ("units" | "export_units") => {
+                        let what = format!("project.{key}");
+                        if let Some(s) = expect_str(v, &what, diags, at) {
                             if UNITS.contains(&s) {
-                                p.units = s.to_string();
+                                if key == "units" {
+                                    p.units = s.to_string();
+                                } else {
+                                    p.export_units = s.to_string();
+                                }
                             } else {
                                 diags.push(
                                     at(
                                         v.span.clone(),
                                         format!(
-                                            "unknown units `{s}`{}",
+                                            "unknown {key} `{s}`{}",
                                             did_you_mean(s, UNITS.iter().copied())
                                         ),
                                     )

@@ -85,7 +85,7 @@ impl Registry {
                 let v = parse_value_text(text).map_err(|e| {
                     bad(format!("default of `{}` is not TOML ({e}): {text}", o.name))
                 })?;
-                check_option_value(o, &v)
+                check_option_value(o, &v, cpmesh_units::Units::Millimetres)
                     .map_err(|e| bad(format!("default of `{}`: {e}", o.name)))?;
             }
         }

@@ -57,6 +57,10 @@ pub struct ResolvedStage {
     pub(crate) inputs: Vec<(&'static str, Option<OutputRef>)>,
     /// Subfolder (inside the output folder) the stage's files go to.
     pub(crate) dir: Option<String>,
+    /// `file:line:col` of the stage (its `run = ...`) and of every option written in
+    /// the config, for run-time errors about a value.
+    pub(crate) location: String,
+    pub(crate) option_locations: Vec<(&'static str, String)>,
 }
 
 impl fmt::Debug for ResolvedStage {
@@ -129,8 +133,13 @@ impl ResolvedPipeline {
 }
 
 /// Check one value against an option's type; returns it normalized (integers
-/// widened to floats where a float is expected). The error says expected vs found.
-pub(crate) fn check_option_value(spec: &OptionSpec, v: &Val) -> Result<Val, String> {
+/// widened to floats where a float is expected, lengths converted to the model
+/// unit `model`). The error says expected vs found.
+pub(crate) fn check_option_value(
+    spec: &OptionSpec,
+    v: &Val,
+    model: cpmesh_units::Units,
+) -> Result<Val, String> {
     let found = |v: &Val| match v {
         Val::Str(s) => format!("string \"{s}\""),
         Val::Int(i) => format!("integer {i}"),
@@ -194,6 +203,14 @@ pub(crate) fn check_option_value(spec: &OptionSpec, v: &Val) -> Result<Val, Stri
         },
         OptionType::Int => scalar(number(v, false)),
         OptionType::Float => scalar(number(v, true)),
+        OptionType::Length => match v {
+            Val::Str(text) => {
+                let len: cpmesh_units::Length = text.parse().map_err(|e| format!("{e}"))?;
+                let x = len.in_units(model);
+                range(x).map(|_| Val::Float(x))
+            }
+            _ => scalar(number(v, true)),
+        },
         OptionType::String => match v {
             Val::Str(_) => Ok(v.clone()),
             _ => mismatch(v),
@@ -275,6 +292,14 @@ impl ParsedPipeline {
             let Some(def) = def else { continue };
             let (options, run_options) =
                 self.resolve_options(ps, def.as_ref(), &mut diags, &mut input_files, &at);
+            let option_locations = def
+                .options()
+                .iter()
+                .filter_map(|o| {
+                    let sv = ps.options.get(o.name)?;
+                    Some((o.name, at(sv.span.clone(), String::new()).location()))
+                })
+                .collect();
             let inputs = self.resolve_inputs(
                 i,
                 ps,
@@ -294,6 +319,8 @@ impl ParsedPipeline {
                 run_options,
                 inputs,
                 dir: ps.dir.clone(),
+                location: at(ps.run.span.clone(), String::new()).location(),
+                option_locations,
             });
         }
 
@@ -387,7 +414,7 @@ impl ParsedPipeline {
         let mut spans: HashMap<&str, Span> = HashMap::new();
         for spec in specs {
             let val = match ps.options.get(spec.name) {
-                Some(sv) => match check_option_value(spec, &sv.val) {
+                Some(sv) => match check_option_value(spec, &sv.val, self.project.unit()) {
                     Ok(v) => {
                         spans.insert(spec.name, sv.span.clone());
                         if spec.input_file
@@ -427,7 +454,7 @@ impl ParsedPipeline {
                 },
                 None => match spec.default {
                     OptionDefault::Value(text) => {
-                        match parse_value_text(text).and_then(|v| check_option_value(spec, &v)) {
+                        match parse_value_text(text).and_then(|v| check_option_value(spec, &v, self.project.unit())) {
                             Ok(v) => Some(v),
                             // The registry checked every default; keep going rather than panic.
                             Err(e) => {

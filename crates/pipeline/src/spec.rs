@@ -67,6 +67,10 @@ pub enum OptionType {
     Int,
     /// A float; integer literals are accepted (`height = 2` means 2.0).
     Float,
+    /// A length: a bare number in model units, or a string with a unit
+    /// (`"3000 mm"`, `"1.5 m"`; the units of `cpmesh_units`). Resolve converts it to
+    /// model units, so the stage reads an `f64` and bounds apply to the converted value.
+    Length,
     String,
     /// A file path, relative to the config file's folder. With
     /// [`OptionSpec::input_file`] the file must exist at resolve time and is hashed
@@ -88,6 +92,7 @@ impl fmt::Display for OptionType {
             OptionType::Bool => f.write_str("bool"),
             OptionType::Int => f.write_str("int"),
             OptionType::Float => f.write_str("float"),
+            OptionType::Length => f.write_str("length"),
             OptionType::String => f.write_str("string"),
             OptionType::Path => f.write_str("path"),
             OptionType::Enum(values) => write!(f, "enum[{}]", values.join(", ")),
@@ -121,7 +126,7 @@ pub struct OptionSpec {
     pub doc: &'static str,
     /// The option names an input file (type [`OptionType::Path`]) that must exist.
     pub input_file: bool,
-    /// Inclusive bounds for `Int`, `Float` and their arrays.
+    /// Inclusive bounds for `Int`, `Float`, `Length` (in model units) and the arrays.
     pub min: Option<f64>,
     pub max: Option<f64>,
 }
@@ -147,6 +152,10 @@ impl OptionSpec {
     }
     pub const fn float(name: &'static str, doc: &'static str) -> Self {
         Self::new(name, OptionType::Float, doc)
+    }
+    /// A length ([`OptionType::Length`]): `2.5` (model units) or `"3000 mm"`.
+    pub const fn length(name: &'static str, doc: &'static str) -> Self {
+        Self::new(name, OptionType::Length, doc)
     }
     pub const fn string(name: &'static str, doc: &'static str) -> Self {
         Self::new(name, OptionType::String, doc)
