@@ -143,7 +143,8 @@ fn default_pipeline_writes_the_packing_files() {
         faces
     );
     let csv = std::fs::read_to_string(sp.join("contacts.csv")).unwrap();
-    assert!(csv.starts_with("id,vertex_a,vertex_b,face_a,face_b,x_mm,y_mm,z_mm,mismatch_rel\n"));
+    // The default job is in metres.
+    assert!(csv.starts_with("id,vertex_a,vertex_b,face_a,face_b,x_m,y_m,z_m,mismatch_rel\n"));
     assert!(dir.path().join("cp_mesh.obj").is_file());
     // The bar: the default's triangular panels use ≥ 75 % of the sheets.
     let mu = report

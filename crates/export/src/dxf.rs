@@ -173,7 +173,8 @@ fn check_layer_name(name: &str) -> Result<(), ExportError> {
 
 /// Builds a whole drawing; `entities` writes the ENTITIES section content,
 /// allocating handles from the allocator it is given, owned by the model space
-/// block record (its third argument).
+/// block record (its third argument). The fixed objects get their handles first,
+/// then the layers, then the entities; `$HANDSEED` is the next free handle.
 fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, u32)) -> Vec<u8> {
     let mut h = Handles(0);
     let fx = Fixed::alloc(&mut h);
@@ -183,63 +184,132 @@ fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, 
     let handseed = h.next();
 
     let mut o = Out::new(spec.decimals);
-    // HEADER
-    o.g(0, "SECTION");
-    o.g(2, "HEADER");
-    let var = |o: &mut Out, name: &str| o.g(9, name);
-    var(&mut o, "$ACADVER");
-    o.g(1, "AC1015");
-    var(&mut o, "$ACADMAINTVER");
-    o.i(70, 6);
-    var(&mut o, "$DWGCODEPAGE");
-    o.g(3, "ANSI_1252");
-    var(&mut o, "$INSBASE");
-    o.xyz(10, [0.0; 3]);
-    var(&mut o, "$EXTMIN");
-    o.xyz(10, spec.ext_min);
-    var(&mut o, "$EXTMAX");
-    o.xyz(10, spec.ext_max);
-    var(&mut o, "$LIMMIN");
-    o.xy(10, Point2::new(spec.ext_min[0], spec.ext_min[1]));
-    var(&mut o, "$LIMMAX");
-    o.xy(10, Point2::new(spec.ext_max[0], spec.ext_max[1]));
-    var(&mut o, "$LTSCALE");
-    o.f(40, 1.0);
-    var(&mut o, "$TEXTSIZE");
-    o.f(40, 2.5);
-    var(&mut o, "$TEXTSTYLE");
-    o.g(7, "Standard");
-    var(&mut o, "$CLAYER");
-    o.g(8, "0");
-    var(&mut o, "$CELTYPE");
-    o.g(6, "ByLayer");
-    var(&mut o, "$CECOLOR");
-    o.i(62, 256);
-    var(&mut o, "$DIMSTYLE");
-    o.g(2, "Standard");
-    var(&mut o, "$LUNITS");
-    o.i(70, 2);
-    var(&mut o, "$LUPREC");
-    o.i(70, 4);
-    var(&mut o, "$AUNITS");
-    o.i(70, 0);
-    var(&mut o, "$HANDSEED");
-    o.h(5, handseed);
-    var(&mut o, "$TILEMODE");
-    o.i(70, 1);
-    var(&mut o, "$CMLSTYLE");
-    o.g(2, "Standard");
-    var(&mut o, "$MEASUREMENT");
-    o.i(70, i64::from(spec.units.measurement()));
-    var(&mut o, "$INSUNITS");
-    o.i(70, i64::from(spec.units.insunits()));
-    var(&mut o, "$PSTYLEMODE");
-    o.i(290, 1);
-    o.g(0, "ENDSEC");
+    section(&mut o, "HEADER", |o| write_header(o, spec, handseed));
+    section(&mut o, "CLASSES", write_classes);
+    section(&mut o, "TABLES", |o| {
+        write_vport_table(o, spec, &fx);
+        write_ltype_table(o, &fx);
+        write_layer_table(o, spec, &fx, &layer_handles);
+        write_style_table(o, &fx);
+        write_view_and_ucs_tables(o, &fx);
+        write_appid_table(o, &fx);
+        write_dimstyle_table(o, &fx);
+        write_block_record_table(o, &fx);
+    });
+    section(&mut o, "BLOCKS", |o| write_layout_blocks(o, &fx));
+    section(&mut o, "ENTITIES", |o| o.s.push_str(&ents.s));
+    section(&mut o, "OBJECTS", |o| {
+        write_dictionaries(o, &fx);
+        write_mlinestyle(o, &fx);
+        write_layouts(o, &fx);
+    });
+    o.g(0, "EOF");
+    o.s.into_bytes()
+}
 
-    // CLASSES: the custom object types used in OBJECTS.
+/// `SECTION name`, the content, `ENDSEC`.
+fn section(o: &mut Out, name: &str, content: impl FnOnce(&mut Out)) {
     o.g(0, "SECTION");
-    o.g(2, "CLASSES");
+    o.g(2, name);
+    content(o);
+    o.g(0, "ENDSEC");
+}
+
+/// A header variable's name (its value follows).
+fn var(o: &mut Out, name: &str) {
+    o.g(9, name);
+}
+
+/// The start of a symbol table with `count` records.
+fn table(o: &mut Out, name: &str, handle: u32, count: i64) {
+    o.g(0, "TABLE");
+    o.g(2, name);
+    o.h(5, handle);
+    o.h(330, 0);
+    o.g(100, "AcDbSymbolTable");
+    o.i(70, count);
+}
+
+/// The common start of a symbol table record (DIMSTYLE keeps its handle in code 105).
+fn record(o: &mut Out, kind: &str, handle: u32, owner: u32, subclass: &str) {
+    o.g(0, kind);
+    o.h(if kind == "DIMSTYLE" { 105 } else { 5 }, handle);
+    o.h(330, owner);
+    o.g(100, "AcDbSymbolTableRecord");
+    o.g(100, subclass);
+}
+
+fn endtab(o: &mut Out) {
+    o.g(0, "ENDTAB");
+}
+
+/// A dictionary object with its entries (name, handle).
+fn dict(o: &mut Out, kind: &str, handle: u32, owner: u32, entries: &[(&str, u32)]) {
+    o.g(0, kind);
+    o.h(5, handle);
+    o.h(330, owner);
+    o.g(100, "AcDbDictionary");
+    o.i(281, 1);
+    for (k, v) in entries {
+        o.g(3, k);
+        o.h(350, *v);
+    }
+}
+
+/// HEADER: version, extents, units (`$INSUNITS`, `$MEASUREMENT`), handle seed.
+fn write_header(o: &mut Out, spec: &DocSpec, handseed: u32) {
+    var(o, "$ACADVER");
+    o.g(1, "AC1015");
+    var(o, "$ACADMAINTVER");
+    o.i(70, 6);
+    var(o, "$DWGCODEPAGE");
+    o.g(3, "ANSI_1252");
+    var(o, "$INSBASE");
+    o.xyz(10, [0.0; 3]);
+    var(o, "$EXTMIN");
+    o.xyz(10, spec.ext_min);
+    var(o, "$EXTMAX");
+    o.xyz(10, spec.ext_max);
+    var(o, "$LIMMIN");
+    o.xy(10, Point2::new(spec.ext_min[0], spec.ext_min[1]));
+    var(o, "$LIMMAX");
+    o.xy(10, Point2::new(spec.ext_max[0], spec.ext_max[1]));
+    var(o, "$LTSCALE");
+    o.f(40, 1.0);
+    var(o, "$TEXTSIZE");
+    o.f(40, 2.5);
+    var(o, "$TEXTSTYLE");
+    o.g(7, "Standard");
+    var(o, "$CLAYER");
+    o.g(8, "0");
+    var(o, "$CELTYPE");
+    o.g(6, "ByLayer");
+    var(o, "$CECOLOR");
+    o.i(62, 256);
+    var(o, "$DIMSTYLE");
+    o.g(2, "Standard");
+    var(o, "$LUNITS");
+    o.i(70, 2);
+    var(o, "$LUPREC");
+    o.i(70, 4);
+    var(o, "$AUNITS");
+    o.i(70, 0);
+    var(o, "$HANDSEED");
+    o.h(5, handseed);
+    var(o, "$TILEMODE");
+    o.i(70, 1);
+    var(o, "$CMLSTYLE");
+    o.g(2, "Standard");
+    var(o, "$MEASUREMENT");
+    o.i(70, i64::from(spec.units.measurement()));
+    var(o, "$INSUNITS");
+    o.i(70, i64::from(spec.units.insunits()));
+    var(o, "$PSTYLEMODE");
+    o.i(290, 1);
+}
+
+/// CLASSES: the custom object types used in OBJECTS.
+fn write_classes(o: &mut Out) {
     for (dxf, cpp) in [
         ("ACDBDICTIONARYWDFLT", "AcDbDictionaryWithDefault"),
         ("ACDBPLACEHOLDER", "AcDbPlaceHolder"),
@@ -253,36 +323,12 @@ fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, 
         o.i(280, 0);
         o.i(281, 0);
     }
-    o.g(0, "ENDSEC");
+}
 
-    // TABLES
-    o.g(0, "SECTION");
-    o.g(2, "TABLES");
-    let table = |o: &mut Out, name: &str, handle: u32, count: i64| {
-        o.g(0, "TABLE");
-        o.g(2, name);
-        o.h(5, handle);
-        o.h(330, 0);
-        o.g(100, "AcDbSymbolTable");
-        o.i(70, count);
-    };
-    let record = |o: &mut Out, kind: &str, handle: u32, owner: u32, subclass: &str| {
-        o.g(0, kind);
-        o.h(if kind == "DIMSTYLE" { 105 } else { 5 }, handle);
-        o.h(330, owner);
-        o.g(100, "AcDbSymbolTableRecord");
-        o.g(100, subclass);
-    };
-    let endtab = |o: &mut Out| o.g(0, "ENDTAB");
-
-    table(&mut o, "VPORT", fx.t_vport, 1);
-    record(
-        &mut o,
-        "VPORT",
-        fx.vport,
-        fx.t_vport,
-        "AcDbViewportTableRecord",
-    );
+/// The active viewport, framing the drawing extents.
+fn write_vport_table(o: &mut Out, spec: &DocSpec, fx: &Fixed) {
+    table(o, "VPORT", fx.t_vport, 1);
+    record(o, "VPORT", fx.vport, fx.t_vport, "AcDbViewportTableRecord");
     let (w, hgt) = (
         (spec.ext_max[0] - spec.ext_min[0]).max(1e-9),
         (spec.ext_max[1] - spec.ext_min[1]).max(1e-9),
@@ -326,21 +372,18 @@ fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, 
     ] {
         o.i(code, v);
     }
-    endtab(&mut o);
+    endtab(o);
+}
 
-    table(&mut o, "LTYPE", fx.t_ltype, 3);
+/// Line types ByBlock, ByLayer, Continuous.
+fn write_ltype_table(o: &mut Out, fx: &Fixed) {
+    table(o, "LTYPE", fx.t_ltype, 3);
     for (handle, name, descr) in [
         (fx.lt_byblock, "ByBlock", ""),
         (fx.lt_bylayer, "ByLayer", ""),
         (fx.lt_continuous, "Continuous", "Solid line"),
     ] {
-        record(
-            &mut o,
-            "LTYPE",
-            handle,
-            fx.t_ltype,
-            "AcDbLinetypeTableRecord",
-        );
+        record(o, "LTYPE", handle, fx.t_ltype, "AcDbLinetypeTableRecord");
         o.g(2, name);
         o.i(70, 0);
         o.g(3, descr);
@@ -348,13 +391,16 @@ fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, 
         o.i(73, 0);
         o.f(40, 0.0);
     }
-    endtab(&mut o);
+    endtab(o);
+}
 
-    table(&mut o, "LAYER", fx.t_layer, spec.layers.len() as i64 + 1);
+/// Layer "0" and the drawing's layers with their colours.
+fn write_layer_table(o: &mut Out, spec: &DocSpec, fx: &Fixed, layer_handles: &[u32]) {
+    table(o, "LAYER", fx.t_layer, spec.layers.len() as i64 + 1);
     let all_layers =
         std::iter::once(("0", 7u8)).chain(spec.layers.iter().map(|(n, c)| (n.as_str(), *c)));
     for (handle, (name, aci)) in layer_handles.iter().zip(all_layers) {
-        record(&mut o, "LAYER", *handle, fx.t_layer, "AcDbLayerTableRecord");
+        record(o, "LAYER", *handle, fx.t_layer, "AcDbLayerTableRecord");
         o.g(2, name);
         o.i(70, 0);
         o.i(62, i64::from(aci));
@@ -362,16 +408,13 @@ fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, 
         o.i(370, -3);
         o.h(390, fx.placeholder);
     }
-    endtab(&mut o);
+    endtab(o);
+}
 
-    table(&mut o, "STYLE", fx.t_style, 1);
-    record(
-        &mut o,
-        "STYLE",
-        fx.style,
-        fx.t_style,
-        "AcDbTextStyleTableRecord",
-    );
+/// The Standard text style.
+fn write_style_table(o: &mut Out, fx: &Fixed) {
+    table(o, "STYLE", fx.t_style, 1);
+    record(o, "STYLE", fx.style, fx.t_style, "AcDbTextStyleTableRecord");
     o.g(2, "Standard");
     o.i(70, 0);
     o.f(40, 0.0);
@@ -381,29 +424,32 @@ fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, 
     o.f(42, 2.5);
     o.g(3, "txt");
     o.g(4, "");
-    endtab(&mut o);
+    endtab(o);
+}
 
-    table(&mut o, "VIEW", fx.t_view, 0);
-    endtab(&mut o);
-    table(&mut o, "UCS", fx.t_ucs, 0);
-    endtab(&mut o);
+/// Empty VIEW and UCS tables.
+fn write_view_and_ucs_tables(o: &mut Out, fx: &Fixed) {
+    table(o, "VIEW", fx.t_view, 0);
+    endtab(o);
+    table(o, "UCS", fx.t_ucs, 0);
+    endtab(o);
+}
 
-    table(&mut o, "APPID", fx.t_appid, 1);
-    record(
-        &mut o,
-        "APPID",
-        fx.appid,
-        fx.t_appid,
-        "AcDbRegAppTableRecord",
-    );
+/// The ACAD application id.
+fn write_appid_table(o: &mut Out, fx: &Fixed) {
+    table(o, "APPID", fx.t_appid, 1);
+    record(o, "APPID", fx.appid, fx.t_appid, "AcDbRegAppTableRecord");
     o.g(2, "ACAD");
     o.i(70, 0);
-    endtab(&mut o);
+    endtab(o);
+}
 
-    table(&mut o, "DIMSTYLE", fx.t_dimstyle, 1);
+/// The Standard dimension style.
+fn write_dimstyle_table(o: &mut Out, fx: &Fixed) {
+    table(o, "DIMSTYLE", fx.t_dimstyle, 1);
     o.g(100, "AcDbDimStyleTable");
     record(
-        &mut o,
+        o,
         "DIMSTYLE",
         fx.dimstyle,
         fx.t_dimstyle,
@@ -427,15 +473,18 @@ fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, 
     for (code, v) in [(77, 1), (78, 8), (271, 2), (272, 2)] {
         o.i(code, v);
     }
-    endtab(&mut o);
+    endtab(o);
+}
 
-    table(&mut o, "BLOCK_RECORD", fx.t_block_record, 2);
+/// Block records of model and paper space.
+fn write_block_record_table(o: &mut Out, fx: &Fixed) {
+    table(o, "BLOCK_RECORD", fx.t_block_record, 2);
     for (br, name, layout) in [
         (fx.br_model, "*Model_Space", fx.layout_model),
         (fx.br_paper, "*Paper_Space", fx.layout_paper),
     ] {
         record(
-            &mut o,
+            o,
             "BLOCK_RECORD",
             br,
             fx.t_block_record,
@@ -444,12 +493,11 @@ fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, 
         o.g(2, name);
         o.h(340, layout);
     }
-    endtab(&mut o);
-    o.g(0, "ENDSEC");
+    endtab(o);
+}
 
-    // BLOCKS: the two layout blocks, empty (model space entities live in ENTITIES).
-    o.g(0, "SECTION");
-    o.g(2, "BLOCKS");
+/// The two layout blocks, empty (model space entities live in ENTITIES).
+fn write_layout_blocks(o: &mut Out, fx: &Fixed) {
     for (br, blk, end, name) in [
         (fx.br_model, fx.blk_model, fx.end_model, "*Model_Space"),
         (fx.br_paper, fx.blk_paper, fx.end_paper, "*Paper_Space"),
@@ -464,29 +512,12 @@ fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, 
         o.entity("ENDBLK", end, br, "0");
         o.g(100, "AcDbBlockEnd");
     }
-    o.g(0, "ENDSEC");
+}
 
-    o.g(0, "SECTION");
-    o.g(2, "ENTITIES");
-    o.s.push_str(&ents.s);
-    o.g(0, "ENDSEC");
-
-    // OBJECTS
-    o.g(0, "SECTION");
-    o.g(2, "OBJECTS");
-    let dict = |o: &mut Out, kind: &str, handle: u32, owner: u32, entries: &[(&str, u32)]| {
-        o.g(0, kind);
-        o.h(5, handle);
-        o.h(330, owner);
-        o.g(100, "AcDbDictionary");
-        o.i(281, 1);
-        for (k, v) in entries {
-            o.g(3, k);
-            o.h(350, *v);
-        }
-    };
+/// The root dictionary and its groups, layouts, multiline and plot styles.
+fn write_dictionaries(o: &mut Out, fx: &Fixed) {
     dict(
-        &mut o,
+        o,
         "DICTIONARY",
         fx.d_root,
         0,
@@ -497,23 +528,23 @@ fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, 
             ("ACAD_PLOTSTYLENAME", fx.d_plotstyle),
         ],
     );
-    dict(&mut o, "DICTIONARY", fx.d_group, fx.d_root, &[]);
+    dict(o, "DICTIONARY", fx.d_group, fx.d_root, &[]);
     dict(
-        &mut o,
+        o,
         "DICTIONARY",
         fx.d_layout,
         fx.d_root,
         &[("Layout1", fx.layout_paper), ("Model", fx.layout_model)],
     );
     dict(
-        &mut o,
+        o,
         "DICTIONARY",
         fx.d_mlinestyle,
         fx.d_root,
         &[("Standard", fx.mlinestyle)],
     );
     dict(
-        &mut o,
+        o,
         "ACDBDICTIONARYWDFLT",
         fx.d_plotstyle,
         fx.d_root,
@@ -524,7 +555,10 @@ fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, 
     o.g(0, "ACDBPLACEHOLDER");
     o.h(5, fx.placeholder);
     o.h(330, fx.d_plotstyle);
+}
 
+/// The Standard multiline style.
+fn write_mlinestyle(o: &mut Out, fx: &Fixed) {
     o.g(0, "MLINESTYLE");
     o.h(5, fx.mlinestyle);
     o.g(102, "{ACAD_REACTORS");
@@ -544,7 +578,10 @@ fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, 
         o.i(62, 256);
         o.g(6, "BYLAYER");
     }
+}
 
+/// The Model and Layout1 layouts (A3 plot settings).
+fn write_layouts(o: &mut Out, fx: &Fixed) {
     for (handle, name, flag, tab, br) in [
         (fx.layout_model, "Model", 1024, 0, fx.br_model),
         (fx.layout_paper, "Layout1", 0, 1, fx.br_paper),
@@ -606,9 +643,6 @@ fn write_document(spec: &DocSpec, entities: impl FnOnce(&mut Out, &mut Handles, 
         o.i(76, 1);
         o.h(330, br);
     }
-    o.g(0, "ENDSEC");
-    o.g(0, "EOF");
-    o.s.into_bytes()
 }
 
 /// DXF text value: one line, ASCII, other characters as `\U+XXXX`.

@@ -63,14 +63,14 @@ mod recording;
 mod svg;
 mod util;
 
+/// Length unit of the drawing coordinates, declared in every output (the one unit
+/// list of cpmesh, from `cpmesh-units`).
+pub use cpmesh_units::Units;
 pub use dxf::{Dxf3dWriter, DxfSheetWriter};
 pub use pdf::{Paper, PdfOptions, PdfWriter, Scale, choose_scale};
 pub use recording::{RecordedSheet, RecordingSink, Shape};
 pub use svg::{SvgOptions, SvgWriter, sheet_to_svg};
 pub use util::{format_number, text_width, write_file_atomic};
-/// Length unit of the drawing coordinates, declared in every output (the one unit
-/// list of cpmesh, from `cpmesh-units`).
-pub use cpmesh_units::Units;
 
 /// A point in model units, y up.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -41,7 +41,8 @@ pub fn sheet_name(prefix: &str, sheet: usize) -> String {
 }
 
 /// Per sheet: the border on REFERENCE, each outline as a closed polyline on CUT,
-/// engraved circles and lines on ENGRAVE, drill marks as small circles on DRILL,
+/// engraved circles and lines on ENGRAVE, drill marks as small circles on DRILL
+/// (wholly inside the part, see [`FlatPart::drill_positions`]),
 /// the part id on LABEL (inside the part, reading along its longest edge or long
 /// side, never upside down), and the note `parts = n`.
 pub fn draw_sheets_with(
@@ -52,8 +53,8 @@ pub fn draw_sheets_with(
 ) {
     let k = opts.scale;
     let pt = |p: P2| Point2::new(p[0] * k, p[1] * k);
-    let (w, h) = (layout.spec.width, layout.spec.height);
     for sheet in 0..layout.sheets {
+        let [w, h] = layout.sheet_sizes[sheet];
         let on: Vec<usize> = layout.parts_on_sheet(sheet).collect();
         sink.begin_sheet(&sheet_name(&opts.sheet_prefix, sheet), w * k, h * k);
         sink.sheet_note("parts", &on.len().to_string());
@@ -76,7 +77,7 @@ pub fn draw_sheets_with(
             }
             let label = label_for(&outline, &part.id, opts.label_height);
             let dr = opts.drill_radius.unwrap_or(0.05 * label.size);
-            for &d in &part.drill_marks {
+            for d in part.drill_positions(dr) {
                 sink.circle(Layer::Drill, pt(pl.apply(d)), dr * k);
             }
             if !part.id.is_empty() && label.height > 0.0 {

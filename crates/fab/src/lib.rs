@@ -7,9 +7,11 @@
 //! * [`flatten_triangle`] / [`panels_from_cp`]: the panels of a CP mesh, flattened by
 //!   an exact isometry, incircle engraved, node axis (incircle centre) as drill mark;
 //!   [`panels_obj`] is the 3D model with one OBJ group per part id.
-//! * [`nest`]: a deterministic row packer tailored to near-congruent triangles (see
-//!   [`nest`](mod@nest) for the method and why no nesting crate is used), with
-//!   [`Layout::stats`] for sheet count and material use.
+//! * [`nest`] / [`nest_stock`]: deterministic true-shape row nesting tailored to
+//!   near-congruent triangles, on one sheet size or a stock list of mixed sizes with
+//!   quantities (see [`nest`](mod@nest) for the method and why no nesting crate is
+//!   used), with [`Layout::stats`] (sheet count, material use, the area lower bound)
+//!   and [`Layout::sheet_use`] per sheet.
 //! * [`draw_sheets`]: every sheet with layers CUT, ENGRAVE, DRILL, LABEL, REFERENCE.
 //!
 //! All lengths are model units (the pipeline's project units).
@@ -53,7 +55,9 @@ pub use flatten::{
     PanelOptions, flatten_triangle, flattening_error, panel_id, panels_csv, panels_from_cp,
     panels_obj,
 };
-pub use nest::{Layout, LayoutStats, Placement, RowDirection, SheetSpec, nest};
+pub use nest::{
+    Layout, LayoutStats, Placement, RowDirection, SheetSpec, SheetUse, StockSheet, nest, nest_stock,
+};
 pub use part::{FlatPart, PartSet};
 pub use report::{Report, ReportFigure, ReportTable};
 
@@ -68,6 +72,10 @@ pub enum FabError {
         "part {id} ({width:.4} x {height:.4} in its best orientation) does not fit inside the sheet margins"
     )]
     PartTooLarge { id: String, width: f64, height: f64 },
+    #[error(
+        "the stock list runs out: its {sheets} sheets leave {left} parts unplaced; add sheets or sizes"
+    )]
+    StockExhausted { sheets: usize, left: usize },
     #[error(transparent)]
     Export(#[from] cpmesh_export::ExportError),
 }

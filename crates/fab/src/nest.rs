@@ -1,30 +1,47 @@
-//! Deterministic sheet nesting, tailored to the near-congruent triangles of CP meshes.
+//! Deterministic true-shape sheet nesting, tailored to the near-congruent parts of CP meshes.
 //!
-//! Parts are placed in rows ("shelves"), rows bottom to top, sheets in order. Every
-//! part gets one or two candidate orientations; a triangle with rotation allowed is
-//! turned so that its longest edge lies on the row's baseline, either apex up or
-//! turned by 180° (apex down, base on top). Each candidate is slid along the row
-//! towards the parts already in it until its convex hull is exactly `spacing` from
-//! theirs (the distance between convex sets is convex in the slide, so a golden
-//! section plus a bisection finds that point), and the candidate reaching less far
-//! right wins. Consecutive triangles therefore alternate up and down and share a
-//! slanted edge, kerf apart, pairing into near-parallelograms. Other parts are
-//! turned to their minimum-area rectangle (long side along the row) and slid the
-//! same way. Rows run along the sheet's width or its height, whichever needs fewer
-//! sheets (then less used area).
+//! Parts are placed in rows ("shelves"), rows bottom to top. Every part gets one or two
+//! candidate orientations; a triangle with rotation allowed is turned so that its
+//! longest edge lies on the row's baseline, apex up or turned by 180° (apex down).
+//! Each candidate slides along the row to the first position where its actual outline
+//! (not its convex hull) is at least `spacing` from every outline already in the row,
+//! and the candidate reaching less far right wins. Consecutive triangles therefore
+//! alternate up and down and share a slanted edge, kerf apart: they pair into
+//! parallelograms, and a part also drops into a gap left earlier in the row.
 //!
-//! Why not a nesting crate: u-nesting 0.28 (MIT) was tried on 100 near-equilateral
-//! triangles on one 25 × 12.5 sheet: bottom-left fill placed 45 of them (36 %
-//! utilization) in 0.2 ms, the NFP-guided strategy 93 (74.5 %) in 6.9 s; 1000 parts
-//! would take over a minute against the pipeline's 5 s budget. jagua-rs 2.0 is a
-//! collision-detection engine without a placement heuristic of its own. This
-//! packer places 1000 triangles in well under a second at 80–90 % use.
+//! The free positions along a row are exact: for two segments, the shifts at which
+//! they come closer than `spacing` form one interval (their distance is convex in the
+//! shift), bounded by where an endpoint of one reaches the `spacing` capsule of the
+//! other, which is a closed-form line–capsule intersection. The union over all edge
+//! pairs (and the shifts where one outline lies inside the other) is what a part may
+//! not take.
+//!
+//! A row takes, of the next few parts in order, the one that lengthens it least per
+//! unit of its area, so complementary triangles follow each other; when none of them
+//! fits, a smaller part from further back closes the row's end.
+//!
+//! Sheets are filled one at a time. For each sheet every stock size still available is
+//! tried with rows along its width and along its height; parts too tall for what is
+//! left of a sheet wait for the next one while shorter ones fill it. A sheet that takes
+//! all remaining parts is chosen smallest; otherwise the trial with the highest part
+//! area per sheet area wins. With one unlimited size, the previous row
+//! packer (one row direction for all sheets, each part right of the row, no waiting)
+//! is run too and kept if it needs fewer sheets, so nesting never needs more sheets
+//! than it did; [`Layout::row_packer_sheets`] records its count.
+//!
+//! Why no nesting crate (checked again with `cargo info`): jagua-rs 0.6 (MPL-2.0) is a
+//! collision-detection engine for irregular packing without a placement strategy of
+//! its own; sparrow (its strip-packing optimizer) is not published on crates.io and
+//! optimizes one strip for minutes rather than filling bins in seconds; u-nesting
+//! 0.1 (MIT) placed 45 of 100 near-equilateral triangles on one sheet with
+//! bottom-left fill (36 %) and 93 (74.5 %) in 6.9 s with its NFP-guided strategy, far
+//! from the 10 000 parts in ≤ 10 s asked of this packer.
 
-use crate::geom::{P2, bounds, convex_hull, min_area_rotation, polygon_distance, transform};
+use crate::geom::{P2, bounds, min_area_rotation, transform};
 use crate::{FabError, FlatPart};
 use std::f64::consts::{FRAC_PI_2, PI};
 
-/// Sheet size and spacing, in model units.
+/// Default sheet size and spacing, in model units.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SheetSpec {
     pub width: f64,
@@ -38,9 +55,8 @@ pub struct SheetSpec {
 }
 
 impl Default for SheetSpec {
-    /// A 2500 × 1250 sheet with 10 margin and 3 kerf, scaled by 1/100: the default
-    /// model (a bump ≈ 50 units across, triangles ≈ 2.4 units on a side) then reads
-    /// as decimetres of a pavilion cut from standard sheets.
+    /// A 2500 × 1250 sheet with 10 margin and 3 kerf, scaled by 1/100 (the size of
+    /// the library's examples and tests; the `fab.sheets` stage has its own defaults).
     fn default() -> Self {
         Self {
             width: 25.0,
@@ -50,6 +66,15 @@ impl Default for SheetSpec {
             allow_rotation: true,
         }
     }
+}
+
+/// One entry of a stock list: a sheet size and how many such sheets there are.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct StockSheet {
+    pub width: f64,
+    pub height: f64,
+    /// `None`: as many as needed.
+    pub count: Option<usize>,
 }
 
 impl SheetSpec {
@@ -65,18 +90,27 @@ impl SheetSpec {
                 return bad(format!("{name} must be a finite number >= 0, got {v}"));
             }
         }
-        if self.width <= 2.0 * self.margin || self.height <= 2.0 * self.margin {
-            return bad(format!(
-                "margin {} leaves no usable area on a {} x {} sheet",
-                self.margin, self.width, self.height
-            ));
+        self.check_size(self.width, self.height)
+    }
+
+    fn check_size(&self, w: f64, h: f64) -> Result<(), FabError> {
+        if !(w.is_finite() && h.is_finite()) || w <= 2.0 * self.margin || h <= 2.0 * self.margin {
+            return Err(FabError::InvalidOption(format!(
+                "margin {} leaves no usable area on a {w} x {h} sheet",
+                self.margin
+            )));
         }
         Ok(())
     }
 
-    /// Area inside the margins of one sheet.
+    /// Area inside the margins of one default-size sheet.
     pub fn usable_area(&self) -> f64 {
-        (self.width - 2.0 * self.margin) * (self.height - 2.0 * self.margin)
+        self.usable_area_of([self.width, self.height])
+    }
+
+    /// Area inside the margins of a sheet of `size`.
+    pub fn usable_area_of(&self, size: [f64; 2]) -> f64 {
+        (size[0] - 2.0 * self.margin) * (size[1] - 2.0 * self.margin)
     }
 }
 
@@ -103,7 +137,7 @@ impl Placement {
     }
 }
 
-/// Direction of the rows on the sheets.
+/// Direction of the rows on a sheet.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub enum RowDirection {
     /// Rows along x (the sheet width), stacked upwards from the bottom margin.
@@ -117,8 +151,14 @@ pub enum RowDirection {
 pub struct Layout {
     pub spec: SheetSpec,
     pub sheets: usize,
+    /// Width and height of every sheet.
+    pub sheet_sizes: Vec<[f64; 2]>,
+    /// Row direction of every sheet.
+    pub rows: Vec<RowDirection>,
     pub placements: Vec<Placement>,
-    pub rows: RowDirection,
+    /// Sheets the previous row packer (one row direction for all sheets, hull
+    /// slides, no waiting) needs, when it was run (one unlimited sheet size).
+    pub row_packer_sheets: Option<usize>,
 }
 
 /// Material use of a layout.
@@ -128,16 +168,33 @@ pub struct LayoutStats {
     pub parts: usize,
     /// Sum of the part outline areas.
     pub part_area: f64,
-    /// (width − 2 margin) × (height − 2 margin).
+    /// Sum over the sheets of the area inside their margins.
     pub usable_sheet_area: f64,
-    /// part_area / (sheets × usable_sheet_area): what is bought against what is used.
+    /// Sum over the sheets of their whole area (what is bought).
+    pub bought_area: f64,
+    /// part_area / usable_sheet_area.
     pub material_use: f64,
+    /// part_area / bought_area.
+    pub bought_material_use: f64,
+    /// ⌈part_area / usable area of the largest sheet⌉: no nesting can need fewer sheets.
+    pub sheets_lower_bound: usize,
     /// Per sheet, the rectangle from the usable area's lower-left corner to the
     /// largest x and y any part on it reaches; summed over the sheets. The rest of
     /// the last sheet counts as offcut that can be reused.
     pub used_area: f64,
     /// part_area / used_area.
     pub used_area_material_use: f64,
+}
+
+/// Material use of one sheet.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SheetUse {
+    pub width: f64,
+    pub height: f64,
+    pub parts: usize,
+    pub part_area: f64,
+    /// part_area / the sheet's whole area.
+    pub use_fraction: f64,
 }
 
 impl Layout {
@@ -156,9 +213,37 @@ impl Layout {
             .map(|(i, _)| i)
     }
 
+    /// Per sheet: size, part count, part area and use of the sheet's whole area.
+    pub fn sheet_use(&self, parts: &[FlatPart]) -> Vec<SheetUse> {
+        let mut out: Vec<SheetUse> = self
+            .sheet_sizes
+            .iter()
+            .map(|s| SheetUse {
+                width: s[0],
+                height: s[1],
+                parts: 0,
+                part_area: 0.0,
+                use_fraction: 0.0,
+            })
+            .collect();
+        for (p, pl) in parts.iter().zip(&self.placements) {
+            out[pl.sheet].parts += 1;
+            out[pl.sheet].part_area += p.area();
+        }
+        for u in &mut out {
+            u.use_fraction = u.part_area / (u.width * u.height);
+        }
+        out
+    }
+
     pub fn stats(&self, parts: &[FlatPart]) -> LayoutStats {
         let part_area: f64 = parts.iter().map(FlatPart::area).sum();
-        let usable = self.spec.usable_area();
+        let usable: f64 = self
+            .sheet_sizes
+            .iter()
+            .map(|&s| self.spec.usable_area_of(s))
+            .sum();
+        let bought: f64 = self.sheet_sizes.iter().map(|s| s[0] * s[1]).sum();
         let m = self.spec.margin;
         let mut reach = vec![[m, m]; self.sheets];
         for (i, part) in parts.iter().enumerate() {
@@ -168,19 +253,31 @@ impl Layout {
         }
         let used_area: f64 = reach.iter().map(|r| (r[0] - m) * (r[1] - m)).sum();
         let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { 0.0 };
+        let largest = self
+            .sheet_sizes
+            .iter()
+            .map(|&s| self.spec.usable_area_of(s))
+            .fold(0.0, f64::max);
         LayoutStats {
             sheets: self.sheets,
             parts: parts.len(),
             part_area,
             usable_sheet_area: usable,
-            material_use: ratio(part_area, self.sheets as f64 * usable),
+            bought_area: bought,
+            material_use: ratio(part_area, usable),
+            bought_material_use: ratio(part_area, bought),
+            sheets_lower_bound: if largest > 0.0 {
+                (part_area / largest * (1.0 - 1e-12)).ceil() as usize
+            } else {
+                0
+            },
             used_area,
             used_area_material_use: ratio(part_area, used_area),
         }
     }
 }
 
-/// A candidate orientation: `pts = R(angle) · hull + offset` has its bounds' minimum at 0.
+/// A candidate orientation: `pts = R(angle) · outline + offset` has its bounds' minimum at 0.
 #[derive(Debug, Clone)]
 struct Shape {
     angle: f64,
@@ -191,8 +288,8 @@ struct Shape {
 }
 
 impl Shape {
-    fn new(hull: &[P2], angle: f64) -> Self {
-        let r: Vec<P2> = hull
+    fn new(outline: &[P2], angle: f64) -> Self {
+        let r: Vec<P2> = outline
             .iter()
             .map(|&p| transform(p, angle, [0.0; 2]))
             .collect();
@@ -208,257 +305,642 @@ impl Shape {
     }
 }
 
-/// The candidate orientations of a part, most preferred first.
-/// A part longer than the usable row (`uw`) but short enough across it is turned by 90°.
-fn candidates(part: &FlatPart, allow_rotation: bool, uw: f64, uh: f64) -> Vec<Shape> {
-    let hull = convex_hull(&part.outline);
-    if !allow_rotation {
-        return vec![Shape::new(&hull, 0.0)];
+/// The turn that puts a triangle's longest edge on the baseline, apex up (the first
+/// longest on ties), or a part's minimum-area rectangle's long side along x.
+fn base_angle(part: &FlatPart) -> f64 {
+    let o = &part.outline;
+    if o.len() != 3 {
+        return min_area_rotation(o);
     }
-    let base = if part.outline.len() == 3 {
-        // Longest edge on the baseline; the first longest on ties (deterministic).
-        let o = &part.outline;
-        let mut best = (0.0, 0usize);
-        for i in 0..3 {
-            let (a, b) = (o[i], o[(i + 1) % 3]);
-            let l = (b[0] - a[0]).hypot(b[1] - a[1]);
-            if l > best.0 * (1.0 + 1e-12) {
-                best = (l, i);
-            }
+    let mut best = (0.0, 0usize);
+    for i in 0..3 {
+        let (a, b) = (o[i], o[(i + 1) % 3]);
+        let l = (b[0] - a[0]).hypot(b[1] - a[1]);
+        if l > best.0 * (1.0 + 1e-12) {
+            best = (l, i);
         }
-        let (a, b) = (o[best.1], o[(best.1 + 1) % 3]);
-        let dir = [b[0] - a[0], b[1] - a[1]];
-        // Outlines are counter-clockwise, so after this turn the apex is above the base.
-        let a = -dir[1].atan2(dir[0]);
-        if crate::geom::signed_area(o) < 0.0 {
-            a + PI
-        } else {
-            a
-        }
+    }
+    let (a, b) = (o[best.1], o[(best.1 + 1) % 3]);
+    let dir = [b[0] - a[0], b[1] - a[1]];
+    let a = -dir[1].atan2(dir[0]);
+    // Counter-clockwise outlines have the apex above the base after this turn.
+    if crate::geom::signed_area(o) < 0.0 {
+        a + PI
     } else {
-        min_area_rotation(&part.outline)
-    };
-    let first = Shape::new(&hull, base);
-    if first.w > uw && first.h <= uw && first.w <= uh {
-        return vec![
-            Shape::new(&hull, base + FRAC_PI_2),
-            Shape::new(&hull, base - FRAC_PI_2),
-        ];
+        a
     }
-    vec![first, Shape::new(&hull, base + PI)]
 }
 
-/// A part placed in the virtual frame (rows along +x, stacked along +y).
+/// The candidate orientations of a part on a row `uw` long with `uh` of height
+/// available, most preferred first. A part longer than the row but short enough
+/// across it is turned by 90°.
+fn candidates(part: &FlatPart, allow_rotation: bool, uw: f64, uh: f64) -> Vec<Shape> {
+    if !allow_rotation {
+        return vec![Shape::new(&part.outline, 0.0)];
+    }
+    let base = base_angle(part);
+    let first = Shape::new(&part.outline, base);
+    if first.w > uw && first.h <= uw && first.w <= uh {
+        return vec![
+            Shape::new(&part.outline, base + FRAC_PI_2),
+            Shape::new(&part.outline, base - FRAC_PI_2),
+        ];
+    }
+    vec![first, Shape::new(&part.outline, base + PI)]
+}
+
+/// The x-range of the points of the horizontal line at height `y` closer than `s` to
+/// segment `ab` (the capsule around it); `None` if the line misses the capsule.
+fn capsule_span(a: P2, b: P2, s: f64, y: f64) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for c in [a, b] {
+        let dy = y - c[1];
+        if dy.abs() < s {
+            let dx = (s * s - dy * dy).sqrt();
+            lo = lo.min(c[0] - dx);
+            hi = hi.max(c[0] + dx);
+        }
+    }
+    // The band: 0 ≤ (q − a)·d ≤ |d|² and |d × (q − a)| < s |d|, both linear in q.x.
+    let d = [b[0] - a[0], b[1] - a[1]];
+    let l2 = d[0] * d[0] + d[1] * d[1];
+    if l2 > 0.0 {
+        let dy = y - a[1];
+        // proj(x) = d.x (x − a.x) + d.y dy ∈ [0, l2]
+        let proj = linear_range(d[0], d[1] * dy - d[0] * a[0], 0.0, l2);
+        // cross(x) = d.x dy − d.y (x − a.x) ∈ (−s|d|, s|d|)
+        let sl = s * l2.sqrt();
+        let cross = linear_range(-d[1], d[0] * dy + d[1] * a[0], -sl, sl);
+        if let (Some(p), Some(c)) = (proj, cross) {
+            let (l, h) = (p.0.max(c.0), p.1.min(c.1));
+            if l < h {
+                lo = lo.min(l);
+                hi = hi.max(h);
+            }
+        }
+    }
+    (lo < hi).then_some((lo, hi))
+}
+
+/// {x : lo ≤ α x + β ≤ hi} as an x-range (infinite when α = 0 and β is inside).
+fn linear_range(alpha: f64, beta: f64, lo: f64, hi: f64) -> Option<(f64, f64)> {
+    if alpha == 0.0 {
+        return (lo <= beta && beta <= hi).then_some((f64::NEG_INFINITY, f64::INFINITY));
+    }
+    let (x0, x1) = ((lo - beta) / alpha, (hi - beta) / alpha);
+    Some((x0.min(x1), x0.max(x1)))
+}
+
+/// x-ranges where the horizontal line at `y` is inside `poly` (even-odd crossings).
+fn scanline_inside(poly: &[P2], y: f64, out: &mut Vec<(f64, f64)>) {
+    let mut xs: Vec<f64> = Vec::new();
+    let n = poly.len();
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        if (a[1] > y) != (b[1] > y) {
+            xs.push(a[0] + (y - a[1]) / (b[1] - a[1]) * (b[0] - a[0]));
+        }
+    }
+    xs.sort_by(f64::total_cmp);
+    for pair in xs.chunks_exact(2) {
+        out.push((pair[0], pair[1]));
+    }
+}
+
+/// The open intervals of shifts t at which `moving + (t, 0)` comes closer than `s`
+/// to `fixed` (or overlaps it), appended to `out`.
+fn forbidden_shifts(fixed: &[P2], moving: &[P2], s: f64, out: &mut Vec<(f64, f64)>) {
+    let (nf, nm) = (fixed.len(), moving.len());
+    for i in 0..nf {
+        let (a, b) = (fixed[i], fixed[(i + 1) % nf]);
+        let (ylo, yhi) = (a[1].min(b[1]) - s, a[1].max(b[1]) + s);
+        for j in 0..nm {
+            let (c, d) = (moving[j], moving[(j + 1) % nm]);
+            if c[1].max(d[1]) < ylo || c[1].min(d[1]) > yhi {
+                continue;
+            }
+            // One interval per segment pair: the hull of the endpoint-capsule pieces.
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for p in [a, b] {
+                if let Some((x0, x1)) = capsule_span(c, d, s, p[1]) {
+                    lo = lo.min(p[0] - x1);
+                    hi = hi.max(p[0] - x0);
+                }
+            }
+            for p in [c, d] {
+                if let Some((x0, x1)) = capsule_span(a, b, s, p[1]) {
+                    lo = lo.min(x0 - p[0]);
+                    hi = hi.max(x1 - p[0]);
+                }
+            }
+            if lo < hi {
+                out.push((lo, hi));
+            }
+        }
+    }
+    // One outline wholly inside the other, away from its edges.
+    let start = out.len();
+    scanline_inside(fixed, moving[0][1], out);
+    for k in start..out.len() {
+        out[k] = (out[k].0 - moving[0][0], out[k].1 - moving[0][0]);
+    }
+    let start = out.len();
+    scanline_inside(moving, fixed[0][1], out);
+    for k in start..out.len() {
+        out[k] = (fixed[0][0] - out[k].1, fixed[0][0] - out[k].0);
+    }
+}
+
+/// A part placed in the virtual frame of one sheet (rows along +x, stacked along +y).
 #[derive(Debug, Clone, Copy)]
 struct VPlace {
-    sheet: usize,
     angle: f64,
     t: P2,
 }
 
 struct RowItem {
     pts: Vec<P2>,
+    minx: f64,
     maxx: f64,
 }
 
-struct Packer {
+/// How a sheet is filled.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FillRules {
+    /// A part may take the first free position of the row (else: right of every part).
+    gaps: bool,
+    /// A part too tall for what is left waits for the next sheet (else the sheet ends).
+    defer: bool,
+    /// With `gaps`: how many of the next parts a row looks at for the one that fits best.
+    lookahead: usize,
+}
+
+/// One sheet being filled, in its virtual frame `vw` × `vh`.
+struct SheetFill<'a> {
     vw: f64,
     vh: f64,
     m: f64,
     /// Spacing plus a hair, so rounding in re-applying placements never eats kerf.
     s: f64,
-    sheet: usize,
-    sheet_empty: bool,
+    rules: FillRules,
     row_y: f64,
     row_h: f64,
     row: Vec<RowItem>,
+    scratch: &'a mut Vec<(f64, f64)>,
 }
 
-impl Packer {
-    /// Smallest x shift of `shape` (at height `y`) so that it is at least `s` right of
-    /// every row item it could touch, and never left of the margin.
-    fn slide(&self, shape: &Shape, y: f64) -> f64 {
+impl SheetFill<'_> {
+    /// Smallest x shift ≥ margin of `shape` (at height `y`) with every row item at
+    /// least `s` away, or `None` if the row has no such place.
+    fn slide(&mut self, shape: &Shape) -> Option<f64> {
+        let y = self.row_y;
+        let moved: Vec<P2> = shape.pts.iter().map(|p| [p[0], p[1] + y]).collect();
+        let end = self.vw - self.m - shape.w + 1e-12 * self.vw;
+        let iv = &mut *self.scratch;
+        iv.clear();
+        // Gaps are looked for only near the row's end (within two part widths of it):
+        // a part starts right of the items before that, which bounds the work per
+        // slide whatever the row's length.
+        let row_right = self.row.iter().map(|r| r.maxx).fold(self.m, f64::max);
+        let cutoff = row_right - 2.0 * (shape.w + self.s);
         let mut t = self.m;
-        for item in self.row.iter().rev() {
-            if item.maxx + self.s <= t {
+        for item in &self.row {
+            if item.maxx < cutoff {
+                t = t.max(item.maxx + self.s);
                 continue;
             }
-            if let Some(t2) = self.clear_of(item, shape, y) {
-                t = t.max(t2);
+            // Items whose x-range is farther than s from every shift in [m, end] cannot matter.
+            if item.maxx + self.s <= self.m || item.minx - self.s - shape.w >= end {
+                continue;
             }
+            forbidden_shifts(&item.pts, &moved, self.s, iv);
         }
-        t
+        if self.rules.gaps {
+            iv.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for &(lo, hi) in iv.iter() {
+                if lo >= t {
+                    break;
+                }
+                t = t.max(hi);
+            }
+        } else {
+            t = iv.iter().fold(t, |t, &(_, hi)| t.max(hi));
+        }
+        (t <= end).then_some(t)
     }
 
-    /// The right end of the set of shifts at which `shape` comes closer than `s` to
-    /// `item` (`None` if it never does). d(t) is convex: golden section for its
-    /// minimum, then bisection for where it climbs back to `s`.
-    fn clear_of(&self, item: &RowItem, shape: &Shape, y: f64) -> Option<f64> {
-        let at = |t: f64| -> f64 {
-            let moved: Vec<P2> = shape.pts.iter().map(|p| [p[0] + t, p[1] + y]).collect();
-            polygon_distance(&item.pts, &moved)
-        };
-        let (ilo, _) = bounds(&item.pts);
-        let (mut a, mut b) = (ilo[0] - shape.w - self.s, item.maxx + self.s);
-        let g = 0.5 * (5f64.sqrt() - 1.0);
-        let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
-        let (mut fc, mut fd) = (at(c), at(d));
-        for _ in 0..80 {
-            if fc <= fd {
-                b = d;
-                d = c;
-                fd = fc;
-                c = b - g * (b - a);
-                fc = at(c);
-            } else {
-                a = c;
-                c = d;
-                fc = fd;
-                d = a + g * (b - a);
-                fd = at(d);
+    /// The best candidate in the current row: (shift, candidate index), least far right.
+    fn best_in_row(&mut self, cands: &[Shape]) -> Option<(f64, usize)> {
+        let eps = 1e-12 * (self.vw + self.vh);
+        let mut best: Option<(f64, f64, usize)> = None;
+        for (k, c) in cands.iter().enumerate() {
+            if self.row_y + c.h > self.vh - self.m + eps {
+                continue;
             }
-            if fc < self.s || fd < self.s || b - a < 1e-12 * (1.0 + b.abs()) {
-                break;
+            let Some(t) = self.slide(c) else { continue };
+            let right = t + c.w;
+            // A later candidate must be clearly better to win: ties keep the preference.
+            if best.is_none_or(|(r, _, _)| right < r - eps) {
+                best = Some((right, t, k));
             }
         }
-        let (mut lo, best) = if fc <= fd { (c, fc) } else { (d, fd) };
-        if best >= self.s {
+        best.map(|(_, t, k)| (t, k))
+    }
+
+    fn put(&mut self, c: &Shape, t: f64) -> VPlace {
+        let pts: Vec<P2> = c
+            .pts
+            .iter()
+            .map(|p| [p[0] + t, p[1] + self.row_y])
+            .collect();
+        self.row.push(RowItem {
+            pts,
+            minx: t,
+            maxx: t + c.w,
+        });
+        self.row_h = self.row_h.max(c.h);
+        VPlace {
+            angle: c.angle,
+            t: [c.offset[0] + t, c.offset[1] + self.row_y],
+        }
+    }
+
+    /// Places part `cands` in this row or a new one; `false` if it does not fit the sheet.
+    fn place(&mut self, cands: &[Shape]) -> Option<VPlace> {
+        if let Some((t, k)) = self.best_in_row(cands) {
+            return Some(self.put(&cands[k], t));
+        }
+        if self.row.is_empty() {
             return None;
         }
-        // At hi the x-gap alone is ≥ s, so d(hi) ≥ s: the bracket is valid.
-        let mut hi = item.maxx + self.s;
-        for _ in 0..100 {
-            let mid = 0.5 * (lo + hi);
-            if mid <= lo || mid >= hi {
-                break;
-            }
-            if at(mid) < self.s {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
+        // A new row, if the part's shortest candidate fits above the current one.
+        let next_y = self.row_y + self.row_h + self.s;
+        let hmin = cands.iter().map(|c| c.h).fold(f64::INFINITY, f64::min);
+        if next_y + hmin > self.vh - self.m + 1e-12 * self.vh {
+            return None;
         }
-        Some(hi)
-    }
-
-    fn new_row(&mut self) {
-        if !self.row.is_empty() {
-            self.row_y += self.row_h + self.s;
-        }
-        self.row.clear();
+        let (y, h, row) = (self.row_y, self.row_h, std::mem::take(&mut self.row));
+        self.row_y = next_y;
         self.row_h = 0.0;
-    }
-
-    fn new_sheet(&mut self) {
-        self.sheet += 1;
-        self.sheet_empty = true;
-        self.row_y = self.m;
-        self.row_h = 0.0;
-        self.row.clear();
-    }
-
-    fn place(&mut self, id: &str, cands: &[Shape]) -> Result<VPlace, FabError> {
-        let eps = 1e-12 * (self.vw + self.vh);
-        loop {
-            let mut best: Option<(f64, usize, f64)> = None;
-            for (k, c) in cands.iter().enumerate() {
-                if self.row_y + c.h > self.vh - self.m + eps {
-                    continue;
-                }
-                let t = self.slide(c, self.row_y);
-                let right = t + c.w;
-                if right > self.vw - self.m + eps {
-                    continue;
-                }
-                // A later candidate must be clearly better to win: ties keep the preference.
-                if best.is_none_or(|(r, _, _)| right < r - eps) {
-                    best = Some((right, k, t));
-                }
-            }
-            if let Some((_, k, t)) = best {
-                let c = &cands[k];
-                let pts: Vec<P2> = c
-                    .pts
-                    .iter()
-                    .map(|p| [p[0] + t, p[1] + self.row_y])
-                    .collect();
-                self.row.push(RowItem { pts, maxx: t + c.w });
-                self.row_h = self.row_h.max(c.h);
-                self.sheet_empty = false;
-                return Ok(VPlace {
-                    sheet: self.sheet,
-                    angle: c.angle,
-                    t: [c.offset[0] + t, c.offset[1] + self.row_y],
-                });
-            }
-            if self.row.is_empty() {
-                if self.sheet_empty {
-                    let c = &cands[0];
-                    return Err(FabError::PartTooLarge {
-                        id: id.to_owned(),
-                        width: c.w,
-                        height: c.h,
-                    });
-                }
-                self.new_sheet();
-            } else {
-                self.new_row();
+        match self.best_in_row(cands) {
+            Some((t, k)) => Some(self.put(&cands[k], t)),
+            None => {
+                // Wider than the sheet in every orientation: keep the old row open.
+                self.row_y = y;
+                self.row_h = h;
+                self.row = row;
+                None
             }
         }
     }
 }
 
-/// Pack in a virtual sheet `vw` wide (row length) and `vh` high.
-fn pack(
-    parts: &[FlatPart],
-    spec: &SheetSpec,
+/// How many of the next parts a row looks at for the one that fits it best (12 or
+/// other part orders gave no fewer sheets on the default job, at 4x the time).
+const LOOKAHEAD: usize = 6;
+
+/// How far back a row's end looks for a part small enough to close it.
+const END_SEARCH: usize = 2000;
+
+/// The parts of `remaining` (indices into `cands`, tallest first) that one sheet
+/// `vw` × `vh` takes under `rules`, with their places.
+///
+/// With `rules.gaps`, each step takes, of the next `rules.lookahead` parts that fit the
+/// current row, the one that lengthens the row least per unit of its area (a part
+/// that drops into a gap costs nothing): consecutive parts become the complementary
+/// pairs that close into parallelograms.
+fn fill_sheet(
+    cands: &[Vec<Shape>],
+    areas: &[f64],
+    remaining: &[usize],
     vw: f64,
     vh: f64,
-) -> Result<(Vec<VPlace>, usize), FabError> {
+    spec: &SheetSpec,
+    rules: FillRules,
+    scratch: &mut Vec<(f64, f64)>,
+) -> Vec<(usize, VPlace)> {
     let scale = vw.max(vh);
-    let mut packer = Packer {
+    let mut fill = SheetFill {
         vw,
         vh,
         m: spec.margin,
         s: spec.spacing * (1.0 + 1e-9) + 1e-12 * scale,
-        sheet: 0,
-        sheet_empty: true,
+        rules,
         row_y: spec.margin,
         row_h: 0.0,
         row: Vec::new(),
+        scratch,
     };
+    let mut placed = Vec::new();
+    let mut pending: std::collections::VecDeque<usize> = remaining.iter().copied().collect();
+    while let Some(&front) = pending.front() {
+        if rules.gaps && !fill.row.is_empty() {
+            let row_right = fill.row.iter().map(|r| r.maxx).fold(fill.m, f64::max);
+            let mut best: Option<(f64, usize, f64, usize)> = None;
+            for (w, &i) in pending.iter().take(rules.lookahead).enumerate() {
+                if let Some((t, k)) = fill.best_in_row(&cands[i]) {
+                    let grow = (t + cands[i][k].w - row_right).max(0.0);
+                    let score = grow / areas[i].max(f64::MIN_POSITIVE);
+                    if best.is_none_or(|(b, ..)| score < b * (1.0 - 1e-9) - 1e-300) {
+                        best = Some((score, w, t, k));
+                    }
+                }
+            }
+            // Nothing near the front fits: the row's end may still take a smaller part
+            // from further back (the first that fits, i.e. the tallest, the order being
+            // tallest first) before the row is closed.
+            if best.is_none() {
+                let free = fill.vw - fill.m - row_right;
+                for (w, &i) in pending
+                    .iter()
+                    .enumerate()
+                    .skip(rules.lookahead)
+                    .take(END_SEARCH)
+                {
+                    let wmin = cands[i].iter().map(|c| c.w).fold(f64::INFINITY, f64::min);
+                    // Skip, without sliding, parts that would have to reach back over the
+                    // row's end by more than half their width (rare for row parts).
+                    if 0.5 * wmin > free {
+                        continue;
+                    }
+                    if let Some((t, k)) = fill.best_in_row(&cands[i]) {
+                        best = Some((0.0, w, t, k));
+                        break;
+                    }
+                }
+            }
+            if let Some((_, w, t, k)) = best {
+                let i = pending.remove(w).unwrap_or(front);
+                let v = fill.put(&cands[i][k], t);
+                placed.push((i, v));
+                continue;
+            }
+        }
+        match fill.place(&cands[front]) {
+            Some(v) => {
+                pending.pop_front();
+                placed.push((front, v));
+            }
+            None if !rules.defer => break,
+            None => {
+                // Parts too tall for a new row wait for the next sheet (the order is
+                // tallest first, so the shorter ones behind them may still fit).
+                let avail = fill.vh - fill.m - (fill.row_y + fill.row_h + fill.s);
+                pending.pop_front();
+                if !fill.row.is_empty() {
+                    while pending.front().is_some_and(|&j| cands[j][0].h > avail) {
+                        pending.pop_front();
+                    }
+                }
+            }
+        }
+    }
+    placed
+}
+
+/// One sheet of a layout under construction.
+struct SheetPlan {
+    size: [f64; 2],
+    dir: RowDirection,
+    places: Vec<(usize, VPlace)>,
+}
+
+/// Orientation candidates for every part on a sheet of `size` with rows in `dir`.
+fn all_candidates(
+    parts: &[FlatPart],
+    spec: &SheetSpec,
+    size: [f64; 2],
+    dir: RowDirection,
+) -> Vec<Vec<Shape>> {
+    let (vw, vh) = virtual_size(size, dir);
     let (uw, uh) = (vw - 2.0 * spec.margin, vh - 2.0 * spec.margin);
-    let cands: Vec<Vec<Shape>> = parts
+    parts
         .iter()
         .map(|p| candidates(p, spec.allow_rotation, uw, uh))
-        .collect();
-    // Tallest first, so every row holds parts of similar height (ties: input order).
-    let mut order: Vec<usize> = (0..parts.len()).collect();
+        .collect()
+}
+
+fn virtual_size(size: [f64; 2], dir: RowDirection) -> (f64, f64) {
+    match dir {
+        RowDirection::AlongWidth => (size[0], size[1]),
+        RowDirection::AlongHeight => (size[1], size[0]),
+    }
+}
+
+/// Tallest first (by the first candidate on the first stock size), ties in input order.
+fn height_order(cands: &[Vec<Shape>]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..cands.len()).collect();
     order.sort_by(|&a, &b| cands[b][0].h.total_cmp(&cands[a][0].h).then(a.cmp(&b)));
-    let mut out = vec![
-        VPlace {
+    order
+}
+
+/// Sheet by sheet, the best stock size and row direction for each sheet.
+fn greedy_by_sheet(
+    parts: &[FlatPart],
+    spec: &SheetSpec,
+    stock: &[StockSheet],
+    cand_sets: &[((usize, RowDirection), Vec<Vec<Shape>>)],
+    mut remaining: Vec<usize>,
+    lookahead: usize,
+) -> Result<Vec<SheetPlan>, FabError> {
+    let rules = FillRules {
+        gaps: true,
+        defer: true,
+        lookahead,
+    };
+    let mut left: Vec<Option<usize>> = stock.iter().map(|s| s.count).collect();
+    let areas: Vec<f64> = parts.iter().map(FlatPart::area).collect();
+    let mut plans = Vec::new();
+    let mut scratch = Vec::new();
+    let area = |places: &[(usize, VPlace)]| places.iter().map(|&(i, _)| parts[i].area()).sum();
+    while !remaining.is_empty() {
+        // (takes all, sheet area, use, plan)
+        let mut best: Option<(bool, f64, f64, SheetPlan)> = None;
+        for ((k, dir), cands) in cand_sets {
+            if left[*k] == Some(0) || (*dir == RowDirection::AlongHeight && !spec.allow_rotation) {
+                continue;
+            }
+            let size = [stock[*k].width, stock[*k].height];
+            let (vw, vh) = virtual_size(size, *dir);
+            let places = fill_sheet(cands, &areas, &remaining, vw, vh, spec, rules, &mut scratch);
+            if places.is_empty() {
+                continue;
+            }
+            let all = places.len() == remaining.len();
+            let sheet_area = size[0] * size[1];
+            let used: f64 = area(&places);
+            let u = used / sheet_area;
+            let better = match &best {
+                None => true,
+                Some((b_all, b_area, b_use, _)) => match (all, b_all) {
+                    (true, false) => true,
+                    (false, true) => false,
+                    (true, true) => sheet_area < b_area * (1.0 - 1e-9),
+                    (false, false) => u > b_use * (1.0 + 1e-9),
+                },
+            };
+            if better {
+                best = Some((
+                    all,
+                    sheet_area,
+                    u,
+                    SheetPlan {
+                        size,
+                        dir: *dir,
+                        places,
+                    },
+                ));
+            }
+        }
+        let Some((_, _, _, plan)) = best else {
+            return Err(stock_error(parts, spec, stock, &remaining, plans.len()));
+        };
+        let k = stock
+            .iter()
+            .position(|s| [s.width, s.height] == plan.size)
+            .unwrap_or(0);
+        if let Some(c) = &mut left[k] {
+            *c -= 1;
+        }
+        let taken: std::collections::HashSet<usize> = plan.places.iter().map(|p| p.0).collect();
+        remaining.retain(|i| !taken.contains(i));
+        plans.push(plan);
+    }
+    Ok(plans)
+}
+
+/// The previous packer: one size, one row direction for every sheet, a sheet ends at
+/// the first part that does not fit, each part right of the row's parts.
+fn rows_one_direction(
+    cands: &[Vec<Shape>],
+    spec: &SheetSpec,
+    size: [f64; 2],
+    dir: RowDirection,
+) -> Option<Vec<SheetPlan>> {
+    let rules = FillRules {
+        gaps: false,
+        defer: false,
+        lookahead: 0,
+    };
+    let (vw, vh) = virtual_size(size, dir);
+    let mut remaining = height_order(cands);
+    let mut plans = Vec::new();
+    let mut scratch = Vec::new();
+    while !remaining.is_empty() {
+        let places = fill_sheet(cands, &[], &remaining, vw, vh, spec, rules, &mut scratch);
+        if places.is_empty() {
+            return None;
+        }
+        remaining.drain(..places.len());
+        plans.push(SheetPlan { size, dir, places });
+    }
+    Some(plans)
+}
+
+fn stock_error(
+    parts: &[FlatPart],
+    spec: &SheetSpec,
+    stock: &[StockSheet],
+    remaining: &[usize],
+    used: usize,
+) -> FabError {
+    // A part that fits no stock size at all is the clearer message.
+    for &i in remaining {
+        let fits = stock.iter().any(|s| {
+            [RowDirection::AlongWidth, RowDirection::AlongHeight]
+                .iter()
+                .any(|&d| {
+                    let (vw, vh) = virtual_size([s.width, s.height], d);
+                    let (uw, uh) = (vw - 2.0 * spec.margin, vh - 2.0 * spec.margin);
+                    candidates(&parts[i], spec.allow_rotation, uw, uh)
+                        .iter()
+                        .any(|c| c.w <= uw * (1.0 + 1e-12) && c.h <= uh * (1.0 + 1e-12))
+                })
+        });
+        if !fits {
+            let c = Shape::new(&parts[i].outline, base_angle(&parts[i]));
+            return FabError::PartTooLarge {
+                id: parts[i].id.clone(),
+                width: c.w,
+                height: c.h,
+            };
+        }
+    }
+    FabError::StockExhausted {
+        sheets: used,
+        left: remaining.len(),
+    }
+}
+
+fn to_layout(plans: Vec<SheetPlan>, parts: &[FlatPart], spec: &SheetSpec) -> Layout {
+    let mut placements = vec![
+        Placement {
             sheet: 0,
-            angle: 0.0,
-            t: [0.0; 2]
+            x: 0.0,
+            y: 0.0,
+            rotation: 0.0
         };
         parts.len()
     ];
-    for &i in &order {
-        out[i] = packer.place(&parts[i].id, &cands[i])?;
+    for (sheet, plan) in plans.iter().enumerate() {
+        let h = plan.size[1];
+        for &(i, v) in &plan.places {
+            placements[i] = match plan.dir {
+                RowDirection::AlongWidth => Placement {
+                    sheet,
+                    x: v.t[0],
+                    y: v.t[1],
+                    rotation: normalize(v.angle),
+                },
+                // Virtual (u, v) → sheet (v, H − u): a quarter turn clockwise.
+                RowDirection::AlongHeight => Placement {
+                    sheet,
+                    x: v.t[1],
+                    y: h - v.t[0],
+                    rotation: normalize(v.angle - FRAC_PI_2),
+                },
+            };
+        }
     }
-    let sheets = if parts.is_empty() {
-        0
-    } else {
-        packer.sheet + 1
-    };
-    Ok((out, sheets))
+    Layout {
+        spec: spec.clone(),
+        sheets: plans.len(),
+        sheet_sizes: plans.iter().map(|p| p.size).collect(),
+        rows: plans.iter().map(|p| p.dir).collect(),
+        placements,
+        row_packer_sheets: None,
+    }
 }
 
-/// Lays `parts` out on sheets of `spec`. Every part is placed exactly once, inside
-/// the margins, at least `spacing` from every other part (tested with an exact
-/// polygon distance). Deterministic: the same parts give the same layout.
+/// Lays `parts` out on as many sheets of `spec`'s size as needed. See [`nest_stock`].
 pub fn nest(parts: &[FlatPart], spec: &SheetSpec) -> Result<Layout, FabError> {
+    nest_stock(parts, spec, &[])
+}
+
+/// Lays `parts` out on sheets from `stock` (empty: unlimited sheets of `spec`'s size).
+/// Every part is placed exactly once, inside the margins, at least `spacing` from
+/// every other part (tested with an exact polygon distance). Deterministic: the same
+/// parts give the same layout. Errors: a part that fits no stock size, or a stock
+/// list with too few sheets.
+pub fn nest_stock(
+    parts: &[FlatPart],
+    spec: &SheetSpec,
+    stock: &[StockSheet],
+) -> Result<Layout, FabError> {
     spec.validate()?;
+    let default_stock = [StockSheet {
+        width: spec.width,
+        height: spec.height,
+        count: None,
+    }];
+    let stock = if stock.is_empty() {
+        &default_stock[..]
+    } else {
+        stock
+    };
+    for s in stock {
+        spec.check_size(s.width, s.height)?;
+    }
     for p in parts {
         if p.outline.len() < 3
             || p.outline
@@ -471,57 +953,98 @@ pub fn nest(parts: &[FlatPart], spec: &SheetSpec) -> Result<Layout, FabError> {
             )));
         }
     }
-    let (w, h) = (spec.width, spec.height);
-    let along_w = pack(parts, spec, w, h);
-    let along_h = if spec.allow_rotation && w != h {
-        Some(pack(parts, spec, h, w))
-    } else {
-        None
-    };
-    let make = |(vp, sheets): (Vec<VPlace>, usize), dir: RowDirection| -> Layout {
-        let placements = vp
-            .iter()
-            .map(|v| match dir {
-                RowDirection::AlongWidth => Placement {
-                    sheet: v.sheet,
-                    x: v.t[0],
-                    y: v.t[1],
-                    rotation: normalize(v.angle),
-                },
-                // Virtual (u, v) → sheet (v, H − u): a quarter turn clockwise.
-                RowDirection::AlongHeight => Placement {
-                    sheet: v.sheet,
-                    x: v.t[1],
-                    y: h - v.t[0],
-                    rotation: normalize(v.angle - FRAC_PI_2),
-                },
-            })
-            .collect();
-        Layout {
-            spec: spec.clone(),
-            sheets,
-            placements,
-            rows: dir,
-        }
-    };
-    match (along_w, along_h) {
-        (Ok(a), Some(Ok(b))) => {
-            let la = make(a, RowDirection::AlongWidth);
-            let lb = make(b, RowDirection::AlongHeight);
-            let (sa, sb) = (la.stats(parts), lb.stats(parts));
-            if (sb.sheets, sb.used_area) < (sa.sheets, sa.used_area * (1.0 - 1e-9)) {
-                Ok(lb)
-            } else {
-                Ok(la)
+    if parts.is_empty() {
+        return Ok(to_layout(Vec::new(), parts, spec));
+    }
+    let dirs = [RowDirection::AlongWidth, RowDirection::AlongHeight];
+    let cand_sets: Vec<((usize, RowDirection), Vec<Vec<Shape>>)> = (0..stock.len())
+        .flat_map(|k| dirs.iter().map(move |&d| (k, d)))
+        .filter(|&(_, d)| spec.allow_rotation || d == RowDirection::AlongWidth)
+        .map(|(k, d)| {
+            let size = [stock[k].width, stock[k].height];
+            ((k, d), all_candidates(parts, spec, size, d))
+        })
+        .collect();
+    let order = height_order(&cand_sets[0].1);
+    let plans = greedy_by_sheet(parts, spec, stock, &cand_sets, order, LOOKAHEAD)?;
+    let mut best = to_layout(plans, parts, spec);
+    if stock.len() == 1 && stock[0].count.is_none() {
+        let size = [stock[0].width, stock[0].height];
+        let mut row_packer: Option<Layout> = None;
+        for ((_, dir), cands) in &cand_sets {
+            if let Some(plans) = rows_one_direction(cands, spec, size, *dir) {
+                let l = to_layout(plans, parts, spec);
+                // The previous packer's choice between its two directions.
+                if row_packer.as_ref().is_none_or(|r| {
+                    let (a, b) = (l.stats(parts), r.stats(parts));
+                    (a.sheets, a.used_area) < (b.sheets, b.used_area * (1.0 - 1e-9))
+                }) {
+                    row_packer = Some(l);
+                }
             }
         }
-        (Ok(a), _) => Ok(make(a, RowDirection::AlongWidth)),
-        (Err(_), Some(Ok(b))) => Ok(make(b, RowDirection::AlongHeight)),
-        (Err(e), _) => Err(e),
+        if let Some(r) = row_packer {
+            let (a, b) = (r.stats(parts), best.stats(parts));
+            let sheets = r.sheets;
+            if (a.sheets, a.used_area) < (b.sheets, b.used_area * (1.0 - 1e-9)) {
+                best = r;
+            }
+            best.row_packer_sheets = Some(sheets);
+        }
     }
+    Ok(best)
 }
 
 fn normalize(a: f64) -> f64 {
     let (s, c) = a.sin_cos();
     s.atan2(c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::polygon_distance;
+
+    /// The exact forbidden shifts agree with the polygon distance sampled densely: a
+    /// shift inside an interval is closer than s, one outside is not (1e-9 margin for
+    /// rounding at the interval ends).
+    #[test]
+    fn forbidden_shifts_match_the_polygon_distance() {
+        let s = 0.3;
+        let fixed = [
+            [0.0, 0.0],
+            [4.0, 0.0],
+            [4.0, 3.0],
+            [3.0, 3.0],
+            [3.0, 1.0],
+            [1.0, 1.0],
+            [1.0, 3.0],
+            [0.0, 3.0],
+        ];
+        let moving = [[0.0, 1.5], [0.8, 1.5], [0.4, 2.6]];
+        let mut iv = Vec::new();
+        forbidden_shifts(&fixed, &moving, s, &mut iv);
+        let mut hits = 0;
+        for k in 0..4000 {
+            let t = -3.0 + k as f64 * 0.002;
+            let moved: Vec<P2> = moving.iter().map(|p| [p[0] + t, p[1]]).collect();
+            let d = polygon_distance(&fixed, &moved);
+            let inside = iv.iter().any(|&(lo, hi)| t > lo + 1e-9 && t < hi - 1e-9);
+            let outside = iv.iter().all(|&(lo, hi)| t < lo - 1e-9 || t > hi + 1e-9);
+            if inside {
+                assert!(d < s + 1e-9, "t {t}: d {d} but forbidden");
+                hits += 1;
+            }
+            if outside {
+                assert!(d >= s - 1e-9, "t {t}: d {d} but allowed");
+            }
+        }
+        // The triangle fits inside the U's notch (x from 1.3 to 1.9): the sweep sees both.
+        assert!(hits > 0);
+        let free = (0..4000).any(|k| {
+            let t = 1.3 + k as f64 * 0.0001;
+            iv.iter().all(|&(lo, hi)| t <= lo || t >= hi)
+        });
+        assert!(free, "the notch must be a free gap: {iv:?}");
+    }
 }

@@ -43,6 +43,52 @@ impl FlatPart {
     }
 }
 
+impl FlatPart {
+    /// Where the drill holes of radius `r` go: each mark as given when it is at least
+    /// `2 r` inside the outline; a mark closer to the cut line (e.g. on it, at a node
+    /// axis on a plate's end) is moved inwards along the nearest edge's inner normal
+    /// until it is `2 r` from that edge, so the hole lies wholly inside the part with
+    /// material around it. (Parts too thin for that keep the point moved halfway in.)
+    pub fn drill_positions(&self, r: f64) -> Vec<[f64; 2]> {
+        use crate::geom::{point_in_polygon, point_segment_distance};
+        let o = &self.outline;
+        let n = o.len();
+        let ccw = crate::geom::signed_area(o) >= 0.0;
+        let edge_dist = |p: [f64; 2]| {
+            (0..n)
+                .map(|i| (point_segment_distance(p, o[i], o[(i + 1) % n]), i))
+                .fold((f64::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a })
+        };
+        self.drill_marks
+            .iter()
+            .map(|&p| {
+                let (d, i) = edge_dist(p);
+                if d >= 2.0 * r && point_in_polygon(p, o) {
+                    return p;
+                }
+                let (a, b) = (o[i], o[(i + 1) % n]);
+                let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+                let l = ex.hypot(ey).max(f64::MIN_POSITIVE);
+                // Inner normal: left of the edge for a counter-clockwise outline.
+                let nrm = if ccw {
+                    [-ey / l, ex / l]
+                } else {
+                    [ey / l, -ex / l]
+                };
+                // Signed distance of p from the edge's line, positive inside.
+                let h = (p[0] - a[0]) * nrm[0] + (p[1] - a[1]) * nrm[1];
+                let step = 2.0 * r - h;
+                let q = [p[0] + step * nrm[0], p[1] + step * nrm[1]];
+                if edge_dist(q).0 >= r && point_in_polygon(q, o) {
+                    q
+                } else {
+                    [p[0] + 0.5 * step * nrm[0], p[1] + 0.5 * step * nrm[1]]
+                }
+            })
+            .collect()
+    }
+}
+
 impl PartSet {
     /// Total outline area of all parts.
     pub fn area(&self) -> f64 {

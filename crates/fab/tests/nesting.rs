@@ -82,7 +82,12 @@ fn check_layout(parts: &[FlatPart], layout: &Layout) {
     assert_eq!(layout.placements.len(), parts.len());
     // Tolerance: placements are re-applied with cos/sin, about 1e-15 relative; 1e-9 of
     // the sheet size is far above that and far below any real violation.
-    let tol = 1e-9 * spec.width.max(spec.height);
+    assert_eq!(layout.sheet_sizes.len(), layout.sheets);
+    let size = layout
+        .sheet_sizes
+        .iter()
+        .fold(spec.width.max(spec.height), |m, s| m.max(s[0]).max(s[1]));
+    let tol = 1e-9 * size;
     let placed: Vec<Vec<P2>> = (0..parts.len())
         .map(|i| layout.placed_outline(&parts[i], i))
         .collect();
@@ -92,11 +97,12 @@ fn check_layout(parts: &[FlatPart], layout: &Layout) {
         assert!(s < layout.sheets);
         counts[s] += 1;
         let (lo, hi) = bounds(poly);
+        let [w, h] = layout.sheet_sizes[s];
         assert!(
             lo[0] >= spec.margin - tol
                 && lo[1] >= spec.margin - tol
-                && hi[0] <= spec.width - spec.margin + tol
-                && hi[1] <= spec.height - spec.margin + tol,
+                && hi[0] <= w - spec.margin + tol
+                && hi[1] <= h - spec.margin + tol,
             "{} outside the margins: {lo:?} {hi:?}",
             parts[i].id
         );
@@ -450,4 +456,129 @@ fn cp_mesh_panels_nest_at_high_material_use() {
         layout.rows
     );
     assert!(st.material_use >= 0.75, "{st:?}");
+}
+
+/// Mixed stock: quantities are respected, every part is placed once, and the last
+/// sheet is the smallest size that takes what is left (here 40 triangles fill less
+/// than one small sheet, so the small size is chosen).
+#[test]
+fn stock_list_with_quantities_and_mixed_sizes() {
+    use cpmesh_fab::{StockSheet, nest_stock};
+    let parts = triangles(300, 21);
+    let spec = SheetSpec::default();
+    let stock = [
+        StockSheet {
+            width: 25.0,
+            height: 12.5,
+            count: Some(2),
+        },
+        StockSheet {
+            width: 12.5,
+            height: 12.5,
+            count: None,
+        },
+    ];
+    let layout = nest_stock(&parts, &spec, &stock).unwrap();
+    check_layout(&parts, &layout);
+    let big = layout.sheet_sizes.iter().filter(|s| s[0] == 25.0).count();
+    assert!(big <= 2, "{:?}", layout.sheet_sizes);
+    let st = layout.stats(&parts);
+    let uses = layout.sheet_use(&parts);
+    assert_eq!(uses.iter().map(|u| u.parts).sum::<usize>(), parts.len());
+    let bought: f64 = uses.iter().map(|u| u.width * u.height).sum();
+    assert!((bought - st.bought_area).abs() <= 1e-9 * bought);
+    assert!(st.sheets >= st.sheets_lower_bound);
+
+    let few = triangles(40, 22);
+    let l = nest_stock(&few, &spec, &stock).unwrap();
+    check_layout(&few, &l);
+    assert_eq!(
+        l.sheet_sizes,
+        vec![[12.5, 12.5]],
+        "the small sheet suffices"
+    );
+
+    // Too few sheets: a clear error, not a partial layout.
+    let short = [StockSheet {
+        width: 25.0,
+        height: 12.5,
+        count: Some(1),
+    }];
+    let err = nest_stock(&parts, &spec, &short).unwrap_err();
+    assert!(err.to_string().contains("stock list runs out"), "{err}");
+}
+
+/// True shape: L-shaped parts nest into each other's notch, which their convex hulls
+/// (or bounding boxes) could not: more of them fit on a sheet than hulls allow.
+#[test]
+fn non_convex_parts_use_their_notches() {
+    let l_shape = |i: usize| {
+        part(
+            format!("L{i:03}"),
+            vec![
+                [0.0, 0.0],
+                [3.0, 0.0],
+                [3.0, 1.0],
+                [1.0, 1.0],
+                [1.0, 3.0],
+                [0.0, 3.0],
+            ],
+        )
+    };
+    // Three rows of nine fill one sheet (the last sheet of a longer run would be partly
+    // empty, which says nothing about the shapes).
+    let parts: Vec<FlatPart> = (0..27).map(l_shape).collect();
+    let spec = SheetSpec {
+        width: 20.0,
+        height: 10.0,
+        margin: 0.1,
+        spacing: 0.05,
+        allow_rotation: true,
+    };
+    let layout = nest(&parts, &spec).unwrap();
+    check_layout(&parts, &layout);
+    let st = layout.stats(&parts);
+    // Hull area 7 (the triangle over the notch included) against part area 5: parts
+    // whose hulls do not overlap cover at most 5/7 = 71.4 % of any region. Interlocked
+    // pairs (4.05 x 3 for two) reach about 74 % of the used area.
+    assert_eq!(st.sheets, 1, "{st:?}");
+    assert!(st.used_area_material_use > 5.0 / 7.0, "{st:?}");
+}
+
+/// Drill holes lie wholly inside their part, also for marks given on the cut line
+/// (the node-axis points at a plate's ends).
+#[test]
+fn drill_marks_lie_inside_their_part() {
+    let mut p = part(
+        "B1".into(),
+        vec![[0.0, 0.0], [4.0, 0.0], [3.8, 0.6], [0.2, 0.6]],
+    );
+    // On the end edges' midpoints (the cut line) and one well inside.
+    p.drill_marks = vec![[0.1, 0.3], [3.9, 0.3], [2.0, 0.3]];
+    for r in [0.01, 0.05, 0.1] {
+        let holes = p.drill_positions(r);
+        assert_eq!(holes.len(), 3);
+        for (k, c) in holes.iter().enumerate() {
+            assert!(
+                cpmesh_fab::geom::point_in_polygon(*c, &p.outline),
+                "{k} {c:?}"
+            );
+            let d = (0..4)
+                .map(|i| {
+                    cpmesh_fab::geom::point_segment_distance(
+                        *c,
+                        p.outline[i],
+                        p.outline[(i + 1) % 4],
+                    )
+                })
+                .fold(f64::INFINITY, f64::min);
+            // At least the radius from the cut line (1e-12 for rounding): the hole is inside.
+            assert!(
+                d >= r - 1e-12,
+                "hole {k} at {c:?}: {d} from the outline, radius {r}"
+            );
+        }
+        // A mark already well inside stays where it is.
+        assert_eq!(holes[2], [2.0, 0.3]);
+    }
 }

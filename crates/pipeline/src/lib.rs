@@ -5,7 +5,8 @@
 //! ```toml
 //! [project]
 //! name = "canopy"          # default: the file's stem
-//! units = "mm"             # mm | cm | m | in | ft | unitless (default mm)
+//! units = "m"              # model unit: mm | cm | m | in | ft | unitless (default mm)
+//! export_units = "mm"      # unit of DXF and PDF drawings (default mm; converted on export)
 //! output = "out/canopy"    # default out/<name>, relative to this file's folder
 //!
 //! [[stage]]
@@ -20,6 +21,10 @@
 //! [stage.options]
 //! energy = "bp"
 //! ```
+//!
+//! Options of type `length` take a bare number in model units or a string with a
+//! unit, `sheet_width = "3000 mm"`; resolve converts it to model units (an unknown
+//! unit is an error at its place in the file).
 //!
 //! Reading happens in two phases, each reporting *every* problem with
 //! `file:line:col`: [`Pipeline::parse`] (TOML syntax, the file's own keys) and
@@ -104,6 +109,8 @@ mod spec;
 mod value;
 
 pub use context::{FileRecord, StageContext, StageError};
+/// The unit list and length values (`cpmesh_units`), for stages.
+pub use cpmesh_units as units;
 pub use diag::{Diagnostic, Diagnostics};
 pub use parse::{ParsedPipeline, Pipeline, ProjectConfig, UNITS};
 pub use registry::{Registry, RegistryError};
@@ -115,5 +122,3 @@ pub use run::{
 pub use source::Source;
 pub use spec::{ArtifactKind, OptionDefault, OptionIssue, OptionSpec, OptionType, SlotSpec, Stage};
 pub use toml;
-/// The unit list and length values (`cpmesh_units`), for stages.
-pub use cpmesh_units as units;

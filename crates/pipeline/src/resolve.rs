@@ -454,7 +454,9 @@ impl ParsedPipeline {
                 },
                 None => match spec.default {
                     OptionDefault::Value(text) => {
-                        match parse_value_text(text).and_then(|v| check_option_value(spec, &v, self.project.unit())) {
+                        match parse_value_text(text)
+                            .and_then(|v| check_option_value(spec, &v, self.project.unit()))
+                        {
                             Ok(v) => Some(v),
                             // The registry checked every default; keep going rather than panic.
                             Err(e) => {

@@ -218,10 +218,19 @@ mod tests {
         assert_eq!(p(" 1.5e3 mm ").unwrap().in_units(Units::Metres), 1.5);
         assert_eq!(p("12 in").unwrap().in_units(Units::Feet), 1.0);
         assert_eq!(p("-2").unwrap(), Length::model(-2.0));
-        assert!(matches!(p("3 furlongs"), Err(LengthError::UnknownUnit { .. })));
-        assert!(matches!(p("3 unitless"), Err(LengthError::UnknownUnit { .. })));
+        assert!(matches!(
+            p("3 furlongs"),
+            Err(LengthError::UnknownUnit { .. })
+        ));
+        assert!(matches!(
+            p("3 unitless"),
+            Err(LengthError::UnknownUnit { .. })
+        ));
         assert!(matches!(p("mm"), Err(LengthError::Syntax(_))));
         assert!(matches!(p(""), Err(LengthError::Syntax(_))));
-        assert!(matches!(p("inf mm"), Err(LengthError::Syntax(_) | LengthError::NotFinite(_))));
+        assert!(matches!(
+            p("inf mm"),
+            Err(LengthError::Syntax(_) | LengthError::NotFinite(_))
+        ));
     }
 }

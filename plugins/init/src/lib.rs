@@ -30,6 +30,7 @@ use std::sync::Arc;
 
 use cpmesh_mesh::generate::{GridPattern, grid, irregular_grid};
 use cpmesh_mesh::{TriMesh, read_mesh};
+use cpmesh_pipeline::units::Units;
 use cpmesh_pipeline::{
     ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
 };
@@ -128,6 +129,8 @@ struct LoadOptions {
     path: PathBuf,
     reference: Option<PathBuf>,
     triangulate: bool,
+    units: Option<String>,
+    scale: f64,
 }
 
 fn load_tri(path: &Path, triangulate: bool) -> Result<(TriMesh, Vec<String>), InitError> {
@@ -170,6 +173,18 @@ impl Stage for MeshLoad {
                 "Fan-split polygon faces into triangles instead of refusing them",
             )
             .default("false"),
+            OptionSpec::one_of(
+                "units",
+                cpmesh_pipeline::UNITS,
+                "The unit the file's coordinates are in; converted to the project units (default: already in project units)",
+            )
+            .optional(),
+            OptionSpec::float(
+                "scale",
+                "Factor applied to the file's coordinates (after the unit conversion), e.g. for a scale model",
+            )
+            .default("1.0")
+            .min(0.0),
         ];
         O
     }
@@ -181,7 +196,27 @@ impl Stage for MeshLoad {
     }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: LoadOptions = ctx.options()?;
+        if o.scale <= 0.0 {
+            return Err(StageError::msg(format!(
+                "{}: scale must be > 0, got {}",
+                ctx.option_location("scale"),
+                o.scale
+            )));
+        }
+        let file_unit = match &o.units {
+            Some(u) => Units::from_name(u).unwrap_or(ctx.unit()),
+            None => ctx.unit(),
+        };
+        // One factor for mesh and reference, so the mesh stays on its reference.
+        let factor = o.scale * file_unit.factor_to(ctx.unit());
+        let to_model = |mut m: TriMesh| {
+            if factor != 1.0 {
+                m.positions.iter_mut().for_each(|p| *p *= factor);
+            }
+            m
+        };
         let (mesh, mut warnings) = load_tri(&o.path, o.triangulate).map_err(StageError::other)?;
+        let mesh = to_model(mesh);
         let surface: Arc<dyn ReferenceSurface> = match &o.reference {
             None => Arc::new(MeshSurface::new(&mesh.positions, &mesh.triangles).map_err(
                 |source| {
@@ -193,6 +228,7 @@ impl Stage for MeshLoad {
             )?),
             Some(r) => {
                 let (rm, w) = load_tri(r, o.triangulate).map_err(StageError::other)?;
+                let rm = to_model(rm);
                 warnings.extend(w);
                 Arc::new(
                     MeshSurface::new(&rm.positions, &rm.triangles).map_err(|source| {
@@ -206,6 +242,7 @@ impl Stage for MeshLoad {
         };
         ctx.metric("vertices", mesh.n_vertices());
         ctx.metric("faces", mesh.n_faces());
+        ctx.metric("scale_to_model_units", factor);
         ctx.metric("warnings", &warnings);
         let source = match &o.reference {
             None => file_label(&o.path),

@@ -28,14 +28,15 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use cpmesh_cp::CpMesh;
-use cpmesh_export::{DxfSheetWriter, Paper, PdfOptions, PdfWriter, Units};
+use cpmesh_export::{DxfSheetWriter, Paper, PdfOptions, PdfWriter};
 use cpmesh_fab::{
-    DrawOptions, FlatPart, Layout, LayoutStats, PanelOptions, PartSet, Report, SheetSpec,
-    draw_sheets_with, nest, panels_csv, panels_from_cp, panels_obj,
+    DrawOptions, FabError, FlatPart, Layout, LayoutStats, PanelOptions, PartSet, Report, SheetSpec,
+    StockSheet, draw_sheets_with, nest_stock, panels_csv, panels_from_cp, panels_obj, sheet_name,
 };
+use cpmesh_pipeline::units::{Length, Units};
 use cpmesh_pipeline::{
-    ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
-    toml,
+    ArtifactKind, OptionIssue, OptionSpec, OptionType, Registry, SlotSpec, Stage, StageContext,
+    StageError, toml,
 };
 
 /// Registers `fab.panels` and `fab.sheets`.
@@ -135,6 +136,7 @@ pub struct Sheets;
 struct SheetOpts {
     sheet_width: f64,
     sheet_height: f64,
+    stock: Vec<String>,
     margin: f64,
     spacing: f64,
     allow_rotation: bool,
@@ -144,54 +146,93 @@ struct SheetOpts {
 }
 
 const SHEET_OPTIONS: &[OptionSpec] = &[
-    OptionSpec::float(
+    OptionSpec::length(
         "sheet_width",
-        "Sheet width, model units (default: 2500 mm at 1:100, for the default model)",
+        "Sheet width (a length: \"3000 mm\", or a bare number in model units), used when `stock` is empty",
     )
-    .default("25.0")
+    .default("\"3000 mm\"")
     .min(0.0),
-    OptionSpec::float("sheet_height", "Sheet height, model units")
-        .default("12.5")
+    OptionSpec::length("sheet_height", "Sheet height (a length), used when `stock` is empty")
+        .default("\"1500 mm\"")
         .min(0.0),
-    OptionSpec::float("margin", "Free border on every sheet side, model units")
-        .default("0.1")
-        .min(0.0),
-    OptionSpec::float(
-        "spacing",
-        "Minimum distance between parts (kerf), model units",
+    OptionSpec::new(
+        "stock",
+        OptionType::StringArray,
+        "Stock list of sheet sizes with quantities: \"3000 x 1500 mm * 10\" (10 sheets), \"2500 x 1250 mm\" (as many as needed); mixed sizes are chosen per sheet. Empty: unlimited sheet_width x sheet_height",
     )
-    .default("0.03")
+    .default("[]"),
+    OptionSpec::length("margin", "Free border on every sheet side (a length)")
+        .default("\"10 mm\"")
+        .min(0.0),
+    OptionSpec::length(
+        "spacing",
+        "Minimum distance between parts (kerf plus tolerance, a length)",
+    )
+    .default("\"3 mm\"")
     .min(0.0),
     OptionSpec::bool(
         "allow_rotation",
         "Parts may be turned in the plane (never mirrored)",
     )
     .default("true"),
-    OptionSpec::float(
+    OptionSpec::length(
         "label_height",
-        "Largest part-label height, model units; labels shrink to fit their part",
+        "Largest part-label height (a length); labels shrink to fit their part",
     )
-    .default("0.25")
+    .default("\"25 mm\"")
     .min(0.0),
-    OptionSpec::float(
+    OptionSpec::length(
         "drill_radius",
-        "Drill mark radius, model units (default: 5 % of each part's inradius)",
+        "Drill mark radius (a length; default: 5 % of each part's inradius)",
     )
     .optional()
     .min(0.0),
     OptionSpec::one_of("paper", &["a3", "a4"], "PDF paper, landscape").default("\"a3\""),
 ];
 
-/// The drawing units for project units, and the factor from model to drawing units
-/// (DXF and PDF know mm, m and in; cm and ft are drawn in mm and in).
-fn drawing_units(project: &str) -> (Units, f64) {
-    match project {
-        "m" => (Units::Metres, 1.0),
-        "in" => (Units::Inches, 1.0),
-        "ft" => (Units::Inches, 12.0),
-        "cm" => (Units::Millimetres, 10.0),
-        _ => (Units::Millimetres, 1.0),
+/// One stock-list entry as written: `"<width> x <height> [unit] [* <count>]"`; each
+/// length may carry its own unit, a bare width takes the height's unit
+/// (`"3000 x 1500 mm"`), a bare pair is in model units.
+fn parse_stock_entry(text: &str, model: Units) -> Result<StockSheet, String> {
+    let expected = || {
+        format!(
+            "stock entry `{text}`: expected \"<width> x <height> [unit] [* <count>]\", e.g. \"3000 x 1500 mm * 10\""
+        )
+    };
+    let (size, count) = match text.split_once('*') {
+        Some((a, c)) => {
+            let n: usize = c.trim().parse().map_err(|_| expected())?;
+            if n == 0 {
+                return Err(format!(
+                    "stock entry `{text}`: the count must be at least 1"
+                ));
+            }
+            (a, Some(n))
+        }
+        None => (text, None),
+    };
+    let (w, h) = size.split_once(['x', 'X', '×']).ok_or_else(expected)?;
+    let w: Length = w
+        .parse()
+        .map_err(|e| format!("stock entry `{text}`: {e}"))?;
+    let h: Length = h
+        .parse()
+        .map_err(|e| format!("stock entry `{text}`: {e}"))?;
+    let w = Length {
+        unit: w.unit.or(h.unit),
+        ..w
+    };
+    let (width, height) = (w.in_units(model), h.in_units(model));
+    if width <= 0.0 || height <= 0.0 {
+        return Err(format!(
+            "stock entry `{text}`: width and height must be > 0"
+        ));
     }
+    Ok(StockSheet {
+        width,
+        height,
+        count,
+    })
 }
 
 impl Stage for Sheets {
@@ -249,7 +290,22 @@ impl Stage for Sheets {
                 .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
         };
         let mut issues = Vec::new();
+        let stock: Vec<&str> = options
+            .get("stock")
+            .and_then(|v| v.as_array())
+            .map(|a| a.iter().filter_map(|x| x.as_str()).collect())
+            .unwrap_or_default();
+        // Syntax and units only: a bare number's size depends on the project units,
+        // which the run converts with.
+        let mut sizes = Vec::new();
+        for e in &stock {
+            match parse_stock_entry(e, Units::Millimetres) {
+                Ok(s) => sizes.push((s.width, s.height)),
+                Err(m) => issues.push(OptionIssue::new("stock", m)),
+            }
+        }
         if let (Some(w), Some(h), Some(m)) = (f("sheet_width"), f("sheet_height"), f("margin"))
+            && stock.is_empty()
             && 2.0 * m >= w.min(h)
         {
             issues.push(OptionIssue::new(
@@ -294,19 +350,41 @@ impl Stage for Sheets {
             spacing: o.spacing,
             allow_rotation: o.allow_rotation,
         };
+        let stock_at = ctx.option_location("stock");
+        let stock: Vec<StockSheet> = o
+            .stock
+            .iter()
+            .map(|e| parse_stock_entry(e, ctx.unit()))
+            .collect::<Result<_, _>>()
+            .map_err(|m| StageError::msg(format!("{stock_at}: {m}")))?;
         let t_nest = Instant::now();
-        let layout = nest(&parts, &spec).map_err(StageError::other)?;
+        let layout = nest_stock(&parts, &spec, &stock).map_err(|e| match e {
+            // Where the sheet sizes were written: the stock list, or the sheet size.
+            FabError::PartTooLarge { .. } | FabError::StockExhausted { .. } => {
+                let at = if stock.is_empty() {
+                    ctx.option_location("sheet_width")
+                } else {
+                    stock_at.clone()
+                };
+                StageError::msg(format!("{at}: {e}"))
+            }
+            e => StageError::other(e),
+        })?;
         let nest_seconds = t_nest.elapsed().as_secs_f64();
         let stats = layout.stats(&parts);
+        let sheet_use = layout.sheet_use(&parts);
 
-        let units = ctx.units().to_owned();
-        let (draw_units, scale) = drawing_units(&units);
+        let units = ctx.unit();
+        let draw_units = ctx.export_unit();
+        let scale = units.factor_to(draw_units);
+        let du = draw_units.abbrev();
         let draw = DrawOptions {
             label_height: o.label_height,
             drill_radius: o.drill_radius,
             scale,
             sheet_prefix: String::new(),
         };
+        let sheet_names: Vec<String> = (0..layout.sheets).map(|s| sheet_name("", s)).collect();
         let mut dxf = DxfSheetWriter::new(draw_units);
         draw_sheets_with(&layout, &parts, &mut dxf, &draw);
         for (name, bytes) in dxf.sheet_files().map_err(StageError::other)? {
@@ -324,36 +402,40 @@ impl Stage for Sheets {
         });
         draw_sheets_with(&layout, &parts, &mut pdf, &draw);
         let pct = |v: f64| format!("{:.1} %", 100.0 * v);
+        let len = |v: f64| format!("{} {du}", cpmesh_export::format_number(v * scale, 3));
+        let um = units.abbrev();
         let mut lines = vec![
-            format!("Project: {} (model units: {units})", ctx.project_name()),
             format!(
-                "Sheets: {} of {} x {} {units}, margin {}, spacing {}, rotation {}",
+                "Project: {} (model units: {um}; drawings in {du})",
+                ctx.project_name()
+            ),
+            format!(
+                "Sheets: {} (area lower bound {}), margin {}, spacing {}, rotation {}",
                 stats.sheets,
-                spec.width,
-                spec.height,
-                spec.margin,
-                spec.spacing,
+                stats.sheets_lower_bound,
+                len(spec.margin),
+                len(spec.spacing),
                 if spec.allow_rotation {
                     "allowed"
                 } else {
                     "not allowed"
                 }
             ),
+            format!("Parts: {} (area {:.4} {um}2)", stats.parts, stats.part_area),
             format!(
-                "Parts: {} (area {:.4} {units}2)",
-                stats.parts, stats.part_area
-            ),
-            format!(
-                "Material use: {} of the bought sheets' usable area; {} of the used area",
+                "Material use: {} of the bought sheet area, {} inside the margins; {} of the used area",
+                pct(stats.bought_material_use),
                 pct(stats.material_use),
                 pct(stats.used_area_material_use)
             ),
         ];
-        if scale != 1.0 {
+        for (name, u) in sheet_names.iter().zip(&sheet_use) {
             lines.push(format!(
-                "Drawings in {} ({} per model unit {units})",
-                draw_units.abbrev(),
-                scale
+                "Sheet {name}: {} x {}, {} parts, {} used",
+                len(u.width),
+                len(u.height),
+                u.parts,
+                pct(u.use_fraction)
             ));
         }
         for r in &reports {
@@ -379,27 +461,48 @@ impl Stage for Sheets {
             .iter()
             .map(|p| (p.id.clone(), p.kind.clone()))
             .collect();
+        let use_of: Vec<f64> = sheet_use.iter().map(|u| u.use_fraction).collect();
         ctx.write_file("parts.csv", |w| {
-            writeln!(w, "id,kind,sheet,x_{units},y_{units},rotation_deg")?;
+            writeln!(
+                w,
+                "# one row per part: its sheet (1-based), where it is on the sheet (sheet point = R(rotation) part point + (x, y), model units), and sheet_use, the part area of that sheet over its whole area"
+            )?;
+            writeln!(w, "id,kind,sheet,x_{um},y_{um},rotation_deg,sheet_use")?;
             for ((id, kind), pl) in ids.iter().zip(&placements) {
                 writeln!(
                     w,
-                    "{id},{kind},{},{},{},{}",
+                    "{id},{kind},{},{},{},{},{:.4}",
                     pl.sheet + 1,
                     pl.x,
                     pl.y,
-                    pl.rotation_deg()
+                    pl.rotation_deg(),
+                    use_of[pl.sheet]
                 )?;
             }
             Ok(())
         })?;
 
         ctx.metric("sheets", stats.sheets);
+        ctx.metric("sheets_lower_bound", stats.sheets_lower_bound);
+        // The previous row packer's count (one unlimited sheet size only): never fewer.
+        ctx.metric("row_packer_sheets", layout.row_packer_sheets);
+        ctx.metric(
+            "sheets_vs_lower_bound",
+            format!(
+                "{} sheets, area lower bound {} (part area / usable sheet area)",
+                stats.sheets, stats.sheets_lower_bound
+            ),
+        );
         ctx.metric("parts", stats.parts);
+        ctx.metric("bought_material_use", stats.bought_material_use);
         ctx.metric("material_use", stats.material_use);
         ctx.metric("used_area_material_use", stats.used_area_material_use);
         ctx.metric("part_area", stats.part_area);
         ctx.metric("usable_sheet_area", stats.usable_sheet_area);
+        ctx.metric("bought_area", stats.bought_area);
+        // Per sheet in sheet order: size, parts, part area, use of the whole sheet.
+        ctx.metric("sheet_use", &sheet_use);
+        ctx.metric("export_units", draw_units.name());
         ctx.metric("rows", format!("{:?}", layout.rows));
         ctx.metric("reports", reports.len());
         ctx.metric(

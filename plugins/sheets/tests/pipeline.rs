@@ -130,6 +130,13 @@ run = "test.plates"
 [[stage]]
 run = "fab.sheets"
 inputs = { parts = "panels", more_parts = "plates", report_1 = "plates.report" }
+# The demo mesh is about 48 units across: sheets to its scale (bare numbers are model units).
+[stage.options]
+sheet_width = 25.0
+sheet_height = 12.5
+margin = 0.1
+spacing = 0.03
+label_height = 0.25
 "#;
 
 #[test]
@@ -179,10 +186,18 @@ fn panels_and_sheets_end_to_end() {
 
     let parts_csv = std::fs::read_to_string(out.join("parts.csv")).unwrap();
     let lines: Vec<&str> = parts_csv.lines().collect();
-    assert_eq!(lines[0], "id,kind,sheet,x_mm,y_mm,rotation_deg");
-    assert_eq!(lines.len(), 613);
-    assert!(lines[1].starts_with("P0001,panel,"));
-    assert!(lines[612].starts_with("B0012,plate,"));
+    assert!(lines[0].starts_with("# one row per part"));
+    assert_eq!(lines[1], "id,kind,sheet,x_mm,y_mm,rotation_deg,sheet_use");
+    assert_eq!(lines.len(), 614);
+    assert!(lines[2].starts_with("P0001,panel,"));
+    assert!(lines[613].starts_with("B0012,plate,"));
+    // sheet_use is the part area of the row's sheet over the sheet's whole area.
+    let per_sheet = m("sheet_use");
+    let first: f64 = lines[2].rsplit(',').next().unwrap().parse().unwrap();
+    let sheet: usize = lines[2].split(',').nth(2).unwrap().parse().unwrap();
+    let expect = per_sheet[sheet - 1]["use_fraction"].as_f64().unwrap();
+    assert!((first - expect).abs() <= 5e-5, "{first} vs {expect}"); // 4 decimals in the CSV
+    assert!(m("sheets").as_u64() >= m("sheets_lower_bound").as_u64());
 
     for s in 1..=sheets {
         assert!(out.join(format!("sheets/sheet_{s:02}.dxf")).is_file());
@@ -294,4 +309,78 @@ fn margin_too_large_is_reported_at_resolve_time() {
         err.to_string().contains("margin 0.6 leaves no usable area"),
         "{err}"
     );
+}
+
+/// Sheet sizes with units: "3000 mm" in a metre project is 3 model units, and the
+/// drawings are in mm (the export unit) whatever the model unit.
+#[test]
+fn lengths_with_units_convert_to_model_units() {
+    let cfg = "[project]\nunits = \"m\"\n\n[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\noptions = { sheet_width = \"300 cm\", sheet_height = \"1500 mm\", margin = \"1 cm\", spacing = 0.003 }\n";
+    let resolved = Pipeline::parse(cfg, "u.toml")
+        .unwrap()
+        .resolve(&registry())
+        .unwrap();
+    let opts: std::collections::HashMap<_, _> =
+        resolved.stages()[1].options().iter().cloned().collect();
+    let f = |k: &str| opts[k].as_float().unwrap();
+    // Exact decimal conversions: within 1 ulp of the written value.
+    assert!((f("sheet_width") - 3.0).abs() < 1e-15);
+    assert!((f("sheet_height") - 1.5).abs() < 1e-15);
+    assert!((f("margin") - 0.01).abs() < 1e-17);
+    assert_eq!(f("spacing"), 0.003);
+}
+
+/// A length with an unknown unit: a resolve error at the value's file:line:col.
+#[test]
+fn unknown_unit_is_reported_where_it_is_written() {
+    let cfg = "[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\noptions = { sheet_width = \"3000 parsecs\" }\n";
+    let err = Pipeline::parse(cfg, "bad.toml")
+        .unwrap()
+        .resolve(&registry())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("bad.toml:5:27"), "{err}");
+    assert!(err.contains("unknown unit `parsecs`"), "{err}");
+    // A malformed stock entry too, at the stock option.
+    let cfg = "[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\noptions = { stock = [\"3000 by 1500 mm\"] }\n";
+    let err = Pipeline::parse(cfg, "bad.toml")
+        .unwrap()
+        .resolve(&registry())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("bad.toml:5:21") && err.contains("stock entry"),
+        "{err}"
+    );
+}
+
+/// A stock list that cannot hold the largest part: the run fails naming the stock
+/// option's place and the part, and no sheet file is written.
+#[test]
+fn stock_too_small_for_the_largest_part_fails_cleanly() {
+    let cfg = "[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\noptions = { margin = 0.0, stock = [\"1.5 x 1.0 * 4\"] }\n";
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("q.toml");
+    std::fs::write(&p, cfg).unwrap();
+    let resolved = Pipeline::parse_file(&p)
+        .unwrap()
+        .resolve(&registry())
+        .unwrap();
+    let err = run(
+        &resolved,
+        &RunOptions {
+            quiet: true,
+            ..Default::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    // The plates are 2.0 long: no 1.5 x 1.0 sheet holds one.
+    assert!(err.contains("q.toml:5:32"), "{err}");
+    assert!(
+        err.contains("B0001") && err.contains("does not fit"),
+        "{err}"
+    );
+    let out = dir.path().join("out/q");
+    assert!(!out.join("sheets").exists() && !out.join("parts.csv").exists());
 }
