@@ -9,10 +9,13 @@ use cpmesh_pipeline::Registry;
 pub fn registry() -> Registry {
     let mut r = Registry::new();
     cpmesh_plugin_init::register(&mut r);
+    cpmesh_plugin_remesh::register(&mut r);
     cpmesh_plugin_cp::register(&mut r);
     cpmesh_plugin_spheres::register(&mut r);
     cpmesh_plugin_beams::register(&mut r);
     cpmesh_plugin_angles::register(&mut r);
     cpmesh_plugin_sheets::register(&mut r);
+    cpmesh_plugin_pattern::register(&mut r);
+    cpmesh_plugin_gaps::register(&mut r);
     r
 }

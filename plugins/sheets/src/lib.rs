@@ -384,7 +384,9 @@ impl Stage for Sheets {
             scale,
             sheet_prefix: String::new(),
         };
-        let sheet_names: Vec<String> = (0..layout.sheets).map(|s| sheet_name("", s)).collect();
+        let sheet_names: Vec<String> = (0..layout.sheets)
+            .map(|s| sheet_name("", s, layout.sheets))
+            .collect();
         let mut dxf = DxfSheetWriter::new(draw_units);
         draw_sheets_with(&layout, &parts, &mut dxf, &draw);
         for (name, bytes) in dxf.sheet_files().map_err(StageError::other)? {
