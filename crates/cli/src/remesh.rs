@@ -64,8 +64,7 @@ impl RemeshChoices {
                 Some([lo, hi])
             }
         };
-        let target =
-            Target::from_choices(self.faces, self.edge_length, diameters, &self.grading)?;
+        let target = Target::from_choices(self.faces, self.edge_length, diameters, &self.grading)?;
         Ok(RemeshOptions {
             target,
             feature_angle_deg: self.feature_angle,
@@ -112,7 +111,8 @@ pub fn run(a: RemeshArgs) -> Result<ExitCode> {
     // Refuse an output format we cannot write before doing the work.
     cpmesh_mesh::MeshFormat::from_path(&a.output)?;
     let input = read_triangles(&a.input, a.triangulate)?;
-    let out = remesh(&input, &options).with_context(|| format!("remeshing {}", a.input.display()))?;
+    let out =
+        remesh(&input, &options).with_context(|| format!("remeshing {}", a.input.display()))?;
     let d = distances(&out.mesh, &input)?;
     write_mesh(&a.output, &PolyMesh::from(out.mesh.clone()))
         .with_context(|| format!("writing {}", a.output.display()))?;
@@ -172,7 +172,11 @@ fn print_report(r: &RemeshReport, d: &cpmesh_remesh::Distances) {
 }
 
 /// The remesh step of `cpmesh optimize --remesh`: the mesh to optimize (Φ stays the input).
-pub fn remesh_for_optimize(mesh: &TriMesh, choices: &RemeshChoices, verbose: bool) -> Result<TriMesh> {
+pub fn remesh_for_optimize(
+    mesh: &TriMesh,
+    choices: &RemeshChoices,
+    verbose: bool,
+) -> Result<TriMesh> {
     let out = remesh(mesh, &choices.options()?).context("remeshing the input")?;
     if verbose {
         let q = &out.report.quality;
@@ -220,14 +224,28 @@ fn class_of(t: &cpmesh_remesh::TopologySummary) -> String {
 }
 
 /// One `cpmesh optimize` run in its own process, as a user runs it.
-fn optimize_once(input: &Path, phi: &TriMesh, remeshed: bool, extra: &str, dir: &Path) -> Result<Run> {
+fn optimize_once(
+    input: &Path,
+    phi: &TriMesh,
+    remeshed: bool,
+    extra: &str,
+    dir: &Path,
+) -> Result<Run> {
     let out = dir.join(format!(
         "{}{}.obj",
-        input.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        input
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
         if remeshed { "-remeshed" } else { "" }
     ));
     let mut cmd = std::process::Command::new(std::env::current_exe()?);
-    cmd.arg("optimize").arg(input).arg("-o").arg(&out).arg("--json").arg("--quiet");
+    cmd.arg("optimize")
+        .arg(input)
+        .arg("-o")
+        .arg(&out)
+        .arg("--json")
+        .arg("--quiet");
     if remeshed {
         cmd.arg("--remesh");
     }
@@ -236,7 +254,10 @@ fn optimize_once(input: &Path, phi: &TriMesh, remeshed: bool, extra: &str, dir: 
     let output = cmd.output()?;
     let seconds = t.elapsed().as_secs_f64();
     let stdout = String::from_utf8_lossy(&output.stdout);
-    let json: Option<serde_json::Value> = stdout.lines().rev().find_map(|l| serde_json::from_str(l).ok());
+    let json: Option<serde_json::Value> = stdout
+        .lines()
+        .rev()
+        .find_map(|l| serde_json::from_str(l).ok());
     let Some(j) = json else {
         let err = String::from_utf8_lossy(&output.stderr);
         return Ok(Run {
@@ -260,7 +281,11 @@ fn optimize_once(input: &Path, phi: &TriMesh, remeshed: bool, extra: &str, dir: 
         exact: j["converged"].as_bool().unwrap_or(false),
         notes: j["notes"]
             .as_array()
-            .map(|a| a.iter().filter_map(|n| n.as_str().map(String::from)).collect())
+            .map(|a| {
+                a.iter()
+                    .filter_map(|n| n.as_str().map(String::from))
+                    .collect()
+            })
             .unwrap_or_default(),
     })
 }
@@ -300,7 +325,10 @@ pub fn table(a: TableArgs) -> Result<ExitCode> {
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut notes = Vec::new();
     for f in &files {
-        let name = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = f
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
         let phi = match read_triangles(f, true) {
             Ok(m) => m,
             Err(e) => {

@@ -156,8 +156,9 @@ pub struct Layout {
     /// Row direction of every sheet.
     pub rows: Vec<RowDirection>,
     pub placements: Vec<Placement>,
-    /// Sheets the previous row packer (one row direction for all sheets, hull
-    /// slides, no waiting) needs, when it was run (one unlimited sheet size).
+    /// Sheets the previous row packer (one row direction for all sheets, each part
+    /// right of the row, no waiting) needs on the first unlimited stock size, when
+    /// the stock has one.
     pub row_packer_sheets: Option<usize>,
 }
 
@@ -968,10 +969,15 @@ pub fn nest_stock(
     let order = height_order(&cand_sets[0].1);
     let plans = greedy_by_sheet(parts, spec, stock, &cand_sets, order, LOOKAHEAD)?;
     let mut best = to_layout(plans, parts, spec);
-    if stock.len() == 1 && stock[0].count.is_none() {
-        let size = [stock[0].width, stock[0].height];
+    // The previous packer on the first unlimited stock size: its count is recorded,
+    // and with one unlimited size its layout is kept when it needs fewer sheets.
+    if let Some(k) = stock.iter().position(|s| s.count.is_none()) {
+        let size = [stock[k].width, stock[k].height];
         let mut row_packer: Option<Layout> = None;
-        for ((_, dir), cands) in &cand_sets {
+        for ((kk, dir), cands) in &cand_sets {
+            if *kk != k {
+                continue;
+            }
             if let Some(plans) = rows_one_direction(cands, spec, size, *dir) {
                 let l = to_layout(plans, parts, spec);
                 // The previous packer's choice between its two directions.
@@ -986,7 +992,8 @@ pub fn nest_stock(
         if let Some(r) = row_packer {
             let (a, b) = (r.stats(parts), best.stats(parts));
             let sheets = r.sheets;
-            if (a.sheets, a.used_area) < (b.sheets, b.used_area * (1.0 - 1e-9)) {
+            if stock.len() == 1 && (a.sheets, a.used_area) < (b.sheets, b.used_area * (1.0 - 1e-9))
+            {
                 best = r;
             }
             best.row_packer_sheets = Some(sheets);

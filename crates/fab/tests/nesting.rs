@@ -362,7 +362,9 @@ fn small_layout_draws_valid_dxf_and_pdf() {
     let mut dxf = DxfSheetWriter::new(Units::Millimetres);
     draw_sheets(&layout, &parts, &mut dxf);
     let files = dxf.write_sheets(&dir, "sheet").unwrap();
-    assert_eq!(files[0].file_name().unwrap(), "sheet_01.dxf");
+    // Sheet numbers are padded to the sheet count (cpmesh_fab::id).
+    let first = format!("sheet_{}.dxf", cpmesh_fab::sheet_name("", 0, layout.sheets));
+    assert_eq!(files[0].file_name().unwrap(), first.as_str());
     if require(
         "python3 with ezdxf",
         Command::new("python3").args(["-c", "import ezdxf"]),
@@ -425,7 +427,7 @@ fn cp_mesh_panels_nest_at_high_material_use() {
     let cp = CpMesh::from_result(&result, &triangles);
     let set = panels_from_cp(&cp, &PanelOptions::default()).unwrap();
     assert_eq!(set.parts.len(), triangles.len());
-    assert_eq!(set.parts[0].id, "P0001");
+    assert_eq!(set.parts[0].id, "P001"); // 600 panels: three digits
     for (f, p) in set.parts.iter().enumerate() {
         // Exact flattening: 1e-12 relative, as for flattening_is_an_isometry.
         assert!(p.flatness_error <= 1e-12, "{} {}", p.id, p.flatness_error);
@@ -443,7 +445,7 @@ fn cp_mesh_panels_nest_at_high_material_use() {
     }
     let obj = panels_obj(&cp, &set).unwrap();
     assert_eq!(obj.matches("\ng P").count(), triangles.len());
-    assert!(obj.contains("\ng P0001\nf "));
+    assert!(obj.contains("\ng P001\nf "));
 
     let t = std::time::Instant::now();
     let layout = nest(&set.parts, &SheetSpec::default()).unwrap();

@@ -34,13 +34,20 @@ impl std::fmt::Debug for Curves {
 impl Curves {
     /// Closest point of curve `c` to `p`.
     pub fn project(&self, c: u32, p: DVec3) -> DVec3 {
-        self.polylines[c as usize].project_local_point(p, false).point
+        self.polylines[c as usize]
+            .project_local_point(p, false)
+            .point
     }
 }
 
 /// Marks boundary and feature edges of `m` (the input mesh, just built) as constrained,
 /// finds corners and curves, and sets `m.curve`, `m.vcurve` and `m.corner`.
-pub fn build(m: &mut HalfEdgeMesh, feature_angle: Option<f64>, corner_angle: f64, scale: f64) -> Curves {
+pub fn build(
+    m: &mut HalfEdgeMesh,
+    feature_angle: Option<f64>,
+    corner_angle: f64,
+    scale: f64,
+) -> Curves {
     let nh = m.n_halfedges();
     let nv = m.pos.len();
     // Constrained undirected edges as representative half-edges.
@@ -120,11 +127,15 @@ pub fn build(m: &mut HalfEdgeMesh, feature_angle: Option<f64>, corner_angle: f64
         for &(first, _) in &adj[v] {
             let (mut prev, mut cur) = (v as u32, first);
             for _ in 0..64 {
-                if (m.pos[cur as usize] - m.pos[v]).length() >= 0.5 * scale || base_corner[cur as usize] {
+                if (m.pos[cur as usize] - m.pos[v]).length() >= 0.5 * scale
+                    || base_corner[cur as usize]
+                {
                     break;
                 }
                 // Ties go to the smaller index, so exactly one vertex of a plateau wins.
-                if turn[cur as usize] > turn[v] || (turn[cur as usize] == turn[v] && (cur as usize) < v) {
+                if turn[cur as usize] > turn[v]
+                    || (turn[cur as usize] == turn[v] && (cur as usize) < v)
+                {
                     is_max = false;
                     break;
                 }
@@ -151,27 +162,28 @@ pub fn build(m: &mut HalfEdgeMesh, feature_angle: Option<f64>, corner_angle: f64
     let mut edge_curve = vec![NONE; nh as usize];
     let mut polylines = Vec::new();
     let mut vcurve = vec![NONE; nv];
-    let trace = |start: u32, first: (u32, u32), edge_curve: &mut [u32], id: u32, vcurve: &mut [u32]| {
-        let mut pts = vec![m.pos[start as usize]];
-        let (mut prev, (mut cur, mut h)) = (start, first);
-        loop {
-            edge_curve[h as usize] = id;
-            pts.push(m.pos[cur as usize]);
-            if is_corner[cur as usize] || cur == start {
-                break;
+    let trace =
+        |start: u32, first: (u32, u32), edge_curve: &mut [u32], id: u32, vcurve: &mut [u32]| {
+            let mut pts = vec![m.pos[start as usize]];
+            let (mut prev, (mut cur, mut h)) = (start, first);
+            loop {
+                edge_curve[h as usize] = id;
+                pts.push(m.pos[cur as usize]);
+                if is_corner[cur as usize] || cur == start {
+                    break;
+                }
+                vcurve[cur as usize] = id;
+                let nb = &adj[cur as usize];
+                let nxt = if nb[0].0 == prev { nb[1] } else { nb[0] };
+                prev = cur;
+                cur = nxt.0;
+                h = nxt.1;
             }
-            vcurve[cur as usize] = id;
-            let nb = &adj[cur as usize];
-            let nxt = if nb[0].0 == prev { nb[1] } else { nb[0] };
-            prev = cur;
-            cur = nxt.0;
-            h = nxt.1;
-        }
-        if !is_corner[start as usize] {
-            vcurve[start as usize] = id;
-        }
-        Polyline::new(pts, None)
-    };
+            if !is_corner[start as usize] {
+                vcurve[start as usize] = id;
+            }
+            Polyline::new(pts, None)
+        };
     for v in 0..nv as u32 {
         if !is_corner[v as usize] {
             continue;

@@ -284,17 +284,17 @@ impl HalfEdgeMesh {
         }
         let (a, b) = (self.from(h), self.to(h));
         let c = self.to(next(h));
-        let d = if o != NONE { Some(self.to(next(o))) } else { None };
+        let d = if o != NONE {
+            Some(self.to(next(o)))
+        } else {
+            None
+        };
         if Some(c) == d {
             return false;
         }
         self.neighbours(a, &mut scratch.0);
         self.neighbours(b, &mut scratch.1);
-        let common = scratch
-            .0
-            .iter()
-            .filter(|x| scratch.1.contains(x))
-            .count();
+        let common = scratch.0.iter().filter(|x| scratch.1.contains(x)).count();
         if common != if d.is_some() { 2 } else { 1 } {
             return false;
         }
@@ -509,7 +509,11 @@ mod tests {
     }
 
     fn grid() -> HalfEdgeMesh {
-        let (uv, tri) = cpmesh_mesh::generate::grid(4, 4, cpmesh_mesh::generate::GridPattern::AlternatingDiagonals);
+        let (uv, tri) = cpmesh_mesh::generate::grid(
+            4,
+            4,
+            cpmesh_mesh::generate::GridPattern::AlternatingDiagonals,
+        );
         HalfEdgeMesh::new(uv.iter().map(|p| DVec3::new(p.x, p.y, 0.0)).collect(), tri)
     }
 

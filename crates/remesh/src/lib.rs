@@ -168,10 +168,14 @@ impl Target {
         circle_diameters: Option<[f64; 2]>,
         grading: &str,
     ) -> Result<Target, RemeshError> {
-        let given = [faces.is_some(), edge_length.is_some(), circle_diameters.is_some()]
-            .iter()
-            .filter(|x| **x)
-            .count();
+        let given = [
+            faces.is_some(),
+            edge_length.is_some(),
+            circle_diameters.is_some(),
+        ]
+        .iter()
+        .filter(|x| **x)
+        .count();
         if given > 1 {
             return Err(RemeshError::BadOption(
                 "give at most one of a face count, an edge length and a circle-diameter range"

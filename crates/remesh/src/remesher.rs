@@ -180,10 +180,20 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
         flip_valence(&mut m, &mut scratch);
         secs.flip += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        if std::env::var("REMESH_DEBUG").is_ok() { eprintln!("it {it} before relax worst {:.2}", worst_angle(&m).to_degrees()); }
+        if std::env::var("REMESH_DEBUG").is_ok() {
+            eprintln!(
+                "it {it} before relax worst {:.2}",
+                worst_angle(&m).to_degrees()
+            );
+        }
         relax(&mut m, &ctx);
         secs.relax += t.elapsed().as_secs_f64();
-        if std::env::var("REMESH_DEBUG").is_ok() { eprintln!("it {it} after relax worst {:.2}", worst_angle(&m).to_degrees()); }
+        if std::env::var("REMESH_DEBUG").is_ok() {
+            eprintln!(
+                "it {it} after relax worst {:.2}",
+                worst_angle(&m).to_degrees()
+            );
+        }
         // A uniform target from a face count: the passes leave the count within some
         // 10 % of the estimate; rescale the length twice to meet it.
         if let (Some(goal), true) = (face_goal, it == 2 || it == 5)
@@ -336,7 +346,16 @@ fn removable(m: &HalfEdgeMesh, h: u32, r: u32) -> bool {
 
 /// Whether moving vertex `v` (with its neighbours unchanged, faces `skip` dropped) to
 /// `p` keeps its faces from turning over or degenerating and its edges at most `max_len`.
-fn move_ok(m: &HalfEdgeMesh, v: u32, also: u32, p: DVec3, skip: [u32; 2], max_len: f64, ring: &mut Vec<u32>, min_angle_floor: f64) -> bool {
+fn move_ok(
+    m: &HalfEdgeMesh,
+    v: u32,
+    also: u32,
+    p: DVec3,
+    skip: [u32; 2],
+    max_len: f64,
+    ring: &mut Vec<u32>,
+    min_angle_floor: f64,
+) -> bool {
     m.outgoing(v, ring);
     for &h in ring.iter() {
         let f = h / 3;
@@ -344,10 +363,17 @@ fn move_ok(m: &HalfEdgeMesh, v: u32, also: u32, p: DVec3, skip: [u32; 2], max_le
             continue;
         }
         let t = m.tri[f as usize];
-        let q = t.map(|x| if x == v || x == also { p } else { m.pos[x as usize] });
+        let q = t.map(|x| {
+            if x == v || x == also {
+                p
+            } else {
+                m.pos[x as usize]
+            }
+        });
         let old = m.face_normal(f as usize);
         let new = (q[1] - q[0]).cross(q[2] - q[0]);
-        let turned = old.length_squared() > 0.0 && new.dot(old) <= 0.2 * new.length() * old.length();
+        let turned =
+            old.length_squared() > 0.0 && new.dot(old) <= 0.2 * new.length() * old.length();
         if turned || new.length_squared() == 0.0 {
             return false;
         }
@@ -364,7 +390,14 @@ fn move_ok(m: &HalfEdgeMesh, v: u32, also: u32, p: DVec3, skip: [u32; 2], max_le
 
 /// Tries to collapse the edge of `h`, keeping the better end (or the midpoint for two
 /// free vertices). `max_factor` bounds the new edges relative to their target.
-fn try_collapse(m: &mut HalfEdgeMesh, ctx: &Context<'_>, h: u32, max_factor: f64, min_angle_floor: f64, s: &mut Scratch) -> bool {
+fn try_collapse(
+    m: &mut HalfEdgeMesh,
+    ctx: &Context<'_>,
+    h: u32,
+    max_factor: f64,
+    min_angle_floor: f64,
+    s: &mut Scratch,
+) -> bool {
     let o = m.opp[h as usize];
     let (a, b) = (m.from(h), m.to(h));
     let rem_a = removable(m, h, a);
@@ -382,7 +415,8 @@ fn try_collapse(m: &mut HalfEdgeMesh, ctx: &Context<'_>, h: u32, max_factor: f64
     if !ok {
         return false;
     }
-    let free = |v: u32| m.vcurve[v as usize] == NONE && !m.corner[v as usize] && !m.is_boundary_vertex(v);
+    let free =
+        |v: u32| m.vcurve[v as usize] == NONE && !m.corner[v as usize] && !m.is_boundary_vertex(v);
     let max_len = max_factor * edge_target(m, a, b);
     let skip = [h / 3, if o != NONE { o / 3 } else { NONE }];
     // Candidates: (position, attributes taken from).
@@ -401,7 +435,9 @@ fn try_collapse(m: &mut HalfEdgeMesh, ctx: &Context<'_>, h: u32, max_factor: f64
         cands.push((m.pos[a as usize], a));
     }
     for (p, keep) in cands {
-        if move_ok(m, a, b, p, skip, max_len, &mut s.ring, min_angle_floor) && move_ok(m, b, a, p, skip, max_len, &mut s.ring, min_angle_floor) {
+        if move_ok(m, a, b, p, skip, max_len, &mut s.ring, min_angle_floor)
+            && move_ok(m, b, a, p, skip, max_len, &mut s.ring, min_angle_floor)
+        {
             let (vc, cor) = (m.vcurve[keep as usize], m.corner[keep as usize]);
             m.collapse(h, &mut s.ring);
             m.pos[b as usize] = p;
@@ -557,7 +593,8 @@ fn relax(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
                 let [a, b, c] = t.map(|x| mm.pos[x as usize]);
                 let n = (b - a).cross(c - a);
                 let area = 0.5 * n.length();
-                let s = (mm.size[t[0] as usize] + mm.size[t[1] as usize] + mm.size[t[2] as usize]) / 3.0;
+                let s = (mm.size[t[0] as usize] + mm.size[t[1] as usize] + mm.size[t[2] as usize])
+                    / 3.0;
                 let w = area / (s * s);
                 num += w * (a + b + c) / 3.0;
                 den += w;
@@ -573,7 +610,9 @@ fn relax(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
             let projected = ctx.project(NONE, target);
             // Far from the tangential target: Φ bends away (a spike or a thin part)
             // within the cell; stay.
-            if (projected - target).length_squared() > 0.25 * d.length_squared().max(1e-300) + 1e-3 * mm.size[v as usize].powi(2) {
+            if (projected - target).length_squared()
+                > 0.25 * d.length_squared().max(1e-300) + 1e-3 * mm.size[v as usize].powi(2)
+            {
                 return p;
             }
             projected
@@ -660,7 +699,9 @@ fn improve_angles(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) -> b
         let t = m.tri[f];
         let [pa, pb, pc] = t.map(|v| m.pos[v as usize]);
         let ang = angles(pa, pb, pc);
-        let k_min = (0..3).min_by(|&i, &j| ang[i].total_cmp(&ang[j])).unwrap_or(0);
+        let k_min = (0..3)
+            .min_by(|&i, &j| ang[i].total_cmp(&ang[j]))
+            .unwrap_or(0);
         if ang[k_min] >= limit {
             continue;
         }
@@ -671,7 +712,9 @@ fn improve_angles(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) -> b
             continue;
         }
         // A cap: split the edge opposite the largest angle at the apex's foot.
-        let k_max = (0..3).max_by(|&i, &j| ang[i].total_cmp(&ang[j])).unwrap_or(0);
+        let k_max = (0..3)
+            .max_by(|&i, &j| ang[i].total_cmp(&ang[j]))
+            .unwrap_or(0);
         let h = (3 * f + (k_max + 1) % 3) as u32;
         let (a, b) = (m.from(h), m.to(h));
         // Only a long edge: splitting a short one would only make smaller slivers.

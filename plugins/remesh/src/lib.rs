@@ -24,7 +24,9 @@
 //! assert!((250..350).contains(&faces));
 //! ```
 
-use cpmesh_pipeline::{ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError};
+use cpmesh_pipeline::{
+    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+};
 use cpmesh_plugin_init::MeshInput;
 use cpmesh_remesh::{RemeshOptions, Target, distances, remesh};
 use serde::Deserialize;
@@ -143,14 +145,23 @@ impl Stage for MeshRemesh {
         ctx.metric("vertices", r.output.vertices);
         ctx.metric("faces", r.output.faces);
         ctx.metric("input_faces", r.input.faces);
-        ctx.metric("euler_characteristic", [r.input.euler_characteristic, r.output.euler_characteristic]);
-        ctx.metric("boundary_loops", [r.input.boundary_loops, r.output.boundary_loops]);
+        ctx.metric(
+            "euler_characteristic",
+            [r.input.euler_characteristic, r.output.euler_characteristic],
+        );
+        ctx.metric(
+            "boundary_loops",
+            [r.input.boundary_loops, r.output.boundary_loops],
+        );
         ctx.metric("min_angle_deg", r.quality.min_angle_deg);
         ctx.metric("share_min_angle_30", r.quality.share_min_angle_30);
         ctx.metric("faces_below_15", r.quality.faces_below_15);
         ctx.metric("share_valence_6", r.quality.share_valence_6);
         ctx.metric("target_circle_diameter", r.target_circle_diameter);
-        ctx.metric("incircle_diameter_min_p5_median_p95_max", r.quality.incircle_diameter);
+        ctx.metric(
+            "incircle_diameter_min_p5_median_p95_max",
+            r.quality.incircle_diameter,
+        );
         ctx.metric("distance_to_phi_rel", d.mesh_to_phi);
         ctx.metric("phi_to_mesh_rel", d.phi_to_mesh);
         ctx.metric("boundary_drift_rel", d.boundary_drift);

@@ -169,7 +169,7 @@ fn panels_and_sheets_end_to_end() {
     let obj = std::fs::read_to_string(out.join("panels.obj")).unwrap();
     assert_eq!(obj.matches("\ng P").count(), 600);
     let csv = std::fs::read_to_string(out.join("panels.csv")).unwrap();
-    assert!(csv.starts_with("id,face,area_mm2,incircle_radius_mm,perimeter_mm\nP0001,0,"));
+    assert!(csv.starts_with("id,face,area_mm2,incircle_radius_mm,perimeter_mm\nP001,0,"));
     assert_eq!(csv.lines().count(), 601);
 
     let m = |k: &str| report.metric("sheets", k).cloned().unwrap();
@@ -189,7 +189,7 @@ fn panels_and_sheets_end_to_end() {
     assert!(lines[0].starts_with("# one row per part"));
     assert_eq!(lines[1], "id,kind,sheet,x_mm,y_mm,rotation_deg,sheet_use");
     assert_eq!(lines.len(), 614);
-    assert!(lines[2].starts_with("P0001,panel,"));
+    assert!(lines[2].starts_with("P001,panel,")); // 600 panels: three digits
     assert!(lines[613].starts_with("B0012,plate,"));
     // sheet_use is the part area of the row's sheet over the sheet's whole area.
     let per_sheet = m("sheet_use");
@@ -200,17 +200,22 @@ fn panels_and_sheets_end_to_end() {
     assert!(m("sheets").as_u64() >= m("sheets_lower_bound").as_u64());
 
     for s in 1..=sheets {
-        assert!(out.join(format!("sheets/sheet_{s:02}.dxf")).is_file());
+        let name = cpmesh_fab::sheet_name("", s - 1, sheets);
+        assert!(out.join(format!("sheets/sheet_{name}.dxf")).is_file());
     }
     assert!(
-        !out.join(format!("sheets/sheet_{:02}.dxf", sheets + 1))
-            .exists()
+        !out.join(format!(
+            "sheets/sheet_{}.dxf",
+            cpmesh_fab::sheet_name("", sheets, sheets + 1)
+        ))
+        .exists()
     );
+    let first_name = cpmesh_fab::sheet_name("", 0, sheets);
     if require(
         "python3 with ezdxf",
         Command::new("python3").args(["-c", "import ezdxf"]),
     ) {
-        let f = out.join("sheets/sheet_01.dxf");
+        let f = out.join(format!("sheets/sheet_{first_name}.dxf"));
         let o = Command::new("python3")
             .arg(check_dxf_script())
             .arg(&f)
@@ -238,11 +243,12 @@ fn panels_and_sheets_end_to_end() {
             .env("QT_QPA_PLATFORM", "offscreen")
             .args(["dxf2pdf", "-a", "-t"])
             .arg(&pdf_dir)
-            .arg(out.join("sheets/sheet_01.dxf"))
+            .arg(out.join(format!("sheets/sheet_{first_name}.dxf")))
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let bytes = std::fs::read(pdf_dir.join("sheet_01.pdf")).expect("librecad wrote no PDF");
+        let bytes = std::fs::read(pdf_dir.join(format!("sheet_{first_name}.pdf")))
+            .expect("librecad wrote no PDF");
         // An empty page is about 1 kB; 75 drawn panels make it far larger.
         assert!(
             bytes.starts_with(b"%PDF") && bytes.len() > 10_000,
@@ -339,7 +345,7 @@ fn unknown_unit_is_reported_where_it_is_written() {
         .resolve(&registry())
         .unwrap_err()
         .to_string();
-    assert!(err.contains("bad.toml:5:27"), "{err}");
+    assert!(err.contains("bad.toml:6:27"), "{err}");
     assert!(err.contains("unknown unit `parsecs`"), "{err}");
     // A malformed stock entry too, at the stock option.
     let cfg = "[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\noptions = { stock = [\"3000 by 1500 mm\"] }\n";
@@ -376,7 +382,7 @@ fn stock_too_small_for_the_largest_part_fails_cleanly() {
     .unwrap_err()
     .to_string();
     // The plates are 2.0 long: no 1.5 x 1.0 sheet holds one.
-    assert!(err.contains("q.toml:5:32"), "{err}");
+    assert!(err.contains("q.toml:6:35"), "{err}");
     assert!(
         err.contains("B0001") && err.contains("does not fit"),
         "{err}"
