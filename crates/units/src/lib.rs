@@ -133,10 +133,20 @@ pub struct Length {
 pub enum LengthError {
     #[error("`{0}` is not a length: expected a number with an optional unit, e.g. \"3000 mm\"")]
     Syntax(String),
-    #[error("unknown unit `{unit}` in `{text}`; a length takes one of mm, cm, m, in, ft")]
+    #[error("unknown unit `{unit}` in `{text}`; a length takes one of {}", length_unit_names())]
     UnknownUnit { text: String, unit: String },
     #[error("`{0}` is not a finite length")]
     NotFinite(String),
+}
+
+/// The units a length may be written in: every unit but `unitless`.
+fn length_unit_names() -> String {
+    NAMES
+        .iter()
+        .filter(|n| **n != "unitless")
+        .copied()
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 impl Length {
