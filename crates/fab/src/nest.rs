@@ -29,13 +29,15 @@
 //! is run too and kept if it needs fewer sheets, so nesting never needs more sheets
 //! than it did; [`Layout::row_packer_sheets`] records its count.
 //!
-//! Why no nesting crate (checked again with `cargo info`): jagua-rs 0.6 (MPL-2.0) is a
-//! collision-detection engine for irregular packing without a placement strategy of
-//! its own; sparrow (its strip-packing optimizer) is not published on crates.io and
-//! optimizes one strip for minutes rather than filling bins in seconds; u-nesting
-//! 0.1 (MIT) placed 45 of 100 near-equilateral triangles on one sheet with
-//! bottom-left fill (36 %) and 93 (74.5 %) in 6.9 s with its NFP-guided strategy, far
-//! from the 10 000 parts in ≤ 10 s asked of this packer.
+//! Why no nesting crate (checked again with `cargo info`, 2026-12-15): jagua-rs 2.0
+//! (MPL-2.0, needs Rust 1.90 against this workspace's 1.85) is a collision-detection
+//! engine for irregular cutting and packing without a placement strategy of its own;
+//! sparrow, the strip-packing optimizer built on it, is not on crates.io (the crate of
+//! that name is an unrelated database) and improves one strip over minutes rather
+//! than filling bins in seconds; u-nesting 0.28 (MIT) placed 45 of 100
+//! near-equilateral triangles on one sheet with bottom-left fill (36 %) and 93
+//! (74.5 %) in 6.9 s with its NFP-guided strategy, against the 10 000 parts in
+//! ≤ 10 s asked of this packer (3.3 s measured, see the `nest_bench` example).
 
 use crate::geom::{P2, bounds, min_area_rotation, transform};
 use crate::{FabError, FlatPart};

@@ -243,6 +243,12 @@ impl Stage for MeshLoad {
         ctx.metric("vertices", mesh.n_vertices());
         ctx.metric("faces", mesh.n_faces());
         ctx.metric("scale_to_model_units", factor);
+        // Size in model units after the conversion, so a wrong unit shows at a glance.
+        let (lo, hi) = mesh.positions.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        ctx.metric("bounding_box_diagonal", (hi - lo).length());
         ctx.metric("warnings", &warnings);
         let source = match &o.reference {
             None => file_label(&o.path),
@@ -603,5 +609,25 @@ mod tests {
         )
         .unwrap();
         assert_eq!(rep.metric("load", "faces"), Some(&serde_json::json!(2)));
+    }
+
+    /// A file in metres loaded into a mm project (the default) with scale 2: every
+    /// coordinate × 2000, so the unit square's diagonal becomes 2000·√2.
+    #[test]
+    fn load_converts_the_file_unit_and_scale() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("tri.obj"),
+            format!("{QUAD}f 1 2 3\nf 1 3 4\n"),
+        )
+        .unwrap();
+        let rep = run_load(dir.path(), "path = \"tri.obj\", units = \"m\", scale = 2.0").unwrap();
+        let f = |k: &str| rep.metric("load", k).and_then(|v| v.as_f64()).unwrap();
+        assert_eq!(f("scale_to_model_units"), 2000.0);
+        // One rounding in the product and one in the length: 1e-12 relative.
+        let d = 2000.0 * 2f64.sqrt();
+        assert!((f("bounding_box_diagonal") - d).abs() <= 1e-12 * d);
+        let err = run_load(dir.path(), "path = \"tri.obj\", units = \"furlong\"").unwrap_err();
+        assert!(err.contains("p.toml:5:") && err.contains("furlong"), "{err}");
     }
 }
