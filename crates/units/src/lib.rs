@@ -133,7 +133,10 @@ pub struct Length {
 pub enum LengthError {
     #[error("`{0}` is not a length: expected a number with an optional unit, e.g. \"3000 mm\"")]
     Syntax(String),
-    #[error("unknown unit `{unit}` in `{text}`; a length takes one of {}", length_unit_names())]
+    #[error(
+        "unknown unit `{unit}` in `{text}`; a length takes one of {}",
+        length_unit_names()
+    )]
     UnknownUnit { text: String, unit: String },
     #[error("`{0}` is not a finite length")]
     NotFinite(String),

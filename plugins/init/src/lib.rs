@@ -628,6 +628,9 @@ mod tests {
         let d = 2000.0 * 2f64.sqrt();
         assert!((f("bounding_box_diagonal") - d).abs() <= 1e-12 * d);
         let err = run_load(dir.path(), "path = \"tri.obj\", units = \"furlong\"").unwrap_err();
-        assert!(err.contains("p.toml:5:") && err.contains("furlong"), "{err}");
+        assert!(
+            err.contains("p.toml:6:39") && err.contains("furlong"),
+            "{err}"
+        );
     }
 }

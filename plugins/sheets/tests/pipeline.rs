@@ -355,7 +355,7 @@ fn unknown_unit_is_reported_where_it_is_written() {
         .unwrap_err()
         .to_string();
     assert!(
-        err.contains("bad.toml:5:21") && err.contains("stock entry"),
+        err.contains("bad.toml:6:21") && err.contains("stock entry"),
         "{err}"
     );
 }
