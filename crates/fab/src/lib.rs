@@ -12,6 +12,8 @@
 //!   quantities (see [`nest`](mod@nest) for the method and why no nesting crate is
 //!   used), with [`Layout::stats`] (sheet count, material use, the area lower bound)
 //!   and [`Layout::sheet_use`] per sheet.
+//! * [`planar`]: polygon panels (quads, hexagons) — non-planarity, the coplanarity
+//!   residual, exact flattening and the 3D OBJ with one group per part id.
 //! * [`draw_sheets`]: every sheet with layers CUT, ENGRAVE, DRILL, LABEL, REFERENCE.
 //!
 //! * [`id`]: the one id convention of every user-visible file (`P001`, `B0042`, ...).
@@ -51,6 +53,7 @@ pub mod geom;
 pub mod id;
 pub mod nest;
 pub mod part;
+pub mod planar;
 pub mod report;
 
 pub use draw::{DrawOptions, draw_sheets, draw_sheets_with, sheet_name};
@@ -63,6 +66,10 @@ pub use nest::{
     Layout, LayoutStats, Placement, RowDirection, SheetSpec, SheetUse, StockSheet, nest, nest_stock,
 };
 pub use part::{FlatPart, PartSet};
+pub use planar::{
+    coplanarity, flatten_polygon, flattening_error_polygon, polygon_nonplanarity, polygon_part,
+    polygons_obj,
+};
 pub use report::{Report, ReportFigure, ReportTable};
 
 /// Errors of flattening and nesting.

@@ -362,9 +362,12 @@ fn small_layout_draws_valid_dxf_and_pdf() {
     let mut dxf = DxfSheetWriter::new(Units::Millimetres);
     draw_sheets(&layout, &parts, &mut dxf);
     let files = dxf.write_sheets(&dir, "sheet").unwrap();
-    // Sheet numbers are padded to the sheet count (cpmesh_fab::id).
-    let first = format!("sheet_{}.dxf", cpmesh_fab::sheet_name("", 0, layout.sheets));
-    assert_eq!(files[0].file_name().unwrap(), first.as_str());
+    // Numbered 1.., padded to the sheet count (cpmesh_fab::id).
+    let first = format!(
+        "sheet_{}.dxf",
+        cpmesh_fab::IdFormat::number(0, layout.sheets)
+    );
+    assert_eq!(files[0].file_name().unwrap().to_string_lossy(), first);
     if require(
         "python3 with ezdxf",
         Command::new("python3").args(["-c", "import ezdxf"]),
@@ -427,7 +430,8 @@ fn cp_mesh_panels_nest_at_high_material_use() {
     let cp = CpMesh::from_result(&result, &triangles);
     let set = panels_from_cp(&cp, &PanelOptions::default()).unwrap();
     assert_eq!(set.parts.len(), triangles.len());
-    assert_eq!(set.parts[0].id, "P001"); // 600 panels: three digits
+    // 600 faces: P001 … P600.
+    assert_eq!(set.parts[0].id, "P001");
     for (f, p) in set.parts.iter().enumerate() {
         // Exact flattening: 1e-12 relative, as for flattening_is_an_isometry.
         assert!(p.flatness_error <= 1e-12, "{} {}", p.id, p.flatness_error);

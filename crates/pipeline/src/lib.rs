@@ -7,7 +7,9 @@
 //! name = "canopy"          # default: the file's stem
 //! units = "m"              # model unit: mm | cm | m | in | ft | unitless (default mm)
 //! export_units = "mm"      # unit of DXF and PDF drawings (default mm; converted on export)
-//! output = "out/canopy"    # default out/<name>, relative to this file's folder
+//! output = "out/canopy"    # default out/<name>; `cpmesh run` takes it against the
+//!                          # current folder (library: the config's folder by default,
+//!                          # see ParsedPipeline::with_output_base)
 //!
 //! [[stage]]
 //! run = "init.patch"       # registered stage name
@@ -15,8 +17,9 @@
 //! [[stage]]
 //! run = "cp.optimize"
 //! id = "cp"                # default: last segment of `run`, made unique (_2, _3, ...)
-//! inputs = { mesh = "patch" }   # optional: slot -> "id" or "id.output"; by default a
-//!                               # slot takes the most recent earlier output of its kind
+//! inputs = { mesh = "patch" }   # slot -> "id" or "id.output" ("" leaves it empty). A
+//!                               # required slot not named takes the most recent earlier
+//!                               # output of its kind; an optional one stays empty
 //! dir = "cp"               # optional: subfolder for this stage's files
 //! [stage.options]
 //! energy = "bp"
@@ -31,34 +34,42 @@
 //! [`ParsedPipeline::resolve`] (stage names, option names/types/ranges, wiring by
 //! [`ArtifactKind`], input files exist). [`run`] then executes the stages in order;
 //! stages write files only through [`StageContext::write_file`] (temp file + rename,
-//! hashed), and the run ends with `manifest.json` (resolved config, input hashes,
-//! program version, per-stage metrics, files with SHA-256; everything
-//! run-dependent under `seconds`/`timing` keys).
+//! hashed) into a staging folder beside the output folder, and the run ends with
+//! `manifest.json` (resolved config, input hashes, program version, per-stage
+//! metrics, files with SHA-256; everything run-dependent under `seconds`/`timing`
+//! keys) and the staging folder replacing the output folder (see [`OutputError`]:
+//! locked, foreign folders refused, a failed run changes nothing).
+//! [`config_reference_markdown`] documents the file format from these definitions.
 //!
-//! A plugin implements [`Stage`] and exposes `pub fn register(r: &mut Registry)`:
+//! A plugin implements [`Stage`] and exposes `pub fn register(r: &mut Registry)`. Its
+//! options are one struct deriving [`StageOptions`] (module [`options`] has the
+//! attributes): the option list resolve checks and `cpmesh stages` prints, and the
+//! struct the stage deserializes, come from the same definition.
 //!
 //! ```
 //! use cpmesh_pipeline::*;
 //! use std::io::Write as _;
+//!
+//! #[derive(serde::Deserialize, StageOptions)]
+//! #[serde(deny_unknown_fields)]
+//! struct Opts {
+//!     /// How many lines
+//!     #[option(default = 3)]
+//!     count: u32,
+//! }
 //!
 //! /// Writes `count` lines; stands in for a real generator.
 //! struct Lines;
 //! impl Stage for Lines {
 //!     fn name(&self) -> &'static str { "demo.lines" }
 //!     fn summary(&self) -> &'static str { "Write numbered lines" }
-//!     fn options(&self) -> &'static [OptionSpec] {
-//!         const O: &[OptionSpec] = &[OptionSpec::int("count", "How many lines").default("3").min(0.0)];
-//!         O
-//!     }
+//!     fn options(&self) -> &'static [OptionSpec] { Opts::SPECS }
 //!     fn inputs(&self) -> &'static [SlotSpec] { &[] }
 //!     fn outputs(&self) -> &'static [SlotSpec] {
 //!         const S: &[SlotSpec] = &[SlotSpec::required("table", ArtifactKind::Tables, "line numbers")];
 //!         S
 //!     }
 //!     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
-//!         #[derive(serde::Deserialize)]
-//!         #[serde(deny_unknown_fields)]
-//!         struct Opts { count: u32 }
 //!         let o: Opts = ctx.options()?;
 //!         ctx.write_file("lines.txt", |w| {
 //!             for i in 0..o.count { writeln!(w, "{i}")?; }
@@ -98,9 +109,15 @@
 //!     "bad.toml:3:13: error: unknown option `cuont` for stage `demo.lines`; did you mean `count`?"));
 //! ```
 
+// The derives name `::cpmesh_pipeline`; this makes that path work inside this crate too.
+extern crate self as cpmesh_pipeline;
+
 mod context;
 mod diag;
+pub mod options;
+mod output;
 mod parse;
+mod reference;
 mod registry;
 mod resolve;
 mod run;
@@ -108,16 +125,20 @@ mod source;
 mod spec;
 mod value;
 
-pub use context::{FileRecord, StageContext, StageError};
+pub use context::{FileRecord, StageContext, StageError, WARNINGS};
+pub use cpmesh_pipeline_derive::{OptionEnum, StageOptions};
 /// The unit list and length values (`cpmesh_units`), for stages.
 pub use cpmesh_units as units;
 pub use diag::{Diagnostic, Diagnostics};
-pub use parse::{ParsedPipeline, Pipeline, ProjectConfig, UNITS};
+pub use options::{OptionEnum, StageOptions, check_stage_options, defaults_table};
+pub use output::OutputError;
+pub use parse::{KeyDoc, PROJECT_KEYS, ParsedPipeline, Pipeline, ProjectConfig, STAGE_KEYS, UNITS};
+pub use reference::config_reference_markdown;
 pub use registry::{Registry, RegistryError};
 pub use resolve::{InputFile, OutputRef, ResolvedPipeline, ResolvedStage, StageId};
 pub use run::{
-    MANIFEST, NoProgress, ProgressSink, RunError, RunOptions, RunReport, StageReport,
-    StderrProgress, run,
+    MANIFEST, NoProgress, ProgressSink, RunError, RunOptions, RunReport, SUMMARY_METRICS,
+    StageReport, StderrProgress, SummaryFormat, SummaryMetric, run,
 };
 pub use source::Source;
 pub use spec::{ArtifactKind, OptionDefault, OptionIssue, OptionSpec, OptionType, SlotSpec, Stage};

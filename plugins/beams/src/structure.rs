@@ -1,8 +1,10 @@
 //! The hex-dual beam structure of a CP mesh (DESIGN.md §3, paper §3, Fig. 3, 10, 18).
 
 use cpmesh_cp::CpMesh;
+use cpmesh_fab::id::{IdFormat, IdKind};
 use cpmesh_fab::{FlatPart, PartSet};
 use cpmesh_mesh::Topology;
+use cpmesh_pipeline::StageOptions;
 use glam::{DVec2, DVec3};
 use serde::Serialize;
 
@@ -29,19 +31,28 @@ pub enum BeamsError {
     },
 }
 
-/// Options of [`hex_dual`]; the same as the `beams.hexdual` stage options.
-#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+/// Options of [`hex_dual`]; they are the `beams.hexdual` stage options (the
+/// `StageOptions` derive makes the option list from this struct; a test checks that
+/// the declared defaults are `Default`'s).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 pub struct HexDualOptions {
-    /// Plate height in model units; `None`: `height_fraction` × mean beam length.
+    /// Plate height in model units (default: height_fraction x mean beam length)
     #[serde(default)]
+    #[option(min = 0.0)]
     pub height: Option<f64>,
-    /// Plate height relative to the mean beam length when `height` is not set.
+    /// Plate height relative to the mean beam length, used when height is not set
+    #[option(default = 0.2, min = 0.0)]
     pub height_fraction: f64,
-    /// Distance in model units from the node point along the beam to the plate's end
-    /// edge (room for a node hub); 0 puts the end edges on the node axes.
+    /// Distance from the node axis along the beam to the plate end, model units
+    ///
+    /// Room for a node hub; 0 puts the plates' end edges on the node axes.
+    #[option(default = 0.0, min = 0.0)]
     pub setback: f64,
-    /// Node standardization tolerance (degrees), see [`crate::standardize`].
+    /// Node standardization tolerance on member angles and inclinations, degrees
+    ///
+    /// See [`crate::standardize`].
+    #[option(default = 0.5, min = 0.0)]
     pub node_type_tolerance_deg: f64,
 }
 
@@ -76,7 +87,7 @@ pub struct Node {
 /// A beam between two hex-dual nodes, made as a planar plate.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Beam {
-    /// Index in [`Beams::beams`]; the flat part and OBJ group are [`Beam::part_id`].
+    /// Index in [`Beams::beams`]; the flat part and OBJ group are [`Beams::beam_ids`].
     pub id: u32,
     /// The interior mesh edge the beam crosses.
     pub edge: u32,
@@ -97,10 +108,27 @@ pub struct Beam {
     pub plate_nonplanarity: f64,
 }
 
-impl Beam {
-    /// Part id of the beam's plate ("B0042"), also its group name in `hexdual.obj`.
-    pub fn part_id(&self) -> String {
-        format!("B{:04}", self.id)
+impl Beams {
+    /// Ids of the beams and their plates (`B…`, 1-based: beam index 0 is `B0001` of
+    /// 1 200): sheet label, `beams.csv`, OBJ group.
+    pub fn beam_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::Beam, self.beams.len())
+    }
+    /// Ids of the hex-dual nodes (`N…`, one per face, in face order).
+    pub fn node_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::Node, self.nodes.len())
+    }
+    /// Ids of the vertex nodes (`V…`, one per mesh vertex).
+    pub fn vertex_node_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::VertexNode, self.vertex_nodes.len())
+    }
+    /// Ids of the node types of the hex-dual nodes (`T…`).
+    pub fn node_type_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::NodeType, self.node_type_count)
+    }
+    /// Ids of the node types of the vertex nodes (`T…`, numbered on their own).
+    pub fn vertex_node_type_ids(&self) -> IdFormat {
+        IdFormat::new(IdKind::NodeType, self.vertex_node_type_count)
     }
 }
 
@@ -342,12 +370,13 @@ fn vertex_nodes(mesh: &CpMesh, topo: &Topology) -> Vec<Node> {
         .collect()
 }
 
-/// Flat beam plates, one [`FlatPart`] per beam (id [`Beam::part_id`], kind "plate"),
+/// Flat beam plates, one [`FlatPart`] per beam (id from [`Beams::beam_ids`], kind "plate"),
 /// each mapped isometrically into its own 2D frame: x along the beam from end a, y in
 /// the plate plane; outline counter-clockwise; drill marks at the midpoints of the two
 /// end edges (the node-axis points when the set-back is 0); flatness error = the
 /// plate's non-planarity.
 pub fn flat_plates(beams: &Beams) -> PartSet {
+    let ids = beams.beam_ids();
     let parts = beams
         .beams
         .iter()
@@ -375,7 +404,7 @@ pub fn flat_plates(beams: &Beams) -> PartSet {
                 outline.reverse();
             }
             FlatPart {
-                id: b.part_id(),
+                id: ids.id(b.id as usize),
                 kind: "plate".into(),
                 outline,
                 engrave_circles: Vec::new(),

@@ -2,18 +2,16 @@
 //!
 //! * `fab.panels` — input `mesh` (cp_mesh, a [`cpmesh_cp::CpMesh`]); output `panels`
 //!   (parts, a [`cpmesh_fab::PartSet`]): one exactly flattened panel per triangle,
-//!   ids `P0001`, ... in face order, incircle engraved, drill mark at the node axis.
+//!   ids `P001`, ... in face order (padded to the face count), incircle engraved, drill mark at the node axis.
 //!   Files `panels.obj` (one group per part id) and `panels.csv`.
 //! * `fab.sheets` — inputs `parts` (required) and `more_parts` (optional, e.g. beam
 //!   plates), both [`cpmesh_fab::PartSet`], and `report_1` .. `report_3` (optional
 //!   tables, [`cpmesh_fab::Report`]); output `sheets` ([`CutSheets`]). Files
-//!   `sheets/sheet_01.dxf`, ..., `cut_sheets.pdf` (a page per sheet, then the report
+//!   `sheets/sheet_1.dxf`, ... (numbers padded to the sheet count), `cut_sheets.pdf` (a page per sheet, then the report
 //!   pages) and `parts.csv`.
 //!
-//! Optional slots are wired by default to the most recent earlier output of their
-//! kind, so two slots can end up holding the same artifact: `fab.sheets` uses each
-//! distinct artifact once. Wire `parts`, `more_parts` and the reports explicitly when
-//! several stages make parts or tables.
+//! Optional slots are filled only when the config names them (`inputs = { more_parts
+//! = "beams.plates" }`); if two slots name the same artifact, `fab.sheets` uses it once.
 //!
 //! ```
 //! use cpmesh_pipeline::Registry;
@@ -36,7 +34,7 @@ use cpmesh_fab::{
 use cpmesh_pipeline::units::{Length, Units};
 use cpmesh_pipeline::{
     ArtifactKind, OptionIssue, OptionSpec, OptionType, Registry, SlotSpec, Stage, StageContext,
-    StageError, toml,
+    StageError, StageOptions, toml,
 };
 
 /// Registers `fab.panels` and `fab.sheets`.
@@ -57,10 +55,14 @@ pub struct CutSheets {
 #[derive(Debug)]
 pub struct Panels;
 
-#[derive(serde::Deserialize)]
+#[derive(serde::Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 struct PanelOpts {
+    /// Inward offset of every panel outline (model units); the engraved incircle shrinks with it
+    #[option(default = 0.0, min = 0.0)]
     gap: f64,
+    /// Part id prefix: P gives P001 … P600 for 600 faces
+    #[option(default = "P")]
     id_prefix: String,
 }
 
@@ -72,17 +74,7 @@ impl Stage for Panels {
         "Flat triangular panels of the CP mesh: exact flattening, incircle engraved, node-axis drill mark, part ids"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] = &[
-            OptionSpec::float(
-                "gap",
-                "Inward offset of every panel outline (model units); the engraved incircle shrinks with it",
-            )
-            .default("0.0")
-            .min(0.0),
-            OptionSpec::string("id_prefix", "Part id prefix: P gives P0001, P0002, ...")
-                .default("\"P\""),
-        ];
-        O
+        PanelOpts::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[SlotSpec::required(
@@ -131,6 +123,8 @@ impl Stage for Panels {
 #[derive(Debug)]
 pub struct Sheets;
 
+/// The options of `fab.sheets` (declared in [`SHEET_OPTIONS`]: lengths with units
+/// and the stock list are option types the derive does not write).
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SheetOpts {
@@ -525,4 +519,29 @@ impl Stage for Sheets {
 /// `{ "nest": s, "total": s }` without pulling serde_json into the library.
 fn serde_json_like(nest: f64, total: f64) -> std::collections::BTreeMap<&'static str, f64> {
     [("nest", nest), ("total", total)].into_iter().collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // The option lists as they were written by hand before the `StageOptions` derive.
+    const HAND_WRITTEN_PANELS: &[OptionSpec] = &[
+        OptionSpec::float(
+            "gap",
+            "Inward offset of every panel outline (model units); the engraved incircle shrinks with it",
+        )
+        .default("0.0")
+        .min(0.0),
+        OptionSpec::string("id_prefix", "Part id prefix: P gives P0001, P0002, ...")
+            .default("\"P\""),
+    ];
+    /// The derive reproduces the hand-written option list exactly (names, types,
+    /// defaults, bounds, input files, docs), so configs and STAGES.md are unchanged;
+    /// the defaults and every enum value deserialize into the options struct.
+    #[test]
+    fn derived_options_equal_the_hand_written_ones() {
+        assert_eq!(PanelOpts::SPECS, HAND_WRITTEN_PANELS);
+        cpmesh_pipeline::check_stage_options::<PanelOpts>().unwrap();
+    }
 }

@@ -199,23 +199,26 @@ fn panels_and_sheets_end_to_end() {
     assert!((first - expect).abs() <= 5e-5, "{first} vs {expect}"); // 4 decimals in the CSV
     assert!(m("sheets").as_u64() >= m("sheets_lower_bound").as_u64());
 
+    let first_sheet = format!(
+        "sheets/sheet_{}.dxf",
+        cpmesh_fab::IdFormat::number(0, sheets)
+    );
     for s in 1..=sheets {
-        let name = cpmesh_fab::sheet_name("", s - 1, sheets);
-        assert!(out.join(format!("sheets/sheet_{name}.dxf")).is_file());
+        let n = cpmesh_fab::IdFormat::number(s - 1, sheets);
+        assert!(out.join(format!("sheets/sheet_{n}.dxf")).is_file());
     }
     assert!(
         !out.join(format!(
             "sheets/sheet_{}.dxf",
-            cpmesh_fab::sheet_name("", sheets, sheets + 1)
+            cpmesh_fab::IdFormat::number(sheets, sheets)
         ))
         .exists()
     );
-    let first_name = cpmesh_fab::sheet_name("", 0, sheets);
     if require(
         "python3 with ezdxf",
         Command::new("python3").args(["-c", "import ezdxf"]),
     ) {
-        let f = out.join(format!("sheets/sheet_{first_name}.dxf"));
+        let f = out.join(&first_sheet);
         let o = Command::new("python3")
             .arg(check_dxf_script())
             .arg(&f)
@@ -243,12 +246,18 @@ fn panels_and_sheets_end_to_end() {
             .env("QT_QPA_PLATFORM", "offscreen")
             .args(["dxf2pdf", "-a", "-t"])
             .arg(&pdf_dir)
-            .arg(out.join(format!("sheets/sheet_{first_name}.dxf")))
+            .arg(out.join(&first_sheet))
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let bytes = std::fs::read(pdf_dir.join(format!("sheet_{first_name}.pdf")))
-            .expect("librecad wrote no PDF");
+        let bytes = std::fs::read(
+            pdf_dir.join(
+                first_sheet
+                    .trim_start_matches("sheets/")
+                    .replace(".dxf", ".pdf"),
+            ),
+        )
+        .expect("librecad wrote no PDF");
         // An empty page is about 1 kB; 75 drawn panels make it far larger.
         assert!(
             bytes.starts_with(b"%PDF") && bytes.len() > 10_000,
@@ -276,8 +285,9 @@ fn panels_and_sheets_end_to_end() {
 }
 
 #[test]
-fn same_artifact_in_two_slots_is_used_once() {
-    // Without explicit wiring `more_parts` defaults to the latest parts output too.
+fn optional_slots_stay_empty_unless_named() {
+    // Only the required `parts` is wired by kind; `more_parts` and the reports are
+    // not filled with the same plates and report behind the config's back.
     let cfg = "[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\n";
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("q.toml");
@@ -300,7 +310,7 @@ fn same_artifact_in_two_slots_is_used_once() {
     );
     assert_eq!(
         report.metric("sheets", "reports"),
-        Some(&serde_json::json!(1))
+        Some(&serde_json::json!(0))
     );
 }
 
