@@ -47,6 +47,7 @@ fn value_name(ty: OptionType) -> String {
         OptionType::Bool => "true|false".into(),
         OptionType::Int => "INT".into(),
         OptionType::Float => "NUMBER".into(),
+        OptionType::Length => "LENGTH".into(),
         OptionType::String => "TEXT".into(),
         OptionType::Path => "PATH".into(),
         OptionType::Enum(values) => values.join("|"),

@@ -86,6 +86,10 @@ pub trait OptionEnum {
     const VALUES: &'static [&'static str];
 }
 
+/// Lengths outside a project (defaults tables, command-line flags) are read with
+/// millimetres as the model unit.
+const MM: cpmesh_units::Units = cpmesh_units::Units::Millimetres;
+
 /// Every option with a default, as resolve fills it in (type-checked, integers
 /// widened to floats where a float is expected). Required options are an error.
 pub fn defaults_table(specs: &[OptionSpec]) -> Result<toml::Table, String> {
@@ -94,7 +98,7 @@ pub fn defaults_table(specs: &[OptionSpec]) -> Result<toml::Table, String> {
         match s.default {
             OptionDefault::Value(text) => {
                 let v = parse_value_text(text)
-                    .and_then(|v| check_option_value(s, &v))
+                    .and_then(|v| check_option_value(s, &v, MM))
                     .map_err(|e| format!("default of `{}`: {e}", s.name))?;
                 t.insert(s.name.to_string(), v.to_toml());
             }
@@ -116,7 +120,7 @@ pub fn check_stage_options<T: StageOptions>() -> Result<(), String> {
     for s in T::SPECS {
         let v = match s.default {
             OptionDefault::Value(text) => {
-                match parse_value_text(text).and_then(|v| check_option_value(s, &v)) {
+                match parse_value_text(text).and_then(|v| check_option_value(s, &v, MM)) {
                     Ok(v) => v.to_toml(),
                     Err(e) => {
                         errors.push(format!("default of `{}`: {e}", s.name));
@@ -161,7 +165,7 @@ fn sample(s: &OptionSpec) -> toml::Value {
     match s.ty {
         OptionType::Bool => toml::Value::Boolean(false),
         OptionType::Int => toml::Value::Integer(x.ceil() as i64),
-        OptionType::Float => toml::Value::Float(x),
+        OptionType::Float | OptionType::Length => toml::Value::Float(x),
         OptionType::String | OptionType::Path => toml::Value::String("sample".into()),
         OptionType::Enum(v) => toml::Value::String(v.first().copied().unwrap_or("").into()),
         OptionType::FloatArray | OptionType::IntArray | OptionType::StringArray => {
@@ -190,10 +194,13 @@ impl OptionSpec {
             OptionType::Bool | OptionType::Int | OptionType::Float | OptionType::Table => {
                 text.trim().to_string()
             }
+            // A bare number, or a length with its unit as a string.
+            OptionType::Length if text.trim().parse::<f64>().is_ok() => text.trim().to_string(),
+            OptionType::Length => quoted(text.trim()),
         };
         let v: Val = parse_value_text(&toml_text)
             .map_err(|_| format!("expected {}, found `{text}`", self.ty))?;
-        check_option_value(self, &v).map(|v| v.to_toml())
+        check_option_value(self, &v, MM).map(|v| v.to_toml())
     }
 }
 
