@@ -473,6 +473,18 @@ mod tests {
             "Fan-split polygon faces into triangles instead of refusing them",
         )
         .default("false"),
+        // Added with the unit conversion of mesh.load.
+        OptionSpec::string(
+            "units",
+            "The unit the file's coordinates are in, one of the project units; converted to the project's (default: already in project units)",
+        )
+        .optional(),
+        OptionSpec::float(
+            "scale",
+            "Factor applied to the file's coordinates (after the unit conversion), e.g. for a scale model",
+        )
+        .default("1.0")
+        .min(0.0),
     ];
     const SURFACES: &[&str] = &["bump", "saddle", "waves", "flat"];
     const DOMAINS: &[&str] = &["disk", "rectangle"];
