@@ -533,7 +533,7 @@ mod tests {
         )
         .default("0.0")
         .min(0.0),
-        OptionSpec::string("id_prefix", "Part id prefix: P gives P0001, P0002, ...")
+        OptionSpec::string("id_prefix", "Part id prefix: P gives P001 … P600 for 600 faces")
             .default("\"P\""),
     ];
     /// The derive reproduces the hand-written option list exactly (names, types,
