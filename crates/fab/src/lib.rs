@@ -7,9 +7,11 @@
 //! * [`flatten_triangle`] / [`panels_from_cp`]: the panels of a CP mesh, flattened by
 //!   an exact isometry, incircle engraved, node axis (incircle centre) as drill mark;
 //!   [`panels_obj`] is the 3D model with one OBJ group per part id.
-//! * [`nest`]: a deterministic row packer tailored to near-congruent triangles (see
-//!   [`nest`](mod@nest) for the method and why no nesting crate is used), with
-//!   [`Layout::stats`] for sheet count and material use.
+//! * [`nest`] / [`nest_stock`]: deterministic true-shape row nesting tailored to
+//!   near-congruent triangles, on one sheet size or a stock list of mixed sizes with
+//!   quantities (see [`nest`](mod@nest) for the method and why no nesting crate is
+//!   used), with [`Layout::stats`] (sheet count, material use, the area lower bound)
+//!   and [`Layout::sheet_use`] per sheet.
 //! * [`planar`]: polygon panels (quads, hexagons) — non-planarity, the coplanarity
 //!   residual, exact flattening and the 3D OBJ with one group per part id.
 //! * [`draw_sheets`]: every sheet with layers CUT, ENGRAVE, DRILL, LABEL, REFERENCE.
@@ -60,7 +62,9 @@ pub use flatten::{
     PanelOptions, flatten_triangle, flattening_error, panel_id, panels_from_cp, panels_obj,
 };
 pub use id::{IdFormat, IdKind};
-pub use nest::{Layout, LayoutStats, Placement, RowDirection, SheetSpec, nest};
+pub use nest::{
+    Layout, LayoutStats, Placement, RowDirection, SheetSpec, SheetUse, StockSheet, nest, nest_stock,
+};
 pub use panel_table::{PanelEdge, panel_edges, panels_csv};
 pub use part::{FlatPart, PartSet};
 pub use planar::{
@@ -80,6 +84,10 @@ pub enum FabError {
         "part {id} ({width:.4} x {height:.4} in its best orientation) does not fit inside the sheet margins"
     )]
     PartTooLarge { id: String, width: f64, height: f64 },
+    #[error(
+        "the stock list runs out: its {sheets} sheets leave {left} parts unplaced; add sheets or sizes"
+    )]
+    StockExhausted { sheets: usize, left: usize },
     #[error(transparent)]
     Export(#[from] cpmesh_export::ExportError),
 }

@@ -5,7 +5,8 @@
 //! ```toml
 //! [project]
 //! name = "canopy"          # default: the file's stem
-//! units = "mm"             # mm | cm | m | in | ft | unitless (default mm)
+//! units = "m"              # model unit: mm | cm | m | in | ft | unitless (default mm)
+//! export_units = "mm"      # unit of DXF and PDF drawings (default mm; converted on export)
 //! output = "out/canopy"    # default out/<name>; `cpmesh run` takes it against the
 //!                          # current folder (library: the config's folder by default,
 //!                          # see ParsedPipeline::with_output_base)
@@ -23,6 +24,10 @@
 //! [stage.options]
 //! energy = "bp"
 //! ```
+//!
+//! Options of type `length` take a bare number in model units or a string with a
+//! unit, `sheet_width = "3000 mm"`; resolve converts it to model units (an unknown
+//! unit is an error at its place in the file).
 //!
 //! Reading happens in two phases, each reporting *every* problem with
 //! `file:line:col`: [`Pipeline::parse`] (TOML syntax, the file's own keys) and
@@ -122,6 +127,8 @@ mod value;
 
 pub use context::{FileRecord, StageContext, StageError, WARNINGS};
 pub use cpmesh_pipeline_derive::{OptionEnum, StageOptions};
+/// The unit list and length values (`cpmesh_units`), for stages.
+pub use cpmesh_units as units;
 pub use diag::{Diagnostic, Diagnostics};
 pub use options::{OptionEnum, StageOptions, check_stage_options, defaults_table, without_docs};
 pub use output::OutputError;

@@ -8,7 +8,7 @@ use crate::diag::{Diagnostic, Diagnostics, did_you_mean, list};
 use crate::value::{SKey, STable, SValue, Span, Val, convert_table};
 
 /// Units a project may declare. Lengths in every output are in these units.
-pub const UNITS: &[&str] = &["mm", "cm", "m", "in", "ft", "unitless"];
+pub const UNITS: &[&str] = cpmesh_units::NAMES;
 
 const TOP_KEYS: &[&str] = &["project", "stage"];
 
@@ -36,6 +36,12 @@ pub const PROJECT_KEYS: &[KeyDoc] = &[
         value: "one of the units below, default `mm`",
         doc: "Model unit: every length of the geometry, every bare length in stage options and every length column is in this unit.",
         example: "\"m\"",
+    },
+    KeyDoc {
+        name: "export_units",
+        value: "one of the units below, default `mm`",
+        doc: "Unit of DXF and PDF drawings: lengths are converted on export and `$INSUNITS` declares it (a `unitless` model is drawn unitless).",
+        example: "\"mm\"",
     },
     KeyDoc {
         name: "output",
@@ -114,13 +120,31 @@ pub struct Located<T> {
 pub struct ProjectConfig {
     /// Defaults to the config file's stem.
     pub name: String,
-    /// One of [`UNITS`]; defaults to `mm`.
+    /// The model unit, one of [`UNITS`]; defaults to `mm`.
     pub units: String,
+    /// The unit DXF and PDF drawings are written in (lengths converted on export,
+    /// `$INSUNITS` declares it), one of [`UNITS`]; defaults to `mm` (what laser,
+    /// waterjet and CNC software expect). A `unitless` model is drawn unitless.
+    pub export_units: String,
     /// Output folder as written; defaults to `out/<name>`. A relative path is taken
     /// against the current folder by `cpmesh run` (see
     /// [`ParsedPipeline::with_output_base`]), against the config's folder otherwise.
     pub output: String,
     pub description: Option<String>,
+}
+
+impl ProjectConfig {
+    /// The model unit (parse accepted only known names).
+    pub fn unit(&self) -> cpmesh_units::Units {
+        cpmesh_units::Units::from_name(&self.units).unwrap_or_default()
+    }
+    /// The drawing unit: [`ProjectConfig::export_units`], unitless for a unitless model.
+    pub fn export_unit(&self) -> cpmesh_units::Units {
+        match self.unit() {
+            cpmesh_units::Units::Unitless => cpmesh_units::Units::Unitless,
+            _ => cpmesh_units::Units::from_name(&self.export_units).unwrap_or_default(),
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -338,6 +362,7 @@ fn parse_project(
     let mut p = ProjectConfig {
         name: stem.to_string(),
         units: "mm".into(),
+        export_units: "mm".into(),
         output: String::new(),
         description: None,
     };
@@ -367,16 +392,21 @@ fn parse_project(
                             }
                         }
                     }
-                    "units" => {
-                        if let Some(s) = expect_str(v, "project.units", diags, at) {
+                    key @ ("units" | "export_units") => {
+                        let what = format!("project.{key}");
+                        if let Some(s) = expect_str(v, &what, diags, at) {
                             if UNITS.contains(&s) {
-                                p.units = s.to_string();
+                                if key == "units" {
+                                    p.units = s.to_string();
+                                } else {
+                                    p.export_units = s.to_string();
+                                }
                             } else {
                                 diags.push(
                                     at(
                                         v.span.clone(),
                                         format!(
-                                            "unknown units `{s}`{}",
+                                            "unknown {key} `{s}`{}",
                                             did_you_mean(s, UNITS.iter().copied())
                                         ),
                                     )

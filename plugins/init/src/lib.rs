@@ -30,6 +30,7 @@ use std::sync::Arc;
 
 use cpmesh_mesh::generate::{GridPattern, grid, irregular_grid};
 use cpmesh_mesh::{TriMesh, read_mesh};
+use cpmesh_pipeline::units::Units;
 use cpmesh_pipeline::{
     ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
 };
@@ -134,6 +135,11 @@ struct LoadOptions {
     /// Fan-split polygon faces into triangles instead of refusing them
     #[option(default = false)]
     triangulate: bool,
+    /// The unit the file's coordinates are in, one of the project units; converted to the project's (default: already in project units)
+    units: Option<String>,
+    /// Factor applied to the file's coordinates (after the unit conversion), e.g. for a scale model
+    #[option(default = 1.0, min = 0.0)]
+    scale: f64,
 }
 
 fn load_tri(path: &Path, triangulate: bool) -> Result<(TriMesh, Vec<String>), InitError> {
@@ -174,7 +180,33 @@ impl Stage for MeshLoad {
     }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: LoadOptions = ctx.options()?;
+        if o.scale <= 0.0 {
+            return Err(StageError::msg(format!(
+                "{}: scale must be > 0, got {}",
+                ctx.option_location("scale"),
+                o.scale
+            )));
+        }
+        let file_unit = match &o.units {
+            Some(u) => Units::from_name(u).ok_or_else(|| {
+                StageError::msg(format!(
+                    "{}: unknown unit `{u}` for `units`; expected one of {}",
+                    ctx.option_location("units"),
+                    cpmesh_pipeline::UNITS.join(", ")
+                ))
+            })?,
+            None => ctx.unit(),
+        };
+        // One factor for mesh and reference, so the mesh stays on its reference.
+        let factor = o.scale * file_unit.factor_to(ctx.unit());
+        let to_model = |mut m: TriMesh| {
+            if factor != 1.0 {
+                m.positions.iter_mut().for_each(|p| *p *= factor);
+            }
+            m
+        };
         let (mesh, mut warnings) = load_tri(&o.path, o.triangulate).map_err(StageError::other)?;
+        let mesh = to_model(mesh);
         let surface: Arc<dyn ReferenceSurface> = match &o.reference {
             None => Arc::new(MeshSurface::new(&mesh.positions, &mesh.triangles).map_err(
                 |source| {
@@ -186,6 +218,7 @@ impl Stage for MeshLoad {
             )?),
             Some(r) => {
                 let (rm, w) = load_tri(r, o.triangulate).map_err(StageError::other)?;
+                let rm = to_model(rm);
                 warnings.extend(w);
                 Arc::new(
                     MeshSurface::new(&rm.positions, &rm.triangles).map_err(|source| {
@@ -199,6 +232,13 @@ impl Stage for MeshLoad {
         };
         ctx.metric("vertices", mesh.n_vertices());
         ctx.metric("faces", mesh.n_faces());
+        ctx.metric("scale_to_model_units", factor);
+        // Size in model units after the conversion, so a wrong unit shows at a glance.
+        let (lo, hi) = mesh.positions.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        ctx.metric("bounding_box_diagonal", (hi - lo).length());
         ctx.metric("warnings", &warnings);
         let source = match &o.reference {
             None => file_label(&o.path),
@@ -433,6 +473,18 @@ mod tests {
             "Fan-split polygon faces into triangles instead of refusing them",
         )
         .default("false"),
+        // Added with the unit conversion of mesh.load.
+        OptionSpec::string(
+            "units",
+            "The unit the file's coordinates are in, one of the project units; converted to the project's (default: already in project units)",
+        )
+        .optional(),
+        OptionSpec::float(
+            "scale",
+            "Factor applied to the file's coordinates (after the unit conversion), e.g. for a scale model",
+        )
+        .default("1.0")
+        .min(0.0),
     ];
     const SURFACES: &[&str] = &["bump", "saddle", "waves", "flat"];
     const DOMAINS: &[&str] = &["disk", "rectangle"];
@@ -617,5 +669,28 @@ mod tests {
         )
         .unwrap();
         assert_eq!(rep.metric("load", "faces"), Some(&serde_json::json!(2)));
+    }
+
+    /// A file in metres loaded into a mm project (the default) with scale 2: every
+    /// coordinate × 2000, so the unit square's diagonal becomes 2000·√2.
+    #[test]
+    fn load_converts_the_file_unit_and_scale() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("tri.obj"),
+            format!("{QUAD}f 1 2 3\nf 1 3 4\n"),
+        )
+        .unwrap();
+        let rep = run_load(dir.path(), "path = \"tri.obj\", units = \"m\", scale = 2.0").unwrap();
+        let f = |k: &str| rep.metric("load", k).and_then(|v| v.as_f64()).unwrap();
+        assert_eq!(f("scale_to_model_units"), 2000.0);
+        // One rounding in the product and one in the length: 1e-12 relative.
+        let d = 2000.0 * 2f64.sqrt();
+        assert!((f("bounding_box_diagonal") - d).abs() <= 1e-12 * d);
+        let err = run_load(dir.path(), "path = \"tri.obj\", units = \"furlong\"").unwrap_err();
+        assert!(
+            err.contains("p.toml:6:39") && err.contains("furlong"),
+            "{err}"
+        );
     }
 }
