@@ -8,10 +8,14 @@
 //! meet. Corners stay where they are; every other curve vertex is projected onto its own
 //! curve only, so that it cannot jump to a neighbouring loop or crease.
 
-use crate::halfedge::{HalfEdgeMesh, NONE};
+use crate::halfedge::{HalfEdgeMesh, NONE, next, prev};
 use glam::DVec3;
 use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::Polyline;
+
+/// Edges whose faces meet at more than this dihedral angle (degrees) are folds of the
+/// input, never creases.
+const CREASE_MAX_ANGLE: f64 = 150.0;
 
 /// The constrained curves of the input mesh.
 pub struct Curves {
@@ -52,17 +56,73 @@ pub fn build(
     let nv = m.pos.len();
     // Constrained undirected edges as representative half-edges.
     let mut constrained: Vec<u32> = Vec::new();
-    let cos_feature = feature_angle.map(f64::cos);
+    let mut features: Vec<u32> = Vec::new();
+    // Dihedral angle per half-edge (NaN on the boundary).
+    let dihedral: Vec<f64> = (0..nh)
+        .map(|h| {
+            let o = m.opp[h as usize];
+            if o == NONE {
+                return f64::NAN;
+            }
+            let n0 = m.face_normal((h / 3) as usize).normalize_or_zero();
+            let n1 = m.face_normal((o / 3) as usize).normalize_or_zero();
+            n0.dot(n1).clamp(-1.0, 1.0).acos()
+        })
+        .collect();
+    // A crease candidate bends by more than the feature angle, but not as a fold: faces
+    // folded onto each other (near 180°) are a defect of the input.
+    let candidate = |h: u32, fa: f64| {
+        let d = dihedral[h as usize];
+        d > fa && d < CREASE_MAX_ANGLE.to_radians()
+    };
     for h in 0..nh {
         let o = m.opp[h as usize];
         if o == NONE {
             constrained.push(h);
-        } else if let Some(cf) = cos_feature
+        } else if let Some(fa) = feature_angle
             && h < o
+            && candidate(h, fa)
         {
-            let n0 = m.face_normal((h / 3) as usize).normalize_or_zero();
-            let n1 = m.face_normal((o / 3) as usize).normalize_or_zero();
-            if n0.dot(n1) < cf {
+            // A crease separates two sides that are smooth next to it: every other edge
+            // of both faces is smooth (below half the feature angle), a candidate itself
+            // (creases meeting at a corner) or on the boundary. A crumpled mesh bends
+            // by all angles everywhere and has no creases.
+            let sides_smooth = [h, o].iter().all(|&f| {
+                [next(f), prev(f)].iter().all(|&e| {
+                    let d = dihedral[e as usize];
+                    d.is_nan() || d < 0.5 * fa || candidate(e, fa)
+                })
+            });
+            if sides_smooth {
+                features.push(h);
+            }
+        }
+    }
+    // Crease pieces shorter than four target edges (a kink, not a feature line) are
+    // dropped: the remesher could not keep them without tiny edges.
+    if !features.is_empty() {
+        let mut parent: Vec<u32> = (0..nv as u32).collect();
+        fn root(parent: &mut [u32], mut x: u32) -> u32 {
+            while parent[x as usize] != x {
+                parent[x as usize] = parent[parent[x as usize] as usize];
+                x = parent[x as usize];
+            }
+            x
+        }
+        for &h in &features {
+            let (a, b) = (root(&mut parent, m.from(h)), root(&mut parent, m.to(h)));
+            if a != b {
+                parent[a as usize] = b;
+            }
+        }
+        let mut length = vec![0.0f64; nv];
+        for &h in &features {
+            let r = root(&mut parent, m.from(h));
+            length[r as usize] += (m.pos[m.from(h) as usize] - m.pos[m.to(h) as usize]).length();
+        }
+        for &h in &features {
+            let r = root(&mut parent, m.from(h));
+            if length[r as usize] >= 4.0 * scale {
                 constrained.push(h);
             }
         }

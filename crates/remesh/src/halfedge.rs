@@ -270,16 +270,21 @@ impl HalfEdgeMesh {
     /// other than the collapsed one.
     pub fn collapse_ok(&self, h: u32, scratch: &mut (Vec<u32>, Vec<u32>)) -> bool {
         let o = self.opp[h as usize];
-        for e in [next(h), prev(h)] {
-            if self.is_constrained(e) {
-                return false;
+        // A crease edge in a face of an unconstrained edge may stay: the collapse merges
+        // it with the face's other edge, which takes its curve (see
+        // [`HalfEdgeMesh::collapse`]; the caller keeps the crease end in place, see
+        // [`HalfEdgeMesh::collapse_keeps_creases`]). Boundary edges, two constrained edges in one face, or
+        // a constrained collapsed edge with another constrained edge: refused.
+        let free_edge = !self.is_constrained(h);
+        for f in [h, o] {
+            if f == NONE {
+                continue;
             }
-        }
-        if o != NONE {
-            for e in [next(o), prev(o)] {
-                if self.is_constrained(e) {
-                    return false;
-                }
+            let (en, ep) = (next(f), prev(f));
+            let (cn, cp) = (self.is_constrained(en), self.is_constrained(ep));
+            let boundary = self.opp[en as usize] == NONE || self.opp[ep as usize] == NONE;
+            if boundary || (cn && cp) || ((cn || cp) && !free_edge) {
+                return false;
             }
         }
         let (a, b) = (self.from(h), self.to(h));
@@ -327,6 +332,24 @@ impl HalfEdgeMesh {
         true
     }
 
+    /// Whether collapsing the edge of `h` (a → b) with the survivor at the position of
+    /// `a` (`keep_a`) or `b` keeps every crease edge of the two removed faces where it
+    /// is: such an edge must end at the vertex whose position survives.
+    pub fn collapse_keeps_creases(&self, h: u32, keep_a: bool) -> bool {
+        let o = self.opp[h as usize];
+        // Face h: next(h) = b → c, prev(h) = c → a. Face o: next(o) = a → d, prev(o) = d → b.
+        let (at_a, at_b) = if keep_a { (true, false) } else { (false, true) };
+        if (self.is_constrained(next(h)) && !at_b) || (self.is_constrained(prev(h)) && !at_a) {
+            return false;
+        }
+        if o != NONE
+            && ((self.is_constrained(next(o)) && !at_a) || (self.is_constrained(prev(o)) && !at_b))
+        {
+            return false;
+        }
+        true
+    }
+
     /// Collapses the edge of `h` (a → b): `a` disappears, `b` stays where it is. The
     /// caller has checked [`HalfEdgeMesh::collapse_ok`].
     pub fn collapse(&mut self, h: u32, ring: &mut Vec<u32>) {
@@ -357,9 +380,33 @@ impl HalfEdgeMesh {
                 }
             }
         }
+        // A crease edge of a removed face lives on in the merged pair.
+        let merged_curve = |m: &Self, e1: u32, e2: u32| {
+            if m.curve[e1 as usize] != NONE {
+                m.curve[e1 as usize]
+            } else {
+                m.curve[e2 as usize]
+            }
+        };
+        let ch = merged_curve(self, hn, hp);
+        let co = if o != NONE {
+            merged_curve(self, next(o), prev(o))
+        } else {
+            NONE
+        };
         self.set_opp(x1, x2);
+        for e in [x1, x2] {
+            if e != NONE && ch != NONE {
+                self.curve[e as usize] = ch;
+            }
+        }
         if let Some((y1, y2)) = y {
             self.set_opp(y1, y2);
+            for e in [y1, y2] {
+                if e != NONE && co != NONE {
+                    self.curve[e as usize] = co;
+                }
+            }
         }
         self.vert_dead[a as usize] = true;
         self.fix_vhe(b, x2);

@@ -19,8 +19,8 @@
 //!   relaxation step and the collapse of the short edge of needles, repeated until every
 //!   face has a smallest angle ≥ 15° or nothing changes.
 //! * **Boundary loops** are resampled at the target spacing and stay on ∂Φ; corners of
-//!   ∂Φ (turns above `corner_angle_deg`) and, with `feature_angle_deg`, crease edges of
-//!   Φ are kept.
+//!   ∂Φ (turns above `corner_angle_deg`) and crease curves of Φ (`feature_angle_deg`,
+//!   default 80°) are kept; the vertex where creases meet is a corner and stays.
 //! * **Size control**: a uniform target (edge length or face count, default the input's
 //!   face count) or a graded one between a smallest and a largest edge length, by
 //!   curvature, by distance to the boundary, or from a per-vertex field. A CP mesh's
@@ -89,7 +89,10 @@ pub struct RemeshOptions {
     /// Extra Lloyd relaxation steps after them; `None`: 0 for genus 0, 10 otherwise.
     pub lloyd_iterations: Option<usize>,
     /// Interior edges whose faces meet at more than this dihedral angle (degrees) are
-    /// creases kept as curves; `None` (default): no creases.
+    /// creases kept as curves (default 80°, `None`: no creases). Only where both sides
+    /// are smooth next to the edge (every other edge of its two faces bends by less than
+    /// half the angle or is a crease too), not for folds (above 150°), and only crease
+    /// pieces at least four target edges long: a crumpled or scanned mesh has none.
     pub feature_angle_deg: Option<f64>,
     /// Curve vertices turning by more than this (degrees, at the scale of half an edge)
     /// stay fixed as corners. Default 60: a rectangle's corner (90°) is one.
@@ -104,7 +107,7 @@ impl Default for RemeshOptions {
             target: Target::InputFaces,
             iterations: 10,
             lloyd_iterations: None,
-            feature_angle_deg: None,
+            feature_angle_deg: Some(80.0),
             corner_angle_deg: 60.0,
             quality_rounds: 8,
         }

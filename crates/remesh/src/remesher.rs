@@ -221,10 +221,16 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
 
     let t = Instant::now();
     for _ in 0..options.quality_rounds {
-        if worst_angle(&m) >= NEEDLE_ANGLE.to_radians() {
+        // Below 25° anywhere: treat those. Otherwise the bar is 30° on 99 % of the faces:
+        // treat the faces below 30° while they are more than 0.5 % of them.
+        let limit = if worst_angle(&m) < NEEDLE_ANGLE.to_radians() {
+            NEEDLE_ANGLE
+        } else if share_below(&m, 30.0) >= 0.005 {
+            30.0
+        } else {
             break;
-        }
-        let changed = improve_angles(&mut m, &ctx, &mut scratch);
+        };
+        let changed = improve_angles(&mut m, &ctx, &mut scratch, limit);
         m = m.compact();
         if !changed {
             break;
@@ -460,7 +466,8 @@ fn try_collapse(
         cands.push((m.pos[a as usize], a));
     }
     for (p, keep) in cands {
-        if move_ok(m, a, b, p, skip, max_len, &mut s.ring, min_angle_floor)
+        if m.collapse_keeps_creases(h, keep == a)
+            && move_ok(m, a, b, p, skip, max_len, &mut s.ring, min_angle_floor)
             && move_ok(m, b, a, p, skip, max_len, &mut s.ring, min_angle_floor)
         {
             let (vc, cor) = (m.vcurve[keep as usize], m.corner[keep as usize]);
@@ -700,10 +707,28 @@ fn worst_angle(m: &HalfEdgeMesh) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// Share of the live faces whose smallest angle is below `deg` degrees.
+fn share_below(m: &HalfEdgeMesh, deg: f64) -> f64 {
+    let (mut n, mut below) = (0usize, 0usize);
+    for f in m.live_triangles() {
+        let [a, b, c] = m.tri[f].map(|v| m.pos[v as usize]);
+        n += 1;
+        if min_angle(a, b, c) < deg.to_radians() {
+            below += 1;
+        }
+    }
+    below as f64 / n.max(1) as f64
+}
+
 /// One round of angle improvement: flips that raise the smallest angle, a relaxation
 /// step, then needles (a short edge against a small angle) collapsed and caps (an angle
 /// near 180°) split on their long edge. Returns whether anything changed.
-fn improve_angles(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) -> bool {
+fn improve_angles(
+    m: &mut HalfEdgeMesh,
+    ctx: &Context<'_>,
+    s: &mut Scratch,
+    limit_deg: f64,
+) -> bool {
     let mut changed = false;
     let mut val = m.valences();
     for _sweep in 0..4 {
@@ -735,7 +760,7 @@ fn improve_angles(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) -> b
         }
     }
     relax(m, ctx);
-    let limit = NEEDLE_ANGLE.to_radians();
+    let limit = limit_deg.to_radians();
     let nf = m.tri.len();
     for f in 0..nf {
         if m.face_dead[f] {
