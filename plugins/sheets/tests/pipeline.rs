@@ -434,6 +434,7 @@ fn check_panels_csv(path: &Path) {
         }
     }
     assert!(interior > 1000, "{interior} interior panel edges");
+}
 
 /// Sheet sizes with units: "3000 mm" in a metre project is 3 model units, and the
 /// drawings are in mm (the export unit) whatever the model unit.
