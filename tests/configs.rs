@@ -347,7 +347,8 @@ fn every_part_is_on_exactly_one_sheet_of_the_run() {
                 made,
                 "{name}: every panel and plate once"
             );
-            // The same ids name the parts in the 3D models (one OBJ group per part).
+            // The same ids name the parts in the 3D models (one OBJ group per part;
+            // hexdual.obj also has a group per node axis, N…, which is not a cut part).
             let mut groups: Vec<String> = ["fab/panels.obj", "beams/hexdual.obj"]
                 .iter()
                 .flat_map(|f| {
@@ -355,6 +356,7 @@ fn every_part_is_on_exactly_one_sheet_of_the_run() {
                         .unwrap()
                         .lines()
                         .filter_map(|l| l.strip_prefix("g ").map(str::to_string))
+                        .filter(|g| !g.starts_with('N'))
                         .collect::<Vec<_>>()
                 })
                 .collect();
