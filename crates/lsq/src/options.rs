@@ -75,6 +75,25 @@ pub struct SolverOptions {
 /// What the progress callback sees.
 pub type IterationRecordRef = crate::summary::IterationRecord;
 
+impl SolverOptions {
+    /// Stopping rules for one round of a continuation (a fading regularization weight,
+    /// as the planar-panel generators use): relative cost decrease below 1e-6, steps
+    /// below 1e-9 of the coordinates, or 25 iterations. The fading terms leave a
+    /// nonzero residual, where Gauss-Newton converges only linearly (about 30
+    /// iterations to a 1e-10 decrease at 20k faces, for digits no one uses). A round
+    /// only has to settle the solution at its weights to a few digits; the hard
+    /// residual (weight 1, e.g. planarity) converges quadratically within it, and the
+    /// continuation checks that residual itself.
+    pub fn continuation_round() -> Self {
+        Self {
+            step_tolerance: 1e-9,
+            cost_tolerance: 1e-6,
+            max_iterations: 25,
+            ..Self::default()
+        }
+    }
+}
+
 impl Default for SolverOptions {
     fn default() -> Self {
         Self {

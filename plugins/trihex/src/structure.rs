@@ -183,19 +183,9 @@ pub struct Round {
     pub seconds: f64,
 }
 
-/// Stopping rules of every round: relative cost decrease below 1e-6, steps below 1e-9
-/// of the coordinates, or 25 iterations. The fair terms leave a nonzero residual, where
-/// Gauss-Newton converges only linearly (about 30 iterations to a 1e-10 decrease at 20k
-/// faces, for digits no one uses). A round only has to settle the trade-off at its weights to
-/// a few digits; the planarity residual (weight 1) converges quadratically within it,
-/// and the continuation checks the planarity itself.
+/// Stopping rules of every round: [`SolverOptions::continuation_round`].
 pub fn round_solver() -> SolverOptions {
-    SolverOptions {
-        step_tolerance: 1e-9,
-        cost_tolerance: 1e-6,
-        max_iterations: 25,
-        ..SolverOptions::default()
-    }
+    SolverOptions::continuation_round()
 }
 
 /// Seconds per phase of [`trihex`].
