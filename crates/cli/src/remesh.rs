@@ -22,9 +22,10 @@ pub struct RemeshChoices {
     /// boundary (short edges at ∂Φ).
     #[arg(long, default_value = "curvature")]
     pub grading: String,
-    /// Keep crease edges whose faces meet at more than this dihedral angle (degrees).
-    #[arg(long)]
-    pub feature_angle: Option<f64>,
+    /// Keep crease edges whose faces meet at more than this dihedral angle (degrees);
+    /// the default is the remesher's own (`RemeshOptions::default()`), 0 turns creases off.
+    #[arg(long, default_value_t = default_feature_angle())]
+    pub feature_angle: f64,
     /// Boundary (and crease) points turning by more than this (degrees) stay fixed.
     #[arg(long, default_value_t = 60.0)]
     pub corner_angle: f64,
@@ -41,11 +42,16 @@ impl Default for RemeshChoices {
             edge_length: None,
             circle_diameters: None,
             grading: "curvature".into(),
-            feature_angle: None,
+            feature_angle: default_feature_angle(),
             corner_angle: RemeshOptions::default().corner_angle_deg,
             lloyd_iterations: None,
         }
     }
+}
+
+/// The remesher's default feature angle (degrees), 0 if it keeps no creases.
+fn default_feature_angle() -> f64 {
+    RemeshOptions::default().feature_angle_deg.unwrap_or(0.0)
 }
 
 impl RemeshChoices {
@@ -67,7 +73,8 @@ impl RemeshChoices {
         let target = Target::from_choices(self.faces, self.edge_length, diameters, &self.grading)?;
         Ok(RemeshOptions {
             target,
-            feature_angle_deg: self.feature_angle,
+            // 0: no creases.
+            feature_angle_deg: (self.feature_angle != 0.0).then_some(self.feature_angle),
             corner_angle_deg: self.corner_angle,
             lloyd_iterations: self.lloyd_iterations,
             ..RemeshOptions::default()
@@ -379,4 +386,22 @@ pub fn table(a: TableArgs) -> Result<ExitCode> {
     }
     let _ = std::fs::remove_dir_all(&tmp);
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn feature_angle_defaults_to_the_library_and_zero_turns_it_off() {
+        let lib = RemeshOptions::default().feature_angle_deg;
+        assert!(lib.is_some());
+        let o = RemeshChoices::default().options().unwrap();
+        assert_eq!(o.feature_angle_deg, lib);
+        let off = RemeshChoices {
+            feature_angle: 0.0,
+            ..RemeshChoices::default()
+        };
+        assert_eq!(off.options().unwrap().feature_angle_deg, None);
+    }
 }

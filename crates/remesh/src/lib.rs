@@ -93,6 +93,8 @@ pub struct RemeshOptions {
     /// are smooth next to the edge (every other edge of its two faces bends by less than
     /// half the angle or is a crease too), not for folds (above 150°), and only crease
     /// pieces at least four target edges long: a crumpled or scanned mesh has none.
+    /// `cpmesh remesh --feature-angle` and the `mesh.remesh` stage take their default
+    /// from here; 0 there means `None`.
     pub feature_angle_deg: Option<f64>,
     /// Curve vertices turning by more than this (degrees, at the scale of half an edge)
     /// stay fixed as corners. Default 60: a rectangle's corner (90°) is one.

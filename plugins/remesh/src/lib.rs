@@ -86,7 +86,7 @@ impl Stage for MeshRemesh {
             .default("\"curvature\""),
             OptionSpec::float(
                 "feature_angle_deg",
-                "Keep crease edges whose faces meet at more than this dihedral angle (degrees)",
+                "Keep crease edges whose faces meet at more than this dihedral angle (degrees); absent: the remesher's default (RemeshOptions::default()), 0: no creases",
             )
             .optional()
             .min(0.0)
@@ -135,7 +135,12 @@ impl Stage for MeshRemesh {
             target,
             iterations: o.iterations,
             lloyd_iterations: o.lloyd_iterations,
-            feature_angle_deg: o.feature_angle_deg,
+            // Absent: the library's default; 0: no creases.
+            feature_angle_deg: match o.feature_angle_deg {
+                None => RemeshOptions::default().feature_angle_deg,
+                Some(a) if a == 0.0 => None,
+                Some(a) => Some(a),
+            },
             corner_angle_deg: o.corner_angle_deg,
             ..RemeshOptions::default()
         };
