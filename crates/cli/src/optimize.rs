@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use cpmesh_cp::{CpOptions, CpResult};
 use cpmesh_lsq::IterationRecord;
-use cpmesh_mesh::{PolyMesh, TriMesh, read_mesh, write_mesh};
+use cpmesh_mesh::{MeshFormat, PolyMesh, TriMesh, read_mesh, write_mesh};
 use cpmesh_surface::{MeshSurface, ReferenceSurface, demo};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -177,7 +177,7 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
             for w in &loaded.warnings {
                 eprintln!("warning: {}: {w}", path.display());
             }
-            let mesh = TriMesh::try_from(loaded.mesh).with_context(|| {
+            let mesh = to_tri(path, loaded.mesh).with_context(|| {
                 format!("{}: the CP solver needs a triangle mesh", path.display())
             })?;
             let surface: Arc<dyn ReferenceSurface> = match &a.reference {
@@ -185,7 +185,7 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
                 Some(r) => {
                     let loaded = read_mesh(r)
                         .with_context(|| format!("reading reference {}", r.display()))?;
-                    let m = TriMesh::try_from(loaded.mesh).with_context(|| {
+                    let m = to_tri(r, loaded.mesh).with_context(|| {
                         format!("{}: the reference must be a triangle mesh", r.display())
                     })?;
                     Arc::new(
@@ -383,4 +383,11 @@ fn print_table(r: &CpResult, output: &std::path::Path) {
     for n in &s.notes {
         println!("note: {n}");
     }
+}
+
+/// The triangle mesh of a file's polygon mesh; a refusal names the faces as the file
+/// numbers them (OBJ from 1), as [`read_mesh`]'s own errors do.
+fn to_tri(path: &std::path::Path, mesh: PolyMesh) -> Result<TriMesh, cpmesh_mesh::MeshError> {
+    let first = MeshFormat::from_path(path).map_or(0, |(f, _)| f.first_index());
+    TriMesh::try_from(mesh).map_err(|e| e.numbered_from(first))
 }

@@ -103,7 +103,19 @@ fn read_triangles(path: &Path, triangulate: bool) -> Result<TriMesh> {
     if triangulate {
         return Ok(loaded.mesh.triangulate_fan());
     }
-    triangles_of(&loaded.mesh).with_context(|| format!("{}", path.display()))
+    // Name the polygon as the file numbers its faces (OBJ from 1).
+    let first = cpmesh_mesh::MeshFormat::from_path(path).map_or(0, |(f, _)| f.first_index());
+    triangles_of(&loaded.mesh)
+        .map_err(|e| match e {
+            cpmesh_remesh::RemeshError::NotTriangles { face, n } => {
+                cpmesh_remesh::RemeshError::NotTriangles {
+                    face: face + first as usize,
+                    n,
+                }
+            }
+            e => e,
+        })
+        .with_context(|| format!("{}", path.display()))
 }
 
 pub fn run(a: RemeshArgs) -> Result<ExitCode> {

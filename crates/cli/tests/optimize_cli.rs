@@ -108,7 +108,13 @@ fn non_triangle_face() {
     assert_rejected(
         "quad.obj",
         &format!("{SQUARE_VERTS}f 1 2 3 4\n"),
-        &["quad.obj", "face 0 has 4 vertices", "triangle"],
+        &["quad.obj", "face 1 has 4 vertices", "triangle"],
+    );
+    // The number is the file's own (OBJ counts from 1): the quad is the file's face 2.
+    assert_rejected(
+        "tri_quad.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nv 2 1 0\nf 1 2 3\nf 2 4 5 3\n",
+        &["tri_quad.obj", "face 2 has 4 vertices"],
     );
 }
 

@@ -97,7 +97,7 @@ fn polygons_are_refused_unless_triangulated() {
         "quad.obj",
         quad,
         &[],
-        &["face 0 has 4 vertices", "--triangulate"],
+        &["face 1 has 4 vertices", "--triangulate"],
     );
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("quad.obj"), quad).unwrap();

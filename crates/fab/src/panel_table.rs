@@ -98,7 +98,10 @@ fn columns(units: &str) -> Vec<CsvColumn> {
             "id",
             "panel id, also its part id on the cut sheets and its group in panels.obj",
         ),
-        c("face", "index (0-based) of the mesh triangle"),
+        c(
+            "face",
+            "number of the mesh triangle, 1-based in the order of the f lines of the mesh OBJ",
+        ),
         c(format!("area_{units}2"), "area of the cut outline"),
         c(
             format!("incircle_radius_{units}"),
@@ -150,7 +153,7 @@ pub fn panels_csv(cp: &CpMesh, parts: &PartSet, units: &str) -> Result<String, F
     let opt = |v: Option<f64>| v.map_or_else(String::new, |x| x.to_string());
     for (f, (p, e)) in parts.parts.iter().zip(&edges).enumerate() {
         let r = p.engrave_circles.first().map(|c| c.1).unwrap_or(0.0);
-        let _ = write!(s, "{},{},{},{},{}", p.id, f, p.area(), r, p.perimeter());
+        let _ = write!(s, "{},{},{},{},{}", p.id, f + 1, p.area(), r, p.perimeter());
         for edge in e {
             let neighbour = edge
                 .neighbour

@@ -390,7 +390,7 @@ fn check_panels_csv(path: &Path) {
     let mut interior = 0;
     for (f, (row, t)) in rows.iter().zip(&cp.triangles).enumerate() {
         assert_eq!(row.len(), header.len());
-        assert_eq!(row[1], f.to_string());
+        assert_eq!(row[1], (f + 1).to_string(), "1-based face number");
         for k in 0..3 {
             let (i, j) = (t[k], t[(k + 1) % 3]);
             let other = cp
