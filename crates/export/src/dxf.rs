@@ -932,6 +932,8 @@ pub struct Dxf3dWriter {
     layers: Vec<(String, u8)>,
     entities: Vec<(usize, Entity3d)>,
     error: Option<String>,
+    /// Drawing units per unit of the coordinates passed in (`None`: 1).
+    scale: Option<f64>,
 }
 
 fn norm3(v: [f64; 3]) -> f64 {
@@ -975,6 +977,24 @@ impl Dxf3dWriter {
         }
     }
 
+    /// A drawing in `export` units (`$INSUNITS`) of coordinates given in `model`
+    /// units: every coordinate and radius is converted on the way in.
+    pub fn converting(model: Units, export: Units) -> Self {
+        Self {
+            scale: Some(model.factor_to(export)),
+            ..Self::new(export)
+        }
+    }
+
+    fn s(&self) -> f64 {
+        self.scale.unwrap_or(1.0)
+    }
+
+    fn sp(&self, p: [f64; 3]) -> [f64; 3] {
+        let s = self.s();
+        [p[0] * s, p[1] * s, p[2] * s]
+    }
+
     /// Sets a layer's AutoCAD colour index (1..=255; default 7).
     pub fn set_layer_colour(&mut self, layer: &str, aci: u8) {
         let i = self.layer_index(layer);
@@ -1005,16 +1025,19 @@ impl Dxf3dWriter {
     }
 
     pub fn point3d(&mut self, layer: &str, p: [f64; 3]) {
+        let p = self.sp(p);
         self.add(layer, Entity3d::Point(p), &[p]);
     }
 
     pub fn line3d(&mut self, layer: &str, a: [f64; 3], b: [f64; 3]) {
+        let (a, b) = (self.sp(a), self.sp(b));
         self.add(layer, Entity3d::Line(a, b), &[a, b]);
     }
 
     /// A circle of `radius` about `centre` in the plane with normal `normal`
     /// (any length but zero), written as one CIRCLE entity.
     pub fn circle3d(&mut self, layer: &str, centre: [f64; 3], normal: [f64; 3], radius: f64) {
+        let (centre, radius) = (self.sp(centre), radius * self.s());
         let n = norm3(normal);
         if !(n.is_finite() && n > 1e-300) {
             self.fail(format!("circle normal must be non-zero, got {normal:?}"));
@@ -1047,6 +1070,8 @@ impl Dxf3dWriter {
         start: [f64; 3],
         end: [f64; 3],
     ) {
+        let (centre, radius) = (self.sp(centre), radius * self.s());
+        let (start, end) = (self.sp(start), self.sp(end));
         let n = norm3(normal);
         if !(n.is_finite() && n > 1e-300) {
             self.fail(format!("arc normal must be non-zero, got {normal:?}"));
@@ -1078,7 +1103,7 @@ impl Dxf3dWriter {
 
     /// A 3D polyline (POLYLINE with VERTEX entities); at least 2 points.
     pub fn polyline3d(&mut self, layer: &str, points: &[[f64; 3]], closed: bool) {
-        let mut pts = points.to_vec();
+        let mut pts: Vec<[f64; 3]> = points.iter().map(|&p| self.sp(p)).collect();
         if closed && pts.len() > 1 && pts.first() == pts.last() {
             pts.pop();
         }
@@ -1095,6 +1120,8 @@ impl Dxf3dWriter {
 
     /// A 3DFACE with 3 or 4 corners.
     pub fn face3d(&mut self, layer: &str, corners: &[[f64; 3]]) {
+        let corners: Vec<[f64; 3]> = corners.iter().map(|&p| self.sp(p)).collect();
+        let corners = &corners[..];
         match corners.len() {
             3 => self.add(
                 layer,

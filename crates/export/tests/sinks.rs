@@ -704,3 +704,30 @@ fn atomic_writes_leave_nothing_behind_on_error() {
     assert!(w.finish_to_file(&path).is_err());
     assert!(!path.exists());
 }
+
+/// A 3D model in metres drawn in millimetres: `$INSUNITS` declares mm (4) and every
+/// coordinate and radius is converted (×1000) on the way in.
+#[test]
+fn dxf3d_converts_model_units_to_the_export_unit() {
+    let mut w = Dxf3dWriter::converting(Units::Metres, Units::Millimetres);
+    w.point3d("contacts", [0.25, 1.5, -2.0]);
+    w.circle3d("incircles", [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.125);
+    let text = String::from_utf8(w.to_bytes().unwrap()).unwrap();
+    assert!(text.contains("$INSUNITS\n 70\n4\n"), "declares mm");
+    let point = &text[text.find("\nPOINT\n").unwrap()..];
+    for (code, v) in [(" 10", "250"), (" 20", "1500"), (" 30", "-2000")] {
+        assert!(
+            point.contains(&format!("\n{code}\n{v}")),
+            "POINT group {code} = {v}: {}",
+            &point[..200.min(point.len())]
+        );
+    }
+    let circle = &text[text.find("\nCIRCLE\n").unwrap()..];
+    assert!(circle.contains("\n 40\n125"), "radius 125 mm");
+    // Without a conversion the coordinates stay as given.
+    let mut same = Dxf3dWriter::new(Units::Metres);
+    same.point3d("contacts", [0.25, 1.5, -2.0]);
+    let text = String::from_utf8(same.to_bytes().unwrap()).unwrap();
+    assert!(text.contains("$INSUNITS\n 70\n6\n"), "declares m");
+    assert!(text[text.find("\nPOINT\n").unwrap()..].contains("\n 10\n0.25"));
+}

@@ -416,9 +416,13 @@ pub fn axis_segment(n: &Node, height: f64) -> [glam::DVec3; 2] {
 /// The 3D model as DXF: plates as 3DFACEs on layer PLATES, beam centre lines (after
 /// set-back) on BEAMS, node axes (c ± h/2·n) on NODE_AXES and vertex node axes
 /// (same length) on VERTEX_AXES.
-pub fn dxf_3d(beams: &Beams, units: Units) -> Result<Vec<u8>, cpmesh_export::ExportError> {
+pub fn dxf_3d(
+    beams: &Beams,
+    units: Units,
+    export: Units,
+) -> Result<Vec<u8>, cpmesh_export::ExportError> {
     let a = |p: glam::DVec3| [p.x, p.y, p.z];
-    let mut d = Dxf3dWriter::new(units);
+    let mut d = Dxf3dWriter::converting(units, export);
     d.set_layer_colour("PLATES", 1);
     d.set_layer_colour("BEAMS", 3);
     d.set_layer_colour("NODE_AXES", 5);
@@ -556,7 +560,7 @@ impl Stage for HexDualStage {
         ctx.write_file("beams.csv", |w| write_beams_csv(w, &beams, &units))?;
         ctx.write_file("hexdual.obj", |w| write_obj(w, &beams, &units))?;
         let dxf_units = Units::from_name(&units).unwrap_or(Units::Unitless);
-        let dxf = dxf_3d(&beams, dxf_units).map_err(StageError::other)?;
+        let dxf = dxf_3d(&beams, dxf_units, ctx.export_unit()).map_err(StageError::other)?;
         ctx.write_bytes("hexdual_3d.dxf", &dxf)?;
 
         let max_torsion = beams.max_torsion_deg();

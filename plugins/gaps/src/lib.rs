@@ -212,9 +212,10 @@ fn dxf_bytes(
     cp: &CpMesh,
     circles: &[GapCircle],
     units: Units,
+    export: Units,
 ) -> Result<Vec<u8>, cpmesh_export::ExportError> {
     let a = |p: DVec3| [p.x, p.y, p.z];
-    let mut d = Dxf3dWriter::new(units);
+    let mut d = Dxf3dWriter::converting(units, export);
     d.set_layer_colour("INCIRCLES", 1);
     d.set_layer_colour("GAP_CIRCLES", 5);
     for c in &cp.geometry.incircles {
@@ -468,6 +469,7 @@ impl Stage for CirclesGaps {
             &cp,
             &circles,
             Units::from_name(&units).unwrap_or(Units::Millimetres),
+            ctx.export_unit(),
         )
         .map_err(StageError::other)?;
         let svg = error_map_svg(&cp, &circles);

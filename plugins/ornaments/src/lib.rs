@@ -92,8 +92,9 @@ fn dxf3d(
     cp: &CpMesh,
     splines: &[GapSpline],
     units: Units,
+    export: Units,
 ) -> Result<Vec<u8>, cpmesh_export::ExportError> {
-    let mut d = Dxf3dWriter::new(units);
+    let mut d = Dxf3dWriter::converting(units, export);
     d.set_layer_colour("INCIRCLES", 1);
     d.set_layer_colour("ORNAMENT_ARCS", 5);
     for c in &cp.geometry.incircles {
@@ -307,7 +308,7 @@ impl Stage for OrnamentsArcs {
             .collect();
         let seam = panel_seam_gap(&cp, &topo, &pieces, h);
         let units = Units::from_name(ctx.units()).unwrap_or(Units::Millimetres);
-        let d3 = dxf3d(&cp, &splines, units).map_err(StageError::other)?;
+        let d3 = dxf3d(&cp, &splines, units, ctx.export_unit()).map_err(StageError::other)?;
         let d2 = panel_sheet(&cp, &pieces, layer, units).map_err(StageError::other)?;
         // Everything is computed before the first file is written.
         ctx.write_bytes("ornaments_3d.dxf", &d3)?;

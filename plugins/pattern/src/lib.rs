@@ -188,9 +188,13 @@ fn layer(kind: PatternFaceKind) -> &'static str {
     }
 }
 
-fn dxf_bytes(p: &ContactPattern, units: Units) -> Result<Vec<u8>, cpmesh_export::ExportError> {
+fn dxf_bytes(
+    p: &ContactPattern,
+    units: Units,
+    export: Units,
+) -> Result<Vec<u8>, cpmesh_export::ExportError> {
     let a = |x: DVec3| [x.x, x.y, x.z];
-    let mut d = Dxf3dWriter::new(units);
+    let mut d = Dxf3dWriter::converting(units, export);
     d.set_layer_colour("PATTERN_HUB", 4);
     d.set_layer_colour("PATTERN_VERTEX", 3);
     d.set_layer_colour("PATTERN_QUAD", 1);
@@ -254,7 +258,7 @@ impl Stage for PatternContacts {
         let p = contact_pattern(&cp, &topo, o.hub_class).map_err(StageError::other)?;
         let (parts, ids) = flat_parts(&p);
         let units = Units::from_name(ctx.units()).unwrap_or(Units::Millimetres);
-        let dxf = dxf_bytes(&p, units).map_err(StageError::other)?;
+        let dxf = dxf_bytes(&p, units, ctx.export_unit()).map_err(StageError::other)?;
         // Everything is computed before the first file is written.
         ctx.write_file("pattern.obj", |w| write_obj(w, &p))?;
         ctx.write_bytes("pattern_3d.dxf", &dxf)?;

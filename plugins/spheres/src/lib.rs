@@ -372,9 +372,10 @@ fn dxf_bytes(
     s: &SpherePacking,
     rows: &[Contact],
     units: Units,
+    export: Units,
 ) -> Result<Vec<u8>, SpheresError> {
     let a = |p: DVec3| [p.x, p.y, p.z];
-    let mut d = Dxf3dWriter::new(units);
+    let mut d = Dxf3dWriter::converting(units, export);
     d.set_layer_colour("INCIRCLES", 1);
     d.set_layer_colour("SPHERES", 5);
     d.set_layer_colour("CONTACTS", 3);
@@ -436,7 +437,8 @@ impl Stage for SpheresExport {
         ctx.write_file("contacts.csv", |w| {
             write_contacts_csv(w, &rows, cp.positions.len(), cp.triangles.len(), &units)
         })?;
-        let dxf = dxf_bytes(&cp, &packing, &rows, dxf_u).map_err(StageError::other)?;
+        let dxf =
+            dxf_bytes(&cp, &packing, &rows, dxf_u, ctx.export_unit()).map_err(StageError::other)?;
         ctx.write_bytes("packing_3d.dxf", &dxf)?;
 
         ctx.metric("spheres", packing.radii.len());
