@@ -21,7 +21,8 @@
 //! * `packing_3d.dxf`: true 3D CIRCLEs (centre, extrusion = plane normal, radius):
 //!   incircles on layer INCIRCLES (axis = face normal), each sphere as its great circle
 //!   in the tangent plane (normal = area-weighted vertex normal) on layer SPHERES, and
-//!   the contact points as POINTs on layer CONTACTS.
+//!   the contact points as POINTs on layer CONTACTS. Drawn in the export unit
+//!   (`[project] export_units`, declared by `$INSUNITS`), like the sheet DXFs.
 //!
 //! Metrics: `sphere_touching` = max over edges |r_i + r_j − l_ij| / l_ij,
 //! `sphere_incircle_orthogonality` = max over faces f and their vertices i of
