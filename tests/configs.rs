@@ -207,6 +207,31 @@ fn default_pipeline_writes_the_packing_files() {
     let csv = std::fs::read_to_string(sp.join("contacts.csv")).unwrap();
     // The default job is in metres.
     assert!(csv.starts_with("id,vertex_a,vertex_b,face_a,face_b,x_m,y_m,z_m,mismatch_rel\n"));
+    // The 3D DXF is drawn in the export unit (mm) like the sheets: $INSUNITS 4, and
+    // the first sphere's radius from spheres.csv (m) appears ×1000 as a CIRCLE radius.
+    assert!(
+        dxf.contains("$INSUNITS\n 70\n4\n"),
+        "packing_3d.dxf declares mm"
+    );
+    let spheres = std::fs::read_to_string(sp.join("spheres.csv")).unwrap();
+    let first = spheres
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .nth(1)
+        .unwrap();
+    let r_m: f64 = first.split(',').nth(4).unwrap().parse().unwrap();
+    let radii: Vec<f64> = dxf
+        .split("\n 40\n")
+        .skip(1)
+        .filter_map(|t| t.lines().next()?.trim().parse().ok())
+        .collect();
+    assert!(
+        radii
+            .iter()
+            .any(|r| (r - 1000.0 * r_m).abs() <= 1e-6 * 1000.0 * r_m),
+        "no CIRCLE of radius {} mm",
+        1000.0 * r_m
+    );
     assert!(dir.path().join("cp_mesh.obj").is_file());
     // The bar: the default's triangular panels use ≥ 75 % of the sheets.
     let mu = report
