@@ -164,7 +164,7 @@ fn across_river_repro_is_not_a_false_success() {
     );
     if !input.is_file() || !reference.is_file() {
         eprintln!(
-            "SKIPPED: {} not found (the shared meshes sit at ../shared from the repository)",
+            "SKIPPED: {} not found (set CPMESH_MESHES to the third-party mesh folder; see the README, Tests)",
             input.display()
         );
         return;
