@@ -153,22 +153,16 @@ fn sliding_corners_never_report_a_collapse_as_converged() {
 /// folder is not next to the repository.
 #[test]
 fn across_river_repro_is_not_a_false_success() {
-    // CPMESH_MESHES overrides the folder (for worktrees that are not beside it).
-    let root = std::env::var_os("CPMESH_MESHES").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/meshes"),
-        PathBuf::from,
-    );
+    let Some(root) =
+        cpmesh_mesh::test_meshes::third_party_meshes_dir("repro/AcrossRiver-isotropic-2pct.obj.gz")
+    else {
+        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
+        return;
+    };
     let (input, reference) = (
         root.join("repro/AcrossRiver-isotropic-2pct.obj.gz"),
         root.join("AcrossRiver.stl.gz"),
     );
-    if !input.is_file() || !reference.is_file() {
-        eprintln!(
-            "SKIPPED: {} not found (set CPMESH_MESHES to the third-party mesh folder; see the README, Tests)",
-            input.display()
-        );
-        return;
-    }
     let load = |p: &PathBuf| {
         cpmesh_mesh::TriMesh::try_from(cpmesh_mesh::read_mesh(p).unwrap().mesh).unwrap()
     };

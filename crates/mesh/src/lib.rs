@@ -34,6 +34,7 @@ pub mod atomic;
 mod error;
 pub mod generate;
 mod io;
+pub mod test_meshes;
 mod topology;
 mod validate;
 

@@ -4,7 +4,6 @@
 use cpmesh_mesh::{PolyMesh, TriMesh, generate};
 use cpmesh_remesh::{Grading, RemeshError, RemeshOptions, Target, distances, remesh, triangles_of};
 use glam::DVec3;
-use std::path::PathBuf;
 
 /// The solver's quality bar (issue: smallest angle ≥ 30° on ≥ 99 % of faces, none below
 /// 15°, valence 6 dominant).
@@ -171,14 +170,10 @@ fn bad_input_is_refused() {
 /// (`CPMESH_MESHES` overrides its place).
 #[test]
 fn shared_meshes_meet_the_quality_bar() {
-    let root = std::env::var_os("CPMESH_MESHES").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/meshes"),
-        PathBuf::from,
-    );
-    if !root.join("ellipsoid.off").is_file() {
-        eprintln!("SKIPPED: no shared meshes at {}", root.display());
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("ellipsoid.off") else {
+        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
         return;
-    }
+    };
     for name in [
         "nefertiti.off",
         "patch-13.off",
