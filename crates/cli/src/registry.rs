@@ -20,5 +20,6 @@ pub fn registry() -> Registry {
     cpmesh_plugin_honeycomb::register(&mut r);
     cpmesh_plugin_trihex::register(&mut r);
     cpmesh_plugin_ornaments::register(&mut r);
+    cpmesh_plugin_rhombic::register(&mut r);
     r
 }

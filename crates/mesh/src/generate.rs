@@ -56,6 +56,25 @@ pub fn grid(nu: usize, nv: usize, pattern: GridPattern) -> (Vec<DVec2>, Vec<[u32
     (params, tris)
 }
 
+/// A `nu x nv`-cell quad grid on `[0, 1]^2`: the vertices of [`grid`] (same numbering
+/// and parameters) and one counter-clockwise quad `(i, j), (i+1, j), (i+1, j+1), (i, j+1)`
+/// per cell, `nu * nv` quads. Panics if `nu` or `nv` is 0.
+pub fn quad_grid(nu: usize, nv: usize) -> (Vec<DVec2>, Vec<[u32; 4]>) {
+    assert!(
+        nu > 0 && nv > 0,
+        "quad_grid needs at least one cell each way, got {nu} x {nv}"
+    );
+    let (params, _) = grid(nu, nv, GridPattern::Regular);
+    let id = |i: usize, j: usize| (j * (nu + 1) + i) as u32;
+    let mut quads = Vec::with_capacity(nu * nv);
+    for j in 0..nv {
+        for i in 0..nu {
+            quads.push([id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    (params, quads)
+}
+
 // splitmix64: stable across platforms and versions, so a seed always gives the same mesh.
 use cpmesh_rng::SplitMix64;
 

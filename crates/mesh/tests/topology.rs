@@ -2,7 +2,7 @@
 //! against the geometry (one-ring order).
 
 use cpmesh_mesh::Topology;
-use cpmesh_mesh::generate::{GridPattern, grid, icosphere, irregular_grid, torus_grid};
+use cpmesh_mesh::generate::{GridPattern, grid, icosphere, irregular_grid, quad_grid, torus_grid};
 use glam::{DVec2, DVec3};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
@@ -209,6 +209,33 @@ fn alternating_diagonals_give_valence_4_and_8() {
         }
     }
     assert_eq!(topo.euler_characteristic(), 1);
+}
+
+/// The quad grid has the triangle grid's vertices, and each of its quads is the union
+/// of the two triangles the alternating-diagonal grid makes of that cell, with the same
+/// (counter-clockwise) orientation.
+#[test]
+fn quad_grid_is_the_triangle_grid_without_diagonals() {
+    let (nu, nv) = (4, 3);
+    let (uv, quads) = quad_grid(nu, nv);
+    let (uv3, tris) = grid(nu, nv, GridPattern::AlternatingDiagonals);
+    assert_eq!(uv, uv3);
+    assert_eq!(quads.len(), nu * nv);
+    for (c, q) in quads.iter().enumerate() {
+        let pair = [tris[2 * c], tris[2 * c + 1]];
+        for t in pair {
+            // Every triangle corner is a quad corner, in the quad's cyclic order.
+            let pos: Vec<usize> = t
+                .iter()
+                .map(|v| q.iter().position(|w| w == v).unwrap())
+                .collect();
+            let steps: usize = (0..3).map(|k| (pos[(k + 1) % 3] + 4 - pos[k]) % 4).sum();
+            assert_eq!(steps, 4, "cell {c}: {t:?} not ordered like {q:?}");
+        }
+        let area = |a: DVec2, b: DVec2, c: DVec2| (b - a).perp_dot(c - a);
+        let [a, b, c, d] = q.map(|v| uv[v as usize]);
+        assert!(area(a, b, c) > 0.0 && area(a, c, d) > 0.0);
+    }
 }
 
 #[test]

@@ -2,15 +2,19 @@
 //!
 //! * `mesh.load` reads a triangle mesh file (`.obj .off .ply .stl`, optionally `.gz`)
 //!   and, optionally, a separate reference surface Φ; without one, the mesh itself is
-//!   the reference (a [`MeshSurface`]).
+//!   the reference (a [`MeshSurface`]). With `keep_polygons = true` it also reads
+//!   polygon (quad) meshes, for `cp.almost_rhombic`.
 //! * `mesh.patch` triangulates a patch of an analytic height field (bump, saddle,
 //!   waves, flat) over a disk or a rectangle, with regular (valence 6), irregular
 //!   (valences 4–8) or `quad_split` (quads split by alternating diagonals: valence 4/8,
-//!   whose CP meshes have quad-octagon duals, paper Fig. 10) connectivity. The analytic
-//!   surface travels with the mesh as its reference.
+//!   whose CP meshes have quad-octagon duals, paper Fig. 10) connectivity, or a `quad`
+//!   grid (the quad_split grid without its diagonals). The analytic surface travels
+//!   with the mesh as its reference.
 //!
-//! Both produce a [`MeshInput`] (artifact kind `mesh`): the mesh, the reference surface
-//! the CP solver keeps it on, and where it came from.
+//! Both produce a [`MeshInput`] (artifact kind `mesh`): the triangle mesh, the reference
+//! surface the CP solver keeps it on, and where it came from; and a [`PolyMeshInput`]
+//! (kind `poly_mesh`, output `polygons`): the same vertices with the faces as the file
+//! or generator has them (quads stay quads, a triangle mesh gives triangles).
 //!
 //! ```
 //! use cpmesh_pipeline::{Pipeline, Registry, RunOptions, run};
@@ -28,8 +32,8 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use cpmesh_mesh::generate::{GridPattern, grid, irregular_grid};
-use cpmesh_mesh::{TriMesh, read_mesh};
+use cpmesh_mesh::generate::{GridPattern, grid, irregular_grid, quad_grid};
+use cpmesh_mesh::{MeshFormat, PolyMesh, TriMesh, read_mesh};
 use cpmesh_pipeline::units::Units;
 use cpmesh_pipeline::{
     ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
@@ -61,6 +65,42 @@ impl std::fmt::Debug for MeshInput {
     }
 }
 
+/// The `poly_mesh` artifact: the input mesh with its faces as the file or generator has
+/// them (a quad stays a quad), the same vertices (order and positions) and reference
+/// surface as the [`MeshInput`] beside it. For stages that need polygons rather than
+/// triangles (`cp.almost_rhombic` needs quads).
+#[derive(Clone)]
+pub struct PolyMeshInput {
+    pub mesh: PolyMesh,
+    pub surface: Arc<dyn ReferenceSurface>,
+    /// Human-readable origin (file name or analytic description), for messages.
+    pub source: String,
+    /// The number the source gives its first face: 1 for OBJ files (and `mesh.patch`,
+    /// whose `patch.obj` is an OBJ), 0 for OFF and PLY; messages name faces this way.
+    pub first_face_number: u32,
+}
+
+impl PolyMeshInput {
+    /// How the source names face `f` (0-based here): `face 7` for an OBJ's 7th face.
+    pub fn face_name(&self, f: usize) -> String {
+        format!("face {}", f as u64 + u64::from(self.first_face_number))
+    }
+}
+
+impl std::fmt::Debug for PolyMeshInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PolyMeshInput")
+            .field("vertices", &self.mesh.n_vertices())
+            .field("faces", &self.mesh.n_faces())
+            .field("surface", &self.surface.describe())
+            .field("source", &self.source)
+            .finish()
+    }
+}
+
+/// Artifact kind of [`PolyMeshInput`].
+pub const POLY_MESH_KIND: ArtifactKind = ArtifactKind::Custom("poly_mesh");
+
 /// The reference surface alone, as an artifact (kind `surface`), for stages after
 /// `cp.optimize` that need Φ (e.g. to project new points onto it).
 #[derive(Clone)]
@@ -87,7 +127,7 @@ pub enum InitError {
         source: cpmesh_mesh::MeshError,
     },
     #[error(
-        "{file}: has {polygons} non-triangle faces; the CP solver needs triangles (set `triangulate = true` to fan-split them)"
+        "{file}: has {polygons} non-triangle faces; the CP solver needs triangles (set `triangulate = true` to fan-split them, or `keep_polygons = true` to keep them for cp.almost_rhombic)"
     )]
     NotTriangles { file: String, polygons: usize },
     #[error("{file}: cannot build a reference surface: {source}")]
@@ -104,11 +144,18 @@ pub fn register(r: &mut Registry) {
     r.add(Box::new(MeshPatch));
 }
 
-const MESH_OUT: &[SlotSpec] = &[SlotSpec::required(
-    "mesh",
-    ArtifactKind::Mesh,
-    "the triangle mesh with its reference surface",
-)];
+const MESH_OUT: &[SlotSpec] = &[
+    SlotSpec::required(
+        "mesh",
+        ArtifactKind::Mesh,
+        "the triangle mesh with its reference surface",
+    ),
+    SlotSpec::required(
+        "polygons",
+        POLY_MESH_KIND,
+        "the same mesh with its faces as read or generated (quads stay quads), for cp.almost_rhombic",
+    ),
+];
 
 /// File name only: resolved paths are absolute and differ between machines, and
 /// everything in the manifest must be reproducible.
@@ -135,6 +182,9 @@ struct LoadOptions {
     /// Fan-split polygon faces into triangles instead of refusing them
     #[option(default = false)]
     triangulate: bool,
+    /// Accept polygon faces and keep them as they are in the `polygons` output (a quad mesh for cp.almost_rhombic); `mesh` is then their fan triangulation
+    #[option(default = false)]
+    keep_polygons: bool,
     /// The unit the file's coordinates are in, one of the project units; converted to the project's (default: already in project units)
     units: Option<String>,
     /// Factor applied to the file's coordinates (after the unit conversion), e.g. for a scale model
@@ -142,7 +192,9 @@ struct LoadOptions {
     scale: f64,
 }
 
-fn load_tri(path: &Path, triangulate: bool) -> Result<(TriMesh, Vec<String>), InitError> {
+/// A mesh file as polygons (validated), its warnings, and the number the file gives
+/// its first face.
+fn load_poly(path: &Path) -> Result<(PolyMesh, Vec<String>, u32), InitError> {
     let file = file_label(path);
     let loaded = read_mesh(path).map_err(|source| InitError::Read {
         file: file.clone(),
@@ -154,12 +206,25 @@ fn load_tri(path: &Path, triangulate: bool) -> Result<(TriMesh, Vec<String>), In
         .iter()
         .map(|w| w.replace(&full, &file))
         .collect();
-    let polygons = loaded.mesh.faces.iter().filter(|f| f.len() != 3).count();
+    let first = MeshFormat::from_path(path).map_or(0, |(f, _)| f.first_index());
+    Ok((loaded.mesh, warnings, first))
+}
+
+/// Its fan triangulation, refusing polygons unless `triangulate`.
+fn triangles_of(poly: &PolyMesh, path: &Path, triangulate: bool) -> Result<TriMesh, InitError> {
+    let polygons = poly.faces.iter().filter(|f| f.len() != 3).count();
     if polygons > 0 && !triangulate {
-        return Err(InitError::NotTriangles { file, polygons });
+        return Err(InitError::NotTriangles {
+            file: file_label(path),
+            polygons,
+        });
     }
-    let mesh = loaded.mesh.triangulate_fan();
-    Ok((mesh, warnings))
+    Ok(poly.triangulate_fan())
+}
+
+fn load_tri(path: &Path, triangulate: bool) -> Result<(TriMesh, Vec<String>), InitError> {
+    let (poly, warnings, _) = load_poly(path)?;
+    Ok((triangles_of(&poly, path, triangulate)?, warnings))
 }
 
 impl Stage for MeshLoad {
@@ -205,8 +270,12 @@ impl Stage for MeshLoad {
             }
             m
         };
-        let (mesh, mut warnings) = load_tri(&o.path, o.triangulate).map_err(StageError::other)?;
+        let (mut poly, mut warnings, first_face_number) =
+            load_poly(&o.path).map_err(StageError::other)?;
+        let mesh = triangles_of(&poly, &o.path, o.triangulate || o.keep_polygons)
+            .map_err(StageError::other)?;
         let mesh = to_model(mesh);
+        poly.positions.clone_from(&mesh.positions);
         let surface: Arc<dyn ReferenceSurface> = match &o.reference {
             None => Arc::new(MeshSurface::new(&mesh.positions, &mesh.triangles).map_err(
                 |source| {
@@ -232,6 +301,7 @@ impl Stage for MeshLoad {
         };
         ctx.metric("vertices", mesh.n_vertices());
         ctx.metric("faces", mesh.n_faces());
+        ctx.metric("polygon_faces", poly.n_faces());
         ctx.metric("scale_to_model_units", factor);
         // Size in model units after the conversion, so a wrong unit shows at a glance.
         let (lo, hi) = mesh.positions.iter().fold(
@@ -244,6 +314,15 @@ impl Stage for MeshLoad {
             None => file_label(&o.path),
             Some(r) => format!("{} (reference {})", file_label(&o.path), file_label(r)),
         };
+        ctx.output(
+            "polygons",
+            PolyMeshInput {
+                mesh: poly,
+                surface: surface.clone(),
+                source: source.clone(),
+                first_face_number,
+            },
+        )?;
         ctx.output(
             "mesh",
             MeshInput {
@@ -288,8 +367,9 @@ pub struct PatchOptions {
     #[option(default = 1.0, min = 1e-3)]
     pub aspect: f64,
     /// regular: valence 6 (hex disk); irregular: random flips, valence 4–8; quad_split:
-    /// quads split by alternating diagonals, valence 4/8 (Fig. 10)
-    #[option(values = ["regular", "irregular", "quad_split"], default = "regular")]
+    /// quads split by alternating diagonals, valence 4/8 (Fig. 10); quad: the same grid
+    /// as quads (output `polygons`, for cp.almost_rhombic; `mesh` is its quad_split)
+    #[option(values = ["regular", "irregular", "quad_split", "quad"], default = "regular")]
     pub connectivity: String,
     /// Edges per `size`: hex-disk rings, or grid cells per half-width
     #[option(default = 8, min = 1, max = 2000)]
@@ -333,11 +413,34 @@ impl PatchOptions {
     }
 }
 
+/// Cells of the square grid behind `quad_split` and `quad` patches: 2·resolution each
+/// way on a disk; on a rectangle 2·resolution across x and as many across y as keep
+/// the cells square.
+fn grid_cells(o: &PatchOptions) -> (usize, usize) {
+    let n = o.resolution.max(1) as usize;
+    match o.domain() {
+        Domain::Disk { .. } => (2 * n, 2 * n),
+        Domain::Rectangle { half_y, .. } => {
+            let h = o.size / n as f64;
+            (2 * n, ((2.0 * half_y / h).round() as usize).max(1))
+        }
+    }
+}
+
+/// The quads of a `quad` patch, in the vertex numbering of [`patch_params`] (whose
+/// triangles split each of them by one diagonal); `None` for the other connectivities.
+pub fn patch_quads(o: &PatchOptions) -> Option<Vec<[u32; 4]>> {
+    if o.connectivity != "quad" {
+        return None;
+    }
+    let (nu, nv) = grid_cells(o);
+    Some(quad_grid(nu, nv).1)
+}
+
 /// The parameter-plane triangulation of a patch: points in model coordinates (x, y)
 /// inside the domain, triangles counter-clockwise from +z.
 pub fn patch_params(o: &PatchOptions) -> (Vec<DVec2>, Vec<[u32; 3]>) {
     let n = o.resolution.max(1) as usize;
-    let h = o.size / n as f64;
     match (o.domain(), o.connectivity.as_str()) {
         (Domain::Disk { radius }, "regular" | "irregular") => {
             let (mut params, mut tris) = hex_disk(n, radius);
@@ -351,9 +454,10 @@ pub fn patch_params(o: &PatchOptions) -> (Vec<DVec2>, Vec<[u32; 3]>) {
             (params, tris)
         }
         (Domain::Disk { radius }, _) => {
-            // quad_split on a disk: the square grid mapped onto the disk by the
+            // quad_split (and quad) on a disk: the square grid mapped onto the disk by the
             // elliptical grid mapping (keeps connectivity, boundary exactly on the circle).
-            let (params, tris) = grid(2 * n, 2 * n, GridPattern::AlternatingDiagonals);
+            let (nu, nv) = grid_cells(o);
+            let (params, tris) = grid(nu, nv, GridPattern::AlternatingDiagonals);
             let params = params
                 .into_iter()
                 .map(|p| {
@@ -367,11 +471,10 @@ pub fn patch_params(o: &PatchOptions) -> (Vec<DVec2>, Vec<[u32; 3]>) {
             (params, tris)
         }
         (Domain::Rectangle { half_x, half_y }, c) => {
-            let nu = 2 * n;
-            let nv = ((2.0 * half_y / h).round() as usize).max(1);
+            let (nu, nv) = grid_cells(o);
             let (params, tris) = match c {
                 "irregular" => irregular_grid(nu, nv, o.seed),
-                "quad_split" => grid(nu, nv, GridPattern::AlternatingDiagonals),
+                "quad_split" | "quad" => grid(nu, nv, GridPattern::AlternatingDiagonals),
                 _ => grid(nu, nv, GridPattern::Regular),
             };
             let params = params
@@ -413,8 +516,16 @@ impl Stage for MeshPatch {
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: PatchOptions = ctx.options()?;
         let (mesh, field) = make_patch(&o);
+        let poly = match patch_quads(&o) {
+            Some(quads) => PolyMesh::new(
+                mesh.positions.clone(),
+                quads.iter().map(|q| q.to_vec()).collect(),
+            ),
+            None => PolyMesh::from(mesh.clone()),
+        };
         ctx.metric("vertices", mesh.n_vertices());
         ctx.metric("faces", mesh.n_faces());
+        ctx.metric("polygon_faces", poly.n_faces());
         let topo = mesh.topology().map_err(StageError::other)?;
         let interior: Vec<usize> = (0..mesh.n_vertices())
             .filter(|&v| !topo.is_boundary_vertex(v))
@@ -430,7 +541,6 @@ impl Stage for MeshPatch {
         );
         ctx.metric("warnings", Vec::<String>::new());
         if o.write_obj {
-            let poly = cpmesh_mesh::PolyMesh::from(mesh.clone());
             ctx.write_file("patch.obj", |w| {
                 cpmesh_mesh::write_mesh_to(
                     w,
@@ -445,11 +555,21 @@ impl Stage for MeshPatch {
             "{} over a {} of size {}, {} connectivity, resolution {}",
             o.surface, o.domain, o.size, o.connectivity, o.resolution
         );
+        let surface: Arc<dyn ReferenceSurface> = Arc::new(field);
+        ctx.output(
+            "polygons",
+            PolyMeshInput {
+                mesh: poly,
+                surface: surface.clone(),
+                source: source.clone(),
+                first_face_number: MeshFormat::Obj.first_index(),
+            },
+        )?;
         ctx.output(
             "mesh",
             MeshInput {
                 mesh,
-                surface: Arc::new(field),
+                surface,
                 source,
             },
         )
@@ -473,6 +593,12 @@ mod tests {
             "Fan-split polygon faces into triangles instead of refusing them",
         )
         .default("false"),
+        // Added with the quad meshes of cp.almost_rhombic.
+        OptionSpec::bool(
+            "keep_polygons",
+            "Accept polygon faces and keep them as they are in the `polygons` output (a quad mesh for cp.almost_rhombic); `mesh` is then their fan triangulation",
+        )
+        .default("false"),
         // Added with the unit conversion of mesh.load.
         OptionSpec::string(
             "units",
@@ -488,7 +614,7 @@ mod tests {
     ];
     const SURFACES: &[&str] = &["bump", "saddle", "waves", "flat"];
     const DOMAINS: &[&str] = &["disk", "rectangle"];
-    const CONNECTIVITIES: &[&str] = &["regular", "irregular", "quad_split"];
+    const CONNECTIVITIES: &[&str] = &["regular", "irregular", "quad_split", "quad"];
 
     const HAND_WRITTEN_PATCH: &[OptionSpec] = &[
         OptionSpec::one_of("surface", SURFACES, "Height field z = h(x, y)").default("\"bump\""),
@@ -509,7 +635,7 @@ mod tests {
         OptionSpec::one_of(
             "connectivity",
             CONNECTIVITIES,
-            "regular: valence 6 (hex disk); irregular: random flips, valence 4–8; quad_split: quads split by alternating diagonals, valence 4/8 (Fig. 10)",
+            "regular: valence 6 (hex disk); irregular: random flips, valence 4–8; quad_split: quads split by alternating diagonals, valence 4/8 (Fig. 10); quad: the same grid as quads (output `polygons`, for cp.almost_rhombic; `mesh` is its quad_split)",
         )
         .default("\"regular\""),
         OptionSpec::int(
@@ -612,6 +738,26 @@ mod tests {
         }
     }
 
+    /// A `quad` patch: the quad_split triangles, and quads whose two triangles are the
+    /// ones quad_split makes of that cell (so both outputs share vertices and Φ).
+    #[test]
+    fn quad_patch_is_the_quad_split_grid_as_quads() {
+        for domain in ["disk", "rectangle"] {
+            let (m, _) = make_patch(&opts(domain, "quad"));
+            let (split, _) = make_patch(&opts(domain, "quad_split"));
+            assert_eq!(m, split, "{domain}");
+            let quads = patch_quads(&opts(domain, "quad")).unwrap();
+            assert_eq!(quads.len(), 64, "{domain}: 8 × 8 cells");
+            assert_eq!(2 * quads.len(), m.n_faces());
+            for (c, q) in quads.iter().enumerate() {
+                for t in [m.triangles[2 * c], m.triangles[2 * c + 1]] {
+                    assert!(t.iter().all(|v| q.contains(v)), "{domain}: {t:?} ⊄ {q:?}");
+                }
+            }
+            assert!(patch_quads(&opts(domain, "quad_split")).is_none());
+        }
+    }
+
     #[test]
     fn irregular_varies_valence_and_is_deterministic() {
         let (a, _) = make_patch(&opts("disk", "irregular"));
@@ -662,6 +808,14 @@ mod tests {
         assert!(!err.contains(&dir.path().display().to_string()), "{err}");
         let rep = run_load(dir.path(), "path = \"quad.obj\", triangulate = true").unwrap();
         assert_eq!(rep.metric("load", "faces"), Some(&serde_json::json!(2)));
+        // keep_polygons: the quad is accepted and kept (one polygon face), `mesh` has its
+        // two fan triangles.
+        let rep = run_load(dir.path(), "path = \"quad.obj\", keep_polygons = true").unwrap();
+        assert_eq!(rep.metric("load", "faces"), Some(&serde_json::json!(2)));
+        assert_eq!(
+            rep.metric("load", "polygon_faces"),
+            Some(&serde_json::json!(1))
+        );
 
         let rep = run_load(
             dir.path(),

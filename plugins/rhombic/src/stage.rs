@@ -1,0 +1,447 @@
+//! The pipeline stage: options, files, metrics.
+
+use crate::derived::{ContactCircle, HybridMesh, contact_circles, contact_points, hybrid_mesh};
+use crate::solve::{EXACT_BAR, RhombicOptions, RhombicResult, optimize};
+use cpmesh_export::{Dxf3dWriter, Units};
+use cpmesh_fab::id::{IdFormat, IdKind};
+use cpmesh_fab::{Report, ReportTable};
+use cpmesh_lsq::IterationRecord;
+use cpmesh_mesh::{Encoding, MeshFormat, PolyMesh, write_mesh_to};
+use cpmesh_pipeline::{
+    ArtifactKind, OptionSpec, SlotSpec, Stage, StageContext, StageError, StageOptions,
+};
+use cpmesh_plugin_init::{POLY_MESH_KIND, PolyMeshInput};
+use glam::DVec3;
+use serde::Deserialize;
+use std::io::{self, Write};
+
+/// `cp.almost_rhombic`: almost-rhombic quad mesh with touching spheres (Fig. 17).
+///
+/// Input `polygons` (kind poly_mesh): a quad mesh with its reference surface Φ, from
+/// `mesh.load` (`keep_polygons = true`) or `mesh.patch` (`connectivity = "quad"`).
+/// Every face must be a quad: a triangle mesh, or a mesh mixing quads with other
+/// polygons, is refused naming the mesh and its first face that is not a quad (as the
+/// file numbers it: OBJ from 1, OFF/PLY from 0).
+///
+/// Unknowns (x, y, z, r) per vertex; residuals f_bp (r_i + r_j − l_ij per edge), f_prox
+/// (distance to the tangent plane of Φ at the closest point), f_prox∂ (boundary
+/// vertices onto ∂Φ) and a beauty term r_i − r_j per edge, used in a first round with
+/// weight `beauty_weight` and set to 0 in the second so the result is exact. The quad
+/// condition l01 + l23 = l12 + l30 follows from f_bp = 0 and is measured.
+///
+/// Files: `rhombic_mesh.obj` (the optimized quad mesh, input vertex order and faces),
+/// `spheres.csv` (`id` S…, centre, radius, in model units), `contacts.csv` (one row per
+/// edge: its two spheres, the contact point w_ij, the touching error), `circles.csv`
+/// (per quad, numbered from 1 as the faces of rhombic_mesh.obj: the circle through its
+/// contact points, concyclicity and non-planarity), `circles.obj` (the circles as
+/// closed polylines), `hybrid.obj` (the hybrid tri-quad mesh: vertices the contact
+/// points, groups `circular_quads` and `vertex_triangles`) and `almost_rhombic_3d.dxf`
+/// (spheres as great circles in their tangent planes on layer SPHERES, contact circles
+/// as true CIRCLEs on CONTACT_CIRCLES, the hybrid faces as closed 3D polylines on
+/// HYBRID_QUADS / HYBRID_TRIANGLES, contact points on CONTACTS; in the export unit).
+///
+/// Metrics: `quad_condition`, `sphere_touching`, `contact_concyclicity` (each ≤ 1e-12
+/// on an exact result), `contact_nonplanarity`, `distance_to_surface` and
+/// `distance_to_boundary` (model units), radii range and jumps, `exact`, the rounds, and
+/// the solver's time split under `timing`. A result that is not exact stops the run
+/// (nothing is written) unless `allow_inexact = true`; then `exact = false` and the
+/// console shows a warning.
+#[derive(Debug)]
+pub struct AlmostRhombic;
+
+#[derive(Deserialize, StageOptions)]
+#[serde(deny_unknown_fields)]
+struct Options {
+    /// λ_bp: weight of the sphere contact term f_bp (r_i + r_j − l_ij per edge)
+    #[option(default = 1.0, min = 0.0)]
+    weight_bp: f64,
+    /// λ_prox: weight of the proximity term f_prox (vertices on Φ)
+    #[option(default = 1.0, min = 0.0)]
+    weight_prox: f64,
+    /// λ_∂: weight of the boundary term f_prox∂ (boundary vertices on ∂Φ)
+    #[option(default = 1.0, min = 0.0)]
+    weight_boundary: f64,
+    /// μ: weight of the beauty term (r_i − r_j per edge) in the first round; the second round drops it so the spheres touch exactly (0: no beauty round)
+    #[option(default = 0.01, min = 0.0)]
+    beauty_weight: f64,
+    /// Gauss-Newton iterations per round
+    #[option(default = 50, min = 1, max = 10000)]
+    max_iterations: u32,
+    /// Points per circle in circles.obj
+    #[option(default = 48, min = 8, max = 1000)]
+    circle_segments: u32,
+    /// Go on with a result whose quad condition, sphere touching or contact concyclicity is above 1e-12 (flagged exact = false) instead of stopping the run
+    #[option(default = false)]
+    allow_inexact: bool,
+}
+
+/// Everything the files are made from, computed before the first file is written.
+struct Outputs {
+    result: RhombicResult,
+    quads: Vec<[u32; 4]>,
+    contacts: Vec<DVec3>,
+    circles: Vec<ContactCircle>,
+    hybrid: HybridMesh,
+}
+
+/// Unit vertex normals: the sum of the quads' diagonal cross products at each vertex.
+fn vertex_normals(positions: &[DVec3], quads: &[[u32; 4]]) -> Vec<DVec3> {
+    let mut n = vec![DVec3::ZERO; positions.len()];
+    for q in quads {
+        let p = q.map(|v| positions[v as usize]);
+        let d = (p[2] - p[0]).cross(p[3] - p[1]);
+        for &v in q {
+            n[v as usize] += d;
+        }
+    }
+    n.into_iter().map(|x| x.normalize_or(DVec3::Z)).collect()
+}
+
+fn write_spheres(w: &mut dyn Write, o: &Outputs, u: &str) -> io::Result<()> {
+    let r = &o.result;
+    let ids = IdFormat::new(IdKind::Sphere, r.positions.len());
+    writeln!(w, "id,x_{u},y_{u},z_{u},radius_{u}")?;
+    for (i, (c, rad)) in r.positions.iter().zip(&r.radii).enumerate() {
+        writeln!(w, "{},{},{},{},{}", ids.id(i), c.x, c.y, c.z, rad)?;
+    }
+    Ok(())
+}
+
+fn write_contacts(w: &mut dyn Write, o: &Outputs, u: &str) -> io::Result<()> {
+    let r = &o.result;
+    let ids = IdFormat::new(IdKind::Sphere, r.positions.len());
+    writeln!(w, "sphere_a,sphere_b,x_{u},y_{u},z_{u},touching_rel")?;
+    for (&[a, b], c) in r.topology.edges.iter().zip(&o.contacts) {
+        let l = (r.positions[a as usize] - r.positions[b as usize]).length();
+        let err = (r.radii[a as usize] + r.radii[b as usize] - l).abs() / l;
+        writeln!(
+            w,
+            "{},{},{},{},{},{:.3e}",
+            ids.id(a as usize),
+            ids.id(b as usize),
+            c.x,
+            c.y,
+            c.z,
+            err
+        )?;
+    }
+    Ok(())
+}
+
+fn write_circles_csv(w: &mut dyn Write, o: &Outputs, u: &str) -> io::Result<()> {
+    writeln!(
+        w,
+        "quad,centre_x_{u},centre_y_{u},centre_z_{u},normal_x,normal_y,normal_z,radius_{u},concyclicity_rel,nonplanarity_rel"
+    )?;
+    for (q, c) in o.circles.iter().enumerate() {
+        match c.circle {
+            Some(k) => writeln!(
+                w,
+                "{},{},{},{},{},{},{},{},{:.3e},{:.3e}",
+                q + 1,
+                k.centre.x,
+                k.centre.y,
+                k.centre.z,
+                k.normal.x,
+                k.normal.y,
+                k.normal.z,
+                k.radius,
+                c.concyclicity,
+                c.nonplanarity
+            )?,
+            None => writeln!(w, "{},,,,,,,,inf,{:.3e}", q + 1, c.nonplanarity)?,
+        }
+    }
+    Ok(())
+}
+
+fn write_circles_obj(w: &mut dyn Write, o: &Outputs, segments: usize) -> io::Result<()> {
+    writeln!(
+        w,
+        "# cpmesh cp.almost_rhombic: per quad the circle through its four contact points"
+    )?;
+    let mut next = 1;
+    for (q, c) in o.circles.iter().enumerate() {
+        let Some(k) = c.circle else { continue };
+        let start = o.contacts[o.result.topology.quad_edges[q][0] as usize] - k.centre;
+        let e1 = (start - start.dot(k.normal) * k.normal)
+            .normalize_or(k.normal.any_orthonormal_vector());
+        writeln!(w, "g quad_{}", q + 1)?;
+        for s in 0..segments {
+            let p = k.point(e1, std::f64::consts::TAU * s as f64 / segments as f64);
+            writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
+        }
+        write!(w, "l")?;
+        for s in 0..=segments {
+            write!(w, " {}", next + s % segments)?;
+        }
+        writeln!(w)?;
+        next += segments;
+    }
+    Ok(())
+}
+
+fn write_hybrid_obj(w: &mut dyn Write, h: &HybridMesh) -> io::Result<()> {
+    writeln!(
+        w,
+        "# cpmesh cp.almost_rhombic: hybrid tri-quad mesh of the sphere contact points (Fig. 17)"
+    )?;
+    for p in &h.points {
+        writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
+    }
+    writeln!(w, "g circular_quads")?;
+    for q in &h.quads {
+        writeln!(w, "f {} {} {} {}", q[0] + 1, q[1] + 1, q[2] + 1, q[3] + 1)?;
+    }
+    writeln!(w, "g vertex_triangles")?;
+    for t in &h.triangles {
+        writeln!(w, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1)?;
+    }
+    Ok(())
+}
+
+fn dxf_bytes(
+    o: &Outputs,
+    units: Units,
+    export: Units,
+) -> Result<Vec<u8>, cpmesh_export::ExportError> {
+    let a = |x: DVec3| [x.x, x.y, x.z];
+    let r = &o.result;
+    let mut d = Dxf3dWriter::converting(units, export);
+    d.set_layer_colour("SPHERES", 5);
+    d.set_layer_colour("CONTACT_CIRCLES", 1);
+    d.set_layer_colour("HYBRID_QUADS", 3);
+    d.set_layer_colour("HYBRID_TRIANGLES", 4);
+    d.set_layer_colour("CONTACTS", 7);
+    let normals = vertex_normals(&r.positions, &o.quads);
+    for ((c, rad), n) in r.positions.iter().zip(&r.radii).zip(&normals) {
+        d.circle3d("SPHERES", a(*c), a(*n), *rad);
+    }
+    for c in &o.circles {
+        if let Some(k) = c.circle {
+            d.circle3d("CONTACT_CIRCLES", a(k.centre), a(k.normal), k.radius);
+        }
+    }
+    let h = &o.hybrid;
+    for q in &h.quads {
+        let pts: Vec<[f64; 3]> = q.iter().map(|&v| a(h.points[v as usize])).collect();
+        d.polyline3d("HYBRID_QUADS", &pts, true);
+    }
+    for t in &h.triangles {
+        let pts: Vec<[f64; 3]> = t.iter().map(|&v| a(h.points[v as usize])).collect();
+        d.polyline3d("HYBRID_TRIANGLES", &pts, true);
+    }
+    for p in &h.points {
+        d.point3d("CONTACTS", a(*p));
+    }
+    d.to_bytes()
+}
+
+/// One line for a result that is not exact.
+fn inexact_message(r: &RhombicResult) -> String {
+    let s = &r.summary;
+    format!(
+        "no exact almost-rhombic mesh after {} iterations: {} (distance to Φ {:.3e}, to ∂Φ {:.3e} model units)",
+        s.iterations,
+        s.failures.join("; "),
+        s.quality.distance_to_surface,
+        s.quality.distance_to_boundary
+    )
+}
+
+fn report(r: &RhombicResult) -> Report {
+    let q = &r.summary.quality;
+    let row = |k: &str, v: String| vec![k.to_string(), v];
+    Report {
+        tables: vec![ReportTable {
+            title: "cp.almost_rhombic: almost-rhombic quad mesh and sphere packing".into(),
+            header: vec!["measure".into(), "value".into()],
+            rows: vec![
+                row(
+                    "quads / spheres",
+                    format!("{} / {}", r.summary.n_quads, r.summary.n_vertices),
+                ),
+                row("quad condition (rel.)", format!("{:.2e}", q.quad_condition)),
+                row(
+                    "sphere touching (rel.)",
+                    format!("{:.2e}", q.sphere_touching),
+                ),
+                row(
+                    "contact concyclicity (rel.)",
+                    format!("{:.2e}", q.contact_concyclicity),
+                ),
+                row("distance to Φ", format!("{:.2e}", q.distance_to_surface)),
+                row(
+                    "radii",
+                    format!("{:.4} – {:.4}", q.min_radius, q.max_radius),
+                ),
+                row(
+                    "largest radius jump (rel. mean)",
+                    format!("{:.3}", q.radius_jump_max),
+                ),
+                row("exact", r.summary.exact.to_string()),
+            ],
+        }],
+        figures: Vec::new(),
+        lines: Vec::new(),
+    }
+}
+
+impl Stage for AlmostRhombic {
+    fn name(&self) -> &'static str {
+        "cp.almost_rhombic"
+    }
+    fn summary(&self) -> &'static str {
+        "Almost-rhombic quad mesh on Φ with touching spheres at its vertices, the circles through their contact points and the hybrid tri-quad mesh (Fig. 17)"
+    }
+    fn options(&self) -> &'static [OptionSpec] {
+        Options::SPECS
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "polygons",
+            POLY_MESH_KIND,
+            "a quad mesh with its reference surface (mesh.load keep_polygons = true, mesh.patch connectivity = \"quad\")",
+        )];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required(
+            "report",
+            ArtifactKind::Tables,
+            "summary table for the PDF report (cpmesh_fab::Report)",
+        )];
+        S
+    }
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+        let o: Options = ctx.options()?;
+        let input = ctx.input::<PolyMeshInput>("polygons")?;
+        let mesh = &input.mesh;
+        let quads = crate::quad::quads_of(&mesh.faces, mesh.n_vertices(), &input.source, |f| {
+            input.face_name(f)
+        })
+        .map_err(StageError::other)?;
+        let options = RhombicOptions {
+            weight_bp: o.weight_bp,
+            weight_prox: o.weight_prox,
+            weight_boundary: o.weight_boundary,
+            beauty_weight: o.beauty_weight,
+            max_iterations: o.max_iterations as usize,
+        };
+        let budget = 2 * o.max_iterations as u64;
+        let progress = |r: &IterationRecord| {
+            let msg = format!(
+                "iteration {} cost {:.3e} max|r| {:.2e}",
+                r.iteration, r.cost, r.max_residual
+            );
+            ctx.progress((r.iteration as u64 + 1).min(budget), budget, &msg);
+        };
+        let result = optimize(
+            &mesh.positions,
+            &quads,
+            input.surface.clone(),
+            &options,
+            &input.source,
+            Some(&progress),
+        )
+        .map_err(StageError::other)?;
+        let s = &result.summary;
+        let q = &s.quality;
+        ctx.metric("n_vertices", s.n_vertices);
+        ctx.metric("n_quads", s.n_quads);
+        ctx.metric("n_edges", s.n_edges);
+        ctx.metric("n_variables", s.n_variables);
+        ctx.metric("iterations", s.iterations);
+        ctx.metric("exact", s.exact);
+        ctx.metric("exact_bar", EXACT_BAR);
+        ctx.metric("failures", &s.failures);
+        ctx.metric("quad_condition", q.quad_condition);
+        ctx.metric("sphere_touching", q.sphere_touching);
+        ctx.metric("contact_concyclicity", q.contact_concyclicity);
+        ctx.metric("contact_nonplanarity", q.contact_nonplanarity);
+        ctx.metric("distance_to_surface", q.distance_to_surface);
+        ctx.metric("distance_to_boundary", q.distance_to_boundary);
+        ctx.metric("mean_edge_length", q.mean_edge_length);
+        ctx.metric("min_radius", q.min_radius);
+        ctx.metric("max_radius", q.max_radius);
+        ctx.metric("radius_jump_max", q.radius_jump_max);
+        ctx.metric("radius_jump_rms", q.radius_jump_rms);
+        ctx.metric(
+            "vertex_polygon_nonplanarity_max",
+            q.vertex_polygon_nonplanarity_max,
+        );
+        ctx.metric("initial_quad_condition", s.initial.quad_condition);
+        ctx.metric("initial_sphere_touching", s.initial.sphere_touching);
+        ctx.metric("rounds", &s.rounds);
+        ctx.metric("factorizations", s.factorizations);
+        let t = &s.times;
+        ctx.metric(
+            "timing",
+            serde_json::json!({
+                "evaluate_seconds": t.evaluate,
+                "assemble_seconds": t.assemble,
+                "symbolic_seconds": t.symbolic,
+                "numeric_seconds": t.numeric,
+                "solve_seconds": t.solve,
+                "measure_seconds": s.measure_seconds,
+                "solver_total_seconds": s.seconds,
+            }),
+        );
+        if !s.exact {
+            let why = inexact_message(&result);
+            if !o.allow_inexact {
+                return Err(StageError::msg(format!(
+                    "{}: {why}; the run stops here and nothing is written (set allow_inexact = true in this stage's options to go on with the best mesh, flagged exact = false)",
+                    input.source
+                )));
+            }
+            ctx.progress(
+                budget,
+                budget,
+                &format!("warning: INEXACT almost-rhombic mesh, going on (allow_inexact): {why}"),
+            );
+            ctx.warn(format!("allow_inexact: {why}"));
+        }
+        let contacts = contact_points(&result.positions, &result.radii, &result.topology);
+        let circles = contact_circles(&result.topology, &contacts);
+        let hybrid = hybrid_mesh(&result.topology, &contacts);
+        ctx.metric("hybrid_circular_quads", hybrid.quads.len());
+        ctx.metric("hybrid_triangles", hybrid.triangles.len());
+        let out = Outputs {
+            result,
+            quads,
+            contacts,
+            circles,
+            hybrid,
+        };
+        let units = ctx.units().to_string();
+        let model_unit = Units::from_name(&units).unwrap_or(Units::Millimetres);
+        let dxf = dxf_bytes(&out, model_unit, ctx.export_unit()).map_err(StageError::other)?;
+        let poly = PolyMesh::new(
+            out.result.positions.clone(),
+            out.quads.iter().map(|q| q.to_vec()).collect(),
+        );
+        ctx.write_file("rhombic_mesh.obj", |w| {
+            write_mesh_to(w, &poly, MeshFormat::Obj, Encoding::Ascii).map_err(io::Error::other)
+        })?;
+        ctx.write_file("spheres.csv", |w| write_spheres(w, &out, &units))?;
+        ctx.write_file("contacts.csv", |w| write_contacts(w, &out, &units))?;
+        ctx.write_file("circles.csv", |w| write_circles_csv(w, &out, &units))?;
+        ctx.write_file("circles.obj", |w| {
+            write_circles_obj(w, &out, o.circle_segments as usize)
+        })?;
+        ctx.write_file("hybrid.obj", |w| write_hybrid_obj(w, &out.hybrid))?;
+        ctx.write_bytes("almost_rhombic_3d.dxf", &dxf)?;
+        ctx.output("report", report(&out.result))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_defaults_and_values_deserialize() {
+        cpmesh_pipeline::check_stage_options::<Options>().unwrap();
+    }
+}
