@@ -151,6 +151,20 @@ fn every_config_runs_and_reports_its_metrics() {
                         assert!(num(m, k, &ctx) <= EXACT, "{ctx}: {k} = {}", m[k]);
                     }
                 }
+                // Issue 11: quad condition, sphere touching and contact concyclicity to
+                // 1e-12 relative, on Φ.
+                "cp.almost_rhombic" => {
+                    assert_eq!(m["exact"], true, "{ctx}: {}", m["failures"]);
+                    for k in ["quad_condition", "sphere_touching", "contact_concyclicity"] {
+                        assert!(num(m, k, &ctx) <= EXACT, "{ctx}: {k} = {}", m[k]);
+                    }
+                    let l = num(m, "mean_edge_length", &ctx);
+                    for k in ["distance_to_surface", "distance_to_boundary"] {
+                        assert!(num(m, k, &ctx) <= EXACT * l, "{ctx}: {k} = {}", m[k]);
+                    }
+                    assert!(num(m, "min_radius", &ctx) > 0.0, "{ctx}");
+                    assert!(num(m, "hybrid_circular_quads", &ctx) > 0.0, "{ctx}");
+                }
                 "fab.sheets" => {
                     let mu = num(m, "material_use", &ctx);
                     assert!(mu > 0.0 && mu <= 1.0, "{ctx}: material use {mu}");

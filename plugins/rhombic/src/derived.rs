@@ -157,12 +157,11 @@ impl RhombicQuality {
             ("sphere touching", self.sphere_touching),
             ("contact concyclicity", self.contact_concyclicity),
         ] {
-            // `!(v <= bar)` also catches NaN.
-            if !(v <= bar) {
+            if v.is_nan() || v > bar {
                 out.push(format!("{name} {v:.3e} > {bar:.0e}"));
             }
         }
-        if !(self.min_radius > 0.0) {
+        if self.min_radius.is_nan() || self.min_radius <= 0.0 {
             out.push(format!(
                 "smallest sphere radius {:.3e} is not positive (no packing)",
                 self.min_radius
