@@ -31,7 +31,7 @@ pub struct RunArgs {
     /// Output folder (default: the config's `[project] output`, relative to the
     /// current folder). It is replaced as a whole when the run succeeds, and only
     /// if it is empty or a cpmesh output folder (see CONFIG.md).
-    #[arg(long)]
+    #[arg(short = 'o', long)]
     pub out: Option<PathBuf>,
     /// No progress output on stderr.
     #[arg(short, long)]

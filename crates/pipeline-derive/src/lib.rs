@@ -26,8 +26,9 @@
 //! text>"` (for values Rust attribute syntax cannot write, e.g. `"{}"`), `min = x`,
 //! `max = x`, `input_file` (a path that must exist, hashed into the manifest),
 //! `values = ["a", "b"]` (enum values of a type that cannot derive `OptionEnum`),
-//! `ty = "table"` (override the inferred type: bool int float string path table
-//! float_array int_array string_array). `#[serde(rename = "..")]` renames the option.
+//! `ty = "table"` (override the inferred type: bool int float length string path table
+//! float_array int_array string_array; `ty = "length"` on an `f64` field takes `2.5` in
+//! model units or `"3000 mm"`, and the stage reads the value converted to model units). `#[serde(rename = "..")]` renames the option.
 
 use proc_macro::TokenStream;
 use proc_macro2::{Span, TokenStream as Tokens};
@@ -65,6 +66,8 @@ enum Kind {
         unsigned: bool,
     },
     Float,
+    /// A length with an optional unit, handed to the stage as `f64` in model units.
+    Length,
     String,
     Path,
     Table,
@@ -151,6 +154,7 @@ fn kind_from_name(name: &str, at: Span) -> syn::Result<Kind> {
         "bool" => Kind::Bool,
         "int" => Kind::Int { unsigned: false },
         "float" => Kind::Float,
+        "length" => Kind::Length,
         "string" => Kind::String,
         "path" => Kind::Path,
         "table" => Kind::Table,
@@ -160,7 +164,7 @@ fn kind_from_name(name: &str, at: Span) -> syn::Result<Kind> {
         _ => {
             return Err(Error::new(
                 at,
-                "`ty` is one of bool int float string path table float_array int_array string_array",
+                "`ty` is one of bool int float length string path table float_array int_array string_array",
             ));
         }
     })
@@ -333,6 +337,7 @@ fn option_type(kind: &Kind, values: &Option<Vec<String>>) -> Tokens {
         Kind::Bool => quote!(#p::Bool),
         Kind::Int { .. } => quote!(#p::Int),
         Kind::Float => quote!(#p::Float),
+        Kind::Length => quote!(#p::Length),
         Kind::String => quote!(#p::String),
         Kind::Path => quote!(#p::Path),
         Kind::Table => quote!(#p::Table),

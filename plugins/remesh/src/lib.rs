@@ -25,7 +25,7 @@
 //! ```
 
 use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
 };
 use cpmesh_plugin_init::MeshInput;
 use cpmesh_remesh::{RemeshOptions, Target, distances, remesh};
@@ -40,16 +40,31 @@ pub fn register(r: &mut Registry) {
 #[derive(Debug)]
 pub struct MeshRemesh;
 
-#[derive(Deserialize)]
+/// The options of `mesh.remesh`.
+#[derive(Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 struct Options {
+    /// Target face count (default: the input's face count)
+    #[option(min = 1.0)]
     faces: Option<usize>,
+    /// Target edge length everywhere (model units)
     edge_length: Option<f64>,
+    /// [smallest, largest] incircle diameter asked for: edge lengths √3·d, graded by `grading`
     circle_diameters: Option<Vec<f64>>,
+    /// How a circle-diameter range is graded: short edges where Φ bends, or at ∂Φ
+    #[option(default = "curvature", values = ["curvature", "boundary"])]
     grading: String,
+    /// Keep crease edges whose faces meet at more than this dihedral angle (degrees); absent: the remesher's default (RemeshOptions::default()), 0: no creases
+    #[option(min = 0.0, max = 180.0)]
     feature_angle_deg: Option<f64>,
+    /// A curve point turning by more than this (degrees) is a fixed corner
+    #[option(default = 60.0, min = 0.0, max = 180.0)]
     corner_angle_deg: f64,
+    /// Botsch–Kobbelt iterations (split, collapse, flip, relax)
+    #[option(default = 10, min = 0.0)]
     iterations: usize,
+    /// Extra Lloyd relaxation steps (default: 0 for genus 0, 10 for genus ≥ 1)
+    #[option(min = 0.0)]
     lloyd_iterations: Option<usize>,
 }
 
@@ -67,48 +82,7 @@ impl Stage for MeshRemesh {
         "Isotropic remesh on Φ (split/collapse/flip/Lloyd relaxation, boundary kept on ∂Φ): the start the CP solver needs for users' meshes"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        const O: &[OptionSpec] = &[
-            OptionSpec::int("faces", "Target face count (default: the input's face count)")
-                .optional()
-                .min(1.0),
-            OptionSpec::float("edge_length", "Target edge length everywhere (model units)")
-                .optional(),
-            OptionSpec::float_array(
-                "circle_diameters",
-                "[smallest, largest] incircle diameter asked for: edge lengths √3·d, graded by `grading`",
-            )
-            .optional(),
-            OptionSpec::one_of(
-                "grading",
-                &["curvature", "boundary"],
-                "How a circle-diameter range is graded: short edges where Φ bends, or at ∂Φ",
-            )
-            .default("\"curvature\""),
-            OptionSpec::float(
-                "feature_angle_deg",
-                "Keep crease edges whose faces meet at more than this dihedral angle (degrees); absent: the remesher's default (RemeshOptions::default()), 0: no creases",
-            )
-            .optional()
-            .min(0.0)
-            .max(180.0),
-            OptionSpec::float(
-                "corner_angle_deg",
-                "A curve point turning by more than this (degrees) is a fixed corner",
-            )
-            .default("60.0")
-            .min(0.0)
-            .max(180.0),
-            OptionSpec::int("iterations", "Botsch–Kobbelt iterations (split, collapse, flip, relax)")
-                .default("10")
-                .min(0.0),
-            OptionSpec::int(
-                "lloyd_iterations",
-                "Extra Lloyd relaxation steps (default: 0 for genus 0, 10 for genus ≥ 1)",
-            )
-            .optional()
-            .min(0.0),
-        ];
-        O
+        Options::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         MESH_SLOT
@@ -178,5 +152,64 @@ impl Stage for MeshRemesh {
                 source: format!("{} (remeshed)", input.source),
             },
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // The option list as it was written by hand before the `StageOptions` derive.
+    const HAND_WRITTEN: &[OptionSpec] = &[
+        OptionSpec::int("faces", "Target face count (default: the input's face count)")
+            .optional()
+            .min(1.0),
+        OptionSpec::float("edge_length", "Target edge length everywhere (model units)")
+            .optional(),
+        OptionSpec::float_array(
+            "circle_diameters",
+            "[smallest, largest] incircle diameter asked for: edge lengths √3·d, graded by `grading`",
+        )
+        .optional(),
+        OptionSpec::one_of(
+            "grading",
+            &["curvature", "boundary"],
+            "How a circle-diameter range is graded: short edges where Φ bends, or at ∂Φ",
+        )
+        .default("\"curvature\""),
+        OptionSpec::float(
+            "feature_angle_deg",
+            "Keep crease edges whose faces meet at more than this dihedral angle (degrees); absent: the remesher's default (RemeshOptions::default()), 0: no creases",
+        )
+        .optional()
+        .min(0.0)
+        .max(180.0),
+        OptionSpec::float(
+            "corner_angle_deg",
+            "A curve point turning by more than this (degrees) is a fixed corner",
+        )
+        .default("60.0")
+        .min(0.0)
+        .max(180.0),
+        OptionSpec::int("iterations", "Botsch–Kobbelt iterations (split, collapse, flip, relax)")
+            .default("10")
+            .min(0.0),
+        OptionSpec::int(
+            "lloyd_iterations",
+            "Extra Lloyd relaxation steps (default: 0 for genus 0, 10 for genus ≥ 1)",
+        )
+        .optional()
+        .min(0.0),
+    ];
+
+    /// The derive reproduces the hand-written list (names, types, defaults, bounds), so
+    /// configs and STAGES.md are unchanged; the defaults deserialize into `Options`.
+    #[test]
+    fn derived_options_equal_the_hand_written_ones() {
+        assert_eq!(
+            cpmesh_pipeline::without_docs(Options::SPECS),
+            cpmesh_pipeline::without_docs(HAND_WRITTEN)
+        );
+        cpmesh_pipeline::check_stage_options::<Options>().unwrap();
     }
 }

@@ -42,8 +42,8 @@ use cpmesh_fab::{
 };
 use cpmesh_pipeline::units::{Length, Units};
 use cpmesh_pipeline::{
-    ArtifactKind, OptionIssue, OptionSpec, OptionType, Registry, SlotSpec, Stage, StageContext,
-    StageError, StageOptions, toml,
+    ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+    StageOptions, toml,
 };
 
 /// Registers `fab.panels` and `fab.sheets`.
@@ -132,66 +132,39 @@ impl Stage for Panels {
 #[derive(Debug)]
 pub struct Sheets;
 
-/// The options of `fab.sheets` (declared in [`SHEET_OPTIONS`]: lengths with units
-/// and the stock list are option types the derive does not write).
-#[derive(serde::Deserialize)]
+/// The options of `fab.sheets`. Lengths (`ty = "length"`) take `"3000 mm"` or a bare
+/// number in model units and arrive here converted to model units.
+#[derive(serde::Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 struct SheetOpts {
+    /// Sheet width (a length: "3000 mm", or a bare number in model units), used when `stock` is empty
+    #[option(ty = "length", default = "3000 mm", min = 0.0)]
     sheet_width: f64,
+    /// Sheet height (a length), used when `stock` is empty
+    #[option(ty = "length", default = "1500 mm", min = 0.0)]
     sheet_height: f64,
+    /// Stock list of sheet sizes with quantities: "3000 x 1500 mm * 10" (10 sheets), "2500 x 1250 mm" (as many as needed); mixed sizes are chosen per sheet. Empty: unlimited sheet_width x sheet_height
+    #[option(default = [])]
     stock: Vec<String>,
+    /// Free border on every sheet side (a length)
+    #[option(ty = "length", default = "10 mm", min = 0.0)]
     margin: f64,
+    /// Minimum distance between parts (kerf plus tolerance, a length)
+    #[option(ty = "length", default = "3 mm", min = 0.0)]
     spacing: f64,
+    /// Parts may be turned in the plane (never mirrored)
+    #[option(default = true)]
     allow_rotation: bool,
+    /// Largest part-label height (a length); labels shrink to fit their part
+    #[option(ty = "length", default = "25 mm", min = 0.0)]
     label_height: f64,
+    /// Drill mark radius (a length; default: 5 % of each part's inradius)
+    #[option(ty = "length", min = 0.0)]
     drill_radius: Option<f64>,
+    /// PDF paper, landscape
+    #[option(default = "a3", values = ["a3", "a4"])]
     paper: String,
 }
-
-const SHEET_OPTIONS: &[OptionSpec] = &[
-    OptionSpec::length(
-        "sheet_width",
-        "Sheet width (a length: \"3000 mm\", or a bare number in model units), used when `stock` is empty",
-    )
-    .default("\"3000 mm\"")
-    .min(0.0),
-    OptionSpec::length("sheet_height", "Sheet height (a length), used when `stock` is empty")
-        .default("\"1500 mm\"")
-        .min(0.0),
-    OptionSpec::new(
-        "stock",
-        OptionType::StringArray,
-        "Stock list of sheet sizes with quantities: \"3000 x 1500 mm * 10\" (10 sheets), \"2500 x 1250 mm\" (as many as needed); mixed sizes are chosen per sheet. Empty: unlimited sheet_width x sheet_height",
-    )
-    .default("[]"),
-    OptionSpec::length("margin", "Free border on every sheet side (a length)")
-        .default("\"10 mm\"")
-        .min(0.0),
-    OptionSpec::length(
-        "spacing",
-        "Minimum distance between parts (kerf plus tolerance, a length)",
-    )
-    .default("\"3 mm\"")
-    .min(0.0),
-    OptionSpec::bool(
-        "allow_rotation",
-        "Parts may be turned in the plane (never mirrored)",
-    )
-    .default("true"),
-    OptionSpec::length(
-        "label_height",
-        "Largest part-label height (a length); labels shrink to fit their part",
-    )
-    .default("\"25 mm\"")
-    .min(0.0),
-    OptionSpec::length(
-        "drill_radius",
-        "Drill mark radius (a length; default: 5 % of each part's inradius)",
-    )
-    .optional()
-    .min(0.0),
-    OptionSpec::one_of("paper", &["a3", "a4"], "PDF paper, landscape").default("\"a3\""),
-];
 
 /// One stock-list entry as written: `"<width> x <height> [unit] [* <count>]"`; each
 /// length may carry its own unit, a bare width takes the height's unit
@@ -246,7 +219,7 @@ impl Stage for Sheets {
         "Nest parts on sheets; DXF per sheet, PDF cut sheets with report pages, parts.csv"
     }
     fn options(&self) -> &'static [OptionSpec] {
-        SHEET_OPTIONS
+        SheetOpts::SPECS
     }
     fn inputs(&self) -> &'static [SlotSpec] {
         const S: &[SlotSpec] = &[
@@ -547,6 +520,7 @@ fn serde_json_like(nest: f64, total: f64) -> std::collections::BTreeMap<&'static
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cpmesh_pipeline::OptionType;
 
     // The option lists as they were written by hand before the `StageOptions` derive.
     const HAND_WRITTEN_PANELS: &[OptionSpec] = &[
@@ -559,6 +533,50 @@ mod tests {
         OptionSpec::string("id_prefix", "Part id prefix: P gives P001 … P600 for 600 faces")
             .default("\"P\""),
     ];
+    const HAND_WRITTEN_SHEETS: &[OptionSpec] = &[
+        OptionSpec::length(
+            "sheet_width",
+            "Sheet width (a length: \"3000 mm\", or a bare number in model units), used when `stock` is empty",
+        )
+        .default("\"3000 mm\"")
+        .min(0.0),
+        OptionSpec::length("sheet_height", "Sheet height (a length), used when `stock` is empty")
+            .default("\"1500 mm\"")
+            .min(0.0),
+        OptionSpec::new(
+            "stock",
+            OptionType::StringArray,
+            "Stock list of sheet sizes with quantities: \"3000 x 1500 mm * 10\" (10 sheets), \"2500 x 1250 mm\" (as many as needed); mixed sizes are chosen per sheet. Empty: unlimited sheet_width x sheet_height",
+        )
+        .default("[]"),
+        OptionSpec::length("margin", "Free border on every sheet side (a length)")
+            .default("\"10 mm\"")
+            .min(0.0),
+        OptionSpec::length(
+            "spacing",
+            "Minimum distance between parts (kerf plus tolerance, a length)",
+        )
+        .default("\"3 mm\"")
+        .min(0.0),
+        OptionSpec::bool(
+            "allow_rotation",
+            "Parts may be turned in the plane (never mirrored)",
+        )
+        .default("true"),
+        OptionSpec::length(
+            "label_height",
+            "Largest part-label height (a length); labels shrink to fit their part",
+        )
+        .default("\"25 mm\"")
+        .min(0.0),
+        OptionSpec::length(
+            "drill_radius",
+            "Drill mark radius (a length; default: 5 % of each part's inradius)",
+        )
+        .optional()
+        .min(0.0),
+        OptionSpec::one_of("paper", &["a3", "a4"], "PDF paper, landscape").default("\"a3\""),
+    ];
     /// The derive reproduces the hand-written option list exactly (names, types,
     /// defaults, bounds, input files, docs), so configs and STAGES.md are unchanged;
     /// the defaults and every enum value deserialize into the options struct.
@@ -569,5 +587,10 @@ mod tests {
             cpmesh_pipeline::without_docs(HAND_WRITTEN_PANELS)
         );
         cpmesh_pipeline::check_stage_options::<PanelOpts>().unwrap();
+        assert_eq!(
+            cpmesh_pipeline::without_docs(SheetOpts::SPECS),
+            cpmesh_pipeline::without_docs(HAND_WRITTEN_SHEETS)
+        );
+        cpmesh_pipeline::check_stage_options::<SheetOpts>().unwrap();
     }
 }
