@@ -42,11 +42,15 @@ pub enum IdKind {
     PatternQuad,
     /// `D`: a triangle of the Fig. 5 contact pattern (`pattern.contacts`).
     PatternTriangle,
+    /// `R`: a circular quad of the almost-rhombic hybrid mesh (`cp.almost_rhombic`).
+    HybridQuad,
+    /// `H`: a triangle of the almost-rhombic hybrid mesh (`cp.almost_rhombic`).
+    HybridTriangle,
 }
 
 impl IdKind {
     /// Every kind, for documentation tables.
-    pub const ALL: [IdKind; 9] = [
+    pub const ALL: [IdKind; 11] = [
         IdKind::Panel,
         IdKind::Beam,
         IdKind::Node,
@@ -56,6 +60,8 @@ impl IdKind {
         IdKind::Contact,
         IdKind::PatternQuad,
         IdKind::PatternTriangle,
+        IdKind::HybridQuad,
+        IdKind::HybridTriangle,
     ];
 
     /// The prefix letter.
@@ -70,6 +76,8 @@ impl IdKind {
             IdKind::Contact => "C",
             IdKind::PatternQuad => "Q",
             IdKind::PatternTriangle => "D",
+            IdKind::HybridQuad => "R",
+            IdKind::HybridTriangle => "H",
         }
     }
 
@@ -85,6 +93,10 @@ impl IdKind {
             IdKind::Contact => "contact point of two incircles (interior edge)",
             IdKind::PatternQuad => "circular quad of the Fig. 5 contact pattern",
             IdKind::PatternTriangle => "triangle of the Fig. 5 contact pattern",
+            IdKind::HybridQuad => "circular quad of the almost-rhombic hybrid mesh (one per quad)",
+            IdKind::HybridTriangle => {
+                "triangle of the almost-rhombic hybrid mesh (at a mesh vertex)"
+            }
         }
     }
 }

@@ -2,9 +2,11 @@
 
 use crate::derived::{ContactCircle, HybridMesh, contact_circles, contact_points, hybrid_mesh};
 use crate::solve::{EXACT_BAR, RhombicOptions, RhombicResult, optimize};
-use cpmesh_export::{Dxf3dWriter, Units};
+use cpmesh_circles::circle::plane_frame;
+use cpmesh_export::{DrawingSink, Dxf3dWriter, Layer, Point2, RecordingSink, Units};
 use cpmesh_fab::id::{IdFormat, IdKind};
-use cpmesh_fab::{Report, ReportTable};
+use cpmesh_fab::planar::{polygon_part, polygons_obj};
+use cpmesh_fab::{PartSet, Report, ReportFigure, ReportTable};
 use cpmesh_lsq::IterationRecord;
 use cpmesh_mesh::{Encoding, MeshFormat, PolyMesh, write_mesh_to};
 use cpmesh_pipeline::{
@@ -35,10 +37,15 @@ use std::io::{self, Write};
 /// (per quad, numbered from 1 as the faces of rhombic_mesh.obj: the circle through its
 /// contact points, concyclicity and non-planarity), `circles.obj` (the circles as
 /// closed polylines), `hybrid.obj` (the hybrid tri-quad mesh: vertices the contact
-/// points, groups `circular_quads` and `vertex_triangles`) and `almost_rhombic_3d.dxf`
+/// points, one group per face named by its part id, `R…` for the circular quads in quad
+/// order, `H…` for the triangles) and `almost_rhombic_3d.dxf`
 /// (spheres as great circles in their tangent planes on layer SPHERES, contact circles
 /// as true CIRCLEs on CONTACT_CIRCLES, the hybrid faces as closed 3D polylines on
 /// HYBRID_QUADS / HYBRID_TRIANGLES, contact points on CONTACTS; in the export unit).
+///
+/// Outputs: `parts`, every face of the hybrid mesh (all planar) flattened as a part
+/// for `fab.sheets` (ids as in hybrid.obj), and `report`, the summary table for the
+/// PDF.
 ///
 /// Metrics: `quad_condition`, `sphere_touching`, `contact_concyclicity` (each ≤ 1e-12
 /// on an exact result), `contact_nonplanarity`, `distance_to_surface` and
@@ -181,23 +188,44 @@ fn write_circles_obj(w: &mut dyn Write, o: &Outputs, segments: usize) -> io::Res
     Ok(())
 }
 
-fn write_hybrid_obj(w: &mut dyn Write, h: &HybridMesh) -> io::Result<()> {
-    writeln!(
-        w,
-        "# cpmesh cp.almost_rhombic: hybrid tri-quad mesh of the sphere contact points (Fig. 17)"
-    )?;
-    for p in &h.points {
-        writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
+/// Every face of the hybrid mesh with its part id: the circular quads `R…` in quad
+/// order, then the triangles `H…`.
+fn hybrid_faces(h: &HybridMesh) -> Vec<(String, Vec<u32>)> {
+    let (rq, ht) = (
+        IdFormat::new(IdKind::HybridQuad, h.quads.len()),
+        IdFormat::new(IdKind::HybridTriangle, h.triangles.len()),
+    );
+    let quads = h
+        .quads
+        .iter()
+        .enumerate()
+        .map(|(i, q)| (rq.id(i), q.to_vec()));
+    let tris = h
+        .triangles
+        .iter()
+        .enumerate()
+        .map(|(i, t)| (ht.id(i), t.to_vec()));
+    quads.chain(tris).collect()
+}
+
+/// The hybrid faces flattened as parts (all planar: circles and triangles); a
+/// degenerate face (collinear points) is left out and counted.
+fn hybrid_parts(h: &HybridMesh, faces: &[(String, Vec<u32>)]) -> (PartSet, usize) {
+    let mut parts = Vec::with_capacity(faces.len());
+    let mut degenerate = 0;
+    for (id, f) in faces {
+        let poly: Vec<DVec3> = f.iter().map(|&v| h.points[v as usize]).collect();
+        let kind = if f.len() == 4 {
+            "hybrid_quad"
+        } else {
+            "hybrid_triangle"
+        };
+        match polygon_part(id.clone(), kind, &poly) {
+            Some(p) => parts.push(p),
+            None => degenerate += 1,
+        }
     }
-    writeln!(w, "g circular_quads")?;
-    for q in &h.quads {
-        writeln!(w, "f {} {} {} {}", q[0] + 1, q[1] + 1, q[2] + 1, q[3] + 1)?;
-    }
-    writeln!(w, "g vertex_triangles")?;
-    for t in &h.triangles {
-        writeln!(w, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1)?;
-    }
-    Ok(())
+    (PartSet { parts }, degenerate)
 }
 
 fn dxf_bytes(
@@ -249,12 +277,80 @@ fn inexact_message(r: &RhombicResult) -> String {
     )
 }
 
-fn report(r: &RhombicResult) -> Report {
+/// The top view (x, y) of a circle as a closed polyline of `n` points.
+fn circle_top_view(centre: DVec3, normal: DVec3, radius: f64, n: usize) -> Vec<[f64; 2]> {
+    let (e1, e2) = plane_frame(normal, DVec3::X);
+    (0..n)
+        .map(|k| {
+            let t = std::f64::consts::TAU * k as f64 / n as f64;
+            let p = centre + (e1 * t.cos() + e2 * t.sin()) * radius;
+            [p.x, p.y]
+        })
+        .collect()
+}
+
+/// Fig. 17 seen from above: the spheres' great circles in their tangent planes
+/// (reference layer), the contact circles (cut layer) and the hybrid triangles
+/// (engrave layer).
+fn figure(o: &Outputs) -> Result<cpmesh_export::RecordedSheet, cpmesh_export::ExportError> {
+    let r = &o.result;
+    let normals = vertex_normals(&r.positions, &o.quads);
+    let mut spheres = Vec::new();
+    for ((c, rad), n) in r.positions.iter().zip(&r.radii).zip(&normals) {
+        spheres.push(circle_top_view(*c, *n, *rad, 32));
+    }
+    let circles: Vec<Vec<[f64; 2]>> = o
+        .circles
+        .iter()
+        .filter_map(|c| c.circle)
+        .map(|k| circle_top_view(k.centre, k.normal, k.radius, 32))
+        .collect();
+    let triangles: Vec<Vec<[f64; 2]>> = o
+        .hybrid
+        .triangles
+        .iter()
+        .map(|t| {
+            t.iter()
+                .map(|&v| [o.hybrid.points[v as usize].x, o.hybrid.points[v as usize].y])
+                .collect()
+        })
+        .collect();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in spheres.iter().flatten() {
+        lo = [lo[0].min(p[0]), lo[1].min(p[1])];
+        hi = [hi[0].max(p[0]), hi[1].max(p[1])];
+    }
+    let m = 0.03 * (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    let to = |p: &[f64; 2]| Point2::new(p[0] - lo[0] + m, p[1] - lo[1] + m);
+    let mut fig = RecordingSink::new();
+    fig.begin_sheet(
+        "almost_rhombic",
+        hi[0] - lo[0] + 2.0 * m,
+        hi[1] - lo[1] + 2.0 * m,
+    );
+    for (layer, set) in [
+        (Layer::Reference, &spheres),
+        (Layer::Cut, &circles),
+        (Layer::Engrave, &triangles),
+    ] {
+        for poly in set {
+            let pts: Vec<Point2> = poly.iter().map(to).collect();
+            fig.polyline(layer, &pts, true);
+        }
+    }
+    fig.end_sheet();
+    Ok(fig.finish()?.remove(0))
+}
+
+fn report(o: &Outputs, source: &str) -> Result<Report, cpmesh_export::ExportError> {
+    let r = &o.result;
     let q = &r.summary.quality;
     let row = |k: &str, v: String| vec![k.to_string(), v];
-    Report {
+    Ok(Report {
         tables: vec![ReportTable {
-            title: "cp.almost_rhombic: almost-rhombic quad mesh and sphere packing".into(),
+            title: format!(
+                "cp.almost_rhombic ({source}): almost-rhombic quad mesh and sphere packing"
+            ),
             header: vec!["measure".into(), "value".into()],
             rows: vec![
                 row(
@@ -282,9 +378,17 @@ fn report(r: &RhombicResult) -> Report {
                 row("exact", r.summary.exact.to_string()),
             ],
         }],
-        figures: Vec::new(),
-        lines: Vec::new(),
-    }
+        figures: vec![ReportFigure {
+            title:
+                "Fig. 17 from above: spheres (grey), contact circles (red), hybrid triangles (blue)"
+                    .into(),
+            drawing: figure(o)?,
+        }],
+        lines: vec![format!(
+            "almost-rhombic ({source}): quad condition {:.1e}, sphere touching {:.1e}, contact concyclicity {:.1e}",
+            q.quad_condition, q.sphere_touching, q.contact_concyclicity
+        )],
+    })
 }
 
 impl Stage for AlmostRhombic {
@@ -306,11 +410,18 @@ impl Stage for AlmostRhombic {
         S
     }
     fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "report",
-            ArtifactKind::Tables,
-            "summary table for the PDF report (cpmesh_fab::Report)",
-        )];
+        const S: &[SlotSpec] = &[
+            SlotSpec::required(
+                "parts",
+                ArtifactKind::Parts,
+                "the hybrid mesh's faces flattened: circular quads R…, triangles H… (cpmesh_fab::PartSet)",
+            ),
+            SlotSpec::required(
+                "report",
+                ArtifactKind::Tables,
+                "summary table for the PDF report (cpmesh_fab::Report)",
+            ),
+        ];
         S
     }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
@@ -407,6 +518,18 @@ impl Stage for AlmostRhombic {
         let hybrid = hybrid_mesh(&result.topology, &contacts);
         ctx.metric("hybrid_circular_quads", hybrid.quads.len());
         ctx.metric("hybrid_triangles", hybrid.triangles.len());
+        let faces = hybrid_faces(&hybrid);
+        let (parts, degenerate) = hybrid_parts(&hybrid, &faces);
+        ctx.metric("parts", parts.parts.len());
+        ctx.metric("degenerate_faces", degenerate);
+        ctx.metric(
+            "part_flatness_max",
+            parts
+                .parts
+                .iter()
+                .map(|p| p.flatness_error)
+                .fold(0.0, f64::max),
+        );
         let out = Outputs {
             result,
             quads,
@@ -417,6 +540,7 @@ impl Stage for AlmostRhombic {
         let units = ctx.units().to_string();
         let model_unit = Units::from_name(&units).unwrap_or(Units::Millimetres);
         let dxf = dxf_bytes(&out, model_unit, ctx.export_unit()).map_err(StageError::other)?;
+        let rep = report(&out, &input.source).map_err(StageError::other)?;
         let poly = PolyMesh::new(
             out.result.positions.clone(),
             out.quads.iter().map(|q| q.to_vec()).collect(),
@@ -430,9 +554,15 @@ impl Stage for AlmostRhombic {
         ctx.write_file("circles.obj", |w| {
             write_circles_obj(w, &out, o.circle_segments as usize)
         })?;
-        ctx.write_file("hybrid.obj", |w| write_hybrid_obj(w, &out.hybrid))?;
+        let obj = polygons_obj(
+            "cpmesh cp.almost_rhombic: hybrid tri-quad mesh of the sphere contact points (Fig. 17)",
+            &out.hybrid.points,
+            &faces,
+        );
+        ctx.write_bytes("hybrid.obj", obj.as_bytes())?;
         ctx.write_bytes("almost_rhombic_3d.dxf", &dxf)?;
-        ctx.output("report", report(&out.result))
+        ctx.output("parts", parts)?;
+        ctx.output("report", rep)
     }
 }
 
