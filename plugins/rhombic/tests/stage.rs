@@ -193,3 +193,41 @@ fn an_inexact_result_stops_the_run_unless_allowed() {
     assert!(touching > 1e-12, "{touching:e}");
     assert!(dir.path().join("out/spheres.csv").is_file());
 }
+
+/// A quad OBJ loaded with keep_polygons (Φ: the file's own fan triangulation, so the
+/// projections are onto a mesh surface) reaches the same bars as the analytic patches.
+#[test]
+fn a_loaded_quad_obj_is_exact() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = cpmesh_plugin_init::PatchOptions {
+        surface: "bump".into(),
+        amplitude: 9.0,
+        width: 16.0,
+        curvature: 0.02,
+        wavelength: 8.0,
+        domain: "rectangle".into(),
+        size: 24.0,
+        aspect: 1.0,
+        connectivity: "quad".into(),
+        resolution: 3,
+        perturbation: 0.05,
+        seed: 5,
+        write_obj: false,
+    };
+    let (mesh, _) = cpmesh_plugin_init::make_patch(&o);
+    let quads = cpmesh_plugin_init::patch_quads(&o).unwrap();
+    let poly =
+        cpmesh_mesh::PolyMesh::new(mesh.positions, quads.iter().map(|q| q.to_vec()).collect());
+    cpmesh_mesh::write_mesh(&dir.path().join("quads.obj"), &poly).unwrap();
+    let load = "[[stage]]\nrun = \"mesh.load\"\noptions = { path = \"quads.obj\", keep_polygons = true }\n";
+    let rep = run_in(dir.path(), &format!("{load}{RHOMBIC}")).unwrap();
+    let m = |k: &str| rep.metric("rhombic", k).and_then(|v| v.as_f64()).unwrap();
+    assert_eq!(
+        rep.metric("rhombic", "exact"),
+        Some(&serde_json::json!(true))
+    );
+    for k in ["quad_condition", "sphere_touching", "contact_concyclicity"] {
+        assert!(m(k) <= 1e-12, "{k} = {:e}", m(k));
+    }
+    assert_eq!(m("n_quads"), quads.len() as f64);
+}
