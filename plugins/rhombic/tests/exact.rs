@@ -105,3 +105,44 @@ fn bump_disk_is_exact() {
 fn saddle_disk_is_exact() {
     check("saddle", "disk");
 }
+
+/// The beauty round evens the radii: the exact mesh reached through it has smaller
+/// radius jumps between neighbours than the one the plain solve lands on, and is exact
+/// all the same.
+#[test]
+fn the_beauty_round_evens_the_radii() {
+    for surface in ["bump", "saddle"] {
+        let o = patch(surface, "disk", 4);
+        let (mesh, field) = make_patch(&o);
+        let quads = patch_quads(&o).unwrap();
+        let field: Arc<dyn cpmesh_surface::ReferenceSurface> = Arc::new(field);
+        let run = |beauty_weight: f64| {
+            let opts = RhombicOptions {
+                beauty_weight,
+                ..RhombicOptions::default()
+            };
+            optimize(&mesh.positions, &quads, field.clone(), &opts, "t", None)
+                .unwrap()
+                .summary
+        };
+        let (plain, beautiful) = (run(0.0), run(0.01));
+        eprintln!(
+            "{surface}: rms jump {:.4} → {:.4}, max {:.4} → {:.4}",
+            plain.quality.radius_jump_rms,
+            beautiful.quality.radius_jump_rms,
+            plain.quality.radius_jump_max,
+            beautiful.quality.radius_jump_max
+        );
+        assert!(
+            plain.exact && beautiful.exact,
+            "{:?} {:?}",
+            plain.failures,
+            beautiful.failures
+        );
+        assert!(
+            beautiful.quality.radius_jump_rms < plain.quality.radius_jump_rms
+                && beautiful.quality.radius_jump_max < plain.quality.radius_jump_max,
+            "{surface}"
+        );
+    }
+}
