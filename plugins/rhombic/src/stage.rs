@@ -36,7 +36,7 @@ use std::io::{self, Write};
 /// edge: its two spheres, the contact point w_ij, the touching error), `circles.csv`
 /// (per quad, numbered from 1 as the faces of rhombic_mesh.obj: the circle through its
 /// contact points, concyclicity and non-planarity), `circles.obj` (the circles as
-/// closed polylines), `hybrid.obj` (the hybrid tri-quad mesh: vertices the contact
+/// closed polylines, one group per quad named by its hybrid quad's id), `hybrid.obj` (the hybrid tri-quad mesh: vertices the contact
 /// points, one group per face named by its part id, `R…` for the circular quads in quad
 /// order, `H…` for the triangles) and `almost_rhombic_3d.dxf`
 /// (spheres as great circles in their tangent planes on layer SPHERES, contact circles
@@ -167,13 +167,14 @@ fn write_circles_obj(w: &mut dyn Write, o: &Outputs, segments: usize) -> io::Res
         w,
         "# cpmesh cp.almost_rhombic: per quad the circle through its four contact points"
     )?;
+    let ids = IdFormat::new(IdKind::HybridQuad, o.circles.len());
     let mut next = 1;
     for (q, c) in o.circles.iter().enumerate() {
         let Some(k) = c.circle else { continue };
-        let start = o.contacts[o.result.topology.quad_edges[q][0] as usize] - k.centre;
-        let e1 = (start - start.dot(k.normal) * k.normal)
-            .normalize_or(k.normal.any_orthonormal_vector());
-        writeln!(w, "g quad_{}", q + 1)?;
+        // Start at the contact point on the quad's first edge.
+        let start = o.contacts[o.result.topology.quad_edges[q][0] as usize];
+        let (e1, _) = plane_frame(k.normal, start - k.centre);
+        writeln!(w, "g {}", ids.id(q))?;
         for s in 0..segments {
             let p = k.point(e1, std::f64::consts::TAU * s as f64 / segments as f64);
             writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
