@@ -253,3 +253,57 @@ fn nan_max(a: f64, b: f64) -> f64 {
         a.max(b)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cpmesh_mesh::generate::quad_grid;
+
+    /// A flat unit grid with radii ½: every quad a rhombus (a square), the contact
+    /// points the edge midpoints, the contact circles the squares' incircles (radius ½);
+    /// every hybrid face faces +z like the grid.
+    #[test]
+    fn a_square_grid_has_midpoint_circles_and_upward_faces() {
+        let (uv, quads) = quad_grid(3, 3);
+        let positions: Vec<DVec3> = uv
+            .iter()
+            .map(|p| DVec3::new(3.0 * p.x, 3.0 * p.y, 0.0))
+            .collect();
+        let topo = QuadTopology::new(positions.len(), &quads, "grid").unwrap();
+        let radii = vec![0.5; positions.len()];
+        let w = contact_points(&positions, &radii, &topo);
+        for (e, p) in topo.edges.iter().zip(&w) {
+            let mid = 0.5 * (positions[e[0] as usize] + positions[e[1] as usize]);
+            assert!((*p - mid).length() < 1e-15);
+        }
+        for c in contact_circles(&topo, &w) {
+            let k = c.circle.unwrap();
+            // The edge midpoints of a unit square are ½ from its centre.
+            assert!((k.radius - 0.5).abs() < 1e-15, "{}", k.radius);
+            assert!(c.concyclicity < 1e-15 && c.nonplanarity < 1e-15);
+        }
+        let h = hybrid_mesh(&topo, &w);
+        assert_eq!(h.quads.len(), 9);
+        // 4 interior vertices (2 triangles each) and 8 boundary vertices of valence 3
+        // (1 each); the 4 corners have none.
+        assert_eq!(h.triangles.len(), 4 * 2 + 8);
+        let up = |p: &[DVec3]| {
+            let n: DVec3 = (0..p.len()).map(|k| p[k].cross(p[(k + 1) % p.len()])).sum();
+            n.z > 0.0
+        };
+        for q in &h.quads {
+            assert!(up(&q.map(|v| h.points[v as usize])));
+        }
+        for t in &h.triangles {
+            assert!(up(&t.map(|v| h.points[v as usize])), "{t:?}");
+        }
+        let q = measure(
+            &positions,
+            &radii,
+            &quads,
+            &topo,
+            &cpmesh_surface::analytic::Plane { domain: None },
+        );
+        assert!(q.quad_condition < 1e-15 && q.sphere_touching < 1e-15 && q.radius_jump_max == 0.0);
+    }
+}

@@ -202,3 +202,107 @@ impl QuadTopology {
         if a == v { b } else { a }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cpmesh_mesh::generate::quad_grid;
+
+    /// A 2 × 2 grid: vertex 4 is the interior one, 0, 2, 6, 8 the corners.
+    fn grid() -> (Vec<glam::DVec2>, Vec<[u32; 4]>, QuadTopology) {
+        let (uv, quads) = quad_grid(2, 2);
+        let t = QuadTopology::new(uv.len(), &quads, "grid").unwrap();
+        (uv, quads, t)
+    }
+
+    #[test]
+    fn edges_faces_and_boundary_of_a_grid() {
+        let (_, _, t) = grid();
+        assert_eq!(t.edges.len(), 12);
+        let interior = t.edge_faces.iter().filter(|f| f[1].is_some()).count();
+        assert_eq!(interior, 4);
+        assert_eq!(t.boundary_vertices(), vec![0, 1, 2, 3, 5, 6, 7, 8]);
+        // Each quad's edge k joins its corners k and k+1.
+        let (_, quads, _) = grid();
+        for (q, qe) in quads.iter().zip(&t.quad_edges) {
+            for k in 0..4 {
+                let e = t.edges[qe[k] as usize];
+                let (a, b) = (q[k], q[(k + 1) % 4]);
+                assert_eq!(e, [a.min(b), a.max(b)]);
+            }
+        }
+    }
+
+    /// The edges around a vertex come counter-clockwise: the direction angles to the
+    /// other ends increase (mod 2π) along the chain; a boundary chain starts and ends
+    /// on boundary edges.
+    #[test]
+    fn vertex_edges_run_counter_clockwise() {
+        let (uv, _, t) = grid();
+        for v in 0..9u32 {
+            let ring = &t.vertex_edges[v as usize];
+            let want = match v {
+                4 => 4,
+                0 | 2 | 6 | 8 => 2,
+                _ => 3,
+            };
+            assert_eq!(ring.len(), want, "vertex {v}");
+            let angle = |e: u32| {
+                let d = uv[t.other(e, v) as usize] - uv[v as usize];
+                d.y.atan2(d.x)
+            };
+            for w in ring.windows(2) {
+                let turn = (angle(w[1]) - angle(w[0])).rem_euclid(std::f64::consts::TAU);
+                assert!(
+                    (turn - std::f64::consts::FRAC_PI_2).abs() < 1e-12,
+                    "vertex {v}: {turn}"
+                );
+            }
+            if t.boundary[v as usize] {
+                for e in [ring[0], ring[ring.len() - 1]] {
+                    assert!(t.edge_faces[e as usize][1].is_none(), "vertex {v}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_third_face_on_an_edge_is_refused() {
+        let quads = [[0, 1, 2, 3], [1, 0, 4, 5], [0, 1, 6, 7]];
+        let e = QuadTopology::new(8, &quads, "m.obj").unwrap_err();
+        assert_eq!(
+            e,
+            QuadMeshError::NonManifoldEdge {
+                mesh: "m.obj".into(),
+                a: 0,
+                b: 1
+            }
+        );
+    }
+
+    #[test]
+    fn faces_that_are_not_quads_are_named() {
+        let name = |f: usize| format!("face {}", f + 1);
+        let tris = vec![vec![0, 1, 2], vec![0, 2, 3]];
+        let e = quads_of(&tris, 4, "t.obj", name).unwrap_err();
+        assert!(
+            matches!(e, QuadMeshError::TriangleMesh { ref face, n: 3, .. } if face == "face 1")
+        );
+        let mixed = vec![
+            vec![0, 1, 2, 3],
+            vec![1, 4, 5, 2],
+            vec![3, 2, 6],
+            vec![2, 5, 7, 8, 6],
+        ];
+        let e = quads_of(&mixed, 9, "m.obj", name).unwrap_err();
+        assert!(
+            matches!(e, QuadMeshError::NotQuad { ref face, n: 3, others: 2, faces: 4, .. } if face == "face 3"),
+            "{e:?}"
+        );
+        let e = quads_of(&[vec![0, 1, 2, 9]], 4, "o.obj", name).unwrap_err();
+        assert!(matches!(
+            e,
+            QuadMeshError::VertexOutOfRange { vertex: 9, .. }
+        ));
+    }
+}
