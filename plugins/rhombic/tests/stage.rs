@@ -158,6 +158,15 @@ fn a_triangle_among_quads_is_named_as_the_file_numbers_it() {
         err.contains("mixed.off") && err.contains("face 2 has 3 vertices"),
         "{err}"
     );
+    // PLY counts from 0 too.
+    let ply = "ply\nformat ascii 1.0\nelement vertex 7\nproperty double x\nproperty double y\nproperty double z\nelement face 3\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n2 0 0\n0 1 0\n1 1 0\n2 1 0\n1 2 0\n4 0 1 4 3\n4 1 2 5 4\n3 3 4 6\n";
+    std::fs::write(dir.path().join("mixed.ply"), ply).unwrap();
+    let load = "[[stage]]\nrun = \"mesh.load\"\noptions = { path = \"mixed.ply\", keep_polygons = true }\n";
+    let err = run_in(dir.path(), &format!("{load}{RHOMBIC}")).unwrap_err();
+    assert!(
+        err.contains("mixed.ply") && err.contains("face 2 has 3 vertices"),
+        "{err}"
+    );
     // Without keep_polygons, mesh.load itself refuses the polygons and says how to keep them.
     let load = "[[stage]]\nrun = \"mesh.load\"\noptions = { path = \"mixed.obj\" }\n";
     let err = run_in(dir.path(), &format!("{load}{RHOMBIC}")).unwrap_err();
