@@ -47,6 +47,7 @@ fn triangles(n: usize, side: f64) -> Vec<FlatPart> {
                 engrave_lines: vec![],
                 drill_marks: vec![],
                 flatness_error: 0.0,
+                arcs: Vec::new(),
             }
         })
         .collect()

@@ -3,7 +3,7 @@
 use cpmesh_export::{DrawingSink, Layer, Point2, TextAnchor, text_width};
 
 use crate::geom::{P2, bounds, min_area_rotation, signed_area, transform};
-use crate::{FlatPart, Layout};
+use crate::{ArcOperation, FlatPart, Layout};
 
 /// Options of [`draw_sheets_with`].
 #[derive(Debug, Clone, PartialEq)]
@@ -42,7 +42,8 @@ pub fn sheet_name(prefix: &str, sheet: usize, sheets: usize) -> String {
 }
 
 /// Per sheet: the border on REFERENCE, each outline as a closed polyline on CUT,
-/// engraved circles and lines on ENGRAVE, drill marks as small circles on DRILL
+/// engraved circles and lines on ENGRAVE, the part's arcs as true arcs on ENGRAVE or
+/// CUT (each by its [`ArcOperation`]; a whole-turn arc as a circle), drill marks as small circles on DRILL
 /// (wholly inside the part, see [`FlatPart::drill_positions`]),
 /// the part id on LABEL (inside the part, reading along its longest edge or long
 /// side, never upside down), and the note `parts = n`.
@@ -79,6 +80,18 @@ pub fn draw_sheets_with(
             }
             for l in &part.engrave_lines {
                 sink.line(Layer::Engrave, pt(pl.apply(l[0])), pt(pl.apply(l[1])));
+            }
+            for a in &part.arcs {
+                let a = pl.apply_arc(a);
+                let layer = match a.operation {
+                    ArcOperation::Engrave => Layer::Engrave,
+                    ArcOperation::Cut => Layer::Cut,
+                };
+                if a.is_circle() {
+                    sink.circle(layer, pt(a.centre), a.radius * k);
+                } else {
+                    sink.arc(layer, pt(a.centre), a.radius * k, a.start, a.end);
+                }
             }
             let label = label_for(&outline, &part.id, opts.label_height);
             let dr = opts.drill_radius.unwrap_or(0.05 * label.size);

@@ -134,6 +134,7 @@ pub fn panels_from_cp(cp: &CpMesh, options: &PanelOptions) -> Result<PartSet, Fa
             engrave_lines: Vec::new(),
             drill_marks: vec![centre],
             flatness_error: flattening_error([a, b, c], &flat),
+            arcs: Vec::new(),
         });
     }
     Ok(PartSet { parts })

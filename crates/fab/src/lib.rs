@@ -32,6 +32,7 @@
 //!     engrave_lines: vec![],
 //!     drill_marks: vec![[1.0, 0.577]],
 //!     flatness_error: 0.0,
+//!     arcs: vec![],
 //! };
 //! let parts: Vec<FlatPart> = (1..=30).map(|i| tri(&format!("P{i:04}"))).collect();
 //! let spec = SheetSpec { width: 12.0, height: 6.0, margin: 0.1, spacing: 0.05, allow_rotation: true };
@@ -66,7 +67,7 @@ pub use nest::{
     Layout, LayoutStats, Placement, RowDirection, SheetSpec, SheetUse, StockSheet, nest, nest_stock,
 };
 pub use panel_table::{PanelEdge, panel_edges, panels_csv};
-pub use part::{FlatPart, PartSet};
+pub use part::{ArcOperation, FlatPart, PartArc, PartSet};
 pub use planar::{
     coplanarity, flatten_polygon, flattening_error_polygon, polygon_nonplanarity, polygon_part,
     polygons_obj,

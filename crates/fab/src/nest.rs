@@ -132,6 +132,17 @@ impl Placement {
         transform(p, self.rotation, [self.x, self.y])
     }
 
+    /// `arc` as placed: centre moved like a point, both angles turned by the rotation
+    /// (placements never mirror, so the arc stays counter-clockwise).
+    pub fn apply_arc(&self, arc: &crate::PartArc) -> crate::PartArc {
+        crate::PartArc {
+            centre: self.apply(arc.centre),
+            start: arc.start + self.rotation,
+            end: arc.end + self.rotation,
+            ..*arc
+        }
+    }
+
     /// Rotation in degrees, in (−180, 180].
     pub fn rotation_deg(&self) -> f64 {
         let d = self.rotation.to_degrees();

@@ -17,6 +17,70 @@ pub struct FlatPart {
     pub drill_marks: Vec<[f64; 2]>,
     /// How far the 3D part is from flat, relative to its size (0 for a triangle).
     pub flatness_error: f64,
+    /// True circular arcs (ornaments), each on its own operation layer.
+    pub arcs: Vec<PartArc>,
+}
+
+/// The operation an arc of a part stands for on the cut sheets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum ArcOperation {
+    /// Drawn on the ENGRAVE layer.
+    Engrave,
+    /// Drawn on the CUT layer (cut through, e.g. a perforated ornament).
+    Cut,
+}
+
+/// A circular arc in the part's flat frame: counter-clockwise about `centre` from
+/// angle `start` to angle `end` (radians, from the frame's +x axis). A sweep of a
+/// full turn (`end − start ≥ 2π`) is a whole circle.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PartArc {
+    pub centre: [f64; 2],
+    pub radius: f64,
+    pub start: f64,
+    pub end: f64,
+    pub operation: ArcOperation,
+}
+
+impl PartArc {
+    /// A whole circle.
+    pub fn circle(centre: [f64; 2], radius: f64, operation: ArcOperation) -> Self {
+        Self {
+            centre,
+            radius,
+            start: 0.0,
+            end: std::f64::consts::TAU,
+            operation,
+        }
+    }
+
+    /// Whether the arc is a whole circle.
+    pub fn is_circle(&self) -> bool {
+        self.end - self.start >= std::f64::consts::TAU * (1.0 - 1e-12)
+    }
+
+    /// The counter-clockwise sweep in [0, 2π] (a whole circle: 2π).
+    pub fn sweep(&self) -> f64 {
+        if self.is_circle() {
+            std::f64::consts::TAU
+        } else {
+            (self.end - self.start).rem_euclid(std::f64::consts::TAU)
+        }
+    }
+
+    /// The point at angle `a` on the arc's circle.
+    pub fn point_at(&self, a: f64) -> [f64; 2] {
+        let (s, c) = a.sin_cos();
+        [
+            self.centre[0] + self.radius * c,
+            self.centre[1] + self.radius * s,
+        ]
+    }
+
+    /// Start and end points.
+    pub fn end_points(&self) -> [[f64; 2]; 2] {
+        [self.point_at(self.start), self.point_at(self.end)]
+    }
 }
 
 /// All parts of one kind from one stage.

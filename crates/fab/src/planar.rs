@@ -148,6 +148,7 @@ pub fn polygon_part(id: String, kind: &str, poly: &[DVec3]) -> Option<FlatPart> 
         engrave_lines: Vec::new(),
         drill_marks: Vec::new(),
         flatness_error,
+        arcs: Vec::new(),
     })
 }
 

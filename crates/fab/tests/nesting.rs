@@ -33,6 +33,7 @@ fn part(id: String, outline: Vec<P2>) -> FlatPart {
         engrave_lines: vec![],
         drill_marks: vec![],
         flatness_error: 0.0,
+        arcs: Vec::new(),
     }
 }
 
@@ -587,4 +588,56 @@ fn drill_marks_lie_inside_their_part() {
         // A mark already well inside stays where it is.
         assert_eq!(holes[2], [2.0, 0.3]);
     }
+}
+
+/// Arcs turn and move with their part: on the sheet, every arc of a nested part keeps
+/// its radius, sweeps as much as before, and runs through the placed images of its
+/// original points (1e-12 of the part size: one rotation and shift of each point).
+#[test]
+fn arcs_move_with_their_part() {
+    use cpmesh_fab::{ArcOperation, PartArc};
+    let mut parts = triangles(40, 5);
+    for p in &mut parts {
+        // A corner arc at the first vertex, between its two edges, inside the part.
+        let o = p.outline.clone();
+        let ang = |q: P2| (q[1] - o[0][1]).atan2(q[0] - o[0][0]);
+        let (a1, a2) = (ang(o[1]), ang(o[2]));
+        p.arcs.push(PartArc {
+            centre: o[0],
+            radius: 0.3,
+            start: a1,
+            end: a2,
+            operation: ArcOperation::Cut,
+        });
+    }
+    let layout = nest(&parts, &SheetSpec::default()).unwrap();
+    check_layout(&parts, &layout);
+    let mut turned = 0;
+    for (i, p) in parts.iter().enumerate() {
+        let pl = &layout.placements[i];
+        let a = &p.arcs[0];
+        let b = pl.apply_arc(a);
+        assert_eq!(b.radius, a.radius);
+        assert!((b.sweep() - a.sweep()).abs() <= 1e-12, "{}", p.id);
+        for k in 0..=4 {
+            let t = k as f64 / 4.0;
+            let want = pl.apply(a.point_at(a.start + t * a.sweep()));
+            let got = b.point_at(b.start + t * b.sweep());
+            let d = (want[0] - got[0]).hypot(want[1] - got[1]);
+            assert!(d <= 1e-12 * 3.0, "{}: {d}", p.id);
+        }
+        // And the placed arc lies inside the placed outline (its points are inside
+        // the corner's wedge at 0.3 of edges ≥ 2).
+        let outline = layout.placed_outline(p, i);
+        let mid = b.point_at(b.start + 0.5 * b.sweep());
+        assert!(
+            cpmesh_fab::geom::point_in_polygon(mid, &outline),
+            "{}",
+            p.id
+        );
+        if pl.rotation.abs() > 1e-9 {
+            turned += 1;
+        }
+    }
+    assert!(turned > 0, "no part was turned: the test checks nothing");
 }

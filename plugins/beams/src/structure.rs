@@ -425,6 +425,7 @@ pub fn flat_plates(beams: &Beams) -> PartSet {
                 engrave_lines: Vec::new(),
                 drill_marks: vec![flat(0.5 * (q[0] + q[3])), flat(0.5 * (q[1] + q[2]))],
                 flatness_error: b.plate_nonplanarity,
+                arcs: Vec::new(),
             }
         })
         .collect();

@@ -15,13 +15,19 @@
 //!   ornament (incircle and the spline pieces on the panel, true ARCs) on ENGRAVE or,
 //!   with `panel_layer = "cut"`, on CUT.
 //!
+//! Output `panels` (Parts, [`cpmesh_fab::PartSet`]): the panels of `fab.panels`
+//! (same flat frame, ids, drill marks), each with its ornament as true arcs
+//! ([`cpmesh_fab::PartArc`]: the incircle as a whole circle and every spline piece on
+//! the panel) on ENGRAVE or, with `panel_layer = "cut"`, on CUT, so `fab.sheets`
+//! nests the panels with their ornaments (arcs turn with their part).
+//!
 //! Output `report` (Tables, [`cpmesh_fab::Report`]): the exactness numbers for a PDF
 //! page of `fab.sheets`.
 //!
 //! Metrics: `splines`, `arcs`, `junction_angle_max_deg` (tangent angle at a junction,
 //! ≤ 1e-9° on an exact CP mesh), `junction_gap_max_rel` (end-point gap / mean edge
 //! length, ≤ 1e-12), `incircle_tangent_angle_max_deg` and `incircle_distance_max_rel`
-//! (each arc's end lies on, and is tangent to, the incircle it meets), `panel_pieces`,
+//! (each arc's end lies on, and is tangent to, the incircle it meets), `panel_pieces`, `panel_arcs` (arcs on the `panels` parts: the pieces plus one incircle per panel),
 //! `panel_seam_gap_max_rel` (the pieces of one arc on two panels meet on the shared
 //! edge: largest 3D distance / mean edge length).
 //!
@@ -46,7 +52,9 @@ use cpmesh_export::{
     DrawingSink, Dxf3dWriter, DxfSheetWriter, Layer, Point2, TextAnchor, Units, format_number,
 };
 use cpmesh_fab::id::{IdFormat, IdKind};
-use cpmesh_fab::{Report, ReportTable, panel_id};
+use cpmesh_fab::{
+    ArcOperation, PanelOptions, PartArc, PartSet, Report, ReportTable, panel_id, panels_from_cp,
+};
 use cpmesh_mesh::Topology;
 use cpmesh_pipeline::{
     ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
@@ -67,7 +75,7 @@ pub struct OrnamentsArcs;
 #[derive(Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 struct Options {
-    /// ornament_panels.dxf: layer of the incircle and ornament arcs on each panel
+    /// Layer of the incircle and ornament arcs on each panel: in ornament_panels.dxf and on the `panels` parts nested by fab.sheets
     #[option(values = ["engrave", "cut"], default = "engrave")]
     panel_layer: String,
     /// Polyline segments per arc in ornaments.obj
@@ -224,6 +232,29 @@ fn panel_sheet(
     d.combined_bytes(0.0)
 }
 
+/// The panels of `fab.panels` with the ornament (incircle and spline pieces) as arcs
+/// on `op`'s layer instead of the engraved incircle.
+fn ornament_panels(
+    cp: &CpMesh,
+    pieces: &[PanelOrnament],
+    op: ArcOperation,
+) -> Result<PartSet, cpmesh_fab::FabError> {
+    let mut set = panels_from_cp(cp, &PanelOptions::default())?;
+    for (part, piece) in set.parts.iter_mut().zip(pieces) {
+        let circles = std::mem::take(&mut part.engrave_circles);
+        part.arcs
+            .extend(circles.into_iter().map(|(c, r)| PartArc::circle(c, r, op)));
+        part.arcs.extend(piece.arcs().map(|a| PartArc {
+            centre: a.centre,
+            radius: a.radius,
+            start: a.start,
+            end: a.end,
+            operation: op,
+        }));
+    }
+    Ok(set)
+}
+
 fn report(q: &SplineQuality, seam: f64, splines: usize) -> Report {
     let row = |k: &str, v: String| vec![k.to_string(), v];
     Report {
@@ -282,6 +313,11 @@ impl Stage for OrnamentsArcs {
                 "one closed arc spline per interior vertex (cpmesh_plugin_ornaments::Ornaments)",
             ),
             SlotSpec::required(
+                "panels",
+                ArtifactKind::Parts,
+                "the flat panels with their ornaments as arcs, for fab.sheets (cpmesh_fab::PartSet)",
+            ),
+            SlotSpec::required(
                 "report",
                 ArtifactKind::Tables,
                 "exactness numbers for a PDF page (cpmesh_fab::Report)",
@@ -310,6 +346,12 @@ impl Stage for OrnamentsArcs {
         let units = Units::from_name(ctx.units()).unwrap_or(Units::Millimetres);
         let d3 = dxf3d(&cp, &splines, units, ctx.export_unit()).map_err(StageError::other)?;
         let d2 = panel_sheet(&cp, &pieces, layer, units).map_err(StageError::other)?;
+        let op = if layer == Layer::Cut {
+            ArcOperation::Cut
+        } else {
+            ArcOperation::Engrave
+        };
+        let panels = ornament_panels(&cp, &pieces, op).map_err(StageError::other)?;
         // Everything is computed before the first file is written.
         ctx.write_bytes("ornaments_3d.dxf", &d3)?;
         ctx.write_file("ornaments.obj", |w| {
@@ -331,6 +373,11 @@ impl Stage for OrnamentsArcs {
         );
         ctx.metric("panel_seam_gap_max_rel", seam);
         ctx.metric("notes", note.into_iter().collect::<Vec<_>>());
+        ctx.metric(
+            "panel_arcs",
+            panels.parts.iter().map(|p| p.arcs.len()).sum::<usize>(),
+        );
+        ctx.output("panels", panels)?;
         ctx.output("report", report(&q, seam, splines.len()))?;
         ctx.output("ornaments", Ornaments { splines })
     }

@@ -180,3 +180,174 @@ fn an_inexact_mesh_is_refused_and_nothing_is_written() {
     );
     assert!(!dir.path().join("out/o/orn/ornaments_3d.dxf").exists());
 }
+
+/// Keeps the part set it is given, so the test can look at what `fab.sheets` nests.
+struct Capture(std::sync::Mutex<Option<Arc<cpmesh_fab::PartSet>>>);
+
+struct CaptureStage(Arc<Capture>);
+
+impl cpmesh_pipeline::Stage for CaptureStage {
+    fn name(&self) -> &'static str {
+        "test.capture"
+    }
+    fn summary(&self) -> &'static str {
+        "keeps its part set"
+    }
+    fn options(&self) -> &'static [cpmesh_pipeline::OptionSpec] {
+        &[]
+    }
+    fn inputs(&self) -> &'static [SlotSpec] {
+        const S: &[SlotSpec] = &[SlotSpec::required("parts", ArtifactKind::Parts, "parts")];
+        S
+    }
+    fn outputs(&self) -> &'static [SlotSpec] {
+        &[]
+    }
+    fn run(
+        &self,
+        ctx: &mut cpmesh_pipeline::StageContext<'_>,
+    ) -> Result<(), cpmesh_pipeline::StageError> {
+        *self.0.0.lock().unwrap() = Some(ctx.input("parts")?);
+        Ok(())
+    }
+}
+
+/// Issue 11, ornaments on the cut sheets: every panel carries its incircle and the
+/// spline pieces that fall on it as true arcs on the chosen layer, each arc lies on
+/// its panel, the nested sheets draw them as ARC entities that ezdxf reads without
+/// fixes, and the PDF passes `qpdf --check`.
+#[test]
+fn ornament_panels_are_nested_with_their_arcs() {
+    use cpmesh_fab::ArcOperation;
+    use cpmesh_fab::geom::{point_in_polygon, point_segment_distance};
+    for (surface, seed, layer) in [
+        (TestSurface::Bump, 2, "engrave"),
+        (TestSurface::Saddle, 3, "cut"),
+    ] {
+        let cp = cp_mesh(surface, 8, seed).unwrap();
+        let topo = cpmesh_mesh::Topology::new(cp.positions.len(), &cp.triangles).unwrap();
+        let capture = Arc::new(Capture(std::sync::Mutex::new(None)));
+        let mut r = Registry::new();
+        r.add(Box::new(Source::new(
+            "test.cp",
+            CP_SLOT,
+            Arc::new(cp.clone()),
+        )));
+        r.add(Box::new(CaptureStage(capture.clone())));
+        cpmesh_plugin_ornaments::register(&mut r);
+        cpmesh_plugin_sheets::register(&mut r);
+        let dir = tempfile::tempdir().unwrap();
+        let text = format!(
+            "[project]\nname = \"o\"\nunits = \"mm\"\n\n[[stage]]\nrun = \"test.cp\"\n\n\
+             [[stage]]\nrun = \"ornaments.arcs\"\nid = \"orn\"\ndir = \"orn\"\n[stage.options]\npanel_layer = \"{layer}\"\n\n\
+             [[stage]]\nrun = \"test.capture\"\ninputs = {{ parts = \"orn.panels\" }}\n\n\
+             [[stage]]\nrun = \"fab.sheets\"\nid = \"sheets\"\ndir = \"sheets\"\ninputs = {{ parts = \"orn.panels\" }}\n\
+             [stage.options]\nsheet_width = 250.0\nsheet_height = 125.0\nmargin = 1.0\nspacing = 0.3\nlabel_height = 2.0\n"
+        );
+        let cfg = dir.path().join("o.toml");
+        std::fs::write(&cfg, text).unwrap();
+        let resolved = Pipeline::parse_file(&cfg).unwrap().resolve(&r).unwrap();
+        let report = run(
+            &resolved,
+            &RunOptions {
+                quiet: true,
+                program_version: "0".into(),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let set = capture.0.lock().unwrap().clone().unwrap();
+        let op = if layer == "cut" {
+            ArcOperation::Cut
+        } else {
+            ArcOperation::Engrave
+        };
+        assert_eq!(set.parts.len(), cp.triangles.len());
+        let mut pieces_total = 0;
+        for (f, part) in set.parts.iter().enumerate() {
+            let pieces = cpmesh_circles::arcs::panel_pieces(&cp, &topo, f);
+            pieces_total += pieces.len();
+            // The ornament of the panel: its incircle plus every piece on it.
+            assert_eq!(part.arcs.len(), pieces.len() + 1, "{}", part.id);
+            assert!(
+                part.engrave_circles.is_empty(),
+                "{}: incircle drawn twice",
+                part.id
+            );
+            assert!(part.arcs.iter().all(|a| a.operation == op), "{}", part.id);
+            let circles: Vec<_> = part.arcs.iter().filter(|a| a.is_circle()).collect();
+            assert_eq!(circles.len(), 1, "{}", part.id);
+            assert_eq!(circles[0].radius, cp.geometry.incircles[f].radius);
+            // Every arc lies on its panel: its end points and 7 points between them are
+            // inside the outline or on it, to 1e-9 of the panel size (the seam ends are
+            // computed on the edges, so they are off only by round-off ~1e-15).
+            let o = &part.outline;
+            let size = part.perimeter();
+            let dist_out = |p: [f64; 2]| {
+                if point_in_polygon(p, o) {
+                    0.0
+                } else {
+                    (0..o.len())
+                        .map(|i| point_segment_distance(p, o[i], o[(i + 1) % o.len()]))
+                        .fold(f64::INFINITY, f64::min)
+                }
+            };
+            for a in &part.arcs {
+                assert!(a.sweep() > 0.0, "{}: empty arc {a:?}", part.id);
+                for k in 0..=8 {
+                    let p = a.point_at(a.start + a.sweep() * k as f64 / 8.0);
+                    let d = dist_out(p);
+                    assert!(d <= 1e-9 * size, "{}: arc point {p:?} {d} outside", part.id);
+                }
+            }
+        }
+        let m = |k: &str| report.metric("orn", k).and_then(|v| v.as_f64()).unwrap();
+        assert_eq!(m("panel_pieces") as usize, pieces_total);
+        assert_eq!(m("panel_arcs") as usize, pieces_total + set.parts.len());
+        let sheets = report
+            .metric("sheets", "sheets")
+            .and_then(|v| v.as_u64())
+            .unwrap();
+        let out = dir.path().join("out/o/sheets");
+        let upper = layer.to_uppercase();
+        let (mut arcs, mut circles) = (0, 0);
+        let mut checked = false;
+        for entry in std::fs::read_dir(out.join("sheets")).unwrap() {
+            let path = entry.unwrap().path();
+            let Some(t) = ezdxf(&path) else { break };
+            checked = true;
+            let count = |kind: &str| {
+                t.lines()
+                    .find_map(|l| l.strip_prefix(&format!("count {upper} {kind} ")))
+                    .map_or(0, |n| n.parse::<usize>().unwrap())
+            };
+            arcs += count("ARC");
+            circles += count("CIRCLE");
+        }
+        if checked {
+            assert_eq!(arcs, pieces_total, "{layer}: ARCs on the {sheets} sheets");
+            assert_eq!(circles, set.parts.len(), "{layer}: incircles on the sheets");
+        }
+        if Command::new("qpdf")
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| o.status.success())
+        {
+            let o = Command::new("qpdf")
+                .arg("--check")
+                .arg(out.join("cut_sheets.pdf"))
+                .output()
+                .unwrap();
+            assert!(
+                o.status.success(),
+                "qpdf: {}",
+                String::from_utf8_lossy(&o.stdout)
+            );
+        } else {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "qpdf is required under CI"
+            );
+        }
+    }
+}

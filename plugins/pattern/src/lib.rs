@@ -125,6 +125,7 @@ pub fn flat_parts(p: &ContactPattern) -> (PartSet, Vec<Option<String>>) {
             engrave_lines: Vec::new(),
             drill_marks: Vec::new(),
             flatness_error: f.nonplanarity,
+            arcs: Vec::new(),
         });
         ids.push(Some(id));
     }

@@ -44,6 +44,7 @@ impl Stage for Plates {
                 engrave_lines: vec![[[0.2, 0.15], [1.8, 0.15]]],
                 drill_marks: vec![[0.3, 0.15], [1.7, 0.15]],
                 flatness_error: 0.0,
+                arcs: Vec::new(),
             })
             .collect();
         let mut fig = RecordingSink::new();
