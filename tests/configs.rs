@@ -392,3 +392,75 @@ fn every_part_is_on_exactly_one_sheet_of_the_run() {
         }
     }
 }
+
+/// Issue 9 item 4: the same id in the CSV and in the 3D DXF model. In the default run
+/// every id of panels.csv, beams.csv, nodes.csv, vertex_nodes.csv and spheres.csv is
+/// exactly one TEXT on layer ID of its 3D DXF (as ezdxf reads it), and that layer
+/// holds no other ids of that kind.
+#[test]
+fn every_csv_id_is_a_text_in_its_3d_dxf() {
+    let have_ezdxf = std::process::Command::new("python3")
+        .args(["-c", "import ezdxf"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !have_ezdxf {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "ezdxf is required under CI"
+        );
+        eprintln!("skipping: python3 with ezdxf not installed");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    run_config(None, dir.path());
+    let ids_of = |csv: &str| -> Vec<String> {
+        let text = std::fs::read_to_string(dir.path().join(csv)).unwrap();
+        text.lines()
+            .filter(|l| !l.starts_with('#'))
+            .skip(1)
+            .map(|l| l.split(',').next().unwrap().to_owned())
+            .collect()
+    };
+    let texts_of = |dxf: &str| -> Vec<String> {
+        let out = std::process::Command::new("python3")
+            .arg("-c")
+            .arg(
+                "import sys, ezdxf\n\
+                 for e in ezdxf.readfile(sys.argv[1]).modelspace().query('TEXT[layer==\"ID\"]'):\n    print(e.dxf.text)",
+            )
+            .arg(dir.path().join(dxf))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{dxf}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .map(str::to_owned)
+            .collect()
+    };
+    for (csv, dxf, prefix) in [
+        ("fab/panels.csv", "fab/panels_3d.dxf", "P"),
+        ("beams/beams.csv", "beams/hexdual_3d.dxf", "B"),
+        ("beams/nodes.csv", "beams/hexdual_3d.dxf", "N"),
+        ("beams/vertex_nodes.csv", "beams/hexdual_3d.dxf", "V"),
+        ("spheres/spheres.csv", "spheres/packing_3d.dxf", "S"),
+    ] {
+        let mut ids = ids_of(csv);
+        assert!(!ids.is_empty(), "{csv}: no ids");
+        assert!(
+            ids.iter().all(|i| i.starts_with(prefix)),
+            "{csv}: {:?}",
+            &ids[..3]
+        );
+        let mut texts: Vec<String> = texts_of(dxf)
+            .into_iter()
+            .filter(|t| t.starts_with(prefix))
+            .collect();
+        ids.sort();
+        texts.sort();
+        assert_eq!(texts, ids, "{dxf} vs {csv}");
+    }
+}

@@ -913,6 +913,15 @@ enum Entity3d {
     },
     Polyline(Vec<[f64; 3]>, bool),
     Face([[f64; 3]; 4]),
+    /// Middle-centred single-line text in the plane with normal `normal`; `rotation_deg`
+    /// is the reading direction's angle from the OCS x axis.
+    Text {
+        at: [f64; 3],
+        normal: [f64; 3],
+        height: f64,
+        rotation_deg: f64,
+        text: String,
+    },
     /// Angles in degrees, counter-clockwise about `normal` from the OCS x axis.
     Arc {
         centre: [f64; 3],
@@ -925,7 +934,7 @@ enum Entity3d {
 
 /// The 3D model as DXF (AC1015): true 3D circles (CIRCLE with extrusion
 /// direction, centre in its object coordinate system), LINE, POINT, 3D
-/// POLYLINE and 3DFACE entities on free-form layers.
+/// POLYLINE, 3DFACE, ARC and TEXT (ids at their parts) entities on free-form layers.
 #[derive(Debug, Default)]
 pub struct Dxf3dWriter {
     units: Units,
@@ -1101,6 +1110,57 @@ impl Dxf3dWriter {
         );
     }
 
+    /// A single-line TEXT entity centred (middle, centre) on `at`, lying in the plane
+    /// with normal `normal` (read from the side it points to) and reading along
+    /// `direction` projected into that plane; `height` is the capital height in the
+    /// units of the coordinates passed in. Ids on 3D models use this, so a part
+    /// found on the model carries the same id as its sheet label and CSV row.
+    pub fn text3d(
+        &mut self,
+        layer: &str,
+        at: [f64; 3],
+        normal: [f64; 3],
+        direction: [f64; 3],
+        height: f64,
+        text: &str,
+    ) {
+        let (at, height) = (self.sp(at), height * self.s());
+        let n = norm3(normal);
+        if !(n.is_finite() && n > 1e-300) {
+            self.fail(format!("text normal must be non-zero, got {normal:?}"));
+            return;
+        }
+        if !(height.is_finite() && height > 0.0) {
+            self.fail(format!("text height must be positive, got {height}"));
+            return;
+        }
+        if text.is_empty() || text.chars().any(char::is_control) {
+            self.fail(format!(
+                "text must be one non-empty line without control characters, got {text:?}"
+            ));
+            return;
+        }
+        let [ax, ay, az] = ocs_axes(normal);
+        let (x, y) = (dot(direction, ax), dot(direction, ay));
+        // A direction along the normal has no reading angle in the plane: 0.
+        let rotation_deg = if x.hypot(y) > 1e-12 * norm3(direction) {
+            y.atan2(x).to_degrees().rem_euclid(360.0)
+        } else {
+            0.0
+        };
+        self.add(
+            layer,
+            Entity3d::Text {
+                at,
+                normal: az,
+                height,
+                rotation_deg,
+                text: text.to_owned(),
+            },
+            &[at, direction, [height, rotation_deg, 0.0]],
+        );
+    }
+
     /// A 3D polyline (POLYLINE with VERTEX entities); at least 2 points.
     pub fn polyline3d(&mut self, layer: &str, points: &[[f64; 3]], closed: bool) {
         let mut pts: Vec<[f64; 3]> = points.iter().map(|&p| self.sp(p)).collect();
@@ -1172,6 +1232,7 @@ impl Dxf3dWriter {
                 }
                 Entity3d::Circle { centre, radius, .. } => grow(*centre, *radius),
                 Entity3d::Arc { centre, radius, .. } => grow(*centre, *radius),
+                Entity3d::Text { at, .. } => grow(*at, 0.0),
                 Entity3d::Polyline(ps, _) => ps.iter().for_each(|p| grow(*p, 0.0)),
                 Entity3d::Face(ps) => ps.iter().for_each(|p| grow(*p, 0.0)),
             }
@@ -1230,6 +1291,31 @@ impl Dxf3dWriter {
                         o.g(100, "AcDbArc");
                         o.f(50, *start_deg);
                         o.f(51, *end_deg);
+                    }
+                    Entity3d::Text {
+                        at,
+                        normal,
+                        height,
+                        rotation_deg,
+                        text,
+                    } => {
+                        let [ax, ay, az] = ocs_axes(*normal);
+                        let p = [dot(*at, ax), dot(*at, ay), dot(*at, az)];
+                        o.entity("TEXT", h.next(), owner, layer);
+                        o.g(100, "AcDbText");
+                        o.xyz(10, p);
+                        o.f(40, *height);
+                        o.g(1, &dxf_text(text));
+                        if *rotation_deg != 0.0 {
+                            o.f(50, *rotation_deg);
+                        }
+                        o.g(7, "Standard");
+                        // Middle centre: horizontal 1, vertical 2, at the alignment point.
+                        o.i(72, 1);
+                        o.xyz(11, p);
+                        o.xyz(210, az);
+                        o.g(100, "AcDbText");
+                        o.i(73, 2);
                     }
                     Entity3d::Polyline(ps, closed) => {
                         let ph = h.next();

@@ -9,7 +9,7 @@
 //!   the top of `src/dxf.rs`), one file per sheet or all sheets side by side; 1:1 scale,
 //!   `$INSUNITS` set.
 //! * [`Dxf3dWriter`] — the 3D model: true 3D circles (with extrusion direction),
-//!   lines, points, 3D polylines and 3D faces on free-form layers.
+//!   arcs, lines, points, 3D polylines, 3D faces and texts (part ids) on free-form layers.
 //! * [`PdfWriter`] — one page per sheet at a standard scale with a title block,
 //!   plus report pages (text, tables, figures drawn through the sink).
 //! * [`SvgWriter`] — one SVG document per sheet or figure, in model units.

@@ -731,3 +731,115 @@ fn dxf3d_converts_model_units_to_the_export_unit() {
     assert!(text.contains("$INSUNITS\n 70\n6\n"), "declares m");
     assert!(text[text.find("\nPOINT\n").unwrap()..].contains("\n 10\n0.25"));
 }
+
+/// Ids on the 3D model: TEXT entities that ezdxf reads without fixes, with the
+/// alignment point where they were put (WCS, through the OCS), the height, the text,
+/// and the reading direction in the plane (the OCS x axis turned by the rotation
+/// equals the given direction projected into the plane).
+#[test]
+fn dxf3d_texts_sit_where_they_were_put_in_their_plane() {
+    if !have_ezdxf() {
+        return;
+    }
+    let dir = tmpdir("dxf3d-text");
+    let mut w = Dxf3dWriter::new(Units::Millimetres);
+    let texts: Vec<([f64; 3], [f64; 3], [f64; 3], f64, &str)> = vec![
+        (
+            [1.0, 2.0, 3.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0],
+            0.5,
+            "P001",
+        ),
+        (
+            [-4.0, 0.5, 2.0],
+            [0.0, 0.0, -2.0],
+            [0.0, 1.0, 0.0],
+            1.25,
+            "B0042",
+        ),
+        (
+            [10.0, -3.0, 7.5],
+            [0.3, -0.4, 0.866],
+            [1.0, 1.0, 0.0],
+            2.0,
+            "N17",
+        ),
+        (
+            [0.1, 0.2, 0.3],
+            [1.0, 0.0, 0.0],
+            [0.0, 0.3, -1.0],
+            0.01,
+            "S9",
+        ),
+    ];
+    for (at, n, d, h, t) in &texts {
+        w.text3d("ID", *at, *n, *d, *h, t);
+    }
+    let path = dir.join("ids.dxf");
+    w.finish_to_file(&path).unwrap();
+    let r = ezdxf_check(&path, &[]);
+    assert_eq!(
+        r.counts.get(&("ID".to_owned(), "TEXT".to_owned())),
+        Some(&texts.len())
+    );
+    let script = r#"
+import sys, math, ezdxf
+doc = ezdxf.readfile(sys.argv[1])
+for e in doc.modelspace().query("TEXT"):
+    ocs = e.ocs()
+    p = ocs.to_wcs(e.dxf.align_point)
+    a = math.radians(e.dxf.rotation)
+    d = ocs.to_wcs((math.cos(a), math.sin(a), 0.0)) - ocs.to_wcs((0.0, 0.0, 0.0))
+    print(e.dxf.text, *(f"{v:.17g}" for v in (*p, *d, e.dxf.height)), e.dxf.halign, e.dxf.valign)
+"#;
+    let out = Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .arg(&path)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .map(|l| l.split_whitespace().collect())
+        .collect();
+    assert_eq!(rows.len(), texts.len(), "{text}");
+    for ((at, n, d, h, t), row) in texts.iter().zip(&rows) {
+        assert_eq!(row[0], *t);
+        let v: Vec<f64> = row[1..8].iter().map(|x| x.parse().unwrap()).collect();
+        // 12 decimals per coordinate; 1e-9 relative is loose and still catches an axis.
+        let scale = 1.0 + at.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        for k in 0..3 {
+            assert!(
+                (v[k] - at[k]).abs() <= 1e-9 * scale,
+                "{t}: at {at:?} -> {v:?}"
+            );
+        }
+        // The wanted direction projected into the plane, normalized.
+        let nn = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        let un = [n[0] / nn, n[1] / nn, n[2] / nn];
+        let dn = d[0] * un[0] + d[1] * un[1] + d[2] * un[2];
+        let q = [d[0] - dn * un[0], d[1] - dn * un[1], d[2] - dn * un[2]];
+        let ql = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
+        for k in 0..3 {
+            assert!(
+                (v[3 + k] - q[k] / ql).abs() <= 1e-9,
+                "{t}: direction {v:?} vs {q:?}"
+            );
+        }
+        assert!((v[6] - h).abs() <= 1e-9 * h);
+        // Middle centre.
+        assert_eq!((row[8], row[9]), ("1", "2"), "{t}");
+    }
+    let mut bad = Dxf3dWriter::new(Units::Millimetres);
+    bad.text3d(
+        "ID",
+        [0.0; 3],
+        [0.0, 0.0, 1.0],
+        [1.0, 0.0, 0.0],
+        1.0,
+        "two\nlines",
+    );
+    assert!(bad.to_bytes().is_err());
+}

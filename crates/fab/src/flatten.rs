@@ -162,6 +162,60 @@ pub fn panels_obj(cp: &CpMesh, parts: &PartSet) -> Result<String, FabError> {
     Ok(s)
 }
 
+/// The 3D panels as DXF: each panel a 3DFACE on layer PANELS and its part id as a
+/// TEXT on layer ID at the incircle centre, in the panel's plane (read from the side
+/// its normal `(b − a) × (c − a)` points to), along its longest edge like the sheet
+/// label, a quarter of the inradius high (so `P001` fits inside the incircle).
+/// Coordinates in `model` units are drawn in `export` units.
+pub fn panels_dxf3d(
+    cp: &CpMesh,
+    parts: &PartSet,
+    model: cpmesh_export::Units,
+    export: cpmesh_export::Units,
+) -> Result<Vec<u8>, FabError> {
+    if parts.parts.len() != cp.triangles.len() || cp.geometry.incircles.len() != cp.triangles.len()
+    {
+        return Err(FabError::InvalidInput(format!(
+            "{} parts and {} incircles for {} triangles",
+            parts.parts.len(),
+            cp.geometry.incircles.len(),
+            cp.triangles.len()
+        )));
+    }
+    let a3 = |p: DVec3| [p.x, p.y, p.z];
+    let mut d = cpmesh_export::Dxf3dWriter::converting(model, export);
+    d.set_layer_colour("PANELS", 1);
+    d.set_layer_colour("ID", 3);
+    for ((tri, part), inc) in cp
+        .triangles
+        .iter()
+        .zip(&parts.parts)
+        .zip(&cp.geometry.incircles)
+    {
+        let c = tri.map(|i| cp.positions[i as usize]);
+        d.face3d("PANELS", &c.map(a3));
+        let longest = (0..3)
+            .map(|k| c[(k + 1) % 3] - c[k])
+            .fold(DVec3::ZERO, |b, e| {
+                if e.length() > b.length() * (1.0 + 1e-12) {
+                    e
+                } else {
+                    b
+                }
+            });
+        let normal = (c[1] - c[0]).cross(c[2] - c[0]);
+        d.text3d(
+            "ID",
+            a3(inc.centre),
+            a3(normal),
+            a3(longest),
+            0.25 * inc.radius,
+            &part.id,
+        );
+    }
+    Ok(d.to_bytes()?)
+}
+
 /// Shortest text that reads back to the same f64 (Rust's `Display` is round-trip exact).
 fn fmt17(v: f64) -> String {
     if v == 0.0 { "0".into() } else { format!("{v}") }

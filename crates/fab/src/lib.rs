@@ -6,7 +6,8 @@
 //!
 //! * [`flatten_triangle`] / [`panels_from_cp`]: the panels of a CP mesh, flattened by
 //!   an exact isometry, incircle engraved, node axis (incircle centre) as drill mark;
-//!   [`panels_obj`] is the 3D model with one OBJ group per part id.
+//!   [`panels_obj`] is the 3D model with one OBJ group per part id, [`panels_dxf3d`]
+//!   the 3D DXF with every part id as a TEXT in its panel.
 //! * [`nest`] / [`nest_stock`]: deterministic true-shape row nesting tailored to
 //!   near-congruent triangles, on one sheet size or a stock list of mixed sizes with
 //!   quantities (see [`nest`](mod@nest) for the method and why no nesting crate is
@@ -60,7 +61,8 @@ pub mod report;
 
 pub use draw::{DrawOptions, draw_sheets, draw_sheets_with, sheet_name};
 pub use flatten::{
-    PanelOptions, flatten_triangle, flattening_error, panel_id, panels_from_cp, panels_obj,
+    PanelOptions, flatten_triangle, flattening_error, panel_id, panels_dxf3d, panels_from_cp,
+    panels_obj,
 };
 pub use id::{IdFormat, IdKind};
 pub use nest::{

@@ -415,7 +415,9 @@ pub fn axis_segment(n: &Node, height: f64) -> [glam::DVec3; 2] {
 
 /// The 3D model as DXF: plates as 3DFACEs on layer PLATES, beam centre lines (after
 /// set-back) on BEAMS, node axes (c ± h/2·n) on NODE_AXES and vertex node axes
-/// (same length) on VERTEX_AXES.
+/// (same length) on VERTEX_AXES; on layer ID every beam id (`B…`, as on its plate's
+/// sheet label and in beams.csv) as a TEXT at the beam's mid-point in the plate's
+/// plane, and every node and vertex node id (`N…`, `V…`) at the upper end of its axis.
 pub fn dxf_3d(
     beams: &Beams,
     units: Units,
@@ -427,17 +429,38 @@ pub fn dxf_3d(
     d.set_layer_colour("BEAMS", 3);
     d.set_layer_colour("NODE_AXES", 5);
     d.set_layer_colour("VERTEX_AXES", 6);
+    d.set_layer_colour("ID", 3);
+    // Ids a quarter of the plate height high: in the plate's plane at the beam's
+    // mid-point along the beam; at the upper end of each node axis, across the axis.
+    let text_height = 0.25 * beams.height;
+    let bid = beams.beam_ids();
     for b in &beams.beams {
         d.face3d("PLATES", &b.plate.map(a));
         d.line3d("BEAMS", a(b.ends[0]), a(b.ends[1]));
+        if text_height > 0.0 {
+            d.text3d(
+                "ID",
+                a(0.5 * (b.ends[0] + b.ends[1])),
+                a(b.normal),
+                a(b.ends[1] - b.ends[0]),
+                text_height,
+                &bid.id(b.id as usize),
+            );
+        }
     }
-    for n in &beams.nodes {
-        let [p, q] = axis_segment(n, beams.height);
-        d.line3d("NODE_AXES", a(p), a(q));
-    }
-    for n in &beams.vertex_nodes {
-        let [p, q] = axis_segment(n, beams.height);
-        d.line3d("VERTEX_AXES", a(p), a(q));
+    for (ids, nodes, layer) in [
+        (beams.node_ids(), &beams.nodes, "NODE_AXES"),
+        (beams.vertex_node_ids(), &beams.vertex_nodes, "VERTEX_AXES"),
+    ] {
+        for (i, n) in nodes.iter().enumerate() {
+            let [p, q] = axis_segment(n, beams.height);
+            d.line3d(layer, a(p), a(q));
+            if text_height > 0.0 {
+                // Across the axis, reading along a fixed direction perpendicular to it.
+                let dir = n.axis.any_orthonormal_vector();
+                d.text3d("ID", a(q), a(n.axis), a(dir), text_height, &ids.id(i));
+            }
+        }
     }
     d.to_bytes()
 }

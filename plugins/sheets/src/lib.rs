@@ -3,7 +3,8 @@
 //! * `fab.panels` — input `mesh` (cp_mesh, a [`cpmesh_cp::CpMesh`]); output `panels`
 //!   (parts, a [`cpmesh_fab::PartSet`]): one exactly flattened panel per triangle,
 //!   ids `P001`, ... in face order (padded to the face count), incircle engraved, drill mark at the node axis.
-//!   Files `panels.obj` (one group per part id) and `panels.csv`.
+//!   Files `panels.obj` (one group per part id), `panels_3d.dxf` (3DFACEs, every part
+//!   id as a TEXT on layer ID in its panel) and `panels.csv`.
 //! * `fab.sheets` — input `parts`, a list of any number of part sets
 //!   ([`cpmesh_fab::PartSet`]) nested together, and `reports`, a list of tables
 //!   ([`cpmesh_fab::Report`]) printed as PDF pages; output `sheets` ([`CutSheets`]).
@@ -38,7 +39,8 @@ use cpmesh_cp::CpMesh;
 use cpmesh_export::{DxfSheetWriter, Paper, PdfOptions, PdfWriter};
 use cpmesh_fab::{
     DrawOptions, FabError, FlatPart, Layout, LayoutStats, PanelOptions, PartSet, Report, SheetSpec,
-    StockSheet, draw_sheets_with, nest_stock, panels_csv, panels_from_cp, panels_obj, sheet_name,
+    StockSheet, draw_sheets_with, nest_stock, panels_csv, panels_dxf3d, panels_from_cp, panels_obj,
+    sheet_name,
 };
 use cpmesh_pipeline::units::{Length, Units};
 use cpmesh_pipeline::{
@@ -115,7 +117,10 @@ impl Stage for Panels {
         let obj = panels_obj(&cp, &set).map_err(StageError::other)?;
         ctx.write_bytes("panels.obj", obj.as_bytes())?;
         let csv = panels_csv(&cp, &set, ctx.units()).map_err(StageError::other)?;
+        let dxf =
+            panels_dxf3d(&cp, &set, ctx.unit(), ctx.export_unit()).map_err(StageError::other)?;
         ctx.write_bytes("panels.csv", csv.as_bytes())?;
+        ctx.write_bytes("panels_3d.dxf", &dxf)?;
         let max_err = set
             .parts
             .iter()

@@ -21,7 +21,8 @@
 //! * `packing_3d.dxf`: true 3D CIRCLEs (centre, extrusion = plane normal, radius):
 //!   incircles on layer INCIRCLES (axis = face normal), each sphere as its great circle
 //!   in the tangent plane (normal = area-weighted vertex normal) on layer SPHERES, and
-//!   the contact points as POINTs on layer CONTACTS. Drawn in the export unit
+//!   the contact points as POINTs on layer CONTACTS, every sphere id (`S…`) as a TEXT
+//!   on layer ID at its centre in its great circle's plane. Drawn in the export unit
 //!   (`[project] export_units`, declared by `$INSUNITS`), like the sheet DXFs.
 //!
 //! Metrics: `sphere_touching` = max over edges |r_i + r_j − l_ij| / l_ij,
@@ -383,8 +384,20 @@ fn dxf_bytes(
     for c in &cp.geometry.incircles {
         d.circle3d("INCIRCLES", a(c.centre), a(c.axis), c.radius);
     }
-    for ((&c, &r), &n) in s.centres.iter().zip(&s.radii).zip(&s.normals) {
+    d.set_layer_colour("ID", 3);
+    let ids = IdFormat::new(IdKind::Sphere, s.centres.len());
+    for (i, ((&c, &r), &n)) in s.centres.iter().zip(&s.radii).zip(&s.normals).enumerate() {
         d.circle3d("SPHERES", a(c), a(n), r);
+        // The sphere's id (as in spheres.csv and the OBJ group) at its centre, in the
+        // great circle's plane, a quarter of the radius high.
+        d.text3d(
+            "ID",
+            a(c),
+            a(n),
+            a(n.any_orthonormal_vector()),
+            0.25 * r,
+            &ids.id(i),
+        );
     }
     for c in rows.iter().filter(|c| c.faces[0].is_some()) {
         d.point3d("CONTACTS", a(c.point));
