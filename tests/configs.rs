@@ -395,8 +395,8 @@ fn every_part_is_on_exactly_one_sheet_of_the_run() {
 
 /// Issue 9 item 4: the same id in the CSV and in the 3D DXF model. In the default run
 /// every id of panels.csv, beams.csv, nodes.csv, vertex_nodes.csv and spheres.csv is
-/// exactly one TEXT on layer ID of its 3D DXF (as ezdxf reads it), and that layer
-/// holds no other ids of that kind.
+/// exactly one TEXT on layer ID of its 3D DXF (as ezdxf reads it; the panel ids also
+/// at the incircles of packing_3d.dxf), and that layer holds no other ids of that kind.
 #[test]
 fn every_csv_id_is_a_text_in_its_3d_dxf() {
     let have_ezdxf = std::process::Command::new("python3")
@@ -447,6 +447,7 @@ fn every_csv_id_is_a_text_in_its_3d_dxf() {
         ("beams/nodes.csv", "beams/hexdual_3d.dxf", "N"),
         ("beams/vertex_nodes.csv", "beams/hexdual_3d.dxf", "V"),
         ("spheres/spheres.csv", "spheres/packing_3d.dxf", "S"),
+        ("fab/panels.csv", "spheres/packing_3d.dxf", "P"),
     ] {
         let mut ids = ids_of(csv);
         assert!(!ids.is_empty(), "{csv}: no ids");

@@ -21,8 +21,9 @@
 //! * `packing_3d.dxf`: true 3D CIRCLEs (centre, extrusion = plane normal, radius):
 //!   incircles on layer INCIRCLES (axis = face normal), each sphere as its great circle
 //!   in the tangent plane (normal = area-weighted vertex normal) on layer SPHERES, and
-//!   the contact points as POINTs on layer CONTACTS, every sphere id (`S…`) as a TEXT
-//!   on layer ID at its centre in its great circle's plane. Drawn in the export unit
+//!   the contact points as POINTs on layer CONTACTS; on layer ID every sphere id (`S…`)
+//!   as a TEXT at its centre in its great circle's plane and every panel id (`P…`) at
+//!   its incircle centre in the incircle's plane. Drawn in the export unit
 //!   (`[project] export_units`, declared by `$INSUNITS`), like the sheet DXFs.
 //!
 //! Metrics: `sphere_touching` = max over edges |r_i + r_j − l_ij| / l_ij,
@@ -381,10 +382,20 @@ fn dxf_bytes(
     d.set_layer_colour("INCIRCLES", 1);
     d.set_layer_colour("SPHERES", 5);
     d.set_layer_colour("CONTACTS", 3);
-    for c in &cp.geometry.incircles {
-        d.circle3d("INCIRCLES", a(c.centre), a(c.axis), c.radius);
-    }
     d.set_layer_colour("ID", 3);
+    let panel_ids = IdFormat::new(IdKind::Panel, cp.geometry.incircles.len());
+    for (f, c) in cp.geometry.incircles.iter().enumerate() {
+        d.circle3d("INCIRCLES", a(c.centre), a(c.axis), c.radius);
+        // The panel's id (as in incircles.obj and panels.csv) at the incircle centre.
+        d.text3d(
+            "ID",
+            a(c.centre),
+            a(c.axis),
+            a(c.axis.any_orthonormal_vector()),
+            0.25 * c.radius,
+            &panel_ids.id(f),
+        );
+    }
     let ids = IdFormat::new(IdKind::Sphere, s.centres.len());
     for (i, ((&c, &r), &n)) in s.centres.iter().zip(&s.radii).zip(&s.normals).enumerate() {
         d.circle3d("SPHERES", a(c), a(n), r);
