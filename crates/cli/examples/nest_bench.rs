@@ -1,7 +1,7 @@
 //! Nesting benchmark: material use and sheet counts of every sheet set of the
 //! embedded default job, and the time to nest 1 000 and 10 000 generated triangles.
 //!
-//!     cargo run --release -p cpmesh --example nest_bench
+//!     cargo build --release --workspace --examples && ./target/release/examples/nest_bench
 //!
 //! Columns: `sheets` of the nester, `bound` = ⌈part area / usable sheet area⌉ (no
 //! nesting needs fewer), `row packer` = sheets of the previous row packer on the same
