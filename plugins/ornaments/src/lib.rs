@@ -7,7 +7,8 @@
 //!
 //! * `ornaments_3d.dxf`: every spline arc as a true 3D ARC in its own plane (extrusion
 //!   = the arc's normal, centre and angles in its object coordinate system) on layer
-//!   ORNAMENT_ARCS, the incircles as CIRCLEs on INCIRCLES;
+//!   ORNAMENT_ARCS, the incircles as CIRCLEs on INCIRCLES, each spline's id (`S…`, as
+//!   its OBJ group) as a TEXT on layer ID at its vertex;
 //! * `ornaments.obj`: each arc as a polyline (`l`) of `obj_segments` segments, one
 //!   group per spline named by the sphere id (`S…`, `cpmesh_fab::id`) of its vertex;
 //! * `ornament_panels.dxf`: every triangle panel flattened (the frame of `fab.panels`,
@@ -108,7 +109,29 @@ fn dxf3d(
     for c in &cp.geometry.incircles {
         d.circle3d("INCIRCLES", a3(c.centre), a3(c.axis), c.radius);
     }
+    // Area-weighted vertex normals: the plane of each spline's id.
+    let mut normals = vec![DVec3::ZERO; cp.positions.len()];
+    for t in &cp.triangles {
+        let c = t.map(|i| cp.positions[i as usize]);
+        let n = (c[1] - c[0]).cross(c[2] - c[0]);
+        for &i in t {
+            normals[i as usize] += n;
+        }
+    }
+    d.set_layer_colour("ID", 3);
+    let ids = IdFormat::new(IdKind::Sphere, cp.positions.len());
     for s in splines {
+        let v = s.vertex as usize;
+        // The spline's id (its vertex sphere's, as the OBJ group) at the vertex, in its
+        // tangent plane, a quarter of the sphere radius high.
+        d.text3d(
+            "ID",
+            a3(cp.positions[v]),
+            a3(normals[v]),
+            a3(normals[v].any_orthonormal_vector()),
+            0.25 * cp.radii[v],
+            &ids.id(v),
+        );
         for arc in &s.arcs {
             // DXF arcs run counter-clockwise about their extrusion: flip the normal of
             // a clockwise arc.

@@ -141,8 +141,19 @@ fn exact_meshes_meet_the_bars_and_the_files_hold_true_arcs() {
             obj.lines().filter(|l| l.starts_with("g S")).count() as f64,
             m("splines")
         );
+        // Every spline's id (its OBJ group name) is a text of the 3D model.
+        for g in obj.lines().filter_map(|l| l.strip_prefix("g ")) {
+            assert!(
+                d3.contains(&format!("\n{g}\n")),
+                "{source}: id {g} not in the 3D DXF"
+            );
+        }
         let pieces = m("panel_pieces") as usize;
-        if ezdxf(&out.join("ornaments_3d.dxf")).is_some() {
+        if let Some(t3) = ezdxf(&out.join("ornaments_3d.dxf")) {
+            assert!(
+                t3.contains(&format!("count ID TEXT {}", m("splines"))),
+                "{source}: {t3}"
+            );
             // ezdxf's reading of every ARC (OCS → WCS) runs where the OBJ polyline of the
             // same arc runs: start, middle and end agree to the OBJ's 6 decimals.
             let o = Command::new("python3")
