@@ -21,7 +21,9 @@
 //! * `packing_3d.dxf`: true 3D CIRCLEs (centre, extrusion = plane normal, radius):
 //!   incircles on layer INCIRCLES (axis = face normal), each sphere as its great circle
 //!   in the tangent plane (normal = area-weighted vertex normal) on layer SPHERES, and
-//!   the contact points as POINTs on layer CONTACTS. Drawn in the export unit
+//!   the contact points as POINTs on layer CONTACTS; on layer ID every sphere id (`S…`)
+//!   as a TEXT at its centre in its great circle's plane and every panel id (`P…`) at
+//!   its incircle centre in the incircle's plane. Drawn in the export unit
 //!   (`[project] export_units`, declared by `$INSUNITS`), like the sheet DXFs.
 //!
 //! Metrics: `sphere_touching` = max over edges |r_i + r_j − l_ij| / l_ij,
@@ -380,11 +382,33 @@ fn dxf_bytes(
     d.set_layer_colour("INCIRCLES", 1);
     d.set_layer_colour("SPHERES", 5);
     d.set_layer_colour("CONTACTS", 3);
-    for c in &cp.geometry.incircles {
+    d.set_layer_colour("ID", 3);
+    let panel_ids = IdFormat::new(IdKind::Panel, cp.geometry.incircles.len());
+    for (f, c) in cp.geometry.incircles.iter().enumerate() {
         d.circle3d("INCIRCLES", a(c.centre), a(c.axis), c.radius);
+        // The panel's id (as in incircles.obj and panels.csv) at the incircle centre.
+        d.text3d(
+            "ID",
+            a(c.centre),
+            a(c.axis),
+            a(c.axis.any_orthonormal_vector()),
+            0.25 * c.radius,
+            &panel_ids.id(f),
+        );
     }
-    for ((&c, &r), &n) in s.centres.iter().zip(&s.radii).zip(&s.normals) {
+    let ids = IdFormat::new(IdKind::Sphere, s.centres.len());
+    for (i, ((&c, &r), &n)) in s.centres.iter().zip(&s.radii).zip(&s.normals).enumerate() {
         d.circle3d("SPHERES", a(c), a(n), r);
+        // The sphere's id (as in spheres.csv and the OBJ group) at its centre, in the
+        // great circle's plane, a quarter of the radius high.
+        d.text3d(
+            "ID",
+            a(c),
+            a(n),
+            a(n.any_orthonormal_vector()),
+            0.25 * r,
+            &ids.id(i),
+        );
     }
     for c in rows.iter().filter(|c| c.faces[0].is_some()) {
         d.point3d("CONTACTS", a(c.point));
