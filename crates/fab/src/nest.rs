@@ -24,7 +24,10 @@
 //! tried with rows along its width and along its height; parts too tall for what is
 //! left of a sheet wait for the next one while shorter ones fill it. A sheet that takes
 //! all remaining parts is chosen smallest; otherwise the trial with the highest part
-//! area per sheet area wins. With one unlimited size, the previous row
+//! area per sheet area wins. With several stock sizes, that layout and the one on the
+//! largest unlimited size alone both have every sheet whose parts fit one smaller
+//! available size laid out again on the smallest such size, and the one buying less
+//! area is kept. With one unlimited size, the previous row
 //! packer (one row direction for all sheets, each part right of the row, no waiting)
 //! is run too and kept if it needs fewer sheets, so nesting never needs more sheets
 //! than it did; [`Layout::row_packer_sheets`] records its count.
@@ -38,6 +41,8 @@
 //! near-equilateral triangles on one sheet with bottom-left fill (36 %) and 93
 //! (74.5 %) in 6.9 s with its NFP-guided strategy, against the 10 000 parts in
 //! ≤ 10 s asked of this packer (3.3 s measured, see the `nest_bench` example).
+
+mod sheet_sizes;
 
 use crate::geom::{P2, bounds, min_area_rotation, transform};
 use crate::{FabError, FlatPart};
@@ -1012,6 +1017,41 @@ pub fn nest_stock(
             best.row_packer_sheets = Some(sheets);
         }
     }
+    smallest_sheets(best, parts, spec, stock)
+}
+
+/// With several stock sizes: the sheet-by-sheet choice of sizes, or every sheet of the
+/// largest unlimited size, each with its sheets moved to the smallest size that holds
+/// their parts ([`sheet_sizes`]); the one that buys less area wins (fewer sheets on a
+/// tie).
+fn smallest_sheets(
+    best: Layout,
+    parts: &[FlatPart],
+    spec: &SheetSpec,
+    stock: &[StockSheet],
+) -> Result<Layout, FabError> {
+    if stock.len() < 2 {
+        return Ok(best);
+    }
+    let row_packer_sheets = best.row_packer_sheets;
+    let mut best = sheet_sizes::shrink_sheets(best, parts, spec, stock);
+    let largest = stock
+        .iter()
+        .filter(|s| s.count.is_none())
+        .max_by(|a, b| (a.width * a.height).total_cmp(&(b.width * b.height)));
+    if let Some(&largest) = largest {
+        let single = nest_stock(parts, spec, &[largest])?;
+        let single = sheet_sizes::shrink_sheets(single, parts, spec, stock);
+        let key = |l: &Layout| {
+            let s = l.stats(parts);
+            (s.bought_area, s.sheets)
+        };
+        let (a, b) = (key(&single), key(&best));
+        if a.0 < b.0 * (1.0 - 1e-9) || (a.0 <= b.0 * (1.0 + 1e-9) && a.1 < b.1) {
+            best = single;
+        }
+    }
+    best.row_packer_sheets = row_packer_sheets;
     Ok(best)
 }
 

@@ -515,6 +515,57 @@ fn stock_list_with_quantities_and_mixed_sizes() {
     assert!(err.to_string().contains("stock list runs out"), "{err}");
 }
 
+/// With a big and a small unlimited size, a last sheet that is only partly filled is
+/// bought small: the layout stays valid, keeps the big-only sheet count, buys no more
+/// area than the big-only layout, and its last sheet is the small size whenever the
+/// big-only layout's last sheet holds less than one small sheet's usable area.
+#[test]
+fn a_partial_last_sheet_is_bought_in_the_smaller_size() {
+    use cpmesh_fab::{StockSheet, nest_stock};
+    let spec = SheetSpec::default();
+    let big = StockSheet {
+        width: 25.0,
+        height: 12.5,
+        count: None,
+    };
+    let small = StockSheet {
+        width: 12.5,
+        height: 12.5,
+        count: None,
+    };
+    let mut shrunk = 0;
+    for (n, seed) in [(110, 31), (125, 32), (215, 33), (260, 34)] {
+        let parts = triangles(n, seed);
+        let big_only = nest_stock(&parts, &spec, &[big]).unwrap();
+        let mixed = nest_stock(&parts, &spec, &[big, small]).unwrap();
+        check_layout(&parts, &mixed);
+        let (a, b) = (mixed.stats(&parts), big_only.stats(&parts));
+        assert!(
+            a.sheets <= b.sheets,
+            "{n}: {} > {} sheets",
+            a.sheets,
+            b.sheets
+        );
+        assert!(a.bought_area <= b.bought_area * (1.0 + 1e-12), "{n}");
+        let last_area = big_only.sheet_use(&parts).last().unwrap().part_area;
+        // Half the small sheet's usable area: the packer fills near-equilateral
+        // triangles far above 50 %, so such a remainder always fits one small sheet.
+        if last_area < 0.5 * spec.usable_area_of([small.width, small.height]) {
+            assert_eq!(
+                *mixed.sheet_sizes.last().unwrap(),
+                [small.width, small.height],
+                "{n} parts: last sheet holds {last_area:.1} but was bought big"
+            );
+            assert!(a.bought_area < b.bought_area, "{n}");
+            shrunk += 1;
+        }
+    }
+    assert!(
+        shrunk > 0,
+        "no case had a partial last sheet: the test checks nothing"
+    );
+}
+
 /// True shape: L-shaped parts nest into each other's notch, which their convex hulls
 /// (or bounding boxes) could not: more of them fit on a sheet than hulls allow.
 #[test]
