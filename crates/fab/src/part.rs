@@ -94,4 +94,12 @@ impl PartSet {
     pub fn area(&self) -> f64 {
         self.parts.iter().map(FlatPart::area).sum()
     }
+
+    /// The largest flatness error of any part (0 for an empty set).
+    pub fn max_flatness_error(&self) -> f64 {
+        self.parts
+            .iter()
+            .map(|p| p.flatness_error)
+            .fold(0.0, f64::max)
+    }
 }

@@ -3,6 +3,7 @@
 use crate::kernels::{assemble, evaluate, jtv, jv};
 use crate::linear::{Factor, amd_order, nested_dissection_order};
 use crate::structure::{LowerPattern, NONE, Structure, det_max, det_sum};
+use crate::workspace::{Kept, Workspace};
 use crate::{
     IterationRecord, LsqError, Ordering, PhaseTimes, Problem, SolveSummary, SolverOptions,
     StopReason,
@@ -136,24 +137,15 @@ struct Pcg {
     q: Vec<f64>,
 }
 
-pub(crate) fn run(
-    problem: &mut Problem<'_>,
-    x_out: &mut [f64],
+/// The problem's structure relabelled to a fill-reducing elimination order, and the
+/// pattern of JᵀJ's lower triangle in that order.
+fn ordered_structure(
+    problem: &Problem<'_>,
+    dims: &[(usize, usize, usize, f64)],
+    block_vars: Vec<Vec<u32>>,
     opt: &SolverOptions,
-    progress: Option<&(dyn Fn(&IterationRecord) + Sync)>,
-) -> Result<SolveSummary, LsqError> {
-    let t_total = Instant::now();
-    let mut times = PhaseTimes::default();
-    let block_vars = validate(problem, x_out)?;
-    let dims: Vec<(usize, usize, usize, f64)> = problem
-        .families
-        .iter()
-        .map(|(f, w)| (f.rows(), f.arity(), f.len(), *w))
-        .collect();
-
-    // --- structure, ordering, symbolic factorization (once) ---
-    let t = Instant::now();
-    let mut s = Structure::new(problem.n_variables, &problem.fixed, &dims, block_vars);
+) -> Result<(Structure, LowerPattern), LsqError> {
+    let mut s = Structure::new(problem.n_variables, &problem.fixed, dims, block_vars);
     if s.n_residuals >= u32::MAX as usize {
         return Err(LsqError::TooLarge {
             what: "residual rows",
@@ -181,6 +173,49 @@ pub(crate) fn run(
             row_idx: Vec::new(),
         }
     };
+    Ok((s, pattern))
+}
+
+pub(crate) fn run(
+    problem: &mut Problem<'_>,
+    x_out: &mut [f64],
+    opt: &SolverOptions,
+    progress: Option<&(dyn Fn(&IterationRecord) + Sync)>,
+    mut workspace: Option<&mut Workspace>,
+) -> Result<SolveSummary, LsqError> {
+    let t_total = Instant::now();
+    let mut times = PhaseTimes::default();
+    let block_vars = validate(problem, x_out)?;
+    let dims: Vec<(usize, usize, usize, f64)> = problem
+        .families
+        .iter()
+        .map(|(f, w)| (f.rows(), f.arity(), f.len(), *w))
+        .collect();
+
+    // --- structure, ordering, symbolic factorization (once per pattern) ---
+    let t = Instant::now();
+    let kept = workspace.as_deref_mut().and_then(|w| {
+        w.take_matching(
+            problem.n_variables,
+            &problem.fixed,
+            &dims,
+            &block_vars,
+            opt.ordering,
+            opt.parallel_factorization,
+        )
+    });
+    let (s, pattern, kept_factor) = match kept {
+        Some(k) => (
+            k.structure,
+            k.pattern,
+            Some((k.factor, k.fac_diag, k.fac_mu, k.pcg_gain)),
+        ),
+        None => {
+            let (s, pattern) = ordered_structure(problem, &dims, block_vars, opt)?;
+            (s, pattern, None)
+        }
+    };
+    let n = s.n_free;
     let symbolic_before_factor = secs(t);
 
     let families = &mut problem.families;
@@ -196,7 +231,6 @@ pub(crate) fn run(
     let mut g = vec![0.0; n];
     let mut hdiag = vec![0.0; n];
     let mut dscale = vec![0.0; n];
-    let mut fac_diag = vec![0.0; n];
     let mut dx = vec![0.0; n];
     let mut t_rows = vec![0.0; s.n_residuals];
     let mut pcg = Pcg {
@@ -207,37 +241,56 @@ pub(crate) fn run(
     };
 
     // --- the symbolic factorization (one core: faer's analysis and the task plan are
-    // sequential) beside the first evaluation and assembly (the other core) ---
-    let (factor, first) = rayon::join(
-        || {
-            let t = Instant::now();
-            let f = (n > 0).then(|| Factor::new(&pattern, opt.parallel_factorization));
-            (f, secs(t))
-        },
-        || {
-            let t = Instant::now();
-            for (f, _) in families.iter_mut() {
-                f.prepare(&x);
+    // sequential) beside the first evaluation and assembly (the other core); a kept
+    // factor needs neither ---
+    let mut first_linearization = || {
+        let t = Instant::now();
+        for (f, _) in families.iter_mut() {
+            f.prepare(&x);
+        }
+        evaluate(families, &s, &x, &mut r, Some(&mut jac));
+        let evaluate_secs = secs(t);
+        let t = Instant::now();
+        if n > 0 {
+            assemble_system(
+                &s,
+                &pattern,
+                &jac,
+                &r,
+                &mut h,
+                &mut g,
+                &mut hdiag,
+                &mut dscale,
+            );
+        }
+        (evaluate_secs, secs(t))
+    };
+    // The stored factor's diag(JᵀJ) and damping, and the PCG rate per unit of relative
+    // change of diag(JᵀJ) since the factor: measured on perturbed mesh problems at
+    // 1e3–2e3 (cp, bp; 16k–1M unknowns), learned per solve (and kept with the factor).
+    let mut fac_diag = vec![0.0; n];
+    let mut fac_mu = 0.0;
+    let mut pcg_gain = INITIAL_PCG_GAIN;
+    let ((factor, factor_secs), first) = match kept_factor {
+        Some((factor, diag, mu, gain)) => {
+            if diag.len() == n {
+                fac_diag = diag;
             }
-            evaluate(families, &s, &x, &mut r, Some(&mut jac));
-            let evaluate_secs = secs(t);
-            let t = Instant::now();
-            if n > 0 {
-                assemble_system(
-                    &s,
-                    &pattern,
-                    &jac,
-                    &r,
-                    &mut h,
-                    &mut g,
-                    &mut hdiag,
-                    &mut dscale,
-                );
-            }
-            (evaluate_secs, secs(t))
-        },
-    );
-    let (factor, factor_secs) = factor;
+            (fac_mu, pcg_gain) = (mu, gain);
+            (
+                (factor.map(Ok::<_, faer::sparse::FaerError>), 0.0),
+                first_linearization(),
+            )
+        }
+        None => rayon::join(
+            || {
+                let t = Instant::now();
+                let f = (n > 0).then(|| Factor::new(&pattern, opt.parallel_factorization));
+                (f, secs(t))
+            },
+            first_linearization,
+        ),
+    };
     times.symbolic = symbolic_before_factor + factor_secs;
     times.evaluate += first.0;
     times.assemble += first.1;
@@ -286,11 +339,6 @@ pub(crate) fn run(
     // After a rejected step the system is refactorized with the new damping, never
     // re-solved with the old factor (the spec's retry rule).
     let mut rejected_here = false;
-    // Damping of the stored factor.
-    let mut fac_mu = 0.0;
-    // PCG rate per unit of relative change of diag(JᵀJ) since the factor: measured on
-    // perturbed mesh problems at 1e3–2e3 (cp, bp; 16k–1M unknowns), learned per solve.
-    let mut pcg_gain = INITIAL_PCG_GAIN;
 
     let stop_reason;
     'outer: loop {
@@ -616,7 +664,23 @@ pub(crate) fn run(
     // Returning the factor's and the Jacobian's pages to the kernel takes a while (0.23 s
     // at a million f_cp unknowns, 4 ms at 16k): a pool thread does it while the caller
     // goes on with its results.
-    let scratch = (factor, s, pattern, h, jac, jac_trial, r, r_trial, t_rows);
+    let scratch = (h, jac, jac_trial, r, r_trial, t_rows);
+    match workspace {
+        Some(w) => {
+            w.kept = Some(Kept {
+                ordering: opt.ordering,
+                parallel_factorization: opt.parallel_factorization,
+                fixed: problem.fixed.clone(),
+                structure: s,
+                pattern,
+                factor,
+                fac_diag,
+                fac_mu,
+                pcg_gain,
+            })
+        }
+        None => rayon::spawn(move || drop((factor, s, pattern))),
+    }
     rayon::spawn(move || drop(scratch));
     Ok(summary)
 }

@@ -52,6 +52,7 @@
 //! assert!((x[0] - 2.0).abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-12);
 //! ```
 
+mod continuation;
 mod engine;
 pub mod family;
 mod kernels;
@@ -61,10 +62,15 @@ pub mod options;
 mod structure;
 pub mod summary;
 mod supernodal;
+mod targets;
+mod workspace;
 
+pub use continuation::{Continuation, RoundCost, StepLimit};
 pub use family::{ResidualFamily, StepCheck};
 pub use options::{Ordering, SolverOptions};
 pub use summary::{IterationRecord, PhaseTimes, SolveSummary, StopReason};
+pub use targets::Targets;
+pub use workspace::Workspace;
 
 /// Errors are reserved for bad input (the solver itself reports through the summary).
 #[derive(Debug, thiserror::Error)]
@@ -111,7 +117,7 @@ pub fn solve(
     x: &mut [f64],
     options: &SolverOptions,
 ) -> Result<SolveSummary, LsqError> {
-    engine::run(problem, x, options, None)
+    engine::run(problem, x, options, None, None)
 }
 
 /// [`solve`] with a progress callback that may borrow its environment (a pipeline
@@ -122,7 +128,21 @@ pub fn solve_with_progress(
     options: &SolverOptions,
     progress: &(dyn Fn(&IterationRecord) + Sync),
 ) -> Result<SolveSummary, LsqError> {
-    engine::run(problem, x, options, Some(progress))
+    engine::run(problem, x, options, Some(progress), None)
+}
+
+/// [`solve`] keeping the ordering, the symbolic factorization and the last factor in
+/// `workspace` for the next call, and reusing those of the previous call when the
+/// problem has the same structure (see [`Workspace`]): for continuations, which solve
+/// the same families at other weights, round after round.
+pub fn solve_in(
+    workspace: &mut Workspace,
+    problem: &mut Problem<'_>,
+    x: &mut [f64],
+    options: &SolverOptions,
+    progress: Option<&(dyn Fn(&IterationRecord) + Sync)>,
+) -> Result<SolveSummary, LsqError> {
+    engine::run(problem, x, options, progress, Some(workspace))
 }
 
 /// Check every block's analytic Jacobian of `family` against central finite differences at

@@ -3,7 +3,7 @@ use serde::Serialize;
 /// Seconds spent in each phase. The first evaluation and assembly run beside the
 /// symbolic factorization (on the other core), so the phases can add up to a little
 /// more than `total`.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct PhaseTimes {
     /// Residual and Jacobian evaluation, including `prepare` (projections).
     pub evaluate: f64,
@@ -17,6 +17,18 @@ pub struct PhaseTimes {
     pub solve: f64,
     /// Everything.
     pub total: f64,
+}
+
+impl PhaseTimes {
+    /// Add another solve's times (phase by phase).
+    pub fn add(&mut self, other: &PhaseTimes) {
+        self.evaluate += other.evaluate;
+        self.assemble += other.assemble;
+        self.symbolic += other.symbolic;
+        self.numeric += other.numeric;
+        self.solve += other.solve;
+        self.total += other.total;
+    }
 }
 
 #[derive(Debug, Clone, Serialize)]

@@ -2,8 +2,8 @@ mod common;
 
 use common::mesh::{EdgeBp, EdgeLength, Lattice, QuadCp, Rng, VertexPlane};
 use cpmesh_lsq::{
-    LsqError, Ordering, Problem, ResidualFamily, SolverOptions, StepCheck, StopReason,
-    check_jacobian, solve,
+    LsqError, Ordering, Problem, ResidualFamily, SolverOptions, StepCheck, StopReason, Workspace,
+    check_jacobian, solve, solve_in,
 };
 use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
 
@@ -711,4 +711,71 @@ fn stop_reasons() {
     assert_eq!(s.stop_reason, StopReason::MaxIterations);
     assert!(!s.converged);
     assert_eq!(s.history.len(), 2);
+}
+
+#[test]
+fn a_workspace_reuses_the_structure_of_the_last_solve() {
+    let l = Lattice::new(30, 30);
+    let with_weight = |w: f64| {
+        let mut p = lattice_cp_problem(&l);
+        p.families[1].1 = w;
+        p
+    };
+    // Without PCG reuse the kept factor is never read, so a solve that reuses the
+    // ordering and symbolic factorization must give the bits of a fresh solve.
+    let exact = SolverOptions {
+        reuse_factorization: false,
+        ..SolverOptions::default()
+    };
+    let mut ws = Workspace::new();
+    let mut x_ws = l.start(3, 0.05, 5);
+    let mut x_fresh = x_ws.clone();
+    for (round, w) in [1.0, 1e-2, 1e-4].into_iter().enumerate() {
+        let s = solve_in(&mut ws, &mut with_weight(w), &mut x_ws, &exact, None).unwrap();
+        let f = solve(&mut with_weight(w), &mut x_fresh, &exact).unwrap();
+        assert!(s.converged && f.converged);
+        assert_eq!(ws.reuses(), round);
+        assert!(
+            x_ws.iter()
+                .zip(&x_fresh)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+        assert_eq!(s.factor_nnz, f.factor_nnz);
+    }
+    // Another structure (other blocks) is not taken for the kept one.
+    let mut x = l.start(4, 0.05, 5);
+    let s = solve_in(&mut ws, &mut lattice_bp_problem(&l), &mut x, &exact, None).unwrap();
+    assert!(s.converged);
+    assert_eq!(ws.reuses(), 2);
+    // Nor is the same families' structure with other variables fixed.
+    let mut p = lattice_bp_problem(&l);
+    p.fixed = (0..p.n_variables).map(|v| v % 11 == 0).collect();
+    let x0 = l.start(4, 0.05, 6);
+    let mut x = x0.clone();
+    solve_in(&mut ws, &mut p, &mut x, &exact, None).unwrap();
+    assert_eq!(ws.reuses(), 2);
+    // Nothing of the kept structure was used: the bits of a fresh solve.
+    let mut q = lattice_bp_problem(&l);
+    q.fixed = p.fixed.clone();
+    let mut y = x0.clone();
+    solve(&mut q, &mut y, &exact).unwrap();
+    assert!(x.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert!((0..x.len()).step_by(11).all(|v| x[v] == x0[v]));
+    // With PCG reuse on (the default), the kept factor may precondition the first
+    // step: the same solution, to the solver's tolerance.
+    let mut ws = Workspace::new();
+    let (mut a, mut b) = (l.start(3, 0.05, 7), l.start(3, 0.05, 7));
+    for w in [1.0, 0.5] {
+        let opt = SolverOptions::default();
+        solve_in(&mut ws, &mut with_weight(w), &mut a, &opt, None).unwrap();
+        solve(&mut with_weight(w), &mut b, &opt).unwrap();
+    }
+    let diff = a
+        .iter()
+        .zip(&b)
+        .map(|(p, q)| (p - q).abs())
+        .fold(0.0, f64::max);
+    // Both converge to the zero-residual solution near the same start; 1e-9 of
+    // coordinates of size ~30 is far above round-off and far below any real difference.
+    assert!(diff < 1e-9, "{diff:e}");
 }

@@ -264,6 +264,39 @@ impl OptionIssue {
             message: message.into(),
         }
     }
+
+    /// One issue per option among `names` set to a number ≤ 0 (weights, tolerances:
+    /// an [`OptionSpec`]'s `min` is inclusive, so a stage checks "> 0" with this in
+    /// [`Stage::validate`]).
+    pub fn not_positive(options: &toml::Table, names: &[&str]) -> Vec<OptionIssue> {
+        names
+            .iter()
+            .filter_map(|&name| {
+                let v = number(options, name)?;
+                (v <= 0.0).then(|| Self::new(name, format!("`{name}` must be > 0, got {v}")))
+            })
+            .collect()
+    }
+
+    /// An issue when option `name` is set to a number outside the open interval
+    /// (`lo`, `hi`) (a factor that must shrink, say).
+    pub fn outside_open_interval(
+        options: &toml::Table,
+        name: &str,
+        lo: f64,
+        hi: f64,
+    ) -> Option<OptionIssue> {
+        let v = number(options, name)?;
+        (!(v > lo && v < hi))
+            .then(|| Self::new(name, format!("`{name}` must lie in ({lo}, {hi}), got {v}")))
+    }
+}
+
+/// The option's value as a number, if it is one.
+fn number(options: &toml::Table, name: &str) -> Option<f64> {
+    options
+        .get(name)
+        .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
 }
 
 /// A named unit of a pipeline. Implement this in a plugin crate and add it to the

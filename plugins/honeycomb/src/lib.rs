@@ -22,13 +22,19 @@
 //!   centres raised by `apex_depth`·L along the vertex normal (mean of its faces' axes);
 //! * node slide, weight w: s / L.
 //!
+//! The dual faces and beams are the mesh's hex dual ([`cpmesh_cp::CpMesh::derived`]).
+//!
 //! The fairness weight w starts at `fairness_weight` (1e-2) and is multiplied by
 //! `fade` (1e-2) after every round until every quad's non-planarity (distance between
 //! the diagonals / mean edge length) is at most `planarity_target` (1e-10), and fails
 //! after `max_rounds` (8). The non-planarity a weight leaves behind is proportional to
 //! it, so the fair terms pick the solution and the last rounds only make it exact; a
 //! single jump to a vanishing weight does not work: with the fair terms gone the apexes
-//! are nearly free and the Gauss-Newton steps too long to be accepted.
+//! are nearly free and the Gauss-Newton steps too long to be accepted. All rounds share
+//! one ordering and symbolic factorization ([`cpmesh_lsq::Continuation`]), a round
+//! stops once an iteration gains less than 1 % of the cost
+//! ([`cpmesh_lsq::SolverOptions::continuation_round`]), and no step moves a slide or
+//! an apex coordinate by more than 0.1 L (a longer one is shortened, not rejected).
 //!
 //! Reported: per quad the non-planarity, per node its distance from its axis (round-off
 //! here, since nodes move along their axes) and its slide, per hex-dual beam the torsion
@@ -58,7 +64,7 @@ pub mod residuals;
 mod stage;
 mod structure;
 
-pub use stage::{HoneycombStage, positive_issues};
+pub use stage::HoneycombStage;
 pub use structure::{
     DualFace, Honeycomb, HoneycombError, HoneycombOptions, HoneycombTimes, Panel, Round,
     flat_panels, honeycomb, round_solver,

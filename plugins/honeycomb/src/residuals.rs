@@ -3,7 +3,8 @@
 //! Variables: one slide s_f per CP face (the node is p_f = c_f + s_f n_f, on the face's
 //! incircle axis) at index f, then three coordinates per apex at `apex_base + 3 d`.
 //! Every residual is divided by the length scale L (the mean hex-dual edge length), so
-//! all are dimensionless and weights compare across meshes of any size.
+//! all are dimensionless and weights compare across meshes of any size. The fair terms
+//! (apexes to their targets, slides to 0) are [`cpmesh_lsq::Targets`].
 
 use cpmesh_fab::coplanarity;
 use cpmesh_lsq::ResidualFamily;
@@ -81,75 +82,6 @@ impl ResidualFamily for QuadPlanarity<'_> {
     }
 }
 
-/// Keeps each node near its incircle centre along the axis: r = s_f / L. A fading
-/// regularizer: the slides are free otherwise (any point of the axis keeps the beams
-/// torsion-free), and without it the linear systems would be singular.
-pub struct SlideTerm {
-    pub faces: usize,
-    pub scale: f64,
-}
-
-impl ResidualFamily for SlideTerm {
-    fn name(&self) -> &str {
-        "node_slide"
-    }
-    fn len(&self) -> usize {
-        self.faces
-    }
-    fn rows(&self) -> usize {
-        1
-    }
-    fn arity(&self) -> usize {
-        1
-    }
-    fn variables(&self, b: usize, vars: &mut [usize]) {
-        vars[0] = b;
-    }
-    fn evaluate(&self, b: usize, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
-        r[0] = x[b] / self.scale;
-        if let Some(j) = jac {
-            j[0] = 1.0 / self.scale;
-        }
-    }
-}
-
-/// Apex fairness: r = (a_d − t_d) / L, the target t_d being the centroid of the dual
-/// face's incircle centres raised by the apex depth along the vertex normal.
-pub struct ApexFairness<'a> {
-    pub frame: Frame<'a>,
-    pub targets: &'a [DVec3],
-}
-
-impl ResidualFamily for ApexFairness<'_> {
-    fn name(&self) -> &str {
-        "apex_fairness"
-    }
-    fn len(&self) -> usize {
-        self.targets.len()
-    }
-    fn rows(&self) -> usize {
-        3
-    }
-    fn arity(&self) -> usize {
-        3
-    }
-    fn variables(&self, b: usize, vars: &mut [usize]) {
-        let a = self.frame.apex_base + 3 * b;
-        vars.copy_from_slice(&[a, a + 1, a + 2]);
-    }
-    fn evaluate(&self, b: usize, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
-        let k = 1.0 / self.frame.scale;
-        let d = (self.frame.apex(x, b) - self.targets[b]) * k;
-        r.copy_from_slice(&d.to_array());
-        if let Some(j) = jac {
-            j.fill(0.0);
-            for c in 0..3 {
-                j[3 * c + c] = k;
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -192,17 +124,6 @@ mod tests {
             quads: &quads,
         };
         assert!(check_jacobian(&mut q, &x, 1e-6) < FD_BOUND);
-        let mut s = SlideTerm {
-            faces: 4,
-            scale: 0.8,
-        };
-        assert!(check_jacobian(&mut s, &x, 1e-6) < FD_BOUND);
-        let targets = [DVec3::ZERO, DVec3::ONE];
-        let mut a = ApexFairness {
-            frame,
-            targets: &targets,
-        };
-        assert!(check_jacobian(&mut a, &x, 1e-6) < FD_BOUND);
     }
 
     #[test]

@@ -17,19 +17,6 @@ pub struct HoneycombStage;
 /// Options whose values must be > 0 (checked at resolve time as well as at run time).
 const POSITIVE: &[&str] = &["fairness_weight", "planarity_target", "cp_tolerance"];
 
-/// Report a non-positive value of any of `names` (weights, tolerances) at resolve time.
-pub fn positive_issues(options: &toml::Table, names: &[&str]) -> Vec<OptionIssue> {
-    names
-        .iter()
-        .filter_map(|&name| {
-            let v = options
-                .get(name)
-                .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))?;
-            (v <= 0.0).then(|| OptionIssue::new(name, format!("`{name}` must be > 0, got {v}")))
-        })
-        .collect()
-}
-
 fn write_csvs(ctx: &mut StageContext<'_>, h: &Honeycomb, prefix: &str) -> Result<(), StageError> {
     let units = ctx.units().to_string();
     ctx.write_file("honeycomb_panels.csv", |w| {
@@ -104,17 +91,10 @@ impl Stage for HoneycombStage {
         S
     }
     fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
-        let mut issues = positive_issues(options, POSITIVE);
-        if let Some(f) = options
-            .get("fade")
-            .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
-            && !(f > 0.0 && f < 1.0)
-        {
-            issues.push(OptionIssue::new(
-                "fade",
-                format!("`fade` must lie in (0, 1), got {f}"),
-            ));
-        }
+        let mut issues = OptionIssue::not_positive(options, POSITIVE);
+        issues.extend(OptionIssue::outside_open_interval(
+            options, "fade", 0.0, 1.0,
+        ));
         issues
     }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
@@ -122,11 +102,7 @@ impl Stage for HoneycombStage {
         let mesh: Arc<CpMesh> = ctx.input("mesh")?;
         let h = honeycomb(&mesh, &opts).map_err(StageError::other)?;
         let parts = flat_panels(&h, &opts.id_prefix).map_err(StageError::other)?;
-        let max_flat = parts
-            .parts
-            .iter()
-            .map(|p| p.flatness_error)
-            .fold(0.0, f64::max);
+        let max_flat = parts.max_flatness_error();
 
         let obj_panels: Vec<(String, Vec<u32>)> = (0..h.panels.len())
             .map(|i| (h.part_id(&opts.id_prefix, i), h.panels[i].corners.clone()))
@@ -177,7 +153,7 @@ impl Stage for HoneycombStage {
                         (i + 1).to_string(),
                         format!("{:.1e}", r.fairness_weight),
                         format!("{:.3e}", r.max_nonplanarity),
-                        r.iterations.to_string(),
+                        r.cost.iterations.to_string(),
                     ]
                 })
                 .collect(),

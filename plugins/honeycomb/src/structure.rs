@@ -4,20 +4,19 @@ use std::time::Instant;
 
 use cpmesh_cp::CpMesh;
 use cpmesh_fab::{PartSet, panel_id, polygon_nonplanarity, polygon_part};
-use cpmesh_lsq::{Problem, ResidualFamily, SolverOptions, solve};
-use cpmesh_mesh::Topology;
+use cpmesh_lsq::{Continuation, PhaseTimes, ResidualFamily, RoundCost, SolverOptions, Targets};
 use cpmesh_pipeline::StageOptions;
 use cpmesh_plugin_beams::torsion_angle_deg;
 use glam::DVec3;
 use serde::Serialize;
 
-use crate::residuals::{ApexFairness, Frame, QuadPlanarity, SlideTerm};
+use crate::residuals::{Frame, QuadPlanarity};
 
 /// Why a honeycomb could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum HoneycombError {
-    #[error("mesh: {0}")]
-    Mesh(#[from] cpmesh_mesh::MeshError),
+    #[error("{0}")]
+    Connectivity(#[from] cpmesh_cp::ConnectivityError),
     #[error("solver input: {0}")]
     Lsq(#[from] cpmesh_lsq::LsqError),
     #[error("option {name}: {message}")]
@@ -156,9 +155,18 @@ pub struct Panel {
 pub struct Round {
     pub fairness_weight: f64,
     pub max_nonplanarity: f64,
-    pub iterations: usize,
+    /// The round's solve: iterations, factorizations, time by phase.
+    pub cost: RoundCost,
+    /// The round's wall time (its solve and its measures).
     pub seconds: f64,
 }
+
+/// Longest move of a node slide or apex coordinate per Gauss-Newton step, relative to
+/// L. When the fairness weight drops the slides are nearly free and the full
+/// Gauss-Newton step along them is long and rejected, each rejection a factorization
+/// (measured, 10k faces: 31 factorizations in all without the limit, 22 with 0.1 L,
+/// 30 with 0.05 L).
+const STEP_LIMIT: f64 = 0.1;
 
 /// Stopping rules of every round: [`SolverOptions::continuation_round`].
 pub fn round_solver() -> SolverOptions {
@@ -170,11 +178,9 @@ pub fn round_solver() -> SolverOptions {
 pub struct HoneycombTimes {
     pub layout: f64,
     /// Sums over the rounds of the engine's phases.
-    pub evaluate: f64,
-    pub assemble: f64,
-    pub symbolic: f64,
-    pub numeric: f64,
-    pub solve: f64,
+    pub solver: PhaseTimes,
+    /// The rounds' own measures (max non-planarity).
+    pub round_measures: f64,
     pub optimize_total: f64,
     pub measure: f64,
 }
@@ -268,7 +274,8 @@ pub fn honeycomb(mesh: &CpMesh, opts: &HoneycombOptions) -> Result<Honeycomb, Ho
             return Err(HoneycombError::DegenerateFace(f as u32));
         }
     }
-    let topo = Topology::new(mesh.positions.len(), &mesh.triangles)?;
+    let derived = mesh.derived()?;
+    let topo = &derived.topology;
     let centres: Vec<DVec3> = circles.iter().map(|c| c.centre).collect();
     let axes: Vec<DVec3> = circles.iter().map(|c| c.axis).collect();
 
@@ -292,19 +299,16 @@ pub fn honeycomb(mesh: &CpMesh, opts: &HoneycombOptions) -> Result<Honeycomb, Ho
         }
         dual_faces.push(DualFace {
             vertex: v as u32,
-            faces: topo.vertex_faces(v),
+            faces: derived.dual_face(v),
         });
     }
     if dual_faces.is_empty() {
         return Err(HoneycombError::NoDualFace);
     }
-    let beams_faces: Vec<(u32, u32)> = topo
-        .edges()
+    let beams_faces: Vec<(u32, u32)> = derived
+        .dual_edges
         .iter()
-        .filter_map(|e| match e.faces {
-            [Some(f), Some(g)] => Some((f, g)),
-            _ => None,
-        })
+        .map(|e| (e.nodes[0], e.nodes[1]))
         .collect();
     let scale = beams_faces
         .iter()
@@ -368,7 +372,10 @@ pub fn honeycomb(mesh: &CpMesh, opts: &HoneycombOptions) -> Result<Honeycomb, Ho
             })
             .fold(0.0, f64::max)
     };
-    let solver = round_solver();
+    // Fair terms: apexes to their targets, node slides to 0.
+    let apex_targets: Vec<f64> = targets.iter().flat_map(|t| t.to_array()).collect();
+    let no_slide = vec![0.0; n_faces];
+    let mut continuation = Continuation::new(round_solver()).with_step_limit(STEP_LIMIT * scale);
     let mut rounds = Vec::new();
     let mut weight = opts.fairness_weight;
     loop {
@@ -382,38 +389,34 @@ pub fn honeycomb(mesh: &CpMesh, opts: &HoneycombOptions) -> Result<Honeycomb, Ho
                 1.0,
             ),
             (
-                Box::new(SlideTerm {
-                    faces: n_faces,
+                Box::new(Targets {
+                    name: "node_slide",
+                    first: 0,
+                    dim: 1,
+                    targets: &no_slide,
                     scale,
                 }),
                 weight,
             ),
             (
-                Box::new(ApexFairness {
-                    frame,
-                    targets: &targets,
+                Box::new(Targets {
+                    name: "apex_fairness",
+                    first: n_faces,
+                    dim: 3,
+                    targets: &apex_targets,
+                    scale,
                 }),
                 weight,
             ),
         ];
-        let mut problem = Problem {
-            n_variables: x.len(),
-            families,
-            fixed: Vec::new(),
-            step_check: None,
-        };
-        let summary = solve(&mut problem, &mut x, &solver)?;
-        let t = &summary.times;
-        times.evaluate += t.evaluate;
-        times.assemble += t.assemble;
-        times.symbolic += t.symbolic;
-        times.numeric += t.numeric;
-        times.solve += t.solve;
+        let summary = continuation.round(x.len(), families, &mut x)?;
+        let t_measure = Instant::now();
         let reached = max_np(&x);
+        times.round_measures += t_measure.elapsed().as_secs_f64();
         rounds.push(Round {
             fairness_weight: weight,
             max_nonplanarity: reached,
-            iterations: summary.iterations,
+            cost: RoundCost::of(&summary),
             seconds: t_round.elapsed().as_secs_f64(),
         });
         if reached <= opts.planarity_target {
@@ -428,6 +431,7 @@ pub fn honeycomb(mesh: &CpMesh, opts: &HoneycombOptions) -> Result<Honeycomb, Ho
         }
         weight *= opts.fade;
     }
+    times.solver = continuation.times;
     times.optimize_total = t_opt.elapsed().as_secs_f64();
 
     // --- measures ---

@@ -77,11 +77,7 @@ fn bump_and_saddle_reach_the_issue_bars() {
         assert!(h.max_slide() < 0.5, "{name}: slide {:.3}", h.max_slide());
         // Exactly planar panels flatten to round-off; the bar is 1e-9.
         let parts = flat_panels(&h, "Q").unwrap();
-        let flat = parts
-            .parts
-            .iter()
-            .map(|p| p.flatness_error)
-            .fold(0.0, f64::max);
+        let flat = parts.max_flatness_error();
         assert!(flat <= 1e-9, "{name}: flattening {flat:.3e}");
         assert_eq!(parts.parts.len(), h.panels.len());
         eprintln!(

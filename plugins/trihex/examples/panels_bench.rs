@@ -1,16 +1,46 @@
 //! Benchmark of both panel optimizations (honeycomb and tri-hex) on a converged CP mesh
-//! of the demo bump with about `--faces` faces (default 100 000), with the time split
-//! by phase.
+//! of the demo bump with about `--faces` faces (default 100 000): the time split by
+//! phase (the solver's phases added up over the continuation rounds) and by round.
 //!
-//!     cargo run --release -p cpmesh-plugin-trihex --example panels_bench -- --faces 100000
+//!     cargo build --release --workspace --examples
+//!     ./target/release/examples/panels_bench --faces 100000 [--only honeycomb|trihex]
 
 use std::sync::Arc;
 use std::time::Instant;
 
 use cpmesh_cp::{CpMesh, CpOptions, Energy, optimize};
+use cpmesh_lsq::PhaseTimes;
 use cpmesh_plugin_honeycomb::{HoneycombOptions, honeycomb};
 use cpmesh_plugin_trihex::{TriHexOptions, trihex};
 use cpmesh_surface::demo::{Connectivity, demo_surface, disk_patch};
+
+fn phases_header() -> &'static str {
+    "evaluate | assemble | symbolic | numeric | solve"
+}
+
+fn phases(t: &PhaseTimes) -> String {
+    format!(
+        "{:.3} | {:.3} | {:.3} | {:.3} | {:.3}",
+        t.evaluate, t.assemble, t.symbolic, t.numeric, t.solve
+    )
+}
+
+/// One table row per continuation round: (weight, non-planarity, iterations,
+/// factorizations, seconds, phases).
+fn print_rounds(rows: &[(String, f64, usize, usize, f64, &PhaseTimes)]) {
+    println!(
+        "| round | weight | max non-planarity | iterations | factorizations | s | {} |",
+        phases_header()
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    for (i, (w, np, its, facs, secs, t)) in rows.iter().enumerate() {
+        println!(
+            "| {} | {w} | {np:.2e} | {its} | {facs} | {secs:.3} | {} |",
+            i + 1,
+            phases(t)
+        );
+    }
+}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -20,6 +50,12 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .map(|v| v.parse().expect("--faces takes a number"))
         .unwrap_or(100_000);
+    // `--only honeycomb` or `--only trihex`: one generator.
+    let only = args
+        .iter()
+        .position(|a| a == "--only")
+        .and_then(|i| args.get(i + 1))
+        .map(String::as_str);
     // A hex disk with k rings has 6k² faces.
     let rings = ((faces as f64 / 6.0).sqrt().round() as usize).max(2);
     let surface = demo_surface();
@@ -38,9 +74,25 @@ fn main() {
         mesh.quality.delta_bp,
         t0.elapsed().as_secs_f64()
     );
-
+    // The connectivity and hex dual are the mesh artifact's, shared by every stage
+    // reading it: built once, before (and not part of) either generator.
     let t0 = Instant::now();
-    let h = honeycomb(&mesh, &HoneycombOptions::default()).expect("honeycomb");
+    mesh.derived().expect("connectivity");
+    println!(
+        "CpMesh::derived: {:.3} s (not part of the benchmark)",
+        t0.elapsed().as_secs_f64()
+    );
+    if only.is_none_or(|o| o == "honeycomb") {
+        run_honeycomb(&mesh);
+    }
+    if only.is_none_or(|o| o == "trihex") {
+        run_trihex(&mesh);
+    }
+}
+
+fn run_honeycomb(mesh: &CpMesh) {
+    let t0 = Instant::now();
+    let h = honeycomb(mesh, &HoneycombOptions::default()).expect("honeycomb");
     let total = t0.elapsed().as_secs_f64();
     let ht = &h.times;
     println!(
@@ -49,33 +101,49 @@ fn main() {
         h.faces + 3 * h.dual_faces.len()
     );
     println!(
-        "| total | layout | evaluate | assemble | symbolic | numeric | solve | measure | rounds (iterations) |"
+        "| total s | layout | {} | round measures | final measures | rounds | iterations | factorizations |",
+        phases_header()
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     println!(
-        "| {total:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} |",
+        "| {total:.2} | {:.3} | {} | {:.3} | {:.3} | {} | {} | {} |",
         ht.layout,
-        ht.evaluate,
-        ht.assemble,
-        ht.symbolic,
-        ht.numeric,
-        ht.solve,
+        phases(&ht.solver),
+        ht.round_measures,
         ht.measure,
+        h.rounds.len(),
+        h.rounds.iter().map(|r| r.cost.iterations).sum::<usize>(),
         h.rounds
             .iter()
-            .map(|r| r.iterations.to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
+            .map(|r| r.cost.factorizations)
+            .sum::<usize>(),
     );
+    let rows: Vec<_> = h
+        .rounds
+        .iter()
+        .map(|r| {
+            (
+                format!("{:.0e}", r.fairness_weight),
+                r.max_nonplanarity,
+                r.cost.iterations,
+                r.cost.factorizations,
+                r.seconds,
+                &r.cost.phases,
+            )
+        })
+        .collect();
+    print_rounds(&rows);
     println!(
         "max quad non-planarity {:.2e}, max node axis distance {:.2e} L, max torsion {:.2e} deg",
         h.max_nonplanarity(),
         h.max_axis_distance(),
         h.max_torsion_deg()
     );
+}
 
+fn run_trihex(mesh: &CpMesh) {
     let t0 = Instant::now();
-    let th = trihex(&mesh, &TriHexOptions::default()).expect("tri-hex");
+    let th = trihex(mesh, &TriHexOptions::default()).expect("tri-hex");
     let total = t0.elapsed().as_secs_f64();
     let tt = &th.times;
     println!(
@@ -84,25 +152,38 @@ fn main() {
         3 * th.points.len()
     );
     println!(
-        "| total | layout | evaluate | assemble | symbolic | numeric | solve | round measures | beams | rounds (iterations) |"
+        "| total s | layout | {} | round measures | beams | rounds | iterations | factorizations |",
+        phases_header()
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     println!(
-        "| {total:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} |",
+        "| {total:.2} | {:.3} | {} | {:.3} | {:.3} | {} | {} | {} |",
         tt.layout,
-        tt.evaluate,
-        tt.assemble,
-        tt.symbolic,
-        tt.numeric,
-        tt.solve,
+        phases(&tt.solver),
         tt.round_measures,
         tt.beams,
+        th.rounds.len(),
+        th.rounds.iter().map(|r| r.cost.iterations).sum::<usize>(),
         th.rounds
             .iter()
-            .map(|r| r.iterations.to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
+            .map(|r| r.cost.factorizations)
+            .sum::<usize>(),
     );
+    let rows: Vec<_> = th
+        .rounds
+        .iter()
+        .map(|r| {
+            (
+                format!("{:.0e}", r.closeness_weight),
+                r.max_nonplanarity,
+                r.cost.iterations,
+                r.cost.factorizations,
+                r.seconds,
+                &r.cost.phases,
+            )
+        })
+        .collect();
+    print_rounds(&rows);
     println!(
         "max hexagon non-planarity {:.2e}, largest shift {:.2} % of L",
         th.max_hexagon_nonplanarity(),

@@ -1,7 +1,8 @@
 //! Tri-hex meshes of CP meshes (paper §3 "Tri-hex meshes", Fig. 12 and 16).
 //!
 //! **Layout.** The vertices are the incircle contact points, one per CP edge (on a CP
-//! mesh both incircles of an edge touch it at the same point). The faces are one polygon
+//! mesh both incircles of an edge touch it at the same point; the mesh's
+//! [`cpmesh_cp::CpDerived::edge_contacts`] average the two). The faces are one polygon
 //! per CP vertex — the contact points of its edges in ring order, a hexagon at valence
 //! 6, at a boundary vertex the open fan closed by the chord between its two boundary
 //! contact points — and one triangle per CP face (its three contact points, planar by
@@ -28,7 +29,9 @@
 //! polygons all reach `planarity_target` (1e-11, relative non-planarity: largest
 //! distance between crossing diagonals / mean edge length) and fails after `max_rounds`
 //! (8). Each round is a row of the trade-off table (planarity against shift,
-//! [`Round`]), plotted as an SVG.
+//! [`Round`]), plotted as an SVG. All rounds share one ordering and symbolic
+//! factorization ([`cpmesh_lsq::Continuation`]); a round stops once an iteration gains
+//! less than 1 % of the cost ([`cpmesh_lsq::SolverOptions::continuation_round`]).
 //!
 //! **Beams.** A beam along every tri-hex edge; a node at every vertex with the axis the
 //! bisector of the unit normals of the (exactly planar) face triangles meeting there:

@@ -1,6 +1,6 @@
 //! The residual terms of the tri-hex optimization (paper §3 "Tri-hex meshes": (i)
-//! non-planarity, (ii) irregularity, (iii) deviation from the contact points), each
-//! with its exact Jacobian. Variables: three coordinates per tri-hex vertex (one per CP
+//! non-planarity, (ii) irregularity; (iii), the deviation from the contact points, is
+//! [`cpmesh_lsq::Targets`]), each with its exact Jacobian. Variables: three coordinates per tri-hex vertex (one per CP
 //! edge), vertex e at 3e. Every residual is divided by the length scale L (the mean
 //! tri-hex edge length), so all are dimensionless.
 
@@ -130,40 +130,6 @@ impl ResidualFamily for Irregularity<'_> {
     }
 }
 
-/// (iii) Deviation from the original contact points: r = (x_e − t_e) / L.
-pub struct Closeness<'a> {
-    pub targets: &'a [DVec3],
-    pub scale: f64,
-}
-
-impl ResidualFamily for Closeness<'_> {
-    fn name(&self) -> &str {
-        "closeness"
-    }
-    fn len(&self) -> usize {
-        self.targets.len()
-    }
-    fn rows(&self) -> usize {
-        3
-    }
-    fn arity(&self) -> usize {
-        3
-    }
-    fn variables(&self, b: usize, vars: &mut [usize]) {
-        put(vars, 0, b);
-    }
-    fn evaluate(&self, b: usize, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
-        let s = 1.0 / self.scale;
-        r.copy_from_slice(&((point(x, b) - self.targets[b]) * s).to_array());
-        if let Some(j) = jac {
-            j.fill(0.0);
-            for c in 0..3 {
-                j[3 * c + c] = s;
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -207,12 +173,6 @@ mod tests {
             scale: 1.3,
         };
         assert!(check_jacobian(&mut r4, &x, 1e-6) < FD_BOUND);
-        let targets = vec![DVec3::ONE; 7];
-        let mut c = Closeness {
-            targets: &targets,
-            scale: 0.9,
-        };
-        assert!(check_jacobian(&mut c, &x, 1e-6) < FD_BOUND);
     }
 
     #[test]

@@ -9,7 +9,6 @@ use cpmesh_pipeline::{
     ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError, StageOptions,
     toml,
 };
-use cpmesh_plugin_honeycomb::positive_issues;
 
 use crate::plot::tradeoff_figure;
 use crate::structure::{TriHex, TriHexOptions, flat_panels, trihex};
@@ -17,6 +16,7 @@ use crate::structure::{TriHex, TriHexOptions, flat_panels, trihex};
 /// `panels.trihex`: planar tri-hex panels from the contact points of a CP mesh.
 pub struct TriHexStage;
 
+/// Options whose values must be > 0 (checked at resolve time as well as at run time).
 const POSITIVE: &[&str] = &[
     "closeness_weight",
     "regularity_weight",
@@ -52,7 +52,7 @@ pub fn tradeoff_table(t: &TriHex) -> ReportTable {
                     format!("{:.3}", 100.0 * r.max_shift),
                     format!("{:.3}", 100.0 * r.mean_shift),
                     format!("{:.3}", 100.0 * r.max_irregularity),
-                    r.iterations.to_string(),
+                    r.cost.iterations.to_string(),
                 ]
             })
             .collect(),
@@ -146,7 +146,7 @@ fn write_files(
                 r.max_shift,
                 r.mean_shift,
                 r.max_irregularity,
-                r.iterations
+                r.cost.iterations
             )?;
         }
         Ok(())
@@ -187,17 +187,10 @@ impl Stage for TriHexStage {
         S
     }
     fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
-        let mut issues = positive_issues(options, POSITIVE);
-        if let Some(f) = options
-            .get("fade")
-            .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
-            && !(f > 0.0 && f < 1.0)
-        {
-            issues.push(OptionIssue::new(
-                "fade",
-                format!("`fade` must lie in (0, 1), got {f}"),
-            ));
-        }
+        let mut issues = OptionIssue::not_positive(options, POSITIVE);
+        issues.extend(OptionIssue::outside_open_interval(
+            options, "fade", 0.0, 1.0,
+        ));
         issues
     }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
@@ -217,11 +210,7 @@ impl Stage for TriHexStage {
         write_files(ctx, &t, &opts)?;
         ctx.write_bytes("trihex_tradeoff.svg", svg.as_bytes())?;
 
-        let max_flat = parts
-            .parts
-            .iter()
-            .map(|p| p.flatness_error)
-            .fold(0.0, f64::max);
+        let max_flat = parts.max_flatness_error();
         let (hex, all, shift) = (
             t.max_hexagon_nonplanarity(),
             t.max_nonplanarity(),

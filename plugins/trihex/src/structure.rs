@@ -4,20 +4,19 @@ use std::time::Instant;
 
 use cpmesh_cp::CpMesh;
 use cpmesh_fab::{PartSet, panel_id, polygon_nonplanarity, polygon_part};
-use cpmesh_lsq::{Problem, ResidualFamily, SolverOptions, solve};
-use cpmesh_mesh::Topology;
+use cpmesh_lsq::{Continuation, PhaseTimes, ResidualFamily, RoundCost, SolverOptions, Targets};
 use cpmesh_pipeline::StageOptions;
 use cpmesh_plugin_beams::torsion_angle_deg;
 use glam::DVec3;
 use serde::Serialize;
 
-use crate::residuals::{Closeness, FourPointPlanarity, Irregularity, MAX_POLYGON};
+use crate::residuals::{FourPointPlanarity, Irregularity, MAX_POLYGON};
 
 /// Why a tri-hex mesh could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum TriHexError {
-    #[error("mesh: {0}")]
-    Mesh(#[from] cpmesh_mesh::MeshError),
+    #[error("{0}")]
+    Connectivity(#[from] cpmesh_cp::ConnectivityError),
     #[error("solver input: {0}")]
     Lsq(#[from] cpmesh_lsq::LsqError),
     #[error("option {name}: {message}")]
@@ -179,7 +178,9 @@ pub struct Round {
     pub mean_shift: f64,
     /// Max irregularity over the interior polygons (relative to L).
     pub max_irregularity: f64,
-    pub iterations: usize,
+    /// The round's solve: iterations, factorizations, time by phase.
+    pub cost: RoundCost,
+    /// The round's wall time (its solve and its measures).
     pub seconds: f64,
 }
 
@@ -193,11 +194,7 @@ pub fn round_solver() -> SolverOptions {
 pub struct TriHexTimes {
     pub layout: f64,
     /// Sums over the rounds of the engine's phases.
-    pub evaluate: f64,
-    pub assemble: f64,
-    pub symbolic: f64,
-    pub numeric: f64,
-    pub solve: f64,
+    pub solver: PhaseTimes,
     /// Per-round measures (the trade-off rows).
     pub round_measures: f64,
     pub optimize_total: f64,
@@ -295,28 +292,17 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
             .map_err(TriHexError::Inexact)?;
     }
     let t_layout = Instant::now();
-    let topo = Topology::new(mesh.positions.len(), &mesh.triangles)?;
+    let derived = mesh.derived()?;
+    let topo = &derived.topology;
     let n_edges = topo.n_edges();
-
     // Contact point per edge: the mean of its faces' (equal on a CP mesh).
-    let mut sum = vec![DVec3::ZERO; n_edges];
-    let mut count = vec![0u32; n_edges];
-    let mut triangles = Vec::with_capacity(mesh.triangles.len());
-    for f in 0..mesh.triangles.len() {
-        // face_edges[i] is opposite corner i; contact_points[k] lies on edge (k, k+1).
-        let fe = topo.face_edges(f);
-        let by_corner_edge = [fe[2], fe[0], fe[1]];
-        for k in 0..3 {
-            let e = by_corner_edge[k] as usize;
-            sum[e] += mesh.geometry.contact_points[f][k];
-            count[e] += 1;
-        }
-        triangles.push(by_corner_edge);
-    }
-    let contacts: Vec<DVec3> = sum
-        .iter()
-        .zip(&count)
-        .map(|(s, &c)| *s / c.max(1) as f64)
+    let contacts = derived.edge_contacts.clone();
+    // face_edges[i] is opposite corner i; contact_points[k] lies on edge (k, k+1).
+    let triangles: Vec<[u32; 3]> = (0..mesh.triangles.len())
+        .map(|f| {
+            let fe = topo.face_edges(f);
+            [fe[2], fe[0], fe[1]]
+        })
         .collect();
 
     let mut polygons = Vec::new();
@@ -388,7 +374,8 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
     let t_opt = Instant::now();
     let mut x: Vec<f64> = contacts.iter().flat_map(|p| p.to_array()).collect();
     let mut rounds: Vec<Round> = Vec::new();
-    let solver = round_solver();
+    let targets = x.clone();
+    let mut continuation = Continuation::new(round_solver());
     let (mut wc, mut wr) = (opts.closeness_weight, opts.regularity_weight);
     loop {
         let t_round = Instant::now();
@@ -401,8 +388,11 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
                 1.0,
             ),
             (
-                Box::new(Closeness {
-                    targets: &contacts,
+                Box::new(Targets {
+                    name: "closeness",
+                    first: 0,
+                    dim: 3,
+                    targets: &targets,
                     scale,
                 }),
                 wc,
@@ -420,19 +410,7 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
                 ));
             }
         }
-        let mut problem = Problem {
-            n_variables: x.len(),
-            families,
-            fixed: Vec::new(),
-            step_check: None,
-        };
-        let summary = solve(&mut problem, &mut x, &solver)?;
-        let t = &summary.times;
-        times.evaluate += t.evaluate;
-        times.assemble += t.assemble;
-        times.symbolic += t.symbolic;
-        times.numeric += t.numeric;
-        times.solve += t.solve;
+        let summary = continuation.round(x.len(), families, &mut x)?;
 
         let t_measure = Instant::now();
         let pts = points_of(&x);
@@ -466,7 +444,7 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
             max_shift,
             mean_shift: shifts.iter().sum::<f64>() / shifts.len().max(1) as f64,
             max_irregularity: irr,
-            iterations: summary.iterations,
+            cost: RoundCost::of(&summary),
             seconds: t_round.elapsed().as_secs_f64(),
         });
         if all <= opts.planarity_target {
@@ -483,6 +461,7 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
         wc *= opts.fade;
         wr *= opts.fade;
     }
+    times.solver = continuation.times;
     times.optimize_total = t_opt.elapsed().as_secs_f64();
 
     // --- final measures and the beams ---

@@ -72,11 +72,7 @@ fn bump_and_saddle_reach_the_issue_bars() {
         assert!(t.axes.iter().all(|a| (a.length() - 1.0).abs() < 1e-12));
         // Flattened panels: the bar is 1e-9 relative to their size.
         let parts = flat_panels(&t, &opts).unwrap();
-        let flat = parts
-            .parts
-            .iter()
-            .map(|p| p.flatness_error)
-            .fold(0.0, f64::max);
+        let flat = parts.max_flatness_error();
         assert!(flat <= 1e-9, "{name}: flattening {flat:.3e}");
         eprintln!(
             "{name}: np {np:.2e}, shift {:.2} %, irregularity {:.2} %, torsion max {:.3} mean {:.3} deg, flat {flat:.1e}, rounds {}",
@@ -94,7 +90,7 @@ fn bump_and_saddle_reach_the_issue_bars() {
                 x.max_hexagon_nonplanarity,
                 100.0 * x.max_shift,
                 100.0 * x.max_irregularity,
-                x.iterations
+                x.cost.iterations
             );
         }
     }
