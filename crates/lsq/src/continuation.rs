@@ -16,6 +16,11 @@ pub struct RoundCost {
     pub factorizations: usize,
     /// The round's solve by phase; `phases.total` is its wall time.
     pub phases: PhaseTimes,
+    /// Size of the linear system and of its Cholesky factor (entries, and Σ_j |L_j|²
+    /// operations per numeric factorization): what one factorization costs.
+    pub n_free: usize,
+    pub factor_nnz: usize,
+    pub factor_flops: f64,
 }
 
 impl RoundCost {
@@ -24,6 +29,9 @@ impl RoundCost {
             iterations: summary.iterations,
             factorizations: summary.factorizations,
             phases: summary.times.clone(),
+            n_free: summary.n_free,
+            factor_nnz: summary.factor_nnz,
+            factor_flops: summary.factor_flops,
         }
     }
 }

@@ -9,10 +9,38 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use cpmesh_cp::{CpMesh, CpOptions, Energy, optimize};
-use cpmesh_lsq::PhaseTimes;
+use cpmesh_lsq::{PhaseTimes, RoundCost};
 use cpmesh_plugin_honeycomb::{HoneycombOptions, honeycomb};
 use cpmesh_plugin_trihex::{TriHexOptions, trihex};
 use cpmesh_surface::demo::{Connectivity, demo_surface, disk_patch};
+
+/// CPU seconds (user + system) of this process so far, from /proc/self/stat (clock
+/// ticks of 1/100 s); NaN where that file is missing. Beside the wall time it shows
+/// how much a loaded host stretched a run.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the parenthesized command name; utime and stime are fields 14, 15.
+    let rest = stat.rsplit_once(')').map_or("", |r| r.1);
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    f.iter().sum::<f64>() / 100.0
+}
+
+/// The factor of the last round: unknowns, entries, operations per factorization.
+fn factor_line(c: &RoundCost) -> String {
+    format!(
+        "linear system {} unknowns, Cholesky factor {:.1}M entries, {:.2} Gflop per factorization",
+        c.n_free,
+        c.factor_nnz as f64 / 1e6,
+        c.factor_flops / 1e9
+    )
+}
 
 fn phases_header() -> &'static str {
     "evaluate | assemble | symbolic | numeric | solve"
@@ -91,9 +119,10 @@ fn main() {
 }
 
 fn run_honeycomb(mesh: &CpMesh) {
-    let t0 = Instant::now();
+    let (t0, cpu0) = (Instant::now(), cpu_seconds());
     let h = honeycomb(mesh, &HoneycombOptions::default()).expect("honeycomb");
     let total = t0.elapsed().as_secs_f64();
+    let cpu = cpu_seconds() - cpu0;
     let ht = &h.times;
     println!(
         "\nhoneycomb: {} panels, {} unknowns",
@@ -101,12 +130,12 @@ fn run_honeycomb(mesh: &CpMesh) {
         h.faces + 3 * h.dual_faces.len()
     );
     println!(
-        "| total s | layout | {} | round measures | final measures | rounds | iterations | factorizations |",
+        "| total s | cpu s | layout | {} | round measures | final measures | rounds | iterations | factorizations |",
         phases_header()
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     println!(
-        "| {total:.2} | {:.3} | {} | {:.3} | {:.3} | {} | {} | {} |",
+        "| {total:.2} | {cpu:.2} | {:.3} | {} | {:.3} | {:.3} | {} | {} | {} |",
         ht.layout,
         phases(&ht.solver),
         ht.round_measures,
@@ -133,6 +162,7 @@ fn run_honeycomb(mesh: &CpMesh) {
         })
         .collect();
     print_rounds(&rows);
+    println!("{}", factor_line(&h.rounds[h.rounds.len() - 1].cost));
     println!(
         "max quad non-planarity {:.2e}, max node axis distance {:.2e} L, max torsion {:.2e} deg",
         h.max_nonplanarity(),
@@ -142,9 +172,10 @@ fn run_honeycomb(mesh: &CpMesh) {
 }
 
 fn run_trihex(mesh: &CpMesh) {
-    let t0 = Instant::now();
+    let (t0, cpu0) = (Instant::now(), cpu_seconds());
     let th = trihex(mesh, &TriHexOptions::default()).expect("tri-hex");
     let total = t0.elapsed().as_secs_f64();
+    let cpu = cpu_seconds() - cpu0;
     let tt = &th.times;
     println!(
         "\ntri-hex: {} polygons, {} unknowns",
@@ -152,12 +183,12 @@ fn run_trihex(mesh: &CpMesh) {
         3 * th.points.len()
     );
     println!(
-        "| total s | layout | {} | round measures | beams | rounds | iterations | factorizations |",
+        "| total s | cpu s | layout | {} | round measures | beams | rounds | iterations | factorizations |",
         phases_header()
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     println!(
-        "| {total:.2} | {:.3} | {} | {:.3} | {:.3} | {} | {} | {} |",
+        "| {total:.2} | {cpu:.2} | {:.3} | {} | {:.3} | {:.3} | {} | {} | {} |",
         tt.layout,
         phases(&tt.solver),
         tt.round_measures,
@@ -184,6 +215,7 @@ fn run_trihex(mesh: &CpMesh) {
         })
         .collect();
     print_rounds(&rows);
+    println!("{}", factor_line(&th.rounds[th.rounds.len() - 1].cost));
     println!(
         "max hexagon non-planarity {:.2e}, largest shift {:.2} % of L",
         th.max_hexagon_nonplanarity(),
