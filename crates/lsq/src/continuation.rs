@@ -85,7 +85,7 @@ impl StepCheck for StepLimit {
 ///         if let Some(j) = j { j[0] = 1.0; }
 ///     }
 /// }
-/// let mut c = Continuation::new(SolverOptions::continuation_round());
+/// let mut c = Continuation::new(SolverOptions::fading_round());
 /// let mut x = vec![1.0];
 /// for w in [1.0, 1e-2, 1e-4] {
 ///     let families: Vec<(Box<dyn ResidualFamily>, f64)> =
@@ -108,7 +108,7 @@ pub struct Continuation {
 }
 
 impl Continuation {
-    /// Every round is solved with `options` (typically [`SolverOptions::continuation_round`]).
+    /// Every round is solved with `options` (typically [`SolverOptions::fading_round`]).
     pub fn new(options: SolverOptions) -> Self {
         Self {
             workspace: Workspace::new(),

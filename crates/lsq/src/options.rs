@@ -77,22 +77,34 @@ pub type IterationRecordRef = crate::summary::IterationRecord;
 
 impl SolverOptions {
     /// Stopping rules for one round of a continuation (a fading regularization weight,
-    /// as the planar-panel generators use): relative cost decrease below 1e-2, steps
+    /// as the planar-panel generators use): relative cost decrease below 1e-6, steps
     /// below 1e-9 of the coordinates, or 25 iterations. The fading terms leave a
-    /// nonzero residual, where Gauss-Newton converges only linearly: at 10k faces the
-    /// panel rounds spent 20 iterations on a cost decrease of a few per cent. A round
-    /// only has to bring the solution near its weights' minimum; the next round starts
-    /// from there, the hard residual (weight 1, e.g. planarity) converges
-    /// quadratically once the weights are small, and the continuation checks that
-    /// residual itself (measured on both panel generators at 10k faces: 109 and 58
-    /// factorizations with a 1e-6 tolerance, 13 and 22 with 1e-2, same final planarity
-    /// and shift within 0.1 % of L).
+    /// nonzero residual, where Gauss-Newton converges only linearly (about 30
+    /// iterations to a 1e-10 decrease at 20k faces, for digits no one uses). A round
+    /// only has to settle the solution at its weights to a few digits; the hard
+    /// residual (weight 1, e.g. planarity) converges quadratically within it, and the
+    /// continuation checks that residual itself.
     pub fn continuation_round() -> Self {
         Self {
             step_tolerance: 1e-9,
-            cost_tolerance: 1e-2,
+            cost_tolerance: 1e-6,
             max_iterations: 25,
             ..Self::default()
+        }
+    }
+
+    /// [`SolverOptions::continuation_round`] for continuations of many rounds whose
+    /// weight falls by orders of magnitude per round (the planar-panel generators): a
+    /// round stops once an accepted step gains less than 1 % of the cost. Each round
+    /// only has to bring the solution near its weights' minimum, the next one starts
+    /// from there, and the hard residual converges quadratically once the weights are
+    /// small. Measured on both panel generators at 10k faces: 58 and 108
+    /// factorizations with the 1e-6 rule, 22 and 13 with 1e-2, the same final
+    /// planarity, shifts within 0.1 % of L.
+    pub fn fading_round() -> Self {
+        Self {
+            cost_tolerance: 1e-2,
+            ..Self::continuation_round()
         }
     }
 }

@@ -33,7 +33,7 @@
 //! are nearly free and the Gauss-Newton steps too long to be accepted. All rounds share
 //! one ordering and symbolic factorization ([`cpmesh_lsq::Continuation`]), a round
 //! stops once an iteration gains less than 1 % of the cost
-//! ([`cpmesh_lsq::SolverOptions::continuation_round`]), and no step moves a slide or
+//! ([`cpmesh_lsq::SolverOptions::fading_round`]), and no step moves a slide or
 //! an apex coordinate by more than 0.1 L (a longer one is shortened, not rejected).
 //!
 //! Reported: per quad the non-planarity, per node its distance from its axis (round-off

@@ -168,9 +168,9 @@ pub struct Round {
 /// 30 with 0.05 L).
 const STEP_LIMIT: f64 = 0.1;
 
-/// Stopping rules of every round: [`SolverOptions::continuation_round`].
+/// Stopping rules of every round: [`SolverOptions::fading_round`].
 pub fn round_solver() -> SolverOptions {
-    SolverOptions::continuation_round()
+    SolverOptions::fading_round()
 }
 
 /// Seconds per phase of [`honeycomb`].

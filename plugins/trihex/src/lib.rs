@@ -31,7 +31,7 @@
 //! (8). Each round is a row of the trade-off table (planarity against shift,
 //! [`Round`]), plotted as an SVG. All rounds share one ordering and symbolic
 //! factorization ([`cpmesh_lsq::Continuation`]); a round stops once an iteration gains
-//! less than 1 % of the cost ([`cpmesh_lsq::SolverOptions::continuation_round`]).
+//! less than 1 % of the cost ([`cpmesh_lsq::SolverOptions::fading_round`]).
 //!
 //! **Beams.** A beam along every tri-hex edge; a node at every vertex with the axis the
 //! bisector of the unit normals of the (exactly planar) face triangles meeting there:

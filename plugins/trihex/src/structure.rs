@@ -184,9 +184,9 @@ pub struct Round {
     pub seconds: f64,
 }
 
-/// Stopping rules of every round: [`SolverOptions::continuation_round`].
+/// Stopping rules of every round: [`SolverOptions::fading_round`].
 pub fn round_solver() -> SolverOptions {
-    SolverOptions::continuation_round()
+    SolverOptions::fading_round()
 }
 
 /// Seconds per phase of [`trihex`].
