@@ -143,7 +143,7 @@ mod tests {
     fn x() -> Vec<f64> {
         (0..7)
             .flat_map(|i| {
-                let a = 1.0472 * i as f64;
+                let a = std::f64::consts::FRAC_PI_3 * i as f64;
                 let z = 0.1 * ((3 * i) % 5) as f64 - 0.2;
                 [a.cos() + 0.05 * i as f64, a.sin(), z]
             })
