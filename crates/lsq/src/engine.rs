@@ -158,7 +158,8 @@ fn ordered_structure(
         let order = match opt.ordering {
             Ordering::Amd => amd_order(&p0),
             Ordering::Auto if n < Ordering::AUTO_NESTED_DISSECTION_FROM => amd_order(&p0),
-            Ordering::Auto | Ordering::NestedDissection => nested_dissection_order(&p0),
+            Ordering::Auto | Ordering::NestedDissection => nested_dissection_order(&p0, 0),
+            Ordering::EliminateFirst { variables } => nested_dissection_order(&p0, variables),
         };
         let mut new_of_old = vec![0u32; n];
         for (new, &old) in order.iter().enumerate() {

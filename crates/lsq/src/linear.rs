@@ -45,7 +45,15 @@ pub(crate) fn amd_order(p: &LowerPattern) -> Vec<u32> {
 /// JᵀJ column patterns are identical (all unknowns of one mesh vertex) are merged into
 /// one graph node; the returned order (new→old) keeps each such group consecutive, so
 /// faer's supernodes follow the vertex blocks. Falls back to AMD if METIS fails.
-pub(crate) fn nested_dissection_order(p: &LowerPattern) -> Vec<u32> {
+///
+/// With `first > 0`, the groups of unknowns below `first` go first if no two of them
+/// are coupled (an independent set, e.g. points that only meet per-polygon unknowns):
+/// eliminating them costs one small dense block each and couples their neighbours
+/// pairwise, and nested dissection then orders the rest on that reduced graph (the
+/// Schur complement's pattern). METIS on the whole graph cannot see that these
+/// eliminations are nearly free and puts many of them in separators. If they are
+/// coupled, `first` is ignored.
+pub(crate) fn nested_dissection_order(p: &LowerPattern, first: usize) -> Vec<u32> {
     let n = p.col_ptr.len() - 1;
     if n <= 1 {
         return (0..n as u32).collect();
@@ -138,13 +146,24 @@ pub(crate) fn nested_dissection_order(p: &LowerPattern) -> Vec<u32> {
     }
     drop((rep_of, group_of_rep, gdeg));
     let vwgt: Vec<Idx> = members.iter().map(|m| m.len() as Idx).collect();
-    let levels = parallel_split_levels();
-    // Without per-thread random state, METIS calls from concurrent solves must take
-    // turns (see `c_rand`).
-    static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    let _turn =
-        (!c_rand::serves_metis()).then(|| METIS_LOCK.lock().unwrap_or_else(|e| e.into_inner()));
-    let Some(perm) = dissect(xadj, adjncy, vwgt, levels) else {
+    if first > 0
+        && let Some((head, rest, reduced)) = eliminate_first(&xadj, &adjncy, &members, first)
+    {
+        let rest_wgt: Vec<Idx> = rest.iter().map(|&g| vwgt[g as usize]).collect();
+        let mut order: Vec<u32> = head
+            .iter()
+            .flat_map(|&g| members[g as usize].iter().copied())
+            .collect();
+        let perm = ordered_graph(reduced.0, reduced.1, rest_wgt);
+        let Some(perm) = perm else {
+            return amd_order(p);
+        };
+        for &k in &perm {
+            order.extend_from_slice(&members[rest[k as usize] as usize]);
+        }
+        return order;
+    }
+    let Some(perm) = ordered_graph(xadj, adjncy, vwgt) else {
         return amd_order(p);
     };
     // METIS: row i of the permuted matrix is row perm[i] of the original (new→old).
@@ -153,6 +172,83 @@ pub(crate) fn nested_dissection_order(p: &LowerPattern) -> Vec<u32> {
         order.extend_from_slice(&members[g as usize]);
     }
     order
+}
+
+/// The groups to eliminate first (all members below `first`, pairwise uncoupled), the
+/// other groups, and the reduced graph on the others (CSR over their positions in the
+/// second list): their own edges plus, per eliminated group, a clique on its
+/// neighbours. None when no group qualifies or two such groups are coupled.
+#[allow(clippy::type_complexity)]
+fn eliminate_first(
+    xadj: &[Idx],
+    adjncy: &[Idx],
+    members: &[Vec<u32>],
+    first: usize,
+) -> Option<(Vec<u32>, Vec<u32>, (Vec<Idx>, Vec<Idx>))> {
+    let ng = members.len();
+    let is_head: Vec<bool> = members
+        .iter()
+        .map(|m| m.iter().all(|&v| (v as usize) < first))
+        .collect();
+    let neighbours = |g: usize| &adjncy[xadj[g] as usize..xadj[g + 1] as usize];
+    let mut head = Vec::new();
+    let mut rest = Vec::new();
+    let mut at = vec![u32::MAX; ng];
+    for g in 0..ng {
+        if is_head[g] {
+            if neighbours(g).iter().any(|&h| is_head[h as usize]) {
+                return None;
+            }
+            head.push(g as u32);
+        } else {
+            at[g] = rest.len() as u32;
+            rest.push(g as u32);
+        }
+    }
+    if head.is_empty() {
+        return None;
+    }
+    let mut adj: Vec<Vec<Idx>> = rest
+        .iter()
+        .map(|&g| {
+            neighbours(g as usize)
+                .iter()
+                .filter(|&&h| !is_head[h as usize])
+                .map(|&h| at[h as usize] as Idx)
+                .collect()
+        })
+        .collect();
+    for &g in &head {
+        let nb = neighbours(g as usize);
+        for &a in nb {
+            for &b in nb {
+                if a != b {
+                    adj[at[a as usize] as usize].push(at[b as usize] as Idx);
+                }
+            }
+        }
+    }
+    let mut xadj2 = Vec::with_capacity(rest.len() + 1);
+    let mut adjncy2 = Vec::new();
+    xadj2.push(0 as Idx);
+    for mut list in adj {
+        list.sort_unstable();
+        list.dedup();
+        adjncy2.extend_from_slice(&list);
+        xadj2.push(adjncy2.len() as Idx);
+    }
+    Some((head, rest, (xadj2, adjncy2)))
+}
+
+/// Nested dissection of a compressed graph (new→old), None if METIS fails.
+fn ordered_graph(xadj: Vec<Idx>, adjncy: Vec<Idx>, vwgt: Vec<Idx>) -> Option<Vec<Idx>> {
+    let levels = parallel_split_levels();
+    // Without per-thread random state, METIS calls from concurrent solves must take
+    // turns (see `c_rand`).
+    static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _turn =
+        (!c_rand::serves_metis()).then(|| METIS_LOCK.lock().unwrap_or_else(|e| e.into_inner()));
+    dissect(xadj, adjncy, vwgt, levels)
 }
 
 type Idx = metis_sys::idx_t;

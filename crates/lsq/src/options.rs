@@ -16,6 +16,13 @@ pub enum Ordering {
     Amd,
     /// METIS nested dissection on the variable-block graph, expanded to the variables.
     NestedDissection,
+    /// The first `variables` free unknowns first, then nested dissection of the rest on
+    /// the graph their elimination leaves, if no two of their blocks are coupled (else
+    /// plain nested dissection). For problems of points that only meet per-panel
+    /// unknowns (planes as unknowns: the tri-hex panels), where eliminating the points
+    /// is nearly free: measured at 30k faces, 6.2 Gflop per factorization with plain
+    /// nested dissection, see the tri-hex crate for this ordering's.
+    EliminateFirst { variables: usize },
 }
 
 impl Ordering {

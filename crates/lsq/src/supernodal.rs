@@ -1024,7 +1024,7 @@ mod tests {
             pattern.col_ptr.push(pattern.row_idx.len() as u32);
         }
         // Reorder by nested dissection, as the engine does.
-        let order = nested_dissection_order(&pattern);
+        let order = nested_dissection_order(&pattern, 0);
         let mut new_of_old = vec![0u32; n];
         for (new, &old) in order.iter().enumerate() {
             new_of_old[old as usize] = new as u32;

@@ -10,7 +10,10 @@ use cpmesh_plugin_beams::torsion_angle_deg;
 use glam::DVec3;
 use serde::Serialize;
 
-use crate::residuals::{FourPointPlanarity, Irregularity, MAX_POLYGON};
+use crate::residuals::{Incidence, PlaneDistance, PolygonFrame, Sphere, SphereDistance};
+
+/// Most vertices a polygon may have (the largest `max_valence`).
+pub const MAX_POLYGON: usize = 32;
 
 /// Why a tri-hex mesh could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -185,8 +188,11 @@ pub struct Round {
 }
 
 /// Stopping rules of every round: [`SolverOptions::fading_round`].
-pub fn round_solver() -> SolverOptions {
-    SolverOptions::fading_round()
+pub fn round_solver(points: usize) -> SolverOptions {
+    SolverOptions {
+        ordering: cpmesh_lsq::Ordering::EliminateFirst { variables: points },
+        ..SolverOptions::fading_round()
+    }
 }
 
 /// Seconds per phase of [`trihex`].
@@ -348,23 +354,38 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
         s / n.max(1) as f64
     };
 
-    // (i): every polygon with 4+ corners; cyclic quadruples (one for a quad).
-    let mut quads = Vec::new();
-    // (ii): interior polygons with 4+ corners, grouped by size.
-    let mut by_size: Vec<Vec<u32>> = vec![Vec::new(); opts.max_valence + 1];
+    // (i): a plane per polygon with 4+ corners; (ii): a sphere per interior one. One
+    // residual per (vertex, polygon) pair of each (see `residuals`).
+    let mut frames = Vec::new();
+    let mut plane_of = Vec::new();
+    let mut sphere_of = Vec::new();
     for p in &polygons {
-        let k = p.corners.len();
-        if k < 4 {
+        if p.corners.len() < 4 {
             continue;
         }
-        let n = if k == 4 { 1 } else { k };
-        for i in 0..n {
-            quads.push([0, 1, 2, 3].map(|j| p.corners[(i + j) % k]));
-        }
+        let start: Vec<DVec3> = p.corners.iter().map(|&e| contacts[e as usize]).collect();
+        let frame = PolygonFrame::of(&start);
+        let plane = frames.len() as u32;
+        plane_of.extend(p.corners.iter().map(|&vertex| Incidence {
+            vertex,
+            polygon: plane,
+        }));
         if !p.boundary {
-            by_size[k].extend_from_slice(&p.corners);
+            sphere_of.push((plane, p.corners.clone()));
         }
+        frames.push(frame);
     }
+    let n_points = 3 * n_edges;
+    let sphere_incidences: Vec<Incidence> = sphere_of
+        .iter()
+        .enumerate()
+        .flat_map(|(s, (_, corners))| {
+            corners.iter().map(move |&vertex| Incidence {
+                vertex,
+                polygon: s as u32,
+            })
+        })
+        .collect();
     let mut times = TriHexTimes {
         layout: t_layout.elapsed().as_secs_f64(),
         ..Default::default()
@@ -373,16 +394,31 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
     // --- continuation ---
     let t_opt = Instant::now();
     let mut x: Vec<f64> = contacts.iter().flat_map(|p| p.to_array()).collect();
-    let mut rounds: Vec<Round> = Vec::new();
     let targets = x.clone();
-    let mut continuation = Continuation::new(round_solver());
+    // Planes start as the polygons' frames (a = b = δ = 0).
+    x.resize(n_points + 3 * frames.len(), 0.0);
+    let mut rounds: Vec<Round> = Vec::new();
+    let mut continuation = Continuation::new(round_solver(n_points));
     let (mut wc, mut wr) = (opts.closeness_weight, opts.regularity_weight);
     loop {
         let t_round = Instant::now();
-        let mut families: Vec<(Box<dyn ResidualFamily + '_>, f64)> = vec![
+        // (ii)'s spheres about the centroids at the round's start (see SphereDistance).
+        let spheres: Vec<Sphere> = sphere_of
+            .iter()
+            .map(|(_, corners)| {
+                let start: Vec<DVec3> = corners
+                    .iter()
+                    .map(|&e| DVec3::from_slice(&x[3 * e as usize..3 * e as usize + 3]))
+                    .collect();
+                Sphere::about_centroid(&start)
+            })
+            .collect();
+        let families: Vec<(Box<dyn ResidualFamily + '_>, f64)> = vec![
             (
-                Box::new(FourPointPlanarity {
-                    quads: &quads,
+                Box::new(PlaneDistance {
+                    frames: &frames,
+                    incidences: &plane_of,
+                    first: n_points,
                     scale,
                 }),
                 1.0,
@@ -397,23 +433,19 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
                 }),
                 wc,
             ),
+            (
+                Box::new(SphereDistance {
+                    spheres: &spheres,
+                    incidences: &sphere_incidences,
+                    scale,
+                }),
+                wr,
+            ),
         ];
-        for (k, polys) in by_size.iter().enumerate() {
-            if !polys.is_empty() {
-                families.push((
-                    Box::new(Irregularity {
-                        k,
-                        polygons: polys,
-                        scale,
-                    }),
-                    wr,
-                ));
-            }
-        }
         let summary = continuation.round(x.len(), families, &mut x)?;
 
         let t_measure = Instant::now();
-        let pts = points_of(&x);
+        let pts = points_of(&x[..n_points]);
         let (mut hex, mut all, mut irr) = (0.0f64, 0.0f64, 0.0f64);
         for p in &polygons {
             if p.corners.len() < 4 {
@@ -466,7 +498,7 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
 
     // --- final measures and the beams ---
     let t_beams = Instant::now();
-    let points = points_of(&x);
+    let points = points_of(&x[..n_points]);
     for p in &mut polygons {
         let poly: Vec<DVec3> = p.corners.iter().map(|&e| points[e as usize]).collect();
         p.nonplanarity = polygon_nonplanarity(&poly);
