@@ -779,3 +779,75 @@ fn a_workspace_reuses_the_structure_of_the_last_solve() {
     // coordinates of size ~30 is far above round-off and far below any real difference.
     assert!(diff < 1e-9, "{diff:e}");
 }
+
+/// Points on the edges of a k × k grid of hubs, each tied to both its hubs and pulled
+/// to a target (a point–plane problem in one dimension): points are variables
+/// 0..points, hubs after them; no two points share a row.
+fn points_and_hubs(k: usize, seed: u64) -> (LinearRows, usize, usize) {
+    let mut rng = Rng(seed);
+    let hub = |i: usize, j: usize| i * k + j;
+    let mut edges = Vec::new();
+    for i in 0..k {
+        for j in 0..k {
+            if i + 1 < k {
+                edges.push((hub(i, j), hub(i + 1, j)));
+            }
+            if j + 1 < k {
+                edges.push((hub(i, j), hub(i, j + 1)));
+            }
+        }
+    }
+    let points = edges.len();
+    let (mut vars, mut coef, mut rhs) = (Vec::new(), Vec::new(), Vec::new());
+    let mut noise = || (rng.next_u64() % 1000) as f64 / 1000.0;
+    for (p, &(a, b)) in edges.iter().enumerate() {
+        for (h, c) in [(a, -1.0), (b, -1.0), (a, 0.0)] {
+            vars.push(vec![p, points + h]);
+            coef.push(vec![1.0, c]);
+            rhs.push(noise());
+        }
+    }
+    (LinearRows { vars, coef, rhs }, points, points + k * k)
+}
+
+#[test]
+fn eliminating_uncoupled_points_first_gives_the_same_solution_with_a_smaller_factor() {
+    let (_, points, n) = points_and_hubs(40, 11);
+    let solve_with = |ordering: Ordering| {
+        let (rows, ..) = points_and_hubs(40, 11);
+        let mut p = Problem {
+            n_variables: n,
+            families: vec![(Box::new(rows) as Box<dyn ResidualFamily>, 1.0)],
+            fixed: vec![],
+            step_check: None,
+        };
+        let mut x = vec![0.0; n];
+        let opts = SolverOptions {
+            ordering,
+            ..Default::default()
+        };
+        let s = solve(&mut p, &mut x, &opts).unwrap();
+        assert!(s.converged);
+        (x, s.factor_nnz, s.factor_flops)
+    };
+    let (x_nd, nnz_nd, flops_nd) = solve_with(Ordering::NestedDissection);
+    let (x_ef, nnz_ef, flops_ef) = solve_with(Ordering::EliminateFirst { variables: points });
+    // A linear least-squares problem with one minimizer: orderings differ only by
+    // round-off (values O(1), condition number of a grid Laplacian ~1e3).
+    let diff = x_nd
+        .iter()
+        .zip(&x_ef)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(diff < 1e-9, "solutions differ by {diff:e}");
+    // The point of the ordering: METIS on the whole graph puts points into separators.
+    assert!(
+        flops_ef < flops_nd && nnz_ef <= nnz_nd,
+        "eliminate-first {nnz_ef} entries / {flops_ef:e} flops, nested dissection {nnz_nd} / {flops_nd:e}"
+    );
+    // Asking to eliminate coupled variables first (points and hubs) falls back to plain
+    // nested dissection.
+    let (x_all, nnz_all, _) = solve_with(Ordering::EliminateFirst { variables: n });
+    assert_eq!(nnz_all, nnz_nd);
+    assert!(x_all.iter().zip(&x_nd).all(|(a, b)| (a - b).abs() < 1e-9));
+}

@@ -11,15 +11,27 @@
 //! naming the vertex. Every tri-hex edge is a side of exactly one face triangle.
 //!
 //! **Optimization** (Gauss-Newton on `cpmesh_lsq`, residuals with exact Jacobians in
-//! [`residuals`], all divided by the mean tri-hex edge length L):
+//! [`residuals`], all divided by the mean tri-hex edge length L). The unknowns are the
+//! vertices and, per polygon with four or more vertices, its plane (three unknowns in
+//! a chart about the starting plane, [`residuals::PlaneDistance`]):
 //!
-//! * (i) non-planarity, weight 1: per four consecutive vertices of every polygon with
-//!   four or more vertices, det[b − a, c − a, d − a] / L³;
-//! * (ii) irregularity, weight w_r: per vertex of every interior polygon,
-//!   (|x_i − c| − ρ̄) / L, c the vertex centroid and ρ̄ the mean distance: the
+//! * (i) non-planarity, weight 1: per vertex of every such polygon, its distance to
+//!   the polygon's plane / L;
+//! * (ii) irregularity, weight w_r: per vertex of every interior such polygon,
+//!   (|x_i − c| − ρ̄) / L, c the vertex centroid and ρ̄ the mean distance from it, both
+//!   taken at the start of each round ([`residuals::SphereDistance`]): the
 //!   circumscribed sphere is centred at the centre of mass, so (ii)'s second condition
-//!   holds by construction and the residual measures the first;
+//!   holds (up to a round's lag) and the residual measures the first;
 //! * (iii) closeness, weight w_c: (x_e − t_e) / L, t_e the original contact point.
+//!
+//! No residual couples two vertices (a residual of a polygon's vertices alone, such
+//! as distances between its diagonals or a sphere moving with them, couples each
+//! vertex with about ten others): the vertices are eliminated first
+//! ([`cpmesh_lsq::Ordering::EliminateFirst`]) and the Cholesky factor is that of three
+//! unknowns per CP vertex on the CP mesh's graph, 6.1 instead of 50 Gflop per
+//! factorization at 100 000 faces. The reported non-planarity is measured from the
+//! vertices alone (distance between crossing diagonals / mean edge length), not from
+//! the planes.
 //!
 //! Weights multiply squared residuals. The continuation starts at w_c =
 //! `closeness_weight` (0.1) and w_r = `regularity_weight` (0.01) and multiplies both by
