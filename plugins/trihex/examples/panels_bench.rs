@@ -3,7 +3,9 @@
 //! phase (the solver's phases added up over the continuation rounds) and by round.
 //!
 //!     cargo build --release --workspace --examples
-//!     ./target/release/examples/panels_bench --faces 100000 [--only honeycomb|trihex]
+//!     ./target/release/examples/panels_bench --faces 100000 [--only honeycomb|trihex] [--trihex-fade F]
+//!
+//! `--trihex-fade F`: the tri-hex continuation's `fade` (default: the option's default).
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -114,7 +116,14 @@ fn main() {
         run_honeycomb(&mesh);
     }
     if only.is_none_or(|o| o == "trihex") {
-        run_trihex(&mesh);
+        let mut opts = TriHexOptions::default();
+        if let Some(f) = args.iter().position(|a| a == "--trihex-fade") {
+            opts.fade = args
+                .get(f + 1)
+                .and_then(|v| v.parse().ok())
+                .expect("--trihex-fade takes a number");
+        }
+        run_trihex(&mesh, &opts);
     }
 }
 
@@ -171,9 +180,9 @@ fn run_honeycomb(mesh: &CpMesh) {
     );
 }
 
-fn run_trihex(mesh: &CpMesh) {
+fn run_trihex(mesh: &CpMesh, opts: &TriHexOptions) {
     let (t0, cpu0) = (Instant::now(), cpu_seconds());
-    let th = trihex(mesh, &TriHexOptions::default()).expect("tri-hex");
+    let th = trihex(mesh, opts).expect("tri-hex");
     let total = t0.elapsed().as_secs_f64();
     let cpu = cpu_seconds() - cpu0;
     let tt = &th.times;
