@@ -23,7 +23,7 @@ use crate::residuals::{RadiusJumpTerm, STRIDE};
 use cpmesh_cp::residuals::{BoundaryTerm, BpEdgeTerm, ProximityTerm};
 use cpmesh_lsq::{
     IterationRecord, PhaseTimes, Problem, ResidualFamily, SolverOptions, StopReason,
-    solve_with_progress,
+    Workspace, solve_in,
 };
 use cpmesh_surface::ReferenceSurface;
 use glam::DVec3;
@@ -174,15 +174,6 @@ fn pin_corners(
     pinned
 }
 
-fn add_times(total: &mut PhaseTimes, t: &PhaseTimes) {
-    total.evaluate += t.evaluate;
-    total.assemble += t.assemble;
-    total.symbolic += t.symbolic;
-    total.numeric += t.numeric;
-    total.solve += t.solve;
-    total.total += t.total;
-}
-
 /// Optimize the quad mesh `positions`/`quads` into an almost-rhombic mesh on `surface`
 /// with touching spheres at its vertices. `source` names the mesh in errors.
 pub fn optimize(
@@ -268,6 +259,7 @@ pub fn optimize(
         s
     };
     let mut quality = initial.clone();
+    let mut workspace = Workspace::new();
     for (label, beauty, solver_options) in schedule {
         let mut families: Vec<(Box<dyn ResidualFamily>, f64)> = vec![
             (
@@ -287,28 +279,22 @@ pub fn optimize(
                 options.weight_boundary,
             ));
         }
-        if beauty > 0.0 {
-            families.push((
-                Box::new(RadiusJumpTerm {
-                    edges: topo.edges.clone(),
-                }),
-                beauty,
-            ));
-        }
+        // Kept at weight 0 in the exact round: the rounds then have one structure, so
+        // the workspace makes ordering and symbolic factorization once for both.
+        families.push((
+            Box::new(RadiusJumpTerm {
+                edges: topo.edges.clone(),
+            }),
+            beauty,
+        ));
         let mut problem = Problem {
             n_variables: x.len(),
             families,
             fixed: fixed.clone(),
             step_check: None,
         };
-        let quiet = |_: &IterationRecord| {};
-        let s = solve_with_progress(
-            &mut problem,
-            &mut x,
-            &solver_options,
-            progress.unwrap_or(&quiet),
-        )?;
-        add_times(&mut times, &s.times);
+        let s = solve_in(&mut workspace, &mut problem, &mut x, &solver_options, progress)?;
+        times.add(&s.times);
         iterations += s.iterations;
         factorizations += s.factorizations;
         let t = Instant::now();
