@@ -22,8 +22,8 @@ use crate::quad::{QuadMeshError, QuadTopology};
 use crate::residuals::{RadiusJumpTerm, STRIDE};
 use cpmesh_cp::residuals::{BoundaryTerm, BpEdgeTerm, ProximityTerm};
 use cpmesh_lsq::{
-    IterationRecord, PhaseTimes, Problem, ResidualFamily, SolverOptions, StopReason,
-    Workspace, solve_in,
+    IterationRecord, PhaseTimes, Problem, ResidualFamily, SolverOptions, StopReason, Workspace,
+    solve_in,
 };
 use cpmesh_surface::ReferenceSurface;
 use glam::DVec3;
@@ -293,7 +293,13 @@ pub fn optimize(
             fixed: fixed.clone(),
             step_check: None,
         };
-        let s = solve_in(&mut workspace, &mut problem, &mut x, &solver_options, progress)?;
+        let s = solve_in(
+            &mut workspace,
+            &mut problem,
+            &mut x,
+            &solver_options,
+            progress,
+        )?;
         times.add(&s.times);
         iterations += s.iterations;
         factorizations += s.factorizations;

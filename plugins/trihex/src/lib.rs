@@ -42,8 +42,8 @@
 //! distance between crossing diagonals / mean edge length) and fails after `max_rounds`
 //! (8). Each round is a row of the trade-off table (planarity against shift,
 //! [`Round`]), plotted as an SVG. All rounds share one ordering and symbolic
-//! factorization ([`cpmesh_lsq::Continuation`]); a round stops once an iteration gains
-//! less than 1 % of the cost ([`cpmesh_lsq::SolverOptions::fading_round`]).
+//! factorization ([`cpmesh_lsq::Continuation`]); a round ends at its first accepted
+//! Gauss-Newton step ([`round_solver`]).
 //!
 //! **Beams.** A beam along every tri-hex edge; a node at every vertex with the axis the
 //! bisector of the unit normals of the (exactly planar) face triangles meeting there:

@@ -187,10 +187,21 @@ pub struct Round {
     pub seconds: f64,
 }
 
-/// Stopping rules of every round: [`SolverOptions::fading_round`].
+/// Solver options of every round: the vertices (the first `points` unknowns) are
+/// eliminated first ([`cpmesh_lsq::Ordering::EliminateFirst`]), and a round ends at its
+/// first accepted step (a relative cost decrease of any size stops it; rejected steps
+/// are retried as usual, up to [`SolverOptions::fading_round`]'s 25). Why one step:
+/// the weights fall a hundredfold per round, each round starts near its minimizer, and
+/// the continuation itself checks the planarity after every round; a second step
+/// (what the 1 % rule of `fading_round` takes to find out that the first one was
+/// enough) costs a factorization and changes little. Measured on the benchmark bump
+/// (panels_bench, load ≈ 4): 30k faces 13 → 7 factorizations, 2.22 → 0.89 s, final
+/// non-planarity 8.7e-13 → 9.0e-13, largest shift 1.71 → 1.62 % of L; 100k faces
+/// 14 → 7 factorizations, 6.96 → 4.20 s, 1.5e-12 → 1.7e-12, 1.15 → 1.09 % L.
 pub fn round_solver(points: usize) -> SolverOptions {
     SolverOptions {
         ordering: cpmesh_lsq::Ordering::EliminateFirst { variables: points },
+        cost_tolerance: f64::INFINITY,
         ..SolverOptions::fading_round()
     }
 }
