@@ -187,8 +187,9 @@ fn run_trihex(mesh: &CpMesh, opts: &TriHexOptions) {
     let cpu = cpu_seconds() - cpu0;
     let tt = &th.times;
     println!(
-        "\ntri-hex: {} polygons, {} unknowns",
+        "\ntri-hex: {} polygons, {} unknowns ({} vertex coordinates, the rest polygon planes)",
         th.polygons.len(),
+        th.rounds[0].cost.n_free,
         3 * th.points.len()
     );
     println!(
