@@ -365,11 +365,11 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
         s / n.max(1) as f64
     };
 
-    // (i): a plane per polygon with 4+ corners; (ii): a sphere per interior one. One
-    // residual per (vertex, polygon) pair of each (see `residuals`).
+    // (i): a plane per polygon with 4+ corners; (ii): a sphere per interior one (made
+    // per round). One residual per (vertex, polygon) pair of each (see `residuals`).
     let mut frames = Vec::new();
-    let mut plane_of = Vec::new();
-    let mut sphere_of = Vec::new();
+    let mut plane_incidences = Vec::new();
+    let mut sphere_corners: Vec<Vec<u32>> = Vec::new();
     for p in &polygons {
         if p.corners.len() < 4 {
             continue;
@@ -377,20 +377,20 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
         let start: Vec<DVec3> = p.corners.iter().map(|&e| contacts[e as usize]).collect();
         let frame = PolygonFrame::of(&start);
         let plane = frames.len() as u32;
-        plane_of.extend(p.corners.iter().map(|&vertex| Incidence {
+        plane_incidences.extend(p.corners.iter().map(|&vertex| Incidence {
             vertex,
             polygon: plane,
         }));
         if !p.boundary {
-            sphere_of.push((plane, p.corners.clone()));
+            sphere_corners.push(p.corners.clone());
         }
         frames.push(frame);
     }
     let n_points = 3 * n_edges;
-    let sphere_incidences: Vec<Incidence> = sphere_of
+    let sphere_incidences: Vec<Incidence> = sphere_corners
         .iter()
         .enumerate()
-        .flat_map(|(s, (_, corners))| {
+        .flat_map(|(s, corners)| {
             corners.iter().map(move |&vertex| Incidence {
                 vertex,
                 polygon: s as u32,
@@ -414,9 +414,9 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
     loop {
         let t_round = Instant::now();
         // (ii)'s spheres about the centroids at the round's start (see SphereDistance).
-        let spheres: Vec<Sphere> = sphere_of
+        let spheres: Vec<Sphere> = sphere_corners
             .iter()
-            .map(|(_, corners)| {
+            .map(|corners| {
                 let start: Vec<DVec3> = corners
                     .iter()
                     .map(|&e| DVec3::from_slice(&x[3 * e as usize..3 * e as usize + 3]))
@@ -428,7 +428,7 @@ pub fn trihex(mesh: &CpMesh, opts: &TriHexOptions) -> Result<TriHex, TriHexError
             (
                 Box::new(PlaneDistance {
                     frames: &frames,
-                    incidences: &plane_of,
+                    incidences: &plane_incidences,
                     first: n_points,
                     scale,
                 }),
