@@ -184,3 +184,66 @@ fn optimize_remesh_reaches_an_exact_cp_mesh() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// A torus (R = 20, r = 7) as a 24 × 12 grid of split squares, OBJ.
+fn torus_obj() -> String {
+    let (nu, nv, big_r, r) = (24usize, 12usize, 20.0f64, 7.0f64);
+    let mut s = String::new();
+    for i in 0..nu {
+        for j in 0..nv {
+            let (u, v) = (
+                std::f64::consts::TAU * i as f64 / nu as f64,
+                std::f64::consts::TAU * j as f64 / nv as f64,
+            );
+            let w = big_r + r * v.cos();
+            s += &format!("v {} {} {}\n", w * u.cos(), w * u.sin(), r * v.sin());
+        }
+    }
+    let id = |i: usize, j: usize| (i % nu) * nv + (j % nv) + 1;
+    for i in 0..nu {
+        for j in 0..nv {
+            let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+            s += &format!("f {a} {b} {c}\nf {a} {c} {d}\n");
+        }
+    }
+    s
+}
+
+/// Genus 1 from an isotropic (Lloyd) start: on Φ the CP equations outnumber the
+/// unknowns, so the solver relaxes the proximity term and the mesh leaves Φ as far as
+/// the torus's conformal moduli need; the result is exact and the drift is reported.
+#[test]
+fn optimize_remesh_makes_a_torus_exact_off_phi() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("torus.obj"), torus_obj()).unwrap();
+    let out = cpmesh(
+        &[
+            "optimize",
+            "torus.obj",
+            "-o",
+            "cp.obj",
+            "--remesh",
+            "--remesh-faces",
+            "600",
+            "--json",
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let j: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or("{}")).unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
+    assert_eq!(j["genus"].as_i64(), Some(1));
+    // It left Φ, and says so; the bounding-box diagonal is 2·√(2·27² + 7²) ≈ 77.6.
+    let drift = j["surface_drift"].as_f64().unwrap();
+    assert!(drift > 0.0 && drift < 0.1 * 77.6, "{j}");
+    assert!(
+        j["notes"].to_string().contains("proximity term relaxed"),
+        "{j}"
+    );
+}

@@ -107,6 +107,13 @@ pub struct CpOptions {
     /// to ∂Φ as possible.
     #[option(default = true)]
     pub relax_boundary: bool,
+    /// Relax λ2 to 0 by continuation on surfaces of genus ≥ 1 when the first solves stall (the mesh then leaves Φ as far as the conformal class needs)
+    ///
+    /// A closed surface of genus g ≥ 1 has conformal moduli (2 for a torus, 6g − 6
+    /// above) which the connectivity fixes as well: an exact CP mesh exists near Φ only
+    /// after a small change of shape. The summary gives the drift from Φ it took.
+    #[option(default = true)]
+    pub relax_proximity: bool,
     /// Solve the first round on Φ: tangent-plane steps projected back onto Φ and ∂Φ (smaller normal equations, proximity exact)
     ///
     /// Vertices move in their tangent planes and are projected back onto Φ (boundary
@@ -159,6 +166,7 @@ impl Default for CpOptions {
             allow_inexact: false,
             corner_angle_deg: 60.0,
             relax_boundary: true,
+            relax_proximity: true,
             fairness_weight: 1.0,
             max_step_fraction: 20.0,
             fixed_vertices: Vec::new(),

@@ -29,6 +29,8 @@ use std::time::Instant;
 pub struct RoundSummary {
     pub label: String,
     pub weight_boundary: f64,
+    /// λ2 of the round (below the option's value in the proximity relaxation).
+    pub weight_prox: f64,
     pub fairness_weight: f64,
     pub iterations: usize,
     pub stop_reason: StopReason,
@@ -319,9 +321,15 @@ struct Shared {
 struct Round {
     label: String,
     weight_boundary: f64,
+    weight_prox: f64,
     fairness: f64,
     max_iterations: usize,
     on_surface: bool,
+    /// The step guard's reference normals (no face turns 90° from them) are the face
+    /// normals at the round's start instead of the input's: for rounds that go on from
+    /// where a round on Φ slid the mesh along the surface (faces carried around a thin
+    /// tube legitimately turn).
+    normals_from_start: bool,
 }
 
 /// δ_bp at a round's end point, its floor, and whether the mesh collapsed there.
@@ -363,6 +371,8 @@ struct Schedule {
     x: Vec<f64>,
     /// λ3 of the round that produced `x`.
     relaxed_to: f64,
+    /// λ2 of the round that produced `x`.
+    prox_relaxed_to: f64,
 }
 
 impl Solver<'_> {
@@ -563,6 +573,10 @@ impl Solver<'_> {
         used.len()
     }
 
+    fn genus_at_least_one(&self) -> bool {
+        self.topology.genus().is_some_and(|g| g >= 1)
+    }
+
     fn is_disk_or_sphere(&self) -> bool {
         let topo = self.topology;
         let (loops, chi) = (topo.boundary_loops().len(), topo.euler_characteristic());
@@ -595,15 +609,7 @@ impl Solver<'_> {
                 .filter_map(|e| Some([e.v[0], e.v[1], e.opposite[0]?, e.opposite[1]?]))
                 .collect(),
             all_edges: topo.edges().iter().map(|e| e.v).collect(),
-            input_normals: Arc::new(
-                self.triangles
-                    .iter()
-                    .map(|t| {
-                        let [a, b, c] = t.map(|v| self.positions[v as usize]);
-                        (b - a).cross(c - a)
-                    })
-                    .collect(),
-            ),
+            input_normals: Arc::new(face_normals(self.positions, &self.triangles)),
         }
     }
 
@@ -695,9 +701,11 @@ impl Solver<'_> {
         let direct = Round {
             label: "main".into(),
             weight_boundary: o.weight_boundary,
+            weight_prox: o.weight_prox,
             fairness: 0.0,
             max_iterations: budget,
             on_surface: o.on_surface,
+            normals_from_start: false,
         };
         let mut exact = run(direct, &mut x, summary, &mut remaining, &mut best)?;
         let mut relaxed_to = o.weight_boundary;
@@ -716,9 +724,43 @@ impl Solver<'_> {
                 let round = Round {
                     label: format!("boundary weight {relaxed_to:e}"),
                     weight_boundary: relaxed_to,
+                    weight_prox: o.weight_prox,
                     fairness: 0.0,
                     max_iterations: remaining.min((o.max_iterations / 6).max(8)),
                     on_surface: false,
+                    normals_from_start: false,
+                };
+                exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
+            }
+        }
+        let mut prox_relaxed_to = o.weight_prox;
+        // 2b. The conformal class of a surface of genus g ≥ 1 as the obstruction: it has
+        //     moduli (2 for a torus, 6g − 6 above) that the connectivity fixes too, and
+        //     on Φ the CP equations outnumber the unknowns (E = 3V − 3χ against 3V), so
+        //     an exact CP mesh must leave Φ a little. λ2 relaxed to 1/100 (a few
+        //     iterations that spread the change of shape), then to 0: with 4V unknowns
+        //     and E rows the CP term alone is underdetermined and its damped Gauss-Newton
+        //     steps are the shortest ones, so the mesh leaves Φ only as far as the
+        //     mismatch of the moduli needs (measured on the third-party tori: 1–5 % of
+        //     the diagonal from an isotropic start, 13–18 iterations). Starts from the
+        //     last round's end unless it collapsed.
+        if !exact && o.relax_proximity && self.genus_at_least_one() && o.weight_prox > 0.0 {
+            if summary.rounds.last().is_some_and(|r| r.collapsed) {
+                x = best.x.clone().unwrap_or_else(|| x_start.clone());
+            }
+            for (factor, cap) in [(1e-2, 10), (0.0, usize::MAX)] {
+                if exact || remaining == 0 {
+                    break;
+                }
+                prox_relaxed_to = o.weight_prox * factor;
+                let round = Round {
+                    label: format!("proximity weight {prox_relaxed_to:e}"),
+                    weight_boundary: relaxed_to,
+                    weight_prox: prox_relaxed_to,
+                    fairness: 0.0,
+                    max_iterations: remaining.min(cap).min((o.max_iterations / 3).max(10)),
+                    on_surface: false,
+                    normals_from_start: true,
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
@@ -736,9 +778,11 @@ impl Solver<'_> {
                 let round = Round {
                     label: format!("fairness {k}"),
                     weight_boundary: relaxed_to,
+                    weight_prox: prox_relaxed_to,
                     fairness: w,
                     max_iterations: remaining.min(6),
                     on_surface: false,
+                    normals_from_start: false,
                 };
                 run(round, &mut y, summary, &mut remaining, &mut best)?;
                 w *= 0.1;
@@ -754,9 +798,11 @@ impl Solver<'_> {
                 let round = Round {
                     label: "main after fairness".into(),
                     weight_boundary: relaxed_to,
+                    weight_prox: prox_relaxed_to,
                     fairness: 0.0,
                     max_iterations: remaining,
                     on_surface: false,
+                    normals_from_start: false,
                 };
                 run(round, &mut y, summary, &mut remaining, &mut best)?;
             }
@@ -771,11 +817,10 @@ impl Solver<'_> {
                     ));
                 }
                 summary.result_round = best.label.clone();
-                relaxed_to = summary
-                    .rounds
-                    .iter()
-                    .find(|r| r.label == best.label)
-                    .map_or(relaxed_to, |r| r.weight_boundary);
+                if let Some(r) = summary.rounds.iter().find(|r| r.label == best.label) {
+                    relaxed_to = r.weight_boundary;
+                    prox_relaxed_to = r.weight_prox;
+                }
                 bx
             }
             None => {
@@ -787,7 +832,11 @@ impl Solver<'_> {
                 x
             }
         };
-        Ok(Schedule { x, relaxed_to })
+        Ok(Schedule {
+            x,
+            relaxed_to,
+            prox_relaxed_to,
+        })
     }
 
     /// One damped Gauss-Newton solve, on Φ or in full coordinates; `x` is left at its end
@@ -813,6 +862,11 @@ impl Solver<'_> {
             .map(|l| (o.max_step_fraction * l).powi(2))
             .collect();
         let diameter = bbox_diameter(&positions);
+        let normals = if round.normals_from_start {
+            Arc::new(face_normals(&positions, &self.triangles))
+        } else {
+            sh.input_normals.clone()
+        };
         let solver_options = SolverOptions {
             max_iterations: round.max_iterations,
             // Residuals are lengths: machine precision of coordinates of size ~diameter
@@ -824,9 +878,17 @@ impl Solver<'_> {
         };
         let s = if round.on_surface {
             let wb = round.weight_boundary;
-            self.solve_on_surface(sh, wb, &positions, max_move_sq, &solver_options, x)?
+            self.solve_on_surface(sh, wb, &positions, normals, max_move_sq, &solver_options, x)?
         } else {
-            self.solve_full(sh, round, &positions, max_move_sq, &solver_options, x)?
+            self.solve_full(
+                sh,
+                round,
+                &positions,
+                normals,
+                max_move_sq,
+                &solver_options,
+                x,
+            )?
         };
         let m = self.measure_round(x, &mut summary.measure_seconds);
         summary.iterations += s.iterations;
@@ -840,6 +902,7 @@ impl Solver<'_> {
         Ok(RoundSummary {
             label: round.label.clone(),
             weight_boundary: round.weight_boundary,
+            weight_prox: round.weight_prox,
             fairness_weight: round.fairness,
             iterations: s.iterations,
             stop_reason: s.stop_reason,
@@ -869,6 +932,7 @@ impl Solver<'_> {
         sh: &Shared,
         weight_boundary: f64,
         positions: &[DVec3],
+        normals: Arc<Vec<DVec3>>,
         max_move_sq: Vec<f64>,
         solver_options: &SolverOptions,
         x: &mut [f64],
@@ -924,7 +988,7 @@ impl Solver<'_> {
         };
         let guard = StepGuard::new(
             self.triangles.clone(),
-            sh.input_normals.clone(),
+            normals.clone(),
             Layout::Chart(chart.clone()),
             max_move_sq,
         );
@@ -951,6 +1015,7 @@ impl Solver<'_> {
         sh: &Shared,
         round: &Round,
         positions: &[DVec3],
+        normals: Arc<Vec<DVec3>>,
         max_move_sq: Vec<f64>,
         solver_options: &SolverOptions,
         x: &mut [f64],
@@ -978,7 +1043,7 @@ impl Solver<'_> {
                 stride,
                 self.surface.clone(),
             )),
-            o.weight_prox,
+            round.weight_prox,
         ));
         if sh.boundary.active() && round.weight_boundary > 0.0 {
             families.push((
@@ -1002,7 +1067,7 @@ impl Solver<'_> {
         }
         let guard = StepGuard::new(
             self.triangles.clone(),
-            sh.input_normals.clone(),
+            normals.clone(),
             Layout::Stride(stride),
             max_move_sq,
         );
@@ -1110,6 +1175,15 @@ impl Solver<'_> {
                 100.0 * q.boundary_drift / diameter
             ));
         }
+        if summary.converged && schedule.prox_relaxed_to < o.weight_prox {
+            summary.notes.push(format!(
+                "exact CP mesh reached with the proximity term relaxed to λ2 = {:e}: the conformal class of the genus-{} surface was the obstruction, so the mesh left Φ by up to {:.3e} ({:.2} % of the diagonal)",
+                schedule.prox_relaxed_to,
+                summary.genus.unwrap_or(0),
+                q.surface_drift,
+                100.0 * q.surface_drift / diameter
+            ));
+        }
         if !summary.converged {
             summary.obstructions = self.obstructions(&summary, diameter);
             let list: Vec<String> = summary
@@ -1174,7 +1248,11 @@ impl Solver<'_> {
                 detail: format!(
                     "genus {genus}: the surface has conformal moduli an arbitrary connectivity does not share"
                 ),
-                remedy: "start from an isotropic centroidal-Voronoi mesh of Φ: `cpmesh optimize --remesh`".into(),
+                remedy: if o.relax_proximity {
+                    "start from an isotropic centroidal-Voronoi mesh of Φ: `cpmesh optimize --remesh`".into()
+                } else {
+                    "relax_proximity = true (the mesh then leaves Φ as far as the moduli need), from an isotropic start (`--remesh`)".into()
+                },
             });
         } else if s.boundary_loops >= 2 {
             let kept_all = s.boundary_loops_kept == s.boundary_loops;
@@ -1282,6 +1360,17 @@ pub struct Obstruction {
     pub detail: String,
     /// The option or command that would lift it.
     pub remedy: String,
+}
+
+/// Area-weighted face normals (the cross product of two edges).
+fn face_normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVec3> {
+    triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| positions[v as usize]);
+            (b - a).cross(c - a)
+        })
+        .collect()
 }
 
 /// Smallest interior angle of a triangle mesh (degrees).

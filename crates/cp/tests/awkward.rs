@@ -164,31 +164,53 @@ fn rectangle_with_sliding_corners() {
     assert!(no_flips(&p, &r.positions, &t));
 }
 
-/// A torus admits no exact CP mesh for most connectivities (paper §2.2): the solver
-/// still runs, and the summary says so plainly.
+/// A torus has two conformal moduli that its connectivity fixes too (paper §2.2): on Φ
+/// the CP equations outnumber the unknowns, so an exact CP mesh must leave Φ, and a
+/// connectivity far from isotropic (a regular grid of squares split by diagonals, twice
+/// as long outside as inside) would have to leave it far. Without the proximity
+/// relaxation the solver names the conformal class with the genus; with it (the default)
+/// whatever the result, the drift from Φ it took is measured. (That an isotropic start
+/// reaches an exact CP mesh is checked through `cpmesh optimize --remesh`, in
+/// crates/cli/tests/remesh_cli.rs.)
 #[test]
-fn torus_runs_and_explains() {
+fn torus_names_its_conformal_class() {
     let m = torus_grid(24, 12, 20.0, 7.0);
-    let s = cpmesh_surface::MeshSurface::new(&m.positions, &m.triangles).unwrap();
-    let r = optimize(
-        &m.positions,
-        &m.triangles,
-        Arc::new(s),
-        &CpOptions {
-            max_iterations: 30,
-            ..CpOptions::default()
-        },
-        None,
-    )
-    .unwrap();
-    report("torus", &r);
-    assert_eq!(r.summary.genus, Some(1));
+    let run = |relax_proximity: bool| {
+        let s = cpmesh_surface::MeshSurface::new(&m.positions, &m.triangles).unwrap();
+        optimize(
+            &m.positions,
+            &m.triangles,
+            Arc::new(s),
+            &CpOptions {
+                max_iterations: 30,
+                relax_proximity,
+                ..CpOptions::default()
+            },
+            None,
+        )
+        .unwrap()
+    };
+    let fixed = run(false);
+    report("torus on Φ", &fixed);
+    assert_eq!(fixed.summary.genus, Some(1));
+    assert!(!fixed.summary.converged);
     assert!(
-        r.summary.notes.iter().any(|n| n.contains("may not exist")),
+        fixed
+            .summary
+            .obstructions
+            .iter()
+            .any(|o| o.kind == "conformal class" && o.value == 1.0),
         "{:?}",
-        r.summary.notes
+        fixed.summary.obstructions
     );
-    assert!(r.summary.quality.delta_bp.is_finite());
+    assert!(
+        !fixed.summary.rounds.iter().any(|r| r.weight_prox < 1.0),
+        "relax_proximity = false relaxes nothing"
+    );
+    let relaxed = run(true);
+    report("torus relaxed", &relaxed);
+    assert!(relaxed.summary.rounds.iter().any(|r| r.weight_prox == 0.0));
+    assert!(relaxed.summary.quality.surface_drift.is_finite());
 }
 
 /// A disk with slivers (smallest angle ≈ 2°) is not a crash: either it converges, or the

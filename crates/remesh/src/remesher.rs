@@ -803,7 +803,67 @@ fn improve_angles(
             let v = m.split(h, p, size);
             m.vcurve[v as usize] = curve;
             changed = true;
+        } else if ang[k_max] > 120f64.to_radians()
+            && m.is_constrained(h)
+            && free_vertex(m, t[k_max])
+            && push_cap_apex(m, ctx, t[k_max], s)
+        {
+            changed = true;
         }
     }
     changed
+}
+
+fn free_vertex(m: &HalfEdgeMesh, v: u32) -> bool {
+    m.vcurve[v as usize] == NONE && !m.corner[v as usize] && !m.is_boundary_vertex(v)
+}
+
+/// A cap on a curve edge (a boundary or crease edge) whose apex is a free vertex that
+/// sits almost on the curve (projected there from the thin strip of Φ between a
+/// boundary chord and the curved ∂Φ): the edge can be neither flipped nor split (the new
+/// curve vertex would sit a hair's breadth from the apex). Move the apex to the centroid
+/// of its neighbours on Φ when that raises the smallest angle of its faces and turns
+/// none. Returns whether it moved.
+fn push_cap_apex(m: &mut HalfEdgeMesh, ctx: &Context<'_>, apex: u32, s: &mut Scratch) -> bool {
+    let mut ring = std::mem::take(&mut s.ring);
+    m.neighbours(apex, &mut ring);
+    let centroid =
+        ring.iter().map(|&w| m.pos[w as usize]).sum::<DVec3>() / ring.len().max(1) as f64;
+    let p = ctx.project(NONE, centroid);
+    m.outgoing(apex, &mut ring);
+    // A sliver's normal is noise: the cap and its like are checked against the mean
+    // normal of the apex's sound faces.
+    let sliver = 5f64.to_radians();
+    let mut mean = DVec3::ZERO;
+    for &g in ring.iter() {
+        let f = (g / 3) as usize;
+        let [a, b, c] = m.tri[f].map(|x| m.pos[x as usize]);
+        if min_angle(a, b, c) >= sliver {
+            mean += m.face_normal(f).normalize_or_zero();
+        }
+    }
+    let (mut before, mut after, mut turned) = (f64::INFINITY, f64::INFINITY, false);
+    for &g in ring.iter() {
+        let f = (g / 3) as usize;
+        let tr = m.tri[f];
+        let q = tr.map(|x| if x == apex { p } else { m.pos[x as usize] });
+        let o = tr.map(|x| m.pos[x as usize]);
+        let angle = min_angle(o[0], o[1], o[2]);
+        let old = if angle >= sliver {
+            m.face_normal(f)
+        } else {
+            mean
+        };
+        let new = (q[1] - q[0]).cross(q[2] - q[0]);
+        turned |= new.dot(old) <= 0.2 * new.length() * old.length();
+        before = before.min(angle);
+        after = after.min(min_angle(q[0], q[1], q[2]));
+    }
+    s.ring = ring;
+    if turned || after <= before {
+        return false;
+    }
+    m.pos[apex as usize] = p;
+    m.size[apex as usize] = ctx.field.at(p, ctx.surface);
+    true
 }
