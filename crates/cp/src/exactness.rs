@@ -28,6 +28,35 @@ impl CpQuality {
     }
 }
 
+/// The δ_bp every stage built on a CP mesh holds its input to (the solver's default
+/// `cp_tolerance`).
+pub const STAGE_DELTA_BP: f64 = 1e-12;
+
+/// For a stage built on a CP mesh: its manifest metrics say whether the input is an
+/// exact CP mesh (`input_exact`, `input_delta_bp`, `input_delta_bp_bound`), and when it
+/// is not (a `cp.optimize` with `allow_inexact = true` let it through) a warning says
+/// that `property` — the structure's defining property — rests on an inexact packing and
+/// holds only as far as the stage's own measures show. Returns whether it is exact.
+pub fn report_input_exactness(
+    ctx: &mut cpmesh_pipeline::StageContext<'_>,
+    cp: &crate::CpMesh,
+    property: &str,
+) -> bool {
+    let q = &cp.quality;
+    let bound = q.delta_bp_bound(STAGE_DELTA_BP);
+    let exact = q.require_exact(STAGE_DELTA_BP).is_ok();
+    ctx.metric("input_exact", exact);
+    ctx.metric("input_delta_bp", q.delta_bp);
+    ctx.metric("input_delta_bp_bound", bound);
+    if !exact {
+        ctx.warn(format!(
+            "INEXACT input: the CP mesh has δ_bp = {:.3e} (bound {bound:.1e}, let through by allow_inexact); {property} holds only as far as this stage's metrics measure it",
+            q.delta_bp
+        ));
+    }
+    exact
+}
+
 #[cfg(test)]
 mod tests {
     use crate::CpQuality;

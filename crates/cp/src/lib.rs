@@ -19,6 +19,7 @@
 mod chart;
 pub mod derived;
 mod exactness;
+pub use exactness::{STAGE_DELTA_BP, report_input_exactness};
 pub mod geometry;
 pub mod options;
 pub mod residuals;

@@ -211,6 +211,7 @@ impl Stage for AnglesStage {
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: AngleOpts = ctx.options()?;
         let mesh = ctx.input::<CpMesh>("mesh")?;
+        cpmesh_cp::report_input_exactness(ctx, &mesh, "the angles of a CP mesh");
         let angles = interior_angles_deg(&mesh.positions, &mesh.triangles);
         let h = angle_histogram(&angles, o.bin_width_deg).map_err(StageError::other)?;
         let bins = h.bins();
@@ -584,6 +585,11 @@ impl Stage for KeyPlanStage {
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: KeyPlanOpts = ctx.options()?;
         let mesh = ctx.input::<CpMesh>("mesh")?;
+        cpmesh_cp::report_input_exactness(
+            ctx,
+            &mesh,
+            "the key plan's incircles and node positions",
+        );
         let panels = ctx.input_opt::<cpmesh_fab::PartSet>("panels")?;
         let beams = ctx.input_opt::<Beams>("beams")?;
         let panel_ids = match &panels {

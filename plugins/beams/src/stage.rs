@@ -540,6 +540,11 @@ impl Stage for HexDualStage {
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let opts: HexDualOptions = ctx.options()?;
         let mesh = ctx.input::<CpMesh>("mesh")?;
+        cpmesh_cp::report_input_exactness(
+            ctx,
+            &mesh,
+            "torsion-free nodes (the hex-dual beams meet on incircle axes)",
+        );
         let beams = hex_dual(&mesh, &opts).map_err(StageError::other)?;
         let plates = flat_plates(&beams);
         let units = ctx.units().to_string();

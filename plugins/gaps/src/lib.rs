@@ -460,6 +460,7 @@ impl Stage for CirclesGaps {
         let method = GapMethod::from_name(&o.method)
             .ok_or_else(|| StageError::msg(format!("unknown method `{}`", o.method)))?;
         let cp = ctx.input::<CpMesh>("cp")?;
+        cpmesh_cp::report_input_exactness(ctx, &cp, "the gap circles' tangency to the incircles");
         let note = check_exact(&cp, o.allow_inexact).map_err(StageError::other)?;
         let topo = Topology::new(cp.positions.len(), &cp.triangles).map_err(StageError::other)?;
         let circles = gap_circles(&cp, &topo, method).map_err(StageError::other)?;

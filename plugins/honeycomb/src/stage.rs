@@ -120,6 +120,11 @@ impl Stage for HoneycombStage {
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let opts: HoneycombOptions = ctx.options()?;
         let mesh: Arc<CpMesh> = ctx.input("mesh")?;
+        cpmesh_cp::report_input_exactness(
+            ctx,
+            &mesh,
+            "torsion-free honeycomb nodes on the incircle axes",
+        );
         let h = honeycomb(&mesh, &opts).map_err(StageError::other)?;
         let parts = flat_panels(&h, &opts.id_prefix).map_err(StageError::other)?;
         let max_flat = parts

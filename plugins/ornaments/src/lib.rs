@@ -297,6 +297,7 @@ impl Stage for OrnamentsArcs {
             Layer::Engrave
         };
         let cp = ctx.input::<CpMesh>("cp")?;
+        cpmesh_cp::report_input_exactness(ctx, &cp, "the ornaments' tangency to the incircles");
         let note = check_exact(&cp, o.allow_inexact).map_err(StageError::other)?;
         let topo = Topology::new(cp.positions.len(), &cp.triangles).map_err(StageError::other)?;
         let splines = gap_splines(&cp, &topo);

@@ -253,6 +253,11 @@ impl Stage for PatternContacts {
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
         let cp = ctx.input::<CpMesh>("cp")?;
+        cpmesh_cp::report_input_exactness(
+            ctx,
+            &cp,
+            "the contact pattern (incircles touching at one point per edge)",
+        );
         let note = check_exact(&cp, o.allow_inexact).map_err(StageError::other)?;
         let topo = Topology::new(cp.positions.len(), &cp.triangles).map_err(StageError::other)?;
         let p = contact_pattern(&cp, &topo, o.hub_class).map_err(StageError::other)?;

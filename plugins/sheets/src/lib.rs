@@ -104,6 +104,7 @@ impl Stage for Panels {
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: PanelOpts = ctx.options()?;
         let cp: Arc<CpMesh> = ctx.input("mesh")?;
+        cpmesh_cp::report_input_exactness(ctx, &cp, "the engraved incircles and node-axis marks");
         let set = panels_from_cp(
             &cp,
             &PanelOptions {

@@ -421,6 +421,11 @@ impl Stage for SpheresExport {
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
         let cp = ctx.input::<CpMesh>("cp")?;
+        cpmesh_cp::report_input_exactness(
+            ctx,
+            &cp,
+            "the sphere packing (spheres touching along every edge)",
+        );
         let d = cp.derived().map_err(StageError::other)?;
         let q = measure_with(&cp, d).map_err(StageError::other)?;
         let packing = SpherePacking::new(&cp).map_err(StageError::other)?;

@@ -203,6 +203,11 @@ impl Stage for TriHexStage {
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let opts: TriHexOptions = ctx.options()?;
         let mesh: Arc<CpMesh> = ctx.input("mesh")?;
+        cpmesh_cp::report_input_exactness(
+            ctx,
+            &mesh,
+            "the tri-hex vertices at the incircles' contact points",
+        );
         let t = trihex(&mesh, &opts).map_err(StageError::other)?;
         let parts = flat_panels(&t, &opts).map_err(StageError::other)?;
         let figure = tradeoff_figure("Tri-hex: planarity against largest shift", &t.rounds)
