@@ -10,11 +10,13 @@
 //!   boundary), and relax tangentially; every new or moved vertex is projected back
 //!   onto Φ (the input mesh, through `cpmesh_surface::MeshSurface`), and boundary and
 //!   feature vertices onto their own curve of ∂Φ or crease.
-//! * **Lloyd relaxation**: the tangential step moves a vertex to the centroid of its
-//!   barycentric dual cell (area-weighted centroid of its one-ring, weighted by the
-//!   density 1/L² of the size field), so repeating it converges towards a centroidal
-//!   Voronoi tessellation restricted to Φ; genus ≥ 1 inputs get extra Lloyd
-//!   iterations by default, the isotropic start the CP solver needs there.
+//! * **Lloyd relaxation**: Botsch–Kobbelt's tangential step moves a vertex to the
+//!   area-weighted centroid of its one-ring faces (weighted by the density 1/L² of the
+//!   size field); genus ≥ 1 inputs then get extra steps of Lloyd's iteration proper:
+//!   each vertex to the centroid of its Voronoi cell restricted to the mesh (per face the
+//!   part nearer to it: the quad to the edge midpoints and the circumcentre), with
+//!   Delaunay flips between steps, so the mesh moves towards a restricted centroidal
+//!   Voronoi tessellation of Φ, the isotropic start the CP solver needs there.
 //! * **Angle improvement**: flips that raise the smallest angle of the two faces, a
 //!   relaxation step and the collapse of the short edge of needles, repeated until every
 //!   face has a smallest angle ≥ 15° or nothing changes.

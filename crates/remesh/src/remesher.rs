@@ -214,8 +214,8 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
     });
     let t = Instant::now();
     for _ in 0..lloyd {
-        relax(&mut m, &ctx);
-        flip_valence(&mut m, &mut scratch);
+        relax_to(&mut m, &ctx, Centroid::Voronoi);
+        flip_delaunay(&mut m, &mut scratch);
     }
     secs.relax += t.elapsed().as_secs_f64();
 
@@ -592,10 +592,88 @@ fn flip_valence(m: &mut HalfEdgeMesh, s: &mut Scratch) {
     }
 }
 
+/// Where a free vertex moves in one relaxation step.
+#[derive(Clone, Copy, PartialEq)]
+enum Centroid {
+    /// The area-weighted centroid of its one-ring faces (Botsch–Kobbelt's tangential
+    /// smoothing): robust on any mesh, but not the centroid of a Voronoi cell.
+    OneRing,
+    /// The centroid of its Voronoi cell restricted to the mesh (in each face, the part
+    /// nearer to it than to the face's other corners: the quad to the edge midpoints and
+    /// the circumcentre; the barycentric third in an obtuse face, where the circumcentre
+    /// lies outside), weighted by the density 1/L². With Delaunay flips between steps
+    /// this is Lloyd's iteration towards a restricted centroidal Voronoi tessellation.
+    Voronoi,
+}
+
+/// The part of face (p, a, b) nearer to p, as (area, centroid): see [`Centroid::Voronoi`].
+fn voronoi_part(p: DVec3, a: DVec3, b: DVec3) -> (f64, DVec3) {
+    let (u, w) = (a - p, b - p);
+    let n = u.cross(w);
+    let n2 = n.length_squared();
+    let (ma, mb) = (0.5 * (p + a), 0.5 * (p + b));
+    let obtuse = u.dot(w) < 0.0 || (p - a).dot(b - a) < 0.0 || (p - b).dot(a - b) < 0.0;
+    let corner = if obtuse || n2 == 0.0 {
+        (p + a + b) / 3.0
+    } else {
+        p + (u.length_squared() * w.cross(n) + w.length_squared() * n.cross(u)) / (2.0 * n2)
+    };
+    let tri =
+        |x: DVec3, y: DVec3, z: DVec3| (0.5 * (y - x).cross(z - x).length(), (x + y + z) / 3.0);
+    let (a1, c1) = tri(p, ma, corner);
+    let (a2, c2) = tri(p, corner, mb);
+    let area = a1 + a2;
+    if area <= 0.0 {
+        return (0.0, p);
+    }
+    (area, (a1 * c1 + a2 * c2) / area)
+}
+
+/// Flips every interior edge whose opposite angles sum to more than π (the Delaunay
+/// condition, the dual of a Voronoi diagram), where the flip is allowed and keeps the
+/// faces' orientation, until none is left (a few sweeps).
+fn flip_delaunay(m: &mut HalfEdgeMesh, s: &mut Scratch) {
+    let mut val = m.valences();
+    for _sweep in 0..4 {
+        let mut any = false;
+        for h in 0..m.n_halfedges() {
+            if m.face_dead[(h / 3) as usize] {
+                continue;
+            }
+            let o = m.opp[h as usize];
+            if o == NONE || o < h || m.is_constrained(h) {
+                continue;
+            }
+            let (a, b) = (m.from(h), m.to(h));
+            let (c, d) = (m.to(next(h)), m.to(next(o)));
+            let [pa, pb, pc, pd] = [a, b, c, d].map(|x| m.pos[x as usize]);
+            let gamma = (pa - pc).angle_between(pb - pc);
+            let delta = (pa - pd).angle_between(pb - pd);
+            if gamma + delta <= std::f64::consts::PI + 1e-9 || !m.flip_ok(h, &val, &mut s.a) {
+                continue;
+            }
+            // Keep interior valences ≥ 4, as the angle improvement does.
+            let low = |v: u32| !m.is_boundary_vertex(v) && val[v as usize] <= 4;
+            if low(a) || low(b) || flip_geometry_ok(m, h).is_none() {
+                continue;
+            }
+            flip_counted(m, h, &mut val);
+            any = true;
+        }
+        if !any {
+            break;
+        }
+    }
+}
+
 /// One Jacobi step of tangential Lloyd relaxation, then projection onto Φ (curve
 /// vertices along their curve; corners stay). Moves that would turn a face over are
 /// undone vertex by vertex.
 fn relax(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
+    relax_to(m, ctx, Centroid::OneRing);
+}
+
+fn relax_to(m: &mut HalfEdgeMesh, ctx: &Context<'_>, centroid: Centroid) {
     let nv = m.pos.len();
     let mm = &*m;
     let proposals: Vec<DVec3> = (0..nv as u32)
@@ -641,9 +719,22 @@ fn relax(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
                 let area = 0.5 * n.length();
                 let s = (mm.size[t[0] as usize] + mm.size[t[1] as usize] + mm.size[t[2] as usize])
                     / 3.0;
-                let w = area / (s * s);
-                num += w * (a + b + c) / 3.0;
-                den += w;
+                match centroid {
+                    Centroid::OneRing => {
+                        let w = area / (s * s);
+                        num += w * (a + b + c) / 3.0;
+                        den += w;
+                    }
+                    Centroid::Voronoi => {
+                        // Rotate the face so that its first corner is v.
+                        let k = t.iter().position(|&x| x == v).unwrap_or(0);
+                        let q = [0, 1, 2].map(|d| mm.pos[t[(k + d) % 3] as usize]);
+                        let (part, c) = voronoi_part(q[0], q[1], q[2]);
+                        let w = part / (s * s);
+                        num += w * c;
+                        den += w;
+                    }
+                }
                 normal += n;
             }
             if den <= 0.0 {
