@@ -6,7 +6,8 @@
 //!
 //! * [`flatten_triangle`] / [`panels_from_cp`]: the panels of a CP mesh, flattened by
 //!   an exact isometry, incircle engraved, node axis (incircle centre) as drill mark;
-//!   [`panels_obj`] is the 3D model with one OBJ group per part id.
+//!   [`panels_obj`] is the 3D model with one OBJ group per part id, [`panels_dxf3d`]
+//!   the 3D DXF with every part id as a TEXT in its panel.
 //! * [`nest`] / [`nest_stock`]: deterministic true-shape row nesting tailored to
 //!   near-congruent triangles, on one sheet size or a stock list of mixed sizes with
 //!   quantities (see [`nest`](mod@nest) for the method and why no nesting crate is
@@ -32,6 +33,7 @@
 //!     engrave_lines: vec![],
 //!     drill_marks: vec![[1.0, 0.577]],
 //!     flatness_error: 0.0,
+//!     arcs: vec![],
 //! };
 //! let parts: Vec<FlatPart> = (1..=30).map(|i| tri(&format!("P{i:04}"))).collect();
 //! let spec = SheetSpec { width: 12.0, height: 6.0, margin: 0.1, spacing: 0.05, allow_rotation: true };
@@ -59,14 +61,15 @@ pub mod report;
 
 pub use draw::{DrawOptions, draw_sheets, draw_sheets_with, sheet_name};
 pub use flatten::{
-    PanelOptions, flatten_triangle, flattening_error, panel_id, panels_from_cp, panels_obj,
+    PanelOptions, flatten_triangle, flattening_error, panel_id, panels_dxf3d, panels_from_cp,
+    panels_obj,
 };
 pub use id::{IdFormat, IdKind};
 pub use nest::{
     Layout, LayoutStats, Placement, RowDirection, SheetSpec, SheetUse, StockSheet, nest, nest_stock,
 };
 pub use panel_table::{PanelEdge, panel_edges, panels_csv};
-pub use part::{FlatPart, PartSet};
+pub use part::{ArcOperation, FlatPart, PartArc, PartSet};
 pub use planar::{
     coplanarity, flatten_polygon, flattening_error_polygon, polygon_nonplanarity, polygon_part,
     polygons_obj,

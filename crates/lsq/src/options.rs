@@ -92,6 +92,21 @@ impl SolverOptions {
             ..Self::default()
         }
     }
+
+    /// [`SolverOptions::continuation_round`] for continuations of many rounds whose
+    /// weight falls by orders of magnitude per round (the planar-panel generators): a
+    /// round stops once an accepted step gains less than 1 % of the cost. Each round
+    /// only has to bring the solution near its weights' minimum, the next one starts
+    /// from there, and the hard residual converges quadratically once the weights are
+    /// small. Measured on both panel generators at 10k faces: 58 and 108
+    /// factorizations with the 1e-6 rule, 22 and 13 with 1e-2, the same final
+    /// planarity, shifts within 0.1 % of L.
+    pub fn fading_round() -> Self {
+        Self {
+            cost_tolerance: 1e-2,
+            ..Self::continuation_round()
+        }
+    }
 }
 
 impl Default for SolverOptions {

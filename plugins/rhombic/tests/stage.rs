@@ -158,6 +158,15 @@ fn a_triangle_among_quads_is_named_as_the_file_numbers_it() {
         err.contains("mixed.off") && err.contains("face 2 has 3 vertices"),
         "{err}"
     );
+    // PLY counts from 0 too.
+    let ply = "ply\nformat ascii 1.0\nelement vertex 7\nproperty double x\nproperty double y\nproperty double z\nelement face 3\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n2 0 0\n0 1 0\n1 1 0\n2 1 0\n1 2 0\n4 0 1 4 3\n4 1 2 5 4\n3 3 4 6\n";
+    std::fs::write(dir.path().join("mixed.ply"), ply).unwrap();
+    let load = "[[stage]]\nrun = \"mesh.load\"\noptions = { path = \"mixed.ply\", keep_polygons = true }\n";
+    let err = run_in(dir.path(), &format!("{load}{RHOMBIC}")).unwrap_err();
+    assert!(
+        err.contains("mixed.ply") && err.contains("face 2 has 3 vertices"),
+        "{err}"
+    );
     // Without keep_polygons, mesh.load itself refuses the polygons and says how to keep them.
     let load = "[[stage]]\nrun = \"mesh.load\"\noptions = { path = \"mixed.obj\" }\n";
     let err = run_in(dir.path(), &format!("{load}{RHOMBIC}")).unwrap_err();
@@ -192,4 +201,42 @@ fn an_inexact_result_stops_the_run_unless_allowed() {
         .unwrap();
     assert!(touching > 1e-12, "{touching:e}");
     assert!(dir.path().join("out/spheres.csv").is_file());
+}
+
+/// A quad OBJ loaded with keep_polygons (Φ: the file's own fan triangulation, so the
+/// projections are onto a mesh surface) reaches the same bars as the analytic patches.
+#[test]
+fn a_loaded_quad_obj_is_exact() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = cpmesh_plugin_init::PatchOptions {
+        surface: "bump".into(),
+        amplitude: 9.0,
+        width: 16.0,
+        curvature: 0.02,
+        wavelength: 8.0,
+        domain: "rectangle".into(),
+        size: 24.0,
+        aspect: 1.0,
+        connectivity: "quad".into(),
+        resolution: 3,
+        perturbation: 0.05,
+        seed: 5,
+        write_obj: false,
+    };
+    let (mesh, _) = cpmesh_plugin_init::make_patch(&o);
+    let quads = cpmesh_plugin_init::patch_quads(&o).unwrap();
+    let poly =
+        cpmesh_mesh::PolyMesh::new(mesh.positions, quads.iter().map(|q| q.to_vec()).collect());
+    cpmesh_mesh::write_mesh(&dir.path().join("quads.obj"), &poly).unwrap();
+    let load = "[[stage]]\nrun = \"mesh.load\"\noptions = { path = \"quads.obj\", keep_polygons = true }\n";
+    let rep = run_in(dir.path(), &format!("{load}{RHOMBIC}")).unwrap();
+    let m = |k: &str| rep.metric("rhombic", k).and_then(|v| v.as_f64()).unwrap();
+    assert_eq!(
+        rep.metric("rhombic", "exact"),
+        Some(&serde_json::json!(true))
+    );
+    for k in ["quad_condition", "sphere_touching", "contact_concyclicity"] {
+        assert!(m(k) <= 1e-12, "{k} = {:e}", m(k));
+    }
+    assert_eq!(m("n_quads"), quads.len() as f64);
 }
