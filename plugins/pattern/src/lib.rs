@@ -7,8 +7,8 @@
 //! * `pattern.obj`: the pattern as a polygon mesh, groups `hub` (hexagons at valence
 //!   6), `vertex` (triangles) and `edge_quad` (circular quads);
 //! * `pattern_3d.dxf`: every face as a closed 3D POLYLINE on layer PATTERN_HUB,
-//!   PATTERN_VERTEX or PATTERN_QUAD, and each quad's circle as a true CIRCLE on layer
-//!   PATTERN_CIRCLES;
+//!   PATTERN_VERTEX or PATTERN_QUAD, each quad's circle as a true CIRCLE on layer
+//!   PATTERN_CIRCLES, and each flat part's id (as on its cut sheet) as TEXT on layer ID;
 //! * `pattern_faces.csv`: `id, kind, around, corners, nonplanarity_rel,
 //!   concyclicity_rel, part_id`.
 //!
@@ -189,8 +189,12 @@ fn layer(kind: PatternFaceKind) -> &'static str {
     }
 }
 
+/// The 3D model: every face, the circle of every circular quad, and the part id of
+/// every flat part (`ids`, per face) as text on layer ID at the face's centroid, in
+/// its plane, reading along its first edge, a fifth of its shortest edge high.
 fn dxf_bytes(
     p: &ContactPattern,
+    ids: &[Option<String>],
     units: Units,
     export: Units,
 ) -> Result<Vec<u8>, cpmesh_export::ExportError> {
@@ -208,6 +212,23 @@ fn dxf_bytes(
             && let Some(k) = Circle3::through(c[0], c[1], c[2])
         {
             d.circle3d("PATTERN_CIRCLES", a(k.centre), a(k.normal), k.radius);
+        }
+        if let Some(id) = &ids[i] {
+            let n = c.len();
+            let centroid = c.iter().copied().sum::<DVec3>() / n as f64;
+            // Newell's normal: the plane of a planar polygon, robust to a short edge.
+            let normal = (0..n).fold(DVec3::ZERO, |s, k| s + c[k].cross(c[(k + 1) % n]));
+            let shortest = (0..n)
+                .map(|k| c[k].distance(c[(k + 1) % n]))
+                .fold(f64::INFINITY, f64::min);
+            d.text3d(
+                "ID",
+                a(centroid),
+                a(normal),
+                a(c[1] - c[0]),
+                0.2 * shortest,
+                id,
+            );
         }
     }
     d.to_bytes()
@@ -264,7 +285,7 @@ impl Stage for PatternContacts {
         let p = contact_pattern(&cp, &topo, o.hub_class).map_err(StageError::other)?;
         let (parts, ids) = flat_parts(&p);
         let units = Units::from_name(ctx.units()).unwrap_or(Units::Millimetres);
-        let dxf = dxf_bytes(&p, units, ctx.export_unit()).map_err(StageError::other)?;
+        let dxf = dxf_bytes(&p, &ids, units, ctx.export_unit()).map_err(StageError::other)?;
         // Everything is computed before the first file is written.
         ctx.write_file("pattern.obj", |w| write_obj(w, &p))?;
         ctx.write_bytes("pattern_3d.dxf", &dxf)?;

@@ -108,6 +108,20 @@ fn pattern_files_metrics_and_refusals() {
     let dxf = std::fs::read_to_string(out.join("pattern_3d.dxf")).unwrap();
     assert_eq!(dxf.matches("\nCIRCLE\n").count(), quads);
     assert_eq!(dxf.matches("\nPOLYLINE\n").count(), faces);
+    // Every flat part's id (pattern_faces.csv's last column) is one TEXT of the model.
+    let part_ids: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.rsplit(',').next().filter(|id| !id.is_empty()))
+        .collect();
+    assert!(!part_ids.is_empty());
+    assert_eq!(dxf.matches("\nTEXT\n").count(), part_ids.len());
+    for id in &part_ids {
+        assert!(
+            dxf.contains(&format!("\n{id}\n")),
+            "{id} is not a text of pattern_3d.dxf"
+        );
+    }
     let ezdxf = Command::new("python3")
         .args(["-c", "import ezdxf"])
         .status()
