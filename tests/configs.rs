@@ -479,3 +479,96 @@ fn every_csv_id_is_a_text_in_its_3d_dxf() {
         assert_eq!(texts, ids, "{dxf} vs {csv}");
     }
 }
+
+/// The closed LWPOLYLINE outlines of `layer` in a DXF file, as (x, y) points.
+fn dxf_polylines(dxf: &str, layer: &str) -> Vec<Vec<[f64; 2]>> {
+    let lines: Vec<&str> = dxf.lines().map(str::trim).collect();
+    let mut out = Vec::new();
+    let mut k = 0;
+    while k + 1 < lines.len() {
+        if lines[k] == "0" && lines[k + 1] == "LWPOLYLINE" {
+            let (mut lay, mut pts, mut x) = ("", Vec::new(), f64::NAN);
+            let mut j = k + 2;
+            while j + 1 < lines.len() && lines[j] != "0" {
+                match lines[j] {
+                    "8" => lay = lines[j + 1],
+                    "10" => x = lines[j + 1].parse().unwrap(),
+                    "20" => pts.push([x, lines[j + 1].parse::<f64>().unwrap()]),
+                    _ => {}
+                }
+                j += 2;
+            }
+            if lay == layer {
+                out.push(pts);
+            }
+            k = j;
+        } else {
+            k += 1;
+        }
+    }
+    out
+}
+
+/// On every cut sheet DXF of the default job's panels, as written: every CUT outline
+/// lies inside the 10 mm margin of the sheet (its REFERENCE rectangle) and no two
+/// come closer than the 3 mm spacing. Tolerance 1e-6 mm: the DXF prints coordinates
+/// to 1e-10 mm, and the nester keeps spacing·(1 + 1e-9) (3e-9 mm) on top.
+#[test]
+fn default_job_cut_sheets_keep_spacing_and_margins() {
+    use cpmesh_fab::geom::{bounds, polygon_distance};
+    let config = include_str!("../configs/default.toml");
+    assert!(config.contains("margin = \"10 mm\"") && config.contains("spacing = \"3 mm\""));
+    let (margin, spacing, tol) = (10.0, 3.0, 1e-6);
+    let dir = tempfile::tempdir().unwrap();
+    let report = run_config(None, dir.path());
+    let sheets = dir.path().join("fab/panels/sheets");
+    let mut files: Vec<_> = std::fs::read_dir(&sheets)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "dxf"))
+        .collect();
+    files.sort();
+    assert!(!files.is_empty());
+    let mut parts = 0;
+    for f in &files {
+        let dxf = std::fs::read_to_string(f).unwrap();
+        let sheet = dxf_polylines(&dxf, "REFERENCE");
+        let (lo, hi) = bounds(&sheet[0]);
+        let cut = dxf_polylines(&dxf, "CUT");
+        parts += cut.len();
+        let bb: Vec<_> = cut.iter().map(|p| bounds(p)).collect();
+        for (i, (a, b)) in bb.iter().enumerate() {
+            assert!(
+                a[0] >= lo[0] + margin - tol
+                    && a[1] >= lo[1] + margin - tol
+                    && b[0] <= hi[0] - margin + tol
+                    && b[1] <= hi[1] - margin + tol,
+                "{}: outline {i} outside the margin: {a:?} {b:?}",
+                f.display()
+            );
+            for j in i + 1..cut.len() {
+                let (c, d) = bb[j];
+                // Bounding boxes farther apart than the spacing cannot be closer.
+                if c[0] > b[0] + spacing
+                    || d[0] < a[0] - spacing
+                    || c[1] > b[1] + spacing
+                    || d[1] < a[1] - spacing
+                {
+                    continue;
+                }
+                let dist = polygon_distance(&cut[i], &cut[j]);
+                assert!(
+                    dist >= spacing - tol,
+                    "{}: outlines {i} and {j} are {dist} mm apart",
+                    f.display()
+                );
+            }
+        }
+    }
+    // Each panel the stage nested is one CUT outline.
+    let nested = report
+        .metric("sheets", "parts")
+        .and_then(Value::as_u64)
+        .unwrap();
+    assert_eq!(parts as u64, nested);
+}

@@ -29,6 +29,12 @@
 //! is run too and kept if it needs fewer sheets, so nesting never needs more sheets
 //! than it did; [`Layout::row_packer_sheets`] records its count.
 //!
+//! After each sheet's rows, a 2D bottom-left pass (module `fill`) puts the shortest
+//! waiting parts into the free space the rows left (above parts shorter than their
+//! row, above the last row, across row boundaries), with the same exact forbidden
+//! shifts; after all sheets, the least full sheets are emptied into the others when
+//! every one of their parts finds such a place, which drops a sheet.
+//!
 //! Why no nesting crate (checked again with `cargo info`, 2026-12-15): jagua-rs 2.0
 //! (MPL-2.0, needs Rust 1.90 against this workspace's 1.85) is a collision-detection
 //! engine for irregular cutting and packing without a placement strategy of its own;
@@ -42,6 +48,9 @@
 use crate::geom::{P2, bounds, min_area_rotation, transform};
 use crate::{FabError, FlatPart};
 use std::f64::consts::{FRAC_PI_2, PI};
+
+mod fill;
+use fill::FreeSheet;
 
 /// Default sheet size and spacing, in model units.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -633,12 +642,11 @@ fn fill_sheet(
     rules: FillRules,
     scratch: &mut Vec<(f64, f64)>,
 ) -> Vec<(usize, VPlace)> {
-    let scale = vw.max(vh);
     let mut fill = SheetFill {
         vw,
         vh,
         m: spec.margin,
-        s: spec.spacing * (1.0 + 1e-9) + 1e-12 * scale,
+        s: kerf(spec, vw, vh),
         rules,
         row_y: spec.margin,
         row_h: 0.0,
@@ -712,6 +720,159 @@ fn fill_sheet(
     placed
 }
 
+/// Per stock size and row direction, every part's orientation candidates.
+type CandSets = [((usize, RowDirection), Vec<Vec<Shape>>)];
+
+/// Spacing plus a hair, so rounding in re-applying placements never eats kerf.
+fn kerf(spec: &SheetSpec, vw: f64, vh: f64) -> f64 {
+    spec.spacing * (1.0 + 1e-9) + 1e-12 * vw.max(vh)
+}
+
+/// After a sheet's rows: how many waiting parts in a row (shortest first) may find no
+/// place in the rows' free space before the sheet is closed.
+const FILL_MISSES: usize = 3;
+
+/// How many of the least full sheets are tried, each round, for emptying into the others.
+const EMPTY_TRIES: usize = 3;
+
+/// Place searches the emptying of sheets may spend, per part: bounds its time on
+/// layouts where many parts fit the free space but a sheet never empties.
+const EMPTY_SEARCHES_PER_PART: f64 = 0.25;
+
+/// The candidate set of a sheet of `plan`'s size and row direction.
+fn cands_of<'a>(
+    cand_sets: &'a CandSets,
+    stock: &[StockSheet],
+    plan: &SheetPlan,
+) -> &'a [Vec<Shape>] {
+    let k = stock
+        .iter()
+        .position(|s| [s.width, s.height] == plan.size)
+        .unwrap_or(0);
+    cand_sets
+        .iter()
+        .find(|((kk, d), _)| *kk == k && *d == plan.dir)
+        .map_or(&cand_sets[0].1[..], |(_, c)| &c[..])
+}
+
+fn free_sheet(plan: &SheetPlan, parts: &[FlatPart], areas: &[f64], spec: &SheetSpec) -> FreeSheet {
+    let (vw, vh) = virtual_size(plan.size, plan.dir);
+    let outlines: Vec<&[P2]> = parts.iter().map(|p| &p.outline[..]).collect();
+    FreeSheet::new(
+        plan,
+        &outlines,
+        areas,
+        vw,
+        vh,
+        spec.margin,
+        kerf(spec, vw, vh),
+    )
+}
+
+/// Fills the free space `plan`'s rows left with waiting parts of `remaining`,
+/// shortest first, until [`FILL_MISSES`] in a row find no place; returns those placed.
+fn fill_gaps(
+    plan: &mut SheetPlan,
+    cands: &[Vec<Shape>],
+    parts: &[FlatPart],
+    areas: &[f64],
+    remaining: &[usize],
+    spec: &SheetSpec,
+    iv: &mut Vec<(f64, f64)>,
+) -> Vec<usize> {
+    let mut free = free_sheet(plan, parts, areas, spec);
+    let (mut misses, mut taken) = (0, Vec::new());
+    for &i in remaining.iter().rev() {
+        if misses >= FILL_MISSES {
+            break;
+        }
+        if areas[i] > free.free_area {
+            misses += 1;
+            continue;
+        }
+        match free.find(&cands[i], iv) {
+            Some(spot) => {
+                let c = &cands[i][spot.k];
+                plan.places.push((i, spot.vplace(c)));
+                free.add(c, spot, areas[i]);
+                taken.push(i);
+                misses = 0;
+            }
+            None => misses += 1,
+        }
+    }
+    taken
+}
+
+/// Empties the least full sheets into the others while every part of one finds a
+/// place there (bottom-left, earliest sheet first): each success drops a sheet.
+fn empty_sheets(
+    plans: &mut Vec<SheetPlan>,
+    cand_sets: &CandSets,
+    stock: &[StockSheet],
+    parts: &[FlatPart],
+    spec: &SheetSpec,
+) {
+    let areas: Vec<f64> = parts.iter().map(FlatPart::area).collect();
+    let mut frees: Vec<FreeSheet> = plans
+        .iter()
+        .map(|p| free_sheet(p, parts, &areas, spec))
+        .collect();
+    let mut iv = Vec::new();
+    let mut budget = (EMPTY_SEARCHES_PER_PART * parts.len() as f64).ceil() as usize;
+    'rounds: while plans.len() > 1 {
+        let mut order: Vec<usize> = (0..plans.len()).collect();
+        order.sort_by(|&a, &b| {
+            frees[a]
+                .part_area
+                .total_cmp(&frees[b].part_area)
+                .then(a.cmp(&b))
+        });
+        for &e in order.iter().take(EMPTY_TRIES) {
+            let total_free: f64 = (0..plans.len())
+                .filter(|&j| j != e)
+                .map(|j| frees[j].free_area)
+                .sum();
+            if frees[e].part_area > total_free {
+                continue;
+            }
+            let mut trial = frees.clone();
+            let mut moves: Vec<(usize, usize, VPlace)> = Vec::new();
+            let mut items: Vec<usize> = plans[e].places.iter().map(|p| p.0).collect();
+            items.sort_by(|&a, &b| areas[b].total_cmp(&areas[a]).then(a.cmp(&b)));
+            let all = items.iter().all(|&i| {
+                for j in (0..plans.len()).filter(|&j| j != e) {
+                    if trial[j].free_area < areas[i] {
+                        continue;
+                    }
+                    if budget == 0 {
+                        return false;
+                    }
+                    budget -= 1;
+                    let cands = &cands_of(cand_sets, stock, &plans[j])[i];
+                    if let Some(spot) = trial[j].find(cands, &mut iv) {
+                        let c = &cands[spot.k];
+                        trial[j].add(c, spot, areas[i]);
+                        moves.push((j, i, spot.vplace(c)));
+                        return true;
+                    }
+                }
+                false
+            });
+            if all {
+                for (j, i, v) in moves {
+                    plans[j].places.push((i, v));
+                }
+                plans.remove(e);
+                trial.remove(e);
+                frees = trial;
+                continue 'rounds;
+            }
+        }
+        break;
+    }
+}
+
 /// One sheet of a layout under construction.
 struct SheetPlan {
     size: [f64; 2],
@@ -753,7 +914,7 @@ fn greedy_by_sheet(
     parts: &[FlatPart],
     spec: &SheetSpec,
     stock: &[StockSheet],
-    cand_sets: &[((usize, RowDirection), Vec<Vec<Shape>>)],
+    cand_sets: &CandSets,
     mut remaining: Vec<usize>,
     lookahead: usize,
 ) -> Result<Vec<SheetPlan>, FabError> {
@@ -806,7 +967,7 @@ fn greedy_by_sheet(
                 ));
             }
         }
-        let Some((_, _, _, plan)) = best else {
+        let Some((_, _, _, mut plan)) = best else {
             return Err(stock_error(parts, spec, stock, &remaining, plans.len()));
         };
         let k = stock
@@ -818,6 +979,20 @@ fn greedy_by_sheet(
         }
         let taken: std::collections::HashSet<usize> = plan.places.iter().map(|p| p.0).collect();
         remaining.retain(|i| !taken.contains(i));
+        {
+            let cands = cands_of(cand_sets, stock, &plan);
+            let more = fill_gaps(
+                &mut plan,
+                cands,
+                parts,
+                &areas,
+                &remaining,
+                spec,
+                &mut scratch,
+            );
+            let more: std::collections::HashSet<usize> = more.into_iter().collect();
+            remaining.retain(|i| !more.contains(i));
+        }
         plans.push(plan);
     }
     Ok(plans)
@@ -971,7 +1146,7 @@ pub fn nest_stock(
         return Ok(to_layout(Vec::new(), parts, spec));
     }
     let dirs = [RowDirection::AlongWidth, RowDirection::AlongHeight];
-    let cand_sets: Vec<((usize, RowDirection), Vec<Vec<Shape>>)> = (0..stock.len())
+    let cand_sets: Vec<_> = (0..stock.len())
         .flat_map(|k| dirs.iter().map(move |&d| (k, d)))
         .filter(|&(_, d)| spec.allow_rotation || d == RowDirection::AlongWidth)
         .map(|(k, d)| {
@@ -980,7 +1155,8 @@ pub fn nest_stock(
         })
         .collect();
     let order = height_order(&cand_sets[0].1);
-    let plans = greedy_by_sheet(parts, spec, stock, &cand_sets, order, LOOKAHEAD)?;
+    let mut plans = greedy_by_sheet(parts, spec, stock, &cand_sets, order, LOOKAHEAD)?;
+    empty_sheets(&mut plans, &cand_sets, stock, parts, spec);
     let mut best = to_layout(plans, parts, spec);
     // The previous packer on the first unlimited stock size: its count is recorded,
     // and with one unlimited size its layout is kept when it needs fewer sheets.
