@@ -16,6 +16,13 @@ pub enum Ordering {
     Amd,
     /// METIS nested dissection on the variable-block graph, expanded to the variables.
     NestedDissection,
+    /// The first `variables` free unknowns first, then nested dissection of the rest on
+    /// the graph their elimination leaves, if no two of their blocks are coupled (else
+    /// plain nested dissection). For problems of points that only meet per-panel
+    /// unknowns (planes as unknowns: the tri-hex panels), where eliminating the points
+    /// is nearly free: measured at 30k faces, 6.2 Gflop per factorization with plain
+    /// nested dissection, see the tri-hex crate for this ordering's.
+    EliminateFirst { variables: usize },
 }
 
 impl Ordering {
@@ -90,6 +97,21 @@ impl SolverOptions {
             cost_tolerance: 1e-6,
             max_iterations: 25,
             ..Self::default()
+        }
+    }
+
+    /// [`SolverOptions::continuation_round`] for continuations of many rounds whose
+    /// weight falls by orders of magnitude per round (the planar-panel generators): a
+    /// round stops once an accepted step gains less than 1 % of the cost. Each round
+    /// only has to bring the solution near its weights' minimum, the next one starts
+    /// from there, and the hard residual converges quadratically once the weights are
+    /// small. Measured on both panel generators at 10k faces: 58 and 108
+    /// factorizations with the 1e-6 rule, 22 and 13 with 1e-2, the same final
+    /// planarity, shifts within 0.1 % of L.
+    pub fn fading_round() -> Self {
+        Self {
+            cost_tolerance: 1e-2,
+            ..Self::continuation_round()
         }
     }
 }
