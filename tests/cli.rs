@@ -244,7 +244,8 @@ fn run_refuses_a_foreign_output_folder() {
     assert_eq!(left.len(), 1);
 }
 
-/// After a run the console shows δ_bp, node types, sheets, material use and the
+/// After a run the console shows δ_bp, node types, sheets, material use (of the bought
+/// sheets and of the area inside the margins) and the
 /// warnings; `help --help` works like every other command's `--help`.
 #[test]
 fn run_prints_a_summary_and_help_has_help() {
@@ -264,7 +265,8 @@ fn run_prints_a_summary_and_help_has_help() {
         "cp (cp.optimize): converged true, δ_bp ",
         "node types ",
         "sheets (fab.sheets): parts ",
-        "material use ",
+        "bought sheet area used ",
+        "usable area used ",
         " %",
     ] {
         assert!(summary.contains(want), "no `{want}` in\n{summary}");

@@ -314,8 +314,13 @@ pub const SUMMARY_METRICS: &[SummaryMetric] = &[
         format: SummaryFormat::Plain,
     },
     SummaryMetric {
+        key: "bought_material_use",
+        label: "bought sheet area used",
+        format: SummaryFormat::Percent,
+    },
+    SummaryMetric {
         key: "material_use",
-        label: "material use",
+        label: "usable area used",
         format: SummaryFormat::Percent,
     },
 ];

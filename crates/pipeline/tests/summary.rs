@@ -52,7 +52,7 @@ fn summary_shows_summary_metrics_and_every_warning() {
     let text = report.summary_text();
     assert_eq!(
         text,
-        "summary:\n  a (test.noisy): sheets 8, material use 78.7 %\n  b (test.noisy): sheets 8, material use 78.7 %\n  \
+        "summary:\n  a (test.noisy): sheets 8, usable area used 78.7 %\n  b (test.noisy): sheets 8, usable area used 78.7 %\n  \
          warning: a: first warning\n  warning: a: second warning\n  warning: b: first warning\n  warning: b: second warning\n"
     );
     // The warnings are in the manifest's metrics too, as a list.
