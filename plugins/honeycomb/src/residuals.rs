@@ -1,7 +1,9 @@
 //! The residual terms of the honeycomb optimization, each with its exact Jacobian.
 //!
-//! Variables: one slide s_f per CP face (the node is p_f = c_f + s_f n_f, on the face's
-//! incircle axis) at index f, then three coordinates per apex at `apex_base + 3 d`.
+//! Variables: three coordinates per apex at 3 d, then one slide s_f per CP face (the
+//! node is p_f = c_f + s_f n_f, on the face's incircle axis) at `node_base + f`. The
+//! apexes come first because no two of them share a residual: the solver eliminates
+//! them first ([`cpmesh_lsq::Ordering::EliminateFirst`]).
 //! Every residual is divided by the length scale L (the mean hex-dual edge length), so
 //! all are dimensionless and weights compare across meshes of any size. The fair terms
 //! (apexes to their targets, slides to 0) are [`cpmesh_lsq::Targets`].
@@ -17,18 +19,18 @@ pub struct Frame<'a> {
     pub centres: &'a [DVec3],
     /// Unit incircle axes n_f.
     pub axes: &'a [DVec3],
-    /// Index of the first apex coordinate (= number of faces).
-    pub apex_base: usize,
+    /// Index of the first node slide (= 3 × number of dual faces; apexes come first).
+    pub node_base: usize,
     /// Length scale L.
     pub scale: f64,
 }
 
 impl Frame<'_> {
     pub fn node(&self, x: &[f64], f: usize) -> DVec3 {
-        self.centres[f] + x[f] * self.axes[f]
+        self.centres[f] + x[self.node_base + f] * self.axes[f]
     }
     pub fn apex(&self, x: &[f64], d: usize) -> DVec3 {
-        let i = self.apex_base + 3 * d;
+        let i = 3 * d;
         DVec3::new(x[i], x[i + 1], x[i + 2])
     }
 }
@@ -58,8 +60,9 @@ impl ResidualFamily for QuadPlanarity<'_> {
     }
     fn variables(&self, b: usize, vars: &mut [usize]) {
         let [d, f1, f2, f3] = self.quads[b].map(|v| v as usize);
-        let a = self.frame.apex_base + 3 * d;
-        vars.copy_from_slice(&[a, a + 1, a + 2, f1, f2, f3]);
+        let a = 3 * d;
+        let n = self.frame.node_base;
+        vars.copy_from_slice(&[a, a + 1, a + 2, n + f1, n + f2, n + f3]);
     }
     fn evaluate(&self, b: usize, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
         let [d, f1, f2, f3] = self.quads[b].map(|v| v as usize);
@@ -104,8 +107,8 @@ mod tests {
             DVec3::new(0.3, -0.1, 1.0).normalize(),
             DVec3::Z,
         ];
-        // Slides of the 4 faces, then two apexes.
-        let x = vec![0.1, -0.2, 0.05, 0.3, 0.1, 0.0, 0.4, -0.2, 0.3, 0.2];
+        // Two apexes, then the slides of the 4 faces.
+        let x = vec![0.1, 0.0, 0.4, -0.2, 0.3, 0.2, 0.1, -0.2, 0.05, 0.3];
         (centres, axes, x)
     }
 
@@ -115,7 +118,7 @@ mod tests {
         let frame = Frame {
             centres: &centres,
             axes: &axes,
-            apex_base: 4,
+            node_base: 6,
             scale: 0.8,
         };
         let quads = [[0, 0, 1, 2], [1, 2, 3, 0]];
@@ -135,7 +138,7 @@ mod tests {
         let frame = Frame {
             centres: &centres,
             axes: &axes,
-            apex_base: 3,
+            node_base: 3,
             scale: 1.0,
         };
         let quads = [[0, 0, 1, 2]];

@@ -168,9 +168,24 @@ pub struct Round {
 /// 30 with 0.05 L).
 const STEP_LIMIT: f64 = 0.1;
 
-/// Stopping rules of every round: [`SolverOptions::fading_round`].
-pub fn round_solver() -> SolverOptions {
-    SolverOptions::fading_round()
+/// Solver options of every round: the apexes (the first `apex_unknowns` unknowns; no
+/// two apexes share a residual) are eliminated first
+/// ([`cpmesh_lsq::Ordering::EliminateFirst`]), and a round stops once an accepted step
+/// gains less than 10 % of the cost (else [`SolverOptions::fading_round`]). Measured on
+/// the benchmark bump (panels_bench, host load 7-8): apexes first make the factor
+/// 3.0M -> 2.6M entries, 0.34 -> 0.28 Gflop at 30k faces and 2.3 -> 1.8 Gflop at 100k;
+/// the 10 % rule takes 20 -> 16 factorizations at 30k, 17 -> 16 at 100k, with final
+/// non-planarity 2.0e-11 (30k) and 8.6e-13 (100k). One step per round (as the tri-hex
+/// does) does not work here: the first rounds' steps are cut to the step limit, and
+/// one such step per round leaves the quads at 5e-3 after the 8 rounds.
+pub fn round_solver(apex_unknowns: usize) -> SolverOptions {
+    SolverOptions {
+        ordering: cpmesh_lsq::Ordering::EliminateFirst {
+            variables: apex_unknowns,
+        },
+        cost_tolerance: 0.1,
+        ..SolverOptions::fading_round()
+    }
 }
 
 /// Seconds per phase of [`honeycomb`].
@@ -348,15 +363,16 @@ pub fn honeycomb(mesh: &CpMesh, opts: &HoneycombOptions) -> Result<Honeycomb, Ho
 
     // --- continuation: fairness fades until the quads are planar ---
     let t_opt = Instant::now();
+    let apex_unknowns = 3 * dual_faces.len();
     let frame = Frame {
         centres: &centres,
         axes: &axes,
-        apex_base: n_faces,
+        node_base: apex_unknowns,
         scale,
     };
-    let mut x = vec![0.0; n_faces + 3 * dual_faces.len()];
+    let mut x = vec![0.0; apex_unknowns + n_faces];
     for (d, t) in targets.iter().enumerate() {
-        x[n_faces + 3 * d..n_faces + 3 * d + 3].copy_from_slice(&t.to_array());
+        x[3 * d..3 * d + 3].copy_from_slice(&t.to_array());
     }
     let max_np = |x: &[f64]| {
         quads
@@ -375,7 +391,8 @@ pub fn honeycomb(mesh: &CpMesh, opts: &HoneycombOptions) -> Result<Honeycomb, Ho
     // Fair terms: apexes to their targets, node slides to 0.
     let apex_targets: Vec<f64> = targets.iter().flat_map(|t| t.to_array()).collect();
     let no_slide = vec![0.0; n_faces];
-    let mut continuation = Continuation::new(round_solver()).with_step_limit(STEP_LIMIT * scale);
+    let mut continuation =
+        Continuation::new(round_solver(apex_unknowns)).with_step_limit(STEP_LIMIT * scale);
     let mut rounds = Vec::new();
     let mut weight = opts.fairness_weight;
     loop {
@@ -391,7 +408,7 @@ pub fn honeycomb(mesh: &CpMesh, opts: &HoneycombOptions) -> Result<Honeycomb, Ho
             (
                 Box::new(Targets {
                     name: "node_slide",
-                    first: 0,
+                    first: apex_unknowns,
                     dim: 1,
                     targets: &no_slide,
                     scale,
@@ -401,7 +418,7 @@ pub fn honeycomb(mesh: &CpMesh, opts: &HoneycombOptions) -> Result<Honeycomb, Ho
             (
                 Box::new(Targets {
                     name: "apex_fairness",
-                    first: n_faces,
+                    first: 0,
                     dim: 3,
                     targets: &apex_targets,
                     scale,
