@@ -4,8 +4,11 @@
 //!
 //!     cargo build --release --workspace --examples
 //!     ./target/release/examples/panels_bench --faces 100000 [--only honeycomb|trihex] [--trihex-fade F]
+//!         [--honeycomb-fade F] [--honeycomb-weight W]
 //!
-//! `--trihex-fade F`: the tri-hex continuation's `fade` (default: the option's default).
+//! `--trihex-fade F`: the tri-hex continuation's `fade`; `--honeycomb-fade F`,
+//! `--honeycomb-weight W`: the honeycomb's `fade` and first-round `fairness_weight`
+//! (defaults: the options' defaults).
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -112,24 +115,35 @@ fn main() {
         "CpMesh::derived: {:.3} s (not part of the benchmark)",
         t0.elapsed().as_secs_f64()
     );
+    let number = |flag: &str| {
+        args.iter().position(|a| a == flag).map(|f| {
+            args.get(f + 1)
+                .and_then(|v| v.parse::<f64>().ok())
+                .unwrap_or_else(|| panic!("{flag} takes a number"))
+        })
+    };
     if only.is_none_or(|o| o == "honeycomb") {
-        run_honeycomb(&mesh);
+        let mut opts = HoneycombOptions::default();
+        if let Some(f) = number("--honeycomb-fade") {
+            opts.fade = f;
+        }
+        if let Some(w) = number("--honeycomb-weight") {
+            opts.fairness_weight = w;
+        }
+        run_honeycomb(&mesh, &opts);
     }
     if only.is_none_or(|o| o == "trihex") {
         let mut opts = TriHexOptions::default();
-        if let Some(f) = args.iter().position(|a| a == "--trihex-fade") {
-            opts.fade = args
-                .get(f + 1)
-                .and_then(|v| v.parse().ok())
-                .expect("--trihex-fade takes a number");
+        if let Some(f) = number("--trihex-fade") {
+            opts.fade = f;
         }
         run_trihex(&mesh, &opts);
     }
 }
 
-fn run_honeycomb(mesh: &CpMesh) {
+fn run_honeycomb(mesh: &CpMesh, opts: &HoneycombOptions) {
     let (t0, cpu0) = (Instant::now(), cpu_seconds());
-    let h = honeycomb(mesh, &HoneycombOptions::default()).expect("honeycomb");
+    let h = honeycomb(mesh, opts).expect("honeycomb");
     let total = t0.elapsed().as_secs_f64();
     let cpu = cpu_seconds() - cpu0;
     let ht = &h.times;
