@@ -31,9 +31,9 @@
 //! it, so the fair terms pick the solution and the last rounds only make it exact; a
 //! single jump to a vanishing weight does not work: with the fair terms gone the apexes
 //! are nearly free and the Gauss-Newton steps too long to be accepted. All rounds share
-//! one ordering and symbolic factorization ([`cpmesh_lsq::Continuation`]), a round
-//! stops once an iteration gains less than 1 % of the cost
-//! ([`cpmesh_lsq::SolverOptions::fading_round`]), and no step moves a slide or
+//! one ordering and symbolic factorization ([`cpmesh_lsq::Continuation`]), the apexes
+//! are eliminated first (no two share a residual), a round stops once an accepted step
+//! gains less than 10 % of the cost ([`round_solver`]), and no step moves a slide or
 //! an apex coordinate by more than 0.1 L (a longer one is shortened, not rejected).
 //!
 //! Reported: per quad the non-planarity, per node its distance from its axis (round-off
