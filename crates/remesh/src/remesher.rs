@@ -236,6 +236,7 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
             break;
         }
     }
+    flip_ears(&mut m, &mut scratch);
     secs.improve = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
@@ -538,6 +539,38 @@ fn flip_geometry_ok(m: &HalfEdgeMesh, h: u32) -> Option<(f64, f64)> {
     }
     let after = min_angle(pc, pa, pd).min(min_angle(pd, pb, pc));
     Some((before, after))
+}
+
+/// Flips the interior edge of every ear: a face with all three vertices on the
+/// boundary, two of its edges boundary edges (a corner vertex with a single face). Where
+/// ∂Φ has a corner, the CP solver lets boundary vertices slide past it; an ear there
+/// cannot follow (its corner vertex slides out along one side, the next vertex of the
+/// other side slides in, and the face's three vertices end on one straight side):
+/// its no-flip bound then cuts every step of the whole mesh (on AcrossRiver, 2 ears at
+/// the corners of the rectangular terrain cut the first steps to 1.6e-2, 9e-3, 1e-3,
+/// 1.7e-4, … of their length). After the flip the corner vertex has two faces and each
+/// has an interior vertex.
+fn flip_ears(m: &mut HalfEdgeMesh, s: &mut Scratch) {
+    for f in 0..m.tri.len() {
+        if m.face_dead[f] {
+            continue;
+        }
+        let hs = [3 * f as u32, 3 * f as u32 + 1, 3 * f as u32 + 2];
+        let interior: Vec<u32> = hs
+            .into_iter()
+            .filter(|&h| m.opp[h as usize] != NONE)
+            .collect();
+        let &[h] = interior.as_slice() else {
+            continue;
+        };
+        let d = m.to(next(m.opp[h as usize]));
+        if m.is_boundary_vertex(d) || !m.flip_ok_now(h, &mut s.a) {
+            continue;
+        }
+        if flip_geometry_ok(m, h).is_some() {
+            m.flip(h);
+        }
+    }
 }
 
 /// Flips `h` and keeps the valence table current.

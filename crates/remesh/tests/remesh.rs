@@ -79,6 +79,36 @@ fn rectangle_keeps_its_boundary_and_corners() {
     }
 }
 
+/// No ears: a face whose three vertices are all on the boundary cannot follow when the
+/// CP solver slides boundary vertices past a corner of ∂Φ (it ends with its three
+/// vertices on one straight side), so the remesher flips them away.
+#[test]
+fn no_face_has_three_boundary_vertices() {
+    let m = stretched_rectangle();
+    for faces in [150, 400, 1000, 2500] {
+        let opt = RemeshOptions {
+            target: Target::Faces(faces),
+            ..RemeshOptions::default()
+        };
+        let out = remesh(&m, &opt).unwrap();
+        let topo =
+            cpmesh_mesh::Topology::new(out.mesh.positions.len(), &out.mesh.triangles).unwrap();
+        let mut on_boundary = vec![false; out.mesh.positions.len()];
+        for l in topo.boundary_loops() {
+            for &v in l {
+                on_boundary[v as usize] = true;
+            }
+        }
+        let ears = out
+            .mesh
+            .triangles
+            .iter()
+            .filter(|t| t.iter().all(|&v| on_boundary[v as usize]))
+            .count();
+        assert_eq!(ears, 0, "{faces} faces asked: {ears} ears");
+    }
+}
+
 #[test]
 fn torus_gets_the_lloyd_start_and_keeps_its_genus() {
     let m = generate::torus_grid(36, 9, 3.0, 1.0);
