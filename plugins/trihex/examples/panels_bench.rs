@@ -3,7 +3,12 @@
 //! phase (the solver's phases added up over the continuation rounds) and by round.
 //!
 //!     cargo build --release --workspace --examples
-//!     ./target/release/examples/panels_bench --faces 100000 [--only honeycomb|trihex]
+//!     ./target/release/examples/panels_bench --faces 100000 [--only honeycomb|trihex] [--trihex-fade F]
+//!         [--honeycomb-fade F] [--honeycomb-weight W]
+//!
+//! `--trihex-fade F`: the tri-hex continuation's `fade`; `--honeycomb-fade F`,
+//! `--honeycomb-weight W`: the honeycomb's `fade` and first-round `fairness_weight`
+//! (defaults: the options' defaults).
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -110,17 +115,35 @@ fn main() {
         "CpMesh::derived: {:.3} s (not part of the benchmark)",
         t0.elapsed().as_secs_f64()
     );
+    let number = |flag: &str| {
+        args.iter().position(|a| a == flag).map(|f| {
+            args.get(f + 1)
+                .and_then(|v| v.parse::<f64>().ok())
+                .unwrap_or_else(|| panic!("{flag} takes a number"))
+        })
+    };
     if only.is_none_or(|o| o == "honeycomb") {
-        run_honeycomb(&mesh);
+        let mut opts = HoneycombOptions::default();
+        if let Some(f) = number("--honeycomb-fade") {
+            opts.fade = f;
+        }
+        if let Some(w) = number("--honeycomb-weight") {
+            opts.fairness_weight = w;
+        }
+        run_honeycomb(&mesh, &opts);
     }
     if only.is_none_or(|o| o == "trihex") {
-        run_trihex(&mesh);
+        let mut opts = TriHexOptions::default();
+        if let Some(f) = number("--trihex-fade") {
+            opts.fade = f;
+        }
+        run_trihex(&mesh, &opts);
     }
 }
 
-fn run_honeycomb(mesh: &CpMesh) {
+fn run_honeycomb(mesh: &CpMesh, opts: &HoneycombOptions) {
     let (t0, cpu0) = (Instant::now(), cpu_seconds());
-    let h = honeycomb(mesh, &HoneycombOptions::default()).expect("honeycomb");
+    let h = honeycomb(mesh, opts).expect("honeycomb");
     let total = t0.elapsed().as_secs_f64();
     let cpu = cpu_seconds() - cpu0;
     let ht = &h.times;
@@ -171,15 +194,16 @@ fn run_honeycomb(mesh: &CpMesh) {
     );
 }
 
-fn run_trihex(mesh: &CpMesh) {
+fn run_trihex(mesh: &CpMesh, opts: &TriHexOptions) {
     let (t0, cpu0) = (Instant::now(), cpu_seconds());
-    let th = trihex(mesh, &TriHexOptions::default()).expect("tri-hex");
+    let th = trihex(mesh, opts).expect("tri-hex");
     let total = t0.elapsed().as_secs_f64();
     let cpu = cpu_seconds() - cpu0;
     let tt = &th.times;
     println!(
-        "\ntri-hex: {} polygons, {} unknowns",
+        "\ntri-hex: {} polygons, {} unknowns ({} vertex coordinates, the rest polygon planes)",
         th.polygons.len(),
+        th.rounds[0].cost.n_free,
         3 * th.points.len()
     );
     println!(
