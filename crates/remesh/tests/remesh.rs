@@ -84,29 +84,51 @@ fn rectangle_keeps_its_boundary_and_corners() {
 /// vertices on one straight side), so the remesher flips them away.
 #[test]
 fn no_face_has_three_boundary_vertices() {
-    let m = stretched_rectangle();
-    for faces in [150, 400, 1000, 2500] {
+    // A flat square grid whose diagonals cut two of its corners into ears, remeshed at
+    // its own spacing, and the stretched rectangle at several sizes.
+    let (uv, tri) = generate::grid(20, 20, generate::GridPattern::Regular);
+    let square = TriMesh::new(uv.iter().map(|p| DVec3::new(p.x, p.y, 0.0)).collect(), tri);
+    let cases = [
+        (square, Target::EdgeLength(0.05)),
+        (stretched_rectangle(), Target::Faces(150)),
+        (stretched_rectangle(), Target::Faces(400)),
+        (stretched_rectangle(), Target::Faces(1000)),
+        (stretched_rectangle(), Target::Faces(2500)),
+    ];
+    for (m, target) in cases {
+        let faces = format!("{target:?}");
         let opt = RemeshOptions {
-            target: Target::Faces(faces),
+            target,
             ..RemeshOptions::default()
         };
         let out = remesh(&m, &opt).unwrap();
-        let topo =
-            cpmesh_mesh::Topology::new(out.mesh.positions.len(), &out.mesh.triangles).unwrap();
-        let mut on_boundary = vec![false; out.mesh.positions.len()];
-        for l in topo.boundary_loops() {
-            for &v in l {
-                on_boundary[v as usize] = true;
-            }
-        }
-        let ears = out
-            .mesh
-            .triangles
-            .iter()
-            .filter(|t| t.iter().all(|&v| on_boundary[v as usize]))
-            .count();
-        assert_eq!(ears, 0, "{faces} faces asked: {ears} ears");
+        let ears = ears(&out.mesh);
+        assert_eq!(ears, 0, "{faces} asked: {ears} ears");
     }
+    // A terrain whose remesh had ears at 2 of its 4 corners before they were flipped (the
+    // synthetic cases above come out without ears either way; this one fails without the
+    // flip, with 2 ears).
+    if let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("AcrossRiver.stl.gz") {
+        let loaded = cpmesh_mesh::read_mesh(&root.join("AcrossRiver.stl.gz")).unwrap();
+        let m = loaded.mesh.triangulate_fan();
+        let out = remesh(&m, &RemeshOptions::default()).unwrap();
+        assert_eq!(ears(&out.mesh), 0, "AcrossRiver");
+    }
+}
+
+/// Faces whose three vertices are all on the boundary.
+fn ears(mesh: &TriMesh) -> usize {
+    let topo = cpmesh_mesh::Topology::new(mesh.positions.len(), &mesh.triangles).unwrap();
+    let mut on_boundary = vec![false; mesh.positions.len()];
+    for l in topo.boundary_loops() {
+        for &v in l {
+            on_boundary[v as usize] = true;
+        }
+    }
+    mesh.triangles
+        .iter()
+        .filter(|t| t.iter().all(|&v| on_boundary[v as usize]))
+        .count()
 }
 
 #[test]
