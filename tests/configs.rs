@@ -515,14 +515,42 @@ fn dxf_polylines(dxf: &str, layer: &str) -> Vec<Vec<[f64; 2]>> {
 /// to 1e-10 mm, and the nester keeps spacing·(1 + 1e-9) (3e-9 mm) on top.
 #[test]
 fn default_job_cut_sheets_keep_spacing_and_margins() {
-    use cpmesh_fab::geom::{bounds, polygon_distance};
     let config = include_str!("../configs/default.toml");
     assert!(config.contains("margin = \"10 mm\"") && config.contains("spacing = \"3 mm\""));
-    let (margin, spacing, tol) = (10.0, 3.0, 1e-6);
     let dir = tempfile::tempdir().unwrap();
     let report = run_config(None, dir.path());
-    let sheets = dir.path().join("fab/panels/sheets");
-    let mut files: Vec<_> = std::fs::read_dir(&sheets)
+    for (stage, folder) in [
+        ("sheets", "fab/panels/sheets"),
+        ("plate_sheets", "fab/plates/sheets"),
+    ] {
+        let parts = check_cut_sheets(&dir.path().join(folder), 10.0, 3.0);
+        // Each part the stage nested is one CUT outline.
+        let nested = report
+            .metric(stage, "parts")
+            .and_then(Value::as_u64)
+            .unwrap();
+        assert_eq!(parts as u64, nested, "{stage}");
+        // The material target for the default job (benchmark `nest_bench`
+        // prints it too): at least 82 % of the bought sheet area holds parts.
+        let used = report
+            .metric(stage, "bought_material_use")
+            .and_then(Value::as_f64)
+            .unwrap();
+        assert!(
+            used >= 0.82,
+            "{stage}: {:.1} % of the bought area used",
+            100.0 * used
+        );
+    }
+}
+
+/// Reads every cut sheet DXF in `sheets` and checks each CUT outline inside the
+/// sheet's margin and every pair at least `spacing` apart (exact polygon distance, to
+/// 1e-6 mm, far below any kerf). Returns the number of outlines.
+fn check_cut_sheets(sheets: &std::path::Path, margin: f64, spacing: f64) -> usize {
+    use cpmesh_fab::geom::{bounds, polygon_distance};
+    let tol = 1e-6;
+    let mut files: Vec<_> = std::fs::read_dir(sheets)
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "dxf"))
@@ -565,10 +593,5 @@ fn default_job_cut_sheets_keep_spacing_and_margins() {
             }
         }
     }
-    // Each panel the stage nested is one CUT outline.
-    let nested = report
-        .metric("sheets", "parts")
-        .and_then(Value::as_u64)
-        .unwrap();
-    assert_eq!(parts as u64, nested);
+    parts
 }

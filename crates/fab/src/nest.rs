@@ -20,6 +20,14 @@
 //! unit of its area, so complementary triangles follow each other; when none of them
 //! fits, a smaller part from further back closes the row's end.
 //!
+//! Rows interlock: a row's baseline is the spacing above the highest part placed so
+//! far, a part slides along it against the row's parts where they lie, then drops
+//! straight down to its first contact with the parts below (a part shorter than its
+//! row leaves room above it that the next row's parts sink into), and a part that
+//! dropped slides left and drops again a few times to rest in the corner it found.
+//! A part fits the sheet when it rests below the sheet's top. The previous row packer
+//! (below) keeps its parts on the baseline.
+//!
 //! Sheets are filled one at a time. For each sheet every stock size still available is
 //! tried with rows along its width and along its height; parts too tall for what is
 //! left of a sheet wait for the next one while shorter ones fill it. A sheet that takes
@@ -501,6 +509,9 @@ struct FillRules {
     defer: bool,
     /// With `gaps`: how many of the next parts a row looks at for the one that fits best.
     lookahead: usize,
+    /// Each part drops from its row onto the parts below it (rows interlock), else it
+    /// stays on its row's baseline.
+    interlock: bool,
 }
 
 /// One sheet being filled, in its virtual frame `vw` × `vh`.
@@ -511,10 +522,32 @@ struct SheetFill<'a> {
     /// Spacing plus a hair, so rounding in re-applying placements never eats kerf.
     s: f64,
     rules: FillRules,
+    /// The current row's baseline: parts slide along it before they drop.
     row_y: f64,
     row_h: f64,
+    /// The current row's parts where they lie (a part slides along the baseline against them).
     row: Vec<RowItem>,
+    /// Every part of the sheet where it lies (below its baseline when it dropped).
+    rested: Vec<RestedItem>,
+    /// The highest top of the sheet's parts (the next row's baseline is the spacing
+    /// above it, so a part on the baseline is clear of every placed part).
+    sheet_top: f64,
+    /// The lowest top of the current row's parts.
+    row_low_top: f64,
+    /// Where in `rested` the previous row starts, and its baseline: every part before
+    /// it ends at least the spacing below that baseline, so a part that stays above
+    /// it needs to be checked against the last two rows only.
+    near_from: usize,
+    near_floor: f64,
+    /// Where in `rested` the current row starts.
+    row_from: usize,
     scratch: &'a mut Vec<(f64, f64)>,
+}
+
+struct RestedItem {
+    pts: Vec<P2>,
+    lo: P2,
+    hi: P2,
 }
 
 impl SheetFill<'_> {
@@ -557,65 +590,177 @@ impl SheetFill<'_> {
         (t <= end).then_some(t)
     }
 
-    /// The best candidate in the current row: (shift, candidate index), least far right.
-    fn best_in_row(&mut self, cands: &[Shape]) -> Option<(f64, usize)> {
+    /// The best candidate in the current row: (shift, height, candidate index), least
+    /// far right.
+    fn best_in_row(&mut self, cands: &[Shape]) -> Option<(f64, f64, usize)> {
         let eps = 1e-12 * (self.vw + self.vh);
-        let mut best: Option<(f64, f64, usize)> = None;
+        let top = self.vh - self.m + eps;
+        let mut best: Option<(f64, f64, f64, usize)> = None;
         for (k, c) in cands.iter().enumerate() {
-            if self.row_y + c.h > self.vh - self.m + eps {
+            if !self.rules.interlock && self.row_y + c.h > top {
                 continue;
             }
             let Some(t) = self.slide(c) else { continue };
             let right = t + c.w;
             // A later candidate must be clearly better to win: ties keep the preference.
-            if best.is_none_or(|(r, _, _)| right < r - eps) {
-                best = Some((right, t, k));
+            if best.is_some_and(|(r, ..)| right >= r - eps) {
+                continue;
+            }
+            let y = self.rest_height(c, t);
+            if y + c.h <= top {
+                best = Some((right, t, y, k));
             }
         }
-        best.map(|(_, t, k)| (t, k))
+        best.map(|(_, t, y, k)| (t, y, k))
     }
 
-    fn put(&mut self, c: &Shape, t: f64) -> VPlace {
-        let pts: Vec<P2> = c
-            .pts
-            .iter()
-            .map(|p| [p[0] + t, p[1] + self.row_y])
-            .collect();
+    /// Where `c` at shift `t` comes to rest: with interlocking rows it drops from the
+    /// row's baseline straight down onto the parts below (first contact at the
+    /// spacing), else it stays on the baseline.
+    fn rest_height(&mut self, c: &Shape, t: f64) -> f64 {
+        if !self.rules.interlock {
+            return self.row_y;
+        }
+        self.drop_from(c, t, self.row_y)
+    }
+
+    /// Lowest y' ≤ `y0` with `c` at shift `t` free all the way down from `y0` (itself free).
+    fn drop_from(&mut self, c: &Shape, t: f64, y0: f64) -> f64 {
+        // Along y in the frame with x and y swapped (a reflection keeps distances).
+        let moved: Vec<P2> = c.pts.iter().map(|p| [p[1], p[0] + t]).collect();
+        let (xlo, xhi) = (t - self.s, t + c.w + self.s);
+        let ceiling = y0 + c.h + self.s;
+        let tol = 1e-12 * (self.vw + self.vh);
+        let mut from = self.near_from;
+        loop {
+            let iv = &mut *self.scratch;
+            iv.clear();
+            let mut fixed: Vec<P2> = Vec::new();
+            for it in &self.rested[from..] {
+                if it.hi[0] <= xlo || it.lo[0] >= xhi || it.lo[1] >= ceiling {
+                    continue;
+                }
+                fixed.clear();
+                fixed.extend(it.pts.iter().map(|p| [p[1], p[0]]));
+                forbidden_shifts(&fixed, &moved, self.s, iv);
+            }
+            // The start is free (the slide or the last settle step left it so): drop
+            // to the first contact (a contact at the start itself, within rounding,
+            // holds).
+            let y = iv
+                .iter()
+                .filter(|&&(_, hi)| hi <= y0 + tol)
+                .fold(self.m, |t, &(_, hi)| t.max(hi))
+                .min(y0);
+            if from == 0 || y >= self.near_floor {
+                return y;
+            }
+            // Below the previous row's baseline: the older rows count too.
+            from = 0;
+        }
+    }
+
+    /// Smallest x ≥ margin, not right of `t`, where `c` at height `y` keeps the spacing
+    /// from every part of the sheet (`t` itself being free).
+    fn leftmost(&mut self, c: &Shape, t: f64, y: f64) -> f64 {
+        let (ylo, yhi) = (y - self.s, y + c.h + self.s);
+        let moved: Vec<P2> = c.pts.iter().map(|p| [p[0], p[1] + y]).collect();
+        let from = if y >= self.near_floor {
+            self.near_from
+        } else {
+            0
+        };
+        let iv = &mut *self.scratch;
+        iv.clear();
+        for it in &self.rested[from..] {
+            if it.hi[1] <= ylo || it.lo[1] >= yhi || it.lo[0] - self.s >= t + c.w {
+                continue;
+            }
+            forbidden_shifts(&it.pts, &moved, self.s, iv);
+        }
+        iv.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut x = self.m;
+        for &(lo, hi) in iv.iter() {
+            if lo >= x {
+                break;
+            }
+            x = x.max(hi);
+        }
+        x.min(t)
+    }
+
+    /// Places `c` where [`Self::best_in_row`] found it; a part that dropped from the
+    /// baseline first slides left where it lies and drops again, a few times, so it
+    /// rests in the corner the rows below and its neighbours make.
+    fn put(&mut self, c: &Shape, mut t: f64, mut y: f64) -> VPlace {
+        if self.rules.interlock && y < self.row_y {
+            for _ in 0..SETTLE_STEPS {
+                let t2 = self.leftmost(c, t, y);
+                if t2 >= t {
+                    break;
+                }
+                t = t2;
+                y = self.drop_from(c, t, y);
+            }
+        }
+        let pts: Vec<P2> = c.pts.iter().map(|p| [p[0] + t, p[1] + y]).collect();
         self.row.push(RowItem {
-            pts,
+            pts: pts.clone(),
             minx: t,
             maxx: t + c.w,
         });
         self.row_h = self.row_h.max(c.h);
+        let (lo, hi) = bounds(&pts);
+        self.rested.push(RestedItem { pts, lo, hi });
+        self.sheet_top = self.sheet_top.max(y + c.h);
+        self.row_low_top = self.row_low_top.min(y + c.h);
         VPlace {
             angle: c.angle,
-            t: [c.offset[0] + t, c.offset[1] + self.row_y],
+            t: [c.offset[0] + t, c.offset[1] + y],
         }
     }
 
     /// Places part `cands` in this row or a new one; `false` if it does not fit the sheet.
     fn place(&mut self, cands: &[Shape]) -> Option<VPlace> {
-        if let Some((t, k)) = self.best_in_row(cands) {
-            return Some(self.put(&cands[k], t));
+        if let Some((t, y, k)) = self.best_in_row(cands) {
+            return Some(self.put(&cands[k], t, y));
         }
         if self.row.is_empty() {
             return None;
         }
-        // A new row, if the part's shortest candidate fits above the current one.
-        let next_y = self.row_y + self.row_h + self.s;
+        // A new row, if the part's shortest candidate fits above the current one (with
+        // interlocking rows: if it comes to rest below the sheet's top).
+        let next_y = self.sheet_top + self.s;
         let hmin = cands.iter().map(|c| c.h).fold(f64::INFINITY, f64::min);
-        if next_y + hmin > self.vh - self.m + 1e-12 * self.vh {
+        if !self.rules.interlock && next_y + hmin > self.vh - self.m + 1e-12 * self.vh {
             return None;
         }
-        let (y, h, row) = (self.row_y, self.row_h, std::mem::take(&mut self.row));
+        let saved = (
+            self.row_y,
+            self.row_h,
+            self.row_low_top,
+            self.near_from,
+            self.near_floor,
+            self.row_from,
+        );
+        let row = std::mem::take(&mut self.row);
+        (self.near_from, self.near_floor) = (self.row_from, self.row_y);
+        self.row_from = self.rested.len();
         self.row_y = next_y;
         self.row_h = 0.0;
+        self.row_low_top = f64::INFINITY;
         match self.best_in_row(cands) {
-            Some((t, k)) => Some(self.put(&cands[k], t)),
+            Some((t, y, k)) => Some(self.put(&cands[k], t, y)),
             None => {
                 // Wider than the sheet in every orientation: keep the old row open.
-                self.row_y = y;
-                self.row_h = h;
+                (
+                    self.row_y,
+                    self.row_h,
+                    self.row_low_top,
+                    self.near_from,
+                    self.near_floor,
+                    self.row_from,
+                ) = saved;
                 self.row = row;
                 None
             }
@@ -626,6 +771,9 @@ impl SheetFill<'_> {
 /// How many of the next parts a row looks at for the one that fits it best (12 or
 /// other part orders gave no fewer sheets on the default job, at 4x the time).
 const LOOKAHEAD: usize = 6;
+
+/// Slide-left-and-drop rounds that settle a part dropped from its row.
+const SETTLE_STEPS: usize = 3;
 
 /// How far back a row's end looks for a part small enough to close it.
 const END_SEARCH: usize = 2000;
@@ -656,6 +804,12 @@ fn fill_sheet(
         row_y: spec.margin,
         row_h: 0.0,
         row: Vec::new(),
+        rested: Vec::new(),
+        sheet_top: f64::NEG_INFINITY,
+        row_low_top: f64::INFINITY,
+        near_from: 0,
+        near_floor: spec.margin,
+        row_from: 0,
         scratch,
     };
     let mut placed = Vec::new();
@@ -663,13 +817,13 @@ fn fill_sheet(
     while let Some(&front) = pending.front() {
         if rules.gaps && !fill.row.is_empty() {
             let row_right = fill.row.iter().map(|r| r.maxx).fold(fill.m, f64::max);
-            let mut best: Option<(f64, usize, f64, usize)> = None;
+            let mut best: Option<(f64, usize, f64, f64, usize)> = None;
             for (w, &i) in pending.iter().take(rules.lookahead).enumerate() {
-                if let Some((t, k)) = fill.best_in_row(&cands[i]) {
+                if let Some((t, y, k)) = fill.best_in_row(&cands[i]) {
                     let grow = (t + cands[i][k].w - row_right).max(0.0);
                     let score = grow / areas[i].max(f64::MIN_POSITIVE);
                     if best.is_none_or(|(b, ..)| score < b * (1.0 - 1e-9) - 1e-300) {
-                        best = Some((score, w, t, k));
+                        best = Some((score, w, t, y, k));
                     }
                 }
             }
@@ -690,15 +844,15 @@ fn fill_sheet(
                     if 0.5 * wmin > free {
                         continue;
                     }
-                    if let Some((t, k)) = fill.best_in_row(&cands[i]) {
-                        best = Some((0.0, w, t, k));
+                    if let Some((t, y, k)) = fill.best_in_row(&cands[i]) {
+                        best = Some((0.0, w, t, y, k));
                         break;
                     }
                 }
             }
-            if let Some((_, w, t, k)) = best {
+            if let Some((_, w, t, y, k)) = best {
                 let i = pending.remove(w).unwrap_or(front);
-                let v = fill.put(&cands[i][k], t);
+                let v = fill.put(&cands[i][k], t, y);
                 placed.push((i, v));
                 continue;
             }
@@ -712,7 +866,14 @@ fn fill_sheet(
             None => {
                 // Parts too tall for a new row wait for the next sheet (the order is
                 // tallest first, so the shorter ones behind them may still fit).
-                let avail = fill.vh - fill.m - (fill.row_y + fill.row_h + fill.s);
+                // (With interlocking rows a part may sink below the row's top, but not
+                // below its lowest part's top.)
+                let row_top = if rules.interlock {
+                    fill.row_low_top
+                } else {
+                    fill.sheet_top
+                };
+                let avail = fill.vh - fill.m - (row_top + fill.s);
                 pending.pop_front();
                 if !fill.row.is_empty() {
                     while pending.front().is_some_and(|&j| cands[j][0].h > avail) {
@@ -927,6 +1088,7 @@ fn greedy_by_sheet(
         gaps: true,
         defer: true,
         lookahead,
+        interlock: true,
     };
     let mut left: Vec<Option<usize>> = stock.iter().map(|s| s.count).collect();
     let areas: Vec<f64> = parts.iter().map(FlatPart::area).collect();
@@ -1015,6 +1177,7 @@ fn rows_one_direction(
         gaps: false,
         defer: false,
         lookahead: 0,
+        interlock: false,
     };
     let (vw, vh) = virtual_size(size, dir);
     let mut remaining = height_order(cands);

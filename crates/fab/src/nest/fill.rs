@@ -154,7 +154,10 @@ impl FreeSheet {
                 y += step;
             }
             ys.sort_by(f64::total_cmp);
-            ys.dedup_by(|a, b| *a - *b <= eps);
+            // Tops closer than a quarter step are one level (interlocked rows leave
+            // every part's top at its own height; the found place settles anyway).
+            let level = 0.25 * step;
+            ys.dedup_by(|a, b| *a - *b <= level);
             for &y in &ys {
                 if best.is_some_and(|b| y > b.y + eps) {
                     break;
