@@ -99,7 +99,11 @@ pub fn build(
         }
     }
     // Crease pieces shorter than four target edges (a kink, not a feature line) are
-    // dropped: the remesher could not keep them without tiny edges.
+    // dropped: the remesher could not keep them without tiny edges. A piece with ends
+    // and junctions needs two target edges per end or junction too: a scan's fold
+    // crumples into a tangle of short crease edges, each end and junction of which
+    // would be a corner, several within one edge length, pinning slivers between them
+    // (a feature line has two ends, a box's edges 8 junctions on 12 target lengths).
     if !features.is_empty() {
         let mut parent: Vec<u32> = (0..nv as u32).collect();
         fn root(parent: &mut [u32], mut x: u32) -> u32 {
@@ -109,20 +113,30 @@ pub fn build(
             }
             x
         }
+        let mut degree = vec![0u32; nv];
         for &h in &features {
-            let (a, b) = (root(&mut parent, m.from(h)), root(&mut parent, m.to(h)));
+            let (a, b) = (m.from(h), m.to(h));
+            degree[a as usize] += 1;
+            degree[b as usize] += 1;
+            let (a, b) = (root(&mut parent, a), root(&mut parent, b));
             if a != b {
                 parent[a as usize] = b;
             }
         }
         let mut length = vec![0.0f64; nv];
+        let mut knots = vec![0usize; nv];
         for &h in &features {
-            let r = root(&mut parent, m.from(h));
-            length[r as usize] += (m.pos[m.from(h) as usize] - m.pos[m.to(h) as usize]).length();
+            let r = root(&mut parent, m.from(h)) as usize;
+            length[r] += (m.pos[m.from(h) as usize] - m.pos[m.to(h) as usize]).length();
+        }
+        for v in 0..nv {
+            if degree[v] != 0 && degree[v] != 2 {
+                knots[root(&mut parent, v as u32) as usize] += 1;
+            }
         }
         for &h in &features {
-            let r = root(&mut parent, m.from(h));
-            if length[r as usize] >= 4.0 * scale {
+            let r = root(&mut parent, m.from(h)) as usize;
+            if length[r] >= scale * 4f64.max(2.0 * knots[r] as f64) {
                 constrained.push(h);
             }
         }

@@ -34,7 +34,8 @@ pub struct PhaseSeconds {
 pub struct RemeshReport {
     pub input: TopologySummary,
     pub output: TopologySummary,
-    /// Target edge length range used (equal ends for a uniform target).
+    /// Target edge length range used (equal ends for a uniform target, but for a
+    /// boundary loop too short for it: then the low end is the length next to it).
     pub target_edge_length: [f64; 2],
     /// The incircle diameters those lengths give on equilateral triangles (L/√3).
     pub target_circle_diameter: [f64; 2],
@@ -139,11 +140,11 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
         },
         t => t.clone(),
     };
-    let field = SizeField::new(&target, &phi, area);
+    let field = SizeField::new(&target, &phi, area, input_topo.boundary_loops());
     let (lo, hi) = match &target {
         Target::Graded { min, max, .. } => (*min, *max),
         _ => {
-            let l = field.at(DVec3::ZERO, &surface);
+            let l = field.uniform().unwrap_or(0.0);
             (l, l)
         }
     };
@@ -220,23 +221,31 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
     secs.relax += t.elapsed().as_secs_f64();
 
     let t = Instant::now();
-    for _ in 0..options.quality_rounds {
-        // Below 25° anywhere: treat those. Otherwise the bar is 30° on 99 % of the faces:
-        // treat the faces below 30° while they are more than 0.5 % of them.
-        let limit = if worst_angle(&m) < NEEDLE_ANGLE.to_radians() {
-            NEEDLE_ANGLE
-        } else if share_below(&m, 30.0) >= 0.005 {
+    improve_rounds(&mut m, &ctx, &mut scratch, options.quality_rounds);
+    // Faces still below the solver's bounds (none below 15°, 99 % at least 30°) are
+    // pinned by crease curves: corners closer than an edge length to each other, or a
+    // crease vertex whose curve leaves no room (a scan's folds and crumples that passed
+    // the crease filters). A crease is kept for the looks of the result, the bounds are
+    // what the solver needs: release the creases at those faces (the vertices then stay
+    // on Φ, not on the curve) and treat them again, a few times outwards.
+    for _ in 0..3 {
+        let floor = if worst_angle(&m) < MIN_ANGLE.to_radians() {
+            MIN_ANGLE
+        } else if share_below(&m, 30.0) > 0.01 {
             30.0
         } else {
             break;
         };
-        let changed = improve_angles(&mut m, &ctx, &mut scratch, limit);
-        m = m.compact();
-        if !changed {
+        if !release_creases_at(&mut m, floor) {
             break;
         }
+        improve_rounds(&mut m, &ctx, &mut scratch, options.quality_rounds);
     }
-    flip_ears(&mut m, &mut scratch);
+    // The last round may have left an ear (its flips are at the start of each round).
+    if flip_ears(&mut m, &mut scratch) > 0 {
+        improve_rounds(&mut m, &ctx, &mut scratch, 2);
+        flip_ears(&mut m, &mut scratch);
+    }
     secs.improve = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
@@ -261,9 +270,8 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
     let quality = mesh_quality(&out, &topo);
     secs.finish = t.elapsed().as_secs_f64();
     secs.total = t0.elapsed().as_secs_f64();
-    let (lo, hi) = if ctx.field.is_uniform() {
-        let l = ctx.field.at(DVec3::ZERO, &surface);
-        (l, l)
+    let (lo, hi) = if let Some(l) = ctx.field.uniform() {
+        (ctx.field.smallest_cap().map_or(l, |c| c.min(l)), l)
     } else {
         (lo, hi)
     };
@@ -550,7 +558,8 @@ fn flip_geometry_ok(m: &HalfEdgeMesh, h: u32) -> Option<(f64, f64)> {
 /// the corners of the rectangular terrain cut the first steps to 1.6e-2, 9e-3, 1e-3,
 /// 1.7e-4, … of their length). After the flip the corner vertex has two faces and each
 /// has an interior vertex.
-fn flip_ears(m: &mut HalfEdgeMesh, s: &mut Scratch) {
+fn flip_ears(m: &mut HalfEdgeMesh, s: &mut Scratch) -> usize {
+    let mut flipped = 0;
     for f in 0..m.tri.len() {
         if m.face_dead[f] {
             continue;
@@ -569,8 +578,10 @@ fn flip_ears(m: &mut HalfEdgeMesh, s: &mut Scratch) {
         }
         if flip_geometry_ok(m, h).is_some() {
             m.flip(h);
+            flipped += 1;
         }
     }
+    flipped
 }
 
 /// Flips `h` and keeps the valence table current.
@@ -842,6 +853,79 @@ fn share_below(m: &HalfEdgeMesh, deg: f64) -> f64 {
         }
     }
     below as f64 / n.max(1) as f64
+}
+
+/// The solver's bound on every face's smallest angle (degrees).
+const MIN_ANGLE: f64 = 15.0;
+
+/// Rounds of angle improvement, each after flipping away the ears (see [`flip_ears`]:
+/// the flip of a flat ear leaves two thin faces at the interior vertex, which the round
+/// then treats, typically collapsing the ear's boundary vertex along ∂Φ).
+fn improve_rounds(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch, rounds: usize) {
+    for _ in 0..rounds {
+        flip_ears(m, s);
+        // Below 25° anywhere: treat those. Otherwise the bar is 30° on 99 % of the faces:
+        // treat the faces below 30° while they are more than 0.5 % of them.
+        let limit = if worst_angle(m) < NEEDLE_ANGLE.to_radians() {
+            NEEDLE_ANGLE
+        } else if share_below(m, 30.0) >= 0.005 {
+            30.0
+        } else {
+            break;
+        };
+        let changed = improve_angles(m, ctx, s, limit);
+        *m = m.compact();
+        if !changed {
+            break;
+        }
+    }
+}
+
+/// Frees the crease vertices and edges of every face whose smallest angle is below
+/// `floor_deg` (boundary vertices keep their curve and corners), then every crease
+/// vertex left without a crease edge. Returns whether anything was released.
+fn release_creases_at(m: &mut HalfEdgeMesh, floor_deg: f64) -> bool {
+    let floor = floor_deg.to_radians();
+    let mut verts = Vec::new();
+    for f in m.live_triangles() {
+        let [a, b, c] = m.tri[f].map(|v| m.pos[v as usize]);
+        if min_angle(a, b, c) < floor {
+            verts.extend_from_slice(&m.tri[f]);
+        }
+    }
+    let mut any = false;
+    let mut ring = Vec::new();
+    let mut touched = Vec::new();
+    for &v in &verts {
+        m.outgoing(v, &mut ring);
+        for &h in &ring {
+            let o = m.opp[h as usize];
+            if o != NONE && m.curve[h as usize] != NONE {
+                m.curve[h as usize] = NONE;
+                m.curve[o as usize] = NONE;
+                touched.push(m.to(h));
+                any = true;
+            }
+        }
+        touched.push(v);
+    }
+    for &v in &touched {
+        let vu = v as usize;
+        if m.is_boundary_vertex(v) || (m.vcurve[vu] == NONE && !m.corner[vu]) {
+            continue;
+        }
+        m.outgoing(v, &mut ring);
+        let kept = ring
+            .iter()
+            .filter(|&&h| m.curve[h as usize] != NONE)
+            .count();
+        if kept == 0 || verts.contains(&v) {
+            m.vcurve[vu] = NONE;
+            m.corner[vu] = false;
+            any = true;
+        }
+    }
+    any
 }
 
 /// One round of angle improvement: flips that raise the smallest angle, a relaxation

@@ -248,3 +248,85 @@ fn shared_meshes_meet_the_quality_bar() {
         eprintln!("{name}: {:?} {d:?}", out.report.quality);
     }
 }
+
+/// A gently bent unit square of `n`×`n` cells with a tiny triangular hole in one cell: the
+/// cell's triangle shrunk by `scale` about its centroid, joined to the cell's triangle by
+/// six faces.
+fn square_with_small_hole(n: usize, scale: f64) -> TriMesh {
+    let (uv, mut tri) = generate::grid(n, n, generate::GridPattern::Regular);
+    let mut positions: Vec<DVec3> = uv
+        .iter()
+        .map(|p| DVec3::new(p.x, p.y, 0.1 * (2.0 * p.x).sin() * p.y))
+        .collect();
+    let t = tri.remove(tri.len() / 2 + n);
+    let centroid =
+        (positions[t[0] as usize] + positions[t[1] as usize] + positions[t[2] as usize]) / 3.0;
+    let inner: Vec<u32> = t
+        .iter()
+        .map(|&v| {
+            positions.push(centroid + scale * (positions[v as usize] - centroid));
+            (positions.len() - 1) as u32
+        })
+        .collect();
+    for k in 0..3 {
+        let (a, b) = (t[k], t[(k + 1) % 3]);
+        let (pa, pb) = (inner[k], inner[(k + 1) % 3]);
+        tri.push([a, b, pb]);
+        tri.push([a, pb, pa]);
+    }
+    TriMesh::new(positions, tri)
+}
+
+/// A hole much smaller than the target edge keeps at least three edges of its own (a
+/// loop cannot lose more), so an interior vertex at the target's distance faces them at
+/// a few degrees unless the sizes grade down to the hole: before that grading a hole of
+/// a tenth of a cell left faces below 15° (smallest 6-12°).
+#[test]
+fn small_hole_leaves_no_sliver() {
+    for scale in [0.05, 0.1, 0.2] {
+        let m = square_with_small_hole(16, scale);
+        let out = remesh(&m, &RemeshOptions::default()).unwrap();
+        assert_eq!(out.report.output.boundary_loops, 2, "hole {scale}");
+        assert_quality(&format!("hole {scale}"), &out.report);
+    }
+}
+
+/// A flat square of fine cells with a crumpled spot, as a scan's fold leaves: vertices
+/// within `radius` of the centre lifted up and down like a checkerboard, so that its
+/// edges bend by 60-140° and form a tangle of crease candidates with many ends and
+/// junctions, all within a couple of target edges.
+fn square_with_crumple(n: usize, radius: f64, height: f64) -> TriMesh {
+    let (uv, tri) = generate::grid(n, n, generate::GridPattern::Regular);
+    let positions = uv
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let (ix, iy) = (i % (n + 1), i / (n + 1));
+            let r = (*p - glam::DVec2::splat(0.5)).length();
+            let z = if r < radius {
+                height * if (ix + iy) % 2 == 0 { 1.0 } else { -1.0 } * (1.0 - r / radius)
+            } else {
+                0.0
+            };
+            DVec3::new(p.x, p.y, z)
+        })
+        .collect();
+    TriMesh::new(positions, tri)
+}
+
+/// Crumples at the target's scale pass the crease filters as curves with many corners;
+/// the faces they pin are released until the bar holds. Before the release (same
+/// filters) the crumples of radius 0.12 and 0.2 left 98.9 % and 93.4 % of the faces at
+/// 30° or more (99.9 % and 99.9 % remeshed without creases).
+#[test]
+fn crumpled_spot_leaves_no_sliver() {
+    for (radius, height) in [(0.08, 0.02), (0.12, 0.03), (0.2, 0.02)] {
+        let m = square_with_crumple(60, radius, height);
+        let opt = RemeshOptions {
+            target: Target::Faces(1500),
+            ..RemeshOptions::default()
+        };
+        let out = remesh(&m, &opt).unwrap();
+        assert_quality(&format!("crumple {radius} {height}"), &out.report);
+    }
+}
