@@ -31,9 +31,11 @@ pub(crate) struct SizeField {
     loops: Vec<(Polyline, f64)>,
 }
 
-/// How fast the target grows away from a short boundary loop (per unit distance): the
-/// edge length of one ring of near-equilateral faces to the next grows by about a third.
-const LOOP_GRADING: f64 = 0.4;
+/// How fast the target grows away from a short boundary loop (per unit distance): from
+/// one ring of near-equilateral faces to the next the edge length grows by some 70 %.
+/// Slower grading puts more faces into the graded zone, which the CP solver pays for
+/// (object.stl's two tiny holes: 54 iterations to an exact mesh at 0.8, 176 at 0.4).
+const LOOP_GRADING: f64 = 0.8;
 
 enum Base {
     Uniform(f64),
