@@ -248,3 +248,43 @@ fn shared_meshes_meet_the_quality_bar() {
         eprintln!("{name}: {:?} {d:?}", out.report.quality);
     }
 }
+
+/// A flat square of fine cells with a crumpled spot, as a scan's fold leaves: vertices
+/// within `radius` of the centre lifted up and down like a checkerboard, so that its
+/// edges bend by 60-140° and form a tangle of crease candidates with many ends and
+/// junctions, all within a couple of target edges.
+fn square_with_crumple(n: usize, radius: f64, height: f64) -> TriMesh {
+    let (uv, tri) = generate::grid(n, n, generate::GridPattern::Regular);
+    let positions = uv
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let (ix, iy) = (i % (n + 1), i / (n + 1));
+            let r = (*p - glam::DVec2::splat(0.5)).length();
+            let z = if r < radius {
+                height * if (ix + iy) % 2 == 0 { 1.0 } else { -1.0 } * (1.0 - r / radius)
+            } else {
+                0.0
+            };
+            DVec3::new(p.x, p.y, z)
+        })
+        .collect();
+    TriMesh::new(positions, tri)
+}
+
+/// Crumples at the target's scale pass the crease filters as curves with many corners;
+/// the faces they pin are released until the bar holds. Before the release (same
+/// filters) the crumples of radius 0.12 and 0.2 left 98.9 % and 93.4 % of the faces at
+/// 30° or more (99.9 % and 99.9 % remeshed without creases).
+#[test]
+fn crumpled_spot_leaves_no_sliver() {
+    for (radius, height) in [(0.08, 0.02), (0.12, 0.03), (0.2, 0.02)] {
+        let m = square_with_crumple(60, radius, height);
+        let opt = RemeshOptions {
+            target: Target::Faces(1500),
+            ..RemeshOptions::default()
+        };
+        let out = remesh(&m, &opt).unwrap();
+        assert_quality(&format!("crumple {radius} {height}"), &out.report);
+    }
+}
