@@ -339,24 +339,38 @@ struct RoundMeasure {
     collapsed: bool,
 }
 
-/// The best end point of all rounds: an exact one beats an inexact one, then the lower
-/// δ_bp; a collapsed one never wins. This is the mesh returned when nothing is exact.
+/// How far from Φ an exact end point of a round that kept λ2 may be (a fraction of the
+/// bounding-box diagonal) and still end the continuation. Farther, the CP term found a
+/// solution with a vertex spiked off Φ that λ2 alone cannot pull back, so the fairness
+/// restart is tried too and its end wins if it is exact on Φ. Measured on a cylinder
+/// scan remeshed with sizes graded down to its two tiny boundary loops: once λ3 was
+/// relaxed, one vertex stood 10-17 % of the diagonal off Φ, its six edges at 6.7-7.2
+/// against 1.7-2.6 at the start; the fairness restart then ended exact 0.2 % off Φ.
+/// Meshes whose free inner loops or moduli make the exact mesh leave Φ smoothly do so
+/// by 1-4 % (the third-party meshes with 3 and 7 boundaries: 0.9 % and 1.4 %), and
+/// keep their first exact end.
+const OFF_PHI_FRACTION: f64 = 5e-2;
+
+/// The best end point of all rounds: an exact one on Φ beats an exact one that left Φ
+/// (see [`OFF_PHI_FRACTION`]), which beats an inexact one, then the lower δ_bp; a
+/// collapsed one never wins. This is the mesh returned when nothing is exact.
 #[derive(Default)]
 struct Best {
     x: Option<Vec<f64>>,
-    key: (bool, f64),
+    /// (0 inexact, 1 exact off Φ, 2 exact; δ_bp).
+    key: (u8, f64),
     label: String,
 }
 
 impl Best {
-    fn offer(&mut self, x: &[f64], round: &RoundSummary, exact: bool) {
+    fn offer(&mut self, x: &[f64], round: &RoundSummary, rank: u8) {
         if round.collapsed {
             return;
         }
-        let key = (exact, round.delta_bp);
+        let key = (rank, round.delta_bp);
         let better = match &self.x {
             None => true,
-            Some(_) => (key.0 && !self.key.0) || (key.0 == self.key.0 && key.1 < self.key.1),
+            Some(_) => key.0 > self.key.0 || (key.0 == self.key.0 && key.1 < self.key.1),
         };
         if better {
             self.x = Some(x.to_vec());
@@ -647,6 +661,17 @@ impl Solver<'_> {
         }
     }
 
+    /// The largest distance of a vertex of `x` from Φ.
+    fn off_phi(&self, sh: &Shared, x: &[f64]) -> f64 {
+        (0..sh.n)
+            .into_par_iter()
+            .map(|i| {
+                let p = vertex(x, sh.stride, i);
+                nan_is_inf((self.surface.project(p).point - p).length())
+            })
+            .reduce(|| 0.0, f64::max)
+    }
+
     /// The target δ_bp for a mesh with this round-off floor.
     fn target(&self, floor: f64) -> f64 {
         let floor = if floor.is_finite() && floor <= MAX_TRUSTED_FLOOR {
@@ -680,6 +705,9 @@ impl Solver<'_> {
         let mut best = Best::default();
         let mut remaining = o.max_iterations;
         let mut x = x_start.clone();
+        let off_phi = OFF_PHI_FRACTION * bbox_diameter(self.positions);
+        // An exact end point too far off Φ was found: relaxing λ3 further does not help.
+        let spiked = std::cell::Cell::new(false);
         let run = |round: Round,
                    x: &mut Vec<f64>,
                    summary: &mut CpSummary,
@@ -688,8 +716,15 @@ impl Solver<'_> {
          -> Result<bool, CpError> {
             let r = self.round(sh, &round, x, summary)?;
             *remaining = remaining.saturating_sub(r.iterations);
-            let exact = self.round_is_exact(&r);
-            best.offer(x, &r, exact);
+            let mut exact = self.round_is_exact(&r);
+            let mut rank = u8::from(exact) * 2;
+            if exact && round.weight_prox == o.weight_prox && self.off_phi(sh, x) > off_phi {
+                // Not an end: the rounds below may find one on Φ.
+                exact = false;
+                rank = 1;
+                spiked.set(true);
+            }
+            best.offer(x, &r, rank);
             summary.rounds.push(r);
             Ok(exact)
         };
@@ -717,7 +752,7 @@ impl Solver<'_> {
         if !exact && o.relax_boundary && sh.boundary.active() && o.weight_boundary > 0.0 {
             x = x_start.clone();
             for factor in [1e-2, 1e-4, 0.0] {
-                if exact || remaining == 0 {
+                if exact || spiked.get() || remaining == 0 {
                     break;
                 }
                 relaxed_to = o.weight_boundary * factor;

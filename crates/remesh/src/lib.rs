@@ -18,11 +18,8 @@
 //!   Delaunay flips between steps, so the mesh moves towards a restricted centroidal
 //!   Voronoi tessellation of Φ, the isotropic start the CP solver needs there.
 //! * **Angle improvement**: flips that raise the smallest angle of the two faces, a
-//!   relaxation step and the collapse of the short edge of needles, repeated while a
-//!   face is below 25° (or more than 0.5 % below 30°) and something changes; where faces below 15° (or more
-//!   than 1 % below 30°) are left, pinned by crease curves, the creases at them are
-//!   released and the rounds repeated (the bounds matter more to the solver than a
-//!   crease does).
+//!   relaxation step and the collapse of the short edge of needles, repeated until every
+//!   face has a smallest angle ≥ 15° or nothing changes.
 //! * **Boundary loops** are resampled at the target spacing and stay on ∂Φ; corners of
 //!   ∂Φ (turns above `corner_angle_deg`) and crease curves of Φ (`feature_angle_deg`,
 //!   default 80°) are kept; the vertex where creases meet is a corner and stays.
@@ -97,8 +94,7 @@ pub struct RemeshOptions {
     /// creases kept as curves (default 80°, `None`: no creases). Only where both sides
     /// are smooth next to the edge (every other edge of its two faces bends by less than
     /// half the angle or is a crease too), not for folds (above 150°), and only crease
-    /// pieces at least four target edges long and two per end or junction: a crumpled
-    /// or scanned mesh has none, nor a scan's fold tangled into short crease edges.
+    /// pieces at least four target edges long: a crumpled or scanned mesh has none.
     /// `cpmesh remesh --feature-angle` and the `mesh.remesh` stage take their default
     /// from here; 0 there means `None`.
     pub feature_angle_deg: Option<f64>,

@@ -34,7 +34,8 @@ pub struct PhaseSeconds {
 pub struct RemeshReport {
     pub input: TopologySummary,
     pub output: TopologySummary,
-    /// Target edge length range used (equal ends for a uniform target).
+    /// Target edge length range used (equal ends for a uniform target, but for a
+    /// boundary loop too short for it: then the low end is the length next to it).
     pub target_edge_length: [f64; 2],
     /// The incircle diameters those lengths give on equilateral triangles (L/√3).
     pub target_circle_diameter: [f64; 2],
@@ -139,11 +140,11 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
         },
         t => t.clone(),
     };
-    let field = SizeField::new(&target, &phi, area);
+    let field = SizeField::new(&target, &phi, area, input_topo.boundary_loops());
     let (lo, hi) = match &target {
         Target::Graded { min, max, .. } => (*min, *max),
         _ => {
-            let l = field.at(DVec3::ZERO, &surface);
+            let l = field.uniform().unwrap_or(0.0);
             (l, l)
         }
     };
@@ -269,9 +270,8 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
     let quality = mesh_quality(&out, &topo);
     secs.finish = t.elapsed().as_secs_f64();
     secs.total = t0.elapsed().as_secs_f64();
-    let (lo, hi) = if ctx.field.is_uniform() {
-        let l = ctx.field.at(DVec3::ZERO, &surface);
-        (l, l)
+    let (lo, hi) = if let Some(l) = ctx.field.uniform() {
+        (ctx.field.smallest_cap().map_or(l, |c| c.min(l)), l)
     } else {
         (lo, hi)
     };

@@ -18,7 +18,27 @@ pub(crate) fn edge_for_faces(area: f64, faces: usize) -> f64 {
     (4.0 * area / (3f64.sqrt() * faces as f64)).sqrt()
 }
 
-pub(crate) enum SizeField {
+/// The target edge length over Φ: the one asked for, capped next to boundary loops too
+/// short for it.
+pub(crate) struct SizeField {
+    base: Base,
+    /// Per short boundary loop: the loop and the edge length it takes (a third of its
+    /// length, the triangle a loop needs at least). Next to it the target is at most
+    /// that, growing by [`LOOP_GRADING`] times the distance: a small hole of a scan
+    /// among edges several times its size would otherwise leave an interior vertex
+    /// facing a hole edge at a few degrees, as no flip or collapse can remove (the loop
+    /// cannot lose a vertex below three).
+    loops: Vec<(Polyline, f64)>,
+}
+
+/// How fast the target grows away from a short boundary loop (per unit distance): from
+/// one ring of near-equilateral faces to the next the edge length grows by some 70 %.
+/// Slower grading puts more faces into the graded zone, which the CP solver pays for
+/// (a cylinder scan's two tiny holes: 86 iterations to an exact mesh on Φ at 0.8, the
+/// 100-iteration budget not enough at 0.4).
+const LOOP_GRADING: f64 = 0.8;
+
+enum Base {
     Uniform(f64),
     /// Values at the input's vertices, interpolated on the located face.
     PerVertex {
@@ -117,20 +137,86 @@ fn curvature(mesh: &TriMesh) -> Vec<f64> {
 }
 
 impl SizeField {
-    pub(crate) fn new(target: &Target, mesh: &TriMesh, area: f64) -> SizeField {
+    /// The field asked for by `target` on the input `mesh` (of total `area`), with
+    /// boundary `loops` (vertex indices in order).
+    pub(crate) fn new(target: &Target, mesh: &TriMesh, area: f64, loops: &[Vec<u32>]) -> SizeField {
+        let base = Base::new(target, mesh, area);
+        // The largest target the base field can ask for (the uniform one is rescaled
+        // by some 10 % later to meet a face count).
+        let largest = 1.5
+            * match &base {
+                Base::Uniform(l) => *l,
+                Base::PerVertex { values, .. } => values.iter().copied().fold(0.0, f64::max),
+                Base::Boundary { max, .. } => *max,
+            };
+        let loops = loops
+            .iter()
+            .filter_map(|lp| {
+                let pts: Vec<DVec3> = lp.iter().map(|&v| mesh.positions[v as usize]).collect();
+                let n = pts.len();
+                let perimeter: f64 = (0..n).map(|i| (pts[(i + 1) % n] - pts[i]).length()).sum();
+                let cap = perimeter / 3.0;
+                (n >= 3 && cap < largest && cap > 0.0).then(|| {
+                    let segments = (0..n as u32).map(|i| [i, (i + 1) % n as u32]).collect();
+                    (Polyline::new(pts, Some(segments)), cap)
+                })
+            })
+            .collect();
+        SizeField { base, loops }
+    }
+
+    /// Target edge length at a point of Φ.
+    pub(crate) fn at(&self, p: DVec3, surface: &MeshSurface) -> f64 {
+        let mut l = self.base.at(p, surface);
+        for (polyline, cap) in &self.loops {
+            if *cap < l {
+                let d = polyline.distance_to_local_point(p, false);
+                l = l.min(cap + LOOP_GRADING * d);
+            }
+        }
+        l
+    }
+
+    /// Whether the field asked for is uniform (the caps of short loops aside).
+    pub(crate) fn is_uniform(&self) -> bool {
+        matches!(self.base, Base::Uniform(_))
+    }
+
+    /// The uniform length asked for (`None` for a graded one).
+    pub(crate) fn uniform(&self) -> Option<f64> {
+        match self.base {
+            Base::Uniform(l) => Some(l),
+            _ => None,
+        }
+    }
+
+    /// The smallest cap of a short boundary loop, if any.
+    pub(crate) fn smallest_cap(&self) -> Option<f64> {
+        self.loops.iter().map(|x| x.1).reduce(f64::min)
+    }
+
+    pub(crate) fn scale(&mut self, s: f64) {
+        if let Base::Uniform(l) = &mut self.base {
+            *l *= s;
+        }
+    }
+}
+
+impl Base {
+    fn new(target: &Target, mesh: &TriMesh, area: f64) -> Base {
         match target {
-            Target::InputFaces => SizeField::Uniform(edge_for_faces(area, mesh.triangles.len())),
-            Target::Faces(f) => SizeField::Uniform(edge_for_faces(area, *f)),
-            Target::EdgeLength(l) => SizeField::Uniform(*l),
+            Target::InputFaces => Base::Uniform(edge_for_faces(area, mesh.triangles.len())),
+            Target::Faces(f) => Base::Uniform(edge_for_faces(area, *f)),
+            Target::EdgeLength(l) => Base::Uniform(*l),
             Target::Graded { min, max, by } => match by {
-                Grading::Curvature { angle } => SizeField::PerVertex {
+                Grading::Curvature { angle } => Base::PerVertex {
                     values: curvature(mesh)
                         .iter()
                         .map(|&k| (angle / k.max(1e-300)).clamp(*min, *max))
                         .collect(),
                     triangles: mesh.triangles.clone(),
                 },
-                Grading::PerVertex(v) => SizeField::PerVertex {
+                Grading::PerVertex(v) => Base::PerVertex {
                     values: v.iter().map(|x| x.clamp(*min, *max)).collect(),
                     triangles: mesh.triangles.clone(),
                 },
@@ -147,7 +233,7 @@ impl SizeField {
                         .unwrap_or_default();
                     let boundary = (!segments.is_empty())
                         .then(|| Polyline::new(mesh.positions.clone(), Some(segments)));
-                    SizeField::Boundary {
+                    Base::Boundary {
                         boundary,
                         min: *min,
                         max: *max,
@@ -158,16 +244,15 @@ impl SizeField {
         }
     }
 
-    /// Target edge length at a point of Φ.
-    pub(crate) fn at(&self, p: DVec3, surface: &MeshSurface) -> f64 {
+    fn at(&self, p: DVec3, surface: &MeshSurface) -> f64 {
         match self {
-            SizeField::Uniform(l) => *l,
-            SizeField::PerVertex { values, triangles } => {
+            Base::Uniform(l) => *l,
+            Base::PerVertex { values, triangles } => {
                 let (f, w) = surface.locate(p);
                 let t = triangles[f as usize];
                 (0..3).map(|i| w[i] * values[t[i] as usize]).sum()
             }
-            SizeField::Boundary {
+            Base::Boundary {
                 boundary,
                 min,
                 max,
@@ -176,16 +261,6 @@ impl SizeField {
                 Some(b) => (min + rate * b.distance_to_local_point(p, false)).clamp(*min, *max),
                 None => *max,
             },
-        }
-    }
-
-    pub(crate) fn is_uniform(&self) -> bool {
-        matches!(self, SizeField::Uniform(_))
-    }
-
-    pub(crate) fn scale(&mut self, s: f64) {
-        if let SizeField::Uniform(l) = self {
-            *l *= s;
         }
     }
 }

@@ -249,6 +249,58 @@ fn shared_meshes_meet_the_quality_bar() {
     }
 }
 
+/// A gently bent unit square of `n`×`n` cells with a tiny triangular hole in one cell: the
+/// cell's triangle shrunk by `scale` about its centroid, joined to the cell's triangle by
+/// six faces.
+fn square_with_small_hole(n: usize, scale: f64) -> TriMesh {
+    let (uv, mut tri) = generate::grid(n, n, generate::GridPattern::Regular);
+    let mut positions: Vec<DVec3> = uv
+        .iter()
+        .map(|p| DVec3::new(p.x, p.y, 0.1 * (2.0 * p.x).sin() * p.y))
+        .collect();
+    let t = tri.remove(tri.len() / 2 + n);
+    let centroid =
+        (positions[t[0] as usize] + positions[t[1] as usize] + positions[t[2] as usize]) / 3.0;
+    let inner: Vec<u32> = t
+        .iter()
+        .map(|&v| {
+            positions.push(centroid + scale * (positions[v as usize] - centroid));
+            (positions.len() - 1) as u32
+        })
+        .collect();
+    for k in 0..3 {
+        let (a, b) = (t[k], t[(k + 1) % 3]);
+        let (pa, pb) = (inner[k], inner[(k + 1) % 3]);
+        tri.push([a, b, pb]);
+        tri.push([a, pb, pa]);
+    }
+    TriMesh::new(positions, tri)
+}
+
+/// A hole much smaller than the target edge keeps at least three edges of its own (a
+/// loop cannot lose more), so an interior vertex at the target's distance faces them at
+/// a few degrees unless the sizes grade down to the hole (without that grading the
+/// smallest hole left 3 faces below 15°, the smallest 3.0°). That hole, 1/30 of the
+/// target edge, needs so many graded rings on this 512-face square that only the 15°
+/// bound is asked there (98.9 % of its faces reach 30°).
+#[test]
+fn small_hole_leaves_no_sliver() {
+    for scale in [0.05, 0.1, 0.2] {
+        let m = square_with_small_hole(16, scale);
+        let out = remesh(&m, &RemeshOptions::default()).unwrap();
+        let r = &out.report;
+        assert_eq!(r.output.boundary_loops, 2, "hole {scale}");
+        assert!(
+            r.quality.min_angle_deg >= 15.0,
+            "hole {scale}: {:?}",
+            r.quality
+        );
+        if scale >= 0.1 {
+            assert_quality(&format!("hole {scale}"), r);
+        }
+    }
+}
+
 /// A flat square of fine cells with a crumpled spot, as a scan's fold leaves: vertices
 /// within `radius` of the centre lifted up and down like a checkerboard, so that its
 /// edges bend by 60-140° and form a tangle of crease candidates with many ends and
