@@ -276,7 +276,10 @@ impl SummaryFormat {
         match (self, v.as_f64()) {
             (SummaryFormat::Scientific, Some(x)) => format!("{x:.1e}"),
             (SummaryFormat::Percent, Some(x)) => format!("{:.1} %", 100.0 * x),
-            _ => v.to_string(),
+            _ => match v.as_str() {
+                Some(text) => text.to_owned(),
+                None => v.to_string(),
+            },
         }
     }
 }
@@ -311,6 +314,11 @@ pub const SUMMARY_METRICS: &[SummaryMetric] = &[
     SummaryMetric {
         key: "sheets",
         label: "sheets",
+        format: SummaryFormat::Plain,
+    },
+    SummaryMetric {
+        key: "sheets_to_buy",
+        label: "to buy",
         format: SummaryFormat::Plain,
     },
     SummaryMetric {

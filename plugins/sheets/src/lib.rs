@@ -427,6 +427,8 @@ impl Stage for Sheets {
                 pct(stats.used_area_material_use)
             ),
         ];
+        let to_buy = sheets_to_buy(&sheet_use, len);
+        lines.push(format!("Sheets to buy: {to_buy}"));
         for (name, u) in sheet_names.iter().zip(&sheet_use) {
             lines.push(format!(
                 "Sheet {name}: {} x {}, {} parts, {} used",
@@ -481,6 +483,7 @@ impl Stage for Sheets {
         })?;
 
         ctx.metric("sheets", stats.sheets);
+        ctx.metric("sheets_to_buy", &to_buy);
         ctx.metric("sheets_lower_bound", stats.sheets_lower_bound);
         // The previous row packer's count (one unlimited sheet size only): never fewer.
         ctx.metric("row_packer_sheets", layout.row_packer_sheets);
@@ -518,6 +521,28 @@ impl Stage for Sheets {
     }
 }
 
+/// The sheets a run needs, per size in order of first use: "31 × 3000 x 1500 mm,
+/// 1 × 2000 x 1000 mm" (`len` formats a length with its drawing unit).
+fn sheets_to_buy(sheet_use: &[cpmesh_fab::SheetUse], len: impl Fn(f64) -> String) -> String {
+    let mut sizes: Vec<([f64; 2], usize)> = Vec::new();
+    for u in sheet_use {
+        match sizes.iter_mut().find(|(s, _)| *s == [u.width, u.height]) {
+            Some((_, n)) => *n += 1,
+            None => sizes.push(([u.width, u.height], 1)),
+        }
+    }
+    sizes
+        .iter()
+        .map(|&([w, h], n)| {
+            // The unit once, after the height: "3000 x 1500 mm".
+            let w = len(w);
+            let w = w.split(' ').next().unwrap_or(&w).to_owned();
+            format!("{n} × {w} x {}", len(h))
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// `{ "nest": s, "total": s }` without pulling serde_json into the library.
 fn serde_json_like(nest: f64, total: f64) -> std::collections::BTreeMap<&'static str, f64> {
     [("nest", nest), ("total", total)].into_iter().collect()
@@ -527,6 +552,28 @@ fn serde_json_like(nest: f64, total: f64) -> std::collections::BTreeMap<&'static
 mod tests {
     use super::*;
     use cpmesh_pipeline::OptionType;
+
+    #[test]
+    fn sheets_to_buy_counts_each_size_in_order_of_first_use() {
+        let sheet = |width, height| cpmesh_fab::SheetUse {
+            width,
+            height,
+            parts: 1,
+            part_area: 0.1,
+            use_fraction: 0.1,
+        };
+        let used = [
+            sheet(3.0, 1.5),
+            sheet(3.0, 1.5),
+            sheet(2.0, 1.0),
+            sheet(3.0, 1.5),
+        ];
+        let mm = |v: f64| format!("{} mm", 1000.0 * v);
+        assert_eq!(
+            sheets_to_buy(&used, mm),
+            "3 × 3000 x 1500 mm, 1 × 2000 x 1000 mm"
+        );
+    }
 
     // The option lists as they were written by hand before the `StageOptions` derive.
     const HAND_WRITTEN_PANELS: &[OptionSpec] = &[
