@@ -661,13 +661,26 @@ impl Solver<'_> {
         }
     }
 
-    /// The largest distance of a vertex of `x` from Φ.
-    fn off_phi(&self, sh: &Shared, x: &[f64]) -> f64 {
+    /// The largest distance of a vertex of `x` from Φ; for a vertex whose nearest point
+    /// of Φ is on ∂Φ, from the tangent plane there (δ_prox): with λ3 relaxed, boundary
+    /// vertices legitimately run past ∂Φ in that plane. (A spike's own nearest point
+    /// may be on one of Φ's sharp edges, whose face normal misses it, so the distance to
+    /// the tangent plane alone is not used.)
+    fn off_phi(&self, sh: &Shared, x: &[f64], tol: f64) -> f64 {
         (0..sh.n)
             .into_par_iter()
             .map(|i| {
                 let p = vertex(x, sh.stride, i);
-                nan_is_inf((self.surface.project(p).point - p).length())
+                let pr = self.surface.project(p);
+                let on_boundary = self
+                    .surface
+                    .project_boundary(p)
+                    .is_some_and(|b| (b.point - pr.point).length() <= tol);
+                nan_is_inf(if on_boundary {
+                    pr.normal.dot(p - pr.point).abs()
+                } else {
+                    (p - pr.point).length()
+                })
             })
             .reduce(|| 0.0, f64::max)
     }
@@ -718,7 +731,10 @@ impl Solver<'_> {
             *remaining = remaining.saturating_sub(r.iterations);
             let mut exact = self.round_is_exact(&r);
             let mut rank = u8::from(exact) * 2;
-            if exact && round.weight_prox == o.weight_prox && self.off_phi(sh, x) > off_phi {
+            if exact
+                && round.weight_prox == o.weight_prox
+                && self.off_phi(sh, x, 1e-9 * off_phi) > off_phi
+            {
                 // Not an end: the rounds below may find one on Φ.
                 exact = false;
                 rank = 1;
