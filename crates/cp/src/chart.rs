@@ -1,11 +1,15 @@
 //! Solving on Φ: vertices move in the tangent plane of Φ at their foot point (boundary
-//! vertices along the tangent of ∂Φ) and are projected back after every step, so the
+//! vertices along the tangent of ∂Φ) and are mapped back onto Φ after every step (walked
+//! along Φ where Φ is a mesh, else projected; see `on_surface`), so the
 //! proximity terms hold exactly and the normal equations have 2 (f_cp) or 3 (f_bp)
 //! unknowns per vertex instead of 3 or 4: about 0.3–0.4 of the factorization's flops.
 //!
 //! Reduced variables per vertex i, at `rs * i` (rs = 2 for f_cp, 3 for f_bp):
 //! (u, w, [r]) with the point y = p + u·a + w·b, p on Φ, (a, b) a tangent basis; the
-//! evaluated vertex is π(y) (π̃(y) on the boundary). After an accepted step the chart
+//! evaluated vertex is π(y) (π̃(y) on the boundary), or the point reached by walking
+//! y − p on Φ from p (along ∂Φ on the boundary): both have the derivative (a, b) at 0, but
+//! the walk goes across a crease of Φ (and round a corner of ∂Φ) where the projection
+//! stops. After an accepted step the chart
 //! moves to the new points and (u, w) are reset to 0, so the Jacobian, taken with the
 //! basis at the chart point, is exact where it is used.
 
@@ -89,19 +93,34 @@ impl Chart {
                 let y = d.base[i] + d.a[i] * u + d.b[i] * w;
                 match self.freedom[i] {
                     Freedom::Fixed => d.base[i],
-                    Freedom::Surface => self.surface.project(y).point,
-                    Freedom::Boundary => self.surface.project_boundary(y).map_or(y, |bp| bp.point),
+                    Freedom::Surface => self.on_surface(d, i, y).point,
+                    Freedom::Boundary => self.on_boundary(d, i, y).map_or(y, |bp| bp.point),
                 }
             })
             .collect()
     }
 
-    /// Unprojected points p + u·a + w·b (for the step guard).
-    pub fn linear_positions(&self, d: &ChartData, x: &[f64]) -> Vec<DVec3> {
-        (0..d.base.len())
-            .into_par_iter()
-            .map(|i| d.base[i] + d.a[i] * x[self.rs * i] + d.b[i] * x[self.rs * i + 1])
-            .collect()
+    /// The point of Φ for the tangent point y = p + u·a + w·b of vertex i: reached by
+    /// walking on Φ from p along y − p where Φ can say (a mesh: across its faces, so a
+    /// vertex crosses a crease of Φ at the speed the tangent plane promises), else the
+    /// closest point to y.
+    fn on_surface(&self, d: &ChartData, i: usize, y: DVec3) -> cpmesh_surface::SurfaceProjection {
+        self.surface
+            .walk(d.base[i], y - d.base[i])
+            .unwrap_or_else(|| self.surface.project(y))
+    }
+
+    /// The same on ∂Φ: walked along ∂Φ where Φ can say (round a corner of ∂Φ where a
+    /// crease of Φ meets it), else the closest point of ∂Φ to y.
+    fn on_boundary(
+        &self,
+        d: &ChartData,
+        i: usize,
+        y: DVec3,
+    ) -> Option<cpmesh_surface::BoundaryProjection> {
+        self.surface
+            .walk_boundary(d.base[i], y - d.base[i])
+            .or_else(|| self.surface.project_boundary(y))
     }
 
     /// Move the chart to the points of `x` and reset their tangent coordinates.
@@ -118,11 +137,11 @@ impl Chart {
                     // and both coordinates of a fixed one do nothing).
                     Freedom::Fixed => (d.base[i], DVec3::ZERO, DVec3::ZERO),
                     Freedom::Surface => {
-                        let pr = self.surface.project(y);
+                        let pr = self.on_surface(&d, i, y);
                         let (a, b) = pr.normal.any_orthonormal_pair();
                         (pr.point, a, b)
                     }
-                    Freedom::Boundary => match self.surface.project_boundary(y) {
+                    Freedom::Boundary => match self.on_boundary(&d, i, y) {
                         Some(bp) => (bp.point, bp.tangent, DVec3::ZERO),
                         None => (y, d.a[i], DVec3::ZERO),
                     },

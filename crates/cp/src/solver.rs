@@ -157,12 +157,16 @@ impl StepGuard {
         }
     }
 
+    /// On Φ the chart's points themselves, not p + u·a + w·b: across a crease of Φ the
+    /// tangent-plane point is off by the bend (2 sin(θ/2) of the step beyond the crease,
+    /// 1.4 at 90°), and faces bounded with it were cut or refused for a fold they
+    /// did not make.
     fn positions(&self, x: &[f64]) -> Vec<DVec3> {
         match &self.layout {
             Layout::Stride(s) => (0..self.max_move_sq.len())
                 .map(|i| vertex(x, *s, i))
                 .collect(),
-            Layout::Chart(c) => c.linear_positions(&c.snapshot(), x),
+            Layout::Chart(c) => c.positions(&c.snapshot(), x),
         }
     }
 }

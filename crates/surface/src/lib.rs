@@ -44,6 +44,25 @@ pub trait ReferenceSurface: Send + Sync {
     fn project(&self, p: DVec3) -> SurfaceProjection;
     /// Closest point on ∂Φ to `p`, with the unit tangent there; `None` if Φ is closed.
     fn project_boundary(&self, p: DVec3) -> Option<BoundaryProjection>;
+    /// The point reached from `from` (a point of Φ) by going straight ahead on Φ along
+    /// the tangent vector `step` for its length, with the normal there: the exponential
+    /// map of a polyhedral Φ, which unfolds each face it crosses into the plane of the
+    /// last. Unlike the projection of `from + step` it does not shrink a step across a
+    /// crease of Φ (by the cosine of the bend, down to nothing at 90°). `None` where Φ
+    /// has no such walk; callers then project `from + step`.
+    fn walk(&self, from: DVec3, step: DVec3) -> Option<SurfaceProjection> {
+        let _ = (from, step);
+        None
+    }
+    /// The same along ∂Φ: the point reached from `from` (a point of ∂Φ) by going along
+    /// ∂Φ for the length of `step` (a tangent vector), in its direction, with the
+    /// tangent there. Unlike the projection of `from + step` it goes round a corner of
+    /// ∂Φ (the projection stops at a corner turning by 90° or more). `None` where Φ
+    /// has no such walk; callers then project `from + step`.
+    fn walk_boundary(&self, from: DVec3, step: DVec3) -> Option<BoundaryProjection> {
+        let _ = (from, step);
+        None
+    }
     /// Points of ∂Φ where the tangent turns by more than `min_turn` radians (corners).
     fn boundary_corners(&self, min_turn: f64) -> Vec<DVec3> {
         let _ = min_turn;

@@ -15,7 +15,19 @@ pub struct MeshSurface {
     boundary_segments: Vec<[u32; 2]>,
     boundary_points: Vec<DVec3>,
     corners: Vec<(DVec3, f64)>,
+    triangles: Vec<[u32; 3]>,
+    /// The boundary segment starting / ending at a vertex (∂Φ's loops in order).
+    segment_from: HashMap<u32, u32>,
+    segment_to: HashMap<u32, u32>,
+    /// Per face and edge k (vertices k, k+1), the face across it: `NONE` on ∂Φ and at
+    /// edges with more than two faces (a walk stops there).
+    neighbors: Vec<[u32; 3]>,
 }
+
+const NONE: u32 = u32::MAX;
+/// Faces a single walk may cross before it gives up (a walk through a vertex of Φ
+/// can turn round it); the chart then projects instead.
+const MAX_CROSSINGS: usize = 256;
 
 impl std::fmt::Debug for MeshSurface {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -85,6 +97,36 @@ impl MeshSurface {
                 .partial_cmp(&b.0.to_array())
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
+        // Face adjacency by undirected edge, so a mesh with inconsistently oriented
+        // faces still has it.
+        let mut by_edge: HashMap<(u32, u32), Vec<(u32, usize)>> =
+            HashMap::with_capacity(triangles.len() * 2);
+        for (f, t) in triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                by_edge
+                    .entry((a.min(b), a.max(b)))
+                    .or_default()
+                    .push((f as u32, k));
+            }
+        }
+        let mut neighbors = vec![[NONE; 3]; triangles.len()];
+        for faces in by_edge.values() {
+            if let [(f, kf), (g, kg)] = faces[..] {
+                neighbors[f as usize][kf] = g;
+                neighbors[g as usize][kg] = f;
+            }
+        }
+        let segment_from = boundary_segments
+            .iter()
+            .enumerate()
+            .map(|(k, s)| (s[0], k as u32))
+            .collect();
+        let segment_to = boundary_segments
+            .iter()
+            .enumerate()
+            .map(|(k, s)| (s[1], k as u32))
+            .collect();
         Ok(Self {
             trimesh,
             face_normals,
@@ -92,6 +134,10 @@ impl MeshSurface {
             boundary_segments,
             boundary_points,
             corners,
+            triangles: triangles.to_vec(),
+            segment_from,
+            segment_to,
+            neighbors,
         })
     }
 }
@@ -105,7 +151,208 @@ impl MeshSurface {
     }
 }
 
+impl MeshSurface {
+    fn corner(&self, f: u32, k: usize) -> DVec3 {
+        self.boundary_points[self.triangles[f as usize][k % 3] as usize]
+    }
+
+    /// Unit direction along edge k of face f and the unit direction in f's plane
+    /// perpendicular to it, pointing into f.
+    fn edge_frame(&self, f: u32, k: usize) -> (DVec3, DVec3) {
+        let (p, q, r) = (
+            self.corner(f, k),
+            self.corner(f, k + 1),
+            self.corner(f, k + 2),
+        );
+        let e = (q - p).normalize_or_zero();
+        let inward = (r - p) - e * (r - p).dot(e);
+        (e, inward.normalize_or_zero())
+    }
+
+    /// Distance of `s` from the plane of face f.
+    fn off_plane(&self, f: u32, s: DVec3) -> f64 {
+        (s - self.corner(f, 0))
+            .dot(self.face_normals[f as usize])
+            .abs()
+    }
+
+    /// The face to start a walk from `s` along `d`: the located face, or a neighbour
+    /// that also contains `s` (it lies on their common edge) and whose plane holds `d`
+    /// better. A point on a crease belongs to both sides; the step's plane says which.
+    fn start_face(&self, s: DVec3, d: DVec3) -> u32 {
+        let (tri, _) = self.locate(s);
+        let scale = self.trimesh.local_aabb().extents().length();
+        let fit = |f: u32| self.face_normals[f as usize].dot(d).abs();
+        let mut best = tri;
+        for g in self.neighbors[tri as usize] {
+            if g == NONE || self.face_normals[g as usize] == DVec3::ZERO {
+                continue;
+            }
+            if (self.closest_on_face(g, s) - s).length() <= 1e-12 * scale && fit(g) < fit(best) {
+                best = g;
+            }
+        }
+        best
+    }
+
+    /// Closest point of face f to `s` (a point on or near one of its edges).
+    fn closest_on_face(&self, f: u32, s: DVec3) -> DVec3 {
+        use parry3d_f64::query::PointQuery;
+        let tri = parry3d_f64::shape::Triangle::new(
+            self.corner(f, 0),
+            self.corner(f, 1),
+            self.corner(f, 2),
+        );
+        tri.project_local_point(s, true).point
+    }
+}
+
 impl ReferenceSurface for MeshSurface {
+    fn walk_boundary(&self, from: DVec3, step: DVec3) -> Option<BoundaryProjection> {
+        let poly = self.boundary.as_ref()?;
+        let mut length = step.length();
+        if !(length > 0.0 && length.is_finite()) {
+            return None;
+        }
+        let (proj, (seg, _)) = poly.project_local_point_and_get_location(from, false);
+        let ends = |k: u32| {
+            let [a, b] = self.boundary_segments[k as usize];
+            (
+                self.boundary_points[a as usize],
+                self.boundary_points[b as usize],
+            )
+        };
+        let tangent = |k: u32| {
+            let (a, b) = ends(k);
+            (b - a).normalize_or_zero()
+        };
+        // At a vertex of ∂Φ the point belongs to both segments; the step's direction
+        // says which it goes along.
+        let (a, b) = ends(seg);
+        let scale = (b - a).length();
+        let [va, vb] = self.boundary_segments[seg as usize];
+        let mut k = seg;
+        for other in [
+            (proj.point - a).length() <= 1e-12 * scale,
+            (proj.point - b).length() <= 1e-12 * scale,
+        ]
+        .iter()
+        .zip([self.segment_to.get(&va), self.segment_from.get(&vb)])
+        .filter_map(|(&at, o)| o.filter(|_| at))
+        {
+            if tangent(*other).dot(step).abs() > tangent(k).dot(step).abs() {
+                k = *other;
+            }
+        }
+        let forward = tangent(k).dot(step) >= 0.0;
+        let mut s = proj.point;
+        for _ in 0..=self.boundary_segments.len() {
+            let (a, b) = ends(k);
+            let (end, next) = if forward {
+                (
+                    b,
+                    self.segment_from
+                        .get(&self.boundary_segments[k as usize][1]),
+                )
+            } else {
+                (
+                    a,
+                    self.segment_to.get(&self.boundary_segments[k as usize][0]),
+                )
+            };
+            let left = (end - s).length();
+            let dir = if forward { tangent(k) } else { -tangent(k) };
+            if length <= left {
+                return Some(BoundaryProjection {
+                    point: s + dir * length,
+                    tangent: tangent(k),
+                });
+            }
+            length -= left;
+            s = end;
+            match next {
+                Some(&n) => k = n,
+                None => {
+                    return Some(BoundaryProjection {
+                        point: s,
+                        tangent: tangent(k),
+                    });
+                }
+            }
+        }
+        None
+    }
+
+    fn walk(&self, from: DVec3, step: DVec3) -> Option<SurfaceProjection> {
+        let mut length = step.length();
+        if !(length > 0.0 && length.is_finite()) {
+            return None;
+        }
+        let mut f = self.start_face(from, step / length);
+        let normal = |f: u32| self.face_normals[f as usize];
+        if normal(f) == DVec3::ZERO {
+            return None;
+        }
+        // The step into the start face's plane at its full length, so the walk is an
+        // isometry of the tangent plane whatever face the chart's basis came from.
+        let n = normal(f);
+        let mut d = (step - n * step.dot(n)).normalize_or_zero();
+        if d == DVec3::ZERO {
+            return None;
+        }
+        let mut s = from - n * (from - self.corner(f, 0)).dot(n);
+        let mut entered = usize::MAX;
+        for _ in 0..MAX_CROSSINGS {
+            // The first edge of f the ray s + t·d leaves through.
+            let mut exit = (f64::INFINITY, usize::MAX);
+            for k in 0..3 {
+                if k == entered {
+                    continue;
+                }
+                let (_, inward) = self.edge_frame(f, k);
+                let towards = -d.dot(inward);
+                if towards > 0.0 {
+                    let h = (s - self.corner(f, k)).dot(inward).max(0.0);
+                    let t = h / towards;
+                    if t < exit.0 {
+                        exit = (t, k);
+                    }
+                }
+            }
+            let (t, k) = exit;
+            if t >= length || k == usize::MAX {
+                return Some(SurfaceProjection {
+                    point: s + d * length,
+                    normal: normal(f),
+                });
+            }
+            s += d * t;
+            length -= t;
+            let g = self.neighbors[f as usize][k];
+            if g == NONE || normal(g) == DVec3::ZERO {
+                // ∂Φ (or a degenerate face): the walk ends on the edge.
+                return Some(SurfaceProjection {
+                    point: s,
+                    normal: normal(f),
+                });
+            }
+            // Unfold g into f's plane about the common edge: the component along the
+            // edge is kept, the one across it turns into g's plane.
+            let (e, inward_f) = self.edge_frame(f, k);
+            let kg = (0..3)
+                .find(|&j| self.neighbors[g as usize][j] == f)
+                .unwrap_or(0);
+            let (_, inward_g) = self.edge_frame(g, kg);
+            let across = -d.dot(inward_f);
+            d = (e * d.dot(e) + inward_g * across).normalize_or_zero();
+            s -= normal(g) * (s - self.corner(g, 0)).dot(normal(g));
+            debug_assert!(self.off_plane(g, s) < 1e-6);
+            f = g;
+            entered = kg;
+        }
+        Some(self.project(s + d * length))
+    }
+
     fn project(&self, p: DVec3) -> SurfaceProjection {
         let (proj, (tri, _loc)) = self.trimesh.project_local_point_and_get_location(p, false);
         SurfaceProjection {
