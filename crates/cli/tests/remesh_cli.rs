@@ -247,3 +247,78 @@ fn optimize_remesh_makes_a_torus_exact_off_phi() {
         "{j}"
     );
 }
+
+/// The corner of a cube as a disk: the three unit squares x = 0, y = 0, z = 0 next to
+/// the origin, each an n × n grid of split squares, OBJ. Three 90° creases meet at the
+/// origin (a cone point of angle 270°) and each meets ∂Φ at a 90° corner of the
+/// boundary, as on a box-like CAD patch.
+fn cube_corner_obj(n: usize) -> String {
+    let mut ids: std::collections::HashMap<[i64; 3], usize> = Default::default();
+    let (mut verts, mut faces) = (String::new(), String::new());
+    let mut id = |p: [usize; 3], verts: &mut String| -> usize {
+        let key = p.map(|c| c as i64);
+        let next = ids.len() + 1;
+        *ids.entry(key).or_insert_with(|| {
+            let [x, y, z] = p.map(|c| c as f64 / n as f64);
+            *verts += &format!("v {x} {y} {z}\n");
+            next
+        })
+    };
+    for axis in 0..3 {
+        let at = |a: usize, b: usize| {
+            let mut p = [0; 3];
+            p[(axis + 1) % 3] = a;
+            p[(axis + 2) % 3] = b;
+            p
+        };
+        for a in 0..n {
+            for b in 0..n {
+                let q = [at(a, b), at(a + 1, b), at(a + 1, b + 1), at(a, b + 1)]
+                    .map(|p| id(p, &mut verts));
+                // Normals towards the negative octant (outside the cube), all faces alike.
+                faces += &format!("f {} {} {}\nf {} {} {}\n", q[0], q[2], q[1], q[0], q[3], q[2]);
+            }
+        }
+    }
+    verts + &faces
+}
+
+/// Creases of Φ on Φ: the remesher keeps the three creases as curves, so vertices start
+/// on them, and the solver moves them across the creases and round the boundary's
+/// corners (walking on Φ) instead of projecting a tangent-plane step, which shrinks a
+/// step across a 90° crease to nothing. Measured at 300 faces: 6 iterations on Φ, drift
+/// 1e-16; with the projection the on-Φ round stalled at δ_bp 0.88 and the fallback in
+/// full coordinates was exact but 0.17 off Φ (10 % of the diagonal √3). Asked: exact
+/// (δ_bp ≤ 1e-12) on Φ itself (every vertex within 1e-9 of the diagonal, so not by an
+/// off-Φ fallback) in ≤ 30 iterations.
+#[test]
+fn optimize_remesh_is_exact_on_a_creased_cube_corner() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("corner.obj"), cube_corner_obj(4)).unwrap();
+    let out = cpmesh(
+        &[
+            "optimize",
+            "corner.obj",
+            "-o",
+            "cp.obj",
+            "--remesh",
+            "--remesh-faces",
+            "300",
+            "--json",
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let j: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or("{}")).unwrap();
+    assert!(
+        out.status.success(),
+        "{}\n{j}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
+    assert!(j["iterations"].as_u64().unwrap() <= 30, "{j}");
+    let diagonal = 3f64.sqrt();
+    assert!(j["surface_drift"].as_f64().unwrap() <= 1e-9 * diagonal, "{j}");
+    assert!(j["boundary_drift"].as_f64().unwrap() <= 1e-9 * diagonal, "{j}");
+}

@@ -412,4 +412,48 @@ mod tests {
         assert!(b.tangent.x.abs() > 0.999);
         assert_eq!(s.boundary_corners(1.0).len(), 4);
     }
+
+    /// A unit square folded by 90° along y = 0 into z: the half y ≥ 0 flat, the other
+    /// half going down, as 2 × 2 triangles each.
+    fn folded() -> MeshSurface {
+        let pos = vec![
+            DVec3::new(0., 1., 0.),
+            DVec3::new(1., 1., 0.),
+            DVec3::new(0., 0., 0.),
+            DVec3::new(1., 0., 0.),
+            DVec3::new(0., 0., -1.),
+            DVec3::new(1., 0., -1.),
+        ];
+        let tris = vec![[2, 3, 1], [2, 1, 0], [4, 5, 3], [4, 3, 2]];
+        MeshSurface::new(&pos, &tris).unwrap()
+    }
+
+    /// Across the crease a walk keeps its length (0.25 on each side), where projecting
+    /// the tangent-plane point (0.3, −0.25, 0) lands on the crease itself.
+    #[test]
+    fn walks_across_a_crease_and_round_a_boundary_corner() {
+        let s = folded();
+        let from = DVec3::new(0.3, 0.25, 0.0);
+        let step = DVec3::new(0.0, -0.5, 0.0);
+        let w = s.walk(from, step).unwrap();
+        assert!((w.point - DVec3::new(0.3, 0.0, -0.25)).length() < 1e-14, "{w:?}");
+        assert!(w.normal.z.abs() < 1e-14 && w.normal.y.abs() > 0.999);
+        let p = s.project(from + step);
+        assert!((p.point - DVec3::new(0.3, 0.0, 0.0)).length() < 1e-14);
+        // Within a face the walk is the plain step.
+        let w = s.walk(from, DVec3::new(0.2, 0.1, 0.0)).unwrap();
+        assert!((w.point - DVec3::new(0.5, 0.35, 0.0)).length() < 1e-14);
+        // ∂Φ turns by 90° at (0, 0, 0); going 0.5 along x = 0 from (0, 0.25, 0) ends at
+        // (0, 0, −0.25), whichever way the step's tangent was taken.
+        let b = s
+            .walk_boundary(DVec3::new(0.0, 0.25, 0.0), DVec3::new(0.0, -0.5, 0.0))
+            .unwrap();
+        assert!((b.point - DVec3::new(0.0, 0.0, -0.25)).length() < 1e-14, "{b:?}");
+        assert!(b.tangent.z.abs() > 0.999);
+        let pb = s.project_boundary(DVec3::new(0.0, -0.25, 0.0)).unwrap();
+        assert!((pb.point - DVec3::ZERO).length() < 1e-14);
+        // A walk stops at ∂Φ.
+        let w = s.walk(from, DVec3::new(0.0, 2.0, 0.0)).unwrap();
+        assert!((w.point - DVec3::new(0.3, 1.0, 0.0)).length() < 1e-14, "{w:?}");
+    }
 }
