@@ -276,7 +276,10 @@ fn cube_corner_obj(n: usize) -> String {
                 let q = [at(a, b), at(a + 1, b), at(a + 1, b + 1), at(a, b + 1)]
                     .map(|p| id(p, &mut verts));
                 // Normals towards the negative octant (outside the cube), all faces alike.
-                faces += &format!("f {} {} {}\nf {} {} {}\n", q[0], q[2], q[1], q[0], q[3], q[2]);
+                faces += &format!(
+                    "f {} {} {}\nf {} {} {}\n",
+                    q[0], q[2], q[1], q[0], q[3], q[2]
+                );
             }
         }
     }
@@ -319,6 +322,12 @@ fn optimize_remesh_is_exact_on_a_creased_cube_corner() {
     assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
     assert!(j["iterations"].as_u64().unwrap() <= 30, "{j}");
     let diagonal = 3f64.sqrt();
-    assert!(j["surface_drift"].as_f64().unwrap() <= 1e-9 * diagonal, "{j}");
-    assert!(j["boundary_drift"].as_f64().unwrap() <= 1e-9 * diagonal, "{j}");
+    assert!(
+        j["surface_drift"].as_f64().unwrap() <= 1e-9 * diagonal,
+        "{j}"
+    );
+    assert!(
+        j["boundary_drift"].as_f64().unwrap() <= 1e-9 * diagonal,
+        "{j}"
+    );
 }

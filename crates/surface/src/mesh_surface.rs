@@ -436,7 +436,10 @@ mod tests {
         let from = DVec3::new(0.3, 0.25, 0.0);
         let step = DVec3::new(0.0, -0.5, 0.0);
         let w = s.walk(from, step).unwrap();
-        assert!((w.point - DVec3::new(0.3, 0.0, -0.25)).length() < 1e-14, "{w:?}");
+        assert!(
+            (w.point - DVec3::new(0.3, 0.0, -0.25)).length() < 1e-14,
+            "{w:?}"
+        );
         assert!(w.normal.z.abs() < 1e-14 && w.normal.y.abs() > 0.999);
         let p = s.project(from + step);
         assert!((p.point - DVec3::new(0.3, 0.0, 0.0)).length() < 1e-14);
@@ -448,12 +451,18 @@ mod tests {
         let b = s
             .walk_boundary(DVec3::new(0.0, 0.25, 0.0), DVec3::new(0.0, -0.5, 0.0))
             .unwrap();
-        assert!((b.point - DVec3::new(0.0, 0.0, -0.25)).length() < 1e-14, "{b:?}");
+        assert!(
+            (b.point - DVec3::new(0.0, 0.0, -0.25)).length() < 1e-14,
+            "{b:?}"
+        );
         assert!(b.tangent.z.abs() > 0.999);
         let pb = s.project_boundary(DVec3::new(0.0, -0.25, 0.0)).unwrap();
         assert!((pb.point - DVec3::ZERO).length() < 1e-14);
         // A walk stops at ∂Φ.
         let w = s.walk(from, DVec3::new(0.0, 2.0, 0.0)).unwrap();
-        assert!((w.point - DVec3::new(0.3, 1.0, 0.0)).length() < 1e-14, "{w:?}");
+        assert!(
+            (w.point - DVec3::new(0.3, 1.0, 0.0)).length() < 1e-14,
+            "{w:?}"
+        );
     }
 }
