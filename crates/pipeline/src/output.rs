@@ -45,6 +45,9 @@ pub enum OutputError {
     },
 }
 
+/// How long a held lock is waited for before the output folder is refused as busy.
+const LOCK_GRACE: std::time::Duration = std::time::Duration::from_secs(2);
+
 /// A locked output folder with its staging folder (see the module doc).
 #[derive(Debug)]
 pub(crate) struct OutputFolder {
@@ -81,15 +84,25 @@ impl OutputFolder {
             .write(true)
             .open(&lock_path)
             .map_err(io_err(&lock_path))?;
-        match lock.try_lock() {
-            Ok(()) => {}
-            Err(fs::TryLockError::WouldBlock) => {
-                return Err(OutputError::Busy {
-                    path: target.clone(),
-                    lock: lock_path,
-                });
+        // A lock held only for a moment is waited for: a process that another thread
+        // of this one forks holds a copy of the lock's descriptor until it execs (the
+        // descriptor is close-on-exec), which a run right after a failed one in the
+        // same process can meet. A concurrent run holds the lock for its whole run.
+        let waited = std::time::Instant::now();
+        loop {
+            match lock.try_lock() {
+                Ok(()) => break,
+                Err(fs::TryLockError::WouldBlock) if waited.elapsed() < LOCK_GRACE => {
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                }
+                Err(fs::TryLockError::WouldBlock) => {
+                    return Err(OutputError::Busy {
+                        path: target.clone(),
+                        lock: lock_path,
+                    });
+                }
+                Err(fs::TryLockError::Error(e)) => return Err(io_err(&lock_path)(e)),
             }
-            Err(fs::TryLockError::Error(e)) => return Err(io_err(&lock_path)(e)),
         }
         check_replaceable(&target, origin)?;
         let staging = beside("staging");
