@@ -90,17 +90,29 @@ impl Chart {
                 match self.freedom[i] {
                     Freedom::Fixed => d.base[i],
                     Freedom::Surface => self.surface.project(y).point,
-                    Freedom::Boundary => self.surface.project_boundary(y).map_or(y, |bp| bp.point),
+                    Freedom::Boundary => self.surface.slide_boundary(d.base[i], d.a[i], u).unwrap_or(y),
                 }
             })
             .collect()
     }
 
-    /// Unprojected points p + u·a + w·b (for the step guard).
+    /// Unprojected points p + u·a + w·b (for the step guard); vertices on ∂Φ where
+    /// their slide along it takes them (at a corner of ∂Φ the chart direction is the
+    /// mean of both sides', and the straight point would hide the faces the slide
+    /// along one side turns over).
     pub fn linear_positions(&self, d: &ChartData, x: &[f64]) -> Vec<DVec3> {
         (0..d.base.len())
             .into_par_iter()
-            .map(|i| d.base[i] + d.a[i] * x[self.rs * i] + d.b[i] * x[self.rs * i + 1])
+            .map(|i| {
+                let (u, w) = (x[self.rs * i], x[self.rs * i + 1]);
+                let y = d.base[i] + d.a[i] * u + d.b[i] * w;
+                match self.freedom[i] {
+                    Freedom::Boundary if u != 0.0 => {
+                        self.surface.slide_boundary(d.base[i], d.a[i], u).unwrap_or(y)
+                    }
+                    _ => y,
+                }
+            })
             .collect()
     }
 
@@ -122,10 +134,16 @@ impl Chart {
                         let (a, b) = pr.normal.any_orthonormal_pair();
                         (pr.point, a, b)
                     }
-                    Freedom::Boundary => match self.surface.project_boundary(y) {
-                        Some(bp) => (bp.point, bp.tangent, DVec3::ZERO),
-                        None => (y, d.a[i], DVec3::ZERO),
-                    },
+                    Freedom::Boundary => {
+                        let on = self
+                            .surface
+                            .slide_boundary(d.base[i], d.a[i], x[rs * i])
+                            .unwrap_or(y);
+                        match self.surface.boundary_chart(on) {
+                            Some(bp) => (bp.point, bp.tangent, DVec3::ZERO),
+                            None => (y, d.a[i], DVec3::ZERO),
+                        }
+                    }
                 }
             })
             .collect();

@@ -194,6 +194,18 @@ impl StepCheck for StepGuard {
                 fraction * first_positive_root(q0, q1, q2)
             })
             .reduce(|| f64::INFINITY, f64::min);
+        if std::env::var_os("CPMESH_TRACE").is_some() {
+            let (vi, rv) = self.max_move_sq.iter().enumerate().map(|(i, &m)| (i, m / (p1[i] - p0[i]).length_squared())).fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+            let (fi, rf) = self.triangles.iter().zip(self.input_normals.iter()).enumerate().map(|(f, (t, m))| {
+                let [a, b, c] = t.map(|v| p0[v as usize]);
+                let [da, db, dc] = t.map(|v| p1[v as usize] - p0[v as usize]);
+                let (e1, e2, d1, d2) = (b - a, c - a, db - da, dc - da);
+                (f, fraction * first_positive_root(e1.cross(e2).dot(*m), (e1.cross(d2) + d1.cross(e2)).dot(*m), d1.cross(d2).dot(*m)))
+            }).fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+            let big = (0..p0.len()).map(|i| (i, (p1[i] - p0[i]).length())).fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+            let t = self.triangles[fi];
+            eprintln!("TRACE scale: move {:.3e} (v{vi}) flip {:.3e} (f{fi} {:?} moves {:.3e} {:.3e} {:.3e}) biggest move v{} {:.3e}", rv.sqrt(), rf, t, (p1[t[0] as usize]-p0[t[0] as usize]).length(), (p1[t[1] as usize]-p0[t[1] as usize]).length(), (p1[t[2] as usize]-p0[t[2] as usize]).length(), big.0, big.1);
+        }
         ratio_sq.sqrt().min(flip).min(1.0)
     }
 
@@ -218,6 +230,7 @@ impl StepCheck for StepGuard {
             self.cautious
                 .store(true, std::sync::atomic::Ordering::Relaxed);
         }
+        if std::env::var_os("CPMESH_TRACE").is_some() { eprintln!("TRACE admissible {ok} moves_ok {moves_ok}"); }
         ok
     }
 
@@ -255,6 +268,10 @@ impl StepCheck for StepGuard {
         if !ok {
             self.cautious
                 .store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        if std::env::var_os("CPMESH_TRACE").is_some() {
+            let bad: Vec<usize> = self.triangles.iter().zip(self.input_normals.iter()).enumerate().filter(|(_, (t, n0))| { let [a, b, c] = t.map(|v| p[v as usize]); (b - a).cross(c - a).dot(**n0) <= 0.0 }).map(|(f, _)| f).take(5).collect();
+            eprintln!("TRACE retracted {ok} bad faces {:?}", bad.iter().map(|&f| self.triangles[f]).collect::<Vec<_>>());
         }
         ok
     }
@@ -315,6 +332,9 @@ struct Shared {
     interior: Vec<[u32; 4]>,
     all_edges: Vec<[u32; 2]>,
     input_normals: Arc<Vec<DVec3>>,
+    /// Kept boundary vertices that start at a corner of ∂Φ (a remeshed start puts one
+    /// at every corner).
+    corner_vertices: Vec<u32>,
 }
 
 /// One round of the schedule: a damped Gauss-Newton solve with these weights.
@@ -330,6 +350,8 @@ struct Round {
     /// where a round on Φ slid the mesh along the surface (faces carried around a thin
     /// tube legitimately turn).
     normals_from_start: bool,
+    /// Vertices at corners of ∂Φ stay there (see `Shared::corner_vertices`).
+    hold_corners: bool,
 }
 
 /// δ_bp at a round's end point, its floor, and whether the mesh collapsed there.
@@ -598,6 +620,7 @@ impl Solver<'_> {
     /// The residual families' index lists and the guard's reference normals.
     fn shared(&self, fixed: Vec<bool>, boundary: BoundaryPlan) -> Shared {
         let topo = self.topology;
+        let corner_vertices = self.corner_vertices(&boundary);
         Shared {
             n: self.positions.len(),
             stride: self.stride(),
@@ -610,7 +633,30 @@ impl Solver<'_> {
                 .collect(),
             all_edges: topo.edges().iter().map(|e| e.v).collect(),
             input_normals: Arc::new(face_normals(self.positions, &self.triangles)),
+            corner_vertices,
         }
+    }
+
+    /// Kept boundary vertices within round-off of a corner of ∂Φ (corners sliding only:
+    /// pinned ones are fixed anyway).
+    fn corner_vertices(&self, boundary: &BoundaryPlan) -> Vec<u32> {
+        let o = self.options;
+        if !boundary.active() || o.corners != CornerMode::Slide {
+            return Vec::new();
+        }
+        let corners = self
+            .surface
+            .boundary_corners(o.corner_angle_deg.to_radians());
+        let tol = 1e-9 * bbox_diameter(self.positions);
+        boundary
+            .on_boundary
+            .iter()
+            .copied()
+            .filter(|&v| {
+                let p = self.positions[v as usize];
+                corners.iter().any(|c| (*c - p).length() <= tol)
+            })
+            .collect()
     }
 
     fn new_summary(&self, sh: &Shared, pinned_corners: usize, notes: Vec<String>) -> CpSummary {
@@ -706,8 +752,26 @@ impl Solver<'_> {
             max_iterations: budget,
             on_surface: o.on_surface,
             normals_from_start: false,
+            hold_corners: !sh.corner_vertices.is_empty() && std::env::var("CPMESH_HOLD").is_ok_and(|v| v == "1"),
         };
         let mut exact = run(direct, &mut x, summary, &mut remaining, &mut best)?;
+        let variant = std::env::var("CPMESH_CORNER_VARIANT").unwrap_or_default();
+        let held = !sh.corner_vertices.is_empty() && std::env::var("CPMESH_HOLD").is_ok_and(|v| v == "1");
+        let main_ok = summary.rounds.last().is_some_and(|r| !r.collapsed);
+        if !exact && held && main_ok && variant != "relax" && remaining > 0 {
+            let round = Round {
+                label: "corners released".into(),
+                weight_boundary: o.weight_boundary,
+                weight_prox: o.weight_prox,
+                fairness: 0.0,
+                max_iterations: remaining.min((o.max_iterations / 5).max(10)),
+                on_surface: o.on_surface,
+                normals_from_start: false,
+                hold_corners: false,
+            };
+            exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
+        }
+        let hold_in_relax = held && main_ok && variant == "relax";
         let mut relaxed_to = o.weight_boundary;
         // 2. The boundary as the obstruction (pinned corners fix a conformal modulus;
         //    several kept loops have moduli of their own): λ3 relaxed step by step to 0
@@ -715,7 +779,9 @@ impl Solver<'_> {
         //    boundary stays as close to ∂Φ as an exact CP mesh allows. The stalled direct
         //    round may have drifted far, so the relaxation starts from the input.
         if !exact && o.relax_boundary && sh.boundary.active() && o.weight_boundary > 0.0 {
-            x = x_start.clone();
+            if !hold_in_relax {
+                x = x_start.clone();
+            }
             for factor in [1e-2, 1e-4, 0.0] {
                 if exact || remaining == 0 {
                     break;
@@ -729,6 +795,7 @@ impl Solver<'_> {
                     max_iterations: remaining.min((o.max_iterations / 6).max(8)),
                     on_surface: false,
                     normals_from_start: false,
+                    hold_corners: hold_in_relax,
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
@@ -761,6 +828,7 @@ impl Solver<'_> {
                     max_iterations: remaining.min(cap).min((o.max_iterations / 3).max(10)),
                     on_surface: false,
                     normals_from_start: true,
+                    hold_corners: false,
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
@@ -783,6 +851,7 @@ impl Solver<'_> {
                     max_iterations: remaining.min(6),
                     on_surface: false,
                     normals_from_start: false,
+                    hold_corners: false,
                 };
                 run(round, &mut y, summary, &mut remaining, &mut best)?;
                 w *= 0.1;
@@ -803,6 +872,7 @@ impl Solver<'_> {
                     max_iterations: remaining,
                     on_surface: false,
                     normals_from_start: false,
+                    hold_corners: false,
                 };
                 run(round, &mut y, summary, &mut remaining, &mut best)?;
             }
@@ -877,8 +947,7 @@ impl Solver<'_> {
             ..SolverOptions::default()
         };
         let s = if round.on_surface {
-            let wb = round.weight_boundary;
-            self.solve_on_surface(sh, wb, &positions, normals, max_move_sq, &solver_options, x)?
+            self.solve_on_surface(sh, round, &positions, normals, max_move_sq, &solver_options, x)?
         } else {
             self.solve_full(
                 sh,
@@ -930,7 +999,7 @@ impl Solver<'_> {
     fn solve_on_surface(
         &self,
         sh: &Shared,
-        weight_boundary: f64,
+        round: &Round,
         positions: &[DVec3],
         normals: Arc<Vec<DVec3>>,
         max_move_sq: Vec<f64>,
@@ -939,9 +1008,16 @@ impl Solver<'_> {
     ) -> Result<SolveSummary, CpError> {
         let (n, stride) = (sh.n, sh.stride);
         let rs = stride - 1;
+        let weight_boundary = round.weight_boundary;
+        let mut held = vec![false; n];
+        if round.hold_corners {
+            for &v in &sh.corner_vertices {
+                held[v as usize] = true;
+            }
+        }
         let freedom: Vec<Freedom> = (0..n)
             .map(|i| {
-                if sh.fixed[stride * i] {
+                if sh.fixed[stride * i] || held[i] {
                     Freedom::Fixed
                 } else if sh.boundary.is_on_boundary[i] && weight_boundary > 0.0 {
                     // λ3 = 0 asks for no boundary term: the boundary is free on Φ.
@@ -1071,10 +1147,16 @@ impl Solver<'_> {
             Layout::Stride(stride),
             max_move_sq,
         );
+        let mut fixed = sh.fixed.clone();
+        if round.hold_corners {
+            for &v in &sh.corner_vertices {
+                fixed[stride * v as usize..stride * v as usize + 3].fill(true);
+            }
+        }
         let mut problem = Problem {
             n_variables: x.len(),
             families,
-            fixed: sh.fixed.clone(),
+            fixed,
             step_check: Some(Box::new(guard)),
         };
         self.solve(&mut problem, x, solver_options)

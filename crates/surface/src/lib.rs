@@ -44,6 +44,22 @@ pub trait ReferenceSurface: Send + Sync {
     fn project(&self, p: DVec3) -> SurfaceProjection;
     /// Closest point on ∂Φ to `p`, with the unit tangent there; `None` if Φ is closed.
     fn project_boundary(&self, p: DVec3) -> Option<BoundaryProjection>;
+    /// The chart of a vertex kept on ∂Φ near `p`: its point on ∂Φ and the direction it
+    /// moves in to first order. Default: the closest point and its unit tangent. Where
+    /// ∂Φ has a corner at that point, the motion has two one-sided derivatives (into
+    /// either side), and a surface may return their mean instead (see
+    /// [`MeshSurface`]), which is the best linear model of both.
+    fn boundary_chart(&self, p: DVec3) -> Option<BoundaryProjection> {
+        self.project_boundary(p)
+    }
+    /// The point of ∂Φ reached from `p` (a point of ∂Φ) by moving `u` along the chart
+    /// direction `a` of [`Self::boundary_chart`]. Default: the closest point on ∂Φ to
+    /// p + u·a, which is what a smooth boundary needs; a polygonal ∂Φ walks the arc
+    /// length |u| along itself instead, past its corners (a closest point would stop a
+    /// vertex at a convex corner, whatever the step says).
+    fn slide_boundary(&self, p: DVec3, a: DVec3, u: f64) -> Option<DVec3> {
+        self.project_boundary(p + a * u).map(|b| b.point)
+    }
     /// Points of ∂Φ where the tangent turns by more than `min_turn` radians (corners).
     fn boundary_corners(&self, min_turn: f64) -> Vec<DVec3> {
         let _ = min_turn;

@@ -15,6 +15,9 @@ pub struct MeshSurface {
     boundary_segments: Vec<[u32; 2]>,
     boundary_points: Vec<DVec3>,
     corners: Vec<(DVec3, f64)>,
+    /// The next and previous vertex along ∂Φ (for walking along it).
+    boundary_next: HashMap<u32, u32>,
+    boundary_prev: HashMap<u32, u32>,
 }
 
 impl std::fmt::Debug for MeshSurface {
@@ -92,6 +95,8 @@ impl MeshSurface {
             boundary_segments,
             boundary_points,
             corners,
+            boundary_next: next,
+            boundary_prev: prev,
         })
     }
 }
@@ -102,6 +107,27 @@ impl MeshSurface {
     pub fn locate(&self, p: DVec3) -> (u32, [f64; 3]) {
         let (_, (tri, loc)) = self.trimesh.project_local_point_and_get_location(p, false);
         (tri, loc.barycentric_coordinates().unwrap_or([1.0 / 3.0; 3]))
+    }
+}
+
+impl MeshSurface {
+    /// Closest point on ∂Φ: the point, the boundary segment's end vertices, and the
+    /// polyline vertex the point is at (if it is at one).
+    fn boundary_location(&self, p: DVec3) -> Option<(DVec3, [u32; 2], Option<u32>)> {
+        use parry3d_f64::shape::SegmentPointLocation;
+        let poly = self.boundary.as_ref()?;
+        let (proj, (seg, loc)) = poly.project_local_point_and_get_location(p, false);
+        let [a, b] = self.boundary_segments[seg as usize];
+        let at = match loc {
+            SegmentPointLocation::OnVertex(0) => Some(a),
+            SegmentPointLocation::OnVertex(_) => Some(b),
+            SegmentPointLocation::OnEdge(_) => None,
+        };
+        Some((proj.point, [a, b], at))
+    }
+
+    fn direction(&self, from: u32, to: u32) -> DVec3 {
+        (self.boundary_points[to as usize] - self.boundary_points[from as usize]).normalize()
     }
 }
 
@@ -124,6 +150,72 @@ impl ReferenceSurface for MeshSurface {
             point: proj.point,
             tangent,
         })
+    }
+
+    /// At a vertex of the boundary polyline the chart direction is the mean of the unit
+    /// directions of the two segments: a vertex sitting on a corner moves along one side
+    /// or the other, and a single side's tangent would model the other side's move as a
+    /// move along the first side's extension, which changes the length of the edge
+    /// along the other side only to second order. That spurious free direction let
+    /// Gauss-Newton propose huge slides of the whole boundary through the corner.
+    fn boundary_chart(&self, p: DVec3) -> Option<BoundaryProjection> {
+        let (point, [a, b], at) = self.boundary_location(p)?;
+        let tangent = match at {
+            Some(v) => match (self.boundary_prev.get(&v), self.boundary_next.get(&v)) {
+                (Some(&pv), Some(&nv)) => 0.5 * (self.direction(pv, v) + self.direction(v, nv)),
+                _ => self.direction(a, b),
+            },
+            None => self.direction(a, b),
+        };
+        Some(BoundaryProjection { point, tangent })
+    }
+
+    /// Walks the arc length |u| along the boundary polyline, forwards when `a` points
+    /// along the boundary's orientation at `p`, past its vertices and corners.
+    fn slide_boundary(&self, p: DVec3, a: DVec3, u: f64) -> Option<DVec3> {
+        let (start, [sa, sb], at) = self.boundary_location(p)?;
+        if u == 0.0 {
+            return Some(start);
+        }
+        let forward_dir = match at {
+            Some(v) => self
+                .boundary_next
+                .get(&v)
+                .map_or(self.direction(sa, sb), |&nv| self.direction(v, nv)),
+            None => self.direction(sa, sb),
+        };
+        let backward_dir = match at {
+            Some(v) => self
+                .boundary_prev
+                .get(&v)
+                .map_or(-self.direction(sa, sb), |&pv| self.direction(v, pv)),
+            None => -self.direction(sa, sb),
+        };
+        // Forwards when the step goes the way of the forward direction rather than the
+        // backward one (at a corner `a` is the mean of both sides' directions).
+        let forward = (a * u).dot(forward_dir) >= (a * u).dot(backward_dir);
+        let (mut q, mut target) = match (at, forward) {
+            (Some(v), true) => (start, *self.boundary_next.get(&v)?),
+            (Some(v), false) => (start, *self.boundary_prev.get(&v)?),
+            (None, true) => (start, sb),
+            (None, false) => (start, sa),
+        };
+        let mut left = u.abs();
+        for _ in 0..=self.boundary_segments.len() {
+            let t = self.boundary_points[target as usize];
+            let d = (t - q).length();
+            if left <= d {
+                return Some(q + (t - q) * (left / d));
+            }
+            left -= d;
+            q = t;
+            target = if forward {
+                *self.boundary_next.get(&target)?
+            } else {
+                *self.boundary_prev.get(&target)?
+            };
+        }
+        Some(q)
     }
 
     fn boundary_corners(&self, min_turn: f64) -> Vec<DVec3> {
