@@ -247,3 +247,55 @@ fn optimize_remesh_makes_a_torus_exact_off_phi() {
         "{j}"
     );
 }
+
+/// Disks whose ∂Φ is a polygon with four 90° corners (a CAD patch, a graded cylinder
+/// patch), remeshed with a vertex on each corner: the round on Φ itself must end exact
+/// with the boundary on ∂Φ, in at most 30 iterations. A corner vertex moves along one
+/// side or the other; with one side's tangent as its chart (as before), a move along the
+/// other side looked like a slide along the first side's extension, which changes the
+/// edge along the other side only to second order, so Gauss-Newton proposed huge slides
+/// of the boundary through the corners that the projection back onto ∂Φ did not follow:
+/// the round on Φ stalled on both (δ_bp 5e-2 and 1.4e-1 after its 20 iterations) and
+/// the continuation in full coordinates took 26 and 53 iterations in all. Third-party
+/// meshes (see the README); skipped without them.
+#[test]
+fn optimize_remesh_corner_disks_finish_on_phi() {
+    let Some(root) =
+        cpmesh_mesh::test_meshes::third_party_meshes_dir("cylinder_locally_refined.off.gz")
+    else {
+        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["patch-13.off", "cylinder_locally_refined.off.gz"] {
+        let input = root.join(name);
+        let out = cpmesh(
+            &[
+                "optimize",
+                input.to_str().unwrap(),
+                "-o",
+                "cp.obj",
+                "--remesh",
+                "--json",
+                "--quiet",
+            ],
+            dir.path(),
+        );
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let j: serde_json::Value =
+            serde_json::from_str(stdout.lines().last().unwrap_or("{}")).unwrap();
+        eprintln!(
+            "{name}: δ_bp {} in {} iterations, round {}, boundary drift {}",
+            j["delta_bp"], j["iterations"], j["result_round"], j["boundary_drift"]
+        );
+        assert!(out.status.success(), "{name}: {j}");
+        assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{name}: {j}");
+        assert!(j["iterations"].as_u64().unwrap() <= 30, "{name}: {j}");
+        assert_eq!(j["result_round"], "main", "{name}: {j}");
+        // On ∂Φ up to round-off (the patches' coordinates are below 200).
+        assert!(
+            j["boundary_drift"].as_f64().unwrap() <= 1e-11,
+            "{name}: {j}"
+        );
+    }
+}

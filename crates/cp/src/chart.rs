@@ -90,7 +90,10 @@ impl Chart {
                 match self.freedom[i] {
                     Freedom::Fixed => d.base[i],
                     Freedom::Surface => self.surface.project(y).point,
-                    Freedom::Boundary => self.surface.slide_boundary(d.base[i], d.a[i], u).unwrap_or(y),
+                    Freedom::Boundary => self
+                        .surface
+                        .slide_boundary(d.base[i], d.a[i], u)
+                        .unwrap_or(y),
                 }
             })
             .collect()
@@ -107,9 +110,10 @@ impl Chart {
                 let (u, w) = (x[self.rs * i], x[self.rs * i + 1]);
                 let y = d.base[i] + d.a[i] * u + d.b[i] * w;
                 match self.freedom[i] {
-                    Freedom::Boundary if u != 0.0 => {
-                        self.surface.slide_boundary(d.base[i], d.a[i], u).unwrap_or(y)
-                    }
+                    Freedom::Boundary if u != 0.0 => self
+                        .surface
+                        .slide_boundary(d.base[i], d.a[i], u)
+                        .unwrap_or(y),
                     _ => y,
                 }
             })

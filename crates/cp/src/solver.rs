@@ -194,18 +194,6 @@ impl StepCheck for StepGuard {
                 fraction * first_positive_root(q0, q1, q2)
             })
             .reduce(|| f64::INFINITY, f64::min);
-        if std::env::var_os("CPMESH_TRACE").is_some() {
-            let (vi, rv) = self.max_move_sq.iter().enumerate().map(|(i, &m)| (i, m / (p1[i] - p0[i]).length_squared())).fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
-            let (fi, rf) = self.triangles.iter().zip(self.input_normals.iter()).enumerate().map(|(f, (t, m))| {
-                let [a, b, c] = t.map(|v| p0[v as usize]);
-                let [da, db, dc] = t.map(|v| p1[v as usize] - p0[v as usize]);
-                let (e1, e2, d1, d2) = (b - a, c - a, db - da, dc - da);
-                (f, fraction * first_positive_root(e1.cross(e2).dot(*m), (e1.cross(d2) + d1.cross(e2)).dot(*m), d1.cross(d2).dot(*m)))
-            }).fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
-            let big = (0..p0.len()).map(|i| (i, (p1[i] - p0[i]).length())).fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
-            let t = self.triangles[fi];
-            eprintln!("TRACE scale: move {:.3e} (v{vi}) flip {:.3e} (f{fi} {:?} moves {:.3e} {:.3e} {:.3e}) biggest move v{} {:.3e}", rv.sqrt(), rf, t, (p1[t[0] as usize]-p0[t[0] as usize]).length(), (p1[t[1] as usize]-p0[t[1] as usize]).length(), (p1[t[2] as usize]-p0[t[2] as usize]).length(), big.0, big.1);
-        }
         ratio_sq.sqrt().min(flip).min(1.0)
     }
 
@@ -230,7 +218,6 @@ impl StepCheck for StepGuard {
             self.cautious
                 .store(true, std::sync::atomic::Ordering::Relaxed);
         }
-        if std::env::var_os("CPMESH_TRACE").is_some() { eprintln!("TRACE admissible {ok} moves_ok {moves_ok}"); }
         ok
     }
 
@@ -268,10 +255,6 @@ impl StepCheck for StepGuard {
         if !ok {
             self.cautious
                 .store(true, std::sync::atomic::Ordering::Relaxed);
-        }
-        if std::env::var_os("CPMESH_TRACE").is_some() {
-            let bad: Vec<usize> = self.triangles.iter().zip(self.input_normals.iter()).enumerate().filter(|(_, (t, n0))| { let [a, b, c] = t.map(|v| p[v as usize]); (b - a).cross(c - a).dot(**n0) <= 0.0 }).map(|(f, _)| f).take(5).collect();
-            eprintln!("TRACE retracted {ok} bad faces {:?}", bad.iter().map(|&f| self.triangles[f]).collect::<Vec<_>>());
         }
         ok
     }
@@ -332,9 +315,6 @@ struct Shared {
     interior: Vec<[u32; 4]>,
     all_edges: Vec<[u32; 2]>,
     input_normals: Arc<Vec<DVec3>>,
-    /// Kept boundary vertices that start at a corner of ∂Φ (a remeshed start puts one
-    /// at every corner).
-    corner_vertices: Vec<u32>,
 }
 
 /// One round of the schedule: a damped Gauss-Newton solve with these weights.
@@ -350,8 +330,6 @@ struct Round {
     /// where a round on Φ slid the mesh along the surface (faces carried around a thin
     /// tube legitimately turn).
     normals_from_start: bool,
-    /// Vertices at corners of ∂Φ stay there (see `Shared::corner_vertices`).
-    hold_corners: bool,
 }
 
 /// δ_bp at a round's end point, its floor, and whether the mesh collapsed there.
@@ -620,7 +598,6 @@ impl Solver<'_> {
     /// The residual families' index lists and the guard's reference normals.
     fn shared(&self, fixed: Vec<bool>, boundary: BoundaryPlan) -> Shared {
         let topo = self.topology;
-        let corner_vertices = self.corner_vertices(&boundary);
         Shared {
             n: self.positions.len(),
             stride: self.stride(),
@@ -633,30 +610,7 @@ impl Solver<'_> {
                 .collect(),
             all_edges: topo.edges().iter().map(|e| e.v).collect(),
             input_normals: Arc::new(face_normals(self.positions, &self.triangles)),
-            corner_vertices,
         }
-    }
-
-    /// Kept boundary vertices within round-off of a corner of ∂Φ (corners sliding only:
-    /// pinned ones are fixed anyway).
-    fn corner_vertices(&self, boundary: &BoundaryPlan) -> Vec<u32> {
-        let o = self.options;
-        if !boundary.active() || o.corners != CornerMode::Slide {
-            return Vec::new();
-        }
-        let corners = self
-            .surface
-            .boundary_corners(o.corner_angle_deg.to_radians());
-        let tol = 1e-9 * bbox_diameter(self.positions);
-        boundary
-            .on_boundary
-            .iter()
-            .copied()
-            .filter(|&v| {
-                let p = self.positions[v as usize];
-                corners.iter().any(|c| (*c - p).length() <= tol)
-            })
-            .collect()
     }
 
     fn new_summary(&self, sh: &Shared, pinned_corners: usize, notes: Vec<String>) -> CpSummary {
@@ -752,26 +706,8 @@ impl Solver<'_> {
             max_iterations: budget,
             on_surface: o.on_surface,
             normals_from_start: false,
-            hold_corners: !sh.corner_vertices.is_empty() && std::env::var("CPMESH_HOLD").is_ok_and(|v| v == "1"),
         };
         let mut exact = run(direct, &mut x, summary, &mut remaining, &mut best)?;
-        let variant = std::env::var("CPMESH_CORNER_VARIANT").unwrap_or_default();
-        let held = !sh.corner_vertices.is_empty() && std::env::var("CPMESH_HOLD").is_ok_and(|v| v == "1");
-        let main_ok = summary.rounds.last().is_some_and(|r| !r.collapsed);
-        if !exact && held && main_ok && variant != "relax" && remaining > 0 {
-            let round = Round {
-                label: "corners released".into(),
-                weight_boundary: o.weight_boundary,
-                weight_prox: o.weight_prox,
-                fairness: 0.0,
-                max_iterations: remaining.min((o.max_iterations / 5).max(10)),
-                on_surface: o.on_surface,
-                normals_from_start: false,
-                hold_corners: false,
-            };
-            exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
-        }
-        let hold_in_relax = held && main_ok && variant == "relax";
         let mut relaxed_to = o.weight_boundary;
         // 2. The boundary as the obstruction (pinned corners fix a conformal modulus;
         //    several kept loops have moduli of their own): λ3 relaxed step by step to 0
@@ -779,9 +715,7 @@ impl Solver<'_> {
         //    boundary stays as close to ∂Φ as an exact CP mesh allows. The stalled direct
         //    round may have drifted far, so the relaxation starts from the input.
         if !exact && o.relax_boundary && sh.boundary.active() && o.weight_boundary > 0.0 {
-            if !hold_in_relax {
-                x = x_start.clone();
-            }
+            x = x_start.clone();
             for factor in [1e-2, 1e-4, 0.0] {
                 if exact || remaining == 0 {
                     break;
@@ -795,7 +729,6 @@ impl Solver<'_> {
                     max_iterations: remaining.min((o.max_iterations / 6).max(8)),
                     on_surface: false,
                     normals_from_start: false,
-                    hold_corners: hold_in_relax,
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
@@ -828,7 +761,6 @@ impl Solver<'_> {
                     max_iterations: remaining.min(cap).min((o.max_iterations / 3).max(10)),
                     on_surface: false,
                     normals_from_start: true,
-                    hold_corners: false,
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
@@ -851,7 +783,6 @@ impl Solver<'_> {
                     max_iterations: remaining.min(6),
                     on_surface: false,
                     normals_from_start: false,
-                    hold_corners: false,
                 };
                 run(round, &mut y, summary, &mut remaining, &mut best)?;
                 w *= 0.1;
@@ -872,7 +803,6 @@ impl Solver<'_> {
                     max_iterations: remaining,
                     on_surface: false,
                     normals_from_start: false,
-                    hold_corners: false,
                 };
                 run(round, &mut y, summary, &mut remaining, &mut best)?;
             }
@@ -947,7 +877,8 @@ impl Solver<'_> {
             ..SolverOptions::default()
         };
         let s = if round.on_surface {
-            self.solve_on_surface(sh, round, &positions, normals, max_move_sq, &solver_options, x)?
+            let wb = round.weight_boundary;
+            self.solve_on_surface(sh, wb, &positions, normals, max_move_sq, &solver_options, x)?
         } else {
             self.solve_full(
                 sh,
@@ -999,7 +930,7 @@ impl Solver<'_> {
     fn solve_on_surface(
         &self,
         sh: &Shared,
-        round: &Round,
+        weight_boundary: f64,
         positions: &[DVec3],
         normals: Arc<Vec<DVec3>>,
         max_move_sq: Vec<f64>,
@@ -1008,16 +939,9 @@ impl Solver<'_> {
     ) -> Result<SolveSummary, CpError> {
         let (n, stride) = (sh.n, sh.stride);
         let rs = stride - 1;
-        let weight_boundary = round.weight_boundary;
-        let mut held = vec![false; n];
-        if round.hold_corners {
-            for &v in &sh.corner_vertices {
-                held[v as usize] = true;
-            }
-        }
         let freedom: Vec<Freedom> = (0..n)
             .map(|i| {
-                if sh.fixed[stride * i] || held[i] {
+                if sh.fixed[stride * i] {
                     Freedom::Fixed
                 } else if sh.boundary.is_on_boundary[i] && weight_boundary > 0.0 {
                     // λ3 = 0 asks for no boundary term: the boundary is free on Φ.
@@ -1147,16 +1071,10 @@ impl Solver<'_> {
             Layout::Stride(stride),
             max_move_sq,
         );
-        let mut fixed = sh.fixed.clone();
-        if round.hold_corners {
-            for &v in &sh.corner_vertices {
-                fixed[stride * v as usize..stride * v as usize + 3].fill(true);
-            }
-        }
         let mut problem = Problem {
             n_variables: x.len(),
             families,
-            fixed,
+            fixed: sh.fixed.clone(),
             step_check: Some(Box::new(guard)),
         };
         self.solve(&mut problem, x, solver_options)

@@ -257,4 +257,36 @@ mod tests {
         assert!(b.tangent.x.abs() > 0.999);
         assert_eq!(s.boundary_corners(1.0).len(), 4);
     }
+
+    /// At the corner (1, 0) of the unit square the chart direction is the mean of the two
+    /// sides' directions, and a slide walks the arc length along ∂Φ round the corner: the
+    /// closest point to the straight move would stop at the corner (a move along the
+    /// extension of a side projects back onto the corner itself).
+    #[test]
+    fn slides_along_the_boundary_past_a_corner() {
+        let pos = vec![
+            DVec3::new(0., 0., 0.),
+            DVec3::new(1., 0., 0.),
+            DVec3::new(1., 1., 0.),
+            DVec3::new(0., 1., 0.),
+        ];
+        let s = MeshSurface::new(&pos, &[[0, 1, 2], [0, 2, 3]]).unwrap();
+        let corner = DVec3::new(1., 0., 0.);
+        let c = s.boundary_chart(corner).unwrap();
+        assert!((c.point - corner).length() < 1e-15);
+        assert!((c.tangent - DVec3::new(0.5, 0.5, 0.0)).length() < 1e-15);
+        // Forwards (along the orientation 0 → 1 → 2) onto the side x = 1, backwards onto y = 0.
+        let f = s.slide_boundary(corner, c.tangent, 0.25).unwrap();
+        assert!((f - DVec3::new(1.0, 0.25, 0.0)).length() < 1e-15, "{f}");
+        let b = s.slide_boundary(corner, c.tangent, -0.25).unwrap();
+        assert!((b - DVec3::new(0.75, 0.0, 0.0)).length() < 1e-15, "{b}");
+        // From inside a side, past the next corner: 0.5 to (1, 0), then 0.3 up.
+        let t = s.boundary_chart(DVec3::new(0.5, 0.0, 0.0)).unwrap().tangent;
+        let p = s.slide_boundary(DVec3::new(0.5, 0.0, 0.0), t, 0.8).unwrap();
+        assert!((p - DVec3::new(1.0, 0.3, 0.0)).length() < 1e-15, "{p}");
+        assert_eq!(
+            s.project_boundary(DVec3::new(1.2, 0.0, 0.0)).unwrap().point,
+            corner
+        );
+    }
 }
