@@ -1,11 +1,15 @@
 //! Solving on Φ: vertices move in the tangent plane of Φ at their foot point (boundary
-//! vertices along the tangent of ∂Φ) and are projected back after every step, so the
+//! vertices along the tangent of ∂Φ) and are mapped back onto Φ after every step (walked
+//! along Φ where Φ is a mesh, else projected; see `on_surface`), so the
 //! proximity terms hold exactly and the normal equations have 2 (f_cp) or 3 (f_bp)
 //! unknowns per vertex instead of 3 or 4: about 0.3–0.4 of the factorization's flops.
 //!
 //! Reduced variables per vertex i, at `rs * i` (rs = 2 for f_cp, 3 for f_bp):
 //! (u, w, [r]) with the point y = p + u·a + w·b, p on Φ, (a, b) a tangent basis; the
-//! evaluated vertex is π(y) (π̃(y) on the boundary). After an accepted step the chart
+//! evaluated vertex is π(y) (π̃(y) on the boundary), or the point reached by walking
+//! y − p on Φ from p (along ∂Φ on the boundary): both have the derivative (a, b) at 0, but
+//! the walk goes across a crease of Φ (and round a corner of ∂Φ) where the projection
+//! stops. After an accepted step the chart
 //! moves to the new points and (u, w) are reset to 0, so the Jacobian, taken with the
 //! basis at the chart point, is exact where it is used.
 
@@ -89,7 +93,7 @@ impl Chart {
                 let y = d.base[i] + d.a[i] * u + d.b[i] * w;
                 match self.freedom[i] {
                     Freedom::Fixed => d.base[i],
-                    Freedom::Surface => self.surface.project(y).point,
+                    Freedom::Surface => self.on_surface(d, i, y).point,
                     Freedom::Boundary => self
                         .surface
                         .slide_boundary(d.base[i], d.a[i], u)
@@ -102,7 +106,9 @@ impl Chart {
     /// Unprojected points p + u·a + w·b (for the step guard); vertices on ∂Φ where
     /// their slide along it takes them (at a corner of ∂Φ the chart direction is the
     /// mean of both sides', and the straight point would hide the faces the slide
-    /// along one side turns over).
+    /// along one side turns over). Interior vertices stay in their tangent planes: with
+    /// the walked points the guard cut the steps of cylinder_locally_refined's round on
+    /// Φ until it stalled (53 iterations through the boundary relaxation against 18).
     pub fn linear_positions(&self, d: &ChartData, x: &[f64]) -> Vec<DVec3> {
         (0..d.base.len())
             .into_par_iter()
@@ -120,6 +126,16 @@ impl Chart {
             .collect()
     }
 
+    /// The point of Φ for the tangent point y = p + u·a + w·b of vertex i: reached by
+    /// walking on Φ from p along y − p where Φ can say (a mesh: across its faces, so a
+    /// vertex crosses a crease of Φ at the speed the tangent plane promises), else the
+    /// closest point to y.
+    fn on_surface(&self, d: &ChartData, i: usize, y: DVec3) -> cpmesh_surface::SurfaceProjection {
+        self.surface
+            .walk(d.base[i], y - d.base[i])
+            .unwrap_or_else(|| self.surface.project(y))
+    }
+
     /// Move the chart to the points of `x` and reset their tangent coordinates.
     pub fn rebase(&self, x: &[f64]) {
         let d = self.snapshot();
@@ -134,7 +150,7 @@ impl Chart {
                     // and both coordinates of a fixed one do nothing).
                     Freedom::Fixed => (d.base[i], DVec3::ZERO, DVec3::ZERO),
                     Freedom::Surface => {
-                        let pr = self.surface.project(y);
+                        let pr = self.on_surface(&d, i, y);
                         let (a, b) = pr.normal.any_orthonormal_pair();
                         (pr.point, a, b)
                     }

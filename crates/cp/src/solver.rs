@@ -157,6 +157,8 @@ impl StepGuard {
         }
     }
 
+    /// Chart coordinates as points: interior vertices in their tangent planes, ∂Φ
+    /// vertices slid along ∂Φ (see `Chart::linear_positions`).
     fn positions(&self, x: &[f64]) -> Vec<DVec3> {
         match &self.layout {
             Layout::Stride(s) => (0..self.max_move_sq.len())

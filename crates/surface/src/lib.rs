@@ -60,6 +60,16 @@ pub trait ReferenceSurface: Send + Sync {
     fn slide_boundary(&self, p: DVec3, a: DVec3, u: f64) -> Option<DVec3> {
         self.project_boundary(p + a * u).map(|b| b.point)
     }
+    /// The point reached from `from` (a point of Φ) by going straight ahead on Φ along
+    /// the tangent vector `step` for its length, with the normal there: the exponential
+    /// map of a polyhedral Φ, which unfolds each face it crosses into the plane of the
+    /// last. Unlike the projection of `from + step` it does not shrink a step across a
+    /// crease of Φ (by the cosine of the bend, down to nothing at 90°). `None` where Φ
+    /// has no such walk; callers then project `from + step`.
+    fn walk(&self, from: DVec3, step: DVec3) -> Option<SurfaceProjection> {
+        let _ = (from, step);
+        None
+    }
     /// Points of ∂Φ where the tangent turns by more than `min_turn` radians (corners).
     fn boundary_corners(&self, min_turn: f64) -> Vec<DVec3> {
         let _ = min_turn;
