@@ -94,7 +94,33 @@ impl Chart {
                 match self.freedom[i] {
                     Freedom::Fixed => d.base[i],
                     Freedom::Surface => self.on_surface(d, i, y).point,
-                    Freedom::Boundary => self.on_boundary(d, i, y).map_or(y, |bp| bp.point),
+                    Freedom::Boundary => self
+                        .surface
+                        .slide_boundary(d.base[i], d.a[i], u)
+                        .unwrap_or(y),
+                }
+            })
+            .collect()
+    }
+
+    /// Unprojected points p + u·a + w·b (for the step guard); vertices on ∂Φ where
+    /// their slide along it takes them (at a corner of ∂Φ the chart direction is the
+    /// mean of both sides', and the straight point would hide the faces the slide
+    /// along one side turns over). Interior vertices stay in their tangent planes: with
+    /// the walked points the guard cut the steps of cylinder_locally_refined's round on
+    /// Φ until it stalled (53 iterations through the boundary relaxation against 18).
+    pub fn linear_positions(&self, d: &ChartData, x: &[f64]) -> Vec<DVec3> {
+        (0..d.base.len())
+            .into_par_iter()
+            .map(|i| {
+                let (u, w) = (x[self.rs * i], x[self.rs * i + 1]);
+                let y = d.base[i] + d.a[i] * u + d.b[i] * w;
+                match self.freedom[i] {
+                    Freedom::Boundary if u != 0.0 => self
+                        .surface
+                        .slide_boundary(d.base[i], d.a[i], u)
+                        .unwrap_or(y),
+                    _ => y,
                 }
             })
             .collect()
@@ -108,19 +134,6 @@ impl Chart {
         self.surface
             .walk(d.base[i], y - d.base[i])
             .unwrap_or_else(|| self.surface.project(y))
-    }
-
-    /// The same on ∂Φ: walked along ∂Φ where Φ can say (round a corner of ∂Φ where a
-    /// crease of Φ meets it), else the closest point of ∂Φ to y.
-    fn on_boundary(
-        &self,
-        d: &ChartData,
-        i: usize,
-        y: DVec3,
-    ) -> Option<cpmesh_surface::BoundaryProjection> {
-        self.surface
-            .walk_boundary(d.base[i], y - d.base[i])
-            .or_else(|| self.surface.project_boundary(y))
     }
 
     /// Move the chart to the points of `x` and reset their tangent coordinates.
@@ -141,10 +154,16 @@ impl Chart {
                         let (a, b) = pr.normal.any_orthonormal_pair();
                         (pr.point, a, b)
                     }
-                    Freedom::Boundary => match self.on_boundary(&d, i, y) {
-                        Some(bp) => (bp.point, bp.tangent, DVec3::ZERO),
-                        None => (y, d.a[i], DVec3::ZERO),
-                    },
+                    Freedom::Boundary => {
+                        let on = self
+                            .surface
+                            .slide_boundary(d.base[i], d.a[i], x[rs * i])
+                            .unwrap_or(y);
+                        match self.surface.boundary_chart(on) {
+                            Some(bp) => (bp.point, bp.tangent, DVec3::ZERO),
+                            None => (y, d.a[i], DVec3::ZERO),
+                        }
+                    }
                 }
             })
             .collect();

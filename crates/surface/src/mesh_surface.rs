@@ -15,10 +15,10 @@ pub struct MeshSurface {
     boundary_segments: Vec<[u32; 2]>,
     boundary_points: Vec<DVec3>,
     corners: Vec<(DVec3, f64)>,
+    /// The next and previous vertex along ∂Φ (for walking along it).
+    boundary_next: HashMap<u32, u32>,
+    boundary_prev: HashMap<u32, u32>,
     triangles: Vec<[u32; 3]>,
-    /// The boundary segment starting / ending at a vertex (∂Φ's loops in order).
-    segment_from: HashMap<u32, u32>,
-    segment_to: HashMap<u32, u32>,
     /// Per face and edge k (vertices k, k+1), the face across it: `NONE` on ∂Φ and at
     /// edges with more than two faces (a walk stops there).
     neighbors: Vec<[u32; 3]>,
@@ -117,16 +117,6 @@ impl MeshSurface {
                 neighbors[g as usize][kg] = f;
             }
         }
-        let segment_from = boundary_segments
-            .iter()
-            .enumerate()
-            .map(|(k, s)| (s[0], k as u32))
-            .collect();
-        let segment_to = boundary_segments
-            .iter()
-            .enumerate()
-            .map(|(k, s)| (s[1], k as u32))
-            .collect();
         Ok(Self {
             trimesh,
             face_normals,
@@ -134,9 +124,9 @@ impl MeshSurface {
             boundary_segments,
             boundary_points,
             corners,
+            boundary_next: next,
+            boundary_prev: prev,
             triangles: triangles.to_vec(),
-            segment_from,
-            segment_to,
             neighbors,
         })
     }
@@ -152,6 +142,25 @@ impl MeshSurface {
 }
 
 impl MeshSurface {
+    /// Closest point on ∂Φ: the point, the boundary segment's end vertices, and the
+    /// polyline vertex the point is at (if it is at one).
+    fn boundary_location(&self, p: DVec3) -> Option<(DVec3, [u32; 2], Option<u32>)> {
+        use parry3d_f64::shape::SegmentPointLocation;
+        let poly = self.boundary.as_ref()?;
+        let (proj, (seg, loc)) = poly.project_local_point_and_get_location(p, false);
+        let [a, b] = self.boundary_segments[seg as usize];
+        let at = match loc {
+            SegmentPointLocation::OnVertex(0) => Some(a),
+            SegmentPointLocation::OnVertex(_) => Some(b),
+            SegmentPointLocation::OnEdge(_) => None,
+        };
+        Some((proj.point, [a, b], at))
+    }
+
+    fn direction(&self, from: u32, to: u32) -> DVec3 {
+        (self.boundary_points[to as usize] - self.boundary_points[from as usize]).normalize()
+    }
+
     fn corner(&self, f: u32, k: usize) -> DVec3 {
         self.boundary_points[self.triangles[f as usize][k % 3] as usize]
     }
@@ -208,81 +217,6 @@ impl MeshSurface {
 }
 
 impl ReferenceSurface for MeshSurface {
-    fn walk_boundary(&self, from: DVec3, step: DVec3) -> Option<BoundaryProjection> {
-        let poly = self.boundary.as_ref()?;
-        let mut length = step.length();
-        if !(length > 0.0 && length.is_finite()) {
-            return None;
-        }
-        let (proj, (seg, _)) = poly.project_local_point_and_get_location(from, false);
-        let ends = |k: u32| {
-            let [a, b] = self.boundary_segments[k as usize];
-            (
-                self.boundary_points[a as usize],
-                self.boundary_points[b as usize],
-            )
-        };
-        let tangent = |k: u32| {
-            let (a, b) = ends(k);
-            (b - a).normalize_or_zero()
-        };
-        // At a vertex of ∂Φ the point belongs to both segments; the step's direction
-        // says which it goes along.
-        let (a, b) = ends(seg);
-        let scale = (b - a).length();
-        let [va, vb] = self.boundary_segments[seg as usize];
-        let mut k = seg;
-        for other in [
-            (proj.point - a).length() <= 1e-12 * scale,
-            (proj.point - b).length() <= 1e-12 * scale,
-        ]
-        .iter()
-        .zip([self.segment_to.get(&va), self.segment_from.get(&vb)])
-        .filter_map(|(&at, o)| o.filter(|_| at))
-        {
-            if tangent(*other).dot(step).abs() > tangent(k).dot(step).abs() {
-                k = *other;
-            }
-        }
-        let forward = tangent(k).dot(step) >= 0.0;
-        let mut s = proj.point;
-        for _ in 0..=self.boundary_segments.len() {
-            let (a, b) = ends(k);
-            let (end, next) = if forward {
-                (
-                    b,
-                    self.segment_from
-                        .get(&self.boundary_segments[k as usize][1]),
-                )
-            } else {
-                (
-                    a,
-                    self.segment_to.get(&self.boundary_segments[k as usize][0]),
-                )
-            };
-            let left = (end - s).length();
-            let dir = if forward { tangent(k) } else { -tangent(k) };
-            if length <= left {
-                return Some(BoundaryProjection {
-                    point: s + dir * length,
-                    tangent: tangent(k),
-                });
-            }
-            length -= left;
-            s = end;
-            match next {
-                Some(&n) => k = n,
-                None => {
-                    return Some(BoundaryProjection {
-                        point: s,
-                        tangent: tangent(k),
-                    });
-                }
-            }
-        }
-        None
-    }
-
     fn walk(&self, from: DVec3, step: DVec3) -> Option<SurfaceProjection> {
         let mut length = step.length();
         if !(length > 0.0 && length.is_finite()) {
@@ -373,6 +307,72 @@ impl ReferenceSurface for MeshSurface {
         })
     }
 
+    /// At a vertex of the boundary polyline the chart direction is the mean of the unit
+    /// directions of the two segments: a vertex sitting on a corner moves along one side
+    /// or the other, and a single side's tangent would model the other side's move as a
+    /// move along the first side's extension, which changes the length of the edge
+    /// along the other side only to second order. That spurious free direction let
+    /// Gauss-Newton propose huge slides of the whole boundary through the corner.
+    fn boundary_chart(&self, p: DVec3) -> Option<BoundaryProjection> {
+        let (point, [a, b], at) = self.boundary_location(p)?;
+        let tangent = match at {
+            Some(v) => match (self.boundary_prev.get(&v), self.boundary_next.get(&v)) {
+                (Some(&pv), Some(&nv)) => 0.5 * (self.direction(pv, v) + self.direction(v, nv)),
+                _ => self.direction(a, b),
+            },
+            None => self.direction(a, b),
+        };
+        Some(BoundaryProjection { point, tangent })
+    }
+
+    /// Walks the arc length |u| along the boundary polyline, forwards when `a` points
+    /// along the boundary's orientation at `p`, past its vertices and corners.
+    fn slide_boundary(&self, p: DVec3, a: DVec3, u: f64) -> Option<DVec3> {
+        let (start, [sa, sb], at) = self.boundary_location(p)?;
+        if u == 0.0 {
+            return Some(start);
+        }
+        let forward_dir = match at {
+            Some(v) => self
+                .boundary_next
+                .get(&v)
+                .map_or(self.direction(sa, sb), |&nv| self.direction(v, nv)),
+            None => self.direction(sa, sb),
+        };
+        let backward_dir = match at {
+            Some(v) => self
+                .boundary_prev
+                .get(&v)
+                .map_or(-self.direction(sa, sb), |&pv| self.direction(v, pv)),
+            None => -self.direction(sa, sb),
+        };
+        // Forwards when the step goes the way of the forward direction rather than the
+        // backward one (at a corner `a` is the mean of both sides' directions).
+        let forward = (a * u).dot(forward_dir) >= (a * u).dot(backward_dir);
+        let (mut q, mut target) = match (at, forward) {
+            (Some(v), true) => (start, *self.boundary_next.get(&v)?),
+            (Some(v), false) => (start, *self.boundary_prev.get(&v)?),
+            (None, true) => (start, sb),
+            (None, false) => (start, sa),
+        };
+        let mut left = u.abs();
+        for _ in 0..=self.boundary_segments.len() {
+            let t = self.boundary_points[target as usize];
+            let d = (t - q).length();
+            if left <= d {
+                return Some(q + (t - q) * (left / d));
+            }
+            left -= d;
+            q = t;
+            target = if forward {
+                *self.boundary_next.get(&target)?
+            } else {
+                *self.boundary_prev.get(&target)?
+            };
+        }
+        Some(q)
+    }
+
     fn boundary_corners(&self, min_turn: f64) -> Vec<DVec3> {
         self.corners
             .iter()
@@ -413,6 +413,38 @@ mod tests {
         assert_eq!(s.boundary_corners(1.0).len(), 4);
     }
 
+    /// At the corner (1, 0) of the unit square the chart direction is the mean of the two
+    /// sides' directions, and a slide walks the arc length along ∂Φ round the corner: the
+    /// closest point to the straight move would stop at the corner (a move along the
+    /// extension of a side projects back onto the corner itself).
+    #[test]
+    fn slides_along_the_boundary_past_a_corner() {
+        let pos = vec![
+            DVec3::new(0., 0., 0.),
+            DVec3::new(1., 0., 0.),
+            DVec3::new(1., 1., 0.),
+            DVec3::new(0., 1., 0.),
+        ];
+        let s = MeshSurface::new(&pos, &[[0, 1, 2], [0, 2, 3]]).unwrap();
+        let corner = DVec3::new(1., 0., 0.);
+        let c = s.boundary_chart(corner).unwrap();
+        assert!((c.point - corner).length() < 1e-15);
+        assert!((c.tangent - DVec3::new(0.5, 0.5, 0.0)).length() < 1e-15);
+        // Forwards (along the orientation 0 → 1 → 2) onto the side x = 1, backwards onto y = 0.
+        let f = s.slide_boundary(corner, c.tangent, 0.25).unwrap();
+        assert!((f - DVec3::new(1.0, 0.25, 0.0)).length() < 1e-15, "{f}");
+        let b = s.slide_boundary(corner, c.tangent, -0.25).unwrap();
+        assert!((b - DVec3::new(0.75, 0.0, 0.0)).length() < 1e-15, "{b}");
+        // From inside a side, past the next corner: 0.5 to (1, 0), then 0.3 up.
+        let t = s.boundary_chart(DVec3::new(0.5, 0.0, 0.0)).unwrap().tangent;
+        let p = s.slide_boundary(DVec3::new(0.5, 0.0, 0.0), t, 0.8).unwrap();
+        assert!((p - DVec3::new(1.0, 0.3, 0.0)).length() < 1e-15, "{p}");
+        assert_eq!(
+            s.project_boundary(DVec3::new(1.2, 0.0, 0.0)).unwrap().point,
+            corner
+        );
+    }
+
     /// A unit square folded by 90° along y = 0 into z: the half y ≥ 0 flat, the other
     /// half going down, as 2 × 2 triangles each.
     fn folded() -> MeshSurface {
@@ -431,7 +463,7 @@ mod tests {
     /// Across the crease a walk keeps its length (0.25 on each side), where projecting
     /// the tangent-plane point (0.3, −0.25, 0) lands on the crease itself.
     #[test]
-    fn walks_across_a_crease_and_round_a_boundary_corner() {
+    fn walks_across_a_crease() {
         let s = folded();
         let from = DVec3::new(0.3, 0.25, 0.0);
         let step = DVec3::new(0.0, -0.5, 0.0);
@@ -446,16 +478,6 @@ mod tests {
         // Within a face the walk is the plain step.
         let w = s.walk(from, DVec3::new(0.2, 0.1, 0.0)).unwrap();
         assert!((w.point - DVec3::new(0.5, 0.35, 0.0)).length() < 1e-14);
-        // ∂Φ turns by 90° at (0, 0, 0); going 0.5 along x = 0 from (0, 0.25, 0) ends at
-        // (0, 0, −0.25), whichever way the step's tangent was taken.
-        let b = s
-            .walk_boundary(DVec3::new(0.0, 0.25, 0.0), DVec3::new(0.0, -0.5, 0.0))
-            .unwrap();
-        assert!(
-            (b.point - DVec3::new(0.0, 0.0, -0.25)).length() < 1e-14,
-            "{b:?}"
-        );
-        assert!(b.tangent.z.abs() > 0.999);
         let pb = s.project_boundary(DVec3::new(0.0, -0.25, 0.0)).unwrap();
         assert!((pb.point - DVec3::ZERO).length() < 1e-14);
         // A walk stops at ∂Φ.
