@@ -487,17 +487,24 @@ fn forbidden_shifts(fixed: &[P2], moving: &[P2], s: f64, out: &mut Vec<(f64, f64
     }
 }
 
+/// The smallest shift ≥ `start` outside every open interval of `iv` (sorted here).
+fn first_free_shift(iv: &mut [(f64, f64)], start: f64) -> f64 {
+    iv.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut t = start;
+    for &(lo, hi) in iv.iter() {
+        if lo >= t {
+            break;
+        }
+        t = t.max(hi);
+    }
+    t
+}
+
 /// A part placed in the virtual frame of one sheet (rows along +x, stacked along +y).
 #[derive(Debug, Clone, Copy)]
 struct VPlace {
     angle: f64,
     t: P2,
-}
-
-struct RowItem {
-    pts: Vec<P2>,
-    minx: f64,
-    maxx: f64,
 }
 
 /// How a sheet is filled.
@@ -525,9 +532,9 @@ struct SheetFill<'a> {
     /// The current row's baseline: parts slide along it before they drop.
     row_y: f64,
     row_h: f64,
-    /// The current row's parts where they lie (a part slides along the baseline against them).
-    row: Vec<RowItem>,
-    /// Every part of the sheet where it lies (below its baseline when it dropped).
+    /// Every part of the sheet where it lies (below its baseline when it dropped); the
+    /// current row's parts, which a part slides against along the baseline, are
+    /// `rested[row_from..]`.
     rested: Vec<RestedItem>,
     /// The highest top of the sheet's parts (the next row's baseline is the spacing
     /// above it, so a part on the baseline is clear of every placed part).
@@ -562,28 +569,23 @@ impl SheetFill<'_> {
         // Gaps are looked for only near the row's end (within two part widths of it):
         // a part starts right of the items before that, which bounds the work per
         // slide whatever the row's length.
-        let row_right = self.row.iter().map(|r| r.maxx).fold(self.m, f64::max);
+        let row = &self.rested[self.row_from..];
+        let row_right = row.iter().map(|r| r.hi[0]).fold(self.m, f64::max);
         let cutoff = row_right - 2.0 * (shape.w + self.s);
         let mut t = self.m;
-        for item in &self.row {
-            if item.maxx < cutoff {
-                t = t.max(item.maxx + self.s);
+        for item in row {
+            if item.hi[0] < cutoff {
+                t = t.max(item.hi[0] + self.s);
                 continue;
             }
             // Items whose x-range is farther than s from every shift in [m, end] cannot matter.
-            if item.maxx + self.s <= self.m || item.minx - self.s - shape.w >= end {
+            if item.hi[0] + self.s <= self.m || item.lo[0] - self.s - shape.w >= end {
                 continue;
             }
             forbidden_shifts(&item.pts, &moved, self.s, iv);
         }
         if self.rules.gaps {
-            iv.sort_by(|a, b| a.0.total_cmp(&b.0));
-            for &(lo, hi) in iv.iter() {
-                if lo >= t {
-                    break;
-                }
-                t = t.max(hi);
-            }
+            t = first_free_shift(iv, t);
         } else {
             t = iv.iter().fold(t, |t, &(_, hi)| t.max(hi));
         }
@@ -678,15 +680,7 @@ impl SheetFill<'_> {
             }
             forbidden_shifts(&it.pts, &moved, self.s, iv);
         }
-        iv.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut x = self.m;
-        for &(lo, hi) in iv.iter() {
-            if lo >= x {
-                break;
-            }
-            x = x.max(hi);
-        }
-        x.min(t)
+        first_free_shift(iv, self.m).min(t)
     }
 
     /// Places `c` where [`Self::best_in_row`] found it; a part that dropped from the
@@ -704,11 +698,6 @@ impl SheetFill<'_> {
             }
         }
         let pts: Vec<P2> = c.pts.iter().map(|p| [p[0] + t, p[1] + y]).collect();
-        self.row.push(RowItem {
-            pts: pts.clone(),
-            minx: t,
-            maxx: t + c.w,
-        });
         self.row_h = self.row_h.max(c.h);
         let (lo, hi) = bounds(&pts);
         self.rested.push(RestedItem { pts, lo, hi });
@@ -725,7 +714,7 @@ impl SheetFill<'_> {
         if let Some((t, y, k)) = self.best_in_row(cands) {
             return Some(self.put(&cands[k], t, y));
         }
-        if self.row.is_empty() {
+        if self.row_from == self.rested.len() {
             return None;
         }
         // A new row, if the part's shortest candidate fits above the current one (with
@@ -743,7 +732,6 @@ impl SheetFill<'_> {
             self.near_floor,
             self.row_from,
         );
-        let row = std::mem::take(&mut self.row);
         (self.near_from, self.near_floor) = (self.row_from, self.row_y);
         self.row_from = self.rested.len();
         self.row_y = next_y;
@@ -761,7 +749,6 @@ impl SheetFill<'_> {
                     self.near_floor,
                     self.row_from,
                 ) = saved;
-                self.row = row;
                 None
             }
         }
@@ -803,7 +790,6 @@ fn fill_sheet(
         rules,
         row_y: spec.margin,
         row_h: 0.0,
-        row: Vec::new(),
         rested: Vec::new(),
         sheet_top: f64::NEG_INFINITY,
         row_low_top: f64::INFINITY,
@@ -815,8 +801,11 @@ fn fill_sheet(
     let mut placed = Vec::new();
     let mut pending: std::collections::VecDeque<usize> = remaining.iter().copied().collect();
     while let Some(&front) = pending.front() {
-        if rules.gaps && !fill.row.is_empty() {
-            let row_right = fill.row.iter().map(|r| r.maxx).fold(fill.m, f64::max);
+        if rules.gaps && fill.row_from < fill.rested.len() {
+            let row_right = fill.rested[fill.row_from..]
+                .iter()
+                .map(|r| r.hi[0])
+                .fold(fill.m, f64::max);
             let mut best: Option<(f64, usize, f64, f64, usize)> = None;
             for (w, &i) in pending.iter().take(rules.lookahead).enumerate() {
                 if let Some((t, y, k)) = fill.best_in_row(&cands[i]) {
@@ -875,7 +864,7 @@ fn fill_sheet(
                 };
                 let avail = fill.vh - fill.m - (row_top + fill.s);
                 pending.pop_front();
-                if !fill.row.is_empty() {
+                if fill.row_from < fill.rested.len() {
                     while pending.front().is_some_and(|&j| cands[j][0].h > avail) {
                         pending.pop_front();
                     }

@@ -13,7 +13,7 @@
 //! rows left; after all sheets, the least full sheet is emptied into the others when
 //! every one of its parts finds a place, which drops a sheet.
 
-use super::{Shape, SheetPlan, VPlace, forbidden_shifts};
+use super::{Shape, SheetPlan, VPlace, first_free_shift, forbidden_shifts};
 use crate::geom::{P2, bounds};
 
 /// Grid heights at which a part is tried besides the placed parts' tops: every
@@ -230,14 +230,7 @@ impl FreeSheet {
             }
             forbidden_shifts(&it.pts, &moved, self.s, iv);
         }
-        iv.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut t = self.m;
-        for &(lo, hi) in iv.iter() {
-            if lo >= t {
-                break;
-            }
-            t = t.max(hi);
-        }
+        let t = first_free_shift(iv, self.m);
         (t <= xmax).then_some(t)
     }
 }
