@@ -19,6 +19,7 @@
 mod chart;
 pub mod derived;
 mod exactness;
+mod frame;
 pub use exactness::{STAGE_DELTA_BP, report_input_exactness};
 pub mod geometry;
 pub mod options;
@@ -99,15 +100,30 @@ pub fn optimize(
             )));
         }
     }
-    solver::Solver {
-        positions,
-        triangles: Arc::new(triangles.to_vec()),
-        topology: &topology,
-        surface,
-        options,
-        progress,
+    let triangles = Arc::new(triangles.to_vec());
+    let solve = |positions: &[DVec3], surface| {
+        solver::Solver {
+            positions,
+            triangles: triangles.clone(),
+            topology: &topology,
+            surface,
+            options,
+            progress,
+        }
+        .run()
+    };
+    let local = frame::distant_origin(positions)
+        .and_then(|origin| Some((origin, surface.translated(-origin)?)));
+    match local {
+        Some((origin, local_surface)) => {
+            let moved: Vec<DVec3> = positions.iter().map(|p| *p - origin).collect();
+            let mut result = solve(&moved, local_surface)?;
+            let edges: Vec<[u32; 2]> = topology.edges().iter().map(|e| e.v).collect();
+            frame::to_model(&mut result, origin, &edges);
+            Ok(result)
+        }
+        None => solve(positions, surface),
     }
-    .run()
 }
 
 /// A CP mesh as handed between pipeline stages: the mesh, its sphere radii and CP

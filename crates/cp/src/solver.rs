@@ -120,6 +120,8 @@ struct StepGuard {
     /// Whether the half-way flip bound is in force (see `flip_fraction`): from the
     /// start in full coordinates, on Φ after the round's first inadmissible step.
     cautious: std::sync::atomic::AtomicBool,
+    /// Φ's normals under the faces, with the chart they were computed on.
+    surface_normals: std::sync::Mutex<Option<(Arc<crate::chart::ChartData>, Arc<Vec<DVec3>>)>>,
 }
 
 impl StepGuard {
@@ -138,6 +140,7 @@ impl StepGuard {
             layout,
             max_move_sq,
             cautious: cautious.into(),
+            surface_normals: Default::default(),
         }
     }
 
@@ -155,6 +158,50 @@ impl StepGuard {
         } else {
             0.85
         }
+    }
+
+    /// The orientation a face must keep. On a chart, Φ's normal under the face (at the
+    /// point of Φ closest to the face's centroid, on the chart's points): the vertices
+    /// move on Φ, and a face that slides onto a part of Φ turned by 90° or more from
+    /// where it started (a canyon wall, a fold of a scan) is no flip. Against the
+    /// input's normals such faces stood up against the bound and cut every step
+    /// (measured: one face on the AcrossRiver terrain held the round on Φ at δ_bp 0.1;
+    /// bunny00 took 100 iterations and 300 s to δ_bp 1.7e-3, now 6 iterations to
+    /// 1.7e-14). The centroid, not the vertices: a vertex on a crease of Φ has the
+    /// normal of either side, at 90° to a face on the other. Computed once per chart.
+    /// In full coordinates, the input's: there nothing ties a face to Φ.
+    fn reference_normals(&self) -> Arc<Vec<DVec3>> {
+        let Layout::Chart(c) = &self.layout else {
+            return self.input_normals.clone();
+        };
+        let d = c.snapshot();
+        let mut cache = self.surface_normals.lock().expect("normal cache");
+        if let Some((k, n)) = cache.as_ref()
+            && Arc::ptr_eq(k, &d)
+        {
+            return n.clone();
+        }
+        let normals: Vec<DVec3> = self
+            .triangles
+            .par_iter()
+            .map(|t| {
+                let centroid = t.iter().map(|&v| d.base[v as usize]).sum::<DVec3>() / 3.0;
+                c.surface.project(centroid).normal
+            })
+            .collect();
+        // Φ's orientation against the mesh's (a reference of the other winding).
+        let agree: f64 = normals
+            .iter()
+            .zip(self.input_normals.iter())
+            .map(|(a, b)| a.dot(*b))
+            .sum();
+        let normals = Arc::new(if agree < 0.0 {
+            normals.into_iter().map(|n| -n).collect()
+        } else {
+            normals
+        });
+        *cache = Some((d.clone(), normals.clone()));
+        normals
     }
 
     /// Chart coordinates as points: interior vertices in their tangent planes, ∂Φ
@@ -182,10 +229,11 @@ impl StepCheck for StepGuard {
         // input normal is a quadratic q(α) in the step length; stop short of its first
         // positive root, so every face keeps part of its area.
         let fraction = self.flip_fraction();
+        let reference = self.reference_normals();
         let flip = self
             .triangles
             .par_iter()
-            .zip(self.input_normals.par_iter())
+            .zip(reference.par_iter())
             .map(|(t, m)| {
                 let [a, b, c] = t.map(|v| p0[v as usize]);
                 let [da, db, dc] = t.map(|v| p1[v as usize] - p0[v as usize]);
@@ -207,11 +255,12 @@ impl StepCheck for StepGuard {
             .par_iter()
             .enumerate()
             .all(|(i, &m)| (p1[i] - p0[i]).length_squared() <= m * (1.0 + 1e-9));
+        let reference = self.reference_normals();
         let ok = moves_ok
             && self
                 .triangles
                 .par_iter()
-                .zip(self.input_normals.par_iter())
+                .zip(reference.par_iter())
                 .all(|(t, n0)| {
                     let [a, b, c] = t.map(|v| p1[v as usize]);
                     (b - a).cross(c - a).dot(*n0) > 0.0
@@ -246,10 +295,11 @@ impl StepCheck for StepGuard {
         // fold faces over a crease), which the check of the unprojected step cannot see.
         let data = c.snapshot();
         let p = &data.base;
+        let reference = self.reference_normals();
         let ok = self
             .triangles
             .par_iter()
-            .zip(self.input_normals.par_iter())
+            .zip(reference.par_iter())
             .all(|(t, n0)| {
                 let [a, b, c] = t.map(|v| p[v as usize]);
                 (b - a).cross(c - a).dot(*n0) > 0.0
@@ -927,6 +977,12 @@ impl Solver<'_> {
             residual_tolerance: 1e-15 * diameter,
             step_tolerance: 1e-15,
             ordering: o.ordering,
+            // Φ's kinks bend steps away from the linear model (see max_backtracks); on
+            // a smooth Φ a rejected step is damped as usual: halving it there led the
+            // saddle rectangle with sliding corners to an exact CP mesh whose corner
+            // faces were slivers of 0.1° (tests/awkward.rs), damping to a sound one.
+            max_backtracks: if self.surface.is_polyhedral() { 2 } else { 0 },
+            damp_truncated_steps: true,
             ..SolverOptions::default()
         };
         let s = if round.on_surface {

@@ -18,6 +18,10 @@ const MAX_DAMPING: f64 = 1e16;
 const INITIAL_PCG_GAIN: f64 = 2e3;
 /// A small step only counts as convergence when the damping is not what made it small.
 const STEP_STOP_MAX_DAMPING: f64 = 1.0;
+/// With `damp_truncated_steps`: a step cut below this fraction is solved again with
+/// more damping, at most `MAX_DAMPED_RESOLVES` times per iteration.
+const DAMPED_RESOLVE_BELOW: f64 = 0.1;
+const MAX_DAMPED_RESOLVES: usize = 8;
 /// A rejected step shorter than this many step tolerances means round-off, not a bad model.
 const NOISE_STEP_FACTOR: f64 = 100.0;
 
@@ -341,6 +345,8 @@ pub(crate) fn run(
     // re-solved with the old factor (the spec's retry rule).
     let mut rejected_here = false;
 
+    // Damped re-solves of the current iteration (`damp_truncated_steps`).
+    let mut damped_resolves = 0usize;
     let stop_reason;
     'outer: loop {
         if max_res <= opt.residual_tolerance {
@@ -356,6 +362,9 @@ pub(crate) fn run(
             break;
         }
         let t_iter = Instant::now();
+        if !rejected_here {
+            damped_resolves = 0;
+        }
         if !assembled {
             let t = Instant::now();
             assemble_system(
@@ -482,65 +491,94 @@ pub(crate) fn run(
             .unwrap_or_else(|| det_max(n, |c| x[s.var_of_col[c] as usize].abs()));
         let small = step_max <= opt.step_tolerance * (x_max + opt.step_tolerance)
             && mu <= STEP_STOP_MAX_DAMPING;
-        x_trial.copy_from_slice(&x);
-        for (v, &c) in s.col_of_var.iter().enumerate() {
-            if c != NONE {
-                x_trial[v] = x[v] + dx[c as usize];
-            }
-        }
-        if let Some(sc) = step_check {
-            let alpha = sc.max_step_scale(&x, &x_trial);
-            if alpha < 1.0 && alpha > 0.0 {
-                for v in dx.iter_mut() {
-                    *v *= alpha;
+        let mut admissible;
+        let mut accepted;
+        let mut new_cost;
+        let mut rho;
+        let mut retracted;
+        let mut pred;
+        let mut attempt = 0usize;
+        loop {
+            x_trial.copy_from_slice(&x);
+            for (v, &c) in s.col_of_var.iter().enumerate() {
+                if c != NONE {
+                    x_trial[v] = x[v] + dx[c as usize];
                 }
-                for (v, &c) in s.col_of_var.iter().enumerate() {
-                    if c != NONE {
-                        x_trial[v] = x[v] + dx[c as usize];
+            }
+            if let Some(sc) = step_check.filter(|_| attempt == 0) {
+                let alpha = sc.max_step_scale(&x, &x_trial);
+                if opt.damp_truncated_steps
+                    && alpha < DAMPED_RESOLVE_BELOW
+                    && damped_resolves < MAX_DAMPED_RESOLVES
+                {
+                    damped_resolves += 1;
+                    lambda *= (1.0 / alpha).clamp(4.0, 1e3);
+                    rejected_here = true;
+                    continue 'outer;
+                }
+                if alpha < 1.0 && alpha > 0.0 {
+                    for v in dx.iter_mut() {
+                        *v *= alpha;
+                    }
+                    for (v, &c) in s.col_of_var.iter().enumerate() {
+                        if c != NONE {
+                            x_trial[v] = x[v] + dx[c as usize];
+                        }
                     }
                 }
             }
-        }
-        let mut admissible = step_check.is_none_or(|sc| sc.admissible(&x, &x_trial));
-        let mut accepted = false;
-        let mut new_cost = f64::INFINITY;
-        let mut rho = 0.0;
-        // Decrease predicted by the undamped Gauss-Newton model.
-        let pred = {
-            let t = Instant::now();
-            jv(&s, &jac, &dx, &mut t_rows);
-            let pred = -dot(&g, &dx) - half_sq(&t_rows);
-            times.solve += secs(t);
-            pred
-        };
-        let mut retracted = false;
-        if admissible {
-            let t = Instant::now();
-            if let Some(sc) = step_check.filter(|_| retracts) {
-                // Judged where the solver would go, with the Jacobian there: an accepted
-                // step needs no second evaluation (one projection per step in all).
-                sc.retract(&mut x_trial);
-                retracted = true;
-                admissible = sc.retracted_admissible();
+            admissible = step_check.is_none_or(|sc| sc.admissible(&x, &x_trial));
+            accepted = false;
+            new_cost = f64::INFINITY;
+            rho = 0.0;
+            // Decrease predicted by the undamped Gauss-Newton model.
+            pred = {
+                let t = Instant::now();
+                jv(&s, &jac, &dx, &mut t_rows);
+                let pred = -dot(&g, &dx) - half_sq(&t_rows);
+                times.solve += secs(t);
+                pred
+            };
+            retracted = false;
+            if admissible {
+                let t = Instant::now();
+                if let Some(sc) = step_check.filter(|_| retracts) {
+                    // Judged where the solver would go, with the Jacobian there: an accepted
+                    // step needs no second evaluation (one projection per step in all).
+                    sc.retract(&mut x_trial);
+                    retracted = true;
+                    admissible = sc.retracted_admissible();
+                }
+                times.evaluate += secs(t);
             }
-            times.evaluate += secs(t);
-        }
-        if admissible {
-            let t = Instant::now();
-            for (f, _) in families.iter_mut() {
-                f.prepare(&x_trial);
+            if admissible {
+                let t = Instant::now();
+                for (f, _) in families.iter_mut() {
+                    f.prepare(&x_trial);
+                }
+                prepared_at_x = false;
+                evaluate(families, &s, &x_trial, &mut r_trial, Some(&mut jac_trial));
+                times.evaluate += secs(t);
+                new_cost = half_sq(&r_trial);
+                if new_cost.is_finite() {
+                    rho = if pred > 0.0 {
+                        (cost - new_cost) / pred
+                    } else {
+                        0.0
+                    };
+                    accepted = new_cost < cost || (small && new_cost <= cost);
+                }
             }
-            prepared_at_x = false;
-            evaluate(families, &s, &x_trial, &mut r_trial, Some(&mut jac_trial));
-            times.evaluate += secs(t);
-            new_cost = half_sq(&r_trial);
-            if new_cost.is_finite() {
-                rho = if pred > 0.0 {
-                    (cost - new_cost) / pred
-                } else {
-                    0.0
-                };
-                accepted = new_cost < cost || (small && new_cost <= cost);
+            // Backtracking (`max_backtracks`): the same direction, half as far.
+            if accepted || !admissible || small || attempt >= opt.max_backtracks {
+                break;
+            }
+            if let Some(sc) = step_check.filter(|_| retracted) {
+                sc.undo_retract();
+            }
+            attempt += 1;
+            for v in dx.iter_mut() {
+                *v *= 0.5;
             }
         }
         let record = IterationRecord {

@@ -74,6 +74,23 @@ pub struct SolverOptions {
     /// sequential supernodal factorization. Both are bit-for-bit reproducible whatever
     /// the number of threads. Default true.
     pub parallel_factorization: bool,
+    /// A rejected step (its cost did not decrease) is halved and tried again up to this
+    /// many times before the damping is raised: each retry costs an evaluation (and a
+    /// retraction), not a factorization, and the iteration counts once. For steps that
+    /// a kinked constraint bends away from the linear model (points retracted onto a
+    /// polyhedral surface, which cross its edges mid-step); the CP solver uses 2 on a
+    /// polyhedral Φ (measured on the AcrossRiver terrain remeshed, round on Φ: 85
+    /// iterations with 0, 17 with 2). Default 0 (Levenberg-Marquardt as published).
+    pub max_backtracks: usize,
+    /// When the step check ([`crate::StepCheck::max_step_scale`]) would cut a step below
+    /// a tenth of its length, solve again with more damping (λ × 1/scale, at least ×4,
+    /// up to 8 times, no iteration spent) instead of taking the cut-down step: a step
+    /// cut that far is dominated by nearly singular directions, and the damped step is
+    /// the trust-region step a cut one only imitates (measured on the AcrossRiver
+    /// terrain remeshed: Gauss-Newton steps of 2.3e4 on a 4.3e3 extent were cut to
+    /// 1e-2…1e-7 of their length and the cost stalled at 3.3e5; with the re-solve it
+    /// fell to 1e-15). Default false.
+    pub damp_truncated_steps: bool,
     /// Print nothing; per-iteration progress goes through the callback only.
     #[serde(skip)]
     pub progress: Option<fn(&IterationRecordRef)>,
@@ -131,6 +148,8 @@ impl Default for SolverOptions {
             reuse_threshold: 0.1,
             min_damping: 1e-12,
             parallel_factorization: true,
+            max_backtracks: 0,
+            damp_truncated_steps: false,
             progress: None,
         }
     }

@@ -75,6 +75,18 @@ pub trait ReferenceSurface: Send + Sync {
         let _ = min_turn;
         Vec::new()
     }
+    /// Whether Φ is a polyhedron (flat faces meeting at edges): points projected or
+    /// walked onto it bend at its edges, which a linear model of a step does not see.
+    fn is_polyhedral(&self) -> bool {
+        false
+    }
+    /// Φ moved by `by`, built anew from moved data, so that its own arithmetic (closest
+    /// points, walks) happens at the magnitude of the new coordinates. `None` where a
+    /// surface cannot be moved; callers then stay in its coordinates.
+    fn translated(&self, by: DVec3) -> Option<std::sync::Arc<dyn ReferenceSurface>> {
+        let _ = by;
+        None
+    }
     /// Short description for reports.
     fn describe(&self) -> String;
 }

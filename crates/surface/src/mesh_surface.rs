@@ -217,6 +217,14 @@ impl MeshSurface {
 }
 
 impl ReferenceSurface for MeshSurface {
+    fn is_polyhedral(&self) -> bool {
+        true
+    }
+    fn translated(&self, by: DVec3) -> Option<std::sync::Arc<dyn ReferenceSurface>> {
+        let moved: Vec<DVec3> = self.trimesh.vertices().iter().map(|p| *p + by).collect();
+        let s = MeshSurface::new(&moved, &self.triangles).ok()?;
+        Some(std::sync::Arc::new(s))
+    }
     fn walk(&self, from: DVec3, step: DVec3) -> Option<SurfaceProjection> {
         let mut length = step.length();
         if !(length > 0.0 && length.is_finite()) {
