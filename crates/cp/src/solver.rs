@@ -111,9 +111,9 @@ enum Layout {
 /// accepted step (the retraction onto Φ).
 struct StepGuard {
     triangles: Arc<Vec<[u32; 3]>>,
-    /// Face normals of the input mesh: a face never turns by 90° or more from its
-    /// input orientation, over all steps together (a per-step test lets faces roll over
-    /// gradually).
+    /// Face normals of the round's start: in full coordinates a face never turns by 90°
+    /// or more from them, over all steps together (a per-step test lets faces roll
+    /// over gradually); on a chart they only orient Φ's normals (`reference_normals`).
     input_normals: Arc<Vec<DVec3>>,
     layout: Layout,
     max_move_sq: Vec<f64>,
@@ -204,6 +204,25 @@ impl StepGuard {
         normals
     }
 
+    /// Whether every face at `p` is turned less than 90° from its reference normal; a
+    /// face that is not makes the guard cautious for the rest of the round.
+    fn keeps_orientation(&self, p: &[DVec3]) -> bool {
+        let reference = self.reference_normals();
+        let ok = self
+            .triangles
+            .par_iter()
+            .zip(reference.par_iter())
+            .all(|(t, n0)| {
+                let [a, b, c] = t.map(|v| p[v as usize]);
+                (b - a).cross(c - a).dot(*n0) > 0.0
+            });
+        if !ok {
+            self.cautious
+                .store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        ok
+    }
+
     /// Chart coordinates as points: interior vertices in their tangent planes, ∂Φ
     /// vertices slid along ∂Φ (see `Chart::linear_positions`).
     fn positions(&self, x: &[f64]) -> Vec<DVec3> {
@@ -255,21 +274,7 @@ impl StepCheck for StepGuard {
             .par_iter()
             .enumerate()
             .all(|(i, &m)| (p1[i] - p0[i]).length_squared() <= m * (1.0 + 1e-9));
-        let reference = self.reference_normals();
-        let ok = moves_ok
-            && self
-                .triangles
-                .par_iter()
-                .zip(reference.par_iter())
-                .all(|(t, n0)| {
-                    let [a, b, c] = t.map(|v| p1[v as usize]);
-                    (b - a).cross(c - a).dot(*n0) > 0.0
-                });
-        if !ok {
-            self.cautious
-                .store(true, std::sync::atomic::Ordering::Relaxed);
-        }
-        ok
+        moves_ok && self.keeps_orientation(&p1)
     }
 
     fn retracts(&self) -> bool {
@@ -293,22 +298,7 @@ impl StepCheck for StepGuard {
         };
         // Projecting onto ∂Φ can merge boundary vertices at a corner of ∂Φ (and onto Φ
         // fold faces over a crease), which the check of the unprojected step cannot see.
-        let data = c.snapshot();
-        let p = &data.base;
-        let reference = self.reference_normals();
-        let ok = self
-            .triangles
-            .par_iter()
-            .zip(reference.par_iter())
-            .all(|(t, n0)| {
-                let [a, b, c] = t.map(|v| p[v as usize]);
-                (b - a).cross(c - a).dot(*n0) > 0.0
-            });
-        if !ok {
-            self.cautious
-                .store(true, std::sync::atomic::Ordering::Relaxed);
-        }
-        ok
+        self.keeps_orientation(&c.snapshot().base)
     }
 
     fn undo_retract(&self) {
