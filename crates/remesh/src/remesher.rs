@@ -43,6 +43,10 @@ pub struct RemeshReport {
     /// Curves (boundary pieces and creases) and corners kept.
     pub curves: usize,
     pub corners: usize,
+    /// With the default target: the face count asked for instead of the input's, because
+    /// the boundary has corners (edges at most 2.5 % of the diagonal, so that the corners
+    /// the CP solve slides past are cut by little); `None` when the input's count was used.
+    pub faces_for_corners: Option<usize>,
     pub iterations: usize,
     pub lloyd_iterations: usize,
     pub seconds: PhaseSeconds,
@@ -140,21 +144,25 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
         },
         t => t.clone(),
     };
-    let field = SizeField::new(&target, &phi, area, input_topo.boundary_loops());
-    let (lo, hi) = match &target {
-        Target::Graded { min, max, .. } => (*min, *max),
-        _ => {
-            let l = field.uniform().unwrap_or(0.0);
-            (l, l)
-        }
-    };
+    let mut field = SizeField::new(&target, &phi, area, input_topo.boundary_loops());
     let mut m = HalfEdgeMesh::new(phi.positions.clone(), phi.triangles.clone());
     let curves = curves::build(
         &mut m,
         options.feature_angle_deg.map(f64::to_radians),
         options.corner_angle_deg.to_radians(),
-        lo,
+        target_range(&target, &field).0,
     );
+    let mut target = target;
+    let mut faces_for_corners = None;
+    if target == Target::InputFaces
+        && let Some(l) = field.uniform()
+        && let Some(n) = corner_face_count(&phi, area, l, &input_topo, &m.corner)
+    {
+        target = Target::Faces(n);
+        field = SizeField::new(&target, &phi, area, input_topo.boundary_loops());
+        faces_for_corners = Some(n);
+    }
+    let (lo, hi) = target_range(&target, &field);
     let mut ctx = Context {
         surface: &surface,
         curves: &curves,
@@ -164,7 +172,7 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
     secs.setup = t0.elapsed().as_secs_f64();
 
     let mut scratch = Scratch::default();
-    let face_goal = match options.target {
+    let face_goal = match target {
         Target::InputFaces => Some(phi.triangles.len()),
         Target::Faces(f) => Some(f),
         _ => None,
@@ -285,11 +293,68 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
             quality,
             curves: curves.polylines.len(),
             corners: curves.corners.len(),
+            faces_for_corners,
             iterations: options.iterations,
             lloyd_iterations: lloyd,
             seconds: secs,
         },
     })
+}
+
+/// The longest edge the default target allows when ∂Φ has corners, as a fraction of Φ's
+/// bounding-box diagonal. The CP solver lets boundary vertices slide past corners of
+/// the loop it keeps on ∂Φ, and an exact CP mesh keeps no vertex on a corner: a
+/// boundary edge cuts it, by about 0.6 of an edge length (square CAD patches of 230
+/// faces: corners cut by 4.6 model units at edges of 7.5, 4.1–4.3 % of the diagonal).
+/// At a fortieth of the diagonal the cut stays below about 2 % (1.6–2.1 % measured on
+/// those patches). A face count or edge length asked for is kept as it is.
+const CORNER_EDGE_FRACTION: f64 = 0.025;
+
+/// A boundary loop shorter than this many default edges has too few vertices to slide
+/// far past its corners (a scan's tiny holes, which keep three vertices).
+const SLIDING_LOOP_EDGES: f64 = 8.0;
+
+/// With the default target (edge length `edge` from the input's face count): the face
+/// count that keeps edges within [`CORNER_EDGE_FRACTION`] of the diagonal, when the
+/// boundary loop the CP solver keeps on ∂Φ (the longest) has a corner, is at least
+/// [`SLIDING_LOOP_EDGES`] edges long, and the input's own face count is coarser.
+fn corner_face_count(
+    phi: &TriMesh,
+    area: f64,
+    edge: f64,
+    topo: &Topology,
+    corner: &[bool],
+) -> Option<usize> {
+    let length = |l: &[u32]| -> f64 {
+        (0..l.len())
+            .map(|k| {
+                (phi.positions[l[k] as usize] - phi.positions[l[(k + 1) % l.len()] as usize])
+                    .length()
+            })
+            .sum()
+    };
+    let longest = topo
+        .boundary_loops()
+        .iter()
+        .max_by(|a, b| length(a).total_cmp(&length(b)))?;
+    if length(longest) < SLIDING_LOOP_EDGES * edge || !longest.iter().any(|&v| corner[v as usize]) {
+        return None;
+    }
+    let (lo, hi) = phi.bounding_box()?;
+    let cap = CORNER_EDGE_FRACTION * (hi - lo).length();
+    let faces = sizing::faces_for_edge(area, cap);
+    (cap < edge).then_some(faces)
+}
+
+/// The smallest and largest target edge length asked for.
+fn target_range(target: &Target, field: &SizeField) -> (f64, f64) {
+    match target {
+        Target::Graded { min, max, .. } => (*min, *max),
+        _ => {
+            let l = field.uniform().unwrap_or(0.0);
+            (l, l)
+        }
+    }
 }
 
 #[derive(Default)]
@@ -986,6 +1051,17 @@ fn improve_angles(
         // The edge opposite the smallest angle is the shortest: collapse it (a needle).
         let h = (3 * f + (k_min + 1) % 3) as u32;
         if try_collapse(m, ctx, h, 1.6, ang[k_min].min(limit * 0.5), s) {
+            changed = true;
+            continue;
+        }
+        // A needle that cannot collapse (its face has a boundary edge, which the
+        // collapse keeps out of): move a free end of its short edge to the centroid of
+        // its neighbours instead (an interior vertex a hair's breadth from a boundary
+        // vertex: cylinder_locally_refined at 17 000 faces, smallest angle 0.9°).
+        if [m.from(h), m.to(h)]
+            .into_iter()
+            .any(|v| free_vertex(m, v) && push_cap_apex(m, ctx, v, s))
+        {
             changed = true;
             continue;
         }

@@ -13,6 +13,12 @@ pub fn edge_for_diameter(d: f64) -> f64 {
     d * 3f64.sqrt()
 }
 
+/// Faces of edge length `edge` covering `area` (rounded up), the inverse of
+/// [`edge_for_faces`].
+pub(crate) fn faces_for_edge(area: f64, edge: f64) -> usize {
+    (4.0 * area / (3f64.sqrt() * edge * edge)).ceil() as usize
+}
+
 /// Edge length of `faces` equilateral triangles covering `area` (area per face √3/4·L²).
 pub(crate) fn edge_for_faces(area: f64, faces: usize) -> f64 {
     (4.0 * area / (3f64.sqrt() * faces as f64)).sqrt()
