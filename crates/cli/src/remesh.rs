@@ -9,7 +9,7 @@ use std::process::ExitCode;
 /// The sizing and curve choices shared by `remesh` and `optimize --remesh`.
 #[derive(clap::Args, Clone, Debug)]
 pub struct RemeshChoices {
-    /// Target face count (default: the input's face count).
+    /// Target face count (default: the input's face count, more when ∂Φ has corners: edges at most 2.5 % of the diagonal).
     #[arg(long)]
     pub faces: Option<usize>,
     /// Target edge length everywhere (model units).
@@ -147,8 +147,22 @@ pub fn run(a: RemeshArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Says why the default target asked for more faces than the input has.
+fn corner_note(r: &RemeshReport) -> Option<String> {
+    r.faces_for_corners.map(|n| {
+        format!(
+            "note: ∂Φ has corners: about {n} faces asked for instead of the input's {} (edges at most {} % of the diagonal: the CP solve slides boundary vertices past the corners, and a boundary edge cuts each by about 0.6 of an edge); a face count asked for is used as it is",
+            r.input.faces,
+            100.0 * cpmesh_remesh::CORNER_EDGE_FRACTION
+        )
+    })
+}
+
 fn print_report(r: &RemeshReport, d: &cpmesh_remesh::Distances) {
     let q = &r.quality;
+    if let Some(note) = corner_note(r) {
+        println!("{note}");
+    }
     println!(
         "remeshed: {} → {} vertices, {} → {} faces; χ {} → {}, boundary loops {} → {}",
         r.input.vertices,
@@ -208,6 +222,9 @@ pub fn remesh_for_optimize(
             100.0 * q.share_valence_6,
             out.report.seconds.total
         );
+        if let Some(note) = corner_note(&out.report) {
+            eprintln!("{note}");
+        }
     }
     Ok(out.mesh)
 }

@@ -256,8 +256,14 @@ fn optimize_remesh_makes_a_torus_exact_off_phi() {
 /// edge along the other side only to second order, so Gauss-Newton proposed huge slides
 /// of the boundary through the corners that the projection back onto ∂Φ did not follow:
 /// the round on Φ stalled on both (δ_bp 5e-2 and 1.4e-1 after its 20 iterations) and
-/// the continuation in full coordinates took 26 and 53 iterations in all. Third-party
-/// meshes (see the README); skipped without them.
+/// the continuation in full coordinates took 26 and 53 iterations in all.
+///
+/// The distances hold too: every output vertex within 0.5 % of the diagonal from
+/// Φ, every vertex of Φ within 3 % from the output. The corners slide, so a boundary
+/// edge cuts each by about 0.6 of an edge length; at the CAD patches' own face counts
+/// (232–642) that was 2.9–4.3 % of the diagonal, and the default target now refines
+/// such inputs to edges of at most 2.5 % of it. Third-party meshes (see the README);
+/// skipped without them.
 #[test]
 fn optimize_remesh_corner_disks_finish_on_phi() {
     let Some(root) =
@@ -267,7 +273,13 @@ fn optimize_remesh_corner_disks_finish_on_phi() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    for name in ["patch-13.off", "cylinder_locally_refined.off.gz"] {
+    for name in [
+        "patch-13.off",
+        "patch-20.off",
+        "patch-21.off",
+        "patch-30.off",
+        "cylinder_locally_refined.off.gz",
+    ] {
         let input = root.join(name);
         let out = cpmesh(
             &[
@@ -297,6 +309,22 @@ fn optimize_remesh_corner_disks_finish_on_phi() {
             j["boundary_drift"].as_f64().unwrap() <= 1e-11,
             "{name}: {j}"
         );
+        let phi =
+            cpmesh_remesh::triangles_of(&cpmesh_mesh::read_mesh(&input).unwrap().mesh).unwrap();
+        let cp = cpmesh_remesh::triangles_of(
+            &cpmesh_mesh::read_mesh(&dir.path().join("cp.obj"))
+                .unwrap()
+                .mesh,
+        )
+        .unwrap();
+        let d = cpmesh_remesh::distances(&cp, &phi).unwrap();
+        eprintln!(
+            "{name}: out→Φ {:.2} %, Φ→out {:.2} %",
+            100.0 * d.mesh_to_phi,
+            100.0 * d.phi_to_mesh
+        );
+        assert!(d.mesh_to_phi <= 0.005, "{name}: {d:?}");
+        assert!(d.phi_to_mesh <= 0.03, "{name}: {d:?}");
     }
 }
 

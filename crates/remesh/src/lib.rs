@@ -24,7 +24,9 @@
 //!   ∂Φ (turns above `corner_angle_deg`) and crease curves of Φ (`feature_angle_deg`,
 //!   default 80°) are kept; the vertex where creases meet is a corner and stays.
 //! * **Size control**: a uniform target (edge length or face count, default the input's
-//!   face count) or a graded one between a smallest and a largest edge length, by
+//!   face count, refined to edges of at most [`CORNER_EDGE_FRACTION`] of the diagonal
+//!   when the boundary loop the CP solver keeps on ∂Φ has corners: the solve slides its
+//!   vertices past them and a boundary edge cuts each corner by about 0.6 of an edge) or a graded one between a smallest and a largest edge length, by
 //!   curvature, by distance to the boundary, or from a per-vertex field. A CP mesh's
 //!   incircles have diameter ≈ L/√3 on an equilateral triangle of edge L, so a range of
 //!   circle diameters asked for is a range of edge lengths ([`edge_for_diameter`]); the
@@ -53,13 +55,13 @@ mod remesher;
 mod sizing;
 
 pub use quality::{Distances, MeshQuality, TopologySummary, distances, mesh_quality};
-pub use remesher::{PhaseSeconds, RemeshReport, Remeshed, remesh};
+pub use remesher::{CORNER_EDGE_FRACTION, PhaseSeconds, RemeshReport, Remeshed, remesh};
 pub use sizing::edge_for_diameter;
 
 /// The target size of the output's edges.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Target {
-    /// About the input's face count (the default).
+    /// About the input's face count (the default), more when ∂Φ has corners (see [`CORNER_EDGE_FRACTION`]).
     InputFaces,
     /// About this many faces.
     Faces(usize),

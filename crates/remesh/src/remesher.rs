@@ -44,7 +44,7 @@ pub struct RemeshReport {
     pub curves: usize,
     pub corners: usize,
     /// With the default target: the face count asked for instead of the input's, because
-    /// the boundary has corners (edges at most 2.5 % of the diagonal, so that the corners
+    /// the boundary has corners (edges at most [`CORNER_EDGE_FRACTION`] of the diagonal, so that the corners
     /// the CP solve slides past are cut by little); `None` when the input's count was used.
     pub faces_for_corners: Option<usize>,
     pub iterations: usize,
@@ -308,7 +308,7 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
 /// faces: corners cut by 4.6 model units at edges of 7.5, 4.1–4.3 % of the diagonal).
 /// At a fortieth of the diagonal the cut stays below about 2 % (1.6–2.1 % measured on
 /// those patches). A face count or edge length asked for is kept as it is.
-const CORNER_EDGE_FRACTION: f64 = 0.025;
+pub const CORNER_EDGE_FRACTION: f64 = 0.025;
 
 /// A boundary loop shorter than this many default edges has too few vertices to slide
 /// far past its corners (a scan's tiny holes, which keep three vertices).
