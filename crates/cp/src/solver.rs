@@ -558,16 +558,9 @@ impl Solver<'_> {
             plan.free_loops = (0..loops.len()).collect();
             return plan;
         }
-        let length = |l: &[u32]| -> f64 {
-            (0..l.len())
-                .map(|k| {
-                    (self.positions[l[k] as usize] - self.positions[l[(k + 1) % l.len()] as usize])
-                        .length()
-                })
-                .sum()
-        };
-        let outer = (0..loops.len())
-            .max_by(|&a, &b| length(&loops[a]).total_cmp(&length(&loops[b])))
+        let outer = self
+            .topology
+            .outer_boundary_loop(self.positions)
             .unwrap_or(0);
         for (k, l) in loops.iter().enumerate() {
             let kept = k == outer || self.options.boundary_loops == BoundaryLoops::All;

@@ -43,7 +43,7 @@ pub use io::{
     Encoding, LoadedMesh, MeshFormat, read_mesh, read_mesh_bytes, write_mesh, write_mesh_to,
     write_mesh_with, write_mesh_with_encoding,
 };
-pub use topology::{Edge, Topology};
+pub use topology::{Edge, Topology, loop_length};
 pub use validate::{DEGENERATE_AREA_TOLERANCE, drop_unreferenced, validate};
 
 use glam::DVec3;

@@ -480,6 +480,15 @@ impl Topology {
         &self.loops
     }
 
+    /// The outer boundary loop: the longest at `positions` (the one the CP solver keeps
+    /// on ∂Φ by default), as an index into [`Topology::boundary_loops`].
+    pub fn outer_boundary_loop(&self, positions: &[glam::DVec3]) -> Option<usize> {
+        (0..self.loops.len()).max_by(|&a, &b| {
+            loop_length(positions, &self.loops[a])
+                .total_cmp(&loop_length(positions, &self.loops[b]))
+        })
+    }
+
     /// Number of neighbours of `v` (edges at `v`).
     pub fn valence(&self, v: usize) -> usize {
         self.ring_off[v + 1] - self.ring_off[v]
@@ -574,4 +583,11 @@ impl Topology {
         let twice = 2 - self.euler_characteristic() - self.loops.len() as i64;
         (twice >= 0 && twice % 2 == 0).then_some(twice / 2)
     }
+}
+
+/// Length of the closed polygon through `positions` at the vertices of `lp`, in order.
+pub fn loop_length(positions: &[glam::DVec3], lp: &[u32]) -> f64 {
+    (0..lp.len())
+        .map(|k| (positions[lp[k] as usize] - positions[lp[(k + 1) % lp.len()] as usize]).length())
+        .sum()
 }

@@ -5,7 +5,7 @@ use crate::halfedge::{HalfEdgeMesh, NONE, angles, min_angle, next, prev};
 use crate::quality::{MeshQuality, TopologySummary, mesh_quality};
 use crate::sizing::{self, SizeField};
 use crate::{RemeshError, RemeshOptions, Target};
-use cpmesh_mesh::{Topology, TriMesh};
+use cpmesh_mesh::{Topology, TriMesh, loop_length};
 use cpmesh_surface::{MeshSurface, ReferenceSurface};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -325,19 +325,10 @@ fn corner_face_count(
     topo: &Topology,
     corner: &[bool],
 ) -> Option<usize> {
-    let length = |l: &[u32]| -> f64 {
-        (0..l.len())
-            .map(|k| {
-                (phi.positions[l[k] as usize] - phi.positions[l[(k + 1) % l.len()] as usize])
-                    .length()
-            })
-            .sum()
-    };
-    let longest = topo
-        .boundary_loops()
-        .iter()
-        .max_by(|a, b| length(a).total_cmp(&length(b)))?;
-    if length(longest) < SLIDING_LOOP_EDGES * edge || !longest.iter().any(|&v| corner[v as usize]) {
+    let longest = &topo.boundary_loops()[topo.outer_boundary_loop(&phi.positions)?];
+    if loop_length(&phi.positions, longest) < SLIDING_LOOP_EDGES * edge
+        || !longest.iter().any(|&v| corner[v as usize])
+    {
         return None;
     }
     let (lo, hi) = phi.bounding_box()?;

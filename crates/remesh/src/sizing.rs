@@ -160,8 +160,7 @@ impl SizeField {
             .filter_map(|lp| {
                 let pts: Vec<DVec3> = lp.iter().map(|&v| mesh.positions[v as usize]).collect();
                 let n = pts.len();
-                let perimeter: f64 = (0..n).map(|i| (pts[(i + 1) % n] - pts[i]).length()).sum();
-                let cap = perimeter / 3.0;
+                let cap = cpmesh_mesh::loop_length(&mesh.positions, lp) / 3.0;
                 (n >= 3 && cap < largest && cap > 0.0).then(|| {
                     let segments = (0..n as u32).map(|i| [i, (i + 1) % n as u32]).collect();
                     (Polyline::new(pts, Some(segments)), cap)
