@@ -1056,6 +1056,25 @@ fn improve_angles(
             changed = true;
             continue;
         }
+        // A tall needle on a short curve edge that must stay (a tiny hole's loop keeps
+        // three edges): split its longer side at the midpoint when it is longer than its
+        // target, so the apex's fan gets a vertex nearer the curve.
+        if m.is_constrained(h) {
+            let sides = [next(h), prev(h)];
+            let long = if edge_len2(m, sides[0]) >= edge_len2(m, sides[1]) {
+                sides[0]
+            } else {
+                sides[1]
+            };
+            let (a, b) = (m.from(long), m.to(long));
+            if !m.is_constrained(long) && edge_len2(m, long) > edge_target(m, a, b).powi(2) {
+                let p = ctx.project(NONE, 0.5 * (m.pos[a as usize] + m.pos[b as usize]));
+                let size = ctx.field.at(p, ctx.surface);
+                m.split(long, p, size);
+                changed = true;
+                continue;
+            }
+        }
         // A cap: split the edge opposite the largest angle at the apex's foot.
         let k_max = (0..3)
             .max_by(|&i, &j| ang[i].total_cmp(&ang[j]))

@@ -319,21 +319,14 @@ fn square_with_small_hole(n: usize, scale: f64) -> TriMesh {
 /// loop cannot lose more), so an interior vertex at the target's distance faces them at
 /// a few degrees unless the sizes grade down to the hole (without that grading the
 /// smallest hole left 3 faces below 15°, the smallest 3.0°). That hole, 1/30 of the
-/// target edge, needs so many graded rings on this 512-face square that only the 15°
-/// bound is asked there (98.9 % of its faces reach 30°).
+/// input's edge, needs so many graded rings that only the 15° bound is asked there. The
+/// square's corners make the default ask for some 1300 faces; there the 0.1 hole kept a
+/// tall needle on one hole edge (11.3°) until such needles got their longer side split.
 #[test]
 fn small_hole_leaves_no_sliver() {
     for scale in [0.05, 0.1, 0.2] {
         let m = square_with_small_hole(16, scale);
-        // At the input's face count: the square's corners would make the default ask
-        // for some 1300 faces (edges ≤ 2.5 % of the diagonal), at which the 0.1 hole
-        // is left with one face at 11.3° (a hole vertex's first neighbour at five hole
-        // edges), a weakness of the loop grading this test does not cover.
-        let options = RemeshOptions {
-            target: Target::Faces(m.triangles.len()),
-            ..RemeshOptions::default()
-        };
-        let out = remesh(&m, &options).unwrap();
+        let out = remesh(&m, &RemeshOptions::default()).unwrap();
         let r = &out.report;
         assert_eq!(r.output.boundary_loops, 2, "hole {scale}");
         assert!(
