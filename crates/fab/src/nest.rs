@@ -529,26 +529,58 @@ struct SheetFill<'a> {
     /// Spacing plus a hair, so rounding in re-applying placements never eats kerf.
     s: f64,
     rules: FillRules,
-    /// The current row's baseline: parts slide along it before they drop.
-    row_y: f64,
-    row_h: f64,
+    /// The current row (and where the previous one starts).
+    row: Row,
     /// Every part of the sheet where it lies (below its baseline when it dropped); the
     /// current row's parts, which a part slides against along the baseline, are
-    /// `rested[row_from..]`.
+    /// `rested[row.from..]`.
     rested: Vec<RestedItem>,
     /// The highest top of the sheet's parts (the next row's baseline is the spacing
     /// above it, so a part on the baseline is clear of every placed part).
     sheet_top: f64,
-    /// The lowest top of the current row's parts.
-    row_low_top: f64,
+    scratch: &'a mut Vec<(f64, f64)>,
+}
+
+/// The row being filled on a sheet.
+#[derive(Clone, Copy)]
+struct Row {
+    /// The baseline: parts slide along it before they drop.
+    y: f64,
+    h: f64,
+    /// The lowest top of the row's parts.
+    low_top: f64,
+    /// Where in `rested` the row starts.
+    from: usize,
     /// Where in `rested` the previous row starts, and its baseline: every part before
     /// it ends at least the spacing below that baseline, so a part that stays above
     /// it needs to be checked against the last two rows only.
     near_from: usize,
     near_floor: f64,
-    /// Where in `rested` the current row starts.
-    row_from: usize,
-    scratch: &'a mut Vec<(f64, f64)>,
+}
+
+impl Row {
+    /// The first row of a sheet, on the margin.
+    fn first(margin: f64) -> Row {
+        Row {
+            y: margin,
+            h: 0.0,
+            low_top: f64::INFINITY,
+            from: 0,
+            near_from: 0,
+            near_floor: margin,
+        }
+    }
+
+    /// The row after this one, on baseline `y`, its parts from `rested[from..]`.
+    fn next(&self, y: f64, from: usize) -> Row {
+        Row {
+            y,
+            from,
+            near_from: self.from,
+            near_floor: self.y,
+            ..Row::first(y)
+        }
+    }
 }
 
 struct RestedItem {
@@ -561,7 +593,7 @@ impl SheetFill<'_> {
     /// Smallest x shift ≥ margin of `shape` (at height `y`) with every row item at
     /// least `s` away, or `None` if the row has no such place.
     fn slide(&mut self, shape: &Shape) -> Option<f64> {
-        let y = self.row_y;
+        let y = self.row.y;
         let moved: Vec<P2> = shape.pts.iter().map(|p| [p[0], p[1] + y]).collect();
         let end = self.vw - self.m - shape.w + 1e-12 * self.vw;
         let iv = &mut *self.scratch;
@@ -569,7 +601,7 @@ impl SheetFill<'_> {
         // Gaps are looked for only near the row's end (within two part widths of it):
         // a part starts right of the items before that, which bounds the work per
         // slide whatever the row's length.
-        let row = &self.rested[self.row_from..];
+        let row = &self.rested[self.row.from..];
         let row_right = row.iter().map(|r| r.hi[0]).fold(self.m, f64::max);
         let cutoff = row_right - 2.0 * (shape.w + self.s);
         let mut t = self.m;
@@ -599,7 +631,7 @@ impl SheetFill<'_> {
         let top = self.vh - self.m + eps;
         let mut best: Option<(f64, f64, f64, usize)> = None;
         for (k, c) in cands.iter().enumerate() {
-            if !self.rules.interlock && self.row_y + c.h > top {
+            if !self.rules.interlock && self.row.y + c.h > top {
                 continue;
             }
             let Some(t) = self.slide(c) else { continue };
@@ -621,9 +653,9 @@ impl SheetFill<'_> {
     /// spacing), else it stays on the baseline.
     fn rest_height(&mut self, c: &Shape, t: f64) -> f64 {
         if !self.rules.interlock {
-            return self.row_y;
+            return self.row.y;
         }
-        self.drop_from(c, t, self.row_y)
+        self.drop_from(c, t, self.row.y)
     }
 
     /// Lowest y' ≤ `y0` with `c` at shift `t` free all the way down from `y0` (itself free).
@@ -633,7 +665,7 @@ impl SheetFill<'_> {
         let (xlo, xhi) = (t - self.s, t + c.w + self.s);
         let ceiling = y0 + c.h + self.s;
         let tol = 1e-12 * (self.vw + self.vh);
-        let mut from = self.near_from;
+        let mut from = self.row.near_from;
         loop {
             let iv = &mut *self.scratch;
             iv.clear();
@@ -654,7 +686,7 @@ impl SheetFill<'_> {
                 .filter(|&&(_, hi)| hi <= y0 + tol)
                 .fold(self.m, |t, &(_, hi)| t.max(hi))
                 .min(y0);
-            if from == 0 || y >= self.near_floor {
+            if from == 0 || y >= self.row.near_floor {
                 return y;
             }
             // Below the previous row's baseline: the older rows count too.
@@ -667,8 +699,8 @@ impl SheetFill<'_> {
     fn leftmost(&mut self, c: &Shape, t: f64, y: f64) -> f64 {
         let (ylo, yhi) = (y - self.s, y + c.h + self.s);
         let moved: Vec<P2> = c.pts.iter().map(|p| [p[0], p[1] + y]).collect();
-        let from = if y >= self.near_floor {
-            self.near_from
+        let from = if y >= self.row.near_floor {
+            self.row.near_from
         } else {
             0
         };
@@ -687,7 +719,7 @@ impl SheetFill<'_> {
     /// baseline first slides left where it lies and drops again, a few times, so it
     /// rests in the corner the rows below and its neighbours make.
     fn put(&mut self, c: &Shape, mut t: f64, mut y: f64) -> VPlace {
-        if self.rules.interlock && y < self.row_y {
+        if self.rules.interlock && y < self.row.y {
             for _ in 0..SETTLE_STEPS {
                 let t2 = self.leftmost(c, t, y);
                 if t2 >= t {
@@ -698,11 +730,11 @@ impl SheetFill<'_> {
             }
         }
         let pts: Vec<P2> = c.pts.iter().map(|p| [p[0] + t, p[1] + y]).collect();
-        self.row_h = self.row_h.max(c.h);
+        self.row.h = self.row.h.max(c.h);
         let (lo, hi) = bounds(&pts);
         self.rested.push(RestedItem { pts, lo, hi });
         self.sheet_top = self.sheet_top.max(y + c.h);
-        self.row_low_top = self.row_low_top.min(y + c.h);
+        self.row.low_top = self.row.low_top.min(y + c.h);
         VPlace {
             angle: c.angle,
             t: [c.offset[0] + t, c.offset[1] + y],
@@ -714,7 +746,7 @@ impl SheetFill<'_> {
         if let Some((t, y, k)) = self.best_in_row(cands) {
             return Some(self.put(&cands[k], t, y));
         }
-        if self.row_from == self.rested.len() {
+        if self.row.from == self.rested.len() {
             return None;
         }
         // A new row, if the part's shortest candidate fits above the current one (with
@@ -724,31 +756,13 @@ impl SheetFill<'_> {
         if !self.rules.interlock && next_y + hmin > self.vh - self.m + 1e-12 * self.vh {
             return None;
         }
-        let saved = (
-            self.row_y,
-            self.row_h,
-            self.row_low_top,
-            self.near_from,
-            self.near_floor,
-            self.row_from,
-        );
-        (self.near_from, self.near_floor) = (self.row_from, self.row_y);
-        self.row_from = self.rested.len();
-        self.row_y = next_y;
-        self.row_h = 0.0;
-        self.row_low_top = f64::INFINITY;
+        let saved = self.row;
+        self.row = self.row.next(next_y, self.rested.len());
         match self.best_in_row(cands) {
             Some((t, y, k)) => Some(self.put(&cands[k], t, y)),
             None => {
                 // Wider than the sheet in every orientation: keep the old row open.
-                (
-                    self.row_y,
-                    self.row_h,
-                    self.row_low_top,
-                    self.near_from,
-                    self.near_floor,
-                    self.row_from,
-                ) = saved;
+                self.row = saved;
                 None
             }
         }
@@ -788,21 +802,16 @@ fn fill_sheet(
         m: spec.margin,
         s: kerf(spec, vw, vh),
         rules,
-        row_y: spec.margin,
-        row_h: 0.0,
+        row: Row::first(spec.margin),
         rested: Vec::new(),
         sheet_top: f64::NEG_INFINITY,
-        row_low_top: f64::INFINITY,
-        near_from: 0,
-        near_floor: spec.margin,
-        row_from: 0,
         scratch,
     };
     let mut placed = Vec::new();
     let mut pending: std::collections::VecDeque<usize> = remaining.iter().copied().collect();
     while let Some(&front) = pending.front() {
-        if rules.gaps && fill.row_from < fill.rested.len() {
-            let row_right = fill.rested[fill.row_from..]
+        if rules.gaps && fill.row.from < fill.rested.len() {
+            let row_right = fill.rested[fill.row.from..]
                 .iter()
                 .map(|r| r.hi[0])
                 .fold(fill.m, f64::max);
@@ -858,13 +867,13 @@ fn fill_sheet(
                 // (With interlocking rows a part may sink below the row's top, but not
                 // below its lowest part's top.)
                 let row_top = if rules.interlock {
-                    fill.row_low_top
+                    fill.row.low_top
                 } else {
                     fill.sheet_top
                 };
                 let avail = fill.vh - fill.m - (row_top + fill.s);
                 pending.pop_front();
-                if fill.row_from < fill.rested.len() {
+                if fill.row.from < fill.rested.len() {
                     while pending.front().is_some_and(|&j| cands[j][0].h > avail) {
                         pending.pop_front();
                     }
