@@ -795,6 +795,55 @@ impl Solver<'_> {
         };
         let mut exact = run(direct, &mut x, summary, &mut remaining, &mut best)?;
         let mut relaxed_to = o.weight_boundary;
+        let mut prox_relaxed_to = o.weight_prox;
+        // 1b. Φ itself as the obstruction, on a disk with sliding corners or a sphere
+        //     (whose boundary fixes no modulus, so relaxing λ3 is not what helps): on Φ
+        //     the CP equations about match the unknowns (E ≈ 3V rows against 2V
+        //     positions and V radii), and a scan's folds and crumples can leave no
+        //     exact CP mesh on it. From the input: λ2 at 1/100 with a fading fairness
+        //     term (which keeps single vertices from shooting off Φ, as they do when λ2
+        //     is simply small), then λ2 = 0 from there: the damped Gauss-Newton steps
+        //     of the CP term alone are the shortest ones, so the mesh leaves Φ only as
+        //     far as the last small residuals need. Measured on a scanned bust (13 590
+        //     vertices, 221 edges bent by more than 60°): exact, 99 % of the vertices
+        //     within 0.1 % of the diagonal from Φ, the farthest 0.52 %; with λ2 just
+        //     small (no fairness) 4–36 vertices ended 0.5–2.8 % off.
+        //     Only from a start without slivers (an isotropic remesh) and on a ∂Φ
+        //     without corners: slivers, and boundary vertices that must slide past
+        //     corners, are obstructions of their own, which the rounds below finish
+        //     (CAD patches as given: exact in 93 iterations through the fairness
+        //     restart, which 1b's iterations would leave short). Not with fixed
+        //     vertices or prescribed radii either: those remove the disk's Möbius
+        //     freedom, and the boundary relaxation below finds the exact mesh on Φ
+        //     that the user's constraints leave (tests/convergence.rs).
+        if !exact
+            && o.relax_proximity
+            && o.weight_prox > 0.0
+            && self.is_disk_or_sphere()
+            && o.corners == CornerMode::Slide
+            && o.fixed_vertices.is_empty()
+            && o.prescribed_radii.is_empty()
+            && min_angle_deg(self.positions, &self.triangles) >= SLIVER_ANGLE_DEG
+            && self
+                .surface
+                .boundary_corners(o.corner_angle_deg.to_radians())
+                .is_empty()
+        {
+            exact = self.relax_proximity_with_fairness(
+                &x_start,
+                &mut x,
+                summary,
+                &mut remaining,
+                &mut best,
+                &run,
+            )?;
+            if exact {
+                prox_relaxed_to = 0.0;
+            } else {
+                // Later rounds start from the input at the full λ2.
+                x = x_start.clone();
+            }
+        }
         // 2. The boundary as the obstruction (pinned corners fix a conformal modulus;
         //    several kept loops have moduli of their own): λ3 relaxed step by step to 0
         //    in full coordinates, each round starting where the last ended, so the
@@ -819,7 +868,6 @@ impl Solver<'_> {
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
         }
-        let mut prox_relaxed_to = o.weight_prox;
         // 2b. The conformal class of a surface of genus g ≥ 1 as the obstruction: it has
         //     moduli (2 for a torus, 6g − 6 above) that the connectivity fixes too, and
         //     on Φ the CP equations outnumber the unknowns (E = 3V − 3χ against 3V), so
@@ -923,6 +971,79 @@ impl Solver<'_> {
             relaxed_to,
             prox_relaxed_to,
         })
+    }
+
+    /// Step 1b of [`Self::schedule`]: from the input, λ2 at 1/100 of its value under a
+    /// fairness term fading ×0.1 per round of 5 iterations, until δ_bp < 1e-2 (at most
+    /// 5 rounds); a round that lowers δ_bp by less than a fifth (held near Φ in a local
+    /// minimum of the CP and proximity terms) lowers λ2 ×0.1 for the next. Each round's
+    /// guard holds the faces' orientation at its own start: the solution may need a
+    /// face on a fold of the scan to stand up from where the remesher laid it (a bust
+    /// at 20 000 faces stalled at δ_bp 0.52 against the input's normals, for λ2 down to
+    /// 1e-4). Then λ2 = 0 from where that ended. Returns whether the last round ended
+    /// exact; `x` is left there.
+    fn relax_proximity_with_fairness(
+        &self,
+        x_start: &[f64],
+        x: &mut Vec<f64>,
+        summary: &mut CpSummary,
+        remaining: &mut usize,
+        best: &mut Best,
+        run: &impl Fn(
+            Round,
+            &mut Vec<f64>,
+            &mut CpSummary,
+            &mut usize,
+            &mut Best,
+        ) -> Result<bool, CpError>,
+    ) -> Result<bool, CpError> {
+        let o = self.options;
+        let mut weight_prox = o.weight_prox * 1e-2;
+        x.clear();
+        x.extend_from_slice(x_start);
+        let mut fairness = o.fairness_weight;
+        let mut last_delta = f64::INFINITY;
+        for k in 0..5 {
+            if *remaining == 0 {
+                return Ok(false);
+            }
+            let round = Round {
+                label: format!("proximity weight {weight_prox:e}, fairness {k}"),
+                weight_boundary: o.weight_boundary,
+                weight_prox,
+                fairness,
+                max_iterations: (*remaining).min(5),
+                on_surface: false,
+                normals_from_start: true,
+            };
+            if run(round, x, summary, remaining, best)? {
+                return Ok(true);
+            }
+            let Some(r) = summary.rounds.last() else {
+                break;
+            };
+            if r.collapsed || r.delta_bp < 1e-2 {
+                break;
+            }
+            if r.delta_bp > 0.8 * last_delta {
+                weight_prox *= 0.1;
+            }
+            last_delta = r.delta_bp;
+            fairness *= 0.1;
+        }
+        if *remaining == 0 || summary.rounds.last().is_some_and(|r| r.collapsed) {
+            return Ok(false);
+        }
+        let round = Round {
+            label: "proximity weight 0".into(),
+            weight_boundary: o.weight_boundary,
+            weight_prox: 0.0,
+            fairness: 0.0,
+            max_iterations: (*remaining).min(15),
+            on_surface: false,
+            normals_from_start: true,
+        };
+        run(round, x, summary, remaining, best)
     }
 
     /// One damped Gauss-Newton solve, on Φ or in full coordinates; `x` is left at its end
@@ -1268,10 +1389,15 @@ impl Solver<'_> {
             ));
         }
         if summary.converged && schedule.prox_relaxed_to < o.weight_prox {
+            let genus = summary.genus.unwrap_or(0);
+            let why = if genus >= 1 {
+                format!("the conformal class of the genus-{genus} surface was the obstruction")
+            } else {
+                "Φ itself was the obstruction (no exact CP mesh on it near the start: a scan's folds and crumples)".into()
+            };
             summary.notes.push(format!(
-                "exact CP mesh reached with the proximity term relaxed to λ2 = {:e}: the conformal class of the genus-{} surface was the obstruction, so the mesh left Φ by up to {:.3e} ({:.2} % of the diagonal)",
+                "exact CP mesh reached with the proximity term relaxed to λ2 = {:e}: {why}, so the mesh left Φ by up to {:.3e} ({:.2} % of the diagonal)",
                 schedule.prox_relaxed_to,
-                summary.genus.unwrap_or(0),
                 q.surface_drift,
                 100.0 * q.surface_drift / diameter
             ));

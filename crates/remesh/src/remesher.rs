@@ -249,11 +249,18 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
         }
         improve_rounds(&mut m, &ctx, &mut scratch, options.quality_rounds);
     }
-    // The last round may have left an ear (its flips are at the start of each round).
-    if flip_ears(&mut m, &mut scratch) > 0 {
+    // The last round may have left an ear (its flips are at the start of each round)
+    // or a valence-3 vertex (its collapses).
+    for _ in 0..2 {
+        let ears = flip_ears(&mut m, &mut scratch);
+        let threes = remove_valence_three(&mut m, &ctx, &mut scratch);
+        if ears + threes == 0 {
+            break;
+        }
+        m = m.compact();
         improve_rounds(&mut m, &ctx, &mut scratch, 2);
-        flip_ears(&mut m, &mut scratch);
     }
+    flip_ears(&mut m, &mut scratch);
     secs.improve = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
@@ -1106,6 +1113,33 @@ fn improve_angles(
         }
     }
     changed
+}
+
+/// Removes interior vertices of valence 3 by collapsing one of their edges (the vertex
+/// goes, its three neighbours keep their places and span one face). Flips and the angle
+/// improvement keep valences at 4 or more, but a collapse next to a valence-4 vertex
+/// takes one from it. Such a vertex is a poor start for the CP solver: its edges are
+/// fixed by the three around it up to a move along the normal, and a solve that lets the
+/// mesh leave Φ shoots it off the surface (a scanned bust: one valence-3 vertex ended
+/// 1.2 % of the diagonal off Φ with its edges grown six-fold). Returns how many went.
+fn remove_valence_three(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) -> usize {
+    let mut removed = 0;
+    let mut out = Vec::new();
+    for v in 0..m.pos.len() as u32 {
+        if m.vert_dead[v as usize] || !free_vertex(m, v) || m.valence(v) != 3 {
+            continue;
+        }
+        m.outgoing(v, &mut out);
+        // The new face's edges are the old outer ones: no length bound is needed.
+        if out
+            .clone()
+            .into_iter()
+            .any(|h| try_collapse(m, ctx, h, f64::INFINITY, 0.0, s))
+        {
+            removed += 1;
+        }
+    }
+    removed
 }
 
 fn free_vertex(m: &HalfEdgeMesh, v: u32) -> bool {

@@ -12,6 +12,10 @@ fn assert_quality(name: &str, r: &cpmesh_remesh::RemeshReport) {
     assert!(q.min_angle_deg >= 15.0, "{name}: smallest angle {q:?}");
     assert!(q.share_min_angle_30 >= 0.99, "{name}: {q:?}");
     assert!(q.share_valence_6 >= 0.5, "{name}: {q:?}");
+    // A valence-3 vertex is fixed by its three neighbours up to a move along the
+    // normal, and a solve that may leave Φ shoots it off (a scanned bust: 1.2 % of the
+    // diagonal, its edges grown six-fold).
+    assert!(q.valence_range[0] >= 4, "{name}: interior valence 3 {q:?}");
     assert_eq!(
         r.input.euler_characteristic, r.output.euler_characteristic,
         "{name}"
@@ -272,6 +276,7 @@ fn shared_meshes_meet_the_quality_bar() {
         "sphere966.off",
         "pipe.off",
         "double-torus-example.off",
+        "mannequin-devil.off.gz",
     ] {
         let loaded = cpmesh_mesh::read_mesh(&root.join(name)).unwrap();
         let m = loaded.mesh.triangulate_fan();
