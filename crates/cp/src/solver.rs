@@ -365,6 +365,8 @@ struct Round {
     weight_boundary: f64,
     weight_prox: f64,
     fairness: f64,
+    /// Levenberg-Marquardt's first damping, if not the solver's default.
+    initial_damping: Option<f64>,
     max_iterations: usize,
     on_surface: bool,
     /// The step guard's reference normals (no face turns 90° from them) are the face
@@ -789,6 +791,7 @@ impl Solver<'_> {
             weight_boundary: o.weight_boundary,
             weight_prox: o.weight_prox,
             fairness: 0.0,
+            initial_damping: None,
             max_iterations: budget,
             on_surface: o.on_surface,
             normals_from_start: false,
@@ -861,6 +864,7 @@ impl Solver<'_> {
                     weight_boundary: relaxed_to,
                     weight_prox: o.weight_prox,
                     fairness: 0.0,
+                    initial_damping: None,
                     max_iterations: remaining.min((o.max_iterations / 6).max(8)),
                     on_surface: false,
                     normals_from_start: false,
@@ -892,6 +896,7 @@ impl Solver<'_> {
                     weight_boundary: relaxed_to,
                     weight_prox: prox_relaxed_to,
                     fairness: 0.0,
+                    initial_damping: None,
                     max_iterations: remaining.min(cap).min((o.max_iterations / 3).max(10)),
                     on_surface: false,
                     normals_from_start: true,
@@ -914,6 +919,7 @@ impl Solver<'_> {
                     weight_boundary: relaxed_to,
                     weight_prox: prox_relaxed_to,
                     fairness: w,
+                    initial_damping: None,
                     max_iterations: remaining.min(6),
                     on_surface: false,
                     normals_from_start: false,
@@ -934,6 +940,7 @@ impl Solver<'_> {
                     weight_boundary: relaxed_to,
                     weight_prox: prox_relaxed_to,
                     fairness: 0.0,
+                    initial_damping: None,
                     max_iterations: remaining,
                     on_surface: false,
                     normals_from_start: false,
@@ -1012,6 +1019,7 @@ impl Solver<'_> {
                 weight_boundary: o.weight_boundary,
                 weight_prox,
                 fairness,
+                initial_damping: None,
                 max_iterations: (*remaining).min(5),
                 on_surface: false,
                 normals_from_start: true,
@@ -1039,6 +1047,11 @@ impl Solver<'_> {
             weight_boundary: o.weight_boundary,
             weight_prox: 0.0,
             fairness: 0.0,
+            // Without λ2 the CP term is underdetermined, and its first Gauss-Newton steps
+            // at the default damping (1e-8) are long and rejected (the bust at 13 530
+            // faces: six rejections before μ reached 2e-2, the round's 15 iterations
+            // ran out at δ_bp 1e-8; from 1e-4: exact in 12).
+            initial_damping: Some(1e-4),
             max_iterations: (*remaining).min(15),
             on_surface: false,
             normals_from_start: true,
@@ -1087,6 +1100,9 @@ impl Solver<'_> {
             // faces were slivers of 0.1° (tests/awkward.rs), damping to a sound one.
             max_backtracks: if self.surface.is_polyhedral() { 2 } else { 0 },
             damp_truncated_steps: true,
+            initial_damping: round
+                .initial_damping
+                .unwrap_or(SolverOptions::default().initial_damping),
             ..SolverOptions::default()
         };
         let s = if round.on_surface {
