@@ -236,6 +236,10 @@ pub struct TableArgs {
     /// Extra options passed to both `cpmesh optimize` runs (e.g. "--corners slide").
     #[arg(long, default_value = "", allow_hyphen_values = true)]
     pub optimize_options: String,
+    /// Remesh at this multiple of the default face count (`--remesh-faces` of the
+    /// remeshed run): the same meshes at other resolutions, to see how robust a result is.
+    #[arg(long, value_name = "NUMBER")]
+    pub faces_factor: Option<f64>,
 }
 
 struct Run {
@@ -347,6 +351,11 @@ fn cell(r: &Run) -> String {
 
 /// `cpmesh remesh-table DIR`: the README's table of as-given vs remeshed optimization.
 pub fn table(a: TableArgs) -> Result<ExitCode> {
+    if let Some(k) = a.faces_factor
+        && !(k.is_finite() && k > 0.0)
+    {
+        anyhow::bail!("--faces-factor must be a positive number, got {k}");
+    }
     let mut files: Vec<PathBuf> = std::fs::read_dir(&a.dir)
         .with_context(|| format!("reading {}", a.dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -372,13 +381,23 @@ pub fn table(a: TableArgs) -> Result<ExitCode> {
                 continue;
             }
         };
-        let (class, rm) = match phi.topology() {
+        let (class, mut rm) = match phi.topology() {
             Ok(t) => (
                 class_of(&cpmesh_remesh::TopologySummary::of(&t)),
                 remesh(&phi, &RemeshOptions::default()).ok(),
             ),
             Err(e) => (format!("invalid: {e}"), None),
         };
+        let mut remesh_options = a.optimize_options.clone();
+        if let (Some(k), Some(r)) = (a.faces_factor, &rm) {
+            let faces = ((k * r.report.output.faces as f64).round() as usize).max(1);
+            remesh_options = format!("{remesh_options} --remesh-faces {faces}");
+            let at = RemeshOptions {
+                target: cpmesh_remesh::Target::Faces(faces),
+                ..RemeshOptions::default()
+            };
+            rm = remesh(&phi, &at).ok();
+        }
         // `optimize` takes triangles only: polygon meshes go in fan-split.
         let input = if read_mesh(f).is_ok_and(|l| !l.mesh.is_triangle_mesh()) {
             let p = tmp.join(format!("{name}.triangulated.obj"));
@@ -388,7 +407,7 @@ pub fn table(a: TableArgs) -> Result<ExitCode> {
             f.clone()
         };
         let given = optimize_once(&input, &phi, false, &a.optimize_options, &tmp)?;
-        let remeshed = optimize_once(&input, &phi, true, &a.optimize_options, &tmp)?;
+        let remeshed = optimize_once(&input, &phi, true, &remesh_options, &tmp)?;
         let rq = rm.map_or("remesh failed".into(), |r| {
             format!(
                 "{}, {:.1}°, {:.1} %",

@@ -472,3 +472,35 @@ fn optimize_remesh_scanned_bust_is_exact_near_phi() {
     assert!(d.phi_to_mesh <= 0.03, "{d:?}");
     assert!(d.boundary_drift <= 1e-12, "the loop stays on ∂Φ: {d:?}");
 }
+
+/// `remesh-table --faces-factor K` remeshes at K times the default face count (the
+/// table's last column shows the faces reached), and refuses a factor ≤ 0.
+#[test]
+fn remesh_table_at_other_resolutions() {
+    let dir = tempfile::tempdir().unwrap();
+    let meshes = dir.path().join("meshes");
+    std::fs::create_dir(&meshes).unwrap();
+    std::fs::write(meshes.join("grid.obj"), grid_obj()).unwrap();
+    let faces_at = |k: &str| -> usize {
+        let out = cpmesh(&["remesh-table", "meshes", "--faces-factor", k], dir.path());
+        assert!(out.status.success(), "{out:?}");
+        let table = String::from_utf8_lossy(&out.stdout).into_owned();
+        let row = table.lines().find(|l| l.starts_with("| grid.obj")).unwrap();
+        let last = row.trim_end_matches('|').rsplit('|').next().unwrap();
+        last.split(',').next().unwrap().trim().parse().unwrap()
+    };
+    let (one, four) = (faces_at("1"), faces_at("4"));
+    // The remesher meets a face count to some 10 % (it rescales its length twice).
+    let ratio = four as f64 / one as f64;
+    assert!((3.2..=4.8).contains(&ratio), "{one} → {four} faces");
+    let out = cpmesh(
+        &["remesh-table", "meshes", "--faces-factor", "0"],
+        dir.path(),
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--faces-factor must be a positive number"),
+        "{err}"
+    );
+}
