@@ -381,6 +381,7 @@ fn edge_len2(m: &HalfEdgeMesh, h: u32) -> f64 {
 
 /// Splits every edge longer than 4/3 of its target, sweeping until none is left.
 fn split_long(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
+    let mut ring = Vec::new();
     for _sweep in 0..8 {
         let mut any = false;
         let n = m.n_halfedges();
@@ -418,6 +419,22 @@ fn split_long(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
                         any = true;
                     }
                 }
+                continue;
+            }
+            // Φ's closest point to the midpoint can be a vertex of Φ that the mesh has
+            // too (a thin tube of slivers: the midpoint of a long edge lies nearest to
+            // the tip of a neighbouring sliver), and the split would make a zero-length
+            // edge: the pipe asked for 3000 faces ended with 359 faces below 15°. Skip
+            // a split whose point coincides with a neighbour of the edge's ends or
+            // apexes (to a millionth of the edge; a wider bound, a fifth, changed which
+            // splits happen on every mesh and cost the terrain its exact solve).
+            let apexes = [m.to(next(h)), if o != NONE { m.to(next(o)) } else { a }];
+            let coincides =
+                |w: u32| (m.pos[w as usize] - p).length_squared() < 1e-12 * edge_len2(m, h);
+            if [a, b].into_iter().chain(apexes).any(|x| {
+                m.neighbours(x, &mut ring);
+                ring.iter().any(|&w| coincides(w))
+            }) {
                 continue;
             }
             let size = ctx.field.at(p, ctx.surface);
