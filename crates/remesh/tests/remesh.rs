@@ -292,6 +292,28 @@ fn shared_meshes_meet_the_quality_bar() {
     }
 }
 
+/// The pipe (a torus of 320 slivers) refined to 3000 faces: the midpoint of a long edge
+/// lies nearest to a neighbouring sliver's tip, a vertex the mesh still has, and
+/// splitting there made a zero-length edge (359 faces below 15°, valences up to 43).
+/// Third-party mesh; skipped without it.
+#[test]
+fn refining_a_torus_of_slivers_makes_no_zero_length_edge() {
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("pipe.off") else {
+        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
+        return;
+    };
+    let m = cpmesh_mesh::read_mesh(&root.join("pipe.off"))
+        .unwrap()
+        .mesh
+        .triangulate_fan();
+    let options = RemeshOptions {
+        target: Target::Faces(3000),
+        ..RemeshOptions::default()
+    };
+    let out = remesh(&m, &options).unwrap();
+    assert_quality("pipe at 3000 faces", &out.report);
+}
+
 /// A gently bent unit square of `n`×`n` cells with a tiny triangular hole in one cell: the
 /// cell's triangle shrunk by `scale` about its centroid, joined to the cell's triangle by
 /// six faces.
