@@ -379,9 +379,62 @@ fn edge_len2(m: &HalfEdgeMesh, h: u32) -> f64 {
     (m.pos[m.from(h) as usize] - m.pos[m.to(h) as usize]).length_squared()
 }
 
+/// The places of the live vertices in a hash grid, to find a vertex near a point.
+/// Cells are [`NEAR_VERTEX`] of the smallest target edge; a query looks up to 4 cells out.
+struct Occupancy {
+    cell: f64,
+    cells: std::collections::HashMap<[i64; 3], Vec<DVec3>>,
+}
+
+impl Occupancy {
+    fn new(m: &HalfEdgeMesh, smallest_target: f64) -> Self {
+        let mut o = Occupancy {
+            cell: (NEAR_VERTEX * smallest_target).max(f64::MIN_POSITIVE),
+            cells: Default::default(),
+        };
+        for v in (0..m.pos.len()).filter(|&v| !m.vert_dead[v]) {
+            o.insert(m.pos[v]);
+        }
+        o
+    }
+    fn key(&self, p: DVec3) -> [i64; 3] {
+        (p / self.cell).floor().to_array().map(|c| c as i64)
+    }
+    fn insert(&mut self, p: DVec3) {
+        let k = self.key(p);
+        self.cells.entry(k).or_default().push(p);
+    }
+    /// Whether a vertex lies within `radius` of `p`.
+    fn near(&self, p: DVec3, radius: f64) -> bool {
+        let [x, y, z] = self.key(p);
+        let reach = ((radius / self.cell).ceil() as i64).clamp(1, 4);
+        let r2 = radius * radius;
+        (-reach..=reach).any(|i| {
+            (-reach..=reach).any(|j| {
+                (-reach..=reach).any(|k| {
+                    self.cells
+                        .get(&[x + i, y + j, z + k])
+                        .is_some_and(|ps| ps.iter().any(|q| (*q - p).length_squared() < r2))
+                })
+            })
+        })
+    }
+}
+
+/// A split point nearer than this fraction of its edge's target to a vertex is refused.
+/// Measured on the pipe (a torus of slivers): at 0.005, asked for 3000 faces no face
+/// below 15° (359 before) and at 8000 no broken fan (the remesher panicked there); at
+/// 0.02 also clean at 5000, but the default remesh of the pipe then changed enough for
+/// its solve to leave Φ by 31 % of the diagonal instead of 7 %.
+const NEAR_VERTEX: f64 = 0.005;
+
 /// Splits every edge longer than 4/3 of its target, sweeping until none is left.
 fn split_long(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
-    let mut ring = Vec::new();
+    let smallest = (0..m.pos.len())
+        .filter(|&v| !m.vert_dead[v] && m.size[v] > 0.0)
+        .map(|v| m.size[v])
+        .fold(f64::INFINITY, f64::min);
+    let mut occupied = Occupancy::new(m, if smallest.is_finite() { smallest } else { 1.0 });
     for _sweep in 0..8 {
         let mut any = false;
         let n = m.n_halfedges();
@@ -421,22 +474,16 @@ fn split_long(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
                 }
                 continue;
             }
-            // Φ's closest point to the midpoint can be a vertex of Φ that the mesh has
-            // too (a thin tube of slivers: the midpoint of a long edge lies nearest to
-            // the tip of a neighbouring sliver), and the split would make a zero-length
-            // edge: the pipe asked for 3000 faces ended with 359 faces below 15°. Skip
-            // a split whose point coincides with a neighbour of the edge's ends or
-            // apexes (to a millionth of the edge; a wider bound, a fifth, changed which
-            // splits happen on every mesh and cost the terrain its exact solve).
-            let apexes = [m.to(next(h)), if o != NONE { m.to(next(o)) } else { a }];
-            let coincides =
-                |w: u32| (m.pos[w as usize] - p).length_squared() < 1e-12 * edge_len2(m, h);
-            if [a, b].into_iter().chain(apexes).any(|x| {
-                m.neighbours(x, &mut ring);
-                ring.iter().any(|&w| coincides(w))
-            }) {
+            // Φ's closest point to the midpoint can be a vertex of Φ where the mesh has
+            // a vertex already (a thin tube of slivers: the midpoint of a long edge lies
+            // nearest to the tip of another sliver, anywhere along the tube), and the
+            // split would make two vertices coincide: the pipe asked for 3000 faces
+            // ended with 359 faces below 15°, at 8000 its fans broke and compaction
+            // failed. Such a split is skipped.
+            if occupied.near(p, NEAR_VERTEX * edge_target(m, a, b)) {
                 continue;
             }
+            occupied.insert(p);
             let size = ctx.field.at(p, ctx.surface);
             let v = m.split(h, p, size);
             m.vcurve[v as usize] = curve;

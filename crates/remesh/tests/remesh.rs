@@ -312,6 +312,14 @@ fn refining_a_torus_of_slivers_makes_no_zero_length_edge() {
     };
     let out = remesh(&m, &options).unwrap();
     assert_quality("pipe at 3000 faces", &out.report);
+    // At 8000 faces coincident splits broke vertex fans and compaction panicked; the
+    // result is still poor there (see the README), but whole, with its topology.
+    let options = RemeshOptions {
+        target: Target::Faces(8000),
+        ..RemeshOptions::default()
+    };
+    let out = remesh(&m, &options).expect("a torus in, a torus out");
+    assert_eq!(out.report.output.euler_characteristic, 0);
 }
 
 /// A gently bent unit square of `n`×`n` cells with a tiny triangular hole in one cell: the
