@@ -24,6 +24,19 @@ use serde::Serialize;
 use std::sync::Arc;
 use std::time::Instant;
 
+/// How [`Solver::schedule`] runs one round from `x` (left at its end point): it
+/// spends the round's iterations from the budget, offers the end point to the best so
+/// far, and says whether the round ended exact.
+trait RunRound:
+    Fn(Round, &mut Vec<f64>, &mut CpSummary, &mut usize, &mut Best) -> Result<bool, CpError>
+{
+}
+
+impl<F> RunRound for F where
+    F: Fn(Round, &mut Vec<f64>, &mut CpSummary, &mut usize, &mut Best) -> Result<bool, CpError>
+{
+}
+
 /// What one round of the schedule did.
 #[derive(Debug, Clone, Serialize)]
 pub struct RoundSummary {
@@ -740,8 +753,11 @@ impl Solver<'_> {
 
     /// The continuation, each stage only if the previous one left the mesh inexact:
     /// 1. the functional as given, on Φ (vertices in tangent planes, kept boundary on ∂Φ);
+    ///    1b. on a disk with a corner-free ∂Φ or a sphere, Φ as the obstruction: λ2
+    ///    relaxed under a fading fairness term, then to 0, from the input;
     /// 2. the boundary as the obstruction: λ3 relaxed step by step to 0 from the input,
     ///    in full coordinates;
+    ///    2b. on genus ≥ 1, the conformal class as the obstruction: λ2 relaxed to 0;
     /// 3. a far-off start: a restart from the input with a fading fairness term.
     ///
     /// The returned point is the best end point of all rounds.
@@ -908,45 +924,14 @@ impl Solver<'_> {
         //    displacement field kept smooth, weight ×0.1 per round) and the boundary
         //    weight reached so far, then the plain functional from where it ended.
         if !exact && o.fairness_weight > 0.0 && remaining > 0 {
-            let mut y = x_start.clone();
-            let mut w = o.fairness_weight;
-            for k in 0..6 {
-                if remaining == 0 {
-                    break;
-                }
-                let round = Round {
-                    label: format!("fairness {k}"),
-                    weight_boundary: relaxed_to,
-                    weight_prox: prox_relaxed_to,
-                    fairness: w,
-                    initial_damping: None,
-                    max_iterations: remaining.min(6),
-                    on_surface: false,
-                    normals_from_start: false,
-                };
-                run(round, &mut y, summary, &mut remaining, &mut best)?;
-                w *= 0.1;
-                if summary
-                    .rounds
-                    .last()
-                    .is_some_and(|r| !r.collapsed && r.delta_bp < 1e-3)
-                {
-                    break;
-                }
-            }
-            if remaining > 0 {
-                let round = Round {
-                    label: "main after fairness".into(),
-                    weight_boundary: relaxed_to,
-                    weight_prox: prox_relaxed_to,
-                    fairness: 0.0,
-                    initial_damping: None,
-                    max_iterations: remaining,
-                    on_surface: false,
-                    normals_from_start: false,
-                };
-                run(round, &mut y, summary, &mut remaining, &mut best)?;
-            }
+            self.restart_with_fairness(
+                &x_start,
+                (relaxed_to, prox_relaxed_to),
+                summary,
+                &mut remaining,
+                &mut best,
+                &run,
+            )?;
         }
         let last = summary.rounds.last().map(|r| r.label.clone());
         let x = match best.x {
@@ -980,6 +965,62 @@ impl Solver<'_> {
         })
     }
 
+    /// Step 3 of [`Self::schedule`]: from the input, with the weights
+    /// (λ3, λ2) = `weights` reached so far, rounds of 6 iterations under a fairness term
+    /// fading ×0.1 (at most 6, until δ_bp < 1e-3), then the plain functional from there
+    /// with the rest of the budget.
+    fn restart_with_fairness(
+        &self,
+        x_start: &[f64],
+        weights: (f64, f64),
+        summary: &mut CpSummary,
+        remaining: &mut usize,
+        best: &mut Best,
+        run: &impl RunRound,
+    ) -> Result<(), CpError> {
+        let (weight_boundary, weight_prox) = weights;
+        let mut y = x_start.to_vec();
+        let mut w = self.options.fairness_weight;
+        for k in 0..6 {
+            if *remaining == 0 {
+                break;
+            }
+            let round = Round {
+                label: format!("fairness {k}"),
+                weight_boundary,
+                weight_prox,
+                fairness: w,
+                initial_damping: None,
+                max_iterations: (*remaining).min(6),
+                on_surface: false,
+                normals_from_start: false,
+            };
+            run(round, &mut y, summary, remaining, best)?;
+            w *= 0.1;
+            if summary
+                .rounds
+                .last()
+                .is_some_and(|r| !r.collapsed && r.delta_bp < 1e-3)
+            {
+                break;
+            }
+        }
+        if *remaining > 0 {
+            let round = Round {
+                label: "main after fairness".into(),
+                weight_boundary,
+                weight_prox,
+                fairness: 0.0,
+                initial_damping: None,
+                max_iterations: *remaining,
+                on_surface: false,
+                normals_from_start: false,
+            };
+            run(round, &mut y, summary, remaining, best)?;
+        }
+        Ok(())
+    }
+
     /// Step 1b of [`Self::schedule`]: from the input, λ2 at 1/100 of its value under a
     /// fairness term fading ×0.1 per round of 5 iterations, until δ_bp < 1e-2 (at most
     /// 5 rounds); a round that lowers δ_bp by less than a fifth (held near Φ in a local
@@ -996,13 +1037,7 @@ impl Solver<'_> {
         summary: &mut CpSummary,
         remaining: &mut usize,
         best: &mut Best,
-        run: &impl Fn(
-            Round,
-            &mut Vec<f64>,
-            &mut CpSummary,
-            &mut usize,
-            &mut Best,
-        ) -> Result<bool, CpError>,
+        run: &impl RunRound,
     ) -> Result<bool, CpError> {
         let o = self.options;
         let mut weight_prox = o.weight_prox * 1e-2;
