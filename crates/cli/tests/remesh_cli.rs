@@ -13,6 +13,14 @@ fn cpmesh(args: &[&str], dir: &Path) -> Output {
         .expect("cpmesh runs")
 }
 
+/// The distances between an output mesh and the input it was made from, Φ (relative to
+/// Φ's bounding-box diagonal).
+fn distances_to_input(output: &Path, input: &Path) -> cpmesh_remesh::Distances {
+    let read =
+        |p: &Path| cpmesh_remesh::triangles_of(&cpmesh_mesh::read_mesh(p).unwrap().mesh).unwrap();
+    cpmesh_remesh::distances(&read(output), &read(input)).unwrap()
+}
+
 /// A 4 × 4 grid of the unit square as OBJ (32 triangles).
 fn grid_obj() -> String {
     let mut s = String::new();
@@ -309,20 +317,8 @@ fn optimize_remesh_corner_disks_finish_on_phi() {
             j["boundary_drift"].as_f64().unwrap() <= 1e-11,
             "{name}: {j}"
         );
-        let phi =
-            cpmesh_remesh::triangles_of(&cpmesh_mesh::read_mesh(&input).unwrap().mesh).unwrap();
-        let cp = cpmesh_remesh::triangles_of(
-            &cpmesh_mesh::read_mesh(&dir.path().join("cp.obj"))
-                .unwrap()
-                .mesh,
-        )
-        .unwrap();
-        let d = cpmesh_remesh::distances(&cp, &phi).unwrap();
-        eprintln!(
-            "{name}: out→Φ {:.2} %, Φ→out {:.2} %",
-            100.0 * d.mesh_to_phi,
-            100.0 * d.phi_to_mesh
-        );
+        let d = distances_to_input(&dir.path().join("cp.obj"), &input);
+        eprintln!("{name}: {d:?}");
         assert!(d.mesh_to_phi <= 0.005, "{name}: {d:?}");
         assert!(d.phi_to_mesh <= 0.03, "{name}: {d:?}");
     }
@@ -455,19 +451,8 @@ fn optimize_remesh_scanned_bust_is_exact_near_phi() {
     assert_eq!(j["result_round"], "proximity weight 0", "{j}");
     let notes = j["notes"].to_string();
     assert!(notes.contains("Φ itself was the obstruction"), "{notes}");
-    let phi = cpmesh_remesh::triangles_of(&cpmesh_mesh::read_mesh(&input).unwrap().mesh).unwrap();
-    let cp = cpmesh_remesh::triangles_of(
-        &cpmesh_mesh::read_mesh(&dir.path().join("cp.obj"))
-            .unwrap()
-            .mesh,
-    )
-    .unwrap();
-    let d = cpmesh_remesh::distances(&cp, &phi).unwrap();
-    eprintln!(
-        "out→Φ {:.2} %, Φ→out {:.2} %",
-        100.0 * d.mesh_to_phi,
-        100.0 * d.phi_to_mesh
-    );
+    let d = distances_to_input(&dir.path().join("cp.obj"), &input);
+    eprintln!("{d:?}");
     assert!(d.mesh_to_phi <= 0.006, "{d:?}");
     assert!(d.phi_to_mesh <= 0.03, "{d:?}");
     assert!(d.boundary_drift <= 1e-12, "the loop stays on ∂Φ: {d:?}");

@@ -1196,9 +1196,8 @@ fn remove_valence_three(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch
         m.outgoing(v, &mut out);
         // The new face's edges are the old outer ones: no length bound is needed.
         if out
-            .clone()
-            .into_iter()
-            .any(|h| try_collapse(m, ctx, h, f64::INFINITY, 0.0, s))
+            .iter()
+            .any(|&h| try_collapse(m, ctx, h, f64::INFINITY, 0.0, s))
         {
             removed += 1;
         }
