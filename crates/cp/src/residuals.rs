@@ -108,8 +108,10 @@ impl ResidualFamily for BpEdgeTerm {
 }
 
 /// f_prox: per vertex, the signed distance to the tangent plane of Φ at the closest
-/// point, n·(v − π(v)). The foot point and normal are re-projected in `prepare` (every new
-/// point the engine visits) and held constant in the Jacobian, as in the paper.
+/// point, n·(v − π(v)), with n the direction in which the distance grows (the normal
+/// inside a face; see [`ReferenceSurface::project_distance`]). The foot point and normal
+/// are re-projected in `prepare` (every new point the engine visits) and held constant
+/// in the Jacobian, as in the paper.
 pub struct ProximityTerm {
     pub vertices: Vec<u32>,
     pub stride: usize,
@@ -159,7 +161,7 @@ impl ResidualFamily for ProximityTerm {
             .vertices
             .par_iter()
             .map(|&v| {
-                let pr = surface.project(vertex(x, stride, v as usize));
+                let pr = surface.project_distance(vertex(x, stride, v as usize));
                 (pr.point, pr.normal)
             })
             .collect();

@@ -437,6 +437,15 @@ impl Best {
     }
 }
 
+/// δ_bp below which step 1b's fading-fairness rounds have unfolded what kept the mesh
+/// from an exact CP mesh, and one round at λ2/10 (instead of λ2/100) pulls it back
+/// towards Φ before the λ2 = 0 polish. Measured on four scans at the default face count
+/// (a bust, a lion's head, a cow and a triceratops; the farthest vertex from Φ, % of
+/// the diagonal, before → after): 0.48 → 0.29, 0.59 → 0.48, 1.29 → 0.75, 1.06 → 0.78,
+/// each in 28–34 iterations (+1 to +4); a pull at the full λ2 or without the fairness
+/// term left them farther (0.36–0.98).
+const PULL_BELOW_DELTA: f64 = 5e-2;
+
 /// What stays of the schedule for the summary's verdict.
 struct Schedule {
     x: Vec<f64>,
@@ -1024,7 +1033,10 @@ impl Solver<'_> {
     /// Step 1b of [`Self::schedule`]: from the input, λ2 at 1/100 of its value under a
     /// fairness term fading ×0.1 per round of 5 iterations, until δ_bp < 1e-2 (at most
     /// 5 rounds); a round that lowers δ_bp by less than a fifth (held near Φ in a local
-    /// minimum of the CP and proximity terms) lowers λ2 ×0.1 for the next. Each round's
+    /// minimum of the CP and proximity terms) lowers λ2 ×0.1 for the next. Once δ_bp is
+    /// below [`PULL_BELOW_DELTA`], one last round at λ2/10 pulls the mesh back towards
+    /// Φ: the weak λ2 that let the folds unfold also let single vertices drift (see
+    /// the constant for what it bought). Each round's
     /// guard holds the faces' orientation at its own start: the solution may need a
     /// face on a fold of the scan to stand up from where the remesher laid it (a bust
     /// at 20 000 faces stalled at δ_bp 0.52 against the input's normals, for λ2 down to
@@ -1045,6 +1057,7 @@ impl Solver<'_> {
         x.extend_from_slice(x_start);
         let mut fairness = o.fairness_weight;
         let mut last_delta = f64::INFINITY;
+        let mut pulled = false;
         for k in 0..5 {
             if *remaining == 0 {
                 return Ok(false);
@@ -1065,7 +1078,7 @@ impl Solver<'_> {
             let Some(r) = summary.rounds.last() else {
                 break;
             };
-            if r.collapsed || r.delta_bp < 1e-2 {
+            if r.collapsed || r.delta_bp < 1e-2 || pulled {
                 break;
             }
             if r.delta_bp > 0.8 * last_delta {
@@ -1073,6 +1086,10 @@ impl Solver<'_> {
             }
             last_delta = r.delta_bp;
             fairness *= 0.1;
+            if r.delta_bp < PULL_BELOW_DELTA {
+                weight_prox = o.weight_prox * 0.1;
+                pulled = true;
+            }
         }
         if *remaining == 0 || summary.rounds.last().is_some_and(|r| r.collapsed) {
             return Ok(false);

@@ -42,6 +42,15 @@ pub struct BoundaryProjection {
 pub trait ReferenceSurface: Send + Sync {
     /// Closest point on Φ to `p`, with the unit normal there.
     fn project(&self, p: DVec3) -> SurfaceProjection;
+    /// Closest point on Φ to `p`, with the direction in which the distance to Φ grows
+    /// there instead of the normal: what f_prox needs, so that n·(p − foot) is the
+    /// distance. The two differ on a polyhedral Φ where the foot point lies on an edge
+    /// or a vertex inside Φ (a ridge, the tip of a spike), where n·(p − foot) with the
+    /// normal of one face can be far below the distance. Default: [`Self::project`],
+    /// right for smooth surfaces.
+    fn project_distance(&self, p: DVec3) -> SurfaceProjection {
+        self.project(p)
+    }
     /// Closest point on ∂Φ to `p`, with the unit tangent there; `None` if Φ is closed.
     fn project_boundary(&self, p: DVec3) -> Option<BoundaryProjection>;
     /// The chart of a vertex kept on ∂Φ near `p`: its point on ∂Φ and the direction it

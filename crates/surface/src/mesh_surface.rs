@@ -303,6 +303,33 @@ impl ReferenceSurface for MeshSurface {
         }
     }
 
+    /// The face normal where the foot point is inside a face (p − foot is along it),
+    /// and also where it is on ∂Φ: beyond ∂Φ the boundary term f_prox∂ is what holds a
+    /// vertex (and what the boundary relaxation lowers), so f_prox keeps measuring only
+    /// across Φ there. Elsewhere the unit vector from the foot point to `p`, turned to
+    /// the face normal's side. Offsets at round-off level keep the face normal (their
+    /// direction is noise).
+    fn project_distance(&self, p: DVec3) -> SurfaceProjection {
+        let pr = self.project(p);
+        let d = p - pr.point;
+        let len = d.length();
+        let noise = 1e-10 * p.abs().max_element().max(pr.point.abs().max_element());
+        if len <= noise || d.dot(pr.normal).abs() >= len * (1.0 - 1e-9) {
+            return pr;
+        }
+        let on_boundary = self
+            .project_boundary(pr.point)
+            .is_some_and(|b| (b.point - pr.point).length() <= noise.max(1e-12 * len));
+        if on_boundary {
+            return pr;
+        }
+        let u = d / len;
+        SurfaceProjection {
+            point: pr.point,
+            normal: if u.dot(pr.normal) < 0.0 { -u } else { u },
+        }
+    }
+
     fn project_boundary(&self, p: DVec3) -> Option<BoundaryProjection> {
         let poly = self.boundary.as_ref()?;
         let (proj, (seg, _loc)) = poly.project_local_point_and_get_location(p, false);
@@ -419,6 +446,44 @@ mod tests {
         assert!((b.point - DVec3::new(0.4, 0.0, 0.0)).length() < 1e-14);
         assert!(b.tangent.x.abs() > 0.999);
         assert_eq!(s.boundary_corners(1.0).len(), 4);
+    }
+
+    /// Beside the ridge of a tent (two faces meeting at 90° along x) the foot point is
+    /// on the ridge, where one face's normal sees a fraction of the distance; the
+    /// distance direction sees all of it. Inside a face and beyond ∂Φ it is the normal.
+    #[test]
+    fn distance_direction_sees_the_distance_at_a_ridge() {
+        // Ridge from (0,0,1) to (2,0,1); sides down to y = ±1, z = 0.
+        let pos = vec![
+            DVec3::new(0., 0., 1.),
+            DVec3::new(2., 0., 1.),
+            DVec3::new(0., 1., 0.),
+            DVec3::new(2., 1., 0.),
+            DVec3::new(0., -1., 0.),
+            DVec3::new(2., -1., 0.),
+        ];
+        let tris = vec![[0, 2, 3], [0, 3, 1], [0, 1, 5], [0, 5, 4]];
+        let s = MeshSurface::new(&pos, &tris).unwrap();
+        // Straight above the ridge, 0.5 up: the foot is the ridge point (1, 0, 1).
+        let p = DVec3::new(1.0, 0.0, 1.5);
+        let pr = s.project(p);
+        assert!((pr.point - DVec3::new(1.0, 0.0, 1.0)).length() < 1e-12);
+        let seen_by_face = pr.normal.dot(p - pr.point).abs();
+        // A side's normal is at 45° to the offset: it sees 0.5·cos 45° ≈ 0.354.
+        assert!((seen_by_face - 0.5 * 0.5f64.sqrt()).abs() < 1e-12);
+        let pd = s.project_distance(p);
+        assert!((pd.normal.dot(p - pd.point).abs() - 0.5).abs() < 1e-12);
+        assert!(
+            pd.normal.dot(pr.normal) > 0.0,
+            "kept on the face normal's side"
+        );
+        // Inside a face the two agree.
+        let q = DVec3::new(1.0, 0.5, 0.5) + DVec3::new(0.0, 1.0, 1.0).normalize() * 0.1;
+        assert!((s.project_distance(q).normal - s.project(q).normal).length() < 1e-12);
+        // Beyond ∂Φ (the end x = 2 of the tent) the boundary term holds a vertex: f_prox
+        // keeps the face normal there.
+        let r = DVec3::new(2.5, 0.5, 0.5);
+        assert!((s.project_distance(r).normal - s.project(r).normal).length() < 1e-12);
     }
 
     /// At the corner (1, 0) of the unit square the chart direction is the mean of the two
