@@ -387,6 +387,9 @@ struct Round {
     /// where a round on Φ slid the mesh along the surface (faces carried around a thin
     /// tube legitimately turn).
     normals_from_start: bool,
+    /// Stop once an accepted step gains less than this fraction of the cost (default:
+    /// only at the residual or step tolerance or the iteration cap).
+    cost_tolerance: Option<f64>,
 }
 
 /// δ_bp at a round's end point, its floor, and whether the mesh collapsed there.
@@ -445,6 +448,14 @@ impl Best {
 /// each in 28–34 iterations (+1 to +4); a pull at the full λ2 or without the fairness
 /// term left them farther (0.36–0.98).
 const PULL_BELOW_DELTA: f64 = 5e-2;
+
+/// A round that need not end exact (the round on Φ, which the continuation finishes when
+/// it stalls, and the boundary relaxation's rounds before λ3 = 0) stops once an accepted
+/// step gains less than this fraction of the cost. Measured with `cpmesh remesh-table`
+/// on the shared third-party meshes and 13 others (iterations before → after): holes
+/// 25 → 13, object 54 → 46, double-torus 34 → 27, a genus-2 CGAL mesh 34 → 17, a flat
+/// disk with corners 55 → 38; no row worse, none changed from exact to not.
+const STALLED_GAIN: f64 = 1e-2;
 
 /// What stays of the schedule for the summary's verdict.
 struct Schedule {
@@ -820,6 +831,8 @@ impl Solver<'_> {
             max_iterations: budget,
             on_surface: o.on_surface,
             normals_from_start: false,
+            // Stalled on Φ, the round gives its iterations to the continuation.
+            cost_tolerance: Some(STALLED_GAIN),
         };
         let mut exact = run(direct, &mut x, summary, &mut remaining, &mut best)?;
         let mut relaxed_to = o.weight_boundary;
@@ -893,6 +906,8 @@ impl Solver<'_> {
                     max_iterations: remaining.min((o.max_iterations / 6).max(8)),
                     on_surface: false,
                     normals_from_start: false,
+                    // Only the last (λ3 = 0) round can end exact; the others need only settle.
+                    cost_tolerance: (factor > 0.0).then_some(STALLED_GAIN),
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
@@ -925,6 +940,7 @@ impl Solver<'_> {
                     max_iterations: remaining.min(cap).min((o.max_iterations / 3).max(10)),
                     on_surface: false,
                     normals_from_start: true,
+                    cost_tolerance: None,
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
@@ -1003,6 +1019,7 @@ impl Solver<'_> {
                 max_iterations: (*remaining).min(6),
                 on_surface: false,
                 normals_from_start: false,
+                cost_tolerance: None,
             };
             run(round, &mut y, summary, remaining, best)?;
             w *= 0.1;
@@ -1024,6 +1041,7 @@ impl Solver<'_> {
                 max_iterations: *remaining,
                 on_surface: false,
                 normals_from_start: false,
+                cost_tolerance: None,
             };
             run(round, &mut y, summary, remaining, best)?;
         }
@@ -1071,6 +1089,7 @@ impl Solver<'_> {
                 max_iterations: (*remaining).min(5),
                 on_surface: false,
                 normals_from_start: true,
+                cost_tolerance: None,
             };
             if run(round, x, summary, remaining, best)? {
                 return Ok(true);
@@ -1107,6 +1126,7 @@ impl Solver<'_> {
             max_iterations: (*remaining).min(15),
             on_surface: false,
             normals_from_start: true,
+            cost_tolerance: None,
         };
         run(round, x, summary, remaining, best)
     }
@@ -1155,6 +1175,9 @@ impl Solver<'_> {
             initial_damping: round
                 .initial_damping
                 .unwrap_or(SolverOptions::default().initial_damping),
+            cost_tolerance: round
+                .cost_tolerance
+                .unwrap_or(SolverOptions::default().cost_tolerance),
             ..SolverOptions::default()
         };
         let s = if round.on_surface {
