@@ -412,12 +412,13 @@ fn optimize_remesh_is_exact_on_a_creased_cube_corner() {
 /// vertices, Φ folded at 1026 edges by more than 60°) has no exact CP mesh on Φ near
 /// the remesh: the round on Φ and the boundary relaxation stalled at δ_bp 8e-2. The
 /// proximity relaxation under a fading fairness term (step 1b of the schedule) ends
-/// exact, with the mesh off Φ only where the scan folds. Measured: 28 iterations, 4 s,
-/// 99 % of the vertices within 0.1 % of the diagonal from Φ, the farthest 0.52 %
-/// (beside the ear, on a ridge narrower than an edge). The bound here is 0.6 %: the
-/// issue asks 0.5 %, which this mesh misses by that one place (see the README); a
-/// solve that let single vertices shoot off (λ2 small without fairness) ended at
-/// 0.9–2.8 %. Third-party meshes; skipped without them.
+/// exact, with the mesh off Φ only where the scan folds. Measured: 29 iterations, 6 s,
+/// 99 % of the vertices within 0.11 % of the diagonal from Φ, the farthest 0.29 %
+/// (beside an ear, where the scan has spikes narrower than an edge). The bound is the
+/// 0.5 % asked for real disks; before f_prox measured the distance at Φ's ridges and
+/// before the pull round at λ2/10 the farthest was 0.52 %, and a solve that let single
+/// vertices shoot off (λ2 small without fairness) ended at 0.9–2.8 %. Third-party
+/// meshes; skipped without them.
 #[test]
 fn optimize_remesh_scanned_bust_is_exact_near_phi() {
     let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("mannequin-devil.off.gz")
@@ -453,7 +454,7 @@ fn optimize_remesh_scanned_bust_is_exact_near_phi() {
     assert!(notes.contains("Φ itself was the obstruction"), "{notes}");
     let d = distances_to_input(&dir.path().join("cp.obj"), &input);
     eprintln!("{d:?}");
-    assert!(d.mesh_to_phi <= 0.006, "{d:?}");
+    assert!(d.mesh_to_phi <= 0.005, "{d:?}");
     assert!(d.phi_to_mesh <= 0.03, "{d:?}");
     assert!(d.boundary_drift <= 1e-12, "the loop stays on ∂Φ: {d:?}");
 }

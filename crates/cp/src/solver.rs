@@ -843,11 +843,12 @@ impl Solver<'_> {
         //     positions and V radii), and a scan's folds and crumples can leave no
         //     exact CP mesh on it. From the input: λ2 at 1/100 with a fading fairness
         //     term (which keeps single vertices from shooting off Φ, as they do when λ2
-        //     is simply small), then λ2 = 0 from there: the damped Gauss-Newton steps
+        //     is simply small) and a last round at λ2/10 that pulls the mesh back
+        //     towards Φ, then λ2 = 0 from there: the damped Gauss-Newton steps
         //     of the CP term alone are the shortest ones, so the mesh leaves Φ only as
         //     far as the last small residuals need. Measured on a scanned bust (13 590
         //     vertices, 221 edges bent by more than 60°): exact, 99 % of the vertices
-        //     within 0.1 % of the diagonal from Φ, the farthest 0.52 %; with λ2 just
+        //     within 0.11 % of the diagonal from Φ, the farthest 0.29 %; with λ2 just
         //     small (no fairness) 4–36 vertices ended 0.5–2.8 % off.
         //     Only from a start without slivers (an isotropic remesh) and on a ∂Φ
         //     without corners: slivers, and boundary vertices that must slide past
