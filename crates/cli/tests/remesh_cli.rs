@@ -459,6 +459,54 @@ fn optimize_remesh_scanned_bust_is_exact_near_phi() {
     assert!(d.boundary_drift <= 1e-12, "the loop stays on ∂Φ: {d:?}");
 }
 
+/// Genus 0 with several boundary loops (object: a blob with two tiny holes; head: 3
+/// loops; holes: 7 loops): the issue asks at least half of such meshes exact, and three
+/// of the shared folder's four are, through the continuation (free inner loops, the
+/// boundary relaxation, the fairness restart). Measured: 46, 27 and 13 iterations; the
+/// bounds leave a third more, far below the budget of 100 that a stalled run uses up.
+/// aneurysm_data, the fourth, is not exact (δ_bp 7e-3, see the README) and takes 10 s,
+/// so it is not run here. Third-party meshes; skipped without them.
+#[test]
+fn optimize_remesh_several_boundaries_are_exact() {
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("holes.off.gz") else {
+        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
+        return;
+    };
+    for (name, max_iterations) in [
+        ("object.stl.gz", 60),
+        ("head.off", 40),
+        ("holes.off.gz", 20),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let input = root.join(name);
+        let out = cpmesh(
+            &[
+                "optimize",
+                input.to_str().unwrap(),
+                "-o",
+                "cp.obj",
+                "--remesh",
+                "--json",
+                "--quiet",
+            ],
+            dir.path(),
+        );
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let j: serde_json::Value =
+            serde_json::from_str(stdout.lines().last().unwrap_or("{}")).unwrap();
+        eprintln!(
+            "{name}: δ_bp {} in {} iterations, round {}",
+            j["delta_bp"], j["iterations"], j["result_round"]
+        );
+        assert!(out.status.success(), "{name}: {j}");
+        assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{name}: {j}");
+        assert!(
+            j["iterations"].as_u64().unwrap() <= max_iterations,
+            "{name}: {j}"
+        );
+    }
+}
+
 /// `remesh-table --faces-factor K` remeshes at K times the default face count (the
 /// table's last column shows the faces reached), and refuses a factor ≤ 0.
 #[test]
