@@ -108,9 +108,9 @@ impl ResidualFamily for BpEdgeTerm {
 }
 
 /// f_prox: per vertex, the signed distance to the tangent plane of Φ at the closest
-/// point, n·(v − π(v)), with n the direction in which the distance grows (the normal
-/// inside a face; see [`ReferenceSurface::project_distance`]). The foot point and normal
-/// are re-projected in `prepare` (every new point the engine visits) and held constant
+/// point, n·(v − π(v)); with `distance_at_ridges`, n is the direction in which the
+/// distance grows (the normal inside a face; see [`ReferenceSurface::project_distance`]).
+/// The foot point and normal are re-projected in `prepare` (every new point the engine visits) and held constant
 /// in the Jacobian, as in the paper.
 pub struct ProximityTerm {
     pub vertices: Vec<u32>,
@@ -118,6 +118,9 @@ pub struct ProximityTerm {
     pub surface: Arc<dyn ReferenceSurface>,
     /// (foot point, normal) per entry of `vertices`.
     pub planes: Vec<(DVec3, DVec3)>,
+    /// n from [`ReferenceSurface::project_distance`] (the distance itself at Φ's ridges)
+    /// instead of the normal of the face under the foot point (the default).
+    pub distance_at_ridges: bool,
 }
 
 impl ProximityTerm {
@@ -128,6 +131,7 @@ impl ProximityTerm {
             stride,
             surface,
             planes,
+            distance_at_ridges: false,
         }
     }
 }
@@ -157,11 +161,17 @@ impl ResidualFamily for ProximityTerm {
     }
     fn prepare(&mut self, x: &[f64]) {
         let (stride, surface) = (self.stride, &self.surface);
+        let distance_at_ridges = self.distance_at_ridges;
         self.planes = self
             .vertices
             .par_iter()
             .map(|&v| {
-                let pr = surface.project_distance(vertex(x, stride, v as usize));
+                let at = vertex(x, stride, v as usize);
+                let pr = if distance_at_ridges {
+                    surface.project_distance(at)
+                } else {
+                    surface.project(at)
+                };
                 (pr.point, pr.normal)
             })
             .collect();

@@ -1342,14 +1342,17 @@ impl Solver<'_> {
                 o.weight_cp,
             )),
         }
-        families.push((
-            Box::new(ProximityTerm::new(
-                (0..n as u32).collect(),
-                stride,
-                self.surface.clone(),
-            )),
-            round.weight_prox,
-        ));
+        let mut proximity =
+            ProximityTerm::new((0..n as u32).collect(), stride, self.surface.clone());
+        // At the full λ2 the mesh keeps to Φ, and the tangent plane of the face under the
+        // foot point (the paper's residual) lets it round a crease of a CAD part; in the
+        // rounds with λ2 relaxed, vertices beside a scan's spikes drift off by more than
+        // that plane sees. Measured: a CAD part with 4 boundary loops and sharp creases
+        // (CGAL's mech-holes-shark) exact in 84 iterations with this split, inexact at
+        // the budget (δ_bp 8e-4) with the distance in every round; the scans' results
+        // the same either way.
+        proximity.distance_at_ridges = round.weight_prox < o.weight_prox;
+        families.push((Box::new(proximity), round.weight_prox));
         if sh.boundary.active() && round.weight_boundary > 0.0 {
             families.push((
                 Box::new(BoundaryTerm::new(
