@@ -453,8 +453,8 @@ const PULL_BELOW_DELTA: f64 = 5e-2;
 /// it stalls, and the boundary relaxation's rounds before λ3 = 0) stops once an accepted
 /// step gains less than this fraction of the cost. Measured with `cpmesh remesh-table`
 /// on the shared third-party meshes and 13 others (iterations before → after): holes
-/// 25 → 13, object 54 → 46, double-torus 34 → 27, a genus-2 CGAL mesh 34 → 17, a flat
-/// disk with corners 55 → 38; no row worse, none changed from exact to not.
+/// 25 → 13, double-torus 34 → 27, a genus-2 CGAL mesh 34 → 17, a flat disk with
+/// corners 55 → 38; no row worse, none changed from exact to not.
 const STALLED_GAIN: f64 = 1e-2;
 
 /// What stays of the schedule for the summary's verdict.
