@@ -460,14 +460,14 @@ fn optimize_remesh_scanned_bust_is_exact_near_phi() {
 }
 
 /// Genus 0 with several boundary loops (object: a blob with two tiny holes; head: 3
-/// loops; holes: 7 loops): the issue asks at least half of such meshes exact, and three
-/// of the shared folder's four are, through the continuation (free inner loops, the
-/// boundary relaxation, the fairness restart). Measured: 81, 27 and 13 iterations; the
-/// bounds on head and holes leave a third more (holes took 25 before stalled rounds
+/// loops; holes: 7 loops; aneurysm_data: a vessel of 3 loops): the issue asks at least
+/// half of such meshes exact, and all four of the shared folder's are, through the
+/// continuation (free inner loops, the boundary relaxation, the fairness restart; the
+/// vessel through the proximity relaxation, which left it at δ_bp 7.5e-3 before it was
+/// let in for several loops). Measured: 81, 27, 13 and 27 iterations; the bounds on
+/// head, holes and the vessel leave a third more (holes took 25 before stalled rounds
 /// handed on); object, whose two loops are tiny triangles, may use the whole budget of
-/// 100 as long as it ends exact. aneurysm_data, the fourth, is not exact (δ_bp 7e-3,
-/// see the README) and takes 10 s, so it is not run here. Third-party meshes; skipped
-/// without them.
+/// 100 as long as it ends exact. Third-party meshes; skipped without them.
 #[test]
 fn optimize_remesh_several_boundaries_are_exact() {
     let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("holes.off.gz") else {
@@ -478,6 +478,7 @@ fn optimize_remesh_several_boundaries_are_exact() {
         ("object.stl.gz", 100),
         ("head.off", 40),
         ("holes.off.gz", 20),
+        ("aneurysm_data.stl.gz", 36),
     ] {
         let dir = tempfile::tempdir().unwrap();
         let input = root.join(name);

@@ -107,15 +107,15 @@ pub struct CpOptions {
     /// to ∂Φ as possible.
     #[option(default = true)]
     pub relax_boundary: bool,
-    /// Relax λ2 to 0 by continuation when the first solves stall: on surfaces of genus ≥ 1, and on disks with a corner-free ∂Φ and spheres (the mesh then leaves Φ as far as an exact CP mesh needs)
+    /// Relax λ2 to 0 by continuation when the first solves stall: on surfaces of genus ≥ 1, and on genus 0 with a corner-free ∂Φ (disks, spheres, several loops with the inner ones free; the mesh then leaves Φ as far as an exact CP mesh needs)
     ///
     /// A closed surface of genus g ≥ 1 has conformal moduli (2 for a torus, 6g − 6
     /// above) which the connectivity fixes as well: an exact CP mesh exists near Φ only
-    /// after a small change of shape. On a disk or sphere Φ itself can be the
-    /// obstruction (a scan's folds and crumples leave no exact CP mesh on it near the
-    /// start): there λ2 is first lowered to 1/100 under the fading fairness term, which
-    /// keeps single vertices from lifting off Φ, then to 0. The summary gives the drift
-    /// from Φ it took.
+    /// after a small change of shape. On genus 0 Φ itself can be the obstruction (a
+    /// scan's folds and crumples leave no exact CP mesh on it near the start): there
+    /// λ2 is first lowered to 1/100 under the fading fairness term, which keeps single
+    /// vertices from lifting off Φ, then to 1/10 for one round that pulls the mesh back
+    /// towards Φ, then to 0. The summary gives the drift from Φ it took.
     #[option(default = true)]
     pub relax_proximity: bool,
     /// Solve the first round on Φ: tangent-plane steps projected back onto Φ and ∂Φ (smaller normal equations, proximity exact)

@@ -661,6 +661,16 @@ impl Solver<'_> {
         self.topology.genus().is_some_and(|g| g >= 1)
     }
 
+    /// Genus 0 and connected, with at most one boundary loop kept on ∂Φ (a disk, a
+    /// sphere, or several loops of which only the outer one is kept).
+    fn is_genus_zero_with_one_kept_loop(&self) -> bool {
+        let topo = self.topology;
+        topo.components().len() == 1
+            && topo.genus() == Some(0)
+            && (topo.boundary_loops().len() <= 1
+                || self.options.boundary_loops == BoundaryLoops::Outer)
+    }
+
     fn is_disk_or_sphere(&self) -> bool {
         let topo = self.topology;
         let (loops, chi) = (topo.boundary_loops().len(), topo.euler_characteristic());
@@ -773,7 +783,8 @@ impl Solver<'_> {
 
     /// The continuation, each stage only if the previous one left the mesh inexact:
     /// 1. the functional as given, on Φ (vertices in tangent planes, kept boundary on ∂Φ);
-    ///    1b. on a disk with a corner-free ∂Φ or a sphere, Φ as the obstruction: λ2
+    ///    1b. on genus 0 with a corner-free ∂Φ and one loop kept on it (a disk, a
+    ///    sphere, several loops with the inner ones free), Φ as the obstruction: λ2
     ///    relaxed under a fading fairness term, then to 0, from the input;
     /// 2. the boundary as the obstruction: λ3 relaxed step by step to 0 from the input,
     ///    in full coordinates;
@@ -858,10 +869,14 @@ impl Solver<'_> {
         //     vertices or prescribed radii either: those remove the disk's Möbius
         //     freedom, and the boundary relaxation below finds the exact mesh on Φ
         //     that the user's constraints leave (tests/convergence.rs).
+        //     Genus 0 with several boundary loops too, as long as only the outer loop
+        //     is kept on ∂Φ: the free inner loops fix no modulus either (a vessel of 3
+        //     loops, remeshed: exact in 27 iterations, 0.32 % of the diagonal off Φ;
+        //     through the rounds below δ_bp 7.5e-3 at the budget).
         if !exact
             && o.relax_proximity
             && o.weight_prox > 0.0
-            && self.is_disk_or_sphere()
+            && self.is_genus_zero_with_one_kept_loop()
             && o.corners == CornerMode::Slide
             && o.fixed_vertices.is_empty()
             && o.prescribed_radii.is_empty()
