@@ -110,8 +110,8 @@ impl ResidualFamily for BpEdgeTerm {
 /// f_prox: per vertex, the signed distance to the tangent plane of Φ at the closest
 /// point, n·(v − π(v)); with `distance_at_ridges`, n is the direction in which the
 /// distance grows (the normal inside a face; see [`ReferenceSurface::project_distance`]).
-/// The foot point and normal are re-projected in `prepare` (every new point the engine visits) and held constant
-/// in the Jacobian, as in the paper.
+/// The foot point and normal are re-projected in `prepare` (every new point the engine
+/// visits) and held constant in the Jacobian, as in the paper.
 pub struct ProximityTerm {
     pub vertices: Vec<u32>,
     pub stride: usize,
