@@ -457,6 +457,13 @@ const PULL_BELOW_DELTA: f64 = 5e-2;
 /// corners 55 → 38; no row worse, none changed from exact to not.
 const STALLED_GAIN: f64 = 1e-2;
 
+/// The λ2 = 0 polish of step 1b runs on while an accepted step gains at least this
+/// fraction of the cost, and leaves the rest of the budget to the fairness restart once
+/// it gains less. Lower than [`STALLED_GAIN`]: its first steps after the rejected long
+/// ones are heavily damped and gain only a few per cent (fandisk: 1.5 % and 3.4 %
+/// before the damping relaxes and the gains reach 40 % per step).
+const POLISH_STALLED_GAIN: f64 = 1e-3;
+
 /// What stays of the schedule for the summary's verdict.
 struct Schedule {
     x: Vec<f64>,
@@ -1139,10 +1146,14 @@ impl Solver<'_> {
             // faces: six rejections before μ reached 2e-2, the round's 15 iterations
             // ran out at δ_bp 1e-8; from 1e-4: exact in 12).
             initial_damping: Some(1e-4),
-            max_iterations: (*remaining).min(15),
+            // The rest of the budget while it gains: a CAD part whose creases the mesh
+            // must round off Φ converges here linearly, then quadratically (fandisk:
+            // exact after 20 iterations of this round; capped at 15 it ended at δ_bp
+            // 1.2e-2 and the fairness restart after it stalled at 0.10).
+            max_iterations: *remaining,
             on_surface: false,
             normals_from_start: true,
-            cost_tolerance: None,
+            cost_tolerance: Some(POLISH_STALLED_GAIN),
         };
         run(round, x, summary, remaining, best)
     }
