@@ -1112,7 +1112,9 @@ impl Solver<'_> {
                 max_iterations: (*remaining).min(5),
                 on_surface: false,
                 normals_from_start: true,
-                cost_tolerance: None,
+                // Under the fairness term a round settles in one or two steps; the
+                // rest gained nothing (see `STALLED_GAIN`).
+                cost_tolerance: Some(STALLED_GAIN),
             };
             if run(round, x, summary, remaining, best)? {
                 return Ok(true);
