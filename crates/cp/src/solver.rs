@@ -390,6 +390,9 @@ struct Round {
     /// Stop once an accepted step gains less than this fraction of the cost (default:
     /// only at the residual or step tolerance or the iteration cap).
     cost_tolerance: Option<f64>,
+    /// Hand on after so many iterations unless the cost fell by this factor
+    /// ([`SolverOptions::min_progress`]).
+    min_progress: Option<(usize, f64)>,
 }
 
 /// δ_bp at a round's end point, its floor, and whether the mesh collapsed there.
@@ -456,6 +459,16 @@ const PULL_BELOW_DELTA: f64 = 5e-2;
 /// 25 → 13, double-torus 34 → 27, a genus-2 CGAL mesh 34 → 17, a flat disk with
 /// corners 55 → 38; no row worse, none changed from exact to not.
 const STALLED_GAIN: f64 = 1e-2;
+
+/// The round on Φ hands on to the continuation after this many iterations unless its
+/// cost has fallen by this factor. Measured with `cpmesh remesh-table` on 31
+/// third-party meshes remeshed (cost at the start over the cost after 8 iterations):
+/// the rounds on Φ that ended exact had gained 41× (a cylinder), 51× (a terrain) and
+/// from 6 000× up (the rest, most exact before 8); those that stalled 1.5–6× (a
+/// face, a cactus, a CAD part with creases, a torus, a shark with holes, a terrain
+/// with corners) and 16× and 24× (an object with holes and an elk, which crept on to
+/// 222× and 30× at the round's cap of 20).
+const DIRECT_MIN_PROGRESS: (usize, f64) = (8, 10.0);
 
 /// The λ2 = 0 polish of step 1b runs on while an accepted step gains at least this
 /// fraction of the cost, and leaves the rest of the budget to the fairness restart once
@@ -851,6 +864,7 @@ impl Solver<'_> {
             normals_from_start: false,
             // Stalled on Φ, the round gives its iterations to the continuation.
             cost_tolerance: Some(STALLED_GAIN),
+            min_progress: Some(DIRECT_MIN_PROGRESS),
         };
         let mut exact = run(direct, &mut x, summary, &mut remaining, &mut best)?;
         let mut relaxed_to = o.weight_boundary;
@@ -931,6 +945,7 @@ impl Solver<'_> {
                     normals_from_start: false,
                     // Only the last (λ3 = 0) round can end exact; the others need only settle.
                     cost_tolerance: (factor > 0.0).then_some(STALLED_GAIN),
+                    min_progress: None,
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
@@ -964,6 +979,7 @@ impl Solver<'_> {
                     on_surface: false,
                     normals_from_start: true,
                     cost_tolerance: None,
+                    min_progress: None,
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
@@ -1043,6 +1059,7 @@ impl Solver<'_> {
                 on_surface: false,
                 normals_from_start: false,
                 cost_tolerance: None,
+                min_progress: None,
             };
             run(round, &mut y, summary, remaining, best)?;
             w *= 0.1;
@@ -1065,6 +1082,7 @@ impl Solver<'_> {
                 on_surface: false,
                 normals_from_start: false,
                 cost_tolerance: None,
+                min_progress: None,
             };
             run(round, &mut y, summary, remaining, best)?;
         }
@@ -1115,6 +1133,7 @@ impl Solver<'_> {
                 // Under the fairness term a round settles in one or two steps; the
                 // rest gained nothing (see `STALLED_GAIN`).
                 cost_tolerance: Some(STALLED_GAIN),
+                min_progress: None,
             };
             if run(round, x, summary, remaining, best)? {
                 return Ok(true);
@@ -1156,6 +1175,7 @@ impl Solver<'_> {
             on_surface: false,
             normals_from_start: true,
             cost_tolerance: Some(POLISH_STALLED_GAIN),
+            min_progress: None,
         };
         run(round, x, summary, remaining, best)
     }
@@ -1207,6 +1227,7 @@ impl Solver<'_> {
             cost_tolerance: round
                 .cost_tolerance
                 .unwrap_or(SolverOptions::default().cost_tolerance),
+            min_progress: round.min_progress,
             ..SolverOptions::default()
         };
         let s = if round.on_surface {

@@ -91,6 +91,13 @@ pub struct SolverOptions {
     /// 1e-2…1e-7 of their length and the cost stalled at 3.3e5; with the re-solve it
     /// fell to 1e-15). Default false.
     pub damp_truncated_steps: bool,
+    /// `Some((k, factor))`: stop after `k` iterations (accepted or rejected) unless the
+    /// cost has fallen below its start / `factor` by then. For a round that a
+    /// continuation hands on from when it stalls: a damped Gauss-Newton solve that is
+    /// on its way to a zero residual gains orders of magnitude in its first iterations,
+    /// one that creeps gains a few times, and its iterations are better spent on the
+    /// next round. Default None.
+    pub min_progress: Option<(usize, f64)>,
     /// Print nothing; per-iteration progress goes through the callback only.
     #[serde(skip)]
     pub progress: Option<fn(&IterationRecordRef)>,
@@ -148,6 +155,7 @@ impl Default for SolverOptions {
             reuse_threshold: 0.1,
             min_damping: 1e-12,
             parallel_factorization: true,
+            min_progress: None,
             max_backtracks: 0,
             damp_truncated_steps: false,
             progress: None,

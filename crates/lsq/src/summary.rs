@@ -57,6 +57,9 @@ pub enum StopReason {
     MaxIterations,
     /// Damping grew without bound: no admissible descent step could be found.
     NoProgress,
+    /// The cost fell by less than [`crate::SolverOptions::min_progress`] asks in its
+    /// first iterations.
+    SlowProgress,
 }
 
 /// What a solve did. Returned instead of an error whether or not it converged.

@@ -714,6 +714,32 @@ fn stop_reasons() {
 }
 
 #[test]
+fn min_progress_hands_on_a_slow_solve_and_keeps_a_fast_one() {
+    let rosenbrock = |min_progress| {
+        let mut x = vec![-1.2, 1.0];
+        let mut p = problem(2, vec![(Box::new(Rosenbrock { pairs: 1 }), 1.0)]);
+        let opt = SolverOptions {
+            min_progress,
+            ..Default::default()
+        };
+        solve(&mut p, &mut x, &opt).unwrap()
+    };
+    let free = rosenbrock(None);
+    assert!(free.converged, "{:?}", free.stop_reason);
+    assert!(free.iterations > 2, "{}", free.iterations);
+    // No solve gains 1e300 in two steps from a cost of order 1: it is handed on there.
+    let slow = rosenbrock(Some((2, 1e300)));
+    assert_eq!(slow.stop_reason, StopReason::SlowProgress);
+    assert_eq!(slow.history.len(), 2);
+    assert!(!slow.converged);
+    // Asking only for some decrease changes nothing on a solve that makes it.
+    let kept = rosenbrock(Some((2, 1.0)));
+    assert!(kept.converged);
+    assert_eq!(kept.iterations, free.iterations);
+    assert_eq!(kept.final_cost, free.final_cost);
+}
+
+#[test]
 fn a_workspace_reuses_the_structure_of_the_last_solve() {
     let l = Lattice::new(30, 30);
     let with_weight = |w: f64| {
