@@ -175,6 +175,10 @@ fn print_report(r: &RemeshReport, d: &cpmesh_remesh::Distances) {
         r.output.boundary_loops
     );
     println!(
+        "kept: {} curves (boundary pieces and creases), {} corners, {} tips (horns, spikes)",
+        r.curves, r.corners, r.tips
+    );
+    println!(
         "angles: smallest {:.1}°, {:.2} % of faces ≥ 30°, {} below 15°; valence 6: {:.0} % of interior vertices ({}–{})",
         q.min_angle_deg,
         100.0 * q.share_min_angle_30,

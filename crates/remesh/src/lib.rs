@@ -22,7 +22,9 @@
 //!   face has a smallest angle ≥ 15° or nothing changes.
 //! * **Boundary loops** are resampled at the target spacing and stay on ∂Φ; corners of
 //!   ∂Φ (turns above `corner_angle_deg`) and crease curves of Φ (`feature_angle_deg`,
-//!   default 80°) are kept; the vertex where creases meet is a corner and stays.
+//!   default 80°) are kept; the vertex where creases meet is a corner and stays, and
+//!   so does a tip of Φ (a horn or spike gathering a cone's curvature within one edge
+//!   length, which the output would otherwise cut off).
 //! * **Size control**: a uniform target (edge length or face count, default the input's
 //!   face count, refined to edges of at most [`CORNER_EDGE_FRACTION`] of the diagonal
 //!   when the boundary loop the CP solver keeps on ∂Φ has corners: the solve slides its
@@ -53,6 +55,7 @@ mod halfedge;
 mod quality;
 mod remesher;
 mod sizing;
+mod tips;
 
 pub use quality::{Distances, MeshQuality, TopologySummary, distances, mesh_quality};
 pub use remesher::{CORNER_EDGE_FRACTION, PhaseSeconds, RemeshReport, Remeshed, remesh};

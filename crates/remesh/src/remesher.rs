@@ -43,6 +43,9 @@ pub struct RemeshReport {
     /// Curves (boundary pieces and creases) and corners kept.
     pub curves: usize,
     pub corners: usize,
+    /// Tips of Φ kept as vertices (cone-like points: horns, spikes; see the `tips`
+    /// module), besides the corners.
+    pub tips: usize,
     /// With the default target: the face count asked for instead of the input's, because
     /// the boundary has corners (edges at most [`CORNER_EDGE_FRACTION`] of the diagonal, so that the corners
     /// the CP solve slides past are cut by little); `None` when the input's count was used.
@@ -152,6 +155,7 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
         options.corner_angle_deg.to_radians(),
         target_range(&target, &field).0,
     );
+    let tips = crate::tips::mark(&mut m, target_range(&target, &field).0);
     let mut target = target;
     let mut faces_for_corners = None;
     if target == Target::InputFaces
@@ -261,6 +265,12 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
         improve_rounds(&mut m, &ctx, &mut scratch, 2);
     }
     flip_ears(&mut m, &mut scratch);
+    // The improvement's collapses may have taken an edge from a tip again.
+    for v in 0..m.pos.len() as u32 {
+        if !m.vert_dead[v as usize] && is_tip(&m, v) && m.valence(v) == 3 {
+            raise_tip_valence(&mut m, &ctx, v, &mut scratch);
+        }
+    }
     secs.improve = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
@@ -300,6 +310,7 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
             quality,
             curves: curves.polylines.len(),
             corners: curves.corners.len(),
+            tips,
             faces_for_corners,
             iterations: options.iterations,
             lloyd_iterations: lloyd,
@@ -1190,7 +1201,14 @@ fn remove_valence_three(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch
     let mut removed = 0;
     let mut out = Vec::new();
     for v in 0..m.pos.len() as u32 {
-        if m.vert_dead[v as usize] || !free_vertex(m, v) || m.valence(v) != 3 {
+        if m.vert_dead[v as usize] || m.valence(v) != 3 {
+            continue;
+        }
+        if is_tip(m, v) {
+            removed += usize::from(raise_tip_valence(m, ctx, v, s));
+            continue;
+        }
+        if !free_vertex(m, v) {
             continue;
         }
         m.outgoing(v, &mut out);
@@ -1203,6 +1221,69 @@ fn remove_valence_three(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch
         }
     }
     removed
+}
+
+/// A tip of Φ (see the `tips` module): a corner off every curve and boundary.
+fn is_tip(m: &HalfEdgeMesh, v: u32) -> bool {
+    m.corner[v as usize] && m.vcurve[v as usize] == NONE && !m.is_boundary_vertex(v)
+}
+
+/// A tip must stay, so its valence 3 is raised instead: the outer edge of its fan whose
+/// flip leaves the largest smallest angle (at least 15°) is flipped to end at the tip,
+/// or else one of them is split. Returns whether it was raised (a tip may stay at
+/// valence 3 where neither keeps the angles).
+fn raise_tip_valence(m: &mut HalfEdgeMesh, ctx: &Context<'_>, v: u32, s: &mut Scratch) -> bool {
+    let mut out = Vec::new();
+    m.outgoing(v, &mut out);
+    let mut best: Option<(f64, u32)> = None;
+    for &h in &out {
+        // h: v → a in (v, a, b); its outer edge a → b has the twin (b, a, d).
+        let e = next(h);
+        if !m.flip_ok_now(e, &mut s.ring) {
+            continue;
+        }
+        let (a, b) = (m.from(e), m.to(e));
+        // a and b lose an edge each and must keep four.
+        if m.valence(a) < 5 || m.valence(b) < 5 {
+            continue;
+        }
+        let d = m.to(next(m.opp[e as usize]));
+        let [pv, pa, pb, pd] = [v, a, b, d].map(|x| m.pos[x as usize]);
+        let angle = min_angle(pv, pa, pd).min(min_angle(pv, pd, pb));
+        if angle >= 15f64.to_radians() && best.is_none_or(|(b, _)| angle > b) {
+            best = Some((angle, e));
+        }
+    }
+    if let Some((_, e)) = best {
+        m.flip(e);
+        return true;
+    }
+    // No flip is sound: split an outer edge of its fan at its midpoint on Φ instead
+    // (the new vertex is the tip's fourth neighbour), the one whose four new faces keep
+    // the largest smallest angle, at least 15°.
+    let mut best: Option<(f64, u32, DVec3)> = None;
+    for &h in &out {
+        let e = next(h);
+        if m.is_constrained(e) || m.opp[e as usize] == NONE {
+            continue;
+        }
+        let (a, b) = (m.from(e), m.to(e));
+        let d = m.to(next(m.opp[e as usize]));
+        let [pv, pa, pb, pd] = [v, a, b, d].map(|x| m.pos[x as usize]);
+        let p = ctx.project(NONE, 0.5 * (pa + pb));
+        let angle = min_angle(pa, p, pv)
+            .min(min_angle(p, pb, pv))
+            .min(min_angle(pb, p, pd))
+            .min(min_angle(p, pa, pd));
+        if angle >= 15f64.to_radians() && best.is_none_or(|(b, _, _)| angle > b) {
+            best = Some((angle, e, p));
+        }
+    }
+    let Some((_, e, p)) = best else {
+        return false;
+    };
+    m.split(e, p, ctx.field.at(p, ctx.surface));
+    true
 }
 
 fn free_vertex(m: &HalfEdgeMesh, v: u32) -> bool {

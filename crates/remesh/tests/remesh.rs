@@ -414,3 +414,55 @@ fn crumpled_spot_leaves_no_sliver() {
         assert_quality(&format!("crumple {radius} {height}"), &out.report);
     }
 }
+
+/// A unit sphere with a horn: the vertices within 0.3 rad of +z pushed out along their
+/// radius into a cone of height 1 (half-angle about 17°, so its tip gathers an angle
+/// defect of about 2π(1 − sin 17°) ≈ 4.4 rad).
+fn horned_sphere() -> TriMesh {
+    let mut m = generate::icosphere(4);
+    for p in m.positions.iter_mut() {
+        let u = p.normalize();
+        let polar = u.z.clamp(-1.0, 1.0).acos();
+        *p = u * (1.0 + (1.0 - polar / 0.3).max(0.0));
+    }
+    m
+}
+
+#[test]
+fn a_horn_keeps_its_tip() {
+    let m = horned_sphere();
+    let options = RemeshOptions {
+        target: Target::Faces(1280),
+        ..RemeshOptions::default()
+    };
+    let out = remesh(&m, &options).unwrap();
+    assert_eq!(out.report.tips, 1, "{:?}", out.report);
+    assert_quality("horned sphere", &out.report);
+    // The horn's tip is a vertex of the output: what is left of Φ→output is the horn's
+    // flanks between chords (0.83 % of the diagonal measured). Without the tip kept the
+    // faces cut across the horn 4.2 % of the diagonal below its tip.
+    let d = distances(&out.mesh, &m).unwrap();
+    assert!(d.phi_to_mesh < 0.015, "{d:?}");
+    let top = out
+        .mesh
+        .positions
+        .iter()
+        .map(|p| p.z)
+        .fold(f64::MIN, f64::max);
+    assert!(
+        (top - 2.0).abs() < 1e-9,
+        "highest output vertex at z = {top}"
+    );
+    // A smooth closed surface has no tip at any resolution the remesher is asked for.
+    for faces in [80, 1280] {
+        let smooth = remesh(
+            &lumpy_sphere(),
+            &RemeshOptions {
+                target: Target::Faces(faces),
+                ..RemeshOptions::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(smooth.report.tips, 0, "{faces} faces");
+    }
+}
