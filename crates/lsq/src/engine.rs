@@ -361,11 +361,12 @@ pub(crate) fn run(
             stop_reason = StopReason::MaxIterations;
             break;
         }
-        if let Some((k, factor)) = opt.min_progress {
-            if history.len() == k && cost * factor > initial_cost {
-                stop_reason = StopReason::SlowProgress;
-                break;
-            }
+        if let Some((k, factor)) = opt.min_progress
+            && history.len() == k
+            && cost * factor > initial_cost
+        {
+            stop_reason = StopReason::SlowProgress;
+            break;
         }
         let t_iter = Instant::now();
         if !rejected_here {
