@@ -851,7 +851,9 @@ impl Solver<'_> {
         // 1. Direct, on Φ. A fifth of the budget: on inputs that stall here (patches
         //    with corners, slivers) the round runs out its budget at δ_bp ≈ 0.1, while
         //    the continuations below finish them (measured on CAD patches: 33 iterations
-        //    here left too few for the fairness rounds that end at δ_bp ≈ 1e-11).
+        //    here left too few for the fairness rounds that end at δ_bp ≈ 1e-11). It
+        //    hands on earlier when it stalls or creeps (`STALLED_GAIN`,
+        //    `DIRECT_MIN_PROGRESS`).
         let budget = remaining.min((o.max_iterations / 5).max(10));
         let direct = Round {
             label: "main".into(),
