@@ -56,31 +56,34 @@ pub fn mark(m: &mut HalfEdgeMesh, radius: f64) -> usize {
         if defect[v] <= 0.0 || !candidate(m, v) {
             continue;
         }
+        // The largest own defect represents the tip (ties: the lower index); the search
+        // stops at the first vertex that beats v, which for most vertices is near.
+        let beats = |u: usize| defect[u] > defect[v] || (defect[u] == defect[v] && u < v);
         region.clear();
         region.push(v as u32);
         seen[v] = true;
+        let mut largest = true;
         let mut i = 0;
-        while i < region.len() && region.len() < MAX_REGION {
+        'grow: while i < region.len() && region.len() < MAX_REGION {
             m.neighbours(region[i], &mut ring);
             for &u in &ring {
                 let near = (m.pos[u as usize] - m.pos[v]).length() <= radius;
                 if near && !seen[u as usize] {
                     seen[u as usize] = true;
                     region.push(u);
+                    if beats(u as usize) {
+                        largest = false;
+                        break 'grow;
+                    }
                 }
             }
             i += 1;
         }
         let total: f64 = region.iter().map(|&u| defect[u as usize]).sum();
-        // The largest own defect represents the tip (ties: the lower index).
-        let largest = region.iter().all(|&u| {
-            let u = u as usize;
-            defect[u] < defect[v] || (defect[u] == defect[v] && u >= v)
-        });
         for &u in &region {
             seen[u as usize] = false;
         }
-        if total >= TIP_DEFECT && largest {
+        if largest && total >= TIP_DEFECT {
             tips.push(v);
         }
     }
