@@ -1167,8 +1167,10 @@ impl Solver<'_> {
             // Without λ2 the CP term is underdetermined, and its first Gauss-Newton steps
             // at the default damping (1e-8) are long and rejected (the bust at 13 530
             // faces: six rejections before μ reached 2e-2, the round's 15 iterations
-            // ran out at δ_bp 1e-8; from 1e-4: exact in 12).
-            initial_damping: Some(1e-4),
+            // ran out at δ_bp 1e-8; from 1e-4: exact in 12). From 1e-3 rather than 1e-4:
+            // one or two rejections fewer on spot, triceratops and fandisk (23 → 22, 25 →
+            // 24, 41 → 39 iterations), no row of the remesh tables worse.
+            initial_damping: Some(1e-3),
             // The rest of the budget while it gains: a CAD part whose creases the mesh
             // must round off Φ converges here linearly, then quadratically (fandisk:
             // exact after 20 iterations of this round; capped at 15 it ended at δ_bp
