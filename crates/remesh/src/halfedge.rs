@@ -135,6 +135,12 @@ impl HalfEdgeMesh {
         }
     }
 
+    /// Neither on a curve (boundary or crease) nor a corner: a vertex the passes may
+    /// move or remove freely.
+    pub fn is_free_vertex(&self, v: u32) -> bool {
+        self.vcurve[v as usize] == NONE && !self.corner[v as usize] && !self.is_boundary_vertex(v)
+    }
+
     pub fn valence(&self, v: u32) -> usize {
         let mut n = 0;
         let start = self.vhe[v as usize];

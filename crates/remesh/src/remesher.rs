@@ -149,13 +149,14 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
     };
     let mut field = SizeField::new(&target, &phi, area, input_topo.boundary_loops());
     let mut m = HalfEdgeMesh::new(phi.positions.clone(), phi.triangles.clone());
+    let shortest_target = target_range(&target, &field).0;
     let curves = curves::build(
         &mut m,
         options.feature_angle_deg.map(f64::to_radians),
         options.corner_angle_deg.to_radians(),
-        target_range(&target, &field).0,
+        shortest_target,
     );
-    let tips = crate::tips::mark(&mut m, target_range(&target, &field).0);
+    let tips = crate::tips::mark(&mut m, shortest_target);
     let mut target = target;
     let mut faces_for_corners = None;
     if target == Target::InputFaces
@@ -594,8 +595,7 @@ fn try_collapse(
     if !ok {
         return false;
     }
-    let free =
-        |v: u32| m.vcurve[v as usize] == NONE && !m.corner[v as usize] && !m.is_boundary_vertex(v);
+    let free = |v: u32| m.is_free_vertex(v);
     let max_len = max_factor * edge_target(m, a, b);
     let skip = [h / 3, if o != NONE { o / 3 } else { NONE }];
     // Candidates: (position, attributes taken from).
@@ -1133,7 +1133,7 @@ fn improve_angles(
         // vertex: cylinder_locally_refined at 17 000 faces, smallest angle 0.9°).
         if [m.from(h), m.to(h)]
             .into_iter()
-            .any(|v| free_vertex(m, v) && push_cap_apex(m, ctx, v, s))
+            .any(|v| m.is_free_vertex(v) && push_cap_apex(m, ctx, v, s))
         {
             changed = true;
             continue;
@@ -1181,7 +1181,7 @@ fn improve_angles(
             changed = true;
         } else if ang[k_max] > 120f64.to_radians()
             && m.is_constrained(h)
-            && free_vertex(m, t[k_max])
+            && m.is_free_vertex(t[k_max])
             && push_cap_apex(m, ctx, t[k_max], s)
         {
             changed = true;
@@ -1196,7 +1196,9 @@ fn improve_angles(
 /// takes one from it. Such a vertex is a poor start for the CP solver: its edges are
 /// fixed by the three around it up to a move along the normal, and a solve that lets the
 /// mesh leave Φ shoots it off the surface (a scanned bust: one valence-3 vertex ended
-/// 1.2 % of the diagonal off Φ with its edges grown six-fold). Returns how many went.
+/// 1.2 % of the diagonal off Φ with its edges grown six-fold). A tip of Φ must stay: its
+/// valence is raised instead ([`raise_tip_valence`]). Returns how many went or were
+/// raised.
 fn remove_valence_three(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch) -> usize {
     let mut removed = 0;
     let mut out = Vec::new();
@@ -1208,7 +1210,7 @@ fn remove_valence_three(m: &mut HalfEdgeMesh, ctx: &Context<'_>, s: &mut Scratch
             removed += usize::from(raise_tip_valence(m, ctx, v, s));
             continue;
         }
-        if !free_vertex(m, v) {
+        if !m.is_free_vertex(v) {
             continue;
         }
         m.outgoing(v, &mut out);
@@ -1250,7 +1252,7 @@ fn raise_tip_valence(m: &mut HalfEdgeMesh, ctx: &Context<'_>, v: u32, s: &mut Sc
         let d = m.to(next(m.opp[e as usize]));
         let [pv, pa, pb, pd] = [v, a, b, d].map(|x| m.pos[x as usize]);
         let angle = min_angle(pv, pa, pd).min(min_angle(pv, pd, pb));
-        if angle >= 15f64.to_radians() && best.is_none_or(|(b, _)| angle > b) {
+        if angle >= MIN_ANGLE.to_radians() && best.is_none_or(|(b, _)| angle > b) {
             best = Some((angle, e));
         }
     }
@@ -1275,7 +1277,7 @@ fn raise_tip_valence(m: &mut HalfEdgeMesh, ctx: &Context<'_>, v: u32, s: &mut Sc
             .min(min_angle(p, pb, pv))
             .min(min_angle(pb, p, pd))
             .min(min_angle(p, pa, pd));
-        if angle >= 15f64.to_radians() && best.is_none_or(|(b, _, _)| angle > b) {
+        if angle >= MIN_ANGLE.to_radians() && best.is_none_or(|(b, _, _)| angle > b) {
             best = Some((angle, e, p));
         }
     }
@@ -1284,10 +1286,6 @@ fn raise_tip_valence(m: &mut HalfEdgeMesh, ctx: &Context<'_>, v: u32, s: &mut Sc
     };
     m.split(e, p, ctx.field.at(p, ctx.surface));
     true
-}
-
-fn free_vertex(m: &HalfEdgeMesh, v: u32) -> bool {
-    m.vcurve[v as usize] == NONE && !m.corner[v as usize] && !m.is_boundary_vertex(v)
 }
 
 /// A cap on a curve edge (a boundary or crease edge) whose apex is a free vertex that

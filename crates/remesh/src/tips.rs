@@ -35,15 +35,10 @@ pub fn mark(m: &mut HalfEdgeMesh, radius: f64) -> usize {
             angle_sum[v as usize] += t;
         }
     }
-    let candidate = |m: &HalfEdgeMesh, v: usize| {
-        !m.vert_dead[v]
-            && !m.corner[v]
-            && m.vcurve[v] == crate::halfedge::NONE
-            && !m.is_boundary_vertex(v as u32)
-    };
+    // Only free vertices can be tips (corners and curve vertices are kept already).
     let defect: Vec<f64> = (0..nv)
         .map(|v| {
-            if candidate(m, v) {
+            if !m.vert_dead[v] && m.is_free_vertex(v as u32) {
                 2.0 * PI - angle_sum[v]
             } else {
                 0.0
@@ -53,7 +48,7 @@ pub fn mark(m: &mut HalfEdgeMesh, radius: f64) -> usize {
     let mut tips = Vec::new();
     let (mut region, mut ring, mut seen) = (Vec::new(), Vec::new(), vec![false; nv]);
     for v in 0..nv {
-        if defect[v] <= 0.0 || !candidate(m, v) {
+        if defect[v] <= 0.0 {
             continue;
         }
         // The largest own defect represents the tip (ties: the lower index); the search
