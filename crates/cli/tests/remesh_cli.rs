@@ -389,7 +389,12 @@ fn optimize_remesh_scanned_bust_is_exact_near_phi() {
     assert!(out.status.success(), "{j}");
     assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
     assert!(j["iterations"].as_u64().unwrap() <= 30, "{j}");
-    assert_eq!(j["result_round"], "proximity weight 0", "{j}");
+    assert!(
+        j["result_round"]
+            .as_str()
+            .is_some_and(|r| r.starts_with("proximity weight 0")),
+        "{j}"
+    );
     let notes = j["notes"].to_string();
     assert!(notes.contains("Φ itself was the obstruction"), "{notes}");
     let d = distances_to_input(&dir.path().join("cp.obj"), &input);
@@ -397,6 +402,48 @@ fn optimize_remesh_scanned_bust_is_exact_near_phi() {
     assert!(d.mesh_to_phi <= 0.005, "{d:?}");
     assert!(d.phi_to_mesh <= 0.03, "{d:?}");
     assert!(d.boundary_drift <= 1e-12, "the loop stays on ∂Φ: {d:?}");
+}
+
+/// `relaxed_distance` bounds how far the proximity relaxation takes the mesh from Φ,
+/// or the summary says it could not. The bust left at default reaches 0.31 % of the
+/// diagonal (above); a band of 0.2 % is binding there, and one of 0.001 % cannot hold
+/// an exact CP mesh of a scan (its folds alone need more), so the solve must leave it,
+/// end exact all the same and say so. The bound on the first is the band itself: the
+/// band's round hands on at max|r| ≤ 1e-10 of the diameter, and the Newton steps after
+/// it move vertices by about that. Third-party mesh; skipped without it.
+#[test]
+fn relaxed_distance_bounds_the_drift_or_says_so() {
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("mannequin-devil.off.gz")
+    else {
+        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
+        return;
+    };
+    let input = root.join("mannequin-devil.off.gz");
+    for (band, held) in [(0.002, true), (1e-5, false)] {
+        let dir = tempfile::tempdir().unwrap();
+        let flag = band.to_string();
+        let (out, j) = optimize_remesh(
+            input.to_str().unwrap(),
+            &["--relaxed-distance", &flag],
+            dir.path(),
+        );
+        eprintln!(
+            "band {band}: δ_bp {} in {} iterations, round {}",
+            j["delta_bp"], j["iterations"], j["result_round"]
+        );
+        assert!(out.status.success(), "{j}");
+        assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
+        let notes = j["notes"].to_string();
+        let left = notes.contains("no exact CP mesh found within relaxed_distance");
+        assert_eq!(left, !held, "band {band}: {notes}");
+        let d = distances_to_input(&dir.path().join("cp.obj"), &input);
+        eprintln!("{d:?}");
+        if held {
+            assert!(d.mesh_to_phi <= band * (1.0 + 1e-6), "{d:?}");
+        } else {
+            assert!(d.mesh_to_phi > band, "{d:?}");
+        }
+    }
 }
 
 /// Genus 0 with several boundary loops (object: a blob with two tiny holes; head: 3

@@ -118,6 +118,16 @@ pub struct CpOptions {
     /// towards Φ, then to 0. The summary gives the drift from Φ it took.
     #[option(default = true)]
     pub relax_proximity: bool,
+    /// In the proximity relaxation of genus 0, how far from Φ the last round may take the mesh, as a fraction of the bounding-box diagonal; 0: as far as the CP term's shortest steps go
+    ///
+    /// With λ2 = 0 the damped Gauss-Newton steps of the CP term alone are the shortest
+    /// ones, but on a scan they still leave Φ by 0.7–2 % of the diagonal at a few
+    /// saddles and ears. A one-sided proximity term (weight λ2/10) pulls back only the
+    /// vertices beyond this distance, so the round can still end exact with all of them
+    /// inside. If no exact CP mesh lies within it, a last round without it finishes
+    /// and the summary says so.
+    #[option(default = 0.004, min = 0.0)]
+    pub relaxed_distance: f64,
     /// Solve the first round on Φ: tangent-plane steps projected back onto Φ and ∂Φ (smaller normal equations, proximity exact)
     ///
     /// Vertices move in their tangent planes and are projected back onto Φ (boundary
@@ -171,6 +181,7 @@ impl Default for CpOptions {
             corner_angle_deg: 60.0,
             relax_boundary: true,
             relax_proximity: true,
+            relaxed_distance: 0.004,
             fairness_weight: 1.0,
             max_step_fraction: 20.0,
             fixed_vertices: Vec::new(),

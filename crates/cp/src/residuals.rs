@@ -112,6 +112,10 @@ impl ResidualFamily for BpEdgeTerm {
 /// distance grows (the normal inside a face; see [`ReferenceSurface::project_distance`]).
 /// The foot point and normal are re-projected in `prepare` (every new point the engine
 /// visits) and held constant in the Jacobian, as in the paper.
+///
+/// With a `dead_zone` t > 0 the residual is one-sided: zero within distance t of Φ,
+/// d − t·sign(d) beyond. Any mesh inside the band satisfies it exactly, so a solve can
+/// end at an exact CP mesh with this term in the functional (see [`Self::band`]).
 pub struct ProximityTerm {
     pub vertices: Vec<u32>,
     pub stride: usize,
@@ -121,6 +125,8 @@ pub struct ProximityTerm {
     /// n from [`ReferenceSurface::project_distance`] (the distance itself at Φ's ridges)
     /// instead of the normal of the face under the foot point (the default).
     pub distance_at_ridges: bool,
+    /// Distance from Φ (model units) within which the residual is zero.
+    pub dead_zone: f64,
 }
 
 impl ProximityTerm {
@@ -132,13 +138,33 @@ impl ProximityTerm {
             surface,
             planes,
             distance_at_ridges: false,
+            dead_zone: 0.0,
+        }
+    }
+
+    /// The band |d| ≤ `half_width` around Φ as a one-sided term: it pulls back only the
+    /// vertices beyond it, measuring the distance itself (also at Φ's ridges).
+    pub fn band(
+        vertices: Vec<u32>,
+        stride: usize,
+        surface: Arc<dyn ReferenceSurface>,
+        half_width: f64,
+    ) -> Self {
+        Self {
+            distance_at_ridges: true,
+            dead_zone: half_width,
+            ..Self::new(vertices, stride, surface)
         }
     }
 }
 
 impl ResidualFamily for ProximityTerm {
     fn name(&self) -> &str {
-        "f_prox"
+        if self.dead_zone > 0.0 {
+            "f_prox band"
+        } else {
+            "f_prox"
+        }
     }
     fn len(&self) -> usize {
         self.vertices.len()
@@ -154,9 +180,17 @@ impl ResidualFamily for ProximityTerm {
     }
     fn evaluate(&self, b: usize, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (p, n) = self.planes[b];
-        r[0] = n.dot(vertex(x, self.stride, self.vertices[b] as usize) - p);
+        let d = n.dot(vertex(x, self.stride, self.vertices[b] as usize) - p);
+        // Without a band every vertex counts, also one exactly on Φ (d = 0).
+        let beyond = self.dead_zone == 0.0 || d.abs() > self.dead_zone;
+        r[0] = if beyond {
+            d - self.dead_zone.copysign(d)
+        } else {
+            0.0
+        };
         if let Some(jac) = jac {
-            jac.copy_from_slice(&n.to_array());
+            let g = if beyond { n } else { DVec3::ZERO };
+            jac.copy_from_slice(&g.to_array());
         }
     }
     fn prepare(&mut self, x: &[f64]) {
@@ -334,6 +368,21 @@ mod tests {
         let mut p = ProximityTerm::new(vec![0, 1, 2, 3], 3, s.clone());
         p.prepare(&x);
         assert!(check_jacobian(&mut p, &x, 1e-6) < FD_BOUND);
+        // The band's residual has a kink at |d| = t; random points are not on it.
+        let mut band = ProximityTerm::band(vec![0, 1, 2, 3], 3, s.clone(), 0.5);
+        band.prepare(&x);
+        assert!(check_jacobian(&mut band, &x, 1e-6) < FD_BOUND);
+        let inside = (0..4)
+            .filter(|&b| {
+                let mut r = [1.0];
+                band.evaluate(b, &x, &mut r, None);
+                r[0] == 0.0
+            })
+            .count();
+        assert!(
+            (1..4).contains(&inside),
+            "the check must see both sides of the band"
+        );
         let mut b = BoundaryTerm::new(vec![1, 3], 3, s);
         b.prepare(&x);
         assert!(check_jacobian(&mut b, &x, 1e-6) < FD_BOUND);

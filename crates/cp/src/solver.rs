@@ -373,6 +373,7 @@ struct Shared {
 }
 
 /// One round of the schedule: a damped Gauss-Newton solve with these weights.
+#[derive(Clone)]
 struct Round {
     label: String,
     weight_boundary: f64,
@@ -393,6 +394,10 @@ struct Round {
     /// Hand on after so many iterations unless the cost fell by this factor
     /// ([`SolverOptions::min_progress`]).
     min_progress: Option<(usize, f64)>,
+    /// The half-width (model units) of a band around Φ beyond which a one-sided
+    /// proximity term of weight λ2 · [`PULL_FACTOR`] pulls vertices back. The round
+    /// then hands on at max|r| ≤ [`BAND_HANDOVER_RESIDUAL`] · diameter.
+    distance_band: Option<f64>,
 }
 
 /// δ_bp at a round's end point, its floor, and whether the mesh collapsed there.
@@ -452,6 +457,12 @@ impl Best {
 /// term left them farther (0.36–0.98).
 const PULL_BELOW_DELTA: f64 = 5e-2;
 
+/// λ2 of that pull round, and the weight of the one-sided band term of the polish
+/// after it (`relaxed_distance`), relative to the option's λ2. For the band, measured
+/// at a band of 0.4 % on a cow, a triceratops and a CAD part (iterations of the
+/// polish): weight 1/100 13, 15, 19; 1/10 17, 13, 19; 1 18, 12, 19; 10 23, 21, 21.
+const PULL_FACTOR: f64 = 0.1;
+
 /// A round that need not end exact (the round on Φ, which the continuation finishes when
 /// it stalls, and the boundary relaxation's rounds before λ3 = 0) stops once an accepted
 /// step gains less than this fraction of the cost. Measured with `cpmesh remesh-table`
@@ -476,6 +487,22 @@ const DIRECT_MIN_PROGRESS: (usize, f64) = (8, 10.0);
 /// ones are heavily damped and gain only a few per cent (fandisk: 1.5 % and 3.4 %
 /// before the damping relaxes and the gains reach 40 % per step).
 const POLISH_STALLED_GAIN: f64 = 1e-3;
+
+/// The banded polish (`relaxed_distance`) hands on to the polish without the band after
+/// this many iterations unless its cost fell by this factor. Measured on six scans and a
+/// CAD part (cost at the start over the cost after k iterations): the polishes that
+/// ended exact had gained 10× (the CAD part, at k = 11), 3 000× and more (the rest, at
+/// k = 15); a cactus whose coarse remesh has no exact CP mesh inside the band had
+/// gained 7.7× at k = 15 and crept on for 44 iterations.
+const BAND_MIN_PROGRESS: (usize, f64) = (15, 20.0);
+
+/// The banded polish hands on at this max|r| (relative to the diameter) to the plain
+/// polish, which ends exact in one or two Newton steps. The band's kink slows the last
+/// digits: vertices at its edge step in and out, and a cow's banded polish went from
+/// max|r| 2e-10 to 1e-14 linearly in 8 iterations (10–100× each) where the plain
+/// polish needs one or two; its steps from here are ~1e-10 of the diameter, so the
+/// band holds.
+const BAND_HANDOVER_RESIDUAL: f64 = 1e-10;
 
 /// What stays of the schedule for the summary's verdict.
 struct Schedule {
@@ -867,6 +894,7 @@ impl Solver<'_> {
             // Stalled on Φ, the round gives its iterations to the continuation.
             cost_tolerance: Some(STALLED_GAIN),
             min_progress: Some(DIRECT_MIN_PROGRESS),
+            distance_band: None,
         };
         let mut exact = run(direct, &mut x, summary, &mut remaining, &mut best)?;
         let mut relaxed_to = o.weight_boundary;
@@ -948,6 +976,7 @@ impl Solver<'_> {
                     // Only the last (λ3 = 0) round can end exact; the others need only settle.
                     cost_tolerance: (factor > 0.0).then_some(STALLED_GAIN),
                     min_progress: None,
+                    distance_band: None,
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
@@ -982,6 +1011,7 @@ impl Solver<'_> {
                     normals_from_start: true,
                     cost_tolerance: None,
                     min_progress: None,
+                    distance_band: None,
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
@@ -1062,6 +1092,7 @@ impl Solver<'_> {
                 normals_from_start: false,
                 cost_tolerance: None,
                 min_progress: None,
+                distance_band: None,
             };
             run(round, &mut y, summary, remaining, best)?;
             w *= 0.1;
@@ -1085,6 +1116,7 @@ impl Solver<'_> {
                 normals_from_start: false,
                 cost_tolerance: None,
                 min_progress: None,
+                distance_band: None,
             };
             run(round, &mut y, summary, remaining, best)?;
         }
@@ -1136,6 +1168,7 @@ impl Solver<'_> {
                 // rest gained nothing (see `STALLED_GAIN`).
                 cost_tolerance: Some(STALLED_GAIN),
                 min_progress: None,
+                distance_band: None,
             };
             if run(round, x, summary, remaining, best)? {
                 return Ok(true);
@@ -1152,14 +1185,16 @@ impl Solver<'_> {
             last_delta = r.delta_bp;
             fairness *= 0.1;
             if r.delta_bp < PULL_BELOW_DELTA {
-                weight_prox = o.weight_prox * 0.1;
+                weight_prox = o.weight_prox * PULL_FACTOR;
                 pulled = true;
             }
         }
         if *remaining == 0 || summary.rounds.last().is_some_and(|r| r.collapsed) {
             return Ok(false);
         }
-        let round = Round {
+        let band =
+            (o.relaxed_distance > 0.0).then(|| o.relaxed_distance * bbox_diameter(self.positions));
+        let polish = Round {
             label: "proximity weight 0".into(),
             weight_boundary: o.weight_boundary,
             weight_prox: 0.0,
@@ -1180,8 +1215,45 @@ impl Solver<'_> {
             normals_from_start: true,
             cost_tolerance: Some(POLISH_STALLED_GAIN),
             min_progress: None,
+            distance_band: None,
         };
-        run(round, x, summary, remaining, best)
+        let Some(band) = band else {
+            return run(polish, x, summary, remaining, best);
+        };
+        let banded = Round {
+            label: "proximity weight 0 within the band".into(),
+            min_progress: Some(BAND_MIN_PROGRESS),
+            distance_band: Some(band),
+            ..polish.clone()
+        };
+        if run(banded, x, summary, remaining, best)? {
+            return Ok(true);
+        }
+        let Some(r) = summary.rounds.last() else {
+            return Ok(false);
+        };
+        if *remaining == 0 || r.collapsed {
+            return Ok(false);
+        }
+        let handed_over = r.stop_reason == StopReason::ResidualTolerance;
+        if !handed_over {
+            // No exact CP mesh within the band near here: let the mesh leave it.
+            summary.notes.push(format!(
+                "no exact CP mesh found within relaxed_distance = {} of the diagonal from Φ ({band:.3e} model units; δ_bp {:.3e} there): the last round lets the mesh leave that band (a finer remesh or a larger relaxed_distance may keep it in)",
+                o.relaxed_distance, r.delta_bp
+            ));
+        }
+        let finish = Round {
+            max_iterations: *remaining,
+            // From the hand-over the steps left are Newton's own, a few ulps long.
+            initial_damping: if handed_over {
+                None
+            } else {
+                polish.initial_damping
+            },
+            ..polish
+        };
+        run(finish, x, summary, remaining, best)
     }
 
     /// One damped Gauss-Newton solve, on Φ or in full coordinates; `x` is left at its end
@@ -1216,7 +1288,11 @@ impl Solver<'_> {
             max_iterations: round.max_iterations,
             // Residuals are lengths: machine precision of coordinates of size ~diameter
             // is ~1e-16·diameter, and a sum of four lengths carries a few ulps of it.
-            residual_tolerance: 1e-15 * diameter,
+            residual_tolerance: if round.distance_band.is_some() {
+                BAND_HANDOVER_RESIDUAL * diameter
+            } else {
+                1e-15 * diameter
+            },
             step_tolerance: 1e-15,
             ordering: o.ordering,
             // Φ's kinks bend steps away from the linear model (see max_backtracks); on
@@ -1406,6 +1482,15 @@ impl Solver<'_> {
         // the same either way.
         proximity.distance_at_ridges = round.weight_prox < o.weight_prox;
         families.push((Box::new(proximity), round.weight_prox));
+        if let Some(half_width) = round.distance_band {
+            let band = ProximityTerm::band(
+                (0..n as u32).collect(),
+                stride,
+                self.surface.clone(),
+                half_width,
+            );
+            families.push((Box::new(band), o.weight_prox * PULL_FACTOR));
+        }
         if sh.boundary.active() && round.weight_boundary > 0.0 {
             families.push((
                 Box::new(BoundaryTerm::new(
