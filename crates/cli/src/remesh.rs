@@ -148,19 +148,28 @@ pub fn run(a: RemeshArgs) -> Result<ExitCode> {
 }
 
 /// Says why the default target asked for more faces than the input has.
-fn corner_note(r: &RemeshReport) -> Option<String> {
-    r.faces_for_corners.map(|n| {
+fn refinement_note(r: &RemeshReport) -> Option<String> {
+    let corners = r.faces_for_corners.map(|n| {
         format!(
             "note: ∂Φ has corners: about {n} faces asked for instead of the input's {} (edges at most {} % of the diagonal: the CP solve slides boundary vertices past the corners, and a boundary edge cuts each by about 0.6 of an edge); a face count asked for is used as it is",
             r.input.faces,
             100.0 * cpmesh_remesh::CORNER_EDGE_FRACTION
         )
-    })
+    });
+    let coarse = r.faces_for_coarse.map(|n| {
+        format!(
+            "note: Φ is closed and coarse: about {n} faces asked for instead of the input's {} (edges at most {} % of the diagonal, at most {}× the input's faces: an exact CP mesh follows Φ as closely as its edges are short); a face count asked for is used as it is",
+            r.input.faces,
+            100.0 * cpmesh_remesh::COARSE_CLOSED_EDGE_FRACTION,
+            cpmesh_remesh::COARSE_CLOSED_MAX_FACTOR
+        )
+    });
+    corners.or(coarse)
 }
 
 fn print_report(r: &RemeshReport, d: &cpmesh_remesh::Distances) {
     let q = &r.quality;
-    if let Some(note) = corner_note(r) {
+    if let Some(note) = refinement_note(r) {
         println!("{note}");
     }
     println!(
@@ -226,7 +235,7 @@ pub fn remesh_for_optimize(
             100.0 * q.share_valence_6,
             out.report.seconds.total
         );
-        if let Some(note) = corner_note(&out.report) {
+        if let Some(note) = refinement_note(&out.report) {
             eprintln!("{note}");
         }
     }

@@ -107,7 +107,7 @@ pub struct CpOptions {
     /// to ∂Φ as possible.
     #[option(default = true)]
     pub relax_boundary: bool,
-    /// Relax λ2 to 0 by continuation when the first solves stall: on surfaces of genus ≥ 1, and on genus 0 with a corner-free ∂Φ (disks, spheres, several loops with the inner ones free; the mesh then leaves Φ as far as an exact CP mesh needs)
+    /// Relax λ2 to 0 by continuation when the first solves stall: on surfaces of genus ≥ 1, and on genus 0 (disks, spheres, several loops with the inner ones free; with corners on ∂Φ after the boundary relaxation; the mesh then leaves Φ as far as an exact CP mesh needs)
     ///
     /// A closed surface of genus g ≥ 1 has conformal moduli (2 for a torus, 6g − 6
     /// above) which the connectivity fixes as well: an exact CP mesh exists near Φ only
@@ -115,7 +115,10 @@ pub struct CpOptions {
     /// scan's folds and crumples leave no exact CP mesh on it near the start): there
     /// λ2 is first lowered to 1/100 under the fading fairness term, which keeps single
     /// vertices from lifting off Φ, then to 1/10 for one round that pulls the mesh back
-    /// towards Φ, then to 0. The summary gives the drift from Φ it took.
+    /// towards Φ, then to 0. Where ∂Φ has corners this comes after the boundary
+    /// relaxation (vertices that must slide past corners are what that one finishes),
+    /// and leaves the fairness restart 30 iterations. The summary gives the drift from
+    /// Φ it took.
     #[option(default = true)]
     pub relax_proximity: bool,
     /// In the proximity relaxation of genus 0, how far from Φ the last round may take the mesh, as a fraction of the bounding-box diagonal; 0: as far as the CP term's shortest steps go

@@ -504,6 +504,11 @@ const BAND_MIN_PROGRESS: (usize, f64) = (15, 20.0);
 /// band holds.
 const BAND_HANDOVER_RESIDUAL: f64 = 1e-10;
 
+/// Iterations step 2c leaves for the fairness restart of step 3: what the restarts
+/// that ended exact after a failed step 2c took (CAD patches as given: 27 and 29; a
+/// square terrain with two cone peaks: 28).
+const RESTART_RESERVE: usize = 30;
+
 /// What stays of the schedule for the summary's verdict.
 struct Schedule {
     x: Vec<f64>,
@@ -718,6 +723,22 @@ impl Solver<'_> {
                 || self.options.boundary_loops == BoundaryLoops::Outer)
     }
 
+    /// The gate of the proximity relaxation on genus 0 (steps 1b and 2c): a surface whose
+    /// kept boundary fixes no modulus, a start without slivers (an isotropic remesh:
+    /// slivers are an obstruction of their own), and no fixed vertices or prescribed
+    /// radii (those remove the disk's Möbius freedom; the boundary relaxation finds the
+    /// exact mesh on Φ that the user's constraints leave, tests/convergence.rs).
+    fn phi_may_obstruct(&self) -> bool {
+        let o = self.options;
+        o.relax_proximity
+            && o.weight_prox > 0.0
+            && self.is_genus_zero_with_one_kept_loop()
+            && o.corners == CornerMode::Slide
+            && o.fixed_vertices.is_empty()
+            && o.prescribed_radii.is_empty()
+            && min_angle_deg(self.positions, &self.triangles) >= SLIVER_ANGLE_DEG
+    }
+
     fn is_disk_or_sphere(&self) -> bool {
         let topo = self.topology;
         let (loops, chi) = (topo.boundary_loops().len(), topo.euler_characteristic());
@@ -912,31 +933,22 @@ impl Solver<'_> {
         //     vertices, 221 edges bent by more than 60°): exact, 99 % of the vertices
         //     within 0.11 % of the diagonal from Φ, the farthest 0.29 %; with λ2 just
         //     small (no fairness) 4–36 vertices ended 0.5–2.8 % off.
-        //     Only from a start without slivers (an isotropic remesh) and on a ∂Φ
-        //     without corners: slivers, and boundary vertices that must slide past
-        //     corners, are obstructions of their own, which the rounds below finish
+        //     Only where [`Self::phi_may_obstruct`] (no slivers, no user constraints)
+        //     and on a ∂Φ without corners: boundary vertices that must slide past
+        //     corners are an obstruction of their own, which step 2 finishes first
         //     (CAD patches as given: exact in 93 iterations through the fairness
-        //     restart, which 1b's iterations would leave short). Not with fixed
-        //     vertices or prescribed radii either: those remove the disk's Möbius
-        //     freedom, and the boundary relaxation below finds the exact mesh on Φ
-        //     that the user's constraints leave (tests/convergence.rs).
+        //     restart, which 1b's iterations would leave short); with corners the same
+        //     relaxation is step 2c.
         //     Genus 0 with several boundary loops too, as long as only the outer loop
         //     is kept on ∂Φ: the free inner loops fix no modulus either (a vessel of 3
         //     loops, remeshed: exact in 27 iterations, 0.32 % of the diagonal off Φ;
         //     through the rounds below δ_bp 7.5e-3 at the budget).
-        if !exact
-            && o.relax_proximity
-            && o.weight_prox > 0.0
-            && self.is_genus_zero_with_one_kept_loop()
-            && o.corners == CornerMode::Slide
-            && o.fixed_vertices.is_empty()
-            && o.prescribed_radii.is_empty()
-            && min_angle_deg(self.positions, &self.triangles) >= SLIVER_ANGLE_DEG
-            && self
-                .surface
-                .boundary_corners(o.corner_angle_deg.to_radians())
-                .is_empty()
-        {
+        let phi_may_obstruct = self.phi_may_obstruct();
+        let corner_free = self
+            .surface
+            .boundary_corners(o.corner_angle_deg.to_radians())
+            .is_empty();
+        if !exact && phi_may_obstruct && corner_free {
             exact = self.relax_proximity_with_fairness(
                 &x_start,
                 &mut x,
@@ -975,7 +987,11 @@ impl Solver<'_> {
                     normals_from_start: false,
                     // Only the last (λ3 = 0) round can end exact; the others need only settle.
                     cost_tolerance: (factor > 0.0).then_some(STALLED_GAIN),
-                    min_progress: None,
+                    // The λ3 = 0 rounds that ended exact did so within 5 iterations
+                    // (alligator 3, AcrossRiver at half size 4, object 3); stalled ones
+                    // had gained nothing by 8 (three_peaks, CAD patches as given: cost
+                    // ratio 1.0) and ran on to the round's cap of 16.
+                    min_progress: (factor == 0.0).then_some(DIRECT_MIN_PROGRESS),
                     distance_band: None,
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
@@ -1014,6 +1030,36 @@ impl Solver<'_> {
                     distance_band: None,
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
+            }
+        }
+        // 2c. Φ as the obstruction on a disk with corners (step 1b's proximity
+        //     relaxation, after the boundary relaxation could not finish it): a terrain
+        //     whose peaks gather the curvature of cones (CGAL's three_peaks, 2 tips)
+        //     stalled there at δ_bp 8.8e-2 and in the fairness restart at 1.8e-2; from
+        //     here exact in 73 iterations in all. After step 2, not before: a patch
+        //     whose boundary must slide past its corners is what step 2 finishes, in
+        //     fewer iterations.
+        //     It leaves the fairness restart of step 3 its iterations should it fail
+        //     (`RESTART_RESERVE`).
+        if !exact
+            && !spiked.get()
+            && phi_may_obstruct
+            && !corner_free
+            && remaining > RESTART_RESERVE
+        {
+            let mut budget = remaining - RESTART_RESERVE;
+            exact = self.relax_proximity_with_fairness(
+                &x_start,
+                &mut x,
+                summary,
+                &mut budget,
+                &mut best,
+                &run,
+            )?;
+            remaining = budget + RESTART_RESERVE;
+            if exact {
+                relaxed_to = o.weight_boundary;
+                prox_relaxed_to = 0.0;
             }
         }
         // 3. A far-off start: a restart from the input with a fading fairness term (the
@@ -1626,7 +1672,7 @@ impl Solver<'_> {
             let why = if genus >= 1 {
                 format!("the conformal class of the genus-{genus} surface was the obstruction")
             } else {
-                "Φ itself was the obstruction (no exact CP mesh on it near the start: a scan's folds and crumples)".into()
+                "Φ itself was the obstruction (no exact CP mesh on it near the start: a scan's folds and crumples, a terrain's peaks)".into()
             };
             summary.notes.push(format!(
                 "exact CP mesh reached with the proximity term relaxed to λ2 = {:e}: {why}, so the mesh left Φ by up to {:.3e} ({:.2} % of the diagonal)",

@@ -297,3 +297,43 @@ fn graded_mesh_converges() {
         assert!(no_flips(&p, &r.positions, &t));
     }
 }
+
+/// A terrain as given (the shared AcrossRiver: a disk whose ∂Φ is a polygon with
+/// corners, 20 520 faces from a terrain tool): the round on Φ and the boundary
+/// relaxation stall (δ_bp 0.68 and 0.24), and the fairness restart stalled too (δ_bp
+/// 8.8e-2 at the budget of 100). Φ is the obstruction, so the proximity relaxation
+/// after the boundary relaxation (step 2c) must finish it: exact, the boundary kept on
+/// ∂Φ by the full λ3, and the mesh within the band `relaxed_distance` allows (0.4 % of
+/// the diagonal; measured 0.38 % in 54 iterations, the bound leaves the band's width).
+/// Third-party mesh; skipped without it.
+#[test]
+fn terrain_as_given_is_exact_through_the_proximity_relaxation() {
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("AcrossRiver.stl.gz") else {
+        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
+        return;
+    };
+    let loaded = cpmesh_mesh::read_mesh(&root.join("AcrossRiver.stl.gz")).unwrap();
+    let m = cpmesh_mesh::TriMesh::try_from(loaded.mesh).unwrap();
+    let surface: Arc<dyn ReferenceSurface> =
+        Arc::new(MeshSurface::new(&m.positions, &m.triangles).unwrap());
+    let o = CpOptions::default();
+    let r = optimize(&m.positions, &m.triangles, surface, &o, None).unwrap();
+    report("AcrossRiver as given", &r);
+    let s = &r.summary;
+    assert!(s.converged && s.quality.delta_bp <= 1e-12, "{:?}", s.notes);
+    assert!(s.iterations <= o.max_iterations);
+    assert!(
+        s.notes
+            .iter()
+            .any(|n| n.contains("Φ itself was the obstruction")),
+        "{:?}",
+        s.notes
+    );
+    let (lo, hi) = m.bounding_box().unwrap();
+    let diagonal = (hi - lo).length();
+    assert!(
+        s.quality.surface_drift <= o.relaxed_distance * diagonal * (1.0 + 1e-6),
+        "off Φ by {} of {diagonal}",
+        s.quality.surface_drift
+    );
+}

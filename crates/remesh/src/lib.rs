@@ -28,7 +28,9 @@
 //! * **Size control**: a uniform target (edge length or face count, default the input's
 //!   face count, refined to edges of at most [`CORNER_EDGE_FRACTION`] of the diagonal
 //!   when the boundary loop the CP solver keeps on ∂Φ has corners: the solve slides its
-//!   vertices past them and a boundary edge cuts each corner by about 0.6 of an edge) or a graded one between a smallest and a largest edge length, by
+//!   vertices past them and a boundary edge cuts each corner by about 0.6 of an edge,
+//!   and on a closed Φ to edges of at most [`COARSE_CLOSED_EDGE_FRACTION`] of the
+//!   diagonal, up to [`COARSE_CLOSED_MAX_FACTOR`] times the input's faces) or a graded one between a smallest and a largest edge length, by
 //!   curvature, by distance to the boundary, or from a per-vertex field. A CP mesh's
 //!   incircles have diameter ≈ L/√3 on an equilateral triangle of edge L, so a range of
 //!   circle diameters asked for is a range of edge lengths ([`edge_for_diameter`]); the
@@ -58,13 +60,18 @@ mod sizing;
 mod tips;
 
 pub use quality::{Distances, MeshQuality, TopologySummary, distances, mesh_quality};
-pub use remesher::{CORNER_EDGE_FRACTION, PhaseSeconds, RemeshReport, Remeshed, remesh};
+pub use remesher::{
+    COARSE_CLOSED_EDGE_FRACTION, COARSE_CLOSED_MAX_FACTOR, CORNER_EDGE_FRACTION, PhaseSeconds,
+    RemeshReport, Remeshed, remesh,
+};
 pub use sizing::edge_for_diameter;
 
 /// The target size of the output's edges.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Target {
-    /// About the input's face count (the default), more when ∂Φ has corners (see [`CORNER_EDGE_FRACTION`]).
+    /// About the input's face count (the default), more when ∂Φ has corners (see
+    /// [`CORNER_EDGE_FRACTION`]) or when a closed Φ is coarse (see
+    /// [`COARSE_CLOSED_EDGE_FRACTION`]).
     InputFaces,
     /// About this many faces.
     Faces(usize),

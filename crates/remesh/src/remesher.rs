@@ -50,6 +50,11 @@ pub struct RemeshReport {
     /// the boundary has corners (edges at most [`CORNER_EDGE_FRACTION`] of the diagonal, so that the corners
     /// the CP solve slides past are cut by little); `None` when the input's count was used.
     pub faces_for_corners: Option<usize>,
+    /// With the default target: the face count asked for instead of the input's, because
+    /// Φ is closed and coarse (edges at most [`COARSE_CLOSED_EDGE_FRACTION`] of the
+    /// diagonal, at most [`COARSE_CLOSED_MAX_FACTOR`] times the input's faces); `None`
+    /// when the input's count (or the corners' one) was used.
+    pub faces_for_coarse: Option<usize>,
     pub iterations: usize,
     pub lloyd_iterations: usize,
     pub seconds: PhaseSeconds,
@@ -166,6 +171,15 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
         target = Target::Faces(n);
         field = SizeField::new(&target, &phi, area, input_topo.boundary_loops());
         faces_for_corners = Some(n);
+    }
+    let mut faces_for_coarse = None;
+    if target == Target::InputFaces
+        && let Some(l) = field.uniform()
+        && let Some(n) = coarse_closed_face_count(&phi, area, l, &input_topo)
+    {
+        target = Target::Faces(n);
+        field = SizeField::new(&target, &phi, area, input_topo.boundary_loops());
+        faces_for_coarse = Some(n);
     }
     let (lo, hi) = target_range(&target, &field);
     let mut ctx = Context {
@@ -313,6 +327,7 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
             corners: curves.corners.len(),
             tips,
             faces_for_corners,
+            faces_for_coarse,
             iterations: options.iterations,
             lloyd_iterations: lloyd,
             seconds: secs,
@@ -353,6 +368,36 @@ fn corner_face_count(
     let (lo, hi) = phi.bounding_box()?;
     let cap = CORNER_EDGE_FRACTION * (hi - lo).length();
     let faces = sizing::faces_for_edge(area, cap);
+    (cap < edge).then_some(faces)
+}
+
+/// The longest edge the default target allows on a closed Φ, as a fraction of its
+/// bounding-box diagonal. A closed surface has no boundary to hold the CP mesh, and how
+/// closely an exact CP mesh can follow Φ is set by its edge length: CGAL's cactus (a
+/// closed scan with arms) remeshed at its own 1 236 faces (edges 3.3 % of the diagonal)
+/// has no exact CP mesh within 0.4 % of the diagonal from Φ (it ended 0.79 % off), at
+/// 1 750 faces (2.9 %) it has one, in 23 iterations. The same cap made the closed
+/// coarse meshes of the test sets follow Φ closer (an ellipsoid's Φ→out 2.31 → 1.10 %,
+/// tori 3.5–4.9 → 0.7–1.9 % off Φ). Not for meshes with boundary loops: a blob whose
+/// two tiny holes keep three vertices each became inexact at twice its faces.
+pub const COARSE_CLOSED_EDGE_FRACTION: f64 = 0.025;
+
+/// At most this many times the input's faces from [`COARSE_CLOSED_EDGE_FRACTION`]: a
+/// torus of slivers only (CGAL's pipe, 320 faces) remeshed at 20 times its faces
+/// degenerates (vertices relaxed onto the same tips), at twice it is exact.
+pub const COARSE_CLOSED_MAX_FACTOR: usize = 2;
+
+/// With the default target (edge length `edge` from the input's face count): the face
+/// count that keeps edges within [`COARSE_CLOSED_EDGE_FRACTION`] of the diagonal, up to
+/// [`COARSE_CLOSED_MAX_FACTOR`] times the input's, when Φ is closed and coarser.
+fn coarse_closed_face_count(phi: &TriMesh, area: f64, edge: f64, topo: &Topology) -> Option<usize> {
+    if !topo.boundary_loops().is_empty() {
+        return None;
+    }
+    let (lo, hi) = phi.bounding_box()?;
+    let cap = COARSE_CLOSED_EDGE_FRACTION * (hi - lo).length();
+    let faces = sizing::faces_for_edge(area, cap)
+        .min(COARSE_CLOSED_MAX_FACTOR * sizing::faces_for_edge(area, edge));
     (cap < edge).then_some(faces)
 }
 

@@ -51,9 +51,11 @@ fn sphere_meets_the_quality_bar_and_face_count() {
     let out = remesh(&m, &RemeshOptions::default()).unwrap();
     assert_quality("sphere", &out.report);
     assert_eq!(out.report.output.euler_characteristic, 2);
-    // Default target: about the input's face count; the length is rescaled twice, the
-    // passes then land within a few percent.
-    let ratio = out.report.output.faces as f64 / m.triangles.len() as f64;
+    // Default target: about the input's face count, here refined because the closed
+    // sphere is coarse (see the next test); the length is rescaled twice, the passes
+    // then land within a few percent.
+    let asked = out.report.faces_for_coarse.unwrap_or(m.triangles.len());
+    let ratio = out.report.output.faces as f64 / asked as f64;
     assert!((0.9..1.1).contains(&ratio), "faces {ratio}");
     // On the sphere (Φ is its inscribed mesh) every output vertex is on Φ.
     let d = distances(&out.mesh, &m).unwrap();
@@ -119,6 +121,55 @@ fn coarse_patch_with_corners_is_refined_by_default() {
     .unwrap();
     assert_eq!(kept.report.faces_for_corners, None);
     assert!((kept.report.output.faces as f64 / 360.0 - 1.0).abs() < 0.1);
+}
+
+/// The default target on a coarse closed Φ: edges of at most
+/// `COARSE_CLOSED_EDGE_FRACTION` of the diagonal, but at most `COARSE_CLOSED_MAX_FACTOR`
+/// times the input's faces; the report says how many it asked for. Neither bound is met
+/// by accident: the 80-face icosphere's edges are 30 % of its diagonal (the factor
+/// binds), those of a 1 280-face one stretched 4× along z 3.2 % (the cap binds, some
+/// 2 100 faces). A face count asked for, and a mesh with a boundary, keep the input's
+/// count.
+#[test]
+fn coarse_closed_surface_is_refined_by_default() {
+    let factor = cpmesh_remesh::COARSE_CLOSED_MAX_FACTOR as f64;
+    let coarse = generate::icosphere(1);
+    let out = remesh(&coarse, &RemeshOptions::default()).unwrap();
+    let asked = out
+        .report
+        .faces_for_coarse
+        .expect("refined, coarse and closed") as f64;
+    assert!(
+        (0.95 * factor * 80.0..=1.05 * factor * 80.0).contains(&asked),
+        "{asked}"
+    );
+    let ratio = out.report.output.faces as f64 / asked;
+    assert!((0.9..1.1).contains(&ratio), "{ratio}");
+
+    let mut finer = generate::icosphere(3);
+    for p in &mut finer.positions {
+        p.z *= 4.0;
+    }
+    let out = remesh(&finer, &RemeshOptions::default()).unwrap();
+    assert_quality("spheroid", &out.report);
+    let asked = out.report.faces_for_coarse.expect("refined") as f64;
+    assert!(asked > 1280.0 && asked < 0.95 * factor * 1280.0, "{asked}");
+    let (lo, hi) = finer.bounding_box().unwrap();
+    let cap = cpmesh_remesh::COARSE_CLOSED_EDGE_FRACTION * (hi - lo).length();
+    let mean = out.report.quality.edge_length[1];
+    assert!(mean <= 1.1 * cap, "mean edge {mean} vs {cap}");
+
+    let kept = remesh(
+        &coarse,
+        &RemeshOptions {
+            target: Target::Faces(80),
+            ..RemeshOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(kept.report.faces_for_coarse, None);
+    let open = remesh(&stretched_rectangle(), &RemeshOptions::default()).unwrap();
+    assert_eq!(open.report.faces_for_coarse, None);
 }
 
 /// No ears: a face whose three vertices are all on the boundary cannot follow when the
