@@ -12,13 +12,14 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum MeshError {
-    /// An error tied to a file; `line` is 1-based and absent for binary data.
-    #[error("{}{}: {source}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    /// An error tied to a file; `line` is 1-based and absent for binary data. The
+    /// message already carries the inner error's, so it is not also the `source()`
+    /// (an error chain printed whole, as the CLI does, would repeat it).
+    #[error("{}{}: {error}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
     File {
         path: PathBuf,
         line: Option<usize>,
-        #[source]
-        source: Box<MeshError>,
+        error: Box<MeshError>,
     },
     /// The OS refused a read or write.
     #[error("{0}")]
@@ -110,10 +111,10 @@ impl MeshError {
     pub fn numbered_from(self, first: u32) -> MeshError {
         let (f, u) = (first as usize, first);
         match self {
-            MeshError::File { path, line, source } => MeshError::File {
+            MeshError::File { path, line, error } => MeshError::File {
                 path,
                 line,
-                source: Box::new(source.numbered_from(first)),
+                error: Box::new(error.numbered_from(first)),
             },
             MeshError::IndexOutOfRange {
                 face,
@@ -180,14 +181,14 @@ impl MeshError {
         MeshError::File {
             path: path.into(),
             line,
-            source: Box::new(self),
+            error: Box::new(self),
         }
     }
 
     /// The innermost error, looking through [`MeshError::File`] wrappers.
     pub fn kind(&self) -> &MeshError {
         match self {
-            MeshError::File { source, .. } => source.kind(),
+            MeshError::File { error, .. } => error.kind(),
             e => e,
         }
     }
