@@ -134,8 +134,11 @@ struct StepGuard {
     /// start in full coordinates, on Φ after the round's first inadmissible step.
     cautious: std::sync::atomic::AtomicBool,
     /// Φ's normals under the faces, with the chart they were computed on.
-    surface_normals: std::sync::Mutex<Option<(Arc<crate::chart::ChartData>, Arc<Vec<DVec3>>)>>,
+    surface_normals: std::sync::Mutex<Option<NormalsOnChart>>,
 }
+
+/// Φ's normals under the faces and the chart they were computed on.
+type NormalsOnChart = (Arc<crate::chart::ChartData>, Arc<Vec<DVec3>>);
 
 impl StepGuard {
     fn new(

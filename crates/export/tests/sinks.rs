@@ -743,7 +743,9 @@ fn dxf3d_texts_sit_where_they_were_put_in_their_plane() {
     }
     let dir = tmpdir("dxf3d-text");
     let mut w = Dxf3dWriter::new(Units::Millimetres);
-    let texts: Vec<([f64; 3], [f64; 3], [f64; 3], f64, &str)> = vec![
+    // (insertion point, normal, text direction, height, text)
+    type PlacedText<'a> = ([f64; 3], [f64; 3], [f64; 3], f64, &'a str);
+    let texts: Vec<PlacedText> = vec![
         (
             [1.0, 2.0, 3.0],
             [0.0, 0.0, 1.0],

@@ -41,9 +41,7 @@ fn run_with(options: &str) -> Result<cpmesh_pipeline::RunReport, String> {
 #[test]
 fn an_inexact_cp_mesh_stops_the_run() {
     // One iteration cannot reach δ_bp ≤ 1e-12 from a 5 % perturbation.
-    let e = run_with("max_iterations = 1")
-        .err()
-        .expect("the run must stop");
+    let e = run_with("max_iterations = 1").expect_err("the run must stop");
     assert!(
         e.contains("no exact CP mesh") && e.contains("allow_inexact"),
         "{e}"

@@ -112,7 +112,7 @@ impl Stage for MeshRemesh {
             // Absent: the library's default; 0: no creases.
             feature_angle_deg: match o.feature_angle_deg {
                 None => RemeshOptions::default().feature_angle_deg,
-                Some(a) if a == 0.0 => None,
+                Some(0.0) => None,
                 Some(a) => Some(a),
             },
             corner_angle_deg: o.corner_angle_deg,
