@@ -375,8 +375,9 @@ struct Shared {
     input_normals: Arc<Vec<DVec3>>,
 }
 
-/// One round of the schedule: a damped Gauss-Newton solve with these weights.
-#[derive(Clone)]
+/// One round of the schedule: a damped Gauss-Newton solve with these weights. The
+/// default leaves every option of the solver at its own default (no fairness, no band).
+#[derive(Clone, Default)]
 struct Round {
     label: String,
     weight_boundary: f64,
@@ -911,14 +912,13 @@ impl Solver<'_> {
             weight_boundary: o.weight_boundary,
             weight_prox: o.weight_prox,
             fairness: 0.0,
-            initial_damping: None,
             max_iterations: budget,
             on_surface: o.on_surface,
             normals_from_start: false,
             // Stalled on Φ, the round gives its iterations to the continuation.
             cost_tolerance: Some(STALLED_GAIN),
             min_progress: Some(DIRECT_MIN_PROGRESS),
-            distance_band: None,
+            ..Round::default()
         };
         let mut exact = run(direct, &mut x, summary, &mut remaining, &mut best)?;
         let mut relaxed_to = o.weight_boundary;
@@ -984,7 +984,6 @@ impl Solver<'_> {
                     weight_boundary: relaxed_to,
                     weight_prox: o.weight_prox,
                     fairness: 0.0,
-                    initial_damping: None,
                     max_iterations: remaining.min((o.max_iterations / 6).max(8)),
                     on_surface: false,
                     normals_from_start: false,
@@ -995,7 +994,7 @@ impl Solver<'_> {
                     // had gained nothing by 8 (three_peaks, CAD patches as given: cost
                     // ratio 1.0) and ran on to the round's cap of 16.
                     min_progress: (factor == 0.0).then_some(DIRECT_MIN_PROGRESS),
-                    distance_band: None,
+                    ..Round::default()
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
@@ -1024,13 +1023,10 @@ impl Solver<'_> {
                     weight_boundary: relaxed_to,
                     weight_prox: prox_relaxed_to,
                     fairness: 0.0,
-                    initial_damping: None,
                     max_iterations: remaining.min(cap).min((o.max_iterations / 3).max(10)),
                     on_surface: false,
                     normals_from_start: true,
-                    cost_tolerance: None,
-                    min_progress: None,
-                    distance_band: None,
+                    ..Round::default()
                 };
                 exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
             }
@@ -1039,7 +1035,7 @@ impl Solver<'_> {
         //     relaxation, after the boundary relaxation could not finish it): a terrain
         //     whose peaks gather the curvature of cones (CGAL's three_peaks, 2 tips)
         //     stalled there at δ_bp 8.8e-2 and in the fairness restart at 1.8e-2; from
-        //     here exact in 73 iterations in all. After step 2, not before: a patch
+        //     here exact in 65 iterations in all. After step 2, not before: a patch
         //     whose boundary must slide past its corners is what step 2 finishes, in
         //     fewer iterations.
         //     It leaves the fairness restart of step 3 its iterations should it fail
@@ -1135,13 +1131,10 @@ impl Solver<'_> {
                 weight_boundary,
                 weight_prox,
                 fairness: w,
-                initial_damping: None,
                 max_iterations: (*remaining).min(6),
                 on_surface: false,
                 normals_from_start: false,
-                cost_tolerance: None,
-                min_progress: None,
-                distance_band: None,
+                ..Round::default()
             };
             run(round, &mut y, summary, remaining, best)?;
             w *= 0.1;
@@ -1159,13 +1152,10 @@ impl Solver<'_> {
                 weight_boundary,
                 weight_prox,
                 fairness: 0.0,
-                initial_damping: None,
                 max_iterations: *remaining,
                 on_surface: false,
                 normals_from_start: false,
-                cost_tolerance: None,
-                min_progress: None,
-                distance_band: None,
+                ..Round::default()
             };
             run(round, &mut y, summary, remaining, best)?;
         }
@@ -1209,15 +1199,13 @@ impl Solver<'_> {
                 weight_boundary: o.weight_boundary,
                 weight_prox,
                 fairness,
-                initial_damping: None,
                 max_iterations: (*remaining).min(5),
                 on_surface: false,
                 normals_from_start: true,
                 // Under the fairness term a round settles in one or two steps; the
                 // rest gained nothing (see `STALLED_GAIN`).
                 cost_tolerance: Some(STALLED_GAIN),
-                min_progress: None,
-                distance_band: None,
+                ..Round::default()
             };
             if run(round, x, summary, remaining, best)? {
                 return Ok(true);
@@ -1263,8 +1251,7 @@ impl Solver<'_> {
             on_surface: false,
             normals_from_start: true,
             cost_tolerance: Some(POLISH_STALLED_GAIN),
-            min_progress: None,
-            distance_band: None,
+            ..Round::default()
         };
         let Some(band) = band else {
             return run(polish, x, summary, remaining, best);

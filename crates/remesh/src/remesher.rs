@@ -365,9 +365,22 @@ fn corner_face_count(
     {
         return None;
     }
+    faces_for_edge_cap(phi, area, edge, CORNER_EDGE_FRACTION, usize::MAX)
+}
+
+/// The face count whose edges are `fraction` of Φ's diagonal, at most `max_factor`
+/// times that of the default edge length `edge`; `None` when `edge` is already shorter.
+fn faces_for_edge_cap(
+    phi: &TriMesh,
+    area: f64,
+    edge: f64,
+    fraction: f64,
+    max_factor: usize,
+) -> Option<usize> {
     let (lo, hi) = phi.bounding_box()?;
-    let cap = CORNER_EDGE_FRACTION * (hi - lo).length();
-    let faces = sizing::faces_for_edge(area, cap);
+    let cap = fraction * (hi - lo).length();
+    let faces = sizing::faces_for_edge(area, cap)
+        .min(max_factor.saturating_mul(sizing::faces_for_edge(area, edge)));
     (cap < edge).then_some(faces)
 }
 
@@ -394,11 +407,13 @@ fn coarse_closed_face_count(phi: &TriMesh, area: f64, edge: f64, topo: &Topology
     if !topo.boundary_loops().is_empty() {
         return None;
     }
-    let (lo, hi) = phi.bounding_box()?;
-    let cap = COARSE_CLOSED_EDGE_FRACTION * (hi - lo).length();
-    let faces = sizing::faces_for_edge(area, cap)
-        .min(COARSE_CLOSED_MAX_FACTOR * sizing::faces_for_edge(area, edge));
-    (cap < edge).then_some(faces)
+    faces_for_edge_cap(
+        phi,
+        area,
+        edge,
+        COARSE_CLOSED_EDGE_FRACTION,
+        COARSE_CLOSED_MAX_FACTOR,
+    )
 }
 
 /// The smallest and largest target edge length asked for.
