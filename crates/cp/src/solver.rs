@@ -397,7 +397,10 @@ struct Round {
     cost_tolerance: Option<f64>,
     /// Hand on after so many iterations unless the cost fell by this factor
     /// ([`SolverOptions::min_progress`]).
-    min_progress: Option<(usize, f64)>,
+    min_progress: &'static [(usize, f64)],
+    /// Hand on once the cost fell by less than this factor over so many iterations
+    /// ([`SolverOptions::min_window_progress`]).
+    min_window_progress: Option<(usize, f64)>,
     /// The half-width (model units) of a band around Φ beyond which a one-sided
     /// proximity term of weight λ2 · [`PULL_FACTOR`] pulls vertices back. The round
     /// then hands on at max|r| ≤ [`BAND_HANDOVER_RESIDUAL`] · diameter.
@@ -435,6 +438,11 @@ struct Best {
 }
 
 impl Best {
+    /// Rank the kept end point at most `rank` (an exact end found wanting).
+    fn demote(&mut self, rank: u8) {
+        self.key.0 = self.key.0.min(rank);
+    }
+
     fn offer(&mut self, x: &[f64], round: &RoundSummary, rank: u8) {
         if round.collapsed {
             return;
@@ -476,14 +484,26 @@ const PULL_FACTOR: f64 = 0.1;
 const STALLED_GAIN: f64 = 1e-2;
 
 /// The round on Φ hands on to the continuation after this many iterations unless its
-/// cost has fallen by this factor. Measured with `cpmesh remesh-table` on 31
-/// third-party meshes remeshed (cost at the start over the cost after 8 iterations):
-/// the rounds on Φ that ended exact had gained 41× (a cylinder), 51× (a terrain) and
-/// from 6 000× up (the rest, most exact before 8); those that stalled 1.5–6× (a
-/// face, a cactus, a CAD part with creases, a torus, a shark with holes, a terrain
-/// with corners) and 16× and 24× (an object with holes and an elk, which crept on to
-/// 222× and 30× at the round's cap of 20).
-const DIRECT_MIN_PROGRESS: (usize, f64) = (8, 10.0);
+/// cost has fallen by this factor (judged after an accepted step). Measured with
+/// `cpmesh remesh-table` on 31 third-party meshes remeshed (cost at the start over the
+/// cost after 8 iterations): the rounds on Φ that ended exact had gained 41× (a
+/// cylinder), 51× (a terrain) and from 6 000× up (the rest, most exact before 8); those
+/// that stalled 1.5–6× (a face, a cactus, a CAD part with creases, a torus, a shark
+/// with holes, a terrain with corners) and 16× and 24× (an object with holes and an
+/// elk, which crept on to 222× and 30× at the round's cap of 20). At 5 iterations the
+/// stalled ones had gained 1–2× and the slowest that ended exact 6× (the cylinder),
+/// 8× (the terrain) and, as given, 2.7× (a mushroom at 25 % per step, exact after 15).
+/// Judging only after an accepted step spares the solves whose first steps are
+/// rejected while the damping is found (a CAD patch and the bunny as given: cost
+/// unchanged for 5 iterations, then exact in 20 and 15).
+const DIRECT_MIN_PROGRESS: &[(usize, f64)] = &[(5, 2.0), (8, 10.0)];
+
+/// The round on Φ also hands on once, from iteration 8, its cost fell by less than
+/// this factor over the last 4 iterations: a flat disk with corners gained 48× by
+/// iteration 8 (as much as a terrain that ended exact) and then crept (4.9 → 2.5 in
+/// 8 iterations, gains of 1.4–3.2× per 4); the slowest round that ended exact gained
+/// at least 6.2× per 4 iterations after its 8th.
+const DIRECT_MIN_WINDOW_PROGRESS: (usize, f64) = (4, 2.0);
 
 /// The λ2 = 0 polish of step 1b runs on while an accepted step gains at least this
 /// fraction of the cost, and leaves the rest of the budget to the fairness restart once
@@ -498,7 +518,7 @@ const POLISH_STALLED_GAIN: f64 = 1e-3;
 /// ended exact had gained 10× (the CAD part, at k = 11), 3 000× and more (the rest, at
 /// k = 15); a cactus whose coarse remesh has no exact CP mesh inside the band had
 /// gained 7.7× at k = 15 and crept on for 44 iterations.
-const BAND_MIN_PROGRESS: (usize, f64) = (15, 20.0);
+const BAND_MIN_PROGRESS: &[(usize, f64)] = &[(15, 20.0)];
 
 /// The banded polish hands on at this max|r| (relative to the diameter) to the plain
 /// polish, which ends exact in one or two Newton steps. The band's kink slows the last
@@ -837,6 +857,20 @@ impl Solver<'_> {
             .reduce(|| 0.0, f64::max)
     }
 
+    /// The largest distance of a kept boundary vertex of `x` from ∂Φ.
+    fn boundary_drift(&self, sh: &Shared, x: &[f64]) -> f64 {
+        sh.boundary
+            .on_boundary
+            .par_iter()
+            .map(|&v| {
+                let p = vertex(x, sh.stride, v as usize);
+                self.surface
+                    .project_boundary(p)
+                    .map_or(0.0, |b| nan_is_inf((p - b.point).length()))
+            })
+            .reduce(|| 0.0, f64::max)
+    }
+
     /// The target δ_bp for a mesh with this round-off floor.
     fn target(&self, floor: f64) -> f64 {
         let floor = if floor.is_finite() && floor <= MAX_TRUSTED_FLOOR {
@@ -905,7 +939,7 @@ impl Solver<'_> {
         //    the continuations below finish them (measured on CAD patches: 33 iterations
         //    here left too few for the fairness rounds that end at δ_bp ≈ 1e-11). It
         //    hands on earlier when it stalls or creeps (`STALLED_GAIN`,
-        //    `DIRECT_MIN_PROGRESS`).
+        //    `DIRECT_MIN_PROGRESS`, `DIRECT_MIN_WINDOW_PROGRESS`).
         let budget = remaining.min((o.max_iterations / 5).max(10));
         let direct = Round {
             label: "main".into(),
@@ -917,7 +951,8 @@ impl Solver<'_> {
             normals_from_start: false,
             // Stalled on Φ, the round gives its iterations to the continuation.
             cost_tolerance: Some(STALLED_GAIN),
-            min_progress: Some(DIRECT_MIN_PROGRESS),
+            min_progress: DIRECT_MIN_PROGRESS,
+            min_window_progress: Some(DIRECT_MIN_WINDOW_PROGRESS),
             ..Round::default()
         };
         let mut exact = run(direct, &mut x, summary, &mut remaining, &mut best)?;
@@ -970,33 +1005,62 @@ impl Solver<'_> {
         // 2. The boundary as the obstruction (pinned corners fix a conformal modulus;
         //    several kept loops have moduli of their own): λ3 relaxed step by step to 0
         //    in full coordinates, each round starting where the last ended, so the
-        //    boundary stays as close to ∂Φ as an exact CP mesh allows. The stalled direct
-        //    round may have drifted far, so the relaxation starts from the input.
+        //    boundary stays as close to ∂Φ as an exact CP mesh allows. It starts where
+        //    the round on Φ ended, which kept the boundary on ∂Φ and is nearer a CP
+        //    mesh than the input (measured: alligator 34 → 25 iterations, object 66 →
+        //    31, three_peaks 61 → 47, whose relaxation then stalls at once and hands on
+        //    to step 2c). But from there a stalled round's end can slide the boundary
+        //    along Φ, far from ∂Φ (an anisotropic arch with sliding corners: exact 12 %
+        //    of the diagonal off ∂Φ, 0.6 % from the input, with the same stop reasons
+        //    and δ_bp): an exact end more than `OFF_PHI_FRACTION` off ∂Φ does not
+        //    count, and the relaxation runs again from the input.
         if !exact && o.relax_boundary && sh.boundary.active() && o.weight_boundary > 0.0 {
-            x = x_start.clone();
-            for factor in [1e-2, 1e-4, 0.0] {
-                if exact || spiked.get() || remaining == 0 {
+            let from_main = !summary.rounds.last().is_some_and(|r| r.collapsed);
+            for from_main in [from_main, false] {
+                if !from_main {
+                    x = x_start.clone();
+                }
+                for factor in [1e-2, 1e-4, 0.0] {
+                    if exact || spiked.get() || remaining == 0 {
+                        break;
+                    }
+                    relaxed_to = o.weight_boundary * factor;
+                    let round = Round {
+                        label: format!("boundary weight {relaxed_to:e}"),
+                        weight_boundary: relaxed_to,
+                        weight_prox: o.weight_prox,
+                        fairness: 0.0,
+                        max_iterations: remaining.min((o.max_iterations / 6).max(8)),
+                        on_surface: false,
+                        normals_from_start: false,
+                        // Only the last (λ3 = 0) round can end exact; the others need only settle.
+                        cost_tolerance: (factor > 0.0).then_some(STALLED_GAIN),
+                        // The λ3 = 0 rounds that ended exact did so within 5 iterations
+                        // (alligator 3, AcrossRiver at half size 4, object 3); stalled ones
+                        // had gained nothing by 8 (three_peaks, CAD patches as given: cost
+                        // ratio 1.0) and ran on to the round's cap of 16.
+                        min_progress: if factor == 0.0 {
+                            DIRECT_MIN_PROGRESS
+                        } else {
+                            &[]
+                        },
+                        ..Round::default()
+                    };
+                    exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
+                }
+                if !(exact && from_main) {
                     break;
                 }
-                relaxed_to = o.weight_boundary * factor;
-                let round = Round {
-                    label: format!("boundary weight {relaxed_to:e}"),
-                    weight_boundary: relaxed_to,
-                    weight_prox: o.weight_prox,
-                    fairness: 0.0,
-                    max_iterations: remaining.min((o.max_iterations / 6).max(8)),
-                    on_surface: false,
-                    normals_from_start: false,
-                    // Only the last (λ3 = 0) round can end exact; the others need only settle.
-                    cost_tolerance: (factor > 0.0).then_some(STALLED_GAIN),
-                    // The λ3 = 0 rounds that ended exact did so within 5 iterations
-                    // (alligator 3, AcrossRiver at half size 4, object 3); stalled ones
-                    // had gained nothing by 8 (three_peaks, CAD patches as given: cost
-                    // ratio 1.0) and ran on to the round's cap of 16.
-                    min_progress: (factor == 0.0).then_some(DIRECT_MIN_PROGRESS),
-                    ..Round::default()
-                };
-                exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
+                let drift = self.boundary_drift(sh, &x);
+                if drift <= off_phi {
+                    break;
+                }
+                summary.notes.push(format!(
+                "the boundary relaxation from the end of the round on Φ ended exact but {drift:.3e} ({:.2} % of the diagonal) off ∂Φ; it ran again from the input",
+                100.0 * drift / bbox_diameter(self.positions)
+            ));
+                best.demote(1);
+                exact = false;
             }
         }
         // 2b. The conformal class of a surface of genus g ≥ 1 as the obstruction: it has
@@ -1258,7 +1322,7 @@ impl Solver<'_> {
         };
         let banded = Round {
             label: "proximity weight 0 within the band".into(),
-            min_progress: Some(BAND_MIN_PROGRESS),
+            min_progress: BAND_MIN_PROGRESS,
             distance_band: Some(band),
             ..polish.clone()
         };
@@ -1343,7 +1407,8 @@ impl Solver<'_> {
             cost_tolerance: round
                 .cost_tolerance
                 .unwrap_or(SolverOptions::default().cost_tolerance),
-            min_progress: round.min_progress,
+            min_progress: round.min_progress.to_vec(),
+            min_window_progress: round.min_window_progress,
             ..SolverOptions::default()
         };
         let s = if round.on_surface {

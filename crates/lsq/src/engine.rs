@@ -361,9 +361,18 @@ pub(crate) fn run(
             stop_reason = StopReason::MaxIterations;
             break;
         }
-        if let Some((k, factor)) = opt.min_progress
-            && history.len() == k
-            && cost * factor > initial_cost
+        // Progress is judged after an accepted step only: a run of rejected ones
+        // searches for the damping, and the step that ends it may gain fast.
+        let k = history.len();
+        let after_accepted = history.last().is_some_and(|r| r.accepted);
+        if after_accepted
+            && (opt
+                .min_progress
+                .iter()
+                .any(|&(at, factor)| k >= at && cost * factor > initial_cost)
+                || opt.min_window_progress.is_some_and(|(w, factor)| {
+                    w > 0 && k >= 2 * w && cost * factor > history[k - w].cost
+                }))
         {
             stop_reason = StopReason::SlowProgress;
             break;

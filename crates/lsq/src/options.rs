@@ -91,13 +91,20 @@ pub struct SolverOptions {
     /// 1e-2…1e-7 of their length and the cost stalled at 3.3e5; with the re-solve it
     /// fell to 1e-15). Default false.
     pub damp_truncated_steps: bool,
-    /// `Some((k, factor))`: stop after `k` iterations (accepted or rejected) unless the
-    /// cost has fallen below its start / `factor` by then. For a round that a
+    /// Checkpoints `(k, factor)`: stop after `k` iterations (accepted or rejected)
+    /// unless the cost has fallen below its start / `factor` by then; judged after an
+    /// accepted step (a run of rejected ones searches for the damping, and the step
+    /// that ends it may gain fast: the check waits for it). For a round that a
     /// continuation hands on from when it stalls: a damped Gauss-Newton solve that is
     /// on its way to a zero residual gains orders of magnitude in its first iterations,
     /// one that creeps gains a few times, and its iterations are better spent on the
-    /// next round. Default None.
-    pub min_progress: Option<(usize, f64)>,
+    /// next round. Default: none.
+    pub min_progress: Vec<(usize, f64)>,
+    /// `Some((w, factor))`: from iteration 2w on, stop once the cost fell by less than
+    /// `factor` over the last `w` iterations (judged after accepted steps too). For the same rounds as `min_progress`,
+    /// later: a solve that gained fast at first and then creeps towards a nonzero
+    /// minimum. Default None.
+    pub min_window_progress: Option<(usize, f64)>,
     /// Print nothing; per-iteration progress goes through the callback only.
     #[serde(skip)]
     pub progress: Option<fn(&IterationRecordRef)>,
@@ -155,7 +162,8 @@ impl Default for SolverOptions {
             reuse_threshold: 0.1,
             min_damping: 1e-12,
             parallel_factorization: true,
-            min_progress: None,
+            min_progress: Vec::new(),
+            min_window_progress: None,
             max_backtracks: 0,
             damp_truncated_steps: false,
             progress: None,

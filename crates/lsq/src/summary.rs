@@ -58,7 +58,8 @@ pub enum StopReason {
     /// Damping grew without bound: no admissible descent step could be found.
     NoProgress,
     /// The cost fell by less than [`crate::SolverOptions::min_progress`] asks in its
-    /// first iterations.
+    /// first iterations, or than [`crate::SolverOptions::min_window_progress`] asks
+    /// over its last ones.
     SlowProgress,
 }
 

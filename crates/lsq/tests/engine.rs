@@ -715,25 +715,45 @@ fn stop_reasons() {
 
 #[test]
 fn min_progress_hands_on_a_slow_solve_and_keeps_a_fast_one() {
-    let rosenbrock = |min_progress| {
+    let rosenbrock = |min_progress, min_window_progress| {
         let mut x = vec![-1.2, 1.0];
         let mut p = problem(2, vec![(Box::new(Rosenbrock { pairs: 1 }), 1.0)]);
         let opt = SolverOptions {
             min_progress,
+            min_window_progress,
             ..Default::default()
         };
         solve(&mut p, &mut x, &opt).unwrap()
     };
-    let free = rosenbrock(None);
+    let free = rosenbrock(Vec::new(), None);
     assert!(free.converged, "{:?}", free.stop_reason);
-    assert!(free.iterations > 2, "{}", free.iterations);
-    // No solve gains 1e300 in two steps from a cost of order 1: it is handed on there.
-    let slow = rosenbrock(Some((2, 1e300)));
-    assert_eq!(slow.stop_reason, StopReason::SlowProgress);
-    assert_eq!(slow.history.len(), 2);
-    assert!(!slow.converged);
+    assert!(free.iterations > 4, "{}", free.iterations);
+    // No solve gains 1e300 in two steps from a cost of order 1, nor in one step over
+    // the last: it is handed on at the first accepted step from iteration 2 on.
+    for slow in [
+        rosenbrock(vec![(2, 1e300)], None),
+        rosenbrock(Vec::new(), Some((1, 1e300))),
+    ] {
+        assert_eq!(slow.stop_reason, StopReason::SlowProgress);
+        assert!(!slow.converged);
+        let k = slow.history.len();
+        assert!(k >= 2, "{k}");
+        assert!(slow.history[k - 1].accepted);
+        assert!(slow.history[1..k - 1].iter().all(|r| !r.accepted));
+        let free_k = free
+            .history
+            .iter()
+            .skip(1)
+            .position(|r| r.accepted)
+            .unwrap()
+            + 2;
+        assert_eq!(
+            k, free_k,
+            "the same iterations as the free solve up to there"
+        );
+    }
     // Asking only for some decrease changes nothing on a solve that makes it.
-    let kept = rosenbrock(Some((2, 1.0)));
+    let kept = rosenbrock(vec![(1, 1.0), (2, 1.0)], Some((2, 1.0)));
     assert!(kept.converged);
     assert_eq!(kept.iterations, free.iterations);
     assert_eq!(kept.final_cost, free.final_cost);
