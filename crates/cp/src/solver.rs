@@ -1099,7 +1099,7 @@ impl Solver<'_> {
         //     relaxation, after the boundary relaxation could not finish it): a terrain
         //     whose peaks gather the curvature of cones (CGAL's three_peaks, 2 tips)
         //     stalled there at δ_bp 8.8e-2 and in the fairness restart at 1.8e-2; from
-        //     here exact in 65 iterations in all. After step 2, not before: a patch
+        //     here exact in 47 iterations in all. After step 2, not before: a patch
         //     whose boundary must slide past its corners is what step 2 finishes, in
         //     fewer iterations.
         //     It leaves the fairness restart of step 3 its iterations should it fail
