@@ -1003,65 +1003,18 @@ impl Solver<'_> {
             }
         }
         // 2. The boundary as the obstruction (pinned corners fix a conformal modulus;
-        //    several kept loops have moduli of their own): λ3 relaxed step by step to 0
-        //    in full coordinates, each round starting where the last ended, so the
-        //    boundary stays as close to ∂Φ as an exact CP mesh allows. It starts where
-        //    the round on Φ ended, which kept the boundary on ∂Φ and is nearer a CP
-        //    mesh than the input (measured: alligator 34 → 25 iterations, object 66 →
-        //    31, three_peaks 61 → 47, whose relaxation then stalls at once and hands on
-        //    to step 2c). But from there a stalled round's end can slide the boundary
-        //    along Φ, far from ∂Φ (an anisotropic arch with sliding corners: exact 12 %
-        //    of the diagonal off ∂Φ, 0.6 % from the input, with the same stop reasons
-        //    and δ_bp): an exact end more than `OFF_PHI_FRACTION` off ∂Φ does not
-        //    count, and the relaxation runs again from the input.
+        //    several kept loops have moduli of their own): λ3 relaxed step by step to 0.
         if !exact && o.relax_boundary && sh.boundary.active() && o.weight_boundary > 0.0 {
-            let from_main = !summary.rounds.last().is_some_and(|r| r.collapsed);
-            for from_main in [from_main, false] {
-                if !from_main {
-                    x = x_start.clone();
-                }
-                for factor in [1e-2, 1e-4, 0.0] {
-                    if exact || spiked.get() || remaining == 0 {
-                        break;
-                    }
-                    relaxed_to = o.weight_boundary * factor;
-                    let round = Round {
-                        label: format!("boundary weight {relaxed_to:e}"),
-                        weight_boundary: relaxed_to,
-                        weight_prox: o.weight_prox,
-                        fairness: 0.0,
-                        max_iterations: remaining.min((o.max_iterations / 6).max(8)),
-                        on_surface: false,
-                        normals_from_start: false,
-                        // Only the last (λ3 = 0) round can end exact; the others need only settle.
-                        cost_tolerance: (factor > 0.0).then_some(STALLED_GAIN),
-                        // The λ3 = 0 rounds that ended exact did so within 5 iterations
-                        // (alligator 3, AcrossRiver at half size 4, object 3); stalled ones
-                        // had gained nothing by 8 (three_peaks, CAD patches as given: cost
-                        // ratio 1.0) and ran on to the round's cap of 16.
-                        min_progress: if factor == 0.0 {
-                            DIRECT_MIN_PROGRESS
-                        } else {
-                            &[]
-                        },
-                        ..Round::default()
-                    };
-                    exact = run(round, &mut x, summary, &mut remaining, &mut best)?;
-                }
-                if !(exact && from_main) {
-                    break;
-                }
-                let drift = self.boundary_drift(sh, &x);
-                if drift <= off_phi {
-                    break;
-                }
-                summary.notes.push(format!(
-                "the boundary relaxation from the end of the round on Φ ended exact but {drift:.3e} ({:.2} % of the diagonal) off ∂Φ; it ran again from the input",
-                100.0 * drift / bbox_diameter(self.positions)
-            ));
-                best.demote(1);
-                exact = false;
-            }
+            (exact, relaxed_to) = self.relax_boundary(
+                sh,
+                &x_start,
+                &mut x,
+                summary,
+                &mut remaining,
+                &mut best,
+                &run,
+                &spiked,
+            )?;
         }
         // 2b. The conformal class of a surface of genus g ≥ 1 as the obstruction: it has
         //     moduli (2 for a torus, 6g − 6 above) that the connectivity fixes too, and
@@ -1168,6 +1121,86 @@ impl Solver<'_> {
             relaxed_to,
             prox_relaxed_to,
         })
+    }
+
+    /// Step 2 of [`Self::schedule`]: λ3 relaxed step by step (1e-2, 1e-4, 0) in full
+    /// coordinates, each round starting where the last ended, so the boundary stays as
+    /// close to ∂Φ as an exact CP mesh allows. It starts where the round on Φ ended,
+    /// which kept the boundary on ∂Φ and is nearer a CP mesh than the input (measured:
+    /// alligator 34 → 25 iterations, object 66 → 31, three_peaks 61 → 47, whose
+    /// relaxation then stalls at once and hands on to step 2c). But from there a
+    /// stalled round's end can slide the boundary along Φ, far from ∂Φ (an anisotropic
+    /// arch with sliding corners: exact 12 % of the diagonal off ∂Φ, 0.6 % from the
+    /// input, with the same stop reasons and δ_bp): an exact end more than
+    /// [`OFF_PHI_FRACTION`] off ∂Φ does not count, and the relaxation runs again from
+    /// the input. Returns whether it ended exact and the λ3 it reached; `x` is left at
+    /// the last round's end.
+    #[allow(clippy::too_many_arguments)]
+    fn relax_boundary(
+        &self,
+        sh: &Shared,
+        x_start: &[f64],
+        x: &mut Vec<f64>,
+        summary: &mut CpSummary,
+        remaining: &mut usize,
+        best: &mut Best,
+        run: &impl RunRound,
+        spiked: &std::cell::Cell<bool>,
+    ) -> Result<(bool, f64), CpError> {
+        let o = self.options;
+        let diameter = bbox_diameter(self.positions);
+        let mut exact = false;
+        let mut relaxed_to = o.weight_boundary;
+        let on_phi_usable = !summary.rounds.last().is_some_and(|r| r.collapsed);
+        for from_round_on_phi in [on_phi_usable, false] {
+            if !from_round_on_phi {
+                x.clear();
+                x.extend_from_slice(x_start);
+            }
+            for factor in [1e-2, 1e-4, 0.0] {
+                if exact || spiked.get() || *remaining == 0 {
+                    break;
+                }
+                relaxed_to = o.weight_boundary * factor;
+                let round = Round {
+                    label: format!("boundary weight {relaxed_to:e}"),
+                    weight_boundary: relaxed_to,
+                    weight_prox: o.weight_prox,
+                    fairness: 0.0,
+                    max_iterations: (*remaining).min((o.max_iterations / 6).max(8)),
+                    on_surface: false,
+                    normals_from_start: false,
+                    // Only the last (λ3 = 0) round can end exact; the others need only settle.
+                    cost_tolerance: (factor > 0.0).then_some(STALLED_GAIN),
+                    // The λ3 = 0 rounds that ended exact did so within 5 iterations
+                    // (alligator 3, AcrossRiver at half size 4, object 3); stalled ones
+                    // had gained nothing by 8 (three_peaks, CAD patches as given: cost
+                    // ratio 1.0) and ran on to the round's cap of 16.
+                    min_progress: if factor == 0.0 {
+                        DIRECT_MIN_PROGRESS
+                    } else {
+                        &[]
+                    },
+                    ..Round::default()
+                };
+                exact = run(round, x, summary, remaining, best)?;
+            }
+            if !(exact && from_round_on_phi) {
+                break;
+            }
+            let drift = self.boundary_drift(sh, x);
+            if drift <= OFF_PHI_FRACTION * diameter {
+                break;
+            }
+            summary.notes.push(format!(
+                "the boundary relaxation from the end of the round on Φ ended exact but \
+                 {drift:.3e} ({:.2} % of the diagonal) off ∂Φ; it ran again from the input",
+                100.0 * drift / diameter
+            ));
+            best.demote(1);
+            exact = false;
+        }
+        Ok((exact, relaxed_to))
     }
 
     /// Step 3 of [`Self::schedule`]: from the input, with the weights
