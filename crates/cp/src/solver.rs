@@ -956,6 +956,9 @@ impl Solver<'_> {
             ..Round::default()
         };
         let mut exact = run(direct, &mut x, summary, &mut remaining, &mut best)?;
+        // Whether `x` is where the round on Φ ended, with the boundary on ∂Φ (step 2
+        // starts there).
+        let mut x_ends_round_on_phi = !summary.rounds.last().is_some_and(|r| r.collapsed);
         let mut relaxed_to = o.weight_boundary;
         let mut prox_relaxed_to = o.weight_prox;
         // 1b. Φ itself as the obstruction, on a disk with sliding corners or a sphere
@@ -1000,6 +1003,7 @@ impl Solver<'_> {
             } else {
                 // Later rounds start from the input at the full λ2.
                 x = x_start.clone();
+                x_ends_round_on_phi = false;
             }
         }
         // 2. The boundary as the obstruction (pinned corners fix a conformal modulus;
@@ -1008,6 +1012,7 @@ impl Solver<'_> {
             (exact, relaxed_to) = self.relax_boundary(
                 sh,
                 &x_start,
+                x_ends_round_on_phi,
                 &mut x,
                 summary,
                 &mut remaining,
@@ -1133,13 +1138,16 @@ impl Solver<'_> {
     /// arch with sliding corners: exact 12 % of the diagonal off ∂Φ, 0.6 % from the
     /// input, with the same stop reasons and δ_bp): an exact end more than
     /// [`OFF_PHI_FRACTION`] off ∂Φ does not count, and the relaxation runs again from
-    /// the input. Returns whether it ended exact and the λ3 it reached; `x` is left at
-    /// the last round's end.
+    /// the input. `x` is where it starts; `x_ends_round_on_phi` says whether that is the
+    /// round on Φ's end (otherwise it is the input, and there is nothing to re-run).
+    /// Returns whether it ended exact and the λ3 it reached; `x` is left at the last
+    /// round's end.
     #[allow(clippy::too_many_arguments)]
     fn relax_boundary(
         &self,
         sh: &Shared,
         x_start: &[f64],
+        x_ends_round_on_phi: bool,
         x: &mut Vec<f64>,
         summary: &mut CpSummary,
         remaining: &mut usize,
@@ -1151,8 +1159,7 @@ impl Solver<'_> {
         let diameter = bbox_diameter(self.positions);
         let mut exact = false;
         let mut relaxed_to = o.weight_boundary;
-        let on_phi_usable = !summary.rounds.last().is_some_and(|r| r.collapsed);
-        for from_round_on_phi in [on_phi_usable, false] {
+        for from_round_on_phi in [x_ends_round_on_phi, false] {
             if !from_round_on_phi {
                 x.clear();
                 x.extend_from_slice(x_start);

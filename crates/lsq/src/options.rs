@@ -101,9 +101,9 @@ pub struct SolverOptions {
     /// next round. Default: none.
     pub min_progress: Vec<(usize, f64)>,
     /// `Some((w, factor))`: from iteration 2w on, stop once the cost fell by less than
-    /// `factor` over the last `w` iterations (judged after accepted steps too). For the same rounds as `min_progress`,
-    /// later: a solve that gained fast at first and then creeps towards a nonzero
-    /// minimum. Default None.
+    /// `factor` over the last `w` iterations (judged after accepted steps too). For the
+    /// same rounds as `min_progress`, later: a solve that gained fast at first and then
+    /// creeps towards a nonzero minimum. Default None.
     pub min_window_progress: Option<(usize, f64)>,
     /// Print nothing; per-iteration progress goes through the callback only.
     #[serde(skip)]
