@@ -405,6 +405,18 @@ struct Round {
     /// proximity term of weight λ2 · [`PULL_FACTOR`] pulls vertices back. The round
     /// then hands on at max|r| ≤ [`BAND_HANDOVER_RESIDUAL`] · diameter.
     distance_band: Option<f64>,
+    /// [`SolverOptions::min_damping_decrease`], if not the solver's default.
+    min_damping_decrease: Option<f64>,
+    /// A round that must converge: its cost tolerance does not judge the first step
+    /// after rejected ones ([`SolverOptions::cost_tolerance_after_rejection`] false).
+    /// three_peaks at 7 600 faces: the banded polish stopped after four rejections and
+    /// one step at μ 5e2 that gained 1e-4 of the cost; judged only at steps the search
+    /// did not damp, it ended exact inside the band (39 iterations in all, 0.40 % of
+    /// the diagonal off Φ; before, 62 and 0.61 % through the plain polish).
+    polish: bool,
+    /// The step guard's largest move per vertex (relative to its shortest edge), if
+    /// not the option's `max_step_fraction`.
+    max_step_fraction: Option<f64>,
 }
 
 /// δ_bp at a round's end point, its floor, and whether the mesh collapsed there.
@@ -511,6 +523,32 @@ const DIRECT_MIN_WINDOW_PROGRESS: (usize, f64) = (4, 2.0);
 /// ones are heavily damped and gain only a few per cent (fandisk: 1.5 % and 3.4 %
 /// before the damping relaxes and the gains reach 40 % per step).
 const POLISH_STALLED_GAIN: f64 = 1e-3;
+
+/// Floor of the damping's decrease per accepted step in the λ2 = 0 polish
+/// ([`SolverOptions::min_damping_decrease`]; Nielsen's own is 1/3). The polish's first
+/// accepted step needs heavy damping (μ ≈ 30 after the rejected long ones), and the
+/// model then predicts well: at 1/3 the damping took 7–8 steps to come down to
+/// Gauss-Newton's rate. Measured with `cpmesh remesh-table` (iterations in all,
+/// remeshed): three_peaks 41 → 39, fandisk 40 → 38. The same floor in every round was
+/// tried before and slowed a flat disk's boundary relaxation (alligator 38 → 56).
+const POLISH_MIN_DAMPING_DECREASE: f64 = 0.1;
+
+/// The step guard's largest move per vertex in the λ2 = 0 polish, relative to its
+/// shortest edge (the option `max_step_fraction` elsewhere, default 20). Without λ2
+/// the CP term is underdetermined and its long steps are rejected, an iteration each;
+/// with moves capped this short, a step the guard would cut below a tenth is solved
+/// again with more damping (`damp_truncated_steps`), which spends no iteration.
+/// Measured (iterations in all, remeshed; with the floor above) for caps of 20 / 2 /
+/// 1 / 0.5 / 0.25 / 0.1: three_peaks 39 / 36 / 36 / 34 / 35 / 34, fandisk 38 / 37 /
+/// 35 / 35 / 35 / 36, spot 23 / 23 / 23 / 23 / 23 / 26, triceratops 24 / – / 21 / 22 /
+/// 21 / 26.
+const POLISH_MAX_STEP_FRACTION: f64 = 0.5;
+
+/// Iterations step 2c gives its first start, the end of the round on Φ: three_peaks
+/// ended exact from there in 21 (23 at twice its faces); CAD patches as given, whose
+/// round on Φ ended far from an exact CP mesh, spent 55 there and left the rest of
+/// the schedule too few.
+const NEAR_START_BUDGET: usize = 30;
 
 /// The banded polish (`relaxed_distance`) hands on to the polish without the band after
 /// this many iterations unless its cost fell by this factor. Measured on six scans and a
@@ -959,6 +997,8 @@ impl Solver<'_> {
         // Whether `x` is where the round on Φ ended, with the boundary on ∂Φ (step 2
         // starts there).
         let mut x_ends_round_on_phi = !summary.rounds.last().is_some_and(|r| r.collapsed);
+        // Step 2c tries it as a start first.
+        let round_on_phi_end = x_ends_round_on_phi.then(|| x.clone());
         let mut relaxed_to = o.weight_boundary;
         let mut prox_relaxed_to = o.weight_prox;
         // 1b. Φ itself as the obstruction, on a disk with sliding corners or a sphere
@@ -992,6 +1032,7 @@ impl Solver<'_> {
         if !exact && phi_may_obstruct && corner_free {
             exact = self.relax_proximity_with_fairness(
                 &x_start,
+                false,
                 &mut x,
                 summary,
                 &mut remaining,
@@ -1057,9 +1098,9 @@ impl Solver<'_> {
         //     relaxation, after the boundary relaxation could not finish it): a terrain
         //     whose peaks gather the curvature of cones (CGAL's three_peaks, 2 tips)
         //     stalled there at δ_bp 8.8e-2 and in the fairness restart at 1.8e-2; from
-        //     here exact in 47 iterations in all. After step 2, not before: a patch
-        //     whose boundary must slide past its corners is what step 2 finishes, in
-        //     fewer iterations.
+        //     here exact in 34 iterations in all, 0.40 % of the diagonal off Φ. After
+        //     step 2, not before: a patch whose boundary must slide past its corners is
+        //     what step 2 finishes, in fewer iterations.
         //     It leaves the fairness restart of step 3 its iterations should it fail
         //     (`RESTART_RESERVE`).
         if !exact
@@ -1068,16 +1109,15 @@ impl Solver<'_> {
             && !corner_free
             && remaining > RESTART_RESERVE
         {
-            let mut budget = remaining - RESTART_RESERVE;
-            exact = self.relax_proximity_with_fairness(
+            exact = self.relax_proximity_at_corners(
                 &x_start,
+                round_on_phi_end.as_deref(),
                 &mut x,
                 summary,
-                &mut budget,
+                &mut remaining,
                 &mut best,
                 &run,
             )?;
-            remaining = budget + RESTART_RESERVE;
             if exact {
                 relaxed_to = o.weight_boundary;
                 prox_relaxed_to = 0.0;
@@ -1210,6 +1250,52 @@ impl Solver<'_> {
         Ok((exact, relaxed_to))
     }
 
+    /// Step 2c of [`Self::schedule`]: the proximity relaxation of step 1b, first from
+    /// where the round on Φ ended (`round_on_phi_end`, when it kept the boundary on ∂Φ
+    /// and a band is set), which is nearer an exact CP mesh than the input, then from
+    /// the input. The first start counts only when the banded polish finds an exact CP
+    /// mesh within the band, and gets at most [`NEAR_START_BUDGET`] iterations: from
+    /// it three_peaks ended exact 0.40 % of the diagonal off Φ (1.19 % from the input,
+    /// where no exact CP mesh lies within the band and the plain polish leaves it), but
+    /// a terrain as given (AcrossRiver) found none within the band from there and one
+    /// from the input. Leaves [`RESTART_RESERVE`] iterations of `remaining`; `x` is
+    /// left at the last round's end.
+    #[allow(clippy::too_many_arguments)]
+    fn relax_proximity_at_corners(
+        &self,
+        x_start: &[f64],
+        round_on_phi_end: Option<&[f64]>,
+        x: &mut Vec<f64>,
+        summary: &mut CpSummary,
+        remaining: &mut usize,
+        best: &mut Best,
+        run: &impl RunRound,
+    ) -> Result<bool, CpError> {
+        if let Some(near) = round_on_phi_end.filter(|_| self.options.relaxed_distance > 0.0) {
+            let granted = (*remaining - RESTART_RESERVE).min(NEAR_START_BUDGET);
+            let mut budget = granted;
+            let exact =
+                self.relax_proximity_with_fairness(near, true, x, summary, &mut budget, best, run)?;
+            *remaining -= granted - budget;
+            if exact {
+                return Ok(true);
+            }
+            summary.notes.push(
+                "the proximity relaxation from the end of the round on Φ found no exact CP \
+                 mesh within relaxed_distance of Φ; it ran again from the input"
+                    .into(),
+            );
+            if *remaining <= RESTART_RESERVE {
+                return Ok(false);
+            }
+        }
+        let mut budget = *remaining - RESTART_RESERVE;
+        let exact =
+            self.relax_proximity_with_fairness(x_start, false, x, summary, &mut budget, best, run)?;
+        *remaining = budget + RESTART_RESERVE;
+        Ok(exact)
+    }
+
     /// Step 3 of [`Self::schedule`]: from the input, with the weights
     /// (λ3, λ2) = `weights` reached so far, rounds of 6 iterations under a fairness term
     /// fading ×0.1 (at most 6, until δ_bp < 1e-3), then the plain functional from there
@@ -1266,7 +1352,7 @@ impl Solver<'_> {
         Ok(())
     }
 
-    /// Step 1b of [`Self::schedule`]: from the input, λ2 at 1/100 of its value under a
+    /// Step 1b of [`Self::schedule`]: from `x_start`, λ2 at 1/100 of its value under a
     /// fairness term fading ×0.1 per round of 5 iterations, until δ_bp < 1e-2 (at most
     /// 5 rounds); a round that lowers δ_bp by less than a fifth (held near Φ in a local
     /// minimum of the CP and proximity terms) lowers λ2 ×0.1 for the next. Once δ_bp is
@@ -1276,11 +1362,14 @@ impl Solver<'_> {
     /// guard holds the faces' orientation at its own start: the solution may need a
     /// face on a fold of the scan to stand up from where the remesher laid it (a bust
     /// at 20 000 faces stalled at δ_bp 0.52 against the input's normals, for λ2 down to
-    /// 1e-4). Then λ2 = 0 from where that ended. Returns whether the last round ended
-    /// exact; `x` is left there.
+    /// 1e-4). Then λ2 = 0 from where that ended, within the band of `relaxed_distance`
+    /// first; `band_only`: no plain polish when no exact CP mesh lies within the band.
+    /// Returns whether the last round ended exact; `x` is left there.
+    #[allow(clippy::too_many_arguments)]
     fn relax_proximity_with_fairness(
         &self,
         x_start: &[f64],
+        band_only: bool,
         x: &mut Vec<f64>,
         summary: &mut CpSummary,
         remaining: &mut usize,
@@ -1355,6 +1444,9 @@ impl Solver<'_> {
             on_surface: false,
             normals_from_start: true,
             cost_tolerance: Some(POLISH_STALLED_GAIN),
+            min_damping_decrease: Some(POLISH_MIN_DAMPING_DECREASE),
+            polish: true,
+            max_step_fraction: Some(POLISH_MAX_STEP_FRACTION),
             ..Round::default()
         };
         let Some(band) = band else {
@@ -1376,6 +1468,9 @@ impl Solver<'_> {
             return Ok(false);
         }
         let handed_over = r.stop_reason == StopReason::ResidualTolerance;
+        if !handed_over && band_only {
+            return Ok(false);
+        }
         if !handed_over {
             // No exact CP mesh within the band near here: let the mesh leave it.
             summary.notes.push(format!(
@@ -1416,7 +1511,7 @@ impl Solver<'_> {
         }
         let max_move_sq: Vec<f64> = shortest
             .iter()
-            .map(|l| (o.max_step_fraction * l).powi(2))
+            .map(|l| (round.max_step_fraction.unwrap_or(o.max_step_fraction) * l).powi(2))
             .collect();
         let diameter = bbox_diameter(&positions);
         let normals = if round.normals_from_start {
@@ -1449,6 +1544,10 @@ impl Solver<'_> {
                 .unwrap_or(SolverOptions::default().cost_tolerance),
             min_progress: round.min_progress.to_vec(),
             min_window_progress: round.min_window_progress,
+            min_damping_decrease: round
+                .min_damping_decrease
+                .unwrap_or(SolverOptions::default().min_damping_decrease),
+            cost_tolerance_after_rejection: !round.polish,
             ..SolverOptions::default()
         };
         let s = if round.on_surface {

@@ -329,6 +329,15 @@ fn terrain_as_given_is_exact_through_the_proximity_relaxation() {
         "{:?}",
         s.notes
     );
+    // Step 2c's first start, where the round on Φ ended, finds no exact CP mesh within
+    // the band here, and the notes say that the relaxation ran again from the input.
+    assert!(
+        s.notes
+            .iter()
+            .any(|n| n.contains("ran again from the input")),
+        "{:?}",
+        s.notes
+    );
     let (lo, hi) = m.bounding_box().unwrap();
     let diagonal = (hi - lo).length();
     assert!(

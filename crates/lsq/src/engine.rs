@@ -631,7 +631,7 @@ pub(crate) fn run(
             prev_max_res = max_res;
             max_res = max_abs(&r);
             assembled = false;
-            let factor_mul = (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+            let factor_mul = (1.0 - (2.0 * rho - 1.0).powi(3)).max(opt.min_damping_decrease);
             lambda = (lambda * factor_mul).max(opt.min_damping);
             nu = 2.0;
             if max_res <= opt.residual_tolerance {
@@ -642,7 +642,12 @@ pub(crate) fn run(
                 stop_reason = StopReason::StepTolerance;
                 break;
             }
-            if rel_decrease < opt.cost_tolerance {
+            // Damped by a search: after rejected steps, or re-solved with more damping.
+            let search_damped =
+                damped_resolves > 0 || (history.len() >= 2 && !history[history.len() - 2].accepted);
+            if rel_decrease < opt.cost_tolerance
+                && (opt.cost_tolerance_after_rejection || !search_damped)
+            {
                 stop_reason = StopReason::CostTolerance;
                 break;
             }

@@ -43,6 +43,15 @@ pub struct SolverOptions {
     pub residual_tolerance: f64,
     /// Stop when the relative cost decrease of an accepted step is below this. Default 1e-20.
     pub cost_tolerance: f64,
+    /// Whether `cost_tolerance` also judges a step accepted right after rejected ones
+    /// or after damped re-solves (`damp_truncated_steps`). That step was damped by the
+    /// search for the damping, so its small gain may measure
+    /// the damping rather than a stall: for a round that must converge, false (the CP
+    /// solver's λ2 = 0 polish: a first step after four rejections, at μ 5e2, gained 1e-4
+    /// of the cost, and the same round then gained 1e13 in 13 iterations); for a round
+    /// that only has to settle, a step that needed such damping is a fair sign that it
+    /// has. Default true.
+    pub cost_tolerance_after_rejection: bool,
     /// Initial Levenberg-Marquardt damping μ. The damped system is (JᵀJ + μD) dx = -Jᵀr
     /// with D = diag(JᵀJ), each entry floored at 1e-12 × its mean, so μ is relative.
     /// Default 1e-8.
@@ -105,6 +114,12 @@ pub struct SolverOptions {
     /// same rounds as `min_progress`, later: a solve that gained fast at first and then
     /// creeps towards a nonzero minimum. Default None.
     pub min_window_progress: Option<(usize, f64)>,
+    /// After an accepted step with gain ratio ρ (actual over predicted decrease) the
+    /// damping is multiplied by max(1 − (2ρ − 1)³, this): Nielsen's update, whose
+    /// published floor is 1/3. A lower floor lets a solve whose first steps needed
+    /// heavy damping reach Gauss-Newton's rate sooner when the model keeps predicting
+    /// well. Default 1/3.
+    pub min_damping_decrease: f64,
     /// Print nothing; per-iteration progress goes through the callback only.
     #[serde(skip)]
     pub progress: Option<fn(&IterationRecordRef)>,
@@ -164,6 +179,8 @@ impl Default for SolverOptions {
             parallel_factorization: true,
             min_progress: Vec::new(),
             min_window_progress: None,
+            min_damping_decrease: 1.0 / 3.0,
+            cost_tolerance_after_rejection: true,
             max_backtracks: 0,
             damp_truncated_steps: false,
             progress: None,

@@ -2,8 +2,8 @@ mod common;
 
 use common::mesh::{EdgeBp, EdgeLength, Lattice, QuadCp, Rng, VertexPlane};
 use cpmesh_lsq::{
-    LsqError, Ordering, Problem, ResidualFamily, SolverOptions, StepCheck, StopReason, Workspace,
-    check_jacobian, solve, solve_in,
+    IterationRecord, LsqError, Ordering, Problem, ResidualFamily, SolverOptions, StepCheck,
+    StopReason, Workspace, check_jacobian, solve, solve_in,
 };
 use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
 
@@ -896,4 +896,81 @@ fn eliminating_uncoupled_points_first_gives_the_same_solution_with_a_smaller_fac
     let (x_all, nnz_all, _) = solve_with(Ordering::EliminateFirst { variables: n });
     assert_eq!(nnz_all, nnz_nd);
     assert!(x_all.iter().zip(&x_nd).all(|(a, b)| (a - b).abs() < 1e-9));
+}
+
+#[test]
+fn a_search_damped_step_need_not_count_as_a_stall() {
+    // Rosenbrock from (-1.2, 1): the first Gauss-Newton steps are rejected, and the
+    // step that ends the run is damped by the search. A cost tolerance just above its
+    // gain stops the solve there by default; without judging such steps it goes on,
+    // and stops by the tolerance only at a step that came right after an accepted one.
+    let run = |cost_tolerance, cost_tolerance_after_rejection| {
+        let mut x = vec![-1.2, 1.0];
+        let mut p = problem(2, vec![(Box::new(Rosenbrock { pairs: 1 }), 1.0)]);
+        let opt = SolverOptions {
+            cost_tolerance,
+            cost_tolerance_after_rejection,
+            ..Default::default()
+        };
+        (solve(&mut p, &mut x, &opt).unwrap(), x)
+    };
+    let (free, _) = run(SolverOptions::default().cost_tolerance, true);
+    let h = &free.history;
+    let j = (1..h.len())
+        .find(|&k| h[k].accepted && !h[k - 1].accepted)
+        .expect("a rejected run ended by an accepted step");
+    let gain = (h[j].cost - h[j + 1].cost) / h[j].cost;
+    assert!(gain > 0.0 && gain < 0.9, "{gain}");
+    let tolerance = gain * 1.01;
+    let (judged, _) = run(tolerance, true);
+    assert_eq!(judged.stop_reason, StopReason::CostTolerance);
+    assert_eq!(judged.history.len(), j + 1);
+    let (spared, _) = run(tolerance, false);
+    let k = spared.history.len();
+    assert!(k > j + 1, "{k}");
+    assert!(spared.final_cost < judged.final_cost);
+    if spared.stop_reason == StopReason::CostTolerance {
+        assert!(spared.history[k - 1].accepted && spared.history[k - 2].accepted);
+    }
+}
+
+#[test]
+fn the_damping_falls_no_faster_than_its_floor() {
+    // λ = μ / scale with scale = min(1, sqrt(cost / cost₀)) (the damping follows the
+    // residual); after an accepted step λ falls by at most min_damping_decrease.
+    let lambdas = |floor: f64| {
+        let mut x = vec![-1.2, 1.0];
+        let mut p = problem(2, vec![(Box::new(Rosenbrock { pairs: 1 }), 1.0)]);
+        let opt = SolverOptions {
+            min_damping_decrease: floor,
+            initial_damping: 1.0,
+            ..Default::default()
+        };
+        let s = solve(&mut p, &mut x, &opt).unwrap();
+        assert!(s.converged, "{:?}", s.stop_reason);
+        assert!(
+            (x[0] - 1.0).abs() < 1e-9 && (x[1] - 1.0).abs() < 1e-9,
+            "{x:?}"
+        );
+        let c0 = s.history[0].cost;
+        let ratios: Vec<f64> = s
+            .history
+            .windows(2)
+            .filter(|w| w[0].accepted && w[1].damping > 2.0 * opt.min_damping)
+            .map(|w| {
+                let lambda = |r: &IterationRecord| r.damping / (r.cost / c0).sqrt().min(1.0);
+                lambda(&w[1]) / lambda(&w[0])
+            })
+            .collect();
+        assert!(!ratios.is_empty());
+        ratios
+    };
+    let nielsen = lambdas(1.0 / 3.0);
+    assert!(
+        nielsen.iter().all(|&q| q >= 1.0 / 3.0 - 1e-9),
+        "{nielsen:?}"
+    );
+    let faster = lambdas(0.1);
+    assert!(faster.iter().all(|&q| q >= 0.1 - 1e-9), "{faster:?}");
+    assert!(faster.iter().any(|&q| q < 1.0 / 3.0 - 1e-3), "{faster:?}");
 }
