@@ -41,6 +41,11 @@ pub struct OptimizeArgs {
     /// With --remesh: target face count (default: the input's).
     #[arg(long, requires = "remesh")]
     pub remesh_faces: Option<usize>,
+    /// Fan-split polygon faces of the input (and of --reference) into triangles first
+    /// (from each polygon's first vertex; exact for convex polygons) instead of
+    /// refusing them.
+    #[arg(long)]
+    pub triangulate: bool,
     /// Print one JSON object on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -177,16 +182,23 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
             for w in &loaded.warnings {
                 eprintln!("warning: {}: {w}", path.display());
             }
-            let mesh = to_tri(path, loaded.mesh).with_context(|| {
-                format!("{}: the CP solver needs a triangle mesh", path.display())
+            let mesh = to_tri(path, loaded.mesh, a.triangulate).with_context(|| {
+                format!(
+                    "{}: the CP solver needs a triangle mesh (--triangulate fan-splits polygons)",
+                    path.display()
+                )
             })?;
             let surface: Arc<dyn ReferenceSurface> = match &a.reference {
                 None => Arc::new(MeshSurface::new(&mesh.positions, &mesh.triangles)?),
                 Some(r) => {
                     let loaded = read_mesh(r)
                         .with_context(|| format!("reading reference {}", r.display()))?;
-                    let m = to_tri(r, loaded.mesh).with_context(|| {
-                        format!("{}: the reference must be a triangle mesh", r.display())
+                    let m = to_tri(r, loaded.mesh, a.triangulate).with_context(|| {
+                        format!(
+                            "{}: the reference must be a triangle mesh (--triangulate \
+                             fan-splits polygons)",
+                            r.display()
+                        )
                     })?;
                     Arc::new(
                         MeshSurface::new(&m.positions, &m.triangles)
@@ -385,9 +397,17 @@ fn print_table(r: &CpResult, output: &std::path::Path) {
     }
 }
 
-/// The triangle mesh of a file's polygon mesh; a refusal names the faces as the file
-/// numbers them (OBJ from 1), as [`read_mesh`]'s own errors do.
-fn to_tri(path: &std::path::Path, mesh: PolyMesh) -> Result<TriMesh, cpmesh_mesh::MeshError> {
+/// The triangle mesh of a file's polygon mesh, fan-split when `triangulate`; a refusal
+/// names the faces as the file numbers them (OBJ from 1), as [`read_mesh`]'s own errors
+/// do.
+fn to_tri(
+    path: &std::path::Path,
+    mesh: PolyMesh,
+    triangulate: bool,
+) -> Result<TriMesh, cpmesh_mesh::MeshError> {
+    if triangulate {
+        return Ok(mesh.triangulate_fan());
+    }
     let first = MeshFormat::from_path(path).map_or(0, |(f, _)| f.first_index());
     TriMesh::try_from(mesh).map_err(|e| e.numbered_from(first))
 }

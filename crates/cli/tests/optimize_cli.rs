@@ -108,7 +108,12 @@ fn non_triangle_face() {
     assert_rejected(
         "quad.obj",
         &format!("{SQUARE_VERTS}f 1 2 3 4\n"),
-        &["quad.obj", "face 1 has 4 vertices", "triangle"],
+        &[
+            "quad.obj",
+            "face 1 has 4 vertices",
+            "triangle",
+            "--triangulate",
+        ],
     );
     // The number is the file's own (OBJ counts from 1): the quad is the file's face 2.
     assert_rejected(
@@ -348,4 +353,43 @@ fn a_reference_of_another_object_is_refused() {
         "{stderr}"
     );
     assert!(!dir.path().join("out.obj").exists());
+}
+
+#[test]
+fn triangulate_fan_splits_polygons() {
+    // A 3 × 3 grid of unit quads: with --triangulate each becomes two triangles.
+    let mut obj = String::new();
+    for j in 0..4 {
+        for i in 0..4 {
+            obj += &format!("v {i} {j} 0\n");
+        }
+    }
+    for j in 0..3 {
+        for i in 0..3 {
+            let v = 1 + i + 4 * j;
+            obj += &format!("f {} {} {} {}\n", v, v + 1, v + 5, v + 4);
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("grid.obj"), &obj).unwrap();
+    let out = cpmesh(
+        &[
+            "optimize",
+            "grid.obj",
+            "-o",
+            "out.obj",
+            "--triangulate",
+            "--allow-inexact",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["n_faces"], 18, "{j}");
+    assert!(dir.path().join("out.obj").is_file());
 }

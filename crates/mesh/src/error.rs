@@ -88,8 +88,8 @@ pub enum MeshError {
     InconsistentOrientation { v: [u32; 2], faces: [u32; 2] },
     /// A triangle mesh was required but a face is a polygon with more sides.
     #[error(
-        "face {face} has {n} vertices; expected a triangle (use PolyMesh::triangulate_fan to \
-         split polygons)"
+        "face {face} has {n} vertices; expected a triangle (polygons must be split into \
+         triangles first)"
     )]
     NotTriangle { face: usize, n: usize },
     /// A mesh with more vertices than a `u32` index can address.
