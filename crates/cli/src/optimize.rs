@@ -178,7 +178,14 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
             let Some(out) = a.output.clone() else {
                 bail!("-o OUTPUT.obj is required with an input mesh")
             };
-            let loaded = read_mesh(path).with_context(|| format!("reading {}", path.display()))?;
+            // With --remesh the input's faces are not kept: zero-area ones are flipped
+            // away instead of refused.
+            let read = if a.remesh {
+                cpmesh_mesh::read_mesh_for_remeshing
+            } else {
+                read_mesh
+            };
+            let loaded = read(path).with_context(|| format!("reading {}", path.display()))?;
             for w in &loaded.warnings {
                 eprintln!("warning: {}: {w}", path.display());
             }

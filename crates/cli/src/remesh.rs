@@ -103,7 +103,8 @@ pub struct RemeshArgs {
 
 /// Reads a mesh for remeshing: triangles, or polygons with `triangulate`.
 fn read_triangles(path: &Path, triangulate: bool) -> Result<TriMesh> {
-    let loaded = read_mesh(path).with_context(|| format!("reading {}", path.display()))?;
+    let loaded = cpmesh_mesh::read_mesh_for_remeshing(path)
+        .with_context(|| format!("reading {}", path.display()))?;
     for w in &loaded.warnings {
         eprintln!("warning: {}: {w}", path.display());
     }

@@ -517,3 +517,50 @@ fn remesh_table_at_other_resolutions() {
         "{err}"
     );
 }
+
+/// A zero-area face (a scan's or a CAD export's: three collinear vertices) is flipped
+/// away when the mesh is read for remeshing, with a warning, and still refused where
+/// the input's faces are kept (`optimize` without `--remesh`).
+#[test]
+fn a_zero_area_face_is_flipped_for_remeshing_and_refused_otherwise() {
+    // The unit square split at its diagonal 1–3, whose midpoint (vertex 5) is the middle
+    // vertex of the zero-area face 1 5 3.
+    let cap = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 0.5 0\n\
+               f 1 2 5\nf 2 3 5\nf 1 5 3\nf 1 3 4\n";
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("cap.obj"), cap).unwrap();
+    let out = cpmesh(
+        &["remesh", "cap.obj", "-o", "out.obj", "--faces", "60"],
+        dir.path(),
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("1 zero-area faces had their longest edge flipped")
+            && stderr.contains("3 (line 8)"),
+        "{stderr}"
+    );
+    // The remesh covers the square (area 1, the surface the flip kept) and stays in it.
+    let m = cpmesh_mesh::read_mesh(&dir.path().join("out.obj"))
+        .unwrap()
+        .mesh;
+    let area: f64 = m
+        .faces
+        .iter()
+        .map(|f| {
+            let [a, b, c] = [0, 1, 2].map(|k| m.positions[f[k] as usize]);
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .sum();
+    assert!((area - 1.0).abs() < 1e-12, "{area}");
+    assert!(m.positions.iter().all(|p| p.z == 0.0));
+    assert!(m.faces.len() > 30, "{}", m.faces.len());
+    let refused = cpmesh(&["optimize", "cap.obj", "-o", "cp.obj"], dir.path());
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success());
+    assert!(
+        stderr.contains("cap.obj:8: face 3 is degenerate"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("cp.obj").exists());
+}

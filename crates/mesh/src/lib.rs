@@ -8,7 +8,9 @@
 //!   face list alone and kept separate from positions.
 //! * [`read_mesh`] / [`write_mesh`]: `.obj`, `.off`, `.ply` (ascii and binary), `.stl`
 //!   (ascii and binary), each optionally `.gz`. Reading validates ([`validate`]) and
-//!   reports errors as `file:line: what is wrong, what was expected`.
+//!   reports errors as `file:line: what is wrong, what was expected`;
+//!   [`read_mesh_for_remeshing`] first flips zero-area triangles away
+//!   ([`flip_degenerate_triangles`]), which leaves the surface as it is.
 //! * [`generate`]: grids, an irregular grid, an icosphere and a torus for tests and demos.
 //!
 //! ```
@@ -34,15 +36,17 @@ pub mod atomic;
 mod error;
 pub mod generate;
 mod io;
+mod repair;
 pub mod test_meshes;
 mod topology;
 mod validate;
 
 pub use error::MeshError;
 pub use io::{
-    Encoding, LoadedMesh, MeshFormat, read_mesh, read_mesh_bytes, write_mesh, write_mesh_to,
-    write_mesh_with, write_mesh_with_encoding,
+    Encoding, LoadedMesh, MeshFormat, read_mesh, read_mesh_bytes, read_mesh_for_remeshing,
+    write_mesh, write_mesh_to, write_mesh_with, write_mesh_with_encoding,
 };
+pub use repair::flip_degenerate_triangles;
 pub use topology::{Edge, Topology, loop_length};
 pub use validate::{DEGENERATE_AREA_TOLERANCE, drop_unreferenced, validate};
 

@@ -123,6 +123,19 @@ pub(crate) type ParseError = (MeshError, Option<usize>);
 /// data (`.gz`) is decompressed. Every error starts with `path:line:` (no line for binary
 /// data) and names the element and what was expected.
 pub fn read_mesh(path: &Path) -> Result<LoadedMesh, MeshError> {
+    read_mesh_repairing(path, false)
+}
+
+/// Like [`read_mesh`], but zero-area triangles whose longest edge can be flipped are
+/// flipped first ([`crate::flip_degenerate_triangles`]: the surface stays the same, its
+/// triangulation changes), with a warning naming them. For input that is remeshed
+/// anyway, where the faces themselves are not kept; a degenerate face that cannot be
+/// flipped is refused as by [`read_mesh`].
+pub fn read_mesh_for_remeshing(path: &Path) -> Result<LoadedMesh, MeshError> {
+    read_mesh_repairing(path, true)
+}
+
+fn read_mesh_repairing(path: &Path, repair: bool) -> Result<LoadedMesh, MeshError> {
     let (format, gz) = MeshFormat::from_path(path)?;
     let raw = std::fs::read(path).map_err(|e| MeshError::Io(e).in_file(path, None))?;
     let bytes = if raw.starts_with(&[0x1f, 0x8b]) {
@@ -143,7 +156,7 @@ pub fn read_mesh(path: &Path) -> Result<LoadedMesh, MeshError> {
     } else {
         raw
     };
-    read_parsed(parse(&bytes, format), format, path)
+    read_parsed(parse(&bytes, format), format, path, repair)
 }
 
 /// Like [`read_mesh`] for data already in memory (not compressed); `name` stands in for
@@ -153,7 +166,7 @@ pub fn read_mesh_bytes(
     format: MeshFormat,
     name: &str,
 ) -> Result<LoadedMesh, MeshError> {
-    read_parsed(parse(bytes, format), format, Path::new(name))
+    read_parsed(parse(bytes, format), format, Path::new(name), false)
 }
 
 fn parse(bytes: &[u8], format: MeshFormat) -> Result<Parsed, ParseError> {
@@ -169,11 +182,17 @@ fn read_parsed(
     parsed: Result<Parsed, ParseError>,
     format: MeshFormat,
     path: &Path,
+    repair: bool,
 ) -> Result<LoadedMesh, MeshError> {
     // Messages about the file count its elements as the file does (the parsers'
     // own messages already do).
     let first = format.first_index();
     let mut p = parsed.map_err(|(e, line)| e.numbered_from(first).in_file(path, line))?;
+    let flipped = if repair {
+        crate::flip_degenerate_triangles(&mut p.mesh)
+    } else {
+        Vec::new()
+    };
     match validate_located(&p.mesh) {
         Ok(_) => {}
         Err((e, loc)) => {
@@ -191,6 +210,26 @@ fn read_parsed(
         .into_iter()
         .map(|w| format!("{}: {w}", path.display()))
         .collect();
+    if !flipped.is_empty() {
+        let shown: Vec<String> = flipped
+            .iter()
+            .take(8)
+            .map(|&f| {
+                let line = p
+                    .face_lines
+                    .get(f)
+                    .map_or(String::new(), |l| format!(" (line {l})"));
+                format!("{}{line}", f + first as usize)
+            })
+            .collect();
+        warnings.push(format!(
+            "{}: {} zero-area faces had their longest edge flipped (the surface is unchanged): {}{}",
+            path.display(),
+            flipped.len(),
+            shown.join(", "),
+            if flipped.len() > 8 { ", ..." } else { "" }
+        ));
+    }
     if !dropped.is_empty() {
         warnings.push(format!(
             "{}: {}",
