@@ -187,7 +187,7 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
             };
             let loaded = read(path).with_context(|| format!("reading {}", path.display()))?;
             for w in &loaded.warnings {
-                eprintln!("warning: {}: {w}", path.display());
+                eprintln!("warning: {w}");
             }
             let mesh = to_tri(path, loaded.mesh, a.triangulate).with_context(|| {
                 format!(

@@ -106,7 +106,7 @@ fn read_triangles(path: &Path, triangulate: bool) -> Result<TriMesh> {
     let loaded = cpmesh_mesh::read_mesh_for_remeshing(path)
         .with_context(|| format!("reading {}", path.display()))?;
     for w in &loaded.warnings {
-        eprintln!("warning: {}: {w}", path.display());
+        eprintln!("warning: {w}");
     }
     if triangulate {
         return Ok(loaded.mesh.triangulate_fan());

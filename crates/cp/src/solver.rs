@@ -481,6 +481,15 @@ impl Best {
 /// term left them farther (0.36–0.98).
 const PULL_BELOW_DELTA: f64 = 5e-2;
 
+/// Iterations of that pull round. The band of the polish after it (`relaxed_distance`)
+/// bounds the distance from Φ now, so the pull need only point the mesh back towards
+/// Φ. Measured with `cpmesh remesh-table` (iterations in all, remeshed, before → after
+/// 5 → 2): fandisk 35 → 32, lion-head 21 → 18, triceratops 22 → 18, mannequin-devil
+/// 21 → 18, cactus 19 → 18, three_peaks 34 → 33, spot 23 → 23; every vertex still within
+/// the band (0.40 % of the diagonal). With 1: spot 23 → 31. Before the band, a pull of
+/// 2–3 iterations had left mannequin-devil 0.38–0.40 % off Φ instead of 0.31 %.
+const PULL_MAX_ITERATIONS: usize = 2;
+
 /// λ2 of that pull round, and the weight of the one-sided band term of the polish
 /// after it (`relaxed_distance`), relative to the option's λ2. For the band, measured
 /// at a band of 0.4 % on a cow, a triceratops and a CAD part (iterations of the
@@ -1392,7 +1401,7 @@ impl Solver<'_> {
                 weight_boundary: o.weight_boundary,
                 weight_prox,
                 fairness,
-                max_iterations: (*remaining).min(5),
+                max_iterations: (*remaining).min(if pulled { PULL_MAX_ITERATIONS } else { 5 }),
                 on_surface: false,
                 normals_from_start: true,
                 // Under the fairness term a round settles in one or two steps; the

@@ -394,3 +394,19 @@ fn ply_element_without_properties_and_huge_count_is_skipped_fast() {
     let loaded = read_mesh(&path).unwrap();
     assert_eq!(loaded.mesh.faces.len(), 1);
 }
+
+#[test]
+fn faces_in_triangle_strips_are_named_not_lost() {
+    // A scan whose faces are one PLY 'tristrips' element (as common-3d-test-models'
+    // igea.ply): read as vertices only, it must be an error that says why, not an
+    // empty mesh that fails later as "no faces".
+    let ply = b"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n\
+property float z\nelement tristrips 1\nproperty list int int vertex_indices\nend_header\n\
+0 0 0\n1 0 0\n0 1 0\n1 1 0\n4 0 1 2 3\n";
+    let (msg, _) = read_err("strip.ply", ply);
+    assert!(msg.contains("expected at least one face"), "{msg}");
+    assert!(msg.contains("tristrips"), "{msg}");
+    // An OBJ of vertices only is refused the same way.
+    let (msg, _) = read_err("points.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+    assert!(msg.contains("expected at least one face"), "{msg}");
+}

@@ -188,6 +188,15 @@ fn read_parsed(
     // own messages already do).
     let first = format.first_index();
     let mut p = parsed.map_err(|(e, line)| e.numbered_from(first).in_file(path, line))?;
+    if p.mesh.faces.is_empty() && !p.mesh.positions.is_empty() {
+        // Every use of a mesh here needs faces; say why there are none.
+        return Err(MeshError::parse(
+            "at least one face",
+            "vertices only (a point cloud, or faces in an element this reader skips: PLY \
+             faces are read from an element 'face' only, not from 'tristrips')",
+        )
+        .in_file(path, None));
+    }
     let flipped = if repair {
         crate::flip_degenerate_triangles(&mut p.mesh)
     } else {
