@@ -1919,12 +1919,13 @@ impl Solver<'_> {
         let mut out = Vec::new();
         let input_min_angle = min_angle_deg(self.positions, &self.triangles);
         if q.sliver_faces > 0 || input_min_angle < SLIVER_ANGLE_DEG {
+            let input_slivers = faces_below_deg(self.positions, &self.triangles, SLIVER_ANGLE_DEG);
             out.push(Obstruction {
                 kind: "slivers".into(),
                 value: q.min_angle_deg.min(input_min_angle),
                 detail: format!(
-                    "{} faces have an angle below {SLIVER_ANGLE_DEG}° (smallest {:.1}° at the end, {:.1}° in the input)",
-                    q.sliver_faces, q.min_angle_deg, input_min_angle
+                    "{} faces of the input and {} at the end have an angle below {SLIVER_ANGLE_DEG}° (smallest {:.1}° in the input, {:.1}° at the end)",
+                    input_slivers, q.sliver_faces, input_min_angle, q.min_angle_deg
                 ),
                 remedy: "remesh the input isotropically: `cpmesh optimize --remesh`, or the stage mesh.remesh before cp.optimize".into(),
             });
@@ -2075,17 +2076,28 @@ fn face_normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVec3> {
 
 /// Smallest interior angle of a triangle mesh (degrees).
 fn min_angle_deg(positions: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
-    triangles
-        .par_iter()
-        .map(|t| {
-            (0..3)
-                .map(|k| {
-                    let [a, b, c] = [0, 1, 2].map(|d| positions[t[(k + d) % 3] as usize]);
-                    (b - a).angle_between(c - a).to_degrees()
-                })
-                .fold(180.0, f64::min)
-        })
-        .reduce(|| 180.0, f64::min)
+    face_min_angles_deg(positions, triangles).reduce(|| 180.0, f64::min)
+}
+
+/// Faces with an angle below `bound` degrees.
+fn faces_below_deg(positions: &[DVec3], triangles: &[[u32; 3]], bound: f64) -> usize {
+    face_min_angles_deg(positions, triangles)
+        .filter(|&a| a < bound)
+        .count()
+}
+
+fn face_min_angles_deg<'a>(
+    positions: &'a [DVec3],
+    triangles: &'a [[u32; 3]],
+) -> impl ParallelIterator<Item = f64> + 'a {
+    triangles.par_iter().map(|t| {
+        (0..3)
+            .map(|k| {
+                let [a, b, c] = [0, 1, 2].map(|d| positions[t[(k + d) % 3] as usize]);
+                (b - a).angle_between(c - a).to_degrees()
+            })
+            .fold(180.0, f64::min)
+    })
 }
 
 /// Interior edges of the mesh whose faces meet at more than [`CREASE_ANGLE_DEG`] from

@@ -396,17 +396,32 @@ fn ply_element_without_properties_and_huge_count_is_skipped_fast() {
 }
 
 #[test]
-fn faces_in_triangle_strips_are_named_not_lost() {
+fn faces_in_triangle_strips_are_read() {
     // A scan whose faces are one PLY 'tristrips' element (as common-3d-test-models'
-    // igea.ply): read as vertices only, it must be an error that says why, not an
-    // empty mesh that fails later as "no faces".
-    let ply = b"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n\
+    // igea.ply): strips 0 1 2 3 and 3 2 4 (joined by -1) give three triangles, all
+    // facing +z, which every other reader of the format would make of them too.
+    let ply = b"ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\n\
 property float z\nelement tristrips 1\nproperty list int int vertex_indices\nend_header\n\
-0 0 0\n1 0 0\n0 1 0\n1 1 0\n4 0 1 2 3\n";
-    let (msg, _) = read_err("strip.ply", ply);
+0 0 0\n1 0 0\n0 1 0\n1 1 0\n0 2 0\n8 0 1 2 3 -1 2 3 4\n";
+    let loaded = read_mesh_bytes(ply, cpmesh_mesh::MeshFormat::Ply, "strip.ply").unwrap();
+    let m = TriMesh::try_from(loaded.mesh).unwrap();
+    assert_eq!(m.triangles, vec![[0, 1, 2], [2, 1, 3], [2, 3, 4]]);
+    for t in &m.triangles {
+        let [a, b, c] = t.map(|v| m.positions[v as usize]);
+        assert!((b - a).cross(c - a).z > 0.0, "{t:?}");
+    }
+}
+
+#[test]
+fn a_file_without_faces_is_named_not_lost() {
+    // Vertices only (a point cloud, or faces in an element the reader skips): an error
+    // that says why, not an empty mesh that fails later as "no faces".
+    let ply = b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+property float z\nelement edge 1\nproperty int vertex1\nproperty int vertex2\nend_header\n\
+0 0 0\n1 0 0\n0 1 0\n0 1\n";
+    let (msg, _) = read_err("edges.ply", ply);
     assert!(msg.contains("expected at least one face"), "{msg}");
-    assert!(msg.contains("tristrips"), "{msg}");
-    // An OBJ of vertices only is refused the same way.
+    assert!(msg.contains("'face' and 'tristrips'"), "{msg}");
     let (msg, _) = read_err("points.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n");
     assert!(msg.contains("expected at least one face"), "{msg}");
 }

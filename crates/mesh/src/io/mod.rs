@@ -193,7 +193,7 @@ fn read_parsed(
         return Err(MeshError::parse(
             "at least one face",
             "vertices only (a point cloud, or faces in an element this reader skips: PLY \
-             faces are read from an element 'face' only, not from 'tristrips')",
+             faces are read from the elements 'face' and 'tristrips')",
         )
         .in_file(path, None));
     }

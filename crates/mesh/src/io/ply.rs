@@ -1,12 +1,38 @@
 //! Stanford PLY: ascii, binary_little_endian and binary_big_endian. Reads `vertex`
-//! (`x`, `y`, `z` of any scalar type) and `face` (`vertex_indices` or `vertex_index`
-//! list); other elements and properties are skipped with a warning.
+//! (`x`, `y`, `z` of any scalar type), `face` (`vertex_indices` or `vertex_index`
+//! list) and `tristrips` (a `vertex_indices` list of triangle strips, -1 between
+//! strips, as older range scans store their faces); other elements and properties are
+//! skipped with a warning.
 
 use super::{ParseError, Parsed, Tokens, push_f64, quote};
 use crate::io::Encoding;
 use crate::{MeshError, PolyMesh};
 use glam::DVec3;
 use std::io::Write;
+
+/// A -1 entry of a `tristrips` list: the next strip starts.
+const STRIP_RESTART: u32 = u32::MAX;
+
+/// The triangles of triangle strips separated by [`STRIP_RESTART`]: in a strip
+/// v0 v1 v2 v3 …, triangle k is (v_k, v_k+1, v_k+2) for even k and (v_k+1, v_k, v_k+2)
+/// for odd k, so that all face the same way; triangles with a repeated vertex (the
+/// joins strips use) are dropped.
+fn strip_triangles(entries: &[u32]) -> Vec<[u32; 3]> {
+    let mut out = Vec::new();
+    for strip in entries.split(|&v| v == STRIP_RESTART) {
+        for (k, w) in strip.windows(3).enumerate() {
+            let t = if k % 2 == 0 {
+                [w[0], w[1], w[2]]
+            } else {
+                [w[1], w[0], w[2]]
+            };
+            if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
+                out.push(t);
+            }
+        }
+    }
+    out
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Scalar {
@@ -311,6 +337,10 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
                 seen_face = true;
                 2
             }
+            "tristrips" => {
+                seen_face = true;
+                3
+            }
             _ => 0,
         };
         let mut xyz = [usize::MAX; 3];
@@ -341,7 +371,7 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
                 warnings.push(format!("ignored vertex properties {}", extra.join(", ")));
             }
             positions.reserve(el.count.min(1 << 24));
-        } else if kind == 2 {
+        } else if kind >= 2 {
             list = el
                 .props
                 .iter()
@@ -349,7 +379,7 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
                 .ok_or_else(|| {
                     (
                         MeshError::parse(
-                            "a list property 'vertex_indices' (or 'vertex_index') in element 'face'",
+                            format!("a list property 'vertex_indices' (or 'vertex_index') in element '{}'", el.name),
                             "none",
                         ),
                         Some(el.line),
@@ -420,7 +450,9 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
                             let v = body.value(*ity, &|| {
                                 format!("entry {k} of list '{name}' of {} {item} ({n} entries announced)", el.name)
                             })?;
-                            if pi == list {
+                            if pi == list && kind == 3 && v == -1.0 {
+                                face.push(STRIP_RESTART);
+                            } else if pi == list {
                                 if v < 0.0 || v > u32::MAX as f64 || v.fract() != 0.0 {
                                     return Err((
                                         MeshError::IndexOutOfRange {
@@ -446,6 +478,13 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
                 faces.push(face);
                 if let Some(l) = line {
                     face_lines.push(l);
+                }
+            } else if kind == 3 {
+                for t in strip_triangles(&face) {
+                    faces.push(t.to_vec());
+                    if let Some(l) = line {
+                        face_lines.push(l);
+                    }
                 }
             }
         }
