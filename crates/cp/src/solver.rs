@@ -407,6 +407,8 @@ struct Round {
     distance_band: Option<f64>,
     /// [`SolverOptions::min_damping_decrease`], if not the solver's default.
     min_damping_decrease: Option<f64>,
+    /// [`SolverOptions::max_rejections_after_progress`].
+    max_rejections_after_progress: Option<usize>,
     /// A round that must converge: its cost tolerance does not judge the first step
     /// after rejected ones ([`SolverOptions::cost_tolerance_after_rejection`] false).
     /// three_peaks at 7 600 faces: the banded polish stopped after four rejections and
@@ -525,6 +527,17 @@ const DIRECT_MIN_PROGRESS: &[(usize, f64)] = &[(5, 2.0), (8, 10.0)];
 /// 8 iterations, gains of 1.4–3.2× per 4); the slowest round that ended exact gained
 /// at least 6.2× per 4 iterations after its 8th.
 const DIRECT_MIN_WINDOW_PROGRESS: (usize, f64) = (4, 2.0);
+
+/// The round on Φ also hands on after this many rejected steps in a row that follow an
+/// accepted one ([`SolverOptions::max_rejections_after_progress`]): the linear model on
+/// Φ, which had worked, failed that often (the damping rose ×1024). The rounds on Φ
+/// that ended exact had at most 3 in a row after an accepted step (a CAD patch as
+/// given: two accepted, three rejected, then exact). Measured with `cpmesh
+/// remesh-table` (iterations in all): fandisk's round on Φ, two accepted steps and
+/// five rejected, 9 → 7, 32 → 30 in all; as given AcrossRiver 59 → 57 and elephant
+/// 34 → 32; at half the default size double-torus 25 → 21 and pipe 25 → 22; no
+/// verdict changed.
+const DIRECT_MAX_REJECTIONS: usize = 4;
 
 /// The λ2 = 0 polish of step 1b runs on while an accepted step gains at least this
 /// fraction of the cost, and leaves the rest of the budget to the fairness restart once
@@ -1000,6 +1013,7 @@ impl Solver<'_> {
             cost_tolerance: Some(STALLED_GAIN),
             min_progress: DIRECT_MIN_PROGRESS,
             min_window_progress: Some(DIRECT_MIN_WINDOW_PROGRESS),
+            max_rejections_after_progress: Some(DIRECT_MAX_REJECTIONS),
             ..Round::default()
         };
         let mut exact = run(direct, &mut x, summary, &mut remaining, &mut best)?;
@@ -1240,6 +1254,17 @@ impl Solver<'_> {
                     ..Round::default()
                 };
                 exact = run(round, x, summary, remaining, best)?;
+                // No admissible step at its first iteration (the step guard refused every
+                // damping): the next rounds start from the same point with only λ3
+                // changed, and fared the same (three_peaks from the round on Φ's end:
+                // three such rounds of one iteration each).
+                if !exact
+                    && summary.rounds.last().is_some_and(|r| {
+                        r.stop_reason == StopReason::NoProgress && r.iterations <= 1
+                    })
+                {
+                    break;
+                }
             }
             if !(exact && from_round_on_phi) {
                 break;
@@ -1553,6 +1578,7 @@ impl Solver<'_> {
                 .unwrap_or(SolverOptions::default().cost_tolerance),
             min_progress: round.min_progress.to_vec(),
             min_window_progress: round.min_window_progress,
+            max_rejections_after_progress: round.max_rejections_after_progress,
             min_damping_decrease: round
                 .min_damping_decrease
                 .unwrap_or(SolverOptions::default().min_damping_decrease),

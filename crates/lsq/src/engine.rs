@@ -377,6 +377,16 @@ pub(crate) fn run(
             stop_reason = StopReason::SlowProgress;
             break;
         }
+        // A run of rejected steps after progress: the linear model failed this often
+        // where it had worked (the damping rose ×2^(n(n+1)/2)).
+        if let Some(n) = opt.max_rejections_after_progress
+            && k > n
+            && history[k - n..].iter().all(|r| !r.accepted)
+            && history[..k - n].iter().any(|r| r.accepted)
+        {
+            stop_reason = StopReason::SlowProgress;
+            break;
+        }
         let t_iter = Instant::now();
         if !rejected_here {
             damped_resolves = 0;

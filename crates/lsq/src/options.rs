@@ -114,6 +114,13 @@ pub struct SolverOptions {
     /// same rounds as `min_progress`, later: a solve that gained fast at first and then
     /// creeps towards a nonzero minimum. Default None.
     pub min_window_progress: Option<(usize, f64)>,
+    /// `Some(n)`: stop once `n` steps in a row were rejected after at least one was
+    /// accepted. For the same rounds as `min_progress`: a solve whose linear model keeps
+    /// failing where it had worked (the damping rises ×2, ×4, ×8 … per rejection) has
+    /// met a fold of its constraint, and a continuation does better from there. A run
+    /// of rejections before the first accepted step (the search for the damping) does
+    /// not count. Default None.
+    pub max_rejections_after_progress: Option<usize>,
     /// After an accepted step with gain ratio ρ (actual over predicted decrease) the
     /// damping is multiplied by max(1 − (2ρ − 1)³, this): Nielsen's update, whose
     /// published floor is 1/3. A lower floor lets a solve whose first steps needed
@@ -179,6 +186,7 @@ impl Default for SolverOptions {
             parallel_factorization: true,
             min_progress: Vec::new(),
             min_window_progress: None,
+            max_rejections_after_progress: None,
             min_damping_decrease: 1.0 / 3.0,
             cost_tolerance_after_rejection: true,
             max_backtracks: 0,

@@ -974,3 +974,64 @@ fn the_damping_falls_no_faster_than_its_floor() {
     assert!(faster.iter().all(|&q| q >= 0.1 - 1e-9), "{faster:?}");
     assert!(faster.iter().any(|&q| q < 1.0 / 3.0 - 1e-3), "{faster:?}");
 }
+
+#[test]
+fn a_run_of_rejections_after_progress_hands_on() {
+    // Rosenbrock from (-1.2, 1): its first step is accepted, then a run of rejected
+    // ones searches for the damping. Asked to stop after that many rejections in a
+    // row, the solve stops right there; asked for one more than its longest such run,
+    // it runs as if free.
+    let run = |max_rejections_after_progress| {
+        let mut x = vec![-1.2, 1.0];
+        let mut p = problem(2, vec![(Box::new(Rosenbrock { pairs: 1 }), 1.0)]);
+        let opt = SolverOptions {
+            max_rejections_after_progress,
+            ..Default::default()
+        };
+        solve(&mut p, &mut x, &opt).unwrap()
+    };
+    let free = run(None);
+    assert!(free.converged);
+    let h = &free.history;
+    let first = h.iter().position(|r| r.accepted).unwrap();
+    let start = first + 1;
+    let len = h[start..].iter().take_while(|r| !r.accepted).count();
+    assert!(
+        len >= 2,
+        "a rejection run after the first accepted step: {len}"
+    );
+    let stopped = run(Some(len));
+    assert_eq!(stopped.stop_reason, StopReason::SlowProgress);
+    assert_eq!(stopped.history.len(), start + len);
+    assert!(!stopped.converged);
+    let longest = h[start..]
+        .split(|r| r.accepted)
+        .map(<[_]>::len)
+        .max()
+        .unwrap();
+    let kept = run(Some(longest + 1));
+    assert_eq!(kept.iterations, free.iterations);
+    assert_eq!(kept.final_cost, free.final_cost);
+}
+
+#[test]
+fn rejections_before_any_progress_do_not_hand_on() {
+    // From a tiny damping a Gauss-Newton step on this start is rejected before any is
+    // accepted (the search for the damping); the rule must not count those.
+    let run = |max_rejections_after_progress| {
+        let mut x = vec![-1.2, 1.0];
+        let mut p = problem(2, vec![(Box::new(Rosenbrock { pairs: 1 }), 1.0)]);
+        let opt = SolverOptions {
+            max_rejections_after_progress,
+            initial_damping: 1e-12,
+            ..Default::default()
+        };
+        solve(&mut p, &mut x, &opt).unwrap()
+    };
+    let free = run(None);
+    let leading = free.history.iter().take_while(|r| !r.accepted).count();
+    assert!(leading >= 2, "{leading}");
+    let ruled = run(Some(leading));
+    assert_eq!(ruled.iterations, free.iterations);
+    assert_eq!(ruled.final_cost, free.final_cost);
+}
