@@ -1943,9 +1943,8 @@ impl Solver<'_> {
         let o = self.options;
         let q = &s.quality;
         let mut out = Vec::new();
-        let input_min_angle = min_angle_deg(self.positions, &self.triangles);
-        if q.sliver_faces > 0 || input_min_angle < SLIVER_ANGLE_DEG {
-            let input_slivers = faces_below_deg(self.positions, &self.triangles, SLIVER_ANGLE_DEG);
+        let (input_min_angle, input_slivers) = angle_stats(self.positions, &self.triangles);
+        if q.sliver_faces > 0 || input_slivers > 0 {
             out.push(Obstruction {
                 kind: "slivers".into(),
                 value: q.min_angle_deg.min(input_min_angle),
@@ -2102,28 +2101,24 @@ fn face_normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVec3> {
 
 /// Smallest interior angle of a triangle mesh (degrees).
 fn min_angle_deg(positions: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
-    face_min_angles_deg(positions, triangles).reduce(|| 180.0, f64::min)
+    angle_stats(positions, triangles).0
 }
 
-/// Faces with an angle below `bound` degrees.
-fn faces_below_deg(positions: &[DVec3], triangles: &[[u32; 3]], bound: f64) -> usize {
-    face_min_angles_deg(positions, triangles)
-        .filter(|&a| a < bound)
-        .count()
-}
-
-fn face_min_angles_deg<'a>(
-    positions: &'a [DVec3],
-    triangles: &'a [[u32; 3]],
-) -> impl ParallelIterator<Item = f64> + 'a {
-    triangles.par_iter().map(|t| {
-        (0..3)
-            .map(|k| {
-                let [a, b, c] = [0, 1, 2].map(|d| positions[t[(k + d) % 3] as usize]);
-                (b - a).angle_between(c - a).to_degrees()
-            })
-            .fold(180.0, f64::min)
-    })
+/// Smallest interior angle of a triangle mesh (degrees) and its faces with an angle
+/// below [`SLIVER_ANGLE_DEG`], in one pass.
+fn angle_stats(positions: &[DVec3], triangles: &[[u32; 3]]) -> (f64, usize) {
+    triangles
+        .par_iter()
+        .map(|t| {
+            let smallest = (0..3)
+                .map(|k| {
+                    let [a, b, c] = [0, 1, 2].map(|d| positions[t[(k + d) % 3] as usize]);
+                    (b - a).angle_between(c - a).to_degrees()
+                })
+                .fold(180.0, f64::min);
+            (smallest, usize::from(smallest < SLIVER_ANGLE_DEG))
+        })
+        .reduce(|| (180.0, 0), |(a, m), (b, n)| (a.min(b), m + n))
 }
 
 /// Interior edges of the mesh whose faces meet at more than [`CREASE_ANGLE_DEG`] from

@@ -2,17 +2,12 @@
 //! be read for remeshing instead of being refused.
 
 use crate::PolyMesh;
-use crate::validate::{DEGENERATE_AREA_TOLERANCE, vector_area};
+use crate::validate::degenerate_face;
 use std::collections::HashMap;
 
-/// Whether triangle `t` has zero area by [`DEGENERATE_AREA_TOLERANCE`] (the test
-/// [`crate::validate`] refuses it by).
+/// Whether triangle `t` has zero area (the test [`crate::validate`] refuses it by).
 fn degenerate(mesh: &PolyMesh, t: [u32; 3]) -> bool {
-    let p = t.map(|v| mesh.positions[v as usize]);
-    let longest = (0..3)
-        .map(|k| p[k].distance(p[(k + 1) % 3]))
-        .fold(0.0, f64::max);
-    vector_area(&mesh.positions, &t).length() <= DEGENERATE_AREA_TOLERANCE * longest * longest
+    degenerate_face(&mesh.positions, &t).is_some()
 }
 
 /// Flips the longest edge of every zero-area triangle whose three vertices are distinct
@@ -101,6 +96,7 @@ pub fn flip_degenerate_triangles(mesh: &mut PolyMesh) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::validate::vector_area;
     use glam::DVec3;
 
     #[test]

@@ -27,6 +27,18 @@ pub(crate) fn vector_area(positions: &[DVec3], face: &[u32]) -> DVec3 {
     0.5 * n
 }
 
+/// `Some((area, longest edge))` when the face's area is at most
+/// [`DEGENERATE_AREA_TOLERANCE`] times its longest edge squared.
+pub(crate) fn degenerate_face(positions: &[DVec3], face: &[u32]) -> Option<(f64, f64)> {
+    let area = vector_area(positions, face).length();
+    let longest = (0..face.len())
+        .map(|k| {
+            positions[face[k] as usize].distance(positions[face[(k + 1) % face.len()] as usize])
+        })
+        .fold(0.0, f64::max);
+    (area <= DEGENERATE_AREA_TOLERANCE * longest * longest).then_some((area, longest))
+}
+
 /// Checks a polygon mesh and returns warnings for things that are not fatal.
 ///
 /// Errors, in this order: vertex count beyond `u32`, non-finite coordinate, face with
@@ -96,15 +108,7 @@ pub(crate) fn validate_located(mesh: &PolyMesh) -> Result<Vec<String>, (MeshErro
                 ));
             }
         }
-        let area = vector_area(&mesh.positions, face).length();
-        let longest = (0..face.len())
-            .map(|k| {
-                let a = mesh.positions[face[k] as usize];
-                let b = mesh.positions[face[(k + 1) % face.len()] as usize];
-                a.distance(b)
-            })
-            .fold(0.0, f64::max);
-        if area <= DEGENERATE_AREA_TOLERANCE * longest * longest {
+        if let Some((area, longest)) = degenerate_face(&mesh.positions, face) {
             return Err((
                 MeshError::DegenerateFace {
                     face: fi,
@@ -146,19 +150,31 @@ fn unreferenced(mesh: &PolyMesh) -> Vec<u32> {
 }
 
 pub(crate) fn unreferenced_warning(ids: &[u32], dropped: bool) -> String {
-    const SHOWN: usize = 8;
-    let first: Vec<String> = ids.iter().take(SHOWN).map(|v| v.to_string()).collect();
     format!(
-        "{} unreferenced vertices (used by no face){}: {}{}",
+        "{} unreferenced vertices (used by no face){}: {}",
         ids.len(),
         if dropped {
             " dropped"
         } else {
             ", to be dropped"
         },
-        first.join(", "),
-        if ids.len() > SHOWN { ", ..." } else { "" }
+        first_few(ids.iter().map(u32::to_string))
     )
+}
+
+/// The first 8 items joined by ", ", and ", ..." when there are more: how a warning
+/// names the elements it is about.
+pub(crate) fn first_few(items: impl Iterator<Item = String>) -> String {
+    const SHOWN: usize = 8;
+    let mut items = items.peekable();
+    let mut shown: Vec<String> = Vec::with_capacity(SHOWN);
+    while shown.len() < SHOWN
+        && let Some(item) = items.next()
+    {
+        shown.push(item);
+    }
+    let more = if items.peek().is_some() { ", ..." } else { "" };
+    format!("{}{more}", shown.join(", "))
 }
 
 /// Removes vertices used by no face, renumbering faces; returns the original indices of

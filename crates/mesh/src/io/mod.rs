@@ -12,7 +12,7 @@ mod ply;
 mod stl;
 
 use crate::topology::Loc;
-use crate::validate::{drop_unreferenced, unreferenced_warning, validate_located};
+use crate::validate::{drop_unreferenced, first_few, unreferenced_warning, validate_located};
 use crate::{MeshError, PolyMesh};
 use std::io::{Read, Write};
 use std::path::Path;
@@ -220,23 +220,18 @@ fn read_parsed(
         .map(|w| format!("{}: {w}", path.display()))
         .collect();
     if !flipped.is_empty() {
-        let shown: Vec<String> = flipped
-            .iter()
-            .take(8)
-            .map(|&f| {
-                let line = p
-                    .face_lines
-                    .get(f)
-                    .map_or(String::new(), |l| format!(" (line {l})"));
-                format!("{}{line}", f + first as usize)
-            })
-            .collect();
+        let faces = flipped.iter().map(|&f| {
+            let line = p
+                .face_lines
+                .get(f)
+                .map_or(String::new(), |l| format!(" (line {l})"));
+            format!("{}{line}", f + first as usize)
+        });
         warnings.push(format!(
-            "{}: {} zero-area faces had their longest edge flipped (the surface is unchanged): {}{}",
+            "{}: {} zero-area faces had their longest edge flipped (the surface is unchanged): {}",
             path.display(),
             flipped.len(),
-            shown.join(", "),
-            if flipped.len() > 8 { ", ..." } else { "" }
+            first_few(faces)
         ));
     }
     if !dropped.is_empty() {
