@@ -282,6 +282,13 @@ impl StepCheck for StepGuard {
         ratio_sq.sqrt().min(flip).min(1.0)
     }
 
+    fn start_admissible(&self, x: &[f64]) -> bool {
+        // A face turned 90° or more from its reference already has no positive root
+        // to stop short of (`first_positive_root` is 0): every step would be cut to
+        // nothing.
+        self.keeps_orientation(&self.positions(x))
+    }
+
     fn admissible(&self, x_old: &[f64], x_new: &[f64]) -> bool {
         let (p0, p1) = (self.positions(x_old), self.positions(x_new));
         // The engine already shortened the step to the trust region; allow rounding.
@@ -1254,13 +1261,16 @@ impl Solver<'_> {
                     ..Round::default()
                 };
                 exact = run(round, x, summary, remaining, best)?;
-                // No admissible step at its first iteration (the step guard refused every
+                // No admissible step from its start (a face already turned 90° from the
+                // input's normal: three_peaks from the round on Φ's end, whose tips slid
+                // along Φ) or at its first iteration (the step guard refused every
                 // damping): the next rounds start from the same point with only λ3
-                // changed, and fared the same (three_peaks from the round on Φ's end:
-                // three such rounds of one iteration each).
+                // changed, and fared the same (three_peaks: three such rounds of one
+                // iteration each, before the start was checked).
                 if !exact
                     && summary.rounds.last().is_some_and(|r| {
-                        r.stop_reason == StopReason::NoProgress && r.iterations <= 1
+                        r.stop_reason == StopReason::InadmissibleStart
+                            || (r.stop_reason == StopReason::NoProgress && r.iterations <= 1)
                     })
                 {
                     break;

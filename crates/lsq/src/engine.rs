@@ -347,10 +347,15 @@ pub(crate) fn run(
 
     // Damped re-solves of the current iteration (`damp_truncated_steps`).
     let mut damped_resolves = 0usize;
+    let start_admissible = step_check.is_none_or(|sc| sc.start_admissible(&x));
     let stop_reason;
     'outer: loop {
         if max_res <= opt.residual_tolerance {
             stop_reason = StopReason::ResidualTolerance;
+            break;
+        }
+        if !start_admissible {
+            stop_reason = StopReason::InadmissibleStart;
             break;
         }
         if n == 0 {

@@ -39,6 +39,15 @@ pub trait StepCheck: Send + Sync {
         let _ = (x_old, x_new);
         1.0
     }
+    /// Whether the starting point `x` satisfies what `admissible` asks of every trial
+    /// point. When it does not (a face already turned past what the check allows),
+    /// every step would be cut to nothing and the damping searched up to its bound for
+    /// one factorization after another; the engine stops at once instead
+    /// ([`crate::StopReason::InadmissibleStart`], no iteration). Default: true.
+    fn start_admissible(&self, x: &[f64]) -> bool {
+        let _ = x;
+        true
+    }
     /// Whether the variables are coordinates in a moving chart (tangent-plane offsets
     /// of points kept on a surface): then the engine calls `retract` on every admissible
     /// trial point before evaluating it, judges the step by the residuals at the

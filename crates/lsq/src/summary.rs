@@ -61,6 +61,10 @@ pub enum StopReason {
     /// first iterations, or than [`crate::SolverOptions::min_window_progress`] asks
     /// over its last ones.
     SlowProgress,
+    /// The starting point itself fails the step check
+    /// ([`crate::StepCheck::start_admissible`]), so no step from it can pass: the
+    /// solve returns before its first iteration.
+    InadmissibleStart,
 }
 
 /// What a solve did. Returned instead of an error whether or not it converged.

@@ -446,6 +446,9 @@ impl StepCheck for &Bound {
         self.calls.fetch_add(1, AtomicOrdering::Relaxed);
         new[0] <= self.max
     }
+    fn start_admissible(&self, x: &[f64]) -> bool {
+        x[0] <= self.max
+    }
 }
 
 #[test]
@@ -472,6 +475,36 @@ fn step_check_is_honoured() {
     assert!(s.history.iter().any(|h| !h.accepted));
     // It still made progress inside the admissible region.
     assert!(s.final_cost < s.initial_cost);
+}
+
+#[test]
+fn an_inadmissible_start_stops_before_the_first_iteration() {
+    // The start breaks the bound itself: the engine must return at once, with the
+    // point untouched and no trial point offered to the check.
+    let bound = Bound {
+        max: 0.5,
+        calls: AtomicUsize::new(0),
+    };
+    let far = Bound {
+        max: 0.0,
+        calls: AtomicUsize::new(0),
+    };
+    let mut p = problem(2, vec![(Box::new(Rosenbrock { pairs: 1 }), 1.0)]);
+    p.step_check = Some(Box::new(&bound));
+    let start = vec![0.8, 1.0];
+    let mut x = start.clone();
+    let s = solve(&mut p, &mut x, &SolverOptions::default()).unwrap();
+    assert_eq!(s.stop_reason, StopReason::InadmissibleStart);
+    assert!(!s.converged);
+    assert_eq!(s.iterations, 0);
+    assert_eq!(s.factorizations, 0);
+    assert_eq!(x, start);
+    assert_eq!(bound.calls.load(AtomicOrdering::Relaxed), 0);
+    // A start at the minimum is converged whatever the check says of it.
+    p.step_check = Some(Box::new(&far));
+    let mut x = vec![1.0, 1.0];
+    let s = solve(&mut p, &mut x, &SolverOptions::default()).unwrap();
+    assert_eq!(s.stop_reason, StopReason::ResidualTolerance);
 }
 
 #[test]
