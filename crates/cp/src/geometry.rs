@@ -158,9 +158,8 @@ pub const SLIVER_ANGLE_DEG: f64 = 15.0;
 pub const COLLAPSE_RATIO: f64 = 1e-9;
 
 /// A result with its smallest angle below this (degrees) is degenerate whatever δ_bp
-/// says: its incircle is under 1 % of the face and its spheres and beams are not
-/// buildable.
-pub const DEGENERATE_ANGLE_DEG: f64 = 1.0;
+/// says.
+pub use cpmesh_mesh::DEGENERATE_ANGLE_DEG;
 
 /// A result with its shortest edge below this fraction of the mean edge length is
 /// degenerate whatever δ_bp says (edges collapsing: an exact CP mesh needs none).

@@ -48,7 +48,7 @@ pub use io::{
 };
 pub use repair::flip_degenerate_triangles;
 pub use topology::{Edge, Topology, loop_length};
-pub use validate::{DEGENERATE_AREA_TOLERANCE, drop_unreferenced, validate};
+pub use validate::{DEGENERATE_ANGLE_DEG, DEGENERATE_AREA_TOLERANCE, drop_unreferenced, validate};
 
 use glam::DVec3;
 

@@ -13,6 +13,12 @@ use glam::DVec3;
 /// it) is numerically undefined. Thin but genuine slivers (height 1e-10 of the size) pass.
 pub const DEGENERATE_AREA_TOLERANCE: f64 = 1e-14;
 
+/// A mesh with a face whose smallest angle is below this (degrees) is degenerate as a
+/// CP mesh or as a start for one: the face's incircle is under 1 % of it, and its
+/// spheres and beams are not buildable. The CP solver's result check and the remesher's
+/// fallback both use it.
+pub const DEGENERATE_ANGLE_DEG: f64 = 1.0;
+
 /// Vector area (half the Newell normal) of a planar or non-planar polygon.
 pub(crate) fn vector_area(positions: &[DVec3], face: &[u32]) -> DVec3 {
     // Newell's formula around the first vertex: exact for triangles and stable for

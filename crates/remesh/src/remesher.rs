@@ -3,9 +3,9 @@
 use crate::curves::{self, Curves};
 use crate::halfedge::{HalfEdgeMesh, NONE, angles, min_angle, next, prev};
 use crate::quality::{MeshQuality, TopologySummary, mesh_quality};
-use crate::sizing::{self, SizeField};
+use crate::sizing::{self, SizeField, edge_for_faces};
 use crate::{RemeshError, RemeshOptions, Target};
-use cpmesh_mesh::{Topology, TriMesh, loop_length};
+use cpmesh_mesh::{DEGENERATE_ANGLE_DEG, Topology, TriMesh, loop_length};
 use cpmesh_surface::{MeshSurface, ReferenceSurface};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -190,103 +190,36 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
     resample_sizes(&mut m, &ctx);
     secs.setup = t0.elapsed().as_secs_f64();
 
-    let mut scratch = Scratch::default();
     let face_goal = match target {
         Target::InputFaces => Some(phi.triangles.len()),
         Target::Faces(f) => Some(f),
         _ => None,
     };
-    let dbg = |m: &HalfEdgeMesh, what: &str| {
-        if std::env::var("REMESH_DEBUG").is_ok() {
-            let mut mn = f64::INFINITY;
-            for h in 0..m.n_halfedges() {
-                if !m.face_dead[(h / 3) as usize] {
-                    mn = mn.min(edge_len2(m, h).sqrt());
-                }
-            }
-            eprintln!("{what}: shortest edge {mn:.3e}");
-        }
-    };
-    for it in 0..options.iterations {
-        let t = Instant::now();
-        dbg(&m, "start");
-        split_long(&mut m, &ctx);
-        dbg(&m, "split");
-        secs.split += t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        collapse_short(&mut m, &ctx, &mut scratch);
-        m = m.compact();
-        dbg(&m, "collapse");
-        secs.collapse += t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        flip_valence(&mut m, &mut scratch);
-        dbg(&m, "flip");
-        secs.flip += t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        relax(&mut m, &ctx);
-        dbg(&m, "relax");
-        secs.relax += t.elapsed().as_secs_f64();
-        // A uniform target from a face count: the passes leave the count within some
-        // 10 % of the estimate; rescale the length twice to meet it.
-        if let (Some(goal), true) = (face_goal, it == 2 || it == 5)
-            && ctx.field.is_uniform()
-        {
-            let nf = m.live_triangles().count() as f64;
-            ctx.field.scale((nf / goal as f64).sqrt());
-            resample_sizes(&mut m, &ctx);
-        }
-    }
     let lloyd = options.lloyd_iterations.unwrap_or(match input.genus {
         Some(0) => 0,
         _ => 10,
     });
-    let t = Instant::now();
-    for _ in 0..lloyd {
-        relax_to(&mut m, &ctx, Centroid::Voronoi);
-        flip_delaunay(&mut m, &mut scratch);
-    }
-    secs.relax += t.elapsed().as_secs_f64();
-
-    let t = Instant::now();
-    improve_rounds(&mut m, &ctx, &mut scratch, options.quality_rounds);
-    // Faces still below the solver's bounds (none below 15°, 99 % at least 30°) are
-    // pinned by crease curves: corners closer than an edge length to each other, or a
-    // crease vertex whose curve leaves no room (a scan's folds and crumples that passed
-    // the crease filters). A crease is kept for the looks of the result, the bounds are
-    // what the solver needs: release the creases at those faces (the vertices then stay
-    // on Φ, not on the curve) and treat them again, a few times outwards.
-    for _ in 0..3 {
-        let floor = if worst_angle(&m) < MIN_ANGLE.to_radians() {
-            MIN_ANGLE
-        } else if share_below(&m, 30.0) > 0.01 {
-            30.0
+    let plan = Passes {
+        options,
+        face_goal,
+        lloyd,
+    };
+    let start = m.clone();
+    let field_at_start = ctx.field.clone();
+    let stages = coarse_to_fine_scales(&ctx.field, edge_for_faces(area, phi.triangles.len()));
+    let mut m = plan.run(start.clone(), &mut ctx, &[], &mut secs);
+    // Split straight to a target much finer than its edges, an input of long slivers can
+    // end degenerate: then coarse to fine, and the better of the two.
+    let degenerate = DEGENERATE_ANGLE_DEG.to_radians();
+    if worst_angle(&m) < degenerate && !stages.is_empty() {
+        let direct_field = std::mem::replace(&mut ctx.field, field_at_start);
+        let staged = plan.run(start, &mut ctx, &stages, &mut secs);
+        if worst_angle(&staged) > worst_angle(&m) {
+            m = staged;
         } else {
-            break;
-        };
-        if !release_creases_at(&mut m, floor) {
-            break;
-        }
-        improve_rounds(&mut m, &ctx, &mut scratch, options.quality_rounds);
-    }
-    // The last round may have left an ear (its flips are at the start of each round)
-    // or a valence-3 vertex (its collapses).
-    for _ in 0..2 {
-        let ears = flip_ears(&mut m, &mut scratch);
-        let threes = remove_valence_three(&mut m, &ctx, &mut scratch);
-        if ears + threes == 0 {
-            break;
-        }
-        m = m.compact();
-        improve_rounds(&mut m, &ctx, &mut scratch, 2);
-    }
-    flip_ears(&mut m, &mut scratch);
-    // The improvement's collapses may have taken an edge from a tip again.
-    for v in 0..m.pos.len() as u32 {
-        if !m.vert_dead[v as usize] && is_tip(&m, v) && m.valence(v) == 3 {
-            raise_tip_valence(&mut m, &ctx, v, &mut scratch);
+            ctx.field = direct_field;
         }
     }
-    secs.improve = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
     let m = m.compact();
@@ -501,6 +434,158 @@ impl Occupancy {
 const NEAR_VERTEX: f64 = 0.005;
 
 /// Splits every edge longer than 4/3 of its target, sweeping until none is left.
+/// The remesher's passes after the setup, from `m` (the input) to the result, with the
+/// coarse-to-fine stages `stages` first (see [`coarse_to_fine_scales`]; none: straight to
+/// the target).
+struct Passes<'o> {
+    options: &'o RemeshOptions,
+    /// The face count a uniform target was derived from, met by rescaling it.
+    face_goal: Option<usize>,
+    lloyd: usize,
+}
+
+impl Passes<'_> {
+    fn run(
+        &self,
+        mut m: HalfEdgeMesh,
+        ctx: &mut Context<'_>,
+        stages: &[f64],
+        secs: &mut PhaseSeconds,
+    ) -> HalfEdgeMesh {
+        let (options, face_goal, lloyd) = (self.options, self.face_goal, self.lloyd);
+        let mut scratch = Scratch::default();
+        for &scale in stages {
+            ctx.field.scale(scale);
+            resample_sizes(&mut m, ctx);
+            for _ in 0..PRE_STAGE_ITERATIONS {
+                botsch_kobbelt_iteration(&mut m, ctx, &mut scratch, secs);
+            }
+            ctx.field.scale(1.0 / scale);
+            resample_sizes(&mut m, ctx);
+        }
+        for it in 0..options.iterations {
+            botsch_kobbelt_iteration(&mut m, ctx, &mut scratch, secs);
+            // A uniform target from a face count: the passes leave the count within some
+            // 10 % of the estimate; rescale the length twice to meet it.
+            if let (Some(goal), true) = (face_goal, it == 2 || it == 5)
+                && ctx.field.is_uniform()
+            {
+                let nf = m.live_triangles().count() as f64;
+                ctx.field.scale((nf / goal as f64).sqrt());
+                resample_sizes(&mut m, ctx);
+            }
+        }
+        let t = Instant::now();
+        for _ in 0..lloyd {
+            relax_to(&mut m, ctx, Centroid::Voronoi);
+            flip_delaunay(&mut m, &mut scratch);
+        }
+        secs.relax += t.elapsed().as_secs_f64();
+
+        let t = Instant::now();
+        improve_to_the_bar(&mut m, ctx, &mut scratch, options.quality_rounds);
+        secs.improve += t.elapsed().as_secs_f64();
+        m
+    }
+}
+
+/// The angle improvement up to the solver's bounds, then the clean-up of what its last
+/// round may leave (ears, valence-3 vertices, tips that lost an edge).
+fn improve_to_the_bar(
+    m: &mut HalfEdgeMesh,
+    ctx: &Context<'_>,
+    scratch: &mut Scratch,
+    quality_rounds: usize,
+) {
+    improve_rounds(m, ctx, scratch, quality_rounds);
+    // Faces still below the solver's bounds (none below 15°, 99 % at least 30°) are
+    // pinned by crease curves: corners closer than an edge length to each other, or a
+    // crease vertex whose curve leaves no room (a scan's folds and crumples that passed
+    // the crease filters). A crease is kept for the looks of the result, the bounds are
+    // what the solver needs: release the creases at those faces (the vertices then stay
+    // on Φ, not on the curve) and treat them again, a few times outwards.
+    for _ in 0..3 {
+        let floor = if worst_angle(m) < MIN_ANGLE.to_radians() {
+            MIN_ANGLE
+        } else if share_below(m, 30.0) > 0.01 {
+            30.0
+        } else {
+            break;
+        };
+        if !release_creases_at(m, floor) {
+            break;
+        }
+        improve_rounds(m, ctx, scratch, quality_rounds);
+    }
+    // The last round may have left an ear (its flips are at the start of each round)
+    // or a valence-3 vertex (its collapses).
+    for _ in 0..2 {
+        let ears = flip_ears(m, scratch);
+        let threes = remove_valence_three(m, ctx, scratch);
+        if ears + threes == 0 {
+            break;
+        }
+        *m = m.compact();
+        improve_rounds(m, ctx, scratch, 2);
+    }
+    flip_ears(m, scratch);
+    // The improvement's collapses may have taken an edge from a tip again.
+    for v in 0..m.pos.len() as u32 {
+        if !m.vert_dead[v as usize] && is_tip(m, v) && m.valence(v) == 3 {
+            raise_tip_valence(m, ctx, v, scratch);
+        }
+    }
+}
+
+/// Iterations of each coarser stage before the target's own (see
+/// [`coarse_to_fine_scales`]).
+const PRE_STAGE_ITERATIONS: usize = 3;
+
+/// The scales (> 1, coarsest first) of the uniform target at which the remesher runs
+/// a few iterations before the target itself, when that asks for edges much shorter
+/// than an isotropic mesh of the input's face count has (`input_edge`). Split straight
+/// to such a target, an input of long slivers (CAD exports: a flat end cap fanned from
+/// its rim, a barrel of axial strips) has each long edge cut into many points in a
+/// row, and collapses and flips cannot untangle the rows: CGAL's spool refined to 2 588
+/// faces kept 302 faces below 15°, 261 of zero area; at the input's 1 294 faces none.
+/// Each stage halves the edge length from the input's down to the target; an empty
+/// list for a graded field or a target within 1.1× of the input's edge.
+fn coarse_to_fine_scales(field: &SizeField, input_edge: f64) -> Vec<f64> {
+    let Some(l) = field.uniform() else {
+        return Vec::new();
+    };
+    let mut scales = Vec::new();
+    let mut s = input_edge / l;
+    while s > 1.1 {
+        scales.push(s);
+        s *= 0.5;
+    }
+    scales
+}
+
+/// One iteration of Botsch and Kobbelt's isotropic remeshing: split long edges,
+/// collapse short ones, flip towards valence 6, relax tangentially onto Φ.
+fn botsch_kobbelt_iteration(
+    m: &mut HalfEdgeMesh,
+    ctx: &Context<'_>,
+    scratch: &mut Scratch,
+    secs: &mut PhaseSeconds,
+) {
+    let t = Instant::now();
+    split_long(m, ctx);
+    secs.split += t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    collapse_short(m, ctx, scratch);
+    *m = m.compact();
+    secs.collapse += t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    flip_valence(m, scratch);
+    secs.flip += t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    relax(m, ctx);
+    secs.relax += t.elapsed().as_secs_f64();
+}
+
 fn split_long(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
     let smallest = (0..m.pos.len())
         .filter(|&v| !m.vert_dead[v] && m.size[v] > 0.0)

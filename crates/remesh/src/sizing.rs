@@ -26,6 +26,7 @@ pub(crate) fn edge_for_faces(area: f64, faces: usize) -> f64 {
 
 /// The target edge length over Φ: the one asked for, capped next to boundary loops too
 /// short for it.
+#[derive(Clone)]
 pub(crate) struct SizeField {
     base: Base,
     /// Per short boundary loop: the loop and the edge length it takes (a third of its
@@ -44,6 +45,7 @@ pub(crate) struct SizeField {
 /// 100-iteration budget not enough at 0.4).
 const LOOP_GRADING: f64 = 0.8;
 
+#[derive(Clone)]
 enum Base {
     Uniform(f64),
     /// Values at the input's vertices, interpolated on the located face.

@@ -348,7 +348,7 @@ fn shared_meshes_meet_the_quality_bar() {
 /// splitting there made a zero-length edge (359 faces below 15°, valences up to 43).
 /// Third-party mesh; skipped without it.
 #[test]
-fn refining_a_torus_of_slivers_makes_no_zero_length_edge() {
+fn refining_a_torus_of_slivers_meets_the_quality_bar() {
     let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("pipe.off") else {
         eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
         return;
@@ -363,14 +363,73 @@ fn refining_a_torus_of_slivers_makes_no_zero_length_edge() {
     };
     let out = remesh(&m, &options).unwrap();
     assert_quality("pipe at 3000 faces", &out.report);
-    // At 8000 faces coincident splits broke vertex fans and compaction panicked; the
-    // result is still poor there (see the README), but whole, with its topology.
+    // At 8000 faces coincident splits broke vertex fans and compaction panicked; split
+    // straight to that size the rows of split points along the slivers left thousands
+    // of faces below 15°. Refined coarse to fine it meets the bar.
     let options = RemeshOptions {
         target: Target::Faces(8000),
         ..RemeshOptions::default()
     };
     let out = remesh(&m, &options).expect("a torus in, a torus out");
-    assert_eq!(out.report.output.euler_characteristic, 0);
+    assert_quality("pipe at 8000 faces", &out.report);
+}
+
+/// A closed can (radius 1, height 1) as CAD exports write it: `n` axial strips of two
+/// slivers each around its side, and each flat end a zigzag strip between rim vertices
+/// (no vertex inside the ends).
+fn sliver_can(n: u32) -> TriMesh {
+    let ring = |z: f64| {
+        (0..n).map(move |i| {
+            let t = std::f64::consts::TAU * f64::from(i) / f64::from(n);
+            DVec3::new(t.cos(), t.sin(), z)
+        })
+    };
+    let positions: Vec<DVec3> = ring(0.0).chain(ring(1.0)).collect();
+    let mut triangles = Vec::new();
+    for i in 0..n {
+        let j = (i + 1) % n;
+        triangles.push([i, j, n + j]);
+        triangles.push([i, n + j, n + i]);
+    }
+    for (offset, up) in [(0, false), (n, true)] {
+        // Rim vertices k and n-1-k, walked inwards from both sides of vertex 0.
+        let (mut a, mut b) = (0u32, n - 1);
+        let mut cap = Vec::new();
+        while b > a + 1 {
+            cap.push([a, a + 1, b]);
+            if b > a + 2 {
+                cap.push([a + 1, b - 1, b]);
+            }
+            a += 1;
+            b -= 1;
+        }
+        for t in cap {
+            let t = t.map(|v| v + offset);
+            let [p, q, r] = t.map(|v| positions[v as usize]);
+            let faces_up = (q - p).cross(r - p).z > 0.0;
+            triangles.push(if faces_up == up {
+                t
+            } else {
+                [t[0], t[2], t[1]]
+            });
+        }
+    }
+    TriMesh::new(positions, triangles)
+}
+
+#[test]
+fn a_can_of_slivers_refined_sixteenfold_meets_the_quality_bar() {
+    // Split straight to 16× its 188 faces, 177 faces ended below 15° (the smallest
+    // 0.0°): rows of split points along the slivers' long edges.
+    let can = sliver_can(48);
+    let faces = can.triangles.len();
+    let options = RemeshOptions {
+        target: Target::Faces(16 * faces),
+        ..RemeshOptions::default()
+    };
+    let out = remesh(&can, &options).unwrap();
+    assert_quality("can of slivers at 16× its faces", &out.report);
+    assert_eq!(out.report.output.euler_characteristic, 2);
 }
 
 /// A gently bent unit square of `n`×`n` cells with a tiny triangular hole in one cell: the
