@@ -99,7 +99,8 @@ fn help(a: HelpArgs) -> ExitCode {
 
 /// The whole program: parse `std::env::args`, run the subcommand, return the exit code
 /// (0 ok, 1 run failure, 2 usage, config or input error, [`INEXACT_EXIT_CODE`] `optimize`
-/// wrote its best mesh but it is not an exact CP mesh).
+/// wrote its best mesh but it is not an exact CP mesh, or `remesh` wrote a degenerate
+/// remesh).
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {

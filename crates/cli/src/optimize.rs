@@ -304,6 +304,7 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
 
 /// Exit code of `cpmesh optimize` when the result is not an exact CP mesh (δ_bp above
 /// the tolerance, or degenerate): the best mesh and its summary are written all the same.
+/// `cpmesh remesh` uses it too, for a degenerate remesh (written to be looked at).
 /// `--allow-inexact` turns it into 0.
 pub const INEXACT_EXIT_CODE: u8 = 3;
 

@@ -1,5 +1,6 @@
 //! `cpmesh remesh` and `cpmesh remesh-table`, and the remesh step of `cpmesh optimize --remesh`.
 
+use crate::INEXACT_EXIT_CODE;
 use anyhow::{Context, Result, bail};
 use cpmesh_mesh::{PolyMesh, TriMesh, read_mesh, write_mesh};
 use cpmesh_remesh::{RemeshOptions, RemeshReport, Target, distances, remesh, triangles_of};
@@ -145,7 +146,25 @@ pub fn run(a: RemeshArgs) -> Result<ExitCode> {
         print_report(&out.report, &d);
         println!("written: {}", a.output.display());
     }
+    warn_below_the_bar(&out.report);
+    if out.report.quality.is_degenerate() {
+        eprintln!(
+            "error: the remesh is degenerate (a face below {}°): the CP solver cannot start from it; it is in {} to look at; exit code {INEXACT_EXIT_CODE} (another --faces or --edge-length may avoid it)",
+            cpmesh_mesh::DEGENERATE_ANGLE_DEG,
+            a.output.display()
+        );
+        return Ok(ExitCode::from(INEXACT_EXIT_CODE));
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A warning on stderr when the remesh misses the start quality the CP solver needs.
+fn warn_below_the_bar(r: &RemeshReport) {
+    if let Some(miss) = r.quality.start_bar_miss() {
+        eprintln!(
+            "warning: the remesh misses the CP solver's start quality: {miss} (a target edge longer than a thin part of Φ is wide, or faces pinned by curves, corners or tiny boundary loops: a shorter --edge-length, more --faces or `--feature-angle 0` may lift it)"
+        );
+    }
 }
 
 /// Says why the default target asked for more faces than the input has.
@@ -239,6 +258,9 @@ pub fn remesh_for_optimize(
         if let Some(note) = refinement_note(&out.report) {
             eprintln!("{note}");
         }
+    }
+    if verbose {
+        warn_below_the_bar(&out.report);
     }
     Ok(out.mesh)
 }

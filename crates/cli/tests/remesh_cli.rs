@@ -564,3 +564,59 @@ fn a_zero_area_face_is_flipped_for_remeshing_and_refused_otherwise() {
     );
     assert!(!dir.path().join("cp.obj").exists());
 }
+
+#[test]
+fn a_remesh_below_the_solvers_start_quality_says_so() {
+    // A strip 4 long and 0.05 wide asked for edges of 0.3: every face spans the strip
+    // and is far thinner than 15°. The remesh is written (it is what was asked for),
+    // and a warning names the miss in numbers; it is not degenerate (no face below 1°),
+    // so the exit code is 0.
+    let nx = 40;
+    let mut off = format!("OFF\n{} {} 0\n", 2 * (nx + 1), 2 * nx);
+    for j in 0..2 {
+        for i in 0..=nx {
+            off += &format!("{} {} 0\n", 4.0 * i as f64 / nx as f64, 0.05 * j as f64);
+        }
+    }
+    for i in 0..nx {
+        let (a, b, c, d) = (i, i + 1, nx + 2 + i, nx + 1 + i);
+        off += &format!("3 {a} {b} {c}\n3 {a} {c} {d}\n");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("strip.off"), off).unwrap();
+    let out = cpmesh(
+        &[
+            "remesh",
+            "strip.off",
+            "-o",
+            "out.obj",
+            "--edge-length",
+            "0.3",
+        ],
+        dir.path(),
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("misses the CP solver's start quality")
+            && stderr.contains("faces below 15°")
+            && stderr.contains("(99 % asked)"),
+        "{stderr}"
+    );
+    assert!(dir.path().join("out.obj").exists());
+    // A remesh that meets the bar says nothing of it.
+    let fine = cpmesh(
+        &[
+            "remesh",
+            "strip.off",
+            "-o",
+            "fine.obj",
+            "--edge-length",
+            "0.02",
+        ],
+        dir.path(),
+    );
+    let stderr = String::from_utf8_lossy(&fine.stderr);
+    assert!(fine.status.success(), "{stderr}");
+    assert!(!stderr.contains("misses"), "{stderr}");
+}

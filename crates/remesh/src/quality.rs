@@ -28,6 +28,33 @@ pub struct MeshQuality {
     pub incircle_diameter: [f64; 5],
 }
 
+impl MeshQuality {
+    /// How the mesh misses the start the CP solver needs (smallest angle ≥ 30° on at
+    /// least 99 % of the faces, none below 15°), in words; `None` when it meets it.
+    pub fn start_bar_miss(&self) -> Option<String> {
+        let mut misses = Vec::new();
+        if self.faces_below_15 > 0 {
+            misses.push(format!(
+                "{} faces below 15° (smallest {:.1}°)",
+                self.faces_below_15, self.min_angle_deg
+            ));
+        }
+        if self.share_min_angle_30 < 0.99 {
+            misses.push(format!(
+                "{:.2} % of the faces at 30° or more (99 % asked)",
+                100.0 * self.share_min_angle_30
+            ));
+        }
+        (!misses.is_empty()).then(|| misses.join(", "))
+    }
+
+    /// Whether a face is degenerate (smallest angle below
+    /// [`cpmesh_mesh::DEGENERATE_ANGLE_DEG`]): the CP solver cannot start from it.
+    pub fn is_degenerate(&self) -> bool {
+        !(self.min_angle_deg >= cpmesh_mesh::DEGENERATE_ANGLE_DEG)
+    }
+}
+
 /// Counts of a mesh's topology.
 #[derive(Debug, Clone, Default, Serialize, PartialEq, Eq)]
 pub struct TopologySummary {
