@@ -535,6 +535,15 @@ const DIRECT_MIN_PROGRESS: &[(usize, f64)] = &[(5, 2.0), (8, 10.0)];
 /// at least 6.2× per 4 iterations after its 8th.
 const DIRECT_MIN_WINDOW_PROGRESS: (usize, f64) = (4, 2.0);
 
+/// A start counts as isotropic (the proximity relaxation may run on it) with at most
+/// this share of its faces below [`SLIVER_ANGLE_DEG`]. An isotropic remesh keeps a few
+/// faces below that where curves or corners pin them, an input with slivers has many:
+/// CGAL's dino remeshed, one face at 14.8° of 8 100, was kept out by a gate of "none"
+/// and ended inexact (δ_bp 0.25 in 72 iterations); through the relaxation it is exact in
+/// 21, 0.40 % of the diagonal off Φ. The meshes as given in the tables have 0 or
+/// several per cent.
+const ISOTROPIC_SLIVER_SHARE: f64 = 1e-3;
+
 /// The round on Φ also hands on after this many rejected steps in a row that follow an
 /// accepted one ([`SolverOptions::max_rejections_after_progress`]): the linear model on
 /// Φ, which had worked, failed that often (the damping rose ×1024). The rounds on Φ
@@ -815,10 +824,10 @@ impl Solver<'_> {
     }
 
     /// The gate of the proximity relaxation on genus 0 (steps 1b and 2c): a surface whose
-    /// kept boundary fixes no modulus, a start without slivers (an isotropic remesh:
-    /// slivers are an obstruction of their own), and no fixed vertices or prescribed
-    /// radii (those remove the disk's Möbius freedom; the boundary relaxation finds the
-    /// exact mesh on Φ that the user's constraints leave, tests/convergence.rs).
+    /// kept boundary fixes no modulus, a start of isotropic quality (slivers are an
+    /// obstruction of their own), and no fixed vertices or prescribed radii (those remove
+    /// the disk's Möbius freedom; the boundary relaxation finds the exact mesh on Φ that
+    /// the user's constraints leave, tests/convergence.rs).
     fn phi_may_obstruct(&self) -> bool {
         let o = self.options;
         o.relax_proximity
@@ -827,7 +836,14 @@ impl Solver<'_> {
             && o.corners == CornerMode::Slide
             && o.fixed_vertices.is_empty()
             && o.prescribed_radii.is_empty()
-            && min_angle_deg(self.positions, &self.triangles) >= SLIVER_ANGLE_DEG
+            && self.is_isotropic_start()
+    }
+
+    /// Whether at most [`ISOTROPIC_SLIVER_SHARE`] of the start's faces have an angle below
+    /// [`SLIVER_ANGLE_DEG`].
+    fn is_isotropic_start(&self) -> bool {
+        let (_, slivers) = angle_stats(self.positions, &self.triangles);
+        slivers as f64 <= ISOTROPIC_SLIVER_SHARE * self.triangles.len() as f64
     }
 
     fn is_disk_or_sphere(&self) -> bool {
@@ -2107,11 +2123,6 @@ fn face_normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVec3> {
             (b - a).cross(c - a)
         })
         .collect()
-}
-
-/// Smallest interior angle of a triangle mesh (degrees).
-fn min_angle_deg(positions: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
-    angle_stats(positions, triangles).0
 }
 
 /// Smallest interior angle of a triangle mesh (degrees) and its faces with an angle
