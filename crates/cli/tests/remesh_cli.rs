@@ -620,3 +620,84 @@ fn a_remesh_below_the_solvers_start_quality_says_so() {
     assert!(fine.status.success(), "{stderr}");
     assert!(!stderr.contains("misses"), "{stderr}");
 }
+
+/// The proximity relaxation is for isotropic starts; one thin face of a remesh does not
+/// make it an input with slivers. The bust's remesh (27 070 faces) with one vertex
+/// pushed towards its face's opposite edge until a face there is below 14°: with the
+/// gate "no face below 15°" the solve ran 100 iterations to δ_bp 4.3e-2; with at most
+/// 0.1 % below, it is exact through the relaxation. Third-party mesh; skipped without it.
+#[test]
+fn one_thin_face_of_a_remesh_still_gets_the_proximity_relaxation() {
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("mannequin-devil.off.gz")
+    else {
+        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
+        return;
+    };
+    let input = root.join("mannequin-devil.off.gz");
+    let dir = tempfile::tempdir().unwrap();
+    let out = cpmesh(
+        &["remesh", input.to_str().unwrap(), "-o", "start.obj"],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut start = cpmesh_mesh::read_mesh(&dir.path().join("start.obj"))
+        .unwrap()
+        .mesh;
+    let smallest_at = |m: &cpmesh_mesh::PolyMesh, v: u32| {
+        m.faces
+            .iter()
+            .filter(|f| f.contains(&v))
+            .map(|f| {
+                (0..3)
+                    .map(|k| {
+                        let [a, b, c] = [0, 1, 2].map(|d| m.positions[f[(k + d) % 3] as usize]);
+                        (b - a).angle_between(c - a).to_degrees()
+                    })
+                    .fold(180.0, f64::min)
+            })
+            .fold(180.0, f64::min)
+    };
+    let face = start.faces[start.faces.len() / 2].clone();
+    let v = face[0];
+    let (from, to) = (
+        start.positions[v as usize],
+        0.5 * (start.positions[face[1] as usize] + start.positions[face[2] as usize]),
+    );
+    for step in 1..100 {
+        start.positions[v as usize] = from.lerp(to, f64::from(step) / 100.0);
+        if smallest_at(&start, v) < 14.0 {
+            break;
+        }
+    }
+    let thin = smallest_at(&start, v);
+    assert!((10.0..14.0).contains(&thin), "{thin}");
+    cpmesh_mesh::write_mesh(&dir.path().join("thin.obj"), &start).unwrap();
+    let out = cpmesh(
+        &[
+            "optimize",
+            "thin.obj",
+            "--reference",
+            input.to_str().unwrap(),
+            "-o",
+            "cp.obj",
+            "--json",
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let j: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or("{}")).unwrap();
+    assert!(out.status.success(), "{j}");
+    assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
+    assert!(j["iterations"].as_u64().unwrap() <= 30, "{j}");
+    assert!(
+        j["notes"]
+            .to_string()
+            .contains("Φ itself was the obstruction"),
+        "{j}"
+    );
+}
