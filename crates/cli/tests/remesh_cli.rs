@@ -702,54 +702,6 @@ fn one_thin_face_of_a_remesh_still_gets_the_proximity_relaxation() {
     );
 }
 
-/// A closed can (radius 1, height 1) in CAD style as OBJ: `n` axial strips of two slivers
-/// each, each flat end a zigzag strip between rim vertices.
-fn sliver_can_obj(n: usize) -> String {
-    let mut obj = String::new();
-    for z in [0.0, 1.0] {
-        for i in 0..n {
-            let t = std::f64::consts::TAU * i as f64 / n as f64;
-            obj += &format!("v {} {} {z}\n", t.cos(), t.sin());
-        }
-    }
-    let v = |k: usize| k + 1;
-    for i in 0..n {
-        let j = (i + 1) % n;
-        obj += &format!(
-            "f {} {} {}\nf {} {} {}\n",
-            v(i),
-            v(j),
-            v(n + j),
-            v(i),
-            v(n + j),
-            v(n + i)
-        );
-    }
-    for (offset, up) in [(0, false), (n, true)] {
-        let (mut a, mut b) = (0, n - 1);
-        while b > a + 1 {
-            let mut tris = vec![[a, a + 1, b]];
-            if b > a + 2 {
-                tris.push([a + 1, b - 1, b]);
-            }
-            for t in tris {
-                // Zigzag triangles (a, a+1, b) and (a+1, b-1, b) run counterclockwise
-                // seen from +z: the top end as they are, the bottom one turned.
-                let t = if up { t } else { [t[0], t[2], t[1]] };
-                obj += &format!(
-                    "f {} {} {}\n",
-                    v(offset + t[0]),
-                    v(offset + t[1]),
-                    v(offset + t[2])
-                );
-            }
-            a += 1;
-            b -= 1;
-        }
-    }
-    obj
-}
-
 /// `cpmesh remesh` exits 3 exactly when its result is degenerate (a face below 1°), and
 /// writes it either way. A can of 192 sliver strips (764 faces) refined 2× is sound;
 /// refined 4× the coarse-to-fine fallback does not save it today (a known limit, see the
@@ -758,7 +710,8 @@ fn sliver_can_obj(n: usize) -> String {
 #[test]
 fn a_degenerate_remesh_exits_3_and_a_sound_one_0() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("can.obj"), sliver_can_obj(192)).unwrap();
+    let can = cpmesh_mesh::generate::sliver_can(192);
+    cpmesh_mesh::write_mesh(&dir.path().join("can.obj"), &can.into()).unwrap();
     let mut degenerate = 0;
     for faces in ["1500", "3000"] {
         let out_name = format!("can_{faces}.obj");

@@ -1,5 +1,5 @@
 //! Mesh generators for tests and demos: pure connectivity plus 2D parameters (the caller
-//! maps `(u, v)` onto a surface), and two closed surfaces.
+//! maps `(u, v)` onto a surface), and three closed surfaces.
 //!
 //! Grid vertex `(i, j)`, `0 <= i <= nu`, `0 <= j <= nv`, has index `j * (nu + 1) + i` and
 //! parameter `(i / nu, j / nv)`; triangles are counter-clockwise in the `(u, v)` plane.
@@ -280,4 +280,44 @@ pub fn torus_grid(nu: usize, nv: usize, big_r: f64, small_r: f64) -> TriMesh {
         }
     }
     TriMesh::new(positions, tris)
+}
+
+/// A closed can (radius 1, height 1, axis z) as CAD exports write one: `n` axial strips
+/// of two slivers each around its side, and each flat end a zigzag strip between its rim
+/// vertices, with no vertex inside the ends. `2n` vertices (ring at z = 0, then z = 1),
+/// `4n − 4` triangles, outward normals. For testing remeshers on long slivers. Panics
+/// unless `n >= 3`.
+pub fn sliver_can(n: u32) -> TriMesh {
+    assert!(n >= 3, "a can needs at least 3 strips");
+    let ring = |z: f64| {
+        (0..n).map(move |i| {
+            let t = std::f64::consts::TAU * f64::from(i) / f64::from(n);
+            DVec3::new(t.cos(), t.sin(), z)
+        })
+    };
+    let positions: Vec<DVec3> = ring(0.0).chain(ring(1.0)).collect();
+    let mut triangles = Vec::new();
+    for i in 0..n {
+        let j = (i + 1) % n;
+        triangles.push([i, j, n + j]);
+        triangles.push([i, n + j, n + i]);
+    }
+    for (offset, top) in [(0, false), (n, true)] {
+        // Rim vertices a and b walked inwards from both sides of vertex 0; the zigzag's
+        // triangles (a, a+1, b) and (a+1, b−1, b) run counterclockwise seen from +z.
+        let (mut a, mut b) = (0u32, n - 1);
+        while b > a + 1 {
+            let mut zigzag = vec![[a, a + 1, b]];
+            if b > a + 2 {
+                zigzag.push([a + 1, b - 1, b]);
+            }
+            for t in zigzag {
+                let t = t.map(|v| v + offset);
+                triangles.push(if top { t } else { [t[0], t[2], t[1]] });
+            }
+            a += 1;
+            b -= 1;
+        }
+    }
+    TriMesh::new(positions, triangles)
 }

@@ -2,7 +2,9 @@
 //! against the geometry (one-ring order).
 
 use cpmesh_mesh::Topology;
-use cpmesh_mesh::generate::{GridPattern, grid, icosphere, irregular_grid, quad_grid, torus_grid};
+use cpmesh_mesh::generate::{
+    GridPattern, grid, icosphere, irregular_grid, quad_grid, sliver_can, torus_grid,
+};
 use glam::{DVec2, DVec3};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
@@ -288,6 +290,44 @@ fn torus_has_genus_1() {
         let sum = ring_angle_sum(&m.positions, &topo, v, n);
         assert!((sum - TAU).abs() < ANGLE_TOL, "vertex {v}: {sum}");
     }
+}
+
+#[test]
+fn sliver_can_is_a_closed_outward_sphere_of_slivers() {
+    let m = sliver_can(48);
+    let topo = m.topology().unwrap();
+    assert_eq!(m.triangles.len(), 4 * 48 - 4);
+    assert_eq!(topo.euler_characteristic(), 2);
+    assert!(topo.boundary_loops().is_empty());
+    check_invariants(&topo, &m.triangles);
+    // Outward: the divergence theorem gives the enclosed volume, a little under π·1²·1
+    // for the inscribed 48-gon (48/2 · sin(2π/48) = 3.1326).
+    let volume: f64 = m
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| m.positions[v as usize]);
+            a.dot(b.cross(c)) / 6.0
+        })
+        .sum();
+    let polygon = 24.0 * (TAU / 48.0).sin();
+    assert!((volume - polygon).abs() < 1e-12, "{volume} vs {polygon}");
+    // Slivers: the ends' zigzag has faces far below 15°.
+    let thinnest = m
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| m.positions[v as usize]);
+            [
+                (b - a).angle_between(c - a),
+                (c - b).angle_between(a - b),
+                (a - c).angle_between(b - c),
+            ]
+            .into_iter()
+            .fold(f64::INFINITY, f64::min)
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert!(thinnest.to_degrees() < 5.0, "{}", thinnest.to_degrees());
 }
 
 #[test]

@@ -51,7 +51,8 @@ impl MeshQuality {
     /// Whether a face is degenerate (smallest angle below
     /// [`cpmesh_mesh::DEGENERATE_ANGLE_DEG`]): the CP solver cannot start from it.
     pub fn is_degenerate(&self) -> bool {
-        !(self.min_angle_deg >= cpmesh_mesh::DEGENERATE_ANGLE_DEG)
+        // NaN (an empty or broken mesh) counts as degenerate.
+        self.min_angle_deg.is_nan() || self.min_angle_deg < cpmesh_mesh::DEGENERATE_ANGLE_DEG
     }
 }
 

@@ -374,54 +374,11 @@ fn refining_a_torus_of_slivers_meets_the_quality_bar() {
     assert_quality("pipe at 8000 faces", &out.report);
 }
 
-/// A closed can (radius 1, height 1) as CAD exports write it: `n` axial strips of two
-/// slivers each around its side, and each flat end a zigzag strip between rim vertices
-/// (no vertex inside the ends).
-fn sliver_can(n: u32) -> TriMesh {
-    let ring = |z: f64| {
-        (0..n).map(move |i| {
-            let t = std::f64::consts::TAU * f64::from(i) / f64::from(n);
-            DVec3::new(t.cos(), t.sin(), z)
-        })
-    };
-    let positions: Vec<DVec3> = ring(0.0).chain(ring(1.0)).collect();
-    let mut triangles = Vec::new();
-    for i in 0..n {
-        let j = (i + 1) % n;
-        triangles.push([i, j, n + j]);
-        triangles.push([i, n + j, n + i]);
-    }
-    for (offset, up) in [(0, false), (n, true)] {
-        // Rim vertices k and n-1-k, walked inwards from both sides of vertex 0.
-        let (mut a, mut b) = (0u32, n - 1);
-        let mut cap = Vec::new();
-        while b > a + 1 {
-            cap.push([a, a + 1, b]);
-            if b > a + 2 {
-                cap.push([a + 1, b - 1, b]);
-            }
-            a += 1;
-            b -= 1;
-        }
-        for t in cap {
-            let t = t.map(|v| v + offset);
-            let [p, q, r] = t.map(|v| positions[v as usize]);
-            let faces_up = (q - p).cross(r - p).z > 0.0;
-            triangles.push(if faces_up == up {
-                t
-            } else {
-                [t[0], t[2], t[1]]
-            });
-        }
-    }
-    TriMesh::new(positions, triangles)
-}
-
 #[test]
 fn a_can_of_slivers_refined_sixteenfold_meets_the_quality_bar() {
     // Split straight to 16× its 188 faces, 177 faces ended below 15° (the smallest
     // 0.0°): rows of split points along the slivers' long edges.
-    let can = sliver_can(48);
+    let can = generate::sliver_can(48);
     let faces = can.triangles.len();
     let options = RemeshOptions {
         target: Target::Faces(16 * faces),
