@@ -13,16 +13,23 @@ fn cpmesh(args: &[&str], dir: &Path) -> Output {
         .expect("cpmesh runs")
 }
 
-/// `cpmesh optimize INPUT -o cp.obj --remesh EXTRA --json --quiet` in `dir`: the process
-/// output and the summary JSON (the last line of stdout; `{}` if there is none).
-fn optimize_remesh(input: &str, extra: &[&str], dir: &Path) -> (Output, serde_json::Value) {
-    let mut args = vec!["optimize", input, "-o", "cp.obj", "--remesh"];
+/// `cpmesh optimize INPUT -o cp.obj EXTRA --json --quiet` in `dir`: the process output
+/// and the summary JSON (the last line of stdout; `{}` if there is none).
+fn optimize_json(input: &str, extra: &[&str], dir: &Path) -> (Output, serde_json::Value) {
+    let mut args = vec!["optimize", input, "-o", "cp.obj"];
     args.extend_from_slice(extra);
     args.extend(["--json", "--quiet"]);
     let out = cpmesh(&args, dir);
     let stdout = String::from_utf8_lossy(&out.stdout);
     let j = serde_json::from_str(stdout.lines().last().unwrap_or("{}")).unwrap();
     (out, j)
+}
+
+/// [`optimize_json`] with `--remesh` first among the extra options.
+fn optimize_remesh(input: &str, extra: &[&str], dir: &Path) -> (Output, serde_json::Value) {
+    let mut args = vec!["--remesh"];
+    args.extend_from_slice(extra);
+    optimize_json(input, &args, dir)
 }
 
 /// The distances between an output mesh and the input it was made from, Φ (relative to
@@ -571,19 +578,15 @@ fn a_remesh_below_the_solvers_start_quality_says_so() {
     // and is far thinner than 15°. The remesh is written (it is what was asked for),
     // and a warning names the miss in numbers; it is not degenerate (no face below 1°),
     // so the exit code is 0.
-    let nx = 40;
-    let mut off = format!("OFF\n{} {} 0\n", 2 * (nx + 1), 2 * nx);
-    for j in 0..2 {
-        for i in 0..=nx {
-            off += &format!("{} {} 0\n", 4.0 * i as f64 / nx as f64, 0.05 * j as f64);
-        }
-    }
-    for i in 0..nx {
-        let (a, b, c, d) = (i, i + 1, nx + 2 + i, nx + 1 + i);
-        off += &format!("3 {a} {b} {c}\n3 {a} {c} {d}\n");
-    }
+    let (uv, triangles) =
+        cpmesh_mesh::generate::grid(40, 1, cpmesh_mesh::generate::GridPattern::Regular);
+    let positions = uv
+        .iter()
+        .map(|p| glam::DVec3::new(4.0 * p.x, 0.05 * p.y, 0.0))
+        .collect();
+    let strip = cpmesh_mesh::TriMesh::new(positions, triangles);
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("strip.off"), off).unwrap();
+    cpmesh_mesh::write_mesh(&dir.path().join("strip.off"), &strip.into()).unwrap();
     let out = cpmesh(
         &[
             "remesh",
@@ -676,21 +679,11 @@ fn one_thin_face_of_a_remesh_still_gets_the_proximity_relaxation() {
     let thin = smallest_at(&start, v);
     assert!((10.0..14.0).contains(&thin), "{thin}");
     cpmesh_mesh::write_mesh(&dir.path().join("thin.obj"), &start).unwrap();
-    let out = cpmesh(
-        &[
-            "optimize",
-            "thin.obj",
-            "--reference",
-            input.to_str().unwrap(),
-            "-o",
-            "cp.obj",
-            "--json",
-            "--quiet",
-        ],
+    let (out, j) = optimize_json(
+        "thin.obj",
+        &["--reference", input.to_str().unwrap()],
         dir.path(),
     );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let j: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or("{}")).unwrap();
     assert!(out.status.success(), "{j}");
     assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
     assert!(j["iterations"].as_u64().unwrap() <= 30, "{j}");

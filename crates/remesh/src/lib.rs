@@ -9,11 +9,13 @@
 //!   collapse edges shorter than 4/5 of it, flip edges towards valence 6 (4 on the
 //!   boundary), and relax tangentially; every new or moved vertex is projected back
 //!   onto Φ (the input mesh, through `cpmesh_surface::MeshSurface`), and boundary and
-//!   feature vertices onto their own curve of ∂Φ or crease. A uniform target much
-//!   finer than the input's edges is reached **coarse to fine**: a few iterations at
-//!   each length from the input's own down to the target, halving it each time, so no
-//!   long sliver edge of the input (a CAD export's fanned end caps and axial strips) is
-//!   cut at once into a row of points that collapses and flips cannot untangle.
+//!   feature vertices onto their own curve of ∂Φ or crease. Where that ends
+//!   degenerate (a face below `cpmesh_mesh::DEGENERATE_ANGLE_DEG`: a uniform target
+//!   much finer than an input of long slivers, a CAD export's fanned end caps and
+//!   axial strips, whose long edges are cut at once into rows of points that collapses
+//!   and flips cannot untangle), the remesh is redone **coarse to fine**, a few
+//!   iterations at each length from the input's own down to the target, halving it
+//!   each time, and the better result kept.
 //! * **Lloyd relaxation**: Botsch–Kobbelt's tangential step moves a vertex to the
 //!   area-weighted centroid of its one-ring faces (weighted by the density 1/L² of the
 //!   size field); genus ≥ 1 inputs then get extra steps of Lloyd's iteration proper:

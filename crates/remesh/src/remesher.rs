@@ -204,14 +204,15 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
         face_goal,
         lloyd,
     };
-    let start = m.clone();
-    let field_at_start = ctx.field.clone();
     let stages = coarse_to_fine_scales(&ctx.field, edge_for_faces(area, phi.triangles.len()));
-    let mut m = plan.run(start.clone(), &mut ctx, &[], &mut secs);
+    // The start of the coarse-to-fine fallback, kept only where it can run.
+    let fallback = (!stages.is_empty()).then(|| (m.clone(), ctx.field.clone()));
+    let mut m = plan.run(m, &mut ctx, &[], &mut secs);
     // Split straight to a target much finer than its edges, an input of long slivers can
     // end degenerate: then coarse to fine, and the better of the two.
-    let degenerate = DEGENERATE_ANGLE_DEG.to_radians();
-    if worst_angle(&m) < degenerate && !stages.is_empty() {
+    if let Some((start, field_at_start)) = fallback
+        && worst_angle(&m) < DEGENERATE_ANGLE_DEG.to_radians()
+    {
         let direct_field = std::mem::replace(&mut ctx.field, field_at_start);
         let staged = plan.run(start, &mut ctx, &stages, &mut secs);
         if worst_angle(&staged) > worst_angle(&m) {
@@ -541,9 +542,10 @@ fn improve_to_the_bar(
 /// [`coarse_to_fine_scales`]).
 const PRE_STAGE_ITERATIONS: usize = 3;
 
-/// The scales (> 1, coarsest first) of the uniform target at which the remesher runs
-/// a few iterations before the target itself, when that asks for edges much shorter
-/// than an isotropic mesh of the input's face count has (`input_edge`). Split straight
+/// The scales (> 1, coarsest first) of the uniform target at which the coarse-to-fine
+/// fallback (for a degenerate direct result) runs a few iterations before the target
+/// itself, when that asks for edges much shorter than an isotropic mesh of the input's
+/// face count has (`input_edge`). Split straight
 /// to such a target, an input of long slivers (CAD exports: a flat end cap fanned from
 /// its rim, a barrel of axial strips) has each long edge cut into many points in a
 /// row, and collapses and flips cannot untangle the rows: CGAL's spool refined to 2 588
