@@ -208,10 +208,11 @@ fn print_report(r: &RemeshReport, d: &cpmesh_remesh::Distances) {
         r.curves, r.corners, r.tips
     );
     println!(
-        "angles: smallest {:.1}°, {:.2} % of faces ≥ 30°, {} below 15°; valence 6: {:.0} % of interior vertices ({}–{})",
+        "angles: smallest {:.1}°, {:.2} % of faces ≥ 30°, {} below 15°, {} turned over against Φ; valence 6: {:.0} % of interior vertices ({}–{})",
         q.min_angle_deg,
         100.0 * q.share_min_angle_30,
         q.faces_below_15,
+        q.folded_faces,
         100.0 * q.share_valence_6,
         q.valence_range[0],
         q.valence_range[1]

@@ -696,17 +696,17 @@ fn one_thin_face_of_a_remesh_still_gets_the_proximity_relaxation() {
 }
 
 /// `cpmesh remesh` exits 3 exactly when its result is degenerate (a face below 1°), and
-/// writes it either way. A can of 192 sliver strips (764 faces) refined 2× is sound;
-/// refined 4× the coarse-to-fine fallback does not save it today (a known limit, see the
-/// README), which is the degenerate case this test needs: should the remesher learn to
-/// refine it, pick a harder input.
+/// writes it either way. A can of 384 sliver strips (1 532 faces) refined 2× is sound;
+/// refined 16× it is degenerate today (a known limit, see the README), which is the
+/// case this test needs: should the remesher learn to refine it, pick a harder input.
+/// (Smaller cans are sound since the split guard: 192 strips at 4×, the case before.)
 #[test]
 fn a_degenerate_remesh_exits_3_and_a_sound_one_0() {
     let dir = tempfile::tempdir().unwrap();
-    let can = cpmesh_mesh::generate::sliver_can(192);
+    let can = cpmesh_mesh::generate::sliver_can(384);
     cpmesh_mesh::write_mesh(&dir.path().join("can.obj"), &can.into()).unwrap();
     let mut degenerate = 0;
-    for faces in ["1500", "3000"] {
+    for faces in ["3064", "24512"] {
         let out_name = format!("can_{faces}.obj");
         let out = cpmesh(
             &["remesh", "can.obj", "-o", &out_name, "--faces", faces],

@@ -65,7 +65,7 @@ mod remesher;
 mod sizing;
 mod tips;
 
-pub use quality::{Distances, MeshQuality, TopologySummary, distances, mesh_quality};
+pub use quality::{Distances, MeshQuality, TopologySummary, distances, folded_faces, mesh_quality};
 pub use remesher::{
     COARSE_CLOSED_EDGE_FRACTION, COARSE_CLOSED_MAX_FACTOR, CORNER_EDGE_FRACTION, PhaseSeconds,
     RemeshReport, Remeshed, remesh,

@@ -26,6 +26,8 @@ pub struct MeshQuality {
     /// Incircle diameters of the faces: smallest, 5th percentile, median, 95th
     /// percentile, largest (a CP mesh's circles are its incircles).
     pub incircle_diameter: [f64; 5],
+    /// Faces turned over against Φ (see [`folded_faces`]); 0 where Φ is not known.
+    pub folded_faces: usize,
 }
 
 impl MeshQuality {
@@ -38,6 +40,9 @@ impl MeshQuality {
                 "{} faces below 15° (smallest {:.1}°)",
                 self.faces_below_15, self.min_angle_deg
             ));
+        }
+        if self.folded_faces > 0 {
+            misses.push(format!("{} faces turned over against Φ", self.folded_faces));
         }
         if self.share_min_angle_30 < 0.99 {
             misses.push(format!(
@@ -144,7 +149,36 @@ pub fn mesh_quality(mesh: &TriMesh, topo: &Topology) -> MeshQuality {
             percentile(&diam, 0.95),
             percentile(&diam, 1.0),
         ],
+        folded_faces: 0,
     }
+}
+
+/// Cosine below which a face's normal counts as turned over against Φ's (120°). A face
+/// bridging a knife edge of Φ (two sheets meeting at 150°: CGAL's part) stands across
+/// both sheets' normals at 100–110°; a face folded onto its neighbours is turned by
+/// about 180°.
+pub(crate) const FOLDED_COS: f64 = -0.5;
+
+/// Faces of `mesh` (its vertices on Φ) turned over against Φ: at three points inside
+/// the face, one near each corner, Φ's normal under the point is turned from the face's
+/// by more than 120° ([`FOLDED_COS`]). Inside, because a corner on a vertex or crease of
+/// Φ finds the normal of any face there; three, because a face across a crease leans
+/// to both sides.
+pub fn folded_faces(mesh: &TriMesh, phi: &MeshSurface) -> usize {
+    (0..mesh.triangles.len())
+        .into_par_iter()
+        .filter(|&f| {
+            let corners = mesh.triangle(f);
+            let [a, b, c] = corners;
+            let n = (b - a).cross(c - a).normalize_or_zero();
+            let centroid = (a + b + c) / 3.0;
+            n != glam::DVec3::ZERO
+                && corners.iter().all(|&p| {
+                    let inside = 0.75 * p + 0.25 * centroid;
+                    phi.project(inside).normal.normalize_or_zero().dot(n) < FOLDED_COS
+                })
+        })
+        .count()
 }
 
 /// How far a mesh is from Φ and Φ from it, relative to Φ's bounding-box diagonal.

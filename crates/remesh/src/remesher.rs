@@ -2,7 +2,7 @@
 
 use crate::curves::{self, Curves};
 use crate::halfedge::{HalfEdgeMesh, NONE, angles, min_angle, next, prev};
-use crate::quality::{MeshQuality, TopologySummary, mesh_quality};
+use crate::quality::{FOLDED_COS, MeshQuality, TopologySummary, folded_faces, mesh_quality};
 use crate::sizing::{self, SizeField, edge_for_faces};
 use crate::{RemeshError, RemeshOptions, Target};
 use cpmesh_mesh::{DEGENERATE_ANGLE_DEG, Topology, TriMesh, loop_length};
@@ -241,7 +241,10 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
             target: lo,
         });
     }
-    let quality = mesh_quality(&out, &topo);
+    let quality = MeshQuality {
+        folded_faces: folded_faces(&out, &surface),
+        ..mesh_quality(&out, &topo)
+    };
     secs.finish = t.elapsed().as_secs_f64();
     secs.total = t0.elapsed().as_secs_f64();
     let (lo, hi) = if let Some(l) = ctx.field.uniform() {
@@ -615,7 +618,10 @@ fn split_long(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
             let p = ctx.project(curve, mid);
             // A midpoint far off Φ means the edge spans a gap or a fold of Φ: splitting
             // it would put the new vertex on another sheet.
-            if (p - mid).length_squared() > 0.1 * edge_len2(m, h) {
+            if (p - mid).length_squared() > 0.1 * edge_len2(m, h)
+                || split_turns_over(m, h, p)
+                || lands_on_another_sheet(m, ctx, h, p)
+            {
                 continue;
             }
             // The long edge of a cap: the new vertex would sit next to the apex, with a
@@ -652,6 +658,44 @@ fn split_long(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
             break;
         }
     }
+}
+
+/// Whether splitting the edge of `h` at `p` (its midpoint moved onto Φ) would turn one
+/// of the new faces over against the face it comes from. The move is up to a third of
+/// the edge; beside a sliver (a fan of a flat end cap, a barrel's axial strips) that
+/// takes `p` past the sliver's apex, and the new face then lies folded over its
+/// neighbour. Later passes only undo moves that turn faces further, so the fold stays:
+/// CGAL's spool refined to 2 588 faces kept four such faces (one at 6°), and the CP
+/// solver's round on Φ could not start from them.
+fn split_turns_over(m: &HalfEdgeMesh, h: u32, p: DVec3) -> bool {
+    let (a, b) = (m.pos[m.from(h) as usize], m.pos[m.to(h) as usize]);
+    let o = m.opp[h as usize];
+    let apex = |g: u32| m.pos[m.to(next(g)) as usize];
+    // h's face (a, b, c) becomes (a, p, c) and (p, b, c); o's (b, a, d) becomes
+    // (b, p, d) and (p, a, d).
+    let mut sides = vec![(a, b, apex(h))];
+    if o != NONE {
+        sides.push((b, a, apex(o)));
+    }
+    sides.iter().any(|&(x, y, c)| {
+        let before = (y - x).cross(c - x);
+        [(x, p, c), (p, y, c)]
+            .iter()
+            .any(|&(u, v, w)| (v - u).cross(w - u).dot(before) <= 0.0)
+    })
+}
+
+/// Whether `p`, the midpoint of the edge of `h` moved onto Φ, lies on another sheet of Φ
+/// than the edge: Φ's normal there is turned by more than 120° from the normals of both
+/// faces at the edge (one of them, at a crease). Near a thin part (a scan's ear, a CAD
+/// part's fin) the move lands on the far side within the third of an edge the distance
+/// test allows, and the faces split from it then stand across the part (a dinosaur scan
+/// and a bust remeshed at their own face counts each kept such a face).
+fn lands_on_another_sheet(m: &HalfEdgeMesh, ctx: &Context<'_>, h: u32, p: DVec3) -> bool {
+    let n = ctx.surface.project(p).normal.normalize_or_zero();
+    let opposes = |g: u32| m.face_normal((g / 3) as usize).normalize_or_zero().dot(n) < FOLDED_COS;
+    let o = m.opp[h as usize];
+    opposes(h) && (o == NONE || opposes(o))
 }
 
 /// Which end of the edge of `h` may disappear (the first returned is removed, the second

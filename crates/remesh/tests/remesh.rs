@@ -16,6 +16,9 @@ fn assert_quality(name: &str, r: &cpmesh_remesh::RemeshReport) {
     // normal, and a solve that may leave Φ shoots it off (a scanned bust: 1.2 % of the
     // diagonal, its edges grown six-fold).
     assert!(q.valence_range[0] >= 4, "{name}: interior valence 3 {q:?}");
+    // A face folded over its neighbours stops the CP solver's round on Φ before it
+    // starts, whatever its angles.
+    assert_eq!(q.folded_faces, 0, "{name}: {q:?}");
     assert_eq!(
         r.input.euler_characteristic, r.output.euler_characteristic,
         "{name}"
@@ -387,6 +390,24 @@ fn a_can_of_slivers_refined_sixteenfold_meets_the_quality_bar() {
     let out = remesh(&can, &options).unwrap();
     assert_quality("can of slivers at 16× its faces", &out.report);
     assert_eq!(out.report.output.euler_characteristic, 2);
+}
+
+#[test]
+fn splits_beside_slivers_fold_no_face_over() {
+    // Without the split guard: 96 strips at 2× kept 4 folded faces (smallest angle 4.6°),
+    // 192 strips at 2× 2 folded faces, at 4× 48 (smallest 0.0°, 110 faces below 15°).
+    for (strips, factor) in [(96, 2), (192, 2), (192, 4)] {
+        let can = generate::sliver_can(strips);
+        let options = RemeshOptions {
+            target: Target::Faces(factor * can.triangles.len()),
+            ..RemeshOptions::default()
+        };
+        let out = remesh(&can, &options).unwrap();
+        assert_quality(
+            &format!("can of {strips} strips at {factor}× its faces"),
+            &out.report,
+        );
+    }
 }
 
 /// A gently bent unit square of `n`×`n` cells with a tiny triangular hole in one cell: the

@@ -135,6 +135,7 @@ impl Stage for MeshRemesh {
         ctx.metric("min_angle_deg", r.quality.min_angle_deg);
         ctx.metric("share_min_angle_30", r.quality.share_min_angle_30);
         ctx.metric("faces_below_15", r.quality.faces_below_15);
+        ctx.metric("folded_faces", r.quality.folded_faces);
         ctx.metric("share_valence_6", r.quality.share_valence_6);
         ctx.metric("target_circle_diameter", r.target_circle_diameter);
         ctx.metric(
