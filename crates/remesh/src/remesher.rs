@@ -618,10 +618,7 @@ fn split_long(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
             let p = ctx.project(curve, mid);
             // A midpoint far off Φ means the edge spans a gap or a fold of Φ: splitting
             // it would put the new vertex on another sheet.
-            if (p - mid).length_squared() > 0.1 * edge_len2(m, h)
-                || split_turns_over(m, h, p)
-                || lands_on_another_sheet(m, ctx, h, p)
-            {
+            if (p - mid).length_squared() > 0.1 * edge_len2(m, h) || split_folds(m, ctx, h, p) {
                 continue;
             }
             // The long edge of a cap: the new vertex would sit next to the apex, with a
@@ -658,6 +655,13 @@ fn split_long(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
             break;
         }
     }
+}
+
+/// Whether splitting the edge of `h` at `p` would fold a face over or reach across a
+/// thin part of Φ ([`split_turns_over`], [`lands_on_another_sheet`]): every split of the
+/// remesher asks.
+fn split_folds(m: &HalfEdgeMesh, ctx: &Context<'_>, h: u32, p: DVec3) -> bool {
+    split_turns_over(m, h, p) || lands_on_another_sheet(m, ctx, h, p)
 }
 
 /// Whether splitting the edge of `h` at `p` (its midpoint moved onto Φ) would turn one
@@ -1342,10 +1346,12 @@ fn improve_angles(
             let (a, b) = (m.from(long), m.to(long));
             if !m.is_constrained(long) && edge_len2(m, long) > edge_target(m, a, b).powi(2) {
                 let p = ctx.project(NONE, 0.5 * (m.pos[a as usize] + m.pos[b as usize]));
-                let size = ctx.field.at(p, ctx.surface);
-                m.split(long, p, size);
-                changed = true;
-                continue;
+                if !split_folds(m, ctx, long, p) {
+                    let size = ctx.field.at(p, ctx.surface);
+                    m.split(long, p, size);
+                    changed = true;
+                    continue;
+                }
             }
         }
         // A cap: split the edge opposite the largest angle at the apex's foot.
@@ -1357,15 +1363,21 @@ fn improve_angles(
         // Only a long edge: splitting a short one would only make smaller slivers.
         // Not on a curve: the apex would stay a hair's breadth from the new boundary
         // vertex.
-        if ang[k_max] > 120f64.to_radians()
-            && !m.is_constrained(h)
-            && edge_len2(m, h) > edge_target(m, a, b).powi(2)
-        {
+        let cap_foot = || {
             let (qa, qb) = (m.pos[a as usize], m.pos[b as usize]);
             let apex = m.pos[t[k_max] as usize];
             let u = ((apex - qa).dot(qb - qa) / (qb - qa).length_squared()).clamp(0.3, 0.7);
+            ctx.project(m.curve[h as usize], qa + (qb - qa) * u)
+        };
+        // The apex of a cap is near its long edge: the foot's move onto Φ can take it
+        // past the apex (the folded faces a bust's remesh kept).
+        if ang[k_max] > 120f64.to_radians()
+            && !m.is_constrained(h)
+            && edge_len2(m, h) > edge_target(m, a, b).powi(2)
+            && !split_folds(m, ctx, h, cap_foot())
+        {
+            let p = cap_foot();
             let curve = m.curve[h as usize];
-            let p = ctx.project(curve, qa + (qb - qa) * u);
             let size = ctx.field.at(p, ctx.surface);
             let v = m.split(h, p, size);
             m.vcurve[v as usize] = curve;
@@ -1464,6 +1476,9 @@ fn raise_tip_valence(m: &mut HalfEdgeMesh, ctx: &Context<'_>, v: u32, s: &mut Sc
         let d = m.to(next(m.opp[e as usize]));
         let [pv, pa, pb, pd] = [v, a, b, d].map(|x| m.pos[x as usize]);
         let p = ctx.project(NONE, 0.5 * (pa + pb));
+        if split_folds(m, ctx, e, p) {
+            continue;
+        }
         let angle = min_angle(pa, p, pv)
             .min(min_angle(p, pb, pv))
             .min(min_angle(pb, p, pd))
