@@ -677,11 +677,8 @@ fn split_turns_over(m: &HalfEdgeMesh, h: u32, p: DVec3) -> bool {
     let apex = |g: u32| m.pos[m.to(next(g)) as usize];
     // h's face (a, b, c) becomes (a, p, c) and (p, b, c); o's (b, a, d) becomes
     // (b, p, d) and (p, a, d).
-    let mut sides = vec![(a, b, apex(h))];
-    if o != NONE {
-        sides.push((b, a, apex(o)));
-    }
-    sides.iter().any(|&(x, y, c)| {
+    let sides = [Some((a, b, apex(h))), (o != NONE).then(|| (b, a, apex(o)))];
+    sides.iter().flatten().any(|&(x, y, c)| {
         let before = (y - x).cross(c - x);
         [(x, p, c), (p, y, c)]
             .iter()
@@ -1363,20 +1360,20 @@ fn improve_angles(
         // Only a long edge: splitting a short one would only make smaller slivers.
         // Not on a curve: the apex would stay a hair's breadth from the new boundary
         // vertex.
+        // The apex of a cap is near its long edge: the foot's move onto Φ can take it
+        // past the apex (the folded faces a bust's remesh kept).
         let cap_foot = || {
             let (qa, qb) = (m.pos[a as usize], m.pos[b as usize]);
             let apex = m.pos[t[k_max] as usize];
             let u = ((apex - qa).dot(qb - qa) / (qb - qa).length_squared()).clamp(0.3, 0.7);
             ctx.project(m.curve[h as usize], qa + (qb - qa) * u)
         };
-        // The apex of a cap is near its long edge: the foot's move onto Φ can take it
-        // past the apex (the folded faces a bust's remesh kept).
-        if ang[k_max] > 120f64.to_radians()
+        let foot = (ang[k_max] > 120f64.to_radians()
             && !m.is_constrained(h)
-            && edge_len2(m, h) > edge_target(m, a, b).powi(2)
-            && !split_folds(m, ctx, h, cap_foot())
-        {
-            let p = cap_foot();
+            && edge_len2(m, h) > edge_target(m, a, b).powi(2))
+        .then(cap_foot)
+        .filter(|&p| !split_folds(m, ctx, h, p));
+        if let Some(p) = foot {
             let curve = m.curve[h as usize];
             let size = ctx.field.at(p, ctx.surface);
             let v = m.split(h, p, size);
