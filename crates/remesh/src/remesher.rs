@@ -690,8 +690,8 @@ fn split_turns_over(m: &HalfEdgeMesh, h: u32, p: DVec3) -> bool {
 /// than the edge: Φ's normal there is turned by more than 120° from the normals of both
 /// faces at the edge (one of them, at a crease). Near a thin part (a scan's ear, a CAD
 /// part's fin) the move lands on the far side within the third of an edge the distance
-/// test allows, and the faces split from it then stand across the part (a dinosaur scan
-/// and a bust remeshed at their own face counts each kept such a face).
+/// test allows, and the faces split from it then stand across the part (remeshing CGAL's
+/// dino and a bust at their own face counts, the first splits made 1 and 8 such faces).
 fn lands_on_another_sheet(m: &HalfEdgeMesh, ctx: &Context<'_>, h: u32, p: DVec3) -> bool {
     let n = ctx.surface.project(p).normal.normalize_or_zero();
     let opposes = |g: u32| m.face_normal((g / 3) as usize).normalize_or_zero().dot(n) < FOLDED_COS;
