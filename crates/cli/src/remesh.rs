@@ -10,7 +10,7 @@ use std::process::ExitCode;
 /// The sizing and curve choices shared by `remesh` and `optimize --remesh`.
 #[derive(clap::Args, Clone, Debug)]
 pub struct RemeshChoices {
-    /// Target face count (default: the input's face count, more when ∂Φ has corners or a closed Φ is coarse: edges at most 2.5 % of the diagonal, on a closed Φ at most twice the input's faces).
+    /// Target face count (default: the input's face count, more when ∂Φ has corners or a closed Φ is coarse: edges at most 2.5 % of the diagonal, on a closed Φ at most four times the input's faces).
     #[arg(long)]
     pub faces: Option<usize>,
     /// Target edge length everywhere (model units).

@@ -334,8 +334,12 @@ pub const COARSE_CLOSED_EDGE_FRACTION: f64 = 0.025;
 
 /// At most this many times the input's faces from [`COARSE_CLOSED_EDGE_FRACTION`]: a
 /// torus of slivers only (CGAL's pipe, 320 faces) remeshed at 20 times its faces
-/// degenerates (vertices relaxed onto the same tips), at twice it is exact.
-pub const COARSE_CLOSED_MAX_FACTOR: usize = 2;
+/// degenerates (vertices relaxed onto the same tips), at 2, 4 and 8 times it is exact.
+/// CAD parts of a few hundred faces need more than twice theirs: an exact CP mesh on Φ
+/// cuts each crease corner by a fraction of an edge, and at twice their faces CGAL's
+/// dragknob and part (318 and 346 faces) kept input vertices 3.1 and 4.5 % of the
+/// diagonal from the output, at four times 2.0 and 2.6 %.
+pub const COARSE_CLOSED_MAX_FACTOR: usize = 4;
 
 /// With the default target (edge length `edge` from the input's face count): the face
 /// count that keeps edges within [`COARSE_CLOSED_EDGE_FRACTION`] of the diagonal, up to

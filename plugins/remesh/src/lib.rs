@@ -44,7 +44,7 @@ pub struct MeshRemesh;
 #[derive(Deserialize, StageOptions)]
 #[serde(deny_unknown_fields)]
 struct Options {
-    /// Target face count (default: the input's face count, more when ∂Φ has corners or a closed Φ is coarse: edges at most 2.5 % of the diagonal, on a closed Φ at most twice the input's faces)
+    /// Target face count (default: the input's face count, more when ∂Φ has corners or a closed Φ is coarse: edges at most 2.5 % of the diagonal, on a closed Φ at most four times the input's faces)
     #[option(min = 1.0)]
     faces: Option<usize>,
     /// Target edge length everywhere (model units)
@@ -162,7 +162,7 @@ mod tests {
 
     // The option list as it was written by hand before the `StageOptions` derive.
     const HAND_WRITTEN: &[OptionSpec] = &[
-        OptionSpec::int("faces", "Target face count (default: the input's face count, more when ∂Φ has corners or a closed Φ is coarse: edges at most 2.5 % of the diagonal, on a closed Φ at most twice the input's faces)")
+        OptionSpec::int("faces", "Target face count (default: the input's face count, more when ∂Φ has corners or a closed Φ is coarse: edges at most 2.5 % of the diagonal, on a closed Φ at most four times the input's faces)")
             .optional()
             .min(1.0),
         OptionSpec::float("edge_length", "Target edge length everywhere (model units)")
