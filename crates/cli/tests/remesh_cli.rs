@@ -264,9 +264,8 @@ fn optimize_remesh_makes_a_torus_exact_off_phi() {
 #[test]
 fn optimize_remesh_corner_disks_finish_on_phi() {
     let Some(root) =
-        cpmesh_mesh::test_meshes::third_party_meshes_dir("cylinder_locally_refined.off.gz")
+        cpmesh_mesh::test_meshes::third_party_meshes_or_skip("cylinder_locally_refined.off.gz")
     else {
-        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
         return;
     };
     let dir = tempfile::tempdir().unwrap();
@@ -381,9 +380,8 @@ fn optimize_remesh_is_exact_on_a_creased_cube_corner() {
 /// meshes; skipped without them.
 #[test]
 fn optimize_remesh_scanned_bust_is_exact_near_phi() {
-    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("mannequin-devil.off.gz")
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_or_skip("mannequin-devil.off.gz")
     else {
-        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
         return;
     };
     let dir = tempfile::tempdir().unwrap();
@@ -420,9 +418,8 @@ fn optimize_remesh_scanned_bust_is_exact_near_phi() {
 /// it move vertices by about that. Third-party mesh; skipped without it.
 #[test]
 fn relaxed_distance_bounds_the_drift_or_says_so() {
-    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("mannequin-devil.off.gz")
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_or_skip("mannequin-devil.off.gz")
     else {
-        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
         return;
     };
     let input = root.join("mannequin-devil.off.gz");
@@ -464,8 +461,7 @@ fn relaxed_distance_bounds_the_drift_or_says_so() {
 /// 100 as long as it ends exact. Third-party meshes; skipped without them.
 #[test]
 fn optimize_remesh_several_boundaries_are_exact() {
-    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("holes.off.gz") else {
-        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_or_skip("holes.off.gz") else {
         return;
     };
     for (name, max_iterations) in [
@@ -631,9 +627,8 @@ fn a_remesh_below_the_solvers_start_quality_says_so() {
 /// 0.1 % below, it is exact through the relaxation. Third-party mesh; skipped without it.
 #[test]
 fn one_thin_face_of_a_remesh_still_gets_the_proximity_relaxation() {
-    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("mannequin-devil.off.gz")
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_or_skip("mannequin-devil.off.gz")
     else {
-        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
         return;
     };
     let input = root.join("mannequin-devil.off.gz");

@@ -308,8 +308,8 @@ fn graded_mesh_converges() {
 /// Third-party mesh; skipped without it.
 #[test]
 fn terrain_as_given_is_exact_through_the_proximity_relaxation() {
-    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("AcrossRiver.stl.gz") else {
-        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_or_skip("AcrossRiver.stl.gz")
+    else {
         return;
     };
     let loaded = cpmesh_mesh::read_mesh(&root.join("AcrossRiver.stl.gz")).unwrap();

@@ -153,10 +153,9 @@ fn sliding_corners_never_report_a_collapse_as_converged() {
 /// folder is not next to the repository.
 #[test]
 fn across_river_repro_is_not_a_false_success() {
-    let Some(root) =
-        cpmesh_mesh::test_meshes::third_party_meshes_dir("repro/AcrossRiver-isotropic-2pct.obj.gz")
-    else {
-        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_or_skip(
+        "repro/AcrossRiver-isotropic-2pct.obj.gz",
+    ) else {
         return;
     };
     let (input, reference) = (

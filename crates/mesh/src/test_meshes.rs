@@ -22,3 +22,13 @@ pub fn third_party_meshes_dir(marker: &str) -> Option<PathBuf> {
     );
     root.join(marker).is_file().then_some(root)
 }
+
+/// [`third_party_meshes_dir`] for a test that skips without the meshes: `None` after a
+/// SKIPPED line on stderr saying how to provide them.
+pub fn third_party_meshes_or_skip(marker: &str) -> Option<PathBuf> {
+    let root = third_party_meshes_dir(marker);
+    if root.is_none() {
+        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
+    }
+    root
+}

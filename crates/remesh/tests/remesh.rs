@@ -321,8 +321,7 @@ fn bad_input_is_refused() {
 /// (`CPMESH_MESHES` overrides its place).
 #[test]
 fn shared_meshes_meet_the_quality_bar() {
-    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("ellipsoid.off") else {
-        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_or_skip("ellipsoid.off") else {
         return;
     };
     for name in [
@@ -355,8 +354,7 @@ fn shared_meshes_meet_the_quality_bar() {
 /// Third-party mesh; skipped without it.
 #[test]
 fn refining_a_torus_of_slivers_meets_the_quality_bar() {
-    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_dir("pipe.off") else {
-        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES; see the README, Tests)");
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_or_skip("pipe.off") else {
         return;
     };
     let m = cpmesh_mesh::read_mesh(&root.join("pipe.off"))
