@@ -15,6 +15,8 @@ mod option_flags;
 pub mod pipeline_cmd;
 pub mod registry;
 mod remesh;
+#[cfg(unix)]
+mod signals;
 
 pub use optimize::INEXACT_EXIT_CODE;
 pub use registry::registry;
@@ -100,9 +102,11 @@ fn help(a: HelpArgs) -> ExitCode {
 /// The whole program: parse `std::env::args`, run the subcommand, return the exit code
 /// (0 ok, 1 run failure, 2 usage, config or input error, [`INEXACT_EXIT_CODE`] `optimize`
 /// wrote its best mesh but it is not an exact CP mesh, or `remesh` wrote a degenerate
-/// remesh).
+/// remesh, 130 / 143 stopped by SIGINT (Ctrl-C) / SIGTERM).
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    #[cfg(unix)]
+    signals::install();
     let result = match cli.command {
         Command::Run(a) => Ok(pipeline_cmd::run(a)),
         Command::Check(a) => Ok(pipeline_cmd::check(a)),

@@ -1,8 +1,8 @@
 //! `cpmesh run`, `cpmesh check` and `cpmesh stages`: pipelines from TOML files.
 //!
 //! Exit codes: 0 success, 1 a stage (or reading an input, writing the output) failed,
-//! 2 the config has mistakes (printed as `file:line:col: error: ...` on stderr) or
-//! the command line is wrong.
+//! 2 the config has mistakes (printed as `file:line:col: error: ...` on stderr), the
+//! command line is wrong or the output folder is refused (foreign files, a link, busy).
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -42,6 +42,10 @@ pub struct RunArgs {
     /// Worker threads (default: all cores). Outputs do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Replace the output folder even if it holds files that cpmesh did not write (not
+    /// listed in its manifest.json); without it the run refuses and names them.
+    #[arg(long)]
+    pub replace_foreign: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -244,6 +248,7 @@ pub fn run(a: RunArgs) -> ExitCode {
         threads: Some(threads),
         program_version: env!("CARGO_PKG_VERSION").to_string(),
         progress,
+        replace_foreign: a.replace_foreign,
     };
     match cpmesh_pipeline::run(&resolved, &opts) {
         Ok(report) => {
@@ -267,18 +272,30 @@ pub fn run(a: RunArgs) -> ExitCode {
                 src = s.source();
             }
             let out = a.out.clone().unwrap_or_else(|| resolved.default_out_dir());
-            msg.push_str(&format!(
-                "\nnothing was written: the output folder `{}` is as it was before the run",
-                out.display()
-            ));
+            if e.output_untouched() {
+                msg.push_str(&format!(
+                    "\nthe output folder `{}` is as it was before the run",
+                    out.display()
+                ));
+            }
+            if let Some(kept) = e.kept() {
+                msg.push_str(&format!(
+                    "\nwhat the failed run did is kept in `{}`: {} (its log), {} (status failed, the error) and the files of the stages that ran",
+                    kept.display(),
+                    cpmesh_pipeline::FAILED_LOG,
+                    cpmesh_pipeline::MANIFEST
+                ));
+            }
             eprintln!("{msg}");
             if a.json {
                 println!(
                     "{}",
-                    serde_json::json!({"ok": false, "kind": "run", "error": e.to_string()})
+                    serde_json::json!({"ok": false, "kind": "run", "error": e.to_string(),
+                        "kept": e.kept().map(|k| k.display().to_string())})
                 );
             }
-            ExitCode::from(1)
+            // A refused output folder is bad usage, like a config mistake.
+            ExitCode::from(if e.is_refusal() { 2 } else { 1 })
         }
     }
 }

@@ -2,9 +2,8 @@
 
 use std::any::Any;
 use std::collections::HashMap;
-use std::fs::File;
 use std::io::{self, BufWriter, Write};
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use serde::Serialize;
@@ -284,8 +283,8 @@ impl StageContext<'_> {
             Some(d) => format!("{d}/{rel}"),
             None => rel.to_string(),
         };
-        let target = self.check_file_name(&rel)?;
-        let rec = write_atomic(&target, &rel, write)?;
+        self.check_file_name(&rel)?;
+        let rec = write_atomic(self.out_dir, &rel, write)?;
         self.files.push(rec);
         Ok(())
     }
@@ -295,23 +294,12 @@ impl StageContext<'_> {
         self.write_file(rel, |w| w.write_all(bytes))
     }
 
-    fn check_file_name(&self, rel: &str) -> Result<PathBuf, StageError> {
+    fn check_file_name(&self, rel: &str) -> Result<(), StageError> {
         let bad = |message: &str| StageError::File {
             path: rel.into(),
             message: message.into(),
         };
-        let p = Path::new(rel);
-        if rel.is_empty()
-            || rel.contains('\\')
-            || !p.components().all(|c| matches!(c, Component::Normal(_)))
-        {
-            return Err(bad(
-                "must be a relative path inside the output folder (no `..`, no root, `/` separators)",
-            ));
-        }
-        if rel == crate::run::MANIFEST {
-            return Err(bad("is reserved for the run's manifest"));
-        }
+        crate::names::check_relative_path(rel).map_err(|why| bad(&why))?;
         if let Some(by) = self.earlier_files.get(rel) {
             return Err(bad(&format!(
                 "was already written by stage `{by}`; set `dir = \"...\"` on one of the two stages"
@@ -320,18 +308,7 @@ impl StageContext<'_> {
         if self.files.iter().any(|f| f.path == rel) {
             return Err(bad("was already written by this stage"));
         }
-        Ok(self.out_dir.join(p))
-    }
-}
-
-/// Removes the temporary file unless the write completed (covers errors and panics).
-struct TempGuard(Option<PathBuf>);
-
-impl Drop for TempGuard {
-    fn drop(&mut self) {
-        if let Some(p) = self.0.take() {
-            let _ = std::fs::remove_file(p);
-        }
+        Ok(())
     }
 }
 
@@ -353,6 +330,23 @@ impl<W: Write> Write for HashingWriter<W> {
     }
 }
 
+/// Create the folders of `rel` below `root` (`root` itself must exist: a staging
+/// folder removed by an interrupted run is never created again by a late write);
+/// returns the folder the file goes in.
+fn create_folders_below(root: &Path, rel: &str) -> io::Result<PathBuf> {
+    let mut dir = root.to_path_buf();
+    let parts: Vec<&str> = rel.split('/').collect();
+    for part in &parts[..parts.len().saturating_sub(1)] {
+        dir.push(part);
+        match std::fs::create_dir(&dir) {
+            Ok(()) => {}
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists && dir.is_dir() => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(dir)
+}
+
 pub(crate) fn hex(bytes: &[u8]) -> String {
     use std::fmt::Write as _;
     let mut s = String::with_capacity(bytes.len() * 2);
@@ -363,7 +357,7 @@ pub(crate) fn hex(bytes: &[u8]) -> String {
 }
 
 pub(crate) fn write_atomic(
-    target: &Path,
+    root: &Path,
     rel: &str,
     write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
 ) -> Result<FileRecord, StageError> {
@@ -371,15 +365,20 @@ pub(crate) fn write_atomic(
         path: rel.into(),
         source,
     };
-    let dir = target.parent().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(werr)?;
+    let target = root.join(rel);
+    let dir = create_folders_below(root, rel).map_err(werr)?;
     let file_name = target
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp = dir.join(format!(".{file_name}.{}.tmp", std::process::id()));
-    let mut guard = TempGuard(Some(tmp.clone()));
-    let file = File::create(&tmp).map_err(werr)?;
+    // Created exclusively (never through a planted link) and removed on error or
+    // panic when it drops; renamed over the target when complete.
+    let tmp = tempfile::Builder::new()
+        .prefix(&format!(".{file_name}."))
+        .suffix(".tmp")
+        .tempfile_in(&dir)
+        .map_err(werr)?;
+    let (file, tmp_path) = tmp.into_parts();
     let mut w = HashingWriter {
         inner: BufWriter::new(file),
         hasher: Sha256::new(),
@@ -394,8 +393,7 @@ pub(crate) fn write_atomic(
     } = w;
     let file = inner.into_inner().map_err(|e| werr(e.into_error()))?;
     drop(file);
-    std::fs::rename(&tmp, target).map_err(werr)?;
-    guard.0 = None;
+    tmp_path.persist(&target).map_err(|e| werr(e.error))?;
     Ok(FileRecord {
         path: rel.to_string(),
         sha256: hex(&hasher.finalize()),

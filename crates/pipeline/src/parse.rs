@@ -474,18 +474,13 @@ fn parse_stage(
         match documented(STAGE_KEYS, &k.name) {
             "dir" => {
                 if let Some(s) = expect_str(v, "stage `dir`", diags, at) {
-                    let ok = !s.is_empty()
-                        && !s.contains('\\')
-                        && Path::new(s)
-                            .components()
-                            .all(|c| matches!(c, std::path::Component::Normal(_)));
-                    if ok {
-                        dir = Some(s.trim_end_matches('/').to_string());
-                    } else {
-                        diags.push(at(
+                    let trimmed = s.trim_end_matches('/');
+                    match crate::names::check_relative_path(trimmed) {
+                        Ok(()) => dir = Some(trimmed.to_string()),
+                        Err(why) => diags.push(at(
                             v.span.clone(),
-                            format!("stage dir `{s}` must be a relative folder inside the output folder (no `..`)"),
-                        ));
+                            format!("stage dir `{}` {why}", s.escape_debug()),
+                        )),
                     }
                 }
             }

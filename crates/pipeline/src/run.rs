@@ -12,7 +12,7 @@ use serde::ser::SerializeMap;
 use sha2::{Digest, Sha256};
 
 use crate::context::{Artifact, FileRecord, StageContext, StageError, WARNINGS, hex, write_atomic};
-use crate::output::{OutputError, OutputFolder};
+use crate::output::{FAILED_LOG, OutputError, OutputFolder};
 use crate::resolve::{ResolvedPipeline, ResolvedStage, StageId};
 
 /// The manifest's file name inside the output folder.
@@ -107,6 +107,10 @@ pub struct RunOptions {
     pub program_version: String,
     /// Custom progress display; default: [`StderrProgress`] unless `quiet`.
     pub progress: Option<Arc<dyn ProgressSink>>,
+    /// Replace an earlier output folder even if it holds files its manifest does not
+    /// list (`--replace-foreign`); without it such a folder is refused and the files
+    /// named.
+    pub replace_foreign: bool,
 }
 
 impl std::fmt::Debug for RunOptions {
@@ -118,6 +122,7 @@ impl std::fmt::Debug for RunOptions {
             .field("threads", &self.threads)
             .field("program_version", &self.program_version)
             .field("progress", &self.progress.is_some())
+            .field("replace_foreign", &self.replace_foreign)
             .finish()
     }
 }
@@ -134,7 +139,7 @@ pub enum RunError {
     /// The output folder cannot be used (foreign, busy, unwritable) or swapped in.
     #[error(transparent)]
     Output(#[from] OutputError),
-    /// A stage failed; nothing of the run was kept.
+    /// A stage failed; the output folder is as it was.
     #[error("stage {number}/{total} `{id}` ({name}) failed: {source}")]
     Stage {
         /// 1-based position in the pipeline.
@@ -144,9 +149,32 @@ pub enum RunError {
         name: &'static str,
         #[source]
         source: StageError,
+        /// Where the failed run's log, manifest (`status` `failed`) and the files of
+        /// the stages that ran are kept (`<output>.failed`), if they could be.
+        kept: Option<PathBuf>,
     },
     #[error("writing the manifest: {0}")]
     Manifest(#[source] StageError),
+}
+
+impl RunError {
+    /// Bad usage (exit code 2): the output folder was refused as named.
+    pub fn is_refusal(&self) -> bool {
+        matches!(self, RunError::Output(e) if e.is_refusal())
+    }
+
+    /// The output folder holds what it held before the run.
+    pub fn output_untouched(&self) -> bool {
+        !matches!(self, RunError::Output(e) if !e.output_untouched())
+    }
+
+    /// Where a failed stage's run was kept (see [`RunError::Stage`]).
+    pub fn kept(&self) -> Option<&Path> {
+        match self {
+            RunError::Stage { kept, .. } => kept.as_deref(),
+            _ => None,
+        }
+    }
 }
 
 /// What one stage did.
@@ -350,6 +378,10 @@ impl<V: Serialize> Serialize for Ordered<'_, V> {
 #[derive(Serialize)]
 struct Manifest<'a> {
     format: &'static str,
+    /// `complete`, or `failed` for the manifest kept in `<output>.failed`.
+    status: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
     program: ProgramInfo<'a>,
     config: ConfigInfo<'a>,
     inputs: Vec<FileRecord>,
@@ -468,14 +500,26 @@ pub fn run(p: &ResolvedPipeline, opts: &RunOptions) -> Result<RunReport, RunErro
         Some(_) => "--out".to_string(),
         None => p.output_origin(),
     };
-    let folder = OutputFolder::open(&out_dir, &origin)?;
-    let reports = run_stages(p, folder.staging(), &*progress, threads)?;
+    let folder = OutputFolder::open(&out_dir, &origin, opts.replace_foreign)?;
+    let log = RunLog::new(progress);
+    let reports = match run_stages(p, folder.staging(), &log, threads) {
+        Ok(reports) => reports,
+        Err(mut failed) => {
+            let kept = keep_failed_run(p, opts, inputs, &failed, threads, t0, &log, folder);
+            if let RunError::Stage { kept: k, .. } = &mut failed.error {
+                *k = kept;
+            }
+            return Err(failed.error);
+        }
+    };
     let seconds = t0.elapsed().as_secs_f64();
     write_manifest(
         p,
         opts,
         inputs,
         &reports,
+        &[],
+        None,
         threads,
         seconds,
         folder.staging(),
@@ -535,13 +579,20 @@ fn last_uses(p: &ResolvedPipeline) -> HashMap<(usize, &'static str), usize> {
     last_use
 }
 
+/// The stages that finished, the one that failed (with the files it wrote), and why.
+struct StagesFailed {
+    done: Vec<StageReport>,
+    failed: StageReport,
+    error: RunError,
+}
+
 /// Run the stages in order, writing into `dir`; stops at the first failure.
 fn run_stages(
     p: &ResolvedPipeline,
     dir: &Path,
     progress: &dyn ProgressSink,
     threads: usize,
-) -> Result<Vec<StageReport>, RunError> {
+) -> Result<Vec<StageReport>, StagesFailed> {
     let last_use = last_uses(p);
     let total = p.stages.len();
     let mut artifacts: HashMap<(usize, &'static str), Artifact> = HashMap::new();
@@ -571,13 +622,26 @@ fn run_stages(
         } = ctx;
         let seconds = ts.elapsed().as_secs_f64();
         progress.stage_end(pos, total, &s.id.0, seconds, result.is_ok());
-        result.map_err(|source| RunError::Stage {
-            number: pos + 1,
-            total,
-            id: s.id.clone(),
-            name: s.name(),
-            source,
-        })?;
+        if let Err(source) = result {
+            return Err(StagesFailed {
+                done: reports,
+                failed: StageReport {
+                    id: s.id.clone(),
+                    name: s.name(),
+                    metrics,
+                    files,
+                    seconds,
+                },
+                error: RunError::Stage {
+                    number: pos + 1,
+                    total,
+                    id: s.id.clone(),
+                    name: s.name(),
+                    source,
+                    kept: None,
+                },
+            });
+        }
         for (name, art) in outputs {
             if last_use.contains_key(&(s.index, name)) {
                 artifacts.insert((s.index, name), art);
@@ -625,6 +689,8 @@ fn write_manifest(
     opts: &RunOptions,
     inputs: Vec<FileRecord>,
     reports: &[StageReport],
+    extra_files: &[FileRecord],
+    error: Option<String>,
     threads: usize,
     seconds: f64,
     dir: &Path,
@@ -633,6 +699,8 @@ fn write_manifest(
         p.stages.iter().map(|s| s.wiring_json()).collect();
     let manifest = Manifest {
         format: MANIFEST_FORMAT,
+        status: if error.is_some() { "failed" } else { "complete" },
+        error,
         program: ProgramInfo {
             name: "cpmesh",
             version: &opts.program_version,
@@ -668,13 +736,115 @@ fn write_manifest(
                 seconds: r.seconds,
             })
             .collect(),
-        files: reports.iter().flat_map(|r| r.files.iter()).collect(),
+        files: reports
+            .iter()
+            .flat_map(|r| r.files.iter())
+            .chain(extra_files)
+            .collect(),
         timing: Timing { threads, seconds },
     };
-    write_atomic(&dir.join(MANIFEST), MANIFEST, |w| {
+    write_atomic(dir, MANIFEST, |w| {
         serde_json::to_writer_pretty(&mut *w, &manifest).map_err(io::Error::other)?;
         w.write_all(b"\n")
     })
     .map(|_| ())
     .map_err(RunError::Manifest)
+}
+
+/// Write the failed run's log and manifest into its staging folder and keep that as
+/// `<output>.failed`; where it was kept, or `None` (then nothing is kept).
+#[allow(clippy::too_many_arguments)]
+fn keep_failed_run(
+    p: &ResolvedPipeline,
+    opts: &RunOptions,
+    inputs: Vec<FileRecord>,
+    failed: &StagesFailed,
+    threads: usize,
+    t0: Instant,
+    log: &RunLog,
+    folder: OutputFolder,
+) -> Option<PathBuf> {
+    let error = failed.error.to_string();
+    log.line(format!("error: {error}"));
+    let kept_at = folder.failed_path().to_path_buf();
+    log.line(format!(
+        "kept in `{}`: this log, {MANIFEST} (status failed) and the files of the stages that ran",
+        kept_at.display()
+    ));
+    let text = log.text();
+    let log_record = write_atomic(folder.staging(), FAILED_LOG, |w| w.write_all(text.as_bytes())).ok()?;
+    let mut stages = failed.done.clone();
+    stages.push(failed.failed.clone());
+    write_manifest(
+        p,
+        opts,
+        inputs,
+        &stages,
+        &[log_record],
+        Some(error),
+        threads,
+        t0.elapsed().as_secs_f64(),
+        folder.staging(),
+    )
+    .ok()?;
+    folder.keep_failed()
+}
+
+/// Passes progress on and keeps a plain log of it for a failed run's `run.log`:
+/// stage starts and ends, every warning, other progress at most every second.
+struct RunLog {
+    inner: Arc<dyn ProgressSink>,
+    t0: Instant,
+    lines: Mutex<(Vec<String>, Option<Instant>)>,
+}
+
+impl RunLog {
+    fn new(inner: Arc<dyn ProgressSink>) -> Self {
+        RunLog {
+            inner,
+            t0: Instant::now(),
+            lines: Mutex::new((Vec::new(), None)),
+        }
+    }
+
+    fn line(&self, text: String) {
+        let at = self.t0.elapsed().as_secs_f64();
+        if let Ok(mut l) = self.lines.lock() {
+            l.0.push(format!("{at:9.3} s  {text}"));
+        }
+    }
+
+    fn text(&self) -> String {
+        let l = self.lines.lock().map(|l| l.0.clone()).unwrap_or_default();
+        let mut t = l.join("\n");
+        t.push('\n');
+        t
+    }
+}
+
+impl ProgressSink for RunLog {
+    fn stage_start(&self, index: usize, total: usize, id: &str, name: &str) {
+        self.line(format!("[{}/{total}] {name} ({id}) started", index + 1));
+        self.inner.stage_start(index, total, id, name);
+    }
+    fn stage_progress(&self, index: usize, done: u64, total: u64, message: &str) {
+        let now = Instant::now();
+        let due = message.starts_with("warning:")
+            || self.lines.lock().is_ok_and(|mut l| {
+                let due = l.1.is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1));
+                if due {
+                    l.1 = Some(now);
+                }
+                due
+            });
+        if due {
+            self.line(format!("[{}]   {done}/{total} {message}", index + 1));
+        }
+        self.inner.stage_progress(index, done, total, message);
+    }
+    fn stage_end(&self, index: usize, total: usize, id: &str, seconds: f64, ok: bool) {
+        let what = if ok { "done" } else { "FAILED" };
+        self.line(format!("[{}/{total}] {id} {what} in {seconds:.3} s", index + 1));
+        self.inner.stage_end(index, total, id, seconds, ok);
+    }
 }

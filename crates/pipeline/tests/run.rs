@@ -328,15 +328,51 @@ fn failing_stage_is_named_and_leaves_the_output_folder_as_it_was() {
             assert!(msg.contains("disk on fire"), "{msg}");
         }
         // The folder holds the earlier run's files, byte for byte: nothing of the
-        // failed run (not even the first stage's new source.txt), and nothing left
-        // beside it but the lock file.
+        // failed run (not even the first stage's new source.txt), and beside it only
+        // the failed run kept for a look (no staging folder, no lock file).
         assert_eq!(snapshot(&out), before, "panic={panic}");
         let beside: Vec<String> = std::fs::read_dir(tmp.path())
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .filter(|n| n != "out")
             .collect();
-        assert_eq!(beside, [".out.cpmesh-lock"], "panic={panic}");
+        assert_eq!(beside, ["out.failed"], "panic={panic}");
+        let failed = tmp.path().join("out.failed");
+        assert_eq!(err.kept(), Some(failed.as_path()));
+        // Its manifest says it failed and why, and lists what is there: the first
+        // stage's file (the run's, 5 numbers), the file the failing stage finished
+        // before it broke (not the one it broke in), and the log.
+        let m: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(failed.join("manifest.json")).unwrap()).unwrap();
+        assert_eq!(m["status"], "failed");
+        assert_eq!(m["error"].as_str().unwrap(), msg);
+        let listed: Vec<&str> = m["files"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f["path"].as_str().unwrap())
+            .collect();
+        assert_eq!(listed, ["source.txt", "complete_of_failed.txt", "run.log"]);
+        let mut on_disk: Vec<String> = snapshot(&failed).into_iter().map(|(n, _)| n).collect();
+        on_disk.sort();
+        assert_eq!(
+            on_disk,
+            ["complete_of_failed.txt", "manifest.json", "run.log", "source.txt"]
+        );
+        assert_eq!(
+            std::fs::read_to_string(failed.join("source.txt")).unwrap().lines().count(),
+            1 + 5
+        );
+        let log = std::fs::read_to_string(failed.join("run.log")).unwrap();
+        assert!(log.contains("[2/3] breaker FAILED"), "{log}");
+        assert!(log.contains(&format!("error: {msg}")), "{log}");
+        // The next success removes the kept failure: it no longer describes the output.
+        ok.run(&RunOptions {
+            out_dir: Some(out.clone()),
+            ..quiet()
+        })
+        .unwrap();
+        assert!(!failed.exists(), "panic={panic}");
     }
 }
 
