@@ -15,7 +15,7 @@ const KEEP: &str = "out/keep.txt";
 fn assert_config_error(src: &str, extra: &[(&str, &str)], expected: &str) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let src = format!("[project]\nname = \"bad\"\noutput = \"out\"\n\n{src}");
+    let src = format!("[project]\nname = \"bad\"\nunits = \"mm\"\noutput = \"out\"\n\n{src}");
     std::fs::write(d.join("bad.toml"), &src).unwrap();
     for (name, text) in extra {
         std::fs::write(d.join(name), text).unwrap();
@@ -148,7 +148,7 @@ fn run_failure_leaves_no_partial_files() {
     let d: &Path = dir.path();
     std::fs::write(
         d.join("fail.toml"),
-        "[project]\noutput = \"out\"\n\n[[stage]]\nrun = \"mesh.load\"\noptions = { path = \"broken.obj\" }\n",
+        "[project]\nunits = \"mm\"\noutput = \"out\"\n\n[[stage]]\nrun = \"mesh.load\"\noptions = { path = \"broken.obj\" }\n",
     )
     .unwrap();
     // Face 2 refers to vertex 9 of 3.
@@ -201,7 +201,7 @@ fn panels_refuse_an_inexact_cp_mesh() {
         std::fs::write(
             d.join("inexact.toml"),
             format!(
-                "[project]\noutput = \"out\"\n\n[[stage]]\nrun = \"mesh.patch\"\noptions = {{ resolution = 3 }}\n\n[[stage]]\nrun = \"cp.optimize\"\noptions = {{ max_iterations = 1 }}\n\n[[stage]]\nrun = \"{stage}\"\n"
+                "[project]\nunits = \"mm\"\noutput = \"out\"\n\n[[stage]]\nrun = \"mesh.patch\"\noptions = {{ resolution = 3 }}\n\n[[stage]]\nrun = \"cp.optimize\"\noptions = {{ max_iterations = 1 }}\n\n[[stage]]\nrun = \"{stage}\"\n"
             ),
         )
         .unwrap();

@@ -223,7 +223,7 @@ fn run_refuses_a_foreign_output_folder() {
     let cfg = dir.path().join("job.toml");
     std::fs::write(
         &cfg,
-        "[project]\noutput = \"thesis\"\n\n[[stage]]\nrun = \"mesh.patch\"\n",
+        "[project]\nunits = \"mm\"\noutput = \"thesis\"\n\n[[stage]]\nrun = \"mesh.patch\"\n",
     )
     .unwrap();
     std::fs::create_dir(dir.path().join("thesis")).unwrap();

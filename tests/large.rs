@@ -16,6 +16,7 @@ fn hundred_thousand_faces_under_a_minute() {
     let config = r#"
 [project]
 name = "large"
+units = "mm"
 output = "out"
 
 [[stage]]

@@ -189,6 +189,12 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
             for w in &loaded.warnings {
                 eprintln!("warning: {w}");
             }
+            if !a.quiet && !a.json {
+                eprintln!(
+                    "{}",
+                    crate::remesh::extents_line(path, &loaded.mesh.positions)
+                );
+            }
             let mesh = to_tri(path, loaded.mesh, a.triangulate).with_context(|| {
                 format!(
                     "{}: the CP solver needs a triangle mesh (--triangulate fan-splits polygons)",

@@ -52,6 +52,7 @@ fn value_name(ty: OptionType) -> String {
         OptionType::Path => "PATH".into(),
         OptionType::Enum(values) => values.join("|"),
         OptionType::FloatArray => "NUMBER,...".into(),
+        OptionType::LengthArray => "LENGTH,...".into(),
         OptionType::IntArray => "INT,...".into(),
         OptionType::StringArray => "TEXT,...".into(),
         OptionType::Table => "TOML-TABLE".into(),

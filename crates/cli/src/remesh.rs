@@ -102,6 +102,28 @@ pub struct RemeshArgs {
     pub json: bool,
 }
 
+/// `path: extents 12.5 x 8 x 3.25 (the file's units)`: what a wrong unit or scale shows
+/// at a glance before a long solve. The command line does no unit conversion, so the
+/// numbers are the file's.
+pub(crate) fn extents_line(path: &Path, positions: &[glam::DVec3]) -> String {
+    let (lo, hi) = positions.iter().fold(
+        (glam::DVec3::splat(f64::INFINITY), glam::DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let n = |x: f64| cpmesh_pipeline::units::significant(x, 4);
+    let d = hi - lo;
+    format!(
+        "{}: extents {} x {} x {} (the file's units), lowest corner ({}, {}, {})",
+        path.display(),
+        n(d.x),
+        n(d.y),
+        n(d.z),
+        n(lo.x),
+        n(lo.y),
+        n(lo.z)
+    )
+}
+
 /// Reads a mesh for remeshing: triangles, or polygons with `triangulate`.
 fn read_triangles(path: &Path, triangulate: bool) -> Result<TriMesh> {
     let loaded = cpmesh_mesh::read_mesh_for_remeshing(path)
@@ -132,6 +154,9 @@ pub fn run(a: RemeshArgs) -> Result<ExitCode> {
     // Refuse an output format we cannot write before doing the work.
     cpmesh_mesh::MeshFormat::from_path(&a.output)?;
     let input = read_triangles(&a.input, a.triangulate)?;
+    if !a.json {
+        eprintln!("{}", extents_line(&a.input, &input.positions));
+    }
     let out =
         remesh(&input, &options).with_context(|| format!("remeshing {}", a.input.display()))?;
     let d = distances(&out.mesh, &input)?;

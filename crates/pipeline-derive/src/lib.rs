@@ -27,8 +27,9 @@
 //! `max = x`, `input_file` (a path that must exist, hashed into the manifest),
 //! `values = ["a", "b"]` (enum values of a type that cannot derive `OptionEnum`),
 //! `ty = "table"` (override the inferred type: bool int float length string path table
-//! float_array int_array string_array; `ty = "length"` on an `f64` field takes `2.5` in
-//! model units or `"3000 mm"`, and the stage reads the value converted to model units). `#[serde(rename = "..")]` renames the option.
+//! float_array length_array int_array string_array; `ty = "length"` on an `f64` field takes `2.5` in
+//! model units or `"3000 mm"`, and the stage reads the value converted to model units;
+//! `ty = "length_array"` on a `Vec<f64>` the same for each element). `#[serde(rename = "..")]` renames the option.
 
 use proc_macro::TokenStream;
 use proc_macro2::{Span, TokenStream as Tokens};
@@ -72,6 +73,8 @@ enum Kind {
     Path,
     Table,
     FloatArray,
+    /// Lengths, each handed to the stage in model units (`Vec<f64>`).
+    LengthArray,
     IntArray {
         unsigned: bool,
     },
@@ -159,12 +162,13 @@ fn kind_from_name(name: &str, at: Span) -> syn::Result<Kind> {
         "path" => Kind::Path,
         "table" => Kind::Table,
         "float_array" => Kind::FloatArray,
+        "length_array" => Kind::LengthArray,
         "int_array" => Kind::IntArray { unsigned: false },
         "string_array" => Kind::StringArray,
         _ => {
             return Err(Error::new(
                 at,
-                "`ty` is one of bool int float length string path table float_array int_array string_array",
+                "`ty` is one of bool int float length string path table float_array length_array int_array string_array",
             ));
         }
     })
@@ -342,6 +346,7 @@ fn option_type(kind: &Kind, values: &Option<Vec<String>>) -> Tokens {
         Kind::Path => quote!(#p::Path),
         Kind::Table => quote!(#p::Table),
         Kind::FloatArray => quote!(#p::FloatArray),
+        Kind::LengthArray => quote!(#p::LengthArray),
         Kind::IntArray { .. } => quote!(#p::IntArray),
         Kind::StringArray => quote!(#p::StringArray),
         Kind::Enum(ty) => quote!(#p::Enum(<#ty as ::cpmesh_pipeline::OptionEnum>::VALUES)),

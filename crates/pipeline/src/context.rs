@@ -266,6 +266,13 @@ impl StageContext<'_> {
         }
     }
 
+    /// A line for the console that is not throttled like progress (what a stage found
+    /// that the user should see before the run goes on, e.g. the input's size).
+    pub fn note(&self, message: &str) {
+        self.progress
+            .stage_progress(self.stage.index, 0, 0, &format!("note: {message}"));
+    }
+
     /// Report progress within the stage (shown on a terminal, throttled otherwise).
     pub fn progress(&self, done: u64, total: u64, message: &str) {
         self.progress

@@ -87,7 +87,7 @@
 //! assert!(registry.describe().contains("count  int >= 0  = 3  How many lines"));
 //!
 //! let dir = tempfile::tempdir().unwrap();
-//! let src = "[project]\nname = \"demo\"\n\n[[stage]]\nrun = \"demo.lines\"\noptions = { count = 2 }\n";
+//! let src = "[project]\nname = \"demo\"\nunits = \"mm\"\n\n[[stage]]\nrun = \"demo.lines\"\noptions = { count = 2 }\n";
 //! let config = dir.path().join("demo.toml");
 //! std::fs::write(&config, src).unwrap();
 //!

@@ -175,7 +175,10 @@ fn sample(s: &OptionSpec) -> toml::Value {
         OptionType::Float | OptionType::Length => toml::Value::Float(x),
         OptionType::String | OptionType::Path => toml::Value::String("sample".into()),
         OptionType::Enum(v) => toml::Value::String(v.first().copied().unwrap_or("").into()),
-        OptionType::FloatArray | OptionType::IntArray | OptionType::StringArray => {
+        OptionType::FloatArray
+        | OptionType::LengthArray
+        | OptionType::IntArray
+        | OptionType::StringArray => {
             toml::Value::Array(Vec::new())
         }
         OptionType::Table => toml::Value::Table(toml::Table::new()),
@@ -197,6 +200,20 @@ impl OptionSpec {
             }
             OptionType::FloatArray | OptionType::IntArray => {
                 format!("[{}]", split_list(text).join(", "))
+            }
+            // Bare numbers stay numbers, lengths with a unit become strings.
+            OptionType::LengthArray => {
+                let items: Vec<String> = split_list(text)
+                    .iter()
+                    .map(|s| {
+                        if s.parse::<f64>().is_ok() {
+                            s.to_string()
+                        } else {
+                            quoted(s)
+                        }
+                    })
+                    .collect();
+                format!("[{}]", items.join(", "))
             }
             OptionType::Bool | OptionType::Int | OptionType::Float | OptionType::Table => {
                 text.trim().to_string()

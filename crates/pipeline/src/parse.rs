@@ -33,8 +33,8 @@ pub const PROJECT_KEYS: &[KeyDoc] = &[
     },
     KeyDoc {
         name: "units",
-        value: "one of the units below, default `mm`",
-        doc: "Model unit: every length of the geometry, every bare length in stage options and every length column is in this unit.",
+        value: "one of the units below, required in a `[project]` table",
+        doc: "Model unit: every length of the geometry, every bare length in stage options and every length column is in this unit. A `[project]` table without it is an error (a 20 m roof read as 20 mm would run to the end); a config with no `[project]` table at all (a quick demo) is in `mm`.",
         example: "\"m\"",
     },
     KeyDoc {
@@ -373,6 +373,20 @@ fn parse_project(
         Some(SValue {
             val: Val::Table(t), ..
         }) => {
+            // A misspelt `unit` is reported as an unknown key with its did-you-mean.
+            let names_units = |k: &str| k == "units" || !did_you_mean(k, ["units"]).is_empty();
+            if !t.entries.iter().any(|(k, _)| names_units(&k.name)) {
+                diags.push(
+                    at(
+                        v.map_or(0..0, |v| v.span.clone()),
+                        "[project] has no `units`: every bare length in the config and every length in the output is in this unit, so it must be said".into(),
+                    )
+                    .with_help(format!(
+                        "add `units = \"m\"` (or one of {}) to [project]",
+                        list(UNITS.iter().copied())
+                    )),
+                );
+            }
             for (k, v) in &t.entries {
                 // Only documented keys reach their handler (CONFIG.md lists every key).
                 match documented(PROJECT_KEYS, &k.name) {

@@ -6,7 +6,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use crate::diag::{Diagnostic, Diagnostics, did_you_mean, list};
+use crate::diag::{Diagnostic, Diagnostics, did_you_mean, did_you_mean_option, list};
 use crate::parse::{ParsedPipeline, ParsedStage, ProjectConfig};
 use crate::registry::Registry;
 use crate::spec::{ArtifactKind, OptionDefault, OptionSpec, OptionType, Stage};
@@ -240,6 +240,16 @@ pub(crate) fn check_option_value(
         Err(e) if e.is_empty() => mismatch(v),
         other => other,
     };
+    let length = |v: &Val| -> Result<Val, String> {
+        match v {
+            Val::Str(text) => {
+                let len: cpmesh_units::Length = text.parse().map_err(|e| format!("{e}"))?;
+                let x = len.in_units(model);
+                range(x).map(|_| Val::Float(x))
+            }
+            _ => number(v, true),
+        }
+    };
     match spec.ty {
         OptionType::Bool => match v {
             Val::Bool(_) => Ok(v.clone()),
@@ -247,14 +257,8 @@ pub(crate) fn check_option_value(
         },
         OptionType::Int => scalar(number(v, false)),
         OptionType::Float => scalar(number(v, true)),
-        OptionType::Length => match v {
-            Val::Str(text) => {
-                let len: cpmesh_units::Length = text.parse().map_err(|e| format!("{e}"))?;
-                let x = len.in_units(model);
-                range(x).map(|_| Val::Float(x))
-            }
-            _ => scalar(number(v, true)),
-        },
+        OptionType::Length => scalar(length(v)),
+        OptionType::LengthArray => array(v, &length),
         OptionType::String => match v {
             Val::Str(_) => Ok(v.clone()),
             _ => mismatch(v),
@@ -444,7 +448,7 @@ impl ParsedPipeline {
                             "unknown option `{}` for stage `{}`{}",
                             k.name,
                             def.name(),
-                            did_you_mean(&k.name, specs.iter().map(|o| o.name))
+                            did_you_mean_option(&k.name, specs.iter().map(|o| o.name))
                         ),
                     )
                     .with_help(format!(

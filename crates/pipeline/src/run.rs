@@ -78,9 +78,14 @@ impl ProgressSink for StderrProgress {
     fn stage_progress(&self, index: usize, done: u64, total: u64, message: &str) {
         let Ok(mut s) = self.state.lock() else { return };
         let now = Instant::now();
-        // Warnings are never throttled away.
+        // Warnings and notes are never throttled away.
         let warning = message.starts_with("warning:");
-        if !warning && s.2.is_some_and(|t| now.duration_since(t) < self.interval) {
+        let note = message.starts_with("note:");
+        if !warning && !note && s.2.is_some_and(|t| now.duration_since(t) < self.interval) {
+            return;
+        }
+        if note {
+            eprintln!("[{}/{}]   {message}", index + 1, s.1);
             return;
         }
         s.2 = Some(now);

@@ -80,6 +80,9 @@ pub enum OptionType {
     Enum(&'static [&'static str]),
     /// An array of floats (integer literals accepted).
     FloatArray,
+    /// An array of lengths, each as in [`OptionType::Length`] (`["0.5 m", "700 mm"]`,
+    /// or bare numbers in model units); the stage reads model units.
+    LengthArray,
     IntArray,
     StringArray,
     /// Any TOML table, passed through unchecked (validate it in [`Stage::validate`]).
@@ -97,6 +100,7 @@ impl fmt::Display for OptionType {
             OptionType::Path => f.write_str("path"),
             OptionType::Enum(values) => write!(f, "enum[{}]", values.join(", ")),
             OptionType::FloatArray => f.write_str("float-array"),
+            OptionType::LengthArray => f.write_str("length-array"),
             OptionType::IntArray => f.write_str("int-array"),
             OptionType::StringArray => f.write_str("string-array"),
             OptionType::Table => f.write_str("table"),

@@ -292,7 +292,7 @@ fn structural_mistakes() {
         "stage has no `run` key naming the stage to run"
     );
 
-    let d = one("[project]\nname = \"p\"\n");
+    let d = one("[project]\nname = \"p\"\nunits = \"mm\"\n");
     assert_eq!(loc(&d), (0, 0));
     assert!(d.message.starts_with("the pipeline has no stages"));
 

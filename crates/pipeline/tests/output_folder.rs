@@ -59,7 +59,7 @@ fn a_foreign_folder_is_refused_with_the_config_line_and_left_alone() {
     let cfg = tmp.path().join("p.toml");
     std::fs::write(
         &cfg,
-        "[project]\nname = \"p\"\noutput = \"photos\"\n\n[[stage]]\nrun = \"test.source\"\n",
+        "[project]\nname = \"p\"\nunits = \"mm\"\noutput = \"photos\"\n\n[[stage]]\nrun = \"test.source\"\n",
     )
     .unwrap();
     let photos = tmp.path().join("photos");

@@ -209,9 +209,29 @@ impl fmt::Display for Length {
     }
 }
 
+/// `x` rounded to `digits` significant digits, for console lines (`10866.2371` → 10870
+/// at 4 digits); prints without trailing noise since it is the nearest float.
+pub fn significant(x: f64, digits: usize) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    format!("{:.*e}", digits.saturating_sub(1), x)
+        .parse()
+        .unwrap_or(x)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn significant_digits_round_for_display() {
+        assert_eq!(significant(10866.2371, 4), 10870.0);
+        assert_eq!(significant(0.000123456, 3), 0.000123);
+        assert_eq!(significant(-2.5, 4), -2.5);
+        assert_eq!(format!("{}", significant(0.1 + 0.2, 4)), "0.3");
+        assert_eq!(significant(0.0, 4), 0.0);
+    }
 
     #[test]
     fn names_and_units_agree() {

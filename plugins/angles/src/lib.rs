@@ -285,6 +285,42 @@ impl Stage for AnglesStage {
     }
 }
 
+/// Types above this share of the nodes are no standardisation: nearly every node is
+/// its own type, which is what a fabricator gets without grouping.
+pub const NO_STANDARDISATION_SHARE: f64 = 0.8;
+
+/// A count of types a fabricator can stock: a tenth of the nodes.
+pub const TARGET_TYPE_SHARE: f64 = 0.1;
+
+/// The warning for node types ≈ nodes at the beams' tolerance, with the tolerance from
+/// the types-against-tolerance `table` (tolerance, types) that brings the types to a
+/// tenth of the nodes (or the best the table has).
+pub fn no_standardisation_warning(
+    nodes: usize,
+    tolerance_deg: f64,
+    types: usize,
+    table: &[(f64, usize)],
+) -> Option<String> {
+    if nodes < 10 || (types as f64) < NO_STANDARDISATION_SHARE * nodes as f64 {
+        return None;
+    }
+    let target = (TARGET_TYPE_SHARE * nodes as f64).ceil() as usize;
+    let advice = match table.iter().find(|(_, n)| *n <= target) {
+        Some((t, n)) => format!(
+            "node_type_tolerance_deg = {t} gives {n} types (a tenth of the nodes is {target})"
+        ),
+        None => match table.iter().min_by_key(|(_, n)| *n) {
+            Some((t, n)) => format!(
+                "the table's largest tolerance, {t}°, still gives {n} types: add larger tolerances to tolerances_deg to find one that gives about {target}"
+            ),
+            None => "add tolerances to tolerances_deg to see how the count falls".into(),
+        },
+    };
+    Some(format!(
+        "{types} node types for {nodes} nodes at node_type_tolerance_deg = {tolerance_deg}: no standardisation at that tolerance; {advice}"
+    ))
+}
+
 /// Node types per tolerance ([`standardize_sweep`]: counts never rise with the
 /// tolerance), in the order of `tolerances_deg`.
 pub fn type_counts(nodes: &[Node], tolerances_deg: &[f64]) -> Vec<NodeTypes> {
@@ -476,6 +512,16 @@ impl Stage for NodeTypesStage {
         }
         ctx.metric("nodes", beams.nodes.len());
         ctx.metric("vertex_nodes", beams.vertex_nodes.len());
+        let at = type_counts(&beams.nodes, &[beams.node_type_tolerance_deg]);
+        let table: Vec<(f64, usize)> = face.iter().map(|t| (t.tolerance_deg, t.len())).collect();
+        if let Some(w) = no_standardisation_warning(
+            beams.nodes.len(),
+            beams.node_type_tolerance_deg,
+            at.first().map_or(0, NodeTypes::len),
+            &table,
+        ) {
+            ctx.warn(w);
+        }
 
         let figure = ReportFigure {
             title: title.into(),
@@ -660,6 +706,24 @@ pub fn register(r: &mut Registry) {
     r.add(Box::new(AnglesStage));
     r.add(Box::new(NodeTypesStage));
     r.add(Box::new(KeyPlanStage));
+}
+
+#[cfg(test)]
+mod standardisation_tests {
+    use super::*;
+
+    #[test]
+    fn types_close_to_nodes_suggest_a_tolerance_from_the_table() {
+        let table = [(0.5, 950), (1.0, 600), (2.0, 90), (4.0, 20)];
+        let w = no_standardisation_warning(1000, 0.5, 950, &table).unwrap();
+        assert!(w.starts_with("950 node types for 1000 nodes"), "{w}");
+        assert!(w.contains("node_type_tolerance_deg = 2 gives 90 types"), "{w}");
+        // Below 80 % of the nodes: grouping works, no warning.
+        assert!(no_standardisation_warning(1000, 0.5, 700, &table).is_none());
+        // No tolerance of the table reaches a tenth: say so, with the best it has.
+        let w = no_standardisation_warning(1000, 0.5, 950, &table[..2]).unwrap();
+        assert!(w.contains("1°, still gives 600"), "{w}");
+    }
 }
 
 #[cfg(test)]

@@ -144,6 +144,7 @@ fn stages_write_tables_and_svg() {
     let dir = tempfile::tempdir().unwrap();
     let src = r#"[project]
 name = "r"
+units = "mm"
 
 [[stage]]
 run = "test.cpmesh"

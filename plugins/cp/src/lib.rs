@@ -33,6 +33,8 @@
 
 use std::io;
 
+pub mod sizes;
+
 use cpmesh_cp::{CpMesh, CpOptions, optimize};
 use cpmesh_lsq::IterationRecord;
 use cpmesh_mesh::{Encoding, MeshFormat, PolyMesh, TriMesh, write_mesh_to};
@@ -219,8 +221,43 @@ impl Stage for CpOptimize {
                 "solver_total_seconds": s.seconds,
             }),
         );
+        let unit = ctx.unit().abbrev();
+        let len = |x: f64| format!("{} {unit}", cpmesh_pipeline::units::significant(x, 4));
+        let edges_before = sizes::distribution(&mut sizes::edge_lengths(
+            &mesh.positions,
+            &mesh.triangles,
+        ));
+        let mut after = sizes::edge_lengths(&result.positions, &mesh.triangles);
+        let edges_over = after
+            .iter()
+            .filter(|&&e| e > sizes::GROWTH_WARNING * edges_before[4])
+            .count();
+        let edges_after = sizes::distribution(&mut after);
+        let circles_before = sizes::distribution(&mut sizes::incircle_diameters(
+            &mesh.positions,
+            &mesh.triangles,
+        ));
+        let circles_after = sizes::distribution(&mut sizes::incircle_diameters(
+            &result.positions,
+            &mesh.triangles,
+        ));
+        ctx.metric("input_edge_length_min_p5_median_p95_max", edges_before);
+        ctx.metric("edge_length_min_p5_median_p95_max", edges_after);
+        ctx.metric("input_circle_diameter_min_p5_median_p95_max", circles_before);
+        ctx.metric("circle_diameter_min_p5_median_p95_max", circles_after);
+        ctx.note(&format!(
+            "panel edges {} (the start: {}); circle diameters {} (the start: {})",
+            sizes::describe(&edges_after, unit),
+            sizes::describe(&edges_before, unit),
+            sizes::describe(&circles_after, unit),
+            sizes::describe(&circles_before, unit),
+        ));
+        if let Some(w) = sizes::growth_warning(&edges_before, &edges_after, edges_over, &len) {
+            ctx.warn(w);
+        }
         if !s.converged {
-            let why = inexact_message(s);
+            let remeshed = input.source.ends_with("(remeshed)");
+            let why = inexact_message(s, &result.positions, &mesh.triangles, remeshed, &len);
             if !options.allow_inexact {
                 return Err(StageError::msg(format!(
                     "{why}; the run stops here so that no derived stage builds on it (set allow_inexact = true in this stage's options to go on with the best mesh, flagged as inexact)"
@@ -242,18 +279,60 @@ impl Stage for CpOptimize {
     }
 }
 
-/// One line for a result that is not an exact CP mesh: δ_bp, what is degenerate, and
-/// the obstructions with their remedies.
-fn inexact_message(s: &cpmesh_cp::CpSummary) -> String {
-    let mut m = format!(
+/// The face with the smallest angle: (face index, angle in degrees, centroid).
+fn sharpest_face(positions: &[glam::DVec3], triangles: &[[u32; 3]]) -> Option<(usize, f64, glam::DVec3)> {
+    let angle = |a: glam::DVec3, b: glam::DVec3, c: glam::DVec3| (b - a).angle_between(c - a).to_degrees();
+    triangles
+        .iter()
+        .enumerate()
+        .map(|(f, t)| {
+            let [a, b, c] = t.map(|i| positions[i as usize]);
+            let m = angle(a, b, c).min(angle(b, c, a)).min(angle(c, a, b));
+            (f, if m.is_nan() { 0.0 } else { m }, (a + b + c) / 3.0)
+        })
+        .min_by(|x, y| x.1.total_cmp(&y.1))
+}
+
+/// One line for a result that is not an exact CP mesh: the real cause first (a
+/// degenerate result: the sharpest face, its angle and where it is), then δ_bp, and the
+/// obstructions with remedies that fit the pipeline (`remeshed`: the input comes from
+/// mesh.remesh, so "add a remesh" is not advice).
+fn inexact_message(
+    s: &cpmesh_cp::CpSummary,
+    positions: &[glam::DVec3],
+    triangles: &[[u32; 3]],
+    remeshed: bool,
+    len: &dyn Fn(f64) -> String,
+) -> String {
+    let mut m = String::new();
+    if !s.degenerate.is_empty() {
+        m += &format!("degenerate result: {}", s.degenerate.join(", "));
+        if let Some((f, angle, at)) = sharpest_face(positions, triangles) {
+            m += &format!(
+                " (sharpest: face {} of the mesh, counted from 1, angle {angle:.3}° at ({}, {}, {}))",
+                f + 1,
+                len(at.x),
+                len(at.y),
+                len(at.z)
+            );
+        }
+        m += "; so ";
+    }
+    m += &format!(
         "no exact CP mesh: δ_bp = {:.3e} after {} iterations (smallest angle {:.2}°, boundary drift {:.3e} model units)",
         s.quality.delta_bp, s.iterations, s.quality.min_angle_deg, s.quality.boundary_drift
     );
-    if !s.degenerate.is_empty() {
-        m += &format!("; degenerate: {}", s.degenerate.join(", "));
-    }
     for o in &s.obstructions {
-        m += &format!("; {}: {} → {}", o.kind, o.detail, o.remedy);
+        let mentions_remesh = o.remedy.contains("remesh");
+        let remedy = if remeshed && mentions_remesh {
+            "the input is remeshed already (mesh.remesh in this pipeline): a different size there (edge_length a little larger or smaller, or faces) gives another start that may avoid it; the remesh's min_angle_deg metric shows its sharpest face".to_string()
+        } else {
+            o.remedy.clone()
+        };
+        m += &format!("; {}: {} → {remedy}", o.kind, o.detail);
+    }
+    if s.obstructions.is_empty() && !s.degenerate.is_empty() && !remeshed {
+        m += "; an isotropic remesh (the stage mesh.remesh before cp.optimize) removes slivers and gives the solver a start it can keep apart";
     }
     m
 }

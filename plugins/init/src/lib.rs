@@ -36,7 +36,7 @@ use cpmesh_mesh::generate::{GridPattern, grid, irregular_grid, quad_grid};
 use cpmesh_mesh::{MeshFormat, PolyMesh, TriMesh, read_mesh};
 use cpmesh_pipeline::units::Units;
 use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
+    ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
 };
 use cpmesh_surface::analytic::{Domain, Height, HeightField};
 use cpmesh_surface::demo::{hex_disk, perturb, random_flips, smooth_interior};
@@ -186,10 +186,89 @@ struct LoadOptions {
     #[option(default = false)]
     keep_polygons: bool,
     /// The unit the file's coordinates are in, one of the project units; converted to the project's (default: already in project units)
-    units: Option<String>,
+    file_units: Option<String>,
     /// Factor applied to the file's coordinates (after the unit conversion), e.g. for a scale model
     #[option(default = 1.0, min = 0.0)]
     scale: f64,
+    /// Scale the mesh uniformly so that its extent along `fit_axis` is this length ("20 m"), instead of `scale`
+    #[option(ty = "length", min = 0.0)]
+    fit: Option<f64>,
+    /// The extent `fit` sets: the largest of the bounding box's three, or the one along x, y or z
+    #[option(default = "largest", values = ["largest", "x", "y", "z"])]
+    fit_axis: String,
+    /// Move the mesh so that its bounding box is centred on the origin (after scaling)
+    #[option(default = false)]
+    centre: bool,
+    /// Move the mesh along z so that its lowest point is at z = 0 (after scaling and `centre`)
+    #[option(default = false)]
+    base_to_zero: bool,
+}
+
+/// The axis-aligned bounding box of `points`: (lowest, highest) corner.
+fn bounding_box(points: &[DVec3]) -> (DVec3, DVec3) {
+    points.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    )
+}
+
+/// `12.5 x 8 x 3.25`: a box's three extents with four significant digits.
+fn extents_text(size: DVec3) -> String {
+    let n = |x: f64| cpmesh_pipeline::units::significant(x, 4);
+    format!("{} x {} x {}", n(size.x), n(size.y), n(size.z))
+}
+
+/// How `mesh.load` places the file's coordinates in the model: `p ↦ factor·p + shift`,
+/// one map for the mesh and its reference, so the mesh stays on Φ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Placement {
+    factor: f64,
+    shift: DVec3,
+}
+
+impl Placement {
+    /// The map for a file whose bounding box is `(lo, hi)` in file coordinates;
+    /// `to_model` is the unit conversion factor (file unit → project unit).
+    fn new(o: &LoadOptions, to_model: f64, (lo, hi): (DVec3, DVec3)) -> Result<Self, String> {
+        let size = (hi - lo) * to_model;
+        let factor = match o.fit {
+            None => o.scale * to_model,
+            Some(target) => {
+                let along = match o.fit_axis.as_str() {
+                    "x" => size.x,
+                    "y" => size.y,
+                    "z" => size.z,
+                    _ => size.max_element(),
+                };
+                if !(along > 0.0) {
+                    return Err(format!(
+                        "the mesh has no extent along {} to fit (its extents are {})",
+                        o.fit_axis,
+                        extents_text(size)
+                    ));
+                }
+                to_model * target / along
+            }
+        };
+        let (lo, hi) = (lo * factor, hi * factor);
+        let mut shift = DVec3::ZERO;
+        if o.centre {
+            shift = -(lo + hi) / 2.0;
+        }
+        if o.base_to_zero {
+            shift.z = -lo.z;
+        }
+        Ok(Placement { factor, shift })
+    }
+
+    fn apply(self, mut m: TriMesh) -> TriMesh {
+        if self.factor != 1.0 || self.shift != DVec3::ZERO {
+            m.positions
+                .iter_mut()
+                .for_each(|p| *p = *p * self.factor + self.shift);
+        }
+        m
+    }
 }
 
 /// A mesh file as polygons (validated), its warnings, and the number the file gives
@@ -243,39 +322,73 @@ impl Stage for MeshLoad {
     fn outputs(&self) -> &'static [SlotSpec] {
         MESH_OUT
     }
+    fn validate(&self, options: &cpmesh_pipeline::toml::Table) -> Vec<OptionIssue> {
+        let mut issues = OptionIssue::not_positive(options, &["scale", "fit"]);
+        let scaled = options
+            .get("scale")
+            .and_then(|v| v.as_float())
+            .is_some_and(|s| s != 1.0);
+        if options.contains_key("fit") && scaled {
+            issues.push(OptionIssue::new(
+                "scale",
+                "`scale` and `fit` both set the size; keep one (`fit` alone gives the size directly)",
+            ));
+        }
+        if let Some(u) = options.get("file_units").and_then(|v| v.as_str())
+            && Units::from_name(u).is_none()
+        {
+            issues.push(OptionIssue::new(
+                "file_units",
+                format!(
+                    "unknown unit `{u}` for `file_units`; expected one of {}",
+                    cpmesh_pipeline::UNITS.join(", ")
+                ),
+            ));
+        }
+        issues
+    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: LoadOptions = ctx.options()?;
-        if o.scale <= 0.0 {
-            return Err(StageError::msg(format!(
-                "{}: scale must be > 0, got {}",
-                ctx.option_location("scale"),
-                o.scale
-            )));
-        }
-        let file_unit = match &o.units {
+        let file_unit = match &o.file_units {
             Some(u) => Units::from_name(u).ok_or_else(|| {
                 StageError::msg(format!(
-                    "{}: unknown unit `{u}` for `units`; expected one of {}",
-                    ctx.option_location("units"),
+                    "{}: unknown unit `{u}` for `file_units`; expected one of {}",
+                    ctx.option_location("file_units"),
                     cpmesh_pipeline::UNITS.join(", ")
                 ))
             })?,
             None => ctx.unit(),
         };
-        // One factor for mesh and reference, so the mesh stays on its reference.
-        let factor = o.scale * file_unit.factor_to(ctx.unit());
-        let to_model = |mut m: TriMesh| {
-            if factor != 1.0 {
-                m.positions.iter_mut().for_each(|p| *p *= factor);
-            }
-            m
-        };
         let (mut poly, mut warnings, first_face_number) =
             load_poly(&o.path).map_err(StageError::other)?;
         let mesh = triangles_of(&poly, &o.path, o.triangulate || o.keep_polygons)
             .map_err(StageError::other)?;
-        let mesh = to_model(mesh);
+        let file_box = bounding_box(&mesh.positions);
+        let place = Placement::new(&o, file_unit.factor_to(ctx.unit()), file_box)
+            .map_err(|e| StageError::msg(format!("{}: {e}", ctx.option_location("fit"))))?;
+        let mesh = place.apply(mesh);
+        let model_box = bounding_box(&mesh.positions);
+        // Both sizes on the console, so a wrong unit or scale shows before the solve.
+        let file_size = file_box.1 - file_box.0;
+        let model_size = model_box.1 - model_box.0;
+        let assumed = if o.file_units.is_none() {
+            " (file_units not set: taken as the project's)"
+        } else {
+            ""
+        };
+        ctx.note(&format!(
+            "{}: extents {} {}{assumed} in the file, {} {} in the model, lowest corner ({}, {}, {})",
+            file_label(&o.path),
+            extents_text(file_size),
+            file_unit.abbrev(),
+            extents_text(model_size),
+            ctx.unit().abbrev(),
+            cpmesh_pipeline::units::significant(model_box.0.x, 4),
+            cpmesh_pipeline::units::significant(model_box.0.y, 4),
+            cpmesh_pipeline::units::significant(model_box.0.z, 4),
+        ));
         poly.positions.clone_from(&mesh.positions);
+        let to_model = |m: TriMesh| place.apply(m);
         let surface: Arc<dyn ReferenceSurface> = match &o.reference {
             None => Arc::new(MeshSurface::new(&mesh.positions, &mesh.triangles).map_err(
                 |source| {
@@ -302,13 +415,13 @@ impl Stage for MeshLoad {
         ctx.metric("vertices", mesh.n_vertices());
         ctx.metric("faces", mesh.n_faces());
         ctx.metric("polygon_faces", poly.n_faces());
-        ctx.metric("scale_to_model_units", factor);
-        // Size in model units after the conversion, so a wrong unit shows at a glance.
-        let (lo, hi) = mesh.positions.iter().fold(
-            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-        );
-        ctx.metric("bounding_box_diagonal", (hi - lo).length());
+        ctx.metric("scale_to_model_units", place.factor);
+        ctx.metric("translation", place.shift.to_array());
+        // Sizes in file and model units, so a wrong unit shows at a glance.
+        ctx.metric("file_extents", file_size.to_array());
+        ctx.metric("extents", model_size.to_array());
+        ctx.metric("bounding_box_min", model_box.0.to_array());
+        ctx.metric("bounding_box_diagonal", model_size.length());
         ctx.metric("warnings", &warnings);
         let source = match &o.reference {
             None => file_label(&o.path),
@@ -599,9 +712,9 @@ mod tests {
             "Accept polygon faces and keep them as they are in the `polygons` output (a quad mesh for cp.almost_rhombic); `mesh` is then their fan triangulation",
         )
         .default("false"),
-        // Added with the unit conversion of mesh.load.
+        // Added with the unit conversion of mesh.load (named `units` until the fit options).
         OptionSpec::string(
-            "units",
+            "file_units",
             "The unit the file's coordinates are in, one of the project units; converted to the project's (default: already in project units)",
         )
         .optional(),
@@ -611,6 +724,29 @@ mod tests {
         )
         .default("1.0")
         .min(0.0),
+        // Added with the building-scale placement options.
+        OptionSpec::length(
+            "fit",
+            "Scale the mesh uniformly so that its extent along `fit_axis` is this length (\"20 m\"), instead of `scale`",
+        )
+        .optional()
+        .min(0.0),
+        OptionSpec::one_of(
+            "fit_axis",
+            &["largest", "x", "y", "z"],
+            "The extent `fit` sets: the largest of the bounding box's three, or the one along x, y or z",
+        )
+        .default("\"largest\""),
+        OptionSpec::bool(
+            "centre",
+            "Move the mesh so that its bounding box is centred on the origin (after scaling)",
+        )
+        .default("false"),
+        OptionSpec::bool(
+            "base_to_zero",
+            "Move the mesh along z so that its lowest point is at z = 0 (after scaling and `centre`)",
+        )
+        .default("false"),
     ];
     const SURFACES: &[&str] = &["bump", "saddle", "waves", "flat"];
     const DOMAINS: &[&str] = &["disk", "rectangle"];
@@ -773,7 +909,7 @@ mod tests {
         let cfg = dir.join("p.toml");
         std::fs::write(
             &cfg,
-            format!("[project]\noutput = \"out\"\n[[stage]]\nrun = \"mesh.load\"\nid = \"load\"\noptions = {{ {options} }}\n"),
+            format!("[project]\nunits = \"mm\"\noutput = \"out\"\n[[stage]]\nrun = \"mesh.load\"\nid = \"load\"\noptions = {{ {options} }}\n"),
         )
         .unwrap();
         let resolved = cpmesh_pipeline::Pipeline::parse_file(&cfg)
@@ -835,16 +971,76 @@ mod tests {
             format!("{QUAD}f 1 2 3\nf 1 3 4\n"),
         )
         .unwrap();
-        let rep = run_load(dir.path(), "path = \"tri.obj\", units = \"m\", scale = 2.0").unwrap();
+        let rep =
+            run_load(dir.path(), "path = \"tri.obj\", file_units = \"m\", scale = 2.0").unwrap();
         let f = |k: &str| rep.metric("load", k).and_then(|v| v.as_f64()).unwrap();
         assert_eq!(f("scale_to_model_units"), 2000.0);
         // One rounding in the product and one in the length: 1e-12 relative.
         let d = 2000.0 * 2f64.sqrt();
         assert!((f("bounding_box_diagonal") - d).abs() <= 1e-12 * d);
-        let err = run_load(dir.path(), "path = \"tri.obj\", units = \"furlong\"").unwrap_err();
+        let err =
+            run_load(dir.path(), "path = \"tri.obj\", file_units = \"furlong\"").unwrap_err();
         assert!(
-            err.contains("p.toml:6:39") && err.contains("furlong"),
+            err.contains("p.toml:6:44") && err.contains("furlong") && err.contains("ft"),
             "{err}"
         );
+    }
+
+    /// A 4 x 2 x 1 box (in file units: mm) fitted to 20 m along its largest extent,
+    /// centred, base at z = 0: every coordinate × 5 in metres (20 m / 4 mm = 5000 mm
+    /// per mm, i.e. 5 m per file mm), the box then spans x ∈ [−10, 10], y ∈ [−5, 5],
+    /// z ∈ [0, 5]. A named axis fits that extent instead.
+    #[test]
+    fn load_fits_centres_and_grounds_the_mesh() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("box.obj"),
+            "v 10 10 10\nv 14 10 10\nv 14 12 11\nv 10 12 11\nf 1 2 3\nf 1 3 4\n",
+        )
+        .unwrap();
+        let mut r = Registry::new();
+        register(&mut r);
+        let cfg = dir.path().join("p.toml");
+        let run = |options: &str| {
+            std::fs::write(
+                &cfg,
+                format!("[project]\nunits = \"m\"\noutput = \"out\"\n[[stage]]\nrun = \"mesh.load\"\nid = \"load\"\noptions = {{ path = \"box.obj\", file_units = \"mm\", {options} }}\n"),
+            )
+            .unwrap();
+            let resolved = cpmesh_pipeline::Pipeline::parse_file(&cfg)
+                .map_err(|d| d.to_string())?
+                .resolve(&r)
+                .map_err(|d| d.to_string())?;
+            let opts = cpmesh_pipeline::RunOptions {
+                quiet: true,
+                ..Default::default()
+            };
+            cpmesh_pipeline::run(&resolved, &opts).map_err(|e| e.to_string())
+        };
+        let v3 = |rep: &cpmesh_pipeline::RunReport, k: &str| -> Vec<f64> {
+            let a = rep.metric("load", k).unwrap().as_array().unwrap().clone();
+            a.iter().map(|x| x.as_f64().unwrap()).collect()
+        };
+        // Products of exact binary fractions by 5: exact up to one rounding, 1e-12.
+        let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
+        let rep = run("fit = \"20 m\", centre = true, base_to_zero = true").unwrap();
+        assert!(close(&v3(&rep, "file_extents"), &[4.0, 2.0, 1.0]));
+        assert!(close(&v3(&rep, "extents"), &[20.0, 10.0, 5.0]));
+        assert!(close(&v3(&rep, "bounding_box_min"), &[-10.0, -5.0, 0.0]));
+        // "20000 mm" is the same length; fit along y makes y 20 m (factor 10).
+        let rep = run("fit = \"20000 mm\", fit_axis = \"y\"").unwrap();
+        assert!(close(&v3(&rep, "extents"), &[40.0, 20.0, 10.0]));
+        assert!(close(&v3(&rep, "bounding_box_min"), &[100.0, 100.0, 100.0]));
+        // Without a placement the file's mm become metres / 1000 and stay where they are.
+        let rep = run("scale = 1.0").unwrap();
+        assert!(close(&v3(&rep, "bounding_box_min"), &[0.01, 0.01, 0.01]));
+        // The 1 mm of z made 2 m.
+        let rep = run("fit = \"2 m\", fit_axis = \"z\"").unwrap();
+        assert!(close(&v3(&rep, "extents"), &[8.0, 4.0, 2.0]));
+        // Scale and fit together are refused, and so is a negative fit.
+        let err = run("fit = \"2 m\", scale = 3.0").unwrap_err();
+        assert!(err.contains("keep one"), "{err}");
+        let err = run("fit = \"-2 m\"").unwrap_err();
+        assert!(err.contains("fit"), "{err}");
     }
 }

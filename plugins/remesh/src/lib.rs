@@ -25,7 +25,8 @@
 //! ```
 
 use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
+    ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+    StageOptions, toml,
 };
 use cpmesh_plugin_init::MeshInput;
 use cpmesh_remesh::{RemeshOptions, Target, distances, remesh};
@@ -47,9 +48,11 @@ struct Options {
     /// Target face count (default: the input's face count, more when ∂Φ has corners or a closed Φ is coarse: edges at most 2.5 % of the diagonal, on a closed Φ at most four times the input's faces)
     #[option(min = 1.0)]
     faces: Option<usize>,
-    /// Target edge length everywhere (model units)
+    /// Target edge length everywhere (a length: "1 m", "1000 mm", or a bare number in model units)
+    #[option(ty = "length")]
     edge_length: Option<f64>,
-    /// [smallest, largest] incircle diameter asked for: edge lengths √3·d, graded by `grading`
+    /// [smallest, largest] incircle diameter asked for (lengths: ["0.5 m", "0.7 m"], or bare numbers in model units): edge lengths √3·d, graded by `grading`
+    #[option(ty = "length_array")]
     circle_diameters: Option<Vec<f64>>,
     /// How a circle-diameter range is graded: short edges where Φ bends, or at ∂Φ
     #[option(default = "curvature", values = ["curvature", "boundary"])]
@@ -89,6 +92,42 @@ impl Stage for MeshRemesh {
     }
     fn outputs(&self) -> &'static [SlotSpec] {
         MESH_SLOT
+    }
+    fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
+        let mut issues = OptionIssue::not_positive(options, &["edge_length"]);
+        if let Some(d) = options.get("circle_diameters").and_then(|v| v.as_array()) {
+            let d: Vec<f64> = d.iter().filter_map(|x| x.as_float()).collect();
+            match d.as_slice() {
+                [lo, hi] if *lo > 0.0 && lo <= hi => {}
+                [_, _] => issues.push(OptionIssue::new(
+                    "circle_diameters",
+                    format!(
+                        "circle_diameters must be [smallest, largest] with 0 < smallest ≤ largest, got {d:?}"
+                    ),
+                )),
+                _ => issues.push(OptionIssue::new(
+                    "circle_diameters",
+                    format!(
+                        "circle_diameters: expected [smallest, largest], got {} numbers",
+                        d.len()
+                    ),
+                )),
+            }
+        }
+        let set: Vec<&str> = ["faces", "edge_length", "circle_diameters"]
+            .into_iter()
+            .filter(|k| options.contains_key(*k))
+            .collect();
+        if set.len() > 1 {
+            issues.push(OptionIssue::new(
+                set[1],
+                format!(
+                    "`{}` and `{}` both set the size; give at most one of faces, edge_length and circle_diameters",
+                    set[0], set[1]
+                ),
+            ));
+        }
+        issues
     }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
@@ -165,10 +204,12 @@ mod tests {
         OptionSpec::int("faces", "Target face count (default: the input's face count, more when ∂Φ has corners or a closed Φ is coarse: edges at most 2.5 % of the diagonal, on a closed Φ at most four times the input's faces)")
             .optional()
             .min(1.0),
-        OptionSpec::float("edge_length", "Target edge length everywhere (model units)")
+        // Lengths (with a unit, or bare in model units) since the building-scale work.
+        OptionSpec::length("edge_length", "Target edge length everywhere (model units)")
             .optional(),
-        OptionSpec::float_array(
+        OptionSpec::new(
             "circle_diameters",
+            cpmesh_pipeline::OptionType::LengthArray,
             "[smallest, largest] incircle diameter asked for: edge lengths √3·d, graded by `grading`",
         )
         .optional(),

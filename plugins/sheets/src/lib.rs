@@ -35,6 +35,8 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+pub mod sanity;
+
 use cpmesh_cp::CpMesh;
 use cpmesh_export::{DxfSheetWriter, Paper, PdfOptions, PdfWriter};
 use cpmesh_fab::{
@@ -149,7 +151,7 @@ struct SheetOpts {
     /// Sheet height (a length), used when `stock` is empty
     #[option(ty = "length", default = "1500 mm", min = 0.0)]
     sheet_height: f64,
-    /// Stock list of sheet sizes with quantities: "3000 x 1500 mm * 10" (10 sheets), "2500 x 1250 mm" (as many as needed); mixed sizes are chosen per sheet. Empty: unlimited sheet_width x sheet_height
+    /// Stock list of sheet sizes with quantities, each with its unit: "3000 x 1500 mm * 10" (10 sheets), "2500 x 1250 mm" (as many as needed); mixed sizes are chosen per sheet. Empty: unlimited sheet_width x sheet_height
     #[option(default = [])]
     stock: Vec<String>,
     /// Free border on every sheet side (a length)
@@ -172,9 +174,9 @@ struct SheetOpts {
     paper: String,
 }
 
-/// One stock-list entry as written: `"<width> x <height> [unit] [* <count>]"`; each
+/// One stock-list entry as written: `"<width> x <height> <unit> [* <count>]"`; each
 /// length may carry its own unit, a bare width takes the height's unit
-/// (`"3000 x 1500 mm"`), a bare pair is in model units.
+/// (`"3000 x 1500 mm"`); a pair without any unit is an error that shows the fix.
 fn parse_stock_entry(text: &str, model: Units) -> Result<StockSheet, String> {
     let expected = || {
         format!(
@@ -200,8 +202,18 @@ fn parse_stock_entry(text: &str, model: Units) -> Result<StockSheet, String> {
     let h: Length = h
         .parse()
         .map_err(|e| format!("stock entry `{text}`: {e}"))?;
+    // A stock size is bought in a trade format, never in model units: a bare
+    // "4000x2000" in a metre project would be a sheet of 4 km.
+    let Some(unit) = h.unit.or(w.unit) else {
+        return Err(format!(
+            "stock entry `{text}` has no unit; write it with one, e.g. \"{} x {} mm{}\"",
+            w.value,
+            h.value,
+            count.map_or(String::new(), |n| format!(" * {n}"))
+        ));
+    };
     let w = Length {
-        unit: w.unit.or(h.unit),
+        unit: w.unit.or(Some(unit)),
         ..w
     };
     let (width, height) = (w.in_units(model), h.in_units(model));
@@ -353,6 +365,20 @@ impl Stage for Sheets {
             .map(|e| parse_stock_entry(e, ctx.unit()))
             .collect::<Result<_, _>>()
             .map_err(|m| StageError::msg(format!("{stock_at}: {m}")))?;
+        let units = ctx.unit();
+        let draw_units = ctx.export_unit();
+        let scale = units.factor_to(draw_units);
+        let du = draw_units.abbrev();
+        let len = |v: f64| format!("{} {du}", cpmesh_export::format_number(v * scale, 3));
+        // Before the nesting, so a run with a part too large stops at once, naming it.
+        sanity::check_parts_fit(&parts, &spec, &stock, &len).map_err(|m| {
+            let at = if stock.is_empty() {
+                ctx.option_location("sheet_width")
+            } else {
+                stock_at.clone()
+            };
+            StageError::msg(format!("{at}: {m}"))
+        })?;
         let t_nest = Instant::now();
         let layout = nest_stock(&parts, &spec, &stock).map_err(|e| match e {
             // Where the sheet sizes were written: the stock list, or the sheet size.
@@ -369,11 +395,9 @@ impl Stage for Sheets {
         let nest_seconds = t_nest.elapsed().as_secs_f64();
         let stats = layout.stats(&parts);
         let sheet_use = layout.sheet_use(&parts);
-
-        let units = ctx.unit();
-        let draw_units = ctx.export_unit();
-        let scale = units.factor_to(draw_units);
-        let du = draw_units.abbrev();
+        for w in sanity::sanity_warnings(&layout, &parts, &stats, units.mm_per_unit(), &len) {
+            ctx.warn(w);
+        }
         let draw = DrawOptions {
             label_height: o.label_height,
             drill_radius: o.drill_radius,
@@ -400,7 +424,6 @@ impl Stage for Sheets {
         });
         draw_sheets_with(&layout, &parts, &mut pdf, &draw);
         let pct = |v: f64| format!("{:.1} %", 100.0 * v);
-        let len = |v: f64| format!("{} {du}", cpmesh_export::format_number(v * scale, 3));
         let um = units.abbrev();
         let mut lines = vec![
             format!(

@@ -484,7 +484,7 @@ fn unknown_unit_is_reported_where_it_is_written() {
 /// option's place and the part, and no sheet file is written.
 #[test]
 fn stock_too_small_for_the_largest_part_fails_cleanly() {
-    let cfg = "[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\noptions = { margin = 0.0, stock = [\"1.5 x 1.0 * 4\"] }\n";
+    let cfg = "[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\noptions = { margin = 0.0, stock = [\"1.5 x 1.0 mm * 4\"] }\n";
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("q.toml");
     std::fs::write(&p, cfg).unwrap();
@@ -503,8 +503,9 @@ fn stock_too_small_for_the_largest_part_fails_cleanly() {
     .to_string();
     // The plates are 2.0 long: no 1.5 x 1.0 sheet holds one.
     assert!(err.contains("q.toml:6:35"), "{err}");
+    // Found before the nesting, with the fix.
     assert!(
-        err.contains("B0001") && err.contains("does not fit"),
+        err.contains("B0001") && err.contains("fit no stock sheet") && err.contains("Fix:"),
         "{err}"
     );
     let out = dir.path().join("out/q");

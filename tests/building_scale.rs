@@ -1,0 +1,173 @@
+//! The user's job at building scale: four third-party meshes (a roof over a rectangle,
+//! a half-cylinder vault, a scanned head, a terrain) fitted to 15–20 m, remeshed to
+//! 1 m panels, solved and nested on the three trade sheet formats with 3 mm kerf —
+//! the configs in `tests/building/`, as a user would write them. Each must run to the
+//! end (exit 0 in the CLI's terms: `run` returns Ok), keep the surface it was given
+//! (the CP mesh stays on Φ and its boundary on ∂Φ) and say where its sheet use stands.
+//!
+//! Sheet use: the target is ≥ 75 % of the bought area; with 1 m panels the 1.5 m sheets
+//! hold one row of triangles, so today's nester buys more (docs/notes/building-scale.md
+//! has the numbers); the test asserts what is true now (every part placed, use above the
+//! low-use warning's 50 %, or that warning given) and prints the numbers.
+//!
+//! The meshes come from `CPMESH_MESHES` or `../shared/meshes`; without them each test
+//! prints SKIPPED.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use cpmesh_pipeline::{Pipeline, RunOptions};
+use serde_json::Value;
+
+/// Where the configs say the meshes are (relative to `tests/building/`).
+const CONFIG_MESHES: &str = "../../../shared/meshes/";
+
+fn configs_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("building")
+}
+
+/// The config's mesh file name (after the `path = "../../../shared/meshes/` prefix).
+fn mesh_of(config: &str) -> String {
+    let start = config.find(CONFIG_MESHES).expect("the config names a shared mesh");
+    let rest = &config[start + CONFIG_MESHES.len()..];
+    rest[..rest.find('"').expect("closing quote")].to_string()
+}
+
+/// The metrics of stage `id` in the manifest.
+fn metrics<'a>(manifest: &'a Value, id: &str) -> &'a Value {
+    manifest["stages"]
+        .as_array()
+        .expect("stages")
+        .iter()
+        .find(|s| s["id"] == id)
+        .map(|s| &s["metrics"])
+        .unwrap_or_else(|| panic!("no stage {id}"))
+}
+
+fn num(m: &Value, k: &str) -> f64 {
+    m[k].as_f64()
+        .unwrap_or_else(|| panic!("metric {k} missing in {m}"))
+}
+
+/// Runs `tests/building/<name>.toml` with the meshes found where they are, checks the
+/// job's promises, and returns the manifest.
+fn run_job(name: &str, fitted: f64) -> Option<Value> {
+    let text = std::fs::read_to_string(configs_dir().join(format!("{name}.toml"))).unwrap();
+    let mesh = mesh_of(&text);
+    let root = cpmesh_mesh::test_meshes::third_party_meshes_or_skip(&mesh)?;
+    let dir = tempfile::tempdir().unwrap();
+    // The same config, with the mesh path pointing at the folder found.
+    let text = text.replace(
+        &format!("{CONFIG_MESHES}{mesh}"),
+        &root.join(&mesh).display().to_string().replace('\\', "/"),
+    );
+    let config = dir.path().join(format!("{name}.toml"));
+    std::fs::write(&config, text).unwrap();
+    let resolved = Pipeline::parse_file(&config)
+        .unwrap()
+        .resolve(&cpmesh::registry())
+        .unwrap_or_else(|d| panic!("{name}: {d}"));
+    let out = dir.path().join("out");
+    let start = Instant::now();
+    let report = cpmesh_pipeline::run(
+        &resolved,
+        &RunOptions {
+            out_dir: Some(out.clone()),
+            quiet: true,
+            program_version: "e2e".into(),
+            ..Default::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{name}: the job failed: {e}"));
+    let seconds = start.elapsed().as_secs_f64();
+    let manifest: Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+
+    // Fitted: the largest extent is what `fit` asked for (a product of two floats).
+    let load = metrics(&manifest, "load");
+    let extents: Vec<f64> = load["extents"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let largest = extents.iter().copied().fold(0.0, f64::max);
+    assert!((largest - fitted).abs() < 1e-9 * fitted, "{name}: {extents:?}");
+    // Base at z = 0, centred in x and y.
+    let lo: Vec<f64> = load["bounding_box_min"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!(lo[2].abs() < 1e-9 * fitted, "{name}: base at {}", lo[2]);
+    assert!((lo[0] + extents[0] / 2.0).abs() < 1e-9 * fitted, "{name}: {lo:?}");
+
+    // The surface kept: exact CP mesh, within 1 % of the 20 m size off Φ and ∂Φ (the
+    // solver's own proximity terms keep it far closer; 1 % = 20 cm is what a
+    // fabricator would see).
+    let cp = metrics(&manifest, "cp");
+    assert_eq!(cp["exact"], true, "{name}: {}", cp["notes"]);
+    for k in ["surface_drift", "boundary_drift"] {
+        assert!(num(cp, k) < 0.01 * fitted, "{name}: {k} = {}", cp[k]);
+    }
+    // The panels are about what was asked (1 m edges): median within 25 %.
+    let edges: Vec<f64> = cp["edge_length_min_p5_median_p95_max"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!((edges[2] - 1.0).abs() < 0.25, "{name}: edges {edges:?}");
+
+    // Every panel on a sheet; the sheet use reported.
+    let sheets = metrics(&manifest, "sheets");
+    let panels = metrics(&manifest, "panels");
+    assert_eq!(num(sheets, "parts"), num(panels, "parts"), "{name}");
+    let use_ = num(sheets, "bought_material_use");
+    let warned = sheets["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|w| w.as_str().unwrap().contains("of the bought sheet area is parts"));
+    assert!(
+        use_ >= 0.5 || warned,
+        "{name}: {:.1} % use without the low-use warning",
+        100.0 * use_
+    );
+    eprintln!(
+        "{name}: {:.1} s, {} panels (edges {edges:?} m), {} sheets ({}), bought-area use {:.1} %, warnings: {}",
+        seconds,
+        num(panels, "parts"),
+        num(sheets, "sheets"),
+        sheets["sheets_to_buy"],
+        100.0 * use_,
+        report
+            .warnings()
+            .iter()
+            .map(|(id, w)| format!("[{id}] {w}"))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    Some(manifest)
+}
+
+#[test]
+fn roof_over_a_rectangle_at_20_m() {
+    run_job("roof", 20.0);
+}
+
+#[test]
+fn half_cylinder_vault_at_20_m() {
+    run_job("tube", 20.0);
+}
+
+#[test]
+fn scanned_head_at_15_m() {
+    run_job("head", 15.0);
+}
+
+#[test]
+fn terrain_at_20_m() {
+    run_job("terrain", 20.0);
+}
