@@ -417,11 +417,9 @@ struct Round {
     /// [`SolverOptions::max_rejections_after_progress`].
     max_rejections_after_progress: Option<usize>,
     /// A round that must converge: its cost tolerance does not judge the first step
-    /// after rejected ones ([`SolverOptions::cost_tolerance_after_rejection`] false).
-    /// three_peaks at 7 600 faces: the banded polish stopped after four rejections and
-    /// one step at μ 5e2 that gained 1e-4 of the cost; judged only at steps the search
-    /// did not damp, it ended exact inside the band (39 iterations in all, 0.40 % of
-    /// the diagonal off Φ; before, 62 and 0.61 % through the plain polish).
+    /// after rejected ones ([`SolverOptions::cost_tolerance_after_rejection`] false): a
+    /// search for the damping can end in a step that gains little and says nothing of the
+    /// stall. Measurements: docs/notes/solver-schedule.md, "Round::polish".
     polish: bool,
     /// The step guard's largest move per vertex (relative to its shortest edge), if
     /// not the option's `max_step_fraction`.
@@ -438,13 +436,9 @@ struct RoundMeasure {
 /// How far from Φ an exact end point of a round that kept λ2 may be (a fraction of the
 /// bounding-box diagonal) and still end the continuation. Farther, the CP term found a
 /// solution with a vertex spiked off Φ that λ2 alone cannot pull back, so the fairness
-/// restart is tried too and its end wins if it is exact on Φ. Measured on a cylinder
-/// scan remeshed with sizes graded down to its two tiny boundary loops: once λ3 was
-/// relaxed, one vertex stood 10-17 % of the diagonal off Φ, its six edges at 6.7-7.2
-/// against 1.7-2.6 at the start; the fairness restart then ended exact 0.2 % off Φ.
-/// Meshes whose free inner loops or moduli make the exact mesh leave Φ smoothly do so
-/// by 1-4 % (the third-party meshes with 3 and 7 boundaries: 0.9 % and 1.4 %), and
-/// keep their first exact end.
+/// restart is tried too and its end wins if it is exact on Φ; meshes whose free loops or
+/// moduli make the exact mesh leave Φ smoothly stay well below it.
+/// Measurements: docs/notes/solver-schedule.md, "OFF_PHI_FRACTION".
 const OFF_PHI_FRACTION: f64 = 5e-2;
 
 /// The best end point of all rounds: an exact one on Φ beats an exact one that left Φ
@@ -483,92 +477,65 @@ impl Best {
 
 /// δ_bp below which step 1b's fading-fairness rounds have unfolded what kept the mesh
 /// from an exact CP mesh, and one round at λ2/10 (instead of λ2/100) pulls it back
-/// towards Φ before the λ2 = 0 polish. Measured on four scans at the default face count
-/// (a bust, a lion's head, a cow and a triceratops; the farthest vertex from Φ, % of
-/// the diagonal, before → after): 0.48 → 0.29, 0.59 → 0.48, 1.29 → 0.75, 1.06 → 0.78,
-/// each in 28–34 iterations (+1 to +4); a pull at the full λ2 or without the fairness
-/// term left them farther (0.36–0.98).
+/// towards Φ before the λ2 = 0 polish.
+/// Measurements: docs/notes/solver-schedule.md, "PULL_BELOW_DELTA".
 const PULL_BELOW_DELTA: f64 = 5e-2;
 
 /// Iterations of that pull round. The band of the polish after it (`relaxed_distance`)
 /// bounds the distance from Φ now, so the pull need only point the mesh back towards
-/// Φ. Measured with `cpmesh remesh-table` (iterations in all, remeshed, before → after
-/// 5 → 2): fandisk 35 → 32, lion-head 21 → 18, triceratops 22 → 18, mannequin-devil
-/// 21 → 18, cactus 19 → 18, three_peaks 34 → 33, spot 23 → 23; every vertex still within
-/// the band (0.40 % of the diagonal). With 1: spot 23 → 31. Before the band, a pull of
-/// 2–3 iterations had left mannequin-devil 0.38–0.40 % off Φ instead of 0.31 %.
+/// Φ.
+/// Measurements: docs/notes/solver-schedule.md, "PULL_MAX_ITERATIONS".
 const PULL_MAX_ITERATIONS: usize = 2;
 
 /// λ2 of that pull round, and the weight of the one-sided band term of the polish
-/// after it (`relaxed_distance`), relative to the option's λ2. For the band, measured
-/// at a band of 0.4 % on a cow, a triceratops and a CAD part (iterations of the
-/// polish): weight 1/100 13, 15, 19; 1/10 17, 13, 19; 1 18, 12, 19; 10 23, 21, 21.
+/// after it (`relaxed_distance`), relative to the option's λ2.
+/// Measurements: docs/notes/solver-schedule.md, "PULL_FACTOR".
 const PULL_FACTOR: f64 = 0.1;
 
 /// A round that need not end exact (the round on Φ, which the continuation finishes when
 /// it stalls, and the boundary relaxation's rounds before λ3 = 0) stops once an accepted
-/// step gains less than this fraction of the cost. Measured with `cpmesh remesh-table`
-/// on the shared third-party meshes and 13 others (iterations before → after): holes
-/// 25 → 13, double-torus 34 → 27, a genus-2 CGAL mesh 34 → 17, a flat disk with
-/// corners 55 → 38; no row worse, none changed from exact to not.
+/// step gains less than this fraction of the cost, leaving its iterations to the rest of
+/// the continuation.
+/// Measurements: docs/notes/solver-schedule.md, "STALLED_GAIN".
 const STALLED_GAIN: f64 = 1e-2;
 
 /// The round on Φ hands on to the continuation after this many iterations unless its
-/// cost has fallen by this factor (judged after an accepted step). Measured with
-/// `cpmesh remesh-table` on 31 third-party meshes remeshed (cost at the start over the
-/// cost after 8 iterations): the rounds on Φ that ended exact had gained 41× (a
-/// cylinder), 51× (a terrain) and from 6 000× up (the rest, most exact before 8); those
-/// that stalled 1.5–6× (a face, a cactus, a CAD part with creases, a torus, a shark
-/// with holes, a terrain with corners) and 16× and 24× (an object with holes and an
-/// elk, which crept on to 222× and 30× at the round's cap of 20). At 5 iterations the
-/// stalled ones had gained 1–2× and the slowest that ended exact 6× (the cylinder),
-/// 8× (the terrain) and, as given, 2.7× (a mushroom at 25 % per step, exact after 15).
-/// Judging only after an accepted step spares the solves whose first steps are
-/// rejected while the damping is found (a CAD patch and the bunny as given: cost
-/// unchanged for 5 iterations, then exact in 20 and 15).
+/// cost has fallen by this factor (judged after an accepted step, which spares the solves
+/// whose first steps are rejected while the damping is found). The rounds on Φ that ended
+/// exact had gained far more by these checkpoints than those that stalled.
+/// Measurements: docs/notes/solver-schedule.md, "DIRECT_MIN_PROGRESS".
 const DIRECT_MIN_PROGRESS: &[(usize, f64)] = &[(5, 2.0), (8, 10.0)];
 
 /// The round on Φ also hands on once, from iteration 8, its cost fell by less than
-/// this factor over the last 4 iterations: a flat disk with corners gained 48× by
-/// iteration 8 (as much as a terrain that ended exact) and then crept (4.9 → 2.5 in
-/// 8 iterations, gains of 1.4–3.2× per 4); the slowest round that ended exact gained
-/// at least 6.2× per 4 iterations after its 8th.
+/// this factor over the last 4 iterations: a round that gained well at first and then
+/// creeps.
+/// Measurements: docs/notes/solver-schedule.md, "DIRECT_MIN_WINDOW_PROGRESS".
 const DIRECT_MIN_WINDOW_PROGRESS: (usize, f64) = (4, 2.0);
 
 /// A start counts as isotropic (the proximity relaxation may run on it) with at most
 /// this share of its faces below [`SLIVER_ANGLE_DEG`]. An isotropic remesh keeps a few
-/// faces below that where curves or corners pin them, an input with slivers has many:
-/// CGAL's dino remeshed, one face at 14.8° of 8 100, was kept out by a gate of "none"
-/// and ended inexact (δ_bp 0.25 in 72 iterations); through the relaxation it is exact in
-/// 21, 0.40 % of the diagonal off Φ. The meshes as given in the tables have 0 or
-/// several per cent.
+/// faces below that where curves or corners pin them, an input with slivers has many.
+/// Measurements: docs/notes/solver-schedule.md, "ISOTROPIC_SLIVER_SHARE".
 const ISOTROPIC_SLIVER_SHARE: f64 = 1e-3;
 
 /// The round on Φ also hands on after this many rejected steps in a row that follow an
 /// accepted one ([`SolverOptions::max_rejections_after_progress`]): the linear model on
-/// Φ, which had worked, failed that often (the damping rose ×1024). The rounds on Φ
-/// that ended exact had at most 3 in a row after an accepted step (a CAD patch as
-/// given: two accepted, three rejected, then exact). Measured with `cpmesh
-/// remesh-table` (iterations in all): fandisk's round on Φ, two accepted steps and
-/// five rejected, 9 → 7, 32 → 30 in all; as given AcrossRiver 59 → 57 and elephant
-/// 34 → 32; at half the default size double-torus 25 → 21 and pipe 25 → 22; no
-/// verdict changed.
+/// Φ, which had worked, failed that often (the damping rose ×1024).
+/// Measurements: docs/notes/solver-schedule.md, "DIRECT_MAX_REJECTIONS".
 const DIRECT_MAX_REJECTIONS: usize = 4;
 
 /// The λ2 = 0 polish of step 1b runs on while an accepted step gains at least this
 /// fraction of the cost, and leaves the rest of the budget to the fairness restart once
 /// it gains less. Lower than [`STALLED_GAIN`]: its first steps after the rejected long
-/// ones are heavily damped and gain only a few per cent (fandisk: 1.5 % and 3.4 %
-/// before the damping relaxes and the gains reach 40 % per step).
+/// ones are heavily damped and gain only a few per cent.
+/// Measurements: docs/notes/solver-schedule.md, "POLISH_STALLED_GAIN".
 const POLISH_STALLED_GAIN: f64 = 1e-3;
 
 /// Floor of the damping's decrease per accepted step in the λ2 = 0 polish
 /// ([`SolverOptions::min_damping_decrease`]; Nielsen's own is 1/3). The polish's first
-/// accepted step needs heavy damping (μ ≈ 30 after the rejected long ones), and the
-/// model then predicts well: at 1/3 the damping took 7–8 steps to come down to
-/// Gauss-Newton's rate. Measured with `cpmesh remesh-table` (iterations in all,
-/// remeshed): three_peaks 41 → 39, fandisk 40 → 38. The same floor in every round was
-/// tried before and slowed a flat disk's boundary relaxation (alligator 38 → 56).
+/// accepted step needs heavy damping after the rejected long ones, and the model then
+/// predicts well, so the damping may come down faster than Nielsen's rule lets it.
+/// Measurements: docs/notes/solver-schedule.md, "POLISH_MIN_DAMPING_DECREASE".
 const POLISH_MIN_DAMPING_DECREASE: f64 = 0.1;
 
 /// The step guard's largest move per vertex in the λ2 = 0 polish, relative to its
@@ -576,37 +543,31 @@ const POLISH_MIN_DAMPING_DECREASE: f64 = 0.1;
 /// the CP term is underdetermined and its long steps are rejected, an iteration each;
 /// with moves capped this short, a step the guard would cut below a tenth is solved
 /// again with more damping (`damp_truncated_steps`), which spends no iteration.
-/// Measured (iterations in all, remeshed; with the floor above) for caps of 20 / 2 /
-/// 1 / 0.5 / 0.25 / 0.1: three_peaks 39 / 36 / 36 / 34 / 35 / 34, fandisk 38 / 37 /
-/// 35 / 35 / 35 / 36, spot 23 / 23 / 23 / 23 / 23 / 26, triceratops 24 / – / 21 / 22 /
-/// 21 / 26.
+/// Measurements: docs/notes/solver-schedule.md, "POLISH_MAX_STEP_FRACTION".
 const POLISH_MAX_STEP_FRACTION: f64 = 0.5;
 
-/// Iterations step 2c gives its first start, the end of the round on Φ: three_peaks
-/// ended exact from there in 21 (23 at twice its faces); CAD patches as given, whose
-/// round on Φ ended far from an exact CP mesh, spent 55 there and left the rest of
-/// the schedule too few.
+/// Iterations step 2c gives its first start, the end of the round on Φ: enough for the
+/// starts that end exact from there, and few enough that a start far from an exact CP
+/// mesh leaves the rest of the schedule its iterations.
+/// Measurements: docs/notes/solver-schedule.md, "NEAR_START_BUDGET".
 const NEAR_START_BUDGET: usize = 30;
 
 /// The banded polish (`relaxed_distance`) hands on to the polish without the band after
-/// this many iterations unless its cost fell by this factor. Measured on six scans and a
-/// CAD part (cost at the start over the cost after k iterations): the polishes that
-/// ended exact had gained 10× (the CAD part, at k = 11), 3 000× and more (the rest, at
-/// k = 15); a cactus whose coarse remesh has no exact CP mesh inside the band had
-/// gained 7.7× at k = 15 and crept on for 44 iterations.
+/// this many iterations unless its cost fell by this factor: where no exact CP mesh lies
+/// inside the band it creeps.
+/// Measurements: docs/notes/solver-schedule.md, "BAND_MIN_PROGRESS".
 const BAND_MIN_PROGRESS: &[(usize, f64)] = &[(15, 20.0)];
 
 /// The banded polish hands on at this max|r| (relative to the diameter) to the plain
 /// polish, which ends exact in one or two Newton steps. The band's kink slows the last
-/// digits: vertices at its edge step in and out, and a cow's banded polish went from
-/// max|r| 2e-10 to 1e-14 linearly in 8 iterations (10–100× each) where the plain
-/// polish needs one or two; its steps from here are ~1e-10 of the diameter, so the
-/// band holds.
+/// digits (vertices at its edge step in and out); the plain polish's steps from here are
+/// ~1e-10 of the diameter, so the band holds.
+/// Measurements: docs/notes/solver-schedule.md, "BAND_HANDOVER_RESIDUAL".
 const BAND_HANDOVER_RESIDUAL: f64 = 1e-10;
 
 /// Iterations step 2c leaves for the fairness restart of step 3: what the restarts
-/// that ended exact after a failed step 2c took (CAD patches as given: 27 and 29; a
-/// square terrain with two cone peaks: 28).
+/// that ended exact after a failed step 2c took.
+/// Measurements: docs/notes/solver-schedule.md, "RESTART_RESERVE".
 const RESTART_RESERVE: usize = 30;
 
 /// What stays of the schedule for the summary's verdict.
