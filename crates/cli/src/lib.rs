@@ -10,6 +10,7 @@
 //! ```
 
 mod bench;
+pub mod fuzz_entry;
 mod optimize;
 mod option_flags;
 pub mod pipeline_cmd;

@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use cpmesh_cp::{CpOptions, CpResult};
 use cpmesh_lsq::IterationRecord;
-use cpmesh_mesh::{MeshFormat, PolyMesh, TriMesh, read_mesh, write_mesh};
+use cpmesh_mesh::{MeshFormat, PolyMesh, TriMesh, write_mesh};
 use cpmesh_surface::{MeshSurface, ReferenceSurface, demo};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -52,6 +52,8 @@ pub struct OptimizeArgs {
     /// No progress lines.
     #[arg(short, long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub limits: option_flags::InputLimits,
 }
 
 /// The flags made from [`CpOptions`]' option list (the `cp.optimize` options):
@@ -181,11 +183,13 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
             // With --remesh the input's faces are not kept: zero-area ones are flipped
             // away instead of refused.
             let read = if a.remesh {
-                cpmesh_mesh::read_mesh_for_remeshing
+                cpmesh_mesh::read_mesh_for_remeshing_limited
             } else {
-                read_mesh
+                cpmesh_mesh::read_mesh_limited
             };
-            let loaded = read(path).with_context(|| format!("reading {}", path.display()))?;
+            let limits = a.limits.limits();
+            let loaded =
+                read(path, &limits).with_context(|| format!("reading {}", path.display()))?;
             for w in &loaded.warnings {
                 eprintln!("warning: {w}");
             }
@@ -198,7 +202,7 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
             let surface: Arc<dyn ReferenceSurface> = match &a.reference {
                 None => Arc::new(MeshSurface::new(&mesh.positions, &mesh.triangles)?),
                 Some(r) => {
-                    let loaded = read_mesh(r)
+                    let loaded = cpmesh_mesh::read_mesh_limited(r, &limits)
                         .with_context(|| format!("reading reference {}", r.display()))?;
                     let m = to_tri(r, loaded.mesh, a.triangulate).with_context(|| {
                         format!(
@@ -406,7 +410,7 @@ fn print_table(r: &CpResult, output: &std::path::Path) {
 }
 
 /// The triangle mesh of a file's polygon mesh, fan-split when `triangulate`; a refusal
-/// names the faces as the file numbers them (OBJ from 1), as [`read_mesh`]'s own errors
+/// names the faces as the file numbers them (OBJ from 1), as [`cpmesh_mesh::read_mesh`]'s own errors
 /// do.
 fn to_tri(
     path: &std::path::Path,

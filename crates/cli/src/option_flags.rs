@@ -8,6 +8,47 @@
 use clap::{Arg, ArgMatches, Command};
 use cpmesh_pipeline::{OptionDefault, OptionSpec, OptionType, toml};
 
+/// The caps on reading an input mesh ([`cpmesh_mesh::ReadLimits`]), as the flags of
+/// the commands that read one; the defaults are the library's.
+#[derive(clap::Args, Clone, Debug)]
+pub struct InputLimits {
+    /// Refuse input meshes of more bytes than this after decompression.
+    #[arg(long, default_value_t = cpmesh_mesh::ReadLimits::DEFAULT_MAX_BYTES)]
+    pub max_input_bytes: u64,
+    /// Refuse input meshes with more vertices than this.
+    #[arg(long, default_value_t = cpmesh_mesh::ReadLimits::DEFAULT_MAX_VERTICES)]
+    pub max_input_vertices: u64,
+    /// Refuse input meshes with more faces than this.
+    #[arg(long, default_value_t = cpmesh_mesh::ReadLimits::DEFAULT_MAX_FACES)]
+    pub max_input_faces: u64,
+}
+
+impl InputLimits {
+    pub fn limits(&self) -> cpmesh_mesh::ReadLimits {
+        cpmesh_mesh::ReadLimits {
+            max_bytes: self.max_input_bytes,
+            max_vertices: self.max_input_vertices,
+            max_faces: self.max_input_faces,
+        }
+    }
+}
+
+/// A clap value parser for a number flag that is not generated from an option list:
+/// a finite `f64` (NaN and infinities refused with the same words as an option's).
+pub fn finite_number(text: &str) -> Result<f64, String> {
+    let x: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a number, found `{text}`"))?;
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(format!(
+            "value {x} is not a finite number; expected a finite number"
+        ))
+    }
+}
+
 /// `max_iterations` → `max-iterations`.
 pub fn flag_name(option: &str) -> String {
     option.replace('_', "-")

@@ -14,7 +14,7 @@ pub struct RemeshChoices {
     #[arg(long)]
     pub faces: Option<usize>,
     /// Target edge length everywhere (model units).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::option_flags::finite_number)]
     pub edge_length: Option<f64>,
     /// Circle diameters asked for, MIN,MAX: edge lengths √3·d graded by --grading.
     #[arg(long)]
@@ -25,14 +25,18 @@ pub struct RemeshChoices {
     pub grading: String,
     /// Keep crease edges whose faces meet at more than this dihedral angle (degrees);
     /// the default is the remesher's own (`RemeshOptions::default()`), 0 turns creases off.
-    #[arg(long, default_value_t = default_feature_angle())]
+    #[arg(long, default_value_t = default_feature_angle(), value_parser = crate::option_flags::finite_number)]
     pub feature_angle: f64,
     /// Boundary (and crease) points turning by more than this (degrees) stay fixed.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, value_parser = crate::option_flags::finite_number)]
     pub corner_angle: f64,
     /// Extra Lloyd relaxation steps (default: 0 for genus 0, 10 for genus ≥ 1).
     #[arg(long)]
     pub lloyd_iterations: Option<usize>,
+    /// Refuse a target whose output is estimated above this many faces (checked before
+    /// any work; about 530 bytes of memory per face).
+    #[arg(long, default_value_t = cpmesh_remesh::DEFAULT_MAX_FACES)]
+    pub max_faces: usize,
 }
 
 impl Default for RemeshChoices {
@@ -46,6 +50,7 @@ impl Default for RemeshChoices {
             feature_angle: default_feature_angle(),
             corner_angle: RemeshOptions::default().corner_angle_deg,
             lloyd_iterations: None,
+            max_faces: cpmesh_remesh::DEFAULT_MAX_FACES,
         }
     }
 }
@@ -62,8 +67,9 @@ impl RemeshChoices {
             Some(s) => {
                 let v: Vec<f64> = s
                     .split(',')
-                    .map(|x| x.trim().parse::<f64>())
+                    .map(crate::option_flags::finite_number)
                     .collect::<Result<_, _>>()
+                    .map_err(anyhow::Error::msg)
                     .with_context(|| format!("--circle-diameters {s:?}: expected MIN,MAX"))?;
                 let [lo, hi] = v[..] else {
                     bail!("--circle-diameters {s:?}: expected two numbers MIN,MAX");
@@ -78,6 +84,7 @@ impl RemeshChoices {
             feature_angle_deg: (self.feature_angle != 0.0).then_some(self.feature_angle),
             corner_angle_deg: self.corner_angle,
             lloyd_iterations: self.lloyd_iterations,
+            max_faces: self.max_faces,
             ..RemeshOptions::default()
         })
     }
@@ -93,6 +100,8 @@ pub struct RemeshArgs {
     pub output: PathBuf,
     #[command(flatten)]
     pub choices: RemeshChoices,
+    #[command(flatten)]
+    pub limits: crate::option_flags::InputLimits,
     /// Fan-split polygon faces into triangles first (from each polygon's first vertex;
     /// exact for convex polygons) instead of refusing them.
     #[arg(long)]
@@ -103,8 +112,12 @@ pub struct RemeshArgs {
 }
 
 /// Reads a mesh for remeshing: triangles, or polygons with `triangulate`.
-fn read_triangles(path: &Path, triangulate: bool) -> Result<TriMesh> {
-    let loaded = cpmesh_mesh::read_mesh_for_remeshing(path)
+fn read_triangles(
+    path: &Path,
+    triangulate: bool,
+    limits: &cpmesh_mesh::ReadLimits,
+) -> Result<TriMesh> {
+    let loaded = cpmesh_mesh::read_mesh_for_remeshing_limited(path, limits)
         .with_context(|| format!("reading {}", path.display()))?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
@@ -131,7 +144,7 @@ pub fn run(a: RemeshArgs) -> Result<ExitCode> {
     let options = a.choices.options()?;
     // Refuse an output format we cannot write before doing the work.
     cpmesh_mesh::MeshFormat::from_path(&a.output)?;
-    let input = read_triangles(&a.input, a.triangulate)?;
+    let input = read_triangles(&a.input, a.triangulate, &a.limits.limits())?;
     let out =
         remesh(&input, &options).with_context(|| format!("remeshing {}", a.input.display()))?;
     let d = distances(&out.mesh, &input)?;
@@ -411,7 +424,7 @@ pub fn table(a: TableArgs) -> Result<ExitCode> {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let phi = match read_triangles(f, true) {
+        let phi = match read_triangles(f, true, &cpmesh_mesh::ReadLimits::default()) {
             Ok(m) => m,
             Err(e) => {
                 println!("| {name} | unreadable: {e:#} |");

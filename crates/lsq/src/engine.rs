@@ -803,7 +803,9 @@ fn pcg_forcing(max_res: f64, prev_max_res: f64, opt: &SolverOptions) -> (f64, bo
     let predicted_next = max_res / (prev_max_res * prev_max_res) * max_res * max_res;
     let target = predicted_next.max(opt.residual_tolerance);
     (
-        (0.1 * target / max_res).clamp(opt.pcg_tolerance, 1e-3),
+        // The lower bound kept at most 1e-3 (f64::min drops a NaN): clamp panics on an
+        // inverted or NaN bound and the options are a library caller's numbers.
+        (0.1 * target / max_res).clamp(opt.pcg_tolerance.min(1e-3), 1e-3),
         predicted_next <= opt.residual_tolerance,
     )
 }

@@ -92,6 +92,38 @@ pub enum MeshError {
          triangles first)"
     )]
     NotTriangle { face: usize, n: usize },
+    /// A file beyond a [`crate::ReadLimits`] cap: reading stops there, before the
+    /// memory is spent. `option` is the cap's name as a `mesh.load` option (and, with
+    /// dashes, the command-line flag).
+    #[error(
+        "{found} {what}, above the cap of {limit} {what}; raise `{option}` (the mesh.load \
+         option, or --{} on the command line) if the machine has the memory for it",
+        option.replace('_', "-")
+    )]
+    TooLarge {
+        what: &'static str,
+        found: String,
+        limit: u64,
+        option: &'static str,
+    },
+    /// The path is not a regular file (a device such as /dev/urandom, a FIFO, a folder),
+    /// possibly through a symlink: reading it could take any time and memory.
+    #[error("not a regular file ({kind}); expected a mesh file")]
+    NotARegularFile { kind: &'static str },
+    /// Coordinates so large that a face's area (a product of two coordinate
+    /// differences) overflows to infinity or NaN, so no geometric test means anything.
+    #[error(
+        "face {face}: coordinates too large (area overflows f64, longest edge {longest_edge:e}); \
+         rescale the mesh (e.g. mesh.load `scale`, or a unit conversion) to coordinates \
+         below about 1e150"
+    )]
+    CoordinatesTooLarge { face: usize, longest_edge: f64 },
+    /// Two faces with the same vertices (in any rotation or direction).
+    #[error(
+        "duplicate face {} and {}: both use vertices {}; expected each face once (delete one)",
+        faces[0], faces[1], join(vertices)
+    )]
+    DuplicateFace { faces: [u32; 2], vertices: Vec<u32> },
     /// A mesh with more vertices than a `u32` index can address.
     #[error("mesh has {n} vertices; at most {} are supported", u32::MAX)]
     TooManyVertices { n: usize },
@@ -165,6 +197,16 @@ impl MeshError {
                 faces: faces.map(|x| x + u),
             },
             MeshError::NotTriangle { face, n } => MeshError::NotTriangle { face: face + f, n },
+            MeshError::CoordinatesTooLarge { face, longest_edge } => {
+                MeshError::CoordinatesTooLarge {
+                    face: face + f,
+                    longest_edge,
+                }
+            }
+            MeshError::DuplicateFace { faces, vertices } => MeshError::DuplicateFace {
+                faces: faces.map(|x| x + u),
+                vertices: vertices.into_iter().map(|x| x + u).collect(),
+            },
             other => other,
         }
     }

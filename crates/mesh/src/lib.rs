@@ -43,8 +43,9 @@ mod validate;
 
 pub use error::MeshError;
 pub use io::{
-    Encoding, LoadedMesh, MeshFormat, read_mesh, read_mesh_bytes, read_mesh_for_remeshing,
-    write_mesh, write_mesh_to, write_mesh_with, write_mesh_with_encoding,
+    Encoding, LoadedMesh, MeshFormat, ReadLimits, gunzip_limited, read_mesh, read_mesh_bytes,
+    read_mesh_bytes_limited, read_mesh_for_remeshing, read_mesh_for_remeshing_limited,
+    read_mesh_limited, write_mesh, write_mesh_to, write_mesh_with, write_mesh_with_encoding,
 };
 pub use repair::flip_degenerate_triangles;
 pub use topology::{Edge, Topology, loop_length};

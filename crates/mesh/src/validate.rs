@@ -33,16 +33,42 @@ pub(crate) fn vector_area(positions: &[DVec3], face: &[u32]) -> DVec3 {
     0.5 * n
 }
 
-/// `Some((area, longest edge))` when the face's area is at most
-/// [`DEGENERATE_AREA_TOLERANCE`] times its longest edge squared.
-pub(crate) fn degenerate_face(positions: &[DVec3], face: &[u32]) -> Option<(f64, f64)> {
-    let area = vector_area(positions, face).length();
+/// The length of `v` without overflow in its squares: |v| = m·|v/m| with m its largest
+/// component (a face at 1e78 has a normal of 1e156, whose squares overflow).
+fn robust_length(v: DVec3) -> f64 {
+    let m = v.abs().max_element();
+    if m > 0.0 && m.is_finite() {
+        m * (v / m).length()
+    } else {
+        v.length()
+    }
+}
+
+/// The face's area and longest edge.
+fn face_size(positions: &[DVec3], face: &[u32]) -> (f64, f64) {
+    let area = robust_length(vector_area(positions, face));
     let longest = (0..face.len())
         .map(|k| {
             positions[face[k] as usize].distance(positions[face[(k + 1) % face.len()] as usize])
         })
         .fold(0.0, f64::max);
-    (area <= DEGENERATE_AREA_TOLERANCE * longest * longest).then_some((area, longest))
+    (area, longest)
+}
+
+/// Whether the face's size is beyond f64: its area or longest edge squared overflowed
+/// (to infinity, or to NaN from infinity minus infinity in the cross product), so the
+/// degeneracy test would compare meaningless numbers (1e300 coordinates: inf <= inf).
+fn overflows(area: f64, longest: f64) -> bool {
+    !(area.is_finite() && (longest * longest).is_finite())
+}
+
+/// `Some((area, longest edge))` when the face's area is at most
+/// [`DEGENERATE_AREA_TOLERANCE`] times its longest edge squared (never for a face whose
+/// size overflows: that is [`MeshError::CoordinatesTooLarge`]).
+pub(crate) fn degenerate_face(positions: &[DVec3], face: &[u32]) -> Option<(f64, f64)> {
+    let (area, longest) = face_size(positions, face);
+    (!overflows(area, longest) && area <= DEGENERATE_AREA_TOLERANCE * longest * longest)
+        .then_some((area, longest))
 }
 
 /// Checks a polygon mesh and returns warnings for things that are not fatal.
@@ -114,6 +140,16 @@ pub(crate) fn validate_located(mesh: &PolyMesh) -> Result<Vec<String>, (MeshErro
                 ));
             }
         }
+        let (area, longest) = face_size(&mesh.positions, face);
+        if overflows(area, longest) {
+            return Err((
+                MeshError::CoordinatesTooLarge {
+                    face: fi,
+                    longest_edge: longest,
+                },
+                Loc::Face(fi),
+            ));
+        }
         if let Some((area, longest)) = degenerate_face(&mesh.positions, face) {
             return Err((
                 MeshError::DegenerateFace {
@@ -131,7 +167,8 @@ pub(crate) fn validate_located(mesh: &PolyMesh) -> Result<Vec<String>, (MeshErro
             corners: &corners,
             offsets: Some(&offsets),
         },
-    )?;
+    )
+    .map_err(|(e, loc)| (duplicate_faces(mesh, &e).unwrap_or(e), loc))?;
 
     let mut warnings = Vec::new();
     let unref = unreferenced(mesh);
@@ -139,6 +176,36 @@ pub(crate) fn validate_located(mesh: &PolyMesh) -> Result<Vec<String>, (MeshErro
         warnings.push(unreferenced_warning(&unref, false));
     }
     Ok(warnings)
+}
+
+/// The same two faces listed twice make the connectivity pass see an edge used twice
+/// in one direction (or by three faces); name the duplicate instead, the fix is to
+/// delete one of them, not to flip one.
+fn duplicate_faces(mesh: &PolyMesh, e: &MeshError) -> Option<MeshError> {
+    let faces: Vec<u32> = match e {
+        MeshError::InconsistentOrientation { faces, .. } => faces.to_vec(),
+        MeshError::NonManifoldEdge { faces, .. } => faces.clone(),
+        _ => return None,
+    };
+    let sorted = |f: u32| {
+        let mut v = mesh.faces.get(f as usize)?.clone();
+        v.sort_unstable();
+        Some(v)
+    };
+    for (i, &a) in faces.iter().enumerate() {
+        for &b in &faces[i + 1..] {
+            if let (Some(va), Some(vb)) = (sorted(a), sorted(b))
+                && va == vb
+            {
+                let (a, b) = (a.min(b), a.max(b));
+                return Some(MeshError::DuplicateFace {
+                    faces: [a, b],
+                    vertices: mesh.faces[a as usize].clone(),
+                });
+            }
+        }
+    }
+    None
 }
 
 fn unreferenced(mesh: &PolyMesh) -> Vec<u32> {

@@ -193,6 +193,20 @@ pub(crate) fn check_option_value(
     };
     let mismatch = |v: &Val| Err(format!("expected {}, found {}", spec.ty, found(v)));
     let range = |x: f64| -> Result<(), String> {
+        // NaN compares false with every bound and infinities are no model quantity: a
+        // non-finite value is refused whatever the declared range, for every number
+        // option, config and command line alike (both come through here).
+        if !x.is_finite() {
+            let declared = match (spec.min, spec.max) {
+                (Some(a), Some(b)) => format!(" in [{a}, {b}]"),
+                (Some(a), None) => format!(" >= {a}"),
+                (None, Some(b)) => format!(" <= {b}"),
+                (None, None) => String::new(),
+            };
+            return Err(format!(
+                "value {x} is not a finite number; expected a finite number{declared}"
+            ));
+        }
         if let Some(m) = spec.min
             && x < m
         {

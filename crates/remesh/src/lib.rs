@@ -68,7 +68,7 @@ mod tips;
 pub use quality::{Distances, MeshQuality, TopologySummary, distances, folded_faces, mesh_quality};
 pub use remesher::{
     COARSE_CLOSED_EDGE_FRACTION, COARSE_CLOSED_MAX_FACTOR, CORNER_EDGE_FRACTION, PhaseSeconds,
-    RemeshReport, Remeshed, remesh,
+    RemeshReport, Remeshed, UNSCALED_EXTENT, remesh,
 };
 pub use sizing::edge_for_diameter;
 
@@ -121,7 +121,16 @@ pub struct RemeshOptions {
     pub corner_angle_deg: f64,
     /// Rounds of the final angle improvement. Default 8.
     pub quality_rounds: usize,
+    /// Refuse a target whose output is estimated above this many faces (before any
+    /// work; see [`RemeshError::TooManyFaces`]). Default [`DEFAULT_MAX_FACES`].
+    pub max_faces: usize,
 }
+
+/// The default [`RemeshOptions::max_faces`]: 5 million faces, about 2.6 GB of peak
+/// memory in the remesher (measured: 530 bytes per output face with Φ's BVH, see
+/// docs/notes/hardening-bounds.md), and more than the CP solver takes on a 24 GiB
+/// machine. `cpmesh remesh --max-faces` and `mesh.remesh`'s `max_faces` raise it.
+pub const DEFAULT_MAX_FACES: usize = 5_000_000;
 
 impl Default for RemeshOptions {
     fn default() -> Self {
@@ -132,6 +141,7 @@ impl Default for RemeshOptions {
             feature_angle_deg: Some(80.0),
             corner_angle_deg: 60.0,
             quality_rounds: 8,
+            max_faces: DEFAULT_MAX_FACES,
         }
     }
 }
@@ -153,6 +163,14 @@ pub enum RemeshError {
     BadLength { what: &'static str, value: f64 },
     #[error("target face count must be at least 1, got 0")]
     ZeroFaces,
+    /// The output would be too large: refused before any work.
+    #[error(
+        "the target asks for about {estimate:.3e} faces, above the cap of {cap} faces; ask \
+         for fewer (a longer edge length or a smaller face count) or raise the cap \
+         (`cpmesh remesh --max-faces`, mesh.remesh option `max_faces`) if the machine has \
+         the memory (about 530 bytes per face)"
+    )]
+    TooManyFaces { estimate: f64, cap: usize },
     #[error("{0}")]
     BadOption(String),
     #[error("cannot build the reference surface: {0}")]

@@ -71,7 +71,18 @@ struct Context<'a> {
     surface: &'a MeshSurface,
     curves: &'a Curves,
     field: SizeField,
+    /// Splitting stops at this many faces (see [`SPLIT_BUDGET_FACTOR`]).
+    split_budget: usize,
 }
+
+/// Splitting stops once the mesh has this many times the estimated output's faces
+/// (plus the input's): a last-resort bound for inputs whose edges are all far longer
+/// than their target at once, where each of split's 8 sweeps quadruples the faces
+/// (4⁸ = 65 536 per input face) before the collapses take nearly all of them back: a
+/// 3 × 3 grid with its centre raised to a spike 1e5 high grew to 146 530 vertices in
+/// the first split alone and never finished; within the budget it ends in a second.
+/// A remesh that meets its target never comes near 64 times it.
+const SPLIT_BUDGET_FACTOR: f64 = 64.0;
 
 impl Context<'_> {
     /// Where a vertex of the kind (`curve`, `corner`) at `p` belongs.
@@ -85,7 +96,134 @@ impl Context<'_> {
 }
 
 /// Remeshes `mesh` isotropically on the surface it describes; see the crate docs.
+///
+/// A mesh whose size is far from 1 (beyond [`UNSCALED_EXTENT`]) is remeshed scaled by a
+/// power of two to a size near 1 and scaled back: such scalings are exact in floating
+/// point, so the result is the same mesh, and the passes never meet coordinates whose
+/// squares overflow or underflow (a flat 3 × 3 grid at 1e78 never finished). A mesh
+/// within the range is remeshed as it is, bit for bit as before.
 pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, RemeshError> {
+    let Some(s) = normalizing_scale(mesh)? else {
+        return remesh_as_given(mesh, options);
+    };
+    let scaled = TriMesh::new(
+        mesh.positions.iter().map(|&p| p * s).collect(),
+        mesh.triangles.clone(),
+    );
+    let mut o = options.clone();
+    o.target = scale_target(&options.target, s);
+    let back = 1.0 / s;
+    let mut out = remesh_as_given(&scaled, &o).map_err(|e| match e {
+        RemeshError::TopologyChanged {
+            input_chi,
+            input_loops,
+            input_components,
+            output_chi,
+            output_loops,
+            output_components,
+            target,
+        } => RemeshError::TopologyChanged {
+            input_chi,
+            input_loops,
+            input_components,
+            output_chi,
+            output_loops,
+            output_components,
+            target: target * back,
+        },
+        e => e,
+    })?;
+    for p in &mut out.mesh.positions {
+        *p *= back;
+    }
+    let r = &mut out.report;
+    r.target_edge_length = r.target_edge_length.map(|x| x * back);
+    r.target_circle_diameter = r.target_circle_diameter.map(|x| x * back);
+    r.quality.edge_length = r.quality.edge_length.map(|x| x * back);
+    r.quality.incircle_diameter = r.quality.incircle_diameter.map(|x| x * back);
+    Ok(out)
+}
+
+/// The face count a target asks for directly, if it does.
+fn face_goal_of(target: &Target, input_faces: usize) -> Option<usize> {
+    match target {
+        Target::InputFaces => Some(input_faces),
+        Target::Faces(f) => Some(*f),
+        _ => None,
+    }
+}
+
+/// About how many faces the output will have, before anything is allocated for it: the
+/// face count asked for, or else each input face's area over that of an equilateral
+/// triangle of the smallest target at its corners (√3/4·L²), summed. An upper estimate
+/// for a graded field, exact to rounding for a uniform one (the passes meet it within
+/// a few percent). A float: an edge length of 1e-9 on a unit square asks for 4.6e17.
+fn estimated_faces(m: &HalfEdgeMesh, face_goal: Option<usize>) -> f64 {
+    if let Some(f) = face_goal {
+        return f as f64;
+    }
+    m.tri
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| m.pos[v as usize]);
+            let area = 0.5 * (b - a).cross(c - a).length();
+            let l = t
+                .map(|v| m.size[v as usize])
+                .into_iter()
+                .fold(f64::INFINITY, f64::min);
+            4.0 * area / (3f64.sqrt() * l * l)
+        })
+        .sum()
+}
+
+/// Meshes whose largest bounding-box extent lies in `[1/UNSCALED_EXTENT, UNSCALED_EXTENT]`
+/// are remeshed as given: every model in millimetres up to a kilometre, in metres or
+/// in inches. Beyond it the remesher works on a copy scaled by a power of two.
+pub const UNSCALED_EXTENT: f64 = (1u64 << 20) as f64;
+
+/// The power of two that brings the mesh's largest extent near 1, or `None` when it
+/// is within [`UNSCALED_EXTENT`] already. Coordinates so large that the extent
+/// overflows are refused: no scale makes their differences meaningful.
+fn normalizing_scale(mesh: &TriMesh) -> Result<Option<f64>, RemeshError> {
+    let Some((lo, hi)) = mesh.bounding_box() else {
+        return Ok(None);
+    };
+    let extent = (hi - lo).max_element();
+    if !extent.is_finite() {
+        return Err(RemeshError::BadOption(format!(
+            "coordinates too large: the bounding box spans {extent} (from {lo} to {hi}); \
+             rescale the mesh"
+        )));
+    }
+    if extent == 0.0 || (1.0 / UNSCALED_EXTENT..=UNSCALED_EXTENT).contains(&extent) {
+        return Ok(None);
+    }
+    // 2^-e with e = round(log2 extent), kept where both 2^-e and 2^e are normal
+    // numbers, so that scaling there and back is exact.
+    let e = (extent.log2().round() as i32).clamp(-1021, 1021);
+    Ok(Some(2f64.powi(-e)))
+}
+
+/// The target for a mesh scaled by `s`: lengths scale, face counts and the grading's
+/// angle (radians) and rate (length per length) do not.
+fn scale_target(target: &Target, s: f64) -> Target {
+    match target {
+        Target::InputFaces | Target::Faces(_) => target.clone(),
+        Target::EdgeLength(l) => Target::EdgeLength(l * s),
+        Target::Graded { min, max, by } => Target::Graded {
+            min: min * s,
+            max: max * s,
+            by: match by {
+                crate::Grading::PerVertex(v) => {
+                    crate::Grading::PerVertex(v.iter().map(|x| x * s).collect())
+                }
+                other => other.clone(),
+            },
+        },
+    }
+}
+
+fn remesh_as_given(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, RemeshError> {
     let t0 = Instant::now();
     let mut secs = PhaseSeconds::default();
     if mesh.triangles.is_empty() {
@@ -186,15 +324,20 @@ pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, Remes
         surface: &surface,
         curves: &curves,
         field,
+        split_budget: usize::MAX,
     };
     resample_sizes(&mut m, &ctx);
+    let estimate = estimated_faces(&m, face_goal_of(&target, phi.triangles.len()));
+    if estimate > options.max_faces as f64 {
+        return Err(RemeshError::TooManyFaces {
+            estimate,
+            cap: options.max_faces,
+        });
+    }
+    ctx.split_budget = (SPLIT_BUDGET_FACTOR * estimate) as usize + phi.triangles.len();
     secs.setup = t0.elapsed().as_secs_f64();
 
-    let face_goal = match target {
-        Target::InputFaces => Some(phi.triangles.len()),
-        Target::Faces(f) => Some(f),
-        _ => None,
-    };
+    let face_goal = face_goal_of(&target, phi.triangles.len());
     let lloyd = options.lloyd_iterations.unwrap_or(match input.genus {
         Some(0) => 0,
         _ => 10,
@@ -648,6 +791,10 @@ fn split_long(m: &mut HalfEdgeMesh, ctx: &Context<'_>) {
             // failed. Such a split is skipped.
             if occupied.near(p, NEAR_VERTEX * edge_target(m, a, b)) {
                 continue;
+            }
+            // Faces dead or alive: an upper bound, and what memory holds.
+            if m.tri.len() >= ctx.split_budget {
+                return;
             }
             occupied.insert(p);
             let size = ctx.field.at(p, ctx.surface);

@@ -186,13 +186,16 @@ impl HeightField {
                 DVec3::new(0.0, 0.0, ddz),
             )
         };
-        let mut s = if fixed_axis == 0 { p.y } else { p.x }.clamp(lo, hi);
+        // max/min rather than clamp: clamp panics on a NaN or inverted bound, and a
+        // library caller can build a domain from any numbers.
+        let within = |s: f64| s.max(lo).min(hi);
+        let mut s = within(if fixed_axis == 0 { p.y } else { p.x });
         for _ in 0..50 {
             let (c, d1, d2) = at(s);
             let f = (c - p).dot(d1);
             let df = d1.dot(d1) + (c - p).dot(d2);
             let step = if df > 0.0 { f / df } else { f / d1.dot(d1) };
-            let next = (s - step).clamp(lo, hi);
+            let next = within(s - step);
             let moved = (next - s).abs();
             s = next;
             if moved <= 1e-15 * (1.0 + s.abs()) {

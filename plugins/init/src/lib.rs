@@ -33,7 +33,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use cpmesh_mesh::generate::{GridPattern, grid, irregular_grid, quad_grid};
-use cpmesh_mesh::{MeshFormat, PolyMesh, TriMesh, read_mesh};
+use cpmesh_mesh::{MeshFormat, PolyMesh, ReadLimits, TriMesh, read_mesh_limited};
 use cpmesh_pipeline::units::Units;
 use cpmesh_pipeline::{
     ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
@@ -190,13 +190,34 @@ struct LoadOptions {
     /// Factor applied to the file's coordinates (after the unit conversion), e.g. for a scale model
     #[option(default = 1.0, min = 0.0)]
     scale: f64,
+    /// Refuse a mesh file (or reference) of more bytes than this after decompression (unset: 1073741824, 1 GiB)
+    #[option(min = 1.0)]
+    max_input_bytes: Option<u64>,
+    /// Refuse a mesh file (or reference) with more vertices than this (unset: 20000000)
+    #[option(min = 1.0)]
+    max_input_vertices: Option<u64>,
+    /// Refuse a mesh file (or reference) with more faces than this (unset: 20000000)
+    #[option(min = 1.0)]
+    max_input_faces: Option<u64>,
+}
+
+impl LoadOptions {
+    /// The caps of reading: those set, the library's defaults for the others.
+    fn read_limits(&self) -> ReadLimits {
+        let d = ReadLimits::default();
+        ReadLimits {
+            max_bytes: self.max_input_bytes.unwrap_or(d.max_bytes),
+            max_vertices: self.max_input_vertices.unwrap_or(d.max_vertices),
+            max_faces: self.max_input_faces.unwrap_or(d.max_faces),
+        }
+    }
 }
 
 /// A mesh file as polygons (validated), its warnings, and the number the file gives
 /// its first face.
-fn load_poly(path: &Path) -> Result<(PolyMesh, Vec<String>, u32), InitError> {
+fn load_poly(path: &Path, limits: &ReadLimits) -> Result<(PolyMesh, Vec<String>, u32), InitError> {
     let file = file_label(path);
-    let loaded = read_mesh(path).map_err(|source| InitError::Read {
+    let loaded = read_mesh_limited(path, limits).map_err(|source| InitError::Read {
         file: file.clone(),
         source,
     })?;
@@ -222,8 +243,12 @@ fn triangles_of(poly: &PolyMesh, path: &Path, triangulate: bool) -> Result<TriMe
     Ok(poly.triangulate_fan())
 }
 
-fn load_tri(path: &Path, triangulate: bool) -> Result<(TriMesh, Vec<String>), InitError> {
-    let (poly, warnings, _) = load_poly(path)?;
+fn load_tri(
+    path: &Path,
+    triangulate: bool,
+    limits: &ReadLimits,
+) -> Result<(TriMesh, Vec<String>), InitError> {
+    let (poly, warnings, _) = load_poly(path, limits)?;
     Ok((triangles_of(&poly, path, triangulate)?, warnings))
 }
 
@@ -271,7 +296,7 @@ impl Stage for MeshLoad {
             m
         };
         let (mut poly, mut warnings, first_face_number) =
-            load_poly(&o.path).map_err(StageError::other)?;
+            load_poly(&o.path, &o.read_limits()).map_err(StageError::other)?;
         let mesh = triangles_of(&poly, &o.path, o.triangulate || o.keep_polygons)
             .map_err(StageError::other)?;
         let mesh = to_model(mesh);
@@ -286,7 +311,8 @@ impl Stage for MeshLoad {
                 },
             )?),
             Some(r) => {
-                let (rm, w) = load_tri(r, o.triangulate).map_err(StageError::other)?;
+                let (rm, w) =
+                    load_tri(r, o.triangulate, &o.read_limits()).map_err(StageError::other)?;
                 let rm = to_model(rm);
                 warnings.extend(w);
                 Arc::new(
@@ -413,6 +439,40 @@ impl PatchOptions {
     }
 }
 
+/// The most faces `mesh.patch` makes: 4 million, about 1 GB while the patch is built
+/// and well beyond what the CP solver takes on a 24 GiB machine; a disk at the
+/// documented maximum `resolution = 2000` would have 24 million (and died in an
+/// allocation of 2.9 GB). Checked from [`patch_face_count`] before anything is built.
+pub const MAX_PATCH_FACES: f64 = 4e6;
+
+/// The number of triangles [`make_patch`] builds, computed from the options alone (a
+/// float: a rectangle's `aspect` has no upper bound).
+pub fn patch_face_count(o: &PatchOptions) -> f64 {
+    let n = f64::from(o.resolution.max(1));
+    match (o.domain(), o.connectivity.as_str()) {
+        // A hex disk of n rings has 6·n² triangles.
+        (Domain::Disk { .. }, "regular" | "irregular") => 6.0 * n * n,
+        // The grids: two triangles per cell, cells as `grid_cells` counts them.
+        (Domain::Disk { .. }, _) => 2.0 * (2.0 * n) * (2.0 * n),
+        (Domain::Rectangle { half_y, .. }, _) => {
+            let h = o.size / n;
+            2.0 * (2.0 * n) * (2.0 * half_y / h).round().max(1.0)
+        }
+    }
+}
+
+/// Why the patch is refused for its size, if it is (see [`MAX_PATCH_FACES`]).
+fn too_many_patch_faces(o: &PatchOptions) -> Option<String> {
+    let faces = patch_face_count(o);
+    (faces > MAX_PATCH_FACES).then(|| {
+        format!(
+            "resolution {} makes {faces:.0} faces on this {} (aspect {}), above the \
+             {MAX_PATCH_FACES:.0} a patch may have; lower `resolution` (or `aspect`)",
+            o.resolution, o.domain, o.aspect
+        )
+    })
+}
+
 /// Cells of the square grid behind `quad_split` and `quad` patches: 2·resolution each
 /// way on a disk; on a rectangle 2·resolution across x and as many across y as keep
 /// the cells square.
@@ -507,6 +567,18 @@ impl Stage for MeshPatch {
     fn options(&self) -> &'static [OptionSpec] {
         PatchOptions::SPECS
     }
+    /// The patch's size, so that `check` refuses what `run` would.
+    fn validate(
+        &self,
+        options: &cpmesh_pipeline::toml::Table,
+    ) -> Vec<cpmesh_pipeline::OptionIssue> {
+        let parsed: Result<PatchOptions, _> =
+            cpmesh_pipeline::toml::Value::Table(options.clone()).try_into();
+        match parsed.ok().as_ref().and_then(too_many_patch_faces) {
+            Some(e) => vec![cpmesh_pipeline::OptionIssue::new("resolution", e)],
+            None => Vec::new(),
+        }
+    }
     fn inputs(&self) -> &'static [SlotSpec] {
         &[]
     }
@@ -515,6 +587,12 @@ impl Stage for MeshPatch {
     }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: PatchOptions = ctx.options()?;
+        if let Some(e) = too_many_patch_faces(&o) {
+            return Err(StageError::msg(format!(
+                "{}: {e}",
+                ctx.option_location("resolution")
+            )));
+        }
         let (mesh, field) = make_patch(&o);
         let poly = match patch_quads(&o) {
             Some(quads) => PolyMesh::new(
@@ -611,6 +689,10 @@ mod tests {
         )
         .default("1.0")
         .min(0.0),
+        // Added with the caps on reading.
+        OptionSpec::int("max_input_bytes", "").optional().min(1.0),
+        OptionSpec::int("max_input_vertices", "").optional().min(1.0),
+        OptionSpec::int("max_input_faces", "").optional().min(1.0),
     ];
     const SURFACES: &[&str] = &["bump", "saddle", "waves", "flat"];
     const DOMAINS: &[&str] = &["disk", "rectangle"];
@@ -672,6 +754,20 @@ mod tests {
             cpmesh_pipeline::without_docs(HAND_WRITTEN_PATCH)
         );
         cpmesh_pipeline::check_stage_options::<LoadOptions>().unwrap();
+        // The caps' docs state the library's defaults: one definition, checked here.
+        let d = ReadLimits::default();
+        for (name, value) in [
+            ("max_input_bytes", d.max_bytes),
+            ("max_input_vertices", d.max_vertices),
+            ("max_input_faces", d.max_faces),
+        ] {
+            let spec = LoadOptions::SPECS.iter().find(|s| s.name == name).unwrap();
+            assert!(
+                spec.doc.contains(&format!("unset: {value}")),
+                "{name}: {}",
+                spec.doc
+            );
+        }
         cpmesh_pipeline::check_stage_options::<PatchOptions>().unwrap();
     }
 

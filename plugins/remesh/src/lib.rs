@@ -66,6 +66,9 @@ struct Options {
     /// Extra Lloyd relaxation steps (default: 0 for genus 0, 10 for genus ≥ 1)
     #[option(min = 0.0)]
     lloyd_iterations: Option<usize>,
+    /// Refuse a target whose output is estimated above this many faces, before any work (unset: 5000000)
+    #[option(min = 1.0)]
+    max_faces: Option<usize>,
 }
 
 const MESH_SLOT: &[SlotSpec] = &[SlotSpec::required(
@@ -116,6 +119,7 @@ impl Stage for MeshRemesh {
                 Some(a) => Some(a),
             },
             corner_angle_deg: o.corner_angle_deg,
+            max_faces: o.max_faces.unwrap_or(cpmesh_remesh::DEFAULT_MAX_FACES),
             ..RemeshOptions::default()
         };
         let out = remesh(&input.mesh, &options).map_err(StageError::other)?;
@@ -201,6 +205,8 @@ mod tests {
         )
         .optional()
         .min(0.0),
+        // Added with the output-size cap.
+        OptionSpec::int("max_faces", "").optional().min(1.0),
     ];
 
     /// The derive reproduces the hand-written list (names, types, defaults, bounds), so
@@ -212,5 +218,12 @@ mod tests {
             cpmesh_pipeline::without_docs(HAND_WRITTEN)
         );
         cpmesh_pipeline::check_stage_options::<Options>().unwrap();
+        // The cap's doc states the library's default: one definition, checked here.
+        let spec = Options::SPECS
+            .iter()
+            .find(|s| s.name == "max_faces")
+            .unwrap();
+        let unset = format!("unset: {}", cpmesh_remesh::DEFAULT_MAX_FACES);
+        assert!(spec.doc.contains(&unset), "{}", spec.doc);
     }
 }

@@ -119,11 +119,97 @@ pub(crate) struct Parsed {
 /// A parse error and its 1-based line, if any.
 pub(crate) type ParseError = (MeshError, Option<usize>);
 
+/// Caps on what reading one mesh file may cost, checked while reading (a gzip stream
+/// is cut off at `max_bytes` as it is decompressed, a parser stops at the first vertex
+/// or face beyond its cap, and counts announced in an OFF or PLY header are checked
+/// before anything is read), so that a small hostile or mistaken input (a 1 MB gzip
+/// bomb, a header announcing 10¹² faces, a symlink to /dev/urandom) is refused with a
+/// message instead of exhausting memory.
+///
+/// The defaults fit the largest meshes the rest of the pipeline can work on (the CP
+/// solver's factorization runs out of a 24 GiB machine near a few million faces) with
+/// room to spare, and keep reading itself below roughly 4 GiB: a PolyMesh face costs
+/// about 48 bytes with its line number, a vertex 32, and validation about as much again.
+/// `mesh.load` takes each cap as an option of the same name prefixed `max_input_`
+/// (`max_input_bytes`, ...), `cpmesh remesh` and `cpmesh optimize` as the flag with dashes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReadLimits {
+    /// Bytes of file data after decompression.
+    pub max_bytes: u64,
+    pub max_vertices: u64,
+    pub max_faces: u64,
+}
+
+impl ReadLimits {
+    /// 2³⁰ bytes (1 GiB) of decompressed data.
+    pub const DEFAULT_MAX_BYTES: u64 = 1 << 30;
+    /// 20 million vertices.
+    pub const DEFAULT_MAX_VERTICES: u64 = 20_000_000;
+    /// 20 million faces.
+    pub const DEFAULT_MAX_FACES: u64 = 20_000_000;
+    /// No cap beyond what the machine allows (for tests and trusted callers).
+    pub const UNLIMITED: ReadLimits = ReadLimits {
+        max_bytes: u64::MAX,
+        max_vertices: u64::MAX,
+        max_faces: u64::MAX,
+    };
+
+    pub(crate) fn vertices(&self, n: usize) -> Result<(), MeshError> {
+        cap(
+            n as u64,
+            self.max_vertices,
+            "vertices",
+            "max_input_vertices",
+        )
+    }
+    pub(crate) fn faces(&self, n: usize) -> Result<(), MeshError> {
+        cap(n as u64, self.max_faces, "faces", "max_input_faces")
+    }
+    pub(crate) fn bytes(&self, n: u64) -> Result<(), MeshError> {
+        cap(n, self.max_bytes, "bytes of mesh data", "max_input_bytes")
+    }
+}
+
+fn cap(n: u64, limit: u64, what: &'static str, option: &'static str) -> Result<(), MeshError> {
+    if n <= limit {
+        return Ok(());
+    }
+    Err(MeshError::TooLarge {
+        what,
+        found: format!("at least {n}"),
+        limit,
+        option,
+    })
+}
+
+impl Default for ReadLimits {
+    fn default() -> Self {
+        ReadLimits {
+            max_bytes: Self::DEFAULT_MAX_BYTES,
+            max_vertices: Self::DEFAULT_MAX_VERTICES,
+            max_faces: Self::DEFAULT_MAX_FACES,
+        }
+    }
+}
+
 /// Reads, validates and cleans a mesh; the format comes from the extension, and gzip
 /// data (`.gz`) is decompressed. Every error starts with `path:line:` (no line for binary
 /// data) and names the element and what was expected.
 pub fn read_mesh(path: &Path) -> Result<LoadedMesh, MeshError> {
-    read_mesh_repairing(path, false)
+    read_mesh_repairing(path, false, &ReadLimits::default())
+}
+
+/// [`read_mesh`] with caps other than the default ones.
+pub fn read_mesh_limited(path: &Path, limits: &ReadLimits) -> Result<LoadedMesh, MeshError> {
+    read_mesh_repairing(path, false, limits)
+}
+
+/// [`read_mesh_for_remeshing`] with caps other than the default ones.
+pub fn read_mesh_for_remeshing_limited(
+    path: &Path,
+    limits: &ReadLimits,
+) -> Result<LoadedMesh, MeshError> {
+    read_mesh_repairing(path, true, limits)
 }
 
 /// Like [`read_mesh`], but zero-area triangles whose longest edge can be flipped are
@@ -132,31 +218,76 @@ pub fn read_mesh(path: &Path) -> Result<LoadedMesh, MeshError> {
 /// anyway, where the faces themselves are not kept; a degenerate face that cannot be
 /// flipped is refused as by [`read_mesh`].
 pub fn read_mesh_for_remeshing(path: &Path) -> Result<LoadedMesh, MeshError> {
-    read_mesh_repairing(path, true)
+    read_mesh_repairing(path, true, &ReadLimits::default())
 }
 
-fn read_mesh_repairing(path: &Path, repair: bool) -> Result<LoadedMesh, MeshError> {
+/// What a file's metadata (after symlinks) says it is, if not a regular file.
+fn not_regular(meta: &std::fs::Metadata) -> Option<&'static str> {
+    use std::os::unix::fs::FileTypeExt;
+    let t = meta.file_type();
+    if t.is_file() {
+        None
+    } else if t.is_dir() {
+        Some("a folder")
+    } else if t.is_char_device() || t.is_block_device() {
+        Some("a device")
+    } else if t.is_fifo() {
+        Some("a FIFO")
+    } else if t.is_socket() {
+        Some("a socket")
+    } else {
+        Some("not a file")
+    }
+}
+
+fn read_mesh_repairing(
+    path: &Path,
+    repair: bool,
+    limits: &ReadLimits,
+) -> Result<LoadedMesh, MeshError> {
     let (format, gz) = MeshFormat::from_path(path)?;
-    let raw = std::fs::read(path).map_err(|e| MeshError::Io(e).in_file(path, None))?;
+    let in_file = |e: MeshError| e.in_file(path, None);
+    let file = std::fs::File::open(path).map_err(|e| in_file(MeshError::Io(e)))?;
+    // The opened file's own metadata: a symlink is followed to its target, and the
+    // check and the read are about the same file.
+    let meta = file.metadata().map_err(|e| in_file(MeshError::Io(e)))?;
+    if let Some(kind) = not_regular(&meta) {
+        return Err(in_file(MeshError::NotARegularFile { kind }));
+    }
+    let raw = read_capped(file, meta.len(), limits).map_err(in_file)?;
     let bytes = if raw.starts_with(&[0x1f, 0x8b]) {
-        let mut out = Vec::with_capacity(raw.len() * 4);
-        flate2::read::MultiGzDecoder::new(raw.as_slice())
-            .read_to_end(&mut out)
-            .map_err(|e| {
-                MeshError::parse("valid gzip data", format!("a corrupt stream ({e})"))
-                    .in_file(path, None)
-            })?;
-        out
+        gunzip(&raw, limits).map_err(in_file)?
     } else if gz {
-        return Err(MeshError::parse(
+        return Err(in_file(MeshError::parse(
             "gzip data (the name ends in .gz)",
             "a file without the gzip signature",
-        )
-        .in_file(path, None));
+        )));
     } else {
         raw
     };
-    read_parsed(parse(&bytes, format), format, path, repair)
+    read_parsed(parse(&bytes, format, limits), format, path, repair)
+}
+
+/// The whole of `r`, refused beyond `limits.max_bytes` (one byte more is read to tell).
+fn read_capped(r: impl Read, size_hint: u64, limits: &ReadLimits) -> Result<Vec<u8>, MeshError> {
+    limits.bytes(size_hint)?;
+    let mut out = Vec::with_capacity(size_hint.min(limits.max_bytes) as usize);
+    r.take(limits.max_bytes.saturating_add(1))
+        .read_to_end(&mut out)?;
+    limits.bytes(out.len() as u64)?;
+    Ok(out)
+}
+
+/// Decompresses gzip data (concatenated members too), stopping at `limits.max_bytes`:
+/// a 1 MB bomb costs at most the cap, not the gigabytes it expands to.
+fn gunzip(raw: &[u8], limits: &ReadLimits) -> Result<Vec<u8>, MeshError> {
+    let mut out = Vec::with_capacity(raw.len().saturating_mul(4).min(limits.max_bytes as usize));
+    flate2::read::MultiGzDecoder::new(raw)
+        .take(limits.max_bytes.saturating_add(1))
+        .read_to_end(&mut out)
+        .map_err(|e| MeshError::parse("valid gzip data", format!("a corrupt stream ({e})")))?;
+    limits.bytes(out.len() as u64)?;
+    Ok(out)
 }
 
 /// Like [`read_mesh`] for data already in memory (not compressed); `name` stands in for
@@ -166,16 +297,43 @@ pub fn read_mesh_bytes(
     format: MeshFormat,
     name: &str,
 ) -> Result<LoadedMesh, MeshError> {
-    read_parsed(parse(bytes, format), format, Path::new(name), false)
+    read_mesh_bytes_limited(bytes, format, name, &ReadLimits::default())
 }
 
-fn parse(bytes: &[u8], format: MeshFormat) -> Result<Parsed, ParseError> {
-    match format {
-        MeshFormat::Obj => obj::read(bytes),
-        MeshFormat::Off => off::read(bytes),
-        MeshFormat::Ply => ply::read(bytes),
-        MeshFormat::Stl => stl::read(bytes),
-    }
+/// [`read_mesh_bytes`] with caps.
+pub fn read_mesh_bytes_limited(
+    bytes: &[u8],
+    format: MeshFormat,
+    name: &str,
+    limits: &ReadLimits,
+) -> Result<LoadedMesh, MeshError> {
+    let path = Path::new(name);
+    limits
+        .bytes(bytes.len() as u64)
+        .map_err(|e| e.in_file(path, None))?;
+    read_parsed(parse(bytes, format, limits), format, path, false)
+}
+
+/// Gzip data in memory, decompressed as a `.gz` file is read: stopped at
+/// `limits.max_bytes`.
+pub fn gunzip_limited(raw: &[u8], limits: &ReadLimits) -> Result<Vec<u8>, MeshError> {
+    gunzip(raw, limits)
+}
+
+fn parse(bytes: &[u8], format: MeshFormat, limits: &ReadLimits) -> Result<Parsed, ParseError> {
+    let parsed = match format {
+        MeshFormat::Obj => obj::read(bytes, limits),
+        MeshFormat::Off => off::read(bytes, limits),
+        MeshFormat::Ply => ply::read(bytes, limits),
+        MeshFormat::Stl => stl::read(bytes, limits),
+    }?;
+    // Every parser checks as it goes; this is the one place that sees the final
+    // counts (STL's welded vertices, PLY's strips).
+    limits
+        .vertices(parsed.mesh.positions.len())
+        .and_then(|_| limits.faces(parsed.mesh.faces.len()))
+        .map_err(|e| (e, None))?;
+    Ok(parsed)
 }
 
 fn read_parsed(

@@ -7,7 +7,7 @@ use glam::DVec3;
 use std::collections::BTreeMap;
 use std::io::Write;
 
-pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
+pub(crate) fn read(data: &[u8], limits: &super::ReadLimits) -> Result<Parsed, ParseError> {
     let mut positions = Vec::new();
     let mut faces = Vec::new();
     let mut vertex_lines = Vec::new();
@@ -43,10 +43,14 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
                         None => return Err((MeshError::parse(what(), "end of line"), Some(ln))),
                     }
                 }
+                limits
+                    .vertices(positions.len() + 1)
+                    .map_err(|e| (e, Some(ln)))?;
                 positions.push(DVec3::from_array(c));
                 vertex_lines.push(ln);
             }
             b"f" => {
+                limits.faces(faces.len() + 1).map_err(|e| (e, Some(ln)))?;
                 let mut face = Vec::new();
                 for t in toks {
                     let idx_tok = t.split(|&b| b == b'/').next().unwrap_or(t);

@@ -6,7 +6,7 @@ use crate::{MeshError, PolyMesh};
 use glam::DVec3;
 use std::io::Write;
 
-pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
+pub(crate) fn read(data: &[u8], limits: &super::ReadLimits) -> Result<Parsed, ParseError> {
     let mut t = Tokens::new(data, 1, Some(b'#'));
     let Some((first, first_line)) = t.next_token() else {
         return Err((
@@ -49,7 +49,12 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
                 .0
         }
     };
-    let (nf, _) = t.number::<usize>("the face count after the vertex count")?;
+    let (nf, count_line) = t.number::<usize>("the face count after the vertex count")?;
+    // The announced counts, before anything is allocated or read for them.
+    limits
+        .vertices(nv)
+        .and_then(|_| limits.faces(nf))
+        .map_err(|e| (e, Some(count_line)))?;
     let (_ne, _) = t.number::<usize>("the edge count after the face count")?;
     t.skip_line();
 

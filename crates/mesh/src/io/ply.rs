@@ -181,7 +181,7 @@ fn header_err(expected: impl Into<String>, found: &[u8], line: usize) -> ParseEr
     (MeshError::parse(expected, quote(found)), Some(line))
 }
 
-pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
+pub(crate) fn read(data: &[u8], limits: &super::ReadLimits) -> Result<Parsed, ParseError> {
     // Header: text lines up to "end_header".
     let mut pos = 0;
     let mut line_no = 0;
@@ -327,6 +327,20 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
     let mut face_lines = Vec::new();
     let mut seen_vertex = false;
     let mut seen_face = false;
+    // The counts the header announces, before any item is read: a header promising
+    // 10¹² faces is refused here, not after reading what precedes them.
+    let mut announced_faces = 0usize;
+    for el in &elements {
+        let check = match el.name.as_str() {
+            "vertex" => limits.vertices(el.count),
+            "face" | "tristrips" => {
+                announced_faces = announced_faces.saturating_add(el.count);
+                limits.faces(announced_faces)
+            }
+            _ => Ok(()),
+        };
+        check.map_err(|e| (e, Some(el.line)))?;
+    }
     for el in &elements {
         let kind = match el.name.as_str() {
             "vertex" => {
@@ -480,6 +494,9 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
                     face_lines.push(l);
                 }
             } else if kind == 3 {
+                limits
+                    .faces(faces.len() + face.len())
+                    .map_err(|e| (e, line))?;
                 for t in strip_triangles(&face) {
                     faces.push(t.to_vec());
                     if let Some(l) = line {

@@ -68,7 +68,7 @@ impl Welder {
     }
 }
 
-pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
+pub(crate) fn read(data: &[u8], limits: &super::ReadLimits) -> Result<Parsed, ParseError> {
     let binary_size = (data.len() >= 84).then(|| {
         let n = u32::from_le_bytes([data[80], data[81], data[82], data[83]]) as u64;
         84 + 50 * n
@@ -76,14 +76,14 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
     // Some binary writers start the 80-byte header with "solid" too, so an exact size
     // match wins over the ascii keyword.
     if binary_size == Some(data.len() as u64) {
-        return read_binary(data);
+        return read_binary(data, limits);
     }
     let trimmed = data
         .iter()
         .position(|b| !b.is_ascii_whitespace())
         .map_or(&data[..0], |i| &data[i..]);
     if trimmed.len() >= 5 && trimmed[..5].eq_ignore_ascii_case(b"solid") {
-        return read_ascii(data);
+        return read_ascii(data, limits);
     }
     match binary_size {
         Some(size) => Err((
@@ -106,8 +106,9 @@ pub(crate) fn read(data: &[u8]) -> Result<Parsed, ParseError> {
     }
 }
 
-fn read_binary(data: &[u8]) -> Result<Parsed, ParseError> {
+fn read_binary(data: &[u8], limits: &super::ReadLimits) -> Result<Parsed, ParseError> {
     let n = (data.len() - 84) / 50;
+    limits.faces(n).map_err(|e| (e, None))?;
     let mut w = Welder::new();
     let mut faces = Vec::with_capacity(n);
     let f32_at =
@@ -132,7 +133,7 @@ fn read_binary(data: &[u8]) -> Result<Parsed, ParseError> {
     })
 }
 
-fn read_ascii(data: &[u8]) -> Result<Parsed, ParseError> {
+fn read_ascii(data: &[u8], limits: &super::ReadLimits) -> Result<Parsed, ParseError> {
     let mut t = Tokens::new(data, 1, None);
     let mut w = Welder::new();
     let mut faces = Vec::new();
@@ -170,6 +171,7 @@ fn read_ascii(data: &[u8]) -> Result<Parsed, ParseError> {
                 ));
             }
             let f = faces.len();
+            limits.faces(f + 1).map_err(|e| (e, Some(line)))?;
             t.keyword("normal")?;
             for k in 0..3 {
                 t.number::<f64>(&format!("normal component {k} of facet {f}"))?;

@@ -1,0 +1,3 @@
+#![no_main]
+// Entry point and its bounds: cpmesh::fuzz_entry::mesh_stl_ascii.
+libfuzzer_sys::fuzz_target!(|data: &[u8]| cpmesh::fuzz_entry::mesh_stl_ascii(data));
