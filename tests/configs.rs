@@ -15,6 +15,89 @@ fn num(m: &Value, key: &str, ctx: &str) -> f64 {
         .unwrap_or_else(|| panic!("{ctx}: metric `{key}` missing or not a number in {m}"))
 }
 
+/// Reads every CSV given as an argument with Python's `csv` module (strict, the
+/// RFC 4180 dialect it defaults to) and prints per file: path, header, record count,
+/// and whether every record has the header's width.
+const READ_CSVS_PY: &str = r#"
+import csv, json, sys
+for path in sys.argv[1:]:
+    with open(path, newline="", encoding="utf-8") as f:
+        rows = list(csv.reader(f, strict=True))
+    header = rows[0] if rows else []
+    widths_ok = all(len(r) == len(header) for r in rows[1:])
+    print(json.dumps({"path": path, "header": header, "records": len(rows) - 1, "widths_ok": widths_ok}))
+"#;
+
+/// Issue 30 item 3: every CSV of a run is plain RFC 4180 (Python's `csv` module reads
+/// it; its first line is the header; every record as wide as the header) and the
+/// header is the one documented for it in the `tables.md` of its folder; every
+/// documented table exists.
+fn check_plain_tables(name: &str, out: &std::path::Path) {
+    let tree = cpmesh_e2e::read_tree(out);
+    let csvs: Vec<&String> = tree.keys().filter(|p| p.ends_with(".csv")).collect();
+    assert!(!csvs.is_empty(), "{name}: no CSV written");
+    let have_python = std::process::Command::new("python3")
+        .args(["-c", "import csv"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !have_python {
+        assert!(std::env::var_os("CI").is_none(), "python3 is required under CI");
+        eprintln!("{name}: SKIPPED the CSV reading check: python3 not installed");
+    }
+    let mut read: BTreeMap<String, Value> = BTreeMap::new();
+    if have_python {
+        let run = std::process::Command::new("python3")
+            .arg("-c")
+            .arg(READ_CSVS_PY)
+            .args(csvs.iter().map(|p| out.join(p)))
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "{name}: python csv failed: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        for line in String::from_utf8(run.stdout).unwrap().lines() {
+            let v: Value = serde_json::from_str(line).unwrap();
+            let path = std::path::Path::new(v["path"].as_str().unwrap())
+                .strip_prefix(out)
+                .unwrap()
+                .to_string_lossy()
+                .replace('\\', "/");
+            read.insert(path, v);
+        }
+        assert_eq!(read.len(), csvs.len(), "{name}: python read every CSV");
+    }
+    // Documented tables per folder, from each folder's tables.md.
+    let mut documented: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for (path, bytes) in tree.iter().filter(|(p, _)| p.ends_with("tables.md")) {
+        let folder = path.trim_end_matches("tables.md");
+        for (file, header) in cpmesh_fab::documented_headers(std::str::from_utf8(bytes).unwrap()) {
+            let full = format!("{folder}{file}");
+            assert!(tree.contains_key(&full), "{name}: {path} documents {file}, which is not there");
+            documented.insert(full, header);
+        }
+    }
+    for csv in csvs {
+        let text = std::str::from_utf8(&tree[csv]).unwrap();
+        let first = text.split("\r\n").next().unwrap();
+        let doc = documented
+            .get(csv)
+            .unwrap_or_else(|| panic!("{name}: {csv} is not documented in its folder's tables.md"));
+        assert_eq!(&doc.join(","), first, "{name}: {csv}: header vs tables.md");
+        if let Some(v) = read.get(csv) {
+            let header: Vec<&str> = v["header"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|h| h.as_str().unwrap())
+                .collect();
+            assert_eq!(header, *doc, "{name}: {csv}: header as Python reads it");
+            assert_eq!(v["widths_ok"], true, "{name}: {csv}: a record not as wide as the header");
+        }
+    }
+}
+
 #[test]
 fn every_config_runs_and_reports_its_metrics() {
     let configs = config_files();
@@ -31,6 +114,7 @@ fn every_config_runs_and_reports_its_metrics() {
                 .unwrap();
         let stages = manifest["stages"].as_array().unwrap();
         assert_eq!(stages.len(), report.stages.len());
+        check_plain_tables(&name, dir.path());
         for s in stages {
             let run = s["run"].as_str().unwrap();
             let ctx = format!("{name} stage {} ({run})", s["id"]);
@@ -186,11 +270,174 @@ fn every_config_runs_and_reports_its_metrics() {
     }
 }
 
+/// A CSV file as records of named fields (through the `csv` crate, quoting and all).
+fn read_csv(path: &std::path::Path) -> Vec<BTreeMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            header.iter().cloned().zip(rec.iter().map(String::from)).collect()
+        })
+        .collect()
+}
+
+fn f64_of(row: &BTreeMap<String, String>, col: &str) -> f64 {
+    row[col]
+        .parse()
+        .unwrap_or_else(|_| panic!("{col} = {:?} in {row:?}", row[col]))
+}
+
+/// Sums agree to round-off: the BOM adds the same numbers in another order.
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
+}
+
+/// Issue 30 item 4: every total of bom.csv and bom_sheets.csv is what the part tables
+/// (parts.csv of each sheet set, panels.csv, beams.csv, node_catalogue.csv) give.
+fn check_bom_against_part_tables(out: &std::path::Path) {
+    let bom = read_csv(&out.join("bom.csv"));
+    let sheets = read_csv(&out.join("bom_sheets.csv"));
+    let rows = |item: &str| bom.iter().filter(move |r| r["item"] == item);
+    // Parts: per sheet set and kind, the count of parts.csv rows.
+    let sets: Vec<(String, String)> = {
+        let mut v: Vec<(String, String)> = sheets
+            .iter()
+            .map(|r| (r["sheet_set"].clone(), r["folder"].clone()))
+            .collect();
+        v.dedup();
+        v
+    };
+    assert_eq!(sets.len(), 2, "{sets:?}");
+    let mut all_parts = 0;
+    for (set, folder) in &sets {
+        let parts = read_csv(&out.join(folder).join("parts.csv"));
+        all_parts += parts.len();
+        let mut by_kind: BTreeMap<&str, usize> = BTreeMap::new();
+        for p in &parts {
+            *by_kind.entry(p["kind"].as_str()).or_default() += 1;
+        }
+        let bom_kinds: BTreeMap<&str, usize> = rows("part")
+            .filter(|r| &r["sheet_set"] == set)
+            .map(|r| (r["family"].as_str(), r["count"].parse().unwrap()))
+            .collect();
+        assert_eq!(bom_kinds, by_kind, "{set}: part counts");
+        // Sheets: as many as parts.csv uses; per sheet the same parts.
+        let n_sheets = parts.iter().map(|p| p["sheet"].parse::<usize>().unwrap()).max().unwrap();
+        let bought: usize = rows("sheet")
+            .filter(|r| &r["sheet_set"] == set)
+            .map(|r| r["count"].parse::<usize>().unwrap())
+            .sum();
+        assert_eq!(bought, n_sheets, "{set}: sheets to buy");
+        let of_set: Vec<_> = sheets.iter().filter(|r| &r["sheet_set"] == set).collect();
+        assert_eq!(of_set.len(), n_sheets);
+        for r in of_set {
+            let mut ids: Vec<&str> = r["part_ids"].split(';').collect();
+            let mut want: Vec<&str> = parts
+                .iter()
+                .filter(|p| p["sheet"] == r["sheet"])
+                .map(|p| p["id"].as_str())
+                .collect();
+            ids.sort_unstable();
+            want.sort_unstable();
+            assert_eq!(ids, want, "{set} sheet {}", r["sheet"]);
+            assert_eq!(r["parts"].parse::<usize>().unwrap(), want.len());
+        }
+    }
+    // Panels: area and cutting length are the sums of panels.csv (triangles: the
+    // cutting length is the perimeter); the mass is area x 3 mm x 2660 kg/m3.
+    let panels = read_csv(&out.join("fab/panels.csv"));
+    let panel_row = rows("part").find(|r| r["family"] == "panel").unwrap();
+    let area: f64 = panels.iter().map(|p| f64_of(p, "area_m2")).sum();
+    let perimeter: f64 = panels.iter().map(|p| f64_of(p, "perimeter_m")).sum();
+    assert!(close(f64_of(panel_row, "area_m2"), area), "{panel_row:?} vs {area}");
+    assert!(close(f64_of(panel_row, "length_m"), perimeter), "{panel_row:?} vs {perimeter}");
+    assert!(close(f64_of(panel_row, "mass_kg"), area * 0.003 * 2660.0), "{panel_row:?}");
+    assert_eq!(panel_row["thickness_mm"], "3");
+    // Beams and nodes: beams.csv and the node catalogue.
+    let beams = read_csv(&out.join("beams/beams.csv"));
+    let beam_row = rows("beam").next().unwrap();
+    assert_eq!(beam_row["count"].parse::<usize>().unwrap(), beams.len());
+    let length: f64 = beams.iter().map(|b| f64_of(b, "length_m")).sum();
+    assert!(close(f64_of(beam_row, "length_m"), length));
+    let catalogue: BTreeMap<String, String> = read_csv(&out.join("beams/node_catalogue.csv"))
+        .into_iter()
+        .map(|r| (r["type"].clone(), r["count"].clone()))
+        .collect();
+    let node_rows: BTreeMap<String, String> = rows("node")
+        .map(|r| (r["family"].clone(), r["count"].clone()))
+        .collect();
+    assert_eq!(node_rows, catalogue);
+    // Totals: the sums of the part and sheet rows.
+    let total = |family: &str| rows("total").find(|r| r["family"] == family).unwrap();
+    let (tp, ts) = (total("parts"), total("sheets"));
+    assert_eq!(tp["count"].parse::<usize>().unwrap(), all_parts);
+    for col in ["length_m", "area_m2", "mass_kg"] {
+        let sum: f64 = rows("part").map(|r| f64_of(r, col)).sum();
+        assert!(close(f64_of(tp, col), sum), "total parts {col}");
+        let sum: f64 = rows("sheet").map(|r| f64_of(r, col)).sum();
+        assert!(close(f64_of(ts, col), sum), "total sheets {col}");
+    }
+    // Every part is cut from a bought sheet: bought area and mass are at least the parts'.
+    assert!(f64_of(ts, "area_m2") >= f64_of(tp, "area_m2"));
+    assert!(close(f64_of(ts, "length_m"), f64_of(tp, "length_m")));
+}
+
+/// Issue 30 item 6: the console summary and the manifest point to the files each
+/// recipient gets, and every listed file exists.
+fn check_deliverables(report: &cpmesh_pipeline::RunReport, out: &std::path::Path) {
+    let text = report.summary_text();
+    for needle in [
+        "for the CNC shop (cutting, ordering): ",
+        "fab/panels/cut_sheets.pdf",
+        "bom.csv",
+        "for the structural engineer: ",
+        "beams/node_types.pdf",
+        "beams/node_type_members.csv",
+    ] {
+        assert!(text.contains(needle), "{needle:?} not in the summary:\n{text}");
+    }
+    // Every PDF (cut sheets, node types, bill of materials) passes qpdf --check.
+    let have_qpdf = std::process::Command::new("qpdf")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    assert!(have_qpdf || std::env::var_os("CI").is_none(), "qpdf is required under CI");
+    let pdfs: Vec<String> = cpmesh_e2e::read_tree(out)
+        .into_keys()
+        .filter(|p| p.ends_with(".pdf"))
+        .collect();
+    assert!(pdfs.len() >= 4, "{pdfs:?}");
+    for pdf in pdfs.iter().filter(|_| have_qpdf) {
+        let run = std::process::Command::new("qpdf")
+            .arg("--check")
+            .arg(out.join(pdf))
+            .output()
+            .unwrap();
+        assert!(run.status.success(), "qpdf --check {pdf}: {}", String::from_utf8_lossy(&run.stdout));
+    }
+    let manifest: Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    let list = manifest["deliverables"].as_array().unwrap();
+    let recipients: Vec<&str> = list.iter().map(|d| d["for"].as_str().unwrap()).collect();
+    assert_eq!(recipients, ["workshop", "architect", "engineer"]);
+    for d in list {
+        for f in d["files"].as_array().unwrap() {
+            let f = f.as_str().unwrap();
+            let path = f.split(" (").next().unwrap();
+            assert!(out.join(path).exists(), "{f} listed but not written");
+        }
+    }
+}
+
 /// The spheres stage writes what it documents, and the 3D DXF has true circles.
 #[test]
 fn default_pipeline_writes_the_packing_files() {
     let dir = tempfile::tempdir().unwrap();
     let report = run_config(None, dir.path());
+    // The same run's bill of materials and deliverables (one default run for all).
+    check_bom_against_part_tables(dir.path());
+    check_deliverables(&report, dir.path());
     let faces = report
         .metric("patch", "faces")
         .and_then(Value::as_u64)
@@ -220,7 +467,7 @@ fn default_pipeline_writes_the_packing_files() {
     );
     let csv = std::fs::read_to_string(sp.join("contacts.csv")).unwrap();
     // The default job is in metres.
-    assert!(csv.starts_with("id,vertex_a,vertex_b,face_a,face_b,x_m,y_m,z_m,mismatch_rel\n"));
+    assert!(csv.starts_with("id,vertex_a,vertex_b,face_a,face_b,x_m,y_m,z_m,mismatch_rel\r\n"));
     // The 3D DXF is drawn in the export unit (mm) like the sheets: $INSUNITS 4, and
     // the first sphere's radius from spheres.csv (m) appears ×1000 as a CIRCLE radius.
     assert!(
@@ -228,11 +475,7 @@ fn default_pipeline_writes_the_packing_files() {
         "packing_3d.dxf declares mm"
     );
     let spheres = std::fs::read_to_string(sp.join("spheres.csv")).unwrap();
-    let first = spheres
-        .lines()
-        .filter(|l| !l.starts_with('#'))
-        .nth(1)
-        .unwrap();
+    let first = spheres.lines().nth(1).unwrap();
     let r_m: f64 = first.split(',').nth(4).unwrap().parse().unwrap();
     let radii: Vec<f64> = dxf
         .split("\n 40\n")
@@ -332,7 +575,7 @@ fn every_part_is_on_exactly_one_sheet_of_the_run() {
             let csv = csv.unwrap_or_else(|| panic!("{name}: {} wrote no parts.csv", s.id));
             let folder = csv.path.trim_end_matches("parts.csv").to_string();
             let text = std::fs::read_to_string(dir.path().join(&csv.path)).unwrap();
-            let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+            let mut lines = text.lines();
             let header: Vec<&str> = lines.next().unwrap().split(',').collect();
             let col = |c: &str| header.iter().position(|h| *h == c).unwrap();
             let (id_col, sheet_col) = (col("id"), col("sheet"));
@@ -430,7 +673,6 @@ fn every_csv_id_is_a_text_in_its_3d_dxf() {
     let ids_of = |csv: &str| -> Vec<String> {
         let text = std::fs::read_to_string(dir.path().join(csv)).unwrap();
         text.lines()
-            .filter(|l| !l.starts_with('#'))
             .skip(1)
             .map(|l| l.split(',').next().unwrap().to_owned())
             .collect()

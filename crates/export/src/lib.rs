@@ -67,7 +67,7 @@ mod util;
 /// list of cpmesh, from `cpmesh-units`).
 pub use cpmesh_units::Units;
 pub use dxf::{Dxf3dWriter, DxfSheetWriter};
-pub use pdf::{Paper, PdfOptions, PdfWriter, Scale, choose_scale, figure_area_mm};
+pub use pdf::{Paper, PdfOptions, PdfWriter, Scale, TitleBlock, choose_scale, figure_area_mm};
 pub use recording::{RecordedSheet, RecordingSink, Shape};
 pub use svg::{SvgOptions, SvgWriter, sheet_to_svg};
 pub use util::{format_number, text_width, write_file_atomic};

@@ -49,6 +49,8 @@ pub struct PdfOptions {
     pub project: String,
     pub units: Units,
     pub paper: Paper,
+    /// What a title block says about the sheets (material, thickness, date, revision).
+    pub title_block: TitleBlock,
 }
 
 impl Default for PdfOptions {
@@ -57,8 +59,21 @@ impl Default for PdfOptions {
             project: "cpmesh".into(),
             units: Units::Millimetres,
             paper: Paper::A3Landscape,
+            title_block: TitleBlock::default(),
         }
     }
+}
+
+/// The fields of a sheet page's title block besides project, sheet, stock size,
+/// scale and units; `None` prints `-` (date: `not dated`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TitleBlock {
+    pub material: Option<String>,
+    /// As printed, with its unit: `3 mm`.
+    pub thickness: Option<String>,
+    /// `YYYY-MM-DD`.
+    pub date: Option<String>,
+    pub revision: Option<String>,
 }
 
 /// A drawing scale `paper : model`, e.g. 1:5 (`paper = 1, model = 5`) or 2:1.
@@ -147,12 +162,15 @@ enum PageSpec {
 /// Each sheet drawn through [`crate::DrawingSink`] becomes a page at the largest
 /// standard scale that fits the paper, with a title block (project, sheet,
 /// scale, units, the sheet's notes such as the part count, page number).
-/// Report pages are added in call order between the sheets. No dates; the file
-/// identifier is derived from the content, so equal input gives equal bytes.
+/// Report pages are added in call order between the sheets, front pages
+/// ([`PdfWriter::add_front_text_page`], ...) before every sheet and report page,
+/// in their call order. The only date is the title block's, from the options; the
+/// file identifier is derived from the content, so equal input gives equal bytes.
 #[derive(Debug)]
 pub struct PdfWriter {
     opts: PdfOptions,
     rec: RecordingSink,
+    front: Vec<PageSpec>,
     pages: Vec<PageSpec>,
     sheets_placed: usize,
 }
@@ -168,6 +186,7 @@ impl PdfWriter {
         Self {
             opts,
             rec: RecordingSink::new(),
+            front: Vec::new(),
             pages: Vec::new(),
             sheets_placed: 0,
         }
@@ -210,6 +229,31 @@ impl PdfWriter {
         });
     }
 
+    /// A text page before the sheets (cover, summary).
+    pub fn add_front_text_page(&mut self, title: &str, lines: &[String]) {
+        self.front.push(PageSpec::Text {
+            title: title.to_owned(),
+            lines: lines.to_vec(),
+        });
+    }
+
+    /// A table before the sheets (bill of materials, sheet list).
+    pub fn add_front_table_page(&mut self, title: &str, header: &[&str], rows: &[Vec<String>]) {
+        self.front.push(PageSpec::Table {
+            title: title.to_owned(),
+            header: header.iter().map(|s| (*s).to_owned()).collect(),
+            rows: rows.to_vec(),
+        });
+    }
+
+    /// A figure before the sheets (the key plan).
+    pub fn add_front_figure_page(&mut self, title: &str, figure: &RecordedSheet) {
+        self.front.push(PageSpec::Figure {
+            title: title.to_owned(),
+            figure: figure.clone(),
+        });
+    }
+
     /// The scale the sheet `index` (in drawing order) is printed at.
     pub fn sheet_scale(&self, index: usize) -> Option<Scale> {
         self.rec.sheets.get(index).map(|s| self.scale_for(s))
@@ -229,7 +273,8 @@ impl PdfWriter {
     /// The whole document.
     pub fn to_bytes(&self) -> Result<Vec<u8>, ExportError> {
         let sheets = self.rec.checked_sheets()?;
-        let mut specs = self.pages.clone();
+        let mut specs = self.front.clone();
+        specs.extend(self.pages.iter().cloned());
         for i in self.sheets_placed..sheets.len() {
             specs.push(PageSpec::Sheet(i));
         }
@@ -241,7 +286,7 @@ impl PdfWriter {
         let mut bodies: Vec<Canvas> = Vec::new();
         for spec in &specs {
             match spec {
-                PageSpec::Sheet(i) => bodies.push(self.sheet_page(&sheets[*i])),
+                PageSpec::Sheet(i) => bodies.push(self.sheet_page(&sheets[*i], *i, sheets.len())),
                 PageSpec::Text { title, lines } => bodies.extend(text_pages(pw, ph, title, lines)),
                 PageSpec::Table {
                     title,
@@ -296,7 +341,7 @@ impl PdfWriter {
         write_file_atomic(path, &self.to_bytes()?)
     }
 
-    fn sheet_page(&self, s: &RecordedSheet) -> Canvas {
+    fn sheet_page(&self, s: &RecordedSheet, index: usize, count: usize) -> Canvas {
         let (pw, ph) = self.opts.paper.size_mm();
         let mut c = Canvas {
             has_title_block: true,
@@ -317,13 +362,28 @@ impl PdfWriter {
             .map(|(k, v)| format!("{k}: {v}"))
             .collect::<Vec<_>>()
             .join(", ");
-        let cells: [(&str, String, f64); 6] = [
-            ("PROJECT", self.opts.project.clone(), 0.24),
-            ("SHEET", s.name.clone(), 0.2),
-            ("SCALE", scale.to_string(), 0.09),
-            ("UNITS", self.opts.units.abbrev().to_owned(), 0.07),
-            ("NOTES", notes, 0.3),
-            ("PAGE", String::new(), 0.1),
+        // The sheet is recorded in the drawing unit.
+        let u = self.opts.units;
+        let stock = format!(
+            "{} x {} {}",
+            crate::format_number(s.width, 3),
+            crate::format_number(s.height, 3),
+            u.abbrev()
+        );
+        let tb = &self.opts.title_block;
+        let or_dash = |v: &Option<String>| v.clone().unwrap_or_else(|| "-".into());
+        let cells: [(&str, String, f64); 11] = [
+            ("PROJECT", self.opts.project.clone(), 0.13),
+            ("SHEET", format!("{} ({} of {count})", s.name, index + 1), 0.1),
+            ("STOCK", stock, 0.1),
+            ("MATERIAL", or_dash(&tb.material), 0.11),
+            ("THICKNESS", or_dash(&tb.thickness), 0.06),
+            ("SCALE", scale.to_string(), 0.05),
+            ("UNITS", u.abbrev().to_owned(), 0.04),
+            ("DATE", tb.date.clone().unwrap_or_else(|| "not dated".into()), 0.07),
+            ("REV", or_dash(&tb.revision), 0.04),
+            ("NOTES", notes, 0.22),
+            ("PAGE", String::new(), 0.08),
         ];
         let inner = pw - 2.0 * MARGIN;
         let mut x = MARGIN;
@@ -342,7 +402,7 @@ impl PdfWriter {
                 [100; 3],
                 cap,
             );
-            if i == 5 {
+            if i == cells.len() - 1 {
                 c.page_cell = (x + 2.0, MARGIN + 3.5);
             } else {
                 // Shrink long values to the cell width rather than overflow.

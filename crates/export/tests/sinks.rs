@@ -11,7 +11,8 @@ use std::process::Command;
 
 use cpmesh_export::{
     DrawingSink, Dxf3dWriter, DxfSheetWriter, ExportError, Layer, Paper, PdfOptions, PdfWriter,
-    Point2, RecordedSheet, RecordingSink, Shape, SvgOptions, SvgWriter, TextAnchor, Units,
+    Point2, RecordedSheet, RecordingSink, Shape, SvgOptions, SvgWriter, TextAnchor, TitleBlock,
+    Units,
     write_file_atomic,
 };
 
@@ -435,9 +436,17 @@ fn pdf_passes_qpdf_and_carries_title_block_and_report_pages() {
         project: "Canopy A".into(),
         units: Units::Millimetres,
         paper: Paper::A3Landscape,
+        title_block: TitleBlock {
+            material: Some("Aluminium 5754".into()),
+            thickness: Some("3 mm".into()),
+            date: Some("2026-03-01".into()),
+            revision: Some("B".into()),
+        },
     });
     draw_sample(&mut w, "sheet 1", 3);
     draw_sample(&mut w, "sheet 2", 6);
+    // Added after the sheets, printed before them.
+    w.add_front_text_page("Cover page", &["job: canopy".to_owned()]);
     w.add_text_page(
         "Summary",
         &[
@@ -485,8 +494,8 @@ fn pdf_passes_qpdf_and_carries_title_block_and_report_pages() {
             .output()
             .unwrap();
         let pages: usize = String::from_utf8_lossy(&n.stdout).trim().parse().unwrap();
-        // 2 sheets + 1 text page + table on >= 2 pages + 1 figure.
-        assert!(pages >= 6, "{pages} pages");
+        // Cover + 2 sheets + 1 text page + table on >= 2 pages + 1 figure.
+        assert!(pages >= 7, "{pages} pages");
     }
     if require(
         "pdftotext (poppler-utils)",
@@ -506,9 +515,19 @@ fn pdf_passes_qpdf_and_carries_title_block_and_report_pages() {
             "T149",
             "Angle histogram",
             "(continued)",
+            "Aluminium 5754",
+            "2026-03-01",
+            "1000 x 500 mm",
+            "(1 of 2)",
+            "(2 of 2)",
         ] {
             assert!(text.contains(needle), "{needle:?} not in the PDF text");
         }
+        // Reading order: the front page first, then the sheets, then the report.
+        let pages: Vec<&str> = text.split('\u{c}').collect();
+        assert!(pages[0].contains("Cover page"), "{}", pages[0]);
+        assert!(pages[1].contains("sheet 1") && pages[2].contains("sheet 2"));
+        assert!(pages[3].contains("Summary"));
     }
 }
 

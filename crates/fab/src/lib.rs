@@ -68,13 +68,15 @@ pub use id::{IdFormat, IdKind};
 pub use nest::{
     Layout, LayoutStats, Placement, RowDirection, SheetSpec, SheetUse, StockSheet, nest, nest_stock,
 };
-pub use panel_table::{PanelEdge, panel_edges, panels_csv};
+pub use panel_table::{PanelEdge, panel_edges, panels_csv, panels_table};
 pub use part::{ArcOperation, FlatPart, PartArc, PartSet};
 pub use planar::{
     coplanarity, flatten_polygon, flattening_error_polygon, polygon_nonplanarity, polygon_part,
     polygons_obj,
 };
-pub use report::{CsvColumn, Report, ReportFigure, ReportTable, csv_header};
+pub use report::{
+    CsvColumn, CsvTable, Report, ReportFigure, ReportTable, TableWriter, documented_headers,
+};
 
 /// Errors of flattening and nesting.
 #[derive(Debug, thiserror::Error)]

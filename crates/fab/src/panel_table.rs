@@ -17,13 +17,11 @@
 //!   that makes the two panels meet in the plane bisecting them; positive: the front
 //!   (normal side) face of the panel is the larger one.
 
-use std::fmt::Write as _;
-
 use cpmesh_cp::CpMesh;
 use cpmesh_mesh::Topology;
 use glam::DVec3;
 
-use crate::{CsvColumn, FabError, PartSet, csv_header};
+use crate::{CsvColumn, CsvTable, FabError, PartSet};
 
 /// The edge data of one panel edge.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -131,9 +129,17 @@ fn columns(units: &str) -> Vec<CsvColumn> {
     cols
 }
 
-/// `panels.csv` of [`crate::panels_from_cp`]'s parts (in face order), with a header
-/// comment documenting every column.
-pub fn panels_csv(cp: &CpMesh, parts: &PartSet, units: &str) -> Result<String, FabError> {
+/// The definition of `panels.csv` (lengths in `units`).
+pub fn panels_table(units: &str) -> CsvTable {
+    CsvTable::new("panels.csv", "cpmesh panels, one row per mesh triangle")
+        .note(format!("Lengths in {units}. Edge k runs from corner k to corner k+1 of the triangle (the order of the flat outline, counter-clockwise seen from the normal side)."))
+        .note("fold = atan2((n x n').e, n.n') with n, n' the unit normals of this panel and the neighbour and e the edge direction: positive where the surface bends away from the normal side; dihedral = 180 - fold, bevel = fold / 2.")
+        .cols(columns(units))
+}
+
+/// `panels.csv` of [`crate::panels_from_cp`]'s parts (in face order), as defined by
+/// [`panels_table`].
+pub fn panels_csv(cp: &CpMesh, parts: &PartSet, units: &str) -> Result<Vec<u8>, FabError> {
     if parts.parts.len() != cp.triangles.len() {
         return Err(FabError::InvalidInput(format!(
             "{} panels for {} triangles",
@@ -142,32 +148,28 @@ pub fn panels_csv(cp: &CpMesh, parts: &PartSet, units: &str) -> Result<String, F
         )));
     }
     let edges = panel_edges(cp)?;
-    let mut s = csv_header(
-        &[
-            format!("cpmesh panels, one per mesh triangle; lengths in {units}"),
-            "Edge k runs from corner k to corner k+1 of the triangle (the order of the flat outline, counter-clockwise seen from the normal side).".into(),
-            "fold = atan2((n x n').e, n.n') with n, n' the unit normals of this panel and the neighbour and e the edge direction: positive where the surface bends away from the normal side; dihedral = 180 - fold, bevel = fold / 2.".into(),
-        ],
-        &columns(units),
-    );
     let opt = |v: Option<f64>| v.map_or_else(String::new, |x| x.to_string());
-    for (f, (p, e)) in parts.parts.iter().zip(&edges).enumerate() {
+    let rows = parts.parts.iter().zip(&edges).enumerate().map(|(f, (p, e))| {
         let r = p.engrave_circles.first().map(|c| c.1).unwrap_or(0.0);
-        let _ = write!(s, "{},{},{},{},{}", p.id, f + 1, p.area(), r, p.perimeter());
+        let mut row = vec![
+            p.id.clone(),
+            (f + 1).to_string(),
+            p.area().to_string(),
+            r.to_string(),
+            p.perimeter().to_string(),
+        ];
         for edge in e {
-            let neighbour = edge
-                .neighbour
-                .map_or_else(String::new, |g| parts.parts[g as usize].id.clone());
-            let _ = write!(
-                s,
-                ",{},{},{},{}",
-                neighbour,
-                edge.length,
-                opt(edge.dihedral_deg()),
-                opt(edge.bevel_deg())
+            row.push(
+                edge.neighbour
+                    .map_or_else(String::new, |g| parts.parts[g as usize].id.clone()),
             );
+            row.push(edge.length.to_string());
+            row.push(opt(edge.dihedral_deg()));
+            row.push(opt(edge.bevel_deg()));
         }
-        s.push('\n');
-    }
-    Ok(s)
+        row
+    });
+    panels_table(units)
+        .to_csv(rows)
+        .map_err(|e| FabError::InvalidInput(format!("panels.csv: {e}")))
 }

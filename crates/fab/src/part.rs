@@ -95,6 +95,18 @@ impl FlatPart {
         crate::geom::signed_area(&self.outline).abs()
     }
 
+    /// Length of the cutter's path through the part: the outline and every arc on
+    /// the CUT operation (engraving and drilling are not cutting).
+    pub fn cutting_length(&self) -> f64 {
+        self.perimeter()
+            + self
+                .arcs
+                .iter()
+                .filter(|a| a.operation == ArcOperation::Cut)
+                .map(|a| a.radius * a.sweep())
+                .sum::<f64>()
+    }
+
     /// Length of the closed outline.
     pub fn perimeter(&self) -> f64 {
         let n = self.outline.len();

@@ -72,6 +72,39 @@ pub struct FileRecord {
     pub bytes: u64,
 }
 
+/// Who a file of the run is for: the console summary and the manifest's
+/// `deliverables` list the files by recipient (see [`StageContext::deliver`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Recipient {
+    /// The CNC shop / workshop: cut sheets, cut lists, the bill of materials.
+    Workshop,
+    /// The architect or client: 3D models and reports to review.
+    Architect,
+    /// The structural engineer: node and beam tables, node type drawings.
+    Engineer,
+}
+
+impl Recipient {
+    /// Every recipient, in the order the summary lists them.
+    pub const ALL: [Recipient; 3] = [Recipient::Workshop, Recipient::Architect, Recipient::Engineer];
+
+    /// How the console summary names it.
+    pub fn label(self) -> &'static str {
+        match self {
+            Recipient::Workshop => "for the CNC shop (cutting, ordering)",
+            Recipient::Architect => "for the architect (3D review)",
+            Recipient::Engineer => "for the structural engineer",
+        }
+    }
+
+    /// The recipient of a file no stage named one for, by its kind: `.html` reports
+    /// and `.glb` models are for the architect.
+    pub fn by_extension(path: &str) -> Option<Recipient> {
+        (path.ends_with(".html") || path.ends_with(".glb")).then_some(Recipient::Architect)
+    }
+}
+
 /// The stage's view of the running pipeline. Everything a stage produces goes
 /// through here so the engine can record it, hash it and clean it up on failure.
 pub struct StageContext<'a> {
@@ -86,6 +119,11 @@ pub struct StageContext<'a> {
     pub(crate) outputs: Vec<(&'static str, Artifact)>,
     pub(crate) metrics: Vec<(String, serde_json::Value)>,
     pub(crate) files: Vec<FileRecord>,
+    /// Markdown entries for the data dictionaries (see [`StageContext::write_documented`]):
+    /// (path of the documented file, entry).
+    pub(crate) docs: Vec<(String, String)>,
+    /// Files or folders (ending in `/`) handed to a recipient, output-folder paths.
+    pub(crate) deliveries: Vec<(Recipient, String)>,
 }
 
 impl StageContext<'_> {
@@ -122,6 +160,21 @@ impl StageContext<'_> {
 
     pub fn project_name(&self) -> &str {
         &self.project.name
+    }
+
+    /// The stage's `dir` (the folder its files go to inside the output folder), if set.
+    pub fn dir(&self) -> Option<&str> {
+        self.stage.dir.as_deref()
+    }
+
+    /// `[project] revision`, for title blocks.
+    pub fn revision(&self) -> Option<&str> {
+        self.project.revision.as_deref()
+    }
+
+    /// The drawings' issue date (see [`ProjectConfig::issue_date`]).
+    pub fn issue_date(&self) -> Option<String> {
+        self.project.issue_date()
     }
 
     /// Threads the run was asked to use (the caller sets up the thread pool).
@@ -290,6 +343,33 @@ impl StageContext<'_> {
         Ok(())
     }
 
+    /// [`write_file`](Self::write_file) for a table, with `doc`, its Markdown entry
+    /// (a `## <file name>` section), for the data dictionary of the folder it is in:
+    /// after the last stage the run writes `tables.md` in every folder with a
+    /// documented file, the entries in the order they were written.
+    pub fn write_documented(
+        &mut self,
+        rel: &str,
+        doc: String,
+        write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+    ) -> Result<(), StageError> {
+        self.write_file(rel, write)?;
+        let path = self.files.last().map(|f| f.path.clone()).unwrap_or_default();
+        self.docs.push((path, doc));
+        Ok(())
+    }
+
+    /// Name `rel` (a file this stage wrote, or a folder of them ending in `/`,
+    /// relative to the stage's `dir` like [`write_file`](Self::write_file)) as a
+    /// deliverable for `to`, listed so in the console summary and the manifest.
+    pub fn deliver(&mut self, to: Recipient, rel: &str) {
+        let rel = match &self.stage.dir {
+            Some(d) => format!("{d}/{rel}"),
+            None => rel.to_string(),
+        };
+        self.deliveries.push((to, rel));
+    }
+
     /// [`write_file`](Self::write_file) for content already in memory.
     pub fn write_bytes(&mut self, rel: &str, bytes: &[u8]) -> Result<(), StageError> {
         self.write_file(rel, |w| w.write_all(bytes))
@@ -311,6 +391,9 @@ impl StageContext<'_> {
         }
         if rel == crate::run::MANIFEST {
             return Err(bad("is reserved for the run's manifest"));
+        }
+        if p.file_name().is_some_and(|n| n == crate::run::DATA_DICTIONARY) {
+            return Err(bad("is reserved for the folder's data dictionary"));
         }
         if let Some(by) = self.earlier_files.get(rel) {
             return Err(bad(&format!(

@@ -125,7 +125,7 @@ mod source;
 mod spec;
 mod value;
 
-pub use context::{FileRecord, StageContext, StageError, WARNINGS};
+pub use context::{FileRecord, Recipient, StageContext, StageError, WARNINGS};
 pub use cpmesh_pipeline_derive::{OptionEnum, StageOptions};
 /// The unit list and length values (`cpmesh_units`), for stages.
 pub use cpmesh_units as units;
@@ -137,7 +137,7 @@ pub use reference::config_reference_markdown;
 pub use registry::{Registry, RegistryError};
 pub use resolve::{InputFile, OutputRef, ResolvedPipeline, ResolvedStage, StageId};
 pub use run::{
-    MANIFEST, NoProgress, ProgressSink, RunError, RunOptions, RunReport, SUMMARY_METRICS,
+    DATA_DICTIONARY, MANIFEST, NoProgress, ProgressSink, RunError, RunOptions, RunReport, SUMMARY_METRICS,
     StageReport, StderrProgress, SummaryFormat, SummaryMetric, run,
 };
 pub use source::Source;

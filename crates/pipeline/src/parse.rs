@@ -55,6 +55,18 @@ pub const PROJECT_KEYS: &[KeyDoc] = &[
         doc: "Free text, copied into the manifest.",
         example: "\"Roof canopy, panels on 3000 x 1500 sheets\"",
     },
+    KeyDoc {
+        name: "revision",
+        value: "string, optional",
+        doc: "Drawing revision (`\"A\"`, `\"P2\"`) in the PDF title blocks and on the cover; not set: shown as `-`.",
+        example: "\"A\"",
+    },
+    KeyDoc {
+        name: "date",
+        value: "date `YYYY-MM-DD`, optional",
+        doc: "Issue date in the PDF title blocks and on the cover. Not set: the date of `SOURCE_DATE_EPOCH` (seconds since 1970, UTC) when that environment variable is set, else the drawings say `not dated`; never the clock, so equal configs give equal files.",
+        example: "\"2026-03-01\"",
+    },
 ];
 
 /// The keys of a `[[stage]]` table; any other key is an error.
@@ -131,9 +143,21 @@ pub struct ProjectConfig {
     /// [`ParsedPipeline::with_output_base`]), against the config's folder otherwise.
     pub output: String,
     pub description: Option<String>,
+    /// Drawing revision, as written.
+    pub revision: Option<String>,
+    /// Issue date `YYYY-MM-DD`, as written (checked by parse).
+    pub date: Option<String>,
 }
 
 impl ProjectConfig {
+    /// The issue date of the drawings: `date`, else the UTC date of
+    /// `SOURCE_DATE_EPOCH` when set (the reproducible-builds convention), else `None`.
+    pub fn issue_date(&self) -> Option<String> {
+        self.date.clone().or_else(|| {
+            let secs: i64 = std::env::var("SOURCE_DATE_EPOCH").ok()?.trim().parse().ok()?;
+            Some(civil_date(secs.div_euclid(86_400)))
+        })
+    }
     /// The model unit (parse accepted only known names).
     pub fn unit(&self) -> cpmesh_units::Units {
         cpmesh_units::Units::from_name(&self.units).unwrap_or_default()
@@ -353,6 +377,64 @@ fn expect_str<'a>(
     }
 }
 
+/// `YYYY-MM-DD` with a month 1..12 and a day that month has.
+fn is_iso_date(s: &str) -> bool {
+    let b = s.as_bytes();
+    if b.len() != 10 || b[4] != b'-' || b[7] != b'-' {
+        return false;
+    }
+    let num = |r: std::ops::Range<usize>| s.get(r)?.parse::<u32>().ok();
+    let (Some(y), Some(m), Some(d)) = (num(0..4), num(5..7), num(8..10)) else {
+        return false;
+    };
+    let leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+    let days = match m {
+        1 | 3 | 5 | 7 | 8 | 10 | 12 => 31,
+        4 | 6 | 9 | 11 => 30,
+        2 if leap => 29,
+        2 => 28,
+        _ => return false,
+    };
+    (1..=days).contains(&d)
+}
+
+/// `YYYY-MM-DD` of day `days` since 1970-01-01 (proleptic Gregorian; H. Hinnant's
+/// civil_from_days).
+fn civil_date(days: i64) -> String {
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02}")
+}
+
+#[cfg(test)]
+mod date_tests {
+    use super::*;
+
+    #[test]
+    fn iso_dates_are_checked_by_calendar() {
+        assert!(is_iso_date("2026-03-01") && is_iso_date("2024-02-29"));
+        for bad in ["2026-3-01", "2026-13-01", "2025-02-29", "2026-04-31", "01.03.2026", "2026-03-01x"] {
+            assert!(!is_iso_date(bad), "{bad}");
+        }
+    }
+
+    #[test]
+    fn civil_date_of_known_days() {
+        assert_eq!(civil_date(0), "1970-01-01");
+        // 2000-03-01 (after a century leap day) and 2026-12-25.
+        assert_eq!(civil_date(11_017), "2000-03-01");
+        assert_eq!(civil_date(20_812), "2026-12-25");
+        assert_eq!(civil_date(-1), "1969-12-31");
+    }
+}
+
 fn parse_project(
     v: Option<&SValue>,
     stem: &str,
@@ -365,6 +447,8 @@ fn parse_project(
         export_units: "mm".into(),
         output: String::new(),
         description: None,
+        revision: None,
+        date: None,
     };
     let mut output = None;
     let mut output_span = None;
@@ -434,6 +518,26 @@ fn parse_project(
                     "description" => {
                         if let Some(s) = expect_str(v, "project.description", diags, at) {
                             p.description = Some(s.to_string());
+                        }
+                    }
+                    "revision" => {
+                        if let Some(s) = expect_str(v, "project.revision", diags, at) {
+                            p.revision = Some(s.to_string());
+                        }
+                    }
+                    "date" => {
+                        if let Some(s) = expect_str(v, "project.date", diags, at) {
+                            if is_iso_date(s) {
+                                p.date = Some(s.to_string());
+                            } else {
+                                diags.push(
+                                    at(
+                                        v.span.clone(),
+                                        format!("project.date `{s}` is not a date"),
+                                    )
+                                    .with_help("write it as YYYY-MM-DD, e.g. \"2026-03-01\""),
+                                );
+                            }
                         }
                     }
                     _ => diags.push(

@@ -11,12 +11,18 @@ use serde::Serialize;
 use serde::ser::SerializeMap;
 use sha2::{Digest, Sha256};
 
-use crate::context::{Artifact, FileRecord, StageContext, StageError, WARNINGS, hex, write_atomic};
+use crate::context::{
+    Artifact, FileRecord, Recipient, StageContext, StageError, WARNINGS, hex, write_atomic,
+};
 use crate::output::{OutputError, OutputFolder};
 use crate::resolve::{ResolvedPipeline, ResolvedStage, StageId};
 
 /// The manifest's file name inside the output folder.
 pub const MANIFEST: &str = "manifest.json";
+
+/// The data dictionary the run writes in every folder that holds a documented
+/// table ([`StageContext::write_documented`]).
+pub const DATA_DICTIONARY: &str = "tables.md";
 
 /// The manifest's `format` value; it starts with [`MANIFEST_FORMAT_PREFIX`], which
 /// marks a folder as made by cpmesh (checked in the output folder tests).
@@ -147,6 +153,8 @@ pub enum RunError {
     },
     #[error("writing the manifest: {0}")]
     Manifest(#[source] StageError),
+    #[error("writing a data dictionary (tables.md): {0}")]
+    DataDictionary(#[source] StageError),
 }
 
 /// What one stage did.
@@ -156,6 +164,8 @@ pub struct StageReport {
     pub name: &'static str,
     pub metrics: Vec<(String, serde_json::Value)>,
     pub files: Vec<FileRecord>,
+    /// What the stage named as deliverables (see [`StageContext::deliver`]).
+    pub deliveries: Vec<(Recipient, String)>,
     pub seconds: f64,
 }
 
@@ -217,7 +227,21 @@ impl RunReport {
         for (id, w) in warnings {
             let _ = writeln!(out, "  warning: {id}: {w}");
         }
+        let deliverables = self.deliverables();
+        if !deliverables.is_empty() {
+            out.push_str("files:\n");
+        }
+        for (r, list) in deliverables {
+            let _ = writeln!(out, "  {}: {}", r.label(), list.join(", "));
+        }
         out
+    }
+
+    /// The deliverables per recipient, in [`Recipient::ALL`] order and stage order
+    /// within: a named file, or a named folder as `folder/ (n files)`; files of a
+    /// kind with a fixed recipient ([`Recipient::by_extension`]) are added.
+    pub fn deliverables(&self) -> Vec<(Recipient, Vec<String>)> {
+        deliverables_of(&self.stages)
     }
 
     /// Every warning of the run: (stage id, message), in stage order.
@@ -250,6 +274,44 @@ impl RunReport {
         s.metrics.iter().find(|(k, _)| k == name).map(|(_, v)| v)
     }
 }
+
+/// See [`RunReport::deliverables`].
+fn deliverables_of(stages: &[StageReport]) -> Vec<(Recipient, Vec<String>)> {
+        let all: Vec<&str> = stages
+            .iter()
+            .flat_map(|s| s.files.iter().map(|f| f.path.as_str()))
+            .collect();
+        Recipient::ALL
+            .iter()
+            .map(|&r| {
+                let mut list: Vec<String> = Vec::new();
+                let mut named: Vec<&str> = Vec::new();
+                for s in stages {
+                    for (to, path) in s.deliveries.iter().filter(|(to, _)| *to == r) {
+                        let _ = to;
+                        named.push(path);
+                        let entry = if path.ends_with('/') {
+                            let n = all.iter().filter(|f| f.starts_with(path.as_str())).count();
+                            format!("{path} ({n} files)")
+                        } else {
+                            path.clone()
+                        };
+                        if all.iter().any(|f| f.starts_with(path.as_str())) && !list.contains(&entry) {
+                            list.push(entry);
+                        }
+                    }
+                }
+                for f in &all {
+                    let covered = named.iter().any(|n| f.starts_with(n));
+                    if !covered && Recipient::by_extension(f) == Some(r) {
+                        list.push((*f).to_string());
+                    }
+                }
+                (r, list)
+            })
+            .filter(|(_, l)| !l.is_empty())
+            .collect()
+    }
 
 /// A metric the console summary shows when a stage reports it (by name, whatever
 /// the stage: a new stage gets into the summary by using one of these names).
@@ -355,8 +417,17 @@ struct Manifest<'a> {
     inputs: Vec<FileRecord>,
     stages: Vec<StageManifest<'a>>,
     files: Vec<&'a FileRecord>,
+    /// Per recipient the files meant for them (see [`RunReport::deliverables`]).
+    deliverables: Vec<Deliverables>,
     /// Everything that may differ between identical runs lives under `timing`/`seconds`.
     timing: Timing,
+}
+
+#[derive(Serialize)]
+struct Deliverables {
+    #[serde(rename = "for")]
+    recipient: Recipient,
+    files: Vec<String>,
 }
 
 #[derive(Serialize)]
@@ -418,6 +489,12 @@ impl serde::Serialize for crate::parse::ProjectConfig {
         m.serialize_entry("output", &self.output)?;
         if let Some(d) = &self.description {
             m.serialize_entry("description", d)?;
+        }
+        if let Some(r) = &self.revision {
+            m.serialize_entry("revision", r)?;
+        }
+        if let Some(d) = self.issue_date() {
+            m.serialize_entry("date", &d)?;
         }
         m.end()
     }
@@ -547,6 +624,8 @@ fn run_stages(
     let mut artifacts: HashMap<(usize, &'static str), Artifact> = HashMap::new();
     let mut written: HashMap<String, StageId> = HashMap::new();
     let mut reports: Vec<StageReport> = Vec::new();
+    // (index into `reports`, documented file, its entry), in writing order.
+    let mut docs: Vec<(usize, String, String)> = Vec::new();
     for (pos, s) in p.stages.iter().enumerate() {
         progress.stage_start(pos, total, &s.id.0, s.name());
         let ts = Instant::now();
@@ -561,12 +640,16 @@ fn run_stages(
             outputs: Vec::new(),
             metrics: Vec::new(),
             files: Vec::new(),
+            docs: Vec::new(),
+            deliveries: Vec::new(),
         };
         let result = run_one_stage(s, &mut ctx);
         let StageContext {
             outputs,
             metrics,
             files,
+            docs: stage_docs,
+            deliveries,
             ..
         } = ctx;
         let seconds = ts.elapsed().as_secs_f64();
@@ -585,15 +668,68 @@ fn run_stages(
         }
         artifacts.retain(|k, _| last_use.get(k).is_some_and(|&last| last > s.index));
         written.extend(files.iter().map(|f| (f.path.clone(), s.id.clone())));
+        docs.extend(stage_docs.into_iter().map(|(path, doc)| (reports.len(), path, doc)));
         reports.push(StageReport {
             id: s.id.clone(),
             name: s.name(),
             metrics,
             files,
+            deliveries,
             seconds,
         });
     }
+    write_data_dictionaries(dir, &docs, &mut reports)?;
     Ok(reports)
+}
+
+/// `tables.md` in every folder with a documented file: a heading, the CSV
+/// conventions, then the entries in writing order. Each file is recorded as
+/// written by the last stage that documented a table in its folder.
+fn write_data_dictionaries(
+    dir: &Path,
+    docs: &[(usize, String, String)],
+    reports: &mut [StageReport],
+) -> Result<(), RunError> {
+    let mut folders: Vec<(String, usize, String)> = Vec::new();
+    for (stage, path, doc) in docs {
+        let folder = path.rsplit_once('/').map_or("", |(d, _)| d).to_string();
+        let entry = match folders.iter_mut().find(|(f, _, _)| *f == folder) {
+            Some(e) => e,
+            None => {
+                folders.push((
+                    folder.clone(),
+                    *stage,
+                    "# Tables in this folder\n\n\
+                     Every `.csv` file here is plain RFC 4180 CSV in UTF-8: the header row on the \
+                     first line, one record per line (CRLF), fields separated by commas and \
+                     double-quoted where they hold a comma or a quote; an empty field is a value \
+                     that does not apply. Numbers use a point as decimal separator; units are in \
+                     the column names (`_mm`, `_m2`, `_deg`). This file is written by the same \
+                     column definitions that write the header rows.\n\n"
+                        .to_string(),
+                ));
+                folders.last_mut().expect("just pushed")
+            }
+        };
+        entry.1 = *stage;
+        entry.2.push_str(doc.trim_end());
+        entry.2.push_str("\n\n");
+    }
+    for (folder, stage, text) in folders {
+        let rel = if folder.is_empty() {
+            DATA_DICTIONARY.to_string()
+        } else {
+            format!("{folder}/{DATA_DICTIONARY}")
+        };
+        let s = &mut reports[stage];
+        let rec = write_atomic(&dir.join(&rel), &rel, |w| {
+            w.write_all(text.trim_end().as_bytes())?;
+            w.write_all(b"\n")
+        })
+        .map_err(RunError::DataDictionary)?;
+        s.files.push(rec);
+    }
+    Ok(())
 }
 
 /// One stage's `run`, a panic turned into an error, and its required outputs checked.
@@ -669,6 +805,10 @@ fn write_manifest(
             })
             .collect(),
         files: reports.iter().flat_map(|r| r.files.iter()).collect(),
+        deliverables: deliverables_of(reports)
+            .into_iter()
+            .map(|(recipient, files)| Deliverables { recipient, files })
+            .collect(),
         timing: Timing { threads, seconds },
     };
     write_atomic(&dir.join(MANIFEST), MANIFEST, |w| {

@@ -191,6 +191,17 @@ run = "test.beams"
     assert_eq!(rep.metric("double_3", "sum"), Some(&serde_json::json!(6.0)));
     let beams = std::fs::read_to_string(tmp.path().join("o/sub/beams.csv")).unwrap();
     assert_eq!(beams, "n\n3\n");
+    // The documented table gets its folder's data dictionary, recorded in the
+    // manifest as a file of the stage that documented it.
+    let dict = std::fs::read_to_string(tmp.path().join("o/sub/tables.md")).unwrap();
+    assert!(dict.starts_with("# Tables in this folder\n"), "{dict}");
+    assert!(dict.contains("## beams.csv\n\nthe beam count\n"), "{dict}");
+    let beams_stage = rep.stages.iter().find(|s| s.name == "test.beams").unwrap();
+    assert!(
+        beams_stage.files.iter().any(|f| f.path == "sub/tables.md"),
+        "{:?}",
+        beams_stage.files
+    );
     // The same stage three times: `dir` keeps their files apart.
     let names: Vec<String> = snapshot(&tmp.path().join("o"))
         .into_iter()
@@ -204,6 +215,7 @@ run = "test.beams"
             "manifest.json",
             "source.txt",
             "sub/beams.csv",
+            "sub/tables.md",
             "variant/3/double.csv",
             "variant2/double.csv"
         ]

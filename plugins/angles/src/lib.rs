@@ -36,7 +36,7 @@ mod plot;
 
 use cpmesh_cp::CpMesh;
 use cpmesh_export::{RecordedSheet, SvgOptions, Units, format_number, sheet_to_svg};
-use cpmesh_fab::{CsvColumn, Report, ReportFigure, ReportTable, csv_header};
+use cpmesh_fab::{CsvColumn, CsvTable, Report, ReportFigure, ReportTable};
 use cpmesh_pipeline::{
     ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
     StageOptions,
@@ -225,24 +225,24 @@ impl Stage for AnglesStage {
         )
         .map_err(StageError::other)?;
 
-        ctx.write_file("angles.csv", |w| {
-            let columns = [
-                ("bin_start_deg", "start of the bin (included)"),
-                ("bin_end_deg", "end of the bin (excluded; the last bin includes it)"),
-                ("count", "number of triangle interior angles in the bin"),
-            ]
-            .map(|(n, d)| CsvColumn::new(n, d));
-            let preamble = [format!(
-                "cpmesh triangle interior angles: {} angles, mean {} deg, standard deviation {} deg",
+        let table = CsvTable::new(
+            "angles.csv",
+            format!(
+                "cpmesh triangle interior angles: one row per histogram bin; {} angles, mean {} deg, standard deviation {} deg",
                 angles.len(),
                 h.mean_deg,
                 h.std_deg
-            )];
-            w.write_all(csv_header(&preamble, &columns).as_bytes())?;
+            ),
+        )
+        .col("bin_start_deg", "start of the bin (included)")
+        .col("bin_end_deg", "end of the bin (excluded; the last bin includes it)")
+        .col("count", "number of triangle interior angles in the bin");
+        ctx.write_documented("angles.csv", table.markdown(), |w| {
+            let mut t = table.writer(w)?;
             for (a, b, c) in &bins {
-                writeln!(w, "{},{},{c}", format_number(*a, 9), format_number(*b, 9))?;
+                t.row([format_number(*a, 9), format_number(*b, 9), c.to_string()])?;
             }
-            Ok(())
+            t.finish()
         })?;
         let svg = svg_of(&sheet);
         ctx.write_bytes("angle_histogram.svg", svg.as_bytes())?;
@@ -417,25 +417,22 @@ impl Stage for NodeTypesStage {
                 r
             })
             .collect();
-        ctx.write_file("node_types.csv", |w| {
-            w.write_all(
-                csv_header(
-                    &[
-                        format!(
-                            "cpmesh node types against tolerance: {} hex-dual nodes, {} vertex nodes",
-                            beams.nodes.len(),
-                            beams.vertex_nodes.len()
-                        ),
-                        type_guarantee("the tolerance"),
-                    ],
-                    &columns,
-                )
-                .as_bytes(),
-            )?;
+        let table = CsvTable::new(
+            "node_types.csv",
+            format!(
+                "cpmesh node types against tolerance: one row per tolerance; {} hex-dual nodes, {} vertex nodes",
+                beams.nodes.len(),
+                beams.vertex_nodes.len()
+            ),
+        )
+        .note(type_guarantee("the tolerance"))
+        .cols(columns);
+        ctx.write_documented("node_types.csv", table.markdown(), |w| {
+            let mut t = table.writer(w)?;
             for r in &rows {
-                writeln!(w, "{}", r.join(","))?;
+                t.row(r)?;
             }
-            Ok(())
+            t.finish()
         })?;
         let title = "Node types against tolerance";
         let labels: Vec<String> = tols.iter().map(|t| format_number(*t, 3)).collect();

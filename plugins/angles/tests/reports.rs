@@ -195,7 +195,7 @@ inputs = { report = "node_types.report", figure = "node_types.figure" }
     assert!((mean - 60.0).abs() < 1e-10);
 
     let csv = std::fs::read_to_string(out.join("angles.csv")).unwrap();
-    let data: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
+    let data: Vec<&str> = csv.lines().collect();
     assert_eq!(data[0], "bin_start_deg,bin_end_deg,count");
     let total: usize = data
         .iter()
@@ -207,7 +207,6 @@ inputs = { report = "node_types.report", figure = "node_types.figure" }
     let types = std::fs::read_to_string(out.join("node_types.csv")).unwrap();
     let rows: Vec<Vec<&str>> = types
         .lines()
-        .filter(|l| !l.starts_with('#'))
         .map(|l| l.split(',').collect())
         .collect();
     assert_eq!(

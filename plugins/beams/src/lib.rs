@@ -60,6 +60,7 @@
 //! assert_eq!(plates.parts[0].id, beams.beam_ids().id(0));
 //! ```
 
+pub mod drawings;
 pub mod grouping;
 mod stage;
 mod structure;
@@ -67,7 +68,8 @@ mod types;
 
 pub use grouping::{Method, NodeTypes, first_fit, standardize, standardize_sweep};
 pub use stage::{
-    HexDualStage, NodeKind, axis_segment, beams_header, dxf_3d, nodes_header, type_guarantee,
+    HexDualStage, NodeKind, axis_segment, beams_table, catalogue_table, dxf_3d, nodes_table,
+    type_guarantee,
     types_summary, unit_suffix, write_beams_csv, write_catalogue_csv, write_nodes_csv, write_obj,
 };
 pub use structure::{

@@ -5,12 +5,14 @@ use std::io::{self, Write};
 use cpmesh_cp::CpMesh;
 use cpmesh_fab::{Report, ReportTable};
 use cpmesh_pipeline::{
-    ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError, StageOptions,
+    ArtifactKind, OptionIssue, OptionSpec, Recipient, SlotSpec, Stage, StageContext, StageError,
+    StageOptions,
 };
 
 use cpmesh_export::{Dxf3dWriter, Units};
-use cpmesh_fab::{CsvColumn, IdFormat, IdKind, csv_header};
+use cpmesh_fab::{CsvColumn, CsvTable, IdFormat, IdKind};
 
+use crate::drawings::{members_rows, members_table, node_type_drawings, node_type_files};
 use crate::grouping::NodeTypes;
 use crate::structure::{Beams, HexDualOptions, Node, flat_plates, hex_dual};
 
@@ -135,22 +137,22 @@ fn node_columns(kind: NodeKind, units: &str) -> Vec<CsvColumn> {
     ]
 }
 
-/// Header of `nodes.csv` / `vertex_nodes.csv` (comment lines, then the header row).
-pub fn nodes_header(kind: NodeKind, units: &str, tolerance_deg: f64) -> String {
-    csv_header(
-        &[
-            format!(
-                "cpmesh {}s: one {}; lengths in {units}",
-                kind.noun(),
-                kind.what()
-            ),
-            type_guarantee(&format!("{tolerance_deg} deg")),
-        ],
-        &node_columns(kind, units),
+/// The definition of `nodes.csv` / `vertex_nodes.csv`.
+pub fn nodes_table(kind: NodeKind, units: &str, tolerance_deg: f64) -> CsvTable {
+    let file = match kind {
+        NodeKind::HexDual => "nodes.csv",
+        NodeKind::Vertex => "vertex_nodes.csv",
+    };
+    CsvTable::new(
+        file,
+        format!("cpmesh {}s: one row per {}", kind.noun(), kind.what()),
     )
+    .note(format!("Lengths in {units}."))
+    .note(type_guarantee(&format!("{tolerance_deg} deg")))
+    .cols(node_columns(kind, units))
 }
 
-/// Write nodes as CSV.
+/// Write nodes as CSV ([`nodes_table`]).
 pub fn write_nodes_csv(
     w: &mut dyn Write,
     nodes: &[Node],
@@ -158,7 +160,7 @@ pub fn write_nodes_csv(
     kind: NodeKind,
     units: &str,
 ) -> io::Result<()> {
-    w.write_all(nodes_header(kind, units, types.tolerance_deg).as_bytes())?;
+    let mut t = nodes_table(kind, units, types.tolerance_deg).writer(w)?;
     let n = nodes.len();
     let member_count = match kind {
         NodeKind::HexDual => nodes
@@ -178,24 +180,22 @@ pub fn write_nodes_csv(
         } else {
             member(types.shift[i] % node.members.len())
         };
-        writeln!(
-            w,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
+        t.row([
             IdFormat::new(kind.id_kind(), n).id(i),
-            node.position.x,
-            node.position.y,
-            node.position.z,
-            node.axis.x,
-            node.axis.y,
-            node.axis.z,
+            node.position.x.to_string(),
+            node.position.y.to_string(),
+            node.position.z.to_string(),
+            node.axis.x.to_string(),
+            node.axis.y.to_string(),
+            node.axis.z.to_string(),
             members.join(";"),
-            node.members.len(),
+            node.members.len().to_string(),
             IdFormat::new(IdKind::NodeType, ntypes).id(types.type_of[i] as usize),
             first,
-            types.deviation_deg[i]
-        )?;
+            types.deviation_deg[i].to_string(),
+        ])?;
     }
-    Ok(())
+    t.finish()
 }
 
 /// Columns of a node catalogue for nodes of at most `max_valence` members.
@@ -228,8 +228,31 @@ fn catalogue_columns(kind: NodeKind, max_valence: usize) -> Vec<CsvColumn> {
     cols
 }
 
-/// Write the node catalogue: one row per type with the representative's geometry,
-/// members numbered from 1 in the representative's counter-clockwise order.
+/// The definition of `node_catalogue.csv` / `vertex_node_catalogue.csv`.
+pub fn catalogue_table(kind: NodeKind, nodes: &[Node], types: &NodeTypes) -> CsvTable {
+    let max_valence = nodes.iter().map(|n| n.members.len()).max().unwrap_or(0);
+    let file = match kind {
+        NodeKind::HexDual => "node_catalogue.csv",
+        NodeKind::Vertex => "vertex_node_catalogue.csv",
+    };
+    CsvTable::new(
+        file,
+        format!(
+            "cpmesh node catalogue: one row per type; {} types of {} {}s at tolerance {} deg",
+            types.len(),
+            nodes.len(),
+            kind.noun(),
+            types.tolerance_deg
+        ),
+    )
+    .note(types_summary(types))
+    .note(type_guarantee(&format!("{} deg", types.tolerance_deg)))
+    .cols(catalogue_columns(kind, max_valence))
+}
+
+/// Write the node catalogue ([`catalogue_table`]): one row per type with the
+/// representative's geometry, members numbered from 1 in the representative's
+/// counter-clockwise order.
 pub fn write_catalogue_csv(
     w: &mut dyn Write,
     nodes: &[Node],
@@ -237,21 +260,7 @@ pub fn write_catalogue_csv(
     kind: NodeKind,
 ) -> io::Result<()> {
     let max_valence = nodes.iter().map(|n| n.members.len()).max().unwrap_or(0);
-    let head = csv_header(
-        &[
-            format!(
-                "cpmesh node catalogue: {} types of {} {}s at tolerance {} deg",
-                types.len(),
-                nodes.len(),
-                kind.noun(),
-                types.tolerance_deg
-            ),
-            types_summary(types),
-            type_guarantee(&format!("{} deg", types.tolerance_deg)),
-        ],
-        &catalogue_columns(kind, max_valence),
-    );
-    w.write_all(head.as_bytes())?;
+    let mut out = catalogue_table(kind, nodes, types).writer(w)?;
     let mut dev = vec![0.0f64; types.len()];
     for (i, &t) in types.type_of.iter().enumerate() {
         dev[t as usize] = dev[t as usize].max(types.deviation_deg[i]);
@@ -271,9 +280,9 @@ pub fn write_catalogue_csv(
                 cells.push(list.get(k).map_or_else(String::new, |x| x.to_string()));
             }
         }
-        writeln!(w, "{}", cells.join(","))?;
+        out.row(cells)?;
     }
-    Ok(())
+    out.finish()
 }
 
 fn beam_columns(units: &str) -> Vec<CsvColumn> {
@@ -329,50 +338,48 @@ fn beam_columns(units: &str) -> Vec<CsvColumn> {
     cols
 }
 
-/// Header of `beams.csv` (comment lines, then the header row).
-pub fn beams_header(units: &str) -> String {
-    csv_header(
-        &[format!(
-            "cpmesh hex-dual beams; lengths in {units}; d = c_b - c_a, n_a, n_b the node axes"
-        )],
-        &beam_columns(units),
-    )
+/// The definition of `beams.csv`.
+pub fn beams_table(units: &str) -> CsvTable {
+    CsvTable::new("beams.csv", "cpmesh hex-dual beams: one row per beam (and its plate)")
+        .note(format!(
+            "Lengths in {units}; d = c_b - c_a, n_a, n_b the node axes."
+        ))
+        .cols(beam_columns(units))
 }
 
-/// Write beams as CSV.
+/// Write beams as CSV ([`beams_table`]).
 pub fn write_beams_csv(w: &mut dyn Write, beams: &Beams, units: &str) -> io::Result<()> {
-    w.write_all(beams_header(units).as_bytes())?;
+    let mut t = beams_table(units).writer(w)?;
     let nn = beams.nodes.len();
     let thickness = beams.thickness.map_or_else(String::new, |t| t.to_string());
     let bid = beams.beam_ids();
+    let s = |x: f64| x.to_string();
     for b in &beams.beams {
         let [ea, eb] = b.ends;
-        writeln!(
-            w,
-            "{},{},{},{},{},{},{:e},{},{:e},{},{},{},{},{},{},{},{},{},{},{}",
+        t.row([
             bid.id(b.id as usize),
             IdFormat::new(IdKind::Node, nn).id(b.nodes[0] as usize),
             IdFormat::new(IdKind::Node, nn).id(b.nodes[1] as usize),
-            b.length,
-            b.end_cut_deg[0],
-            b.end_cut_deg[1],
-            b.torsion_deg,
-            b.edge,
-            b.plate_nonplanarity,
-            b.normal.x,
-            b.normal.y,
-            b.normal.z,
-            ea.x,
-            ea.y,
-            ea.z,
-            eb.x,
-            eb.y,
-            eb.z,
-            beams.height,
-            thickness
-        )?;
+            s(b.length),
+            s(b.end_cut_deg[0]),
+            s(b.end_cut_deg[1]),
+            format!("{:e}", b.torsion_deg),
+            b.edge.to_string(),
+            format!("{:e}", b.plate_nonplanarity),
+            s(b.normal.x),
+            s(b.normal.y),
+            s(b.normal.z),
+            s(ea.x),
+            s(ea.y),
+            s(ea.z),
+            s(eb.x),
+            s(eb.y),
+            s(eb.z),
+            s(beams.height),
+            thickness.clone(),
+        ])?;
     }
-    Ok(())
+    t.finish()
 }
 
 /// Write the plates as an OBJ model, one group per part id (`g B0001`), then the
@@ -573,23 +580,59 @@ impl Stage for HexDualStage {
         let units = ctx.units().to_string();
 
         let (nt, vt) = (&beams.node_types, &beams.vertex_node_types);
-        ctx.write_file("nodes.csv", |w| {
-            write_nodes_csv(w, &beams.nodes, nt, NodeKind::HexDual, &units)
+        for (kind, nodes, types) in [
+            (NodeKind::HexDual, &beams.nodes, nt),
+            (NodeKind::Vertex, &beams.vertex_nodes, vt),
+        ] {
+            let table = nodes_table(kind, &units, types.tolerance_deg);
+            ctx.write_documented(&table.file, table.markdown(), |w| {
+                write_nodes_csv(w, nodes, types, kind, &units)
+            })?;
+        }
+        for (kind, nodes, types) in [
+            (NodeKind::HexDual, &beams.nodes, nt),
+            (NodeKind::Vertex, &beams.vertex_nodes, vt),
+        ] {
+            let table = catalogue_table(kind, nodes, types);
+            ctx.write_documented(&table.file, table.markdown(), |w| {
+                write_catalogue_csv(w, nodes, types, kind)
+            })?;
+        }
+        ctx.write_documented("beams.csv", beams_table(&units).markdown(), |w| {
+            write_beams_csv(w, &beams, &units)
         })?;
-        ctx.write_file("vertex_nodes.csv", |w| {
-            write_nodes_csv(w, &beams.vertex_nodes, vt, NodeKind::Vertex, &units)
+        // Node type drawings: a table, a PDF page and a DXF per hex-dual node type.
+        let drawings = node_type_drawings(&beams);
+        let members = members_table();
+        let rows = members_rows(&beams, &drawings);
+        ctx.write_documented(&members.file, members.markdown(), |w| {
+            let mut t = members.writer(w)?;
+            for r in &rows {
+                t.row(r)?;
+            }
+            t.finish()
         })?;
-        ctx.write_file("node_catalogue.csv", |w| {
-            write_catalogue_csv(w, &beams.nodes, nt, NodeKind::HexDual)
-        })?;
-        ctx.write_file("vertex_node_catalogue.csv", |w| {
-            write_catalogue_csv(w, &beams.vertex_nodes, vt, NodeKind::Vertex)
-        })?;
-        ctx.write_file("beams.csv", |w| write_beams_csv(w, &beams, &units))?;
+        if !drawings.is_empty() {
+            let export = ctx.export_unit();
+            let scale = ctx.unit().factor_to(export);
+            let (pdf, dxfs) =
+                node_type_files(&beams, &drawings, ctx.project_name(), scale, export)
+                    .map_err(StageError::other)?;
+            ctx.write_bytes("node_types.pdf", &pdf)?;
+            for (name, bytes) in dxfs {
+                ctx.write_bytes(&format!("node_types/{name}.dxf"), &bytes)?;
+            }
+            ctx.deliver(Recipient::Engineer, "node_types.pdf");
+            ctx.deliver(Recipient::Engineer, "node_types/");
+        }
+        for f in ["nodes.csv", "beams.csv", "node_catalogue.csv", "node_type_members.csv"] {
+            ctx.deliver(Recipient::Engineer, f);
+        }
         ctx.write_file("hexdual.obj", |w| write_obj(w, &beams, &units))?;
         let dxf_units = Units::from_name(&units).unwrap_or(Units::Unitless);
         let dxf = dxf_3d(&beams, dxf_units, ctx.export_unit()).map_err(StageError::other)?;
         ctx.write_bytes("hexdual_3d.dxf", &dxf)?;
+        ctx.deliver(Recipient::Architect, "hexdual_3d.dxf");
 
         let max_torsion = beams.max_torsion_deg();
         let max_np = beams.max_plate_nonplanarity();

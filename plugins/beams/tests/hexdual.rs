@@ -502,8 +502,9 @@ fn stage_writes_tables_and_model() {
     // measured again from the files) is within the tolerance of its type's row under
     // some cyclic shift.
     let (ch, cat) = table(&out.join("node_catalogue.csv"));
-    let text = std::fs::read_to_string(out.join("node_catalogue.csv")).unwrap();
-    assert!(text.contains("some cyclic shift brings every one of these angles within"));
+    let text = std::fs::read_to_string(out.join("tables.md")).unwrap();
+    let entry = &text[text.find("## node_catalogue.csv").unwrap()..];
+    assert!(entry.contains("some cyclic shift brings every one of these angles within"));
     assert_eq!(cat.len() as u64, metric("node_types").as_u64().unwrap());
     assert_eq!(
         cat.iter()
@@ -548,6 +549,48 @@ fn stage_writes_tables_and_model() {
         );
     }
 
+    // Node type drawings as a table: one row per member of every type, the
+    // representative's inclinations and the running sums of its angles (azimuths)
+    // as in the catalogue, deviations within the stated tolerances, and the
+    // representative's end cuts as in beams.csv.
+    let (mh, members) = table(&out.join("node_type_members.csv"));
+    let valence_sum: usize = cat.iter().map(|r| r[2].parse::<usize>().unwrap()).sum();
+    assert_eq!(members.len(), valence_sum);
+    let bcol = |n: &str| col(&bh, n);
+    let beam_by_id: std::collections::HashMap<&str, &Vec<String>> =
+        beams.iter().map(|r| (r[0].as_str(), r)).collect();
+    let mut azimuth = 0.0;
+    for r in &members {
+        let t = by_type[r[col(&mh, "type")].as_str()];
+        let k: usize = r[col(&mh, "member")].parse().unwrap();
+        let m: usize = t[col(&ch, "valence")].parse().unwrap();
+        assert_eq!(r[col(&mh, "valence")], m.to_string());
+        assert_eq!(r[col(&mh, "nodes")], t[col(&ch, "count")]);
+        assert_eq!(r[col(&mh, "representative")], t[col(&ch, "representative")]);
+        if k == 1 {
+            azimuth = 0.0;
+        }
+        let g = |name: &str| f(r, &mh, name);
+        assert_eq!(g("inclination_deg"), f(t, &ch, &format!("inclination_{k}_deg")));
+        assert!((g("azimuth_deg") - azimuth).abs() <= 1e-9, "{r:?}");
+        azimuth += f(t, &ch, &format!("angle_{k}_deg"));
+        assert_eq!(g("inclination_tolerance_deg"), tol);
+        assert_eq!(g("azimuth_tolerance_deg"), (k - 1).min(m + 1 - k) as f64 * tol);
+        assert!(g("inclination_max_deviation_deg") <= g("inclination_tolerance_deg") + 1e-12);
+        assert!(g("azimuth_max_deviation_deg") <= g("azimuth_tolerance_deg") + 1e-9, "{r:?}");
+        let cut = g("end_cut_deg");
+        assert!(g("end_cut_min_deg") <= cut && cut <= g("end_cut_max_deg"));
+        // The representative's beam at this member has this end cut at that node.
+        let b = beam_by_id[r[col(&mh, "representative_beam")].as_str()];
+        let rep = &r[col(&mh, "representative")];
+        let end = if &b[bcol("node_a")] == rep { "end_cut_a_deg" } else { "end_cut_b_deg" };
+        assert_eq!(cut, f(b, &bh, end), "{r:?}");
+    }
+    let pdf = out.join("node_types.pdf");
+    assert!(std::fs::read(&pdf).unwrap().starts_with(b"%PDF"));
+    let dxfs = std::fs::read_dir(out.join("node_types")).unwrap().count();
+    assert_eq!(dxfs, cat.len(), "one DXF per node type");
+
     let obj = std::fs::read_to_string(out.join("hexdual.obj")).unwrap();
     let groups: Vec<&str> = obj.lines().filter_map(|l| l.strip_prefix("g ")).collect();
     let mut ids: Vec<String> = beams.iter().map(|r| r[0].clone()).collect();
@@ -572,10 +615,10 @@ fn stage_writes_tables_and_model() {
     assert_eq!(dxf.matches("\n3DFACE\n").count(), beams.len());
 }
 
-/// A CSV file without its `#` comment lines: header and rows.
+/// A CSV file (no quoted fields in these tables): header and rows.
 fn table(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let mut lines = text.lines();
     let split = |l: &str| l.split(',').map(String::from).collect::<Vec<_>>();
     let header = split(lines.next().expect("header row"));
     let rows: Vec<Vec<String>> = lines.map(split).collect();

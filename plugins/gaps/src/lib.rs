@@ -50,7 +50,7 @@ use cpmesh_circles::gaps::{GapCircle, GapMethod, gap_circles};
 use cpmesh_circles::gate::check_exact;
 use cpmesh_cp::CpMesh;
 use cpmesh_export::{DrawingSink, Dxf3dWriter, Layer, Point2, RecordingSink, Units, format_number};
-use cpmesh_fab::{Report, ReportFigure, ReportTable};
+use cpmesh_fab::{CsvTable, Report, ReportFigure, ReportTable};
 use cpmesh_mesh::Topology;
 use cpmesh_pipeline::{
     ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
@@ -162,11 +162,26 @@ fn num(x: f64) -> String {
     format_number(x, 6)
 }
 
+/// The definition of `gap_circles.csv`.
+fn circles_table(units: &str) -> CsvTable {
+    CsvTable::new("gap_circles.csv", "gap circles: one row per mesh vertex with a gap circle")
+        .note(format!("Lengths in {units}; R is the circle's radius. With method tangent, gaps are per incircle (|q_f - c| - R, > 0 a gap, < 0 an overlap); with contacts and sphere_plane, per contact point (in-plane distance of the contact point from c minus R)."))
+        .col("vertex", "the mesh vertex (0-based) whose gap the circle fills")
+        .col(format!("cx_{units}"), "circle centre x")
+        .col(format!("cy_{units}"), "circle centre y")
+        .col(format!("cz_{units}"), "circle centre z")
+        .col("nx", "unit normal of the circle's plane, x")
+        .col("ny", "unit normal y")
+        .col("nz", "unit normal z")
+        .col(format!("radius_{units}"), "circle radius R")
+        .col("error_rel", "tangent: largest distance of a touching point from the circle / R; contacts, sphere_plane: largest distance of a contact point from the circle / R")
+        .col("gap_max_rel", "largest signed gap / R (0 if none)")
+        .col("overlap_max_rel", "largest overlap (negative gap) / R (0 if none)")
+        .col("angle_deviation_max_deg", "contacts, sphere_plane: largest |90 - angle| between the circle and an incircle at a contact point; empty for tangent")
+}
+
 fn write_csv(w: &mut dyn Write, circles: &[GapCircle], units: &str) -> io::Result<()> {
-    writeln!(
-        w,
-        "vertex,cx_{units},cy_{units},cz_{units},nx,ny,nz,radius_{units},error_rel,gap_max_rel,overlap_max_rel,angle_deviation_max_deg"
-    )?;
+    let mut t = circles_table(units).writer(w)?;
     for c in circles {
         let k = &c.circle;
         let gap = c.gaps.iter().copied().fold(0.0, f64::max);
@@ -176,10 +191,8 @@ fn write_csv(w: &mut dyn Write, circles: &[GapCircle], units: &str) -> io::Resul
             .iter()
             .copied()
             .fold(f64::NAN, f64::max);
-        writeln!(
-            w,
-            "{},{},{},{},{},{},{},{},{:.3e},{:.3e},{:.3e},{}",
-            c.vertex,
+        t.row([
+            c.vertex.to_string(),
             num(k.centre.x),
             num(k.centre.y),
             num(k.centre.z),
@@ -187,25 +200,33 @@ fn write_csv(w: &mut dyn Write, circles: &[GapCircle], units: &str) -> io::Resul
             num(k.normal.y),
             num(k.normal.z),
             num(k.radius),
-            c.error,
-            gap,
-            overlap,
+            format!("{:.3e}", c.error),
+            format!("{gap:.3e}"),
+            format!("{overlap:.3e}"),
             if angle.is_nan() {
                 String::new()
             } else {
                 format!("{angle:.4}")
-            }
-        )?;
+            },
+        ])?;
     }
-    Ok(())
+    t.finish()
+}
+
+/// The definition of `gaps_histogram.csv`.
+fn histogram_table() -> CsvTable {
+    CsvTable::new("gaps_histogram.csv", "histogram of the signed gaps / R of all gap circles: one row per bin")
+        .col("gap_rel_lo", "start of the bin (signed gap / R; > 0 a gap, < 0 an overlap)")
+        .col("gap_rel_hi", "end of the bin")
+        .col("count", "number of gaps in the bin")
 }
 
 fn write_histogram(w: &mut dyn Write, s: &GapStats) -> io::Result<()> {
-    writeln!(w, "gap_rel_lo,gap_rel_hi,count")?;
+    let mut t = histogram_table().writer(w)?;
     for b in &s.gaps_histogram {
-        writeln!(w, "{:.6e},{:.6e},{}", b.lo, b.hi, b.count)?;
+        t.row([format!("{:.6e}", b.lo), format!("{:.6e}", b.hi), b.count.to_string()])?;
     }
-    Ok(())
+    t.finish()
 }
 
 fn dxf_bytes(
@@ -476,9 +497,17 @@ impl Stage for CirclesGaps {
         let svg = error_map_svg(&cp, &circles);
         let rep = report(&cp, &circles, &s, method).map_err(StageError::other)?;
         // Everything is computed before the first file is written.
-        ctx.write_file("gap_circles.csv", |w| write_csv(w, &circles, &units))?;
+        ctx.write_documented(
+            "gap_circles.csv",
+            circles_table(&units).markdown(),
+            |w| write_csv(w, &circles, &units),
+        )?;
         ctx.write_bytes("gap_circles_3d.dxf", &dxf)?;
-        ctx.write_file("gaps_histogram.csv", |w| write_histogram(w, &s))?;
+        ctx.write_documented(
+            "gaps_histogram.csv",
+            histogram_table().markdown(),
+            |w| write_histogram(w, &s),
+        )?;
         ctx.write_bytes("error_map.svg", svg.as_bytes())?;
         ctx.metric("method", method.name());
         ctx.metric("circles", s.circles);

@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use cpmesh_cp::CpMesh;
-use cpmesh_fab::{Report, ReportTable, polygons_obj};
+use cpmesh_fab::{CsvTable, Report, ReportTable, polygons_obj};
 use cpmesh_pipeline::{
     ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError, StageOptions,
     toml,
@@ -19,41 +19,57 @@ const POSITIVE: &[&str] = &["fairness_weight", "planarity_target", "cp_tolerance
 
 fn write_csvs(ctx: &mut StageContext<'_>, h: &Honeycomb, prefix: &str) -> Result<(), StageError> {
     let units = ctx.units().to_string();
-    ctx.write_file("honeycomb_panels.csv", |w| {
-        writeln!(w, "id,dual_face_vertex,corners,nonplanarity")?;
+    let panels = CsvTable::new("honeycomb_panels.csv", "honeycomb panels: one row per planar panel")
+        .col("id", "part id, as on the cut sheets and the group in honeycomb.obj")
+        .col("dual_face_vertex", "the interior CP mesh vertex (0-based) whose hex-dual face the panel is part of")
+        .col("corners", "4 for a quad (apex and three nodes), 3 for the extra triangle of an odd dual face")
+        .col("nonplanarity", "distance between the diagonals / mean edge length; 0 for triangles");
+    ctx.write_documented(&panels.file, panels.markdown(), |w| {
+        let mut t = panels.writer(w)?;
         for (i, p) in h.panels.iter().enumerate() {
-            writeln!(
-                w,
-                "{},{},{},{:e}",
+            t.row([
                 h.part_id(prefix, i),
-                h.dual_faces[p.dual_face as usize].vertex,
-                p.corners.len(),
-                p.nonplanarity
-            )?;
+                h.dual_faces[p.dual_face as usize].vertex.to_string(),
+                p.corners.len().to_string(),
+                format!("{:e}", p.nonplanarity),
+            ])?;
         }
-        Ok(())
+        t.finish()
     })?;
-    ctx.write_file("honeycomb_nodes.csv", |w| {
-        writeln!(
-            w,
-            "face,x_{units},y_{units},z_{units},axis_distance_rel,slide_rel"
-        )?;
+    let nodes = CsvTable::new("honeycomb_nodes.csv", "honeycomb nodes: one row per CP mesh face (the node on its incircle axis)")
+        .note(format!("Lengths in {units}; L is the mean hex-dual edge length."))
+        .col("face", "the CP mesh face (0-based) of the node")
+        .col(format!("x_{units}"), "node point x")
+        .col(format!("y_{units}"), "node point y")
+        .col(format!("z_{units}"), "node point z")
+        .col("axis_distance_rel", "distance of the node from its incircle axis / L")
+        .col("slide_rel", "signed slide along the axis from the incircle centre / L");
+    ctx.write_documented(&nodes.file, nodes.markdown(), |w| {
+        let mut t = nodes.writer(w)?;
         for f in 0..h.faces {
             let p = h.points[f];
-            writeln!(
-                w,
-                "{f},{},{},{},{:e},{:e}",
-                p.x, p.y, p.z, h.axis_distance[f], h.slide[f]
-            )?;
+            t.row([
+                f.to_string(),
+                p.x.to_string(),
+                p.y.to_string(),
+                p.z.to_string(),
+                format!("{:e}", h.axis_distance[f]),
+                format!("{:e}", h.slide[f]),
+            ])?;
         }
-        Ok(())
+        t.finish()
     })?;
-    ctx.write_file("honeycomb_beams.csv", |w| {
-        writeln!(w, "id,node_a,node_b,torsion_deg")?;
+    let beams = CsvTable::new("honeycomb_beams.csv", "honeycomb beams: one row per interior CP mesh edge (a hex-dual beam between two nodes)")
+        .col("id", "beam number (0-based)")
+        .col("node_a", "face of the node at end a (as in honeycomb_nodes.csv)")
+        .col("node_b", "face of the node at end b")
+        .col("torsion_deg", "angle between the planes of the beam and each end's axis; 0 when both nodes are on their axes");
+    ctx.write_documented(&beams.file, beams.markdown(), |w| {
+        let mut t = beams.writer(w)?;
         for (i, b) in h.beams.iter().enumerate() {
-            writeln!(w, "{i},{},{},{:e}", b.0, b.1, b.2)?;
+            t.row([i.to_string(), b.0.to_string(), b.1.to_string(), format!("{:e}", b.2)])?;
         }
-        Ok(())
+        t.finish()
     })
 }
 

@@ -41,7 +41,7 @@ use cpmesh_circles::pattern::{ContactPattern, PatternFaceKind, contact_pattern};
 use cpmesh_cp::CpMesh;
 use cpmesh_export::{Dxf3dWriter, Units, format_number};
 use cpmesh_fab::id::{IdFormat, IdKind};
-use cpmesh_fab::{FlatPart, PartSet};
+use cpmesh_fab::{CsvTable, FlatPart, PartSet};
 use cpmesh_mesh::Topology;
 use cpmesh_pipeline::{
     ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
@@ -161,24 +161,32 @@ fn write_obj(w: &mut dyn Write, p: &ContactPattern) -> io::Result<()> {
     Ok(())
 }
 
+/// The definition of `pattern_faces.csv`.
+fn faces_table() -> CsvTable {
+    CsvTable::new("pattern_faces.csv", "the Fig. 5 contact-point pattern: one row per face")
+        .col("id", "face number (0-based), the order of the faces in pattern.obj")
+        .col("kind", "hub (hexagon at a valence-6 vertex), vertex (triangle) or edge_quad (circular quad)")
+        .col("around", "the mesh vertex (hub, vertex) or mesh edge (edge_quad), 0-based, the face belongs to")
+        .col("corners", "number of corners")
+        .col("nonplanarity_rel", "distance from the Newell plane over the mean edge length (0 for triangles)")
+        .col("concyclicity_rel", "edge quads: how far the four corners are from one circle, relative; 0 for other faces")
+        .col("part_id", "id of the flat part on the cut sheets (Q... quads, D... triangles); empty for hexagons, which are not planar")
+}
+
 fn write_csv(w: &mut dyn Write, p: &ContactPattern, ids: &[Option<String>]) -> io::Result<()> {
-    writeln!(
-        w,
-        "id,kind,around,corners,nonplanarity_rel,concyclicity_rel,part_id"
-    )?;
+    let mut t = faces_table().writer(w)?;
     for (i, (f, id)) in p.faces.iter().zip(ids).enumerate() {
-        writeln!(
-            w,
-            "{i},{},{},{},{:.3e},{:.3e},{}",
-            f.kind.name(),
-            f.around,
-            f.points.len(),
-            f.nonplanarity,
-            f.concyclicity,
-            id.as_deref().unwrap_or("")
-        )?;
+        t.row([
+            i.to_string(),
+            f.kind.name().to_string(),
+            f.around.to_string(),
+            f.points.len().to_string(),
+            format!("{:.3e}", f.nonplanarity),
+            format!("{:.3e}", f.concyclicity),
+            id.clone().unwrap_or_default(),
+        ])?;
     }
-    Ok(())
+    t.finish()
 }
 
 fn layer(kind: PatternFaceKind) -> &'static str {
@@ -289,7 +297,9 @@ impl Stage for PatternContacts {
         // Everything is computed before the first file is written.
         ctx.write_file("pattern.obj", |w| write_obj(w, &p))?;
         ctx.write_bytes("pattern_3d.dxf", &dxf)?;
-        ctx.write_file("pattern_faces.csv", |w| write_csv(w, &p, &ids))?;
+        ctx.write_documented("pattern_faces.csv", faces_table().markdown(), |w| {
+            write_csv(w, &p, &ids)
+        })?;
 
         let count = |k: PatternFaceKind| p.faces.iter().filter(|f| f.kind == k).count();
         ctx.metric("points", p.points.len());

@@ -6,7 +6,7 @@ use cpmesh_circles::circle::plane_frame;
 use cpmesh_export::{DrawingSink, Dxf3dWriter, Layer, Point2, RecordingSink, Units};
 use cpmesh_fab::id::{IdFormat, IdKind};
 use cpmesh_fab::planar::{polygon_part, polygons_obj};
-use cpmesh_fab::{PartSet, Report, ReportFigure, ReportTable};
+use cpmesh_fab::{CsvTable, PartSet, Report, ReportFigure, ReportTable};
 use cpmesh_lsq::IterationRecord;
 use cpmesh_mesh::{Encoding, MeshFormat, PolyMesh, write_mesh_to};
 use cpmesh_pipeline::{
@@ -104,62 +104,106 @@ fn vertex_normals(positions: &[DVec3], quads: &[[u32; 4]]) -> Vec<DVec3> {
     n.into_iter().map(|x| x.normalize_or(DVec3::Z)).collect()
 }
 
+/// The definition of `spheres.csv`.
+fn spheres_table(u: &str) -> CsvTable {
+    CsvTable::new("spheres.csv", "the almost-rhombic sphere packing: one row per quad mesh vertex")
+        .note(format!("Lengths in {u}."))
+        .col("id", "sphere id (S...)")
+        .col(format!("x_{u}"), "sphere centre x")
+        .col(format!("y_{u}"), "sphere centre y")
+        .col(format!("z_{u}"), "sphere centre z")
+        .col(format!("radius_{u}"), "sphere radius")
+}
+
 fn write_spheres(w: &mut dyn Write, o: &Outputs, u: &str) -> io::Result<()> {
     let r = &o.result;
     let ids = IdFormat::new(IdKind::Sphere, r.positions.len());
-    writeln!(w, "id,x_{u},y_{u},z_{u},radius_{u}")?;
+    let mut t = spheres_table(u).writer(w)?;
     for (i, (c, rad)) in r.positions.iter().zip(&r.radii).enumerate() {
-        writeln!(w, "{},{},{},{},{}", ids.id(i), c.x, c.y, c.z, rad)?;
+        t.row([
+            ids.id(i),
+            c.x.to_string(),
+            c.y.to_string(),
+            c.z.to_string(),
+            rad.to_string(),
+        ])?;
     }
-    Ok(())
+    t.finish()
+}
+
+/// The definition of `contacts.csv`.
+fn contacts_table(u: &str) -> CsvTable {
+    CsvTable::new("contacts.csv", "contact points: one row per quad mesh edge, where its two spheres touch")
+        .note(format!("Lengths in {u}."))
+        .col("sphere_a", "sphere (S id) at one end of the edge")
+        .col("sphere_b", "sphere at the other end")
+        .col(format!("x_{u}"), "contact point x")
+        .col(format!("y_{u}"), "contact point y")
+        .col(format!("z_{u}"), "contact point z")
+        .col("touching_rel", "|r_a + r_b - l| / l with l the distance of the two centres (0: the spheres touch)")
 }
 
 fn write_contacts(w: &mut dyn Write, o: &Outputs, u: &str) -> io::Result<()> {
     let r = &o.result;
     let ids = IdFormat::new(IdKind::Sphere, r.positions.len());
-    writeln!(w, "sphere_a,sphere_b,x_{u},y_{u},z_{u},touching_rel")?;
+    let mut t = contacts_table(u).writer(w)?;
     for (&[a, b], c) in r.topology.edges.iter().zip(&o.contacts) {
         let l = (r.positions[a as usize] - r.positions[b as usize]).length();
         let err = (r.radii[a as usize] + r.radii[b as usize] - l).abs() / l;
-        writeln!(
-            w,
-            "{},{},{},{},{},{:.3e}",
+        t.row([
             ids.id(a as usize),
             ids.id(b as usize),
-            c.x,
-            c.y,
-            c.z,
-            err
-        )?;
+            c.x.to_string(),
+            c.y.to_string(),
+            c.z.to_string(),
+            format!("{err:.3e}"),
+        ])?;
     }
-    Ok(())
+    t.finish()
+}
+
+/// The definition of `circles.csv`.
+fn circles_table(u: &str) -> CsvTable {
+    CsvTable::new("circles.csv", "per quad the circle through its four contact points: one row per quad")
+        .note(format!("Lengths in {u}. A quad whose contact points fit no circle has empty circle columns and concyclicity inf."))
+        .col("quad", "quad number (1-based), as the R... part and OBJ group ids")
+        .col(format!("centre_x_{u}"), "circle centre x")
+        .col(format!("centre_y_{u}"), "circle centre y")
+        .col(format!("centre_z_{u}"), "circle centre z")
+        .col("normal_x", "unit normal of the circle's plane, x")
+        .col("normal_y", "unit normal y")
+        .col("normal_z", "unit normal z")
+        .col(format!("radius_{u}"), "circle radius")
+        .col("concyclicity_rel", "how far the four contact points are from the circle, relative")
+        .col("nonplanarity_rel", "how far the four contact points are from one plane, relative")
 }
 
 fn write_circles_csv(w: &mut dyn Write, o: &Outputs, u: &str) -> io::Result<()> {
-    writeln!(
-        w,
-        "quad,centre_x_{u},centre_y_{u},centre_z_{u},normal_x,normal_y,normal_z,radius_{u},concyclicity_rel,nonplanarity_rel"
-    )?;
+    let mut t = circles_table(u).writer(w)?;
     for (q, c) in o.circles.iter().enumerate() {
+        let np = format!("{:.3e}", c.nonplanarity);
         match c.circle {
-            Some(k) => writeln!(
-                w,
-                "{},{},{},{},{},{},{},{},{:.3e},{:.3e}",
-                q + 1,
-                k.centre.x,
-                k.centre.y,
-                k.centre.z,
-                k.normal.x,
-                k.normal.y,
-                k.normal.z,
-                k.radius,
-                c.concyclicity,
-                c.nonplanarity
-            )?,
-            None => writeln!(w, "{},,,,,,,,inf,{:.3e}", q + 1, c.nonplanarity)?,
+            Some(k) => t.row([
+                (q + 1).to_string(),
+                k.centre.x.to_string(),
+                k.centre.y.to_string(),
+                k.centre.z.to_string(),
+                k.normal.x.to_string(),
+                k.normal.y.to_string(),
+                k.normal.z.to_string(),
+                k.radius.to_string(),
+                format!("{:.3e}", c.concyclicity),
+                np,
+            ])?,
+            None => {
+                let mut row = vec![(q + 1).to_string()];
+                row.extend(std::iter::repeat_n(String::new(), 7));
+                row.extend(["inf".to_string(), np]);
+                t.row(row)?
+            }
         }
     }
-    Ok(())
+    t.finish()
 }
 
 fn write_circles_obj(w: &mut dyn Write, o: &Outputs, segments: usize) -> io::Result<()> {
@@ -549,9 +593,15 @@ impl Stage for AlmostRhombic {
         ctx.write_file("rhombic_mesh.obj", |w| {
             write_mesh_to(w, &poly, MeshFormat::Obj, Encoding::Ascii).map_err(io::Error::other)
         })?;
-        ctx.write_file("spheres.csv", |w| write_spheres(w, &out, &units))?;
-        ctx.write_file("contacts.csv", |w| write_contacts(w, &out, &units))?;
-        ctx.write_file("circles.csv", |w| write_circles_csv(w, &out, &units))?;
+        ctx.write_documented("spheres.csv", spheres_table(&units).markdown(), |w| {
+            write_spheres(w, &out, &units)
+        })?;
+        ctx.write_documented("contacts.csv", contacts_table(&units).markdown(), |w| {
+            write_contacts(w, &out, &units)
+        })?;
+        ctx.write_documented("circles.csv", circles_table(&units).markdown(), |w| {
+            write_circles_csv(w, &out, &units)
+        })?;
         ctx.write_file("circles.obj", |w| {
             write_circles_obj(w, &out, o.circle_segments as usize)
         })?;

@@ -36,30 +36,80 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use cpmesh_cp::CpMesh;
-use cpmesh_export::{DxfSheetWriter, Paper, PdfOptions, PdfWriter};
+use cpmesh_export::{DxfSheetWriter, Paper, PdfOptions, PdfWriter, TitleBlock};
 use cpmesh_fab::{
-    DrawOptions, FabError, FlatPart, Layout, LayoutStats, PanelOptions, PartSet, Report, SheetSpec,
+    CsvTable, DrawOptions, FabError, FlatPart, Layout, LayoutStats, PanelOptions, PartSet, Report, SheetSpec,
     StockSheet, draw_sheets_with, nest_stock, panels_csv, panels_dxf3d, panels_from_cp, panels_obj,
     sheet_name,
 };
 use cpmesh_pipeline::units::{Length, Units};
 use cpmesh_pipeline::{
-    ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
-    StageOptions, toml,
+    ArtifactKind, OptionIssue, OptionSpec, Recipient, Registry, SlotSpec, Stage, StageContext,
+    StageError, StageOptions, toml,
 };
 
-/// Registers `fab.panels` and `fab.sheets`.
+pub mod bom;
+
+/// Registers `fab.panels`, `fab.sheets` and `fab.bom`.
 pub fn register(r: &mut Registry) {
     r.add(Box::new(Panels));
     r.add(Box::new(Sheets));
+    r.add(Box::new(bom::Bom));
 }
 
-/// The `sheets` output of `fab.sheets`: the layout and the parts in layout order.
+/// The `sheets` output of `fab.sheets`: the layout and the parts in layout order,
+/// with the sheets' material.
 #[derive(Debug, Clone)]
 pub struct CutSheets {
     pub layout: Layout,
     pub parts: Vec<FlatPart>,
     pub stats: LayoutStats,
+    /// The id of the `fab.sheets` stage that made them (names the sheet set).
+    pub set: String,
+    /// The folder of its files (the stage's `dir`, empty for the output folder).
+    pub folder: String,
+    pub material: SheetMaterial,
+}
+
+/// What the sheets of one `fab.sheets` stage are made of (its options
+/// `material`, `thickness`, `density`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SheetMaterial {
+    pub name: Option<String>,
+    /// Model units.
+    pub thickness: Option<f64>,
+    /// kg/m³.
+    pub density_kg_m3: Option<f64>,
+}
+
+/// A density as written: `"7850 kg/m3"`, `"2.7 g/cm3"`, `"7.85 t/m3"` (also `m^3`,
+/// `m³`, `cm^3`, `cm³`), in kg/m³.
+pub fn parse_density(text: &str) -> Result<f64, String> {
+    let expected = || {
+        format!(
+            "density `{text}`: expected a number and a unit, kg/m3, g/cm3 or t/m3, e.g. \"7850 kg/m3\""
+        )
+    };
+    let t = text.trim();
+    let split = t
+        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | 'e' | 'E' | '+' | '-')))
+        .ok_or_else(expected)?;
+    let (num, unit) = t.split_at(split);
+    let v: f64 = num.trim().parse().map_err(|_| expected())?;
+    let unit: String = unit
+        .trim()
+        .replace("^3", "3")
+        .replace('\u{b3}', "3")
+        .to_ascii_lowercase();
+    let factor = match unit.as_str() {
+        "kg/m3" => 1.0,
+        "g/cm3" | "t/m3" => 1000.0,
+        _ => return Err(expected()),
+    };
+    if !(v.is_finite() && v > 0.0) {
+        return Err(format!("density `{text}` must be > 0"));
+    }
+    Ok(v * factor)
 }
 
 /// `fab.panels`: flat panels of a CP mesh.
@@ -120,8 +170,14 @@ impl Stage for Panels {
         let csv = panels_csv(&cp, &set, ctx.units()).map_err(StageError::other)?;
         let dxf =
             panels_dxf3d(&cp, &set, ctx.unit(), ctx.export_unit()).map_err(StageError::other)?;
-        ctx.write_bytes("panels.csv", csv.as_bytes())?;
+        ctx.write_documented(
+            "panels.csv",
+            cpmesh_fab::panels_table(ctx.units()).markdown(),
+            |w| w.write_all(&csv),
+        )?;
         ctx.write_bytes("panels_3d.dxf", &dxf)?;
+        ctx.deliver(Recipient::Workshop, "panels.csv");
+        ctx.deliver(Recipient::Architect, "panels_3d.dxf");
         let max_err = set
             .parts
             .iter()
@@ -170,6 +226,13 @@ struct SheetOpts {
     /// PDF paper, landscape
     #[option(default = "a3", values = ["a3", "a4"])]
     paper: String,
+    /// Material of these sheets, for the title blocks, the cover and bom.csv (e.g. "aluminium 5754 H22")
+    material: Option<String>,
+    /// Sheet thickness (a length), for the title blocks and the masses in bom.csv
+    #[option(ty = "length", min = 0.0)]
+    thickness: Option<f64>,
+    /// Density of the material with its unit: "2700 kg/m3", "2.7 g/cm3"; with `thickness` it gives the masses in bom.csv
+    density: Option<String>,
 }
 
 /// One stock-list entry as written: `"<width> x <height> [unit] [* <count>]"`; each
@@ -298,6 +361,11 @@ impl Stage for Sheets {
                 Err(m) => issues.push(OptionIssue::new("stock", m)),
             }
         }
+        if let Some(d) = options.get("density").and_then(|v| v.as_str())
+            && let Err(m) = parse_density(d)
+        {
+            issues.push(OptionIssue::new("density", m));
+        }
         if let (Some(w), Some(h), Some(m)) = (f("sheet_width"), f("sheet_height"), f("margin"))
             && stock.is_empty()
             && 2.0 * m >= w.min(h)
@@ -393,15 +461,81 @@ impl Stage for Sheets {
             "a4" => Paper::A4Landscape,
             _ => Paper::A3Landscape,
         };
+        let density = o
+            .density
+            .as_deref()
+            .map(parse_density)
+            .transpose()
+            .map_err(|m| StageError::msg(format!("{}: {m}", ctx.option_location("density"))))?;
+        let material = SheetMaterial {
+            name: o.material.clone(),
+            thickness: o.thickness,
+            density_kg_m3: density,
+        };
+        let pct = |v: f64| format!("{:.1} %", 100.0 * v);
+        let len = |v: f64| format!("{} {du}", cpmesh_export::format_number(v * scale, 3));
+        let um = units.abbrev();
+        let title_block = TitleBlock {
+            material: material.name.clone(),
+            thickness: material.thickness.map(len),
+            date: ctx.issue_date(),
+            revision: ctx.revision().map(str::to_owned),
+        };
         let mut pdf = PdfWriter::new(PdfOptions {
             project: ctx.project_name().to_owned(),
             units: draw_units,
             paper,
+            title_block: title_block.clone(),
         });
         draw_sheets_with(&layout, &parts, &mut pdf, &draw);
-        let pct = |v: f64| format!("{:.1} %", 100.0 * v);
-        let len = |v: f64| format!("{} {du}", cpmesh_export::format_number(v * scale, 3));
-        let um = units.abbrev();
+        let to_buy = sheets_to_buy(&sheet_use, len);
+        let cutting: Vec<f64> = per_sheet_cutting_length(&layout, &parts);
+        let cutting_total: f64 = cutting.iter().sum();
+        let mass = material.mass_kg(stats.part_area, units);
+        let bought_mass = material.mass_kg(stats.bought_area, units);
+        let kg = |m: Option<f64>| {
+            m.map_or_else(
+                || "- (needs thickness and density)".to_string(),
+                |m| format!("{m:.1} kg"),
+            )
+        };
+
+        // Front matter in reading order: cover, summary, sheet list, key plan.
+        let or_dash = |v: Option<String>| v.unwrap_or_else(|| "-".into());
+        let cover: Vec<Vec<String>> = [
+            ("job", ctx.project_name().to_owned()),
+            ("sheet set", ctx.id().to_string()),
+            (
+                "date",
+                title_block.date.clone().unwrap_or_else(|| "not dated".into()),
+            ),
+            ("revision", or_dash(title_block.revision.clone())),
+            ("model units", um.to_owned()),
+            ("drawing units", du.to_owned()),
+            ("material", or_dash(material.name.clone())),
+            ("thickness", or_dash(title_block.thickness.clone())),
+            (
+                "density",
+                or_dash(material.density_kg_m3.map(|d| format!("{d} kg/m3"))),
+            ),
+            ("sheets to buy", to_buy.clone()),
+            ("parts", parts_by_kind(&parts)),
+            ("cutting length", len(cutting_total)),
+            ("mass of the parts", kg(mass)),
+            ("mass of the sheets bought", kg(bought_mass)),
+            (
+                "material use",
+                format!("{} of the bought sheet area", pct(stats.bought_material_use)),
+            ),
+        ]
+        .into_iter()
+        .map(|(k, v)| vec![k.to_owned(), v])
+        .collect();
+        pdf.add_front_table_page(
+            &format!("{}: cut sheets ({})", ctx.project_name(), ctx.id()),
+            &["", ""],
+            &cover,
+        );
         let mut lines = vec![
             format!(
                 "Project: {} (model units: {um}; drawings in {du})",
@@ -427,26 +561,41 @@ impl Stage for Sheets {
                 pct(stats.used_area_material_use)
             ),
         ];
-        let to_buy = sheets_to_buy(&sheet_use, len);
         lines.push(format!("Sheets to buy: {to_buy}"));
-        for (name, u) in sheet_names.iter().zip(&sheet_use) {
-            lines.push(format!(
-                "Sheet {name}: {} x {}, {} parts, {} used",
-                len(u.width),
-                len(u.height),
-                u.parts,
-                pct(u.use_fraction)
-            ));
-        }
         for r in &reports {
             lines.extend(r.lines.iter().cloned());
         }
-        pdf.add_text_page("Summary", &lines);
+        pdf.add_front_text_page("Summary", &lines);
+        let sheet_rows: Vec<Vec<String>> = sheet_names
+            .iter()
+            .zip(&sheet_use)
+            .zip(&cutting)
+            .enumerate()
+            .map(|(i, ((name, u), c))| {
+                vec![
+                    format!("{name} ({} of {})", i + 1, sheet_names.len()),
+                    format!(
+                        "{} x {}",
+                        cpmesh_export::format_number(u.width * scale, 3),
+                        len(u.height)
+                    ),
+                    u.parts.to_string(),
+                    len(*c),
+                    pct(u.use_fraction),
+                ]
+            })
+            .collect();
+        pdf.add_front_table_page(
+            "Sheets",
+            &["sheet", "stock", "parts", "cutting length", "use"],
+            &sheet_rows,
+        );
         for r in &reports {
             for f in &r.figures {
-                pdf.add_figure_page(&f.title, &f.drawing);
+                pdf.add_front_figure_page(&f.title, &f.drawing);
             }
         }
+        // After the sheets: the reports' tables, for reference.
         for r in &reports {
             for t in &r.tables {
                 let header: Vec<&str> = t.header.iter().map(String::as_str).collect();
@@ -462,26 +611,26 @@ impl Stage for Sheets {
             .map(|p| (p.id.clone(), p.kind.clone()))
             .collect();
         let use_of: Vec<f64> = sheet_use.iter().map(|u| u.use_fraction).collect();
-        ctx.write_file("parts.csv", |w| {
-            writeln!(
-                w,
-                "# one row per part: its sheet (1-based), where it is on the sheet (sheet point = R(rotation) part point + (x, y), model units), and sheet_use, the part area of that sheet over its whole area"
-            )?;
-            writeln!(w, "id,kind,sheet,x_{um},y_{um},rotation_deg,sheet_use")?;
+        let table = parts_table(um);
+        ctx.write_documented("parts.csv", table.markdown(), |w| {
+            let mut t = table.writer(w)?;
             for ((id, kind), pl) in ids.iter().zip(&placements) {
-                writeln!(
-                    w,
-                    "{id},{kind},{},{},{},{},{:.4}",
-                    pl.sheet + 1,
-                    pl.x,
-                    pl.y,
-                    pl.rotation_deg(),
-                    use_of[pl.sheet]
-                )?;
+                t.row([
+                    id.clone(),
+                    kind.clone(),
+                    (pl.sheet + 1).to_string(),
+                    pl.x.to_string(),
+                    pl.y.to_string(),
+                    pl.rotation_deg().to_string(),
+                    format!("{:.4}", use_of[pl.sheet]),
+                ])?;
             }
-            Ok(())
+            t.finish()
         })?;
 
+        for f in ["cut_sheets.pdf", "sheets/", "parts.csv"] {
+            ctx.deliver(Recipient::Workshop, f);
+        }
         ctx.metric("sheets", stats.sheets);
         ctx.metric("sheets_to_buy", &to_buy);
         ctx.metric("sheets_lower_bound", stats.sheets_lower_bound);
@@ -504,20 +653,72 @@ impl Stage for Sheets {
         // Per sheet in sheet order: size, parts, part area, use of the whole sheet.
         ctx.metric("sheet_use", &sheet_use);
         ctx.metric("export_units", draw_units.name());
+        ctx.metric("cutting_length", cutting_total);
+        if let Some(m) = mass {
+            ctx.metric("part_mass_kg", m);
+        }
         ctx.metric("rows", format!("{:?}", layout.rows));
         ctx.metric("reports", reports.len());
         ctx.metric(
             "seconds",
             serde_json_like(nest_seconds, start.elapsed().as_secs_f64()),
         );
+        let folder = ctx.dir().unwrap_or_default().to_owned();
         ctx.output(
             "sheets",
             CutSheets {
                 layout,
                 parts,
                 stats,
+                set: ctx.id().to_string(),
+                folder,
+                material,
             },
         )
+    }
+}
+
+/// The definition of `parts.csv` (model units `um`).
+fn parts_table(um: &str) -> CsvTable {
+    CsvTable::new("parts.csv", "one row per part on the cut sheets of this folder")
+        .note(format!("Sheet point = R(rotation) part point + (x, y), in model units ({um}); the part point is in the part's own flat outline as drawn, and the sheet's lower left corner is (0, 0)."))
+        .col("id", "part id, as on the sheet label and in the part tables")
+        .col("kind", "part family: panel, plate, ...")
+        .col("sheet", "number of the sheet (1-based), as in sheets/sheet_<n>.dxf and the PDF")
+        .col(format!("x_{um}"), "translation of the part on its sheet, x")
+        .col(format!("y_{um}"), "translation of the part on its sheet, y")
+        .col("rotation_deg", "rotation of the part on its sheet, counter-clockwise (never mirrored)")
+        .col("sheet_use", "part area of that sheet over its whole area (0..1)")
+}
+
+/// The cutting length of every sheet (sum of [`FlatPart::cutting_length`] of its parts).
+fn per_sheet_cutting_length(layout: &Layout, parts: &[FlatPart]) -> Vec<f64> {
+    let mut c = vec![0.0; layout.sheets];
+    for (p, pl) in parts.iter().zip(&layout.placements) {
+        c[pl.sheet] += p.cutting_length();
+    }
+    c
+}
+
+/// "612 (600 panel, 12 plate)": the part count by kind in order of first appearance.
+fn parts_by_kind(parts: &[FlatPart]) -> String {
+    let mut kinds: Vec<(&str, usize)> = Vec::new();
+    for p in parts {
+        match kinds.iter_mut().find(|(k, _)| *k == p.kind) {
+            Some((_, n)) => *n += 1,
+            None => kinds.push((&p.kind, 1)),
+        }
+    }
+    let by: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
+    format!("{} ({})", parts.len(), by.join(", "))
+}
+
+impl SheetMaterial {
+    /// The mass of `area` (model units²) of this material, when thickness and
+    /// density are known.
+    pub fn mass_kg(&self, area: f64, model: Units) -> Option<f64> {
+        let m = model.factor_to(Units::Metres);
+        Some(area * m * m * self.thickness? * m * self.density_kg_m3?)
     }
 }
 
@@ -552,6 +753,40 @@ fn serde_json_like(nest: f64, total: f64) -> std::collections::BTreeMap<&'static
 mod tests {
     use super::*;
     use cpmesh_pipeline::OptionType;
+
+    #[test]
+    fn densities_convert_to_kg_per_m3_and_bad_ones_say_what_is_expected() {
+        assert_eq!(parse_density("7850 kg/m3").unwrap(), 7850.0);
+        assert_eq!(parse_density("2700kg/m^3").unwrap(), 2700.0);
+        assert_eq!(parse_density("2.7 g/cm3").unwrap(), 2700.0);
+        assert_eq!(parse_density("7.85 t/m\u{b3}").unwrap(), 7850.0);
+        for bad in ["7850", "7850 kg", "heavy", "-1 kg/m3", "0 g/cm3"] {
+            let e = parse_density(bad).unwrap_err();
+            assert!(e.contains(bad), "{e}");
+        }
+    }
+
+    #[test]
+    fn mass_is_area_times_thickness_times_density_in_metres() {
+        // 2 m² of 3 mm aluminium at 2700 kg/m³ is 16.2 kg, in mm and in m models.
+        let mm = SheetMaterial {
+            name: None,
+            thickness: Some(3.0),
+            density_kg_m3: Some(2700.0),
+        };
+        let got = mm.mass_kg(2.0e6, Units::Millimetres).unwrap();
+        assert!((got - 16.2).abs() < 1e-9, "{got}");
+        let m = SheetMaterial {
+            thickness: Some(0.003),
+            ..mm.clone()
+        };
+        assert!((m.mass_kg(2.0, Units::Metres).unwrap() - 16.2).abs() < 1e-9);
+        let no_density = SheetMaterial {
+            density_kg_m3: None,
+            ..mm
+        };
+        assert_eq!(no_density.mass_kg(2.0e6, Units::Millimetres), None);
+    }
 
     #[test]
     fn sheets_to_buy_counts_each_size_in_order_of_first_use() {
@@ -629,6 +864,9 @@ mod tests {
         .optional()
         .min(0.0),
         OptionSpec::one_of("paper", &["a3", "a4"], "PDF paper, landscape").default("\"a3\""),
+        OptionSpec::string("material", "").optional(),
+        OptionSpec::length("thickness", "").optional().min(0.0),
+        OptionSpec::string("density", "").optional(),
     ];
     /// The derive reproduces the hand-written option list exactly (names, types,
     /// defaults, bounds, input files, docs), so configs and STAGES.md are unchanged;

@@ -185,15 +185,19 @@ fn panels_and_sheets_end_to_end() {
 
     let parts_csv = std::fs::read_to_string(out.join("parts.csv")).unwrap();
     let lines: Vec<&str> = parts_csv.lines().collect();
-    assert!(lines[0].starts_with("# one row per part"));
-    assert_eq!(lines[1], "id,kind,sheet,x_mm,y_mm,rotation_deg,sheet_use");
-    assert_eq!(lines.len(), 614);
-    assert!(lines[2].starts_with("P001,panel,")); // 600 panels: three digits
-    assert!(lines[613].starts_with("B0012,plate,"));
+    // Plain CSV: the header on the first line; its documentation in tables.md.
+    assert_eq!(lines[0], "id,kind,sheet,x_mm,y_mm,rotation_deg,sheet_use");
+    assert_eq!(lines.len(), 613);
+    assert!(lines[1].starts_with("P001,panel,")); // 600 panels: three digits
+    assert!(lines[612].starts_with("B0012,plate,"));
+    let dict = std::fs::read_to_string(out.join("tables.md")).unwrap();
+    let documented = cpmesh_fab::documented_headers(&dict);
+    let parts_doc = documented.iter().find(|(f, _)| f == "parts.csv").unwrap();
+    assert_eq!(parts_doc.1.join(","), lines[0]);
     // sheet_use is the part area of the row's sheet over the sheet's whole area.
     let per_sheet = m("sheet_use");
-    let first: f64 = lines[2].rsplit(',').next().unwrap().parse().unwrap();
-    let sheet: usize = lines[2].split(',').nth(2).unwrap().parse().unwrap();
+    let first: f64 = lines[1].rsplit(',').next().unwrap().parse().unwrap();
+    let sheet: usize = lines[1].split(',').nth(2).unwrap().parse().unwrap();
     let expect = per_sheet[sheet - 1]["use_fraction"].as_f64().unwrap();
     assert!((first - expect).abs() <= 5e-5, "{first} vs {expect}"); // 4 decimals in the CSV
     assert!(m("sheets").as_u64() >= m("sheets_lower_bound").as_u64());
@@ -364,8 +368,8 @@ fn margin_too_large_is_reported_at_resolve_time() {
 fn check_panels_csv(path: &Path) {
     let cp = cpmesh_cp::demo_cp_mesh(10, Connectivity::Regular, 1).expect("demo CP mesh");
     let text = std::fs::read_to_string(path).unwrap();
-    assert!(text.starts_with("# "), "documented columns");
-    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    assert!(text.starts_with("id,face,"), "plain CSV: the header first");
+    let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(
         header[..5],
@@ -377,12 +381,11 @@ fn check_panels_csv(path: &Path) {
             "perimeter_mm"
         ]
     );
-    for name in &header {
-        assert!(
-            text.contains(&format!("#   {name}: ")),
-            "column {name} undocumented"
-        );
-    }
+    // Every column is documented, in order, in the folder's data dictionary.
+    let dict = std::fs::read_to_string(path.with_file_name("tables.md")).unwrap();
+    let documented = cpmesh_fab::documented_headers(&dict);
+    let (_, names) = documented.iter().find(|(f, _)| f == "panels.csv").unwrap();
+    assert_eq!(names, &header);
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 600);
     let col = |n: &str| header.iter().position(|h| *h == n).unwrap();

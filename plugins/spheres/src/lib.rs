@@ -51,6 +51,7 @@ use std::io::{self, Write};
 
 use cpmesh_cp::{CpDerived, CpMesh};
 use cpmesh_export::{Dxf3dWriter, Units};
+use cpmesh_fab::CsvTable;
 use cpmesh_fab::id::{IdFormat, IdKind};
 use cpmesh_pipeline::{
     ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
@@ -303,8 +304,21 @@ fn write_incircles_obj(w: &mut dyn Write, cp: &CpMesh, n: usize) -> io::Result<(
     Ok(())
 }
 
-/// `vertex_a`, `vertex_b`: the spheres (S ids) that touch there; `face_a`, `face_b`:
-/// the panels (P ids) whose incircles touch there (`face_b` empty on the boundary).
+/// The definition of `contacts.csv`.
+fn contacts_table(units: &str) -> CsvTable {
+    CsvTable::new("contacts.csv", "contact points: one row per mesh edge, where its two spheres touch")
+        .note(format!("Lengths in {units}."))
+        .col("id", "contact id")
+        .col("vertex_a", "sphere (S id, one per mesh vertex) at one end of the edge")
+        .col("vertex_b", "sphere at the other end")
+        .col("face_a", "panel (P id) whose incircle touches the edge there")
+        .col("face_b", "the panel on the other side; empty on the boundary")
+        .col(format!("x_{units}"), "contact point x")
+        .col(format!("y_{units}"), "contact point y")
+        .col(format!("z_{units}"), "contact point z")
+        .col("mismatch_rel", "|t^f - t^g| / l_ij: distance between the contact points of the two faces on this edge over the edge length; empty on the boundary")
+}
+
 fn write_contacts_csv(
     w: &mut dyn Write,
     rows: &[Contact],
@@ -317,14 +331,9 @@ fn write_contacts_csv(
         IdFormat::new(IdKind::Sphere, spheres),
         IdFormat::new(IdKind::Panel, faces),
     );
-    writeln!(
-        w,
-        "id,vertex_a,vertex_b,face_a,face_b,x_{units},y_{units},z_{units},mismatch_rel"
-    )?;
+    let mut t = contacts_table(units).writer(w)?;
     for (i, c) in rows.iter().enumerate() {
-        writeln!(
-            w,
-            "{},{},{},{},{},{},{},{},{}",
+        t.row([
             cid.id(i),
             sid.id(c.a as usize),
             sid.id(c.b as usize),
@@ -333,27 +342,30 @@ fn write_contacts_csv(
             num(c.point.x),
             num(c.point.y),
             num(c.point.z),
-            c.mismatch.map(|m| format!("{m:.3e}")).unwrap_or_default()
-        )?;
+            c.mismatch.map(|m| format!("{m:.3e}")).unwrap_or_default(),
+        ])?;
     }
-    Ok(())
+    t.finish()
+}
+
+/// The definition of `spheres.csv`.
+fn spheres_table(units: &str) -> CsvTable {
+    CsvTable::new("spheres.csv", "the sphere packing: one row per mesh vertex")
+        .note(format!("Lengths in {units}."))
+        .col("id", "sphere id (S..., one per mesh vertex), the group in spheres.obj")
+        .col(format!("x_{units}"), "sphere centre x")
+        .col(format!("y_{units}"), "sphere centre y")
+        .col(format!("z_{units}"), "sphere centre z")
+        .col(format!("radius_{units}"), "sphere radius")
 }
 
 fn write_spheres_csv(w: &mut dyn Write, s: &SpherePacking, units: &str) -> io::Result<()> {
     let ids = IdFormat::new(IdKind::Sphere, s.centres.len());
-    writeln!(w, "id,x_{units},y_{units},z_{units},radius_{units}")?;
+    let mut t = spheres_table(units).writer(w)?;
     for (i, (c, r)) in s.centres.iter().zip(&s.radii).enumerate() {
-        writeln!(
-            w,
-            "{},{},{},{},{}",
-            ids.id(i),
-            num(c.x),
-            num(c.y),
-            num(c.z),
-            num(*r)
-        )?;
+        t.row([ids.id(i), num(c.x), num(c.y), num(c.z), num(*r)])?;
     }
-    Ok(())
+    t.finish()
 }
 
 /// The DXF header declares the project's unit; an unknown name (the pipeline only
@@ -460,11 +472,13 @@ impl Stage for SpheresExport {
         ctx.write_file("spheres.obj", |w| {
             write_spheres_obj(w, &packing, o.sphere_style == "uv", o.segments)
         })?;
-        ctx.write_file("spheres.csv", |w| write_spheres_csv(w, &packing, &units))?;
+        ctx.write_documented("spheres.csv", spheres_table(&units).markdown(), |w| {
+            write_spheres_csv(w, &packing, &units)
+        })?;
         ctx.write_file("incircles.obj", |w| {
             write_incircles_obj(w, &cp, o.circle_segments as usize)
         })?;
-        ctx.write_file("contacts.csv", |w| {
+        ctx.write_documented("contacts.csv", contacts_table(&units).markdown(), |w| {
             write_contacts_csv(w, &rows, cp.positions.len(), cp.triangles.len(), &units)
         })?;
         let dxf =

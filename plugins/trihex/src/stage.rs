@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use cpmesh_cp::CpMesh;
 use cpmesh_export::{SvgOptions, Units, sheet_to_svg};
-use cpmesh_fab::{Report, ReportFigure, ReportTable, polygons_obj};
+use cpmesh_fab::{CsvTable, Report, ReportFigure, ReportTable, polygons_obj};
 use cpmesh_pipeline::{
     ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError, StageOptions,
     toml,
@@ -83,73 +83,107 @@ fn write_files(
         &panels,
     );
     ctx.write_bytes("trihex.obj", obj.as_bytes())?;
-    ctx.write_file("trihex_polygons.csv", |w| {
-        writeln!(
-            w,
-            "id,cp_vertex,corners,boundary,nonplanarity,irregularity_rel"
-        )?;
+    let polygons = CsvTable::new("trihex_polygons.csv", "tri-hex vertex polygons: one row per CP mesh vertex (the polygon of the contact points around it)")
+        .note("L is the mean tri-hex edge length; non-planarity is the distance of the corners from their best-fit plane relative to L (see the tri-hex stage).")
+        .col("id", "part id, as on the cut sheets and the group in trihex.obj")
+        .col("cp_vertex", "the CP mesh vertex (0-based) of the polygon")
+        .col("corners", "number of corners (tri-hex vertices = CP edges)")
+        .col("boundary", "true for an open polygon at the mesh boundary")
+        .col("nonplanarity", "non-planarity of the polygon")
+        .col("irregularity_rel", "interior polygons: max |distance to the centroid - mean distance| / L");
+    ctx.write_documented(&polygons.file, polygons.markdown(), |w| {
+        let mut out = polygons.writer(w)?;
         for (i, p) in t.polygons.iter().enumerate() {
-            writeln!(
-                w,
-                "{},{},{},{},{:e},{:e}",
+            out.row([
                 t.polygon_id(&opts.polygon_prefix, i),
-                p.vertex,
-                p.corners.len(),
-                p.boundary,
-                p.nonplanarity,
-                p.irregularity
-            )?;
+                p.vertex.to_string(),
+                p.corners.len().to_string(),
+                p.boundary.to_string(),
+                format!("{:e}", p.nonplanarity),
+                format!("{:e}", p.irregularity),
+            ])?;
         }
-        Ok(())
+        out.finish()
     })?;
     let shifts = t.shifts();
-    ctx.write_file("trihex_nodes.csv", |w| {
-        writeln!(
-            w,
-            "id,cp_edge,x_{units},y_{units},z_{units},axis_x,axis_y,axis_z,shift_rel"
-        )?;
+    let nodes = CsvTable::new("trihex_nodes.csv", "tri-hex vertices (nodes): one row per CP mesh edge (the vertex near its contact point)")
+        .note(format!("Lengths in {units}."))
+        .col("id", "node number (0-based)")
+        .col("cp_edge", "the CP mesh edge (0-based) whose contact point the node replaces")
+        .col(format!("x_{units}"), "node point x")
+        .col(format!("y_{units}"), "node point y")
+        .col(format!("z_{units}"), "node point z")
+        .col("axis_x", "unit node axis x")
+        .col("axis_y", "unit node axis y")
+        .col("axis_z", "unit node axis z")
+        .col("shift_rel", "distance of the node from its contact point / L");
+    ctx.write_documented(&nodes.file, nodes.markdown(), |w| {
+        let mut out = nodes.writer(w)?;
         for (e, p) in t.points.iter().enumerate() {
             let a = t.axes[e];
-            writeln!(
-                w,
-                "{e},{e},{},{},{},{},{},{},{:e}",
-                p.x, p.y, p.z, a.x, a.y, a.z, shifts[e]
-            )?;
+            out.row([
+                e.to_string(),
+                e.to_string(),
+                p.x.to_string(),
+                p.y.to_string(),
+                p.z.to_string(),
+                a.x.to_string(),
+                a.y.to_string(),
+                a.z.to_string(),
+                format!("{:e}", shifts[e]),
+            ])?;
         }
-        Ok(())
+        out.finish()
     })?;
-    ctx.write_file("trihex_beams.csv", |w| {
-        writeln!(w, "id,node_a,node_b,cp_face,length_{units},torsion_deg")?;
+    let beams = CsvTable::new("trihex_beams.csv", "tri-hex beams: one row per edge of a tri-hex triangle")
+        .note(format!("Lengths in {units}."))
+        .col("id", "beam number (0-based)")
+        .col("node_a", "node at end a (as in trihex_nodes.csv)")
+        .col("node_b", "node at end b")
+        .col("cp_face", "the CP mesh face (0-based) whose triangle the beam bounds")
+        .col(format!("length_{units}"), "distance between the two nodes")
+        .col("torsion_deg", "angle between the planes of the beam and each end's node axis");
+    ctx.write_documented(&beams.file, beams.markdown(), |w| {
+        let mut out = beams.writer(w)?;
         for (i, b) in t.beams.iter().enumerate() {
-            writeln!(
-                w,
-                "{i},{},{},{},{},{:e}",
-                b.ends[0], b.ends[1], b.face, b.length, b.torsion_deg
-            )?;
+            out.row([
+                i.to_string(),
+                b.ends[0].to_string(),
+                b.ends[1].to_string(),
+                b.face.to_string(),
+                b.length.to_string(),
+                format!("{:e}", b.torsion_deg),
+            ])?;
         }
-        Ok(())
+        out.finish()
     })?;
-    ctx.write_file("trihex_tradeoff.csv", |w| {
-        writeln!(
-            w,
-            "round,closeness_weight,regularity_weight,max_hexagon_nonplanarity,max_nonplanarity,max_shift_rel,mean_shift_rel,max_irregularity_rel,iterations"
-        )?;
+    let tradeoff = CsvTable::new("trihex_tradeoff.csv", "tri-hex continuation: one row per round (planarity against closeness to the contact points)")
+        .note("Weights multiply squared residuals; shifts and irregularity are relative to L.")
+        .col("round", "round number (1-based)")
+        .col("closeness_weight", "weight of the closeness term (iii)")
+        .col("regularity_weight", "weight of the regularity term (ii)")
+        .col("max_hexagon_nonplanarity", "max non-planarity over the hexagons (valence-6 polygons)")
+        .col("max_nonplanarity", "max non-planarity over all polygons with four or more vertices")
+        .col("max_shift_rel", "largest vertex shift from its contact point / L")
+        .col("mean_shift_rel", "mean vertex shift from its contact point / L")
+        .col("max_irregularity_rel", "max irregularity over the interior polygons / L")
+        .col("iterations", "solver iterations of the round");
+    ctx.write_documented(&tradeoff.file, tradeoff.markdown(), |w| {
+        let mut out = tradeoff.writer(w)?;
         for (i, r) in t.rounds.iter().enumerate() {
-            writeln!(
-                w,
-                "{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{}",
-                i + 1,
-                r.closeness_weight,
-                r.regularity_weight,
-                r.max_hexagon_nonplanarity,
-                r.max_nonplanarity,
-                r.max_shift,
-                r.mean_shift,
-                r.max_irregularity,
-                r.cost.iterations
-            )?;
+            out.row([
+                (i + 1).to_string(),
+                format!("{:e}", r.closeness_weight),
+                format!("{:e}", r.regularity_weight),
+                format!("{:e}", r.max_hexagon_nonplanarity),
+                format!("{:e}", r.max_nonplanarity),
+                format!("{:e}", r.max_shift),
+                format!("{:e}", r.mean_shift),
+                format!("{:e}", r.max_irregularity),
+                r.cost.iterations.to_string(),
+            ])?;
         }
-        Ok(())
+        out.finish()
     })
 }
 

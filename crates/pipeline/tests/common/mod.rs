@@ -211,7 +211,12 @@ impl Stage for Beams {
     }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let cp = ctx.input::<Numbers>("cp")?;
-        ctx.write_bytes("sub/beams.csv", format!("n\n{}\n", cp.0.len()).as_bytes())?;
+        let n = cp.0.len();
+        ctx.write_documented(
+            "sub/beams.csv",
+            "## beams.csv\n\nthe beam count\n\n| column | meaning |\n| --- | --- |\n| `n` | beams |\n".into(),
+            |w| write!(w, "n\n{n}\n"),
+        )?;
         ctx.output("beams", cp.0.len())
     }
 }
