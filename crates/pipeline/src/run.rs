@@ -718,6 +718,7 @@ fn run_stages(
                     name: s.name(),
                     metrics,
                     files,
+                    deliveries,
                     seconds,
                 },
                 error: RunError::Stage {
@@ -747,7 +748,13 @@ fn run_stages(
             seconds,
         });
     }
-    write_data_dictionaries(dir, &docs, &mut reports)?;
+    if let Err(error) = write_data_dictionaries(dir, &docs, &mut reports) {
+        // Every stage ran, but the folder's tables.md could not be written: the run
+        // fails as the last stage's, which documented those tables.
+        if let Some(failed) = reports.pop() {
+            return Err(StagesFailed { done: reports, failed, error });
+        }
+    }
     Ok(reports)
 }
 
