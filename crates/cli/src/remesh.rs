@@ -34,7 +34,7 @@ pub struct RemeshChoices {
     #[arg(long)]
     pub lloyd_iterations: Option<usize>,
     /// Refuse a target whose output is estimated above this many faces (checked before
-    /// any work; about 530 bytes of memory per face).
+    /// any work; about 1.4 kB of memory per face).
     #[arg(long, default_value_t = cpmesh_remesh::DEFAULT_MAX_FACES)]
     pub max_faces: usize,
 }

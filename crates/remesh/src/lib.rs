@@ -126,10 +126,10 @@ pub struct RemeshOptions {
     pub max_faces: usize,
 }
 
-/// The default [`RemeshOptions::max_faces`]: 5 million faces, about 2.6 GB of peak
-/// memory in the remesher (measured: 530 bytes per output face with Φ's BVH, see
-/// docs/notes/hardening-bounds.md), and more than the CP solver takes on a 24 GiB
-/// machine. `cpmesh remesh --max-faces` and `mesh.remesh`'s `max_faces` raise it.
+/// The default [`RemeshOptions::max_faces`]: 5 million faces, about 7 GB of peak
+/// memory in the remesher (measured: 144 MB peak for 100 000 output faces, 1.4 kB a
+/// face, see docs/notes/hardening-bounds.md), within a 24 GiB machine and more than the
+/// CP solver takes on one. `cpmesh remesh --max-faces` and `mesh.remesh`'s `max_faces` raise it.
 pub const DEFAULT_MAX_FACES: usize = 5_000_000;
 
 impl Default for RemeshOptions {
@@ -168,7 +168,7 @@ pub enum RemeshError {
         "the target asks for about {estimate:.3e} faces, above the cap of {cap} faces; ask \
          for fewer (a longer edge length or a smaller face count) or raise the cap \
          (`cpmesh remesh --max-faces`, mesh.remesh option `max_faces`) if the machine has \
-         the memory (about 530 bytes per face)"
+         the memory (about 1.4 kB per face)"
     )]
     TooManyFaces { estimate: f64, cap: usize },
     #[error("{0}")]
