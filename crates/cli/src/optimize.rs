@@ -287,15 +287,21 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
     } else {
         print_table(&result, &output);
     }
-    if result.summary.converged {
+    let s = &result.summary;
+    let what = if s.converged {
+        let kinds: Vec<&str> = s.obstructions.iter().map(|o| o.kind.as_str()).collect();
+        format!("an exact CP mesh, but not a success ({})", kinds.join(", "))
+    } else {
+        format!("not an exact CP mesh (δ_bp = {:.3e})", s.quality.delta_bp)
+    };
+    if s.success {
         Ok(ExitCode::SUCCESS)
     } else if options.allow_inexact {
-        eprintln!("warning: not an exact CP mesh (--allow-inexact: exit 0)");
+        eprintln!("warning: {what} (--allow-inexact: exit 0)");
         Ok(ExitCode::SUCCESS)
     } else {
         eprintln!(
-            "error: not an exact CP mesh (δ_bp = {:.3e}); the best mesh is in {}; exit code {INEXACT_EXIT_CODE} (--allow-inexact to accept it)",
-            result.summary.quality.delta_bp,
+            "error: {what}; the best mesh is in {}; exit code {INEXACT_EXIT_CODE} (--allow-inexact to accept it)",
             output.display()
         );
         Ok(ExitCode::from(INEXACT_EXIT_CODE))
@@ -303,14 +309,15 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
 }
 
 /// Exit code of `cpmesh optimize` when the result is not an exact CP mesh (δ_bp above
-/// the tolerance, or degenerate): the best mesh and its summary are written all the same.
+/// the tolerance, or degenerate) or not a success (Φ lost, ∂Φ uncovered, a kept loop off
+/// ∂Φ, knife-edge faces): the best mesh and its summary are written all the same.
 /// `cpmesh remesh` uses it too, for a degenerate remesh (written to be looked at).
 /// `--allow-inexact` turns it into 0.
 pub const INEXACT_EXIT_CODE: u8 = 3;
 
 pub fn summary_json(r: &CpResult, output: &std::path::Path) -> serde_json::Value {
     let s = &r.summary;
-    serde_json::json!({
+    let mut j = serde_json::json!({
         "output": output.display().to_string(),
         "energy": s.energy,
         "n_variables": s.n_variables,
@@ -356,7 +363,13 @@ pub fn summary_json(r: &CpResult, output: &std::path::Path) -> serde_json::Value
         "boundary_loops": s.boundary_loops,
         "pinned_corners": s.pinned_corners,
         "notes": s.notes,
-    })
+    });
+    // The verdict and its measures (beside the macro: its recursion limit).
+    j["success"] = serde_json::json!(s.success);
+    j["coverage"] = serde_json::json!(s.coverage);
+    j["modulus"] = serde_json::json!(s.modulus);
+    j["boundary_loop_kept"] = serde_json::json!(s.boundary_loop_kept);
+    j
 }
 
 fn print_table(r: &CpResult, output: &std::path::Path) {
@@ -385,6 +398,7 @@ fn print_table(r: &CpResult, output: &std::path::Path) {
         "smallest angle {:.2}°  shortest edge {:.2e} of the mean  drift from Φ {:.3e}  boundary drift from ∂Φ {:.3e} (model units)",
         q.min_angle_deg, q.shortest_edge_ratio, q.surface_drift, q.boundary_drift
     );
+    print_coverage(s);
     for d in &s.degenerate {
         println!("DEGENERATE: {d}");
     }
@@ -393,16 +407,83 @@ fn print_table(r: &CpResult, output: &std::path::Path) {
     }
     println!(
         "{}: {}",
-        if s.converged {
-            "exact CP mesh"
-        } else {
-            "NOT an exact CP mesh (best mesh written)"
+        match (s.converged, s.success) {
+            (true, true) => "exact CP mesh",
+            (true, false) => "exact CP mesh but NOT a success (best mesh written)",
+            (false, _) => "NOT an exact CP mesh (best mesh written)",
         },
         output.display()
     );
     for n in &s.notes {
         println!("note: {n}");
     }
+}
+
+/// Coverage of Φ by the result beside the start's, overall and per loop of ∂Φ, and each
+/// kept mesh loop's drift from ∂Φ.
+fn print_coverage(s: &cpmesh_cp::CpSummary) {
+    let c = &s.coverage;
+    let pct = |d: f64| 100.0 * d / c.diagonal;
+    let (Some(r), start) = (&c.result, &c.start) else {
+        println!("coverage of Φ: not measured (the result has no faces to project onto)");
+        return;
+    };
+    let st = |f: &dyn Fn(&cpmesh_cp::Coverage) -> f64| {
+        start.as_ref().map_or("–".into(), |s| {
+            format!("{:.3e} ({:.2} %)", f(s), pct(f(s)))
+        })
+    };
+    println!(
+        "Φ → result {:.3e} ({:.2} % of the diagonal); start {}",
+        r.phi_to_mesh,
+        pct(r.phi_to_mesh),
+        st(&|s| s.phi_to_mesh)
+    );
+    for (k, &kept) in c.loop_kept.iter().enumerate() {
+        let (d, sd, what) = if kept {
+            (
+                r.loop_to_boundary[k],
+                st(&|s| s.loop_to_boundary[k]),
+                "to the edge, kept on ∂Φ",
+            )
+        } else {
+            (
+                r.loop_to_mesh[k],
+                st(&|s| s.loop_to_mesh[k]),
+                "to the mesh, free",
+            )
+        };
+        println!(
+            "  ∂Φ loop {k} → result {d:.3e} ({:.2} %; {what}); start {sd}",
+            pct(d)
+        );
+    }
+    for (k, d) in s.boundary_loop_drift.iter().enumerate() {
+        println!(
+            "  mesh boundary loop {k}: {}, drift from ∂Φ {d:.3e} ({:.3} %)",
+            if s.boundary_loop_kept.get(k) == Some(&true) {
+                "kept on ∂Φ"
+            } else {
+                "free on Φ"
+            },
+            pct(*d)
+        );
+    }
+    if let Some(m) = &s.modulus {
+        println!(
+            "annulus modulus (height / circumference): Φ {:.4}, connectivity {:.4} (mismatch {:+.2} %), result {:.4}",
+            m.phi,
+            m.connectivity,
+            100.0 * m.mismatch,
+            m.result
+        );
+    }
+    println!(
+        "faces below {}°: {} (start {})",
+        cpmesh_cp::SLIVER_ANGLE_DEG,
+        c.knife_edge_faces,
+        c.start_knife_edge_faces
+    );
 }
 
 /// The triangle mesh of a file's polygon mesh, fan-split when `triangulate`; a refusal

@@ -277,9 +277,20 @@ pub struct TableArgs {
     /// remeshed run): the same meshes at other resolutions, to see how robust a result is.
     #[arg(long, value_name = "NUMBER")]
     pub faces_factor: Option<f64>,
+    /// The boundaries table instead (remeshed runs only): exact and success, drift of the
+    /// kept loops from ∂Φ, coverage of Φ overall and per loop of ∂Φ beside the start's,
+    /// smallest angle and knife-edge faces, what failed.
+    #[arg(long)]
+    pub boundaries: bool,
+    /// Add the building shapes made in code to the folder's meshes: an open tube (height 3
+    /// × radius) and a hyperbolic paraboloid roof over 20 × 12 m.
+    #[arg(long)]
+    pub building_shapes: bool,
 }
 
 struct Run {
+    /// The summary `cpmesh optimize --json` printed.
+    json: Option<serde_json::Value>,
     delta_bp: Option<f64>,
     iterations: Option<u64>,
     seconds: f64,
@@ -338,6 +349,7 @@ fn optimize_once(
     let Some(j) = json else {
         let err = String::from_utf8_lossy(&output.stderr);
         return Ok(Run {
+            json: None,
             delta_bp: None,
             iterations: None,
             seconds,
@@ -351,6 +363,7 @@ fn optimize_once(
         .and_then(|l| TriMesh::try_from(l.mesh).ok())
         .and_then(|m| distances(&m, phi).ok());
     Ok(Run {
+        json: Some(j.clone()),
         delta_bp: j["delta_bp"].as_f64(),
         iterations: j["iterations"].as_u64(),
         seconds: j["seconds"].as_f64().unwrap_or(seconds),
@@ -401,6 +414,14 @@ pub fn table(a: TableArgs) -> Result<ExitCode> {
     files.sort();
     let tmp = std::env::temp_dir().join(format!("cpmesh-remesh-table-{}", std::process::id()));
     std::fs::create_dir_all(&tmp)?;
+    if a.building_shapes {
+        files.extend(write_building_shapes(&tmp)?);
+    }
+    if a.boundaries {
+        let r = boundaries_table(&a, &files, &tmp);
+        let _ = std::fs::remove_dir_all(&tmp);
+        return r;
+    }
     println!(
         "| mesh | class | V | F | as given: δ_bp | it | s | out→Φ | Φ→out | drift | remeshed: δ_bp | it | s | out→Φ | Φ→out | drift | remeshed F, min angle, ≥30° |"
     );
@@ -471,6 +492,164 @@ pub fn table(a: TableArgs) -> Result<ExitCode> {
     }
     let _ = std::fs::remove_dir_all(&tmp);
     Ok(ExitCode::SUCCESS)
+}
+
+/// The building shapes of `--building-shapes` as OBJ files in `dir`: the tube and the
+/// roof of the boundaries tests (crates/cli/tests/boundaries_cli.rs).
+fn write_building_shapes(dir: &Path) -> Result<Vec<PathBuf>> {
+    use cpmesh_surface::building::{hypar_roof, open_tube};
+    let shapes = [
+        ("tube-r1-h3.obj", open_tube(1.0, 3.0, 48, 28)),
+        ("hypar-roof-20x12.obj", hypar_roof(10.0, 6.0, 2.0, 20, 12)),
+    ];
+    let mut out = Vec::new();
+    for (name, (positions, triangles)) in shapes {
+        let p = dir.join(name);
+        write_mesh(
+            &p,
+            &PolyMesh::from(TriMesh {
+                positions,
+                triangles,
+            }),
+        )?;
+        out.push(p);
+    }
+    Ok(out)
+}
+
+/// `remesh-table --boundaries`: one row per mesh, remeshed and optimized with the
+/// defaults (and `--optimize-options`).
+fn boundaries_table(a: &TableArgs, files: &[PathBuf], tmp: &Path) -> Result<ExitCode> {
+    println!(
+        "| mesh | class | F | exact | success | it | s | kept-loop drift | Φ→result (start) | ∂Φ loops → result edge (start) | min angle | faces < 15° (start) | modulus mismatch | failed |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for f in files {
+        let name = f
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let phi = match read_triangles(f, true) {
+            Ok(m) => m,
+            Err(e) => {
+                println!("| {name} | unreadable: {e:#} |");
+                continue;
+            }
+        };
+        let class = phi.topology().map_or_else(
+            |e| format!("invalid: {e}"),
+            |t| class_of(&cpmesh_remesh::TopologySummary::of(&t)),
+        );
+        let input = if read_mesh(f).is_ok_and(|l| !l.mesh.is_triangle_mesh()) {
+            let p = tmp.join(format!("{name}.triangulated.obj"));
+            write_mesh(&p, &PolyMesh::from(phi.clone()))?;
+            p
+        } else {
+            f.clone()
+        };
+        let run = optimize_once(&input, &phi, true, &a.optimize_options, tmp)?;
+        let Some(j) = &run.json else {
+            println!("| {name} | {class} | failed: {} |", run.notes.join("; "));
+            continue;
+        };
+        println!(
+            "| {name} | {class} | {} |",
+            boundaries_cells(j, run.seconds)
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The cells of a `--boundaries` row from one `cpmesh optimize --json` summary.
+fn boundaries_cells(j: &serde_json::Value, seconds: f64) -> String {
+    let c = &j["coverage"];
+    let d = c["diagonal"].as_f64().unwrap_or(f64::NAN);
+    let pct = |v: &serde_json::Value| {
+        v.as_f64()
+            .map_or("–".into(), |x| format!("{:.2} %", 100.0 * x / d))
+    };
+    let yes = |v: &serde_json::Value| {
+        if v.as_bool() == Some(true) {
+            "✓"
+        } else {
+            "✗"
+        }
+    };
+    let kept = j["boundary_loop_kept"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    let drift = j["boundary_loop_drift"]
+        .as_array()
+        .map(|a| {
+            let v: Vec<String> = a
+                .iter()
+                .zip(&kept)
+                .map(|(x, k)| {
+                    format!(
+                        "{}{}",
+                        pct(x),
+                        if k.as_bool() == Some(true) {
+                            ""
+                        } else {
+                            " free"
+                        }
+                    )
+                })
+                .collect();
+            v.join(", ")
+        })
+        .unwrap_or_default();
+    let loops = c["loop_kept"]
+        .as_array()
+        .map(|a| {
+            let v: Vec<String> = (0..a.len())
+                .map(|k| {
+                    let field = if a[k].as_bool() == Some(true) {
+                        "loop_to_boundary"
+                    } else {
+                        "loop_to_mesh"
+                    };
+                    format!(
+                        "{} ({}){}",
+                        pct(&c["result"][field][k]),
+                        pct(&c["start"][field][k]),
+                        if a[k].as_bool() == Some(true) {
+                            ""
+                        } else {
+                            " free"
+                        }
+                    )
+                })
+                .collect();
+            v.join(", ")
+        })
+        .unwrap_or_default();
+    let failed: Vec<String> = j["obstructions"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|o| o["kind"].as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default();
+    let modulus = j["modulus"]["mismatch"]
+        .as_f64()
+        .map_or("–".into(), |m| format!("{m:+.3}"));
+    format!(
+        "{} | {} | {} | {} | {:.2} | {drift} | {} ({}) | {loops} | {:.1}° | {} ({}) | {modulus} | {}",
+        j["n_faces"],
+        yes(&j["exact"]),
+        yes(&j["success"]),
+        j["iterations"],
+        j["seconds"].as_f64().unwrap_or(seconds),
+        pct(&c["result"]["phi_to_mesh"]),
+        pct(&c["start"]["phi_to_mesh"]),
+        j["min_angle_deg"].as_f64().unwrap_or(f64::NAN),
+        c["knife_edge_faces"],
+        c["start_knife_edge_faces"],
+        failed.join(", ")
+    )
 }
 
 #[cfg(test)]

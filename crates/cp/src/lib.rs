@@ -17,15 +17,18 @@
 //! ```
 
 mod chart;
+pub mod coverage;
 pub mod derived;
 mod exactness;
 mod frame;
 pub use exactness::{STAGE_DELTA_BP, report_input_exactness};
 pub mod geometry;
+pub mod modulus;
 pub mod options;
 pub mod residuals;
 mod solver;
 
+pub use coverage::{Coverage, CoverageReport};
 pub use derived::{ConnectivityError, CpDerived, DualEdge};
 pub use geometry::{
     COLLAPSE_RATIO, CpGeometry, CpQuality, DEGENERATE_ANGLE_DEG, DEGENERATE_EDGE_RATIO, Incircle,

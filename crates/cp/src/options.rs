@@ -89,12 +89,29 @@ pub struct CpOptions {
     /// far from Φ would be projected onto it in one step and collapse.
     #[option(default = 0.05, min = 1e-12)]
     pub max_reference_distance: f64,
-    /// Go on when the result is not an exact CP mesh (flagged as inexact); otherwise a pipeline stops and `cpmesh optimize` exits 3
+    /// Go on when the result is not an exact CP mesh or not a success (Φ lost, a boundary loop off ∂Φ, knife-edge faces; flagged); otherwise a pipeline stops and `cpmesh optimize` exits 3
     ///
     /// The solver itself ignores it: it tells the caller (the `cp.optimize` stage, the
     /// `cpmesh optimize` command) what to do with a result that is not exact.
     #[option(default = false)]
     pub allow_inexact: bool,
+    /// How much more of Φ the result may leave uncovered than its start did (the one-sided distance Φ → mesh), as a fraction of the bounding-box diagonal; more is not a success
+    ///
+    /// The start's own coverage is what its resolution could follow (a scan's fine
+    /// relief at coarse panels); beyond it, the solve gave Φ up (a tube's free loop slid
+    /// up the wall). `cpmesh optimize` then exits 3 and a pipeline stops, as for an
+    /// inexact δ_bp, unless allow_inexact.
+    #[option(default = 0.0025, min = 0.0)]
+    pub coverage_margin: f64,
+    /// How far a point of ∂Φ may be from the result's edge (a loop kept on ∂Φ) or from the result (a free loop), as a fraction of the bounding-box diagonal; farther is not a success
+    ///
+    /// A strip or a corner of Φ left uncovered at its edge is a wrong drawing where the
+    /// surface sits on walls and foundations (0.5 % of a 20 m roof's diagonal: 12 cm).
+    #[option(default = 0.005, min = 0.0)]
+    pub boundary_coverage: f64,
+    /// How far a vertex of a boundary loop kept on ∂Φ may end from ∂Φ, as a fraction of the bounding-box diagonal; farther is not a success
+    #[option(default = 0.001, min = 0.0)]
+    pub boundary_tolerance: f64,
     /// A boundary point is a corner when its tangent turns by more than this (degrees)
     ///
     /// Default 60: the zigzag of a structured grid's boundary (turns of ~40°) is not a
@@ -181,6 +198,9 @@ impl Default for CpOptions {
             boundary_loops: BoundaryLoops::Outer,
             max_reference_distance: 0.05,
             allow_inexact: false,
+            coverage_margin: 0.0025,
+            boundary_coverage: 0.005,
+            boundary_tolerance: 0.001,
             corner_angle_deg: 60.0,
             relax_boundary: true,
             relax_proximity: true,

@@ -4,6 +4,7 @@
 
 use crate::CpError;
 use crate::chart::{Chart, Freedom, OnChart};
+use crate::coverage::{self, CoverageReport};
 use crate::geometry::{
     CpGeometry, CpQuality, DEGENERATE_EDGE_RATIO, SLIVER_ANGLE_DEG, delta_bp_roundoff, is_flat,
     nan_is_inf, quality,
@@ -66,6 +67,16 @@ pub struct CpSummary {
     /// An exact CP mesh: δ_bp finite and ≤ max(cp_tolerance, its floor), and nothing
     /// degenerate (see `degenerate`). False is a failure, whatever else the summary says.
     pub converged: bool,
+    /// The verdict: exact (`converged`), and the result covers Φ as its start did (to
+    /// `coverage_margin`), reaches ∂Φ (`boundary_coverage`), keeps its kept loops on ∂Φ
+    /// (`boundary_tolerance`) and has no knife-edge face where its start had none
+    /// (`coverage.failures` says what failed). False is a failure.
+    pub success: bool,
+    /// Coverage of Φ by the result and by the start, overall and per loop of ∂Φ.
+    pub coverage: CoverageReport,
+    /// For a mesh with two boundary loops (an annulus): the conformal moduli of Φ, the
+    /// connectivity and the result, and the mismatch of the first two.
+    pub modulus: Option<crate::modulus::ModulusReport>,
     pub seconds: f64,
     pub times: PhaseTimes,
     /// Time in measuring quality between rounds (projections, geometry).
@@ -90,11 +101,14 @@ pub struct CpSummary {
     /// Per boundary loop of the mesh, the largest distance of its vertices to ∂Φ (model
     /// units; free loops drift by design).
     pub boundary_loop_drift: Vec<f64>,
+    /// Per boundary loop of the mesh, whether it is kept on ∂Φ.
+    pub boundary_loop_kept: Vec<bool>,
     pub pinned_corners: usize,
     /// Why the result is degenerate (collapsed edges, flat faces, non-finite measures,
     /// smallest angle or shortest edge below the bounds of [`CpQuality::degeneracies`]).
     pub degenerate: Vec<String>,
-    /// What keeps a non-exact result from being exact, each with a number and a remedy.
+    /// What keeps the result from being exact or a success (coverage, boundary drift,
+    /// knife edges), each with a number and a remedy.
     pub obstructions: Vec<Obstruction>,
     /// The round whose end point is the result (the best of all rounds).
     pub result_round: String,
@@ -891,6 +905,9 @@ impl Solver<'_> {
             n_faces: self.triangles.len(),
             iterations: 0,
             converged: false,
+            success: false,
+            coverage: CoverageReport::default(),
+            modulus: None,
             seconds: 0.0,
             times: PhaseTimes::default(),
             measure_seconds: 0.0,
@@ -908,6 +925,9 @@ impl Solver<'_> {
             boundary_loops: topo.boundary_loops().len(),
             boundary_loops_kept: sh.boundary.kept_loops.len(),
             boundary_loop_drift: Vec::new(),
+            boundary_loop_kept: (0..topo.boundary_loops().len())
+                .map(|k| sh.boundary.kept_loops.contains(&k))
+                .collect(),
             pinned_corners,
             degenerate: Vec::new(),
             obstructions: Vec::new(),
@@ -1936,6 +1956,17 @@ impl Solver<'_> {
                 100.0 * q.surface_drift / diameter
             ));
         }
+        let failures = self.judge_coverage(sh, &positions, &mut summary, schedule.relaxed_to);
+        if summary.converged && !failures.is_empty() {
+            let list: Vec<String> = failures
+                .iter()
+                .map(|ob| format!("{}: {}", ob.kind, ob.detail))
+                .collect();
+            summary.notes.push(format!(
+                "exact CP mesh, but not a success: {}",
+                list.join("; ")
+            ));
+        }
         if !summary.converged {
             summary.obstructions = self.obstructions(&summary, diameter);
             let list: Vec<String> = summary
@@ -1950,6 +1981,7 @@ impl Solver<'_> {
                 list.join("; ")
             ));
         }
+        summary.obstructions.extend(failures);
         let radii = match o.energy {
             Energy::Bp => (0..n).map(|i| x[4 * i + 3]).collect(),
             Energy::Cp => geometry.vertex_radii.clone(),
@@ -1961,6 +1993,145 @@ impl Solver<'_> {
             geometry,
             summary,
         }
+    }
+
+    /// The verdict beyond δ_bp: how much of Φ the result and the start cover (overall and
+    /// per loop of ∂Φ), and what keeps an exact result from being a success: Φ lost
+    /// beyond `coverage_margin`, ∂Φ left uncovered beyond `boundary_coverage`, a kept
+    /// loop off ∂Φ beyond `boundary_tolerance`, knife-edge faces the start had not. Sets
+    /// `summary.coverage` and `summary.success`; returns the failures.
+    fn judge_coverage(
+        &self,
+        sh: &Shared,
+        positions: &[DVec3],
+        summary: &mut CpSummary,
+        relaxed_to: f64,
+    ) -> Vec<Obstruction> {
+        let o = self.options;
+        let t = Instant::now();
+        let diagonal = bbox_diameter(self.positions);
+        let (samples, sampled) = coverage::samples_of(
+            self.surface.as_ref(),
+            self.positions,
+            &self.triangles,
+            self.topology,
+        );
+        let result = coverage::measure(&samples, positions, &self.triangles, diagonal);
+        let start = coverage::measure(&samples, self.positions, &self.triangles, diagonal);
+        let loops = self.topology.boundary_loops();
+        let kept: Vec<&[u32]> = sh
+            .boundary
+            .kept_loops
+            .iter()
+            .map(|&k| loops[k].as_slice())
+            .collect();
+        let loop_kept = coverage::kept_loops_of_phi(&samples, self.positions, &kept);
+        let (_, start_knife_edge_faces) = angle_stats(self.positions, &self.triangles);
+        let knife_edge_faces = summary.quality.sliver_faces;
+        let pct = |d: f64| 100.0 * d / diagonal;
+        let mut failures = Vec::new();
+        match (&result, &start) {
+            (None, _) => failures.push(Obstruction {
+                kind: "coverage".into(),
+                value: f64::INFINITY,
+                detail: "how much of Φ the result covers could not be measured (its faces \
+                         cannot be projected onto)"
+                    .into(),
+                remedy: "see the degeneracies; remesh (`--remesh`)".into(),
+            }),
+            (Some(r), s) => {
+                let start_phi = s.as_ref().map_or(0.0, |s| s.phi_to_mesh);
+                if r.phi_to_mesh > start_phi + o.coverage_margin * diagonal {
+                    let free = !sh.boundary.free_loops.is_empty();
+                    failures.push(Obstruction {
+                        kind: "coverage".into(),
+                        value: r.phi_to_mesh_fraction,
+                        detail: format!(
+                            "a point of Φ is {:.3e} ({:.2} % of the diagonal) from the result; the start left at most {:.3e} ({:.2} %) uncovered, and coverage_margin allows {} % more",
+                            r.phi_to_mesh,
+                            pct(r.phi_to_mesh),
+                            start_phi,
+                            pct(start_phi),
+                            100.0 * o.coverage_margin
+                        ),
+                        remedy: if free {
+                            "boundary_loops = \"all\" (`--boundary-loops all`): a loop left free on Φ slides along it and gives up the strip it leaves".into()
+                        } else {
+                            "a finer start (`--remesh-faces`), or allow_inexact to accept it".into()
+                        },
+                    });
+                }
+                for (k, &on) in loop_kept.iter().enumerate() {
+                    let (d, sd, from) = if on {
+                        let sd = s.as_ref().map_or(0.0, |s| s.loop_to_boundary[k]);
+                        (r.loop_to_boundary[k], sd, "the result's edge")
+                    } else {
+                        let sd = s.as_ref().map_or(0.0, |s| s.loop_to_mesh[k]);
+                        (r.loop_to_mesh[k], sd, "the result (a loop left free)")
+                    };
+                    if d > o.boundary_coverage * diagonal {
+                        failures.push(Obstruction {
+                            kind: "boundary coverage".into(),
+                            value: d / diagonal,
+                            detail: format!(
+                                "a point of ∂Φ loop {k} ({} edges) is {d:.3e} ({:.2} % of the diagonal) from {from}, beyond boundary_coverage = {} % (the start: {:.2} %)",
+                                samples.boundary_loops[k].len() / 2,
+                                pct(d),
+                                100.0 * o.boundary_coverage,
+                                pct(sd)
+                            ),
+                            remedy: if sd > o.boundary_coverage * diagonal {
+                                "the start itself does not reach ∂Φ this closely: a finer start (`--remesh-faces`)".into()
+                            } else if !on {
+                                "boundary_loops = \"all\" (`--boundary-loops all`)".into()
+                            } else {
+                                "the boundary was given up for exactness (corners cut, loops pulled in): a start whose connectivity fits ∂Φ, or allow_inexact to accept it".into()
+                            },
+                        });
+                    }
+                }
+            }
+        }
+        for (k, &d) in summary.boundary_loop_drift.iter().enumerate() {
+            if summary.boundary_loop_kept[k] && d > o.boundary_tolerance * diagonal {
+                failures.push(Obstruction {
+                    kind: "boundary drift".into(),
+                    value: d / diagonal,
+                    detail: format!(
+                        "boundary loop {k} of the mesh ({} vertices), kept on ∂Φ, ends {d:.3e} ({:.3} % of the diagonal) off it, beyond boundary_tolerance = {} % (λ3 relaxed to {:e})",
+                        loops[k].len(),
+                        pct(d),
+                        100.0 * o.boundary_tolerance,
+                        relaxed_to
+                    ),
+                    remedy: "an exact CP mesh with this connectivity needs the boundary off ∂Φ (corners, or the conformal modulus of several kept loops): a start whose connectivity fits Φ's modulus, or allow_inexact to accept it".into(),
+                });
+            }
+        }
+        if knife_edge_faces > 0 && start_knife_edge_faces == 0 {
+            failures.push(Obstruction {
+                kind: "knife edges".into(),
+                value: knife_edge_faces as f64,
+                detail: format!(
+                    "{knife_edge_faces} faces of the result have an angle below {SLIVER_ANGLE_DEG}° (smallest {:.1}°), the start had none",
+                    summary.quality.min_angle_deg
+                ),
+                remedy: "a finer start (`--remesh-faces`), or allow_inexact to accept the panels".into(),
+            });
+        }
+        summary.success = summary.converged && failures.is_empty();
+        summary.modulus = crate::modulus::report(self.positions, positions, self.topology);
+        summary.coverage = CoverageReport {
+            diagonal,
+            sampled: sampled.into(),
+            result,
+            start,
+            loop_kept,
+            knife_edge_faces,
+            start_knife_edge_faces,
+        };
+        summary.measure_seconds += t.elapsed().as_secs_f64();
+        failures
     }
 
     /// What keeps the mesh from being exact, each with its number and the option that
@@ -2104,7 +2275,9 @@ impl Solver<'_> {
 /// A reason left for a mesh not being exact, with its number and the option to try.
 #[derive(Debug, Clone, Serialize)]
 pub struct Obstruction {
-    /// "slivers", "corners", "conformal class", "creases", "iterations" or "unknown".
+    /// "slivers", "corners", "conformal class", "creases", "iterations" or "unknown" (not
+    /// exact); "coverage", "boundary coverage", "boundary drift", "knife edges" (exact,
+    /// not a success).
     pub kind: String,
     /// The number behind it: the smallest angle (degrees), the pinned corners, the genus
     /// or boundary loops, the crease edges, the iterations.

@@ -17,6 +17,7 @@
 //! ```
 
 pub mod analytic;
+pub mod building;
 pub mod demo;
 pub mod mesh_surface;
 
@@ -96,8 +97,25 @@ pub trait ReferenceSurface: Send + Sync {
         let _ = by;
         None
     }
+    /// Points of Φ that sample it densely enough to see a strip or a corner of it that
+    /// another mesh no longer covers: its face centres, and per loop of ∂Φ its vertices
+    /// and edge midpoints. `None` where Φ has no faces to sample (analytic surfaces);
+    /// callers then sample Φ where their own mesh lies.
+    fn coverage_samples(&self) -> Option<CoverageSamples> {
+        None
+    }
     /// Short description for reports.
     fn describe(&self) -> String;
+}
+
+/// Sample points of Φ for measuring how far Φ is from another mesh (the one-sided
+/// distance Φ → mesh), see [`ReferenceSurface::coverage_samples`].
+#[derive(Debug, Clone, Default)]
+pub struct CoverageSamples {
+    /// Points inside Φ (face centres).
+    pub interior: Vec<DVec3>,
+    /// Per loop of ∂Φ, points on it (vertices and edge midpoints, in loop order).
+    pub boundary_loops: Vec<Vec<DVec3>>,
 }
 
 /// Project many points in parallel (order preserved).

@@ -1,6 +1,8 @@
 //! A triangle mesh as reference surface: closest points through parry's BVH.
 
-use crate::{BoundaryProjection, ReferenceSurface, SurfaceError, SurfaceProjection};
+use crate::{
+    BoundaryProjection, CoverageSamples, ReferenceSurface, SurfaceError, SurfaceProjection,
+};
 use glam::DVec3;
 use parry3d_f64::query::PointQueryWithLocation;
 use parry3d_f64::shape::{Polyline, TriMesh};
@@ -219,6 +221,41 @@ impl MeshSurface {
 impl ReferenceSurface for MeshSurface {
     fn is_polyhedral(&self) -> bool {
         true
+    }
+    fn coverage_samples(&self) -> Option<CoverageSamples> {
+        let p = &self.boundary_points;
+        let interior = self
+            .triangles
+            .iter()
+            .map(|t| t.map(|v| p[v as usize]))
+            .map(|[a, b, c]| (a + b + c) / 3.0)
+            .collect();
+        // Loops by walking `boundary_next` from the smallest unvisited vertex, so the
+        // order of the loops is the same on every run.
+        let mut starts: Vec<u32> = self.boundary_next.keys().copied().collect();
+        starts.sort_unstable();
+        let mut seen = std::collections::HashSet::new();
+        let mut boundary_loops = Vec::new();
+        for s in starts {
+            if seen.contains(&s) {
+                continue;
+            }
+            let mut points = Vec::new();
+            let mut v = s;
+            while seen.insert(v) {
+                let Some(&w) = self.boundary_next.get(&v) else {
+                    break;
+                };
+                points.push(p[v as usize]);
+                points.push((p[v as usize] + p[w as usize]) / 2.0);
+                v = w;
+            }
+            boundary_loops.push(points);
+        }
+        Some(CoverageSamples {
+            interior,
+            boundary_loops,
+        })
     }
     fn translated(&self, by: DVec3) -> Option<std::sync::Arc<dyn ReferenceSurface>> {
         let moved: Vec<DVec3> = self.trimesh.vertices().iter().map(|p| *p + by).collect();

@@ -12,9 +12,10 @@
 //! degenerate, the obstructions left (each with a number and a remedy), the drift from Φ
 //! and ∂Φ in model units, notes, and the time split under `timing`.
 //!
-//! A result that is not an exact CP mesh stops the run with a message naming δ_bp and the
+//! A result that is not an exact CP mesh, or not a success (Φ lost, ∂Φ uncovered, a kept
+//! loop off ∂Φ, knife-edge faces), stops the run with a message naming δ_bp and the
 //! obstructions, so no derived stage builds beams or sheets on it; with the option
-//! `allow_inexact = true` the run goes on, the metrics say `exact = false` and the
+//! `allow_inexact = true` the run goes on, the metrics say `success = false` and the
 //! console shows a warning line.
 //!
 //! ```
@@ -184,6 +185,10 @@ impl Stage for CpOptimize {
         ctx.metric("iterations", s.iterations);
         ctx.metric("converged", s.converged);
         ctx.metric("exact", s.converged);
+        ctx.metric("success", s.success);
+        ctx.metric("coverage", &s.coverage);
+        ctx.metric("modulus", &s.modulus);
+        ctx.metric("boundary_loop_kept", &s.boundary_loop_kept);
         ctx.metric("degenerate", &s.degenerate);
         ctx.metric("obstructions", &s.obstructions);
         ctx.metric("surface_drift", q.surface_drift);
@@ -219,7 +224,7 @@ impl Stage for CpOptimize {
                 "solver_total_seconds": s.seconds,
             }),
         );
-        if !s.converged {
+        if !s.success {
             let why = inexact_message(s);
             if !options.allow_inexact {
                 return Err(StageError::msg(format!(
@@ -229,7 +234,14 @@ impl Stage for CpOptimize {
             ctx.progress(
                 budget,
                 budget,
-                &format!("warning: INEXACT CP mesh, going on (allow_inexact): {why}"),
+                &format!(
+                    "warning: {}, going on (allow_inexact): {why}",
+                    if s.converged {
+                        "NOT A SUCCESS"
+                    } else {
+                        "INEXACT CP mesh"
+                    }
+                ),
             );
         }
         let cp = CpMesh::from_result(&result, &mesh.triangles);
@@ -246,8 +258,16 @@ impl Stage for CpOptimize {
 /// the obstructions with their remedies.
 fn inexact_message(s: &cpmesh_cp::CpSummary) -> String {
     let mut m = format!(
-        "no exact CP mesh: δ_bp = {:.3e} after {} iterations (smallest angle {:.2}°, boundary drift {:.3e} model units)",
-        s.quality.delta_bp, s.iterations, s.quality.min_angle_deg, s.quality.boundary_drift
+        "{}: δ_bp = {:.3e} after {} iterations (smallest angle {:.2}°, boundary drift {:.3e} model units)",
+        if s.converged {
+            "an exact CP mesh, but not a success"
+        } else {
+            "no exact CP mesh"
+        },
+        s.quality.delta_bp,
+        s.iterations,
+        s.quality.min_angle_deg,
+        s.quality.boundary_drift
     );
     if !s.degenerate.is_empty() {
         m += &format!("; degenerate: {}", s.degenerate.join(", "));

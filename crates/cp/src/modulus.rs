@@ -1,0 +1,227 @@
+//! The conformal modulus of an annulus (a tube, a vault between two edges): the one number
+//! a connectivity fixes for its CP meshes and Φ fixes for itself. With both loops on ∂Φ
+//! an exact CP mesh on Φ exists only where the two agree; the mismatch says how far the
+//! mesh must leave ∂Φ (or Φ) instead.
+//!
+//! The modulus is measured as 1/E, E the Dirichlet energy of the harmonic function that
+//! is 0 on one loop and 1 on the other: for a straight tube of height h and circumference
+//! c, u = z/h and E = c/h, so the modulus is h/c. On a mesh E is the cotangent form of
+//! the piecewise-linear u (exact for linear u). Φ's modulus is taken on the start, whose
+//! vertices lie on Φ; the connectivity's with every face equilateral (the metric an
+//! isotropic CP mesh is near, all cotangents 1/√3).
+
+use cpmesh_mesh::Topology;
+use glam::DVec3;
+use serde::Serialize;
+
+/// The moduli (height over circumference) of an annulus and their mismatch.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ModulusReport {
+    /// Φ's, measured on the start (cotangent weights of its geometry).
+    pub phi: f64,
+    /// The connectivity's (every face equilateral).
+    pub connectivity: f64,
+    /// The result's (cotangent weights of its geometry).
+    pub result: f64,
+    /// connectivity / phi − 1: above 0 the connectivity is too long for Φ (too many rings
+    /// for its segments), below 0 too short.
+    pub mismatch: f64,
+}
+
+/// The edge weights of the Dirichlet form: ½ (cot α + cot β) over the edge's opposite
+/// corners, with the geometry of `positions`, or 1/√3 per face without it.
+fn weights(positions: Option<&[DVec3]>, topology: &Topology) -> Vec<f64> {
+    topology
+        .edges()
+        .iter()
+        .map(|e| {
+            e.opposite
+                .iter()
+                .flatten()
+                .map(|&o| match positions {
+                    None => 0.5 / 3f64.sqrt(),
+                    Some(p) => {
+                        let [a, b] = e.v.map(|v| p[v as usize]);
+                        let c = p[o as usize];
+                        let (u, w) = (a - c, b - c);
+                        0.5 * u.dot(w) / u.cross(w).length().max(f64::MIN_POSITIVE)
+                    }
+                })
+                .sum()
+        })
+        .collect()
+}
+
+/// The modulus 1/E of a mesh with exactly two boundary loops (`None` otherwise, or when
+/// the harmonic function does not converge), see the module doc.
+pub fn annulus_modulus(positions: Option<&[DVec3]>, topology: &Topology) -> Option<f64> {
+    let loops = topology.boundary_loops();
+    if loops.len() != 2 || topology.components().len() != 1 || topology.genus() != Some(0) {
+        return None;
+    }
+    let n = topology.n_vertices();
+    // Fixed values: 0 on the first loop, 1 on the second; NaN marks an unknown.
+    let mut u = vec![f64::NAN; n];
+    for (k, l) in loops.iter().enumerate() {
+        for &v in l {
+            u[v as usize] = k as f64;
+        }
+    }
+    let unknown: Vec<usize> = (0..n).filter(|&v| u[v].is_nan()).collect();
+    let mut index = vec![usize::MAX; n];
+    for (i, &v) in unknown.iter().enumerate() {
+        index[v] = i;
+    }
+    let w = weights(positions, topology);
+    let edges = topology.edges();
+    // L x = b on the unknowns: L_ii = Σ w, L_ij = −w, b_i = Σ over fixed neighbours w·u_j.
+    let m = unknown.len();
+    let mut diag = vec![0.0; m];
+    let mut b = vec![0.0; m];
+    let mut off: Vec<(usize, usize, f64)> = Vec::new();
+    for (e, &we) in edges.iter().zip(&w) {
+        let [i, j] = e.v.map(|v| v as usize);
+        for (p, q) in [(i, j), (j, i)] {
+            if index[p] == usize::MAX {
+                continue;
+            }
+            diag[index[p]] += we;
+            if index[q] == usize::MAX {
+                b[index[p]] += we * u[q];
+            } else if p < q {
+                off.push((index[p], index[q], -we));
+            }
+        }
+    }
+    let apply = |x: &[f64], y: &mut [f64]| {
+        for k in 0..m {
+            y[k] = diag[k] * x[k];
+        }
+        for &(p, q, a) in &off {
+            y[p] += a * x[q];
+            y[q] += a * x[p];
+        }
+    };
+    let x = conjugate_gradient(m, &apply, &diag, &b)?;
+    for (i, &v) in unknown.iter().enumerate() {
+        u[v] = x[i];
+    }
+    let energy: f64 = edges
+        .iter()
+        .zip(&w)
+        .map(|(e, we)| {
+            let [i, j] = e.v.map(|v| v as usize);
+            we * (u[i] - u[j]).powi(2)
+        })
+        .sum();
+    (energy > 0.0 && energy.is_finite()).then(|| 1.0 / energy)
+}
+
+/// Jacobi-preconditioned conjugate gradients to a relative residual of 1e-11 (at most
+/// 20 √m + 500 iterations, about what a mesh Laplacian's condition number ~ m needs):
+/// the Laplacian is symmetric positive definite on a mesh
+/// without obtuse pairs of angles, and near it on an isotropic one.
+fn conjugate_gradient(
+    m: usize,
+    apply: &dyn Fn(&[f64], &mut [f64]),
+    diag: &[f64],
+    b: &[f64],
+) -> Option<Vec<f64>> {
+    let dot = |a: &[f64], c: &[f64]| a.iter().zip(c).map(|(x, y)| x * y).sum::<f64>();
+    let mut x = vec![0.0; m];
+    let mut r = b.to_vec();
+    let precondition = |r: &[f64]| -> Vec<f64> {
+        r.iter()
+            .zip(diag)
+            .map(|(ri, d)| if *d > 0.0 { ri / d } else { *ri })
+            .collect()
+    };
+    let mut z = precondition(&r);
+    let mut p = z.clone();
+    let mut rz = dot(&r, &z);
+    let norm_b = dot(b, b).sqrt();
+    if norm_b == 0.0 {
+        return Some(x);
+    }
+    let mut ap = vec![0.0; m];
+    for _ in 0..(20.0 * (m as f64).sqrt()) as usize + 500 {
+        apply(&p, &mut ap);
+        let pap = dot(&p, &ap);
+        if !(pap.is_finite() && pap != 0.0) {
+            return None;
+        }
+        let alpha = rz / pap;
+        for k in 0..m {
+            x[k] += alpha * p[k];
+            r[k] -= alpha * ap[k];
+        }
+        if dot(&r, &r).sqrt() <= 1e-11 * norm_b {
+            return Some(x);
+        }
+        z = precondition(&r);
+        let rz_next = dot(&r, &z);
+        let beta = rz_next / rz;
+        rz = rz_next;
+        for k in 0..m {
+            p[k] = z[k] + beta * p[k];
+        }
+    }
+    None
+}
+
+/// The moduli of start (as Φ's), connectivity and result, for a mesh with two boundary
+/// loops; `None` otherwise.
+pub(crate) fn report(
+    start: &[DVec3],
+    result: &[DVec3],
+    topology: &Topology,
+) -> Option<ModulusReport> {
+    let phi = annulus_modulus(Some(start), topology)?;
+    let connectivity = annulus_modulus(None, topology)?;
+    let result = annulus_modulus(Some(result), topology).unwrap_or(f64::NAN);
+    Some(ModulusReport {
+        phi,
+        connectivity,
+        result,
+        mismatch: connectivity / phi - 1.0,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cpmesh_surface::building::open_tube;
+
+    /// A straight tube's modulus is its height over its circumference: the mesh's
+    /// circumference is 2n sin(π/n) r (0.07 % short at 48 segments), and the cotangent
+    /// form is exact for the linear u = z/h up to the faces' tilt (rings a half segment
+    /// apart make faces lean in by the sagitta, 1 − cos(π/48) ≈ 2e-3 of r; measured
+    /// 2.0e-4 relative), hence the bound of 1e-3.
+    #[test]
+    fn a_tube_has_height_over_circumference() {
+        let (p, t) = open_tube(1.0, 3.0, 48, 28);
+        let topo = Topology::new(p.len(), &t).unwrap();
+        let m = annulus_modulus(Some(&p), &topo).unwrap();
+        let c = 2.0 * 48.0 * (std::f64::consts::PI / 48.0).sin();
+        assert!((m - 3.0 / c).abs() < 1e-3 * m, "{m} vs {}", 3.0 / c);
+        // The same tube stretched to twice its height: same connectivity, twice the
+        // modulus on the geometry; the connectivity's own modulus does not change.
+        let tall: Vec<DVec3> = p.iter().map(|q| DVec3::new(q.x, q.y, 2.0 * q.z)).collect();
+        let m2 = annulus_modulus(Some(&tall), &topo).unwrap();
+        assert!((m2 / m - 2.0).abs() < 2e-3, "{m2} vs {m}");
+        let mc = annulus_modulus(None, &topo).unwrap();
+        // With unit equilateral faces the tube is 48 round and 28 rows of √3/2 high.
+        let expected = 28.0 * 3f64.sqrt() / 2.0 / 48.0;
+        assert!(
+            (mc - expected).abs() < 1e-3 * expected,
+            "{mc} vs {expected}"
+        );
+    }
+
+    #[test]
+    fn a_disk_has_no_annulus_modulus() {
+        let (p, t) = cpmesh_surface::building::hypar_roof(1.0, 1.0, 0.1, 3, 3);
+        let topo = Topology::new(p.len(), &t).unwrap();
+        assert_eq!(annulus_modulus(Some(&p), &topo), None);
+    }
+}
