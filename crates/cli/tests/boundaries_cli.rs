@@ -56,7 +56,11 @@ fn roof(dir: &Path) -> PathBuf {
 fn f(j: &serde_json::Value, path: &[&str]) -> f64 {
     let mut v = j;
     for p in path {
-        v = &v[*p];
+        // A number indexes an array.
+        v = match p.parse::<usize>() {
+            Ok(k) => &v[k],
+            Err(_) => &v[*p],
+        };
     }
     v.as_f64().unwrap_or_else(|| panic!("{path:?} in {j}"))
 }
@@ -99,24 +103,29 @@ fn check_consistent(out: &Output, j: &serde_json::Value) {
 }
 
 /// A lost strip: with the second loop of the tube left free on Φ (`--boundary-loops
-/// outer`), nothing holds it at the tube's end; whatever the solve makes of it, the
-/// verdict must agree with the coverage it measured: if Φ → result grew by more than the
-/// margin over the start's, exit 3 with the obstruction "coverage".
+/// outer`), nothing holds it at the tube's end and it slides in along the wall. Measured:
+/// exact, the free loop 3.0 % of the diagonal off ∂Φ, Φ → result 0.43 % against the
+/// start's 0.02 %: more than the margin of 0.25 %, so exit 3 with "coverage", and the
+/// summary says which loop was kept.
 #[test]
-fn a_tube_with_a_free_loop_is_judged_by_its_coverage() {
+fn a_lost_strip_on_a_tube_exits_3() {
     let dir = tempfile::tempdir().unwrap();
     let input = tube(dir.path());
     let (out, j) = optimize_remesh(&input, &["--boundary-loops", "outer"], dir.path());
-    eprintln!("{}", String::from_utf8_lossy(&out.stderr));
     eprintln!("{j:#}");
     check_consistent(&out, &j);
     let c = &j["coverage"];
     let d = f(c, &["diagonal"]);
-    let lost = f(c, &["result", "phi_to_mesh"]) - f(c, &["start", "phi_to_mesh"]);
-    let has = kinds(&j).contains(&"coverage".to_string());
-    assert_eq!(has, lost > 0.0025 * d, "{j}");
-    // One loop of ∂Φ is kept (the longer; both have the same length, so either), the
-    // other is free, and the summary says which.
+    let (result, start) = (
+        f(c, &["result", "phi_to_mesh"]),
+        f(c, &["start", "phi_to_mesh"]),
+    );
+    assert!(j["exact"].as_bool().unwrap(), "{j}");
+    // The start is a remesh of the tube itself: it covers Φ to its chords (< 0.1 %).
+    assert!(start < 1e-3 * d, "{c}");
+    assert!(result > start + 0.0025 * d, "{c}");
+    assert_eq!(out.status.code(), Some(3), "{j}");
+    assert!(kinds(&j).contains(&"coverage".to_string()), "{j}");
     let kept: Vec<bool> = c["loop_kept"]
         .as_array()
         .unwrap()
@@ -124,11 +133,29 @@ fn a_tube_with_a_free_loop_is_judged_by_its_coverage() {
         .map(|b| b.as_bool().unwrap())
         .collect();
     assert_eq!(kept.iter().filter(|k| **k).count(), 1, "{c}");
+    // The free loop of ∂Φ is the one left uncovered, the kept one is reached.
+    let free = kept.iter().position(|k| !k).unwrap();
+    assert!(
+        f(c, &["result", "loop_to_mesh", &free.to_string()]) > 0.0025 * d,
+        "{c}"
+    );
+    assert!(
+        f(c, &["result", "loop_to_boundary", &(1 - free).to_string()]) < 1e-3 * d,
+        "{c}"
+    );
+    // --allow-inexact accepts the same result with exit 0.
+    let (out, _) = optimize_remesh(
+        &input,
+        &["--boundary-loops", "outer", "--allow-inexact"],
+        dir.path(),
+    );
+    assert!(out.status.success());
 }
 
-/// With both loops kept on ∂Φ the tube's connectivity must fit its modulus; where the
-/// solve pulls a loop off ∂Φ for exactness, the drift beyond boundary_tolerance is a
-/// failure named with the loop's number and drift.
+/// A drifted loop: with both loops kept on ∂Φ the remesh's connectivity is longer than
+/// the tube (modulus mismatch +5.7 %), and the exact mesh found stands over both ends.
+/// Measured: both loops 2.0 % of the diagonal off ∂Φ, Φ itself still covered (0.06 %).
+/// Each loop's drift beyond boundary_tolerance (0.1 %) is a failure of its own.
 #[test]
 fn a_tube_with_both_loops_kept_reports_each_loops_drift() {
     let dir = tempfile::tempdir().unwrap();
@@ -144,45 +171,28 @@ fn a_tube_with_both_loops_kept_reports_each_loops_drift() {
         .map(|x| x.as_f64().unwrap())
         .collect();
     assert_eq!(drifts.len(), 2);
-    let drifted = drifts.iter().any(|x| *x > 1e-3 * d);
-    assert_eq!(
-        drifted,
-        kinds(&j).contains(&"boundary drift".to_string()),
-        "{j}"
+    assert!(drifts.iter().all(|x| *x > 1e-3 * d), "{drifts:?}");
+    let n = kinds(&j).iter().filter(|k| *k == "boundary drift").count();
+    assert_eq!(n, 2, "{j}");
+    assert_eq!(out.status.code(), Some(3), "{j}");
+    // The connectivity is longer than Φ: the mismatch is positive and the result's own
+    // modulus is the connectivity's rather than Φ's.
+    let m = &j["modulus"];
+    assert!(f(m, &["mismatch"]) > 0.02, "{m}");
+    assert!(
+        (f(m, &["result"]) - f(m, &["phi"])).abs()
+            > 0.5 * (f(m, &["connectivity"]) - f(m, &["phi"])).abs(),
+        "{m}"
     );
 }
 
-/// A drifted loop, forced: a tolerance of 0 on the boundary of a roof whose boundary the
-/// solve relaxes fails with "boundary drift" and exit 3 unless the drift is 0; with
-/// `--allow-inexact` the same result exits 0.
+/// Corners cut: on the roof with sliding corners (the default) the boundary vertices stay
+/// on ∂Φ but slide past its corners, and the edge between them cuts each corner off.
+/// Measured: exact, drift 0, ∂Φ → the result's edge 1.63 % of the diagonal (on 20 × 12 m:
+/// 38 cm) against the start's 0.00 %: exit 3 with "boundary coverage"; with
+/// `--corners pinned` the corners stay and the edge is within 0.14 %.
 #[test]
-fn a_drifted_loop_beyond_its_tolerance_exits_3() {
-    let dir = tempfile::tempdir().unwrap();
-    let input = roof(dir.path());
-    let (out, j) = optimize_remesh(&input, &["--boundary-tolerance", "0"], dir.path());
-    eprintln!("{j:#}");
-    check_consistent(&out, &j);
-    let drift = f(&j, &["boundary_loop_drift", "0"]);
-    assert_eq!(
-        drift > 0.0,
-        kinds(&j).contains(&"boundary drift".to_string()),
-        "{j}"
-    );
-    if drift > 0.0 {
-        assert_eq!(out.status.code(), Some(3));
-        let (out, _) = optimize_remesh(
-            &input,
-            &["--boundary-tolerance", "0", "--allow-inexact"],
-            dir.path(),
-        );
-        assert!(out.status.success());
-    }
-}
-
-/// The roof over a rectangle with the defaults: exact and a success, or exit 3 with the
-/// failures named; either way its numbers are in the summary.
-#[test]
-fn the_roof_over_a_rectangle_reports_its_edge() {
+fn a_roof_whose_corners_are_cut_exits_3() {
     let dir = tempfile::tempdir().unwrap();
     let input = roof(dir.path());
     let (out, j) = optimize_remesh(&input, &[], dir.path());
@@ -190,12 +200,45 @@ fn the_roof_over_a_rectangle_reports_its_edge() {
     check_consistent(&out, &j);
     let c = &j["coverage"];
     let d = f(c, &["diagonal"]);
-    let edge = f(c, &["result", "loop_to_boundary", "0"]);
-    assert_eq!(
-        edge > 0.005 * d,
-        kinds(&j).contains(&"boundary coverage".to_string()),
-        "{j}"
+    assert!(j["exact"].as_bool().unwrap(), "{j}");
+    assert!(f(&j, &["boundary_loop_drift", "0"]) < 1e-6 * d, "{j}");
+    assert!(f(c, &["start", "loop_to_boundary", "0"]) < 1e-3 * d, "{c}");
+    assert!(
+        f(c, &["result", "loop_to_boundary", "0"]) > 0.005 * d,
+        "{c}"
     );
-    let knife = f(c, &["knife_edge_faces"]) > 0.0 && f(c, &["start_knife_edge_faces"]) == 0.0;
-    assert_eq!(knife, kinds(&j).contains(&"knife edges".to_string()), "{j}");
+    assert_eq!(out.status.code(), Some(3), "{j}");
+    assert!(kinds(&j).contains(&"boundary coverage".to_string()), "{j}");
+    let (out, pinned) = optimize_remesh(&input, &["--corners", "pinned"], dir.path());
+    check_consistent(&out, &pinned);
+    let edge = f(&pinned["coverage"], &["result", "loop_to_boundary", "0"]);
+    assert!(edge < 0.005 * d, "{pinned}");
+}
+
+/// A drifted loop, forced: a tolerance of 0 on the boundary of the roof with pinned
+/// corners, whose boundary term the solve relaxes (measured drift 0.14 %), fails with
+/// "boundary drift" and exit 3, naming the drift; `--allow-inexact` exits 0.
+#[test]
+fn a_drifted_loop_beyond_its_tolerance_exits_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = roof(dir.path());
+    let args = ["--corners", "pinned", "--boundary-tolerance", "0"];
+    let (out, j) = optimize_remesh(&input, &args, dir.path());
+    eprintln!("{j:#}");
+    check_consistent(&out, &j);
+    let drift = f(&j, &["boundary_loop_drift", "0"]);
+    assert!(drift > 0.0, "{j}");
+    assert_eq!(out.status.code(), Some(3));
+    let ob = j["obstructions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|o| o["kind"] == "boundary drift")
+        .unwrap_or_else(|| panic!("{j}"));
+    let d = f(&j["coverage"], &["diagonal"]);
+    assert!((f(ob, &["value"]) - drift / d).abs() < 1e-12, "{ob}");
+    let mut with = args.to_vec();
+    with.push("--allow-inexact");
+    let (out, _) = optimize_remesh(&input, &with, dir.path());
+    assert!(out.status.success());
 }
