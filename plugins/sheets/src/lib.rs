@@ -520,7 +520,7 @@ impl Stage for Sheets {
             ),
             ("sheets to buy", to_buy.clone()),
             ("parts", parts_by_kind(&parts)),
-            ("cutting length", len(cutting_total)),
+            ("cutting length", format!("{} {um}", cpmesh_export::format_number(cutting_total, 3))),
             ("mass of the parts", kg(mass)),
             ("mass of the sheets bought", kg(bought_mass)),
             (
@@ -580,7 +580,7 @@ impl Stage for Sheets {
                         len(u.height)
                     ),
                     u.parts.to_string(),
-                    len(*c),
+                    format!("{} {um}", cpmesh_export::format_number(*c, 3)),
                     pct(u.use_fraction),
                 ]
             })
