@@ -113,6 +113,7 @@
 extern crate self as cpmesh_pipeline;
 
 mod context;
+mod deliverables;
 mod diag;
 pub mod options;
 mod output;

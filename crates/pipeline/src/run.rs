@@ -147,6 +147,9 @@ pub enum RunError {
     },
     #[error("writing the manifest: {0}")]
     Manifest(#[source] StageError),
+    /// `model.glb` or `report.html` could not be made from the stages' files.
+    #[error("writing the 3D report and model: {0}")]
+    Deliverables(#[source] StageError),
 }
 
 /// What one stage did.
@@ -222,26 +225,7 @@ impl RunReport {
 
     /// Every warning of the run: (stage id, message), in stage order.
     pub fn warnings(&self) -> Vec<(&StageId, String)> {
-        self.stages
-            .iter()
-            .flat_map(|s| {
-                s.metrics
-                    .iter()
-                    .filter(|(k, _)| k == WARNINGS)
-                    .flat_map(move |(_, v)| match v {
-                        serde_json::Value::Array(list) => list
-                            .iter()
-                            .map(|w| {
-                                (
-                                    &s.id,
-                                    w.as_str().map_or_else(|| w.to_string(), str::to_string),
-                                )
-                            })
-                            .collect::<Vec<_>>(),
-                        other => vec![(&s.id, other.to_string())],
-                    })
-            })
-            .collect()
+        warnings_of(&self.stages)
     }
 
     /// Every metric of a stage by id and name (tests, scripts).
@@ -249,6 +233,30 @@ impl RunReport {
         let s = self.stages.iter().find(|s| s.id.0 == stage_id)?;
         s.metrics.iter().find(|(k, _)| k == name).map(|(_, v)| v)
     }
+}
+
+/// Every warning of the stages: (stage id, message), in stage order.
+pub(crate) fn warnings_of(stages: &[StageReport]) -> Vec<(&StageId, String)> {
+    stages
+        .iter()
+        .flat_map(|s| {
+            s.metrics
+                .iter()
+                .filter(|(k, _)| k == WARNINGS)
+                .flat_map(move |(_, v)| match v {
+                    serde_json::Value::Array(list) => list
+                        .iter()
+                        .map(|w| {
+                            (
+                                &s.id,
+                                w.as_str().map_or_else(|| w.to_string(), str::to_string),
+                            )
+                        })
+                        .collect::<Vec<_>>(),
+                    other => vec![(&s.id, other.to_string())],
+                })
+        })
+        .collect()
 }
 
 /// A metric the console summary shows when a stage reports it (by name, whatever
@@ -272,7 +280,7 @@ pub enum SummaryFormat {
 }
 
 impl SummaryFormat {
-    fn show(self, v: &serde_json::Value) -> String {
+    pub(crate) fn show(self, v: &serde_json::Value) -> String {
         match (self, v.as_f64()) {
             (SummaryFormat::Scientific, Some(x)) => format!("{x:.1e}"),
             (SummaryFormat::Percent, Some(x)) => format!("{:.1} %", 100.0 * x),
@@ -470,12 +478,16 @@ pub fn run(p: &ResolvedPipeline, opts: &RunOptions) -> Result<RunReport, RunErro
     };
     let folder = OutputFolder::open(&out_dir, &origin)?;
     let reports = run_stages(p, folder.staging(), &*progress, threads)?;
+    let deliverables =
+        crate::deliverables::write(p, &reports, folder.staging(), &opts.program_version)
+            .map_err(RunError::Deliverables)?;
     let seconds = t0.elapsed().as_secs_f64();
     write_manifest(
         p,
         opts,
         inputs,
         &reports,
+        &deliverables,
         threads,
         seconds,
         folder.staging(),
@@ -625,6 +637,7 @@ fn write_manifest(
     opts: &RunOptions,
     inputs: Vec<FileRecord>,
     reports: &[StageReport],
+    deliverables: &[FileRecord],
     threads: usize,
     seconds: f64,
     dir: &Path,
@@ -668,7 +681,11 @@ fn write_manifest(
                 seconds: r.seconds,
             })
             .collect(),
-        files: reports.iter().flat_map(|r| r.files.iter()).collect(),
+        files: reports
+            .iter()
+            .flat_map(|r| r.files.iter())
+            .chain(deliverables)
+            .collect(),
         timing: Timing { threads, seconds },
     };
     write_atomic(&dir.join(MANIFEST), MANIFEST, |w| {

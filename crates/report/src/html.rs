@@ -114,7 +114,13 @@ mod tests {
         // The only `</script>` tags are the three that close the elements.
         assert_eq!(html.matches("</script>").count(), 3);
         // Offline: no script, style or model is fetched from anywhere.
-        for remote in ["src=\"http", "href=\"http", "import(", "fetch(\"http", "<link"] {
+        for remote in [
+            "src=\"http",
+            "href=\"http",
+            "import(",
+            "fetch(\"http",
+            "<link",
+        ] {
             assert!(!html.contains(remote), "{remote}");
         }
     }

@@ -89,7 +89,12 @@ pub fn model_glb(layers: &[Layer], generator: &str) -> Result<Vec<u8>, ReportErr
                     bin.extend_from_slice(&p[k].to_le_bytes());
                 }
             }
-            let view = root.push(view(buffer, offset, bin.len() - offset, json::buffer::Target::ArrayBuffer));
+            let view = root.push(view(
+                buffer,
+                offset,
+                bin.len() - offset,
+                json::buffer::Target::ArrayBuffer,
+            ));
             Some(root.push(json::Accessor {
                 buffer_view: Some(view),
                 byte_offset: None,
@@ -228,7 +233,8 @@ pub fn model_glb(layers: &[Layer], generator: &str) -> Result<Vec<u8>, ReportErr
     });
     root.scene = Some(scene);
 
-    let json_text = json::serialize::to_vec(&root).map_err(|e| ReportError::Model(e.to_string()))?;
+    let json_text =
+        json::serialize::to_vec(&root).map_err(|e| ReportError::Model(e.to_string()))?;
     if json_text.len() + bin.len() + 28 > u32::MAX as usize {
         return Err(ReportError::Model(format!(
             "the model is {} bytes, more than the 4 GiB a glTF binary can hold",
@@ -283,7 +289,12 @@ mod tests {
     use super::*;
 
     fn square_layer() -> Layer {
-        let pts = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 2.0]];
+        let pts = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 2.0],
+        ];
         let mut props = Map::new();
         props.insert("sheet".into(), Value::from(3));
         Layer {
@@ -310,7 +321,10 @@ mod tests {
     #[test]
     fn millimetres_z_up_become_metres_y_up() {
         // (x, y, z) in mm -> (x, z, -y) in m.
-        assert_eq!(to_gltf_point([1000.0, 2000.0, 3000.0], 0.001), [1.0, 3.0, -2.0]);
+        assert_eq!(
+            to_gltf_point([1000.0, 2000.0, 3000.0], 0.001),
+            [1.0, 3.0, -2.0]
+        );
     }
 
     #[test]
@@ -321,7 +335,8 @@ mod tests {
         let root: json::Root = json::deserialize::from_slice(&parsed.json).unwrap();
         let names: Vec<_> = root.nodes.iter().map(|n| n.name.clone().unwrap()).collect();
         assert_eq!(names, ["P1", "N1", "panels (fab)"]);
-        let extras: Value = serde_json::from_str(root.nodes[0].extras.as_ref().unwrap().get()).unwrap();
+        let extras: Value =
+            serde_json::from_str(root.nodes[0].extras.as_ref().unwrap().get()).unwrap();
         assert_eq!(extras["sheet"], 3);
         // N1 has a triangle and a line primitive sharing the layer's positions.
         let mesh = &root.meshes[root.nodes[1].mesh.unwrap().value()];

@@ -107,11 +107,7 @@ pub fn parse(file: &str, text: &str) -> Result<ObjFile, ReportError> {
 /// `7`, `7/1`, `7//3` or `-1` (relative) as a 0-based index below `count`.
 fn vertex_index(tok: &str, count: usize) -> Option<u32> {
     let i: i64 = tok.split('/').next()?.parse().ok()?;
-    let zero_based = if i > 0 {
-        i - 1
-    } else {
-        count as i64 + i
-    };
+    let zero_based = if i > 0 { i - 1 } else { count as i64 + i };
     (0..count as i64)
         .contains(&zero_based)
         .then(|| u32::try_from(zero_based).ok())
@@ -124,7 +120,8 @@ mod tests {
 
     #[test]
     fn groups_faces_and_polylines_are_kept() {
-        let text = "# two parts\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\ng A1\nf 1 2 3 4\ng N1\nl 1 3 -1\n";
+        let text =
+            "# two parts\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\ng A1\nf 1 2 3 4\ng N1\nl 1 3 -1\n";
         let obj = parse("t.obj", text).unwrap();
         assert_eq!(obj.positions.len(), 4);
         assert_eq!(obj.groups.len(), 2);
@@ -146,12 +143,20 @@ mod tests {
 
     #[test]
     fn bad_lines_name_file_line_and_what_was_expected() {
-        let e = parse("bad.obj", "v 0 0 0\nv 1 0\n").unwrap_err().to_string();
-        assert!(e.contains("bad.obj:2") && e.contains("3 coordinates"), "{e}");
+        let e = parse("bad.obj", "v 0 0 0\nv 1 0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("bad.obj:2") && e.contains("3 coordinates"),
+            "{e}"
+        );
         let e = parse("bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("bad.obj:4") && e.contains("between 1 and 3") && e.contains("`9`"), "{e}");
+        assert!(
+            e.contains("bad.obj:4") && e.contains("between 1 and 3") && e.contains("`9`"),
+            "{e}"
+        );
         let e = parse("bad.obj", "v 0 0 nan\n").unwrap_err().to_string();
         assert!(e.contains("finite number"), "{e}");
     }

@@ -92,6 +92,20 @@ impl PartTables {
             tables.insert(t.path.clone(), Value::Object(t.rows[id].clone()));
         }
         let mut props = promote(&tables);
+        // What is promoted is not repeated under `tables` (it is the bulk of a model's
+        // JSON otherwise).
+        let measure = props
+            .get("flatness_measure")
+            .and_then(Value::as_str)
+            .map(str::to_string);
+        for row in tables.values_mut().filter_map(Value::as_object_mut) {
+            row.retain(|name, value| {
+                !(PROMOTED.contains(&name.as_str())
+                    || measure.as_deref() == Some(name.as_str())
+                    || (DIMENSIONS.iter().any(|w| name.contains(w)) && value.is_number()))
+            });
+        }
+        tables.retain(|_, row| row.as_object().is_some_and(|r| !r.is_empty()));
         if !tables.is_empty() {
             props.insert("tables".into(), Value::Object(tables));
         }
@@ -123,7 +137,9 @@ pub fn promote(tables: &Map<String, Value>) -> Map<String, Value> {
                     out.insert("flatness_measure".into(), Value::String(name.clone()));
                 }
             } else if DIMENSIONS.iter().any(|w| name.contains(w)) && value.is_number() {
-                dimensions.entry(name.clone()).or_insert_with(|| value.clone());
+                dimensions
+                    .entry(name.clone())
+                    .or_insert_with(|| value.clone());
             }
         }
     }
@@ -133,15 +149,26 @@ pub fn promote(tables: &Map<String, Value>) -> Map<String, Value> {
     out
 }
 
+/// Columns taken as they are into a promoted property.
+const PROMOTED: &[&str] = &["kind", "type", "sheet", "torsion_deg"];
 /// Column names of a planarity or flattening measure.
 const FLATNESS: &[&str] = &["planarity", "flatness", "flattening"];
 /// Column names of a dimension.
-const DIMENSIONS: &[&str] = &["length", "area", "perimeter", "radius", "height", "thickness", "width"];
+const DIMENSIONS: &[&str] = &[
+    "length",
+    "area",
+    "perimeter",
+    "radius",
+    "height",
+    "thickness",
+    "width",
+];
 
 /// A coordinate column (`x_m`, `normal_y`, `end_a_z_mm`, `cx_m`): positions are in the
 /// geometry itself, and leaving them out keeps the model small.
 fn is_coordinate(name: &str) -> bool {
-    name.split('_').any(|w| matches!(w, "x" | "y" | "z" | "cx" | "cy" | "cz" | "nx" | "ny" | "nz"))
+    name.split('_')
+        .any(|w| matches!(w, "x" | "y" | "z" | "cx" | "cy" | "cz" | "nx" | "ny" | "nz"))
 }
 
 /// Integers stay integers; other numbers are kept to 6 significant digits (the
@@ -176,9 +203,12 @@ mod tests {
     use super::*;
 
     const PANELS: &str = "# title line\n# columns:\n#   id: panel id\nid,face,area_m2,edge_1_length_m,x_m\nP001,1,0.15279721799618867,0.5934,1.5\nP002,2,0.2,0.6,2.5\n";
-    const PARTS_BUMP: &str = "id,kind,sheet,x_m,y_m,rotation_deg,sheet_use\nP001,panel,5,1.2,0.5,60.0,0.8343\n";
-    const PARTS_SADDLE: &str = "id,kind,sheet,x_m,y_m,rotation_deg,sheet_use\nP001,panel,9,1.2,0.5,60.0,0.8\n";
-    const BEAMS: &str = "id,node_a,node_b,torsion_deg,plate_nonplanarity\nB1,N1,N2,4.2e-16,1.7e-16\n";
+    const PARTS_BUMP: &str =
+        "id,kind,sheet,x_m,y_m,rotation_deg,sheet_use\nP001,panel,5,1.2,0.5,60.0,0.8343\n";
+    const PARTS_SADDLE: &str =
+        "id,kind,sheet,x_m,y_m,rotation_deg,sheet_use\nP001,panel,9,1.2,0.5,60.0,0.8\n";
+    const BEAMS: &str =
+        "id,node_a,node_b,torsion_deg,plate_nonplanarity\nB1,N1,N2,4.2e-16,1.7e-16\n";
 
     #[test]
     fn rows_of_every_table_with_the_id_are_joined_and_promoted() {
@@ -197,9 +227,12 @@ mod tests {
             tables.keys().collect::<Vec<_>>(),
             ["bump/panels.csv", "bump/sheets/parts.csv"]
         );
-        // Coordinates are left out; the rest of the row is there.
+        // Coordinates are left out, and what is promoted; the rest of the row is there.
         assert!(tables["bump/panels.csv"].get("x_m").is_none());
+        assert!(tables["bump/panels.csv"].get("area_m2").is_none());
+        assert!(tables["bump/sheets/parts.csv"].get("sheet").is_none());
         assert_eq!(tables["bump/panels.csv"]["face"], 1);
+        assert_eq!(tables["bump/sheets/parts.csv"]["sheet_use"], 0.8343);
         let b = t.properties("bump/beams.obj", "B1");
         assert_eq!(b["torsion_deg"], 4.2e-16);
         assert_eq!(b["flatness"], 1.7e-16);
@@ -210,14 +243,18 @@ mod tests {
     #[test]
     fn a_table_without_id_column_is_not_a_part_table() {
         let mut t = PartTables::default();
-        t.add_csv("h.csv", "gap_rel_lo,gap_rel_hi,count\n0,1,3\n").unwrap();
+        t.add_csv("h.csv", "gap_rel_lo,gap_rel_hi,count\n0,1,3\n")
+            .unwrap();
         assert!(t.tables.is_empty());
     }
 
     #[test]
     fn a_broken_table_names_its_file() {
         let mut t = PartTables::default();
-        let e = t.add_csv("fab/panels.csv", "id,a\nP1,1,2\n").unwrap_err().to_string();
+        let e = t
+            .add_csv("fab/panels.csv", "id,a\nP1,1,2\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("fab/panels.csv"), "{e}");
     }
 }

@@ -19,6 +19,9 @@ import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 const BACKGROUND = 0xf3f3f0;
 const HIGHLIGHT = new Color(0xff3300);
 const NO_VALUE = new Color(0xb8b8b8);
+// Layers that start hidden: closed solids around the surface that would hide it (the
+// spheres of a packing). A tick in the layer list shows them.
+const HIDDEN_AT_START = ['spheres.obj'];
 const LAYER_COLOURS = [0x4e79a7, 0xf28e2b, 0x59a14f, 0xe15759, 0x76b7b2, 0xedc948, 0xb07aa1, 0xff9da7, 0x9c755f, 0xbab0ac];
 const CATEGORY_COLOURS = [0x1f77b4, 0xff7f0e, 0x2ca02c, 0xd62728, 0x9467bd, 0x8c564b, 0xe377c2, 0x7f7f7f, 0xbcbd22, 0x17becf,
   0xaec7e8, 0xffbb78, 0x98df8a, 0xff9896, 0xc5b0d5, 0xc49c94, 0xf7b6d2, 0xc7c7c7, 0xdbdb8d, 0x9edae5];
@@ -179,6 +182,7 @@ class Report {
       layer.lines.userData.layer = layer;
       layer.group.add(layer.lines);
     }
+    layer.group.visible = !HIDDEN_AT_START.includes(layer.name.split('/').pop());
     this.scene.add(layer.group);
     this.layers.push(layer);
   }
@@ -308,7 +312,13 @@ class Report {
       if (k !== 'tables') rows.push([k, v]);
     }
     const t = el('table', { class: 'part', 'data-id': p.id });
-    for (const [k, v] of rows) t.append(el('tr', {}, el('th', {}, k), el('td', {}, showValue(v))));
+    for (const [k, v] of rows) {
+      if (v !== null && typeof v === 'object' && !Array.isArray(v)) {
+        for (const [kk, vv] of Object.entries(v)) t.append(el('tr', {}, el('th', {}, kk), el('td', {}, showValue(vv))));
+      } else {
+        t.append(el('tr', {}, el('th', {}, k), el('td', {}, showValue(v))));
+      }
+    }
     const wrap = el('div', {}, t);
     if (p.props.tables) {
       for (const [file, row] of Object.entries(p.props.tables)) {
@@ -360,7 +370,7 @@ class Report {
     const layers = document.getElementById('layers');
     for (const l of this.layers) {
       const box = el('input', { type: 'checkbox', id: `layer-${l.index}` });
-      box.checked = true;
+      box.checked = l.group.visible;
       box.addEventListener('change', () => { l.group.visible = box.checked; this.render(); });
       const sw = el('span', { class: 'swatch' });
       sw.style.background = `#${l.colour.getHexString()}`;
@@ -410,8 +420,8 @@ class Report {
     const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
     const px = new Uint8Array(w * h * 4);
     gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
-    const bg = new Color(BACKGROUND);
-    const bgRGB = [bg.r, bg.g, bg.b].map((c) => Math.round(c * 255));
+    // The background as drawn: 8-bit sRGB, as the hex constant says.
+    const bgRGB = [(BACKGROUND >> 16) & 255, (BACKGROUND >> 8) & 255, BACKGROUND & 255];
     let drawn = 0;
     const colours = new Set();
     for (let i = 0; i < px.length; i += 4) {
