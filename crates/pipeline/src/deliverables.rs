@@ -1,6 +1,6 @@
-//! The files every run writes for people beside the stages' own: `model.glb` (every
-//! 3D output as one glTF model) and `report.html` (the 3D report), made by
-//! `cpmesh-report` from the files the stages wrote.
+//! The files every run with a 3D output (an OBJ file) writes for people beside the
+//! stages' own: `model.glb` (every 3D output as one glTF model) and `report.html` (the
+//! 3D report), made by `cpmesh-report` from the files the stages wrote.
 
 use std::path::Path;
 
@@ -20,6 +20,10 @@ pub(crate) fn write(
         .iter()
         .flat_map(|r| r.files.iter().map(|f| f.path.clone()))
         .collect();
+    // A run without any 3D output (only tables or drawings) has nothing to show in 3D.
+    if !files.iter().any(|f| f.ends_with(".obj")) {
+        return Ok(Vec::new());
+    }
     let summary = cpmesh_report::JobSummary {
         project: p.project.name.clone(),
         description: p.project.description.clone(),
