@@ -168,6 +168,9 @@ pub enum RunError {
     Manifest(#[source] StageError),
     #[error("writing a data dictionary (tables.md): {0}")]
     DataDictionary(#[source] StageError),
+    /// `model.glb` or `report.html` could not be made from the stages' files.
+    #[error("writing the 3D report and model: {0}")]
+    Deliverables(#[source] StageError),
 }
 
 impl RunError {
@@ -279,26 +282,7 @@ impl RunReport {
 
     /// Every warning of the run: (stage id, message), in stage order.
     pub fn warnings(&self) -> Vec<(&StageId, String)> {
-        self.stages
-            .iter()
-            .flat_map(|s| {
-                s.metrics
-                    .iter()
-                    .filter(|(k, _)| k == WARNINGS)
-                    .flat_map(move |(_, v)| match v {
-                        serde_json::Value::Array(list) => list
-                            .iter()
-                            .map(|w| {
-                                (
-                                    &s.id,
-                                    w.as_str().map_or_else(|| w.to_string(), str::to_string),
-                                )
-                            })
-                            .collect::<Vec<_>>(),
-                        other => vec![(&s.id, other.to_string())],
-                    })
-            })
-            .collect()
+        warnings_of(&self.stages)
     }
 
     /// Every metric of a stage by id and name (tests, scripts).
@@ -346,6 +330,30 @@ fn deliverables_of(stages: &[StageReport]) -> Vec<(Recipient, Vec<String>)> {
             .collect()
     }
 
+/// Every warning of the stages: (stage id, message), in stage order.
+pub(crate) fn warnings_of(stages: &[StageReport]) -> Vec<(&StageId, String)> {
+    stages
+        .iter()
+        .flat_map(|s| {
+            s.metrics
+                .iter()
+                .filter(|(k, _)| k == WARNINGS)
+                .flat_map(move |(_, v)| match v {
+                    serde_json::Value::Array(list) => list
+                        .iter()
+                        .map(|w| {
+                            (
+                                &s.id,
+                                w.as_str().map_or_else(|| w.to_string(), str::to_string),
+                            )
+                        })
+                        .collect::<Vec<_>>(),
+                    other => vec![(&s.id, other.to_string())],
+                })
+        })
+        .collect()
+}
+
 /// A metric the console summary shows when a stage reports it (by name, whatever
 /// the stage: a new stage gets into the summary by using one of these names).
 #[derive(Clone, Copy, Debug)]
@@ -367,7 +375,7 @@ pub enum SummaryFormat {
 }
 
 impl SummaryFormat {
-    fn show(self, v: &serde_json::Value) -> String {
+    pub(crate) fn show(self, v: &serde_json::Value) -> String {
         match (self, v.as_f64()) {
             (SummaryFormat::Scientific, Some(x)) => format!("{x:.1e}"),
             (SummaryFormat::Percent, Some(x)) => format!("{:.1} %", 100.0 * x),
@@ -594,13 +602,16 @@ pub fn run(p: &ResolvedPipeline, opts: &RunOptions) -> Result<RunReport, RunErro
             return Err(failed.error);
         }
     };
+    let deliverables =
+        crate::deliverables::write(p, &reports, folder.staging(), &opts.program_version)
+            .map_err(RunError::Deliverables)?;
     let seconds = t0.elapsed().as_secs_f64();
     write_manifest(
         p,
         opts,
         inputs,
         &reports,
-        &[],
+        &deliverables,
         None,
         threads,
         seconds,
