@@ -66,7 +66,8 @@ pub use flatten::{
 };
 pub use id::{IdFormat, IdKind};
 pub use nest::{
-    Layout, LayoutStats, Placement, RowDirection, SheetSpec, SheetUse, StockSheet, nest, nest_stock,
+    DEFAULT_TIME_LIMIT, Layout, LayoutStats, NestOptions, NestProgress, Placement, RowDirection,
+    SheetSpec, SheetUse, StockSheet, nest, nest_stock, nest_stock_with,
 };
 pub use panel_table::{PanelEdge, panel_edges, panels_csv};
 pub use part::{ArcOperation, FlatPart, PartArc, PartSet};
@@ -84,7 +85,7 @@ pub enum FabError {
     #[error("invalid input: {0}")]
     InvalidInput(String),
     #[error(
-        "part {id} ({width:.4} x {height:.4} in its best orientation) does not fit inside the sheet margins"
+        "part {id} ({width:.4} x {height:.4} in its best orientation) does not fit inside the sheet margins of any stock size; use a smaller edge length or a larger stock format"
     )]
     PartTooLarge { id: String, width: f64, height: f64 },
     #[error(

@@ -56,6 +56,7 @@
 //! (74.5 %) in 6.9 s with its NFP-guided strategy, against the 10 000 parts in
 //! ≤ 10 s asked of this packer (3.3 s measured, see the `nest_bench` example).
 
+mod improve;
 mod sheet_sizes;
 
 use crate::geom::{P2, bounds, min_area_rotation, transform};
@@ -539,6 +540,8 @@ struct SheetFill<'a> {
     /// above it, so a part on the baseline is clear of every placed part).
     sheet_top: f64,
     scratch: &'a mut Vec<(f64, f64)>,
+    /// Parts placed so far: the state a failed place search depends on.
+    version: u64,
 }
 
 /// The row being filled on a sheet.
@@ -627,6 +630,7 @@ impl SheetFill<'_> {
     /// The best candidate in the current row: (shift, height, candidate index), least
     /// far right.
     fn best_in_row(&mut self, cands: &[Shape]) -> Option<(f64, f64, usize)> {
+        count_evaluation();
         let eps = 1e-12 * (self.vw + self.vh);
         let top = self.vh - self.m + eps;
         let mut best: Option<(f64, f64, f64, usize)> = None;
@@ -729,6 +733,7 @@ impl SheetFill<'_> {
                 y = self.drop_from(c, t, y);
             }
         }
+        self.version += 1;
         let pts: Vec<P2> = c.pts.iter().map(|p| [p[0] + t, p[1] + y]).collect();
         self.row.h = self.row.h.max(c.h);
         let (lo, hi) = bounds(&pts);
@@ -741,9 +746,10 @@ impl SheetFill<'_> {
         }
     }
 
-    /// Places part `cands` in this row or a new one; `false` if it does not fit the sheet.
-    fn place(&mut self, cands: &[Shape]) -> Option<VPlace> {
-        if let Some((t, y, k)) = self.best_in_row(cands) {
+    /// Places part `cands` in this row or a new one; `false` if it does not fit the
+    /// sheet. `in_row_failed`: the current row is known to have no place for it.
+    fn place(&mut self, cands: &[Shape], in_row_failed: bool) -> Option<VPlace> {
+        if !in_row_failed && let Some((t, y, k)) = self.best_in_row(cands) {
             return Some(self.put(&cands[k], t, y));
         }
         if self.row.from == self.rested.len() {
@@ -767,6 +773,22 @@ impl SheetFill<'_> {
             }
         }
     }
+}
+
+thread_local! {
+    /// Place searches made on this thread: the improvement phase's budget counts them
+    /// (work done, unlike time, is the same on every machine).
+    static EVALUATIONS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// Counts one place search (a part tried in a row or in a sheet's free space).
+fn count_evaluation() {
+    EVALUATIONS.with(|c| c.set(c.get() + 1));
+}
+
+/// Place searches made on this thread so far.
+fn evaluations() -> u64 {
+    EVALUATIONS.with(std::cell::Cell::get)
 }
 
 /// How many of the next parts a row looks at for the one that fits it best (12 or
@@ -806,9 +828,20 @@ fn fill_sheet(
         rested: Vec::new(),
         sheet_top: f64::NEG_INFINITY,
         scratch,
+        version: 0,
     };
     let mut placed = Vec::new();
     let mut pending: std::collections::VecDeque<usize> = remaining.iter().copied().collect();
+    // A part that found no place in the current row at state `version` finds none
+    // again until a part is placed (which bumps it): `no_fit[i] == version + 1`
+    // remembers that, so a full sheet does not slide every waiting part again for
+    // every part it defers (the same layout, in a fraction of the time).
+    let mut no_fit = vec![0u64; cands.len()];
+    // The end-of-row search below failed at `version` for every part up to this
+    // absolute position in `pending` (positions count from the first part ever
+    // popped off its front: `popped + index`).
+    let mut scanned: Option<(u64, usize)> = None;
+    let mut popped = 0usize;
     while let Some(&front) = pending.front() {
         if rules.gaps && fill.row.from < fill.rested.len() {
             let row_right = fill.rested[fill.row.from..]
@@ -817,12 +850,17 @@ fn fill_sheet(
                 .fold(fill.m, f64::max);
             let mut best: Option<(f64, usize, f64, f64, usize)> = None;
             for (w, &i) in pending.iter().take(rules.lookahead).enumerate() {
+                if no_fit[i] == fill.version + 1 {
+                    continue;
+                }
                 if let Some((t, y, k)) = fill.best_in_row(&cands[i]) {
                     let grow = (t + cands[i][k].w - row_right).max(0.0);
                     let score = grow / areas[i].max(f64::MIN_POSITIVE);
                     if best.is_none_or(|(b, ..)| score < b * (1.0 - 1e-9) - 1e-300) {
                         best = Some((score, w, t, y, k));
                     }
+                } else {
+                    no_fit[i] = fill.version + 1;
                 }
             }
             // Nothing near the front fits: the row's end may still take a smaller part
@@ -830,12 +868,18 @@ fn fill_sheet(
             // tallest first) before the row is closed.
             if best.is_none() {
                 let free = fill.vw - fill.m - row_right;
-                for (w, &i) in pending
-                    .iter()
-                    .enumerate()
-                    .skip(rules.lookahead)
-                    .take(END_SEARCH)
-                {
+                let end = pending.len().min(rules.lookahead + END_SEARCH);
+                let from = match scanned {
+                    Some((v, upto)) if v == fill.version => upto.saturating_sub(popped),
+                    _ => 0,
+                }
+                .max(rules.lookahead)
+                .min(end);
+                for (w, &i) in pending.range(from..end).enumerate() {
+                    let w = from + w;
+                    if no_fit[i] == fill.version + 1 {
+                        continue;
+                    }
                     let wmin = cands[i].iter().map(|c| c.w).fold(f64::INFINITY, f64::min);
                     // Skip, without sliding, parts that would have to reach back over the
                     // row's end by more than half their width (rare for row parts).
@@ -846,6 +890,10 @@ fn fill_sheet(
                         best = Some((0.0, w, t, y, k));
                         break;
                     }
+                    no_fit[i] = fill.version + 1;
+                }
+                if best.is_none() {
+                    scanned = Some((fill.version, popped + end));
                 }
             }
             if let Some((_, w, t, y, k)) = best {
@@ -855,9 +903,11 @@ fn fill_sheet(
                 continue;
             }
         }
-        match fill.place(&cands[front]) {
+        let in_row_failed = no_fit[front] == fill.version + 1;
+        match fill.place(&cands[front], in_row_failed) {
             Some(v) => {
                 pending.pop_front();
+                popped += 1;
                 placed.push((front, v));
             }
             None if !rules.defer => break,
@@ -873,9 +923,11 @@ fn fill_sheet(
                 };
                 let avail = fill.vh - fill.m - (row_top + fill.s);
                 pending.pop_front();
+                popped += 1;
                 if fill.row.from < fill.rested.len() {
                     while pending.front().is_some_and(|&j| cands[j][0].h > avail) {
                         pending.pop_front();
+                        popped += 1;
                     }
                 }
             }
@@ -1081,6 +1133,7 @@ fn greedy_by_sheet(
     cand_sets: &CandSets,
     mut remaining: Vec<usize>,
     lookahead: usize,
+    progress: &mut dyn FnMut(NestProgress),
 ) -> Result<Vec<SheetPlan>, FabError> {
     let rules = FillRules {
         gaps: true,
@@ -1159,6 +1212,11 @@ fn greedy_by_sheet(
             remaining.retain(|i| !more.contains(i));
         }
         plans.push(plan);
+        progress(NestProgress::Placed {
+            placed: parts.len() - remaining.len(),
+            total: parts.len(),
+            sheets: plans.len(),
+        });
     }
     Ok(plans)
 }
@@ -1201,17 +1259,9 @@ fn stock_error(
 ) -> FabError {
     // A part that fits no stock size at all is the clearer message.
     for &i in remaining {
-        let fits = stock.iter().any(|s| {
-            [RowDirection::AlongWidth, RowDirection::AlongHeight]
-                .iter()
-                .any(|&d| {
-                    let (vw, vh) = virtual_size([s.width, s.height], d);
-                    let (uw, uh) = (vw - 2.0 * spec.margin, vh - 2.0 * spec.margin);
-                    candidates(&parts[i], spec.allow_rotation, uw, uh)
-                        .iter()
-                        .any(|c| c.w <= uw * (1.0 + 1e-12) && c.h <= uh * (1.0 + 1e-12))
-                })
-        });
+        let fits = stock
+            .iter()
+            .any(|s| part_fits(&parts[i], spec, [s.width, s.height]));
         if !fits {
             let c = Shape::new(&parts[i].outline, base_angle(&parts[i]));
             return FabError::PartTooLarge {
@@ -1272,15 +1322,260 @@ pub fn nest(parts: &[FlatPart], spec: &SheetSpec) -> Result<Layout, FabError> {
     nest_stock(parts, spec, &[])
 }
 
+/// How long the nester may improve its constructive layout, and its random choices.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct NestOptions {
+    /// Upper bound, in seconds, on the improvement phase after the constructive start.
+    /// The phase itself is bounded by an evaluation count derived from it
+    /// ([`NestOptions::evaluations`]), so the same input, seed and time limit give the
+    /// same layout on every machine; the wall clock only stops it early on a machine
+    /// much slower than the reference (the result says so). 0: no improvement.
+    pub time_limit: f64,
+    /// Seed of the improvement's random choices (orders and sheets to re-nest).
+    pub seed: u64,
+    /// The improvement's budget of place searches; `None`: the time limit times
+    /// [`PLACEMENTS_PER_SECOND`].
+    pub evaluations: Option<u64>,
+}
+
+/// Default improvement time of the `fab.sheets` stage and [`nest_stock`], in seconds.
+pub const DEFAULT_TIME_LIMIT: f64 = 5.0;
+
+/// Part placements (place searches) the improvement phase makes per second of its time
+/// limit: about what one core of the reference machine (the 2-core CI box) does on
+/// the default job's panels, so the time limit is met there with room to spare.
+pub const PLACEMENTS_PER_SECOND: f64 = 20_000.0;
+
+impl Default for NestOptions {
+    fn default() -> Self {
+        Self {
+            time_limit: DEFAULT_TIME_LIMIT,
+            seed: 1,
+            evaluations: None,
+        }
+    }
+}
+
+impl NestOptions {
+    /// The improvement phase's budget of part placements.
+    pub fn evaluations(&self) -> u64 {
+        if let Some(n) = self.evaluations {
+            return if self.time_limit > 0.0 { n } else { 0 };
+        }
+        if self.time_limit.is_finite() && self.time_limit > 0.0 {
+            (self.time_limit * PLACEMENTS_PER_SECOND) as u64
+        } else {
+            0
+        }
+    }
+}
+
+/// What the nester reports while it works (see [`nest_stock_with`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NestProgress {
+    /// A phase starts: "constructive", "sizes", "improve", …
+    Phase(&'static str),
+    /// The constructive start closed a sheet: `placed` of `total` parts on `sheets`.
+    Placed {
+        placed: usize,
+        total: usize,
+        sheets: usize,
+    },
+    /// The improvement found a layout with fewer sheets or less bought area.
+    Improved { sheets: usize, bought_area: f64 },
+}
+
 /// Lays `parts` out on sheets from `stock` (empty: unlimited sheets of `spec`'s size).
 /// Every part is placed exactly once, inside the margins, at least `spacing` from
 /// every other part (tested with an exact polygon distance). Deterministic: the same
 /// parts give the same layout. Errors: a part that fits no stock size, or a stock
 /// list with too few sheets.
+///
+/// This is the constructive start alone (no improvement phase): see
+/// [`nest_stock_with`] for the nester that keeps improving within a time limit.
 pub fn nest_stock(
     parts: &[FlatPart],
     spec: &SheetSpec,
     stock: &[StockSheet],
+) -> Result<Layout, FabError> {
+    let options = NestOptions {
+        time_limit: 0.0,
+        ..NestOptions::default()
+    };
+    nest_stock_with(parts, spec, stock, &options, &mut |_| {})
+}
+
+/// [`nest_stock`], then an improvement phase bounded by `options` (see
+/// [`NestOptions`]): never more sheets or more bought area than the constructive
+/// start. `progress` hears of every phase, every closed sheet and every improvement.
+pub fn nest_stock_with(
+    parts: &[FlatPart],
+    spec: &SheetSpec,
+    stock: &[StockSheet],
+    options: &NestOptions,
+    progress: &mut dyn FnMut(NestProgress),
+) -> Result<Layout, FabError> {
+    check_parts(parts, spec, stock)?;
+    progress(NestProgress::Phase("constructive"));
+    let start = construct(parts, spec, stock, progress)?;
+    if options.evaluations() == 0 || start.sheets < 2 {
+        return Ok(start);
+    }
+    progress(NestProgress::Phase("improve"));
+    Ok(improve::improve(start, parts, spec, stock, options, progress))
+}
+
+/// Every part checked before any nesting: a valid, simple outline of non-zero area
+/// that fits some stock size inside the margins in one of its orientations.
+fn check_parts(parts: &[FlatPart], spec: &SheetSpec, stock: &[StockSheet]) -> Result<(), FabError> {
+    spec.validate()?;
+    let default_stock = [StockSheet {
+        width: spec.width,
+        height: spec.height,
+        count: None,
+    }];
+    let stock = if stock.is_empty() {
+        &default_stock[..]
+    } else {
+        stock
+    };
+    for s in stock {
+        spec.check_size(s.width, s.height)?;
+    }
+    for p in parts {
+        let o = &p.outline;
+        if o.len() < 3 || o.iter().any(|q| !q[0].is_finite() || !q[1].is_finite()) {
+            return Err(FabError::InvalidInput(format!(
+                "part {} has no valid outline (needs 3+ finite points)",
+                p.id
+            )));
+        }
+        // Crossing edges first: a bow tie's zero area is a symptom of them.
+        if let Some((a, b)) = self_intersection(o) {
+            return Err(FabError::InvalidInput(format!(
+                "part {} has a self-intersecting outline: its edges {a} and {b} (each from the point of that 0-based index) cross or touch",
+                p.id
+            )));
+        }
+        let (lo, hi) = bounds(o);
+        let size = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        if crate::geom::signed_area(o).abs() <= 1e-12 * size * size {
+            return Err(FabError::InvalidInput(format!(
+                "part {} has an outline of zero area",
+                p.id
+            )));
+        }
+        let fits = stock.iter().any(|s| part_fits(p, spec, [s.width, s.height]));
+        if !fits {
+            let c = Shape::new(o, base_angle(p));
+            return Err(FabError::PartTooLarge {
+                id: p.id.clone(),
+                width: c.w,
+                height: c.h,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Two non-adjacent edges of `o` (by their first points) that share a point, if any.
+fn self_intersection(o: &[P2]) -> Option<(usize, usize)> {
+    let n = o.len();
+    if n < 4 {
+        return None;
+    }
+    let (lo, hi) = bounds(o);
+    let tol = 1e-12 * (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    for i in 0..n {
+        let (a, b) = (o[i], o[(i + 1) % n]);
+        for j in i + 2..n {
+            if i == 0 && j == n - 1 {
+                continue;
+            }
+            let (c, d) = (o[j], o[(j + 1) % n]);
+            if a[0].max(b[0]) < c[0].min(d[0]) - tol
+                || c[0].max(d[0]) < a[0].min(b[0]) - tol
+                || a[1].max(b[1]) < c[1].min(d[1]) - tol
+                || c[1].max(d[1]) < a[1].min(b[1]) - tol
+            {
+                continue;
+            }
+            if crate::geom::segment_distance(a, b, c, d) <= tol {
+                return Some((i, j));
+            }
+        }
+    }
+    None
+}
+
+/// Whether `part` fits a sheet of `size` inside the margins in one of the orientations
+/// the nester tries.
+fn part_fits(part: &FlatPart, spec: &SheetSpec, size: [f64; 2]) -> bool {
+    [RowDirection::AlongWidth, RowDirection::AlongHeight]
+        .iter()
+        .any(|&d| {
+            let (vw, vh) = virtual_size(size, d);
+            let (uw, uh) = (vw - 2.0 * spec.margin, vh - 2.0 * spec.margin);
+            candidates(part, spec.allow_rotation, uw, uh)
+                .iter()
+                .any(|c| c.w <= uw * (1.0 + 1e-12) && c.h <= uh * (1.0 + 1e-12))
+        })
+}
+
+/// The constructive start: sheet by sheet, then sheets emptied, then smaller sizes.
+fn construct(
+    parts: &[FlatPart],
+    spec: &SheetSpec,
+    stock: &[StockSheet],
+    progress: &mut dyn FnMut(NestProgress),
+) -> Result<Layout, FabError> {
+    construct_tweaked(parts, spec, stock, &Tweak::default(), progress)
+}
+
+/// Variations of the constructive start that the improvement phase tries.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Tweak {
+    /// Relative noise on the part heights the order sorts by (0: tallest first).
+    noise: f64,
+    seed: u64,
+    lookahead: usize,
+}
+
+impl Default for Tweak {
+    fn default() -> Self {
+        Self {
+            noise: 0.0,
+            seed: 0,
+            lookahead: LOOKAHEAD,
+        }
+    }
+}
+
+impl Tweak {
+    /// Tallest first by the heights times (1 + noise · u), u in [−½, ½) from a hash of
+    /// the seed and the part index (the same tweak gives the same order).
+    fn order(&self, cands: &[Vec<Shape>]) -> Vec<usize> {
+        if self.noise == 0.0 {
+            return height_order(cands);
+        }
+        let key: Vec<f64> = (0..cands.len())
+            .map(|i| {
+                let u = improve::unit_hash(self.seed, i as u64) - 0.5;
+                cands[i][0].h * (1.0 + self.noise * u)
+            })
+            .collect();
+        let mut order: Vec<usize> = (0..cands.len()).collect();
+        order.sort_by(|&a, &b| key[b].total_cmp(&key[a]).then(a.cmp(&b)));
+        order
+    }
+}
+
+fn construct_tweaked(
+    parts: &[FlatPart],
+    spec: &SheetSpec,
+    stock: &[StockSheet],
+    tweak: &Tweak,
+    progress: &mut dyn FnMut(NestProgress),
 ) -> Result<Layout, FabError> {
     spec.validate()?;
     let default_stock = [StockSheet {
@@ -1320,13 +1615,23 @@ pub fn nest_stock(
             ((k, d), all_candidates(parts, spec, size, d))
         })
         .collect();
-    let order = height_order(&cand_sets[0].1);
-    let mut plans = greedy_by_sheet(parts, spec, stock, &cand_sets, order, LOOKAHEAD)?;
+    let order = tweak.order(&cand_sets[0].1);
+    let mut plans = greedy_by_sheet(
+        parts,
+        spec,
+        stock,
+        &cand_sets,
+        order,
+        tweak.lookahead,
+        progress,
+    )?;
+    progress(NestProgress::Phase("empty sheets"));
     empty_sheets(&mut plans, &cand_sets, stock, parts, spec);
     let mut best = to_layout(plans, parts, spec);
     // The previous packer on the first unlimited stock size: its count is recorded,
     // and with one unlimited size its layout is kept when it needs fewer sheets.
     if let Some(k) = stock.iter().position(|s| s.count.is_none()) {
+        progress(NestProgress::Phase("row packer"));
         let size = [stock[k].width, stock[k].height];
         let mut row_packer: Option<Layout> = None;
         for ((kk, dir), cands) in &cand_sets {
@@ -1354,7 +1659,7 @@ pub fn nest_stock(
             best.row_packer_sheets = Some(sheets);
         }
     }
-    smallest_sheets(best, parts, spec, stock)
+    smallest_sheets(best, parts, spec, stock, tweak, progress)
 }
 
 /// With several stock sizes: the sheet-by-sheet choice of sizes, or every sheet of the
@@ -1366,18 +1671,23 @@ fn smallest_sheets(
     parts: &[FlatPart],
     spec: &SheetSpec,
     stock: &[StockSheet],
+    tweak: &Tweak,
+    progress: &mut dyn FnMut(NestProgress),
 ) -> Result<Layout, FabError> {
     if stock.len() < 2 {
         return Ok(best);
     }
     let row_packer_sheets = best.row_packer_sheets;
+    progress(NestProgress::Phase("smaller sizes"));
     let mut best = sheet_sizes::shrink_sheets(best, parts, spec, stock);
     let largest = stock
         .iter()
         .filter(|s| s.count.is_none())
         .max_by(|a, b| (a.width * a.height).total_cmp(&(b.width * b.height)));
     if let Some(&largest) = largest {
-        let single = nest_stock(parts, spec, &[largest])?;
+        progress(NestProgress::Phase("largest size alone"));
+        let single = construct_tweaked(parts, spec, &[largest], tweak, &mut |_| {})?;
+        progress(NestProgress::Phase("smaller sizes (largest alone)"));
         let single = sheet_sizes::shrink_sheets(single, parts, spec, stock);
         let key = |l: &Layout| {
             let s = l.stats(parts);

@@ -692,3 +692,93 @@ fn arcs_move_with_their_part() {
     }
     assert!(turned > 0, "no part was turned: the test checks nothing");
 }
+
+/// The improvement phase keeps every constraint, never needs more sheets or more
+/// bought area than the constructive start, and repeats itself exactly for the same
+/// seed and budget (the budget is counted in place searches, so the wall clock plays
+/// no part: the time limit here is far above what the budget takes).
+#[test]
+fn improvement_never_adds_sheets_and_repeats_exactly() {
+    use cpmesh_fab::{NestOptions, StockSheet, nest_stock, nest_stock_with};
+    let parts = triangles(160, 11);
+    let spec = SheetSpec {
+        width: 12.0,
+        height: 6.0,
+        margin: 0.1,
+        spacing: 0.05,
+        allow_rotation: true,
+    };
+    let stock = [
+        StockSheet {
+            width: 12.0,
+            height: 6.0,
+            count: None,
+        },
+        StockSheet {
+            width: 8.0,
+            height: 4.0,
+            count: Some(3),
+        },
+    ];
+    let start = nest_stock(&parts, &spec, &stock).unwrap();
+    let options = NestOptions {
+        time_limit: 1e6,
+        seed: 5,
+        evaluations: Some(30_000),
+    };
+    let mut improved_events = 0;
+    let a = nest_stock_with(&parts, &spec, &stock, &options, &mut |p| {
+        if matches!(p, cpmesh_fab::NestProgress::Improved { .. }) {
+            improved_events += 1;
+        }
+    })
+    .unwrap();
+    let b = nest_stock_with(&parts, &spec, &stock, &options, &mut |_| {}).unwrap();
+    assert_eq!(a, b, "same input, seed and budget: the same layout");
+    check_layout(&parts, &a);
+    let (sa, s0) = (a.stats(&parts), start.stats(&parts));
+    assert!(a.sheets <= start.sheets, "{} > {}", a.sheets, start.sheets);
+    assert!(sa.bought_area <= s0.bought_area * (1.0 + 1e-12));
+    // At most three of the small size were in stock.
+    let small = a.sheet_sizes.iter().filter(|s| **s == [8.0, 4.0]).count();
+    assert!(small <= 3, "{small} small sheets");
+    println!(
+        "start {} sheets / {:.2} bought, improved {} / {:.2} ({improved_events} improvements)",
+        start.sheets, s0.bought_area, a.sheets, sa.bought_area
+    );
+}
+
+/// Bad parts are refused before any nesting, naming the part and what is wrong.
+#[test]
+fn bad_parts_are_named_before_nesting() {
+    let spec = SheetSpec::default();
+    let ok = triangles(5, 3);
+    // A bow tie: edges 0 (0,0)-(1,1) and 2 (1,0)-(0,1) cross.
+    let mut parts = ok.clone();
+    parts.push(part(
+        "BOWTIE".into(),
+        vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]],
+    ));
+    let err = nest(&parts, &spec).unwrap_err().to_string();
+    assert!(err.contains("BOWTIE") && err.contains("self-intersecting"), "{err}");
+    assert!(err.contains("edges 0 and 2"), "{err}");
+
+    let mut parts = ok.clone();
+    parts.push(part("FLAT".into(), vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]));
+    let err = nest(&parts, &spec).unwrap_err().to_string();
+    assert!(err.contains("FLAT") && err.contains("zero area"), "{err}");
+
+    // Larger than the only sheet (25 x 12.5 less 0.1 margins) in every orientation,
+    // placed last so that it is the pre-check, not the packer, that finds it.
+    let mut parts = ok;
+    parts.push(part(
+        "HUGE".into(),
+        vec![[0.0, 0.0], [30.0, 0.0], [30.0, 14.0], [0.0, 14.0]],
+    ));
+    let err = nest(&parts, &spec).unwrap_err().to_string();
+    assert!(err.contains("HUGE") && err.contains("does not fit"), "{err}");
+    assert!(
+        err.contains("smaller edge length") && err.contains("larger stock"),
+        "{err}"
+    );
+}

@@ -39,7 +39,7 @@ use cpmesh_cp::CpMesh;
 use cpmesh_export::{DxfSheetWriter, Paper, PdfOptions, PdfWriter};
 use cpmesh_fab::{
     DrawOptions, FabError, FlatPart, Layout, LayoutStats, PanelOptions, PartSet, Report, SheetSpec,
-    StockSheet, draw_sheets_with, nest_stock, panels_csv, panels_dxf3d, panels_from_cp, panels_obj,
+    StockSheet, draw_sheets_with, NestOptions, NestProgress, nest_stock_with, panels_csv, panels_dxf3d, panels_from_cp, panels_obj,
     sheet_name,
 };
 use cpmesh_pipeline::units::{Length, Units};
@@ -170,6 +170,12 @@ struct SheetOpts {
     /// PDF paper, landscape
     #[option(default = "a3", values = ["a3", "a4"])]
     paper: String,
+    /// Seconds the nester may spend improving its first layout (an upper bound: the work is counted, so the same input, seed and time limit give the same sheets); 0: no improvement
+    #[option(default = 5.0, min = 0.0)]
+    time_limit: f64,
+    /// Seed of the nester's improvement (another seed gives another layout, never more sheets than the first one)
+    #[option(default = 1, min = 0)]
+    seed: u64,
 }
 
 /// One stock-list entry as written: `"<width> x <height> [unit] [* <count>]"`; each
@@ -284,6 +290,24 @@ impl Stage for Sheets {
                 .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
         };
         let mut issues = Vec::new();
+        // A cut has a width and a sheet edge a clamp: zero is never meant (the option
+        // lists' `min` is inclusive, so "> 0" is checked here).
+        for (name, what) in [
+            ("spacing", "the kerf plus a tolerance between parts"),
+            ("margin", "the free border on every sheet side"),
+        ] {
+            let value = match options.get(name) {
+                Some(toml::Value::String(t)) => t.parse::<Length>().ok().map(|l| l.value),
+                Some(v) => v.as_float().or(v.as_integer().map(|i| i as f64)),
+                None => None,
+            };
+            if let Some(v) = value.filter(|&v| v <= 0.0) {
+                issues.push(OptionIssue::new(
+                    name,
+                    format!("`{name}` ({what}) must be > 0, got {v}; e.g. \"3 mm\""),
+                ));
+            }
+        }
         let stock: Vec<&str> = options
             .get("stock")
             .and_then(|v| v.as_array())
@@ -354,7 +378,40 @@ impl Stage for Sheets {
             .collect::<Result<_, _>>()
             .map_err(|m| StageError::msg(format!("{stock_at}: {m}")))?;
         let t_nest = Instant::now();
-        let layout = nest_stock(&parts, &spec, &stock).map_err(|e| match e {
+        let nest_options = NestOptions {
+            time_limit: o.time_limit,
+            seed: o.seed,
+            evaluations: None,
+        };
+        let total = parts.len() as u64;
+        let mut placed_sheets = 0;
+        let nested = nest_stock_with(&parts, &spec, &stock, &nest_options, &mut |p| match p {
+            NestProgress::Placed {
+                placed,
+                total,
+                sheets,
+            } => {
+                placed_sheets = sheets;
+                ctx.progress(
+                    placed as u64,
+                    total as u64,
+                    &format!("parts placed on {sheets} sheets"),
+                );
+            }
+            NestProgress::Phase("improve") => ctx.progress(
+                total,
+                total,
+                &format!(
+                    "parts placed on {placed_sheets} sheets; improving for up to {} s",
+                    o.time_limit
+                ),
+            ),
+            NestProgress::Improved { sheets, .. } => {
+                ctx.progress(total, total, &format!("improved: {sheets} sheets"));
+            }
+            NestProgress::Phase(_) => {}
+        });
+        let layout = nested.map_err(|e| match e {
             // Where the sheet sizes were written: the stock list, or the sheet size.
             FabError::PartTooLarge { .. } | FabError::StockExhausted { .. } => {
                 let at = if stock.is_empty() {
@@ -629,6 +686,12 @@ mod tests {
         .optional()
         .min(0.0),
         OptionSpec::one_of("paper", &["a3", "a4"], "PDF paper, landscape").default("\"a3\""),
+        OptionSpec::float("time_limit", "Seconds the nester may spend improving")
+            .default("5.0")
+            .min(0.0),
+        OptionSpec::int("seed", "Seed of the nester's improvement")
+            .default("1")
+            .min(0.0),
     ];
     /// The derive reproduces the hand-written option list exactly (names, types,
     /// defaults, bounds, input files, docs), so configs and STAGES.md are unchanged;

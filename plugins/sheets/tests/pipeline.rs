@@ -357,6 +357,32 @@ fn margin_too_large_is_reported_at_resolve_time() {
     );
 }
 
+/// A zero or negative kerf or margin is refused when the config is resolved (so
+/// `cpmesh check` says it and a run writes nothing), naming the option and its meaning.
+#[test]
+fn zero_or_negative_spacing_and_margin_are_refused_at_resolve_time() {
+    for (opts, name) in [
+        ("spacing = 0.0", "spacing"),
+        ("spacing = \"-3 mm\"", "spacing"),
+        ("margin = \"0 mm\"", "margin"),
+        ("margin = -0.01", "margin"),
+    ] {
+        let cfg = format!(
+            "[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\noptions = {{ {opts} }}\n"
+        );
+        let err = Pipeline::parse(&cfg, "bad.toml")
+            .unwrap()
+            .resolve(&registry())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains(&format!("`{name}`")) && err.contains("must be > 0"),
+            "{opts}: {err}"
+        );
+        assert!(err.contains("bad.toml:6:"), "{opts}: where it is written: {err}");
+    }
+}
+
 /// panels.csv against the mesh: neighbours are the faces across each edge (edge k
 /// from corner k to k+1), and the dihedral angles, recomputed here from the opposite
 /// vertices projected onto the plane orthogonal to the edge (a different formula from
@@ -484,7 +510,7 @@ fn unknown_unit_is_reported_where_it_is_written() {
 /// option's place and the part, and no sheet file is written.
 #[test]
 fn stock_too_small_for_the_largest_part_fails_cleanly() {
-    let cfg = "[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\noptions = { margin = 0.0, stock = [\"1.5 x 1.0 * 4\"] }\n";
+    let cfg = "[[stage]]\nrun = \"test.plates\"\n\n[[stage]]\nrun = \"fab.sheets\"\noptions = { margin = 0.01, stock = [\"1.5 x 1.0 * 4\"] }\n";
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("q.toml");
     std::fs::write(&p, cfg).unwrap();
@@ -502,7 +528,7 @@ fn stock_too_small_for_the_largest_part_fails_cleanly() {
     .unwrap_err()
     .to_string();
     // The plates are 2.0 long: no 1.5 x 1.0 sheet holds one.
-    assert!(err.contains("q.toml:6:35"), "{err}");
+    assert!(err.contains("q.toml:6:36"), "{err}");
     assert!(
         err.contains("B0001") && err.contains("does not fit"),
         "{err}"

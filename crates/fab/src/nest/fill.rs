@@ -126,6 +126,7 @@ impl FreeSheet {
 
     /// The bottom-left place of any of `cands`, or `None` if none fits anywhere.
     pub fn find(&self, cands: &[Shape], iv: &mut Vec<(f64, f64)>) -> Option<Spot> {
+        super::count_evaluation();
         let eps = 1e-12 * (self.vw + self.vh);
         let mut best: Option<Spot> = None;
         let mut ys: Vec<f64> = Vec::new();

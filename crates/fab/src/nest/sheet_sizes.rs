@@ -7,7 +7,7 @@
 //! smallest stock size that holds it, it costs what it needs. The pass never moves a
 //! part to another sheet and never adds one, so the sheet count does not grow.
 
-use super::{Layout, SheetSpec, StockSheet, nest_stock};
+use super::{Layout, SheetSpec, StockSheet, construct};
 use crate::FlatPart;
 
 /// Sheet sizes not yet taken: `None` is unlimited.
@@ -82,7 +82,7 @@ pub(super) fn shrink_sheets(
                 height: size[1],
                 count: None,
             }];
-            let Ok(relaid) = nest_stock(&sub, spec, &one) else {
+            let Ok(relaid) = construct(&sub, spec, &one, &mut |_| {}) else {
                 continue;
             };
             if relaid.sheets != 1 {
