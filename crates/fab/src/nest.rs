@@ -1341,10 +1341,12 @@ pub struct NestOptions {
 /// Default improvement time of the `fab.sheets` stage and [`nest_stock`], in seconds.
 pub const DEFAULT_TIME_LIMIT: f64 = 5.0;
 
-/// Part placements (place searches) the improvement phase makes per second of its time
-/// limit: about what one core of the reference machine (the 2-core CI box) does on
-/// the default job's panels, so the time limit is met there with room to spare.
-pub const PLACEMENTS_PER_SECOND: f64 = 20_000.0;
+/// Place searches the improvement phase makes per second of its time limit. One core
+/// of the reference machine (the 2-core CI box) makes about 60 000 a second on CP
+/// panels, so the budget takes about a tenth of the time limit there: the count, not
+/// the clock, ends the phase even on a machine several times slower or loaded, and the
+/// output stays the same for the same input, seed and time limit.
+pub const PLACEMENTS_PER_SECOND: f64 = 5_000.0;
 
 impl Default for NestOptions {
     fn default() -> Self {

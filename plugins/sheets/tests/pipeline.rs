@@ -358,7 +358,7 @@ fn margin_too_large_is_reported_at_resolve_time() {
 }
 
 /// A zero or negative kerf or margin is refused when the config is resolved (so
-/// `cpmesh check` says it and a run writes nothing), naming the option and its meaning.
+/// `cpmesh check` says it and a run writes nothing), naming the option.
 #[test]
 fn zero_or_negative_spacing_and_margin_are_refused_at_resolve_time() {
     for (opts, name) in [
@@ -375,8 +375,10 @@ fn zero_or_negative_spacing_and_margin_are_refused_at_resolve_time() {
             .resolve(&registry())
             .unwrap_err()
             .to_string();
+        // A negative value already fails the option list's inclusive minimum of 0.
         assert!(
-            err.contains(&format!("`{name}`")) && err.contains("must be > 0"),
+            err.contains(&format!("`{name}`"))
+                && (err.contains("must be > 0") || err.contains("below the minimum 0")),
             "{opts}: {err}"
         );
         assert!(err.contains("bad.toml:6:"), "{opts}: where it is written: {err}");
