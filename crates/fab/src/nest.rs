@@ -46,6 +46,12 @@
 //! shifts; after all sheets, the least full sheets are emptied into the others when
 //! every one of their parts finds such a place, which drops a sheet.
 //!
+//! All of the above is the constructive start ([`nest_stock`]). [`nest_stock_with`]
+//! follows it with an improvement phase (module `improve`): a local search that
+//! re-nests one of the emptiest sheets with a few others under other part orders and
+//! keeps what needs fewer sheets or less bought area, bounded by a count of place
+//! searches derived from its time limit, so its output is repeatable.
+//!
 //! Why no nesting crate (checked again with `cargo info`, 2026-12-15): jagua-rs 2.0
 //! (MPL-2.0, needs Rust 1.90 against this workspace's 1.85) is a collision-detection
 //! engine for irregular cutting and packing without a placement strategy of its own;
