@@ -255,6 +255,24 @@ mod tests {
             toml::Value::String("cp".into())
         );
         assert!(e.parse_text("bq").unwrap_err().contains("did you mean"));
+        // A length array: bare numbers in model units (mm outside a project), units
+        // converted; each element checked against the bounds.
+        let l = OptionSpec::new("l", OptionType::LengthArray, "l").min(0.0);
+        assert_eq!(
+            l.parse_text("0.5 m, 700mm, 2").unwrap(),
+            toml::Value::Array(vec![500.0.into(), 700.0.into(), 2.0.into()])
+        );
+        assert!(l.parse_text("1 m, -2 mm").unwrap_err().contains("element 1"));
+        assert!(l.parse_text("1 furlong").unwrap_err().contains("unknown unit"));
+        let in_metres = |text: &str| {
+            let v = parse_value_text(text).unwrap();
+            check_option_value(&l, &v, cpmesh_units::Units::Metres).map(|v| v.to_toml())
+        };
+        assert_eq!(
+            in_metres("[\"500 mm\", 0.7]").unwrap(),
+            toml::Value::Array(vec![0.5.into(), 0.7.into()])
+        );
+        assert!(in_metres("[true]").unwrap_err().contains("expected length-array"));
         let a = OptionSpec::new("a", OptionType::IntArray, "a");
         let v = a.parse_text("1, 2,3").unwrap();
         assert_eq!(v, toml::Value::Array(vec![1.into(), 2.into(), 3.into()]));

@@ -265,6 +265,24 @@ fn unknown_key_in_project() {
     assert_eq!(d.message, "unknown units `mmm`; did you mean `mm`?");
 }
 
+/// A `[project]` that does not say its unit is refused, pointing at the table and
+/// listing every unit; a config without `[project]` (a demo) stays in mm.
+#[test]
+fn project_without_units_is_an_error_listing_the_units() {
+    let d = one("[project]\nname = \"roof\"\n[[stage]]\nrun = \"test.source\"\n");
+    assert_eq!(loc(&d), (1, 1));
+    assert!(d.message.starts_with("[project] has no `units`"), "{}", d.message);
+    assert_eq!(
+        d.help,
+        ["add `units = \"m\"` (or one of `mm`, `cm`, `m`, `in`, `ft`, `unitless`) to [project]"]
+    );
+    let demo = Pipeline::parse("[[stage]]\nrun = \"test.source\"\n", "demo.toml")
+        .unwrap()
+        .resolve(&registry())
+        .unwrap();
+    assert_eq!(demo.project().units, "mm");
+}
+
 #[test]
 fn structural_mistakes() {
     let d = diagnose("[stage]\nrun = \"test.source\"\n[projekt]\n");

@@ -74,7 +74,7 @@ fn a_foreign_folder_is_refused_with_the_config_line_and_left_alone() {
     let err = r.run(&quiet()).unwrap_err();
     let msg = err.to_string();
     // file:line:col of the `output` value that chose the folder.
-    let loc = format!("{}:3:10: ", cfg.display());
+    let loc = format!("{}:4:10: ", cfg.display());
     assert!(msg.starts_with(&loc), "{msg}");
     assert!(
         msg.contains("not empty and was not made by cpmesh"),

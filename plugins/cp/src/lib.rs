@@ -293,6 +293,16 @@ fn sharpest_face(positions: &[glam::DVec3], triangles: &[[u32; 3]]) -> Option<(u
         .min_by(|x, y| x.1.total_cmp(&y.1))
 }
 
+/// The solver's remedy, unless it says to remesh and the input is remeshed already:
+/// then another size for the remesh that is there.
+fn remedy_for_pipeline(remedy: &str, remeshed: bool) -> String {
+    if remeshed && remedy.contains("remesh") {
+        "the input is remeshed already (mesh.remesh in this pipeline): a different size there (edge_length a little larger or smaller, or faces) gives another start that may avoid it; the remesh's min_angle_deg metric shows its sharpest face".into()
+    } else {
+        remedy.into()
+    }
+}
+
 /// One line for a result that is not an exact CP mesh: the real cause first (a
 /// degenerate result: the sharpest face, its angle and where it is), then δ_bp, and the
 /// obstructions with remedies that fit the pipeline (`remeshed`: the input comes from
@@ -323,13 +333,12 @@ fn inexact_message(
         s.quality.delta_bp, s.iterations, s.quality.min_angle_deg, s.quality.boundary_drift
     );
     for o in &s.obstructions {
-        let mentions_remesh = o.remedy.contains("remesh");
-        let remedy = if remeshed && mentions_remesh {
-            "the input is remeshed already (mesh.remesh in this pipeline): a different size there (edge_length a little larger or smaller, or faces) gives another start that may avoid it; the remesh's min_angle_deg metric shows its sharpest face".to_string()
-        } else {
-            o.remedy.clone()
-        };
-        m += &format!("; {}: {} → {remedy}", o.kind, o.detail);
+        m += &format!(
+            "; {}: {} → {}",
+            o.kind,
+            o.detail,
+            remedy_for_pipeline(&o.remedy, remeshed)
+        );
     }
     if s.obstructions.is_empty() && !s.degenerate.is_empty() && !remeshed {
         m += "; an isotropic remesh (the stage mesh.remesh before cp.optimize) removes slivers and gives the solver a start it can keep apart";
@@ -373,6 +382,33 @@ mod tests {
         names.sort();
         declared.sort();
         assert_eq!(names, declared);
+    }
+
+    /// With mesh.remesh in the pipeline, "remesh the input" is replaced by advice about
+    /// the remesh that is there; other remedies pass unchanged.
+    #[test]
+    fn remedies_fit_the_pipeline() {
+        let r = "remesh the input isotropically: `cpmesh optimize --remesh`, or the stage mesh.remesh before cp.optimize";
+        assert_eq!(remedy_for_pipeline(r, false), r);
+        let fitted = remedy_for_pipeline(r, true);
+        assert!(fitted.contains("remeshed already") && !fitted.contains("before cp.optimize"), "{fitted}");
+        assert_eq!(remedy_for_pipeline("corners = \"slide\"", true), "corners = \"slide\"");
+    }
+
+    /// The sharpest face is found with its angle and centroid: a sliver of 0.573°
+    /// (atan(0.01)) beside a right triangle.
+    #[test]
+    fn sharpest_face_is_named_with_angle_and_place() {
+        let p = [
+            glam::DVec3::ZERO,
+            glam::DVec3::new(1.0, 0.0, 0.0),
+            glam::DVec3::new(0.0, 1.0, 0.0),
+            glam::DVec3::new(1.0, 0.01, 0.0),
+        ];
+        let (f, angle, at) = sharpest_face(&p, &[[0, 1, 2], [0, 1, 3]]).unwrap();
+        assert_eq!(f, 1);
+        assert!((angle - 0.01f64.atan().to_degrees()).abs() < 1e-9, "{angle}");
+        assert!((at - glam::DVec3::new(2.0 / 3.0, 0.01 / 3.0, 0.0)).length() < 1e-12);
     }
 
     #[test]

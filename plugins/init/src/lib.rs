@@ -981,7 +981,7 @@ mod tests {
         let err =
             run_load(dir.path(), "path = \"tri.obj\", file_units = \"furlong\"").unwrap_err();
         assert!(
-            err.contains("p.toml:6:44") && err.contains("furlong") && err.contains("ft"),
+            err.contains("p.toml:7:44") && err.contains("furlong") && err.contains("ft"),
             "{err}"
         );
     }
