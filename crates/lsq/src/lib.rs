@@ -11,13 +11,16 @@
 //! dropped from the linear system. Evaluation and JᵀJ assembly run on the rayon pool
 //! and are deterministic: the same input gives the same bits for any thread count.
 //!
-//! With the default feature `per-thread-c-rand`, linking this crate replaces the C
-//! library's `rand`/`srand` for the whole process by a generator with one state per
-//! thread: METIS draws its random numbers from `rand()`, and nested dissection runs
-//! METIS calls on several threads at once, which with one process-wide state would make
-//! orderings depend on timing (see `linear::c_rand`, which also says why exporting the
-//! symbols is sound). Without the feature nothing is replaced and METIS calls take
-//! turns.
+//! The feature `per-thread-c-rand` (off by default) replaces the C library's
+//! `rand`/`srand` for the whole process by a generator with one state per thread:
+//! METIS draws its random numbers from `rand()`, and nested dissection runs METIS calls
+//! on several threads at once, which with one process-wide state would make orderings
+//! depend on timing (see `linear::c_rand`, which also says why exporting the symbols is
+//! sound). It is off by default because a library must not replace a C function under
+//! every program that links it (other C code may rely on the C library's own `rand`
+//! sequence); the `cpmesh` binary crate turns it on, since it owns its process. Without
+//! it nothing is replaced and METIS calls take turns: the same orderings, without
+//! parallel dissection. [`REPLACES_C_RAND`] says which way this build went.
 //!
 //! Fit a line `y = a t + b` to three points (one block per point, variables `[a, b]`):
 //!
@@ -71,6 +74,11 @@ pub use options::{Ordering, SolverOptions};
 pub use summary::{IterationRecord, PhaseTimes, SolveSummary, StopReason};
 pub use targets::Targets;
 pub use workspace::Workspace;
+
+/// Whether this build replaces the C library's `rand`/`srand` by per-thread generators
+/// (the feature `per-thread-c-rand`; see the crate docs), so that nested dissection runs
+/// METIS calls in parallel.
+pub const REPLACES_C_RAND: bool = cfg!(feature = "per-thread-c-rand");
 
 /// Errors are reserved for bad input (the solver itself reports through the summary).
 #[derive(Debug, thiserror::Error)]

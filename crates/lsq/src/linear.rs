@@ -240,12 +240,13 @@ fn eliminate_first(
     Some((head, rest, (xadj2, adjncy2)))
 }
 
+/// Without per-thread random state, METIS calls from concurrent solves must take turns
+/// (see `c_rand`).
+static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Nested dissection of a compressed graph (new→old), None if METIS fails.
 fn ordered_graph(xadj: Vec<Idx>, adjncy: Vec<Idx>, vwgt: Vec<Idx>) -> Option<Vec<Idx>> {
     let levels = parallel_split_levels();
-    // Without per-thread random state, METIS calls from concurrent solves must take
-    // turns (see `c_rand`).
-    static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _turn =
         (!c_rand::serves_metis()).then(|| METIS_LOCK.lock().unwrap_or_else(|e| e.into_inner()));
     dissect(xadj, adjncy, vwgt, levels)
@@ -405,10 +406,11 @@ fn subgraph(
 /// dissection runs METIS calls in parallel only after checking at run time that it
 /// does ([`c_rand::serves_metis`]).
 ///
-/// Reach: the replacement exists only with the crate feature `per-thread-c-rand` (on
-/// by default). A program that links other C code depending on the C library's own
-/// `rand` sequence builds cpmesh-lsq with `default-features = false`; METIS calls then
-/// take turns behind a lock (same orderings, no parallel dissection).
+/// Reach: the replacement exists only with the crate feature `per-thread-c-rand`, off
+/// by default so that a program linking this library keeps the C library's `rand`
+/// (other C code may depend on its sequence). The `cpmesh` binary crate turns it on:
+/// it owns its process and no other C code in it uses `rand`. Without the feature METIS
+/// calls take turns behind a lock (same orderings, no parallel dissection).
 mod c_rand {
     #[cfg(feature = "per-thread-c-rand")]
     use std::cell::Cell;
@@ -706,6 +708,7 @@ mod tests {
     use super::*;
 
     /// The k × k grid graph (4-neighbour), unit weights.
+    #[cfg(feature = "per-thread-c-rand")]
     fn grid(k: usize) -> (Vec<Idx>, Vec<Idx>, Vec<Idx>) {
         let mut xadj = vec![0];
         let mut adjncy = Vec::new();
@@ -734,6 +737,26 @@ mod tests {
         assert!(c_rand::serves_metis());
     }
 
+    #[cfg(all(not(feature = "per-thread-c-rand"), target_os = "linux", target_env = "gnu"))]
+    #[test]
+    fn without_the_feature_the_c_library_keeps_its_own_rand() {
+        // A program that links this library without the feature must see the C
+        // library's generator: glibc's first number after srand(1) is 1804289383
+        // (splitmix64's top 31 bits would differ). METIS calls srand/rand too; holding
+        // their lock keeps another test's call from coming in between.
+        let _turn = METIS_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+        // SAFETY: plain C calls without pointers.
+        let first = unsafe {
+            libc::srand(1);
+            libc::rand()
+        };
+        assert_eq!(first, 1_804_289_383);
+        assert!(!c_rand::serves_metis());
+    }
+
+    // The parallel split exists only with per-thread random state: without it
+    // concurrent METIS calls share glibc's and production code never splits in parallel.
+    #[cfg(feature = "per-thread-c-rand")]
     #[test]
     fn split_dissection_is_a_permutation_independent_of_threads_and_timing() {
         let (xadj, adjncy, vwgt) = grid(90);
