@@ -50,7 +50,7 @@ enum Command {
     /// Remesh a triangle mesh isotropically on the surface it describes (Φ), the start
     /// the CP solver needs for users' meshes.
     Remesh(remesh::RemeshArgs),
-    /// Optimize every mesh of a folder as given and after --remesh: the README's table.
+    /// Optimize every mesh of a folder as given and after --remesh (docs/notes/remeshing.md).
     RemeshTable(remesh::TableArgs),
     /// Print the Fig. 7-style benchmark table on generated inputs.
     Bench(bench::BenchArgs),

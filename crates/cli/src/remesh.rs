@@ -386,7 +386,7 @@ fn cell(r: &Run) -> String {
     )
 }
 
-/// `cpmesh remesh-table DIR`: the README's table of as-given vs remeshed optimization.
+/// `cpmesh remesh-table DIR`: the table of as-given vs remeshed optimization (docs/notes/remeshing.md).
 pub fn table(a: TableArgs) -> Result<ExitCode> {
     if let Some(k) = a.faces_factor
         && !(k.is_finite() && k > 0.0)

@@ -259,7 +259,7 @@ fn optimize_remesh_makes_a_torus_exact_off_phi() {
 /// Φ, every vertex of Φ within 3 % from the output. The corners slide, so a boundary
 /// edge cuts each by about 0.6 of an edge length; at the CAD patches' own face counts
 /// (232–642) that was 2.9–4.3 % of the diagonal, and the default target now refines
-/// such inputs to edges of at most 2.5 % of it. Third-party meshes (see the README);
+/// such inputs to edges of at most 2.5 % of it. Third-party meshes (read from `CPMESH_MESHES`);
 /// skipped without them.
 #[test]
 fn optimize_remesh_corner_disks_finish_on_phi() {
@@ -692,7 +692,7 @@ fn one_thin_face_of_a_remesh_still_gets_the_proximity_relaxation() {
 
 /// `cpmesh remesh` exits 3 exactly when its result is degenerate (a face below 1°), and
 /// writes it either way. A can of 384 sliver strips (1 532 faces) refined 2× is sound;
-/// refined 16× it is degenerate today (a known limit, see the README), which is the
+/// refined 16× it is degenerate today (a known limit, see docs/notes/remeshing.md), which is the
 /// case this test needs: should the remesher learn to refine it, pick a harder input.
 /// (Smaller cans are sound since the split guard: 192 strips at 4×, the case before.)
 #[test]
