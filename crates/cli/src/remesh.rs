@@ -567,7 +567,7 @@ fn boundaries_table(a: &TableArgs, files: &[PathBuf], tmp: &Path) -> Result<Exit
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let phi = match read_triangles(f, true) {
+        let phi = match read_triangles(f, true, &cpmesh_mesh::ReadLimits::default()) {
             Ok(m) => m,
             Err(e) => {
                 println!("| {name} | unreadable: {e:#} |");
