@@ -104,9 +104,10 @@ fn help(a: HelpArgs) -> ExitCode {
 /// wrote its best mesh but it is not an exact CP mesh, or `remesh` wrote a degenerate
 /// remesh, 130 / 143 stopped by SIGINT (Ctrl-C) / SIGTERM).
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // First: the signal mask must be set before any thread starts.
     #[cfg(unix)]
     signals::install();
+    let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(a) => Ok(pipeline_cmd::run(a)),
         Command::Check(a) => Ok(pipeline_cmd::check(a)),

@@ -52,6 +52,12 @@ pub struct RunArgs {
 pub struct CheckArgs {
     /// Pipeline file; without it, the embedded default pipeline.
     pub config: Option<PathBuf>,
+    /// The output folder `run --out` would use: checked as `run` would check it.
+    #[arg(short = 'o', long)]
+    pub out: Option<PathBuf>,
+    /// As for `run`: files that cpmesh did not write in the output folder are no error.
+    #[arg(long)]
+    pub replace_foreign: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -140,7 +146,14 @@ pub fn check(a: CheckArgs) -> ExitCode {
     match resolve(a.config.as_deref()) {
         Ok(p) => {
             print!("{}", describe_wiring(&p));
-            ExitCode::SUCCESS
+            // The output folder as `run` would find it (nothing is created or changed).
+            match cpmesh_pipeline::check_output(&p, a.out.as_deref(), a.replace_foreign) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(if e.is_refusal() { 2 } else { 1 })
+                }
+            }
         }
         Err(d) => config_error(&d, false),
     }

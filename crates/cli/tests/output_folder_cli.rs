@@ -68,7 +68,8 @@ fn snapshot(dir: &Path) -> Vec<(String, u64)> {
             let mut bytes = std::fs::read(&p).unwrap();
             if rel == "manifest.json" {
                 let m: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-                bytes = format!("{} {} {}", m["status"], m["config"]["file"], m["files"]).into_bytes();
+                bytes =
+                    format!("{} {} {}", m["status"], m["config"]["file"], m["files"]).into_bytes();
             }
             let mut h = DefaultHasher::new();
             bytes.hash(&mut h);
@@ -99,7 +100,10 @@ fn hidden(dir: &Path) -> Vec<String> {
 fn wait_for(child: &mut Child, marker: &str) -> bool {
     let stderr = child.stderr.take().unwrap();
     let mut lines = BufReader::new(stderr).lines();
-    let found = lines.by_ref().map_while(Result::ok).any(|l| l.contains(marker));
+    let found = lines
+        .by_ref()
+        .map_while(Result::ok)
+        .any(|l| l.contains(marker));
     std::thread::spawn(move || for _ in lines {});
     found
 }
@@ -220,7 +224,10 @@ fn sigint_and_sigterm_stop_cleanly_and_keep_the_previous_output() {
         assert_eq!(status.code(), Some(code), "{name}: {rest:?}");
         let said: Vec<&String> = rest.iter().filter(|l| l.contains("interrupted")).collect();
         assert_eq!(said.len(), 1, "{name}: one line: {rest:?}");
-        assert!(said[0].contains(&format!("interrupted ({name})")), "{said:?}");
+        assert!(
+            said[0].contains(&format!("interrupted ({name})")),
+            "{said:?}"
+        );
         assert!(said[0].contains("is as it was before the run"), "{said:?}");
         assert_eq!(snapshot(&dir.join("out")), before, "{name}");
         assert!(hidden(dir).is_empty(), "{name}: {:?}", hidden(dir));
@@ -255,12 +262,23 @@ fn refused_output_folders_exit_2_and_say_why() {
     run_ok(dir, &cfg);
     std::fs::write(dir.join("out/notes.txt"), b"mine").unwrap();
     let run = |extra: &[&str]| {
-        let o = cpmesh(dir).arg("run").arg(&cfg).args(extra).output().unwrap();
-        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+        let o = cpmesh(dir)
+            .arg("run")
+            .arg(&cfg)
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
     };
     let (code, err) = run(&["-q"]);
     assert_eq!(code, Some(2), "{err}");
-    assert!(err.contains("`notes.txt`") && err.contains("--replace-foreign"), "{err}");
+    assert!(
+        err.contains("`notes.txt`") && err.contains("--replace-foreign"),
+        "{err}"
+    );
     assert!(err.contains("is as it was before the run"), "{err}");
     assert_eq!(std::fs::read(dir.join("out/notes.txt")).unwrap(), b"mine");
     let (code, err) = run(&["-q", "--replace-foreign"]);
@@ -280,12 +298,70 @@ fn refused_output_folders_exit_2_and_say_why() {
 fn a_failed_run_prints_where_it_was_kept() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    let o = cpmesh(dir).arg("run").arg(failing_config(dir)).arg("-q").output().unwrap();
+    let o = cpmesh(dir)
+        .arg("run")
+        .arg(failing_config(dir))
+        .arg("-q")
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
     let kept = std::path::absolute(dir.join("out.failed")).unwrap();
-    assert!(err.contains(&format!("kept in `{}`", kept.display())), "{err}");
+    assert!(
+        err.contains(&format!("kept in `{}`", kept.display())),
+        "{err}"
+    );
     assert!(kept.join("patch.obj").is_file() && kept.join("run.log").is_file());
     assert!(!dir.join("out").exists(), "no output: nothing succeeded");
     assert!(hidden(dir).is_empty(), "{:?}", hidden(dir));
+}
+
+#[test]
+fn check_finds_what_run_would_refuse_before_any_stage_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let long = "x".repeat(300);
+    for (dir_value, says) in [
+        ("\"manifest.json\"", "reserved for the run's own files"),
+        ("\"a\\u0000b\"", "control character U+0000"),
+        (&format!("\"{long}\"") as &str, "a name of 300 bytes"),
+        ("\"a:b\"", "contains `:`"),
+        ("\"aux\"", "device name"),
+        ("\"../up\"", "no `..`"),
+    ] {
+        let cfg = dir.join("d.toml");
+        std::fs::write(
+            &cfg,
+            format!("[project]\nname = \"k\"\nunits = \"m\"\noutput = \"out\"\n\n[[stage]]\nrun = \"mesh.patch\"\ndir = {dir_value}\n"),
+        )
+        .unwrap();
+        for command in ["check", "run"] {
+            let o = cpmesh(dir).arg(command).arg(&cfg).output().unwrap();
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(2), "{command} {dir_value}: {err}");
+            // file:line:col of the `dir` value.
+            assert!(
+                err.contains(&format!("{}:8:7: error: stage dir", cfg.display())),
+                "{err}"
+            );
+            assert!(err.contains(says), "{command} {dir_value}: {err}");
+            assert!(!dir.join("out").exists() && hidden(dir).is_empty());
+        }
+    }
+    // The output folder as run finds it: a file cpmesh did not write.
+    let cfg = config(dir, "c.toml", 3);
+    run_ok(dir, &cfg);
+    std::fs::write(dir.join("out/notes.txt"), b"mine").unwrap();
+    let o = cpmesh(dir).arg("check").arg(&cfg).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("`notes.txt`"), "{err}");
+    let o = cpmesh(dir)
+        .arg("check")
+        .arg(&cfg)
+        .arg("--replace-foreign")
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert!(dir.join("out/notes.txt").exists(), "check changes nothing");
 }

@@ -67,13 +67,20 @@ mod tests {
         let victim = dir.path().join("victim.txt");
         std::fs::write(&victim, b"precious").unwrap();
         let out = dir.path().join("out.obj");
-        let planted = dir.path().join(format!("out.obj.tmp-{}", std::process::id()));
+        let planted = dir
+            .path()
+            .join(format!("out.obj.tmp-{}", std::process::id()));
         std::os::unix::fs::symlink(&victim, &planted).unwrap();
         write_atomic(&out, |w| w.write_all(b"mesh")).unwrap();
         assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
         assert_eq!(std::fs::read(&out).unwrap(), b"mesh");
         // The planted link is left as it was, and no temporary file remains.
-        assert!(std::fs::symlink_metadata(&planted).unwrap().file_type().is_symlink());
+        assert!(
+            std::fs::symlink_metadata(&planted)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
         let mut names: Vec<_> = std::fs::read_dir(dir.path())
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

@@ -114,8 +114,8 @@ extern crate self as cpmesh_pipeline;
 
 mod context;
 mod diag;
-pub mod options;
 mod names;
+pub mod options;
 mod output;
 mod parse;
 mod reference;
@@ -131,8 +131,8 @@ pub use cpmesh_pipeline_derive::{OptionEnum, StageOptions};
 /// The unit list and length values (`cpmesh_units`), for stages.
 pub use cpmesh_units as units;
 pub use diag::{Diagnostic, Diagnostics};
-pub use options::{OptionEnum, StageOptions, check_stage_options, defaults_table, without_docs};
 pub use names::{MAX_NAME_BYTES, RESERVED_NAMES, check_relative_path};
+pub use options::{OptionEnum, StageOptions, check_stage_options, defaults_table, without_docs};
 pub use output::{Abandoned, COMMIT_STEPS, FAILED_LOG, OutputError, abandon_runs};
 pub use parse::{KeyDoc, PROJECT_KEYS, ParsedPipeline, Pipeline, ProjectConfig, STAGE_KEYS, UNITS};
 pub use reference::config_reference_markdown;
@@ -140,7 +140,7 @@ pub use registry::{Registry, RegistryError};
 pub use resolve::{InputFile, OutputRef, ResolvedPipeline, ResolvedStage, StageId};
 pub use run::{
     MANIFEST, NoProgress, ProgressSink, RunError, RunOptions, RunReport, SUMMARY_METRICS,
-    StageReport, StderrProgress, SummaryFormat, SummaryMetric, run,
+    StageReport, StderrProgress, SummaryFormat, SummaryMetric, check_output, run,
 };
 pub use source::Source;
 pub use spec::{ArtifactKind, OptionDefault, OptionIssue, OptionSpec, OptionType, SlotSpec, Stage};

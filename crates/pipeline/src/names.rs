@@ -17,8 +17,8 @@ const UNPORTABLE: &[char] = &['<', '>', ':', '"', '|', '?', '*'];
 
 /// Device names Windows reserves, with any extension (`con.txt` too).
 const DEVICE_NAMES: &[&str] = &[
-    "con", "prn", "aux", "nul", "com1", "com2", "com3", "com4", "com5", "com6", "com7",
-    "com8", "com9", "lpt1", "lpt2", "lpt3", "lpt4", "lpt5", "lpt6", "lpt7", "lpt8", "lpt9",
+    "con", "prn", "aux", "nul", "com1", "com2", "com3", "com4", "com5", "com6", "com7", "com8",
+    "com9", "lpt1", "lpt2", "lpt3", "lpt4", "lpt5", "lpt6", "lpt7", "lpt8", "lpt9",
 ];
 
 /// Why `rel` (`a/b.txt`, `/` separated) cannot name a file or folder inside the output

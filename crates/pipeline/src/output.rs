@@ -460,7 +460,9 @@ impl OutputFolder {
         test_hook("synced");
         let mut guard = active();
         if self.deactivate(&mut guard).is_none() {
-            return Err(io_err(&self.target)(io::Error::other("the run was interrupted")));
+            return Err(io_err(&self.target)(io::Error::other(
+                "the run was interrupted",
+            )));
         }
         // The manifest now proves the folder is cpmesh's; the marker must not end up
         // in the output.
@@ -542,6 +544,46 @@ impl Drop for OutputFolder {
         }
         // `_lock` is dropped after this (fields drop after `drop`), which removes it.
     }
+}
+
+/// What [`OutputFolder::open`] would refuse about `target`, found without changing
+/// anything (no lock, no folders created, nothing repaired): for `cpmesh check`.
+pub(crate) fn check_output_folder(
+    target: &Path,
+    origin: &str,
+    replace_foreign: bool,
+) -> Result<(), OutputError> {
+    let target = std::path::absolute(target).map_err(|source| OutputError::Io {
+        path: target.to_path_buf(),
+        source,
+    })?;
+    let (Some(parent), Some(name)) = (target.parent(), target.file_name()) else {
+        return Err(OutputError::NoName {
+            path: target.clone(),
+            origin: origin.to_string(),
+        });
+    };
+    if let Some(link) = broken_link_on_the_way(parent) {
+        return Err(OutputError::BrokenLink {
+            path: target.clone(),
+            origin: origin.to_string(),
+            link,
+        });
+    }
+    let name = name.to_string_lossy();
+    for (what, label) in [
+        ("lock", "the output folder's lock"),
+        ("staging", "the output folder's staging folder"),
+    ] {
+        let p = parent.join(format!(".{name}.cpmesh-{what}"));
+        if is_symlink(&p) {
+            return Err(OutputError::PlantedLink {
+                path: p,
+                what: label,
+            });
+        }
+    }
+    check_replaceable(&target, origin, replace_foreign)
 }
 
 /// The first symbolic link on the way to `p` that cannot be followed (a loop, or a

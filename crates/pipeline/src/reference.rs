@@ -5,6 +5,8 @@
 
 use std::fmt::Write as _;
 
+use crate::names::{MAX_NAME_BYTES, RESERVED_NAMES};
+use crate::output::FAILED_LOG;
 use crate::parse::{KeyDoc, PROJECT_KEYS, STAGE_KEYS, UNITS};
 use crate::run::{MANIFEST, SUMMARY_METRICS};
 
@@ -70,20 +72,40 @@ pub fn config_reference_markdown(extra: &str) -> String {
          empty).\n\n\
          ## Output folder\n\n\
          A run never writes into the output folder directly. It takes a lock \
-         (`.<folder>.cpmesh-lock` beside the folder), writes everything into \
-         `.<folder>.cpmesh-staging` beside it, and only when every stage and the manifest \
-         succeeded replaces the output folder with it as a whole. So:\n\n\
-         * a failed run leaves the output folder exactly as it was (and says so);\n\
-         * a re-run leaves no stale files of the previous run;\n",
+         (`.<folder>.cpmesh-lock` beside the folder, removed when the run ends), writes \
+         everything into `.<folder>.cpmesh-staging` beside it, and only when every stage \
+         and the manifest succeeded syncs it to disk and swaps it with the output folder in \
+         one step (an atomic exchange on Linux and macOS). So:\n\n\
+         * a re-run leaves no stale files of the previous run;\n\
+         * a run killed (or a power loss) at any moment leaves the old or the new output \
+         whole; the next run repairs what the kill left;\n\
+         * Ctrl-C (SIGINT) or SIGTERM stops with one line, removes the staging folder and \
+         the lock, keeps the previous output and exits 130 / 143;\n",
     );
     let _ = writeln!(
         out,
-        "* only a folder that cpmesh made (it has a cpmesh `{MANIFEST}`) or an empty one \
-         is replaced; a foreign non-empty folder is refused, naming the config line that \
-         chose it, before anything runs;\n\
+        "* a failed run leaves the output folder exactly as it was (and says so), and \
+         keeps its log (`{FAILED_LOG}`), its manifest (`status` `failed`, the error) and \
+         the files of the stages that ran in `<folder>.failed` beside it, replaced by \
+         the next failure and removed by the next success;\n\
+         * only a folder that cpmesh made (its `{MANIFEST}` is a cpmesh manifest that \
+         lists every file in it) or an empty one is replaced; a foreign folder is refused \
+         (exit code 2), naming the config line that chose it, before anything runs; a \
+         cpmesh folder with files its manifest does not list (a note added by hand) is \
+         refused with their names unless the run is given `--replace-foreign`;\n\
+         * a symbolic link as the output folder, or at the lock or staging names beside \
+         it, is refused and never followed;\n\
+         * stage `dir` names are checked when the config is read (by `cpmesh check` too): \
+         no control characters, `\\`, `<>:\"|?*`, `..`, names over {MAX_NAME_BYTES} bytes, \
+         Windows device names, or the reserved {};\n\
          * a second run into a folder that another run is writing to is refused at once \
          (not queued) with the folder's name; run it again when the first has finished. The \
-         lock is an OS file lock, so a crashed run never leaves the folder locked.\n"
+         lock is an OS file lock, so a crashed run never leaves the folder locked.\n",
+        RESERVED_NAMES
+            .iter()
+            .map(|n| format!("`{n}`"))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     out.push_str(
         "## After a run\n\n\

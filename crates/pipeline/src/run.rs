@@ -539,6 +539,25 @@ pub fn run(p: &ResolvedPipeline, opts: &RunOptions) -> Result<RunReport, RunErro
     Ok(report)
 }
 
+/// What a run into `out_dir` (default: the config's output folder) would refuse about
+/// the output folder, found without changing anything: `cpmesh check` finds what
+/// `cpmesh run` would.
+pub fn check_output(
+    p: &ResolvedPipeline,
+    out_dir: Option<&Path>,
+    replace_foreign: bool,
+) -> Result<(), RunError> {
+    let (dir, origin) = match out_dir {
+        Some(d) => (d.to_path_buf(), "--out".to_string()),
+        None => (p.default_out_dir(), p.output_origin()),
+    };
+    Ok(crate::output::check_output_folder(
+        &dir,
+        &origin,
+        replace_foreign,
+    )?)
+}
+
 /// The progress display `opts` asks for.
 fn progress_sink(opts: &RunOptions) -> Arc<dyn ProgressSink> {
     match (&opts.progress, opts.quiet) {
@@ -699,7 +718,11 @@ fn write_manifest(
         p.stages.iter().map(|s| s.wiring_json()).collect();
     let manifest = Manifest {
         format: MANIFEST_FORMAT,
-        status: if error.is_some() { "failed" } else { "complete" },
+        status: if error.is_some() {
+            "failed"
+        } else {
+            "complete"
+        },
         error,
         program: ProgramInfo {
             name: "cpmesh",
@@ -772,7 +795,10 @@ fn keep_failed_run(
         kept_at.display()
     ));
     let text = log.text();
-    let log_record = write_atomic(folder.staging(), FAILED_LOG, |w| w.write_all(text.as_bytes())).ok()?;
+    let log_record = write_atomic(folder.staging(), FAILED_LOG, |w| {
+        w.write_all(text.as_bytes())
+    })
+    .ok()?;
     let mut stages = failed.done.clone();
     stages.push(failed.failed.clone());
     write_manifest(
@@ -831,7 +857,8 @@ impl ProgressSink for RunLog {
         let now = Instant::now();
         let due = message.starts_with("warning:")
             || self.lines.lock().is_ok_and(|mut l| {
-                let due = l.1.is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1));
+                let due =
+                    l.1.is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1));
                 if due {
                     l.1 = Some(now);
                 }
@@ -844,7 +871,10 @@ impl ProgressSink for RunLog {
     }
     fn stage_end(&self, index: usize, total: usize, id: &str, seconds: f64, ok: bool) {
         let what = if ok { "done" } else { "FAILED" };
-        self.line(format!("[{}/{total}] {id} {what} in {seconds:.3} s", index + 1));
+        self.line(format!(
+            "[{}/{total}] {id} {what} in {seconds:.3} s",
+            index + 1
+        ));
         self.inner.stage_end(index, total, id, seconds, ok);
     }
 }

@@ -209,7 +209,10 @@ fn files_cpmesh_did_not_write_are_never_deleted_without_being_asked() {
         "{msg}"
     );
     assert!(err.is_refusal(), "bad usage: exit code 2");
-    assert!(msg.contains("`notes.txt`") && msg.contains("--replace-foreign"), "{msg}");
+    assert!(
+        msg.contains("`notes.txt`") && msg.contains("--replace-foreign"),
+        "{msg}"
+    );
     assert_eq!(snapshot(&out), before);
     assert!(beside(tmp.path()).is_empty());
     // Asked to: replaced as a whole.
@@ -351,7 +354,10 @@ fn an_output_folder_without_a_name_is_refused_with_an_example() {
         matches!(err, RunError::Output(OutputError::NoName { .. })),
         "{msg}"
     );
-    assert!(msg.starts_with("--out: ") && msg.contains("give it a name"), "{msg}");
+    assert!(
+        msg.starts_with("--out: ") && msg.contains("give it a name"),
+        "{msg}"
+    );
     assert!(err.is_refusal());
 }
 
@@ -372,10 +378,19 @@ fn a_failure_replaces_the_kept_failure_and_leaves_the_output() {
     };
     failing(4).run(&into(&out)).unwrap_err();
     let kept = tmp.path().join("o.failed");
-    let lines = |p: &Path| std::fs::read_to_string(p.join("source.txt")).unwrap().lines().count();
+    let lines = |p: &Path| {
+        std::fs::read_to_string(p.join("source.txt"))
+            .unwrap()
+            .lines()
+            .count()
+    };
     assert_eq!(lines(&kept), 1 + 4);
     failing(7).run(&into(&out)).unwrap_err();
-    assert_eq!(lines(&kept), 1 + 7, "the next failure replaces the kept one");
+    assert_eq!(
+        lines(&kept),
+        1 + 7,
+        "the next failure replaces the kept one"
+    );
     assert_eq!(snapshot(&out), before);
     // A user's own folder at that name is never replaced: the failure is not kept.
     std::fs::remove_dir_all(&kept).unwrap();

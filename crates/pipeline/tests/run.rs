@@ -357,10 +357,18 @@ fn failing_stage_is_named_and_leaves_the_output_folder_as_it_was() {
         on_disk.sort();
         assert_eq!(
             on_disk,
-            ["complete_of_failed.txt", "manifest.json", "run.log", "source.txt"]
+            [
+                "complete_of_failed.txt",
+                "manifest.json",
+                "run.log",
+                "source.txt"
+            ]
         );
         assert_eq!(
-            std::fs::read_to_string(failed.join("source.txt")).unwrap().lines().count(),
+            std::fs::read_to_string(failed.join("source.txt"))
+                .unwrap()
+                .lines()
+                .count(),
             1 + 5
         );
         let log = std::fs::read_to_string(failed.join("run.log")).unwrap();
