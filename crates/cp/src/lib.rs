@@ -40,12 +40,16 @@ use cpmesh_surface::ReferenceSurface;
 use glam::DVec3;
 use std::sync::{Arc, OnceLock};
 
+/// The inner errors of [`CpError::Mesh`] and [`CpError::Lsq`] are in their message and
+/// not also their `source()`: an error chain printed whole (the CLI's `{:#}`) said
+/// "solver input: non-finite initial value at variable 2: non-finite initial value at
+/// variable 2".
 #[derive(Debug, thiserror::Error)]
 pub enum CpError {
     #[error("mesh: {0}")]
-    Mesh(#[from] cpmesh_mesh::MeshError),
+    Mesh(cpmesh_mesh::MeshError),
     #[error("solver input: {0}")]
-    Lsq(#[from] cpmesh_lsq::LsqError),
+    Lsq(cpmesh_lsq::LsqError),
     #[error("option {what}: vertex {vertex} does not exist (the mesh has {n} vertices)")]
     BadVertex {
         what: &'static str,
@@ -68,6 +72,18 @@ pub enum CpError {
         limit: f64,
         surface: String,
     },
+}
+
+impl From<cpmesh_mesh::MeshError> for CpError {
+    fn from(e: cpmesh_mesh::MeshError) -> Self {
+        CpError::Mesh(e)
+    }
+}
+
+impl From<cpmesh_lsq::LsqError> for CpError {
+    fn from(e: cpmesh_lsq::LsqError) -> Self {
+        CpError::Lsq(e)
+    }
 }
 
 /// Optimize a triangle mesh towards a CP mesh on `surface`. Only bad input is an error;

@@ -771,6 +771,37 @@ mod tests {
         cpmesh_pipeline::check_stage_options::<PatchOptions>().unwrap();
     }
 
+    /// The face count is what `make_patch` builds, and above the cap `check` refuses the
+    /// patch (the documented maximum resolution on a disk makes 24 million faces).
+    #[test]
+    fn patch_face_count_is_exact_and_capped() {
+        for (domain, connectivity) in [
+            ("disk", "regular"),
+            ("disk", "quad_split"),
+            ("rectangle", "irregular"),
+            ("rectangle", "quad"),
+        ] {
+            let mut o = opts(domain, connectivity);
+            o.aspect = 0.6;
+            assert_eq!(
+                patch_face_count(&o),
+                make_patch(&o).0.n_faces() as f64,
+                "{domain} {connectivity}"
+            );
+        }
+        let mut t = cpmesh_pipeline::defaults_table(PatchOptions::SPECS).unwrap();
+        t.insert("resolution".into(), 2000.into());
+        let issues = MeshPatch.validate(&t);
+        assert_eq!(issues.len(), 1);
+        assert!(
+            issues[0].message.contains("makes 24000000 faces"),
+            "{}",
+            issues[0].message
+        );
+        t.insert("resolution".into(), 800.into());
+        assert!(MeshPatch.validate(&t).is_empty());
+    }
+
     fn opts(domain: &str, connectivity: &str) -> PatchOptions {
         PatchOptions {
             surface: "bump".into(),
