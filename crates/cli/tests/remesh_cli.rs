@@ -32,6 +32,15 @@ fn optimize_remesh(input: &str, extra: &[&str], dir: &Path) -> (Output, serde_js
     optimize_json(input, &args, dir)
 }
 
+/// The solve ended exact, and the exit code is the verdict's: 0 for a success, 3 for an
+/// exact mesh that is not one (Φ lost, ∂Φ uncovered, a kept loop off ∂Φ, knife-edge
+/// faces: issue 27; boundaries_cli.rs tests those failures).
+fn assert_exact_and_judged(out: &Output, j: &serde_json::Value, what: &str) {
+    assert_eq!(j["exact"], true, "{what}: {j}");
+    let code = if j["success"] == true { 0 } else { 3 };
+    assert_eq!(out.status.code(), Some(code), "{what}: {j}");
+}
+
 /// The distances between an output mesh and the input it was made from, Φ (relative to
 /// Φ's bounding-box diagonal).
 fn distances_to_input(output: &Path, input: &Path) -> cpmesh_remesh::Distances {
@@ -190,11 +199,7 @@ fn optimize_remesh_reaches_an_exact_cp_mesh() {
     std::fs::write(dir.path().join("grid.obj"), grid_obj()).unwrap();
     let (out, j) = optimize_remesh("grid.obj", &["--remesh-faces", "80"], dir.path());
     assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_exact_and_judged(&out, &j, &String::from_utf8_lossy(&out.stderr));
 }
 
 /// A torus (R = 20, r = 7) as a 24 × 12 grid of split squares, OBJ.
@@ -229,11 +234,7 @@ fn optimize_remesh_makes_a_torus_exact_off_phi() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("torus.obj"), torus_obj()).unwrap();
     let (out, j) = optimize_remesh("torus.obj", &["--remesh-faces", "600"], dir.path());
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_exact_and_judged(&out, &j, &String::from_utf8_lossy(&out.stderr));
     assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
     assert_eq!(j["genus"].as_i64(), Some(1));
     // It left Φ, and says so; the bounding-box diagonal is 2·√(2·27² + 7²) ≈ 77.6.
@@ -259,8 +260,10 @@ fn optimize_remesh_makes_a_torus_exact_off_phi() {
 /// Φ, every vertex of Φ within 3 % from the output. The corners slide, so a boundary
 /// edge cuts each by about 0.6 of an edge length; at the CAD patches' own face counts
 /// (232–642) that was 2.9–4.3 % of the diagonal, and the default target now refines
-/// such inputs to edges of at most 2.5 % of it. Third-party meshes (see the README);
-/// skipped without them.
+/// such inputs to edges of at most 2.5 % of it. Those cut corners (1.0–1.8 % of the
+/// diagonal from ∂Φ to the result's edge, against 0.01–0.05 % for the start) are now a
+/// failure of the verdict: exit 3, exact all the same (issue 27). Third-party meshes
+/// (see the README); skipped without them.
 #[test]
 fn optimize_remesh_corner_disks_finish_on_phi() {
     let Some(root) =
@@ -282,7 +285,7 @@ fn optimize_remesh_corner_disks_finish_on_phi() {
             "{name}: δ_bp {} in {} iterations, round {}, boundary drift {}",
             j["delta_bp"], j["iterations"], j["result_round"], j["boundary_drift"]
         );
-        assert!(out.status.success(), "{name}: {j}");
+        assert_exact_and_judged(&out, &j, name);
         assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{name}: {j}");
         assert!(j["iterations"].as_u64().unwrap() <= 30, "{name}: {j}");
         assert_eq!(j["result_round"], "main", "{name}: {j}");
@@ -349,11 +352,7 @@ fn optimize_remesh_is_exact_on_a_creased_cube_corner() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("corner.obj"), cube_corner_obj(4)).unwrap();
     let (out, j) = optimize_remesh("corner.obj", &["--remesh-faces", "300"], dir.path());
-    assert!(
-        out.status.success(),
-        "{}\n{j}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_exact_and_judged(&out, &j, &String::from_utf8_lossy(&out.stderr));
     assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
     assert!(j["iterations"].as_u64().unwrap() <= 30, "{j}");
     let diagonal = 3f64.sqrt();
@@ -391,7 +390,7 @@ fn optimize_remesh_scanned_bust_is_exact_near_phi() {
         "δ_bp {} in {} iterations, round {}, surface drift {}",
         j["delta_bp"], j["iterations"], j["result_round"], j["surface_drift"]
     );
-    assert!(out.status.success(), "{j}");
+    assert_exact_and_judged(&out, &j, "");
     assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
     assert!(j["iterations"].as_u64().unwrap() <= 30, "{j}");
     assert!(
@@ -435,7 +434,7 @@ fn relaxed_distance_bounds_the_drift_or_says_so() {
             "band {band}: δ_bp {} in {} iterations, round {}",
             j["delta_bp"], j["iterations"], j["result_round"]
         );
-        assert!(out.status.success(), "{j}");
+        assert_exact_and_judged(&out, &j, "");
         assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
         let notes = j["notes"].to_string();
         let left = notes.contains("no exact CP mesh found within relaxed_distance");
@@ -478,7 +477,7 @@ fn optimize_remesh_several_boundaries_are_exact() {
             "{name}: δ_bp {} in {} iterations, round {}",
             j["delta_bp"], j["iterations"], j["result_round"]
         );
-        assert!(out.status.success(), "{name}: {j}");
+        assert_exact_and_judged(&out, &j, name);
         assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{name}: {j}");
         if let Some(max_iterations) = max_iterations {
             assert!(
@@ -679,7 +678,7 @@ fn one_thin_face_of_a_remesh_still_gets_the_proximity_relaxation() {
         &["--reference", input.to_str().unwrap()],
         dir.path(),
     );
-    assert!(out.status.success(), "{j}");
+    assert_exact_and_judged(&out, &j, "");
     assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
     assert!(j["iterations"].as_u64().unwrap() <= 30, "{j}");
     assert!(
