@@ -221,8 +221,10 @@ fn unreferenced_vertices_are_dropped_with_a_warning_and_order_is_kept() {
         s += &format!("f 1 {} {}\n", 2 + k, 2 + (k + 1) % 6);
     }
     std::fs::write(dir.path().join("fan.obj"), &s).unwrap();
+    // Six faces cannot follow the hexagon's corners as an exact CP mesh (the verdict
+    // says so, exit 3); this test is about the vertices, so the result is accepted.
     let out = cpmesh(
-        &["optimize", "fan.obj", "-o", "out.obj", "--json"],
+        &["optimize", "fan.obj", "-o", "out.obj", "--json", "--allow-inexact"],
         dir.path(),
     );
     let stderr = String::from_utf8_lossy(&out.stderr);
