@@ -282,8 +282,9 @@ fn panels_and_sheets_end_to_end() {
             .output()
             .unwrap();
         let pages: usize = String::from_utf8_lossy(&n.stdout).trim().parse().unwrap();
-        // A page per sheet, then summary, histogram figure and node-type table.
-        assert_eq!(pages, sheets + 3);
+        // Cover, summary and sheet list, the histogram figure, a page per sheet,
+        // then the node-type table.
+        assert_eq!(pages, sheets + 5);
     }
 }
 
