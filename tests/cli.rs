@@ -177,9 +177,11 @@ fn check_prints_the_resolved_wiring() {
         "{text}"
     );
     assert!(plate_sheets.contains("       more_parts <- -\n"), "{text}");
-    // The key plan helps find the plates; it is the only report there.
+    // The key plan is printed once, in the panels' PDF (issue 28 item 7): the plate
+    // sheets get no report.
+    assert!(plate_sheets.contains("       report_1 <- -\n"), "{text}");
     assert!(
-        plate_sheets.contains("       report_1 <- key_plan.report\n"),
+        text.contains("       report_4 <- key_plan.report\n"),
         "{text}"
     );
     assert!(plate_sheets.contains("       report_2 <- -\n"), "{text}");

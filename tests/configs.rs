@@ -298,7 +298,7 @@ fn close(a: f64, b: f64) -> bool {
 fn check_bom_against_part_tables(out: &std::path::Path) {
     let bom = read_csv(&out.join("bom.csv"));
     let sheets = read_csv(&out.join("bom_sheets.csv"));
-    let rows = |item: &str| bom.iter().filter(move |r| r["item"] == item);
+    let rows = |item: &'static str| bom.iter().filter(move |r| r["item"] == item);
     // Parts: per sheet set and kind, the count of parts.csv rows.
     let sets: Vec<(String, String)> = {
         let mut v: Vec<(String, String)> = sheets
