@@ -15,7 +15,7 @@ const KEEP: &str = "out/keep.txt";
 fn assert_config_error(src: &str, extra: &[(&str, &str)], expected: &str) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let src = format!("[project]\nname = \"bad\"\nunits = \"mm\"\noutput = \"out\"\n\n{src}");
+    let src = format!("[project]\nunits = \"mm\"\noutput = \"out\"\n\n{src}");
     std::fs::write(d.join("bad.toml"), &src).unwrap();
     for (name, text) in extra {
         std::fs::write(d.join(name), text).unwrap();

@@ -223,7 +223,7 @@ fn run_refuses_a_foreign_output_folder() {
     let cfg = dir.path().join("job.toml");
     std::fs::write(
         &cfg,
-        "[project]\nunits = \"mm\"\noutput = \"thesis\"\n\n[[stage]]\nrun = \"mesh.patch\"\n",
+        "[project]\noutput = \"thesis\"\nunits = \"mm\"\n\n[[stage]]\nrun = \"mesh.patch\"\n",
     )
     .unwrap();
     std::fs::create_dir(dir.path().join("thesis")).unwrap();
