@@ -52,15 +52,49 @@ fn num(m: &Value, k: &str) -> f64 {
 /// Runs `tests/building/<name>.toml` with the meshes found where they are, checks the
 /// job's promises, and returns the manifest.
 fn run_job(name: &str, fitted: f64) -> Option<Value> {
-    let (resolved, dir) = resolve_job(name)?;
+    // As configured, the job stops at cp.optimize: the CP mesh is exact, but the
+    // coverage verdict fails (the sliding boundary cuts corners or loses a strip of Φ:
+    // issue 27's open part). The stop must say so, with the numbers.
+    let (resolved, dir) = resolve_job(name, false)?;
+    let err = cpmesh_pipeline::run(
+        &resolved,
+        &RunOptions {
+            out_dir: Some(dir.path().join("out")),
+            quiet: true,
+            program_version: "e2e".into(),
+            ..Default::default()
+        },
+    )
+    .expect_err("the coverage verdict stops this job today")
+    .to_string();
+    assert!(
+        err.contains("cp.optimize") && err.contains("an exact CP mesh, but not a success"),
+        "{name}: {err}"
+    );
+    assert!(err.contains("coverage") && err.contains("% of the diagonal"), "{name}: {err}");
+    assert!(!dir.path().join("out/manifest.json").exists(), "{name}");
+    // With `allow_inexact = true` the job runs to the sheets, flagged as not a success.
+    let (resolved, dir) = resolve_job(name, true)?;
     let out = dir.path().join("out");
-    job_checks(name, fitted, &resolved, &out)
+    let manifest = job_checks(name, fitted, &resolved, &out)?;
+    let cp = metrics(&manifest, "cp");
+    assert_eq!(cp["success"], false, "{name}: {cp}");
+    Some(manifest)
 }
 
 /// The job's config with the mesh path pointing at the meshes found, resolved (and
 /// the temporary folder it lives in).
-fn resolve_job(name: &str) -> Option<(cpmesh_pipeline::ResolvedPipeline, tempfile::TempDir)> {
-    let text = std::fs::read_to_string(configs_dir().join(format!("{name}.toml"))).unwrap();
+fn resolve_job(
+    name: &str,
+    allow_inexact: bool,
+) -> Option<(cpmesh_pipeline::ResolvedPipeline, tempfile::TempDir)> {
+    let mut text =
+        std::fs::read_to_string(configs_dir().join(format!("{name}.toml"))).unwrap();
+    if allow_inexact {
+        let cp = "run = \"cp.optimize\"\nid = \"cp\"\n";
+        assert!(text.contains(cp), "{name}: the cp stage as the test expects it");
+        text = text.replace(cp, &format!("{cp}[stage.options]\nallow_inexact = true\n"));
+    }
     let mesh = mesh_of(&text);
     let root = cpmesh_mesh::test_meshes::third_party_meshes_or_skip(&mesh)?;
     let dir = tempfile::tempdir().unwrap();
@@ -182,13 +216,14 @@ fn scanned_head_at_15_m() {
     run_job("head", 15.0);
 }
 
-/// The terrain does not run to the end yet: the solve grows four panels at the
+/// The terrain does not run to the end yet: its coverage verdict fails at cp.optimize
+/// (allowed here to see the next stop), and the solve grows four panels at the
 /// boundary to about 2.3 m on every side, which no trade sheet holds. What holds now is
 /// that the run stops before nesting, naming them and the fix, and leaves no output
 /// (docs/notes/building-scale.md; size control is the open part of the issue).
 #[test]
 fn terrain_at_20_m_stops_before_nesting_naming_the_parts_too_large() {
-    let Some((resolved, dir)) = resolve_job("terrain") else {
+    let Some((resolved, dir)) = resolve_job("terrain", true) else {
         return;
     };
     let out = dir.path().join("out");

@@ -182,7 +182,7 @@ fn bad_targets_are_refused() {
         "g.obj",
         &g,
         &["--edge-length=NaN"],
-        &["must be a finite number > 0"],
+        &["NaN is not a finite number"],
     );
     assert_rejected(
         "g.obj",

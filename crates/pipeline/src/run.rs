@@ -828,7 +828,7 @@ fn write_data_dictionaries(
             format!("{folder}/{DATA_DICTIONARY}")
         };
         let s = &mut reports[stage];
-        let rec = write_atomic(&dir.join(&rel), &rel, |w| {
+        let rec = write_atomic(dir, &rel, |w| {
             w.write_all(text.trim_end().as_bytes())?;
             w.write_all(b"\n")
         })
