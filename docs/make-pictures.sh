@@ -5,7 +5,7 @@
 #   docs/images/node-types.svg     node types against the tolerance (report.node_types)
 #   docs/images/angle-histogram.svg  triangle angles of the CP mesh (report.angles)
 # Needs poppler-utils (pdftoppm, pdftotext). Run from anywhere: docs/make-pictures.sh
-# (the 3D report's picture, docs/images/report.png, is made by the report's own test).
+# (the 3D report's picture, docs/images/report-default.png, is made by the report's own test).
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"

@@ -217,8 +217,9 @@ fn shipped_configs_write_into_the_current_folder() {
     }
 }
 
-/// A foreign non-empty output folder: exit 1, the config line that chose it, the
-/// statement that nothing was written, and the folder untouched.
+/// A foreign non-empty output folder: exit 2 (a refusal of the folder as named is bad
+/// usage), the config line that chose it, the statement that the folder is as it was,
+/// and the folder untouched.
 #[test]
 fn run_refuses_a_foreign_output_folder() {
     let dir = tempfile::tempdir().unwrap();
@@ -236,10 +237,10 @@ fn run_refuses_a_foreign_output_folder() {
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("error: job.toml:2:10: output folder"), "{err}");
     assert!(err.contains("was not made by cpmesh"), "{err}");
-    assert!(err.contains("nothing was written"), "{err}");
+    assert!(err.contains("is as it was before the run"), "{err}");
     let left: Vec<_> = std::fs::read_dir(dir.path().join("thesis"))
         .unwrap()
         .collect();
