@@ -269,7 +269,8 @@ pub fn run(a: RunArgs) -> ExitCode {
                 eprint!("{}", report.summary_text());
                 eprintln!(
                     "wrote {} files and {} in {:.2} s",
-                    report.stages.iter().map(|s| s.files.len()).sum::<usize>(),
+                    report.stages.iter().map(|s| s.files.len()).sum::<usize>()
+                        + report.run_files.len(),
                     report.manifest.display(),
                     report.seconds
                 );

@@ -211,6 +211,8 @@ pub struct RunReport {
     pub out_dir: PathBuf,
     pub manifest: PathBuf,
     pub stages: Vec<StageReport>,
+    /// Files the run wrote itself after the stages (`model.glb`, `report.html`).
+    pub run_files: Vec<FileRecord>,
     pub seconds: f64,
 }
 
@@ -277,7 +279,7 @@ impl RunReport {
     /// within: a named file, or a named folder as `folder/ (n files)`; files of a
     /// kind with a fixed recipient ([`Recipient::by_extension`]) are added.
     pub fn deliverables(&self) -> Vec<(Recipient, Vec<String>)> {
-        deliverables_of(&self.stages)
+        deliverables_of(&self.stages, &self.run_files)
     }
 
     /// Every warning of the run: (stage id, message), in stage order.
@@ -292,43 +294,48 @@ impl RunReport {
     }
 }
 
-/// See [`RunReport::deliverables`].
-fn deliverables_of(stages: &[StageReport]) -> Vec<(Recipient, Vec<String>)> {
-        let all: Vec<&str> = stages
-            .iter()
-            .flat_map(|s| s.files.iter().map(|f| f.path.as_str()))
-            .collect();
-        Recipient::ALL
-            .iter()
-            .map(|&r| {
-                let mut list: Vec<String> = Vec::new();
-                let mut named: Vec<&str> = Vec::new();
-                for s in stages {
-                    for (to, path) in s.deliveries.iter().filter(|(to, _)| *to == r) {
-                        let _ = to;
-                        named.push(path);
-                        let entry = if path.ends_with('/') {
-                            let n = all.iter().filter(|f| f.starts_with(path.as_str())).count();
-                            format!("{path} ({n} files)")
-                        } else {
-                            path.clone()
-                        };
-                        if all.iter().any(|f| f.starts_with(path.as_str())) && !list.contains(&entry) {
-                            list.push(entry);
-                        }
+/// See [`RunReport::deliverables`]; `run_files` are those the run wrote after the
+/// stages, sorted to their recipients by extension.
+fn deliverables_of(
+    stages: &[StageReport],
+    run_files: &[FileRecord],
+) -> Vec<(Recipient, Vec<String>)> {
+    let all: Vec<&str> = stages
+        .iter()
+        .flat_map(|s| s.files.iter())
+        .chain(run_files)
+        .map(|f| f.path.as_str())
+        .collect();
+    Recipient::ALL
+        .iter()
+        .map(|&r| {
+            let mut list: Vec<String> = Vec::new();
+            let mut named: Vec<&str> = Vec::new();
+            for s in stages {
+                for (_, path) in s.deliveries.iter().filter(|(to, _)| *to == r) {
+                    named.push(path);
+                    let entry = if path.ends_with('/') {
+                        let n = all.iter().filter(|f| f.starts_with(path.as_str())).count();
+                        format!("{path} ({n} files)")
+                    } else {
+                        path.clone()
+                    };
+                    if all.iter().any(|f| f.starts_with(path.as_str())) && !list.contains(&entry) {
+                        list.push(entry);
                     }
                 }
-                for f in &all {
-                    let covered = named.iter().any(|n| f.starts_with(n));
-                    if !covered && Recipient::by_extension(f) == Some(r) {
-                        list.push((*f).to_string());
-                    }
+            }
+            for f in &all {
+                let covered = named.iter().any(|n| f.starts_with(n));
+                if !covered && Recipient::by_extension(f) == Some(r) {
+                    list.push((*f).to_string());
                 }
-                (r, list)
-            })
-            .filter(|(_, l)| !l.is_empty())
-            .collect()
-    }
+            }
+            (r, list)
+        })
+        .filter(|(_, l)| !l.is_empty())
+        .collect()
+}
 
 /// Every warning of the stages: (stage id, message), in stage order.
 pub(crate) fn warnings_of(stages: &[StageReport]) -> Vec<(&StageId, String)> {
@@ -623,6 +630,7 @@ pub fn run(p: &ResolvedPipeline, opts: &RunOptions) -> Result<RunReport, RunErro
         manifest: out_dir.join(MANIFEST),
         out_dir,
         stages: reports,
+        run_files: deliverables,
         seconds,
     };
     if opts.json {
@@ -923,7 +931,7 @@ fn write_manifest(
             .flat_map(|r| r.files.iter())
             .chain(extra_files)
             .collect(),
-        deliverables: deliverables_of(reports)
+        deliverables: deliverables_of(reports, extra_files)
             .into_iter()
             .map(|(recipient, files)| Deliverables { recipient, files })
             .collect(),
