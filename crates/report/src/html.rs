@@ -34,12 +34,12 @@ pub struct StageSummary {
 const STYLE: &str = r#"
 html, body { margin: 0; height: 100%; font: 13px/1.35 system-ui, sans-serif; color: #222; }
 body { display: flex; }
-#side { width: 340px; overflow-y: auto; padding: 10px 12px; box-sizing: border-box; border-right: 1px solid #ccc; background: #fafafa; }
+#side { width: 400px; overflow-y: auto; padding: 10px 12px; box-sizing: border-box; border-right: 1px solid #ccc; background: #fafafa; }
 #view { flex: 1; position: relative; min-width: 0; }
 h1 { font-size: 17px; margin: 0 0 4px; } h2 { font-size: 13px; margin: 12px 0 4px; }
 .desc { color: #555; margin: 0 0 8px; }
 table { border-collapse: collapse; width: 100%; } th, td { text-align: left; padding: 1px 4px; vertical-align: top; }
-th { font-weight: normal; color: #555; white-space: nowrap; } td { word-break: break-all; }
+th { font-weight: normal; color: #555; width: 55%; } td { overflow-wrap: anywhere; }
 table.part td { font-family: ui-monospace, monospace; }
 #layers label { display: block; } .swatch { display: inline-block; width: 10px; height: 10px; margin: 0 5px; border: 1px solid #0003; }
 #legend .entry { display: inline-block; margin-right: 8px; white-space: nowrap; }
