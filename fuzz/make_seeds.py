@@ -2,7 +2,7 @@
 """Writes the seed corpora of the fuzz targets into fuzz/corpus/<target>/.
 
 Seeds are small pieces of real third-party meshes (the test meshes the tests read
-through CPMESH_MESHES, default ../shared/meshes beside the repository): the first
+through the folder CPMESH_MESHES names): the first
 faces of each, renumbered, written in every format the targets read, plus the
 repository's own configs. Run from anywhere: python3 fuzz/make_seeds.py
 """

@@ -10,7 +10,7 @@
 //! has the numbers); the test asserts what is true now (every part placed, use above the
 //! low-use warning's 50 %, or that warning given) and prints the numbers.
 //!
-//! The meshes come from `CPMESH_MESHES` or `../shared/meshes`; without them each test
+//! The meshes come from `CPMESH_MESHES` (or the folder CI places beside the clone); without them each test
 //! prints SKIPPED.
 
 use std::path::{Path, PathBuf};
@@ -20,15 +20,17 @@ use cpmesh_pipeline::{Pipeline, RunOptions};
 use serde_json::Value;
 
 /// Where the configs say the meshes are (relative to `tests/building/`).
-const CONFIG_MESHES: &str = "../../../shared/meshes/";
+const CONFIG_MESHES: &str = "third-party-meshes/";
 
 fn configs_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("building")
 }
 
-/// The config's mesh file name (after the `path = "../../../shared/meshes/` prefix).
+/// The config's mesh file name (after the `path = "third-party-meshes/` prefix, which the test replaces by the folder found).
 fn mesh_of(config: &str) -> String {
-    let start = config.find(CONFIG_MESHES).expect("the config names a shared mesh");
+    let start = config
+        .find(CONFIG_MESHES)
+        .expect("the config names a shared mesh");
     let rest = &config[start + CONFIG_MESHES.len()..];
     rest[..rest.find('"').expect("closing quote")].to_string()
 }
@@ -71,7 +73,10 @@ fn run_job(name: &str, fitted: f64) -> Option<Value> {
         err.contains("cp.optimize") && err.contains("an exact CP mesh, but not a success"),
         "{name}: {err}"
     );
-    assert!(err.contains("coverage") && err.contains("% of the diagonal"), "{name}: {err}");
+    assert!(
+        err.contains("coverage") && err.contains("% of the diagonal"),
+        "{name}: {err}"
+    );
     assert!(!dir.path().join("out/manifest.json").exists(), "{name}");
     // With `allow_inexact = true` the job runs to the sheets, flagged as not a success.
     let (resolved, dir) = resolve_job(name, true)?;
@@ -88,11 +93,13 @@ fn resolve_job(
     name: &str,
     allow_inexact: bool,
 ) -> Option<(cpmesh_pipeline::ResolvedPipeline, tempfile::TempDir)> {
-    let mut text =
-        std::fs::read_to_string(configs_dir().join(format!("{name}.toml"))).unwrap();
+    let mut text = std::fs::read_to_string(configs_dir().join(format!("{name}.toml"))).unwrap();
     if allow_inexact {
         let cp = "run = \"cp.optimize\"\nid = \"cp\"\n";
-        assert!(text.contains(cp), "{name}: the cp stage as the test expects it");
+        assert!(
+            text.contains(cp),
+            "{name}: the cp stage as the test expects it"
+        );
         text = text.replace(cp, &format!("{cp}[stage.options]\nallow_inexact = true\n"));
     }
     let mesh = mesh_of(&text);
@@ -142,7 +149,10 @@ fn job_checks(
         .map(|x| x.as_f64().unwrap())
         .collect();
     let largest = extents.iter().copied().fold(0.0, f64::max);
-    assert!((largest - fitted).abs() < 1e-9 * fitted, "{name}: {extents:?}");
+    assert!(
+        (largest - fitted).abs() < 1e-9 * fitted,
+        "{name}: {extents:?}"
+    );
     // Base at z = 0, centred in x and y.
     let lo: Vec<f64> = load["bounding_box_min"]
         .as_array()
@@ -151,7 +161,10 @@ fn job_checks(
         .map(|x| x.as_f64().unwrap())
         .collect();
     assert!(lo[2].abs() < 1e-9 * fitted, "{name}: base at {}", lo[2]);
-    assert!((lo[0] + extents[0] / 2.0).abs() < 1e-9 * fitted, "{name}: {lo:?}");
+    assert!(
+        (lo[0] + extents[0] / 2.0).abs() < 1e-9 * fitted,
+        "{name}: {lo:?}"
+    );
 
     // The surface kept: exact CP mesh, within 1 % of the 20 m size off Φ and ∂Φ (the
     // solver's own proximity terms keep it far closer; 1 % = 20 cm is what a
@@ -176,8 +189,11 @@ fn job_checks(
     assert_eq!(num(sheets, "parts"), num(panels, "parts"), "{name}");
     let use_ = num(sheets, "bought_material_use");
     let warned = sheets["warnings"].as_array().is_some_and(|ws| {
-        ws.iter()
-            .any(|w| w.as_str().unwrap().contains("of the bought sheet area is parts"))
+        ws.iter().any(|w| {
+            w.as_str()
+                .unwrap()
+                .contains("of the bought sheet area is parts")
+        })
     });
     assert!(
         use_ >= 0.5 || warned,
@@ -238,7 +254,13 @@ fn terrain_at_20_m_stops_before_nesting_naming_the_parts_too_large() {
     )
     .expect_err("the terrain's grown panels fit no sheet today")
     .to_string();
-    assert!(err.contains("fit no stock sheet") && err.contains("Fix:"), "{err}");
-    assert!(err.contains("smaller edge length") && err.contains("larger stock"), "{err}");
+    assert!(
+        err.contains("fit no stock sheet") && err.contains("Fix:"),
+        "{err}"
+    );
+    assert!(
+        err.contains("smaller edge length") && err.contains("larger stock"),
+        "{err}"
+    );
     assert!(!out.join("manifest.json").exists());
 }

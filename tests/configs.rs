@@ -41,7 +41,10 @@ fn check_plain_tables(name: &str, out: &std::path::Path) {
         .status()
         .is_ok_and(|s| s.success());
     if !have_python {
-        assert!(std::env::var_os("CI").is_none(), "python3 is required under CI");
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "python3 is required under CI"
+        );
         eprintln!("{name}: SKIPPED the CSV reading check: python3 not installed");
     }
     let mut read: BTreeMap<String, Value> = BTreeMap::new();
@@ -74,7 +77,10 @@ fn check_plain_tables(name: &str, out: &std::path::Path) {
         let folder = path.trim_end_matches("tables.md");
         for (file, header) in cpmesh_fab::documented_headers(std::str::from_utf8(bytes).unwrap()) {
             let full = format!("{folder}{file}");
-            assert!(tree.contains_key(&full), "{name}: {path} documents {file}, which is not there");
+            assert!(
+                tree.contains_key(&full),
+                "{name}: {path} documents {file}, which is not there"
+            );
             documented.insert(full, header);
         }
     }
@@ -93,7 +99,10 @@ fn check_plain_tables(name: &str, out: &std::path::Path) {
                 .map(|h| h.as_str().unwrap())
                 .collect();
             assert_eq!(header, *doc, "{name}: {csv}: header as Python reads it");
-            assert_eq!(v["widths_ok"], true, "{name}: {csv}: a record not as wide as the header");
+            assert_eq!(
+                v["widths_ok"], true,
+                "{name}: {csv}: a record not as wide as the header"
+            );
         }
     }
 }
@@ -277,7 +286,11 @@ fn read_csv(path: &std::path::Path) -> Vec<BTreeMap<String, String>> {
     r.records()
         .map(|rec| {
             let rec = rec.unwrap();
-            header.iter().cloned().zip(rec.iter().map(String::from)).collect()
+            header
+                .iter()
+                .cloned()
+                .zip(rec.iter().map(String::from))
+                .collect()
         })
         .collect()
 }
@@ -323,7 +336,11 @@ fn check_bom_against_part_tables(out: &std::path::Path) {
             .collect();
         assert_eq!(bom_kinds, by_kind, "{set}: part counts");
         // Sheets: as many as parts.csv uses; per sheet the same parts.
-        let n_sheets = parts.iter().map(|p| p["sheet"].parse::<usize>().unwrap()).max().unwrap();
+        let n_sheets = parts
+            .iter()
+            .map(|p| p["sheet"].parse::<usize>().unwrap())
+            .max()
+            .unwrap();
         let bought: usize = rows("sheet")
             .filter(|r| &r["sheet_set"] == set)
             .map(|r| r["count"].parse::<usize>().unwrap())
@@ -350,9 +367,18 @@ fn check_bom_against_part_tables(out: &std::path::Path) {
     let panel_row = rows("part").find(|r| r["family"] == "panel").unwrap();
     let area: f64 = panels.iter().map(|p| f64_of(p, "area_m2")).sum();
     let perimeter: f64 = panels.iter().map(|p| f64_of(p, "perimeter_m")).sum();
-    assert!(close(f64_of(panel_row, "area_m2"), area), "{panel_row:?} vs {area}");
-    assert!(close(f64_of(panel_row, "length_m"), perimeter), "{panel_row:?} vs {perimeter}");
-    assert!(close(f64_of(panel_row, "mass_kg"), area * 0.003 * 2660.0), "{panel_row:?}");
+    assert!(
+        close(f64_of(panel_row, "area_m2"), area),
+        "{panel_row:?} vs {area}"
+    );
+    assert!(
+        close(f64_of(panel_row, "length_m"), perimeter),
+        "{panel_row:?} vs {perimeter}"
+    );
+    assert!(
+        close(f64_of(panel_row, "mass_kg"), area * 0.003 * 2660.0),
+        "{panel_row:?}"
+    );
     assert_eq!(panel_row["thickness_mm"], "3");
     // Beams and nodes: beams.csv and the node catalogue.
     let beams = read_csv(&out.join("beams/beams.csv"));
@@ -395,14 +421,20 @@ fn check_deliverables(report: &cpmesh_pipeline::RunReport, out: &std::path::Path
         "beams/node_types.pdf",
         "beams/node_type_members.csv",
     ] {
-        assert!(text.contains(needle), "{needle:?} not in the summary:\n{text}");
+        assert!(
+            text.contains(needle),
+            "{needle:?} not in the summary:\n{text}"
+        );
     }
     // Every PDF (cut sheets, node types, bill of materials) passes qpdf --check.
     let have_qpdf = std::process::Command::new("qpdf")
         .arg("--version")
         .output()
         .is_ok_and(|o| o.status.success());
-    assert!(have_qpdf || std::env::var_os("CI").is_none(), "qpdf is required under CI");
+    assert!(
+        have_qpdf || std::env::var_os("CI").is_none(),
+        "qpdf is required under CI"
+    );
     let pdfs: Vec<String> = cpmesh_e2e::read_tree(out)
         .into_keys()
         .filter(|p| p.ends_with(".pdf"))
@@ -414,7 +446,11 @@ fn check_deliverables(report: &cpmesh_pipeline::RunReport, out: &std::path::Path
             .arg(out.join(pdf))
             .output()
             .unwrap();
-        assert!(run.status.success(), "qpdf --check {pdf}: {}", String::from_utf8_lossy(&run.stdout));
+        assert!(
+            run.status.success(),
+            "qpdf --check {pdf}: {}",
+            String::from_utf8_lossy(&run.stdout)
+        );
     }
     let manifest: Value =
         serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();

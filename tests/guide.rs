@@ -74,7 +74,11 @@ fn blocks(text: &str) -> Vec<Block> {
         match open.as_mut() {
             None => {
                 if let Some(info) = trimmed.strip_prefix("```") {
-                    open = Some(Block { info: info.trim().to_string(), line: i + 1, body: Vec::new() });
+                    open = Some(Block {
+                        info: info.trim().to_string(),
+                        line: i + 1,
+                        body: Vec::new(),
+                    });
                 }
             }
             Some(b) => {
@@ -110,7 +114,10 @@ fn commands(block: &Block) -> Vec<(usize, String, i32)> {
         }
         let mut expected = 0;
         if let Some(pos) = text.rfind("# exit ") {
-            expected = text[pos + 7..].trim().parse().expect("`# exit N` names a number");
+            expected = text[pos + 7..]
+                .trim()
+                .parse()
+                .expect("`# exit N` names a number");
             text.truncate(pos);
         }
         let text = match text.strip_prefix("cargo run --release -p cpmesh --") {
@@ -123,7 +130,11 @@ fn commands(block: &Block) -> Vec<(usize, String, i32)> {
         );
         out.push((start, text, expected));
     }
-    assert!(pending.is_none(), "line {}: a command ends in `\\`", block.line);
+    assert!(
+        pending.is_none(),
+        "line {}: a command ends in `\\`",
+        block.line
+    );
     out
 }
 
@@ -154,7 +165,11 @@ fn workspace_for_document() -> (tempfile::TempDir, String) {
     std::fs::create_dir(&bin).expect("bin folder");
     std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_cpmesh-e2e-cli"), bin.join("cpmesh"))
         .expect("link cpmesh");
-    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
+    let path = format!(
+        "{}:{}",
+        bin.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
     (dir, path)
 }
 
@@ -169,7 +184,11 @@ fn output_of(out: &std::process::Output) -> String {
 /// Runs one document's blocks; returns the number of commands and configs it ran, or
 /// the first failure.
 fn run_document(doc: &Path) -> Result<usize, String> {
-    let name = doc.strip_prefix(repo_root()).unwrap_or(doc).display().to_string();
+    let name = doc
+        .strip_prefix(repo_root())
+        .unwrap_or(doc)
+        .display()
+        .to_string();
     let text = std::fs::read_to_string(doc).expect("readable document");
     let (dir, path) = workspace_for_document();
     let mut ran = 0;
@@ -183,7 +202,8 @@ fn run_document(doc: &Path) -> Result<usize, String> {
                     "guide_expect() { if [ \"$1\" -ne \"$2\" ]; then echo \"guide: $3: exit $1, expected $2\" >&2; exit 1; fi; }\n",
                 );
                 for (line, command, expected) in commands(block) {
-                    script += &format!("{{ {command}\n}}; guide_expect $? {expected} '{name}:{line}'\n");
+                    script +=
+                        &format!("{{ {command}\n}}; guide_expect $? {expected} '{name}:{line}'\n");
                     ran += 1;
                 }
                 let out = Command::new("sh")
@@ -194,7 +214,11 @@ fn run_document(doc: &Path) -> Result<usize, String> {
                     .output()
                     .expect("run sh");
                 if !out.status.success() {
-                    return Err(format!("{name}:{}: the sh block failed\n{}", block.line, output_of(&out)));
+                    return Err(format!(
+                        "{name}:{}: the sh block failed\n{}",
+                        block.line,
+                        output_of(&out)
+                    ));
                 }
             }
             "toml" => {
@@ -209,9 +233,13 @@ fn run_document(doc: &Path) -> Result<usize, String> {
                     ran += 1;
                     continue;
                 }
-                let file = block.attribute("file").map_or(format!("guide-block-{n}.toml"), String::from);
+                let file = block
+                    .attribute("file")
+                    .map_or(format!("guide-block-{n}.toml"), String::from);
                 std::fs::write(dir.path().join(&file), &body).expect("write config");
-                let expected: i32 = block.attribute("exit").map_or(0, |c| c.parse().expect("exit=N"));
+                let expected: i32 = block
+                    .attribute("exit")
+                    .map_or(0, |c| c.parse().expect("exit=N"));
                 let out = Command::new(env!("CARGO_BIN_EXE_cpmesh-e2e-cli"))
                     .arg("check")
                     .arg(&file)
@@ -241,7 +269,9 @@ fn readme_and_guide_code_blocks_run() {
     let mut guide_ran = 0;
     for doc in documents() {
         match run_document(&doc) {
-            Ok(n) if doc.ends_with("README.md") && doc.parent() == Some(&repo_root()) => readme_ran += n,
+            Ok(n) if doc.ends_with("README.md") && doc.parent() == Some(&repo_root()) => {
+                readme_ran += n
+            }
             Ok(n) => guide_ran += n,
             Err(e) => failures.push(e),
         }
@@ -266,7 +296,11 @@ fn docs_name_no_path_outside_the_repository() {
     let mut docs = documents();
     let notes = repo_root().join("docs/notes");
     if let Ok(entries) = std::fs::read_dir(&notes) {
-        docs.extend(entries.map(|e| e.expect("entry").path()).filter(|p| p.extension().is_some_and(|e| e == "md")));
+        docs.extend(
+            entries
+                .map(|e| e.expect("entry").path())
+                .filter(|p| p.extension().is_some_and(|e| e == "md")),
+        );
     }
     for doc in docs {
         let text = std::fs::read_to_string(&doc).expect("readable");

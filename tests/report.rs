@@ -35,7 +35,12 @@ fn tool_ready(what: &str, ok: bool, install: &str) -> bool {
 fn chromium() -> Option<&'static str> {
     ["chromium", "chromium-browser", "google-chrome"]
         .into_iter()
-        .find(|c| Command::new(c).arg("--version").output().is_ok_and(|o| o.status.success()))
+        .find(|c| {
+            Command::new(c)
+                .arg("--version")
+                .output()
+                .is_ok_and(|o| o.status.success())
+        })
 }
 
 /// The Khronos validator's report of a glTF binary.
@@ -146,7 +151,10 @@ fn default_job_model_is_valid_gltf_with_a_named_node_and_properties_per_part() {
     let area: f64 = panels["P012"]["area_m2"].parse().unwrap();
     // Kept to 6 significant digits in the model.
     let model_area = p12["dimensions"]["area_m2"].as_f64().unwrap();
-    assert!((model_area - area).abs() <= 1e-5 * area, "{model_area} vs {area}");
+    assert!(
+        (model_area - area).abs() <= 1e-5 * area,
+        "{model_area} vs {area}"
+    );
     // A beam plate carries its torsion, flatness and the plate sheet it is cut from.
     let plate_sheets = table(&out.join("fab/plates/parts.csv"));
     let b1 = &node("B0001")["extras"];
@@ -155,7 +163,10 @@ fn default_job_model_is_valid_gltf_with_a_named_node_and_properties_per_part() {
     assert_eq!(b1["flatness_measure"], "plate_nonplanarity");
     assert_eq!(b1["sheet"].to_string(), plate_sheets["B0001"]["sheet"]);
     // A hex-dual node axis carries its catalogue type.
-    assert_eq!(node("N001")["extras"]["node_type"], nodes["N001"]["type"].as_str());
+    assert_eq!(
+        node("N001")["extras"]["node_type"],
+        nodes["N001"]["type"].as_str()
+    );
 
     // Metres with +Y up: the CP mesh's highest point (z, in m in this job) is the
     // largest Y of its positions, to float precision (f32: 1e-6 relative).
@@ -225,7 +236,11 @@ fn load_in_chromium(browser: &str, report: &Path, query: &str, shot: &Path) -> (
         .arg(&url)
         .output()
         .expect("chromium runs");
-    assert!(shot.is_file(), "no screenshot: {}", String::from_utf8_lossy(&s.stderr));
+    assert!(
+        shot.is_file(),
+        "no screenshot: {}",
+        String::from_utf8_lossy(&s.stderr)
+    );
     println!("screenshot: {}", shot.display());
     (status, html)
 }
@@ -238,7 +253,10 @@ fn assert_drew(status: &Value, what: &str) {
     let f = &status["frame"];
     let (w, h) = (f["width"].as_u64().unwrap(), f["height"].as_u64().unwrap());
     let drawn = f["drawn_pixels"].as_u64().unwrap();
-    assert!(drawn * 50 >= w * h, "{what}: only {drawn} of {w}×{h} pixels drawn");
+    assert!(
+        drawn * 50 >= w * h,
+        "{what}: only {drawn} of {w}×{h} pixels drawn"
+    );
     assert!(f["distinct_colours"].as_u64().unwrap() >= 8, "{what}: {f}");
 }
 
@@ -263,7 +281,11 @@ fn reports_draw_in_headless_chromium_and_show_a_searched_part() {
     );
     assert_drew(&status, "default job");
     // The panel and its incircle (the incircles are named by their panel's id).
-    assert_eq!(status["search"]["found"], serde_json::json!(["P012", "P012"]), "{status:#}");
+    assert_eq!(
+        status["search"]["found"],
+        serde_json::json!(["P012", "P012"]),
+        "{status:#}"
+    );
     let sheet = &table(&out.join("fab/panels/parts.csv"))["P012"]["sheet"];
     let info = dom.split("id=\"info\"").nth(1).expect("info panel");
     assert!(info.contains("data-id=\"P012\""), "P012 is not shown");
@@ -276,7 +298,10 @@ fn reports_draw_in_headless_chromium_and_show_a_searched_part() {
 
     // A generator: the honeycomb's quads (two branches, both have a Q012).
     let out = dir.path().join("honeycomb");
-    cpmesh_e2e::run_config(Some(&cpmesh_e2e::configs_dir().join("honeycomb.toml")), &out);
+    cpmesh_e2e::run_config(
+        Some(&cpmesh_e2e::configs_dir().join("honeycomb.toml")),
+        &out,
+    );
     let (status, dom) = load_in_chromium(
         browser,
         &out.join("report.html"),
@@ -285,9 +310,15 @@ fn reports_draw_in_headless_chromium_and_show_a_searched_part() {
     );
     assert_drew(&status, "honeycomb");
     let found = status["search"]["found"].as_array().unwrap();
-    assert!(!found.is_empty() && found.iter().all(|f| f == "Q012"), "{status:#}");
+    assert!(
+        !found.is_empty() && found.iter().all(|f| f == "Q012"),
+        "{status:#}"
+    );
     let info = dom.split("id=\"info\"").nth(1).expect("info panel");
     assert!(info.contains("data-id=\"Q012\""), "Q012 is not shown");
     // Its planarity from honeycomb_panels.csv is among the numbers shown.
-    assert!(info.contains("<th>flatness_measure</th><td>nonplanarity</td>"), "Q012's flatness is not shown");
+    assert!(
+        info.contains("<th>flatness_measure</th><td>nonplanarity</td>"),
+        "Q012's flatness is not shown"
+    );
 }

@@ -168,7 +168,11 @@ fn main() {
             seconds: start.elapsed().as_secs_f64(),
         });
     }
-    rows.sort_by(|a, b| a.job.cmp(&b.job).then(a.time_limit.total_cmp(&b.time_limit)));
+    rows.sort_by(|a, b| {
+        a.job
+            .cmp(&b.job)
+            .then(a.time_limit.total_cmp(&b.time_limit))
+    });
     let mut table = String::from(
         "| sheet set | parts | time limit s | sheets | bound | constructive | bought use | nest s |\n|---|---|---|---|---|---|---|---|\n",
     );

@@ -116,7 +116,10 @@ pub struct RemeshArgs {
 /// numbers are the file's.
 pub(crate) fn extents_line(path: &Path, positions: &[glam::DVec3]) -> String {
     let (lo, hi) = positions.iter().fold(
-        (glam::DVec3::splat(f64::INFINITY), glam::DVec3::splat(f64::NEG_INFINITY)),
+        (
+            glam::DVec3::splat(f64::INFINITY),
+            glam::DVec3::splat(f64::NEG_INFINITY),
+        ),
         |(lo, hi), p| (lo.min(*p), hi.max(*p)),
     );
     let n = |x: f64| cpmesh_pipeline::units::significant(x, 4);

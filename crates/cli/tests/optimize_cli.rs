@@ -224,7 +224,14 @@ fn unreferenced_vertices_are_dropped_with_a_warning_and_order_is_kept() {
     // Six faces cannot follow the hexagon's corners as an exact CP mesh (the verdict
     // says so, exit 3); this test is about the vertices, so the result is accepted.
     let out = cpmesh(
-        &["optimize", "fan.obj", "-o", "out.obj", "--json", "--allow-inexact"],
+        &[
+            "optimize",
+            "fan.obj",
+            "-o",
+            "out.obj",
+            "--json",
+            "--allow-inexact",
+        ],
         dir.path(),
     );
     let stderr = String::from_utf8_lossy(&out.stderr);

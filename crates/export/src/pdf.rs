@@ -374,13 +374,21 @@ impl PdfWriter {
         let or_dash = |v: &Option<String>| v.clone().unwrap_or_else(|| "-".into());
         let cells: [(&str, String, f64); 11] = [
             ("PROJECT", self.opts.project.clone(), 0.13),
-            ("SHEET", format!("{} ({} of {count})", s.name, index + 1), 0.1),
+            (
+                "SHEET",
+                format!("{} ({} of {count})", s.name, index + 1),
+                0.1,
+            ),
             ("STOCK", stock, 0.1),
             ("MATERIAL", or_dash(&tb.material), 0.11),
             ("THICKNESS", or_dash(&tb.thickness), 0.06),
             ("SCALE", scale.to_string(), 0.05),
             ("UNITS", u.abbrev().to_owned(), 0.04),
-            ("DATE", tb.date.clone().unwrap_or_else(|| "not dated".into()), 0.07),
+            (
+                "DATE",
+                tb.date.clone().unwrap_or_else(|| "not dated".into()),
+                0.07,
+            ),
             ("REV", or_dash(&tb.revision), 0.04),
             ("NOTES", notes, 0.22),
             ("PAGE", String::new(), 0.08),

@@ -12,8 +12,7 @@ use std::process::Command;
 use cpmesh_export::{
     DrawingSink, Dxf3dWriter, DxfSheetWriter, ExportError, Layer, Paper, PdfOptions, PdfWriter,
     Point2, RecordedSheet, RecordingSink, Shape, SvgOptions, SvgWriter, TextAnchor, TitleBlock,
-    Units,
-    write_file_atomic,
+    Units, write_file_atomic,
 };
 
 fn p(x: f64, y: f64) -> Point2 {

@@ -39,7 +39,10 @@ fn load(name: &str) -> (f64, Vec<FlatPart>) {
     let mut parts = Vec::new();
     for item in json["items"].as_array().expect("items") {
         let shape = &item["shape"];
-        assert_eq!(shape["type"], "simple_polygon", "{name}: only simple polygons");
+        assert_eq!(
+            shape["type"], "simple_polygon",
+            "{name}: only simple polygons"
+        );
         let mut outline: Vec<[f64; 2]> = shape["data"]
             .as_array()
             .expect("shape data")

@@ -1430,7 +1430,9 @@ pub fn nest_stock_with(
         return Ok(start);
     }
     progress(NestProgress::Phase("improve"));
-    Ok(improve::improve(start, parts, spec, stock, options, progress))
+    Ok(improve::improve(
+        start, parts, spec, stock, options, progress,
+    ))
 }
 
 /// Every part checked before any nesting: a valid, simple outline of non-zero area
@@ -1473,7 +1475,9 @@ fn check_parts(parts: &[FlatPart], spec: &SheetSpec, stock: &[StockSheet]) -> Re
                 p.id
             )));
         }
-        let fits = stock.iter().any(|s| part_fits(p, spec, [s.width, s.height]));
+        let fits = stock
+            .iter()
+            .any(|s| part_fits(p, spec, [s.width, s.height]));
         if !fits {
             let c = Shape::new(o, base_angle(p));
             return Err(FabError::PartTooLarge {

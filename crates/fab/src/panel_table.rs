@@ -149,26 +149,31 @@ pub fn panels_csv(cp: &CpMesh, parts: &PartSet, units: &str) -> Result<Vec<u8>, 
     }
     let edges = panel_edges(cp)?;
     let opt = |v: Option<f64>| v.map_or_else(String::new, |x| x.to_string());
-    let rows = parts.parts.iter().zip(&edges).enumerate().map(|(f, (p, e))| {
-        let r = p.engrave_circles.first().map(|c| c.1).unwrap_or(0.0);
-        let mut row = vec![
-            p.id.clone(),
-            (f + 1).to_string(),
-            p.area().to_string(),
-            r.to_string(),
-            p.perimeter().to_string(),
-        ];
-        for edge in e {
-            row.push(
-                edge.neighbour
-                    .map_or_else(String::new, |g| parts.parts[g as usize].id.clone()),
-            );
-            row.push(edge.length.to_string());
-            row.push(opt(edge.dihedral_deg()));
-            row.push(opt(edge.bevel_deg()));
-        }
-        row
-    });
+    let rows = parts
+        .parts
+        .iter()
+        .zip(&edges)
+        .enumerate()
+        .map(|(f, (p, e))| {
+            let r = p.engrave_circles.first().map(|c| c.1).unwrap_or(0.0);
+            let mut row = vec![
+                p.id.clone(),
+                (f + 1).to_string(),
+                p.area().to_string(),
+                r.to_string(),
+                p.perimeter().to_string(),
+            ];
+            for edge in e {
+                row.push(
+                    edge.neighbour
+                        .map_or_else(String::new, |g| parts.parts[g as usize].id.clone()),
+                );
+                row.push(edge.length.to_string());
+                row.push(opt(edge.dihedral_deg()));
+                row.push(opt(edge.bevel_deg()));
+            }
+            row
+        });
     panels_table(units)
         .to_csv(rows)
         .map_err(|e| FabError::InvalidInput(format!("panels.csv: {e}")))

@@ -215,7 +215,10 @@ mod tests {
         assert!(md.contains("free text \\| with a bar"), "{md}");
         assert_eq!(
             documented_headers(&md),
-            vec![("t.csv".to_string(), vec!["id".to_string(), "note".to_string()])]
+            vec![(
+                "t.csv".to_string(),
+                vec!["id".to_string(), "note".to_string()]
+            )]
         );
     }
 }

@@ -760,11 +760,17 @@ fn bad_parts_are_named_before_nesting() {
         vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]],
     ));
     let err = nest(&parts, &spec).unwrap_err().to_string();
-    assert!(err.contains("BOWTIE") && err.contains("self-intersecting"), "{err}");
+    assert!(
+        err.contains("BOWTIE") && err.contains("self-intersecting"),
+        "{err}"
+    );
     assert!(err.contains("edges 0 and 2"), "{err}");
 
     let mut parts = ok.clone();
-    parts.push(part("FLAT".into(), vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]));
+    parts.push(part(
+        "FLAT".into(),
+        vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]],
+    ));
     let err = nest(&parts, &spec).unwrap_err().to_string();
     assert!(err.contains("FLAT") && err.contains("zero area"), "{err}");
 
@@ -776,7 +782,10 @@ fn bad_parts_are_named_before_nesting() {
         vec![[0.0, 0.0], [30.0, 0.0], [30.0, 14.0], [0.0, 14.0]],
     ));
     let err = nest(&parts, &spec).unwrap_err().to_string();
-    assert!(err.contains("HUGE") && err.contains("does not fit"), "{err}");
+    assert!(
+        err.contains("HUGE") && err.contains("does not fit"),
+        "{err}"
+    );
     assert!(
         err.contains("smaller edge length") && err.contains("larger stock"),
         "{err}"

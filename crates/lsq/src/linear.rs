@@ -737,7 +737,11 @@ mod tests {
         assert!(c_rand::serves_metis());
     }
 
-    #[cfg(all(not(feature = "per-thread-c-rand"), target_os = "linux", target_env = "gnu"))]
+    #[cfg(all(
+        not(feature = "per-thread-c-rand"),
+        target_os = "linux",
+        target_env = "gnu"
+    ))]
     #[test]
     fn without_the_feature_the_c_library_keeps_its_own_rand() {
         // A program that links this library without the feature must see the C

@@ -28,7 +28,9 @@ pub fn third_party_meshes_dir(marker: &str) -> Option<PathBuf> {
 pub fn third_party_meshes_or_skip(marker: &str) -> Option<PathBuf> {
     let root = third_party_meshes_dir(marker);
     if root.is_none() {
-        eprintln!("SKIPPED: no third-party meshes (set CPMESH_MESHES to their folder; see the README)");
+        eprintln!(
+            "SKIPPED: no third-party meshes (set CPMESH_MESHES to their folder; see the README)"
+        );
     }
     root
 }

@@ -86,7 +86,11 @@ pub enum Recipient {
 
 impl Recipient {
     /// Every recipient, in the order the summary lists them.
-    pub const ALL: [Recipient; 3] = [Recipient::Workshop, Recipient::Architect, Recipient::Engineer];
+    pub const ALL: [Recipient; 3] = [
+        Recipient::Workshop,
+        Recipient::Architect,
+        Recipient::Engineer,
+    ];
 
     /// How the console summary names it.
     pub fn label(self) -> &'static str {
@@ -360,7 +364,11 @@ impl StageContext<'_> {
         write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
     ) -> Result<(), StageError> {
         self.write_file(rel, write)?;
-        let path = self.files.last().map(|f| f.path.clone()).unwrap_or_default();
+        let path = self
+            .files
+            .last()
+            .map(|f| f.path.clone())
+            .unwrap_or_default();
         self.docs.push((path, doc));
         Ok(())
     }
@@ -387,7 +395,10 @@ impl StageContext<'_> {
             message: message.into(),
         };
         crate::names::check_relative_path(rel).map_err(|why| bad(&why))?;
-        if Path::new(rel).file_name().is_some_and(|n| n == crate::run::DATA_DICTIONARY) {
+        if Path::new(rel)
+            .file_name()
+            .is_some_and(|n| n == crate::run::DATA_DICTIONARY)
+        {
             return Err(bad("is reserved for the folder's data dictionary"));
         }
         if let Some(by) = self.earlier_files.get(rel) {

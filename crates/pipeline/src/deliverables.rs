@@ -57,15 +57,11 @@ pub(crate) fn write(
     )
     .map_err(|e| StageError::msg(e.to_string()))?;
     Ok(vec![
-        write_atomic(
-            dir,
-            cpmesh_report::MODEL_GLB,
-            |w| w.write_all(&made.model_glb),
-        )?,
-        write_atomic(
-            dir,
-            cpmesh_report::REPORT_HTML,
-            |w| w.write_all(made.report_html.as_bytes()),
-        )?,
+        write_atomic(dir, cpmesh_report::MODEL_GLB, |w| {
+            w.write_all(&made.model_glb)
+        })?,
+        write_atomic(dir, cpmesh_report::REPORT_HTML, |w| {
+            w.write_all(made.report_html.as_bytes())
+        })?,
     ])
 }

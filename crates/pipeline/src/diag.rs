@@ -232,7 +232,14 @@ pub(crate) fn did_you_mean<'a>(
 /// means, when the stage has it. Edit distance alone cannot see that `kerf` is `spacing`.
 const OPTION_SYNONYMS: &[(&[&str], &[&str])] = &[
     (
-        &["kerf", "clearance", "part_spacing", "part_gap", "distance", "cut_width"],
+        &[
+            "kerf",
+            "clearance",
+            "part_spacing",
+            "part_gap",
+            "distance",
+            "cut_width",
+        ],
         &["spacing", "gap"],
     ),
     (
@@ -240,29 +247,65 @@ const OPTION_SYNONYMS: &[(&[&str], &[&str])] = &[
         &["margin"],
     ),
     (
-        &["tolerance", "tol", "node_tolerance", "type_tolerance", "angle_tolerance"],
-        &["node_type_tolerance_deg", "tolerance_deg", "cp_tolerance", "cost_tolerance"],
+        &[
+            "tolerance",
+            "tol",
+            "node_tolerance",
+            "type_tolerance",
+            "angle_tolerance",
+        ],
+        &[
+            "node_type_tolerance_deg",
+            "tolerance_deg",
+            "cp_tolerance",
+            "cost_tolerance",
+        ],
     ),
     (
         &["units", "unit", "input_units", "mesh_units", "file_unit"],
         &["file_units"],
     ),
     (
-        &["edge", "edge_size", "panel_size", "target_edge_length", "mesh_size", "element_size"],
+        &[
+            "edge",
+            "edge_size",
+            "panel_size",
+            "target_edge_length",
+            "mesh_size",
+            "element_size",
+        ],
         &["edge_length"],
     ),
     (
         &["diameter", "diameters", "circle_diameter", "circle_size"],
         &["circle_diameters"],
     ),
-    (&["sheet", "sheets", "sheet_size", "sheet_sizes", "stock_sizes"], &["stock"]),
+    (
+        &[
+            "sheet",
+            "sheets",
+            "sheet_size",
+            "sheet_sizes",
+            "stock_sizes",
+        ],
+        &["stock"],
+    ),
     (&["width"], &["sheet_width"]),
     (&["height"], &["sheet_height"]),
-    (&["material_thickness", "sheet_thickness", "depth"], &["thickness"]),
+    (
+        &["material_thickness", "sheet_thickness", "depth"],
+        &["thickness"],
+    ),
     (&["rotate", "rotation", "rotations"], &["allow_rotation"]),
     (&["size", "fit_to", "scale_to", "target_size"], &["fit"]),
-    (&["center", "centered", "centred", "center_mesh"], &["centre"]),
-    (&["ground", "base_to_ground", "floor", "z_to_zero"], &["base_to_zero"]),
+    (
+        &["center", "centered", "centred", "center_mesh"],
+        &["centre"],
+    ),
+    (
+        &["ground", "base_to_ground", "floor", "z_to_zero"],
+        &["base_to_zero"],
+    ),
 ];
 
 /// [`did_you_mean`] for an option name: a known synonym first, then the closest name.
@@ -300,14 +343,29 @@ mod tests {
     #[test]
     fn option_synonyms_name_the_option_meant() {
         let sheets = ["stock", "margin", "spacing", "sheet_width"];
-        assert_eq!(did_you_mean_option("kerf", sheets), "; did you mean `spacing`?");
-        assert_eq!(did_you_mean_option("Kerf", sheets), "; did you mean `spacing`?");
-        assert_eq!(did_you_mean_option("border", sheets), "; did you mean `margin`?");
+        assert_eq!(
+            did_you_mean_option("kerf", sheets),
+            "; did you mean `spacing`?"
+        );
+        assert_eq!(
+            did_you_mean_option("Kerf", sheets),
+            "; did you mean `spacing`?"
+        );
+        assert_eq!(
+            did_you_mean_option("border", sheets),
+            "; did you mean `margin`?"
+        );
         // A synonym whose option the stage lacks falls back to the edit distance.
         let panels = ["gap", "id_prefix"];
         assert_eq!(did_you_mean_option("kerf", panels), "; did you mean `gap`?");
-        assert_eq!(did_you_mean_option("center", ["centre", "fit"]), "; did you mean `centre`?");
-        assert_eq!(did_you_mean_option("margn", sheets), "; did you mean `margin`?");
+        assert_eq!(
+            did_you_mean_option("center", ["centre", "fit"]),
+            "; did you mean `centre`?"
+        );
+        assert_eq!(
+            did_you_mean_option("margn", sheets),
+            "; did you mean `margin`?"
+        );
         assert_eq!(did_you_mean_option("tolerance", ["edge_length"]), "");
     }
 

@@ -178,9 +178,7 @@ fn sample(s: &OptionSpec) -> toml::Value {
         OptionType::FloatArray
         | OptionType::LengthArray
         | OptionType::IntArray
-        | OptionType::StringArray => {
-            toml::Value::Array(Vec::new())
-        }
+        | OptionType::StringArray => toml::Value::Array(Vec::new()),
         OptionType::Table => toml::Value::Table(toml::Table::new()),
     }
 }
@@ -262,8 +260,16 @@ mod tests {
             l.parse_text("0.5 m, 700mm, 2").unwrap(),
             toml::Value::Array(vec![500.0.into(), 700.0.into(), 2.0.into()])
         );
-        assert!(l.parse_text("1 m, -2 mm").unwrap_err().contains("element 1"));
-        assert!(l.parse_text("1 furlong").unwrap_err().contains("unknown unit"));
+        assert!(
+            l.parse_text("1 m, -2 mm")
+                .unwrap_err()
+                .contains("element 1")
+        );
+        assert!(
+            l.parse_text("1 furlong")
+                .unwrap_err()
+                .contains("unknown unit")
+        );
         let in_metres = |text: &str| {
             let v = parse_value_text(text).unwrap();
             check_option_value(&l, &v, cpmesh_units::Units::Metres).map(|v| v.to_toml())
@@ -272,7 +278,11 @@ mod tests {
             in_metres("[\"500 mm\", 0.7]").unwrap(),
             toml::Value::Array(vec![0.5.into(), 0.7.into()])
         );
-        assert!(in_metres("[true]").unwrap_err().contains("expected length-array"));
+        assert!(
+            in_metres("[true]")
+                .unwrap_err()
+                .contains("expected length-array")
+        );
         let a = OptionSpec::new("a", OptionType::IntArray, "a");
         let v = a.parse_text("1, 2,3").unwrap();
         assert_eq!(v, toml::Value::Array(vec![1.into(), 2.into(), 3.into()]));

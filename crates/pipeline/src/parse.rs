@@ -154,7 +154,11 @@ impl ProjectConfig {
     /// `SOURCE_DATE_EPOCH` when set (the reproducible-builds convention), else `None`.
     pub fn issue_date(&self) -> Option<String> {
         self.date.clone().or_else(|| {
-            let secs: i64 = std::env::var("SOURCE_DATE_EPOCH").ok()?.trim().parse().ok()?;
+            let secs: i64 = std::env::var("SOURCE_DATE_EPOCH")
+                .ok()?
+                .trim()
+                .parse()
+                .ok()?;
             Some(civil_date(secs.div_euclid(86_400)))
         })
     }
@@ -420,7 +424,14 @@ mod date_tests {
     #[test]
     fn iso_dates_are_checked_by_calendar() {
         assert!(is_iso_date("2026-03-01") && is_iso_date("2024-02-29"));
-        for bad in ["2026-3-01", "2026-13-01", "2025-02-29", "2026-04-31", "01.03.2026", "2026-03-01x"] {
+        for bad in [
+            "2026-3-01",
+            "2026-13-01",
+            "2025-02-29",
+            "2026-04-31",
+            "01.03.2026",
+            "2026-03-01x",
+        ] {
             assert!(!is_iso_date(bad), "{bad}");
         }
     }
@@ -545,11 +556,8 @@ fn parse_project(
                                 p.date = Some(s.to_string());
                             } else {
                                 diags.push(
-                                    at(
-                                        v.span.clone(),
-                                        format!("project.date `{s}` is not a date"),
-                                    )
-                                    .with_help("write it as YYYY-MM-DD, e.g. \"2026-03-01\""),
+                                    at(v.span.clone(), format!("project.date `{s}` is not a date"))
+                                        .with_help("write it as YYYY-MM-DD, e.g. \"2026-03-01\""),
                                 );
                             }
                         }

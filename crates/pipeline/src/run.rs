@@ -776,7 +776,11 @@ fn run_stages(
         }
         artifacts.retain(|k, _| last_use.get(k).is_some_and(|&last| last > s.index));
         written.extend(files.iter().map(|f| (f.path.clone(), s.id.clone())));
-        docs.extend(stage_docs.into_iter().map(|(path, doc)| (reports.len(), path, doc)));
+        docs.extend(
+            stage_docs
+                .into_iter()
+                .map(|(path, doc)| (reports.len(), path, doc)),
+        );
         reports.push(StageReport {
             id: s.id.clone(),
             name: s.name(),
@@ -790,7 +794,11 @@ fn run_stages(
         // Every stage ran, but the folder's tables.md could not be written: the run
         // fails as the last stage's, which documented those tables.
         if let Some(failed) = reports.pop() {
-            return Err(StagesFailed { done: reports, failed, error });
+            return Err(StagesFailed {
+                done: reports,
+                failed,
+                error,
+            });
         }
     }
     Ok(reports)

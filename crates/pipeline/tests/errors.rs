@@ -271,7 +271,11 @@ fn unknown_key_in_project() {
 fn project_without_units_is_an_error_listing_the_units() {
     let d = one("[project]\nname = \"roof\"\n[[stage]]\nrun = \"test.source\"\n");
     assert_eq!(loc(&d), (1, 1));
-    assert!(d.message.starts_with("[project] has no `units`"), "{}", d.message);
+    assert!(
+        d.message.starts_with("[project] has no `units`"),
+        "{}",
+        d.message
+    );
     assert_eq!(
         d.help,
         ["add `units = \"m\"` (or one of `mm`, `cm`, `m`, `in`, `ft`, `unitless`) to [project]"]

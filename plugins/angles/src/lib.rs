@@ -714,7 +714,10 @@ mod standardisation_tests {
         let table = [(0.5, 950), (1.0, 600), (2.0, 90), (4.0, 20)];
         let w = no_standardisation_warning(1000, 0.5, 950, &table).unwrap();
         assert!(w.starts_with("950 node types for 1000 nodes"), "{w}");
-        assert!(w.contains("node_type_tolerance_deg = 2 gives 90 types"), "{w}");
+        assert!(
+            w.contains("node_type_tolerance_deg = 2 gives 90 types"),
+            "{w}"
+        );
         // Below 80 % of the nodes: grouping works, no warning.
         assert!(no_standardisation_warning(1000, 0.5, 700, &table).is_none());
         // No tolerance of the table reaches a tenth: say so, with the best it has.

@@ -206,10 +206,7 @@ inputs = { report = "node_types.report", figure = "node_types.figure" }
     assert_eq!(total, 3 * m.triangles.len());
 
     let types = std::fs::read_to_string(out.join("node_types.csv")).unwrap();
-    let rows: Vec<Vec<&str>> = types
-        .lines()
-        .map(|l| l.split(',').collect())
-        .collect();
+    let rows: Vec<Vec<&str>> = types.lines().map(|l| l.split(',').collect()).collect();
     assert_eq!(
         rows[0][..5],
         [

@@ -21,8 +21,8 @@
 use std::collections::HashMap;
 
 use cpmesh_export::{
-    DrawingSink, DxfSheetWriter, Layer, PdfOptions, PdfWriter, Point2, RecordingSink,
-    TextAnchor, format_number,
+    DrawingSink, DxfSheetWriter, Layer, PdfOptions, PdfWriter, Point2, RecordingSink, TextAnchor,
+    format_number,
 };
 use cpmesh_fab::CsvTable;
 
@@ -117,7 +117,8 @@ pub fn node_type_drawings(beams: &Beams) -> Vec<NodeTypeDrawing> {
                         let sh = types.shift[i] % m;
                         let pos = (sh + k) % m;
                         dev_i = dev_i.max(
-                            (node.geometry.inclinations_deg[pos] - rep.geometry.inclinations_deg[k])
+                            (node.geometry.inclinations_deg[pos]
+                                - rep.geometry.inclinations_deg[k])
                                 .abs(),
                         );
                         dev_a = dev_a.max(wrap_deg(azimuths(node, sh)[k] - rep_az[k]).abs());
@@ -340,7 +341,14 @@ pub fn draw_node_type(
     let mut y = ht - 2.0 * text;
     for (s, big) in &lines {
         let th = if *big { 1.6 * text } else { text };
-        sink.text(Layer::Label, Point2::new(x0, y), th, 0.0, TextAnchor::BaselineLeft, s);
+        sink.text(
+            Layer::Label,
+            Point2::new(x0, y),
+            th,
+            0.0,
+            TextAnchor::BaselineLeft,
+            s,
+        );
         y -= step(*big);
     }
     sink.end_sheet();

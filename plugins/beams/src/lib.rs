@@ -69,8 +69,8 @@ mod types;
 pub use grouping::{Method, NodeTypes, first_fit, standardize, standardize_sweep};
 pub use stage::{
     HexDualStage, NodeKind, axis_segment, beams_table, catalogue_table, dxf_3d, nodes_table,
-    type_guarantee,
-    types_summary, unit_suffix, write_beams_csv, write_catalogue_csv, write_nodes_csv, write_obj,
+    type_guarantee, types_summary, unit_suffix, write_beams_csv, write_catalogue_csv,
+    write_nodes_csv, write_obj,
 };
 pub use structure::{
     Beam, Beams, BeamsError, HexDualOptions, Node, flat_plates, hex_dual, quad_nonplanarity,

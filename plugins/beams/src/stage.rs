@@ -340,11 +340,14 @@ fn beam_columns(units: &str) -> Vec<CsvColumn> {
 
 /// The definition of `beams.csv`.
 pub fn beams_table(units: &str) -> CsvTable {
-    CsvTable::new("beams.csv", "cpmesh hex-dual beams: one row per beam (and its plate)")
-        .note(format!(
-            "Lengths in {units}; d = c_b - c_a, n_a, n_b the node axes."
-        ))
-        .cols(beam_columns(units))
+    CsvTable::new(
+        "beams.csv",
+        "cpmesh hex-dual beams: one row per beam (and its plate)",
+    )
+    .note(format!(
+        "Lengths in {units}; d = c_b - c_a, n_a, n_b the node axes."
+    ))
+    .cols(beam_columns(units))
 }
 
 /// Write beams as CSV ([`beams_table`]).
@@ -615,9 +618,8 @@ impl Stage for HexDualStage {
         if !drawings.is_empty() {
             let export = ctx.export_unit();
             let scale = ctx.unit().factor_to(export);
-            let (pdf, dxfs) =
-                node_type_files(&beams, &drawings, ctx.project_name(), scale, export)
-                    .map_err(StageError::other)?;
+            let (pdf, dxfs) = node_type_files(&beams, &drawings, ctx.project_name(), scale, export)
+                .map_err(StageError::other)?;
             ctx.write_bytes("node_types.pdf", &pdf)?;
             for (name, bytes) in dxfs {
                 ctx.write_bytes(&format!("node_types/{name}.dxf"), &bytes)?;
@@ -625,7 +627,12 @@ impl Stage for HexDualStage {
             ctx.deliver(Recipient::Engineer, "node_types.pdf");
             ctx.deliver(Recipient::Engineer, "node_types/");
         }
-        for f in ["nodes.csv", "beams.csv", "node_catalogue.csv", "node_type_members.csv"] {
+        for f in [
+            "nodes.csv",
+            "beams.csv",
+            "node_catalogue.csv",
+            "node_type_members.csv",
+        ] {
             ctx.deliver(Recipient::Engineer, f);
         }
         ctx.write_file("hexdual.obj", |w| write_obj(w, &beams, &units))?;

@@ -571,19 +571,32 @@ fn stage_writes_tables_and_model() {
             azimuth = 0.0;
         }
         let g = |name: &str| f(r, &mh, name);
-        assert_eq!(g("inclination_deg"), f(t, &ch, &format!("inclination_{k}_deg")));
+        assert_eq!(
+            g("inclination_deg"),
+            f(t, &ch, &format!("inclination_{k}_deg"))
+        );
         assert!((g("azimuth_deg") - azimuth).abs() <= 1e-9, "{r:?}");
         azimuth += f(t, &ch, &format!("angle_{k}_deg"));
         assert_eq!(g("inclination_tolerance_deg"), tol);
-        assert_eq!(g("azimuth_tolerance_deg"), (k - 1).min(m + 1 - k) as f64 * tol);
+        assert_eq!(
+            g("azimuth_tolerance_deg"),
+            (k - 1).min(m + 1 - k) as f64 * tol
+        );
         assert!(g("inclination_max_deviation_deg") <= g("inclination_tolerance_deg") + 1e-12);
-        assert!(g("azimuth_max_deviation_deg") <= g("azimuth_tolerance_deg") + 1e-9, "{r:?}");
+        assert!(
+            g("azimuth_max_deviation_deg") <= g("azimuth_tolerance_deg") + 1e-9,
+            "{r:?}"
+        );
         let cut = g("end_cut_deg");
         assert!(g("end_cut_min_deg") <= cut && cut <= g("end_cut_max_deg"));
         // The representative's beam at this member has this end cut at that node.
         let b = beam_by_id[r[col(&mh, "representative_beam")].as_str()];
         let rep = &r[col(&mh, "representative")];
-        let end = if &b[bcol("node_a")] == rep { "end_cut_a_deg" } else { "end_cut_b_deg" };
+        let end = if &b[bcol("node_a")] == rep {
+            "end_cut_a_deg"
+        } else {
+            "end_cut_b_deg"
+        };
         assert_eq!(cut, f(b, &bh, end), "{r:?}");
     }
     let pdf = out.join("node_types.pdf");

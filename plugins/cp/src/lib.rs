@@ -228,10 +228,8 @@ impl Stage for CpOptimize {
         );
         let unit = ctx.unit().abbrev();
         let len = |x: f64| format!("{} {unit}", cpmesh_pipeline::units::significant(x, 4));
-        let edges_before = sizes::distribution(&mut sizes::edge_lengths(
-            &mesh.positions,
-            &mesh.triangles,
-        ));
+        let edges_before =
+            sizes::distribution(&mut sizes::edge_lengths(&mesh.positions, &mesh.triangles));
         let mut after = sizes::edge_lengths(&result.positions, &mesh.triangles);
         let edges_over = after
             .iter()
@@ -248,7 +246,10 @@ impl Stage for CpOptimize {
         ));
         ctx.metric("input_edge_length_min_p5_median_p95_max", edges_before);
         ctx.metric("edge_length_min_p5_median_p95_max", edges_after);
-        ctx.metric("input_circle_diameter_min_p5_median_p95_max", circles_before);
+        ctx.metric(
+            "input_circle_diameter_min_p5_median_p95_max",
+            circles_before,
+        );
         ctx.metric("circle_diameter_min_p5_median_p95_max", circles_after);
         ctx.note(&format!(
             "panel edges {} (the start: {}); circle diameters {} (the start: {})",
@@ -292,8 +293,12 @@ impl Stage for CpOptimize {
 }
 
 /// The face with the smallest angle: (face index, angle in degrees, centroid).
-fn sharpest_face(positions: &[glam::DVec3], triangles: &[[u32; 3]]) -> Option<(usize, f64, glam::DVec3)> {
-    let angle = |a: glam::DVec3, b: glam::DVec3, c: glam::DVec3| (b - a).angle_between(c - a).to_degrees();
+fn sharpest_face(
+    positions: &[glam::DVec3],
+    triangles: &[[u32; 3]],
+) -> Option<(usize, f64, glam::DVec3)> {
+    let angle =
+        |a: glam::DVec3, b: glam::DVec3, c: glam::DVec3| (b - a).angle_between(c - a).to_degrees();
     triangles
         .iter()
         .enumerate()
@@ -411,8 +416,14 @@ mod tests {
         let r = "remesh the input isotropically: `cpmesh optimize --remesh`, or the stage mesh.remesh before cp.optimize";
         assert_eq!(remedy_for_pipeline(r, false), r);
         let fitted = remedy_for_pipeline(r, true);
-        assert!(fitted.contains("remeshed already") && !fitted.contains("before cp.optimize"), "{fitted}");
-        assert_eq!(remedy_for_pipeline("corners = \"slide\"", true), "corners = \"slide\"");
+        assert!(
+            fitted.contains("remeshed already") && !fitted.contains("before cp.optimize"),
+            "{fitted}"
+        );
+        assert_eq!(
+            remedy_for_pipeline("corners = \"slide\"", true),
+            "corners = \"slide\""
+        );
     }
 
     /// The sharpest face is found with its angle and centroid: a sliver of 0.573°
@@ -427,7 +438,10 @@ mod tests {
         ];
         let (f, angle, at) = sharpest_face(&p, &[[0, 1, 2], [0, 1, 3]]).unwrap();
         assert_eq!(f, 1);
-        assert!((angle - 0.01f64.atan().to_degrees()).abs() < 1e-9, "{angle}");
+        assert!(
+            (angle - 0.01f64.atan().to_degrees()).abs() < 1e-9,
+            "{angle}"
+        );
         assert!((at - glam::DVec3::new(2.0 / 3.0, 0.01 / 3.0, 0.0)).length() < 1e-12);
     }
 

@@ -15,8 +15,15 @@ pub fn distribution(values: &mut [f64]) -> Distribution {
         return [0.0; 5];
     }
     values.sort_by(f64::total_cmp);
-    let at = |q: f64| values[((q * (values.len() - 1) as f64).round() as usize).min(values.len() - 1)];
-    [values[0], at(0.05), at(0.5), at(0.95), values[values.len() - 1]]
+    let at =
+        |q: f64| values[((q * (values.len() - 1) as f64).round() as usize).min(values.len() - 1)];
+    [
+        values[0],
+        at(0.05),
+        at(0.5),
+        at(0.95),
+        values[values.len() - 1],
+    ]
 }
 
 /// Every edge length of the mesh, each edge once (an interior edge is shared by two

@@ -215,16 +215,26 @@ fn write_csv(w: &mut dyn Write, circles: &[GapCircle], units: &str) -> io::Resul
 
 /// The definition of `gaps_histogram.csv`.
 fn histogram_table() -> CsvTable {
-    CsvTable::new("gaps_histogram.csv", "histogram of the signed gaps / R of all gap circles: one row per bin")
-        .col("gap_rel_lo", "start of the bin (signed gap / R; > 0 a gap, < 0 an overlap)")
-        .col("gap_rel_hi", "end of the bin")
-        .col("count", "number of gaps in the bin")
+    CsvTable::new(
+        "gaps_histogram.csv",
+        "histogram of the signed gaps / R of all gap circles: one row per bin",
+    )
+    .col(
+        "gap_rel_lo",
+        "start of the bin (signed gap / R; > 0 a gap, < 0 an overlap)",
+    )
+    .col("gap_rel_hi", "end of the bin")
+    .col("count", "number of gaps in the bin")
 }
 
 fn write_histogram(w: &mut dyn Write, s: &GapStats) -> io::Result<()> {
     let mut t = histogram_table().writer(w)?;
     for b in &s.gaps_histogram {
-        t.row([format!("{:.6e}", b.lo), format!("{:.6e}", b.hi), b.count.to_string()])?;
+        t.row([
+            format!("{:.6e}", b.lo),
+            format!("{:.6e}", b.hi),
+            b.count.to_string(),
+        ])?;
     }
     t.finish()
 }
@@ -497,17 +507,13 @@ impl Stage for CirclesGaps {
         let svg = error_map_svg(&cp, &circles);
         let rep = report(&cp, &circles, &s, method).map_err(StageError::other)?;
         // Everything is computed before the first file is written.
-        ctx.write_documented(
-            "gap_circles.csv",
-            circles_table(&units).markdown(),
-            |w| write_csv(w, &circles, &units),
-        )?;
+        ctx.write_documented("gap_circles.csv", circles_table(&units).markdown(), |w| {
+            write_csv(w, &circles, &units)
+        })?;
         ctx.write_bytes("gap_circles_3d.dxf", &dxf)?;
-        ctx.write_documented(
-            "gaps_histogram.csv",
-            histogram_table().markdown(),
-            |w| write_histogram(w, &s),
-        )?;
+        ctx.write_documented("gaps_histogram.csv", histogram_table().markdown(), |w| {
+            write_histogram(w, &s)
+        })?;
         ctx.write_bytes("error_map.svg", svg.as_bytes())?;
         ctx.metric("method", method.name());
         ctx.metric("circles", s.circles);

@@ -19,11 +19,26 @@ const POSITIVE: &[&str] = &["fairness_weight", "planarity_target", "cp_tolerance
 
 fn write_csvs(ctx: &mut StageContext<'_>, h: &Honeycomb, prefix: &str) -> Result<(), StageError> {
     let units = ctx.units().to_string();
-    let panels = CsvTable::new("honeycomb_panels.csv", "honeycomb panels: one row per planar panel")
-        .col("id", "part id, as on the cut sheets and the group in honeycomb.obj")
-        .col("dual_face_vertex", "the interior CP mesh vertex (0-based) whose hex-dual face the panel is part of")
-        .col("corners", "4 for a quad (apex and three nodes), 3 for the extra triangle of an odd dual face")
-        .col("nonplanarity", "distance between the diagonals / mean edge length; 0 for triangles");
+    let panels = CsvTable::new(
+        "honeycomb_panels.csv",
+        "honeycomb panels: one row per planar panel",
+    )
+    .col(
+        "id",
+        "part id, as on the cut sheets and the group in honeycomb.obj",
+    )
+    .col(
+        "dual_face_vertex",
+        "the interior CP mesh vertex (0-based) whose hex-dual face the panel is part of",
+    )
+    .col(
+        "corners",
+        "4 for a quad (apex and three nodes), 3 for the extra triangle of an odd dual face",
+    )
+    .col(
+        "nonplanarity",
+        "distance between the diagonals / mean edge length; 0 for triangles",
+    );
     ctx.write_documented(&panels.file, panels.markdown(), |w| {
         let mut t = panels.writer(w)?;
         for (i, p) in h.panels.iter().enumerate() {
@@ -36,14 +51,25 @@ fn write_csvs(ctx: &mut StageContext<'_>, h: &Honeycomb, prefix: &str) -> Result
         }
         t.finish()
     })?;
-    let nodes = CsvTable::new("honeycomb_nodes.csv", "honeycomb nodes: one row per CP mesh face (the node on its incircle axis)")
-        .note(format!("Lengths in {units}; L is the mean hex-dual edge length."))
-        .col("face", "the CP mesh face (0-based) of the node")
-        .col(format!("x_{units}"), "node point x")
-        .col(format!("y_{units}"), "node point y")
-        .col(format!("z_{units}"), "node point z")
-        .col("axis_distance_rel", "distance of the node from its incircle axis / L")
-        .col("slide_rel", "signed slide along the axis from the incircle centre / L");
+    let nodes = CsvTable::new(
+        "honeycomb_nodes.csv",
+        "honeycomb nodes: one row per CP mesh face (the node on its incircle axis)",
+    )
+    .note(format!(
+        "Lengths in {units}; L is the mean hex-dual edge length."
+    ))
+    .col("face", "the CP mesh face (0-based) of the node")
+    .col(format!("x_{units}"), "node point x")
+    .col(format!("y_{units}"), "node point y")
+    .col(format!("z_{units}"), "node point z")
+    .col(
+        "axis_distance_rel",
+        "distance of the node from its incircle axis / L",
+    )
+    .col(
+        "slide_rel",
+        "signed slide along the axis from the incircle centre / L",
+    );
     ctx.write_documented(&nodes.file, nodes.markdown(), |w| {
         let mut t = nodes.writer(w)?;
         for f in 0..h.faces {
@@ -67,7 +93,12 @@ fn write_csvs(ctx: &mut StageContext<'_>, h: &Honeycomb, prefix: &str) -> Result
     ctx.write_documented(&beams.file, beams.markdown(), |w| {
         let mut t = beams.writer(w)?;
         for (i, b) in h.beams.iter().enumerate() {
-            t.row([i.to_string(), b.0.to_string(), b.1.to_string(), format!("{:e}", b.2)])?;
+            t.row([
+                i.to_string(),
+                b.0.to_string(),
+                b.1.to_string(),
+                format!("{:e}", b.2),
+            ])?;
         }
         t.finish()
     })

@@ -36,7 +36,8 @@ use cpmesh_mesh::generate::{GridPattern, grid, irregular_grid, quad_grid};
 use cpmesh_mesh::{MeshFormat, PolyMesh, ReadLimits, TriMesh, read_mesh_limited};
 use cpmesh_pipeline::units::Units;
 use cpmesh_pipeline::{
-    ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
+    ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
+    StageOptions,
 };
 use cpmesh_surface::analytic::{Domain, Height, HeightField};
 use cpmesh_surface::demo::{hex_disk, perturb, random_flips, smooth_interior};
@@ -1098,15 +1099,17 @@ mod tests {
             format!("{QUAD}f 1 2 3\nf 1 3 4\n"),
         )
         .unwrap();
-        let rep =
-            run_load(dir.path(), "path = \"tri.obj\", file_units = \"m\", scale = 2.0").unwrap();
+        let rep = run_load(
+            dir.path(),
+            "path = \"tri.obj\", file_units = \"m\", scale = 2.0",
+        )
+        .unwrap();
         let f = |k: &str| rep.metric("load", k).and_then(|v| v.as_f64()).unwrap();
         assert_eq!(f("scale_to_model_units"), 2000.0);
         // One rounding in the product and one in the length: 1e-12 relative.
         let d = 2000.0 * 2f64.sqrt();
         assert!((f("bounding_box_diagonal") - d).abs() <= 1e-12 * d);
-        let err =
-            run_load(dir.path(), "path = \"tri.obj\", file_units = \"furlong\"").unwrap_err();
+        let err = run_load(dir.path(), "path = \"tri.obj\", file_units = \"furlong\"").unwrap_err();
         assert!(
             err.contains("p.toml:7:44") && err.contains("furlong") && err.contains("ft"),
             "{err}"

@@ -106,13 +106,16 @@ fn vertex_normals(positions: &[DVec3], quads: &[[u32; 4]]) -> Vec<DVec3> {
 
 /// The definition of `spheres.csv`.
 fn spheres_table(u: &str) -> CsvTable {
-    CsvTable::new("spheres.csv", "the almost-rhombic sphere packing: one row per quad mesh vertex")
-        .note(format!("Lengths in {u}."))
-        .col("id", "sphere id (S...)")
-        .col(format!("x_{u}"), "sphere centre x")
-        .col(format!("y_{u}"), "sphere centre y")
-        .col(format!("z_{u}"), "sphere centre z")
-        .col(format!("radius_{u}"), "sphere radius")
+    CsvTable::new(
+        "spheres.csv",
+        "the almost-rhombic sphere packing: one row per quad mesh vertex",
+    )
+    .note(format!("Lengths in {u}."))
+    .col("id", "sphere id (S...)")
+    .col(format!("x_{u}"), "sphere centre x")
+    .col(format!("y_{u}"), "sphere centre y")
+    .col(format!("z_{u}"), "sphere centre z")
+    .col(format!("radius_{u}"), "sphere radius")
 }
 
 fn write_spheres(w: &mut dyn Write, o: &Outputs, u: &str) -> io::Result<()> {
@@ -133,14 +136,20 @@ fn write_spheres(w: &mut dyn Write, o: &Outputs, u: &str) -> io::Result<()> {
 
 /// The definition of `contacts.csv`.
 fn contacts_table(u: &str) -> CsvTable {
-    CsvTable::new("contacts.csv", "contact points: one row per quad mesh edge, where its two spheres touch")
-        .note(format!("Lengths in {u}."))
-        .col("sphere_a", "sphere (S id) at one end of the edge")
-        .col("sphere_b", "sphere at the other end")
-        .col(format!("x_{u}"), "contact point x")
-        .col(format!("y_{u}"), "contact point y")
-        .col(format!("z_{u}"), "contact point z")
-        .col("touching_rel", "|r_a + r_b - l| / l with l the distance of the two centres (0: the spheres touch)")
+    CsvTable::new(
+        "contacts.csv",
+        "contact points: one row per quad mesh edge, where its two spheres touch",
+    )
+    .note(format!("Lengths in {u}."))
+    .col("sphere_a", "sphere (S id) at one end of the edge")
+    .col("sphere_b", "sphere at the other end")
+    .col(format!("x_{u}"), "contact point x")
+    .col(format!("y_{u}"), "contact point y")
+    .col(format!("z_{u}"), "contact point z")
+    .col(
+        "touching_rel",
+        "|r_a + r_b - l| / l with l the distance of the two centres (0: the spheres touch)",
+    )
 }
 
 fn write_contacts(w: &mut dyn Write, o: &Outputs, u: &str) -> io::Result<()> {

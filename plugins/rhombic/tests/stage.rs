@@ -17,7 +17,11 @@ fn registry() -> Registry {
 /// Runs `stages` (TOML `[[stage]]` tables) in `dir` with output folder `dir/out`.
 fn run_in(dir: &Path, stages: &str) -> Result<RunReport, String> {
     let cfg = dir.join("p.toml");
-    std::fs::write(&cfg, format!("[project]\nunits = \"mm\"\noutput = \"out\"\n{stages}")).unwrap();
+    std::fs::write(
+        &cfg,
+        format!("[project]\nunits = \"mm\"\noutput = \"out\"\n{stages}"),
+    )
+    .unwrap();
     let resolved = Pipeline::parse_file(&cfg)
         .map_err(|d| d.to_string())?
         .resolve(&registry())

@@ -90,7 +90,12 @@ fn families(parts: &[FlatPart]) -> Vec<(&str, Vec<&FlatPart>)> {
 }
 
 /// The rows of `bom.csv`.
-fn bom_rows(sets: &[Arc<CutSheets>], beams: Option<&Beams>, model: Units, draw: Units) -> Vec<Vec<String>> {
+fn bom_rows(
+    sets: &[Arc<CutSheets>],
+    beams: Option<&Beams>,
+    model: Units,
+    draw: Units,
+) -> Vec<Vec<String>> {
     let scale = model.factor_to(draw);
     let mut rows = Vec::new();
     let (mut parts_n, mut parts_len, mut parts_area) = (0usize, 0.0, 0.0);
@@ -200,10 +205,7 @@ fn bom_rows(sets: &[Arc<CutSheets>], beams: Option<&Beams>, model: Units, draw: 
                     String::new(),
                     String::new(),
                     String::new(),
-                    format!(
-                        "valence {valence}, tolerance {} deg",
-                        types.tolerance_deg
-                    ),
+                    format!("valence {valence}, tolerance {} deg", types.tolerance_deg),
                 ]);
             }
         }
@@ -387,11 +389,7 @@ impl Stage for Bom {
                     .collect()
             })
             .collect();
-        pdf.add_front_table_page(
-            "Bill of materials",
-            &header[..header.len() - 1],
-            &short,
-        );
+        pdf.add_front_table_page("Bill of materials", &header[..header.len() - 1], &short);
         let sheet_header = st.header();
         let sheet_short: Vec<Vec<String>> = sheets
             .iter()
@@ -415,7 +413,10 @@ impl Stage for Bom {
             ctx.deliver(Recipient::Workshop, f);
         }
 
-        let total = rows.iter().rev().find(|r| r[0] == "total" && r[1] == "parts");
+        let total = rows
+            .iter()
+            .rev()
+            .find(|r| r[0] == "total" && r[1] == "parts");
         if let Some(t) = total {
             ctx.metric("bom_parts", t[5].parse::<usize>().unwrap_or(0));
             ctx.metric("cutting_length", t[6].parse::<f64>().unwrap_or(0.0));

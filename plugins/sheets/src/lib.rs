@@ -42,8 +42,7 @@ use cpmesh_export::{DxfSheetWriter, Paper, PdfOptions, PdfWriter, TitleBlock};
 use cpmesh_fab::{
     CsvTable, DrawOptions, FabError, FlatPart, Layout, LayoutStats, NestOptions, NestProgress,
     PanelOptions, PartSet, Report, SheetSpec, StockSheet, draw_sheets_with, nest_stock_with,
-    panels_csv, panels_dxf3d, panels_from_cp, panels_obj,
-    sheet_name,
+    panels_csv, panels_dxf3d, panels_from_cp, panels_obj, sheet_name,
 };
 use cpmesh_pipeline::units::{Length, Units};
 use cpmesh_pipeline::{
@@ -588,7 +587,10 @@ impl Stage for Sheets {
             ("sheet set", ctx.id().to_string()),
             (
                 "date",
-                title_block.date.clone().unwrap_or_else(|| "not dated".into()),
+                title_block
+                    .date
+                    .clone()
+                    .unwrap_or_else(|| "not dated".into()),
             ),
             ("revision", or_dash(title_block.revision.clone())),
             ("model units", um.to_owned()),
@@ -601,12 +603,18 @@ impl Stage for Sheets {
             ),
             ("sheets to buy", to_buy.clone()),
             ("parts", parts_by_kind(&parts)),
-            ("cutting length", format!("{} {um}", cpmesh_export::format_number(cutting_total, 3))),
+            (
+                "cutting length",
+                format!("{} {um}", cpmesh_export::format_number(cutting_total, 3)),
+            ),
             ("mass of the parts", kg(mass)),
             ("mass of the sheets bought", kg(bought_mass)),
             (
                 "material use",
-                format!("{} of the bought sheet area", pct(stats.bought_material_use)),
+                format!(
+                    "{} of the bought sheet area",
+                    pct(stats.bought_material_use)
+                ),
             ),
         ]
         .into_iter()

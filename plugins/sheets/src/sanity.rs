@@ -226,8 +226,11 @@ pub fn sanity_warnings(
         longer.push(e[0].max(e[1]));
         areas.push(e[0] * e[1]);
     }
-    let (med_short, med_long, med_area) =
-        (median(&mut shorter), median(&mut longer), median(&mut areas));
+    let (med_short, med_long, med_area) = (
+        median(&mut shorter),
+        median(&mut longer),
+        median(&mut areas),
+    );
     let usable = |s: &[f64; 2]| (s[0] - 2.0 * spec.margin) * (s[1] - 2.0 * spec.margin);
     let largest = sizes
         .iter()
@@ -324,7 +327,10 @@ mod tests {
         let e = check_parts_fit(&parts, &spec(3000.0, 1500.0), &[], &mm).unwrap_err();
         assert!(e.starts_with("1 of 2 parts"), "{e}");
         assert!(e.contains("P199") && !e.contains("P001"), "{e}");
-        assert!(e.contains("smaller edge length") && e.contains("larger stock"), "{e}");
+        assert!(
+            e.contains("smaller edge length") && e.contains("larger stock"),
+            "{e}"
+        );
         let big = [StockSheet {
             width: 4000.0,
             height: 3000.0,

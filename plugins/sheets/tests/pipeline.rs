@@ -386,7 +386,10 @@ fn zero_or_negative_spacing_and_margin_are_refused_at_resolve_time() {
                 && (err.contains("must be > 0") || err.contains("below the minimum 0")),
             "{opts}: {err}"
         );
-        assert!(err.contains("bad.toml:6:"), "{opts}: where it is written: {err}");
+        assert!(
+            err.contains("bad.toml:6:"),
+            "{opts}: where it is written: {err}"
+        );
     }
 }
 

@@ -352,7 +352,10 @@ fn write_contacts_csv(
 fn spheres_table(units: &str) -> CsvTable {
     CsvTable::new("spheres.csv", "the sphere packing: one row per mesh vertex")
         .note(format!("Lengths in {units}."))
-        .col("id", "sphere id (S..., one per mesh vertex), the group in spheres.obj")
+        .col(
+            "id",
+            "sphere id (S..., one per mesh vertex), the group in spheres.obj",
+        )
         .col(format!("x_{units}"), "sphere centre x")
         .col(format!("y_{units}"), "sphere centre y")
         .col(format!("z_{units}"), "sphere centre z")

@@ -106,17 +106,26 @@ fn write_files(
         out.finish()
     })?;
     let shifts = t.shifts();
-    let nodes = CsvTable::new("trihex_nodes.csv", "tri-hex vertices (nodes): one row per CP mesh edge (the vertex near its contact point)")
-        .note(format!("Lengths in {units}."))
-        .col("id", "node number (0-based)")
-        .col("cp_edge", "the CP mesh edge (0-based) whose contact point the node replaces")
-        .col(format!("x_{units}"), "node point x")
-        .col(format!("y_{units}"), "node point y")
-        .col(format!("z_{units}"), "node point z")
-        .col("axis_x", "unit node axis x")
-        .col("axis_y", "unit node axis y")
-        .col("axis_z", "unit node axis z")
-        .col("shift_rel", "distance of the node from its contact point / L");
+    let nodes = CsvTable::new(
+        "trihex_nodes.csv",
+        "tri-hex vertices (nodes): one row per CP mesh edge (the vertex near its contact point)",
+    )
+    .note(format!("Lengths in {units}."))
+    .col("id", "node number (0-based)")
+    .col(
+        "cp_edge",
+        "the CP mesh edge (0-based) whose contact point the node replaces",
+    )
+    .col(format!("x_{units}"), "node point x")
+    .col(format!("y_{units}"), "node point y")
+    .col(format!("z_{units}"), "node point z")
+    .col("axis_x", "unit node axis x")
+    .col("axis_y", "unit node axis y")
+    .col("axis_z", "unit node axis z")
+    .col(
+        "shift_rel",
+        "distance of the node from its contact point / L",
+    );
     ctx.write_documented(&nodes.file, nodes.markdown(), |w| {
         let mut out = nodes.writer(w)?;
         for (e, p) in t.points.iter().enumerate() {
@@ -135,14 +144,23 @@ fn write_files(
         }
         out.finish()
     })?;
-    let beams = CsvTable::new("trihex_beams.csv", "tri-hex beams: one row per edge of a tri-hex triangle")
-        .note(format!("Lengths in {units}."))
-        .col("id", "beam number (0-based)")
-        .col("node_a", "node at end a (as in trihex_nodes.csv)")
-        .col("node_b", "node at end b")
-        .col("cp_face", "the CP mesh face (0-based) whose triangle the beam bounds")
-        .col(format!("length_{units}"), "distance between the two nodes")
-        .col("torsion_deg", "angle between the planes of the beam and each end's node axis");
+    let beams = CsvTable::new(
+        "trihex_beams.csv",
+        "tri-hex beams: one row per edge of a tri-hex triangle",
+    )
+    .note(format!("Lengths in {units}."))
+    .col("id", "beam number (0-based)")
+    .col("node_a", "node at end a (as in trihex_nodes.csv)")
+    .col("node_b", "node at end b")
+    .col(
+        "cp_face",
+        "the CP mesh face (0-based) whose triangle the beam bounds",
+    )
+    .col(format!("length_{units}"), "distance between the two nodes")
+    .col(
+        "torsion_deg",
+        "angle between the planes of the beam and each end's node axis",
+    );
     ctx.write_documented(&beams.file, beams.markdown(), |w| {
         let mut out = beams.writer(w)?;
         for (i, b) in t.beams.iter().enumerate() {
