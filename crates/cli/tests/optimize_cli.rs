@@ -402,3 +402,42 @@ fn triangulate_fan_splits_polygons() {
     assert_eq!(j["n_faces"], 18, "{j}");
     assert!(dir.path().join("out.obj").is_file());
 }
+
+/// The factor's size is known from the symbolic factorization; a cap below it stops the
+/// solve before the factor is allocated, with exit 2 (the input is too large for what
+/// the user allowed), the bytes needed and the option to raise, and no output. The
+/// demo patch (2 355 free unknowns) needs about 1 MB: a cap of 10 kB is far below it,
+/// and the same solve without the cap succeeds (so the refusal is the cap's doing).
+#[test]
+fn a_factor_above_the_memory_cap_is_refused_before_it_is_allocated() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = cpmesh(
+        &[
+            "optimize",
+            "-o",
+            "out.obj",
+            "--quiet",
+            "--max-factor-memory",
+            "10000",
+        ],
+        dir.path(),
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
+    for f in [
+        "Cholesky factor of",
+        "needs about",
+        "above the cap of 9.8 KiB",
+        "nothing was allocated",
+        "max_factor_memory",
+    ] {
+        assert!(stderr.contains(f), "stderr lacks {f:?}:\n{stderr}");
+    }
+    assert!(!dir.path().join("out.obj").exists());
+    let ok = cpmesh(&["optimize", "-o", "out.obj", "--quiet"], dir.path());
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+}

@@ -183,6 +183,14 @@ pub struct CpOptions {
     /// Fill-reducing ordering of the sparse Cholesky factorization (auto: minimum degree below 30 000 unknowns, METIS nested dissection above)
     #[option(values = ["auto", "nested_dissection", "amd"], default = "auto")]
     pub ordering: Ordering,
+    /// Refuse a solve whose Cholesky factor needs more bytes than this, known from the symbolic factorization before the factor is allocated (unset: the memory the machine has available then)
+    ///
+    /// The factor is the solve's largest allocation: about 1 GB at a million unknowns
+    /// with the nested-dissection ordering. A refusal names the bytes needed, so that
+    /// a mesh too fine for the machine stops at once instead of swapping or meeting the
+    /// out-of-memory killer.
+    #[option(min = 1.0)]
+    pub max_factor_memory: Option<u64>,
 }
 
 impl Default for CpOptions {
@@ -211,6 +219,7 @@ impl Default for CpOptions {
             prescribed_radii: Vec::new(),
             on_surface: true,
             ordering: Ordering::Auto,
+            max_factor_memory: None,
         }
     }
 }

@@ -1590,6 +1590,7 @@ impl Solver<'_> {
                 .min_damping_decrease
                 .unwrap_or(SolverOptions::default().min_damping_decrease),
             cost_tolerance_after_rejection: !round.polish,
+            max_factor_bytes: o.max_factor_memory,
             ..SolverOptions::default()
         };
         let s = if round.on_surface {

@@ -1,12 +1,12 @@
 //! The damped Gauss-Newton (Levenberg-Marquardt) loop.
 
 use crate::kernels::{assemble, evaluate, jtv, jv};
-use crate::linear::{Factor, amd_order, nested_dissection_order};
+use crate::linear::{Factor, FactorError, amd_order, nested_dissection_order};
 use crate::structure::{LowerPattern, NONE, Structure, det_max, det_sum};
 use crate::workspace::{Kept, Workspace};
 use crate::{
-    IterationRecord, LsqError, Ordering, PhaseTimes, Problem, SolveSummary, SolverOptions,
-    StopReason,
+    FactorCap, IterationRecord, LsqError, Ordering, PhaseTimes, Problem, SolveSummary,
+    SolverOptions, StopReason,
 };
 use rayon::prelude::*;
 use std::time::Instant;
@@ -222,6 +222,11 @@ pub(crate) fn run(
     };
     let n = s.n_free;
     let symbolic_before_factor = secs(t);
+    let factor_cap = match opt.max_factor_bytes {
+        Some(b) => FactorCap::Option(b),
+        None => crate::memory::available_bytes()
+            .map_or(FactorCap::Option(u64::MAX), FactorCap::Available),
+    };
 
     let families = &mut problem.families;
     let step_check = problem.step_check.as_deref();
@@ -283,14 +288,15 @@ pub(crate) fn run(
             }
             (fac_mu, pcg_gain) = (mu, gain);
             (
-                (factor.map(Ok::<_, faer::sparse::FaerError>), 0.0),
+                (factor.map(Ok::<_, FactorError>), 0.0),
                 first_linearization(),
             )
         }
         None => rayon::join(
             || {
                 let t = Instant::now();
-                let f = (n > 0).then(|| Factor::new(&pattern, opt.parallel_factorization));
+                let f = (n > 0)
+                    .then(|| Factor::new(&pattern, opt.parallel_factorization, factor_cap.bytes()));
                 (f, secs(t))
             },
             first_linearization,
@@ -301,7 +307,15 @@ pub(crate) fn run(
     times.assemble += first.1;
     let mut factor = match factor {
         Some(Ok(f)) => Some(f),
-        Some(Err(e)) => {
+        Some(Err(FactorError::TooLarge { entries, bytes })) => {
+            return Err(LsqError::FactorTooLarge {
+                unknowns: n,
+                entries,
+                bytes,
+                cap: factor_cap,
+            });
+        }
+        Some(Err(FactorError::Faer(e))) => {
             return Err(LsqError::TooLarge {
                 what: match e {
                     faer::sparse::FaerError::OutOfMemory => "Cholesky factor (out of memory)",

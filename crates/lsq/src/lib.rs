@@ -102,6 +102,57 @@ pub enum LsqError {
     BadStartLength { got: usize, expected: usize },
     #[error("problem too large: {count} {what}")]
     TooLarge { what: &'static str, count: usize },
+    /// The symbolic factorization says the numeric factor needs more memory than the
+    /// cap ([`SolverOptions::max_factor_bytes`], or the machine's available memory).
+    #[error(
+        "the Cholesky factor of {unknowns} unknowns needs about {} ({entries} entries and scratch), above {cap}; nothing was allocated. Solve a coarser mesh (fewer faces), or raise the cap (`max_factor_memory` of cp.optimize and `cpmesh optimize`) if the machine has the memory",
+        human_bytes(*.bytes)
+    )]
+    FactorTooLarge {
+        unknowns: usize,
+        entries: usize,
+        bytes: u64,
+        cap: FactorCap,
+    },
+}
+
+/// Where the cap of a factor's memory came from (for the message).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FactorCap {
+    /// [`SolverOptions::max_factor_bytes`].
+    Option(u64),
+    /// [`memory::available_bytes`] when the factor was made.
+    Available(u64),
+}
+
+impl std::fmt::Display for FactorCap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            FactorCap::Option(b) => write!(f, "the cap of {} set in the options", human_bytes(b)),
+            FactorCap::Available(b) => {
+                write!(f, "the {} this machine has available", human_bytes(b))
+            }
+        }
+    }
+}
+
+impl FactorCap {
+    pub fn bytes(self) -> u64 {
+        match self {
+            FactorCap::Option(b) | FactorCap::Available(b) => b,
+        }
+    }
+}
+
+/// `1.5 GiB`, `320 MiB`, `12 KiB`, `900 bytes`.
+pub fn human_bytes(b: u64) -> String {
+    const UNITS: [(&str, u64); 3] = [("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)];
+    for (name, size) in UNITS {
+        if b >= size {
+            return format!("{:.1} {name}", b as f64 / size as f64);
+        }
+    }
+    format!("{b} bytes")
 }
 
 /// A nonlinear least-squares problem: minimise Σ_families weight · Σ_blocks |r_block(x)|².

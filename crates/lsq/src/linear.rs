@@ -540,13 +540,26 @@ pub(crate) struct Factor {
     pub valid: bool,
 }
 
+/// Why a [`Factor`] was not made.
+#[derive(Debug)]
+pub(crate) enum FactorError {
+    Faer(faer::sparse::FaerError),
+    /// Values and scratch would take `bytes`, above the cap.
+    TooLarge {
+        entries: usize,
+        bytes: u64,
+    },
+}
+
 /// The factorization needs positive pivots; carries no detail because the caller's only
 /// reaction is to raise the damping.
 #[derive(Debug)]
 pub(crate) struct NotPositiveDefinite;
 
 impl Factor {
-    pub fn new(p: &LowerPattern, tree_parallel: bool) -> Result<Self, faer::sparse::FaerError> {
+    /// The symbolic factorization of `p`, then (if values and scratch fit in
+    /// `max_bytes`) the buffers of the numeric one.
+    pub fn new(p: &LowerPattern, tree_parallel: bool, max_bytes: u64) -> Result<Self, FactorError> {
         let par = Par::Seq;
         let n = p.col_ptr.len() - 1;
         let (uptr, uidx) = upper_of(p);
@@ -558,14 +571,23 @@ impl Factor {
             ..Default::default()
         };
         let symbolic =
-            factorize_symbolic_cholesky(upper, Side::Upper, SymmetricOrdering::Identity, params)?;
+            factorize_symbolic_cholesky(upper, Side::Upper, SymmetricOrdering::Identity, params)
+                .map_err(FactorError::Faer)?;
         drop((uptr, uidx));
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, par),
         ]);
-        let mem = MemBuffer::try_new(req).map_err(|_| faer::sparse::FaerError::OutOfMemory)?;
-        let values = zeroed_huge(symbolic.len_val());
+        let entries = symbolic.len_val();
+        let bytes = (entries as u64)
+            .saturating_mul(8)
+            .saturating_add(req.unaligned_bytes_required() as u64);
+        if bytes > max_bytes {
+            return Err(FactorError::TooLarge { entries, bytes });
+        }
+        let mem = MemBuffer::try_new(req)
+            .map_err(|_| FactorError::Faer(faer::sparse::FaerError::OutOfMemory))?;
+        let values = zeroed_huge(entries);
         let plan = match symbolic.raw() {
             SymbolicCholeskyRaw::Supernodal(sn) if tree_parallel => Some(SupernodalPlan::new(sn)),
             _ => None,

@@ -127,6 +127,13 @@ pub struct SolverOptions {
     /// heavy damping reach Gauss-Newton's rate sooner when the model keeps predicting
     /// well. Default 1/3.
     pub min_damping_decrease: f64,
+    /// Refuse a Cholesky factor that needs more bytes than this (values and scratch,
+    /// known from the symbolic factorization before anything large is allocated).
+    /// `None`: the memory the machine has available when the factor is made
+    /// ([`crate::memory::available_bytes`]), so that a solve too large for the machine
+    /// stops with [`crate::LsqError::FactorTooLarge`] instead of being killed by the
+    /// kernel's out-of-memory killer or swapping for hours.
+    pub max_factor_bytes: Option<u64>,
     /// Print nothing; per-iteration progress goes through the callback only.
     #[serde(skip)]
     pub progress: Option<fn(&IterationRecordRef)>,
@@ -192,6 +199,7 @@ impl Default for SolverOptions {
             max_backtracks: 0,
             damp_truncated_steps: false,
             progress: None,
+            max_factor_bytes: None,
         }
     }
 }

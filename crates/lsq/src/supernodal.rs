@@ -1078,8 +1078,8 @@ mod tests {
         for (k, b) in [(6, 2), (40, 3), (70, 2)] {
             let (p, vals) = grid_matrix(k, b, 7 + k as u64);
             let n = p.col_ptr.len() - 1;
-            let mut ours = Factor::new(&p, true).unwrap();
-            let mut theirs = Factor::new(&p, false).unwrap();
+            let mut ours = Factor::new(&p, true, u64::MAX).unwrap();
+            let mut theirs = Factor::new(&p, false, u64::MAX).unwrap();
             ours.factorize(&p, &vals).unwrap();
             theirs.factorize(&p, &vals).unwrap();
             let (xa, xb) = (solve(&mut ours, n), solve(&mut theirs, n));
@@ -1108,7 +1108,7 @@ mod tests {
         let n = p.col_ptr.len() - 1;
         let run = |portable: bool| {
             super::PORTABLE_ONLY.store(portable, super::AtomicOrdering::Relaxed);
-            let mut f = Factor::new(&p, true).unwrap();
+            let mut f = Factor::new(&p, true, u64::MAX).unwrap();
             f.factorize(&p, &vals).unwrap();
             let x = solve(&mut f, n);
             super::PORTABLE_ONLY.store(false, super::AtomicOrdering::Relaxed);
@@ -1130,7 +1130,7 @@ mod tests {
                 .build()
                 .unwrap();
             pool.install(|| {
-                let mut f = Factor::new(&p, true).unwrap();
+                let mut f = Factor::new(&p, true, u64::MAX).unwrap();
                 f.factorize(&p, &vals).unwrap();
                 f.values()
             })
@@ -1146,7 +1146,7 @@ mod tests {
         // Make one diagonal entry deep in the order strongly negative.
         let j = (p.col_ptr.len() - 1) / 2;
         vals[p.col_ptr[j] as usize] = -100.0;
-        let mut f = Factor::new(&p, true).unwrap();
+        let mut f = Factor::new(&p, true, u64::MAX).unwrap();
         assert!(f.factorize(&p, &vals).is_err());
         assert!(!f.valid);
     }

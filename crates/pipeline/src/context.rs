@@ -343,6 +343,7 @@ impl StageContext<'_> {
         rel: &str,
         write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
     ) -> Result<(), StageError> {
+        self.check_declared(rel)?;
         let rel = match &self.stage.dir {
             Some(d) => format!("{d}/{rel}"),
             None => rel.to_string(),
@@ -389,18 +390,28 @@ impl StageContext<'_> {
         self.write_file(rel, |w| w.write_all(bytes))
     }
 
+    /// A stage that declares its files ([`Stage::files`]) writes only those.
+    fn check_declared(&self, rel: &str) -> Result<(), StageError> {
+        let declared = self.stage.stage.files(&self.stage.run_options);
+        if declared.is_empty() || crate::names::declared_entry(&declared, rel).is_some() {
+            return Ok(());
+        }
+        Err(StageError::File {
+            path: rel.into(),
+            message: format!(
+                "is not among the files stage `{}` declares ({}); add it to its `Stage::files`",
+                self.stage.name(),
+                declared.join(", ")
+            ),
+        })
+    }
+
     fn check_file_name(&self, rel: &str) -> Result<(), StageError> {
         let bad = |message: &str| StageError::File {
             path: rel.into(),
             message: message.into(),
         };
         crate::names::check_relative_path(rel).map_err(|why| bad(&why))?;
-        if Path::new(rel)
-            .file_name()
-            .is_some_and(|n| n == crate::run::DATA_DICTIONARY)
-        {
-            return Err(bad("is reserved for the folder's data dictionary"));
-        }
         if let Some(by) = self.earlier_files.get(rel) {
             return Err(bad(&format!(
                 "was already written by stage `{by}`; set `dir = \"...\"` on one of the two stages"

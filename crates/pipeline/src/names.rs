@@ -3,10 +3,18 @@
 //! config `check` accepts never fails on a name after its stages ran.
 
 use crate::output::FAILED_LOG;
-use crate::run::MANIFEST;
+use crate::run::{DATA_DICTIONARY, MANIFEST};
 
-/// Names at the top of the output folder that the run itself writes.
-pub const RESERVED_NAMES: &[&str] = &[MANIFEST, FAILED_LOG, ".cpmesh-staging"];
+/// Names at the top of the output folder that the run itself writes: the manifest, a
+/// failed run's log, the staging folder, and the model and 3D report written after the
+/// last stage (a stage's `dir` of that name would fail only then, after every stage ran).
+pub const RESERVED_NAMES: &[&str] = &[
+    MANIFEST,
+    FAILED_LOG,
+    ".cpmesh-staging",
+    cpmesh_report::MODEL_GLB,
+    cpmesh_report::REPORT_HTML,
+];
 
 /// The longest name of one file or folder on the common file systems (ext4, APFS,
 /// NTFS, in bytes of UTF-8).
@@ -68,6 +76,11 @@ pub fn check_relative_path(rel: &str) -> Result<(), String> {
             ));
         }
     }
+    if rel.split('/').any(|part| part == DATA_DICTIONARY) {
+        return Err(format!(
+            "uses `{DATA_DICTIONARY}`, the name of the data dictionary cpmesh writes beside the CSV tables of every folder"
+        ));
+    }
     let top = rel.split('/').next().unwrap_or(rel);
     if RESERVED_NAMES.contains(&top) {
         return Err(format!(
@@ -76,6 +89,101 @@ pub fn check_relative_path(rel: &str) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+/// The entry of `declared` ([`crate::Stage::files`]) that `rel` (relative to the
+/// stage's `dir`) falls under: the file itself, or the folder its first part names.
+pub(crate) fn declared_entry<'a>(declared: &[&'a str], rel: &str) -> Option<&'a str> {
+    let wanted = match rel.split_once('/') {
+        Some((folder, _)) => (folder, true),
+        None => (rel, false),
+    };
+    declared
+        .iter()
+        .copied()
+        .find(|e| match e.strip_suffix('/') {
+            Some(folder) => wanted == (folder, true),
+            None => wanted == (*e, false),
+        })
+}
+
+/// One stage's place in the output folder, for [`file_clashes`].
+pub(crate) struct StageFiles<'a> {
+    pub id: &'a str,
+    pub dir: Option<&'a str>,
+    pub files: Vec<&'a str>,
+}
+
+/// Where the declared files of two stages would collide in the output folder: a file
+/// of one at a path that another needs as a folder (its `dir`, or a folder it writes
+/// into), or the same file written by two stages. Each finding is (index of the stage
+/// whose config should change, message). Stages that declare nothing are only
+/// checked as folders (their `dir`).
+pub(crate) fn file_clashes(stages: &[StageFiles<'_>]) -> Vec<(usize, String)> {
+    let join = |dir: Option<&str>, name: &str| match dir {
+        Some(d) => format!("{d}/{name}"),
+        None => name.to_string(),
+    };
+    // Every folder some stage needs, with the first stage that needs it.
+    let mut folders: Vec<(String, usize)> = Vec::new();
+    let need_folder = |path: &str, by: usize, folders: &mut Vec<(String, usize)>| {
+        let mut prefix = String::new();
+        for part in path.split('/') {
+            if !prefix.is_empty() {
+                prefix.push('/');
+            }
+            prefix.push_str(part);
+            if !folders.iter().any(|(f, _)| *f == prefix) {
+                folders.push((prefix.clone(), by));
+            }
+        }
+    };
+    let mut files: Vec<(String, usize)> = Vec::new();
+    for (i, s) in stages.iter().enumerate() {
+        if let Some(d) = s.dir {
+            need_folder(d, i, &mut folders);
+        }
+        for e in &s.files {
+            match e.strip_suffix('/') {
+                Some(folder) => need_folder(&join(s.dir, folder), i, &mut folders),
+                None => {
+                    let path = join(s.dir, e);
+                    if let Some((parent, _)) = path.rsplit_once('/') {
+                        need_folder(parent, i, &mut folders);
+                    }
+                    files.push((path, i));
+                }
+            }
+        }
+    }
+    let mut found = Vec::new();
+    for (k, (path, by)) in files.iter().enumerate() {
+        if let Some((_, other)) = folders.iter().find(|(f, _)| f == path) {
+            // The stage whose `dir` made the folder is the one to move, if it has one.
+            let fix = if stages[*other].dir.is_some() {
+                *other
+            } else {
+                *by
+            };
+            found.push((
+                fix,
+                format!(
+                    "`{path}` would be a file of stage `{}` and a folder of stage `{}`; set a different `dir` on one of them",
+                    stages[*by].id, stages[*other].id
+                ),
+            ));
+        }
+        if let Some((_, first)) = files[..k].iter().find(|(p, _)| p == path) {
+            found.push((
+                *by,
+                format!(
+                    "`{path}` would be written by stage `{}` and by stage `{}`; set `dir = \"...\"` on one of the two stages",
+                    stages[*first].id, stages[*by].id
+                ),
+            ));
+        }
+    }
+    found
 }
 
 #[cfg(test)]
@@ -101,6 +209,9 @@ mod tests {
             (long.as_str(), "256 bytes"),
             ("manifest.json", "reserved"),
             ("manifest.json/x", "reserved"),
+            ("report.html", "reserved"),
+            ("model.glb/x", "reserved"),
+            ("beams/tables.md", "data dictionary"),
             ("run.log", "reserved"),
             ("nul", "device name"),
             ("Con.txt", "device name"),
@@ -109,5 +220,67 @@ mod tests {
             let e = check_relative_path(bad).unwrap_err();
             assert!(e.contains(says), "{bad:?}: {e}");
         }
+    }
+
+    #[test]
+    fn writes_fall_under_their_declared_entry() {
+        let declared = ["cut_sheets.pdf", "sheets/"];
+        assert_eq!(
+            declared_entry(&declared, "cut_sheets.pdf"),
+            Some("cut_sheets.pdf")
+        );
+        assert_eq!(
+            declared_entry(&declared, "sheets/sheet_1.dxf"),
+            Some("sheets/")
+        );
+        assert_eq!(
+            declared_entry(&declared, "sheets"),
+            None,
+            "a folder is not a file"
+        );
+        assert_eq!(declared_entry(&declared, "cut_sheets.pdf/x"), None);
+        assert_eq!(declared_entry(&declared, "parts.csv"), None);
+    }
+
+    #[test]
+    fn clashing_dirs_and_files_are_found_before_running() {
+        let sheets = ["cut_sheets.pdf", "sheets/", "parts.csv"];
+        let angles = ["angles.csv"];
+        let at = |id, dir, files: &[&'static str]| StageFiles {
+            id,
+            dir,
+            files: files.to_vec(),
+        };
+        // A dir named like a file another stage writes at the top.
+        let found = file_clashes(&[
+            at("nest", None, &sheets),
+            at("angles", Some("parts.csv"), &angles),
+        ]);
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert_eq!(found[0].0, 1, "the stage with the dir is the one to change");
+        assert!(
+            found[0].1.contains(
+                "`parts.csv` would be a file of stage `nest` and a folder of stage `angles`"
+            ),
+            "{}",
+            found[0].1
+        );
+        // A dir below a file, and a dir into the other's folder that lands on a file.
+        let found = file_clashes(&[
+            at("nest", None, &sheets),
+            at("x", Some("cut_sheets.pdf/a"), &[]),
+        ]);
+        assert_eq!(found.len(), 1, "{found:?}");
+        // The same file twice in one folder.
+        let found = file_clashes(&[at("a", Some("r"), &angles), at("b", Some("r"), &angles)]);
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert!(found[0].1.contains("written by stage `a` and by stage `b`"));
+        // Separate folders, and a folder shared by two stages: fine.
+        assert!(
+            file_clashes(&[at("a", Some("r"), &angles), at("b", Some("s"), &angles)]).is_empty()
+        );
+        assert!(
+            file_clashes(&[at("a", None, &sheets), at("b", Some("sheets"), &angles)]).is_empty()
+        );
     }
 }

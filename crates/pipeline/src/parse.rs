@@ -187,6 +187,9 @@ pub(crate) struct ParsedStage {
     pub options: STable,
     /// Subfolder of the output folder for this stage's files.
     pub dir: Option<String>,
+    /// Where `dir = ...` is, for problems with it found later (a clash with another
+    /// stage's files).
+    pub dir_span: Option<Span>,
 }
 
 /// A syntactically valid pipeline file; call [`ParsedPipeline::resolve`] next.
@@ -596,13 +599,17 @@ fn parse_stage(
     let mut inputs = Vec::new();
     let mut options = STable::default();
     let mut dir = None;
+    let mut dir_span = None;
     for (k, v) in &t.entries {
         match documented(STAGE_KEYS, &k.name) {
             "dir" => {
                 if let Some(s) = expect_str(v, "stage `dir`", diags, at) {
                     let trimmed = s.trim_end_matches('/');
                     match crate::names::check_relative_path(trimmed) {
-                        Ok(()) => dir = Some(trimmed.to_string()),
+                        Ok(()) => {
+                            dir = Some(trimmed.to_string());
+                            dir_span = Some(v.span.clone());
+                        }
                         Err(why) => diags.push(at(
                             v.span.clone(),
                             format!("stage dir `{}` {why}", s.escape_debug()),
@@ -708,6 +715,7 @@ fn parse_stage(
             inputs,
             options,
             dir,
+            dir_span,
         }),
         None => {
             if t.get("run").is_none() {

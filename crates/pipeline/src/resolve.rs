@@ -386,6 +386,8 @@ impl ParsedPipeline {
             });
         }
 
+        self.check_file_clashes(&stages, &mut diags, &at);
+
         diags.finish(ResolvedPipeline {
             file: self.file.clone(),
             source: self.source.clone(),
@@ -396,6 +398,30 @@ impl ParsedPipeline {
             stages,
             input_files,
         })
+    }
+
+    /// Files and folders of two stages that would collide in the output folder
+    /// (from each stage's [`Stage::files`] and `dir`): found here, not after the
+    /// stages ran.
+    fn check_file_clashes(
+        &self,
+        stages: &[ResolvedStage],
+        diags: &mut Diagnostics,
+        at: &impl Fn(Span, String) -> Diagnostic,
+    ) {
+        let places: Vec<crate::names::StageFiles<'_>> = stages
+            .iter()
+            .map(|s| crate::names::StageFiles {
+                id: &s.id.0,
+                dir: s.dir.as_deref(),
+                files: s.stage.files(&s.run_options),
+            })
+            .collect();
+        for (i, message) in crate::names::file_clashes(&places) {
+            let ps = &self.stages[stages[i].index];
+            let span = ps.dir_span.clone().unwrap_or_else(|| ps.run.span.clone());
+            diags.push(at(span, message));
+        }
     }
 
     /// Explicit ids first, then each unnamed stage gets its name's last segment,

@@ -317,6 +317,16 @@ pub trait Stage: Send + Sync {
     fn options(&self) -> &'static [OptionSpec];
     fn inputs(&self) -> &'static [SlotSpec];
     fn outputs(&self) -> &'static [SlotSpec];
+    /// What the stage writes inside its `dir` with these (resolved) options: the first
+    /// part of every path it gives `ctx.write_file`, a file (`"cp_mesh.obj"`) or a
+    /// folder (`"sheets/"`, trailing `/`). `cpmesh check` finds from them, before any
+    /// stage runs, a `dir` or a file that clashes with another stage's; a write
+    /// outside them fails the stage (so the list cannot go stale unnoticed). Empty:
+    /// not declared, nothing checked.
+    fn files(&self, options: &toml::Table) -> Vec<&'static str> {
+        let _ = options;
+        Vec::new()
+    }
     /// Cross-option checks at resolve time (e.g. `min < max`), run after every option
     /// has been type-checked and defaults are filled in. Report every problem found.
     fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {

@@ -199,6 +199,9 @@ impl Stage for AnglesStage {
         ];
         S
     }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec!["angle_histogram.svg", "angles.csv"]
+    }
     fn validate(&self, options: &cpmesh_pipeline::toml::Table) -> Vec<OptionIssue> {
         match options.get("bin_width_deg").and_then(f64_of) {
             Some(w) if w <= 0.0 => vec![OptionIssue::new(
@@ -372,6 +375,9 @@ impl Stage for NodeTypesStage {
             ),
         ];
         S
+    }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec!["node_types.csv", "node_types.svg"]
     }
     fn validate(&self, options: &cpmesh_pipeline::toml::Table) -> Vec<OptionIssue> {
         match options.get("tolerances_deg").and_then(|v| v.as_array()) {

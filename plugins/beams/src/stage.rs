@@ -557,6 +557,20 @@ impl Stage for HexDualStage {
         ];
         S
     }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec![
+            "beams.csv",
+            "hexdual.obj",
+            "hexdual_3d.dxf",
+            "node_catalogue.csv",
+            "node_type_members.csv",
+            "node_types.pdf",
+            "node_types/",
+            "nodes.csv",
+            "vertex_node_catalogue.csv",
+            "vertex_nodes.csv",
+        ]
+    }
     fn validate(&self, options: &cpmesh_pipeline::toml::Table) -> Vec<OptionIssue> {
         let mut issues = Vec::new();
         for name in ["height", "height_fraction", "thickness"] {

@@ -141,6 +141,9 @@ impl Stage for CpOptimize {
         ];
         S
     }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec!["cp_mesh.obj"]
+    }
     fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
         let mut issues = Vec::new();
         if let Some(toml::Value::Table(t)) = options.get("prescribed_radii") {

@@ -486,6 +486,14 @@ impl Stage for CirclesGaps {
         )];
         S
     }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec![
+            "error_map.svg",
+            "gap_circles.csv",
+            "gap_circles_3d.dxf",
+            "gaps_histogram.csv",
+        ]
+    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
         let method = GapMethod::from_name(&o.method)

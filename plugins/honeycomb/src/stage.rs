@@ -137,6 +137,14 @@ impl Stage for HoneycombStage {
         ];
         S
     }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec![
+            "honeycomb.obj",
+            "honeycomb_beams.csv",
+            "honeycomb_nodes.csv",
+            "honeycomb_panels.csv",
+        ]
+    }
     fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
         let mut issues = OptionIssue::not_positive(options, POSITIVE);
         issues.extend(OptionIssue::outside_open_interval(

@@ -699,6 +699,14 @@ impl Stage for MeshPatch {
     fn outputs(&self) -> &'static [SlotSpec] {
         MESH_OUT
     }
+    fn files(&self, options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        let writes_obj = options.get("write_obj").and_then(|v| v.as_bool()) == Some(true);
+        if writes_obj {
+            vec!["patch.obj"]
+        } else {
+            Vec::new()
+        }
+    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: PatchOptions = ctx.options()?;
         if let Some(e) = too_many_patch_faces(&o) {

@@ -348,6 +348,9 @@ impl Stage for OrnamentsArcs {
         ];
         S
     }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec!["ornament_panels.dxf", "ornaments.obj", "ornaments_3d.dxf"]
+    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
         let layer = if o.panel_layer == "cut" {

@@ -280,6 +280,9 @@ impl Stage for PatternContacts {
         )];
         S
     }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec!["pattern.obj", "pattern_3d.dxf", "pattern_faces.csv"]
+    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
         let cp = ctx.input::<CpMesh>("cp")?;

@@ -478,6 +478,17 @@ impl Stage for AlmostRhombic {
         ];
         S
     }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec![
+            "almost_rhombic_3d.dxf",
+            "circles.csv",
+            "circles.obj",
+            "contacts.csv",
+            "hybrid.obj",
+            "rhombic_mesh.obj",
+            "spheres.csv",
+        ]
+    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
         let input = ctx.input::<PolyMeshInput>("polygons")?;

@@ -310,6 +310,9 @@ impl Stage for Bom {
     fn outputs(&self) -> &'static [SlotSpec] {
         &[]
     }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec!["bom.csv", "bom.pdf", "bom_sheets.csv"]
+    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: BomOpts = ctx.options()?;
         let mut sets: Vec<Arc<CutSheets>> = Vec::new();

@@ -155,6 +155,9 @@ impl Stage for Panels {
         )];
         S
     }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec!["panels.csv", "panels.obj", "panels_3d.dxf"]
+    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: PanelOpts = ctx.options()?;
         let cp: Arc<CpMesh> = ctx.input("mesh")?;
@@ -357,6 +360,9 @@ impl Stage for Sheets {
             "the layout (cpmesh_plugin_sheets::CutSheets)",
         )];
         S
+    }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec!["cut_sheets.pdf", "parts.csv", "sheets/"]
     }
     fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
         let f = |k: &str| {

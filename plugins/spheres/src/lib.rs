@@ -457,6 +457,15 @@ impl Stage for SpheresExport {
         )];
         S
     }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec![
+            "contacts.csv",
+            "incircles.obj",
+            "packing_3d.dxf",
+            "spheres.csv",
+            "spheres.obj",
+        ]
+    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
         let cp = ctx.input::<CpMesh>("cp")?;

@@ -238,6 +238,16 @@ impl Stage for TriHexStage {
         ];
         S
     }
+    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
+        vec![
+            "trihex.obj",
+            "trihex_beams.csv",
+            "trihex_nodes.csv",
+            "trihex_polygons.csv",
+            "trihex_tradeoff.csv",
+            "trihex_tradeoff.svg",
+        ]
+    }
     fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
         let mut issues = OptionIssue::not_positive(options, POSITIVE);
         issues.extend(OptionIssue::outside_open_interval(
