@@ -178,7 +178,11 @@ fn check_prints_the_resolved_wiring() {
     );
     assert!(plate_sheets.contains("       more_parts <- -\n"), "{text}");
     // The key plan is printed once, in the panels' PDF (issue 28 item 7): the plate
-    // sheets get no report.
+    // sheets get it too, only to name where it is, and no other report.
+    assert!(
+        plate_sheets.contains("       reports <- key_plan.report\n"),
+        "{text}"
+    );
     assert!(plate_sheets.contains("       report_1 <- -\n"), "{text}");
     assert!(
         text.contains("       report_4 <- key_plan.report\n"),

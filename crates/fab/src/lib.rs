@@ -76,7 +76,8 @@ pub use planar::{
     polygons_obj,
 };
 pub use report::{
-    CsvColumn, CsvTable, Report, ReportFigure, ReportTable, TableWriter, documented_headers,
+    CsvColumn, CsvTable, FigureRole, Report, ReportFigure, ReportTable, TableWriter,
+    documented_headers,
 };
 
 /// Errors of flattening and nesting.

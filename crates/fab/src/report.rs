@@ -15,6 +15,19 @@ pub struct ReportTable {
 pub struct ReportFigure {
     pub title: String,
     pub drawing: RecordedSheet,
+    /// Where the cut-sheet PDF puts it.
+    pub role: FigureRole,
+}
+
+/// What a figure is for, which decides its place in the cut-sheet PDF.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FigureRole {
+    /// Finds the parts on the building (the key plan): printed once per job, after
+    /// the summary and before the sheets, in the first cut-sheet PDF given it.
+    KeyPlan,
+    /// A chart of the results (a histogram, a trade-off plot): printed after the
+    /// sheets, with the reference tables.
+    Chart,
 }
 
 /// Everything one stage contributes to the report.

@@ -112,6 +112,8 @@ impl Recipient {
 /// through here so the engine can record it, hash it and clean it up on failure.
 pub struct StageContext<'a> {
     pub(crate) stage: &'a ResolvedStage,
+    /// Every stage of the run, in run order (for [`StageContext::earlier_stages_given`]).
+    pub(crate) stages: &'a [ResolvedStage],
     pub(crate) project: &'a ProjectConfig,
     pub(crate) artifacts: &'a HashMap<(usize, &'static str), Artifact>,
     pub(crate) out_dir: &'a Path,
@@ -248,6 +250,32 @@ impl StageContext<'_> {
                 std::any::type_name::<T>()
             ))
         })
+    }
+
+    /// For each artifact wired to input `slot` (in the order [`inputs`](Self::inputs)
+    /// and [`input_opt`](Self::input_opt) give them), the earlier stages of this run
+    /// that were given the same artifact as one of their inputs, in run order. For
+    /// what is done once per job: the first cut-sheet PDF given the key plan prints
+    /// it, a later one says where it is.
+    pub fn earlier_stages_given(&self, slot: &str) -> Vec<Vec<&ResolvedStage>> {
+        let earlier = &self.stages[..self.stage.index.min(self.stages.len())];
+        self.stage
+            .inputs
+            .iter()
+            .filter(|(s, _)| *s == slot)
+            .filter_map(|(_, w)| w.as_ref())
+            .map(|w| {
+                earlier
+                    .iter()
+                    .filter(|e| {
+                        e.inputs.iter().any(|(_, x)| {
+                            x.as_ref()
+                                .is_some_and(|x| x.stage == w.stage && x.output == w.output)
+                        })
+                    })
+                    .collect()
+            })
+            .collect()
     }
 
     /// Like [`input`](Self::input) for optional slots: `Ok(None)` when not wired.

@@ -725,6 +725,7 @@ fn run_stages(
         let ts = Instant::now();
         let mut ctx = StageContext {
             stage: s,
+            stages: &p.stages,
             project: &p.project,
             artifacts: &artifacts,
             out_dir: dir,

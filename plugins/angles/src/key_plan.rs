@@ -16,7 +16,7 @@ use cpmesh_export::{
     DrawingSink, ExportError, Layer, Paper, Point2, RecordedSheet, RecordingSink, Scale,
     TextAnchor, Units, figure_area_mm, text_width,
 };
-use cpmesh_fab::{IdFormat, IdKind, ReportFigure};
+use cpmesh_fab::{FigureRole, IdFormat, IdKind, ReportFigure};
 use cpmesh_plugin_beams::Beams;
 use glam::{DVec2, DVec3};
 
@@ -406,6 +406,7 @@ fn tiles(
                     }
                 ),
                 drawing,
+                role: FigureRole::KeyPlan,
             });
         }
     }
@@ -509,6 +510,7 @@ fn overview(
             nx * ny
         ),
         drawing: take_sheet(rec)?,
+        role: FigureRole::KeyPlan,
     })
 }
 

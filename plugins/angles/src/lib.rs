@@ -257,6 +257,7 @@ impl Stage for AnglesStage {
         let figure = ReportFigure {
             title: title.into(),
             drawing: sheet,
+            role: cpmesh_fab::FigureRole::Chart,
         };
         let report = Report {
             tables: vec![ReportTable {
@@ -523,6 +524,7 @@ impl Stage for NodeTypesStage {
         let figure = ReportFigure {
             title: title.into(),
             drawing: sheet,
+            role: cpmesh_fab::FigureRole::Chart,
         };
         let report = Report {
             tables: vec![ReportTable {

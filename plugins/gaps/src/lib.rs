@@ -451,6 +451,7 @@ fn report(
                 "Gap circles by error (blue ≤ median {median:.1e}, magenta ≤ 90th pct {p90:.1e}, red above)"
             ),
             drawing: fig.finish()?.remove(0),
+            role: cpmesh_fab::FigureRole::Chart,
         }],
         lines: vec![format!(
             "gap circles ({}): largest error {:.3e} of the radius",

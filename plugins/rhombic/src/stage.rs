@@ -437,6 +437,7 @@ fn report(o: &Outputs, source: &str) -> Result<Report, cpmesh_export::ExportErro
                 "Fig. 17 from above: spheres (grey), contact circles (red), hybrid triangles (blue)"
                     .into(),
             drawing: figure(o)?,
+            role: cpmesh_fab::FigureRole::Chart,
         }],
         lines: vec![format!(
             "almost-rhombic ({source}): quad condition {:.1e}, sphere touching {:.1e}, contact concyclicity {:.1e}",

@@ -9,8 +9,13 @@
 //!   ([`cpmesh_fab::PartSet`]) nested together, and `reports`, a list of tables
 //!   ([`cpmesh_fab::Report`]) printed as PDF pages; output `sheets` ([`CutSheets`]).
 //!   Files `sheets/sheet_1.dxf`, ... (numbers padded to the sheet count),
-//!   `cut_sheets.pdf` (a page per sheet, then the report pages) and `parts.csv`. In
-//!   the config:
+//!   `cut_sheets.pdf` and `parts.csv`. The PDF in reading order: the cover (job, date,
+//!   revision, units, material, thickness, sheets to buy), the summary, the sheet
+//!   list, the key plan (figures of [`cpmesh_fab::FigureRole::KeyPlan`]; printed once
+//!   per job: a later `fab.sheets` stage given the same key plan prints a page that
+//!   names the PDF it is in), a page per sheet with its title block (stock size,
+//!   material, thickness, sheet n of N, date, revision), then each report's charts and
+//!   tables. In the config:
 //!
 //!   ```toml
 //!   inputs = { parts = ["panels", "beams.plates"], reports = ["beams.report", "angles.report"] }
@@ -40,9 +45,10 @@ pub mod sanity;
 use cpmesh_cp::CpMesh;
 use cpmesh_export::{DxfSheetWriter, Paper, PdfOptions, PdfWriter, TitleBlock};
 use cpmesh_fab::{
-    CsvTable, DrawOptions, FabError, FlatPart, Layout, LayoutStats, NestOptions, NestProgress,
-    PanelOptions, PartSet, Report, SheetSpec, StockSheet, draw_sheets_with, nest_stock_with,
-    panels_csv, panels_dxf3d, panels_from_cp, panels_obj, sheet_name,
+    CsvTable, DrawOptions, FabError, FigureRole, FlatPart, Layout, LayoutStats, NestOptions,
+    NestProgress, PanelOptions, PartSet, Report, ReportFigure, SheetSpec, StockSheet,
+    draw_sheets_with, nest_stock_with, panels_csv, panels_dxf3d, panels_from_cp, panels_obj,
+    sheet_name,
 };
 use cpmesh_pipeline::units::{Length, Units};
 use cpmesh_pipeline::{
@@ -424,13 +430,33 @@ impl Stage for Sheets {
             }
         }
         let mut reports: Vec<Arc<Report>> = Vec::new();
-        let mut listed = ctx.inputs::<Report>("reports")?;
-        for slot in ["report_1", "report_2", "report_3", "report_4"] {
-            listed.extend(ctx.input_opt::<Report>(slot)?);
+        // Per report: the PDF of the earlier `fab.sheets` stage given it too, which
+        // printed its key plan (the key plan is printed once per job).
+        let mut printed_in: Vec<Option<String>> = Vec::new();
+        let mut listed: Vec<(Arc<Report>, Option<String>)> = Vec::new();
+        for slot in ["reports", "report_1", "report_2", "report_3", "report_4"] {
+            let arts = if slot == "reports" {
+                ctx.inputs::<Report>(slot)?
+            } else {
+                ctx.input_opt::<Report>(slot)?.into_iter().collect()
+            };
+            let earlier = ctx.earlier_stages_given(slot);
+            for (r, before) in arts.into_iter().zip(earlier) {
+                let first =
+                    before
+                        .iter()
+                        .find(|s| s.name() == self.name())
+                        .map(|s| match s.dir() {
+                            Some(d) => format!("{d}/cut_sheets.pdf (sheet set `{}`)", s.id()),
+                            None => format!("cut_sheets.pdf (sheet set `{}`)", s.id()),
+                        });
+                listed.push((r, first));
+            }
         }
-        for r in listed {
+        for (r, first) in listed {
             if !reports.iter().any(|x| Arc::ptr_eq(x, &r)) {
                 reports.push(r);
+                printed_in.push(first);
             }
         }
         let parts: Vec<FlatPart> = sets.iter().flat_map(|s| s.parts.iter().cloned()).collect();
@@ -581,6 +607,32 @@ impl Stage for Sheets {
         };
 
         // Front matter in reading order: cover, summary, sheet list, key plan.
+        let key_plan: Vec<&ReportFigure> = reports
+            .iter()
+            .zip(&printed_in)
+            .filter(|(_, before)| before.is_none())
+            .flat_map(|(r, _)| r.figures.iter())
+            .filter(|f| f.role == FigureRole::KeyPlan)
+            .collect();
+        let mut key_plan_elsewhere: Vec<&str> = Vec::new();
+        for (r, before) in reports.iter().zip(&printed_in) {
+            if let Some(at) = before
+                && r.figures.iter().any(|f| f.role == FigureRole::KeyPlan)
+                && !key_plan_elsewhere.contains(&at.as_str())
+            {
+                key_plan_elsewhere.push(at);
+            }
+        }
+        let key_plan_at = if !key_plan.is_empty() {
+            format!(
+                "in this PDF, the {} pages after the sheet list",
+                key_plan.len()
+            )
+        } else if !key_plan_elsewhere.is_empty() {
+            format!("in {}", key_plan_elsewhere.join(", "))
+        } else {
+            "- (no report.key_plan among the reports)".to_owned()
+        };
         let or_dash = |v: Option<String>| v.unwrap_or_else(|| "-".into());
         let cover: Vec<Vec<String>> = [
             ("job", ctx.project_name().to_owned()),
@@ -603,6 +655,7 @@ impl Stage for Sheets {
             ),
             ("sheets to buy", to_buy.clone()),
             ("parts", parts_by_kind(&parts)),
+            ("key plan", key_plan_at.clone()),
             (
                 "cutting length",
                 format!("{} {um}", cpmesh_export::format_number(cutting_total, 3)),
@@ -651,6 +704,7 @@ impl Stage for Sheets {
             ),
         ];
         lines.push(format!("Sheets to buy: {to_buy}"));
+        lines.push(format!("Key plan: {key_plan_at}"));
         for r in &reports {
             lines.extend(r.lines.iter().cloned());
         }
@@ -679,13 +733,25 @@ impl Stage for Sheets {
             &["sheet", "stock", "parts", "cutting length", "use"],
             &sheet_rows,
         );
-        for r in &reports {
-            for f in &r.figures {
-                pdf.add_front_figure_page(&f.title, &f.drawing);
-            }
+        for f in &key_plan {
+            pdf.add_front_figure_page(&f.title, &f.drawing);
         }
-        // After the sheets: the reports' tables, for reference.
+        if key_plan.is_empty() && !key_plan_elsewhere.is_empty() {
+            pdf.add_front_text_page(
+                "Key plan",
+                &[
+                    format!(
+                        "The key plan, with every part id at its place, is printed once per job: {key_plan_at}."
+                    ),
+                    "The part ids on these sheets are the ids on it.".to_owned(),
+                ],
+            );
+        }
+        // After the sheets, for reference: each report's charts, then its tables.
         for r in &reports {
+            for f in r.figures.iter().filter(|f| f.role == FigureRole::Chart) {
+                pdf.add_figure_page(&f.title, &f.drawing);
+            }
             for t in &r.tables {
                 let header: Vec<&str> = t.header.iter().map(String::as_str).collect();
                 pdf.add_table_page(&t.title, &header, &t.rows);

@@ -12,7 +12,8 @@ use cpmesh_pipeline::{
 };
 use cpmesh_surface::demo::Connectivity;
 
-/// Stands in for the beams stage: a few plates and a report.
+/// Stands in for the beams stage: a few plates and a report with a chart, a key plan
+/// and a table.
 struct Plates;
 impl Stage for Plates {
     fn name(&self) -> &'static str {
@@ -47,6 +48,17 @@ impl Stage for Plates {
                 arcs: Vec::new(),
             })
             .collect();
+        let mut plan = RecordingSink::new();
+        {
+            use cpmesh_export::{DrawingSink, Layer, Point2};
+            plan.begin_sheet("plan", 50.0, 50.0);
+            plan.line(
+                Layer::Reference,
+                Point2::new(0.0, 0.0),
+                Point2::new(50.0, 50.0),
+            );
+            plan.end_sheet();
+        }
         let mut fig = RecordingSink::new();
         {
             use cpmesh_export::{DrawingSink, Layer, Point2};
@@ -77,10 +89,18 @@ impl Stage for Plates {
                     vec!["T2".into(), "31".into()],
                 ],
             }],
-            figures: vec![ReportFigure {
-                title: "Angle histogram".into(),
-                drawing: fig.finish().map_err(StageError::other)?.remove(0),
-            }],
+            figures: vec![
+                ReportFigure {
+                    title: "Angle histogram".into(),
+                    drawing: fig.finish().map_err(StageError::other)?.remove(0),
+                    role: cpmesh_fab::FigureRole::Chart,
+                },
+                ReportFigure {
+                    title: "Key plan: plan view".into(),
+                    drawing: plan.finish().map_err(StageError::other)?.remove(0),
+                    role: cpmesh_fab::FigureRole::KeyPlan,
+                },
+            ],
             lines: vec!["max torsion angle: 1e-13 deg".into()],
         };
         ctx.output("plates", PartSet { parts })?;
@@ -118,6 +138,8 @@ const CONFIG: &str = r#"
 [project]
 name = "sheets-test"
 units = "mm"
+revision = "C"
+date = "2026-12-01"
 
 [[stage]]
 run = "test.cp"
@@ -138,6 +160,21 @@ sheet_height = 12.5
 margin = 0.1
 spacing = 0.03
 label_height = 0.25
+material = "aluminium 5754"
+thickness = "3 mm"
+
+# The plates once more on their own sheets, given the same report: its key plan is
+# printed once, in the first PDF; this one names where it is.
+[[stage]]
+run = "fab.sheets"
+id = "plate_sheets"
+dir = "plates"
+inputs = { parts = ["plates"], reports = ["plates.report"] }
+[stage.options]
+sheet_width = 25.0
+sheet_height = 12.5
+margin = 0.1
+spacing = 0.03
 "#;
 
 #[test]
@@ -282,10 +319,118 @@ fn panels_and_sheets_end_to_end() {
             .output()
             .unwrap();
         let pages: usize = String::from_utf8_lossy(&n.stdout).trim().parse().unwrap();
-        // Cover, summary and sheet list, the histogram figure, a page per sheet,
-        // then the node-type table.
-        assert_eq!(pages, sheets + 5);
+        // Cover, summary, sheet list, key plan, a page per sheet, the histogram and
+        // the node-type table.
+        assert_eq!(pages, sheets + 6);
+        let o = Command::new("qpdf")
+            .arg("--check")
+            .arg(out.join("plates/cut_sheets.pdf"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
     }
+    if require(
+        "pdftotext (poppler-utils)",
+        Command::new("pdftotext").arg("-v"),
+    ) {
+        check_pdf_order(&pdf, sheets, PLAN_HERE);
+        let plate_sheets = report
+            .metric("plate_sheets", "sheets")
+            .and_then(serde_json::Value::as_u64)
+            .unwrap() as usize;
+        check_pdf_order(
+            &out.join("plates/cut_sheets.pdf"),
+            plate_sheets,
+            "in cut_sheets.pdf (sheet set `sheets`)",
+        );
+    }
+}
+
+/// What the first PDF's cover says about its own key plan.
+const PLAN_HERE: &str = "in this PDF, the 1 pages after the sheet list";
+
+/// The page texts of a PDF (pdftotext ends every page with a form feed).
+fn pdf_pages(pdf: &Path) -> Vec<String> {
+    let o = Command::new("pdftotext")
+        .args(["-layout"])
+        .arg(pdf)
+        .arg("-")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let mut pages: Vec<String> = text.split('\u{c}').map(str::to_owned).collect();
+    if pages.last().is_some_and(|p| p.trim().is_empty()) {
+        pages.pop();
+    }
+    pages
+}
+
+/// Issue 28 item 7: the PDF in reading order. Cover and summary, sheet list, the key
+/// plan once (`key_plan` says where it is: here, or the other PDF that printed it),
+/// the `sheets` sheet pages with full title blocks, then the chart and the table.
+fn check_pdf_order(pdf: &Path, sheets: usize, key_plan: &str) {
+    let pages = pdf_pages(pdf);
+    let name = pdf.display();
+    let squash = |p: &str| p.split_whitespace().collect::<Vec<_>>().join(" ");
+    let has = |i: usize, needle: &str| {
+        assert!(
+            squash(&pages[i]).contains(needle),
+            "{name} page {}: no {needle:?} in\n{}",
+            i + 1,
+            pages[i]
+        )
+    };
+    // Cover: job, date, revision, units, material, thickness, sheets to buy, key plan.
+    for needle in [
+        "sheets-test: cut sheets",
+        "date 2026-12-01",
+        "revision C",
+        "model units mm",
+        "sheets to buy",
+        "key plan",
+        key_plan,
+    ] {
+        has(0, needle);
+    }
+    has(1, "Summary");
+    has(1, &format!("Key plan: {key_plan}"));
+    has(2, "Sheets");
+    let here = key_plan == PLAN_HERE;
+    // The key plan's figure, or a page naming the PDF it is in; never both.
+    if here {
+        has(3, "Key plan: plan view");
+    } else {
+        has(3, &format!("is printed once per job: {key_plan}"));
+    }
+    for (i, p) in pages.iter().enumerate().filter(|(i, _)| *i != 3) {
+        assert!(!p.contains("Key plan: plan view"), "{name} page {}", i + 1);
+    }
+    let first_sheet = 4;
+    for k in 0..sheets {
+        let i = first_sheet + k;
+        for needle in [
+            "STOCK",
+            "25 x 12.5 mm",
+            "MATERIAL",
+            "THICKNESS",
+            "DATE",
+            "2026-12-01",
+            "REV",
+            &format!("of {sheets})"),
+        ] {
+            has(i, needle);
+        }
+        has(i, &format!("({} of {sheets})", k + 1));
+    }
+    if here {
+        has(first_sheet, "aluminium 5754");
+        has(first_sheet, "3 mm");
+    }
+    let after = first_sheet + sheets;
+    has(after, "Angle histogram");
+    has(after + 1, "Node types");
+    assert_eq!(pages.len(), after + 2, "{name}: pages after the table");
 }
 
 #[test]

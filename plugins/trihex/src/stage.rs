@@ -333,6 +333,7 @@ impl Stage for TriHexStage {
             figures: vec![ReportFigure {
                 title: "Tri-hex trade-off: planarity against largest shift".into(),
                 drawing: figure,
+                role: cpmesh_fab::FigureRole::Chart,
             }],
             lines: vec![format!(
                 "tri-hex: {} polygons, max hexagon non-planarity {hex:.3e}, largest shift {:.2} % of L, max beam torsion {torsion:.3} deg, max flattening error {max_flat:.3e}",
