@@ -335,6 +335,46 @@ fn check_bom_against_part_tables(out: &std::path::Path) {
             .map(|r| (r["family"].as_str(), r["count"].parse().unwrap()))
             .collect();
         assert_eq!(bom_kinds, by_kind, "{set}: part counts");
+        // Part types: per family, the type rows partition its parts (every id of
+        // parts.csv once) and add up to the family row.
+        for family in rows("part").filter(|r| &r["sheet_set"] == set) {
+            let kind = family["family"].as_str();
+            let types: Vec<_> = rows("part type")
+                .filter(|r| &r["sheet_set"] == set && r["family"] == kind)
+                .collect();
+            assert!(!types.is_empty(), "{set} {kind}: no type rows");
+            let mut ids: Vec<&str> = types.iter().flat_map(|r| r["note"].split(';')).collect();
+            let mut want: Vec<&str> = parts
+                .iter()
+                .filter(|p| p["kind"] == kind)
+                .map(|p| p["id"].as_str())
+                .collect();
+            ids.sort_unstable();
+            want.sort_unstable();
+            assert_eq!(ids, want, "{set} {kind}: the ids of the type rows");
+            for r in &types {
+                assert_eq!(
+                    r["count"].parse::<usize>().unwrap(),
+                    r["note"].split(';').count(),
+                    "{r:?}"
+                );
+            }
+            let count: usize = types
+                .iter()
+                .map(|r| r["count"].parse::<usize>().unwrap())
+                .sum();
+            assert_eq!(count, family["count"].parse::<usize>().unwrap());
+            for col in ["length_m", "area_m2", "mass_kg"] {
+                let sum: f64 = types.iter().map(|r| f64_of(r, col)).sum();
+                assert!(close(sum, f64_of(family, col)), "{set} {kind} types: {col}");
+            }
+            // Largest types first, and no type is named twice.
+            let counts: Vec<usize> = types.iter().map(|r| r["count"].parse().unwrap()).collect();
+            assert!(counts.windows(2).all(|w| w[0] >= w[1]), "{counts:?}");
+            let mut names: Vec<&str> = types.iter().map(|r| r["type"].as_str()).collect();
+            names.dedup();
+            assert_eq!(names.len(), types.len());
+        }
         // Sheets: as many as parts.csv uses; per sheet the same parts.
         let n_sheets = parts
             .iter()
@@ -380,6 +420,34 @@ fn check_bom_against_part_tables(out: &std::path::Path) {
         "{panel_row:?}"
     );
     assert_eq!(panel_row["thickness_mm"], "3");
+    // Panels of one type are one shape within fab.bom's type_tolerance (0.5 mm by
+    // default): with every corner within 0.5 mm of the type's first panel, perimeters
+    // differ by at most 2 x 3 x 0.5 mm and areas by at most perimeter x 0.5 mm (plus
+    // the 0.5² term).
+    let tol = 0.0005;
+    let by_id: BTreeMap<&str, &BTreeMap<String, String>> =
+        panels.iter().map(|p| (p["id"].as_str(), p)).collect();
+    let mut typed = 0;
+    for t in rows("part type").filter(|r| r["family"] == "panel") {
+        let ids: Vec<&str> = t["note"].split(';').collect();
+        let first = by_id[ids[0]];
+        let (p0, a0) = (f64_of(first, "perimeter_m"), f64_of(first, "area_m2"));
+        for id in &ids {
+            let p = by_id[id];
+            assert!(
+                (f64_of(p, "perimeter_m") - p0).abs() <= 6.0 * tol,
+                "{id} vs {}",
+                ids[0]
+            );
+            assert!(
+                (f64_of(p, "area_m2") - a0).abs() <= p0 * tol + tol * tol,
+                "{id} vs {}",
+                ids[0]
+            );
+        }
+        typed += ids.len();
+    }
+    assert_eq!(typed, panels.len());
     // Beams and nodes: beams.csv and the node catalogue.
     let beams = read_csv(&out.join("beams/beams.csv"));
     let beam_row = rows("beam").next().unwrap();

@@ -2,12 +2,13 @@
 //! outputs) and, when wired, the hex-dual beams and their node catalogue.
 //!
 //! * `bom.csv`: one row per part family of each sheet set (count, cutting length,
-//!   area, mass), per stock size of each sheet set (sheets to buy, their area and
+//!   area, mass) followed by one row per part type of that family (parts that are
+//!   one shape within `type_tolerance`, see [`crate::types`]), per stock size of each sheet set (sheets to buy, their area and
 //!   mass), for the beams (count, total length), per node type (count), and the
 //!   totals;
 //! * `bom_sheets.csv`: one row per sheet: its parts, cutting length and material use;
 //! * `bom.pdf`: the same two tables as pages, after a cover with job, date and
-//!   revision.
+//!   revision; the part types of one part each are folded into one row per family.
 //!
 //! Masses come from each sheet set's `thickness` and `density` options (see
 //! [`crate::SheetMaterial`]); a set without them has empty mass cells.
@@ -34,6 +35,9 @@ struct BomOpts {
     /// PDF paper, landscape
     #[option(default = "a4", values = ["a3", "a4"])]
     paper: String,
+    /// Parts of one family are of one type when one, turned in the plane and moved (never mirrored), has every corner, drill mark and engraving within this distance of the other's (a length); bom.csv counts them by type
+    #[option(ty = "length", default = "0.5 mm", min = 0.0)]
+    type_tolerance: f64,
 }
 
 /// The definition of `bom.csv`: lengths and areas in the model unit `u`,
@@ -41,9 +45,11 @@ struct BomOpts {
 pub fn bom_table(u: &str, du: &str) -> CsvTable {
     CsvTable::new("bom.csv", "bill of materials of the job: one row per part family, stock size, beam set, node type and total")
         .note("item `part`: the flat parts of one family (the `kind` of parts.csv) on one sheet set; length is their cutting length (outlines and cut-through arcs), area their flat area. item `sheet`: the sheets of one stock size to buy for a sheet set; length is the cutting length on them, area their whole (bought) area. item `beam`: the hex-dual beams, length the sum of their node-to-node lengths (the `length` column of beams.csv). item `node` / `vertex node`: the nodes of one catalogue type (node_catalogue.csv, vertex_node_catalogue.csv). item `total`: the sums over the part rows (family `parts`) and the sheet rows (family `sheets`).")
+        .note("item `part type`: the parts of one family of a sheet set that are one shape (see `type`); the type rows of a family add up to its `part` row, and its note names their part ids.")
         .note("Mass = area x thickness x density of the sheet set's options `thickness` and `density`; empty where either is not given (a total then sums the known masses and says so in `note`).")
-        .col("item", "part, sheet, beam, node, vertex node or total")
+        .col("item", "part, part type, sheet, beam, node, vertex node or total")
         .col("family", "part kind (panel, plate, ...), stock size, beam kind, node type id, or parts / sheets for the totals")
+        .col("type", "part type within the family and sheet set (T1, T2, ... by count, largest first): parts that are one shape, turned in the plane and moved but never mirrored (the sheets are cut and engraved from one face), within the `type_tolerance` of fab.bom at every corner, drill mark and engraving; empty on other rows")
         .col("sheet_set", "id of the fab.sheets stage the row is about (empty for beams and nodes)")
         .col("material", "the sheet set's `material` option (empty: not given)")
         .col(format!("thickness_{du}"), "the sheet set's `thickness` option (empty: not given)")
@@ -51,7 +57,7 @@ pub fn bom_table(u: &str, du: &str) -> CsvTable {
         .col(format!("length_{u}"), "cutting length (parts, sheets) or total beam length")
         .col(format!("area_{u}2"), "flat part area (parts) or bought sheet area (sheets)")
         .col("mass_kg", "area x thickness x density (empty: thickness or density not given)")
-        .col("note", "what the row counts")
+        .col("note", "what the row counts (part type rows: the ids of its parts, ';'-separated)")
 }
 
 /// The definition of `bom_sheets.csv`.
@@ -89,12 +95,17 @@ fn families(parts: &[FlatPart]) -> Vec<(&str, Vec<&FlatPart>)> {
     out
 }
 
-/// The rows of `bom.csv`.
+/// Column of `count` in `bom.csv` (the columns before it are text).
+const COUNT: usize = 6;
+
+/// The rows of `bom.csv`; parts of a family are typed within `type_tolerance`
+/// (model units).
 fn bom_rows(
     sets: &[Arc<CutSheets>],
     beams: Option<&Beams>,
     model: Units,
     draw: Units,
+    type_tolerance: f64,
 ) -> Vec<Vec<String>> {
     let scale = model.factor_to(draw);
     let mut rows = Vec::new();
@@ -110,6 +121,18 @@ fn bom_rows(
             draw.abbrev()
         )
     };
+    let tol_text = format!(
+        "{} {}",
+        format_number(type_tolerance * scale, 3),
+        draw.abbrev()
+    );
+    // item, family, type, sheet set, material, thickness | count, length, area, mass, note
+    let row =
+        |text: [&str; 6], count: usize, len: String, area: String, mass: String, note: String| {
+            let mut r: Vec<String> = text.iter().map(|t| (*t).to_owned()).collect();
+            r.extend([count.to_string(), len, area, mass, note]);
+            r
+        };
     for s in sets {
         let m = &s.material;
         let material = m.name.clone().unwrap_or_default();
@@ -124,18 +147,38 @@ fn bom_rows(
             parts_n += ps.len();
             parts_len += len;
             parts_area += area;
-            rows.push(vec![
-                "part".into(),
-                kind.to_owned(),
-                s.set.clone(),
-                material.clone(),
-                thickness.clone(),
-                ps.len().to_string(),
+            let types = crate::types::part_types(&ps, type_tolerance);
+            rows.push(row(
+                ["part", kind, "", &s.set, &material, &thickness],
+                ps.len(),
                 num(len),
                 num(area),
                 opt(mass),
-                "cutting length and flat area of the parts".into(),
-            ]);
+                format!(
+                    "cutting length and flat area of the parts; {} types within {tol_text} (turned, never mirrored)",
+                    types.members.len()
+                ),
+            ));
+            for (t, members) in types.members.iter().enumerate() {
+                let of = || members.iter().map(|&i| ps[i]);
+                let area: f64 = of().map(FlatPart::area).sum();
+                let ids: Vec<&str> = of().map(|p| p.id.as_str()).collect();
+                rows.push(row(
+                    [
+                        "part type",
+                        kind,
+                        &type_name(t, types.members.len()),
+                        &s.set,
+                        &material,
+                        &thickness,
+                    ],
+                    members.len(),
+                    num(of().map(FlatPart::cutting_length).sum()),
+                    num(area),
+                    opt(m.mass_kg(area, model)),
+                    ids.join(";"),
+                ));
+            }
         }
         // Per stock size in order of first use: count, cutting length, bought area.
         let mut sizes: Vec<([f64; 2], usize, f64)> = Vec::new();
@@ -157,33 +200,25 @@ fn bom_rows(
             sheets_n += n;
             sheets_len += c;
             sheets_area += area;
-            rows.push(vec![
-                "sheet".into(),
-                size(w, h),
-                s.set.clone(),
-                material.clone(),
-                thickness.clone(),
-                n.to_string(),
+            rows.push(row(
+                ["sheet", &size(w, h), "", &s.set, &material, &thickness],
+                n,
                 num(c),
                 num(area),
                 opt(mass),
                 "sheets to buy; cutting length on them, their whole area".into(),
-            ]);
+            ));
         }
     }
     if let Some(b) = beams {
-        rows.push(vec![
-            "beam".into(),
-            "hex-dual beam".into(),
-            String::new(),
-            String::new(),
-            String::new(),
-            b.beams.len().to_string(),
+        rows.push(row(
+            ["beam", "hex-dual beam", "", "", "", ""],
+            b.beams.len(),
             num(b.beams.iter().map(|x| x.length).sum()),
             String::new(),
             String::new(),
             "node-to-node lengths; their plates are the `plate` parts".into(),
-        ]);
+        ));
         for (item, types, ids, nodes) in [
             ("node", &b.node_types, b.node_type_ids(), &b.nodes),
             (
@@ -195,18 +230,14 @@ fn bom_rows(
         ] {
             for (t, &count) in types.counts.iter().enumerate() {
                 let valence = nodes[types.representatives[t]].members.len();
-                rows.push(vec![
-                    item.into(),
-                    ids.id(t),
-                    String::new(),
-                    String::new(),
-                    String::new(),
-                    count.to_string(),
+                rows.push(row(
+                    [item, &ids.id(t), "", "", "", ""],
+                    count,
                     String::new(),
                     String::new(),
                     String::new(),
                     format!("valence {valence}, tolerance {} deg", types.tolerance_deg),
-                ]);
+                ));
             }
         }
     }
@@ -216,31 +247,74 @@ fn bom_rows(
     } else {
         ""
     };
-    rows.push(vec![
-        "total".into(),
-        "parts".into(),
-        String::new(),
-        String::new(),
-        String::new(),
-        parts_n.to_string(),
+    rows.push(row(
+        ["total", "parts", "", "", "", ""],
+        parts_n,
         num(parts_len),
         num(parts_area),
         total_mass(parts_mass),
         format!("all parts of all sheet sets{missing}"),
-    ]);
-    rows.push(vec![
-        "total".into(),
-        "sheets".into(),
-        String::new(),
-        String::new(),
-        String::new(),
-        sheets_n.to_string(),
+    ));
+    rows.push(row(
+        ["total", "sheets", "", "", "", ""],
+        sheets_n,
         num(sheets_len),
         num(sheets_area),
         total_mass(sheets_mass),
         format!("all sheets to buy{missing}"),
-    ]);
+    ));
     rows
+}
+
+/// `T1` … `T9`, `T01` … for up to 99 types, and so on: sorted as text, in count order.
+fn type_name(t: usize, types: usize) -> String {
+    format!("T{}", cpmesh_fab::IdFormat::number(t, types))
+}
+
+/// The rows of `bom.csv` for its PDF page: numbers to 3 digits, no note, and the
+/// types of one part each folded into one row per family (`T12–T90`, one part
+/// each), so a job of all-different panels does not print a page per panel.
+fn pdf_rows(rows: &[Vec<String>]) -> Vec<Vec<String>> {
+    let short = |r: &[String]| -> Vec<String> {
+        r[..r.len() - 1]
+            .iter()
+            .map(|c| match c.parse::<f64>() {
+                Ok(v) if c.contains('.') => format_number(v, 3),
+                _ => c.clone(),
+            })
+            .collect()
+    };
+    let mut out: Vec<Vec<String>> = Vec::new();
+    let mut i = 0;
+    while i < rows.len() {
+        let r = &rows[i];
+        let single = |r: &Vec<String>| r[0] == "part type" && r[COUNT] == "1";
+        if !single(r) {
+            out.push(short(r));
+            i += 1;
+            continue;
+        }
+        let mut j = i;
+        while j < rows.len() && single(&rows[j]) && rows[j][1] == r[1] && rows[j][3] == r[3] {
+            j += 1;
+        }
+        let run = &rows[i..j];
+        let sum = |c: usize| -> String {
+            let v: Option<f64> = run.iter().map(|x| x[c].parse::<f64>().ok()).sum();
+            v.map_or_else(String::new, |v| format_number(v, 3))
+        };
+        let mut folded = short(r);
+        if run.len() > 1 {
+            folded[2] = format!("{}–{} (1 part each)", r[2], run[run.len() - 1][2]);
+            folded[COUNT] = run.len().to_string();
+            for c in COUNT + 1..COUNT + 4 {
+                folded[c] = sum(c);
+            }
+        }
+        out.push(folded);
+        i = j;
+    }
+    out
 }
 
 /// The rows of `bom_sheets.csv`.
@@ -321,7 +395,7 @@ impl Stage for Bom {
         let beams = ctx.input_opt::<Beams>("beams")?;
         let (model, draw) = (ctx.unit(), ctx.export_unit());
         let (u, du) = (model.abbrev().to_owned(), draw.abbrev().to_owned());
-        let rows = bom_rows(&sets, beams.as_deref(), model, draw);
+        let rows = bom_rows(&sets, beams.as_deref(), model, draw, o.type_tolerance);
         let sheets = sheet_rows(&sets, model.factor_to(draw));
 
         let table = bom_table(&u, &du);
@@ -377,19 +451,11 @@ impl Stage for Bom {
         cover.extend(set_lines);
         pdf.add_front_text_page("Bill of materials", &cover);
         let header = table.header();
-        let short: Vec<Vec<String>> = rows
-            .iter()
-            .map(|r| {
-                r.iter()
-                    .take(header.len() - 1)
-                    .map(|c| match c.parse::<f64>() {
-                        Ok(v) if c.contains('.') => format_number(v, 3),
-                        _ => c.clone(),
-                    })
-                    .collect()
-            })
-            .collect();
-        pdf.add_front_table_page("Bill of materials", &header[..header.len() - 1], &short);
+        pdf.add_front_table_page(
+            "Bill of materials",
+            &header[..header.len() - 1],
+            &pdf_rows(&rows),
+        );
         let sheet_header = st.header();
         let sheet_short: Vec<Vec<String>> = sheets
             .iter()
@@ -418,10 +484,32 @@ impl Stage for Bom {
             .rev()
             .find(|r| r[0] == "total" && r[1] == "parts");
         if let Some(t) = total {
-            ctx.metric("bom_parts", t[5].parse::<usize>().unwrap_or(0));
-            ctx.metric("cutting_length", t[6].parse::<f64>().unwrap_or(0.0));
+            ctx.metric("bom_parts", t[COUNT].parse::<usize>().unwrap_or(0));
+            ctx.metric("cutting_length", t[COUNT + 1].parse::<f64>().unwrap_or(0.0));
         }
         ctx.metric("sheet_sets", sets.len());
+        // Per sheet set and part family: parts and part types.
+        #[derive(serde::Serialize)]
+        struct FamilyTypes<'a> {
+            sheet_set: &'a str,
+            family: &'a str,
+            parts: usize,
+            types: usize,
+        }
+        let types: Vec<FamilyTypes<'_>> = rows
+            .iter()
+            .filter(|r| r[0] == "part")
+            .map(|r| FamilyTypes {
+                sheet_set: &r[3],
+                family: &r[1],
+                parts: r[COUNT].parse().unwrap_or(0),
+                types: rows
+                    .iter()
+                    .filter(|x| x[0] == "part type" && x[1] == r[1] && x[3] == r[3])
+                    .count(),
+            })
+            .collect();
+        ctx.metric("part_types", types);
         Ok(())
     }
 }

@@ -57,6 +57,7 @@ use cpmesh_pipeline::{
 };
 
 pub mod bom;
+pub mod types;
 
 /// Registers `fab.panels`, `fab.sheets` and `fab.bom`.
 pub fn register(r: &mut Registry) {
