@@ -35,11 +35,6 @@ pub fn part_types(parts: &[&FlatPart], tolerance: f64) -> PartTypes {
     // First parts of the types so far, by corner count and perimeter bucket: every
     // edge of a match is within 2·tol of its pair, so perimeters differ by at most
     // 2·n·tol and only buckets in that range can hold a match.
-    let bucket_width = tol.max(f64::MIN_POSITIVE);
-    let mut buckets: BTreeMap<(usize, i64), Vec<usize>> = BTreeMap::new();
-    let mut firsts: Vec<usize> = Vec::new();
-    let mut members: Vec<Vec<usize>> = Vec::new();
-    let mut type_of = vec![0; parts.len()];
     let sorted_edges: Vec<Vec<f64>> = parts
         .iter()
         .map(|p| {
@@ -48,6 +43,17 @@ pub fn part_types(parts: &[&FlatPart], tolerance: f64) -> PartTypes {
             e
         })
         .collect();
+    let largest = sorted_edges
+        .iter()
+        .map(|e| e.iter().sum::<f64>())
+        .fold(0.0, f64::max);
+    // At tolerance 0 buckets still split: a width of 1e-12 of the largest perimeter
+    // keeps every key well inside an i64.
+    let bucket_width = tol.max(1e-12 * largest).max(f64::MIN_POSITIVE);
+    let mut buckets: BTreeMap<(usize, i64), Vec<usize>> = BTreeMap::new();
+    let mut firsts: Vec<usize> = Vec::new();
+    let mut members: Vec<Vec<usize>> = Vec::new();
+    let mut type_of = vec![0; parts.len()];
     for (i, p) in parts.iter().enumerate() {
         let n = p.outline.len();
         let perimeter: f64 = sorted_edges[i].iter().sum();
@@ -293,5 +299,10 @@ mod tests {
         let types = part_types(&refs, 1e-6);
         assert_eq!(types.members, vec![vec![1, 2, 4], vec![0, 3]]);
         assert_eq!(types.type_of, vec![1, 0, 0, 1, 0]);
+        // At tolerance 0 only exact copies share a type: the turned ones differ in
+        // the last bits, so every part is its own type.
+        let exact = [t.clone(), t.clone(), moved(&t, 0.3, [1.0, 1.0], 1)];
+        let refs: Vec<&FlatPart> = exact.iter().collect();
+        assert_eq!(part_types(&refs, 0.0).members, vec![vec![0, 1], vec![2]]);
     }
 }
