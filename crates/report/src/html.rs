@@ -1,7 +1,11 @@
 //! `report.html`: one file with the viewer (three.js, its GLTFLoader and OrbitControls,
 //! bundled and minified in `viewer/dist/viewer.min.js`, rebuilt by `npm run build` in
-//! `viewer/`), the job's glTF model as base64 and its summary as JSON. It loads nothing
-//! from the network, so it opens from the file system and travels as an attachment.
+//! `viewer/`), the job's glTF model gzipped and in base64 and its summary as JSON. It
+//! loads nothing from the network, so it opens from the file system and travels as an
+//! attachment. The model is the same bytes as `model.glb`; gzip takes its JSON (a node,
+//! mesh and accessor with properties per part, ~90 % of a large model) down about 9
+//! times, and the browser inflates it with its `DecompressionStream` (Chromium 80,
+//! Firefox 113, Safari 16.4 and later).
 
 use base64::Engine as _;
 use serde::Serialize;
@@ -48,8 +52,18 @@ table.part td { font-family: ui-monospace, monospace; }
 "#;
 
 /// The report for a model (a glTF binary) and a summary.
+/// `model_glb` gzipped (default level; no file name or time in the header, so the
+/// same model gives the same bytes).
+fn gzip(bytes: &[u8]) -> Vec<u8> {
+    use std::io::Write as _;
+    let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    // Writing to a Vec cannot fail.
+    e.write_all(bytes).expect("gzip into memory");
+    e.finish().expect("gzip into memory")
+}
+
 pub fn report_html(model_glb: &[u8], summary: &JobSummary) -> String {
-    let model = base64::engine::general_purpose::STANDARD.encode(model_glb);
+    let model = base64::engine::general_purpose::STANDARD.encode(gzip(model_glb));
     // `</` cannot end the script element early inside JSON written as `<\/`.
     let summary_json = serde_json::to_string(summary)
         .unwrap_or_else(|_| "{}".into())
@@ -78,7 +92,7 @@ pub fn report_html(model_glb: &[u8], summary: &JobSummary) -> String {
 <div id="view"></div>
 <pre id="cpmesh-status">{{"ok":false,"error":"the viewer did not start (JavaScript off, or WebGL missing)"}}</pre>
 <script id="cpmesh-summary" type="application/json">{summary_json}</script>
-<script id="cpmesh-model" type="application/octet-stream">{model}</script>
+<script id="cpmesh-model" type="application/octet-stream" data-encoding="gzip">{model}</script>
 <script>
 /* three.js (bundled below with its GLTFLoader and OrbitControls):
 {license}*/
@@ -108,7 +122,10 @@ mod tests {
             ..Default::default()
         };
         let html = report_html(b"glTF-bytes", &summary);
-        assert!(html.contains(&base64::engine::general_purpose::STANDARD.encode(b"glTF-bytes")));
+        assert!(
+            html.contains(&base64::engine::general_purpose::STANDARD.encode(gzip(b"glTF-bytes")))
+        );
+        assert_eq!(embedded_model(&html), b"glTF-bytes");
         assert!(html.contains("a &lt;b&gt; job"));
         assert!(html.contains("The MIT License"), "three.js license");
         // The only `</script>` tags are the three that close the elements.
@@ -123,5 +140,23 @@ mod tests {
         ] {
             assert!(!html.contains(remote), "{remote}");
         }
+    }
+
+    /// The model a report embeds, decoded and inflated as the viewer does.
+    fn embedded_model(html: &str) -> Vec<u8> {
+        use std::io::Read as _;
+        let b64 = html
+            .split("data-encoding=\"gzip\">")
+            .nth(1)
+            .and_then(|s| s.split("</script>").next())
+            .expect("the model script");
+        let gz = base64::engine::general_purpose::STANDARD
+            .decode(b64.trim())
+            .unwrap();
+        let mut out = Vec::new();
+        flate2::read::GzDecoder::new(&gz[..])
+            .read_to_end(&mut out)
+            .unwrap();
+        out
     }
 }

@@ -1,4 +1,4 @@
-// The viewer of cpmesh's report.html. It reads the job's glTF (embedded as base64 in
+// The viewer of cpmesh's report.html. It reads the job's glTF (embedded gzipped and in base64 in
 // <script id="cpmesh-model">) with three.js's GLTFLoader and its summary (JSON in
 // <script id="cpmesh-summary">), and shows every layer (one top-level glTF node per 3D
 // output, one child node per part named by its id, properties in `extras`).
@@ -46,6 +46,20 @@ function bytesOfBase64(text) {
   const out = new Uint8Array(bin.length);
   for (let i = 0; i < bin.length; i++) out[i] = bin.charCodeAt(i);
   return out;
+}
+
+// The embedded model: base64, gzipped when the script says data-encoding="gzip"
+// (report.html writes it so; the browser inflates it, nothing is fetched).
+async function embeddedModel() {
+  const script = document.getElementById('cpmesh-model');
+  const bytes = bytesOfBase64(script.textContent);
+  if (script.dataset.encoding !== 'gzip') return bytes;
+  if (typeof DecompressionStream === 'undefined') {
+    throw new Error('this browser cannot inflate the embedded model (no DecompressionStream): ' +
+      'open the report in a current Chromium, Firefox or Safari, or open model.glb beside it');
+  }
+  const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream('gzip'));
+  return new Uint8Array(await new Response(stream).arrayBuffer());
 }
 
 function el(tag, attrs, ...children) {
@@ -432,9 +446,9 @@ class Report {
   }
 }
 
-function start() {
+async function start() {
   const summary = JSON.parse(document.getElementById('cpmesh-summary').textContent);
-  const bytes = bytesOfBase64(document.getElementById('cpmesh-model').textContent);
+  const bytes = await embeddedModel();
   const loader = new GLTFLoader();
   loader.parse(bytes.buffer, '', (gltf) => {
     try {
@@ -462,8 +476,4 @@ function start() {
   }, (err) => report({ ok: false, error: `glTF: ${err && err.message || err}` }));
 }
 
-try {
-  start();
-} catch (err) {
-  report({ ok: false, error: String(err && err.stack || err) });
-}
+start().catch((err) => report({ ok: false, error: String(err && err.stack || err) }));
