@@ -513,3 +513,54 @@ impl Stage for Bom {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(item: &str, family: &str, ty: &str, count: usize, len: f64, area: f64) -> Vec<String> {
+        let mut r: Vec<String> = [item, family, ty, "sheets", "alu", "3"]
+            .iter()
+            .map(|s| (*s).to_owned())
+            .collect();
+        r.extend([
+            count.to_string(),
+            num(len),
+            num(area),
+            String::new(),
+            "P1;P2".into(),
+        ]);
+        r
+    }
+
+    /// The PDF folds a family's types of one part each into one row whose count and
+    /// sums are theirs, keeps larger types and other rows, and drops the note column.
+    #[test]
+    fn one_part_types_fold_into_one_pdf_row_with_their_sums() {
+        let rows = vec![
+            row("part", "panel", "", 5, 10.5, 2.5),
+            row("part type", "panel", "T1", 2, 4.5, 1.25),
+            row("part type", "panel", "T2", 1, 2.0, 0.5),
+            row("part type", "panel", "T3", 1, 2.0, 0.5),
+            row("part type", "panel", "T4", 1, 2.0, 0.25),
+            row("part type", "plate", "T1", 1, 1.0, 0.125),
+            row("total", "parts", "", 6, 11.5, 2.625),
+        ];
+        let pdf = pdf_rows(&rows);
+        let cells = |r: &Vec<String>| (r[2].clone(), r[COUNT].clone(), r[COUNT + 1].clone());
+        let got: Vec<_> = pdf.iter().map(cells).collect();
+        assert_eq!(
+            got,
+            [
+                ("".into(), "5".into(), "10.5".into()),
+                ("T1".into(), "2".into(), "4.5".into()),
+                ("T2–T4 (1 part each)".into(), "3".into(), "6".into()),
+                // Another family's single type is its own row, not folded in.
+                ("T1".into(), "1".into(), "1".into()),
+                ("".into(), "6".into(), "11.5".into()),
+            ]
+        );
+        assert_eq!(pdf[2][COUNT + 2], "1.25");
+        assert!(pdf.iter().all(|r| r.len() == rows[0].len() - 1));
+    }
+}
