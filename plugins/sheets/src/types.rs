@@ -119,7 +119,7 @@ pub fn congruent(a: &FlatPart, b: &FlatPart, tol: f64) -> bool {
         return false;
     }
     (0..n).any(|shift| {
-        let pairs: Vec<([f64; 2], [f64; 2])> = (0..n)
+        let pairs: Vec<Pair> = (0..n)
             .map(|i| (a.outline[i], b.outline[(i + shift) % n]))
             .collect();
         let motion = Motion::least_squares(&pairs);
@@ -160,6 +160,9 @@ fn matched<T>(a: &[T], b: &[T], same: impl Fn(&T, &T) -> bool) -> bool {
     )
 }
 
+/// A point of one part and the point of the other it is paired with.
+type Pair = ([f64; 2], [f64; 2]);
+
 /// A rotation about the origin followed by a translation.
 struct Motion {
     cos: f64,
@@ -171,9 +174,9 @@ impl Motion {
     /// The rotation and translation that carry the first points of `pairs` onto the
     /// second ones with the least sum of squared distances (2D Procrustes, no
     /// reflection).
-    fn least_squares(pairs: &[([f64; 2], [f64; 2])]) -> Self {
+    fn least_squares(pairs: &[Pair]) -> Self {
         let k = pairs.len() as f64;
-        let mean = |f: fn(&([f64; 2], [f64; 2])) -> [f64; 2]| {
+        let mean = |f: fn(&Pair) -> [f64; 2]| {
             let s = pairs
                 .iter()
                 .map(f)
