@@ -260,6 +260,7 @@ impl Stage for AnglesStage {
         let figure = ReportFigure {
             title: title.into(),
             drawing: sheet,
+            role: cpmesh_fab::FigureRole::Chart,
         };
         let report = Report {
             tables: vec![ReportTable {
@@ -529,6 +530,7 @@ impl Stage for NodeTypesStage {
         let figure = ReportFigure {
             title: title.into(),
             drawing: sheet,
+            role: cpmesh_fab::FigureRole::Chart,
         };
         let report = Report {
             tables: vec![ReportTable {
