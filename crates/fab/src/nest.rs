@@ -1131,7 +1131,12 @@ fn height_order(cands: &[Vec<Shape>]) -> Vec<usize> {
     order
 }
 
-/// Sheet by sheet, the best stock size and row direction for each sheet.
+/// Sheet by sheet, the best stock size and row direction for each sheet. With
+/// `trial_fill`, every trial's rows get the bottom-left gap fill before the trials are
+/// compared (else only the chosen one gets it): the use compared is then the sheet's
+/// final use, which is what tells a small sheet with one full row from a large one
+/// with a row and an empty band above it.
+#[allow(clippy::too_many_arguments)]
 fn greedy_by_sheet(
     parts: &[FlatPart],
     spec: &SheetSpec,
@@ -1139,6 +1144,7 @@ fn greedy_by_sheet(
     cand_sets: &CandSets,
     mut remaining: Vec<usize>,
     lookahead: usize,
+    trial_fill: bool,
     progress: &mut dyn FnMut(NestProgress),
 ) -> Result<Vec<SheetPlan>, FabError> {
     let rules = FillRules {
@@ -1161,9 +1167,16 @@ fn greedy_by_sheet(
             }
             let size = [stock[*k].width, stock[*k].height];
             let (vw, vh) = virtual_size(size, *dir);
-            let places = fill_sheet(cands, &areas, &remaining, vw, vh, spec, rules, &mut scratch);
+            let mut places = fill_sheet(cands, &areas, &remaining, vw, vh, spec, rules, &mut scratch);
             if places.is_empty() {
                 continue;
+            }
+            if trial_fill && places.len() < remaining.len() {
+                let taken: std::collections::HashSet<usize> = places.iter().map(|p| p.0).collect();
+                let rest: Vec<usize> = remaining.iter().copied().filter(|i| !taken.contains(i)).collect();
+                let mut trial = SheetPlan { size, dir: *dir, places };
+                fill_gaps(&mut trial, cands, parts, &areas, &rest, spec, &mut scratch);
+                places = trial.places;
             }
             let all = places.len() == remaining.len();
             let sheet_area = size[0] * size[1];
@@ -1551,6 +1564,9 @@ struct Tweak {
     noise: f64,
     seed: u64,
     lookahead: usize,
+    /// With several stock sizes, also choose each sheet's size on its use after the
+    /// gap fill (see [`greedy_by_sheet`]) and keep that layout when it is better.
+    trial_fill: bool,
 }
 
 impl Default for Tweak {
@@ -1559,6 +1575,7 @@ impl Default for Tweak {
             noise: 0.0,
             seed: 0,
             lookahead: LOOKAHEAD,
+            trial_fill: true,
         }
     }
 }
@@ -1633,8 +1650,9 @@ fn construct_tweaked(
         spec,
         stock,
         &cand_sets,
-        order,
+        order.clone(),
         tweak.lookahead,
+        false,
         progress,
     )?;
     progress(NestProgress::Phase("empty sheets"));
@@ -1671,7 +1689,36 @@ fn construct_tweaked(
             best.row_packer_sheets = Some(sheets);
         }
     }
-    smallest_sheets(best, parts, spec, stock, tweak, progress)
+    let best = smallest_sheets(best, parts, spec, stock, tweak, progress)?;
+    if !(tweak.trial_fill && stock.len() >= 2) {
+        return Ok(best);
+    }
+    // The sizes chosen on the sheets' final use: kept only when it needs no more
+    // sheets and buys no more area than the layout above, and less of one.
+    progress(NestProgress::Phase("sizes by final use"));
+    let mut plans = greedy_by_sheet(
+        parts,
+        spec,
+        stock,
+        &cand_sets,
+        order,
+        tweak.lookahead,
+        true,
+        &mut |_| {},
+    )?;
+    empty_sheets(&mut plans, &cand_sets, stock, parts, spec);
+    let other = sheet_sizes::shrink_sheets(to_layout(plans, parts, spec), parts, spec, stock);
+    let (a, b) = (other.stats(parts), best.stats(parts));
+    let no_worse = a.sheets <= b.sheets && a.bought_area <= b.bought_area * (1.0 + 1e-9);
+    let better = a.sheets < b.sheets || a.bought_area < b.bought_area * (1.0 - 1e-9);
+    Ok(if no_worse && better {
+        Layout {
+            row_packer_sheets: best.row_packer_sheets,
+            ..other
+        }
+    } else {
+        best
+    })
 }
 
 /// With several stock sizes: the sheet-by-sheet choice of sizes, or every sheet of the

@@ -220,6 +220,9 @@ pub(super) fn improve(
             noise: NOISES[rng.below(NOISES.len())],
             seed: rng.next(),
             lookahead: LOOKAHEADS[rng.below(LOOKAHEADS.len())],
+            // One packing per move: the budget buys more moves than a second
+            // size choice per move would.
+            trial_fill: false,
         };
         let sub_stock = stock_for_pool(stock, &cur, &pool);
         let Ok(relaid) = construct_tweaked(&sub, spec, &sub_stock, &tweak, &mut |_| {}) else {
