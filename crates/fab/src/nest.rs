@@ -35,7 +35,12 @@
 //! area per sheet area wins. With several stock sizes, that layout and the one on the
 //! largest unlimited size alone both have every sheet whose parts fit one smaller
 //! available size laid out again on the smallest such size, and the one buying less
-//! area is kept. With one unlimited size, the previous row
+//! area is kept. Then the sheet-by-sheet choice runs again with every trial's rows
+//! given the gap fill below before the trials are compared (the use compared is the
+//! sheet's final use), and that layout replaces the first when it needs no more
+//! sheets, buys no more area and is better in one of them (on 1 m panels on the trade
+//! formats, where every size holds one row, it buys 4 % less area on a quarter fewer
+//! sheets). With one unlimited size, the previous row
 //! packer (one row direction for all sheets, each part right of the row, no waiting)
 //! is run too and kept if it needs fewer sheets, so nesting never needs more sheets
 //! than it did; [`Layout::row_packer_sheets`] records its count.
@@ -1167,14 +1172,23 @@ fn greedy_by_sheet(
             }
             let size = [stock[*k].width, stock[*k].height];
             let (vw, vh) = virtual_size(size, *dir);
-            let mut places = fill_sheet(cands, &areas, &remaining, vw, vh, spec, rules, &mut scratch);
+            let mut places =
+                fill_sheet(cands, &areas, &remaining, vw, vh, spec, rules, &mut scratch);
             if places.is_empty() {
                 continue;
             }
             if trial_fill && places.len() < remaining.len() {
                 let taken: std::collections::HashSet<usize> = places.iter().map(|p| p.0).collect();
-                let rest: Vec<usize> = remaining.iter().copied().filter(|i| !taken.contains(i)).collect();
-                let mut trial = SheetPlan { size, dir: *dir, places };
+                let rest: Vec<usize> = remaining
+                    .iter()
+                    .copied()
+                    .filter(|i| !taken.contains(i))
+                    .collect();
+                let mut trial = SheetPlan {
+                    size,
+                    dir: *dir,
+                    places,
+                };
                 fill_gaps(&mut trial, cands, parts, &areas, &rest, spec, &mut scratch);
                 places = trial.places;
             }
@@ -1696,7 +1710,8 @@ fn construct_tweaked(
     // The sizes chosen on the sheets' final use: kept only when it needs no more
     // sheets and buys no more area than the layout above, and less of one.
     progress(NestProgress::Phase("sizes by final use"));
-    let mut plans = greedy_by_sheet(
+    // A limited stock this pass runs out of leaves the first layout, which fits it.
+    let Ok(mut plans) = greedy_by_sheet(
         parts,
         spec,
         stock,
@@ -1705,7 +1720,9 @@ fn construct_tweaked(
         tweak.lookahead,
         true,
         &mut |_| {},
-    )?;
+    ) else {
+        return Ok(best);
+    };
     empty_sheets(&mut plans, &cand_sets, stock, parts, spec);
     let other = sheet_sizes::shrink_sheets(to_layout(plans, parts, spec), parts, spec, stock);
     let (a, b) = (other.stats(parts), best.stats(parts));
@@ -1770,6 +1787,98 @@ fn normalize(a: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::geom::polygon_distance;
+
+    /// Near-equilateral triangles of about `side` (±15 %), in the part's own frame.
+    fn panels(n: usize, side: f64) -> Vec<FlatPart> {
+        let mut state = 28u64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..n)
+            .map(|i| {
+                let l = side * (0.85 + 0.3 * next());
+                let apex = [l * (0.4 + 0.2 * next()), l * (0.8 + 0.1 * next())];
+                FlatPart {
+                    id: format!("P{i}"),
+                    kind: "panel".into(),
+                    outline: vec![[0.0, 0.0], [l, 0.0], apex],
+                    engrave_circles: vec![],
+                    engrave_lines: vec![],
+                    drill_marks: vec![],
+                    flatness_error: 0.0,
+                    arcs: Vec::new(),
+                }
+            })
+            .collect()
+    }
+
+    /// 1 m panels on the three trade formats: one row per sheet whatever the size, so
+    /// the size decides the use. Choosing each sheet's size on its use after the gap
+    /// fill must buy strictly less area than choosing it on the rows alone (measured:
+    /// 70 sheets / 157.5 m² before, 52 / 151.9 m² after, 200 panels), never more
+    /// sheets, and keep every part inside the margins and the spacing from every other
+    /// (exact polygon distance; 1e-9 m for rounding).
+    #[test]
+    fn sizes_chosen_on_final_use_buy_less_for_one_metre_panels() {
+        let parts = panels(200, 1.0);
+        let spec = SheetSpec {
+            width: 3.0,
+            height: 1.5,
+            margin: 0.01,
+            spacing: 0.003,
+            allow_rotation: true,
+        };
+        let stock: Vec<StockSheet> = [[3.0, 1.5], [2.5, 1.25], [2.0, 1.0]]
+            .iter()
+            .map(|s| StockSheet {
+                width: s[0],
+                height: s[1],
+                count: None,
+            })
+            .collect();
+        let rows_only = Tweak {
+            trial_fill: false,
+            ..Tweak::default()
+        };
+        let old = construct_tweaked(&parts, &spec, &stock, &rows_only, &mut |_| {}).unwrap();
+        let new = construct(&parts, &spec, &stock, &mut |_| {}).unwrap();
+        let (a, b) = (new.stats(&parts), old.stats(&parts));
+        assert!(
+            a.sheets <= b.sheets,
+            "{} sheets against {}",
+            a.sheets,
+            b.sheets
+        );
+        assert!(
+            a.bought_area < b.bought_area * (1.0 - 1e-3),
+            "bought {} m² against {} m²",
+            a.bought_area,
+            b.bought_area
+        );
+        let placed: Vec<Vec<P2>> = (0..parts.len())
+            .map(|i| new.placed_outline(&parts[i], i))
+            .collect();
+        for (i, poly) in placed.iter().enumerate() {
+            let [w, h] = new.sheet_sizes[new.placements[i].sheet];
+            let (lo, hi) = bounds(poly);
+            assert!(
+                lo[0] >= spec.margin - 1e-9
+                    && lo[1] >= spec.margin - 1e-9
+                    && hi[0] <= w - spec.margin + 1e-9
+                    && hi[1] <= h - spec.margin + 1e-9,
+                "part {i} outside the margins"
+            );
+            for j in i + 1..parts.len() {
+                if new.placements[i].sheet == new.placements[j].sheet {
+                    let d = polygon_distance(poly, &placed[j]);
+                    assert!(d >= spec.spacing - 1e-9, "parts {i} and {j} are {d} apart");
+                }
+            }
+        }
+    }
 
     /// The exact forbidden shifts agree with the polygon distance sampled densely: a
     /// shift inside an interval is closer than s, one outside is not (1e-9 margin for
