@@ -1141,7 +1141,6 @@ fn height_order(cands: &[Vec<Shape>]) -> Vec<usize> {
 /// compared (else only the chosen one gets it): the use compared is then the sheet's
 /// final use, which is what tells a small sheet with one full row from a large one
 /// with a row and an empty band above it.
-#[allow(clippy::too_many_arguments)]
 fn greedy_by_sheet(
     parts: &[FlatPart],
     spec: &SheetSpec,
