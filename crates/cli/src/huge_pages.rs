@@ -14,6 +14,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 /// are advised, so nothing outside it is ever backed; smaller blocks rarely hold one).
 const FROM_BYTES: usize = 4 << 20;
 
+/// The global allocator of the `cpmesh` binary (and of a program built with
+/// [`crate::main_with`] that declares it `#[global_allocator]`): the system allocator
+/// with huge-page advice for blocks from 4 MiB.
+#[derive(Debug)]
 pub struct HugePageHint;
 
 impl HugePageHint {

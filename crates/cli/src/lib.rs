@@ -1,5 +1,7 @@
 //! The `cpmesh` command line as a library, so that end-to-end tests (the `tests/`
-//! package) can use the same registry and commands as the binary.
+//! package) can use the same registry and commands as the binary, and a crate outside
+//! this workspace can build a `cpmesh` with stages of its own ([`main_with`];
+//! docs/guide/plugins.md walks through examples/plugin-example).
 //!
 //! ```
 //! let registry = cpmesh::registry();
@@ -11,6 +13,7 @@
 
 mod bench;
 pub mod fuzz_entry;
+mod huge_pages;
 mod optimize;
 mod option_flags;
 pub mod pipeline_cmd;
@@ -19,6 +22,8 @@ mod remesh;
 #[cfg(unix)]
 mod signals;
 
+pub use cpmesh_pipeline::Registry;
+pub use huge_pages::HugePageHint;
 pub use optimize::INEXACT_EXIT_CODE;
 pub use registry::registry;
 
@@ -105,14 +110,36 @@ fn help(a: HelpArgs) -> ExitCode {
 /// wrote its best mesh but it is not an exact CP mesh, or `remesh` wrote a degenerate
 /// remesh, 130 / 143 stopped by SIGINT (Ctrl-C) / SIGTERM).
 pub fn main() -> ExitCode {
+    main_with(|_| {})
+}
+
+/// [`main`] with more stages: `add_stages` registers them after the built-in ones
+/// ([`registry`]), and `run`, `check` and `stages` see them like any other. A program
+/// of one's own is then one line:
+///
+/// ```no_run
+/// fn main() -> std::process::ExitCode {
+///     cpmesh::main_with(|registry| {
+///         // my_plugin::register(registry), as every plugin under plugins/ does
+///         let _ = registry;
+///     })
+/// }
+/// ```
+///
+/// # Panics
+/// If a stage added is invalid or reuses a registered name (see
+/// [`Registry::add`]): a programming error in the plugin, found on the first run.
+pub fn main_with(add_stages: impl FnOnce(&mut Registry)) -> ExitCode {
     // First: the signal mask must be set before any thread starts.
     #[cfg(unix)]
     signals::install();
     let cli = Cli::parse();
+    let mut registry = registry();
+    add_stages(&mut registry);
     let result = match cli.command {
-        Command::Run(a) => Ok(pipeline_cmd::run(a)),
-        Command::Check(a) => Ok(pipeline_cmd::check(a)),
-        Command::Stages(a) => Ok(pipeline_cmd::stages(a)),
+        Command::Run(a) => Ok(pipeline_cmd::run(a, &registry)),
+        Command::Check(a) => Ok(pipeline_cmd::check(a, &registry)),
+        Command::Stages(a) => Ok(pipeline_cmd::stages(a, &registry)),
         Command::Config => Ok(pipeline_cmd::config()),
         Command::Optimize(a) => optimize::run(a),
         Command::Remesh(a) => remesh::run(a),

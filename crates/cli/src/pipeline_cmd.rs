@@ -10,7 +10,7 @@ use std::process::ExitCode;
 use std::sync::{Arc, Mutex};
 
 use cpmesh_pipeline::{
-    Diagnostics, ParsedPipeline, Pipeline, ProgressSink, ResolvedPipeline, RunOptions,
+    Diagnostics, ParsedPipeline, Pipeline, ProgressSink, Registry, ResolvedPipeline, RunOptions,
     StderrProgress,
 };
 
@@ -80,7 +80,16 @@ pub fn parse(config: Option<&Path>) -> Result<ParsedPipeline, Diagnostics> {
 
 /// Parse and resolve against [`registry`]: every mistake, before anything runs.
 pub fn resolve(config: Option<&Path>) -> Result<ResolvedPipeline, Diagnostics> {
-    parse(config)?.resolve(&registry())
+    resolve_with(config, &registry())
+}
+
+/// [`resolve`] against `registry` (the built-in stages and a program's own, see
+/// [`crate::main_with`]).
+pub fn resolve_with(
+    config: Option<&Path>,
+    registry: &Registry,
+) -> Result<ResolvedPipeline, Diagnostics> {
+    parse(config)?.resolve(registry)
 }
 
 fn config_error(d: &Diagnostics, json: bool) -> ExitCode {
@@ -131,8 +140,7 @@ pub fn config() -> ExitCode {
 }
 
 /// `cpmesh stages`.
-pub fn stages(a: StagesArgs) -> ExitCode {
-    let r = registry();
+pub fn stages(a: StagesArgs, r: &Registry) -> ExitCode {
     if a.markdown {
         print!("{}", r.describe_markdown());
     } else {
@@ -142,8 +150,8 @@ pub fn stages(a: StagesArgs) -> ExitCode {
 }
 
 /// `cpmesh check`.
-pub fn check(a: CheckArgs) -> ExitCode {
-    match resolve(a.config.as_deref()) {
+pub fn check(a: CheckArgs, registry: &Registry) -> ExitCode {
+    match resolve_with(a.config.as_deref(), registry) {
         Ok(p) => {
             print!("{}", describe_wiring(&p));
             // The output folder as `run` would find it (nothing is created or changed).
@@ -227,8 +235,8 @@ impl ProgressSink for BarProgress {
 }
 
 /// `cpmesh run`.
-pub fn run(a: RunArgs) -> ExitCode {
-    let resolved = match resolve(a.config.as_deref()) {
+pub fn run(a: RunArgs, registry: &Registry) -> ExitCode {
+    let resolved = match resolve_with(a.config.as_deref(), registry) {
         Ok(p) => p,
         Err(d) => return config_error(&d, a.json),
     };
