@@ -1,7 +1,10 @@
-//! What a stage sees while it runs: options, inputs, outputs, metrics, files, progress.
+//! The [`Stage`] trait, a stage as resolve placed it in a pipeline ([`ResolvedStage`]),
+//! and what it sees while it runs ([`StageContext`]: options, inputs, outputs, metrics,
+//! files, progress). One module, because each of the three names the others.
 
 use std::any::Any;
 use std::collections::HashMap;
+use std::fmt;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -10,10 +13,10 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 use sha2::{Digest, Sha256};
 
+use crate::ids::{OutputRef, StageId};
 use crate::parse::ProjectConfig;
-use crate::resolve::{OutputRef, ResolvedStage, StageId};
-use crate::run::ProgressSink;
-use crate::spec::ArtifactKind;
+use crate::progress::ProgressSink;
+use crate::spec::{ArtifactKind, OptionIssue, OptionSpec, SlotSpec};
 
 /// Why a stage failed. The run names the stage; this says what went wrong in it.
 #[derive(Debug, thiserror::Error)]
@@ -397,7 +400,7 @@ impl StageContext<'_> {
         crate::names::check_relative_path(rel).map_err(|why| bad(&why))?;
         if Path::new(rel)
             .file_name()
-            .is_some_and(|n| n == crate::run::DATA_DICTIONARY)
+            .is_some_and(|n| n == crate::names::DATA_DICTIONARY)
         {
             return Err(bad("is reserved for the folder's data dictionary"));
         }
@@ -500,4 +503,112 @@ pub(crate) fn write_atomic(
         sha256: hex(&hasher.finalize()),
         bytes,
     })
+}
+
+/// A named unit of a pipeline. Implement this in a plugin crate and add it to the
+/// registry from the plugin's `pub fn register(r: &mut Registry)`.
+///
+/// Everything except `run` is a static description: resolve validates configs
+/// against it and `cpmesh stages` prints it, so docs and checks never disagree.
+pub trait Stage: Send + Sync {
+    /// Registered name, `group.verb` style: `"cp.optimize"`.
+    fn name(&self) -> &'static str;
+    /// One-line documentation.
+    fn summary(&self) -> &'static str;
+    /// The options, in the order they are documented and written to the manifest.
+    fn options(&self) -> &'static [OptionSpec];
+    fn inputs(&self) -> &'static [SlotSpec];
+    fn outputs(&self) -> &'static [SlotSpec];
+    /// Cross-option checks at resolve time (e.g. `min < max`), run after every option
+    /// has been type-checked and defaults are filled in. Report every problem found.
+    fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
+        let _ = options;
+        Vec::new()
+    }
+    /// Do the work: read options and inputs from `ctx`, set every required output,
+    /// write files through `ctx.write_file`.
+    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError>;
+}
+
+/// A stage with everything checked: options complete (defaults filled in), inputs wired.
+#[derive(Clone)]
+pub struct ResolvedStage {
+    pub(crate) index: usize,
+    pub(crate) id: StageId,
+    pub(crate) stage: Arc<dyn Stage>,
+    /// In the stage's option order, as written (paths as in the config): the manifest's view.
+    pub(crate) options: Vec<(&'static str, toml::Value)>,
+    /// What the stage sees: the same with paths resolved against the config folder.
+    pub(crate) run_options: toml::Table,
+    pub(crate) inputs: Vec<(&'static str, Option<OutputRef>)>,
+    /// Subfolder (inside the output folder) the stage's files go to.
+    pub(crate) dir: Option<String>,
+    /// `file:line:col` of the stage (its `run = ...`) and of every option written in
+    /// the config, for run-time errors about a value.
+    pub(crate) location: String,
+    pub(crate) option_locations: Vec<(&'static str, String)>,
+}
+
+impl fmt::Debug for ResolvedStage {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ResolvedStage")
+            .field("id", &self.id)
+            .field("name", &self.stage.name())
+            .field("options", &self.options)
+            .field("inputs", &self.inputs)
+            .finish()
+    }
+}
+
+impl ResolvedStage {
+    pub fn id(&self) -> &StageId {
+        &self.id
+    }
+    /// The registered stage name (`cp.optimize`).
+    pub fn name(&self) -> &'static str {
+        self.stage.name()
+    }
+    pub fn index(&self) -> usize {
+        self.index
+    }
+    /// Every option with defaults filled in, in the stage's declared order.
+    pub fn options(&self) -> &[(&'static str, toml::Value)] {
+        &self.options
+    }
+    /// Subfolder of the output folder for this stage's files (`dir = ...`).
+    pub fn dir(&self) -> Option<&str> {
+        self.dir.as_deref()
+    }
+    /// Each input slot and the output wired to it (`None`: optional and unwired); a
+    /// list slot has one entry per output, in config order.
+    pub fn inputs(&self) -> &[(&'static str, Option<OutputRef>)] {
+        &self.inputs
+    }
+
+    /// The wiring as the manifest records it: slot → `"id.output"` (or null), a
+    /// list slot → an array of them.
+    pub fn wiring_json(&self) -> Vec<(String, serde_json::Value)> {
+        let many = |slot: &str| self.stage.inputs().iter().any(|s| s.name == slot && s.many);
+        let mut out: Vec<(String, serde_json::Value)> = Vec::new();
+        for (slot, w) in &self.inputs {
+            let v = w
+                .as_ref()
+                .map_or(serde_json::Value::Null, |w| w.to_string().into());
+            if !many(slot) {
+                out.push((slot.to_string(), v));
+                continue;
+            }
+            let entry = match out.iter_mut().find(|(k, _)| k == slot) {
+                Some(e) => e,
+                None => {
+                    out.push((slot.to_string(), serde_json::Value::Array(Vec::new())));
+                    out.last_mut().expect("just pushed")
+                }
+            };
+            if let (serde_json::Value::Array(a), false) = (&mut entry.1, v.is_null()) {
+                a.push(v);
+            }
+        }
+        out
+    }
 }

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use crate::context::{FileRecord, StageError, write_atomic};
 use crate::resolve::ResolvedPipeline;
-use crate::run::{SUMMARY_METRICS, StageReport, warnings_of};
+use crate::stage_report::{SUMMARY_METRICS, StageReport, warnings_of};
 
 /// Write the model and the report into `dir` (the staging folder) and return their
 /// records for the manifest.

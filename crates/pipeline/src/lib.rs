@@ -115,34 +115,41 @@ extern crate self as cpmesh_pipeline;
 mod context;
 mod deliverables;
 mod diag;
+mod ids;
 mod names;
 pub mod options;
 mod output;
 mod parse;
+mod progress;
 mod reference;
 mod registry;
 mod resolve;
 mod run;
 mod source;
 mod spec;
+mod stage_report;
 mod value;
 
-pub use context::{FileRecord, Recipient, StageContext, StageError, WARNINGS};
+pub use context::{
+    FileRecord, Recipient, ResolvedStage, Stage, StageContext, StageError, WARNINGS,
+};
 pub use cpmesh_pipeline_derive::{OptionEnum, StageOptions};
 /// The unit list and length values (`cpmesh_units`), for stages.
 pub use cpmesh_units as units;
 pub use diag::{Diagnostic, Diagnostics};
-pub use names::{MAX_NAME_BYTES, RESERVED_NAMES, check_relative_path};
+pub use ids::{OutputRef, StageId};
+pub use names::{
+    DATA_DICTIONARY, FAILED_LOG, MANIFEST, MAX_NAME_BYTES, RESERVED_NAMES, check_relative_path,
+};
 pub use options::{OptionEnum, StageOptions, check_stage_options, defaults_table, without_docs};
-pub use output::{Abandoned, COMMIT_STEPS, FAILED_LOG, OutputError, abandon_runs};
+pub use output::{Abandoned, COMMIT_STEPS, OutputError, abandon_runs};
 pub use parse::{KeyDoc, PROJECT_KEYS, ParsedPipeline, Pipeline, ProjectConfig, STAGE_KEYS, UNITS};
+pub use progress::{NoProgress, ProgressSink, StderrProgress};
 pub use reference::config_reference_markdown;
 pub use registry::{Registry, RegistryError};
-pub use resolve::{InputFile, OutputRef, ResolvedPipeline, ResolvedStage, StageId};
-pub use run::{
-    DATA_DICTIONARY, MANIFEST, NoProgress, ProgressSink, RunError, RunOptions, RunReport,
-    SUMMARY_METRICS, StageReport, StderrProgress, SummaryFormat, SummaryMetric, check_output, run,
-};
+pub use resolve::{InputFile, ResolvedPipeline};
+pub use run::{RunError, RunOptions, RunReport, check_output, run};
 pub use source::Source;
-pub use spec::{ArtifactKind, OptionDefault, OptionIssue, OptionSpec, OptionType, SlotSpec, Stage};
+pub use spec::{ArtifactKind, OptionDefault, OptionIssue, OptionSpec, OptionType, SlotSpec};
+pub use stage_report::{SUMMARY_METRICS, StageReport, SummaryFormat, SummaryMetric};
 pub use toml;

@@ -1,9 +1,17 @@
 //! Names inside the output folder: one check for a stage's `dir` (at `cpmesh check`,
 //! before any stage runs) and for every file a stage writes (at run time), so that a
-//! config `check` accepts never fails on a name after its stages ran.
+//! config `check` accepts never fails on a name after its stages ran; and the names
+//! the run itself writes.
 
-use crate::output::FAILED_LOG;
-use crate::run::MANIFEST;
+/// The manifest's file name inside the output folder.
+pub const MANIFEST: &str = "manifest.json";
+
+/// The data dictionary the run writes in every folder that holds a documented
+/// table ([`StageContext::write_documented`](crate::StageContext::write_documented)).
+pub const DATA_DICTIONARY: &str = "tables.md";
+
+/// The log a failed run keeps in its `<D>.failed` folder.
+pub const FAILED_LOG: &str = "run.log";
 
 /// Names at the top of the output folder that the run itself writes.
 pub const RESERVED_NAMES: &[&str] = &[MANIFEST, FAILED_LOG, ".cpmesh-staging"];

@@ -59,7 +59,7 @@
 
 use serde::de::DeserializeOwned;
 
-use crate::resolve::check_option_value;
+use crate::diag::{did_you_mean, list};
 use crate::spec::{OptionDefault, OptionSpec, OptionType};
 use crate::value::{Val, parse_value_text};
 
@@ -287,5 +287,133 @@ mod tests {
         let v = a.parse_text("1, 2,3").unwrap();
         assert_eq!(v, toml::Value::Array(vec![1.into(), 2.into(), 3.into()]));
         assert_eq!(a.parse_text("").unwrap(), toml::Value::Array(Vec::new()));
+    }
+}
+
+/// Check one value against an option's type; returns it normalized (integers
+/// widened to floats where a float is expected, lengths converted to the model
+/// unit `model`). The error says expected vs found.
+pub(crate) fn check_option_value(
+    spec: &OptionSpec,
+    v: &Val,
+    model: cpmesh_units::Units,
+) -> Result<Val, String> {
+    let found = |v: &Val| match v {
+        Val::Str(s) => format!("string \"{s}\""),
+        Val::Int(i) => format!("integer {i}"),
+        Val::Float(x) => format!("float {x}"),
+        Val::Bool(b) => format!("boolean {b}"),
+        other => other.type_name().to_string(),
+    };
+    let mismatch = |v: &Val| Err(format!("expected {}, found {}", spec.ty, found(v)));
+    let range = |x: f64| -> Result<(), String> {
+        // NaN compares false with every bound and infinities are no model quantity: a
+        // non-finite value is refused whatever the declared range, for every number
+        // option, config and command line alike (both come through here).
+        if !x.is_finite() {
+            let declared = match (spec.min, spec.max) {
+                (Some(a), Some(b)) => format!(" in [{a}, {b}]"),
+                (Some(a), None) => format!(" >= {a}"),
+                (None, Some(b)) => format!(" <= {b}"),
+                (None, None) => String::new(),
+            };
+            return Err(format!(
+                "value {x} is not a finite number; expected a finite number{declared}"
+            ));
+        }
+        if let Some(m) = spec.min
+            && x < m
+        {
+            return Err(format!("value {x} is below the minimum {m}"));
+        }
+        if let Some(m) = spec.max
+            && x > m
+        {
+            return Err(format!("value {x} is above the maximum {m}"));
+        }
+        Ok(())
+    };
+    let number = |v: &Val, float: bool| -> Result<Val, String> {
+        match (v, float) {
+            (Val::Int(i), false) => range(*i as f64).map(|_| Val::Int(*i)),
+            (Val::Int(i), true) => range(*i as f64).map(|_| Val::Float(*i as f64)),
+            (Val::Float(x), true) => range(*x).map(|_| Val::Float(*x)),
+            _ => Err(String::new()),
+        }
+    };
+    let array = |v: &Val, f: &dyn Fn(&Val) -> Result<Val, String>| -> Result<Val, String> {
+        let Val::Array(items) = v else {
+            return mismatch(v);
+        };
+        let mut out = Vec::with_capacity(items.len());
+        for (i, it) in items.iter().enumerate() {
+            match f(&it.val) {
+                Ok(x) => out.push(crate::value::SValue {
+                    span: it.span.clone(),
+                    val: x,
+                }),
+                Err(e) if e.is_empty() => {
+                    return Err(format!(
+                        "expected {}, found {} at element {i}",
+                        spec.ty,
+                        found(&it.val)
+                    ));
+                }
+                Err(e) => return Err(format!("element {i}: {e}")),
+            }
+        }
+        Ok(Val::Array(out))
+    };
+    let scalar = |r: Result<Val, String>| match r {
+        Err(e) if e.is_empty() => mismatch(v),
+        other => other,
+    };
+    let length = |v: &Val| -> Result<Val, String> {
+        match v {
+            Val::Str(text) => {
+                let len: cpmesh_units::Length = text.parse().map_err(|e| format!("{e}"))?;
+                let x = len.in_units(model);
+                range(x).map(|_| Val::Float(x))
+            }
+            _ => number(v, true),
+        }
+    };
+    match spec.ty {
+        OptionType::Bool => match v {
+            Val::Bool(_) => Ok(v.clone()),
+            _ => mismatch(v),
+        },
+        OptionType::Int => scalar(number(v, false)),
+        OptionType::Float => scalar(number(v, true)),
+        OptionType::Length => scalar(length(v)),
+        OptionType::LengthArray => array(v, &length),
+        OptionType::String => match v {
+            Val::Str(_) => Ok(v.clone()),
+            _ => mismatch(v),
+        },
+        OptionType::Path => match v {
+            Val::Str(s) if s.is_empty() => Err("expected a path, found an empty string".into()),
+            Val::Str(_) => Ok(v.clone()),
+            _ => mismatch(v),
+        },
+        OptionType::Enum(values) => match v {
+            Val::Str(s) if values.contains(&s.as_str()) => Ok(v.clone()),
+            Val::Str(s) => Err(format!(
+                "expected one of {}, found \"{s}\"{}",
+                list(values.iter().copied()),
+                did_you_mean(s, values.iter().copied())
+            )),
+            _ => mismatch(v),
+        },
+        OptionType::FloatArray => array(v, &|x| number(x, true)),
+        OptionType::IntArray => array(v, &|x| number(x, false)),
+        OptionType::StringArray => array(v, &|x| match x {
+            Val::Str(_) => Ok(x.clone()),
+            _ => Err(String::new()),
+        }),
+        OptionType::Table => match v {
+            Val::Table(_) => Ok(v.clone()),
+            _ => mismatch(v),
+        },
     }
 }

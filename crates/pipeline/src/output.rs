@@ -34,10 +34,7 @@ use std::io;
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard};
 
-use crate::run::MANIFEST;
-
-/// The log a failed run keeps in its `<D>.failed` folder.
-pub const FAILED_LOG: &str = "run.log";
+use crate::names::MANIFEST;
 
 /// Marks a staging folder as cpmesh's while its manifest is not yet written.
 const STAGING_MARKER: &str = ".cpmesh-staging";

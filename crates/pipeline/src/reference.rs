@@ -5,10 +5,9 @@
 
 use std::fmt::Write as _;
 
-use crate::names::{MAX_NAME_BYTES, RESERVED_NAMES};
-use crate::output::FAILED_LOG;
+use crate::names::{FAILED_LOG, MANIFEST, MAX_NAME_BYTES, RESERVED_NAMES};
 use crate::parse::{KeyDoc, PROJECT_KEYS, STAGE_KEYS, UNITS};
-use crate::run::{MANIFEST, SUMMARY_METRICS};
+use crate::stage_report::SUMMARY_METRICS;
 
 fn key_table(out: &mut String, keys: &[KeyDoc]) {
     out.push_str("| key | value | meaning |\n| --- | --- | --- |\n");

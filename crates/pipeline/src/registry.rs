@@ -4,8 +4,9 @@ use std::collections::HashSet;
 use std::fmt::Write as _;
 use std::sync::Arc;
 
-use crate::resolve::check_option_value;
-use crate::spec::{OptionDefault, OptionSpec, OptionType, SlotSpec, Stage};
+use crate::context::Stage;
+use crate::options::check_option_value;
+use crate::spec::{OptionDefault, OptionSpec, OptionType, SlotSpec};
 use crate::value::parse_value_text;
 
 /// A stage definition that cannot be registered (a programming error in a plugin).

@@ -2,39 +2,17 @@
 //! inputs otherwise by artifact kind), input files.
 
 use std::collections::HashMap;
-use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use crate::context::{ResolvedStage, Stage};
 use crate::diag::{Diagnostic, Diagnostics, did_you_mean, did_you_mean_option, list};
+use crate::ids::{OutputRef, StageId};
+use crate::options::check_option_value;
 use crate::parse::{ParsedPipeline, ParsedStage, ProjectConfig};
 use crate::registry::Registry;
-use crate::spec::{ArtifactKind, OptionDefault, OptionSpec, OptionType, Stage};
+use crate::spec::{ArtifactKind, OptionDefault, OptionType};
 use crate::value::{Span, Val, parse_value_text};
-
-/// A stage's id within one pipeline (`cp`, `patch`, ...): what wiring refers to.
-#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct StageId(pub String);
-
-impl fmt::Display for StageId {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-/// The output `output` of the stage at position `stage` in the pipeline.
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
-pub struct OutputRef {
-    pub stage: usize,
-    pub stage_id: StageId,
-    pub output: &'static str,
-}
-
-impl fmt::Display for OutputRef {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}.{}", self.stage_id, self.output)
-    }
-}
 
 /// One input file named by a stage option; hashed into the manifest at run time.
 #[derive(Clone, Debug, PartialEq)]
@@ -43,89 +21,6 @@ pub struct InputFile {
     pub name: String,
     /// Where it is read from.
     pub path: PathBuf,
-}
-
-/// A stage with everything checked: options complete (defaults filled in), inputs wired.
-#[derive(Clone)]
-pub struct ResolvedStage {
-    pub(crate) index: usize,
-    pub(crate) id: StageId,
-    pub(crate) stage: Arc<dyn Stage>,
-    /// In the stage's option order, as written (paths as in the config): the manifest's view.
-    pub(crate) options: Vec<(&'static str, toml::Value)>,
-    /// What the stage sees: the same with paths resolved against the config folder.
-    pub(crate) run_options: toml::Table,
-    pub(crate) inputs: Vec<(&'static str, Option<OutputRef>)>,
-    /// Subfolder (inside the output folder) the stage's files go to.
-    pub(crate) dir: Option<String>,
-    /// `file:line:col` of the stage (its `run = ...`) and of every option written in
-    /// the config, for run-time errors about a value.
-    pub(crate) location: String,
-    pub(crate) option_locations: Vec<(&'static str, String)>,
-}
-
-impl fmt::Debug for ResolvedStage {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("ResolvedStage")
-            .field("id", &self.id)
-            .field("name", &self.stage.name())
-            .field("options", &self.options)
-            .field("inputs", &self.inputs)
-            .finish()
-    }
-}
-
-impl ResolvedStage {
-    pub fn id(&self) -> &StageId {
-        &self.id
-    }
-    /// The registered stage name (`cp.optimize`).
-    pub fn name(&self) -> &'static str {
-        self.stage.name()
-    }
-    pub fn index(&self) -> usize {
-        self.index
-    }
-    /// Every option with defaults filled in, in the stage's declared order.
-    pub fn options(&self) -> &[(&'static str, toml::Value)] {
-        &self.options
-    }
-    /// Subfolder of the output folder for this stage's files (`dir = ...`).
-    pub fn dir(&self) -> Option<&str> {
-        self.dir.as_deref()
-    }
-    /// Each input slot and the output wired to it (`None`: optional and unwired); a
-    /// list slot has one entry per output, in config order.
-    pub fn inputs(&self) -> &[(&'static str, Option<OutputRef>)] {
-        &self.inputs
-    }
-
-    /// The wiring as the manifest records it: slot → `"id.output"` (or null), a
-    /// list slot → an array of them.
-    pub fn wiring_json(&self) -> Vec<(String, serde_json::Value)> {
-        let many = |slot: &str| self.stage.inputs().iter().any(|s| s.name == slot && s.many);
-        let mut out: Vec<(String, serde_json::Value)> = Vec::new();
-        for (slot, w) in &self.inputs {
-            let v = w
-                .as_ref()
-                .map_or(serde_json::Value::Null, |w| w.to_string().into());
-            if !many(slot) {
-                out.push((slot.to_string(), v));
-                continue;
-            }
-            let entry = match out.iter_mut().find(|(k, _)| k == slot) {
-                Some(e) => e,
-                None => {
-                    out.push((slot.to_string(), serde_json::Value::Array(Vec::new())));
-                    out.last_mut().expect("just pushed")
-                }
-            };
-            if let (serde_json::Value::Array(a), false) = (&mut entry.1, v.is_null()) {
-                a.push(v);
-            }
-        }
-        out
-    }
 }
 
 /// A pipeline ready to run: nothing left that can fail because of the config text.
@@ -173,134 +68,6 @@ impl ResolvedPipeline {
     }
     pub fn base_dir(&self) -> &Path {
         &self.base_dir
-    }
-}
-
-/// Check one value against an option's type; returns it normalized (integers
-/// widened to floats where a float is expected, lengths converted to the model
-/// unit `model`). The error says expected vs found.
-pub(crate) fn check_option_value(
-    spec: &OptionSpec,
-    v: &Val,
-    model: cpmesh_units::Units,
-) -> Result<Val, String> {
-    let found = |v: &Val| match v {
-        Val::Str(s) => format!("string \"{s}\""),
-        Val::Int(i) => format!("integer {i}"),
-        Val::Float(x) => format!("float {x}"),
-        Val::Bool(b) => format!("boolean {b}"),
-        other => other.type_name().to_string(),
-    };
-    let mismatch = |v: &Val| Err(format!("expected {}, found {}", spec.ty, found(v)));
-    let range = |x: f64| -> Result<(), String> {
-        // NaN compares false with every bound and infinities are no model quantity: a
-        // non-finite value is refused whatever the declared range, for every number
-        // option, config and command line alike (both come through here).
-        if !x.is_finite() {
-            let declared = match (spec.min, spec.max) {
-                (Some(a), Some(b)) => format!(" in [{a}, {b}]"),
-                (Some(a), None) => format!(" >= {a}"),
-                (None, Some(b)) => format!(" <= {b}"),
-                (None, None) => String::new(),
-            };
-            return Err(format!(
-                "value {x} is not a finite number; expected a finite number{declared}"
-            ));
-        }
-        if let Some(m) = spec.min
-            && x < m
-        {
-            return Err(format!("value {x} is below the minimum {m}"));
-        }
-        if let Some(m) = spec.max
-            && x > m
-        {
-            return Err(format!("value {x} is above the maximum {m}"));
-        }
-        Ok(())
-    };
-    let number = |v: &Val, float: bool| -> Result<Val, String> {
-        match (v, float) {
-            (Val::Int(i), false) => range(*i as f64).map(|_| Val::Int(*i)),
-            (Val::Int(i), true) => range(*i as f64).map(|_| Val::Float(*i as f64)),
-            (Val::Float(x), true) => range(*x).map(|_| Val::Float(*x)),
-            _ => Err(String::new()),
-        }
-    };
-    let array = |v: &Val, f: &dyn Fn(&Val) -> Result<Val, String>| -> Result<Val, String> {
-        let Val::Array(items) = v else {
-            return mismatch(v);
-        };
-        let mut out = Vec::with_capacity(items.len());
-        for (i, it) in items.iter().enumerate() {
-            match f(&it.val) {
-                Ok(x) => out.push(crate::value::SValue {
-                    span: it.span.clone(),
-                    val: x,
-                }),
-                Err(e) if e.is_empty() => {
-                    return Err(format!(
-                        "expected {}, found {} at element {i}",
-                        spec.ty,
-                        found(&it.val)
-                    ));
-                }
-                Err(e) => return Err(format!("element {i}: {e}")),
-            }
-        }
-        Ok(Val::Array(out))
-    };
-    let scalar = |r: Result<Val, String>| match r {
-        Err(e) if e.is_empty() => mismatch(v),
-        other => other,
-    };
-    let length = |v: &Val| -> Result<Val, String> {
-        match v {
-            Val::Str(text) => {
-                let len: cpmesh_units::Length = text.parse().map_err(|e| format!("{e}"))?;
-                let x = len.in_units(model);
-                range(x).map(|_| Val::Float(x))
-            }
-            _ => number(v, true),
-        }
-    };
-    match spec.ty {
-        OptionType::Bool => match v {
-            Val::Bool(_) => Ok(v.clone()),
-            _ => mismatch(v),
-        },
-        OptionType::Int => scalar(number(v, false)),
-        OptionType::Float => scalar(number(v, true)),
-        OptionType::Length => scalar(length(v)),
-        OptionType::LengthArray => array(v, &length),
-        OptionType::String => match v {
-            Val::Str(_) => Ok(v.clone()),
-            _ => mismatch(v),
-        },
-        OptionType::Path => match v {
-            Val::Str(s) if s.is_empty() => Err("expected a path, found an empty string".into()),
-            Val::Str(_) => Ok(v.clone()),
-            _ => mismatch(v),
-        },
-        OptionType::Enum(values) => match v {
-            Val::Str(s) if values.contains(&s.as_str()) => Ok(v.clone()),
-            Val::Str(s) => Err(format!(
-                "expected one of {}, found \"{s}\"{}",
-                list(values.iter().copied()),
-                did_you_mean(s, values.iter().copied())
-            )),
-            _ => mismatch(v),
-        },
-        OptionType::FloatArray => array(v, &|x| number(x, true)),
-        OptionType::IntArray => array(v, &|x| number(x, false)),
-        OptionType::StringArray => array(v, &|x| match x {
-            Val::Str(_) => Ok(x.clone()),
-            _ => Err(String::new()),
-        }),
-        OptionType::Table => match v {
-            Val::Table(_) => Ok(v.clone()),
-            _ => mismatch(v),
-        },
     }
 }
 

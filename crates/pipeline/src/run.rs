@@ -1,7 +1,7 @@
 //! Running a resolved pipeline: stages in order, files into the output folder, manifest.
 
 use std::collections::HashMap;
-use std::io::{self, IsTerminal, Write};
+use std::io::{self, Write};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -11,97 +11,20 @@ use serde::Serialize;
 use serde::ser::SerializeMap;
 use sha2::{Digest, Sha256};
 
+use crate::context::ResolvedStage;
 use crate::context::{
-    Artifact, FileRecord, Recipient, StageContext, StageError, WARNINGS, hex, write_atomic,
+    Artifact, FileRecord, Recipient, StageContext, StageError, hex, write_atomic,
 };
-use crate::output::{FAILED_LOG, OutputError, OutputFolder};
-use crate::resolve::{ResolvedPipeline, ResolvedStage, StageId};
-
-/// The manifest's file name inside the output folder.
-pub const MANIFEST: &str = "manifest.json";
-
-/// The data dictionary the run writes in every folder that holds a documented
-/// table ([`StageContext::write_documented`]).
-pub const DATA_DICTIONARY: &str = "tables.md";
+use crate::ids::StageId;
+use crate::names::{DATA_DICTIONARY, FAILED_LOG, MANIFEST};
+use crate::output::{OutputError, OutputFolder};
+use crate::progress::{NoProgress, ProgressSink, StderrProgress};
+use crate::resolve::ResolvedPipeline;
+use crate::stage_report::{SUMMARY_METRICS, StageReport, warnings_of};
 
 /// The manifest's `format` value; it starts with [`MANIFEST_FORMAT_PREFIX`], which
 /// marks a folder as made by cpmesh (checked in the output folder tests).
 const MANIFEST_FORMAT: &str = "cpmesh-manifest/1";
-
-/// Receives progress events; the CLI can plug in a progress bar here.
-pub trait ProgressSink: Send + Sync {
-    /// Stage `index` (0-based) of `total` starts.
-    fn stage_start(&self, index: usize, total: usize, id: &str, name: &str) {
-        let _ = (index, total, id, name);
-    }
-    /// Progress inside a stage (`done` of `total` units of work).
-    fn stage_progress(&self, index: usize, done: u64, total: u64, message: &str) {
-        let _ = (index, done, total, message);
-    }
-    /// Stage `index` ended, successfully or not.
-    fn stage_end(&self, index: usize, total: usize, id: &str, seconds: f64, ok: bool) {
-        let _ = (index, total, id, seconds, ok);
-    }
-}
-
-/// Progress events that go nowhere (`quiet`).
-#[derive(Debug, Default)]
-pub struct NoProgress;
-impl ProgressSink for NoProgress {}
-
-/// Plain progress lines on stderr: `[2/7] cp.optimize (cp) ...`. Progress inside a
-/// stage is printed at most every `interval`, so logs stay short.
-#[derive(Debug)]
-pub struct StderrProgress {
-    interval: Duration,
-    state: Mutex<(usize, usize, Option<Instant>)>,
-}
-
-impl StderrProgress {
-    pub fn new() -> Self {
-        // A terminal gets frequent updates, a log file a line every few seconds.
-        let secs = if io::stderr().is_terminal() { 0.5 } else { 5.0 };
-        StderrProgress {
-            interval: Duration::from_secs_f64(secs),
-            state: Mutex::new((0, 0, None)),
-        }
-    }
-}
-
-impl Default for StderrProgress {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl ProgressSink for StderrProgress {
-    fn stage_start(&self, index: usize, total: usize, id: &str, name: &str) {
-        if let Ok(mut s) = self.state.lock() {
-            *s = (index, total, Some(Instant::now()));
-        }
-        eprintln!("[{}/{total}] {name} ({id}) ...", index + 1);
-    }
-    fn stage_progress(&self, index: usize, done: u64, total: u64, message: &str) {
-        let Ok(mut s) = self.state.lock() else { return };
-        let now = Instant::now();
-        // Warnings and notes are never throttled away.
-        let warning = message.starts_with("warning:");
-        let note = message.starts_with("note:");
-        if !warning && !note && s.2.is_some_and(|t| now.duration_since(t) < self.interval) {
-            return;
-        }
-        if note {
-            eprintln!("[{}/{}]   {message}", index + 1, s.1);
-            return;
-        }
-        s.2 = Some(now);
-        eprintln!("[{}/{}]   {done}/{total} {message}", index + 1, s.1);
-    }
-    fn stage_end(&self, index: usize, total: usize, id: &str, seconds: f64, ok: bool) {
-        let what = if ok { "done" } else { "FAILED" };
-        eprintln!("[{}/{total}] {id} {what} in {seconds:.3} s", index + 1);
-    }
-}
 
 /// How to run (from the CLI flags).
 #[derive(Clone, Default)]
@@ -191,18 +114,6 @@ impl RunError {
             _ => None,
         }
     }
-}
-
-/// What one stage did.
-#[derive(Clone, Debug)]
-pub struct StageReport {
-    pub id: StageId,
-    pub name: &'static str,
-    pub metrics: Vec<(String, serde_json::Value)>,
-    pub files: Vec<FileRecord>,
-    /// What the stage named as deliverables (see [`StageContext::deliver`]).
-    pub deliveries: Vec<(Recipient, String)>,
-    pub seconds: f64,
 }
 
 /// What a run did.
@@ -336,112 +247,6 @@ fn deliverables_of(
         .filter(|(_, l)| !l.is_empty())
         .collect()
 }
-
-/// Every warning of the stages: (stage id, message), in stage order.
-pub(crate) fn warnings_of(stages: &[StageReport]) -> Vec<(&StageId, String)> {
-    stages
-        .iter()
-        .flat_map(|s| {
-            s.metrics
-                .iter()
-                .filter(|(k, _)| k == WARNINGS)
-                .flat_map(move |(_, v)| match v {
-                    serde_json::Value::Array(list) => list
-                        .iter()
-                        .map(|w| {
-                            (
-                                &s.id,
-                                w.as_str().map_or_else(|| w.to_string(), str::to_string),
-                            )
-                        })
-                        .collect::<Vec<_>>(),
-                    other => vec![(&s.id, other.to_string())],
-                })
-        })
-        .collect()
-}
-
-/// A metric the console summary shows when a stage reports it (by name, whatever
-/// the stage: a new stage gets into the summary by using one of these names).
-#[derive(Clone, Copy, Debug)]
-pub struct SummaryMetric {
-    pub key: &'static str,
-    pub label: &'static str,
-    pub format: SummaryFormat,
-}
-
-/// How a summary value is printed.
-#[derive(Clone, Copy, Debug)]
-pub enum SummaryFormat {
-    /// As in the manifest.
-    Plain,
-    /// A small error measure: `1.2e-15`.
-    Scientific,
-    /// A fraction as a percentage: `78.7 %`.
-    Percent,
-}
-
-impl SummaryFormat {
-    pub(crate) fn show(self, v: &serde_json::Value) -> String {
-        match (self, v.as_f64()) {
-            (SummaryFormat::Scientific, Some(x)) => format!("{x:.1e}"),
-            (SummaryFormat::Percent, Some(x)) => format!("{:.1} %", 100.0 * x),
-            _ => match v.as_str() {
-                Some(text) => text.to_owned(),
-                None => v.to_string(),
-            },
-        }
-    }
-}
-
-/// The metrics of the console summary, in the order shown.
-pub const SUMMARY_METRICS: &[SummaryMetric] = &[
-    SummaryMetric {
-        key: "converged",
-        label: "converged",
-        format: SummaryFormat::Plain,
-    },
-    SummaryMetric {
-        key: "delta_bp",
-        label: "δ_bp",
-        format: SummaryFormat::Scientific,
-    },
-    SummaryMetric {
-        key: "node_types",
-        label: "node types",
-        format: SummaryFormat::Plain,
-    },
-    SummaryMetric {
-        key: "vertex_node_types",
-        label: "vertex node types",
-        format: SummaryFormat::Plain,
-    },
-    SummaryMetric {
-        key: "parts",
-        label: "parts",
-        format: SummaryFormat::Plain,
-    },
-    SummaryMetric {
-        key: "sheets",
-        label: "sheets",
-        format: SummaryFormat::Plain,
-    },
-    SummaryMetric {
-        key: "sheets_to_buy",
-        label: "to buy",
-        format: SummaryFormat::Plain,
-    },
-    SummaryMetric {
-        key: "bought_material_use",
-        label: "bought sheet area used",
-        format: SummaryFormat::Percent,
-    },
-    SummaryMetric {
-        key: "material_use",
-        label: "usable area used",
-        format: SummaryFormat::Percent,
-    },
-];
 
 /// Serializes pairs as a JSON object in their order (independent of serde_json's
 /// `preserve_order` feature, which another crate may switch on).

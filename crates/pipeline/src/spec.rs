@@ -1,8 +1,7 @@
-//! Stage definitions: the extension point every generator plugin implements.
+//! What a stage declares: its slots, options and their types, the issues validation
+//! finds. Plain data, imported by every other module and importing none.
 
 use std::fmt;
-
-use crate::context::{StageContext, StageError};
 
 /// What kind of artifact flows between stages. Resolve checks kinds of the wiring;
 /// the Rust type behind an artifact is checked when a stage reads it.
@@ -85,7 +84,8 @@ pub enum OptionType {
     LengthArray,
     IntArray,
     StringArray,
-    /// Any TOML table, passed through unchecked (validate it in [`Stage::validate`]).
+    /// Any TOML table, passed through unchecked (validate it in
+    /// [`Stage::validate`](crate::Stage::validate)).
     Table,
 }
 
@@ -253,7 +253,8 @@ impl SlotSpec {
     }
 }
 
-/// A problem with a stage's options found by [`Stage::validate`] at resolve time.
+/// A problem with a stage's options found by [`Stage::validate`](crate::Stage::validate)
+/// at resolve time.
 #[derive(Clone, Debug, PartialEq)]
 pub struct OptionIssue {
     /// The option it is about (its value is underlined); `None` points at the stage.
@@ -271,7 +272,7 @@ impl OptionIssue {
 
     /// One issue per option among `names` set to a number ≤ 0 (weights, tolerances:
     /// an [`OptionSpec`]'s `min` is inclusive, so a stage checks "> 0" with this in
-    /// [`Stage::validate`]).
+    /// [`Stage::validate`](crate::Stage::validate)).
     pub fn not_positive(options: &toml::Table, names: &[&str]) -> Vec<OptionIssue> {
         names
             .iter()
@@ -301,29 +302,4 @@ fn number(options: &toml::Table, name: &str) -> Option<f64> {
     options
         .get(name)
         .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
-}
-
-/// A named unit of a pipeline. Implement this in a plugin crate and add it to the
-/// registry from the plugin's `pub fn register(r: &mut Registry)`.
-///
-/// Everything except `run` is a static description: resolve validates configs
-/// against it and `cpmesh stages` prints it, so docs and checks never disagree.
-pub trait Stage: Send + Sync {
-    /// Registered name, `group.verb` style: `"cp.optimize"`.
-    fn name(&self) -> &'static str;
-    /// One-line documentation.
-    fn summary(&self) -> &'static str;
-    /// The options, in the order they are documented and written to the manifest.
-    fn options(&self) -> &'static [OptionSpec];
-    fn inputs(&self) -> &'static [SlotSpec];
-    fn outputs(&self) -> &'static [SlotSpec];
-    /// Cross-option checks at resolve time (e.g. `min < max`), run after every option
-    /// has been type-checked and defaults are filled in. Report every problem found.
-    fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
-        let _ = options;
-        Vec::new()
-    }
-    /// Do the work: read options and inputs from `ctx`, set every required output,
-    /// write files through `ctx.write_file`.
-    fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError>;
 }
