@@ -19,8 +19,10 @@
 //! sound). It is off by default because a library must not replace a C function under
 //! every program that links it (other C code may rely on the C library's own `rand`
 //! sequence); the `cpmesh` binary crate turns it on, since it owns its process. Without
-//! it nothing is replaced and METIS calls take turns: the same orderings, without
-//! parallel dissection. [`REPLACES_C_RAND`] says which way this build went.
+//! it nothing is replaced and METIS calls take turns: every graph is ordered by one
+//! METIS call, as a one-thread run with the feature orders it (graphs of 4 096 nodes
+//! or more are split and ordered in parallel only with the feature and two or more
+//! threads). [`REPLACES_C_RAND`] says which way this build went.
 //!
 //! Fit a line `y = a t + b` to three points (one block per point, variables `[a, b]`):
 //!

@@ -410,7 +410,8 @@ fn subgraph(
 /// by default so that a program linking this library keeps the C library's `rand`
 /// (other C code may depend on its sequence). The `cpmesh` binary crate turns it on:
 /// it owns its process and no other C code in it uses `rand`. Without the feature METIS
-/// calls take turns behind a lock (same orderings, no parallel dissection).
+/// calls take turns behind a lock and nested dissection does not split (every graph
+/// gets one METIS call, the ordering a one-thread run makes with the feature).
 mod c_rand {
     #[cfg(feature = "per-thread-c-rand")]
     use std::cell::Cell;
