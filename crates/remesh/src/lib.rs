@@ -98,6 +98,21 @@ pub enum Grading {
     BoundaryDistance { rate: f64 },
     /// One target edge length per input vertex (interpolated over Φ), clamped to [min, max].
     PerVertex(Vec<f64>),
+    /// One target edge length per vertex of another triangle mesh lying on Φ (a
+    /// previous remesh, say), interpolated on its face nearest to the point, clamped to
+    /// [min, max]: a size field finer than Φ's own vertices where Φ is a coarse CAD
+    /// mesh (a CP solve's size errors fed back into the remesh, see `cp.optimize`'s
+    /// `size_rounds`).
+    Sampled(SizeSamples),
+}
+
+/// Target edge lengths at the vertices of a triangle mesh on Φ ([`Grading::Sampled`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SizeSamples {
+    pub positions: Vec<glam::DVec3>,
+    pub triangles: Vec<[u32; 3]>,
+    /// One finite length > 0 per position.
+    pub values: Vec<f64>,
 }
 
 /// Options of [`remesh`].

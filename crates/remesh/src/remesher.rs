@@ -217,6 +217,11 @@ fn scale_target(target: &Target, s: f64) -> Target {
                 crate::Grading::PerVertex(v) => {
                     crate::Grading::PerVertex(v.iter().map(|x| x * s).collect())
                 }
+                crate::Grading::Sampled(f) => crate::Grading::Sampled(crate::SizeSamples {
+                    positions: f.positions.iter().map(|&p| p * s).collect(),
+                    triangles: f.triangles.clone(),
+                    values: f.values.iter().map(|x| x * s).collect(),
+                }),
                 other => other.clone(),
             },
         },

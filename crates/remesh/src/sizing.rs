@@ -53,6 +53,13 @@ enum Base {
         values: Vec<f64>,
         triangles: Vec<[u32; 3]>,
     },
+    /// Values at the vertices of another mesh on Φ, interpolated on its face nearest
+    /// to the point (clamped to [min, max] already).
+    Sampled {
+        surface: std::sync::Arc<MeshSurface>,
+        values: Vec<f64>,
+        triangles: Vec<[u32; 3]>,
+    },
     Boundary {
         boundary: Option<Polyline>,
         min: f64,
@@ -108,6 +115,35 @@ pub(crate) fn validate(target: &Target, n_input_vertices: usize) -> Result<(), R
                     }
                     Ok(())
                 }
+                Grading::Sampled(f) => {
+                    if f.values.len() != f.positions.len() {
+                        return Err(RemeshError::BadOption(format!(
+                            "the sampled size field has {} values for {} vertices",
+                            f.values.len(),
+                            f.positions.len()
+                        )));
+                    }
+                    if let Some(t) = f.triangles.iter().find(|t| {
+                        t.iter().any(|&v| v as usize >= f.positions.len())
+                    }) {
+                        return Err(RemeshError::BadOption(format!(
+                            "the sampled size field's face {t:?} names a vertex beyond its {}",
+                            f.positions.len()
+                        )));
+                    }
+                    if let Some((i, x)) = f
+                        .values
+                        .iter()
+                        .enumerate()
+                        .find(|(_, x)| !(x.is_finite() && **x > 0.0))
+                    {
+                        return Err(RemeshError::BadOption(format!(
+                            "sampled size field value {x} at vertex {i} must be a finite number > 0"
+                        )));
+                    }
+                    MeshSurface::new(&f.positions, &f.triangles).map(|_| ())?;
+                    Ok(())
+                }
             }
         }
     }
@@ -154,7 +190,9 @@ impl SizeField {
         let largest = 1.5
             * match &base {
                 Base::Uniform(l) => *l,
-                Base::PerVertex { values, .. } => values.iter().copied().fold(0.0, f64::max),
+                Base::PerVertex { values, .. } | Base::Sampled { values, .. } => {
+                    values.iter().copied().fold(0.0, f64::max)
+                }
                 Base::Boundary { max, .. } => *max,
             };
         let loops = loops
@@ -227,6 +265,15 @@ impl Base {
                     values: v.iter().map(|x| x.clamp(*min, *max)).collect(),
                     triangles: mesh.triangles.clone(),
                 },
+                // Checked by `validate` before any work: the surface builds.
+                Grading::Sampled(f) => match MeshSurface::new(&f.positions, &f.triangles) {
+                    Ok(surface) => Base::Sampled {
+                        surface: std::sync::Arc::new(surface),
+                        values: f.values.iter().map(|x| x.clamp(*min, *max)).collect(),
+                        triangles: f.triangles.clone(),
+                    },
+                    Err(_) => Base::Uniform(*max),
+                },
                 Grading::BoundaryDistance { rate } => {
                     let topo = mesh.topology().ok();
                     let segments: Vec<[u32; 2]> = topo
@@ -256,6 +303,15 @@ impl Base {
             Base::Uniform(l) => *l,
             Base::PerVertex { values, triangles } => {
                 let (f, w) = surface.locate(p);
+                let t = triangles[f as usize];
+                (0..3).map(|i| w[i] * values[t[i] as usize]).sum()
+            }
+            Base::Sampled {
+                surface: on,
+                values,
+                triangles,
+            } => {
+                let (f, w) = on.locate(p);
                 let t = triangles[f as usize];
                 (0..3).map(|i| w[i] * values[t[i] as usize]).sum()
             }

@@ -555,3 +555,62 @@ fn a_horn_keeps_its_tip() {
         assert_eq!(smooth.report.tips, 0, "{faces} faces");
     }
 }
+
+/// A size field sampled on another mesh on Φ (what `cp.optimize` feeds back from a
+/// solve) grades the output even where Φ itself is two triangles: short edges where the
+/// samples ask for them (0.04 on the left, 0.1 on the right of a unit square). The
+/// medians are within the split/collapse band (4/5 to 4/3) of what was asked.
+#[test]
+fn sampled_size_field_grades_a_coarse_phi() {
+    let square = |n: usize| {
+        let (uv, tri) = generate::grid(n, n, generate::GridPattern::Regular);
+        TriMesh::new(uv.iter().map(|p| DVec3::new(p.x, p.y, 0.0)).collect(), tri)
+    };
+    let phi = square(1);
+    let samples = square(20);
+    let asked = |p: DVec3| if p.x < 0.5 { 0.04 } else { 0.1 };
+    let values: Vec<f64> = samples.positions.iter().map(|&p| asked(p)).collect();
+    let options = RemeshOptions {
+        target: Target::Graded {
+            min: 0.04,
+            max: 0.1,
+            by: Grading::Sampled(cpmesh_remesh::SizeSamples {
+                positions: samples.positions.clone(),
+                triangles: samples.triangles.clone(),
+                values,
+            }),
+        },
+        ..RemeshOptions::default()
+    };
+    let out = remesh(&phi, &options).unwrap();
+    let m = &out.mesh;
+    let mut left = Vec::new();
+    let mut right = Vec::new();
+    for t in &m.triangles {
+        let [a, b, c] = t.map(|i| m.positions[i as usize]);
+        let centre = (a + b + c) / 3.0;
+        let l = (b - a).length();
+        if centre.x < 0.35 {
+            left.push(l);
+        } else if centre.x > 0.65 {
+            right.push(l);
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (l, r) = (median(&mut left), median(&mut right));
+    assert!((0.8 * 0.04..=4.0 / 3.0 * 0.04).contains(&l), "left {l}");
+    assert!((0.8 * 0.1..=4.0 / 3.0 * 0.1).contains(&r), "right {r}");
+    // A field that does not match its mesh is refused before any work.
+    let mut bad = options.clone();
+    if let Target::Graded {
+        by: Grading::Sampled(f),
+        ..
+    } = &mut bad.target
+    {
+        f.values.pop();
+    }
+    assert!(remesh(&phi, &bad).is_err());
+}
