@@ -64,7 +64,8 @@ pub struct SolverFlags {
 }
 
 /// Written as a TOML table, it would need quoting on a command line; the config has it.
-const NOT_FLAGS: &[&str] = &["prescribed_radii"];
+// `size_rounds` remeshes again, which needs the remesh stage's options: pipelines only.
+const NOT_FLAGS: &[&str] = &["prescribed_radii", "size_rounds"];
 
 impl clap::FromArgMatches for SolverFlags {
     fn from_arg_matches(m: &clap::ArgMatches) -> Result<Self, clap::Error> {

@@ -95,6 +95,19 @@ pub struct CpOptions {
     /// `cpmesh optimize` command) what to do with a result that is not exact.
     #[option(default = false)]
     pub allow_inexact: bool,
+    /// Size control in a pipeline (cp.optimize after mesh.remesh): rounds of remeshing with shorter edges where the solve grew the panels past 1.5 × the remesh's local edge length, then solving again; 0: off
+    ///
+    /// The solve keeps the connectivity but not the sizes: where the sliding boundary
+    /// cuts a corner of ∂Φ the corner's triangles grow to twice the edge length asked
+    /// (a terrain remeshed at 1 m had 2.6 m edges, too large for a 3 × 1.5 m sheet). A
+    /// round scales the remesh's target down there by the ratio allowed/obtained
+    /// (graded smoothly, half a length per length) and solves the new start. Each
+    /// round regrades the previous round's result; the result kept is the one with the
+    /// shortest longest edge among those as exact and as much of a success as the
+    /// first, and no round runs once no edge is past the bound. The solver itself
+    /// ignores it (`cpmesh optimize` has no remesh to redo).
+    #[option(default = 6, min = 0)]
+    pub size_rounds: usize,
     /// How much more of Φ the result may leave uncovered than its start did (the one-sided distance Φ → mesh), as a fraction of the bounding-box diagonal; more is not a success
     ///
     /// The start's own coverage is what its resolution could follow (a scan's fine
@@ -198,6 +211,7 @@ impl Default for CpOptions {
             boundary_loops: BoundaryLoops::Outer,
             max_reference_distance: 0.05,
             allow_inexact: false,
+            size_rounds: 6,
             coverage_margin: 0.0025,
             boundary_coverage: 0.005,
             boundary_tolerance: 0.001,

@@ -123,9 +123,11 @@ pub(crate) fn validate(target: &Target, n_input_vertices: usize) -> Result<(), R
                             f.positions.len()
                         )));
                     }
-                    if let Some(t) = f.triangles.iter().find(|t| {
-                        t.iter().any(|&v| v as usize >= f.positions.len())
-                    }) {
+                    if let Some(t) = f
+                        .triangles
+                        .iter()
+                        .find(|t| t.iter().any(|&v| v as usize >= f.positions.len()))
+                    {
                         return Err(RemeshError::BadOption(format!(
                             "the sampled size field's face {t:?} names a vertex beyond its {}",
                             f.positions.len()

@@ -162,7 +162,6 @@ impl Stage for CpOptimize {
         let table: toml::Table = ctx.options()?;
         let options = cp_options(&table).map_err(StageError::Options)?;
         let input = ctx.input::<MeshInput>("mesh")?;
-        let mesh = &input.mesh;
         let budget = options.max_iterations as u64;
         let report = |r: &IterationRecord| {
             let msg = format!(
@@ -171,14 +170,21 @@ impl Stage for CpOptimize {
             );
             ctx.progress((r.iteration as u64 + 1).min(budget), budget, &msg);
         };
-        let result = optimize(
-            &mesh.positions,
-            &mesh.triangles,
-            input.surface.clone(),
-            &options,
-            Some(&report),
-        )
-        .map_err(StageError::other)?;
+        let solve = |m: &TriMesh| {
+            optimize(
+                &m.positions,
+                &m.triangles,
+                input.surface.clone(),
+                &options,
+                Some(&report),
+            )
+            .map_err(StageError::other)
+        };
+        // The remesh as asked: what the sizes are measured against, every round.
+        let asked_mesh = &input.mesh;
+        let mut result = solve(asked_mesh)?;
+        let (rounds, regraded) = size_rounds(ctx, &input, &options, &solve, &mut result)?;
+        let mesh = regraded.as_ref().unwrap_or(asked_mesh);
         let s = &result.summary;
         let q = &s.quality;
         ctx.metric("n_vertices", s.n_vertices);
@@ -228,8 +234,11 @@ impl Stage for CpOptimize {
         );
         let unit = ctx.unit().abbrev();
         let len = |x: f64| format!("{} {unit}", cpmesh_pipeline::units::significant(x, 4));
-        let edges_before =
-            sizes::distribution(&mut sizes::edge_lengths(&mesh.positions, &mesh.triangles));
+        ctx.metric("size_rounds", &rounds);
+        let edges_before = sizes::distribution(&mut sizes::edge_lengths(
+            &asked_mesh.positions,
+            &asked_mesh.triangles,
+        ));
         let mut after = sizes::edge_lengths(&result.positions, &mesh.triangles);
         let edges_over = after
             .iter()
@@ -237,8 +246,8 @@ impl Stage for CpOptimize {
             .count();
         let edges_after = sizes::distribution(&mut after);
         let circles_before = sizes::distribution(&mut sizes::incircle_diameters(
-            &mesh.positions,
-            &mesh.triangles,
+            &asked_mesh.positions,
+            &asked_mesh.triangles,
         ));
         let circles_after = sizes::distribution(&mut sizes::incircle_diameters(
             &result.positions,
@@ -290,6 +299,131 @@ impl Stage for CpOptimize {
         ctx.output("cp", cp)?;
         ctx.output("surface", SurfaceRef(input.surface.clone()))
     }
+}
+
+/// One round of size control, for the metrics and the notes.
+#[derive(serde::Serialize)]
+struct SizeRound {
+    faces: usize,
+    longest_edge: f64,
+    p95_edge: f64,
+    exact: bool,
+    success: bool,
+    kept: bool,
+}
+
+/// Is `a` a better result than `b` for the fabricator: as exact, as much of a success,
+/// and with a shorter longest edge?
+fn better_sized(
+    a: &cpmesh_cp::CpSummary,
+    a_longest: f64,
+    b: &cpmesh_cp::CpSummary,
+    b_longest: f64,
+) -> bool {
+    a.converged >= b.converged && a.success >= b.success && a_longest < b_longest
+}
+
+/// The size control (`size_rounds`): while a solved edge is past
+/// [`sizes::SIZE_BOUND`] × the length asked there, remesh with the target scaled
+/// down there ([`sizes::regraded_lengths`]) and solve again; a round's result replaces
+/// `result` only if it is [`better_sized`]. Returns the rounds run and the start of the
+/// kept result when it is not the input mesh.
+fn size_rounds(
+    ctx: &StageContext<'_>,
+    input: &MeshInput,
+    options: &CpOptions,
+    solve: &dyn Fn(&TriMesh) -> Result<cpmesh_cp::CpResult, StageError>,
+    result: &mut cpmesh_cp::CpResult,
+) -> Result<(Vec<SizeRound>, Option<TriMesh>), StageError> {
+    let mut rounds = Vec::new();
+    let mut kept: Option<TriMesh> = None;
+    if options.size_rounds == 0 {
+        return Ok((rounds, kept));
+    }
+    let asked_mesh = &input.mesh;
+    let Some(asked) = sizes::AskedSizes::new(&asked_mesh.positions, &asked_mesh.triangles) else {
+        return Ok((rounds, kept));
+    };
+    let unit = ctx.unit().abbrev();
+    let longest = |r: &cpmesh_cp::CpResult, m: &TriMesh| {
+        sizes::distribution(&mut sizes::edge_lengths(&r.positions, &m.triangles))
+    };
+    // The start and result the next round regrades from: the last round's, kept or
+    // not (regrading the best one again would remesh it the same way).
+    let mut start = asked_mesh.clone();
+    let mut last: Option<cpmesh_cp::CpResult> = None;
+    let mut best_longest = longest(result, asked_mesh)[4];
+    for round in 1..=options.size_rounds {
+        let solved = last.as_ref().unwrap_or(result);
+        let Some(field) = sizes::regraded_lengths(
+            &start.positions,
+            &solved.positions,
+            &start.triangles,
+            &asked,
+        ) else {
+            break;
+        };
+        let Some(regrade) = &input.regrade else {
+            ctx.note("size_rounds: the panels grew in the solve, but the input was not remeshed in this pipeline (mesh.remesh before cp.optimize makes the size control possible)");
+            break;
+        };
+        let next = match regrade(&start.positions, &start.triangles, &field) {
+            Ok(m) => m,
+            Err(e) => {
+                ctx.note(&format!(
+                    "size round {round}: the regraded remesh failed ({e}); the best result so far is kept"
+                ));
+                break;
+            }
+        };
+        let candidate = match solve(&next) {
+            Ok(r) => r,
+            Err(e) => {
+                ctx.note(&format!(
+                    "size round {round}: the solve failed ({e}); the best result so far is kept"
+                ));
+                break;
+            }
+        };
+        let after = longest(&candidate, &next);
+        let keep = better_sized(&candidate.summary, after[4], &result.summary, best_longest);
+        let n = |x: f64| cpmesh_pipeline::units::significant(x, 3);
+        let less_exact = candidate.summary.converged < result.summary.converged
+            || candidate.summary.success < result.summary.success;
+        ctx.note(&format!(
+            "size round {round}: remeshed with shorter edges where the solve grew the panels ({} faces, was {}), longest edge after the solve {} {unit} (the best so far {} {unit}), 95th percentile {} {unit}{}",
+            next.triangles.len(),
+            start.triangles.len(),
+            n(after[4]),
+            n(best_longest),
+            n(after[3]),
+            if keep {
+                "; kept"
+            } else if less_exact {
+                "; not kept: less exact or less of a success"
+            } else {
+                "; not kept: no shorter"
+            }
+        ));
+        rounds.push(SizeRound {
+            faces: next.triangles.len(),
+            longest_edge: after[4],
+            p95_edge: after[3],
+            exact: candidate.summary.converged,
+            success: candidate.summary.success,
+            kept: keep,
+        });
+        if keep {
+            *result = candidate;
+            kept = Some(next.clone());
+            best_longest = after[4];
+            last = None;
+        } else {
+            last = Some(candidate);
+        }
+        start = next;
+    }
+    Ok((rounds, kept))
 }
 
 /// The face with the smallest angle: (face index, angle in degrees, centroid).

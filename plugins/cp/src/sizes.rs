@@ -83,6 +83,159 @@ pub fn growth_warning(
     })
 }
 
+/// The size control's bound: an edge of the solved mesh may be this much longer than
+/// the remesh's local edge length around it before the remesh is regraded there (the
+/// remesher's own spread, longest over median, is about 1.4, and a fabricator plans
+/// for panels up to half again the size asked).
+pub const SIZE_BOUND: f64 = 1.4;
+
+/// Where an edge is past [`SIZE_BOUND`], the target is scaled so that it would come
+/// out at this much of the local edge length (below the bound, so that the next solve
+/// has room to grow it a little again).
+pub const SIZE_ALLOWANCE: f64 = 1.2;
+
+/// How fast the regraded target may change over Φ (length per length): from 1 m down to
+/// 0.5 m over a metre, two rings of faces, which the remesher grades without slivers.
+pub const REGRADE_RATE: f64 = 0.5;
+
+/// The smallest factor one round scales the target by: a corner triangle grown fivefold
+/// is not cut into 25 at once (the next round goes on if it must).
+pub const SMALLEST_SCALE: f64 = 0.3;
+
+/// The neighbours of every vertex (each once).
+fn neighbours(n: usize, triangles: &[[u32; 3]]) -> Vec<Vec<u32>> {
+    let mut out = vec![Vec::new(); n];
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k] as usize, t[(k + 1) % 3]);
+            if !out[a].contains(&b) {
+                out[a].push(b);
+                out[b as usize].push(t[k]);
+            }
+        }
+    }
+    out
+}
+
+/// Per vertex: the mean length of its edges, averaged twice with its neighbours' (the
+/// local edge length of a remesh, without the spread of single edges).
+pub fn local_edge_lengths(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<f64> {
+    let nb = neighbours(positions.len(), triangles);
+    let mut l: Vec<f64> = nb
+        .iter()
+        .enumerate()
+        .map(|(v, ns)| {
+            if ns.is_empty() {
+                return 0.0;
+            }
+            ns.iter()
+                .map(|&u| (positions[v] - positions[u as usize]).length())
+                .sum::<f64>()
+                / ns.len() as f64
+        })
+        .collect();
+    for _ in 0..2 {
+        l = (0..l.len())
+            .map(|v| {
+                if nb[v].is_empty() {
+                    return l[v];
+                }
+                let m = nb[v].iter().map(|&u| l[u as usize]).sum::<f64>() / nb[v].len() as f64;
+                0.5 * (l[v] + m)
+            })
+            .collect();
+    }
+    l
+}
+
+/// The edge lengths asked for over Φ: the first remesh's local edge lengths, at any
+/// point by interpolation on its nearest face (later starts are other meshes).
+pub struct AskedSizes {
+    surface: cpmesh_surface::MeshSurface,
+    triangles: Vec<[u32; 3]>,
+    values: Vec<f64>,
+}
+
+impl AskedSizes {
+    /// `None` when the mesh makes no surface (no faces, a non-finite position).
+    pub fn new(positions: &[DVec3], triangles: &[[u32; 3]]) -> Option<AskedSizes> {
+        Some(AskedSizes {
+            surface: cpmesh_surface::MeshSurface::new(positions, triangles).ok()?,
+            triangles: triangles.to_vec(),
+            values: local_edge_lengths(positions, triangles),
+        })
+    }
+
+    pub fn at(&self, p: DVec3) -> f64 {
+        let (f, w) = self.surface.locate(p);
+        let t = self.triangles[f as usize];
+        (0..3).map(|i| w[i] * self.values[t[i] as usize]).sum()
+    }
+}
+
+/// The next start's target edge length at each vertex of this one (`start`, solved to
+/// `solved`, same faces): its local edge length, scaled by allowed/obtained where a
+/// solved edge at the vertex is longer than [`SIZE_BOUND`] × the length asked
+/// there (to [`SIZE_ALLOWANCE`] × it) (the scale taken over the vertex's neighbours too, so the whole grown face is
+/// refined, and at least [`SMALLEST_SCALE`]), then limited to grow by at most
+/// [`REGRADE_RATE`] per unit distance from any vertex. `None` when no edge is past
+/// the bound: nothing to regrade.
+pub fn regraded_lengths(
+    start: &[DVec3],
+    solved: &[DVec3],
+    triangles: &[[u32; 3]],
+    asked: &AskedSizes,
+) -> Option<Vec<f64>> {
+    let n = start.len();
+    let nb = neighbours(n, triangles);
+    let scale: Vec<f64> = (0..n)
+        .map(|v| {
+            let longest = nb[v]
+                .iter()
+                .map(|&u| (solved[v] - solved[u as usize]).length())
+                .fold(0.0, f64::max);
+            let local = asked.at(start[v]);
+            if longest > SIZE_BOUND * local {
+                (SIZE_ALLOWANCE * local / longest).max(SMALLEST_SCALE)
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    if scale.iter().all(|&s| s == 1.0) {
+        return None;
+    }
+    let current = local_edge_lengths(start, triangles);
+    let mut target: Vec<f64> = (0..n)
+        .map(|v| {
+            let s = nb[v]
+                .iter()
+                .map(|&u| scale[u as usize])
+                .fold(scale[v], f64::min);
+            current[v] * s
+        })
+        .collect();
+    // Grading: relax target[v] ≤ target[u] + rate·|uv| over the edges until it holds
+    // (each pass only lowers values, so it ends; a pass per ring of the largest jump).
+    for _ in 0..n.max(1) {
+        let mut changed = false;
+        for v in 0..n {
+            for &u in &nb[v] {
+                let cap =
+                    target[u as usize] + REGRADE_RATE * (start[v] - start[u as usize]).length();
+                if target[v] > cap {
+                    target[v] = cap;
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    Some(target)
+}
+
 /// `min 0.71, p5 0.83, median 1.02, p95 1.19, max 1.43 m`.
 pub fn describe(d: &Distribution, unit: &str) -> String {
     let n = |x: f64| cpmesh_pipeline::units::significant(x, 3);
@@ -124,6 +277,44 @@ mod tests {
         assert_eq!(e, vec![3.0, 3.0, 4.0, 4.0, 5.0]);
         for d in incircle_diameters(&p, &t) {
             assert!((d - 2.0).abs() < 1e-12, "{d}");
+        }
+    }
+
+    /// A strip of unit squares (two triangles each) whose last vertex the "solve" moved
+    /// out by 2: the edges there are past 1.5 × the asked length, so the next target is
+    /// smaller there (by the ratio allowed/obtained, at least 0.3) and rises again by at
+    /// most half a length per length; with nothing grown there is nothing to regrade.
+    #[test]
+    fn regrading_shrinks_the_target_where_the_solve_grew_edges() {
+        let n = 10;
+        let mut p = Vec::new();
+        for i in 0..=n {
+            p.push(DVec3::new(i as f64, 0.0, 0.0));
+            p.push(DVec3::new(i as f64, 1.0, 0.0));
+        }
+        let mut t = Vec::new();
+        for i in 0..n as u32 {
+            let (a, b, c, d) = (2 * i, 2 * i + 2, 2 * i + 3, 2 * i + 1);
+            t.push([a, b, c]);
+            t.push([a, c, d]);
+        }
+        let asked = AskedSizes::new(&p, &t).unwrap();
+        assert!(regraded_lengths(&p, &p, &t, &asked).is_none());
+        let mut solved = p.clone();
+        let last = solved.len() - 1;
+        solved[last] += DVec3::new(2.0, 2.0, 0.0);
+        let target = regraded_lengths(&p, &solved, &t, &asked).unwrap();
+        let current = local_edge_lengths(&p, &t);
+        assert!(target[last] < 0.6 * current[last], "{target:?}");
+        assert!(target[last] >= SMALLEST_SCALE * current[last] * 0.999);
+        // Far from the grown corner the target is the start's own.
+        assert!((target[0] - current[0]).abs() < 1e-12);
+        for f in &t {
+            for k in 0..3 {
+                let (a, b) = (f[k] as usize, f[(k + 1) % 3] as usize);
+                let d = (p[a] - p[b]).length();
+                assert!(target[a] <= target[b] + REGRADE_RATE * d + 1e-12);
+            }
         }
     }
 

@@ -53,7 +53,17 @@ pub struct MeshInput {
     pub surface: Arc<dyn ReferenceSurface>,
     /// Human-readable origin (file name or analytic description), for reports.
     pub source: String,
+    /// How to make this mesh again with other sizes: set by the stage that remeshed it
+    /// (`mesh.remesh`), so that `cp.optimize` can feed a solve's size errors back
+    /// (its `size_rounds`); `None` for a mesh as loaded or generated.
+    pub regrade: Option<Regrade>,
 }
+
+/// Remeshes Φ again, with the target edge length given at the vertices of a triangle
+/// mesh on Φ (`positions`, `triangles`, one length per position), and the other
+/// options as the first remesh had them. The error is a sentence for the user.
+pub type Regrade =
+    Arc<dyn Fn(&[DVec3], &[[u32; 3]], &[f64]) -> Result<TriMesh, String> + Send + Sync>;
 
 impl std::fmt::Debug for MeshInput {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -469,6 +479,7 @@ impl Stage for MeshLoad {
                 mesh,
                 surface,
                 source,
+                regrade: None,
             },
         )
     }
@@ -763,6 +774,7 @@ impl Stage for MeshPatch {
                 mesh,
                 surface,
                 source,
+                regrade: None,
             },
         )
     }

@@ -29,7 +29,7 @@ use cpmesh_pipeline::{
     StageOptions, toml,
 };
 use cpmesh_plugin_init::MeshInput;
-use cpmesh_remesh::{RemeshOptions, Target, distances, remesh};
+use cpmesh_remesh::{Grading, RemeshOptions, SizeSamples, Target, distances, remesh};
 use serde::Deserialize;
 
 /// Registers `mesh.remesh`.
@@ -162,6 +162,39 @@ impl Stage for MeshRemesh {
             ..RemeshOptions::default()
         };
         let out = remesh(&input.mesh, &options).map_err(StageError::other)?;
+        let regrade: cpmesh_plugin_init::Regrade = {
+            let (phi, options) = (input.clone(), options.clone());
+            // The remesher's edges come out a little shorter than its target (splits at
+            // 4/3, collapses at 4/5: the median edge is about 0.95 of a uniform target);
+            // lengths asked of a regrade are what should come out, so the target is
+            // raised by what this remesh fell short (within [1, 1.5]).
+            let target = out.report.target_edge_length;
+            let shortfall =
+                ((target[0] * target[1]).sqrt() / median_edge(&out.mesh)).clamp(1.0, 1.5);
+            std::sync::Arc::new(move |positions, triangles, lengths| {
+                let values: Vec<f64> = lengths.iter().map(|l| l * shortfall).collect();
+                let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+                let hi = values.iter().copied().fold(0.0, f64::max);
+                let target = Target::Graded {
+                    min: lo,
+                    max: hi,
+                    by: Grading::Sampled(SizeSamples {
+                        positions: positions.to_vec(),
+                        triangles: triangles.to_vec(),
+                        values,
+                    }),
+                };
+                remesh(
+                    &phi.mesh,
+                    &RemeshOptions {
+                        target,
+                        ..options.clone()
+                    },
+                )
+                .map(|r| r.mesh)
+                .map_err(|e| e.to_string())
+            })
+        };
         let d = distances(&out.mesh, &input.mesh).map_err(StageError::other)?;
         let r = &out.report;
         ctx.metric("vertices", r.output.vertices);
@@ -194,9 +227,28 @@ impl Stage for MeshRemesh {
                 mesh: out.mesh,
                 surface: input.surface.clone(),
                 source: format!("{} (remeshed)", input.source),
+                regrade: Some(regrade),
             },
         )
     }
+}
+
+/// The median edge length of `mesh` (each interior edge counted from both faces).
+fn median_edge(mesh: &cpmesh_mesh::TriMesh) -> f64 {
+    let mut l: Vec<f64> = mesh
+        .triangles
+        .iter()
+        .flat_map(|t| {
+            (0..3).map(move |k| {
+                (mesh.positions[t[k] as usize] - mesh.positions[t[(k + 1) % 3] as usize]).length()
+            })
+        })
+        .collect();
+    if l.is_empty() {
+        return f64::NAN;
+    }
+    let mid = l.len() / 2;
+    *l.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
 #[cfg(test)]
