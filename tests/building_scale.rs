@@ -3,7 +3,9 @@
 //! 1 m panels, solved and nested on the three trade sheet formats with 3 mm kerf —
 //! the configs in `tests/building/`, as a user would write them. Each must run to the
 //! end (exit 0 in the CLI's terms: `run` returns Ok), keep the surface it was given
-//! (the CP mesh stays on Φ and its boundary on ∂Φ) and say where its sheet use stands.
+//! (the CP mesh stays on Φ and its boundary on ∂Φ), keep the panels about the size asked
+//! (longest edge within [`LONGEST_EDGE`] after the solve) and say where its sheet use
+//! stands.
 //!
 //! Sheet use: the target is ≥ 75 % of the bought area; with 1 m panels the 1.5 m sheets
 //! hold one row of triangles, so today's nester buys more (docs/notes/building-scale.md
@@ -18,6 +20,14 @@ use std::time::Instant;
 
 use cpmesh_pipeline::{Pipeline, RunOptions};
 use serde_json::Value;
+
+/// The longest panel edge the jobs may have after the solve, in metres, at the 1 m
+/// asked: the size control's aim is 1.25–1.5 × (cp.optimize regrades the remesh where
+/// an edge passes 1.4 × its local length); 1.55 leaves 3 % over it. Any triangle with
+/// its longest edge L is at most L·√3/2 high laid on it, so up to 1.71 m it fits the
+/// 3000 x 1500 mm sheet's 1480 mm usable height: this bound is the size promise, the
+/// fit has room beyond it.
+const LONGEST_EDGE: f64 = 1.55;
 
 /// Where the configs say the meshes are (relative to `tests/building/`).
 const CONFIG_MESHES: &str = "third-party-meshes/";
@@ -84,6 +94,15 @@ fn run_job(name: &str, fitted: f64) -> Option<Value> {
     let manifest = job_checks(name, fitted, &resolved, &out)?;
     let cp = metrics(&manifest, "cp");
     assert_eq!(cp["success"], false, "{name}: {cp}");
+    // Let through, the lost coverage is a warning of the stage (console, manifest,
+    // PDF summary), with its numbers.
+    let warned = cp["warnings"].as_array().is_some_and(|ws| {
+        ws.iter().any(|w| {
+            let w = w.as_str().unwrap();
+            w.contains("allow_inexact let through") && w.contains("% of the diagonal")
+        })
+    });
+    assert!(warned, "{name}: {}", cp["warnings"]);
     Some(manifest)
 }
 
@@ -182,6 +201,14 @@ fn job_checks(
         .map(|x| x.as_f64().unwrap())
         .collect();
     assert!((edges[2] - 1.0).abs() < 0.25, "{name}: edges {edges:?}");
+    // Sizes that survive the solve: the longest edge within LONGEST_EDGE of the 1 m
+    // asked (without cp.optimize's size_rounds the solve grew it to 1.6–2.6 m).
+    assert!(
+        edges[4] <= LONGEST_EDGE,
+        "{name}: longest edge {} m after the solve (rounds {})",
+        edges[4],
+        cp["size_rounds"]
+    );
 
     // Every panel on a sheet; the sheet use reported.
     let sheets = metrics(&manifest, "sheets");
@@ -232,35 +259,11 @@ fn scanned_head_at_15_m() {
     run_job("head", 15.0);
 }
 
-/// The terrain does not run to the end yet: its coverage verdict fails at cp.optimize
-/// (allowed here to see the next stop), and the solve grows four panels at the
-/// boundary to about 2.3 m on every side, which no trade sheet holds. What holds now is
-/// that the run stops before nesting, naming them and the fix, and leaves no output
-/// (docs/notes/building-scale.md; size control is the open part of the issue).
+/// The terrain, remeshed at 1 m: the sliding boundary grew its corner panels to 2.6 m
+/// in the solve (four of them fit no trade sheet); the size rounds of cp.optimize remesh
+/// finer where that happened, so the job now runs to the sheets with every part placed
+/// and the longest edge within the bound (docs/notes/building-scale.md).
 #[test]
-fn terrain_at_20_m_stops_before_nesting_naming_the_parts_too_large() {
-    let Some((resolved, dir)) = resolve_job("terrain", true) else {
-        return;
-    };
-    let out = dir.path().join("out");
-    let err = cpmesh_pipeline::run(
-        &resolved,
-        &RunOptions {
-            out_dir: Some(out.clone()),
-            quiet: true,
-            program_version: "e2e".into(),
-            ..Default::default()
-        },
-    )
-    .expect_err("the terrain's grown panels fit no sheet today")
-    .to_string();
-    assert!(
-        err.contains("fit no stock sheet") && err.contains("Fix:"),
-        "{err}"
-    );
-    assert!(
-        err.contains("smaller edge length") && err.contains("larger stock"),
-        "{err}"
-    );
-    assert!(!out.join("manifest.json").exists());
+fn terrain_at_20_m() {
+    run_job("terrain", 20.0);
 }

@@ -117,6 +117,8 @@ pub struct StageContext<'a> {
     pub(crate) out_dir: &'a Path,
     /// Files written by earlier stages of this run (a name may be written once).
     pub(crate) earlier_files: &'a HashMap<String, StageId>,
+    /// The stages of this run that finished before this one.
+    pub(crate) earlier_stages: &'a [crate::StageReport],
     pub(crate) progress: &'a dyn ProgressSink,
     pub(crate) threads: usize,
     pub(crate) outputs: Vec<(&'static str, Artifact)>,
@@ -320,6 +322,13 @@ impl StageContext<'_> {
                 .metrics
                 .push((WARNINGS.to_string(), serde_json::Value::Array(vec![w]))),
         }
+    }
+
+    /// The warnings of the stages that ran before this one: (stage id, message), in
+    /// stage order (a stage that writes a summary for people, the cut-sheet PDF, lists
+    /// them with its own).
+    pub fn earlier_warnings(&self) -> Vec<(&StageId, String)> {
+        crate::run::warnings_of(self.earlier_stages)
     }
 
     /// A line for the console that is not throttled like progress (what a stage found

@@ -729,6 +729,7 @@ fn run_stages(
             artifacts: &artifacts,
             out_dir: dir,
             earlier_files: &written,
+            earlier_stages: &reports,
             progress,
             threads,
             outputs: Vec::new(),

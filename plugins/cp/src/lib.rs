@@ -278,6 +278,9 @@ impl Stage for CpOptimize {
                     "{why}; the run stops here so that no derived stage builds on it (set allow_inexact = true in this stage's options to go on with the best mesh, flagged as inexact)"
                 )));
             }
+            for w in surface_kept_warnings(s, &len) {
+                ctx.warn(w);
+            }
             ctx.progress(
                 budget,
                 budget,
@@ -299,6 +302,35 @@ impl Stage for CpOptimize {
         ctx.output("cp", cp)?;
         ctx.output("surface", SurfaceRef(input.surface.clone()))
     }
+}
+
+/// The verdicts that say the result does not keep the surface it was given, each
+/// measured against its option's threshold (`coverage_margin`, `boundary_coverage`,
+/// `boundary_tolerance`, as fractions of the diagonal).
+const SURFACE_VERDICTS: &[&str] = &["coverage", "boundary coverage", "boundary drift"];
+
+/// Warnings for a result let through by allow_inexact although it gave up part of Φ
+/// or ∂Φ beyond the thresholds: a run that goes on builds the parts and sheets on the
+/// mesh, so the fabricator must hear it (the console, the manifest and the PDF
+/// summary all list stage warnings). One per failed verdict, with its numbers.
+fn surface_kept_warnings(s: &cpmesh_cp::CpSummary, len: &dyn Fn(f64) -> String) -> Vec<String> {
+    s.obstructions
+        .iter()
+        .filter(|o| SURFACE_VERDICTS.contains(&o.kind.as_str()))
+        .map(|o| {
+            format!(
+                "allow_inexact let through a mesh that does not keep the surface: {} of {} ({}): {}; the panels and sheets are cut from this mesh, so check its edges and corners on the key plan against the surface",
+                o.kind,
+                len(o.value * s.coverage.diagonal),
+                if o.value.is_finite() {
+                    format!("{:.2} % of the diagonal", 100.0 * o.value)
+                } else {
+                    "not measured".into()
+                },
+                o.detail
+            )
+        })
+        .collect()
 }
 
 /// One round of size control, for the metrics and the notes.

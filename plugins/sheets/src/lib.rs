@@ -520,8 +520,10 @@ impl Stage for Sheets {
         let nest_seconds = t_nest.elapsed().as_secs_f64();
         let stats = layout.stats(&parts);
         let sheet_use = layout.sheet_use(&parts);
-        for w in sanity::sanity_warnings(&layout, &parts, &stats, units.mm_per_unit(), &len) {
-            ctx.warn(w);
+        let own_warnings =
+            sanity::sanity_warnings(&layout, &parts, &stats, units.mm_per_unit(), &len);
+        for w in &own_warnings {
+            ctx.warn(w.clone());
         }
         let draw = DrawOptions {
             label_height: o.label_height,
@@ -651,6 +653,19 @@ impl Stage for Sheets {
             ),
         ];
         lines.push(format!("Sheets to buy: {to_buy}"));
+        // The run's warnings so far (a solve let through inexact, parts grown) and this
+        // stage's: the PDF is what reaches the workshop.
+        let mut warnings: Vec<(String, String)> = ctx
+            .earlier_warnings()
+            .into_iter()
+            .map(|(id, w)| (id.to_string(), w))
+            .collect();
+        warnings.extend(
+            own_warnings
+                .iter()
+                .map(|w| (ctx.id().to_string(), w.clone())),
+        );
+        lines.extend(sanity::summary_warning_lines(&warnings));
         for r in &reports {
             lines.extend(r.lines.iter().cloned());
         }

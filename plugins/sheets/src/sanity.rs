@@ -37,6 +37,34 @@ const FIT_STEPS: usize = 360;
 /// the last word.
 const FIT_SLACK: f64 = 1.005;
 
+/// Characters per line of a warning on the PDF summary page (its text is not wrapped
+/// by the PDF writer): about what an A4 landscape page holds at the summary's size.
+const SUMMARY_LINE_CHARS: usize = 150;
+
+/// The summary page's warning lines: `Warnings: none`, or a heading and each warning
+/// as `[stage] message`, wrapped at words to [`SUMMARY_LINE_CHARS`] with the
+/// continuation lines indented.
+pub fn summary_warning_lines(warnings: &[(String, String)]) -> Vec<String> {
+    if warnings.is_empty() {
+        return vec!["Warnings: none".into()];
+    }
+    let mut lines = vec![format!("Warnings ({}):", warnings.len())];
+    for (stage, w) in warnings {
+        let mut line = format!("- [{stage}]");
+        for word in w.split_whitespace() {
+            if line.chars().count() + 1 + word.chars().count() > SUMMARY_LINE_CHARS
+                && line.trim_start().len() > 2
+            {
+                lines.push(std::mem::replace(&mut line, "   ".into()));
+            }
+            line.push(' ');
+            line.push_str(word);
+        }
+        lines.push(line);
+    }
+    lines
+}
+
 /// The axis-aligned extents of `outline` turned by `angle` (radians).
 fn extents_at(outline: &[[f64; 2]], angle: f64) -> [f64; 2] {
     let (s, c) = angle.sin_cos();
@@ -288,6 +316,39 @@ pub fn sanity_warnings(
 
 #[cfg(test)]
 mod tests {
+    /// Every warning reaches the summary with its stage, wrapped at words within the
+    /// line length (no word lost or split); none gives one line that says so.
+    #[test]
+    fn summary_lists_every_warning_wrapped() {
+        assert_eq!(summary_warning_lines(&[]), vec!["Warnings: none"]);
+        let long = "word ".repeat(100);
+        let w = vec![
+            ("cp".to_string(), long.trim().to_string()),
+            (
+                "sheets".to_string(),
+                "only 41.0 % of the bought sheet area is parts".to_string(),
+            ),
+        ];
+        let lines = summary_warning_lines(&w);
+        assert_eq!(lines[0], "Warnings (2):");
+        assert!(lines[1].starts_with("- [cp] word"));
+        assert!(
+            lines
+                .iter()
+                .all(|l| l.chars().count() <= SUMMARY_LINE_CHARS),
+            "{lines:?}"
+        );
+        let words: usize = lines[1..lines.len() - 1]
+            .iter()
+            .map(|l| l.split_whitespace().filter(|x| *x == "word").count())
+            .sum();
+        assert_eq!(words, 100);
+        assert_eq!(
+            lines.last().unwrap(),
+            "- [sheets] only 41.0 % of the bought sheet area is parts"
+        );
+    }
+
     use super::*;
 
     fn tri(id: &str, a: f64, b: f64) -> FlatPart {
