@@ -38,10 +38,13 @@ fn configs_dir() -> PathBuf {
 
 /// The config's mesh file name (after the `path = "third-party-meshes/` prefix, which the test replaces by the folder found).
 fn mesh_of(config: &str) -> String {
+    // The quoted value, not the comment above it that names the prefix too (found
+    // first, it made every job SKIP as if the meshes were absent).
+    let quoted = format!("\"{CONFIG_MESHES}");
     let start = config
-        .find(CONFIG_MESHES)
+        .find(&quoted)
         .expect("the config names a shared mesh");
-    let rest = &config[start + CONFIG_MESHES.len()..];
+    let rest = &config[start + quoted.len()..];
     rest[..rest.find('"').expect("closing quote")].to_string()
 }
 
