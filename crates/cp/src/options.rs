@@ -95,7 +95,7 @@ pub struct CpOptions {
     /// `cpmesh optimize` command) what to do with a result that is not exact.
     #[option(default = false)]
     pub allow_inexact: bool,
-    /// Size control in a pipeline (cp.optimize after mesh.remesh): rounds of remeshing with shorter edges where the solve grew the panels past 1.5 × the remesh's local edge length, then solving again; 0: off
+    /// Size control in a pipeline (cp.optimize after mesh.remesh): rounds of remeshing with shorter edges where the solve grew an edge past 1.4 × the remesh's local edge length (to 1.2 × it), then solving again; 0: off
     ///
     /// The solve keeps the connectivity but not the sizes: where the sliding boundary
     /// cuts a corner of ∂Φ the corner's triangles grow to twice the edge length asked

@@ -575,6 +575,18 @@ mod tests {
         assert_eq!(names, declared);
     }
 
+    /// The option's doc states the size control's bounds: one definition, checked here.
+    #[test]
+    fn size_rounds_doc_states_the_bounds() {
+        let spec = CpOptions::SPECS
+            .iter()
+            .find(|s| s.name == "size_rounds")
+            .unwrap();
+        for bound in [sizes::SIZE_BOUND, sizes::SIZE_ALLOWANCE] {
+            assert!(spec.doc.contains(&format!("{bound} ×")), "{}", spec.doc);
+        }
+    }
+
     /// With mesh.remesh in the pipeline, "remesh the input" is replaced by advice about
     /// the remesh that is there; other remedies pass unchanged.
     #[test]
