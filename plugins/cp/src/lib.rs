@@ -352,7 +352,7 @@ fn better_sized(
     b: &cpmesh_cp::CpSummary,
     b_longest: f64,
 ) -> bool {
-    a.converged >= b.converged && a.success >= b.success && a_longest < b_longest
+    (a.converged || !b.converged) && (a.success || !b.success) && a_longest < b_longest
 }
 
 /// The size control (`size_rounds`): while a solved edge is past
@@ -420,8 +420,8 @@ fn size_rounds(
         let after = longest(&candidate, &next);
         let keep = better_sized(&candidate.summary, after[4], &result.summary, best_longest);
         let n = |x: f64| cpmesh_pipeline::units::significant(x, 3);
-        let less_exact = candidate.summary.converged < result.summary.converged
-            || candidate.summary.success < result.summary.success;
+        let less_exact = (result.summary.converged && !candidate.summary.converged)
+            || (result.summary.success && !candidate.summary.success);
         ctx.note(&format!(
             "size round {round}: remeshed with shorter edges where the solve grew the panels ({} faces, was {}), longest edge after the solve {} {unit} (the best so far {} {unit}), 95th percentile {} {unit}{}",
             next.triangles.len(),
