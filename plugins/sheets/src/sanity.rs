@@ -51,6 +51,7 @@ pub fn summary_warning_lines(warnings: &[(String, String)]) -> Vec<String> {
     let mut lines = vec![format!("Warnings ({}):", warnings.len())];
     for (stage, w) in warnings {
         let mut line = format!("- [{stage}]");
+        let w = in_pdf_font(w);
         for word in w.split_whitespace() {
             if line.chars().count() + 1 + word.chars().count() > SUMMARY_LINE_CHARS
                 && line.trim_start().len() > 2
@@ -63,6 +64,25 @@ pub fn summary_warning_lines(warnings: &[(String, String)]) -> Vec<String> {
         lines.push(line);
     }
     lines
+}
+
+/// The PDF's built-in Helvetica has no Φ, ∂, δ, λ, arrows or ≤ (they print as "?"):
+/// the warnings' symbols in words.
+fn in_pdf_font(text: &str) -> String {
+    const WORDS: &[(&str, &str)] = &[
+        ("∂Φ", "the surface's boundary"),
+        ("Φ", "the surface"),
+        ("δ_bp", "delta_bp"),
+        ("δ", "delta"),
+        ("λ", "lambda"),
+        ("→", "->"),
+        ("≤", "<="),
+        ("≥", ">="),
+        ("≈", "~"),
+    ];
+    WORDS
+        .iter()
+        .fold(text.to_string(), |t, (from, to)| t.replace(from, to))
 }
 
 /// The axis-aligned extents of `outline` turned by `angle` (radians).
@@ -346,6 +366,15 @@ mod tests {
         assert_eq!(
             lines.last().unwrap(),
             "- [sheets] only 41.0 % of the bought sheet area is parts"
+        );
+        // Symbols the PDF font lacks are written out.
+        let symbols = summary_warning_lines(&[(
+            "cp".to_string(),
+            "a point of ∂Φ is 0.4 m from the result; Φ → mesh ≤ 1 %, δ_bp ≈ 1e-15".to_string(),
+        )]);
+        assert_eq!(
+            symbols[1],
+            "- [cp] a point of the surface's boundary is 0.4 m from the result; the surface -> mesh <= 1 %, delta_bp ~ 1e-15"
         );
     }
 
