@@ -37,6 +37,54 @@ const FIT_STEPS: usize = 360;
 /// the last word.
 const FIT_SLACK: f64 = 1.005;
 
+/// Characters per line of a warning on the PDF summary page (its text is not wrapped
+/// by the PDF writer): about what an A4 landscape page holds at the summary's size.
+const SUMMARY_LINE_CHARS: usize = 150;
+
+/// The summary page's warning lines: `Warnings: none`, or a heading and each warning
+/// as `[stage] message`, wrapped at words to [`SUMMARY_LINE_CHARS`] with the
+/// continuation lines indented.
+pub fn summary_warning_lines(warnings: &[(String, String)]) -> Vec<String> {
+    if warnings.is_empty() {
+        return vec!["Warnings: none".into()];
+    }
+    let mut lines = vec![format!("Warnings ({}):", warnings.len())];
+    for (stage, w) in warnings {
+        let mut line = format!("- [{stage}]");
+        let w = in_pdf_font(w);
+        for word in w.split_whitespace() {
+            if line.chars().count() + 1 + word.chars().count() > SUMMARY_LINE_CHARS
+                && line.trim_start().len() > 2
+            {
+                lines.push(std::mem::replace(&mut line, "   ".into()));
+            }
+            line.push(' ');
+            line.push_str(word);
+        }
+        lines.push(line);
+    }
+    lines
+}
+
+/// The PDF's built-in Helvetica has no Φ, ∂, δ, λ, arrows or ≤ (they print as "?"):
+/// the warnings' symbols in words.
+fn in_pdf_font(text: &str) -> String {
+    const WORDS: &[(&str, &str)] = &[
+        ("∂Φ", "the surface's boundary"),
+        ("Φ", "the surface"),
+        ("δ_bp", "delta_bp"),
+        ("δ", "delta"),
+        ("λ", "lambda"),
+        ("→", "->"),
+        ("≤", "<="),
+        ("≥", ">="),
+        ("≈", "~"),
+    ];
+    WORDS
+        .iter()
+        .fold(text.to_string(), |t, (from, to)| t.replace(from, to))
+}
+
 /// The axis-aligned extents of `outline` turned by `angle` (radians).
 fn extents_at(outline: &[[f64; 2]], angle: f64) -> [f64; 2] {
     let (s, c) = angle.sin_cos();
@@ -288,6 +336,48 @@ pub fn sanity_warnings(
 
 #[cfg(test)]
 mod tests {
+    /// Every warning reaches the summary with its stage, wrapped at words within the
+    /// line length (no word lost or split); none gives one line that says so.
+    #[test]
+    fn summary_lists_every_warning_wrapped() {
+        assert_eq!(summary_warning_lines(&[]), vec!["Warnings: none"]);
+        let long = "word ".repeat(100);
+        let w = vec![
+            ("cp".to_string(), long.trim().to_string()),
+            (
+                "sheets".to_string(),
+                "only 41.0 % of the bought sheet area is parts".to_string(),
+            ),
+        ];
+        let lines = summary_warning_lines(&w);
+        assert_eq!(lines[0], "Warnings (2):");
+        assert!(lines[1].starts_with("- [cp] word"));
+        assert!(
+            lines
+                .iter()
+                .all(|l| l.chars().count() <= SUMMARY_LINE_CHARS),
+            "{lines:?}"
+        );
+        let words: usize = lines[1..lines.len() - 1]
+            .iter()
+            .map(|l| l.split_whitespace().filter(|x| *x == "word").count())
+            .sum();
+        assert_eq!(words, 100);
+        assert_eq!(
+            lines.last().unwrap(),
+            "- [sheets] only 41.0 % of the bought sheet area is parts"
+        );
+        // Symbols the PDF font lacks are written out.
+        let symbols = summary_warning_lines(&[(
+            "cp".to_string(),
+            "a point of ∂Φ is 0.4 m from the result; Φ → mesh ≤ 1 %, δ_bp ≈ 1e-15".to_string(),
+        )]);
+        assert_eq!(
+            symbols[1],
+            "- [cp] a point of the surface's boundary is 0.4 m from the result; the surface -> mesh <= 1 %, delta_bp ~ 1e-15"
+        );
+    }
+
     use super::*;
 
     fn tri(id: &str, a: f64, b: f64) -> FlatPart {
