@@ -122,8 +122,10 @@ pub struct StageContext<'a> {
     pub(crate) out_dir: &'a Path,
     /// Files written by earlier stages of this run (a name may be written once).
     pub(crate) earlier_files: &'a HashMap<String, StageId>,
-    /// The stages of this run that finished before this one.
-    pub(crate) earlier_stages: &'a [crate::StageReport],
+    /// The warnings of the stages of this run that finished before this one (from
+    /// their reports; kept as plain pairs so that this module does not depend on
+    /// `stage_report`, which depends on it).
+    pub(crate) earlier_warnings: Vec<(StageId, String)>,
     pub(crate) progress: &'a dyn ProgressSink,
     pub(crate) threads: usize,
     pub(crate) outputs: Vec<(&'static str, Artifact)>,
@@ -359,7 +361,10 @@ impl StageContext<'_> {
     /// stage order (a stage that writes a summary for people, the cut-sheet PDF, lists
     /// them with its own).
     pub fn earlier_warnings(&self) -> Vec<(&StageId, String)> {
-        crate::stage_report::warnings_of(self.earlier_stages)
+        self.earlier_warnings
+            .iter()
+            .map(|(id, w)| (id, w.clone()))
+            .collect()
     }
 
     /// A line for the console that is not throttled like progress (what a stage found

@@ -535,7 +535,10 @@ fn run_stages(
             artifacts: &artifacts,
             out_dir: dir,
             earlier_files: &written,
-            earlier_stages: &reports,
+            earlier_warnings: warnings_of(&reports)
+                .into_iter()
+                .map(|(id, w)| (id.clone(), w))
+                .collect(),
             progress,
             threads,
             outputs: Vec::new(),
