@@ -23,10 +23,14 @@ for t in "${TARGETS[@]}"; do
   mkdir -p "corpus-work/$t" "artifacts/$t"
   log=$(mktemp)
   before=$(ls "artifacts/$t" | wc -l)
-  # -timeout: an input that takes 10 s is a hang worth a report; -rss_limit_mb: the
-  # caps of fuzz_entry keep every input far below it.
+  # -timeout: an input that takes 10 s to parse is a hang worth a report; -rss_limit_mb:
+  # the caps of fuzz_entry keep every input far below it.
+  # remesh and solve remesh or solve up to 5 000 faces per input: under the address
+  # sanitizer and coverage tracing a seed of 40 faces took 25 s on the loaded 2-core
+  # machine (1-2 s in a release build), so 10 s would report slow seeds as hangs.
+  case "$t" in remesh | solve) timeout=120 ;; *) timeout=10 ;; esac
   cargo +nightly fuzz run --release "$t" "corpus-work/$t" "corpus/$t" -- \
-    -max_total_time="$SECONDS_EACH" -timeout=10 -rss_limit_mb="$RSS_MB" \
+    -max_total_time="$SECONDS_EACH" -timeout="$timeout" -rss_limit_mb="$RSS_MB" \
     -print_final_stats=1 >"$log" 2>&1 || true
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)

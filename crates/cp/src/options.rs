@@ -196,7 +196,7 @@ pub struct CpOptions {
     /// Fill-reducing ordering of the sparse Cholesky factorization (auto: minimum degree below 30 000 unknowns, METIS nested dissection above)
     #[option(values = ["auto", "nested_dissection", "amd"], default = "auto")]
     pub ordering: Ordering,
-    /// Refuse a solve whose Cholesky factor needs more bytes than this, known from the symbolic factorization before the factor is allocated (unset: the memory the machine has available then)
+    /// Refuse a solve whose Cholesky factor needs more bytes than this, known from the symbolic factorization before the factor is allocated (unset: the memory available when the solve starts)
     ///
     /// The factor is the solve's largest allocation: about 1 GB at a million unknowns
     /// with the nested-dissection ordering. A refusal names the bytes needed, so that
