@@ -550,8 +550,11 @@ mod tests {
     fn declared_defaults_are_the_solver_defaults() {
         let mut t = toml::Table::new();
         for o in CpOptions::SPECS {
-            let cpmesh_pipeline::OptionDefault::Value(v) = o.default else {
-                panic!("{} has no default", o.name)
+            let v = match o.default {
+                cpmesh_pipeline::OptionDefault::Value(v) => v,
+                // Unset by default (`max_factor_memory`): `None` in CpOptions::default().
+                cpmesh_pipeline::OptionDefault::Optional => continue,
+                cpmesh_pipeline::OptionDefault::Required => panic!("{} has no default", o.name),
             };
             let parsed: toml::Table = toml::from_str(&format!("x = {v}")).unwrap();
             t.insert(o.name.to_string(), parsed["x"].clone());
