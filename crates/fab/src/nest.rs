@@ -1461,23 +1461,32 @@ pub fn nest_stock_with(
     ))
 }
 
+/// The stock sizes to nest on (the spec's own sheet, unlimited, when none is given),
+/// each checked against the spec's margins, after the spec itself.
+fn checked_stock<'a>(
+    spec: &SheetSpec,
+    stock: &'a [StockSheet],
+) -> Result<std::borrow::Cow<'a, [StockSheet]>, FabError> {
+    spec.validate()?;
+    let stock = if stock.is_empty() {
+        std::borrow::Cow::Owned(vec![StockSheet {
+            width: spec.width,
+            height: spec.height,
+            count: None,
+        }])
+    } else {
+        std::borrow::Cow::Borrowed(stock)
+    };
+    for s in stock.iter() {
+        spec.check_size(s.width, s.height)?;
+    }
+    Ok(stock)
+}
+
 /// Every part checked before any nesting: a valid, simple outline of non-zero area
 /// that fits some stock size inside the margins in one of its orientations.
 fn check_parts(parts: &[FlatPart], spec: &SheetSpec, stock: &[StockSheet]) -> Result<(), FabError> {
-    spec.validate()?;
-    let default_stock = [StockSheet {
-        width: spec.width,
-        height: spec.height,
-        count: None,
-    }];
-    let stock = if stock.is_empty() {
-        &default_stock[..]
-    } else {
-        stock
-    };
-    for s in stock {
-        spec.check_size(s.width, s.height)?;
-    }
+    let stock = &checked_stock(spec, stock)?[..];
     for p in parts {
         let o = &p.outline;
         if o.len() < 3 || o.iter().any(|q| !q[0].is_finite() || !q[1].is_finite()) {
@@ -1619,20 +1628,7 @@ fn construct_tweaked(
     tweak: &Tweak,
     progress: &mut dyn FnMut(NestProgress),
 ) -> Result<Layout, FabError> {
-    spec.validate()?;
-    let default_stock = [StockSheet {
-        width: spec.width,
-        height: spec.height,
-        count: None,
-    }];
-    let stock = if stock.is_empty() {
-        &default_stock[..]
-    } else {
-        stock
-    };
-    for s in stock {
-        spec.check_size(s.width, s.height)?;
-    }
+    let stock = &checked_stock(spec, stock)?[..];
     for p in parts {
         if p.outline.len() < 3
             || p.outline
