@@ -6,7 +6,8 @@
 //!     cargo run --release -p cpmesh --example nest_bench [-- --write docs/notes/nesting.md]
 //!
 //! Columns: `sheets` at time limit `t`, `bound` = ⌈part area / usable area of the
-//! largest sheet⌉ (no nesting needs fewer), `constructive` = sheets of the
+//! largest sheet⌉ (no nesting needs fewer), `kerf bound` = the same with every part's
+//! spacing neighbourhood counted (`cpmesh_fab::kerf_lower_bound`), `constructive` = sheets of the
 //! constructive start (t = 0), `bought use` = part area / whole sheet area bought,
 //! `nest s` = seconds of the nesting (wall clock, this machine). With `--write FILE`
 //! the table replaces the part of FILE between the `nest_bench` markers.
@@ -28,6 +29,7 @@ struct Row {
     parts: u64,
     sheets: u64,
     bound: u64,
+    kerf_bound: u64,
     bought_use: f64,
     seconds: f64,
 }
@@ -87,6 +89,7 @@ fn run_job(name: &str, config: &str, t: f64, rows: &mut Vec<Row>) {
             parts: m["parts"].as_u64().unwrap_or(0),
             sheets: m["sheets"].as_u64().unwrap_or(0),
             bound: m["sheets_lower_bound"].as_u64().unwrap_or(0),
+            kerf_bound: m["sheets_kerf_bound"].as_u64().unwrap_or(0),
             bought_use: m["bought_material_use"].as_f64().unwrap_or(f64::NAN),
             seconds: m["seconds"]["nest"].as_f64().unwrap_or(f64::NAN),
         });
@@ -146,7 +149,7 @@ fn main() {
         height: 1.5,
         margin: 0.01,
         spacing: 0.003,
-        allow_rotation: true,
+        rotation: cpmesh_fab::Rotation::Any,
     };
     let stock: [StockSheet; 0] = [];
     let parts = triangles(10_000, 0.5);
@@ -164,6 +167,7 @@ fn main() {
             parts: parts.len() as u64,
             sheets: st.sheets as u64,
             bound: st.sheets_lower_bound as u64,
+            kerf_bound: st.sheets_kerf_bound as u64,
             bought_use: st.bought_material_use,
             seconds: start.elapsed().as_secs_f64(),
         });
@@ -174,7 +178,7 @@ fn main() {
             .then(a.time_limit.total_cmp(&b.time_limit))
     });
     let mut table = String::from(
-        "| sheet set | parts | time limit s | sheets | bound | constructive | bought use | nest s |\n|---|---|---|---|---|---|---|---|\n",
+        "| sheet set | parts | time limit s | sheets | bound | kerf bound | constructive | bought use | nest s |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in &rows {
         let constructive = rows
@@ -182,12 +186,13 @@ fn main() {
             .find(|o| o.job == r.job && o.time_limit == 0.0)
             .map_or(0, |o| o.sheets);
         table.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {constructive} | {:.1} % | {:.1} |\n",
+            "| {} | {} | {} | {} | {} | {} | {constructive} | {:.1} % | {:.1} |\n",
             r.job,
             r.parts,
             r.time_limit,
             r.sheets,
             r.bound,
+            r.kerf_bound,
             100.0 * r.bought_use,
             r.seconds
         ));

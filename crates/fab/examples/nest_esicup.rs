@@ -7,16 +7,14 @@
 //! spacing. cpmesh's nester fills fixed sheets, so the strip is one sheet of the
 //! instance's height, no margin and no spacing, and its length is found by bisection:
 //! the shortest length at which every item nests on one sheet (to 0.1 % of the
-//! length). Orientations: the instances allow 0° and 180°; the nester's rotation is
-//! all or nothing, so it runs with rotation off (0° only, a subset of the allowed
-//! orientations: every layout is valid for the instance, and no better than one
-//! allowed half turns). Density = item area / (strip height × length).
+//! length). Orientations: the instances allow 0° and 180°, which is the nester's
+//! `Rotation::HalfTurns`. Density = item area / (strip height × length).
 //! Sparrow's figures are its 60 s runs measured on this 2-core machine.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
-use cpmesh_fab::{FlatPart, SheetSpec, StockSheet, nest_stock};
+use cpmesh_fab::{FlatPart, Rotation, SheetSpec, StockSheet, nest_stock};
 
 /// Sparrow's density at 60 s, measured on the same machine.
 const SPARROW_60S: [(&str, f64); 4] = [
@@ -94,7 +92,7 @@ fn main() {
             height,
             margin: 0.0,
             spacing: 0.0,
-            allow_rotation: false,
+            rotation: Rotation::HalfTurns,
         };
         // Bracket: the area bound is infeasible (or exact); double until it fits.
         let mut lo = area / height;

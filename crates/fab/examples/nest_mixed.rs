@@ -81,7 +81,7 @@ fn main() {
         height: 1.5,
         margin: 0.01,
         spacing: 0.003,
-        allow_rotation: true,
+        rotation: cpmesh_fab::Rotation::Any,
     };
     let stock: Vec<StockSheet> = [[3.0, 1.5], [2.5, 1.25], [2.0, 1.0]]
         .iter()

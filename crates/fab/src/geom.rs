@@ -124,6 +124,26 @@ pub fn polygon_distance(a: &[P2], b: &[P2]) -> f64 {
 }
 
 /// Convex hull, counter-clockwise, without collinear points (monotone chain).
+/// Whether the closed outline `poly` is convex (every turn the same way; collinear
+/// points allowed). Relative tolerance 1e-12 of the outline's size squared.
+pub fn is_convex(poly: &[P2]) -> bool {
+    let n = poly.len();
+    if n < 3 {
+        return false;
+    }
+    let (lo, hi) = bounds(poly);
+    let size = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    let tol = 1e-12 * size * size;
+    let (mut pos, mut neg) = (false, false);
+    for i in 0..n {
+        let (a, b, c) = (poly[i], poly[(i + 1) % n], poly[(i + 2) % n]);
+        let cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
+        pos |= cross > tol;
+        neg |= cross < -tol;
+    }
+    !(pos && neg)
+}
+
 pub fn convex_hull(points: &[P2]) -> Vec<P2> {
     let mut pts: Vec<P2> = points.to_vec();
     pts.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));

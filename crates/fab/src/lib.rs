@@ -22,7 +22,7 @@
 //! All lengths are model units (the pipeline's project units).
 //!
 //! ```
-//! use cpmesh_fab::{FlatPart, SheetSpec, draw_sheets, nest};
+//! use cpmesh_fab::{FlatPart, Rotation, SheetSpec, draw_sheets, nest};
 //! use cpmesh_export::RecordingSink;
 //!
 //! let tri = |id: &str| FlatPart {
@@ -36,7 +36,7 @@
 //!     arcs: vec![],
 //! };
 //! let parts: Vec<FlatPart> = (1..=30).map(|i| tri(&format!("P{i:04}"))).collect();
-//! let spec = SheetSpec { width: 12.0, height: 6.0, margin: 0.1, spacing: 0.05, allow_rotation: true };
+//! let spec = SheetSpec { width: 12.0, height: 6.0, margin: 0.1, spacing: 0.05, rotation: Rotation::Any };
 //! let layout = nest(&parts, &spec)?;
 //! let stats = layout.stats(&parts);
 //! assert_eq!(stats.sheets, 1);
@@ -66,8 +66,9 @@ pub use flatten::{
 };
 pub use id::{IdFormat, IdKind};
 pub use nest::{
-    DEFAULT_TIME_LIMIT, Layout, LayoutStats, NestOptions, NestProgress, Placement, RowDirection,
-    SheetSpec, SheetUse, StockSheet, nest, nest_stock, nest_stock_with,
+    DEFAULT_TIME_LIMIT, Layout, LayoutStats, NestOptions, NestProgress, Placement, Rotation,
+    RowDirection, SheetSpec, SheetUse, StockSheet, kerf_lower_bound, nest, nest_stock,
+    nest_stock_with,
 };
 pub use panel_table::{PanelEdge, panel_edges, panels_csv, panels_table};
 pub use part::{ArcOperation, FlatPart, PartArc, PartSet};

@@ -51,11 +51,20 @@
 //! shifts; after all sheets, the least full sheets are emptied into the others when
 //! every one of their parts finds such a place, which drops a sheet.
 //!
+//! Triangles that may turn freely are nested twice: as above, and with every sheet
+//! also trying rows of triangles turned onto the edge that makes them as tall as r
+//! equal rows of the sheet allow (r from the parts' median height, [`tall_set`]):
+//! three rows of 0.43 m on their longest edges leave a 0.2 m band of a 1.48 m usable
+//! height that no triangle fits, the same triangles on a shorter edge fill it. The
+//! layout with fewer sheets (then less bought area) is kept, so the second run never
+//! makes a job worse.
+//!
 //! All of the above is the constructive start ([`nest_stock`]). [`nest_stock_with`]
 //! follows it with an improvement phase (module `improve`): a local search that
 //! re-nests one of the emptiest sheets with a few others under other part orders and
-//! keeps what needs fewer sheets or less bought area, bounded by a count of place
-//! searches derived from its time limit, so its output is repeatable.
+//! keeps what needs fewer sheets or less bought area, and empties the least full
+//! sheets into the holes of the others with the parts at free angles, bounded by a
+//! count of place searches derived from its time limit, so its output is repeatable.
 //!
 //! Why no nesting crate (checked again with `cargo info`, 2026-12-15): jagua-rs 2.0
 //! (MPL-2.0, needs Rust 1.90 against this workspace's 1.85) is a collision-detection
@@ -86,8 +95,29 @@ pub struct SheetSpec {
     pub margin: f64,
     /// Minimum distance between parts (kerf plus tolerance).
     pub spacing: f64,
-    /// Parts may be rotated by any angle in the plane (never mirrored).
-    pub allow_rotation: bool,
+    /// How parts may be turned in the plane (never mirrored).
+    pub rotation: Rotation,
+}
+
+/// How the nester may turn parts in the plane; parts are never mirrored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub enum Rotation {
+    /// Any angle (the nester tries the few that suit each part and its row).
+    #[default]
+    Any,
+    /// 0° and 180° only: a grain or print direction that must stay along the sheet,
+    /// or the ESICUP instances, which allow exactly these.
+    HalfTurns,
+    /// As drawn (0° only).
+    Off,
+}
+
+impl Rotation {
+    /// Parts may take any angle, quarter turns among them (rows along the sheet's
+    /// height, parts turned to fit).
+    pub fn any_angle(self) -> bool {
+        self == Rotation::Any
+    }
 }
 
 impl Default for SheetSpec {
@@ -99,7 +129,7 @@ impl Default for SheetSpec {
             height: 12.5,
             margin: 0.1,
             spacing: 0.03,
-            allow_rotation: true,
+            rotation: Rotation::Any,
         }
     }
 }
@@ -226,6 +256,9 @@ pub struct LayoutStats {
     pub bought_material_use: f64,
     /// ⌈part_area / usable area of the largest sheet⌉: no nesting can need fewer sheets.
     pub sheets_lower_bound: usize,
+    /// A sharper bound that counts the spacing ([`kerf_lower_bound`]): no nesting that
+    /// keeps every part `spacing` from every other can need fewer sheets.
+    pub sheets_kerf_bound: usize,
     /// Per sheet, the rectangle from the usable area's lower-left corner to the
     /// largest x and y any part on it reaches; summed over the sheets. The rest of
     /// the last sheet counts as offcut that can be reused.
@@ -319,10 +352,56 @@ impl Layout {
             } else {
                 0
             },
+            sheets_kerf_bound: kerf_lower_bound(parts, &self.spec, &self.sheet_sizes),
             used_area,
             used_area_material_use: ratio(part_area, used_area),
         }
     }
+}
+
+/// The fewest sheets of the largest of `sizes` that can hold `parts` with `spec`'s
+/// spacing s and margins, by area with the kerf counted exactly: parts at least s
+/// apart have disjoint neighbourhoods of radius s/2 (each point of the plane is within
+/// s/2 of at most one part), and each neighbourhood lies inside the usable rectangle
+/// grown by s/2. For a convex part of area A and perimeter L the neighbourhood's area
+/// is exactly A + L s/2 + π s²/4 (Steiner's formula); a non-convex part counts with
+/// its area alone (its neighbourhood holds at least the part). The grown usable
+/// rectangle of u × v has the area u v + s (u + v) + π s²/4. So
+/// ⌈Σ parts' neighbourhoods / one grown rectangle⌉ sheets at least (also with mixed
+/// sizes, every sheet being at most the largest).
+pub fn kerf_lower_bound(parts: &[FlatPart], spec: &SheetSpec, sizes: &[[f64; 2]]) -> usize {
+    let r = 0.5 * spec.spacing;
+    let disk = std::f64::consts::PI * r * r;
+    let grown = sizes
+        .iter()
+        .map(|s| {
+            let (u, v) = (s[0] - 2.0 * spec.margin, s[1] - 2.0 * spec.margin);
+            u * v + 2.0 * r * (u + v) + disk
+        })
+        .fold(0.0, f64::max);
+    if grown <= 0.0 {
+        return 0;
+    }
+    let need: f64 = parts
+        .iter()
+        .map(|p| {
+            let a = p.area();
+            if crate::geom::is_convex(&p.outline) {
+                let n = p.outline.len();
+                let perimeter: f64 = (0..n)
+                    .map(|i| {
+                        let (a, b) = (p.outline[i], p.outline[(i + 1) % n]);
+                        (b[0] - a[0]).hypot(b[1] - a[1])
+                    })
+                    .sum();
+                a + r * perimeter + disk
+            } else {
+                a
+            }
+        })
+        .sum();
+    // A hair under the quotient so that rounding never raises the bound.
+    (need / grown * (1.0 - 1e-12)).ceil() as usize
 }
 
 /// A candidate orientation: `pts = R(angle) · outline + offset` has its bounds' minimum at 0.
@@ -382,9 +461,16 @@ fn base_angle(part: &FlatPart) -> f64 {
 /// The candidate orientations of a part on a row `uw` long with `uh` of height
 /// available, most preferred first. A part longer than the row but short enough
 /// across it is turned by 90°.
-fn candidates(part: &FlatPart, allow_rotation: bool, uw: f64, uh: f64) -> Vec<Shape> {
-    if !allow_rotation {
-        return vec![Shape::new(&part.outline, 0.0)];
+fn candidates(part: &FlatPart, rotation: Rotation, uw: f64, uh: f64) -> Vec<Shape> {
+    match rotation {
+        Rotation::Off => return vec![Shape::new(&part.outline, 0.0)],
+        Rotation::HalfTurns => {
+            return vec![
+                Shape::new(&part.outline, 0.0),
+                Shape::new(&part.outline, PI),
+            ];
+        }
+        Rotation::Any => {}
     }
     let base = base_angle(part);
     let first = Shape::new(&part.outline, base);
@@ -395,6 +481,78 @@ fn candidates(part: &FlatPart, allow_rotation: bool, uw: f64, uh: f64) -> Vec<Sh
         ];
     }
     vec![first, Shape::new(&part.outline, base + PI)]
+}
+
+/// For the sheet size and row direction of `base`: every triangle turned onto the
+/// edge that makes it tallest within the height of r equal rows, r being how many
+/// rows of the parts' median height (on their longest edge) the sheet holds
+/// ([`tall_candidates`]); `None` when that changes no part.
+fn tall_set(
+    parts: &[FlatPart],
+    spec: &SheetSpec,
+    stock: &[StockSheet],
+    base: &((usize, RowDirection), Vec<Vec<Shape>>),
+) -> Option<Vec<Vec<Shape>>> {
+    let ((k, d), cands) = base;
+    let (vw, vh) = virtual_size([stock[*k].width, stock[*k].height], *d);
+    let (uw, uh) = (vw - 2.0 * spec.margin, vh - 2.0 * spec.margin);
+    let mut heights: Vec<f64> = cands.iter().map(|c| c[0].h).collect();
+    heights.sort_by(f64::total_cmp);
+    let median = heights[heights.len() / 2];
+    let rows = ((uh + spec.spacing) / (median + spec.spacing)).floor();
+    if rows < 1.0 {
+        return None;
+    }
+    let target = (uh - (rows - 1.0) * spec.spacing) / rows;
+    let set: Vec<Vec<Shape>> = parts
+        .iter()
+        .map(|p| tall_candidates(p, spec.rotation, uw, uh, target))
+        .collect();
+    let changed = set
+        .iter()
+        .zip(cands)
+        .any(|(a, b)| (a[0].angle - b[0].angle).abs() > 1e-9);
+    changed.then_some(set)
+}
+
+/// Like [`candidates`], but a triangle lies on the edge that makes it as tall as
+/// possible without exceeding `target` (the height of one of r equal rows on the
+/// sheet): rows of such parts fill the sheet's height where rows on the longest edge
+/// leave a band too low for another row. Other parts, and triangles lower than the
+/// target on no edge, keep [`candidates`].
+fn tall_candidates(
+    part: &FlatPart,
+    rotation: Rotation,
+    uw: f64,
+    uh: f64,
+    target: f64,
+) -> Vec<Shape> {
+    let o = &part.outline;
+    if o.len() != 3 || !rotation.any_angle() {
+        return candidates(part, rotation, uw, uh);
+    }
+    let area = crate::geom::signed_area(o).abs();
+    let mut best: Option<(f64, usize)> = None;
+    for i in 0..3 {
+        let (a, b) = (o[i], o[(i + 1) % 3]);
+        let h = 2.0 * area / (b[0] - a[0]).hypot(b[1] - a[1]);
+        if h <= target && best.is_none_or(|(bh, _)| h > bh) {
+            best = Some((h, i));
+        }
+    }
+    let Some((_, i)) = best else {
+        return candidates(part, rotation, uw, uh);
+    };
+    let (a, b) = (o[i], o[(i + 1) % 3]);
+    let mut angle = -(b[1] - a[1]).atan2(b[0] - a[0]);
+    if crate::geom::signed_area(o) < 0.0 {
+        angle += PI;
+    }
+    let first = Shape::new(o, angle);
+    if first.w > uw {
+        return candidates(part, rotation, uw, uh);
+    }
+    vec![first, Shape::new(o, angle + PI)]
 }
 
 /// The x-range of the points of the horizontal line at height `y` closer than `s` to
@@ -966,20 +1124,9 @@ const EMPTY_TRIES: usize = 3;
 /// layouts where many parts fit the free space but a sheet never empties.
 const EMPTY_SEARCHES_PER_PART: f64 = 0.25;
 
-/// The candidate set of a sheet of `plan`'s size and row direction.
-fn cands_of<'a>(
-    cand_sets: &'a CandSets,
-    stock: &[StockSheet],
-    plan: &SheetPlan,
-) -> &'a [Vec<Shape>] {
-    let k = stock
-        .iter()
-        .position(|s| [s.width, s.height] == plan.size)
-        .unwrap_or(0);
-    cand_sets
-        .iter()
-        .find(|((kk, d), _)| *kk == k && *d == plan.dir)
-        .map_or(&cand_sets[0].1[..], |(_, c)| &c[..])
+/// The candidate set `plan`'s sheet was filled with.
+fn cands_of<'a>(cand_sets: &'a CandSets, plan: &SheetPlan) -> &'a [Vec<Shape>] {
+    &cand_sets[plan.set].1
 }
 
 fn free_sheet(plan: &SheetPlan, parts: &[FlatPart], areas: &[f64], spec: &SheetSpec) -> FreeSheet {
@@ -1036,7 +1183,6 @@ fn fill_gaps(
 fn empty_sheets(
     plans: &mut Vec<SheetPlan>,
     cand_sets: &CandSets,
-    stock: &[StockSheet],
     parts: &[FlatPart],
     spec: &SheetSpec,
 ) {
@@ -1076,7 +1222,7 @@ fn empty_sheets(
                         return false;
                     }
                     budget -= 1;
-                    let cands = &cands_of(cand_sets, stock, &plans[j])[i];
+                    let cands = &cands_of(cand_sets, &plans[j])[i];
                     if let Some(spot) = trial[j].find(cands, &mut iv) {
                         let c = &cands[spot.k];
                         trial[j].add(c, spot, areas[i]);
@@ -1104,6 +1250,8 @@ fn empty_sheets(
 struct SheetPlan {
     size: [f64; 2],
     dir: RowDirection,
+    /// Index of the candidate set (in the [`CandSets`]) the sheet was filled with.
+    set: usize,
     places: Vec<(usize, VPlace)>,
 }
 
@@ -1118,7 +1266,7 @@ fn all_candidates(
     let (uw, uh) = (vw - 2.0 * spec.margin, vh - 2.0 * spec.margin);
     parts
         .iter()
-        .map(|p| candidates(p, spec.allow_rotation, uw, uh))
+        .map(|p| candidates(p, spec.rotation, uw, uh))
         .collect()
 }
 
@@ -1165,8 +1313,10 @@ fn greedy_by_sheet(
     while !remaining.is_empty() {
         // (takes all, sheet area, use, plan)
         let mut best: Option<(bool, f64, f64, SheetPlan)> = None;
-        for ((k, dir), cands) in cand_sets {
-            if left[*k] == Some(0) || (*dir == RowDirection::AlongHeight && !spec.allow_rotation) {
+        for (set, ((k, dir), cands)) in cand_sets.iter().enumerate() {
+            if left[*k] == Some(0)
+                || (*dir == RowDirection::AlongHeight && !spec.rotation.any_angle())
+            {
                 continue;
             }
             let size = [stock[*k].width, stock[*k].height];
@@ -1186,6 +1336,7 @@ fn greedy_by_sheet(
                 let mut trial = SheetPlan {
                     size,
                     dir: *dir,
+                    set,
                     places,
                 };
                 fill_gaps(&mut trial, cands, parts, &areas, &rest, spec, &mut scratch);
@@ -1212,6 +1363,7 @@ fn greedy_by_sheet(
                     SheetPlan {
                         size,
                         dir: *dir,
+                        set,
                         places,
                     },
                 ));
@@ -1230,7 +1382,7 @@ fn greedy_by_sheet(
         let taken: std::collections::HashSet<usize> = plan.places.iter().map(|p| p.0).collect();
         remaining.retain(|i| !taken.contains(i));
         {
-            let cands = cands_of(cand_sets, stock, &plan);
+            let cands = cands_of(cand_sets, &plan);
             let more = fill_gaps(
                 &mut plan,
                 cands,
@@ -1257,6 +1409,7 @@ fn greedy_by_sheet(
 /// the first part that does not fit, each part right of the row's parts.
 fn rows_one_direction(
     cands: &[Vec<Shape>],
+    set: usize,
     spec: &SheetSpec,
     size: [f64; 2],
     dir: RowDirection,
@@ -1277,7 +1430,12 @@ fn rows_one_direction(
             return None;
         }
         remaining.drain(..places.len());
-        plans.push(SheetPlan { size, dir, places });
+        plans.push(SheetPlan {
+            size,
+            dir,
+            set,
+            places,
+        });
     }
     Some(plans)
 }
@@ -1563,20 +1721,48 @@ fn part_fits(part: &FlatPart, spec: &SheetSpec, size: [f64; 2]) -> bool {
         .any(|&d| {
             let (vw, vh) = virtual_size(size, d);
             let (uw, uh) = (vw - 2.0 * spec.margin, vh - 2.0 * spec.margin);
-            candidates(part, spec.allow_rotation, uw, uh)
+            candidates(part, spec.rotation, uw, uh)
                 .iter()
                 .any(|c| c.w <= uw * (1.0 + 1e-12) && c.h <= uh * (1.0 + 1e-12))
         })
 }
 
 /// The constructive start: sheet by sheet, then sheets emptied, then smaller sizes.
+/// With triangles that may turn freely, it runs twice, with rows on the triangles'
+/// longest edges only and with the rows of [`tall_set`] tried too, and keeps the
+/// layout with fewer sheets, then less bought area (the first on a tie): the second
+/// never makes a job worse than the first alone.
 fn construct(
     parts: &[FlatPart],
     spec: &SheetSpec,
     stock: &[StockSheet],
     progress: &mut dyn FnMut(NestProgress),
 ) -> Result<Layout, FabError> {
-    construct_tweaked(parts, spec, stock, &Tweak::default(), progress)
+    let first = construct_tweaked(parts, spec, stock, &Tweak::default(), progress)?;
+    if !(spec.rotation.any_angle() && parts.iter().any(|p| p.outline.len() == 3)) {
+        return Ok(first);
+    }
+    progress(NestProgress::Phase("rows filling the sheet height"));
+    let tall = Tweak {
+        tall_rows: true,
+        ..Tweak::default()
+    };
+    let second = construct_tweaked(parts, spec, stock, &tall, &mut |_| {})?;
+    Ok(if fewer_sheets_or_less_area(&second, &first, parts) {
+        Layout {
+            row_packer_sheets: first.row_packer_sheets,
+            ..second
+        }
+    } else {
+        first
+    })
+}
+
+/// Whether `a` needs fewer sheets than `b`, or as many and less bought area
+/// (relative tolerance 1e-9: a tie is not better).
+fn fewer_sheets_or_less_area(a: &Layout, b: &Layout, parts: &[FlatPart]) -> bool {
+    let (x, y) = (a.stats(parts), b.stats(parts));
+    x.sheets < y.sheets || (x.sheets == y.sheets && x.bought_area < y.bought_area * (1.0 - 1e-9))
 }
 
 /// Variations of the constructive start that the improvement phase tries.
@@ -1589,6 +1775,9 @@ struct Tweak {
     /// With several stock sizes, also choose each sheet's size on its use after the
     /// gap fill (see [`greedy_by_sheet`]) and keep that layout when it is better.
     trial_fill: bool,
+    /// Each sheet also tries rows of triangles turned to fill its height
+    /// ([`tall_set`]) beside the rows on their longest edges.
+    tall_rows: bool,
 }
 
 impl Default for Tweak {
@@ -1598,6 +1787,7 @@ impl Default for Tweak {
             seed: 0,
             lookahead: LOOKAHEAD,
             trial_fill: true,
+            tall_rows: false,
         }
     }
 }
@@ -1647,12 +1837,21 @@ fn construct_tweaked(
     let dirs = [RowDirection::AlongWidth, RowDirection::AlongHeight];
     let cand_sets: Vec<_> = (0..stock.len())
         .flat_map(|k| dirs.iter().map(move |&d| (k, d)))
-        .filter(|&(_, d)| spec.allow_rotation || d == RowDirection::AlongWidth)
+        .filter(|&(_, d)| spec.rotation.any_angle() || d == RowDirection::AlongWidth)
         .map(|(k, d)| {
             let size = [stock[k].width, stock[k].height];
             ((k, d), all_candidates(parts, spec, size, d))
         })
         .collect();
+    let base_sets = cand_sets.len();
+    let mut cand_sets = cand_sets;
+    if tweak.tall_rows {
+        for b in 0..base_sets {
+            if let Some(set) = tall_set(parts, spec, stock, &cand_sets[b]) {
+                cand_sets.push((cand_sets[b].0, set));
+            }
+        }
+    }
     let order = tweak.order(&cand_sets[0].1);
     let mut plans = greedy_by_sheet(
         parts,
@@ -1665,7 +1864,7 @@ fn construct_tweaked(
         progress,
     )?;
     progress(NestProgress::Phase("empty sheets"));
-    empty_sheets(&mut plans, &cand_sets, stock, parts, spec);
+    empty_sheets(&mut plans, &cand_sets, parts, spec);
     let mut best = to_layout(plans, parts, spec);
     // The previous packer on the first unlimited stock size: its count is recorded,
     // and with one unlimited size its layout is kept when it needs fewer sheets.
@@ -1673,11 +1872,11 @@ fn construct_tweaked(
         progress(NestProgress::Phase("row packer"));
         let size = [stock[k].width, stock[k].height];
         let mut row_packer: Option<Layout> = None;
-        for ((kk, dir), cands) in &cand_sets {
+        for (set, ((kk, dir), cands)) in cand_sets.iter().enumerate().take(base_sets) {
             if *kk != k {
                 continue;
             }
-            if let Some(plans) = rows_one_direction(cands, spec, size, *dir) {
+            if let Some(plans) = rows_one_direction(cands, set, spec, size, *dir) {
                 let l = to_layout(plans, parts, spec);
                 // The previous packer's choice between its two directions.
                 if row_packer.as_ref().is_none_or(|r| {
@@ -1718,7 +1917,7 @@ fn construct_tweaked(
     ) else {
         return Ok(best);
     };
-    empty_sheets(&mut plans, &cand_sets, stock, parts, spec);
+    empty_sheets(&mut plans, &cand_sets, parts, spec);
     let other = sheet_sizes::shrink_sheets(to_layout(plans, parts, spec), parts, spec, stock);
     let (a, b) = (other.stats(parts), best.stats(parts));
     let no_worse = a.sheets <= b.sheets && a.bought_area <= b.bought_area * (1.0 + 1e-9);
@@ -1784,7 +1983,7 @@ mod tests {
     use crate::geom::polygon_distance;
 
     /// Near-equilateral triangles of about `side` (±15 %), in the part's own frame.
-    fn panels(n: usize, side: f64) -> Vec<FlatPart> {
+    pub(super) fn panels(n: usize, side: f64) -> Vec<FlatPart> {
         let mut state = 28u64;
         let mut next = move || {
             state = state
@@ -1824,7 +2023,7 @@ mod tests {
             height: 1.5,
             margin: 0.01,
             spacing: 0.003,
-            allow_rotation: true,
+            rotation: Rotation::Any,
         };
         let stock: Vec<StockSheet> = [[3.0, 1.5], [2.5, 1.25], [2.0, 1.0]]
             .iter()
@@ -1868,6 +2067,49 @@ mod tests {
             );
             for j in i + 1..parts.len() {
                 if new.placements[i].sheet == new.placements[j].sheet {
+                    let d = polygon_distance(poly, &placed[j]);
+                    assert!(d >= spec.spacing - 1e-9, "parts {i} and {j} are {d} apart");
+                }
+            }
+        }
+    }
+
+    /// 0.5 m triangles on 3000 × 1500 sheets: three rows on the longest edges leave a
+    /// band of about 0.2 m that no triangle fits; turned onto the edge that makes three
+    /// rows fill the height they need fewer sheets (measured: 1 000 panels, 33 → 31
+    /// sheets), never more, and every part keeps the margins and the spacing.
+    #[test]
+    fn rows_that_fill_the_sheet_height_need_fewer_sheets() {
+        let parts = panels(1000, 0.5);
+        let spec = SheetSpec {
+            width: 3.0,
+            height: 1.5,
+            margin: 0.01,
+            spacing: 0.003,
+            rotation: Rotation::Any,
+        };
+        let longest =
+            construct_tweaked(&parts, &spec, &[], &Tweak::default(), &mut |_| {}).unwrap();
+        let both = construct(&parts, &spec, &[], &mut |_| {}).unwrap();
+        println!(
+            "longest edges {} sheets, with tall rows {}",
+            longest.sheets, both.sheets
+        );
+        assert!(
+            both.sheets < longest.sheets,
+            "{} against {}",
+            both.sheets,
+            longest.sheets
+        );
+        let placed: Vec<Vec<P2>> = (0..parts.len())
+            .map(|i| both.placed_outline(&parts[i], i))
+            .collect();
+        for (i, poly) in placed.iter().enumerate() {
+            let (lo, hi) = bounds(poly);
+            assert!(lo[0] >= 0.01 - 1e-9 && lo[1] >= 0.01 - 1e-9);
+            assert!(hi[0] <= 2.99 + 1e-9 && hi[1] <= 1.49 + 1e-9);
+            for j in i + 1..parts.len() {
+                if both.placements[i].sheet == both.placements[j].sheet {
                     let d = polygon_distance(poly, &placed[j]);
                     assert!(d >= spec.spacing - 1e-9, "parts {i} and {j} are {d} apart");
                 }

@@ -190,21 +190,21 @@ fn tight_spacing_and_small_sheets_still_respect_every_constraint() {
             height: 5.0,
             margin: 0.3,
             spacing: 0.2,
-            allow_rotation: true,
+            rotation: cpmesh_fab::Rotation::Any,
         },
         SheetSpec {
             width: 5.0,
             height: 9.0,
             margin: 0.0,
             spacing: 0.0,
-            allow_rotation: true,
+            rotation: cpmesh_fab::Rotation::Any,
         },
         SheetSpec {
             width: 10.0,
             height: 10.0,
             margin: 0.1,
             spacing: 0.05,
-            allow_rotation: false,
+            rotation: cpmesh_fab::Rotation::Off,
         },
     ] {
         let layout = nest(&parts, &spec).unwrap();
@@ -246,7 +246,7 @@ fn material_use_on_a_hand_checked_case() {
         height: 3.0,
         margin: 0.5,
         spacing: 0.25,
-        allow_rotation: true,
+        rotation: cpmesh_fab::Rotation::Any,
     };
     let layout = nest(&parts, &spec).unwrap();
     check_layout(&parts, &layout);
@@ -305,7 +305,7 @@ fn small_layout_draws_valid_dxf_and_pdf() {
         height: 6.0,
         margin: 0.1,
         spacing: 0.03,
-        allow_rotation: true,
+        rotation: cpmesh_fab::Rotation::Any,
     };
     let layout = nest(&parts, &spec).unwrap();
     check_layout(&parts, &layout);
@@ -591,7 +591,7 @@ fn non_convex_parts_use_their_notches() {
         height: 10.0,
         margin: 0.1,
         spacing: 0.05,
-        allow_rotation: true,
+        rotation: cpmesh_fab::Rotation::Any,
     };
     let layout = nest(&parts, &spec).unwrap();
     check_layout(&parts, &layout);
@@ -706,7 +706,7 @@ fn improvement_never_adds_sheets_and_repeats_exactly() {
         height: 6.0,
         margin: 0.1,
         spacing: 0.05,
-        allow_rotation: true,
+        rotation: cpmesh_fab::Rotation::Any,
     };
     let stock = [
         StockSheet {
@@ -790,4 +790,70 @@ fn bad_parts_are_named_before_nesting() {
         err.contains("smaller edge length") && err.contains("larger stock"),
         "{err}"
     );
+}
+
+/// Half turns only: every part lies at 0° or 180°, and the layout keeps every kerf and
+/// margin.
+#[test]
+fn half_turns_only_turn_parts_by_zero_or_half_a_turn() {
+    use cpmesh_fab::{Rotation, nest_stock};
+    let parts = plates(40, 5);
+    let spec = SheetSpec {
+        width: 12.0,
+        height: 6.0,
+        margin: 0.1,
+        spacing: 0.05,
+        rotation: Rotation::HalfTurns,
+    };
+    let layout = nest_stock(&parts, &spec, &[]).unwrap();
+    check_layout(&parts, &layout);
+    for p in &layout.placements {
+        let d = p.rotation_deg();
+        // 1e-9°: the angles are 0 and π exactly, up to normalising.
+        assert!(
+            d.abs() < 1e-9 || (d - 180.0).abs() < 1e-9,
+            "a part turned by {d}°"
+        );
+    }
+}
+
+/// The kerf bound by hand: four unit squares 0.2 apart cannot share a 2.1 × 2.1 usable
+/// area (they need 2.2 × 2.2), though their area (4) is below its 4.41. Each square's
+/// 0.1-neighbourhood has 1 + 4 · 0.1 + π 0.01 = 1.4314, four of them 5.7257, more than
+/// the grown usable area 4.41 + 0.2 · 4.2 + π 0.01 = 5.2814: 2 sheets, where the area
+/// bound says 1. Without spacing both bounds agree.
+#[test]
+fn kerf_bound_counts_the_spacing_exactly() {
+    use cpmesh_fab::{Rotation, kerf_lower_bound};
+    let square: Vec<P2> = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+    let parts: Vec<FlatPart> = (0..4)
+        .map(|i| part(format!("S{i}"), square.clone()))
+        .collect();
+    let mut spec = SheetSpec {
+        width: 2.3,
+        height: 2.3,
+        margin: 0.1,
+        spacing: 0.2,
+        rotation: Rotation::Any,
+    };
+    assert_eq!(kerf_lower_bound(&parts, &spec, &[[2.3, 2.3]]), 2);
+    // A 2.4 × 2.4 sheet (usable 2.2 × 2.2) holds them: the bound must allow 1.
+    assert_eq!(kerf_lower_bound(&parts, &spec, &[[2.4, 2.4]]), 1);
+    spec.spacing = 0.0;
+    assert_eq!(kerf_lower_bound(&parts, &spec, &[[2.3, 2.3]]), 1);
+    // An L-shaped (non-convex) part counts with its area alone.
+    let l_shape = vec![
+        [0.0, 0.0],
+        [2.0, 0.0],
+        [2.0, 1.0],
+        [1.0, 1.0],
+        [1.0, 2.0],
+        [0.0, 2.0],
+    ];
+    let spec = SheetSpec {
+        spacing: 0.2,
+        ..spec
+    };
+    let parts = vec![part("L".into(), l_shape)];
+    assert_eq!(kerf_lower_bound(&parts, &spec, &[[1.9, 1.9]]), 1);
 }

@@ -46,7 +46,7 @@ use cpmesh_cp::CpMesh;
 use cpmesh_export::{DxfSheetWriter, Paper, PdfOptions, PdfWriter, TitleBlock};
 use cpmesh_fab::{
     CsvTable, DrawOptions, FabError, FigureRole, FlatPart, Layout, LayoutStats, NestOptions,
-    NestProgress, PanelOptions, PartSet, Report, ReportFigure, SheetSpec, StockSheet,
+    NestProgress, PanelOptions, PartSet, Report, ReportFigure, Rotation, SheetSpec, StockSheet,
     draw_sheets_with, nest_stock_with, panels_csv, panels_dxf3d, panels_from_cp, panels_obj,
     sheet_name,
 };
@@ -229,6 +229,9 @@ struct SheetOpts {
     /// Parts may be turned in the plane (never mirrored)
     #[option(default = true)]
     allow_rotation: bool,
+    /// With allow_rotation: "any" angle, or "half_turns" (0° and 180° only, e.g. to keep a grain or print direction along the sheet)
+    #[option(default = "any", values = ["any", "half_turns"])]
+    turns: String,
     /// Largest part-label height (a length); labels shrink to fit their part
     #[option(ty = "length", default = "25 mm", min = 0.0)]
     label_height: f64,
@@ -481,7 +484,11 @@ impl Stage for Sheets {
             height: o.sheet_height,
             margin: o.margin,
             spacing: o.spacing,
-            allow_rotation: o.allow_rotation,
+            rotation: match (o.allow_rotation, o.turns.as_str()) {
+                (false, _) => Rotation::Off,
+                (true, "half_turns") => Rotation::HalfTurns,
+                (true, _) => Rotation::Any,
+            },
         };
         let stock_at = ctx.option_location("stock");
         let stock: Vec<StockSheet> = o
@@ -698,10 +705,10 @@ impl Stage for Sheets {
                 stats.sheets_lower_bound,
                 len(spec.margin),
                 len(spec.spacing),
-                if spec.allow_rotation {
-                    "allowed"
-                } else {
-                    "not allowed"
+                match spec.rotation {
+                    Rotation::Any => "allowed",
+                    Rotation::HalfTurns => "half turns only",
+                    Rotation::Off => "not allowed",
                 }
             ),
             format!("Parts: {} (area {:.4} {um}2)", stats.parts, stats.part_area),
@@ -811,6 +818,7 @@ impl Stage for Sheets {
         ctx.metric("sheets", stats.sheets);
         ctx.metric("sheets_to_buy", &to_buy);
         ctx.metric("sheets_lower_bound", stats.sheets_lower_bound);
+        ctx.metric("sheets_kerf_bound", stats.sheets_kerf_bound);
         // The previous row packer's count (one unlimited sheet size only): never fewer.
         ctx.metric("row_packer_sheets", layout.row_packer_sheets);
         ctx.metric(
@@ -1028,6 +1036,12 @@ mod tests {
             "Parts may be turned in the plane (never mirrored)",
         )
         .default("true"),
+        OptionSpec::one_of(
+            "turns",
+            &["any", "half_turns"],
+            "With allow_rotation: \"any\" angle, or \"half_turns\" (0° and 180° only, e.g. to keep a grain or print direction along the sheet)",
+        )
+        .default("\"any\""),
         OptionSpec::length(
             "label_height",
             "Largest part-label height (a length); labels shrink to fit their part",

@@ -167,7 +167,7 @@ pub fn check_parts_fit(
             p.outline.len() >= 3
                 && !usable
                     .iter()
-                    .any(|&u| fits(&p.outline, u, spec.allow_rotation))
+                    .any(|&u| fits(&p.outline, u, spec.rotation.any_angle()))
         })
         .collect();
     if too_large.is_empty() {
@@ -175,7 +175,7 @@ pub fn check_parts_fit(
     }
     let extents: Vec<[f64; 2]> = too_large
         .iter()
-        .map(|p| best_extents(&p.outline, spec.allow_rotation))
+        .map(|p| best_extents(&p.outline, spec.rotation.any_angle()))
         .collect();
     let (worst, e) = too_large
         .iter()
@@ -269,7 +269,7 @@ pub fn sanity_warnings(
     let mut longer: Vec<f64> = Vec::new();
     let mut areas: Vec<f64> = Vec::new();
     for p in parts {
-        let e = best_extents(&p.outline, spec.allow_rotation);
+        let e = best_extents(&p.outline, spec.rotation.any_angle());
         shorter.push(e[0].min(e[1]));
         longer.push(e[0].max(e[1]));
         areas.push(e[0] * e[1]);
@@ -399,7 +399,7 @@ mod tests {
             height: h,
             margin: 10.0,
             spacing: 3.0,
-            allow_rotation: true,
+            rotation: cpmesh_fab::Rotation::Any,
         }
     }
 

@@ -96,6 +96,32 @@ impl FreeSheet {
         f
     }
 
+    /// A sheet `w` × `h` in its own frame (not a row frame) holding the placed
+    /// outlines `placed` with their `areas`; `s` as in [`FreeSheet::new`].
+    pub fn from_placed(
+        placed: Vec<Vec<P2>>,
+        areas: &[f64],
+        w: f64,
+        h: f64,
+        m: f64,
+        s: f64,
+    ) -> Self {
+        let mut f = FreeSheet {
+            vw: w,
+            vh: h,
+            m,
+            s,
+            items: Vec::new(),
+            tallest: 0.0,
+            free_area: (w - 2.0 * m) * (h - 2.0 * m),
+            part_area: 0.0,
+        };
+        for (pts, &a) in placed.into_iter().zip(areas) {
+            f.push(pts, a);
+        }
+        f
+    }
+
     fn push(&mut self, pts: Vec<P2>, area: f64) {
         let (lo, hi) = bounds(&pts);
         self.tallest = self.tallest.max(hi[1] - lo[1]);

@@ -12,6 +12,14 @@
 //! so kerf, margins, arcs, no mirroring and the half-turn pairs hold as they do there,
 //! and the sheet count and bought area never grow.
 //!
+//! The second move, tried first after every change, drains one of the emptiest
+//! sheets ([`drain`]): each of its parts goes bottom-left into a hole of another
+//! sheet at any of a set of angles (each long hull edge along each side of the sheet,
+//! and a 15° grid: the row nester's gap fill knows only the rows' two orientations),
+//! with the exact forbidden shifts of the gap fill, so kerf and margins hold exactly;
+//! the move is kept only when the sheet empties. Each orientation tried counts as a
+//! place search against the budget.
+//!
 //! What was taken from jagua-rs and sparrow (read for this, not depended on): sparrow
 //! improves a complete layout under a fixed budget and keeps the best, and steers
 //! with a deterministic seeded generator so a run can be repeated; its separator moves
@@ -21,8 +29,13 @@
 
 use std::time::{Duration, Instant};
 
-use super::{Layout, NestOptions, NestProgress, SheetSpec, StockSheet, Tweak, construct_tweaked};
+use super::fill::FreeSheet;
+use super::{
+    Layout, NestOptions, NestProgress, Placement, Rotation, Shape, SheetSpec, StockSheet, Tweak,
+    construct_tweaked, kerf, normalize,
+};
 use crate::FlatPart;
+use crate::geom::P2;
 
 /// A move failing this many times in a row (and at least this many per sheet) ends
 /// the phase early: nothing improves any more.
@@ -188,10 +201,17 @@ pub(super) fn improve(
     let mut rng = SplitMix::new(options.seed);
     let mut cur = start;
     let mut fails = 0usize;
+    let shapes: Vec<Vec<Shape>> = parts
+        .iter()
+        .map(|p| free_shapes(p, spec.rotation))
+        .collect();
+    // The layout changed since the emptiest sheets were last drained.
+    let mut drain_due = true;
     loop {
         let n = cur.sheets;
+        let spent = super::evaluations() - evals0;
         if n < 2
-            || super::evaluations() - evals0 >= budget
+            || spent >= budget
             || fails >= PATIENCE.max(PATIENCE_PER_SHEET * n)
             || t0.elapsed() >= limit
         {
@@ -203,6 +223,25 @@ pub(super) fn improve(
             .collect();
         let mut by_fill: Vec<usize> = (0..n).collect();
         by_fill.sort_by(|&a, &b| fill[a].total_cmp(&fill[b]).then(a.cmp(&b)));
+        if drain_due {
+            drain_due = false;
+            let mut left = budget - spent;
+            let drained = by_fill
+                .iter()
+                .take(DRAIN_TRIES)
+                .find_map(|&e| drain(&cur, parts, &areas, spec, &shapes, e, &mut left));
+            if let Some(l) = drained {
+                cur = l;
+                drain_due = true;
+                fails = 0;
+                let bought = cur.sheet_sizes.iter().map(|s| s[0] * s[1]).sum();
+                progress(NestProgress::Improved {
+                    sheets: cur.sheets,
+                    bought_area: bought,
+                });
+                continue;
+            }
+        }
         let mut pool = vec![by_fill[rng.below(2.min(n))]];
         let partners = 1 + rng.below(3.min(n - 1));
         while pool.len() < 1 + partners {
@@ -223,6 +262,7 @@ pub(super) fn improve(
             // One packing per move: the budget buys more moves than a second
             // size choice per move would.
             trial_fill: false,
+            tall_rows: rng.below(2) == 1,
         };
         let sub_stock = stock_for_pool(stock, &cur, &pool);
         let Ok(relaid) = construct_tweaked(&sub, spec, &sub_stock, &tweak, &mut |_| {}) else {
@@ -239,6 +279,7 @@ pub(super) fn improve(
             continue;
         }
         fails = 0;
+        drain_due = true;
         let strictly = new.sheets < old.sheets || new.bought < old.bought * (1.0 - 1e-9);
         cur = merge(&cur, &pool, &pool_parts, &relaid);
         if strictly {
@@ -250,4 +291,243 @@ pub(super) fn improve(
         }
     }
     cur
+}
+
+/// How many of the emptiest sheets a drain tries (each after every change).
+const DRAIN_TRIES: usize = 3;
+
+/// Angles of a fixed grid every free placement tries besides the edge-aligned ones.
+const ANGLE_GRID: usize = 24;
+
+/// Edges of a part's convex hull that are aligned with the sheet's sides, longest first.
+const ALIGNED_EDGES: usize = 6;
+
+/// The orientations a part may take when it is put into the holes of a finished
+/// layout: with any angle allowed, each of its longest hull edges along each of the
+/// four sides of the sheet (on the bottom, on the left, ...) and a grid of
+/// [`ANGLE_GRID`] angles; with half turns 0° and 180°; else as drawn.
+pub(super) fn free_shapes(part: &FlatPart, rotation: Rotation) -> Vec<Shape> {
+    let o = &part.outline;
+    let mut angles: Vec<f64> = match rotation {
+        Rotation::Off => vec![0.0],
+        Rotation::HalfTurns => vec![0.0, std::f64::consts::PI],
+        Rotation::Any => {
+            let hull = crate::geom::convex_hull(o);
+            let n = hull.len();
+            let mut edges: Vec<(f64, f64)> = (0..n)
+                .map(|i| {
+                    let (a, b) = (hull[i], hull[(i + 1) % n]);
+                    (
+                        (b[0] - a[0]).hypot(b[1] - a[1]),
+                        -(b[1] - a[1]).atan2(b[0] - a[0]),
+                    )
+                })
+                .collect();
+            edges.sort_by(|a, b| b.0.total_cmp(&a.0));
+            let mut v = Vec::new();
+            for &(_, a) in edges.iter().take(ALIGNED_EDGES) {
+                for q in 0..4 {
+                    v.push(normalize(a + q as f64 * std::f64::consts::FRAC_PI_2));
+                }
+            }
+            let step = std::f64::consts::TAU / ANGLE_GRID as f64;
+            v.extend((0..ANGLE_GRID).map(|k| normalize(k as f64 * step)));
+            v
+        }
+    };
+    // Orientations closer than a micro-radian are one.
+    angles.sort_by(f64::total_cmp);
+    angles.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+    if angles.len() > 1
+        && (angles[0] + std::f64::consts::TAU - angles[angles.len() - 1]).abs() < 1e-6
+    {
+        angles.pop();
+    }
+    angles.into_iter().map(|a| Shape::new(o, a)).collect()
+}
+
+/// Sheet `target` of `cur` emptied into the holes of the other sheets: every part of
+/// it, largest first, goes to the bottom-left place, at any orientation of
+/// `shapes[part]`, on the first other sheet with room (the exact forbidden shifts of
+/// the gap fill keep the spacing and the margins). `None` when a part finds no place
+/// or the search spends `budget` (place searches, one per orientation tried).
+fn drain(
+    cur: &Layout,
+    parts: &[FlatPart],
+    areas: &[f64],
+    spec: &SheetSpec,
+    shapes: &[Vec<Shape>],
+    target: usize,
+    budget: &mut u64,
+) -> Option<Layout> {
+    let n = cur.sheets;
+    let mut on: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (i, pl) in cur.placements.iter().enumerate() {
+        on[pl.sheet].push(i);
+    }
+    let mut frees: Vec<Option<FreeSheet>> = (0..n)
+        .map(|j| {
+            (j != target).then(|| {
+                let [w, h] = cur.sheet_sizes[j];
+                let placed: Vec<Vec<P2>> = on[j]
+                    .iter()
+                    .map(|&i| cur.placed_outline(&parts[i], i))
+                    .collect();
+                let a: Vec<f64> = on[j].iter().map(|&i| areas[i]).collect();
+                FreeSheet::from_placed(placed, &a, w, h, spec.margin, kerf(spec, w, h))
+            })
+        })
+        .collect();
+    let mut items = on[target].clone();
+    items.sort_by(|&a, &b| areas[b].total_cmp(&areas[a]).then(a.cmp(&b)));
+    let mut moved: Vec<(usize, Placement)> = Vec::new();
+    let mut iv = Vec::new();
+    for &i in &items {
+        let mut found = None;
+        for (j, f) in frees.iter_mut().enumerate() {
+            let Some(f) = f else { continue };
+            if f.free_area < areas[i] {
+                continue;
+            }
+            let cost = shapes[i].len() as u64;
+            if *budget < cost {
+                return None;
+            }
+            *budget -= cost;
+            for _ in 1..cost {
+                super::count_evaluation();
+            }
+            if let Some(spot) = f.find(&shapes[i], &mut iv) {
+                let c = &shapes[i][spot.k];
+                f.add(c, spot, areas[i]);
+                let v = spot.vplace(c);
+                found = Some(Placement {
+                    sheet: j,
+                    x: v.t[0],
+                    y: v.t[1],
+                    rotation: normalize(v.angle),
+                });
+                break;
+            }
+        }
+        moved.push((i, found?));
+    }
+    let mut out = cur.clone();
+    for (i, pl) in moved {
+        out.placements[i] = pl;
+    }
+    for pl in &mut out.placements {
+        if pl.sheet > target {
+            pl.sheet -= 1;
+        }
+    }
+    out.sheet_sizes.remove(target);
+    out.rows.remove(target);
+    out.sheets -= 1;
+    Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::{bounds, polygon_distance};
+    use crate::nest::{construct, tests::panels};
+
+    /// Every part inside its sheet's margins and at least the spacing from every other
+    /// part of its sheet (exact polygon distance; 1e-9 of the sheet size for rounding).
+    fn assert_valid(layout: &Layout, parts: &[FlatPart]) {
+        let spec = &layout.spec;
+        let placed: Vec<Vec<P2>> = (0..parts.len())
+            .map(|i| layout.placed_outline(&parts[i], i))
+            .collect();
+        for (i, poly) in placed.iter().enumerate() {
+            let s = layout.placements[i].sheet;
+            assert!(s < layout.sheets);
+            let [w, h] = layout.sheet_sizes[s];
+            let tol = 1e-9 * w.max(h);
+            let (lo, hi) = bounds(poly);
+            assert!(
+                lo[0] >= spec.margin - tol
+                    && lo[1] >= spec.margin - tol
+                    && hi[0] <= w - spec.margin + tol
+                    && hi[1] <= h - spec.margin + tol,
+                "part {i} outside the margins"
+            );
+            for j in i + 1..parts.len() {
+                if layout.placements[j].sheet == s {
+                    let d = polygon_distance(poly, &placed[j]);
+                    assert!(d >= spec.spacing - tol, "parts {i} and {j} are {d} apart");
+                }
+            }
+        }
+    }
+
+    fn spec() -> SheetSpec {
+        SheetSpec {
+            width: 3.0,
+            height: 1.5,
+            margin: 0.01,
+            spacing: 0.003,
+            rotation: Rotation::Any,
+        }
+    }
+
+    /// A layout of `parts` with `extra` alone on one more sheet, at the margin corner.
+    fn with_extra_sheet(parts: &mut Vec<FlatPart>, extra: FlatPart) -> Layout {
+        let spec = spec();
+        let mut l = construct(parts, &spec, &[], &mut |_| {}).unwrap();
+        let (lo, _) = bounds(&extra.outline);
+        l.placements.push(Placement {
+            sheet: l.sheets,
+            x: spec.margin - lo[0],
+            y: spec.margin - lo[1],
+            rotation: 0.0,
+        });
+        l.sheet_sizes.push([spec.width, spec.height]);
+        l.rows.push(l.rows[0]);
+        l.sheets += 1;
+        parts.push(extra);
+        l
+    }
+
+    /// A small part alone on a sheet goes into a hole of the others: the sheet is
+    /// dropped, every part keeps its kerf and margins, and the same input drains the
+    /// same way twice.
+    #[test]
+    fn a_drained_sheet_keeps_every_kerf() {
+        let mut parts = panels(60, 0.5);
+        let small = panels(1, 0.12).pop().unwrap();
+        let l = with_extra_sheet(&mut parts, small);
+        assert_valid(&l, &parts);
+        let areas: Vec<f64> = parts.iter().map(FlatPart::area).collect();
+        let shapes: Vec<Vec<Shape>> = parts
+            .iter()
+            .map(|p| free_shapes(p, Rotation::Any))
+            .collect();
+        let target = l.sheets - 1;
+        let mut budget = u64::MAX;
+        let d = drain(&l, &parts, &areas, &spec(), &shapes, target, &mut budget)
+            .expect("a 0.12 m triangle fits a hole of the 0.5 m rows");
+        assert_eq!(d.sheets, l.sheets - 1);
+        assert_valid(&d, &parts);
+        let mut budget = u64::MAX;
+        let again = drain(&l, &parts, &areas, &spec(), &shapes, target, &mut budget).unwrap();
+        assert_eq!(d, again);
+    }
+
+    /// A part larger than any hole leaves its sheet where it is.
+    #[test]
+    fn a_part_without_a_hole_keeps_its_sheet() {
+        let mut parts = panels(60, 0.5);
+        let large = panels(1, 1.4).pop().unwrap();
+        let l = with_extra_sheet(&mut parts, large);
+        let areas: Vec<f64> = parts.iter().map(FlatPart::area).collect();
+        let shapes: Vec<Vec<Shape>> = parts
+            .iter()
+            .map(|p| free_shapes(p, Rotation::Any))
+            .collect();
+        let mut budget = u64::MAX;
+        let target = l.sheets - 1;
+        assert!(drain(&l, &parts, &areas, &spec(), &shapes, target, &mut budget).is_none());
+    }
 }
