@@ -225,11 +225,19 @@ pub(super) fn improve(
         by_fill.sort_by(|&a, &b| fill[a].total_cmp(&fill[b]).then(a.cmp(&b)));
         if drain_due {
             drain_due = false;
-            let mut left = budget - spent;
+            // Each drain may spend a share of the whole budget, so that re-nests
+            // keep most of it where sheets are too full to drain.
             let drained = by_fill
                 .iter()
                 .take(DRAIN_TRIES)
-                .find_map(|&e| drain(&cur, parts, &areas, spec, &shapes, e, &mut left));
+                .filter(|&&e| {
+                    cur.placements.iter().filter(|p| p.sheet == e).count() <= DRAIN_MAX_PARTS
+                })
+                .find_map(|&e| {
+                    let spent = super::evaluations() - evals0;
+                    let mut left = (budget - spent.min(budget)).min(budget / DRAIN_SHARE);
+                    drain(&cur, parts, &areas, spec, &shapes, e, &mut left)
+                });
             if let Some(l) = drained {
                 cur = l;
                 drain_due = true;
@@ -295,6 +303,14 @@ pub(super) fn improve(
 
 /// How many of the emptiest sheets a drain tries (each after every change).
 const DRAIN_TRIES: usize = 3;
+
+/// A sheet with more parts is not drained: the holes of full sheets take a few parts,
+/// not a sheet of them (the default panels' least full sheet holds 28 at 71 %), and
+/// each part costs a search over every other sheet.
+const DRAIN_MAX_PARTS: usize = 40;
+
+/// Each drain attempt may spend at most 1/DRAIN_SHARE of the improvement's budget.
+const DRAIN_SHARE: u64 = 8;
 
 /// Angles of a fixed grid every free placement tries besides the edge-aligned ones.
 const ANGLE_GRID: usize = 24;
