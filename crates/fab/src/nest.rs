@@ -1739,12 +1739,15 @@ fn construct(
     progress: &mut dyn FnMut(NestProgress),
 ) -> Result<Layout, FabError> {
     let first = construct_tweaked(parts, spec, stock, &Tweak::default(), progress)?;
-    if !(spec.rotation.any_angle() && parts.iter().any(|p| p.outline.len() == 3)) {
+    if !(spec.rotation.any_angle() && rows_of_one_height(parts)) {
         return Ok(first);
     }
     progress(NestProgress::Phase("rows filling the sheet height"));
+    // One sheet-by-sheet pass (no second size choice on the final use, no run on
+    // the largest size alone): the second run costs about what the first does.
     let tall = Tweak {
         tall_rows: true,
+        trial_fill: false,
         ..Tweak::default()
     };
     let second = construct_tweaked(parts, spec, stock, &tall, &mut |_| {})?;
@@ -1757,6 +1760,28 @@ fn construct(
         first
     })
 }
+
+/// Whether the parts are triangles of about one height on their longest edges (the
+/// 90th percentile at most [`TALL_SPREAD`] times the 10th), the case where one row
+/// height for all parts can fill a sheet: on mixed triangles (nest_mixed, heights
+/// 0.3–1.35 m) the second run gained nothing and doubled the start's time.
+fn rows_of_one_height(parts: &[FlatPart]) -> bool {
+    let mut h: Vec<f64> = parts
+        .iter()
+        .filter(|p| p.outline.len() == 3)
+        .map(|p| Shape::new(&p.outline, base_angle(p)).h)
+        .collect();
+    if h.len() < parts.len() / 2 || h.is_empty() {
+        return false;
+    }
+    h.sort_by(f64::total_cmp);
+    let n = h.len();
+    h[(9 * n / 10).min(n - 1)] <= TALL_SPREAD * h[n / 10]
+}
+
+/// See [`rows_of_one_height`]: the default job's panels have 1.31, the 0.5 m
+/// triangles (±15 %) about 1.3, nest_mixed's about 2.7.
+const TALL_SPREAD: f64 = 1.6;
 
 /// Whether `a` needs fewer sheets than `b`, or as many and less bought area
 /// (relative tolerance 1e-9: a tie is not better).
