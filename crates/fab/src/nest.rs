@@ -51,7 +51,8 @@
 //! shifts; after all sheets, the least full sheets are emptied into the others when
 //! every one of their parts finds such a place, which drops a sheet.
 //!
-//! Triangles that may turn freely are nested twice: as above, and with every sheet
+//! Triangles of about one height that may turn freely ([`rows_of_one_height`]) are
+//! nested twice: as above, and with every sheet
 //! also trying rows of triangles turned onto the edge that makes them as tall as r
 //! equal rows of the sheet allow (r from the parts' median height, [`tall_set`]):
 //! three rows of 0.43 m on their longest edges leave a 0.2 m band of a 1.48 m usable

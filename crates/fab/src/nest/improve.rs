@@ -18,7 +18,8 @@
 //! and a 15° grid: the row nester's gap fill knows only the rows' two orientations),
 //! with the exact forbidden shifts of the gap fill, so kerf and margins hold exactly;
 //! the move is kept only when the sheet empties. Each orientation tried counts as a
-//! place search against the budget.
+//! place search against the budget; sheets of more than [`DRAIN_MAX_PARTS`] parts
+//! are not drained, and one attempt spends at most 1/[`DRAIN_SHARE`] of the budget.
 //!
 //! What was taken from jagua-rs and sparrow (read for this, not depended on): sparrow
 //! improves a complete layout under a fixed budget and keeps the best, and steers
