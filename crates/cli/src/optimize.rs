@@ -41,6 +41,10 @@ pub struct OptimizeArgs {
     /// With --remesh: target face count (default: the input's).
     #[arg(long, requires = "remesh")]
     pub remesh_faces: Option<usize>,
+    /// With --remesh: how the start is made (see `cpmesh remesh --strategy`): auto (a
+    /// lattice fitted to Φ's conformal modulus on an annulus), isotropic, or annulus.
+    #[arg(long, requires = "remesh", default_value = "auto", value_parser = clap::builder::PossibleValuesParser::new(cpmesh_remesh::Strategy::NAMES))]
+    pub remesh_strategy: String,
     /// Fan-split polygon faces of the input (and of --reference) into triangles first
     /// (from each polygon's first vertex; exact for convex polygons) instead of
     /// refusing them.
@@ -227,14 +231,17 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
             (mesh, surface, out)
         }
     };
-    let mesh = if a.remesh {
+    let (mesh, remesh_report) = if a.remesh {
         let choices = crate::remesh::RemeshChoices {
             faces: a.remesh_faces,
+            strategy: a.remesh_strategy.clone(),
             ..Default::default()
         };
-        crate::remesh::remesh_for_optimize(&mesh, &choices, !a.quiet && !a.json)?
+        let (mesh, report) =
+            crate::remesh::remesh_for_optimize(&mesh, &choices, !a.quiet && !a.json)?;
+        (mesh, Some(report))
     } else {
-        mesh
+        (mesh, None)
     };
     if output.extension().and_then(|e| e.to_str()) != Some("obj") {
         bail!("output {} must be an .obj file", output.display());
@@ -291,10 +298,13 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
     )
     .with_context(|| format!("writing {}", output.display()))?;
     if a.json {
-        println!(
-            "{}",
-            serde_json::to_string(&summary_json(&result, &output))?
-        );
+        let mut j = summary_json(&result, &output);
+        if let Some(r) = &remesh_report {
+            // What the remesh measured of Φ's modulus before the start was made (the
+            // summary's `modulus` is the start's and the result's).
+            j["remesh"] = serde_json::json!({ "faces": r.output.faces, "annulus": r.annulus });
+        }
+        println!("{}", serde_json::to_string(&j)?);
     } else {
         print_table(&result, &output);
     }
@@ -482,11 +492,12 @@ fn print_coverage(s: &cpmesh_cp::CpSummary) {
     }
     if let Some(m) = &s.modulus {
         println!(
-            "annulus modulus (height / circumference): Φ {:.4}, connectivity {:.4} (mismatch {:+.2} %), result {:.4}",
+            "annulus modulus (height / circumference): Φ {:.4}, start's connectivity {:.4} (mismatch {:+.3} %), result {:.4} ({:+.3} %)",
             m.phi,
             m.connectivity,
             100.0 * m.mismatch,
-            m.result
+            m.result,
+            100.0 * m.result_mismatch
         );
     }
     println!(

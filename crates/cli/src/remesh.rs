@@ -37,6 +37,11 @@ pub struct RemeshChoices {
     /// any work; about 1.4 kB of memory per face).
     #[arg(long, default_value_t = cpmesh_remesh::DEFAULT_MAX_FACES)]
     pub max_faces: usize,
+    /// How the output is made: auto (a lattice fitted to Φ's conformal modulus where Φ is
+    /// an annulus, a tube: both its loops can then stay on ∂Φ; isotropic elsewhere),
+    /// isotropic, or annulus (the lattice or an error).
+    #[arg(long, default_value = "auto", value_parser = clap::builder::PossibleValuesParser::new(cpmesh_remesh::Strategy::NAMES))]
+    pub strategy: String,
 }
 
 impl Default for RemeshChoices {
@@ -51,6 +56,7 @@ impl Default for RemeshChoices {
             corner_angle: RemeshOptions::default().corner_angle_deg,
             lloyd_iterations: None,
             max_faces: cpmesh_remesh::DEFAULT_MAX_FACES,
+            strategy: cpmesh_remesh::Strategy::NAMES[0].into(),
         }
     }
 }
@@ -85,6 +91,7 @@ impl RemeshChoices {
             corner_angle_deg: self.corner_angle,
             lloyd_iterations: self.lloyd_iterations,
             max_faces: self.max_faces,
+            strategy: cpmesh_remesh::Strategy::from_name(&self.strategy)?,
             ..RemeshOptions::default()
         })
     }
@@ -228,10 +235,40 @@ fn refinement_note(r: &RemeshReport) -> Option<String> {
     corners.or(coarse)
 }
 
+/// The annulus step's line: Φ's modulus, the isotropic remesh's mismatch, and the
+/// lattice's (or why the isotropic remesh was kept).
+pub(crate) fn annulus_line(r: &RemeshReport) -> Option<String> {
+    let a = r.annulus.as_ref()?;
+    let before = format!(
+        "annulus modulus (height / circumference): Φ {:.4}; an isotropic remesh {:.4} (mismatch {:+.2} %)",
+        a.modulus_phi,
+        a.isotropic_modulus,
+        100.0 * a.isotropic_mismatch
+    );
+    Some(if a.lattice {
+        format!(
+            "{before}, the lattice of {} segments × {} rings {:.4} (mismatch {:+.3} %, edges spread {:.2}×): the output",
+            a.segments,
+            a.rings,
+            a.lattice_modulus,
+            100.0 * a.lattice_mismatch,
+            a.edge_spread
+        )
+    } else {
+        format!(
+            "{before}: kept, no lattice ({})",
+            a.reason.as_deref().unwrap_or("")
+        )
+    })
+}
+
 fn print_report(r: &RemeshReport, d: &cpmesh_remesh::Distances) {
     let q = &r.quality;
     if let Some(note) = refinement_note(r) {
         println!("{note}");
+    }
+    if let Some(line) = annulus_line(r) {
+        println!("{line}");
     }
     println!(
         "remeshed: {} → {} vertices, {} → {} faces; χ {} → {}, boundary loops {} → {}",
@@ -284,7 +321,7 @@ pub fn remesh_for_optimize(
     mesh: &TriMesh,
     choices: &RemeshChoices,
     verbose: bool,
-) -> Result<TriMesh> {
+) -> Result<(TriMesh, RemeshReport)> {
     let out = remesh(mesh, &choices.options()?).context("remeshing the input")?;
     if verbose {
         let q = &out.report.quality;
@@ -300,11 +337,14 @@ pub fn remesh_for_optimize(
         if let Some(note) = refinement_note(&out.report) {
             eprintln!("{note}");
         }
+        if let Some(line) = annulus_line(&out.report) {
+            eprintln!("{line}");
+        }
     }
     if verbose {
         warn_below_the_bar(&out.report);
     }
-    Ok(out.mesh)
+    Ok((out.mesh, out.report))
 }
 
 #[derive(clap::Args)]

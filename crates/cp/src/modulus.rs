@@ -26,148 +26,15 @@ pub struct ModulusReport {
     /// connectivity / phi − 1: above 0 the connectivity is too long for Φ (too many rings
     /// for its segments), below 0 too short.
     pub mismatch: f64,
-}
-
-/// The edge weights of the Dirichlet form: ½ (cot α + cot β) over the edge's opposite
-/// corners, with the geometry of `positions`, or 1/√3 per face without it.
-fn weights(positions: Option<&[DVec3]>, topology: &Topology) -> Vec<f64> {
-    topology
-        .edges()
-        .iter()
-        .map(|e| {
-            e.opposite
-                .iter()
-                .flatten()
-                .map(|&o| match positions {
-                    None => 0.5 / 3f64.sqrt(),
-                    Some(p) => {
-                        let [a, b] = e.v.map(|v| p[v as usize]);
-                        let c = p[o as usize];
-                        let (u, w) = (a - c, b - c);
-                        0.5 * u.dot(w) / u.cross(w).length().max(f64::MIN_POSITIVE)
-                    }
-                })
-                .sum()
-        })
-        .collect()
+    /// result / phi − 1: how far the exact mesh's own modulus is from Φ's (with both
+    /// loops on ∂Φ it cannot differ much; a loop that left ∂Φ shows here).
+    pub result_mismatch: f64,
 }
 
 /// The modulus 1/E of a mesh with exactly two boundary loops (`None` otherwise, or when
-/// the harmonic function does not converge), see the module doc.
-pub fn annulus_modulus(positions: Option<&[DVec3]>, topology: &Topology) -> Option<f64> {
-    let loops = topology.boundary_loops();
-    if loops.len() != 2 || topology.components().len() != 1 || topology.genus() != Some(0) {
-        return None;
-    }
-    let n = topology.n_vertices();
-    // Fixed values: 0 on the first loop, 1 on the second; NaN marks an unknown.
-    let mut u = vec![f64::NAN; n];
-    for (k, l) in loops.iter().enumerate() {
-        for &v in l {
-            u[v as usize] = k as f64;
-        }
-    }
-    let unknown: Vec<usize> = (0..n).filter(|&v| u[v].is_nan()).collect();
-    let mut index = vec![usize::MAX; n];
-    for (i, &v) in unknown.iter().enumerate() {
-        index[v] = i;
-    }
-    let w = weights(positions, topology);
-    let edges = topology.edges();
-    // L x = b on the unknowns: L_ii = Σ w, L_ij = −w, b_i = Σ over fixed neighbours w·u_j.
-    let m = unknown.len();
-    let mut diag = vec![0.0; m];
-    let mut b = vec![0.0; m];
-    let mut off: Vec<(usize, usize, f64)> = Vec::new();
-    for (e, &we) in edges.iter().zip(&w) {
-        let [i, j] = e.v.map(|v| v as usize);
-        for (p, q) in [(i, j), (j, i)] {
-            if index[p] == usize::MAX {
-                continue;
-            }
-            diag[index[p]] += we;
-            if index[q] == usize::MAX {
-                b[index[p]] += we * u[q];
-            } else if p < q {
-                off.push((index[p], index[q], -we));
-            }
-        }
-    }
-    let apply = |x: &[f64], y: &mut [f64]| {
-        for k in 0..m {
-            y[k] = diag[k] * x[k];
-        }
-        for &(p, q, a) in &off {
-            y[p] += a * x[q];
-            y[q] += a * x[p];
-        }
-    };
-    let x = conjugate_gradient(m, &apply, &diag, &b)?;
-    for (i, &v) in unknown.iter().enumerate() {
-        u[v] = x[i];
-    }
-    let energy: f64 = edges
-        .iter()
-        .zip(&w)
-        .map(|(e, we)| {
-            let [i, j] = e.v.map(|v| v as usize);
-            we * (u[i] - u[j]).powi(2)
-        })
-        .sum();
-    (energy > 0.0 && energy.is_finite()).then(|| 1.0 / energy)
-}
-
-/// Jacobi-preconditioned conjugate gradients to a relative residual of 1e-11 (at most
-/// 20 √m + 500 iterations, about what a mesh Laplacian's condition number ~ m needs):
-/// the Laplacian is symmetric positive definite on a mesh
-/// without obtuse pairs of angles, and near it on an isotropic one.
-fn conjugate_gradient(
-    m: usize,
-    apply: &dyn Fn(&[f64], &mut [f64]),
-    diag: &[f64],
-    b: &[f64],
-) -> Option<Vec<f64>> {
-    let dot = |a: &[f64], c: &[f64]| a.iter().zip(c).map(|(x, y)| x * y).sum::<f64>();
-    let mut x = vec![0.0; m];
-    let mut r = b.to_vec();
-    let precondition = |r: &[f64]| -> Vec<f64> {
-        r.iter()
-            .zip(diag)
-            .map(|(ri, d)| if *d > 0.0 { ri / d } else { *ri })
-            .collect()
-    };
-    let mut z = precondition(&r);
-    let mut p = z.clone();
-    let mut rz = dot(&r, &z);
-    let norm_b = dot(b, b).sqrt();
-    if norm_b == 0.0 {
-        return Some(x);
-    }
-    let mut ap = vec![0.0; m];
-    for _ in 0..(20.0 * (m as f64).sqrt()) as usize + 500 {
-        apply(&p, &mut ap);
-        let pap = dot(&p, &ap);
-        if !(pap.is_finite() && pap != 0.0) {
-            return None;
-        }
-        let alpha = rz / pap;
-        for k in 0..m {
-            x[k] += alpha * p[k];
-            r[k] -= alpha * ap[k];
-        }
-        if dot(&r, &r).sqrt() <= 1e-11 * norm_b {
-            return Some(x);
-        }
-        z = precondition(&r);
-        let rz_next = dot(&r, &z);
-        let beta = rz_next / rz;
-        rz = rz_next;
-        for k in 0..m {
-            p[k] = z[k] + beta * p[k];
-        }
-    }
-    None
-}
+/// the harmonic function does not converge), see the module doc. One definition with the
+/// remesher's annulus lattice, which fits its connectivity to this number.
+pub use cpmesh_remesh::annulus::annulus_modulus;
 
 /// The moduli of start (as Φ's), connectivity and result, for a mesh with two boundary
 /// loops; `None` otherwise.
@@ -184,6 +51,7 @@ pub(crate) fn report(
         connectivity,
         result,
         mismatch: connectivity / phi - 1.0,
+        result_mismatch: result / phi - 1.0,
     })
 }
 

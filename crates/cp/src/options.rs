@@ -41,11 +41,28 @@ pub enum CornerMode {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, OptionEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum BoundaryLoops {
-    /// Only the outer loop (the longest) is kept on ∂Φ; the others move freely on Φ.
+    /// Both loops of an annulus (a tube, a tower: one modulus, which a start made for it
+    /// matches, see `cpmesh_remesh::annulus`); the outer one only with three or more.
     #[default]
+    Auto,
+    /// Only the outer loop (the longest) is kept on ∂Φ; the others move freely on Φ.
     Outer,
     /// Every loop is kept on ∂Φ.
     All,
+}
+
+impl BoundaryLoops {
+    /// What the option means for a mesh of `topology`: `Auto` is `All` on an annulus
+    /// (connected, genus 0, two loops) and `Outer` otherwise.
+    pub fn resolve(self, topology: &cpmesh_mesh::Topology) -> BoundaryLoops {
+        match self {
+            BoundaryLoops::Auto if cpmesh_remesh::annulus::is_annulus(topology) => {
+                BoundaryLoops::All
+            }
+            BoundaryLoops::Auto => BoundaryLoops::Outer,
+            other => other,
+        }
+    }
 }
 
 /// Options of [`crate::optimize`]. Defaults follow the paper (λ1 = λ2 = λ3 = 1). The
@@ -80,8 +97,12 @@ pub struct CpOptions {
     /// Boundary corners of ∂Φ: let vertices slide past (every disk is then conformally reachable), or pin the nearest vertex
     #[option(default = "slide")]
     pub corners: CornerMode,
-    /// Boundary loops kept on ∂Φ: the outer (longest) only, the inner ones free on Φ (paper Fig. 9c), or all
-    #[option(default = "outer")]
+    /// Boundary loops kept on ∂Φ: auto (both loops of an annulus, the outer one otherwise), the outer (longest) only, the inner ones free on Φ (paper Fig. 9c), or all
+    ///
+    /// A free loop slides along Φ and gives up the strip it leaves (a tube's second
+    /// loop slid up a third of the wall): a choice, not the default, where the start's
+    /// connectivity fits Φ's modulus (`cpmesh remesh`'s annulus lattice does).
+    #[option(default = "auto")]
     pub boundary_loops: BoundaryLoops,
     /// Refuse an input farther from Φ than this fraction of its bounding-box diagonal (another object, other units)
     ///
@@ -216,7 +237,7 @@ impl Default for CpOptions {
             max_iterations: 100,
             cp_tolerance: 1e-12,
             corners: CornerMode::Slide,
-            boundary_loops: BoundaryLoops::Outer,
+            boundary_loops: BoundaryLoops::Auto,
             max_reference_distance: 0.05,
             allow_inexact: false,
             size_rounds: 6,

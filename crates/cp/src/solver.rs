@@ -725,7 +725,7 @@ impl Solver<'_> {
             .outer_boundary_loop(self.positions)
             .unwrap_or(0);
         for (k, l) in loops.iter().enumerate() {
-            let kept = k == outer || self.options.boundary_loops == BoundaryLoops::All;
+            let kept = k == outer || self.boundary_loops() == BoundaryLoops::All;
             if kept {
                 plan.kept_loops.push(k);
                 for &v in l {
@@ -794,8 +794,12 @@ impl Solver<'_> {
         let topo = self.topology;
         topo.components().len() == 1
             && topo.genus() == Some(0)
-            && (topo.boundary_loops().len() <= 1
-                || self.options.boundary_loops == BoundaryLoops::Outer)
+            && (topo.boundary_loops().len() <= 1 || self.boundary_loops() == BoundaryLoops::Outer)
+    }
+
+    /// The `boundary_loops` option for this mesh (`auto` resolved).
+    fn boundary_loops(&self) -> BoundaryLoops {
+        self.options.boundary_loops.resolve(self.topology)
     }
 
     /// The gate of the proximity relaxation on genus 0 (steps 1b and 2c): a surface whose

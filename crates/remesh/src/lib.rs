@@ -58,6 +58,7 @@
 //! assert!((r.output.faces as f64 / 500.0 - 1.0).abs() < 0.2);
 //! ```
 
+pub mod annulus;
 mod curves;
 mod halfedge;
 mod quality;
@@ -70,6 +71,7 @@ pub use remesher::{
     COARSE_CLOSED_EDGE_FRACTION, COARSE_CLOSED_MAX_FACTOR, CORNER_EDGE_FRACTION, PhaseSeconds,
     RemeshReport, Remeshed, UNSCALED_EXTENT, remesh,
 };
+pub use annulus::{AnnulusReport, Strategy};
 pub use sizing::edge_for_diameter;
 
 /// The target size of the output's edges.
@@ -139,6 +141,11 @@ pub struct RemeshOptions {
     /// Refuse a target whose output is estimated above this many faces (before any
     /// work; see [`RemeshError::TooManyFaces`]). Default [`DEFAULT_MAX_FACES`].
     pub max_faces: usize,
+    /// How the output is made: `Auto` (the default) lays a lattice fitted to Φ's
+    /// conformal modulus where Φ is an annulus (see [`annulus`]), the isotropic remesh
+    /// elsewhere; `Isotropic` always remeshes isotropically; `Annulus` insists on the
+    /// lattice. `cpmesh remesh --strategy` and `mesh.remesh`'s `strategy` set it.
+    pub strategy: Strategy,
 }
 
 /// The default [`RemeshOptions::max_faces`]: 5 million faces, about 7 GB of peak
@@ -157,6 +164,7 @@ impl Default for RemeshOptions {
             corner_angle_deg: 60.0,
             quality_rounds: 8,
             max_faces: DEFAULT_MAX_FACES,
+            strategy: Strategy::Auto,
         }
     }
 }

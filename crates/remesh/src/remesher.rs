@@ -58,6 +58,9 @@ pub struct RemeshReport {
     pub iterations: usize,
     pub lloyd_iterations: usize,
     pub seconds: PhaseSeconds,
+    /// Where Φ is an annulus: its modulus, the isotropic remesh's and the lattice's, and
+    /// which of the two is the output (see [`crate::annulus`]); `None` otherwise.
+    pub annulus: Option<crate::AnnulusReport>,
 }
 
 /// The remeshed mesh and its report.
@@ -102,7 +105,16 @@ impl Context<'_> {
 /// point, so the result is the same mesh, and the passes never meet coordinates whose
 /// squares overflow or underflow (a flat 3 × 3 grid at 1e78 never finished). A mesh
 /// within the range is remeshed as it is, bit for bit as before.
+///
+/// Where Φ is an annulus the isotropic remesh is the chart for the lattice of
+/// [`crate::annulus`] (`options.strategy`), which replaces it where it fits.
 pub fn remesh(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, RemeshError> {
+    let isotropic = remesh_isotropic(mesh, options)?;
+    let uniform = !matches!(options.target, Target::Graded { .. });
+    crate::annulus::apply(mesh, options.strategy, uniform, isotropic)
+}
+
+fn remesh_isotropic(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, RemeshError> {
     let Some(s) = normalizing_scale(mesh)? else {
         return remesh_as_given(mesh, options);
     };
@@ -416,6 +428,7 @@ fn remesh_as_given(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, 
             iterations: options.iterations,
             lloyd_iterations: lloyd,
             seconds: secs,
+            annulus: None,
         },
     })
 }

@@ -72,6 +72,9 @@ struct Options {
     /// Refuse a target whose output is estimated above this many faces, before any work (unset: 5000000)
     #[option(min = 1.0)]
     max_faces: Option<usize>,
+    /// How the mesh is made: auto (on an annulus, a tube: a lattice fitted to Φ's conformal modulus, so that cp.optimize can keep both loops on ∂Φ; isotropic elsewhere), isotropic, or annulus (the lattice or an error)
+    #[option(default = "auto", values = ["auto", "isotropic", "annulus"])]
+    strategy: String,
 }
 
 const MESH_SLOT: &[SlotSpec] = &[SlotSpec::required(
@@ -159,6 +162,7 @@ impl Stage for MeshRemesh {
             },
             corner_angle_deg: o.corner_angle_deg,
             max_faces: o.max_faces.unwrap_or(cpmesh_remesh::DEFAULT_MAX_FACES),
+            strategy: cpmesh_remesh::Strategy::from_name(&o.strategy).map_err(StageError::other)?,
             ..RemeshOptions::default()
         };
         let out = remesh(&input.mesh, &options).map_err(StageError::other)?;
@@ -221,6 +225,10 @@ impl Stage for MeshRemesh {
         ctx.metric("distance_to_phi_rel", d.mesh_to_phi);
         ctx.metric("phi_to_mesh_rel", d.phi_to_mesh);
         ctx.metric("boundary_drift_rel", d.boundary_drift);
+        // Φ's modulus, the isotropic remesh's mismatch and the lattice's (annulus only).
+        if let Some(a) = &r.annulus {
+            ctx.metric("annulus", a);
+        }
         ctx.output(
             "mesh",
             MeshInput {
@@ -300,6 +308,8 @@ mod tests {
         .min(0.0),
         // Added with the output-size cap.
         OptionSpec::int("max_faces", "").optional().min(1.0),
+        // Added with the annulus lattice; the names are the library's.
+        OptionSpec::one_of("strategy", &cpmesh_remesh::Strategy::NAMES, "").default("\"auto\""),
     ];
 
     /// The derive reproduces the hand-written list (names, types, defaults, bounds), so
