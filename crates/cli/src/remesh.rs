@@ -364,9 +364,14 @@ pub struct TableArgs {
     #[arg(long)]
     pub boundaries: bool,
     /// Add the building shapes made in code to the folder's meshes: an open tube (height 3
-    /// × radius) and a hyperbolic paraboloid roof over 20 × 12 m.
+    /// × radius), a hyperbolic paraboloid roof over 20 × 12 m and a CFD-like tube (radius
+    /// 0.1, height 0.2, 28 800 faces).
     #[arg(long)]
     pub building_shapes: bool,
+    /// Only the meshes whose file name contains one of these (comma-separated, e.g.
+    /// "tube,object"): a few rows without rerunning the whole folder.
+    #[arg(long, value_name = "NAMES")]
+    pub only: Option<String>,
 }
 
 struct Run {
@@ -498,6 +503,13 @@ pub fn table(a: TableArgs) -> Result<ExitCode> {
     if a.building_shapes {
         files.extend(write_building_shapes(&tmp)?);
     }
+    if let Some(only) = &a.only {
+        let names: Vec<&str> = only.split(',').map(str::trim).filter(|n| !n.is_empty()).collect();
+        files.retain(|f| {
+            let name = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            names.iter().any(|n| name.contains(n))
+        });
+    }
     if a.boundaries {
         let r = boundaries_table(&a, &files, &tmp);
         let _ = std::fs::remove_dir_all(&tmp);
@@ -576,12 +588,15 @@ pub fn table(a: TableArgs) -> Result<ExitCode> {
 }
 
 /// The building shapes of `--building-shapes` as OBJ files in `dir`: the tube and the
-/// roof of the boundaries tests (crates/cli/tests/boundaries_cli.rs).
+/// roof of the boundaries tests (crates/cli/tests/boundaries_cli.rs), and the CFD-like
+/// tube of the annulus tests (crates/cli/tests/annulus_cli.rs; here at its full 28 800
+/// faces).
 fn write_building_shapes(dir: &Path) -> Result<Vec<PathBuf>> {
     use cpmesh_surface::building::{hypar_roof, open_tube};
     let shapes = [
         ("tube-r1-h3.obj", open_tube(1.0, 3.0, 48, 28)),
         ("hypar-roof-20x12.obj", hypar_roof(10.0, 6.0, 2.0, 20, 12)),
+        ("tube-cfd-r0.1-h0.2.obj", open_tube(0.1, 0.2, 120, 120)),
     ];
     let mut out = Vec::new();
     for (name, (positions, triangles)) in shapes {
@@ -714,9 +729,15 @@ fn boundaries_cells(j: &serde_json::Value, seconds: f64) -> String {
                 .collect()
         })
         .unwrap_or_default();
+    // The isotropic remesh's mismatch, then the start's (the lattice's where it was made).
     let modulus = j["modulus"]["mismatch"]
         .as_f64()
-        .map_or("–".into(), |m| format!("{m:+.3}"));
+        .map_or("–".into(), |m| match j["remesh"]["annulus"]["isotropic_mismatch"].as_f64() {
+            Some(iso) if j["remesh"]["annulus"]["lattice"] == true => {
+                format!("{iso:+.4} → {m:+.4} (lattice)")
+            }
+            _ => format!("{m:+.4}"),
+        });
     format!(
         "{} | {} | {} | {} | {:.2} | {drift} | {} ({}) | {loops} | {:.1}° | {} ({}) | {modulus} | {}",
         j["n_faces"],

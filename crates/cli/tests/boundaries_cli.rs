@@ -103,7 +103,9 @@ fn check_consistent(out: &Output, j: &serde_json::Value) {
 }
 
 /// A lost strip: with the second loop of the tube left free on Φ (`--boundary-loops
-/// outer`), nothing holds it at the tube's end and it slides in along the wall. Measured:
+/// outer`), nothing holds it at the tube's end and it slides in along the wall. From the
+/// isotropic remesh (`--remesh-strategy isotropic`, as before the annulus lattice; the
+/// lattice's own runs are in annulus_cli.rs). Measured:
 /// exact, the free loop 3.0 % of the diagonal off ∂Φ, Φ → result 0.43 % against the
 /// start's 0.02 %: more than the margin of 0.25 %, so exit 3 with "coverage", and the
 /// summary says which loop was kept.
@@ -111,7 +113,11 @@ fn check_consistent(out: &Output, j: &serde_json::Value) {
 fn a_lost_strip_on_a_tube_exits_3() {
     let dir = tempfile::tempdir().unwrap();
     let input = tube(dir.path());
-    let (out, j) = optimize_remesh(&input, &["--boundary-loops", "outer"], dir.path());
+    let (out, j) = optimize_remesh(
+        &input,
+        &["--boundary-loops", "outer", "--remesh-strategy", "isotropic"],
+        dir.path(),
+    );
     eprintln!("{j:#}");
     check_consistent(&out, &j);
     let c = &j["coverage"];
@@ -146,21 +152,32 @@ fn a_lost_strip_on_a_tube_exits_3() {
     // --allow-inexact accepts the same result with exit 0.
     let (out, _) = optimize_remesh(
         &input,
-        &["--boundary-loops", "outer", "--allow-inexact"],
+        &[
+            "--boundary-loops",
+            "outer",
+            "--remesh-strategy",
+            "isotropic",
+            "--allow-inexact",
+        ],
         dir.path(),
     );
     assert!(out.status.success());
 }
 
-/// A drifted loop: with both loops kept on ∂Φ the remesh's connectivity is longer than
-/// the tube (modulus mismatch +5.7 %), and the exact mesh found stands over both ends.
+/// A drifted loop: with both loops kept on ∂Φ the isotropic remesh's connectivity
+/// (`--remesh-strategy isotropic`; the default lattice fits) is longer than the tube
+/// (modulus mismatch +5.7 %), and the exact mesh found stands over both ends.
 /// Measured: both loops 2.0 % of the diagonal off ∂Φ, Φ itself still covered (0.06 %).
 /// Each loop's drift beyond boundary_tolerance (0.1 %) is a failure of its own.
 #[test]
 fn a_tube_with_both_loops_kept_reports_each_loops_drift() {
     let dir = tempfile::tempdir().unwrap();
     let input = tube(dir.path());
-    let (out, j) = optimize_remesh(&input, &["--boundary-loops", "all"], dir.path());
+    let (out, j) = optimize_remesh(
+        &input,
+        &["--boundary-loops", "all", "--remesh-strategy", "isotropic"],
+        dir.path(),
+    );
     eprintln!("{j:#}");
     check_consistent(&out, &j);
     let d = f(&j["coverage"], &["diagonal"]);

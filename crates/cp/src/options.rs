@@ -258,3 +258,30 @@ impl Default for CpOptions {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cpmesh_mesh::Topology;
+    use cpmesh_surface::building::{hypar_roof, open_tube};
+
+    /// `auto` keeps both loops of an annulus and only the outer loop of a disk or of a
+    /// domain with three loops (a tube with a hole in its wall); the explicit choices
+    /// stay what they say.
+    #[test]
+    fn auto_boundary_loops_keep_both_loops_of_an_annulus_only() {
+        let topology = |(p, t): (Vec<glam::DVec3>, Vec<[u32; 3]>)| Topology::new(p.len(), &t).unwrap();
+        let tube = topology(open_tube(1.0, 3.0, 12, 6));
+        assert_eq!(BoundaryLoops::Auto.resolve(&tube), BoundaryLoops::All);
+        assert_eq!(BoundaryLoops::Outer.resolve(&tube), BoundaryLoops::Outer);
+        let (p, mut t) = open_tube(1.0, 3.0, 12, 6);
+        t.remove(3 * 24 + 5); // a face of the middle ring: a third loop
+        let holed = topology((p, t));
+        assert_eq!(holed.boundary_loops().len(), 3);
+        assert_eq!(BoundaryLoops::Auto.resolve(&holed), BoundaryLoops::Outer);
+        assert_eq!(BoundaryLoops::All.resolve(&holed), BoundaryLoops::All);
+        let disk = topology(hypar_roof(1.0, 1.0, 0.1, 3, 3));
+        assert_eq!(BoundaryLoops::Auto.resolve(&disk), BoundaryLoops::Outer);
+        assert_eq!(CpOptions::default().boundary_loops, BoundaryLoops::Auto);
+    }
+}

@@ -69,6 +69,9 @@ pub const MAX_EDGE_SPREAD: f64 = 2.0;
 /// size asked for is kept and the integers still offer several rings-per-segment ratios.
 const FACE_COUNT_LATITUDE: f64 = 0.15;
 
+/// Lattices fitted: to the chart's modulus, then to the one measured on the lattice.
+const LATTICE_FITS: usize = 3;
+
 /// What the annulus step measured and chose.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct AnnulusReport {
@@ -86,10 +89,12 @@ pub struct AnnulusReport {
     /// mismatch with Φ's (connectivity / Φ − 1): what a plain remesh would start with.
     pub isotropic_modulus: f64,
     pub isotropic_mismatch: f64,
-    /// The lattice chosen: segments around and rings, its connectivity modulus
-    /// √3·rings / (2·segments) and mismatch with Φ's (0 when no lattice was made).
+    /// The lattice chosen: segments around and rings, Φ's modulus measured on it (what
+    /// the CP solve's start shows), its connectivity modulus √3·rings / (2·segments) and
+    /// their mismatch (0 when no lattice was made).
     pub segments: usize,
     pub rings: usize,
+    pub modulus_phi_on_lattice: f64,
     pub lattice_modulus: f64,
     pub lattice_mismatch: f64,
     /// The lattice's 95th over 5th percentile edge length on Φ (see [`MAX_EDGE_SPREAD`]).
@@ -650,7 +655,6 @@ pub(crate) fn apply(
     };
     let connectivity = annulus_modulus(None, &topology).unwrap_or(f64::NAN);
     let faces = isotropic.mesh.triangles.len();
-    let (segments, rings) = lattice_size(chart.modulus, faces);
     let mut report = AnnulusReport {
         lattice: false,
         reason: None,
@@ -660,6 +664,7 @@ pub(crate) fn apply(
         isotropic_mismatch: connectivity / chart.modulus - 1.0,
         segments: 0,
         rings: 0,
+        modulus_phi_on_lattice: 0.0,
         lattice_modulus: 0.0,
         lattice_mismatch: 0.0,
         edge_spread: 0.0,
@@ -677,14 +682,33 @@ pub(crate) fn apply(
     }
     let phi = used_part(phi);
     let surface = MeshSurface::new(&phi.positions, &phi.triangles)?;
-    let Some(lattice) = lattice_on(
-        &isotropic.mesh,
-        &topology,
-        &chart,
-        &surface,
-        segments,
-        rings,
-    ) else {
+    // The modulus the CP solve meets is Φ's as its start's vertices see it (measured on
+    // the lattice: on a coarse polyhedral Φ its points between Φ's vertices lie inside
+    // the chords, the tube of 48 facets measured 0.4784 on a 49-segment lattice against
+    // 0.4779 on the isotropic remesh). Fitted once more to that (the two agree on a
+    // fine Φ), and the better fit kept.
+    let mut fitted: Option<(TriMesh, usize, usize, f64)> = None;
+    let mut aim = chart.modulus;
+    for _ in 0..LATTICE_FITS {
+        let (n, k) = lattice_size(aim, faces);
+        if fitted.as_ref().is_some_and(|f| (f.1, f.2) == (n, k)) {
+            break;
+        }
+        let Some(lattice) = lattice_on(&isotropic.mesh, &topology, &chart, &surface, n, k) else {
+            break;
+        };
+        let lattice_topology = Topology::new(lattice.positions.len(), &lattice.triangles)?;
+        let Some(seen) = annulus_modulus(Some(&lattice.positions), &lattice_topology) else {
+            break;
+        };
+        let misfit = |f: &(TriMesh, usize, usize, f64)| (lattice_modulus(f.1, f.2) / f.3 - 1.0).abs();
+        let candidate = (lattice, n, k, seen);
+        if fitted.as_ref().is_none_or(|f| misfit(&candidate) < misfit(f)) {
+            fitted = Some(candidate);
+        }
+        aim = seen;
+    }
+    let Some((lattice, segments, rings, seen)) = fitted else {
         return keep(
             isotropic,
             strategy,
@@ -694,8 +718,9 @@ pub(crate) fn apply(
     };
     report.segments = segments;
     report.rings = rings;
+    report.modulus_phi_on_lattice = seen;
     report.lattice_modulus = lattice_modulus(segments, rings);
-    report.lattice_mismatch = report.lattice_modulus / chart.modulus - 1.0;
+    report.lattice_mismatch = report.lattice_modulus / seen - 1.0;
     report.edge_spread = edge_spread(&lattice);
     let lattice_topology = Topology::new(lattice.positions.len(), &lattice.triangles)?;
     let quality = crate::MeshQuality {
