@@ -504,9 +504,16 @@ pub fn table(a: TableArgs) -> Result<ExitCode> {
         files.extend(write_building_shapes(&tmp)?);
     }
     if let Some(only) = &a.only {
-        let names: Vec<&str> = only.split(',').map(str::trim).filter(|n| !n.is_empty()).collect();
+        let names: Vec<&str> = only
+            .split(',')
+            .map(str::trim)
+            .filter(|n| !n.is_empty())
+            .collect();
         files.retain(|f| {
-            let name = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let name = f
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
             names.iter().any(|n| name.contains(n))
         });
     }
@@ -730,14 +737,14 @@ fn boundaries_cells(j: &serde_json::Value, seconds: f64) -> String {
         })
         .unwrap_or_default();
     // The isotropic remesh's mismatch, then the start's (the lattice's where it was made).
-    let modulus = j["modulus"]["mismatch"]
-        .as_f64()
-        .map_or("–".into(), |m| match j["remesh"]["annulus"]["isotropic_mismatch"].as_f64() {
+    let modulus = j["modulus"]["mismatch"].as_f64().map_or("–".into(), |m| {
+        match j["remesh"]["annulus"]["isotropic_mismatch"].as_f64() {
             Some(iso) if j["remesh"]["annulus"]["lattice"] == true => {
                 format!("{iso:+.4} → {m:+.4} (lattice)")
             }
             _ => format!("{m:+.4}"),
-        });
+        }
+    });
     format!(
         "{} | {} | {} | {} | {:.2} | {drift} | {} ({}) | {loops} | {:.1}° | {} ({}) | {modulus} | {}",
         j["n_faces"],

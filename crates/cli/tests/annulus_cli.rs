@@ -61,10 +61,17 @@ fn f(j: &serde_json::Value, path: &[&str]) -> f64 {
 /// below `lattice_bound` where the isotropic remesh's was above 2 %.
 fn assert_tube_targets(out: &Output, j: &serde_json::Value, lattice_bound: f64) {
     assert_eq!(out.status.code(), Some(0), "{j}");
-    assert!(j["exact"].as_bool().unwrap() && j["success"].as_bool().unwrap(), "{j}");
+    assert!(
+        j["exact"].as_bool().unwrap() && j["success"].as_bool().unwrap(),
+        "{j}"
+    );
     let c = &j["coverage"];
     let d = f(c, &["diagonal"]);
-    assert_eq!(j["boundary_loop_kept"], serde_json::json!([true, true]), "{j}");
+    assert_eq!(
+        j["boundary_loop_kept"],
+        serde_json::json!([true, true]),
+        "{j}"
+    );
     for k in ["0", "1"] {
         assert!(f(j, &["boundary_loop_drift", k]) < 1e-3 * d, "{j}");
         assert!(f(c, &["result", "loop_to_boundary", k]) < 5e-3 * d, "{c}");
@@ -115,8 +122,7 @@ fn a_cfd_tube_keeps_both_loops_on_its_boundary_and_succeeds() {
 /// both loops on ∂Φ with its +12 % mismatch, exits 3 with the drifts named.
 #[test]
 fn an_annulus_the_lattice_does_not_fit_stays_judged() {
-    let Some(meshes) = cpmesh_mesh::test_meshes::third_party_meshes_or_skip("object.stl.gz")
-    else {
+    let Some(meshes) = cpmesh_mesh::test_meshes::third_party_meshes_or_skip("object.stl.gz") else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();

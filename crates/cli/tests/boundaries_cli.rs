@@ -115,7 +115,12 @@ fn a_lost_strip_on_a_tube_exits_3() {
     let input = tube(dir.path());
     let (out, j) = optimize_remesh(
         &input,
-        &["--boundary-loops", "outer", "--remesh-strategy", "isotropic"],
+        &[
+            "--boundary-loops",
+            "outer",
+            "--remesh-strategy",
+            "isotropic",
+        ],
         dir.path(),
     );
     eprintln!("{j:#}");

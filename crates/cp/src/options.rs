@@ -270,7 +270,8 @@ mod tests {
     /// stay what they say.
     #[test]
     fn auto_boundary_loops_keep_both_loops_of_an_annulus_only() {
-        let topology = |(p, t): (Vec<glam::DVec3>, Vec<[u32; 3]>)| Topology::new(p.len(), &t).unwrap();
+        let topology =
+            |(p, t): (Vec<glam::DVec3>, Vec<[u32; 3]>)| Topology::new(p.len(), &t).unwrap();
         let tube = topology(open_tube(1.0, 3.0, 12, 6));
         assert_eq!(BoundaryLoops::Auto.resolve(&tube), BoundaryLoops::All);
         assert_eq!(BoundaryLoops::Outer.resolve(&tube), BoundaryLoops::Outer);

@@ -378,7 +378,9 @@ fn chart(positions: &[DVec3], topology: &Topology) -> Option<Chart> {
     let (theta, conjugate_energy) = dirichlet_minimizer(topology, &w, &fixed, Some(&jump))?;
     // The unwrapped angle difference from a to b.
     let step = |a: u32, b: u32| -> f64 {
-        let e = topology.find_edge(a, b).expect("consecutive vertices share an edge") as usize;
+        let e = topology
+            .find_edge(a, b)
+            .expect("consecutive vertices share an edge") as usize;
         let s = if edges[e].v == [a, b] { 1.0 } else { -1.0 };
         theta[b as usize] - theta[a as usize] + s * jump[e]
     };
@@ -432,10 +434,7 @@ pub fn lattice_size(modulus: f64, faces: usize) -> (usize, usize) {
     if candidates.is_empty() {
         candidates = vec![score(n0.round().max(3.0) as usize)];
     }
-    let best = candidates
-        .iter()
-        .map(|c| c.2)
-        .fold(f64::INFINITY, f64::min);
+    let best = candidates.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
     let (n, k, _, _) = candidates
         .into_iter()
         .filter(|c| c.2 <= best + 1e-4)
@@ -539,7 +538,10 @@ fn point_on_loop(
         let (s0, s1) = (sign * (a[i] - a[0]), sign * (a[i + 1] - a[0]));
         if q >= s0 && q <= s1 && s1 > s0 {
             let t = (q - s0) / (s1 - s0);
-            let (p, r) = (positions[l[i] as usize], positions[l[(i + 1) % l.len()] as usize]);
+            let (p, r) = (
+                positions[l[i] as usize],
+                positions[l[(i + 1) % l.len()] as usize],
+            );
             return p.lerp(r, t);
         }
     }
@@ -701,9 +703,13 @@ pub(crate) fn apply(
         let Some(seen) = annulus_modulus(Some(&lattice.positions), &lattice_topology) else {
             break;
         };
-        let misfit = |f: &(TriMesh, usize, usize, f64)| (lattice_modulus(f.1, f.2) / f.3 - 1.0).abs();
+        let misfit =
+            |f: &(TriMesh, usize, usize, f64)| (lattice_modulus(f.1, f.2) / f.3 - 1.0).abs();
         let candidate = (lattice, n, k, seen);
-        if fitted.as_ref().is_none_or(|f| misfit(&candidate) < misfit(f)) {
+        if fitted
+            .as_ref()
+            .is_none_or(|f| misfit(&candidate) < misfit(f))
+        {
             fitted = Some(candidate);
         }
         aim = seen;
@@ -732,7 +738,8 @@ pub(crate) fn apply(
             "{} faces of the lattice turn over against Φ",
             quality.folded_faces
         ))
-    } else if quality.is_degenerate() || quality.faces_below_15 > isotropic.report.quality.faces_below_15
+    } else if quality.is_degenerate()
+        || quality.faces_below_15 > isotropic.report.quality.faces_below_15
     {
         Some(format!(
             "{} faces of the lattice below 15° (smallest {:.1}°)",
@@ -832,7 +839,10 @@ mod tests {
             let mismatch = (lattice_modulus(n, k) / m - 1.0).abs();
             // One ring more or less changes the modulus by 1/k; the choice among the
             // segment counts does far better than half of that.
-            assert!(mismatch < 0.25 / k as f64, "{m} {faces}: {n} × {k}, {mismatch}");
+            assert!(
+                mismatch < 0.25 / k as f64,
+                "{m} {faces}: {n} × {k}, {mismatch}"
+            );
             let f = 2 * n * k;
             assert!(
                 (f as f64 / faces as f64 - 1.0).abs() < 0.2,
@@ -843,11 +853,11 @@ mod tests {
 
     #[test]
     fn strategy_names_parse_to_their_variants() {
-        for (name, s) in Strategy::NAMES.iter().zip([
-            Strategy::Auto,
-            Strategy::Isotropic,
-            Strategy::Annulus,
-        ]) {
+        for (name, s) in
+            Strategy::NAMES
+                .iter()
+                .zip([Strategy::Auto, Strategy::Isotropic, Strategy::Annulus])
+        {
             assert_eq!(Strategy::from_name(name).unwrap(), s);
         }
         assert!(Strategy::from_name("lattice").is_err());

@@ -66,12 +66,12 @@ mod remesher;
 mod sizing;
 mod tips;
 
+pub use annulus::{AnnulusReport, Strategy};
 pub use quality::{Distances, MeshQuality, TopologySummary, distances, folded_faces, mesh_quality};
 pub use remesher::{
     COARSE_CLOSED_EDGE_FRACTION, COARSE_CLOSED_MAX_FACTOR, CORNER_EDGE_FRACTION, PhaseSeconds,
     RemeshReport, Remeshed, UNSCALED_EXTENT, remesh,
 };
-pub use annulus::{AnnulusReport, Strategy};
 pub use sizing::edge_for_diameter;
 
 /// The target size of the output's edges.

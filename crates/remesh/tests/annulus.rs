@@ -109,7 +109,13 @@ fn other_strategies_and_targets_keep_the_isotropic_remesh_or_refuse() {
     let err = remesh(&phi, &forced).unwrap_err().to_string();
     assert!(err.contains("graded"), "{err}");
     let disk = mesh(hypar_roof(10.0, 6.0, 2.0, 20, 12));
-    assert!(remesh(&disk, &RemeshOptions::default()).unwrap().report.annulus.is_none());
+    assert!(
+        remesh(&disk, &RemeshOptions::default())
+            .unwrap()
+            .report
+            .annulus
+            .is_none()
+    );
     let forced = RemeshOptions {
         strategy: Strategy::Annulus,
         ..RemeshOptions::default()

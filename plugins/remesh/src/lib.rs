@@ -312,6 +312,57 @@ mod tests {
         OptionSpec::one_of("strategy", &cpmesh_remesh::Strategy::NAMES, "").default("\"auto\""),
     ];
 
+    /// On a tube the stage lays the annulus lattice and its metric `annulus` says so,
+    /// with the isotropic remesh's mismatch (+5.7 % on this tube) and the lattice's
+    /// (within 0.2 %, see cpmesh-remesh's tests); `strategy = "isotropic"` keeps the
+    /// isotropic remesh and says why.
+    #[test]
+    fn a_tube_is_remeshed_as_a_lattice_and_the_metric_says_so() {
+        use cpmesh_pipeline::{Pipeline, RunOptions, run};
+        let dir = tempfile::tempdir().unwrap();
+        // The tube of the boundaries tests: radius 1, height 3, 48 × 28.
+        let (positions, triangles) = cpmesh_surface::building::open_tube(1.0, 3.0, 48, 28);
+        cpmesh_mesh::write_mesh(
+            &dir.path().join("tube.obj"),
+            &cpmesh_mesh::PolyMesh::from(cpmesh_mesh::TriMesh::new(positions, triangles)),
+        )
+        .unwrap();
+        let mut registry = Registry::new();
+        cpmesh_plugin_init::register(&mut registry);
+        register(&mut registry);
+        for (strategy, lattice) in [("auto", true), ("isotropic", false)] {
+            let config = dir.path().join("p.toml");
+            std::fs::write(
+                &config,
+                format!(
+                    "[[stage]]\nrun = \"mesh.load\"\noptions = {{ path = \"tube.obj\" }}\n\
+                     [[stage]]\nrun = \"mesh.remesh\"\noptions = {{ strategy = \"{strategy}\" }}\n"
+                ),
+            )
+            .unwrap();
+            let resolved = Pipeline::parse_file(&config)
+                .unwrap()
+                .resolve(&registry)
+                .unwrap();
+            let report = run(
+                &resolved,
+                &RunOptions {
+                    quiet: true,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            let a = report.metric("remesh", "annulus").unwrap();
+            assert_eq!(a["lattice"], lattice, "{a}");
+            assert!(a["isotropic_mismatch"].as_f64().unwrap() > 0.02, "{a}");
+            if lattice {
+                assert!(a["lattice_mismatch"].as_f64().unwrap().abs() < 2e-3, "{a}");
+            } else {
+                assert!(a["reason"].as_str().unwrap().contains("isotropic"), "{a}");
+            }
+        }
+    }
+
     /// The derive reproduces the hand-written list (names, types, defaults, bounds), so
     /// configs and STAGES.md are unchanged; the defaults deserialize into `Options`.
     #[test]
