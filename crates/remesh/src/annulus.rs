@@ -307,6 +307,9 @@ fn direction_in(topology: &Topology, f: usize, e: usize) -> f64 {
 /// loops is 0, as the conjugate's is).
 fn chart(positions: &[DVec3], topology: &Topology) -> Option<Chart> {
     let (u, energy) = harmonic_between_loops(Some(positions), topology)?;
+    if !(energy > 0.0 && energy.is_finite()) {
+        return None;
+    }
     let modulus = 1.0 / energy;
     let loops = topology.boundary_loops();
     let mut loop_of = vec![usize::MAX; topology.n_vertices()];
@@ -419,12 +422,14 @@ pub fn lattice_size(modulus: f64, faces: usize) -> (usize, usize) {
     // 2·n·k faces with k = ratio·n.
     let n0 = (faces as f64 / (2.0 * ratio)).sqrt();
     let span = (1.0 + FACE_COUNT_LATITUDE).sqrt();
-    let lo = ((n0 / span).floor() as usize).max(3);
-    let hi = ((n0 * span).ceil() as usize).max(lo);
+    // With one ring at least, more segments than faces are never within the latitude.
+    let hi = ((n0 * span).ceil() as usize).clamp(3, faces.max(3));
+    let lo = ((n0 / span).floor() as usize).clamp(3, hi);
     let score = |n: usize| {
-        let k = ((ratio * n as f64).round() as usize).max(1);
+        // Bounded so that no product overflows; the caller refuses what is far off.
+        let k = (ratio * n as f64).round().clamp(1.0, 1e9) as usize;
         let mismatch = (k as f64 / (ratio * n as f64) - 1.0).abs();
-        let count = (2.0 * (n * k) as f64 / faces as f64 - 1.0).abs();
+        let count = (2.0 * n as f64 * k as f64 / faces as f64 - 1.0).abs();
         (n, k, mismatch, count)
     };
     let mut candidates: Vec<_> = (lo..=hi)
@@ -690,9 +695,18 @@ pub(crate) fn apply(
     // 0.4779 on the isotropic remesh). Fitted once more to that (the two agree on a
     // fine Φ), and the better fit kept.
     let mut fitted: Option<(TriMesh, usize, usize, f64)> = None;
+    let mut failure = "a lattice point found no face of the chart";
     let mut aim = chart.modulus;
     for _ in 0..LATTICE_FITS {
         let (n, k) = lattice_size(aim, faces);
+        // A modulus so far from 1 that no lattice near the face count has it (a ring a
+        // thousand times wider than high: one ring of more segments than faces asked).
+        let out_of_reach = 2.0 * n as f64 * k as f64 > 2.0 * faces as f64;
+        if out_of_reach {
+            failure =
+                "no lattice near the face count asked has Φ's modulus (one ring needs more faces)";
+            break;
+        }
         if fitted.as_ref().is_some_and(|f| (f.1, f.2) == (n, k)) {
             break;
         }
@@ -701,6 +715,7 @@ pub(crate) fn apply(
         };
         let lattice_topology = Topology::new(lattice.positions.len(), &lattice.triangles)?;
         let Some(seen) = annulus_modulus(Some(&lattice.positions), &lattice_topology) else {
+            failure = "the harmonic function on the lattice did not converge";
             break;
         };
         let misfit =
@@ -715,12 +730,7 @@ pub(crate) fn apply(
         aim = seen;
     }
     let Some((lattice, segments, rings, seen)) = fitted else {
-        return keep(
-            isotropic,
-            strategy,
-            Some(report),
-            "a lattice point found no face of the chart",
-        );
+        return keep(isotropic, strategy, Some(report), failure);
     };
     report.segments = segments;
     report.rings = rings;
@@ -848,6 +858,18 @@ mod tests {
                 (f as f64 / faces as f64 - 1.0).abs() < 0.2,
                 "{m} {faces}: {f} faces"
             );
+        }
+    }
+
+    /// Moduli no lattice near the face count has (a ring far wider than high, a tube far
+    /// longer than round) come back without overflow and far above the face count,
+    /// which `apply` refuses (more than twice the faces).
+    #[test]
+    fn extreme_moduli_give_lattices_the_caller_refuses() {
+        for m in [1e-9, 1e-300, 1e12, f64::MAX] {
+            let (n, k) = lattice_size(m, 1000);
+            assert!(n >= 3 && k >= 1);
+            assert!(2.0 * n as f64 * k as f64 > 2000.0, "{m}: {n} × {k}");
         }
     }
 
