@@ -37,6 +37,11 @@ pub struct RemeshChoices {
     /// any work; about 1.4 kB of memory per face).
     #[arg(long, default_value_t = cpmesh_remesh::DEFAULT_MAX_FACES)]
     pub max_faces: usize,
+    /// How the output is made: auto (a lattice fitted to Φ's conformal modulus where Φ is
+    /// an annulus, a tube: both its loops can then stay on ∂Φ; isotropic elsewhere),
+    /// isotropic, or annulus (the lattice or an error).
+    #[arg(long, default_value = "auto", value_parser = clap::builder::PossibleValuesParser::new(cpmesh_remesh::Strategy::NAMES))]
+    pub strategy: String,
 }
 
 impl Default for RemeshChoices {
@@ -51,6 +56,7 @@ impl Default for RemeshChoices {
             corner_angle: RemeshOptions::default().corner_angle_deg,
             lloyd_iterations: None,
             max_faces: cpmesh_remesh::DEFAULT_MAX_FACES,
+            strategy: cpmesh_remesh::Strategy::NAMES[0].into(),
         }
     }
 }
@@ -85,6 +91,7 @@ impl RemeshChoices {
             corner_angle_deg: self.corner_angle,
             lloyd_iterations: self.lloyd_iterations,
             max_faces: self.max_faces,
+            strategy: cpmesh_remesh::Strategy::from_name(&self.strategy)?,
             ..RemeshOptions::default()
         })
     }
@@ -228,10 +235,40 @@ fn refinement_note(r: &RemeshReport) -> Option<String> {
     corners.or(coarse)
 }
 
+/// The annulus step's line: Φ's modulus, the isotropic remesh's mismatch, and the
+/// lattice's (or why the isotropic remesh was kept).
+pub(crate) fn annulus_line(r: &RemeshReport) -> Option<String> {
+    let a = r.annulus.as_ref()?;
+    let before = format!(
+        "annulus modulus (height / circumference): Φ {:.4}; an isotropic remesh {:.4} (mismatch {:+.2} %)",
+        a.modulus_phi,
+        a.isotropic_modulus,
+        100.0 * a.isotropic_mismatch
+    );
+    Some(if a.lattice {
+        format!(
+            "{before}, the lattice of {} segments × {} rings {:.4} (mismatch {:+.3} %, edges spread {:.2}×): the output",
+            a.segments,
+            a.rings,
+            a.lattice_modulus,
+            100.0 * a.lattice_mismatch,
+            a.edge_spread
+        )
+    } else {
+        format!(
+            "{before}: kept, no lattice ({})",
+            a.reason.as_deref().unwrap_or("")
+        )
+    })
+}
+
 fn print_report(r: &RemeshReport, d: &cpmesh_remesh::Distances) {
     let q = &r.quality;
     if let Some(note) = refinement_note(r) {
         println!("{note}");
+    }
+    if let Some(line) = annulus_line(r) {
+        println!("{line}");
     }
     println!(
         "remeshed: {} → {} vertices, {} → {} faces; χ {} → {}, boundary loops {} → {}",
@@ -284,7 +321,7 @@ pub fn remesh_for_optimize(
     mesh: &TriMesh,
     choices: &RemeshChoices,
     verbose: bool,
-) -> Result<TriMesh> {
+) -> Result<(TriMesh, RemeshReport)> {
     let out = remesh(mesh, &choices.options()?).context("remeshing the input")?;
     if verbose {
         let q = &out.report.quality;
@@ -300,11 +337,14 @@ pub fn remesh_for_optimize(
         if let Some(note) = refinement_note(&out.report) {
             eprintln!("{note}");
         }
+        if let Some(line) = annulus_line(&out.report) {
+            eprintln!("{line}");
+        }
     }
     if verbose {
         warn_below_the_bar(&out.report);
     }
-    Ok(out.mesh)
+    Ok((out.mesh, out.report))
 }
 
 #[derive(clap::Args)]
@@ -324,9 +364,14 @@ pub struct TableArgs {
     #[arg(long)]
     pub boundaries: bool,
     /// Add the building shapes made in code to the folder's meshes: an open tube (height 3
-    /// × radius) and a hyperbolic paraboloid roof over 20 × 12 m.
+    /// × radius), a hyperbolic paraboloid roof over 20 × 12 m and a CFD-like tube (radius
+    /// 0.1, height 0.2, 28 800 faces).
     #[arg(long)]
     pub building_shapes: bool,
+    /// Only the meshes whose file name contains one of these (comma-separated, e.g.
+    /// "tube,object"): a few rows without rerunning the whole folder.
+    #[arg(long, value_name = "NAMES")]
+    pub only: Option<String>,
 }
 
 struct Run {
@@ -458,6 +503,20 @@ pub fn table(a: TableArgs) -> Result<ExitCode> {
     if a.building_shapes {
         files.extend(write_building_shapes(&tmp)?);
     }
+    if let Some(only) = &a.only {
+        let names: Vec<&str> = only
+            .split(',')
+            .map(str::trim)
+            .filter(|n| !n.is_empty())
+            .collect();
+        files.retain(|f| {
+            let name = f
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            names.iter().any(|n| name.contains(n))
+        });
+    }
     if a.boundaries {
         let r = boundaries_table(&a, &files, &tmp);
         let _ = std::fs::remove_dir_all(&tmp);
@@ -536,12 +595,15 @@ pub fn table(a: TableArgs) -> Result<ExitCode> {
 }
 
 /// The building shapes of `--building-shapes` as OBJ files in `dir`: the tube and the
-/// roof of the boundaries tests (crates/cli/tests/boundaries_cli.rs).
+/// roof of the boundaries tests (crates/cli/tests/boundaries_cli.rs), and the CFD-like
+/// tube of the annulus tests (crates/cli/tests/annulus_cli.rs; here at its full 28 800
+/// faces).
 fn write_building_shapes(dir: &Path) -> Result<Vec<PathBuf>> {
     use cpmesh_surface::building::{hypar_roof, open_tube};
     let shapes = [
         ("tube-r1-h3.obj", open_tube(1.0, 3.0, 48, 28)),
         ("hypar-roof-20x12.obj", hypar_roof(10.0, 6.0, 2.0, 20, 12)),
+        ("tube-cfd-r0.1-h0.2.obj", open_tube(0.1, 0.2, 120, 120)),
     ];
     let mut out = Vec::new();
     for (name, (positions, triangles)) in shapes {
@@ -674,9 +736,15 @@ fn boundaries_cells(j: &serde_json::Value, seconds: f64) -> String {
                 .collect()
         })
         .unwrap_or_default();
-    let modulus = j["modulus"]["mismatch"]
-        .as_f64()
-        .map_or("–".into(), |m| format!("{m:+.3}"));
+    // The isotropic remesh's mismatch, then the start's (the lattice's where it was made).
+    let modulus = j["modulus"]["mismatch"].as_f64().map_or("–".into(), |m| {
+        match j["remesh"]["annulus"]["isotropic_mismatch"].as_f64() {
+            Some(iso) if j["remesh"]["annulus"]["lattice"] == true => {
+                format!("{iso:+.4} → {m:+.4} (lattice)")
+            }
+            _ => format!("{m:+.4}"),
+        }
+    });
     format!(
         "{} | {} | {} | {} | {:.2} | {drift} | {} ({}) | {loops} | {:.1}° | {} ({}) | {modulus} | {}",
         j["n_faces"],

@@ -41,11 +41,28 @@ pub enum CornerMode {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, OptionEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum BoundaryLoops {
-    /// Only the outer loop (the longest) is kept on ∂Φ; the others move freely on Φ.
+    /// Both loops of an annulus (a tube, a tower: one modulus, which a start made for it
+    /// matches, see `cpmesh_remesh::annulus`); the outer one only with three or more.
     #[default]
+    Auto,
+    /// Only the outer loop (the longest) is kept on ∂Φ; the others move freely on Φ.
     Outer,
     /// Every loop is kept on ∂Φ.
     All,
+}
+
+impl BoundaryLoops {
+    /// What the option means for a mesh of `topology`: `Auto` is `All` on an annulus
+    /// (connected, genus 0, two loops) and `Outer` otherwise.
+    pub fn resolve(self, topology: &cpmesh_mesh::Topology) -> BoundaryLoops {
+        match self {
+            BoundaryLoops::Auto if cpmesh_remesh::annulus::is_annulus(topology) => {
+                BoundaryLoops::All
+            }
+            BoundaryLoops::Auto => BoundaryLoops::Outer,
+            other => other,
+        }
+    }
 }
 
 /// Options of [`crate::optimize`]. Defaults follow the paper (λ1 = λ2 = λ3 = 1). The
@@ -80,8 +97,12 @@ pub struct CpOptions {
     /// Boundary corners of ∂Φ: let vertices slide past (every disk is then conformally reachable), or pin the nearest vertex
     #[option(default = "slide")]
     pub corners: CornerMode,
-    /// Boundary loops kept on ∂Φ: the outer (longest) only, the inner ones free on Φ (paper Fig. 9c), or all
-    #[option(default = "outer")]
+    /// Boundary loops kept on ∂Φ: auto (both loops of an annulus, the outer one otherwise), the outer (longest) only, the inner ones free on Φ (paper Fig. 9c), or all
+    ///
+    /// A free loop slides along Φ and gives up the strip it leaves (a tube's second
+    /// loop slid up a third of the wall): a choice, not the default, where the start's
+    /// connectivity fits Φ's modulus (`cpmesh remesh`'s annulus lattice does).
+    #[option(default = "auto")]
     pub boundary_loops: BoundaryLoops,
     /// Refuse an input farther from Φ than this fraction of its bounding-box diagonal (another object, other units)
     ///
@@ -216,7 +237,7 @@ impl Default for CpOptions {
             max_iterations: 100,
             cp_tolerance: 1e-12,
             corners: CornerMode::Slide,
-            boundary_loops: BoundaryLoops::Outer,
+            boundary_loops: BoundaryLoops::Auto,
             max_reference_distance: 0.05,
             allow_inexact: false,
             size_rounds: 6,
@@ -235,5 +256,33 @@ impl Default for CpOptions {
             ordering: Ordering::Auto,
             max_factor_memory: None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cpmesh_mesh::Topology;
+    use cpmesh_surface::building::{hypar_roof, open_tube};
+
+    /// `auto` keeps both loops of an annulus and only the outer loop of a disk or of a
+    /// domain with three loops (a tube with a hole in its wall); the explicit choices
+    /// stay what they say.
+    #[test]
+    fn auto_boundary_loops_keep_both_loops_of_an_annulus_only() {
+        let topology =
+            |(p, t): (Vec<glam::DVec3>, Vec<[u32; 3]>)| Topology::new(p.len(), &t).unwrap();
+        let tube = topology(open_tube(1.0, 3.0, 12, 6));
+        assert_eq!(BoundaryLoops::Auto.resolve(&tube), BoundaryLoops::All);
+        assert_eq!(BoundaryLoops::Outer.resolve(&tube), BoundaryLoops::Outer);
+        let (p, mut t) = open_tube(1.0, 3.0, 12, 6);
+        t.remove(3 * 24 + 5); // a face of the middle ring: a third loop
+        let holed = topology((p, t));
+        assert_eq!(holed.boundary_loops().len(), 3);
+        assert_eq!(BoundaryLoops::Auto.resolve(&holed), BoundaryLoops::Outer);
+        assert_eq!(BoundaryLoops::All.resolve(&holed), BoundaryLoops::All);
+        let disk = topology(hypar_roof(1.0, 1.0, 0.1, 3, 3));
+        assert_eq!(BoundaryLoops::Auto.resolve(&disk), BoundaryLoops::Outer);
+        assert_eq!(CpOptions::default().boundary_loops, BoundaryLoops::Auto);
     }
 }
