@@ -1,6 +1,7 @@
 //! Report items that stages hand to the cut-sheet stage, which puts them on PDF pages.
 
 use cpmesh_export::RecordedSheet;
+use cpmesh_pipeline::{CsvRow, Metrics, StageContext, StageError};
 
 /// A table for a report page (also written as CSV by the stage that makes it).
 #[derive(Debug, Clone, PartialEq)]
@@ -8,6 +9,18 @@ pub struct ReportTable {
     pub title: String,
     pub header: Vec<String>,
     pub rows: Vec<Vec<String>>,
+}
+
+impl ReportTable {
+    /// The two-column `quantity | value` summary table of a stage: one row per
+    /// labelled field of its metrics struct (see [`Metrics`]).
+    pub fn quantities(title: impl Into<String>, metrics: &impl Metrics) -> Self {
+        ReportTable {
+            title: title.into(),
+            header: vec!["quantity".into(), "value".into()],
+            rows: metrics.quantities(),
+        }
+    }
 }
 
 /// A figure drawn once through a `RecordingSink`, placed on a PDF page and written as SVG.
@@ -127,6 +140,32 @@ impl CsvTable {
     pub fn cols(mut self, cols: impl IntoIterator<Item = CsvColumn>) -> Self {
         self.columns.extend(cols);
         self
+    }
+
+    /// Add the columns of row type `R` (see [`CsvRow`]), `{units}` in their names
+    /// and docs replaced by `units`.
+    pub fn columns_of<R: CsvRow>(self, units: &str) -> Self {
+        self.cols(
+            R::columns(units)
+                .into_iter()
+                .map(|(name, doc)| CsvColumn::new(name, doc)),
+        )
+    }
+
+    /// Write the table (header and `rows`) as the stage's file `self.file`, with its
+    /// entry in the folder's data dictionary.
+    pub fn write<R: CsvRow>(
+        &self,
+        ctx: &mut StageContext<'_>,
+        rows: impl IntoIterator<Item = R>,
+    ) -> Result<(), StageError> {
+        ctx.write_documented(&self.file, self.markdown(), |w| {
+            let mut out = self.writer(w)?;
+            for r in rows {
+                out.row(r.cells())?;
+            }
+            out.finish()
+        })
     }
 
     /// The column names, in order: the header row.

@@ -1,20 +1,89 @@
-//! Derive macros behind `cpmesh_pipeline::StageOptions` and `cpmesh_pipeline::OptionEnum`.
+//! Derive macros behind `cpmesh_pipeline::{StageOptions, OptionEnum, Metrics, CsvRow}`
+//! and the `#[stage(..)]` attribute: a stage's options, numbers, table rows and
+//! description each declared once.
 //!
-//! Use them through `cpmesh-pipeline`, which re-exports both and documents them
-//! (the generated code names `::cpmesh_pipeline`). A stage's options are one struct:
-//! each field is one option, its doc comment's first paragraph is the option's
-//! one-line doc, its Rust type gives the option type, and `#[option(...)]` adds the
-//! default (as a value), bounds, `input_file` and enum values:
+//! Use them through `cpmesh-pipeline`, which re-exports them (the generated code
+//! names `::cpmesh_pipeline`). A whole stage:
 //!
-//! ```ignore
-//! #[derive(serde::Deserialize, cpmesh_pipeline::StageOptions)]
+//! ```
+//! use cpmesh_pipeline::{CsvRow, Metrics, Stage, StageContext, StageError, StageOptions, stage};
+//!
+//! /// The options: one field each, its doc the option's doc (see below).
+//! #[derive(serde::Deserialize, StageOptions)]
 //! #[serde(deny_unknown_fields)]
 //! struct Opts {
 //!     /// How many lines
 //!     #[option(default = 3, min = 0)]
 //!     count: u32,
 //! }
+//!
+//! /// The manifest metrics, in field order; the labelled ones are also rows of the
+//! /// report's quantity/value table (`cpmesh_fab::ReportTable::quantities`).
+//! #[derive(Metrics)]
+//! struct LineMetrics {
+//!     #[metric(label = "lines")]
+//!     lines: u32,
+//!     #[metric(label = "mean length (% of the longest)", fmt = "{:.1}", percent)]
+//!     mean_length_rel: f64,
+//!     /// Not in the table: no label.
+//!     longest: usize,
+//! }
+//!
+//! /// One row of a CSV file: the columns (name, doc) and the cells from one definition
+//! /// (`cpmesh_fab::CsvTable::columns_of` and `write` put them in a file and its
+//! /// `tables.md` entry).
+//! #[derive(CsvRow)]
+//! struct LineRow {
+//!     /// line number (0-based)
+//!     id: usize,
+//!     /// length of the line in {units}
+//!     #[column(name = "length_{units}", fmt = "{:.2}")]
+//!     length: f64,
+//!     /// the line before it; empty for the first
+//!     previous: Option<usize>,
+//! }
+//!
+//! struct Lines;
+//!
+//! #[stage(
+//!     name = "demo.lines",
+//!     summary = "Write numbered lines",
+//!     options = Opts,
+//!     input(mesh, Mesh, "a mesh (unused)", optional),
+//!     output(table, Tables, "line numbers"),
+//!     files = ["lines.txt"],
+//! )]
+//! impl Stage for Lines {
+//!     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
+//!         let o: Opts = ctx.options()?;
+//!         ctx.write_bytes("lines.txt", b"0\n")?;
+//!         LineMetrics { lines: o.count, mean_length_rel: 0.5, longest: 2 }.record(ctx);
+//!         ctx.output("table", o.count)
+//!     }
+//! }
+//!
+//! assert_eq!(Lines.name(), "demo.lines");
+//! assert_eq!(Lines.inputs()[0].name, "mesh");
+//! assert!(!Lines.inputs()[0].required);
+//! assert_eq!(Lines.options()[0].name, "count");
+//! assert_eq!(Lines.files(&Default::default()), ["lines.txt"]);
+//!
+//! let m = LineMetrics { lines: 3, mean_length_rel: 0.25, longest: 9 };
+//! let names: Vec<&str> = m.metrics().iter().map(|(n, _)| *n).collect();
+//! assert_eq!(names, ["lines", "mean_length_rel", "longest"]);
+//! assert_eq!(m.quantities(), [["lines", "3"], ["mean length (% of the longest)", "25.0"]]);
+//!
+//! assert_eq!(LineRow::columns("mm")[1], ("length_mm".into(), "length of the line in mm".into()));
+//! let row = LineRow { id: 1, length: 2.5, previous: None };
+//! assert_eq!(row.cells(), ["1", "2.50", ""]);
 //! ```
+//!
+//! ## `StageOptions`
+//!
+//! A stage's options are one struct: each field is one option, its doc comment's
+//! first paragraph is the option's one-line doc, its Rust type gives the option type,
+//! and `#[option(...)]` adds the default (as a value), bounds, `input_file` and enum
+//! values.
 //!
 //! Type mapping: `bool` → bool; integers → int (unsigned ones get `min = 0` unless a
 //! bound is given); `f32`/`f64` → float; `String` → string; `PathBuf` → path;
@@ -30,6 +99,41 @@
 //! float_array length_array int_array string_array; `ty = "length"` on an `f64` field takes `2.5` in
 //! model units or `"3000 mm"`, and the stage reads the value converted to model units;
 //! `ty = "length_array"` on a `Vec<f64>` the same for each element). `#[serde(rename = "..")]` renames the option.
+//!
+//! ## `Metrics`
+//!
+//! Every field is a metric named after the field (`#[metric(name = "..")]` renames
+//! it), stored as serde serializes it; an `Option` that is `None` is left out. A field
+//! with `label = ".."` is also a row of the report table, its value shown through
+//! `fmt = ".."` (a format string with one hole, `"{}"` by default), multiplied by 100
+//! first with `percent`. `#[metric(flatten)]` on a field whose type is itself
+//! `Metrics` puts its metrics and rows in that place.
+//!
+//! ## `CsvRow`
+//!
+//! Every field is a column named after the field (`#[column(name = "..")]`, where
+//! `{units}` stands for the project unit), documented by its doc comment's first
+//! paragraph (required; `{units}` works there too). A cell is the field through
+//! `fmt = ".."` (`Display` by default, the same text as `to_string()`); an `Option`
+//! that is `None` is an empty cell. The cells are formatted here rather than by serde
+//! because the files' numbers are written as `Display` (`1`, `0.0000001`) or in a
+//! declared format, which the `csv` crate's serde writer (shortest round-trip,
+//! `1.0`, `1e-7`) would change; the `csv` crate still writes and quotes the record.
+//!
+//! ## `#[stage(..)]`
+//!
+//! On an `impl Stage for X` block, adds the methods the arguments name: `name = ".."`
+//! and `summary = ".."` (required unless the block has the method), `options = Type`
+//! (its `StageOptions`; none when left out), `input(slot, Kind, "doc")` and
+//! `output(slot, Kind, "doc")` once per slot in order, followed by `optional` and (for
+//! inputs) `many` where they apply, and `files = ["a.csv", "sheets/"]`. `Kind` is an
+//! `ArtifactKind` variant (`CpMesh`) or any expression of that type
+//! (`POLY_MESH_KIND`, `ArtifactKind::Custom("quad_mesh")`). A method the block defines
+//! itself (`files` that depend on the options, `validate`) is left alone; naming it in
+//! the attribute too is an error.
+
+mod report;
+mod stage;
 
 use proc_macro::TokenStream;
 use proc_macro2::{Span, TokenStream as Tokens};
@@ -56,6 +160,37 @@ pub fn derive_stage_options(input: TokenStream) -> TokenStream {
 pub fn derive_option_enum(input: TokenStream) -> TokenStream {
     let input = parse_macro_input!(input as DeriveInput);
     option_enum(&input)
+        .unwrap_or_else(Error::into_compile_error)
+        .into()
+}
+
+/// Implements `cpmesh_pipeline::Metrics` for a struct: every field a manifest metric
+/// (in field order), every field with a `label` a row of the report's quantity/value
+/// table.
+#[proc_macro_derive(Metrics, attributes(metric))]
+pub fn derive_metrics(input: TokenStream) -> TokenStream {
+    let input = parse_macro_input!(input as DeriveInput);
+    report::metrics(&input)
+        .unwrap_or_else(Error::into_compile_error)
+        .into()
+}
+
+/// Implements `cpmesh_pipeline::CsvRow` for a struct: one field a column, its doc
+/// comment the column's documentation.
+#[proc_macro_derive(CsvRow, attributes(column))]
+pub fn derive_csv_row(input: TokenStream) -> TokenStream {
+    let input = parse_macro_input!(input as DeriveInput);
+    report::csv_row(&input)
+        .unwrap_or_else(Error::into_compile_error)
+        .into()
+}
+
+/// On an `impl Stage for X` block: adds `name`, `summary`, `options`, `inputs`,
+/// `outputs` and `files` from the attribute's arguments.
+#[proc_macro_attribute]
+pub fn stage(attr: TokenStream, item: TokenStream) -> TokenStream {
+    let item = parse_macro_input!(item as syn::ItemImpl);
+    stage::stage(attr.into(), item)
         .unwrap_or_else(Error::into_compile_error)
         .into()
 }

@@ -116,6 +116,7 @@ mod context;
 mod deliverables;
 mod diag;
 mod ids;
+mod metrics;
 mod names;
 pub mod options;
 mod output;
@@ -133,11 +134,12 @@ mod value;
 pub use context::{
     FileRecord, Recipient, ResolvedStage, Stage, StageContext, StageError, WARNINGS,
 };
-pub use cpmesh_pipeline_derive::{OptionEnum, StageOptions};
+pub use cpmesh_pipeline_derive::{CsvRow, Metrics, OptionEnum, StageOptions, stage};
 /// The unit list and length values (`cpmesh_units`), for stages.
 pub use cpmesh_units as units;
 pub use diag::{Diagnostic, Diagnostics};
 pub use ids::{OutputRef, StageId};
+pub use metrics::{CsvRow, MetricValue, Metrics, metric_value};
 pub use names::{
     DATA_DICTIONARY, FAILED_LOG, MANIFEST, MAX_NAME_BYTES, RESERVED_NAMES, check_relative_path,
 };

@@ -43,7 +43,6 @@
 //! ```
 
 use std::fmt::Write as _;
-use std::io::{self, Write};
 
 use cpmesh_circles::circle::plane_frame;
 use cpmesh_circles::gaps::{GapCircle, GapMethod, gap_circles};
@@ -53,7 +52,7 @@ use cpmesh_export::{DrawingSink, Dxf3dWriter, Layer, Point2, RecordingSink, Unit
 use cpmesh_fab::{CsvTable, Report, ReportFigure, ReportTable};
 use cpmesh_mesh::Topology;
 use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
+    CsvRow, Metrics, Registry, Stage, StageContext, StageError, StageOptions, stage,
 };
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -162,81 +161,130 @@ fn num(x: f64) -> String {
     format_number(x, 6)
 }
 
-/// The definition of `gap_circles.csv`.
-fn circles_table(units: &str) -> CsvTable {
-    CsvTable::new("gap_circles.csv", "gap circles: one row per mesh vertex with a gap circle")
-        .note(format!("Lengths in {units}; R is the circle's radius. With method tangent, gaps are per incircle (|q_f - c| - R, > 0 a gap, < 0 an overlap); with contacts and sphere_plane, per contact point (in-plane distance of the contact point from c minus R)."))
-        .col("vertex", "the mesh vertex (0-based) whose gap the circle fills")
-        .col(format!("cx_{units}"), "circle centre x")
-        .col(format!("cy_{units}"), "circle centre y")
-        .col(format!("cz_{units}"), "circle centre z")
-        .col("nx", "unit normal of the circle's plane, x")
-        .col("ny", "unit normal y")
-        .col("nz", "unit normal z")
-        .col(format!("radius_{units}"), "circle radius R")
-        .col("error_rel", "tangent: largest distance of a touching point from the circle / R; contacts, sphere_plane: largest distance of a contact point from the circle / R")
-        .col("gap_max_rel", "largest signed gap / R (0 if none)")
-        .col("overlap_max_rel", "largest overlap (negative gap) / R (0 if none)")
-        .col("angle_deviation_max_deg", "contacts, sphere_plane: largest |90 - angle| between the circle and an incircle at a contact point; empty for tangent")
+/// A row of `gap_circles.csv`.
+#[derive(CsvRow)]
+struct CircleRow {
+    /// the mesh vertex (0-based) whose gap the circle fills
+    vertex: u32,
+    /// circle centre x
+    #[column(name = "cx_{units}")]
+    cx: String,
+    /// circle centre y
+    #[column(name = "cy_{units}")]
+    cy: String,
+    /// circle centre z
+    #[column(name = "cz_{units}")]
+    cz: String,
+    /// unit normal of the circle's plane, x
+    nx: String,
+    /// unit normal y
+    ny: String,
+    /// unit normal z
+    nz: String,
+    /// circle radius R
+    #[column(name = "radius_{units}")]
+    radius: String,
+    /// tangent: largest distance of a touching point from the circle / R; contacts, sphere_plane: largest distance of a contact point from the circle / R
+    #[column(fmt = "{:.3e}")]
+    error_rel: f64,
+    /// largest signed gap / R (0 if none)
+    #[column(fmt = "{:.3e}")]
+    gap_max_rel: f64,
+    /// largest overlap (negative gap) / R (0 if none)
+    #[column(fmt = "{:.3e}")]
+    overlap_max_rel: f64,
+    /// contacts, sphere_plane: largest |90 - angle| between the circle and an incircle at a contact point; empty for tangent
+    #[column(fmt = "{:.4}")]
+    angle_deviation_max_deg: Option<f64>,
 }
 
-fn write_csv(w: &mut dyn Write, circles: &[GapCircle], units: &str) -> io::Result<()> {
-    let mut t = circles_table(units).writer(w)?;
-    for c in circles {
+fn write_csv(
+    ctx: &mut StageContext<'_>,
+    circles: &[GapCircle],
+    units: &str,
+) -> Result<(), StageError> {
+    let rows = circles.iter().map(|c| {
         let k = &c.circle;
-        let gap = c.gaps.iter().copied().fold(0.0, f64::max);
-        let overlap = c.gaps.iter().map(|g| -g).fold(0.0, f64::max);
         let angle = c
             .angle_deviation_deg
             .iter()
             .copied()
             .fold(f64::NAN, f64::max);
-        t.row([
-            c.vertex.to_string(),
-            num(k.centre.x),
-            num(k.centre.y),
-            num(k.centre.z),
-            num(k.normal.x),
-            num(k.normal.y),
-            num(k.normal.z),
-            num(k.radius),
-            format!("{:.3e}", c.error),
-            format!("{gap:.3e}"),
-            format!("{overlap:.3e}"),
-            if angle.is_nan() {
-                String::new()
-            } else {
-                format!("{angle:.4}")
-            },
-        ])?;
-    }
-    t.finish()
+        CircleRow {
+            vertex: c.vertex,
+            cx: num(k.centre.x),
+            cy: num(k.centre.y),
+            cz: num(k.centre.z),
+            nx: num(k.normal.x),
+            ny: num(k.normal.y),
+            nz: num(k.normal.z),
+            radius: num(k.radius),
+            error_rel: c.error,
+            gap_max_rel: c.gaps.iter().copied().fold(0.0, f64::max),
+            overlap_max_rel: c.gaps.iter().map(|g| -g).fold(0.0, f64::max),
+            angle_deviation_max_deg: (!angle.is_nan()).then_some(angle),
+        }
+    });
+    CsvTable::new("gap_circles.csv", "gap circles: one row per mesh vertex with a gap circle")
+        .note(format!("Lengths in {units}; R is the circle's radius. With method tangent, gaps are per incircle (|q_f - c| - R, > 0 a gap, < 0 an overlap); with contacts and sphere_plane, per contact point (in-plane distance of the contact point from c minus R)."))
+        .columns_of::<CircleRow>(units)
+        .write(ctx, rows)
 }
 
-/// The definition of `gaps_histogram.csv`.
-fn histogram_table() -> CsvTable {
+/// A row of `gaps_histogram.csv`.
+#[derive(CsvRow)]
+struct BinRow {
+    /// start of the bin (signed gap / R; > 0 a gap, < 0 an overlap)
+    #[column(fmt = "{:.6e}")]
+    gap_rel_lo: f64,
+    /// end of the bin
+    #[column(fmt = "{:.6e}")]
+    gap_rel_hi: f64,
+    /// number of gaps in the bin
+    count: usize,
+}
+
+fn write_histogram(ctx: &mut StageContext<'_>, s: &GapStats) -> Result<(), StageError> {
     CsvTable::new(
         "gaps_histogram.csv",
         "histogram of the signed gaps / R of all gap circles: one row per bin",
     )
-    .col(
-        "gap_rel_lo",
-        "start of the bin (signed gap / R; > 0 a gap, < 0 an overlap)",
+    .columns_of::<BinRow>(ctx.units())
+    .write(
+        ctx,
+        s.gaps_histogram.iter().map(|b| BinRow {
+            gap_rel_lo: b.lo,
+            gap_rel_hi: b.hi,
+            count: b.count,
+        }),
     )
-    .col("gap_rel_hi", "end of the bin")
-    .col("count", "number of gaps in the bin")
 }
 
-fn write_histogram(w: &mut dyn Write, s: &GapStats) -> io::Result<()> {
-    let mut t = histogram_table().writer(w)?;
-    for b in &s.gaps_histogram {
-        t.row([
-            format!("{:.6e}", b.lo),
-            format!("{:.6e}", b.hi),
-            b.count.to_string(),
-        ])?;
-    }
-    t.finish()
+/// The stage's manifest metrics; the labelled ones are the rows of its summary table.
+#[derive(Metrics)]
+struct GapsMetrics<'a> {
+    #[metric(label = "method")]
+    method: &'static str,
+    #[metric(label = "circles")]
+    circles: usize,
+    #[metric(label = "largest error (rel. radius)", fmt = "{:.3e}")]
+    error_max: f64,
+    #[metric(label = "mean error (rel. radius)", fmt = "{:.3e}")]
+    error_mean: f64,
+    #[metric(label = "mean |gap| (rel.)", fmt = "{:.3e}")]
+    gap_mean: f64,
+    #[metric(label = "largest gap (rel.)", fmt = "{:.3e}")]
+    gap_max: f64,
+    #[metric(label = "largest overlap (rel.)", fmt = "{:.3e}")]
+    overlap_max: f64,
+    /// Method `tangent` only.
+    tangent_angle_max_deg: Option<f64>,
+    #[metric(label = "|90° − angle| max (deg)", fmt = "{:.3}")]
+    angle_deviation_max_deg: Option<f64>,
+    #[metric(label = "|90° − angle| mean (deg)", fmt = "{:.3}")]
+    angle_deviation_mean_deg: Option<f64>,
+    gaps_histogram: &'a [HistogramBin],
+    notes: Vec<String>,
 }
 
 fn dxf_bytes(
@@ -365,8 +413,7 @@ pub fn error_map_svg(cp: &CpMesh, circles: &[GapCircle]) -> String {
 fn report(
     cp: &CpMesh,
     circles: &[GapCircle],
-    s: &GapStats,
-    method: GapMethod,
+    m: &GapsMetrics<'_>,
 ) -> Result<Report, cpmesh_export::ExportError> {
     let v = view(cp);
     let mut errors: Vec<f64> = circles.iter().map(|c| c.error).collect();
@@ -403,26 +450,7 @@ fn report(
         fig.polyline(layer, &p, true);
     }
     fig.end_sheet();
-    let mut rows = vec![
-        vec!["method".into(), method.name().into()],
-        vec!["circles".into(), s.circles.to_string()],
-        vec![
-            "error max / mean (rel. radius)".into(),
-            format!("{:.3e} / {:.3e}", s.error_max, s.error_mean),
-        ],
-        vec!["mean |gap| (rel.)".into(), format!("{:.3e}", s.gap_mean)],
-        vec![
-            "largest gap / overlap (rel.)".into(),
-            format!("{:.3e} / {:.3e}", s.gap_max, s.overlap_max),
-        ],
-    ];
-    if let (Some(a), Some(m)) = (s.angle_deviation_max_deg, s.angle_deviation_mean_deg) {
-        rows.push(vec![
-            "|90° − angle| max / mean (deg)".into(),
-            format!("{a:.3} / {m:.3}"),
-        ]);
-    }
-    let hist_rows = s
+    let hist_rows = m
         .gaps_histogram
         .iter()
         .map(|b| {
@@ -435,11 +463,7 @@ fn report(
         .collect();
     Ok(Report {
         tables: vec![
-            ReportTable {
-                title: "Gap circles".into(),
-                header: vec!["quantity".into(), "value".into()],
-                rows,
-            },
+            ReportTable::quantities("Gap circles", m),
             ReportTable {
                 title: "Signed gap / radius (> 0 gap, < 0 overlap)".into(),
                 header: vec!["from".into(), "to".into(), "count".into()],
@@ -455,46 +479,25 @@ fn report(
         }],
         lines: vec![format!(
             "gap circles ({}): largest error {:.3e} of the radius",
-            method.name(),
-            s.error_max
+            m.method, m.error_max
         )],
     })
 }
 
+#[stage(
+    name = "circles.gaps",
+    summary = "Approximate circle packing: one circle per vertex gap (tangent fit, contact-point fit, sphere ∩ plane) with error map",
+    options = Options,
+    input(cp, CpMesh, "the CP mesh (exact)"),
+    output(report, Tables, "summary, histogram and error map for a PDF page (cpmesh_fab::Report)"),
+    files = [
+        "error_map.svg",
+        "gap_circles.csv",
+        "gap_circles_3d.dxf",
+        "gaps_histogram.csv",
+    ],
+)]
 impl Stage for CirclesGaps {
-    fn name(&self) -> &'static str {
-        "circles.gaps"
-    }
-    fn summary(&self) -> &'static str {
-        "Approximate circle packing: one circle per vertex gap (tangent fit, contact-point fit, sphere ∩ plane) with error map"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        Options::SPECS
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "cp",
-            ArtifactKind::CpMesh,
-            "the CP mesh (exact)",
-        )];
-        S
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "report",
-            ArtifactKind::Tables,
-            "summary, histogram and error map for a PDF page (cpmesh_fab::Report)",
-        )];
-        S
-    }
-    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
-        vec![
-            "error_map.svg",
-            "gap_circles.csv",
-            "gap_circles_3d.dxf",
-            "gaps_histogram.csv",
-        ]
-    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
         let method = GapMethod::from_name(&o.method)
@@ -514,36 +517,32 @@ impl Stage for CirclesGaps {
         )
         .map_err(StageError::other)?;
         let svg = error_map_svg(&cp, &circles);
-        let rep = report(&cp, &circles, &s, method).map_err(StageError::other)?;
+        let m = GapsMetrics {
+            method: method.name(),
+            circles: s.circles,
+            error_max: s.error_max,
+            error_mean: s.error_mean,
+            gap_mean: s.gap_mean,
+            gap_max: s.gap_max,
+            overlap_max: s.overlap_max,
+            tangent_angle_max_deg: (method == GapMethod::Tangent).then(|| {
+                circles
+                    .iter()
+                    .map(|c| c.tangent_angle_deg)
+                    .fold(0.0, f64::max)
+            }),
+            angle_deviation_max_deg: s.angle_deviation_max_deg,
+            angle_deviation_mean_deg: s.angle_deviation_mean_deg,
+            gaps_histogram: &s.gaps_histogram,
+            notes: note.into_iter().collect(),
+        };
+        let rep = report(&cp, &circles, &m).map_err(StageError::other)?;
         // Everything is computed before the first file is written.
-        ctx.write_documented("gap_circles.csv", circles_table(&units).markdown(), |w| {
-            write_csv(w, &circles, &units)
-        })?;
+        write_csv(ctx, &circles, &units)?;
         ctx.write_bytes("gap_circles_3d.dxf", &dxf)?;
-        ctx.write_documented("gaps_histogram.csv", histogram_table().markdown(), |w| {
-            write_histogram(w, &s)
-        })?;
+        write_histogram(ctx, &s)?;
         ctx.write_bytes("error_map.svg", svg.as_bytes())?;
-        ctx.metric("method", method.name());
-        ctx.metric("circles", s.circles);
-        ctx.metric("error_max", s.error_max);
-        ctx.metric("error_mean", s.error_mean);
-        ctx.metric("gap_mean", s.gap_mean);
-        ctx.metric("gap_max", s.gap_max);
-        ctx.metric("overlap_max", s.overlap_max);
-        if method == GapMethod::Tangent {
-            let a = circles
-                .iter()
-                .map(|c| c.tangent_angle_deg)
-                .fold(0.0, f64::max);
-            ctx.metric("tangent_angle_max_deg", a);
-        }
-        if let (Some(a), Some(m)) = (s.angle_deviation_max_deg, s.angle_deviation_mean_deg) {
-            ctx.metric("angle_deviation_max_deg", a);
-            ctx.metric("angle_deviation_mean_deg", m);
-        }
-        ctx.metric("gaps_histogram", &s.gaps_histogram);
-        ctx.metric("notes", note.into_iter().collect::<Vec<_>>());
+        m.record(ctx);
         ctx.output("report", rep)
     }
 }

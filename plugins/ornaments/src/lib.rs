@@ -44,8 +44,8 @@
 use std::io::{self, Write};
 
 use cpmesh_circles::arcs::{
-    GapSpline, PanelFrame, PanelOrnament, SplineQuality, gap_splines, mean_edge_length,
-    panel_pieces, panel_seam_gap, spline_quality,
+    GapSpline, PanelFrame, PanelOrnament, gap_splines, mean_edge_length, panel_pieces,
+    panel_seam_gap, spline_quality,
 };
 use cpmesh_circles::gate::check_exact;
 use cpmesh_cp::CpMesh;
@@ -57,9 +57,7 @@ use cpmesh_fab::{
     ArcOperation, PanelOptions, PartArc, PartSet, Report, ReportTable, panel_id, panels_from_cp,
 };
 use cpmesh_mesh::Topology;
-use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
-};
+use cpmesh_pipeline::{Metrics, Registry, Stage, StageContext, StageError, StageOptions, stage};
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::Deserialize;
@@ -278,79 +276,41 @@ fn ornament_panels(
     Ok(set)
 }
 
-fn report(q: &SplineQuality, seam: f64, splines: usize) -> Report {
-    let row = |k: &str, v: String| vec![k.to_string(), v];
-    Report {
-        tables: vec![ReportTable {
-            title: "Arc-spline ornaments".into(),
-            header: vec!["quantity".into(), "value".into()],
-            rows: vec![
-                row("splines (interior vertices)", splines.to_string()),
-                row(
-                    "tangent angle at junctions, max (deg)",
-                    format!("{:.2e}", q.junction_angle_deg),
-                ),
-                row(
-                    "junction end-point gap / mean edge, max",
-                    format!("{:.2e}", q.junction_gap_rel),
-                ),
-                row(
-                    "arc vs incircle tangent angle, max (deg)",
-                    format!("{:.2e}", q.incircle_tangent_angle_deg),
-                ),
-                row(
-                    "junction distance from incircle / radius, max",
-                    format!("{:.2e}", q.incircle_distance_rel),
-                ),
-                row("panel seam gap / mean edge, max", format!("{seam:.2e}")),
-            ],
-        }],
-        figures: Vec::new(),
-        lines: vec![format!("arc splines: G1 to {:.1e}°", q.junction_angle_deg)],
-    }
+/// The stage's manifest metrics; the labelled ones are the rows of its summary table.
+#[derive(Metrics)]
+struct OrnamentMetrics {
+    #[metric(label = "splines (interior vertices)")]
+    splines: usize,
+    arcs: usize,
+    #[metric(label = "tangent angle at junctions, max (deg)", fmt = "{:.2e}")]
+    junction_angle_max_deg: f64,
+    #[metric(label = "junction end-point gap / mean edge, max", fmt = "{:.2e}")]
+    junction_gap_max_rel: f64,
+    #[metric(label = "arc vs incircle tangent angle, max (deg)", fmt = "{:.2e}")]
+    incircle_tangent_angle_max_deg: f64,
+    #[metric(
+        label = "junction distance from incircle / radius, max",
+        fmt = "{:.2e}"
+    )]
+    incircle_distance_max_rel: f64,
+    panel_pieces: usize,
+    #[metric(label = "panel seam gap / mean edge, max", fmt = "{:.2e}")]
+    panel_seam_gap_max_rel: f64,
+    notes: Vec<String>,
+    panel_arcs: usize,
 }
 
+#[stage(
+    name = "ornaments.arcs",
+    summary = "Arc-spline ornaments in the vertex gaps (Fig. 13c, 14): 3D DXF with true ARCs, OBJ, flat panels with the ornament as arcs",
+    options = Options,
+    input(cp, CpMesh, "the CP mesh (exact)"),
+    output(ornaments, Curves, "one closed arc spline per interior vertex (cpmesh_plugin_ornaments::Ornaments)"),
+    output(panels, Parts, "the flat panels with their ornaments as arcs, for fab.sheets (cpmesh_fab::PartSet)"),
+    output(report, Tables, "exactness numbers for a PDF page (cpmesh_fab::Report)"),
+    files = ["ornament_panels.dxf", "ornaments.obj", "ornaments_3d.dxf"],
+)]
 impl Stage for OrnamentsArcs {
-    fn name(&self) -> &'static str {
-        "ornaments.arcs"
-    }
-    fn summary(&self) -> &'static str {
-        "Arc-spline ornaments in the vertex gaps (Fig. 13c, 14): 3D DXF with true ARCs, OBJ, flat panels with the ornament as arcs"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        Options::SPECS
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "cp",
-            ArtifactKind::CpMesh,
-            "the CP mesh (exact)",
-        )];
-        S
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[
-            SlotSpec::required(
-                "ornaments",
-                ArtifactKind::Curves,
-                "one closed arc spline per interior vertex (cpmesh_plugin_ornaments::Ornaments)",
-            ),
-            SlotSpec::required(
-                "panels",
-                ArtifactKind::Parts,
-                "the flat panels with their ornaments as arcs, for fab.sheets (cpmesh_fab::PartSet)",
-            ),
-            SlotSpec::required(
-                "report",
-                ArtifactKind::Tables,
-                "exactness numbers for a PDF page (cpmesh_fab::Report)",
-            ),
-        ];
-        S
-    }
-    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
-        vec!["ornament_panels.dxf", "ornaments.obj", "ornaments_3d.dxf"]
-    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
         let layer = if o.panel_layer == "cut" {
@@ -385,27 +345,29 @@ impl Stage for OrnamentsArcs {
             write_obj(w, &splines, cp.positions.len(), o.obj_segments as usize)
         })?;
         ctx.write_bytes("ornament_panels.dxf", &d2)?;
-        ctx.metric("splines", splines.len());
-        ctx.metric("arcs", splines.iter().map(|s| s.arcs.len()).sum::<usize>());
-        ctx.metric("junction_angle_max_deg", q.junction_angle_deg);
-        ctx.metric("junction_gap_max_rel", q.junction_gap_rel);
-        ctx.metric(
-            "incircle_tangent_angle_max_deg",
-            q.incircle_tangent_angle_deg,
-        );
-        ctx.metric("incircle_distance_max_rel", q.incircle_distance_rel);
-        ctx.metric(
-            "panel_pieces",
-            pieces.iter().map(PanelOrnament::len).sum::<usize>(),
-        );
-        ctx.metric("panel_seam_gap_max_rel", seam);
-        ctx.metric("notes", note.into_iter().collect::<Vec<_>>());
-        ctx.metric(
-            "panel_arcs",
-            panels.parts.iter().map(|p| p.arcs.len()).sum::<usize>(),
-        );
+        let m = OrnamentMetrics {
+            splines: splines.len(),
+            arcs: splines.iter().map(|s| s.arcs.len()).sum(),
+            junction_angle_max_deg: q.junction_angle_deg,
+            junction_gap_max_rel: q.junction_gap_rel,
+            incircle_tangent_angle_max_deg: q.incircle_tangent_angle_deg,
+            incircle_distance_max_rel: q.incircle_distance_rel,
+            panel_pieces: pieces.iter().map(PanelOrnament::len).sum(),
+            panel_seam_gap_max_rel: seam,
+            notes: note.into_iter().collect(),
+            panel_arcs: panels.parts.iter().map(|p| p.arcs.len()).sum(),
+        };
+        m.record(ctx);
+        let report = Report {
+            tables: vec![ReportTable::quantities("Arc-spline ornaments", &m)],
+            figures: Vec::new(),
+            lines: vec![format!(
+                "arc splines: G1 to {:.1e}°",
+                m.junction_angle_max_deg
+            )],
+        };
         ctx.output("panels", panels)?;
-        ctx.output("report", report(&q, seam, splines.len()))?;
+        ctx.output("report", report)?;
         ctx.output("ornaments", Ornaments { splines })
     }
 }

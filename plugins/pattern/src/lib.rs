@@ -44,7 +44,7 @@ use cpmesh_fab::id::{IdFormat, IdKind};
 use cpmesh_fab::{CsvTable, FlatPart, PartSet};
 use cpmesh_mesh::Topology;
 use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
+    CsvRow, Metrics, Registry, Stage, StageContext, StageError, StageOptions, stage,
 };
 use glam::DVec3;
 use serde::Deserialize;
@@ -161,32 +161,52 @@ fn write_obj(w: &mut dyn Write, p: &ContactPattern) -> io::Result<()> {
     Ok(())
 }
 
-/// The definition of `pattern_faces.csv`.
-fn faces_table() -> CsvTable {
-    CsvTable::new("pattern_faces.csv", "the Fig. 5 contact-point pattern: one row per face")
-        .col("id", "face number (0-based), the order of the faces in pattern.obj")
-        .col("kind", "hub (hexagon at a valence-6 vertex), vertex (triangle) or edge_quad (circular quad)")
-        .col("around", "the mesh vertex (hub, vertex) or mesh edge (edge_quad), 0-based, the face belongs to")
-        .col("corners", "number of corners")
-        .col("nonplanarity_rel", "distance from the Newell plane over the mean edge length (0 for triangles)")
-        .col("concyclicity_rel", "edge quads: how far the four corners are from one circle, relative; 0 for other faces")
-        .col("part_id", "id of the flat part on the cut sheets (Q... quads, D... triangles); empty for hexagons, which are not planar")
+/// A row of `pattern_faces.csv`.
+#[derive(CsvRow)]
+struct FaceRow<'a> {
+    /// face number (0-based), the order of the faces in pattern.obj
+    id: usize,
+    /// hub (hexagon at a valence-6 vertex), vertex (triangle) or edge_quad (circular quad)
+    kind: &'static str,
+    /// the mesh vertex (hub, vertex) or mesh edge (edge_quad), 0-based, the face belongs to
+    around: u32,
+    /// number of corners
+    corners: usize,
+    /// distance from the Newell plane over the mean edge length (0 for triangles)
+    #[column(fmt = "{:.3e}")]
+    nonplanarity_rel: f64,
+    /// edge quads: how far the four corners are from one circle, relative; 0 for other faces
+    #[column(fmt = "{:.3e}")]
+    concyclicity_rel: f64,
+    /// id of the flat part on the cut sheets (Q... quads, D... triangles); empty for hexagons, which are not planar
+    part_id: Option<&'a str>,
 }
 
-fn write_csv(w: &mut dyn Write, p: &ContactPattern, ids: &[Option<String>]) -> io::Result<()> {
-    let mut t = faces_table().writer(w)?;
-    for (i, (f, id)) in p.faces.iter().zip(ids).enumerate() {
-        t.row([
-            i.to_string(),
-            f.kind.name().to_string(),
-            f.around.to_string(),
-            f.points.len().to_string(),
-            format!("{:.3e}", f.nonplanarity),
-            format!("{:.3e}", f.concyclicity),
-            id.clone().unwrap_or_default(),
-        ])?;
-    }
-    t.finish()
+fn write_csv(
+    ctx: &mut StageContext<'_>,
+    p: &ContactPattern,
+    ids: &[Option<String>],
+) -> Result<(), StageError> {
+    let rows = p
+        .faces
+        .iter()
+        .zip(ids)
+        .enumerate()
+        .map(|(i, (f, id))| FaceRow {
+            id: i,
+            kind: f.kind.name(),
+            around: f.around,
+            corners: f.points.len(),
+            nonplanarity_rel: f.nonplanarity,
+            concyclicity_rel: f.concyclicity,
+            part_id: id.as_deref(),
+        });
+    CsvTable::new(
+        "pattern_faces.csv",
+        "the Fig. 5 contact-point pattern: one row per face",
+    )
+    .columns_of::<FaceRow>(ctx.units())
+    .write(ctx, rows)
 }
 
 fn layer(kind: PatternFaceKind) -> &'static str {
@@ -254,35 +274,31 @@ fn max_by(
         .fold(0.0, f64::max)
 }
 
+/// The stage's manifest metrics.
+#[derive(Metrics)]
+struct PatternMetrics {
+    points: usize,
+    hub_faces: usize,
+    vertex_faces: usize,
+    edge_quads: usize,
+    quad_concyclicity_max: f64,
+    quad_nonplanarity_max: f64,
+    hub_nonplanarity_max: f64,
+    hub_nonplanarity_mean: f64,
+    parts: usize,
+    part_flatness_max: f64,
+    notes: Vec<String>,
+}
+
+#[stage(
+    name = "pattern.contacts",
+    summary = "Fig. 5 pattern of incircle contact points: triangles, circular quads, non-planar hexagons (OBJ, 3D DXF, CSV, flat parts)",
+    options = Options,
+    input(cp, CpMesh, "the CP mesh (exact, even interior valences)"),
+    output(parts, Parts, "the planar pattern faces (circular quads Q…, triangles D…) flattened (cpmesh_fab::PartSet)"),
+    files = ["pattern.obj", "pattern_3d.dxf", "pattern_faces.csv"],
+)]
 impl Stage for PatternContacts {
-    fn name(&self) -> &'static str {
-        "pattern.contacts"
-    }
-    fn summary(&self) -> &'static str {
-        "Fig. 5 pattern of incircle contact points: triangles, circular quads, non-planar hexagons (OBJ, 3D DXF, CSV, flat parts)"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        Options::SPECS
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "cp",
-            ArtifactKind::CpMesh,
-            "the CP mesh (exact, even interior valences)",
-        )];
-        S
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "parts",
-            ArtifactKind::Parts,
-            "the planar pattern faces (circular quads Q…, triangles D…) flattened (cpmesh_fab::PartSet)",
-        )];
-        S
-    }
-    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
-        vec!["pattern.obj", "pattern_3d.dxf", "pattern_faces.csv"]
-    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
         let cp = ctx.input::<CpMesh>("cp")?;
@@ -300,46 +316,35 @@ impl Stage for PatternContacts {
         // Everything is computed before the first file is written.
         ctx.write_file("pattern.obj", |w| write_obj(w, &p))?;
         ctx.write_bytes("pattern_3d.dxf", &dxf)?;
-        ctx.write_documented("pattern_faces.csv", faces_table().markdown(), |w| {
-            write_csv(w, &p, &ids)
-        })?;
+        write_csv(ctx, &p, &ids)?;
 
         let count = |k: PatternFaceKind| p.faces.iter().filter(|f| f.kind == k).count();
-        ctx.metric("points", p.points.len());
-        ctx.metric("hub_faces", count(PatternFaceKind::Hub));
-        ctx.metric("vertex_faces", count(PatternFaceKind::Vertex));
-        ctx.metric("edge_quads", count(PatternFaceKind::EdgeQuad));
         let quad = |f: &cpmesh_circles::pattern::PatternFace| f.kind == PatternFaceKind::EdgeQuad;
         let hub = |f: &cpmesh_circles::pattern::PatternFace| f.kind == PatternFaceKind::Hub;
-        ctx.metric(
-            "quad_concyclicity_max",
-            max_by(&p, quad, |f| f.concyclicity),
-        );
-        ctx.metric(
-            "quad_nonplanarity_max",
-            max_by(&p, quad, |f| f.nonplanarity),
-        );
-        ctx.metric("hub_nonplanarity_max", max_by(&p, hub, |f| f.nonplanarity));
         let hubs: Vec<f64> = p
             .faces
             .iter()
             .filter(|f| hub(f))
             .map(|f| f.nonplanarity)
             .collect();
-        ctx.metric(
-            "hub_nonplanarity_mean",
-            hubs.iter().sum::<f64>() / hubs.len().max(1) as f64,
-        );
-        ctx.metric("parts", parts.parts.len());
-        ctx.metric(
-            "part_flatness_max",
-            parts
+        PatternMetrics {
+            points: p.points.len(),
+            hub_faces: count(PatternFaceKind::Hub),
+            vertex_faces: count(PatternFaceKind::Vertex),
+            edge_quads: count(PatternFaceKind::EdgeQuad),
+            quad_concyclicity_max: max_by(&p, quad, |f| f.concyclicity),
+            quad_nonplanarity_max: max_by(&p, quad, |f| f.nonplanarity),
+            hub_nonplanarity_max: max_by(&p, hub, |f| f.nonplanarity),
+            hub_nonplanarity_mean: hubs.iter().sum::<f64>() / hubs.len().max(1) as f64,
+            parts: parts.parts.len(),
+            part_flatness_max: parts
                 .parts
                 .iter()
                 .map(|q| q.flatness_error)
                 .fold(0.0, f64::max),
-        );
-        ctx.metric("notes", note.into_iter().collect::<Vec<_>>());
+            notes: note.into_iter().collect(),
+        }
+        .record(ctx);
         ctx.output("parts", parts)
     }
 }

@@ -117,25 +117,33 @@ pub fn hybrid_mesh(topo: &QuadTopology, contacts: &[DVec3]) -> HybridMesh {
 }
 
 /// How exactly an almost-rhombic mesh with spheres holds its defining properties.
-/// Relative measures are dimensionless; distances are in model units.
-#[derive(Debug, Clone, Default, Serialize)]
+/// Relative measures are dimensionless; distances are in model units. The stage's
+/// metrics of the same names; the labelled ones rows of its report table.
+#[derive(Debug, Clone, Default, Serialize, cpmesh_pipeline::Metrics)]
 pub struct RhombicQuality {
     /// max over quads |l01 − l12 + l23 − l30| / the quad's mean edge length (paper eq. 2).
+    #[metric(label = "quad condition (rel.)", fmt = "{:.2e}")]
     pub quad_condition: f64,
     /// max over edges |r_i + r_j − l_ij| / l_ij: the spheres touch on every edge.
+    #[metric(label = "sphere touching (rel.)", fmt = "{:.2e}")]
     pub sphere_touching: f64,
     /// max over quads of the concyclicity of its contact points ([`ContactCircle`]).
+    #[metric(label = "contact concyclicity (rel.)", fmt = "{:.2e}")]
     pub contact_concyclicity: f64,
     /// max over quads of the contact quad's non-planarity.
     pub contact_nonplanarity: f64,
     /// Largest distance of a vertex from Φ (δ_prox).
+    #[metric(label = "distance to Φ", fmt = "{:.2e}")]
     pub distance_to_surface: f64,
     /// Largest distance of a boundary vertex from ∂Φ (δ_prox∂); 0 without a boundary.
     pub distance_to_boundary: f64,
     pub mean_edge_length: f64,
+    #[metric(label = "smallest radius", fmt = "{:.4}")]
     pub min_radius: f64,
+    #[metric(label = "largest radius", fmt = "{:.4}")]
     pub max_radius: f64,
     /// max over edges |r_i − r_j| / mean radius: what the beauty term keeps small.
+    #[metric(label = "largest radius jump (rel. mean)", fmt = "{:.3}")]
     pub radius_jump_max: f64,
     /// Root mean square of |r_i − r_j| / mean radius over the edges.
     pub radius_jump_rms: f64,

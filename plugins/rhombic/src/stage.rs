@@ -1,7 +1,9 @@
 //! The pipeline stage: options, files, metrics.
 
-use crate::derived::{ContactCircle, HybridMesh, contact_circles, contact_points, hybrid_mesh};
-use crate::solve::{EXACT_BAR, RhombicOptions, RhombicResult, optimize};
+use crate::derived::{
+    ContactCircle, HybridMesh, RhombicQuality, contact_circles, contact_points, hybrid_mesh,
+};
+use crate::solve::{EXACT_BAR, RhombicOptions, RhombicResult, RoundReport, optimize};
 use cpmesh_circles::circle::plane_frame;
 use cpmesh_export::{DrawingSink, Dxf3dWriter, Layer, Point2, RecordingSink, Units};
 use cpmesh_fab::id::{IdFormat, IdKind};
@@ -9,9 +11,7 @@ use cpmesh_fab::planar::{polygon_part, polygons_obj};
 use cpmesh_fab::{CsvTable, PartSet, Report, ReportFigure, ReportTable};
 use cpmesh_lsq::IterationRecord;
 use cpmesh_mesh::{Encoding, MeshFormat, PolyMesh, write_mesh_to};
-use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, SlotSpec, Stage, StageContext, StageError, StageOptions,
-};
+use cpmesh_pipeline::{CsvRow, Metrics, Stage, StageContext, StageError, StageOptions, stage};
 use cpmesh_plugin_init::{POLY_MESH_KIND, PolyMeshInput};
 use glam::DVec3;
 use serde::Deserialize;
@@ -104,115 +104,156 @@ fn vertex_normals(positions: &[DVec3], quads: &[[u32; 4]]) -> Vec<DVec3> {
     n.into_iter().map(|x| x.normalize_or(DVec3::Z)).collect()
 }
 
-/// The definition of `spheres.csv`.
-fn spheres_table(u: &str) -> CsvTable {
+/// A row of `spheres.csv`.
+#[derive(CsvRow)]
+struct SphereRow {
+    /// sphere id (S...)
+    id: String,
+    /// sphere centre x
+    #[column(name = "x_{units}")]
+    x: f64,
+    /// sphere centre y
+    #[column(name = "y_{units}")]
+    y: f64,
+    /// sphere centre z
+    #[column(name = "z_{units}")]
+    z: f64,
+    /// sphere radius
+    #[column(name = "radius_{units}")]
+    radius: f64,
+}
+
+fn write_spheres(ctx: &mut StageContext<'_>, o: &Outputs, u: &str) -> Result<(), StageError> {
+    let r = &o.result;
+    let ids = IdFormat::new(IdKind::Sphere, r.positions.len());
     CsvTable::new(
         "spheres.csv",
         "the almost-rhombic sphere packing: one row per quad mesh vertex",
     )
     .note(format!("Lengths in {u}."))
-    .col("id", "sphere id (S...)")
-    .col(format!("x_{u}"), "sphere centre x")
-    .col(format!("y_{u}"), "sphere centre y")
-    .col(format!("z_{u}"), "sphere centre z")
-    .col(format!("radius_{u}"), "sphere radius")
+    .columns_of::<SphereRow>(u)
+    .write(
+        ctx,
+        r.positions
+            .iter()
+            .zip(&r.radii)
+            .enumerate()
+            .map(|(i, (c, &radius))| SphereRow {
+                id: ids.id(i),
+                x: c.x,
+                y: c.y,
+                z: c.z,
+                radius,
+            }),
+    )
 }
 
-fn write_spheres(w: &mut dyn Write, o: &Outputs, u: &str) -> io::Result<()> {
+/// A row of `contacts.csv`.
+#[derive(CsvRow)]
+struct ContactRow {
+    /// sphere (S id) at one end of the edge
+    sphere_a: String,
+    /// sphere at the other end
+    sphere_b: String,
+    /// contact point x
+    #[column(name = "x_{units}")]
+    x: f64,
+    /// contact point y
+    #[column(name = "y_{units}")]
+    y: f64,
+    /// contact point z
+    #[column(name = "z_{units}")]
+    z: f64,
+    /// |r_a + r_b - l| / l with l the distance of the two centres (0: the spheres touch)
+    #[column(fmt = "{:.3e}")]
+    touching_rel: f64,
+}
+
+fn write_contacts(ctx: &mut StageContext<'_>, o: &Outputs, u: &str) -> Result<(), StageError> {
     let r = &o.result;
     let ids = IdFormat::new(IdKind::Sphere, r.positions.len());
-    let mut t = spheres_table(u).writer(w)?;
-    for (i, (c, rad)) in r.positions.iter().zip(&r.radii).enumerate() {
-        t.row([
-            ids.id(i),
-            c.x.to_string(),
-            c.y.to_string(),
-            c.z.to_string(),
-            rad.to_string(),
-        ])?;
-    }
-    t.finish()
-}
-
-/// The definition of `contacts.csv`.
-fn contacts_table(u: &str) -> CsvTable {
+    let rows = r
+        .topology
+        .edges
+        .iter()
+        .zip(&o.contacts)
+        .map(|(&[a, b], c)| {
+            let l = (r.positions[a as usize] - r.positions[b as usize]).length();
+            ContactRow {
+                sphere_a: ids.id(a as usize),
+                sphere_b: ids.id(b as usize),
+                x: c.x,
+                y: c.y,
+                z: c.z,
+                touching_rel: (r.radii[a as usize] + r.radii[b as usize] - l).abs() / l,
+            }
+        });
     CsvTable::new(
         "contacts.csv",
         "contact points: one row per quad mesh edge, where its two spheres touch",
     )
     .note(format!("Lengths in {u}."))
-    .col("sphere_a", "sphere (S id) at one end of the edge")
-    .col("sphere_b", "sphere at the other end")
-    .col(format!("x_{u}"), "contact point x")
-    .col(format!("y_{u}"), "contact point y")
-    .col(format!("z_{u}"), "contact point z")
-    .col(
-        "touching_rel",
-        "|r_a + r_b - l| / l with l the distance of the two centres (0: the spheres touch)",
-    )
+    .columns_of::<ContactRow>(u)
+    .write(ctx, rows)
 }
 
-fn write_contacts(w: &mut dyn Write, o: &Outputs, u: &str) -> io::Result<()> {
-    let r = &o.result;
-    let ids = IdFormat::new(IdKind::Sphere, r.positions.len());
-    let mut t = contacts_table(u).writer(w)?;
-    for (&[a, b], c) in r.topology.edges.iter().zip(&o.contacts) {
-        let l = (r.positions[a as usize] - r.positions[b as usize]).length();
-        let err = (r.radii[a as usize] + r.radii[b as usize] - l).abs() / l;
-        t.row([
-            ids.id(a as usize),
-            ids.id(b as usize),
-            c.x.to_string(),
-            c.y.to_string(),
-            c.z.to_string(),
-            format!("{err:.3e}"),
-        ])?;
-    }
-    t.finish()
+/// A row of `circles.csv`: a quad whose contact points fit no circle has empty circle
+/// columns and concyclicity inf.
+#[derive(CsvRow)]
+struct CircleRow {
+    /// quad number (1-based), as the R... part and OBJ group ids
+    quad: usize,
+    /// circle centre x
+    #[column(name = "centre_x_{units}")]
+    centre_x: Option<f64>,
+    /// circle centre y
+    #[column(name = "centre_y_{units}")]
+    centre_y: Option<f64>,
+    /// circle centre z
+    #[column(name = "centre_z_{units}")]
+    centre_z: Option<f64>,
+    /// unit normal of the circle's plane, x
+    normal_x: Option<f64>,
+    /// unit normal y
+    normal_y: Option<f64>,
+    /// unit normal z
+    normal_z: Option<f64>,
+    /// circle radius
+    #[column(name = "radius_{units}")]
+    radius: Option<f64>,
+    /// how far the four contact points are from the circle, relative
+    #[column(fmt = "{:.3e}")]
+    concyclicity_rel: f64,
+    /// how far the four contact points are from one plane, relative
+    #[column(fmt = "{:.3e}")]
+    nonplanarity_rel: f64,
 }
 
-/// The definition of `circles.csv`.
-fn circles_table(u: &str) -> CsvTable {
+fn write_circles_csv(ctx: &mut StageContext<'_>, o: &Outputs, u: &str) -> Result<(), StageError> {
+    let rows = o.circles.iter().enumerate().map(|(q, c)| {
+        let k = c.circle;
+        CircleRow {
+            quad: q + 1,
+            centre_x: k.map(|k| k.centre.x),
+            centre_y: k.map(|k| k.centre.y),
+            centre_z: k.map(|k| k.centre.z),
+            normal_x: k.map(|k| k.normal.x),
+            normal_y: k.map(|k| k.normal.y),
+            normal_z: k.map(|k| k.normal.z),
+            radius: k.map(|k| k.radius),
+            // No circle: the distance from one is infinite.
+            concyclicity_rel: if k.is_some() {
+                c.concyclicity
+            } else {
+                f64::INFINITY
+            },
+            nonplanarity_rel: c.nonplanarity,
+        }
+    });
     CsvTable::new("circles.csv", "per quad the circle through its four contact points: one row per quad")
         .note(format!("Lengths in {u}. A quad whose contact points fit no circle has empty circle columns and concyclicity inf."))
-        .col("quad", "quad number (1-based), as the R... part and OBJ group ids")
-        .col(format!("centre_x_{u}"), "circle centre x")
-        .col(format!("centre_y_{u}"), "circle centre y")
-        .col(format!("centre_z_{u}"), "circle centre z")
-        .col("normal_x", "unit normal of the circle's plane, x")
-        .col("normal_y", "unit normal y")
-        .col("normal_z", "unit normal z")
-        .col(format!("radius_{u}"), "circle radius")
-        .col("concyclicity_rel", "how far the four contact points are from the circle, relative")
-        .col("nonplanarity_rel", "how far the four contact points are from one plane, relative")
-}
-
-fn write_circles_csv(w: &mut dyn Write, o: &Outputs, u: &str) -> io::Result<()> {
-    let mut t = circles_table(u).writer(w)?;
-    for (q, c) in o.circles.iter().enumerate() {
-        let np = format!("{:.3e}", c.nonplanarity);
-        match c.circle {
-            Some(k) => t.row([
-                (q + 1).to_string(),
-                k.centre.x.to_string(),
-                k.centre.y.to_string(),
-                k.centre.z.to_string(),
-                k.normal.x.to_string(),
-                k.normal.y.to_string(),
-                k.normal.z.to_string(),
-                k.radius.to_string(),
-                format!("{:.3e}", c.concyclicity),
-                np,
-            ])?,
-            None => {
-                let mut row = vec![(q + 1).to_string()];
-                row.extend(std::iter::repeat_n(String::new(), 7));
-                row.extend(["inf".to_string(), np]);
-                t.row(row)?
-            }
-        }
-    }
-    t.finish()
+        .columns_of::<CircleRow>(u)
+        .write(ctx, rows)
 }
 
 fn write_circles_obj(w: &mut dyn Write, o: &Outputs, segments: usize) -> io::Result<()> {
@@ -396,42 +437,78 @@ fn figure(o: &Outputs) -> Result<cpmesh_export::RecordedSheet, cpmesh_export::Ex
     Ok(fig.finish()?.remove(0))
 }
 
+/// The solver's manifest metrics; the labelled ones (and those of the quality) are
+/// the rows of the report table.
+#[derive(Metrics)]
+struct SolveMetrics<'a> {
+    #[metric(label = "spheres")]
+    n_vertices: usize,
+    #[metric(label = "quads")]
+    n_quads: usize,
+    n_edges: usize,
+    n_variables: usize,
+    iterations: usize,
+    #[metric(label = "exact")]
+    exact: bool,
+    exact_bar: f64,
+    failures: &'a [String],
+    #[metric(flatten)]
+    quality: &'a RhombicQuality,
+    initial_quad_condition: f64,
+    initial_sphere_touching: f64,
+    rounds: &'a [RoundReport],
+    factorizations: usize,
+    timing: serde_json::Value,
+}
+
+impl<'a> SolveMetrics<'a> {
+    fn new(r: &'a RhombicResult) -> Self {
+        let s = &r.summary;
+        let t = &s.times;
+        SolveMetrics {
+            n_vertices: s.n_vertices,
+            n_quads: s.n_quads,
+            n_edges: s.n_edges,
+            n_variables: s.n_variables,
+            iterations: s.iterations,
+            exact: s.exact,
+            exact_bar: EXACT_BAR,
+            failures: &s.failures,
+            quality: &s.quality,
+            initial_quad_condition: s.initial.quad_condition,
+            initial_sphere_touching: s.initial.sphere_touching,
+            rounds: &s.rounds,
+            factorizations: s.factorizations,
+            timing: serde_json::json!({
+                "evaluate_seconds": t.evaluate,
+                "assemble_seconds": t.assemble,
+                "symbolic_seconds": t.symbolic,
+                "numeric_seconds": t.numeric,
+                "solve_seconds": t.solve,
+                "measure_seconds": s.measure_seconds,
+                "solver_total_seconds": s.seconds,
+            }),
+        }
+    }
+}
+
+/// The hybrid mesh's manifest metrics.
+#[derive(Metrics)]
+struct HybridMetrics {
+    hybrid_circular_quads: usize,
+    hybrid_triangles: usize,
+    parts: usize,
+    degenerate_faces: usize,
+    part_flatness_max: f64,
+}
+
 fn report(o: &Outputs, source: &str) -> Result<Report, cpmesh_export::ExportError> {
-    let r = &o.result;
-    let q = &r.summary.quality;
-    let row = |k: &str, v: String| vec![k.to_string(), v];
+    let q = &o.result.summary.quality;
     Ok(Report {
-        tables: vec![ReportTable {
-            title: format!(
-                "cp.almost_rhombic ({source}): almost-rhombic quad mesh and sphere packing"
-            ),
-            header: vec!["measure".into(), "value".into()],
-            rows: vec![
-                row(
-                    "quads / spheres",
-                    format!("{} / {}", r.summary.n_quads, r.summary.n_vertices),
-                ),
-                row("quad condition (rel.)", format!("{:.2e}", q.quad_condition)),
-                row(
-                    "sphere touching (rel.)",
-                    format!("{:.2e}", q.sphere_touching),
-                ),
-                row(
-                    "contact concyclicity (rel.)",
-                    format!("{:.2e}", q.contact_concyclicity),
-                ),
-                row("distance to Φ", format!("{:.2e}", q.distance_to_surface)),
-                row(
-                    "radii",
-                    format!("{:.4} – {:.4}", q.min_radius, q.max_radius),
-                ),
-                row(
-                    "largest radius jump (rel. mean)",
-                    format!("{:.3}", q.radius_jump_max),
-                ),
-                row("exact", r.summary.exact.to_string()),
-            ],
-        }],
+        tables: vec![ReportTable::quantities(
+            format!("cp.almost_rhombic ({source}): almost-rhombic quad mesh and sphere packing"),
+            &SolveMetrics::new(&o.result),
+        )],
         figures: vec![ReportFigure {
             title:
                 "Fig. 17 from above: spheres (grey), contact circles (red), hybrid triangles (blue)"
@@ -446,50 +523,24 @@ fn report(o: &Outputs, source: &str) -> Result<Report, cpmesh_export::ExportErro
     })
 }
 
+#[stage(
+    name = "cp.almost_rhombic",
+    summary = "Almost-rhombic quad mesh on Φ with touching spheres at its vertices, the circles through their contact points and the hybrid tri-quad mesh (Fig. 17)",
+    options = Options,
+    input(polygons, POLY_MESH_KIND, "a quad mesh with its reference surface (mesh.load keep_polygons = true, mesh.patch connectivity = \"quad\")"),
+    output(parts, Parts, "the hybrid mesh's faces flattened: circular quads R…, triangles H… (cpmesh_fab::PartSet)"),
+    output(report, Tables, "summary table for the PDF report (cpmesh_fab::Report)"),
+    files = [
+        "almost_rhombic_3d.dxf",
+        "circles.csv",
+        "circles.obj",
+        "contacts.csv",
+        "hybrid.obj",
+        "rhombic_mesh.obj",
+        "spheres.csv",
+    ],
+)]
 impl Stage for AlmostRhombic {
-    fn name(&self) -> &'static str {
-        "cp.almost_rhombic"
-    }
-    fn summary(&self) -> &'static str {
-        "Almost-rhombic quad mesh on Φ with touching spheres at its vertices, the circles through their contact points and the hybrid tri-quad mesh (Fig. 17)"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        Options::SPECS
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "polygons",
-            POLY_MESH_KIND,
-            "a quad mesh with its reference surface (mesh.load keep_polygons = true, mesh.patch connectivity = \"quad\")",
-        )];
-        S
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[
-            SlotSpec::required(
-                "parts",
-                ArtifactKind::Parts,
-                "the hybrid mesh's faces flattened: circular quads R…, triangles H… (cpmesh_fab::PartSet)",
-            ),
-            SlotSpec::required(
-                "report",
-                ArtifactKind::Tables,
-                "summary table for the PDF report (cpmesh_fab::Report)",
-            ),
-        ];
-        S
-    }
-    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
-        vec![
-            "almost_rhombic_3d.dxf",
-            "circles.csv",
-            "circles.obj",
-            "contacts.csv",
-            "hybrid.obj",
-            "rhombic_mesh.obj",
-            "spheres.csv",
-        ]
-    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
         let input = ctx.input::<PolyMeshInput>("polygons")?;
@@ -523,47 +574,7 @@ impl Stage for AlmostRhombic {
         )
         .map_err(StageError::other)?;
         let s = &result.summary;
-        let q = &s.quality;
-        ctx.metric("n_vertices", s.n_vertices);
-        ctx.metric("n_quads", s.n_quads);
-        ctx.metric("n_edges", s.n_edges);
-        ctx.metric("n_variables", s.n_variables);
-        ctx.metric("iterations", s.iterations);
-        ctx.metric("exact", s.exact);
-        ctx.metric("exact_bar", EXACT_BAR);
-        ctx.metric("failures", &s.failures);
-        ctx.metric("quad_condition", q.quad_condition);
-        ctx.metric("sphere_touching", q.sphere_touching);
-        ctx.metric("contact_concyclicity", q.contact_concyclicity);
-        ctx.metric("contact_nonplanarity", q.contact_nonplanarity);
-        ctx.metric("distance_to_surface", q.distance_to_surface);
-        ctx.metric("distance_to_boundary", q.distance_to_boundary);
-        ctx.metric("mean_edge_length", q.mean_edge_length);
-        ctx.metric("min_radius", q.min_radius);
-        ctx.metric("max_radius", q.max_radius);
-        ctx.metric("radius_jump_max", q.radius_jump_max);
-        ctx.metric("radius_jump_rms", q.radius_jump_rms);
-        ctx.metric(
-            "vertex_polygon_nonplanarity_max",
-            q.vertex_polygon_nonplanarity_max,
-        );
-        ctx.metric("initial_quad_condition", s.initial.quad_condition);
-        ctx.metric("initial_sphere_touching", s.initial.sphere_touching);
-        ctx.metric("rounds", &s.rounds);
-        ctx.metric("factorizations", s.factorizations);
-        let t = &s.times;
-        ctx.metric(
-            "timing",
-            serde_json::json!({
-                "evaluate_seconds": t.evaluate,
-                "assemble_seconds": t.assemble,
-                "symbolic_seconds": t.symbolic,
-                "numeric_seconds": t.numeric,
-                "solve_seconds": t.solve,
-                "measure_seconds": s.measure_seconds,
-                "solver_total_seconds": s.seconds,
-            }),
-        );
+        SolveMetrics::new(&result).record(ctx);
         if !s.exact {
             let why = inexact_message(&result);
             if !o.allow_inexact {
@@ -582,20 +593,20 @@ impl Stage for AlmostRhombic {
         let contacts = contact_points(&result.positions, &result.radii, &result.topology);
         let circles = contact_circles(&result.topology, &contacts);
         let hybrid = hybrid_mesh(&result.topology, &contacts);
-        ctx.metric("hybrid_circular_quads", hybrid.quads.len());
-        ctx.metric("hybrid_triangles", hybrid.triangles.len());
         let faces = hybrid_faces(&hybrid);
         let (parts, degenerate) = hybrid_parts(&hybrid, &faces);
-        ctx.metric("parts", parts.parts.len());
-        ctx.metric("degenerate_faces", degenerate);
-        ctx.metric(
-            "part_flatness_max",
-            parts
+        HybridMetrics {
+            hybrid_circular_quads: hybrid.quads.len(),
+            hybrid_triangles: hybrid.triangles.len(),
+            parts: parts.parts.len(),
+            degenerate_faces: degenerate,
+            part_flatness_max: parts
                 .parts
                 .iter()
                 .map(|p| p.flatness_error)
                 .fold(0.0, f64::max),
-        );
+        }
+        .record(ctx);
         let out = Outputs {
             result,
             quads,
@@ -614,15 +625,9 @@ impl Stage for AlmostRhombic {
         ctx.write_file("rhombic_mesh.obj", |w| {
             write_mesh_to(w, &poly, MeshFormat::Obj, Encoding::Ascii).map_err(io::Error::other)
         })?;
-        ctx.write_documented("spheres.csv", spheres_table(&units).markdown(), |w| {
-            write_spheres(w, &out, &units)
-        })?;
-        ctx.write_documented("contacts.csv", contacts_table(&units).markdown(), |w| {
-            write_contacts(w, &out, &units)
-        })?;
-        ctx.write_documented("circles.csv", circles_table(&units).markdown(), |w| {
-            write_circles_csv(w, &out, &units)
-        })?;
+        write_spheres(ctx, &out, &units)?;
+        write_contacts(ctx, &out, &units)?;
+        write_circles_csv(ctx, &out, &units)?;
         ctx.write_file("circles.obj", |w| {
             write_circles_obj(w, &out, o.circle_segments as usize)
         })?;

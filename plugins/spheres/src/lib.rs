@@ -53,9 +53,7 @@ use cpmesh_cp::{CpDerived, CpMesh};
 use cpmesh_export::{Dxf3dWriter, Units};
 use cpmesh_fab::CsvTable;
 use cpmesh_fab::id::{IdFormat, IdKind};
-use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError, StageOptions,
-};
+use cpmesh_pipeline::{CsvRow, Metrics, Registry, Stage, StageContext, StageError, stage};
 use glam::DVec3;
 use serde::Deserialize;
 
@@ -83,8 +81,9 @@ impl SpherePacking {
     }
 }
 
-/// Exactness of the packing (docs/geometry.md, "Spheres"), all relative.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Exactness of the packing (docs/geometry.md, "Spheres"), all relative; the
+/// stage's metrics of the same names.
+#[derive(Debug, Clone, Copy, PartialEq, Metrics)]
 pub struct PackingQuality {
     /// max over edges |r_i + r_j − l_ij| / l_ij.
     pub sphere_touching: f64,
@@ -172,7 +171,7 @@ fn measure_with(cp: &CpMesh, d: &CpDerived) -> Result<PackingQuality, SpheresErr
 #[derive(Debug)]
 pub struct SpheresExport;
 
-#[derive(Deserialize, StageOptions)]
+#[derive(Deserialize, cpmesh_pipeline::StageOptions)]
 #[serde(deny_unknown_fields)]
 struct Options {
     /// spheres.obj: a low-poly UV sphere per vertex, or only its centre point
@@ -304,71 +303,118 @@ fn write_incircles_obj(w: &mut dyn Write, cp: &CpMesh, n: usize) -> io::Result<(
     Ok(())
 }
 
-/// The definition of `contacts.csv`.
-fn contacts_table(units: &str) -> CsvTable {
-    CsvTable::new("contacts.csv", "contact points: one row per mesh edge, where its two spheres touch")
-        .note(format!("Lengths in {units}."))
-        .col("id", "contact id")
-        .col("vertex_a", "sphere (S id, one per mesh vertex) at one end of the edge")
-        .col("vertex_b", "sphere at the other end")
-        .col("face_a", "panel (P id) whose incircle touches the edge there")
-        .col("face_b", "the panel on the other side; empty on the boundary")
-        .col(format!("x_{units}"), "contact point x")
-        .col(format!("y_{units}"), "contact point y")
-        .col(format!("z_{units}"), "contact point z")
-        .col("mismatch_rel", "|t^f - t^g| / l_ij: distance between the contact points of the two faces on this edge over the edge length; empty on the boundary")
+/// A row of `contacts.csv`.
+#[derive(CsvRow)]
+struct ContactRow {
+    /// contact id
+    id: String,
+    /// sphere (S id, one per mesh vertex) at one end of the edge
+    vertex_a: String,
+    /// sphere at the other end
+    vertex_b: String,
+    /// panel (P id) whose incircle touches the edge there
+    face_a: String,
+    /// the panel on the other side; empty on the boundary
+    face_b: String,
+    /// contact point x
+    #[column(name = "x_{units}")]
+    x: String,
+    /// contact point y
+    #[column(name = "y_{units}")]
+    y: String,
+    /// contact point z
+    #[column(name = "z_{units}")]
+    z: String,
+    /// |t^f - t^g| / l_ij: distance between the contact points of the two faces on this edge over the edge length; empty on the boundary
+    #[column(fmt = "{:.3e}")]
+    mismatch_rel: Option<f64>,
 }
 
-fn write_contacts_csv(
-    w: &mut dyn Write,
+/// The definition of `contacts.csv`.
+fn contacts_table(units: &str) -> CsvTable {
+    CsvTable::new(
+        "contacts.csv",
+        "contact points: one row per mesh edge, where its two spheres touch",
+    )
+    .note(format!("Lengths in {units}."))
+    .columns_of::<ContactRow>(units)
+}
+
+fn contact_rows(
     rows: &[Contact],
     spheres: usize,
     faces: usize,
-    units: &str,
-) -> io::Result<()> {
+) -> impl Iterator<Item = ContactRow> {
     let (cid, sid, pid) = (
         IdFormat::new(IdKind::Contact, rows.len()),
         IdFormat::new(IdKind::Sphere, spheres),
         IdFormat::new(IdKind::Panel, faces),
     );
-    let mut t = contacts_table(units).writer(w)?;
-    for (i, c) in rows.iter().enumerate() {
-        t.row([
-            cid.id(i),
-            sid.id(c.a as usize),
-            sid.id(c.b as usize),
-            pid.opt_id(c.faces[0].map(|f| f as usize)),
-            pid.opt_id(c.faces[1].map(|f| f as usize)),
-            num(c.point.x),
-            num(c.point.y),
-            num(c.point.z),
-            c.mismatch.map(|m| format!("{m:.3e}")).unwrap_or_default(),
-        ])?;
-    }
-    t.finish()
+    rows.iter().enumerate().map(move |(i, c)| ContactRow {
+        id: cid.id(i),
+        vertex_a: sid.id(c.a as usize),
+        vertex_b: sid.id(c.b as usize),
+        face_a: pid.opt_id(c.faces[0].map(|f| f as usize)),
+        face_b: pid.opt_id(c.faces[1].map(|f| f as usize)),
+        x: num(c.point.x),
+        y: num(c.point.y),
+        z: num(c.point.z),
+        mismatch_rel: c.mismatch,
+    })
+}
+
+/// A row of `spheres.csv`.
+#[derive(CsvRow)]
+struct SphereRow {
+    /// sphere id (S..., one per mesh vertex), the group in spheres.obj
+    id: String,
+    /// sphere centre x
+    #[column(name = "x_{units}")]
+    x: String,
+    /// sphere centre y
+    #[column(name = "y_{units}")]
+    y: String,
+    /// sphere centre z
+    #[column(name = "z_{units}")]
+    z: String,
+    /// sphere radius
+    #[column(name = "radius_{units}")]
+    radius: String,
 }
 
 /// The definition of `spheres.csv`.
 fn spheres_table(units: &str) -> CsvTable {
     CsvTable::new("spheres.csv", "the sphere packing: one row per mesh vertex")
         .note(format!("Lengths in {units}."))
-        .col(
-            "id",
-            "sphere id (S..., one per mesh vertex), the group in spheres.obj",
-        )
-        .col(format!("x_{units}"), "sphere centre x")
-        .col(format!("y_{units}"), "sphere centre y")
-        .col(format!("z_{units}"), "sphere centre z")
-        .col(format!("radius_{units}"), "sphere radius")
+        .columns_of::<SphereRow>(units)
 }
 
-fn write_spheres_csv(w: &mut dyn Write, s: &SpherePacking, units: &str) -> io::Result<()> {
+fn sphere_rows(s: &SpherePacking) -> impl Iterator<Item = SphereRow> {
     let ids = IdFormat::new(IdKind::Sphere, s.centres.len());
-    let mut t = spheres_table(units).writer(w)?;
-    for (i, (c, r)) in s.centres.iter().zip(&s.radii).enumerate() {
-        t.row([ids.id(i), num(c.x), num(c.y), num(c.z), num(*r)])?;
-    }
-    t.finish()
+    s.centres
+        .iter()
+        .zip(&s.radii)
+        .enumerate()
+        .map(move |(i, (c, r))| SphereRow {
+            id: ids.id(i),
+            x: num(c.x),
+            y: num(c.y),
+            z: num(c.z),
+            radius: num(*r),
+        })
+}
+
+/// The stage's manifest metrics.
+#[derive(Metrics)]
+struct SpheresMetrics {
+    spheres: usize,
+    incircles: usize,
+    contacts: usize,
+    #[metric(flatten)]
+    quality: PackingQuality,
+    radius_min: f64,
+    radius_max: f64,
+    notes: Vec<String>,
 }
 
 /// The DXF header declares the project's unit; an unknown name (the pipeline only
@@ -431,41 +477,21 @@ fn dxf_bytes(
     Ok(d.to_bytes()?)
 }
 
+#[stage(
+    name = "spheres.export",
+    summary = "Sphere packing, incircles and contact points as OBJ, CSV and 3D DXF (true circles)",
+    options = Options,
+    input(cp, CpMesh, "the CP mesh"),
+    output(spheres, Spheres, "one sphere per vertex (centre, radius, great-circle normal)"),
+    files = [
+        "contacts.csv",
+        "incircles.obj",
+        "packing_3d.dxf",
+        "spheres.csv",
+        "spheres.obj",
+    ],
+)]
 impl Stage for SpheresExport {
-    fn name(&self) -> &'static str {
-        "spheres.export"
-    }
-    fn summary(&self) -> &'static str {
-        "Sphere packing, incircles and contact points as OBJ, CSV and 3D DXF (true circles)"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        Options::SPECS
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "cp",
-            ArtifactKind::CpMesh,
-            "the CP mesh",
-        )];
-        S
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "spheres",
-            ArtifactKind::Spheres,
-            "one sphere per vertex (centre, radius, great-circle normal)",
-        )];
-        S
-    }
-    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
-        vec![
-            "contacts.csv",
-            "incircles.obj",
-            "packing_3d.dxf",
-            "spheres.csv",
-            "spheres.obj",
-        ]
-    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: Options = ctx.options()?;
         let cp = ctx.input::<CpMesh>("cp")?;
@@ -484,37 +510,34 @@ impl Stage for SpheresExport {
         ctx.write_file("spheres.obj", |w| {
             write_spheres_obj(w, &packing, o.sphere_style == "uv", o.segments)
         })?;
-        ctx.write_documented("spheres.csv", spheres_table(&units).markdown(), |w| {
-            write_spheres_csv(w, &packing, &units)
-        })?;
+        spheres_table(&units).write(ctx, sphere_rows(&packing))?;
         ctx.write_file("incircles.obj", |w| {
             write_incircles_obj(w, &cp, o.circle_segments as usize)
         })?;
-        ctx.write_documented("contacts.csv", contacts_table(&units).markdown(), |w| {
-            write_contacts_csv(w, &rows, cp.positions.len(), cp.triangles.len(), &units)
-        })?;
+        contacts_table(&units).write(
+            ctx,
+            contact_rows(&rows, cp.positions.len(), cp.triangles.len()),
+        )?;
         let dxf =
             dxf_bytes(&cp, &packing, &rows, dxf_u, ctx.export_unit()).map_err(StageError::other)?;
         ctx.write_bytes("packing_3d.dxf", &dxf)?;
 
-        ctx.metric("spheres", packing.radii.len());
-        ctx.metric("incircles", cp.triangles.len());
-        ctx.metric("contacts", rows.len());
-        ctx.metric("sphere_touching", q.sphere_touching);
-        ctx.metric(
-            "sphere_incircle_orthogonality",
-            q.sphere_incircle_orthogonality,
-        );
-        ctx.metric("contact_mismatch", q.contact_mismatch);
-        let (lo, hi) = packing
+        let (radius_min, radius_max) = packing
             .radii
             .iter()
             .fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| {
                 (lo.min(r), hi.max(r))
             });
-        ctx.metric("radius_min", lo);
-        ctx.metric("radius_max", hi);
-        ctx.metric("notes", note.into_iter().collect::<Vec<_>>());
+        SpheresMetrics {
+            spheres: packing.radii.len(),
+            incircles: cp.triangles.len(),
+            contacts: rows.len(),
+            quality: q,
+            radius_min,
+            radius_max,
+            notes: note.into_iter().collect(),
+        }
+        .record(ctx);
         ctx.output("spheres", packing)
     }
 }
@@ -522,6 +545,7 @@ impl Stage for SpheresExport {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cpmesh_pipeline::{OptionSpec, StageOptions};
 
     // The option lists as they were written by hand before the `StageOptions` derive.
     const HAND_WRITTEN: &[OptionSpec] = &[

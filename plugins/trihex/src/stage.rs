@@ -5,13 +5,10 @@ use std::sync::Arc;
 use cpmesh_cp::CpMesh;
 use cpmesh_export::{SvgOptions, Units, sheet_to_svg};
 use cpmesh_fab::{CsvTable, Report, ReportFigure, ReportTable, polygons_obj};
-use cpmesh_pipeline::{
-    ArtifactKind, OptionIssue, OptionSpec, SlotSpec, Stage, StageContext, StageError, StageOptions,
-    toml,
-};
+use cpmesh_pipeline::{CsvRow, Metrics, OptionIssue, Stage, StageContext, StageError, stage, toml};
 
 use crate::plot::tradeoff_figure;
-use crate::structure::{TriHex, TriHexOptions, flat_panels, trihex};
+use crate::structure::{Round, TriHex, TriHexOptions, TriHexTimes, flat_panels, trihex};
 
 /// `panels.trihex`: planar tri-hex panels from the contact points of a CP mesh.
 pub struct TriHexStage;
@@ -23,6 +20,134 @@ const POSITIVE: &[&str] = &[
     "planarity_target",
     "cp_tolerance",
 ];
+
+/// The stage's manifest metrics; the labelled ones are the rows of its summary table.
+#[derive(Metrics)]
+struct TriHexMetrics<'a> {
+    #[metric(label = "vertex polygons")]
+    polygons: usize,
+    #[metric(label = "hexagons")]
+    hexagons: usize,
+    #[metric(label = "face triangles")]
+    triangles: usize,
+    vertices: usize,
+    skipped_vertices: usize,
+    #[metric(label = "max hexagon non-planarity", fmt = "{:.3e}")]
+    max_hexagon_nonplanarity: f64,
+    #[metric(label = "max polygon non-planarity", fmt = "{:.3e}")]
+    max_polygon_nonplanarity: f64,
+    #[metric(label = "largest vertex shift (% of L)", fmt = "{:.3}", percent)]
+    max_shift_rel: f64,
+    #[metric(label = "max irregularity (% of L)", fmt = "{:.3}", percent)]
+    max_irregularity_rel: f64,
+    #[metric(label = "max flattening error", fmt = "{:.3e}")]
+    max_flattening_error: f64,
+    #[metric(label = "beams")]
+    beams: usize,
+    #[metric(label = "max beam torsion (deg)", fmt = "{:.3}")]
+    max_beam_torsion_deg: f64,
+    #[metric(label = "mean beam torsion (deg)", fmt = "{:.3}")]
+    mean_beam_torsion_deg: f64,
+    mean_edge_length: f64,
+    continuation_rounds: usize,
+    tradeoff: &'a [Round],
+    timing: &'a TriHexTimes,
+}
+
+/// A row of `trihex_polygons.csv`.
+#[derive(CsvRow)]
+struct PolygonRow {
+    /// part id, as on the cut sheets and the group in trihex.obj
+    id: String,
+    /// the CP mesh vertex (0-based) of the polygon
+    cp_vertex: u32,
+    /// number of corners (tri-hex vertices = CP edges)
+    corners: usize,
+    /// true for an open polygon at the mesh boundary
+    boundary: bool,
+    /// non-planarity of the polygon
+    #[column(fmt = "{:e}")]
+    nonplanarity: f64,
+    /// interior polygons: max |distance to the centroid - mean distance| / L
+    #[column(fmt = "{:e}")]
+    irregularity_rel: f64,
+}
+
+/// A row of `trihex_nodes.csv`.
+#[derive(CsvRow)]
+struct NodeRow {
+    /// node number (0-based)
+    id: usize,
+    /// the CP mesh edge (0-based) whose contact point the node replaces
+    cp_edge: usize,
+    /// node point x
+    #[column(name = "x_{units}")]
+    x: f64,
+    /// node point y
+    #[column(name = "y_{units}")]
+    y: f64,
+    /// node point z
+    #[column(name = "z_{units}")]
+    z: f64,
+    /// unit node axis x
+    axis_x: f64,
+    /// unit node axis y
+    axis_y: f64,
+    /// unit node axis z
+    axis_z: f64,
+    /// distance of the node from its contact point / L
+    #[column(fmt = "{:e}")]
+    shift_rel: f64,
+}
+
+/// A row of `trihex_beams.csv`.
+#[derive(CsvRow)]
+struct BeamRow {
+    /// beam number (0-based)
+    id: usize,
+    /// node at end a (as in trihex_nodes.csv)
+    node_a: u32,
+    /// node at end b
+    node_b: u32,
+    /// the CP mesh face (0-based) whose triangle the beam bounds
+    cp_face: u32,
+    /// distance between the two nodes
+    #[column(name = "length_{units}")]
+    length: f64,
+    /// angle between the planes of the beam and each end's node axis
+    #[column(fmt = "{:e}")]
+    torsion_deg: f64,
+}
+
+/// A row of `trihex_tradeoff.csv`.
+#[derive(CsvRow)]
+struct TradeoffRow {
+    /// round number (1-based)
+    round: usize,
+    /// weight of the closeness term (iii)
+    #[column(fmt = "{:e}")]
+    closeness_weight: f64,
+    /// weight of the regularity term (ii)
+    #[column(fmt = "{:e}")]
+    regularity_weight: f64,
+    /// max non-planarity over the hexagons (valence-6 polygons)
+    #[column(fmt = "{:e}")]
+    max_hexagon_nonplanarity: f64,
+    /// max non-planarity over all polygons with four or more vertices
+    #[column(fmt = "{:e}")]
+    max_nonplanarity: f64,
+    /// largest vertex shift from its contact point / L
+    #[column(fmt = "{:e}")]
+    max_shift_rel: f64,
+    /// mean vertex shift from its contact point / L
+    #[column(fmt = "{:e}")]
+    mean_shift_rel: f64,
+    /// max irregularity over the interior polygons / L
+    #[column(fmt = "{:e}")]
+    max_irregularity_rel: f64,
+    /// solver iterations of the round
+    iterations: usize,
+}
 
 /// The trade-off table: one row per continuation round.
 pub fn tradeoff_table(t: &TriHex) -> ReportTable {
@@ -83,171 +208,92 @@ fn write_files(
         &panels,
     );
     ctx.write_bytes("trihex.obj", obj.as_bytes())?;
-    let polygons = CsvTable::new("trihex_polygons.csv", "tri-hex vertex polygons: one row per CP mesh vertex (the polygon of the contact points around it)")
+    CsvTable::new("trihex_polygons.csv", "tri-hex vertex polygons: one row per CP mesh vertex (the polygon of the contact points around it)")
         .note("L is the mean tri-hex edge length; non-planarity is the distance of the corners from their best-fit plane relative to L (see the tri-hex stage).")
-        .col("id", "part id, as on the cut sheets and the group in trihex.obj")
-        .col("cp_vertex", "the CP mesh vertex (0-based) of the polygon")
-        .col("corners", "number of corners (tri-hex vertices = CP edges)")
-        .col("boundary", "true for an open polygon at the mesh boundary")
-        .col("nonplanarity", "non-planarity of the polygon")
-        .col("irregularity_rel", "interior polygons: max |distance to the centroid - mean distance| / L");
-    ctx.write_documented(&polygons.file, polygons.markdown(), |w| {
-        let mut out = polygons.writer(w)?;
-        for (i, p) in t.polygons.iter().enumerate() {
-            out.row([
-                t.polygon_id(&opts.polygon_prefix, i),
-                p.vertex.to_string(),
-                p.corners.len().to_string(),
-                p.boundary.to_string(),
-                format!("{:e}", p.nonplanarity),
-                format!("{:e}", p.irregularity),
-            ])?;
-        }
-        out.finish()
-    })?;
+        .columns_of::<PolygonRow>(&units)
+        .write(ctx, t.polygons.iter().enumerate().map(|(i, p)| PolygonRow {
+            id: t.polygon_id(&opts.polygon_prefix, i),
+            cp_vertex: p.vertex,
+            corners: p.corners.len(),
+            boundary: p.boundary,
+            nonplanarity: p.nonplanarity,
+            irregularity_rel: p.irregularity,
+        }))?;
     let shifts = t.shifts();
-    let nodes = CsvTable::new(
+    CsvTable::new(
         "trihex_nodes.csv",
         "tri-hex vertices (nodes): one row per CP mesh edge (the vertex near its contact point)",
     )
     .note(format!("Lengths in {units}."))
-    .col("id", "node number (0-based)")
-    .col(
-        "cp_edge",
-        "the CP mesh edge (0-based) whose contact point the node replaces",
-    )
-    .col(format!("x_{units}"), "node point x")
-    .col(format!("y_{units}"), "node point y")
-    .col(format!("z_{units}"), "node point z")
-    .col("axis_x", "unit node axis x")
-    .col("axis_y", "unit node axis y")
-    .col("axis_z", "unit node axis z")
-    .col(
-        "shift_rel",
-        "distance of the node from its contact point / L",
-    );
-    ctx.write_documented(&nodes.file, nodes.markdown(), |w| {
-        let mut out = nodes.writer(w)?;
-        for (e, p) in t.points.iter().enumerate() {
-            let a = t.axes[e];
-            out.row([
-                e.to_string(),
-                e.to_string(),
-                p.x.to_string(),
-                p.y.to_string(),
-                p.z.to_string(),
-                a.x.to_string(),
-                a.y.to_string(),
-                a.z.to_string(),
-                format!("{:e}", shifts[e]),
-            ])?;
-        }
-        out.finish()
-    })?;
-    let beams = CsvTable::new(
+    .columns_of::<NodeRow>(&units)
+    .write(
+        ctx,
+        t.points
+            .iter()
+            .zip(&t.axes)
+            .enumerate()
+            .map(|(e, (p, a))| NodeRow {
+                id: e,
+                cp_edge: e,
+                x: p.x,
+                y: p.y,
+                z: p.z,
+                axis_x: a.x,
+                axis_y: a.y,
+                axis_z: a.z,
+                shift_rel: shifts[e],
+            }),
+    )?;
+    CsvTable::new(
         "trihex_beams.csv",
         "tri-hex beams: one row per edge of a tri-hex triangle",
     )
     .note(format!("Lengths in {units}."))
-    .col("id", "beam number (0-based)")
-    .col("node_a", "node at end a (as in trihex_nodes.csv)")
-    .col("node_b", "node at end b")
-    .col(
-        "cp_face",
-        "the CP mesh face (0-based) whose triangle the beam bounds",
-    )
-    .col(format!("length_{units}"), "distance between the two nodes")
-    .col(
-        "torsion_deg",
-        "angle between the planes of the beam and each end's node axis",
-    );
-    ctx.write_documented(&beams.file, beams.markdown(), |w| {
-        let mut out = beams.writer(w)?;
-        for (i, b) in t.beams.iter().enumerate() {
-            out.row([
-                i.to_string(),
-                b.ends[0].to_string(),
-                b.ends[1].to_string(),
-                b.face.to_string(),
-                b.length.to_string(),
-                format!("{:e}", b.torsion_deg),
-            ])?;
-        }
-        out.finish()
-    })?;
-    let tradeoff = CsvTable::new("trihex_tradeoff.csv", "tri-hex continuation: one row per round (planarity against closeness to the contact points)")
+    .columns_of::<BeamRow>(&units)
+    .write(
+        ctx,
+        t.beams.iter().enumerate().map(|(i, b)| BeamRow {
+            id: i,
+            node_a: b.ends[0],
+            node_b: b.ends[1],
+            cp_face: b.face,
+            length: b.length,
+            torsion_deg: b.torsion_deg,
+        }),
+    )?;
+    CsvTable::new("trihex_tradeoff.csv", "tri-hex continuation: one row per round (planarity against closeness to the contact points)")
         .note("Weights multiply squared residuals; shifts and irregularity are relative to L.")
-        .col("round", "round number (1-based)")
-        .col("closeness_weight", "weight of the closeness term (iii)")
-        .col("regularity_weight", "weight of the regularity term (ii)")
-        .col("max_hexagon_nonplanarity", "max non-planarity over the hexagons (valence-6 polygons)")
-        .col("max_nonplanarity", "max non-planarity over all polygons with four or more vertices")
-        .col("max_shift_rel", "largest vertex shift from its contact point / L")
-        .col("mean_shift_rel", "mean vertex shift from its contact point / L")
-        .col("max_irregularity_rel", "max irregularity over the interior polygons / L")
-        .col("iterations", "solver iterations of the round");
-    ctx.write_documented(&tradeoff.file, tradeoff.markdown(), |w| {
-        let mut out = tradeoff.writer(w)?;
-        for (i, r) in t.rounds.iter().enumerate() {
-            out.row([
-                (i + 1).to_string(),
-                format!("{:e}", r.closeness_weight),
-                format!("{:e}", r.regularity_weight),
-                format!("{:e}", r.max_hexagon_nonplanarity),
-                format!("{:e}", r.max_nonplanarity),
-                format!("{:e}", r.max_shift),
-                format!("{:e}", r.mean_shift),
-                format!("{:e}", r.max_irregularity),
-                r.cost.iterations.to_string(),
-            ])?;
-        }
-        out.finish()
-    })
+        .columns_of::<TradeoffRow>(&units)
+        .write(ctx, t.rounds.iter().enumerate().map(|(i, r)| TradeoffRow {
+            round: i + 1,
+            closeness_weight: r.closeness_weight,
+            regularity_weight: r.regularity_weight,
+            max_hexagon_nonplanarity: r.max_hexagon_nonplanarity,
+            max_nonplanarity: r.max_nonplanarity,
+            max_shift_rel: r.max_shift,
+            mean_shift_rel: r.mean_shift,
+            max_irregularity_rel: r.max_irregularity,
+            iterations: r.cost.iterations,
+        }))
 }
 
+#[stage(
+    name = "panels.trihex",
+    summary = "Tri-hex mesh (Fig. 12): contact points as vertices, planar vertex polygons and face triangles, beams with node axes",
+    options = TriHexOptions,
+    input(mesh, CpMesh, "the CP mesh (cpmesh_cp::CpMesh)"),
+    output(panels, Parts, "flat polygons and triangles (cpmesh_fab::PartSet)"),
+    output(report, Tables, "summary, trade-off table and figure (cpmesh_fab::Report)"),
+    files = [
+        "trihex.obj",
+        "trihex_beams.csv",
+        "trihex_nodes.csv",
+        "trihex_polygons.csv",
+        "trihex_tradeoff.csv",
+        "trihex_tradeoff.svg",
+    ],
+)]
 impl Stage for TriHexStage {
-    fn name(&self) -> &'static str {
-        "panels.trihex"
-    }
-    fn summary(&self) -> &'static str {
-        "Tri-hex mesh (Fig. 12): contact points as vertices, planar vertex polygons and face triangles, beams with node axes"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        TriHexOptions::SPECS
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "mesh",
-            ArtifactKind::CpMesh,
-            "the CP mesh (cpmesh_cp::CpMesh)",
-        )];
-        S
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[
-            SlotSpec::required(
-                "panels",
-                ArtifactKind::Parts,
-                "flat polygons and triangles (cpmesh_fab::PartSet)",
-            ),
-            SlotSpec::required(
-                "report",
-                ArtifactKind::Tables,
-                "summary, trade-off table and figure (cpmesh_fab::Report)",
-            ),
-        ];
-        S
-    }
-    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
-        vec![
-            "trihex.obj",
-            "trihex_beams.csv",
-            "trihex_nodes.csv",
-            "trihex_polygons.csv",
-            "trihex_tradeoff.csv",
-            "trihex_tradeoff.svg",
-        ]
-    }
     fn validate(&self, options: &toml::Table) -> Vec<OptionIssue> {
         let mut issues = OptionIssue::not_positive(options, POSITIVE);
         issues.extend(OptionIssue::outside_open_interval(
@@ -277,78 +323,43 @@ impl Stage for TriHexStage {
         write_files(ctx, &t, &opts)?;
         ctx.write_bytes("trihex_tradeoff.svg", svg.as_bytes())?;
 
-        let max_flat = parts.max_flatness_error();
-        let (hex, all, shift) = (
-            t.max_hexagon_nonplanarity(),
-            t.max_nonplanarity(),
-            t.max_shift(),
-        );
-        let (torsion, mean_torsion) = (t.max_torsion_deg(), t.mean_torsion_deg());
-        ctx.metric("polygons", t.polygons.len());
-        ctx.metric(
-            "hexagons",
-            t.polygons.iter().filter(|p| p.corners.len() == 6).count(),
-        );
-        ctx.metric("triangles", t.triangles.len());
-        ctx.metric("vertices", t.points.len());
-        ctx.metric("skipped_vertices", t.skipped_vertices);
-        ctx.metric("max_hexagon_nonplanarity", hex);
-        ctx.metric("max_polygon_nonplanarity", all);
-        ctx.metric("max_shift_rel", shift);
-        ctx.metric("max_irregularity_rel", t.max_irregularity());
-        ctx.metric("max_flattening_error", max_flat);
-        ctx.metric("beams", t.beams.len());
-        ctx.metric("max_beam_torsion_deg", torsion);
-        ctx.metric("mean_beam_torsion_deg", mean_torsion);
-        ctx.metric("mean_edge_length", t.scale);
-        ctx.metric("continuation_rounds", t.rounds.len());
-        ctx.metric("tradeoff", &t.rounds);
-        ctx.metric("timing", &t.times);
-
-        let summary = ReportTable {
-            title: "Tri-hex panels".into(),
-            header: vec!["quantity".into(), "value".into()],
-            rows: [
-                (
-                    "vertex polygons (hexagons)",
-                    format!(
-                        "{} ({})",
-                        t.polygons.len(),
-                        t.polygons.iter().filter(|p| p.corners.len() == 6).count()
-                    ),
-                ),
-                ("face triangles", t.triangles.len().to_string()),
-                ("max hexagon non-planarity", format!("{hex:.3e}")),
-                ("max polygon non-planarity", format!("{all:.3e}")),
-                (
-                    "largest vertex shift (% of L)",
-                    format!("{:.3}", 100.0 * shift),
-                ),
-                (
-                    "max irregularity (% of L)",
-                    format!("{:.3}", 100.0 * t.max_irregularity()),
-                ),
-                ("max flattening error", format!("{max_flat:.3e}")),
-                (
-                    "beams; max / mean torsion (deg)",
-                    format!("{}; {torsion:.3} / {mean_torsion:.3}", t.beams.len()),
-                ),
-            ]
-            .into_iter()
-            .map(|(k, v)| vec![k.to_string(), v])
-            .collect(),
+        let m = TriHexMetrics {
+            polygons: t.polygons.len(),
+            hexagons: t.polygons.iter().filter(|p| p.corners.len() == 6).count(),
+            triangles: t.triangles.len(),
+            vertices: t.points.len(),
+            skipped_vertices: t.skipped_vertices,
+            max_hexagon_nonplanarity: t.max_hexagon_nonplanarity(),
+            max_polygon_nonplanarity: t.max_nonplanarity(),
+            max_shift_rel: t.max_shift(),
+            max_irregularity_rel: t.max_irregularity(),
+            max_flattening_error: parts.max_flatness_error(),
+            beams: t.beams.len(),
+            max_beam_torsion_deg: t.max_torsion_deg(),
+            mean_beam_torsion_deg: t.mean_torsion_deg(),
+            mean_edge_length: t.scale,
+            continuation_rounds: t.rounds.len(),
+            tradeoff: &t.rounds,
+            timing: &t.times,
         };
+        m.record(ctx);
         let report = Report {
-            tables: vec![summary, tradeoff_table(&t)],
+            tables: vec![
+                ReportTable::quantities("Tri-hex panels", &m),
+                tradeoff_table(&t),
+            ],
             figures: vec![ReportFigure {
                 title: "Tri-hex trade-off: planarity against largest shift".into(),
                 drawing: figure,
                 role: cpmesh_fab::FigureRole::Chart,
             }],
             lines: vec![format!(
-                "tri-hex: {} polygons, max hexagon non-planarity {hex:.3e}, largest shift {:.2} % of L, max beam torsion {torsion:.3} deg, max flattening error {max_flat:.3e}",
-                t.polygons.len(),
-                100.0 * shift
+                "tri-hex: {} polygons, max hexagon non-planarity {:.3e}, largest shift {:.2} % of L, max beam torsion {:.3} deg, max flattening error {:.3e}",
+                m.polygons,
+                m.max_hexagon_nonplanarity,
+                100.0 * m.max_shift_rel,
+                m.max_beam_torsion_deg,
+                m.max_flattening_error,
             )],
         };
         ctx.output("panels", parts)?;
@@ -359,6 +370,7 @@ impl Stage for TriHexStage {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cpmesh_pipeline::StageOptions;
 
     #[test]
     fn declared_defaults_are_the_struct_defaults() {
