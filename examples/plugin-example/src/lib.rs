@@ -3,9 +3,7 @@
 
 use cpmesh_cp::CpMesh;
 use cpmesh_fab::id::{IdFormat, IdKind};
-use cpmesh_pipeline::{
-    ArtifactKind, OptionSpec, Recipient, Registry, SlotSpec, Stage, StageContext, StageError,
-};
+use cpmesh_pipeline::{Recipient, Registry, Stage, StageContext, StageError, stage};
 
 /// Adds this crate's stage (`cpmesh::main_with` calls it).
 pub fn register(registry: &mut Registry) {
@@ -14,27 +12,13 @@ pub fn register(registry: &mut Registry) {
 
 struct FaceAreas;
 
+#[stage(
+    name = "example.face_areas",
+    summary = "Area of every face of the CP mesh (face_areas.csv, in model units squared)",
+    input(cp, CpMesh, "the CP mesh"),
+    files = ["face_areas.csv"],
+)]
 impl Stage for FaceAreas {
-    fn name(&self) -> &'static str {
-        "example.face_areas"
-    }
-    fn summary(&self) -> &'static str {
-        "Area of every face of the CP mesh (face_areas.csv, in model units squared)"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        &[]
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        const CP: &[SlotSpec] = &[SlotSpec::required(
-            "cp",
-            ArtifactKind::CpMesh,
-            "the CP mesh",
-        )];
-        CP
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        &[]
-    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let cp = ctx.input::<CpMesh>("cp")?;
         let p = &cp.positions;
