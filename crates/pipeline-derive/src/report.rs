@@ -169,12 +169,16 @@ pub(crate) fn metrics(input: &DeriveInput) -> syn::Result<Tokens> {
 struct ColumnAttr {
     name: Option<String>,
     fmt: Option<LitStr>,
+    with: Option<syn::Path>,
+    xyz: bool,
 }
 
 fn parse_column_attr(attrs: &[syn::Attribute]) -> syn::Result<ColumnAttr> {
     let mut out = ColumnAttr {
         name: None,
         fmt: None,
+        with: None,
+        xyz: false,
     };
     for attr in attrs.iter().filter(|a| a.path().is_ident("column")) {
         attr.parse_nested_meta(|meta| {
@@ -186,10 +190,22 @@ fn parse_column_attr(attrs: &[syn::Attribute]) -> syn::Result<ColumnAttr> {
             match key.as_str() {
                 "name" => out.name = Some(string_value(&meta.value()?.parse()?)?),
                 "fmt" => out.fmt = Some(format_string(&meta.value()?.parse()?)?),
-                _ => return Err(meta.error("unknown column attribute; expected name or fmt")),
+                "with" => out.with = Some(meta.value()?.parse()?),
+                "xyz" => out.xyz = true,
+                _ => {
+                    return Err(
+                        meta.error("unknown column attribute; expected name, fmt, with or xyz")
+                    );
+                }
             }
             Ok(())
         })?;
+        if out.fmt.is_some() && out.with.is_some() {
+            return Err(Error::new(
+                attr.span(),
+                "a cell is formatted by `fmt` or by the function `with`, not both",
+            ));
+        }
     }
     Ok(out)
 }
@@ -201,9 +217,14 @@ pub(crate) fn csv_row(input: &DeriveInput) -> syn::Result<Tokens> {
     for f in &fields.named {
         let ident = f.ident.as_ref().expect("named field");
         let attr = parse_column_attr(&f.attrs)?;
-        let name = attr
-            .name
-            .unwrap_or_else(|| ident.to_string().trim_start_matches("r#").to_string());
+        let field = ident.to_string().trim_start_matches("r#").to_string();
+        let name = attr.name.clone().unwrap_or_else(|| {
+            if attr.xyz {
+                format!("{field}_{{axis}}")
+            } else {
+                field.clone()
+            }
+        });
         let doc = doc_line(&f.attrs);
         if doc.is_empty() {
             return Err(Error::new(
@@ -213,20 +234,51 @@ pub(crate) fn csv_row(input: &DeriveInput) -> syn::Result<Tokens> {
                 ),
             ));
         }
-        columns.push(quote! {
-            (#name.replace("{units}", units), #doc.replace("{units}", units))
-        });
-        let fmt = attr.fmt.unwrap_or_else(|| LitStr::new("{}", ident.span()));
-        cells.push(if is_option(&f.ty) {
-            quote! {
-                match &self.#ident {
-                    ::core::option::Option::Some(v) => ::std::format!(#fmt, v),
-                    ::core::option::Option::None => ::std::string::String::new(),
-                }
-            }
+        if attr.xyz && !name.contains("{axis}") {
+            return Err(Error::new(
+                ident.span(),
+                "an `xyz` column's name says where the axis goes: `{axis}`, e.g. name = \"{axis}_{units}\"",
+            ));
+        }
+        // The value a cell shows, from `v` (a reference to the field or to the
+        // field's value inside `Some`).
+        let show = |v: Tokens| match (&attr.with, &attr.fmt) {
+            (Some(with), _) => quote!(#with(::core::clone::Clone::clone(#v))),
+            (None, Some(fmt)) => quote!(::std::format!(#fmt, #v)),
+            (None, None) => quote!(::std::string::ToString::to_string(#v)),
+        };
+        let axes: Vec<Option<&str>> = if attr.xyz {
+            vec![Some("x"), Some("y"), Some("z")]
         } else {
-            quote!(::std::format!(#fmt, &self.#ident))
-        });
+            vec![None]
+        };
+        for axis in axes {
+            let (name, doc) = match axis {
+                Some(a) => (name.replace("{axis}", a), doc.replace("{axis}", a)),
+                None => (name.clone(), doc.clone()),
+            };
+            columns.push(quote! {
+                (#name.replace("{units}", units), #doc.replace("{units}", units))
+            });
+            let part = |v: Tokens| match axis {
+                Some(a) => {
+                    let a = syn::Ident::new(a, ident.span());
+                    show(quote!(&#v.#a))
+                }
+                None => show(v),
+            };
+            cells.push(if is_option(&f.ty) {
+                let cell = part(quote!(v));
+                quote! {
+                    match &self.#ident {
+                        ::core::option::Option::Some(v) => #cell,
+                        ::core::option::Option::None => ::std::string::String::new(),
+                    }
+                }
+            } else {
+                part(quote!((&self.#ident)))
+            });
+        }
     }
     let ident = &input.ident;
     let (impl_g, ty_g, where_g) = input.generics.split_for_impl();

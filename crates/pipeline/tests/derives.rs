@@ -243,3 +243,54 @@ fn a_declared_stage_runs_and_records_its_metrics_in_the_manifest_in_field_order(
     );
     assert!(p < s, "metrics in field order:\n{manifest}");
 }
+
+/// A point as the geometry crates have it (`glam::DVec3` has the same fields).
+#[derive(Clone, Copy)]
+struct Point {
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+fn two_decimals(v: f64) -> String {
+    format!("{v:.2}")
+}
+
+/// A row with a point in three columns.
+#[derive(CsvRow)]
+struct CentreRow {
+    /// circle centre {axis}
+    #[column(xyz, name = "c{axis}_{units}", with = two_decimals)]
+    centre: Point,
+    /// unit normal {axis}; empty without a circle
+    #[column(xyz)]
+    normal: Option<Point>,
+}
+
+#[test]
+fn an_xyz_column_is_three_columns_and_with_formats_each_cell() {
+    let names: Vec<String> = CentreRow::columns("m").into_iter().map(|c| c.0).collect();
+    assert_eq!(
+        names,
+        ["cx_m", "cy_m", "cz_m", "normal_x", "normal_y", "normal_z"]
+    );
+    assert_eq!(
+        CentreRow::columns("m")[4].1,
+        "unit normal y; empty without a circle"
+    );
+    let p = Point {
+        x: 1.0,
+        y: -0.5,
+        z: 0.126,
+    };
+    let row = CentreRow {
+        centre: p,
+        normal: None,
+    };
+    assert_eq!(row.cells(), ["1.00", "-0.50", "0.13", "", "", ""]);
+    let row = CentreRow {
+        normal: Some(p),
+        ..row
+    };
+    assert_eq!(row.cells()[3..], ["1", "-0.5", "0.126"]);
+}

@@ -38,8 +38,7 @@ use cpmesh_cp::CpMesh;
 use cpmesh_export::{RecordedSheet, SvgOptions, Units, format_number, sheet_to_svg};
 use cpmesh_fab::{CsvColumn, CsvTable, Report, ReportFigure, ReportTable};
 use cpmesh_pipeline::{
-    ArtifactKind, OptionIssue, OptionSpec, Registry, SlotSpec, Stage, StageContext, StageError,
-    StageOptions,
+    OptionIssue, Registry, Stage, StageContext, StageError, StageOptions, stage,
 };
 use cpmesh_plugin_beams::{
     Beams, Node, NodeGeometry, NodeTypes, standardize_sweep, type_guarantee,
@@ -166,42 +165,16 @@ struct AngleOpts {
     bin_width_deg: f64,
 }
 
+#[stage(
+    name = "report.angles",
+    summary = "Histogram of triangle interior angles (mean, standard deviation, SVG plot)",
+    options = AngleOpts,
+    input(mesh, CpMesh, "the CP mesh"),
+    output(report, Tables, "histogram table and figure (cpmesh_fab::Report)"),
+    output(figure, Figures, "the histogram (Vec<cpmesh_fab::ReportFigure>)"),
+    files = ["angle_histogram.svg", "angles.csv"],
+)]
 impl Stage for AnglesStage {
-    fn name(&self) -> &'static str {
-        "report.angles"
-    }
-    fn summary(&self) -> &'static str {
-        "Histogram of triangle interior angles (mean, standard deviation, SVG plot)"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        AngleOpts::SPECS
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "mesh",
-            ArtifactKind::CpMesh,
-            "the CP mesh",
-        )];
-        S
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[
-            SlotSpec::required(
-                "report",
-                ArtifactKind::Tables,
-                "histogram table and figure (cpmesh_fab::Report)",
-            ),
-            SlotSpec::required(
-                "figure",
-                ArtifactKind::Figures,
-                "the histogram (Vec<cpmesh_fab::ReportFigure>)",
-            ),
-        ];
-        S
-    }
-    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
-        vec!["angle_histogram.svg", "angles.csv"]
-    }
     fn validate(&self, options: &cpmesh_pipeline::toml::Table) -> Vec<OptionIssue> {
         match options.get("bin_width_deg").and_then(f64_of) {
             Some(w) if w <= 0.0 => vec![OptionIssue::new(
@@ -344,42 +317,16 @@ struct NodeTypeOpts {
     tolerances_deg: Vec<f64>,
 }
 
+#[stage(
+    name = "report.node_types",
+    summary = "Number of node types against the standardization tolerance (table and SVG plot)",
+    options = NodeTypeOpts,
+    input(beams, Beams, "a beam structure with nodes"),
+    output(report, Tables, "node-type table and figure (cpmesh_fab::Report)"),
+    output(figure, Figures, "the plot (Vec<cpmesh_fab::ReportFigure>)"),
+    files = ["node_types.csv", "node_types.svg"],
+)]
 impl Stage for NodeTypesStage {
-    fn name(&self) -> &'static str {
-        "report.node_types"
-    }
-    fn summary(&self) -> &'static str {
-        "Number of node types against the standardization tolerance (table and SVG plot)"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        NodeTypeOpts::SPECS
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "beams",
-            ArtifactKind::Beams,
-            "a beam structure with nodes",
-        )];
-        S
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[
-            SlotSpec::required(
-                "report",
-                ArtifactKind::Tables,
-                "node-type table and figure (cpmesh_fab::Report)",
-            ),
-            SlotSpec::required(
-                "figure",
-                ArtifactKind::Figures,
-                "the plot (Vec<cpmesh_fab::ReportFigure>)",
-            ),
-        ];
-        S
-    }
-    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
-        vec!["node_types.csv", "node_types.svg"]
-    }
     fn validate(&self, options: &cpmesh_pipeline::toml::Table) -> Vec<OptionIssue> {
         match options.get("tolerances_deg").and_then(|v| v.as_array()) {
             Some(a) if a.is_empty() => vec![OptionIssue::new(
@@ -595,44 +542,16 @@ struct KeyPlanOpts {
     paper: String,
 }
 
+#[stage(
+    name = "report.key_plan",
+    summary = "Key plan for the PDF: plan and axonometric views with every panel, plate and node id at its place",
+    options = KeyPlanOpts,
+    input(mesh, CpMesh, "the CP mesh (the panels' 3D places)"),
+    input(panels, Parts, "the panels of fab.panels, for their ids (face order); default ids P0001, ...", optional),
+    input(beams, Beams, "the beam structure: plate and node ids at their places", optional),
+    output(report, Tables, "the key plan pages as figures (cpmesh_fab::Report)"),
+)]
 impl Stage for KeyPlanStage {
-    fn name(&self) -> &'static str {
-        "report.key_plan"
-    }
-    fn summary(&self) -> &'static str {
-        "Key plan for the PDF: plan and axonometric views with every panel, plate and node id at its place"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        KeyPlanOpts::SPECS
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[
-            SlotSpec::required(
-                "mesh",
-                ArtifactKind::CpMesh,
-                "the CP mesh (the panels' 3D places)",
-            ),
-            SlotSpec::optional(
-                "panels",
-                ArtifactKind::Parts,
-                "the panels of fab.panels, for their ids (face order); default ids P0001, ...",
-            ),
-            SlotSpec::optional(
-                "beams",
-                ArtifactKind::Beams,
-                "the beam structure: plate and node ids at their places",
-            ),
-        ];
-        S
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "report",
-            ArtifactKind::Tables,
-            "the key plan pages as figures (cpmesh_fab::Report)",
-        )];
-        S
-    }
     fn run(&self, ctx: &mut StageContext<'_>) -> Result<(), StageError> {
         let o: KeyPlanOpts = ctx.options()?;
         let mesh = ctx.input::<CpMesh>("mesh")?;
@@ -737,6 +656,7 @@ mod standardisation_tests {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cpmesh_pipeline::OptionSpec;
 
     // The option lists as they were written by hand before the `StageOptions` derive.
     const HAND_WRITTEN_ANGLES: &[OptionSpec] =

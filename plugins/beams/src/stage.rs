@@ -5,8 +5,7 @@ use std::io::{self, Write};
 use cpmesh_cp::CpMesh;
 use cpmesh_fab::{Report, ReportTable};
 use cpmesh_pipeline::{
-    ArtifactKind, OptionIssue, OptionSpec, Recipient, SlotSpec, Stage, StageContext, StageError,
-    StageOptions,
+    OptionIssue, Recipient, Stage, StageContext, StageError, stage,
 };
 
 use cpmesh_export::{Dxf3dWriter, Units};
@@ -519,58 +518,28 @@ fn type_table(title: &str, nodes: &[Node], types: &NodeTypes, kind: NodeKind) ->
 /// `beams.hexdual`: hex-dual beams with node axes from a CP mesh.
 pub struct HexDualStage;
 
+#[stage(
+    name = "beams.hexdual",
+    summary = "Torsion-free hex-dual beams: a node per face on its incircle axis, a planar plate per interior edge",
+    options = HexDualOptions,
+    input(mesh, CpMesh, "the CP mesh"),
+    output(beams, Beams, "nodes, beams, vertex nodes (cpmesh_plugin_beams::Beams)"),
+    output(plates, Parts, "flat beam plates (cpmesh_fab::PartSet)"),
+    output(report, Tables, "summary and node-type tables (cpmesh_fab::Report)"),
+    files = [
+        "beams.csv",
+        "hexdual.obj",
+        "hexdual_3d.dxf",
+        "node_catalogue.csv",
+        "node_type_members.csv",
+        "node_types.pdf",
+        "node_types/",
+        "nodes.csv",
+        "vertex_node_catalogue.csv",
+        "vertex_nodes.csv",
+    ],
+)]
 impl Stage for HexDualStage {
-    fn name(&self) -> &'static str {
-        "beams.hexdual"
-    }
-    fn summary(&self) -> &'static str {
-        "Torsion-free hex-dual beams: a node per face on its incircle axis, a planar plate per interior edge"
-    }
-    fn options(&self) -> &'static [OptionSpec] {
-        HexDualOptions::SPECS
-    }
-    fn inputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[SlotSpec::required(
-            "mesh",
-            ArtifactKind::CpMesh,
-            "the CP mesh",
-        )];
-        S
-    }
-    fn outputs(&self) -> &'static [SlotSpec] {
-        const S: &[SlotSpec] = &[
-            SlotSpec::required(
-                "beams",
-                ArtifactKind::Beams,
-                "nodes, beams, vertex nodes (cpmesh_plugin_beams::Beams)",
-            ),
-            SlotSpec::required(
-                "plates",
-                ArtifactKind::Parts,
-                "flat beam plates (cpmesh_fab::PartSet)",
-            ),
-            SlotSpec::required(
-                "report",
-                ArtifactKind::Tables,
-                "summary and node-type tables (cpmesh_fab::Report)",
-            ),
-        ];
-        S
-    }
-    fn files(&self, _options: &cpmesh_pipeline::toml::Table) -> Vec<&'static str> {
-        vec![
-            "beams.csv",
-            "hexdual.obj",
-            "hexdual_3d.dxf",
-            "node_catalogue.csv",
-            "node_type_members.csv",
-            "node_types.pdf",
-            "node_types/",
-            "nodes.csv",
-            "vertex_node_catalogue.csv",
-            "vertex_nodes.csv",
-        ]
-    }
     fn validate(&self, options: &cpmesh_pipeline::toml::Table) -> Vec<OptionIssue> {
         let mut issues = Vec::new();
         for name in ["height", "height_fraction", "thickness"] {
@@ -759,6 +728,7 @@ impl Stage for HexDualStage {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cpmesh_pipeline::{OptionSpec, StageOptions};
 
     // The option lists as they were written by hand before the `StageOptions` derive.
     const HAND_WRITTEN: &[OptionSpec] = &[

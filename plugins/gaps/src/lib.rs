@@ -166,24 +166,21 @@ fn num(x: f64) -> String {
 struct CircleRow {
     /// the mesh vertex (0-based) whose gap the circle fills
     vertex: u32,
-    /// circle centre x
-    #[column(name = "cx_{units}")]
-    cx: String,
-    /// circle centre y
-    #[column(name = "cy_{units}")]
-    cy: String,
-    /// circle centre z
-    #[column(name = "cz_{units}")]
-    cz: String,
+    /// circle centre {axis}
+    #[column(xyz, name = "c{axis}_{units}", with = num)]
+    centre: DVec3,
     /// unit normal of the circle's plane, x
-    nx: String,
+    #[column(with = num)]
+    nx: f64,
     /// unit normal y
-    ny: String,
+    #[column(with = num)]
+    ny: f64,
     /// unit normal z
-    nz: String,
+    #[column(with = num)]
+    nz: f64,
     /// circle radius R
-    #[column(name = "radius_{units}")]
-    radius: String,
+    #[column(name = "radius_{units}", with = num)]
+    radius: f64,
     /// tangent: largest distance of a touching point from the circle / R; contacts, sphere_plane: largest distance of a contact point from the circle / R
     #[column(fmt = "{:.3e}")]
     error_rel: f64,
@@ -212,13 +209,11 @@ fn write_csv(
             .fold(f64::NAN, f64::max);
         CircleRow {
             vertex: c.vertex,
-            cx: num(k.centre.x),
-            cy: num(k.centre.y),
-            cz: num(k.centre.z),
-            nx: num(k.normal.x),
-            ny: num(k.normal.y),
-            nz: num(k.normal.z),
-            radius: num(k.radius),
+            centre: k.centre,
+            nx: k.normal.x,
+            ny: k.normal.y,
+            nz: k.normal.z,
+            radius: k.radius,
             error_rel: c.error,
             gap_max_rel: c.gaps.iter().copied().fold(0.0, f64::max),
             overlap_max_rel: c.gaps.iter().map(|g| -g).fold(0.0, f64::max),

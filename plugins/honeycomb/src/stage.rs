@@ -5,6 +5,7 @@ use std::sync::Arc;
 use cpmesh_cp::CpMesh;
 use cpmesh_fab::{CsvTable, Report, ReportTable, polygons_obj};
 use cpmesh_pipeline::{CsvRow, Metrics, OptionIssue, Stage, StageContext, StageError, stage, toml};
+use glam::DVec3;
 
 use crate::structure::{Honeycomb, HoneycombOptions, HoneycombTimes, flat_panels, honeycomb};
 
@@ -59,15 +60,9 @@ struct PanelRow {
 struct NodeRow {
     /// the CP mesh face (0-based) of the node
     face: usize,
-    /// node point x
-    #[column(name = "x_{units}")]
-    x: f64,
-    /// node point y
-    #[column(name = "y_{units}")]
-    y: f64,
-    /// node point z
-    #[column(name = "z_{units}")]
-    z: f64,
+    /// node point {axis}
+    #[column(xyz, name = "{axis}_{units}")]
+    point: DVec3,
     /// distance of the node from its incircle axis / L
     #[column(fmt = "{:e}")]
     axis_distance_rel: f64,
@@ -118,9 +113,7 @@ fn write_csvs(ctx: &mut StageContext<'_>, h: &Honeycomb, prefix: &str) -> Result
         ctx,
         (0..h.faces).map(|f| NodeRow {
             face: f,
-            x: h.points[f].x,
-            y: h.points[f].y,
-            z: h.points[f].z,
+            point: h.points[f],
             axis_distance_rel: h.axis_distance[f],
             slide_rel: h.slide[f],
         }),

@@ -109,15 +109,9 @@ fn vertex_normals(positions: &[DVec3], quads: &[[u32; 4]]) -> Vec<DVec3> {
 struct SphereRow {
     /// sphere id (S...)
     id: String,
-    /// sphere centre x
-    #[column(name = "x_{units}")]
-    x: f64,
-    /// sphere centre y
-    #[column(name = "y_{units}")]
-    y: f64,
-    /// sphere centre z
-    #[column(name = "z_{units}")]
-    z: f64,
+    /// sphere centre {axis}
+    #[column(xyz, name = "{axis}_{units}")]
+    centre: DVec3,
     /// sphere radius
     #[column(name = "radius_{units}")]
     radius: f64,
@@ -140,9 +134,7 @@ fn write_spheres(ctx: &mut StageContext<'_>, o: &Outputs, u: &str) -> Result<(),
             .enumerate()
             .map(|(i, (c, &radius))| SphereRow {
                 id: ids.id(i),
-                x: c.x,
-                y: c.y,
-                z: c.z,
+                centre: *c,
                 radius,
             }),
     )
@@ -155,15 +147,9 @@ struct ContactRow {
     sphere_a: String,
     /// sphere at the other end
     sphere_b: String,
-    /// contact point x
-    #[column(name = "x_{units}")]
-    x: f64,
-    /// contact point y
-    #[column(name = "y_{units}")]
-    y: f64,
-    /// contact point z
-    #[column(name = "z_{units}")]
-    z: f64,
+    /// contact point {axis}
+    #[column(xyz, name = "{axis}_{units}")]
+    point: DVec3,
     /// |r_a + r_b - l| / l with l the distance of the two centres (0: the spheres touch)
     #[column(fmt = "{:.3e}")]
     touching_rel: f64,
@@ -182,9 +168,7 @@ fn write_contacts(ctx: &mut StageContext<'_>, o: &Outputs, u: &str) -> Result<()
             ContactRow {
                 sphere_a: ids.id(a as usize),
                 sphere_b: ids.id(b as usize),
-                x: c.x,
-                y: c.y,
-                z: c.z,
+                point: *c,
                 touching_rel: (r.radii[a as usize] + r.radii[b as usize] - l).abs() / l,
             }
         });
@@ -203,15 +187,9 @@ fn write_contacts(ctx: &mut StageContext<'_>, o: &Outputs, u: &str) -> Result<()
 struct CircleRow {
     /// quad number (1-based), as the R... part and OBJ group ids
     quad: usize,
-    /// circle centre x
-    #[column(name = "centre_x_{units}")]
-    centre_x: Option<f64>,
-    /// circle centre y
-    #[column(name = "centre_y_{units}")]
-    centre_y: Option<f64>,
-    /// circle centre z
-    #[column(name = "centre_z_{units}")]
-    centre_z: Option<f64>,
+    /// circle centre {axis}
+    #[column(xyz, name = "centre_{axis}_{units}")]
+    centre: Option<DVec3>,
     /// unit normal of the circle's plane, x
     normal_x: Option<f64>,
     /// unit normal y
@@ -234,9 +212,7 @@ fn write_circles_csv(ctx: &mut StageContext<'_>, o: &Outputs, u: &str) -> Result
         let k = c.circle;
         CircleRow {
             quad: q + 1,
-            centre_x: k.map(|k| k.centre.x),
-            centre_y: k.map(|k| k.centre.y),
-            centre_z: k.map(|k| k.centre.z),
+            centre: k.map(|k| k.centre),
             normal_x: k.map(|k| k.normal.x),
             normal_y: k.map(|k| k.normal.y),
             normal_z: k.map(|k| k.normal.z),

@@ -316,15 +316,9 @@ struct ContactRow {
     face_a: String,
     /// the panel on the other side; empty on the boundary
     face_b: String,
-    /// contact point x
-    #[column(name = "x_{units}")]
-    x: String,
-    /// contact point y
-    #[column(name = "y_{units}")]
-    y: String,
-    /// contact point z
-    #[column(name = "z_{units}")]
-    z: String,
+    /// contact point {axis}
+    #[column(xyz, name = "{axis}_{units}", with = num)]
+    point: DVec3,
     /// |t^f - t^g| / l_ij: distance between the contact points of the two faces on this edge over the edge length; empty on the boundary
     #[column(fmt = "{:.3e}")]
     mismatch_rel: Option<f64>,
@@ -356,9 +350,7 @@ fn contact_rows(
         vertex_b: sid.id(c.b as usize),
         face_a: pid.opt_id(c.faces[0].map(|f| f as usize)),
         face_b: pid.opt_id(c.faces[1].map(|f| f as usize)),
-        x: num(c.point.x),
-        y: num(c.point.y),
-        z: num(c.point.z),
+        point: c.point,
         mismatch_rel: c.mismatch,
     })
 }
@@ -368,18 +360,12 @@ fn contact_rows(
 struct SphereRow {
     /// sphere id (S..., one per mesh vertex), the group in spheres.obj
     id: String,
-    /// sphere centre x
-    #[column(name = "x_{units}")]
-    x: String,
-    /// sphere centre y
-    #[column(name = "y_{units}")]
-    y: String,
-    /// sphere centre z
-    #[column(name = "z_{units}")]
-    z: String,
+    /// sphere centre {axis}
+    #[column(xyz, name = "{axis}_{units}", with = num)]
+    centre: DVec3,
     /// sphere radius
-    #[column(name = "radius_{units}")]
-    radius: String,
+    #[column(name = "radius_{units}", with = num)]
+    radius: f64,
 }
 
 /// The definition of `spheres.csv`.
@@ -397,10 +383,8 @@ fn sphere_rows(s: &SpherePacking) -> impl Iterator<Item = SphereRow> {
         .enumerate()
         .map(move |(i, (c, r))| SphereRow {
             id: ids.id(i),
-            x: num(c.x),
-            y: num(c.y),
-            z: num(c.z),
-            radius: num(*r),
+            centre: *c,
+            radius: *r,
         })
 }
 

@@ -6,6 +6,7 @@ use cpmesh_cp::CpMesh;
 use cpmesh_export::{SvgOptions, Units, sheet_to_svg};
 use cpmesh_fab::{CsvTable, Report, ReportFigure, ReportTable, polygons_obj};
 use cpmesh_pipeline::{CsvRow, Metrics, OptionIssue, Stage, StageContext, StageError, stage, toml};
+use glam::DVec3;
 
 use crate::plot::tradeoff_figure;
 use crate::structure::{Round, TriHex, TriHexOptions, TriHexTimes, flat_panels, trihex};
@@ -80,21 +81,12 @@ struct NodeRow {
     id: usize,
     /// the CP mesh edge (0-based) whose contact point the node replaces
     cp_edge: usize,
-    /// node point x
-    #[column(name = "x_{units}")]
-    x: f64,
-    /// node point y
-    #[column(name = "y_{units}")]
-    y: f64,
-    /// node point z
-    #[column(name = "z_{units}")]
-    z: f64,
-    /// unit node axis x
-    axis_x: f64,
-    /// unit node axis y
-    axis_y: f64,
-    /// unit node axis z
-    axis_z: f64,
+    /// node point {axis}
+    #[column(xyz, name = "{axis}_{units}")]
+    point: DVec3,
+    /// unit node axis {axis}
+    #[column(xyz)]
+    axis: DVec3,
     /// distance of the node from its contact point / L
     #[column(fmt = "{:e}")]
     shift_rel: f64,
@@ -235,12 +227,8 @@ fn write_files(
             .map(|(e, (p, a))| NodeRow {
                 id: e,
                 cp_edge: e,
-                x: p.x,
-                y: p.y,
-                z: p.z,
-                axis_x: a.x,
-                axis_y: a.y,
-                axis_z: a.z,
+                point: *p,
+                axis: *a,
                 shift_rel: shifts[e],
             }),
     )?;
