@@ -115,7 +115,11 @@
 //! `{units}` stands for the project unit), documented by its doc comment's first
 //! paragraph (required; `{units}` works there too). A cell is the field through
 //! `fmt = ".."` (`Display` by default, the same text as `to_string()`); an `Option`
-//! that is `None` is an empty cell. The cells are formatted here rather than by serde
+//! that is `None` is an empty cell; `with = path` formats it by a function of the
+//! value instead (`fn(f64) -> String`, say). `xyz` on a field with `x`, `y`, `z` (a
+//! `glam::DVec3`) makes three columns, `{axis}` in the name (default
+//! `<field>_{axis}`) and in the doc standing for `x`, `y`, `z`, each cell formatted as
+//! above. The cells are formatted here rather than by serde
 //! because the files' numbers are written as `Display` (`1`, `0.0000001`) or in a
 //! declared format, which the `csv` crate's serde writer (shortest round-trip,
 //! `1.0`, `1e-7`) would change; the `csv` crate still writes and quotes the record.
