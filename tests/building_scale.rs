@@ -68,8 +68,9 @@ fn num(m: &Value, k: &str) -> f64 {
 /// job's promises, and returns the manifest.
 fn run_job(name: &str, fitted: f64) -> Option<Value> {
     // As configured, the job stops at cp.optimize: the CP mesh is exact, but the
-    // coverage verdict fails (the sliding boundary cuts corners or loses a strip of Φ:
-    // issue 27's open part). The stop must say so, with the numbers.
+    // coverage verdict fails (the roof at 1 m panels, 600 faces: its pinned corners'
+    // modulus takes the interior 0.8 % of the diagonal off Φ; issue 27's open part).
+    // The stop must say so, with the numbers.
     let (resolved, dir) = resolve_job(name, false)?;
     let err = cpmesh_pipeline::run(
         &resolved,
@@ -252,9 +253,35 @@ fn roof_over_a_rectangle_at_20_m() {
     run_job("roof", 20.0);
 }
 
+/// The vault, a disk with four corners (two arcs and two straight edges): the remesh
+/// keeps a vertex on each corner and the solve pins them (`corners = "auto"`), keeps the
+/// boundary on ∂Φ through them and lets the interior leave Φ only as far as the one
+/// conformal modulus of four marked corners needs (measured: 0.20 % of the diagonal;
+/// edge 0.17 % from ∂Φ, Φ → result 0.31 % against the start's 0.23 %). So it runs to the
+/// sheets as configured, without `allow_inexact`, and is a success.
 #[test]
 fn half_cylinder_vault_at_20_m() {
-    run_job("tube", 20.0);
+    let Some((resolved, dir)) = resolve_job("tube", false) else {
+        return;
+    };
+    let Some(manifest) = job_checks("tube", 20.0, &resolved, &dir.path().join("out")) else {
+        return;
+    };
+    let cp = metrics(&manifest, "cp");
+    assert_eq!(cp["success"], true, "{cp}");
+    assert_eq!(num(cp, "pinned_corners"), 4.0, "{cp}");
+    let c = &cp["coverage"];
+    let d = num(c, "diagonal");
+    // The verdict's own bounds (boundary_tolerance 0.1 %, boundary_coverage 0.5 %,
+    // coverage_margin 0.25 %), checked here on the numbers it judged.
+    assert!(num(cp, "boundary_drift") <= 1e-3 * d, "{cp}");
+    let edge = c["result"]["loop_to_boundary"][0].as_f64().unwrap();
+    assert!(edge <= 5e-3 * d, "{c}");
+    assert!(
+        num(&c["result"], "phi_to_mesh") <= num(&c["start"], "phi_to_mesh") + 2.5e-3 * d,
+        "{c}"
+    );
+    assert!(num(cp, "min_angle_deg") >= 15.0, "{cp}");
 }
 
 #[test]

@@ -373,12 +373,14 @@ pub fn summary_json(r: &CpResult, output: &std::path::Path) -> serde_json::Value
         "genus": s.genus,
         "boundary_loops": s.boundary_loops,
         "pinned_corners": s.pinned_corners,
+        "sliding_corners": s.sliding_corners,
         "notes": s.notes,
     });
     // The verdict and its measures (beside the macro: its recursion limit).
     j["success"] = serde_json::json!(s.success);
     j["coverage"] = serde_json::json!(s.coverage);
     j["modulus"] = serde_json::json!(s.modulus);
+    j["corner_modulus"] = serde_json::json!(s.corner_modulus);
     j["boundary_loop_kept"] = serde_json::json!(s.boundary_loop_kept);
     j
 }
@@ -480,9 +482,24 @@ fn print_coverage(s: &cpmesh_cp::CpSummary) {
             pct(*d)
         );
     }
+    if s.pinned_corners + s.sliding_corners > 0 {
+        println!(
+            "corners of ∂Φ: {} pinned (the edge runs through them), {} sliding (the edge may cut them)",
+            s.pinned_corners, s.sliding_corners
+        );
+    }
     if let Some(m) = &s.modulus {
         println!(
             "annulus modulus (height / circumference): Φ {:.4}, connectivity {:.4} (mismatch {:+.2} %), result {:.4}",
+            m.phi,
+            m.connectivity,
+            100.0 * m.mismatch,
+            m.result
+        );
+    }
+    if let Some(m) = &s.corner_modulus {
+        println!(
+            "quad modulus of the 4 pinned corners (conformal aspect ratio): Φ {:.4}, connectivity {:.4} (mismatch {:+.2} %), result {:.4}",
             m.phi,
             m.connectivity,
             100.0 * m.mismatch,

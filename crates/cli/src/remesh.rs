@@ -212,7 +212,7 @@ fn warn_below_the_bar(r: &RemeshReport) {
 fn refinement_note(r: &RemeshReport) -> Option<String> {
     let corners = r.faces_for_corners.map(|n| {
         format!(
-            "note: ∂Φ has corners: about {n} faces asked for instead of the input's {} (edges at most {} % of the diagonal: the CP solve slides boundary vertices past the corners, and a boundary edge cuts each by about 0.6 of an edge); a face count asked for is used as it is",
+            "note: ∂Φ has corners: about {n} faces asked for instead of the input's {} (edges at most {} % of the diagonal: with the corners pinned the exact mesh leaves Φ less the finer it is, and sliding past them a boundary edge cuts each by about 0.6 of an edge); a face count asked for is used as it is",
             r.input.faces,
             100.0 * cpmesh_remesh::CORNER_EDGE_FRACTION
         )
@@ -327,6 +327,10 @@ pub struct TableArgs {
     /// × radius) and a hyperbolic paraboloid roof over 20 × 12 m.
     #[arg(long)]
     pub building_shapes: bool,
+    /// Only the meshes whose file name contains one of these (comma-separated, e.g.
+    /// "patch,hypar"): a few rows of a table without rerunning all of it.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    pub only: Vec<String>,
 }
 
 struct Run {
@@ -457,6 +461,20 @@ pub fn table(a: TableArgs) -> Result<ExitCode> {
     std::fs::create_dir_all(&tmp)?;
     if a.building_shapes {
         files.extend(write_building_shapes(&tmp)?);
+    }
+    if !a.only.is_empty() {
+        files.retain(|f| {
+            let name = f.file_name().map(|n| n.to_string_lossy().into_owned());
+            name.is_some_and(|n| a.only.iter().any(|o| n.contains(o.as_str())))
+        });
+        if files.is_empty() {
+            let _ = std::fs::remove_dir_all(&tmp);
+            anyhow::bail!(
+                "--only {}: no mesh of {} has such a name",
+                a.only.join(","),
+                a.dir.display()
+            );
+        }
     }
     if a.boundaries {
         let r = boundaries_table(&a, &files, &tmp);
@@ -674,9 +692,16 @@ fn boundaries_cells(j: &serde_json::Value, seconds: f64) -> String {
                 .collect()
         })
         .unwrap_or_default();
+    // The annulus' modulus, or a quad's (four pinned corners), marked "q".
     let modulus = j["modulus"]["mismatch"]
         .as_f64()
-        .map_or("–".into(), |m| format!("{m:+.3}"));
+        .map(|m| format!("{m:+.3}"))
+        .or_else(|| {
+            j["corner_modulus"]["mismatch"]
+                .as_f64()
+                .map(|m| format!("{m:+.3} q"))
+        })
+        .unwrap_or_else(|| "–".into());
     format!(
         "{} | {} | {} | {} | {:.2} | {drift} | {} ({}) | {loops} | {:.1}° | {} ({}) | {modulus} | {}",
         j["n_faces"],

@@ -186,16 +186,16 @@ fn a_tube_with_both_loops_kept_reports_each_loops_drift() {
     );
 }
 
-/// Corners cut: on the roof with sliding corners (the default) the boundary vertices stay
-/// on ∂Φ but slide past its corners, and the edge between them cuts each corner off.
-/// Measured: exact, drift 0, ∂Φ → the result's edge 1.63 % of the diagonal (on 20 × 12 m:
-/// 38 cm) against the start's 0.00 %: exit 3 with "boundary coverage"; with
-/// `--corners pinned` the corners stay and the edge is within 0.14 %.
+/// Corners cut: on the roof with `--corners slide` the boundary vertices stay on ∂Φ but
+/// slide past its corners, and the edge between them cuts each corner off. Measured:
+/// exact, drift 0, ∂Φ → the result's edge 1.63 % of the diagonal (on 20 × 12 m: 38 cm)
+/// against the start's 0.00 %: exit 3 with "boundary coverage" and a remedy naming
+/// `corners = "auto"`, the default.
 #[test]
 fn a_roof_whose_corners_are_cut_exits_3() {
     let dir = tempfile::tempdir().unwrap();
     let input = roof(dir.path());
-    let (out, j) = optimize_remesh(&input, &[], dir.path());
+    let (out, j) = optimize_remesh(&input, &["--corners", "slide"], dir.path());
     eprintln!("{j:#}");
     check_consistent(&out, &j);
     let c = &j["coverage"];
@@ -208,26 +208,124 @@ fn a_roof_whose_corners_are_cut_exits_3() {
         "{c}"
     );
     assert_eq!(out.status.code(), Some(3), "{j}");
-    assert!(kinds(&j).contains(&"boundary coverage".to_string()), "{j}");
-    let (out, pinned) = optimize_remesh(&input, &["--corners", "pinned"], dir.path());
-    check_consistent(&out, &pinned);
-    let edge = f(&pinned["coverage"], &["result", "loop_to_boundary", "0"]);
-    assert!(edge < 0.005 * d, "{pinned}");
+    let ob = j["obstructions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|o| o["kind"] == "boundary coverage")
+        .unwrap_or_else(|| panic!("{j}"));
+    assert!(
+        (f(ob, &["value"]) - f(c, &["result", "loop_to_boundary", "0"]) / d).abs() < 1e-12,
+        "{ob}"
+    );
+    assert!(ob["remedy"].as_str().unwrap().contains("auto"), "{ob}");
 }
 
-/// A drifted loop, forced: a tolerance of 0 on the boundary of the roof with pinned
-/// corners, whose boundary term the solve relaxes (measured drift 0.14 %), fails with
-/// "boundary drift" and exit 3, naming the drift; `--allow-inexact` exits 0.
+/// The same roof with the defaults (`corners = "auto"`): the remesh keeps a vertex on
+/// each of the four corners, the solve pins them, keeps the boundary on ∂Φ and leaves Φ
+/// inside only as far as the disk's one conformal modulus (four marked points) needs.
+/// Measured (1 654 faces): exact in 45 iterations, boundary drift 2e-16, edge 0.00 %
+/// from ∂Φ, the interior 0.20 % of the diagonal off Φ (Φ → result 0.21 % against the
+/// start's 0.01 %), smallest angle 26.5°. Asserted: a success with exit 0 and each of the
+/// verdict's bounds on the numbers it judged (boundary_tolerance 0.1 %,
+/// boundary_coverage 0.5 %, coverage_margin 0.25 %, no face below 15°).
+#[test]
+fn a_roof_with_its_corners_pinned_by_default_succeeds() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = roof(dir.path());
+    let (out, j) = optimize_remesh(&input, &[], dir.path());
+    eprintln!("{j:#}");
+    check_consistent(&out, &j);
+    assert!(out.status.success(), "{j}");
+    assert_eq!(j["success"], true, "{j}");
+    assert_eq!(f(&j, &["pinned_corners"]), 4.0, "{j}");
+    assert_corner_disk_success(&j);
+}
+
+/// The verdict's bounds on a success of a disk with corners, re-checked on the summary.
+fn assert_corner_disk_success(j: &serde_json::Value) {
+    let c = &j["coverage"];
+    let d = f(c, &["diagonal"]);
+    assert!(f(j, &["boundary_loop_drift", "0"]) <= 1e-3 * d, "{j}");
+    assert!(f(c, &["result", "loop_to_boundary", "0"]) <= 5e-3 * d, "{c}");
+    assert!(
+        f(c, &["result", "phi_to_mesh"]) <= f(c, &["start", "phi_to_mesh"]) + 2.5e-3 * d,
+        "{c}"
+    );
+    assert!(f(j, &["min_angle_deg"]) >= 15.0, "{j}");
+    assert_eq!(c["knife_edge_faces"], 0, "{c}");
+}
+
+/// Third-party CAD patches (100 × 50, four corners) with the defaults. patch-21: a
+/// success like the roof (measured: 0.20 % off Φ, edge 0.02 %). patch-13 at the default
+/// remesh (1 577 faces) needs the interior 0.47 % off Φ for its corners' modulus, more
+/// than coverage_margin allows: exact, the boundary on ∂Φ, but exit 3 with "coverage"
+/// naming the pinned corners; at twice the faces (3 200) the mismatch is smaller and it
+/// is a success (0.20 % off Φ).
+#[test]
+fn cad_patches_with_pinned_corners() {
+    let Some(root) = cpmesh_mesh::test_meshes::third_party_meshes_or_skip("patch-21.off") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (out, j) = optimize_remesh(&root.join("patch-21.off"), &[], dir.path());
+    eprintln!("patch-21: {j:#}");
+    check_consistent(&out, &j);
+    assert_eq!(j["success"], true, "{j}");
+    assert_corner_disk_success(&j);
+
+    let (out, j) = optimize_remesh(&root.join("patch-13.off"), &[], dir.path());
+    eprintln!("patch-13: {j:#}");
+    check_consistent(&out, &j);
+    let c = &j["coverage"];
+    let d = f(c, &["diagonal"]);
+    assert!(j["exact"].as_bool().unwrap(), "{j}");
+    assert_eq!(out.status.code(), Some(3), "{j}");
+    assert!(f(&j, &["boundary_loop_drift", "0"]) <= 1e-3 * d, "{j}");
+    let ob = j["obstructions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|o| o["kind"] == "coverage")
+        .unwrap_or_else(|| panic!("{j}"));
+    assert!(
+        (f(ob, &["value"]) - f(c, &["result", "phi_to_mesh"]) / d).abs() < 1e-12,
+        "{ob}"
+    );
+    assert!(ob["remedy"].as_str().unwrap().contains("pinned corners"), "{ob}");
+    let (out, j) = optimize_remesh(
+        &root.join("patch-13.off"),
+        &["--remesh-faces", "3200"],
+        dir.path(),
+    );
+    eprintln!("patch-13 at 3 200 faces: {j:#}");
+    check_consistent(&out, &j);
+    assert_eq!(j["success"], true, "{j}");
+    assert_corner_disk_success(&j);
+}
+
+/// A drifted loop, forced: on the roof with pinned corners and the proximity relaxation
+/// off, the solve relaxes the boundary term instead (measured drift 0.14 % of the
+/// diagonal); beyond a boundary_tolerance of 0.05 % that fails with "boundary drift" and
+/// exit 3, naming the drift; `--allow-inexact` exits 0.
 #[test]
 fn a_drifted_loop_beyond_its_tolerance_exits_3() {
     let dir = tempfile::tempdir().unwrap();
     let input = roof(dir.path());
-    let args = ["--corners", "pinned", "--boundary-tolerance", "0"];
+    let args = [
+        "--corners",
+        "pinned",
+        "--relax-proximity",
+        "false",
+        "--boundary-tolerance",
+        "0.0005",
+    ];
     let (out, j) = optimize_remesh(&input, &args, dir.path());
     eprintln!("{j:#}");
     check_consistent(&out, &j);
+    let d = f(&j["coverage"], &["diagonal"]);
     let drift = f(&j, &["boundary_loop_drift", "0"]);
-    assert!(drift > 0.0, "{j}");
+    assert!(drift > 5e-4 * d, "{j}");
     assert_eq!(out.status.code(), Some(3));
     let ob = j["obstructions"]
         .as_array()
@@ -235,7 +333,6 @@ fn a_drifted_loop_beyond_its_tolerance_exits_3() {
         .iter()
         .find(|o| o["kind"] == "boundary drift")
         .unwrap_or_else(|| panic!("{j}"));
-    let d = f(&j["coverage"], &["diagonal"]);
     assert!((f(ob, &["value"]) - drift / d).abs() < 1e-12, "{ob}");
     let mut with = args.to_vec();
     with.push("--allow-inexact");

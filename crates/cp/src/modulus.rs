@@ -187,6 +187,116 @@ pub(crate) fn report(
     })
 }
 
+/// The conformal modulus of a quad (a disk with four marked boundary vertices, the
+/// corners, in the order of their boundary loop): 1/E for the harmonic function that is
+/// 0 on the side from `corners[0]` to `corners[1]`, 1 on the side from `corners[2]` to
+/// `corners[3]`, and free (Neumann) on the two others. A rectangle a × b with the first
+/// side of length b has a/b. `None` unless the corners are on one boundary loop in that
+/// order, or when the solve does not converge.
+pub fn quad_modulus(
+    positions: Option<&[DVec3]>,
+    topology: &Topology,
+    corners: [u32; 4],
+) -> Option<f64> {
+    let lp = topology
+        .boundary_loops()
+        .iter()
+        .find(|l| l.contains(&corners[0]))?;
+    let at = |c: u32| lp.iter().position(|&v| v == c);
+    let start = at(corners[0])?;
+    // Positions of the corners along the loop, counted from corners[0].
+    let offsets: Vec<usize> = corners
+        .iter()
+        .map(|&c| at(c).map(|k| (k + lp.len() - start) % lp.len()))
+        .collect::<Option<_>>()?;
+    if !offsets.windows(2).all(|w| w[0] < w[1]) {
+        return None;
+    }
+    let mut u = vec![f64::NAN; topology.n_vertices()];
+    for (k, &v) in lp.iter().cycle().skip(start).take(lp.len()).enumerate() {
+        if k <= offsets[1] {
+            u[v as usize] = 0.0;
+        } else if (offsets[2]..=offsets[3]).contains(&k) {
+            u[v as usize] = 1.0;
+        }
+    }
+    let w = weights(positions, topology);
+    let energy = dirichlet_energy(topology, &w, &mut u)?;
+    (energy > 0.0 && energy.is_finite()).then(|| 1.0 / energy)
+}
+
+/// The Dirichlet energy Σ w (u_i − u_j)² of the harmonic extension of the values of `u`
+/// that are not NaN (the NaN ones are solved for and filled in).
+fn dirichlet_energy(topology: &Topology, w: &[f64], u: &mut [f64]) -> Option<f64> {
+    let n = u.len();
+    let unknown: Vec<usize> = (0..n).filter(|&v| u[v].is_nan()).collect();
+    let mut index = vec![usize::MAX; n];
+    for (i, &v) in unknown.iter().enumerate() {
+        index[v] = i;
+    }
+    let edges = topology.edges();
+    let m = unknown.len();
+    let mut diag = vec![0.0; m];
+    let mut b = vec![0.0; m];
+    let mut off: Vec<(usize, usize, f64)> = Vec::new();
+    for (e, &we) in edges.iter().zip(w) {
+        let [i, j] = e.v.map(|v| v as usize);
+        for (p, q) in [(i, j), (j, i)] {
+            if index[p] == usize::MAX {
+                continue;
+            }
+            diag[index[p]] += we;
+            if index[q] == usize::MAX {
+                b[index[p]] += we * u[q];
+            } else if p < q {
+                off.push((index[p], index[q], -we));
+            }
+        }
+    }
+    let apply = |x: &[f64], y: &mut [f64]| {
+        for k in 0..m {
+            y[k] = diag[k] * x[k];
+        }
+        for &(p, q, a) in &off {
+            y[p] += a * x[q];
+            y[q] += a * x[p];
+        }
+    };
+    let x = conjugate_gradient(m, &apply, &diag, &b)?;
+    for (i, &v) in unknown.iter().enumerate() {
+        u[v] = x[i];
+    }
+    Some(
+        edges
+            .iter()
+            .zip(w)
+            .map(|(e, we)| {
+                let [i, j] = e.v.map(|v| v as usize);
+                we * (u[i] - u[j]).powi(2)
+            })
+            .sum(),
+    )
+}
+
+/// The quad moduli of start (as Φ's), connectivity and result for a disk with four
+/// pinned corners (in loop order); `None` otherwise.
+pub(crate) fn quad_report(
+    start: &[DVec3],
+    result: &[DVec3],
+    topology: &Topology,
+    corners: [u32; 4],
+) -> Option<ModulusReport> {
+    let phi = quad_modulus(Some(start), topology, corners)?;
+    let connectivity = quad_modulus(None, topology, corners)?;
+    let result = quad_modulus(Some(result), topology, corners).unwrap_or(f64::NAN);
+    Some(ModulusReport {
+        phi,
+        connectivity,
+        result,
+        mismatch: connectivity / phi - 1.0,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -223,5 +333,36 @@ mod tests {
         let (p, t) = cpmesh_surface::building::hypar_roof(1.0, 1.0, 0.1, 3, 3);
         let topo = Topology::new(p.len(), &t).unwrap();
         assert_eq!(annulus_modulus(Some(&p), &topo), None);
+    }
+
+    /// A grid of squares over a × b split by diagonals: the quad modulus with the first
+    /// side along b is a/b (the cotangent form is exact for the linear u = x/a); the
+    /// same grid stretched by 2 along x doubles it, the connectivity's stays.
+    #[test]
+    fn a_rectangle_has_its_aspect_ratio_as_quad_modulus() {
+        let (p, t) = cpmesh_surface::building::hypar_roof(10.0, 6.0, 0.0, 20, 12);
+        let topo = Topology::new(p.len(), &t).unwrap();
+        // Corners of the grid, in the loop's order whichever way it runs.
+        let corner_ids = [0u32, 20, 12 * 21 + 20, 12 * 21];
+        let lp = &topo.boundary_loops()[0];
+        let mut corners: Vec<u32> = lp
+            .iter()
+            .copied()
+            .filter(|v| corner_ids.contains(v))
+            .collect();
+        let first = corners.iter().position(|&c| c == 0).unwrap();
+        corners.rotate_left(first);
+        let c: [u32; 4] = corners.try_into().unwrap();
+        let m = quad_modulus(Some(&p), &topo, c).unwrap();
+        // Side 0 → next corner is one edge of the rectangle: either the 20 m or the 12 m one.
+        let expected = if c[1] == 20 { 12.0 / 20.0 } else { 20.0 / 12.0 };
+        assert!((m - expected).abs() < 1e-9 * expected, "{m} vs {expected}");
+        let wide: Vec<DVec3> = p.iter().map(|q| DVec3::new(2.0 * q.x, q.y, q.z)).collect();
+        let m2 = quad_modulus(Some(&wide), &topo, c).unwrap();
+        let ratio = if c[1] == 20 { 0.5 } else { 2.0 };
+        assert!((m2 / m - ratio).abs() < 1e-9, "{m2} vs {m}");
+        assert!(quad_modulus(None, &topo, c).is_some());
+        // Out of loop order: no modulus.
+        assert_eq!(quad_modulus(Some(&p), &topo, [c[0], c[2], c[1], c[3]]), None);
     }
 }

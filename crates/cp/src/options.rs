@@ -19,18 +19,22 @@ pub enum Energy {
     Cp,
 }
 
-/// How boundary corners of ∂Φ are treated. A disk with marked corners has a conformal
-/// modulus, so a CP mesh whose boundary follows ∂Φ exactly through fixed corners
-/// generally does not exist; without marked points every disk is conformally equivalent
-/// to every other, so sliding corners is the default.
+/// How boundary corners of ∂Φ are treated. Sliding, the boundary vertices pass the
+/// corners and the edge between them cuts each corner off (a roof over 20 × 12 m: 1.6 %
+/// of the diagonal, 38 cm). Pinned, a disk with k marked corners keeps k − 3 conformal
+/// moduli (its Möbius maps fix three boundary points): a CP mesh whose boundary follows
+/// ∂Φ through fixed corners generally exists only off Φ, so the solve keeps the boundary
+/// on ∂Φ and lets the interior leave Φ as far as the moduli need.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, OptionEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum CornerMode {
-    /// The mesh boundary vertex nearest each corner is pinned to the corner; the boundary
-    /// term is relaxed by continuation if an exact CP mesh needs it.
+    /// Each corner of ∂Φ that the start has a vertex on (a remesh keeps one on every
+    /// corner) is pinned, the others slide.
+    #[default]
+    Auto,
+    /// The mesh boundary vertex nearest each corner is pinned to the corner.
     Pinned,
     /// Boundary vertices slide freely along ∂Φ, past corners.
-    #[default]
     Slide,
 }
 
@@ -77,8 +81,13 @@ pub struct CpOptions {
     /// summary says so.
     #[option(default = 1e-12, min = 0.0)]
     pub cp_tolerance: f64,
-    /// Boundary corners of ∂Φ: let vertices slide past (every disk is then conformally reachable), or pin the nearest vertex
-    #[option(default = "slide")]
+    /// Boundary corners of ∂Φ: pin those the start has a vertex on (auto), pin the nearest vertex to each (pinned), or let vertices slide past (slide: the edge cuts the corners)
+    ///
+    /// With pinned corners the boundary stays on ∂Φ through them and the interior
+    /// leaves Φ a little where the corners' conformal moduli need it (the summary says
+    /// how far); sliding, every disk is conformally reachable on Φ but its corners are
+    /// cut off, which the coverage verdict fails.
+    #[option(default = "auto")]
     pub corners: CornerMode,
     /// Boundary loops kept on ∂Φ: the outer (longest) only, the inner ones free on Φ (paper Fig. 9c), or all
     #[option(default = "outer")]
@@ -137,7 +146,7 @@ pub struct CpOptions {
     /// to ∂Φ as possible.
     #[option(default = true)]
     pub relax_boundary: bool,
-    /// Relax λ2 to 0 by continuation when the first solves stall: on surfaces of genus ≥ 1, and on genus 0 (disks, spheres, several loops with the inner ones free; with corners on ∂Φ after the boundary relaxation; the mesh then leaves Φ as far as an exact CP mesh needs)
+    /// Relax λ2 to 0 by continuation when the first solves stall: on surfaces of genus ≥ 1, and on genus 0 (disks, spheres, several loops with the inner ones free; with pinned corners before the boundary relaxation, with sliding ones after it; the mesh then leaves Φ as far as an exact CP mesh needs)
     ///
     /// A closed surface of genus g ≥ 1 has conformal moduli (2 for a torus, 6g − 6
     /// above) which the connectivity fixes as well: an exact CP mesh exists near Φ only
@@ -147,8 +156,10 @@ pub struct CpOptions {
     /// vertices from lifting off Φ, then to 1/10 for one round that pulls the mesh back
     /// towards Φ, then to 0. Where ∂Φ has corners this comes after the boundary
     /// relaxation (vertices that must slide past corners are what that one finishes),
-    /// and leaves the fairness restart 30 iterations. The summary gives the drift from
-    /// Φ it took.
+    /// and leaves the fairness restart 30 iterations. With pinned corners it comes
+    /// before the boundary relaxation instead, and the boundary stays on ∂Φ: k pinned
+    /// corners fix k − 3 conformal moduli, which the interior matches by leaving Φ.
+    /// The summary gives the drift from Φ it took.
     #[option(default = true)]
     pub relax_proximity: bool,
     /// In the proximity relaxation of genus 0, how far from Φ the last round may take the mesh, as a fraction of the bounding-box diagonal; 0: as far as the CP term's shortest steps go
@@ -158,7 +169,8 @@ pub struct CpOptions {
     /// saddles and ears. A one-sided proximity term (weight λ2/10) pulls back only the
     /// vertices beyond this distance, so the round can still end exact with all of them
     /// inside. If no exact CP mesh lies within it, a last round without it finishes
-    /// and the summary says so.
+    /// and the summary says so. With pinned corners the band is at most 0.8 ×
+    /// coverage_margin, so that a mesh found inside it passes the coverage verdict.
     #[option(default = 0.004, min = 0.0)]
     pub relaxed_distance: f64,
     /// Solve the first round on Φ: tangent-plane steps projected back onto Φ and ∂Φ (smaller normal equations, proximity exact)
@@ -215,7 +227,7 @@ impl Default for CpOptions {
             weight_boundary: 1.0,
             max_iterations: 100,
             cp_tolerance: 1e-12,
-            corners: CornerMode::Slide,
+            corners: CornerMode::Auto,
             boundary_loops: BoundaryLoops::Outer,
             max_reference_distance: 0.05,
             allow_inexact: false,

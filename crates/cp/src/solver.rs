@@ -77,6 +77,10 @@ pub struct CpSummary {
     /// For a mesh with two boundary loops (an annulus): the conformal moduli of Φ, the
     /// connectivity and the result, and the mismatch of the first two.
     pub modulus: Option<crate::modulus::ModulusReport>,
+    /// For a disk with four pinned corners: the quad moduli (the conformal aspect ratio
+    /// between two opposite sides) of Φ, the connectivity and the result, and the
+    /// mismatch of the first two, which the exact mesh matches by leaving Φ.
+    pub corner_modulus: Option<crate::modulus::ModulusReport>,
     pub seconds: f64,
     pub times: PhaseTimes,
     /// Time in measuring quality between rounds (projections, geometry).
@@ -104,6 +108,9 @@ pub struct CpSummary {
     /// Per boundary loop of the mesh, whether it is kept on ∂Φ.
     pub boundary_loop_kept: Vec<bool>,
     pub pinned_corners: usize,
+    /// Corners of ∂Φ the boundary vertices slide past (`corners = "slide"`, or
+    /// `"auto"` where the start has no vertex on them).
+    pub sliding_corners: usize,
     /// Why the result is degenerate (collapsed edges, flat faces, non-finite measures,
     /// smallest angle or shortest edge below the bounds of [`CpQuality::degeneracies`]).
     pub degenerate: Vec<String>,
@@ -369,6 +376,12 @@ const MAX_TRUSTED_FLOOR: f64 = 1e-9;
 /// is reported as a crease.
 const CREASE_ANGLE_DEG: f64 = 60.0;
 
+/// With `corners = "auto"`, a start vertex this close to a corner of ∂Φ, relative to its
+/// shortest edge, is the corner's vertex and is pinned there. A remesh copies the
+/// corner's position (distance 0); a mesh written with 6 significant digits is off by
+/// about 1e-6 of its size, far below this.
+const ON_CORNER_FRACTION: f64 = 1e-2;
+
 /// Which boundary vertices are kept on ∂Φ, and which loops are left free on Φ.
 struct BoundaryPlan {
     /// Vertices kept on ∂Φ: the boundary term's vertices, and `Freedom::Boundary` on Φ.
@@ -394,6 +407,10 @@ struct Shared {
     interior: Vec<[u32; 4]>,
     all_edges: Vec<[u32; 2]>,
     input_normals: Arc<Vec<DVec3>>,
+    /// Corners of ∂Φ whose vertex is fixed there.
+    pinned_corners: usize,
+    /// Those vertices, in increasing index.
+    pinned_vertices: Vec<u32>,
 }
 
 /// One round of the schedule: a damped Gauss-Newton solve with these weights. The
@@ -494,6 +511,15 @@ impl Best {
 /// towards Φ before the λ2 = 0 polish.
 /// Measurements: docs/notes/solver-schedule.md, "PULL_BELOW_DELTA".
 const PULL_BELOW_DELTA: f64 = 5e-2;
+
+/// With pinned corners (step 1c) the band of the λ2 = 0 polish is at most this share of
+/// `coverage_margin`, so that an exact mesh found inside it also passes the coverage
+/// verdict (the option `relaxed_distance`, 0.4 %, is above the margin's 0.25 %).
+/// Measured on the roof over 20 × 12 m (1 654 faces): within a band of 0.4 % the mesh
+/// used all of it (Φ → result 0.31 %, not a success), within 0.2 % it ended exact 0.20 %
+/// off Φ (0.21 %, a success), within 0.1 % no exact mesh was found and the last round
+/// left the band (0.43 %).
+const PINNED_CORNERS_BAND_SHARE: f64 = 0.8;
 
 /// Iterations of that pull round. The band of the polish after it (`relaxed_distance`)
 /// bounds the distance from Φ now, so the pull need only point the mesh back towards
@@ -610,10 +636,14 @@ impl Solver<'_> {
         let (mut x, mut fixed) = self.initial_variables()?;
         let mut notes = Vec::new();
         let boundary = self.plan_boundary(&mut notes);
-        let pinned_corners = self.pin_corners(&boundary, &mut x, &mut fixed, &mut notes);
+        let (pinned, sliding_corners) =
+            self.pin_corners(&boundary, &mut x, &mut fixed, &mut notes);
         self.note_topology(&mut notes);
-        let shared = self.shared(fixed, boundary);
-        let mut summary = self.new_summary(&shared, pinned_corners, notes);
+        let mut shared = self.shared(fixed, boundary);
+        shared.pinned_corners = pinned.len();
+        shared.pinned_vertices = pinned;
+        let mut summary = self.new_summary(&shared, shared.pinned_corners, notes);
+        summary.sliding_corners = sliding_corners;
         summary.initial_delta_bp = self
             .measure_round(&x, &mut summary.measure_seconds)
             .delta_bp;
@@ -748,25 +778,39 @@ impl Solver<'_> {
         plan
     }
 
-    /// With `corners = "pinned"`: the kept boundary vertex nearest each corner of ∂Φ is
-    /// fixed at the corner. Returns how many were pinned.
+    /// Which corners of ∂Φ are pinned: with `corners = "pinned"` the kept boundary
+    /// vertex nearest each corner is fixed at the corner; with `"auto"` only a kept
+    /// boundary vertex that already lies on a corner (within [`ON_CORNER_FRACTION`] of
+    /// its shortest edge: a remesh copies the corner's own position) is fixed there.
+    /// Returns the pinned vertices and how many corners were left to slide.
     fn pin_corners(
         &self,
         boundary: &BoundaryPlan,
         x: &mut [f64],
         fixed: &mut [bool],
         notes: &mut Vec<String>,
-    ) -> usize {
+    ) -> (Vec<u32>, usize) {
         let o = self.options;
-        if !boundary.active() || o.corners != CornerMode::Pinned {
-            return 0;
+        if !boundary.active() {
+            return (Vec::new(), 0);
+        }
+        let corners = self
+            .surface
+            .boundary_corners(o.corner_angle_deg.to_radians());
+        if corners.is_empty() || o.corners == CornerMode::Slide {
+            return (Vec::new(), corners.len());
+        }
+        let mut shortest = vec![f64::INFINITY; self.positions.len()];
+        for e in self.topology.edges() {
+            let [a, b] = e.v.map(|v| v as usize);
+            let l = (self.positions[a] - self.positions[b]).length();
+            shortest[a] = shortest[a].min(l);
+            shortest[b] = shortest[b].min(l);
         }
         let stride = self.stride();
         let mut used = std::collections::BTreeSet::new();
-        for c in self
-            .surface
-            .boundary_corners(o.corner_angle_deg.to_radians())
-        {
+        let mut sliding = 0;
+        for c in corners {
             let Some(&v) = boundary.on_boundary.iter().min_by(|&&a, &&b| {
                 (self.positions[a as usize] - c)
                     .length_squared()
@@ -774,6 +818,13 @@ impl Solver<'_> {
             }) else {
                 continue;
             };
+            if o.corners == CornerMode::Auto
+                && (self.positions[v as usize] - c).length()
+                    > ON_CORNER_FRACTION * shortest[v as usize]
+            {
+                sliding += 1;
+                continue;
+            }
             if !used.insert(v) {
                 notes.push(format!("two corners of the boundary share mesh vertex {v}; the mesh is too coarse to resolve them"));
                 continue;
@@ -781,7 +832,13 @@ impl Solver<'_> {
             x[stride * v as usize..stride * v as usize + 3].copy_from_slice(&c.to_array());
             fixed[stride * v as usize..stride * v as usize + 3].fill(true);
         }
-        used.len()
+        if sliding > 0 {
+            notes.push(format!(
+                "{sliding} corners of ∂Φ have no start vertex on them and slide (corners = \"auto\"); {} are pinned: a start with a vertex on each corner (`--remesh`) keeps them all",
+                used.len()
+            ));
+        }
+        (used.into_iter().collect(), sliding)
     }
 
     fn genus_at_least_one(&self) -> bool {
@@ -803,12 +860,33 @@ impl Solver<'_> {
     /// obstruction of their own), and no fixed vertices or prescribed radii (those remove
     /// the disk's Möbius freedom; the boundary relaxation finds the exact mesh on Φ that
     /// the user's constraints leave, tests/convergence.rs).
-    fn phi_may_obstruct(&self) -> bool {
+    /// Corners count as kept free here when they slide (`corners = "slide"`, or
+    /// `"auto"` with none pinned).
+    fn phi_may_obstruct(&self, sh: &Shared) -> bool {
+        let o = self.options;
+        let sliding = o.corners == CornerMode::Slide
+            || (o.corners == CornerMode::Auto && sh.pinned_corners == 0);
+        sliding && self.proximity_may_relax()
+    }
+
+    /// The gate of step 1c: pinned corners on a disk (or on the kept loop of a genus-0
+    /// surface), from an isotropic start without user constraints. A disk whose boundary
+    /// slides on ∂Φ has 3 free parameters (its Möbius maps: E = 3V − V_b − 3 CP
+    /// conditions against 3V − V_b unknowns on Φ); each pinned corner takes one, so k
+    /// pinned corners leave k − 3 conformal moduli that the connectivity fixes too. An
+    /// exact CP mesh through them with the boundary on ∂Φ is then off Φ, by about what
+    /// the moduli's mismatch needs.
+    fn corners_may_obstruct(&self, sh: &Shared) -> bool {
+        sh.pinned_corners > 0 && self.proximity_may_relax()
+    }
+
+    /// What both proximity relaxations of genus 0 need: the option on, one loop kept
+    /// on ∂Φ, an isotropic start and no user constraints.
+    fn proximity_may_relax(&self) -> bool {
         let o = self.options;
         o.relax_proximity
             && o.weight_prox > 0.0
             && self.is_genus_zero_with_one_kept_loop()
-            && o.corners == CornerMode::Slide
             && o.fixed_vertices.is_empty()
             && o.prescribed_radii.is_empty()
             && self.is_isotropic_start()
@@ -854,6 +932,8 @@ impl Solver<'_> {
                 .collect(),
             all_edges: topo.edges().iter().map(|e| e.v).collect(),
             input_normals: Arc::new(face_normals(self.positions, &self.triangles)),
+            pinned_corners: 0,
+            pinned_vertices: Vec::new(),
         }
     }
 
@@ -869,6 +949,7 @@ impl Solver<'_> {
             success: false,
             coverage: CoverageReport::default(),
             modulus: None,
+            corner_modulus: None,
             seconds: 0.0,
             times: PhaseTimes::default(),
             measure_seconds: 0.0,
@@ -890,6 +971,7 @@ impl Solver<'_> {
                 .map(|k| sh.boundary.kept_loops.contains(&k))
                 .collect(),
             pinned_corners,
+            sliding_corners: 0,
             degenerate: Vec::new(),
             obstructions: Vec::new(),
             result_round: String::new(),
@@ -956,6 +1038,8 @@ impl Solver<'_> {
     ///    1b. on genus 0 with a corner-free ∂Φ and one loop kept on it (a disk, a
     ///    sphere, several loops with the inner ones free), Φ as the obstruction: λ2
     ///    relaxed under a fading fairness term, then to 0, from the input;
+    ///    1c. with pinned corners, their conformal moduli as the obstruction: the same
+    ///    relaxation with the boundary kept on ∂Φ, within a band the verdict accepts;
     /// 2. the boundary as the obstruction: λ3 relaxed step by step to 0 from the input,
     ///    in full coordinates;
     ///    2b. on genus ≥ 1, the conformal class as the obstruction: λ2 relaxed to 0;
@@ -1051,7 +1135,7 @@ impl Solver<'_> {
         //     is kept on ∂Φ: the free inner loops fix no modulus either (a vessel of 3
         //     loops, remeshed: exact in 27 iterations, 0.32 % of the diagonal off Φ;
         //     through the rounds below δ_bp 7.5e-3 at the budget).
-        let phi_may_obstruct = self.phi_may_obstruct();
+        let phi_may_obstruct = self.phi_may_obstruct(sh);
         let corner_free = self
             .surface
             .boundary_corners(o.corner_angle_deg.to_radians())
@@ -1060,6 +1144,7 @@ impl Solver<'_> {
             exact = self.relax_proximity_with_fairness(
                 &x_start,
                 false,
+                o.relaxed_distance,
                 &mut x,
                 summary,
                 &mut remaining,
@@ -1070,6 +1155,35 @@ impl Solver<'_> {
                 prox_relaxed_to = 0.0;
             } else {
                 // Later rounds start from the input at the full λ2.
+                x = x_start.clone();
+                x_ends_round_on_phi = false;
+            }
+        }
+        // 1c. Pinned corners as the obstruction (k of them fix k − 3 conformal moduli,
+        //     see [`Self::corners_may_obstruct`]): the boundary stays on ∂Φ through them
+        //     (λ3 kept) and λ2 is relaxed as in step 2c, first from the end of the round
+        //     on Φ within the band of `relaxed_distance`, then from the input, so the
+        //     interior leaves Φ only as far as the moduli's mismatch needs. Before step
+        //     2, which gives the boundary up instead (the roof over 20 × 12 m: exact
+        //     with the boundary 0.14 % of the diagonal off ∂Φ, beyond
+        //     boundary_tolerance). Step 2 runs from the round on Φ's end if this fails.
+        if !exact && self.corners_may_obstruct(sh) && remaining > RESTART_RESERVE {
+            exact = self.relax_proximity_at_corners(
+                &x_start,
+                round_on_phi_end.as_deref(),
+                o.relaxed_distance
+                    .min(PINNED_CORNERS_BAND_SHARE * o.coverage_margin),
+                &mut x,
+                summary,
+                &mut remaining,
+                &mut best,
+                &run,
+            )?;
+            if exact {
+                prox_relaxed_to = 0.0;
+            } else if let Some(end) = &round_on_phi_end {
+                x = end.clone();
+            } else {
                 x = x_start.clone();
                 x_ends_round_on_phi = false;
             }
@@ -1139,6 +1253,7 @@ impl Solver<'_> {
             exact = self.relax_proximity_at_corners(
                 &x_start,
                 round_on_phi_end.as_deref(),
+                o.relaxed_distance,
                 &mut x,
                 summary,
                 &mut remaining,
@@ -1306,17 +1421,27 @@ impl Solver<'_> {
         &self,
         x_start: &[f64],
         round_on_phi_end: Option<&[f64]>,
+        relaxed_distance: f64,
         x: &mut Vec<f64>,
         summary: &mut CpSummary,
         remaining: &mut usize,
         best: &mut Best,
         run: &impl RunRound,
     ) -> Result<bool, CpError> {
-        if let Some(near) = round_on_phi_end.filter(|_| self.options.relaxed_distance > 0.0) {
+        if let Some(near) = round_on_phi_end.filter(|_| relaxed_distance > 0.0) {
             let granted = (*remaining - RESTART_RESERVE).min(NEAR_START_BUDGET);
             let mut budget = granted;
             let exact =
-                self.relax_proximity_with_fairness(near, true, x, summary, &mut budget, best, run)?;
+                self.relax_proximity_with_fairness(
+                near,
+                true,
+                relaxed_distance,
+                x,
+                summary,
+                &mut budget,
+                best,
+                run,
+            )?;
             *remaining -= granted - budget;
             if exact {
                 return Ok(true);
@@ -1332,7 +1457,16 @@ impl Solver<'_> {
         }
         let mut budget = *remaining - RESTART_RESERVE;
         let exact =
-            self.relax_proximity_with_fairness(x_start, false, x, summary, &mut budget, best, run)?;
+            self.relax_proximity_with_fairness(
+            x_start,
+            false,
+            relaxed_distance,
+            x,
+            summary,
+            &mut budget,
+            best,
+            run,
+        )?;
         *remaining = budget + RESTART_RESERVE;
         Ok(exact)
     }
@@ -1411,6 +1545,7 @@ impl Solver<'_> {
         &self,
         x_start: &[f64],
         band_only: bool,
+        relaxed_distance: f64,
         x: &mut Vec<f64>,
         summary: &mut CpSummary,
         remaining: &mut usize,
@@ -1464,7 +1599,7 @@ impl Solver<'_> {
             return Ok(false);
         }
         let band =
-            (o.relaxed_distance > 0.0).then(|| o.relaxed_distance * bbox_diameter(self.positions));
+            (relaxed_distance > 0.0).then(|| relaxed_distance * bbox_diameter(self.positions));
         let polish = Round {
             label: "proximity weight 0".into(),
             weight_boundary: o.weight_boundary,
@@ -1515,8 +1650,13 @@ impl Solver<'_> {
         if !handed_over {
             // No exact CP mesh within the band near here: let the mesh leave it.
             summary.notes.push(format!(
-                "no exact CP mesh found within relaxed_distance = {} of the diagonal from Φ ({band:.3e} model units; δ_bp {:.3e} there): the last round lets the mesh leave that band (a finer remesh or a larger relaxed_distance may keep it in)",
-                o.relaxed_distance, r.delta_bp
+                "no exact CP mesh found within {relaxed_distance} of the diagonal from Φ ({band:.3e} model units; δ_bp {:.3e} there; {}): the last round lets the mesh leave that band (a finer remesh or a larger relaxed_distance may keep it in)",
+                r.delta_bp,
+                if relaxed_distance < o.relaxed_distance {
+                    format!("relaxed_distance = {}, capped with pinned corners at {PINNED_CORNERS_BAND_SHARE} × coverage_margin", o.relaxed_distance)
+                } else {
+                    "relaxed_distance".to_string()
+                }
             ));
         }
         let finish = Round {
@@ -1908,6 +2048,12 @@ impl Solver<'_> {
             let genus = summary.genus.unwrap_or(0);
             let why = if genus >= 1 {
                 format!("the conformal class of the genus-{genus} surface was the obstruction")
+            } else if summary.pinned_corners > 3 {
+                format!(
+                    "the {} pinned corners fix {} of the disk that the connectivity does not share, and the boundary stays on ∂Φ through them",
+                    summary.pinned_corners,
+                    moduli(summary.pinned_corners - 3)
+                )
             } else {
                 "Φ itself was the obstruction (no exact CP mesh on it near the start: a scan's folds and crumples, a terrain's peaks)".into()
             };
@@ -2018,6 +2164,14 @@ impl Solver<'_> {
                         ),
                         remedy: if free {
                             "boundary_loops = \"all\" (`--boundary-loops all`): a loop left free on Φ slides along it and gives up the strip it leaves".into()
+                        } else if summary.pinned_corners > 3 {
+                            format!(
+                                "the {} pinned corners fix {} the connectivity does not match, and the exact mesh left Φ by up to {:.3e} ({:.2} %) to keep its edge on ∂Φ through them: a finer start (`--remesh-faces`, twice the faces: a CAD patch 0.43 → 0.18 %), allow_inexact to accept it, or corners = \"slide\" (which cuts the corners off instead)",
+                                summary.pinned_corners,
+                                moduli(summary.pinned_corners - 3),
+                                summary.quality.surface_drift,
+                                pct(summary.quality.surface_drift)
+                            )
                         } else {
                             "a finer start (`--remesh-faces`), or allow_inexact to accept it".into()
                         },
@@ -2046,13 +2200,10 @@ impl Solver<'_> {
                                 "the start itself does not reach ∂Φ this closely: a finer start (`--remesh-faces`)".into()
                             } else if !on {
                                 "boundary_loops = \"all\" (`--boundary-loops all`)".into()
-                            } else if o.corners == CornerMode::Slide
-                                && !self
-                                    .surface
-                                    .boundary_corners(o.corner_angle_deg.to_radians())
-                                    .is_empty()
-                            {
-                                "corners = \"pinned\" (`--corners pinned`): vertices sliding along ∂Φ past its corners cut them off (the roof over 20 × 12 m: 1.63 % → 0.14 % of the diagonal)".into()
+                            } else if summary.sliding_corners > 0 && o.corners == CornerMode::Slide {
+                                "corners = \"auto\" (the default): vertices sliding along ∂Φ past its corners cut them off; pinned, the edge runs through them".into()
+                            } else if summary.sliding_corners > 0 {
+                                format!("{} corners of ∂Φ have no start vertex on them and slide, cutting them off: a start with a vertex on each corner (`--remesh`), or corners = \"pinned\"", summary.sliding_corners)
                             } else {
                                 "the boundary was given up for exactness (corners cut, loops pulled in): a start whose connectivity fits ∂Φ, or allow_inexact to accept it".into()
                             },
@@ -2090,6 +2241,7 @@ impl Solver<'_> {
         }
         summary.success = summary.converged && failures.is_empty();
         summary.modulus = crate::modulus::report(self.positions, positions, self.topology);
+        summary.corner_modulus = self.corner_modulus(sh, positions);
         summary.coverage = CoverageReport {
             diagonal,
             sampled: sampled.into(),
@@ -2101,6 +2253,26 @@ impl Solver<'_> {
         };
         summary.measure_seconds += t.elapsed().as_secs_f64();
         failures
+    }
+
+    /// For a disk with four pinned corners: the quad moduli of the start (Φ's), the
+    /// connectivity and the result ([`crate::modulus::quad_modulus`], the corners in
+    /// the order of their loop).
+    fn corner_modulus(
+        &self,
+        sh: &Shared,
+        positions: &[DVec3],
+    ) -> Option<crate::modulus::ModulusReport> {
+        if sh.pinned_vertices.len() != 4 || self.topology.boundary_loops().len() != 1 {
+            return None;
+        }
+        let ordered: Vec<u32> = self.topology.boundary_loops()[0]
+            .iter()
+            .copied()
+            .filter(|v| sh.pinned_vertices.binary_search(v).is_ok())
+            .collect();
+        let corners: [u32; 4] = ordered.try_into().ok()?;
+        crate::modulus::quad_report(self.positions, positions, self.topology, corners)
     }
 
     /// What keeps the mesh from being exact, each with its number and the option that
@@ -2254,6 +2426,15 @@ pub struct Obstruction {
     pub detail: String,
     /// The option or command that would lift it.
     pub remedy: String,
+}
+
+/// "1 conformal modulus", "3 conformal moduli".
+fn moduli(k: usize) -> String {
+    if k == 1 {
+        "1 conformal modulus".into()
+    } else {
+        format!("{k} conformal moduli")
+    }
 }
 
 /// Area-weighted face normals (the cross product of two edges).

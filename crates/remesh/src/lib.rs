@@ -33,8 +33,9 @@
 //!   length, which the output would otherwise cut off).
 //! * **Size control**: a uniform target (edge length or face count, default the input's
 //!   face count, refined to edges of at most [`CORNER_EDGE_FRACTION`] of the diagonal
-//!   when the boundary loop the CP solver keeps on ∂Φ has corners: the solve slides its
-//!   vertices past them and a boundary edge cuts each corner by about 0.6 of an edge,
+//!   when the boundary loop the CP solver keeps on ∂Φ has corners: with the corners
+//!   pinned, the exact mesh leaves Φ less for their conformal modulus the finer it is
+//!   (and sliding past them a boundary edge cuts each corner by about 0.6 of an edge),
 //!   and on a closed Φ to edges of at most [`COARSE_CLOSED_EDGE_FRACTION`] of the
 //!   diagonal, up to [`COARSE_CLOSED_MAX_FACTOR`] times the input's faces) or a graded one between a smallest and a largest edge length, by
 //!   curvature, by distance to the boundary, or from a per-vertex field. A CP mesh's

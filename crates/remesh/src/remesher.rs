@@ -421,12 +421,14 @@ fn remesh_as_given(mesh: &TriMesh, options: &RemeshOptions) -> Result<Remeshed, 
 }
 
 /// The longest edge the default target allows when ∂Φ has corners, as a fraction of Φ's
-/// bounding-box diagonal. The CP solver lets boundary vertices slide past corners of
-/// the loop it keeps on ∂Φ, and an exact CP mesh keeps no vertex on a corner: a
-/// boundary edge cuts it, by about 0.6 of an edge length (square CAD patches of 230
-/// faces: corners cut by 4.6 model units at edges of 7.5, 4.1–4.3 % of the diagonal).
-/// At a fortieth of the diagonal the cut stays below about 2 % (1.6–2.1 % measured on
-/// those patches). A face count or edge length asked for is kept as it is.
+/// bounding-box diagonal. The CP solver pins the corners the remesh keeps a vertex on
+/// (`corners = "auto"`), and four pinned corners fix a conformal modulus that the
+/// exact mesh matches by leaving Φ a little, less the finer the mesh (a CAD patch at
+/// this bound, 1 577 faces: 0.43 % of the diagonal off Φ; at 3 200 faces 0.20 %).
+/// Sliding past corners (`corners = "slide"`) a boundary edge cuts each by about 0.6
+/// of an edge length (square CAD patches of 230 faces: corners cut by 4.6 model units at
+/// edges of 7.5, 4.1–4.3 % of the diagonal; at this bound 1.6–2.1 %). A face count or
+/// edge length asked for is kept as it is.
 pub const CORNER_EDGE_FRACTION: f64 = 0.025;
 
 /// A boundary loop shorter than this many default edges has too few vertices to slide

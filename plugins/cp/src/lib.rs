@@ -199,6 +199,7 @@ impl Stage for CpOptimize {
         ctx.metric("success", s.success);
         ctx.metric("coverage", &s.coverage);
         ctx.metric("modulus", &s.modulus);
+        ctx.metric("corner_modulus", &s.corner_modulus);
         ctx.metric("boundary_loop_kept", &s.boundary_loop_kept);
         ctx.metric("degenerate", &s.degenerate);
         ctx.metric("obstructions", &s.obstructions);
@@ -219,6 +220,7 @@ impl Stage for CpOptimize {
         ctx.metric("min_angle_deg", q.min_angle_deg);
         ctx.metric("factorizations", s.factorizations);
         ctx.metric("pinned_corners", s.pinned_corners);
+        ctx.metric("sliding_corners", s.sliding_corners);
         ctx.metric("boundary_loops", s.boundary_loops);
         ctx.metric("notes", &s.notes);
         let t = &s.times;
