@@ -262,7 +262,9 @@ fn optimize_remesh_makes_a_torus_exact_off_phi() {
 /// (232–642) that was 2.9–4.3 % of the diagonal, and the default target now refines
 /// such inputs to edges of at most 2.5 % of it. Those cut corners (1.0–1.8 % of the
 /// diagonal from ∂Φ to the result's edge, against 0.01–0.05 % for the start) are now a
-/// failure of the verdict: exit 3, exact all the same (issue 27). Third-party meshes
+/// failure of the verdict: exit 3, exact all the same (issue 27). This is the sliding
+/// solve on Φ, so it asks for `--corners slide`; the default pins the corners and
+/// leaves Φ for their modulus (crates/cli/tests/boundaries_cli.rs). Third-party meshes
 /// (read from `CPMESH_MESHES`); skipped without them.
 #[test]
 fn optimize_remesh_corner_disks_finish_on_phi() {
@@ -280,7 +282,7 @@ fn optimize_remesh_corner_disks_finish_on_phi() {
         "cylinder_locally_refined.off.gz",
     ] {
         let input = root.join(name);
-        let (out, j) = optimize_remesh(input.to_str().unwrap(), &[], dir.path());
+        let (out, j) = optimize_remesh(input.to_str().unwrap(), &["--corners", "slide"], dir.path());
         eprintln!(
             "{name}: δ_bp {} in {} iterations, round {}, boundary drift {}",
             j["delta_bp"], j["iterations"], j["result_round"], j["boundary_drift"]
@@ -346,12 +348,18 @@ fn cube_corner_obj(n: usize) -> String {
 /// 1e-16; with the projection the on-Φ round stalled at δ_bp 0.88 and the fallback in
 /// full coordinates was exact but 0.17 off Φ (10 % of the diagonal √3). Asked: exact
 /// (δ_bp ≤ 1e-12) on Φ itself (every vertex within 1e-9 of the diagonal, so not by an
-/// off-Φ fallback) in ≤ 30 iterations.
+/// off-Φ fallback) in ≤ 30 iterations. The boundary slides past ∂Φ's six corners
+/// (`--corners slide`): pinned (the default) they fix 3 conformal moduli and the exact
+/// mesh leaves Φ (measured 3.5 % of the diagonal, Φ → result 2.4 %; sliding 3.6 %).
 #[test]
 fn optimize_remesh_is_exact_on_a_creased_cube_corner() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("corner.obj"), cube_corner_obj(4)).unwrap();
-    let (out, j) = optimize_remesh("corner.obj", &["--remesh-faces", "300"], dir.path());
+    let (out, j) = optimize_remesh(
+        "corner.obj",
+        &["--remesh-faces", "300", "--corners", "slide"],
+        dir.path(),
+    );
     assert_exact_and_judged(&out, &j, &String::from_utf8_lossy(&out.stderr));
     assert!(j["delta_bp"].as_f64().unwrap() <= 1e-12, "{j}");
     assert!(j["iterations"].as_u64().unwrap() <= 30, "{j}");

@@ -1650,13 +1650,14 @@ impl Solver<'_> {
         if !handed_over {
             // No exact CP mesh within the band near here: let the mesh leave it.
             summary.notes.push(format!(
-                "no exact CP mesh found within {relaxed_distance} of the diagonal from Φ ({band:.3e} model units; δ_bp {:.3e} there; {}): the last round lets the mesh leave that band (a finer remesh or a larger relaxed_distance may keep it in)",
-                r.delta_bp,
+                "no exact CP mesh found within relaxed_distance = {}{} of the diagonal from Φ ({band:.3e} model units; δ_bp {:.3e} there): the last round lets the mesh leave that band (a finer remesh or a larger relaxed_distance may keep it in)",
+                o.relaxed_distance,
                 if relaxed_distance < o.relaxed_distance {
-                    format!("relaxed_distance = {}, capped with pinned corners at {PINNED_CORNERS_BAND_SHARE} × coverage_margin", o.relaxed_distance)
+                    format!(", capped with pinned corners at {PINNED_CORNERS_BAND_SHARE} × coverage_margin = {relaxed_distance}")
                 } else {
-                    "relaxed_distance".to_string()
-                }
+                    String::new()
+                },
+                r.delta_bp
             ));
         }
         let finish = Round {
