@@ -1166,7 +1166,15 @@ impl Solver<'_> {
         //     interior leaves Φ only as far as the moduli's mismatch needs. Before step
         //     2, which gives the boundary up instead (the roof over 20 × 12 m: exact
         //     with the boundary 0.14 % of the diagonal off ∂Φ, beyond
-        //     boundary_tolerance). Step 2 runs from the round on Φ's end if this fails.
+        //     boundary_tolerance). Step 2 runs from the round on Φ's end if this fails,
+        //     and also when its exact end left Φ beyond coverage_margin: then the end
+        //     nearer the verdict's bound (Φ's margin here, boundary_tolerance there) is
+        //     the result (a coarse quad-split rectangle of 216 faces: 1.98 % off Φ with
+        //     the boundary kept, against 0.23 % off ∂Φ with it relaxed).
+        let diameter = bbox_diameter(self.positions);
+        // The exact end of this step left wanting: (point, its round, its distance from
+        // Φ over coverage_margin).
+        let mut pinned_end: Option<(Vec<f64>, String, f64)> = None;
         if !exact && self.corners_may_obstruct(sh) && remaining > RESTART_RESERVE {
             exact = self.relax_proximity_at_corners(
                 &x_start,
@@ -1181,11 +1189,30 @@ impl Solver<'_> {
             )?;
             if exact {
                 prox_relaxed_to = 0.0;
-            } else if let Some(end) = &round_on_phi_end {
-                x = end.clone();
-            } else {
-                x = x_start.clone();
-                x_ends_round_on_phi = false;
+                let off = self.off_phi(sh, &x, 1e-9 * diameter);
+                let over = off / (o.coverage_margin * diameter).max(f64::MIN_POSITIVE);
+                if over > 1.0
+                    && o.relax_boundary
+                    && sh.boundary.active()
+                    && o.weight_boundary > 0.0
+                    && remaining > 0
+                {
+                    summary.notes.push(format!(
+                        "with its corners pinned and the boundary on ∂Φ the exact mesh left Φ by {off:.3e} ({:.2} % of the diagonal), beyond coverage_margin; the boundary relaxation was tried too, and the result is the end nearer its bound",
+                        100.0 * off / diameter
+                    ));
+                    pinned_end = Some((x.clone(), best.label.clone(), over));
+                    exact = false;
+                    prox_relaxed_to = o.weight_prox;
+                }
+            }
+            if !exact {
+                if let Some(end) = &round_on_phi_end {
+                    x = end.clone();
+                } else {
+                    x = x_start.clone();
+                    x_ends_round_on_phi = false;
+                }
             }
         }
         // 2. The boundary as the obstruction (pinned corners fix a conformal modulus;
@@ -1202,6 +1229,23 @@ impl Solver<'_> {
                 &run,
                 &spiked,
             )?;
+        }
+        if let Some((end, label, over)) = pinned_end {
+            let relaxed_over = exact.then(|| {
+                self.boundary_drift(sh, &x)
+                    / (o.boundary_tolerance * diameter).max(f64::MIN_POSITIVE)
+            });
+            if relaxed_over.is_none_or(|r| r > over) {
+                best.x = Some(end);
+                best.label = label;
+                relaxed_to = o.weight_boundary;
+                prox_relaxed_to = 0.0;
+            } else if let Some(last) = summary.rounds.last() {
+                best.x = Some(x.clone());
+                best.label = last.label.clone();
+            }
+            best.key = (2, 0.0);
+            exact = true;
         }
         // 2b. The conformal class of a surface of genus g ≥ 1 as the obstruction: it has
         //     moduli (2 for a torus, 6g − 6 above) that the connectivity fixes too, and
