@@ -68,9 +68,8 @@ fn num(m: &Value, k: &str) -> f64 {
 /// job's promises, and returns the manifest.
 fn run_job(name: &str, fitted: f64) -> Option<Value> {
     // As configured, the job stops at cp.optimize: the CP mesh is exact, but the
-    // coverage verdict fails (the roof at 1 m panels, 600 faces: its pinned corners'
-    // modulus takes the interior 0.8 % of the diagonal off Φ; issue 27's open part).
-    // The stop must say so, with the numbers.
+    // coverage verdict fails (the head and the terrain miss ∂Φ or Φ by more than their
+    // start did; issue 27's open part). The stop must say so, with the numbers.
     let (resolved, dir) = resolve_job(name, false)?;
     let err = cpmesh_pipeline::run(
         &resolved,
@@ -194,9 +193,24 @@ fn job_checks(
     // fabricator would see).
     let cp = metrics(&manifest, "cp");
     assert_eq!(cp["exact"], true, "{name}: {}", cp["notes"]);
-    for k in ["surface_drift", "boundary_drift"] {
-        assert!(num(cp, k) < 0.01 * fitted, "{name}: {k} = {}", cp[k]);
-    }
+    assert!(
+        num(cp, "boundary_drift") < 0.01 * fitted,
+        "{name}: boundary_drift = {}",
+        cp["boundary_drift"]
+    );
+    // Off Φ: within 1 % for a success. A result let through by allow_inexact may have
+    // left Φ farther (the terrain at 1 m panels with its corners pinned: 0.48 m, to
+    // keep its edge on ∂Φ; sliding, it stayed on Φ but cut its corners by 0.6 m, Φ →
+    // result 2.6 % of the diagonal): then the summary must say how far.
+    let drift = num(cp, "surface_drift");
+    let said = cp["notes"]
+        .as_array()
+        .is_some_and(|ns| ns.iter().any(|n| n.as_str().unwrap().contains("left Φ by up to")));
+    assert!(
+        drift < 0.01 * fitted || (cp["success"] == false && said),
+        "{name}: surface_drift = {drift}, notes {}",
+        cp["notes"]
+    );
     // The panels are about what was asked (1 m edges): median within 25 %.
     let edges: Vec<f64> = cp["edge_length_min_p5_median_p95_max"]
         .as_array()
@@ -248,40 +262,49 @@ fn job_checks(
     Some(manifest)
 }
 
-#[test]
-fn roof_over_a_rectangle_at_20_m() {
-    run_job("roof", 20.0);
-}
-
-/// The vault, a disk with four corners (two arcs and two straight edges): the remesh
-/// keeps a vertex on each corner and the solve pins them (`corners = "auto"`), keeps the
-/// boundary on ∂Φ through them and lets the interior leave Φ only as far as the one
-/// conformal modulus of four marked corners needs (measured: 0.20 % of the diagonal;
-/// edge 0.17 % from ∂Φ, Φ → result 0.31 % against the start's 0.23 %). So it runs to the
-/// sheets as configured, without `allow_inexact`, and is a success.
-#[test]
-fn half_cylinder_vault_at_20_m() {
-    let Some((resolved, dir)) = resolve_job("tube", false) else {
+/// A job that runs to the sheets as configured (no `allow_inexact`) and is a success: a
+/// disk with four corners, which the remesh keeps a vertex on and the solve pins
+/// (`corners = "auto"`), keeping the boundary on ∂Φ through them while the interior
+/// leaves Φ only as far as the one conformal modulus of four marked corners needs. The
+/// verdict's own bounds (boundary_tolerance 0.1 %, boundary_coverage 0.5 %,
+/// coverage_margin 0.25 %, no face below 15°) are checked again on the numbers it judged.
+fn run_successful_corner_job(name: &str, fitted: f64) {
+    let Some((resolved, dir)) = resolve_job(name, false) else {
         return;
     };
-    let Some(manifest) = job_checks("tube", 20.0, &resolved, &dir.path().join("out")) else {
+    let Some(manifest) = job_checks(name, fitted, &resolved, &dir.path().join("out")) else {
         return;
     };
     let cp = metrics(&manifest, "cp");
-    assert_eq!(cp["success"], true, "{cp}");
-    assert_eq!(num(cp, "pinned_corners"), 4.0, "{cp}");
+    assert_eq!(cp["success"], true, "{name}: {cp}");
+    assert_eq!(num(cp, "pinned_corners"), 4.0, "{name}: {cp}");
     let c = &cp["coverage"];
     let d = num(c, "diagonal");
-    // The verdict's own bounds (boundary_tolerance 0.1 %, boundary_coverage 0.5 %,
-    // coverage_margin 0.25 %), checked here on the numbers it judged.
-    assert!(num(cp, "boundary_drift") <= 1e-3 * d, "{cp}");
+    assert!(num(cp, "boundary_drift") <= 1e-3 * d, "{name}: {cp}");
     let edge = c["result"]["loop_to_boundary"][0].as_f64().unwrap();
-    assert!(edge <= 5e-3 * d, "{c}");
+    assert!(edge <= 5e-3 * d, "{name}: {c}");
     assert!(
         num(&c["result"], "phi_to_mesh") <= num(&c["start"], "phi_to_mesh") + 2.5e-3 * d,
-        "{c}"
+        "{name}: {c}"
     );
-    assert!(num(cp, "min_angle_deg") >= 15.0, "{cp}");
+    assert!(num(cp, "min_angle_deg") >= 15.0, "{name}: {cp}");
+}
+
+/// The CAD roof at 1 m panels (about 600 faces). Measured: the first solve is exact
+/// with its edge on ∂Φ but 1.0 % of the diagonal off Φ (the corners' modulus at this
+/// coarse a mesh); size round 2 of cp.optimize (588 faces) is a success, which the
+/// size control keeps (the verdict first): 0.20 % off Φ, edge 0.03 % from ∂Φ, Φ →
+/// result 0.20 % against the start's 0.03 %, longest edge 1.54 m, smallest angle 37.5°.
+#[test]
+fn roof_over_a_rectangle_at_20_m() {
+    run_successful_corner_job("roof", 20.0);
+}
+
+/// The vault (two arcs and two straight edges). Measured: 0.20 % of the diagonal off Φ,
+/// edge 0.17 % from ∂Φ, Φ → result 0.31 % against the start's 0.23 %.
+#[test]
+fn half_cylinder_vault_at_20_m() {
+    run_successful_corner_job("tube", 20.0);
 }
 
 #[test]

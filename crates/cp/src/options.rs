@@ -111,9 +111,9 @@ pub struct CpOptions {
     /// (a terrain remeshed at 1 m had 2.6 m edges, too large for a 3 × 1.5 m sheet). A
     /// round scales the remesh's target down there by the ratio allowed/obtained
     /// (graded smoothly, half a length per length) and solves the new start. Each
-    /// round regrades the previous round's result; the result kept is the one with the
-    /// shortest longest edge among those as exact and as much of a success as the
-    /// first, and no round runs once no edge is past the bound. The solver itself
+    /// round regrades the previous round's result; the result kept is the most exact
+    /// and most successful one (the verdict first), and among those the one with the
+    /// shortest longest edge, and no round runs once no edge is past the bound. The solver itself
     /// ignores it (`cpmesh optimize` has no remesh to redo).
     #[option(default = 6, min = 0)]
     pub size_rounds: usize,

@@ -648,7 +648,73 @@ impl Solver<'_> {
             .measure_round(&x, &mut summary.measure_seconds)
             .delta_bp;
         let schedule = self.schedule(&shared, x, &mut summary)?;
-        Ok(self.finish(&shared, schedule, summary, start))
+        let result = self.finish(&shared, schedule, summary, start);
+        self.or_sliding(result, start)
+    }
+
+    /// With `corners = "auto"`, a result with pinned corners that is not a success is
+    /// compared with the same solve sliding past the corners (`"slide"`), and the one
+    /// that is more of a success, else covers Φ more closely (Φ → result, which sees
+    /// a cut corner and an interior off Φ alike), is returned, with a note. Measured on
+    /// the canyon terrain at 1 m panels (tests/building/terrain.toml): pinned, the band
+    /// could not hold an exact mesh and it ended 1.81 % of the diagonal off Φ (Φ →
+    /// result 1.34 %); sliding, it stays on Φ with its corners cut. On the CAD patch
+    /// patch-13 the pinned result stays (Φ → result 0.43 % against 1.67 % sliding).
+    fn or_sliding(&self, pinned: CpResult, start: Instant) -> Result<CpResult, CpError> {
+        let s = &pinned.summary;
+        if self.options.corners != CornerMode::Auto || s.pinned_corners == 0 || s.success {
+            return Ok(pinned);
+        }
+        let options = CpOptions {
+            corners: CornerMode::Slide,
+            ..self.options.clone()
+        };
+        let mut sliding = Solver {
+            positions: self.positions,
+            triangles: self.triangles.clone(),
+            topology: self.topology,
+            surface: self.surface.clone(),
+            options: &options,
+            progress: self.progress,
+        }
+        .run()?;
+        let verdict = |s: &CpSummary| (s.converged, s.success);
+        let covered = |s: &CpSummary| {
+            s.coverage
+                .result
+                .as_ref()
+                .map_or(f64::INFINITY, |c| c.phi_to_mesh_fraction)
+        };
+        let (p, q) = (&pinned.summary, &sliding.summary);
+        let take_sliding = match verdict(q).cmp(&verdict(p)) {
+            std::cmp::Ordering::Greater => true,
+            std::cmp::Ordering::Less => false,
+            std::cmp::Ordering::Equal => covered(q) < covered(p),
+        };
+        let pct = |x: f64| 100.0 * x;
+        let note = format!(
+            "corners = \"auto\": with the {} corners pinned the result was not a success (Φ → result {:.2} % of the diagonal), sliding past them {} (Φ → result {:.2} %); the result is the one {}",
+            p.pinned_corners,
+            pct(covered(p)),
+            if q.success { "it is one" } else { "it is not one either" },
+            pct(covered(q)),
+            if take_sliding {
+                "with the corners sliding"
+            } else {
+                "with the corners pinned"
+            }
+        );
+        let mut chosen = if take_sliding {
+            sliding.summary.iterations += p.iterations;
+            sliding
+        } else {
+            let mut pinned = pinned;
+            pinned.summary.iterations += sliding.summary.iterations;
+            pinned
+        };
+        chosen.summary.notes.push(note);
+        chosen.summary.seconds = start.elapsed().as_secs_f64();
+        Ok(chosen)
     }
 
     /// A mesh far from Φ (another object, other units) would be projected onto Φ in

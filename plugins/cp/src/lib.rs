@@ -349,15 +349,24 @@ struct SizeRound {
     kept: bool,
 }
 
-/// Is `a` a better result than `b` for the fabricator: as exact, as much of a success,
-/// and with a shorter longest edge?
+/// Is `a` a better result than `b` for the fabricator: the verdict first (exact, then a
+/// success: a result that is not one stops the job, whatever its panels), then, as
+/// exact and as much of a success, a shorter longest edge? Measured on the roof job
+/// (tests/building/roof.toml, pinned corners): the first solve 1.44 m and not a success
+/// (0.80 % of the diagonal off Φ), size round 2 a success at 1.54 m, which the shorter
+/// edge alone passed over for a later round that was not one either.
 fn better_sized(
     a: &cpmesh_cp::CpSummary,
     a_longest: f64,
     b: &cpmesh_cp::CpSummary,
     b_longest: f64,
 ) -> bool {
-    (a.converged || !b.converged) && (a.success || !b.success) && a_longest < b_longest
+    let verdict = |s: &cpmesh_cp::CpSummary| (s.converged, s.success);
+    match verdict(a).cmp(&verdict(b)) {
+        std::cmp::Ordering::Greater => true,
+        std::cmp::Ordering::Less => false,
+        std::cmp::Ordering::Equal => a_longest < b_longest,
+    }
 }
 
 /// The size control (`size_rounds`): while a solved edge is past
@@ -434,7 +443,9 @@ fn size_rounds(
             n(after[4]),
             n(best_longest),
             n(after[3]),
-            if keep {
+            if keep && candidate.summary.success && !result.summary.success {
+                "; kept: a success"
+            } else if keep {
                 "; kept"
             } else if less_exact {
                 "; not kept: less exact or less of a success"
