@@ -203,9 +203,10 @@ fn job_checks(
     // keep its edge on ∂Φ; sliding, it stayed on Φ but cut its corners by 0.6 m, Φ →
     // result 2.6 % of the diagonal): then the summary must say how far.
     let drift = num(cp, "surface_drift");
-    let said = cp["notes"]
-        .as_array()
-        .is_some_and(|ns| ns.iter().any(|n| n.as_str().unwrap().contains("left Φ by up to")));
+    let said = cp["notes"].as_array().is_some_and(|ns| {
+        ns.iter()
+            .any(|n| n.as_str().unwrap().contains("left Φ by up to"))
+    });
     assert!(
         drift < 0.01 * fitted || (cp["success"] == false && said),
         "{name}: surface_drift = {drift}, notes {}",

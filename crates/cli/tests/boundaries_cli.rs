@@ -247,7 +247,10 @@ fn assert_corner_disk_success(j: &serde_json::Value) {
     let c = &j["coverage"];
     let d = f(c, &["diagonal"]);
     assert!(f(j, &["boundary_loop_drift", "0"]) <= 1e-3 * d, "{j}");
-    assert!(f(c, &["result", "loop_to_boundary", "0"]) <= 5e-3 * d, "{c}");
+    assert!(
+        f(c, &["result", "loop_to_boundary", "0"]) <= 5e-3 * d,
+        "{c}"
+    );
     assert!(
         f(c, &["result", "phi_to_mesh"]) <= f(c, &["start", "phi_to_mesh"]) + 2.5e-3 * d,
         "{c}"
@@ -292,7 +295,10 @@ fn cad_patches_with_pinned_corners() {
         (f(ob, &["value"]) - f(c, &["result", "phi_to_mesh"]) / d).abs() < 1e-12,
         "{ob}"
     );
-    assert!(ob["remedy"].as_str().unwrap().contains("pinned corners"), "{ob}");
+    assert!(
+        ob["remedy"].as_str().unwrap().contains("pinned corners"),
+        "{ob}"
+    );
     let (out, j) = optimize_remesh(
         &root.join("patch-13.off"),
         &["--remesh-faces", "3200"],

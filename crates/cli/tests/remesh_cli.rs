@@ -282,7 +282,8 @@ fn optimize_remesh_corner_disks_finish_on_phi() {
         "cylinder_locally_refined.off.gz",
     ] {
         let input = root.join(name);
-        let (out, j) = optimize_remesh(input.to_str().unwrap(), &["--corners", "slide"], dir.path());
+        let (out, j) =
+            optimize_remesh(input.to_str().unwrap(), &["--corners", "slide"], dir.path());
         eprintln!(
             "{name}: δ_bp {} in {} iterations, round {}, boundary drift {}",
             j["delta_bp"], j["iterations"], j["result_round"], j["boundary_drift"]

@@ -363,6 +363,9 @@ mod tests {
         assert!((m2 / m - ratio).abs() < 1e-9, "{m2} vs {m}");
         assert!(quad_modulus(None, &topo, c).is_some());
         // Out of loop order: no modulus.
-        assert_eq!(quad_modulus(Some(&p), &topo, [c[0], c[2], c[1], c[3]]), None);
+        assert_eq!(
+            quad_modulus(Some(&p), &topo, [c[0], c[2], c[1], c[3]]),
+            None
+        );
     }
 }

@@ -636,8 +636,7 @@ impl Solver<'_> {
         let (mut x, mut fixed) = self.initial_variables()?;
         let mut notes = Vec::new();
         let boundary = self.plan_boundary(&mut notes);
-        let (pinned, sliding_corners) =
-            self.pin_corners(&boundary, &mut x, &mut fixed, &mut notes);
+        let (pinned, sliding_corners) = self.pin_corners(&boundary, &mut x, &mut fixed, &mut notes);
         self.note_topology(&mut notes);
         let mut shared = self.shared(fixed, boundary);
         shared.pinned_corners = pinned.len();
@@ -696,7 +695,11 @@ impl Solver<'_> {
             "corners = \"auto\": with the {} corners pinned the result was not a success (Φ → result {:.2} % of the diagonal), sliding past them {} (Φ → result {:.2} %); the result is the one {}",
             p.pinned_corners,
             pct(covered(p)),
-            if q.success { "it is one" } else { "it is not one either" },
+            if q.success {
+                "it is one"
+            } else {
+                "it is not one either"
+            },
             pct(covered(q)),
             if take_sliding {
                 "with the corners sliding"
@@ -1541,8 +1544,7 @@ impl Solver<'_> {
         if let Some(near) = round_on_phi_end.filter(|_| relaxed_distance > 0.0) {
             let granted = (*remaining - RESTART_RESERVE).min(NEAR_START_BUDGET);
             let mut budget = granted;
-            let exact =
-                self.relax_proximity_with_fairness(
+            let exact = self.relax_proximity_with_fairness(
                 near,
                 true,
                 relaxed_distance,
@@ -1566,8 +1568,7 @@ impl Solver<'_> {
             }
         }
         let mut budget = *remaining - RESTART_RESERVE;
-        let exact =
-            self.relax_proximity_with_fairness(
+        let exact = self.relax_proximity_with_fairness(
             x_start,
             false,
             relaxed_distance,
