@@ -88,62 +88,9 @@ pub fn quad_modulus(
             u[v as usize] = 1.0;
         }
     }
-    let w = weights(positions, topology);
-    let energy = dirichlet_energy(topology, &w, &mut u)?;
+    let w = cpmesh_remesh::annulus::dirichlet_weights(positions, topology);
+    let (_, energy) = cpmesh_remesh::annulus::dirichlet_minimizer(topology, &w, &u, None)?;
     (energy > 0.0 && energy.is_finite()).then(|| 1.0 / energy)
-}
-
-/// The Dirichlet energy Σ w (u_i − u_j)² of the harmonic extension of the values of `u`
-/// that are not NaN (the NaN ones are solved for and filled in).
-fn dirichlet_energy(topology: &Topology, w: &[f64], u: &mut [f64]) -> Option<f64> {
-    let n = u.len();
-    let unknown: Vec<usize> = (0..n).filter(|&v| u[v].is_nan()).collect();
-    let mut index = vec![usize::MAX; n];
-    for (i, &v) in unknown.iter().enumerate() {
-        index[v] = i;
-    }
-    let edges = topology.edges();
-    let m = unknown.len();
-    let mut diag = vec![0.0; m];
-    let mut b = vec![0.0; m];
-    let mut off: Vec<(usize, usize, f64)> = Vec::new();
-    for (e, &we) in edges.iter().zip(w) {
-        let [i, j] = e.v.map(|v| v as usize);
-        for (p, q) in [(i, j), (j, i)] {
-            if index[p] == usize::MAX {
-                continue;
-            }
-            diag[index[p]] += we;
-            if index[q] == usize::MAX {
-                b[index[p]] += we * u[q];
-            } else if p < q {
-                off.push((index[p], index[q], -we));
-            }
-        }
-    }
-    let apply = |x: &[f64], y: &mut [f64]| {
-        for k in 0..m {
-            y[k] = diag[k] * x[k];
-        }
-        for &(p, q, a) in &off {
-            y[p] += a * x[q];
-            y[q] += a * x[p];
-        }
-    };
-    let x = conjugate_gradient(m, &apply, &diag, &b)?;
-    for (i, &v) in unknown.iter().enumerate() {
-        u[v] = x[i];
-    }
-    Some(
-        edges
-            .iter()
-            .zip(w)
-            .map(|(e, we)| {
-                let [i, j] = e.v.map(|v| v as usize);
-                we * (u[i] - u[j]).powi(2)
-            })
-            .sum(),
-    )
 }
 
 /// The quad moduli of start (as Φ's), connectivity and result for a disk with four
@@ -162,6 +109,7 @@ pub(crate) fn quad_report(
         connectivity,
         result,
         mismatch: connectivity / phi - 1.0,
+        result_mismatch: result / phi - 1.0,
     })
 }
 

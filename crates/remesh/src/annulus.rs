@@ -162,8 +162,9 @@ pub fn annulus_modulus(positions: Option<&[DVec3]>, topology: &Topology) -> Opti
 }
 
 /// The minimizer of Σ_e w_e (x[v1] − x[v0] + c_e)² over the vertices whose `fixed` value
-/// is NaN (the others keep theirs), c the edges' `jump` (none: 0), with its value.
-fn dirichlet_minimizer(
+/// is NaN (the others keep theirs), c the edges' `jump` (none: 0), with its value: with
+/// `jump` none, the harmonic extension of the fixed values and its Dirichlet energy.
+pub fn dirichlet_minimizer(
     topology: &Topology,
     w: &[f64],
     fixed: &[f64],
