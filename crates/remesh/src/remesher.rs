@@ -88,6 +88,15 @@ struct Context<'a> {
 const SPLIT_BUDGET_FACTOR: f64 = 64.0;
 
 impl Context<'_> {
+    /// Whether the mesh may still grow by a split (faces dead or alive: an upper bound,
+    /// and what memory holds). The angle improvement splits needles' sides and caps'
+    /// long edges once per face and round, so without this bound its dozen rounds could
+    /// triple the faces each time (a fuzzed needle fan grew to 1.7 million faces and
+    /// ran for minutes); at the budget it only flips, collapses and moves.
+    fn may_split(&self, m: &HalfEdgeMesh) -> bool {
+        m.tri.len() < self.split_budget
+    }
+
     /// Where a vertex of the kind (`curve`, `corner`) at `p` belongs.
     fn project(&self, curve: u32, p: DVec3) -> DVec3 {
         if curve != NONE {
@@ -1512,7 +1521,10 @@ fn improve_angles(
                 sides[1]
             };
             let (a, b) = (m.from(long), m.to(long));
-            if !m.is_constrained(long) && edge_len2(m, long) > edge_target(m, a, b).powi(2) {
+            if ctx.may_split(m)
+                && !m.is_constrained(long)
+                && edge_len2(m, long) > edge_target(m, a, b).powi(2)
+            {
                 let p = ctx.project(NONE, 0.5 * (m.pos[a as usize] + m.pos[b as usize]));
                 if !split_folds(m, ctx, long, p) {
                     let size = ctx.field.at(p, ctx.surface);
@@ -1540,6 +1552,7 @@ fn improve_angles(
             ctx.project(m.curve[h as usize], qa + (qb - qa) * u)
         };
         let foot = (ang[k_max] > 120f64.to_radians()
+            && ctx.may_split(m)
             && !m.is_constrained(h)
             && edge_len2(m, h) > edge_target(m, a, b).powi(2))
         .then(cap_foot)
@@ -1655,7 +1668,7 @@ fn raise_tip_valence(m: &mut HalfEdgeMesh, ctx: &Context<'_>, v: u32, s: &mut Sc
             best = Some((angle, e, p));
         }
     }
-    let Some((_, e, p)) = best else {
+    let Some((_, e, p)) = best.filter(|_| ctx.may_split(m)) else {
         return false;
     };
     m.split(e, p, ctx.field.at(p, ctx.surface));
