@@ -316,7 +316,13 @@ fn terrain_as_given_is_exact_through_the_proximity_relaxation() {
     let m = cpmesh_mesh::TriMesh::try_from(loaded.mesh).unwrap();
     let surface: Arc<dyn ReferenceSurface> =
         Arc::new(MeshSurface::new(&m.positions, &m.triangles).unwrap());
-    let o = CpOptions::default();
+    // Sliding corners: this is the schedule's proximity relaxation on Φ (step 2c); with
+    // the default `corners = "auto"` the four corners are pinned and the pinned-corner
+    // band finishes it instead (tested in boundaries_cli and building_scale).
+    let o = CpOptions {
+        corners: CornerMode::Slide,
+        ..CpOptions::default()
+    };
     let r = optimize(&m.positions, &m.triangles, surface, &o, None).unwrap();
     report("AcrossRiver as given", &r);
     let s = &r.summary;
