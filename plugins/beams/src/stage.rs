@@ -4,9 +4,7 @@ use std::io::{self, Write};
 
 use cpmesh_cp::CpMesh;
 use cpmesh_fab::{Report, ReportTable};
-use cpmesh_pipeline::{
-    OptionIssue, Recipient, Stage, StageContext, StageError, stage,
-};
+use cpmesh_pipeline::{OptionIssue, Recipient, Stage, StageContext, StageError, stage};
 
 use cpmesh_export::{Dxf3dWriter, Units};
 use cpmesh_fab::{CsvColumn, CsvTable, IdFormat, IdKind};

@@ -342,8 +342,18 @@ pub(crate) fn run(
         history,
         counters,
     };
-    let summary = summarize(problem, &s, &pattern, &stepper, &at.r, finished, times, t_total);
-    keep_or_drop(workspace, problem, opt, s, pattern, stepper, (sys.h, at, trial, t_rows));
+    let summary = summarize(
+        problem, &s, &pattern, &stepper, &at.r, finished, times, t_total,
+    );
+    keep_or_drop(
+        workspace,
+        problem,
+        opt,
+        s,
+        pattern,
+        stepper,
+        (sys.h, at, trial, t_rows),
+    );
     Ok(summary)
 }
 

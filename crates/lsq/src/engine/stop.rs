@@ -76,8 +76,7 @@ pub(super) fn after_accept(
     // Damped by a search: after rejected steps, or re-solved with more damping.
     let search_damped =
         damped_resolves > 0 || (history.len() >= 2 && !history[history.len() - 2].accepted);
-    if rel_decrease < opt.cost_tolerance && (opt.cost_tolerance_after_rejection || !search_damped)
-    {
+    if rel_decrease < opt.cost_tolerance && (opt.cost_tolerance_after_rejection || !search_damped) {
         return Some(StopReason::CostTolerance);
     }
     None
@@ -100,8 +99,7 @@ pub(super) fn after_reject(
     }
     // Likewise when the model's predicted decrease is below the round-off of the
     // cost itself (a nonzero-residual minimum): no step can be verified any more.
-    if trial.admissible && mu <= STEP_STOP_MAX_DAMPING && trial.pred <= 16.0 * f64::EPSILON * cost
-    {
+    if trial.admissible && mu <= STEP_STOP_MAX_DAMPING && trial.pred <= 16.0 * f64::EPSILON * cost {
         return Some(StopReason::CostTolerance);
     }
     None

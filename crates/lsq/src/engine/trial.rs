@@ -67,7 +67,9 @@ pub(super) struct Trial {
 pub(super) enum TrialOutcome {
     Judged(Trial),
     /// The step check cut the step to `alpha` of it: solve again with more damping.
-    ResolveDamped { alpha: f64 },
+    ResolveDamped {
+        alpha: f64,
+    },
 }
 
 /// The trial from `at` along `dx` into `trial` (families prepared there when it was
@@ -104,8 +106,7 @@ pub(super) fn try_step(
         move_to(s, x, dx, &mut trial.x);
         if let Some(sc) = step_check.filter(|_| attempt == 0) {
             let alpha = sc.max_step_scale(x, &trial.x);
-            if opt.damp_truncated_steps && alpha < DAMPED_RESOLVE_BELOW && inp.may_resolve_damped
-            {
+            if opt.damp_truncated_steps && alpha < DAMPED_RESOLVE_BELOW && inp.may_resolve_damped {
                 return TrialOutcome::ResolveDamped { alpha };
             }
             if alpha < 1.0 && alpha > 0.0 {
